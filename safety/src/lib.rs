@@ -1,0 +1,1 @@
+//! Safety logic: watchdog, latched standstill, limits, admissible state space.
