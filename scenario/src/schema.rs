@@ -1,0 +1,145 @@
+//! The top-level scenario schema and its cross-section validation.
+
+use crate::error::{ScenarioError, positive};
+use crate::object::{Object, ObjectSpec};
+use crate::path::PathSpec;
+use crate::robots::RobotsSpec;
+use geometry::{Pose2, Vec2};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The admissible workspace (the paper's lab is 4 m × 3 m), world frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Lab {
+    /// Lower-left corner `[x, y]`, m.
+    pub min: [f64; 2],
+    /// Upper-right corner `[x, y]`, m.
+    pub max: [f64; 2],
+}
+
+impl Default for Lab {
+    fn default() -> Self {
+        Self {
+            min: [-2.0, -1.5],
+            max: [2.0, 1.5],
+        }
+    }
+}
+
+impl Lab {
+    /// Whether a point lies inside with at least `margin` to every wall.
+    pub fn contains(&self, p: Vec2, margin: f64) -> bool {
+        p.x >= self.min[0] + margin
+            && p.x <= self.max[0] - margin
+            && p.y >= self.min[1] + margin
+            && p.y <= self.max[1] - margin
+    }
+}
+
+/// A whole scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name (the file stem by convention).
+    pub name: String,
+    /// What the scenario reproduces.
+    #[serde(default)]
+    pub description: String,
+    /// Default seed of the run (`--seed` overrides).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// The run is a failure if the path is not completed within this time, s.
+    #[serde(default = "default_time_limit")]
+    pub time_limit: f64,
+    /// Admissible workspace.
+    #[serde(default)]
+    pub lab: Lab,
+    /// The object.
+    pub object: ObjectSpec,
+    /// The robots.
+    pub robots: RobotsSpec,
+    /// The object's path; its first pose is where the object starts.
+    pub path: PathSpec,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_time_limit() -> f64 {
+    600.0
+}
+
+impl Scenario {
+    /// Parses and validates a scenario from TOML text; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ScenarioError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Checks every section and their consistency (object and robots inside the lab, robots
+    /// clear of the object at the start).
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        if self.name.trim().is_empty() {
+            return Err(ScenarioError::invalid("name", "must not be empty"));
+        }
+        positive("time_limit", self.time_limit)?;
+        if !(self.lab.min[0] < self.lab.max[0] && self.lab.min[1] < self.lab.max[1]) {
+            return Err(ScenarioError::invalid(
+                "lab",
+                "min must be below and left of max",
+            ));
+        }
+        let object = self.object.build()?;
+        self.robots.validate()?;
+        let path = self.path.poses()?;
+        for (i, p) in path.iter().enumerate() {
+            if !self.lab.contains(p.position(), 0.0) {
+                return Err(ScenarioError::invalid(
+                    format!("path pose {i}"),
+                    format!("({:.3}, {:.3}) lies outside the lab", p.x, p.y),
+                ));
+            }
+        }
+        let start = path[0];
+        for (i, r) in self.robots.start_poses().iter().enumerate() {
+            if !self.lab.contains(r.position(), self.robots.radius) {
+                return Err(ScenarioError::invalid(
+                    format!("robots.start[{i}]"),
+                    "the robot is not inside the lab",
+                ));
+            }
+            let local = start.inverse_transform_point(r.position());
+            if object.shape.signed_distance(local) < self.robots.radius {
+                return Err(ScenarioError::invalid(
+                    format!("robots.start[{i}]"),
+                    "the robot overlaps the object at its start pose",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The validated object (footprint in S, mass, friction).
+    pub fn object(&self) -> Result<Object, ScenarioError> {
+        self.object.build()
+    }
+
+    /// The validated path poses.
+    pub fn path_poses(&self) -> Result<Vec<Pose2>, ScenarioError> {
+        self.path.poses()
+    }
+}
