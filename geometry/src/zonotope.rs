@@ -1,0 +1,501 @@
+//! The manipulation space `Z = {G f : 0 ≤ f ≤ f̄}` of a formation (paper Section 3; DESIGN.md §4
+//! "Grasp map and zonotope"), as a centre, merged generators and facet half-spaces.
+//!
+//! `Z` is the centre `c = ½ Σ f̄_k g_k` plus the symmetric segments `[−h_k, h_k]`, `h_k = ½ f̄_k g_k`.
+//! Parallel **and** anti-parallel generators are merged first: `[−α u, α u] + [−β u, β u]` is
+//! `[−(α+β) u, (α+β) u]` whatever the signs, because the centred segments are symmetric (the
+//! one-sided segments `[0, f̄ g]` and `[0, f̄' (−g)]` give `[−f̄' g, f̄ g]`, whose centre and half-length
+//! are exactly that). Zero generators (`f̄_k = 0`, or a zero column) are dropped.
+//!
+//! Every face of `Z` is described by *facet pairs* `(a, s)` with unit `a`: the two half-spaces
+//! `±a·(f − c) ≤ s`, where `s = Σ_k |a·h_k|` is the support of the centred zonotope along `a`.
+//! Because `s` is always the exact support value, every pair is a valid outer bound; the set of
+//! normals is chosen so that the intersection is exactly `Z`:
+//!
+//! * rank 3 (full): `a = (h_i × h_j)/‖·‖` for every pair of merged generators (all facet normals of
+//!   a zonohedron are of this form; coplanar triples repeat a normal, which is harmless);
+//! * rank 2 (flat, all generators in one plane with unit normal `ν`): the pair `(ν, ≈0)` — zero
+//!   thickness — plus the in-plane edge normals `ν × u_k` of the 2-D zonotope;
+//! * rank 1 (a segment along `u`): `(u, ‖h‖)` plus two normals perpendicular to `u` with `s ≈ 0`;
+//! * rank 0 (the point `c`): the three axes with `s = 0`.
+//!
+//! With that one representation, membership, margin and ray exits need no case distinction. The
+//! margin `min_j (b_j − a_j·f)` over both signs of every pair is `min (s − |a·(f − c)|)`: for a
+//! point inside a full-rank `Z` it is the Euclidean distance to the boundary (in the mixed
+//! N / N·m metric of wrench space); outside it is negative and at most the distance in magnitude.
+//! For a flat `Z` it is `min(in-plane margin, −|out-of-plane distance|)`, so never positive: a
+//! flat set has no interior, and a wrench exactly in the plane and inside the 2-D zonotope has
+//! margin 0 (reachable, with no room to spare off the plane).
+//!
+//! Everything lives in fixed-capacity arrays (≤ [`MAX_GENERATORS`] robots), so [`Zonotope::rebuild`]
+//! and the queries never allocate: the organizer evaluates them millions of times.
+
+use crate::Vec3;
+use thiserror::Error;
+
+/// Largest number of robots (generators) a [`Zonotope`] holds.
+pub const MAX_GENERATORS: usize = 16;
+/// Capacity of the facet-pair buffer: one pair per pair of generators.
+pub const MAX_FACET_PAIRS: usize = MAX_GENERATORS * (MAX_GENERATORS - 1) / 2;
+
+/// Two unit generator directions whose cross product is below this are merged as parallel.
+const PARALLEL_TOL: f64 = 1e-9;
+/// All generators within this (unit-vector) distance of one plane make `Z` flat.
+const COPLANAR_TOL: f64 = 1e-9;
+/// Below this length (relative to the largest generator) a generator is treated as zero.
+const ZERO_REL: f64 = 1e-12;
+/// Default membership tolerance, relative to the zonotope's size (at least 1 N or N·m).
+const CONTAINS_REL_TOL: f64 = 1e-9;
+
+/// Why generators and force limits do not make a zonotope.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ZonotopeError {
+    /// More generators than the fixed capacity.
+    #[error("{given} generators given, at most {max} supported")]
+    TooManyGenerators {
+        /// Number given.
+        given: usize,
+        /// [`MAX_GENERATORS`].
+        max: usize,
+    },
+    /// The number of force limits differs from the number of generators.
+    #[error("{generators} generators but {limits} force limits")]
+    LengthMismatch {
+        /// Number of generators (grasp-map columns).
+        generators: usize,
+        /// Number of force limits.
+        limits: usize,
+    },
+    /// A generator has a non-finite component.
+    #[error("generator {index} is not finite: {value:?}")]
+    NonFiniteGenerator {
+        /// Column index.
+        index: usize,
+        /// The column.
+        value: [f64; 3],
+    },
+    /// A force limit is negative or not finite.
+    #[error("force limit {index} = {value} N must be finite and ≥ 0")]
+    BadLimit {
+        /// Robot index.
+        index: usize,
+        /// The limit, N.
+        value: f64,
+    },
+}
+
+/// Dimension of the manipulation space.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ZonotopeRank {
+    /// All generators zero: `Z` is the point `c`.
+    Point,
+    /// All generators parallel: `Z` is a segment.
+    Segment,
+    /// All generators in one plane: `Z` is a flat polygon in wrench space.
+    Flat,
+    /// Generators span ℝ³: `Z` is a zonohedron with interior.
+    Full,
+}
+
+/// The two half-spaces `±normal·(f − c) ≤ half_width` of a face direction.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FacetPair {
+    /// Unit normal.
+    pub normal: Vec3,
+    /// Support of the centred zonotope along `normal`, `Σ_k |normal·h_k|` (N-ish: wrench units).
+    pub half_width: f64,
+}
+
+/// A zonotope in wrench space `[f_x, f_y, τ]` (object frame S), rebuilt in place without
+/// allocation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Zonotope {
+    center: Vec3,
+    generators: [Vec3; MAX_GENERATORS],
+    n_generators: usize,
+    pairs: [FacetPair; MAX_FACET_PAIRS],
+    n_pairs: usize,
+    rank: ZonotopeRank,
+    size: f64,
+}
+
+impl Default for Zonotope {
+    /// The point `{0}` (no generators).
+    fn default() -> Self {
+        let mut z = Self {
+            center: Vec3::zeros(),
+            generators: [Vec3::zeros(); MAX_GENERATORS],
+            n_generators: 0,
+            pairs: [FacetPair::default(); MAX_FACET_PAIRS],
+            n_pairs: 0,
+            rank: ZonotopeRank::Point,
+            size: 0.0,
+        };
+        z.finish_point();
+        z
+    }
+}
+
+impl Zonotope {
+    /// `Z = {Σ_k f_k g_k : 0 ≤ f_k ≤ f̄_k}` for grasp-map columns `g_k` and force limits `f̄_k` (N).
+    pub fn new(columns: &[Vec3], f_max: &[f64]) -> Result<Self, ZonotopeError> {
+        let mut z = Self::default();
+        z.rebuild(columns, f_max)?;
+        Ok(z)
+    }
+
+    /// Same as [`new`](Self::new) with one force limit for every robot.
+    pub fn with_uniform_limit(columns: &[Vec3], f_max: f64) -> Result<Self, ZonotopeError> {
+        let mut z = Self::default();
+        z.rebuild_uniform(columns, f_max)?;
+        Ok(z)
+    }
+
+    /// Rebuilds in place (no allocation). On error `self` is left as the point `{0}`.
+    pub fn rebuild(&mut self, columns: &[Vec3], f_max: &[f64]) -> Result<(), ZonotopeError> {
+        if columns.len() != f_max.len() {
+            self.reset();
+            return Err(ZonotopeError::LengthMismatch {
+                generators: columns.len(),
+                limits: f_max.len(),
+            });
+        }
+        self.rebuild_with(columns, |k| f_max[k])
+    }
+
+    /// Rebuilds in place with one force limit `f_max` (N) for every robot.
+    pub fn rebuild_uniform(&mut self, columns: &[Vec3], f_max: f64) -> Result<(), ZonotopeError> {
+        self.rebuild_with(columns, |_| f_max)
+    }
+
+    fn reset(&mut self) {
+        self.center = Vec3::zeros();
+        self.n_generators = 0;
+        self.size = 0.0;
+        self.finish_point();
+    }
+
+    fn rebuild_with(
+        &mut self,
+        columns: &[Vec3],
+        limit: impl Fn(usize) -> f64,
+    ) -> Result<(), ZonotopeError> {
+        if columns.len() > MAX_GENERATORS {
+            self.reset();
+            return Err(ZonotopeError::TooManyGenerators {
+                given: columns.len(),
+                max: MAX_GENERATORS,
+            });
+        }
+        // Validate first so an error leaves a consistent state.
+        let mut largest: f64 = 0.0;
+        for (index, g) in columns.iter().enumerate() {
+            let value = limit(index);
+            if !value.is_finite() || value < 0.0 {
+                self.reset();
+                return Err(ZonotopeError::BadLimit { index, value });
+            }
+            if !(g.x.is_finite() && g.y.is_finite() && g.z.is_finite()) {
+                self.reset();
+                return Err(ZonotopeError::NonFiniteGenerator {
+                    index,
+                    value: [g.x, g.y, g.z],
+                });
+            }
+            largest = largest.max(0.5 * value * g.norm());
+        }
+        // Merge: directions in `generators` (unit), magnitudes accumulated separately.
+        let mut magnitude = [0.0f64; MAX_GENERATORS];
+        let mut m = 0;
+        let mut center = Vec3::zeros();
+        for (k, g) in columns.iter().enumerate() {
+            let h = g * (0.5 * limit(k));
+            center += h;
+            let len = h.norm();
+            if len <= ZERO_REL * largest || len == 0.0 {
+                continue;
+            }
+            let u = h / len;
+            match (0..m).find(|&j| self.generators[j].cross(&u).norm() <= PARALLEL_TOL) {
+                Some(j) => magnitude[j] += len,
+                None => {
+                    self.generators[m] = u;
+                    magnitude[m] = len;
+                    m += 1;
+                }
+            }
+        }
+        self.center = center;
+        self.n_generators = m;
+        self.size = center.norm() + magnitude[..m].iter().sum::<f64>();
+        match m {
+            0 => self.finish_point(),
+            1 => self.finish_segment(),
+            _ => self.finish_planar_or_full(),
+        }
+        for (h, len) in self.generators[..m].iter_mut().zip(&magnitude[..m]) {
+            *h *= *len;
+        }
+        let gens = &self.generators[..m];
+        for pair in &mut self.pairs[..self.n_pairs] {
+            pair.half_width = gens.iter().map(|h| pair.normal.dot(h).abs()).sum();
+        }
+        Ok(())
+    }
+
+    fn finish_point(&mut self) {
+        self.rank = ZonotopeRank::Point;
+        for (k, a) in [Vec3::x(), Vec3::y(), Vec3::z()].into_iter().enumerate() {
+            self.pairs[k] = FacetPair {
+                normal: a,
+                half_width: 0.0,
+            };
+        }
+        self.n_pairs = 3;
+    }
+
+    /// Uses the unit direction in `generators[0]`.
+    fn finish_segment(&mut self) {
+        self.rank = ZonotopeRank::Segment;
+        let u = self.generators[0];
+        let (e1, e2) = perpendicular_basis(u);
+        for (k, a) in [u, e1, e2].into_iter().enumerate() {
+            self.pairs[k] = FacetPair {
+                normal: a,
+                half_width: 0.0,
+            };
+        }
+        self.n_pairs = 3;
+    }
+
+    /// Uses the unit directions in `generators[..n_generators]` (≥ 2, pairwise non-parallel).
+    fn finish_planar_or_full(&mut self) {
+        let m = self.n_generators;
+        let mut best = (0.0, Vec3::zeros());
+        let mut p = 0;
+        for i in 0..m {
+            for j in (i + 1)..m {
+                let c = self.generators[i].cross(&self.generators[j]);
+                let len = c.norm();
+                if len > best.0 {
+                    best = (len, c / len);
+                }
+                self.pairs[p].normal = c / len;
+                p += 1;
+            }
+        }
+        let nu = best.1;
+        let flat = self.generators[..m]
+            .iter()
+            .all(|u| nu.dot(u).abs() <= COPLANAR_TOL);
+        if flat {
+            self.rank = ZonotopeRank::Flat;
+            self.pairs[0].normal = nu;
+            for k in 0..m {
+                self.pairs[k + 1].normal = nu.cross(&self.generators[k]).normalize();
+            }
+            self.n_pairs = m + 1;
+        } else {
+            self.rank = ZonotopeRank::Full;
+            self.n_pairs = p;
+        }
+    }
+
+    /// Centre `c = ½ Σ f̄_k g_k`.
+    pub fn center(&self) -> Vec3 {
+        self.center
+    }
+
+    /// Merged half-generators `h` (Z = c + Σ [−h, h]).
+    pub fn generators(&self) -> &[Vec3] {
+        &self.generators[..self.n_generators]
+    }
+
+    /// Dimension of `Z`.
+    pub fn rank(&self) -> ZonotopeRank {
+        self.rank
+    }
+
+    /// The facet pairs (see the module docs).
+    pub fn facet_pairs(&self) -> &[FacetPair] {
+        &self.pairs[..self.n_pairs]
+    }
+
+    /// All half-spaces `a·f ≤ b` (both signs of every pair), as `(a, b)`.
+    pub fn facets(&self) -> impl Iterator<Item = (Vec3, f64)> + '_ {
+        let c = self.center;
+        self.facet_pairs().iter().flat_map(move |p| {
+            let ac = p.normal.dot(&c);
+            [
+                (p.normal, ac + p.half_width),
+                (-p.normal, -ac + p.half_width),
+            ]
+        })
+    }
+
+    /// Support value `max_{z ∈ Z} a·z` (any `a`, not only facet normals).
+    pub fn support(&self, a: Vec3) -> f64 {
+        a.dot(&self.center)
+            + self
+                .generators()
+                .iter()
+                .map(|h| a.dot(h).abs())
+                .sum::<f64>()
+    }
+
+    /// A size of `Z` (‖c‖ + Σ‖h‖), for relative tolerances.
+    pub fn size(&self) -> f64 {
+        self.size
+    }
+
+    /// Signed margin `min_j (b_j − a_j·f_d)`: positive inside, negative outside (see module docs).
+    #[inline]
+    pub fn margin(&self, f_d: Vec3) -> f64 {
+        let x = f_d - self.center;
+        self.facet_pairs()
+            .iter()
+            .map(|p| p.half_width - p.normal.dot(&x).abs())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Membership with the default tolerance `1e-9 · max(1, size)`.
+    pub fn contains(&self, f_d: Vec3) -> bool {
+        self.contains_tol(f_d, CONTAINS_REL_TOL * self.size.max(1.0))
+    }
+
+    /// Membership: `margin(f_d) ≥ −tol`.
+    pub fn contains_tol(&self, f_d: Vec3, tol: f64) -> bool {
+        self.margin(f_d) >= -tol
+    }
+
+    /// Distance from `f_d` along the direction of `u` (normalised here) to the boundary:
+    /// `min over half-spaces with a·u > 0 of (b − a·f_d)/(a·u)`. For `f_d` inside it is ≥ 0; for
+    /// a flat `Z` it is 0 along any direction leaving the plane. Negative when `f_d` already
+    /// violates a half-space facing `u`. A zero `u` gives 0.
+    #[inline]
+    pub fn ray_exit(&self, f_d: Vec3, u: Vec3) -> f64 {
+        let len = u.norm();
+        if len == 0.0 || !len.is_finite() {
+            return 0.0;
+        }
+        let u = u / len;
+        let x = f_d - self.center;
+        let mut best = f64::INFINITY;
+        for p in self.facet_pairs() {
+            let au = p.normal.dot(&u);
+            if au.abs() > 1e-12 {
+                let slack = p.half_width - au.signum() * p.normal.dot(&x);
+                best = best.min(slack / au.abs());
+            }
+        }
+        best
+    }
+}
+
+/// Two unit vectors completing `u` (unit) to an orthonormal basis.
+fn perpendicular_basis(u: Vec3) -> (Vec3, Vec3) {
+    let helper = if u.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
+    let e1 = u.cross(&helper).normalize();
+    (e1, u.cross(&e1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unit_cube_from_axis_generators() {
+        let cols = [Vec3::x(), Vec3::y(), Vec3::z()];
+        let z = Zonotope::with_uniform_limit(&cols, 2.0).unwrap();
+        assert_eq!(z.rank(), ZonotopeRank::Full);
+        assert!((z.center() - Vec3::new(1.0, 1.0, 1.0)).norm() < 1e-15);
+        assert!((z.margin(Vec3::new(1.0, 1.0, 1.0)) - 1.0).abs() < 1e-15);
+        assert!((z.margin(Vec3::new(0.5, 1.0, 1.0)) - 0.5).abs() < 1e-15);
+        assert!((z.margin(Vec3::new(3.0, 1.0, 1.0)) + 1.0).abs() < 1e-15);
+        assert!(z.contains(Vec3::new(2.0, 2.0, 0.0)));
+        assert!(!z.contains(Vec3::new(2.0, 2.0, -1e-6)));
+        assert!(
+            (z.ray_exit(Vec3::new(0.5, 0.5, 0.5), Vec3::new(1.0, 0.0, 0.0)) - 1.5).abs() < 1e-15
+        );
+        assert_eq!(z.facets().count(), 6);
+    }
+
+    #[test]
+    fn anti_parallel_generators_merge_into_one_segment() {
+        // [0, 3·e_x] + [0, 2·(−e_x)] = [−2, 3] on the x axis.
+        let z = Zonotope::new(&[Vec3::x(), -Vec3::x()], &[3.0, 2.0]).unwrap();
+        assert_eq!(z.rank(), ZonotopeRank::Segment);
+        assert_eq!(z.generators().len(), 1);
+        assert!(z.contains(Vec3::new(-2.0, 0.0, 0.0)));
+        assert!(z.contains(Vec3::new(3.0, 0.0, 0.0)));
+        assert!(!z.contains(Vec3::new(3.001, 0.0, 0.0)));
+        assert!(!z.contains(Vec3::new(-2.001, 0.0, 0.0)));
+        assert!(!z.contains(Vec3::new(0.0, 0.001, 0.0)));
+        assert!((z.margin(Vec3::new(0.0, 0.0, 0.1)) + 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn coplanar_generators_make_a_flat_zonotope() {
+        // Robots all pushing +y (one edge): generators [0, 1, ℓ] span the (y, τ) plane.
+        let cols = [
+            Vec3::new(0.0, 1.0, -0.2),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.2),
+        ];
+        let z = Zonotope::with_uniform_limit(&cols, 5.0).unwrap();
+        assert_eq!(z.rank(), ZonotopeRank::Flat);
+        assert!(z.contains(Vec3::new(0.0, 7.5, 0.0)));
+        assert!(!z.contains(Vec3::new(1e-6, 7.5, 0.0)));
+        assert!(z.margin(Vec3::new(0.0, 7.5, 0.0)).abs() < 1e-12);
+        assert!((z.margin(Vec3::new(0.01, 7.5, 0.0)) + 0.01).abs() < 1e-12);
+        // Any push with a sideways component leaves the plane at once.
+        assert!(
+            z.ray_exit(Vec3::new(0.0, 7.5, 0.0), Vec3::new(1.0, 0.0, 0.0))
+                .abs()
+                < 1e-12
+        );
+        // Full thrust 15 N with zero torque is on the boundary; so is 5 N · 0.2 m torque at 5 N.
+        assert!(z.contains(Vec3::new(0.0, 15.0, 0.0)));
+        assert!(!z.contains(Vec3::new(0.0, 15.0, 0.01)));
+        assert!(z.contains(Vec3::new(0.0, 5.0, 1.0)));
+        assert!(!z.contains(Vec3::new(0.0, 4.9, 1.0)));
+    }
+
+    #[test]
+    fn empty_and_zero_generators_give_the_origin() {
+        let z = Zonotope::new(&[], &[]).unwrap();
+        assert_eq!(z.rank(), ZonotopeRank::Point);
+        assert!(z.contains(Vec3::zeros()));
+        assert!(!z.contains(Vec3::new(0.0, 0.0, 1e-3)));
+        let z = Zonotope::new(&[Vec3::x(), Vec3::y()], &[0.0, 0.0]).unwrap();
+        assert_eq!(z.rank(), ZonotopeRank::Point);
+    }
+
+    #[test]
+    fn bad_input_is_reported() {
+        assert_eq!(
+            Zonotope::new(&[Vec3::x()], &[]),
+            Err(ZonotopeError::LengthMismatch {
+                generators: 1,
+                limits: 0
+            })
+        );
+        assert!(matches!(
+            Zonotope::new(&[Vec3::x()], &[-1.0]),
+            Err(ZonotopeError::BadLimit { index: 0, .. })
+        ));
+        assert!(matches!(
+            Zonotope::new(&[Vec3::new(f64::NAN, 0.0, 0.0)], &[1.0]),
+            Err(ZonotopeError::NonFiniteGenerator { index: 0, .. })
+        ));
+        let many = [Vec3::x(); 17];
+        assert!(matches!(
+            Zonotope::with_uniform_limit(&many, 1.0),
+            Err(ZonotopeError::TooManyGenerators { given: 17, .. })
+        ));
+    }
+}
