@@ -1,0 +1,34 @@
+//! `cotransport check SCENARIO`: validate and summarise a scenario.
+
+use anyhow::Result;
+use scenario::path::{total_rotation, translational_length};
+
+/// Validates the scenario (loading does) and prints what it describes.
+pub fn check(arg: &str) -> Result<()> {
+    let s = super::load_scenario(arg)?;
+    let object = s.object()?;
+    let path = s.path_poses()?;
+    println!("scenario {}: ok", s.name);
+    if !s.description.is_empty() {
+        println!("  {}", s.description);
+    }
+    println!(
+        "  object: {} vertices, area {:.4} m², mass {:.3} kg, inertia {:.5} kg·m², μ = {}",
+        object.shape.len(),
+        object.shape.area(),
+        object.mass,
+        object.inertia(),
+        object.friction
+    );
+    println!(
+        "  robots: {} × r = {} m, f̄ = {} N, d_min = {} m",
+        s.robots.count, s.robots.radius, s.robots.max_force, s.robots.min_distance
+    );
+    println!(
+        "  path: {} poses, {:.3} m of translation, {:.1}° of rotation",
+        path.len(),
+        translational_length(&path),
+        total_rotation(&path).to_degrees()
+    );
+    Ok(())
+}
