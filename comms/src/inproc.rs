@@ -1,0 +1,417 @@
+//! Deterministic in-process bus with injected faults, driven by simulated time.
+//!
+//! One [`InProcessNetwork`] is the medium; each participant holds an [`InProcessBus`] endpoint.
+//! A published message is copied once per subscriber of its channel; each copy independently may
+//! be lost, duplicated, delayed (base latency + uniform jitter) or held back extra (reordering).
+//! A copy becomes visible to `try_recv` once the network's time reaches its delivery time; copies
+//! with equal delivery times come out in publish order, so a run is reproducible for a given seed.
+
+use crate::bus::{Bus, BusError, Envelope, Receiver, RobotId, validate_channel};
+use crate::message::Message;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex, MutexGuard};
+use thiserror::Error;
+
+/// Faults injected per delivered copy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FaultConfig {
+    /// Base latency of every copy, s.
+    pub latency: f64,
+    /// Extra latency drawn uniformly from `[0, jitter]`, s (also reorders copies).
+    pub jitter: f64,
+    /// Probability that a copy is lost, in `[0, 1]`.
+    pub loss: f64,
+    /// Probability that a copy is delivered twice, in `[0, 1]`.
+    pub duplication: f64,
+    /// Probability that a copy is held back by an extra `reorder_delay`, in `[0, 1]`.
+    pub reorder: f64,
+    /// Extra delay of held-back copies, s.
+    pub reorder_delay: f64,
+}
+
+impl Default for FaultConfig {
+    /// A perfect network: no latency, no loss.
+    fn default() -> Self {
+        Self {
+            latency: 0.0,
+            jitter: 0.0,
+            loss: 0.0,
+            duplication: 0.0,
+            reorder: 0.0,
+            reorder_delay: 0.05,
+        }
+    }
+}
+
+/// What is wrong with a [`FaultConfig`].
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum FaultConfigError {
+    /// A time is negative or not finite.
+    #[error("fault config field `{field}` = {value} s must be finite and ≥ 0")]
+    BadTime {
+        /// Field name.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A probability is outside `[0, 1]`.
+    #[error("fault config field `{field}` = {value} must be a probability in [0, 1]")]
+    BadProbability {
+        /// Field name.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+}
+
+impl FaultConfig {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), FaultConfigError> {
+        for (field, value) in [
+            ("latency", self.latency),
+            ("jitter", self.jitter),
+            ("reorder_delay", self.reorder_delay),
+        ] {
+            if !value.is_finite() || value < 0.0 {
+                return Err(FaultConfigError::BadTime { field, value });
+            }
+        }
+        for (field, value) in [
+            ("loss", self.loss),
+            ("duplication", self.duplication),
+            ("reorder", self.reorder),
+        ] {
+            if !(0.0..=1.0).contains(&value) {
+                return Err(FaultConfigError::BadProbability { field, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+struct Pending {
+    deliver_at: f64,
+    order: u64,
+    envelope: Envelope,
+}
+
+#[derive(Default)]
+struct Queue {
+    pending: Vec<Pending>,
+}
+
+struct Shared {
+    now: f64,
+    faults: FaultConfig,
+    rng: ChaCha8Rng,
+    order: u64,
+    subscribers: BTreeMap<String, Vec<Arc<Mutex<Queue>>>>,
+    stats: NetworkStats,
+}
+
+/// Counters of what the network did, for tests and reports.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NetworkStats {
+    /// Messages published.
+    pub published: u64,
+    /// Copies dropped by injected loss.
+    pub lost: u64,
+    /// Extra copies made by injected duplication.
+    pub duplicated: u64,
+    /// Copies scheduled for delivery (including duplicates).
+    pub scheduled: u64,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A panic while holding the lock leaves plain data behind; keep using it.
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The shared medium. Clone it freely: clones refer to the same network.
+#[derive(Clone)]
+pub struct InProcessNetwork {
+    shared: Arc<Mutex<Shared>>,
+}
+
+impl InProcessNetwork {
+    /// A network with the given faults, its random choices seeded by `seed`.
+    pub fn new(faults: FaultConfig, seed: u64) -> Result<Self, FaultConfigError> {
+        faults.validate()?;
+        Ok(Self {
+            shared: Arc::new(Mutex::new(Shared {
+                now: 0.0,
+                faults,
+                rng: ChaCha8Rng::seed_from_u64(seed),
+                order: 0,
+                subscribers: BTreeMap::new(),
+                stats: NetworkStats::default(),
+            })),
+        })
+    }
+
+    /// A perfect network (no faults).
+    pub fn perfect() -> Self {
+        // The default config is valid by construction.
+        Self::new(FaultConfig::default(), 0).expect("default faults are valid")
+    }
+
+    /// An endpoint for participant `id`.
+    pub fn endpoint(&self, id: RobotId) -> InProcessBus {
+        InProcessBus {
+            network: self.clone(),
+            id,
+            next_seq: 0,
+        }
+    }
+
+    /// Sets the simulated time, s. Time never goes backwards; earlier values are ignored.
+    pub fn set_time(&self, t: f64) {
+        let mut s = lock(&self.shared);
+        if t > s.now {
+            s.now = t;
+        }
+    }
+
+    /// Advances the simulated time by `dt` seconds.
+    pub fn advance(&self, dt: f64) {
+        let now = self.now();
+        self.set_time(now + dt.max(0.0));
+    }
+
+    /// Current simulated time, s.
+    pub fn now(&self) -> f64 {
+        lock(&self.shared).now
+    }
+
+    /// Replaces the injected faults (e.g. to heal a partition mid-test).
+    pub fn set_faults(&self, faults: FaultConfig) -> Result<(), FaultConfigError> {
+        faults.validate()?;
+        lock(&self.shared).faults = faults;
+        Ok(())
+    }
+
+    /// What the network did so far.
+    pub fn stats(&self) -> NetworkStats {
+        lock(&self.shared).stats
+    }
+
+    fn publish(&self, envelope: Envelope) {
+        let mut guard = lock(&self.shared);
+        let s = &mut *guard;
+        s.stats.published += 1;
+        let Some(subs) = s.subscribers.get(&envelope.channel) else {
+            return;
+        };
+        for q in subs {
+            if s.faults.loss > 0.0 && s.rng.random::<f64>() < s.faults.loss {
+                s.stats.lost += 1;
+                continue;
+            }
+            let copies =
+                if s.faults.duplication > 0.0 && s.rng.random::<f64>() < s.faults.duplication {
+                    s.stats.duplicated += 1;
+                    2
+                } else {
+                    1
+                };
+            for _ in 0..copies {
+                let mut delay = s.faults.latency;
+                if s.faults.jitter > 0.0 {
+                    delay += s.rng.random::<f64>() * s.faults.jitter;
+                }
+                if s.faults.reorder > 0.0 && s.rng.random::<f64>() < s.faults.reorder {
+                    delay += s.faults.reorder_delay;
+                }
+                s.order += 1;
+                s.stats.scheduled += 1;
+                lock(q).pending.push(Pending {
+                    deliver_at: s.now + delay,
+                    order: s.order,
+                    envelope: envelope.clone(),
+                });
+            }
+        }
+    }
+}
+
+/// One participant's endpoint on an [`InProcessNetwork`].
+pub struct InProcessBus {
+    network: InProcessNetwork,
+    id: RobotId,
+    next_seq: u64,
+}
+
+impl InProcessBus {
+    /// The network this endpoint is on.
+    pub fn network(&self) -> &InProcessNetwork {
+        &self.network
+    }
+}
+
+impl Bus for InProcessBus {
+    fn id(&self) -> RobotId {
+        self.id
+    }
+
+    fn publish(&mut self, channel: &str, msg: Message) -> Result<u64, BusError> {
+        validate_channel(channel)?;
+        let seq = self.next_seq;
+        self.next_seq += 1;
+        let sent_at = self.network.now();
+        self.network.publish(Envelope {
+            sender: self.id,
+            seq,
+            channel: channel.to_owned(),
+            sent_at,
+            msg,
+        });
+        Ok(seq)
+    }
+
+    fn subscribe(&mut self, channel: &str) -> Result<Box<dyn Receiver>, BusError> {
+        validate_channel(channel)?;
+        let queue = Arc::new(Mutex::new(Queue::default()));
+        lock(&self.network.shared)
+            .subscribers
+            .entry(channel.to_owned())
+            .or_default()
+            .push(queue.clone());
+        Ok(Box::new(InProcessReceiver {
+            network: self.network.clone(),
+            queue,
+        }))
+    }
+}
+
+struct InProcessReceiver {
+    network: InProcessNetwork,
+    queue: Arc<Mutex<Queue>>,
+}
+
+impl Receiver for InProcessReceiver {
+    fn try_recv(&mut self) -> Option<Envelope> {
+        let now = self.network.now();
+        let mut q = lock(&self.queue);
+        // Earliest ready copy first; publish order breaks ties so delivery is deterministic.
+        let best = q
+            .pending
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.deliver_at <= now)
+            .min_by(|(_, a), (_, b)| {
+                a.deliver_at
+                    .total_cmp(&b.deliver_at)
+                    .then(a.order.cmp(&b.order))
+            })
+            .map(|(i, _)| i)?;
+        Some(q.pending.swap_remove(best).envelope)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::message::PositionClaim;
+
+    fn claim(slot: usize) -> Message {
+        Message::PositionClaim(PositionClaim {
+            round: 0,
+            slot,
+            position: 0.0,
+        })
+    }
+
+    fn slot(e: &Envelope) -> usize {
+        match &e.msg {
+            Message::PositionClaim(c) => c.slot,
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+
+    #[test]
+    fn perfect_network_delivers_in_order_to_all_subscribers_including_sender() {
+        let net = InProcessNetwork::perfect();
+        let mut a = net.endpoint(1);
+        let mut b = net.endpoint(2);
+        let mut ra = a.subscribe("NEG").unwrap();
+        let mut rb = b.subscribe("NEG").unwrap();
+        for k in 0..5 {
+            assert_eq!(a.publish("NEG", claim(k)).unwrap(), k as u64);
+        }
+        let got: Vec<_> = rb.drain();
+        assert_eq!(
+            got.iter().map(slot).collect::<Vec<_>>(),
+            vec![0, 1, 2, 3, 4]
+        );
+        assert!(got.iter().all(|e| e.sender == 1));
+        assert_eq!(ra.drain().len(), 5);
+        assert!(rb.try_recv().is_none());
+    }
+
+    #[test]
+    fn latency_holds_messages_until_time_advances() {
+        let faults = FaultConfig {
+            latency: 0.1,
+            ..FaultConfig::default()
+        };
+        let net = InProcessNetwork::new(faults, 1).unwrap();
+        let mut a = net.endpoint(1);
+        let mut r = net.endpoint(2).subscribe("X").unwrap();
+        a.publish("X", claim(0)).unwrap();
+        net.advance(0.099);
+        assert!(r.try_recv().is_none());
+        net.advance(0.002);
+        assert!(r.try_recv().is_some());
+    }
+
+    #[test]
+    fn loss_rate_and_duplication_match_configuration_and_are_seeded() {
+        let faults = FaultConfig {
+            loss: 0.3,
+            duplication: 0.1,
+            jitter: 0.01,
+            ..FaultConfig::default()
+        };
+        let run = |seed| {
+            let net = InProcessNetwork::new(faults.clone(), seed).unwrap();
+            let mut a = net.endpoint(1);
+            let mut r = net.endpoint(2).subscribe("X").unwrap();
+            for k in 0..10_000 {
+                a.publish("X", claim(k)).unwrap();
+            }
+            net.advance(1.0);
+            (r.drain().iter().map(slot).collect::<Vec<_>>(), net.stats())
+        };
+        let (got, stats) = run(7);
+        let lost = stats.lost as f64 / 10_000.0;
+        assert!((lost - 0.3).abs() < 0.02, "loss {lost}");
+        let dup = stats.duplicated as f64 / (10_000 - stats.lost) as f64;
+        assert!((dup - 0.1).abs() < 0.02, "dup {dup}");
+        assert_eq!(got.len() as u64, stats.scheduled);
+        // Jitter reorders.
+        assert!(got.windows(2).any(|w| w[0] > w[1]));
+        assert_eq!(run(7).0, got, "same seed, same deliveries");
+        assert_ne!(run(8).0, got);
+    }
+
+    #[test]
+    fn bad_config_and_channel_are_rejected() {
+        let bad = FaultConfig {
+            loss: 1.5,
+            ..FaultConfig::default()
+        };
+        assert!(matches!(
+            InProcessNetwork::new(bad, 0),
+            Err(FaultConfigError::BadProbability { field: "loss", .. })
+        ));
+        let mut a = InProcessNetwork::perfect().endpoint(0);
+        assert_eq!(
+            a.publish("has space", claim(0)),
+            Err(BusError::InvalidChannel("has space".into()))
+        );
+    }
+}

@@ -1,0 +1,105 @@
+//! The message set. One enum so a transport can carry any of them and new kinds are added as new
+//! variants (robot status, wrench, tracking, … come with the integrator).
+
+use crate::bus::RobotId;
+use serde::{Deserialize, Serialize};
+
+/// Every message the system exchanges.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum Message {
+    /// A robot's candidate formation for a negotiation round.
+    FormationProposal(FormationProposal),
+    /// A robot's conclusion of a round: which proposal won and who goes where.
+    Agreement(Agreement),
+    /// A robot announcing the position slot it takes.
+    PositionClaim(PositionClaim),
+}
+
+/// A candidate formation for negotiation round `round`, with the proposer's own position so every
+/// robot can compute the same assignment. A robot without a candidate sends `feasible = false`
+/// and empty `positions` (it still reports its position).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FormationProposal {
+    /// Negotiation round this belongs to.
+    pub round: u32,
+    /// Contact positions `w_i ∈ I_e` per slot, m of arc length.
+    pub positions: Vec<f64>,
+    /// World coordinates of each slot's target (pre-contact robot centre), m.
+    pub targets: Vec<[f64; 2]>,
+    /// Cost of the formation (lower is better), dimensionless.
+    pub cost: f64,
+    /// Whether all constraints hold.
+    pub feasible: bool,
+    /// Smallest constraint margin (zonotope margin, N), positive when inside.
+    pub margin: f64,
+    /// The proposer's current position in the world, m.
+    pub robot_position: [f64; 2],
+    /// Robots whose proposals for this round the sender already holds (an implicit ack).
+    pub have: Vec<RobotId>,
+}
+
+/// A robot's conclusion of a round.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Agreement {
+    /// Negotiation round.
+    pub round: u32,
+    /// Robot whose proposal was adopted.
+    pub chosen: RobotId,
+    /// Hash of the adopted proposal and the assignment; equal digests mean equal conclusions.
+    pub digest: u64,
+    /// `assignment[k]` = slot of the k-th member (members sorted by id).
+    pub assignment: Vec<usize>,
+    /// Robots whose matching agreements the sender already holds (an implicit ack).
+    pub have: Vec<RobotId>,
+}
+
+/// A robot taking position slot `slot` of the adopted formation in `round`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PositionClaim {
+    /// Negotiation round.
+    pub round: u32,
+    /// Slot index into the adopted proposal's positions.
+    pub slot: usize,
+    /// The slot's contact position `w ∈ I_e`, m of arc length.
+    pub position: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_round_trip_through_json() {
+        let msgs = vec![
+            Message::FormationProposal(FormationProposal {
+                round: 3,
+                positions: vec![0.1, 1.2],
+                targets: vec![[0.0, 1.0], [2.0, 3.0]],
+                cost: -1.5,
+                feasible: true,
+                margin: 0.4,
+                robot_position: [1.0, 2.0],
+                have: vec![1, 2],
+            }),
+            Message::Agreement(Agreement {
+                round: 3,
+                chosen: 2,
+                digest: 0xdead_beef,
+                assignment: vec![1, 0],
+                have: vec![],
+            }),
+            Message::PositionClaim(PositionClaim {
+                round: 3,
+                slot: 1,
+                position: 1.2,
+            }),
+        ];
+        for m in msgs {
+            let s = serde_json::to_string(&m).unwrap();
+            let back: Message = serde_json::from_str(&s).unwrap();
+            assert_eq!(back, m);
+        }
+    }
+}
