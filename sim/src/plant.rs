@@ -1,0 +1,441 @@
+//! The plant: one rigid polygonal object sliding on the floor and N Mecanum robots pushing it.
+//!
+//! One [`Plant::step`] (dt, default 1 ms) does, in this order:
+//! 1. wheels: each wheel speed follows its (saturated) command with a first-order lag;
+//! 2. explicit forces: each robot's drive force — the body follows its wheel-commanded velocity
+//!    through `m (v_wheels − v)/τ_drive`, clipped to the traction limit (beyond it the wheels
+//!    slip) — and the compliant sensor-tip force `F = max(0, k δ + c δ̇)` along the robot's x-axis,
+//!    on the object at the tip and reversed on the robot; plus any external test load;
+//! 3. velocity-level impulses by projected Gauss–Seidel ([`crate::solver`]): Coulomb friction with
+//!    true stiction at the support points, and non-penetration of robot discs against the
+//!    object's edges and each other (unmeasured pushing through the disc is therefore physical);
+//! 4. positions from the new velocities (semi-implicit Euler).
+//!
+//! The step allocates nothing: every buffer is sized in [`Plant::new`].
+
+use crate::contact::{disc_edge_contacts, tip_penetration};
+use crate::mecanum::MecanumGeometry;
+use crate::solver::{self, FrictionPoint, NormalContact, Other, Velocities};
+use crate::support::support_grid;
+use crate::{SimError, SimParams};
+use geometry::{Polygon, Pose2, Vec2, cross2};
+
+/// A load applied to the object in its own frame (it turns with the object): for tests and for
+/// disturbances in scenarios.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExternalLoad {
+    /// Force, object frame, N.
+    pub force_s: Vec2,
+    /// Point of application relative to the centre of mass, object frame, m.
+    pub point_s: Vec2,
+    /// Additional pure torque, N·m.
+    pub torque_nm: f64,
+}
+
+/// State of the object: pose of its centre-of-mass frame `S` in `W`, and its velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ObjectState {
+    /// Pose of `S` in `W`.
+    pub pose: Pose2,
+    /// Velocity of the centre of mass, world frame, m/s.
+    pub velocity: Vec2,
+    /// Angular velocity, rad/s.
+    pub omega: f64,
+}
+
+/// State of one robot.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RobotState {
+    /// Pose of the robot frame (x = sensor axis) in `W`.
+    pub pose: Pose2,
+    /// Velocity of the centre, world frame, m/s.
+    pub velocity: Vec2,
+    /// Angular velocity, rad/s.
+    pub omega: f64,
+    /// Actual wheel speeds `[FL, FR, RL, RR]`, rad/s (what the encoders see; slipping wheels
+    /// still turn).
+    pub wheel_rad_s: [f64; 4],
+    /// Commanded wheel speeds, rad/s (before saturation).
+    pub wheel_cmd_rad_s: [f64; 4],
+    /// True force in the sensor unit (what the load cell sees before offset and noise), N.
+    pub sensor_force_n: f64,
+    /// Compression δ of the sensor unit along its axis, m.
+    pub sensor_compression_m: f64,
+    /// Drive force the wheels transmitted in the last step, world frame, N.
+    pub drive_force: Vec2,
+}
+
+/// The planar plant. See the module documentation for the model.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    params: SimParams,
+    shape: Polygon,
+    bound_radius: f64,
+    mass: f64,
+    inertia: f64,
+    object: ObjectState,
+    robots: Vec<RobotState>,
+    load: ExternalLoad,
+    points: Vec<FrictionPoint>,
+    contacts: Vec<NormalContact>,
+    warm: Vec<f64>,
+    robot_v: Vec<Vec2>,
+    geom: MecanumGeometry,
+    wheel_alpha: f64,
+    steps: u64,
+    max_penetration: f64,
+    last_iterations: usize,
+}
+
+impl Plant {
+    /// Builds the plant. `shape` may be given in any frame: it is re-centred on its centroid, and
+    /// `object_pose` is the pose of that centre-of-mass frame `S` in `W`. Robots start at rest.
+    pub fn new(
+        params: &SimParams,
+        shape: &Polygon,
+        object_pose: Pose2,
+        robot_poses: &[Pose2],
+    ) -> Result<Self, SimError> {
+        params.validate()?;
+        if !object_pose.is_finite() {
+            return Err(SimError::NonFinitePose {
+                what: "object".into(),
+            });
+        }
+        if let Some(i) = robot_poses.iter().position(|p| !p.is_finite()) {
+            return Err(SimError::NonFinitePose {
+                what: format!("robot {i}"),
+            });
+        }
+        let (shape, _) = shape.centered();
+        let mass = params.areal_density_kg_m2 * shape.area();
+        let inertia = mass * shape.polar_inertia_per_mass();
+        let pressure = params.gravity_m_s2 * params.areal_density_kg_m2; // N per m² of footprint
+        let points = support_grid(&shape, params.grid_spacing_m)?
+            .into_iter()
+            .map(|s| FrictionPoint {
+                r: s.r,
+                cap: params.mu * pressure * s.area * params.dt_s,
+                m_eff: 1.0 / (1.0 / mass + s.r.norm_squared() / inertia),
+                lambda: Vec2::zeros(),
+            })
+            .collect();
+        let n = robot_poses.len();
+        let e = shape.len();
+        let robots = robot_poses
+            .iter()
+            .map(|&pose| RobotState {
+                pose,
+                ..RobotState::default()
+            })
+            .collect();
+        let wheel_alpha = if params.wheel_lag_s > 0.0 {
+            1.0 - (-params.dt_s / params.wheel_lag_s).exp()
+        } else {
+            1.0
+        };
+        Ok(Self {
+            bound_radius: shape.max_radius(),
+            params: params.clone(),
+            shape,
+            mass,
+            inertia,
+            object: ObjectState {
+                pose: object_pose,
+                ..ObjectState::default()
+            },
+            robots,
+            load: ExternalLoad::default(),
+            points,
+            contacts: Vec::with_capacity(n * (e + n)),
+            warm: vec![0.0; n * (e + n)],
+            robot_v: vec![Vec2::zeros(); n],
+            geom: MecanumGeometry {
+                wheel_radius: params.wheel_radius_m,
+                half_wheelbase: params.half_wheelbase_m,
+                half_track: params.half_track_m,
+            },
+            wheel_alpha,
+            steps: 0,
+            max_penetration: 0.0,
+            last_iterations: 0,
+        })
+    }
+
+    /// Advances the plant by one step `dt_s`.
+    pub fn step(&mut self) {
+        let p = &self.params;
+        let dt = p.dt_s;
+        let n = self.robots.len();
+        let e = self.shape.len();
+        let obj_pose = self.object.pose;
+        let obj_c = obj_pose.position();
+        let reach = p.sensor_reach_m();
+
+        // External load (object frame, follows the object).
+        let f_ext = obj_pose.rotate(self.load.force_s);
+        let mut f_obj = f_ext;
+        let mut tau_obj = cross2(obj_pose.rotate(self.load.point_s), f_ext) + self.load.torque_nm;
+
+        for r in self.robots.iter_mut() {
+            // 1. Wheel velocity loops.
+            for k in 0..4 {
+                let cmd =
+                    r.wheel_cmd_rad_s[k].clamp(-p.wheel_speed_max_rad_s, p.wheel_speed_max_rad_s);
+                r.wheel_rad_s[k] += (cmd - r.wheel_rad_s[k]) * self.wheel_alpha;
+            }
+            // 2a. Drive force towards the wheel-commanded twist, clipped by traction.
+            let tw = self.geom.forward(r.wheel_rad_s);
+            let v_target = r.pose.rotate(Vec2::new(tw[0], tw[1]));
+            let mut f_drive = (v_target - r.velocity) * (p.robot_mass_kg / p.drive_time_constant_s);
+            let fd = f_drive.norm();
+            if fd > p.traction_force_max_n {
+                f_drive *= p.traction_force_max_n / fd;
+            }
+            let tau_drive = ((tw[2] - r.omega) * p.robot_inertia_kg_m2 / p.drive_time_constant_s)
+                .clamp(-p.traction_torque_max_nm, p.traction_torque_max_nm);
+            r.drive_force = f_drive;
+
+            // 2b. Sensor tip: compliant, unilateral, along the robot's x-axis.
+            let axis = r.pose.rotate(Vec2::new(1.0, 0.0));
+            let tip = r.pose.position() + axis * reach;
+            let tip_s = obj_pose.inverse_transform_point(tip);
+            let delta = if tip_s.norm() <= self.bound_radius {
+                tip_penetration(&self.shape, tip_s, obj_pose.rotate_inv(axis))
+            } else {
+                0.0
+            };
+            let delta_dot = (delta - r.sensor_compression_m) / dt;
+            let force = if delta > 0.0 {
+                (p.sensor_stiffness_n_m * delta + p.sensor_damping_n_s_m * delta_dot).max(0.0)
+            } else {
+                0.0
+            };
+            r.sensor_compression_m = delta;
+            r.sensor_force_n = force;
+            f_obj += axis * force;
+            tau_obj += cross2(tip - obj_c, axis * force);
+
+            r.velocity += (f_drive - axis * force) * (dt / p.robot_mass_kg);
+            r.omega += tau_drive * (dt / p.robot_inertia_kg_m2);
+        }
+        self.object.velocity += f_obj * (dt / self.mass);
+        self.object.omega += tau_obj * (dt / self.inertia);
+
+        // 3. Contacts at the current positions, warm-started from last step's impulses.
+        self.contacts.clear();
+        let radius = p.robot_radius_m;
+        let inv_m = 1.0 / self.mass;
+        let inv_i = 1.0 / self.inertia;
+        let inv_mr = 1.0 / p.robot_mass_kg;
+        let bias_of = |depth: f64| p.contact_baumgarte * (depth - p.contact_slop_m).max(0.0) / dt;
+        let mut max_pen = self.max_penetration;
+        for i in 0..n {
+            let c_s = obj_pose.inverse_transform_point(self.robots[i].pose.position());
+            if c_s.norm() < self.bound_radius + radius {
+                let (contacts, warm) = (&mut self.contacts, &self.warm);
+                disc_edge_contacts(&self.shape, c_s, radius, |c| {
+                    max_pen = max_pen.max(c.depth);
+                    let rn = cross2(c.point, c.normal);
+                    let key = i * (e + n) + c.edge;
+                    contacts.push(NormalContact {
+                        robot: i,
+                        other: Other::Object {
+                            r: c.point,
+                            n_s: c.normal,
+                        },
+                        n: obj_pose.rotate(c.normal),
+                        bias: bias_of(c.depth),
+                        m_eff: 1.0 / (inv_mr + inv_m + rn * rn * inv_i),
+                        lambda: warm[key],
+                        key,
+                    });
+                });
+            }
+            for j in (i + 1)..n {
+                let d = self.robots[i].pose.position() - self.robots[j].pose.position();
+                let dist = d.norm();
+                if dist < 2.0 * radius {
+                    let depth = 2.0 * radius - dist;
+                    max_pen = max_pen.max(depth);
+                    let nrm = if dist > 1e-12 {
+                        d / dist
+                    } else {
+                        Vec2::new(1.0, 0.0)
+                    };
+                    let key = i * (e + n) + e + j;
+                    self.contacts.push(NormalContact {
+                        robot: i,
+                        other: Other::Robot(j),
+                        n: nrm,
+                        bias: bias_of(depth),
+                        m_eff: 1.0 / (2.0 * inv_mr),
+                        lambda: self.warm[key],
+                        key,
+                    });
+                }
+            }
+        }
+        self.max_penetration = max_pen;
+
+        // 4. PGS on friction and contact impulses.
+        for (v, r) in self.robot_v.iter_mut().zip(&self.robots) {
+            *v = r.velocity;
+        }
+        let mut vel = Velocities {
+            obj_v: obj_pose.rotate_inv(self.object.velocity),
+            obj_w: self.object.omega,
+            inv_m,
+            inv_i,
+            robot_v: &mut self.robot_v,
+            inv_m_robot: inv_mr,
+        };
+        solver::warm_start(&self.points, &self.contacts, &mut vel);
+        self.last_iterations = solver::solve(
+            &mut self.points,
+            &mut self.contacts,
+            &mut vel,
+            p.pgs_iterations,
+            p.pgs_tolerance_m_s,
+        );
+        self.object.velocity = obj_pose.rotate(vel.obj_v);
+        self.object.omega = vel.obj_w;
+        self.warm.iter_mut().for_each(|w| *w = 0.0);
+        for c in &self.contacts {
+            self.warm[c.key] = c.lambda;
+        }
+
+        // 5. Positions.
+        for (r, v) in self.robots.iter_mut().zip(&self.robot_v) {
+            r.velocity = *v;
+            r.pose = Pose2::new(
+                r.pose.x + v.x * dt,
+                r.pose.y + v.y * dt,
+                r.pose.theta + r.omega * dt,
+            );
+        }
+        let o = &mut self.object;
+        o.pose = Pose2::new(
+            o.pose.x + o.velocity.x * dt,
+            o.pose.y + o.velocity.y * dt,
+            o.pose.theta + o.omega * dt,
+        );
+        self.steps += 1;
+    }
+
+    /// Sets a robot's wheel-speed command `[FL, FR, RL, RR]`, rad/s. Non-finite values command
+    /// zero (the HAL backend rejects them before they get here).
+    pub fn set_wheel_command(&mut self, robot: usize, rad_s: [f64; 4]) -> Result<(), SimError> {
+        let count = self.robots.len();
+        let r = self.robots.get_mut(robot).ok_or(SimError::NoSuchRobot {
+            index: robot,
+            count,
+        })?;
+        r.wheel_cmd_rad_s = rad_s.map(|w| if w.is_finite() { w } else { 0.0 });
+        Ok(())
+    }
+
+    /// Sets the external load on the object (replaces the previous one).
+    pub fn set_object_load(&mut self, load: ExternalLoad) {
+        self.load = load;
+    }
+
+    /// Overrides the object's velocity (world frame) — for tests and scenario initial conditions.
+    pub fn set_object_velocity(&mut self, velocity: Vec2, omega: f64) {
+        self.object.velocity = velocity;
+        self.object.omega = omega;
+    }
+
+    /// The object's state.
+    pub fn object(&self) -> &ObjectState {
+        &self.object
+    }
+
+    /// All robots' states, in robot-index order.
+    pub fn robots(&self) -> &[RobotState] {
+        &self.robots
+    }
+
+    /// One robot's state.
+    pub fn robot(&self, robot: usize) -> Result<&RobotState, SimError> {
+        self.robots.get(robot).ok_or(SimError::NoSuchRobot {
+            index: robot,
+            count: self.robots.len(),
+        })
+    }
+
+    /// The object's outline in its centre-of-mass frame `S`.
+    pub fn shape(&self) -> &Polygon {
+        &self.shape
+    }
+
+    /// Object mass, kg.
+    pub fn object_mass(&self) -> f64 {
+        self.mass
+    }
+
+    /// Object moment of inertia about its centre of mass, kg·m².
+    pub fn object_inertia(&self) -> f64 {
+        self.inertia
+    }
+
+    /// Number of support points under the object.
+    pub fn support_point_count(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Friction wrench the floor exerted on the object in the last step: force in the world
+    /// frame, N, and torque about the centre of mass, N·m.
+    pub fn friction_wrench(&self) -> (Vec2, f64) {
+        let mut f = Vec2::zeros();
+        let mut tau = 0.0;
+        for p in &self.points {
+            f += p.lambda;
+            tau += cross2(p.r, p.lambda);
+        }
+        let dt = self.params.dt_s;
+        (self.object.pose.rotate(f) / dt, tau / dt)
+    }
+
+    /// Kinetic energy of object and robots, J.
+    pub fn kinetic_energy(&self) -> f64 {
+        let o = &self.object;
+        let mut e =
+            0.5 * self.mass * o.velocity.norm_squared() + 0.5 * self.inertia * o.omega * o.omega;
+        for r in &self.robots {
+            e += 0.5 * self.params.robot_mass_kg * r.velocity.norm_squared()
+                + 0.5 * self.params.robot_inertia_kg_m2 * r.omega * r.omega;
+        }
+        e
+    }
+
+    /// Largest disc overlap (robot–object edge or robot–robot) seen at any step so far, m.
+    pub fn max_penetration_m(&self) -> f64 {
+        self.max_penetration
+    }
+
+    /// PGS sweeps used in the last step.
+    pub fn last_pgs_iterations(&self) -> usize {
+        self.last_iterations
+    }
+
+    /// Steps taken since construction.
+    pub fn step_count(&self) -> u64 {
+        self.steps
+    }
+
+    /// Simulated time since construction, s.
+    pub fn time_s(&self) -> f64 {
+        self.steps as f64 * self.params.dt_s
+    }
+
+    /// The parameters the plant was built with.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// The Mecanum geometry of the robots.
+    pub fn mecanum(&self) -> MecanumGeometry {
+        self.geom
+    }
+}
