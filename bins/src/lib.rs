@@ -3,3 +3,4 @@
 //! running system.
 
 pub mod cli;
+pub mod runlog;
