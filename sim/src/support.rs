@@ -22,8 +22,9 @@ pub struct SupportPoint {
 /// Builds the support points of `shape` (already centred on its centroid) on a grid of `spacing`.
 pub fn support_grid(shape: &Polygon, spacing: f64) -> Result<Vec<SupportPoint>, SimError> {
     let (lo, hi) = shape.bounds();
-    let nx = ((hi.x - lo.x) / spacing).ceil().max(1.0) as usize;
-    let ny = ((hi.y - lo.y) / spacing).ceil().max(1.0) as usize;
+    // The small slack keeps 0.28 / 0.04 = 7.000…1 from making an eighth, empty-ish column.
+    let nx = ((hi.x - lo.x) / spacing - 1e-9).ceil().max(1.0) as usize;
+    let ny = ((hi.y - lo.y) / spacing - 1e-9).ceil().max(1.0) as usize;
     // Centre the grid on the bounding box so symmetric shapes get symmetric grids.
     let x0 = 0.5 * (lo.x + hi.x) - 0.5 * nx as f64 * spacing;
     let y0 = 0.5 * (lo.y + hi.y) - 0.5 * ny as f64 * spacing;
