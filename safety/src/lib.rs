@@ -1,1 +1,20 @@
-//! Safety logic: watchdog, latched standstill, limits, admissible state space.
+#![warn(missing_docs)]
+//! Safety logic for one robot: a watchdog over stale tracking, stale wrench commands and loop
+//! overruns; a latched standstill with a typed reason, cleared only explicitly; the contact-force
+//! limit; the admissible workspace (the 4 m × 3 m lab); the object's path-error limit.
+//!
+//! The paper sends a standstill to all agents "if the admissible state space is left or if the
+//! object's posture error with respect to the predefined path becomes too large"; peers'
+//! standstills come in as [`ExternalSource::Peer`]. Everything here is allocation-free.
+
+pub mod config;
+pub mod latch;
+pub mod monitor;
+pub mod reason;
+pub mod workspace;
+
+pub use config::{SafetyConfig, SafetyConfigError, WorkspaceConfig};
+pub use latch::StandstillLatch;
+pub use monitor::{LoadCellHealth, LoopTiming, SafetyInputs, SafetyMonitor, Stamp};
+pub use reason::{Body, ExternalSource, LoadCellFaultKind, StandstillEvent, StandstillReason};
+pub use workspace::Workspace;

@@ -1,0 +1,145 @@
+//! Why a robot is at a standstill. Plain `Copy` data so tripping never allocates.
+
+use hal::Time;
+use serde::{Deserialize, Serialize};
+
+/// Which tracked body.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Body {
+    /// This robot.
+    Robot,
+    /// The transported object.
+    Object,
+}
+
+/// What is wrong with the load cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum LoadCellFaultKind {
+    /// Too many unusable samples in a row (NaN, stale, sensor fault …).
+    Rejections {
+        /// Consecutive rejected samples.
+        consecutive: u32,
+    },
+    /// No usable sample for too long (or ever).
+    Stale,
+    /// The HAL reported an error reading it.
+    ReadError,
+}
+
+/// Who asked for a standstill from outside this robot's own checks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum ExternalSource {
+    /// An operator (CLI, emergency button).
+    Operator,
+    /// Another robot broadcast a standstill (the paper stops *all* agents).
+    Peer {
+        /// The other robot's id.
+        robot: u32,
+    },
+    /// The organizer / control logic.
+    Logic,
+    /// Communication with the rest of the system failed.
+    Comms,
+    /// A motor command or encoder read failed.
+    Motors,
+}
+
+/// The reason of a latched standstill.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum StandstillReason {
+    /// A tracked pose is too old (or was never received).
+    TrackingStale {
+        /// Which body.
+        body: Body,
+        /// Its age, s (infinite when never received).
+        age_s: f64,
+    },
+    /// The desired wrench / force command from the control logic is too old.
+    WrenchStale {
+        /// Its age, s (infinite when never received).
+        age_s: f64,
+    },
+    /// The real-time loop missed its deadlines.
+    Overrun {
+        /// Consecutive late runs.
+        consecutive: u32,
+        /// Lateness of the latest run, s.
+        lateness_s: f64,
+    },
+    /// The load cell cannot be trusted.
+    LoadCellFault {
+        /// What is wrong.
+        kind: LoadCellFaultKind,
+    },
+    /// The measured contact force exceeds the limit.
+    ForceLimit {
+        /// Measured force, N.
+        force_n: f64,
+        /// Limit, N.
+        limit_n: f64,
+    },
+    /// A body left the admissible workspace.
+    Workspace {
+        /// Which body.
+        body: Body,
+        /// Offending position x, m.
+        x: f64,
+        /// Offending position y, m.
+        y: f64,
+    },
+    /// The object is too far from its path.
+    PathError {
+        /// Distance of the object's centre of mass to the path, m.
+        error_m: f64,
+        /// Limit, m.
+        limit_m: f64,
+    },
+    /// Requested from outside.
+    External(ExternalSource),
+}
+
+impl std::fmt::Display for StandstillReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::TrackingStale { body, age_s } => {
+                write!(f, "tracking of {body:?} stale ({age_s:.3} s)")
+            }
+            Self::WrenchStale { age_s } => write!(f, "wrench command stale ({age_s:.3} s)"),
+            Self::Overrun {
+                consecutive,
+                lateness_s,
+            } => {
+                write!(
+                    f,
+                    "loop overrun ({consecutive} in a row, {:.3} ms late)",
+                    lateness_s * 1e3
+                )
+            }
+            Self::LoadCellFault { kind } => write!(f, "load-cell fault ({kind:?})"),
+            Self::ForceLimit { force_n, limit_n } => {
+                write!(f, "force {force_n:.2} N above limit {limit_n:.2} N")
+            }
+            Self::Workspace { body, x, y } => {
+                write!(f, "{body:?} at ({x:.3}, {y:.3}) m outside the workspace")
+            }
+            Self::PathError { error_m, limit_m } => {
+                write!(
+                    f,
+                    "path error {:.1} mm above limit {:.1} mm",
+                    error_m * 1e3,
+                    limit_m * 1e3
+                )
+            }
+            Self::External(src) => write!(f, "external standstill ({src:?})"),
+        }
+    }
+}
+
+/// A latched standstill: why and when.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StandstillEvent {
+    /// Why.
+    pub reason: StandstillReason,
+    /// When it tripped.
+    pub at: Time,
+}
