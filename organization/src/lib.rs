@@ -1,12 +1,28 @@
 #![warn(missing_docs)]
 //! Organization plug-in: where the robots stand and how they get there.
 //!
-//! - [`alpso`]: augmented-Lagrangian particle swarm, generic over a constrained problem.
+//! - [`organizer`]: the `Organizer` trait (object-safe plug-in interface) and its data.
+//! - [`force_based`]: the default organizer, problem (3) solved by [`alpso`].
+//! - [`geometric`]: a baseline without force reasoning.
+//! - [`problem`]: evaluation of a formation (cost, zonotope margin, free distances).
+//! - [`robots_needed`]: the least number of robots for a path's wrenches.
 //! - [`assignment`]: exact minimum-cost assignment (Hungarian method).
-//! - [`navigation`]: A* on an occupancy grid to the pre-contact poses.
 //! - [`negotiation`]: per-robot state machine agreeing on one formation and one assignment.
+//! - [`navigation`]: A* on an occupancy grid to the pre-contact poses.
 //!
 //! Layering: depends on `geometry` and `comms` (the lower layer); see docs/organization.md.
 
 pub mod alpso;
 pub mod assignment;
+pub mod force_based;
+pub mod geometric;
+pub mod organizer;
+pub mod problem;
+
+pub use force_based::{ForceBasedConfig, ForceBasedOrganizer, synthesize};
+pub use geometric::GeometricOrganizer;
+pub use organizer::{
+    Decision, Organizer, OrganizerError, OrganizerInput, Proposal, RobotMode, RobotState,
+    adopt_best,
+};
+pub use problem::{Evaluation, FormationEvaluator, FormationParams};

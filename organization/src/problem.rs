@@ -1,0 +1,205 @@
+//! Problem (3) as numbers: a formation's cost, zonotope margins and free distances, evaluated
+//! without allocation, and the same wrapped as an [`alpso::Problem`](crate::alpso::Problem).
+
+use crate::alpso::Problem;
+use geometry::{
+    ContactPoint, FeasibleSet, MAX_GENERATORS, Robustness, RobustnessScale, Vec3, Zonotope,
+};
+use serde::{Deserialize, Serialize};
+
+/// The constants of problem (3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FormationParams {
+    /// Force limit of one robot `f̄`, N (the paper: 5 N).
+    pub f_max: f64,
+    /// Least centre distance between two robots `d_min`, m (> 2 r_robot); (3c) asks for a free
+    /// distance of at least `d_min − 2 r_robot`.
+    pub d_min: f64,
+    /// Weight of `J̃_t` in the cost (dimensionless).
+    pub c1: f64,
+    /// Weight of `J̃_r` in the cost (dimensionless).
+    pub c2: f64,
+    /// Zonotope margin the optimizer aims for on every wrench, wrench units (N or N·m along the
+    /// facet normal): robustness against the wrench changing before the robots re-plan.
+    pub required_margin: f64,
+}
+
+impl Default for FormationParams {
+    fn default() -> Self {
+        Self {
+            f_max: 5.0,
+            d_min: 0.32,
+            c1: 1.0,
+            c2: 1.0,
+            required_margin: 0.1,
+        }
+    }
+}
+
+impl FormationParams {
+    /// Checks ranges (`d_min` against the robot radius is checked where the set is known).
+    pub fn validate(&self) -> Result<(), String> {
+        for (field, v) in [
+            ("f_max", self.f_max),
+            ("d_min", self.d_min),
+            ("c1", self.c1 + 1.0),
+            ("c2", self.c2 + 1.0),
+            ("required_margin", self.required_margin + 1.0),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!(
+                    "`{field}` must be finite and positive (c1, c2, required_margin ≥ 0)"
+                ));
+            }
+        }
+        if self.c1 < 0.0 || self.c2 < 0.0 || self.required_margin < 0.0 {
+            return Err("c1, c2 and required_margin must be ≥ 0".into());
+        }
+        Ok(())
+    }
+}
+
+/// How one formation does on problem (3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Cost (3a) at `f_d`, dimensionless.
+    pub cost: f64,
+    /// Smallest zonotope margin over `f_d` and the look-ahead wrenches.
+    pub margin: f64,
+    /// Smallest free distance between two robot discs, m.
+    pub min_free_distance: f64,
+    /// (3b) for all wrenches and (3c) for all pairs, without the extra margin.
+    pub feasible: bool,
+    /// As `feasible`, and the margin reaches `required_margin`.
+    pub robust: bool,
+}
+
+/// Reusable evaluator of formations for one feasible set (no allocation per evaluation).
+#[derive(Debug, Clone)]
+pub struct FormationEvaluator<'a> {
+    set: &'a FeasibleSet,
+    params: FormationParams,
+    scale: RobustnessScale,
+    zonotope: Zonotope,
+    columns: Vec<Vec3>,
+    points: Vec<ContactPoint>,
+}
+
+impl<'a> FormationEvaluator<'a> {
+    /// An evaluator; the robustness scale is the object's default (radius of gyration, `f̄`).
+    pub fn new(set: &'a FeasibleSet, params: FormationParams) -> Result<Self, String> {
+        params.validate()?;
+        let scale =
+            RobustnessScale::for_object(set.polygon(), params.f_max).map_err(|e| e.to_string())?;
+        Ok(Self {
+            set,
+            params,
+            scale,
+            zonotope: Zonotope::default(),
+            columns: Vec::with_capacity(MAX_GENERATORS),
+            points: Vec::with_capacity(MAX_GENERATORS),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &FormationParams {
+        &self.params
+    }
+
+    /// The feasible set.
+    pub fn set(&self) -> &'a FeasibleSet {
+        self.set
+    }
+
+    /// Evaluates `positions` for the current wrench `f_d` and look-ahead wrenches.
+    pub fn evaluate(&mut self, positions: &[f64], f_d: Vec3, lookahead: &[Vec3]) -> Evaluation {
+        let n = positions.len().min(MAX_GENERATORS);
+        self.points.clear();
+        self.columns.clear();
+        for &w in &positions[..n] {
+            let p = self.set.point(w);
+            self.columns.push(p.generator());
+            self.points.push(p);
+        }
+        let r = self.set.params().robot_radius;
+        let mut min_free = f64::INFINITY;
+        for i in 0..n {
+            for j in i + 1..n {
+                let d =
+                    (self.points[i].robot_center - self.points[j].robot_center).norm() - 2.0 * r;
+                min_free = min_free.min(d);
+            }
+        }
+        if self
+            .zonotope
+            .rebuild_uniform(&self.columns, self.params.f_max)
+            .is_err()
+        {
+            // Only non-finite generators fail here; such a formation is simply infeasible.
+            return Evaluation {
+                cost: f64::INFINITY,
+                margin: f64::NEG_INFINITY,
+                min_free_distance: min_free,
+                feasible: false,
+                robust: false,
+            };
+        }
+        let rob = Robustness::evaluate(&self.zonotope, f_d);
+        let mut margin = rob.margin;
+        for w in lookahead {
+            margin = margin.min(self.zonotope.margin(*w));
+        }
+        let cost = rob.cost(&self.scale, self.params.c1, self.params.c2);
+        let free_ok = min_free >= self.params.d_min - 2.0 * r - 1e-9;
+        let feasible = free_ok && margin >= -1e-9;
+        Evaluation {
+            cost,
+            margin,
+            min_free_distance: min_free,
+            feasible,
+            robust: feasible && margin >= self.params.required_margin - 1e-6,
+        }
+    }
+}
+
+/// Problem (3) for ALPSO: `n` periodic variables on `[0, L)`, two constraints
+/// (margin short of `required_margin`, scaled by `f̄`; free distance short of `d_min − 2r`,
+/// scaled by `d_min`).
+pub struct FormationProblem<'a, 'w> {
+    /// The evaluator.
+    pub evaluator: FormationEvaluator<'a>,
+    /// Robots (variables).
+    pub n: usize,
+    /// Current desired wrench.
+    pub f_d: Vec3,
+    /// Look-ahead wrenches.
+    pub lookahead: &'w [Vec3],
+}
+
+impl Problem for FormationProblem<'_, '_> {
+    fn n_vars(&self) -> usize {
+        self.n
+    }
+    fn n_constraints(&self) -> usize {
+        2
+    }
+    fn bounds(&self, _i: usize) -> (f64, f64) {
+        (0.0, self.evaluator.set.total_length())
+    }
+    fn periodic(&self, _i: usize) -> bool {
+        true
+    }
+    fn evaluate(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        let e = self.evaluator.evaluate(x, self.f_d, self.lookahead);
+        let p = &self.evaluator.params;
+        let r = self.evaluator.set.params().robot_radius;
+        g[0] = (p.required_margin - e.margin) / p.f_max;
+        // 1 mm of slack so a point within the solver's tolerance still meets (3c) exactly.
+        g[1] = ((p.d_min - 2.0 * r + 1e-3) - e.min_free_distance) / p.d_min;
+        if g[0].is_nan() {
+            g[0] = f64::INFINITY;
+        }
+        e.cost
+    }
+}
