@@ -1,1 +1,10 @@
-//! Onboard control: force allocation QP, hybrid position/force controller, Mecanum kinematics, approach MPC, robot modes, desired wrench from the path, the scheduled executor.
+#![warn(missing_docs)]
+//! Onboard control: force allocation QP ([`allocation`]), hybrid position/force controller
+//! ([`hybrid`]), Mecanum kinematics ([`kinematics`]), approach-phase MPC and cautious approach
+//! ([`approach`]), desired wrench from the path ([`wrench`]), and the scheduled executor.
+//!
+//! Conventions (DESIGN.md §3): SI units, angles wrapped to (−π, π]; frames world `W`, object `S`,
+//! robot `i`, contact `c`.
+
+pub mod allocation;
+pub mod robot;
