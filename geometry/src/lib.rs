@@ -28,7 +28,7 @@ pub use polygon::{Polygon, PolygonError};
 pub use pose::Pose2;
 pub use robustness::{Robustness, RobustnessScale, ScaleError};
 pub use zonotope::{
-    FacetPair, MAX_FACET_PAIRS, MAX_GENERATORS, Zonotope, ZonotopeError, ZonotopeRank,
+    Exits, FacetPair, MAX_FACET_PAIRS, MAX_GENERATORS, Zonotope, ZonotopeError, ZonotopeRank,
 };
 
 /// 2-D vector in metres (or newtons), the workspace-wide planar vector type.

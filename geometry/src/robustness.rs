@@ -75,17 +75,20 @@ impl Robustness {
     pub fn evaluate(z: &Zonotope, f_d: Vec3) -> Self {
         let ft = f_d.xy();
         let norm = ft.norm();
-        let j_t = if norm > NO_PUSH {
-            z.ray_exit(f_d, Vec3::new(ft.x / norm, ft.y / norm, 0.0))
+        if norm > NO_PUSH {
+            let e = z.exits(f_d, ft / norm);
+            Self {
+                margin: e.margin,
+                j_t: e.along,
+                j_r: e.torque_up.min(e.torque_down),
+            }
         } else {
-            planar_exit_min(z, f_d)
-        };
-        let up = z.ray_exit(f_d, Vec3::z());
-        let down = z.ray_exit(f_d, -Vec3::z());
-        Self {
-            margin: z.margin(f_d),
-            j_t,
-            j_r: up.min(down),
+            let e = z.exits(f_d, crate::Vec2::x());
+            Self {
+                margin: e.margin,
+                j_t: planar_exit_min(z, f_d),
+                j_r: e.torque_up.min(e.torque_down),
+            }
         }
     }
 

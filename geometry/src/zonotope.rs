@@ -216,7 +216,9 @@ impl Zonotope {
                 continue;
             }
             let u = h / len;
-            match (0..m).find(|&j| self.generators[j].cross(&u).norm() <= PARALLEL_TOL) {
+            match (0..m).find(|&j| {
+                self.generators[j].cross(&u).norm_squared() <= PARALLEL_TOL * PARALLEL_TOL
+            }) {
                 Some(j) => magnitude[j] += len,
                 None => {
                     self.generators[m] = u;
@@ -236,11 +238,35 @@ impl Zonotope {
         for (h, len) in self.generators[..m].iter_mut().zip(&magnitude[..m]) {
             *h *= *len;
         }
-        let gens = &self.generators[..m];
-        for pair in &mut self.pairs[..self.n_pairs] {
-            pair.half_width = gens.iter().map(|h| pair.normal.dot(h).abs()).sum();
-        }
+        self.compute_half_widths();
         Ok(())
+    }
+
+    /// `s_j = Σ_k |a_j·h_k|` for every pair. The generators go into zero-padded
+    /// structure-of-arrays lanes of four so the inner sum vectorises (a zero generator adds 0).
+    fn compute_half_widths(&mut self) {
+        let m = self.n_generators;
+        let padded = m.div_ceil(4) * 4;
+        let (mut hx, mut hy, mut hz) = (
+            [0.0; MAX_GENERATORS],
+            [0.0; MAX_GENERATORS],
+            [0.0; MAX_GENERATORS],
+        );
+        for (k, h) in self.generators[..m].iter().enumerate() {
+            hx[k] = h.x;
+            hy[k] = h.y;
+            hz[k] = h.z;
+        }
+        for pair in &mut self.pairs[..self.n_pairs] {
+            let (ax, ay, az) = (pair.normal.x, pair.normal.y, pair.normal.z);
+            let mut acc = [0.0f64; 4];
+            for k in (0..padded).step_by(4) {
+                for l in 0..4 {
+                    acc[l] += (ax * hx[k + l] + ay * hy[k + l] + az * hz[k + l]).abs();
+                }
+            }
+            pair.half_width = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        }
     }
 
     fn finish_point(&mut self) {
@@ -389,6 +415,55 @@ impl Zonotope {
             }
         }
         best
+    }
+}
+
+/// Margin and exit distances along a planar direction and both senses of `e_τ`, in one pass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Exits {
+    /// [`Zonotope::margin`].
+    pub margin: f64,
+    /// Exit along `[d; 0]` (d the unit planar direction given).
+    pub along: f64,
+    /// Exit along `+e_τ`.
+    pub torque_up: f64,
+    /// Exit along `−e_τ`.
+    pub torque_down: f64,
+}
+
+impl Zonotope {
+    /// [`margin`](Self::margin), and [`ray_exit`](Self::ray_exit) along `[d; 0]`, `+e_τ`, `−e_τ`,
+    /// in one pass over the facets (the organizer's hot path). `d` must be a unit vector.
+    #[inline]
+    pub fn exits(&self, f_d: Vec3, d: crate::Vec2) -> Exits {
+        let x = f_d - self.center;
+        let mut out = Exits {
+            margin: f64::INFINITY,
+            along: f64::INFINITY,
+            torque_up: f64::INFINITY,
+            torque_down: f64::INFINITY,
+        };
+        for p in self.facet_pairs() {
+            let ax = p.normal.dot(&x);
+            // Slack of the facet +a and of the facet −a.
+            let (sp, sm) = (p.half_width - ax, p.half_width + ax);
+            out.margin = out.margin.min(sp.min(sm));
+            let az = p.normal.z;
+            if az > 1e-12 {
+                out.torque_up = out.torque_up.min(sp / az);
+                out.torque_down = out.torque_down.min(sm / az);
+            } else if az < -1e-12 {
+                out.torque_up = out.torque_up.min(sm / -az);
+                out.torque_down = out.torque_down.min(sp / -az);
+            }
+            let ad = p.normal.x * d.x + p.normal.y * d.y;
+            if ad > 1e-12 {
+                out.along = out.along.min(sp / ad);
+            } else if ad < -1e-12 {
+                out.along = out.along.min(sm / -ad);
+            }
+        }
+        out
     }
 }
 
