@@ -1,0 +1,277 @@
+//! The fast active-set allocator against the clarabel reference on ≥ 10,000 seeded random
+//! instances, plus an independent KKT check of every fast solution.
+
+// Dense linear algebra on fixed arrays is clearest with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use control::allocation::active_set::ActiveRow;
+use control::allocation::{
+    ActiveSetAllocator, AllocationConfig, AllocationProblem, AllocationStatus, ClarabelAllocator,
+    ForceAllocator, Softening, objective, wrench,
+};
+use geometry::Vec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    Generic,
+    ZeroSoftening,
+    Outside,
+    Parallel,
+    TinyR,
+}
+
+struct Instance {
+    config: AllocationConfig,
+    grasp: Vec<Vec3>,
+    f_max: Vec<f64>,
+    f_d: Vec3,
+}
+
+fn column(rng: &mut ChaCha8Rng) -> Vec3 {
+    let phi: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+    Vec3::new(phi.cos(), phi.sin(), rng.random_range(-0.3..0.3))
+}
+
+fn instance(rng: &mut ChaCha8Rng, kind: Kind) -> Instance {
+    let n = match kind {
+        Kind::TinyR => rng.random_range(4..=12),
+        _ => rng.random_range(3..=12),
+    };
+    let mut grasp: Vec<Vec3> = (0..n).map(|_| column(rng)).collect();
+    if kind == Kind::Parallel {
+        // Exact copies and same-direction generators (scaled lever arm zero) make G's columns
+        // parallel, so the optimum's active sets are degenerate.
+        let copies = rng.random_range(1..n);
+        for k in 0..copies {
+            let src = rng.random_range(0..n);
+            let dst = (src + 1 + k) % n;
+            grasp[dst] = grasp[src];
+        }
+    }
+    let f_max: Vec<f64> = (0..n)
+        .map(|_| {
+            if rng.random_bool(0.8) {
+                5.0
+            } else {
+                rng.random_range(1.0..6.0)
+            }
+        })
+        .collect();
+    let f0: Vec<f64> = f_max.iter().map(|m| rng.random_range(0.0..*m)).collect();
+    let inside = wrench(&grasp, &f0);
+    let f_d = match kind {
+        Kind::Outside => {
+            let a: f64 = rng.random_range(-3.2..3.2);
+            let m = rng.random_range(30.0..80.0);
+            Vec3::new(m * a.cos(), m * a.sin(), rng.random_range(-10.0..10.0))
+        }
+        Kind::ZeroSoftening => inside,
+        _ => {
+            inside
+                + Vec3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-0.2..0.2),
+                )
+        }
+    };
+    let mut softening = Softening {
+        along: rng.random_range(0.05..1.0),
+        across: rng.random_range(0.02..0.5),
+        torque: rng.random_range(0.01..0.2),
+    };
+    match kind {
+        Kind::ZeroSoftening => {
+            softening = Softening {
+                along: 0.0,
+                across: 0.0,
+                torque: 0.0,
+            }
+        }
+        _ => {
+            // Partly degenerate softening in some instances.
+            if rng.random_bool(0.1) {
+                softening.along = 0.0;
+            }
+            if rng.random_bool(0.1) {
+                softening.across = 0.0;
+            }
+            if rng.random_bool(0.1) {
+                softening.torque = 0.0;
+            }
+        }
+    }
+    let config = AllocationConfig {
+        q: [
+            rng.random_range(0.5..2.0),
+            rng.random_range(0.5..2.0),
+            rng.random_range(10.0..200.0),
+        ],
+        r: if kind == Kind::TinyR {
+            1e-6
+        } else {
+            10f64.powf(rng.random_range(-3.0..0.0))
+        },
+        f_set: rng.random_range(0.0..2.0),
+        q_tilde: rng.random_range(0.0..0.2),
+        softening,
+    };
+    Instance {
+        config,
+        grasp,
+        f_max,
+        f_d,
+    }
+}
+
+/// KKT conditions of (4) checked from the problem data: primal feasibility, stationarity of
+/// the directly computed gradient of (4a), multiplier signs and complementarity.
+fn check_kkt(fast: &ActiveSetAllocator, inst: &Instance, f: &[f64]) {
+    let qp = fast.last_qp();
+    let n = f.len();
+    assert!(qp.violation(f) <= 1e-9, "infeasible: {}", qp.violation(f));
+    let c = &inst.config;
+    let q = Vec3::new(c.q[0], c.q[1], c.q[2]);
+    let e = wrench(&inst.grasp, f) - inst.f_d;
+    let mut grad: Vec<f64> = (0..n)
+        .map(|i| {
+            2.0 * inst.grasp[i].dot(&q.component_mul(&e)) + 2.0 * c.r * (f[i] - c.f_set)
+                - c.q_tilde * inst.grasp[i].dot(&inst.f_d)
+        })
+        .collect();
+    for (row, lambda) in fast.active_set() {
+        let (a, rhs) = match row {
+            ActiveRow::Equality(k) => (&qp.eq[k], qp.eq_rhs[k]),
+            ActiveRow::Inequality(k) => {
+                assert!(lambda >= -1e-9, "negative multiplier {lambda}");
+                (&qp.ineq[k], qp.ineq_rhs[k])
+            }
+        };
+        let act: f64 = (0..n).map(|i| a[i] * f[i]).sum();
+        assert!(
+            (act - rhs).abs() <= 1e-8,
+            "active row not tight: {}",
+            act - rhs
+        );
+        for i in 0..n {
+            grad[i] += lambda * a[i];
+        }
+    }
+    let scale = 1.0 + inst.f_d.norm() * q.max();
+    let g = grad.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(
+        g <= 1e-11 * scale,
+        "stationarity residual {g} (scale {scale})"
+    );
+}
+
+/// Spectral condition number of the Hessian.
+fn condition(qp: &control::allocation::DenseQp) -> f64 {
+    let n = qp.n;
+    let h = nalgebra::DMatrix::from_fn(n, n, |i, j| qp.h[i][j]);
+    let e = h.symmetric_eigenvalues();
+    e.max() / e.min()
+}
+
+#[test]
+fn active_set_agrees_with_clarabel() {
+    let mut rng = ChaCha8Rng::seed_from_u64(20261213);
+    let kinds = [
+        Kind::Generic,
+        Kind::ZeroSoftening,
+        Kind::Outside,
+        Kind::Parallel,
+        Kind::TinyR,
+    ];
+    let mut count = [0usize; 5];
+    let mut infeasible = [0usize; 5];
+    let (mut worst_f, mut worst_obj) = (0.0f64, 0.0f64);
+    let mut relaxed = 0usize;
+    for k in 0..10_500 {
+        let kind = kinds[k % kinds.len()];
+        let inst = instance(&mut rng, kind);
+        let problem = AllocationProblem {
+            grasp: &inst.grasp,
+            f_d: inst.f_d,
+            f_max: &inst.f_max,
+        };
+        let n = inst.grasp.len();
+        let mut fast = ActiveSetAllocator::new(inst.config.clone()).unwrap();
+        let mut reference = ClarabelAllocator::new(inst.config.clone()).unwrap();
+        let (mut f1, mut f2) = (vec![0.0; n], vec![0.0; n]);
+        let s1 = fast.allocate(&problem, &mut f1).unwrap();
+        let s2 = reference.allocate(&problem, &mut f2).unwrap();
+        assert_eq!(s1, s2, "instance {k} ({kind:?}): status differs");
+        check_kkt(&fast, &inst, &f1);
+        let df = f1
+            .iter()
+            .zip(&f2)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let o1 = objective(&inst.config, &problem, &f1);
+        let o2 = objective(&inst.config, &problem, &f2);
+        let dobj = (o1 - o2).abs() / o1.abs().max(1.0);
+        // Forward-error floor of any backward-stable solver: 100·ε·κ(H)·‖f‖. It exceeds 1e-6 only
+        // for the tiny-R family (κ up to ~1e9), where (4a) is nearly flat along null(G).
+        let floor = 100.0
+            * f64::EPSILON
+            * condition(fast.last_qp())
+            * f1.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        let tol = floor.max(1e-6);
+        if df > 1e-6 {
+            relaxed += 1;
+        }
+        assert!(
+            df <= tol,
+            "instance {k} ({kind:?}): |Δf| = {df:e} > {tol:e}\n{f1:?}\n{f2:?}"
+        );
+        assert!(dobj <= 1e-6, "instance {k} ({kind:?}): Δobj = {dobj:e}");
+        worst_f = worst_f.max(df);
+        worst_obj = worst_obj.max(dobj);
+        let i = kinds.iter().position(|x| *x == kind).unwrap();
+        count[i] += 1;
+        if s1 == AllocationStatus::Infeasible {
+            infeasible[i] += 1;
+        }
+    }
+    eprintln!(
+        "per kind {count:?}, infeasible {infeasible:?}, worst |Δf| {worst_f:e}, worst Δobj \
+         {worst_obj:e}, beyond 1e-6 (within the conditioning floor) in {relaxed}"
+    );
+    assert!(
+        relaxed <= 10,
+        "conditioning floor needed too often: {relaxed}"
+    );
+    // Every "outside" instance takes the box-only fallback.
+    assert_eq!(infeasible[2], count[2]);
+    // The feasible families are mostly feasible (the test would be vacuous otherwise).
+    assert!(infeasible[1] == 0 && infeasible[0] < count[0] / 2);
+}
+
+#[test]
+fn warm_start_sequence_matches_cold_solves() {
+    // A slowly moving f_d with a fixed G, as in the 100 Hz loop.
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let grasp: Vec<Vec3> = (0..6).map(|_| column(&mut rng)).collect();
+    let f_max = vec![5.0; 6];
+    let config = AllocationConfig::default();
+    let mut warm = ActiveSetAllocator::new(config.clone()).unwrap();
+    let mut reference = ClarabelAllocator::new(config).unwrap();
+    for k in 0..2000 {
+        let t = k as f64 * 0.01;
+        let f_d = Vec3::new(4.0 * t.cos(), 4.0 * (0.7 * t).sin(), 0.3 * (1.3 * t).sin());
+        let p = AllocationProblem {
+            grasp: &grasp,
+            f_d,
+            f_max: &f_max,
+        };
+        let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+        let sa = warm.allocate(&p, &mut a).unwrap();
+        let sb = reference.allocate(&p, &mut b).unwrap();
+        assert_eq!(sa, sb, "step {k}");
+        for i in 0..6 {
+            assert!((a[i] - b[i]).abs() <= 1e-6, "step {k}: {a:?} vs {b:?}");
+        }
+    }
+}
