@@ -1,1 +1,520 @@
+//! Agreement on one formation and on who goes where, as a pure per-robot state machine.
+//!
+//! Protocol (one round):
+//! 1. Every member broadcasts a [`FormationProposal`]: its candidate (or an abstention with
+//!    `feasible = false`) and its own position. Proposals are immutable within a round.
+//! 2. Once a robot holds the proposals of all members it decides locally: the feasible proposal
+//!    with the lowest cost wins (ties: lowest robot id), and the slots are assigned by minimum total
+//!    travel (exact Hungarian method on robot-to-target distances, deterministic tie-breaking).
+//!    Every robot computes this from the same data, so all reach the same conclusion; it
+//!    broadcasts an [`Agreement`] carrying a digest of it and a [`PositionClaim`] for its slot.
+//! 3. A robot commits when it holds matching agreements from all members.
+//!
+//! Loss: every message carries a `have` list (whose proposal/agreement the sender holds); a robot
+//! re-sends its own message to anyone who lacks it, and re-broadcasts on a timer until committed.
+//! A higher round number seen anywhere makes a robot join that round with its latest candidate.
+//! No two robots claim one slot, because the assignment is a permutation computed identically
+//! everywhere; [`Negotiator::conflicts`] counts violations seen on the wire (tests assert 0).
 
+use crate::assignment::hungarian;
+use crate::organizer::Proposal;
+use comms::{Agreement, Envelope, FormationProposal, Message, PositionClaim, RobotId};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use thiserror::Error;
+
+/// Negotiation parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NegotiationConfig {
+    /// Re-broadcast period while not committed, s.
+    pub rebroadcast_interval: f64,
+    /// Bus channel the negotiation uses.
+    pub channel: String,
+}
+
+impl Default for NegotiationConfig {
+    fn default() -> Self {
+        Self {
+            rebroadcast_interval: 0.1,
+            channel: "ORG_NEGOTIATION".into(),
+        }
+    }
+}
+
+/// Why a negotiator cannot be built or started.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum NegotiationError {
+    /// The robot is not among the members.
+    #[error("robot {id} is not in the member list {members:?}")]
+    NotAMember {
+        /// This robot.
+        id: RobotId,
+        /// The members.
+        members: Vec<RobotId>,
+    },
+    /// A member id appears twice.
+    #[error("member {0} is listed twice")]
+    DuplicateMember(RobotId),
+    /// A candidate's slot count differs from the number of members.
+    #[error("candidate has {slots} slots (targets {targets}) but there are {members} members")]
+    SlotMismatch {
+        /// Slots in the proposal.
+        slots: usize,
+        /// Targets given.
+        targets: usize,
+        /// Members.
+        members: usize,
+    },
+    /// Bad configuration.
+    #[error("rebroadcast_interval = {0} s must be finite and > 0")]
+    BadInterval(f64),
+}
+
+impl NegotiationConfig {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), NegotiationError> {
+        if !(self.rebroadcast_interval.is_finite() && self.rebroadcast_interval > 0.0) {
+            return Err(NegotiationError::BadInterval(self.rebroadcast_interval));
+        }
+        Ok(())
+    }
+}
+
+/// The conclusion of a round.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Round.
+    pub round: u32,
+    /// Whose proposal won; `None` when no member had a feasible one.
+    pub chosen: Option<RobotId>,
+    /// The adopted positions `w` per slot (empty when nothing was feasible).
+    pub positions: Vec<f64>,
+    /// World targets per slot, m.
+    pub targets: Vec<[f64; 2]>,
+    /// `assignment[k]` = slot of the k-th member (members sorted by id).
+    pub assignment: Vec<usize>,
+    /// This robot's slot.
+    pub my_slot: Option<usize>,
+    /// Digest of all the above (equal on every robot that agrees).
+    pub digest: u64,
+}
+
+#[derive(Debug, Clone)]
+struct Candidate {
+    proposal: Option<Proposal>,
+    targets: Vec<[f64; 2]>,
+    position: [f64; 2],
+}
+
+/// One robot's negotiation state machine. Feed it every envelope from the negotiation channel
+/// ([`handle`](Self::handle)) and call [`tick`](Self::tick) periodically; publish what they return
+/// on [`NegotiationConfig::channel`].
+#[derive(Debug, Clone)]
+pub struct Negotiator {
+    config: NegotiationConfig,
+    id: RobotId,
+    members: Vec<RobotId>,
+    round: u32,
+    started: bool,
+    candidate: Candidate,
+    proposals: BTreeMap<RobotId, FormationProposal>,
+    agreements: BTreeMap<RobotId, Agreement>,
+    claims: BTreeMap<usize, RobotId>,
+    outcome: Option<Outcome>,
+    committed: bool,
+    last_broadcast: f64,
+    conflicts: usize,
+}
+
+impl Negotiator {
+    /// A negotiator for robot `id` among `members` (which must include `id`).
+    pub fn new(
+        config: NegotiationConfig,
+        id: RobotId,
+        members: &[RobotId],
+    ) -> Result<Self, NegotiationError> {
+        config.validate()?;
+        let mut sorted = members.to_vec();
+        sorted.sort_unstable();
+        for w in sorted.windows(2) {
+            if w[0] == w[1] {
+                return Err(NegotiationError::DuplicateMember(w[0]));
+            }
+        }
+        if sorted.binary_search(&id).is_err() {
+            return Err(NegotiationError::NotAMember {
+                id,
+                members: sorted,
+            });
+        }
+        Ok(Self {
+            config,
+            id,
+            members: sorted,
+            round: 0,
+            started: false,
+            candidate: Candidate {
+                proposal: None,
+                targets: Vec::new(),
+                position: [0.0, 0.0],
+            },
+            proposals: BTreeMap::new(),
+            agreements: BTreeMap::new(),
+            claims: BTreeMap::new(),
+            outcome: None,
+            committed: false,
+            last_broadcast: f64::NEG_INFINITY,
+            conflicts: 0,
+        })
+    }
+
+    /// Sets the candidate this robot brings to the next round it starts or joins: a proposal with
+    /// the world target of each slot, or `None` to abstain; and the robot's position (world, m).
+    pub fn set_candidate(
+        &mut self,
+        proposal: Option<Proposal>,
+        targets: Vec<[f64; 2]>,
+        position: [f64; 2],
+    ) -> Result<(), NegotiationError> {
+        if let Some(p) = &proposal
+            && (p.positions.len() != self.members.len() || targets.len() != self.members.len())
+        {
+            return Err(NegotiationError::SlotMismatch {
+                slots: p.positions.len(),
+                targets: targets.len(),
+                members: self.members.len(),
+            });
+        }
+        self.candidate = Candidate {
+            proposal,
+            targets,
+            position,
+        };
+        Ok(())
+    }
+
+    /// Starts a new round (the highest seen + 1) with the current candidate.
+    pub fn start_round(&mut self, now: f64) -> Vec<Message> {
+        let next = if self.started {
+            self.round + 1
+        } else {
+            self.round.max(1)
+        };
+        self.enter_round(next);
+        self.broadcast(now)
+    }
+
+    /// Current round (0 before any).
+    pub fn round(&self) -> u32 {
+        self.round
+    }
+
+    /// The round's conclusion, once this robot has all proposals.
+    pub fn outcome(&self) -> Option<&Outcome> {
+        self.outcome.as_ref()
+    }
+
+    /// Whether all members have confirmed the same conclusion.
+    pub fn committed(&self) -> bool {
+        self.committed
+    }
+
+    /// Slot claims seen on the wire for two robots at once (must stay 0).
+    pub fn conflicts(&self) -> usize {
+        self.conflicts
+    }
+
+    fn enter_round(&mut self, round: u32) {
+        self.round = round;
+        self.started = true;
+        self.proposals.clear();
+        self.agreements.clear();
+        self.claims.clear();
+        self.outcome = None;
+        self.committed = false;
+        let own = self.own_proposal();
+        self.proposals.insert(self.id, own);
+    }
+
+    fn own_proposal(&self) -> FormationProposal {
+        let c = &self.candidate;
+        let (positions, targets, cost, feasible, margin) = match &c.proposal {
+            Some(p) => (
+                p.positions.clone(),
+                c.targets.clone(),
+                p.cost,
+                p.feasible,
+                p.margin,
+            ),
+            None => (
+                Vec::new(),
+                Vec::new(),
+                f64::INFINITY,
+                false,
+                f64::NEG_INFINITY,
+            ),
+        };
+        FormationProposal {
+            round: self.round,
+            positions,
+            targets,
+            cost,
+            feasible,
+            margin,
+            robot_position: c.position,
+            have: Vec::new(),
+        }
+    }
+
+    /// Processes one received envelope; returns messages to publish.
+    pub fn handle(&mut self, now: f64, env: &Envelope) -> Vec<Message> {
+        if env.sender == self.id || self.members.binary_search(&env.sender).is_err() {
+            return Vec::new();
+        }
+        let round = match &env.msg {
+            Message::FormationProposal(p) => p.round,
+            Message::Agreement(a) => a.round,
+            Message::PositionClaim(c) => c.round,
+            _ => return Vec::new(),
+        };
+        if round > self.round || !self.started {
+            tracing::debug!(robot = self.id, round, "joining negotiation round");
+            self.enter_round(round);
+            let mut out = self.handle_current(env);
+            out.extend(self.broadcast(now));
+            return out;
+        }
+        if round < self.round {
+            // A laggard: show it the current round.
+            return self.state_messages();
+        }
+        self.handle_current(env)
+    }
+
+    fn handle_current(&mut self, env: &Envelope) -> Vec<Message> {
+        let mut out = Vec::new();
+        match &env.msg {
+            Message::FormationProposal(p) => {
+                self.proposals
+                    .entry(env.sender)
+                    .or_insert_with(|| p.clone());
+                if !p.have.contains(&self.id) {
+                    out.push(Message::FormationProposal(self.stamped_proposal()));
+                }
+                if self.outcome.is_none() {
+                    out.extend(self.try_decide());
+                }
+            }
+            Message::Agreement(a) => {
+                if let Some(o) = &self.outcome
+                    && a.digest != o.digest
+                {
+                    tracing::error!(
+                        robot = self.id,
+                        from = env.sender,
+                        "agreement digest differs"
+                    );
+                    self.conflicts += 1;
+                }
+                self.agreements
+                    .entry(env.sender)
+                    .or_insert_with(|| a.clone());
+                if self.outcome.is_some() && !a.have.contains(&self.id) {
+                    out.extend(self.agreement_messages());
+                }
+                self.check_commit();
+            }
+            Message::PositionClaim(c) => match self.claims.get(&c.slot) {
+                Some(&holder) if holder != env.sender => {
+                    tracing::error!(
+                        slot = c.slot,
+                        holder,
+                        other = env.sender,
+                        "slot claimed twice"
+                    );
+                    self.conflicts += 1;
+                }
+                _ => {
+                    self.claims.insert(c.slot, env.sender);
+                }
+            },
+            _ => {}
+        }
+        out
+    }
+
+    fn stamped_proposal(&self) -> FormationProposal {
+        let mut p = self
+            .proposals
+            .get(&self.id)
+            .cloned()
+            .unwrap_or_else(|| self.own_proposal());
+        p.have = self.proposals.keys().copied().collect();
+        p
+    }
+
+    fn try_decide(&mut self) -> Vec<Message> {
+        if self.members.iter().any(|m| !self.proposals.contains_key(m)) {
+            return Vec::new();
+        }
+        let n = self.members.len();
+        // Best feasible: lowest cost, then lowest id (BTreeMap iterates ids ascending).
+        let mut chosen: Option<(RobotId, &FormationProposal)> = None;
+        for (&id, p) in &self.proposals {
+            let valid =
+                p.feasible && p.cost.is_finite() && p.positions.len() == n && p.targets.len() == n;
+            if valid && chosen.is_none_or(|(_, c)| p.cost < c.cost) {
+                chosen = Some((id, p));
+            }
+        }
+        let outcome = match chosen {
+            None => Outcome {
+                round: self.round,
+                chosen: None,
+                positions: Vec::new(),
+                targets: Vec::new(),
+                assignment: Vec::new(),
+                my_slot: None,
+                digest: digest(self.round, None, &[], &[]),
+            },
+            Some((cid, p)) => {
+                let cost: Vec<Vec<f64>> = self
+                    .members
+                    .iter()
+                    .map(|m| {
+                        let from = self.proposals[m].robot_position;
+                        p.targets
+                            .iter()
+                            .map(|t| {
+                                let d =
+                                    ((from[0] - t[0]).powi(2) + (from[1] - t[1]).powi(2)).sqrt();
+                                if d.is_finite() { d } else { 1e9 }
+                            })
+                            .collect()
+                    })
+                    .collect();
+                // Square and finite by construction, so the assignment cannot fail.
+                let (assignment, _) = hungarian(&cost).expect("square finite cost matrix");
+                let me = self.members.binary_search(&self.id).unwrap_or(0);
+                Outcome {
+                    round: self.round,
+                    chosen: Some(cid),
+                    positions: p.positions.clone(),
+                    targets: p.targets.clone(),
+                    my_slot: Some(assignment[me]),
+                    digest: digest(self.round, Some(cid), &p.positions, &assignment),
+                    assignment,
+                }
+            }
+        };
+        tracing::info!(robot = self.id, round = self.round, chosen = ?outcome.chosen, slot = ?outcome.my_slot, "negotiation decided");
+        let own = Agreement {
+            round: self.round,
+            chosen: outcome.chosen.unwrap_or(RobotId::MAX),
+            digest: outcome.digest,
+            assignment: outcome.assignment.clone(),
+            have: Vec::new(),
+        };
+        if let Some(slot) = outcome.my_slot {
+            match self.claims.get(&slot) {
+                Some(&holder) if holder != self.id => self.conflicts += 1,
+                _ => {
+                    self.claims.insert(slot, self.id);
+                }
+            }
+        }
+        self.agreements.insert(self.id, own);
+        // Agreements that arrived before we decided may disagree.
+        self.conflicts += self
+            .agreements
+            .values()
+            .filter(|a| a.digest != outcome.digest)
+            .count();
+        self.outcome = Some(outcome);
+        self.check_commit();
+        self.agreement_messages()
+    }
+
+    fn agreement_messages(&self) -> Vec<Message> {
+        let (Some(o), Some(own)) = (&self.outcome, self.agreements.get(&self.id)) else {
+            return Vec::new();
+        };
+        let mut a = own.clone();
+        a.have = self
+            .agreements
+            .iter()
+            .filter(|(_, x)| x.digest == o.digest)
+            .map(|(&id, _)| id)
+            .collect();
+        let mut out = vec![Message::Agreement(a)];
+        if let Some(slot) = o.my_slot {
+            out.push(Message::PositionClaim(PositionClaim {
+                round: self.round,
+                slot,
+                position: o.positions[slot],
+            }));
+        }
+        out
+    }
+
+    fn check_commit(&mut self) {
+        if let Some(o) = &self.outcome
+            && !self.committed
+            && self
+                .members
+                .iter()
+                .all(|m| self.agreements.get(m).is_some_and(|a| a.digest == o.digest))
+        {
+            tracing::info!(robot = self.id, round = self.round, "negotiation committed");
+            self.committed = true;
+        }
+    }
+
+    fn state_messages(&self) -> Vec<Message> {
+        let mut out = vec![Message::FormationProposal(self.stamped_proposal())];
+        out.extend(self.agreement_messages());
+        out
+    }
+
+    fn broadcast(&mut self, now: f64) -> Vec<Message> {
+        self.last_broadcast = now;
+        if self.outcome.is_some() {
+            // Others may still lack our proposal; it is cheap to include.
+            self.state_messages()
+        } else {
+            vec![Message::FormationProposal(self.stamped_proposal())]
+        }
+    }
+
+    /// Periodic work: re-broadcast while not committed. Returns messages to publish.
+    pub fn tick(&mut self, now: f64) -> Vec<Message> {
+        if !self.started || self.committed {
+            return Vec::new();
+        }
+        if now - self.last_broadcast >= self.config.rebroadcast_interval {
+            return self.broadcast(now);
+        }
+        Vec::new()
+    }
+}
+
+/// FNV-1a over the conclusion, so robots can compare conclusions cheaply.
+fn digest(round: u32, chosen: Option<RobotId>, positions: &[f64], assignment: &[usize]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: u64| {
+        for b in x.to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    eat(round as u64);
+    eat(chosen.map_or(u64::MAX, |c| c as u64));
+    for p in positions {
+        eat(p.to_bits());
+    }
+    for &a in assignment {
+        eat(a as u64);
+    }
+    h
+}
