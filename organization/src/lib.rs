@@ -19,6 +19,7 @@ pub mod geometric;
 pub mod negotiation;
 pub mod organizer;
 pub mod problem;
+pub mod robots_needed;
 
 pub use force_based::{ForceBasedConfig, ForceBasedOrganizer, synthesize};
 pub use geometric::GeometricOrganizer;
@@ -27,3 +28,6 @@ pub use organizer::{
     adopt_best,
 };
 pub use problem::{Evaluation, FormationEvaluator, FormationParams};
+pub use robots_needed::{
+    FormationSegment, RobotsNeeded, RobotsNeededError, RobotsNeededInput, robots_needed,
+};
