@@ -232,6 +232,9 @@ impl FeasibleSet {
     /// Wraps an arc length into `[0, total_length)`. Non-finite input gives 0 so that a stray NaN
     /// from an optimizer still maps to a valid position.
     pub fn wrap(&self, w: f64) -> f64 {
+        if (0.0..self.total_length).contains(&w) {
+            return w; // the common case; skips the slow floating-point remainder
+        }
         if !w.is_finite() {
             return 0.0;
         }
@@ -241,6 +244,7 @@ impl FeasibleSet {
     }
 
     /// Index of the piece holding the (wrapped) arc length `w`.
+    #[inline]
     pub fn piece_index(&self, w: f64) -> usize {
         let w = self.wrap(w);
         // First piece starting after w, minus one; pieces[0].w_start == 0 ≤ w, so ≥ 1.
@@ -256,8 +260,15 @@ impl FeasibleSet {
     }
 
     /// Grasp-map column `[n(w); ℓ(w)]` at arc length `w` (wrapped).
+    #[inline]
     pub fn generator(&self, w: f64) -> Vec3 {
-        self.point(w).generator()
+        // Hot path of the formation search: skip the heading's atan2 that `point` computes.
+        let w = self.wrap(w);
+        let piece = &self.pieces[self.piece_index(w)];
+        let s = (piece.s_start + (w - piece.w_start)).min(piece.s_end());
+        let contact = piece.edge_start + piece.tangent * s;
+        let n = piece.normal;
+        Vec3::new(n.x, n.y, cross2(contact, n))
     }
 
     /// The feasible robot position whose centre is closest to `p` (object frame). Its `w` maps back
@@ -470,6 +481,10 @@ mod tests {
         assert!((p.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         // Lever = (c × n)_z = c.x · 1.
         assert!((p.lever - (-0.28 + m)).abs() < 1e-12);
+        for k in 0..100 {
+            let w = -1.0 + 0.05 * k as f64;
+            assert!((set.generator(w) - set.point(w).generator()).norm() < 1e-15);
+        }
         // Wrapping.
         let q = set.point(set.total_length() + 0.1);
         assert!((q.robot_center - set.point(0.1).robot_center).norm() < 1e-12);

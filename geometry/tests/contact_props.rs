@@ -113,3 +113,40 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn paper_objects() {
+    use geometry::boxes::PaperObject;
+    for obj in [
+        PaperObject::Rectangle,
+        PaperObject::Plus,
+        PaperObject::T,
+        PaperObject::L,
+    ] {
+        let (poly, _) = outline(&obj.layout()).unwrap().centered();
+        let params = ContactParams::default();
+        let set = FeasibleSet::new(&poly, &params).unwrap();
+        // Every edge of the paper objects is long enough for a robot.
+        let edges: std::collections::BTreeSet<usize> =
+            set.pieces().iter().map(|p| p.edge).collect();
+        assert_eq!(edges.len(), poly.len(), "{obj:?}");
+        check(&poly, &params).unwrap();
+    }
+}
+
+#[test]
+fn random_shapes_are_mostly_usable() {
+    // Guards the property tests against passing vacuously on empty feasible sets.
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let mut usable = 0;
+    for _ in 0..100 {
+        let n = rng.random_range(4..14);
+        let radii: Vec<f64> = (0..n).map(|_| rng.random_range(0.1..1.2)).collect();
+        let jitter: Vec<f64> = (0..n).map(|_| rng.random_range(-0.5..0.5)).collect();
+        if let Some(poly) = star(&radii, &jitter) {
+            usable += FeasibleSet::new(&poly, &ContactParams::default()).is_ok() as usize;
+        }
+    }
+    assert!(usable > 70, "{usable}");
+}
