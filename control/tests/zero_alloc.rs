@@ -1,0 +1,100 @@
+//! Zero heap allocations per call in steady state, counted by a global allocator. Counting is
+//! per thread (a thread-local switch), so tests running in parallel do not disturb each other.
+
+use control::allocation::{
+    ActiveSetAllocator, AllocationConfig, AllocationProblem, ForceAllocator,
+};
+use geometry::Vec3;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // try_with: the thread-locals may already be gone during thread teardown.
+        let _ = ARMED.try_with(|a| {
+            if a.get() {
+                COUNT.with(|c| c.set(c.get() + 1));
+            }
+        });
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ARMED.try_with(|a| {
+            if a.get() {
+                COUNT.with(|c| c.set(c.get() + 1));
+            }
+        });
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Runs `f` and returns the number of allocations it made on this thread.
+fn count_allocations(f: impl FnOnce()) -> usize {
+    COUNT.with(|c| c.set(0));
+    ARMED.with(|a| a.set(true));
+    f();
+    ARMED.with(|a| a.set(false));
+    COUNT.with(|c| c.get())
+}
+
+fn grasp5() -> [Vec3; 5] {
+    [
+        Vec3::new(1.0, 0.0, 0.05),
+        Vec3::new(1.0, 0.0, -0.06),
+        Vec3::new(0.0, 1.0, 0.1),
+        Vec3::new(0.0, -1.0, 0.08),
+        Vec3::new(-1.0, 0.0, 0.0),
+    ]
+}
+
+#[test]
+fn counting_allocator_sees_allocations() {
+    let n = count_allocations(|| {
+        let v = vec![1u8; 100];
+        std::hint::black_box(v);
+    });
+    assert!(n >= 1);
+}
+
+#[test]
+fn active_set_allocate_does_not_allocate() {
+    let grasp = grasp5();
+    let f_max = [5.0; 5];
+    let mut solver = ActiveSetAllocator::new(AllocationConfig::default()).unwrap();
+    let mut out = [0.0; 5];
+    let problem = |k: usize| AllocationProblem {
+        grasp: &grasp,
+        f_d: Vec3::new(
+            3.0 * (k as f64 * 0.01).cos(),
+            2.0 * (k as f64 * 0.013).sin(),
+            0.2 * (k as f64 * 0.02).sin(),
+        ),
+        f_max: &f_max,
+    };
+    // Warm-up call (nothing is allocated lazily, but steady state is what is specified).
+    solver.allocate(&problem(0), &mut out).unwrap();
+    let n = count_allocations(|| {
+        for k in 1..2000 {
+            // Includes infeasible instances (large f_d) for the box-only fallback path.
+            let mut p = problem(k);
+            if k % 7 == 0 {
+                p.f_d *= 20.0;
+            }
+            std::hint::black_box(solver.allocate(&p, &mut out).unwrap());
+        }
+    });
+    assert_eq!(n, 0, "allocate made {n} heap allocations");
+}
