@@ -27,7 +27,7 @@ fn random_instances(count: usize) -> Vec<Instance> {
     (0..count)
         .map(|_| {
             let grasp: [Vec3; N] = std::array::from_fn(|_| {
-                let phi: f64 = rng.random_range(-3.14..3.14);
+                let phi: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
                 Vec3::new(phi.cos(), phi.sin(), rng.random_range(-0.15..0.15))
             });
             let f0: [f64; N] = std::array::from_fn(|_| rng.random_range(0.0..5.0));
