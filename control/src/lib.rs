@@ -7,4 +7,5 @@
 //! robot `i`, contact `c`.
 
 pub mod allocation;
+pub mod executor;
 pub mod robot;

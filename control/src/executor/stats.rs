@@ -97,12 +97,20 @@ impl TimingHandle {
     }
 
     /// Records the start of a run (before `run` is called, so the task sees its own lateness).
-    pub(crate) fn record_start(&self, release: Time, lateness_ns: u64, overrun: bool, skipped: u64) {
+    pub(crate) fn record_start(
+        &self,
+        release: Time,
+        lateness_ns: u64,
+        overrun: bool,
+        skipped: u64,
+    ) {
         let s = &self.0;
-        s.last_release_ns.store(release.as_nanos(), Ordering::Relaxed);
+        s.last_release_ns
+            .store(release.as_nanos(), Ordering::Relaxed);
         s.last_lateness_ns.store(lateness_ns, Ordering::Relaxed);
         s.max_lateness_ns.fetch_max(lateness_ns, Ordering::Relaxed);
-        s.total_lateness_ns.fetch_add(lateness_ns, Ordering::Relaxed);
+        s.total_lateness_ns
+            .fetch_add(lateness_ns, Ordering::Relaxed);
         s.skipped.fetch_add(skipped, Ordering::Relaxed);
         if overrun {
             s.overruns.fetch_add(1, Ordering::Relaxed);
@@ -117,6 +125,7 @@ impl TimingHandle {
     pub(crate) fn record_end(&self, execution_ns: u64) {
         let s = &self.0;
         s.runs.fetch_add(1, Ordering::Relaxed);
-        s.max_execution_ns.fetch_max(execution_ns, Ordering::Relaxed);
+        s.max_execution_ns
+            .fetch_max(execution_ns, Ordering::Relaxed);
     }
 }

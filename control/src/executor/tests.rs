@@ -1,0 +1,253 @@
+use super::*;
+use hal::ManualClock;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+type Log = Rc<RefCell<Vec<(&'static str, Time)>>>;
+
+fn logger(log: &Log, name: &'static str) -> impl FnMut(Time) + 'static {
+    let log = log.clone();
+    move |t| log.borrow_mut().push((name, t))
+}
+
+fn three_rates(log: &Log) -> Executor<'static> {
+    let mut ex = Executor::new(Time::ZERO);
+    let r = RatesConfig::default();
+    ex.add(
+        "control",
+        RatesConfig::period(r.control_hz),
+        logger(log, "control"),
+    )
+    .unwrap();
+    ex.add(
+        "tracking",
+        RatesConfig::period(r.tracking_hz),
+        logger(log, "tracking"),
+    )
+    .unwrap();
+    ex.add(
+        "logic",
+        RatesConfig::period(r.logic_hz),
+        logger(log, "logic"),
+    )
+    .unwrap();
+    ex
+}
+
+#[test]
+fn simulated_rates_and_order() {
+    let log: Log = Rc::default();
+    let mut ex = three_rates(&log);
+    assert_eq!(ex.step_until(Time::from_secs_f64(1.0)), 101 + 51 + 11);
+    let log = log.borrow();
+    let count = |n| log.iter().filter(|(m, _)| *m == n).count();
+    assert_eq!(
+        (count("control"), count("tracking"), count("logic")),
+        (101, 51, 11)
+    );
+    // Ties at t = 0 and t = 100 ms go in registration order.
+    assert_eq!(
+        &log[..3],
+        &[
+            ("control", Time::ZERO),
+            ("tracking", Time::ZERO),
+            ("logic", Time::ZERO)
+        ]
+    );
+    let at_100: Vec<_> = log
+        .iter()
+        .filter(|(_, t)| *t == Time::from_millis(100))
+        .map(|(n, _)| *n)
+        .collect();
+    assert_eq!(at_100, ["control", "tracking", "logic"]);
+    // Non-decreasing times; every run stamped with an exact multiple of its period.
+    assert!(log.windows(2).all(|w| w[0].1 <= w[1].1));
+    assert!(
+        log.iter()
+            .filter(|(n, _)| *n == "tracking")
+            .all(|(_, t)| t.as_nanos() % 20_000_000 == 0)
+    );
+    let s = ex.stats(TaskId(2)).unwrap();
+    assert_eq!(
+        (s.runs, s.overruns, s.max_lateness),
+        (11, 0, Duration::ZERO)
+    );
+    assert_eq!(s.last_release, Some(Time::from_secs_f64(1.0)));
+    assert_eq!(ex.next_release(), Some(Time::from_millis(1010)));
+}
+
+#[test]
+fn simulated_run_is_independent_of_step_granularity() {
+    let (a, b): (Log, Log) = (Rc::default(), Rc::default());
+    let mut ea = three_rates(&a);
+    let mut eb = three_rates(&b);
+    ea.add_with_offset(
+        "offset",
+        Duration::from_millis(30),
+        Duration::from_millis(5),
+        logger(&a, "offset"),
+    )
+    .unwrap();
+    eb.add_with_offset(
+        "offset",
+        Duration::from_millis(30),
+        Duration::from_millis(5),
+        logger(&b, "offset"),
+    )
+    .unwrap();
+    for k in 0..=2000u64 {
+        ea.step_until(Time::from_micros(1000 * k + 1)); // 1 kHz plant steps, off the grid
+    }
+    eb.step_until(Time::from_millis(1000));
+    eb.step_until(Time::from_millis(2000));
+    assert_eq!(*a.borrow(), *b.borrow());
+    assert_eq!(
+        a.borrow().iter().find(|(n, _)| *n == "offset").unwrap().1,
+        Time::from_millis(5)
+    );
+}
+
+#[test]
+fn zero_period_is_rejected() {
+    let mut ex = Executor::new(Time::ZERO);
+    assert_eq!(
+        ex.add("bad", Duration::ZERO, |_t: Time| {}),
+        Err(ExecutorError::ZeroPeriod { name: "bad" })
+    );
+    assert!(ex.is_empty());
+    assert_eq!(
+        ex.run_realtime(&ManualClock::default(), &mut JumpSleeper, |_| false),
+        RunEnd::NoTasks
+    );
+}
+
+#[test]
+fn overruns_are_counted_with_a_jumping_clock() {
+    let clock = ManualClock::default();
+    let log: Log = Rc::default();
+    let mut ex = Executor::new(Time::ZERO);
+    let c = clock.clone();
+    let l = log.clone();
+    let a = ex
+        .add("a", Duration::from_millis(10), move |t: Time| {
+            l.borrow_mut().push(("a", t));
+            // The third run takes 35 ms of (manual) time.
+            if t == Time::from_millis(20) {
+                c.advance(Duration::from_millis(35));
+            }
+        })
+        .unwrap();
+    let b = ex
+        .add("b", Duration::from_millis(25), logger(&log, "b"))
+        .unwrap();
+    let end = ex.run_realtime(&clock, &mut JumpSleeper, |now| {
+        now >= Time::from_millis(100)
+    });
+    assert_eq!(end, RunEnd::Stopped);
+
+    let sa = ex.stats(a).unwrap();
+    // a: 0, 10, 20 on time; release 30 starts at 55 (25 ms late: overrun, 40 and 50 skipped);
+    // then 60, 70, 80, 90 on time; 100 is not run (stop).
+    assert_eq!(sa.runs, 8);
+    assert_eq!(
+        (sa.overruns, sa.consecutive_overruns, sa.skipped_releases),
+        (1, 0, 2)
+    );
+    assert_eq!(sa.max_lateness, Duration::from_millis(25));
+    assert_eq!(sa.max_execution, Duration::from_millis(35));
+    // b: 0 on time; release 25 starts at 55 (30 ms late: overrun, 50 skipped); then 75.
+    let sb = ex.stats(b).unwrap();
+    assert_eq!((sb.runs, sb.overruns, sb.skipped_releases), (3, 1, 1));
+    assert_eq!(sb.max_lateness, Duration::from_millis(30));
+    let bs: Vec<_> = log
+        .borrow()
+        .iter()
+        .filter(|(n, _)| *n == "b")
+        .map(|(_, t)| t.as_nanos() / 1_000_000)
+        .collect();
+    assert_eq!(bs, [0, 25, 75]);
+    let safety_view = ex.timing_handle(a).unwrap().loop_timing();
+    assert_eq!(
+        (safety_view.total_overruns, safety_view.consecutive_overruns),
+        (1, 0)
+    );
+    let names: Vec<_> = ex.report().map(|(n, s)| (n, s.runs)).collect();
+    assert_eq!(names, [("a", 8), ("b", 3)]);
+}
+
+#[test]
+fn a_task_sees_its_own_lateness_and_safety_trips_on_it() {
+    let clock = ManualClock::default();
+    let mut ex = Executor::new(Time::ZERO);
+    let seen: Rc<RefCell<Vec<safety::LoopTiming>>> = Rc::default();
+    let handle: Rc<RefCell<Option<TimingHandle>>> = Rc::default();
+    let (c, s, h) = (clock.clone(), seen.clone(), handle.clone());
+    let id = ex
+        .add("control", Duration::from_millis(10), move |t: Time| {
+            if let Some(h) = h.borrow().as_ref() {
+                s.borrow_mut().push(h.loop_timing());
+            }
+            // Runs 2..=4 each take 15 ms: every following start misses its deadline.
+            if (10..=30).contains(&(t.as_nanos() / 1_000_000)) {
+                c.advance(Duration::from_millis(15));
+            }
+        })
+        .unwrap();
+    *handle.borrow_mut() = ex.timing_handle(id);
+    ex.run_realtime(&clock, &mut JumpSleeper, |now| {
+        now >= Time::from_millis(120)
+    });
+    let seen = seen.borrow();
+    let consecutive: Vec<u32> = seen.iter().map(|t| t.consecutive_overruns).collect();
+    // Releases 0, 10 on time; 10 runs 10→25: release 20 starts at 25 (5 ms late, within its
+    // period: not an overrun) and runs to 40; release 30 starts at 40 (10 ms = a full period late:
+    // overrun, 40 skipped), runs to 55 … then on time again.
+    assert_eq!(consecutive[..4], [0, 0, 0, 1]);
+    assert_eq!(*consecutive.last().unwrap(), 0);
+    let cfg = safety::SafetyConfig {
+        max_consecutive_overruns: 1,
+        ..Default::default()
+    };
+    let mut mon = safety::SafetyMonitor::new(cfg).unwrap();
+    let inp = safety::SafetyInputs {
+        loop_timing: Some(seen[3]),
+        ..safety::SafetyInputs::at(Time::from_millis(40))
+    };
+    assert!(matches!(
+        mon.check(&inp).unwrap().reason,
+        safety::StandstillReason::Overrun { consecutive: 1, .. }
+    ));
+}
+
+#[test]
+fn realtime_on_the_monotonic_clock() {
+    let clock = hal::MonotonicClock::new();
+    let runs = Rc::new(RefCell::new(0u32));
+    let r = runs.clone();
+    let mut ex = Executor::new(clock.now());
+    let id = ex
+        .add("tick", Duration::from_millis(2), move |_t: Time| {
+            *r.borrow_mut() += 1
+        })
+        .unwrap();
+    let stop_at = clock.now() + Duration::from_millis(20);
+    ex.run_realtime(&clock, &mut ThreadSleeper::default(), |now| now >= stop_at);
+    let n = *runs.borrow();
+    // Releases at 0, 2, …, 18 ms (20 is past the stop): at most 10 (or 11 at the boundary);
+    // a loaded machine may skip some, but absolute deadlines never run more.
+    assert!((1..=11).contains(&n), "runs {n}");
+    let s = ex.stats(id).unwrap();
+    assert_eq!(s.runs, n as u64);
+    assert!(s.runs + s.skipped_releases <= 11);
+}
+
+#[test]
+fn rates_config_validates() {
+    assert!(RatesConfig::default().validate().is_ok());
+    let bad = RatesConfig {
+        logic_hz: 0.0,
+        ..Default::default()
+    };
+    assert_eq!(bad.validate().unwrap_err().field, "logic_hz");
+    assert_eq!(RatesConfig::period(100.0), Duration::from_millis(10));
+}
