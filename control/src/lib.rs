@@ -7,5 +7,7 @@
 //! robot `i`, contact `c`.
 
 pub mod allocation;
+pub mod kinematics;
 pub mod executor;
+pub mod logic;
 pub mod robot;

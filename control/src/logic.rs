@@ -1,0 +1,366 @@
+//! The control logic (10 Hz): turns the object's deviation from its path into the desired wrench
+//! `f_d = [f_t,des; τ_des]` in the object frame S (paper §5: "chosen proportional to the current
+//! deviation retrieved from the path parametrization, but upper bounded").
+//!
+//! The reference is a *carrot* on the path: it advances at `reference_speed` along the path's arc
+//! parameter but never more than `max_lead` ahead of the object's progress (the closest path
+//! point, which never goes backwards). DESIGN.md §4 reads the reference as "progress +
+//! look-ahead"; with pushing-only robots that demands a constant force whenever the object is on
+//! the path, and the object then accelerates until the robots saturate. A carrot moving at a set
+//! speed makes the lag — and so the force — just large enough to keep the object sliding at
+//! that speed, while the lead cap keeps a stopped object (during reorganization) from being
+//! left behind. See docs/control.md.
+
+use estimation::{Path, PathTracker, PathTrackerConfig};
+use geometry::{Pose2, Vec2, Vec3, wrap_angle};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Gains and limits of the control logic.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LogicConfig {
+    /// Translational gain K_t, N/m.
+    pub k_t: f64,
+    /// Rotational gain K_τ, N·m/rad.
+    pub k_tau: f64,
+    /// Translational velocity damping, N·s/m (0 = pure proportional law, as in the paper).
+    pub d_t: f64,
+    /// Rotational velocity damping, N·m·s/rad.
+    pub d_tau: f64,
+    /// Upper bound of ‖f_t,des‖, N.
+    pub max_force: f64,
+    /// Upper bound of |τ_des|, N·m.
+    pub max_torque: f64,
+    /// Speed of the reference along the path's arc parameter, m/s.
+    pub reference_speed: f64,
+    /// The reference is at most this far ahead of the object's progress, m (arc parameter).
+    pub max_lead: f64,
+    /// How far ahead the closest path point is searched, m.
+    pub search_window: f64,
+    /// The path is finished when the progress is within this of its end and the object within
+    /// `finish_tolerance` of the final pose, m.
+    pub finish_tolerance: f64,
+    /// Spacing of the look-ahead wrenches handed to the organizer, m (arc parameter).
+    pub lookahead_spacing: f64,
+    /// Number of look-ahead wrenches.
+    pub lookahead_count: usize,
+    /// Characteristic radius converting rotation into arc length for the path parameter, m.
+    pub characteristic_radius: f64,
+}
+
+impl Default for LogicConfig {
+    fn default() -> Self {
+        Self {
+            k_t: 60.0,
+            k_tau: 2.0,
+            d_t: 0.0,
+            d_tau: 0.0,
+            max_force: 6.0,
+            max_torque: 0.6,
+            reference_speed: 0.02,
+            max_lead: 0.06,
+            search_window: 0.3,
+            finish_tolerance: 0.01,
+            lookahead_spacing: 0.04,
+            lookahead_count: 4,
+            characteristic_radius: estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,
+        }
+    }
+}
+
+/// A control-logic configuration value is out of range.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("invalid control logic setting {field} = {value}: {expected}")]
+pub struct LogicConfigError {
+    /// Field name.
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What was expected.
+    pub expected: &'static str,
+}
+
+impl LogicConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), LogicConfigError> {
+        let pos = [
+            ("k_t", self.k_t),
+            ("k_tau", self.k_tau),
+            ("max_force", self.max_force),
+            ("max_torque", self.max_torque),
+            ("reference_speed", self.reference_speed),
+            ("max_lead", self.max_lead),
+            ("search_window", self.search_window),
+            ("lookahead_spacing", self.lookahead_spacing),
+            ("characteristic_radius", self.characteristic_radius),
+        ];
+        for (field, value) in pos {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(LogicConfigError {
+                    field,
+                    value,
+                    expected: "finite and > 0",
+                });
+            }
+        }
+        for (field, value) in [
+            ("d_t", self.d_t),
+            ("d_tau", self.d_tau),
+            ("finish_tolerance", self.finish_tolerance),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(LogicConfigError {
+                    field,
+                    value,
+                    expected: "finite and ≥ 0",
+                });
+            }
+        }
+        if self.lookahead_count > 64 {
+            return Err(LogicConfigError {
+                field: "lookahead_count",
+                value: self.lookahead_count as f64,
+                expected: "at most 64",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What one control-logic update produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogicOutput {
+    /// Desired wrench in the object frame S `[f_x, f_y, τ]`.
+    pub f_d_s: Vec3,
+    /// The carrot the object is steered to.
+    pub reference: Pose2,
+    /// Distance of the object's centre of mass to the closest point of the whole path, m.
+    pub path_error: f64,
+    /// Progress along the path in [0, 1].
+    pub progress: f64,
+    /// The path has been completed.
+    pub finished: bool,
+}
+
+/// The control logic for one path.
+#[derive(Debug, Clone)]
+pub struct ControlLogic {
+    cfg: LogicConfig,
+    path: Path,
+    tracker: PathTracker,
+    s_ref: f64,
+    last_update_s: Option<f64>,
+    finished: bool,
+}
+
+/// Why the control logic cannot be built.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum LogicError {
+    /// Bad configuration.
+    #[error(transparent)]
+    Config(#[from] LogicConfigError),
+    /// Bad path.
+    #[error("invalid path: {0}")]
+    Path(String),
+}
+
+impl ControlLogic {
+    /// Control logic for the path through `poses`.
+    pub fn new(cfg: LogicConfig, poses: Vec<Pose2>) -> Result<Self, LogicError> {
+        cfg.validate()?;
+        let path = Path::new(poses, cfg.characteristic_radius)
+            .map_err(|e| LogicError::Path(e.to_string()))?;
+        let tracker = PathTracker::new(PathTrackerConfig {
+            search_window_m: cfg.search_window,
+            look_ahead_m: cfg.max_lead,
+            finish_tolerance_m: cfg.finish_tolerance,
+        })
+        .map_err(|e| LogicError::Path(e.to_string()))?;
+        Ok(Self {
+            cfg,
+            path,
+            tracker,
+            s_ref: 0.0,
+            last_update_s: None,
+            finished: false,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &LogicConfig {
+        &self.cfg
+    }
+
+    /// The path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// One update at time `t_s` (s) with the object's pose and velocity (world frame).
+    pub fn update(&mut self, t_s: f64, object: &Pose2, velocity: Vec2, omega: f64) -> LogicOutput {
+        let dt = self
+            .last_update_s
+            .map_or(0.0, |last| (t_s - last).clamp(0.0, 1.0));
+        self.last_update_s = Some(t_s);
+        let r = self.tracker.update(&self.path, object);
+        // The carrot advances at the reference speed, but not beyond the lead cap.
+        self.s_ref = (self.s_ref + self.cfg.reference_speed * dt)
+            .min(r.reference_s)
+            .max(r.progress_s);
+        let reference = self.path.pose_at(self.s_ref);
+        let end = self.path.end();
+        let at_end = (object.position() - end.position()).norm() <= self.cfg.finish_tolerance
+            && wrap_angle(object.theta - end.theta).abs()
+                <= self.cfg.finish_tolerance / self.cfg.characteristic_radius;
+        if r.finished && at_end {
+            self.finished = true;
+        }
+        let path_error = self.path.closest_point(object.position()).distance;
+        let progress = if self.path.length() > 0.0 {
+            r.progress_s / self.path.length()
+        } else {
+            1.0
+        };
+        let f_d_s = self.wrench(object, &reference, velocity, omega);
+        LogicOutput {
+            f_d_s,
+            reference,
+            path_error,
+            progress,
+            finished: self.finished,
+        }
+    }
+
+    /// Desired wrench (in S) that steers `object` to `reference`.
+    pub fn wrench(&self, object: &Pose2, reference: &Pose2, velocity: Vec2, omega: f64) -> Vec3 {
+        let e_w = reference.position() - object.position();
+        let f_w = self.cfg.k_t * e_w - self.cfg.d_t * velocity;
+        let f_w = saturate_norm(f_w, self.cfg.max_force);
+        let tau = (self.cfg.k_tau * wrap_angle(reference.theta - object.theta)
+            - self.cfg.d_tau * omega)
+            .clamp(-self.cfg.max_torque, self.cfg.max_torque);
+        let f_s = object.rotate_inv(f_w);
+        Vec3::new(f_s.x, f_s.y, tau)
+    }
+
+    /// The wrenches the path will need from the current reference on: at `lookahead_count`
+    /// points `lookahead_spacing` apart, the wrench the logic demands when the object sits on the
+    /// path there and the carrot leads by `max_lead`. Writes into `out` (cleared first).
+    pub fn lookahead(&self, out: &mut Vec<Vec3>) {
+        out.clear();
+        for k in 0..self.cfg.lookahead_count {
+            let s = (self.s_ref + k as f64 * self.cfg.lookahead_spacing).min(self.path.length());
+            out.push(demanded_wrench(&self.path, &self.cfg, s));
+        }
+    }
+
+    /// Whether the path is completed.
+    pub fn finished(&self) -> bool {
+        self.finished
+    }
+
+    /// Progress along the path, m (arc parameter).
+    pub fn progress_s(&self) -> f64 {
+        self.tracker.progress()
+    }
+}
+
+/// The wrench the control logic demands with the object on the path at arc parameter `s` and
+/// the reference `max_lead` ahead: what a formation must be able to exert there.
+pub fn demanded_wrench(path: &Path, cfg: &LogicConfig, s: f64) -> Vec3 {
+    let here = path.pose_at(s);
+    let ahead = path.pose_at((s + cfg.max_lead).min(path.length()));
+    let e_w = ahead.position() - here.position();
+    let f_w = saturate_norm(cfg.k_t * e_w, cfg.max_force);
+    let tau =
+        (cfg.k_tau * wrap_angle(ahead.theta - here.theta)).clamp(-cfg.max_torque, cfg.max_torque);
+    let f_s = here.rotate_inv(f_w);
+    Vec3::new(f_s.x, f_s.y, tau)
+}
+
+/// The demanded wrench at every `spacing` along the whole path (for `analyze` and
+/// `robots-needed`).
+pub fn demanded_wrenches(path: &Path, cfg: &LogicConfig, spacing: f64) -> Vec<(f64, Vec3)> {
+    let n = (path.length() / spacing.max(1e-3)).ceil() as usize;
+    (0..n)
+        .map(|k| {
+            let s = (k as f64 * spacing).min(path.length());
+            (s, demanded_wrench(path, cfg, s))
+        })
+        .filter(|(_, w)| w.norm() > 1e-9)
+        .collect()
+}
+
+fn saturate_norm(v: Vec2, max: f64) -> Vec2 {
+    let n = v.norm();
+    if n > max { v * (max / n) } else { v }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn straight() -> ControlLogic {
+        ControlLogic::new(
+            LogicConfig::default(),
+            vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(1.0, 0.0, 0.0)],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn carrot_advances_at_reference_speed_and_is_capped() {
+        let mut l = straight();
+        let o = Pose2::new(0.0, 0.0, 0.0);
+        l.update(0.0, &o, Vec2::zeros(), 0.0);
+        let out = l.update(1.0, &o, Vec2::zeros(), 0.0);
+        // 1 s at 0.02 m/s: carrot 2 cm ahead, force K_t · 0.02 along +x (S = W here).
+        assert!((out.reference.x - 0.02).abs() < 1e-9);
+        assert!((out.f_d_s.x - 60.0 * 0.02).abs() < 1e-9 && out.f_d_s.y.abs() < 1e-12);
+        // Object stuck: the carrot stops at max_lead.
+        let mut out = l.update(2.0, &o, Vec2::zeros(), 0.0);
+        for k in 3..100 {
+            out = l.update(k as f64, &o, Vec2::zeros(), 0.0);
+        }
+        assert!((out.reference.x - 0.06).abs() < 1e-9);
+        assert!((out.f_d_s.x - 3.6).abs() < 1e-9);
+    }
+
+    #[test]
+    fn wrench_is_expressed_in_the_object_frame_and_saturated() {
+        let l = straight();
+        // Object rotated by +90°: a world +x error is −y in S.
+        let o = Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let r = Pose2::new(1.0, 0.0, std::f64::consts::FRAC_PI_2 + 1.0);
+        let w = l.wrench(&o, &r, Vec2::zeros(), 0.0);
+        assert!(w.x.abs() < 1e-12 && (w.y + 6.0).abs() < 1e-12, "{w:?}");
+        assert!((w.z - 0.6).abs() < 1e-12);
+    }
+
+    #[test]
+    fn finishes_at_the_end() {
+        let mut l = straight();
+        let end = Pose2::new(1.0, 0.0, 0.0);
+        let mut t = 0.0;
+        // Walk the object along the path behind the carrot.
+        for k in 0..=200 {
+            let o = Pose2::new((k as f64 / 200.0).min(1.0), 0.0, 0.0);
+            t += 1.0;
+            l.update(t, &o, Vec2::zeros(), 0.0);
+        }
+        let out = l.update(t + 1.0, &end, Vec2::zeros(), 0.0);
+        assert!(out.finished && (out.progress - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn demanded_wrench_on_pure_rotation_is_pure_torque() {
+        let path = Path::new(
+            vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.0, 0.0, 1.5)],
+            0.2,
+        )
+        .unwrap();
+        let w = demanded_wrench(&path, &LogicConfig::default(), 0.05);
+        assert!(w.x.abs() < 1e-12 && w.y.abs() < 1e-12 && w.z > 0.0);
+    }
+}
