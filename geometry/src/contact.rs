@@ -554,6 +554,22 @@ mod tests {
     }
 
     #[test]
+    fn params_from_toml_use_defaults_and_reject_unknown_fields() {
+        let p: ContactParams = toml::from_str("robot_radius = 0.2").unwrap();
+        assert_eq!(p.robot_radius, 0.2);
+        assert_eq!(p.sensor_length, ContactParams::default().sensor_length);
+        assert!(toml::from_str::<ContactParams>("radius = 0.2").is_err());
+        let p: ContactParams = toml::from_str("corner_margin = -0.1").unwrap();
+        assert!(matches!(
+            p.validate(),
+            Err(ContactError::BadParam {
+                field: "corner_margin",
+                ..
+            })
+        ));
+    }
+
+    #[test]
     fn bad_params_and_tiny_object_are_errors() {
         let poly = Polygon::rectangle(0.5, 0.5).unwrap();
         let bad = ContactParams {

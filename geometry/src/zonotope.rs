@@ -215,7 +215,7 @@ impl Zonotope {
             if len <= ZERO_REL * largest || len == 0.0 {
                 continue;
             }
-            let u = h / len;
+            let u = h * len.recip();
             match (0..m).find(|&j| {
                 self.generators[j].cross(&u).norm_squared() <= PARALLEL_TOL * PARALLEL_TOL
             }) {
@@ -303,10 +303,12 @@ impl Zonotope {
             for j in (i + 1)..m {
                 let c = self.generators[i].cross(&self.generators[j]);
                 let len = c.norm();
+                // Merging guarantees len > PARALLEL_TOL, so the reciprocal is finite.
+                let a = c * len.recip();
                 if len > best.0 {
-                    best = (len, c / len);
+                    best = (len, a);
                 }
-                self.pairs[p].normal = c / len;
+                self.pairs[p].normal = a;
                 p += 1;
             }
         }
