@@ -16,6 +16,7 @@ pub mod alpso;
 pub mod assignment;
 pub mod force_based;
 pub mod geometric;
+pub mod navigation;
 pub mod negotiation;
 pub mod organizer;
 pub mod problem;

@@ -1,1 +1,515 @@
+//! Grid navigation to the pre-contact poses: A* on an occupancy grid over the lab, with the object
+//! grown by the robot radius + a margin and the other robots as discs; the path is shortened by
+//! line-of-sight shortcutting and re-planned when something moves onto it.
+//!
+//! Safety of the result does not rest on the grid: a cell is free only if its centre has clearance
+//! ≥ required + half a cell diagonal (so every 8-connected step is clear), and every shortcut is
+//! checked by sampling the exact clearance, which is 1-Lipschitz, with the sample spacing added
+//! to the requirement. Search is bounded by `max_expansions`: an unreachable goal is an error,
+//! never a hang.
 
+use geometry::{FeasibleSet, Polygon, PolygonError, Pose2, Vec2};
+use serde::{Deserialize, Serialize};
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use thiserror::Error;
+
+/// Navigation parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NavConfig {
+    /// Lab lower-left corner in W, m.
+    pub lab_min: [f64; 2],
+    /// Lab upper-right corner in W, m (the paper's lab: 4 m × 3 m).
+    pub lab_max: [f64; 2],
+    /// Grid cell size, m.
+    pub resolution: f64,
+    /// Robot radius, m.
+    pub robot_radius: f64,
+    /// Extra clearance to the object beyond the robot radius, m.
+    pub object_margin: f64,
+    /// Extra clearance between two robot discs, m.
+    pub robot_margin: f64,
+    /// Extra clearance to the lab walls beyond the robot radius, m.
+    pub wall_margin: f64,
+    /// Pre-contact stand-off: the robot centre waits this far outside its dilated edge, m.
+    pub standoff: f64,
+    /// Largest number of A* node expansions before giving up.
+    pub max_expansions: usize,
+}
+
+impl Default for NavConfig {
+    fn default() -> Self {
+        Self {
+            lab_min: [0.0, 0.0],
+            lab_max: [4.0, 3.0],
+            resolution: 0.02,
+            robot_radius: 0.135,
+            object_margin: 0.02,
+            robot_margin: 0.02,
+            wall_margin: 0.0,
+            standoff: 0.05,
+            max_expansions: 400_000,
+        }
+    }
+}
+
+/// Why no path could be given.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum NavError {
+    /// A parameter is out of range.
+    #[error("navigation parameter `{field}` = {value} is invalid ({expected})")]
+    BadParameter {
+        /// Field.
+        field: &'static str,
+        /// Value.
+        value: f64,
+        /// What is accepted.
+        expected: &'static str,
+    },
+    /// The start has less clearance than required (robot overlaps an obstacle or wall).
+    #[error(
+        "start ({x:.3}, {y:.3}) is inside an obstacle or too close to one (clearance {clearance:.3} m)"
+    )]
+    StartBlocked {
+        /// x, m.
+        x: f64,
+        /// y, m.
+        y: f64,
+        /// Its clearance beyond the requirement, m (negative).
+        clearance: f64,
+    },
+    /// The goal has less clearance than required.
+    #[error(
+        "goal ({x:.3}, {y:.3}) is inside an obstacle or too close to one (clearance {clearance:.3} m)"
+    )]
+    GoalBlocked {
+        /// x, m.
+        x: f64,
+        /// y, m.
+        y: f64,
+        /// Its clearance beyond the requirement, m (negative).
+        clearance: f64,
+    },
+    /// Every reachable cell was searched: the goal is cut off.
+    #[error("goal ({x:.3}, {y:.3}) is unreachable: all {expanded} reachable cells searched")]
+    Unreachable {
+        /// Goal x, m.
+        x: f64,
+        /// Goal y, m.
+        y: f64,
+        /// Cells expanded.
+        expanded: usize,
+    },
+    /// The search hit `max_expansions`.
+    #[error("search gave up after {0} expansions (max_expansions)")]
+    SearchLimit(usize),
+    /// The object polygon could not be placed in the world.
+    #[error("object polygon: {0}")]
+    Polygon(#[from] PolygonError),
+}
+
+impl NavConfig {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), NavError> {
+        let bad = |field, value: f64, expected| {
+            Err(NavError::BadParameter {
+                field,
+                value,
+                expected,
+            })
+        };
+        for (field, v) in [
+            ("resolution", self.resolution),
+            ("robot_radius", self.robot_radius),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(field, v, "finite, > 0");
+            }
+        }
+        for (field, v) in [
+            ("object_margin", self.object_margin),
+            ("robot_margin", self.robot_margin),
+            ("wall_margin", self.wall_margin),
+            ("standoff", self.standoff),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(field, v, "finite, ≥ 0");
+            }
+        }
+        for k in 0..2 {
+            if !(self.lab_min[k].is_finite()
+                && self.lab_max[k].is_finite()
+                && self.lab_max[k] > self.lab_min[k])
+            {
+                return bad("lab_max", self.lab_max[k], "finite and > lab_min");
+            }
+        }
+        let cells = ((self.lab_max[0] - self.lab_min[0]) / self.resolution)
+            * ((self.lab_max[1] - self.lab_min[1]) / self.resolution);
+        if cells > 1e8 {
+            return bad("resolution", self.resolution, "at most 1e8 grid cells");
+        }
+        if self.max_expansions == 0 {
+            return bad("max_expansions", 0.0, "≥ 1");
+        }
+        Ok(())
+    }
+}
+
+/// The pre-contact pose in W for position `w`: the robot centre on the dilated edge moved outward
+/// by `standoff`, sensor axis along the pushing normal (towards the object).
+pub fn pre_contact_pose(set: &FeasibleSet, w: f64, object_pose_w: Pose2, standoff: f64) -> Pose2 {
+    let p = set.point(w);
+    let centre_s = p.robot_center - p.normal * standoff;
+    let c = object_pose_w.transform_point(centre_s);
+    Pose2::new(c.x, c.y, object_pose_w.theta + p.heading)
+}
+
+/// What the robot must avoid, in W.
+#[derive(Debug, Clone)]
+pub struct Obstacles {
+    object_w: Option<Polygon>,
+    robots_w: Vec<Vec2>,
+}
+
+impl Obstacles {
+    /// The object (polygon in S placed at `object_pose_w`) and the other robots' centres.
+    pub fn new(
+        object_s: Option<&Polygon>,
+        object_pose_w: Pose2,
+        robots_w: &[Vec2],
+    ) -> Result<Self, NavError> {
+        let object_w = match object_s {
+            Some(p) => Some(Polygon::new(
+                p.vertices()
+                    .iter()
+                    .map(|v| object_pose_w.transform_point(*v))
+                    .collect(),
+            )?),
+            None => None,
+        };
+        Ok(Self {
+            object_w,
+            robots_w: robots_w.to_vec(),
+        })
+    }
+
+    /// Clearance of a robot centred at `p` beyond what `config` requires, m (≥ 0 ⇔ allowed).
+    pub fn clearance(&self, config: &NavConfig, p: Vec2) -> f64 {
+        let r = config.robot_radius;
+        let mut c = f64::INFINITY;
+        if let Some(o) = &self.object_w {
+            c = c.min(o.signed_distance(p) - r - config.object_margin);
+        }
+        for q in &self.robots_w {
+            c = c.min((p - q).norm() - 2.0 * r - config.robot_margin);
+        }
+        let wall = (p.x - config.lab_min[0])
+            .min(config.lab_max[0] - p.x)
+            .min(p.y - config.lab_min[1])
+            .min(config.lab_max[1] - p.y);
+        c.min(wall - r - config.wall_margin)
+    }
+
+    /// Whether the straight segment `a`–`b` keeps clearance ≥ 0 everywhere (sampled with the
+    /// Lipschitz bound, so no violation can hide between samples).
+    pub fn segment_clear(&self, config: &NavConfig, a: Vec2, b: Vec2) -> bool {
+        let len = (b - a).norm();
+        let step = config.resolution * 0.25;
+        let k = (len / step).ceil().max(1.0) as usize;
+        let spacing = len / k as f64;
+        (0..=k).all(|i| {
+            let p = a + (b - a) * (i as f64 / k as f64);
+            self.clearance(config, p) >= 0.5 * spacing
+        })
+    }
+}
+
+/// Occupancy grid over the lab (true = blocked), built conservatively from [`Obstacles`].
+#[derive(Debug, Clone)]
+pub struct OccupancyGrid {
+    nx: usize,
+    ny: usize,
+    blocked: Vec<bool>,
+}
+
+impl OccupancyGrid {
+    /// Rasterizes the obstacles.
+    pub fn build(config: &NavConfig, obstacles: &Obstacles) -> Result<Self, NavError> {
+        config.validate()?;
+        let res = config.resolution;
+        let nx = ((config.lab_max[0] - config.lab_min[0]) / res).floor() as usize;
+        let ny = ((config.lab_max[1] - config.lab_min[1]) / res).floor() as usize;
+        let inflate = res * std::f64::consts::FRAC_1_SQRT_2;
+        let mut blocked = vec![false; nx * ny];
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let p = cell_centre(config, ix, iy);
+                blocked[iy * nx + ix] = obstacles.clearance(config, p) < inflate;
+            }
+        }
+        Ok(Self { nx, ny, blocked })
+    }
+
+    /// Cells along x and y.
+    pub fn size(&self) -> (usize, usize) {
+        (self.nx, self.ny)
+    }
+
+    /// Whether cell `(ix, iy)` is blocked (outside counts as blocked).
+    pub fn is_blocked(&self, ix: usize, iy: usize) -> bool {
+        ix >= self.nx || iy >= self.ny || self.blocked[iy * self.nx + ix]
+    }
+}
+
+fn cell_centre(config: &NavConfig, ix: usize, iy: usize) -> Vec2 {
+    Vec2::new(
+        config.lab_min[0] + (ix as f64 + 0.5) * config.resolution,
+        config.lab_min[1] + (iy as f64 + 0.5) * config.resolution,
+    )
+}
+
+#[derive(PartialEq)]
+struct Node {
+    f: f64,
+    g: f64,
+    idx: usize,
+}
+impl Eq for Node {}
+impl Ord for Node {
+    fn cmp(&self, other: &Self) -> Ordering {
+        // Min-heap on f; ties by larger g (deeper first), then index for determinism.
+        other
+            .f
+            .total_cmp(&self.f)
+            .then(self.g.total_cmp(&other.g))
+            .then(other.idx.cmp(&self.idx))
+    }
+}
+impl PartialOrd for Node {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// A collision-free polyline from `start` to `goal` (both included), shortened by line of sight.
+pub fn plan_path(
+    config: &NavConfig,
+    obstacles: &Obstacles,
+    start: Vec2,
+    goal: Vec2,
+) -> Result<Vec<Vec2>, NavError> {
+    let grid = OccupancyGrid::build(config, obstacles)?;
+    plan_on_grid(config, &grid, obstacles, start, goal)
+}
+
+/// As [`plan_path`] with a prebuilt grid (re-use it for several robots with the same obstacles).
+pub fn plan_on_grid(
+    config: &NavConfig,
+    grid: &OccupancyGrid,
+    obstacles: &Obstacles,
+    start: Vec2,
+    goal: Vec2,
+) -> Result<Vec<Vec2>, NavError> {
+    let cs = obstacles.clearance(config, start);
+    if cs.is_nan() || cs < 0.0 {
+        return Err(NavError::StartBlocked {
+            x: start.x,
+            y: start.y,
+            clearance: cs,
+        });
+    }
+    let cg = obstacles.clearance(config, goal);
+    if cg.is_nan() || cg < 0.0 {
+        return Err(NavError::GoalBlocked {
+            x: goal.x,
+            y: goal.y,
+            clearance: cg,
+        });
+    }
+    if obstacles.segment_clear(config, start, goal) {
+        return Ok(vec![start, goal]);
+    }
+    let (nx, ny) = grid.size();
+    // Entry/exit cells: the nearest free cells the start/goal can reach in a straight line.
+    let attach = |p: Vec2| -> Option<usize> {
+        let res = config.resolution;
+        let cx = ((p.x - config.lab_min[0]) / res).floor() as isize;
+        let cy = ((p.y - config.lab_min[1]) / res).floor() as isize;
+        let mut best: Option<(f64, usize)> = None;
+        for dy in -3..=3 {
+            for dx in -3..=3 {
+                let (ix, iy) = (cx + dx, cy + dy);
+                if ix < 0 || iy < 0 || grid.is_blocked(ix as usize, iy as usize) {
+                    continue;
+                }
+                let c = cell_centre(config, ix as usize, iy as usize);
+                let d = (c - p).norm();
+                if best.is_none_or(|(bd, _)| d < bd) && obstacles.segment_clear(config, p, c) {
+                    best = Some((d, iy as usize * nx + ix as usize));
+                }
+            }
+        }
+        best.map(|(_, i)| i)
+    };
+    let unreachable = |expanded| NavError::Unreachable {
+        x: goal.x,
+        y: goal.y,
+        expanded,
+    };
+    let s = attach(start).ok_or(unreachable(0))?;
+    let g = attach(goal).ok_or(unreachable(0))?;
+    let gc = cell_centre(config, g % nx, g / nx);
+    let h = |i: usize| {
+        let c = cell_centre(config, i % nx, i / nx);
+        let (dx, dy) = ((c.x - gc.x).abs(), (c.y - gc.y).abs());
+        dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)
+    };
+    let mut cost = vec![f64::INFINITY; nx * ny];
+    let mut parent = vec![usize::MAX; nx * ny];
+    let mut closed = vec![false; nx * ny];
+    let mut open = BinaryHeap::new();
+    cost[s] = 0.0;
+    open.push(Node {
+        f: h(s),
+        g: 0.0,
+        idx: s,
+    });
+    let mut expanded = 0usize;
+    let res = config.resolution;
+    let mut found = false;
+    while let Some(Node { g: gi, idx, .. }) = open.pop() {
+        if closed[idx] {
+            continue;
+        }
+        closed[idx] = true;
+        if idx == g {
+            found = true;
+            break;
+        }
+        expanded += 1;
+        if expanded >= config.max_expansions {
+            return Err(NavError::SearchLimit(expanded));
+        }
+        let (ix, iy) = ((idx % nx) as isize, (idx / nx) as isize);
+        for (dx, dy) in [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ] {
+            let (jx, jy) = (ix + dx, iy + dy);
+            if jx < 0 || jy < 0 || grid.is_blocked(jx as usize, jy as usize) {
+                continue;
+            }
+            let j = jy as usize * nx + jx as usize;
+            let step = if dx != 0 && dy != 0 {
+                res * std::f64::consts::SQRT_2
+            } else {
+                res
+            };
+            let gj = gi + step;
+            if gj < cost[j] {
+                cost[j] = gj;
+                parent[j] = idx;
+                open.push(Node {
+                    f: gj + h(j),
+                    g: gj,
+                    idx: j,
+                });
+            }
+        }
+    }
+    if !found {
+        return Err(unreachable(expanded));
+    }
+    let mut cells = vec![g];
+    while let Some(&last) = cells.last() {
+        if last == s {
+            break;
+        }
+        cells.push(parent[last]);
+    }
+    cells.reverse();
+    let mut raw = Vec::with_capacity(cells.len() + 2);
+    raw.push(start);
+    raw.extend(cells.iter().map(|&i| cell_centre(config, i % nx, i / nx)));
+    raw.push(goal);
+    Ok(shortcut(config, obstacles, &raw))
+}
+
+/// Line-of-sight shortcutting: from each kept point jump to the farthest point still visible.
+pub fn shortcut(config: &NavConfig, obstacles: &Obstacles, path: &[Vec2]) -> Vec<Vec2> {
+    if path.len() <= 2 {
+        return path.to_vec();
+    }
+    let mut out = vec![path[0]];
+    let mut i = 0;
+    while i < path.len() - 1 {
+        let mut j = path.len() - 1;
+        while j > i + 1 && !obstacles.segment_clear(config, path[i], path[j]) {
+            j -= 1;
+        }
+        out.push(path[j]);
+        i = j;
+    }
+    out
+}
+
+/// Whether any segment of `path` (from the robot's position on) is blocked by `obstacles`.
+pub fn path_blocked(config: &NavConfig, obstacles: &Obstacles, path: &[Vec2]) -> bool {
+    path.windows(2)
+        .any(|s| !obstacles.segment_clear(config, s[0], s[1]))
+}
+
+/// Follows one goal: keeps a path and re-plans it when the obstacles block it.
+#[derive(Debug, Clone)]
+pub struct Navigator {
+    config: NavConfig,
+    goal: Vec2,
+    path: Vec<Vec2>,
+    replans: usize,
+}
+
+impl Navigator {
+    /// A navigator towards `goal` (W, m).
+    pub fn new(config: NavConfig, goal: Vec2) -> Result<Self, NavError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            goal,
+            path: Vec::new(),
+            replans: 0,
+        })
+    }
+
+    /// The path from `position` given the current obstacles: the old one while it is clear,
+    /// otherwise a new one.
+    pub fn update(&mut self, obstacles: &Obstacles, position: Vec2) -> Result<&[Vec2], NavError> {
+        let mut current = Vec::with_capacity(self.path.len() + 1);
+        current.push(position);
+        if self.path.len() >= 2 {
+            current.extend_from_slice(&self.path[1..]);
+        }
+        if self.path.is_empty() || path_blocked(&self.config, obstacles, &current) {
+            if !self.path.is_empty() {
+                self.replans += 1;
+                tracing::info!(replans = self.replans, "path blocked; re-planning");
+            }
+            self.path = plan_path(&self.config, obstacles, position, self.goal)?;
+        } else {
+            self.path = current;
+        }
+        Ok(&self.path)
+    }
+
+    /// Times the path had to be re-planned.
+    pub fn replans(&self) -> usize {
+        self.replans
+    }
+}

@@ -1,0 +1,154 @@
+//! A* navigation: collision-free paths to pre-contact poses, clear errors when cut off.
+
+use geometry::boxes::{PaperObject, outline};
+use geometry::{ContactParams, FeasibleSet, Pose2, Vec2};
+use organization::navigation::{
+    NavConfig, NavError, Navigator, Obstacles, plan_path, pre_contact_pose,
+};
+
+fn plus_set() -> FeasibleSet {
+    let (poly, _) = outline(&PaperObject::Plus.layout()).unwrap().centered();
+    FeasibleSet::new(&poly, &ContactParams::default()).unwrap()
+}
+
+/// Independent check: dense samples (1 mm) of every segment against the grown obstacles, computed
+/// here from the raw geometry rather than through `Obstacles`.
+fn assert_collision_free(
+    path: &[Vec2],
+    object_w: &geometry::Polygon,
+    robots: &[Vec2],
+    cfg: &NavConfig,
+) {
+    for s in path.windows(2) {
+        let n = ((s[1] - s[0]).norm() / 0.001).ceil().max(1.0) as usize;
+        for k in 0..=n {
+            let p = s[0] + (s[1] - s[0]) * (k as f64 / n as f64);
+            let d_obj = object_w.signed_distance(p);
+            assert!(
+                d_obj >= cfg.robot_radius + cfg.object_margin - 1e-9,
+                "{p:?} hits the object ({d_obj})"
+            );
+            for q in robots {
+                assert!(
+                    (p - q).norm() >= 2.0 * cfg.robot_radius + cfg.robot_margin - 1e-9,
+                    "{p:?} hits robot {q:?}"
+                );
+            }
+            assert!(p.x >= cfg.robot_radius - 1e-9 && p.x <= 4.0 - cfg.robot_radius + 1e-9);
+            assert!(p.y >= cfg.robot_radius - 1e-9 && p.y <= 3.0 - cfg.robot_radius + 1e-9);
+        }
+    }
+}
+
+fn world_polygon(set: &FeasibleSet, pose: Pose2) -> geometry::Polygon {
+    geometry::Polygon::new(
+        set.polygon()
+            .vertices()
+            .iter()
+            .map(|v| pose.transform_point(*v))
+            .collect(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn paths_to_every_side_of_the_plus_are_collision_free() {
+    let set = plus_set();
+    let cfg = NavConfig::default();
+    let pose = Pose2::new(2.0, 1.5, 0.3);
+    let robots = [Vec2::new(0.9, 0.6), Vec2::new(3.2, 2.5)];
+    let obstacles = Obstacles::new(Some(set.polygon()), pose, &robots).unwrap();
+    let object_w = world_polygon(&set, pose);
+    let start = Vec2::new(0.3, 2.7);
+    let mut count = 0;
+    for k in 0..16 {
+        let w = set.total_length() * (k as f64 + 0.5) / 16.0;
+        let goal = pre_contact_pose(&set, w, pose, cfg.standoff).position();
+        match plan_path(&cfg, &obstacles, start, goal) {
+            Ok(path) => {
+                assert_eq!(path[0], start);
+                assert_eq!(*path.last().unwrap(), goal);
+                assert_collision_free(&path, &object_w, &robots, &cfg);
+                count += 1;
+            }
+            // Goals next to a parked robot may be legitimately blocked; nothing else is acceptable.
+            Err(NavError::GoalBlocked { .. }) => {}
+            Err(e) => panic!("w = {w}: {e}"),
+        }
+    }
+    assert!(count >= 14, "{count}");
+}
+
+#[test]
+fn pre_contact_pose_faces_the_object_at_the_standoff() {
+    let set = plus_set();
+    let pose = Pose2::new(1.0, 1.0, 0.5);
+    let w = 0.37;
+    let p = pre_contact_pose(&set, w, pose, 0.05);
+    let cp = set.point(w);
+    let edge_dist = world_polygon(&set, pose).distance_to_boundary(p.position());
+    assert!(edge_dist >= set.params().offset() + 0.05 - 1e-9);
+    // Sensor axis points along the inner normal, in W.
+    let n_w = pose.rotate(cp.normal);
+    assert!((Vec2::new(p.theta.cos(), p.theta.sin()) - n_w).norm() < 1e-9);
+}
+
+#[test]
+fn unreachable_goal_is_an_error_not_a_hang() {
+    let cfg = NavConfig::default();
+    // Goal walled in by a ring of robots.
+    let centre = Vec2::new(3.0, 1.5);
+    let ring: Vec<Vec2> = (0..10)
+        .map(|k| {
+            let a = k as f64 / 10.0 * std::f64::consts::TAU;
+            centre + Vec2::new(a.cos(), a.sin()) * 0.45
+        })
+        .collect();
+    let obstacles = Obstacles::new(None, Pose2::identity(), &ring).unwrap();
+    let err = plan_path(&cfg, &obstacles, Vec2::new(0.5, 0.5), centre).unwrap_err();
+    assert!(matches!(err, NavError::Unreachable { .. }), "{err}");
+    assert!(err.to_string().contains("unreachable"));
+    // A goal inside the object, and a goal outside the lab.
+    let set = plus_set();
+    let obstacles = Obstacles::new(Some(set.polygon()), Pose2::new(2.0, 1.5, 0.0), &[]).unwrap();
+    assert!(matches!(
+        plan_path(&cfg, &obstacles, Vec2::new(0.5, 0.5), Vec2::new(2.0, 1.5)),
+        Err(NavError::GoalBlocked { .. })
+    ));
+    assert!(matches!(
+        plan_path(&cfg, &obstacles, Vec2::new(0.5, 0.5), Vec2::new(5.0, 1.5)),
+        Err(NavError::GoalBlocked { .. })
+    ));
+    // A tiny search budget gives up cleanly.
+    let tight = NavConfig {
+        max_expansions: 10,
+        ..NavConfig::default()
+    };
+    assert!(matches!(
+        plan_path(&tight, &obstacles, Vec2::new(0.5, 0.5), Vec2::new(3.6, 2.6)),
+        Err(NavError::SearchLimit(10))
+    ));
+}
+
+#[test]
+fn navigator_replans_when_a_robot_steps_onto_the_path() {
+    let cfg = NavConfig::default();
+    let set = plus_set();
+    let pose = Pose2::new(2.0, 1.5, 0.0);
+    let start = Vec2::new(0.4, 1.5);
+    let goal = Vec2::new(3.6, 1.5);
+    let mut nav = Navigator::new(cfg.clone(), goal).unwrap();
+    let free = Obstacles::new(Some(set.polygon()), pose, &[]).unwrap();
+    let first = nav.update(&free, start).unwrap().to_vec();
+    assert_eq!(nav.replans(), 0);
+    // Put a robot on the first corner of the path.
+    let blocker = first[1];
+    let robots = [blocker];
+    let blocked = Obstacles::new(Some(set.polygon()), pose, &robots).unwrap();
+    let second = nav.update(&blocked, start).unwrap().to_vec();
+    assert_eq!(nav.replans(), 1);
+    assert_collision_free(&second, &world_polygon(&set, pose), &robots, &cfg);
+    // Unchanged obstacles: path kept.
+    nav.update(&blocked, start).unwrap();
+    assert_eq!(nav.replans(), 1);
+}
