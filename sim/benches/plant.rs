@@ -19,7 +19,7 @@ fn pushing_plant(params: &SimParams) -> Plant {
         Pose2::new(-0.42 - reach, 0.0, 0.0),
         Pose2::new(-0.25, -0.08 - reach, FRAC_PI_2),
         Pose2::new(0.25, -0.08 - reach, FRAC_PI_2),
-        Pose2::new(0.0, -0.30 - reach, FRAC_PI_2),
+        Pose2::new(0.0, -0.36 - reach, FRAC_PI_2),
         Pose2::new(0.25, 0.08 + reach, -FRAC_PI_2),
     ];
     let mut plant = Plant::new(params, &shape, Pose2::identity(), &robots).expect("valid setup");

@@ -24,11 +24,17 @@ pub fn tip_penetration(shape: &Polygon, tip: Vec2, axis: Vec2) -> f64 {
             continue; // parallel edge: never crossed transversally
         }
         let ap = a - tip;
-        let t = cross2(ap, e) / denom; // along the ray
-        let s = cross2(ap, d) / denom; // along the edge, [0, 1) half-open so a vertex counts once
-        if t > 0.0 && (0.0..1.0).contains(&s) {
+        // t along the ray, s along the edge ([0, 1) half-open so a vertex counts once); compare
+        // numerators against the denominator first so that only hits pay for a division.
+        let (t_num, s_num) = (cross2(ap, e), cross2(ap, d));
+        let (t_num, s_num, den) = if denom > 0.0 {
+            (t_num, s_num, denom)
+        } else {
+            (-t_num, -s_num, -denom)
+        };
+        if t_num > 0.0 && s_num >= 0.0 && s_num < den {
             crossings += 1;
-            first = first.min(t);
+            first = first.min(t_num / den);
         }
     }
     if crossings % 2 == 1 { first } else { 0.0 }
@@ -61,6 +67,12 @@ pub fn disc_edge_contacts(
     let n = v.len();
     for i in 0..n {
         let (a, b) = (v[i], v[(i + 1) % n]);
+        // Cheap reject: farther from the edge's line than the radius (no division, no root).
+        let e = b - a;
+        let c = cross2(e, centre - a);
+        if c * c >= radius * radius * e.norm_squared() {
+            continue;
+        }
         let p = closest_point_on_segment(centre, a, b);
         let off = centre - p;
         let dist = off.norm();

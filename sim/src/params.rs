@@ -61,6 +61,11 @@ pub struct SimParams {
     pub pgs_iterations: usize,
     /// PGS stops early when no constraint changes a velocity by more than this in a sweep, m/s.
     pub pgs_tolerance_m_s: f64,
+    /// While the object clearly slides, PGS also stops when one more sweep would change the net
+    /// friction wrench by less than this fraction of `μ m g` (dimensionless).
+    pub pgs_sliding_rel_tol: f64,
+    /// Speed of the fastest support point above which the object counts as clearly sliding, m/s.
+    pub pgs_sliding_speed_m_s: f64,
     /// Penetration tolerated before position correction starts (robot discs), m.
     pub contact_slop_m: f64,
     /// Fraction of the penetration beyond the slop removed per step (Baumgarte factor), 0–1.
@@ -127,6 +132,8 @@ impl Default for SimParams {
             grid_spacing_m: 0.04,
             pgs_iterations: 12,
             pgs_tolerance_m_s: 1e-7,
+            pgs_sliding_rel_tol: 1e-3,
+            pgs_sliding_speed_m_s: 1e-4,
             contact_slop_m: 1e-4,
             contact_baumgarte: 0.2,
             robot_radius_m: 0.135,

@@ -15,10 +15,34 @@
 
 use crate::contact::{disc_edge_contacts, tip_penetration};
 use crate::mecanum::MecanumGeometry;
-use crate::solver::{self, FrictionPoint, NormalContact, Other, Velocities};
+use crate::solver::{
+    self, FrictionPoint, FrictionSum, NormalContact, Other, SolveSettings, Velocities,
+};
 use crate::support::support_grid;
 use crate::{SimError, SimParams};
 use geometry::{Polygon, Pose2, Vec2, cross2};
+
+/// A rotation with its sine and cosine evaluated once (a `Pose2` evaluates them on every use).
+#[derive(Debug, Clone, Copy)]
+struct Rot {
+    c: f64,
+    s: f64,
+}
+
+impl Rot {
+    fn of(pose: &Pose2) -> Self {
+        let (s, c) = pose.theta.sin_cos();
+        Self { c, s }
+    }
+    #[inline]
+    fn apply(self, v: Vec2) -> Vec2 {
+        Vec2::new(self.c * v.x - self.s * v.y, self.s * v.x + self.c * v.y)
+    }
+    #[inline]
+    fn inv(self, v: Vec2) -> Vec2 {
+        Vec2::new(self.c * v.x + self.s * v.y, -self.s * v.x + self.c * v.y)
+    }
+}
 
 /// A load applied to the object in its own frame (it turns with the object): for tests and for
 /// disturbances in scenarios.
@@ -77,6 +101,7 @@ pub struct Plant {
     robots: Vec<RobotState>,
     load: ExternalLoad,
     points: Vec<FrictionPoint>,
+    friction_sum: FrictionSum,
     contacts: Vec<NormalContact>,
     warm: Vec<f64>,
     robot_v: Vec<Vec2>,
@@ -113,11 +138,15 @@ impl Plant {
         let pressure = params.gravity_m_s2 * params.areal_density_kg_m2; // N per m² of footprint
         let points = support_grid(&shape, params.grid_spacing_m)?
             .into_iter()
-            .map(|s| FrictionPoint {
-                r: s.r,
-                cap: params.mu * pressure * s.area * params.dt_s,
-                m_eff: 1.0 / (1.0 / mass + s.r.norm_squared() / inertia),
-                lambda: Vec2::zeros(),
+            .map(|s| {
+                let m_eff = 1.0 / (1.0 / mass + s.r.norm_squared() / inertia);
+                FrictionPoint {
+                    r: s.r,
+                    cap: params.mu * pressure * s.area * params.dt_s,
+                    m_eff,
+                    inv_m_eff2: 1.0 / (m_eff * m_eff),
+                    lambda: Vec2::zeros(),
+                }
             })
             .collect();
         let n = robot_poses.len();
@@ -147,6 +176,7 @@ impl Plant {
             robots,
             load: ExternalLoad::default(),
             points,
+            friction_sum: FrictionSum::default(),
             contacts: Vec::with_capacity(n * (e + n)),
             warm: vec![0.0; n * (e + n)],
             robot_v: vec![Vec2::zeros(); n],
@@ -170,12 +200,14 @@ impl Plant {
         let e = self.shape.len();
         let obj_pose = self.object.pose;
         let obj_c = obj_pose.position();
+        let obj_rot = Rot::of(&obj_pose);
+        let to_obj = |q: Vec2| obj_rot.inv(q - obj_c);
         let reach = p.sensor_reach_m();
 
         // External load (object frame, follows the object).
-        let f_ext = obj_pose.rotate(self.load.force_s);
+        let f_ext = obj_rot.apply(self.load.force_s);
         let mut f_obj = f_ext;
-        let mut tau_obj = cross2(obj_pose.rotate(self.load.point_s), f_ext) + self.load.torque_nm;
+        let mut tau_obj = cross2(obj_rot.apply(self.load.point_s), f_ext) + self.load.torque_nm;
 
         for r in self.robots.iter_mut() {
             // 1. Wheel velocity loops.
@@ -186,7 +218,8 @@ impl Plant {
             }
             // 2a. Drive force towards the wheel-commanded twist, clipped by traction.
             let tw = self.geom.forward(r.wheel_rad_s);
-            let v_target = r.pose.rotate(Vec2::new(tw[0], tw[1]));
+            let rot = Rot::of(&r.pose);
+            let v_target = rot.apply(Vec2::new(tw[0], tw[1]));
             let mut f_drive = (v_target - r.velocity) * (p.robot_mass_kg / p.drive_time_constant_s);
             let fd = f_drive.norm();
             if fd > p.traction_force_max_n {
@@ -197,11 +230,11 @@ impl Plant {
             r.drive_force = f_drive;
 
             // 2b. Sensor tip: compliant, unilateral, along the robot's x-axis.
-            let axis = r.pose.rotate(Vec2::new(1.0, 0.0));
+            let axis = Vec2::new(rot.c, rot.s);
             let tip = r.pose.position() + axis * reach;
-            let tip_s = obj_pose.inverse_transform_point(tip);
-            let delta = if tip_s.norm() <= self.bound_radius {
-                tip_penetration(&self.shape, tip_s, obj_pose.rotate_inv(axis))
+            let tip_s = to_obj(tip);
+            let delta = if tip_s.norm_squared() <= self.bound_radius * self.bound_radius {
+                tip_penetration(&self.shape, tip_s, obj_rot.inv(axis))
             } else {
                 0.0
             };
@@ -231,8 +264,8 @@ impl Plant {
         let bias_of = |depth: f64| p.contact_baumgarte * (depth - p.contact_slop_m).max(0.0) / dt;
         let mut max_pen = self.max_penetration;
         for i in 0..n {
-            let c_s = obj_pose.inverse_transform_point(self.robots[i].pose.position());
-            if c_s.norm() < self.bound_radius + radius {
+            let c_s = to_obj(self.robots[i].pose.position());
+            if c_s.norm_squared() < (self.bound_radius + radius).powi(2) {
                 let (contacts, warm) = (&mut self.contacts, &self.warm);
                 disc_edge_contacts(&self.shape, c_s, radius, |c| {
                     max_pen = max_pen.max(c.depth);
@@ -244,7 +277,7 @@ impl Plant {
                             r: c.point,
                             n_s: c.normal,
                         },
-                        n: obj_pose.rotate(c.normal),
+                        n: obj_rot.apply(c.normal),
                         bias: bias_of(c.depth),
                         m_eff: 1.0 / (inv_mr + inv_m + rn * rn * inv_i),
                         lambda: warm[key],
@@ -283,22 +316,31 @@ impl Plant {
             *v = r.velocity;
         }
         let mut vel = Velocities {
-            obj_v: obj_pose.rotate_inv(self.object.velocity),
+            obj_v: obj_rot.inv(self.object.velocity),
             obj_w: self.object.omega,
             inv_m,
             inv_i,
             robot_v: &mut self.robot_v,
             inv_m_robot: inv_mr,
         };
-        solver::warm_start(&self.points, &self.contacts, &mut vel);
+        solver::warm_start(&self.friction_sum, &self.contacts, &mut vel);
+        let settings = SolveSettings {
+            max_iter: p.pgs_iterations,
+            tol: p.pgs_tolerance_m_s,
+            reach: self.bound_radius,
+            friction_impulse: p.mu * self.mass * p.gravity_m_s2 * dt,
+            lever: (self.inertia / self.mass).sqrt(),
+            rel_tol: p.pgs_sliding_rel_tol,
+            sliding_speed: p.pgs_sliding_speed_m_s,
+        };
         self.last_iterations = solver::solve(
             &mut self.points,
+            &mut self.friction_sum,
             &mut self.contacts,
             &mut vel,
-            p.pgs_iterations,
-            p.pgs_tolerance_m_s,
+            &settings,
         );
-        self.object.velocity = obj_pose.rotate(vel.obj_v);
+        self.object.velocity = obj_rot.apply(vel.obj_v);
         self.object.omega = vel.obj_w;
         self.warm.iter_mut().for_each(|w| *w = 0.0);
         for c in &self.contacts {
@@ -387,14 +429,9 @@ impl Plant {
     /// Friction wrench the floor exerted on the object in the last step: force in the world
     /// frame, N, and torque about the centre of mass, N·m.
     pub fn friction_wrench(&self) -> (Vec2, f64) {
-        let mut f = Vec2::zeros();
-        let mut tau = 0.0;
-        for p in &self.points {
-            f += p.lambda;
-            tau += cross2(p.r, p.lambda);
-        }
         let dt = self.params.dt_s;
-        (self.object.pose.rotate(f) / dt, tau / dt)
+        let s = &self.friction_sum;
+        (self.object.pose.rotate(s.force) / dt, s.torque / dt)
     }
 
     /// Kinetic energy of object and robots, J.
@@ -414,7 +451,7 @@ impl Plant {
         self.max_penetration
     }
 
-    /// PGS sweeps used in the last step.
+    /// Gauss–Seidel friction sweeps used in the last step (0 when the warm start already solved it).
     pub fn last_pgs_iterations(&self) -> usize {
         self.last_iterations
     }

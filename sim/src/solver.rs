@@ -25,8 +25,18 @@ pub(crate) struct FrictionPoint {
     pub cap: f64,
     /// Scalar effective mass.
     pub m_eff: f64,
+    /// `1 / m_eff²`, to measure velocity changes without a division in the sweep.
+    pub inv_m_eff2: f64,
     /// Accumulated impulse, object frame (warm start).
     pub lambda: Vec2,
+}
+
+/// Sum of all support-point impulses (object frame) and their moment: what the warm start
+/// applies. Recomputed exactly at the end of every sweep, so it never drifts from the impulses.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct FrictionSum {
+    pub force: Vec2,
+    pub torque: f64,
 }
 
 /// What the robot disc touches.
@@ -76,14 +86,9 @@ impl Velocities<'_> {
 }
 
 /// Applies the warm-start impulses of all constraints.
-pub(crate) fn warm_start(
-    points: &[FrictionPoint],
-    contacts: &[NormalContact],
-    vel: &mut Velocities,
-) {
-    for p in points {
-        vel.apply_friction(p.r, p.lambda);
-    }
+pub(crate) fn warm_start(sum: &FrictionSum, contacts: &[NormalContact], vel: &mut Velocities) {
+    vel.obj_v += sum.force * vel.inv_m;
+    vel.obj_w += sum.torque * vel.inv_i;
     for c in contacts {
         apply_contact(c, c.lambda, vel);
     }
@@ -110,16 +115,45 @@ fn separation_velocity(c: &NormalContact, vel: &Velocities) -> f64 {
     }
 }
 
-/// Runs up to `max_iter` sweeps; returns the number of sweeps done. Stops early when no
-/// constraint changed a velocity by more than `tol` (m/s) during a sweep.
+/// Convergence settings of one solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SolveSettings {
+    /// Maximum number of sweeps.
+    pub max_iter: usize,
+    /// Absolute tolerance: stop when no constraint changes a velocity by more than this, m/s.
+    pub tol: f64,
+    /// Largest distance of a support point from the centre of mass, m.
+    pub reach: f64,
+    /// Impulse scale of the whole friction wrench, `μ m g dt` (N·s), and its lever, m.
+    pub friction_impulse: f64,
+    /// Characteristic lever `√(I/m)`, m.
+    pub lever: f64,
+    /// Relative tolerance on the net friction wrench while the object clearly slides.
+    pub rel_tol: f64,
+    /// Speed above which the object counts as clearly sliding, m/s.
+    pub sliding_speed: f64,
+}
+
+/// Solves the step's impulses; returns the number of Gauss–Seidel friction sweeps done.
+///
+/// - An object whose every point moves slower than ~1e-12 m/s after warm start is already solved
+///   (zero slip, impulses inside their discs): no sweep.
+/// - While the object clearly slides, a cheap Jacobi-style residual pass (no dependency chain)
+///   first asks how much one more sweep would change the *net* friction wrench; below `rel_tol`
+///   of `μ m g` the warm start stands. Only the net wrench acts on a rigid body, so this bounds the
+///   error of the motion, not just of some impulse.
+/// - Otherwise Gauss–Seidel sweeps (contacts, then support points) until no constraint changes a
+///   velocity by more than `tol`, or (sliding) the relative criterion above holds and no contact
+///   changed a velocity by more than `rel_tol` of the sliding speed.
 pub(crate) fn solve(
     points: &mut [FrictionPoint],
+    sum: &mut FrictionSum,
     contacts: &mut [NormalContact],
     vel: &mut Velocities,
-    max_iter: usize,
-    tol: f64,
+    s: &SolveSettings,
 ) -> usize {
-    for it in 0..max_iter {
+    let mut sweeps = 0;
+    for _ in 0..s.max_iter {
         let mut max_dv = 0.0f64;
         for c in contacts.iter_mut() {
             let vn = separation_velocity(c, vel);
@@ -131,24 +165,100 @@ pub(crate) fn solve(
                 max_dv = max_dv.max(dl.abs() / c.m_eff);
             }
         }
-        for p in points.iter_mut() {
-            let u = vel.obj_v + Vec2::new(-p.r.y, p.r.x) * vel.obj_w;
-            let mut l = p.lambda - u * p.m_eff;
-            let n2 = l.norm_squared();
-            if n2 > p.cap * p.cap {
-                l *= p.cap / n2.sqrt();
+        let speed = vel.obj_v.norm() + vel.obj_w.abs() * s.reach;
+        if speed <= 1e-12 {
+            if max_dv <= s.tol {
+                break;
             }
-            let dl = l - p.lambda;
-            p.lambda = l;
-            vel.apply_friction(p.r, dl);
-            let d2 = dl.norm_squared();
-            if d2 > max_dv * max_dv * p.m_eff * p.m_eff {
-                max_dv = d2.sqrt() / p.m_eff;
-            }
+            continue;
         }
-        if max_dv <= tol {
-            return it + 1;
+        let sliding = speed > s.sliding_speed;
+        // Contact changes count relative to the sliding speed too: they are re-solved next step
+        // from this step's impulses anyway.
+        if sliding
+            && max_dv <= s.tol.max(s.rel_tol * speed)
+            && wrench_residual(points, vel, s) <= s.rel_tol
+        {
+            break;
+        }
+        max_dv = max_dv.max(friction_sweep(points, sum, vel));
+        sweeps += 1;
+        if max_dv <= s.tol {
+            break;
         }
     }
-    max_iter
+    sweeps
+}
+
+/// Relative change of the net friction wrench one Jacobi update from the current velocity would
+/// make (force over `μ m g dt`, torque over `μ m g dt · lever`). Every point is independent here,
+/// so the loop vectorises and has no long dependency chain.
+fn wrench_residual(points: &[FrictionPoint], vel: &Velocities, s: &SolveSettings) -> f64 {
+    let (vx, vy, w) = (vel.obj_v.x, vel.obj_v.y, vel.obj_w);
+    let (mut fx, mut fy, mut tau) = (0.0, 0.0, 0.0);
+    for p in points {
+        let (rx, ry) = (p.r.x, p.r.y);
+        let mut lx = p.lambda.x - (vx - ry * w) * p.m_eff;
+        let mut ly = p.lambda.y - (vy + rx * w) * p.m_eff;
+        let n2 = lx * lx + ly * ly;
+        // Branch-free projection scale so the loop vectorises (n2 = 0 gives ∞ → 1).
+        let sc = (p.cap * p.cap / n2).min(1.0).sqrt();
+        lx = lx * sc - p.lambda.x;
+        ly = ly * sc - p.lambda.y;
+        fx += lx;
+        fy += ly;
+        tau += rx * ly - ry * lx;
+    }
+    let f = (fx * fx + fy * fy).sqrt() / s.friction_impulse;
+    let t = tau.abs() / (s.friction_impulse * s.lever);
+    f.max(t)
+}
+
+/// One Gauss–Seidel sweep over the support points; returns the largest velocity change made.
+///
+/// The body velocity lives in locals for the whole sweep: the sweep is one long dependency chain
+/// (each point sees its predecessors' impulses), so keeping it in registers is what sets the speed.
+fn friction_sweep(
+    points: &mut [FrictionPoint],
+    sum: &mut FrictionSum,
+    vel: &mut Velocities,
+) -> f64 {
+    let (mut vx, mut vy, mut w) = (vel.obj_v.x, vel.obj_v.y, vel.obj_w);
+    let (mut sx, mut sy, mut st) = (0.0, 0.0, 0.0);
+    let (inv_m, inv_i) = (vel.inv_m, vel.inv_i);
+    let mut max_d2 = 0.0f64; // largest (Δλ / m_eff)²
+    for p in points.iter_mut() {
+        let (rx, ry) = (p.r.x, p.r.y);
+        let ux = vx - ry * w;
+        let uy = vy + rx * w;
+        let mut lx = p.lambda.x - ux * p.m_eff;
+        let mut ly = p.lambda.y - uy * p.m_eff;
+        let n2 = lx * lx + ly * ly;
+        let cap = p.cap;
+        if n2 > cap * cap {
+            let s = cap / n2.sqrt();
+            lx *= s;
+            ly *= s;
+        }
+        let dx = lx - p.lambda.x;
+        let dy = ly - p.lambda.y;
+        p.lambda = Vec2::new(lx, ly);
+        sx += lx;
+        sy += ly;
+        st += rx * ly - ry * lx;
+        vx += dx * inv_m;
+        vy += dy * inv_m;
+        w += (rx * dy - ry * dx) * inv_i;
+        let d2 = (dx * dx + dy * dy) * p.inv_m_eff2;
+        if d2 > max_d2 {
+            max_d2 = d2;
+        }
+    }
+    vel.obj_v = Vec2::new(vx, vy);
+    vel.obj_w = w;
+    *sum = FrictionSum {
+        force: Vec2::new(sx, sy),
+        torque: st,
+    };
+    max_d2.sqrt()
 }
