@@ -2,5 +2,8 @@
 //! The binaries' shared code: command-line subcommands and the wiring of the crates into a
 //! running system.
 
+pub mod batch_summary;
 pub mod cli;
+pub mod metrics;
+pub mod report;
 pub mod runlog;

@@ -1,0 +1,319 @@
+//! The self-contained `report.html` of one run: header and metrics, Fig. 4-like snapshots, path
+//! error (Fig. 5), per-robot forces (Fig. 6 right), an animation and the event list. Everything is
+//! inline (SVG, CSS, JS, JSON); the page loads nothing from anywhere.
+
+use super::ReportError;
+use super::animation::{PLAYER_JS, animation_data};
+use super::charts::{ChartSpec, Series, decimate_min_max, line_chart, robot_color};
+use super::snapshot::{snapshot_indices, snapshot_svg};
+use crate::metrics::{Metrics, centred_moving_average, moving_average_window};
+use crate::runlog::RunLog;
+use plotters::style::RGBColor;
+use std::fmt::Write;
+
+/// Number of still images (the paper's Fig. 4 shows four to six per run).
+pub const SNAPSHOTS: usize = 6;
+
+/// Most points per curve in the static plots (min/max thinning keeps the spikes).
+const MAX_PLOT_POINTS: usize = 2000;
+
+/// Escapes text for HTML element content and attribute values.
+pub fn escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// JSON that can sit inside `<script type="application/json">`: `<` only occurs inside JSON
+/// strings, where `\u003c` means the same, so `</script>` in a text cannot end the element.
+pub fn json_for_script<T: serde::Serialize>(value: &T) -> Result<String, ReportError> {
+    Ok(serde_json::to_string(value)?.replace('<', "\\u003c"))
+}
+
+/// Page style shared by the run report and the batch summary.
+pub const CSS: &str = "body{font-family:sans-serif;margin:1.5em;max-width:1250px;color:#222}\
+table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;\
+text-align:right}th{background:#f0f0f0}td.l,th.l{text-align:left}.ok{color:#080;font-weight:bold}\
+.fail{color:#b00;font-weight:bold}.grid{display:flex;flex-wrap:wrap;gap:8px}\
+.grid>div{border:1px solid #ddd}section{margin-bottom:2em}canvas{border:1px solid #ccc}";
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "—".to_string(), |x| format!("{x:.digits$}"))
+}
+
+/// Renders the report page of a run whose metrics are already computed.
+pub fn render_report(log: &RunLog, metrics: &Metrics) -> Result<String, ReportError> {
+    let h = &log.header;
+    let mut page = String::new();
+    let title = format!("{} — seed {} — {}", h.scenario, h.seed, h.organizer);
+    let outcome = if log.outcome.success {
+        "<span class=\"ok\">success</span>"
+    } else {
+        "<span class=\"fail\">failure</span>"
+    };
+    // Writing into a String cannot fail; the `let _` below are for `fmt::Result` only.
+    let _ = write!(
+        page,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\
+         <style>{CSS}</style></head><body>\n",
+        escape(&title)
+    );
+    let _ = write!(
+        page,
+        "<section id=\"summary\"><h1>{}</h1><table>\
+         <tr><th class=\"l\">scenario</th><td class=\"l\">{}</td></tr>\
+         <tr><th class=\"l\">seed</th><td class=\"l\">{}</td></tr>\
+         <tr><th class=\"l\">organizer</th><td class=\"l\">{}</td></tr>\
+         <tr><th class=\"l\">outcome</th><td class=\"l\">{} ({})</td></tr>\
+         <tr><th class=\"l\">robots</th><td class=\"l\">{}</td></tr>\
+         <tr><th class=\"l\">simulated / wall time</th><td class=\"l\">{:.2} s / {:.2} s</td></tr>\
+         </table></section>",
+        escape(&title),
+        escape(&h.scenario),
+        h.seed,
+        escape(&h.organizer),
+        outcome,
+        escape(&log.outcome.reason),
+        h.robots,
+        log.outcome.end_time,
+        log.outcome.wall_time,
+    );
+    metrics_section(&mut page, metrics);
+    snapshots_section(&mut page, log)?;
+    path_error_section(&mut page, log, metrics)?;
+    forces_section(&mut page, log)?;
+    animation_section(&mut page, log)?;
+    events_section(&mut page, log);
+    page.push_str("</body></html>\n");
+    Ok(page)
+}
+
+fn metrics_section(page: &mut String, m: &Metrics) {
+    let _ = write!(
+        page,
+        "<section id=\"metrics\"><h2>Metrics</h2><table>\
+         <tr><th class=\"l\">path error max (from first Push)</th><td>{:.2} cm</td></tr>\
+         <tr><th class=\"l\">path error median (from first Push)</th><td>{:.2} cm</td></tr>\
+         <tr><th class=\"l\">path error max / median (all samples)</th><td>{:.2} / {:.2} cm</td></tr>\
+         <tr><th class=\"l\">first Push at</th><td>{} s</td></tr>\
+         <tr><th class=\"l\">success</th><td>{}</td></tr>\
+         <tr><th class=\"l\">completion time</th><td>{} s</td></tr>\
+         <tr><th class=\"l\">reorganizations</th><td>{}</td></tr>\
+         <tr><th class=\"l\">safety events</th><td>{}</td></tr></table>",
+        100.0 * m.path_error_max_m,
+        100.0 * m.path_error_median_m,
+        100.0 * m.path_error_max_all_m,
+        100.0 * m.path_error_median_all_m,
+        fmt_opt(m.push_start_s, 2),
+        m.success,
+        fmt_opt(m.completion_time_s, 2),
+        m.reorganizations,
+        m.safety_events,
+    );
+    page.push_str(
+        "<table><tr><th>robot</th><th>force RMS (250 ms avg − desired), N</th>\
+         <th>orientation error p95, °</th><th>orientation error max, °</th>\
+         <th>lateral error p95, cm</th><th>max desired force, N</th>\
+         <th>max measured force, N</th><th>time in Push, s</th></tr>\n",
+    );
+    for r in &m.robots {
+        let _ = writeln!(
+            page,
+            "<tr><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.2}</td>\
+             <td>{:.2}</td><td>{:.2}</td><td>{:.1}</td></tr>",
+            r.id,
+            r.force_rms_n,
+            r.orientation_error_p95_deg,
+            r.orientation_error_max_deg,
+            100.0 * r.lateral_error_p95_m,
+            r.max_desired_force_n,
+            r.max_measured_force_n,
+            r.push_time_s,
+        );
+    }
+    page.push_str("</table></section>\n");
+}
+
+fn snapshots_section(page: &mut String, log: &RunLog) -> Result<(), ReportError> {
+    page.push_str(
+        "<section id=\"snapshots\"><h2>Snapshots</h2><p>Object outline, robots as discs \
+         (sensor white, measured force red, full bar = f̄), desired path dashed, path covered \
+         so far orange.</p><div class=\"grid\">\n",
+    );
+    for i in snapshot_indices(log.samples.len(), SNAPSHOTS) {
+        let _ = writeln!(page, "<div>{}</div>", snapshot_svg(log, i, 390)?);
+    }
+    page.push_str("</div></section>\n");
+    Ok(())
+}
+
+fn path_error_section(page: &mut String, log: &RunLog, m: &Metrics) -> Result<(), ReportError> {
+    let points: Vec<(f64, f64)> = log
+        .samples
+        .iter()
+        .map(|s| (s.t, 100.0 * s.path_error))
+        .collect();
+    let mut series = vec![Series {
+        label: "path error".into(),
+        points: decimate_min_max(&points, MAX_PLOT_POINTS),
+        color: RGBColor(31, 119, 180),
+        opacity: 1.0,
+        width: 1,
+        dashed: false,
+    }];
+    let (t0, t1) = (
+        log.samples.first().map_or(0.0, |s| s.t),
+        log.samples.last().map_or(0.0, |s| s.t),
+    );
+    series.push(Series {
+        label: format!(
+            "median from first Push {:.2} cm",
+            100.0 * m.path_error_median_m
+        ),
+        points: vec![
+            (m.push_start_s.unwrap_or(t0), 100.0 * m.path_error_median_m),
+            (t1, 100.0 * m.path_error_median_m),
+        ],
+        color: RGBColor(0, 0, 0),
+        opacity: 0.7,
+        width: 1,
+        dashed: true,
+    });
+    let svg = line_chart(
+        &ChartSpec {
+            title: "Path error (distance of the centre of mass to the path)",
+            x_label: "t [s]",
+            y_label: "path error [cm]",
+            size: (1100, 320),
+        },
+        &series,
+    )?;
+    let _ = writeln!(
+        page,
+        "<section id=\"path-error\"><h2>Path error</h2>{svg}</section>"
+    );
+    Ok(())
+}
+
+fn forces_section(page: &mut String, log: &RunLog) -> Result<(), ReportError> {
+    let h = &log.header;
+    let window = moving_average_window(h.sample_period);
+    page.push_str(
+        "<section id=\"forces\"><h2>Forces</h2><p>Desired force red, measured force in the \
+         robot's colour, its centred 250 ms moving average black, f̄ dashed.</p>\n",
+    );
+    let (t0, t1) = (
+        log.samples.first().map_or(0.0, |s| s.t),
+        log.samples.last().map_or(0.0, |s| s.t),
+    );
+    for id in 0..h.robots {
+        let t: Vec<f64> = log.samples.iter().map(|s| s.t).collect();
+        let meas: Vec<f64> = log.samples.iter().map(|s| s.robots[id].f_meas).collect();
+        let avg = centred_moving_average(&meas, window);
+        let zip = |v: &[f64]| -> Vec<(f64, f64)> {
+            decimate_min_max(
+                &t.iter().copied().zip(v.iter().copied()).collect::<Vec<_>>(),
+                MAX_PLOT_POINTS,
+            )
+        };
+        let des: Vec<f64> = log.samples.iter().map(|s| s.robots[id].f_des).collect();
+        let series = [
+            Series {
+                label: "measured".into(),
+                points: zip(&meas),
+                color: robot_color(id),
+                opacity: 0.6,
+                width: 1,
+                dashed: false,
+            },
+            Series {
+                label: "desired".into(),
+                points: zip(&des),
+                color: RGBColor(230, 0, 0),
+                opacity: 1.0,
+                width: 2,
+                dashed: false,
+            },
+            Series {
+                label: "250 ms average".into(),
+                points: zip(&avg),
+                color: RGBColor(0, 0, 0),
+                opacity: 1.0,
+                width: 1,
+                dashed: false,
+            },
+            Series {
+                label: "f̄".into(),
+                points: vec![(t0, h.max_force), (t1, h.max_force)],
+                color: RGBColor(120, 120, 120),
+                opacity: 1.0,
+                width: 1,
+                dashed: true,
+            },
+        ];
+        let title = format!("Robot {id}");
+        let svg = line_chart(
+            &ChartSpec {
+                title: &title,
+                x_label: "t [s]",
+                y_label: "force [N]",
+                size: (1100, 260),
+            },
+            &series,
+        )?;
+        let _ = writeln!(page, "<div class=\"robot-force\">{svg}</div>");
+    }
+    page.push_str("</section>\n");
+    Ok(())
+}
+
+fn animation_section(page: &mut String, log: &RunLog) -> Result<(), ReportError> {
+    let data = json_for_script(&animation_data(log))?;
+    let _ = write!(
+        page,
+        "<section id=\"animation\"><h2>Animation</h2><div><button id=\"play\">play</button> \
+         <input id=\"slider\" type=\"range\" min=\"0\" max=\"0\" value=\"0\" style=\"width:60%\"> \
+         speed <select id=\"speed\"><option value=\"1\">1×</option><option value=\"2\">2×</option>\
+         <option value=\"5\" selected>5×</option><option value=\"10\">10×</option></select> \
+         <span id=\"clock\"></span></div><canvas id=\"anim\" width=\"1100\" height=\"600\"></canvas>\
+         \n<script type=\"application/json\" id=\"run-data\">{data}</script>\n\
+         <script>{PLAYER_JS}</script></section>\n"
+    );
+    Ok(())
+}
+
+fn events_section(page: &mut String, log: &RunLog) {
+    const MAX_EVENTS: usize = 1000;
+    let _ = write!(
+        page,
+        "<section id=\"events\"><h2>Events</h2><p>{} events{}.</p><table>\
+         <tr><th>t, s</th><th>robot</th><th class=\"l\">kind</th><th class=\"l\">text</th></tr>",
+        log.events.len(),
+        if log.events.len() > MAX_EVENTS {
+            format!(", the first {MAX_EVENTS} shown")
+        } else {
+            String::new()
+        }
+    );
+    for e in log.events.iter().take(MAX_EVENTS) {
+        let _ = writeln!(
+            page,
+            "<tr><td>{:.2}</td><td>{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td></tr>",
+            e.t,
+            e.robot
+                .map_or_else(|| "team".to_string(), |r| r.to_string()),
+            escape(&e.kind),
+            escape(&e.text)
+        );
+    }
+    page.push_str("</table></section>\n");
+}

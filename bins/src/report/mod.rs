@@ -1,0 +1,123 @@
+//! The outputs of one run — `metrics.json`, `log.json` and a self-contained `report.html` —
+//! written all or nothing, and the log read back for `cotransport report LOG`.
+
+pub mod animation;
+pub mod atomic;
+pub mod charts;
+pub mod html;
+pub mod snapshot;
+
+use crate::metrics::{Metrics, MetricsError};
+use crate::runlog::{RUNLOG_VERSION, RunLog};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Name of the metrics file in a run folder.
+pub const METRICS_FILE: &str = "metrics.json";
+/// Name of the time-series log in a run folder.
+pub const LOG_FILE: &str = "log.json";
+/// Name of the HTML report in a run folder.
+pub const REPORT_FILE: &str = "report.html";
+
+/// What went wrong while writing or reading run outputs.
+#[derive(Debug, Error)]
+pub enum ReportError {
+    /// The log's figures could not be computed.
+    #[error("cannot compute metrics: {0}")]
+    Metrics(#[from] MetricsError),
+    /// Serializing to JSON failed.
+    #[error("cannot serialize to JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// A plot could not be drawn.
+    #[error("cannot draw a plot: {0}")]
+    Plot(String),
+    /// Writing the run folder failed; nothing was left behind in it.
+    #[error("cannot write the outputs into {}: {source}", path.display())]
+    Write {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Reading a log file failed.
+    #[error("cannot read the run log {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A log file is not a valid run log.
+    #[error("{} is not a valid run log: {source}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: serde_json::Error,
+    },
+    /// A log file has a format version this program does not read.
+    #[error("{} has run-log version {found}, this program reads version {expected}", path.display())]
+    Version {
+        /// The file.
+        path: PathBuf,
+        /// Version in the file.
+        found: u32,
+        /// Version this program reads.
+        expected: u32,
+    },
+}
+
+/// Computes the metrics of `log` and writes `metrics.json` (pretty), `log.json` (the whole
+/// [`RunLog`], compact) and `report.html` into `dir` (created if missing), all or nothing: on
+/// error the folder is as it was before. Returns the metrics.
+pub fn write_run_outputs(dir: &Path, log: &RunLog) -> Result<Metrics, ReportError> {
+    let metrics = Metrics::from_log(log)?;
+    let metrics_json = serde_json::to_string_pretty(&metrics)?;
+    let log_json = serde_json::to_string(log)?;
+    let page = html::render_report(log, &metrics)?;
+    atomic::write_files_atomically(
+        dir,
+        &[
+            (METRICS_FILE, metrics_json.as_bytes()),
+            (LOG_FILE, log_json.as_bytes()),
+            (REPORT_FILE, page.as_bytes()),
+        ],
+    )
+    .map_err(|source| ReportError::Write {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    tracing::info!(dir = %dir.display(), "run outputs written");
+    Ok(metrics)
+}
+
+/// Reads a run log written by [`write_run_outputs`] (`log.json`), checking its format version.
+pub fn read_run_log(path: &Path) -> Result<RunLog, ReportError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ReportError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    // Look at the version first so an old or newer file gets a clear message rather than a
+    // complaint about some missing field.
+    #[derive(serde::Deserialize)]
+    struct Probe {
+        header: ProbeHeader,
+    }
+    #[derive(serde::Deserialize)]
+    struct ProbeHeader {
+        version: u32,
+    }
+    if let Ok(probe) = serde_json::from_str::<Probe>(&text)
+        && probe.header.version != RUNLOG_VERSION
+    {
+        return Err(ReportError::Version {
+            path: path.to_path_buf(),
+            found: probe.header.version,
+            expected: RUNLOG_VERSION,
+        });
+    }
+    serde_json::from_str(&text).map_err(|source| ReportError::Parse {
+        path: path.to_path_buf(),
+        source,
+    })
+}
