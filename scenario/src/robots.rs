@@ -22,6 +22,9 @@ pub struct RobotsSpec {
     /// Least centre distance between two robots d_min, m (> 2 r_r).
     #[serde(default = "default_d_min")]
     pub min_distance: f64,
+    /// Least distance of a contact point from either end of its edge, m.
+    #[serde(default = "default_corner_margin")]
+    pub corner_margin: f64,
     /// Start poses `[[x, y, θ], …]` in the world, one per robot.
     pub start: Vec<[f64; 3]>,
 }
@@ -36,7 +39,10 @@ fn default_max_force() -> f64 {
     5.0
 }
 fn default_d_min() -> f64 {
-    0.30
+    0.32
+}
+fn default_corner_margin() -> f64 {
+    0.03
 }
 
 impl RobotsSpec {
@@ -58,6 +64,7 @@ impl RobotsSpec {
         positive("robots.sensor_length", self.sensor_length)?;
         positive("robots.max_force", self.max_force)?;
         positive("robots.min_distance", self.min_distance)?;
+        crate::error::non_negative("robots.corner_margin", self.corner_margin)?;
         if self.min_distance <= 2.0 * self.radius {
             return Err(ScenarioError::invalid(
                 "robots.min_distance",
@@ -88,6 +95,15 @@ impl RobotsSpec {
             }
         }
         Ok(())
+    }
+
+    /// Contact geometry parameters for the feasible set.
+    pub fn contact_params(&self) -> geometry::ContactParams {
+        geometry::ContactParams {
+            robot_radius: self.radius,
+            sensor_length: self.sensor_length,
+            corner_margin: self.corner_margin,
+        }
     }
 
     /// Start poses as [`Pose2`].

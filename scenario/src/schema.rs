@@ -61,6 +61,13 @@ pub struct Scenario {
     pub robots: RobotsSpec,
     /// The object's path; its first pose is where the object starts.
     pub path: PathSpec,
+    /// Control logic (desired wrench from the path).
+    #[serde(default)]
+    pub logic: control::logic::LogicConfig,
+    /// Force-based organizer (formation synthesis). `problem.f_max` and `problem.d_min` are
+    /// taken from `[robots]` (`max_force`, `min_distance`).
+    #[serde(default)]
+    pub organization: organization::ForceBasedConfig,
 }
 
 fn default_seed() -> u64 {
@@ -114,6 +121,13 @@ impl Scenario {
                 ));
             }
         }
+        self.logic
+            .validate()
+            .map_err(|e| ScenarioError::invalid(format!("logic.{}", e.field), e.to_string()))?;
+        self.organizer_config()
+            .validate()
+            .map_err(|e| ScenarioError::invalid("organization", e.to_string()))?;
+        self.feasible_set_for(&object)?;
         let start = path[0];
         for (i, r) in self.robots.start_poses().iter().enumerate() {
             if !self.lab.contains(r.position(), self.robots.radius) {
@@ -136,6 +150,30 @@ impl Scenario {
     /// The validated object (footprint in S, mass, friction).
     pub fn object(&self) -> Result<Object, ScenarioError> {
         self.object.build()
+    }
+
+    /// The force-based organizer's configuration with the robots' force limit and spacing.
+    pub fn organizer_config(&self) -> organization::ForceBasedConfig {
+        let mut c = self.organization.clone();
+        c.problem.f_max = self.robots.max_force;
+        c.problem.d_min = self.robots.min_distance;
+        c
+    }
+
+    /// Where robots can push this object.
+    pub fn feasible_set(&self) -> Result<geometry::FeasibleSet, ScenarioError> {
+        self.feasible_set_for(&self.object()?)
+    }
+
+    fn feasible_set_for(&self, object: &Object) -> Result<geometry::FeasibleSet, ScenarioError> {
+        geometry::FeasibleSet::new(&object.shape, &self.robots.contact_params())
+            .map_err(|e| ScenarioError::invalid("robots", format!("no feasible contact set: {e}")))
+    }
+
+    /// The path as the control logic sees it.
+    pub fn logic_path(&self) -> Result<estimation::Path, ScenarioError> {
+        estimation::Path::new(self.path_poses()?, self.logic.characteristic_radius)
+            .map_err(|e| ScenarioError::invalid("path", e.to_string()))
     }
 
     /// The validated path poses.

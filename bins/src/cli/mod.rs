@@ -1,5 +1,6 @@
 //! The `cotransport` command line (DESIGN.md §10).
 
+pub mod analyze;
 pub mod check;
 
 use anyhow::Result;
@@ -23,6 +24,27 @@ pub enum Command {
         /// Scenario file, or the name of a built-in scenario (rect-square, plus-sine, t-edgy, l-circle).
         scenario: String,
     },
+    /// Print the feasible contact set and, along the path, whether the scenario's robots can
+    /// exert the wrench it needs.
+    Analyze {
+        /// Scenario file or built-in name.
+        scenario: String,
+        /// Seed of the formation search (default: the scenario's).
+        #[arg(long)]
+        seed: Option<u64>,
+    },
+    /// The least number of robots that can exert every wrench the path needs, with the
+    /// formations; the last line is the number.
+    RobotsNeeded {
+        /// Scenario file or built-in name.
+        scenario: String,
+        /// Largest robot count tried.
+        #[arg(long, default_value_t = 12)]
+        max: usize,
+        /// Seed of the formation search (default: the scenario's).
+        #[arg(long)]
+        seed: Option<u64>,
+    },
 }
 
 /// Loads a scenario from a file path, or a built-in one by name.
@@ -42,5 +64,11 @@ pub fn load_scenario(arg: &str) -> Result<scenario::Scenario> {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check { scenario } => check::check(&scenario),
+        Command::Analyze { scenario, seed } => analyze::analyze(&scenario, seed),
+        Command::RobotsNeeded {
+            scenario,
+            max,
+            seed,
+        } => analyze::robots_needed_cmd(&scenario, max, seed),
     }
 }
