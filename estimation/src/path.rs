@@ -16,6 +16,7 @@
 
 use geometry::{Pose2, Vec2, wrap_angle};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
 use thiserror::Error;
 
 /// Default characteristic radius, m.
@@ -227,27 +228,43 @@ impl Path {
                 let a = self.poses[i];
                 let b = self.poses[i + 1];
                 let dth = wrap_angle(b.theta - a.theta);
-                // Unwrap the query angle next to the segment's mid angle, then project in
-                // (x, y, r θ) space onto the straight segment.
-                let mid = a.theta + 0.5 * dth;
-                let qth = mid + wrap_angle(q.theta - mid);
+                // The wrapped angle error δ(u) = wrap(θ_q − θ(u)) jumps by 2π at most once along
+                // a segment (|Δθ| ≤ π). On each side of the jump the pose metric is a quadratic
+                // in u: project on each piece, clamped to the piece and the window.
                 let d = Vec2::new(b.x - a.x, b.y - a.y);
                 let w = Vec2::new(q.x - a.x, q.y - a.y);
                 let dd = d.norm_squared() + r * r * dth * dth;
-                let u_free = (w.dot(&d) + r * r * dth * (qth - a.theta)) / dd;
+                let d0 = wrap_angle(q.theta - a.theta);
+                let (u_jump, shift) = if dth > 0.0 {
+                    ((d0 + PI) / dth, 2.0 * PI)
+                } else if dth < 0.0 {
+                    ((d0 - PI) / dth, -2.0 * PI)
+                } else {
+                    (f64::INFINITY, 0.0)
+                };
                 let u_lo = ((s_min - s0) / l).max(0.0);
-                let u_hi = ((s_max - s0) / l).min(1.0);
-                let u = u_free.clamp(u_lo, u_hi.max(u_lo));
-                let p = self.interpolate(i, u);
-                let e = Vec2::new(q.x - p.x, q.y - p.y);
-                let eth = r * wrap_angle(q.theta - p.theta);
-                let dist = (e.norm_squared() + eth * eth).sqrt();
-                if dist < best.distance {
-                    best = PathPoint {
-                        s: s0 + u * l,
-                        pose: p,
-                        distance: dist,
-                    };
+                let u_hi = ((s_max - s0) / l).min(1.0).max(u_lo);
+                let pieces = [
+                    (u_lo, u_hi.min(u_jump), d0),
+                    (u_lo.max(u_jump), u_hi, d0 + shift),
+                ];
+                for (lo, hi, delta0) in pieces {
+                    if lo > hi {
+                        continue;
+                    }
+                    let u_free = (w.dot(&d) + r * r * dth * delta0) / dd;
+                    let u = u_free.clamp(lo, hi);
+                    let p = self.interpolate(i, u);
+                    let e = Vec2::new(q.x - p.x, q.y - p.y);
+                    let eth = r * wrap_angle(q.theta - p.theta);
+                    let dist = (e.norm_squared() + eth * eth).sqrt();
+                    if dist < best.distance {
+                        best = PathPoint {
+                            s: s0 + u * l,
+                            pose: p,
+                            distance: dist,
+                        };
+                    }
                 }
             }
             i += 1;
@@ -415,5 +432,65 @@ pub(crate) mod tests {
         let back: Path = toml::from_str(&toml::to_string(&ok).unwrap()).unwrap();
         assert_eq!(back, ok);
         assert!(toml::from_str::<Path>("[[poses]]\nx = 0.0\ny = 0.0\ntheta = 0.0\n").is_err());
+    }
+
+    fn random_path(seed: u64) -> Path {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let n = rng.random_range(2..8);
+        let poses = (0..n)
+            .map(|_| {
+                Pose2::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-3.0..3.0),
+                )
+            })
+            .collect();
+        Path::new(poses, 0.15).unwrap()
+    }
+
+    /// Brute force: the path sampled every 0.1 mm of arc parameter.
+    fn samples(path: &Path) -> Vec<(f64, Pose2)> {
+        let n = (path.length() / 1e-4).ceil() as usize;
+        (0..=n)
+            .map(|k| {
+                let s = path.length() * k as f64 / n as f64;
+                (s, path.pose_at(s))
+            })
+            .collect()
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn distances_match_brute_force(seed in 0u64..10_000, qx in -1.5..1.5f64, qy in -1.5..1.5f64,
+                                       qt in -3.2..3.2f64, a in 0.0..1.0f64, b in 0.0..1.0f64) {
+            let path = random_path(seed);
+            let pts = samples(&path);
+            let q = Pose2::new(qx, qy, qt);
+            let brute_pos = pts
+                .iter()
+                .map(|(_, p)| (p.position() - q.position()).norm())
+                .fold(f64::INFINITY, f64::min);
+            let d = path.distance_to_point(q.position());
+            // Sampling overestimates by at most half a sample spacing.
+            proptest::prop_assert!(d <= brute_pos + 1e-12 && brute_pos - d < 1e-4);
+            let (lo, hi) = (a.min(b) * path.length(), a.max(b) * path.length());
+            let r = path.characteristic_radius();
+            let brute_pose = pts
+                .iter()
+                .filter(|(s, _)| *s >= lo && *s <= hi)
+                .map(|(_, p)| {
+                    let e = p.position() - q.position();
+                    let et = r * wrap_angle(p.theta - q.theta);
+                    (e.norm_squared() + et * et).sqrt()
+                })
+                .fold(f64::INFINITY, f64::min);
+            let c = path.closest_pose(&q, lo, hi);
+            proptest::prop_assert!(c.s >= lo - 1e-12 && c.s <= hi + 1e-12);
+            if brute_pose.is_finite() {
+                proptest::prop_assert!(c.distance <= brute_pose + 1e-12, "{} vs {}", c.distance, brute_pose);
+            }
+        }
     }
 }
