@@ -33,6 +33,13 @@ fn bench(c: &mut Criterion) {
                 })
             },
         );
+        group.bench_with_input(BenchmarkId::new("build", n), &cols, |b, cols| {
+            b.iter(|| z.rebuild_uniform(black_box(cols), 5.0).expect("valid"))
+        });
+        z.rebuild_uniform(&cols, 5.0).expect("valid");
+        group.bench_function(BenchmarkId::new("margin+jt+jr", n), |b| {
+            b.iter(|| black_box(Robustness::evaluate(&z, black_box(f_d))))
+        });
         group.bench_with_input(
             BenchmarkId::new("positions+build+margin+jt+jr", n),
             &positions,

@@ -260,9 +260,13 @@ impl Zonotope {
         for pair in &mut self.pairs[..self.n_pairs] {
             let (ax, ay, az) = (pair.normal.x, pair.normal.y, pair.normal.z);
             let mut acc = [0.0f64; 4];
-            for k in (0..padded).step_by(4) {
+            let lanes = hx[..padded]
+                .chunks_exact(4)
+                .zip(hy[..padded].chunks_exact(4))
+                .zip(hz[..padded].chunks_exact(4));
+            for ((cx, cy), cz) in lanes {
                 for l in 0..4 {
-                    acc[l] += (ax * hx[k + l] + ay * hy[k + l] + az * hz[k + l]).abs();
+                    acc[l] += (ax * cx[l] + ay * cy[l] + az * cz[l]).abs();
                 }
             }
             pair.half_width = (acc[0] + acc[1]) + (acc[2] + acc[3]);
