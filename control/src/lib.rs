@@ -7,7 +7,8 @@
 //! robot `i`, contact `c`.
 
 pub mod allocation;
-pub mod kinematics;
 pub mod executor;
+pub mod hybrid;
+pub mod kinematics;
 pub mod logic;
 pub mod robot;
