@@ -6,16 +6,27 @@
 //!   projected Gauss–Seidel on support-point impulses, robots with wheel lag, saturation and
 //!   traction limit, compliant sensor tips, non-penetrating discs.
 //! - [`SimParams`]: every parameter, serde-loadable, defaults from DESIGN.md §6.
+//! - [`SimWorld`]: plant + load cells (100 Hz, offset, noise) + tracking (50 Hz, noise, latency,
+//!   dropouts) + the simulated clock, in lockstep.
+//! - [`SimRobot`]: one robot's `hal` backend (Motors, LoadCell, Tracking, Clock) on a
+//!   [`SharedWorld`].
 //!
 //! See `docs/sim.md` for the model, its validation and how to use the sim HAL.
 
 pub mod contact;
+pub mod hal_backend;
+pub mod load_cell;
 pub mod mecanum;
 pub mod params;
 pub mod plant;
 mod solver;
 pub mod support;
+pub mod tracking;
+pub mod world;
 
+pub use hal_backend::{SharedWorld, SimRobot};
 pub use mecanum::MecanumGeometry;
 pub use params::{SimError, SimParams};
 pub use plant::{ExternalLoad, ObjectState, Plant, RobotState};
+pub use tracking::{TrackingFrame, TrackingModel};
+pub use world::SimWorld;

@@ -87,9 +87,6 @@ pub struct SimParams {
     pub wheel_lag_s: f64,
     /// Wheel-speed saturation, rad/s (commands are clamped to ±this).
     pub wheel_speed_max_rad_s: f64,
-    /// Time constant with which the body follows its wheel-commanded velocity while the wheels
-    /// grip, s (must be ≥ `dt_s`).
-    pub drive_time_constant_s: f64,
     /// Traction limit: largest total drive force the wheels transmit before slipping, N.
     pub traction_force_max_n: f64,
     /// Traction limit on the drive torque about the robot centre, N·m.
@@ -144,12 +141,11 @@ impl Default for SimParams {
             half_track_m: 0.09,
             wheel_lag_s: 0.05,
             wheel_speed_max_rad_s: 20.0,
-            drive_time_constant_s: 0.01,
             traction_force_max_n: 6.0,
             traction_torque_max_nm: 6.0 * 0.114,
             sensor_length_m: 0.03,
             sensor_stiffness_n_m: 1000.0,
-            sensor_damping_n_s_m: 2.0,
+            sensor_damping_n_s_m: 20.0,
             sensor_offset_n: -0.05,
             sensor_noise_std_n: 0.02,
             sensor_rate_hz: 100.0,
@@ -275,13 +271,6 @@ impl SimParams {
         )?;
         let w = self.wheel_speed_max_rad_s;
         check("wheel_speed_max_rad_s", w, w > 0.0, pos)?;
-        let tc = self.drive_time_constant_s;
-        check(
-            "drive_time_constant_s",
-            tc,
-            tc >= self.dt_s,
-            "must be ≥ dt_s (explicit drive law)",
-        )?;
         let f = self.traction_force_max_n;
         check("traction_force_max_n", f, f > 0.0, pos)?;
         let t = self.traction_torque_max_nm;
@@ -395,13 +384,13 @@ mod tests {
             "{e}"
         );
         let p = SimParams {
-            drive_time_constant_s: 1e-4,
+            tracking_latency_max_s: 0.001,
             ..SimParams::default()
         };
         assert!(matches!(
             p.validate(),
             Err(SimError::InvalidParam {
-                name: "drive_time_constant_s",
+                name: "tracking_latency_max_s",
                 ..
             })
         ));

@@ -2,13 +2,15 @@
 //!
 //! One [`Plant::step`] (dt, default 1 ms) does, in this order:
 //! 1. wheels: each wheel speed follows its (saturated) command with a first-order lag;
-//! 2. explicit forces: each robot's drive force — the body follows its wheel-commanded velocity
-//!    through `m (v_wheels − v)/τ_drive`, clipped to the traction limit (beyond it the wheels
-//!    slip) — and the compliant sensor-tip force `F = max(0, k δ + c δ̇)` along the robot's x-axis,
-//!    on the object at the tip and reversed on the robot; plus any external test load;
+//! 2. explicit forces: the compliant sensor-tip force `F = max(0, k δ + c δ̇)` along each robot's
+//!    x-axis, on the object at the tip and reversed on the robot; plus any external test load;
 //! 3. velocity-level impulses by projected Gauss–Seidel ([`crate::solver`]): Coulomb friction with
-//!    true stiction at the support points, and non-penetration of robot discs against the
-//!    object's edges and each other (unmeasured pushing through the disc is therefore physical);
+//!    true stiction at the support points; the wheels' grip, which drives each robot body to its
+//!    wheel-commanded velocity with an impulse bounded by the traction limit (no slip below it,
+//!    slip above it: the same disc constraint as floor friction, with a moving target); and
+//!    non-penetration of robot discs against the object's edges and each other (pushing through
+//!    the disc is therefore physical, and unmeasured). The robot's turn rate follows its
+//!    wheel-commanded rate the same way, within the traction torque;
 //! 4. positions from the new velocities (semi-implicit Euler).
 //!
 //! The step allocates nothing: every buffer is sized in [`Plant::new`].
@@ -16,7 +18,7 @@
 use crate::contact::{disc_edge_contacts, tip_penetration};
 use crate::mecanum::MecanumGeometry;
 use crate::solver::{
-    self, FrictionPoint, FrictionSum, NormalContact, Other, SolveSettings, Velocities,
+    self, Drive, FrictionPoint, FrictionSum, NormalContact, Other, SolveSettings, Velocities,
 };
 use crate::support::support_grid;
 use crate::{SimError, SimParams};
@@ -105,6 +107,7 @@ pub struct Plant {
     contacts: Vec<NormalContact>,
     warm: Vec<f64>,
     robot_v: Vec<Vec2>,
+    drives: Vec<Drive>,
     geom: MecanumGeometry,
     wheel_alpha: f64,
     steps: u64,
@@ -180,6 +183,14 @@ impl Plant {
             contacts: Vec::with_capacity(n * (e + n)),
             warm: vec![0.0; n * (e + n)],
             robot_v: vec![Vec2::zeros(); n],
+            drives: vec![
+                Drive {
+                    target: Vec2::zeros(),
+                    cap: params.traction_force_max_n * params.dt_s,
+                    lambda: Vec2::zeros(),
+                };
+                n
+            ],
             geom: MecanumGeometry {
                 wheel_radius: params.wheel_radius_m,
                 half_wheelbase: params.half_wheelbase_m,
@@ -209,7 +220,7 @@ impl Plant {
         let mut f_obj = f_ext;
         let mut tau_obj = cross2(obj_rot.apply(self.load.point_s), f_ext) + self.load.torque_nm;
 
-        for r in self.robots.iter_mut() {
+        for (r, drive) in self.robots.iter_mut().zip(self.drives.iter_mut()) {
             // 1. Wheel velocity loops.
             for k in 0..4 {
                 let cmd =
@@ -220,14 +231,12 @@ impl Plant {
             let tw = self.geom.forward(r.wheel_rad_s);
             let rot = Rot::of(&r.pose);
             let v_target = rot.apply(Vec2::new(tw[0], tw[1]));
-            let mut f_drive = (v_target - r.velocity) * (p.robot_mass_kg / p.drive_time_constant_s);
-            let fd = f_drive.norm();
-            if fd > p.traction_force_max_n {
-                f_drive *= p.traction_force_max_n / fd;
-            }
-            let tau_drive = ((tw[2] - r.omega) * p.robot_inertia_kg_m2 / p.drive_time_constant_s)
-                .clamp(-p.traction_torque_max_nm, p.traction_torque_max_nm);
-            r.drive_force = f_drive;
+            drive.target = v_target;
+            // Nothing else in the step exerts a torque on a robot (every contact normal and the
+            // sensor force pass through its centre), so the turn rate is solved exactly here.
+            let dl_max = p.traction_torque_max_nm * dt;
+            let dl = ((tw[2] - r.omega) * p.robot_inertia_kg_m2).clamp(-dl_max, dl_max);
+            r.omega += dl / p.robot_inertia_kg_m2;
 
             // 2b. Sensor tip: compliant, unilateral, along the robot's x-axis.
             let axis = Vec2::new(rot.c, rot.s);
@@ -249,8 +258,7 @@ impl Plant {
             f_obj += axis * force;
             tau_obj += cross2(tip - obj_c, axis * force);
 
-            r.velocity += (f_drive - axis * force) * (dt / p.robot_mass_kg);
-            r.omega += tau_drive * (dt / p.robot_inertia_kg_m2);
+            r.velocity -= axis * (force * dt / p.robot_mass_kg);
         }
         self.object.velocity += f_obj * (dt / self.mass);
         self.object.omega += tau_obj * (dt / self.inertia);
@@ -323,7 +331,7 @@ impl Plant {
             robot_v: &mut self.robot_v,
             inv_m_robot: inv_mr,
         };
-        solver::warm_start(&self.friction_sum, &self.contacts, &mut vel);
+        solver::warm_start(&self.friction_sum, &self.contacts, &self.drives, &mut vel);
         let settings = SolveSettings {
             max_iter: p.pgs_iterations,
             tol: p.pgs_tolerance_m_s,
@@ -337,6 +345,7 @@ impl Plant {
             &mut self.points,
             &mut self.friction_sum,
             &mut self.contacts,
+            &mut self.drives,
             &mut vel,
             &settings,
         );
@@ -348,8 +357,9 @@ impl Plant {
         }
 
         // 5. Positions.
-        for (r, v) in self.robots.iter_mut().zip(&self.robot_v) {
+        for ((r, v), d) in self.robots.iter_mut().zip(&self.robot_v).zip(&self.drives) {
             r.velocity = *v;
+            r.drive_force = d.lambda / dt;
             r.pose = Pose2::new(
                 r.pose.x + v.x * dt,
                 r.pose.y + v.y * dt,

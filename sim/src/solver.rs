@@ -39,6 +39,16 @@ pub(crate) struct FrictionSum {
     pub torque: f64,
 }
 
+/// The grip of one robot's wheels: drives the body velocity (world frame) to `target` with an
+/// impulse in the disc `‖λ‖ ≤ F_traction dt`. Effective mass is the robot mass (the impulse acts
+/// at the centre).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Drive {
+    pub target: Vec2,
+    pub cap: f64,
+    pub lambda: Vec2,
+}
+
 /// What the robot disc touches.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Other {
@@ -86,9 +96,17 @@ impl Velocities<'_> {
 }
 
 /// Applies the warm-start impulses of all constraints.
-pub(crate) fn warm_start(sum: &FrictionSum, contacts: &[NormalContact], vel: &mut Velocities) {
+pub(crate) fn warm_start(
+    sum: &FrictionSum,
+    contacts: &[NormalContact],
+    drives: &[Drive],
+    vel: &mut Velocities,
+) {
     vel.obj_v += sum.force * vel.inv_m;
     vel.obj_w += sum.torque * vel.inv_i;
+    for (v, d) in vel.robot_v.iter_mut().zip(drives) {
+        *v += d.lambda * vel.inv_m_robot;
+    }
     for c in contacts {
         apply_contact(c, c.lambda, vel);
     }
@@ -149,12 +167,25 @@ pub(crate) fn solve(
     points: &mut [FrictionPoint],
     sum: &mut FrictionSum,
     contacts: &mut [NormalContact],
+    drives: &mut [Drive],
     vel: &mut Velocities,
     s: &SolveSettings,
 ) -> usize {
     let mut sweeps = 0;
+    let m_r = 1.0 / vel.inv_m_robot;
     for _ in 0..s.max_iter {
         let mut max_dv = 0.0f64;
+        for (v, d) in vel.robot_v.iter_mut().zip(drives.iter_mut()) {
+            let mut l = d.lambda + (d.target - *v) * m_r;
+            let n2 = l.norm_squared();
+            if n2 > d.cap * d.cap {
+                l *= d.cap / n2.sqrt();
+            }
+            let dl = l - d.lambda;
+            d.lambda = l;
+            *v += dl * vel.inv_m_robot;
+            max_dv = max_dv.max(dl.norm() * vel.inv_m_robot);
+        }
         for c in contacts.iter_mut() {
             let vn = separation_velocity(c, vel);
             let new = (c.lambda + c.m_eff * (c.bias - vn)).max(0.0);
