@@ -105,22 +105,24 @@ pub const PLAYER_JS: &str = r#"
   const speed = document.getElementById('speed'), clock = document.getElementById('clock');
   const F = D.frames, nR = D.colors.length, V = D.view;
   if (!F.length) { clock.textContent = 'no samples'; return; }
-  const W = cv.width, s = W / (V[2] - V[0]);
-  cv.height = Math.ceil((V[3] - V[1]) * s);
+  // Fit the view into at most 1100 × 650 px with equal scales on both axes.
+  const s = Math.min(1100 / (V[2] - V[0]), 650 / (V[3] - V[1]));
+  cv.width = Math.ceil((V[2] - V[0]) * s); cv.height = Math.ceil((V[3] - V[1]) * s);
   const X = x => (x - V[0]) * s, Y = y => cv.height - (y - V[1]) * s;
   slider.max = F.length - 1;
   let k = 0, playing = false, last = null, simT = F[0][0];
   function draw() {
     const f = F[k];
     ctx.fillStyle = '#fff'; ctx.fillRect(0, 0, cv.width, cv.height);
-    ctx.lineWidth = 1; ctx.strokeStyle = '#5a5a5a'; ctx.setLineDash([6, 4]);
-    ctx.beginPath(); D.path.forEach((p, i) => i ? ctx.lineTo(X(p[0]), Y(p[1])) : ctx.moveTo(X(p[0]), Y(p[1]))); ctx.stroke();
-    ctx.setLineDash([]); ctx.lineWidth = 3; ctx.strokeStyle = '#ff8c00';
-    ctx.beginPath(); for (let i = 0; i <= k; i++) { const g = F[i]; i ? ctx.lineTo(X(g[1]), Y(g[2])) : ctx.moveTo(X(g[1]), Y(g[2])); } ctx.stroke();
+    // The object first, so the paths on the floor stay visible through it.
     const c = Math.cos(f[3]), sn = Math.sin(f[3]);
     ctx.beginPath();
     D.shape.forEach((p, i) => { const x = f[1] + c * p[0] - sn * p[1], y = f[2] + sn * p[0] + c * p[1]; i ? ctx.lineTo(X(x), Y(y)) : ctx.moveTo(X(x), Y(y)); });
     ctx.closePath(); ctx.fillStyle = 'rgba(200,200,200,0.8)'; ctx.fill(); ctx.lineWidth = 1; ctx.strokeStyle = '#000'; ctx.stroke();
+    ctx.lineWidth = 1; ctx.strokeStyle = '#5a5a5a'; ctx.setLineDash([6, 4]);
+    ctx.beginPath(); D.path.forEach((p, i) => i ? ctx.lineTo(X(p[0]), Y(p[1])) : ctx.moveTo(X(p[0]), Y(p[1]))); ctx.stroke();
+    ctx.setLineDash([]); ctx.lineWidth = 3; ctx.strokeStyle = '#ff8c00';
+    ctx.beginPath(); for (let i = 0; i <= k; i++) { const g = F[i]; i ? ctx.lineTo(X(g[1]), Y(g[2])) : ctx.moveTo(X(g[1]), Y(g[2])); } ctx.stroke();
     const len = D.robot_radius + D.sensor_length, bw = Math.max(2, 0.25 * D.robot_radius * s);
     for (let r = 0; r < nR; r++) {
       const o = 5 + 6 * r, x = f[o], y = f[o + 1], th = f[o + 2], mode = f[o + 3], fm = f[o + 4];

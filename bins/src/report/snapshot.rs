@@ -83,23 +83,7 @@ pub fn snapshot_svg(log: &RunLog, index: usize, width: u32) -> Result<String, Re
             .margin(margin)
             .build_cartesian_2d(vb[0]..vb[2], vb[1]..vb[3])
             .map_err(plot_err)?;
-        let path: Vec<(f64, f64)> = h.path.iter().map(|p| (p[0], p[1])).collect();
-        chart
-            .draw_series(DashedLineSeries::new(
-                path,
-                6,
-                4,
-                RGBColor(90, 90, 90).stroke_width(1),
-            ))
-            .map_err(plot_err)?;
-        let covered: Vec<(f64, f64)> = log.samples[..=index]
-            .iter()
-            .map(|s| (s.object[0], s.object[1]))
-            .collect();
-        chart
-            .draw_series(LineSeries::new(covered, COVERED.stroke_width(3)))
-            .map_err(plot_err)?;
-
+        // The object first, so the paths on the floor stay visible over it.
         let mut body = outline(&h.object_shape, sample.object);
         chart
             .draw_series(std::iter::once(Polygon::new(
@@ -115,6 +99,23 @@ pub fn snapshot_svg(log: &RunLog, index: usize, width: u32) -> Result<String, Re
                 body,
                 BLACK.stroke_width(1),
             )))
+            .map_err(plot_err)?;
+
+        let path: Vec<(f64, f64)> = h.path.iter().map(|p| (p[0], p[1])).collect();
+        chart
+            .draw_series(DashedLineSeries::new(
+                path,
+                6,
+                4,
+                RGBColor(90, 90, 90).stroke_width(1),
+            ))
+            .map_err(plot_err)?;
+        let covered: Vec<(f64, f64)> = log.samples[..=index]
+            .iter()
+            .map(|s| (s.object[0], s.object[1]))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(covered, COVERED.stroke_width(3)))
             .map_err(plot_err)?;
 
         let r_px = (h.robot_radius * scale).max(2.0) as i32;
