@@ -115,6 +115,35 @@ pub enum OrganizerError {
 }
 
 /// The plug-in interface. Object-safe: the runtime holds a `Box<dyn Organizer>`.
+///
+/// ```
+/// use organization::organizer::validate_input;
+/// use organization::{Decision, FormationEvaluator, FormationParams, Organizer, OrganizerError,
+///                    OrganizerInput, Proposal};
+///
+/// /// Puts all robots evenly around I_e, whatever the wrench.
+/// struct EvenlySpaced;
+///
+/// impl Organizer for EvenlySpaced {
+///     fn name(&self) -> &str { "evenly-spaced" }
+///     fn organize(&mut self, input: &OrganizerInput<'_>) -> Result<Decision, OrganizerError> {
+///         validate_input(input)?;
+///         if input.current.is_some() {
+///             return Ok(Decision::Keep);
+///         }
+///         let n = input.robots.len();
+///         let l = input.set.total_length();
+///         let positions: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * l / n as f64).collect();
+///         let mut ev = FormationEvaluator::new(input.set, FormationParams::default())
+///             .map_err(OrganizerError::Config)?;
+///         let e = ev.evaluate(&positions, input.f_d, input.lookahead);
+///         Ok(Decision::Propose(Proposal { positions, cost: e.cost, feasible: e.feasible,
+///                                         margin: e.margin }))
+///     }
+/// }
+/// let organizer: Box<dyn Organizer> = Box::new(EvenlySpaced);
+/// assert_eq!(organizer.name(), "evenly-spaced");
+/// ```
 pub trait Organizer: Send {
     /// Short name for logs and reports ("force", "geometric", …).
     fn name(&self) -> &str;
