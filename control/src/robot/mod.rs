@@ -1,6 +1,13 @@
-//! One robot's onboard runtime: the mode machine ([`mode`]) and the controller that runs it at
-//! 100 Hz on a HAL.
+//! One robot's onboard runtime: the mode machine ([`mode`]), what organization assigns
+//! ([`assignment`]), the configuration ([`config`]) and the controller that runs it all at
+//! 100 Hz on a HAL ([`controller`]).
 
+pub mod assignment;
+pub mod config;
+pub mod controller;
 pub mod mode;
 
+pub use assignment::{Assignment, MAX_WAYPOINTS};
+pub use config::{ModeConfig, RobotConfig, RobotConfigError};
+pub use controller::{RobotController, RobotStatus, TickReport};
 pub use mode::{Mode, ModeInputs, ModeMachine, Transition, TransitionReason};

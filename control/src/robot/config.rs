@@ -1,0 +1,128 @@
+//! Configuration of one robot's onboard runtime.
+
+use crate::allocation::AllocationConfig;
+use crate::hybrid::HybridConfig;
+use crate::kinematics::MecanumConfig;
+use estimation::{ContactConfig, ForceFilterConfig, PoseFilterConfig};
+use safety::SafetyConfig;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Behaviour in the modes other than Push (approach, waiting, backing off, navigating).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModeConfig {
+    /// Distance of the pre-contact pose from the contact pose along the outward normal, m.
+    pub standoff: f64,
+    /// Pre-contact pose reached within this distance, m.
+    pub pre_contact_tolerance: f64,
+    /// … and within this heading error, rad.
+    pub pre_contact_heading_tolerance: f64,
+    /// Speed of the cautious approach along the contact normal, m/s.
+    pub approach_speed: f64,
+    /// Lateral (along the edge) gain while approaching and navigating the last stretch, 1/s.
+    pub approach_lateral_gain: f64,
+    /// Heading gain while approaching and navigating, 1/s.
+    pub heading_gain: f64,
+    /// Force held while waiting in Contact, and the floor of the commanded force in Push (so a
+    /// robot the QP leaves idle stays on the object), N.
+    pub preload: f64,
+    /// "Near target": lateral offset along the edge below this, m …
+    pub near_target_lateral: f64,
+    /// … and heading error below this, rad.
+    pub near_target_heading: f64,
+    /// Speed of backing off the object before navigating elsewhere, m/s.
+    pub backoff_speed: f64,
+    /// Position gain of the navigation follower, 1/s.
+    pub navigate_gain: f64,
+    /// Speed limit while navigating, m/s.
+    pub navigate_max_speed: f64,
+    /// A waypoint counts as passed within this distance, m.
+    pub waypoint_tolerance: f64,
+    /// Tracking is watched by safety only after this long from the first tick, s (lets the
+    /// first tracking frames arrive).
+    pub startup_grace: f64,
+}
+
+impl Default for ModeConfig {
+    fn default() -> Self {
+        Self {
+            standoff: 0.05,
+            pre_contact_tolerance: 0.01,
+            pre_contact_heading_tolerance: 3f64.to_radians(),
+            approach_speed: 0.03,
+            approach_lateral_gain: 2.0,
+            heading_gain: 3.0,
+            preload: 0.3,
+            near_target_lateral: 0.03,
+            near_target_heading: 5f64.to_radians(),
+            backoff_speed: 0.08,
+            navigate_gain: 2.0,
+            navigate_max_speed: 0.25,
+            waypoint_tolerance: 0.04,
+            startup_grace: 1.0,
+        }
+    }
+}
+
+/// Everything one robot's onboard runtime needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Mode behaviour.
+    pub modes: ModeConfig,
+    /// Hybrid position/force controller gains.
+    pub hybrid: HybridConfig,
+    /// Mecanum geometry and wheel limits.
+    pub mecanum: MecanumConfig,
+    /// Force-allocation QP weights and softening.
+    pub allocation: AllocationConfig,
+    /// Load-cell tare and filter.
+    pub force_filter: ForceFilterConfig,
+    /// Contact detection thresholds.
+    pub contact: ContactConfig,
+    /// Pose filter for the robot's own pose.
+    pub robot_filter: PoseFilterConfig,
+    /// Pose filter for the object's pose.
+    pub object_filter: PoseFilterConfig,
+    /// Watchdog and limits.
+    pub safety: SafetyConfig,
+}
+
+/// A robot configuration value is invalid.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("invalid robot configuration: {0}")]
+pub struct RobotConfigError(pub String);
+
+impl ModeConfig {
+    /// Checks every field is finite and positive.
+    pub fn validate(&self) -> Result<(), RobotConfigError> {
+        let fields = [
+            ("standoff", self.standoff),
+            ("pre_contact_tolerance", self.pre_contact_tolerance),
+            (
+                "pre_contact_heading_tolerance",
+                self.pre_contact_heading_tolerance,
+            ),
+            ("approach_speed", self.approach_speed),
+            ("approach_lateral_gain", self.approach_lateral_gain),
+            ("heading_gain", self.heading_gain),
+            ("preload", self.preload),
+            ("near_target_lateral", self.near_target_lateral),
+            ("near_target_heading", self.near_target_heading),
+            ("backoff_speed", self.backoff_speed),
+            ("navigate_gain", self.navigate_gain),
+            ("navigate_max_speed", self.navigate_max_speed),
+            ("waypoint_tolerance", self.waypoint_tolerance),
+            ("startup_grace", self.startup_grace),
+        ];
+        for (name, v) in fields {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(RobotConfigError(format!(
+                    "modes.{name} = {v} must be finite and > 0"
+                )));
+            }
+        }
+        Ok(())
+    }
+}

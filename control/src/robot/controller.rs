@@ -1,0 +1,573 @@
+//! One robot's onboard runtime, ticked at 100 Hz on any HAL: estimation → safety → mode machine
+//! → (allocation QP + hybrid controller | approach | navigation) → wheel speeds.
+//!
+//! Inputs from the rest of the system (organization, control logic, teammates) arrive through
+//! plain setters ([`RobotController::assign`], [`RobotController::set_wrench`],
+//! [`RobotController::set_team_ready`]), so the controller knows nothing of buses or processes;
+//! the binaries wire messages to them. Nothing here allocates after construction.
+
+use super::assignment::Assignment;
+use super::config::{RobotConfig, RobotConfigError};
+use super::mode::{Mode, ModeInputs, ModeMachine, Transition};
+use crate::allocation::{
+    ActiveSetAllocator, AllocationProblem, AllocationStatus, ForceAllocator, MAX_ROBOTS,
+};
+use crate::hybrid::{HybridController, HybridInput, contact_frame_w};
+use crate::kinematics::Twist;
+use estimation::{ContactDetector, ForceEstimator, ForceUpdate, PoseEstimate, TrackingEstimator};
+use geometry::{Polygon, Pose2, Vec2, Vec3, wrap_angle};
+use hal::{RobotHal, Time};
+use safety::{
+    ExternalSource, LoadCellHealth, LoopTiming, SafetyInputs, SafetyMonitor, Stamp,
+    StandstillEvent, StandstillReason,
+};
+
+/// Most tracking frames drained per tick (a backlog beyond this waits for the next tick).
+const MAX_TRACKING_FRAMES_PER_TICK: usize = 8;
+/// Most object vertices watched by the workspace check.
+const MAX_OBJECT_VERTICES: usize = 64;
+
+/// What a robot reports about itself every tick (broadcast as its status).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotStatus {
+    /// Robot id.
+    pub id: u32,
+    /// Time of the tick.
+    pub stamp: Time,
+    /// Current mode.
+    pub mode: Mode,
+    /// Formation the robot is working in (its current assignment), if any.
+    pub formation_id: Option<u64>,
+    /// Debounced contact state.
+    pub in_contact: bool,
+    /// Within tolerance of the contact pose along the edge and in heading.
+    pub near_target: bool,
+    /// Commanded contact force, N.
+    pub f_des: f64,
+    /// Measured (tared) contact force, N (0 before taring).
+    pub f_meas: f64,
+    /// 250 ms average of the measured force, N.
+    pub f_avg: f64,
+    /// Lateral offset along the edge from the desired contact point, m.
+    pub lateral_error: f64,
+    /// Heading error against the contact frame, rad.
+    pub orientation_error: f64,
+    /// Estimated own pose.
+    pub pose: Option<Pose2>,
+    /// The last allocation QP could not meet the softened wrench: the formation should change.
+    pub allocation_infeasible: bool,
+    /// The latched standstill, if any.
+    pub standstill: Option<StandstillReason>,
+}
+
+/// What one tick did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TickReport {
+    /// A mode change, if any.
+    pub transition: Option<Transition>,
+    /// A standstill newly latched this tick.
+    pub standstill: Option<StandstillEvent>,
+}
+
+/// Targets of the current assignment in the world frame, recomputed every tick from the object
+/// estimate.
+#[derive(Debug, Clone, Copy)]
+struct Targets {
+    contact_w: Pose2,
+    pre_contact_w: Vec2,
+    /// Robot centre in the contact frame.
+    rel: Vec2,
+    heading_error: f64,
+}
+
+/// One robot's onboard runtime.
+pub struct RobotController {
+    id: u32,
+    cfg: RobotConfig,
+    offset: f64,
+    modes: ModeMachine,
+    force: ForceEstimator,
+    contact: ContactDetector,
+    tracking: TrackingEstimator,
+    safety: SafetyMonitor,
+    hybrid: HybridController,
+    allocator: ActiveSetAllocator,
+    forces: [f64; MAX_ROBOTS],
+    current: Option<Assignment>,
+    pending: Option<Assignment>,
+    waypoint: usize,
+    wrench: Option<(Vec3, Time)>,
+    team_ready: bool,
+    loop_timing: Option<LoopTiming>,
+    object_shape_s: Vec<Vec2>,
+    object_points_w: Vec<Vec2>,
+    first_tick: Option<Time>,
+    last_tick: Option<Time>,
+    read_error: bool,
+    status: RobotStatus,
+}
+
+impl std::fmt::Debug for RobotController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RobotController")
+            .field("id", &self.id)
+            .field("mode", &self.modes.mode())
+            .finish_non_exhaustive()
+    }
+}
+
+impl RobotController {
+    /// A controller for robot `id` pushing an object of footprint `object` (object frame S).
+    /// `offset` is the distance from an edge to the robot centre when the sensor touches it
+    /// (robot radius + sensor length), m.
+    pub fn new(
+        id: u32,
+        cfg: RobotConfig,
+        object: &Polygon,
+        offset: f64,
+    ) -> Result<Self, RobotConfigError> {
+        let e = |x: &dyn std::fmt::Display| RobotConfigError(x.to_string());
+        cfg.modes.validate()?;
+        if !(offset.is_finite() && offset > 0.0) {
+            return Err(RobotConfigError(format!(
+                "offset {offset} m must be finite and > 0"
+            )));
+        }
+        if object.len() > MAX_OBJECT_VERTICES {
+            return Err(RobotConfigError(format!(
+                "object has {} vertices, at most {MAX_OBJECT_VERTICES} are supported",
+                object.len()
+            )));
+        }
+        let force = ForceEstimator::new(cfg.force_filter.clone()).map_err(|x| e(&x))?;
+        let contact = ContactDetector::new(cfg.contact.clone()).map_err(|x| e(&x))?;
+        let tracking = TrackingEstimator::new(cfg.robot_filter.clone(), cfg.object_filter.clone())
+            .map_err(|x| e(&x))?;
+        let safety = SafetyMonitor::new(cfg.safety.clone()).map_err(|x| e(&x))?;
+        let hybrid =
+            HybridController::new(cfg.hybrid.clone(), cfg.mecanum.clone()).map_err(|x| e(&x))?;
+        let allocator = ActiveSetAllocator::new(cfg.allocation.clone()).map_err(|x| e(&x))?;
+        let object_shape_s = object.vertices().to_vec();
+        let object_points_w = Vec::with_capacity(object_shape_s.len());
+        Ok(Self {
+            id,
+            offset,
+            modes: ModeMachine::new(),
+            force,
+            contact,
+            tracking,
+            safety,
+            hybrid,
+            allocator,
+            forces: [0.0; MAX_ROBOTS],
+            current: None,
+            pending: None,
+            waypoint: 0,
+            wrench: None,
+            team_ready: false,
+            loop_timing: None,
+            object_shape_s,
+            object_points_w,
+            first_tick: None,
+            last_tick: None,
+            read_error: false,
+            status: RobotStatus {
+                id,
+                stamp: Time::ZERO,
+                mode: Mode::Idle,
+                formation_id: None,
+                in_contact: false,
+                near_target: false,
+                f_des: 0.0,
+                f_meas: 0.0,
+                f_avg: 0.0,
+                lateral_error: 0.0,
+                orientation_error: 0.0,
+                pose: None,
+                allocation_infeasible: false,
+                standstill: None,
+            },
+            cfg,
+        })
+    }
+
+    /// Robot id.
+    pub fn id(&self) -> u32 {
+        self.id
+    }
+
+    /// Current mode.
+    pub fn mode(&self) -> Mode {
+        self.modes.mode()
+    }
+
+    /// The status after the latest tick.
+    pub fn status(&self) -> &RobotStatus {
+        &self.status
+    }
+
+    /// The assignment the robot acts on.
+    pub fn assignment(&self) -> Option<&Assignment> {
+        self.current.as_ref()
+    }
+
+    /// Hands the robot its slot in a formation. While it is on the object (Approach, Contact,
+    /// Push) a different position waits until the robot has backed off (Reorganize); the same
+    /// position only updates the formation's grasp map.
+    pub fn assign(&mut self, a: Assignment) {
+        let on_object = matches!(
+            self.modes.mode(),
+            Mode::Approach | Mode::Contact | Mode::Push
+        );
+        match &mut self.current {
+            Some(cur) if on_object => {
+                let same_place = (cur.target.robot_center - a.target.robot_center).norm() < 1e-3
+                    && cur.target.normal.dot(&a.target.normal) > 0.9999;
+                if same_place {
+                    *cur = a;
+                    self.pending = None;
+                } else {
+                    self.pending = Some(a);
+                }
+            }
+            Some(cur) if self.modes.mode() == Mode::Reorganize => {
+                // Still backing off from the old place: the newest assignment waits.
+                let _ = cur;
+                self.pending = Some(a);
+            }
+            _ => {
+                let retarget = self
+                    .current
+                    .is_none_or(|c| (c.target.robot_center - a.target.robot_center).norm() >= 1e-3);
+                self.current = Some(a);
+                self.pending = None;
+                if retarget {
+                    self.waypoint = 0;
+                }
+            }
+        }
+    }
+
+    /// The desired wrench in the object frame S from the control logic, received at `stamp`.
+    pub fn set_wrench(&mut self, f_d_s: Vec3, stamp: Time) {
+        if f_d_s.iter().all(|v| v.is_finite()) {
+            self.wrench = Some((f_d_s, stamp));
+        }
+    }
+
+    /// Whether every robot of the formation is in contact near its target.
+    pub fn set_team_ready(&mut self, ready: bool) {
+        self.team_ready = ready;
+    }
+
+    /// Loop timing from the executor, watched by safety.
+    pub fn set_loop_timing(&mut self, timing: LoopTiming) {
+        self.loop_timing = Some(timing);
+    }
+
+    /// A standstill requested from outside (operator, peer, logic).
+    pub fn request_standstill(&mut self, source: ExternalSource, at: Time) {
+        self.safety.request(source, at);
+    }
+
+    /// Clears a latched standstill (explicit operator action); the robot restarts from Idle and
+    /// keeps its assignment.
+    pub fn clear_standstill(&mut self) -> Option<Transition> {
+        self.safety.clear();
+        self.hybrid.reset();
+        self.modes.clear_standstill()
+    }
+
+    /// One control tick.
+    pub fn tick<H: RobotHal + ?Sized>(&mut self, hal: &mut H) -> TickReport {
+        let now = hal.now();
+        let first = *self.first_tick.get_or_insert(now);
+        let dt = self
+            .last_tick
+            .map(|t| now.secs_since(t))
+            .filter(|d| *d > 0.0)
+            .unwrap_or(0.01)
+            .min(0.1);
+        self.last_tick = Some(now);
+        let in_grace = now.secs_since(first) < self.cfg.modes.startup_grace;
+
+        // Sensors.
+        let mut tracking_error = false;
+        for _ in 0..MAX_TRACKING_FRAMES_PER_TICK {
+            match hal.poll() {
+                Ok(Some(s)) => {
+                    self.tracking.ingest(&s);
+                }
+                Ok(None) => break,
+                Err(_) => {
+                    tracking_error = true;
+                    break;
+                }
+            }
+        }
+        match hal.read() {
+            Ok(sample) => {
+                self.read_error = false;
+                if let ForceUpdate::Estimate(e) = self.force.update(&sample) {
+                    self.contact.update(e.tared_n);
+                }
+            }
+            Err(_) => self.read_error = true,
+        }
+        let estimate = self.force.last_estimate();
+        let f_meas = estimate.map_or(0.0, |e| e.tared_n);
+        let robot = self.tracking.robot(now);
+        let object = self.tracking.object(now);
+
+        // Safety.
+        let mode = self.modes.mode();
+        if let Some(o) = &object {
+            self.object_points_w.clear();
+            for v in &self.object_shape_s {
+                self.object_points_w.push(o.pose.transform_point(*v));
+            }
+        }
+        let watch_tracking = !in_grace;
+        let inputs = SafetyInputs {
+            now,
+            robot_tracking: if watch_tracking {
+                Stamp::watched(self.tracking.robot_measured_at())
+            } else {
+                Stamp::Off
+            },
+            object_tracking: if watch_tracking {
+                Stamp::watched(self.tracking.object_measured_at())
+            } else {
+                Stamp::Off
+            },
+            wrench: if mode == Mode::Push {
+                Stamp::watched(self.wrench.map(|w| w.1))
+            } else {
+                Stamp::Off
+            },
+            loop_timing: self.loop_timing,
+            load_cell: (self.force.is_tared() || !in_grace).then(|| LoadCellHealth {
+                last_usable: Stamp::watched(self.force.last_usable_stamp()),
+                consecutive_rejections: self.force.consecutive_rejections(),
+                read_error: self.read_error,
+            }),
+            force_n: estimate.map(|e| e.tared_n),
+            robot_position: robot.map(|r| r.pose.position()),
+            object_points: if object.is_some() {
+                &self.object_points_w
+            } else {
+                &[]
+            },
+            path_error_m: None,
+        };
+        let mut report = TickReport {
+            standstill: self.safety.check(&inputs),
+            transition: None,
+        };
+        if tracking_error && !in_grace {
+            self.safety.request(ExternalSource::Comms, now);
+        }
+
+        // Mode.
+        let targets = match (&self.current, &robot, &object) {
+            (Some(a), Some(r), Some(o)) => Some(self.targets(a, r, o)),
+            _ => None,
+        };
+        let in_contact = self.contact.in_contact();
+        let mut mi = ModeInputs {
+            has_assignment: self.current.is_some(),
+            assignment_changed: self.pending.is_some(),
+            in_contact,
+            team_ready: self.team_ready,
+            standstill: self.safety.event().map(|e| e.reason),
+            ..Default::default()
+        };
+        if let (Some(t), Some(r)) = (&targets, &robot) {
+            let final_leg = self.current.is_some_and(|a| self.waypoint >= a.n_waypoints);
+            mi.at_pre_contact = final_leg
+                && (t.pre_contact_w - r.pose.position()).norm()
+                    < self.cfg.modes.pre_contact_tolerance
+                && t.heading_error.abs() < self.cfg.modes.pre_contact_heading_tolerance;
+            mi.near_target = t.rel.y.abs() < self.cfg.modes.near_target_lateral
+                && t.heading_error.abs() < self.cfg.modes.near_target_heading;
+            mi.backed_off = -t.rel.x - self.offset >= 0.8 * self.cfg.modes.standoff;
+        }
+        report.transition = self.modes.step(&mi);
+        if let Some(tr) = report.transition {
+            self.on_transition(tr);
+        }
+
+        // Act.
+        let mode = self.modes.mode();
+        let targets = match (&self.current, &robot, &object) {
+            (Some(a), Some(r), Some(o)) => Some(self.targets(a, r, o)),
+            _ => None,
+        };
+        let mut f_des = 0.0;
+        let mut infeasible = false;
+        let wheels = match (mode, &targets, &robot, &object) {
+            (Mode::Navigate, Some(t), Some(r), Some(o)) => Some(self.navigate(t, r, o)),
+            (Mode::Approach, Some(t), Some(r), Some(o)) => {
+                Some(self.along_normal(t, r, o, self.cfg.modes.approach_speed))
+            }
+            (Mode::Reorganize, Some(t), Some(r), Some(o)) => {
+                Some(self.along_normal(t, r, o, -self.cfg.modes.backoff_speed))
+            }
+            (Mode::Contact | Mode::Push, Some(t), Some(r), Some(o)) => {
+                f_des = self.cfg.modes.preload;
+                if mode == Mode::Push {
+                    let (f, status) = self.allocate();
+                    infeasible = status == AllocationStatus::Infeasible;
+                    f_des = f.max(self.cfg.modes.preload);
+                }
+                let inp = HybridInput {
+                    contact_w: t.contact_w,
+                    robot_w: r.pose,
+                    object_w: o.pose,
+                    object_velocity_w: o.velocity.linear(),
+                    object_omega: o.velocity.omega,
+                    f_meas,
+                    f_des,
+                    dt,
+                };
+                self.hybrid.step(&inp).ok().map(|out| out.wheel_speeds)
+            }
+            _ => None,
+        };
+        let command = match wheels {
+            Some(w) if mode != Mode::Standstill && mode != Mode::Idle => hal.set_wheel_speeds(w),
+            _ => hal.stop(),
+        };
+        if command.is_err() {
+            self.safety.request(ExternalSource::Motors, now);
+        }
+
+        self.status = RobotStatus {
+            id: self.id,
+            stamp: now,
+            mode,
+            formation_id: self.current.map(|a| a.formation_id),
+            in_contact,
+            near_target: mi.near_target,
+            f_des: if mode.is_in_contact_mode() {
+                f_des
+            } else {
+                0.0
+            },
+            f_meas,
+            f_avg: estimate.map_or(0.0, |e| e.filtered_n),
+            lateral_error: targets.map_or(0.0, |t| t.rel.y),
+            orientation_error: targets.map_or(0.0, |t| t.heading_error),
+            pose: robot.map(|r| r.pose),
+            allocation_infeasible: infeasible,
+            standstill: self.safety.event().map(|e| e.reason),
+        };
+        report
+    }
+
+    fn on_transition(&mut self, tr: Transition) {
+        match tr.to {
+            Mode::Push | Mode::Contact | Mode::Idle => self.hybrid.reset(),
+            Mode::Navigate => {
+                if tr.from == Mode::Reorganize
+                    && let Some(p) = self.pending.take()
+                {
+                    self.current = Some(p);
+                }
+                self.waypoint = 0;
+            }
+            _ => {}
+        }
+    }
+
+    fn targets(&self, a: &Assignment, r: &PoseEstimate, o: &PoseEstimate) -> Targets {
+        let contact_w = contact_frame_w(&o.pose, a.target.contact, a.target.normal);
+        let normal_w = o.pose.rotate(a.target.normal);
+        let robot_w = o.pose.transform_point(a.target.robot_center);
+        let pre_contact_w = robot_w - normal_w * self.cfg.modes.standoff;
+        Targets {
+            contact_w,
+            pre_contact_w,
+            rel: contact_w.inverse_transform_point(r.pose.position()),
+            heading_error: wrap_angle(r.pose.theta - contact_w.theta),
+        }
+    }
+
+    /// Follows the waypoints, then the live pre-contact pose.
+    fn navigate(&mut self, t: &Targets, r: &PoseEstimate, o: &PoseEstimate) -> [f64; 4] {
+        let m = &self.cfg.modes;
+        let p = r.pose.position();
+        let a = self
+            .current
+            .expect("navigate is only entered with an assignment");
+        while self.waypoint < a.n_waypoints
+            && (a.waypoints[self.waypoint] - p).norm() < m.waypoint_tolerance
+        {
+            self.waypoint += 1;
+        }
+        let v_w = if self.waypoint < a.n_waypoints {
+            let e = a.waypoints[self.waypoint] - p;
+            e * (m.navigate_max_speed / e.norm().max(1e-9))
+        } else {
+            let e = t.pre_contact_w - p;
+            let v = e * m.navigate_gain;
+            let n = v.norm();
+            let v = if n > m.navigate_max_speed {
+                v * (m.navigate_max_speed / n)
+            } else {
+                v
+            };
+            // Follow the object as it (slowly) moves, so the pre-contact pose is reachable.
+            v + o.velocity.linear()
+        };
+        let omega = -m.heading_gain * t.heading_error;
+        let v_r = r.pose.rotate_inv(v_w);
+        self.hybrid
+            .mecanum()
+            .wheel_speeds(Twist::new(v_r.x, v_r.y, omega))
+            .0
+    }
+
+    /// Moves along the contact normal at `speed` (positive: towards the object), keeping the
+    /// lateral position and the heading, with the object's velocity fed forward.
+    fn along_normal(
+        &self,
+        t: &Targets,
+        r: &PoseEstimate,
+        o: &PoseEstimate,
+        speed: f64,
+    ) -> [f64; 4] {
+        let m = &self.cfg.modes;
+        let c = &t.contact_w;
+        let rr = c.position() - o.pose.position();
+        let v_pt_w = o.velocity.linear() + Vec2::new(-rr.y, rr.x) * o.velocity.omega;
+        let ff = c.rotate_inv(v_pt_w);
+        let v_c = Vec2::new(ff.x + speed, ff.y - m.approach_lateral_gain * t.rel.y);
+        let v_r = r.pose.rotate_inv(c.rotate(v_c));
+        let omega = o.velocity.omega - m.heading_gain * t.heading_error;
+        self.hybrid
+            .mecanum()
+            .wheel_speeds(Twist::new(v_r.x, v_r.y, omega))
+            .0
+    }
+
+    /// This robot's force from the allocation QP for the whole formation (decentralized: every
+    /// robot solves the same problem and takes its own component).
+    fn allocate(&mut self) -> (f64, AllocationStatus) {
+        let Some(a) = &self.current else {
+            return (0.0, AllocationStatus::Optimal);
+        };
+        let f_d = self.wrench.map_or(Vec3::zeros(), |w| w.0);
+        let problem = AllocationProblem {
+            grasp: a.columns(),
+            f_d,
+            f_max: a.f_max(),
+        };
+        let n = a.n;
+        let slot = a.slot;
+        match self.allocator.allocate(&problem, &mut self.forces[..n]) {
+            Ok(status) => (self.forces[slot], status),
+            Err(_) => (0.0, AllocationStatus::Infeasible),
+        }
+    }
+}
