@@ -242,9 +242,29 @@ impl Zonotope {
         Ok(())
     }
 
-    /// `s_j = Σ_k |a_j·h_k|` for every pair. The generators go into zero-padded
-    /// structure-of-arrays lanes of four so the inner sum vectorises (a zero generator adds 0).
+    /// `s_j = Σ_k |a_j·h_k|` for every pair, the `O(N³)` bulk of the build. Where the CPU has
+    /// AVX2 the same code is compiled 4 lanes wide; no FMA contraction, so both paths give
+    /// bit-identical results (the simulation must be reproducible).
     fn compute_half_widths(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked just above), the only requirement of the callee.
+            unsafe { self.half_widths_avx2() };
+            return;
+        }
+        self.half_widths_lanes();
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn half_widths_avx2(&mut self) {
+        self.half_widths_lanes();
+    }
+
+    /// The generators go into zero-padded structure-of-arrays lanes of four so the inner sum
+    /// vectorises (a zero generator adds 0).
+    #[inline(always)]
+    fn half_widths_lanes(&mut self) {
         let m = self.n_generators;
         let padded = m.div_ceil(4) * 4;
         let (mut hx, mut hy, mut hz) = (
@@ -554,6 +574,20 @@ mod tests {
         assert!(!z.contains(Vec3::new(0.0, 0.0, 1e-3)));
         let z = Zonotope::new(&[Vec3::x(), Vec3::y()], &[0.0, 0.0]).unwrap();
         assert_eq!(z.rank(), ZonotopeRank::Point);
+    }
+
+    #[test]
+    fn vector_and_portable_half_widths_are_bit_identical() {
+        let cols: Vec<Vec3> = (0..13)
+            .map(|k| {
+                let a = 0.7 * k as f64;
+                Vec3::new(a.cos(), a.sin(), 0.3 * (1.3 * k as f64).sin())
+            })
+            .collect();
+        let z = Zonotope::with_uniform_limit(&cols, 5.0).unwrap();
+        let mut portable = z.clone();
+        portable.half_widths_lanes();
+        assert_eq!(z.facet_pairs(), portable.facet_pairs());
     }
 
     #[test]
