@@ -7,6 +7,7 @@
 //! robot `i`, contact `c`.
 
 pub mod allocation;
+pub mod approach;
 pub mod executor;
 pub mod hybrid;
 pub mod kinematics;
