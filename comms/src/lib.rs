@@ -9,7 +9,9 @@
 pub mod bus;
 pub mod inproc;
 pub mod message;
+pub mod runtime;
 
 pub use bus::{Bus, BusError, Envelope, Receiver, RobotId};
 pub use inproc::{FaultConfig, InProcessBus, InProcessNetwork};
 pub use message::{Agreement, FormationProposal, Message, PositionClaim};
+pub use runtime::{DesiredWrenchMsg, RobotStatusMsg, StandstillMsg};

@@ -15,6 +15,12 @@ pub enum Message {
     Agreement(Agreement),
     /// A robot announcing the position slot it takes.
     PositionClaim(PositionClaim),
+    /// A robot's status.
+    RobotStatus(crate::runtime::RobotStatusMsg),
+    /// The control logic's desired wrench.
+    DesiredWrench(crate::runtime::DesiredWrenchMsg),
+    /// Stop everything.
+    Standstill(crate::runtime::StandstillMsg),
 }
 
 /// A candidate formation for negotiation round `round`, with the proposer's own position so every
