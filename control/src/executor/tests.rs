@@ -251,3 +251,37 @@ fn rates_config_validates() {
     assert_eq!(bad.validate().unwrap_err().field, "logic_hz");
     assert_eq!(RatesConfig::period(100.0), Duration::from_millis(10));
 }
+
+proptest::proptest! {
+    /// Against brute force: every release `start + offset + k·period ≤ T`, sorted by (time,
+    /// registration index), whatever the step granularity.
+    #[test]
+    fn simulated_order_matches_brute_force(
+        specs in proptest::collection::vec((1u64..50, 0u64..30), 1..6),
+        steps in proptest::collection::vec(1u64..40, 1..30),
+    ) {
+        let log: Log = Rc::default();
+        let names = ["t0", "t1", "t2", "t3", "t4", "t5"];
+        let mut ex = Executor::new(Time::from_millis(7));
+        for (i, (p, o)) in specs.iter().enumerate() {
+            ex.add_with_offset(names[i], Duration::from_millis(*p), Duration::from_millis(*o), logger(&log, names[i]))
+                .unwrap();
+        }
+        let mut t = 7;
+        for s in &steps {
+            t += s;
+            ex.step_until(Time::from_millis(t));
+        }
+        let mut want = Vec::new();
+        for (i, (p, o)) in specs.iter().enumerate() {
+            let mut r = 7 + o;
+            while r <= t {
+                want.push((r, i));
+                r += p;
+            }
+        }
+        want.sort();
+        let want: Vec<_> = want.into_iter().map(|(r, i)| (names[i], Time::from_millis(r))).collect();
+        proptest::prop_assert_eq!(&*log.borrow(), &want);
+    }
+}
