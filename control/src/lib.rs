@@ -13,3 +13,4 @@ pub mod hybrid;
 pub mod kinematics;
 pub mod logic;
 pub mod robot;
+pub mod wrench;
