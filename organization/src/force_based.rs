@@ -7,7 +7,7 @@
 //! its own seed (`seed ^ robot id`), shares its proposal, and all adopt
 //! [`adopt_best`](crate::organizer::adopt_best).
 
-use crate::alpso::{Alpso, AlpsoConfig, AlpsoError, Problem};
+use crate::alpso::{Alpso, AlpsoConfig, Problem};
 use crate::organizer::{
     Decision, Organizer, OrganizerError, OrganizerInput, Proposal, validate_input,
 };
@@ -51,18 +51,21 @@ impl Default for ForceBasedConfig {
 impl ForceBasedConfig {
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), OrganizerError> {
-        self.problem.validate().map_err(OrganizerError::Config)?;
-        self.alpso
-            .validate()
-            .map_err(|e| OrganizerError::Config(e.to_string()))?;
+        self.problem.validate()?;
+        self.alpso.validate()?;
         if !(self.hysteresis.is_finite() && self.hysteresis >= 0.0) {
-            return Err(OrganizerError::Config(format!(
-                "hysteresis = {} must be finite and ≥ 0",
-                self.hysteresis
-            )));
+            return Err(OrganizerError::BadParameter {
+                field: "hysteresis",
+                value: self.hysteresis,
+                expected: "finite, ≥ 0",
+            });
         }
         if self.restarts == 0 {
-            return Err(OrganizerError::Config("restarts must be ≥ 1".into()));
+            return Err(OrganizerError::BadParameter {
+                field: "restarts",
+                value: 0.0,
+                expected: "≥ 1",
+            });
         }
         Ok(())
     }
@@ -95,20 +98,19 @@ pub fn synthesize(
     if n > geometry::MAX_GENERATORS {
         return Err(OrganizerError::TooManyRobots(n));
     }
-    let evaluator =
-        FormationEvaluator::new(set, config.problem.clone()).map_err(OrganizerError::Config)?;
+    let evaluator = FormationEvaluator::new(set, config.problem.clone())?;
     let mut problem = FormationProblem {
         evaluator,
         n,
         f_d,
         lookahead,
     };
-    let mut solver = Alpso::new(config.alpso.clone()).map_err(alpso_err)?;
+    let mut solver = Alpso::new(config.alpso.clone())?;
     let mut evaluations = 0;
     let mut best: Option<Proposal> = None;
     for k in 0..config.restarts {
         let s = mix(seed, k as u64);
-        let r = solver.solve(&mut problem, s, start).map_err(alpso_err)?;
+        let r = solver.solve(&mut problem, s, start)?;
         evaluations += r.evaluations;
         let mut positions: Vec<f64> = r.x.iter().map(|&w| set.wrap(w)).collect();
         if r.feasible && config.polish {
@@ -186,10 +188,6 @@ fn polish<P: Problem>(problem: &mut P, x: &mut [f64], tol: f64) -> usize {
     evaluations
 }
 
-fn alpso_err(e: AlpsoError) -> OrganizerError {
-    OrganizerError::Config(e.to_string())
-}
-
 /// SplitMix64 step: decorrelates seeds that differ in few bits (robot ids, call counters).
 pub(crate) fn mix(a: u64, b: u64) -> u64 {
     let mut z = a ^ b.wrapping_mul(0x9E37_79B9_7F4A_7C15);
@@ -235,8 +233,7 @@ impl Organizer for ForceBasedOrganizer {
         self.calls += 1;
         let current_eval = match input.current {
             Some(cur) => {
-                let mut ev = FormationEvaluator::new(input.set, self.config.problem.clone())
-                    .map_err(OrganizerError::Config)?;
+                let mut ev = FormationEvaluator::new(input.set, self.config.problem.clone())?;
                 Some(ev.evaluate(cur, input.f_d, input.lookahead))
             }
             None => None,

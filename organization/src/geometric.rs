@@ -23,7 +23,7 @@ pub struct GeometricOrganizer {
 impl GeometricOrganizer {
     /// A baseline evaluated (not optimized) with these problem constants.
     pub fn new(params: FormationParams) -> Result<Self, OrganizerError> {
-        params.validate().map_err(OrganizerError::Config)?;
+        params.validate()?;
         Ok(Self { params })
     }
 }
@@ -67,8 +67,7 @@ impl Organizer for GeometricOrganizer {
     fn organize(&mut self, input: &OrganizerInput<'_>) -> Result<Decision, OrganizerError> {
         validate_input(input)?;
         let positions = spread_facing(input.set, input.robots.len(), input.f_d.xy());
-        let mut ev = FormationEvaluator::new(input.set, self.params.clone())
-            .map_err(OrganizerError::Config)?;
+        let mut ev = FormationEvaluator::new(input.set, self.params.clone())?;
         if let Some(cur) = input.current {
             let mut cur_sorted = cur.to_vec();
             cur_sorted.sort_by(f64::total_cmp);

@@ -109,9 +109,19 @@ pub enum OrganizerError {
         /// The wrench.
         value: [f64; 3],
     },
-    /// The configuration is invalid.
-    #[error("invalid organizer configuration: {0}")]
-    Config(String),
+    /// A configuration parameter is out of range.
+    #[error("organizer parameter `{field}` = {value} is invalid ({expected})")]
+    BadParameter {
+        /// Field name.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is accepted.
+        expected: &'static str,
+    },
+    /// The solver configuration is invalid.
+    #[error("invalid solver configuration: {0}")]
+    Solver(#[from] crate::alpso::AlpsoError),
 }
 
 /// The plug-in interface. Object-safe: the runtime holds a `Box<dyn Organizer>`.
@@ -135,7 +145,7 @@ pub enum OrganizerError {
 ///         let l = input.set.total_length();
 ///         let positions: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * l / n as f64).collect();
 ///         let mut ev = FormationEvaluator::new(input.set, FormationParams::default())
-///             .map_err(OrganizerError::Config)?;
+///             ?;
 ///         let e = ev.evaluate(&positions, input.f_d, input.lookahead);
 ///         Ok(Decision::Propose(Proposal { positions, cost: e.cost, feasible: e.feasible,
 ///                                         margin: e.margin }))

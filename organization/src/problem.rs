@@ -2,6 +2,7 @@
 //! without allocation, and the same wrapped as an [`alpso::Problem`](crate::alpso::Problem).
 
 use crate::alpso::Problem;
+use crate::organizer::OrganizerError;
 use geometry::{
     ContactPoint, FeasibleSet, MAX_GENERATORS, Robustness, RobustnessScale, Vec3, Zonotope,
 };
@@ -39,22 +40,27 @@ impl Default for FormationParams {
 
 impl FormationParams {
     /// Checks ranges (`d_min` against the robot radius is checked where the set is known).
-    pub fn validate(&self) -> Result<(), String> {
-        for (field, v) in [
-            ("f_max", self.f_max),
-            ("d_min", self.d_min),
-            ("c1", self.c1 + 1.0),
-            ("c2", self.c2 + 1.0),
-            ("required_margin", self.required_margin + 1.0),
-        ] {
+    pub fn validate(&self) -> Result<(), OrganizerError> {
+        let bad = |field, value: f64, expected| {
+            Err(OrganizerError::BadParameter {
+                field,
+                value,
+                expected,
+            })
+        };
+        for (field, v) in [("f_max", self.f_max), ("d_min", self.d_min)] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!(
-                    "`{field}` must be finite and positive (c1, c2, required_margin ≥ 0)"
-                ));
+                return bad(field, v, "finite, > 0");
             }
         }
-        if self.c1 < 0.0 || self.c2 < 0.0 || self.required_margin < 0.0 {
-            return Err("c1, c2 and required_margin must be ≥ 0".into());
+        for (field, v) in [
+            ("c1", self.c1),
+            ("c2", self.c2),
+            ("required_margin", self.required_margin),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(field, v, "finite, ≥ 0");
+            }
         }
         Ok(())
     }
@@ -88,10 +94,15 @@ pub struct FormationEvaluator<'a> {
 
 impl<'a> FormationEvaluator<'a> {
     /// An evaluator; the robustness scale is the object's default (radius of gyration, `f̄`).
-    pub fn new(set: &'a FeasibleSet, params: FormationParams) -> Result<Self, String> {
+    pub fn new(set: &'a FeasibleSet, params: FormationParams) -> Result<Self, OrganizerError> {
         params.validate()?;
-        let scale =
-            RobustnessScale::for_object(set.polygon(), params.f_max).map_err(|e| e.to_string())?;
+        let scale = RobustnessScale::for_object(set.polygon(), params.f_max).map_err(|e| {
+            OrganizerError::BadParameter {
+                field: e.field,
+                value: e.value,
+                expected: "a positive robustness scale",
+            }
+        })?;
         Ok(Self {
             set,
             params,

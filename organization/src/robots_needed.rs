@@ -151,8 +151,7 @@ fn plan_for(
     n: usize,
 ) -> Result<Plan, RobotsNeededError> {
     let ws = input.wrenches;
-    let mut ev =
-        FormationEvaluator::new(input.set, cfg.problem.clone()).map_err(OrganizerError::Config)?;
+    let mut ev = FormationEvaluator::new(input.set, cfg.problem.clone())?;
     let need = cfg.problem.required_margin;
     if let Some((i, w)) = ws
         .iter()

@@ -27,7 +27,7 @@ fn run(
     seed: u64,
 ) -> (Vec<organization::negotiation::Outcome>, f64) {
     let n = setup.positions.len();
-    let net = InProcessNetwork::new(faults, seed).unwrap();
+    let net = InProcessNetwork::new(faults.clone(), seed).unwrap();
     let members: Vec<u32> = (0..n as u32).map(|i| 10 + i).collect();
     let cfg = NegotiationConfig::default();
     let mut nodes: Vec<_> = members
@@ -71,6 +71,10 @@ fn run(
         if nodes.iter().all(|(_, _, n)| n.committed()) {
             break;
         }
+    }
+    let stats = net.stats();
+    if faults.loss > 0.0 {
+        assert!(stats.lost > 0, "the fault injection did nothing: {stats:?}");
     }
     for (_, _, neg) in &nodes {
         assert_eq!(neg.conflicts(), 0, "slot conflicts seen");
