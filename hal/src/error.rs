@@ -85,6 +85,12 @@ pub enum HalError {
 }
 
 impl HalError {
+    /// True for conditions that mean "no data yet, try again next tick" rather than a fault
+    /// (`NotReady`, e.g. the FX29's first read): callers should not trip a standstill on them.
+    pub fn is_transient(&self) -> bool {
+        matches!(self, HalError::NotReady { .. })
+    }
+
     /// The device the error concerns.
     pub fn device(&self) -> Device {
         match self {

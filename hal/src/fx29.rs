@@ -247,6 +247,7 @@ mod tests {
         assert!(matches!(dev.read(), Err(HalError::NotReady { .. })));
         let e = dev.read().unwrap_err();
         assert!(e.to_string().contains("Bus"), "{e}");
+        assert!(!e.is_transient());
         assert!(matches!(dev.read(), Err(HalError::NotReady { .. })));
         assert_eq!(dev.read().unwrap().force_n, 0.0);
         dev.release().done();
