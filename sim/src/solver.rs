@@ -174,26 +174,12 @@ pub(crate) fn solve(
     let mut sweeps = 0;
     let m_r = 1.0 / vel.inv_m_robot;
     for _ in 0..s.max_iter {
-        let mut max_dv = 0.0f64;
-        for (v, d) in vel.robot_v.iter_mut().zip(drives.iter_mut()) {
-            let mut l = d.lambda + (d.target - *v) * m_r;
-            let n2 = l.norm_squared();
-            if n2 > d.cap * d.cap {
-                l *= d.cap / n2.sqrt();
-            }
-            let dl = l - d.lambda;
-            d.lambda = l;
-            *v += dl * vel.inv_m_robot;
-            max_dv = max_dv.max(dl.norm() * vel.inv_m_robot);
-        }
-        for c in contacts.iter_mut() {
-            let vn = separation_velocity(c, vel);
-            let new = (c.lambda + c.m_eff * (c.bias - vn)).max(0.0);
-            let dl = new - c.lambda;
-            if dl != 0.0 {
-                c.lambda = new;
-                apply_contact(c, dl, vel);
-                max_dv = max_dv.max(dl.abs() / c.m_eff);
+        // The robot-side constraints (wheel grip, disc contacts) are few and cheap: settle them
+        // against the current friction before paying for a friction sweep (block Gauss–Seidel).
+        let mut max_dv = robot_pass(contacts, drives, vel, m_r);
+        for _ in 1..ROBOT_PASSES {
+            if robot_pass(contacts, drives, vel, m_r) <= s.tol {
+                break;
             }
         }
         let speed = vel.obj_v.norm() + vel.obj_w.abs() * s.reach;
@@ -219,6 +205,41 @@ pub(crate) fn solve(
         }
     }
     sweeps
+}
+
+/// Most robot-side passes per outer iteration.
+const ROBOT_PASSES: usize = 8;
+
+/// One pass over the wheel-grip and contact constraints; returns the largest velocity change.
+fn robot_pass(
+    contacts: &mut [NormalContact],
+    drives: &mut [Drive],
+    vel: &mut Velocities,
+    m_r: f64,
+) -> f64 {
+    let mut max_dv = 0.0f64;
+    for (v, d) in vel.robot_v.iter_mut().zip(drives.iter_mut()) {
+        let mut l = d.lambda + (d.target - *v) * m_r;
+        let n2 = l.norm_squared();
+        if n2 > d.cap * d.cap {
+            l *= d.cap / n2.sqrt();
+        }
+        let dl = l - d.lambda;
+        d.lambda = l;
+        *v += dl * vel.inv_m_robot;
+        max_dv = max_dv.max(dl.norm() * vel.inv_m_robot);
+    }
+    for c in contacts.iter_mut() {
+        let vn = separation_velocity(c, vel);
+        let new = (c.lambda + c.m_eff * (c.bias - vn)).max(0.0);
+        let dl = new - c.lambda;
+        if dl != 0.0 {
+            c.lambda = new;
+            apply_contact(c, dl, vel);
+            max_dv = max_dv.max(dl.abs() / c.m_eff);
+        }
+    }
+    max_dv
 }
 
 /// Relative change of the net friction wrench one Jacobi update from the current velocity would
