@@ -193,12 +193,12 @@ fn membership_matches_lp() {
     let (mut checked, mut ambiguous, mut inside) = (0, 0, 0);
     let mut ranks = [0usize; 4];
     let mut z = Zonotope::default();
-    for i in 0..3000 {
+    for i in 0..10_000 {
         let (cols, f_max) = instance(&mut rng, &sets, i);
         z.rebuild(&cols, &f_max).expect("valid instance");
         ranks[z.rank() as usize] += 1;
-        for k in 0..4 {
-            let f_d = query(&mut rng, &cols, &f_max, i + k);
+        for k in 0..2 {
+            let f_d = query(&mut rng, &cols, &f_max, i + 2 * k);
             let t = lp_scale(&cols, &f_max, f_d);
             if (t - 1.0).abs() < 1e-5 {
                 ambiguous += 1; // on the boundary to the LP's accuracy: either answer is right
@@ -216,7 +216,7 @@ fn membership_matches_lp() {
             inside += lp_inside as usize;
         }
     }
-    assert!(checked >= 10_000, "only {checked} decided instances");
+    assert!(checked >= 19_000, "only {checked} decided instances");
     assert!(ambiguous < checked / 50, "{ambiguous} ambiguous");
     assert!(
         inside > checked / 5 && inside < checked * 4 / 5,
