@@ -31,6 +31,8 @@ pub struct NegotiationConfig {
     pub rebroadcast_interval: f64,
     /// Bus channel the negotiation uses.
     pub channel: String,
+    /// A round not committed after this long counts as stalled ([`Negotiator::timed_out`]), s.
+    pub round_timeout: f64,
 }
 
 impl Default for NegotiationConfig {
@@ -38,6 +40,7 @@ impl Default for NegotiationConfig {
         Self {
             rebroadcast_interval: 0.1,
             channel: "ORG_NEGOTIATION".into(),
+            round_timeout: 3.0,
         }
     }
 }
@@ -67,15 +70,17 @@ pub enum NegotiationError {
         members: usize,
     },
     /// Bad configuration.
-    #[error("rebroadcast_interval = {0} s must be finite and > 0")]
+    #[error("rebroadcast_interval and round_timeout must be finite and > 0 s, got {0}")]
     BadInterval(f64),
 }
 
 impl NegotiationConfig {
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), NegotiationError> {
-        if !(self.rebroadcast_interval.is_finite() && self.rebroadcast_interval > 0.0) {
-            return Err(NegotiationError::BadInterval(self.rebroadcast_interval));
+        for v in [self.rebroadcast_interval, self.round_timeout] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(NegotiationError::BadInterval(v));
+            }
         }
         Ok(())
     }
@@ -124,6 +129,7 @@ pub struct Negotiator {
     outcome: Option<Outcome>,
     committed: bool,
     last_broadcast: f64,
+    round_started_at: f64,
     conflicts: usize,
 }
 
@@ -165,6 +171,7 @@ impl Negotiator {
             outcome: None,
             committed: false,
             last_broadcast: f64::NEG_INFINITY,
+            round_started_at: 0.0,
             conflicts: 0,
         })
     }
@@ -201,7 +208,7 @@ impl Negotiator {
         } else {
             self.round.max(1)
         };
-        self.enter_round(next);
+        self.enter_round(next, now);
         self.broadcast(now)
     }
 
@@ -225,8 +232,29 @@ impl Negotiator {
         self.conflicts
     }
 
-    fn enter_round(&mut self, round: u32) {
+    /// Whether the round has run longer than `round_timeout` without committing (a member may be
+    /// down: see [`missing`](Self::missing)); the caller decides what to do, e.g. start a round
+    /// among the remaining members.
+    pub fn timed_out(&self, now: f64) -> bool {
+        self.started && !self.committed && now - self.round_started_at > self.config.round_timeout
+    }
+
+    /// Members this robot is still waiting for: their proposal before deciding, their matching
+    /// agreement after.
+    pub fn missing(&self) -> Vec<RobotId> {
+        self.members
+            .iter()
+            .copied()
+            .filter(|m| match &self.outcome {
+                None => !self.proposals.contains_key(m),
+                Some(o) => self.agreements.get(m).is_none_or(|a| a.digest != o.digest),
+            })
+            .collect()
+    }
+
+    fn enter_round(&mut self, round: u32, now: f64) {
         self.round = round;
+        self.round_started_at = now;
         self.started = true;
         self.proposals.clear();
         self.agreements.clear();
@@ -280,7 +308,7 @@ impl Negotiator {
         };
         if round > self.round || !self.started {
             tracing::debug!(robot = self.id, round, "joining negotiation round");
-            self.enter_round(round);
+            self.enter_round(round, now);
             let mut out = self.handle_current(env);
             out.extend(self.broadcast(now));
             return out;

@@ -152,3 +152,32 @@ fn navigator_replans_when_a_robot_steps_onto_the_path() {
     nav.update(&blocked, start).unwrap();
     assert_eq!(nav.replans(), 1);
 }
+
+mod random {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        /// Random object pose, parked robots, start and goal: either a path that passes the dense
+        /// independent check, or one of the documented errors — never anything else.
+        #[test]
+        fn any_result_is_a_safe_path_or_a_named_error(
+            ox in 1.2..2.8f64, oy in 1.0..2.0f64, th in -3.1..3.1f64,
+            rs in proptest::collection::vec((0.2..3.8f64, 0.2..2.8f64), 0..4),
+            sx in 0.15..3.85f64, sy in 0.15..2.85f64, w in 0.0..1.0f64,
+        ) {
+            let set = plus_set();
+            let cfg = NavConfig::default();
+            let pose = Pose2::new(ox, oy, th);
+            let robots: Vec<Vec2> = rs.iter().map(|(x, y)| Vec2::new(*x, *y)).collect();
+            let obstacles = Obstacles::new(Some(set.polygon()), pose, &robots).unwrap();
+            let goal = pre_contact_pose(&set, w * set.total_length(), pose, cfg.standoff).position();
+            match plan_path(&cfg, &obstacles, Vec2::new(sx, sy), goal) {
+                Ok(path) => assert_collision_free(&path, &world_polygon(&set, pose), &robots, &cfg),
+                Err(NavError::StartBlocked { .. } | NavError::GoalBlocked { .. } | NavError::Unreachable { .. }) => {}
+                Err(e) => prop_assert!(false, "unexpected error {e}"),
+            }
+        }
+    }
+}

@@ -244,3 +244,43 @@ fn seven_robots_random_positions() {
     );
     check(&s, &o);
 }
+
+#[test]
+fn a_silent_member_times_out_and_is_named() {
+    let net = InProcessNetwork::perfect();
+    let cfg = NegotiationConfig::default();
+    let members = [1, 2, 3];
+    let mut buses: Vec<_> = members.iter().map(|&id| net.endpoint(id)).collect();
+    let mut rxs: Vec<_> = buses
+        .iter_mut()
+        .map(|b| b.subscribe(&cfg.channel).unwrap())
+        .collect();
+    // Robot 3 never runs.
+    let mut negs: Vec<_> = members[..2]
+        .iter()
+        .map(|&id| Negotiator::new(cfg.clone(), id, &members).unwrap())
+        .collect();
+    for m in negs[0].start_round(0.0) {
+        buses[0].publish(&cfg.channel, m).unwrap();
+    }
+    let mut t = 0.0;
+    while t < 5.0 {
+        t += 0.01;
+        net.set_time(t);
+        for k in 0..2 {
+            let mut out = Vec::new();
+            while let Some(env) = rxs[k].try_recv() {
+                out.extend(negs[k].handle(t, &env));
+            }
+            out.extend(negs[k].tick(t));
+            for m in out {
+                buses[k].publish(&cfg.channel, m).unwrap();
+            }
+        }
+    }
+    for n in &negs {
+        assert!(!n.committed());
+        assert!(n.timed_out(t));
+        assert_eq!(n.missing(), vec![3]);
+    }
+}
