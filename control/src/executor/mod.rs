@@ -22,7 +22,7 @@ mod task;
 
 pub use rates::{RatesConfig, RatesError};
 pub use sleeper::{JumpSleeper, Sleeper, ThreadSleeper};
-pub use stats::{TaskStats, TimingHandle};
+pub use stats::{HISTOGRAM_BUCKETS, LatenessHistogram, TaskStats, TimingHandle};
 pub use task::{Task, TaskId};
 
 use hal::{Clock, Time, time::duration_nanos};

@@ -155,6 +155,9 @@ fn overruns_are_counted_with_a_jumping_clock() {
     );
     assert_eq!(sa.max_lateness, Duration::from_millis(25));
     assert_eq!(sa.max_execution, Duration::from_millis(35));
+    // 7 on-time starts, one 25 ms late (bucket [16.4 ms, ∞)).
+    assert_eq!(sa.lateness_histogram.counts[0], 7);
+    assert_eq!(sa.lateness_histogram.counts[HISTOGRAM_BUCKETS - 1], 1);
     // b: 0 on time; release 25 starts at 55 (30 ms late: overrun, 50 skipped); then 75.
     let sb = ex.stats(b).unwrap();
     assert_eq!((sb.runs, sb.overruns, sb.skipped_releases), (3, 1, 1));
