@@ -275,3 +275,42 @@ fn warm_start_sequence_matches_cold_solves() {
         }
     }
 }
+
+#[test]
+fn warm_start_saves_iterations() {
+    // Same slowly varying sequence solved by one warm solver and by fresh (cold) solvers.
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let grasp: Vec<Vec3> = (0..8).map(|_| column(&mut rng)).collect();
+    let f_max = vec![5.0; 8];
+    let config = AllocationConfig::default();
+    let mut warm = ActiveSetAllocator::new(config.clone()).unwrap();
+    let (mut it_warm, mut it_cold) = (0usize, 0usize);
+    for k in 0..2000 {
+        let t = k as f64 * 0.01;
+        let f0: Vec<f64> = (0..8)
+            .map(|i| 2.5 + 2.4 * (t * (0.3 + 0.1 * i as f64)).sin())
+            .collect();
+        let f_d = wrench(&grasp, &f0);
+        let p = AllocationProblem {
+            grasp: &grasp,
+            f_d,
+            f_max: &f_max,
+        };
+        let mut a = [0.0; 8];
+        let mut b = [0.0; 8];
+        warm.allocate(&p, &mut a).unwrap();
+        it_warm += warm.iterations();
+        let mut cold = ActiveSetAllocator::new(config.clone()).unwrap();
+        cold.allocate(&p, &mut b).unwrap();
+        it_cold += cold.iterations();
+        for i in 0..8 {
+            assert!((a[i] - b[i]).abs() < 1e-9);
+        }
+    }
+    eprintln!(
+        "iterations per solve: warm {:.2}, cold {:.2}",
+        it_warm as f64 / 2000.0,
+        it_cold as f64 / 2000.0
+    );
+    assert!(it_warm <= it_cold);
+}
