@@ -346,8 +346,9 @@ fn overlay_svg(scenario: &str, runs: &[&BatchRun]) -> Result<String, ReportError
 
     let mut svg = String::new();
     {
-        // Square plotting area: equal label areas keep the axes' pixel scales equal.
-        let root = SVGBackend::with_string(&mut svg, (520, 540)).into_drawing_area();
+        // A square plotting area (440 px: width − 2·margin − y labels; height − 2·margin −
+        // x labels − caption) keeps the two axes' pixel scales equal.
+        let root = SVGBackend::with_string(&mut svg, (520, 522)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(scenario, ("sans-serif", 16))
