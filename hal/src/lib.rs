@@ -6,11 +6,13 @@
 //! [`Clock`]; [`Hal`] bundles them, [`RobotHal`] names "all four at once". Every call returns a
 //! [`HalError`] on failure and allocates nothing on success, so the 100 Hz loop can call them.
 //!
-//! Hardware drivers: [`fx29`] (the TE FX29 load cell over any `embedded_hal` I²C bus).
+//! Hardware drivers: [`fx29`] (the TE FX29 load cell over any `embedded_hal` I²C bus) and [`can`]
+//! (motors and load cell over a CAN bus with a documented frame layout).
 //!
 //! Time is [`Time`], integer nanoseconds on a monotonic axis; differences are
 //! `std::time::Duration`.
 
+pub mod can;
 pub mod clock;
 pub mod error;
 pub mod fx29;

@@ -1,0 +1,403 @@
+//! The robot side of the CAN layout: motors and load cell of one node over one [`CanBus`].
+//!
+//! Both handles share the bus and a demultiplexer (`Arc<Mutex<…>>`, uncontended): whichever is
+//! called drains the receive queue and files every frame of this node as the latest encoder or
+//! load-cell value, so neither handle swallows the other's frames.
+
+use super::protocol::{self, Message};
+use super::{CanBus, CanFrame};
+use crate::{
+    Clock, Device, ForceSample, HalError, LoadCell, Motors, SampleStatus, Time, WheelReading,
+    check_wheel_command,
+};
+use serde::{Deserialize, Serialize};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
+use thiserror::Error;
+
+/// CAN backend parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CanNodeConfig {
+    /// Node (robot) id, 0..=127.
+    pub node: u8,
+    /// Encoder / load-cell frames older than this are a `Timeout`, s.
+    pub feedback_timeout_s: f64,
+    /// Most frames drained per call (bounds the time spent in one call), count.
+    pub max_frames_per_poll: u32,
+}
+
+impl Default for CanNodeConfig {
+    fn default() -> Self {
+        Self {
+            node: 0,
+            feedback_timeout_s: 0.05,
+            max_frames_per_poll: 64,
+        }
+    }
+}
+
+/// A bad CAN backend configuration value.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("CanNodeConfig.{field} = {value}: must be {expected}")]
+pub struct CanNodeConfigError {
+    /// The field.
+    pub field: &'static str,
+    /// The value.
+    pub value: f64,
+    /// What it must be.
+    pub expected: &'static str,
+}
+
+impl CanNodeConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), CanNodeConfigError> {
+        if self.node > protocol::MAX_NODE {
+            return Err(CanNodeConfigError {
+                field: "node",
+                value: f64::from(self.node),
+                expected: "≤ 127",
+            });
+        }
+        if !(self.feedback_timeout_s.is_finite() && self.feedback_timeout_s > 0.0) {
+            return Err(CanNodeConfigError {
+                field: "feedback_timeout_s",
+                value: self.feedback_timeout_s,
+                expected: "finite and > 0 s",
+            });
+        }
+        if self.max_frames_per_poll == 0 {
+            return Err(CanNodeConfigError {
+                field: "max_frames_per_poll",
+                value: 0.0,
+                expected: "≥ 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug)]
+struct Inner<B> {
+    bus: B,
+    cfg: CanNodeConfig,
+    timeout: Duration,
+    encoder: Option<WheelReading>,
+    load: Option<(ForceSample, u8)>,
+    returned_seq: Option<u8>,
+    heartbeat_seq: u8,
+    foreign_or_bad_frames: u64,
+}
+
+impl<B: CanBus> Inner<B> {
+    fn pump(&mut self, now: Time) -> Result<(), HalError> {
+        for _ in 0..self.cfg.max_frames_per_poll {
+            let Some(f) = self.bus.try_recv()? else {
+                break;
+            };
+            self.file(&f, now);
+        }
+        Ok(())
+    }
+
+    fn file(&mut self, f: &CanFrame, now: Time) {
+        let node = self.cfg.node;
+        match protocol::decode(f) {
+            Ok(Message::Encoder { node: n, rad_s }) if n == node => {
+                self.encoder = Some(WheelReading { stamp: now, rad_s });
+            }
+            Ok(Message::LoadCell {
+                node: n,
+                force_n,
+                status,
+                seq,
+            }) if n == node => {
+                self.load = Some((
+                    ForceSample {
+                        stamp: now,
+                        force_n,
+                        status,
+                    },
+                    seq,
+                ));
+            }
+            // Our own commands echoed, other nodes' traffic, or garbage: counted, not fatal.
+            _ => self.foreign_or_bad_frames += 1,
+        }
+    }
+
+    fn send(&mut self, m: &Message) -> Result<(), HalError> {
+        let f = protocol::encode(m)?;
+        self.bus.send(&f)
+    }
+}
+
+/// The two handles of one node.
+pub type CanParts<B, C> = (CanMotors<B, C>, CanLoadCell<B, C>);
+
+/// Shared state of one node; split into [`CanMotors`] and [`CanLoadCell`].
+pub struct CanNode;
+
+impl CanNode {
+    /// Opens node `cfg.node` on `bus`, stamping received frames with `clock`.
+    pub fn split<B: CanBus, C: Clock + Clone>(
+        bus: B,
+        clock: C,
+        cfg: CanNodeConfig,
+    ) -> Result<CanParts<B, C>, CanNodeConfigError> {
+        cfg.validate()?;
+        let inner = Arc::new(Mutex::new(Inner {
+            bus,
+            timeout: crate::time::duration_from_secs_f64(cfg.feedback_timeout_s),
+            cfg,
+            encoder: None,
+            load: None,
+            returned_seq: None,
+            heartbeat_seq: 0,
+            foreign_or_bad_frames: 0,
+        }));
+        Ok((
+            CanMotors {
+                inner: inner.clone(),
+                clock: clock.clone(),
+            },
+            CanLoadCell { inner, clock },
+        ))
+    }
+}
+
+fn lock<B>(m: &Mutex<Inner<B>>) -> MutexGuard<'_, Inner<B>> {
+    // Plain data; a panic elsewhere leaves it consistent.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The node's motors over CAN.
+pub struct CanMotors<B, C> {
+    inner: Arc<Mutex<Inner<B>>>,
+    clock: C,
+}
+
+impl<B: CanBus, C: Clock> CanMotors<B, C> {
+    /// Sends a heartbeat (call at ≥ 10 Hz when no commands are sent, e.g. at a standstill).
+    pub fn heartbeat(&mut self, standstill: bool) -> Result<(), HalError> {
+        let mut s = lock(&self.inner);
+        s.heartbeat_seq = s.heartbeat_seq.wrapping_add(1);
+        let m = Message::Heartbeat {
+            node: s.cfg.node,
+            seq: s.heartbeat_seq,
+            standstill,
+        };
+        s.send(&m)
+    }
+
+    /// Frames received that were not this node's feedback (or did not decode).
+    pub fn foreign_or_bad_frames(&self) -> u64 {
+        lock(&self.inner).foreign_or_bad_frames
+    }
+}
+
+impl<B: CanBus, C: Clock> Motors for CanMotors<B, C> {
+    fn set_wheel_speeds(&mut self, rad_s: [f64; 4]) -> Result<(), HalError> {
+        if let Err(e) = check_wheel_command(&rad_s) {
+            // Reject and stop, as the Motors contract asks.
+            let _ = self.stop();
+            return Err(e);
+        }
+        let mut s = lock(&self.inner);
+        let node = s.cfg.node;
+        s.send(&Message::WheelCommand { node, rad_s })
+    }
+
+    fn wheel_speeds(&mut self) -> Result<WheelReading, HalError> {
+        let now = self.clock.now();
+        let mut s = lock(&self.inner);
+        s.pump(now)?;
+        match s.encoder {
+            None => Err(HalError::NotReady {
+                device: Device::Motors,
+            }),
+            Some(r) if now.saturating_since(r.stamp) > s.timeout => Err(HalError::Timeout {
+                device: Device::Motors,
+            }),
+            Some(r) => Ok(r),
+        }
+    }
+
+    fn stop(&mut self) -> Result<(), HalError> {
+        let mut s = lock(&self.inner);
+        let node = s.cfg.node;
+        s.send(&Message::Stop { node })?;
+        s.send(&Message::WheelCommand {
+            node,
+            rad_s: [0.0; 4],
+        })
+    }
+}
+
+/// The node's load cell over CAN.
+pub struct CanLoadCell<B, C> {
+    inner: Arc<Mutex<Inner<B>>>,
+    clock: C,
+}
+
+impl<B: CanBus, C: Clock> LoadCell for CanLoadCell<B, C> {
+    /// The newest load-cell frame; a frame with the sequence number already returned comes back
+    /// marked `Stale` (no new conversion); none yet is `NotReady`; too old is `Timeout`.
+    fn read(&mut self) -> Result<ForceSample, HalError> {
+        let now = self.clock.now();
+        let mut s = lock(&self.inner);
+        s.pump(now)?;
+        let Some((sample, seq)) = s.load else {
+            return Err(HalError::NotReady {
+                device: Device::LoadCell,
+            });
+        };
+        if now.saturating_since(sample.stamp) > s.timeout {
+            return Err(HalError::Timeout {
+                device: Device::LoadCell,
+            });
+        }
+        if s.returned_seq == Some(seq) {
+            return Ok(ForceSample {
+                status: SampleStatus::Stale,
+                ..sample
+            });
+        }
+        s.returned_seq = Some(seq);
+        Ok(sample)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ManualClock;
+    use crate::can::InMemoryBus;
+
+    fn setup() -> (
+        CanMotors<InMemoryBus, ManualClock>,
+        CanLoadCell<InMemoryBus, ManualClock>,
+        InMemoryBus,
+        ManualClock,
+    ) {
+        let (robot, rig) = InMemoryBus::pair(64);
+        let clock = ManualClock::default();
+        let cfg = CanNodeConfig {
+            node: 4,
+            ..Default::default()
+        };
+        let (m, l) = CanNode::split(robot, clock.clone(), cfg).unwrap();
+        (m, l, rig, clock)
+    }
+
+    fn send(rig: &mut InMemoryBus, m: Message) {
+        rig.send(&protocol::encode(&m).unwrap()).unwrap();
+    }
+
+    #[test]
+    fn commands_reach_the_rig_and_feedback_comes_back() {
+        let (mut motors, mut cell, mut rig, clock) = setup();
+        motors.set_wheel_speeds([1.0, -1.0, 0.5, 0.25]).unwrap();
+        let got = protocol::decode(&rig.try_recv().unwrap().unwrap()).unwrap();
+        assert_eq!(
+            got,
+            Message::WheelCommand {
+                node: 4,
+                rad_s: [1.0, -1.0, 0.5, 0.25]
+            }
+        );
+        assert!(matches!(
+            motors.wheel_speeds(),
+            Err(HalError::NotReady { .. })
+        ));
+        assert!(matches!(cell.read(), Err(HalError::NotReady { .. })));
+        clock.set(Time::from_millis(10));
+        send(
+            &mut rig,
+            Message::Encoder {
+                node: 4,
+                rad_s: [0.9, -0.9, 0.5, 0.2],
+            },
+        );
+        send(
+            &mut rig,
+            Message::Encoder {
+                node: 5,
+                rad_s: [9.0; 4],
+            },
+        ); // other robot
+        send(
+            &mut rig,
+            Message::LoadCell {
+                node: 4,
+                force_n: 1.5,
+                status: SampleStatus::Valid,
+                seq: 1,
+            },
+        );
+        // Reading the load cell first must not lose the encoder frame.
+        let s = cell.read().unwrap();
+        assert_eq!(
+            (s.force_n, s.status, s.stamp),
+            (1.5, SampleStatus::Valid, Time::from_millis(10))
+        );
+        assert_eq!(cell.read().unwrap().status, SampleStatus::Stale);
+        let w = motors.wheel_speeds().unwrap();
+        assert_eq!(w.rad_s, [0.9, -0.9, 0.5, 0.2]);
+        assert_eq!(motors.foreign_or_bad_frames(), 1);
+        send(
+            &mut rig,
+            Message::LoadCell {
+                node: 4,
+                force_n: 2.0,
+                status: SampleStatus::Valid,
+                seq: 2,
+            },
+        );
+        assert_eq!(cell.read().unwrap().force_n, 2.0);
+        // Silence: both time out.
+        clock.set(Time::from_millis(100));
+        assert!(matches!(cell.read(), Err(HalError::Timeout { .. })));
+        assert!(matches!(
+            motors.wheel_speeds(),
+            Err(HalError::Timeout { .. })
+        ));
+    }
+
+    #[test]
+    fn stop_heartbeat_and_invalid_commands() {
+        let (mut motors, _cell, mut rig, _clock) = setup();
+        motors.heartbeat(true).unwrap();
+        assert_eq!(
+            protocol::decode(&rig.try_recv().unwrap().unwrap()).unwrap(),
+            Message::Heartbeat {
+                node: 4,
+                seq: 1,
+                standstill: true
+            }
+        );
+        let e = motors
+            .set_wheel_speeds([f64::NAN, 0.0, 0.0, 0.0])
+            .unwrap_err();
+        assert!(matches!(e, HalError::InvalidCommand { index: 0, .. }));
+        assert_eq!(
+            protocol::decode(&rig.try_recv().unwrap().unwrap()).unwrap(),
+            Message::Stop { node: 4 }
+        );
+        assert_eq!(
+            protocol::decode(&rig.try_recv().unwrap().unwrap()).unwrap(),
+            Message::WheelCommand {
+                node: 4,
+                rad_s: [0.0; 4]
+            }
+        );
+        // Out of the layout's range: rejected (not wrapped).
+        assert!(motors.set_wheel_speeds([0.0, 0.0, 0.0, 1000.0]).is_err());
+        assert!(rig.try_recv().unwrap().is_none());
+        let bad = CanNodeConfig {
+            node: 200,
+            ..Default::default()
+        };
+        assert!(CanNode::split(rig, ManualClock::default(), bad).is_err());
+    }
+}

@@ -1,0 +1,386 @@
+//! The robot's CAN frame layout (classic CAN, 11-bit ids, little-endian payloads). `n` is the
+//! node (robot) id, 0..=0x7F.
+//!
+//! | id | direction | payload | meaning |
+//! |---|---|---|---|
+//! | `0x080 + n` | robot → drive | 0 bytes | stop now (zero all wheels) |
+//! | `0x100 + n` | robot → drive | 4 × i16, 0.01 rad/s | wheel-speed command FL, FR, RL, RR |
+//! | `0x180 + n` | drive → robot | 4 × i16, 0.01 rad/s | measured wheel speeds (encoders) |
+//! | `0x200 + n` | sensor → robot | i32 force, 0.1 mN; u8 status (0 valid, 2 stale, 3 fault); u8 sequence | load cell |
+//! | `0x700 + n` | robot → drive | u8 sequence; u8 state (0 run, 1 standstill) | heartbeat |
+//!
+//! The drive side (motor controller, or the HIL rig) must stop the wheels when neither a command
+//! nor a heartbeat arrived for 100 ms. Speeds beyond ±327.67 rad/s are not representable and are
+//! rejected, never wrapped.
+
+use super::CanFrame;
+use crate::{Device, HalError, SampleStatus};
+use thiserror::Error;
+
+/// Id base of the stop frame.
+pub const STOP_BASE: u16 = 0x080;
+/// Id base of the wheel-speed command.
+pub const COMMAND_BASE: u16 = 0x100;
+/// Id base of the encoder feedback.
+pub const ENCODER_BASE: u16 = 0x180;
+/// Id base of the load-cell sample.
+pub const LOAD_CELL_BASE: u16 = 0x200;
+/// Id base of the heartbeat.
+pub const HEARTBEAT_BASE: u16 = 0x700;
+/// Largest node id.
+pub const MAX_NODE: u8 = 0x7F;
+/// Wheel speed per LSB, rad/s.
+pub const SPEED_LSB_RAD_S: f64 = 0.01;
+/// Force per LSB, N.
+pub const FORCE_LSB_N: f64 = 1e-4;
+/// Drive-side timeout without command or heartbeat, s.
+pub const DRIVE_TIMEOUT_S: f64 = 0.1;
+
+/// A decoded frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Message {
+    /// Stop now.
+    Stop {
+        /// Node id.
+        node: u8,
+    },
+    /// Wheel-speed command, rad/s, FL, FR, RL, RR.
+    WheelCommand {
+        /// Node id.
+        node: u8,
+        /// Speeds, rad/s.
+        rad_s: [f64; 4],
+    },
+    /// Encoder feedback, rad/s.
+    Encoder {
+        /// Node id.
+        node: u8,
+        /// Speeds, rad/s.
+        rad_s: [f64; 4],
+    },
+    /// Load-cell sample.
+    LoadCell {
+        /// Node id.
+        node: u8,
+        /// Force, N.
+        force_n: f64,
+        /// Sensor status.
+        status: SampleStatus,
+        /// Sequence counter (wraps); a repeat means no new conversion.
+        seq: u8,
+    },
+    /// Heartbeat.
+    Heartbeat {
+        /// Node id.
+        node: u8,
+        /// Sequence counter (wraps).
+        seq: u8,
+        /// The robot is at a latched standstill.
+        standstill: bool,
+    },
+}
+
+/// A frame that is not one of ours or is malformed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+pub enum DecodeError {
+    /// The id belongs to no message of the layout.
+    #[error("CAN id {id:#05x} is not in the robot's frame layout")]
+    UnknownId {
+        /// The id.
+        id: u16,
+    },
+    /// The payload length does not match the message.
+    #[error("CAN id {id:#05x}: payload of {len} bytes, expected {expected}")]
+    BadLength {
+        /// The id.
+        id: u16,
+        /// Received length.
+        len: u8,
+        /// Expected length.
+        expected: u8,
+    },
+    /// A field holds a value the layout does not define.
+    #[error("CAN id {id:#05x}: field {field} holds undefined value {value}")]
+    BadField {
+        /// The id.
+        id: u16,
+        /// The field.
+        field: &'static str,
+        /// The value.
+        value: u8,
+    },
+}
+
+fn node_check(node: u8, device: Device) -> Result<(), HalError> {
+    if node > MAX_NODE {
+        return Err(HalError::InvalidCommand {
+            device,
+            index: 0,
+            value: f64::from(node),
+        });
+    }
+    Ok(())
+}
+
+fn speeds_to_bytes(rad_s: &[f64; 4], device: Device) -> Result<[u8; 8], HalError> {
+    let mut b = [0u8; 8];
+    for (i, &w) in rad_s.iter().enumerate() {
+        let lsb = (w / SPEED_LSB_RAD_S).round();
+        if !(lsb.is_finite() && lsb >= f64::from(i16::MIN) && lsb <= f64::from(i16::MAX)) {
+            return Err(HalError::InvalidCommand {
+                device,
+                index: i,
+                value: w,
+            });
+        }
+        b[2 * i..2 * i + 2].copy_from_slice(&(lsb as i16).to_le_bytes());
+    }
+    Ok(b)
+}
+
+fn bytes_to_speeds(d: &[u8]) -> [f64; 4] {
+    std::array::from_fn(|i| {
+        f64::from(i16::from_le_bytes([d[2 * i], d[2 * i + 1]])) * SPEED_LSB_RAD_S
+    })
+}
+
+fn frame(id: u16, payload: &[u8]) -> CanFrame {
+    // Ids are base + node ≤ 0x77F and payloads ≤ 8 bytes by construction.
+    let mut data = [0u8; 8];
+    data[..payload.len()].copy_from_slice(payload);
+    CanFrame {
+        id,
+        len: payload.len() as u8,
+        data,
+    }
+}
+
+/// Encodes a message; errors for a node id beyond [`MAX_NODE`] or a value the layout cannot
+/// represent (non-finite or out-of-range speed or force).
+pub fn encode(m: &Message) -> Result<CanFrame, HalError> {
+    match *m {
+        Message::Stop { node } => {
+            node_check(node, Device::Motors)?;
+            Ok(frame(STOP_BASE + u16::from(node), &[]))
+        }
+        Message::WheelCommand { node, rad_s } => {
+            node_check(node, Device::Motors)?;
+            Ok(frame(
+                COMMAND_BASE + u16::from(node),
+                &speeds_to_bytes(&rad_s, Device::Motors)?,
+            ))
+        }
+        Message::Encoder { node, rad_s } => {
+            node_check(node, Device::Motors)?;
+            Ok(frame(
+                ENCODER_BASE + u16::from(node),
+                &speeds_to_bytes(&rad_s, Device::Motors)?,
+            ))
+        }
+        Message::LoadCell {
+            node,
+            force_n,
+            status,
+            seq,
+        } => {
+            node_check(node, Device::LoadCell)?;
+            let lsb = (force_n / FORCE_LSB_N).round();
+            if !(lsb.is_finite() && lsb >= f64::from(i32::MIN) && lsb <= f64::from(i32::MAX)) {
+                return Err(HalError::InvalidCommand {
+                    device: Device::LoadCell,
+                    index: 0,
+                    value: force_n,
+                });
+            }
+            let st = match status {
+                SampleStatus::Valid => 0u8,
+                SampleStatus::Stale => 2,
+                SampleStatus::Fault => 3,
+            };
+            let f = (lsb as i32).to_le_bytes();
+            Ok(frame(
+                LOAD_CELL_BASE + u16::from(node),
+                &[f[0], f[1], f[2], f[3], st, seq],
+            ))
+        }
+        Message::Heartbeat {
+            node,
+            seq,
+            standstill,
+        } => {
+            node_check(node, Device::Motors)?;
+            Ok(frame(
+                HEARTBEAT_BASE + u16::from(node),
+                &[seq, u8::from(standstill)],
+            ))
+        }
+    }
+}
+
+/// Decodes a frame.
+pub fn decode(f: &CanFrame) -> Result<Message, DecodeError> {
+    let id = f.id;
+    let (base, node) = match id {
+        0x080..=0x0FF => (STOP_BASE, id - STOP_BASE),
+        0x100..=0x17F => (COMMAND_BASE, id - COMMAND_BASE),
+        0x180..=0x1FF => (ENCODER_BASE, id - ENCODER_BASE),
+        0x200..=0x27F => (LOAD_CELL_BASE, id - LOAD_CELL_BASE),
+        0x700..=0x77F => (HEARTBEAT_BASE, id - HEARTBEAT_BASE),
+        _ => return Err(DecodeError::UnknownId { id }),
+    };
+    // node < 0x80 by the match ranges.
+    let node = node as u8;
+    let expected = match base {
+        STOP_BASE => 0,
+        COMMAND_BASE | ENCODER_BASE => 8,
+        LOAD_CELL_BASE => 6,
+        _ => 2,
+    };
+    if f.len != expected {
+        return Err(DecodeError::BadLength {
+            id,
+            len: f.len,
+            expected,
+        });
+    }
+    let d = f.payload();
+    Ok(match base {
+        STOP_BASE => Message::Stop { node },
+        COMMAND_BASE => Message::WheelCommand {
+            node,
+            rad_s: bytes_to_speeds(d),
+        },
+        ENCODER_BASE => Message::Encoder {
+            node,
+            rad_s: bytes_to_speeds(d),
+        },
+        LOAD_CELL_BASE => {
+            let status = match d[4] {
+                0 => SampleStatus::Valid,
+                2 => SampleStatus::Stale,
+                3 => SampleStatus::Fault,
+                value => {
+                    return Err(DecodeError::BadField {
+                        id,
+                        field: "status",
+                        value,
+                    });
+                }
+            };
+            Message::LoadCell {
+                node,
+                force_n: f64::from(i32::from_le_bytes([d[0], d[1], d[2], d[3]])) * FORCE_LSB_N,
+                status,
+                seq: d[5],
+            }
+        }
+        _ => {
+            if d[1] > 1 {
+                return Err(DecodeError::BadField {
+                    id,
+                    field: "state",
+                    value: d[1],
+                });
+            }
+            Message::Heartbeat {
+                node,
+                seq: d[0],
+                standstill: d[1] == 1,
+            }
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips_within_one_lsb() {
+        let msgs = [
+            Message::Stop { node: 3 },
+            Message::WheelCommand {
+                node: 0x7F,
+                rad_s: [1.234, -5.0, 0.0, 327.67],
+            },
+            Message::Encoder {
+                node: 0,
+                rad_s: [-327.68, 0.005, -0.004, 12.0],
+            },
+            Message::LoadCell {
+                node: 5,
+                force_n: -3.21987,
+                status: SampleStatus::Fault,
+                seq: 255,
+            },
+            Message::Heartbeat {
+                node: 9,
+                seq: 7,
+                standstill: true,
+            },
+        ];
+        for m in msgs {
+            let back = decode(&encode(&m).unwrap()).unwrap();
+            match (m, back) {
+                (
+                    Message::WheelCommand { rad_s: a, .. },
+                    Message::WheelCommand { rad_s: b, .. },
+                )
+                | (Message::Encoder { rad_s: a, .. }, Message::Encoder { rad_s: b, .. }) => {
+                    for i in 0..4 {
+                        assert!((a[i] - b[i]).abs() <= SPEED_LSB_RAD_S / 2.0 + 1e-12);
+                    }
+                }
+                (Message::LoadCell { force_n: a, .. }, Message::LoadCell { force_n: b, .. }) => {
+                    assert!((a - b).abs() <= FORCE_LSB_N / 2.0 + 1e-12);
+                }
+                (a, b) => assert_eq!(a, b),
+            }
+        }
+        let f = encode(&Message::WheelCommand {
+            node: 2,
+            rad_s: [1.0, 0.0, 0.0, 0.0],
+        })
+        .unwrap();
+        assert_eq!((f.id, f.len, f.data[0], f.data[1]), (0x102, 8, 100, 0));
+    }
+
+    #[test]
+    fn rejects_what_the_layout_cannot_hold() {
+        let too_fast = Message::WheelCommand {
+            node: 1,
+            rad_s: [0.0, 400.0, 0.0, 0.0],
+        };
+        assert!(matches!(
+            encode(&too_fast),
+            Err(HalError::InvalidCommand { index: 1, .. })
+        ));
+        let nan = Message::LoadCell {
+            node: 1,
+            force_n: f64::NAN,
+            status: SampleStatus::Valid,
+            seq: 0,
+        };
+        assert!(encode(&nan).is_err());
+        assert!(encode(&Message::Stop { node: 0x80 }).is_err());
+        assert_eq!(
+            decode(&CanFrame::new(0x300, &[]).unwrap()),
+            Err(DecodeError::UnknownId { id: 0x300 })
+        );
+        assert_eq!(
+            decode(&CanFrame::new(0x101, &[0; 4]).unwrap()),
+            Err(DecodeError::BadLength {
+                id: 0x101,
+                len: 4,
+                expected: 8
+            })
+        );
+        assert!(matches!(
+            decode(&CanFrame::new(0x201, &[0, 0, 0, 0, 1, 0]).unwrap()),
+            Err(DecodeError::BadField {
+                field: "status",
+                ..
+            })
+        ));
+    }
+}
