@@ -1,13 +1,17 @@
 //! CAN backend: the frame layout ([`protocol`]), the [`CanBus`] abstraction with an in-memory
 //! implementation, and the robot-side [`CanMotors`] / [`CanLoadCell`] over one bus. The HIL rig
-//! speaks the same [`protocol`] from the other end. A socketcan adapter implements [`CanBus`]
-//! on Linux where a (v)can interface exists.
+//! speaks the same [`protocol`] from the other end. With feature `can`, `SocketCanBus` implements
+//! [`CanBus`] on a Linux SocketCAN interface.
 
 mod bus;
 mod frame;
 mod node;
 pub mod protocol;
+#[cfg(feature = "can")]
+mod socket;
 
 pub use bus::{CanBus, InMemoryBus};
 pub use frame::CanFrame;
 pub use node::{CanLoadCell, CanMotors, CanNode, CanNodeConfig, CanNodeConfigError, CanParts};
+#[cfg(feature = "can")]
+pub use socket::SocketCanBus;
