@@ -12,7 +12,7 @@ use std::hint::black_box;
 
 /// Five robots around the Plus object, tips 3 mm in, all driving forwards: the object slides
 /// and turns, so friction, sensor contacts and disc contacts are all active.
-fn pushing_plant(params: &SimParams) -> Plant {
+fn pushing_plant(params: &SimParams, settle_steps: usize) -> Plant {
     let shape = outline(&PaperObject::Plus.layout()).expect("built-in layout is valid");
     let reach = params.sensor_reach_m() - 0.003;
     let robots = [
@@ -29,20 +29,26 @@ fn pushing_plant(params: &SimParams) -> Plant {
             .set_wheel_command(i, g.inverse([*v, 0.0, 0.0]))
             .expect("robot exists");
     }
-    // Settle into pushing before timing.
-    for _ in 0..1000 {
+    for _ in 0..settle_steps {
         plant.step();
     }
     plant
 }
 
 fn bench(c: &mut Criterion) {
-    for (name, spacing) in [("default_grid_4cm", 0.04), ("grid_2cm", 0.02)] {
+    // From t = 1 s the robots are still bumping into contact and hitting their traction limits
+    // (stick–slip transients: Gauss–Seidel sweeps every step); from t = 4 s the push is steady.
+    let cases = [
+        ("default_grid_4cm_from_1s", 0.04, 1000),
+        ("default_grid_4cm_from_4s", 0.04, 4000),
+        ("grid_2cm_from_1s", 0.02, 1000),
+    ];
+    for (name, spacing, settle) in cases {
         let params = SimParams {
             grid_spacing_m: spacing,
             ..SimParams::default()
         };
-        let start = pushing_plant(&params);
+        let start = pushing_plant(&params, settle);
         c.bench_function(&format!("plant_1s_simulated_5_robots_plus_{name}"), |b| {
             b.iter_batched(
                 || start.clone(),
