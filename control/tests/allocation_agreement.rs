@@ -314,3 +314,87 @@ fn warm_start_saves_iterations() {
     );
     assert!(it_warm <= it_cold);
 }
+
+#[test]
+fn near_degenerate_instances() {
+    // Tiny positive softening (rows nearly an equality pair), up to 16 robots, some bounds zero,
+    // f_d exactly on a vertex wrench G f0 with f0 at the box corners.
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    let (mut compared, mut worst, mut reference_worse) = (0usize, 0.0f64, 0usize);
+    for k in 0..2000 {
+        let n = rng.random_range(3..=16);
+        let grasp: Vec<Vec3> = (0..n).map(|_| column(&mut rng)).collect();
+        let f_max: Vec<f64> = (0..n)
+            .map(|_| if rng.random_bool(0.1) { 0.0 } else { 5.0 })
+            .collect();
+        let f0: Vec<f64> = f_max
+            .iter()
+            .map(|m| if rng.random_bool(0.5) { *m } else { 0.0 })
+            .collect();
+        let f_d = wrench(&grasp, &f0);
+        let eps = 10f64.powf(rng.random_range(-9.0..-4.0));
+        let config = AllocationConfig {
+            softening: Softening {
+                along: eps,
+                across: eps * rng.random_range(0.1..1.0),
+                torque: eps,
+            },
+            ..AllocationConfig::default()
+        };
+        let inst = Instance {
+            config: config.clone(),
+            grasp,
+            f_max,
+            f_d,
+        };
+        let p = AllocationProblem {
+            grasp: &inst.grasp,
+            f_d: inst.f_d,
+            f_max: &inst.f_max,
+        };
+        let mut fast = ActiveSetAllocator::new(config.clone()).unwrap();
+        let mut reference = ClarabelAllocator::new(config).unwrap();
+        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+        let sa = fast.allocate(&p, &mut a).unwrap();
+        check_kkt(&fast, &inst, &a);
+        let sb = reference.allocate(&p, &mut b).unwrap();
+        assert_eq!(
+            sa,
+            AllocationStatus::Optimal,
+            "instance {k}: f_d = G f0 is feasible"
+        );
+        // The interior point may call a nearly-flat feasible set infeasible; only compare when
+        // it agrees that the problem is feasible.
+        if sb == AllocationStatus::Optimal {
+            let df = a
+                .iter()
+                .zip(&b)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            compared += 1;
+            worst = worst.max(df);
+            if df > 1e-6 {
+                // Degenerate vertices defeat the reference's polishing; the fast answer has
+                // passed the KKT check, so it must then be at least as good in (4a) while the
+                // reference is at most slightly infeasible.
+                let oa = objective(&inst.config, &p, &a);
+                let ob = objective(&inst.config, &p, &b);
+                let viol_b = fast.last_qp().violation(&b);
+                eprintln!(
+                    "instance {k}: |Δf| {df:e}, obj fast − ref {:e}, ref violation {viol_b:e}",
+                    oa - ob
+                );
+                assert!(
+                    oa <= ob + 1e-9 * (1.0 + ob.abs()) || viol_b > 1e-9,
+                    "instance {k}"
+                );
+                reference_worse += 1;
+            }
+        }
+    }
+    eprintln!(
+        "near-degenerate: compared {compared} of 2000, worst |Δf| {worst:e}, \
+         {reference_worse} beyond 1e-6 where the reference is the worse point"
+    );
+    assert!(compared >= 1000);
+    assert!(reference_worse <= 10);
+}
