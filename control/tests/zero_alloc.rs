@@ -98,3 +98,30 @@ fn active_set_allocate_does_not_allocate() {
     });
     assert_eq!(n, 0, "allocate made {n} heap allocations");
 }
+
+#[test]
+fn hybrid_step_and_kinematics_do_not_allocate() {
+    use control::hybrid::{HybridConfig, HybridController, HybridInput};
+    use control::kinematics::MecanumConfig;
+    use geometry::{Pose2, Vec2};
+    let mut c = HybridController::new(HybridConfig::default(), MecanumConfig::default()).unwrap();
+    let mut inp = HybridInput {
+        contact_w: Pose2::new(1.0, 0.5, 0.3),
+        robot_w: Pose2::new(0.84, 0.45, 0.25),
+        object_w: Pose2::new(1.2, 0.6, 0.3),
+        object_velocity_w: Vec2::new(0.02, 0.01),
+        object_omega: 0.05,
+        f_meas: 1.0,
+        f_des: 2.0,
+        dt: 0.01,
+    };
+    c.step(&inp).unwrap();
+    let n = count_allocations(|| {
+        for k in 0..2000 {
+            inp.f_meas = 1.0 + (k as f64 * 0.01).sin();
+            let out = c.step(&inp).unwrap();
+            std::hint::black_box(c.mecanum().forward(&out.wheel_speeds));
+        }
+    });
+    assert_eq!(n, 0, "hybrid step made {n} heap allocations");
+}
