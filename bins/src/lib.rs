@@ -7,3 +7,4 @@ pub mod cli;
 pub mod metrics;
 pub mod report;
 pub mod runlog;
+pub mod sim_run;

@@ -68,6 +68,36 @@ pub struct Scenario {
     /// taken from `[robots]` (`max_force`, `min_distance`).
     #[serde(default)]
     pub organization: organization::ForceBasedConfig,
+    /// Onboard runtime of every robot (modes, hybrid controller, QP, filters, safety). The
+    /// Mecanum geometry is taken from `[sim]` in simulation, so model and plant agree.
+    #[serde(default)]
+    pub robot: control::robot::RobotConfig,
+    /// Simulator parameters. `mu`, the areal density and the robot dimensions are taken from
+    /// `[object]` and `[robots]`.
+    #[serde(default)]
+    pub sim: sim::SimParams,
+    /// Network faults of the in-process bus (latency, loss, duplication, reordering).
+    #[serde(default)]
+    pub network: comms::FaultConfig,
+    /// Negotiation protocol.
+    #[serde(default)]
+    pub negotiation: organization::negotiation::NegotiationConfig,
+    /// Navigation grid (the lab bounds and robot radius come from `[lab]` and `[robots]`).
+    #[serde(default)]
+    pub navigation: organization::navigation::NavConfig,
+    /// Re-planning period of each robot's organizer, s.
+    #[serde(default = "default_organizer_period")]
+    pub organizer_period: f64,
+    /// The run stops with a standstill when the object's path error exceeds this, m.
+    #[serde(default = "default_path_error_limit")]
+    pub path_error_limit: f64,
+}
+
+fn default_organizer_period() -> f64 {
+    0.5
+}
+fn default_path_error_limit() -> f64 {
+    0.15
 }
 
 fn default_seed() -> u64 {
@@ -150,6 +180,44 @@ impl Scenario {
     /// The validated object (footprint in S, mass, friction).
     pub fn object(&self) -> Result<Object, ScenarioError> {
         self.object.build()
+    }
+
+    /// Simulator parameters with the object's friction and density and the robots' size.
+    pub fn sim_params(&self) -> Result<sim::SimParams, ScenarioError> {
+        let object = self.object()?;
+        let mut p = self.sim.clone();
+        p.mu = object.friction;
+        p.areal_density_kg_m2 = object.mass / object.shape.area();
+        p.robot_radius_m = self.robots.radius;
+        p.sensor_length_m = self.robots.sensor_length;
+        p.validate()
+            .map_err(|e| ScenarioError::invalid("sim", e.to_string()))?;
+        Ok(p)
+    }
+
+    /// The robots' onboard configuration with the Mecanum geometry of the simulated robots.
+    pub fn robot_config_for_sim(&self) -> Result<control::robot::RobotConfig, ScenarioError> {
+        let p = self.sim_params()?;
+        let mut c = self.robot.clone();
+        c.mecanum.wheel_radius = p.wheel_radius_m;
+        c.mecanum.lx = p.half_wheelbase_m;
+        c.mecanum.ly = p.half_track_m;
+        c.mecanum.max_wheel_speed = p.wheel_speed_max_rad_s;
+        c.safety.workspace.x_min_m = self.lab.min[0];
+        c.safety.workspace.y_min_m = self.lab.min[1];
+        c.safety.workspace.x_max_m = self.lab.max[0];
+        c.safety.workspace.y_max_m = self.lab.max[1];
+        Ok(c)
+    }
+
+    /// Navigation grid configuration for this lab and these robots.
+    pub fn nav_config(&self) -> organization::navigation::NavConfig {
+        let mut c = self.navigation.clone();
+        c.lab_min = self.lab.min;
+        c.lab_max = self.lab.max;
+        c.robot_radius = self.robots.radius;
+        c.standoff = self.robot.modes.standoff;
+        c
     }
 
     /// The force-based organizer's configuration with the robots' force limit and spacing.

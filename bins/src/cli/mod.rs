@@ -2,6 +2,7 @@
 
 pub mod analyze;
 pub mod check;
+pub mod run;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -19,6 +20,21 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// One simulated transport: progress bar, metrics, and metrics.json, log.json, report.html.
+    Run {
+        /// Scenario file or built-in name (default: the built-in rect-square).
+        #[arg(default_value = scenario::builtin::DEFAULT)]
+        scenario: String,
+        /// Seed (default: the scenario's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Organizer plug-in.
+        #[arg(long, value_enum, default_value_t = crate::sim_run::OrganizerKind::Force)]
+        organizer: crate::sim_run::OrganizerKind,
+        /// Output folder (default: out/SCENARIO-ORGANIZER-seedN).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Validate a scenario file; exit status ≠ 0 with a clear message on error.
     Check {
         /// Scenario file, or the name of a built-in scenario (rect-square, plus-sine, t-edgy, l-circle).
@@ -64,6 +80,12 @@ pub fn load_scenario(arg: &str) -> Result<scenario::Scenario> {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check { scenario } => check::check(&scenario),
+        Command::Run {
+            scenario,
+            seed,
+            organizer,
+            out,
+        } => run::run(&scenario, seed, organizer, out, false).map(|_| ()),
         Command::Analyze { scenario, seed } => analyze::analyze(&scenario, seed),
         Command::RobotsNeeded {
             scenario,

@@ -39,6 +39,9 @@ pub struct ModeConfig {
     pub navigate_max_speed: f64,
     /// A waypoint counts as passed within this distance, m.
     pub waypoint_tolerance: f64,
+    /// A new contact position on the same edge closer than this to the current one is reached
+    /// by sliding along the edge, without releasing the object, m.
+    pub slide_tolerance: f64,
     /// Tracking is watched by safety only after this long from the first tick, s (lets the
     /// first tracking frames arrive).
     pub startup_grace: f64,
@@ -60,13 +63,14 @@ impl Default for ModeConfig {
             navigate_gain: 2.0,
             navigate_max_speed: 0.25,
             waypoint_tolerance: 0.04,
+            slide_tolerance: 0.06,
             startup_grace: 1.0,
         }
     }
 }
 
 /// Everything one robot's onboard runtime needs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RobotConfig {
     /// Mode behaviour.
@@ -87,6 +91,41 @@ pub struct RobotConfig {
     pub object_filter: PoseFilterConfig,
     /// Watchdog and limits.
     pub safety: SafetyConfig,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        // Robots accelerate at several m/s² when they start and stop; the filter's process noise
+        // must allow that or it gates real measurements as outliers. The object moves in
+        // stick-slip, which is gentler but still abrupt.
+        let robot_filter = PoseFilterConfig {
+            accel_intensity: 2.0,
+            angular_accel_intensity: 8.0,
+            ..PoseFilterConfig::default()
+        };
+        let object_filter = PoseFilterConfig {
+            accel_intensity: 0.2,
+            angular_accel_intensity: 1.0,
+            ..PoseFilterConfig::default()
+        };
+        // Two lost tracking frames in a row (40 ms) plus latency must not stop a robot; the
+        // paper's standstill is for a tracking system that has gone away.
+        let safety = SafetyConfig {
+            tracking_max_age_s: 0.15,
+            ..SafetyConfig::default()
+        };
+        Self {
+            modes: ModeConfig::default(),
+            hybrid: HybridConfig::default(),
+            mecanum: MecanumConfig::default(),
+            allocation: AllocationConfig::default(),
+            force_filter: ForceFilterConfig::default(),
+            contact: ContactConfig::default(),
+            robot_filter,
+            object_filter,
+            safety,
+        }
+    }
 }
 
 /// A robot configuration value is invalid.
@@ -115,6 +154,7 @@ impl ModeConfig {
             ("navigate_max_speed", self.navigate_max_speed),
             ("waypoint_tolerance", self.waypoint_tolerance),
             ("startup_grace", self.startup_grace),
+            ("slide_tolerance", self.slide_tolerance),
         ];
         for (name, v) in fields {
             if !(v.is_finite() && v > 0.0) {

@@ -221,7 +221,10 @@ impl RobotController {
         );
         match &mut self.current {
             Some(cur) if on_object => {
-                let same_place = (cur.target.robot_center - a.target.robot_center).norm() < 1e-3
+                // A new place on the same edge within reach of the lateral position loop is
+                // taken by sliding along the edge; anything else needs a release and a detour.
+                let same_place = (cur.target.robot_center - a.target.robot_center).norm()
+                    < self.cfg.modes.slide_tolerance
                     && cur.target.normal.dot(&a.target.normal) > 0.9999;
                 if same_place {
                     *cur = a;

@@ -1,0 +1,94 @@
+//! `cotransport run [SCENARIO] [--seed N] [--organizer force|geometric] [--out DIR]`: one
+//! simulated transport, with a progress bar, the metrics printed, and `metrics.json`,
+//! `log.json` and `report.html` written to the output folder.
+
+use crate::metrics::Metrics;
+use crate::report::write_run_outputs;
+use crate::sim_run::{OrganizerKind, RunOptions, simulate};
+use anyhow::Result;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+
+/// Default sampling period of the run log, s (the paper's motion capture ran at 50 Hz).
+pub const SAMPLE_PERIOD: f64 = 0.02;
+
+/// Runs one scenario and writes its outputs; returns the metrics.
+pub fn run(
+    arg: &str,
+    seed: Option<u64>,
+    organizer: OrganizerKind,
+    out: Option<PathBuf>,
+    quiet: bool,
+) -> Result<Metrics> {
+    let s = super::load_scenario(arg)?;
+    let seed = seed.unwrap_or(s.seed);
+    let out = out.unwrap_or_else(|| {
+        Path::new("out").join(format!("{}-{}-seed{seed}", s.name, organizer.name()))
+    });
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(1000);
+        b.set_style(
+            ProgressStyle::with_template("{prefix} [{bar:40}] {percent:>3}% of the path  {msg}")
+                .expect("the template is a literal")
+                .progress_chars("=> "),
+        );
+        b.set_prefix(format!("{} ({}, seed {seed})", s.name, organizer.name()));
+        b
+    };
+    let opts = RunOptions {
+        seed,
+        organizer,
+        sample_period: SAMPLE_PERIOD,
+    };
+    let log = simulate(&s, &opts, &mut |t, p| {
+        bar.set_position((p * 1000.0) as u64);
+        bar.set_message(format!("t = {t:.0} s"));
+    })?;
+    bar.finish_and_clear();
+    let metrics = write_run_outputs(&out, &log)?;
+    if !quiet {
+        print_metrics(
+            &s.name,
+            &metrics,
+            &log.outcome.reason,
+            log.outcome.wall_time,
+            log.outcome.end_time,
+        );
+        println!(
+            "wrote {}/{{metrics.json, log.json, report.html}}",
+            out.display()
+        );
+    }
+    Ok(metrics)
+}
+
+/// Prints the metrics as a short table.
+pub fn print_metrics(name: &str, m: &Metrics, reason: &str, wall: f64, simulated: f64) {
+    println!(
+        "{name}: {} ({reason}); path error max {:.1} cm, median {:.1} cm; completion {}; {} reorganizations, {} safety events",
+        if m.success { "success" } else { "FAILURE" },
+        m.path_error_max_m * 100.0,
+        m.path_error_median_m * 100.0,
+        m.completion_time_s
+            .map_or("-".to_string(), |t| format!("{t:.1} s")),
+        m.reorganizations,
+        m.safety_events,
+    );
+    for r in &m.robots {
+        println!(
+            "  robot {}: force RMS {:.2} N, orientation error p95 {:.2}° max {:.2}°, max desired force {:.2} N, push time {:.1} s",
+            r.id,
+            r.force_rms_n,
+            r.orientation_error_p95_deg,
+            r.orientation_error_max_deg,
+            r.max_desired_force_n,
+            r.push_time_s
+        );
+    }
+    println!(
+        "  simulated {simulated:.0} s in {wall:.1} s wall time ({:.0}× real time)",
+        simulated / wall.max(1e-9)
+    );
+}

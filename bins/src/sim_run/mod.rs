@@ -1,0 +1,376 @@
+//! The in-process simulated transport (`cotransport run`): the simulator's world, one robot node
+//! and one organizer node per robot and the control logic, exchanging messages over the
+//! in-process bus, all driven by one [`Executor`] on simulated time — deterministic for a
+//! scenario and a seed.
+
+pub mod logic_node;
+pub mod organizer_node;
+pub mod robot_node;
+
+use crate::runlog::{Event, RUNLOG_VERSION, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use anyhow::{Context, Result};
+use comms::InProcessNetwork;
+use control::executor::Executor;
+use control::logic::ControlLogic;
+use control::robot::{Mode, RobotController};
+use estimation::PoseFilter;
+use hal::Time;
+use logic_node::LogicNode;
+use organization::{ForceBasedOrganizer, GeometricOrganizer, Organizer};
+use organizer_node::{OrganizerNode, OrganizerNodeParts};
+use rand::SeedableRng;
+use robot_node::RobotNode;
+use scenario::Scenario;
+use sim::{SharedWorld, SimRobot, SimWorld};
+use std::cell::RefCell;
+use std::rc::Rc;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// Which organizer plug-in the robots run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OrganizerKind {
+    /// Force-based formation synthesis (zonotope + ALPSO), the paper's scheme.
+    Force,
+    /// Geometric baseline: robots spread over the edges facing the push.
+    Geometric,
+}
+
+impl OrganizerKind {
+    /// Name as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            OrganizerKind::Force => "force",
+            OrganizerKind::Geometric => "geometric",
+        }
+    }
+}
+
+/// Options of one run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Seed (noise, network faults, organizer searches).
+    pub seed: u64,
+    /// Organizer plug-in.
+    pub organizer: OrganizerKind,
+    /// Sampling period of the log, s.
+    pub sample_period: f64,
+}
+
+/// Robot ids are 0..N; the control logic uses this id on the bus.
+const LOGIC_ID: u32 = 1000;
+
+/// Runs one simulated transport. `progress(sim_time_s, path_progress)` is called about once per
+/// simulated second.
+pub fn simulate(
+    s: &Scenario,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(f64, f64),
+) -> Result<RunLog> {
+    let wall = std::time::Instant::now();
+    let object = s.object()?;
+    let set = s.feasible_set()?;
+    let path = s.path_poses()?;
+    let params = s.sim_params()?;
+    let robot_cfg = s.robot_config_for_sim()?;
+    let n = s.robots.count;
+    let starts = s.robots.start_poses();
+    let world: SharedWorld = Arc::new(Mutex::new(
+        SimWorld::new(
+            &params,
+            &object.shape,
+            path[0],
+            &starts,
+            sim::load_cell::SimRng::seed_from_u64(opts.seed),
+        )
+        .context("building the simulated world")?,
+    ));
+    let clock = sim::hal_backend::lock(&world).clock();
+    let net = InProcessNetwork::new(s.network.clone(), opts.seed ^ 0x0005_eed0_fb05)
+        .map_err(|e| anyhow::anyhow!("network: {e}"))?;
+    let offset = s.robots.contact_params().offset();
+
+    let mut robots = Vec::with_capacity(n);
+    for (i, hal) in SimRobot::all(&world).into_iter().enumerate() {
+        let ctrl = RobotController::new(i as u32, robot_cfg.clone(), &object.shape, offset)?;
+        robots.push(Rc::new(RefCell::new(RobotNode::new(
+            i,
+            n,
+            ctrl,
+            hal,
+            // Robot nodes are 100 + i on the bus; the organizers, which negotiate as members
+            // 0..N, are i.
+            net.endpoint(i as u32 + 100),
+        )?)));
+    }
+    let mut organizers = Vec::with_capacity(n);
+    for (i, robot) in robots.iter().enumerate() {
+        let plug_in: Box<dyn Organizer> = match opts.organizer {
+            OrganizerKind::Force => {
+                let mut c = s.organizer_config();
+                c.seed = opts.seed;
+                Box::new(ForceBasedOrganizer::new(c, i as u32)?)
+            }
+            OrganizerKind::Geometric => {
+                Box::new(GeometricOrganizer::new(s.organizer_config().problem)?)
+            }
+        };
+        organizers.push(Rc::new(RefCell::new(OrganizerNode::new(
+            OrganizerNodeParts {
+                index: i,
+                n,
+                organizer: plug_in,
+                negotiation: s.negotiation.clone(),
+                bus: net.endpoint(i as u32),
+                set: set.clone(),
+                shape: object.shape.clone(),
+                world: world.clone(),
+                robot: robot.clone(),
+                nav: s.nav_config(),
+                f_max: s.robots.max_force,
+            },
+        )?)));
+    }
+    let logic = ControlLogic::new(s.logic.clone(), path.clone())?;
+    let filter = PoseFilter::new(robot_cfg.object_filter.clone())?;
+    let logic = Rc::new(RefCell::new(LogicNode::new(
+        logic,
+        filter,
+        world.clone(),
+        net.endpoint(LOGIC_ID),
+        s.path_error_limit,
+    )));
+    let eval_path = s.logic_path()?;
+
+    let header = RunHeader {
+        version: RUNLOG_VERSION,
+        scenario: s.name.clone(),
+        seed: opts.seed,
+        organizer: opts.organizer.name().to_string(),
+        object_shape: object.shape.vertices().iter().map(|v| [v.x, v.y]).collect(),
+        path: path.iter().map(|p| [p.x, p.y, p.theta]).collect(),
+        lab: [s.lab.min, s.lab.max],
+        robot_radius: s.robots.radius,
+        sensor_length: s.robots.sensor_length,
+        max_force: s.robots.max_force,
+        robots: n,
+        sample_period: opts.sample_period,
+    };
+    let log = Rc::new(RefCell::new(RunLog {
+        header,
+        samples: Vec::new(),
+        events: Vec::new(),
+        outcome: RunOutcome {
+            success: false,
+            completion_time: None,
+            reason: String::new(),
+            end_time: 0.0,
+            wall_time: 0.0,
+        },
+    }));
+    let stop: Rc<RefCell<Option<String>>> = Rc::new(RefCell::new(None));
+
+    let mut exec = Executor::new(Time::ZERO);
+    {
+        let world = world.clone();
+        let net = net.clone();
+        exec.add(
+            "plant",
+            Duration::from_secs_f64(params.dt_s),
+            move |t: Time| {
+                sim::hal_backend::lock(&world).run_until(t);
+                net.set_time(t.as_secs_f64());
+            },
+        )?;
+    }
+    for r in &robots {
+        let r = r.clone();
+        let log = log.clone();
+        let stop = stop.clone();
+        exec.add("robot", Duration::from_millis(10), move |t: Time| {
+            let mut node = r.borrow_mut();
+            let rep = node.tick(t);
+            let id = node.index;
+            let ts = t.as_secs_f64();
+            if let Some(tr) = rep.transition {
+                log.borrow_mut().events.push(Event {
+                    t: ts,
+                    robot: Some(id),
+                    kind: "mode".into(),
+                    text: format!("{} → {}: {}", tr.from, tr.to, tr.reason),
+                });
+                if tr.to == Mode::Standstill && stop.borrow().is_none() {
+                    *stop.borrow_mut() = Some(format!("robot {id} standstill: {}", tr.reason));
+                }
+            }
+            if let Some(ev) = rep.standstill {
+                log.borrow_mut().events.push(Event {
+                    t: ts,
+                    robot: Some(id),
+                    kind: "safety".into(),
+                    text: format!("{:?}", ev.reason),
+                });
+            }
+        })?;
+    }
+    for (i, o) in organizers.iter().enumerate() {
+        let oc = o.clone();
+        let log_c = log.clone();
+        exec.add_with_offset(
+            "organizer-comm",
+            Duration::from_millis(10),
+            Duration::from_millis(5),
+            move |t: Time| {
+                if let Some(a) = oc.borrow_mut().comm_tick(t) {
+                    let mut l = log_c.borrow_mut();
+                    if i == 0 {
+                        l.events.push(Event {
+                            t: t.as_secs_f64(),
+                            robot: None,
+                            kind: "formation".into(),
+                            text: format!(
+                                "formation {:016x} adopted: w = {:?}",
+                                a.digest,
+                                a.positions
+                                    .iter()
+                                    .map(|w| (w * 1000.0).round() / 1000.0)
+                                    .collect::<Vec<_>>()
+                            ),
+                        });
+                    }
+                    if let Some(e) = a.nav_error {
+                        l.events.push(Event {
+                            t: t.as_secs_f64(),
+                            robot: Some(i),
+                            kind: "info".into(),
+                            text: format!("navigation: {e}"),
+                        });
+                    }
+                }
+            },
+        )?;
+        let op = o.clone();
+        let log = log.clone();
+        let period = Duration::from_secs_f64(s.organizer_period);
+        let offset = period.mul_f64(i as f64 / n as f64) + Duration::from_millis(200);
+        exec.add_with_offset("organizer-plan", period, offset, move |t: Time| {
+            if let Err(e) = op.borrow_mut().plan_tick(t) {
+                log.borrow_mut().events.push(Event {
+                    t: t.as_secs_f64(),
+                    robot: Some(i),
+                    kind: "info".into(),
+                    text: format!("organizer: {e}"),
+                });
+            }
+        })?;
+    }
+    {
+        let logic = logic.clone();
+        let stop = stop.clone();
+        let log = log.clone();
+        exec.add_with_offset(
+            "logic",
+            Duration::from_millis(100),
+            Duration::from_millis(50),
+            move |t: Time| {
+                if let Some(reason) = logic.borrow_mut().tick(t) {
+                    log.borrow_mut().events.push(Event {
+                        t: t.as_secs_f64(),
+                        robot: None,
+                        kind: "safety".into(),
+                        text: reason.clone(),
+                    });
+                    if stop.borrow().is_none() {
+                        *stop.borrow_mut() = Some(reason);
+                    }
+                }
+            },
+        )?;
+    }
+    {
+        let world = world.clone();
+        let robots = robots.clone();
+        let logic = logic.clone();
+        let log = log.clone();
+        exec.add_with_offset(
+            "recorder",
+            Duration::from_secs_f64(opts.sample_period),
+            Duration::from_millis(1),
+            move |t: Time| {
+                let w = sim::hal_backend::lock(&world);
+                let o = w.plant().object().pose;
+                let lg = logic.borrow();
+                let (reference, wrench, progress) =
+                    lg.last.map_or(([o.x, o.y, o.theta], [0.0; 3], 0.0), |l| {
+                        (
+                            [l.reference.x, l.reference.y, l.reference.theta],
+                            [l.f_d_s.x, l.f_d_s.y, l.f_d_s.z],
+                            l.progress,
+                        )
+                    });
+                let robots_s = robots
+                    .iter()
+                    .zip(w.plant().robots())
+                    .map(|(r, truth)| {
+                        let node = r.borrow();
+                        let st = node.ctrl.status();
+                        RobotSample {
+                            pose: [truth.pose.x, truth.pose.y, truth.pose.theta],
+                            mode: st.mode.code(),
+                            f_des: st.f_des,
+                            f_meas: st.f_meas,
+                            orientation_error: st.orientation_error,
+                            lateral_error: st.lateral_error,
+                        }
+                    })
+                    .collect();
+                log.borrow_mut().samples.push(Sample {
+                    t: t.as_secs_f64(),
+                    object: [o.x, o.y, o.theta],
+                    reference,
+                    path_error: eval_path.closest_point(o.position()).distance,
+                    progress,
+                    wrench,
+                    robots: robots_s,
+                });
+            },
+        )?;
+    }
+
+    let limit = Time::from_secs_f64(s.time_limit);
+    let mut t = Time::ZERO;
+    let mut completion = None;
+    let reason = loop {
+        t = t.saturating_add(Duration::from_secs(1));
+        exec.step_until(t);
+        let (p, finished) = logic
+            .borrow()
+            .last
+            .map_or((0.0, false), |l| (l.progress, l.finished));
+        progress(t.as_secs_f64(), p);
+        if finished {
+            completion = Some(t.as_secs_f64());
+            break "path completed".to_string();
+        }
+        if let Some(r) = stop.borrow().clone() {
+            break r;
+        }
+        if t >= limit {
+            break format!("time limit of {} s reached", s.time_limit);
+        }
+    };
+    drop(exec);
+    let _ = clock;
+    let mut log = Rc::try_unwrap(log)
+        .map_err(|_| anyhow::anyhow!("run log still shared after the run"))?
+        .into_inner();
+    log.outcome = RunOutcome {
+        success: completion.is_some(),
+        completion_time: completion,
+        reason,
+        end_time: t.as_secs_f64(),
+        wall_time: wall.elapsed().as_secs_f64(),
+    };
+    Ok(log)
+}

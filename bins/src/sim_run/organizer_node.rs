@@ -1,0 +1,303 @@
+//! One robot's organizer node: runs the `Organizer` plug-in on what tracking and the bus tell it,
+//! negotiates the formation with the other organizers, plans the robot's path to its slot and
+//! hands the robot its [`Assignment`].
+
+use super::robot_node::{RobotNode, channels};
+use comms::{Bus, InProcessBus, Message, Receiver, RobotId};
+use control::robot::{Assignment, Mode};
+use geometry::{FeasibleSet, Polygon, Pose2, Vec2, Vec3};
+use hal::Time;
+use organization::navigation::{NavConfig, Obstacles, plan_path, pre_contact_pose};
+use organization::negotiation::{NegotiationConfig, Negotiator};
+use organization::{Decision, Organizer, RobotMode, RobotState};
+use sim::SharedWorld;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+/// A formation change the node adopted (for the run log).
+#[derive(Debug, Clone)]
+pub struct Adopted {
+    /// Negotiation digest (formation id).
+    pub digest: u64,
+    /// Positions per slot.
+    pub positions: Vec<f64>,
+    /// This robot's slot.
+    pub slot: usize,
+    /// Navigation problem, if the path could not be planned.
+    pub nav_error: Option<String>,
+}
+
+/// The organizer node of one robot.
+pub struct OrganizerNode {
+    index: usize,
+    organizer: Box<dyn Organizer>,
+    negotiator: Negotiator,
+    neg_channel: String,
+    bus: InProcessBus,
+    rx_neg: Box<dyn Receiver>,
+    rx_wrench: Box<dyn Receiver>,
+    rx_status: Box<dyn Receiver>,
+    set: FeasibleSet,
+    shape: Polygon,
+    world: SharedWorld,
+    robot: Rc<RefCell<RobotNode>>,
+    nav: NavConfig,
+    f_max: f64,
+    f_d: Vec3,
+    lookahead: Vec<Vec3>,
+    modes: Vec<RobotMode>,
+    infeasible_reports: u32,
+    current: Option<Vec<f64>>,
+    committed: Option<u64>,
+}
+
+/// Construction parameters.
+pub struct OrganizerNodeParts {
+    /// Robot index.
+    pub index: usize,
+    /// Number of robots.
+    pub n: usize,
+    /// The plug-in.
+    pub organizer: Box<dyn Organizer>,
+    /// Negotiation settings.
+    pub negotiation: NegotiationConfig,
+    /// Bus endpoint (id = robot id).
+    pub bus: InProcessBus,
+    /// Feasible set of the object.
+    pub set: FeasibleSet,
+    /// Object footprint in S.
+    pub shape: Polygon,
+    /// The world (read for tracking frames only).
+    pub world: SharedWorld,
+    /// The robot this organizer serves.
+    pub robot: Rc<RefCell<RobotNode>>,
+    /// Navigation grid settings.
+    pub nav: NavConfig,
+    /// Force limit per robot, N.
+    pub f_max: f64,
+}
+
+fn mode_of(code: u8) -> RobotMode {
+    match Mode::from_code(code) {
+        Some(Mode::Navigate) => RobotMode::Navigate,
+        Some(Mode::Approach) => RobotMode::Approach,
+        Some(Mode::Contact) => RobotMode::Contact,
+        Some(Mode::Push) => RobotMode::Push,
+        Some(Mode::Reorganize) => RobotMode::Reorganize,
+        Some(Mode::Standstill) => RobotMode::Standstill,
+        _ => RobotMode::Idle,
+    }
+}
+
+impl OrganizerNode {
+    /// Builds the node.
+    pub fn new(p: OrganizerNodeParts) -> anyhow::Result<Self> {
+        let OrganizerNodeParts {
+            index,
+            n,
+            organizer,
+            negotiation,
+            mut bus,
+            set,
+            shape,
+            world,
+            robot,
+            nav,
+            f_max,
+        } = p;
+        let members: Vec<RobotId> = (0..n as RobotId).collect();
+        let neg_channel = negotiation.channel.clone();
+        let negotiator = Negotiator::new(negotiation, index as RobotId, &members)?;
+        Ok(Self {
+            index,
+            organizer,
+            negotiator,
+            rx_neg: bus.subscribe(&neg_channel)?,
+            rx_wrench: bus.subscribe(channels::WRENCH)?,
+            rx_status: bus.subscribe(channels::STATUS)?,
+            neg_channel,
+            bus,
+            set,
+            shape,
+            world,
+            robot,
+            nav,
+            f_max,
+            f_d: Vec3::zeros(),
+            lookahead: Vec::new(),
+            modes: vec![RobotMode::Idle; n],
+            infeasible_reports: 0,
+            current: None,
+            committed: None,
+        })
+    }
+
+    fn publish_all(&mut self, msgs: Vec<Message>) {
+        for m in msgs {
+            // A lost negotiation message is re-sent by the protocol.
+            let _ = self.bus.publish(&self.neg_channel, m);
+        }
+    }
+
+    /// Measured poses from the latest delivered tracking frame: object, robots.
+    fn observe(&self, now: Time) -> Option<(Pose2, Vec<Option<Pose2>>)> {
+        let w = sim::hal_backend::lock(&self.world);
+        let f = w.tracking_frame();
+        if f.delivered > now {
+            return None;
+        }
+        Some((f.object?, f.robots.clone()))
+    }
+
+    /// Periodic re-planning: run the plug-in, and start a negotiation round with a proposal.
+    pub fn plan_tick(&mut self, now: Time) -> anyhow::Result<()> {
+        let Some((object, robots)) = self.observe(now) else {
+            return Ok(());
+        };
+        let states: Vec<RobotState> = robots
+            .iter()
+            .enumerate()
+            .map(|(i, p)| RobotState {
+                id: i as RobotId,
+                pose_w: p.unwrap_or_default(),
+                mode: self.modes[i],
+            })
+            .collect();
+        let input = organization::OrganizerInput {
+            set: &self.set,
+            object_pose_w: object,
+            f_d: self.f_d,
+            lookahead: &self.lookahead,
+            robots: &states,
+            // The allocation QP reported the formation cannot produce the wrench: treat it as
+            // having no formation so the plug-in must find a new one.
+            current: if self.infeasible_reports > 20 {
+                None
+            } else {
+                self.current.as_deref()
+            },
+        };
+        // A round in progress is left to finish (or time out) before proposing again.
+        let t = now.as_secs_f64();
+        let busy = self.negotiator.round() > 0
+            && !self.negotiator.committed()
+            && !self.negotiator.timed_out(t);
+        if busy {
+            return Ok(());
+        }
+        let decision = self.organizer.organize(&input)?;
+        tracing::debug!(robot = self.index, ?decision, f_d = ?self.f_d, "organizer decision");
+        let my_pos = robots[self.index].map_or([0.0, 0.0], |p| [p.x, p.y]);
+        if let Decision::Propose(p) = decision
+            && p.feasible
+        {
+            let targets = p
+                .positions
+                .iter()
+                .map(|w| {
+                    let q = pre_contact_pose(&self.set, *w, object, self.nav.standoff);
+                    [q.x, q.y]
+                })
+                .collect();
+            self.negotiator.set_candidate(Some(p), targets, my_pos)?;
+            let msgs = self.negotiator.start_round(now.as_secs_f64());
+            self.publish_all(msgs);
+            self.infeasible_reports = 0;
+        } else {
+            self.negotiator.set_candidate(None, Vec::new(), my_pos)?;
+        }
+        Ok(())
+    }
+
+    /// Fast tick: handle messages, advance the negotiation, hand over an agreed formation.
+    pub fn comm_tick(&mut self, now: Time) -> Option<Adopted> {
+        let t = now.as_secs_f64();
+        while let Some(env) = self.rx_wrench.try_recv() {
+            if let Message::DesiredWrench(w) = env.msg {
+                self.f_d = Vec3::new(w.f_d[0], w.f_d[1], w.f_d[2]);
+                self.lookahead = w
+                    .lookahead
+                    .iter()
+                    .map(|v| Vec3::new(v[0], v[1], v[2]))
+                    .collect();
+            }
+        }
+        while let Some(env) = self.rx_status.try_recv() {
+            if let Message::RobotStatus(s) = env.msg
+                && let Some(m) = self.modes.get_mut(s.robot as usize)
+            {
+                *m = mode_of(s.mode);
+                if s.robot as usize == self.index {
+                    if s.allocation_infeasible {
+                        self.infeasible_reports += 1;
+                    } else {
+                        self.infeasible_reports = 0;
+                    }
+                }
+            }
+        }
+        let mut out = Vec::new();
+        while let Some(env) = self.rx_neg.try_recv() {
+            if env.sender != self.bus.id() {
+                out.extend(self.negotiator.handle(t, &env));
+            }
+        }
+        out.extend(self.negotiator.tick(t));
+        self.publish_all(out);
+        if !self.negotiator.committed() {
+            return None;
+        }
+        let outcome = self.negotiator.outcome()?.clone();
+        if self.committed == Some(outcome.digest) || outcome.positions.is_empty() {
+            return None;
+        }
+        let slot = outcome.my_slot?;
+        self.committed = Some(outcome.digest);
+        self.current = Some(outcome.positions.clone());
+        let (object, robots) = self.observe(now)?;
+        let columns: Vec<Vec3> = outcome
+            .positions
+            .iter()
+            .map(|w| self.set.generator(*w))
+            .collect();
+        let f_max = vec![self.f_max; columns.len()];
+        let target = self.set.point(outcome.positions[slot]);
+        let me = robots[self.index]?.position();
+        let goal = pre_contact_pose(
+            &self.set,
+            outcome.positions[slot],
+            object,
+            self.nav.standoff,
+        );
+        let others: Vec<Vec2> = robots
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != self.index)
+            .filter_map(|(_, p)| p.map(|p| p.position()))
+            .collect();
+        let mut nav_error = None;
+        // Other robots are obstacles; if one stands at the start or the goal right now (it is
+        // about to leave), plan around the object alone rather than not at all.
+        let plan = |robots: &[Vec2]| {
+            Obstacles::new(Some(&self.shape), object, robots)
+                .and_then(|obs| plan_path(&self.nav, &obs, me, goal.position()))
+        };
+        let waypoints = match plan(&others).or_else(|_| plan(&[])) {
+            Ok(path) => path,
+            Err(e) => {
+                nav_error = Some(e.to_string());
+                Vec::new()
+            }
+        };
+        match Assignment::new(outcome.digest, slot, &columns, &f_max, target, &waypoints) {
+            Ok(a) => self.robot.borrow_mut().ctrl.assign(a),
+            Err(e) => nav_error = Some(e),
+        }
+        Some(Adopted {
+            digest: outcome.digest,
+            positions: outcome.positions,
+            slot,
+            nav_error,
+        })
+    }
+}
