@@ -101,6 +101,18 @@ impl<'a> Executor<'a> {
         offset: Duration,
         task: impl Task + 'a,
     ) -> Result<TaskId, ExecutorError> {
+        self.add_starting_at(name, period, self.start + offset, task)
+    }
+
+    /// Registers a task whose first release is at the absolute time `first` (for tasks added
+    /// while running: releases before `first` are never run, no catch-up burst).
+    pub fn add_starting_at(
+        &mut self,
+        name: &'static str,
+        period: Duration,
+        first: Time,
+        task: impl Task + 'a,
+    ) -> Result<TaskId, ExecutorError> {
         let period_ns = duration_nanos(period);
         if period_ns == 0 {
             return Err(ExecutorError::ZeroPeriod { name });
@@ -108,7 +120,7 @@ impl<'a> Executor<'a> {
         self.tasks.push(Entry {
             name,
             period_ns,
-            next_release: self.start + offset,
+            next_release: first,
             task: Box::new(task),
             timing: TimingHandle::new(),
         });

@@ -108,6 +108,30 @@ fn simulated_run_is_independent_of_step_granularity() {
 }
 
 #[test]
+fn a_task_added_later_starts_at_its_first_release() {
+    let log: Log = Rc::default();
+    let mut ex = Executor::new(Time::ZERO);
+    ex.add("early", Duration::from_millis(100), logger(&log, "early"))
+        .unwrap();
+    ex.step_until(Time::from_millis(450));
+    ex.add_starting_at(
+        "late",
+        Duration::from_millis(100),
+        Time::from_millis(500),
+        logger(&log, "late"),
+    )
+    .unwrap();
+    ex.step_until(Time::from_millis(650));
+    let late: Vec<_> = log
+        .borrow()
+        .iter()
+        .filter(|(n, _)| *n == "late")
+        .map(|(_, t)| *t)
+        .collect();
+    assert_eq!(late, [Time::from_millis(500), Time::from_millis(600)]);
+}
+
+#[test]
 fn zero_period_is_rejected() {
     let mut ex = Executor::new(Time::ZERO);
     assert_eq!(
