@@ -94,6 +94,13 @@ pub struct Path {
     radius: f64,
 }
 
+impl PathSpec {
+    /// Checks that the spec makes a valid [`Path`].
+    pub fn validate(&self) -> Result<(), PathError> {
+        Path::new(self.poses.clone(), self.characteristic_radius_m).map(|_| ())
+    }
+}
+
 impl TryFrom<PathSpec> for Path {
     type Error = PathError;
     fn try_from(spec: PathSpec) -> Result<Self, PathError> {
@@ -432,6 +439,9 @@ pub(crate) mod tests {
         let back: Path = toml::from_str(&toml::to_string(&ok).unwrap()).unwrap();
         assert_eq!(back, ok);
         assert!(toml::from_str::<Path>("[[poses]]\nx = 0.0\ny = 0.0\ntheta = 0.0\n").is_err());
+        let spec: PathSpec = toml::from_str("[[poses]]\nx = 0.0\ny = 0.0\ntheta = 0.0\n").unwrap();
+        assert_eq!(spec.validate(), Err(PathError::TooFewPoses { count: 1 }));
+        assert!(PathSpec::from(ok).validate().is_ok());
     }
 
     fn random_path(seed: u64) -> Path {

@@ -181,4 +181,21 @@ mod tests {
         assert_eq!(Time::MAX + Duration::from_secs(1), Time::MAX);
         assert_eq!(duration_from_secs_f64(-1.0), Duration::ZERO);
     }
+
+    proptest::proptest! {
+        #[test]
+        fn duration_arithmetic_is_consistent(a in 0u64..1u64 << 62, b in 0u64..1u64 << 62) {
+            let (ta, tb) = (Time::from_nanos(a), Time::from_nanos(b));
+            let d = ta.saturating_since(tb);
+            proptest::prop_assert_eq!(d.as_nanos(), u128::from(a.saturating_sub(b)));
+            if a >= b {
+                proptest::prop_assert_eq!(tb + d, ta);
+                proptest::prop_assert_eq!(ta - d, tb);
+            }
+            let s = ta.secs_since(tb);
+            let want = (i128::from(a) - i128::from(b)) as f64 * 1e-9;
+            proptest::prop_assert!((s - want).abs() <= 1e-15 * (1.0 + want.abs()));
+            proptest::prop_assert_eq!(ta.checked_since(tb).is_some(), a >= b);
+        }
+    }
 }
