@@ -7,7 +7,8 @@
 //! [`HalError`] on failure and allocates nothing on success, so the 100 Hz loop can call them.
 //!
 //! Hardware drivers: [`fx29`] (the TE FX29 load cell over any `embedded_hal` I²C bus) and [`can`]
-//! (motors and load cell over a CAN bus with a documented frame layout).
+//! (motors and load cell over a CAN bus with a documented frame layout), [`pwm_motors`]
+//! (open-loop PWM + direction pins over embedded-hal, e.g. rppal on a Raspberry Pi).
 //!
 //! Time is [`Time`], integer nanoseconds on a monotonic axis; differences are
 //! `std::time::Duration`.
@@ -19,6 +20,7 @@ pub mod fx29;
 pub mod load_cell;
 pub mod mock;
 pub mod motors;
+pub mod pwm_motors;
 pub mod robot;
 pub mod time;
 pub mod tracking;
