@@ -104,6 +104,7 @@ pub struct Plant {
     load: ExternalLoad,
     points: Vec<FrictionPoint>,
     friction_sum: FrictionSum,
+    stick_j: f64,
     contacts: Vec<NormalContact>,
     warm: Vec<f64>,
     robot_v: Vec<Vec2>,
@@ -139,7 +140,7 @@ impl Plant {
         let mass = params.areal_density_kg_m2 * shape.area();
         let inertia = mass * shape.polar_inertia_per_mass();
         let pressure = params.gravity_m_s2 * params.areal_density_kg_m2; // N per m² of footprint
-        let points = support_grid(&shape, params.grid_spacing_m)?
+        let points: Vec<FrictionPoint> = support_grid(&shape, params.grid_spacing_m)?
             .into_iter()
             .map(|s| {
                 let m_eff = 1.0 / (1.0 / mass + s.r.norm_squared() / inertia);
@@ -152,6 +153,15 @@ impl Plant {
                 }
             })
             .collect();
+        let cap_total: f64 = points.iter().map(|p| p.cap).sum();
+        let stick_j = if cap_total > 0.0 {
+            points
+                .iter()
+                .map(|p| p.cap / cap_total * p.r.norm_squared())
+                .sum()
+        } else {
+            0.0 // frictionless floor: the stick correction never applies
+        };
         let n = robot_poses.len();
         let e = shape.len();
         let robots = robot_poses
@@ -180,6 +190,7 @@ impl Plant {
             load: ExternalLoad::default(),
             points,
             friction_sum: FrictionSum::default(),
+            stick_j,
             contacts: Vec::with_capacity(n * (e + n)),
             warm: vec![0.0; n * (e + n)],
             robot_v: vec![Vec2::zeros(); n],
@@ -340,6 +351,7 @@ impl Plant {
             lever: (self.inertia / self.mass).sqrt(),
             rel_tol: p.pgs_sliding_rel_tol,
             sliding_speed: p.pgs_sliding_speed_m_s,
+            stick_j: self.stick_j,
         };
         self.last_iterations = solver::solve(
             &mut self.points,

@@ -150,6 +150,8 @@ pub(crate) struct SolveSettings {
     pub rel_tol: f64,
     /// Speed above which the object counts as clearly sliding, m/s.
     pub sliding_speed: f64,
+    /// `Σ c_k ‖r_k‖²` with `c_k = cap_k / Σ cap` (m²), for the rigid stick correction.
+    pub stick_j: f64,
 }
 
 /// Solves the step's impulses; returns the number of Gauss–Seidel friction sweeps done.
@@ -190,6 +192,9 @@ pub(crate) fn solve(
             continue;
         }
         let sliding = speed > s.sliding_speed;
+        if !sliding && stick_correction(points, sum, vel, s) {
+            continue; // the object is at rest now; settle the robot side against that
+        }
         // Contact changes count relative to the sliding speed too: they are re-solved next step
         // from this step's impulses anyway.
         if sliding
@@ -205,6 +210,47 @@ pub(crate) fn solve(
         }
     }
     sweeps
+}
+
+/// Rigid stick correction: tries to bring the object exactly to rest with one impulse change per
+/// point that is rigid in shape, `Δλ_k = c_k (α + β ⊥r_k)`, `c_k = cap_k / Σ cap`. Because the
+/// support's first moment vanishes (`Σ c_k r_k = 0`), `Σ Δλ_k = α` and `Σ r_k × Δλ_k = β Σ c_k ‖r_k‖²`,
+/// so `α = −m v`, `β = −I ω / Σ c_k ‖r_k‖²` cancel the twist exactly. Accepted only when every new
+/// impulse stays inside its disc: zero slip with admissible impulses *is* a solution of the
+/// friction problem (the one Gauss–Seidel converges to while the object sticks), reached here
+/// without the sweep's dependency chain. Otherwise nothing changes and the sweep runs.
+fn stick_correction(
+    points: &mut [FrictionPoint],
+    sum: &mut FrictionSum,
+    vel: &mut Velocities,
+    s: &SolveSettings,
+) -> bool {
+    if s.friction_impulse <= 0.0 || s.stick_j <= 0.0 {
+        return false;
+    }
+    let m = 1.0 / vel.inv_m;
+    let i = 1.0 / vel.inv_i;
+    let ax = -m * vel.obj_v.x / s.friction_impulse;
+    let ay = -m * vel.obj_v.y / s.friction_impulse;
+    let b = -i * vel.obj_w / (s.stick_j * s.friction_impulse);
+    // c_k = cap_k / Σcap, so c_k (α + β ⊥r) = cap_k (α' + β' ⊥r) with the primed values above.
+    let feasible = points.iter().all(|p| {
+        let lx = p.lambda.x + p.cap * (ax - b * p.r.y);
+        let ly = p.lambda.y + p.cap * (ay + b * p.r.x);
+        lx * lx + ly * ly <= p.cap * p.cap
+    });
+    if !feasible {
+        return false;
+    }
+    for p in points.iter_mut() {
+        p.lambda.x += p.cap * (ax - b * p.r.y);
+        p.lambda.y += p.cap * (ay + b * p.r.x);
+    }
+    sum.force += Vec2::new(ax, ay) * s.friction_impulse;
+    sum.torque += b * s.stick_j * s.friction_impulse;
+    vel.obj_v = Vec2::zeros();
+    vel.obj_w = 0.0;
+    true
 }
 
 /// Most robot-side passes per outer iteration.

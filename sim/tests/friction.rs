@@ -352,3 +352,35 @@ fn no_energy_gain_without_input() {
         assert!(e < 1e-20, "{obj:?} stops: {e}");
     }
 }
+
+#[test]
+fn a_slowly_growing_load_below_the_limit_surface_never_moves_the_object() {
+    // Every step changes the load, so every step must re-solve the sticking impulses. At the end
+    // force 0.42 μmg and torque 0.51 μmg r̄: well inside the limit surface.
+    let p = params();
+    let mut pl = plant(&p, &box_shape());
+    let m = pl.object_mass();
+    let n = (2.0 / p.dt_s) as usize;
+    for k in 0..n {
+        let s = 0.4 * k as f64 / n as f64;
+        pl.set_object_load(ExternalLoad {
+            force_s: Vec2::new(s * p.mu * m * G, 0.3 * s * p.mu * m * G),
+            point_s: Vec2::new(0.1, -0.08),
+            torque_nm: 0.0,
+        });
+        pl.step();
+    }
+    assert!(
+        pl.object().pose.position().norm() < 1e-6,
+        "{:?}",
+        pl.object().pose
+    );
+    assert!(pl.object().pose.theta.abs() < 1e-5);
+    // The floor carries the whole load.
+    let (f, _) = pl.friction_wrench();
+    let s_last = 0.4 * (n - 1) as f64 / n as f64;
+    assert!(
+        (f + Vec2::new(1.0, 0.3) * (s_last * p.mu * m * G)).norm() < 1e-6,
+        "{f:?}"
+    );
+}
