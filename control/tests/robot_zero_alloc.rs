@@ -1,0 +1,107 @@
+//! The whole 100 Hz tick of `RobotController` (estimation + safety + mode machine + allocation
+//! QP + hybrid controller) allocates nothing in steady-state Push (DESIGN.md §5, issue 3
+//! "Performance"). Counted by a global allocator that is armed per thread and only around
+//! `tick`: the fake world's scripting (queue pushes into the mock) is test scaffolding, not the
+//! loop.
+
+#[path = "support/robot_world.rs"]
+mod world;
+
+use control::robot::{Mode, RobotConfig};
+use geometry::Vec3;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use world::{Formation, World};
+
+struct Counting;
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    // try_with: the thread-locals may already be gone during thread teardown.
+    let _ = ARMED.try_with(|a| {
+        if a.get() {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+    });
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_one();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Runs `f` and returns the number of allocations it made on this thread.
+fn count_allocations<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    COUNT.with(|c| c.set(0));
+    ARMED.with(|a| a.set(true));
+    let r = f();
+    ARMED.with(|a| a.set(false));
+    (r, COUNT.with(|c| c.get()))
+}
+
+#[test]
+fn counting_allocator_sees_allocations() {
+    let (_, n) = count_allocations(|| std::hint::black_box(vec![1u8; 100]));
+    assert!(n >= 1);
+}
+
+#[test]
+fn steady_state_push_ticks_do_not_allocate() {
+    let cfg = RobotConfig::default();
+    let standoff = cfg.modes.standoff;
+    let probe = World::new(geometry::Pose2::identity());
+    let five = Formation::five(&probe);
+    // Start at the pre-contact pose: Idle → Navigate → Approach → Contact → Push in ~3 s.
+    let mut world = World::new(five.pre_contact_w(&world::OBJECT_START, standoff));
+    let mut ctrl = world.controller(cfg);
+    world.mock.motors.set_recording(false);
+    ctrl.assign(five.assignment(1));
+    let f_d = Vec3::new(2.0, 0.2, 0.05);
+    world.wrench = Some(f_d);
+    ctrl.set_wrench(f_d, world.now());
+    ctrl.set_team_ready(true);
+    for _ in 0..600 {
+        world.step(&mut ctrl);
+    }
+    assert_eq!(ctrl.mode(), Mode::Push);
+
+    let n_ticks = 2000;
+    let mut total = 0;
+    let mut worst = (0, 0);
+    for k in 0..n_ticks {
+        world.advance(&mut ctrl);
+        let (report, n) = count_allocations(|| ctrl.tick(&mut world.hal));
+        assert_eq!(report.transition, None, "steady state");
+        total += n;
+        if n > worst.1 {
+            worst = (k, n);
+        }
+    }
+    assert_eq!(ctrl.mode(), Mode::Push);
+    assert!(ctrl.status().f_des > 0.5);
+    assert_eq!(
+        total, 0,
+        "{total} allocations in {n_ticks} Push ticks (worst tick {} with {})",
+        worst.0, worst.1
+    );
+}
