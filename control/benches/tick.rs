@@ -1,0 +1,54 @@
+//! One whole 100 Hz tick of `RobotController` in steady-state Push for a formation of N = 5:
+//! HAL reads (mock), tracking filter, load-cell tare/filter and contact detection, safety
+//! monitor, mode machine, allocation QP (warm-started active set) and hybrid controller, wheel
+//! command. Only `tick` is timed; the fake world that closes the loop (tests/support) runs
+//! between timed calls. Target (issue 3): median ≤ 10 µs.
+
+#[path = "../tests/support/robot_world.rs"]
+mod world;
+
+use control::robot::{Mode, RobotConfig};
+use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use geometry::{Pose2, Vec3};
+use std::time::{Duration, Instant};
+use world::{Formation, World};
+
+fn bench(c: &mut Criterion) {
+    let cfg = RobotConfig::default();
+    let five = Formation::five(&World::new(Pose2::identity()));
+    let mut world = World::new(five.pre_contact_w(&world::OBJECT_START, cfg.modes.standoff));
+    let mut ctrl = world.controller(cfg);
+    world.mock.motors.set_recording(false);
+    ctrl.assign(five.assignment(1));
+    let f_d = Vec3::new(2.0, 0.2, 0.05);
+    world.wrench = Some(f_d);
+    ctrl.set_wrench(f_d, world.now());
+    ctrl.set_team_ready(true);
+    for _ in 0..600 {
+        world.step(&mut ctrl);
+    }
+    assert_eq!(ctrl.mode(), Mode::Push, "the bench measures Push");
+
+    let mut k = 0u64;
+    c.bench_function("robot_tick_push_n5", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters {
+                // The 10 Hz logic's wrench drifts a little, so the QP is not the same instance
+                // every time (the world sends it every 10th tick).
+                k += 1;
+                let s = (k as f64 * 0.01).sin();
+                world.wrench = Some(Vec3::new(2.0 + 0.3 * s, 0.2 - 0.1 * s, 0.05 + 0.02 * s));
+                world.advance(&mut ctrl);
+                let t0 = Instant::now();
+                black_box(ctrl.tick(black_box(&mut world.hal)));
+                total += t0.elapsed();
+            }
+            total
+        })
+    });
+    assert_eq!(ctrl.mode(), Mode::Push, "still pushing after the bench");
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
