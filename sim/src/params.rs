@@ -70,6 +70,8 @@ pub struct SimParams {
     pub contact_slop_m: f64,
     /// Fraction of the penetration beyond the slop removed per step (Baumgarte factor), 0–1.
     pub contact_baumgarte: f64,
+    /// Largest separation speed the position correction may impose, m/s.
+    pub contact_max_correction_m_s: f64,
 
     /// Robot disc radius, m.
     pub robot_radius_m: f64,
@@ -133,6 +135,7 @@ impl Default for SimParams {
             pgs_sliding_speed_m_s: 1e-4,
             contact_slop_m: 1e-4,
             contact_baumgarte: 0.2,
+            contact_max_correction_m_s: 0.1,
             robot_radius_m: 0.135,
             robot_mass_kg: 2.0,
             robot_inertia_kg_m2: 0.5 * 2.0 * 0.135 * 0.135,
@@ -227,6 +230,8 @@ impl SimParams {
             (0.0..=1.0).contains(&b),
             "must be in [0, 1]",
         )?;
+        let v = self.contact_max_correction_m_s;
+        check("contact_max_correction_m_s", v, v > 0.0, pos)?;
         check(
             "robot_radius_m",
             self.robot_radius_m,

@@ -280,7 +280,11 @@ impl Plant {
         let inv_m = 1.0 / self.mass;
         let inv_i = 1.0 / self.inertia;
         let inv_mr = 1.0 / p.robot_mass_kg;
-        let bias_of = |depth: f64| p.contact_baumgarte * (depth - p.contact_slop_m).max(0.0) / dt;
+        // Capped so that a large overlap (a bad initial placement) is undone gently, not fired apart.
+        let bias_of = |depth: f64| {
+            (p.contact_baumgarte * (depth - p.contact_slop_m).max(0.0) / dt)
+                .min(p.contact_max_correction_m_s)
+        };
         let mut max_pen = self.max_penetration;
         for i in 0..n {
             let c_s = to_obj(self.robots[i].pose.position());

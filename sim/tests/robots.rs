@@ -191,3 +191,37 @@ fn a_robot_pushing_the_box_moves_it_with_the_force_it_measures() {
     // it stays far below tracking noise.
     assert!(o.theta.abs() < 1e-3 && o.y.abs() < 1e-4, "{o:?}");
 }
+
+#[test]
+fn no_energy_gain_when_a_sliding_object_hits_idle_robots() {
+    // Kinetic energy plus the sensor springs' ½ k δ² never rises: friction, wheel grip (robots
+    // commanded to stand still), contact and sensor damping only dissipate.
+    let p = params();
+    let shape = Polygon::rectangle(0.28, 0.16).unwrap();
+    let reach = p.sensor_reach_m();
+    let robots = [
+        // Facing the box's right face with the sensor, and one beside its path with the disc.
+        Pose2::new(0.14 + reach + 0.05, 0.0, std::f64::consts::PI),
+        Pose2::new(0.0, 0.08 + p.robot_radius_m + 0.002, 0.0),
+    ];
+    let mut pl = Plant::new(&p, &shape, Pose2::identity(), &robots).unwrap();
+    pl.set_object_velocity(Vec2::new(0.8, 0.05), 0.5);
+    let energy = |pl: &Plant| {
+        pl.kinetic_energy()
+            + pl.robots()
+                .iter()
+                .map(|r| 0.5 * p.sensor_stiffness_n_m * r.sensor_compression_m.powi(2))
+                .sum::<f64>()
+    };
+    let mut e = energy(&pl);
+    let mut touched = false;
+    for _ in 0..3000 {
+        pl.step();
+        touched |= pl.robots()[0].sensor_force_n > 0.0;
+        let e2 = energy(&pl);
+        assert!(e2 <= e + 1e-9, "energy rose from {e} to {e2}");
+        e = e2;
+    }
+    assert!(touched, "the object reached the sensor");
+    assert!(pl.max_penetration_m() < 1e-3);
+}
