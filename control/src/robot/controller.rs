@@ -315,7 +315,9 @@ impl RobotController {
                     self.contact.update(e.tared_n);
                 }
             }
-            Err(_) => self.read_error = true,
+            // NotReady is "no conversion yet, try next tick" (HalError::is_transient), not a
+            // fault; a cell that stays silent trips the staleness watch instead.
+            Err(e) => self.read_error = !e.is_transient(),
         }
         let estimate = self.force.last_estimate();
         let f_meas = estimate.map_or(0.0, |e| e.tared_n);
