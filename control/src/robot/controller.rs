@@ -365,8 +365,11 @@ impl RobotController {
             },
             path_error_m: None,
         };
+        // `check` returns the latched event on every tick while latched; the report names it
+        // only on the tick it latches (see the end of the tick for the other sources).
+        let was_latched = self.safety.is_latched();
         let mut report = TickReport {
-            standstill: self.safety.check(&inputs),
+            standstill: self.safety.check(&inputs).filter(|_| !was_latched),
             transition: None,
         };
         if tracking_error && !in_grace {
@@ -467,6 +470,10 @@ impl RobotController {
             allocation_infeasible: infeasible,
             standstill: self.safety.event().map(|e| e.reason),
         };
+        if !was_latched {
+            // Latched after the check by a tracking or motor error.
+            report.standstill = self.safety.event();
+        }
         report
     }
 
