@@ -21,7 +21,7 @@ use safety::{Body, LoadCellFaultKind, StandstillReason};
 use world::{Formation, World};
 
 /// The desired wrench in S the tests push with (mostly +x, a little +y and torque).
-const F_D: Vec3 = Vec3::new(2.0, 0.2, 0.05);
+const F_D: Vec3 = Vec3::new(3.0, 0.2, 0.05);
 
 struct Run {
     world: World,
@@ -230,7 +230,9 @@ fn every_transition_of_a_transport_cycle_with_its_reason() {
 
     // Contact lost in Push → Approach; found again → Contact → Push.
     run.world.contact_enabled = false;
-    let t = run.until_mode(Mode::Approach, 0.2);
+    // Debounced: `off_count` samples below the release threshold.
+    let lost_after_s = (run.cfg.contact.off_count + 2) as f64 * world::DT;
+    let t = run.until_mode(Mode::Approach, lost_after_s);
     assert_eq!((t.from, t.reason), (Mode::Push, R::ContactLost));
     run.world.contact_enabled = true;
     let t = run.until_mode(Mode::Contact, 2.0);
@@ -463,4 +465,72 @@ impl ReasonOf for Transition {
             other => panic!("not a safety transition: {other:?}"),
         }
     }
+}
+
+#[test]
+fn tick_report_names_a_standstill_only_on_the_tick_it_latches() {
+    // TickReport::standstill is documented as "newly latched this tick": a node that logs or
+    // broadcasts it must see it once, not at 100 Hz for as long as the latch holds.
+    let mut run = Run::new();
+    run.drive_to_push();
+    run.world.tracking_on = false;
+    let mut seen = Vec::new();
+    for _ in 0..60 {
+        let r = run.step();
+        if let Some(e) = r.standstill {
+            seen.push((run.world.now(), e));
+        }
+    }
+    assert_eq!(run.mode(), Mode::Standstill);
+    assert_eq!(
+        seen.len(),
+        1,
+        "reported on every latched tick: {} times",
+        seen.len()
+    );
+    assert_eq!(seen[0].1.at, seen[0].0);
+}
+
+#[test]
+fn load_cell_not_ready_is_transient_but_a_silent_cell_still_trips() {
+    // HalError::is_transient: NotReady means "no data yet, try again next tick" (the FX29's
+    // first read after a restart), not a fault. A cell that stays silent is caught by the
+    // staleness watch instead.
+    let not_ready = || {
+        LoadCellFault::ReadError(HalError::NotReady {
+            device: Device::LoadCell,
+        })
+    };
+    let mut run = Run::new();
+    run.drive_to_push();
+    run.world.force_from_world = false;
+    run.world.mock.load_cell.push_fault(not_ready());
+    assert_eq!(run.step().transition, None, "one NotReady is no fault");
+    run.world.force_from_world = true;
+    run.steps(50);
+    assert_eq!(run.mode(), Mode::Push);
+
+    run.world.force_from_world = false;
+    run.world
+        .mock
+        .load_cell
+        .set_persistent_fault(Some(not_ready()));
+    let max_age = run.cfg.safety.load_cell_max_age_s;
+    let ticks = (max_age / world::DT).round() as usize + 1;
+    let mut tripped = None;
+    for k in 1..=ticks {
+        if let Some(t) = run.step().transition {
+            tripped = Some((k, t));
+            break;
+        }
+    }
+    let (k, t) = tripped.expect("a silent load cell stops the robot");
+    assert_eq!(k, ticks, "first tick past load_cell_max_age_s");
+    assert_eq!(
+        t.reason,
+        TransitionReason::Safety(StandstillReason::LoadCellFault {
+            kind: LoadCellFaultKind::Stale
+        })
+    );
+    assert_latched_then_clear(&mut run);
 }
