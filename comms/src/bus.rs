@@ -31,6 +31,24 @@ pub enum BusError {
     /// The transport is gone (e.g. the network was dropped).
     #[error("the transport is closed")]
     Closed,
+    /// The message cannot be put on the wire (it would not decode on the other side).
+    #[error("cannot send {kind} on channel {channel:?}: {reason}")]
+    Unencodable {
+        /// Channel it was published on.
+        channel: String,
+        /// Message kind ([`Message::kind`]).
+        kind: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The transport failed to send (e.g. the socket refused the packet).
+    #[error("transport error on channel {channel:?}: {reason}")]
+    Transport {
+        /// Channel it was published on.
+        channel: String,
+        /// What the transport said.
+        reason: String,
+    },
 }
 
 /// A subscription: polled without blocking.

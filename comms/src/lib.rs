@@ -2,16 +2,22 @@
 //! Communication between robots and the control logic: the message set ([`message`]), the
 //! transport-neutral [`Bus`] trait with its envelope ([`bus`]), and a deterministic in-process bus
 //! with injected latency, loss, duplication and reordering for tests and the default simulation
-//! ([`inproc`]).
+//! ([`inproc`]). [`wire`] is the LCM encoding of every message (pure Rust, fingerprints as lcm-gen
+//! computes them from `comms/lcm/*.lcm`); [`sequence`] drops duplicated and stale packets; the
+//! LCM multicast transport is behind the `lcm` feature (`lcm` module, needs liblcm). See docs/comms.md.
 //!
 //! Layering: `comms` depends only on `geometry`; `organization` sits above it (docs/organization.md).
 
 pub mod bus;
 pub mod inproc;
 pub mod message;
+pub mod robot_io;
 pub mod runtime;
+pub mod sequence;
+pub mod wire;
 
 pub use bus::{Bus, BusError, Envelope, Receiver, RobotId};
 pub use inproc::{FaultConfig, InProcessBus, InProcessNetwork};
 pub use message::{Agreement, FormationProposal, Message, PositionClaim};
+pub use robot_io::{ForceStatus, RobotSensorsMsg, TrackedRobot, TrackingMsg, WheelCommandMsg};
 pub use runtime::{DesiredWrenchMsg, RobotStatusMsg, StandstillMsg};

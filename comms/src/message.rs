@@ -1,5 +1,5 @@
 //! The message set. One enum so a transport can carry any of them and new kinds are added as new
-//! variants (robot status, wrench, tracking, … come with the integrator).
+//! variants. `wire` gives each an LCM type.
 
 use crate::bus::RobotId;
 use serde::{Deserialize, Serialize};
@@ -21,6 +21,45 @@ pub enum Message {
     DesiredWrench(crate::runtime::DesiredWrenchMsg),
     /// Stop everything.
     Standstill(crate::runtime::StandstillMsg),
+    /// A motion-capture frame (world → robots, 50 Hz).
+    Tracking(crate::robot_io::TrackingMsg),
+    /// Wheel speeds for a simulated robot's motors (robot → world).
+    WheelCommand(crate::robot_io::WheelCommandMsg),
+    /// A simulated robot's encoder and load-cell readings (world → robot).
+    RobotSensors(crate::robot_io::RobotSensorsMsg),
+}
+
+impl Message {
+    /// The variant's name, for logs and errors.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Message::FormationProposal(_) => "formation_proposal",
+            Message::Agreement(_) => "agreement",
+            Message::PositionClaim(_) => "position_claim",
+            Message::RobotStatus(_) => "robot_status",
+            Message::DesiredWrench(_) => "desired_wrench",
+            Message::Standstill(_) => "standstill",
+            Message::Tracking(_) => "tracking_poses",
+            Message::WheelCommand(_) => "wheel_command",
+            Message::RobotSensors(_) => "robot_sensors",
+        }
+    }
+
+    /// True for state messages, where only the newest matters and an older copy arriving late is
+    /// dropped; false for events (negotiation, standstill), which are all kept, once each.
+    pub fn is_state(&self) -> bool {
+        match self {
+            Message::RobotStatus(_)
+            | Message::DesiredWrench(_)
+            | Message::Tracking(_)
+            | Message::WheelCommand(_)
+            | Message::RobotSensors(_) => true,
+            Message::FormationProposal(_)
+            | Message::Agreement(_)
+            | Message::PositionClaim(_)
+            | Message::Standstill(_) => false,
+        }
+    }
 }
 
 /// A candidate formation for negotiation round `round`, with the proposer's own position so every

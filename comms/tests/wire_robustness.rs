@@ -1,0 +1,441 @@
+//! Every decoder refuses malformed or foreign bytes with a typed error, never a panic; whatever
+//! encodes, decodes to the same message.
+
+use comms::wire::{DecodeError, EncodeError, Header, decode_message, encode_message};
+use comms::*;
+use proptest::prelude::*;
+
+fn finite() -> impl Strategy<Value = f64> {
+    -1e6..1e6f64
+}
+
+fn id() -> impl Strategy<Value = RobotId> {
+    any::<u32>()
+}
+
+fn header() -> impl Strategy<Value = Header> {
+    (id(), any::<u64>(), 0..=i64::MAX as u64, finite()).prop_map(|(sender, session, seq, t)| {
+        Header {
+            sender,
+            session,
+            seq,
+            sent_at: t,
+        }
+    })
+}
+
+fn text() -> impl Strategy<Value = String> {
+    "[^\u{0}]{0,40}"
+}
+
+fn message() -> impl Strategy<Value = Message> {
+    let v3 = || [finite(), finite(), finite()];
+    let v2 = || [finite(), finite()];
+    prop_oneof![
+        (
+            id(),
+            finite(),
+            any::<u8>(),
+            any::<u64>(),
+            any::<[bool; 3]>(),
+            finite(),
+            finite(),
+            v3(),
+            text()
+        )
+            .prop_map(
+                |(robot, stamp, mode, formation, b, f_des, f_meas, pose, s)| {
+                    Message::RobotStatus(RobotStatusMsg {
+                        robot,
+                        stamp,
+                        mode,
+                        formation,
+                        in_contact: b[0],
+                        near_target: b[1],
+                        f_des,
+                        f_meas,
+                        pose,
+                        allocation_infeasible: b[2],
+                        standstill: s,
+                    })
+                }
+            ),
+        (
+            finite(),
+            proptest::option::of(v3()),
+            proptest::collection::vec((id(), v3()), 0..8)
+        )
+            .prop_map(|(stamp, object, r)| Message::Tracking(TrackingMsg {
+                stamp,
+                object,
+                robots: r
+                    .into_iter()
+                    .map(|(robot, pose)| TrackedRobot { robot, pose })
+                    .collect(),
+            })),
+        (
+            finite(),
+            v3(),
+            proptest::collection::vec(v3(), 0..20),
+            finite(),
+            any::<bool>()
+        )
+            .prop_map(|(stamp, f_d, lookahead, progress, finished)| {
+                Message::DesiredWrench(DesiredWrenchMsg {
+                    stamp,
+                    f_d,
+                    lookahead,
+                    progress,
+                    finished,
+                })
+            }),
+        (
+            any::<u32>(),
+            proptest::collection::vec(finite(), 0..6),
+            proptest::collection::vec(v2(), 0..6),
+            prop_oneof![finite(), Just(f64::INFINITY)],
+            any::<bool>(),
+            prop_oneof![finite(), Just(f64::NEG_INFINITY)],
+            v2(),
+            proptest::collection::vec(id(), 0..6)
+        )
+            .prop_map(
+                |(round, positions, targets, cost, feasible, margin, robot_position, have)| {
+                    Message::FormationProposal(FormationProposal {
+                        round,
+                        positions,
+                        targets,
+                        cost,
+                        feasible,
+                        margin,
+                        robot_position,
+                        have,
+                    })
+                }
+            ),
+        (
+            any::<u32>(),
+            id(),
+            any::<u64>(),
+            proptest::collection::vec(0usize..64, 0..6),
+            proptest::collection::vec(id(), 0..6)
+        )
+            .prop_map(|(round, chosen, digest, assignment, have)| {
+                Message::Agreement(Agreement {
+                    round,
+                    chosen,
+                    digest,
+                    assignment,
+                    have,
+                })
+            }),
+        (any::<u32>(), 0usize..1000, finite()).prop_map(|(round, slot, position)| {
+            Message::PositionClaim(PositionClaim {
+                round,
+                slot,
+                position,
+            })
+        }),
+        (id(), finite(), [finite(), finite(), finite(), finite()]).prop_map(
+            |(robot, stamp, rad_s)| Message::WheelCommand(WheelCommandMsg {
+                robot,
+                stamp,
+                rad_s
+            })
+        ),
+        (
+            id(),
+            finite(),
+            [finite(), finite(), finite(), finite()],
+            finite(),
+            finite(),
+            0u8..3
+        )
+            .prop_map(|(robot, ws, w, fs, f, st)| {
+                Message::RobotSensors(RobotSensorsMsg {
+                    robot,
+                    wheel_stamp: ws,
+                    wheel_rad_s: w,
+                    force_stamp: fs,
+                    force_n: f,
+                    // 0..3 are exactly the known codes.
+                    force_status: ForceStatus::from_code(st).unwrap(),
+                })
+            }),
+        (id(), text())
+            .prop_map(|(source, reason)| Message::Standstill(StandstillMsg { source, reason })),
+    ]
+}
+
+fn encoded() -> impl Strategy<Value = (Header, Message, Vec<u8>)> {
+    (header(), message()).prop_map(|(h, m)| {
+        let b = encode_message(&h, &m).expect("generated messages are valid");
+        (h, m, b)
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn encode_then_decode_is_identity((h, m, b) in encoded()) {
+        let (h2, m2) = decode_message(&b).unwrap();
+        prop_assert_eq!(h2, h);
+        prop_assert_eq!(m2, m);
+    }
+
+    #[test]
+    fn random_bytes_are_refused_without_panic(b in proptest::collection::vec(any::<u8>(), 0..600)) {
+        // Random bytes almost never carry one of our fingerprints; either way no panic.
+        let _ = decode_message(&b);
+    }
+
+    #[test]
+    fn random_bytes_after_a_valid_fingerprint_never_panic(
+        (_, _, valid) in encoded(),
+        tail in proptest::collection::vec(any::<u8>(), 0..600),
+    ) {
+        let mut b = valid[..8].to_vec();
+        b.extend(tail);
+        let _ = decode_message(&b);
+    }
+
+    #[test]
+    fn every_truncation_is_refused((_, _, b) in encoded()) {
+        for n in 0..b.len() {
+            prop_assert!(
+                matches!(decode_message(&b[..n]), Err(DecodeError::Truncated { .. })),
+                "prefix of {} of {} bytes", n, b.len()
+            );
+        }
+    }
+
+    #[test]
+    fn trailing_bytes_are_refused((_, _, mut b) in encoded(), extra in 1usize..9) {
+        b.extend(std::iter::repeat_n(0u8, extra));
+        prop_assert_eq!(
+            decode_message(&b).unwrap_err(),
+            DecodeError::TrailingBytes(extra, "message")
+        );
+    }
+
+    #[test]
+    fn bit_flips_decode_or_fail_cleanly((_, _, b) in encoded(), bit in any::<prop::sample::Index>()) {
+        let mut c = b.clone();
+        let i = bit.index(c.len() * 8);
+        c[i / 8] ^= 1 << (i % 8);
+        match decode_message(&c) {
+            // A flip in the fingerprint makes it foreign.
+            Err(DecodeError::UnknownFingerprint(_)) => prop_assert!(i < 64),
+            Err(_) => {}
+            // A flip in a value can give another valid message: it must re-encode, and to the
+            // same bytes except where the wire holds don't-care values (an unseen object's pose).
+            Ok((h, m)) => {
+                let again = encode_message(&h, &m).unwrap();
+                let unseen = matches!(&m, Message::Tracking(t) if t.object.is_none());
+                prop_assert!(again == c || unseen);
+                prop_assert_eq!(decode_message(&again).unwrap(), (h, m));
+            }
+        }
+    }
+}
+
+fn sample_header() -> Header {
+    Header {
+        sender: 1,
+        session: 2,
+        seq: 3,
+        sent_at: 4.0,
+    }
+}
+
+fn status() -> RobotStatusMsg {
+    RobotStatusMsg {
+        robot: 1,
+        stamp: 0.5,
+        mode: 2,
+        formation: 0,
+        in_contact: false,
+        near_target: true,
+        f_des: 1.0,
+        f_meas: 0.9,
+        pose: [0.0, 1.0, 0.1],
+        allocation_infeasible: false,
+        standstill: String::new(),
+    }
+}
+
+/// Byte offset of `pose[0]` in an encoded status: fingerprint 8, header 32, robot 8, stamp 8,
+/// mode 1, formation 8, two booleans, f_des 8, f_meas 8.
+const STATUS_POSE: usize = 8 + 32 + 8 + 8 + 1 + 8 + 2 + 8 + 8;
+
+#[test]
+fn nan_is_refused_on_both_sides() {
+    let mut m = status();
+    m.pose[1] = f64::NAN;
+    assert!(matches!(
+        encode_message(&sample_header(), &Message::RobotStatus(m)),
+        Err(EncodeError::NotFinite {
+            field: "robot_status.pose",
+            ..
+        })
+    ));
+    let mut b = encode_message(&sample_header(), &Message::RobotStatus(status())).unwrap();
+    b[STATUS_POSE..STATUS_POSE + 8].copy_from_slice(&f64::NAN.to_be_bytes());
+    assert!(matches!(
+        decode_message(&b),
+        Err(DecodeError::NotFinite {
+            field: "robot_status.pose",
+            ..
+        })
+    ));
+    // Infinite cost is how an infeasible proposal says so; NaN is not.
+    let p = FormationProposal {
+        round: 0,
+        positions: vec![],
+        targets: vec![],
+        cost: f64::NAN,
+        feasible: false,
+        margin: f64::NEG_INFINITY,
+        robot_position: [0.0; 2],
+        have: vec![],
+    };
+    assert!(matches!(
+        encode_message(&sample_header(), &Message::FormationProposal(p)),
+        Err(EncodeError::NotFinite {
+            field: "formation_proposal.cost",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn oversized_and_negative_arrays_are_refused_before_allocating() {
+    let m = Message::DesiredWrench(DesiredWrenchMsg {
+        stamp: 0.0,
+        f_d: [0.0; 3],
+        lookahead: vec![],
+        progress: 0.0,
+        finished: false,
+    });
+    let b = encode_message(&sample_header(), &m).unwrap();
+    // num_lookahead sits after fingerprint, header, stamp and f_d.
+    let at = 8 + 32 + 8 + 24;
+    for (len, want) in [
+        (i32::MAX, "too long"),
+        (-1, "negative"),
+        (1025, "too long"),
+        (1000, "truncated"),
+    ] {
+        let mut c = b.clone();
+        c[at..at + 4].copy_from_slice(&len.to_be_bytes());
+        let e = decode_message(&c).unwrap_err();
+        let ok = match want {
+            "too long" => matches!(e, DecodeError::TooLong { max: 1024, .. }),
+            "negative" => matches!(e, DecodeError::NegativeLength { len: -1, .. }),
+            _ => matches!(e, DecodeError::Truncated { .. }),
+        };
+        assert!(ok, "{len}: {e}");
+    }
+    let too_many = Message::DesiredWrench(DesiredWrenchMsg {
+        stamp: 0.0,
+        f_d: [0.0; 3],
+        lookahead: vec![[0.0; 3]; 1025],
+        progress: 0.0,
+        finished: false,
+    });
+    assert!(matches!(
+        encode_message(&sample_header(), &too_many),
+        Err(EncodeError::TooLong { max: 1024, .. })
+    ));
+}
+
+#[test]
+fn foreign_and_wrong_type_packets_are_typed_errors() {
+    use comms::wire::LcmType;
+    use comms::wire::types::{RobotStatusLcm, StandstillLcm};
+    assert!(matches!(
+        decode_message(&0xdead_beef_u64.to_be_bytes()),
+        Err(DecodeError::UnknownFingerprint(0xdead_beef))
+    ));
+    let s = StandstillLcm {
+        header: sample_header(),
+        body: StandstillMsg {
+            source: 1,
+            reason: "x".into(),
+        },
+    };
+    let b = s.encode().unwrap();
+    assert_eq!(StandstillLcm::decode(&b).unwrap(), s);
+    assert!(matches!(
+        RobotStatusLcm::decode(&b),
+        Err(DecodeError::WrongFingerprint {
+            type_name: "cotransport.robot_status",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn bad_booleans_strings_ids_and_codes_are_refused() {
+    let b = encode_message(&sample_header(), &Message::RobotStatus(status())).unwrap();
+    // in_contact
+    let mut c = b.clone();
+    c[8 + 32 + 8 + 8 + 1 + 8] = 2;
+    assert!(matches!(
+        decode_message(&c),
+        Err(DecodeError::BadBool { value: 2, .. })
+    ));
+    // An empty string still carries its NUL (length 1, byte 0): make the NUL a letter.
+    let mut c = b.clone();
+    let last = c.len() - 1;
+    c[last] = b'a';
+    assert!(matches!(
+        decode_message(&c),
+        Err(DecodeError::BadString { .. })
+    ));
+    // Sender id above u32.
+    let mut c = b.clone();
+    c[8..16].copy_from_slice(&(1i64 << 40).to_be_bytes());
+    assert!(matches!(
+        decode_message(&c),
+        Err(DecodeError::OutOfRange {
+            field: "header.sender",
+            ..
+        })
+    ));
+    // Negative sequence number.
+    let mut c = b.clone();
+    c[24..32].copy_from_slice(&(-5i64).to_be_bytes());
+    assert!(matches!(
+        decode_message(&c),
+        Err(DecodeError::OutOfRange {
+            field: "header.seq",
+            ..
+        })
+    ));
+    // Unknown load-cell status code; NaN force only with a fault.
+    let sensors = |force_n, force_status| {
+        Message::RobotSensors(RobotSensorsMsg {
+            robot: 0,
+            wheel_stamp: 0.0,
+            wheel_rad_s: [0.0; 4],
+            force_stamp: 0.0,
+            force_n,
+            force_status,
+        })
+    };
+    let mut c = encode_message(&sample_header(), &sensors(1.0, ForceStatus::Valid)).unwrap();
+    let last = c.len() - 1;
+    c[last] = 3;
+    assert!(matches!(
+        decode_message(&c),
+        Err(DecodeError::OutOfRange {
+            field: "robot_sensors.force_status",
+            ..
+        })
+    ));
+    let c = encode_message(&sample_header(), &sensors(f64::NAN, ForceStatus::Fault)).unwrap();
+    assert!(decode_message(&c).is_ok());
+    assert!(encode_message(&sample_header(), &sensors(f64::NAN, ForceStatus::Stale)).is_err());
+}
