@@ -1,7 +1,9 @@
 //! The `cotransport` command line (DESIGN.md §10).
 
 pub mod analyze;
+pub mod batch;
 pub mod check;
+pub mod report;
 pub mod run;
 
 use anyhow::Result;
@@ -61,6 +63,33 @@ pub enum Command {
         #[arg(long)]
         seed: Option<u64>,
     },
+    /// Many runs in parallel (scenario × seeds × organizer), each in its own folder as `run`
+    /// writes it, then summary.json and summary.html.
+    Batch {
+        /// Scenario files or built-in names.
+        #[arg(required = true)]
+        scenarios: Vec<String>,
+        /// Seeds 1..=N are run.
+        #[arg(long, default_value_t = 10)]
+        seeds: u64,
+        /// Organizer plug-in(s); `both` runs the geometric baseline beside the force-based one.
+        #[arg(long, value_enum, default_value_t = batch::OrganizerChoice::Force)]
+        organizer: batch::OrganizerChoice,
+        /// Output folder.
+        #[arg(long, default_value = "out/batch")]
+        out: PathBuf,
+        /// Runs at a time (default: one per available core).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+    },
+    /// Rebuild metrics.json and report.html from a recorded log.json (or a run folder).
+    Report {
+        /// The log.json of a run, or its folder.
+        log: PathBuf,
+        /// Output folder (default: the log's folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// Loads a scenario from a file path, or a built-in one by name.
@@ -92,5 +121,21 @@ pub fn run(cli: Cli) -> Result<()> {
             max,
             seed,
         } => analyze::robots_needed_cmd(&scenario, max, seed),
+        Command::Batch {
+            scenarios,
+            seeds,
+            organizer,
+            out,
+            jobs,
+        } => batch::batch(&batch::BatchOptions {
+            scenarios,
+            seeds,
+            organizers: organizer,
+            out,
+            jobs,
+            quiet: false,
+        })
+        .map(|_| ()),
+        Command::Report { log, out } => report::report(&log, out, false).map(|_| ()),
     }
 }

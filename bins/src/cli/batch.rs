@@ -1,0 +1,262 @@
+//! `cotransport batch SCENARIO… [--seeds N] [--organizer force|geometric|both] [--out DIR]
+//! [--jobs J]`: every scenario × seed (× organizer) as its own simulated run, in parallel, each
+//! written to `DIR/<scenario>-<organizer>-seed<k>/` exactly as `run` writes it, then
+//! `DIR/summary.json` and `DIR/summary.html` and a table on stdout.
+//!
+//! Each run is single-threaded and deterministic for its seed, so running them on separate
+//! threads changes nothing but the wall time; the results are put back into job order before
+//! anything is summarised.
+
+use super::run::SAMPLE_PERIOD;
+use crate::batch_summary::{BatchRun, Summary, write_batch_summary};
+use crate::report::write_run_outputs;
+use crate::sim_run::{OrganizerKind, RunOptions, simulate};
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use scenario::Scenario;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Which organizers a batch runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OrganizerChoice {
+    /// The force-based organizer only.
+    Force,
+    /// The geometric baseline only.
+    Geometric,
+    /// Both, so their figures can be compared side by side.
+    Both,
+}
+
+impl OrganizerChoice {
+    /// The organizers to run, force-based first.
+    pub fn kinds(self) -> &'static [OrganizerKind] {
+        match self {
+            OrganizerChoice::Force => &[OrganizerKind::Force],
+            OrganizerChoice::Geometric => &[OrganizerKind::Geometric],
+            OrganizerChoice::Both => &[OrganizerKind::Force, OrganizerKind::Geometric],
+        }
+    }
+}
+
+/// What a batch is asked to do.
+#[derive(Debug, Clone)]
+pub struct BatchOptions {
+    /// Scenario files or built-in names.
+    pub scenarios: Vec<String>,
+    /// Seeds 1..=seeds are run.
+    pub seeds: u64,
+    /// Organizers.
+    pub organizers: OrganizerChoice,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Number of runs at a time; 0 means one per available core.
+    pub jobs: usize,
+    /// No progress bar and no per-run lines (the summary table is still returned).
+    pub quiet: bool,
+}
+
+/// One run of the batch, before it is run.
+#[derive(Debug, Clone)]
+struct Job {
+    scenario: usize,
+    seed: u64,
+    organizer: OrganizerKind,
+    dir: PathBuf,
+}
+
+/// Folder of one run inside the batch folder.
+pub fn run_dir(out: &Path, scenario: &str, organizer: OrganizerKind, seed: u64) -> PathBuf {
+    out.join(format!("{scenario}-{}-seed{seed}", organizer.name()))
+}
+
+/// Runs the batch, writes every run folder and the summary; returns the summary. A run whose
+/// simulation or output fails does not stop the others, but makes the whole call fail after the
+/// summary of the rest has been written (a transport that merely does not succeed is a result,
+/// not an error).
+pub fn batch(opts: &BatchOptions) -> Result<Summary> {
+    if opts.scenarios.is_empty() {
+        bail!("batch needs at least one scenario");
+    }
+    if opts.seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    let scenarios: Vec<Scenario> = opts
+        .scenarios
+        .iter()
+        .map(|a| super::load_scenario(a).with_context(|| format!("scenario {a}")))
+        .collect::<Result<_>>()?;
+    for (i, s) in scenarios.iter().enumerate() {
+        if let Some(j) = scenarios[..i].iter().position(|o| o.name == s.name) {
+            bail!(
+                "scenarios {} and {} are both named {:?}; their run folders would collide",
+                opts.scenarios[j],
+                opts.scenarios[i],
+                s.name
+            );
+        }
+    }
+
+    let mut jobs = Vec::new();
+    for (si, s) in scenarios.iter().enumerate() {
+        for &organizer in opts.organizers.kinds() {
+            for seed in 1..=opts.seeds {
+                jobs.push(Job {
+                    scenario: si,
+                    seed,
+                    organizer,
+                    dir: run_dir(&opts.out, &s.name, organizer, seed),
+                });
+            }
+        }
+    }
+    let threads = if opts.jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        opts.jobs
+    }
+    .min(jobs.len());
+
+    let bar = if opts.quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(jobs.len() as u64);
+        b.set_style(
+            ProgressStyle::with_template("batch [{bar:40}] {pos}/{len} runs, {elapsed} elapsed")
+                .expect("the template is a literal")
+                .progress_chars("=> "),
+        );
+        b
+    };
+    let results: Vec<Mutex<Option<Result<BatchRun>>>> =
+        jobs.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(job) = jobs.get(k) else { break };
+                    let s = &scenarios[job.scenario];
+                    let r = run_one(s, job);
+                    bar.println(line(s, job, &r));
+                    bar.inc(1);
+                    // A poisoned slot only means another worker panicked while holding it,
+                    // which cannot happen: the lock is held just for this store.
+                    *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+
+    let mut runs = Vec::with_capacity(jobs.len());
+    let mut failed = Vec::new();
+    for (job, slot) in jobs.iter().zip(results) {
+        match slot.into_inner().unwrap_or_else(|e| e.into_inner()) {
+            Some(Ok(r)) => runs.push(r),
+            Some(Err(e)) => failed.push(format!(
+                "{} {} seed {}: {e:#}",
+                scenarios[job.scenario].name,
+                job.organizer.name(),
+                job.seed
+            )),
+            None => failed.push(format!(
+                "{} {} seed {}: not run (a worker thread stopped)",
+                scenarios[job.scenario].name,
+                job.organizer.name(),
+                job.seed
+            )),
+        }
+    }
+    let summary = write_batch_summary(&opts.out, &runs)
+        .with_context(|| format!("writing the batch summary into {}", opts.out.display()))?;
+    if !opts.quiet {
+        print!("{}", summary_table(&summary));
+        println!(
+            "wrote {}/{{summary.json, summary.html}} and {} run folders",
+            opts.out.display(),
+            runs.len()
+        );
+    }
+    if !failed.is_empty() {
+        bail!(
+            "{} of {} runs could not be completed:\n  {}",
+            failed.len(),
+            jobs.len(),
+            failed.join("\n  ")
+        );
+    }
+    Ok(summary)
+}
+
+/// One run: the same simulation and outputs as `cotransport run`.
+fn run_one(s: &Scenario, job: &Job) -> Result<BatchRun> {
+    let opts = RunOptions {
+        seed: job.seed,
+        organizer: job.organizer,
+        sample_period: SAMPLE_PERIOD,
+    };
+    let log = simulate(s, &opts, &mut |_, _| {})?;
+    let metrics = write_run_outputs(&job.dir, &log)?;
+    Ok(BatchRun {
+        scenario: s.name.clone(),
+        seed: job.seed,
+        organizer: job.organizer.name().to_string(),
+        metrics,
+        object_path: log
+            .samples
+            .iter()
+            .map(|x| [x.object[0], x.object[1]])
+            .collect(),
+        desired_path: log.header.path.iter().map(|p| [p[0], p[1]]).collect(),
+    })
+}
+
+/// The line printed when a run finishes.
+fn line(s: &Scenario, job: &Job, r: &Result<BatchRun>) -> String {
+    let head = format!("{} {} seed {}", s.name, job.organizer.name(), job.seed);
+    match r {
+        Ok(b) => format!(
+            "{head}: {}; path error max {:.2} cm, median {:.2} cm",
+            if b.metrics.success {
+                "success"
+            } else {
+                "FAILURE"
+            },
+            100.0 * b.metrics.path_error_max_m,
+            100.0 * b.metrics.path_error_median_m
+        ),
+        Err(e) => format!("{head}: ERROR {e:#}"),
+    }
+}
+
+/// The summary as a fixed-width table: one line per scenario and organizer.
+pub fn summary_table(s: &Summary) -> String {
+    let mut t = format!(
+        "{:<16} {:<10} {:>9} {:>18} {:>18} {:>14}\n",
+        "scenario", "organizer", "success", "max mean/max cm", "median mean/max cm", "completion s"
+    );
+    for a in &s.aggregates {
+        t.push_str(&format!(
+            "{:<16} {:<10} {:>9} {:>18} {:>18} {:>14}\n",
+            a.scenario,
+            a.organizer,
+            format!("{}/{}", a.successes, a.runs),
+            format!(
+                "{:.2}/{:.2}",
+                100.0 * a.path_error_max_mean_m,
+                100.0 * a.path_error_max_max_m
+            ),
+            format!(
+                "{:.2}/{:.2}",
+                100.0 * a.path_error_median_mean_m,
+                100.0 * a.path_error_median_max_m
+            ),
+            a.completion_time_mean_s
+                .map_or_else(|| "-".to_string(), |t| format!("{t:.1}")),
+        ));
+    }
+    t
+}

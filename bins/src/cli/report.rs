@@ -1,0 +1,80 @@
+//! `cotransport report LOG [--out DIR]`: `metrics.json` and `report.html` rebuilt from a
+//! recorded run, without simulating again. LOG is a `log.json` written by `run` or `batch`, or the
+//! run folder holding one; DIR defaults to the log's folder.
+//!
+//! The rebuilding itself ([`rebuild`]) takes a [`RunLog`], not a file, so that logs gathered in
+//! other ways (an LCM recording of `launch`) can be fed to it once they can be read.
+
+use crate::metrics::Metrics;
+use crate::report::atomic::write_files_atomically;
+use crate::report::{LOG_FILE, METRICS_FILE, REPORT_FILE, ReportError, html, read_run_log};
+use crate::runlog::RunLog;
+use anyhow::{Context, Result};
+use std::path::{Path, PathBuf};
+
+/// Writes `metrics.json`, `report.html` and `log.json` for `log` into `out`, all or nothing.
+/// `original` is the log's text as read from disk: it is written back unchanged, so a report
+/// rebuilt in the log's own folder leaves `log.json` byte for byte as it was; `None` serializes
+/// `log` (for logs that did not come from a `log.json`).
+pub fn rebuild(out: &Path, log: &RunLog, original: Option<&[u8]>) -> Result<Metrics, ReportError> {
+    let metrics = Metrics::from_log(log)?;
+    let metrics_json = serde_json::to_string_pretty(&metrics)?;
+    let page = html::render_report(log, &metrics)?;
+    let serialized;
+    let log_json = match original {
+        Some(bytes) => bytes,
+        None => {
+            serialized = serde_json::to_string(log)?;
+            serialized.as_bytes()
+        }
+    };
+    write_files_atomically(
+        out,
+        &[
+            (METRICS_FILE, metrics_json.as_bytes()),
+            (LOG_FILE, log_json),
+            (REPORT_FILE, page.as_bytes()),
+        ],
+    )
+    .map_err(|source| ReportError::Write {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    Ok(metrics)
+}
+
+/// The log file a LOG argument names: the file itself, or `log.json` inside a folder.
+pub fn log_path(arg: &Path) -> PathBuf {
+    if arg.is_dir() {
+        arg.join(LOG_FILE)
+    } else {
+        arg.to_path_buf()
+    }
+}
+
+/// Runs `cotransport report`; returns the metrics. Prints them unless `quiet`.
+pub fn report(arg: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Metrics> {
+    let path = log_path(arg);
+    let log = read_run_log(&path)?;
+    let original = std::fs::read(&path)
+        .with_context(|| format!("cannot read the run log {}", path.display()))?;
+    let out = out.unwrap_or_else(|| match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    });
+    let metrics = rebuild(&out, &log, Some(&original))?;
+    if !quiet {
+        super::run::print_metrics(
+            &log.header.scenario,
+            &metrics,
+            &log.outcome.reason,
+            log.outcome.wall_time,
+            log.outcome.end_time,
+        );
+        println!(
+            "wrote {}/{{metrics.json, log.json, report.html}}",
+            out.display()
+        );
+    }
+    Ok(metrics)
+}
