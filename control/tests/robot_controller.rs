@@ -534,3 +534,39 @@ fn load_cell_not_ready_is_transient_but_a_silent_cell_still_trips() {
     );
     assert_latched_then_clear(&mut run);
 }
+
+#[test]
+fn stale_wrench_in_push_and_a_peer_request_trip_standstill() {
+    let mut run = Run::new();
+    run.drive_to_push();
+    run.world.wrench = None;
+    let t = run.until_mode(Mode::Standstill, run.cfg.safety.wrench_max_age_s + 0.2);
+    match t.reason {
+        TransitionReason::Safety(StandstillReason::WrenchStale { age_s }) => {
+            let limit = run.cfg.safety.wrench_max_age_s;
+            assert!(
+                age_s > limit && age_s <= limit + world::DT + 1e-9,
+                "age {age_s}"
+            );
+        }
+        other => panic!("unexpected reason {other:?}"),
+    }
+    run.world.wrench = Some(F_D);
+    assert_latched_then_clear(&mut run);
+
+    let mut run = Run::new();
+    run.drive_to_push();
+    run.ctrl
+        .request_standstill(safety::ExternalSource::Peer { robot: 3 }, run.world.now());
+    let t = run
+        .step()
+        .transition
+        .expect("a peer's standstill stops this robot at once");
+    assert_eq!(
+        t.reason,
+        TransitionReason::Safety(StandstillReason::External(safety::ExternalSource::Peer {
+            robot: 3
+        }))
+    );
+    assert_latched_then_clear(&mut run);
+}
