@@ -52,10 +52,10 @@ pub struct LogicConfig {
 impl Default for LogicConfig {
     fn default() -> Self {
         Self {
-            k_t: 60.0,
-            k_tau: 2.0,
-            d_t: 0.0,
-            d_tau: 0.0,
+            k_t: 40.0,
+            k_tau: 6.0,
+            d_t: 20.0,
+            d_tau: 2.0,
             max_force: 6.0,
             max_torque: 0.6,
             reference_speed: 0.02,
@@ -317,14 +317,14 @@ mod tests {
         let out = l.update(1.0, &o, Vec2::zeros(), 0.0);
         // 1 s at 0.02 m/s: carrot 2 cm ahead, force K_t · 0.02 along +x (S = W here).
         assert!((out.reference.x - 0.02).abs() < 1e-9);
-        assert!((out.f_d_s.x - 60.0 * 0.02).abs() < 1e-9 && out.f_d_s.y.abs() < 1e-12);
+        assert!((out.f_d_s.x - 40.0 * 0.02).abs() < 1e-9 && out.f_d_s.y.abs() < 1e-12);
         // Object stuck: the carrot stops at max_lead.
         let mut out = l.update(2.0, &o, Vec2::zeros(), 0.0);
         for k in 3..100 {
             out = l.update(k as f64, &o, Vec2::zeros(), 0.0);
         }
         assert!((out.reference.x - 0.06).abs() < 1e-9);
-        assert!((out.f_d_s.x - 3.6).abs() < 1e-9);
+        assert!((out.f_d_s.x - 40.0 * 0.06).abs() < 1e-9);
     }
 
     #[test]

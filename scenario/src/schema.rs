@@ -88,6 +88,9 @@ pub struct Scenario {
     /// Re-planning period of each robot's organizer, s.
     #[serde(default = "default_organizer_period")]
     pub organizer_period: f64,
+    /// Least time a working formation is kept before a merely better one replaces it, s.
+    #[serde(default = "default_min_hold")]
+    pub formation_min_hold: f64,
     /// The run stops with a standstill when the object's path error exceeds this, m.
     #[serde(default = "default_path_error_limit")]
     pub path_error_limit: f64,
@@ -95,6 +98,9 @@ pub struct Scenario {
 
 fn default_organizer_period() -> f64 {
     0.5
+}
+fn default_min_hold() -> f64 {
+    10.0
 }
 fn default_path_error_limit() -> f64 {
     0.15
@@ -217,6 +223,9 @@ impl Scenario {
         c.lab_max = self.lab.max;
         c.robot_radius = self.robots.radius;
         c.standoff = self.robot.modes.standoff;
+        // The robots' follower may cut a corner by its waypoint tolerance; keep that much more
+        // clearance from the object than the grid's own margin.
+        c.object_margin = c.object_margin.max(self.robot.modes.waypoint_tolerance + 0.02);
         c
     }
 

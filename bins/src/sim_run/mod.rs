@@ -129,6 +129,8 @@ pub fn simulate(
                 robot: robot.clone(),
                 nav: s.nav_config(),
                 f_max: s.robots.max_force,
+                params: s.organizer_config().problem,
+                min_hold: s.formation_min_hold,
             },
         )?)));
     }

@@ -9,7 +9,9 @@ use geometry::{FeasibleSet, Polygon, Pose2, Vec2, Vec3};
 use hal::Time;
 use organization::navigation::{NavConfig, Obstacles, plan_path, pre_contact_pose};
 use organization::negotiation::{NegotiationConfig, Negotiator};
-use organization::{Decision, Organizer, RobotMode, RobotState};
+use organization::{
+    Decision, FormationEvaluator, FormationParams, Organizer, RobotMode, RobotState,
+};
 use sim::SharedWorld;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -49,6 +51,11 @@ pub struct OrganizerNode {
     infeasible_reports: u32,
     current: Option<Vec<f64>>,
     committed: Option<u64>,
+    params: FormationParams,
+    adopted_at: f64,
+    min_hold: f64,
+    /// An agreed assignment whose path could not be planned yet (retried on every plan tick).
+    unplanned: Option<(u64, Vec<f64>, usize)>,
 }
 
 /// Construction parameters.
@@ -75,6 +82,10 @@ pub struct OrganizerNodeParts {
     pub nav: NavConfig,
     /// Force limit per robot, N.
     pub f_max: f64,
+    /// Formation constraints, to judge whether the current formation still works.
+    pub params: FormationParams,
+    /// Least time a formation is kept before a merely better one replaces it, s.
+    pub min_hold: f64,
 }
 
 fn mode_of(code: u8) -> RobotMode {
@@ -104,6 +115,8 @@ impl OrganizerNode {
             robot,
             nav,
             f_max,
+            params,
+            min_hold,
         } = p;
         let members: Vec<RobotId> = (0..n as RobotId).collect();
         let neg_channel = negotiation.channel.clone();
@@ -129,6 +142,10 @@ impl OrganizerNode {
             infeasible_reports: 0,
             current: None,
             committed: None,
+            params,
+            adopted_at: f64::NEG_INFINITY,
+            min_hold,
+            unplanned: None,
         })
     }
 
@@ -151,9 +168,27 @@ impl OrganizerNode {
 
     /// Periodic re-planning: run the plug-in, and start a negotiation round with a proposal.
     pub fn plan_tick(&mut self, now: Time) -> anyhow::Result<()> {
+        let t = now.as_secs_f64();
+        if let Some((digest, positions, slot)) = self.unplanned.take() {
+            self.hand_over(now, digest, &positions, slot);
+        }
         let Some((object, robots)) = self.observe(now) else {
             return Ok(());
         };
+        // Keep a formation that still produces the wrenches while the team is setting up, and
+        // for a while after adopting it: a merely better formation is not worth a release and a
+        // detour of every robot (the plug-in's hysteresis judges "better" only once pushing).
+        if let Some(cur) = &self.current {
+            let mut ev = FormationEvaluator::new(&self.set, self.params.clone())?;
+            let e = ev.evaluate(cur, self.f_d, &self.lookahead);
+            let pushing = self.modes.iter().all(|m| *m == RobotMode::Push);
+            if e.feasible
+                && self.infeasible_reports <= 20
+                && (!pushing || t - self.adopted_at < self.min_hold)
+            {
+                return Ok(());
+            }
+        }
         let states: Vec<RobotState> = robots
             .iter()
             .enumerate()
@@ -178,7 +213,6 @@ impl OrganizerNode {
             },
         };
         // A round in progress is left to finish (or time out) before proposing again.
-        let t = now.as_secs_f64();
         let busy = self.negotiator.round() > 0
             && !self.negotiator.committed()
             && !self.negotiator.timed_out(t);
@@ -254,45 +288,8 @@ impl OrganizerNode {
         let slot = outcome.my_slot?;
         self.committed = Some(outcome.digest);
         self.current = Some(outcome.positions.clone());
-        let (object, robots) = self.observe(now)?;
-        let columns: Vec<Vec3> = outcome
-            .positions
-            .iter()
-            .map(|w| self.set.generator(*w))
-            .collect();
-        let f_max = vec![self.f_max; columns.len()];
-        let target = self.set.point(outcome.positions[slot]);
-        let me = robots[self.index]?.position();
-        let goal = pre_contact_pose(
-            &self.set,
-            outcome.positions[slot],
-            object,
-            self.nav.standoff,
-        );
-        let others: Vec<Vec2> = robots
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != self.index)
-            .filter_map(|(_, p)| p.map(|p| p.position()))
-            .collect();
-        let mut nav_error = None;
-        // Other robots are obstacles; if one stands at the start or the goal right now (it is
-        // about to leave), plan around the object alone rather than not at all.
-        let plan = |robots: &[Vec2]| {
-            Obstacles::new(Some(&self.shape), object, robots)
-                .and_then(|obs| plan_path(&self.nav, &obs, me, goal.position()))
-        };
-        let waypoints = match plan(&others).or_else(|_| plan(&[])) {
-            Ok(path) => path,
-            Err(e) => {
-                nav_error = Some(e.to_string());
-                Vec::new()
-            }
-        };
-        match Assignment::new(outcome.digest, slot, &columns, &f_max, target, &waypoints) {
-            Ok(a) => self.robot.borrow_mut().ctrl.assign(a),
-            Err(e) => nav_error = Some(e),
-        }
+        self.adopted_at = t;
+        let nav_error = self.hand_over(now, outcome.digest, &outcome.positions, slot);
         Some(Adopted {
             digest: outcome.digest,
             positions: outcome.positions,
@@ -300,4 +297,85 @@ impl OrganizerNode {
             nav_error,
         })
     }
+
+    /// Plans the robot's path to its slot and hands it the assignment. When no path can be
+    /// planned the assignment is kept back and retried on the next plan tick (driving straight
+    /// could cross the object); the error is returned for the log.
+    fn hand_over(&mut self, now: Time, digest: u64, positions: &[f64], slot: usize) -> Option<String> {
+        let Some((object, robots)) = self.observe(now) else {
+            self.unplanned = Some((digest, positions.to_vec(), slot));
+            return Some("no tracking frame to plan with".into());
+        };
+        let columns: Vec<Vec3> = positions.iter().map(|w| self.set.generator(*w)).collect();
+        let f_max = vec![self.f_max; columns.len()];
+        let target = self.set.point(positions[slot]);
+        let Some(me_pose) = robots[self.index] else {
+            self.unplanned = Some((digest, positions.to_vec(), slot));
+            return Some("own pose not tracked".into());
+        };
+        let goal = pre_contact_pose(&self.set, positions[slot], object, self.nav.standoff);
+        let others: Vec<Vec2> = robots
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != self.index)
+            .filter_map(|(_, p)| p.map(|p| p.position()))
+            .collect();
+        let object_w: Vec<Vec2> =
+            self.shape.vertices().iter().map(|v| object.transform_point(*v)).collect();
+        // A robot on or near the object starts inside the grown obstacle: plan from the closest
+        // free point straight out from the object, which it reaches by backing off.
+        let mut start = me_pose.position();
+        let mut lead_in = None;
+        if let Ok(obs) = Obstacles::new(Some(&self.shape), object, &[])
+            && obs.clearance(&self.nav, start) < 0.0
+        {
+            let away = outward(&object_w, start);
+            for k in 1..=40 {
+                let p = start + away * (0.005 * k as f64);
+                if obs.clearance(&self.nav, p) > 0.005 {
+                    lead_in = Some(p);
+                    start = p;
+                    break;
+                }
+            }
+        }
+        // Other robots are obstacles; if one stands at the start or the goal right now (it is
+        // about to leave), plan around the object alone.
+        let plan = |robots: &[Vec2]| {
+            Obstacles::new(Some(&self.shape), object, robots)
+                .and_then(|obs| plan_path(&self.nav, &obs, start, goal.position()))
+        };
+        match plan(&others).or_else(|_| plan(&[])) {
+            Ok(mut path) => {
+                if let Some(p) = lead_in {
+                    path.insert(0, p);
+                }
+                match Assignment::new(digest, slot, &columns, &f_max, target, &path) {
+                    Ok(a) => {
+                        self.robot.borrow_mut().ctrl.assign(a);
+                        None
+                    }
+                    Err(e) => Some(e),
+                }
+            }
+            Err(e) => {
+                self.unplanned = Some((digest, positions.to_vec(), slot));
+                Some(e.to_string())
+            }
+        }
+    }
+}
+
+/// Unit vector from the closest point of the polygon's boundary towards `p`.
+fn outward(polygon_w: &[Vec2], p: Vec2) -> Vec2 {
+    let n = polygon_w.len();
+    let mut best = (f64::INFINITY, Vec2::new(1.0, 0.0));
+    for i in 0..n {
+        let q = geometry::polygon::closest_point_on_segment(p, polygon_w[i], polygon_w[(i + 1) % n]);
+        let d = (p - q).norm();
+        if d < best.0 && d > 1e-9 {
+            best = (d, (p - q) / d);
+        }
+    }
+    best.1
 }

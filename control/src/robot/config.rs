@@ -37,6 +37,8 @@ pub struct ModeConfig {
     pub navigate_gain: f64,
     /// Speed limit while navigating, m/s.
     pub navigate_max_speed: f64,
+    /// Turn-rate limit while navigating, rad/s.
+    pub navigate_max_turn_rate: f64,
     /// A waypoint counts as passed within this distance, m.
     pub waypoint_tolerance: f64,
     /// A new contact position on the same edge closer than this to the current one is reached
@@ -56,13 +58,14 @@ impl Default for ModeConfig {
             approach_speed: 0.03,
             approach_lateral_gain: 2.0,
             heading_gain: 3.0,
-            preload: 0.3,
+            preload: 0.5,
             near_target_lateral: 0.03,
             near_target_heading: 5f64.to_radians(),
             backoff_speed: 0.08,
             navigate_gain: 2.0,
             navigate_max_speed: 0.25,
-            waypoint_tolerance: 0.04,
+            navigate_max_turn_rate: 1.0,
+            waypoint_tolerance: 0.015,
             slide_tolerance: 0.06,
             startup_grace: 1.0,
         }
@@ -114,13 +117,28 @@ impl Default for RobotConfig {
             tracking_max_age_s: 0.15,
             ..SafetyConfig::default()
         };
+        // The object's velocity is fed forward, so the force loop must be stiff enough to pull
+        // the robot back when the measured force exceeds the desired one; otherwise a robot
+        // following a sliding object keeps it sliding. 0.02 m/s per N against a ~1000 N/m
+        // sensor is a loop gain of ~20 /s, well inside the 50 ms wheel lag's phase margin.
+        let hybrid = HybridConfig {
+            force_kp: 0.02,
+            force_ki: 0.02,
+            ..HybridConfig::default()
+        };
+        // A sliding light object briefly leaves the sensor; only a separation of 200 ms is a
+        // lost contact (every loss drops the whole team out of Push).
+        let contact = ContactConfig {
+            off_count: 20,
+            ..ContactConfig::default()
+        };
         Self {
             modes: ModeConfig::default(),
-            hybrid: HybridConfig::default(),
+            hybrid,
             mecanum: MecanumConfig::default(),
             allocation: AllocationConfig::default(),
             force_filter: ForceFilterConfig::default(),
-            contact: ContactConfig::default(),
+            contact,
             robot_filter,
             object_filter,
             safety,
@@ -153,6 +171,7 @@ impl ModeConfig {
             ("navigate_gain", self.navigate_gain),
             ("navigate_max_speed", self.navigate_max_speed),
             ("waypoint_tolerance", self.waypoint_tolerance),
+            ("navigate_max_turn_rate", self.navigate_max_turn_rate),
             ("startup_grace", self.startup_grace),
             ("slide_tolerance", self.slide_tolerance),
         ];

@@ -505,21 +505,51 @@ impl RobotController {
         }
     }
 
-    /// Follows the waypoints, then the live pre-contact pose.
+    /// Follows the waypoints along their segments (cross-track error corrected, so the robot
+    /// stays in the corridor the planner checked), then the live pre-contact pose.
     fn navigate(&mut self, t: &Targets, r: &PoseEstimate, o: &PoseEstimate) -> [f64; 4] {
         let m = &self.cfg.modes;
         let p = r.pose.position();
-        let a = self
-            .current
-            .expect("navigate is only entered with an assignment");
-        while self.waypoint < a.n_waypoints
-            && (a.waypoints[self.waypoint] - p).norm() < m.waypoint_tolerance
-        {
-            self.waypoint += 1;
+        let Some(a) = self.current else {
+            return [0.0; 4];
+        };
+        // A waypoint is passed when reached, or when the robot is beyond it along its segment.
+        while self.waypoint < a.n_waypoints {
+            let to = a.waypoints[self.waypoint];
+            let from = if self.waypoint > 0 { a.waypoints[self.waypoint - 1] } else { p };
+            let beyond = self.waypoint > 0 && (p - to).dot(&(to - from)) > 0.0;
+            if (to - p).norm() < m.waypoint_tolerance || beyond {
+                self.waypoint += 1;
+            } else {
+                break;
+            }
         }
         let v_w = if self.waypoint < a.n_waypoints {
-            let e = a.waypoints[self.waypoint] - p;
-            e * (m.navigate_max_speed / e.norm().max(1e-9))
+            let to = a.waypoints[self.waypoint];
+            let from = if self.waypoint > 0 {
+                a.waypoints[self.waypoint - 1]
+            } else {
+                p
+            };
+            let seg = to - from;
+            let len = seg.norm();
+            let along = if len > 1e-9 {
+                seg / len
+            } else {
+                (to - p) / (to - p).norm().max(1e-9)
+            };
+            let closest = geometry::polygon::closest_point_on_segment(p, from, to);
+            // Slow down towards the waypoint only as much as needed to turn the corner.
+            let speed = m
+                .navigate_max_speed
+                .min(m.navigate_gain * (to - p).norm() + 0.05);
+            let v = along * speed + (closest - p) * m.navigate_gain * 2.0;
+            let n = v.norm();
+            if n > m.navigate_max_speed {
+                v * (m.navigate_max_speed / n)
+            } else {
+                v
+            }
         } else {
             let e = t.pre_contact_w - p;
             let v = e * m.navigate_gain;
@@ -532,7 +562,9 @@ impl RobotController {
             // Follow the object as it (slowly) moves, so the pre-contact pose is reachable.
             v + o.velocity.linear()
         };
-        let omega = -m.heading_gain * t.heading_error;
+        // Turning fast while driving makes the wheel lag bend the path; turn at a bounded rate.
+        let omega = (-m.heading_gain * t.heading_error)
+            .clamp(-m.navigate_max_turn_rate, m.navigate_max_turn_rate);
         let v_r = r.pose.rotate_inv(v_w);
         self.hybrid
             .mecanum()
