@@ -10,6 +10,8 @@
 
 pub mod bus;
 pub mod inproc;
+#[cfg(feature = "lcm")]
+pub mod lcm;
 pub mod message;
 pub mod robot_io;
 pub mod runtime;

@@ -1,0 +1,403 @@
+//! The LCM UDP-multicast transport behind the [`Bus`] trait (feature `lcm`, links liblcm).
+//!
+//! Each [`LcmBus`] opens two liblcm instances on the configured URL: one to publish (used from
+//! the owner's thread), one read by a receive thread that decodes every packet on a subscribed
+//! channel, drops duplicated and stale ones ([`crate::sequence`]), and queues the rest per
+//! subscription for [`Receiver::try_recv`]. Undecodable packets (foreign fingerprint, truncated,
+//! NaN, …) are counted in [`LcmStats`] and dropped, never a crash.
+//!
+//! Every message is sent as its own LCM type ([`crate::wire`]); a channel may carry several types
+//! (the negotiation channel carries proposals, agreements and claims), told apart by fingerprint.
+//! Channel naming (docs/comms.md): upper-case names of what flows, `ROBOT_STATUS`,
+//! `DESIRED_WRENCH`, `STANDSTILL`, `ORG_NEGOTIATION`, `TRACKING`, `WHEEL_CMD_<id>`,
+//! `SENSORS_<id>`, optionally behind [`LcmConfig::channel_prefix`].
+
+mod config;
+mod ffi;
+
+pub use config::{LOCAL_URL, LcmConfig, LcmError};
+
+use crate::bus::{Bus, BusError, Envelope, Receiver, RobotId, validate_channel};
+use crate::message::Message;
+use crate::sequence::{SequenceFilter, Verdict};
+use crate::wire::{DecodeError, Header, decode_message, encode_message};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, VecDeque};
+use std::ffi::{CStr, CString};
+use std::os::raw::{c_char, c_void};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, Weak};
+use std::thread::JoinHandle;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// What the receive side did with the packets it saw.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LcmStats {
+    /// Packets received on any channel (count).
+    pub received: u64,
+    /// Packets on channels nobody here subscribed to (not decoded).
+    pub unsubscribed: u64,
+    /// Packets whose fingerprint is no cotransport type (another application's traffic).
+    pub foreign: u64,
+    /// Packets with a cotransport fingerprint that failed to decode (truncated, NaN, …).
+    pub malformed: u64,
+    /// Packets already delivered once (same sender, channel and sequence number).
+    pub duplicates: u64,
+    /// State messages older than the newest delivered, or from a sender's earlier session.
+    pub stale: u64,
+    /// Packets handed to subscribers.
+    pub delivered: u64,
+    /// Messages dropped because a subscription's queue was full (its oldest go first).
+    pub overflowed: u64,
+}
+
+impl LcmStats {
+    /// Packets refused as bad: foreign plus malformed.
+    pub fn bad_packets(&self) -> u64 {
+        self.foreign + self.malformed
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A panic while holding the lock leaves plain data behind; keep using it.
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+type Queue = Mutex<VecDeque<Envelope>>;
+
+struct Shared {
+    prefix: String,
+    queue_capacity: usize,
+    subs: Mutex<BTreeMap<String, Vec<Weak<Queue>>>>,
+    filter: Mutex<SequenceFilter>,
+    stats: Mutex<LcmStats>,
+}
+
+impl Shared {
+    /// One packet from the receive thread.
+    fn on_packet(&self, wire_channel: &str, bytes: &[u8]) {
+        let queues: Vec<Arc<Queue>> = {
+            let mut subs = lock(&self.subs);
+            match subs.get_mut(wire_channel) {
+                Some(list) => {
+                    list.retain(|w| w.strong_count() > 0);
+                    list.iter().filter_map(Weak::upgrade).collect()
+                }
+                None => Vec::new(),
+            }
+        };
+        let mut stats = lock(&self.stats);
+        stats.received += 1;
+        if queues.is_empty() {
+            stats.unsubscribed += 1;
+            return;
+        }
+        let (header, msg) = match decode_message(bytes) {
+            Ok(v) => v,
+            Err(e) => {
+                match e {
+                    DecodeError::UnknownFingerprint(_) => stats.foreign += 1,
+                    _ => stats.malformed += 1,
+                }
+                tracing::debug!(channel = wire_channel, error = %e, "dropped an LCM packet");
+                return;
+            }
+        };
+        let verdict = lock(&self.filter).check(
+            header.sender,
+            header.session,
+            wire_channel,
+            header.seq,
+            msg.is_state(),
+        );
+        match verdict {
+            Verdict::Duplicate => stats.duplicates += 1,
+            Verdict::Stale => stats.stale += 1,
+            Verdict::Deliver => {
+                stats.delivered += 1;
+                let channel = wire_channel
+                    .strip_prefix(self.prefix.as_str())
+                    .unwrap_or(wire_channel)
+                    .to_owned();
+                let env = Envelope {
+                    sender: header.sender,
+                    seq: header.seq,
+                    channel,
+                    sent_at: header.sent_at,
+                    msg,
+                };
+                for q in queues {
+                    let mut q = lock(&q);
+                    if q.len() >= self.queue_capacity {
+                        q.pop_front();
+                        stats.overflowed += 1;
+                    }
+                    q.push_back(env.clone());
+                }
+            }
+        }
+    }
+}
+
+/// A liblcm instance handed between threads.
+struct Instance(*mut ffi::LcmT);
+
+// SAFETY: liblcm instances are not tied to the thread that created them; each of ours is used by
+// one thread at a time (the publisher through `&mut LcmBus`, the receiver by its thread only).
+unsafe impl Send for Instance {}
+
+impl Instance {
+    fn create(url: &str) -> Result<Self, LcmError> {
+        let c = CString::new(url).map_err(|_| LcmError::BadUrl(url.to_owned()))?;
+        // SAFETY: `c` is a valid NUL-terminated string for the duration of the call.
+        let p = unsafe { ffi::lcm_create(c.as_ptr()) };
+        if p.is_null() {
+            return Err(LcmError::Create(url.to_owned()));
+        }
+        Ok(Self(p))
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        // SAFETY: the pointer came from lcm_create and is destroyed exactly once, here.
+        unsafe { ffi::lcm_destroy(self.0) };
+    }
+}
+
+unsafe extern "C" fn on_lcm_packet(
+    rbuf: *const ffi::LcmRecvBuf,
+    channel: *const c_char,
+    user: *mut c_void,
+) {
+    // SAFETY: liblcm passes a valid receive buffer and channel string for this call only, and
+    // `user` is the `Shared` the receive thread keeps alive while it handles packets.
+    let (bytes, channel, shared) = unsafe {
+        let rbuf = &*rbuf;
+        let bytes: &[u8] = if rbuf.data.is_null() || rbuf.data_size == 0 {
+            &[]
+        } else {
+            std::slice::from_raw_parts(rbuf.data as *const u8, rbuf.data_size as usize)
+        };
+        (bytes, CStr::from_ptr(channel), &*(user as *const Shared))
+    };
+    // A panic must not cross into C; the packet is simply lost then.
+    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match channel.to_str() {
+        Ok(ch) => shared.on_packet(ch, bytes),
+        Err(_) => {
+            let mut s = lock(&shared.stats);
+            s.received += 1;
+            s.unsubscribed += 1;
+        }
+    }));
+}
+
+/// The receive instance with its catch-all subscription, made before the thread starts so that
+/// nothing published after [`LcmBus::new`] returns is missed.
+struct Subscribed {
+    inst: Instance,
+    sub: *mut ffi::LcmSubscriptionT,
+}
+
+// SAFETY: see `Instance`; the subscription belongs to the instance and moves with it.
+unsafe impl Send for Subscribed {}
+
+impl Subscribed {
+    fn new(inst: Instance, shared: &Arc<Shared>, cfg: &LcmConfig) -> Result<Self, LcmError> {
+        let user = Arc::as_ptr(shared) as *mut c_void;
+        // SAFETY: `inst` is live; `user` points to the `Shared` that the receive thread holds an
+        // `Arc` of until after it unsubscribes.
+        let sub = unsafe { ffi::lcm_subscribe(inst.0, c".*".as_ptr(), Some(on_lcm_packet), user) };
+        if sub.is_null() {
+            return Err(LcmError::Create(cfg.url.clone()));
+        }
+        // SAFETY: `sub` is the live subscription just made.
+        unsafe { ffi::lcm_subscription_set_queue_capacity(sub, cfg.lcm_queue_capacity as i32) };
+        Ok(Self { inst, sub })
+    }
+}
+
+impl Drop for Subscribed {
+    fn drop(&mut self) {
+        // SAFETY: `sub` belongs to the live `inst`, which is destroyed after this.
+        unsafe { ffi::lcm_unsubscribe(self.inst.0, self.sub) };
+    }
+}
+
+fn receive_loop(rx: Subscribed, shared: Arc<Shared>, stop: Arc<AtomicBool>, poll_ms: u32) {
+    while !stop.load(Ordering::Relaxed) {
+        // SAFETY: the instance is live and only this thread uses it.
+        let r = unsafe { ffi::lcm_handle_timeout(rx.inst.0, poll_ms as i32) };
+        if r < 0 {
+            tracing::warn!("lcm_handle_timeout failed; retrying");
+            std::thread::sleep(std::time::Duration::from_millis(u64::from(poll_ms)));
+        }
+    }
+    // Unsubscribe before the `Shared` the callback points to can go.
+    drop(rx);
+    drop(shared);
+}
+
+fn wall_clock() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
+}
+
+/// One participant's endpoint on an LCM network.
+pub struct LcmBus {
+    id: RobotId,
+    session: u64,
+    next_seq: u64,
+    prefix: String,
+    publisher: Instance,
+    shared: Arc<Shared>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+    clock: Box<dyn Fn() -> f64 + Send>,
+}
+
+impl LcmBus {
+    /// Opens an endpoint for participant `id` and starts its receive thread. Messages are stamped
+    /// with the wall clock (s since the Unix epoch) unless [`LcmBus::set_clock`] says otherwise.
+    pub fn new(id: RobotId, cfg: &LcmConfig) -> Result<Self, LcmError> {
+        cfg.validate()?;
+        let publisher = Instance::create(&cfg.url)?;
+        let receiver = Instance::create(&cfg.url)?;
+        let shared = Arc::new(Shared {
+            prefix: cfg.channel_prefix.clone(),
+            queue_capacity: cfg.queue_capacity,
+            subs: Mutex::new(BTreeMap::new()),
+            filter: Mutex::new(SequenceFilter::new()),
+            stats: Mutex::new(LcmStats::default()),
+        });
+        let stop = Arc::new(AtomicBool::new(false));
+        let rx = Subscribed::new(receiver, &shared, cfg)?;
+        let thread = {
+            let (shared, stop, poll_ms) = (shared.clone(), stop.clone(), cfg.poll_ms);
+            std::thread::Builder::new()
+                .name(format!("lcm-rx-{id}"))
+                .spawn(move || receive_loop(rx, shared, stop, poll_ms))
+                .map_err(|e| LcmError::Thread(e.to_string()))?
+        };
+        // A new session per endpoint tells receivers that numbering restarts; the time in ns and
+        // the process id differ between incarnations (this is no randomness the run depends on).
+        let nanos = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        let session = nanos ^ (u64::from(std::process::id()) << 40) ^ u64::from(id);
+        Ok(Self {
+            id,
+            session,
+            next_seq: 0,
+            prefix: cfg.channel_prefix.clone(),
+            publisher,
+            shared,
+            stop,
+            thread: Some(thread),
+            clock: Box::new(wall_clock),
+        })
+    }
+
+    /// Replaces the clock that stamps `sent_at`, s (e.g. the robot's monotonic clock).
+    pub fn set_clock(&mut self, clock: impl Fn() -> f64 + Send + 'static) {
+        self.clock = Box::new(clock);
+    }
+
+    /// This endpoint's session (incarnation) as sent in every header.
+    pub fn session(&self) -> u64 {
+        self.session
+    }
+
+    /// What the receive side did so far.
+    pub fn stats(&self) -> LcmStats {
+        *lock(&self.shared.stats)
+    }
+
+    /// Publishes raw bytes on a channel (prefix applied), bypassing encoding: for tests that
+    /// inject foreign or broken packets, and for forwarding recorded traffic.
+    pub fn publish_raw(&mut self, channel: &str, bytes: &[u8]) -> Result<(), BusError> {
+        validate_channel(channel)?;
+        let wire = format!("{}{channel}", self.prefix);
+        // validate_channel and the config's prefix rule allow printable ASCII only: no NUL.
+        let c = CString::new(wire).map_err(|_| BusError::InvalidChannel(channel.to_owned()))?;
+        let len = u32::try_from(bytes.len()).map_err(|_| BusError::Transport {
+            channel: channel.to_owned(),
+            reason: format!("{} bytes is too large for one LCM message", bytes.len()),
+        })?;
+        // SAFETY: the instance is live; `c` and `bytes` are valid for the call, which copies them.
+        let r = unsafe {
+            ffi::lcm_publish(
+                self.publisher.0,
+                c.as_ptr(),
+                bytes.as_ptr() as *const c_void,
+                len,
+            )
+        };
+        if r != 0 {
+            return Err(BusError::Transport {
+                channel: channel.to_owned(),
+                reason: format!("lcm_publish returned {r}"),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Bus for LcmBus {
+    fn id(&self) -> RobotId {
+        self.id
+    }
+
+    fn publish(&mut self, channel: &str, msg: Message) -> Result<u64, BusError> {
+        validate_channel(channel)?;
+        let seq = self.next_seq;
+        let header = Header {
+            sender: self.id,
+            session: self.session,
+            seq,
+            sent_at: (self.clock)(),
+        };
+        let bytes = encode_message(&header, &msg).map_err(|e| BusError::Unencodable {
+            channel: channel.to_owned(),
+            kind: msg.kind(),
+            reason: e.to_string(),
+        })?;
+        self.next_seq += 1;
+        self.publish_raw(channel, &bytes)?;
+        Ok(seq)
+    }
+
+    fn subscribe(&mut self, channel: &str) -> Result<Box<dyn Receiver>, BusError> {
+        validate_channel(channel)?;
+        let queue = Arc::new(Mutex::new(VecDeque::new()));
+        lock(&self.shared.subs)
+            .entry(format!("{}{channel}", self.prefix))
+            .or_default()
+            .push(Arc::downgrade(&queue));
+        Ok(Box::new(LcmReceiver { queue }))
+    }
+}
+
+impl Drop for LcmBus {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            // The thread only ends by seeing `stop`; a panic in it has nothing left to report.
+            let _ = t.join();
+        }
+    }
+}
+
+/// A subscription on an [`LcmBus`].
+pub struct LcmReceiver {
+    queue: Arc<Queue>,
+}
+
+impl Receiver for LcmReceiver {
+    fn try_recv(&mut self) -> Option<Envelope> {
+        lock(&self.queue).pop_front()
+    }
+}

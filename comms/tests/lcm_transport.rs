@@ -1,0 +1,245 @@
+//! Two LCM endpoints in one process over real UDP multicast (`ttl=0`: nothing leaves this
+//! machine). Needs a multicast route; most machines have one through their default route. Where
+//! there is none, liblcm refuses to open the URL and these tests print how to add one
+//! (`ip route add 224.0.0.0/4 dev lo`) and pass without running — except under CI (`CI` set),
+//! where they fail instead, so CI cannot skip them silently.
+#![cfg(feature = "lcm")]
+
+use comms::lcm::{LcmBus, LcmConfig};
+use comms::wire::{Header, encode_message};
+use comms::*;
+use std::time::{Duration, Instant};
+
+/// A config whose channels no other test (or process) uses.
+fn config(test: &str) -> LcmConfig {
+    LcmConfig {
+        channel_prefix: format!("T{}_{test}/", std::process::id()),
+        ..LcmConfig::default()
+    }
+}
+
+fn open(id: RobotId, cfg: &LcmConfig) -> Option<LcmBus> {
+    match LcmBus::new(id, cfg) {
+        Ok(b) => Some(b),
+        Err(e) if std::env::var_os("CI").is_none() => {
+            eprintln!(
+                "SKIPPED: {e}. Add a multicast route (`ip route add 224.0.0.0/4 dev lo`) to run \
+                 the LCM transport tests."
+            );
+            None
+        }
+        Err(e) => panic!("LCM transport must run in CI: {e}"),
+    }
+}
+
+/// Polls `rx` until `n` messages arrived or 3 s passed.
+fn collect(rx: &mut dyn Receiver, n: usize) -> Vec<Envelope> {
+    let t0 = Instant::now();
+    let mut out = Vec::new();
+    while out.len() < n && t0.elapsed() < Duration::from_secs(3) {
+        match rx.try_recv() {
+            Some(e) => out.push(e),
+            None => std::thread::sleep(Duration::from_millis(2)),
+        }
+    }
+    out
+}
+
+/// Waits until the receive side has seen `n` packets, so counters can be checked.
+fn wait_received(bus: &LcmBus, n: u64) {
+    let t0 = Instant::now();
+    while bus.stats().received < n && t0.elapsed() < Duration::from_secs(3) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+fn claim(round: u32, slot: usize) -> Message {
+    Message::PositionClaim(PositionClaim {
+        round,
+        slot,
+        position: 0.25 * slot as f64,
+    })
+}
+
+fn status(robot: RobotId, stamp: f64) -> Message {
+    Message::RobotStatus(RobotStatusMsg {
+        robot,
+        stamp,
+        mode: 3,
+        formation: u64::MAX,
+        in_contact: true,
+        near_target: false,
+        f_des: 2.5,
+        f_meas: 2.4,
+        pose: [1.0, -2.0, 0.5],
+        allocation_infeasible: false,
+        standstill: "none yet".into(),
+    })
+}
+
+#[test]
+fn two_endpoints_exchange_every_message_kind() {
+    let cfg = config("kinds");
+    let (Some(mut a), Some(mut b)) = (open(1, &cfg), open(2, &cfg)) else {
+        return;
+    };
+    a.set_clock(|| 42.5);
+    let mut rx = b.subscribe("ROBOT_STATUS").unwrap();
+    let mut rx_neg = b.subscribe("ORG_NEGOTIATION").unwrap();
+    let mut rx_self = a.subscribe("ROBOT_STATUS").unwrap();
+    let s = status(1, 0.1);
+    assert_eq!(a.publish("ROBOT_STATUS", s.clone()).unwrap(), 0);
+    let got = collect(rx.as_mut(), 1);
+    assert_eq!(got.len(), 1, "nothing arrived; stats {:?}", b.stats());
+    assert_eq!(
+        got[0],
+        Envelope {
+            sender: 1,
+            seq: 0,
+            channel: "ROBOT_STATUS".into(),
+            sent_at: 42.5,
+            msg: s
+        }
+    );
+    // Multicast loops back: the publisher's own subscription sees it too.
+    assert_eq!(collect(rx_self.as_mut(), 1).len(), 1);
+    // Several types on one channel, told apart by fingerprint.
+    let neg = vec![
+        Message::FormationProposal(FormationProposal {
+            round: 7,
+            positions: vec![0.1, 0.9, 1.7],
+            targets: vec![[0.0, 1.0], [1.0, 0.0], [2.0, 2.0]],
+            cost: f64::INFINITY,
+            feasible: false,
+            margin: f64::NEG_INFINITY,
+            robot_position: [0.5, 0.5],
+            have: vec![1, 2, 3],
+        }),
+        Message::Agreement(Agreement {
+            round: 7,
+            chosen: 3,
+            digest: 0xfeed_f00d_dead_beef,
+            assignment: vec![2, 0, 1],
+            have: vec![2],
+        }),
+        claim(7, 2),
+    ];
+    for m in &neg {
+        a.publish("ORG_NEGOTIATION", m.clone()).unwrap();
+    }
+    let got: Vec<Message> = collect(rx_neg.as_mut(), 3)
+        .into_iter()
+        .map(|e| e.msg)
+        .collect();
+    assert_eq!(got, neg);
+    assert_eq!(b.stats().bad_packets(), 0);
+}
+
+#[test]
+fn bad_packets_are_counted_and_dropped() {
+    let cfg = config("bad");
+    let (Some(mut a), Some(mut b)) = (open(1, &cfg), open(2, &cfg)) else {
+        return;
+    };
+    let mut rx = b.subscribe("ROBOT_STATUS").unwrap();
+    let good = encode_message(
+        &Header {
+            sender: 1,
+            session: 9,
+            seq: 0,
+            sent_at: 0.0,
+        },
+        &status(1, 0.0),
+    )
+    .unwrap();
+    a.publish_raw("ROBOT_STATUS", b"hello, not ours").unwrap();
+    a.publish_raw("ROBOT_STATUS", &good[..good.len() - 3])
+        .unwrap();
+    let mut nan = good.clone();
+    nan[8 + 32 + 8..8 + 32 + 16].copy_from_slice(&f64::NAN.to_be_bytes());
+    a.publish_raw("ROBOT_STATUS", &nan).unwrap();
+    a.publish_raw("ROBOT_STATUS", &[]).unwrap();
+    a.publish_raw("ROBOT_STATUS", &good).unwrap();
+    let got = collect(rx.as_mut(), 1);
+    wait_received(&b, 5);
+    assert_eq!(got.len(), 1);
+    assert_eq!(got[0].msg, status(1, 0.0));
+    let s = b.stats();
+    assert_eq!((s.foreign, s.malformed, s.delivered), (1, 3, 1), "{s:?}");
+    assert!(rx.try_recv().is_none());
+}
+
+#[test]
+fn duplicated_and_reordered_packets_are_harmless() {
+    let cfg = config("dup");
+    let (Some(mut a), Some(mut b)) = (open(1, &cfg), open(2, &cfg)) else {
+        return;
+    };
+    let mut rx_state = b.subscribe("ROBOT_STATUS").unwrap();
+    let mut rx_event = b.subscribe("ORG_NEGOTIATION").unwrap();
+    let packet = |seq: u64, m: &Message| {
+        let h = Header {
+            sender: 5,
+            session: 77,
+            seq,
+            sent_at: seq as f64,
+        };
+        encode_message(&h, m).unwrap()
+    };
+    // States 1, 3, 3 (duplicate), 2 (late), 4: only 1, 3, 4 are delivered.
+    for seq in [1u64, 3, 3, 2, 4] {
+        a.publish_raw("ROBOT_STATUS", &packet(seq, &status(5, seq as f64)))
+            .unwrap();
+    }
+    // Events 10, 12, 11 (late), 12 (duplicate): all three distinct ones, in arrival order.
+    for seq in [10u64, 12, 11, 12] {
+        a.publish_raw("ORG_NEGOTIATION", &packet(seq, &claim(1, seq as usize)))
+            .unwrap();
+    }
+    let states: Vec<u64> = collect(rx_state.as_mut(), 3)
+        .iter()
+        .map(|e| e.seq)
+        .collect();
+    let events: Vec<u64> = collect(rx_event.as_mut(), 3)
+        .iter()
+        .map(|e| e.seq)
+        .collect();
+    wait_received(&b, 9);
+    assert_eq!(states, vec![1, 3, 4]);
+    assert_eq!(events, vec![10, 12, 11]);
+    let s = b.stats();
+    assert_eq!((s.duplicates, s.stale), (2, 1), "{s:?}");
+    // The sender restarts: a new session numbers from 0 again and is heard.
+    let h = Header {
+        sender: 5,
+        session: 78,
+        seq: 0,
+        sent_at: 0.0,
+    };
+    a.publish_raw(
+        "ROBOT_STATUS",
+        &encode_message(&h, &status(5, 9.0)).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(collect(rx_state.as_mut(), 1)[0].seq, 0);
+}
+
+#[test]
+fn prefixes_separate_runs_sharing_a_group() {
+    let (Some(mut a), Some(mut b)) = (open(1, &config("run1")), open(2, &config("run2"))) else {
+        return;
+    };
+    let mut rx = b.subscribe("STANDSTILL").unwrap();
+    let mut rx_a = a.subscribe("STANDSTILL").unwrap();
+    a.publish(
+        "STANDSTILL",
+        Message::Standstill(StandstillMsg {
+            source: 1,
+            reason: "test".into(),
+        }),
+    )
+    .unwrap();
+    assert_eq!(collect(rx_a.as_mut(), 1).len(), 1);
+    std::thread::sleep(Duration::from_millis(50));
+    assert!(rx.try_recv().is_none());
+}
