@@ -301,7 +301,13 @@ impl OrganizerNode {
     /// Plans the robot's path to its slot and hands it the assignment. When no path can be
     /// planned the assignment is kept back and retried on the next plan tick (driving straight
     /// could cross the object); the error is returned for the log.
-    fn hand_over(&mut self, now: Time, digest: u64, positions: &[f64], slot: usize) -> Option<String> {
+    fn hand_over(
+        &mut self,
+        now: Time,
+        digest: u64,
+        positions: &[f64],
+        slot: usize,
+    ) -> Option<String> {
         let Some((object, robots)) = self.observe(now) else {
             self.unplanned = Some((digest, positions.to_vec(), slot));
             return Some("no tracking frame to plan with".into());
@@ -320,8 +326,12 @@ impl OrganizerNode {
             .filter(|(i, _)| *i != self.index)
             .filter_map(|(_, p)| p.map(|p| p.position()))
             .collect();
-        let object_w: Vec<Vec2> =
-            self.shape.vertices().iter().map(|v| object.transform_point(*v)).collect();
+        let object_w: Vec<Vec2> = self
+            .shape
+            .vertices()
+            .iter()
+            .map(|v| object.transform_point(*v))
+            .collect();
         // A robot on or near the object starts inside the grown obstacle: plan from the closest
         // free point straight out from the object, which it reaches by backing off.
         let mut start = me_pose.position();
@@ -350,6 +360,7 @@ impl OrganizerNode {
                 if let Some(p) = lead_in {
                     path.insert(0, p);
                 }
+                tracing::debug!(robot = self.index, ?path, "planned path");
                 match Assignment::new(digest, slot, &columns, &f_max, target, &path) {
                     Ok(a) => {
                         self.robot.borrow_mut().ctrl.assign(a);
@@ -371,7 +382,8 @@ fn outward(polygon_w: &[Vec2], p: Vec2) -> Vec2 {
     let n = polygon_w.len();
     let mut best = (f64::INFINITY, Vec2::new(1.0, 0.0));
     for i in 0..n {
-        let q = geometry::polygon::closest_point_on_segment(p, polygon_w[i], polygon_w[(i + 1) % n]);
+        let q =
+            geometry::polygon::closest_point_on_segment(p, polygon_w[i], polygon_w[(i + 1) % n]);
         let d = (p - q).norm();
         if d < best.0 && d > 1e-9 {
             best = (d, (p - q) / d);

@@ -94,6 +94,21 @@ impl RobotNode {
                 && me.in_contact
         });
         self.ctrl.set_team_ready(ready);
+        // Give way to moving robots with a lower index (a fixed priority cannot deadlock).
+        let mut give_way = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];
+        let mut k = 0;
+        for (i, st) in self.team.iter().enumerate().take(self.index) {
+            if let Some(st) = st
+                && (st.mode == Mode::Navigate.code() || st.mode == Mode::Reorganize.code())
+                && st.pose[0].is_finite()
+                && k < give_way.len()
+            {
+                let _ = i;
+                give_way[k] = geometry::Vec2::new(st.pose[0], st.pose[1]);
+                k += 1;
+            }
+        }
+        self.ctrl.set_give_way(&give_way[..k]);
         let report = self.ctrl.tick(&mut self.hal);
         let st = *self.ctrl.status();
         let pose = st.pose.map_or([f64::NAN; 3], |p| [p.x, p.y, p.theta]);

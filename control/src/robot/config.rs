@@ -39,6 +39,9 @@ pub struct ModeConfig {
     pub navigate_max_speed: f64,
     /// Turn-rate limit while navigating, rad/s.
     pub navigate_max_turn_rate: f64,
+    /// While navigating, wait for a robot one gives way to when it is closer ahead than two
+    /// robot reaches plus this, m.
+    pub give_way_distance: f64,
     /// A waypoint counts as passed within this distance, m.
     pub waypoint_tolerance: f64,
     /// A new contact position on the same edge closer than this to the current one is reached
@@ -65,6 +68,7 @@ impl Default for ModeConfig {
             navigate_gain: 2.0,
             navigate_max_speed: 0.25,
             navigate_max_turn_rate: 1.0,
+            give_way_distance: 0.08,
             waypoint_tolerance: 0.015,
             slide_tolerance: 0.06,
             startup_grace: 1.0,
@@ -171,6 +175,7 @@ impl ModeConfig {
             ("navigate_gain", self.navigate_gain),
             ("navigate_max_speed", self.navigate_max_speed),
             ("waypoint_tolerance", self.waypoint_tolerance),
+            ("give_way_distance", self.give_way_distance),
             ("navigate_max_turn_rate", self.navigate_max_turn_rate),
             ("startup_grace", self.startup_grace),
             ("slide_tolerance", self.slide_tolerance),

@@ -101,6 +101,8 @@ pub struct RobotController {
     loop_timing: Option<LoopTiming>,
     object_shape_s: Vec<Vec2>,
     object_points_w: Vec<Vec2>,
+    neighbors: [Vec2; MAX_ROBOTS],
+    n_neighbors: usize,
     first_tick: Option<Time>,
     last_tick: Option<Time>,
     read_error: bool,
@@ -168,6 +170,8 @@ impl RobotController {
             loop_timing: None,
             object_shape_s,
             object_points_w,
+            neighbors: [Vec2::zeros(); MAX_ROBOTS],
+            n_neighbors: 0,
             first_tick: None,
             last_tick: None,
             read_error: false,
@@ -261,6 +265,15 @@ impl RobotController {
     /// Whether every robot of the formation is in contact near its target.
     pub fn set_team_ready(&mut self, ready: bool) {
         self.team_ready = ready;
+    }
+
+    /// Robots this one gives way to while navigating (their centres, world frame): typically
+    /// the moving robots with a lower id. Robots standing still are obstacles for the path
+    /// planner instead. At most `MAX_ROBOTS` are kept.
+    pub fn set_give_way(&mut self, positions: &[Vec2]) {
+        let n = positions.len().min(MAX_ROBOTS);
+        self.neighbors[..n].copy_from_slice(&positions[..n]);
+        self.n_neighbors = n;
     }
 
     /// Loop timing from the executor, watched by safety.
@@ -516,7 +529,11 @@ impl RobotController {
         // A waypoint is passed when reached, or when the robot is beyond it along its segment.
         while self.waypoint < a.n_waypoints {
             let to = a.waypoints[self.waypoint];
-            let from = if self.waypoint > 0 { a.waypoints[self.waypoint - 1] } else { p };
+            let from = if self.waypoint > 0 {
+                a.waypoints[self.waypoint - 1]
+            } else {
+                p
+            };
             let beyond = self.waypoint > 0 && (p - to).dot(&(to - from)) > 0.0;
             if (to - p).norm() < m.waypoint_tolerance || beyond {
                 self.waypoint += 1;
@@ -562,6 +579,12 @@ impl RobotController {
             // Follow the object as it (slowly) moves, so the pre-contact pose is reachable.
             v + o.velocity.linear()
         };
+        // Give way: wait while a robot of higher priority is close ahead.
+        let clearance = 2.0 * self.offset + m.give_way_distance;
+        let blocked = self.neighbors[..self.n_neighbors]
+            .iter()
+            .any(|q| (q - p).norm() < clearance && v_w.dot(&(q - p)) > 0.0);
+        let v_w = if blocked { Vec2::zeros() } else { v_w };
         // Turning fast while driving makes the wheel lag bend the path; turn at a bounded rate.
         let omega = (-m.heading_gain * t.heading_error)
             .clamp(-m.navigate_max_turn_rate, m.navigate_max_turn_rate);
