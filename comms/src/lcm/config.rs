@@ -60,6 +60,9 @@ pub enum LcmError {
         "liblcm could not open {0:?} (for udpm: is there a multicast route? see docs/comms.md)"
     )]
     Create(String),
+    /// Our own probe packets never came back: multicast loopback does not work here.
+    #[error("LCM on {0:?} does not receive its own packets (multicast loopback or route missing?)")]
+    NotReceiving(String),
     /// The receive thread could not be started.
     #[error("could not start the LCM receive thread: {0}")]
     Thread(String),

@@ -30,6 +30,9 @@ use std::sync::{Arc, Mutex, MutexGuard, Weak};
 use std::thread::JoinHandle;
 use std::time::{SystemTime, UNIX_EPOCH};
 
+/// How long [`LcmBus::new`] waits for its own probe to come back.
+const PROBE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(3);
+
 /// What the receive side did with the packets it saw.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct LcmStats {
@@ -66,6 +69,9 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 type Queue = Mutex<VecDeque<Envelope>>;
 
 struct Shared {
+    /// This endpoint's private probe channel, and whether the probe came back.
+    probe_channel: String,
+    probe_seen: AtomicBool,
     prefix: String,
     queue_capacity: usize,
     subs: Mutex<BTreeMap<String, Vec<Weak<Queue>>>>,
@@ -76,6 +82,10 @@ struct Shared {
 impl Shared {
     /// One packet from the receive thread.
     fn on_packet(&self, wire_channel: &str, bytes: &[u8]) {
+        if wire_channel == self.probe_channel {
+            self.probe_seen.store(true, Ordering::Release);
+            return;
+        }
         let queues: Vec<Arc<Queue>> = {
             let mut subs = lock(&self.subs);
             match subs.get_mut(wire_channel) {
@@ -263,9 +273,18 @@ impl LcmBus {
     /// with the wall clock (s since the Unix epoch) unless [`LcmBus::set_clock`] says otherwise.
     pub fn new(id: RobotId, cfg: &LcmConfig) -> Result<Self, LcmError> {
         cfg.validate()?;
+        // A new session per endpoint tells receivers that numbering restarts; the time in ns and
+        // the process id differ between incarnations (this is no randomness the run depends on).
+        let nanos = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        let session = nanos ^ (u64::from(std::process::id()) << 40) ^ u64::from(id);
         let publisher = Instance::create(&cfg.url)?;
         let receiver = Instance::create(&cfg.url)?;
         let shared = Arc::new(Shared {
+            probe_channel: format!("LCMBUS_PROBE_{id}_{:x}", session),
+            probe_seen: AtomicBool::new(false),
             prefix: cfg.channel_prefix.clone(),
             queue_capacity: cfg.queue_capacity,
             subs: Mutex::new(BTreeMap::new()),
@@ -281,14 +300,7 @@ impl LcmBus {
                 .spawn(move || receive_loop(rx, shared, stop, poll_ms))
                 .map_err(|e| LcmError::Thread(e.to_string()))?
         };
-        // A new session per endpoint tells receivers that numbering restarts; the time in ns and
-        // the process id differ between incarnations (this is no randomness the run depends on).
-        let nanos = SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .map(|d| d.as_nanos() as u64)
-            .unwrap_or(0);
-        let session = nanos ^ (u64::from(std::process::id()) << 40) ^ u64::from(id);
-        Ok(Self {
+        let mut bus = Self {
             id,
             session,
             next_seq: 0,
@@ -298,7 +310,31 @@ impl LcmBus {
             stop,
             thread: Some(thread),
             clock: Box::new(wall_clock),
-        })
+        };
+        bus.wait_until_receiving(&cfg.url)?;
+        Ok(bus)
+    }
+
+    /// Sends probes to ourselves until one comes back: liblcm sets up its receive side (group
+    /// membership, self-test) in the background, and packets arriving before that are lost.
+    fn wait_until_receiving(&mut self, url: &str) -> Result<(), LcmError> {
+        let channel = CString::new(self.shared.probe_channel.clone())
+            .map_err(|_| LcmError::BadUrl(url.to_owned()))?;
+        let t0 = std::time::Instant::now();
+        while t0.elapsed() < PROBE_TIMEOUT {
+            // SAFETY: the instance is live; channel and payload are valid for the call.
+            unsafe {
+                ffi::lcm_publish(self.publisher.0, channel.as_ptr(), [0u8].as_ptr().cast(), 1)
+            };
+            let wait = std::time::Instant::now();
+            while wait.elapsed() < std::time::Duration::from_millis(20) {
+                if self.shared.probe_seen.load(Ordering::Acquire) {
+                    return Ok(());
+                }
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        }
+        Err(LcmError::NotReceiving(url.to_owned()))
     }
 
     /// Replaces the clock that stamps `sent_at`, s (e.g. the robot's monotonic clock).
