@@ -39,7 +39,9 @@ pub struct LogicConfig {
     /// How far ahead the closest path point is searched, m.
     pub search_window: f64,
     /// The path is finished when the progress is within this of its end and the object within
-    /// `finish_tolerance` of the final pose, m.
+    /// `finish_tolerance` of the final pose, m. A proportional law leaves the object short of
+    /// the end by the friction dead zone μmg/K_t (3.5 cm for the rectangle), so this must
+    /// exceed it.
     pub finish_tolerance: f64,
     /// Spacing of the look-ahead wrenches handed to the organizer, m (arc parameter).
     pub lookahead_spacing: f64,
@@ -61,7 +63,7 @@ impl Default for LogicConfig {
             reference_speed: 0.02,
             max_lead: 0.06,
             search_window: 0.3,
-            finish_tolerance: 0.01,
+            finish_tolerance: 0.05,
             lookahead_spacing: 0.04,
             lookahead_count: 4,
             characteristic_radius: estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,

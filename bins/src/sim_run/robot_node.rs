@@ -99,7 +99,7 @@ impl RobotNode {
         let mut k = 0;
         for (i, st) in self.team.iter().enumerate().take(self.index) {
             if let Some(st) = st
-                && (st.mode == Mode::Navigate.code() || st.mode == Mode::Reorganize.code())
+                && st.mode == Mode::Navigate.code()
                 && st.pose[0].is_finite()
                 && k < give_way.len()
             {

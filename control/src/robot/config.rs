@@ -33,6 +33,8 @@ pub struct ModeConfig {
     pub near_target_heading: f64,
     /// Speed of backing off the object before navigating elsewhere, m/s.
     pub backoff_speed: f64,
+    /// Reorganize gives up backing off after this long and navigates from where it is, s.
+    pub backoff_timeout: f64,
     /// Position gain of the navigation follower, 1/s.
     pub navigate_gain: f64,
     /// Speed limit while navigating, m/s.
@@ -65,6 +67,7 @@ impl Default for ModeConfig {
             near_target_lateral: 0.03,
             near_target_heading: 5f64.to_radians(),
             backoff_speed: 0.08,
+            backoff_timeout: 3.0,
             navigate_gain: 2.0,
             navigate_max_speed: 0.25,
             navigate_max_turn_rate: 1.0,
@@ -172,6 +175,7 @@ impl ModeConfig {
             ("near_target_lateral", self.near_target_lateral),
             ("near_target_heading", self.near_target_heading),
             ("backoff_speed", self.backoff_speed),
+            ("backoff_timeout", self.backoff_timeout),
             ("navigate_gain", self.navigate_gain),
             ("navigate_max_speed", self.navigate_max_speed),
             ("waypoint_tolerance", self.waypoint_tolerance),

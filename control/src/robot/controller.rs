@@ -101,6 +101,7 @@ pub struct RobotController {
     loop_timing: Option<LoopTiming>,
     object_shape_s: Vec<Vec2>,
     object_points_w: Vec<Vec2>,
+    mode_since: Time,
     neighbors: [Vec2; MAX_ROBOTS],
     n_neighbors: usize,
     first_tick: Option<Time>,
@@ -170,6 +171,7 @@ impl RobotController {
             loop_timing: None,
             object_shape_s,
             object_points_w,
+            mode_since: Time::ZERO,
             neighbors: [Vec2::zeros(); MAX_ROBOTS],
             n_neighbors: 0,
             first_tick: None,
@@ -411,10 +413,15 @@ impl RobotController {
                 && t.heading_error.abs() < self.cfg.modes.pre_contact_heading_tolerance;
             mi.near_target = t.rel.y.abs() < self.cfg.modes.near_target_lateral
                 && t.heading_error.abs() < self.cfg.modes.near_target_heading;
-            mi.backed_off = -t.rel.x - self.offset >= 0.8 * self.cfg.modes.standoff;
+            // Backed off far enough — or for long enough: a robot blocked from behind must not
+            // wait forever; its path is planned from outside the object anyway.
+            mi.backed_off = -t.rel.x - self.offset >= 0.8 * self.cfg.modes.standoff
+                || (mode == Mode::Reorganize
+                    && now.secs_since(self.mode_since) > self.cfg.modes.backoff_timeout);
         }
         report.transition = self.modes.step(&mi);
         if let Some(tr) = report.transition {
+            self.mode_since = now;
             self.on_transition(tr);
         }
 
