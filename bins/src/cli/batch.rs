@@ -139,8 +139,24 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(job) = jobs.get(k) else { break };
                     let s = &scenarios[job.scenario];
-                    let r = run_one(s, job);
-                    bar.println(line(s, job, &r));
+                    let r = run_one(s, job).map(|(run, reason)| {
+                        if !opts.quiet {
+                            // `suspend`, not `bar.println`: that drops the line when stdout is
+                            // not a terminal and the bar is not drawn.
+                            bar.suspend(|| println!("{}", line(s, job, &run, &reason)));
+                        }
+                        run
+                    });
+                    if let (Err(e), false) = (&r, opts.quiet) {
+                        bar.suspend(|| {
+                            println!(
+                                "{} {} seed {}: ERROR {e:#}",
+                                s.name,
+                                job.organizer.name(),
+                                job.seed
+                            )
+                        });
+                    }
                     bar.inc(1);
                     // A poisoned slot only means another worker panicked while holding it,
                     // which cannot happen: the lock is held just for this store.
@@ -191,8 +207,9 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
     Ok(summary)
 }
 
-/// One run: the same simulation and outputs as `cotransport run`.
-fn run_one(s: &Scenario, job: &Job) -> Result<BatchRun> {
+/// One run: the same simulation and outputs as `cotransport run`. Returns the run and why it
+/// stopped.
+fn run_one(s: &Scenario, job: &Job) -> Result<(BatchRun, String)> {
     let opts = RunOptions {
         seed: job.seed,
         organizer: job.organizer,
@@ -200,7 +217,7 @@ fn run_one(s: &Scenario, job: &Job) -> Result<BatchRun> {
     };
     let log = simulate(s, &opts, &mut |_, _| {})?;
     let metrics = write_run_outputs(&job.dir, &log)?;
-    Ok(BatchRun {
+    let run = BatchRun {
         scenario: s.name.clone(),
         seed: job.seed,
         organizer: job.organizer.name().to_string(),
@@ -211,25 +228,25 @@ fn run_one(s: &Scenario, job: &Job) -> Result<BatchRun> {
             .map(|x| [x.object[0], x.object[1]])
             .collect(),
         desired_path: log.header.path.iter().map(|p| [p[0], p[1]]).collect(),
-    })
+    };
+    Ok((run, log.outcome.reason))
 }
 
 /// The line printed when a run finishes.
-fn line(s: &Scenario, job: &Job, r: &Result<BatchRun>) -> String {
-    let head = format!("{} {} seed {}", s.name, job.organizer.name(), job.seed);
-    match r {
-        Ok(b) => format!(
-            "{head}: {}; path error max {:.2} cm, median {:.2} cm",
-            if b.metrics.success {
-                "success"
-            } else {
-                "FAILURE"
-            },
-            100.0 * b.metrics.path_error_max_m,
-            100.0 * b.metrics.path_error_median_m
-        ),
-        Err(e) => format!("{head}: ERROR {e:#}"),
-    }
+fn line(s: &Scenario, job: &Job, b: &BatchRun, reason: &str) -> String {
+    format!(
+        "{} {} seed {}: {} ({reason}); path error max {:.2} cm, median {:.2} cm",
+        s.name,
+        job.organizer.name(),
+        job.seed,
+        if b.metrics.success {
+            "success"
+        } else {
+            "FAILURE"
+        },
+        100.0 * b.metrics.path_error_max_m,
+        100.0 * b.metrics.path_error_median_m
+    )
 }
 
 /// The summary as a fixed-width table: one line per scenario and organizer.
