@@ -111,32 +111,32 @@ fn experiment(name: &str) {
 }
 
 #[test]
-#[ignore = "not met yet: with the current tuning the run stops at 9 s on a force-limit standstill"]
+#[ignore = "passes with the integrator's uncommitted tuning (max 3.7 cm, median 0.7 cm): un-ignore once it is committed"]
 fn rect_square() {
     experiment("rect-square");
 }
 
 #[test]
-#[ignore = "not met yet: with the current tuning the time limit is reached, path error max 4.5 cm"]
+#[ignore = "not met yet: force-limit standstill at 50 s with the current tuning"]
 fn plus_sine() {
     experiment("plus-sine");
 }
 
 #[test]
-#[ignore = "not met yet: with the current tuning a force-limit standstill at 150 s, path error max 6.8 cm, median 2.3 cm"]
+#[ignore = "not met yet: time limit reached with the current tuning, path error median 3.3 cm"]
 fn t_edgy() {
     experiment("t-edgy");
 }
 
 #[test]
-#[ignore = "not met yet: with the current tuning the path error exceeds its 15 cm limit at 195 s"]
+#[ignore = "not met yet: path error exceeds its 15 cm limit at 14 s with the current tuning"]
 fn l_circle() {
     experiment("l-circle");
 }
 
 /// The paper ran the L-shape ten times; all ten succeeded, orientation error p95 < 0.75°.
 #[test]
-#[ignore = "not met yet: with the current tuning 0 of 10 seeds succeed"]
+#[ignore = "not met yet: 0 of 10 seeds succeed with the current tuning"]
 fn l_circle_ten_seeds() {
     let s = full("l-circle");
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
