@@ -225,7 +225,9 @@ impl Scenario {
         c.standoff = self.robot.modes.standoff;
         // The robots' follower may cut a corner by its waypoint tolerance; keep that much more
         // clearance from the object than the grid's own margin.
-        c.object_margin = c.object_margin.max(self.robot.modes.waypoint_tolerance + 0.02);
+        c.object_margin = c
+            .object_margin
+            .max(self.robot.modes.waypoint_tolerance + 0.02);
         c
     }
 
