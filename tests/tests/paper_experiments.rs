@@ -111,7 +111,6 @@ fn experiment(name: &str) {
 }
 
 #[test]
-#[ignore = "passes with the integrator's uncommitted tuning (max 3.7 cm, median 0.7 cm): un-ignore once it is committed"]
 fn rect_square() {
     experiment("rect-square");
 }
