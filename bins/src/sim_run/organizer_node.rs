@@ -349,11 +349,32 @@ impl OrganizerNode {
                 }
             }
         }
+        // Near a concave corner the pre-contact pose can lie inside the grid's grown object
+        // (the grid keeps a margin beyond the robot radius; the feasible set does not): plan to
+        // the closest free point, and let the robot's final leg drive the rest.
+        let mut plan_goal = goal.position();
+        if let Ok(obs) = Obstacles::new(Some(&self.shape), object, &[])
+            && obs.clearance(&self.nav, plan_goal) < 0.0
+        {
+            // Closest free point around the goal: rings of growing radius, 16 directions each.
+            if let Some(p) = (1..=20)
+                .flat_map(|k| {
+                    (0..16).map(move |j| {
+                        let a = std::f64::consts::TAU * j as f64 / 16.0;
+                        Vec2::new(a.cos(), a.sin()) * (0.01 * k as f64)
+                    })
+                })
+                .map(|d| goal.position() + d)
+                .find(|p| obs.clearance(&self.nav, *p) > 0.005)
+            {
+                plan_goal = p;
+            }
+        }
         // Other robots are obstacles; if one stands at the start or the goal right now (it is
         // about to leave), plan around the object alone.
         let plan = |robots: &[Vec2]| {
             Obstacles::new(Some(&self.shape), object, robots)
-                .and_then(|obs| plan_path(&self.nav, &obs, start, goal.position()))
+                .and_then(|obs| plan_path(&self.nav, &obs, start, plan_goal))
         };
         match plan(&others).or_else(|_| plan(&[])) {
             Ok(mut path) => {
