@@ -149,6 +149,18 @@ impl OrganizerNode {
         })
     }
 
+    /// The wrench to plan for. While the team is not pushing, the live desired wrench reflects
+    /// whatever the robots did to the object while setting up (it swings as they touch it);
+    /// the path's own demand there (the first look-ahead wrench) is what the formation must
+    /// produce once they push.
+    fn planning_wrench(&self) -> Vec3 {
+        let pushing = self.modes.iter().all(|m| *m == RobotMode::Push);
+        match self.lookahead.first() {
+            Some(w) if !pushing => *w,
+            _ => self.f_d,
+        }
+    }
+
     fn publish_all(&mut self, msgs: Vec<Message>) {
         for m in msgs {
             // A lost negotiation message is re-sent by the protocol.
@@ -180,7 +192,7 @@ impl OrganizerNode {
         // detour of every robot (the plug-in's hysteresis judges "better" only once pushing).
         if let Some(cur) = &self.current {
             let mut ev = FormationEvaluator::new(&self.set, self.params.clone())?;
-            let e = ev.evaluate(cur, self.f_d, &self.lookahead);
+            let e = ev.evaluate(cur, self.planning_wrench(), &self.lookahead);
             let pushing = self.modes.iter().all(|m| *m == RobotMode::Push);
             if e.feasible
                 && self.infeasible_reports <= 20
@@ -188,6 +200,7 @@ impl OrganizerNode {
             {
                 return Ok(());
             }
+            tracing::debug!(robot = self.index, feasible = e.feasible, margin = e.margin, free = e.min_free_distance, reports = self.infeasible_reports, pushing, "re-planning");
         }
         let states: Vec<RobotState> = robots
             .iter()
@@ -201,7 +214,7 @@ impl OrganizerNode {
         let input = organization::OrganizerInput {
             set: &self.set,
             object_pose_w: object,
-            f_d: self.f_d,
+            f_d: self.planning_wrench(),
             lookahead: &self.lookahead,
             robots: &states,
             // The allocation QP reported the formation cannot produce the wrench: treat it as
