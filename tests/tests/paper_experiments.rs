@@ -116,19 +116,19 @@ fn rect_square() {
 }
 
 #[test]
-#[ignore = "not met yet: force-limit standstill at 50 s with the current tuning"]
+#[ignore = "not met yet: path-error standstill (max 18.8 cm, median 4.7 cm) with the current tuning"]
 fn plus_sine() {
     experiment("plus-sine");
 }
 
 #[test]
-#[ignore = "not met yet: time limit reached with the current tuning, path error median 3.3 cm"]
+#[ignore = "not met yet: path-error standstill (max 14.9 cm, median 6.9 cm) with the current tuning"]
 fn t_edgy() {
     experiment("t-edgy");
 }
 
 #[test]
-#[ignore = "not met yet: path error exceeds its 15 cm limit at 14 s with the current tuning"]
+#[ignore = "not met yet: path-error standstill (max 15.1 cm, median 2.2 cm) with the current tuning"]
 fn l_circle() {
     experiment("l-circle");
 }
