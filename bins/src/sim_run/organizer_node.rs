@@ -200,7 +200,15 @@ impl OrganizerNode {
             {
                 return Ok(());
             }
-            tracing::debug!(robot = self.index, feasible = e.feasible, margin = e.margin, free = e.min_free_distance, reports = self.infeasible_reports, pushing, "re-planning");
+            tracing::debug!(
+                robot = self.index,
+                feasible = e.feasible,
+                margin = e.margin,
+                free = e.min_free_distance,
+                reports = self.infeasible_reports,
+                pushing,
+                "re-planning"
+            );
         }
         let states: Vec<RobotState> = robots
             .iter()
