@@ -16,6 +16,9 @@ use sim::SharedWorld;
 use std::cell::RefCell;
 use std::rc::Rc;
 
+/// Least time between two re-plans of a stalled robot's path, s.
+const REPLAN_INTERVAL: f64 = 3.0;
+
 /// A formation change the node adopted (for the run log).
 #[derive(Debug, Clone)]
 pub struct Adopted {
@@ -56,6 +59,10 @@ pub struct OrganizerNode {
     min_hold: f64,
     /// An agreed assignment whose path could not be planned yet (retried on every plan tick).
     unplanned: Option<(u64, Vec<f64>, usize)>,
+    /// This robot's slot in the committed formation.
+    slot: Option<usize>,
+    /// When the robot's path was last re-planned because it stalled, s.
+    last_replan: f64,
 }
 
 /// Construction parameters.
@@ -146,6 +153,8 @@ impl OrganizerNode {
             adopted_at: f64::NEG_INFINITY,
             min_hold,
             unplanned: None,
+            slot: None,
+            last_replan: f64::NEG_INFINITY,
         })
     }
 
@@ -182,6 +191,21 @@ impl OrganizerNode {
     pub fn plan_tick(&mut self, now: Time) -> anyhow::Result<()> {
         let t = now.as_secs_f64();
         if let Some((digest, positions, slot)) = self.unplanned.take() {
+            self.hand_over(now, digest, &positions, slot);
+        }
+        // A robot stuck on its way (a teammate stands on its path) gets a path around what
+        // blocks it now.
+        let stalled = self.robot.borrow().ctrl.status().navigation_stalled;
+        if stalled
+            && t - self.last_replan > REPLAN_INTERVAL
+            && let (Some(digest), Some(positions), Some(slot)) =
+                (self.committed, self.current.clone(), self.slot)
+        {
+            self.last_replan = t;
+            tracing::debug!(
+                robot = self.index,
+                "navigation stalled; re-planning the path"
+            );
             self.hand_over(now, digest, &positions, slot);
         }
         let Some((object, robots)) = self.observe(now) else {
@@ -309,6 +333,7 @@ impl OrganizerNode {
         let slot = outcome.my_slot?;
         self.committed = Some(outcome.digest);
         self.current = Some(outcome.positions.clone());
+        self.slot = Some(slot);
         self.adopted_at = t;
         let nav_error = self.hand_over(now, outcome.digest, &outcome.positions, slot);
         Some(Adopted {
@@ -356,7 +381,7 @@ impl OrganizerNode {
         // A robot on or near the object starts inside the grown obstacle: plan from the closest
         // free point straight out from the object, which it reaches by backing off.
         let mut start = me_pose.position();
-        let mut lead_in = None;
+        let mut lead_in = Vec::new();
         if let Ok(obs) = Obstacles::new(Some(&self.shape), object, &[])
             && obs.clearance(&self.nav, start) < 0.0
         {
@@ -364,11 +389,20 @@ impl OrganizerNode {
             for k in 1..=40 {
                 let p = start + away * (0.005 * k as f64);
                 if obs.clearance(&self.nav, p) > 0.005 {
-                    lead_in = Some(p);
+                    lead_in.push(p);
                     start = p;
                     break;
                 }
             }
+        }
+        // Hemmed in by teammates (closer than the planner's clearance, say after giving way to
+        // one): start from the closest point clear of everything, reached by moving away.
+        if let Ok(obs) = Obstacles::new(Some(&self.shape), object, &others)
+            && obs.clearance(&self.nav, start) < 0.0
+            && let Some(p) = closest_free(&obs, &self.nav, start)
+        {
+            lead_in.push(p);
+            start = p;
         }
         // Near a concave corner the pre-contact pose can lie inside the grid's grown object
         // (the grid keeps a margin beyond the robot radius; the feasible set does not): plan to
@@ -377,17 +411,7 @@ impl OrganizerNode {
         if let Ok(obs) = Obstacles::new(Some(&self.shape), object, &[])
             && obs.clearance(&self.nav, plan_goal) < 0.0
         {
-            // Closest free point around the goal: rings of growing radius, 16 directions each.
-            if let Some(p) = (1..=20)
-                .flat_map(|k| {
-                    (0..16).map(move |j| {
-                        let a = std::f64::consts::TAU * j as f64 / 16.0;
-                        Vec2::new(a.cos(), a.sin()) * (0.01 * k as f64)
-                    })
-                })
-                .map(|d| goal.position() + d)
-                .find(|p| obs.clearance(&self.nav, *p) > 0.005)
-            {
+            if let Some(p) = closest_free(&obs, &self.nav, goal.position()) {
                 plan_goal = p;
             }
         }
@@ -399,9 +423,7 @@ impl OrganizerNode {
         };
         match plan(&others).or_else(|_| plan(&[])) {
             Ok(mut path) => {
-                if let Some(p) = lead_in {
-                    path.insert(0, p);
-                }
+                path.splice(0..0, lead_in);
                 tracing::debug!(robot = self.index, ?path, "planned path");
                 match Assignment::new(digest, slot, &columns, &f_max, target, &path) {
                     Ok(a) => {
@@ -417,6 +439,20 @@ impl OrganizerNode {
             }
         }
     }
+}
+
+/// The closest point to `p` with some clearance: rings of growing radius (1 cm steps, up to
+/// 20 cm), 16 directions each.
+fn closest_free(obs: &Obstacles, nav: &NavConfig, p: Vec2) -> Option<Vec2> {
+    (1..=20)
+        .flat_map(|k| {
+            (0..16).map(move |j| {
+                let a = std::f64::consts::TAU * j as f64 / 16.0;
+                Vec2::new(a.cos(), a.sin()) * (0.01 * k as f64)
+            })
+        })
+        .map(|d| p + d)
+        .find(|q| obs.clearance(nav, *q) > 0.005)
 }
 
 /// Unit vector from the closest point of the polygon's boundary towards `p`.

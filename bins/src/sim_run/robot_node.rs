@@ -94,20 +94,29 @@ impl RobotNode {
                 && me.in_contact
         });
         self.ctrl.set_team_ready(ready);
-        // Give way to moving robots with a lower index (a fixed priority cannot deadlock).
+        // Give way to moving robots with a lower index (a fixed priority cannot deadlock), and
+        // never drive into a teammate that is not navigating: stopped short of it, the robot
+        // stalls and its organizer re-plans the path around it.
         let mut give_way = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];
-        let mut k = 0;
-        for (i, st) in self.team.iter().enumerate().take(self.index) {
-            if let Some(st) = st
-                && st.mode == Mode::Navigate.code()
-                && st.pose[0].is_finite()
-                && k < give_way.len()
-            {
-                let _ = i;
-                give_way[k] = geometry::Vec2::new(st.pose[0], st.pose[1]);
-                k += 1;
+        let mut standing = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];
+        let (mut k, mut m) = (0, 0);
+        for (i, st) in self.team.iter().enumerate() {
+            let Some(st) = st else { continue };
+            if i == self.index || !st.pose[0].is_finite() || k.max(m) >= give_way.len() {
+                continue;
+            }
+            let p = geometry::Vec2::new(st.pose[0], st.pose[1]);
+            if st.mode == Mode::Navigate.code() {
+                if i < self.index {
+                    give_way[k] = p;
+                    k += 1;
+                }
+            } else {
+                standing[m] = p;
+                m += 1;
             }
         }
+        self.ctrl.set_standing_teammates(&standing[..m]);
         self.ctrl.set_give_way(&give_way[..k]);
         let report = self.ctrl.tick(&mut self.hal);
         let st = *self.ctrl.status();

@@ -46,6 +46,14 @@ pub struct ModeConfig {
     pub give_way_distance: f64,
     /// A waypoint counts as passed within this distance, m.
     pub waypoint_tolerance: f64,
+    /// While navigating, do not drive towards a teammate standing still closer than this
+    /// centre distance (two robot radii and a little), m.
+    pub obstacle_clearance: f64,
+    /// Navigating, the robot counts as stalled (blocked: its path should be re-planned) when it
+    /// has moved less than `stall_distance` for this long, s.
+    pub stall_window: f64,
+    /// See `stall_window`, m.
+    pub stall_distance: f64,
     /// A new contact position on the same edge closer than this to the current one is reached
     /// by sliding along the edge, without releasing the object, m.
     pub slide_tolerance: f64,
@@ -60,10 +68,12 @@ impl Default for ModeConfig {
             standoff: 0.05,
             pre_contact_tolerance: 0.01,
             pre_contact_heading_tolerance: 3f64.to_radians(),
-            approach_speed: 0.03,
+            // The sensor's damping turns the approach speed into an impact force (20 N·s/m ×
+            // 0.03 m/s = 0.6 N bounced a light object away); 0.015 m/s touches at 0.3 N.
+            approach_speed: 0.015,
             approach_lateral_gain: 2.0,
             heading_gain: 3.0,
-            preload: 0.5,
+            preload: 0.2,
             near_target_lateral: 0.03,
             near_target_heading: 5f64.to_radians(),
             backoff_speed: 0.08,
@@ -73,6 +83,9 @@ impl Default for ModeConfig {
             navigate_max_turn_rate: 1.0,
             give_way_distance: 0.08,
             waypoint_tolerance: 0.015,
+            obstacle_clearance: 0.29,
+            stall_window: 3.0,
+            stall_distance: 0.02,
             slide_tolerance: 0.06,
             startup_grace: 1.0,
         }
@@ -135,7 +148,12 @@ impl Default for RobotConfig {
         };
         // A sliding light object briefly leaves the sensor; only a separation of 200 ms is a
         // lost contact (every loss drops the whole team out of Push).
+        // The force held while waiting for the team (0.2 N) must stay well inside the friction
+        // limit of a light object (a 360 g L turns under a 0.5 N push at its end), so contact is
+        // declared at 0.15 N and lost below 0.05 N (2.5 σ of the sensor noise, for 200 ms).
         let contact = ContactConfig {
+            on_threshold_n: 0.15,
+            off_threshold_n: 0.05,
             off_count: 20,
             ..ContactConfig::default()
         };
@@ -179,6 +197,9 @@ impl ModeConfig {
             ("navigate_gain", self.navigate_gain),
             ("navigate_max_speed", self.navigate_max_speed),
             ("waypoint_tolerance", self.waypoint_tolerance),
+            ("obstacle_clearance", self.obstacle_clearance),
+            ("stall_window", self.stall_window),
+            ("stall_distance", self.stall_distance),
             ("give_way_distance", self.give_way_distance),
             ("navigate_max_turn_rate", self.navigate_max_turn_rate),
             ("startup_grace", self.startup_grace),

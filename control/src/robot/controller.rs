@@ -56,6 +56,9 @@ pub struct RobotStatus {
     pub pose: Option<Pose2>,
     /// The last allocation QP could not meet the softened wrench: the formation should change.
     pub allocation_infeasible: bool,
+    /// Navigating but not getting anywhere (blocked by a teammate or an obstacle the path did
+    /// not know of): the path should be re-planned.
+    pub navigation_stalled: bool,
     /// The latched standstill, if any.
     pub standstill: Option<StandstillReason>,
 }
@@ -104,6 +107,10 @@ pub struct RobotController {
     mode_since: Time,
     neighbors: [Vec2; MAX_ROBOTS],
     n_neighbors: usize,
+    standing: [Vec2; MAX_ROBOTS],
+    n_standing: usize,
+    /// Where and when the robot last made navigation progress (stall detection).
+    stall_anchor: Option<(Time, Vec2)>,
     first_tick: Option<Time>,
     last_tick: Option<Time>,
     read_error: bool,
@@ -174,6 +181,9 @@ impl RobotController {
             mode_since: Time::ZERO,
             neighbors: [Vec2::zeros(); MAX_ROBOTS],
             n_neighbors: 0,
+            standing: [Vec2::zeros(); MAX_ROBOTS],
+            n_standing: 0,
+            stall_anchor: None,
             first_tick: None,
             last_tick: None,
             read_error: false,
@@ -191,6 +201,7 @@ impl RobotController {
                 orientation_error: 0.0,
                 pose: None,
                 allocation_infeasible: false,
+                navigation_stalled: false,
                 standstill: None,
             },
             cfg,
@@ -245,13 +256,16 @@ impl RobotController {
                 self.pending = Some(a);
             }
             _ => {
-                let retarget = self
-                    .current
-                    .is_none_or(|c| (c.target.robot_center - a.target.robot_center).norm() >= 1e-3);
+                // A new path (a re-plan around a blocking teammate) starts from its beginning.
+                let retarget = self.current.is_none_or(|c| {
+                    (c.target.robot_center - a.target.robot_center).norm() >= 1e-3
+                        || c.waypoints[..c.n_waypoints] != a.waypoints[..a.n_waypoints]
+                });
                 self.current = Some(a);
                 self.pending = None;
                 if retarget {
                     self.waypoint = 0;
+                    self.stall_anchor = None;
                 }
             }
         }
@@ -276,6 +290,14 @@ impl RobotController {
         let n = positions.len().min(MAX_ROBOTS);
         self.neighbors[..n].copy_from_slice(&positions[..n]);
         self.n_neighbors = n;
+    }
+
+    /// Positions of teammates standing still (on the object, waiting, stopped), world frame: a
+    /// navigating robot does not drive into them (it stalls instead, and is re-planned).
+    pub fn set_standing_teammates(&mut self, positions: &[Vec2]) {
+        let n = positions.len().min(MAX_ROBOTS);
+        self.standing[..n].copy_from_slice(&positions[..n]);
+        self.n_standing = n;
     }
 
     /// Loop timing from the executor, watched by safety.
@@ -488,6 +510,7 @@ impl RobotController {
             orientation_error: targets.map_or(0.0, |t| t.heading_error),
             pose: robot.map(|r| r.pose),
             allocation_infeasible: infeasible,
+            navigation_stalled: mode == Mode::Navigate && self.stalled(now, robot.as_ref()),
             standstill: self.safety.event().map(|e| e.reason),
         };
         if !was_latched {
@@ -497,7 +520,29 @@ impl RobotController {
         report
     }
 
+    /// Tracks navigation progress; true once the robot has stayed within `stall_distance` of
+    /// one spot for `stall_window`.
+    fn stalled(&mut self, now: Time, robot: Option<&PoseEstimate>) -> bool {
+        let Some(r) = robot else {
+            return false;
+        };
+        let p = r.pose.position();
+        let m = &self.cfg.modes;
+        match self.stall_anchor {
+            Some((t0, p0)) if (p - p0).norm() < m.stall_distance => {
+                now.secs_since(t0) > m.stall_window
+            }
+            _ => {
+                self.stall_anchor = Some((now, p));
+                false
+            }
+        }
+    }
+
     fn on_transition(&mut self, tr: Transition) {
+        if tr.to == Mode::Navigate {
+            self.stall_anchor = None;
+        }
         match tr.to {
             Mode::Push | Mode::Contact | Mode::Idle => self.hybrid.reset(),
             Mode::Navigate => {
@@ -591,7 +636,17 @@ impl RobotController {
         let blocked = self.neighbors[..self.n_neighbors]
             .iter()
             .any(|q| (q - p).norm() < clearance && v_w.dot(&(q - p)) > 0.0);
-        let v_w = if blocked { Vec2::zeros() } else { v_w };
+        let mut v_w = if blocked { Vec2::zeros() } else { v_w };
+        // Close to a teammate standing still, drop the part of the motion towards it: the robot
+        // slides around it, or stalls (and is re-planned) when that is all it wanted to do.
+        for q in &self.standing[..self.n_standing] {
+            let d = q - p;
+            let dist = d.norm();
+            if dist < m.obstacle_clearance && dist > 1e-9 {
+                let u = d / dist;
+                v_w -= u * v_w.dot(&u).max(0.0);
+            }
+        }
         // Turning fast while driving makes the wheel lag bend the path; turn at a bounded rate.
         let omega = (-m.heading_gain * t.heading_error)
             .clamp(-m.navigate_max_turn_rate, m.navigate_max_turn_rate);
