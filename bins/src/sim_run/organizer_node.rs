@@ -410,10 +410,9 @@ impl OrganizerNode {
         let mut plan_goal = goal.position();
         if let Ok(obs) = Obstacles::new(Some(&self.shape), object, &[])
             && obs.clearance(&self.nav, plan_goal) < 0.0
+            && let Some(p) = closest_free(&obs, &self.nav, goal.position())
         {
-            if let Some(p) = closest_free(&obs, &self.nav, goal.position()) {
-                plan_goal = p;
-            }
+            plan_goal = p;
         }
         // Other robots are obstacles; if one stands at the start or the goal right now (it is
         // about to leave), plan around the object alone.
