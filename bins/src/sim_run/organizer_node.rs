@@ -19,6 +19,9 @@ use std::rc::Rc;
 /// Least time between two re-plans of a stalled robot's path, s.
 const REPLAN_INTERVAL: f64 = 3.0;
 
+/// How long the formation may fail the live wrench while pushing before it is replaced, s.
+const INFEASIBLE_GRACE: f64 = 2.0;
+
 /// A formation change the node adopted (for the run log).
 #[derive(Debug, Clone)]
 pub struct Adopted {
@@ -61,6 +64,8 @@ pub struct OrganizerNode {
     unplanned: Option<(u64, Vec<f64>, usize)>,
     /// This robot's slot in the committed formation.
     slot: Option<usize>,
+    /// Since when the current formation has been unable to produce the live wrench, s.
+    infeasible_since: Option<f64>,
     /// When the robot's path was last re-planned because it stalled, s.
     last_replan: f64,
 }
@@ -155,6 +160,7 @@ impl OrganizerNode {
             unplanned: None,
             slot: None,
             last_replan: f64::NEG_INFINITY,
+            infeasible_since: None,
         })
     }
 
@@ -218,9 +224,22 @@ impl OrganizerNode {
             let mut ev = FormationEvaluator::new(&self.set, self.params.clone())?;
             let e = ev.evaluate(cur, self.planning_wrench(), &self.lookahead);
             let pushing = self.modes.iter().all(|m| *m == RobotMode::Push);
-            if e.feasible
+            // When the team starts to push, the live wrench still carries what the set-up did to
+            // the object (a turn, an offset) and may briefly leave the formation's reach; only
+            // an infeasibility that lasts is worth a reorganization.
+            let passing = match (e.feasible, pushing) {
+                (false, true) => {
+                    let since = *self.infeasible_since.get_or_insert(t);
+                    t - since < INFEASIBLE_GRACE
+                }
+                _ => {
+                    self.infeasible_since = None;
+                    e.feasible
+                }
+            };
+            if (e.feasible || passing)
                 && self.infeasible_reports <= 20
-                && (!pushing || t - self.adopted_at < self.min_hold)
+                && (!pushing || t - self.adopted_at < self.min_hold || !e.feasible)
             {
                 return Ok(());
             }
@@ -333,6 +352,7 @@ impl OrganizerNode {
         let slot = outcome.my_slot?;
         self.committed = Some(outcome.digest);
         self.current = Some(outcome.positions.clone());
+        self.infeasible_since = None;
         self.slot = Some(slot);
         self.adopted_at = t;
         let nav_error = self.hand_over(now, outcome.digest, &outcome.positions, slot);
