@@ -7,8 +7,8 @@
 //!
 //! * the contact point is at least `corner_margin` from both ends of the edge, so the pushing
 //!   direction is unique and a corner never takes the load;
-//! * the robot disc (radius `robot_radius`) keeps at least its radius from **every** edge of the
-//!   object — this is what clips the dilated edge at concave corners, where the neighbouring edge
+//! * the robot disc (radius `robot_radius`) keeps at least its radius plus `body_clearance` from
+//!   **every** other edge of the object — this is what clips the dilated edge at concave corners, where the neighbouring edge
 //!   comes toward the robot, and it also removes positions inside notches narrower than the robot;
 //! * the sensor, i.e. the segment from the robot centre to the contact point, crosses no other edge
 //!   (it matters only for spikes thinner than the sensor's protrusion);
@@ -36,6 +36,10 @@ pub struct ContactParams {
     pub sensor_length: f64,
     /// Least distance of the contact point from either end of its edge, m.
     pub corner_margin: f64,
+    /// Least gap between the robot's disc and any other edge, m. With none, a robot at the end
+    /// of a piece next to a concave corner touches the neighbouring edge with its body, and
+    /// tracking noise turns that into an unmeasured push.
+    pub body_clearance: f64,
 }
 
 impl Default for ContactParams {
@@ -44,6 +48,7 @@ impl Default for ContactParams {
             robot_radius: 0.135,
             sensor_length: 0.03,
             corner_margin: 0.03,
+            body_clearance: 0.02,
         }
     }
 }
@@ -60,6 +65,7 @@ impl ContactParams {
             ("robot_radius", self.robot_radius, false),
             ("sensor_length", self.sensor_length, true),
             ("corner_margin", self.corner_margin, true),
+            ("body_clearance", self.body_clearance, true),
         ];
         for (field, value, zero_ok) in fields {
             let ok = value.is_finite() && (value > 0.0 || (zero_ok && value == 0.0));
@@ -328,7 +334,7 @@ fn feasible_intervals(poly: &Polygon, params: &ContactParams, i: usize) -> Vec<(
     let t = (b - a) / len;
     let n = Vec2::new(-t.y, t.x);
     let r = params.offset();
-    let radius = params.robot_radius;
+    let radius = params.robot_radius + params.body_clearance;
     let lo = params.corner_margin;
     let hi = len - params.corner_margin;
     if hi - lo < MIN_PIECE_LENGTH {
@@ -512,8 +518,10 @@ mod tests {
         let after = set.pieces().iter().find(|p| p.edge == k).unwrap();
         let (a, b) = poly.edge((k + n - 1) % n);
         let len = (b - a).norm();
-        assert!((before.s_end() - (len - params.robot_radius)).abs() < 1e-12);
-        assert!((after.s_start - params.robot_radius).abs() < 1e-12);
+        // At a right-angle concave corner the disc may come to `radius + clearance` of it.
+        let reach = params.robot_radius + params.body_clearance;
+        assert!((before.s_end() - (len - reach)).abs() < 1e-12);
+        assert!((after.s_start - reach).abs() < 1e-12);
     }
 
     #[test]

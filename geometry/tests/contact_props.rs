@@ -65,8 +65,10 @@ fn check_point(
 ) -> Result<(), TestCaseError> {
     let c = set.point(w);
     let d = poly.distance_to_boundary(c.robot_center);
+    // Every other edge is at least radius + clearance away; the own edge at the offset.
+    let least = (params.robot_radius + params.body_clearance).min(params.offset());
     prop_assert!(
-        d >= params.robot_radius - 1e-9,
+        d >= least - 1e-9,
         "disc overlaps the object at w = {w}: distance {d}"
     );
     prop_assert!(
@@ -99,9 +101,10 @@ proptest! {
     #[test]
     fn star_polygons(radii in prop::collection::vec(0.1f64..1.2, 4..14),
                      jitter in prop::collection::vec(-0.5f64..0.5, 14),
-                     radius in 0.05f64..0.2, sensor in 0.0f64..0.05, margin in 0.0f64..0.05) {
+                     radius in 0.05f64..0.2, sensor in 0.0f64..0.05, margin in 0.0f64..0.05,
+                     clearance in 0.0f64..0.03) {
         if let Some(poly) = star(&radii, &jitter) {
-            let params = ContactParams { robot_radius: radius, sensor_length: sensor, corner_margin: margin };
+            let params = ContactParams { robot_radius: radius, sensor_length: sensor, corner_margin: margin, body_clearance: clearance };
             check(&poly, &params)?;
         }
     }

@@ -39,6 +39,7 @@ fn bench(c: &mut Criterion) {
         robot_radius: 0.06,
         sensor_length: 0.02,
         corner_margin: 0.02,
+        body_clearance: 0.01,
     };
     let f_d = Vec3::new(3.0, 1.5, 0.2);
     for (n, params, d_min) in [(5usize, paper.clone(), 0.32), (12, small, 0.14)] {

@@ -25,6 +25,9 @@ pub struct RobotsSpec {
     /// Least distance of a contact point from either end of its edge, m.
     #[serde(default = "default_corner_margin")]
     pub corner_margin: f64,
+    /// Least gap between a pushing robot's disc and the object's other edges, m.
+    #[serde(default = "default_body_clearance")]
+    pub body_clearance: f64,
     /// Start poses `[[x, y, θ], …]` in the world, one per robot.
     pub start: Vec<[f64; 3]>,
 }
@@ -43,6 +46,9 @@ fn default_d_min() -> f64 {
 }
 fn default_corner_margin() -> f64 {
     0.03
+}
+fn default_body_clearance() -> f64 {
+    geometry::ContactParams::default().body_clearance
 }
 
 impl RobotsSpec {
@@ -65,6 +71,7 @@ impl RobotsSpec {
         positive("robots.max_force", self.max_force)?;
         positive("robots.min_distance", self.min_distance)?;
         crate::error::non_negative("robots.corner_margin", self.corner_margin)?;
+        crate::error::non_negative("robots.body_clearance", self.body_clearance)?;
         if self.min_distance <= 2.0 * self.radius {
             return Err(ScenarioError::invalid(
                 "robots.min_distance",
@@ -103,6 +110,7 @@ impl RobotsSpec {
             robot_radius: self.radius,
             sensor_length: self.sensor_length,
             corner_margin: self.corner_margin,
+            body_clearance: self.body_clearance,
         }
     }
 

@@ -223,6 +223,11 @@ impl Scenario {
         c.lab_max = self.lab.max;
         c.robot_radius = self.robots.radius;
         c.standoff = self.robot.modes.standoff;
+        // Paths must stay clear of the safety's workspace margin, or a robot going round the
+        // object near a wall latches a standstill.
+        c.wall_margin = c
+            .wall_margin
+            .max(self.robot.safety.workspace.margin_m + 0.03);
         // The robots' follower may cut a corner by its waypoint tolerance; keep that much more
         // clearance from the object than the grid's own margin.
         c.object_margin = c
