@@ -355,6 +355,8 @@ impl OrganizerNode {
         self.infeasible_since = None;
         self.slot = Some(slot);
         self.adopted_at = t;
+        // An older formation still waiting for its path must not overwrite this one.
+        self.unplanned = None;
         let nav_error = self.hand_over(now, outcome.digest, &outcome.positions, slot);
         Some(Adopted {
             digest: outcome.digest,
