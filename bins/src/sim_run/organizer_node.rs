@@ -19,6 +19,10 @@ use std::rc::Rc;
 /// Least time between two re-plans of a stalled robot's path, s.
 const REPLAN_INTERVAL: f64 = 3.0;
 
+/// How long an agreed place may stay out of the planner's reach before the robot's organizer
+/// looks for another formation, s.
+const UNPLANNED_GIVE_UP: f64 = 5.0;
+
 /// How long the formation may fail the live wrench while pushing before it is replaced, s.
 const INFEASIBLE_GRACE: f64 = 2.0;
 
@@ -62,6 +66,8 @@ pub struct OrganizerNode {
     min_hold: f64,
     /// An agreed assignment whose path could not be planned yet (retried on every plan tick).
     unplanned: Option<(u64, Vec<f64>, usize)>,
+    /// Since when `unplanned` has been waiting, s.
+    unplanned_since: Option<f64>,
     /// This robot's slot in the committed formation.
     slot: Option<usize>,
     /// Since when the current formation has been unable to produce the live wrench, s.
@@ -158,6 +164,7 @@ impl OrganizerNode {
             adopted_at: f64::NEG_INFINITY,
             min_hold,
             unplanned: None,
+            unplanned_since: None,
             slot: None,
             last_replan: f64::NEG_INFINITY,
             infeasible_since: None,
@@ -198,6 +205,22 @@ impl OrganizerNode {
         let t = now.as_secs_f64();
         if let Some((digest, positions, slot)) = self.unplanned.take() {
             self.hand_over(now, digest, &positions, slot);
+        }
+        // A formation this robot cannot get to is no formation: after a while, look for
+        // another one (the team re-negotiates).
+        match (&self.unplanned, self.unplanned_since) {
+            (Some(_), None) => self.unplanned_since = Some(t),
+            (Some(_), Some(since)) if t - since > UNPLANNED_GIVE_UP => {
+                tracing::debug!(
+                    robot = self.index,
+                    "no path to the agreed place; re-planning"
+                );
+                self.unplanned = None;
+                self.unplanned_since = None;
+                self.current = None;
+            }
+            (None, _) => self.unplanned_since = None,
+            _ => {}
         }
         // A robot stuck on its way (a teammate stands on its path) gets a path around what
         // blocks it now.
@@ -388,6 +411,18 @@ impl OrganizerNode {
             return Some("own pose not tracked".into());
         };
         let goal = pre_contact_pose(&self.set, positions[slot], object, self.nav.standoff);
+        // A place on the edge the robot pushes on now is reached by sliding: no path needed
+        // (and none may exist from a start deep in the grid's grown object).
+        if self.robot.borrow().ctrl.slides_to(&target) {
+            return match Assignment::new(digest, slot, &columns, &f_max, target, &[goal.position()])
+            {
+                Ok(a) => {
+                    self.robot.borrow_mut().ctrl.assign(a);
+                    None
+                }
+                Err(e) => Some(e),
+            };
+        }
         let others: Vec<Vec2> = robots
             .iter()
             .enumerate()
@@ -410,7 +445,7 @@ impl OrganizerNode {
             let away = outward(&object_w, start);
             for k in 1..=40 {
                 let p = start + away * (0.005 * k as f64);
-                if obs.clearance(&self.nav, p) > 0.005 {
+                if obs.clearance(&self.nav, p) > LEAD_IN_CLEARANCE {
                     lead_in.push(p);
                     start = p;
                     break;
@@ -420,7 +455,7 @@ impl OrganizerNode {
         // Hemmed in by teammates (closer than the planner's clearance, say after giving way to
         // one): start from the closest point clear of everything, reached by moving away.
         if let Ok(obs) = Obstacles::new(Some(&self.shape), object, &others)
-            && obs.clearance(&self.nav, start) < 0.0
+            && obs.clearance(&self.nav, start) < LEAD_IN_CLEARANCE
             && let Some(p) = closest_free(&obs, &self.nav, start)
         {
             lead_in.push(p);
@@ -462,10 +497,14 @@ impl OrganizerNode {
     }
 }
 
-/// The closest point to `p` with some clearance: rings of growing radius (1 cm steps, up to
-/// 20 cm), 16 directions each.
+/// Clearance a path's start or goal is moved to when it has less: enough for the planner's grid
+/// (which wants half a cell diagonal more than zero) to attach it, m.
+const LEAD_IN_CLEARANCE: f64 = 0.03;
+
+/// The closest point to `p` with [`LEAD_IN_CLEARANCE`]: rings of growing radius (1 cm steps, up
+/// to 30 cm), 16 directions each.
 fn closest_free(obs: &Obstacles, nav: &NavConfig, p: Vec2) -> Option<Vec2> {
-    (1..=20)
+    (1..=30)
         .flat_map(|k| {
             (0..16).map(move |j| {
                 let a = std::f64::consts::TAU * j as f64 / 16.0;
@@ -473,7 +512,7 @@ fn closest_free(obs: &Obstacles, nav: &NavConfig, p: Vec2) -> Option<Vec2> {
             })
         })
         .map(|d| p + d)
-        .find(|q| obs.clearance(nav, *q) > 0.005)
+        .find(|q| obs.clearance(nav, *q) > LEAD_IN_CLEARANCE)
 }
 
 /// Unit vector from the closest point of the polygon's boundary towards `p`.

@@ -15,7 +15,7 @@ use crate::allocation::{
 use crate::hybrid::{HybridController, HybridInput, contact_frame_w};
 use crate::kinematics::Twist;
 use estimation::{ContactDetector, ForceEstimator, ForceUpdate, PoseEstimate, TrackingEstimator};
-use geometry::{Polygon, Pose2, Vec2, Vec3, wrap_angle};
+use geometry::{ContactPoint, Polygon, Pose2, Vec2, Vec3, wrap_angle};
 use hal::{RobotHal, Time};
 use safety::{
     ExternalSource, LoadCellHealth, LoopTiming, SafetyInputs, SafetyMonitor, Stamp,
@@ -232,18 +232,11 @@ impl RobotController {
     /// Push) a different position waits until the robot has backed off (Reorganize); the same
     /// position only updates the formation's grasp map.
     pub fn assign(&mut self, a: Assignment) {
-        let on_object = matches!(
-            self.modes.mode(),
-            Mode::Approach | Mode::Contact | Mode::Push
-        );
+        let slides = self.slides_to(&a.target);
+        let on_object = self.on_object();
         match &mut self.current {
             Some(cur) if on_object => {
-                // A new place on the same edge within reach of the lateral position loop is
-                // taken by sliding along the edge; anything else needs a release and a detour.
-                let same_place = (cur.target.robot_center - a.target.robot_center).norm()
-                    < self.cfg.modes.slide_tolerance
-                    && cur.target.normal.dot(&a.target.normal) > 0.9999;
-                if same_place {
+                if slides {
                     *cur = a;
                     self.pending = None;
                 } else {
@@ -269,6 +262,26 @@ impl RobotController {
                 }
             }
         }
+    }
+
+    /// The robot is on the object (approaching, waiting in contact or pushing).
+    fn on_object(&self) -> bool {
+        matches!(
+            self.modes.mode(),
+            Mode::Approach | Mode::Contact | Mode::Push
+        )
+    }
+
+    /// Whether [`assign`](Self::assign)ing `target` would be taken by sliding along the edge the
+    /// robot is on (no release, no path needed): a new place on the same edge within reach of
+    /// the lateral position loop. Anything else needs a release and a detour.
+    pub fn slides_to(&self, target: &ContactPoint) -> bool {
+        self.on_object()
+            && self.current.as_ref().is_some_and(|cur| {
+                (cur.target.robot_center - target.robot_center).norm()
+                    < self.cfg.modes.slide_tolerance
+                    && cur.target.normal.dot(&target.normal) > 0.9999
+            })
     }
 
     /// The desired wrench in the object frame S from the control logic, received at `stamp`.
