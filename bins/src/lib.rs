@@ -6,5 +6,6 @@ pub mod batch_summary;
 pub mod cli;
 pub mod metrics;
 pub mod report;
+pub mod rt;
 pub mod runlog;
 pub mod sim_run;

@@ -4,6 +4,7 @@ pub mod analyze;
 pub mod batch;
 pub mod check;
 pub mod report;
+pub mod rt_report;
 pub mod run;
 
 use anyhow::Result;
@@ -90,6 +91,28 @@ pub enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Period jitter of the robot's real-time loop (SCHED_FIFO, mlockall, absolute deadlines)
+    /// with a robot-like tick: p50/p99/p99.9/max and overruns.
+    RtReport {
+        /// Loop rate, Hz.
+        #[arg(long, default_value_t = 1000.0)]
+        rate: f64,
+        /// Duration, s.
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Keep every other CPU busy meanwhile.
+        #[arg(long)]
+        load: bool,
+        /// SCHED_FIFO priority (0: normal scheduler).
+        #[arg(long, default_value_t = 80)]
+        priority: u8,
+        /// CPU to pin the loop on (default with --load: the last one).
+        #[arg(long)]
+        cpu: Option<usize>,
+        /// Busy-wait this long before each deadline, µs (0: sleep only).
+        #[arg(long, default_value_t = 0)]
+        spin_us: u32,
+    },
 }
 
 /// Loads a scenario from a file path, or a built-in one by name.
@@ -137,5 +160,13 @@ pub fn run(cli: Cli) -> Result<()> {
         })
         .map(|_| ()),
         Command::Report { log, out } => report::report(&log, out, false).map(|_| ()),
+        Command::RtReport {
+            rate,
+            seconds,
+            load,
+            priority,
+            cpu,
+            spin_us,
+        } => rt_report::rt_report(rate, seconds, load, priority, cpu, spin_us),
     }
 }

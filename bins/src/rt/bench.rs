@@ -1,0 +1,186 @@
+//! What `cotransport rt-report` runs: the real-time loop with a tick body like the robot's, and
+//! optionally a busy thread on every other CPU.
+//!
+//! The body is one `RobotController::tick` on the mock HAL (tracking frame and load-cell sample
+//! every tick: estimation, safety and the mode machine run) plus one allocation QP for a
+//! five-robot formation (what the robot solves every tick in Push). Both are allocation-free.
+
+use super::{RtConfig, RtLoop, RtReport, os};
+use control::allocation::{
+    ActiveSetAllocator, AllocationConfig, AllocationProblem, ForceAllocator,
+};
+use control::robot::{RobotConfig, RobotController};
+use geometry::{Polygon, Pose2, Vec3};
+use hal::mock::MockHal;
+use hal::{Clock, TrackingSample};
+use std::ops::ControlFlow;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// What to measure.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchOptions {
+    /// The loop's configuration.
+    pub rt: RtConfig,
+    /// How long, s.
+    pub seconds: f64,
+    /// Busy threads pinned on every CPU but the loop's.
+    pub load: bool,
+}
+
+/// The robot-like tick body (see the module documentation).
+pub struct TickBody {
+    mock: MockHal,
+    hal: hal::mock::MockHalParts,
+    ctrl: RobotController,
+    allocator: ActiveSetAllocator,
+    columns: [Vec3; 5],
+    f_max: [f64; 5],
+    forces: [f64; 5],
+    period: Duration,
+}
+
+impl TickBody {
+    /// A body ticking at `period`.
+    pub fn new(period: Duration) -> anyhow::Result<Self> {
+        let shape = Polygon::rectangle(0.6, 0.4)?;
+        let ctrl = RobotController::new(0, RobotConfig::default(), &shape, 0.2)?;
+        let mock = MockHal::new();
+        mock.motors.set_recording(false);
+        mock.load_cell.set_constant(Some(0.7));
+        let clock = mock.clock.clone();
+        mock.tracking.set_generator(move |_| {
+            Some(TrackingSample {
+                stamp: clock.now(),
+                robot: Some(Pose2::new(1.0, 1.5, 0.0)),
+                object: Some(Pose2::new(2.0, 1.5, 0.0)),
+            })
+        });
+        let hal = mock.hal();
+        // Two robots on the left edge, one each on the bottom, top and right edges.
+        let columns = [
+            Vec3::new(1.0, 0.0, -0.15),
+            Vec3::new(1.0, 0.0, 0.15),
+            Vec3::new(0.0, 1.0, -0.1),
+            Vec3::new(0.0, -1.0, 0.0),
+            Vec3::new(-1.0, 0.0, 0.0),
+        ];
+        Ok(Self {
+            mock,
+            hal,
+            ctrl,
+            allocator: ActiveSetAllocator::new(AllocationConfig::default())?,
+            columns,
+            f_max: [5.0; 5],
+            forces: [0.0; 5],
+            period,
+        })
+    }
+
+    /// One tick; returns this robot's force from the QP (so the work is not optimised away).
+    pub fn tick(&mut self) -> f64 {
+        self.mock.clock.advance(self.period);
+        let _ = self.ctrl.tick(&mut self.hal);
+        let problem = AllocationProblem {
+            grasp: &self.columns,
+            f_d: Vec3::new(3.0, 0.2, 0.05),
+            f_max: &self.f_max,
+        };
+        match self.allocator.allocate(&problem, &mut self.forces) {
+            Ok(_) => self.forces[0],
+            Err(_) => f64::NAN,
+        }
+    }
+}
+
+/// Busy threads, one pinned on each CPU other than `rt_cpu`; stopped on drop.
+pub struct Load {
+    stop: Arc<AtomicBool>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl Load {
+    /// Starts the load.
+    pub fn start(rt_cpu: Option<usize>) -> Self {
+        let stop = Arc::new(AtomicBool::new(false));
+        let n = os::cpu_count();
+        let threads = (0..n)
+            .filter(|c| Some(*c) != rt_cpu)
+            .map(|cpu| {
+                let stop = stop.clone();
+                std::thread::spawn(move || {
+                    if let os::Privilege::Failed(why) = os::set_affinity(cpu) {
+                        tracing::warn!("load thread not pinned: {why}");
+                    }
+                    // Integer work plus a 4 MiB memory sweep: keeps the core and the shared
+                    // caches busy.
+                    let mut buf = vec![0u64; 512 * 1024];
+                    let mut x = 1u64;
+                    while !stop.load(Ordering::Relaxed) {
+                        for v in buf.iter_mut().step_by(8) {
+                            x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+                            *v ^= x;
+                        }
+                    }
+                    std::hint::black_box(&buf);
+                })
+            })
+            .collect();
+        Self { stop, threads }
+    }
+}
+
+impl Drop for Load {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Runs the loop with [`TickBody`] for `opts.seconds` and returns the report.
+pub fn measure(opts: &BenchOptions) -> anyhow::Result<RtReport> {
+    let rt = RtLoop::new(opts.rt.clone())?;
+    let period = Duration::from_nanos(opts.rt.period_ns());
+    let mut body = TickBody::new(period)?;
+    let ticks = (opts.seconds * opts.rt.rate_hz).round().max(1.0) as u64;
+    let _load = opts.load.then(|| Load::start(opts.rt.cpu));
+    let mut sink = 0.0;
+    let report = rt.run(|tick| {
+        sink += body.tick();
+        if tick.index + 1 >= ticks {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })?;
+    std::hint::black_box(sink);
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_body_solves_the_qp_and_a_short_measurement_runs() {
+        let mut body = TickBody::new(Duration::from_millis(1)).unwrap();
+        let f = body.tick();
+        assert!(f.is_finite() && f > 0.0, "slot 0 pushes: {f}");
+        let r = measure(&BenchOptions {
+            rt: RtConfig {
+                rate_hz: 1000.0,
+                priority: None,
+                cpu: None,
+                lock_memory: false,
+                spin_us: 0,
+            },
+            seconds: 0.2,
+            load: true,
+        })
+        .unwrap();
+        assert_eq!(r.ticks, 200);
+    }
+}

@@ -1,0 +1,469 @@
+//! The robot's hard real-time loop (DESIGN.md §5): a periodic loop on its own thread with
+//! SCHED_FIFO priority, memory locked, optional CPU affinity and absolute-deadline sleeps
+//! (`clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`), counting overruns and gathering period
+//! jitter statistics without allocating in the loop.
+//!
+//! ```no_run
+//! use cotransport::rt::{RtConfig, RtLoop};
+//! use std::ops::ControlFlow;
+//! let report = RtLoop::new(RtConfig::default())?.run(|tick| {
+//!     // one controller tick here; tick.loop_timing() feeds safety's overrun watch
+//!     if tick.index >= 1000 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+//! })?;
+//! cotransport::rt::report_to_stderr(&report);
+//! # Ok::<(), cotransport::rt::RtError>(())
+//! ```
+//!
+//! Each privilege that cannot be had (EPERM when not root and without capabilities) gives one
+//! `tracing::warn!` naming it and the loop runs without it; [`RtReport::privileges`] says what was
+//! in force.
+
+pub mod bench;
+pub mod histogram;
+pub mod os;
+
+pub use histogram::Histogram;
+pub use os::Privilege;
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::ops::ControlFlow;
+use std::time::Duration;
+use thiserror::Error;
+
+/// Real-time loop parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RtConfig {
+    /// Loop rate, Hz (the robot's control loop: 100 Hz).
+    pub rate_hz: f64,
+    /// SCHED_FIFO priority 1..=99; `None` keeps the normal scheduler.
+    pub priority: Option<u8>,
+    /// Pin the loop's thread to this CPU (0-based); `None` lets the kernel choose.
+    pub cpu: Option<usize>,
+    /// `mlockall(MCL_CURRENT | MCL_FUTURE)` before the loop starts.
+    pub lock_memory: bool,
+    /// Sleep until this long before each deadline, then busy-wait to it, µs (0: sleep only).
+    /// Cuts the wake-up latency of an idle (halted) CPU, notably in a virtual machine, at the
+    /// cost of that much CPU time per period.
+    pub spin_us: u32,
+}
+
+impl Default for RtConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 100.0,
+            priority: Some(80),
+            cpu: None,
+            lock_memory: true,
+            spin_us: 0,
+        }
+    }
+}
+
+/// A bad real-time loop configuration value, or a loop that could not be started.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum RtError {
+    /// `rate_hz` is not usable.
+    #[error("RtConfig.rate_hz = {0}: must be finite and in (0, 100000] Hz")]
+    Rate(f64),
+    /// `priority` is outside SCHED_FIFO's range.
+    #[error("RtConfig.priority = {0}: SCHED_FIFO priorities are 1..=99")]
+    Priority(u8),
+    /// `cpu` does not exist.
+    #[error("RtConfig.cpu = {cpu}: this machine has CPUs 0..{count}")]
+    Cpu {
+        /// The requested CPU.
+        cpu: usize,
+        /// CPUs online.
+        count: usize,
+    },
+    /// `spin_us` is not shorter than the period.
+    #[error("RtConfig.spin_us = {spin_us}: must be shorter than the period ({period_us} µs)")]
+    Spin {
+        /// The requested spin.
+        spin_us: u32,
+        /// The period, µs.
+        period_us: u64,
+    },
+    /// The loop's thread could not be spawned or panicked.
+    #[error("real-time thread: {0}")]
+    Thread(String),
+}
+
+impl RtConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), RtError> {
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 100_000.0) {
+            return Err(RtError::Rate(self.rate_hz));
+        }
+        if let Some(p) = self.priority
+            && !(1..=99).contains(&p)
+        {
+            return Err(RtError::Priority(p));
+        }
+        if u64::from(self.spin_us) * 1000 >= self.period_ns() {
+            return Err(RtError::Spin {
+                spin_us: self.spin_us,
+                period_us: self.period_ns() / 1000,
+            });
+        }
+        let count = os::cpu_count();
+        if let Some(cpu) = self.cpu
+            && cpu >= count
+        {
+            return Err(RtError::Cpu { cpu, count });
+        }
+        Ok(())
+    }
+
+    /// The period, ns.
+    pub fn period_ns(&self) -> u64 {
+        (1e9 / self.rate_hz).round().max(1.0) as u64
+    }
+}
+
+/// What one release of the loop knows about its own timing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Tick {
+    /// 0 for the first release.
+    pub index: u64,
+    /// The release's deadline (`CLOCK_MONOTONIC`), ns.
+    pub deadline_ns: u64,
+    /// Wake-up time minus deadline, ns (≥ 0).
+    pub lateness_ns: u64,
+    /// Releases whose body ended after the next deadline, so far.
+    pub overruns: u64,
+    /// Overruns in a row up to the previous release (0 after an on-time one).
+    pub consecutive_overruns: u32,
+}
+
+impl Tick {
+    /// The view safety's loop watchdog takes (`RobotController::set_loop_timing`).
+    pub fn loop_timing(&self) -> safety::LoopTiming {
+        safety::LoopTiming {
+            consecutive_overruns: self.consecutive_overruns,
+            total_overruns: self.overruns,
+            last_lateness: Duration::from_nanos(self.lateness_ns),
+        }
+    }
+}
+
+/// Which privileges the loop ran with.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Privileges {
+    /// SCHED_FIFO.
+    pub fifo: Privilege,
+    /// Memory locked.
+    pub memory_locked: Privilege,
+    /// CPU affinity.
+    pub affinity: Privilege,
+}
+
+/// Timing of a finished run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RtReport {
+    /// The configuration run.
+    pub config: RtConfig,
+    /// What was in force.
+    pub privileges: Privileges,
+    /// Releases run.
+    pub ticks: u64,
+    /// Releases whose body ended after the next deadline.
+    pub overruns: u64,
+    /// Releases skipped because an overrun ran past them.
+    pub skipped: u64,
+    /// |actual period − nominal period| between consecutive wake-ups.
+    pub period_jitter: Histogram,
+    /// Wake-up time minus deadline.
+    pub wake_latency: Histogram,
+    /// Body execution time.
+    pub execution: Histogram,
+}
+
+fn us(d: Option<Duration>) -> f64 {
+    d.map_or(f64::NAN, |d| d.as_secs_f64() * 1e6)
+}
+
+impl RtReport {
+    /// Period jitter p50, µs.
+    pub fn jitter_p50_us(&self) -> f64 {
+        us(self.period_jitter.quantile(0.5))
+    }
+    /// Period jitter p99, µs.
+    pub fn jitter_p99_us(&self) -> f64 {
+        us(self.period_jitter.quantile(0.99))
+    }
+    /// Period jitter p99.9, µs.
+    pub fn jitter_p999_us(&self) -> f64 {
+        us(self.period_jitter.quantile(0.999))
+    }
+    /// Period jitter maximum, µs.
+    pub fn jitter_max_us(&self) -> f64 {
+        us(Some(self.period_jitter.max()))
+    }
+}
+
+impl fmt::Display for RtReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let c = &self.config;
+        writeln!(
+            f,
+            "rt loop: {} Hz ({} µs period), {} ticks, {} overruns, {} skipped releases",
+            c.rate_hz,
+            c.period_ns() as f64 / 1e3,
+            self.ticks,
+            self.overruns,
+            self.skipped
+        )?;
+        writeln!(
+            f,
+            "  SCHED_FIFO {}: {} · mlockall: {} · cpu {}: {} · spin {} µs",
+            c.priority.map_or("-".to_string(), |p| p.to_string()),
+            self.privileges.fifo,
+            self.privileges.memory_locked,
+            c.cpu.map_or("-".to_string(), |p| p.to_string()),
+            self.privileges.affinity,
+            c.spin_us
+        )?;
+        writeln!(
+            f,
+            "  period jitter  p50 {:.0} µs  p99 {:.0} µs  p99.9 {:.0} µs  max {:.0} µs",
+            self.jitter_p50_us(),
+            self.jitter_p99_us(),
+            self.jitter_p999_us(),
+            self.jitter_max_us()
+        )?;
+        let h = &self.wake_latency;
+        writeln!(
+            f,
+            "  wake latency   p50 {:.0} µs  p99 {:.0} µs  p99.9 {:.0} µs  max {:.0} µs",
+            us(h.quantile(0.5)),
+            us(h.quantile(0.99)),
+            us(h.quantile(0.999)),
+            us(Some(h.max()))
+        )?;
+        let h = &self.execution;
+        write!(
+            f,
+            "  tick body      mean {:.1} µs  p99 {:.0} µs  max {:.0} µs",
+            us(Some(h.mean())),
+            us(h.quantile(0.99)),
+            us(Some(h.max()))
+        )
+    }
+}
+
+/// Writes the report to stderr (the robot binary's `--rt-report`).
+pub fn report_to_stderr(report: &RtReport) {
+    use std::io::Write;
+    // Nothing to do if stderr is gone.
+    let _ = writeln!(std::io::stderr(), "{report}");
+}
+
+/// A periodic loop; see the module documentation.
+#[derive(Debug, Clone)]
+pub struct RtLoop {
+    cfg: RtConfig,
+}
+
+impl RtLoop {
+    /// A loop with a validated configuration.
+    pub fn new(cfg: RtConfig) -> Result<Self, RtError> {
+        cfg.validate()?;
+        Ok(Self { cfg })
+    }
+
+    /// Runs `body` once per period on a new thread until it returns `Break`; returns the
+    /// timing. The body may borrow from the caller (scoped thread).
+    pub fn run<F>(&self, body: F) -> Result<RtReport, RtError>
+    where
+        F: FnMut(Tick) -> ControlFlow<()> + Send,
+    {
+        let cfg = self.cfg.clone();
+        std::thread::scope(|s| {
+            std::thread::Builder::new()
+                .name("rt-loop".into())
+                .spawn_scoped(s, move || run_here(cfg, body))
+                .map_err(|e| RtError::Thread(e.to_string()))?
+                .join()
+                .map_err(|_| RtError::Thread("the loop body panicked".into()))
+        })
+    }
+}
+
+fn apply_privileges(cfg: &RtConfig) -> Privileges {
+    let memory_locked = if cfg.lock_memory {
+        os::lock_memory()
+    } else {
+        Privilege::NotRequested
+    };
+    if let Privilege::Failed(why) = &memory_locked {
+        tracing::warn!("mlockall refused, running with pageable memory: {why}");
+    }
+    os::prefault_stack();
+    let affinity = match cfg.cpu {
+        Some(cpu) => os::set_affinity(cpu),
+        None => Privilege::NotRequested,
+    };
+    if let Privilege::Failed(why) = &affinity {
+        tracing::warn!("CPU affinity refused, running on any CPU: {why}");
+    }
+    let fifo = match cfg.priority {
+        Some(p) => os::set_fifo(p),
+        None => Privilege::NotRequested,
+    };
+    if let Privilege::Failed(why) = &fifo {
+        tracing::warn!(
+            "SCHED_FIFO refused, running under the normal scheduler (expect ms of jitter under load): {why}"
+        );
+    }
+    Privileges {
+        fifo,
+        memory_locked,
+        affinity,
+    }
+}
+
+/// The loop itself, on the calling thread (which it re-prioritises).
+fn run_here<F>(cfg: RtConfig, mut body: F) -> RtReport
+where
+    F: FnMut(Tick) -> ControlFlow<()>,
+{
+    let privileges = apply_privileges(&cfg);
+    let period = cfg.period_ns();
+    let spin = u64::from(cfg.spin_us) * 1000;
+    let mut report = RtReport {
+        config: cfg,
+        privileges,
+        ticks: 0,
+        overruns: 0,
+        skipped: 0,
+        period_jitter: Histogram::new(),
+        wake_latency: Histogram::new(),
+        execution: Histogram::new(),
+    };
+    let mut consecutive = 0u32;
+    let mut deadline = os::now_ns() + period;
+    let mut prev_wake: Option<u64> = None;
+    loop {
+        os::sleep_until_ns(deadline.saturating_sub(spin));
+        let mut wake = os::now_ns();
+        while wake < deadline {
+            std::hint::spin_loop();
+            wake = os::now_ns();
+        }
+        let lateness = wake.saturating_sub(deadline);
+        report.wake_latency.record(lateness);
+        if let Some(p) = prev_wake {
+            report.period_jitter.record((wake - p).abs_diff(period));
+        }
+        prev_wake = Some(wake);
+        let tick = Tick {
+            index: report.ticks,
+            deadline_ns: deadline,
+            lateness_ns: lateness,
+            overruns: report.overruns,
+            consecutive_overruns: consecutive,
+        };
+        let flow = body(tick);
+        let end = os::now_ns();
+        report.execution.record(end.saturating_sub(wake));
+        report.ticks += 1;
+        deadline += period;
+        if end > deadline {
+            report.overruns += 1;
+            consecutive = consecutive.saturating_add(1);
+            // Releases the body ran through are skipped, not run back to back.
+            let behind = (end - deadline) / period;
+            report.skipped += behind;
+            deadline += behind * period;
+            // The jitter between the late wake-up and the next one is not a period.
+            prev_wake = None;
+        } else {
+            consecutive = 0;
+        }
+        if flow.is_break() {
+            break;
+        }
+    }
+    report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn config_validation_names_the_field() {
+        assert!(RtConfig::default().validate().is_ok());
+        let bad = RtConfig {
+            rate_hz: 0.0,
+            ..Default::default()
+        };
+        assert_eq!(bad.validate(), Err(RtError::Rate(0.0)));
+        let bad = RtConfig {
+            priority: Some(0),
+            ..Default::default()
+        };
+        assert!(bad.validate().unwrap_err().to_string().contains("priority"));
+        let bad = RtConfig {
+            cpu: Some(4096),
+            ..Default::default()
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(RtError::Cpu { cpu: 4096, .. })
+        ));
+        assert_eq!(
+            RtConfig {
+                rate_hz: 1000.0,
+                ..Default::default()
+            }
+            .period_ns(),
+            1_000_000
+        );
+    }
+
+    #[test]
+    fn a_short_real_run_counts_ticks_and_overruns() {
+        // No timing assertions (timing targets belong to `cotransport rt-report`): the counts
+        // and the overrun bookkeeping only.
+        let cfg = RtConfig {
+            rate_hz: 500.0,
+            priority: None,
+            cpu: None,
+            lock_memory: false,
+            spin_us: 100,
+        };
+        let mut seen = Vec::with_capacity(200);
+        let report = RtLoop::new(cfg)
+            .unwrap()
+            .run(|tick| {
+                seen.push(tick);
+                if tick.index == 50 {
+                    // One deliberate overrun: 3 periods of work.
+                    std::thread::sleep(Duration::from_millis(6));
+                }
+                if tick.index >= 99 {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            })
+            .unwrap();
+        assert_eq!(report.ticks, 100);
+        assert_eq!(seen.len(), 100);
+        assert!(report.overruns >= 1, "{report}");
+        assert!(report.skipped >= 1, "{report}");
+        assert!(seen[51].overruns >= 1 && seen[51].consecutive_overruns >= 1);
+        assert!(seen.windows(2).all(|w| w[1].deadline_ns > w[0].deadline_ns));
+        assert_eq!(report.wake_latency.total(), 100);
+        assert!(report.period_jitter.total() >= 90);
+        let text = report.to_string();
+        for needle in ["p50", "p99", "p99.9", "max", "overruns"] {
+            assert!(text.contains(needle), "{text}");
+        }
+        assert_eq!(report.privileges.fifo, Privilege::NotRequested);
+    }
+}
