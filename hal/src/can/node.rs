@@ -25,6 +25,9 @@ pub struct CanNodeConfig {
     pub feedback_timeout_s: f64,
     /// Most frames drained per call (bounds the time spent in one call), count.
     pub max_frames_per_poll: u32,
+    /// Wheel commands are refused (and the wheels stopped) when the drive's heartbeat was not
+    /// heard for this long (counted from the first call before the first heartbeat), s.
+    pub drive_heartbeat_timeout_s: f64,
 }
 
 impl Default for CanNodeConfig {
@@ -33,6 +36,7 @@ impl Default for CanNodeConfig {
             node: 0,
             feedback_timeout_s: 0.05,
             max_frames_per_poll: 64,
+            drive_heartbeat_timeout_s: 0.2,
         }
     }
 }
@@ -66,6 +70,13 @@ impl CanNodeConfig {
                 expected: "finite and > 0 s",
             });
         }
+        if !(self.drive_heartbeat_timeout_s.is_finite() && self.drive_heartbeat_timeout_s > 0.0) {
+            return Err(CanNodeConfigError {
+                field: "drive_heartbeat_timeout_s",
+                value: self.drive_heartbeat_timeout_s,
+                expected: "finite and > 0 s",
+            });
+        }
         if self.max_frames_per_poll == 0 {
             return Err(CanNodeConfigError {
                 field: "max_frames_per_poll",
@@ -87,10 +98,18 @@ struct Inner<B> {
     returned_seq: Option<u8>,
     heartbeat_seq: u8,
     foreign_or_bad_frames: u64,
+    hb_timeout: Duration,
+    /// First time the node was used (the heartbeat watch starts here).
+    opened_at: Option<Time>,
+    drive_heartbeat: Option<Time>,
+    drive_stopped: bool,
+    /// The version of the latest heartbeat that did not match ours.
+    version_mismatch: Option<u8>,
 }
 
 impl<B: CanBus> Inner<B> {
     fn pump(&mut self, now: Time) -> Result<(), HalError> {
+        self.opened_at.get_or_insert(now);
         for _ in 0..self.cfg.max_frames_per_poll {
             let Some(f) = self.bus.try_recv()? else {
                 break;
@@ -121,9 +140,42 @@ impl<B: CanBus> Inner<B> {
                     seq,
                 ));
             }
+            Ok(Message::DriveHeartbeat {
+                node: n, stopped, ..
+            }) if n == node => {
+                self.drive_heartbeat = Some(now);
+                self.drive_stopped = stopped;
+                self.version_mismatch = None;
+            }
+            Err(protocol::DecodeError::Version { id, got, .. })
+                if id == protocol::DRIVE_HEARTBEAT_BASE + u16::from(node) =>
+            {
+                self.version_mismatch = Some(got);
+                self.foreign_or_bad_frames += 1;
+            }
             // Our own commands echoed, other nodes' traffic, or garbage: counted, not fatal.
             _ => self.foreign_or_bad_frames += 1,
         }
+    }
+
+    /// Whether the drive may be commanded now: its heartbeat is recent and of our version.
+    fn drive_alive(&self, now: Time) -> Result<(), HalError> {
+        if let Some(v) = self.version_mismatch {
+            return Err(HalError::InvalidReading {
+                device: Device::Motors,
+                message: format!(
+                    "drive speaks CAN protocol version {v}, this robot {}",
+                    protocol::PROTOCOL_VERSION
+                ),
+            });
+        }
+        let since = self.drive_heartbeat.or(self.opened_at).unwrap_or(now);
+        if now.saturating_since(since) > self.hb_timeout {
+            return Err(HalError::Timeout {
+                device: Device::Motors,
+            });
+        }
+        Ok(())
     }
 
     fn send(&mut self, m: &Message) -> Result<(), HalError> {
@@ -149,12 +201,17 @@ impl CanNode {
         let inner = Arc::new(Mutex::new(Inner {
             bus,
             timeout: crate::time::duration_from_secs_f64(cfg.feedback_timeout_s),
+            hb_timeout: crate::time::duration_from_secs_f64(cfg.drive_heartbeat_timeout_s),
             cfg,
             encoder: None,
             load: None,
             returned_seq: None,
             heartbeat_seq: 0,
             foreign_or_bad_frames: 0,
+            opened_at: None,
+            drive_heartbeat: None,
+            drive_stopped: false,
+            version_mismatch: None,
         }));
         Ok((
             CanMotors {
@@ -194,6 +251,11 @@ impl<B: CanBus, C: Clock> CanMotors<B, C> {
     pub fn foreign_or_bad_frames(&self) -> u64 {
         lock(&self.inner).foreign_or_bad_frames
     }
+
+    /// The drive's latest heartbeat said it holds the wheels stopped.
+    pub fn drive_reports_stopped(&self) -> bool {
+        lock(&self.inner).drive_stopped
+    }
 }
 
 impl<B: CanBus, C: Clock> Motors for CanMotors<B, C> {
@@ -203,7 +265,16 @@ impl<B: CanBus, C: Clock> Motors for CanMotors<B, C> {
             let _ = self.stop();
             return Err(e);
         }
+        let now = self.clock.now();
         let mut s = lock(&self.inner);
+        s.pump(now)?;
+        if let Err(e) = s.drive_alive(now) {
+            // A drive that has gone quiet (or speaks another version) is told to stop, and the
+            // controller is told why (it latches a standstill on a command error).
+            let node = s.cfg.node;
+            let _ = s.send(&Message::Stop { node });
+            return Err(e);
+        }
         let node = s.cfg.node;
         s.send(&Message::WheelCommand { node, rad_s })
     }
@@ -365,6 +436,56 @@ mod tests {
     }
 
     #[test]
+    fn drive_heartbeat_loss_and_version_mismatch_refuse_commands() {
+        let (mut motors, _cell, mut rig, clock) = setup();
+        let hb = |rig: &mut InMemoryBus, seq| {
+            send(
+                rig,
+                Message::DriveHeartbeat {
+                    node: 4,
+                    seq,
+                    stopped: false,
+                },
+            )
+        };
+        // Before any heartbeat: allowed for the timeout from the first call.
+        motors.set_wheel_speeds([1.0; 4]).unwrap();
+        clock.set(Time::from_millis(150));
+        hb(&mut rig, 1);
+        // Frames are stamped when received: this call files the heartbeat at 150 ms.
+        motors.set_wheel_speeds([1.0; 4]).unwrap();
+        // 201 ms after the last heartbeat: refused, and a stop goes out.
+        clock.set(Time::from_millis(351));
+        while rig.try_recv().unwrap().is_some() {}
+        let e = motors.set_wheel_speeds([1.0; 4]).unwrap_err();
+        assert_eq!(
+            e,
+            HalError::Timeout {
+                device: Device::Motors
+            }
+        );
+        assert_eq!(
+            protocol::decode(&rig.try_recv().unwrap().unwrap()).unwrap(),
+            Message::Stop { node: 4 }
+        );
+        assert!(rig.try_recv().unwrap().is_none(), "no wheel command sent");
+        // Heard again: commands flow.
+        hb(&mut rig, 2);
+        motors.set_wheel_speeds([1.0; 4]).unwrap();
+        // A drive of another version: refused with a message naming both versions.
+        let mut f = protocol::encode(&Message::DriveHeartbeat {
+            node: 4,
+            seq: 3,
+            stopped: false,
+        })
+        .unwrap();
+        f.data[2] = protocol::PROTOCOL_VERSION + 1;
+        rig.send(&f).unwrap();
+        let e = motors.set_wheel_speeds([1.0; 4]).unwrap_err();
+        assert!(e.to_string().contains("version 2"), "{e}");
+    }
+
+    #[test]
     fn stop_heartbeat_and_invalid_commands() {
         let (mut motors, _cell, mut rig, _clock) = setup();
         motors.heartbeat(true).unwrap();
@@ -398,6 +519,14 @@ mod tests {
             node: 200,
             ..Default::default()
         };
-        assert!(CanNode::split(rig, ManualClock::default(), bad).is_err());
+        assert!(CanNode::split(rig.clone(), ManualClock::default(), bad).is_err());
+        let bad = CanNodeConfig {
+            drive_heartbeat_timeout_s: 0.0,
+            ..Default::default()
+        };
+        let e = CanNode::split(rig, ManualClock::default(), bad)
+            .err()
+            .unwrap();
+        assert_eq!(e.field, "drive_heartbeat_timeout_s");
     }
 }

@@ -7,11 +7,19 @@
 //! | `0x100 + n` | robot → drive | 4 × i16, 0.01 rad/s | wheel-speed command FL, FR, RL, RR |
 //! | `0x180 + n` | drive → robot | 4 × i16, 0.01 rad/s | measured wheel speeds (encoders) |
 //! | `0x200 + n` | sensor → robot | i32 force, 0.1 mN; u8 status (0 valid, 2 stale, 3 fault); u8 sequence | load cell |
-//! | `0x700 + n` | robot → drive | u8 sequence; u8 state (0 run, 1 standstill) | heartbeat |
+//! | `0x700 + n` | robot → drive | u8 sequence; u8 state (0 run, 1 standstill); u8 version | robot heartbeat |
+//! | `0x780 + n` | drive → robot | u8 sequence; u8 state (0 run, 1 stopped); u8 version | drive heartbeat |
 //!
 //! The drive side (motor controller, or the HIL rig) must stop the wheels when neither a command
-//! nor a heartbeat arrived for 100 ms. Speeds beyond ±327.67 rad/s are not representable and are
-//! rejected, never wrapped.
+//! nor a heartbeat arrived for 100 ms ([`DRIVE_TIMEOUT_S`]), and sends its own heartbeat at
+//! ≥ 10 Hz; the robot stops commanding a drive whose heartbeat it has not heard for
+//! `CanNodeConfig::drive_heartbeat_timeout_s`. Speeds beyond ±327.67 rad/s are not
+//! representable and are rejected, never wrapped.
+//!
+//! **Versioning**: both heartbeats carry [`PROTOCOL_VERSION`]; a heartbeat of another version
+//! decodes as [`DecodeError::Version`] and counts as no heartbeat, so mismatched ends never drive.
+//! A change of any id, length or scaling bumps the version; payloads only ever grow at the end
+//! within the same version.
 
 use super::CanFrame;
 use crate::{Device, HalError, SampleStatus};
@@ -25,8 +33,12 @@ pub const COMMAND_BASE: u16 = 0x100;
 pub const ENCODER_BASE: u16 = 0x180;
 /// Id base of the load-cell sample.
 pub const LOAD_CELL_BASE: u16 = 0x200;
-/// Id base of the heartbeat.
+/// Id base of the robot's heartbeat.
 pub const HEARTBEAT_BASE: u16 = 0x700;
+/// Id base of the drive's (motor controller's or HIL rig's) heartbeat.
+pub const DRIVE_HEARTBEAT_BASE: u16 = 0x780;
+/// Version of this layout, carried in both heartbeats.
+pub const PROTOCOL_VERSION: u8 = 1;
 /// Largest node id.
 pub const MAX_NODE: u8 = 0x7F;
 /// Wheel speed per LSB, rad/s.
@@ -69,7 +81,7 @@ pub enum Message {
         /// Sequence counter (wraps); a repeat means no new conversion.
         seq: u8,
     },
-    /// Heartbeat.
+    /// The robot's heartbeat.
     Heartbeat {
         /// Node id.
         node: u8,
@@ -77,6 +89,15 @@ pub enum Message {
         seq: u8,
         /// The robot is at a latched standstill.
         standstill: bool,
+    },
+    /// The drive's heartbeat.
+    DriveHeartbeat {
+        /// Node id.
+        node: u8,
+        /// Sequence counter (wraps).
+        seq: u8,
+        /// The drive holds the wheels stopped (stop frame, or no command within the timeout).
+        stopped: bool,
     },
 }
 
@@ -97,6 +118,16 @@ pub enum DecodeError {
         /// Received length.
         len: u8,
         /// Expected length.
+        expected: u8,
+    },
+    /// A heartbeat of another protocol version.
+    #[error("CAN id {id:#05x}: protocol version {got}, this end speaks {expected}")]
+    Version {
+        /// The id.
+        id: u16,
+        /// The version received.
+        got: u8,
+        /// [`PROTOCOL_VERSION`].
         expected: u8,
     },
     /// A field holds a value the layout does not define.
@@ -211,7 +242,14 @@ pub fn encode(m: &Message) -> Result<CanFrame, HalError> {
             node_check(node, Device::Motors)?;
             Ok(frame(
                 HEARTBEAT_BASE + u16::from(node),
-                &[seq, u8::from(standstill)],
+                &[seq, u8::from(standstill), PROTOCOL_VERSION],
+            ))
+        }
+        Message::DriveHeartbeat { node, seq, stopped } => {
+            node_check(node, Device::Motors)?;
+            Ok(frame(
+                DRIVE_HEARTBEAT_BASE + u16::from(node),
+                &[seq, u8::from(stopped), PROTOCOL_VERSION],
             ))
         }
     }
@@ -226,6 +264,7 @@ pub fn decode(f: &CanFrame) -> Result<Message, DecodeError> {
         0x180..=0x1FF => (ENCODER_BASE, id - ENCODER_BASE),
         0x200..=0x27F => (LOAD_CELL_BASE, id - LOAD_CELL_BASE),
         0x700..=0x77F => (HEARTBEAT_BASE, id - HEARTBEAT_BASE),
+        0x780..=0x7FF => (DRIVE_HEARTBEAT_BASE, id - DRIVE_HEARTBEAT_BASE),
         _ => return Err(DecodeError::UnknownId { id }),
     };
     // node < 0x80 by the match ranges.
@@ -234,7 +273,7 @@ pub fn decode(f: &CanFrame) -> Result<Message, DecodeError> {
         STOP_BASE => 0,
         COMMAND_BASE | ENCODER_BASE => 8,
         LOAD_CELL_BASE => 6,
-        _ => 2,
+        _ => 3,
     };
     if f.len != expected {
         return Err(DecodeError::BadLength {
@@ -275,6 +314,13 @@ pub fn decode(f: &CanFrame) -> Result<Message, DecodeError> {
             }
         }
         _ => {
+            if d[2] != PROTOCOL_VERSION {
+                return Err(DecodeError::Version {
+                    id,
+                    got: d[2],
+                    expected: PROTOCOL_VERSION,
+                });
+            }
             if d[1] > 1 {
                 return Err(DecodeError::BadField {
                     id,
@@ -282,10 +328,18 @@ pub fn decode(f: &CanFrame) -> Result<Message, DecodeError> {
                     value: d[1],
                 });
             }
-            Message::Heartbeat {
-                node,
-                seq: d[0],
-                standstill: d[1] == 1,
+            if base == HEARTBEAT_BASE {
+                Message::Heartbeat {
+                    node,
+                    seq: d[0],
+                    standstill: d[1] == 1,
+                }
+            } else {
+                Message::DriveHeartbeat {
+                    node,
+                    seq: d[0],
+                    stopped: d[1] == 1,
+                }
             }
         }
     })
@@ -317,6 +371,11 @@ mod tests {
                 node: 9,
                 seq: 7,
                 standstill: true,
+            },
+            Message::DriveHeartbeat {
+                node: 0x7F,
+                seq: 255,
+                stopped: false,
             },
         ];
         for m in msgs {
@@ -373,6 +432,24 @@ mod tests {
                 id: 0x101,
                 len: 4,
                 expected: 8
+            })
+        );
+        let hb = encode(&Message::DriveHeartbeat {
+            node: 3,
+            seq: 1,
+            stopped: true,
+        })
+        .unwrap();
+        assert_eq!(
+            (hb.id, hb.payload()),
+            (0x783, &[1u8, 1, PROTOCOL_VERSION][..])
+        );
+        assert_eq!(
+            decode(&CanFrame::new(0x703, &[1, 0, PROTOCOL_VERSION + 1]).unwrap()),
+            Err(DecodeError::Version {
+                id: 0x703,
+                got: PROTOCOL_VERSION + 1,
+                expected: PROTOCOL_VERSION
             })
         );
         assert!(matches!(
