@@ -4,6 +4,7 @@
 
 pub mod batch_summary;
 pub mod cli;
+pub mod hil;
 pub mod metrics;
 pub mod report;
 pub mod rt;
