@@ -50,11 +50,17 @@ impl TickBody {
         mock.motors.set_recording(false);
         mock.load_cell.set_constant(Some(0.7));
         let clock = mock.clock.clone();
+        let mut last = None;
         mock.tracking.set_generator(move |_| {
-            Some(TrackingSample {
-                stamp: clock.now(),
-                robot: Some(Pose2::new(1.0, 1.5, 0.0)),
-                object: Some(Pose2::new(2.0, 1.5, 0.0)),
+            // One new frame per tick, like a tracking feed at the loop rate.
+            let now = clock.now();
+            (last != Some(now)).then(|| {
+                last = Some(now);
+                TrackingSample {
+                    stamp: now,
+                    robot: Some(Pose2::new(1.0, 1.5, 0.0)),
+                    object: Some(Pose2::new(2.0, 1.5, 0.0)),
+                }
             })
         });
         let hal = mock.hal();
