@@ -8,13 +8,16 @@
 //!
 //! Hardware drivers: [`fx29`] (the TE FX29 load cell over any `embedded_hal` I²C bus) and [`can`]
 //! (motors and load cell over a CAN bus with a documented frame layout), [`pwm_motors`]
-//! (open-loop PWM + direction pins over embedded-hal, e.g. rppal on a Raspberry Pi).
+//! (open-loop PWM + direction pins over embedded-hal, e.g. rppal on a Raspberry Pi), [`encoder`]
+//! (quadrature wheel encoders), [`rpi`] (the Raspberry Pi robot: pin map, composition; the rppal
+//! peripherals with feature `rpi`).
 //!
 //! Time is [`Time`], integer nanoseconds on a monotonic axis; differences are
 //! `std::time::Duration`.
 
 pub mod can;
 pub mod clock;
+pub mod encoder;
 pub mod error;
 pub mod fx29;
 pub mod load_cell;
@@ -22,6 +25,7 @@ pub mod mock;
 pub mod motors;
 pub mod pwm_motors;
 pub mod robot;
+pub mod rpi;
 pub mod time;
 pub mod tracking;
 
