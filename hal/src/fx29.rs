@@ -221,6 +221,35 @@ mod tests {
     }
 
     #[test]
+    fn command_mode_and_diagnostic_answers_are_faults_not_forces() {
+        // Status 1: the part is in command mode (after a power-up with the command window open),
+        // status 3: diagnostic fault. Both come back as Fault samples, never as valid forces.
+        let ex = [
+            T::write(A, vec![]),
+            T::read(A, bytes(1, 1000 + 700)),
+            T::write(A, vec![]),
+            T::read(A, bytes(3, 1000)),
+            T::write(A, vec![]),
+            T::read(A, bytes(0, 1000 + 700)),
+            T::write(A, vec![]),
+        ];
+        let mut dev = Fx29::new(
+            Mock::new(&ex),
+            ManualClock::default(),
+            Fx29Config::default(),
+        )
+        .unwrap();
+        assert!(dev.read().unwrap_err().is_transient());
+        let s = dev.read().unwrap();
+        assert_eq!(s.status, SampleStatus::Fault);
+        assert!(!s.is_usable());
+        assert_eq!(dev.read().unwrap().status, SampleStatus::Fault);
+        let s = dev.read().unwrap();
+        assert!(s.is_usable() && (s.force_n - 700.0 * 44.48 / 14000.0).abs() < 1e-12);
+        dev.release().done();
+    }
+
+    #[test]
     fn bus_errors_are_reported_and_recovered_from() {
         let nack = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address);
         let ex = [
