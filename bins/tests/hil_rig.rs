@@ -1,6 +1,6 @@
 //! The robot stack over CAN with the HIL rig on the other end of an in-memory bus (issue 8,
-//! item 3): `RobotController` on `CanMotors` + `CanLoadCell` (tracking from the simulator), the
-//! rig answering wheel commands with encoder and load-cell frames from `SimWorld`. On simulated
+//! item 3): `RobotController` on `CanMotors` + `CanLoadCell` + `CanTracking`, the rig answering
+//! wheel commands with encoder, load-cell and pose frames from `SimWorld`. On simulated
 //! time, so the run is deterministic.
 //!
 //! Independent truth: the plant's own state (object pose, true sensor force, wheel commands

@@ -1,5 +1,5 @@
 //! The robot stack and the rig in one process over an in-memory CAN bus: the robot's
-//! `RobotController` on `CanMotors` + `CanLoadCell` (tracking from the simulator), the
+//! `RobotController` on `CanMotors` + `CanLoadCell` + `CanTracking` (everything over CAN), the
 //! [`HilRig`] on the other end of the bus. Stepped on the simulated clock (tests:
 //! deterministic) or on the wall clock (`cotransport-hil-rig --loopback`).
 //!
@@ -11,10 +11,10 @@
 use super::{HilRig, RigConfig};
 use control::robot::{Assignment, RobotController, TickReport};
 use geometry::{ContactPoint, Pose2, Vec2, Vec3};
-use hal::can::{CanLoadCell, CanMotors, CanNode, CanNodeConfig, InMemoryBus};
+use hal::can::{CanLoadCell, CanMotors, CanNode, CanNodeConfig, CanTracking, InMemoryBus};
 use hal::{Hal, ManualClock};
 use rand::SeedableRng;
-use sim::{SimRobot, SimWorld};
+use sim::SimWorld;
 use std::sync::{Arc, Mutex};
 
 /// How to set the loopback up.
@@ -57,7 +57,7 @@ impl LoopbackSetup {
 pub type RigRobotHal = Hal<
     CanMotors<InMemoryBus, ManualClock>,
     CanLoadCell<InMemoryBus, ManualClock>,
-    SimRobot,
+    CanTracking<InMemoryBus, ManualClock>,
     ManualClock,
 >;
 
@@ -67,7 +67,7 @@ pub struct Loopback {
     pub rig: HilRig<InMemoryBus>,
     /// The robot's controller.
     pub ctrl: RobotController,
-    /// The robot's HAL: CAN motors and load cell, tracking from the simulator.
+    /// The robot's HAL: motors, load cell and tracking over CAN.
     pub hal: RigRobotHal,
     /// The robot's contact position.
     pub target: ContactPoint,
@@ -112,11 +112,10 @@ impl Loopback {
             node: setup.node.node,
             ..setup.rig.clone()
         };
-        let rig = HilRig::new(world.clone(), 0, rig_bus, rig_cfg)?;
+        let rig = HilRig::new(world, 0, rig_bus, rig_cfg)?;
         let clock = rig.clock().clone();
-        let (motors, load_cell) = CanNode::split(robot_bus, clock.clone(), setup.node.clone())?;
-        let tracking =
-            SimRobot::new(&world, 0).ok_or_else(|| anyhow::anyhow!("the world has no robot 0"))?;
+        let (motors, load_cell, tracking) =
+            CanNode::split_with_tracking(robot_bus, clock.clone(), setup.node.clone())?;
         let hal = Hal::new(motors, load_cell, tracking, clock);
         let mut ctrl = RobotController::new(setup.node.node.into(), cfg, &object.shape, offset)?;
         let a = Assignment::new(

@@ -6,11 +6,11 @@
 //! wheels stopped when the robot has sent neither a command nor a heartbeat for
 //! [`RigConfig::drive_timeout_s`].
 //!
-//! **Tracking** is not on the CAN bus: on the real system it comes from motion capture over the
-//! network. On the rig the robot takes its poses from the simulator itself — in one process
-//! (tests, `cotransport-hil-rig --loopback`) through `sim::SimRobot`'s `Tracking`; across
-//! processes the world's tracking has to be published to the robot over the network (LCM), which
-//! the robot binary's integration provides.
+//! **Tracking**: on the lab system it comes from motion capture over the network (LCM). Against
+//! the rig there is no motion capture, so the rig also sends the simulator's tracking frames
+//! (capture time, noise, latency and dropouts as the simulator models them) as robot and object
+//! pose frames on the bus ([`RigConfig::send_tracking`]); the robot reads them with
+//! `hal::can::CanTracking` (`CanNode::split_with_tracking`).
 //!
 //! The rig is generic over [`CanBus`]: an `InMemoryBus` in tests and in loopback mode, a
 //! `SocketCanBus` (`--iface can0`, feature `can`) against a real robot. [`HilRig::step`] is one
@@ -42,6 +42,9 @@ pub struct RigConfig {
     pub drive_timeout_s: f64,
     /// Most frames handled per plant step, count.
     pub max_frames_per_step: u32,
+    /// Send the simulator's tracking frames as robot + object pose frames (the robot's
+    /// stand-in for motion capture when it runs against the rig).
+    pub send_tracking: bool,
 }
 
 impl Default for RigConfig {
@@ -52,6 +55,7 @@ impl Default for RigConfig {
             heartbeat_rate_hz: 20.0,
             drive_timeout_s: protocol::DRIVE_TIMEOUT_S,
             max_frames_per_step: 64,
+            send_tracking: true,
         }
     }
 }
@@ -128,6 +132,8 @@ pub struct RigStats {
     pub timeouts: u64,
     /// Encoder + load-cell frame pairs sent.
     pub feedback_sent: u64,
+    /// Tracking frames (robot + object pose frame pairs) sent.
+    pub tracking_sent: u64,
     /// Frames that could not be sent (bus full, interface down).
     pub send_errors: u64,
 }
@@ -149,6 +155,7 @@ pub struct HilRig<B> {
     load_seq: u8,
     last_load_stamp: Option<Time>,
     heartbeat_seq: u8,
+    tracking_seq: u64,
     stats: RigStats,
 }
 
@@ -185,6 +192,7 @@ impl<B: CanBus> HilRig<B> {
             load_seq: 0,
             last_load_stamp: None,
             heartbeat_seq: 0,
+            tracking_seq: 0,
             stats: RigStats::default(),
         })
     }
@@ -277,13 +285,23 @@ impl<B: CanBus> HilRig<B> {
                 self.set_wheels([0.0; 4]);
             }
         }
-        let (wheels, load) = {
+        let (wheels, load, frame) = {
             let mut w = lock(&self.world);
             w.step();
+            let f = w.tracking_frame();
+            let frame = (f.seq != self.tracking_seq && f.seq != 0).then(|| {
+                (
+                    f.seq,
+                    f.stamp,
+                    f.robots.get(self.robot).copied().flatten(),
+                    f.object,
+                )
+            });
             // The index was checked in `new`.
             (
                 w.wheel_reading(self.robot).ok(),
                 w.load_cell(self.robot).ok().flatten(),
+                frame,
             )
         };
         self.stats.steps += 1;
@@ -314,6 +332,26 @@ impl<B: CanBus> HilRig<B> {
                 });
             }
             self.stats.feedback_sent += 1;
+        }
+        if let Some((seq, stamp, robot, object)) = frame {
+            self.tracking_seq = seq;
+            if self.cfg.send_tracking {
+                let age_ms = now.saturating_since(stamp).as_millis().min(255) as u8;
+                let seq = (seq & 0x7F) as u8;
+                for (body, pose) in [
+                    (protocol::TrackedBody::Robot, robot),
+                    (protocol::TrackedBody::Object, object),
+                ] {
+                    self.send(&Message::Pose {
+                        node,
+                        body,
+                        pose,
+                        seq,
+                        age_ms,
+                    });
+                }
+                self.stats.tracking_sent += 1;
+            }
         }
         if now >= self.next_heartbeat {
             self.next_heartbeat = now + self.heartbeat_period;

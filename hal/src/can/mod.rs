@@ -1,5 +1,5 @@
 //! CAN backend: the frame layout ([`protocol`]), the [`CanBus`] abstraction with an in-memory
-//! implementation, and the robot-side [`CanMotors`] / [`CanLoadCell`] over one bus. The HIL rig
+//! implementation, and the robot-side [`CanMotors`] / [`CanLoadCell`] / [`CanTracking`] over one bus. The HIL rig
 //! speaks the same [`protocol`] from the other end. With feature `can`, `SocketCanBus` implements
 //! [`CanBus`] on a Linux SocketCAN interface.
 
@@ -12,6 +12,9 @@ mod socket;
 
 pub use bus::{CanBus, InMemoryBus};
 pub use frame::CanFrame;
-pub use node::{CanLoadCell, CanMotors, CanNode, CanNodeConfig, CanNodeConfigError, CanParts};
+pub use node::{
+    CanLoadCell, CanMotors, CanNode, CanNodeConfig, CanNodeConfigError, CanParts,
+    CanPartsWithTracking, CanTracking,
+};
 #[cfg(feature = "can")]
 pub use socket::SocketCanBus;

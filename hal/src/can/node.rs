@@ -4,12 +4,13 @@
 //! called drains the receive queue and files every frame of this node as the latest encoder or
 //! load-cell value, so neither handle swallows the other's frames.
 
-use super::protocol::{self, Message};
+use super::protocol::{self, Message, TrackedBody};
 use super::{CanBus, CanFrame};
 use crate::{
-    Clock, Device, ForceSample, HalError, LoadCell, Motors, SampleStatus, Time, WheelReading,
-    check_wheel_command,
+    Clock, Device, ForceSample, HalError, LoadCell, Motors, SampleStatus, Time, Tracking,
+    TrackingSample, WheelReading, check_wheel_command,
 };
+use geometry::Pose2;
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
@@ -105,6 +106,10 @@ struct Inner<B> {
     drive_stopped: bool,
     /// The version of the latest heartbeat that did not match ours.
     version_mismatch: Option<u8>,
+    /// Robot and object pose frames waiting for their partner: (sequence, pose, age ms).
+    poses: [Option<(u8, Option<Pose2>, u8)>; 2],
+    /// The newest complete tracking frame not yet polled.
+    tracking: Option<TrackingSample>,
 }
 
 impl<B: CanBus> Inner<B> {
@@ -147,6 +152,30 @@ impl<B: CanBus> Inner<B> {
                 self.drive_stopped = stopped;
                 self.version_mismatch = None;
             }
+            Ok(Message::Pose {
+                node: n,
+                body,
+                pose,
+                seq,
+                age_ms,
+            }) if n == node => {
+                let slot = match body {
+                    TrackedBody::Robot => 0,
+                    TrackedBody::Object => 1,
+                };
+                self.poses[slot] = Some((seq, pose, age_ms));
+                if let [Some((a, robot, age_a)), Some((b, object, age_b))] = self.poses
+                    && a == b
+                {
+                    let age = Duration::from_millis(u64::from(age_a.max(age_b)));
+                    self.tracking = Some(TrackingSample {
+                        stamp: now.saturating_sub(age),
+                        robot,
+                        object,
+                    });
+                    self.poses = [None, None];
+                }
+            }
             Err(protocol::DecodeError::Version { id, got, .. })
                 if id == protocol::DRIVE_HEARTBEAT_BASE + u16::from(node) =>
             {
@@ -187,6 +216,9 @@ impl<B: CanBus> Inner<B> {
 /// The two handles of one node.
 pub type CanParts<B, C> = (CanMotors<B, C>, CanLoadCell<B, C>);
 
+/// The three handles of one node that also takes its tracking from the bus.
+pub type CanPartsWithTracking<B, C> = (CanMotors<B, C>, CanLoadCell<B, C>, CanTracking<B, C>);
+
 /// Shared state of one node; split into [`CanMotors`] and [`CanLoadCell`].
 pub struct CanNode;
 
@@ -212,6 +244,8 @@ impl CanNode {
             drive_heartbeat: None,
             drive_stopped: false,
             version_mismatch: None,
+            poses: [None, None],
+            tracking: None,
         }));
         Ok((
             CanMotors {
@@ -220,6 +254,37 @@ impl CanNode {
             },
             CanLoadCell { inner, clock },
         ))
+    }
+
+    /// As [`CanNode::split`], plus the tracking feed from the bus's pose frames (the HIL rig
+    /// sends them; on the lab system tracking comes over the network instead).
+    pub fn split_with_tracking<B: CanBus, C: Clock + Clone>(
+        bus: B,
+        clock: C,
+        cfg: CanNodeConfig,
+    ) -> Result<CanPartsWithTracking<B, C>, CanNodeConfigError> {
+        let (motors, load_cell) = Self::split(bus, clock.clone(), cfg)?;
+        let tracking = CanTracking {
+            inner: motors.inner.clone(),
+            clock,
+        };
+        Ok((motors, load_cell, tracking))
+    }
+}
+
+/// The node's tracking feed over CAN: a robot and an object pose frame of the same sequence make
+/// one [`TrackingSample`], stamped with the receipt time minus the frames' age.
+pub struct CanTracking<B, C> {
+    inner: Arc<Mutex<Inner<B>>>,
+    clock: C,
+}
+
+impl<B: CanBus, C: Clock> Tracking for CanTracking<B, C> {
+    fn poll(&mut self) -> Result<Option<TrackingSample>, HalError> {
+        let now = self.clock.now();
+        let mut s = lock(&self.inner);
+        s.pump(now)?;
+        Ok(s.tracking.take())
     }
 }
 
@@ -483,6 +548,49 @@ mod tests {
         rig.send(&f).unwrap();
         let e = motors.set_wheel_speeds([1.0; 4]).unwrap_err();
         assert!(e.to_string().contains("version 2"), "{e}");
+    }
+
+    #[test]
+    fn pose_frames_pair_into_tracking_samples() {
+        let (robot, mut rig) = InMemoryBus::pair(64);
+        let clock = ManualClock::new(Time::from_millis(100));
+        let cfg = CanNodeConfig {
+            node: 4,
+            ..Default::default()
+        };
+        let (_m, _l, mut tr) = CanNode::split_with_tracking(robot, clock.clone(), cfg).unwrap();
+        let pose = |body, pose, seq| Message::Pose {
+            node: 4,
+            body,
+            pose,
+            seq,
+            age_ms: 20,
+        };
+        assert_eq!(tr.poll().unwrap(), None);
+        send(
+            &mut rig,
+            pose(TrackedBody::Robot, Some(Pose2::new(1.0, 2.0, 0.5)), 7),
+        );
+        assert_eq!(tr.poll().unwrap(), None, "waits for the object frame");
+        send(&mut rig, pose(TrackedBody::Object, None, 7));
+        let s = tr.poll().unwrap().unwrap();
+        assert_eq!(s.stamp, Time::from_millis(80));
+        assert_eq!(s.object, None);
+        let r = s.robot.unwrap();
+        assert!(
+            (r.x - 1.0).abs() < 1e-3 && (r.y - 2.0).abs() < 1e-3 && (r.theta - 0.5).abs() < 1e-3
+        );
+        assert_eq!(tr.poll().unwrap(), None, "each frame once");
+        // A robot frame whose object partner was lost does not pair with the next object frame.
+        send(
+            &mut rig,
+            pose(TrackedBody::Robot, Some(Pose2::new(1.0, 2.0, 0.5)), 8),
+        );
+        send(
+            &mut rig,
+            pose(TrackedBody::Object, Some(Pose2::new(2.0, 2.0, 0.0)), 9),
+        );
+        assert_eq!(tr.poll().unwrap(), None);
     }
 
     #[test]

@@ -7,6 +7,8 @@
 //! | `0x100 + n` | robot → drive | 4 × i16, 0.01 rad/s | wheel-speed command FL, FR, RL, RR |
 //! | `0x180 + n` | drive → robot | 4 × i16, 0.01 rad/s | measured wheel speeds (encoders) |
 //! | `0x200 + n` | sensor → robot | i32 force, 0.1 mN; u8 status (0 valid, 2 stale, 3 fault); u8 sequence | load cell |
+//! | `0x280 + n` | tracker → robot | i16 x, i16 y (0.2 mm); i16 θ (1e-4 rad); u8 age (ms); u8 flags | robot pose |
+//! | `0x300 + n` | tracker → robot | as `0x280` | object pose |
 //! | `0x700 + n` | robot → drive | u8 sequence; u8 state (0 run, 1 standstill); u8 version | robot heartbeat |
 //! | `0x780 + n` | drive → robot | u8 sequence; u8 state (0 run, 1 stopped); u8 version | drive heartbeat |
 //!
@@ -16,6 +18,10 @@
 //! `CanNodeConfig::drive_heartbeat_timeout_s`. Speeds beyond ±327.67 rad/s are not
 //! representable and are rejected, never wrapped.
 //!
+//! Pose frames (the HIL rig's stand-in for motion capture): `flags` bit 0 = pose valid (0: the
+//! body's markers were not seen), bits 1–7 = frame sequence (7 bits, wraps); a robot and an object
+//! frame with the same sequence form one tracking frame, captured `age` ms before it was sent.
+//!
 //! **Versioning**: both heartbeats carry [`PROTOCOL_VERSION`]; a heartbeat of another version
 //! decodes as [`DecodeError::Version`] and counts as no heartbeat, so mismatched ends never drive.
 //! A change of any id, length or scaling bumps the version; payloads only ever grow at the end
@@ -23,6 +29,7 @@
 
 use super::CanFrame;
 use crate::{Device, HalError, SampleStatus};
+use geometry::Pose2;
 use thiserror::Error;
 
 /// Id base of the stop frame.
@@ -33,6 +40,14 @@ pub const COMMAND_BASE: u16 = 0x100;
 pub const ENCODER_BASE: u16 = 0x180;
 /// Id base of the load-cell sample.
 pub const LOAD_CELL_BASE: u16 = 0x200;
+/// Id base of the robot pose frame.
+pub const ROBOT_POSE_BASE: u16 = 0x280;
+/// Id base of the object pose frame.
+pub const OBJECT_POSE_BASE: u16 = 0x300;
+/// Position per LSB in pose frames, m.
+pub const POSITION_LSB_M: f64 = 2e-4;
+/// Angle per LSB in pose frames, rad.
+pub const ANGLE_LSB_RAD: f64 = 1e-4;
 /// Id base of the robot's heartbeat.
 pub const HEARTBEAT_BASE: u16 = 0x700;
 /// Id base of the drive's (motor controller's or HIL rig's) heartbeat.
@@ -81,6 +96,19 @@ pub enum Message {
         /// Sequence counter (wraps); a repeat means no new conversion.
         seq: u8,
     },
+    /// A tracked pose (robot or object).
+    Pose {
+        /// Node id.
+        node: u8,
+        /// Which body.
+        body: TrackedBody,
+        /// The pose in the world frame; `None` when the markers were not seen.
+        pose: Option<Pose2>,
+        /// Frame sequence, 0..=127 (wraps).
+        seq: u8,
+        /// Capture-to-send time, ms (saturates at 255).
+        age_ms: u8,
+    },
     /// The robot's heartbeat.
     Heartbeat {
         /// Node id.
@@ -99,6 +127,15 @@ pub enum Message {
         /// The drive holds the wheels stopped (stop frame, or no command within the timeout).
         stopped: bool,
     },
+}
+
+/// The body a pose frame is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackedBody {
+    /// The robot itself.
+    Robot,
+    /// The object.
+    Object,
 }
 
 /// A frame that is not one of ours or is malformed.
@@ -245,6 +282,44 @@ pub fn encode(m: &Message) -> Result<CanFrame, HalError> {
                 &[seq, u8::from(standstill), PROTOCOL_VERSION],
             ))
         }
+        Message::Pose {
+            node,
+            body,
+            pose,
+            seq,
+            age_ms,
+        } => {
+            node_check(node, Device::Tracking)?;
+            let base = match body {
+                TrackedBody::Robot => ROBOT_POSE_BASE,
+                TrackedBody::Object => OBJECT_POSE_BASE,
+            };
+            let mut b = [0u8; 8];
+            if let Some(p) = pose {
+                let theta = geometry::wrap_angle(p.theta);
+                for (i, (v, lsb)) in [
+                    (p.x, POSITION_LSB_M),
+                    (p.y, POSITION_LSB_M),
+                    (theta, ANGLE_LSB_RAD),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    let q = (v / lsb).round();
+                    if !(q.is_finite() && q >= f64::from(i16::MIN) && q <= f64::from(i16::MAX)) {
+                        return Err(HalError::InvalidCommand {
+                            device: Device::Tracking,
+                            index: i,
+                            value: v,
+                        });
+                    }
+                    b[2 * i..2 * i + 2].copy_from_slice(&(q as i16).to_le_bytes());
+                }
+            }
+            b[6] = age_ms;
+            b[7] = u8::from(pose.is_some()) | ((seq & 0x7F) << 1);
+            Ok(frame(base + u16::from(node), &b))
+        }
         Message::DriveHeartbeat { node, seq, stopped } => {
             node_check(node, Device::Motors)?;
             Ok(frame(
@@ -263,6 +338,8 @@ pub fn decode(f: &CanFrame) -> Result<Message, DecodeError> {
         0x100..=0x17F => (COMMAND_BASE, id - COMMAND_BASE),
         0x180..=0x1FF => (ENCODER_BASE, id - ENCODER_BASE),
         0x200..=0x27F => (LOAD_CELL_BASE, id - LOAD_CELL_BASE),
+        0x280..=0x2FF => (ROBOT_POSE_BASE, id - ROBOT_POSE_BASE),
+        0x300..=0x37F => (OBJECT_POSE_BASE, id - OBJECT_POSE_BASE),
         0x700..=0x77F => (HEARTBEAT_BASE, id - HEARTBEAT_BASE),
         0x780..=0x7FF => (DRIVE_HEARTBEAT_BASE, id - DRIVE_HEARTBEAT_BASE),
         _ => return Err(DecodeError::UnknownId { id }),
@@ -271,7 +348,7 @@ pub fn decode(f: &CanFrame) -> Result<Message, DecodeError> {
     let node = node as u8;
     let expected = match base {
         STOP_BASE => 0,
-        COMMAND_BASE | ENCODER_BASE => 8,
+        COMMAND_BASE | ENCODER_BASE | ROBOT_POSE_BASE | OBJECT_POSE_BASE => 8,
         LOAD_CELL_BASE => 6,
         _ => 3,
     };
@@ -293,6 +370,27 @@ pub fn decode(f: &CanFrame) -> Result<Message, DecodeError> {
             node,
             rad_s: bytes_to_speeds(d),
         },
+        ROBOT_POSE_BASE | OBJECT_POSE_BASE => {
+            let v = |i: usize| f64::from(i16::from_le_bytes([d[2 * i], d[2 * i + 1]]));
+            let valid = d[7] & 1 == 1;
+            Message::Pose {
+                node,
+                body: if base == ROBOT_POSE_BASE {
+                    TrackedBody::Robot
+                } else {
+                    TrackedBody::Object
+                },
+                pose: valid.then(|| {
+                    Pose2::new(
+                        v(0) * POSITION_LSB_M,
+                        v(1) * POSITION_LSB_M,
+                        v(2) * ANGLE_LSB_RAD,
+                    )
+                }),
+                seq: d[7] >> 1,
+                age_ms: d[6],
+            }
+        }
         LOAD_CELL_BASE => {
             let status = match d[4] {
                 0 => SampleStatus::Valid,
@@ -423,8 +521,8 @@ mod tests {
         assert!(encode(&nan).is_err());
         assert!(encode(&Message::Stop { node: 0x80 }).is_err());
         assert_eq!(
-            decode(&CanFrame::new(0x300, &[]).unwrap()),
-            Err(DecodeError::UnknownId { id: 0x300 })
+            decode(&CanFrame::new(0x400, &[]).unwrap()),
+            Err(DecodeError::UnknownId { id: 0x400 })
         );
         assert_eq!(
             decode(&CanFrame::new(0x101, &[0; 4]).unwrap()),
@@ -434,6 +532,46 @@ mod tests {
                 expected: 8
             })
         );
+        let p = Message::Pose {
+            node: 2,
+            body: TrackedBody::Object,
+            pose: Some(Pose2::new(1.23456, -2.5, 3.1)),
+            seq: 130,
+            age_ms: 12,
+        };
+        match decode(&encode(&p).unwrap()).unwrap() {
+            Message::Pose {
+                node: 2,
+                body: TrackedBody::Object,
+                pose: Some(q),
+                seq: 2,
+                age_ms: 12,
+            } => {
+                assert!((q.x - 1.23456).abs() <= POSITION_LSB_M / 2.0 + 1e-12);
+                assert!((q.y + 2.5).abs() <= POSITION_LSB_M / 2.0 + 1e-12);
+                assert!((q.theta - 3.1).abs() <= ANGLE_LSB_RAD / 2.0 + 1e-12);
+            }
+            other => panic!("{other:?}"),
+        }
+        let lost = Message::Pose {
+            node: 2,
+            body: TrackedBody::Robot,
+            pose: None,
+            seq: 5,
+            age_ms: 0,
+        };
+        assert_eq!(decode(&encode(&lost).unwrap()).unwrap(), lost);
+        let far = Message::Pose {
+            node: 2,
+            body: TrackedBody::Robot,
+            pose: Some(Pose2::new(7.0, 0.0, 0.0)),
+            seq: 5,
+            age_ms: 0,
+        };
+        assert!(matches!(
+            encode(&far),
+            Err(HalError::InvalidCommand { index: 0, .. })
+        ));
         let hb = encode(&Message::DriveHeartbeat {
             node: 3,
             seq: 1,
