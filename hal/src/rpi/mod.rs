@@ -4,9 +4,9 @@
 //!
 //! The pin map is [`RpiConfig`] (serde, validated). The composition, [`compose`], is generic
 //! over the embedded-hal 1.0 traits and tested here with embedded-hal-mock; opening the real
-//! peripherals with rppal (feature `rpi`) is [`open`]. rppal 0.22 implements embedded-hal's
-//! `I2c` and `OutputPin` but not `SetDutyCycle`, so [`RpiPwm`] adapts its hardware PWM channels
-//! and its software PWM on any GPIO.
+//! peripherals with rppal (feature `rpi`) is `open`. rppal 0.22 implements embedded-hal's
+//! `I2c` and `OutputPin` but not `SetDutyCycle`, so `RpiPwm` (feature `rpi`) adapts its hardware
+//! PWM channels and its software PWM on any GPIO.
 
 #[cfg(feature = "rpi")]
 mod rppal_backend;
