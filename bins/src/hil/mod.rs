@@ -397,3 +397,167 @@ pub fn run_wall_clock<B: CanBus + Send>(
     }
     Ok((rig.stats(), report))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hal::can::InMemoryBus;
+    use rand::SeedableRng;
+    use std::sync::{Arc, Mutex};
+
+    fn rig(cfg: RigConfig) -> (HilRig<InMemoryBus>, InMemoryBus) {
+        let s = scenario::builtin::builtin(scenario::builtin::DEFAULT).unwrap();
+        let world = sim::SimWorld::new(
+            &s.sim_params().unwrap(),
+            &s.object().unwrap().shape,
+            s.path_poses().unwrap()[0],
+            &[geometry::Pose2::new(0.5, 0.5, 0.0)],
+            sim::load_cell::SimRng::seed_from_u64(3),
+        )
+        .unwrap();
+        let (robot, rig_end) = InMemoryBus::pair(1024);
+        (
+            HilRig::new(Arc::new(Mutex::new(world)), 0, rig_end, cfg).unwrap(),
+            robot,
+        )
+    }
+
+    fn drain(bus: &mut InMemoryBus) -> Vec<Message> {
+        let mut v = Vec::new();
+        while let Some(f) = bus.try_recv().unwrap() {
+            v.push(protocol::decode(&f).unwrap());
+        }
+        v
+    }
+
+    fn send(bus: &mut InMemoryBus, m: Message) {
+        bus.send(&protocol::encode(&m).unwrap()).unwrap();
+    }
+
+    fn wheel_cmd(rig: &HilRig<InMemoryBus>) -> [f64; 4] {
+        lock(rig.world()).plant().robots()[0].wheel_cmd_rad_s
+    }
+
+    #[test]
+    fn commands_feedback_heartbeats_stop_and_timeout() {
+        let (mut rig, mut robot) = rig(RigConfig {
+            node: 3,
+            ..Default::default()
+        });
+        assert!(rig.is_stopped(), "stopped until the first command");
+        send(
+            &mut robot,
+            Message::WheelCommand {
+                node: 3,
+                rad_s: [1.0, 2.0, 3.0, 4.0],
+            },
+        );
+        // Another node's command and a robot heartbeat of another version are ignored.
+        send(
+            &mut robot,
+            Message::WheelCommand {
+                node: 4,
+                rad_s: [9.0; 4],
+            },
+        );
+        let mut hb = protocol::encode(&Message::Heartbeat {
+            node: 3,
+            seq: 1,
+            standstill: false,
+        })
+        .unwrap();
+        hb.data[2] = protocol::PROTOCOL_VERSION + 1;
+        robot.send(&hb).unwrap();
+        for _ in 0..50 {
+            rig.step().unwrap();
+        }
+        assert_eq!(wheel_cmd(&rig), [1.0, 2.0, 3.0, 4.0]);
+        let st = rig.stats();
+        assert_eq!((st.commands, st.ignored_frames), (1, 2));
+        let got = drain(&mut robot);
+        let count = |f: &dyn Fn(&Message) -> bool| got.iter().filter(|m| f(m)).count();
+        // 50 steps of 1 ms: feedback after the steps ending at 1, 10, 20, …, 50 ms → 6 encoder
+        // and 6 load-cell frames; one heartbeat (at 1 ms; 20 Hz, the next is due at 51 ms).
+        assert_eq!(count(&|m| matches!(m, Message::Encoder { node: 3, .. })), 6);
+        assert_eq!(
+            count(&|m| matches!(m, Message::LoadCell { node: 3, .. })),
+            6
+        );
+        assert_eq!(
+            count(&|m| matches!(
+                m,
+                Message::DriveHeartbeat {
+                    node: 3,
+                    stopped: false,
+                    ..
+                }
+            )),
+            1
+        );
+        assert!(count(&|m| matches!(m, Message::Pose { node: 3, .. })) >= 2);
+        // Stop frame: zero at once.
+        send(&mut robot, Message::Stop { node: 3 });
+        rig.step().unwrap();
+        assert!(rig.is_stopped());
+        assert_eq!(wheel_cmd(&rig), [0.0; 4]);
+        // Command again, then silence: stopped after the drive timeout, counted once.
+        send(
+            &mut robot,
+            Message::WheelCommand {
+                node: 3,
+                rad_s: [1.0; 4],
+            },
+        );
+        rig.step().unwrap();
+        assert_eq!(wheel_cmd(&rig), [1.0; 4]);
+        for _ in 0..101 {
+            rig.step().unwrap();
+        }
+        assert!(rig.is_stopped());
+        assert_eq!(wheel_cmd(&rig), [0.0; 4]);
+        assert_eq!(rig.stats().timeouts, 1);
+        // The next heartbeat (within 50 ms) says so.
+        for _ in 0..50 {
+            rig.step().unwrap();
+        }
+        let stopped_hb = drain(&mut robot)
+            .into_iter()
+            .rev()
+            .find(|m| matches!(m, Message::DriveHeartbeat { .. }));
+        assert!(matches!(
+            stopped_hb,
+            Some(Message::DriveHeartbeat { stopped: true, .. })
+        ));
+    }
+
+    #[test]
+    fn config_validation_and_wall_clock_run() {
+        let bad = RigConfig {
+            heartbeat_rate_hz: 5.0,
+            ..Default::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("heartbeat_rate_hz")
+        );
+        let (mut rig, mut robot) = rig(RigConfig::default());
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        let (stats, report) = run_wall_clock(
+            &mut rig,
+            crate::rt::RtConfig {
+                rate_hz: 1000.0,
+                priority: None,
+                cpu: None,
+                lock_memory: false,
+                spin_us: 0,
+            },
+            Some(0.1),
+            &stop,
+        )
+        .unwrap();
+        assert_eq!((stats.steps, report.ticks), (100, 100));
+        assert!(drain(&mut robot).len() >= 20);
+    }
+}
