@@ -4,7 +4,9 @@
 
 pub mod batch_summary;
 pub mod cli;
+pub mod hil;
 pub mod metrics;
 pub mod report;
+pub mod rt;
 pub mod runlog;
 pub mod sim_run;
