@@ -5,8 +5,7 @@
 //! orientation error below 1° 95 % of the time in Push.
 //!
 //! The bounds are the (the paper reports 2.9–4.0 cm max and 0.8–1.5 cm median). Each test
-//! prints its figures, so `cargo test -p cotransport-tests --release -- --ignored --nocapture`
-//! shows how far the current tuning is from them.
+//! prints its figures: `cargo test -p cotransport-tests --test paper_experiments -- --nocapture`.
 
 use cotransport::metrics::Metrics;
 use cotransport::runlog::RunLog;
@@ -116,26 +115,18 @@ fn rect_square() {
 }
 
 #[test]
-#[ignore = "not met yet: path-error standstill (max 18.8 cm, median 4.7 cm) with the current tuning"]
 fn plus_sine() {
     experiment("plus-sine");
 }
 
 #[test]
-#[ignore = "not met yet: path-error standstill (max 14.9 cm, median 6.9 cm) with the current tuning"]
 fn t_edgy() {
     experiment("t-edgy");
 }
 
+/// The paper ran the L-shape ten times; all ten succeeded, orientation error p95 < 0.75°. (The
+/// scenario's own seed, 1, is one of the ten.)
 #[test]
-#[ignore = "not met yet: path-error standstill (max 15.1 cm, median 2.2 cm) with the current tuning"]
-fn l_circle() {
-    experiment("l-circle");
-}
-
-/// The paper ran the L-shape ten times; all ten succeeded, orientation error p95 < 0.75°.
-#[test]
-#[ignore = "not met yet: 0 of 10 seeds succeed with the current tuning"]
 fn l_circle_ten_seeds() {
     let s = full("l-circle");
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());

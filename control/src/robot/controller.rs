@@ -708,7 +708,9 @@ impl RobotController {
         let n = a.n;
         let slot = a.slot;
         match self.allocator.allocate(&problem, &mut self.forces[..n]) {
-            Ok(status) => (self.forces[slot], status),
+            // The solver meets its box to rounding (5 N can come out as 5 + 1e-15); the robot
+            // is never asked for more than its limit.
+            Ok(status) => (self.forces[slot].clamp(0.0, a.f_max()[slot]), status),
             Err(_) => (0.0, AllocationStatus::Infeasible),
         }
     }
