@@ -240,7 +240,7 @@ fn stick_correction(
         lx * lx + ly * ly <= p.cap * p.cap
     });
     if !feasible {
-        return false;
+        return rigid_distribution(points, sum, vel, s, [ax, ay, b]);
     }
     for p in points.iter_mut() {
         p.lambda.x += p.cap * (ax - b * p.r.y);
@@ -248,6 +248,52 @@ fn stick_correction(
     }
     sum.force += Vec2::new(ax, ay) * s.friction_impulse;
     sum.torque += b * s.stick_j * s.friction_impulse;
+    vel.obj_v = Vec2::zeros();
+    vel.obj_w = 0.0;
+    true
+}
+
+/// Second stick candidate, tried when the rigid correction of the warm start leaves a disc: the
+/// whole friction impulse the object needs to stop, spread rigidly over the support,
+/// `λ_k = cap_k (α + β ⊥r_k)` with `(α, β)` giving the total (the warm start's sum plus the
+/// correction `[ax, ay, b]`, in the same normalised units as [`stick_correction`]). Gauss–Seidel
+/// leaves the impulses of a stuck object unevenly loaded (the first points in the sweep order
+/// saturate), so the correction of the warm start often fails although the load is well inside
+/// the limit surface; this candidate does not depend on that history. Accepted only when every
+/// impulse lies in its disc (then it is an exact solution: zero slip, admissible impulses, the
+/// required total); the sum is recomputed from the new impulses.
+fn rigid_distribution(
+    points: &mut [FrictionPoint],
+    sum: &mut FrictionSum,
+    vel: &mut Velocities,
+    s: &SolveSettings,
+    [ax, ay, b]: [f64; 3],
+) -> bool {
+    let px = sum.force.x / s.friction_impulse + ax;
+    let py = sum.force.y / s.friction_impulse + ay;
+    let pb = sum.torque / (s.stick_j * s.friction_impulse) + b;
+    // Unit discs: the candidate impulse over its cap.
+    let feasible = points.iter().all(|p| {
+        let lx = px - pb * p.r.y;
+        let ly = py + pb * p.r.x;
+        lx * lx + ly * ly <= 1.0
+    });
+    if !feasible {
+        return false;
+    }
+    let (mut sx, mut sy, mut st) = (0.0, 0.0, 0.0);
+    for p in points.iter_mut() {
+        let lx = p.cap * (px - pb * p.r.y);
+        let ly = p.cap * (py + pb * p.r.x);
+        p.lambda = Vec2::new(lx, ly);
+        sx += lx;
+        sy += ly;
+        st += p.r.x * ly - p.r.y * lx;
+    }
+    *sum = FrictionSum {
+        force: Vec2::new(sx, sy),
+        torque: st,
+    };
     vel.obj_v = Vec2::zeros();
     vel.obj_w = 0.0;
     true
