@@ -37,7 +37,7 @@ fn pushing_plant(params: &SimParams, settle_steps: usize) -> Plant {
 
 fn bench(c: &mut Criterion) {
     // From t = 1 s the robots are still bumping into contact and hitting their traction limits
-    // (stick–slip transients: Gauss–Seidel sweeps every step); from t = 4 s the push is steady.
+    // (the friction is re-solved nearly every step); from t = 4 s the push is steady.
     let cases = [
         ("default_grid_4cm_from_1s", 0.04, 1000),
         ("default_grid_4cm_from_4s", 0.04, 4000),

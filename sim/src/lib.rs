@@ -19,6 +19,7 @@ pub mod load_cell;
 pub mod mecanum;
 pub mod params;
 pub mod plant;
+mod slide;
 mod solver;
 pub mod support;
 pub mod tracking;

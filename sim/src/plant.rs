@@ -17,6 +17,7 @@
 
 use crate::contact::{disc_edge_contacts, tip_penetration};
 use crate::mecanum::MecanumGeometry;
+use crate::slide::SlideSupport;
 use crate::solver::{
     self, Drive, FrictionPoint, FrictionSum, NormalContact, Other, SolveSettings, Velocities,
 };
@@ -103,6 +104,7 @@ pub struct Plant {
     robots: Vec<RobotState>,
     load: ExternalLoad,
     points: Vec<FrictionPoint>,
+    slide: SlideSupport,
     friction_sum: FrictionSum,
     stick_j: f64,
     contacts: Vec<NormalContact>,
@@ -153,6 +155,7 @@ impl Plant {
                 }
             })
             .collect();
+        let slide = SlideSupport::new(points.iter().map(|p| (p.r.x, p.r.y, p.cap, p.m_eff)));
         let cap_total: f64 = points.iter().map(|p| p.cap).sum();
         let stick_j = if cap_total > 0.0 {
             points
@@ -189,6 +192,7 @@ impl Plant {
             robots,
             load: ExternalLoad::default(),
             points,
+            slide,
             friction_sum: FrictionSum::default(),
             stick_j,
             contacts: Vec::with_capacity(n * (e + n)),
@@ -364,6 +368,7 @@ impl Plant {
             &mut self.drives,
             &mut vel,
             &settings,
+            &mut self.slide,
         );
         self.object.velocity = obj_rot.apply(vel.obj_v);
         self.object.omega = vel.obj_w;
@@ -477,7 +482,8 @@ impl Plant {
         self.max_penetration
     }
 
-    /// Gauss–Seidel friction sweeps used in the last step (0 when the warm start already solved it).
+    /// Gauss–Seidel friction sweeps used in the last step (0 when the warm start, a stick candidate
+    /// or the sliding Newton solve already solved it).
     pub fn last_pgs_iterations(&self) -> usize {
         self.last_iterations
     }

@@ -14,6 +14,7 @@
 //! driving the normal separation velocity to a Baumgarte bias that removes the overlap beyond a
 //! slop. Normals pass through the disc centres, so contacts exert no torque on robots.
 
+use crate::slide::{self, Anchor, SlideProblem, SlideScales, SlideSupport};
 use geometry::{Vec2, cross2};
 
 /// A support point as the solver sees it.
@@ -158,13 +159,18 @@ pub(crate) struct SolveSettings {
 ///
 /// - An object whose every point moves slower than ~1e-12 m/s after warm start is already solved
 ///   (zero slip, impulses inside their discs): no sweep.
-/// - While the object clearly slides, a cheap Jacobi-style residual pass (no dependency chain)
-///   first asks how much one more sweep would change the *net* friction wrench; below `rel_tol`
-///   of `μ m g` the warm start stands. Only the net wrench acts on a rigid body, so this bounds the
-///   error of the motion, not just of some impulse.
-/// - Otherwise Gauss–Seidel sweeps (contacts, then support points) until no constraint changes a
-///   velocity by more than `tol`, or (sliding) the relative criterion above holds and no contact
-///   changed a velocity by more than `rel_tol` of the sliding speed.
+/// - While not clearly sliding, the two stick candidates ([`stick_correction`]) give an exact
+///   zero-slip solution when the load is inside the limit surface.
+/// - While the object clearly slides, Newton on its twist ([`slide::solve`]) reaches the sweeps'
+///   fixed point and is accepted only if one more Jacobi update of every point would change the
+///   *net* friction wrench by less than `rel_tol` of `μ m g` (proved by the bound in
+///   [`slide::within`]). Only the net wrench acts on a rigid body, so this bounds the error of
+///   the motion, not just of some impulse. After the robot side moved the object, the same bound
+///   decides whether the friction needs solving again.
+/// - Otherwise (Newton gave up: the object is stopping, or turns about a support point)
+///   Gauss–Seidel sweeps (contacts, then support points) until no constraint changes a velocity by
+///   more than `tol`, or (sliding) a Jacobi-style residual pass shows the relative criterion
+///   above and no contact changed a velocity by more than `rel_tol` of the sliding speed.
 pub(crate) fn solve(
     points: &mut [FrictionPoint],
     sum: &mut FrictionSum,
@@ -172,9 +178,20 @@ pub(crate) fn solve(
     drives: &mut [Drive],
     vel: &mut Velocities,
     s: &SolveSettings,
+    slide: &mut SlideSupport,
 ) -> usize {
     let mut sweeps = 0;
     let m_r = 1.0 / vel.inv_m_robot;
+    let scales = SlideScales {
+        friction_impulse: s.friction_impulse,
+        lever: s.lever,
+        rel_tol: s.rel_tol,
+        sliding_speed: s.sliding_speed,
+        reach: s.reach,
+    };
+    // The Newton iterate whose fixed point the impulses are, while they come from `slide::solve`.
+    let mut anchor: Option<Anchor> = None;
+    let mut newton_failed = false;
     for _ in 0..s.max_iter {
         // The robot-side constraints (wheel grip, disc contacts) are few and cheap: settle them
         // against the current friction before paying for a friction sweep (block Gauss–Seidel).
@@ -193,16 +210,56 @@ pub(crate) fn solve(
         }
         let sliding = speed > s.sliding_speed;
         if !sliding && stick_correction(points, sum, vel, s) {
+            anchor = None;
             continue; // the object is at rest now; settle the robot side against that
         }
         // Contact changes count relative to the sliding speed too: they are re-solved next step
         // from this step's impulses anyway.
-        if sliding
-            && max_dv <= s.tol.max(s.rel_tol * speed)
-            && wrench_residual(points, vel, s) <= s.rel_tol
-        {
-            break;
+        if sliding && max_dv <= s.tol.max(s.rel_tol * speed) {
+            let settled = match anchor {
+                // Bounded without a pass over the points (see `slide::within`).
+                Some(a) => slide::within(
+                    &slide.bound,
+                    &a,
+                    &scales,
+                    [vel.obj_v.x, vel.obj_v.y, vel.obj_w],
+                ),
+                // After Gauss–Seidel sweeps (Newton gave up this step).
+                None if newton_failed => wrench_residual(points, vel, s) <= s.rel_tol,
+                // Nothing yet: the first Newton evaluation is the check.
+                None => false,
+            };
+            if settled {
+                break;
+            }
         }
+        if sliding && !newton_failed {
+            let problem = SlideProblem {
+                m: 1.0 / vel.inv_m,
+                i: 1.0 / vel.inv_i,
+                free: [
+                    vel.obj_v.x - sum.force.x * vel.inv_m,
+                    vel.obj_v.y - sum.force.y * vel.inv_m,
+                    vel.obj_w - sum.torque * vel.inv_i,
+                ],
+                start: [vel.obj_v.x, vel.obj_v.y, vel.obj_w],
+            };
+            if let Some(sol) = slide::solve(slide, &problem, &scales) {
+                for (p, (lx, ly)) in points.iter_mut().zip(slide.impulses()) {
+                    p.lambda = Vec2::new(lx, ly);
+                }
+                *sum = FrictionSum {
+                    force: Vec2::new(sol.sum[0], sol.sum[1]),
+                    torque: sol.sum[2],
+                };
+                vel.obj_v = Vec2::new(sol.twist[0], sol.twist[1]);
+                vel.obj_w = sol.twist[2];
+                anchor = Some(sol.anchor);
+                continue; // settle the robot side against the new friction
+            }
+            newton_failed = true;
+        }
+        anchor = None;
         max_dv = max_dv.max(friction_sweep(points, sum, vel));
         sweeps += 1;
         if max_dv <= s.tol {
