@@ -2,8 +2,13 @@
 //! real time on one core: 100 s simulated (100 000 steps) in ≤ 0.2 s, i.e. ≤ 2 µs per step.
 //!
 //! `cargo bench -p sim --bench plant`
+//!
+//! Each case is measured twice: wall time (criterion's default) and the benchmark thread's CPU
+//! time (`cpu/…`). On a shared machine wall time also counts the time slices other jobs take;
+//! CPU time is what the plant itself costs.
 
-use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use geometry::Pose2;
 use geometry::boxes::{PaperObject, outline};
 use sim::{Plant, SimParams};
@@ -35,34 +40,116 @@ fn pushing_plant(params: &SimParams, settle_steps: usize) -> Plant {
     plant
 }
 
-fn bench(c: &mut Criterion) {
+/// CPU time of the calling thread (`CLOCK_THREAD_CPUTIME_ID`).
+struct ThreadCpu;
+
+fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant Linux supports.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+impl Measurement for ThreadCpu {
+    type Intermediate = u64;
+    type Value = u64;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, start: u64) -> u64 {
+        thread_cpu_ns() - start
+    }
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &NanosFormatter
+    }
+}
+
+/// Nanoseconds shown as ns/µs/ms/s, like criterion's wall-time output.
+struct NanosFormatter;
+
+impl ValueFormatter for NanosFormatter {
+    fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+        let (factor, unit) = if typical < 1e3 {
+            (1.0, "ns")
+        } else if typical < 1e6 {
+            (1e-3, "µs")
+        } else if typical < 1e9 {
+            (1e-6, "ms")
+        } else {
+            (1e-9, "s")
+        };
+        values.iter_mut().for_each(|v| *v *= factor);
+        unit
+    }
+    fn scale_throughputs(&self, _: f64, _: &Throughput, values: &mut [f64]) -> &'static str {
+        values.iter_mut().for_each(|v| *v = 1e9 / *v);
+        "runs/s"
+    }
+    fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+fn cases() -> Vec<(&'static str, Plant)> {
     // From t = 1 s the robots are still bumping into contact and hitting their traction limits
     // (the friction is re-solved nearly every step); from t = 4 s the push is steady.
-    let cases = [
+    [
         ("default_grid_4cm_from_1s", 0.04, 1000),
         ("default_grid_4cm_from_4s", 0.04, 4000),
         ("grid_2cm_from_1s", 0.02, 1000),
-    ];
-    for (name, spacing, settle) in cases {
+    ]
+    .into_iter()
+    .map(|(name, spacing, settle)| {
         let params = SimParams {
             grid_spacing_m: spacing,
             ..SimParams::default()
         };
-        let start = pushing_plant(&params, settle);
+        (name, pushing_plant(&params, settle))
+    })
+    .collect()
+}
+
+fn run_1s(mut p: Plant) -> Pose2 {
+    for _ in 0..1000 {
+        p.step();
+    }
+    black_box(p.object().pose)
+}
+
+fn bench_cpu(c: &mut Criterion<ThreadCpu>) {
+    for (name, start) in cases() {
+        c.bench_function(
+            &format!("cpu/plant_1s_simulated_5_robots_plus_{name}"),
+            |b| b.iter_batched(|| start.clone(), run_1s, BatchSize::SmallInput),
+        );
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    for (name, start) in cases() {
         c.bench_function(&format!("plant_1s_simulated_5_robots_plus_{name}"), |b| {
-            b.iter_batched(
-                || start.clone(),
-                |mut p| {
-                    for _ in 0..1000 {
-                        p.step();
-                    }
-                    black_box(p.object().pose)
-                },
-                BatchSize::SmallInput,
-            )
+            b.iter_batched(|| start.clone(), run_1s, BatchSize::SmallInput)
         });
     }
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);
+criterion_group! {
+    name = cpu;
+    config = Criterion::default().with_measurement(ThreadCpu);
+    targets = bench_cpu
+}
+criterion_main!(benches, cpu);
