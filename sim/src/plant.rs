@@ -10,7 +10,9 @@
 //!    slip above it: the same disc constraint as floor friction, with a moving target); and
 //!    non-penetration of robot discs against the object's edges and each other (pushing through
 //!    the disc is therefore physical, and unmeasured). The robot's turn rate follows its
-//!    wheel-commanded rate the same way, within the traction torque;
+//!    wheel-commanded rate the same way, within the traction torque. While the object clearly
+//!    slides, its friction block reaches the same fixed point by Newton on its twist
+//!    (`slide.rs`); while it sticks, by exact stick candidates;
 //! 4. positions from the new velocities (semi-implicit Euler).
 //!
 //! The step allocates nothing: every buffer is sized in [`Plant::new`].
