@@ -22,4 +22,4 @@ pub use bus::{Bus, BusError, Envelope, Receiver, RobotId};
 pub use inproc::{FaultConfig, InProcessBus, InProcessNetwork};
 pub use message::{Agreement, FormationProposal, Message, PositionClaim};
 pub use robot_io::{ForceStatus, RobotSensorsMsg, TrackedRobot, TrackingMsg, WheelCommandMsg};
-pub use runtime::{DesiredWrenchMsg, RobotStatusMsg, StandstillMsg};
+pub use runtime::{AssignmentMsg, DesiredWrenchMsg, RobotStatusMsg, StandstillMsg};

@@ -27,6 +27,8 @@ pub enum Message {
     WheelCommand(crate::robot_io::WheelCommandMsg),
     /// A simulated robot's encoder and load-cell readings (world → robot).
     RobotSensors(crate::robot_io::RobotSensorsMsg),
+    /// An organizer's hand-over of a formation slot and path to its robot.
+    Assignment(crate::runtime::AssignmentMsg),
 }
 
 impl Message {
@@ -42,6 +44,7 @@ impl Message {
             Message::Tracking(_) => "tracking_poses",
             Message::WheelCommand(_) => "wheel_command",
             Message::RobotSensors(_) => "robot_sensors",
+            Message::Assignment(_) => "assignment",
         }
     }
 
@@ -53,7 +56,8 @@ impl Message {
             | Message::DesiredWrench(_)
             | Message::Tracking(_)
             | Message::WheelCommand(_)
-            | Message::RobotSensors(_) => true,
+            | Message::RobotSensors(_)
+            | Message::Assignment(_) => true,
             Message::FormationProposal(_)
             | Message::Agreement(_)
             | Message::PositionClaim(_)

@@ -26,6 +26,10 @@ pub struct RobotStatusMsg {
     pub f_meas: f64,
     /// Estimated pose `[x, y, θ]`, world.
     pub pose: [f64; 3],
+    /// Offset along the edge from the desired contact point, m (0 when not on the object).
+    pub lateral_error: f64,
+    /// Heading error against the contact frame, rad (0 when not on the object).
+    pub orientation_error: f64,
     /// The allocation QP found the softened wrench infeasible.
     pub allocation_infeasible: bool,
     /// Latched standstill, as text (empty when none).
@@ -54,4 +58,23 @@ pub struct StandstillMsg {
     pub source: RobotId,
     /// Why.
     pub reason: String,
+}
+
+/// An organizer's hand-over to its robot (organizer and robot may be separate processes): the
+/// robot's slot in an agreed formation and the path there. The robot rebuilds the grasp-map
+/// columns and its contact point from `positions` and the object's feasible contact set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AssignmentMsg {
+    /// Robot the assignment is for.
+    pub robot: RobotId,
+    /// Formation id (negotiation digest).
+    pub formation: u64,
+    /// This robot's slot, an index into `positions`.
+    pub slot: usize,
+    /// Contact positions `w ∈ I_e` per slot, m of arc length.
+    pub positions: Vec<f64>,
+    /// Force limit per slot, N (as many as `positions`).
+    pub f_max: Vec<f64>,
+    /// Navigation waypoints `[x, y]`, world frame, m.
+    pub waypoints: Vec<[f64; 2]>,
 }

@@ -132,6 +132,8 @@ fn python_samples() -> Vec<(&'static str, Header, Message)> {
                 f_des: 2.5,
                 f_meas: 2.25,
                 pose: [1.0, -2.0, 0.5],
+                lateral_error: 0.125,
+                orientation_error: -0.0625,
                 allocation_infeasible: true,
                 standstill: "watchdog".into(),
             }),
@@ -228,6 +230,18 @@ fn python_samples() -> Vec<(&'static str, Header, Message)> {
                 reason: "stop: überlast".into(),
             }),
         ),
+        (
+            "assignment",
+            h(10),
+            Message::Assignment(AssignmentMsg {
+                robot: 7,
+                formation: (-3i64) as u64,
+                slot: 1,
+                positions: vec![0.25, 0.5, 1.75],
+                f_max: vec![5.0, 5.0, 4.0],
+                waypoints: vec![[0.0, -1.0], [0.5, -0.75]],
+            }),
+        ),
     ]
 }
 
@@ -285,6 +299,10 @@ fn python_decodes_what_rust_encodes() {
             Message::Agreement(_) => assert_eq!(json["assignment"][0], 2),
             Message::Standstill(_) => assert_eq!(json["reason"], "stop: überlast"),
             Message::RobotSensors(_) => assert_eq!(json["force_status"], 1),
+            Message::Assignment(_) => {
+                assert_eq!(json["formation"], -3);
+                assert_eq!(json["waypoints"][1][1], -0.75);
+            }
             _ => {}
         }
     }

@@ -72,6 +72,8 @@ fn status(robot: RobotId, stamp: f64) -> Message {
         f_des: 2.5,
         f_meas: 2.4,
         pose: [1.0, -2.0, 0.5],
+        lateral_error: 0.0,
+        orientation_error: 0.0,
         allocation_infeasible: false,
         standstill: "none yet".into(),
     })

@@ -40,11 +40,11 @@ fn message() -> impl Strategy<Value = Message> {
             any::<[bool; 3]>(),
             finite(),
             finite(),
-            v3(),
+            (v3(), finite(), finite()),
             text()
         )
             .prop_map(
-                |(robot, stamp, mode, formation, b, f_des, f_meas, pose, s)| {
+                |(robot, stamp, mode, formation, b, f_des, f_meas, (pose, lat, ori), s)| {
                     Message::RobotStatus(RobotStatusMsg {
                         robot,
                         stamp,
@@ -55,6 +55,8 @@ fn message() -> impl Strategy<Value = Message> {
                         f_des,
                         f_meas,
                         pose,
+                        lateral_error: lat,
+                        orientation_error: ori,
                         allocation_infeasible: b[2],
                         standstill: s,
                     })
@@ -164,6 +166,23 @@ fn message() -> impl Strategy<Value = Message> {
             }),
         (id(), text())
             .prop_map(|(source, reason)| Message::Standstill(StandstillMsg { source, reason })),
+        (
+            id(),
+            any::<u64>(),
+            proptest::collection::vec((finite(), finite()), 1..6),
+            any::<prop::sample::Index>(),
+            proptest::collection::vec(v2(), 0..20)
+        )
+            .prop_map(|(robot, formation, pf, slot, waypoints)| {
+                Message::Assignment(AssignmentMsg {
+                    robot,
+                    formation,
+                    slot: slot.index(pf.len()),
+                    positions: pf.iter().map(|p| p.0).collect(),
+                    f_max: pf.iter().map(|p| p.1).collect(),
+                    waypoints,
+                })
+            }),
     ]
 }
 
@@ -260,6 +279,8 @@ fn status() -> RobotStatusMsg {
         f_des: 1.0,
         f_meas: 0.9,
         pose: [0.0, 1.0, 0.1],
+        lateral_error: 0.01,
+        orientation_error: -0.02,
         allocation_infeasible: false,
         standstill: String::new(),
     }

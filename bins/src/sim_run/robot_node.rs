@@ -122,6 +122,8 @@ impl RobotNode {
             f_des: st.f_des,
             f_meas: st.f_meas,
             pose,
+            lateral_error: st.lateral_error,
+            orientation_error: st.orientation_error,
             allocation_infeasible: st.allocation_infeasible,
             standstill: st.standstill.map(|r| format!("{r:?}")).unwrap_or_default(),
         };

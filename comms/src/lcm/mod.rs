@@ -30,6 +30,9 @@ use std::sync::{Arc, Mutex, MutexGuard, Weak};
 use std::thread::JoinHandle;
 use std::time::{SystemTime, UNIX_EPOCH};
 
+/// Channel name start of the endpoints' private probes (never delivered nor recorded).
+const PROBE_PREFIX: &str = "LCMBUS_PROBE_";
+
 /// How long [`LcmBus::new`] waits for its own probe to come back.
 const PROBE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(3);
 
@@ -68,6 +71,19 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 
 type Queue = Mutex<VecDeque<Envelope>>;
 
+/// A packet as it came off the network, before decoding: what a recorder writes to an LCM log.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RawPacket {
+    /// Channel name on the wire, [`LcmConfig::channel_prefix`] included.
+    pub channel: String,
+    /// Receive time, µs since the Unix epoch (liblcm's stamp).
+    pub recv_utime: i64,
+    /// The payload.
+    pub data: Vec<u8>,
+}
+
+type RawQueue = Mutex<VecDeque<RawPacket>>;
+
 struct Shared {
     /// This endpoint's private probe channel, and whether the probe came back.
     probe_channel: String,
@@ -75,16 +91,34 @@ struct Shared {
     prefix: String,
     queue_capacity: usize,
     subs: Mutex<BTreeMap<String, Vec<Weak<Queue>>>>,
+    taps: Mutex<Vec<Weak<RawQueue>>>,
     filter: Mutex<SequenceFilter>,
     stats: Mutex<LcmStats>,
 }
 
 impl Shared {
     /// One packet from the receive thread.
-    fn on_packet(&self, wire_channel: &str, bytes: &[u8]) {
+    fn on_packet(&self, wire_channel: &str, bytes: &[u8], recv_utime: i64) {
         if wire_channel == self.probe_channel {
             self.probe_seen.store(true, Ordering::Release);
             return;
+        }
+        if wire_channel.starts_with(self.prefix.as_str()) && !wire_channel.starts_with(PROBE_PREFIX)
+        {
+            let mut taps = lock(&self.taps);
+            taps.retain(|w| w.strong_count() > 0);
+            for t in taps.iter().filter_map(Weak::upgrade) {
+                let mut q = lock(&t);
+                if q.len() >= self.queue_capacity {
+                    q.pop_front();
+                    lock(&self.stats).overflowed += 1;
+                }
+                q.push_back(RawPacket {
+                    channel: wire_channel.to_owned(),
+                    recv_utime,
+                    data: bytes.to_vec(),
+                });
+            }
         }
         let queues: Vec<Arc<Queue>> = {
             let mut subs = lock(&self.subs);
@@ -182,18 +216,23 @@ unsafe extern "C" fn on_lcm_packet(
 ) {
     // SAFETY: liblcm passes a valid receive buffer and channel string for this call only, and
     // `user` is the `Shared` the receive thread keeps alive while it handles packets.
-    let (bytes, channel, shared) = unsafe {
+    let (bytes, channel, shared, utime) = unsafe {
         let rbuf = &*rbuf;
         let bytes: &[u8] = if rbuf.data.is_null() || rbuf.data_size == 0 {
             &[]
         } else {
             std::slice::from_raw_parts(rbuf.data as *const u8, rbuf.data_size as usize)
         };
-        (bytes, CStr::from_ptr(channel), &*(user as *const Shared))
+        (
+            bytes,
+            CStr::from_ptr(channel),
+            &*(user as *const Shared),
+            rbuf.recv_utime,
+        )
     };
     // A panic must not cross into C; the packet is simply lost then.
     let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match channel.to_str() {
-        Ok(ch) => shared.on_packet(ch, bytes),
+        Ok(ch) => shared.on_packet(ch, bytes, utime),
         Err(_) => {
             let mut s = lock(&shared.stats);
             s.received += 1;
@@ -283,11 +322,12 @@ impl LcmBus {
         let publisher = Instance::create(&cfg.url)?;
         let receiver = Instance::create(&cfg.url)?;
         let shared = Arc::new(Shared {
-            probe_channel: format!("LCMBUS_PROBE_{id}_{:x}", session),
+            probe_channel: format!("{PROBE_PREFIX}{id}_{:x}", session),
             probe_seen: AtomicBool::new(false),
             prefix: cfg.channel_prefix.clone(),
             queue_capacity: cfg.queue_capacity,
             subs: Mutex::new(BTreeMap::new()),
+            taps: Mutex::new(Vec::new()),
             filter: Mutex::new(SequenceFilter::new()),
             stats: Mutex::new(LcmStats::default()),
         });
@@ -345,6 +385,15 @@ impl LcmBus {
     /// This endpoint's session (incarnation) as sent in every header.
     pub fn session(&self) -> u64 {
         self.session
+    }
+
+    /// A raw feed of every packet on every channel under this endpoint's prefix (subscribed or
+    /// not, undecoded, duplicates included), in arrival order: for recording a run as an LCM log.
+    /// Holds `queue_capacity` packets; poll it often.
+    pub fn tap(&mut self) -> RawTap {
+        let queue = Arc::new(Mutex::new(VecDeque::new()));
+        lock(&self.shared.taps).push(Arc::downgrade(&queue));
+        RawTap { queue }
     }
 
     /// What the receive side did so far.
@@ -434,6 +483,18 @@ pub struct LcmReceiver {
 
 impl Receiver for LcmReceiver {
     fn try_recv(&mut self) -> Option<Envelope> {
+        lock(&self.queue).pop_front()
+    }
+}
+
+/// A raw feed from [`LcmBus::tap`].
+pub struct RawTap {
+    queue: Arc<RawQueue>,
+}
+
+impl RawTap {
+    /// The next packet received, if any.
+    pub fn try_recv(&mut self) -> Option<RawPacket> {
         lock(&self.queue).pop_front()
     }
 }

@@ -131,6 +131,16 @@ pub enum EncodeError {
     /// The message kind has no LCM type.
     #[error("message kind `{0}` has no LCM type")]
     Unsupported(&'static str),
+    /// Two arrays that share one count member have different lengths.
+    #[error("field `{field}` has length {len}, but its count member says {expected}")]
+    Mismatch {
+        /// Field.
+        field: &'static str,
+        /// Its length.
+        len: usize,
+        /// The length of the array whose count it shares.
+        expected: usize,
+    },
 }
 
 /// Longest string accepted, bytes (status texts and standstill reasons are short).

@@ -41,6 +41,7 @@ pub fn encode_message(header: &Header, msg: &Message) -> Result<Vec<u8>, EncodeE
         Message::Tracking(m) => encode_stamped(header, m),
         Message::WheelCommand(m) => encode_stamped(header, m),
         Message::RobotSensors(m) => encode_stamped(header, m),
+        Message::Assignment(m) => encode_stamped(header, m),
     }
 }
 
@@ -57,6 +58,7 @@ pub fn lcm_type_name(msg: &Message) -> &'static str {
         Message::Tracking(_) => <crate::TrackingMsg as B>::SCHEMA.name,
         Message::WheelCommand(_) => <crate::WheelCommandMsg as B>::SCHEMA.name,
         Message::RobotSensors(_) => <crate::RobotSensorsMsg as B>::SCHEMA.name,
+        Message::Assignment(_) => <crate::AssignmentMsg as B>::SCHEMA.name,
     }
 }
 
@@ -95,6 +97,8 @@ pub fn decode_message(bytes: &[u8]) -> Result<(Header, Message), DecodeError> {
         body::<RobotSensorsMsg, _>(&mut r, Message::RobotSensors)
     } else if fp == fingerprint_of(&schema::STANDSTILL) {
         body::<StandstillMsg, _>(&mut r, Message::Standstill)
+    } else if fp == fingerprint_of(&schema::ASSIGNMENT) {
+        body::<AssignmentMsg, _>(&mut r, Message::Assignment)
     } else {
         Err(DecodeError::UnknownFingerprint(fp))
     }?;

@@ -148,6 +148,8 @@ pub static ROBOT_STATUS: Schema = Schema {
         prim("f_des", "double"),
         prim("f_meas", "double"),
         prim_arr("pose", "double", &[Dim::Const("3")]),
+        prim("lateral_error", "double"),
+        prim("orientation_error", "double"),
         prim("allocation_infeasible", "boolean"),
         prim("standstill", "string"),
     ],
@@ -277,8 +279,28 @@ pub static STANDSTILL: Schema = Schema {
     members: &[HDR, prim("source", "int64_t"), prim("reason", "string")],
 };
 
+/// `cotransport.assignment`.
+pub static ASSIGNMENT: Schema = Schema {
+    name: "cotransport.assignment",
+    members: &[
+        HDR,
+        prim("robot", "int64_t"),
+        prim("formation", "int64_t"),
+        prim("slot", "int32_t"),
+        prim("num_positions", "int32_t"),
+        prim_arr("positions", "double", &[Dim::Var("num_positions")]),
+        prim_arr("f_max", "double", &[Dim::Var("num_positions")]),
+        prim("num_waypoints", "int32_t"),
+        prim_arr(
+            "waypoints",
+            "double",
+            &[Dim::Var("num_waypoints"), Dim::Const("2")],
+        ),
+    ],
+};
+
 /// Every type, for lookup by fingerprint and for the lcm-gen cross-check.
-pub static ALL: [&Schema; 11] = [
+pub static ALL: [&Schema; 12] = [
     &HEADER,
     &ROBOT_STATUS,
     &TRACKED_ROBOT,
@@ -290,6 +312,7 @@ pub static ALL: [&Schema; 11] = [
     &WHEEL_COMMAND,
     &ROBOT_SENSORS,
     &STANDSTILL,
+    &ASSIGNMENT,
 ];
 
 #[cfg(test)]
@@ -300,9 +323,9 @@ mod tests {
     /// `comms/lcm/*.lcm`; `tests/lcmgen_fingerprint.rs` re-runs lcm-gen and compares live.
     #[test]
     fn base_hashes_match_lcm_gen_output() {
-        let expected: [(&Schema, u64); 11] = [
+        let expected: [(&Schema, u64); 12] = [
             (&HEADER, 0x13a1ae83a9b8bb70),
-            (&ROBOT_STATUS, 0x0de99709c14aca2b),
+            (&ROBOT_STATUS, 0xefa9377aac599da6),
             (&TRACKED_ROBOT, 0x1a28af634fd820b2),
             (&TRACKING_POSES, 0x16ae746188a48717),
             (&DESIRED_WRENCH, 0xec89a217ca2cad76),
@@ -312,6 +335,7 @@ mod tests {
             (&WHEEL_COMMAND, 0xe12688f6e6a84baa),
             (&ROBOT_SENSORS, 0x181e3e86b2fcc471),
             (&STANDSTILL, 0xb7b81390143f6bc1),
+            (&ASSIGNMENT, 0x00e3abad1d7ddefb),
         ];
         for (s, h) in expected {
             assert_eq!(s.base_hash(), h, "{}", s.name);

@@ -7,12 +7,14 @@ use super::schema::{self, Schema};
 use crate::bus::RobotId;
 use crate::message::{Agreement, FormationProposal, PositionClaim};
 use crate::robot_io::{ForceStatus, RobotSensorsMsg, TrackedRobot, TrackingMsg, WheelCommandMsg};
-use crate::runtime::{DesiredWrenchMsg, RobotStatusMsg, StandstillMsg};
+use crate::runtime::{AssignmentMsg, DesiredWrenchMsg, RobotStatusMsg, StandstillMsg};
 
 /// Most robots in one tracking frame, proposal, agreement or `have` list.
 pub const MAX_ROBOTS: usize = 64;
 /// Most look-ahead wrenches in a desired-wrench message.
 pub const MAX_LOOKAHEAD: usize = 1024;
+/// Most waypoints in an assignment.
+pub const MAX_WAYPOINTS: usize = 1024;
 
 /// An LCM type: its schema (hence fingerprint) and its members' encoding.
 pub trait LcmType: Sized {
@@ -159,6 +161,8 @@ pub type WheelCommandLcm = Stamped<WheelCommandMsg>;
 pub type RobotSensorsLcm = Stamped<RobotSensorsMsg>;
 /// `cotransport.standstill`.
 pub type StandstillLcm = Stamped<StandstillMsg>;
+/// `cotransport.assignment`.
+pub type AssignmentLcm = Stamped<AssignmentMsg>;
 
 impl Body for RobotStatusMsg {
     const SCHEMA: &'static Schema = &schema::ROBOT_STATUS;
@@ -173,6 +177,8 @@ impl Body for RobotStatusMsg {
         w.finite("robot_status.f_des", self.f_des)?;
         w.finite("robot_status.f_meas", self.f_meas)?;
         w.finite_array("robot_status.pose", &self.pose)?;
+        w.finite("robot_status.lateral_error", self.lateral_error)?;
+        w.finite("robot_status.orientation_error", self.orientation_error)?;
         w.bool(self.allocation_infeasible);
         w.string("robot_status.standstill", &self.standstill)
     }
@@ -188,6 +194,8 @@ impl Body for RobotStatusMsg {
             f_des: r.finite("robot_status.f_des")?,
             f_meas: r.finite("robot_status.f_meas")?,
             pose: r.finite_array("robot_status.pose")?,
+            lateral_error: r.finite("robot_status.lateral_error")?,
+            orientation_error: r.finite("robot_status.orientation_error")?,
             allocation_infeasible: r.bool("robot_status.allocation_infeasible")?,
             standstill: r.string("robot_status.standstill")?,
         })
@@ -467,6 +475,60 @@ impl Body for StandstillMsg {
         Ok(Self {
             source: r.u32("standstill.source")?,
             reason: r.string("standstill.reason")?,
+        })
+    }
+}
+
+impl Body for AssignmentMsg {
+    const SCHEMA: &'static Schema = &schema::ASSIGNMENT;
+
+    fn encode_body(&self, w: &mut Writer) -> Result<(), EncodeError> {
+        if self.f_max.len() != self.positions.len() {
+            return Err(EncodeError::Mismatch {
+                field: "assignment.f_max",
+                len: self.f_max.len(),
+                expected: self.positions.len(),
+            });
+        }
+        w.i64(i64::from(self.robot));
+        w.u64_bits(self.formation);
+        w.index("assignment.slot", self.slot)?;
+        w.count("assignment.num_positions", self.positions.len(), MAX_ROBOTS)?;
+        w.finite_array("assignment.positions", &self.positions)?;
+        w.finite_array("assignment.f_max", &self.f_max)?;
+        w.count(
+            "assignment.num_waypoints",
+            self.waypoints.len(),
+            MAX_WAYPOINTS,
+        )?;
+        for p in &self.waypoints {
+            w.finite_array("assignment.waypoints", p)?;
+        }
+        Ok(())
+    }
+
+    fn decode_body<S: Source + ?Sized>(r: &mut Reader<'_, S>) -> Result<Self, DecodeError> {
+        let robot = r.u32("assignment.robot")?;
+        let formation = r.u64_bits("assignment.formation")?;
+        let slot = r.index("assignment.slot")?;
+        let n = r.count("assignment.num_positions", MAX_ROBOTS, 16)?;
+        let positions = (0..n)
+            .map(|_| r.finite("assignment.positions"))
+            .collect::<Result<_, _>>()?;
+        let f_max = (0..n)
+            .map(|_| r.finite("assignment.f_max"))
+            .collect::<Result<_, _>>()?;
+        let m = r.count("assignment.num_waypoints", MAX_WAYPOINTS, 16)?;
+        let waypoints = (0..m)
+            .map(|_| r.finite_array("assignment.waypoints"))
+            .collect::<Result<_, _>>()?;
+        Ok(Self {
+            robot,
+            formation,
+            slot,
+            positions,
+            f_max,
+            waypoints,
         })
     }
 }

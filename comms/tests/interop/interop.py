@@ -16,7 +16,7 @@ import cotransport  # noqa: E402
 
 TYPES = ["header", "robot_status", "tracked_robot", "tracking_poses", "desired_wrench",
          "formation_proposal", "agreement", "position_claim", "wheel_command", "robot_sensors",
-         "standstill"]
+         "standstill", "assignment"]
 
 
 def hdr(seq):
@@ -33,7 +33,8 @@ def build():
     m = cotransport.robot_status()
     m.hdr = hdr(1); m.robot = 7; m.stamp = 0.5; m.mode = 3; m.formation = -1
     m.in_contact = True; m.near_target = False; m.f_des = 2.5; m.f_meas = 2.25
-    m.pose = [1.0, -2.0, 0.5]; m.allocation_infeasible = True; m.standstill = "watchdog"
+    m.pose = [1.0, -2.0, 0.5]; m.lateral_error = 0.125; m.orientation_error = -0.0625
+    m.allocation_infeasible = True; m.standstill = "watchdog"
     out["robot_status"] = m
     m = cotransport.tracking_poses()
     m.hdr = hdr(2); m.stamp = 1.5; m.object_visible = True; m.object_pose = [0.1, 0.2, 0.3]
@@ -73,6 +74,11 @@ def build():
     m = cotransport.standstill()
     m.hdr = hdr(9); m.source = 7; m.reason = "stop: überlast"
     out["standstill"] = m
+    m = cotransport.assignment()
+    m.hdr = hdr(10); m.robot = 7; m.formation = -3; m.slot = 1
+    m.num_positions = 3; m.positions = [0.25, 0.5, 1.75]; m.f_max = [5.0, 5.0, 4.0]
+    m.num_waypoints = 2; m.waypoints = [[0.0, -1.0], [0.5, -0.75]]
+    out["assignment"] = m
     return out
 
 
