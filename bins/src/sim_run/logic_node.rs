@@ -1,20 +1,20 @@
 //! The control logic node (10 Hz): object pose from tracking → desired wrench for the robots, the
 //! look-ahead for the organizers, and the path-error standstill.
 
+use super::node_io::TrackingSource;
 use super::robot_node::channels;
-use comms::{Bus, DesiredWrenchMsg, InProcessBus, Message, StandstillMsg};
+use comms::{Bus, DesiredWrenchMsg, Message, StandstillMsg};
 use control::logic::{ControlLogic, LogicOutput};
 use estimation::PoseFilter;
 use geometry::Vec3;
 use hal::Time;
-use sim::SharedWorld;
 
 /// The logic node.
 pub struct LogicNode {
     logic: ControlLogic,
     filter: PoseFilter,
-    world: SharedWorld,
-    bus: InProcessBus,
+    tracking: Box<dyn TrackingSource>,
+    bus: Box<dyn Bus>,
     last_seq: u64,
     path_error_limit: f64,
     stopped: bool,
@@ -28,14 +28,14 @@ impl LogicNode {
     pub fn new(
         logic: ControlLogic,
         filter: PoseFilter,
-        world: SharedWorld,
-        bus: InProcessBus,
+        tracking: Box<dyn TrackingSource>,
+        bus: Box<dyn Bus>,
         path_error_limit: f64,
     ) -> Self {
         Self {
             logic,
             filter,
-            world,
+            tracking,
             bus,
             last_seq: 0,
             path_error_limit,
@@ -53,8 +53,7 @@ impl LogicNode {
     /// One 10 Hz tick. Returns a standstill reason when the path error limit was exceeded.
     pub fn tick(&mut self, now: Time) -> Option<String> {
         {
-            let w = sim::hal_backend::lock(&self.world);
-            let f = w.tracking_frame();
+            let f = self.tracking.latest();
             if f.seq != self.last_seq && f.delivered <= now {
                 self.last_seq = f.seq;
                 if let Some(p) = f.object {

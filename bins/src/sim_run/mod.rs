@@ -4,6 +4,7 @@
 //! scenario and a seed.
 
 pub mod logic_node;
+pub mod node_io;
 pub mod organizer_node;
 pub mod robot_node;
 
@@ -59,7 +60,7 @@ pub struct RunOptions {
 }
 
 /// Robot ids are 0..N; the control logic uses this id on the bus.
-const LOGIC_ID: u32 = 1000;
+pub const LOGIC_ID: u32 = 1000;
 
 /// Runs one simulated transport. `progress(sim_time_s, path_progress)` is called about once per
 /// simulated second.
@@ -101,7 +102,7 @@ pub fn simulate(
             hal,
             // Robot nodes are 100 + i on the bus; the organizers, which negotiate as members
             // 0..N, are i.
-            net.endpoint(i as u32 + 100),
+            Box::new(net.endpoint(i as u32 + 100)),
         )?)));
     }
     let mut organizers = Vec::with_capacity(n);
@@ -122,11 +123,11 @@ pub fn simulate(
                 n,
                 organizer: plug_in,
                 negotiation: s.negotiation.clone(),
-                bus: net.endpoint(i as u32),
+                bus: Box::new(net.endpoint(i as u32)),
                 set: set.clone(),
                 shape: object.shape.clone(),
-                world: world.clone(),
-                robot: robot.clone(),
+                tracking: Box::new(world.clone()),
+                robot: Box::new(robot.clone()),
                 nav: s.nav_config(),
                 f_max: s.robots.max_force,
                 params: s.organizer_config().problem,
@@ -139,8 +140,8 @@ pub fn simulate(
     let logic = Rc::new(RefCell::new(LogicNode::new(
         logic,
         filter,
-        world.clone(),
-        net.endpoint(LOGIC_ID),
+        Box::new(world.clone()),
+        Box::new(net.endpoint(LOGIC_ID)),
         s.path_error_limit,
     )));
     let eval_path = s.logic_path()?;

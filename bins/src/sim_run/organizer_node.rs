@@ -2,9 +2,10 @@
 //! negotiates the formation with the other organizers, plans the robot's path to its slot and
 //! hands the robot its [`Assignment`].
 
-use super::robot_node::{RobotNode, channels};
-use comms::{Bus, InProcessBus, Message, Receiver, RobotId};
-use control::robot::{Assignment, Mode};
+use super::node_io::{AssignmentSink, TrackingSource};
+use super::robot_node::channels;
+use comms::{Bus, Message, Receiver, RobotId};
+use control::robot::Mode;
 use geometry::{FeasibleSet, Polygon, Pose2, Vec2, Vec3};
 use hal::Time;
 use organization::navigation::{NavConfig, Obstacles, plan_path, pre_contact_pose};
@@ -12,9 +13,6 @@ use organization::negotiation::{NegotiationConfig, Negotiator};
 use organization::{
     Decision, FormationEvaluator, FormationParams, Organizer, RobotMode, RobotState,
 };
-use sim::SharedWorld;
-use std::cell::RefCell;
-use std::rc::Rc;
 
 /// A formation change the node adopted (for the run log).
 #[derive(Debug, Clone)]
@@ -35,14 +33,14 @@ pub struct OrganizerNode {
     organizer: Box<dyn Organizer>,
     negotiator: Negotiator,
     neg_channel: String,
-    bus: InProcessBus,
+    bus: Box<dyn Bus>,
     rx_neg: Box<dyn Receiver>,
     rx_wrench: Box<dyn Receiver>,
     rx_status: Box<dyn Receiver>,
     set: FeasibleSet,
     shape: Polygon,
-    world: SharedWorld,
-    robot: Rc<RefCell<RobotNode>>,
+    tracking: Box<dyn TrackingSource>,
+    robot: Box<dyn AssignmentSink>,
     nav: NavConfig,
     f_max: f64,
     f_d: Vec3,
@@ -69,15 +67,15 @@ pub struct OrganizerNodeParts {
     /// Negotiation settings.
     pub negotiation: NegotiationConfig,
     /// Bus endpoint (id = robot id).
-    pub bus: InProcessBus,
+    pub bus: Box<dyn Bus>,
     /// Feasible set of the object.
     pub set: FeasibleSet,
     /// Object footprint in S.
     pub shape: Polygon,
-    /// The world (read for tracking frames only).
-    pub world: SharedWorld,
+    /// Where the tracking frames come from.
+    pub tracking: Box<dyn TrackingSource>,
     /// The robot this organizer serves.
-    pub robot: Rc<RefCell<RobotNode>>,
+    pub robot: Box<dyn AssignmentSink>,
     /// Navigation grid settings.
     pub nav: NavConfig,
     /// Force limit per robot, N.
@@ -111,7 +109,7 @@ impl OrganizerNode {
             mut bus,
             set,
             shape,
-            world,
+            tracking,
             robot,
             nav,
             f_max,
@@ -132,7 +130,7 @@ impl OrganizerNode {
             bus,
             set,
             shape,
-            world,
+            tracking,
             robot,
             nav,
             f_max,
@@ -169,13 +167,12 @@ impl OrganizerNode {
     }
 
     /// Measured poses from the latest delivered tracking frame: object, robots.
-    fn observe(&self, now: Time) -> Option<(Pose2, Vec<Option<Pose2>>)> {
-        let w = sim::hal_backend::lock(&self.world);
-        let f = w.tracking_frame();
+    fn observe(&mut self, now: Time) -> Option<(Pose2, Vec<Option<Pose2>>)> {
+        let f = self.tracking.latest();
         if f.delivered > now {
             return None;
         }
-        Some((f.object?, f.robots.clone()))
+        Some((f.object?, f.robots))
     }
 
     /// Periodic re-planning: run the plug-in, and start a negotiation round with a proposal.
@@ -403,13 +400,9 @@ impl OrganizerNode {
                     path.insert(0, p);
                 }
                 tracing::debug!(robot = self.index, ?path, "planned path");
-                match Assignment::new(digest, slot, &columns, &f_max, target, &path) {
-                    Ok(a) => {
-                        self.robot.borrow_mut().ctrl.assign(a);
-                        None
-                    }
-                    Err(e) => Some(e),
-                }
+                self.robot
+                    .assign(digest, slot, positions, &columns, &f_max, target, &path)
+                    .err()
             }
             Err(e) => {
                 self.unplanned = Some((digest, positions.to_vec(), slot));

@@ -1,9 +1,9 @@
 //! One simulated robot: its onboard controller on the sim HAL, wired to the bus (wrench in,
 //! status out, standstill both ways).
 
-use comms::{Bus, InProcessBus, Message, Receiver, RobotStatusMsg, StandstillMsg};
+use comms::{Bus, Message, Receiver, RobotStatusMsg, StandstillMsg};
 use control::robot::{Mode, RobotController, TickReport};
-use hal::Time;
+use hal::{RobotHal, Time};
 use safety::ExternalSource;
 use sim::SimRobot;
 
@@ -17,14 +17,27 @@ pub mod channels {
     pub const STANDSTILL: &str = "STANDSTILL";
 }
 
+/// How a node treats its teammates' statuses when they come from other processes (over LCM);
+/// the in-process run uses the defaults, which leave its behaviour unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PeerOptions {
+    /// Stamp a teammate's status with this node's clock on receipt instead of trusting the
+    /// sender's stamp (other processes have other clocks).
+    pub restamp_on_receipt: bool,
+    /// A teammate heard from before that stays silent this long while this robot is on the
+    /// object (Contact or Push) latches a standstill naming it, s; `None` = no such watch.
+    pub silent_peer_timeout: Option<f64>,
+}
+
 /// A robot node.
-pub struct RobotNode {
+pub struct RobotNode<H = SimRobot> {
     /// Index of the robot (slot in the world, position in the member list).
     pub index: usize,
     /// The onboard controller.
     pub ctrl: RobotController,
-    hal: SimRobot,
-    bus: InProcessBus,
+    hal: H,
+    bus: Box<dyn Bus>,
+    peers: PeerOptions,
     rx_wrench: Box<dyn Receiver>,
     rx_status: Box<dyn Receiver>,
     rx_stop: Box<dyn Receiver>,
@@ -32,25 +45,49 @@ pub struct RobotNode {
     announced_standstill: bool,
 }
 
-impl RobotNode {
+impl<H: RobotHal> RobotNode<H> {
     /// A node for robot `index` of `n`.
     pub fn new(
         index: usize,
         n: usize,
         ctrl: RobotController,
-        hal: SimRobot,
-        mut bus: InProcessBus,
+        hal: H,
+        mut bus: Box<dyn Bus>,
     ) -> anyhow::Result<Self> {
         Ok(Self {
             index,
             ctrl,
             hal,
+            peers: PeerOptions::default(),
             rx_wrench: bus.subscribe(channels::WRENCH)?,
             rx_status: bus.subscribe(channels::STATUS)?,
             rx_stop: bus.subscribe(channels::STANDSTILL)?,
             bus,
             team: vec![None; n],
             announced_standstill: false,
+        })
+    }
+
+    /// Sets how teammates' statuses are treated (see [`PeerOptions`]).
+    pub fn set_peer_options(&mut self, peers: PeerOptions) {
+        self.peers = peers;
+    }
+
+    /// The robot's hardware.
+    pub fn hal_mut(&mut self) -> &mut H {
+        &mut self.hal
+    }
+
+    /// The teammate (index) whose status is older than the silent-peer timeout, if any.
+    fn silent_peer(&self, now: Time) -> Option<usize> {
+        let limit = self.peers.silent_peer_timeout?;
+        let on_object = matches!(self.ctrl.mode(), Mode::Contact | Mode::Push);
+        if !on_object {
+            return None;
+        }
+        self.team.iter().enumerate().find_map(|(i, s)| {
+            let s = s.as_ref()?;
+            (i != self.index && now.as_secs_f64() - s.stamp > limit).then_some(i)
         })
     }
 
@@ -69,14 +106,22 @@ impl RobotNode {
             }
         }
         while let Some(env) = self.rx_status.try_recv() {
-            if let Message::RobotStatus(s) = env.msg
+            if let Message::RobotStatus(mut s) = env.msg
                 && let Some(slot) = self.team.get_mut(s.robot as usize)
             {
+                if self.peers.restamp_on_receipt {
+                    s.stamp = now.as_secs_f64();
+                }
                 let newer = slot.as_ref().is_none_or(|old| old.stamp <= s.stamp);
                 if newer {
                     *slot = Some(s);
                 }
             }
+        }
+        if let Some(peer) = self.silent_peer(now) {
+            tracing::warn!(robot = self.index, peer, "teammate silent: standstill");
+            self.ctrl
+                .request_standstill(ExternalSource::Peer { robot: peer as u32 }, now);
         }
         let me = self.ctrl.status();
         let ready = me.formation_id.is_some_and(|f| {

@@ -1,0 +1,57 @@
+//! What the nodes read and hand on, independent of where they run: in one process on the
+//! simulator (`cotransport run`) or as separate processes over LCM (`cotransport launch`).
+
+use super::robot_node::RobotNode;
+use control::robot::Assignment;
+use geometry::{ContactPoint, Vec2, Vec3};
+use sim::{SharedWorld, TrackingFrame};
+use std::cell::RefCell;
+use std::rc::Rc;
+
+/// Where the motion-capture frames come from.
+pub trait TrackingSource {
+    /// The newest frame (sequence 0 before the first). `delivered` is when it reached this node,
+    /// `stamp` when the cameras measured it, both on the node's clock.
+    fn latest(&mut self) -> TrackingFrame;
+}
+
+impl TrackingSource for SharedWorld {
+    fn latest(&mut self) -> TrackingFrame {
+        sim::hal_backend::lock(self).tracking_frame().clone()
+    }
+}
+
+/// Where an organizer hands its robot the agreed slot and path.
+pub trait AssignmentSink {
+    /// Hands over robot's slot `slot` of formation `digest` (contact positions `positions`,
+    /// grasp-map `columns`, force limits `f_max`, the slot's contact point `target`) and the
+    /// navigation path `path` (world frame). Errors (as text) when the assignment is malformed.
+    #[allow(clippy::too_many_arguments)]
+    fn assign(
+        &mut self,
+        digest: u64,
+        slot: usize,
+        positions: &[f64],
+        columns: &[Vec3],
+        f_max: &[f64],
+        target: ContactPoint,
+        path: &[Vec2],
+    ) -> Result<(), String>;
+}
+
+impl<H: hal::RobotHal> AssignmentSink for Rc<RefCell<RobotNode<H>>> {
+    fn assign(
+        &mut self,
+        digest: u64,
+        slot: usize,
+        _positions: &[f64],
+        columns: &[Vec3],
+        f_max: &[f64],
+        target: ContactPoint,
+        path: &[Vec2],
+    ) -> Result<(), String> {
+        let a = Assignment::new(digest, slot, columns, f_max, target, path)?;
+        self.borrow_mut().ctrl.assign(a);
+        Ok(())
+    }
+}
