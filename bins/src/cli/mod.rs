@@ -3,6 +3,7 @@
 pub mod analyze;
 pub mod batch;
 pub mod check;
+pub mod launch;
 pub mod report;
 pub mod run;
 
@@ -82,9 +83,13 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         jobs: usize,
     },
-    /// Rebuild metrics.json and report.html from a recorded log.json (or a run folder).
+    /// The same transport as `run`, one OS process per robot and organizer plus the world,
+    /// over LCM UDP multicast in real time; the same outputs, plus the recording run.lcmlog.
+    Launch(launch::LaunchArgs),
+    /// Rebuild metrics.json and report.html from a recorded log.json (or a run folder), or from
+    /// an LCM event log of a `launch` run (run.lcmlog, or one lcm-logger wrote).
     Report {
-        /// The log.json of a run, or its folder.
+        /// The log.json of a run, its folder, or an LCM event log.
         log: PathBuf,
         /// Output folder (default: the log's folder).
         #[arg(long)]
@@ -137,5 +142,28 @@ pub fn run(cli: Cli) -> Result<()> {
         })
         .map(|_| ()),
         Command::Report { log, out } => report::report(&log, out, false).map(|_| ()),
+        Command::Launch(a) => launch::launch_cmd(&a).map(|_| ()),
+    }
+}
+
+/// Logging to stderr, filtered by `RUST_LOG` (default `warn`): for every binary.
+pub fn init_tracing() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+}
+
+/// Exit status 0, or 1 with `error: …` on stderr.
+pub fn exit_code(r: Result<()>) -> std::process::ExitCode {
+    match r {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
     }
 }

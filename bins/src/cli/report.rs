@@ -2,8 +2,8 @@
 //! recorded run, without simulating again. LOG is a `log.json` written by `run` or `batch`, or the
 //! run folder holding one; DIR defaults to the log's folder.
 //!
-//! The rebuilding itself ([`rebuild`]) takes a [`RunLog`], not a file, so that logs gathered in
-//! other ways (an LCM recording of `launch`) can be fed to it once they can be read.
+//! LOG may also be an LCM event log (`run.lcmlog` of `launch`, or one `lcm-logger` recorded):
+//! the run log is rebuilt from its messages first ([`crate::recording`]).
 
 use crate::metrics::Metrics;
 use crate::report::atomic::write_files_atomically;
@@ -52,17 +52,23 @@ pub fn log_path(arg: &Path) -> PathBuf {
     }
 }
 
-/// Runs `cotransport report`; returns the metrics. Prints them unless `quiet`.
+/// Runs `cotransport report`; returns the metrics. Prints them unless `quiet`. An LCM event
+/// log (told by its sync word) is turned into a run log first ([`crate::recording`]).
 pub fn report(arg: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Metrics> {
     let path = log_path(arg);
-    let log = read_run_log(&path)?;
-    let original = std::fs::read(&path)
-        .with_context(|| format!("cannot read the run log {}", path.display()))?;
+    let (log, original) = if crate::recording::is_event_log(&path) {
+        (crate::recording::read_recording(&path)?, None)
+    } else {
+        let log = read_run_log(&path)?;
+        let original = std::fs::read(&path)
+            .with_context(|| format!("cannot read the run log {}", path.display()))?;
+        (log, Some(original))
+    };
     let out = out.unwrap_or_else(|| match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     });
-    let metrics = rebuild(&out, &log, Some(&original))?;
+    let metrics = rebuild(&out, &log, original.as_deref())?;
     if !quiet {
         super::run::print_metrics(
             &log.header.scenario,

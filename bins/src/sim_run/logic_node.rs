@@ -53,7 +53,7 @@ impl LogicNode {
     /// One 10 Hz tick. Returns a standstill reason when the path error limit was exceeded.
     pub fn tick(&mut self, now: Time) -> Option<String> {
         {
-            let f = self.tracking.latest();
+            let f = self.tracking.latest(now);
             if f.seq != self.last_seq && f.delivered <= now {
                 self.last_seq = f.seq;
                 if let Some(p) = f.object {

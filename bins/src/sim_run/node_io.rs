@@ -10,13 +10,13 @@ use std::rc::Rc;
 
 /// Where the motion-capture frames come from.
 pub trait TrackingSource {
-    /// The newest frame (sequence 0 before the first). `delivered` is when it reached this node,
-    /// `stamp` when the cameras measured it, both on the node's clock.
-    fn latest(&mut self) -> TrackingFrame;
+    /// The newest frame at `now` (sequence 0 before the first). `delivered` is when it reached
+    /// this node, `stamp` when the cameras measured it, both on the node's clock.
+    fn latest(&mut self, now: hal::Time) -> TrackingFrame;
 }
 
 impl TrackingSource for SharedWorld {
-    fn latest(&mut self) -> TrackingFrame {
+    fn latest(&mut self, _now: hal::Time) -> TrackingFrame {
         sim::hal_backend::lock(self).tracking_frame().clone()
     }
 }

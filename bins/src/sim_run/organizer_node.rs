@@ -168,7 +168,7 @@ impl OrganizerNode {
 
     /// Measured poses from the latest delivered tracking frame: object, robots.
     fn observe(&mut self, now: Time) -> Option<(Pose2, Vec<Option<Pose2>>)> {
-        let f = self.tracking.latest();
+        let f = self.tracking.latest(now);
         if f.delivered > now {
             return None;
         }

@@ -1,0 +1,22 @@
+//! `cotransport-world`: the simulated plant and motion capture on the wall clock, serving the
+//! robot processes over LCM (started by `cotransport launch`; see docs/cli.md).
+
+use clap::Parser;
+use cotransport::lcm_run::{ProcessArgs, world::run_world};
+
+/// The simulated world of a multi-process run.
+#[derive(Debug, Parser)]
+#[command(name = "cotransport-world", version, about)]
+struct Args {
+    #[command(flatten)]
+    common: ProcessArgs,
+    /// Stop after this much simulated (= wall) time, s (default: run until SIGINT/SIGTERM).
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+fn main() -> std::process::ExitCode {
+    cotransport::cli::init_tracing();
+    let a = Args::parse();
+    cotransport::cli::exit_code(run_world(&a.common, a.duration))
+}

@@ -1,0 +1,91 @@
+//! `cotransport launch SCENARIO [--seed N] [--organizer …] [--out DIR] [--url URL] [--prefix P]`:
+//! the transport as separate processes over LCM (needs the `lcm` feature; see
+//! [`crate::lcm_run::launch`]).
+
+use crate::metrics::Metrics;
+use crate::sim_run::OrganizerKind;
+use anyhow::Result;
+use std::path::PathBuf;
+
+/// Arguments of `launch`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct LaunchArgs {
+    /// Scenario file or built-in name.
+    pub scenario: String,
+    /// Seed (default: the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Organizer plug-in.
+    #[arg(long, value_enum, default_value_t = OrganizerKind::Force)]
+    pub organizer: OrganizerKind,
+    /// Output folder (default: out/SCENARIO-ORGANIZER-seedN-lcm).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// LCM URL (`?ttl=1` reaches the other machines of the subnet).
+    #[arg(long, default_value = "udpm://239.255.76.67:7667?ttl=0")]
+    pub url: String,
+    /// Channel prefix of this run (default: `CT<pid>/`, unique on this machine).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Stop after this much time, s (default: the scenario's time limit).
+    #[arg(long)]
+    pub time_limit: Option<f64>,
+    /// Folder holding cotransport-world, -robot, -organizer (default: beside this binary).
+    #[arg(long)]
+    pub bin_dir: Option<PathBuf>,
+    /// Robustness test: SIGKILL robot I's process at time T s, given as `I@T`.
+    #[arg(long, value_parser = parse_kill)]
+    pub kill_robot: Option<(usize, f64)>,
+}
+
+fn parse_kill(s: &str) -> Result<(usize, f64), String> {
+    let (i, t) = s
+        .split_once('@')
+        .ok_or_else(|| format!("{s:?}: expected ROBOT@SECONDS, e.g. 1@20"))?;
+    let i = i.parse().map_err(|_| format!("{i:?} is no robot index"))?;
+    let t: f64 = t.parse().map_err(|_| format!("{t:?} is no time in s"))?;
+    if !(t.is_finite() && t >= 0.0) {
+        return Err(format!("kill time {t} s must be ≥ 0"));
+    }
+    Ok((i, t))
+}
+
+/// Runs `cotransport launch`.
+#[cfg(feature = "lcm")]
+pub fn launch_cmd(a: &LaunchArgs) -> Result<Metrics> {
+    let s = super::load_scenario(&a.scenario)?;
+    let seed = a.seed.unwrap_or(s.seed);
+    let out = a.out.clone().unwrap_or_else(|| {
+        std::path::Path::new("out").join(format!(
+            "{}-{}-seed{seed}-lcm",
+            s.name,
+            a.organizer.name()
+        ))
+    });
+    let prefix = a
+        .prefix
+        .clone()
+        .unwrap_or_else(|| format!("CT{}/", std::process::id()));
+    crate::lcm_run::launch::launch(&crate::lcm_run::launch::LaunchOptions {
+        process: crate::lcm_run::ProcessArgs {
+            scenario: a.scenario.clone(),
+            seed: Some(seed),
+            organizer: a.organizer,
+            url: a.url.clone(),
+            prefix,
+        },
+        out,
+        time_limit: a.time_limit,
+        bin_dir: a.bin_dir.clone(),
+        kill_robot: a.kill_robot,
+        quiet: false,
+    })
+}
+
+/// Without the `lcm` feature there is no transport to launch over.
+#[cfg(not(feature = "lcm"))]
+pub fn launch_cmd(_a: &LaunchArgs) -> Result<Metrics> {
+    anyhow::bail!(
+        "this cotransport was built without LCM: build with `cargo build --release -p cotransport --features lcm` (needs liblcm-dev)"
+    )
+}

@@ -1,0 +1,333 @@
+//! `cotransport launch SCENARIO`: the world, one robot process and one organizer process per
+//! robot, each a separate OS process talking over LCM; the launcher records every packet of the
+//! run's channels into an LCM event log (`run.lcmlog`, the `lcm-logger` format), stops the
+//! processes when the path is completed, a standstill is announced, a process dies or the time
+//! limit passes, and then writes the same outputs as `run`, rebuilt from the recording
+//! ([`crate::recording`]). Children get SIGTERM when the launcher ends (also when it is killed:
+//! `PR_SET_PDEATHSIG`), so no process outlives a run.
+
+use super::common::{ProcessArgs, RECORDER_ID, install_stop_handler, stop_requested};
+use crate::metrics::Metrics;
+use crate::recording::{LogWriter, RUN_HEADER, RecordedHeader, WORLD_TRUTH, parse_events};
+use crate::runlog::{RUNLOG_VERSION, RunHeader};
+use anyhow::{Context, Result, bail};
+use comms::Message;
+use comms::wire::decode_message;
+use std::io::BufWriter;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Name of the recording in the output folder.
+pub const RECORDING_FILE: &str = "run.lcmlog";
+
+/// What `launch` needs beyond the per-process arguments.
+#[derive(Debug, Clone)]
+pub struct LaunchOptions {
+    /// Arguments passed to every process (scenario, seed, organizer, URL, prefix).
+    pub process: ProcessArgs,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Stop after this much world time, s (default: the scenario's time limit).
+    pub time_limit: Option<f64>,
+    /// Folder of the `cotransport-{world,robot,organizer}` binaries (default: beside this one).
+    pub bin_dir: Option<PathBuf>,
+    /// Kill (SIGKILL) robot process `.0` at world time `.1` s: the robustness test.
+    pub kill_robot: Option<(usize, f64)>,
+    /// No printing.
+    pub quiet: bool,
+}
+
+/// A started child process.
+struct Proc {
+    name: String,
+    child: Child,
+}
+
+/// The children; dropping it stops them all.
+struct Team(Vec<Proc>);
+
+impl Team {
+    fn signal_all(&mut self, sig: libc::c_int) {
+        for p in &mut self.0 {
+            if let Ok(None) = p.child.try_wait() {
+                // SAFETY: kill(2) on our own child's pid; the pid is valid until we reap it.
+                unsafe { libc::kill(p.child.id() as libc::pid_t, sig) };
+            }
+        }
+    }
+
+    /// SIGTERM, up to `grace` to exit, then SIGKILL; reaps all.
+    fn stop(&mut self, grace: Duration) {
+        self.signal_all(libc::SIGTERM);
+        let t0 = Instant::now();
+        while t0.elapsed() < grace
+            && self
+                .0
+                .iter_mut()
+                .any(|p| matches!(p.child.try_wait(), Ok(None)))
+        {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        for p in &mut self.0 {
+            if let Ok(None) = p.child.try_wait() {
+                tracing::warn!(process = %p.name, "did not stop on SIGTERM: killed");
+                let _ = p.child.kill();
+            }
+            let _ = p.child.wait();
+        }
+    }
+
+    /// The first child that has exited, with its status.
+    fn exited(&mut self) -> Option<(String, std::process::ExitStatus)> {
+        self.0.iter_mut().find_map(|p| match p.child.try_wait() {
+            Ok(Some(st)) => Some((p.name.clone(), st)),
+            _ => None,
+        })
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        self.stop(Duration::from_secs(2));
+    }
+}
+
+fn spawn(bin: &Path, args: &[String], name: &str, logs: &Path) -> Result<Proc> {
+    let log = std::fs::File::create(logs.join(format!("{name}.log")))
+        .with_context(|| format!("creating the log of {name} in {}", logs.display()))?;
+    let err = log.try_clone()?;
+    let mut cmd = Command::new(bin);
+    cmd.args(args).stdin(Stdio::null()).stdout(log).stderr(err);
+    if std::env::var_os("RUST_LOG").is_none() {
+        cmd.env("RUST_LOG", "info");
+    }
+    // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            // The child gets SIGTERM when the launcher's thread dies, however it dies.
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            Ok(())
+        });
+    }
+    let child = cmd
+        .spawn()
+        .with_context(|| format!("starting {} ({name})", bin.display()))?;
+    Ok(Proc {
+        name: name.to_owned(),
+        child,
+    })
+}
+
+fn bin_path(dir: &Path, name: &str) -> Result<PathBuf> {
+    let p = dir.join(name);
+    if !p.exists() {
+        bail!(
+            "{} not found: build the LCM binaries with `cargo build --release -p cotransport --features lcm`",
+            p.display()
+        );
+    }
+    Ok(p)
+}
+
+/// Runs `cotransport launch`; returns the metrics.
+pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
+    install_stop_handler();
+    let s = opts.process.scenario()?;
+    let seed = opts.process.seed.unwrap_or(s.seed);
+    let n = s.robots.count;
+    let time_limit = opts.time_limit.unwrap_or(s.time_limit);
+    let bin_dir = match &opts.bin_dir {
+        Some(d) => d.clone(),
+        None => std::env::current_exe()?
+            .parent()
+            .map(Path::to_path_buf)
+            .context("the launcher's folder")?,
+    };
+    let world_bin = bin_path(&bin_dir, "cotransport-world")?;
+    let robot_bin = bin_path(&bin_dir, "cotransport-robot")?;
+    let org_bin = bin_path(&bin_dir, "cotransport-organizer")?;
+    let logs = opts.out.join("logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+
+    let object = s.object()?;
+    let path = s.path_poses()?;
+    let recorded = RecordedHeader {
+        header: RunHeader {
+            version: RUNLOG_VERSION,
+            scenario: s.name.clone(),
+            seed,
+            organizer: opts.process.organizer.name().to_string(),
+            object_shape: object.shape.vertices().iter().map(|v| [v.x, v.y]).collect(),
+            path: path.iter().map(|p| [p.x, p.y, p.theta]).collect(),
+            lab: [s.lab.min, s.lab.max],
+            robot_radius: s.robots.radius,
+            sensor_length: s.robots.sensor_length,
+            max_force: s.robots.max_force,
+            robots: n,
+            sample_period: crate::cli::run::SAMPLE_PERIOD,
+        },
+        characteristic_radius: s.logic.characteristic_radius,
+        time_limit,
+    };
+    let header_json = serde_json::to_vec(&recorded)?;
+
+    let mut recorder = opts.process.open(RECORDER_ID, || 0.0)?;
+    let mut tap = recorder.tap();
+    let rec_path = opts.out.join(RECORDING_FILE);
+    let mut writer = LogWriter::new(BufWriter::new(
+        std::fs::File::create(&rec_path)
+            .with_context(|| format!("creating {}", rec_path.display()))?,
+    ));
+    let wall = Instant::now();
+    let args = opts.process.to_args(seed);
+    let mut team = Team(Vec::new());
+    team.0.push(spawn(&world_bin, &args, "world", &logs)?);
+    let mut started = false;
+    let mut robot_slots: Vec<Option<usize>> = vec![None; n];
+    let mut last_header = None::<Instant>;
+    let mut world_t = 0.0;
+    let mut stop_at: Option<(Instant, String)> = None;
+    let mut killed = false;
+    let wait_world = Instant::now();
+    loop {
+        if last_header.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            recorder
+                .publish_raw(RUN_HEADER, &header_json)
+                .context("publishing the run header")?;
+            last_header = Some(Instant::now());
+        }
+        while let Some(p) = tap.try_recv() {
+            writer.write(p.recv_utime, &p.channel, &p.data)?;
+            let ch = p
+                .channel
+                .strip_prefix(opts.process.prefix.as_str())
+                .unwrap_or(&p.channel);
+            let Ok((_, msg)) = decode_message(&p.data) else {
+                continue;
+            };
+            match (ch, msg) {
+                (WORLD_TRUTH, Message::Tracking(t)) => world_t = t.stamp,
+                (crate::sim_run::robot_node::channels::WRENCH, Message::DesiredWrench(w))
+                    if w.finished && stop_at.is_none() =>
+                {
+                    stop_at = Some((Instant::now(), "path completed".into()));
+                }
+                (crate::sim_run::robot_node::channels::STANDSTILL, Message::Standstill(st))
+                    if stop_at.is_none() =>
+                {
+                    // Record half a second more: the others' reaction is part of the run.
+                    stop_at = Some((
+                        Instant::now() + Duration::from_millis(500),
+                        format!("standstill from {}: {}", st.source, st.reason),
+                    ));
+                }
+                _ => {}
+            }
+        }
+        if !started {
+            if world_t > 0.0 {
+                for i in 0..n {
+                    let mut a = args.clone();
+                    a.extend(["--index".into(), i.to_string()]);
+                    team.0
+                        .push(spawn(&org_bin, &a, &format!("organizer-{i}"), &logs)?);
+                    if i == 0 {
+                        a.push("--logic".into());
+                    }
+                    robot_slots[i] = Some(team.0.len());
+                    team.0
+                        .push(spawn(&robot_bin, &a, &format!("robot-{i}"), &logs)?);
+                }
+                started = true;
+            } else if wait_world.elapsed() > Duration::from_secs(20) {
+                bail!(
+                    "the world process published nothing in 20 s (see {}/world.log)",
+                    logs.display()
+                );
+            }
+        }
+        if let Some((i, at)) = opts.kill_robot
+            && !killed
+            && started
+            && world_t >= at
+            && let Some(Some(k)) = robot_slots.get(i)
+        {
+            tracing::warn!(
+                robot = i,
+                t = world_t,
+                "killing the robot process (robustness test)"
+            );
+            let _ = team.0[*k].child.kill();
+            let _ = team.0[*k].child.wait();
+            // The dead robot is no longer a child to watch for exits.
+            let dead = team.0.remove(*k);
+            drop(dead);
+            robot_slots = robot_slots
+                .iter()
+                .map(|s| s.map(|j| if j > *k { j - 1 } else { j }))
+                .collect();
+            robot_slots[i] = None;
+            killed = true;
+        }
+        if stop_at.is_none() {
+            if let Some((name, st)) = team.exited() {
+                stop_at = Some((Instant::now(), format!("process {name} exited ({st})")));
+            } else if world_t >= time_limit {
+                stop_at = Some((
+                    Instant::now(),
+                    format!("time limit of {time_limit} s reached"),
+                ));
+            } else if stop_requested() {
+                stop_at = Some((Instant::now(), "interrupted".into()));
+            }
+        }
+        if let Some((at, _)) = &stop_at
+            && Instant::now() >= *at
+        {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let reason = stop_at.map(|s| s.1).unwrap_or_default();
+    team.stop(Duration::from_secs(2));
+    // The last packets in flight.
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(100) {
+        while let Some(p) = tap.try_recv() {
+            writer.write(p.recv_utime, &p.channel, &p.data)?;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    writer.finish()?;
+    let stats = recorder.stats();
+    drop(recorder);
+    let bytes = std::fs::read(&rec_path)?;
+    let events = parse_events(&bytes, &rec_path.display().to_string())?;
+    let mut log = crate::recording::run_log_from_events(&events, &rec_path.display().to_string())?;
+    if !log.outcome.success && !reason.is_empty() && !reason.starts_with("standstill") {
+        log.outcome.reason = reason;
+    }
+    log.outcome.wall_time = wall.elapsed().as_secs_f64();
+    tracing::info!(
+        events = events.len(),
+        overflowed = stats.overflowed,
+        "recording complete"
+    );
+    let metrics = crate::cli::report::rebuild(&opts.out, &log, None)?;
+    if !opts.quiet {
+        crate::cli::run::print_metrics(
+            &s.name,
+            &metrics,
+            &log.outcome.reason,
+            log.outcome.wall_time,
+            log.outcome.end_time,
+        );
+        println!(
+            "wrote {}/{{metrics.json, log.json, report.html, {RECORDING_FILE}, logs/}}",
+            opts.out.display()
+        );
+    }
+    Ok(metrics)
+}
