@@ -33,21 +33,25 @@ pub struct LaunchArgs {
     /// Folder holding cotransport-world, -robot, -organizer (default: beside this binary).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
-    /// Robustness test: SIGKILL robot I's process at time T s, given as `I@T`.
+    /// Robustness test: SIGKILL robot I's process at time T s (`I@T`), or one second after
+    /// every robot is pushing (`I@push`).
     #[arg(long, value_parser = parse_kill)]
-    pub kill_robot: Option<(usize, f64)>,
+    pub kill_robot: Option<(usize, Option<f64>)>,
 }
 
-fn parse_kill(s: &str) -> Result<(usize, f64), String> {
+fn parse_kill(s: &str) -> Result<(usize, Option<f64>), String> {
     let (i, t) = s
         .split_once('@')
-        .ok_or_else(|| format!("{s:?}: expected ROBOT@SECONDS, e.g. 1@20"))?;
+        .ok_or_else(|| format!("{s:?}: expected ROBOT@SECONDS or ROBOT@push, e.g. 1@20"))?;
     let i = i.parse().map_err(|_| format!("{i:?} is no robot index"))?;
+    if t == "push" {
+        return Ok((i, None));
+    }
     let t: f64 = t.parse().map_err(|_| format!("{t:?} is no time in s"))?;
     if !(t.is_finite() && t >= 0.0) {
         return Err(format!("kill time {t} s must be ≥ 0"));
     }
-    Ok((i, t))
+    Ok((i, Some(t)))
 }
 
 /// Runs `cotransport launch`.
@@ -77,7 +81,9 @@ pub fn launch_cmd(a: &LaunchArgs) -> Result<Metrics> {
         out,
         time_limit: a.time_limit,
         bin_dir: a.bin_dir.clone(),
-        kill_robot: a.kill_robot,
+        kill_robot: a
+            .kill_robot
+            .map(|(robot, at)| crate::lcm_run::launch::KillRobot { robot, at }),
         quiet: false,
     })
 }

@@ -55,6 +55,14 @@ impl LcmRobotHal {
         })
     }
 
+    /// Reads what arrived; true when a force sample not yet returned by `read` is waiting.
+    pub fn sensors_ready(&mut self) -> bool {
+        self.drain_sensors();
+        self.sensors
+            .as_ref()
+            .is_some_and(|(m, _, _)| self.last_force != Some(m.force_stamp))
+    }
+
     fn drain_sensors(&mut self) {
         let now = self.clock.now();
         while let Some(env) = self.rx_sensors.try_recv() {

@@ -33,10 +33,19 @@ pub struct LaunchOptions {
     pub time_limit: Option<f64>,
     /// Folder of the `cotransport-{world,robot,organizer}` binaries (default: beside this one).
     pub bin_dir: Option<PathBuf>,
-    /// Kill (SIGKILL) robot process `.0` at world time `.1` s: the robustness test.
-    pub kill_robot: Option<(usize, f64)>,
+    /// Kill (SIGKILL) a robot process mid-run: the robustness test.
+    pub kill_robot: Option<KillRobot>,
     /// No printing.
     pub quiet: bool,
+}
+
+/// When to kill which robot process.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KillRobot {
+    /// Robot index.
+    pub robot: usize,
+    /// World time, s; `None` = one second after the launcher first sees every robot in Push.
+    pub at: Option<f64>,
 }
 
 /// A started child process.
@@ -190,6 +199,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let mut world_t = 0.0;
     let mut stop_at: Option<(Instant, String)> = None;
     let mut killed = false;
+    let mut modes = vec![0u8; n];
+    let mut all_push_at: Option<f64> = None;
     let wait_world = Instant::now();
     loop {
         if last_header.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
@@ -209,6 +220,15 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             };
             match (ch, msg) {
                 (WORLD_TRUTH, Message::Tracking(t)) => world_t = t.stamp,
+                (crate::sim_run::robot_node::channels::STATUS, Message::RobotStatus(st)) => {
+                    if let Some(m) = modes.get_mut(st.robot as usize) {
+                        *m = st.mode;
+                    }
+                    let push = control::robot::Mode::Push.code();
+                    if all_push_at.is_none() && modes.iter().all(|m| *m == push) {
+                        all_push_at = Some(world_t);
+                    }
+                }
                 (crate::sim_run::robot_node::channels::WRENCH, Message::DesiredWrench(w))
                     if w.finished && stop_at.is_none() =>
                 {
@@ -248,10 +268,13 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 );
             }
         }
-        if let Some((i, at)) = opts.kill_robot
+        let kill_due = opts.kill_robot.and_then(|k| {
+            let at = k.at.or(all_push_at.map(|t| t + 1.0))?;
+            (world_t >= at).then_some(k.robot)
+        });
+        if let Some(i) = kill_due
             && !killed
             && started
-            && world_t >= at
             && let Some(Some(k)) = robot_slots.get(i)
         {
             tracing::warn!(

@@ -5,7 +5,7 @@
 
 use super::common::{
     ProcessArgs, SharedBus, TRACKING, assignment_channel, install_stop_handler, robot_id,
-    sleep_until, stop_requested,
+    stop_requested,
 };
 use super::hal::LcmRobotHal;
 use crate::sim_run::LOGIC_ID;
@@ -25,6 +25,11 @@ use std::time::Duration;
 /// 100 Hz; 150 ms is 15 lost in a row, and with one 10 ms tick to notice, the robot latches a
 /// standstill within 200 ms of a teammate's death.
 pub const SILENT_PEER_TIMEOUT_S: f64 = 0.15;
+
+/// The control loop ticks at the latest this long after its previous tick.
+const TICK_TIMEOUT: Duration = Duration::from_millis(15);
+/// ... and at the earliest this long after it (a burst of late samples is not a burst of ticks).
+const MIN_TICK_GAP: Duration = Duration::from_millis(5);
 
 /// Least staleness limit of the load cell of a simulated robot over LCM, s.
 pub const LCM_LOAD_CELL_MAX_AGE_S: f64 = 0.2;
@@ -89,13 +94,22 @@ pub fn run_robot(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
         None
     };
     let mut last_assignment: Option<AssignmentMsg> = None;
-    let period = Duration::from_millis(10);
-    let mut next = clock.now();
+    // The loop runs when a new load-cell sample arrives (as a sensor's data-ready interrupt
+    // would trigger it), so a sample is used within a millisecond rather than up to a whole
+    // period later; without samples it ticks every TICK_TIMEOUT and the watchdogs see the gap.
+    let poll = Duration::from_micros(500);
+    let mut last_tick = clock.now();
     let mut k: u64 = 0;
     tracing::info!(robot = index, logic, "robot running");
     while !stop_requested() {
-        sleep_until(&clock, next);
+        let due = clock.now().saturating_since(last_tick);
+        let ready = due >= MIN_TICK_GAP && node.hal_mut().sensors_ready();
+        if !ready && due < TICK_TIMEOUT {
+            std::thread::sleep(poll);
+            continue;
+        }
         let now = clock.now();
+        last_tick = now;
         while let Some(env) = rx_assign.try_recv() {
             if let Message::Assignment(m) = env.msg
                 && m.robot as usize == index
@@ -122,11 +136,6 @@ pub fn run_robot(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
             tracing::warn!("control logic: {reason}");
         }
         k += 1;
-        next = next.saturating_add(period);
-        if clock.now().saturating_since(next) > Duration::from_millis(100) {
-            // Far behind (the machine was busy): skip the missed ticks rather than rush them.
-            next = clock.now();
-        }
     }
     node.hal_mut().stop().context("stopping the motors")?;
     tracing::info!(robot = index, "robot stopped");
