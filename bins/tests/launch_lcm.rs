@@ -12,6 +12,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const SCENARIO: &str = "tests/scenarios/lcm-short.toml";
+/// Largest path error from the first push, m (as tests/tests/paper_experiments.rs).
+const MAX_PATH_ERROR: f64 = 0.04;
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_cotransport")
@@ -78,7 +80,29 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
     let tmp = tempfile::tempdir().unwrap();
     let prefix = format!("LT{}/", std::process::id());
     let out = tmp.path().join("lcm");
+    // Debian's lcm-logger records the run beside the launcher's own recording.
+    let logged = tmp.path().join("logger.lcmlog");
+    let logger = Command::new("lcm-logger")
+        .arg(format!("--channel={prefix}.*"))
+        .arg(format!("--lcm-url={}", comms::lcm::LOCAL_URL))
+        .arg("--force")
+        .arg(&logged)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn();
+    if logger.is_err() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "lcm-logger missing under CI"
+        );
+        eprintln!("lcm-logger not installed: its part is skipped");
+    }
     let o = launch(&out, &prefix, &[]);
+    if let Ok(mut l) = logger {
+        // SIGINT makes lcm-logger flush and close its file.
+        unsafe { libc::kill(l.id() as libc::pid_t, libc::SIGINT) };
+        let _ = l.wait();
+    }
     assert!(o.status.success(), "launch failed");
     for f in ["metrics.json", "log.json", "report.html", "run.lcmlog"] {
         assert!(out.join(f).is_file(), "{f} missing");
@@ -113,12 +137,14 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
         "every robot pushed: {pushed:?}"
     );
     assert_eq!(m["success"], true, "the transport over LCM completed");
-    let bound = mi["path_error_max_m"].as_f64().unwrap().max(0.02) * 2.0;
+    // The bounds the in-process acceptance tests hold the paper's experiments to
+    // (tests/tests/paper_experiments.rs: max 4 cm), and the in-process run meets here too.
     let got = m["path_error_max_m"].as_f64().unwrap();
+    let inp = mi["path_error_max_m"].as_f64().unwrap();
+    assert!(inp <= MAX_PATH_ERROR, "in-process path error max {inp} m");
     assert!(
-        got <= bound,
-        "path error max {got} m over LCM, in-process {} m",
-        mi["path_error_max_m"]
+        got <= MAX_PATH_ERROR,
+        "path error max {got} m over LCM (in-process {inp} m)"
     );
 
     // `report` rebuilds the same metrics from the recording alone.
@@ -132,6 +158,24 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(metrics(&again), m);
+
+    // And from lcm-logger's recording of the same run: it may have started a little later and
+    // ended a little earlier, so compare the outcome and the path error.
+    if logged.is_file() {
+        let from_logger = tmp.path().join("from-logger");
+        let r = Command::new(bin())
+            .args(["report"])
+            .arg(&logged)
+            .arg("--out")
+            .arg(&from_logger)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let ml = metrics(&from_logger);
+        assert_eq!(ml["success"], m["success"]);
+        let d = (ml["path_error_max_m"].as_f64().unwrap() - got).abs();
+        assert!(d < 1e-3, "lcm-logger's recording gives path error max {ml}");
+    }
 }
 
 #[test]
@@ -142,9 +186,26 @@ fn a_killed_robot_makes_the_others_stand_still_within_200_ms() {
     let tmp = tempfile::tempdir().unwrap();
     let prefix = format!("LK{}/", std::process::id());
     let out = tmp.path().join("kill");
-    let o = launch(&out, &prefix, &["--kill-robot", "1@push", "--time-limit", "80"]);
+    // Foreign and malformed packets on every channel of the run, all along: counted and dropped
+    // by every process, which must neither crash nor act on them.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flood = {
+        let (stop, prefix) = (stop.clone(), prefix.clone());
+        std::thread::spawn(move || flood(&prefix, &stop))
+    };
+    let o = launch(
+        &out,
+        &prefix,
+        &["--kill-robot", "1@push", "--time-limit", "80"],
+    );
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let sent = flood.join().unwrap();
+    assert!(sent > 100, "the flood sent {sent} packets");
     assert!(o.status.success(), "launch failed");
-    assert!(processes_with(&prefix).is_empty(), "processes outlived the launcher");
+    assert!(
+        processes_with(&prefix).is_empty(),
+        "processes outlived the launcher"
+    );
     let events = cotransport::recording::read_events(&out.join("run.lcmlog")).unwrap();
     let status_ch = format!("{prefix}ROBOT_STATUS");
     let mut last_of_1 = None;
@@ -176,4 +237,69 @@ fn a_killed_robot_makes_the_others_stand_still_within_200_ms() {
     let log: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("log.json")).unwrap()).unwrap();
     assert_eq!(log["outcome"]["success"], false);
+    let reason = log["outcome"]["reason"].as_str().unwrap();
+    assert!(reason.contains("robot 1 silent"), "{reason}");
+}
+
+/// Publishes junk on every channel of the run until `stop`: a foreign fingerprint, a truncated
+/// status, random bytes, an empty packet. Returns the number sent.
+fn flood(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
+    use comms::Bus;
+    let cfg = comms::lcm::LcmConfig {
+        channel_prefix: prefix.to_owned(),
+        ..comms::lcm::LcmConfig::default()
+    };
+    let mut bus = comms::lcm::LcmBus::new(4343, &cfg).unwrap();
+    let status = comms::wire::encode_message(
+        &comms::wire::Header {
+            sender: 7,
+            session: 1,
+            seq: 0,
+            sent_at: 0.0,
+        },
+        &comms::Message::Standstill(comms::StandstillMsg {
+            source: 7,
+            reason: "junk".into(),
+        }),
+    )
+    .unwrap();
+    let mut channels: Vec<String> = [
+        "ROBOT_STATUS",
+        "DESIRED_WRENCH",
+        "STANDSTILL",
+        "ORG_NEGOTIATION",
+        "TRACKING",
+        "WORLD_TRUTH",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for i in 0..4 {
+        channels.extend([
+            format!("WHEEL_CMD_{i}"),
+            format!("SENSORS_{i}"),
+            format!("ASSIGNMENT_{i}"),
+        ]);
+    }
+    let mut sent = 0u64;
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        for ch in &channels {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let random: Vec<u8> = x.to_be_bytes().repeat(3);
+            // A standstill cut short: a known fingerprint that must not decode (and so must
+            // not stop anyone).
+            let cut = &status[..status.len() - 3];
+            for junk in [&random[..], cut, &[][..], b"\x00\x01 not lcm"] {
+                if bus.publish_raw(ch, junk).is_ok() {
+                    sent += 1;
+                }
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let _ = bus.id();
+    sent
 }

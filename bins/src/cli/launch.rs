@@ -33,8 +33,8 @@ pub struct LaunchArgs {
     /// Folder holding cotransport-world, -robot, -organizer (default: beside this binary).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
-    /// Robustness test: SIGKILL robot I's process at time T s (`I@T`), or one second after
-    /// every robot is pushing (`I@push`).
+    /// Robustness test: SIGKILL robot I's process at time T s (`I@T`), or 0.2 s after every
+    /// robot is pushing (`I@push`).
     #[arg(long, value_parser = parse_kill)]
     pub kill_robot: Option<(usize, Option<f64>)>,
 }

@@ -39,12 +39,16 @@ pub struct LaunchOptions {
     pub quiet: bool,
 }
 
+/// With [`KillRobot::at`] `None`, the kill comes this long after every robot is in Push, s.
+pub const KILL_AFTER_PUSH_S: f64 = 0.2;
+
 /// When to kill which robot process.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KillRobot {
     /// Robot index.
     pub robot: usize,
-    /// World time, s; `None` = one second after the launcher first sees every robot in Push.
+    /// World time, s; `None` = [`KILL_AFTER_PUSH_S`] after the launcher first sees every robot
+    /// in Push.
     pub at: Option<f64>,
 }
 
@@ -248,7 +252,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         }
         if !started {
             if world_t > 0.0 {
-                for i in 0..n {
+                for (i, slot) in robot_slots.iter_mut().enumerate() {
                     let mut a = args.clone();
                     a.extend(["--index".into(), i.to_string()]);
                     team.0
@@ -256,7 +260,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                     if i == 0 {
                         a.push("--logic".into());
                     }
-                    robot_slots[i] = Some(team.0.len());
+                    *slot = Some(team.0.len());
                     team.0
                         .push(spawn(&robot_bin, &a, &format!("robot-{i}"), &logs)?);
                 }
@@ -269,7 +273,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             }
         }
         let kill_due = opts.kill_robot.and_then(|k| {
-            let at = k.at.or(all_push_at.map(|t| t + 1.0))?;
+            let at = k.at.or(all_push_at.map(|t| t + KILL_AFTER_PUSH_S))?;
             (world_t >= at).then_some(k.robot)
         });
         if let Some(i) = kill_due

@@ -118,10 +118,22 @@ impl<H: RobotHal> RobotNode<H> {
                 }
             }
         }
-        if let Some(peer) = self.silent_peer(now) {
+        if let Some(peer) = self.silent_peer(now)
+            && !self.announced_standstill
+        {
             tracing::warn!(robot = self.index, peer, "teammate silent: standstill");
             self.ctrl
                 .request_standstill(ExternalSource::Peer { robot: peer as u32 }, now);
+            // A requested standstill is latched before the tick, so the tick does not report
+            // it: announce it here, so every agent stops (the paper's standstill command).
+            self.announced_standstill = true;
+            let _ = self.bus.publish(
+                channels::STANDSTILL,
+                Message::Standstill(StandstillMsg {
+                    source: self.bus.id(),
+                    reason: format!("robot {peer} silent for more than the peer timeout"),
+                }),
+            );
         }
         let me = self.ctrl.status();
         let ready = me.formation_id.is_some_and(|f| {
