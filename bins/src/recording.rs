@@ -453,6 +453,19 @@ mod tests {
         ));
     }
 
+    proptest::proptest! {
+        /// Any bytes: events or a typed error, never a panic; a log of valid events parses back.
+        #[test]
+        fn random_bytes_never_panic(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..400)) {
+            let _ = parse_events(&bytes, "fuzz");
+            let mut w = LogWriter::new(Vec::new());
+            w.write(1, "X", &bytes).unwrap();
+            let ev = parse_events(&w.finish().unwrap(), "fuzz").unwrap();
+            proptest::prop_assert_eq!(&ev[0].data, &bytes);
+            let _ = run_log_from_events(&ev, "fuzz");
+        }
+    }
+
     #[test]
     fn no_header_is_named() {
         let mut w = LogWriter::new(Vec::new());

@@ -303,3 +303,46 @@ fn flood(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
     let _ = bus.id();
     sent
 }
+
+/// The organizer's hand-over sent as a message gives the robot exactly the assignment the
+/// in-process run hands over directly.
+#[test]
+fn an_assignment_message_rebuilds_the_in_process_assignment() {
+    let s = scenario::builtin::builtin("rect-square").unwrap();
+    let set = s.feasible_set().unwrap();
+    let positions = [0.1, 0.5, 1.2, 1.6];
+    let columns: Vec<geometry::Vec3> = positions.iter().map(|w| set.generator(*w)).collect();
+    let f_max = vec![5.0; 4];
+    let path = [
+        geometry::Vec2::new(-0.9, -1.0),
+        geometry::Vec2::new(-0.3, -0.5),
+    ];
+    let direct =
+        control::robot::Assignment::new(77, 2, &columns, &f_max, set.point(positions[2]), &path)
+            .unwrap();
+    let msg = comms::AssignmentMsg {
+        robot: 2,
+        formation: 77,
+        slot: 2,
+        positions: positions.to_vec(),
+        f_max,
+        waypoints: path.iter().map(|p| [p.x, p.y]).collect(),
+    };
+    let bytes = comms::wire::encode_message(
+        &comms::wire::Header {
+            sender: 2,
+            session: 1,
+            seq: 0,
+            sent_at: 0.0,
+        },
+        &comms::Message::Assignment(msg),
+    )
+    .unwrap();
+    let Ok((_, comms::Message::Assignment(back))) = comms::wire::decode_message(&bytes) else {
+        panic!("decodes");
+    };
+    let rebuilt = cotransport::lcm_run::robot::assignment_from(&set, &back).unwrap();
+    assert_eq!(rebuilt, direct);
+    let bad = comms::AssignmentMsg { slot: 9, ..back };
+    assert!(cotransport::lcm_run::robot::assignment_from(&set, &bad).is_err());
+}
