@@ -10,7 +10,8 @@
 //! [`RecordedHeader`], published by the launcher once a second): a log without it cannot be
 //! turned into a report. Samples come from the world's ground truth (`WORLD_TRUTH`, a
 //! `tracking_poses` at the sample period), with each robot's newest `ROBOT_STATUS` and the
-//! newest `DESIRED_WRENCH` at that moment.
+//! newest `DESIRED_WRENCH` at that moment. Undecodable events are skipped; duplicated and stale
+//! ones are dropped as the bus drops them ([`comms::sequence`]).
 
 use crate::runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use crate::sim_run::robot_node::channels;
@@ -252,6 +253,8 @@ pub fn run_log_from_events(events: &[LogEvent], path: &str) -> Result<RunLog, Re
     };
     let mut next_sample = f64::NEG_INFINITY;
     let mut bad = 0u64;
+    // Duplicated and reordered packets are judged as the bus judges them.
+    let mut filter = comms::sequence::SequenceFilter::new();
     for e in events {
         let Some(ch) = e.channel.strip_prefix(prefix.as_str()) else {
             continue;
@@ -260,7 +263,13 @@ pub fn run_log_from_events(events: &[LogEvent], path: &str) -> Result<RunLog, Re
             continue;
         }
         let msg = match decode_message(&e.data) {
-            Ok((_, m)) => m,
+            Ok((h, m)) => {
+                let v = filter.check(h.sender, h.session, ch, h.seq, m.is_state());
+                if v != comms::sequence::Verdict::Deliver {
+                    continue;
+                }
+                m
+            }
             Err(_) => {
                 bad += 1;
                 continue;

@@ -186,8 +186,8 @@ fn a_killed_robot_makes_the_others_stand_still_within_200_ms() {
     let tmp = tempfile::tempdir().unwrap();
     let prefix = format!("LK{}/", std::process::id());
     let out = tmp.path().join("kill");
-    // Foreign and malformed packets on every channel of the run, all along: counted and dropped
-    // by every process, which must neither crash nor act on them.
+    // Foreign and malformed packets on every channel of the run, and duplicated, reordered real
+    // ones, all along: every process must drop them, neither crash nor act on them.
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let flood = {
         let (stop, prefix) = (stop.clone(), prefix.clone());
@@ -208,23 +208,28 @@ fn a_killed_robot_makes_the_others_stand_still_within_200_ms() {
     );
     let events = cotransport::recording::read_events(&out.join("run.lcmlog")).unwrap();
     let status_ch = format!("{prefix}ROBOT_STATUS");
-    let mut last_of_1 = None;
+    let mut last_of_1: Option<(u64, i64)> = None;
     let mut first_stop = [None::<i64>; 4];
     for e in &events {
         if e.channel != status_ch {
             continue;
         }
-        let Ok((_, comms::Message::RobotStatus(s))) = comms::wire::decode_message(&e.data) else {
+        let Ok((h, comms::Message::RobotStatus(s))) = comms::wire::decode_message(&e.data) else {
             continue;
         };
         let r = s.robot as usize;
         if r == 1 {
-            last_of_1 = Some(e.utime);
+            // The newest status's first arrival (the flood repeats packets later).
+            if last_of_1.is_none_or(|(seq, _)| h.seq > seq) {
+                last_of_1 = Some((h.seq, e.utime));
+            }
         } else if s.mode == 6 && first_stop[r].is_none() {
             first_stop[r] = Some(e.utime);
         }
     }
-    let dead = last_of_1.expect("robot 1 sent statuses before it was killed");
+    let dead = last_of_1
+        .expect("robot 1 sent statuses before it was killed")
+        .1;
     for r in [0, 2, 3] {
         let stop = first_stop[r].unwrap_or_else(|| panic!("robot {r} never stood still"));
         let ms = (stop - dead) as f64 / 1000.0;
@@ -241,8 +246,9 @@ fn a_killed_robot_makes_the_others_stand_still_within_200_ms() {
     assert!(reason.contains("robot 1 silent"), "{reason}");
 }
 
-/// Publishes junk on every channel of the run until `stop`: a foreign fingerprint, a truncated
-/// status, random bytes, an empty packet. Returns the number sent.
+/// Publishes junk on every channel of the run until `stop` (random bytes, a truncated message,
+/// an empty packet, text), and every fifth real packet again 50 ms later (a duplicate, out of
+/// order). Returns the number sent.
 fn flood(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
     use comms::Bus;
     let cfg = comms::lcm::LcmConfig {
@@ -283,7 +289,31 @@ fn flood(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
     }
     let mut sent = 0u64;
     let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    // Real packets of the run, sent again one round later: duplicated and reordered.
+    let mut tap = bus.tap();
+    let mut replayed = std::collections::HashSet::new();
+    let mut held: Vec<(String, Vec<u8>)> = Vec::new();
+    let mut k = 0u64;
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        for (ch, data) in held.drain(..) {
+            if bus.publish_raw(&ch, &data).is_ok() {
+                sent += 1;
+            }
+        }
+        while let Some(p) = tap.try_recv() {
+            let Ok((h, _)) = comms::wire::decode_message(&p.data) else {
+                continue;
+            };
+            k += 1;
+            let ch = p
+                .channel
+                .strip_prefix(prefix)
+                .unwrap_or(&p.channel)
+                .to_owned();
+            if k % 5 == 0 && replayed.insert((ch.clone(), h.sender, h.session, h.seq)) {
+                held.push((ch, p.data));
+            }
+        }
         for ch in &channels {
             x ^= x << 13;
             x ^= x >> 7;
