@@ -97,6 +97,7 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
         );
         eprintln!("lcm-logger not installed: its part is skipped");
     }
+    let logger_ran = logger.is_ok();
     let o = launch(&out, &prefix, &[]);
     if let Ok(mut l) = logger {
         // SIGINT makes lcm-logger flush and close its file.
@@ -161,7 +162,8 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
 
     // And from lcm-logger's recording of the same run: it may have started a little later and
     // ended a little earlier, so compare the outcome and the path error.
-    if logged.is_file() {
+    if logger_ran {
+        assert!(logged.is_file(), "lcm-logger wrote no file");
         let from_logger = tmp.path().join("from-logger");
         let r = Command::new(bin())
             .args(["report"])
@@ -172,6 +174,7 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
             .unwrap();
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         let ml = metrics(&from_logger);
+        eprintln!("from lcm-logger's recording: {ml}");
         assert_eq!(ml["success"], m["success"]);
         let d = (ml["path_error_max_m"].as_f64().unwrap() - got).abs();
         assert!(d < 1e-3, "lcm-logger's recording gives path error max {ml}");
