@@ -313,7 +313,7 @@ fn flood(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
                 .strip_prefix(prefix)
                 .unwrap_or(&p.channel)
                 .to_owned();
-            if k % 5 == 0 && replayed.insert((ch.clone(), h.sender, h.session, h.seq)) {
+            if k.is_multiple_of(5) && replayed.insert((ch.clone(), h.sender, h.session, h.seq)) {
                 held.push((ch, p.data));
             }
         }
