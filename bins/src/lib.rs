@@ -5,7 +5,10 @@
 pub mod batch_summary;
 pub mod cli;
 pub mod hil;
+#[cfg(feature = "lcm")]
+pub mod lcm_run;
 pub mod metrics;
+pub mod recording;
 pub mod report;
 pub mod rt;
 pub mod runlog;

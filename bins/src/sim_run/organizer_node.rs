@@ -2,9 +2,10 @@
 //! negotiates the formation with the other organizers, plans the robot's path to its slot and
 //! hands the robot its [`Assignment`].
 
-use super::robot_node::{RobotNode, channels};
-use comms::{Bus, InProcessBus, Message, Receiver, RobotId};
-use control::robot::{Assignment, Mode};
+use super::node_io::{AssignmentSink, TrackingSource};
+use super::robot_node::channels;
+use comms::{Bus, Message, Receiver, RobotId};
+use control::robot::Mode;
 use geometry::{FeasibleSet, Polygon, Pose2, Vec2, Vec3};
 use hal::Time;
 use organization::navigation::{NavConfig, Obstacles, plan_path, pre_contact_pose};
@@ -12,9 +13,6 @@ use organization::negotiation::{NegotiationConfig, Negotiator};
 use organization::{
     Decision, FormationEvaluator, FormationParams, Organizer, RobotMode, RobotState,
 };
-use sim::SharedWorld;
-use std::cell::RefCell;
-use std::rc::Rc;
 
 /// Least time between two re-plans of a stalled robot's path, s.
 const REPLAN_INTERVAL: f64 = 3.0;
@@ -45,14 +43,14 @@ pub struct OrganizerNode {
     organizer: Box<dyn Organizer>,
     negotiator: Negotiator,
     neg_channel: String,
-    bus: InProcessBus,
+    bus: Box<dyn Bus>,
     rx_neg: Box<dyn Receiver>,
     rx_wrench: Box<dyn Receiver>,
     rx_status: Box<dyn Receiver>,
     set: FeasibleSet,
     shape: Polygon,
-    world: SharedWorld,
-    robot: Rc<RefCell<RobotNode>>,
+    tracking: Box<dyn TrackingSource>,
+    robot: Box<dyn AssignmentSink>,
     nav: NavConfig,
     f_max: f64,
     f_d: Vec3,
@@ -66,6 +64,11 @@ pub struct OrganizerNode {
     min_hold: f64,
     /// An agreed assignment whose path could not be planned yet (retried on every plan tick).
     unplanned: Option<(u64, Vec<f64>, usize)>,
+    /// The contact point last handed to the robot.
+    handed: Option<geometry::ContactPoint>,
+    /// A new place closer than this to the handed one, on the same edge, is reached by sliding
+    /// (the robot's `modes.slide_tolerance`), m.
+    slide_tolerance: f64,
     /// Since when `unplanned` has been waiting, s.
     unplanned_since: Option<f64>,
     /// This robot's slot in the committed formation.
@@ -87,15 +90,15 @@ pub struct OrganizerNodeParts {
     /// Negotiation settings.
     pub negotiation: NegotiationConfig,
     /// Bus endpoint (id = robot id).
-    pub bus: InProcessBus,
+    pub bus: Box<dyn Bus>,
     /// Feasible set of the object.
     pub set: FeasibleSet,
     /// Object footprint in S.
     pub shape: Polygon,
-    /// The world (read for tracking frames only).
-    pub world: SharedWorld,
+    /// Where the tracking frames come from.
+    pub tracking: Box<dyn TrackingSource>,
     /// The robot this organizer serves.
-    pub robot: Rc<RefCell<RobotNode>>,
+    pub robot: Box<dyn AssignmentSink>,
     /// Navigation grid settings.
     pub nav: NavConfig,
     /// Force limit per robot, N.
@@ -104,6 +107,9 @@ pub struct OrganizerNodeParts {
     pub params: FormationParams,
     /// Least time a formation is kept before a merely better one replaces it, s.
     pub min_hold: f64,
+    /// The robot's `modes.slide_tolerance`: a new place that close on the same edge is reached
+    /// by sliding, without a path, m.
+    pub slide_tolerance: f64,
 }
 
 fn mode_of(code: u8) -> RobotMode {
@@ -129,12 +135,13 @@ impl OrganizerNode {
             mut bus,
             set,
             shape,
-            world,
+            tracking,
             robot,
             nav,
             f_max,
             params,
             min_hold,
+            slide_tolerance,
         } = p;
         let members: Vec<RobotId> = (0..n as RobotId).collect();
         let neg_channel = negotiation.channel.clone();
@@ -150,7 +157,7 @@ impl OrganizerNode {
             bus,
             set,
             shape,
-            world,
+            tracking,
             robot,
             nav,
             f_max,
@@ -165,6 +172,8 @@ impl OrganizerNode {
             min_hold,
             unplanned: None,
             unplanned_since: None,
+            handed: None,
+            slide_tolerance,
             slot: None,
             last_replan: f64::NEG_INFINITY,
             infeasible_since: None,
@@ -191,13 +200,12 @@ impl OrganizerNode {
     }
 
     /// Measured poses from the latest delivered tracking frame: object, robots.
-    fn observe(&self, now: Time) -> Option<(Pose2, Vec<Option<Pose2>>)> {
-        let w = sim::hal_backend::lock(&self.world);
-        let f = w.tracking_frame();
+    fn observe(&mut self, now: Time) -> Option<(Pose2, Vec<Option<Pose2>>)> {
+        let f = self.tracking.latest(now);
         if f.delivered > now {
             return None;
         }
-        Some((f.object?, f.robots.clone()))
+        Some((f.object?, f.robots))
     }
 
     /// Periodic re-planning: run the plug-in, and start a negotiation round with a proposal.
@@ -224,7 +232,7 @@ impl OrganizerNode {
         }
         // A robot stuck on its way (a teammate stands on its path) gets a path around what
         // blocks it now.
-        let stalled = self.robot.borrow().ctrl.status().navigation_stalled;
+        let stalled = self.robot.navigation_stalled();
         if stalled
             && t - self.last_replan > REPLAN_INTERVAL
             && let (Some(digest), Some(positions), Some(slot)) =
@@ -389,6 +397,20 @@ impl OrganizerNode {
         })
     }
 
+    /// Whether the robot, on the object now, takes `target` by sliding along the edge it
+    /// pushes on (the controller's rule, `RobotController::slides_to`, judged from here).
+    fn slides_to(&self, target: &geometry::ContactPoint) -> bool {
+        let on_object = matches!(
+            self.modes[self.index],
+            RobotMode::Approach | RobotMode::Contact | RobotMode::Push
+        );
+        on_object
+            && self.handed.as_ref().is_some_and(|cur| {
+                (cur.robot_center - target.robot_center).norm() < self.slide_tolerance
+                    && cur.normal.dot(&target.normal) > 0.9999
+            })
+    }
+
     /// Plans the robot's path to its slot and hands it the assignment. When no path can be
     /// planned the assignment is kept back and retried on the next plan tick (driving straight
     /// could cross the object); the error is returned for the log.
@@ -413,15 +435,20 @@ impl OrganizerNode {
         let goal = pre_contact_pose(&self.set, positions[slot], object, self.nav.standoff);
         // A place on the edge the robot pushes on now is reached by sliding: no path needed
         // (and none may exist from a start deep in the grid's grown object).
-        if self.robot.borrow().ctrl.slides_to(&target) {
-            return match Assignment::new(digest, slot, &columns, &f_max, target, &[goal.position()])
-            {
-                Ok(a) => {
-                    self.robot.borrow_mut().ctrl.assign(a);
-                    None
-                }
-                Err(e) => Some(e),
-            };
+        if self.slides_to(&target) {
+            let r = self.robot.assign(
+                digest,
+                slot,
+                positions,
+                &columns,
+                &f_max,
+                target,
+                &[goal.position()],
+            );
+            if r.is_ok() {
+                self.handed = Some(target);
+            }
+            return r.err();
         }
         let others: Vec<Vec2> = robots
             .iter()
@@ -481,13 +508,13 @@ impl OrganizerNode {
             Ok(mut path) => {
                 path.splice(0..0, lead_in);
                 tracing::debug!(robot = self.index, ?path, "planned path");
-                match Assignment::new(digest, slot, &columns, &f_max, target, &path) {
-                    Ok(a) => {
-                        self.robot.borrow_mut().ctrl.assign(a);
-                        None
-                    }
-                    Err(e) => Some(e),
+                let r = self
+                    .robot
+                    .assign(digest, slot, positions, &columns, &f_max, target, &path);
+                if r.is_ok() {
+                    self.handed = Some(target);
                 }
+                r.err()
             }
             Err(e) => {
                 self.unplanned = Some((digest, positions.to_vec(), slot));

@@ -1,0 +1,381 @@
+//! `cotransport launch` over LCM multicast on this machine: one process per robot and organizer
+//! plus the world, in real time (feature `lcm`; CI runs
+//! `cargo test -p cotransport --features lcm --test launch_lcm`). The scenario is short (0.25 m)
+//! so that a two-core machine runs it in well under a minute.
+//!
+//! Checks: the run produces the outputs of `run` and a recording from which `report` rebuilds the
+//! same metrics; no process outlives the launcher; a killed robot process makes the others stand
+//! still within 200 ms. The path error is compared with the in-process run of the same scenario.
+#![cfg(feature = "lcm")]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const SCENARIO: &str = "tests/scenarios/lcm-short.toml";
+/// Largest path error from the first push, m (as tests/tests/paper_experiments.rs).
+const MAX_PATH_ERROR: f64 = 0.04;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_cotransport")
+}
+
+fn manifest() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Whether LCM multicast works here (liblcm needs a multicast route); under CI it must.
+fn lcm_available() -> bool {
+    let ok = comms::lcm::LcmBus::new(4242, &comms::lcm::LcmConfig::default()).is_ok();
+    if !ok {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "LCM multicast does not work on this CI machine"
+        );
+        eprintln!("SKIPPED: LCM multicast does not work here");
+    }
+    ok
+}
+
+fn launch(out: &Path, prefix: &str, extra: &[&str]) -> std::process::Output {
+    let out = Command::new(bin())
+        .current_dir(manifest())
+        .args(["launch", SCENARIO, "--out"])
+        .arg(out)
+        .args(["--prefix", prefix])
+        .args(extra)
+        .env("RUST_LOG", "info")
+        .output()
+        .expect("cotransport runs");
+    eprintln!(
+        "stdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn metrics(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap()
+}
+
+/// Processes whose command line holds `needle` (our run's unique channel prefix).
+fn processes_with(needle: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        if let Ok(c) = std::fs::read(e.path().join("cmdline")) {
+            let c = String::from_utf8_lossy(&c).replace('\0', " ");
+            if c.contains(needle) && !c.contains("launch_lcm") {
+                found.push(c);
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
+    if !lcm_available() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let prefix = format!("LT{}/", std::process::id());
+    let out = tmp.path().join("lcm");
+    // Debian's lcm-logger records the run beside the launcher's own recording.
+    let logged = tmp.path().join("logger.lcmlog");
+    let logger = Command::new("lcm-logger")
+        .arg(format!("--channel={prefix}.*"))
+        .arg(format!("--lcm-url={}", comms::lcm::LOCAL_URL))
+        .arg("--force")
+        .arg(&logged)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn();
+    if logger.is_err() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "lcm-logger missing under CI"
+        );
+        eprintln!("lcm-logger not installed: its part is skipped");
+    }
+    let logger_ran = logger.is_ok();
+    let o = launch(&out, &prefix, &[]);
+    if let Ok(mut l) = logger {
+        // SIGINT makes lcm-logger flush and close its file.
+        unsafe { libc::kill(l.id() as libc::pid_t, libc::SIGINT) };
+        let _ = l.wait();
+    }
+    assert!(o.status.success(), "launch failed");
+    for f in ["metrics.json", "log.json", "report.html", "run.lcmlog"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let logs: Vec<_> = std::fs::read_dir(out.join("logs")).unwrap().collect();
+    assert_eq!(logs.len(), 1 + 4 + 4, "one log per process");
+    assert!(
+        processes_with(&prefix).is_empty(),
+        "processes outlived the launcher: {:?}",
+        processes_with(&prefix)
+    );
+
+    // The in-process run of the same scenario, for the bounds.
+    let inproc = tmp.path().join("inproc");
+    let r = Command::new(bin())
+        .current_dir(manifest())
+        .args(["run", SCENARIO, "--out"])
+        .arg(&inproc)
+        .output()
+        .unwrap();
+    assert!(r.status.success());
+    let (m, mi) = (metrics(&out), metrics(&inproc));
+    eprintln!("lcm: {m}\nin-process: {mi}");
+    let pushed: Vec<f64> = m["robots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["push_time_s"].as_f64().unwrap())
+        .collect();
+    assert!(
+        pushed.iter().all(|t| *t > 0.0),
+        "every robot pushed: {pushed:?}"
+    );
+    assert_eq!(m["success"], true, "the transport over LCM completed");
+    // The bounds the in-process acceptance tests hold the paper's experiments to
+    // (tests/tests/paper_experiments.rs: max 4 cm), and the in-process run meets here too.
+    let got = m["path_error_max_m"].as_f64().unwrap();
+    let inp = mi["path_error_max_m"].as_f64().unwrap();
+    assert!(inp <= MAX_PATH_ERROR, "in-process path error max {inp} m");
+    assert!(
+        got <= MAX_PATH_ERROR,
+        "path error max {got} m over LCM (in-process {inp} m)"
+    );
+
+    // `report` rebuilds the same metrics from the recording alone.
+    let again = tmp.path().join("again");
+    let r = Command::new(bin())
+        .args(["report"])
+        .arg(out.join("run.lcmlog"))
+        .arg("--out")
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(metrics(&again), m);
+
+    // And from lcm-logger's recording of the same run: it may have started a little later and
+    // ended a little earlier, so compare the outcome and the path error.
+    if logger_ran {
+        assert!(logged.is_file(), "lcm-logger wrote no file");
+        let from_logger = tmp.path().join("from-logger");
+        let r = Command::new(bin())
+            .args(["report"])
+            .arg(&logged)
+            .arg("--out")
+            .arg(&from_logger)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let ml = metrics(&from_logger);
+        eprintln!("from lcm-logger's recording: {ml}");
+        assert_eq!(ml["success"], m["success"]);
+        let d = (ml["path_error_max_m"].as_f64().unwrap() - got).abs();
+        assert!(d < 1e-3, "lcm-logger's recording gives path error max {ml}");
+    }
+}
+
+#[test]
+fn a_killed_robot_makes_the_others_stand_still_within_200_ms() {
+    if !lcm_available() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let prefix = format!("LK{}/", std::process::id());
+    let out = tmp.path().join("kill");
+    // Foreign and malformed packets on every channel of the run, and duplicated, reordered real
+    // ones, all along: every process must drop them, neither crash nor act on them.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flood = {
+        let (stop, prefix) = (stop.clone(), prefix.clone());
+        std::thread::spawn(move || flood(&prefix, &stop))
+    };
+    let o = launch(
+        &out,
+        &prefix,
+        &["--kill-robot", "1@push", "--time-limit", "80"],
+    );
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let sent = flood.join().unwrap();
+    assert!(sent > 100, "the flood sent {sent} packets");
+    assert!(o.status.success(), "launch failed");
+    assert!(
+        processes_with(&prefix).is_empty(),
+        "processes outlived the launcher"
+    );
+    let events = cotransport::recording::read_events(&out.join("run.lcmlog")).unwrap();
+    let status_ch = format!("{prefix}ROBOT_STATUS");
+    let mut last_of_1: Option<(u64, i64)> = None;
+    let mut first_stop = [None::<i64>; 4];
+    for e in &events {
+        if e.channel != status_ch {
+            continue;
+        }
+        let Ok((h, comms::Message::RobotStatus(s))) = comms::wire::decode_message(&e.data) else {
+            continue;
+        };
+        let r = s.robot as usize;
+        if r == 1 {
+            // The newest status's first arrival (the flood repeats packets later).
+            if last_of_1.is_none_or(|(seq, _)| h.seq > seq) {
+                last_of_1 = Some((h.seq, e.utime));
+            }
+        } else if s.mode == 6 && first_stop[r].is_none() {
+            first_stop[r] = Some(e.utime);
+        }
+    }
+    let dead = last_of_1
+        .expect("robot 1 sent statuses before it was killed")
+        .1;
+    for r in [0, 2, 3] {
+        let stop = first_stop[r].unwrap_or_else(|| panic!("robot {r} never stood still"));
+        let ms = (stop - dead) as f64 / 1000.0;
+        eprintln!("robot {r}: standstill {ms:.0} ms after robot 1's last status");
+        assert!(
+            (0.0..=200.0).contains(&ms),
+            "robot {r} stood still {ms} ms after robot 1 fell silent"
+        );
+    }
+    let log: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("log.json")).unwrap()).unwrap();
+    assert_eq!(log["outcome"]["success"], false);
+    let reason = log["outcome"]["reason"].as_str().unwrap();
+    assert!(reason.contains("robot 1 silent"), "{reason}");
+}
+
+/// Publishes junk on every channel of the run until `stop` (random bytes, a truncated message,
+/// an empty packet, text), and every fifth real packet again 50 ms later (a duplicate, out of
+/// order). Returns the number sent.
+fn flood(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
+    use comms::Bus;
+    let cfg = comms::lcm::LcmConfig {
+        channel_prefix: prefix.to_owned(),
+        ..comms::lcm::LcmConfig::default()
+    };
+    let mut bus = comms::lcm::LcmBus::new(4343, &cfg).unwrap();
+    let status = comms::wire::encode_message(
+        &comms::wire::Header {
+            sender: 7,
+            session: 1,
+            seq: 0,
+            sent_at: 0.0,
+        },
+        &comms::Message::Standstill(comms::StandstillMsg {
+            source: 7,
+            reason: "junk".into(),
+        }),
+    )
+    .unwrap();
+    let mut channels: Vec<String> = [
+        "ROBOT_STATUS",
+        "DESIRED_WRENCH",
+        "STANDSTILL",
+        "ORG_NEGOTIATION",
+        "TRACKING",
+        "WORLD_TRUTH",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for i in 0..4 {
+        channels.extend([
+            format!("WHEEL_CMD_{i}"),
+            format!("SENSORS_{i}"),
+            format!("ASSIGNMENT_{i}"),
+        ]);
+    }
+    let mut sent = 0u64;
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    // Real packets of the run, sent again one round later: duplicated and reordered.
+    let mut tap = bus.tap();
+    let mut replayed = std::collections::HashSet::new();
+    let mut held: Vec<(String, Vec<u8>)> = Vec::new();
+    let mut k = 0u64;
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        for (ch, data) in held.drain(..) {
+            if bus.publish_raw(&ch, &data).is_ok() {
+                sent += 1;
+            }
+        }
+        while let Some(p) = tap.try_recv() {
+            let Ok((h, _)) = comms::wire::decode_message(&p.data) else {
+                continue;
+            };
+            k += 1;
+            let ch = p
+                .channel
+                .strip_prefix(prefix)
+                .unwrap_or(&p.channel)
+                .to_owned();
+            if k.is_multiple_of(5) && replayed.insert((ch.clone(), h.sender, h.session, h.seq)) {
+                held.push((ch, p.data));
+            }
+        }
+        for ch in &channels {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let random: Vec<u8> = x.to_be_bytes().repeat(3);
+            // A standstill cut short: a known fingerprint that must not decode (and so must
+            // not stop anyone).
+            let cut = &status[..status.len() - 3];
+            for junk in [&random[..], cut, &[][..], b"\x00\x01 not lcm"] {
+                if bus.publish_raw(ch, junk).is_ok() {
+                    sent += 1;
+                }
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let _ = bus.id();
+    sent
+}
+
+/// The organizer's hand-over sent as a message gives the robot exactly the assignment the
+/// in-process run hands over directly.
+#[test]
+fn an_assignment_message_rebuilds_the_in_process_assignment() {
+    let s = scenario::builtin::builtin("rect-square").unwrap();
+    let set = s.feasible_set().unwrap();
+    let positions = [0.1, 0.5, 1.2, 1.6];
+    let columns: Vec<geometry::Vec3> = positions.iter().map(|w| set.generator(*w)).collect();
+    let f_max = vec![5.0; 4];
+    let path = [
+        geometry::Vec2::new(-0.9, -1.0),
+        geometry::Vec2::new(-0.3, -0.5),
+    ];
+    let direct =
+        control::robot::Assignment::new(77, 2, &columns, &f_max, set.point(positions[2]), &path)
+            .unwrap();
+    let msg = comms::AssignmentMsg {
+        robot: 2,
+        formation: 77,
+        slot: 2,
+        positions: positions.to_vec(),
+        f_max,
+        waypoints: path.iter().map(|p| [p.x, p.y]).collect(),
+    };
+    let bytes = comms::wire::encode_message(
+        &comms::wire::Header {
+            sender: 2,
+            session: 1,
+            seq: 0,
+            sent_at: 0.0,
+        },
+        &comms::Message::Assignment(msg),
+    )
+    .unwrap();
+    let Ok((_, comms::Message::Assignment(back))) = comms::wire::decode_message(&bytes) else {
+        panic!("decodes");
+    };
+    let rebuilt = cotransport::lcm_run::robot::assignment_from(&set, &back).unwrap();
+    assert_eq!(rebuilt, direct);
+    let bad = comms::AssignmentMsg { slot: 9, ..back };
+    assert!(cotransport::lcm_run::robot::assignment_from(&set, &bad).is_err());
+}
