@@ -17,6 +17,11 @@ use organization::{
 /// Least time between two re-plans of a stalled robot's path, s.
 const REPLAN_INTERVAL: f64 = 3.0;
 
+/// A navigating robot that has not moved this far (m) in [`STALL_WINDOW`] (s) is stalled (the
+/// controller's own rule, `modes.stall_*`, seen from the status messages).
+const STALL_DISTANCE: f64 = 0.02;
+const STALL_WINDOW: f64 = 3.0;
+
 /// How long an agreed place may stay out of the planner's reach before the robot's organizer
 /// looks for another formation, s.
 const UNPLANNED_GIVE_UP: f64 = 5.0;
@@ -69,6 +74,8 @@ pub struct OrganizerNode {
     /// A new place closer than this to the handed one, on the same edge, is reached by sliding
     /// (the robot's `modes.slide_tolerance`), m.
     slide_tolerance: f64,
+    /// Where and when the robot was last seen making navigation progress.
+    progress_anchor: Option<(f64, Vec2)>,
     /// Since when `unplanned` has been waiting, s.
     unplanned_since: Option<f64>,
     /// This robot's slot in the committed formation.
@@ -172,6 +179,7 @@ impl OrganizerNode {
             min_hold,
             unplanned: None,
             unplanned_since: None,
+            progress_anchor: None,
             handed: None,
             slide_tolerance,
             slot: None,
@@ -232,7 +240,7 @@ impl OrganizerNode {
         }
         // A robot stuck on its way (a teammate stands on its path) gets a path around what
         // blocks it now.
-        let stalled = self.robot.navigation_stalled();
+        let stalled = self.robot.navigation_stalled() || self.seen_stalled(t);
         if stalled
             && t - self.last_replan > REPLAN_INTERVAL
             && let (Some(digest), Some(positions), Some(slot)) =
@@ -362,6 +370,7 @@ impl OrganizerNode {
                     } else {
                         self.infeasible_reports = 0;
                     }
+                    self.watch_progress(t, &s);
                 }
             }
         }
@@ -395,6 +404,26 @@ impl OrganizerNode {
             slot,
             nav_error,
         })
+    }
+
+    /// Follows the robot's reported position while it navigates (stall detection from the
+    /// status messages, for robots whose controller is in another process).
+    fn watch_progress(&mut self, t: f64, s: &comms::RobotStatusMsg) {
+        let p = Vec2::new(s.pose[0], s.pose[1]);
+        if s.mode != Mode::Navigate.code() || !p.x.is_finite() || !p.y.is_finite() {
+            self.progress_anchor = None;
+            return;
+        }
+        match self.progress_anchor {
+            Some((_, q)) if (p - q).norm() < STALL_DISTANCE => {}
+            _ => self.progress_anchor = Some((t, p)),
+        }
+    }
+
+    /// The robot has been navigating without moving [`STALL_DISTANCE`] for [`STALL_WINDOW`].
+    fn seen_stalled(&self, t: f64) -> bool {
+        self.progress_anchor
+            .is_some_and(|(t0, _)| t - t0 > STALL_WINDOW)
     }
 
     /// Whether the robot, on the object now, takes `target` by sliding along the edge it
