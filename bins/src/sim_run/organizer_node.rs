@@ -325,8 +325,16 @@ impl OrganizerNode {
         let decision = self.organizer.organize(&input)?;
         tracing::debug!(robot = self.index, ?decision, f_d = ?self.f_d, "organizer decision");
         let my_pos = robots[self.index].map_or([0.0, 0.0], |p| [p.x, p.y]);
+        // The plug-in may "improve" on the formation with the same places (its hysteresis judges
+        // the cost, not the places): re-negotiating them would only shuffle the robots.
+        let same_places = |p: &organization::Proposal| {
+            self.current
+                .as_deref()
+                .is_some_and(|cur| same_positions(cur, &p.positions))
+        };
         if let Decision::Propose(p) = decision
             && p.feasible
+            && !same_places(&p)
         {
             let targets = p
                 .positions
@@ -556,6 +564,21 @@ impl OrganizerNode {
 /// Clearance a path's start or goal is moved to when it has less: enough for the planner's grid
 /// (which wants half a cell diagonal more than zero) to attach it, m.
 const LEAD_IN_CLEARANCE: f64 = 0.03;
+
+/// Two formations with the same contact places (in any slot order), within 1 cm of arc length
+/// (a robot slides that far along its edge without a re-formation).
+fn same_positions(a: &[f64], b: &[f64]) -> bool {
+    let sorted = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        v
+    };
+    a.len() == b.len()
+        && sorted(a)
+            .iter()
+            .zip(sorted(b))
+            .all(|(x, y)| (x - y).abs() < 0.01)
+}
 
 /// The closest point to `p` with [`LEAD_IN_CLEARANCE`]: rings of growing radius (1 cm steps, up
 /// to 30 cm), 16 directions each.
