@@ -646,13 +646,21 @@ impl RobotController {
         };
         // Give way: wait while a robot of higher priority is close ahead.
         let clearance = 2.0 * self.offset + m.give_way_distance;
-        let blocked = self.neighbors[..self.n_neighbors]
-            .iter()
-            .any(|q| (q - p).norm() < clearance && v_w.dot(&(q - p)) > 0.0);
+        // Only motion mostly towards it (within 60°) waits; a robot can still move aside.
+        let speed = v_w.norm().max(1e-9);
+        let blocked = self.neighbors[..self.n_neighbors].iter().any(|q| {
+            let d = q - p;
+            d.norm() < clearance && v_w.dot(&d) > 0.5 * speed * d.norm()
+        });
         let mut v_w = if blocked { Vec2::zeros() } else { v_w };
-        // Close to a teammate standing still, drop the part of the motion towards it: the robot
-        // slides around it, or stalls (and is re-planned) when that is all it wanted to do.
-        for q in &self.standing[..self.n_standing] {
+        // Close to a teammate standing still (or one it gives way to), drop the part of the
+        // motion towards it: the robot slides around it, or stalls (and is re-planned) when
+        // that is all it wanted to do.
+        let (standing, giving_way) = (
+            &self.standing[..self.n_standing],
+            &self.neighbors[..self.n_neighbors],
+        );
+        for q in standing.iter().chain(giving_way) {
             let d = q - p;
             let dist = d.norm();
             if dist < m.obstacle_clearance && dist > 1e-9 {
