@@ -120,7 +120,6 @@ fn plus_sine() {
 }
 
 #[test]
-#[ignore = "not met at HEAD: seed 1 completes 55 % of the path, then ends in the path-error standstill (15.6 cm) after a re-formation at 312 s; it succeeded (0.8 cm) before the plant speed-up changed the trajectory"]
 fn t_edgy() {
     experiment("t-edgy");
 }
