@@ -1,8 +1,13 @@
 //! `cotransport-robot`: one robot's onboard controller (and, with `--logic`, the control logic)
-//! over LCM, its HAL a simulated robot in the world process (see docs/cli.md).
+//! over LCM; its HAL a simulated robot in the world process (`--hal lcm-sim`, default) or real
+//! hardware in the real-time loop (`--hal can --iface can0`, `--hal rpi --pins pins.toml`; see
+//! docs/cli.md).
 
 use clap::Parser;
-use cotransport::lcm_run::{ProcessArgs, robot::run_robot};
+use cotransport::lcm_run::{
+    ProcessArgs,
+    robot::{HwArgs, run_robot},
+};
 
 /// One robot of a multi-process run.
 #[derive(Debug, Parser)]
@@ -16,10 +21,12 @@ struct Args {
     /// Also run the control logic (one robot of the team does).
     #[arg(long)]
     logic: bool,
+    #[command(flatten)]
+    hw: HwArgs,
 }
 
 fn main() -> std::process::ExitCode {
     cotransport::cli::init_tracing();
     let a = Args::parse();
-    cotransport::cli::exit_code(run_robot(&a.common, a.index, a.logic))
+    cotransport::cli::exit_code(run_robot(&a.common, a.index, a.logic, &a.hw))
 }

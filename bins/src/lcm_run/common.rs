@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use comms::lcm::{LcmBus, LcmConfig};
 use comms::{Bus, BusError, Message, Receiver, RobotId};
 use geometry::Pose2;
-use hal::{Clock, MonotonicClock, Time};
+use hal::{Clock, MonotonicClock, Time, Tracking, TrackingSample};
 use sim::TrackingFrame;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -230,8 +230,9 @@ pub fn frame_from(m: &comms::TrackingMsg, robots: &mut [Option<Pose2>]) -> Optio
     m.object.map(|o| Pose2::new(o[0], o[1], o[2]))
 }
 
-impl TrackingSource for LcmTracking {
-    fn latest(&mut self, now: Time) -> TrackingFrame {
+impl LcmTracking {
+    /// Reads every frame that arrived; true when a new one was taken (the newest).
+    fn drain(&mut self, now: Time) -> bool {
         let mut newest = None;
         while let Some(env) = self.rx.try_recv() {
             if let Message::Tracking(m) = env.msg {
@@ -239,13 +240,61 @@ impl TrackingSource for LcmTracking {
                 newest = Some(m);
             }
         }
-        if let Some(m) = newest {
-            let f = &mut self.frame;
-            f.object = frame_from(&m, &mut f.robots);
-            f.stamp = self.offset.local(now, m.stamp);
-            f.delivered = now;
-            f.seq += 1;
+        let Some(m) = newest else {
+            return false;
+        };
+        let f = &mut self.frame;
+        f.object = frame_from(&m, &mut f.robots);
+        f.stamp = self.offset.local(now, m.stamp);
+        f.delivered = now;
+        f.seq += 1;
+        true
+    }
+
+    /// The newest frame not yet returned, as robot `index` sees it (`None` when no new frame
+    /// arrived): the [`hal::Tracking`] view, without copying the whole frame.
+    pub fn poll_robot(&mut self, now: Time, index: usize) -> Option<TrackingSample> {
+        if !self.drain(now) {
+            return None;
         }
+        let f = &self.frame;
+        Some(TrackingSample {
+            stamp: f.stamp,
+            robot: f.robots.get(index).copied().flatten(),
+            object: f.object,
+        })
+    }
+}
+
+impl TrackingSource for LcmTracking {
+    fn latest(&mut self, now: Time) -> TrackingFrame {
+        self.drain(now);
         self.frame.clone()
+    }
+}
+
+/// Motion capture over LCM as one robot's [`hal::Tracking`]: the `TRACKING` frames, this
+/// robot's pose and the object's, stamped on `clock`. The tracking part of
+/// [`super::hal::LcmRobotHal`], and the tracking of a hardware robot (`--hal can|rpi`).
+pub struct LcmRobotTracking {
+    inner: LcmTracking,
+    index: usize,
+    clock: MonotonicClock,
+}
+
+impl LcmRobotTracking {
+    /// Robot `index` of `n`, frames from a subscription to [`TRACKING`].
+    pub fn new(rx: Box<dyn Receiver>, index: usize, n: usize, clock: MonotonicClock) -> Self {
+        Self {
+            inner: LcmTracking::new(rx, n),
+            index,
+            clock,
+        }
+    }
+}
+
+impl Tracking for LcmRobotTracking {
+    fn poll(&mut self) -> Result<Option<TrackingSample>, hal::HalError> {
+        Ok(self.inner.poll_robot(self.clock.now(), self.index))
     }
 }

@@ -1,14 +1,14 @@
 //! "A simulated robot over LCM": the HAL of a robot process whose body lives in the world
 //! process. Motors publish `wheel_command`s; encoders and the load cell read the world's
-//! `robot_sensors`; tracking reads the `TRACKING` frames (this part is what a real robot with
-//! motion capture uses too); the clock is the process's own monotonic clock. Sample times are
-//! moved onto that clock by the estimated clock offset ([`super::common::ClockOffset`]). A world that falls
-//! silent leaves the samples' stamps old, and the controller's watchdogs stop the robot.
+//! `robot_sensors`; tracking reads the `TRACKING` frames ([`super::common::LcmRobotTracking`],
+//! which a hardware robot with motion capture uses too); the clock is the process's own monotonic
+//! clock. Sample times are moved onto that clock by the estimated clock offset
+//! ([`super::common::ClockOffset`]). A world that falls silent leaves the samples' stamps old,
+//! and the controller's watchdogs stop the robot.
 
-use super::common::{ClockOffset, TRACKING, frame_from, sensors_channel, wheel_channel};
+use super::common::{ClockOffset, LcmRobotTracking, TRACKING, sensors_channel, wheel_channel};
 use anyhow::Result;
 use comms::{Bus, ForceStatus, Message, Receiver, RobotSensorsMsg, WheelCommandMsg};
-use geometry::Pose2;
 use hal::{
     Clock, Device, ForceSample, HalError, LoadCell, MonotonicClock, Motors, SampleStatus, Time,
     Tracking, TrackingSample, WheelReading, check_wheel_command,
@@ -20,13 +20,12 @@ pub struct LcmRobotHal {
     bus: Box<dyn Bus>,
     channel_cmd: String,
     rx_sensors: Box<dyn Receiver>,
-    rx_tracking: Box<dyn Receiver>,
+    tracking: LcmRobotTracking,
     clock: MonotonicClock,
     /// Newest sensor message, its force and wheel stamps on our clock.
     sensors: Option<(RobotSensorsMsg, Time, Time)>,
     /// World stamp of the force sample returned last (a repeat is `Stale`).
     last_force: Option<f64>,
-    robots: Vec<Option<Pose2>>,
     offset: ClockOffset,
     /// Commands that could not be sent (counted, logged once).
     pub send_errors: u64,
@@ -44,12 +43,11 @@ impl LcmRobotHal {
             index,
             channel_cmd: wheel_channel(index),
             rx_sensors: bus.subscribe(&sensors_channel(index))?,
-            rx_tracking: bus.subscribe(TRACKING)?,
+            tracking: LcmRobotTracking::new(bus.subscribe(TRACKING)?, index, n, clock),
             bus,
             clock,
             sensors: None,
             last_force: None,
-            robots: vec![None; n],
             offset: ClockOffset::default(),
             send_errors: 0,
         })
@@ -150,23 +148,7 @@ impl LoadCell for LcmRobotHal {
 
 impl Tracking for LcmRobotHal {
     fn poll(&mut self) -> Result<Option<TrackingSample>, HalError> {
-        let now = self.clock.now();
-        let mut newest = None;
-        while let Some(env) = self.rx_tracking.try_recv() {
-            if let Message::Tracking(m) = env.msg {
-                self.offset.observe(now, env.sent_at);
-                newest = Some(m);
-            }
-        }
-        let Some(m) = newest else {
-            return Ok(None);
-        };
-        let object = frame_from(&m, &mut self.robots);
-        Ok(Some(TrackingSample {
-            stamp: self.offset.local(now, m.stamp),
-            robot: self.robots.get(self.index).copied().flatten(),
-            object,
-        }))
+        self.tracking.poll()
     }
 }
 

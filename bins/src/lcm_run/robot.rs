@@ -1,23 +1,33 @@
-//! The robot process: one robot's onboard controller at 100 Hz on its monotonic clock, with the
-//! HAL "simulated robot over LCM" ([`super::hal::LcmRobotHal`]); assignments arrive from its
-//! organizer process on `ASSIGNMENT_<i>`. With `--logic` it also runs the control logic at 10 Hz
-//! (one robot of the team does; see docs/comms.md for why one and not all).
+//! The robot process: one robot's onboard controller at 100 Hz on its monotonic clock;
+//! assignments arrive from its organizer process on `ASSIGNMENT_<i>`, wrench, team statuses and
+//! standstills on the bus ([`RobotNode`]). With `--logic` it also runs the control logic at
+//! 10 Hz (one robot of the team does; see docs/comms.md for why one and not all).
+//!
+//! Its hardware ([`HalKind`]): `lcm-sim` (default), a simulated robot in the world process over
+//! LCM ([`super::hal::LcmRobotHal`]), ticked when a load-cell sample arrives; or real hardware,
+//! `can` (motors and load cell over SocketCAN, [`hal::can::CanNode`]) or `rpi` (the Raspberry Pi
+//! backend, [`hal::rpi`]), ticked by the hard real-time loop [`crate::rt::RtLoop`] at 100 Hz,
+//! tracking from motion capture over LCM ([`LcmRobotTracking`]) or, against the HIL rig, from
+//! its CAN pose frames.
 
 use super::common::{
-    ProcessArgs, SharedBus, TRACKING, assignment_channel, install_stop_handler, robot_id,
-    stop_requested,
+    LcmRobotTracking, ProcessArgs, SharedBus, TRACKING, assignment_channel, install_stop_handler,
+    robot_id, stop_requested,
 };
 use super::hal::LcmRobotHal;
 use crate::sim_run::LOGIC_ID;
 use crate::sim_run::logic_node::LogicNode;
 use crate::sim_run::robot_node::{PeerOptions, RobotNode};
 use anyhow::{Context, Result};
-use comms::{AssignmentMsg, Bus, Message};
+use comms::{AssignmentMsg, Bus, Message, Receiver};
 use control::logic::ControlLogic;
 use control::robot::{Assignment, RobotController};
 use estimation::PoseFilter;
 use geometry::{FeasibleSet, Vec2, Vec3};
-use hal::{Clock, MonotonicClock, Motors};
+use hal::{Clock, MonotonicClock, Motors, RobotHal};
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -46,54 +56,251 @@ pub fn assignment_from(set: &FeasibleSet, m: &AssignmentMsg) -> Result<Assignmen
     Assignment::new(m.formation, m.slot, &columns, &m.f_max, set.point(w), &path)
 }
 
-/// Runs robot `index` until SIGINT/SIGTERM; `logic` also runs the control logic.
-pub fn run_robot(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
+/// The robot's hardware (`--hal`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum HalKind {
+    /// A simulated robot in the world process over LCM (event-driven loop).
+    #[default]
+    LcmSim,
+    /// Motors and load cell over SocketCAN (feature `can`; `--iface`), real-time loop.
+    Can,
+    /// The Raspberry Pi backend (feature `rpi`; `--pins`), real-time loop.
+    Rpi,
+}
+
+/// Where a hardware robot's tracking comes from (`--tracking`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum TrackingKind {
+    /// Motion capture's `TRACKING` frames over LCM.
+    #[default]
+    Lcm,
+    /// The HIL rig's pose frames on the CAN bus (`--hal can` only).
+    Can,
+}
+
+/// The robot binary's hardware options (ignored by, and refused with, `--hal lcm-sim`).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct HwArgs {
+    /// The robot's hardware.
+    #[arg(long, value_enum, default_value_t = HalKind::LcmSim)]
+    pub hal: HalKind,
+    /// SocketCAN interface of `--hal can` (`can0`, `vcan0` …).
+    #[arg(long)]
+    pub iface: Option<String>,
+    /// CAN node id of `--hal can` (default: the robot index).
+    #[arg(long)]
+    pub node: Option<u8>,
+    /// Tracking of a hardware robot.
+    #[arg(long, value_enum, default_value_t = TrackingKind::Lcm)]
+    pub tracking: TrackingKind,
+    /// Pin map of `--hal rpi` (TOML, `hal::rpi::RpiConfig`; docs/hal.md).
+    #[arg(long)]
+    pub pins: Option<PathBuf>,
+    /// SCHED_FIFO priority of the real-time loop, 1..=99 (0: normal scheduler).
+    #[arg(long, default_value_t = 80)]
+    pub rt_priority: u8,
+    /// Pin the real-time loop to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Do not lock the process's memory (`mlockall`).
+    #[arg(long)]
+    pub no_mlock: bool,
+    /// Print the real-time loop's jitter report to stderr at exit.
+    #[arg(long)]
+    pub rt_report: bool,
+    /// Stop after this many seconds of the real-time loop (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+}
+
+impl HwArgs {
+    /// The real-time loop's configuration: 100 Hz with the options given.
+    pub fn rt_config(&self) -> crate::rt::RtConfig {
+        crate::rt::RtConfig {
+            rate_hz: 100.0,
+            priority: (self.rt_priority > 0).then_some(self.rt_priority),
+            cpu: self.cpu,
+            lock_memory: !self.no_mlock,
+            spin_us: 0,
+        }
+    }
+
+    /// Refuses options that do not fit `--hal`, naming them.
+    pub fn check(&self) -> Result<()> {
+        let sim = self.hal == HalKind::LcmSim;
+        let hal = match self.hal {
+            HalKind::LcmSim => "lcm-sim",
+            HalKind::Can => "can",
+            HalKind::Rpi => "rpi",
+        };
+        if self.hal != HalKind::Can {
+            anyhow::ensure!(
+                self.iface.is_none() && self.node.is_none(),
+                "--iface/--node are options of --hal can, not of --hal {hal}"
+            );
+            anyhow::ensure!(
+                self.tracking == TrackingKind::Lcm,
+                "--tracking can needs --hal can (the HIL rig's pose frames), not --hal {hal}"
+            );
+        }
+        if self.hal != HalKind::Rpi {
+            anyhow::ensure!(
+                self.pins.is_none(),
+                "--pins is an option of --hal rpi, not of --hal {hal}"
+            );
+        }
+        if sim {
+            anyhow::ensure!(
+                !self.rt_report && self.cpu.is_none() && !self.no_mlock && self.seconds.is_none(),
+                "--rt-report/--cpu/--no-mlock/--seconds are options of the real-time loop of \
+                 --hal can|rpi; --hal lcm-sim runs the event-driven loop"
+            );
+        }
+        if let Some(t) = self.seconds {
+            anyhow::ensure!(
+                t.is_finite() && t > 0.0,
+                "--seconds {t}: must be a positive number"
+            );
+        }
+        if self.hal == HalKind::Can {
+            anyhow::ensure!(
+                self.iface.is_some(),
+                "--hal can needs --iface IFACE (the SocketCAN interface, e.g. can0)"
+            );
+            anyhow::ensure!(cfg!(feature = "can"), "{}", NO_CAN);
+        }
+        if self.hal == HalKind::Rpi {
+            anyhow::ensure!(cfg!(feature = "rpi"), "{}", NO_RPI);
+        }
+        Ok(())
+    }
+}
+
+/// What every robot process builds from the scenario.
+struct Setup {
+    set: FeasibleSet,
+    n: usize,
+    cfg: control::robot::RobotConfig,
+    ctrl: RobotController,
+    scenario: scenario::Scenario,
+}
+
+impl Setup {
+    fn new(args: &ProcessArgs, index: usize, min_load_cell_age_s: f64) -> Result<Self> {
+        let s = args.scenario()?;
+        let object = s.object()?;
+        let set = s.feasible_set()?;
+        let n = s.robots.count;
+        anyhow::ensure!(
+            index < n,
+            "robot index {index} but the scenario has {n} robots"
+        );
+        let mut cfg = s.robot_config_for_sim()?;
+        cfg.safety.load_cell_max_age_s = cfg.safety.load_cell_max_age_s.max(min_load_cell_age_s);
+        let ctrl = RobotController::new(
+            index as u32,
+            cfg.clone(),
+            &object.shape,
+            s.robots.contact_params().offset(),
+        )?;
+        Ok(Self {
+            set,
+            n,
+            cfg,
+            ctrl,
+            scenario: s,
+        })
+    }
+
+    /// The control-logic node (`--logic`), on its own endpoint.
+    fn logic_node(
+        &self,
+        args: &ProcessArgs,
+        stamp: impl Fn() -> f64 + Send + 'static,
+    ) -> Result<LogicNode> {
+        let s = &self.scenario;
+        let mut lbus = args.open(LOGIC_ID, stamp)?;
+        let tracking = super::common::LcmTracking::new(lbus.subscribe(TRACKING)?, self.n);
+        Ok(LogicNode::new(
+            ControlLogic::new(s.logic.clone(), s.path_poses()?)?,
+            PoseFilter::new(self.cfg.object_filter.clone())?,
+            Box::new(tracking),
+            Box::new(lbus),
+            s.path_error_limit,
+        ))
+    }
+}
+
+/// Assignments from the organizer, handed to the controller when new.
+struct AssignmentInbox {
+    index: usize,
+    last: Option<AssignmentMsg>,
+}
+
+impl AssignmentInbox {
+    fn drain(&mut self, rx: &mut dyn Receiver, set: &FeasibleSet, ctrl: &mut RobotController) {
+        while let Some(env) = rx.try_recv() {
+            if let Message::Assignment(m) = env.msg
+                && m.robot as usize == self.index
+                && self.last.as_ref() != Some(&m)
+            {
+                match assignment_from(set, &m) {
+                    Ok(a) => ctrl.assign(a),
+                    Err(e) => tracing::warn!(robot = self.index, error = %e, "assignment refused"),
+                }
+                self.last = Some(m);
+            }
+        }
+    }
+}
+
+/// Logs what a tick reported.
+fn log_report(index: usize, rep: &control::robot::TickReport) {
+    if let Some(tr) = &rep.transition {
+        tracing::info!(robot = index, "{} → {}: {}", tr.from, tr.to, tr.reason);
+    }
+    if let Some(ev) = &rep.standstill {
+        tracing::warn!(robot = index, reason = ?ev.reason, "standstill");
+    }
+}
+
+/// Runs robot `index` until SIGINT/SIGTERM (or `hw.seconds` on hardware); `logic` also runs the
+/// control logic; `hw` picks the hardware.
+pub fn run_robot(args: &ProcessArgs, index: usize, logic: bool, hw: &HwArgs) -> Result<()> {
+    hw.check()?;
     install_stop_handler();
-    let s = args.scenario()?;
-    let object = s.object()?;
-    let set = s.feasible_set()?;
-    let n = s.robots.count;
-    anyhow::ensure!(
-        index < n,
-        "robot index {index} but the scenario has {n} robots"
-    );
-    let mut cfg = s.robot_config_for_sim()?;
+    match hw.hal {
+        HalKind::LcmSim => run_lcm_sim(args, index, logic),
+        HalKind::Can | HalKind::Rpi => run_hardware(args, index, logic, hw),
+    }
+}
+
+/// `--hal lcm-sim`: the event-driven loop on a simulated robot over LCM.
+fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
     // The simulated load cell is a network hop away (world process → robot process); a busy
     // machine delays a packet by tens of ms now and then, which a load cell on the robot's own
     // bus never is. Its staleness limit covers that hop.
-    cfg.safety.load_cell_max_age_s = cfg.safety.load_cell_max_age_s.max(LCM_LOAD_CELL_MAX_AGE_S);
+    let setup = Setup::new(args, index, LCM_LOAD_CELL_MAX_AGE_S)?;
+    let n = setup.n;
     let clock = MonotonicClock::new();
     let stamp = move || clock.now().as_secs_f64();
-    let ctrl = RobotController::new(
-        index as u32,
-        cfg.clone(),
-        &object.shape,
-        s.robots.contact_params().offset(),
-    )?;
     // One endpoint for the node and its hardware: every endpoint receives every packet of the
     // multicast group, so fewer endpoints is less work for the machine.
     let mut bus = SharedBus(Arc::new(Mutex::new(args.open(robot_id(index), stamp)?)));
     let hal = LcmRobotHal::new(index, n, Box::new(bus.clone()), clock)?;
     let mut rx_assign = bus.subscribe(&assignment_channel(index))?;
-    let mut node = RobotNode::new(index, n, ctrl, hal, Box::new(bus))?;
+    let mut inbox = AssignmentInbox { index, last: None };
+    let mut logic_node = if logic {
+        Some(setup.logic_node(args, stamp)?)
+    } else {
+        None
+    };
+    let set = setup.set;
+    let mut node = RobotNode::new(index, n, setup.ctrl, hal, Box::new(bus))?;
     node.set_peer_options(PeerOptions {
         restamp_on_receipt: true,
         silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
     });
-    let mut logic_node = if logic {
-        let mut lbus = args.open(LOGIC_ID, stamp)?;
-        let tracking = super::common::LcmTracking::new(lbus.subscribe(TRACKING)?, n);
-        Some(LogicNode::new(
-            ControlLogic::new(s.logic.clone(), s.path_poses()?)?,
-            PoseFilter::new(cfg.object_filter.clone())?,
-            Box::new(tracking),
-            Box::new(lbus),
-            s.path_error_limit,
-        ))
-    } else {
-        None
-    };
-    let mut last_assignment: Option<AssignmentMsg> = None;
     // The loop runs when a new load-cell sample arrives (as a sensor's data-ready interrupt
     // would trigger it), so a sample is used within a millisecond rather than up to a whole
     // period later; without samples it ticks every TICK_TIMEOUT and the watchdogs see the gap.
@@ -110,25 +317,9 @@ pub fn run_robot(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
         }
         let now = clock.now();
         last_tick = now;
-        while let Some(env) = rx_assign.try_recv() {
-            if let Message::Assignment(m) = env.msg
-                && m.robot as usize == index
-                && last_assignment.as_ref() != Some(&m)
-            {
-                match assignment_from(&set, &m) {
-                    Ok(a) => node.ctrl.assign(a),
-                    Err(e) => tracing::warn!(robot = index, error = %e, "assignment refused"),
-                }
-                last_assignment = Some(m);
-            }
-        }
+        inbox.drain(rx_assign.as_mut(), &set, &mut node.ctrl);
         let rep = node.tick(now);
-        if let Some(tr) = rep.transition {
-            tracing::info!(robot = index, "{} → {}: {}", tr.from, tr.to, tr.reason);
-        }
-        if let Some(ev) = rep.standstill {
-            tracing::warn!(robot = index, reason = ?ev.reason, "standstill");
-        }
+        log_report(index, &rep);
         if let Some(l) = logic_node.as_mut()
             && k % 10 == 5
             && let Some(reason) = l.tick(now)
@@ -140,4 +331,234 @@ pub fn run_robot(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
     node.hal_mut().stop().context("stopping the motors")?;
     tracing::info!(robot = index, "robot stopped");
     Ok(())
+}
+
+/// `--hal can|rpi`: opens the hardware, then runs the robot on it in the real-time loop.
+fn run_hardware(args: &ProcessArgs, index: usize, logic: bool, hw: &HwArgs) -> Result<()> {
+    let pins = match hw.hal {
+        HalKind::Rpi => Some(load_pins(hw.pins.as_deref())?),
+        _ => None,
+    };
+    let setup = Setup::new(args, index, 0.0)?;
+    let clock = MonotonicClock::new();
+    let stamp = move || clock.now().as_secs_f64();
+    let bus = SharedBus(Arc::new(Mutex::new(args.open(robot_id(index), stamp)?)));
+    let ctx = RtCtx {
+        args,
+        index,
+        logic,
+        hw,
+        setup,
+        bus,
+        clock,
+    };
+    match (hw.hal, pins) {
+        (HalKind::Rpi, Some(pins)) => open_rpi(ctx, &pins),
+        (HalKind::Can, _) => open_can(ctx),
+        _ => run_lcm_sim(args, index, logic),
+    }
+}
+
+/// The `--pins` file (default: [`hal::rpi::RpiConfig::default`], the map of docs/hal.md).
+pub fn load_pins(path: Option<&std::path::Path>) -> Result<hal::rpi::RpiConfig> {
+    let Some(path) = path else {
+        tracing::info!("no --pins: the default pin map of docs/hal.md");
+        return Ok(hal::rpi::RpiConfig::default());
+    };
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the pin map --pins {}", path.display()))?;
+    let cfg: hal::rpi::RpiConfig = toml::from_str(&text)
+        .with_context(|| format!("parsing the pin map --pins {}", path.display()))?;
+    cfg.validate()
+        .with_context(|| format!("the pin map --pins {}", path.display()))?;
+    Ok(cfg)
+}
+
+/// What the real-time run of a hardware robot needs besides its HAL.
+#[cfg_attr(not(any(feature = "can", feature = "rpi")), allow(dead_code))]
+struct RtCtx<'a> {
+    args: &'a ProcessArgs,
+    index: usize,
+    logic: bool,
+    hw: &'a HwArgs,
+    setup: Setup,
+    bus: SharedBus,
+    clock: MonotonicClock,
+}
+
+#[cfg_attr(not(any(feature = "can", feature = "rpi")), allow(dead_code))]
+impl RtCtx<'_> {
+    /// Motion capture over LCM for this robot.
+    fn lcm_tracking(&mut self) -> Result<LcmRobotTracking> {
+        let rx = self.bus.subscribe(TRACKING)?;
+        Ok(LcmRobotTracking::new(
+            rx,
+            self.index,
+            self.setup.n,
+            self.clock,
+        ))
+    }
+}
+
+#[cfg(feature = "can")]
+fn open_can(mut ctx: RtCtx<'_>) -> Result<()> {
+    use hal::can::{CanNode, CanNodeConfig, SocketCanBus};
+    let hw = ctx.hw;
+    let iface = hw.iface.as_deref().unwrap_or_default();
+    let node = match hw.node {
+        Some(n) => n,
+        None => u8::try_from(ctx.index)
+            .with_context(|| format!("robot index {}: give --node (0..=255)", ctx.index))?,
+    };
+    let bus = SocketCanBus::open(iface, hal::Device::Motors)
+        .with_context(|| format!("--iface {iface}: opening the CAN interface"))?;
+    let cfg = CanNodeConfig {
+        node,
+        ..CanNodeConfig::default()
+    };
+    let clock = ctx.clock;
+    tracing::info!(iface, node, tracking = ?hw.tracking, "CAN HAL open");
+    match hw.tracking {
+        TrackingKind::Can => {
+            let (m, l, t) = CanNode::split_with_tracking(bus, clock, cfg)?;
+            run_rt(ctx, hal::Hal::new(m, l, t, clock))
+        }
+        TrackingKind::Lcm => {
+            let (m, l) = CanNode::split(bus, clock, cfg)?;
+            let t = ctx.lcm_tracking()?;
+            run_rt(ctx, hal::Hal::new(m, l, t, clock))
+        }
+    }
+}
+
+#[cfg(not(feature = "can"))]
+fn open_can(_ctx: RtCtx<'_>) -> Result<()> {
+    anyhow::bail!("{}", NO_CAN)
+}
+
+#[cfg(feature = "rpi")]
+fn open_rpi(mut ctx: RtCtx<'_>, pins: &hal::rpi::RpiConfig) -> Result<()> {
+    let tracking = ctx.lcm_tracking()?;
+    let hal = hal::rpi::open(pins, tracking, ctx.clock)
+        .context("--hal rpi: opening the Raspberry Pi peripherals")?;
+    tracing::info!("Raspberry Pi HAL open");
+    run_rt(ctx, hal)
+}
+
+#[cfg(not(feature = "rpi"))]
+fn open_rpi(_ctx: RtCtx<'_>, _pins: &hal::rpi::RpiConfig) -> Result<()> {
+    anyhow::bail!("{}", NO_RPI)
+}
+
+const NO_CAN: &str = "--hal can: this binary was built without feature `can`; rebuild with \
+                      `cargo build --release -p cotransport --features lcm,can`";
+const NO_RPI: &str = "--hal rpi: this binary was built without feature `rpi`; rebuild with \
+                      `cargo build --release -p cotransport --features lcm,rpi`";
+
+/// The robot on `hal` in the real-time loop: each release drains the assignments and ticks the
+/// [`RobotNode`] (wrench, standstills and team statuses in, status out; all non-blocking), the
+/// loop's own timing handed to safety first. The control logic (`--logic`, 10 Hz, no hard
+/// deadline) runs on the calling thread meanwhile.
+#[cfg_attr(not(any(feature = "can", feature = "rpi")), allow(dead_code))]
+fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
+    let RtCtx {
+        args,
+        index,
+        logic,
+        hw,
+        setup,
+        mut bus,
+        clock,
+    } = ctx;
+    let stamp = move || clock.now().as_secs_f64();
+    let mut rx_assign = bus.subscribe(&assignment_channel(index))?;
+    let mut logic_node = if logic {
+        Some(setup.logic_node(args, stamp)?)
+    } else {
+        None
+    };
+    let set = setup.set;
+    let mut node = RobotNode::new(index, setup.n, setup.ctrl, hal, Box::new(bus))?;
+    node.set_peer_options(PeerOptions {
+        restamp_on_receipt: true,
+        silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
+    });
+    let ticks = hw.seconds.map(|t| (t * 100.0).round().max(1.0) as u64);
+    tracing::info!(robot = index, logic, hal = ?hw.hal, "robot running in the real-time loop");
+    let mut slow = |now| {
+        if let Some(l) = logic_node.as_mut()
+            && let Some(reason) = l.tick(now)
+        {
+            tracing::warn!("control logic: {reason}");
+        }
+    };
+    let report = run_node_rt(
+        &mut node,
+        &set,
+        rx_assign.as_mut(),
+        hw.rt_config(),
+        ticks,
+        clock,
+        &mut slow,
+    )?;
+    node.hal_mut().stop().context("stopping the motors")?;
+    tracing::info!(
+        robot = index,
+        ticks = report.ticks,
+        overruns = report.overruns,
+        "robot stopped"
+    );
+    if hw.rt_report {
+        crate::rt::report_to_stderr(&report);
+    }
+    Ok(())
+}
+
+/// The hard real-time loop of a robot node: at each release of `rt` (stopping at SIGINT/SIGTERM
+/// or after `ticks` releases) the loop's timing goes to safety, the assignments on `assignments`
+/// (for this robot, built on `set`) to the controller, and [`RobotNode::tick`] does the rest,
+/// without blocking. `slow` runs every 100 ms on the calling thread meanwhile (the control logic
+/// of `--logic`), so it needs neither `Send` nor a hard deadline. Returns the loop's timing.
+pub fn run_node_rt<H, C>(
+    node: &mut RobotNode<H>,
+    set: &FeasibleSet,
+    assignments: &mut dyn Receiver,
+    rt: crate::rt::RtConfig,
+    ticks: Option<u64>,
+    clock: C,
+    slow: &mut dyn FnMut(hal::Time),
+) -> Result<crate::rt::RtReport>
+where
+    H: RobotHal + Send,
+    C: Clock + Sync,
+{
+    let rt = crate::rt::RtLoop::new(rt)?;
+    let index = node.index;
+    let mut inbox = AssignmentInbox { index, last: None };
+    let done = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        let rt_thread = s.spawn(|| {
+            let r = rt.run(|tick| {
+                if stop_requested() || ticks.is_some_and(|t| tick.index >= t) {
+                    return ControlFlow::Break(());
+                }
+                node.ctrl.set_loop_timing(tick.loop_timing());
+                let now = clock.now();
+                inbox.drain(assignments, set, &mut node.ctrl);
+                let rep = node.tick(now);
+                log_report(index, &rep);
+                ControlFlow::Continue(())
+            });
+            done.store(true, Ordering::SeqCst);
+            r
+        });
+        while !done.load(Ordering::SeqCst) {
+            std::thread::sleep(Duration::from_millis(100));
+            slow(clock.now());
+        }
+        rt_thread
+            .join()
+            .map_err(|_| anyhow::anyhow!("the real-time loop's thread panicked"))
+    })?
+    .map_err(anyhow::Error::from)
 }
