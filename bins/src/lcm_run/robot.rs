@@ -497,7 +497,10 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         &set,
         rx_assign.as_mut(),
         hw.rt_config(),
-        ticks,
+        NodeRtOptions {
+            ticks,
+            stop: &AtomicBool::new(false),
+        },
         clock,
         &mut slow,
     )?;
@@ -514,8 +517,17 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     Ok(())
 }
 
-/// The hard real-time loop of a robot node: at each release of `rt` (stopping at SIGINT/SIGTERM
-/// or after `ticks` releases) the loop's timing goes to safety, the assignments on `assignments`
+/// How [`run_node_rt`] runs.
+#[derive(Debug, Clone, Copy)]
+pub struct NodeRtOptions<'a> {
+    /// Stop after this many releases (`None`: at SIGINT/SIGTERM or `stop` only).
+    pub ticks: Option<u64>,
+    /// Set it (from any thread) to stop the loop at its next release.
+    pub stop: &'a AtomicBool,
+}
+
+/// The hard real-time loop of a robot node: at each release of `rt` (stopping at SIGINT/SIGTERM,
+/// when `opts.stop` is set, or after `opts.ticks` releases) the loop's timing goes to safety, the assignments on `assignments`
 /// (for this robot, built on `set`) to the controller, and [`RobotNode::tick`] does the rest,
 /// without blocking. `slow` runs every 100 ms on the calling thread meanwhile (the control logic
 /// of `--logic`), so it needs neither `Send` nor a hard deadline. Returns the loop's timing.
@@ -524,7 +536,7 @@ pub fn run_node_rt<H, C>(
     set: &FeasibleSet,
     assignments: &mut dyn Receiver,
     rt: crate::rt::RtConfig,
-    ticks: Option<u64>,
+    opts: NodeRtOptions<'_>,
     clock: C,
     slow: &mut dyn FnMut(hal::Time),
 ) -> Result<crate::rt::RtReport>
@@ -533,13 +545,17 @@ where
     C: Clock + Sync,
 {
     let rt = crate::rt::RtLoop::new(rt)?;
+    let NodeRtOptions { ticks, stop } = opts;
     let index = node.index;
     let mut inbox = AssignmentInbox { index, last: None };
     let done = AtomicBool::new(false);
     std::thread::scope(|s| {
         let rt_thread = s.spawn(|| {
             let r = rt.run(|tick| {
-                if stop_requested() || ticks.is_some_and(|t| tick.index >= t) {
+                if stop_requested()
+                    || stop.load(Ordering::Relaxed)
+                    || ticks.is_some_and(|t| tick.index >= t)
+                {
                     return ControlFlow::Break(());
                 }
                 node.ctrl.set_loop_timing(tick.loop_timing());

@@ -1,0 +1,147 @@
+//! The hardware robot's real-time path against the HIL rig, on the wall clock: the robot node
+//! (the `RobotNode` of `cotransport-robot --hal can --tracking can`) on CAN motors, load cell and
+//! pose frames over an in-memory CAN bus, ticked by `run_node_rt` at 100 Hz; the rig plays the
+//! plant at its own rate on another thread; the desired wrench arrives on the node's bus and its
+//! status goes out there. It must reach Push (feature `lcm`, where the robot binary's code is).
+#![cfg(feature = "lcm")]
+
+use comms::{Bus, DesiredWrenchMsg, InProcessNetwork, Message};
+use control::robot::{Assignment, Mode, RobotController};
+use cotransport::hil::{HilRig, RigConfig, run_wall_clock};
+use cotransport::lcm_run::robot::{NodeRtOptions, run_node_rt};
+use cotransport::rt::RtConfig;
+use cotransport::sim_run::robot_node::{RobotNode, channels};
+use geometry::{Pose2, Vec2};
+use hal::can::{CanNode, CanNodeConfig, InMemoryBus};
+use hal::{Hal, MonotonicClock};
+use rand::SeedableRng;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+#[test]
+fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
+    let s = scenario::builtin::builtin(scenario::builtin::DEFAULT).unwrap();
+    let object = s.object().unwrap();
+    let set = s.feasible_set().unwrap();
+    let params = s.sim_params().unwrap();
+    let cfg = s.robot_config_for_sim().unwrap();
+    let object_pose = s.path_poses().unwrap()[0];
+    // As the rig's loopback: behind the middle of the left edge, 0.25 m back from pre-contact.
+    let target = set.closest(Vec2::new(-10.0, 0.0)).unwrap();
+    let normal_w = object_pose.rotate(target.normal);
+    let pre =
+        object_pose.transform_point(target.robot_center) - normal_w * (cfg.modes.standoff + 0.25);
+    let start = Pose2::new(pre.x, pre.y, object_pose.theta + target.heading);
+    let world = sim::SimWorld::new(
+        &params,
+        &object.shape,
+        object_pose,
+        &[start],
+        sim::load_cell::SimRng::seed_from_u64(1),
+    )
+    .unwrap();
+    let (robot_can, rig_can) = InMemoryBus::pair(256);
+    let mut rig = HilRig::new(
+        Arc::new(Mutex::new(world)),
+        0,
+        rig_can,
+        RigConfig::default(),
+    )
+    .unwrap();
+
+    let clock = MonotonicClock::new();
+    let (m, l, t) =
+        CanNode::split_with_tracking(robot_can, clock, CanNodeConfig::default()).unwrap();
+    let mut ctrl =
+        RobotController::new(0, cfg, &object.shape, s.robots.contact_params().offset()).unwrap();
+    ctrl.assign(
+        Assignment::new(
+            1,
+            0,
+            &[target.generator()],
+            &[s.robots.max_force],
+            target,
+            &[],
+        )
+        .unwrap(),
+    );
+    let net = InProcessNetwork::perfect();
+    let mut node = RobotNode::new(
+        0,
+        1,
+        ctrl,
+        Hal::new(m, l, t, clock),
+        Box::new(net.endpoint(100)),
+    )
+    .unwrap();
+    let mut rx_assign = net.endpoint(100).subscribe("ASSIGNMENT_0").unwrap();
+    let mut logic = net.endpoint(5000);
+    let mut rx_status = logic.subscribe(channels::STATUS).unwrap();
+    let f = target.generator() * 2.0;
+
+    let stop = AtomicBool::new(false);
+    let mut best_mode = Mode::Navigate.code();
+    let mut statuses = 0u64;
+    let seconds = 20.0;
+    let robot_rt = RtConfig {
+        rate_hz: 100.0,
+        priority: None,
+        cpu: None,
+        lock_memory: false,
+        spin_us: 0,
+    };
+    let rig_rt = RtConfig {
+        rate_hz: 1.0 / params.dt_s,
+        ..robot_rt.clone()
+    };
+    let report = std::thread::scope(|sc| {
+        let rig_thread = sc.spawn(|| run_wall_clock(&mut rig, rig_rt, Some(seconds), &stop));
+        let mut slow = |now: hal::Time| {
+            // The control logic's part: the desired wrench, 10 Hz.
+            let _ = logic.publish(
+                channels::WRENCH,
+                Message::DesiredWrench(DesiredWrenchMsg {
+                    stamp: now.as_secs_f64(),
+                    f_d: [f.x, f.y, f.z],
+                    lookahead: vec![],
+                    progress: 0.0,
+                    finished: false,
+                }),
+            );
+            while let Some(env) = rx_status.try_recv() {
+                if let Message::RobotStatus(st) = env.msg {
+                    statuses += 1;
+                    if st.mode == Mode::Push.code() {
+                        best_mode = st.mode;
+                        stop.store(true, Ordering::Relaxed);
+                    } else if st.mode == Mode::Contact.code() && best_mode != Mode::Push.code() {
+                        best_mode = st.mode;
+                    }
+                }
+            }
+        };
+        let report = run_node_rt(
+            &mut node,
+            &set,
+            rx_assign.as_mut(),
+            robot_rt.clone(),
+            NodeRtOptions {
+                ticks: Some((seconds * 100.0) as u64),
+                stop: &stop,
+            },
+            clock,
+            &mut slow,
+        );
+        stop.store(true, Ordering::Relaxed);
+        rig_thread.join().unwrap().unwrap();
+        report.unwrap()
+    });
+    assert!(report.ticks > 10, "{report}");
+    assert!(statuses > 10, "{statuses} statuses");
+    assert_eq!(
+        Mode::from_code(best_mode),
+        Some(Mode::Push),
+        "robot ended in {}: {report}",
+        node.ctrl.mode()
+    );
+}
