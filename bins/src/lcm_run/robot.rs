@@ -333,11 +333,13 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
     Ok(())
 }
 
-/// `--hal can|rpi`: opens the hardware, then runs the robot on it in the real-time loop.
+/// `--hal can|rpi` (`hw.hal` is one of them): opens the hardware, then runs the robot on it in
+/// the real-time loop. The pin map is read before anything else, so a bad one is the error.
 fn run_hardware(args: &ProcessArgs, index: usize, logic: bool, hw: &HwArgs) -> Result<()> {
-    let pins = match hw.hal {
-        HalKind::Rpi => Some(load_pins(hw.pins.as_deref())?),
-        _ => None,
+    let pins = if hw.hal == HalKind::Rpi {
+        Some(load_pins(hw.pins.as_deref())?)
+    } else {
+        None
     };
     let setup = Setup::new(args, index, 0.0)?;
     let clock = MonotonicClock::new();
@@ -352,10 +354,9 @@ fn run_hardware(args: &ProcessArgs, index: usize, logic: bool, hw: &HwArgs) -> R
         bus,
         clock,
     };
-    match (hw.hal, pins) {
-        (HalKind::Rpi, Some(pins)) => open_rpi(ctx, &pins),
-        (HalKind::Can, _) => open_can(ctx),
-        _ => run_lcm_sim(args, index, logic),
+    match pins {
+        Some(pins) => open_rpi(ctx, &pins),
+        None => open_can(ctx),
     }
 }
 
