@@ -5,6 +5,12 @@ use cotransport::cli::{Cli, run};
 use tracing_subscriber::EnvFilter;
 
 fn main() -> std::process::ExitCode {
+    // Like any Unix filter: `cotransport analyze … | head` ends quietly when the reader goes
+    // away, instead of panicking in println! (Rust ignores SIGPIPE by default).
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     tracing_subscriber::fmt()
         .with_env_filter(
             EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn")),
