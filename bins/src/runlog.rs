@@ -36,6 +36,34 @@ pub struct RunHeader {
     pub sample_period: f64,
 }
 
+impl RunHeader {
+    /// The header of a run of scenario `s` (object outline `shape`, desired `path`), however it
+    /// is run (in process or over LCM).
+    pub fn for_run(
+        s: &scenario::Scenario,
+        shape: &geometry::Polygon,
+        path: &[geometry::Pose2],
+        seed: u64,
+        organizer: &str,
+        sample_period: f64,
+    ) -> Self {
+        Self {
+            version: RUNLOG_VERSION,
+            scenario: s.name.clone(),
+            seed,
+            organizer: organizer.to_string(),
+            object_shape: shape.vertices().iter().map(|v| [v.x, v.y]).collect(),
+            path: path.iter().map(|p| [p.x, p.y, p.theta]).collect(),
+            lab: [s.lab.min, s.lab.max],
+            robot_radius: s.robots.radius,
+            sensor_length: s.robots.sensor_length,
+            max_force: s.robots.max_force,
+            robots: s.robots.count,
+            sample_period,
+        }
+    }
+}
+
 /// One robot at one sample time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RobotSample {

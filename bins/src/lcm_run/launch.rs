@@ -9,7 +9,7 @@
 use super::common::{ProcessArgs, RECORDER_ID, install_stop_handler, stop_requested};
 use crate::metrics::Metrics;
 use crate::recording::{LogWriter, RUN_HEADER, RecordedHeader, WORLD_TRUTH, parse_events};
-use crate::runlog::{RUNLOG_VERSION, RunHeader};
+use crate::runlog::RunHeader;
 use anyhow::{Context, Result, bail};
 use comms::Message;
 use comms::wire::decode_message;
@@ -167,20 +167,14 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let object = s.object()?;
     let path = s.path_poses()?;
     let recorded = RecordedHeader {
-        header: RunHeader {
-            version: RUNLOG_VERSION,
-            scenario: s.name.clone(),
+        header: RunHeader::for_run(
+            &s,
+            &object.shape,
+            &path,
             seed,
-            organizer: opts.process.organizer.name().to_string(),
-            object_shape: object.shape.vertices().iter().map(|v| [v.x, v.y]).collect(),
-            path: path.iter().map(|p| [p.x, p.y, p.theta]).collect(),
-            lab: [s.lab.min, s.lab.max],
-            robot_radius: s.robots.radius,
-            sensor_length: s.robots.sensor_length,
-            max_force: s.robots.max_force,
-            robots: n,
-            sample_period: crate::cli::run::SAMPLE_PERIOD,
-        },
+            opts.process.organizer.name(),
+            crate::cli::run::SAMPLE_PERIOD,
+        ),
         characteristic_radius: s.logic.characteristic_radius,
         time_limit,
     };

@@ -98,7 +98,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
         f_max: s.robots.max_force,
         params: s.organizer_config().problem,
         min_hold: s.formation_min_hold,
-        slide_tolerance: s.robot.modes.slide_tolerance,
+        robot_modes: s.robot.modes.clone(),
     })?;
     let comm_period = Duration::from_millis(10);
     let plan_period = Duration::from_secs_f64(s.organizer_period);

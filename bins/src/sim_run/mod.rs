@@ -8,7 +8,7 @@ pub mod node_io;
 pub mod organizer_node;
 pub mod robot_node;
 
-use crate::runlog::{Event, RUNLOG_VERSION, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use crate::runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use anyhow::{Context, Result};
 use comms::InProcessNetwork;
 use control::executor::Executor;
@@ -132,7 +132,7 @@ pub fn simulate(
                 f_max: s.robots.max_force,
                 params: s.organizer_config().problem,
                 min_hold: s.formation_min_hold,
-                slide_tolerance: s.robot.modes.slide_tolerance,
+                robot_modes: s.robot.modes.clone(),
             },
         )?)));
     }
@@ -147,20 +147,14 @@ pub fn simulate(
     )));
     let eval_path = s.logic_path()?;
 
-    let header = RunHeader {
-        version: RUNLOG_VERSION,
-        scenario: s.name.clone(),
-        seed: opts.seed,
-        organizer: opts.organizer.name().to_string(),
-        object_shape: object.shape.vertices().iter().map(|v| [v.x, v.y]).collect(),
-        path: path.iter().map(|p| [p.x, p.y, p.theta]).collect(),
-        lab: [s.lab.min, s.lab.max],
-        robot_radius: s.robots.radius,
-        sensor_length: s.robots.sensor_length,
-        max_force: s.robots.max_force,
-        robots: n,
-        sample_period: opts.sample_period,
-    };
+    let header = RunHeader::for_run(
+        s,
+        &object.shape,
+        &path,
+        opts.seed,
+        opts.organizer.name(),
+        opts.sample_period,
+    );
     let log = Rc::new(RefCell::new(RunLog {
         header,
         samples: Vec::new(),

@@ -5,7 +5,7 @@
 use super::node_io::{AssignmentSink, TrackingSource};
 use super::robot_node::channels;
 use comms::{Bus, Message, Receiver, RobotId};
-use control::robot::Mode;
+use control::robot::{Mode, ModeConfig, reached_by_sliding};
 use geometry::{FeasibleSet, Polygon, Pose2, Vec2, Vec3};
 use hal::Time;
 use organization::navigation::{NavConfig, Obstacles, plan_path, pre_contact_pose};
@@ -16,11 +16,6 @@ use organization::{
 
 /// Least time between two re-plans of a stalled robot's path, s.
 const REPLAN_INTERVAL: f64 = 3.0;
-
-/// A navigating robot that has not moved this far (m) in [`STALL_WINDOW`] (s) is stalled (the
-/// controller's own rule, `modes.stall_*`, seen from the status messages).
-const STALL_DISTANCE: f64 = 0.02;
-const STALL_WINDOW: f64 = 3.0;
 
 /// How long an agreed place may stay out of the planner's reach before the robot's organizer
 /// looks for another formation, s.
@@ -71,9 +66,8 @@ pub struct OrganizerNode {
     unplanned: Option<(u64, Vec<f64>, usize)>,
     /// The contact point last handed to the robot.
     handed: Option<geometry::ContactPoint>,
-    /// A new place closer than this to the handed one, on the same edge, is reached by sliding
-    /// (the robot's `modes.slide_tolerance`), m.
-    slide_tolerance: f64,
+    /// The robot's mode settings: its slide tolerance and stall rule, judged from here too.
+    robot_modes: ModeConfig,
     /// Where and when the robot was last seen making navigation progress.
     progress_anchor: Option<(f64, Vec2)>,
     /// Since when `unplanned` has been waiting, s.
@@ -114,9 +108,9 @@ pub struct OrganizerNodeParts {
     pub params: FormationParams,
     /// Least time a formation is kept before a merely better one replaces it, s.
     pub min_hold: f64,
-    /// The robot's `modes.slide_tolerance`: a new place that close on the same edge is reached
-    /// by sliding, without a path, m.
-    pub slide_tolerance: f64,
+    /// The robot's mode settings (`[robot.modes]`): a place within its slide tolerance on the
+    /// same edge is handed over without a path; its stall rule is applied to its statuses.
+    pub robot_modes: ModeConfig,
 }
 
 fn mode_of(code: u8) -> RobotMode {
@@ -148,7 +142,7 @@ impl OrganizerNode {
             f_max,
             params,
             min_hold,
-            slide_tolerance,
+            robot_modes,
         } = p;
         let members: Vec<RobotId> = (0..n as RobotId).collect();
         let neg_channel = negotiation.channel.clone();
@@ -181,7 +175,7 @@ impl OrganizerNode {
             unplanned_since: None,
             progress_anchor: None,
             handed: None,
-            slide_tolerance,
+            robot_modes,
             slot: None,
             last_replan: f64::NEG_INFINITY,
             infeasible_since: None,
@@ -423,15 +417,16 @@ impl OrganizerNode {
             return;
         }
         match self.progress_anchor {
-            Some((_, q)) if (p - q).norm() < STALL_DISTANCE => {}
+            Some((_, q)) if (p - q).norm() < self.robot_modes.stall_distance => {}
             _ => self.progress_anchor = Some((t, p)),
         }
     }
 
-    /// The robot has been navigating without moving [`STALL_DISTANCE`] for [`STALL_WINDOW`].
+    /// The robot has been navigating without moving `stall_distance` for `stall_window` (the
+    /// controller's own rule, seen from the status messages).
     fn seen_stalled(&self, t: f64) -> bool {
         self.progress_anchor
-            .is_some_and(|(t0, _)| t - t0 > STALL_WINDOW)
+            .is_some_and(|(t0, _)| t - t0 > self.robot_modes.stall_window)
     }
 
     /// Whether the robot, on the object now, takes `target` by sliding along the edge it
@@ -443,8 +438,7 @@ impl OrganizerNode {
         );
         on_object
             && self.handed.as_ref().is_some_and(|cur| {
-                (cur.robot_center - target.robot_center).norm() < self.slide_tolerance
-                    && cur.normal.dot(&target.normal) > 0.9999
+                reached_by_sliding(cur, target, self.robot_modes.slide_tolerance)
             })
     }
 

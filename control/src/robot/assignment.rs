@@ -84,3 +84,11 @@ impl Assignment {
         &self.waypoints[..self.n_waypoints]
     }
 }
+
+/// Whether a robot pushing at `from` takes a new place `to` by sliding along its edge (no
+/// release, no path): the same edge direction and within `slide_tolerance` (m) — what the lateral
+/// position loop reaches. The robot's controller and its organizer judge by this one rule.
+pub fn reached_by_sliding(from: &ContactPoint, to: &ContactPoint, slide_tolerance: f64) -> bool {
+    (from.robot_center - to.robot_center).norm() < slide_tolerance
+        && from.normal.dot(&to.normal) > 0.9999
+}

@@ -6,7 +6,7 @@
 //! [`RobotController::set_team_ready`]), so the controller knows nothing of buses or processes;
 //! the binaries wire messages to them. Nothing here allocates after construction.
 
-use super::assignment::Assignment;
+use super::assignment::{Assignment, reached_by_sliding};
 use super::config::{RobotConfig, RobotConfigError};
 use super::mode::{Mode, ModeInputs, ModeMachine, Transition};
 use crate::allocation::{
@@ -278,9 +278,7 @@ impl RobotController {
     pub fn slides_to(&self, target: &ContactPoint) -> bool {
         self.on_object()
             && self.current.as_ref().is_some_and(|cur| {
-                (cur.target.robot_center - target.robot_center).norm()
-                    < self.cfg.modes.slide_tolerance
-                    && cur.target.normal.dot(&target.normal) > 0.9999
+                reached_by_sliding(&cur.target, target, self.cfg.modes.slide_tolerance)
             })
     }
 

@@ -7,7 +7,7 @@ pub mod config;
 pub mod controller;
 pub mod mode;
 
-pub use assignment::{Assignment, MAX_WAYPOINTS};
+pub use assignment::{Assignment, MAX_WAYPOINTS, reached_by_sliding};
 pub use config::{ModeConfig, RobotConfig, RobotConfigError};
 pub use controller::{RobotController, RobotStatus, TickReport};
 pub use mode::{Mode, ModeInputs, ModeMachine, Transition, TransitionReason};
