@@ -5,10 +5,11 @@
 //! status goes out there. It must reach Push (feature `lcm`, where the robot binary's code is).
 #![cfg(feature = "lcm")]
 
+use comms::bridge::{BridgeConfig, bridge};
 use comms::{Bus, DesiredWrenchMsg, InProcessNetwork, Message};
 use control::robot::{Assignment, Mode, RobotController};
 use cotransport::hil::{HilRig, RigConfig, run_wall_clock};
-use cotransport::lcm_run::robot::{NodeRtOptions, run_node_rt};
+use cotransport::lcm_run::robot::{NodeRtIo, NodeRtOptions, NodeRtReport, run_node_rt};
 use cotransport::rt::RtConfig;
 use cotransport::sim_run::robot_node::{RobotNode, channels};
 use geometry::{Pose2, Vec2};
@@ -66,15 +67,10 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
         .unwrap(),
     );
     let net = InProcessNetwork::perfect();
-    let mut node = RobotNode::new(
-        0,
-        1,
-        ctrl,
-        Hal::new(m, l, t, clock),
-        Box::new(net.endpoint(100)),
-    )
-    .unwrap();
-    let mut rx_assign = net.endpoint(100).subscribe("ASSIGNMENT_0").unwrap();
+    // As the robot binary: the node on the real-time side of a bridge, its pump in the loop.
+    let (rt_bus, pump) = bridge(Box::new(net.endpoint(100)), BridgeConfig::default()).unwrap();
+    let mut node = RobotNode::new(0, 1, ctrl, Hal::new(m, l, t, clock), Box::new(rt_bus)).unwrap();
+    let rx_assign = net.endpoint(100).subscribe("ASSIGNMENT_0").unwrap();
     let mut logic = net.endpoint(5000);
     let mut rx_status = logic.subscribe(channels::STATUS).unwrap();
     let f = target.generator() * 2.0;
@@ -122,8 +118,11 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
         };
         let report = run_node_rt(
             &mut node,
-            &set,
-            rx_assign.as_mut(),
+            NodeRtIo {
+                pump,
+                assignments: rx_assign,
+                set: &set,
+            },
             robot_rt.clone(),
             NodeRtOptions {
                 ticks: Some((seconds * 100.0) as u64),
@@ -136,7 +135,16 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
         rig_thread.join().unwrap().unwrap();
         report.unwrap()
     });
+    let NodeRtReport {
+        rt: report, bridge, ..
+    } = report;
     assert!(report.ticks > 10, "{report}");
+    assert!(bridge.published > 10 && bridge.received > 0, "{bridge:?}");
+    assert_eq!(
+        (bridge.outbound_dropped, bridge.inbound_dropped),
+        (0, 0),
+        "{bridge:?}"
+    );
     assert!(statuses > 10, "{statuses} statuses");
     assert_eq!(
         Mode::from_code(best_mode),

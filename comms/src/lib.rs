@@ -4,10 +4,12 @@
 //! with injected latency, loss, duplication and reordering for tests and the default simulation
 //! ([`inproc`]). [`wire`] is the LCM encoding of every message (pure Rust, fingerprints as lcm-gen
 //! computes them from `comms/lcm/*.lcm`); [`sequence`] drops duplicated and stale packets; the
-//! LCM multicast transport is behind the `lcm` feature (`lcm` module, needs liblcm). See docs/comms.md.
+//! LCM multicast transport is behind the `lcm` feature (`lcm` module, needs liblcm); [`bridge`]
+//! puts a bus behind lock-free queues for a hard real-time thread. See docs/comms.md.
 //!
 //! Layering: `comms` depends only on `geometry`; `organization` sits above it (docs/organization.md).
 
+pub mod bridge;
 pub mod bus;
 pub mod inproc;
 #[cfg(feature = "lcm")]

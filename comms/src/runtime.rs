@@ -3,6 +3,7 @@
 
 use crate::bus::RobotId;
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 
 /// A robot's status, broadcast by every robot at the control rate (the paper: "each robot
 /// communicates its status in the network").
@@ -32,8 +33,10 @@ pub struct RobotStatusMsg {
     pub orientation_error: f64,
     /// The allocation QP found the softened wrench infeasible.
     pub allocation_infeasible: bool,
-    /// Latched standstill, as text (empty when none).
-    pub standstill: String,
+    /// Latched standstill, its kind (`safety::StandstillReason::name`; empty when none). A
+    /// borrowed name is sent without allocating; the values come once, in the
+    /// [`StandstillMsg`].
+    pub standstill: Cow<'static, str>,
 }
 
 /// The control logic's desired wrench for the object, with the look-ahead the organizers plan for.

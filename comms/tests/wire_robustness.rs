@@ -58,7 +58,7 @@ fn message() -> impl Strategy<Value = Message> {
                         lateral_error: lat,
                         orientation_error: ori,
                         allocation_infeasible: b[2],
-                        standstill: s,
+                        standstill: s.into(),
                     })
                 }
             ),
@@ -282,7 +282,7 @@ fn status() -> RobotStatusMsg {
         lateral_error: 0.01,
         orientation_error: -0.02,
         allocation_infeasible: false,
-        standstill: String::new(),
+        standstill: "".into(),
     }
 }
 

@@ -98,6 +98,23 @@ pub enum StandstillReason {
     External(ExternalSource),
 }
 
+impl StandstillReason {
+    /// The kind of reason, without its values (what a robot's status carries every tick, so
+    /// that telling it costs no formatting).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::TrackingStale { .. } => "TrackingStale",
+            Self::WrenchStale { .. } => "WrenchStale",
+            Self::Overrun { .. } => "Overrun",
+            Self::LoadCellFault { .. } => "LoadCellFault",
+            Self::ForceLimit { .. } => "ForceLimit",
+            Self::Workspace { .. } => "Workspace",
+            Self::PathError { .. } => "PathError",
+            Self::External(_) => "External",
+        }
+    }
+}
+
 impl std::fmt::Display for StandstillReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {

@@ -19,15 +19,17 @@ use crate::sim_run::LOGIC_ID;
 use crate::sim_run::logic_node::LogicNode;
 use crate::sim_run::robot_node::{PeerOptions, RobotNode};
 use anyhow::{Context, Result};
+use comms::bridge::{BridgeConfig, BridgeCounts, Pump, RtBus};
 use comms::{AssignmentMsg, Bus, Message, Receiver};
 use control::logic::ControlLogic;
 use control::robot::{Assignment, RobotController};
+use crossbeam::queue::ArrayQueue;
 use estimation::PoseFilter;
 use geometry::{FeasibleSet, Vec2, Vec3};
 use hal::{Clock, MonotonicClock, Motors, RobotHal};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -231,21 +233,28 @@ impl Setup {
     }
 }
 
-/// Assignments from the organizer, handed to the controller when new.
+/// Assignments from the organizer, handed on when new.
 struct AssignmentInbox {
     index: usize,
     last: Option<AssignmentMsg>,
 }
 
 impl AssignmentInbox {
-    fn drain(&mut self, rx: &mut dyn Receiver, set: &FeasibleSet, ctrl: &mut RobotController) {
+    /// Reads every waiting message and hands each new assignment for this robot to `deliver`
+    /// (built on `set`; a message that does not fit it is logged and dropped).
+    fn drain(
+        &mut self,
+        rx: &mut dyn Receiver,
+        set: &FeasibleSet,
+        mut deliver: impl FnMut(Assignment),
+    ) {
         while let Some(env) = rx.try_recv() {
             if let Message::Assignment(m) = env.msg
                 && m.robot as usize == self.index
                 && self.last.as_ref() != Some(&m)
             {
                 match assignment_from(set, &m) {
-                    Ok(a) => ctrl.assign(a),
+                    Ok(a) => deliver(a),
                     Err(e) => tracing::warn!(robot = self.index, error = %e, "assignment refused"),
                 }
                 self.last = Some(m);
@@ -317,7 +326,7 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
         }
         let now = clock.now();
         last_tick = now;
-        inbox.drain(rx_assign.as_mut(), &set, &mut node.ctrl);
+        inbox.drain(rx_assign.as_mut(), &set, |a| node.ctrl.assign(a));
         let rep = node.tick(now);
         log_report(index, &rep);
         if let Some(l) = logic_node.as_mut()
@@ -345,6 +354,9 @@ fn run_hardware(args: &ProcessArgs, index: usize, logic: bool, hw: &HwArgs) -> R
     let clock = MonotonicClock::new();
     let stamp = move || clock.now().as_secs_f64();
     let bus = SharedBus(Arc::new(Mutex::new(args.open(robot_id(index), stamp)?)));
+    // The loop's traffic (its node and its tracking) goes through the bridge's queues; the
+    // pump does LCM's work on another thread.
+    let (rt_bus, pump) = comms::bridge::bridge(Box::new(bus.clone()), BridgeConfig::default())?;
     let ctx = RtCtx {
         args,
         index,
@@ -352,6 +364,8 @@ fn run_hardware(args: &ProcessArgs, index: usize, logic: bool, hw: &HwArgs) -> R
         hw,
         setup,
         bus,
+        rt_bus,
+        pump,
         clock,
     };
     match pins {
@@ -383,15 +397,19 @@ struct RtCtx<'a> {
     logic: bool,
     hw: &'a HwArgs,
     setup: Setup,
+    /// The process's LCM endpoint (assignments, read on the side thread).
     bus: SharedBus,
+    /// The real-time side of the bridge over `bus` (the node's traffic and the tracking).
+    rt_bus: RtBus,
+    pump: Pump,
     clock: MonotonicClock,
 }
 
 #[cfg_attr(not(any(feature = "can", feature = "rpi")), allow(dead_code))]
 impl RtCtx<'_> {
-    /// Motion capture over LCM for this robot.
+    /// Motion capture over LCM for this robot, through the bridge.
     fn lcm_tracking(&mut self) -> Result<LcmRobotTracking> {
-        let rx = self.bus.subscribe(TRACKING)?;
+        let rx = self.rt_bus.subscribe(TRACKING)?;
         Ok(LcmRobotTracking::new(
             rx,
             self.index,
@@ -456,10 +474,10 @@ const NO_CAN: &str = "--hal can: this binary was built without feature `can`; re
 const NO_RPI: &str = "--hal rpi: this binary was built without feature `rpi`; rebuild with \
                       `cargo build --release -p cotransport --features lcm,rpi`";
 
-/// The robot on `hal` in the real-time loop: each release drains the assignments and ticks the
-/// [`RobotNode`] (wrench, standstills and team statuses in, status out; all non-blocking), the
-/// loop's own timing handed to safety first. The control logic (`--logic`, 10 Hz, no hard
-/// deadline) runs on the calling thread meanwhile.
+/// The robot on `hal` in the real-time loop: each release takes the assignments and ticks the
+/// [`RobotNode`] (wrench, standstills and team statuses in, status out), all through the
+/// bridge's queues; the loop's own timing goes to safety first. The control logic (`--logic`,
+/// 10 Hz, no hard deadline) runs on the calling thread meanwhile.
 #[cfg_attr(not(any(feature = "can", feature = "rpi")), allow(dead_code))]
 fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     let RtCtx {
@@ -469,17 +487,19 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         hw,
         setup,
         mut bus,
+        rt_bus,
+        pump,
         clock,
     } = ctx;
     let stamp = move || clock.now().as_secs_f64();
-    let mut rx_assign = bus.subscribe(&assignment_channel(index))?;
+    let rx_assign = bus.subscribe(&assignment_channel(index))?;
     let mut logic_node = if logic {
         Some(setup.logic_node(args, stamp)?)
     } else {
         None
     };
     let set = setup.set;
-    let mut node = RobotNode::new(index, setup.n, setup.ctrl, hal, Box::new(bus))?;
+    let mut node = RobotNode::new(index, setup.n, setup.ctrl, hal, Box::new(rt_bus))?;
     node.set_peer_options(PeerOptions {
         restamp_on_receipt: true,
         silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
@@ -495,8 +515,11 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     };
     let report = run_node_rt(
         &mut node,
-        &set,
-        rx_assign.as_mut(),
+        NodeRtIo {
+            pump,
+            assignments: rx_assign,
+            set: &set,
+        },
         hw.rt_config(),
         NodeRtOptions {
             ticks,
@@ -508,12 +531,13 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     node.hal_mut().stop().context("stopping the motors")?;
     tracing::info!(
         robot = index,
-        ticks = report.ticks,
-        overruns = report.overruns,
+        ticks = report.rt.ticks,
+        overruns = report.rt.overruns,
+        bridge = ?report.bridge,
         "robot stopped"
     );
     if hw.rt_report {
-        crate::rt::report_to_stderr(&report);
+        crate::rt::report_to_stderr(&report.rt);
     }
     Ok(())
 }
@@ -527,55 +551,175 @@ pub struct NodeRtOptions<'a> {
     pub stop: &'a AtomicBool,
 }
 
-/// The hard real-time loop of a robot node: at each release of `rt` (stopping at SIGINT/SIGTERM,
-/// when `opts.stop` is set, or after `opts.ticks` releases) the loop's timing goes to safety, the assignments on `assignments`
-/// (for this robot, built on `set`) to the controller, and [`RobotNode::tick`] does the rest,
-/// without blocking. `slow` runs every 100 ms on the calling thread meanwhile (the control logic
-/// of `--logic`), so it needs neither `Send` nor a hard deadline. Returns the loop's timing.
+/// The transport side of a robot node in the real-time loop.
+pub struct NodeRtIo<'a> {
+    /// The pump of the [`comms::bridge`] whose [`RtBus`] the node was built on (and its
+    /// tracking, if over the network): it runs on a thread of its own meanwhile.
+    pub pump: Pump,
+    /// This robot's assignments on the transport; read, checked and built on `set` by the
+    /// calling thread, then queued for the loop (building one allocates).
+    pub assignments: Box<dyn Receiver>,
+    /// The feasible set the assignments refer to.
+    pub set: &'a FeasibleSet,
+}
+
+/// What [`run_node_rt`] measured.
+#[derive(Debug, Clone)]
+pub struct NodeRtReport {
+    /// The loop's timing.
+    pub rt: crate::rt::RtReport,
+    /// The bridge's traffic and drops.
+    pub bridge: BridgeCounts,
+    /// Tick events (mode changes, standstills) the logging queue had no room for.
+    pub events_dropped: u64,
+}
+
+/// One release of a robot node's real-time loop, as [`run_node_rt`] runs it (public so that
+/// its allocation-freedom can be tested on a thread of the test's choosing).
+pub struct NodeRtBody<'a, H, C> {
+    /// The node.
+    pub node: &'a mut RobotNode<H>,
+    /// Assignments built by the side thread, taken every release.
+    pub assignments: &'a ArrayQueue<Assignment>,
+    /// Tick reports with a mode change or a standstill, for the side thread to log.
+    pub events: &'a ArrayQueue<control::robot::TickReport>,
+    /// Reports `events` had no room for.
+    pub events_dropped: &'a AtomicU64,
+    /// The node's clock.
+    pub clock: &'a C,
+    /// Stop after this many releases.
+    pub ticks: Option<u64>,
+    /// Stop when set.
+    pub stop: &'a AtomicBool,
+}
+
+impl<H: RobotHal, C: Clock> NodeRtBody<'_, H, C> {
+    /// The loop's timing to safety, queued assignments to the controller, one node tick;
+    /// `Break` at SIGINT/SIGTERM, `stop` or the tick budget.
+    pub fn tick(&mut self, tick: &crate::rt::Tick) -> ControlFlow<()> {
+        if stop_requested()
+            || self.stop.load(Ordering::Relaxed)
+            || self.ticks.is_some_and(|t| tick.index >= t)
+        {
+            return ControlFlow::Break(());
+        }
+        self.node.ctrl.set_loop_timing(tick.loop_timing());
+        let now = self.clock.now();
+        while let Some(a) = self.assignments.pop() {
+            self.node.ctrl.assign(a);
+        }
+        let rep = self.node.tick(now);
+        if (rep.transition.is_some() || rep.standstill.is_some()) && self.events.push(rep).is_err()
+        {
+            self.events_dropped.fetch_add(1, Ordering::Relaxed);
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+/// Sets its flag when dropped.
+struct SetOnDrop<'a>(&'a AtomicBool);
+
+impl Drop for SetOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+}
+
+/// Room for assignments and tick events between the loop and the calling thread.
+const SIDE_QUEUE: usize = 32;
+/// The calling thread hands assignments over and logs events this often.
+const SIDE_PERIOD: Duration = Duration::from_millis(5);
+/// ... and runs `slow` this often.
+const SLOW_PERIOD: Duration = Duration::from_millis(100);
+
+/// The hard real-time loop of a robot node, allocation-free: at each release of `rt` (stopping
+/// at SIGINT/SIGTERM, when `opts.stop` is set, or after `opts.ticks` releases) the loop's timing
+/// goes to safety, queued assignments to the controller, and [`RobotNode::tick`] does the rest
+/// on the bridge's queues; mode changes and standstills are queued for logging. Meanwhile
+/// `io.pump` serves the bridge on a thread of its own, and the calling thread builds the
+/// assignments, logs the events and runs `slow` every 100 ms (the control logic of `--logic`,
+/// so it needs neither `Send` nor a hard deadline).
 pub fn run_node_rt<H, C>(
     node: &mut RobotNode<H>,
-    set: &FeasibleSet,
-    assignments: &mut dyn Receiver,
+    io: NodeRtIo<'_>,
     rt: crate::rt::RtConfig,
     opts: NodeRtOptions<'_>,
     clock: C,
     slow: &mut dyn FnMut(hal::Time),
-) -> Result<crate::rt::RtReport>
+) -> Result<NodeRtReport>
 where
     H: RobotHal + Send,
     C: Clock + Sync,
 {
     let rt = crate::rt::RtLoop::new(rt)?;
     let NodeRtOptions { ticks, stop } = opts;
+    let NodeRtIo {
+        pump,
+        mut assignments,
+        set,
+    } = io;
     let index = node.index;
     let mut inbox = AssignmentInbox { index, last: None };
+    let to_loop = ArrayQueue::<Assignment>::new(SIDE_QUEUE);
+    let events = ArrayQueue::<control::robot::TickReport>::new(SIDE_QUEUE);
+    let events_dropped = AtomicU64::new(0);
     let done = AtomicBool::new(false);
-    std::thread::scope(|s| {
-        let rt_thread = s.spawn(|| {
-            let r = rt.run(|tick| {
-                if stop_requested()
-                    || stop.load(Ordering::Relaxed)
-                    || ticks.is_some_and(|t| tick.index >= t)
-                {
-                    return ControlFlow::Break(());
-                }
-                node.ctrl.set_loop_timing(tick.loop_timing());
-                let now = clock.now();
-                inbox.drain(assignments, set, &mut node.ctrl);
-                let rep = node.tick(now);
-                log_report(index, &rep);
-                ControlFlow::Continue(())
-            });
-            done.store(true, Ordering::SeqCst);
-            r
-        });
-        while !done.load(Ordering::SeqCst) {
-            std::thread::sleep(Duration::from_millis(100));
-            slow(clock.now());
+    let pump_stop = AtomicBool::new(false);
+    let log_events = || {
+        while let Some(rep) = events.pop() {
+            log_report(index, &rep);
         }
-        rt_thread
-            .join()
-            .map_err(|_| anyhow::anyhow!("the real-time loop's thread panicked"))
-    })?
-    .map_err(anyhow::Error::from)
+    };
+    let (rt_result, bridge) = std::thread::scope(|s| {
+        let pump_thread = s.spawn(|| {
+            let pump = pump;
+            pump.run(&pump_stop, Duration::from_millis(1));
+            pump.counts()
+        });
+        let rt_thread = s.spawn(|| {
+            // Set however the loop ends, a panic included, so the threads below stop.
+            let _done = SetOnDrop(&done);
+            let mut body = NodeRtBody {
+                node: &mut *node,
+                assignments: &to_loop,
+                events: &events,
+                events_dropped: &events_dropped,
+                clock: &clock,
+                ticks,
+                stop,
+            };
+            rt.run(|tick| body.tick(&tick))
+        });
+        let _pump_stop = SetOnDrop(&pump_stop);
+        let mut last_slow = clock.now();
+        while !done.load(Ordering::SeqCst) {
+            std::thread::sleep(SIDE_PERIOD);
+            inbox.drain(assignments.as_mut(), set, |a| {
+                // The loop takes them every tick; a full queue means it stopped, and the
+                // newest assignment is the one that counts.
+                let _ = to_loop.force_push(a);
+            });
+            log_events();
+            let now = clock.now();
+            if now.saturating_since(last_slow) >= SLOW_PERIOD {
+                last_slow = now;
+                slow(now);
+            }
+        }
+        let rt_result = rt_thread.join();
+        log_events();
+        // The loop's last statuses and standstills still go out.
+        drop(_pump_stop);
+        let bridge = pump_thread.join();
+        (rt_result, bridge)
+    });
+    let rt_report =
+        rt_result.map_err(|_| anyhow::anyhow!("the real-time loop's thread panicked"))??;
+    let bridge = bridge.map_err(|_| anyhow::anyhow!("the bridge's pump thread panicked"))?;
+    Ok(NodeRtReport {
+        rt: rt_report,
+        bridge,
+        events_dropped: events_dropped.load(Ordering::Relaxed),
+    })
 }

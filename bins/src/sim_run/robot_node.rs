@@ -191,7 +191,7 @@ impl<H: RobotHal> RobotNode<H> {
             lateral_error: st.lateral_error,
             orientation_error: st.orientation_error,
             allocation_infeasible: st.allocation_infeasible,
-            standstill: st.standstill.map(|r| format!("{r:?}")).unwrap_or_default(),
+            standstill: st.standstill.map_or("", |r| r.name()).into(),
         };
         // A failed publish only loses one status; the next tick sends a fresh one.
         let _ = self

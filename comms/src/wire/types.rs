@@ -197,7 +197,7 @@ impl Body for RobotStatusMsg {
             lateral_error: r.finite("robot_status.lateral_error")?,
             orientation_error: r.finite("robot_status.orientation_error")?,
             allocation_infeasible: r.bool("robot_status.allocation_infeasible")?,
-            standstill: r.string("robot_status.standstill")?,
+            standstill: r.string("robot_status.standstill")?.into(),
         })
     }
 }

@@ -1,0 +1,200 @@
+//! The hardware robot's real-time release ([`NodeRtBody`], what `run_node_rt` runs) allocates
+//! nothing with its traffic going through the bridge: team statuses and the desired wrench in,
+//! its status out, an assignment handed over mid-way — while the bridge's pump forwards on its
+//! own thread (and allocates there, which is its job). Counted with a global allocator that
+//! counts only on the thread under test, only inside the release (feature `lcm`, where the
+//! robot binary's code is).
+#![cfg(feature = "lcm")]
+
+use comms::bridge::{BridgeConfig, bridge};
+use comms::{Bus, DesiredWrenchMsg, InProcessNetwork, Message, RobotStatusMsg};
+use control::robot::{Assignment, RobotConfig, RobotController, TickReport};
+use cotransport::lcm_run::robot::NodeRtBody;
+use cotransport::rt::Tick;
+use cotransport::sim_run::robot_node::{PeerOptions, RobotNode, channels};
+use crossbeam::queue::ArrayQueue;
+use geometry::{Polygon, Pose2, Vec2};
+use hal::{Clock, TrackingSample};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
+
+struct Counting;
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    // Const-initialised and without a destructor: reading it never allocates.
+    static COUNT_HERE: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNT_HERE.try_with(Cell::get).unwrap_or(false) {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+// SAFETY: forwards to the system allocator, only counting.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+fn status(robot: u32, stamp: f64) -> Message {
+    Message::RobotStatus(RobotStatusMsg {
+        robot,
+        stamp,
+        mode: 0,
+        formation: 0,
+        in_contact: false,
+        near_target: false,
+        f_des: 0.0,
+        f_meas: 0.0,
+        pose: [3.0 + f64::from(robot), 3.0, 0.0],
+        lateral_error: 0.0,
+        orientation_error: 0.0,
+        allocation_infeasible: false,
+        standstill: "".into(),
+    })
+}
+
+#[test]
+fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
+    let shape = Polygon::rectangle(0.6, 0.4).unwrap();
+    let set = geometry::FeasibleSet::new(&shape, &geometry::ContactParams::default()).unwrap();
+    let mock = hal::mock::MockHal::new();
+    mock.motors.set_recording(false);
+    mock.load_cell.set_constant(Some(0.3));
+    let clock = mock.clock.clone();
+    let tracking_clock = clock.clone();
+    let mut last = None;
+    mock.tracking.set_generator(move |_| {
+        let now = tracking_clock.now();
+        (last != Some(now)).then(|| {
+            last = Some(now);
+            TrackingSample {
+                stamp: now,
+                robot: Some(Pose2::new(1.0, 1.5, 0.0)),
+                object: Some(Pose2::new(2.0, 1.5, 0.0)),
+            }
+        })
+    });
+    let ctrl = RobotController::new(0, RobotConfig::default(), &shape, 0.2).unwrap();
+    let net = InProcessNetwork::perfect();
+    let (rt_bus, pump) = bridge(Box::new(net.endpoint(0)), BridgeConfig::default()).unwrap();
+    let mut node = RobotNode::new(0, 3, ctrl, mock.hal(), Box::new(rt_bus)).unwrap();
+    node.set_peer_options(PeerOptions {
+        restamp_on_receipt: true,
+        silent_peer_timeout: Some(0.15),
+    });
+    let mut peers = [net.endpoint(1), net.endpoint(2)];
+    let mut logic = net.endpoint(5000);
+    let mut rx_status = logic.subscribe(channels::STATUS).unwrap();
+
+    let target = set.closest(Vec2::new(-10.0, 0.0)).unwrap();
+    let assignment = |formation| {
+        Assignment::new(formation, 0, &[target.generator()], &[5.0], target, &[]).unwrap()
+    };
+    let assignments = ArrayQueue::new(8);
+    assignments.push(assignment(1)).unwrap();
+    let events = ArrayQueue::<TickReport>::new(64);
+    let events_dropped = AtomicU64::new(0);
+    let stop = AtomicBool::new(false);
+    let pump_stop = AtomicBool::new(false);
+    let (counted, statuses) = std::thread::scope(|s| {
+        s.spawn(|| {
+            let pump = pump;
+            pump.run(&pump_stop, Duration::from_millis(1));
+        });
+        let mut body = NodeRtBody {
+            node: &mut node,
+            assignments: &assignments,
+            events: &events,
+            events_dropped: &events_dropped,
+            clock: &clock,
+            ticks: None,
+            stop: &stop,
+        };
+        let mut statuses = 0;
+        let (mut counted, mut before) = (0, 0);
+        for k in 0..400u64 {
+            // The rest of the team and the control logic, outside the counted window.
+            clock.advance(Duration::from_millis(10));
+            let t = clock.now().as_secs_f64();
+            for (i, p) in peers.iter_mut().enumerate() {
+                p.publish(channels::STATUS, status(i as u32 + 1, t))
+                    .unwrap();
+            }
+            if k % 10 == 0 {
+                logic
+                    .publish(
+                        channels::WRENCH,
+                        Message::DesiredWrench(DesiredWrenchMsg {
+                            stamp: t,
+                            f_d: [1.0, 0.0, 0.0],
+                            lookahead: vec![[0.1, 0.0, 0.0]; 4],
+                            progress: 0.0,
+                            finished: false,
+                        }),
+                    )
+                    .unwrap();
+            }
+            if k == 250 {
+                assignments.push(assignment(2)).unwrap();
+            }
+            net.advance(0.01);
+            // Give the pump its turn, as the loop's period would.
+            std::thread::sleep(Duration::from_millis(2));
+            let tick = Tick {
+                index: k,
+                deadline_ns: 0,
+                lateness_ns: 0,
+                overruns: 0,
+                consecutive_overruns: 0,
+            };
+            // Warm-up first: the first publish on a channel keeps its name.
+            let measure = k >= 50;
+            if measure {
+                before = ALLOCS.load(Ordering::Relaxed);
+                COUNT_HERE.with(|c| c.set(true));
+            }
+            let flow = body.tick(&tick);
+            if measure {
+                COUNT_HERE.with(|c| c.set(false));
+                counted += ALLOCS.load(Ordering::Relaxed) - before;
+            }
+            assert!(flow.is_continue());
+            statuses += rx_status.drain().len();
+        }
+        pump_stop.store(true, Ordering::SeqCst);
+        (counted, statuses)
+    });
+    assert_eq!(counted, 0, "allocations in 350 releases");
+    assert!(
+        statuses > 300,
+        "{statuses} of the robot's statuses crossed the bridge"
+    );
+    let st = node.ctrl.status();
+    assert_eq!(
+        st.formation_id,
+        Some(2),
+        "the assignment handed over mid-way"
+    );
+    assert_eq!(st.standstill, None, "the robot stayed out of standstill");
+    assert_eq!(events_dropped.load(Ordering::Relaxed), 0);
+}
