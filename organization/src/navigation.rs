@@ -212,6 +212,44 @@ impl Obstacles {
         c.min(wall - r - config.wall_margin)
     }
 
+    /// Exactly `self.clearance(config, p) < threshold` (the grid's test), but cheaper: the
+    /// robots and walls are checked first, and the object's signed distance, by far the
+    /// dearest term, is computed only when they do not already block `p` and `p` lies inside
+    /// `reach` (the object's bounding box grown by what could still block).
+    ///
+    /// `clearance` is a `min` of its terms, and `f64::min` skips NaN, so it is below
+    /// `threshold` exactly when one of its terms is (a NaN term never is): the terms can be
+    /// tested one by one in any order.
+    fn blocks(
+        &self,
+        config: &NavConfig,
+        p: Vec2,
+        threshold: f64,
+        reach: Option<&ObjectReach>,
+    ) -> bool {
+        let r = config.robot_radius;
+        let wall = (p.x - config.lab_min[0])
+            .min(config.lab_max[0] - p.x)
+            .min(p.y - config.lab_min[1])
+            .min(config.lab_max[1] - p.y);
+        if wall - r - config.wall_margin < threshold {
+            return true;
+        }
+        if self
+            .robots_w
+            .iter()
+            .any(|q| (p - q).norm() - 2.0 * r - config.robot_margin < threshold)
+        {
+            return true;
+        }
+        match &self.object_w {
+            Some(o) if reach.is_none_or(|b| b.may_block(p)) => {
+                o.signed_distance(p) - r - config.object_margin < threshold
+            }
+            _ => false,
+        }
+    }
+
     /// Whether the straight segment `a`–`b` keeps clearance ≥ 0 everywhere (sampled with the
     /// Lipschitz bound, so no violation can hide between samples).
     pub fn segment_clear(&self, config: &NavConfig, a: Vec2, b: Vec2) -> bool {
@@ -242,6 +280,31 @@ impl OccupancyGrid {
         let nx = ((config.lab_max[0] - config.lab_min[0]) / res).floor() as usize;
         let ny = ((config.lab_max[1] - config.lab_min[1]) / res).floor() as usize;
         let inflate = res * std::f64::consts::FRAC_1_SQRT_2;
+        let reach = obstacles
+            .object_w
+            .as_ref()
+            .map(|o| ObjectReach::new(o, config, inflate));
+        let mut blocked = vec![false; nx * ny];
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let p = cell_centre(config, ix, iy);
+                blocked[iy * nx + ix] = obstacles.blocks(config, p, inflate, reach.as_ref());
+            }
+        }
+        Ok(Self { nx, ny, blocked })
+    }
+
+    /// The grid cell by cell from [`Obstacles::clearance`], without the pruning of [`build`]:
+    /// the reference the fast path is tested against.
+    ///
+    /// [`build`]: OccupancyGrid::build
+    #[cfg(test)]
+    fn build_reference(config: &NavConfig, obstacles: &Obstacles) -> Result<Self, NavError> {
+        config.validate()?;
+        let res = config.resolution;
+        let nx = ((config.lab_max[0] - config.lab_min[0]) / res).floor() as usize;
+        let ny = ((config.lab_max[1] - config.lab_min[1]) / res).floor() as usize;
+        let inflate = res * std::f64::consts::FRAC_1_SQRT_2;
         let mut blocked = vec![false; nx * ny];
         for iy in 0..ny {
             for ix in 0..nx {
@@ -260,6 +323,50 @@ impl OccupancyGrid {
     /// Whether cell `(ix, iy)` is blocked (outside counts as blocked).
     pub fn is_blocked(&self, ix: usize, iy: usize) -> bool {
         ix >= self.nx || iy >= self.ny || self.blocked[iy * self.nx + ix]
+    }
+}
+
+/// Where the object can block a grid cell: outside its bounding box grown by `need` (robot
+/// radius + object margin + the grid's inflation) the object's term cannot be below the grid's
+/// threshold, because the distance to the box is a lower bound on the distance to the polygon.
+///
+/// `need` carries a guard far above the rounding of `signed_distance` (relative 1e-9 of the
+/// coordinates' size, against errors of a few 1e-16), so a pruned cell is one whose exact test
+/// would have said "free" too: the grid is bit for bit the one built without pruning. Outside
+/// the box the polygon's inside test is false as well: no edge straddles `p`'s row, or all
+/// crossings of its row lie on one side of `p`, farther than the rounding of the crossing.
+#[derive(Debug, Clone, Copy)]
+struct ObjectReach {
+    lo: Vec2,
+    hi: Vec2,
+    need2: f64,
+}
+
+impl ObjectReach {
+    fn new(object_w: &Polygon, config: &NavConfig, threshold: f64) -> Self {
+        let (lo, hi) = object_w.bounds();
+        let scale = [lo.x, lo.y, hi.x, hi.y]
+            .into_iter()
+            .chain(config.lab_min)
+            .chain(config.lab_max)
+            .fold(1.0_f64, |m, v| m.max(v.abs()));
+        let need = config.robot_radius + config.object_margin + threshold;
+        let need = need + 1e-9 * (need + scale);
+        // An overflowing square is +inf: nothing is pruned, every cell gets the exact test.
+        Self {
+            lo,
+            hi,
+            need2: need * need,
+        }
+    }
+
+    /// False only when the object's term certainly does not block `p`.
+    fn may_block(&self, p: Vec2) -> bool {
+        let dx = (self.lo.x - p.x).max(p.x - self.hi.x).max(0.0);
+        let dy = (self.lo.y - p.y).max(p.y - self.hi.y).max(0.0);
+        let d2 = dx * dx + dy * dy;
+        // A NaN keeps the exact test.
+        d2.is_nan() || d2 <= self.need2
     }
 }
 
@@ -511,5 +618,128 @@ impl Navigator {
     /// Times the path had to be re-planned.
     pub fn replans(&self) -> usize {
         self.replans
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A simple polygon: star-shaped about `c`, one vertex per angular sector (so the angles
+    /// increase strictly and no edges cross).
+    fn star(c: (f64, f64), radii: &[f64], jitter: &[f64]) -> Option<Polygon> {
+        let n = radii.len();
+        let vertices = radii
+            .iter()
+            .zip(jitter)
+            .enumerate()
+            .map(|(k, (r, u))| {
+                let a = std::f64::consts::TAU * (k as f64 + 0.8 * u) / n as f64;
+                Vec2::new(c.0 + r * a.cos(), c.1 + r * a.sin())
+            })
+            .collect();
+        Polygon::new(vertices).ok()
+    }
+
+    fn config(offset: (f64, f64), res: f64, radius: f64, margins: (f64, f64, f64)) -> NavConfig {
+        NavConfig {
+            lab_min: [offset.0, offset.1],
+            lab_max: [offset.0 + 2.0, offset.1 + 1.5],
+            resolution: res,
+            robot_radius: radius,
+            object_margin: margins.0,
+            robot_margin: margins.1,
+            wall_margin: margins.2,
+            ..NavConfig::default()
+        }
+    }
+
+    fn assert_same(config: &NavConfig, obstacles: &Obstacles) {
+        let fast = OccupancyGrid::build(config, obstacles).unwrap();
+        let slow = OccupancyGrid::build_reference(config, obstacles).unwrap();
+        assert_eq!(fast.size(), slow.size());
+        let (nx, _) = fast.size();
+        if let Some(i) = (0..fast.blocked.len()).find(|&i| fast.blocked[i] != slow.blocked[i]) {
+            panic!(
+                "cell ({}, {}): pruned grid says blocked = {}, cell-by-cell grid {}",
+                i % nx,
+                i / nx,
+                fast.blocked[i],
+                slow.blocked[i]
+            );
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// The pruned grid is the cell-by-cell grid, for random non-convex objects anywhere in
+        /// (or partly out of) the lab, with and without teammates, at several resolutions.
+        #[test]
+        fn pruned_grid_equals_cell_by_cell(
+            offset in (-50.0..50.0f64, -50.0..50.0f64),
+            centre in (-0.5..2.5f64, -0.5..2.0f64),
+            radii in proptest::collection::vec(0.02..0.8f64, 3..12),
+            jitter in proptest::collection::vec(0.0..1.0f64, 12),
+            theta in -4.0..4.0f64,
+            robots in proptest::collection::vec((-0.2..2.2f64, -0.2..1.7f64), 0..5),
+            res in 0.015..0.1f64,
+            radius in 0.01..0.25f64,
+            margins in (0.0..0.05f64, 0.0..0.05f64, 0.0..0.05f64),
+        ) {
+            let cfg = config(offset, res, radius, margins);
+            let Some(shape) = star((0.0, 0.0), &radii, &jitter[..radii.len()]) else {
+                return Ok(());
+            };
+            let pose = Pose2::new(offset.0 + centre.0, offset.1 + centre.1, theta);
+            let robots: Vec<Vec2> = robots
+                .iter()
+                .map(|&(x, y)| Vec2::new(offset.0 + x, offset.1 + y))
+                .collect();
+            for k in [0, robots.len()] {
+                let obstacles = Obstacles::new(Some(&shape), pose, &robots[..k]).unwrap();
+                assert_same(&cfg, &obstacles);
+            }
+        }
+    }
+
+    /// A teammate at NaN is skipped by `clearance` (`f64::min` drops NaN); the pruned grid
+    /// skips it the same way, and an object far outside the lab prunes every cell.
+    #[test]
+    fn pruned_grid_equals_cell_by_cell_edge_cases() {
+        let cfg = NavConfig::default();
+        let shape = Polygon::rectangle(0.6, 0.4).unwrap();
+        let nan = [Vec2::new(f64::NAN, 1.0), Vec2::new(1.0, 1.0)];
+        for pose in [
+            Pose2::new(2.0, 1.5, 0.3),
+            Pose2::new(0.1, 0.1, 0.0),
+            Pose2::new(100.0, -40.0, 1.0),
+        ] {
+            for robots in [&nan[..], &nan[..1], &[]] {
+                let obstacles = Obstacles::new(Some(&shape), pose, robots).unwrap();
+                assert_same(&cfg, &obstacles);
+            }
+        }
+        let none = Obstacles::new(None, Pose2::identity(), &nan).unwrap();
+        assert_same(&cfg, &none);
+    }
+
+    /// The reach is the bounding box grown by the whole requirement: cells just inside it are
+    /// tested exactly, cells beyond it are not.
+    #[test]
+    fn object_reach_bounds() {
+        let cfg = NavConfig::default();
+        let square = Polygon::rectangle(1.0, 1.0).unwrap();
+        let inflate = cfg.resolution * std::f64::consts::FRAC_1_SQRT_2;
+        let reach = ObjectReach::new(&square, &cfg, inflate);
+        let need = cfg.robot_radius + cfg.object_margin + inflate;
+        assert!(reach.may_block(Vec2::new(0.0, 0.0)));
+        assert!(reach.may_block(Vec2::new(0.5 + need, 0.0)));
+        assert!(!reach.may_block(Vec2::new(0.5 + need + 1e-6, 0.0)));
+        // Diagonally the reach is round: the box corner grown by a disc.
+        let d = need * std::f64::consts::FRAC_1_SQRT_2;
+        assert!(reach.may_block(Vec2::new(0.5 + d, 0.5 + d)));
+        assert!(!reach.may_block(Vec2::new(0.5 + need, 0.5 + need)));
     }
 }
