@@ -72,6 +72,12 @@ fn rpi_off_a_pi_is_a_clear_error() {
 #[test]
 fn options_that_do_not_fit_the_hal_are_refused() {
     fails_with(&["--rt-report"], &["--rt-report"]);
+    // The event-driven loop of --hal lcm-sim has no priority to set: not silently ignored.
+    fails_with(&["--rt-priority", "90"], &["--rt-priority"]);
+    fails_with(
+        &["--hal", "can", "--iface", "can0", "--rt-priority", "100"],
+        &["--rt-priority 100"],
+    );
     fails_with(&["--iface", "can0"], &["--iface"]);
     fails_with(&["--hal", "rpi", "--tracking", "can"], &["--tracking can"]);
     fails_with(&["--hal", "nope"], &["nope"]);

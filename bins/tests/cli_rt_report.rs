@@ -7,6 +7,7 @@ use std::process::Command;
 fn rt_report_prints_the_quantiles_and_overruns() {
     let out = Command::new(env!("CARGO_BIN_EXE_cotransport"))
         .args(["rt-report", "--rate", "500", "--seconds", "0.2", "--load"])
+        .args(["--probe-seconds", "0.1"])
         .env("RUST_LOG", "off")
         .output()
         .unwrap();
@@ -24,6 +25,9 @@ fn rt_report_prints_the_quantiles_and_overruns() {
         "p99.9",
         "max",
         "SCHED_FIFO",
+        "host steal",
+        "host probe: a thread spinning 0.1 s",
+        "lost its CPU",
     ] {
         assert!(text.contains(needle), "{needle} missing:\n{text}");
     }
@@ -33,6 +37,12 @@ fn rt_report_prints_the_quantiles_and_overruns() {
         .unwrap();
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("rate_hz"));
+    let bad = Command::new(env!("CARGO_BIN_EXE_cotransport"))
+        .args(["rt-report", "--probe-seconds=-1"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--probe-seconds"));
 }
 
 #[test]

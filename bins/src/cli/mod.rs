@@ -117,6 +117,10 @@ pub enum Command {
         /// Busy-wait this long before each deadline, µs (0: sleep only).
         #[arg(long, default_value_t = 0)]
         spin_us: u32,
+        /// First spin this long on the loop's CPU and count the stalls no loop could avoid
+        /// (vCPU preemption, interrupts), s (0: skip).
+        #[arg(long, default_value_t = 2.0)]
+        probe_seconds: f64,
     },
 }
 
@@ -172,7 +176,16 @@ pub fn run(cli: Cli) -> Result<()> {
             priority,
             cpu,
             spin_us,
-        } => rt_report::rt_report(rate, seconds, load, priority, cpu, spin_us),
+            probe_seconds,
+        } => rt_report::rt_report(&rt_report::RtReportArgs {
+            rate,
+            seconds,
+            load,
+            priority,
+            cpu,
+            spin_us,
+            probe_seconds,
+        }),
         Command::Launch(a) => launch::launch_cmd(&a).map(|_| ()),
     }
 }

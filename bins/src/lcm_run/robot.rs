@@ -80,6 +80,9 @@ pub enum TrackingKind {
     Can,
 }
 
+/// SCHED_FIFO priority of a hardware robot's loop when `--rt-priority` is not given.
+pub const DEFAULT_RT_PRIORITY: u8 = 80;
+
 /// The robot binary's hardware options (ignored by, and refused with, `--hal lcm-sim`).
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct HwArgs {
@@ -98,9 +101,9 @@ pub struct HwArgs {
     /// Pin map of `--hal rpi` (TOML, `hal::rpi::RpiConfig`; docs/hal.md).
     #[arg(long)]
     pub pins: Option<PathBuf>,
-    /// SCHED_FIFO priority of the real-time loop, 1..=99 (0: normal scheduler).
-    #[arg(long, default_value_t = 80)]
-    pub rt_priority: u8,
+    /// SCHED_FIFO priority of the real-time loop, 1..=99 (0: normal scheduler) [default: 80].
+    #[arg(long)]
+    pub rt_priority: Option<u8>,
     /// Pin the real-time loop to this CPU.
     #[arg(long)]
     pub cpu: Option<usize>,
@@ -120,7 +123,11 @@ impl HwArgs {
     pub fn rt_config(&self) -> crate::rt::RtConfig {
         crate::rt::RtConfig {
             rate_hz: 100.0,
-            priority: (self.rt_priority > 0).then_some(self.rt_priority),
+            priority: match self.rt_priority {
+                None => Some(DEFAULT_RT_PRIORITY),
+                Some(0) => None,
+                Some(p) => Some(p),
+            },
             cpu: self.cpu,
             lock_memory: !self.no_mlock,
             spin_us: 0,
@@ -153,9 +160,19 @@ impl HwArgs {
         }
         if sim {
             anyhow::ensure!(
-                !self.rt_report && self.cpu.is_none() && !self.no_mlock && self.seconds.is_none(),
-                "--rt-report/--cpu/--no-mlock/--seconds are options of the real-time loop of \
-                 --hal can|rpi; --hal lcm-sim runs the event-driven loop"
+                !self.rt_report
+                    && self.rt_priority.is_none()
+                    && self.cpu.is_none()
+                    && !self.no_mlock
+                    && self.seconds.is_none(),
+                "--rt-report/--rt-priority/--cpu/--no-mlock/--seconds are options of the \
+                 real-time loop of --hal can|rpi; --hal lcm-sim runs the event-driven loop"
+            );
+        }
+        if let Some(p) = self.rt_priority {
+            anyhow::ensure!(
+                p <= 99,
+                "--rt-priority {p}: SCHED_FIFO priorities are 1..=99 (0: the normal scheduler)"
             );
         }
         if let Some(t) = self.seconds {

@@ -5,7 +5,7 @@
 //! every tick: estimation, safety and the mode machine run) plus one allocation QP for a
 //! five-robot formation (what the robot solves every tick in Push). Both are allocation-free.
 
-use super::{RtConfig, RtLoop, RtReport, os};
+use super::{Histogram, RtConfig, RtLoop, RtReport, os};
 use control::allocation::{
     ActiveSetAllocator, AllocationConfig, AllocationProblem, ForceAllocator,
 };
@@ -27,6 +27,8 @@ pub struct BenchOptions {
     pub seconds: f64,
     /// Busy threads pinned on every CPU but the loop's.
     pub load: bool,
+    /// Run [`probe_host`] this long first, under the same load (0: skip it).
+    pub probe_seconds: f64,
 }
 
 /// The robot-like tick body (see the module documentation).
@@ -146,13 +148,106 @@ impl Drop for Load {
     }
 }
 
-/// Runs the loop with [`TickBody`] for `opts.seconds` and returns the report.
-pub fn measure(opts: &BenchOptions) -> anyhow::Result<RtReport> {
+/// Gaps longer than this count as the CPU taken away from [`probe_host`]'s thread.
+pub const PROBE_GAP: Duration = Duration::from_micros(50);
+
+/// What a thread that never sleeps and makes no system call saw of its CPU: the floor under
+/// any loop's jitter on this machine (the stalls no code in the loop can avoid).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HostProbe {
+    /// The thread's priority, CPU and memory locking, as the loop's.
+    pub config: RtConfig,
+    /// What was in force.
+    pub privileges: super::Privileges,
+    /// Time spent spinning, s.
+    pub seconds: f64,
+    /// Lengths of the gaps between consecutive clock reads longer than [`PROBE_GAP`].
+    pub gaps: Histogram,
+    /// CPU time the hypervisor took meanwhile ([`os::steal_time`]).
+    pub host_steal: Option<Duration>,
+}
+
+impl std::fmt::Display for HostProbe {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let c = &self.config;
+        writeln!(
+            f,
+            "host probe: a thread spinning {:.1} s (no sleep, no system call) at {} on {} ({}):",
+            self.seconds,
+            c.priority
+                .map_or("the normal scheduler".to_string(), |p| format!(
+                    "SCHED_FIFO {p}"
+                )),
+            c.cpu.map_or("any CPU".to_string(), |c| format!("cpu {c}")),
+            self.privileges.fifo,
+        )?;
+        let g = &self.gaps;
+        write!(
+            f,
+            "  lost its CPU {} times for > {} µs, longest {:.0} µs",
+            g.total(),
+            PROBE_GAP.as_micros(),
+            g.max().as_secs_f64() * 1e6
+        )?;
+        if let Some(st) = self.host_steal {
+            write!(f, "; host steal {:.1} ms", st.as_secs_f64() * 1e3)?;
+        }
+        Ok(())
+    }
+}
+
+/// Spins on a thread with `rt`'s privileges for `seconds`, timing every gap between two reads
+/// of the clock. In bursts of 0.4 s with 0.1 s sleeps between, so that the kernel's real-time
+/// throttling (950 ms of every second by default) never cuts in.
+pub fn probe_host(rt: &RtConfig, seconds: f64) -> HostProbe {
+    let cfg = rt.clone();
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            let privileges = super::apply_privileges(&cfg);
+            let steal_before = os::steal_time(cfg.cpu);
+            let mut gaps = Histogram::new();
+            let total = (seconds.max(0.0) * 1e9) as u64;
+            let burst = 400_000_000u64;
+            let threshold = PROBE_GAP.as_nanos() as u64;
+            let mut spun = 0u64;
+            while spun < total {
+                let start = os::now_ns();
+                let end = start + burst.min(total - spun);
+                let mut prev = start;
+                while prev < end {
+                    let now = os::now_ns();
+                    if now - prev > threshold {
+                        gaps.record(now - prev);
+                    }
+                    prev = now;
+                }
+                spun += prev - start;
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            HostProbe {
+                privileges,
+                seconds: spun as f64 * 1e-9,
+                gaps,
+                host_steal: steal_before
+                    .zip(os::steal_time(cfg.cpu))
+                    .map(|(a, b)| b.saturating_sub(a)),
+                config: cfg.clone(),
+            }
+        })
+        .join()
+        .unwrap_or_else(|_| unreachable!("the probe does not panic"))
+    })
+}
+
+/// Runs the loop with [`TickBody`] for `opts.seconds` and returns the report, with the
+/// [`probe_host`] run before it when asked for.
+pub fn measure(opts: &BenchOptions) -> anyhow::Result<(RtReport, Option<HostProbe>)> {
     let rt = RtLoop::new(opts.rt.clone())?;
     let period = Duration::from_nanos(opts.rt.period_ns());
     let mut body = TickBody::new(period)?;
     let ticks = (opts.seconds * opts.rt.rate_hz).round().max(1.0) as u64;
     let _load = opts.load.then(|| Load::start(opts.rt.cpu));
+    let probe = (opts.probe_seconds > 0.0).then(|| probe_host(&opts.rt, opts.probe_seconds));
     let mut sink = 0.0;
     let report = rt.run(|tick| {
         sink += body.tick();
@@ -163,7 +258,7 @@ pub fn measure(opts: &BenchOptions) -> anyhow::Result<RtReport> {
         }
     })?;
     std::hint::black_box(sink);
-    Ok(report)
+    Ok((report, probe))
 }
 
 #[cfg(test)]
@@ -185,8 +280,11 @@ mod tests {
             },
             seconds: 0.2,
             load: true,
+            probe_seconds: 0.05,
         })
         .unwrap();
-        assert_eq!(r.ticks, 200);
+        assert_eq!(r.0.ticks, 200);
+        let probe = r.1.expect("asked for");
+        assert!((0.04..0.2).contains(&probe.seconds), "{probe}");
     }
 }

@@ -179,6 +179,9 @@ pub struct RtReport {
     pub wake_latency: Histogram,
     /// Body execution time.
     pub execution: Histogram,
+    /// CPU time the hypervisor took from the loop's CPU (all CPUs when not pinned) during the
+    /// run ([`os::steal_time`]); `None` where the kernel does not say.
+    pub host_steal: Option<Duration>,
 }
 
 fn us(d: Option<Duration>) -> f64 {
@@ -244,13 +247,26 @@ impl fmt::Display for RtReport {
             us(Some(h.max()))
         )?;
         let h = &self.execution;
-        write!(
+        writeln!(
             f,
             "  tick body      mean {:.1} µs  p99 {:.0} µs  max {:.0} µs",
             us(Some(h.mean())),
             us(h.quantile(0.99)),
             us(Some(h.max()))
-        )
+        )?;
+        let run_s = self.ticks as f64 * c.period_ns() as f64 * 1e-9;
+        match self.host_steal {
+            Some(st) => write!(
+                f,
+                "  host steal     {:.1} ms of {} in {:.1} s ({:.2} %): time the hypervisor ran \
+                 something else",
+                st.as_secs_f64() * 1e3,
+                c.cpu.map_or("all CPUs".to_string(), |c| format!("cpu {c}")),
+                run_s,
+                100.0 * st.as_secs_f64() / run_s.max(1e-9)
+            ),
+            None => write!(f, "  host steal     not accounted by this kernel"),
+        }
     }
 }
 
@@ -292,7 +308,9 @@ impl RtLoop {
     }
 }
 
-fn apply_privileges(cfg: &RtConfig) -> Privileges {
+/// Locks memory, pins and raises the calling thread as `cfg` asks, warning about each
+/// privilege refused.
+pub(crate) fn apply_privileges(cfg: &RtConfig) -> Privileges {
     let memory_locked = if cfg.lock_memory {
         os::lock_memory()
     } else {
@@ -342,7 +360,9 @@ where
         period_jitter: Histogram::new(),
         wake_latency: Histogram::new(),
         execution: Histogram::new(),
+        host_steal: None,
     };
+    let steal_before = os::steal_time(report.config.cpu);
     let mut consecutive = 0u32;
     let mut deadline = os::now_ns() + period;
     let mut prev_wake: Option<u64> = None;
@@ -387,6 +407,9 @@ where
             break;
         }
     }
+    report.host_steal = steal_before
+        .zip(os::steal_time(report.config.cpu))
+        .map(|(a, b)| b.saturating_sub(a));
     report
 }
 

@@ -3,6 +3,7 @@
 //! privilege that cannot be had is reported, never fatal: the loop runs anyway.
 
 use std::fmt;
+use std::time::Duration;
 
 /// What became of one requested privilege.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -151,6 +152,36 @@ pub fn sleep_until_ns(deadline_ns: u64) {
     }
 }
 
+/// CPU time the hypervisor gave to something else while `cpu` (`None`: all CPUs together)
+/// had work, as the kernel accounts it (the `steal` column of `/proc/stat`); `None` where it
+/// cannot be read. On bare metal it stays 0; in a virtual machine it is the part of any
+/// latency that no scheduling inside the guest can remove.
+pub fn steal_time(cpu: Option<usize>) -> Option<Duration> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    steal_from_proc_stat(&stat, cpu, clock_ticks_per_s()?)
+}
+
+/// The `steal` column of `cpu`'s line of a `/proc/stat` text, at `hz` ticks per second.
+pub fn steal_from_proc_stat(stat: &str, cpu: Option<usize>, hz: u64) -> Option<Duration> {
+    let label = match cpu {
+        Some(c) => format!("cpu{c}"),
+        None => "cpu".to_string(),
+    };
+    let line = stat
+        .lines()
+        .find(|l| l.split_whitespace().next() == Some(label.as_str()))?;
+    // label user nice system idle iowait irq softirq steal …
+    let ticks: u64 = line.split_whitespace().nth(8)?.parse().ok()?;
+    (hz > 0).then(|| Duration::from_nanos(ticks.saturating_mul(1_000_000_000) / hz))
+}
+
+/// `sysconf(_SC_CLK_TCK)`: the unit of `/proc/stat`.
+fn clock_ticks_per_s() -> Option<u64> {
+    // SAFETY: sysconf has no preconditions.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    u64::try_from(hz).ok().filter(|h| *h > 0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -182,5 +213,21 @@ mod tests {
         .join()
         .unwrap();
         assert!(cpu_count() >= 1);
+    }
+
+    #[test]
+    fn steal_is_read_from_the_cpus_line() {
+        let stat = "cpu  48314 0 4070 15726 898 0 121 1129 0 0\n\
+                    cpu0 23738 0 1764 8847 131 0 43 556 0 0\n\
+                    cpu1 24576 0 2305 6878 767 0 78 573 0 0\n\
+                    intr 1 2 3\n";
+        let ms = |d: Option<Duration>| d.map(|d| d.as_millis());
+        assert_eq!(ms(steal_from_proc_stat(stat, None, 100)), Some(11_290));
+        assert_eq!(ms(steal_from_proc_stat(stat, Some(1), 100)), Some(5_730));
+        assert_eq!(steal_from_proc_stat(stat, Some(2), 100), None);
+        assert_eq!(steal_from_proc_stat("cpu0 1 2\n", Some(0), 100), None);
+        assert_eq!(steal_from_proc_stat(stat, Some(0), 0), None);
+        // This machine's own file parses (Linux always has it).
+        assert!(steal_time(None).is_some());
     }
 }
