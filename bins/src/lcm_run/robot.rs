@@ -551,6 +551,7 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         ticks = report.rt.ticks,
         overruns = report.rt.overruns,
         bridge = ?report.bridge,
+        events_dropped = report.events_dropped,
         "robot stopped"
     );
     if hw.rt_report {
