@@ -98,30 +98,7 @@ pub enum Command {
     },
     /// Period jitter of the robot's real-time loop (SCHED_FIFO, mlockall, absolute deadlines)
     /// with a robot-like tick: p50/p99/p99.9/max and overruns.
-    RtReport {
-        /// Loop rate, Hz.
-        #[arg(long, default_value_t = 1000.0)]
-        rate: f64,
-        /// Duration, s.
-        #[arg(long, default_value_t = 10.0)]
-        seconds: f64,
-        /// Keep every other CPU busy meanwhile.
-        #[arg(long)]
-        load: bool,
-        /// SCHED_FIFO priority (0: normal scheduler).
-        #[arg(long, default_value_t = 80)]
-        priority: u8,
-        /// CPU to pin the loop on (default with --load: the last one).
-        #[arg(long)]
-        cpu: Option<usize>,
-        /// Busy-wait this long before each deadline, µs (0: sleep only).
-        #[arg(long, default_value_t = 0)]
-        spin_us: u32,
-        /// First spin this long on the loop's CPU and count the stalls no loop could avoid
-        /// (vCPU preemption, interrupts), s (0: skip).
-        #[arg(long, default_value_t = 2.0)]
-        probe_seconds: f64,
-    },
+    RtReport(rt_report::RtReportArgs),
 }
 
 /// Loads a scenario from a file path, or a built-in one by name.
@@ -169,23 +146,7 @@ pub fn run(cli: Cli) -> Result<()> {
         })
         .map(|_| ()),
         Command::Report { log, out } => report::report(&log, out, false).map(|_| ()),
-        Command::RtReport {
-            rate,
-            seconds,
-            load,
-            priority,
-            cpu,
-            spin_us,
-            probe_seconds,
-        } => rt_report::rt_report(&rt_report::RtReportArgs {
-            rate,
-            seconds,
-            load,
-            priority,
-            cpu,
-            spin_us,
-            probe_seconds,
-        }),
+        Command::RtReport(a) => rt_report::rt_report(&a),
         Command::Launch(a) => launch::launch_cmd(&a).map(|_| ()),
     }
 }

@@ -5,21 +5,29 @@ use crate::rt::{RtConfig, os};
 use anyhow::Result;
 
 /// The options of `cotransport rt-report` (docs/cli.md).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, clap::Args)]
 pub struct RtReportArgs {
     /// Loop rate, Hz.
+    #[arg(long, default_value_t = 1000.0)]
     pub rate: f64,
     /// Duration, s.
+    #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
     /// Keep every other CPU busy meanwhile.
+    #[arg(long)]
     pub load: bool,
     /// SCHED_FIFO priority (0: normal scheduler).
+    #[arg(long, default_value_t = 80)]
     pub priority: u8,
-    /// CPU to pin the loop on.
+    /// CPU to pin the loop on (default with --load: the last one).
+    #[arg(long)]
     pub cpu: Option<usize>,
-    /// Busy-wait before each deadline, µs.
+    /// Busy-wait this long before each deadline, µs (0: sleep only).
+    #[arg(long, default_value_t = 0)]
     pub spin_us: u32,
-    /// Host probe first, s (0: skip).
+    /// First spin this long on the loop's CPU and count the stalls no loop could avoid
+    /// (vCPU preemption, interrupts), s (0: skip).
+    #[arg(long, default_value_t = 2.0)]
     pub probe_seconds: f64,
 }
 
