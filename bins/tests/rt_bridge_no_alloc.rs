@@ -11,10 +11,11 @@ use comms::{Bus, DesiredWrenchMsg, InProcessNetwork, Message, RobotStatusMsg};
 use control::robot::{Assignment, RobotConfig, RobotController, TickReport};
 use cotransport::lcm_run::robot::NodeRtBody;
 use cotransport::rt::Tick;
+use cotransport::rt::bench::one_frame_per_tick;
 use cotransport::sim_run::robot_node::{PeerOptions, RobotNode, channels};
 use crossbeam::queue::ArrayQueue;
 use geometry::{Polygon, Pose2, Vec2};
-use hal::{Clock, TrackingSample};
+use hal::Clock;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -81,19 +82,7 @@ fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
     mock.motors.set_recording(false);
     mock.load_cell.set_constant(Some(0.3));
     let clock = mock.clock.clone();
-    let tracking_clock = clock.clone();
-    let mut last = None;
-    mock.tracking.set_generator(move |_| {
-        let now = tracking_clock.now();
-        (last != Some(now)).then(|| {
-            last = Some(now);
-            TrackingSample {
-                stamp: now,
-                robot: Some(Pose2::new(1.0, 1.5, 0.0)),
-                object: Some(Pose2::new(2.0, 1.5, 0.0)),
-            }
-        })
-    });
+    one_frame_per_tick(&mock, Pose2::new(1.0, 1.5, 0.0), Pose2::new(2.0, 1.5, 0.0));
     let ctrl = RobotController::new(0, RobotConfig::default(), &shape, 0.2).unwrap();
     let net = InProcessNetwork::perfect();
     let (rt_bus, pump) = bridge(Box::new(net.endpoint(0)), BridgeConfig::default()).unwrap();

@@ -123,11 +123,7 @@ impl HwArgs {
     pub fn rt_config(&self) -> crate::rt::RtConfig {
         crate::rt::RtConfig {
             rate_hz: 100.0,
-            priority: match self.rt_priority {
-                None => Some(DEFAULT_RT_PRIORITY),
-                Some(0) => None,
-                Some(p) => Some(p),
-            },
+            priority: Some(self.rt_priority.unwrap_or(DEFAULT_RT_PRIORITY)).filter(|p| *p > 0),
             cpu: self.cpu,
             lock_memory: !self.no_mlock,
             spin_us: 0,

@@ -31,6 +31,24 @@ pub struct BenchOptions {
     pub probe_seconds: f64,
 }
 
+/// Scripts `mock`'s tracking to deliver one frame, robot at `robot` and object at `object`,
+/// each time its clock has moved: a tracking feed at the loop rate.
+pub fn one_frame_per_tick(mock: &MockHal, robot: Pose2, object: Pose2) {
+    let clock = mock.clock.clone();
+    let mut last = None;
+    mock.tracking.set_generator(move |_| {
+        let now = clock.now();
+        (last != Some(now)).then(|| {
+            last = Some(now);
+            TrackingSample {
+                stamp: now,
+                robot: Some(robot),
+                object: Some(object),
+            }
+        })
+    });
+}
+
 /// The robot-like tick body (see the module documentation).
 pub struct TickBody {
     mock: MockHal,
@@ -51,20 +69,7 @@ impl TickBody {
         let mock = MockHal::new();
         mock.motors.set_recording(false);
         mock.load_cell.set_constant(Some(0.7));
-        let clock = mock.clock.clone();
-        let mut last = None;
-        mock.tracking.set_generator(move |_| {
-            // One new frame per tick, like a tracking feed at the loop rate.
-            let now = clock.now();
-            (last != Some(now)).then(|| {
-                last = Some(now);
-                TrackingSample {
-                    stamp: now,
-                    robot: Some(Pose2::new(1.0, 1.5, 0.0)),
-                    object: Some(Pose2::new(2.0, 1.5, 0.0)),
-                }
-            })
-        });
+        one_frame_per_tick(&mock, Pose2::new(1.0, 1.5, 0.0), Pose2::new(2.0, 1.5, 0.0));
         let hal = mock.hal();
         // Two robots on the left edge, one each on the bottom, top and right edges.
         let columns = [
@@ -228,9 +233,7 @@ pub fn probe_host(rt: &RtConfig, seconds: f64) -> HostProbe {
                 privileges,
                 seconds: spun as f64 * 1e-9,
                 gaps,
-                host_steal: steal_before
-                    .zip(os::steal_time(cfg.cpu))
-                    .map(|(a, b)| b.saturating_sub(a)),
+                host_steal: os::steal_since(cfg.cpu, steal_before),
                 config: cfg.clone(),
             }
         })

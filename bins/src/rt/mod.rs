@@ -407,9 +407,7 @@ where
             break;
         }
     }
-    report.host_steal = steal_before
-        .zip(os::steal_time(report.config.cpu))
-        .map(|(a, b)| b.saturating_sub(a));
+    report.host_steal = os::steal_since(report.config.cpu, steal_before);
     report
 }
 

@@ -161,6 +161,13 @@ pub fn steal_time(cpu: Option<usize>) -> Option<Duration> {
     steal_from_proc_stat(&stat, cpu, clock_ticks_per_s()?)
 }
 
+/// Steal time of `cpu` since a reading `before` of [`steal_time`] (`None` if either is missing).
+pub fn steal_since(cpu: Option<usize>, before: Option<Duration>) -> Option<Duration> {
+    before
+        .zip(steal_time(cpu))
+        .map(|(a, b)| b.saturating_sub(a))
+}
+
 /// The `steal` column of `cpu`'s line of a `/proc/stat` text, at `hz` ticks per second.
 pub fn steal_from_proc_stat(stat: &str, cpu: Option<usize>, hz: u64) -> Option<Duration> {
     let label = match cpu {
