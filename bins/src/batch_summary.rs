@@ -2,7 +2,7 @@
 //! and organizer) and `summary.html` (force-based and geometric figures side by side, and all
 //! object paths of a scenario over its desired path, as the paper's Fig. 6 left).
 
-use crate::metrics::Metrics;
+use crate::metrics::{Metrics, median};
 use crate::report::ReportError;
 use crate::report::atomic::write_files_atomically;
 use crate::report::charts::{css, plot_err};
@@ -54,6 +54,18 @@ pub struct RunRow {
     pub completion_time_s: Option<f64>,
     /// Number of reorganizations.
     pub reorganizations: usize,
+    /// Number of formation changes (adoptions of a different formation).
+    #[serde(default)]
+    pub formation_changes: usize,
+    /// Number of contact losses, all robots together.
+    #[serde(default)]
+    pub contact_losses: usize,
+    /// First time the whole team was in Push, s (end of the set-up).
+    #[serde(default)]
+    pub all_push_start_s: Option<f64>,
+    /// Share of the time after the first all-Push with a robot out of Push, in [0, 1].
+    #[serde(default)]
+    pub outside_push_share: Option<f64>,
     /// Number of safety events.
     pub safety_events: usize,
     /// Largest desired force of any robot, N.
@@ -83,6 +95,24 @@ pub struct Aggregate {
     pub path_error_median_max_m: f64,
     /// Mean completion time over the runs that completed, s.
     pub completion_time_mean_s: Option<f64>,
+    /// Median over runs of the path error max, m.
+    #[serde(default)]
+    pub path_error_max_median_m: f64,
+    /// Median completion time over the runs that completed, s.
+    #[serde(default)]
+    pub completion_time_median_s: Option<f64>,
+    /// Median over runs of the contact losses.
+    #[serde(default)]
+    pub contact_losses_median: f64,
+    /// Median over the runs whose whole team pushed of the first all-Push time, s.
+    #[serde(default)]
+    pub all_push_start_median_s: Option<f64>,
+    /// Median over the runs whose whole team pushed of the share outside Push after it.
+    #[serde(default)]
+    pub outside_push_share_median: Option<f64>,
+    /// Largest share outside Push of any run.
+    #[serde(default)]
+    pub outside_push_share_max: Option<f64>,
 }
 
 /// `summary.json`.
@@ -108,6 +138,10 @@ impl Summary {
                 path_error_median_m: r.metrics.path_error_median_m,
                 completion_time_s: r.metrics.completion_time_s,
                 reorganizations: r.metrics.reorganizations,
+                formation_changes: r.metrics.formation_changes,
+                contact_losses: r.metrics.contact_losses,
+                all_push_start_s: r.metrics.all_push_start_s,
+                outside_push_share: r.metrics.outside_push_share,
                 safety_events: r.metrics.safety_events,
                 max_desired_force_n: r
                     .metrics
@@ -137,6 +171,11 @@ impl Summary {
                 let mean = |f: fn(&RunRow) -> f64| g.iter().map(|r| f(r)).sum::<f64>() / n;
                 let maxof = |f: fn(&RunRow) -> f64| g.iter().map(|r| f(r)).fold(0.0, f64::max);
                 let done: Vec<f64> = g.iter().filter_map(|r| r.completion_time_s).collect();
+                let some_median = |v: Vec<f64>| (!v.is_empty()).then(|| median(&v));
+                let maxes: Vec<f64> = g.iter().map(|r| r.path_error_max_m).collect();
+                let losses: Vec<f64> = g.iter().map(|r| r.contact_losses as f64).collect();
+                let setups: Vec<f64> = g.iter().filter_map(|r| r.all_push_start_s).collect();
+                let shares: Vec<f64> = g.iter().filter_map(|r| r.outside_push_share).collect();
                 Aggregate {
                     scenario,
                     organizer,
@@ -148,6 +187,12 @@ impl Summary {
                     path_error_median_max_m: maxof(|r| r.path_error_median_m),
                     completion_time_mean_s: (!done.is_empty())
                         .then(|| done.iter().sum::<f64>() / done.len() as f64),
+                    path_error_max_median_m: median(&maxes),
+                    completion_time_median_s: some_median(done),
+                    contact_losses_median: median(&losses),
+                    all_push_start_median_s: some_median(setups),
+                    outside_push_share_max: shares.iter().copied().reduce(f64::max),
+                    outside_push_share_median: some_median(shares),
                 }
             })
             .collect();
@@ -282,15 +327,16 @@ pub fn render_summary(summary: &Summary, runs: &[BatchRun]) -> Result<String, Re
     page.push_str(
         "<section id=\"runs\"><h2>Runs</h2><table><tr><th class=\"l\">scenario</th><th>seed</th>\
          <th class=\"l\">organizer</th><th>success</th><th>path error max, cm</th>\
-         <th>median, cm</th><th>completion, s</th><th>reorganizations</th><th>safety events</th>\
-         <th>max f_des, N</th><th>orientation p95 (worst robot), °</th></tr>\n",
+         <th>median, cm</th><th>completion, s</th><th>reorganizations</th>\
+         <th>formation changes</th><th>contact losses</th><th>all in Push at, s</th>\
+         <th>outside Push after, %</th><th>safety events</th><th>max f_des, N</th><th>orientation p95 (worst robot), °</th></tr>\n",
     );
     for r in &summary.runs {
         let _ = writeln!(
             page,
             "<tr><td class=\"l\">{}</td><td>{}</td><td class=\"l\">{}</td><td class=\"{}\">{}</td>\
-             <td>{:.2}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.2}</td>\
-             <td>{:.3}</td></tr>",
+             <td>{:.2}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
+             <td>{}</td><td>{}</td><td>{:.2}</td><td>{:.3}</td></tr>",
             escape(&r.scenario),
             r.seed,
             escape(&r.organizer),
@@ -301,6 +347,12 @@ pub fn render_summary(summary: &Summary, runs: &[BatchRun]) -> Result<String, Re
             r.completion_time_s
                 .map_or_else(|| "—".to_string(), |t| format!("{t:.1}")),
             r.reorganizations,
+            r.formation_changes,
+            r.contact_losses,
+            r.all_push_start_s
+                .map_or_else(|| "—".to_string(), |t| format!("{t:.1}")),
+            r.outside_push_share
+                .map_or_else(|| "—".to_string(), |s| format!("{:.0}", 100.0 * s)),
             r.safety_events,
             r.max_desired_force_n,
             r.orientation_error_p95_deg,

@@ -91,8 +91,25 @@ pub struct Metrics {
     pub completion_time_s: Option<f64>,
     /// Simulated time at the end, s.
     pub end_time_s: f64,
-    /// Number of `formation` events.
+    /// Number of `formation` events: formation adoptions, a re-adoption of the formation in
+    /// force counted again (the figure earlier versions called reorganizations).
     pub reorganizations: usize,
+    /// Number of adoptions that changed the formation (its digest differs from the one before).
+    #[serde(default)]
+    pub formation_changes: usize,
+    /// Number of times a robot lost contact (a `mode` event for Contact/Push → Approach with the
+    /// reason "contact lost"), all robots together.
+    #[serde(default)]
+    pub contact_losses: usize,
+    /// Time of the first sample in which every robot is in Push, s (the end of the set-up);
+    /// `None` if the whole team never pushed together.
+    #[serde(default)]
+    pub all_push_start_s: Option<f64>,
+    /// From the first all-Push sample to the end of the run (its completion, or its end), the
+    /// share of samples in which at least one robot is out of Push (re-forming, re-approaching,
+    /// re-contacting), in [0, 1]; `None` without an all-Push sample.
+    #[serde(default)]
+    pub outside_push_share: Option<f64>,
     /// Number of `safety` events.
     pub safety_events: usize,
     /// One entry per robot, in id order.
@@ -134,6 +151,19 @@ impl Metrics {
             .collect();
 
         let count_kind = |kind: &str| log.events.iter().filter(|e| e.kind == kind).count();
+        let all_push = log
+            .samples
+            .iter()
+            .position(|s| s.robots.iter().all(|r| r.mode == MODE_PUSH));
+        let end_t = log.outcome.completion_time.unwrap_or(f64::INFINITY);
+        let outside_push_share = all_push.map(|i| {
+            let after: Vec<_> = log.samples[i..].iter().filter(|s| s.t <= end_t).collect();
+            let outside = after
+                .iter()
+                .filter(|s| s.robots.iter().any(|r| r.mode != MODE_PUSH))
+                .count();
+            outside as f64 / after.len().max(1) as f64
+        });
         Ok(Metrics {
             path_error_max_m: max(from_push),
             path_error_median_m: median(from_push),
@@ -144,10 +174,38 @@ impl Metrics {
             completion_time_s: log.outcome.completion_time,
             end_time_s: log.outcome.end_time,
             reorganizations: count_kind("formation"),
+            formation_changes: formation_changes(log),
+            contact_losses: log
+                .events
+                .iter()
+                .filter(|e| e.kind == "mode" && e.text.ends_with(CONTACT_LOST_REASON))
+                .count(),
+            all_push_start_s: all_push.map(|i| log.samples[i].t),
+            outside_push_share,
             safety_events: count_kind("safety"),
             robots,
         })
     }
+}
+
+/// How a `mode` event's text ends when a robot lost contact (`control::robot::TransitionReason`'s
+/// display after "from → to: ").
+pub const CONTACT_LOST_REASON: &str = ": contact lost";
+
+/// Adoptions that changed the formation: `formation` events ("formation DIGEST adopted: …")
+/// whose digest differs from the previous event's. An event whose text has no digest counts as a
+/// change (it cannot be shown to repeat the one before).
+fn formation_changes(log: &RunLog) -> usize {
+    let mut previous: Option<&str> = None;
+    let mut changes = 0;
+    for e in log.events.iter().filter(|e| e.kind == "formation") {
+        let digest = e.text.split_whitespace().nth(1);
+        if digest.is_none() || digest != previous {
+            changes += 1;
+        }
+        previous = digest;
+    }
+    changes
 }
 
 fn robot_metrics(log: &RunLog, id: usize, window: usize) -> RobotMetrics {

@@ -241,3 +241,75 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn set_up_figures_from_the_first_sample_with_the_whole_team_in_push() {
+    // Robots 0..3 enter Push at samples 100, 200, 300; from 300 on all push except during
+    // samples 500..550 (robot 2 re-approaches): 50 of the 701 samples 300..=1000 are outside.
+    let n = 1001;
+    let mut log = blank_log(n, 3);
+    for (i, s) in log.samples.iter_mut().enumerate() {
+        for (id, r) in s.robots.iter_mut().enumerate() {
+            r.mode = if i >= 100 * (id + 1) { 4 } else { 2 };
+        }
+        if (500..550).contains(&i) {
+            s.robots[2].mode = 2;
+        }
+    }
+    let m = Metrics::from_log(&log).unwrap();
+    close(m.push_start_s.unwrap(), 100.0 * DT, 1e-12);
+    close(m.all_push_start_s.unwrap(), 300.0 * DT, 1e-12);
+    close(m.outside_push_share.unwrap(), 50.0 / 701.0, 1e-12);
+    // Without the whole team ever in Push there is no set-up end.
+    let mut never = blank_log(10, 3);
+    never.samples[5].robots[0].mode = 4;
+    let m = Metrics::from_log(&never).unwrap();
+    assert_eq!(m.all_push_start_s, None);
+    assert_eq!(m.outside_push_share, None);
+}
+
+#[test]
+fn contact_losses_and_formation_changes_are_counted_from_the_events() {
+    use cotransport::runlog::Event;
+    let mut log = blank_log(10, 3);
+    let ev = |t: f64, robot, kind: &str, text: &str| Event {
+        t,
+        robot,
+        kind: kind.into(),
+        text: text.into(),
+    };
+    log.events = vec![
+        ev(
+            0.1,
+            None,
+            "formation",
+            "formation 00000000000000aa adopted: w = [0.1]",
+        ),
+        ev(0.2, Some(0), "mode", "contact → push: team ready"),
+        ev(0.3, Some(0), "mode", "push → approach: contact lost"),
+        ev(
+            0.4,
+            None,
+            "formation",
+            "formation 00000000000000aa adopted: w = [0.1]",
+        ),
+        ev(0.5, Some(1), "mode", "contact → approach: contact lost"),
+        ev(
+            0.6,
+            None,
+            "formation",
+            "formation 00000000000000bb adopted: w = [0.2]",
+        ),
+        ev(
+            0.7,
+            None,
+            "formation",
+            "formation 00000000000000aa adopted: w = [0.1]",
+        ),
+        ev(0.8, None, "info", "contact lost somewhere else"),
+    ];
+    let m = Metrics::from_log(&log).unwrap();
+    assert_eq!(m.contact_losses, 2);
+    assert_eq!(m.reorganizations, 4);
+    assert_eq!(m.formation_changes, 3);
+}

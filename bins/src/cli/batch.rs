@@ -249,30 +249,46 @@ fn line(s: &Scenario, job: &Job, b: &BatchRun, reason: &str) -> String {
     )
 }
 
-/// The summary as a fixed-width table: one line per scenario and organizer.
+/// The summary as a fixed-width table: one line per scenario and organizer — success, path
+/// error max (median over runs / worst run) and the mean of the runs' medians, median completion
+/// time, median contact losses per run, median time until the whole team first pushes, and the
+/// share of the time after it with a robot out of Push (median / worst run).
 pub fn summary_table(s: &Summary) -> String {
+    let opt = |v: Option<f64>, scale: f64| {
+        v.map_or_else(|| "-".to_string(), |x| format!("{:.0}", scale * x))
+    };
     let mut t = format!(
-        "{:<16} {:<10} {:>9} {:>18} {:>18} {:>14}\n",
-        "scenario", "organizer", "success", "max mean/max cm", "median mean/max cm", "completion s"
+        "{:<18} {:<10} {:>7} {:>15} {:>10} {:>8} {:>7} {:>8} {:>13}\n",
+        "scenario",
+        "organizer",
+        "success",
+        "max med/worst",
+        "median cm",
+        "done s",
+        "losses",
+        "set-up s",
+        "outside Push %"
     );
     for a in &s.aggregates {
         t.push_str(&format!(
-            "{:<16} {:<10} {:>9} {:>18} {:>18} {:>14}\n",
+            "{:<18} {:<10} {:>7} {:>15} {:>10} {:>8} {:>7} {:>8} {:>13}\n",
             a.scenario,
             a.organizer,
             format!("{}/{}", a.successes, a.runs),
             format!(
                 "{:.2}/{:.2}",
-                100.0 * a.path_error_max_mean_m,
+                100.0 * a.path_error_max_median_m,
                 100.0 * a.path_error_max_max_m
             ),
+            format!("{:.2}", 100.0 * a.path_error_median_mean_m),
+            opt(a.completion_time_median_s, 1.0),
+            format!("{:.0}", a.contact_losses_median),
+            opt(a.all_push_start_median_s, 1.0),
             format!(
-                "{:.2}/{:.2}",
-                100.0 * a.path_error_median_mean_m,
-                100.0 * a.path_error_median_max_m
+                "{}/{}",
+                opt(a.outside_push_share_median, 100.0),
+                opt(a.outside_push_share_max, 100.0)
             ),
-            a.completion_time_mean_s
-                .map_or_else(|| "-".to_string(), |t| format!("{t:.1}")),
         ));
     }
     t
