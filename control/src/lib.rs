@@ -9,6 +9,7 @@
 pub mod allocation;
 pub mod approach;
 pub mod executor;
+pub mod friction;
 pub mod hybrid;
 pub mod kinematics;
 pub mod logic;

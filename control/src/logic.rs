@@ -10,7 +10,19 @@
 //! speed makes the lag — and so the force — just large enough to keep the object sliding at
 //! that speed, while the lead cap keeps a stopped object (during reorganization) from being
 //! left behind. See docs/control.md.
+//!
+//! On top of the proportional–derivative law the logic feeds forward the object's friction
+//! ([`crate::friction::ObjectLoad::breakaway`]: `μ m g` along the wanted motion, `μ m g r̄` for
+//! rotation, on the ellipsoidal limit surface), ramped in linearly over the carrot's lead: zero at
+//! the reference, the whole friction at `max_lead`. Without it a heavy object whose `μ m g`
+//! exceeds what the bounded proportional part asks for never moves. Ramped in over the lead, the
+//! total force grows continuously with the deviation, so a stuck object breaks away as soon as
+//! the total reaches `μ m g` — with no force to spare, as in the paper's law (a step of `μ m g`
+//! at any deviation launched objects after every reorganization in trials: the carrot had run to
+//! its full lead while nobody pushed). The term is a function of the object's pose and the path
+//! only (no integral state), so every robot can compute it alike.
 
+use crate::friction::ObjectLoad;
 use estimation::{Path, PathTracker, PathTrackerConfig};
 use geometry::{Pose2, Vec2, Vec3, wrap_angle};
 use serde::{Deserialize, Serialize};
@@ -28,10 +40,15 @@ pub struct LogicConfig {
     pub d_t: f64,
     /// Rotational velocity damping, N·m·s/rad.
     pub d_tau: f64,
-    /// Upper bound of ‖f_t,des‖, N.
+    /// Upper bound of the proportional–derivative part of ‖f_t,des‖, N (the friction
+    /// feed-forward comes on top).
     pub max_force: f64,
-    /// Upper bound of |τ_des|, N·m.
+    /// Upper bound of the proportional–derivative part of |τ_des|, N·m (the friction
+    /// feed-forward comes on top).
     pub max_torque: f64,
+    /// When to feed the object's friction forward (`μ m g`, `μ m g r̄`, ramped in over
+    /// `max_lead`; see the module docs).
+    pub friction_feedforward: FrictionFeedforward,
     /// Speed of the reference along the path's arc parameter, m/s.
     pub reference_speed: f64,
     /// The reference is at most this far ahead of the object's progress, m (arc parameter).
@@ -60,6 +77,7 @@ impl Default for LogicConfig {
             d_tau: 2.0,
             max_force: 6.0,
             max_torque: 0.6,
+            friction_feedforward: FrictionFeedforward::Auto,
             reference_speed: 0.02,
             max_lead: 0.06,
             search_window: 0.3,
@@ -69,6 +87,23 @@ impl Default for LogicConfig {
             characteristic_radius: estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,
         }
     }
+}
+
+/// When the control logic feeds the object's friction forward.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FrictionFeedforward {
+    /// Never: the paper's proportional law alone.
+    Off,
+    /// Always.
+    On,
+    /// Only for an object whose sliding friction `μ m g` exceeds the proportional part's force
+    /// at the full lead (`K_t · max_lead`): one the paper's law alone cannot break away. For the
+    /// paper's objects (μ m g = 1.1–1.8 N against 2.4 N) the law stays the paper's; in trials the
+    /// feed-forward there raised the force every formation must be able to exert by μ m g, and
+    /// l-circle (three robots on an L) then failed 3 of 4 seeds on the path-error limit against 0
+    /// of 4 without it.
+    Auto,
 }
 
 /// A control-logic configuration value is out of range.
@@ -149,6 +184,7 @@ pub struct LogicOutput {
 #[derive(Debug, Clone)]
 pub struct ControlLogic {
     cfg: LogicConfig,
+    load: ObjectLoad,
     path: Path,
     tracker: PathTracker,
     s_ref: f64,
@@ -168,8 +204,9 @@ pub enum LogicError {
 }
 
 impl ControlLogic {
-    /// Control logic for the path through `poses`.
-    pub fn new(cfg: LogicConfig, poses: Vec<Pose2>) -> Result<Self, LogicError> {
+    /// Control logic for the path through `poses`, pushing an object whose friction is `load`
+    /// (used when `friction_feedforward` is on).
+    pub fn new(cfg: LogicConfig, poses: Vec<Pose2>, load: ObjectLoad) -> Result<Self, LogicError> {
         cfg.validate()?;
         let path = Path::new(poses, cfg.characteristic_radius)
             .map_err(|e| LogicError::Path(e.to_string()))?;
@@ -181,6 +218,7 @@ impl ControlLogic {
         .map_err(|e| LogicError::Path(e.to_string()))?;
         Ok(Self {
             cfg,
+            load,
             path,
             tracker,
             s_ref: 0.0,
@@ -236,14 +274,12 @@ impl ControlLogic {
 
     /// Desired wrench (in S) that steers `object` to `reference`.
     pub fn wrench(&self, object: &Pose2, reference: &Pose2, velocity: Vec2, omega: f64) -> Vec3 {
-        let e_w = reference.position() - object.position();
-        let f_w = self.cfg.k_t * e_w - self.cfg.d_t * velocity;
-        let f_w = saturate_norm(f_w, self.cfg.max_force);
-        let tau = (self.cfg.k_tau * wrap_angle(reference.theta - object.theta)
-            - self.cfg.d_tau * omega)
-            .clamp(-self.cfg.max_torque, self.cfg.max_torque);
-        let f_s = object.rotate_inv(f_w);
-        Vec3::new(f_s.x, f_s.y, tau)
+        law(&self.cfg, &self.load, object, reference, velocity, omega)
+    }
+
+    /// The object's friction the logic feeds forward.
+    pub fn load(&self) -> &ObjectLoad {
+        &self.load
     }
 
     /// The wrenches the path will need from the current reference on: at `lookahead_count`
@@ -253,7 +289,7 @@ impl ControlLogic {
         out.clear();
         for k in 0..self.cfg.lookahead_count {
             let s = (self.s_ref + k as f64 * self.cfg.lookahead_spacing).min(self.path.length());
-            out.push(demanded_wrench(&self.path, &self.cfg, s));
+            out.push(demanded_wrench(&self.path, &self.cfg, &self.load, s));
         }
     }
 
@@ -268,27 +304,59 @@ impl ControlLogic {
     }
 }
 
-/// The wrench the control logic demands with the object on the path at arc parameter `s` and
-/// the reference `max_lead` ahead: what a formation must be able to exert there.
-pub fn demanded_wrench(path: &Path, cfg: &LogicConfig, s: f64) -> Vec3 {
+/// The desired wrench (in S) that steers `object` (moving at `velocity`, `omega`) to
+/// `reference`: the bounded proportional–derivative part plus the friction feed-forward.
+pub fn law(
+    cfg: &LogicConfig,
+    load: &ObjectLoad,
+    object: &Pose2,
+    reference: &Pose2,
+    velocity: Vec2,
+    omega: f64,
+) -> Vec3 {
+    let e_w = reference.position() - object.position();
+    let e_theta = wrap_angle(reference.theta - object.theta);
+    let mut f_w = saturate_norm(cfg.k_t * e_w - cfg.d_t * velocity, cfg.max_force);
+    let mut tau = (cfg.k_tau * e_theta - cfg.d_tau * omega).clamp(-cfg.max_torque, cfg.max_torque);
+    let feed_friction = match cfg.friction_feedforward {
+        FrictionFeedforward::Off => false,
+        FrictionFeedforward::On => true,
+        FrictionFeedforward::Auto => load.friction_force > cfg.k_t * cfg.max_lead,
+    };
+    if feed_friction {
+        let rho = cfg.characteristic_radius;
+        let wanted = Vec3::new(e_w.x, e_w.y, e_theta * rho);
+        // Rotation counts as arc length at the characteristic radius, as in the path parameter.
+        let ramp = (wanted.norm() / cfg.max_lead).min(1.0);
+        let ff = load.breakaway(wanted, rho) * ramp;
+        f_w += Vec2::new(ff.x, ff.y);
+        tau += ff.z;
+    }
+    let f_s = object.rotate_inv(f_w);
+    Vec3::new(f_s.x, f_s.y, tau)
+}
+
+/// The wrench the control logic demands with the object at rest on the path at arc parameter
+/// `s` and the reference `max_lead` ahead: what a formation must be able to exert there.
+pub fn demanded_wrench(path: &Path, cfg: &LogicConfig, load: &ObjectLoad, s: f64) -> Vec3 {
     let here = path.pose_at(s);
     let ahead = path.pose_at((s + cfg.max_lead).min(path.length()));
-    let e_w = ahead.position() - here.position();
-    let f_w = saturate_norm(cfg.k_t * e_w, cfg.max_force);
-    let tau =
-        (cfg.k_tau * wrap_angle(ahead.theta - here.theta)).clamp(-cfg.max_torque, cfg.max_torque);
-    let f_s = here.rotate_inv(f_w);
-    Vec3::new(f_s.x, f_s.y, tau)
+    law(cfg, load, &here, &ahead, Vec2::zeros(), 0.0)
 }
 
 /// The demanded wrench at every `spacing` along the whole path (for `analyze` and
 /// `robots-needed`).
-pub fn demanded_wrenches(path: &Path, cfg: &LogicConfig, spacing: f64) -> Vec<(f64, Vec3)> {
+pub fn demanded_wrenches(
+    path: &Path,
+    cfg: &LogicConfig,
+    load: &ObjectLoad,
+    spacing: f64,
+) -> Vec<(f64, Vec3)> {
     let n = (path.length() / spacing.max(1e-3)).ceil() as usize;
     (0..n)
         .map(|k| {
             let s = (k as f64 * spacing).min(path.length());
-            (s, demanded_wrench(path, cfg, s))
+            (s, demanded_wrench(path, cfg, load, s))
         })
         .filter(|(_, w)| w.norm() > 1e-9)
         .collect()
@@ -303,12 +371,91 @@ fn saturate_norm(v: Vec2, max: f64) -> Vec2 {
 mod tests {
     use super::*;
 
+    /// The paper's pure proportional law (no friction feed-forward).
     fn straight() -> ControlLogic {
         ControlLogic::new(
             LogicConfig::default(),
             vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(1.0, 0.0, 0.0)],
+            ObjectLoad::NONE,
         )
         .unwrap()
+    }
+
+    #[test]
+    fn friction_is_fed_forward_along_the_wanted_motion_and_fades_at_the_reference() {
+        let load = ObjectLoad {
+            friction_force: 13.0,
+            friction_torque: 2.0,
+        };
+        let cfg = LogicConfig::default();
+        let o = Pose2::new(0.0, 0.0, 0.0);
+        // 13 N of friction is more than K_t · max_lead = 2.4 N: `Auto` feeds it forward.
+        // Far behind the reference (beyond the ramp): μmg + the bounded PD part, along +x.
+        let w = law(
+            &cfg,
+            &load,
+            &o,
+            &Pose2::new(0.06, 0.0, 0.0),
+            Vec2::zeros(),
+            0.0,
+        );
+        assert!(
+            (w.x - (13.0 + 40.0 * 0.06)).abs() < 1e-9 && w.y.abs() < 1e-12,
+            "{w:?}"
+        );
+        // Half the lead: half the friction.
+        let w = law(
+            &cfg,
+            &load,
+            &o,
+            &Pose2::new(0.03, 0.0, 0.0),
+            Vec2::zeros(),
+            0.0,
+        );
+        assert!((w.x - (6.5 + 40.0 * 0.03)).abs() < 1e-9, "{w:?}");
+        // At the reference: nothing.
+        assert_eq!(law(&cfg, &load, &o, &o, Vec2::zeros(), 0.0), Vec3::zeros());
+        // Pure rotation beyond the lead (0.5 rad at ρ = 0.15 m is 7.5 cm): the friction torque.
+        let w = law(
+            &cfg,
+            &load,
+            &o,
+            &Pose2::new(0.0, 0.0, 0.5),
+            Vec2::zeros(),
+            0.0,
+        );
+        assert!(
+            (w.z - (2.0 + 0.6)).abs() < 1e-9 && w.x.abs() < 1e-12,
+            "{w:?}"
+        );
+        // Switched off: the paper's law.
+        let off = LogicConfig {
+            friction_feedforward: FrictionFeedforward::Off,
+            ..LogicConfig::default()
+        };
+        let w = law(
+            &off,
+            &load,
+            &o,
+            &Pose2::new(0.06, 0.0, 0.0),
+            Vec2::zeros(),
+            0.0,
+        );
+        assert!((w.x - 40.0 * 0.06).abs() < 1e-9);
+        // A light object (1.4 N < 2.4 N): `Auto` leaves the paper's law alone, `On` does not.
+        let light = ObjectLoad {
+            friction_force: 1.4,
+            friction_torque: 0.2,
+        };
+        let far = Pose2::new(0.06, 0.0, 0.0);
+        let w = law(&cfg, &light, &o, &far, Vec2::zeros(), 0.0);
+        assert!((w.x - 40.0 * 0.06).abs() < 1e-9);
+        let on = LogicConfig {
+            friction_feedforward: FrictionFeedforward::On,
+            ..LogicConfig::default()
+        };
+        let w = law(&on, &light, &o, &far, Vec2::zeros(), 0.0);
+        assert!((w.x - (1.4 + 40.0 * 0.06)).abs() < 1e-9);
     }
 
     #[test]
@@ -362,7 +509,7 @@ mod tests {
             0.2,
         )
         .unwrap();
-        let w = demanded_wrench(&path, &LogicConfig::default(), 0.05);
+        let w = demanded_wrench(&path, &LogicConfig::default(), &ObjectLoad::NONE, 0.05);
         assert!(w.x.abs() < 1e-12 && w.y.abs() < 1e-12 && w.z > 0.0);
     }
 }

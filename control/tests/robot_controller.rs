@@ -228,10 +228,20 @@ fn every_transition_of_a_transport_cycle_with_its_reason() {
     );
     run.world.object_velocity = geometry::Vec2::zeros();
 
-    // Contact lost in Push → Approach; found again → Contact → Push.
+    // Contact lost in Push → Approach; found again → Contact → Push. The object is taken away
+    // (its contact switched off) and put back 2 cm further along the push, as an object that
+    // slid away from this robot would be: the robot must close the gap gently.
     run.world.contact_enabled = false;
-    // Debounced: `off_count` samples below the release threshold.
-    let lost_after_s = (run.cfg.contact.off_count + 2) as f64 * world::DT;
+    let away = (run.world.object.position() - run.world.robot.position()).normalize() * 0.02;
+    run.world.object = Pose2::new(
+        run.world.object.x + away.x,
+        run.world.object.y + away.y,
+        run.world.object.theta,
+    );
+    // Judged on the moving average (it must first drain the force), then debounced:
+    // `off_count` samples below the release threshold.
+    let lost_after_s =
+        run.cfg.force_filter.window_s + (run.cfg.contact.off_count + 2) as f64 * world::DT;
     let t = run.until_mode(Mode::Approach, lost_after_s);
     assert_eq!((t.from, t.reason), (Mode::Push, R::ContactLost));
     run.world.contact_enabled = true;

@@ -3,8 +3,15 @@
 //! Contact is declared after `on_count` consecutive samples at or above `on_threshold_n`, and
 //! released after `off_count` consecutive samples below `off_threshold_n`; between the two
 //! thresholds nothing changes (hysteresis), and any sample on the other side restarts the count
-//! (debounce). Feed it the *tared, unfiltered* force: the 250 ms average would delay detection by
-//! ~125 ms, and the debounce already suppresses single-sample noise.
+//! (debounce). Contact is *made* on the tared, unfiltered force: the 250 ms average would delay
+//! detection by ~125 ms, and the debounce already suppresses single-sample noise.
+//!
+//! Contact is *lost* on the 250 ms average ([`ContactDetector::update_with_average`]): a robot
+//! holding a small preload against a stiff sensor sees the raw force swing through zero for a few
+//! samples whenever the robot or the object jitters by a fraction of a millimetre (the sensor is
+//! ~1 N/mm), yet it never left the object. On the raw force every such dip that outlasted the
+//! debounce was a "contact lost" that dropped the whole team out of Push; the average of a robot
+//! that is still pressing stays near its set-point (docs/control.md, *The contact loop*).
 
 use crate::error::{ConfigError, check};
 use serde::{Deserialize, Serialize};
@@ -110,9 +117,18 @@ impl ContactDetector {
         self.count = 0;
     }
 
-    /// Feeds one tared force, N. A non-finite value counts as "no evidence" and restarts the
-    /// debounce count without changing the state (upstream should not send it anyway).
+    /// Feeds one tared force, N, judged both for making and for losing contact. A non-finite
+    /// value counts as "no evidence" and restarts the debounce count without changing the state
+    /// (upstream should not send it anyway).
     pub fn update(&mut self, force_n: f64) -> ContactChange {
+        self.update_with_average(force_n, force_n)
+    }
+
+    /// Feeds one tared force `raw_n` and its moving average `average_n`, N: contact is made on
+    /// the raw force and lost on the average. A non-finite value of the one that is judged
+    /// counts as "no evidence" (see [`ContactDetector::update`]).
+    pub fn update_with_average(&mut self, raw_n: f64, average_n: f64) -> ContactChange {
+        let force_n = if self.in_contact { average_n } else { raw_n };
         if !force_n.is_finite() {
             self.count = 0;
             return ContactChange::None;
@@ -164,6 +180,31 @@ mod tests {
         assert!(!d.in_contact());
         assert_eq!(feed(&mut d, &[f64::NAN, 1.0, 1.0]), vec![None; 3]);
         assert_eq!(d.update(1.0), Made);
+    }
+
+    #[test]
+    fn contact_is_made_on_the_raw_force_and_lost_on_the_average() {
+        use ContactChange::*;
+        let mut d = ContactDetector::new(ContactConfig::default()).unwrap();
+        // A high average alone does not make contact: the raw force is judged.
+        assert!((0..10).all(|_| d.update_with_average(0.0, 1.0) == None));
+        assert_eq!(feed_pairs(&mut d, &[(0.5, 0.0); 3]), vec![None, None, Made]);
+        // A bounce: the raw force at zero for 50 samples while the average stays at the
+        // preload never loses contact.
+        assert!((0..50).all(|_| d.update_with_average(0.0, 0.2) == None));
+        assert!(d.in_contact());
+        // The average falling below the off threshold does, after the debounce.
+        let changes = feed_pairs(&mut d, &[(0.0, 0.05); 5]);
+        assert_eq!(changes, vec![None, None, None, None, Lost]);
+        // NaN in the judged signal is no evidence either way.
+        assert_eq!(d.update_with_average(f64::NAN, 1.0), None);
+        assert!(!d.in_contact());
+    }
+
+    fn feed_pairs(d: &mut ContactDetector, xs: &[(f64, f64)]) -> Vec<ContactChange> {
+        xs.iter()
+            .map(|&(r, a)| d.update_with_average(r, a))
+            .collect()
     }
 
     #[test]

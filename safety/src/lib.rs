@@ -10,11 +10,13 @@
 pub mod config;
 pub mod latch;
 pub mod monitor;
+pub mod progress;
 pub mod reason;
 pub mod workspace;
 
 pub use config::{SafetyConfig, SafetyConfigError, WorkspaceConfig};
 pub use latch::StandstillLatch;
 pub use monitor::{LoadCellHealth, LoopTiming, SafetyInputs, SafetyMonitor, Stamp};
+pub use progress::{NoProgress, ProgressWatch, ProgressWatchError};
 pub use reason::{Body, ExternalSource, LoadCellFaultKind, StandstillEvent, StandstillReason};
 pub use workspace::Workspace;

@@ -88,9 +88,13 @@ pub struct Scenario {
     /// Re-planning period of each robot's organizer, s.
     #[serde(default = "default_organizer_period")]
     pub organizer_period: f64,
-    /// Least time a working formation is kept before a merely better one replaces it, s.
-    #[serde(default = "default_min_hold")]
-    pub formation_min_hold: f64,
+    /// Least time a working formation is kept before a merely better (cheaper) one replaces it,
+    /// s. Unset (the default): a formation is replaced only when it can no longer exert the
+    /// current and look-ahead wrenches — a reorganization costs the team its whole set-up
+    /// (back off, drive round, approach, contact: 8–12 s on the paper's objects), which the
+    /// formation cost, a heuristic (paper §3), does not weigh.
+    #[serde(default)]
+    pub formation_min_hold: Option<f64>,
     /// The run stops with a standstill when the object's path error exceeds this, m.
     #[serde(default = "default_path_error_limit")]
     pub path_error_limit: f64,
@@ -98,9 +102,6 @@ pub struct Scenario {
 
 fn default_organizer_period() -> f64 {
     0.5
-}
-fn default_min_hold() -> f64 {
-    10.0
 }
 fn default_path_error_limit() -> f64 {
     0.15
@@ -140,6 +141,14 @@ impl Scenario {
             return Err(ScenarioError::invalid("name", "must not be empty"));
         }
         positive("time_limit", self.time_limit)?;
+        if let Some(h) = self.formation_min_hold
+            && !(h.is_finite() && h >= 0.0)
+        {
+            return Err(ScenarioError::invalid(
+                "formation_min_hold",
+                format!("{h} must be finite and ≥ 0 s (leave it out to keep a working formation)"),
+            ));
+        }
         if !(self.lab.min[0] < self.lab.max[0] && self.lab.min[1] < self.lab.max[1]) {
             return Err(ScenarioError::invalid(
                 "lab",
@@ -186,6 +195,13 @@ impl Scenario {
     /// The validated object (footprint in S, mass, friction).
     pub fn object(&self) -> Result<Object, ScenarioError> {
         self.object.build()
+    }
+
+    /// The object's friction against the floor, as the control logic feeds it forward.
+    pub fn object_load(&self) -> Result<control::friction::ObjectLoad, ScenarioError> {
+        let object = self.object()?;
+        control::friction::ObjectLoad::new(&object.shape, object.mass, object.friction)
+            .map_err(|e| ScenarioError::invalid("object", e.to_string()))
     }
 
     /// Simulator parameters with the object's friction and density and the robots' size.

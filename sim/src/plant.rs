@@ -264,7 +264,22 @@ impl Plant {
             } else {
                 0.0
             };
-            let delta_dot = (delta - r.sensor_compression_m) / dt;
+            // The damper acts on the penetration rate, which cannot exceed the bodies' relative
+            // speed at the tip: δ *jumps* when the tip enters the footprint across a side edge
+            // or a corner (a robot sliding along an edge past a corner), and that jump over one
+            // 1 ms step, read as a rate, gave 40 N spikes from robots that barely moved. The
+            // finite difference itself is kept (it is what keeps the axial spring consistent
+            // with the energy it stores), only bounded.
+            let delta_dot = if delta > 0.0 {
+                let arm_r = tip - r.pose.position();
+                let arm_o = tip - obj_c;
+                let v_tip = r.velocity + Vec2::new(-arm_r.y, arm_r.x) * r.omega;
+                let v_obj = self.object.velocity + Vec2::new(-arm_o.y, arm_o.x) * self.object.omega;
+                let bound = (v_tip - v_obj).norm();
+                ((delta - r.sensor_compression_m) / dt).clamp(-bound, bound)
+            } else {
+                0.0
+            };
             let force = if delta > 0.0 {
                 (p.sensor_stiffness_n_m * delta + p.sensor_damping_n_s_m * delta_dot).max(0.0)
             } else {

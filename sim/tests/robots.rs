@@ -225,3 +225,102 @@ fn no_energy_gain_when_a_sliding_object_hits_idle_robots() {
     assert!(touched, "the object reached the sensor");
     assert!(pl.max_penetration_m() < 1e-3);
 }
+
+#[test]
+fn a_tip_entering_the_footprint_sideways_reads_its_spring_force_not_a_spike() {
+    // The tip slides along −y, 1 mm inside the wall's left face (x = −0.5), and enters the
+    // footprint across the top face: its penetration along the axis jumps from 0 to 1 mm in one
+    // step while nothing moves along the axis. The reading is bounded by the spring's k·1 mm and
+    // the damper at the relative speed (5 cm/s), not a damper spike of 1 mm per 1 ms step (21 N).
+    let p = params();
+    let start = Pose2::new(-0.499 - p.sensor_reach_m(), 0.52, 0.0);
+    let mut pl = wall_plant(&p, start);
+    let g = pl.mecanum();
+    pl.set_wheel_command(0, g.inverse([0.0, -0.05, 0.0]))
+        .unwrap();
+    let mut peak: f64 = 0.0;
+    for _ in 0..(1.5 / p.dt_s) as usize {
+        pl.step();
+        peak = peak.max(pl.robot(0).unwrap().sensor_force_n);
+    }
+    let r = *pl.robot(0).unwrap();
+    assert!(
+        r.pose.y < 0.47,
+        "the tip went past the corner: {:?}",
+        r.pose
+    );
+    let k_delta = p.sensor_stiffness_n_m * 0.001;
+    let bound = k_delta + p.sensor_damping_n_s_m * 0.05;
+    assert!(
+        peak <= 1.02 * bound,
+        "peak {peak} N against k·δ + c·v = {bound} N"
+    );
+    assert!(peak >= 0.9 * k_delta, "the tip is inside: {peak} N");
+}
+
+/// Mechanical energy of the plant: kinetic energy plus the sensors' spring energy.
+fn mechanical_energy(pl: &Plant) -> f64 {
+    let k = pl.params().sensor_stiffness_n_m;
+    pl.kinetic_energy()
+        + pl.robots()
+            .iter()
+            .map(|r| 0.5 * k * r.sensor_compression_m.powi(2))
+            .sum::<f64>()
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(12))]
+
+    /// Robots push a light box from random sides at random speeds for random times (work
+    /// input), then their wheels are stopped; once the wheels stand still nothing puts work into
+    /// the plant, so its mechanical energy never grows, through contacts and releases alike.
+    #[test]
+    fn without_work_input_the_mechanical_energy_never_grows(
+        sides in proptest::collection::vec((0usize..4, -0.15f64..0.15, 0.02f64..0.2, 0.1f64..0.8), 1..4),
+    ) {
+        let p = params();
+        let box_shape = Polygon::rectangle(0.56, 0.32).unwrap();
+        let reach = p.sensor_reach_m();
+        // One robot per chosen side, 1 cm off the edge, facing the box.
+        let mut starts = Vec::new();
+        let mut used = [false; 4];
+        for &(side, along, _, _) in &sides {
+            if used[side] { continue; }
+            used[side] = true;
+            let (x, y, th) = match side {
+                0 => (-0.28 - reach - 0.01, along, 0.0),
+                1 => (0.28 + reach + 0.01, along, std::f64::consts::PI),
+                2 => (along * 2.0, -0.16 - reach - 0.01, FRAC_PI_2),
+                _ => (along * 2.0, 0.16 + reach + 0.01, -FRAC_PI_2),
+            };
+            starts.push((Pose2::new(x, y, th), side));
+        }
+        let poses: Vec<Pose2> = starts.iter().map(|s| s.0).collect();
+        let mut pl = Plant::new(&p, &box_shape, Pose2::identity(), &poses).unwrap();
+        let g = pl.mecanum();
+        let dt = p.dt_s;
+        let longest = sides.iter().map(|s| s.3).fold(0.0, f64::max);
+        let mut t = 0.0;
+        while t < longest {
+            for (i, (_, side)) in starts.iter().enumerate() {
+                let (_, _, speed, dur) = sides.iter().find(|s| s.0 == *side).copied().unwrap();
+                let v = if t < dur { speed } else { 0.0 };
+                pl.set_wheel_command(i, g.inverse([v, 0.0, 0.0])).unwrap();
+            }
+            pl.step();
+            t += dt;
+        }
+        for i in 0..starts.len() {
+            pl.set_wheel_command(i, [0.0; 4]).unwrap();
+        }
+        // Wheel lag (50 ms): after 1 s the wheels stand still to 1e-9.
+        run(&mut pl, 1.0);
+        let mut e = mechanical_energy(&pl);
+        for _ in 0..(2.0 / dt) as usize {
+            pl.step();
+            let e2 = mechanical_energy(&pl);
+            proptest::prop_assert!(e2 <= e * (1.0 + 1e-9) + 1e-12, "energy rose from {} to {}", e, e2);
+            e = e2;
+        }
+    }
+}

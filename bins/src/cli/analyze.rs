@@ -14,7 +14,12 @@ const SAMPLE_SPACING: f64 = 0.02;
 /// The wrenches the path demands, in path order (see [`control::logic::demanded_wrench`]).
 pub fn path_wrenches(s: &Scenario) -> Result<Vec<(f64, Vec3)>> {
     let path = s.logic_path()?;
-    Ok(demanded_wrenches(&path, &s.logic, SAMPLE_SPACING))
+    Ok(demanded_wrenches(
+        &path,
+        &s.logic,
+        &s.object_load()?,
+        SAMPLE_SPACING,
+    ))
 }
 
 /// Prints the feasible set, the demanded wrenches and, for the scenario's robot count, which of

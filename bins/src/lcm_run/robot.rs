@@ -237,7 +237,7 @@ impl Setup {
         let mut lbus = args.open(LOGIC_ID, stamp)?;
         let tracking = super::common::LcmTracking::new(lbus.subscribe(TRACKING)?, self.n);
         Ok(LogicNode::new(
-            ControlLogic::new(s.logic.clone(), s.path_poses()?)?,
+            ControlLogic::new(s.logic.clone(), s.path_poses()?, s.object_load()?)?,
             PoseFilter::new(self.cfg.object_filter.clone())?,
             Box::new(tracking),
             Box::new(lbus),

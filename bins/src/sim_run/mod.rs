@@ -62,6 +62,18 @@ pub struct RunOptions {
 /// Robot ids are 0..N; the control logic uses this id on the bus.
 pub const LOGIC_ID: u32 = 1000;
 
+/// Period of the control logic (the paper's 10 Hz).
+pub const LOGIC_PERIOD: Duration = Duration::from_millis(100);
+
+/// A run ends as stuck after this much time with the whole team in Push without
+/// [`NO_PROGRESS_MIN_ADVANCE_M`] of progress, s: at the logic's 2 cm/s reference speed a pushed
+/// object covers a centimetre in half a second, so a minute of pushing without one is no slow
+/// progress but a team that cannot move the object (too heavy, jammed, pushing against itself).
+pub const NO_PROGRESS_LIMIT_S: f64 = 60.0;
+
+/// The advance along the path that restarts the no-progress count, m.
+pub const NO_PROGRESS_MIN_ADVANCE_M: f64 = 0.01;
+
 /// Runs one simulated transport. `progress(sim_time_s, path_progress)` is called about once per
 /// simulated second.
 pub fn simulate(
@@ -136,7 +148,7 @@ pub fn simulate(
             },
         )?)));
     }
-    let logic = ControlLogic::new(s.logic.clone(), path.clone())?;
+    let logic = ControlLogic::new(s.logic.clone(), path.clone(), s.object_load()?)?;
     let filter = PoseFilter::new(robot_cfg.object_filter.clone())?;
     let logic = Rc::new(RefCell::new(LogicNode::new(
         logic,
@@ -269,7 +281,7 @@ pub fn simulate(
         let log = log.clone();
         exec.add_with_offset(
             "logic",
-            Duration::from_millis(100),
+            LOGIC_PERIOD,
             Duration::from_millis(50),
             move |t: Time| {
                 if let Some(reason) = logic.borrow_mut().tick(t) {
@@ -337,22 +349,35 @@ pub fn simulate(
     }
 
     let limit = Time::from_secs_f64(s.time_limit);
+    let path_length = logic.borrow().logic().path().length();
+    let mut watch = safety::ProgressWatch::new(NO_PROGRESS_LIMIT_S, NO_PROGRESS_MIN_ADVANCE_M)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut t = Time::ZERO;
     let mut completion = None;
+    let mut step = 0u64;
+    // The loop looks at the outcome once per control-logic period, so a completion time is
+    // exact to that period (100 ms), not rounded up to the next second.
     let reason = loop {
-        t = t.saturating_add(Duration::from_secs(1));
+        t = t.saturating_add(LOGIC_PERIOD);
+        step += 1;
         exec.step_until(t);
         let (p, finished) = logic
             .borrow()
             .last
             .map_or((0.0, false), |l| (l.progress, l.finished));
-        progress(t.as_secs_f64(), p);
+        if step.is_multiple_of(10) {
+            progress(t.as_secs_f64(), p);
+        }
         if finished {
             completion = Some(t.as_secs_f64());
             break "path completed".to_string();
         }
         if let Some(r) = stop.borrow().clone() {
             break r;
+        }
+        let team_pushing = robots.iter().all(|r| r.borrow().ctrl.mode() == Mode::Push);
+        if let Some(stuck) = watch.update(t.as_secs_f64(), p * path_length, team_pushing) {
+            break stuck.to_string();
         }
         if t >= limit {
             break format!("time limit of {} s reached", s.time_limit);

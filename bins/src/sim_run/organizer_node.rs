@@ -61,7 +61,7 @@ pub struct OrganizerNode {
     committed: Option<u64>,
     params: FormationParams,
     adopted_at: f64,
-    min_hold: f64,
+    min_hold: Option<f64>,
     /// An agreed assignment whose path could not be planned yet (retried on every plan tick).
     unplanned: Option<(u64, Vec<f64>, usize)>,
     /// The contact point last handed to the robot.
@@ -106,8 +106,9 @@ pub struct OrganizerNodeParts {
     pub f_max: f64,
     /// Formation constraints, to judge whether the current formation still works.
     pub params: FormationParams,
-    /// Least time a formation is kept before a merely better one replaces it, s.
-    pub min_hold: f64,
+    /// Least time a formation is kept before a merely better one replaces it, s; `None`: a
+    /// working formation is never replaced for a cheaper one.
+    pub min_hold: Option<f64>,
     /// The robot's mode settings (`[robot.modes]`): a place within its slide tolerance on the
     /// same edge is handed over without a path; its stall rule is applied to its statuses.
     pub robot_modes: ModeConfig,
@@ -272,7 +273,9 @@ impl OrganizerNode {
             };
             if (e.feasible || passing)
                 && self.infeasible_reports <= 20
-                && (!pushing || t - self.adopted_at < self.min_hold || !e.feasible)
+                && (!pushing
+                    || self.min_hold.is_none_or(|h| t - self.adopted_at < h)
+                    || !e.feasible)
             {
                 return Ok(());
             }

@@ -360,7 +360,7 @@ impl RobotController {
             Ok(sample) => {
                 self.read_error = false;
                 if let ForceUpdate::Estimate(e) = self.force.update(&sample) {
-                    self.contact.update(e.tared_n);
+                    self.contact.update_with_average(e.tared_n, e.filtered_n);
                 }
             }
             // NotReady is "no conversion yet, try next tick" (HalError::is_transient), not a
@@ -474,6 +474,16 @@ impl RobotController {
             (Mode::Reorganize, Some(t), Some(r), Some(o)) => {
                 Some(self.along_normal(t, r, o, -self.cfg.modes.backoff_speed))
             }
+            // The sensor reads free although contact is not (yet) judged lost — the judgement
+            // waits for the moving average and a hold time, so that a bounce does not drop the
+            // team out of Push. Meanwhile the robot closes the gap as in Approach, at the
+            // approach speed, instead of letting the force loop wind up and hit the object fast.
+            (Mode::Contact | Mode::Push, Some(t), Some(r), Some(o))
+                if f_meas < self.cfg.contact.off_threshold_n =>
+            {
+                self.hybrid.reset();
+                Some(self.along_normal(t, r, o, self.cfg.modes.approach_speed))
+            }
             (Mode::Contact | Mode::Push, Some(t), Some(r), Some(o)) => {
                 f_des = self.cfg.modes.preload;
                 if mode == Mode::Push {
@@ -481,12 +491,22 @@ impl RobotController {
                     infeasible = status == AllocationStatus::Infeasible;
                     f_des = f.max(self.cfg.modes.preload);
                 }
+                // Waiting in Contact, every robot holds only the preload, which stays inside the
+                // object's friction limit: the object is at rest by construction, and its tracked
+                // velocity is noise (several mm/s at the contact point) that, fed forward, pushes
+                // the robot in and out of the stiff sensor. Only a pushed object's motion is fed
+                // forward.
+                let (v_obj, w_obj) = if mode == Mode::Push {
+                    (o.velocity.linear(), o.velocity.omega)
+                } else {
+                    (Vec2::zeros(), 0.0)
+                };
                 let inp = HybridInput {
                     contact_w: t.contact_w,
                     robot_w: r.pose,
                     object_w: o.pose,
-                    object_velocity_w: o.velocity.linear(),
-                    object_omega: o.velocity.omega,
+                    object_velocity_w: v_obj,
+                    object_omega: w_obj,
                     f_meas,
                     f_des,
                     dt,
