@@ -55,11 +55,11 @@ impl ForceFilterConfig {
             "≥ 1",
         )?;
         check(
-            self.tare_max_spread_n > 0.0,
+            self.tare_max_spread_n > 0.0 && self.tare_max_spread_n.is_finite(),
             C,
             "tare_max_spread_n",
             self.tare_max_spread_n,
-            "> 0 N",
+            "finite and > 0 N",
         )?;
         check(
             self.sample_period_s > 0.0 && self.sample_period_s.is_finite(),
@@ -76,11 +76,11 @@ impl ForceFilterConfig {
             "between sample_period_s and 10 s",
         )?;
         check(
-            self.max_abs_force_n > 0.0,
+            self.max_abs_force_n > 0.0 && self.max_abs_force_n.is_finite(),
             C,
             "max_abs_force_n",
             self.max_abs_force_n,
-            "> 0 N",
+            "finite and > 0 N",
         )
     }
 

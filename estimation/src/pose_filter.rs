@@ -129,11 +129,11 @@ impl PoseFilterConfig {
             "finite and > 0 rad/s",
         )?;
         check(
-            self.gate_sigma == 0.0 || self.gate_sigma >= 1.0,
+            self.gate_sigma == 0.0 || (self.gate_sigma >= 1.0 && self.gate_sigma.is_finite()),
             C,
             "gate_sigma",
             self.gate_sigma,
-            "0 (off) or ≥ 1",
+            "0 (off) or finite and ≥ 1",
         )?;
         check(
             self.max_consecutive_gated >= 1,

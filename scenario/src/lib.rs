@@ -2,19 +2,25 @@
 //! Scenario files: what is transported (object), by whom (robots), along what (path), and every
 //! parameter of the run. A scenario is TOML (`deny_unknown_fields` everywhere) validated on load:
 //! [`Scenario::from_toml_str`] / [`Scenario::load`] return a [`ScenarioError`] naming the bad field.
+//! That validation ([`Scenario::validate`]) is the only one: `check`, `run` and `launch` all run it.
 //!
 //! The built-in scenarios (the paper's four experiments, DESIGN.md §7) are compiled in
 //! ([`builtin`]), so the default run needs no file.
 
 pub mod builtin;
 pub mod error;
+pub mod fit;
+pub mod name;
 pub mod object;
 pub mod path;
 pub mod robots;
 mod schema;
+pub mod sweep;
+mod validate;
 
 pub use error::ScenarioError;
 pub use object::{ObjectSpec, ShapeSpec};
 pub use path::PathSpec;
 pub use robots::RobotsSpec;
 pub use schema::{Lab, Scenario};
+pub use validate::MIN_ORGANIZER_PERIOD;

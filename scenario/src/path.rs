@@ -101,6 +101,9 @@ impl PathSpec {
                 positive("path.sine.extent", s.extent)?;
                 positive("path.sine.periods", s.periods)?;
                 finite("path.sine.amplitude", s.amplitude)?;
+                finite("path.sine.start[0]", s.start[0])?;
+                finite("path.sine.start[1]", s.start[1])?;
+                finite("path.sine.heading", s.heading)?;
                 samples_ok("path.sine.samples", s.samples)?;
                 let k = 2.0 * PI * s.periods / s.extent;
                 let slope0 = (s.amplitude * k).atan();
@@ -121,6 +124,10 @@ impl PathSpec {
             PathSpec::Circle(c) => {
                 positive("path.circle.radius", c.radius)?;
                 finite("path.circle.turns", c.turns)?;
+                finite("path.circle.center[0]", c.center[0])?;
+                finite("path.circle.center[1]", c.center[1])?;
+                finite("path.circle.start_angle", c.start_angle)?;
+                finite("path.circle.heading", c.heading)?;
                 if c.turns == 0.0 {
                     return Err(ScenarioError::invalid(
                         "path.circle.turns",
@@ -148,6 +155,13 @@ impl PathSpec {
         };
         if poses.len() < 2 {
             return Err(ScenarioError::invalid("path", "needs at least 2 poses"));
+        }
+        // Finite inputs can still overflow (a 1e308 m extent); no non-finite pose goes on.
+        if let Some(i) = poses.iter().position(|p| !p.is_finite()) {
+            return Err(ScenarioError::invalid(
+                format!("path pose {i}"),
+                "is not finite (the path's numbers are too large)",
+            ));
         }
         for i in 1..poses.len() {
             let (a, b) = (poses[i - 1], poses[i]);
@@ -238,6 +252,78 @@ mod tests {
         // at the quarter period the tangent is horizontal: θ = −slope0
         let slope0 = (0.1f64 * 2.0 * PI).atan();
         assert!((p[25].theta + slope0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_nan_or_infinite_parameter_of_a_generated_path_is_refused() {
+        let circle = Circle {
+            center: [0.0, 0.0],
+            radius: 0.4,
+            start_angle: 0.0,
+            turns: 1.0,
+            heading: 0.0,
+            follow_tangent: false,
+            samples: 11,
+        };
+        let sine = Sine {
+            start: [0.0, 0.0],
+            extent: 1.0,
+            amplitude: 0.1,
+            periods: 1.0,
+            heading: 0.0,
+            follow_tangent: true,
+            samples: 11,
+        };
+        for bad in [f64::NAN, f64::INFINITY] {
+            let cases = [
+                (
+                    "heading",
+                    PathSpec::Circle(Circle {
+                        heading: bad,
+                        ..circle.clone()
+                    }),
+                ),
+                (
+                    "start_angle",
+                    PathSpec::Circle(Circle {
+                        start_angle: bad,
+                        ..circle.clone()
+                    }),
+                ),
+                (
+                    "center",
+                    PathSpec::Circle(Circle {
+                        center: [bad, 0.0],
+                        ..circle.clone()
+                    }),
+                ),
+                (
+                    "heading",
+                    PathSpec::Sine(Sine {
+                        heading: bad,
+                        ..sine.clone()
+                    }),
+                ),
+                (
+                    "start",
+                    PathSpec::Sine(Sine {
+                        start: [0.0, bad],
+                        ..sine.clone()
+                    }),
+                ),
+            ];
+            for (field, spec) in cases {
+                let e = spec.poses().expect_err(field).to_string();
+                assert!(e.contains(field), "{e}");
+            }
+        }
+        // Finite numbers whose sum overflows: x reaches 1.7e308 + 1e308 = ∞.
+        let huge = PathSpec::Sine(Sine {
+            start: [1.7e308, 0.0],
+            extent: 1e308,
+            ..sine
+        });
+        assert!(huge.poses().unwrap_err().to_string().contains("not finite"));
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The top-level scenario schema and its cross-section validation.
 
-use crate::error::{ScenarioError, positive};
+use crate::error::ScenarioError;
 use crate::object::{Object, ObjectSpec};
 use crate::path::PathSpec;
 use crate::robots::RobotsSpec;
@@ -28,6 +28,23 @@ impl Default for Lab {
 }
 
 impl Lab {
+    /// Finite corners, `min` below and left of `max`.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        if let Some(v) = self.min.iter().chain(&self.max).find(|v| !v.is_finite()) {
+            return Err(ScenarioError::invalid(
+                "lab",
+                format!("corners must be finite, got {v}"),
+            ));
+        }
+        if !(self.min[0] < self.max[0] && self.min[1] < self.max[1]) {
+            return Err(ScenarioError::invalid(
+                "lab",
+                "min must be below and left of max",
+            ));
+        }
+        Ok(())
+    }
+
     /// Whether a point lies inside with at least `margin` to every wall.
     pub fn contains(&self, p: Vec2, margin: f64) -> bool {
         p.x >= self.min[0] + margin
@@ -133,56 +150,6 @@ impl Scenario {
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
-    /// Checks every section and their consistency (object and robots inside the lab, robots
-    /// clear of the object at the start).
-    pub fn validate(&self) -> Result<(), ScenarioError> {
-        if self.name.trim().is_empty() {
-            return Err(ScenarioError::invalid("name", "must not be empty"));
-        }
-        positive("time_limit", self.time_limit)?;
-        if !(self.lab.min[0] < self.lab.max[0] && self.lab.min[1] < self.lab.max[1]) {
-            return Err(ScenarioError::invalid(
-                "lab",
-                "min must be below and left of max",
-            ));
-        }
-        let object = self.object.build()?;
-        self.robots.validate()?;
-        let path = self.path.poses()?;
-        for (i, p) in path.iter().enumerate() {
-            if !self.lab.contains(p.position(), 0.0) {
-                return Err(ScenarioError::invalid(
-                    format!("path pose {i}"),
-                    format!("({:.3}, {:.3}) lies outside the lab", p.x, p.y),
-                ));
-            }
-        }
-        self.logic
-            .validate()
-            .map_err(|e| ScenarioError::invalid(format!("logic.{}", e.field), e.to_string()))?;
-        self.organizer_config()
-            .validate()
-            .map_err(|e| ScenarioError::invalid("organization", e.to_string()))?;
-        self.feasible_set_for(&object)?;
-        let start = path[0];
-        for (i, r) in self.robots.start_poses().iter().enumerate() {
-            if !self.lab.contains(r.position(), self.robots.radius) {
-                return Err(ScenarioError::invalid(
-                    format!("robots.start[{i}]"),
-                    "the robot is not inside the lab",
-                ));
-            }
-            let local = start.inverse_transform_point(r.position());
-            if object.shape.signed_distance(local) < self.robots.radius {
-                return Err(ScenarioError::invalid(
-                    format!("robots.start[{i}]"),
-                    "the robot overlaps the object at its start pose",
-                ));
-            }
-        }
-        Ok(())
-    }
-
     /// The validated object (footprint in S, mass, friction).
     pub fn object(&self) -> Result<Object, ScenarioError> {
         self.object.build()
@@ -249,7 +216,10 @@ impl Scenario {
         self.feasible_set_for(&self.object()?)
     }
 
-    fn feasible_set_for(&self, object: &Object) -> Result<geometry::FeasibleSet, ScenarioError> {
+    pub(crate) fn feasible_set_for(
+        &self,
+        object: &Object,
+    ) -> Result<geometry::FeasibleSet, ScenarioError> {
         geometry::FeasibleSet::new(&object.shape, &self.robots.contact_params())
             .map_err(|e| ScenarioError::invalid("robots", format!("no feasible contact set: {e}")))
     }

@@ -78,7 +78,7 @@ fn robot_inside_object_is_rejected() {
 fn path_outside_lab() {
     let text = GOOD.replace("radius = 0.4", "radius = 2.5");
     let e = err(&text);
-    assert!(e.contains("outside the lab"), "{e}");
+    assert!(e.contains("leaves the lab"), "{e}");
 }
 
 #[test]

@@ -223,6 +223,10 @@ impl SimParams {
             self.contact_slop_m >= 0.0,
             nonneg,
         )?;
+        let r = self.pgs_sliding_rel_tol;
+        check("pgs_sliding_rel_tol", r, r >= 0.0, nonneg)?;
+        let v = self.pgs_sliding_speed_m_s;
+        check("pgs_sliding_speed_m_s", v, v >= 0.0, nonneg)?;
         let b = self.contact_baumgarte;
         check(
             "contact_baumgarte",
