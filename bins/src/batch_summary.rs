@@ -35,6 +35,19 @@ pub struct BatchRun {
     pub desired_path: Vec<[f64; 2]>,
 }
 
+/// A run that could not be carried out (an error or a panic, not a failed transport).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunError {
+    /// Scenario name.
+    pub scenario: String,
+    /// Seed.
+    pub seed: u64,
+    /// Organizer.
+    pub organizer: String,
+    /// What went wrong, with its causes.
+    pub error: String,
+}
+
 /// One row of `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRow {
@@ -90,8 +103,12 @@ pub struct Aggregate {
 pub struct Summary {
     /// One row per run, in the order given.
     pub runs: Vec<RunRow>,
-    /// One entry per (scenario, organizer), sorted by scenario then organizer.
+    /// One entry per (scenario, organizer), sorted by scenario then organizer; over the runs
+    /// that were carried out.
     pub aggregates: Vec<Aggregate>,
+    /// The runs that could not be carried out, in job order (absent in older summaries).
+    #[serde(default)]
+    pub errors: Vec<RunError>,
 }
 
 impl Summary {
@@ -154,6 +171,7 @@ impl Summary {
         Summary {
             runs: rows,
             aggregates,
+            errors: Vec::new(),
         }
     }
 }
@@ -176,10 +194,16 @@ fn organizer_order(a: &str) -> (u8, String) {
     }
 }
 
-/// Writes `summary.json` and `summary.html` into `dir` (created if missing), all or nothing.
-/// Returns the summary.
-pub fn write_batch_summary(dir: &Path, runs: &[BatchRun]) -> Result<Summary, ReportError> {
-    let summary = Summary::from_runs(runs);
+/// Writes `summary.json` and `summary.html` into `dir` (created if missing), all or nothing:
+/// the runs carried out and, listed with their error, those that could not be. Returns the
+/// summary.
+pub fn write_batch_summary(
+    dir: &Path,
+    runs: &[BatchRun],
+    errors: &[RunError],
+) -> Result<Summary, ReportError> {
+    let mut summary = Summary::from_runs(runs);
+    summary.errors = errors.to_vec();
     let json = serde_json::to_string_pretty(&summary)?;
     let page = render_summary(&summary, runs)?;
     write_files_atomically(
@@ -262,6 +286,26 @@ pub fn render_summary(summary: &Summary, runs: &[BatchRun]) -> Result<String, Re
         page.push_str("</tr>\n");
     }
     page.push_str("</table></section>\n");
+
+    if !summary.errors.is_empty() {
+        page.push_str(
+            "<section id=\"errors\"><h2>Runs that could not be carried out</h2><table><tr>\
+             <th class=\"l\">scenario</th><th>seed</th><th class=\"l\">organizer</th>\
+             <th class=\"l\">error</th></tr>\n",
+        );
+        for e in &summary.errors {
+            let _ = writeln!(
+                page,
+                "<tr><td class=\"l\">{}</td><td>{}</td><td class=\"l\">{}</td>\
+                 <td class=\"l fail\">ERROR: {}</td></tr>",
+                escape(&e.scenario),
+                e.seed,
+                escape(&e.organizer),
+                escape(&e.error)
+            );
+        }
+        page.push_str("</table></section>\n");
+    }
 
     page.push_str("<section id=\"paths\"><h2>Object paths</h2><p>Desired path dashed black; each run's path at reduced opacity, coloured by organizer: ");
     for o in &organizers {

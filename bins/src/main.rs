@@ -1,7 +1,7 @@
 //! `cotransport`: the command-line front end (DESIGN.md §10).
 
 use clap::Parser;
-use cotransport::cli::{Cli, run};
+use cotransport::cli::{Cli, exit_code, run};
 use tracing_subscriber::EnvFilter;
 
 fn main() -> std::process::ExitCode {
@@ -17,11 +17,7 @@ fn main() -> std::process::ExitCode {
         )
         .with_writer(std::io::stderr)
         .init();
-    match run(Cli::parse()) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    // Usage errors end inside `parse` with clap's status 2; every other outcome maps through
+    // the one rule of `exit_code` (docs/cli.md, *Exit status*).
+    exit_code(run(Cli::parse()))
 }

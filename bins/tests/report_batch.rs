@@ -75,7 +75,7 @@ fn aggregates_by_scenario_and_organizer() {
 fn writes_both_files_with_organizers_side_by_side() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("batch");
-    let summary = write_batch_summary(&dir, &runs()).unwrap();
+    let summary = write_batch_summary(&dir, &runs(), &[]).unwrap();
     let back: Summary =
         serde_json::from_str(&fs::read_to_string(dir.join(SUMMARY_JSON)).unwrap()).unwrap();
     assert_eq!(back, summary);
@@ -112,6 +112,6 @@ fn an_unwritable_batch_folder_is_an_error() {
     let tmp = tempfile::tempdir().unwrap();
     let file = tmp.path().join("f");
     fs::write(&file, "x").unwrap();
-    assert!(write_batch_summary(&file.join("batch"), &runs()).is_err());
+    assert!(write_batch_summary(&file.join("batch"), &runs(), &[]).is_err());
     assert_eq!(fs::read_dir(tmp.path()).unwrap().count(), 1);
 }

@@ -8,12 +8,13 @@
 //! anything is summarised.
 
 use super::run::SAMPLE_PERIOD;
-use crate::batch_summary::{BatchRun, Summary, write_batch_summary};
+use crate::batch_summary::{BatchRun, RunError, Summary, write_batch_summary};
 use crate::report::write_run_outputs;
 use crate::sim_run::{OrganizerKind, RunOptions, simulate};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use scenario::Scenario;
+use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -72,9 +73,9 @@ pub fn run_dir(out: &Path, scenario: &str, organizer: OrganizerKind, seed: u64) 
 }
 
 /// Runs the batch, writes every run folder and the summary; returns the summary. A run whose
-/// simulation or output fails does not stop the others, but makes the whole call fail after the
-/// summary of the rest has been written (a transport that merely does not succeed is a result,
-/// not an error).
+/// simulation or output fails, or that panics, does not stop the others: it is listed with its
+/// error in the summary, and the whole call fails after the summary has been written (a
+/// transport that merely does not succeed is a result, not an error).
 pub fn batch(opts: &BatchOptions) -> Result<Summary> {
     if opts.scenarios.is_empty() {
         bail!("batch needs at least one scenario");
@@ -129,64 +130,42 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
         );
         b
     };
-    let results: Vec<Mutex<Option<Result<BatchRun>>>> =
-        jobs.iter().map(|_| Mutex::new(None)).collect();
-    let next = AtomicUsize::new(0);
-    std::thread::scope(|scope| {
-        for _ in 0..threads {
-            scope.spawn(|| {
-                loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(job) = jobs.get(k) else { break };
-                    let s = &scenarios[job.scenario];
-                    let r = run_one(s, job).map(|(run, reason)| {
-                        if !opts.quiet {
-                            // `suspend`, not `bar.println`: that drops the line when stdout is
-                            // not a terminal and the bar is not drawn.
-                            bar.suspend(|| println!("{}", line(s, job, &run, &reason)));
-                        }
-                        run
-                    });
-                    if let (Err(e), false) = (&r, opts.quiet) {
-                        bar.suspend(|| {
-                            println!(
-                                "{} {} seed {}: ERROR {e:#}",
-                                s.name,
-                                job.organizer.name(),
-                                job.seed
-                            )
-                        });
-                    }
-                    bar.inc(1);
-                    // A poisoned slot only means another worker panicked while holding it,
-                    // which cannot happen: the lock is held just for this store.
-                    *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
-                }
-            });
+    let results = run_all(&jobs, threads, |job| {
+        let s = &scenarios[job.scenario];
+        let r = run_one(s, job);
+        match (&r, opts.quiet) {
+            // `suspend`, not `bar.println`: that drops the line when stdout is not a terminal
+            // and the bar is not drawn.
+            (Ok((run, reason)), false) => bar.suspend(|| println!("{}", line(s, job, run, reason))),
+            (Err(e), false) => bar.suspend(|| {
+                println!(
+                    "{} {} seed {}: ERROR {e:#}",
+                    s.name,
+                    job.organizer.name(),
+                    job.seed
+                )
+            }),
+            (_, true) => {}
         }
+        bar.inc(1);
+        r.map(|(run, _)| run)
     });
     bar.finish_and_clear();
 
     let mut runs = Vec::with_capacity(jobs.len());
-    let mut failed = Vec::new();
-    for (job, slot) in jobs.iter().zip(results) {
-        match slot.into_inner().unwrap_or_else(|e| e.into_inner()) {
-            Some(Ok(r)) => runs.push(r),
-            Some(Err(e)) => failed.push(format!(
-                "{} {} seed {}: {e:#}",
-                scenarios[job.scenario].name,
-                job.organizer.name(),
-                job.seed
-            )),
-            None => failed.push(format!(
-                "{} {} seed {}: not run (a worker thread stopped)",
-                scenarios[job.scenario].name,
-                job.organizer.name(),
-                job.seed
-            )),
+    let mut errors = Vec::new();
+    for (job, r) in jobs.iter().zip(results) {
+        match r {
+            Ok(run) => runs.push(run),
+            Err(e) => errors.push(RunError {
+                scenario: scenarios[job.scenario].name.clone(),
+                seed: job.seed,
+                organizer: job.organizer.name().to_string(),
+                error: format!("{e:#}"),
+            }),
         }
     }
-    let summary = write_batch_summary(&opts.out, &runs)
+    let summary = write_batch_summary(&opts.out, &runs, &errors)
         .with_context(|| format!("writing the batch summary into {}", opts.out.display()))?;
     if !opts.quiet {
         print!("{}", summary_table(&summary));
@@ -196,15 +175,70 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
             runs.len()
         );
     }
-    if !failed.is_empty() {
+    if !errors.is_empty() {
+        let lines: Vec<String> = errors
+            .iter()
+            .map(|e| {
+                format!(
+                    "{} {} seed {}: {}",
+                    e.scenario, e.organizer, e.seed, e.error
+                )
+            })
+            .collect();
         bail!(
-            "{} of {} runs could not be completed:\n  {}",
-            failed.len(),
+            "{} of {} runs could not be completed (listed in summary.json):\n  {}",
+            errors.len(),
             jobs.len(),
-            failed.join("\n  ")
+            lines.join("\n  ")
         );
     }
     Ok(summary)
+}
+
+/// Runs `work` on every job, `threads` at a time, and returns the results in job order. A job
+/// that panics is that job's error (the panic's message), never the batch's end: the other
+/// jobs run on, and the summary is written.
+fn run_all<J: Sync, T: Send>(
+    jobs: &[J],
+    threads: usize,
+    work: impl Fn(&J) -> Result<T> + Sync,
+) -> Vec<Result<T>> {
+    let results: Vec<Mutex<Option<Result<T>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1) {
+            scope.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(job) = jobs.get(k) else { break };
+                    let r = std::panic::catch_unwind(AssertUnwindSafe(|| work(job)))
+                        .unwrap_or_else(|payload| {
+                            Err(anyhow!("panicked: {}", panic_text(&*payload)))
+                        });
+                    // The lock is held only for this store, and no code that can panic runs
+                    // under it; a poisoned slot would still hold a valid value.
+                    *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+                }
+            });
+        }
+    });
+    results
+        .into_iter()
+        .map(|slot| {
+            slot.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .unwrap_or_else(|| Err(anyhow!("not run (a worker thread stopped)")))
+        })
+        .collect()
+}
+
+/// The message of a panic payload (`panic!` with a literal or a formatted string).
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "(a panic without a message)".into())
 }
 
 /// One run: the same simulation and outputs as `cotransport run`. Returns the run and why it
@@ -276,4 +310,34 @@ pub fn summary_table(s: &Summary) -> String {
         ));
     }
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panicking_job_is_its_own_error_and_the_others_run() {
+        for threads in [1, 3] {
+            let jobs: Vec<u32> = (0..6).collect();
+            let r = run_all(&jobs, threads, |&j| {
+                if j == 2 {
+                    panic!("job {j} blew up");
+                }
+                if j == 4 {
+                    bail!("job {j} failed");
+                }
+                Ok(j * 10)
+            });
+            assert_eq!(r.len(), 6);
+            for (j, x) in r.iter().enumerate() {
+                match (j, x) {
+                    (2, Err(e)) => assert_eq!(e.to_string(), "panicked: job 2 blew up"),
+                    (4, Err(e)) => assert_eq!(e.to_string(), "job 4 failed"),
+                    (_, Ok(v)) => assert_eq!(*v, j as u32 * 10),
+                    _ => panic!("job {j}: {x:?}"),
+                }
+            }
+        }
+    }
 }

@@ -162,13 +162,36 @@ pub fn init_tracing() {
         .init();
 }
 
-/// Exit status 0, or 1 with `error: …` on stderr.
+/// A run ended early by SIGINT or SIGTERM: its outputs were written, but it is no success
+/// ([`exit_code`] gives [`EXIT_INTERRUPTED`]).
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted by a signal (SIGINT or SIGTERM); {what}")]
+pub struct Interrupted {
+    /// What was kept of the run.
+    pub what: String,
+}
+
+/// Exit status of a command that ran and failed: bad input, a failed write, a run that could
+/// not be carried out.
+pub const EXIT_ERROR: u8 = 1;
+/// Exit status of a usage error (unknown option, missing or malformed argument): clap's.
+pub const EXIT_USAGE: u8 = 2;
+/// Exit status of a run ended by SIGINT or SIGTERM (128 + SIGINT, as a shell reports it).
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// The exit status for a command's result, with `error: …` on stderr when it failed: 0 on
+/// success, [`EXIT_INTERRUPTED`] for an [`Interrupted`] run, [`EXIT_ERROR`] otherwise
+/// (docs/cli.md, *Exit status*). Usage errors never get here: clap exits with [`EXIT_USAGE`].
 pub fn exit_code(r: Result<()>) -> std::process::ExitCode {
     match r {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
+            if e.downcast_ref::<Interrupted>().is_some() {
+                std::process::ExitCode::from(EXIT_INTERRUPTED)
+            } else {
+                std::process::ExitCode::from(EXIT_ERROR)
+            }
         }
     }
 }

@@ -31,7 +31,11 @@ pub struct RtReportArgs {
     pub probe_seconds: f64,
 }
 
-/// Runs the measurement and prints the report.
+/// Longest measurement, s: a jitter figure needs seconds to minutes, and a typo must not run
+/// "practically forever".
+pub const MAX_SECONDS: f64 = 3600.0;
+
+/// Runs the measurement and prints the report. Every option is checked before the loop starts.
 pub fn rt_report(args: &RtReportArgs) -> Result<()> {
     let RtReportArgs {
         rate,
@@ -42,8 +46,8 @@ pub fn rt_report(args: &RtReportArgs) -> Result<()> {
         spin_us,
         probe_seconds,
     } = *args;
-    if !(seconds.is_finite() && seconds > 0.0) {
-        anyhow::bail!("--seconds {seconds}: must be finite and > 0");
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_SECONDS) {
+        anyhow::bail!("--seconds {seconds}: must be in (0, {MAX_SECONDS}]");
     }
     if !(probe_seconds.is_finite() && (0.0..=60.0).contains(&probe_seconds)) {
         anyhow::bail!("--probe-seconds {probe_seconds}: must be in [0, 60]");
@@ -62,6 +66,9 @@ pub fn rt_report(args: &RtReportArgs) -> Result<()> {
         load,
         probe_seconds,
     };
+    opts.rt
+        .validate()
+        .map_err(|e| anyhow::anyhow!("--rate / --priority / --cpu / --spin-us: {e}"))?;
     println!(
         "measuring {seconds} s at {rate} Hz{} (tick: RobotController on the mock HAL + 5-robot allocation QP)",
         if load { ", other CPUs busy" } else { "" }

@@ -19,6 +19,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// The stop reason of a launch ended by SIGINT or SIGTERM.
+const INTERRUPTED: &str = "interrupted";
+
 /// Name of the recording in the output folder.
 pub const RECORDING_FILE: &str = "run.lcmlog";
 
@@ -144,10 +147,154 @@ fn bin_path(dir: &Path, name: &str) -> Result<PathBuf> {
     Ok(p)
 }
 
-/// Runs `cotransport launch`; returns the metrics.
+/// liblcm's longest channel name, bytes (`LCM_MAX_CHANNEL_NAME_LENGTH` in lcm.h): a longer one
+/// is refused by every publish, at run time.
+pub const LCM_MAX_CHANNEL: usize = 63;
+
+/// Every channel a launched run of `s` uses, without the prefix.
+pub fn run_channels(s: &scenario::Scenario) -> Vec<String> {
+    use crate::sim_run::robot_node::channels;
+    let mut names: Vec<String> = [
+        RUN_HEADER,
+        WORLD_TRUTH,
+        super::common::TRACKING,
+        channels::STATUS,
+        channels::WRENCH,
+        channels::STANDSTILL,
+    ]
+    .iter()
+    .map(|c| c.to_string())
+    .collect();
+    names.push(s.negotiation.channel.clone());
+    for i in 0..s.robots.count {
+        names.extend([
+            super::common::wheel_channel(i),
+            super::common::sensors_channel(i),
+            super::common::assignment_channel(i),
+        ]);
+    }
+    names
+}
+
+/// Everything the options can get wrong, checked before a process is started or a file
+/// touched: the time limit, the robot to kill, the URL and the prefix (its characters, and its
+/// length against [`LCM_MAX_CHANNEL`] with the run's longest channel behind it).
+pub fn check_options(opts: &LaunchOptions, s: &scenario::Scenario) -> Result<()> {
+    if let Some(t) = opts.time_limit
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--time-limit {t}: must be a finite number of seconds > 0");
+    }
+    if let Some(k) = opts.kill_robot
+        && k.robot >= s.robots.count
+    {
+        bail!(
+            "--kill-robot {}@…: the scenario has {} robots (indices 0 to {})",
+            k.robot,
+            s.robots.count,
+            s.robots.count - 1
+        );
+    }
+    opts.process.lcm().validate().context("--url / --prefix")?;
+    let prefix = &opts.process.prefix;
+    if let Some(longest) = run_channels(s).iter().max_by_key(|c| c.len())
+        && prefix.len() + longest.len() > LCM_MAX_CHANNEL
+    {
+        bail!(
+            "--prefix {prefix:?} is {} bytes: with the run's longest channel {longest:?} ({} bytes) behind it, channel names would exceed LCM's limit of {LCM_MAX_CHANNEL} bytes; use a prefix of at most {} bytes",
+            prefix.len(),
+            longest.len(),
+            LCM_MAX_CHANNEL - longest.len()
+        );
+    }
+    Ok(())
+}
+
+/// A launch's outputs are written into a hidden folder beside the destination and moved into
+/// place only when complete; a launch that fails removes it and leaves the destination as it
+/// was.
+struct Staging {
+    dir: PathBuf,
+    dest: PathBuf,
+    committed: bool,
+}
+
+impl Staging {
+    fn new(dest: &Path) -> Result<Self> {
+        let name = dest
+            .file_name()
+            .with_context(|| format!("--out {}: names no folder", dest.display()))?
+            .to_string_lossy()
+            .into_owned();
+        let parent = match dest.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
+        let dir = parent.join(format!(".{name}.launch-{}.tmp", std::process::id()));
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir)
+                .with_context(|| format!("removing the stale {}", dir.display()))?;
+        }
+        std::fs::create_dir(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        Ok(Self {
+            dir,
+            dest: dest.to_path_buf(),
+            committed: false,
+        })
+    }
+
+    /// Replaces the destination by the staged folder: the old one is moved aside, the new one
+    /// renamed into place, the old one removed; if the rename fails the old one is put back.
+    fn commit(mut self) -> Result<()> {
+        let old = self.dir.with_extension("old");
+        let had_old = self.dest.exists();
+        if had_old {
+            std::fs::rename(&self.dest, &old)
+                .with_context(|| format!("moving the previous {} aside", self.dest.display()))?;
+        }
+        if let Err(e) = std::fs::rename(&self.dir, &self.dest) {
+            if had_old {
+                let _ = std::fs::rename(&old, &self.dest);
+            }
+            return Err(e)
+                .with_context(|| format!("moving the outputs into {}", self.dest.display()));
+        }
+        self.committed = true;
+        if had_old {
+            std::fs::remove_dir_all(&old)
+                .with_context(|| format!("removing the previous outputs {}", old.display()))?;
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if !self.committed {
+            // Best effort: nothing of a failed launch is kept, and the destination is untouched.
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+/// The last `lines` lines of a process log, for an error message (the log itself goes with the
+/// failed launch's staging folder).
+fn log_tail(path: &Path, lines: usize) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let all: Vec<&str> = text.lines().collect();
+    all[all.len().saturating_sub(lines)..].join("\n")
+}
+
+/// Runs `cotransport launch`; returns the metrics. Options are checked before anything is
+/// started or written; the outputs appear in `opts.out` only when the run completed (an
+/// existing folder there is replaced as a whole, never partly overwritten). An interrupted run
+/// (SIGINT, SIGTERM) writes its outputs and then returns [`crate::cli::Interrupted`].
 pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     install_stop_handler();
     let s = opts.process.scenario()?;
+    check_options(opts, &s)?;
     let seed = opts.process.seed.unwrap_or(s.seed);
     let n = s.robots.count;
     let time_limit = opts.time_limit.unwrap_or(s.time_limit);
@@ -161,7 +308,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let world_bin = bin_path(&bin_dir, "cotransport-world")?;
     let robot_bin = bin_path(&bin_dir, "cotransport-robot")?;
     let org_bin = bin_path(&bin_dir, "cotransport-organizer")?;
-    let logs = opts.out.join("logs");
+    let staging = Staging::new(&opts.out)?;
+    let logs = staging.dir.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
 
     let object = s.object()?;
@@ -182,7 +330,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
 
     let mut recorder = opts.process.open(RECORDER_ID, || 0.0)?;
     let mut tap = recorder.tap();
-    let rec_path = opts.out.join(RECORDING_FILE);
+    let rec_path = staging.dir.join(RECORDING_FILE);
     let mut writer = LogWriter::new(BufWriter::new(
         std::fs::File::create(&rec_path)
             .with_context(|| format!("creating {}", rec_path.display()))?,
@@ -261,8 +409,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 started = true;
             } else if wait_world.elapsed() > Duration::from_secs(20) {
                 bail!(
-                    "the world process published nothing in 20 s (see {}/world.log)",
-                    logs.display()
+                    "the world process published nothing in 20 s; the end of its log:\n{}",
+                    log_tail(&logs.join("world.log"), 20)
                 );
             }
         }
@@ -301,7 +449,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                     format!("time limit of {time_limit} s reached"),
                 ));
             } else if stop_requested() {
-                stop_at = Some((Instant::now(), "interrupted".into()));
+                stop_at = Some((Instant::now(), INTERRUPTED.into()));
             }
         }
         if let Some((at, _)) = &stop_at
@@ -312,6 +460,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         std::thread::sleep(Duration::from_millis(2));
     }
     let reason = stop_at.map(|s| s.1).unwrap_or_default();
+    let interrupted = reason == INTERRUPTED;
     team.stop(Duration::from_secs(2));
     // The last packets in flight.
     let t0 = Instant::now();
@@ -336,7 +485,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         overflowed = stats.overflowed,
         "recording complete"
     );
-    let metrics = crate::cli::report::rebuild(&opts.out, &log, None)?;
+    let metrics = crate::cli::report::rebuild(&staging.dir, &log, None)?;
+    staging.commit()?;
     if !opts.quiet {
         crate::cli::run::print_metrics(
             &s.name,
@@ -349,6 +499,12 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             "wrote {}/{{metrics.json, log.json, report.html, {RECORDING_FILE}, logs/}}",
             opts.out.display()
         );
+    }
+    if interrupted {
+        return Err(crate::cli::Interrupted {
+            what: format!("the run so far is in {}", opts.out.display()),
+        }
+        .into());
     }
     Ok(metrics)
 }
