@@ -178,3 +178,37 @@ fn a_bad_negotiation_channel_is_refused() {
         &["negotiation.channel"],
     );
 }
+
+/// A star of `spikes` spikes (outer radius `outer`, inner `inner`) as a `vertices` shape line.
+fn star(spikes: usize, outer: f64, inner: f64) -> String {
+    let v: Vec<String> = (0..2 * spikes)
+        .map(|i| {
+            let r = if i % 2 == 0 { outer } else { inner };
+            let a = std::f64::consts::PI * i as f64 / spikes as f64;
+            format!("[{:.4}, {:.4}]", r * a.cos(), r * a.sin())
+        })
+        .collect();
+    format!("shape = {{ vertices = [{}] }}\nmass = 0.5", v.join(", "))
+}
+
+#[test]
+fn a_spiky_polygon_that_cannot_be_pushed_is_refused_with_the_cause() {
+    let on_square = |shape: String| {
+        SQUARE
+            .replace("shape = { preset = \"rectangle\" }", &shape)
+            .replace(
+                "start = [[-0.9, -1.0, 1.5708], [-0.3, -1.0, 1.5708], [0.3, -1.0, 1.5708], [0.9, -1.0, 1.5708]]",
+                "start = [[-1.7, -1.3, 1.5708], [-1.2, -1.3, 1.5708], [1.2, -1.3, 1.5708], [1.7, -1.3, 1.5708]]",
+            )
+    };
+    // Notches narrower than a robot everywhere: no place to push from.
+    refused(
+        &on_square(star(12, 0.55, 0.3)),
+        &["no feasible contact set"],
+    );
+    // Forty spikes: more vertices than a robot's controller takes.
+    refused(
+        &on_square(star(40, 0.7, 0.55)),
+        &["robot", "80 vertices", "at most 64"],
+    );
+}
