@@ -210,75 +210,6 @@ pub fn check_options(opts: &LaunchOptions, s: &scenario::Scenario) -> Result<()>
     Ok(())
 }
 
-/// A launch's outputs are written into a hidden folder beside the destination and moved into
-/// place only when complete; a launch that fails removes it and leaves the destination as it
-/// was.
-struct Staging {
-    dir: PathBuf,
-    dest: PathBuf,
-    committed: bool,
-}
-
-impl Staging {
-    fn new(dest: &Path) -> Result<Self> {
-        let name = dest
-            .file_name()
-            .with_context(|| format!("--out {}: names no folder", dest.display()))?
-            .to_string_lossy()
-            .into_owned();
-        let parent = match dest.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        std::fs::create_dir_all(&parent)
-            .with_context(|| format!("creating {}", parent.display()))?;
-        let dir = parent.join(format!(".{name}.launch-{}.tmp", std::process::id()));
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir)
-                .with_context(|| format!("removing the stale {}", dir.display()))?;
-        }
-        std::fs::create_dir(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        Ok(Self {
-            dir,
-            dest: dest.to_path_buf(),
-            committed: false,
-        })
-    }
-
-    /// Replaces the destination by the staged folder: the old one is moved aside, the new one
-    /// renamed into place, the old one removed; if the rename fails the old one is put back.
-    fn commit(mut self) -> Result<()> {
-        let old = self.dir.with_extension("old");
-        let had_old = self.dest.exists();
-        if had_old {
-            std::fs::rename(&self.dest, &old)
-                .with_context(|| format!("moving the previous {} aside", self.dest.display()))?;
-        }
-        if let Err(e) = std::fs::rename(&self.dir, &self.dest) {
-            if had_old {
-                let _ = std::fs::rename(&old, &self.dest);
-            }
-            return Err(e)
-                .with_context(|| format!("moving the outputs into {}", self.dest.display()));
-        }
-        self.committed = true;
-        if had_old {
-            std::fs::remove_dir_all(&old)
-                .with_context(|| format!("removing the previous outputs {}", old.display()))?;
-        }
-        Ok(())
-    }
-}
-
-impl Drop for Staging {
-    fn drop(&mut self) {
-        if !self.committed {
-            // Best effort: nothing of a failed launch is kept, and the destination is untouched.
-            let _ = std::fs::remove_dir_all(&self.dir);
-        }
-    }
-}
-
 /// The last `lines` lines of a process log, for an error message (the log itself goes with the
 /// failed launch's staging folder).
 fn log_tail(path: &Path, lines: usize) -> String {
@@ -308,8 +239,9 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let world_bin = bin_path(&bin_dir, "cotransport-world")?;
     let robot_bin = bin_path(&bin_dir, "cotransport-robot")?;
     let org_bin = bin_path(&bin_dir, "cotransport-organizer")?;
-    let staging = Staging::new(&opts.out)?;
-    let logs = staging.dir.join("logs");
+    let staging = crate::report::atomic::StagedDir::new(&opts.out)
+        .with_context(|| format!("preparing the outputs of {}", opts.out.display()))?;
+    let logs = staging.path().join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
 
     let object = s.object()?;
@@ -330,7 +262,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
 
     let mut recorder = opts.process.open(RECORDER_ID, || 0.0)?;
     let mut tap = recorder.tap();
-    let rec_path = staging.dir.join(RECORDING_FILE);
+    let rec_path = staging.path().join(RECORDING_FILE);
     let mut writer = LogWriter::new(BufWriter::new(
         std::fs::File::create(&rec_path)
             .with_context(|| format!("creating {}", rec_path.display()))?,
@@ -485,8 +417,10 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         overflowed = stats.overflowed,
         "recording complete"
     );
-    let metrics = crate::cli::report::rebuild(&staging.dir, &log, None)?;
-    staging.commit()?;
+    let metrics = crate::cli::report::rebuild(staging.path(), &log, None)?;
+    staging
+        .commit()
+        .with_context(|| format!("moving the outputs into {}", opts.out.display()))?;
     if !opts.quiet {
         crate::cli::run::print_metrics(
             &s.name,
