@@ -43,6 +43,9 @@ impl Default for ForceFilterConfig {
     }
 }
 
+/// Most samples one averaging window may hold.
+const MAX_WINDOW_SAMPLES: f64 = 1e5;
+
 impl ForceFilterConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -74,6 +77,15 @@ impl ForceFilterConfig {
             "window_s",
             self.window_s,
             "between sample_period_s and 10 s",
+        )?;
+        // The window's buffer is sized from the ratio: a tiny sample period must not ask for
+        // an absurd (or overflowing) allocation.
+        check(
+            self.window_s / self.sample_period_s <= MAX_WINDOW_SAMPLES,
+            C,
+            "sample_period_s",
+            self.sample_period_s,
+            "at least window_s / 100000 (at most 1e5 samples per window)",
         )?;
         check(
             self.max_abs_force_n > 0.0 && self.max_abs_force_n.is_finite(),

@@ -1,6 +1,7 @@
 //! NaN never switches a check off: every number of a scenario, in every section, set to NaN or
 //! to ±∞ makes loading fail with the field's section named — found by walking the serialized
-//! scenario, so a field added later is covered without editing this test.
+//! scenario, so a field added later is covered without editing this test; and no value at all,
+//! float or integer, makes loading panic.
 
 use scenario::Scenario;
 use toml::Value;
@@ -88,4 +89,58 @@ fn the_walk_round_trips() {
     // The test above is only as good as its rewriting: an unchanged value loads again.
     let (v, _) = every_float_of("rect-square");
     Scenario::from_toml_str(&toml::to_string(&v).unwrap(), "test").unwrap();
+}
+
+proptest::proptest! {
+    /// Any value at all — huge, tiny, negative, subnormal, NaN — in any float of a scenario is
+    /// either accepted or refused with an error: loading never panics.
+    #[test]
+    fn any_value_in_any_float_never_panics(
+        pick in 0usize..10_000,
+        value in proptest::num::f64::ANY,
+    ) {
+        let (v, paths) = every_float_of("l-circle");
+        let path = &paths[pick % paths.len()];
+        let mut w = v.clone();
+        *at(&mut w, path) = Value::Float(value);
+        let text = toml::to_string(&w).unwrap();
+        let _ = Scenario::from_toml_str(&text, "test");
+    }
+}
+
+/// Dotted paths of every integer in `v`.
+fn integer_paths(v: &Value, prefix: &str, out: &mut Vec<String>) {
+    match v {
+        Value::Integer(_) => out.push(prefix.to_string()),
+        Value::Table(t) => {
+            for (k, x) in t {
+                let p = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                integer_paths(x, &p, out);
+            }
+        }
+        _ => {}
+    }
+}
+
+/// Loading builds the run's parts once: an integer that would make one of them overflow or
+/// allocate without bound aborts the test here.
+#[test]
+fn extreme_integers_never_panic() {
+    let s = scenario::builtin::builtin("l-circle").unwrap();
+    let v = Value::try_from(&s).unwrap();
+    let mut paths = Vec::new();
+    integer_paths(&v, "", &mut paths);
+    assert!(paths.len() > 5, "{paths:?}");
+    for path in &paths {
+        for value in [0, 1, i64::from(u32::MAX), i64::MAX] {
+            let mut w = v.clone();
+            *at(&mut w, path) = Value::Integer(value);
+            let text = toml::to_string(&w).unwrap();
+            let _ = Scenario::from_toml_str(&text, "test");
+        }
+    }
 }
