@@ -12,4 +12,5 @@ pub mod recording;
 pub mod report;
 pub mod rt;
 pub mod runlog;
+pub mod sender_ids;
 pub mod sim_run;

@@ -10,10 +10,18 @@
 //! [`RecordedHeader`], published by the launcher once a second): a log without it cannot be
 //! turned into a report. Samples come from the world's ground truth (`WORLD_TRUTH`, a
 //! `tracking_poses` at the sample period), with each robot's newest `ROBOT_STATUS` and the
-//! newest `DESIRED_WRENCH` at that moment. Undecodable events are skipped; duplicated and stale
-//! ones are dropped as the bus drops them ([`comms::sequence`]).
+//! newest `DESIRED_WRENCH` at that moment. Undecodable events are skipped and counted;
+//! duplicated and stale ones are dropped as the bus drops them ([`comms::sequence`]).
+//!
+//! A recording is untrusted input: every header field is checked before anything is built
+//! from it, a damaged stretch of the file is skipped to the next event and reported, and a
+//! message counts only from the sender allowed to send it ([`crate::sender_ids`]): truth from
+//! the world, a status about robot i from robot i's node, the wrench (and its `finished`, only
+//! with the object at the path's end) from the control logic. With the run key
+//! ([`RebuildOptions::key`]) only events whose tag verifies count.
 
 use crate::runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use crate::sender_ids::{LOGIC_ID, WORLD_ID, is_robot_node};
 use crate::sim_run::robot_node::channels;
 use comms::Message;
 use comms::wire::decode_message;
@@ -83,6 +91,33 @@ pub enum RecordingError {
         /// Why.
         reason: String,
     },
+    /// With a key, no run header authenticates.
+    #[error(
+        "{path}: no {RUN_HEADER} event authenticates with this key (another run's key, or the wrong --key-file?)"
+    )]
+    Unauthentic {
+        /// The file.
+        path: String,
+    },
+    /// The run had a key but none was given.
+    #[error(
+        "{path} was recorded with a run key (its events carry tags): give the key with --key-file or {}",
+        comms::auth::KEY_FILE_ENV
+    )]
+    KeyNeeded {
+        /// The file.
+        path: String,
+    },
+    /// The run header's robot count disagrees with every recorded truth frame.
+    #[error("{path}: the run header says {header} robots, the world's truth frames show {truth}")]
+    RobotCount {
+        /// The file.
+        path: String,
+        /// Robots in the header.
+        header: usize,
+        /// Robots in the first truth frame.
+        truth: usize,
+    },
     /// The run header's path does not make a path.
     #[error("{path}: the run header's path is unusable: {reason}")]
     BadPath {
@@ -136,66 +171,152 @@ impl<W: Write> LogWriter<W> {
     }
 }
 
-/// Parses a whole LCM log. A truncated last event (the logger was killed while writing) is
-/// dropped with a warning; anything else malformed is an error naming the offset.
-pub fn parse_events(bytes: &[u8], path: &str) -> Result<Vec<LogEvent>, RecordingError> {
-    let mut out = Vec::new();
-    let mut at = 0usize;
-    let bad = |what: String, offset: usize| RecordingError::Format {
-        path: path.to_owned(),
-        what,
-        offset: offset as u64,
-    };
-    while at < bytes.len() {
-        let start = at;
-        let Some(head) = bytes.get(at..at + 28) else {
-            tracing::warn!(path, offset = start, "truncated last event dropped");
-            break;
-        };
-        let sync = u32::from_be_bytes([head[0], head[1], head[2], head[3]]);
-        if sync != SYNC {
-            return Err(bad(format!("sync word {sync:#010x}"), start));
+/// A log as read: its events and what was wrong with the bytes around them.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct LogRead {
+    /// The events, in file order.
+    pub events: Vec<LogEvent>,
+    /// Byte ranges `(offset, length)` that held no event (damage, or garbage at the end);
+    /// reading went on at the next sync word.
+    pub skipped: Vec<(u64, u64)>,
+    /// The last event was cut short (the logger was killed while writing): dropped.
+    pub truncated_tail: bool,
+}
+
+impl LogRead {
+    /// What a reader should be told about the file, one line each (empty for a clean file).
+    pub fn notes(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if !self.skipped.is_empty() {
+            let bytes: u64 = self.skipped.iter().map(|s| s.1).sum();
+            let (at, _) = self.skipped[0];
+            out.push(format!(
+                "{bytes} bytes in {} stretch(es) hold no event (first at byte {at}): skipped, read on at the next event",
+                self.skipped.len()
+            ));
         }
-        let be64 = |b: &[u8]| i64::from_be_bytes(b.try_into().unwrap_or([0; 8]));
-        let number = be64(&head[4..12]);
-        let utime = be64(&head[12..20]);
-        let cl = i32::from_be_bytes([head[20], head[21], head[22], head[23]]);
-        let dl = i32::from_be_bytes([head[24], head[25], head[26], head[27]]);
-        let cl = usize::try_from(cl)
-            .ok()
-            .filter(|&n| n <= MAX_CHANNEL)
-            .ok_or_else(|| bad(format!("channel length {cl}"), start))?;
-        let dl = usize::try_from(dl)
-            .ok()
-            .filter(|&n| n <= MAX_DATA)
-            .ok_or_else(|| bad(format!("data length {dl}"), start))?;
-        at += 28;
-        let Some(body) = bytes.get(at..at + cl + dl) else {
-            tracing::warn!(path, offset = start, "truncated last event dropped");
-            break;
-        };
-        let channel = std::str::from_utf8(&body[..cl])
-            .map_err(|_| bad("channel name not UTF-8".into(), start))?
-            .to_owned();
-        out.push(LogEvent {
-            number,
-            utime,
-            channel,
-            data: body[cl..].to_vec(),
-        });
-        at += cl + dl;
+        if self.truncated_tail {
+            out.push(
+                "the last event is cut short (the logger was stopped while writing): dropped"
+                    .into(),
+            );
+        }
+        out
+    }
+}
+
+/// One event's frame at `at`, or why there is none.
+fn event_at(bytes: &[u8], at: usize) -> Result<(LogEvent, usize), Option<String>> {
+    let Some(head) = bytes.get(at..at.saturating_add(28)) else {
+        return Err(None);
+    };
+    let sync = u32::from_be_bytes([head[0], head[1], head[2], head[3]]);
+    if sync != SYNC {
+        return Err(Some(format!("sync word {sync:#010x}")));
+    }
+    let be64 = |b: &[u8]| i64::from_be_bytes(b.try_into().unwrap_or([0; 8]));
+    let number = be64(&head[4..12]);
+    let utime = be64(&head[12..20]);
+    let cl = i32::from_be_bytes([head[20], head[21], head[22], head[23]]);
+    let dl = i32::from_be_bytes([head[24], head[25], head[26], head[27]]);
+    let cl = usize::try_from(cl)
+        .ok()
+        .filter(|&n| n <= MAX_CHANNEL)
+        .ok_or_else(|| Some(format!("channel length {cl}")))?;
+    let dl = usize::try_from(dl)
+        .ok()
+        .filter(|&n| n <= MAX_DATA)
+        .ok_or_else(|| Some(format!("data length {dl}")))?;
+    let body_at = at + 28;
+    let Some(body) = bytes.get(body_at..body_at + cl + dl) else {
+        return Err(None);
+    };
+    let channel = std::str::from_utf8(&body[..cl])
+        .map_err(|_| Some("channel name not UTF-8".to_string()))?
+        .to_owned();
+    let event = LogEvent {
+        number,
+        utime,
+        channel,
+        data: body[cl..].to_vec(),
+    };
+    Ok((event, body_at + cl + dl))
+}
+
+/// The next sync word at or after `from`.
+fn next_sync(bytes: &[u8], from: usize) -> Option<usize> {
+    let sync = SYNC.to_be_bytes();
+    bytes
+        .get(from..)?
+        .windows(4)
+        .position(|w| w == sync)
+        .map(|p| from + p)
+}
+
+/// Parses an LCM log. A file that does not start with an event is an error naming what is
+/// there; after that, damaged stretches (and garbage at the end) are skipped to the next sync
+/// word and listed in [`LogRead::skipped`], and a cut-short last event is dropped
+/// ([`LogRead::truncated_tail`]) — as lcm-logger's own reader does.
+pub fn parse_log(bytes: &[u8], path: &str) -> Result<LogRead, RecordingError> {
+    let mut out = LogRead::default();
+    let mut at = 0usize;
+    while at < bytes.len() {
+        match event_at(bytes, at) {
+            Ok((e, next)) => {
+                out.events.push(e);
+                at = next;
+            }
+            Err(why) if out.events.is_empty() && out.skipped.is_empty() => {
+                return Err(RecordingError::Format {
+                    path: path.to_owned(),
+                    what: why.unwrap_or_else(|| "a cut-short first event".into()),
+                    offset: at as u64,
+                });
+            }
+            Err(why) => {
+                // A frame that runs past the end, with nothing after it to resync on, is a
+                // cut-short last event; anything else is damage to skip.
+                match next_sync(bytes, at + 1) {
+                    None if why.is_none() => {
+                        out.truncated_tail = true;
+                        break;
+                    }
+                    None => {
+                        out.skipped.push((at as u64, (bytes.len() - at) as u64));
+                        break;
+                    }
+                    Some(next) => {
+                        out.skipped.push((at as u64, (next - at) as u64));
+                        at = next;
+                    }
+                }
+            }
+        }
+    }
+    for note in out.notes() {
+        tracing::warn!(path, "{note}");
     }
     Ok(out)
 }
 
-/// Reads an LCM log file.
-pub fn read_events(path: &Path) -> Result<Vec<LogEvent>, RecordingError> {
+/// Parses a whole LCM log into its events ([`parse_log`], notes logged as warnings).
+pub fn parse_events(bytes: &[u8], path: &str) -> Result<Vec<LogEvent>, RecordingError> {
+    parse_log(bytes, path).map(|r| r.events)
+}
+
+/// Reads an LCM log file ([`parse_log`]).
+pub fn read_log(path: &Path) -> Result<LogRead, RecordingError> {
     let name = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
         path: name.clone(),
         source,
     })?;
-    parse_events(&bytes, &name)
+    parse_log(&bytes, &name)
+}
+
+/// Reads an LCM log file's events.
+pub fn read_events(path: &Path) -> Result<Vec<LogEvent>, RecordingError> {
+    read_log(path).map(|r| r.events)
 }
 
 /// What the launcher publishes on `RUN_HEADER`: the log header plus what rebuilding the path
@@ -208,23 +329,168 @@ pub struct RecordedHeader {
     pub characteristic_radius: f64,
     /// Time limit of the run, s.
     pub time_limit: f64,
+    /// The control logic's finish tolerance (`LogicConfig::finish_tolerance`), m: `finished`
+    /// counts only with the tracked object this close to the path's end (plus
+    /// [`FINISH_SLACK_M`]). Absent in recordings made before the check.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finish_tolerance: Option<f64>,
+    /// The run's id, carried by every endpoint's session (`comms::sequence::run_id_of`):
+    /// packets of other runs on the same channels are left out. Absent: every run's are taken.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run_id: Option<u32>,
+}
+
+/// How far beyond the finish tolerance the true object may be when the logic, which sees the
+/// tracked (noisy, late) object, declares the path finished, m.
+pub const FINISH_SLACK_M: f64 = 0.03;
+/// Largest time limit a recording may claim, s.
+const MAX_TIME_LIMIT_S: f64 = 1e6;
+
+impl RecordedHeader {
+    /// Checks every field ([`RunHeader::validate`] and the ones added here).
+    pub fn validate(&self) -> Result<(), crate::runlog::LogError> {
+        self.header.validate()?;
+        let bad =
+            |field: &'static str, value: f64, expected: &str| crate::runlog::LogError::Field {
+                field,
+                value: value.to_string(),
+                expected: expected.to_string(),
+            };
+        if !(self.characteristic_radius.is_finite() && self.characteristic_radius > 0.0) {
+            return Err(bad(
+                "characteristic_radius",
+                self.characteristic_radius,
+                "a finite length > 0 m",
+            ));
+        }
+        if !(self.time_limit > 0.0 && self.time_limit <= MAX_TIME_LIMIT_S) {
+            return Err(bad("time_limit", self.time_limit, "a time in (0, 1e6] s"));
+        }
+        if let Some(t) = self.finish_tolerance
+            && !(t.is_finite() && t >= 0.0)
+        {
+            return Err(bad("finish_tolerance", t, "a finite length ≥ 0 m"));
+        }
+        Ok(())
+    }
+
+    /// True when the object at `object` (`[x, y, θ]`) is at the path's end: within the finish
+    /// tolerance plus [`FINISH_SLACK_M`] of its last pose, in position and (over the
+    /// characteristic radius) in heading. Without a tolerance in the header, true.
+    pub fn at_path_end(&self, object: [f64; 3]) -> bool {
+        let Some(tol) = self.finish_tolerance else {
+            return true;
+        };
+        let Some(end) = self.header.path.last() else {
+            return false;
+        };
+        let tol = tol + FINISH_SLACK_M;
+        let d = (object[0] - end[0]).hypot(object[1] - end[1]);
+        let dtheta = geometry::wrap_angle(object[2] - end[2]).abs();
+        d <= tol && dtheta <= tol / self.characteristic_radius
+    }
+}
+
+/// How a recording is read back.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RebuildOptions<'a> {
+    /// The run key: only events whose tag verifies count ([`comms::auth`]).
+    pub key: Option<&'a comms::auth::RunKey>,
+    /// Take the run header with this run id (the launcher rebuilding its own run); `None`:
+    /// the first header.
+    pub run_id: Option<u32>,
+}
+
+/// A run log rebuilt from a recording, with what the reader should be told.
+#[derive(Debug, Clone)]
+pub struct Rebuilt {
+    /// The run log.
+    pub log: RunLog,
+    /// Problems found on the way (corrupt, unauthenticated, misfiled events …): print them.
+    pub warnings: Vec<String>,
+    /// The events that failed authentication, per claimed sender.
+    pub auth_failures: comms::auth::AuthFailures,
+}
+
+/// A run header event, its tag checked with `key`.
+fn header_from(
+    e: &LogEvent,
+    key: Option<&comms::auth::RunKey>,
+) -> Result<RecordedHeader, HeaderProblem> {
+    let data = match key {
+        Some(k) => k
+            .verify(&e.channel, &e.data)
+            .ok_or(HeaderProblem::Unauthentic)?,
+        None => &e.data,
+    };
+    serde_json::from_slice::<RecordedHeader>(data).map_err(|err| {
+        let tagged = data.len() >= comms::auth::TAG_LEN
+            && serde_json::from_slice::<RecordedHeader>(&data[..data.len() - comms::auth::TAG_LEN])
+                .is_ok();
+        if key.is_none() && tagged {
+            HeaderProblem::Tagged
+        } else {
+            HeaderProblem::Json(err.to_string())
+        }
+    })
+}
+
+enum HeaderProblem {
+    Unauthentic,
+    Tagged,
+    Json(String),
 }
 
 /// Rebuilds a [`RunLog`] from a recording's events (see the module documentation).
-pub fn run_log_from_events(events: &[LogEvent], path: &str) -> Result<RunLog, RecordingError> {
-    let (prefix, rec) = events
-        .iter()
-        .find_map(|e| {
-            let prefix = e.channel.strip_suffix(RUN_HEADER)?;
-            Some((
-                prefix.to_owned(),
-                serde_json::from_slice::<RecordedHeader>(&e.data),
-            ))
-        })
-        .ok_or_else(|| RecordingError::NoHeader {
-            path: path.to_owned(),
-        })?;
-    let rec = rec.map_err(|e| RecordingError::BadHeader {
+pub fn run_log_from_events(
+    events: &[LogEvent],
+    path: &str,
+    opts: RebuildOptions<'_>,
+) -> Result<Rebuilt, RecordingError> {
+    let key = opts.key;
+    let mut auth = comms::auth::AuthFailures::default();
+    let mut found = None;
+    let mut first_problem = None;
+    let mut other_headers = 0u64;
+    for e in events {
+        let Some(prefix) = e.channel.strip_suffix(RUN_HEADER) else {
+            continue;
+        };
+        match header_from(e, key) {
+            Ok(h) if opts.run_id.is_some() && h.run_id != opts.run_id => other_headers += 1,
+            Ok(h) => {
+                if found.is_none() {
+                    found = Some((prefix.to_owned(), h));
+                } else if found.as_ref().is_some_and(|(_, f)| f.run_id != h.run_id) {
+                    other_headers += 1;
+                }
+            }
+            Err(p) => {
+                if matches!(p, HeaderProblem::Unauthentic) {
+                    auth.record(&e.data);
+                }
+                first_problem.get_or_insert(p);
+            }
+        }
+    }
+    let Some((prefix, rec)) = found else {
+        return Err(match first_problem {
+            None => RecordingError::NoHeader {
+                path: path.to_owned(),
+            },
+            Some(HeaderProblem::Unauthentic) => RecordingError::Unauthentic {
+                path: path.to_owned(),
+            },
+            Some(HeaderProblem::Tagged) => RecordingError::KeyNeeded {
+                path: path.to_owned(),
+            },
+            Some(HeaderProblem::Json(reason)) => RecordingError::BadHeader {
+                path: path.to_owned(),
+                reason,
+            },
+        });
+    };
+    rec.validate().map_err(|e| RecordingError::BadHeader {
         path: path.to_owned(),
         reason: e.to_string(),
     })?;
@@ -240,6 +506,7 @@ pub fn run_log_from_events(events: &[LogEvent], path: &str) -> Result<RunLog, Re
             reason: e.to_string(),
         }
     })?;
+    // Bounded by the header's validation.
     let n = rec.header.robots;
     let mut b = Builder {
         status: vec![None; n],
@@ -250,9 +517,10 @@ pub fn run_log_from_events(events: &[LogEvent], path: &str) -> Result<RunLog, Re
         finished_at: None,
         standstill: None,
         last_truth: 0.0,
+        last_object: None,
     };
     let mut next_sample = f64::NEG_INFINITY;
-    let mut bad = 0u64;
+    let mut count = Counts::default();
     // Duplicated and reordered packets are judged as the bus judges them.
     let mut filter = comms::sequence::SequenceFilter::new();
     for e in events {
@@ -262,22 +530,59 @@ pub fn run_log_from_events(events: &[LogEvent], path: &str) -> Result<RunLog, Re
         if ch == RUN_HEADER {
             continue;
         }
-        let msg = match decode_message(&e.data) {
-            Ok((h, m)) => {
-                let v = filter.check(h.sender, h.session, ch, h.seq, m.is_state());
-                if v != comms::sequence::Verdict::Deliver {
+        let data = match key {
+            Some(k) => match k.verify(&e.channel, &e.data) {
+                Some(d) => d,
+                None => {
+                    auth.record(&e.data);
                     continue;
                 }
-                m
+            },
+            None => &e.data[..],
+        };
+        let (h, msg) = match decode_message(data) {
+            Ok(v) => v,
+            Err(comms::wire::DecodeError::TrailingBytes(comms::auth::TAG_LEN, _))
+                if key.is_none() =>
+            {
+                count.tagged += 1;
+                continue;
             }
             Err(_) => {
-                bad += 1;
+                count.corrupt += 1;
                 continue;
             }
         };
+        if rec
+            .run_id
+            .is_some_and(|r| comms::sequence::run_id_of(h.session) != r)
+        {
+            count.other_run += 1;
+            continue;
+        }
+        let v = filter.check(
+            h.sender,
+            h.session,
+            ch,
+            h.seq,
+            msg.is_state(),
+            key.is_some(),
+        );
+        if v != comms::sequence::Verdict::Deliver {
+            continue;
+        }
         match (ch, msg) {
-            (WORLD_TRUTH, Message::Tracking(truth)) => {
+            (WORLD_TRUTH, Message::Tracking(truth)) if h.sender == WORLD_ID => {
+                if truth.robots.len() != n {
+                    // One odd frame is ignored; a header that disagrees with every frame is
+                    // refused at the end.
+                    count.odd_truth.get_or_insert(truth.robots.len());
+                    count.misfiled += 1;
+                    continue;
+                }
+                count.truth += 1;
                 b.last_truth = truth.stamp;
+                b.last_object = truth.object.or(b.last_object);
                 // Thin to the header's period (the world may publish faster).
                 if truth.stamp + 1e-9 < next_sample {
                     continue;
@@ -285,14 +590,22 @@ pub fn run_log_from_events(events: &[LogEvent], path: &str) -> Result<RunLog, Re
                 next_sample = truth.stamp + rec.header.sample_period;
                 b.sample(&truth, &eval_path, n);
             }
-            (channels::STATUS, Message::RobotStatus(s)) => b.status(s),
-            (channels::WRENCH, Message::DesiredWrench(w)) => {
+            (channels::STATUS, Message::RobotStatus(s))
+                if is_robot_node(h.sender, s.robot) && (s.robot as usize) < n =>
+            {
+                b.status(s)
+            }
+            (channels::WRENCH, Message::DesiredWrench(w)) if h.sender == LOGIC_ID => {
                 if w.finished && b.finished_at.is_none() {
-                    b.finished_at = Some(b.last_truth);
+                    if b.last_object.is_some_and(|o| rec.at_path_end(o)) {
+                        b.finished_at = Some(b.last_truth);
+                    } else {
+                        count.early_finish += 1;
+                    }
                 }
                 b.wrench = Some(w);
             }
-            (channels::STANDSTILL, Message::Standstill(s)) => {
+            (channels::STANDSTILL, Message::Standstill(s)) if s.source == h.sender => {
                 b.events.push(Event {
                     t: b.last_truth,
                     robot: (s.source < n as u32).then_some(s.source as usize),
@@ -303,18 +616,40 @@ pub fn run_log_from_events(events: &[LogEvent], path: &str) -> Result<RunLog, Re
                     b.standstill = Some(format!("standstill from {}: {}", s.source, s.reason));
                 }
             }
+            (WORLD_TRUTH | channels::STATUS | channels::WRENCH | channels::STANDSTILL, _) => {
+                count.misfiled += 1
+            }
             _ => {}
         }
     }
-    if bad > 0 {
-        tracing::info!(path, bad, "undecodable events skipped");
+    if let (0, Some(truth)) = (count.truth, count.odd_truth) {
+        return Err(RecordingError::RobotCount {
+            path: path.to_owned(),
+            header: n,
+            truth,
+        });
+    }
+    let mut warnings = count.warnings(events.len());
+    if other_headers > 0 {
+        warnings.push(format!(
+            "the recording holds {other_headers} run header(s) of other runs on the same channels: their packets were left out"
+        ));
+    }
+    if rec.finish_tolerance.is_none() {
+        warnings.push(
+            "the recording has no finish tolerance (made before the end-of-path check): `finished` was taken as sent".into(),
+        );
+    }
+    warnings.extend(auth.lines());
+    for w in &warnings {
+        tracing::warn!(path, "{w}");
     }
     let end_time = b.samples.last().map_or(0.0, |s| s.t);
     let wall_time = match (events.first(), events.last()) {
-        (Some(a), Some(z)) => (z.utime - a.utime) as f64 * 1e-6,
+        (Some(a), Some(z)) => (z.utime.saturating_sub(a.utime)) as f64 * 1e-6,
         _ => 0.0,
     };
-    let (success, reason) = match (&b.finished_at, &b.standstill) {
+    let (success, mut reason) = match (&b.finished_at, &b.standstill) {
         (Some(_), _) => (true, "path completed".to_string()),
         (None, Some(r)) => (false, r.clone()),
         (None, None) if end_time >= rec.time_limit => {
@@ -325,18 +660,76 @@ pub fn run_log_from_events(events: &[LogEvent], path: &str) -> Result<RunLog, Re
             "recording ended before the path was completed".into(),
         ),
     };
-    Ok(RunLog {
-        header: rec.header,
-        samples: b.samples,
-        events: b.events,
-        outcome: RunOutcome {
-            success,
-            completion_time: b.finished_at,
-            reason,
-            end_time,
-            wall_time,
+    if !success && !auth.is_empty() {
+        reason = format!("{reason} ({})", auth.summary());
+    }
+    Ok(Rebuilt {
+        log: RunLog {
+            header: rec.header,
+            samples: b.samples,
+            events: b.events,
+            outcome: RunOutcome {
+                success,
+                completion_time: b.finished_at,
+                reason,
+                end_time,
+                wall_time,
+            },
         },
+        warnings,
+        auth_failures: auth,
     })
+}
+
+/// Events a rebuild left out, by why.
+#[derive(Debug, Default)]
+struct Counts {
+    /// World truth frames used.
+    truth: u64,
+    /// The robot count of the first truth frame that disagreed with the header.
+    odd_truth: Option<usize>,
+    corrupt: u64,
+    tagged: u64,
+    other_run: u64,
+    misfiled: u64,
+    early_finish: u64,
+}
+
+impl Counts {
+    fn warnings(&self, total: usize) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.corrupt > 0 {
+            out.push(format!(
+                "{} of {total} events are corrupt (do not decode): skipped",
+                self.corrupt
+            ));
+        }
+        if self.tagged > 0 {
+            out.push(format!(
+                "{} events carry an authentication tag: the run had a key; give it with --key-file to use them",
+                self.tagged
+            ));
+        }
+        if self.other_run > 0 {
+            out.push(format!(
+                "{} events belong to another run on the same channels: left out",
+                self.other_run
+            ));
+        }
+        if self.misfiled > 0 {
+            out.push(format!(
+                "{} events came from a sender that may not send them (e.g. a status about robot i not from robot i's node): ignored",
+                self.misfiled
+            ));
+        }
+        if self.early_finish > 0 {
+            out.push(format!(
+                "{} `finished` wrenches came while the object was not at the path's end: ignored",
+                self.early_finish
+            ));
+        }
+        out
+    }
 }
 
 struct Builder {
@@ -348,6 +741,7 @@ struct Builder {
     finished_at: Option<f64>,
     standstill: Option<String>,
     last_truth: f64,
+    last_object: Option<[f64; 3]>,
 }
 
 fn mode_name(code: u8) -> String {
@@ -424,10 +818,14 @@ impl Builder {
     }
 }
 
-/// Reads a recording and rebuilds its run log.
-pub fn read_recording(path: &Path) -> Result<RunLog, RecordingError> {
-    let events = read_events(path)?;
-    run_log_from_events(&events, &path.display().to_string())
+/// Reads a recording and rebuilds its run log; the file's damage is among the warnings.
+pub fn read_recording(path: &Path, opts: RebuildOptions<'_>) -> Result<Rebuilt, RecordingError> {
+    let read = read_log(path)?;
+    let mut rebuilt = run_log_from_events(&read.events, &path.display().to_string(), opts)?;
+    let mut notes = read.notes();
+    notes.append(&mut rebuilt.warnings);
+    rebuilt.warnings = notes;
+    Ok(rebuilt)
 }
 
 #[cfg(test)]
@@ -435,7 +833,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn events_round_trip_and_truncation_is_tolerated() {
+    fn events_round_trip_and_truncation_is_tolerated_and_garbage_skipped() {
         let mut w = LogWriter::new(Vec::new());
         w.write(5, "A", b"xyz").unwrap();
         w.write(7, "BB", b"").unwrap();
@@ -452,8 +850,31 @@ mod tests {
             }
         );
         assert_eq!(ev[1].number, 1);
-        let cut = parse_events(&bytes[..bytes.len() - 1], "t").unwrap();
-        assert_eq!(cut.len(), 1);
+        let cut = parse_log(&bytes[..bytes.len() - 1], "t").unwrap();
+        assert_eq!(cut.events.len(), 1);
+        assert!(cut.truncated_tail && cut.skipped.is_empty());
+        // The audit's failure: trailing garbage made the whole log unreadable.
+        let mut tail = bytes.clone();
+        let garbage = b"garbage after the last event, long enough to be no frame";
+        tail.extend_from_slice(garbage);
+        let read = parse_log(&tail, "t").unwrap();
+        assert_eq!(read.events, ev);
+        assert_eq!(
+            read.skipped,
+            vec![(bytes.len() as u64, garbage.len() as u64)]
+        );
+        assert!(
+            read.notes()[0].contains(&format!("{} bytes", garbage.len())),
+            "{:?}",
+            read.notes()
+        );
+        // Damage between events: read on at the next one.
+        let mut mid = bytes.clone();
+        let second = bytes.len() - (28 + 2);
+        mid.splice(second..second, b"JUNK".iter().copied());
+        let read = parse_log(&mid, "t").unwrap();
+        assert_eq!(read.events, ev);
+        assert_eq!(read.skipped, vec![(second as u64, 4)]);
         let mut broken = bytes.clone();
         broken[0] = 0;
         assert!(matches!(
@@ -471,7 +892,7 @@ mod tests {
             w.write(1, "X", &bytes).unwrap();
             let ev = parse_events(&w.finish().unwrap(), "fuzz").unwrap();
             proptest::prop_assert_eq!(&ev[0].data, &bytes);
-            let _ = run_log_from_events(&ev, "fuzz");
+            let _ = run_log_from_events(&ev, "fuzz", RebuildOptions::default());
         }
     }
 
@@ -480,7 +901,362 @@ mod tests {
         let mut w = LogWriter::new(Vec::new());
         w.write(5, "X/ROBOT_STATUS", b"junk").unwrap();
         let ev = parse_events(&w.finish().unwrap(), "f.lcmlog").unwrap();
-        let e = run_log_from_events(&ev, "f.lcmlog").unwrap_err();
+        let e = run_log_from_events(&ev, "f.lcmlog", RebuildOptions::default()).unwrap_err();
         assert!(e.to_string().contains("RUN_HEADER"), "{e}");
+    }
+}
+
+/// Recordings made in memory, as the launcher would record them, to rebuild from.
+#[cfg(test)]
+mod rebuild_tests {
+    use super::*;
+    use crate::sender_ids::robot_node_id;
+    use comms::auth::RunKey;
+    use comms::wire::{Header, encode_message};
+    use comms::{DesiredWrenchMsg, RobotStatusMsg, TrackedRobot, TrackingMsg};
+    use std::collections::BTreeMap;
+
+    const PREFIX: &str = "R/";
+    const N: usize = 2;
+
+    fn recorded(run_id: Option<u32>) -> RecordedHeader {
+        RecordedHeader {
+            header: RunHeader {
+                version: crate::runlog::RUNLOG_VERSION,
+                scenario: "unit".into(),
+                seed: 1,
+                organizer: "force".into(),
+                object_shape: vec![[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]],
+                path: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
+                lab: [[-2.0, -2.0], [3.0, 2.0]],
+                robot_radius: 0.1,
+                sensor_length: 0.05,
+                max_force: 5.0,
+                robots: N,
+                sample_period: 0.01,
+            },
+            characteristic_radius: 0.5,
+            time_limit: 100.0,
+            finish_tolerance: Some(0.05),
+            run_id,
+        }
+    }
+
+    /// Writes events as the run's processes would send them.
+    struct Rec {
+        w: LogWriter<Vec<u8>>,
+        key: Option<RunKey>,
+        seq: BTreeMap<(u32, u64), u64>,
+        run_id: Option<u32>,
+        utime: i64,
+    }
+
+    impl Rec {
+        fn new(key: Option<RunKey>, run_id: Option<u32>) -> Self {
+            let mut r = Self {
+                w: LogWriter::new(Vec::new()),
+                key,
+                seq: BTreeMap::new(),
+                run_id,
+                utime: 0,
+            };
+            r.header(&recorded(run_id));
+            r
+        }
+
+        fn raw(&mut self, channel: &str, mut data: Vec<u8>, sign: bool) {
+            let wire = format!("{PREFIX}{channel}");
+            if let (Some(k), true) = (&self.key, sign) {
+                k.sign(&wire, &mut data);
+            }
+            self.utime += 1000;
+            self.w.write(self.utime, &wire, &data).unwrap();
+        }
+
+        fn header(&mut self, h: &RecordedHeader) {
+            self.raw(RUN_HEADER, serde_json::to_vec(h).unwrap(), true);
+        }
+
+        /// `msg` from `sender`'s session `session` with the next number (or `seq`).
+        fn send(&mut self, sender: u32, session: u64, seq: Option<u64>, ch: &str, msg: Message) {
+            let session = comms::sequence::session_for(self.run_id, session);
+            let next = self.seq.entry((sender, session)).or_default();
+            let seq = seq.unwrap_or_else(|| {
+                *next += 1;
+                *next - 1
+            });
+            let h = Header {
+                sender,
+                session,
+                seq,
+                sent_at: 0.0,
+            };
+            self.raw(ch, encode_message(&h, &msg).unwrap(), true);
+        }
+
+        fn truth(&mut self, t: f64, x: f64) {
+            let robots = (0..N as u32)
+                .map(|robot| TrackedRobot {
+                    robot,
+                    pose: [x - 0.3, f64::from(robot), 0.0],
+                })
+                .collect();
+            let m = Message::Tracking(TrackingMsg {
+                stamp: t,
+                object: Some([x, 0.0, 0.0]),
+                robots,
+            });
+            self.send(WORLD_ID, 1, None, WORLD_TRUTH, m);
+        }
+
+        fn status(&mut self, sender: u32, robot: u32, mode: u8) {
+            let m = Message::RobotStatus(RobotStatusMsg {
+                robot,
+                stamp: 0.0,
+                mode,
+                formation: 0,
+                in_contact: false,
+                near_target: false,
+                f_des: 0.0,
+                f_meas: 0.0,
+                pose: [0.0; 3],
+                lateral_error: 0.0,
+                orientation_error: 0.0,
+                allocation_infeasible: false,
+                standstill: "".into(),
+            });
+            self.send(sender, 1, None, channels::STATUS, m);
+        }
+
+        fn wrench(&mut self, sender: u32, finished: bool) {
+            let m = Message::DesiredWrench(DesiredWrenchMsg {
+                stamp: 0.0,
+                f_d: [1.0, 0.0, 0.0],
+                lookahead: Vec::new(),
+                progress: 0.5,
+                finished,
+            });
+            self.send(sender, 1, None, channels::WRENCH, m);
+        }
+
+        fn events(self) -> Vec<LogEvent> {
+            parse_events(&self.w.finish().unwrap(), "mem").unwrap()
+        }
+    }
+
+    fn rebuild(ev: &[LogEvent], key: Option<&RunKey>) -> Result<Rebuilt, RecordingError> {
+        run_log_from_events(ev, "mem", RebuildOptions { key, run_id: None })
+    }
+
+    /// The audit's failure: one forged `finished` at 12 s ended a run as a success, though the
+    /// object never moved. Only the logic's `finished` with the object at the end counts.
+    #[test]
+    fn finished_counts_only_from_the_logic_at_the_path_end() {
+        let mut r = Rec::new(None, None);
+        r.truth(0.0, 0.0);
+        r.wrench(robot_node_id(0), true); // not the logic
+        r.wrench(LOGIC_ID, true); // the logic, object at the start
+        r.truth(0.01, 0.0);
+        let out = rebuild(&r.events(), None).unwrap();
+        assert!(!out.log.outcome.success, "{:?}", out.log.outcome);
+        assert!(
+            out.warnings
+                .iter()
+                .any(|w| w.contains("not at the path's end"))
+        );
+        assert!(out.warnings.iter().any(|w| w.contains("may not send them")));
+        let mut r = Rec::new(None, None);
+        r.truth(0.0, 0.0);
+        r.truth(5.0, 0.99);
+        r.wrench(LOGIC_ID, true);
+        let out = rebuild(&r.events(), None).unwrap();
+        assert!(out.log.outcome.success, "{:?}", out.log.outcome);
+        assert_eq!(out.log.outcome.completion_time, Some(5.0));
+    }
+
+    /// The audit's failure: a status re-published under another sender kept a dead robot
+    /// "alive". A status about robot i counts only from robot i's node.
+    #[test]
+    fn statuses_are_filed_by_their_sender() {
+        let mut r = Rec::new(None, None);
+        r.status(robot_node_id(0), 0, 4);
+        r.status(robot_node_id(0), 1, 4); // robot 0's node speaking for robot 1
+        r.truth(0.0, 0.0);
+        let out = rebuild(&r.events(), None).unwrap();
+        let s = &out.log.samples[0];
+        assert_eq!((s.robots[0].mode, s.robots[1].mode), (4, 0));
+    }
+
+    /// The audit's failure: one packet with the world's id and a new session, or sequence
+    /// number 2^62, made the recorder drop every genuine world packet after it.
+    #[test]
+    fn a_stray_world_packet_does_not_end_the_samples() {
+        let mut r = Rec::new(None, None);
+        r.truth(0.0, 0.0);
+        let stray = Message::Tracking(TrackingMsg {
+            stamp: 0.005,
+            object: Some([0.0; 3]),
+            robots: Vec::new(),
+        });
+        r.send(WORLD_ID, 99, None, WORLD_TRUTH, stray.clone());
+        r.send(WORLD_ID, 1, Some(1 << 62), WORLD_TRUTH, stray);
+        for k in 1..50 {
+            r.truth(0.01 * f64::from(k), 0.0);
+        }
+        let out = rebuild(&r.events(), None);
+        // A stray frame listing no robots is ignored.
+        let out = out.unwrap();
+        assert_eq!(out.log.samples.len(), 50, "genuine samples all kept");
+        assert!(out.warnings.iter().any(|w| w.contains("may not send them")));
+        let mut r = Rec::new(None, None);
+        r.truth(0.0, 0.0);
+        let stray = Message::Tracking(TrackingMsg {
+            stamp: 0.005,
+            object: Some([0.0; 3]),
+            robots: (0..N as u32)
+                .map(|robot| TrackedRobot {
+                    robot,
+                    pose: [0.0; 3],
+                })
+                .collect(),
+        });
+        r.send(WORLD_ID, 99, None, WORLD_TRUTH, stray.clone());
+        r.send(WORLD_ID, 1, Some(1 << 62), WORLD_TRUTH, stray);
+        for k in 1..50 {
+            r.truth(0.01 * f64::from(k), 0.0);
+        }
+        let out = rebuild(&r.events(), None).unwrap();
+        assert_eq!(out.log.samples.len(), 50, "genuine samples all kept");
+    }
+
+    /// The audit's failures: `robots = 10^18` panicked (capacity overflow); 0, a count that
+    /// disagrees with the messages, or an unknown version were accepted silently.
+    #[test]
+    fn header_fields_are_bounded_and_checked() {
+        let bad = |change: &dyn Fn(&mut RecordedHeader)| {
+            let mut h = recorded(None);
+            change(&mut h);
+            let mut r = Rec {
+                w: LogWriter::new(Vec::new()),
+                key: None,
+                seq: BTreeMap::new(),
+                run_id: None,
+                utime: 0,
+            };
+            r.header(&h);
+            r.truth(0.0, 0.0);
+            rebuild(&r.events(), None).unwrap_err().to_string()
+        };
+        let e = bad(&|h| h.header.robots = 1_000_000_000_000_000_000);
+        assert!(e.contains("`robots`"), "{e}");
+        let e = bad(&|h| h.header.robots = 0);
+        assert!(e.contains("`robots`"), "{e}");
+        let e = bad(&|h| h.header.robots = 3);
+        assert!(e.contains("says 3 robots") && e.contains("show 2"), "{e}");
+        let e = bad(&|h| h.header.robots = 1);
+        assert!(e.contains("says 1 robots"), "{e}");
+        let e = bad(&|h| h.header.version = 9);
+        assert!(e.contains("version 9"), "{e}");
+        let e = bad(&|h| h.header.sample_period = 1e-300);
+        assert!(e.contains("`sample_period`"), "{e}");
+        let e = bad(&|h| h.time_limit = -1.0);
+        assert!(e.contains("`time_limit`"), "{e}");
+    }
+
+    /// The audit's failure: 30 % corrupted events were skipped with an INFO line nobody sees.
+    #[test]
+    fn corrupt_events_are_counted_in_the_warnings() {
+        let mut r = Rec::new(None, None);
+        for k in 0..70 {
+            r.truth(0.01 * f64::from(k), 0.0);
+        }
+        for _ in 0..30 {
+            r.raw(WORLD_TRUTH, b"corrupt".to_vec(), false);
+        }
+        let out = rebuild(&r.events(), None).unwrap();
+        assert_eq!(out.log.samples.len(), 70);
+        assert!(
+            out.warnings
+                .iter()
+                .any(|w| w.contains("30 of 101 events are corrupt")),
+            "{:?}",
+            out.warnings
+        );
+    }
+
+    /// With the run key only signed events count; a forged `finished` (no key) is named as an
+    /// authentication failure; without the key, or with another, the recording is refused.
+    #[test]
+    fn keyed_recordings_are_verified() {
+        let k = RunKey::new(&[5; 32]).unwrap();
+        let mut r = Rec::new(Some(k.clone()), None);
+        r.truth(0.0, 0.0);
+        r.wrench(LOGIC_ID, false);
+        // A forged `finished` from "the logic", not signed.
+        let h = Header {
+            sender: LOGIC_ID,
+            session: 1,
+            seq: 50,
+            sent_at: 0.0,
+        };
+        let forged = Message::DesiredWrench(DesiredWrenchMsg {
+            stamp: 0.0,
+            f_d: [0.0; 3],
+            lookahead: Vec::new(),
+            progress: 1.0,
+            finished: true,
+        });
+        r.raw(
+            channels::WRENCH,
+            encode_message(&h, &forged).unwrap(),
+            false,
+        );
+        r.truth(0.01, 0.0);
+        let ev = r.events();
+        let out = rebuild(&ev, Some(&k)).unwrap();
+        assert!(!out.log.outcome.success);
+        assert_eq!(out.log.samples.len(), 2);
+        assert_eq!(out.auth_failures.by_sender.get(&LOGIC_ID), Some(&1));
+        assert!(
+            out.log
+                .outcome
+                .reason
+                .contains("1 packets from sender 1000 failed authentication"),
+            "{}",
+            out.log.outcome.reason
+        );
+        let e = rebuild(&ev, None).unwrap_err();
+        assert!(matches!(e, RecordingError::KeyNeeded { .. }), "{e}");
+        let other = RunKey::new(&[6; 32]).unwrap();
+        let e = rebuild(&ev, Some(&other)).unwrap_err();
+        assert!(matches!(e, RecordingError::Unauthentic { .. }), "{e}");
+    }
+
+    /// The audit's failure: two launches on the same prefix mixed, and the second's report was
+    /// built from the first's data. The run id in the sessions keeps them apart.
+    #[test]
+    fn two_runs_on_one_prefix_do_not_mix() {
+        let mut a = Rec::new(None, Some(1));
+        a.truth(0.0, 0.0);
+        a.truth(0.01, 0.0);
+        let mut b = Rec::new(None, Some(2));
+        b.truth(0.0, 0.5);
+        let mut ev = a.events();
+        ev.extend(b.events());
+        let mine = run_log_from_events(
+            &ev,
+            "mem",
+            RebuildOptions {
+                key: None,
+                run_id: Some(2),
+            },
+        )
+        .unwrap();
+        assert_eq!(mine.log.samples.len(), 1);
+        assert_eq!(mine.log.samples[0].object[0], 0.5);
+        let first = rebuild(&ev, None).unwrap();
+        assert_eq!(first.log.samples.len(), 2);
+        assert!(first.log.samples.iter().all(|s| s.object[0] == 0.0));
+        assert!(first.warnings.iter().any(|w| w.contains("other runs")));
     }
 }

@@ -140,3 +140,277 @@ pub struct RunLog {
     /// Outcome.
     pub outcome: RunOutcome,
 }
+
+/// Most robots a log may describe (the allocation's limit, `control::allocation::MAX_ROBOTS`).
+pub const MAX_LOG_ROBOTS: usize = control::allocation::MAX_ROBOTS;
+/// Most path poses or outline vertices a log may hold.
+pub const MAX_LOG_POINTS: usize = 1 << 20;
+/// Shortest and longest sample period a log may have, s.
+pub const SAMPLE_PERIOD_RANGE_S: (f64, f64) = (1e-4, 10.0);
+
+/// What makes a log unusable, found before anything is computed or allocated from it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LogError {
+    /// The format version is not the one this program reads.
+    #[error("run-log version {found}, this program reads version {RUNLOG_VERSION}")]
+    Version {
+        /// Version in the log.
+        found: u32,
+    },
+    /// A header field is out of its range.
+    #[error("header field `{field}` = {value}: {expected}")]
+    Field {
+        /// The field.
+        field: &'static str,
+        /// Its value, as written.
+        value: String,
+        /// What it must be.
+        expected: String,
+    },
+    /// A sample lists another number of robots than the header.
+    #[error("sample {index} (t = {t} s) has {found} robots, the header says {expected}")]
+    RobotCount {
+        /// Index of the sample.
+        index: usize,
+        /// Its time, s.
+        t: f64,
+        /// Robots in the sample.
+        found: usize,
+        /// Robots in the header.
+        expected: usize,
+    },
+    /// Sample times are not finite and strictly increasing.
+    #[error("sample {index} at t = {t} s does not come after the previous one at {previous} s")]
+    SampleOrder {
+        /// Index of the sample.
+        index: usize,
+        /// Its time, s.
+        t: f64,
+        /// The previous sample's time, s.
+        previous: f64,
+    },
+}
+
+fn field(
+    field: &'static str,
+    value: impl std::fmt::Display,
+    expected: impl Into<String>,
+) -> LogError {
+    LogError::Field {
+        field,
+        value: value.to_string(),
+        expected: expected.into(),
+    }
+}
+
+impl RunHeader {
+    /// Checks every field against its range (a log is input: it may be damaged or forged).
+    pub fn validate(&self) -> Result<(), LogError> {
+        if self.version != RUNLOG_VERSION {
+            return Err(LogError::Version {
+                found: self.version,
+            });
+        }
+        if !(1..=MAX_LOG_ROBOTS).contains(&self.robots) {
+            return Err(field(
+                "robots",
+                self.robots,
+                format!("a count in 1 ..= {MAX_LOG_ROBOTS}"),
+            ));
+        }
+        let (lo, hi) = SAMPLE_PERIOD_RANGE_S;
+        if !(self.sample_period >= lo && self.sample_period <= hi) {
+            return Err(field(
+                "sample_period",
+                self.sample_period,
+                "a period in 1e-4 ..= 10 s",
+            ));
+        }
+        for (name, v) in [
+            ("robot_radius", self.robot_radius),
+            ("sensor_length", self.sensor_length),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(field(name, v, "a finite length ≥ 0 m"));
+            }
+        }
+        if !(self.max_force.is_finite() && self.max_force > 0.0) {
+            return Err(field("max_force", self.max_force, "a finite force > 0 N"));
+        }
+        let [lmin, lmax] = self.lab;
+        if !(lmin.iter().chain(&lmax).all(|v| v.is_finite())
+            && lmin[0] < lmax[0]
+            && lmin[1] < lmax[1])
+        {
+            return Err(field(
+                "lab",
+                format!("{:?}", self.lab),
+                "a finite rectangle [min, max]",
+            ));
+        }
+        if self.path.is_empty() || self.path.len() > MAX_LOG_POINTS {
+            return Err(field("path", self.path.len(), "1 ..= 2^20 poses"));
+        }
+        if !self.path.iter().flatten().all(|v| v.is_finite()) {
+            return Err(field("path", "a non-finite pose", "finite poses"));
+        }
+        if self.object_shape.len() < 3 || self.object_shape.len() > MAX_LOG_POINTS {
+            return Err(field(
+                "object_shape",
+                self.object_shape.len(),
+                "3 ..= 2^20 vertices",
+            ));
+        }
+        if !self.object_shape.iter().flatten().all(|v| v.is_finite()) {
+            return Err(field(
+                "object_shape",
+                "a non-finite vertex",
+                "finite vertices",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl RunLog {
+    /// Checks the header ([`RunHeader::validate`]) and the samples: one entry per robot of the
+    /// header, times finite and strictly increasing.
+    pub fn validate(&self) -> Result<(), LogError> {
+        self.header.validate()?;
+        let mut previous = f64::NEG_INFINITY;
+        for (index, s) in self.samples.iter().enumerate() {
+            if s.robots.len() != self.header.robots {
+                return Err(LogError::RobotCount {
+                    index,
+                    t: s.t,
+                    found: s.robots.len(),
+                    expected: self.header.robots,
+                });
+            }
+            if !(s.t.is_finite() && s.t > previous) {
+                return Err(LogError::SampleOrder {
+                    index,
+                    t: s.t,
+                    previous,
+                });
+            }
+            previous = s.t;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn header() -> RunHeader {
+        RunHeader {
+            version: RUNLOG_VERSION,
+            scenario: "t".into(),
+            seed: 1,
+            organizer: "force".into(),
+            object_shape: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+            path: vec![[0.0, 0.0, 0.0]],
+            lab: [[-1.0, -1.0], [1.0, 1.0]],
+            robot_radius: 0.1,
+            sensor_length: 0.05,
+            max_force: 5.0,
+            robots: 2,
+            sample_period: 0.01,
+        }
+    }
+
+    fn sample(t: f64, n: usize) -> Sample {
+        let r = RobotSample {
+            pose: [0.0; 3],
+            mode: 0,
+            f_des: 0.0,
+            f_meas: 0.0,
+            orientation_error: 0.0,
+            lateral_error: 0.0,
+        };
+        Sample {
+            t,
+            object: [0.0; 3],
+            reference: [0.0; 3],
+            path_error: 0.0,
+            progress: 0.0,
+            wrench: [0.0; 3],
+            robots: vec![r; n],
+        }
+    }
+
+    fn log(samples: Vec<Sample>) -> RunLog {
+        RunLog {
+            header: header(),
+            samples,
+            events: Vec::new(),
+            outcome: RunOutcome {
+                success: false,
+                completion_time: None,
+                reason: String::new(),
+                end_time: 0.0,
+                wall_time: 0.0,
+            },
+        }
+    }
+
+    #[test]
+    fn header_fields_out_of_range_are_named() {
+        assert_eq!(header().validate(), Ok(()));
+        type Change = Box<dyn Fn(&mut RunHeader)>;
+        let cases: Vec<(&str, Change)> = vec![
+            ("robots", Box::new(|h| h.robots = 1_000_000_000_000_000_000)),
+            ("robots", Box::new(|h| h.robots = 0)),
+            ("sample_period", Box::new(|h| h.sample_period = f64::NAN)),
+            ("sample_period", Box::new(|h| h.sample_period = 0.0)),
+            ("max_force", Box::new(|h| h.max_force = f64::INFINITY)),
+            ("lab", Box::new(|h| h.lab = [[1.0, 0.0], [0.0, 1.0]])),
+            ("path", Box::new(|h| h.path.clear())),
+            ("path", Box::new(|h| h.path[0][2] = f64::NAN)),
+            ("object_shape", Box::new(|h| h.object_shape.truncate(2))),
+            ("robot_radius", Box::new(|h| h.robot_radius = -1.0)),
+        ];
+        for (name, change) in cases {
+            let mut h = header();
+            change(&mut h);
+            match h.validate() {
+                Err(LogError::Field { field, .. }) => assert_eq!(field, name),
+                other => panic!("{name}: {other:?}"),
+            }
+        }
+        let mut h = header();
+        h.version = 7;
+        assert_eq!(h.validate(), Err(LogError::Version { found: 7 }));
+    }
+
+    /// The audit's failure: a log.json with samples out of order was accepted.
+    #[test]
+    fn samples_must_be_in_order_and_complete() {
+        assert_eq!(
+            log(vec![sample(0.0, 2), sample(0.01, 2)]).validate(),
+            Ok(())
+        );
+        assert!(matches!(
+            log(vec![sample(0.02, 2), sample(0.01, 2)]).validate(),
+            Err(LogError::SampleOrder { index: 1, .. })
+        ));
+        assert!(matches!(
+            log(vec![sample(0.0, 2), sample(0.0, 2)]).validate(),
+            Err(LogError::SampleOrder { index: 1, .. })
+        ));
+        assert!(matches!(
+            log(vec![sample(f64::NAN, 2)]).validate(),
+            Err(LogError::SampleOrder { index: 0, .. })
+        ));
+        assert!(matches!(
+            log(vec![sample(0.0, 2), sample(0.01, 3)]).validate(),
+            Err(LogError::RobotCount {
+                index: 1,
+                found: 3,
+                ..
+            })
+        ));
+    }
+}

@@ -5,10 +5,12 @@
 //! ([`inproc`]). [`wire`] is the LCM encoding of every message (pure Rust, fingerprints as lcm-gen
 //! computes them from `comms/lcm/*.lcm`); [`sequence`] drops duplicated and stale packets; the
 //! LCM multicast transport is behind the `lcm` feature (`lcm` module, needs liblcm); [`bridge`]
-//! puts a bus behind lock-free queues for a hard real-time thread. See docs/comms.md.
+//! puts a bus behind lock-free queues for a hard real-time thread; [`auth`] signs and verifies
+//! packets with a run key. See docs/comms.md.
 //!
 //! Layering: `comms` depends only on `geometry`; `organization` sits above it (docs/organization.md).
 
+pub mod auth;
 pub mod bridge;
 pub mod bus;
 pub mod inproc;

@@ -245,3 +245,150 @@ fn prefixes_separate_runs_sharing_a_group() {
     std::thread::sleep(Duration::from_millis(50));
     assert!(rx.try_recv().is_none());
 }
+
+fn keyed(id: RobotId, cfg: &LcmConfig, key: Option<&[u8]>) -> Option<LcmBus> {
+    open(id, cfg)?; // skips (or fails under CI) where multicast does not work
+    Some(LcmBus::with_key(id, cfg, key.map(|k| comms::auth::RunKey::new(k).unwrap())).unwrap())
+}
+
+fn standstill(reason: &str) -> Message {
+    Message::Standstill(StandstillMsg {
+        source: 1,
+        reason: reason.into(),
+    })
+}
+
+/// With a key: packets of the same key arrive; a forged packet (no key), one signed with
+/// another key and one altered on the way are counted per claimed sender and dropped.
+#[test]
+fn keyed_endpoints_drop_what_does_not_authenticate() {
+    let cfg = config("key");
+    let k1 = [1u8; 32];
+    let k2 = [2u8; 32];
+    let (Some(mut a), Some(mut b), Some(mut other), Some(mut plain)) = (
+        keyed(1, &cfg, Some(&k1)),
+        keyed(2, &cfg, Some(&k1)),
+        keyed(2000, &cfg, Some(&k2)),
+        keyed(7, &cfg, None),
+    ) else {
+        return;
+    };
+    assert!(a.is_keyed() && !plain.is_keyed());
+    let mut rx = b.subscribe("STANDSTILL").unwrap();
+    let mut rx_plain = plain.subscribe("STANDSTILL").unwrap();
+    other
+        .publish("STANDSTILL", standstill("other key"))
+        .unwrap();
+    plain.publish("STANDSTILL", standstill("no key")).unwrap();
+    // A genuine packet with one byte of the reason changed (the tag no longer fits).
+    let h = Header {
+        sender: 1,
+        session: a.session(),
+        seq: 99,
+        sent_at: 0.0,
+    };
+    let mut forged = encode_message(&h, &standstill("genuine")).unwrap();
+    let tag = comms::auth::RunKey::new(&k1)
+        .unwrap()
+        .tag(&format!("{}STANDSTILL", cfg.channel_prefix), &forged);
+    let n = forged.len();
+    forged[n - 3] ^= 1; // a letter of the reason (the last byte is its NUL)
+    forged.extend_from_slice(&tag);
+    plain.publish_raw("STANDSTILL", &forged).unwrap();
+    a.publish("STANDSTILL", standstill("genuine")).unwrap();
+    let got = collect(rx.as_mut(), 1);
+    wait_received(&b, 4);
+    assert_eq!(got.len(), 1);
+    assert_eq!(got[0].msg, standstill("genuine"));
+    assert_eq!(got[0].sender, 1);
+    std::thread::sleep(Duration::from_millis(30));
+    assert!(rx.try_recv().is_none());
+    let s = b.stats();
+    assert_eq!((s.unauthenticated, s.delivered), (3, 1), "{s:?}");
+    let f = b.auth_failures();
+    assert_eq!(f.by_sender.get(&2000), Some(&1), "{f:?}");
+    assert_eq!(f.by_sender.get(&7), Some(&1), "{f:?}");
+    assert_eq!(f.by_sender.get(&1), Some(&1), "{f:?}");
+    assert!(
+        f.summary()
+            .contains("1 packets from sender 2000 failed authentication"),
+        "{}",
+        f.summary()
+    );
+    // A receiver without a key sees the tagged packets as such, not as junk.
+    wait_received(&plain, 4);
+    let got: Vec<Message> = collect(rx_plain.as_mut(), 1)
+        .into_iter()
+        .map(|e| e.msg)
+        .collect();
+    assert_eq!(got, vec![standstill("no key")]);
+    assert!(plain.stats().tagged_without_key >= 3, "{:?}", plain.stats());
+}
+
+/// The audit's failure: two launches on the same prefix mixed. Endpoints with a run id take
+/// only their run's packets.
+#[test]
+fn run_ids_separate_runs_on_the_same_prefix() {
+    let base = config("runid");
+    let run = |id| LcmConfig {
+        run_id: Some(id),
+        ..base.clone()
+    };
+    let (Some(mut a1), Some(mut b1), Some(mut a2)) =
+        (open(1, &run(11)), open(2, &run(11)), open(1, &run(22)))
+    else {
+        return;
+    };
+    assert_eq!(comms::lcm::run_id_of(a1.session()), 11);
+    let mut rx = b1.subscribe("STANDSTILL").unwrap();
+    a2.publish("STANDSTILL", standstill("run 22")).unwrap();
+    a1.publish("STANDSTILL", standstill("run 11")).unwrap();
+    let got = collect(rx.as_mut(), 1);
+    wait_received(&b1, 2);
+    std::thread::sleep(Duration::from_millis(30));
+    assert_eq!(got.len(), 1);
+    assert_eq!(got[0].msg, standstill("run 11"));
+    assert!(rx.try_recv().is_none());
+    assert_eq!(b1.stats().other_run, 1, "{:?}", b1.stats());
+}
+
+/// The audit's failure: one packet with the world's id and a new session, or a sequence
+/// number of 2^62, made receivers drop the world's genuine packets for the rest of the run.
+#[test]
+fn a_stray_session_or_jump_does_not_silence_a_sender() {
+    let cfg = config("stray");
+    let (Some(mut world), Some(mut attacker), Some(mut b)) =
+        (open(2000, &cfg), open(9, &cfg), open(2, &cfg))
+    else {
+        return;
+    };
+    let mut rx = b.subscribe("STANDSTILL").unwrap();
+    world.publish("STANDSTILL", standstill("w0")).unwrap();
+    assert_eq!(collect(rx.as_mut(), 1).len(), 1);
+    for (session, seq) in [(world.session() ^ 1, 0), (world.session(), 1u64 << 62)] {
+        let h = Header {
+            sender: 2000,
+            session,
+            seq,
+            sent_at: 0.0,
+        };
+        attacker
+            .publish_raw(
+                "STANDSTILL",
+                &encode_message(&h, &standstill("forged")).unwrap(),
+            )
+            .unwrap();
+    }
+    for k in 1..=5 {
+        world
+            .publish("STANDSTILL", standstill(&format!("w{k}")))
+            .unwrap();
+    }
+    let got: Vec<Message> = collect(rx.as_mut(), 6)
+        .into_iter()
+        .map(|e| e.msg)
+        .filter(|m| *m != standstill("forged"))
+        .collect();
+    assert_eq!(got.len(), 5, "{got:?}");
+    assert_eq!(b.stats().implausible, 1, "{:?}", b.stats());
+}

@@ -30,6 +30,10 @@ pub struct LaunchArgs {
     /// Stop after this much time, s (default: the scenario's time limit).
     #[arg(long)]
     pub time_limit: Option<f64>,
+    /// Run key file, passed on to every process: packets are signed and only packets signed
+    /// with it are taken (default: the file named by COTRANSPORT_KEY_FILE, else no key).
+    #[arg(long)]
+    pub key_file: Option<PathBuf>,
     /// Folder holding cotransport-world, -robot, -organizer (default: beside this binary).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
@@ -77,6 +81,8 @@ pub fn launch_cmd(a: &LaunchArgs) -> Result<Metrics> {
             organizer: a.organizer,
             url: a.url.clone(),
             prefix,
+            key_file: a.key_file.clone(),
+            run_id: None,
         },
         out,
         time_limit: a.time_limit,

@@ -95,6 +95,10 @@ pub enum Command {
         /// Output folder (default: the log's folder).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Run key of an authenticated recording: only events signed with it count (default:
+        /// the file named by COTRANSPORT_KEY_FILE).
+        #[arg(long)]
+        key_file: Option<PathBuf>,
     },
     /// Period jitter of the robot's real-time loop (SCHED_FIFO, mlockall, absolute deadlines)
     /// with a robot-like tick: p50/p99/p99.9/max and overruns.
@@ -145,7 +149,9 @@ pub fn run(cli: Cli) -> Result<()> {
             quiet: false,
         })
         .map(|_| ()),
-        Command::Report { log, out } => report::report(&log, out, false).map(|_| ()),
+        Command::Report { log, out, key_file } => {
+            report::report(&log, out, key_file.as_deref(), false).map(|_| ())
+        }
         Command::RtReport(a) => rt_report::rt_report(&a),
         Command::Launch(a) => launch::launch_cmd(&a).map(|_| ()),
     }

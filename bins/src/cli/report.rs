@@ -53,11 +53,29 @@ pub fn log_path(arg: &Path) -> PathBuf {
 }
 
 /// Runs `cotransport report`; returns the metrics. Prints them unless `quiet`. An LCM event
-/// log (told by its sync word) is turned into a run log first ([`crate::recording`]).
-pub fn report(arg: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Metrics> {
+/// log (told by its sync word) is turned into a run log first ([`crate::recording`]), its
+/// events verified with the run key if one is given (`key_file`, else the file named by
+/// `COTRANSPORT_KEY_FILE`); what was wrong with it is printed as warnings (even when `quiet`).
+pub fn report(
+    arg: &Path,
+    out: Option<PathBuf>,
+    key_file: Option<&Path>,
+    quiet: bool,
+) -> Result<Metrics> {
     let path = log_path(arg);
     let (log, original) = if crate::recording::is_event_log(&path) {
-        (crate::recording::read_recording(&path)?, None)
+        let key = comms::auth::RunKey::from_option_or_env(key_file)?.map(|(k, _)| k);
+        let rebuilt = crate::recording::read_recording(
+            &path,
+            crate::recording::RebuildOptions {
+                key: key.as_ref(),
+                run_id: None,
+            },
+        )?;
+        for w in &rebuilt.warnings {
+            eprintln!("warning: {w}");
+        }
+        (rebuilt.log, None)
     } else {
         let log = read_run_log(&path)?;
         let original = std::fs::read(&path)

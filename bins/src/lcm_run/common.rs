@@ -4,28 +4,19 @@
 use crate::sim_run::OrganizerKind;
 use crate::sim_run::node_io::TrackingSource;
 use anyhow::{Context, Result};
+use comms::auth::RunKey;
 use comms::lcm::{LcmBus, LcmConfig};
 use comms::{Bus, BusError, Message, Receiver, RobotId};
 use geometry::Pose2;
 use hal::{Clock, MonotonicClock, Time, Tracking, TrackingSample};
 use sim::TrackingFrame;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// Motion-capture frames, world → everyone.
 pub const TRACKING: &str = "TRACKING";
-/// Bus ids: organizers use the robot index (they negotiate as members 0..N).
-pub fn organizer_id(index: usize) -> RobotId {
-    index as RobotId
-}
-/// Bus id of robot `index`'s node (as in the in-process run).
-pub fn robot_id(index: usize) -> RobotId {
-    index as RobotId + 100
-}
-/// Bus id of the world process.
-pub const WORLD_ID: RobotId = 2000;
-/// Bus id of the launcher's recorder.
-pub const RECORDER_ID: RobotId = 3000;
+pub use crate::sender_ids::{RECORDER_ID, WORLD_ID, organizer_id, robot_node_id as robot_id};
 
 /// Wheel commands for robot `i`, robot → world.
 pub fn wheel_channel(i: usize) -> String {
@@ -58,6 +49,14 @@ pub struct ProcessArgs {
     /// Channel prefix, so independent runs can share one multicast group.
     #[arg(long, default_value = "")]
     pub prefix: String,
+    /// Run key file: sign every packet and take only packets signed with the same key
+    /// (docs/comms.md; default: the file named by COTRANSPORT_KEY_FILE, else no key).
+    #[arg(long)]
+    pub key_file: Option<PathBuf>,
+    /// Run id: this run's sessions carry it, and packets of other runs on the same channels
+    /// are dropped (`launch` gives every run one).
+    #[arg(long)]
+    pub run_id: Option<u32>,
 }
 
 impl ProcessArgs {
@@ -71,13 +70,22 @@ impl ProcessArgs {
         LcmConfig {
             url: self.url.clone(),
             channel_prefix: self.prefix.clone(),
+            run_id: self.run_id,
             ..LcmConfig::default()
         }
     }
 
-    /// Opens an endpoint with id `id`, messages stamped with `clock`.
+    /// The run key (`--key-file`, else COTRANSPORT_KEY_FILE) and the file it came from; `None`
+    /// when neither is given.
+    pub fn key(&self) -> Result<Option<(RunKey, PathBuf)>> {
+        Ok(RunKey::from_option_or_env(self.key_file.as_deref())?)
+    }
+
+    /// Opens an endpoint with id `id`, messages stamped with `clock`, signed with the run key
+    /// if there is one.
     pub fn open(&self, id: RobotId, clock: impl Fn() -> f64 + Send + 'static) -> Result<LcmBus> {
-        let mut bus = LcmBus::new(id, &self.lcm())
+        let key = self.key()?.map(|(k, _)| k);
+        let mut bus = LcmBus::with_key(id, &self.lcm(), key)
             .with_context(|| format!("opening LCM endpoint {id} on {}", self.url))?;
         bus.set_clock(clock);
         Ok(bus)
@@ -85,7 +93,7 @@ impl ProcessArgs {
 
     /// The arguments as command-line words, for a child process.
     pub fn to_args(&self, seed: u64) -> Vec<String> {
-        vec![
+        let mut args = vec![
             "--scenario".into(),
             self.scenario.clone(),
             "--seed".into(),
@@ -96,7 +104,14 @@ impl ProcessArgs {
             self.url.clone(),
             "--prefix".into(),
             self.prefix.clone(),
-        ]
+        ];
+        if let Some(k) = &self.key_file {
+            args.extend(["--key-file".into(), k.display().to_string()]);
+        }
+        if let Some(r) = self.run_id {
+            args.extend(["--run-id".into(), r.to_string()]);
+        }
+        args
     }
 }
 
@@ -235,7 +250,9 @@ impl LcmTracking {
     fn drain(&mut self, now: Time) -> bool {
         let mut newest = None;
         while let Some(env) = self.rx.try_recv() {
-            if let Message::Tracking(m) = env.msg {
+            if let Message::Tracking(m) = env.msg
+                && env.sender == WORLD_ID
+            {
                 self.offset.observe(now, env.sent_at);
                 newest = Some(m);
             }

@@ -6,10 +6,11 @@
 //! ([`crate::recording`]). Children get SIGTERM when the launcher ends (also when it is killed:
 //! `PR_SET_PDEATHSIG`), so no process outlives a run.
 
-use super::common::{ProcessArgs, RECORDER_ID, install_stop_handler, stop_requested};
+use super::common::{ProcessArgs, RECORDER_ID, WORLD_ID, install_stop_handler, stop_requested};
 use crate::metrics::Metrics;
 use crate::recording::{LogWriter, RUN_HEADER, RecordedHeader, WORLD_TRUTH, parse_events};
 use crate::runlog::RunHeader;
+use crate::sender_ids::{LOGIC_ID, is_robot_node};
 use anyhow::{Context, Result, bail};
 use comms::Message;
 use comms::wire::decode_message;
@@ -144,9 +145,29 @@ fn bin_path(dir: &Path, name: &str) -> Result<PathBuf> {
     Ok(p)
 }
 
+/// An id for a new run: different for every launch on this machine (time and process id).
+fn new_run_id() -> u32 {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    let mixed = nanos ^ (u64::from(std::process::id()) << 21);
+    (mixed ^ (mixed >> 32)) as u32
+}
+
 /// Runs `cotransport launch`; returns the metrics.
 pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     install_stop_handler();
+    // The key (from --key-file or the environment) goes to every process by its path, and
+    // every process of this run carries the run's id in its sessions.
+    let key = opts.process.key()?;
+    let mut process = opts.process.clone();
+    process.key_file = key.as_ref().map(|(_, p)| p.clone());
+    process.run_id = Some(process.run_id.unwrap_or_else(new_run_id));
+    let key = key.map(|(k, _)| k);
+    let opts = &LaunchOptions {
+        process,
+        ..opts.clone()
+    };
     let s = opts.process.scenario()?;
     let seed = opts.process.seed.unwrap_or(s.seed);
     let n = s.robots.count;
@@ -177,6 +198,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         ),
         characteristic_radius: s.logic.characteristic_radius,
         time_limit,
+        finish_tolerance: Some(s.logic.finish_tolerance),
+        run_id: opts.process.run_id,
     };
     let header_json = serde_json::to_vec(&recorded)?;
 
@@ -195,6 +218,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let mut robot_slots: Vec<Option<usize>> = vec![None; n];
     let mut last_header = None::<Instant>;
     let mut world_t = 0.0;
+    let mut world_object: Option<[f64; 3]> = None;
+    let mut early_finish = 0u64;
     let mut stop_at: Option<(Instant, String)> = None;
     let mut killed = false;
     let mut modes = vec![0u8; n];
@@ -213,12 +238,33 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 .channel
                 .strip_prefix(opts.process.prefix.as_str())
                 .unwrap_or(&p.channel);
-            let Ok((_, msg)) = decode_message(&p.data) else {
+            // What the run's processes would take: authentic, of this run, from the sender
+            // allowed to send it (the recording is judged the same way when rebuilt).
+            let data = match &key {
+                Some(k) => match k.verify(&p.channel, &p.data) {
+                    Some(d) => d,
+                    None => continue,
+                },
+                None => &p.data[..],
+            };
+            let Ok((h, msg)) = decode_message(data) else {
                 continue;
             };
+            if opts
+                .process
+                .run_id
+                .is_some_and(|r| comms::sequence::run_id_of(h.session) != r)
+            {
+                continue;
+            }
             match (ch, msg) {
-                (WORLD_TRUTH, Message::Tracking(t)) => world_t = t.stamp,
-                (crate::sim_run::robot_node::channels::STATUS, Message::RobotStatus(st)) => {
+                (WORLD_TRUTH, Message::Tracking(t)) if h.sender == WORLD_ID => {
+                    world_t = t.stamp;
+                    world_object = t.object.or(world_object);
+                }
+                (crate::sim_run::robot_node::channels::STATUS, Message::RobotStatus(st))
+                    if is_robot_node(h.sender, st.robot) =>
+                {
                     if let Some(m) = modes.get_mut(st.robot as usize) {
                         *m = st.mode;
                     }
@@ -228,12 +274,18 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                     }
                 }
                 (crate::sim_run::robot_node::channels::WRENCH, Message::DesiredWrench(w))
-                    if w.finished && stop_at.is_none() =>
+                    if w.finished && stop_at.is_none() && h.sender == LOGIC_ID =>
                 {
-                    stop_at = Some((Instant::now(), "path completed".into()));
+                    // Only with the object really at the end: a `finished` sent earlier is
+                    // no completion (the rebuild ignores it too).
+                    if world_object.is_some_and(|o| recorded.at_path_end(o)) {
+                        stop_at = Some((Instant::now(), "path completed".into()));
+                    } else {
+                        early_finish += 1;
+                    }
                 }
                 (crate::sim_run::robot_node::channels::STANDSTILL, Message::Standstill(st))
-                    if stop_at.is_none() =>
+                    if stop_at.is_none() && st.source == h.sender =>
                 {
                     // Record half a second more: the others' reaction is part of the run.
                     stop_at = Some((
@@ -324,11 +376,33 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     writer.finish()?;
     let stats = recorder.stats();
     drop(recorder);
+    if early_finish > 0 {
+        tracing::warn!(
+            early_finish,
+            "`finished` wrenches while the object was not at the path's end: ignored"
+        );
+    }
     let bytes = std::fs::read(&rec_path)?;
     let events = parse_events(&bytes, &rec_path.display().to_string())?;
-    let mut log = crate::recording::run_log_from_events(&events, &rec_path.display().to_string())?;
+    let rebuilt = crate::recording::run_log_from_events(
+        &events,
+        &rec_path.display().to_string(),
+        crate::recording::RebuildOptions {
+            key: key.as_ref(),
+            run_id: opts.process.run_id,
+        },
+    )?;
+    let mut log = rebuilt.log;
     if !log.outcome.success && !reason.is_empty() && !reason.starts_with("standstill") {
         log.outcome.reason = reason;
+        // A key mismatch is the cause to name, not what it led to.
+        if !rebuilt.auth_failures.is_empty() {
+            log.outcome.reason = format!(
+                "{} ({})",
+                log.outcome.reason,
+                rebuilt.auth_failures.summary()
+            );
+        }
     }
     log.outcome.wall_time = wall.elapsed().as_secs_f64();
     tracing::info!(
@@ -338,6 +412,9 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     );
     let metrics = crate::cli::report::rebuild(&opts.out, &log, None)?;
     if !opts.quiet {
+        for w in &rebuilt.warnings {
+            eprintln!("warning: {w}");
+        }
         crate::cli::run::print_metrics(
             &s.name,
             &metrics,

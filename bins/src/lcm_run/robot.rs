@@ -264,6 +264,7 @@ impl AssignmentInbox {
         while let Some(env) = rx.try_recv() {
             if let Message::Assignment(m) = env.msg
                 && m.robot as usize == self.index
+                && env.sender == crate::sender_ids::organizer_id(self.index)
                 && self.last.as_ref() != Some(&m)
             {
                 match assignment_from(set, &m) {

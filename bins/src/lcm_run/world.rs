@@ -72,6 +72,7 @@ pub fn run_world(args: &ProcessArgs, duration_s: Option<f64>) -> Result<()> {
                 while let Some(env) = rx.try_recv() {
                     if let Message::WheelCommand(c) = env.msg
                         && c.robot as usize == i
+                        && env.sender == super::common::robot_id(i)
                     {
                         cmd[i] = (c.rad_s, t);
                         stopped[i] = false;

@@ -55,6 +55,14 @@ pub enum ReportError {
         /// Why.
         source: serde_json::Error,
     },
+    /// A log file parses but its content is out of range or out of order.
+    #[error("{} is not a usable run log: {source}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        source: crate::runlog::LogError,
+    },
     /// A log file has a format version this program does not read.
     #[error("{} has run-log version {found}, this program reads version {expected}", path.display())]
     Version {
@@ -116,8 +124,13 @@ pub fn read_run_log(path: &Path) -> Result<RunLog, ReportError> {
             expected: RUNLOG_VERSION,
         });
     }
-    serde_json::from_str(&text).map_err(|source| ReportError::Parse {
+    let log: RunLog = serde_json::from_str(&text).map_err(|source| ReportError::Parse {
         path: path.to_path_buf(),
         source,
-    })
+    })?;
+    log.validate().map_err(|source| ReportError::Invalid {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(log)
 }

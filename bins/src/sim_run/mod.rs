@@ -59,8 +59,8 @@ pub struct RunOptions {
     pub sample_period: f64,
 }
 
-/// Robot ids are 0..N; the control logic uses this id on the bus.
-pub const LOGIC_ID: u32 = 1000;
+/// The control logic's id on the bus ([`crate::sender_ids`]).
+pub use crate::sender_ids::LOGIC_ID;
 
 /// Runs one simulated transport. `progress(sim_time_s, path_progress)` is called about once per
 /// simulated second.
@@ -102,7 +102,7 @@ pub fn simulate(
             hal,
             // Robot nodes are 100 + i on the bus; the organizers, which negotiate as members
             // 0..N, are i.
-            Box::new(net.endpoint(i as u32 + 100)),
+            Box::new(net.endpoint(crate::sender_ids::robot_node_id(i))),
         )?)));
     }
     let mut organizers = Vec::with_capacity(n);
@@ -123,7 +123,7 @@ pub fn simulate(
                 n,
                 organizer: plug_in,
                 negotiation: s.negotiation.clone(),
-                bus: Box::new(net.endpoint(i as u32)),
+                bus: Box::new(net.endpoint(crate::sender_ids::organizer_id(i))),
                 set: set.clone(),
                 shape: object.shape.clone(),
                 tracking: Box::new(world.clone()),

@@ -352,7 +352,9 @@ impl OrganizerNode {
     pub fn comm_tick(&mut self, now: Time) -> Option<Adopted> {
         let t = now.as_secs_f64();
         while let Some(env) = self.rx_wrench.try_recv() {
-            if let Message::DesiredWrench(w) = env.msg {
+            if let Message::DesiredWrench(w) = env.msg
+                && env.sender == crate::sender_ids::LOGIC_ID
+            {
                 self.f_d = Vec3::new(w.f_d[0], w.f_d[1], w.f_d[2]);
                 self.lookahead = w
                     .lookahead
@@ -363,6 +365,7 @@ impl OrganizerNode {
         }
         while let Some(env) = self.rx_status.try_recv() {
             if let Message::RobotStatus(s) = env.msg
+                && crate::sender_ids::is_robot_node(env.sender, s.robot)
                 && let Some(m) = self.modes.get_mut(s.robot as usize)
             {
                 *m = mode_of(s.mode);

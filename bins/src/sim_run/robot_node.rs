@@ -94,7 +94,9 @@ impl<H: RobotHal> RobotNode<H> {
     /// One 100 Hz tick at `now`.
     pub fn tick(&mut self, now: Time) -> TickReport {
         while let Some(env) = self.rx_wrench.try_recv() {
-            if let Message::DesiredWrench(w) = env.msg {
+            if let Message::DesiredWrench(w) = env.msg
+                && env.sender == crate::sender_ids::LOGIC_ID
+            {
                 self.ctrl
                     .set_wrench(geometry::Vec3::new(w.f_d[0], w.f_d[1], w.f_d[2]), now);
             }
@@ -106,7 +108,9 @@ impl<H: RobotHal> RobotNode<H> {
             }
         }
         while let Some(env) = self.rx_status.try_recv() {
+            // Filed by who sent it: a status about robot i counts only from robot i's node.
             if let Message::RobotStatus(mut s) = env.msg
+                && crate::sender_ids::is_robot_node(env.sender, s.robot)
                 && let Some(slot) = self.team.get_mut(s.robot as usize)
             {
                 if self.peers.restamp_on_receipt {

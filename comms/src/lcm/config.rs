@@ -22,6 +22,11 @@ pub struct LcmConfig {
     pub lcm_queue_capacity: usize,
     /// How long the receive thread waits for a packet before checking for shutdown, ms.
     pub poll_ms: u32,
+    /// The run this endpoint belongs to (no unit): its sessions carry the id in their upper 32
+    /// bits, and packets whose session carries another id are dropped, so two runs on the same
+    /// channels do not mix. `None` (default): sessions carry no run id and every run's packets
+    /// are taken.
+    pub run_id: Option<u32>,
 }
 
 impl Default for LcmConfig {
@@ -32,6 +37,7 @@ impl Default for LcmConfig {
             queue_capacity: 4096,
             lcm_queue_capacity: 1000,
             poll_ms: 20,
+            run_id: None,
         }
     }
 }

@@ -6,6 +6,11 @@
 //! subscription for [`Receiver::try_recv`]. Undecodable packets (foreign fingerprint, truncated,
 //! NaN, …) are counted in [`LcmStats`] and dropped, never a crash.
 //!
+//! With a run key ([`LcmBus::with_key`], [`crate::auth`]) every packet sent carries a tag and
+//! every packet received must: one without a valid tag is counted per claimed sender
+//! ([`LcmBus::auth_failures`]) and dropped. With [`LcmConfig::run_id`] the sessions of this
+//! endpoint carry the run's id, and packets of other runs on the same channels are dropped.
+//!
 //! Every message is sent as its own LCM type ([`crate::wire`]); a channel may carry several types
 //! (the negotiation channel carries proposals, agreements and claims), told apart by fingerprint.
 //! Channel naming (docs/comms.md): upper-case names of what flows, `ROBOT_STATUS`,
@@ -17,9 +22,11 @@ mod ffi;
 
 pub use config::{LOCAL_URL, LcmConfig, LcmError};
 
+use crate::auth::{AuthFailures, RunKey, TAG_LEN};
 use crate::bus::{Bus, BusError, Envelope, Receiver, RobotId, validate_channel};
 use crate::message::Message;
 use crate::sequence::{SequenceFilter, Verdict};
+pub use crate::sequence::{run_id_of, session_for};
 use crate::wire::{DecodeError, Header, decode_message, encode_message};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, VecDeque};
@@ -51,6 +58,15 @@ pub struct LcmStats {
     pub duplicates: u64,
     /// State messages older than the newest delivered, or from a sender's earlier session.
     pub stale: u64,
+    /// Unauthenticated packets numbered implausibly far ahead of their session (dropped).
+    pub implausible: u64,
+    /// Packets whose tag did not verify with this endpoint's key (see
+    /// [`LcmBus::auth_failures`] for who claimed to send them).
+    pub unauthenticated: u64,
+    /// Packets with a tag reaching an endpoint without a key (the others run with a key).
+    pub tagged_without_key: u64,
+    /// Packets from another run (their session's run id differs from [`LcmConfig::run_id`]).
+    pub other_run: u64,
     /// Packets handed to subscribers.
     pub delivered: u64,
     /// Messages dropped because a subscription's queue was full (its oldest go first).
@@ -94,6 +110,9 @@ struct Shared {
     taps: Mutex<Vec<Weak<RawQueue>>>,
     filter: Mutex<SequenceFilter>,
     stats: Mutex<LcmStats>,
+    key: Option<RunKey>,
+    run_id: Option<u32>,
+    auth: Mutex<AuthFailures>,
 }
 
 impl Shared {
@@ -136,27 +155,54 @@ impl Shared {
             stats.unsubscribed += 1;
             return;
         }
-        let (header, msg) = match decode_message(bytes) {
+        let payload = match &self.key {
+            Some(k) => match k.verify(wire_channel, bytes) {
+                Some(p) => p,
+                None => {
+                    stats.unauthenticated += 1;
+                    let mut auth = lock(&self.auth);
+                    if auth.is_empty() {
+                        tracing::warn!(
+                            channel = wire_channel,
+                            "a packet failed authentication (another key, or none?)"
+                        );
+                    }
+                    auth.record(bytes);
+                    return;
+                }
+            },
+            None => bytes,
+        };
+        let (header, msg) = match decode_message(payload) {
             Ok(v) => v,
             Err(e) => {
                 match e {
                     DecodeError::UnknownFingerprint(_) => stats.foreign += 1,
+                    DecodeError::TrailingBytes(TAG_LEN, _) if self.key.is_none() => {
+                        stats.tagged_without_key += 1
+                    }
                     _ => stats.malformed += 1,
                 }
                 tracing::debug!(channel = wire_channel, error = %e, "dropped an LCM packet");
                 return;
             }
         };
+        if self.run_id.is_some_and(|r| run_id_of(header.session) != r) {
+            stats.other_run += 1;
+            return;
+        }
         let verdict = lock(&self.filter).check(
             header.sender,
             header.session,
             wire_channel,
             header.seq,
             msg.is_state(),
+            self.key.is_some(),
         );
         match verdict {
             Verdict::Duplicate => stats.duplicates += 1,
             Verdict::Stale => stats.stale += 1,
+            Verdict::Implausible => stats.implausible += 1,
             Verdict::Deliver => {
                 stats.delivered += 1;
                 let channel = wire_channel
@@ -311,6 +357,12 @@ impl LcmBus {
     /// Opens an endpoint for participant `id` and starts its receive thread. Messages are stamped
     /// with the wall clock (s since the Unix epoch) unless [`LcmBus::set_clock`] says otherwise.
     pub fn new(id: RobotId, cfg: &LcmConfig) -> Result<Self, LcmError> {
+        Self::with_key(id, cfg, None)
+    }
+
+    /// [`LcmBus::new`] with a run key: every packet sent is signed, every packet received must
+    /// carry a valid tag ([`crate::auth`]); `None` is [`LcmBus::new`].
+    pub fn with_key(id: RobotId, cfg: &LcmConfig, key: Option<RunKey>) -> Result<Self, LcmError> {
         cfg.validate()?;
         // A new session per endpoint tells receivers that numbering restarts; the time in ns and
         // the process id differ between incarnations (this is no randomness the run depends on).
@@ -318,7 +370,9 @@ impl LcmBus {
             .duration_since(UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
             .unwrap_or(0);
-        let session = nanos ^ (u64::from(std::process::id()) << 40) ^ u64::from(id);
+        let incarnation =
+            nanos ^ (u64::from(std::process::id()) << 40) ^ u64::from(id).rotate_left(20);
+        let session = session_for(cfg.run_id, incarnation);
         let publisher = Instance::create(&cfg.url)?;
         let receiver = Instance::create(&cfg.url)?;
         let shared = Arc::new(Shared {
@@ -330,6 +384,9 @@ impl LcmBus {
             taps: Mutex::new(Vec::new()),
             filter: Mutex::new(SequenceFilter::new()),
             stats: Mutex::new(LcmStats::default()),
+            key,
+            run_id: cfg.run_id,
+            auth: Mutex::new(AuthFailures::default()),
         });
         let stop = Arc::new(AtomicBool::new(false));
         let rx = Subscribed::new(receiver, &shared, cfg)?;
@@ -401,10 +458,33 @@ impl LcmBus {
         *lock(&self.shared.stats)
     }
 
-    /// Publishes raw bytes on a channel (prefix applied), bypassing encoding: for tests that
-    /// inject foreign or broken packets, and for forwarding recorded traffic.
+    /// The packets that failed authentication so far, per claimed sender (empty without a key).
+    pub fn auth_failures(&self) -> AuthFailures {
+        lock(&self.shared.auth).clone()
+    }
+
+    /// True when this endpoint signs and verifies with a run key.
+    pub fn is_keyed(&self) -> bool {
+        self.shared.key.is_some()
+    }
+
+    /// Publishes raw bytes on a channel (prefix applied), bypassing encoding — signed when the
+    /// endpoint has a key: for tests that inject foreign or broken packets, and for the run
+    /// header (JSON).
     pub fn publish_raw(&mut self, channel: &str, bytes: &[u8]) -> Result<(), BusError> {
         validate_channel(channel)?;
+        match &self.shared.key {
+            Some(k) => {
+                let mut signed = bytes.to_vec();
+                k.sign(&format!("{}{channel}", self.prefix), &mut signed);
+                self.send(channel, &signed)
+            }
+            None => self.send(channel, bytes),
+        }
+    }
+
+    /// Sends bytes as they are on `channel` (prefix applied).
+    fn send(&mut self, channel: &str, bytes: &[u8]) -> Result<(), BusError> {
         let wire = format!("{}{channel}", self.prefix);
         // validate_channel and the config's prefix rule allow printable ASCII only: no NUL.
         let c = CString::new(wire).map_err(|_| BusError::InvalidChannel(channel.to_owned()))?;
@@ -445,13 +525,16 @@ impl Bus for LcmBus {
             seq,
             sent_at: (self.clock)(),
         };
-        let bytes = encode_message(&header, &msg).map_err(|e| BusError::Unencodable {
+        let mut bytes = encode_message(&header, &msg).map_err(|e| BusError::Unencodable {
             channel: channel.to_owned(),
             kind: msg.kind(),
             reason: e.to_string(),
         })?;
         self.next_seq += 1;
-        self.publish_raw(channel, &bytes)?;
+        if let Some(k) = &self.shared.key {
+            k.sign(&format!("{}{channel}", self.prefix), &mut bytes);
+        }
+        self.send(channel, &bytes)?;
         Ok(seq)
     }
 

@@ -70,6 +70,32 @@ fn body<T: Body, S: Source + ?Sized>(
     Ok((header, wrap(T::decode_body(r)?)))
 }
 
+/// The sender a packet's header names, if its fingerprint is ours and its header decodes (the
+/// body is not looked at): for naming who an unauthenticated packet claims to come from.
+pub fn claimed_sender(bytes: &[u8]) -> Option<crate::RobotId> {
+    let mut src = SliceSource::new(bytes);
+    let mut r = Reader::new(&mut src);
+    let fp = r.u64_bits("fingerprint").ok()?;
+    let ours = [
+        &schema::ROBOT_STATUS,
+        &schema::TRACKING_POSES,
+        &schema::DESIRED_WRENCH,
+        &schema::FORMATION_PROPOSAL,
+        &schema::AGREEMENT,
+        &schema::POSITION_CLAIM,
+        &schema::WHEEL_COMMAND,
+        &schema::ROBOT_SENSORS,
+        &schema::STANDSTILL,
+        &schema::ASSIGNMENT,
+    ]
+    .iter()
+    .any(|s| s.fingerprint() == fp);
+    if !ours {
+        return None;
+    }
+    Header::decode_fields(&mut r).ok().map(|h| h.sender)
+}
+
 /// Decodes any cotransport payload, choosing the type by its fingerprint (one channel may carry
 /// several types, as the negotiation channel does). Foreign, malformed or trailing bytes are a
 /// typed error.
