@@ -379,3 +379,134 @@ fn an_assignment_message_rebuilds_the_in_process_assignment() {
     let bad = comms::AssignmentMsg { slot: 9, ..back };
     assert!(cotransport::lcm_run::robot::assignment_from(&set, &bad).is_err());
 }
+
+/// With a run key (`--key-file`, passed on to every process) forged packets change nothing:
+/// a keyless device publishes, all along, `finished` as the control logic, a standstill, a
+/// status for a robot from another robot's id, and world frames with a new session and
+/// sequence number 2^62 (the audit's attacks). The run still completes the path; the launcher
+/// names the forgeries as authentication failures; `report` needs the key to read the
+/// recording and rebuilds the same metrics with it.
+#[test]
+fn with_a_key_forged_packets_change_no_outcome() {
+    if !lcm_available() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let key = tmp.path().join("run.key");
+    std::fs::write(&key, "a run key of thirty-two bytes!!!\n").unwrap();
+    let prefix = format!("LA{}/", std::process::id());
+    let out = tmp.path().join("keyed");
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let forger = {
+        let (stop, prefix) = (stop.clone(), prefix.clone());
+        std::thread::spawn(move || forge(&prefix, &stop))
+    };
+    let key_arg = key.display().to_string();
+    let o = launch(&out, &prefix, &["--key-file", &key_arg]);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let sent = forger.join().unwrap();
+    assert!(sent > 100, "the forger sent {sent} packets");
+    assert!(o.status.success(), "launch failed");
+    let m = metrics(&out);
+    assert_eq!(
+        m["success"], true,
+        "forged packets stopped or ended the run: {m}"
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("packets from sender 1000 failed authentication"),
+        "the forged wrenches are named"
+    );
+    let report = |extra: &[&str], dir: &str| {
+        Command::new(bin())
+            .args(["report"])
+            .arg(out.join("run.lcmlog"))
+            .arg("--out")
+            .arg(tmp.path().join(dir))
+            .args(extra)
+            .env_remove(comms::auth::KEY_FILE_ENV)
+            .output()
+            .unwrap()
+    };
+    let r = report(&[], "nokey");
+    assert!(
+        !r.status.success(),
+        "a keyed recording read without the key"
+    );
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--key-file"));
+    let r = report(&["--key-file", &key_arg], "withkey");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let again = metrics(&tmp.path().join("withkey"));
+    assert_eq!(again["path_error_max_m"], m["path_error_max_m"]);
+    assert_eq!(again["completion_time_s"], m["completion_time_s"]);
+}
+
+/// Publishes forged packets (no key) on the run's channels until `stop`; returns how many.
+fn forge(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
+    use comms::wire::{Header, encode_message};
+    let cfg = comms::lcm::LcmConfig {
+        channel_prefix: prefix.to_owned(),
+        ..comms::lcm::LcmConfig::default()
+    };
+    let mut bus = comms::lcm::LcmBus::new(4444, &cfg).unwrap();
+    let (mut sent, mut seq) = (0u64, 0u64);
+    let mut send = |bus: &mut comms::lcm::LcmBus, ch: &str, sender, session, seq, m| {
+        let h = Header {
+            sender,
+            session,
+            seq,
+            sent_at: 0.0,
+        };
+        if bus
+            .publish_raw(ch, &encode_message(&h, &m).unwrap())
+            .is_ok()
+        {
+            sent += 1;
+        }
+    };
+    let status = |robot, mode| {
+        comms::Message::RobotStatus(comms::RobotStatusMsg {
+            robot,
+            stamp: 0.0,
+            mode,
+            formation: 0,
+            in_contact: false,
+            near_target: false,
+            f_des: 0.0,
+            f_meas: 0.0,
+            pose: [0.0; 3],
+            lateral_error: 0.0,
+            orientation_error: 0.0,
+            allocation_infeasible: false,
+            standstill: "".into(),
+        })
+    };
+    let frame = comms::Message::Tracking(comms::TrackingMsg {
+        stamp: 1.0,
+        object: Some([9.0, 9.0, 0.0]),
+        robots: Vec::new(),
+    });
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        seq += 1;
+        let finished = comms::Message::DesiredWrench(comms::DesiredWrenchMsg {
+            stamp: 0.0,
+            f_d: [0.0; 3],
+            lookahead: Vec::new(),
+            progress: 1.0,
+            finished: true,
+        });
+        send(&mut bus, "DESIRED_WRENCH", 1000, 1, seq, finished);
+        let halt = comms::Message::Standstill(comms::StandstillMsg {
+            source: 7,
+            reason: "forged".into(),
+        });
+        send(&mut bus, "STANDSTILL", 7, 1, seq, halt);
+        send(&mut bus, "ROBOT_STATUS", 100, 1, seq, status(1, 6));
+        for ch in ["WORLD_TRUTH", "TRACKING"] {
+            send(&mut bus, ch, 2000, seq, 0, frame.clone());
+            send(&mut bus, ch, 2000, 1, 1 << 62, frame.clone());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    sent
+}
