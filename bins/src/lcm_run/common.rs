@@ -154,6 +154,19 @@ impl SharedBus {
         let mut g = self.0.lock().unwrap_or_else(|p| p.into_inner());
         f(&mut g)
     }
+
+    /// The endpoint's packets that failed authentication so far.
+    pub fn auth_failures(&self) -> comms::auth::AuthFailures {
+        self.with(|b| b.auth_failures())
+    }
+}
+
+/// Warns, naming each sender, about packets that failed authentication (a key mismatch, or
+/// forgeries), so that it is read as such rather than as what it led to (a stale sensor …).
+pub fn warn_auth_failures(what: &str, failures: &comms::auth::AuthFailures) {
+    if !failures.is_empty() {
+        tracing::warn!("{what}: {}", failures.summary());
+    }
 }
 
 impl Bus for SharedBus {

@@ -135,6 +135,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
             next_plan = next_plan.saturating_add(plan_period).max(now);
         }
     }
+    super::common::warn_auth_failures("organizer", &resend.auth_failures());
     tracing::info!(robot = index, "organizer stopped");
     Ok(())
 }

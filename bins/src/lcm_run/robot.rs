@@ -319,6 +319,7 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
         None
     };
     let set = setup.set;
+    let endpoint = bus.clone();
     let mut node = RobotNode::new(index, n, setup.ctrl, hal, Box::new(bus))?;
     node.set_peer_options(PeerOptions {
         restamp_on_receipt: true,
@@ -343,6 +344,10 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
         inbox.drain(rx_assign.as_mut(), &set, |a| node.ctrl.assign(a));
         let rep = node.tick(now);
         log_report(index, &rep);
+        if rep.standstill.is_some() {
+            // A key mismatch starves the robot of sensor data: say so beside the standstill.
+            super::common::warn_auth_failures("standstill", &endpoint.auth_failures());
+        }
         if let Some(l) = logic_node.as_mut()
             && k % 10 == 5
             && let Some(reason) = l.tick(now)
@@ -352,6 +357,7 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
         k += 1;
     }
     node.hal_mut().stop().context("stopping the motors")?;
+    super::common::warn_auth_failures("robot", &endpoint.auth_failures());
     tracing::info!(robot = index, "robot stopped");
     Ok(())
 }
@@ -543,6 +549,7 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         &mut slow,
     )?;
     node.hal_mut().stop().context("stopping the motors")?;
+    super::common::warn_auth_failures("robot", &bus.auth_failures());
     tracing::info!(
         robot = index,
         ticks = report.rt.ticks,

@@ -170,6 +170,7 @@ pub fn run_world(args: &ProcessArgs, duration_s: Option<f64>) -> Result<()> {
         std::thread::sleep(Duration::from_millis(1));
     }
     let st = bus.stats();
+    super::common::warn_auth_failures("world", &bus.auth_failures());
     tracing::info!(
         t = world.now().as_secs_f64(),
         bad_packets = st.bad_packets(),
