@@ -99,6 +99,14 @@ pub enum RecordingError {
         /// The file.
         path: String,
     },
+    /// With a key, no world truth frame authenticates, so there is nothing to sample.
+    #[error("{path}: no world truth frame authenticates with this key ({failures})")]
+    NoAuthenticSamples {
+        /// The file.
+        path: String,
+        /// The failures per sender.
+        failures: String,
+    },
     /// The run had a key but none was given.
     #[error(
         "{path} was recorded with a run key (its events carry tags): give the key with --key-file or {}",
@@ -621,6 +629,13 @@ pub fn run_log_from_events(
             }
             _ => {}
         }
+    }
+    if b.samples.is_empty() && !auth.is_empty() {
+        // A key mismatch with the world: name it, not the missing samples it causes.
+        return Err(RecordingError::NoAuthenticSamples {
+            path: path.to_owned(),
+            failures: auth.summary(),
+        });
     }
     if let (0, Some(truth)) = (count.truth, count.odd_truth) {
         return Err(RecordingError::RobotCount {
@@ -1227,6 +1242,15 @@ mod rebuild_tests {
         );
         let e = rebuild(&ev, None).unwrap_err();
         assert!(matches!(e, RecordingError::KeyNeeded { .. }), "{e}");
+        // The world on another key: named as such, not as a run without samples.
+        let mut r = Rec::new(Some(k.clone()), None);
+        r.key = Some(RunKey::new(&[6; 32]).unwrap());
+        r.truth(0.0, 0.0);
+        let e = rebuild(&r.events(), Some(&k)).unwrap_err().to_string();
+        assert!(
+            e.contains("1 packets from sender 2000 failed authentication"),
+            "{e}"
+        );
         let other = RunKey::new(&[6; 32]).unwrap();
         let e = rebuild(&ev, Some(&other)).unwrap_err();
         assert!(matches!(e, RecordingError::Unauthentic { .. }), "{e}");

@@ -220,6 +220,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let mut world_t = 0.0;
     let mut world_object: Option<[f64; 3]> = None;
     let mut early_finish = 0u64;
+    let mut live_auth = comms::auth::AuthFailures::default();
     let mut stop_at: Option<(Instant, String)> = None;
     let mut killed = false;
     let mut modes = vec![0u8; n];
@@ -243,7 +244,10 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             let data = match &key {
                 Some(k) => match k.verify(&p.channel, &p.data) {
                     Some(d) => d,
-                    None => continue,
+                    None => {
+                        live_auth.record(&p.data);
+                        continue;
+                    }
                 },
                 None => &p.data[..],
             };
@@ -312,8 +316,13 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 }
                 started = true;
             } else if wait_world.elapsed() > Duration::from_secs(20) {
+                let auth = if live_auth.is_empty() {
+                    String::new()
+                } else {
+                    format!("; {}", live_auth.summary())
+                };
                 bail!(
-                    "the world process published nothing in 20 s (see {}/world.log)",
+                    "the world process published nothing in 20 s (see {}/world.log){auth}",
                     logs.display()
                 );
             }
