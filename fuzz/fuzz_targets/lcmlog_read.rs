@@ -9,7 +9,10 @@ fuzz_target!(|data: &[u8]| {
     let key = comms::auth::RunKey::new(b"fuzz corpus key, not a secret!!").expect("long enough");
     if let Ok(read) = parse_log(data, "fuzz") {
         for k in [None, Some(&key)] {
-            let opts = RebuildOptions { key: k, run_id: None };
+            let opts = RebuildOptions {
+                key: k,
+                run_id: None,
+            };
             let _ = run_log_from_events(&read.events, "fuzz", opts);
         }
     }
