@@ -71,7 +71,8 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
     let (rt_bus, pump) = bridge(Box::new(net.endpoint(100)), BridgeConfig::default()).unwrap();
     let mut node = RobotNode::new(0, 1, ctrl, Hal::new(m, l, t, clock), Box::new(rt_bus)).unwrap();
     let rx_assign = net.endpoint(100).subscribe("ASSIGNMENT_0").unwrap();
-    let mut logic = net.endpoint(5000);
+    // The wrench counts only from the control logic's id (cotransport::sender_ids).
+    let mut logic = net.endpoint(cotransport::sender_ids::LOGIC_ID);
     let mut rx_status = logic.subscribe(channels::STATUS).unwrap();
     let f = target.generator() * 2.0;
 

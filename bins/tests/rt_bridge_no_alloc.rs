@@ -12,6 +12,7 @@ use control::robot::{Assignment, RobotConfig, RobotController, TickReport};
 use cotransport::lcm_run::robot::NodeRtBody;
 use cotransport::rt::Tick;
 use cotransport::rt::bench::one_frame_per_tick;
+use cotransport::sender_ids::{LOGIC_ID, robot_node_id};
 use cotransport::sim_run::robot_node::{PeerOptions, RobotNode, channels};
 use crossbeam::queue::ArrayQueue;
 use geometry::{Polygon, Pose2, Vec2};
@@ -85,14 +86,22 @@ fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
     one_frame_per_tick(&mock, Pose2::new(1.0, 1.5, 0.0), Pose2::new(2.0, 1.5, 0.0));
     let ctrl = RobotController::new(0, RobotConfig::default(), &shape, 0.2).unwrap();
     let net = InProcessNetwork::perfect();
-    let (rt_bus, pump) = bridge(Box::new(net.endpoint(0)), BridgeConfig::default()).unwrap();
+    // Robot nodes, the logic: their ids as in a run (statuses and the wrench are filed by sender).
+    let (rt_bus, pump) = bridge(
+        Box::new(net.endpoint(robot_node_id(0))),
+        BridgeConfig::default(),
+    )
+    .unwrap();
     let mut node = RobotNode::new(0, 3, ctrl, mock.hal(), Box::new(rt_bus)).unwrap();
     node.set_peer_options(PeerOptions {
         restamp_on_receipt: true,
         silent_peer_timeout: Some(0.15),
     });
-    let mut peers = [net.endpoint(1), net.endpoint(2)];
-    let mut logic = net.endpoint(5000);
+    let mut peers = [
+        net.endpoint(robot_node_id(1)),
+        net.endpoint(robot_node_id(2)),
+    ];
+    let mut logic = net.endpoint(LOGIC_ID);
     let mut rx_status = logic.subscribe(channels::STATUS).unwrap();
 
     let target = set.closest(Vec2::new(-10.0, 0.0)).unwrap();
