@@ -29,6 +29,34 @@ pub struct PeerOptions {
     pub silent_peer_timeout: Option<f64>,
 }
 
+/// Files a teammate's status in `team` (index = robot) by who sent it: a status about robot i
+/// counts only from robot i's node ([`crate::sender_ids`]), so another sender cannot keep a
+/// dead robot "alive". `restamp` replaces the sender's stamp (receipt time, s). An older
+/// status than the one filed is dropped. True when filed.
+pub fn file_status(
+    team: &mut [Option<RobotStatusMsg>],
+    env: comms::Envelope,
+    restamp: Option<f64>,
+) -> bool {
+    let Message::RobotStatus(mut s) = env.msg else {
+        return false;
+    };
+    if !crate::sender_ids::is_robot_node(env.sender, s.robot) {
+        return false;
+    }
+    let Some(slot) = team.get_mut(s.robot as usize) else {
+        return false;
+    };
+    if let Some(t) = restamp {
+        s.stamp = t;
+    }
+    let newer = slot.as_ref().is_none_or(|old| old.stamp <= s.stamp);
+    if newer {
+        *slot = Some(s);
+    }
+    newer
+}
+
 /// A robot node.
 pub struct RobotNode<H = SimRobot> {
     /// Index of the robot (slot in the world, position in the member list).
@@ -107,20 +135,9 @@ impl<H: RobotHal> RobotNode<H> {
                     .request_standstill(ExternalSource::Peer { robot: env.sender }, now);
             }
         }
+        let restamp = self.peers.restamp_on_receipt.then(|| now.as_secs_f64());
         while let Some(env) = self.rx_status.try_recv() {
-            // Filed by who sent it: a status about robot i counts only from robot i's node.
-            if let Message::RobotStatus(mut s) = env.msg
-                && crate::sender_ids::is_robot_node(env.sender, s.robot)
-                && let Some(slot) = self.team.get_mut(s.robot as usize)
-            {
-                if self.peers.restamp_on_receipt {
-                    s.stamp = now.as_secs_f64();
-                }
-                let newer = slot.as_ref().is_none_or(|old| old.stamp <= s.stamp);
-                if newer {
-                    *slot = Some(s);
-                }
-            }
+            file_status(&mut self.team, env, restamp);
         }
         if let Some(peer) = self.silent_peer(now)
             && !self.announced_standstill
@@ -214,5 +231,64 @@ impl<H: RobotHal> RobotNode<H> {
             );
         }
         report
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sender_ids::robot_node_id;
+
+    fn env(sender: u32, robot: u32, stamp: f64) -> comms::Envelope {
+        comms::Envelope {
+            sender,
+            seq: 0,
+            channel: channels::STATUS.into(),
+            sent_at: 0.0,
+            msg: Message::RobotStatus(RobotStatusMsg {
+                robot,
+                stamp,
+                mode: 4,
+                formation: 0,
+                in_contact: true,
+                near_target: true,
+                f_des: 0.0,
+                f_meas: 0.0,
+                pose: [0.0; 3],
+                lateral_error: 0.0,
+                orientation_error: 0.0,
+                allocation_infeasible: false,
+                standstill: "".into(),
+            }),
+        }
+    }
+
+    /// The audit's failure: robot 1's status re-published under another sender kept a killed
+    /// robot 1 "alive" for 70 s. Only robot 1's node files statuses about robot 1.
+    #[test]
+    fn a_status_counts_only_from_its_robots_node() {
+        let mut team = vec![None; 3];
+        assert!(file_status(&mut team, env(robot_node_id(1), 1, 1.0), None));
+        // Robot 1 dies; robot 0's node, an organizer and a stranger re-publish its status.
+        for sender in [robot_node_id(0), 1, 4343] {
+            assert!(!file_status(&mut team, env(sender, 1, 5.0), Some(5.0)));
+        }
+        assert_eq!(
+            team[1].as_ref().map(|s| s.stamp),
+            Some(1.0),
+            "robot 1 stays silent"
+        );
+        // Receipt stamps replace the sender's; an older one is not filed over a newer one.
+        assert!(file_status(
+            &mut team,
+            env(robot_node_id(2), 2, 99.0),
+            Some(6.0)
+        ));
+        assert_eq!(team[2].as_ref().map(|s| s.stamp), Some(6.0));
+        assert!(!file_status(&mut team, env(robot_node_id(2), 2, 3.0), None));
+        assert!(
+            !file_status(&mut team, env(robot_node_id(7), 7, 1.0), None),
+            "no robot 7"
+        );
     }
 }
