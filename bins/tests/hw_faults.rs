@@ -114,8 +114,14 @@ impl<L: LoadCell> MockRobot<L> {
         let shape = Polygon::rectangle(0.6, 0.4).unwrap();
         let params = ContactParams::default();
         let set = FeasibleSet::new(&shape, &params).unwrap();
-        let mut ctrl =
-            RobotController::new(0, RobotConfig::default(), &shape, params.offset()).unwrap();
+        let mut ctrl = RobotController::new(
+            0,
+            RobotConfig::default(),
+            &shape,
+            params.offset(),
+            cotransport::rt::bench::object_path(),
+        )
+        .unwrap();
         let target = set.closest(Vec2::new(-1.0, 0.0)).unwrap();
         ctrl.assign(Assignment::new(1, 0, &[target.generator()], &[5.0], target, &[]).unwrap());
         Self {
@@ -137,7 +143,7 @@ impl<L: LoadCell> MockRobot<L> {
             self.mock.tracking.push_poses(
                 now,
                 Pose2::new(0.8, 1.5, 0.0),
-                Pose2::new(2.0, 1.5, 0.0),
+                cotransport::rt::bench::OBJECT,
             );
             self.last_frame = Some(now);
         }

@@ -53,8 +53,14 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
     let clock = MonotonicClock::new();
     let (m, l, t) =
         CanNode::split_with_tracking(robot_can, clock, CanNodeConfig::default()).unwrap();
-    let mut ctrl =
-        RobotController::new(0, cfg, &object.shape, s.robots.contact_params().offset()).unwrap();
+    let mut ctrl = RobotController::new(
+        0,
+        cfg,
+        &object.shape,
+        s.robots.contact_params().offset(),
+        s.logic_path().unwrap(),
+    )
+    .unwrap();
     ctrl.assign(
         Assignment::new(
             1,

@@ -81,7 +81,14 @@ fn run_robot_ticks_the_controller_without_allocating() {
     mock.load_cell.set_constant(Some(0.3));
     let mut hal = mock.hal();
     let shape = geometry::Polygon::rectangle(0.6, 0.4).unwrap();
-    let mut ctrl = RobotController::new(0, RobotConfig::default(), &shape, 0.2).unwrap();
+    let mut ctrl = RobotController::new(
+        0,
+        RobotConfig::default(),
+        &shape,
+        0.2,
+        cotransport::rt::bench::object_path(),
+    )
+    .unwrap();
     let (mut start, mut end, mut ticks) = (0, 0, 0u64);
     let clock = mock.clock.clone();
     run_robot(

@@ -570,3 +570,24 @@ fn stale_wrench_in_push_and_a_peer_request_trip_standstill() {
     );
     assert_latched_then_clear(&mut run);
 }
+
+#[test]
+fn the_object_leaving_its_path_trips_the_path_error_standstill() {
+    let mut run = Run::new();
+    run.drive_to_push();
+    // The object slides sideways off its straight path (y = const) at 5 cm/s.
+    run.world.object_velocity = geometry::Vec2::new(0.0, 0.05);
+    let limit = run.cfg.safety.path_error_limit_m;
+    let t = run.until_mode(Mode::Standstill, limit / 0.05 + 1.0);
+    // Truth: the distance of the world's object to the line y = OBJECT_START.y.
+    let truth = (run.world.object.y - world::OBJECT_START.y).abs();
+    match t.reason {
+        TransitionReason::Safety(StandstillReason::PathError { error_m, limit_m }) => {
+            assert_eq!(limit_m, limit);
+            assert!(error_m > limit, "{error_m}");
+            // The estimate lags the truth by at most the filter's lag (a few ticks at 5 cm/s).
+            assert!((error_m - truth).abs() < 0.01, "{error_m} vs {truth}");
+        }
+        other => panic!("unexpected reason {other:?}"),
+    }
+}

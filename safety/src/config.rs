@@ -118,7 +118,10 @@ pub struct SafetyConfig {
     pub max_lateness_s: f64,
     /// Largest admissible measured contact force, N (f̄ = 5 N plus a margin).
     pub force_limit_n: f64,
-    /// Largest admissible distance of the object's centre of mass to its path, m.
+    /// Largest admissible distance of the object's centre of mass to its path, m. Not read from
+    /// a `[robot.safety]` table: a scenario has one path-error limit, its top-level
+    /// `path_error_limit`, which the scenario copies here (see docs/safety.md).
+    #[serde(skip)]
     pub path_error_limit_m: f64,
     /// Robot radius used for the workspace check, m.
     pub robot_radius_m: f64,
@@ -237,6 +240,18 @@ mod tests {
             (6.0, 5.0, 3.0)
         );
         assert!(toml::from_str::<SafetyConfig>("force_limit = 6.0").is_err());
+        // The path-error limit has one source, the scenario's `path_error_limit`: a second
+        // one here is refused, and the field keeps its default when not given.
+        assert!(toml::from_str::<SafetyConfig>("path_error_limit_m = 0.1").is_err());
+        assert_eq!(
+            c.path_error_limit_m,
+            SafetyConfig::default().path_error_limit_m
+        );
+        let bad = SafetyConfig {
+            path_error_limit_m: f64::NAN,
+            ..Default::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().field, "path_error_limit_m");
         let bad = SafetyConfig {
             tracking_max_age_s: -1.0,
             ..Default::default()

@@ -91,7 +91,9 @@ pub struct Scenario {
     /// Least time a working formation is kept before a merely better one replaces it, s.
     #[serde(default = "default_min_hold")]
     pub formation_min_hold: f64,
-    /// The run stops with a standstill when the object's path error exceeds this, m.
+    /// Every robot's safety stops it (a latched standstill, which ends the run) when the
+    /// object's centre of mass, as the robot tracks it, is farther than this from the path, m.
+    /// The one path-error limit: copied into each robot's `safety.path_error_limit_m`.
     #[serde(default = "default_path_error_limit")]
     pub path_error_limit: f64,
 }
@@ -140,6 +142,7 @@ impl Scenario {
             return Err(ScenarioError::invalid("name", "must not be empty"));
         }
         positive("time_limit", self.time_limit)?;
+        positive("path_error_limit", self.path_error_limit)?;
         if !(self.lab.min[0] < self.lab.max[0] && self.lab.min[1] < self.lab.max[1]) {
             return Err(ScenarioError::invalid(
                 "lab",
@@ -213,6 +216,7 @@ impl Scenario {
         c.safety.workspace.y_min_m = self.lab.min[1];
         c.safety.workspace.x_max_m = self.lab.max[0];
         c.safety.workspace.y_max_m = self.lab.max[1];
+        c.safety.path_error_limit_m = self.path_error_limit;
         Ok(c)
     }
 

@@ -117,7 +117,13 @@ impl Loopback {
         let (motors, load_cell, tracking) =
             CanNode::split_with_tracking(robot_bus, clock.clone(), setup.node.clone())?;
         let hal = Hal::new(motors, load_cell, tracking, clock);
-        let mut ctrl = RobotController::new(setup.node.node.into(), cfg, &object.shape, offset)?;
+        let mut ctrl = RobotController::new(
+            setup.node.node.into(),
+            cfg,
+            &object.shape,
+            offset,
+            s.logic_path()?,
+        )?;
         let a = Assignment::new(
             1,
             0,

@@ -217,6 +217,7 @@ impl Setup {
             cfg.clone(),
             &object.shape,
             s.robots.contact_params().offset(),
+            s.logic_path()?,
         )?;
         Ok(Self {
             set,
@@ -241,7 +242,6 @@ impl Setup {
             PoseFilter::new(self.cfg.object_filter.clone())?,
             Box::new(tracking),
             Box::new(lbus),
-            s.path_error_limit,
         ))
     }
 }
@@ -344,9 +344,8 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
         log_report(index, &rep);
         if let Some(l) = logic_node.as_mut()
             && k % 10 == 5
-            && let Some(reason) = l.tick(now)
         {
-            tracing::warn!("control logic: {reason}");
+            l.tick(now);
         }
         k += 1;
     }
@@ -520,10 +519,8 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     let ticks = hw.seconds.map(|t| (t * 100.0).round().max(1.0) as u64);
     tracing::info!(robot = index, logic, hal = ?hw.hal, "robot running in the real-time loop");
     let mut slow = |now| {
-        if let Some(l) = logic_node.as_mut()
-            && let Some(reason) = l.tick(now)
-        {
-            tracing::warn!("control logic: {reason}");
+        if let Some(l) = logic_node.as_mut() {
+            l.tick(now);
         }
     };
     let report = run_node_rt(

@@ -31,6 +31,30 @@ pub struct BenchOptions {
     pub probe_seconds: f64,
 }
 
+/// Where the mock world's robot stands.
+pub const ROBOT: Pose2 = Pose2 {
+    x: 1.0,
+    y: 1.5,
+    theta: 0.0,
+};
+/// Where the mock world's object stands.
+pub const OBJECT: Pose2 = Pose2 {
+    x: 2.0,
+    y: 1.5,
+    theta: 0.0,
+};
+
+/// The object's path in the mock world: 1 m straight ahead (+x) from [`OBJECT`], so the
+/// controller's path-error watch sees an object on its path.
+pub fn object_path() -> estimation::Path {
+    let end = Pose2::new(OBJECT.x + 1.0, OBJECT.y, OBJECT.theta);
+    estimation::Path::new(
+        vec![OBJECT, end],
+        estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,
+    )
+    .expect("a 1 m straight path is valid")
+}
+
 /// Scripts `mock`'s tracking to deliver one frame, robot at `robot` and object at `object`,
 /// each time its clock has moved: a tracking feed at the loop rate.
 pub fn one_frame_per_tick(mock: &MockHal, robot: Pose2, object: Pose2) {
@@ -65,11 +89,11 @@ impl TickBody {
     /// A body ticking at `period`.
     pub fn new(period: Duration) -> anyhow::Result<Self> {
         let shape = Polygon::rectangle(0.6, 0.4)?;
-        let ctrl = RobotController::new(0, RobotConfig::default(), &shape, 0.2)?;
+        let ctrl = RobotController::new(0, RobotConfig::default(), &shape, 0.2, object_path())?;
         let mock = MockHal::new();
         mock.motors.set_recording(false);
         mock.load_cell.set_constant(Some(0.7));
-        one_frame_per_tick(&mock, Pose2::new(1.0, 1.5, 0.0), Pose2::new(2.0, 1.5, 0.0));
+        one_frame_per_tick(&mock, ROBOT, OBJECT);
         let hal = mock.hal();
         // Two robots on the left edge, one each on the bottom, top and right edges.
         let columns = [

@@ -1,9 +1,10 @@
-//! The control logic node (10 Hz): object pose from tracking → desired wrench for the robots, the
-//! look-ahead for the organizers, and the path-error standstill.
+//! The control logic node (10 Hz): object pose from tracking → desired wrench for the robots and
+//! the look-ahead for the organizers. The path-error limit is not watched here but by every
+//! robot's safety monitor (docs/safety.md).
 
 use super::node_io::TrackingSource;
 use super::robot_node::channels;
-use comms::{Bus, DesiredWrenchMsg, Message, StandstillMsg};
+use comms::{Bus, DesiredWrenchMsg, Message};
 use control::logic::{ControlLogic, LogicOutput};
 use estimation::PoseFilter;
 use geometry::Vec3;
@@ -16,8 +17,6 @@ pub struct LogicNode {
     tracking: Box<dyn TrackingSource>,
     bus: Box<dyn Bus>,
     last_seq: u64,
-    path_error_limit: f64,
-    stopped: bool,
     /// The latest output.
     pub last: Option<LogicOutput>,
     lookahead: Vec<Vec3>,
@@ -30,7 +29,6 @@ impl LogicNode {
         filter: PoseFilter,
         tracking: Box<dyn TrackingSource>,
         bus: Box<dyn Bus>,
-        path_error_limit: f64,
     ) -> Self {
         Self {
             logic,
@@ -38,8 +36,6 @@ impl LogicNode {
             tracking,
             bus,
             last_seq: 0,
-            path_error_limit,
-            stopped: false,
             last: None,
             lookahead: Vec::new(),
         }
@@ -50,8 +46,8 @@ impl LogicNode {
         &self.logic
     }
 
-    /// One 10 Hz tick. Returns a standstill reason when the path error limit was exceeded.
-    pub fn tick(&mut self, now: Time) -> Option<String> {
+    /// One 10 Hz tick: publishes the desired wrench once the object has been tracked.
+    pub fn tick(&mut self, now: Time) {
         {
             let f = self.tracking.latest(now);
             if f.seq != self.last_seq && f.delivered <= now {
@@ -62,7 +58,9 @@ impl LogicNode {
                 }
             }
         }
-        let est = self.filter.estimate(now)?;
+        let Some(est) = self.filter.estimate(now) else {
+            return;
+        };
         let out = self.logic.update(
             now.as_secs_f64(),
             &est.pose,
@@ -78,24 +76,9 @@ impl LogicNode {
             progress: out.progress,
             finished: out.finished,
         };
+        // A lost message is replaced by the next tick's; the robots watch its age.
         let _ = self
             .bus
             .publish(channels::WRENCH, Message::DesiredWrench(msg));
-        if out.path_error > self.path_error_limit && !self.stopped {
-            self.stopped = true;
-            let reason = format!(
-                "path error {:.3} m exceeds the limit {:.3} m",
-                out.path_error, self.path_error_limit
-            );
-            let _ = self.bus.publish(
-                channels::STANDSTILL,
-                Message::Standstill(StandstillMsg {
-                    source: self.bus.id(),
-                    reason: reason.clone(),
-                }),
-            );
-            return Some(reason);
-        }
-        None
     }
 }

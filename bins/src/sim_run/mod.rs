@@ -94,7 +94,13 @@ pub fn simulate(
 
     let mut robots = Vec::with_capacity(n);
     for (i, hal) in SimRobot::all(&world).into_iter().enumerate() {
-        let ctrl = RobotController::new(i as u32, robot_cfg.clone(), &object.shape, offset)?;
+        let ctrl = RobotController::new(
+            i as u32,
+            robot_cfg.clone(),
+            &object.shape,
+            offset,
+            s.logic_path()?,
+        )?;
         robots.push(Rc::new(RefCell::new(RobotNode::new(
             i,
             n,
@@ -143,7 +149,6 @@ pub fn simulate(
         filter,
         Box::new(world.clone()),
         Box::new(net.endpoint(LOGIC_ID)),
-        s.path_error_limit,
     )));
     let eval_path = s.logic_path()?;
 
@@ -265,25 +270,11 @@ pub fn simulate(
     }
     {
         let logic = logic.clone();
-        let stop = stop.clone();
-        let log = log.clone();
         exec.add_with_offset(
             "logic",
             Duration::from_millis(100),
             Duration::from_millis(50),
-            move |t: Time| {
-                if let Some(reason) = logic.borrow_mut().tick(t) {
-                    log.borrow_mut().events.push(Event {
-                        t: t.as_secs_f64(),
-                        robot: None,
-                        kind: "safety".into(),
-                        text: reason.clone(),
-                    });
-                    if stop.borrow().is_none() {
-                        *stop.borrow_mut() = Some(reason);
-                    }
-                }
-            },
+            move |t: Time| logic.borrow_mut().tick(t),
         )?;
     }
     {

@@ -14,7 +14,9 @@ use crate::allocation::{
 };
 use crate::hybrid::{HybridController, HybridInput, contact_frame_w};
 use crate::kinematics::Twist;
-use estimation::{ContactDetector, ForceEstimator, ForceUpdate, PoseEstimate, TrackingEstimator};
+use estimation::{
+    ContactDetector, ForceEstimator, ForceUpdate, Path, PoseEstimate, TrackingEstimator,
+};
 use geometry::{ContactPoint, Polygon, Pose2, Vec2, Vec3, wrap_angle};
 use hal::{RobotHal, Time};
 use safety::{
@@ -104,6 +106,9 @@ pub struct RobotController {
     loop_timing: Option<LoopTiming>,
     object_shape_s: Vec<Vec2>,
     object_points_w: Vec<Vec2>,
+    /// The object's path: safety watches the distance of the object's estimated centre of mass
+    /// to it.
+    path: Path,
     mode_since: Time,
     neighbors: [Vec2; MAX_ROBOTS],
     n_neighbors: usize,
@@ -127,14 +132,17 @@ impl std::fmt::Debug for RobotController {
 }
 
 impl RobotController {
-    /// A controller for robot `id` pushing an object of footprint `object` (object frame S).
-    /// `offset` is the distance from an edge to the robot centre when the sensor touches it
-    /// (robot radius + sensor length), m.
+    /// A controller for robot `id` pushing an object of footprint `object` (object frame S)
+    /// along `path`. `offset` is the distance from an edge to the robot centre when the sensor
+    /// touches it (robot radius + sensor length), m. Safety stops the robot when the object's
+    /// centre of mass, as this robot tracks it, is farther than
+    /// `cfg.safety.path_error_limit_m` from `path`.
     pub fn new(
         id: u32,
         cfg: RobotConfig,
         object: &Polygon,
         offset: f64,
+        path: Path,
     ) -> Result<Self, RobotConfigError> {
         let e = |x: &dyn std::fmt::Display| RobotConfigError(x.to_string());
         cfg.modes.validate()?;
@@ -178,6 +186,7 @@ impl RobotController {
             loop_timing: None,
             object_shape_s,
             object_points_w,
+            path,
             mode_since: Time::ZERO,
             neighbors: [Vec2::zeros(); MAX_ROBOTS],
             n_neighbors: 0,
@@ -411,7 +420,10 @@ impl RobotController {
             } else {
                 &[]
             },
-            path_error_m: None,
+            // Allocation-free: one pass over the path's segments.
+            path_error_m: object
+                .as_ref()
+                .map(|o| self.path.distance_to_point(o.pose.position())),
         };
         // `check` returns the latched event on every tick while latched; the report names it
         // only on the tick it latches (see the end of the tick for the other sources).

@@ -11,6 +11,7 @@
 use control::allocation::MAX_ROBOTS;
 use control::kinematics::{Mecanum, MecanumConfig};
 use control::robot::{Assignment, RobotConfig, RobotController, TickReport};
+use estimation::Path;
 use geometry::{ContactParams, ContactPoint, FeasibleSet, Polygon, Pose2, Vec2, Vec3};
 use hal::Clock;
 use hal::mock::{MockHal, MockHalParts};
@@ -86,9 +87,20 @@ impl World {
         ContactParams::default().offset()
     }
 
-    /// A controller for this world with the default configuration.
+    /// The object's path: 1 m straight ahead (+x) from its start pose.
+    pub fn path() -> Path {
+        let end = Pose2::new(OBJECT_START.x + 1.0, OBJECT_START.y, OBJECT_START.theta);
+        Path::new(
+            vec![OBJECT_START, end],
+            estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,
+        )
+        .expect("a 1 m straight path is valid")
+    }
+
+    /// A controller for this world with the given configuration.
     pub fn controller(&self, cfg: RobotConfig) -> RobotController {
-        RobotController::new(7, cfg, &self.shape, Self::offset()).expect("valid configuration")
+        RobotController::new(7, cfg, &self.shape, Self::offset(), Self::path())
+            .expect("valid configuration")
     }
 
     /// The feasible robot position closest to `center_s` (object frame).
