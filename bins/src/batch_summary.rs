@@ -25,7 +25,7 @@ pub struct BatchRun {
     pub scenario: String,
     /// Seed.
     pub seed: u64,
-    /// Organizer (`force` or `geometric`).
+    /// Organizer (a name of `organization::ORGANIZERS`).
     pub organizer: String,
     /// The run's figures.
     pub metrics: Metrics,
@@ -158,22 +158,33 @@ impl Summary {
     }
 }
 
-/// Colour of an organizer's paths in the overlay plot.
+/// Colours of the organizers' paths in the overlay plot, by registry position.
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+/// Position of an organizer in `organization::ORGANIZERS`; a name it does not hold (a log
+/// from another build) comes after all of them.
+fn registry_index(organizer: &str) -> usize {
+    organization::registry::find(organizer).map_or(organization::ORGANIZERS.len(), |r| r.index())
+}
+
+/// Colour of an organizer's paths in the overlay plot (grey for one not registered).
 fn organizer_color(organizer: &str) -> RGBColor {
-    match organizer {
-        "force" => RGBColor(31, 119, 180),
-        "geometric" => RGBColor(214, 39, 40),
-        _ => RGBColor(44, 160, 44),
+    match registry_index(organizer) {
+        i if i < organization::ORGANIZERS.len() => PALETTE[i % PALETTE.len()],
+        _ => RGBColor(127, 127, 127),
     }
 }
 
-/// Organizers in display order: force-based first, geometric second, any others after.
-fn organizer_order(a: &str) -> (u8, String) {
-    match a {
-        "force" => (0, String::new()),
-        "geometric" => (1, String::new()),
-        other => (2, other.to_string()),
-    }
+/// Organizers in display order: registry order (the default first), unknown names after.
+fn organizer_order(a: &str) -> (usize, String) {
+    (registry_index(a), a.to_string())
 }
 
 /// Writes `summary.json` and `summary.html` into `dir` (created if missing), all or nothing.

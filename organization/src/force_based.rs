@@ -12,6 +12,7 @@ use crate::organizer::{
     Decision, Organizer, OrganizerError, OrganizerInput, Proposal, validate_input,
 };
 use crate::problem::{FormationEvaluator, FormationParams, FormationProblem};
+use crate::registry::{BuildContext, Registered};
 use geometry::{FeasibleSet, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -221,9 +222,26 @@ impl ForceBasedOrganizer {
     }
 }
 
+impl Registered for ForceBasedOrganizer {
+    const NAME: &'static str = "force";
+    const ABOUT: &'static str = "force-based formation synthesis (zonotope + ALPSO), the paper's";
+    type Config = ForceBasedConfig;
+
+    fn validate(config: &ForceBasedConfig) -> Result<(), OrganizerError> {
+        config.validate()
+    }
+
+    /// The shared problem replaces the section's and the run's seed its `seed`.
+    fn build(mut config: ForceBasedConfig, ctx: &BuildContext) -> Result<Self, OrganizerError> {
+        config.problem = ctx.problem.clone();
+        config.seed = ctx.seed;
+        Self::new(config, ctx.robot_id)
+    }
+}
+
 impl Organizer for ForceBasedOrganizer {
     fn name(&self) -> &str {
-        "force"
+        Self::NAME
     }
 
     fn organize(&mut self, input: &OrganizerInput<'_>) -> Result<Decision, OrganizerError> {

@@ -7,7 +7,9 @@ use crate::organizer::{
     Decision, Organizer, OrganizerError, OrganizerInput, Proposal, validate_input,
 };
 use crate::problem::{FormationEvaluator, FormationParams};
+use crate::registry::{BuildContext, Registered};
 use geometry::{FeasibleSet, Vec2};
+use serde::{Deserialize, Serialize};
 
 /// Below this ‖f_t‖ (N) the push has no direction and the robots spread over all of `I_e`.
 const NO_PUSH: f64 = 1e-6;
@@ -59,9 +61,29 @@ pub fn spread_facing(set: &FeasibleSet, n: usize, push: Vec2) -> Vec<f64> {
         .collect()
 }
 
+/// The baseline's section of `[organization]`: it has no settings of its own (it is evaluated
+/// with the shared problem).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GeometricConfig {}
+
+impl Registered for GeometricOrganizer {
+    const NAME: &'static str = "geometric";
+    const ABOUT: &'static str = "geometric baseline: robots spread over the edges facing the push";
+    type Config = GeometricConfig;
+
+    fn validate(_: &GeometricConfig) -> Result<(), OrganizerError> {
+        Ok(())
+    }
+
+    fn build(_: GeometricConfig, ctx: &BuildContext) -> Result<Self, OrganizerError> {
+        Self::new(ctx.problem.clone())
+    }
+}
+
 impl Organizer for GeometricOrganizer {
     fn name(&self) -> &str {
-        "geometric"
+        Self::NAME
     }
 
     fn organize(&mut self, input: &OrganizerInput<'_>) -> Result<Decision, OrganizerError> {

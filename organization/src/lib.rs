@@ -2,6 +2,7 @@
 //! Organization plug-in: where the robots stand and how they get there.
 //!
 //! - [`organizer`]: the `Organizer` trait (object-safe plug-in interface) and its data.
+//! - [`registry`]: every organizer by name, its builder and its section of `[organization]`.
 //! - [`force_based`]: the default organizer, problem (3) solved by [`alpso`].
 //! - [`geometric`]: a baseline without force reasoning.
 //! - [`problem`]: evaluation of a formation (cost, zonotope margin, free distances).
@@ -14,13 +15,19 @@
 
 pub mod alpso;
 pub mod assignment;
-pub mod force_based;
-pub mod geometric;
 pub mod navigation;
 pub mod negotiation;
 pub mod organizer;
 pub mod problem;
+pub mod registry;
 pub mod robots_needed;
+
+// The organizers: a new one is its file and one line here (`module => Type`), which declares
+// the module and registers the type (the first is the default).
+registry::organizers! {
+    force_based => ForceBasedOrganizer,
+    geometric => GeometricOrganizer,
+}
 
 pub use force_based::{ForceBasedConfig, ForceBasedOrganizer, synthesize};
 pub use geometric::GeometricOrganizer;
@@ -29,6 +36,7 @@ pub use organizer::{
     adopt_best,
 };
 pub use problem::{Evaluation, FormationEvaluator, FormationParams};
+pub use registry::{OrganizationConfig, Registered, Registration};
 pub use robots_needed::{
     FormationSegment, RobotsNeeded, RobotsNeededError, RobotsNeededInput, robots_needed,
 };

@@ -64,10 +64,12 @@ pub struct Scenario {
     /// Control logic (desired wrench from the path).
     #[serde(default)]
     pub logic: control::logic::LogicConfig,
-    /// Force-based organizer (formation synthesis). `problem.f_max` and `problem.d_min` are
-    /// taken from `[robots]` (`max_force`, `min_distance`).
+    /// The organizers: the shared problem (3) (`[organization.problem]`; its `f_max` and
+    /// `d_min` are taken from `[robots]`: `max_force`, `min_distance`) and each organizer's own
+    /// section (`[organization.force]`, …); an untagged `[organization]` is the force-based one's
+    /// (see `organization::registry`).
     #[serde(default)]
-    pub organization: organization::ForceBasedConfig,
+    pub organization: organization::OrganizationConfig,
     /// Onboard runtime of every robot (modes, hybrid controller, QP, filters, safety). The
     /// Mecanum geometry is taken from `[sim]` in simulation, so model and plant agree.
     #[serde(default)]
@@ -163,7 +165,7 @@ impl Scenario {
         self.logic
             .validate()
             .map_err(|e| ScenarioError::invalid(format!("logic.{}", e.field), e.to_string()))?;
-        self.organizer_config()
+        self.organization
             .validate()
             .map_err(|e| ScenarioError::invalid("organization", e.to_string()))?;
         self.feasible_set_for(&object)?;
@@ -240,12 +242,41 @@ impl Scenario {
         c
     }
 
-    /// The force-based organizer's configuration with the robots' force limit and spacing.
-    pub fn organizer_config(&self) -> organization::ForceBasedConfig {
-        let mut c = self.organization.clone();
-        c.problem.f_max = self.robots.max_force;
-        c.problem.d_min = self.robots.min_distance;
-        c
+    /// Problem (3) of this scenario: the shared `[organization.problem]` with the robots' force
+    /// limit and spacing.
+    pub fn formation_params(&self) -> organization::FormationParams {
+        let mut p = self.organization.problem.clone();
+        p.f_max = self.robots.max_force;
+        p.d_min = self.robots.min_distance;
+        p
+    }
+
+    /// The force-based organizer's configuration (its section, or the defaults) with this
+    /// scenario's problem (3): what `analyze` and `robots-needed` search with.
+    pub fn organizer_config(&self) -> Result<organization::ForceBasedConfig, ScenarioError> {
+        let mut c = self
+            .organization
+            .config::<organization::ForceBasedOrganizer>()
+            .map_err(|e| ScenarioError::invalid("organization", e.to_string()))?;
+        c.problem = self.formation_params();
+        Ok(c)
+    }
+
+    /// Organizer `which` of robot `robot_id` for a run with `seed`, built from its section.
+    pub fn build_organizer(
+        &self,
+        which: &organization::Registration,
+        robot_id: u32,
+        seed: u64,
+    ) -> Result<Box<dyn organization::Organizer>, ScenarioError> {
+        let ctx = organization::registry::BuildContext {
+            robot_id,
+            seed,
+            problem: self.formation_params(),
+        };
+        which
+            .build(&self.organization, &ctx)
+            .map_err(|e| ScenarioError::invalid("organization", e.to_string()))
     }
 
     /// Where robots can push this object.

@@ -5,7 +5,8 @@
 
 use cotransport::cli::run::SAMPLE_PERIOD;
 use cotransport::runlog::RunLog;
-use cotransport::sim_run::{OrganizerKind, RunOptions, simulate};
+use cotransport::sim_run::{RunOptions, simulate};
+use organization::Registration;
 use scenario::Scenario;
 
 /// The four built-in scenarios' names (DESIGN.md §7).
@@ -28,8 +29,17 @@ pub fn short(name: &str, time_limit: f64) -> Scenario {
     s
 }
 
-/// One simulated run with the sampling of `cotransport run`.
-pub fn simulate_run(s: &Scenario, seed: u64, organizer: OrganizerKind) -> anyhow::Result<RunLog> {
+/// The registered organizer called `name` (`force`, `geometric`, …).
+pub fn organizer(name: &str) -> &'static Registration {
+    organization::registry::find(name).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// One simulated run of `organizer` with the sampling of `cotransport run`.
+pub fn simulate_run(
+    s: &Scenario,
+    seed: u64,
+    organizer: &'static Registration,
+) -> anyhow::Result<RunLog> {
     let opts = RunOptions {
         seed,
         organizer,

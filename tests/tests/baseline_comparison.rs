@@ -4,8 +4,7 @@
 
 use cotransport::batch_summary::{SUMMARY_HTML, SUMMARY_JSON, Summary};
 use cotransport::cli::batch::{BatchOptions, OrganizerChoice, batch, run_dir};
-use cotransport::sim_run::OrganizerKind;
-use cotransport_tests::{builtin_names, short};
+use cotransport_tests::{builtin_names, organizer, short};
 use std::fs;
 
 #[test]
@@ -23,7 +22,7 @@ fn both_organizers_appear_for_every_scenario() {
     let summary = batch(&BatchOptions {
         scenarios: files,
         seeds: 1,
-        organizers: OrganizerChoice::Both,
+        organizers: OrganizerChoice::all(),
         out: out.clone(),
         jobs: 0,
         quiet: true,
@@ -36,7 +35,7 @@ fn both_organizers_appear_for_every_scenario() {
     assert_eq!(summary.runs.len(), 8);
     let page = fs::read_to_string(out.join(SUMMARY_HTML)).unwrap();
     for name in builtin_names() {
-        for organizer in [OrganizerKind::Force, OrganizerKind::Geometric] {
+        for organizer in [organizer("force"), organizer("geometric")] {
             let a = summary
                 .aggregates
                 .iter()

@@ -3,8 +3,7 @@
 
 use cotransport::metrics::Metrics;
 use cotransport::report::{LOG_FILE, METRICS_FILE, write_run_outputs};
-use cotransport::sim_run::OrganizerKind;
-use cotransport_tests::{builtin_names, short, simulate_run, without_wall_time};
+use cotransport_tests::{builtin_names, organizer, short, simulate_run, without_wall_time};
 use std::fs;
 use std::path::Path;
 
@@ -16,8 +15,8 @@ const SHORT: f64 = 8.0;
 fn same_scenario_and_seed_give_the_same_run() {
     for name in builtin_names() {
         let s = short(name, SHORT);
-        let a = simulate_run(&s, 3, OrganizerKind::Force).unwrap();
-        let b = simulate_run(&s, 3, OrganizerKind::Force).unwrap();
+        let a = simulate_run(&s, 3, organizer("force")).unwrap();
+        let b = simulate_run(&s, 3, organizer("force")).unwrap();
         assert!(!a.samples.is_empty(), "{name}: no samples");
         assert_eq!(
             Metrics::from_log(&a).unwrap(),
@@ -37,8 +36,8 @@ fn same_scenario_and_seed_give_the_same_run() {
 #[test]
 fn geometric_baseline_is_deterministic_too() {
     let s = short("plus-sine", SHORT);
-    let a = simulate_run(&s, 5, OrganizerKind::Geometric).unwrap();
-    let b = simulate_run(&s, 5, OrganizerKind::Geometric).unwrap();
+    let a = simulate_run(&s, 5, organizer("geometric")).unwrap();
+    let b = simulate_run(&s, 5, organizer("geometric")).unwrap();
     assert_eq!(without_wall_time(a), without_wall_time(b));
 }
 
@@ -46,8 +45,8 @@ fn geometric_baseline_is_deterministic_too() {
 fn the_seed_matters() {
     // Guards the test above against a seed that is ignored (then every run would agree).
     let s = short("rect-square", SHORT);
-    let a = simulate_run(&s, 1, OrganizerKind::Force).unwrap();
-    let b = simulate_run(&s, 2, OrganizerKind::Force).unwrap();
+    let a = simulate_run(&s, 1, organizer("force")).unwrap();
+    let b = simulate_run(&s, 2, organizer("force")).unwrap();
     assert_ne!(without_wall_time(a).samples, without_wall_time(b).samples);
 }
 
@@ -62,7 +61,7 @@ fn written_outputs_are_identical_twice() {
     let mut written = Vec::new();
     for k in 0..2 {
         let out = dir.path().join(format!("run{k}"));
-        let log = simulate_run(&s, 7, OrganizerKind::Force).unwrap();
+        let log = simulate_run(&s, 7, organizer("force")).unwrap();
         write_run_outputs(&out, &log).unwrap();
         written.push(out);
     }

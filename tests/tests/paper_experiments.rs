@@ -9,8 +9,7 @@
 
 use cotransport::metrics::Metrics;
 use cotransport::runlog::RunLog;
-use cotransport::sim_run::OrganizerKind;
-use cotransport_tests::{full, simulate_run};
+use cotransport_tests::{full, organizer, simulate_run};
 
 /// Path error bounds, m.
 const MAX_PATH_ERROR: f64 = 0.04;
@@ -101,7 +100,7 @@ fn orientation_failures(m: &Metrics) -> Vec<String> {
 /// Runs a scenario with its own seed and the force-based organizer and checks the transport.
 fn experiment(name: &str) {
     let s = full(name);
-    let log = simulate_run(&s, s.seed, OrganizerKind::Force).unwrap();
+    let log = simulate_run(&s, s.seed, organizer("force")).unwrap();
     let m = Metrics::from_log(&log).unwrap();
     let line = figures(name, s.seed, &log, &m);
     eprintln!("{line}");
@@ -140,7 +139,7 @@ fn l_circle_ten_seeds() {
                 scope.spawn(move || {
                     chunk
                         .iter()
-                        .map(|&seed| (seed, simulate_run(s, seed, OrganizerKind::Force).unwrap()))
+                        .map(|&seed| (seed, simulate_run(s, seed, organizer("force")).unwrap()))
                         .collect::<Vec<_>>()
                 })
             })

@@ -59,7 +59,7 @@ pub fn analyze(arg: &str, seed: Option<u64>) -> Result<()> {
         only.iter().map(|w| w.z.abs()).fold(0.0, f64::max),
     );
     let n = s.robots.count;
-    let cfg = s.organizer_config();
+    let cfg = s.organizer_config()?;
     let input = RobotsNeededInput {
         set: &set,
         wrenches: &only,
@@ -115,7 +115,7 @@ pub fn robots_needed_cmd(arg: &str, max: usize, seed: Option<u64>) -> Result<()>
     let set = s.feasible_set()?;
     let wrenches = path_wrenches(&s)?;
     let only: Vec<Vec3> = wrenches.iter().map(|(_, w)| *w).collect();
-    let cfg = s.organizer_config();
+    let cfg = s.organizer_config()?;
     let input = RobotsNeededInput {
         set: &set,
         wrenches: &only,

@@ -1,4 +1,4 @@
-//! `cotransport batch SCENARIO… [--seeds N] [--organizer force|geometric|both] [--out DIR]
+//! `cotransport batch SCENARIO… [--seeds N] [--organizer NAME[,NAME…]|all] [--out DIR]
 //! [--jobs J]`: every scenario × seed (× organizer) as its own simulated run, in parallel, each
 //! written to `DIR/<scenario>-<organizer>-seed<k>/` exactly as `run` writes it, then
 //! `DIR/summary.json` and `DIR/summary.html` and a table on stdout.
@@ -10,34 +10,50 @@
 use super::run::SAMPLE_PERIOD;
 use crate::batch_summary::{BatchRun, Summary, write_batch_summary};
 use crate::report::write_run_outputs;
-use crate::sim_run::{OrganizerKind, RunOptions, simulate};
+use crate::sim_run::{RunOptions, simulate};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use organization::Registration;
 use scenario::Scenario;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// Which organizers a batch runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum OrganizerChoice {
-    /// The force-based organizer only.
-    Force,
-    /// The geometric baseline only.
-    Geometric,
-    /// Both, so their figures can be compared side by side.
-    Both,
-}
+/// Which organizers a batch runs, in registry order (the default one first), each once.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OrganizerChoice(Vec<&'static Registration>);
 
 impl OrganizerChoice {
-    /// The organizers to run, force-based first.
-    pub fn kinds(self) -> &'static [OrganizerKind] {
-        match self {
-            OrganizerChoice::Force => &[OrganizerKind::Force],
-            OrganizerChoice::Geometric => &[OrganizerKind::Geometric],
-            OrganizerChoice::Both => &[OrganizerKind::Force, OrganizerKind::Geometric],
-        }
+    /// Every registered organizer.
+    pub fn all() -> Self {
+        Self(organization::ORGANIZERS.iter().collect())
     }
+
+    /// These organizers (sorted into registry order, repeats dropped).
+    pub fn of(organizers: impl IntoIterator<Item = &'static Registration>) -> Self {
+        let mut v: Vec<_> = organizers.into_iter().collect();
+        v.sort_by_key(|r| r.index());
+        v.dedup();
+        Self(v)
+    }
+
+    /// The organizers to run.
+    pub fn organizers(&self) -> &[&'static Registration] {
+        &self.0
+    }
+}
+
+/// Parses `--organizer`: `all` (or `both`, its older name) for every registered organizer, else
+/// a comma-separated list of registered names.
+pub fn parse_organizers(arg: &str) -> Result<OrganizerChoice, String> {
+    if arg == "all" || arg == "both" {
+        return Ok(OrganizerChoice::all());
+    }
+    let picked = arg
+        .split(',')
+        .map(|name| organization::registry::find(name.trim()).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(OrganizerChoice::of(picked))
 }
 
 /// What a batch is asked to do.
@@ -62,12 +78,12 @@ pub struct BatchOptions {
 struct Job {
     scenario: usize,
     seed: u64,
-    organizer: OrganizerKind,
+    organizer: &'static Registration,
     dir: PathBuf,
 }
 
 /// Folder of one run inside the batch folder.
-pub fn run_dir(out: &Path, scenario: &str, organizer: OrganizerKind, seed: u64) -> PathBuf {
+pub fn run_dir(out: &Path, scenario: &str, organizer: &Registration, seed: u64) -> PathBuf {
     out.join(format!("{scenario}-{}-seed{seed}", organizer.name()))
 }
 
@@ -100,7 +116,7 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
 
     let mut jobs = Vec::new();
     for (si, s) in scenarios.iter().enumerate() {
-        for &organizer in opts.organizers.kinds() {
+        for &organizer in opts.organizers.organizers() {
             for seed in 1..=opts.seeds {
                 jobs.push(Job {
                     scenario: si,
@@ -276,4 +292,29 @@ pub fn summary_table(s: &Summary) -> String {
         ));
     }
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(c: &OrganizerChoice) -> Vec<&'static str> {
+        c.organizers().iter().map(|r| r.name()).collect()
+    }
+
+    #[test]
+    fn organizer_lists_all_and_unknown_names() {
+        let every: Vec<_> = organization::registry::names().collect();
+        assert_eq!(names(&parse_organizers("all").unwrap()), every);
+        assert_eq!(names(&parse_organizers("both").unwrap()), every);
+        // Registry order and no repeats, whatever the order asked for.
+        let c = parse_organizers("geometric, force,geometric").unwrap();
+        assert_eq!(names(&c), ["force", "geometric"]);
+        assert_eq!(
+            names(&parse_organizers("geometric").unwrap()),
+            ["geometric"]
+        );
+        let e = parse_organizers("force,forse").unwrap_err();
+        assert!(e.contains("forse") && e.contains("force, geometric"), "{e}");
+    }
 }

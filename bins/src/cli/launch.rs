@@ -3,7 +3,6 @@
 //! [`crate::lcm_run::launch`]).
 
 use crate::metrics::Metrics;
-use crate::sim_run::OrganizerKind;
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -16,8 +15,9 @@ pub struct LaunchArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Organizer plug-in.
-    #[arg(long, value_enum, default_value_t = OrganizerKind::Force)]
-    pub organizer: OrganizerKind,
+    #[arg(long, default_value = organization::registry::default_organizer().name(),
+          value_parser = super::organizer_arg())]
+    pub organizer: &'static organization::Registration,
     /// Output folder (default: out/SCENARIO-ORGANIZER-seedN-lcm).
     #[arg(long)]
     pub out: Option<PathBuf>,

@@ -10,6 +10,7 @@ pub mod run;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
+use organization::Registration;
 use std::path::{Path, PathBuf};
 
 /// Cooperative non-prehensile transport: organize, simulate and analyze.
@@ -33,8 +34,9 @@ pub enum Command {
         #[arg(long)]
         seed: Option<u64>,
         /// Organizer plug-in.
-        #[arg(long, value_enum, default_value_t = crate::sim_run::OrganizerKind::Force)]
-        organizer: crate::sim_run::OrganizerKind,
+        #[arg(long, default_value = organization::registry::default_organizer().name(),
+              value_parser = organizer_arg())]
+        organizer: &'static organization::Registration,
         /// Output folder (default: out/SCENARIO-ORGANIZER-seedN).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -74,8 +76,10 @@ pub enum Command {
         /// Seeds 1..=N are run.
         #[arg(long, default_value_t = 10)]
         seeds: u64,
-        /// Organizer plug-in(s); `both` runs the geometric baseline beside the force-based one.
-        #[arg(long, value_enum, default_value_t = batch::OrganizerChoice::Force)]
+        /// Organizer plug-in(s): a name, a comma-separated list of names, or `all` (also
+        /// `both`) for every registered organizer, side by side.
+        #[arg(long, default_value = organization::registry::default_organizer().name(),
+              value_parser = batch::parse_organizers)]
         organizer: batch::OrganizerChoice,
         /// Output folder.
         #[arg(long, default_value = "out/batch")]
@@ -99,6 +103,21 @@ pub enum Command {
     /// Period jitter of the robot's real-time loop (SCHED_FIFO, mlockall, absolute deadlines)
     /// with a robot-like tick: p50/p99/p99.9/max and overruns.
     RtReport(rt_report::RtReportArgs),
+}
+
+/// The `--organizer NAME` parser: the names in `organization::ORGANIZERS`, each listed with its
+/// description in `--help`.
+pub fn organizer_arg() -> impl clap::builder::TypedValueParser<Value = &'static Registration> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    PossibleValuesParser::new(
+        organization::ORGANIZERS
+            .iter()
+            .map(|r| PossibleValue::new(r.name()).help(r.about())),
+    )
+    .map(|name| {
+        organization::registry::find(&name)
+            .expect("PossibleValuesParser passes only the registered names it was given")
+    })
 }
 
 /// Loads a scenario from a file path, or a built-in one by name.

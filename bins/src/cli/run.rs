@@ -1,10 +1,10 @@
-//! `cotransport run [SCENARIO] [--seed N] [--organizer force|geometric] [--out DIR]`: one
+//! `cotransport run [SCENARIO] [--seed N] [--organizer NAME] [--out DIR]`: one
 //! simulated transport, with a progress bar, the metrics printed, and `metrics.json`,
 //! `log.json` and `report.html` written to the output folder.
 
 use crate::metrics::Metrics;
 use crate::report::write_run_outputs;
-use crate::sim_run::{OrganizerKind, RunOptions, simulate};
+use crate::sim_run::{RunOptions, simulate};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -16,7 +16,7 @@ pub const SAMPLE_PERIOD: f64 = 0.02;
 pub fn run(
     arg: &str,
     seed: Option<u64>,
-    organizer: OrganizerKind,
+    organizer: &'static organization::Registration,
     out: Option<PathBuf>,
     quiet: bool,
 ) -> Result<Metrics> {

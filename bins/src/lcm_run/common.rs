@@ -1,7 +1,6 @@
 //! What every process of a multi-process run shares: its command-line arguments, channel names,
 //! the stop signal, a bus shared by two users of one process, and tracking frames from LCM.
 
-use crate::sim_run::OrganizerKind;
 use crate::sim_run::node_io::TrackingSource;
 use anyhow::{Context, Result};
 use comms::lcm::{LcmBus, LcmConfig};
@@ -50,8 +49,9 @@ pub struct ProcessArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Organizer plug-in.
-    #[arg(long, value_enum, default_value_t = OrganizerKind::Force)]
-    pub organizer: OrganizerKind,
+    #[arg(long, default_value = organization::registry::default_organizer().name(),
+          value_parser = crate::cli::organizer_arg())]
+    pub organizer: &'static organization::Registration,
     /// LCM URL; use `?ttl=1` to reach other machines of the subnet.
     #[arg(long, default_value = comms::lcm::LOCAL_URL)]
     pub url: String,

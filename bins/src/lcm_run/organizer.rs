@@ -6,14 +6,12 @@ use super::common::{
     LcmTracking, ProcessArgs, SharedBus, TRACKING, assignment_channel, install_stop_handler,
     organizer_id, sleep_until, stop_requested,
 };
-use crate::sim_run::OrganizerKind;
 use crate::sim_run::node_io::AssignmentSink;
 use crate::sim_run::organizer_node::{OrganizerNode, OrganizerNodeParts};
 use anyhow::Result;
 use comms::{AssignmentMsg, Bus, Message};
 use geometry::{ContactPoint, Vec2, Vec3};
 use hal::{Clock, MonotonicClock, Time};
-use organization::{ForceBasedOrganizer, GeometricOrganizer, Organizer};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -73,16 +71,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
         channel: assignment_channel(index),
         last: last.clone(),
     };
-    let plug_in: Box<dyn Organizer> = match args.organizer {
-        OrganizerKind::Force => {
-            let mut c = s.organizer_config();
-            c.seed = seed;
-            Box::new(ForceBasedOrganizer::new(c, index as u32)?)
-        }
-        OrganizerKind::Geometric => {
-            Box::new(GeometricOrganizer::new(s.organizer_config().problem)?)
-        }
-    };
+    let plug_in = s.build_organizer(args.organizer, index as u32, seed)?;
     let object = s.object()?;
     let mut node = OrganizerNode::new(OrganizerNodeParts {
         index,
@@ -96,7 +85,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
         robot: Box::new(sink),
         nav: s.nav_config(),
         f_max: s.robots.max_force,
-        params: s.organizer_config().problem,
+        params: s.formation_params(),
         min_hold: s.formation_min_hold,
         robot_modes: s.robot.modes.clone(),
     })?;

@@ -17,7 +17,7 @@ use control::robot::{Mode, RobotController};
 use estimation::PoseFilter;
 use hal::Time;
 use logic_node::LogicNode;
-use organization::{ForceBasedOrganizer, GeometricOrganizer, Organizer};
+use organization::Registration;
 use organizer_node::{OrganizerNode, OrganizerNodeParts};
 use rand::SeedableRng;
 use robot_node::RobotNode;
@@ -28,33 +28,13 @@ use std::rc::Rc;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-/// Which organizer plug-in the robots run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum OrganizerKind {
-    /// Force-based formation synthesis (zonotope + ALPSO), the paper's scheme.
-    Force,
-    /// Geometric baseline: robots spread over the edges facing the push.
-    Geometric,
-}
-
-impl OrganizerKind {
-    /// Name as on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            OrganizerKind::Force => "force",
-            OrganizerKind::Geometric => "geometric",
-        }
-    }
-}
-
 /// Options of one run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
     /// Seed (noise, network faults, organizer searches).
     pub seed: u64,
-    /// Organizer plug-in.
-    pub organizer: OrganizerKind,
+    /// Organizer plug-in (one of `organization::ORGANIZERS`).
+    pub organizer: &'static Registration,
     /// Sampling period of the log, s.
     pub sample_period: f64,
 }
@@ -113,16 +93,7 @@ pub fn simulate(
     }
     let mut organizers = Vec::with_capacity(n);
     for (i, robot) in robots.iter().enumerate() {
-        let plug_in: Box<dyn Organizer> = match opts.organizer {
-            OrganizerKind::Force => {
-                let mut c = s.organizer_config();
-                c.seed = opts.seed;
-                Box::new(ForceBasedOrganizer::new(c, i as u32)?)
-            }
-            OrganizerKind::Geometric => {
-                Box::new(GeometricOrganizer::new(s.organizer_config().problem)?)
-            }
-        };
+        let plug_in = s.build_organizer(opts.organizer, i as u32, opts.seed)?;
         organizers.push(Rc::new(RefCell::new(OrganizerNode::new(
             OrganizerNodeParts {
                 index: i,
@@ -136,7 +107,7 @@ pub fn simulate(
                 robot: Box::new(robot.clone()),
                 nav: s.nav_config(),
                 f_max: s.robots.max_force,
-                params: s.organizer_config().problem,
+                params: s.formation_params(),
                 min_hold: s.formation_min_hold,
                 robot_modes: s.robot.modes.clone(),
             },
