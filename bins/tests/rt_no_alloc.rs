@@ -1,9 +1,10 @@
 //! The real-time loop allocates nothing per tick (DESIGN.md §5), proved with a counting global
 //! allocator: the loop machinery with the robot-like tick body (RobotController on the mock HAL
-//! plus the allocation QP), and `run_robot` with a controller on the mock HAL.
+//! plus the allocation QP). The robot binary's release with its bus traffic is
+//! `rt_bridge_no_alloc.rs`.
 
 use cotransport::rt::bench::TickBody;
-use cotransport::rt::{RtConfig, RtLoop, run_robot};
+use cotransport::rt::{RtConfig, RtLoop};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -70,45 +71,4 @@ fn the_loop_and_the_robot_tick_do_not_allocate() {
         })
         .unwrap();
     assert_eq!(end - start, 0, "allocations in 290 ticks");
-}
-
-#[test]
-fn run_robot_ticks_the_controller_without_allocating() {
-    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    use control::robot::{RobotConfig, RobotController};
-    let mock = hal::mock::MockHal::new();
-    mock.motors.set_recording(false);
-    mock.load_cell.set_constant(Some(0.3));
-    let mut hal = mock.hal();
-    let shape = geometry::Polygon::rectangle(0.6, 0.4).unwrap();
-    let mut ctrl = RobotController::new(
-        0,
-        RobotConfig::default(),
-        &shape,
-        0.2,
-        cotransport::rt::bench::object_path(),
-    )
-    .unwrap();
-    let (mut start, mut end, mut ticks) = (0, 0, 0u64);
-    let clock = mock.clock.clone();
-    run_robot(
-        cfg(),
-        &mut ctrl,
-        &mut hal,
-        |_, t| {
-            clock.advance(Duration::from_millis(1));
-            if t.index == 50 {
-                start = ALLOCS.load(Ordering::Relaxed);
-            }
-            if t.index == 250 {
-                end = ALLOCS.load(Ordering::Relaxed);
-                return ControlFlow::Break(());
-            }
-            ControlFlow::Continue(())
-        },
-        |_, _| ticks += 1,
-    )
-    .unwrap();
-    assert_eq!(ticks, 251);
-    assert_eq!(end - start, 0, "allocations in 200 robot ticks");
 }

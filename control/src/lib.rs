@@ -1,7 +1,8 @@
 #![warn(missing_docs)]
 //! Onboard control: force allocation QP ([`allocation`]), hybrid position/force controller
 //! ([`hybrid`]), Mecanum kinematics ([`kinematics`]), approach-phase MPC and cautious approach
-//! ([`approach`]), desired wrench from the path ([`wrench`]), and the scheduled executor.
+//! ([`approach`]), the control logic with the desired-wrench law ([`logic`]), the robot runtime
+//! ([`robot`]) and the scheduled executor.
 //!
 //! Conventions (DESIGN.md §3): SI units, angles wrapped to (−π, π]; frames world `W`, object `S`,
 //! robot `i`, contact `c`.
@@ -13,4 +14,3 @@ pub mod hybrid;
 pub mod kinematics;
 pub mod logic;
 pub mod robot;
-pub mod wrench;

@@ -234,16 +234,9 @@ impl ControlLogic {
         }
     }
 
-    /// Desired wrench (in S) that steers `object` to `reference`.
+    /// Desired wrench (in S) that steers `object` to `reference` ([`wrench_law`]).
     pub fn wrench(&self, object: &Pose2, reference: &Pose2, velocity: Vec2, omega: f64) -> Vec3 {
-        let e_w = reference.position() - object.position();
-        let f_w = self.cfg.k_t * e_w - self.cfg.d_t * velocity;
-        let f_w = saturate_norm(f_w, self.cfg.max_force);
-        let tau = (self.cfg.k_tau * wrap_angle(reference.theta - object.theta)
-            - self.cfg.d_tau * omega)
-            .clamp(-self.cfg.max_torque, self.cfg.max_torque);
-        let f_s = object.rotate_inv(f_w);
-        Vec3::new(f_s.x, f_s.y, tau)
+        wrench_law(&self.cfg, object, reference, velocity, omega)
     }
 
     /// The wrenches the path will need from the current reference on: at `lookahead_count`
@@ -268,17 +261,31 @@ impl ControlLogic {
     }
 }
 
-/// The wrench the control logic demands with the object on the path at arc parameter `s` and
-/// the reference `max_lead` ahead: what a formation must be able to exert there.
+/// The one desired-wrench law (paper §5: proportional to the deviation, upper bounded), in S:
+/// `f_t,des = sat_F(K_t (p_ref − p_obj) − D_t v)`, `τ_des = sat_T(K_τ wrap(θ_ref − θ_obj) − D_τ ω)`
+/// with the object's velocity `velocity`, `omega` (world frame). `sat_F` scales the force to
+/// norm ≤ `max_force` (direction kept), `sat_T` clamps to ±`max_torque`.
+pub fn wrench_law(
+    cfg: &LogicConfig,
+    object: &Pose2,
+    reference: &Pose2,
+    velocity: Vec2,
+    omega: f64,
+) -> Vec3 {
+    let e_w = reference.position() - object.position();
+    let f_w = saturate_norm(cfg.k_t * e_w - cfg.d_t * velocity, cfg.max_force);
+    let tau = (cfg.k_tau * wrap_angle(reference.theta - object.theta) - cfg.d_tau * omega)
+        .clamp(-cfg.max_torque, cfg.max_torque);
+    let f_s = object.rotate_inv(f_w);
+    Vec3::new(f_s.x, f_s.y, tau)
+}
+
+/// The wrench the control logic demands with the object at rest on the path at arc parameter
+/// `s` and the reference `max_lead` ahead: what a formation must be able to exert there.
 pub fn demanded_wrench(path: &Path, cfg: &LogicConfig, s: f64) -> Vec3 {
     let here = path.pose_at(s);
     let ahead = path.pose_at((s + cfg.max_lead).min(path.length()));
-    let e_w = ahead.position() - here.position();
-    let f_w = saturate_norm(cfg.k_t * e_w, cfg.max_force);
-    let tau =
-        (cfg.k_tau * wrap_angle(ahead.theta - here.theta)).clamp(-cfg.max_torque, cfg.max_torque);
-    let f_s = here.rotate_inv(f_w);
-    Vec3::new(f_s.x, f_s.y, tau)
+    wrench_law(cfg, &here, &ahead, Vec2::zeros(), 0.0)
 }
 
 /// The demanded wrench at every `spacing` along the whole path (for `analyze` and
@@ -338,6 +345,26 @@ mod tests {
         let w = l.wrench(&o, &r, Vec2::zeros(), 0.0);
         assert!(w.x.abs() < 1e-12 && (w.y + 6.0).abs() < 1e-12, "{w:?}");
         assert!((w.z - 0.6).abs() < 1e-12);
+    }
+
+    #[test]
+    fn torque_wraps_the_short_way_and_velocity_damps() {
+        let cfg = LogicConfig::default();
+        // −3 − 3 = −6 rad wraps to +0.283 rad: a positive torque (saturated), not a negative one.
+        let w = wrench_law(
+            &cfg,
+            &Pose2::new(0.0, 0.0, 3.0),
+            &Pose2::new(0.0, 0.0, -3.0),
+            Vec2::zeros(),
+            0.0,
+        );
+        let expected = (cfg.k_tau * wrap_angle(-6.0)).clamp(-cfg.max_torque, cfg.max_torque);
+        assert!(expected > 0.0 && (w.z - expected).abs() < 1e-12, "{w:?}");
+        // On the reference and moving: damping alone, against the motion.
+        let p = Pose2::identity();
+        let w = wrench_law(&cfg, &p, &p, Vec2::new(0.01, 0.0), 0.02);
+        assert!((w.x + cfg.d_t * 0.01).abs() < 1e-12 && w.y == 0.0);
+        assert!((w.z + cfg.d_tau * 0.02).abs() < 1e-12);
     }
 
     #[test]

@@ -122,14 +122,6 @@ pub fn stop_requested() -> bool {
     STOP.load(Ordering::SeqCst)
 }
 
-/// Sleeps until `deadline` on `clock` (returns at once when it has passed).
-pub fn sleep_until(clock: &MonotonicClock, deadline: Time) {
-    let now = clock.now();
-    if deadline > now {
-        std::thread::sleep(deadline.saturating_since(now));
-    }
-}
-
 /// One endpoint used by two parts of a process (a node and its assignment sink).
 #[derive(Clone)]
 pub struct SharedBus(pub Arc<Mutex<LcmBus>>);

@@ -4,12 +4,13 @@
 
 use super::common::{
     LcmTracking, ProcessArgs, SharedBus, TRACKING, assignment_channel, install_stop_handler,
-    organizer_id, sleep_until, stop_requested,
+    organizer_id, stop_requested,
 };
 use crate::sim_run::node_io::AssignmentSink;
 use crate::sim_run::organizer_node::{OrganizerNode, OrganizerNodeParts};
 use anyhow::Result;
 use comms::{AssignmentMsg, Bus, Message};
+use control::executor::{Sleeper, ThreadSleeper};
 use geometry::{ContactPoint, Vec2, Vec3};
 use hal::{Clock, MonotonicClock, Time};
 use std::sync::{Arc, Mutex};
@@ -97,7 +98,11 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
     let mut resend = bus.clone();
     tracing::info!(robot = index, "organizer running");
     while !stop_requested() {
-        sleep_until(&clock, next_comm.min(next_plan));
+        // A background process: no busy-wait before its deadlines.
+        ThreadSleeper {
+            spin: Duration::ZERO,
+        }
+        .sleep_until(&clock, next_comm.min(next_plan));
         let now = clock.now();
         if now >= next_comm {
             if let Some(a) = node.comm_tick(now) {

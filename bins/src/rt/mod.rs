@@ -411,32 +411,6 @@ where
     report
 }
 
-/// The robot binary's loop: `ctrl` ticked on `hal` once per period of `cfg` on the real-time
-/// thread, the loop's own timing handed to safety before every tick (so overruns trip the
-/// standstill), `io` called before each tick (drain the network into the controller; return
-/// `Break` to stop) and `after` after it (publish the status). Returns the timing report for
-/// `--rt-report` ([`report_to_stderr`]).
-pub fn run_robot<H, I, A>(
-    cfg: RtConfig,
-    ctrl: &mut control::robot::RobotController,
-    hal: &mut H,
-    mut io: I,
-    mut after: A,
-) -> Result<RtReport, RtError>
-where
-    H: hal::RobotHal + Send,
-    I: FnMut(&mut control::robot::RobotController, &Tick) -> ControlFlow<()> + Send,
-    A: FnMut(&control::robot::RobotController, &control::robot::TickReport) + Send,
-{
-    RtLoop::new(cfg)?.run(|tick| {
-        ctrl.set_loop_timing(tick.loop_timing());
-        let flow = io(ctrl, &tick);
-        let report = ctrl.tick(hal);
-        after(ctrl, &report);
-        flow
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,14 +15,12 @@
 //!
 //! Dispatching is allocation-free: tasks are `Box<dyn Task>` created at registration.
 
-mod rates;
 mod sleeper;
 mod stats;
 mod task;
 
-pub use rates::{RatesConfig, RatesError};
 pub use sleeper::{JumpSleeper, Sleeper, ThreadSleeper};
-pub use stats::{HISTOGRAM_BUCKETS, LatenessHistogram, TaskStats, TimingHandle};
+pub use stats::{TaskStats, TimingHandle};
 pub use task::{Task, TaskId};
 
 use hal::{Clock, Time, time::duration_nanos};

@@ -27,62 +27,6 @@ pub struct TaskStats {
     pub max_execution: Duration,
     /// Release time of the latest run.
     pub last_release: Option<Time>,
-    /// Distribution of start latenesses (jitter statistics).
-    pub lateness_histogram: LatenessHistogram,
-}
-
-/// Number of histogram buckets.
-pub const HISTOGRAM_BUCKETS: usize = 16;
-
-/// Start lateness in power-of-two buckets: bucket 0 is `[0, 1 µs)`, bucket `k ≥ 1` is
-/// `[2^(k−1), 2^k) µs`, the last bucket is open-ended (≥ 16.4 ms).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct LatenessHistogram {
-    /// Runs per bucket.
-    pub counts: [u64; HISTOGRAM_BUCKETS],
-}
-
-impl LatenessHistogram {
-    /// Bucket of a lateness in ns.
-    pub fn bucket_of(lateness_ns: u64) -> usize {
-        let us = lateness_ns / 1000;
-        if us == 0 {
-            0
-        } else {
-            ((u64::BITS - us.leading_zeros()) as usize).min(HISTOGRAM_BUCKETS - 1)
-        }
-    }
-
-    /// Exclusive upper bound of bucket `k` (`Duration::MAX` for the last).
-    pub fn upper_bound(k: usize) -> Duration {
-        if k + 1 >= HISTOGRAM_BUCKETS {
-            Duration::MAX
-        } else {
-            Duration::from_micros(1u64 << k)
-        }
-    }
-
-    /// Number of runs counted.
-    pub fn total(&self) -> u64 {
-        self.counts.iter().sum()
-    }
-
-    /// Upper bound of the bucket holding the `q`-quantile (`q` in [0, 1]); `None` when empty.
-    pub fn quantile_upper_bound(&self, q: f64) -> Option<Duration> {
-        let n = self.total();
-        if n == 0 {
-            return None;
-        }
-        let rank = ((q.clamp(0.0, 1.0) * n as f64).ceil() as u64).max(1);
-        let mut seen = 0;
-        for (k, c) in self.counts.iter().enumerate() {
-            seen += c;
-            if seen >= rank {
-                return Some(Self::upper_bound(k));
-            }
-        }
-        Some(Duration::MAX)
-    }
 }
 
 impl TaskStats {
@@ -114,7 +58,6 @@ struct Shared {
     total_lateness_ns: AtomicU64,
     max_execution_ns: AtomicU64,
     last_release_ns: AtomicU64,
-    histogram: [AtomicU64; HISTOGRAM_BUCKETS],
 }
 
 /// A read handle on one task's statistics; cheap to clone, readable from any thread and from
@@ -145,9 +88,6 @@ impl TimingHandle {
             total_lateness_ns: r(&s.total_lateness_ns),
             max_execution: Duration::from_nanos(r(&s.max_execution_ns)),
             last_release: (last != NONE).then(|| Time::from_nanos(last)),
-            lateness_histogram: LatenessHistogram {
-                counts: std::array::from_fn(|k| r(&s.histogram[k])),
-            },
         }
     }
 
@@ -172,7 +112,6 @@ impl TimingHandle {
         s.total_lateness_ns
             .fetch_add(lateness_ns, Ordering::Relaxed);
         s.skipped.fetch_add(skipped, Ordering::Relaxed);
-        s.histogram[LatenessHistogram::bucket_of(lateness_ns)].fetch_add(1, Ordering::Relaxed);
         if overrun {
             s.overruns.fetch_add(1, Ordering::Relaxed);
             let c = s.consecutive.load(Ordering::Relaxed);
@@ -188,46 +127,5 @@ impl TimingHandle {
         s.runs.fetch_add(1, Ordering::Relaxed);
         s.max_execution_ns
             .fetch_max(execution_ns, Ordering::Relaxed);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn histogram_buckets_and_quantiles() {
-        assert_eq!(LatenessHistogram::bucket_of(0), 0);
-        assert_eq!(LatenessHistogram::bucket_of(999), 0);
-        assert_eq!(LatenessHistogram::bucket_of(1_000), 1);
-        assert_eq!(LatenessHistogram::bucket_of(1_999), 1);
-        assert_eq!(LatenessHistogram::bucket_of(2_000), 2);
-        assert_eq!(
-            LatenessHistogram::bucket_of(u64::MAX),
-            HISTOGRAM_BUCKETS - 1
-        );
-        // Every lateness lies below its bucket's upper bound.
-        for ns in [0, 5, 1_000, 3_500, 1_000_000, 16_383_999] {
-            let k = LatenessHistogram::bucket_of(ns);
-            assert!(
-                Duration::from_nanos(ns) < LatenessHistogram::upper_bound(k),
-                "{ns}"
-            );
-            assert!(k == 0 || Duration::from_nanos(ns) >= LatenessHistogram::upper_bound(k - 1));
-        }
-        let mut h = LatenessHistogram::default();
-        h.counts[0] = 90;
-        h.counts[4] = 9;
-        h.counts[10] = 1;
-        assert_eq!(h.quantile_upper_bound(0.5), Some(Duration::from_micros(1)));
-        assert_eq!(
-            h.quantile_upper_bound(0.95),
-            Some(Duration::from_micros(16))
-        );
-        assert_eq!(
-            h.quantile_upper_bound(1.0),
-            Some(Duration::from_micros(1024))
-        );
-        assert_eq!(LatenessHistogram::default().quantile_upper_bound(0.5), None);
     }
 }

@@ -12,25 +12,11 @@ fn logger(log: &Log, name: &'static str) -> impl FnMut(Time) + 'static {
 
 fn three_rates(log: &Log) -> Executor<'static> {
     let mut ex = Executor::new(Time::ZERO);
-    let r = RatesConfig::default();
-    ex.add(
-        "control",
-        RatesConfig::period(r.control_hz),
-        logger(log, "control"),
-    )
-    .unwrap();
-    ex.add(
-        "tracking",
-        RatesConfig::period(r.tracking_hz),
-        logger(log, "tracking"),
-    )
-    .unwrap();
-    ex.add(
-        "logic",
-        RatesConfig::period(r.logic_hz),
-        logger(log, "logic"),
-    )
-    .unwrap();
+    // The onboard rates: control 100 Hz, tracking 50 Hz, logic 10 Hz.
+    let ms = Duration::from_millis;
+    ex.add("control", ms(10), logger(log, "control")).unwrap();
+    ex.add("tracking", ms(20), logger(log, "tracking")).unwrap();
+    ex.add("logic", ms(100), logger(log, "logic")).unwrap();
     ex
 }
 
@@ -179,9 +165,8 @@ fn overruns_are_counted_with_a_jumping_clock() {
     );
     assert_eq!(sa.max_lateness, Duration::from_millis(25));
     assert_eq!(sa.max_execution, Duration::from_millis(35));
-    // 7 on-time starts, one 25 ms late (bucket [16.4 ms, ∞)).
-    assert_eq!(sa.lateness_histogram.counts[0], 7);
-    assert_eq!(sa.lateness_histogram.counts[HISTOGRAM_BUCKETS - 1], 1);
+    // 7 on-time starts and one 25 ms late.
+    assert_eq!(sa.total_lateness_ns, 25_000_000);
     // b: 0 on time; release 25 starts at 55 (30 ms late: overrun, 50 skipped); then 75.
     let sb = ex.stats(b).unwrap();
     assert_eq!((sb.runs, sb.overruns, sb.skipped_releases), (3, 1, 1));
@@ -266,17 +251,6 @@ fn realtime_on_the_monotonic_clock() {
     let s = ex.stats(id).unwrap();
     assert_eq!(s.runs, n as u64);
     assert!(s.runs + s.skipped_releases <= 11);
-}
-
-#[test]
-fn rates_config_validates() {
-    assert!(RatesConfig::default().validate().is_ok());
-    let bad = RatesConfig {
-        logic_hz: 0.0,
-        ..Default::default()
-    };
-    assert_eq!(bad.validate().unwrap_err().field, "logic_hz");
-    assert_eq!(RatesConfig::period(100.0), Duration::from_millis(10));
 }
 
 proptest::proptest! {
