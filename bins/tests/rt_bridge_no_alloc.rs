@@ -16,45 +16,10 @@ use cotransport::sim_run::robot_node::{PeerOptions, RobotNode, channels};
 use crossbeam::queue::ArrayQueue;
 use geometry::{Polygon, Vec2};
 use hal::Clock;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
-struct Counting;
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-
-thread_local! {
-    // Const-initialised and without a destructor: reading it never allocates.
-    static COUNT_HERE: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if COUNT_HERE.try_with(Cell::get).unwrap_or(false) {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// SAFETY: forwards to the system allocator, only counting.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
+testalloc::install!();
 
 fn status(robot: u32, stamp: f64) -> Message {
     Message::RobotStatus(RobotStatusMsg {
@@ -120,7 +85,7 @@ fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
             stop: &stop,
         };
         let mut statuses = 0;
-        let (mut counted, mut before) = (0, 0);
+        let mut counted = 0;
         for k in 0..400u64 {
             // The rest of the team and the control logic, outside the counted window.
             clock.advance(Duration::from_millis(10));
@@ -159,13 +124,11 @@ fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
             // Warm-up first: the first publish on a channel keeps its name.
             let measure = k >= 50;
             if measure {
-                before = ALLOCS.load(Ordering::Relaxed);
-                COUNT_HERE.with(|c| c.set(true));
+                testalloc::start();
             }
             let flow = body.tick(&tick);
             if measure {
-                COUNT_HERE.with(|c| c.set(false));
-                counted += ALLOCS.load(Ordering::Relaxed) - before;
+                counted += testalloc::stop();
             }
             assert!(flow.is_continue());
             statuses += rx_status.drain().len();

@@ -3,31 +3,10 @@
 
 use control::executor::{Executor, JumpSleeper};
 use hal::{ManualClock, Time};
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::time::Duration;
 
-/// Counts allocations of the current thread only, so parallel tests do not interfere.
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+testalloc::install!();
 
 #[test]
 fn dispatch_does_not_allocate() {
@@ -46,12 +25,11 @@ fn dispatch_does_not_allocate() {
         }
     })
     .unwrap();
-    let before = ALLOCS.with(|c| c.get());
+    testalloc::start();
     ex.step_until(Time::from_secs_f64(10.0));
     ex.run_realtime(&clock, &mut JumpSleeper, |now| {
         now >= Time::from_secs_f64(30.0)
     });
-    let after = ALLOCS.with(|c| c.get());
-    assert_eq!(after - before, 0);
+    assert_eq!(testalloc::stop(), 0);
     assert!(count.get() > 2000);
 }

@@ -9,59 +9,13 @@ mod world;
 
 use control::robot::{Mode, RobotConfig};
 use geometry::Vec3;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use world::{Formation, World};
 
-struct Counting;
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count_one() {
-    // try_with: the thread-locals may already be gone during thread teardown.
-    let _ = ARMED.try_with(|a| {
-        if a.get() {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_one();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Runs `f` and returns the number of allocations it made on this thread.
-fn count_allocations<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    COUNT.with(|c| c.set(0));
-    ARMED.with(|a| a.set(true));
-    let r = f();
-    ARMED.with(|a| a.set(false));
-    (r, COUNT.with(|c| c.get()))
-}
+testalloc::install!();
 
 #[test]
 fn counting_allocator_sees_allocations() {
-    let (_, n) = count_allocations(|| std::hint::black_box(vec![1u8; 100]));
+    let (_, n) = testalloc::count(|| std::hint::black_box(vec![1u8; 100]));
     assert!(n >= 1);
 }
 
@@ -90,7 +44,7 @@ fn steady_state_push_ticks_do_not_allocate() {
     let mut worst = (0, 0);
     for k in 0..n_ticks {
         world.advance(&mut ctrl);
-        let (report, n) = count_allocations(|| ctrl.tick(&mut world.hal));
+        let (report, n) = testalloc::count(|| ctrl.tick(&mut world.hal));
         assert_eq!(report.transition, None, "steady state");
         total += n;
         if n > worst.1 {

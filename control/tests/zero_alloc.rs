@@ -5,50 +5,8 @@ use control::allocation::{
     ActiveSetAllocator, AllocationConfig, AllocationProblem, ForceAllocator,
 };
 use geometry::Vec3;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-struct Counting;
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        // try_with: the thread-locals may already be gone during thread teardown.
-        let _ = ARMED.try_with(|a| {
-            if a.get() {
-                COUNT.with(|c| c.set(c.get() + 1));
-            }
-        });
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ARMED.try_with(|a| {
-            if a.get() {
-                COUNT.with(|c| c.set(c.get() + 1));
-            }
-        });
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Runs `f` and returns the number of allocations it made on this thread.
-fn count_allocations(f: impl FnOnce()) -> usize {
-    COUNT.with(|c| c.set(0));
-    ARMED.with(|a| a.set(true));
-    f();
-    ARMED.with(|a| a.set(false));
-    COUNT.with(|c| c.get())
-}
+testalloc::install!();
 
 fn grasp5() -> [Vec3; 5] {
     [
@@ -62,7 +20,7 @@ fn grasp5() -> [Vec3; 5] {
 
 #[test]
 fn counting_allocator_sees_allocations() {
-    let n = count_allocations(|| {
+    let ((), n) = testalloc::count(|| {
         let v = vec![1u8; 100];
         std::hint::black_box(v);
     });
@@ -86,7 +44,7 @@ fn active_set_allocate_does_not_allocate() {
     };
     // Warm-up call (nothing is allocated lazily, but steady state is what is specified).
     solver.allocate(&problem(0), &mut out).unwrap();
-    let n = count_allocations(|| {
+    let ((), n) = testalloc::count(|| {
         for k in 1..2000 {
             // Includes infeasible instances (large f_d) for the box-only fallback path.
             let mut p = problem(k);
@@ -116,7 +74,7 @@ fn hybrid_step_and_kinematics_do_not_allocate() {
         dt: 0.01,
     };
     c.step(&inp).unwrap();
-    let n = count_allocations(|| {
+    let ((), n) = testalloc::count(|| {
         for k in 0..2000 {
             inp.f_meas = 1.0 + (k as f64 * 0.01).sin();
             let out = c.step(&inp).unwrap();

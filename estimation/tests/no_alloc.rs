@@ -3,39 +3,8 @@
 use estimation::*;
 use geometry::Pose2;
 use hal::{ForceSample, SampleStatus, Time, TrackingSample};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-/// Counts allocations of the current thread only, so parallel tests do not interfere.
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> u64 {
-    ALLOCS.with(|c| c.get())
-}
+testalloc::install!();
 
 #[test]
 fn steady_state_ticks_do_not_allocate() {
@@ -48,7 +17,7 @@ fn steady_state_ticks_do_not_allocate() {
     let path = Path::new(poses, 0.15).unwrap();
     let mut tracker = PathTracker::new(PathTrackerConfig::default()).unwrap();
 
-    let before = allocations();
+    testalloc::start();
     let mut sink = 0.0;
     for k in 0..2000u64 {
         let now = Time::from_millis(10 * k);
@@ -85,7 +54,7 @@ fn steady_state_ticks_do_not_allocate() {
             sink += r.reference.x + path.distance_to_point(o.pose.position());
         }
     }
-    let after = allocations();
+    let allocated = testalloc::stop();
     assert!(sink.is_finite());
-    assert_eq!(after - before, 0, "allocations in the steady-state loop");
+    assert_eq!(allocated, 0, "allocations in the steady-state loop");
 }

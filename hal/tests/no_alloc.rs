@@ -4,31 +4,9 @@
 use geometry::Pose2;
 use hal::mock::MockHal;
 use hal::{Clock, LoadCell, Motors, Time, Tracking};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::time::Duration;
 
-/// Counts allocations of the current thread only, so parallel tests do not interfere.
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+testalloc::install!();
 
 #[test]
 fn mock_reads_and_commands_do_not_allocate() {
@@ -43,7 +21,7 @@ fn mock_reads_and_commands_do_not_allocate() {
         );
     }
     mock.motors.set_recording(false);
-    let before = ALLOCS.with(|c| c.get());
+    testalloc::start();
     for _ in 0..1000 {
         mock.clock.advance(Duration::from_millis(10));
         let f = hal.load_cell.read().unwrap();
@@ -52,5 +30,5 @@ fn mock_reads_and_commands_do_not_allocate() {
         let _ = hal.motors.wheel_speeds().unwrap();
         let _ = hal.clock.now();
     }
-    assert_eq!(ALLOCS.with(|c| c.get()) - before, 0);
+    assert_eq!(testalloc::stop(), 0);
 }

@@ -6,28 +6,8 @@ use geometry::{ContactParams, FeasibleSet, Vec3};
 use organization::alpso::{Alpso, AlpsoConfig};
 use organization::problem::FormationProblem;
 use organization::{FormationEvaluator, FormationParams};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+testalloc::install!();
 
 #[test]
 fn evaluation_and_repeated_solves_do_not_allocate() {
@@ -37,14 +17,14 @@ fn evaluation_and_repeated_solves_do_not_allocate() {
     let w = [0.1, 0.5, 0.9, 1.3, 1.7];
     let ahead = [Vec3::new(1.0, 2.0, 0.1)];
     ev.evaluate(&w, Vec3::new(2.0, 0.0, 0.0), &ahead);
-    let before = ALLOCS.load(Ordering::Relaxed);
+    testalloc::start();
     let mut acc = 0.0;
     for k in 0..1000 {
         acc += ev
             .evaluate(&w, Vec3::new(2.0, 0.001 * k as f64, 0.0), &ahead)
             .cost;
     }
-    assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0, "{acc}");
+    assert_eq!(testalloc::stop(), 0, "{acc}");
 
     let mut problem = FormationProblem {
         evaluator: ev,
@@ -54,12 +34,7 @@ fn evaluation_and_repeated_solves_do_not_allocate() {
     };
     let mut solver = Alpso::new(AlpsoConfig::default()).unwrap();
     solver.solve(&mut problem, 1, None).unwrap();
-    let before = ALLOCS.load(Ordering::Relaxed);
-    let r = solver.solve(&mut problem, 2, None).unwrap();
+    let (r, allocated) = testalloc::count(|| solver.solve(&mut problem, 2, None).unwrap());
     // Only the result's `x`.
-    assert!(
-        ALLOCS.load(Ordering::Relaxed) - before <= 1,
-        "evaluations {}",
-        r.evaluations
-    );
+    assert!(allocated <= 1, "evaluations {}", r.evaluations);
 }

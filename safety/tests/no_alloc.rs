@@ -3,36 +3,14 @@
 use geometry::Vec2;
 use hal::Time;
 use safety::*;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-/// Counts allocations of the current thread only, so parallel tests do not interfere.
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+testalloc::install!();
 
 #[test]
 fn checks_and_trips_do_not_allocate() {
     let mut m = SafetyMonitor::new(SafetyConfig::default()).unwrap();
     let obj = [Vec2::new(1.0, 1.0), Vec2::new(1.2, 1.1)];
-    let before = ALLOCS.with(|c| c.get());
+    testalloc::start();
     for k in 0..1000u64 {
         let now = Time::from_millis(10 * k);
         let inp = SafetyInputs {
@@ -49,6 +27,6 @@ fn checks_and_trips_do_not_allocate() {
             m.clear();
         }
     }
-    assert_eq!(ALLOCS.with(|c| c.get()) - before, 0);
+    assert_eq!(testalloc::stop(), 0);
     assert!(!m.is_latched());
 }

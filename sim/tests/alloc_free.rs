@@ -7,41 +7,9 @@ use hal::{LoadCell, Motors, Tracking};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sim::{SimParams, SimRobot, SimWorld, hal_backend::lock};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // Only the test's own thread counts: the harness's threads may allocate at any time.
-    static ARMED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-fn count() {
-    if ARMED.with(|a| a.get()) {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+testalloc::install!();
 
 #[test]
 fn stepping_and_hal_calls_do_not_allocate() {
@@ -62,10 +30,9 @@ fn stepping_and_hal_calls_do_not_allocate() {
     );
     let world = Arc::new(Mutex::new(w.unwrap()));
     let mut hals = SimRobot::all(&world);
-    let mut before = 0;
     for k in 0..6000 {
         if k == 3000 {
-            before = ALLOCS.load(Ordering::Relaxed);
+            testalloc::start();
         }
         lock(&world).step();
         if k % 10 == 0 {
@@ -77,8 +44,5 @@ fn stepping_and_hal_calls_do_not_allocate() {
             }
         }
     }
-    let after = ALLOCS.load(Ordering::Relaxed);
-    ARMED.with(|a| a.set(false));
-    eprintln!("first 3 s: {before}");
-    assert_eq!(after - before, 0, "allocations during 3 s of stepping");
+    assert_eq!(testalloc::stop(), 0, "allocations during 3 s of stepping");
 }
