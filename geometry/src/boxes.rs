@@ -80,11 +80,11 @@ pub enum LayoutError {
 pub enum PaperObject {
     /// 2 × 2 boxes: 560 × 320 mm, 480 g.
     Rectangle,
-    /// Five boxes in a +: 840 × 600 mm, 600 g.
+    /// Five boxes in a +: 840 × 720 mm (a 840 mm bar crossed by a 720 mm one), 600 g.
     Plus,
-    /// Five boxes: a 840 mm bar on a 560 mm stem, 600 g.
+    /// Five boxes: a 840 mm bar on a 560 mm stem (840 × 720 mm), 600 g.
     T,
-    /// Three boxes: a 560 mm bar with one box standing at its left end, 360 g.
+    /// Three boxes: a 560 mm bar with one box standing at its left end (560 × 440 mm), 360 g.
     L,
 }
 
@@ -282,17 +282,22 @@ mod tests {
 
     #[test]
     fn paper_objects_have_expected_outlines() {
+        // Boxes, vertices, and the outer size the doc comments state (m).
         let cases = [
-            (PaperObject::Rectangle, 4, 4),
-            (PaperObject::Plus, 5, 12),
-            (PaperObject::T, 5, 8),
-            (PaperObject::L, 3, 6),
+            (PaperObject::Rectangle, 4, 4, (0.56, 0.32)),
+            (PaperObject::Plus, 5, 12, (0.84, 0.72)),
+            (PaperObject::T, 5, 8, (0.84, 0.72)),
+            (PaperObject::L, 3, 6, (0.56, 0.44)),
         ];
-        for (obj, boxes, vertices) in cases {
+        for (obj, boxes, vertices, (width, height)) in cases {
             let p = outline(&obj.layout()).unwrap();
             assert_eq!(p.len(), vertices, "{obj:?}");
             let expected_area = boxes as f64 * BOX_LENGTH * BOX_WIDTH;
             assert!((p.area() - expected_area).abs() < 1e-12, "{obj:?}");
+            let (lo, hi) = p.bounds();
+            let size = hi - lo;
+            assert!((size.x - width).abs() < 1e-12, "{obj:?}: {size:?}");
+            assert!((size.y - height).abs() < 1e-12, "{obj:?}: {size:?}");
         }
     }
 
