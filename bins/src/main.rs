@@ -1,4 +1,4 @@
-//! `cotransport`: the command-line front end (DESIGN.md §10).
+//! `cotransport`: the command-line front end (docs/architecture.md §10).
 
 use clap::Parser;
 use cotransport::cli::{Cli, run};

@@ -49,7 +49,7 @@ fn writes_metrics_log_and_report() {
         serde_json::from_str(&fs::read_to_string(dir.join(METRICS_FILE)).unwrap()).unwrap();
     assert_eq!(on_disk, metrics);
     assert_eq!(metrics, Metrics::from_log(&log).unwrap());
-    // The DESIGN.md §10 contract names these keys.
+    // The docs/architecture.md §10 contract names these keys.
     let raw: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(dir.join(METRICS_FILE)).unwrap()).unwrap();
     for key in [

@@ -1,6 +1,6 @@
-//! The real-time loop allocates nothing per tick (DESIGN.md §5), proved with a counting global
-//! allocator: the loop machinery with the robot-like tick body (RobotController on the mock HAL
-//! plus the allocation QP). The robot binary's release with its bus traffic is
+//! The real-time loop allocates nothing per tick (docs/architecture.md §5), proved with a counting
+//! global allocator: the loop machinery with the robot-like tick body (RobotController on the mock
+//! HAL plus the allocation QP). The robot binary's release with its bus traffic is
 //! `rt_bridge_no_alloc.rs`.
 
 use cotransport::rt::bench::TickBody;

@@ -1,5 +1,5 @@
-//! Hybrid position/force controller (paper §4.2, DESIGN.md §4): three decoupled PI loops in the
-//! contact frame `c` (origin at the desired contact point, x along the edge's inner normal):
+//! Hybrid position/force controller (paper §4.2, docs/architecture.md §4): three decoupled PI loops
+//! in the contact frame `c` (origin at the desired contact point, x along the edge's inner normal):
 //!
 //! - x (normal) is force-controlled: `v_x = v_obj,x + PI(f_des − f_meas)`;
 //! - y (along the edge) is position-controlled: `v_y = v_obj,y + PI(−y_c)`, `y_c` the robot
@@ -26,10 +26,10 @@ use thiserror::Error;
 ///
 /// Defaults: the force loop closed over a contact of stiffness `k` has the characteristic
 /// polynomial `s² + k·kp·s + k·ki`; `kp = 0.004`, `ki = 0.003` give damping ratios 0.8–1.6 for
-/// k = 500–2000 N/m (DESIGN.md §6: leaf spring + foam) and a loop crossover `k·kp ≤ 8 rad/s`,
-/// low enough for the load cell's 250 ms moving average (~125 ms delay) in the loop. The position
-/// loops `s² + kp·s + ki` are near critical damping (`ki ≈ kp²/4`): poles at ≈ −1 (lateral) and
-/// ≈ −1.5 (orientation) 1/s.
+/// k = 500–2000 N/m (docs/architecture.md §6: leaf spring + foam) and a loop crossover
+/// `k·kp ≤ 8 rad/s`, low enough for the load cell's 250 ms moving average (~125 ms delay) in the
+/// loop. The position loops `s² + kp·s + ki` are near critical damping (`ki ≈ kp²/4`): poles at
+/// ≈ −1 (lateral) and ≈ −1.5 (orientation) 1/s.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct HybridConfig {
@@ -362,8 +362,8 @@ mod tests {
 
     const R_TIP: f64 = 0.15; // robot centre to sensor tip, m
 
-    /// Robot with a first-order velocity lag (τ = 50 ms, DESIGN.md §6) pushing a wall whose
-    /// edge is at x = `edge` (inner normal +x) and moves at `v_wall`; force `k·penetration`.
+    /// Robot with a first-order velocity lag (τ = 50 ms, docs/architecture.md §6) pushing a wall
+    /// whose edge is at x = `edge` (inner normal +x) and moves at `v_wall`; force `k·penetration`.
     struct SpringWall {
         k: f64,
         edge: f64,

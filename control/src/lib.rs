@@ -4,8 +4,8 @@
 //! ([`approach`]), the control logic with the desired-wrench law ([`logic`]), the robot runtime
 //! ([`robot`]) and the scheduled executor.
 //!
-//! Conventions (DESIGN.md §3): SI units, angles wrapped to (−π, π]; frames world `W`, object `S`,
-//! robot `i`, contact `c`.
+//! Conventions (docs/architecture.md §3): SI units, angles wrapped to (−π, π]; frames world `W`,
+//! object `S`, robot `i`, contact `c`.
 
 pub mod allocation;
 pub mod approach;

@@ -3,13 +3,13 @@
 //! deviation retrieved from the path parametrization, but upper bounded").
 //!
 //! The reference is a *carrot* on the path: it advances at `reference_speed` along the path's arc
-//! parameter but never more than `max_lead` ahead of the object's progress (the closest path
-//! point, which never goes backwards). DESIGN.md §4 reads the reference as "progress +
-//! look-ahead"; with pushing-only robots that demands a constant force whenever the object is on
-//! the path, and the object then accelerates until the robots saturate. A carrot moving at a set
-//! speed makes the lag — and so the force — just large enough to keep the object sliding at
-//! that speed, while the lead cap keeps a stopped object (during reorganization) from being
-//! left behind. See docs/control.md.
+//! parameter but never more than `max_lead` ahead of the object's progress (the closest path point,
+//! which never goes backwards). The design first read the reference as "progress + look-ahead"
+//! (docs/design-notes.md); with pushing-only robots that demands a constant force whenever the
+//! object is on the path, and the object then accelerates until the robots saturate. A carrot
+//! moving at a set speed makes the lag — and so the force — just large enough to keep the object
+//! sliding at that speed, while the lead cap keeps a stopped object (during reorganization) from
+//! being left behind. See docs/control.md.
 
 use estimation::{Path, PathTracker, PathTrackerConfig};
 use geometry::{Pose2, Vec2, Vec3, wrap_angle};

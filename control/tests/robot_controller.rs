@@ -1,4 +1,4 @@
-//! One robot through every mode of DESIGN.md §4 "Robot modes" (issue 3, item 6), on the
+//! One robot through every mode of docs/architecture.md §4 "Robot modes" (issue 3, item 6), on the
 //! `MockHal` with a closed-loop fake world (`support/robot_world.rs`): the robot moves by its own
 //! wheel commands, the load cell reads the sensor tip's penetration into the object, tracking
 //! arrives at 50 Hz. Faults: stale tracking, load-cell read errors and NaN samples.

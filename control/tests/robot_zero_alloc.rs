@@ -1,5 +1,5 @@
 //! The whole 100 Hz tick of `RobotController` (estimation + safety + mode machine + allocation
-//! QP + hybrid controller) allocates nothing in steady-state Push (DESIGN.md §5, issue 3
+//! QP + hybrid controller) allocates nothing in steady-state Push (docs/architecture.md §5, issue 3
 //! "Performance"). Counted by a global allocator that is armed per thread and only around
 //! `tick`: the fake world's scripting (queue pushes into the mock) is test scaffolding, not the
 //! loop.

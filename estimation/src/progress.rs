@@ -1,5 +1,5 @@
-//! Progress along the path: the reference pose for the desired wrench (DESIGN.md §4, "Desired
-//! wrench from the path").
+//! Progress along the path: the reference pose for the desired wrench (docs/architecture.md §4,
+//! "Desired wrench from the path").
 //!
 //! Each update searches the closest point (pose metric, see [`crate::path`]) in
 //! `[progress, progress + search_window_m]`; progress becomes the larger of the old progress and

@@ -1,5 +1,5 @@
 //! Where a robot can stand against the object: dilated edges clipped at corners, the feasible set
-//! `I_e` of the paper (Section 3, Fig. 2a; DESIGN.md §4 "Dilated edges and I_e").
+//! `I_e` of the paper (Section 3, Fig. 2a; docs/architecture.md §4 "Dilated edges and I_e").
 //!
 //! Every edge is offset outward by `r = robot_radius + sensor_length`; a robot centre on that
 //! offset line pushes along the edge's inner normal, and its sensor tip — the contact point — is the

@@ -4,9 +4,9 @@
 //! ([`contact`]: the feasible set `I_e`), the grasp map ([`grasp`], [`formation`]) and the
 //! manipulation space ([`zonotope`], [`robustness`]: membership, margin, `J_t`, `J_r`).
 //!
-//! Conventions (DESIGN.md §3): SI units, angles wrapped to (−π, π], vertices counter-clockwise.
-//! Contact geometry and wrenches are in the object frame S (centre of mass at the origin).
-//! See `docs/geometry.md` for the math and the benchmark figures.
+//! Conventions (docs/architecture.md §3): SI units, angles wrapped to (−π, π], vertices
+//! counter-clockwise. Contact geometry and wrenches are in the object frame S (centre of mass at
+//! the origin). See `docs/geometry.md` for the math and the benchmark figures.
 
 pub mod angle;
 pub mod boxes;

@@ -1,5 +1,5 @@
 //! Robustness of a formation for a desired wrench: `J_t` and `J_r` of the paper's cost (3a), read as
-//! ray-exit distances inside the manipulation space (DESIGN.md §4 "Robustness metrics").
+//! ray-exit distances inside the manipulation space (docs/architecture.md §4 "Robustness metrics").
 //!
 //! * `J_t` (N): exit distance from `f_d` along `[f̂_t,des; 0]` — how much more push the formation
 //!   has in the desired direction at the desired torque. The ray keeps `τ = τ_des`, so this is also

@@ -1,5 +1,6 @@
-//! The manipulation space `Z = {G f : 0 ≤ f ≤ f̄}` of a formation (paper Section 3; DESIGN.md §4
-//! "Grasp map and zonotope"), as a centre, merged generators and facet half-spaces.
+//! The manipulation space `Z = {G f : 0 ≤ f ≤ f̄}` of a formation (paper Section 3;
+//! docs/architecture.md §4 "Grasp map and zonotope"), as a centre, merged generators and facet
+//! half-spaces.
 //!
 //! `Z` is the centre `c = ½ Σ f̄_k g_k` plus the symmetric segments `[−h_k, h_k]`, `h_k = ½ f̄_k g_k`.
 //! Parallel **and** anti-parallel generators are merged first: `[−α u, α u] + [−β u, β u]` is

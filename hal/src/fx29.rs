@@ -1,5 +1,5 @@
-//! TE FX29 load cell on I²C (DESIGN.md §8), generic over `embedded_hal::i2c::I2c` so the same
-//! driver runs on a Raspberry Pi (rppal), a Linux i2c-dev, or embedded-hal-mock in tests.
+//! TE FX29 load cell on I²C (docs/architecture.md §8), generic over `embedded_hal::i2c::I2c` so the
+//! same driver runs on a Raspberry Pi (rppal), a Linux i2c-dev, or embedded-hal-mock in tests.
 //!
 //! Protocol: a zero-length write to the address requests a measurement; reading two bytes
 //! returns it big-endian with the status in the top two bits of the first byte

@@ -4,7 +4,8 @@
 //!
 //! Arrays of four are always `[front-left, front-right, rear-left, rear-right]`
 //! ([`WHEEL_FL`], [`WHEEL_FR`], [`WHEEL_RL`], [`WHEEL_RR`]). "Front" is the robot's +x axis, which
-//! is the load cell's sensor axis (DESIGN.md §3); +y points left; angles counter-clockwise.
+//! is the load cell's sensor axis (docs/architecture.md §3); +y points left; angles
+//! counter-clockwise.
 //!
 //! A positive wheel speed (rad/s) turns that wheel so that it alone would drive the robot towards
 //! +x. The rollers form an "X" seen from above (standard Mecanum layout: front-left and rear-right

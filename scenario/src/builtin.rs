@@ -1,5 +1,5 @@
-//! The paper's four experiments (DESIGN.md §7), compiled in from `scenarios/*.toml` so that the
-//! default run needs no file and the files in the repository are the ones tested.
+//! The paper's four experiments (docs/architecture.md §7), compiled in from `scenarios/*.toml` so
+//! that the default run needs no file and the files in the repository are the ones tested.
 
 use crate::{Scenario, ScenarioError};
 

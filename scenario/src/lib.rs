@@ -3,7 +3,7 @@
 //! parameter of the run. A scenario is TOML (`deny_unknown_fields` everywhere) validated on load:
 //! [`Scenario::from_toml_str`] / [`Scenario::load`] return a [`ScenarioError`] naming the bad field.
 //!
-//! The built-in scenarios (the paper's four experiments, DESIGN.md §7) are compiled in
+//! The built-in scenarios (the paper's four experiments, docs/architecture.md §7) are compiled in
 //! ([`builtin`]), so the default run needs no file.
 
 pub mod builtin;

@@ -5,7 +5,7 @@
 //! - [`Plant`]: the physics (1 kHz): object with Coulomb friction and true stiction solved by
 //!   projected Gauss–Seidel on support-point impulses, robots with wheel lag, saturation and
 //!   traction limit, compliant sensor tips, non-penetrating discs.
-//! - [`SimParams`]: every parameter, serde-loadable, defaults from DESIGN.md §6.
+//! - [`SimParams`]: every parameter, serde-loadable, defaults from docs/architecture.md §6.
 //! - [`SimWorld`]: plant + load cells (100 Hz, offset, noise) + tracking (50 Hz, noise, latency,
 //!   dropouts) + the simulated clock, in lockstep.
 //! - [`SimRobot`]: one robot's `hal` backend (Motors, LoadCell, Tracking, Clock) on a

@@ -1,4 +1,5 @@
-//! All simulator parameters in one serde-loadable struct, with the defaults of DESIGN.md §6.
+//! All simulator parameters in one serde-loadable struct, with the defaults of
+//! docs/architecture.md §6.
 
 use geometry::boxes::{BOX_LENGTH, BOX_MASS, BOX_WIDTH};
 use serde::{Deserialize, Serialize};

@@ -33,7 +33,7 @@ fn run(plant: &mut Plant, seconds: f64) {
     }
 }
 
-/// r̄ of a uniform rectangle with half-sides a, b (DESIGN.md §6).
+/// r̄ of a uniform rectangle with half-sides a, b (docs/architecture.md §6).
 fn rbar_rect(a: f64, b: f64) -> f64 {
     let d = (a * a + b * b).sqrt();
     (2.0 * a * b * d + a.powi(3) * ((b + d) / a).ln() + b.powi(3) * ((a + d) / b).ln())

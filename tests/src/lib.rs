@@ -9,7 +9,7 @@ use cotransport::sim_run::{RunOptions, simulate};
 use organization::Registration;
 use scenario::Scenario;
 
-/// The four built-in scenarios' names (DESIGN.md §7).
+/// The four built-in scenarios' names (docs/architecture.md §7).
 pub fn builtin_names() -> Vec<&'static str> {
     scenario::builtin::BUILTIN.iter().map(|(n, _)| *n).collect()
 }

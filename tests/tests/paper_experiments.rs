@@ -1,4 +1,4 @@
-//! The paper's four experiments (DESIGN.md §7, issue 6) as acceptance tests, each on the
+//! The paper's four experiments (docs/architecture.md §7, issue 6) as acceptance tests, each on the
 //! scenario file exactly as it is in `scenarios/`: the transport completes with the object's
 //! path error below 4 cm at most and 1.5 cm in the median, no robot is ever asked for more than
 //! f̄, and on the L-shape along the circle every one of ten seeds succeeds with the robots'

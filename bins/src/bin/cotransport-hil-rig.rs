@@ -1,4 +1,5 @@
-//! `cotransport-hil-rig`: plays the plant for one robot over CAN (DESIGN.md §8, docs/hal.md).
+//! `cotransport-hil-rig`: plays the plant for one robot over CAN (docs/architecture.md §8,
+//! docs/hal.md).
 //!
 //! - `--iface can0` (feature `can`): a one-robot simulated world with the scenario's object;
 //!   answers the robot's wheel commands on the SocketCAN interface with encoder and load-cell

@@ -109,7 +109,7 @@ pub fn analyze(arg: &str, seed: Option<u64>) -> Result<()> {
 }
 
 /// Prints the least number of robots that can exert every path wrench, with the formations.
-/// The last line is the number alone (DESIGN.md §10).
+/// The last line is the number alone (docs/architecture.md §10).
 pub fn robots_needed_cmd(arg: &str, max: usize, seed: Option<u64>) -> Result<()> {
     let s = super::load_scenario(arg)?;
     let set = s.feasible_set()?;

@@ -1,4 +1,4 @@
-//! The `cotransport` command line (DESIGN.md §10).
+//! The `cotransport` command line (docs/architecture.md §10).
 
 pub mod analyze;
 pub mod batch;

@@ -1,8 +1,8 @@
-//! The hardware-in-the-loop rig (DESIGN.md §8): plays the plant for **one** robot on a CAN bus.
-//! It answers the robot's wheel-command frames by driving a simulated robot in a [`sim::SimWorld`]
-//! with an object, and sends back encoder and load-cell frames from the simulator, per the frame
-//! layout of [`hal::can::protocol`] (docs/hal.md): encoders and load cell at
-//! [`RigConfig::feedback_rate_hz`], its drive heartbeat at [`RigConfig::heartbeat_rate_hz`], and
+//! The hardware-in-the-loop rig (docs/architecture.md §8): plays the plant for **one** robot on a
+//! CAN bus. It answers the robot's wheel-command frames by driving a simulated robot in a
+//! [`sim::SimWorld`] with an object, and sends back encoder and load-cell frames from the
+//! simulator, per the frame layout of [`hal::can::protocol`] (docs/hal.md): encoders and load cell
+//! at [`RigConfig::feedback_rate_hz`], its drive heartbeat at [`RigConfig::heartbeat_rate_hz`], and
 //! wheels stopped when the robot has sent neither a command nor a heartbeat for
 //! [`RigConfig::drive_timeout_s`].
 //!

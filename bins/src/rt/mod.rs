@@ -1,5 +1,5 @@
-//! The robot's hard real-time loop (DESIGN.md §5): a periodic loop on its own thread with
-//! SCHED_FIFO priority, memory locked, optional CPU affinity and absolute-deadline sleeps
+//! The robot's hard real-time loop (docs/architecture.md §5): a periodic loop on its own thread
+//! with SCHED_FIFO priority, memory locked, optional CPU affinity and absolute-deadline sleeps
 //! (`clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`), counting overruns and gathering period
 //! jitter statistics without allocating in the loop.
 //!

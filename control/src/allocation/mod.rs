@@ -1,4 +1,4 @@
-//! Force allocation QP (4) of the paper, DESIGN.md §4 "Force allocation QP":
+//! Force allocation QP (4) of the paper, docs/architecture.md §4 "Force allocation QP":
 //!
 //! `min_f ‖G f − f_d‖²_Q + ‖f − f_set‖²_R − q̃ fᵀGᵀf_d`
 //! s.t. `C_⋄ G f ≤ d_⋄` (softened wrench, [`rhombus`]) and `0 ≤ f ≤ f̄`.

@@ -1,4 +1,4 @@
-//! Fixed-rate task executor on the [`hal::Clock`] abstraction (DESIGN.md §5).
+//! Fixed-rate task executor on the [`hal::Clock`] abstraction (docs/architecture.md §5).
 //!
 //! Tasks are registered once with a period and an offset; release `k` of a task is at
 //! `start + offset + k·period`. Two ways to drive them:

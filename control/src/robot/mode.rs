@@ -1,6 +1,6 @@
-//! The robot mode machine (DESIGN.md §4 "Robot modes"), as pure logic: given what the robot
-//! knows this tick, which mode it is in next and why. The controller that acts on the mode lives
-//! in [`super::controller`]; keeping the decision separate makes every transition testable.
+//! The robot mode machine (docs/architecture.md §4 "Robot modes"), as pure logic: given what the
+//! robot knows this tick, which mode it is in next and why. The controller that acts on the mode
+//! lives in [`super::controller`]; keeping the decision separate makes every transition testable.
 
 use safety::StandstillReason;
 use std::fmt;
