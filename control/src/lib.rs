@@ -1,10 +1,11 @@
 #![warn(missing_docs)]
 //! Onboard control: force allocation QP ([`allocation`]), hybrid position/force controller
 //! ([`hybrid`]), Mecanum kinematics ([`kinematics`]), approach-phase MPC and cautious approach
-//! ([`approach`]), desired wrench from the path ([`wrench`]), and the scheduled executor.
+//! ([`approach`]), the control logic with the desired-wrench law ([`logic`]), the robot runtime
+//! ([`robot`]) and the scheduled executor.
 //!
-//! Conventions (DESIGN.md §3): SI units, angles wrapped to (−π, π]; frames world `W`, object `S`,
-//! robot `i`, contact `c`.
+//! Conventions (docs/architecture.md §3): SI units, angles wrapped to (−π, π]; frames world `W`,
+//! object `S`, robot `i`, contact `c`.
 
 pub mod allocation;
 pub mod approach;
@@ -14,4 +15,3 @@ pub mod hybrid;
 pub mod kinematics;
 pub mod logic;
 pub mod robot;
-pub mod wrench;

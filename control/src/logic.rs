@@ -3,13 +3,13 @@
 //! deviation retrieved from the path parametrization, but upper bounded").
 //!
 //! The reference is a *carrot* on the path: it advances at `reference_speed` along the path's arc
-//! parameter but never more than `max_lead` ahead of the object's progress (the closest path
-//! point, which never goes backwards). DESIGN.md §4 reads the reference as "progress +
-//! look-ahead"; with pushing-only robots that demands a constant force whenever the object is on
-//! the path, and the object then accelerates until the robots saturate. A carrot moving at a set
-//! speed makes the lag — and so the force — just large enough to keep the object sliding at
-//! that speed, while the lead cap keeps a stopped object (during reorganization) from being
-//! left behind. See docs/control.md.
+//! parameter but never more than `max_lead` ahead of the object's progress (the closest path point,
+//! which never goes backwards). The design first read the reference as "progress + look-ahead"
+//! (docs/design-notes.md); with pushing-only robots that demands a constant force whenever the
+//! object is on the path, and the object then accelerates until the robots saturate. A carrot
+//! moving at a set speed makes the lag — and so the force — just large enough to keep the object
+//! sliding at that speed, while the lead cap keeps a stopped object (during reorganization) from
+//! being left behind. See docs/control.md.
 //!
 //! On top of the proportional–derivative law the logic feeds forward the object's friction
 //! ([`crate::friction::ObjectLoad::breakaway`]: `μ m g` along the wanted motion, `μ m g r̄` for
@@ -272,9 +272,9 @@ impl ControlLogic {
         }
     }
 
-    /// Desired wrench (in S) that steers `object` to `reference`.
+    /// Desired wrench (in S) that steers `object` to `reference` ([`wrench_law`]).
     pub fn wrench(&self, object: &Pose2, reference: &Pose2, velocity: Vec2, omega: f64) -> Vec3 {
-        law(&self.cfg, &self.load, object, reference, velocity, omega)
+        wrench_law(&self.cfg, &self.load, object, reference, velocity, omega)
     }
 
     /// The object's friction the logic feeds forward.
@@ -304,9 +304,12 @@ impl ControlLogic {
     }
 }
 
-/// The desired wrench (in S) that steers `object` (moving at `velocity`, `omega`) to
-/// `reference`: the bounded proportional–derivative part plus the friction feed-forward.
-pub fn law(
+/// The one desired-wrench law (paper §5: proportional to the deviation, upper bounded), in S:
+/// `f_t,des = sat_F(K_t (p_ref − p_obj) − D_t v) + f_fric`, `τ_des = sat_T(K_τ wrap(θ_ref − θ_obj) − D_τ ω) + τ_fric`
+/// with the object's velocity `velocity`, `omega` (world frame). `sat_F` scales the force to
+/// norm ≤ `max_force` (direction kept), `sat_T` clamps to ±`max_torque`; the friction
+/// feed-forward `(f_fric, τ_fric)` of `load` is added as the module docs describe.
+pub fn wrench_law(
     cfg: &LogicConfig,
     load: &ObjectLoad,
     object: &Pose2,
@@ -341,7 +344,7 @@ pub fn law(
 pub fn demanded_wrench(path: &Path, cfg: &LogicConfig, load: &ObjectLoad, s: f64) -> Vec3 {
     let here = path.pose_at(s);
     let ahead = path.pose_at((s + cfg.max_lead).min(path.length()));
-    law(cfg, load, &here, &ahead, Vec2::zeros(), 0.0)
+    wrench_law(cfg, load, &here, &ahead, Vec2::zeros(), 0.0)
 }
 
 /// The demanded wrench at every `spacing` along the whole path (for `analyze` and
@@ -391,7 +394,7 @@ mod tests {
         let o = Pose2::new(0.0, 0.0, 0.0);
         // 13 N of friction is more than K_t · max_lead = 2.4 N: `Auto` feeds it forward.
         // Far behind the reference (beyond the ramp): μmg + the bounded PD part, along +x.
-        let w = law(
+        let w = wrench_law(
             &cfg,
             &load,
             &o,
@@ -404,7 +407,7 @@ mod tests {
             "{w:?}"
         );
         // Half the lead: half the friction.
-        let w = law(
+        let w = wrench_law(
             &cfg,
             &load,
             &o,
@@ -414,9 +417,12 @@ mod tests {
         );
         assert!((w.x - (6.5 + 40.0 * 0.03)).abs() < 1e-9, "{w:?}");
         // At the reference: nothing.
-        assert_eq!(law(&cfg, &load, &o, &o, Vec2::zeros(), 0.0), Vec3::zeros());
+        assert_eq!(
+            wrench_law(&cfg, &load, &o, &o, Vec2::zeros(), 0.0),
+            Vec3::zeros()
+        );
         // Pure rotation beyond the lead (0.5 rad at ρ = 0.15 m is 7.5 cm): the friction torque.
-        let w = law(
+        let w = wrench_law(
             &cfg,
             &load,
             &o,
@@ -433,7 +439,7 @@ mod tests {
             friction_feedforward: FrictionFeedforward::Off,
             ..LogicConfig::default()
         };
-        let w = law(
+        let w = wrench_law(
             &off,
             &load,
             &o,
@@ -448,13 +454,13 @@ mod tests {
             friction_torque: 0.2,
         };
         let far = Pose2::new(0.06, 0.0, 0.0);
-        let w = law(&cfg, &light, &o, &far, Vec2::zeros(), 0.0);
+        let w = wrench_law(&cfg, &light, &o, &far, Vec2::zeros(), 0.0);
         assert!((w.x - 40.0 * 0.06).abs() < 1e-9);
         let on = LogicConfig {
             friction_feedforward: FrictionFeedforward::On,
             ..LogicConfig::default()
         };
-        let w = law(&on, &light, &o, &far, Vec2::zeros(), 0.0);
+        let w = wrench_law(&on, &light, &o, &far, Vec2::zeros(), 0.0);
         assert!((w.x - (1.4 + 40.0 * 0.06)).abs() < 1e-9);
     }
 
@@ -485,6 +491,27 @@ mod tests {
         let w = l.wrench(&o, &r, Vec2::zeros(), 0.0);
         assert!(w.x.abs() < 1e-12 && (w.y + 6.0).abs() < 1e-12, "{w:?}");
         assert!((w.z - 0.6).abs() < 1e-12);
+    }
+
+    #[test]
+    fn torque_wraps_the_short_way_and_velocity_damps() {
+        let cfg = LogicConfig::default();
+        // −3 − 3 = −6 rad wraps to +0.283 rad: a positive torque (saturated), not a negative one.
+        let w = wrench_law(
+            &cfg,
+            &ObjectLoad::NONE,
+            &Pose2::new(0.0, 0.0, 3.0),
+            &Pose2::new(0.0, 0.0, -3.0),
+            Vec2::zeros(),
+            0.0,
+        );
+        let expected = (cfg.k_tau * wrap_angle(-6.0)).clamp(-cfg.max_torque, cfg.max_torque);
+        assert!(expected > 0.0 && (w.z - expected).abs() < 1e-12, "{w:?}");
+        // On the reference and moving: damping alone, against the motion.
+        let p = Pose2::identity();
+        let w = wrench_law(&cfg, &ObjectLoad::NONE, &p, &p, Vec2::new(0.01, 0.0), 0.02);
+        assert!((w.x + cfg.d_t * 0.01).abs() < 1e-12 && w.y == 0.0);
+        assert!((w.z + cfg.d_tau * 0.02).abs() < 1e-12);
     }
 
     #[test]

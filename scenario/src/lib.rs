@@ -4,7 +4,7 @@
 //! [`Scenario::from_toml_str`] / [`Scenario::load`] return a [`ScenarioError`] naming the bad field.
 //! That validation ([`Scenario::validate`]) is the only one: `check`, `run` and `launch` all run it.
 //!
-//! The built-in scenarios (the paper's four experiments, DESIGN.md §7) are compiled in
+//! The built-in scenarios (the paper's four experiments, docs/architecture.md §7) are compiled in
 //! ([`builtin`]), so the default run needs no file.
 
 pub mod builtin;

@@ -81,10 +81,12 @@ pub struct Scenario {
     /// Control logic (desired wrench from the path).
     #[serde(default)]
     pub logic: control::logic::LogicConfig,
-    /// Force-based organizer (formation synthesis). `problem.f_max` and `problem.d_min` are
-    /// taken from `[robots]` (`max_force`, `min_distance`).
+    /// The organizers: the shared problem (3) (`[organization.problem]`; its `f_max` and
+    /// `d_min` are taken from `[robots]`: `max_force`, `min_distance`) and each organizer's own
+    /// section (`[organization.force]`, …); an untagged `[organization]` is the force-based one's
+    /// (see `organization::registry`).
     #[serde(default)]
-    pub organization: organization::ForceBasedConfig,
+    pub organization: organization::OrganizationConfig,
     /// Onboard runtime of every robot (modes, hybrid controller, QP, filters, safety). The
     /// Mecanum geometry is taken from `[sim]` in simulation, so model and plant agree.
     #[serde(default)]
@@ -112,7 +114,9 @@ pub struct Scenario {
     /// formation cost, a heuristic (paper §3), does not weigh.
     #[serde(default)]
     pub formation_min_hold: Option<f64>,
-    /// The run stops with a standstill when the object's path error exceeds this, m.
+    /// Every robot's safety stops it (a latched standstill, which ends the run) when the
+    /// object's centre of mass, as the robot tracks it, is farther than this from the path, m.
+    /// The one path-error limit: copied into each robot's `safety.path_error_limit_m`.
     #[serde(default = "default_path_error_limit")]
     pub path_error_limit: f64,
 }
@@ -188,6 +192,7 @@ impl Scenario {
         c.safety.workspace.y_min_m = self.lab.min[1];
         c.safety.workspace.x_max_m = self.lab.max[0];
         c.safety.workspace.y_max_m = self.lab.max[1];
+        c.safety.path_error_limit_m = self.path_error_limit;
         Ok(c)
     }
 
@@ -211,12 +216,41 @@ impl Scenario {
         c
     }
 
-    /// The force-based organizer's configuration with the robots' force limit and spacing.
-    pub fn organizer_config(&self) -> organization::ForceBasedConfig {
-        let mut c = self.organization.clone();
-        c.problem.f_max = self.robots.max_force;
-        c.problem.d_min = self.robots.min_distance;
-        c
+    /// Problem (3) of this scenario: the shared `[organization.problem]` with the robots' force
+    /// limit and spacing.
+    pub fn formation_params(&self) -> organization::FormationParams {
+        let mut p = self.organization.problem.clone();
+        p.f_max = self.robots.max_force;
+        p.d_min = self.robots.min_distance;
+        p
+    }
+
+    /// The force-based organizer's configuration (its section, or the defaults) with this
+    /// scenario's problem (3): what `analyze` and `robots-needed` search with.
+    pub fn organizer_config(&self) -> Result<organization::ForceBasedConfig, ScenarioError> {
+        let mut c = self
+            .organization
+            .config::<organization::ForceBasedOrganizer>()
+            .map_err(|e| ScenarioError::invalid("organization", e.to_string()))?;
+        c.problem = self.formation_params();
+        Ok(c)
+    }
+
+    /// Organizer `which` of robot `robot_id` for a run with `seed`, built from its section.
+    pub fn build_organizer(
+        &self,
+        which: &organization::Registration,
+        robot_id: u32,
+        seed: u64,
+    ) -> Result<Box<dyn organization::Organizer>, ScenarioError> {
+        let ctx = organization::registry::BuildContext {
+            robot_id,
+            seed,
+            problem: self.formation_params(),
+        };
+        which
+            .build(&self.organization, &ctx)
+            .map_err(|e| ScenarioError::invalid("organization", e.to_string()))
     }
 
     /// Where robots can push this object.

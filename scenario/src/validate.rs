@@ -54,7 +54,7 @@ impl Scenario {
         self.logic_path()?;
         positive("path_error_limit", self.path_error_limit)?;
         self.check_organizer_timing()?;
-        let organization = self.organizer_config();
+        let organization = self.organizer_config()?;
         organization
             .validate()
             .map_err(|e| ScenarioError::invalid("organization", e.to_string()))?;
@@ -117,6 +117,7 @@ impl Scenario {
             self.robot_config_for_sim()?,
             &object.shape,
             self.robots.contact_params().offset(),
+            self.logic_path()?,
         )
         .map_err(|e| ScenarioError::invalid("robot", e.to_string()))?;
         estimation::PoseFilter::new(self.robot.object_filter.clone())
@@ -137,6 +138,7 @@ impl Scenario {
             self.robot.clone(),
             &object.shape,
             self.robots.contact_params().offset(),
+            self.logic_path()?,
         )
         .map_err(|e| ScenarioError::invalid("robot", e.to_string()))?;
         self.navigation

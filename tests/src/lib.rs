@@ -5,10 +5,11 @@
 
 use cotransport::cli::run::SAMPLE_PERIOD;
 use cotransport::runlog::RunLog;
-use cotransport::sim_run::{OrganizerKind, RunOptions, simulate};
+use cotransport::sim_run::{RunOptions, simulate};
+use organization::Registration;
 use scenario::Scenario;
 
-/// The four built-in scenarios' names (DESIGN.md §7).
+/// The four built-in scenarios' names (docs/architecture.md §7).
 pub fn builtin_names() -> Vec<&'static str> {
     scenario::builtin::BUILTIN.iter().map(|(n, _)| *n).collect()
 }
@@ -28,8 +29,17 @@ pub fn short(name: &str, time_limit: f64) -> Scenario {
     s
 }
 
-/// One simulated run with the sampling of `cotransport run`.
-pub fn simulate_run(s: &Scenario, seed: u64, organizer: OrganizerKind) -> anyhow::Result<RunLog> {
+/// The registered organizer called `name` (`force`, `geometric`, …).
+pub fn organizer(name: &str) -> &'static Registration {
+    organization::registry::find(name).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// One simulated run of `organizer` with the sampling of `cotransport run`.
+pub fn simulate_run(
+    s: &Scenario,
+    seed: u64,
+    organizer: &'static Registration,
+) -> anyhow::Result<RunLog> {
     let opts = RunOptions {
         seed,
         organizer,

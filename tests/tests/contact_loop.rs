@@ -64,7 +64,13 @@ impl Rig {
         let world = wall(&p, start, seed);
         let hal = SimRobot::new(&world, 0).unwrap();
         let preload = cfg.modes.preload;
-        let mut ctrl = RobotController::new(0, cfg, &shape, params.offset()).unwrap();
+        // A path from where the wall stands: its path error stays 0.
+        let path = estimation::Path::new(
+            vec![Pose2::identity(), Pose2::new(1.0, 0.0, 0.0)],
+            estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,
+        )
+        .unwrap();
+        let mut ctrl = RobotController::new(0, cfg, &shape, params.offset(), path).unwrap();
         ctrl.assign(Assignment::new(1, 0, &[place.generator()], &[5.0], place, &[]).unwrap());
         Rig {
             world,

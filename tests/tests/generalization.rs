@@ -4,8 +4,7 @@
 //! the path error below 4 cm and no contact lost outside a reorganization.
 
 use cotransport::metrics::Metrics;
-use cotransport::sim_run::OrganizerKind;
-use cotransport_tests::simulate_run;
+use cotransport_tests::{organizer, simulate_run};
 use scenario::Scenario;
 use std::path::Path;
 
@@ -17,7 +16,7 @@ fn generalization(name: &str) {
         .join("../scenarios/generalization")
         .join(format!("{name}.toml"));
     let s = Scenario::load(&file).unwrap_or_else(|e| panic!("{name}: {e}"));
-    let log = simulate_run(&s, 1, OrganizerKind::Force).unwrap();
+    let log = simulate_run(&s, 1, organizer("force")).unwrap();
     let m = Metrics::from_log(&log).unwrap();
     let line = format!(
         "{name} seed 1: {} ({}) at {:.1} s; path error max {:.2} cm; {} contact losses, {} formation changes",

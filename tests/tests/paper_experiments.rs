@@ -1,4 +1,4 @@
-//! The paper's four experiments (DESIGN.md §7, issue 6) as acceptance tests, each on the
+//! The paper's four experiments (docs/architecture.md §7, issue 6) as acceptance tests, each on the
 //! scenario file exactly as it is in `scenarios/`: the transport completes with the object's
 //! path error below 4 cm at most and 1.5 cm in the median, no robot is ever asked for more than
 //! f̄, and on the L-shape along the circle every one of ten seeds succeeds with the robots'
@@ -9,8 +9,7 @@
 
 use cotransport::metrics::Metrics;
 use cotransport::runlog::RunLog;
-use cotransport::sim_run::OrganizerKind;
-use cotransport_tests::{full, simulate_run};
+use cotransport_tests::{full, organizer, simulate_run};
 
 /// Path error bounds, m.
 const MAX_PATH_ERROR: f64 = 0.04;
@@ -101,7 +100,7 @@ fn orientation_failures(m: &Metrics) -> Vec<String> {
 /// Runs a scenario with its own seed and the force-based organizer and checks the transport.
 fn experiment(name: &str) {
     let s = full(name);
-    let log = simulate_run(&s, s.seed, OrganizerKind::Force).unwrap();
+    let log = simulate_run(&s, s.seed, organizer("force")).unwrap();
     let m = Metrics::from_log(&log).unwrap();
     let line = figures(name, s.seed, &log, &m);
     eprintln!("{line}");
@@ -140,7 +139,7 @@ fn l_circle_ten_seeds() {
                 scope.spawn(move || {
                     chunk
                         .iter()
-                        .map(|&seed| (seed, simulate_run(s, seed, OrganizerKind::Force).unwrap()))
+                        .map(|&seed| (seed, simulate_run(s, seed, organizer("force")).unwrap()))
                         .collect::<Vec<_>>()
                 })
             })

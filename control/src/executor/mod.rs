@@ -1,4 +1,4 @@
-//! Fixed-rate task executor on the [`hal::Clock`] abstraction (DESIGN.md §5).
+//! Fixed-rate task executor on the [`hal::Clock`] abstraction (docs/architecture.md §5).
 //!
 //! Tasks are registered once with a period and an offset; release `k` of a task is at
 //! `start + offset + k·period`. Two ways to drive them:
@@ -15,14 +15,12 @@
 //!
 //! Dispatching is allocation-free: tasks are `Box<dyn Task>` created at registration.
 
-mod rates;
 mod sleeper;
 mod stats;
 mod task;
 
-pub use rates::{RatesConfig, RatesError};
 pub use sleeper::{JumpSleeper, Sleeper, ThreadSleeper};
-pub use stats::{HISTOGRAM_BUCKETS, LatenessHistogram, TaskStats, TimingHandle};
+pub use stats::{TaskStats, TimingHandle};
 pub use task::{Task, TaskId};
 
 use hal::{Clock, Time, time::duration_nanos};
