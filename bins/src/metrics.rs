@@ -192,18 +192,19 @@ impl Metrics {
 /// display after "from → to: ").
 pub const CONTACT_LOST_REASON: &str = ": contact lost";
 
-/// Adoptions that changed the formation: `formation` events ("formation DIGEST adopted: …")
-/// whose digest differs from the previous event's. An event whose text has no digest counts as a
-/// change (it cannot be shown to repeat the one before).
+/// Adoptions that changed the formation: `formation` events ("formation DIGEST adopted: w = …")
+/// whose places (the text after "adopted:") differ from the previous event's. The digest alone
+/// cannot tell: every negotiation round gives a new one, also when it re-adopts the same places.
+/// An event without places counts as a change (it cannot be shown to repeat the one before).
 fn formation_changes(log: &RunLog) -> usize {
     let mut previous: Option<&str> = None;
     let mut changes = 0;
     for e in log.events.iter().filter(|e| e.kind == "formation") {
-        let digest = e.text.split_whitespace().nth(1);
-        if digest.is_none() || digest != previous {
+        let places = e.text.split_once("adopted:").map(|(_, w)| w.trim());
+        if places.is_none() || places != previous {
             changes += 1;
         }
-        previous = digest;
+        previous = places;
     }
     changes
 }

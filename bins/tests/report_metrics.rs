@@ -291,7 +291,7 @@ fn contact_losses_and_formation_changes_are_counted_from_the_events() {
             0.4,
             None,
             "formation",
-            "formation 00000000000000aa adopted: w = [0.1]",
+            "formation 00000000000000cc adopted: w = [0.1]",
         ),
         ev(0.5, Some(1), "mode", "contact → approach: contact lost"),
         ev(

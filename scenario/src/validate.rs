@@ -45,10 +45,11 @@ impl Scenario {
                 ),
             ));
         }
-        self.check_sections_as_given(&object)?;
+        // The logic first: the robot's controller is built on the logic's path parameter.
         self.logic
             .validate()
             .map_err(|e| ScenarioError::invalid(format!("logic.{}", e.field), e.to_string()))?;
+        self.check_sections_as_given(&object)?;
         control::logic::ControlLogic::new(self.logic.clone(), path.clone(), self.object_load()?)
             .map_err(|e| ScenarioError::invalid("logic", e.to_string()))?;
         self.logic_path()?;
