@@ -157,12 +157,12 @@ impl Metrics {
             .position(|s| s.robots.iter().all(|r| r.mode == MODE_PUSH));
         let end_t = log.outcome.completion_time.unwrap_or(f64::INFINITY);
         let outside_push_share = all_push.map(|i| {
-            let after: Vec<_> = log.samples[i..].iter().filter(|s| s.t <= end_t).collect();
-            let outside = after
-                .iter()
-                .filter(|s| s.robots.iter().any(|r| r.mode != MODE_PUSH))
-                .count();
-            outside as f64 / after.len().max(1) as f64
+            let (mut all, mut outside) = (0usize, 0usize);
+            for s in log.samples[i..].iter().filter(|s| s.t <= end_t) {
+                all += 1;
+                outside += usize::from(s.robots.iter().any(|r| r.mode != MODE_PUSH));
+            }
+            outside as f64 / all.max(1) as f64
         });
         Ok(Metrics {
             path_error_max_m: max(from_push),

@@ -277,11 +277,6 @@ impl ControlLogic {
         wrench_law(&self.cfg, &self.load, object, reference, velocity, omega)
     }
 
-    /// The object's friction the logic feeds forward.
-    pub fn load(&self) -> &ObjectLoad {
-        &self.load
-    }
-
     /// The wrenches the path will need from the current reference on: at `lookahead_count`
     /// points `lookahead_spacing` apart, the wrench the logic demands when the object sits on the
     /// path there and the carrot leads by `max_lead`. Writes into `out` (cleared first).

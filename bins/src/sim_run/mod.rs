@@ -45,6 +45,9 @@ pub use crate::sender_ids::LOGIC_ID;
 /// Period of the control logic (the paper's 10 Hz).
 pub const LOGIC_PERIOD: Duration = Duration::from_millis(100);
 
+/// Logic periods between two calls of the progress callback (about one simulated second).
+const PROGRESS_EVERY: u64 = 1000 / LOGIC_PERIOD.as_millis() as u64;
+
 /// A run ends as stuck after this much time with the whole team in Push without
 /// [`NO_PROGRESS_MIN_ADVANCE_M`] of progress, s: at the logic's 2 cm/s reference speed a pushed
 /// object covers a centimetre in half a second, so a minute of pushing without one is no slow
@@ -327,7 +330,7 @@ pub fn simulate(
             .borrow()
             .last
             .map_or((0.0, false), |l| (l.progress, l.finished));
-        if step.is_multiple_of(10) {
+        if step.is_multiple_of(PROGRESS_EVERY) {
             progress(t.as_secs_f64(), p);
         }
         if finished {
