@@ -10,7 +10,5 @@ pub mod lcm_run;
 pub mod metrics;
 pub mod recording;
 pub mod report;
-pub mod rt;
 pub mod runlog;
-pub mod sender_ids;
 pub mod sim_run;

@@ -15,16 +15,16 @@
 //!
 //! A recording is untrusted input: every header field is checked before anything is built
 //! from it, a damaged stretch of the file is skipped to the next event and reported, and a
-//! message counts only from the sender allowed to send it ([`crate::sender_ids`]): truth from
+//! message counts only from the sender allowed to send it ([`runtime::channels`]): truth from
 //! the world, a status about robot i from robot i's node, the wrench (and its `finished`, only
 //! with the object at the path's end) from the control logic. With the run key
 //! ([`RebuildOptions::key`]) only events whose tag verifies count.
 
 use crate::runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
-use crate::sender_ids::{LOGIC_ID, WORLD_ID, is_robot_node};
-use crate::sim_run::robot_node::channels;
 use comms::Message;
 use comms::wire::decode_message;
+use runtime::channels;
+use runtime::channels::{LOGIC_ID, WORLD_ID, is_robot_node};
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 use std::path::Path;
@@ -925,10 +925,10 @@ mod tests {
 #[cfg(test)]
 mod rebuild_tests {
     use super::*;
-    use crate::sender_ids::robot_node_id;
     use comms::auth::RunKey;
     use comms::wire::{Header, encode_message};
     use comms::{DesiredWrenchMsg, RobotStatusMsg, TrackedRobot, TrackingMsg};
+    use runtime::channels::robot_node_id;
     use std::collections::BTreeMap;
 
     const PREFIX: &str = "R/";

@@ -8,12 +8,12 @@
 
 use control::robot::{Assignment, Mode, RobotConfig, RobotController, TickReport};
 use cotransport::hil::loopback::{Loopback, LoopbackSetup};
-use cotransport::rt::{RtConfig, RtLoop, Tick};
 use embedded_hal::i2c::{ErrorKind, ErrorType, I2c, NoAcknowledgeSource, Operation};
 use geometry::{ContactParams, FeasibleSet, Polygon, Pose2, Vec2};
 use hal::fx29::{Fx29, Fx29Config};
 use hal::mock::{MockHal, MockMotors, MockTracking, MotorCommandKind};
 use hal::{Clock, Hal, LoadCell, ManualClock};
+use runtime::rt::{RtConfig, RtLoop, Tick};
 use safety::StandstillReason;
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -119,7 +119,7 @@ impl<L: LoadCell> MockRobot<L> {
             RobotConfig::default(),
             &shape,
             params.offset(),
-            cotransport::rt::bench::object_path(),
+            runtime::rt::bench::object_path(),
         )
         .unwrap();
         let target = set.closest(Vec2::new(-1.0, 0.0)).unwrap();
@@ -143,7 +143,7 @@ impl<L: LoadCell> MockRobot<L> {
             self.mock.tracking.push_poses(
                 now,
                 Pose2::new(0.8, 1.5, 0.0),
-                cotransport::rt::bench::OBJECT,
+                runtime::rt::bench::OBJECT,
             );
             self.last_frame = Some(now);
         }

@@ -10,12 +10,13 @@ use comms::{Bus, DesiredWrenchMsg, InProcessNetwork, Message};
 use control::robot::{Assignment, Mode, RobotController};
 use cotransport::hil::{HilRig, RigConfig, run_wall_clock};
 use cotransport::lcm_run::robot::{NodeRtIo, NodeRtOptions, NodeRtReport, run_node_rt};
-use cotransport::rt::RtConfig;
-use cotransport::sim_run::robot_node::{RobotNode, channels};
 use geometry::{Pose2, Vec2};
 use hal::can::{CanNode, CanNodeConfig, InMemoryBus};
 use hal::{Hal, MonotonicClock};
 use rand::SeedableRng;
+use runtime::channels;
+use runtime::nodes::robot::RobotNode;
+use runtime::rt::RtConfig;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -77,8 +78,8 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
     let (rt_bus, pump) = bridge(Box::new(net.endpoint(100)), BridgeConfig::default()).unwrap();
     let mut node = RobotNode::new(0, 1, ctrl, Hal::new(m, l, t, clock), Box::new(rt_bus)).unwrap();
     let rx_assign = net.endpoint(100).subscribe("ASSIGNMENT_0").unwrap();
-    // The wrench counts only from the control logic's id (cotransport::sender_ids).
-    let mut logic = net.endpoint(cotransport::sender_ids::LOGIC_ID);
+    // The wrench counts only from the control logic's id (runtime::channels).
+    let mut logic = net.endpoint(runtime::channels::LOGIC_ID);
     let mut rx_status = logic.subscribe(channels::STATUS).unwrap();
     let f = target.generator() * 2.0;
 

@@ -10,13 +10,14 @@ use comms::bridge::{BridgeConfig, bridge};
 use comms::{Bus, DesiredWrenchMsg, InProcessNetwork, Message, RobotStatusMsg};
 use control::robot::{Assignment, RobotConfig, RobotController, TickReport};
 use cotransport::lcm_run::robot::NodeRtBody;
-use cotransport::rt::Tick;
-use cotransport::rt::bench::{OBJECT, ROBOT, object_path, one_frame_per_tick};
-use cotransport::sender_ids::{LOGIC_ID, robot_node_id};
-use cotransport::sim_run::robot_node::{PeerOptions, RobotNode, channels};
 use crossbeam::queue::ArrayQueue;
 use geometry::{Polygon, Vec2};
 use hal::Clock;
+use runtime::channels;
+use runtime::channels::{LOGIC_ID, robot_node_id};
+use runtime::nodes::robot::{PeerOptions, RobotNode};
+use runtime::rt::Tick;
+use runtime::rt::bench::{OBJECT, ROBOT, object_path, one_frame_per_tick};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 

@@ -3,8 +3,8 @@
 //! HAL plus the allocation QP). The robot binary's release with its bus traffic is
 //! `rt_bridge_no_alloc.rs`.
 
-use cotransport::rt::bench::TickBody;
-use cotransport::rt::{RtConfig, RtLoop};
+use runtime::rt::bench::TickBody;
+use runtime::rt::{RtConfig, RtLoop};
 use std::ops::ControlFlow;
 use std::time::Duration;
 

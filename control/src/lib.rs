@@ -9,7 +9,6 @@
 
 pub mod allocation;
 pub mod approach;
-pub mod executor;
 pub mod friction;
 pub mod hybrid;
 pub mod kinematics;

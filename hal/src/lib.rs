@@ -37,4 +37,4 @@ pub use motors::{
 };
 pub use robot::{Hal, RobotHal};
 pub use time::Time;
-pub use tracking::{Tracking, TrackingSample};
+pub use tracking::{Tracking, TrackingFrame, TrackingSample};

@@ -32,3 +32,19 @@ impl<T: Tracking + ?Sized> Tracking for Box<T> {
         (**self).poll()
     }
 }
+
+/// One frame of the motion-capture system: every tracked body at one capture time (the
+/// simulator produces them; over LCM they arrive on the `TRACKING` channel).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackingFrame {
+    /// Capture time.
+    pub stamp: Time,
+    /// Delivery time (capture + latency).
+    pub delivered: Time,
+    /// Sequence number, counting from 1.
+    pub seq: u64,
+    /// Object pose, `None` when it dropped out of this frame.
+    pub object: Option<Pose2>,
+    /// Robot poses by robot index, `None` for dropouts.
+    pub robots: Vec<Option<Pose2>>,
+}

@@ -25,9 +25,10 @@ pub mod support;
 pub mod tracking;
 pub mod world;
 
+pub use hal::TrackingFrame;
 pub use hal_backend::{SharedWorld, SimRobot};
 pub use mecanum::MecanumGeometry;
 pub use params::{SimError, SimParams};
 pub use plant::{ExternalLoad, ObjectState, Plant, RobotState};
-pub use tracking::{TrackingFrame, TrackingModel};
+pub use tracking::TrackingModel;
 pub use world::SimWorld;

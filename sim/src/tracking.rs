@@ -4,24 +4,9 @@
 
 use crate::SimParams;
 use geometry::Pose2;
-use hal::Time;
+use hal::{Time, TrackingFrame};
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
-
-/// One captured frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrackingFrame {
-    /// Capture time.
-    pub stamp: Time,
-    /// Delivery time (capture + latency).
-    pub delivered: Time,
-    /// Sequence number, counting from 1.
-    pub seq: u64,
-    /// Object pose, `None` when it dropped out of this frame.
-    pub object: Option<Pose2>,
-    /// Robot poses by robot index, `None` for dropouts.
-    pub robots: Vec<Option<Pose2>>,
-}
 
 /// The tracking model. All buffers are allocated up front: capturing and delivering allocate
 /// nothing.

@@ -4,9 +4,10 @@
 //! cells convert and the tracking system capture and deliver whatever is due at the new time.
 
 use crate::load_cell::{LoadCellModel, SimRng};
-use crate::tracking::{TrackingFrame, TrackingModel};
+use crate::tracking::TrackingModel;
 use crate::{Plant, SimError, SimParams};
 use geometry::{Polygon, Pose2};
+use hal::TrackingFrame;
 use hal::{Clock, ManualClock, Time, WheelReading};
 use rand::SeedableRng;
 

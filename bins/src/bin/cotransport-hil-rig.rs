@@ -11,7 +11,7 @@ use anyhow::Result;
 use clap::Parser;
 use cotransport::hil::loopback::{Loopback, LoopbackSetup};
 use cotransport::hil::{RigConfig, run_wall_clock};
-use cotransport::rt::{RtConfig, RtLoop};
+use runtime::rt::{RtConfig, RtLoop};
 use std::ops::ControlFlow;
 use std::sync::atomic::AtomicBool;
 
@@ -90,7 +90,7 @@ fn loopback(args: &Args, s: scenario::Scenario) -> Result<()> {
         lb.rig.stats()
     );
     if args.rt_report {
-        cotransport::rt::report_to_stderr(&report);
+        runtime::rt::report_to_stderr(&report);
     }
     Ok(())
 }
@@ -129,7 +129,7 @@ fn on_iface(args: &Args, s: scenario::Scenario, iface: &str) -> Result<()> {
     let (stats, report) = run_wall_clock(&mut rig, rt, args.seconds, &stop)?;
     println!("rig: {stats:?}");
     if args.rt_report {
-        cotransport::rt::report_to_stderr(&report);
+        runtime::rt::report_to_stderr(&report);
     }
     Ok(())
 }

@@ -1,8 +1,8 @@
 //! `cotransport rt-report`: the real-time loop's period jitter on this machine.
 
-use crate::rt::bench::{BenchOptions, measure};
-use crate::rt::{RtConfig, os};
 use anyhow::Result;
+use runtime::rt::bench::{BenchOptions, measure};
+use runtime::rt::{RtConfig, os};
 
 /// The options of `cotransport rt-report` (docs/cli.md).
 #[derive(Debug, Clone, Copy, clap::Args)]

@@ -371,14 +371,14 @@ impl<B: CanBus> HilRig<B> {
 /// real-time loop) until `seconds` have passed (`None`: until `stop` is set).
 pub fn run_wall_clock<B: CanBus + Send>(
     rig: &mut HilRig<B>,
-    rt: crate::rt::RtConfig,
+    rt: runtime::rt::RtConfig,
     seconds: Option<f64>,
     stop: &std::sync::atomic::AtomicBool,
-) -> anyhow::Result<(RigStats, crate::rt::RtReport)> {
+) -> anyhow::Result<(RigStats, runtime::rt::RtReport)> {
     use std::ops::ControlFlow;
     use std::sync::atomic::Ordering;
     let ticks = seconds.map(|s| (s * rt.rate_hz).round() as u64);
-    let lp = crate::rt::RtLoop::new(rt)?;
+    let lp = runtime::rt::RtLoop::new(rt)?;
     let mut failure = None;
     let report = lp.run(|tick| {
         if let Err(e) = rig.step() {
@@ -546,7 +546,7 @@ mod tests {
         let stop = std::sync::atomic::AtomicBool::new(false);
         let (stats, report) = run_wall_clock(
             &mut rig,
-            crate::rt::RtConfig {
+            runtime::rt::RtConfig {
                 rate_hz: 1000.0,
                 priority: None,
                 cpu: None,

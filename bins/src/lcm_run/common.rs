@@ -1,13 +1,13 @@
 //! What every process of a multi-process run shares: its command-line arguments, channel names,
 //! the stop signal, a bus shared by two users of one process, and tracking frames from LCM.
 
-use crate::sim_run::node_io::TrackingSource;
 use anyhow::{Context, Result};
 use comms::auth::RunKey;
 use comms::lcm::{LcmBus, LcmConfig};
 use comms::{Bus, BusError, Message, Receiver, RobotId};
 use geometry::Pose2;
 use hal::{Clock, MonotonicClock, Time, Tracking, TrackingSample};
+use runtime::nodes::io::TrackingSource;
 use sim::TrackingFrame;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,7 +15,7 @@ use std::sync::{Arc, Mutex};
 
 /// Motion-capture frames, world → everyone.
 pub const TRACKING: &str = "TRACKING";
-pub use crate::sender_ids::{RECORDER_ID, WORLD_ID, organizer_id, robot_node_id as robot_id};
+pub use runtime::channels::{RECORDER_ID, WORLD_ID, organizer_id, robot_node_id as robot_id};
 
 /// Wheel commands for robot `i`, robot → world.
 pub fn wheel_channel(i: usize) -> String {

@@ -66,7 +66,7 @@ impl LcmRobotHal {
         while let Some(env) = self.rx_sensors.try_recv() {
             if let Message::RobotSensors(m) = env.msg
                 && m.robot as usize == self.index
-                && env.sender == crate::sender_ids::WORLD_ID
+                && env.sender == runtime::channels::WORLD_ID
             {
                 self.offset.observe(now, env.sent_at);
                 let fs = self.offset.local(now, m.force_stamp);

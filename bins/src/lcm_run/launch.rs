@@ -10,10 +10,10 @@ use super::common::{ProcessArgs, RECORDER_ID, WORLD_ID, install_stop_handler, st
 use crate::metrics::Metrics;
 use crate::recording::{LogWriter, RUN_HEADER, RecordedHeader, WORLD_TRUTH, parse_events};
 use crate::runlog::RunHeader;
-use crate::sender_ids::{LOGIC_ID, is_robot_node};
 use anyhow::{Context, Result, bail};
 use comms::Message;
 use comms::wire::decode_message;
+use runtime::channels::{LOGIC_ID, is_robot_node};
 use std::io::BufWriter;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -154,7 +154,7 @@ pub const LCM_MAX_CHANNEL: usize = 63;
 
 /// Every channel a launched run of `s` uses, without the prefix.
 pub fn run_channels(s: &scenario::Scenario) -> Vec<String> {
-    use crate::sim_run::robot_node::channels;
+    use runtime::channels;
     let mut names: Vec<String> = [
         RUN_HEADER,
         WORLD_TRUTH,
@@ -346,7 +346,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                     world_t = t.stamp;
                     world_object = t.object.or(world_object);
                 }
-                (crate::sim_run::robot_node::channels::STATUS, Message::RobotStatus(st))
+                (runtime::channels::STATUS, Message::RobotStatus(st))
                     if is_robot_node(h.sender, st.robot) =>
                 {
                     if let Some(m) = modes.get_mut(st.robot as usize) {
@@ -357,7 +357,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                         all_push_at = Some(world_t);
                     }
                 }
-                (crate::sim_run::robot_node::channels::WRENCH, Message::DesiredWrench(w))
+                (runtime::channels::WRENCH, Message::DesiredWrench(w))
                     if w.finished && stop_at.is_none() && h.sender == LOGIC_ID =>
                 {
                     // Only with the object really at the end: a `finished` sent earlier is
@@ -368,7 +368,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                         early_finish += 1;
                     }
                 }
-                (crate::sim_run::robot_node::channels::STANDSTILL, Message::Standstill(st))
+                (runtime::channels::STANDSTILL, Message::Standstill(st))
                     if stop_at.is_none() && st.source == h.sender =>
                 {
                     // Record half a second more: the others' reaction is part of the run.

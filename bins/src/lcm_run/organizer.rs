@@ -6,13 +6,13 @@ use super::common::{
     LcmTracking, ProcessArgs, SharedBus, TRACKING, assignment_channel, install_stop_handler,
     organizer_id, stop_requested,
 };
-use crate::sim_run::node_io::AssignmentSink;
-use crate::sim_run::organizer_node::{OrganizerNode, OrganizerNodeParts};
 use anyhow::Result;
 use comms::{AssignmentMsg, Bus, Message};
-use control::executor::{Sleeper, ThreadSleeper};
 use geometry::{ContactPoint, Vec2, Vec3};
 use hal::{Clock, MonotonicClock, Time};
+use runtime::executor::{Sleeper, ThreadSleeper};
+use runtime::nodes::io::AssignmentSink;
+use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 

@@ -6,7 +6,7 @@
 //! Its hardware ([`HalKind`]): `lcm-sim` (default), a simulated robot in the world process over
 //! LCM ([`super::hal::LcmRobotHal`]), ticked when a load-cell sample arrives; or real hardware,
 //! `can` (motors and load cell over SocketCAN, [`hal::can::CanNode`]) or `rpi` (the Raspberry Pi
-//! backend, [`hal::rpi`]), ticked by the hard real-time loop [`crate::rt::RtLoop`] at 100 Hz,
+//! backend, [`hal::rpi`]), ticked by the hard real-time loop [`runtime::rt::RtLoop`] at 100 Hz,
 //! tracking from motion capture over LCM ([`LcmRobotTracking`]) or, against the HIL rig, from
 //! its CAN pose frames.
 
@@ -15,9 +15,6 @@ use super::common::{
     robot_id, stop_requested,
 };
 use super::hal::LcmRobotHal;
-use crate::sim_run::LOGIC_ID;
-use crate::sim_run::logic_node::LogicNode;
-use crate::sim_run::robot_node::{PeerOptions, RobotNode};
 use anyhow::{Context, Result};
 use comms::bridge::{BridgeConfig, BridgeCounts, Pump, RtBus};
 use comms::{AssignmentMsg, Bus, Message, Receiver};
@@ -27,6 +24,9 @@ use crossbeam::queue::ArrayQueue;
 use estimation::PoseFilter;
 use geometry::{FeasibleSet, Vec2, Vec3};
 use hal::{Clock, MonotonicClock, Motors, RobotHal};
+use runtime::channels::LOGIC_ID;
+use runtime::nodes::logic::LogicNode;
+use runtime::nodes::robot::{PeerOptions, RobotNode};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -120,8 +120,8 @@ pub struct HwArgs {
 
 impl HwArgs {
     /// The real-time loop's configuration: 100 Hz with the options given.
-    pub fn rt_config(&self) -> crate::rt::RtConfig {
-        crate::rt::RtConfig {
+    pub fn rt_config(&self) -> runtime::rt::RtConfig {
+        runtime::rt::RtConfig {
             rate_hz: 100.0,
             priority: Some(self.rt_priority.unwrap_or(DEFAULT_RT_PRIORITY)).filter(|p| *p > 0),
             cpu: self.cpu,
@@ -264,7 +264,7 @@ impl AssignmentInbox {
         while let Some(env) = rx.try_recv() {
             if let Message::Assignment(m) = env.msg
                 && m.robot as usize == self.index
-                && env.sender == crate::sender_ids::organizer_id(self.index)
+                && env.sender == runtime::channels::organizer_id(self.index)
                 && self.last.as_ref() != Some(&m)
             {
                 match assignment_from(set, &m) {
@@ -556,7 +556,7 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         "robot stopped"
     );
     if hw.rt_report {
-        crate::rt::report_to_stderr(&report.rt);
+        runtime::rt::report_to_stderr(&report.rt);
     }
     Ok(())
 }
@@ -586,7 +586,7 @@ pub struct NodeRtIo<'a> {
 #[derive(Debug, Clone)]
 pub struct NodeRtReport {
     /// The loop's timing.
-    pub rt: crate::rt::RtReport,
+    pub rt: runtime::rt::RtReport,
     /// The bridge's traffic and drops.
     pub bridge: BridgeCounts,
     /// Tick events (mode changes, standstills) the logging queue had no room for.
@@ -615,7 +615,7 @@ pub struct NodeRtBody<'a, H, C> {
 impl<H: RobotHal, C: Clock> NodeRtBody<'_, H, C> {
     /// The loop's timing to safety, queued assignments to the controller, one node tick;
     /// `Break` at SIGINT/SIGTERM, `stop` or the tick budget.
-    pub fn tick(&mut self, tick: &crate::rt::Tick) -> ControlFlow<()> {
+    pub fn tick(&mut self, tick: &runtime::rt::Tick) -> ControlFlow<()> {
         if stop_requested()
             || self.stop.load(Ordering::Relaxed)
             || self.ticks.is_some_and(|t| tick.index >= t)
@@ -662,7 +662,7 @@ const SLOW_PERIOD: Duration = Duration::from_millis(100);
 pub fn run_node_rt<H, C>(
     node: &mut RobotNode<H>,
     io: NodeRtIo<'_>,
-    rt: crate::rt::RtConfig,
+    rt: runtime::rt::RtConfig,
     opts: NodeRtOptions<'_>,
     clock: C,
     slow: &mut dyn FnMut(hal::Time),
@@ -671,7 +671,7 @@ where
     H: RobotHal + Send,
     C: Clock + Sync,
 {
-    let rt = crate::rt::RtLoop::new(rt)?;
+    let rt = runtime::rt::RtLoop::new(rt)?;
     let NodeRtOptions { ticks, stop } = opts;
     let NodeRtIo {
         pump,

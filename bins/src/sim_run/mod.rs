@@ -3,24 +3,20 @@
 //! in-process bus, all driven by one [`Executor`] on simulated time — deterministic for a
 //! scenario and a seed.
 
-pub mod logic_node;
-pub mod node_io;
-pub mod organizer_node;
-pub mod robot_node;
-
 use crate::runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use anyhow::{Context, Result};
 use comms::InProcessNetwork;
-use control::executor::Executor;
 use control::logic::ControlLogic;
 use control::robot::{Mode, RobotController};
 use estimation::PoseFilter;
 use hal::Time;
-use logic_node::LogicNode;
 use organization::Registration;
-use organizer_node::{OrganizerNode, OrganizerNodeParts};
 use rand::SeedableRng;
-use robot_node::RobotNode;
+use runtime::executor::Executor;
+use runtime::nodes::logic::LogicNode;
+use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
+use runtime::nodes::robot::RobotNode;
+use runtime::plan::{Role, TeamPlan};
 use scenario::Scenario;
 use sim::{SharedWorld, SimRobot, SimWorld};
 use std::cell::RefCell;
@@ -39,11 +35,11 @@ pub struct RunOptions {
     pub sample_period: f64,
 }
 
-/// The control logic's id on the bus ([`crate::sender_ids`]).
-pub use crate::sender_ids::LOGIC_ID;
+/// The control logic's id on the bus ([`runtime::channels`]).
+pub use runtime::channels::LOGIC_ID;
 
 /// Period of the control logic (the paper's 10 Hz).
-pub const LOGIC_PERIOD: Duration = Duration::from_millis(100);
+pub use runtime::plan::LOGIC_PERIOD;
 
 /// Logic periods between two calls of the progress callback (about one simulated second).
 const PROGRESS_EVERY: u64 = 1000 / LOGIC_PERIOD.as_millis() as u64;
@@ -56,6 +52,12 @@ pub const NO_PROGRESS_LIMIT_S: f64 = 60.0;
 
 /// The advance along the path that restarts the no-progress count, m.
 pub const NO_PROGRESS_MIN_ADVANCE_M: f64 = 0.01;
+
+/// The simulator's motion capture as the nodes' tracking source.
+fn world_tracking(world: &SharedWorld) -> impl FnMut(Time) -> hal::TrackingFrame + use<> {
+    let world = world.clone();
+    move |_now| sim::hal_backend::lock(&world).tracking_frame().clone()
+}
 
 /// Runs one simulated transport. `progress(sim_time_s, path_progress)` is called about once per
 /// simulated second.
@@ -103,7 +105,7 @@ pub fn simulate(
             hal,
             // Robot nodes are 100 + i on the bus; the organizers, which negotiate as members
             // 0..N, are i.
-            Box::new(net.endpoint(crate::sender_ids::robot_node_id(i))),
+            Box::new(net.endpoint(runtime::channels::robot_node_id(i))),
         )?)));
     }
     let mut organizers = Vec::with_capacity(n);
@@ -115,10 +117,10 @@ pub fn simulate(
                 n,
                 organizer: plug_in,
                 negotiation: s.negotiation.clone(),
-                bus: Box::new(net.endpoint(crate::sender_ids::organizer_id(i))),
+                bus: Box::new(net.endpoint(runtime::channels::organizer_id(i))),
                 set: set.clone(),
                 shape: object.shape.clone(),
-                tracking: Box::new(world.clone()),
+                tracking: Box::new(world_tracking(&world)),
                 robot: Box::new(robot.clone()),
                 nav: s.nav_config(),
                 f_max: s.robots.max_force,
@@ -133,7 +135,7 @@ pub fn simulate(
     let logic = Rc::new(RefCell::new(LogicNode::new(
         logic,
         filter,
-        Box::new(world.clone()),
+        Box::new(world_tracking(&world)),
         Box::new(net.endpoint(LOGIC_ID)),
     )));
     let eval_path = s.logic_path()?;
@@ -173,95 +175,114 @@ pub fn simulate(
             },
         )?;
     }
-    for r in &robots {
-        let r = r.clone();
-        let log = log.clone();
-        let stop = stop.clone();
-        exec.add("robot", Duration::from_millis(10), move |t: Time| {
-            let mut node = r.borrow_mut();
-            let rep = node.tick(t);
-            let id = node.index;
-            let ts = t.as_secs_f64();
-            if let Some(tr) = rep.transition {
-                log.borrow_mut().events.push(Event {
-                    t: ts,
-                    robot: Some(id),
-                    kind: "mode".into(),
-                    text: format!("{} → {}: {}", tr.from, tr.to, tr.reason),
-                });
-                if tr.to == Mode::Standstill && stop.borrow().is_none() {
-                    *stop.borrow_mut() = Some(format!("robot {id} standstill: {}", tr.reason));
-                }
+    // The whole team's plan on one executor: every robot's control tick, every organizer's
+    // negotiation and planning, the logic (docs/runtime.md).
+    let plan = TeamPlan::new(n, Duration::from_secs_f64(s.organizer_period));
+    for spec in plan.tasks() {
+        let id = match spec.role {
+            Role::Control(i) => {
+                let r = robots[i].clone();
+                let log = log.clone();
+                let stop = stop.clone();
+                exec.add_with_offset(
+                    spec.role.name(),
+                    spec.period,
+                    spec.offset,
+                    move |t: Time| {
+                        let mut node = r.borrow_mut();
+                        let rep = node.tick(t);
+                        let id = node.index;
+                        let ts = t.as_secs_f64();
+                        if let Some(tr) = rep.transition {
+                            log.borrow_mut().events.push(Event {
+                                t: ts,
+                                robot: Some(id),
+                                kind: "mode".into(),
+                                text: format!("{} → {}: {}", tr.from, tr.to, tr.reason),
+                            });
+                            if tr.to == Mode::Standstill && stop.borrow().is_none() {
+                                *stop.borrow_mut() =
+                                    Some(format!("robot {id} standstill: {}", tr.reason));
+                            }
+                        }
+                        if let Some(ev) = rep.standstill {
+                            log.borrow_mut().events.push(Event {
+                                t: ts,
+                                robot: Some(id),
+                                kind: "safety".into(),
+                                text: format!("{:?}", ev.reason),
+                            });
+                        }
+                    },
+                )?
             }
-            if let Some(ev) = rep.standstill {
-                log.borrow_mut().events.push(Event {
-                    t: ts,
-                    robot: Some(id),
-                    kind: "safety".into(),
-                    text: format!("{:?}", ev.reason),
-                });
+            Role::Negotiation(i) => {
+                let oc = organizers[i].clone();
+                let log_c = log.clone();
+                exec.add_with_offset(
+                    spec.role.name(),
+                    spec.period,
+                    spec.offset,
+                    move |t: Time| {
+                        if let Some(a) = oc.borrow_mut().comm_tick(t) {
+                            let mut l = log_c.borrow_mut();
+                            if i == 0 {
+                                l.events.push(Event {
+                                    t: t.as_secs_f64(),
+                                    robot: None,
+                                    kind: "formation".into(),
+                                    text: format!(
+                                        "formation {:016x} adopted: w = {:?}",
+                                        a.digest,
+                                        a.positions
+                                            .iter()
+                                            .map(|w| (w * 1000.0).round() / 1000.0)
+                                            .collect::<Vec<_>>()
+                                    ),
+                                });
+                            }
+                            if let Some(e) = a.nav_error {
+                                l.events.push(Event {
+                                    t: t.as_secs_f64(),
+                                    robot: Some(i),
+                                    kind: "info".into(),
+                                    text: format!("navigation: {e}"),
+                                });
+                            }
+                        }
+                    },
+                )?
             }
-        })?;
-    }
-    for (i, o) in organizers.iter().enumerate() {
-        let oc = o.clone();
-        let log_c = log.clone();
-        exec.add_with_offset(
-            "organizer-comm",
-            Duration::from_millis(10),
-            Duration::from_millis(5),
-            move |t: Time| {
-                if let Some(a) = oc.borrow_mut().comm_tick(t) {
-                    let mut l = log_c.borrow_mut();
-                    if i == 0 {
-                        l.events.push(Event {
-                            t: t.as_secs_f64(),
-                            robot: None,
-                            kind: "formation".into(),
-                            text: format!(
-                                "formation {:016x} adopted: w = {:?}",
-                                a.digest,
-                                a.positions
-                                    .iter()
-                                    .map(|w| (w * 1000.0).round() / 1000.0)
-                                    .collect::<Vec<_>>()
-                            ),
-                        });
-                    }
-                    if let Some(e) = a.nav_error {
-                        l.events.push(Event {
-                            t: t.as_secs_f64(),
-                            robot: Some(i),
-                            kind: "info".into(),
-                            text: format!("navigation: {e}"),
-                        });
-                    }
-                }
-            },
-        )?;
-        let op = o.clone();
-        let log = log.clone();
-        let period = Duration::from_secs_f64(s.organizer_period);
-        let offset = period.mul_f64(i as f64 / n as f64) + Duration::from_millis(200);
-        exec.add_with_offset("organizer-plan", period, offset, move |t: Time| {
-            if let Err(e) = op.borrow_mut().plan_tick(t) {
-                log.borrow_mut().events.push(Event {
-                    t: t.as_secs_f64(),
-                    robot: Some(i),
-                    kind: "info".into(),
-                    text: format!("organizer: {e}"),
-                });
+            Role::Planning(i) => {
+                let op = organizers[i].clone();
+                let log = log.clone();
+                exec.add_with_offset(
+                    spec.role.name(),
+                    spec.period,
+                    spec.offset,
+                    move |t: Time| {
+                        if let Err(e) = op.borrow_mut().plan_tick(t) {
+                            log.borrow_mut().events.push(Event {
+                                t: t.as_secs_f64(),
+                                robot: Some(i),
+                                kind: "info".into(),
+                                text: format!("organizer: {e}"),
+                            });
+                        }
+                    },
+                )?
             }
-        })?;
-    }
-    {
-        let logic = logic.clone();
-        exec.add_with_offset(
-            "logic",
-            LOGIC_PERIOD,
-            Duration::from_millis(50),
-            move |t: Time| logic.borrow_mut().tick(t),
-        )?;
+            Role::Logic => {
+                let logic = logic.clone();
+                exec.add_with_offset(
+                    spec.role.name(),
+                    spec.period,
+                    spec.offset,
+                    move |t: Time| logic.borrow_mut().tick(t),
+                )?
+            }
+        };
+        exec.set_overrun_policy(id, spec.policy);
     }
     {
         let world = world.clone();
@@ -325,7 +346,9 @@ pub fn simulate(
     let reason = loop {
         t = t.saturating_add(LOGIC_PERIOD);
         step += 1;
-        exec.step_until(t);
+        if let Err(end) = exec.step_until(t) {
+            break format!("the plan ended: {end:?}");
+        }
         let (p, finished) = logic
             .borrow()
             .last

@@ -11,11 +11,11 @@ use std::time::Duration;
 pub struct TaskStats {
     /// Completed runs.
     pub runs: u64,
-    /// Runs that started after their deadline (the next release time).
+    /// Runs that ended after their deadline (the next release time).
     pub overruns: u64,
     /// Overruns in a row up to the latest run (0 after an on-time run).
     pub consecutive_overruns: u32,
-    /// Releases skipped because a run started more than a period late (not run at all).
+    /// Releases skipped because they came due before the previous run ended (not run at all).
     pub skipped_releases: u64,
     /// Start time minus release time of the latest run.
     pub last_lateness: Duration,
@@ -97,13 +97,7 @@ impl TimingHandle {
     }
 
     /// Records the start of a run (before `run` is called, so the task sees its own lateness).
-    pub(crate) fn record_start(
-        &self,
-        release: Time,
-        lateness_ns: u64,
-        overrun: bool,
-        skipped: u64,
-    ) {
+    pub(crate) fn record_start(&self, release: Time, lateness_ns: u64) {
         let s = &self.0;
         s.last_release_ns
             .store(release.as_nanos(), Ordering::Relaxed);
@@ -111,21 +105,23 @@ impl TimingHandle {
         s.max_lateness_ns.fetch_max(lateness_ns, Ordering::Relaxed);
         s.total_lateness_ns
             .fetch_add(lateness_ns, Ordering::Relaxed);
-        s.skipped.fetch_add(skipped, Ordering::Relaxed);
-        if overrun {
-            s.overruns.fetch_add(1, Ordering::Relaxed);
-            let c = s.consecutive.load(Ordering::Relaxed);
-            s.consecutive.store(c.saturating_add(1), Ordering::Relaxed);
-        } else {
-            s.consecutive.store(0, Ordering::Relaxed);
-        }
     }
 
     /// Records the end of a run.
-    pub(crate) fn record_end(&self, execution_ns: u64) {
+    /// Returns the overruns in a row, this one included.
+    pub(crate) fn record_end(&self, execution_ns: u64, overrun: bool, skipped: u64) -> u32 {
         let s = &self.0;
         s.runs.fetch_add(1, Ordering::Relaxed);
+        s.skipped.fetch_add(skipped, Ordering::Relaxed);
+        let consecutive = if overrun {
+            s.overruns.fetch_add(1, Ordering::Relaxed);
+            s.consecutive.load(Ordering::Relaxed).saturating_add(1)
+        } else {
+            0
+        };
+        s.consecutive.store(consecutive, Ordering::Relaxed);
         s.max_execution_ns
             .fetch_max(execution_ns, Ordering::Relaxed);
+        consecutive
     }
 }

@@ -1,22 +1,26 @@
-//! The robot's hard real-time loop (docs/architecture.md §5): a periodic loop on its own thread
-//! with SCHED_FIFO priority, memory locked, optional CPU affinity and absolute-deadline sleeps
-//! (`clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`), counting overruns and gathering period
-//! jitter statistics without allocating in the loop.
+//! The real-time driver (docs/runtime.md): the executor's plan on a thread of its own with
+//! SCHED_FIFO priority, memory locked, optional CPU affinity and absolute-deadline sleeps,
+//! gathering the timing distributions of its hard-deadline task without allocating in the loop.
 //!
 //! ```no_run
-//! use cotransport::rt::{RtConfig, RtLoop};
-//! use std::ops::ControlFlow;
-//! let report = RtLoop::new(RtConfig::default())?.run(|tick| {
-//!     // one controller tick here; tick.loop_timing() feeds safety's overrun watch
-//!     if tick.index >= 1000 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
-//! })?;
-//! cotransport::rt::report_to_stderr(&report);
-//! # Ok::<(), cotransport::rt::RtError>(())
+//! use runtime::executor::OverrunPolicy;
+//! use runtime::rt::{RtConfig, RtDriver};
+//! use std::time::Duration;
+//! let run = RtDriver::new(RtConfig::default())?.run(
+//!     |plan| {
+//!         let control = plan.add("control", Duration::from_millis(10), |_t| { /* one tick */ })?;
+//!         plan.set_overrun_policy(control, OverrunPolicy::Limit(10));
+//!         Ok(control)
+//!     },
+//!     |_now| false,
+//! )?;
+//! runtime::rt::report_to_stderr(&run.report);
+//! # Ok::<(), runtime::rt::RtError>(())
 //! ```
 //!
 //! Each privilege that cannot be had (EPERM when not root and without capabilities) gives one
-//! `tracing::warn!` naming it and the loop runs without it; [`RtReport::privileges`] says what was
-//! in force.
+//! `tracing::warn!` naming it and the plan runs without it; [`RtReport::privileges`] says what
+//! was in force.
 
 pub mod bench;
 pub mod histogram;
@@ -25,6 +29,10 @@ pub mod os;
 pub use histogram::Histogram;
 pub use os::Privilege;
 
+use crate::executor::{
+    Executor, ExecutorError, PlanEnd, Task, TaskError, TaskId, ThreadSleeper, TimingHandle,
+};
+use hal::{Clock, MonotonicClock};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::ops::ControlFlow;
@@ -89,6 +97,12 @@ pub enum RtError {
     /// The loop's thread could not be spawned or panicked.
     #[error("real-time thread: {0}")]
     Thread(String),
+    /// The plan could not be built.
+    #[error("real-time plan: {0}")]
+    Plan(#[from] ExecutorError),
+    /// The plan's builder failed.
+    #[error("real-time plan: {0}")]
+    Build(String),
 }
 
 impl RtConfig {
@@ -123,18 +137,18 @@ impl RtConfig {
     }
 }
 
-/// What one release of the loop knows about its own timing.
+/// What one run of a single-task real-time loop ([`RtLoop`]) knows about its own timing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tick {
-    /// 0 for the first release.
+    /// 0 for the first run.
     pub index: u64,
-    /// The release's deadline (`CLOCK_MONOTONIC`), ns.
+    /// The release time (`CLOCK_MONOTONIC` since the driver's clock origin), ns.
     pub deadline_ns: u64,
-    /// Wake-up time minus deadline, ns (≥ 0).
+    /// Start minus release time, ns (≥ 0).
     pub lateness_ns: u64,
-    /// Releases whose body ended after the next deadline, so far.
+    /// Runs that ended after their deadline, so far.
     pub overruns: u64,
-    /// Overruns in a row up to the previous release (0 after an on-time one).
+    /// Overruns in a row up to the previous run (0 after an on-time one).
     pub consecutive_overruns: u32,
 }
 
@@ -167,11 +181,11 @@ pub struct RtReport {
     pub config: RtConfig,
     /// What was in force.
     pub privileges: Privileges,
-    /// Releases run.
+    /// Runs of the hard-deadline task.
     pub ticks: u64,
-    /// Releases whose body ended after the next deadline.
+    /// Its runs that ended after their deadline (the executor's one rule).
     pub overruns: u64,
-    /// Releases skipped because an overrun ran past them.
+    /// Its releases skipped because a run ran past them.
     pub skipped: u64,
     /// |actual period − nominal period| between consecutive wake-ups.
     pub period_jitter: Histogram,
@@ -277,34 +291,118 @@ pub fn report_to_stderr(report: &RtReport) {
     let _ = writeln!(std::io::stderr(), "{report}");
 }
 
-/// A periodic loop; see the module documentation.
+/// What a real-time run ended with.
+#[derive(Debug)]
+pub struct RtRun {
+    /// Why the plan ended.
+    pub end: PlanEnd,
+    /// The hard-deadline task's timing.
+    pub report: RtReport,
+}
+
+/// The real-time driver; see the module documentation.
 #[derive(Debug, Clone)]
-pub struct RtLoop {
+pub struct RtDriver {
     cfg: RtConfig,
 }
 
-impl RtLoop {
-    /// A loop with a validated configuration.
+impl RtDriver {
+    /// A driver with a validated configuration.
     pub fn new(cfg: RtConfig) -> Result<Self, RtError> {
         cfg.validate()?;
         Ok(Self { cfg })
     }
 
-    /// Runs `body` once per period on a new thread until it returns `Break`; returns the
-    /// timing. The body may borrow from the caller (scoped thread).
-    pub fn run<F>(&self, body: F) -> Result<RtReport, RtError>
+    /// The configuration.
+    pub fn config(&self) -> &RtConfig {
+        &self.cfg
+    }
+
+    /// Builds the plan on a new real-time thread (so its tasks need not be `Send`; they may
+    /// borrow from the caller) and runs it until `stop(now)` or the plan ends; returns the end and
+    /// the timing of the task `build` returns (the hard-deadline one, whose histograms are
+    /// recorded). The plan's first releases are one period of the configuration's rate after
+    /// the thread is ready.
+    pub fn run<'env, B, S>(&self, build: B, stop: S) -> Result<RtRun, RtError>
     where
-        F: FnMut(Tick) -> ControlFlow<()> + Send,
+        B: FnOnce(&mut Executor<'env>) -> Result<TaskId, ExecutorError> + Send + 'env,
+        S: FnMut(hal::Time) -> bool + Send + 'env,
     {
         let cfg = self.cfg.clone();
         std::thread::scope(|s| {
             std::thread::Builder::new()
-                .name("rt-loop".into())
-                .spawn_scoped(s, move || run_here(cfg, body))
+                .name("rt-plan".into())
+                .spawn_scoped(s, move || run_here(cfg, build, stop))
                 .map_err(|e| RtError::Thread(e.to_string()))?
                 .join()
-                .map_err(|_| RtError::Thread("the loop body panicked".into()))
+                .map_err(|_| RtError::Thread("a task of the plan panicked".into()))?
         })
+    }
+}
+
+/// A plan of one task at the configuration's rate on the [`RtDriver`]: the body gets its
+/// [`Tick`] and ends the plan with `Break`. For a process whose whole real-time work is one
+/// periodic body (the robot's 100 Hz tick, the HIL rig's plant step).
+#[derive(Debug, Clone)]
+pub struct RtLoop {
+    driver: RtDriver,
+}
+
+/// The body of an [`RtLoop`] as a task.
+struct TickTask<F> {
+    body: F,
+    timing: TimingHandle,
+    index: u64,
+}
+
+impl<F: FnMut(Tick) -> ControlFlow<()>> Task for TickTask<F> {
+    fn run(&mut self, now: hal::Time) -> Result<(), TaskError> {
+        let s = self.timing.snapshot();
+        let tick = Tick {
+            index: self.index,
+            deadline_ns: now.as_nanos(),
+            lateness_ns: duration_ns(s.last_lateness),
+            overruns: s.overruns,
+            consecutive_overruns: s.consecutive_overruns,
+        };
+        self.index += 1;
+        match (self.body)(tick) {
+            ControlFlow::Continue(()) => Ok(()),
+            ControlFlow::Break(()) => Err(TaskError::Finished("the loop body")),
+        }
+    }
+}
+
+fn duration_ns(d: Duration) -> u64 {
+    u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
+}
+
+impl RtLoop {
+    /// A loop with a validated configuration.
+    pub fn new(cfg: RtConfig) -> Result<Self, RtError> {
+        Ok(Self {
+            driver: RtDriver::new(cfg)?,
+        })
+    }
+
+    /// Runs `body` once per period on a new real-time thread until it returns `Break`; returns
+    /// the timing. The body may borrow from the caller.
+    pub fn run<F>(&self, body: F) -> Result<RtReport, RtError>
+    where
+        F: FnMut(Tick) -> ControlFlow<()> + Send,
+    {
+        let period = Duration::from_nanos(self.driver.config().period_ns());
+        let run = self.driver.run(
+            move |plan| {
+                plan.add_with_timing("rt-loop", period, Duration::ZERO, |timing| TickTask {
+                    body,
+                    timing,
+                    index: 0,
+                })
+            },
+            |_| false,
+        )?;
+        Ok(run.report)
     }
 }
 
@@ -343,72 +441,36 @@ pub(crate) fn apply_privileges(cfg: &RtConfig) -> Privileges {
     }
 }
 
-/// The loop itself, on the calling thread (which it re-prioritises).
-fn run_here<F>(cfg: RtConfig, mut body: F) -> RtReport
+/// The plan, on the calling thread (which it re-prioritises).
+fn run_here<'env, B, S>(cfg: RtConfig, build: B, stop: S) -> Result<RtRun, RtError>
 where
-    F: FnMut(Tick) -> ControlFlow<()>,
+    B: FnOnce(&mut Executor<'env>) -> Result<TaskId, ExecutorError>,
+    S: FnMut(hal::Time) -> bool,
 {
     let privileges = apply_privileges(&cfg);
-    let period = cfg.period_ns();
-    let spin = u64::from(cfg.spin_us) * 1000;
-    let mut report = RtReport {
+    let clock = MonotonicClock::new();
+    let mut plan = Executor::new(clock.now() + Duration::from_nanos(cfg.period_ns()));
+    let hard = build(&mut plan)?;
+    plan.record_histograms(hard);
+    let steal_before = os::steal_time(cfg.cpu);
+    let mut sleeper = ThreadSleeper {
+        spin: Duration::from_micros(u64::from(cfg.spin_us)),
+    };
+    let end = plan.run_realtime(&clock, &mut sleeper, stop);
+    let stats = plan.stats(hard).unwrap_or_default();
+    let h = plan.histograms(hard);
+    let report = RtReport {
+        host_steal: os::steal_since(cfg.cpu, steal_before),
         config: cfg,
         privileges,
-        ticks: 0,
-        overruns: 0,
-        skipped: 0,
-        period_jitter: Histogram::new(),
-        wake_latency: Histogram::new(),
-        execution: Histogram::new(),
-        host_steal: None,
+        ticks: stats.runs,
+        overruns: stats.overruns,
+        skipped: stats.skipped_releases,
+        period_jitter: h.map_or_else(Histogram::new, |h| h.period_jitter.clone()),
+        wake_latency: h.map_or_else(Histogram::new, |h| h.wake_latency.clone()),
+        execution: h.map_or_else(Histogram::new, |h| h.execution.clone()),
     };
-    let steal_before = os::steal_time(report.config.cpu);
-    let mut consecutive = 0u32;
-    let mut deadline = os::now_ns() + period;
-    let mut prev_wake: Option<u64> = None;
-    loop {
-        os::sleep_until_ns(deadline.saturating_sub(spin));
-        let mut wake = os::now_ns();
-        while wake < deadline {
-            std::hint::spin_loop();
-            wake = os::now_ns();
-        }
-        let lateness = wake.saturating_sub(deadline);
-        report.wake_latency.record(lateness);
-        if let Some(p) = prev_wake {
-            report.period_jitter.record((wake - p).abs_diff(period));
-        }
-        prev_wake = Some(wake);
-        let tick = Tick {
-            index: report.ticks,
-            deadline_ns: deadline,
-            lateness_ns: lateness,
-            overruns: report.overruns,
-            consecutive_overruns: consecutive,
-        };
-        let flow = body(tick);
-        let end = os::now_ns();
-        report.execution.record(end.saturating_sub(wake));
-        report.ticks += 1;
-        deadline += period;
-        if end > deadline {
-            report.overruns += 1;
-            consecutive = consecutive.saturating_add(1);
-            // Releases the body ran through are skipped, not run back to back.
-            let behind = (end - deadline) / period;
-            report.skipped += behind;
-            deadline += behind * period;
-            // The jitter between the late wake-up and the next one is not a period.
-            prev_wake = None;
-        } else {
-            consecutive = 0;
-        }
-        if flow.is_break() {
-            break;
-        }
-    }
-    report.host_steal = os::steal_since(report.config.cpu, steal_before);
-    report
+    Ok(RtRun { end, report })
 }
 
 #[cfg(test)]
@@ -449,7 +511,7 @@ mod tests {
     #[test]
     fn a_short_real_run_counts_ticks_and_overruns() {
         // No timing assertions (timing targets belong to `cotransport rt-report`): the counts
-        // and the overrun bookkeeping only.
+        // and the overrun bookkeeping only, with one deliberate overrun of many periods.
         let cfg = RtConfig {
             rate_hz: 500.0,
             priority: None,
@@ -457,30 +519,37 @@ mod tests {
             lock_memory: false,
             spin_us: 100,
         };
-        let mut seen = Vec::with_capacity(200);
-        let report = RtLoop::new(cfg)
+        let run = RtDriver::new(cfg)
             .unwrap()
-            .run(|tick| {
-                seen.push(tick);
-                if tick.index == 50 {
-                    // One deliberate overrun: 3 periods of work.
-                    std::thread::sleep(Duration::from_millis(6));
-                }
-                if tick.index >= 99 {
-                    ControlFlow::Break(())
-                } else {
-                    ControlFlow::Continue(())
-                }
-            })
+            .run(
+                |plan| {
+                    let mut k = 0u32;
+                    plan.add("control", Duration::from_millis(2), move |_t: hal::Time| {
+                        if k == 50 {
+                            std::thread::sleep(Duration::from_millis(20));
+                        }
+                        k += 1;
+                    })
+                },
+                {
+                    let mut n = 0u32;
+                    move |_| {
+                        n += 1;
+                        n > 200
+                    }
+                },
+            )
             .unwrap();
-        assert_eq!(report.ticks, 100);
-        assert_eq!(seen.len(), 100);
+        let report = run.report;
+        assert!(matches!(run.end, PlanEnd::Stopped));
+        assert!(report.ticks >= 100, "{report}");
         assert!(report.overruns >= 1, "{report}");
-        assert!(report.skipped >= 1, "{report}");
-        assert!(seen[51].overruns >= 1 && seen[51].consecutive_overruns >= 1);
-        assert!(seen.windows(2).all(|w| w[1].deadline_ns > w[0].deadline_ns));
-        assert_eq!(report.wake_latency.total(), 100);
-        assert!(report.period_jitter.total() >= 90);
+        assert!(
+            report.skipped >= 5,
+            "a 20 ms run skips at least 9 releases minus lateness: {report}"
+        );
+        assert_eq!(report.wake_latency.total(), report.ticks);
+        assert_eq!(report.execution.total(), report.ticks);
         let text = report.to_string();
         for needle in ["p50", "p99", "p99.9", "max", "overruns"] {
             assert!(text.contains(needle), "{text}");

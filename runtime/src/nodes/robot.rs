@@ -1,21 +1,11 @@
 //! One simulated robot: its onboard controller on the sim HAL, wired to the bus (wrench in,
 //! status out, standstill both ways).
 
+use crate::channels;
 use comms::{Bus, Message, Receiver, RobotStatusMsg, StandstillMsg};
 use control::robot::{Mode, RobotController, TickReport};
 use hal::{RobotHal, Time};
 use safety::ExternalSource;
-use sim::SimRobot;
-
-/// Channels of the running system.
-pub mod channels {
-    /// Robot status broadcasts.
-    pub const STATUS: &str = "ROBOT_STATUS";
-    /// Desired wrench from the control logic.
-    pub const WRENCH: &str = "DESIRED_WRENCH";
-    /// System-wide standstill.
-    pub const STANDSTILL: &str = "STANDSTILL";
-}
 
 /// How a node treats its teammates' statuses when they come from other processes (over LCM);
 /// the in-process run uses the defaults, which leave its behaviour unchanged.
@@ -30,7 +20,7 @@ pub struct PeerOptions {
 }
 
 /// Files a teammate's status in `team` (index = robot) by who sent it: a status about robot i
-/// counts only from robot i's node ([`crate::sender_ids`]), so another sender cannot keep a
+/// counts only from robot i's node ([`crate::channels`]), so another sender cannot keep a
 /// dead robot "alive". `restamp` replaces the sender's stamp (receipt time, s). An older
 /// status than the one filed is dropped. True when filed.
 pub fn file_status(
@@ -41,7 +31,7 @@ pub fn file_status(
     let Message::RobotStatus(mut s) = env.msg else {
         return false;
     };
-    if !crate::sender_ids::is_robot_node(env.sender, s.robot) {
+    if !crate::channels::is_robot_node(env.sender, s.robot) {
         return false;
     }
     let Some(slot) = team.get_mut(s.robot as usize) else {
@@ -58,7 +48,7 @@ pub fn file_status(
 }
 
 /// A robot node.
-pub struct RobotNode<H = SimRobot> {
+pub struct RobotNode<H> {
     /// Index of the robot (slot in the world, position in the member list).
     pub index: usize,
     /// The onboard controller.
@@ -109,21 +99,17 @@ impl<H: RobotHal> RobotNode<H> {
     /// The teammate (index) whose status is older than the silent-peer timeout, if any.
     fn silent_peer(&self, now: Time) -> Option<usize> {
         let limit = self.peers.silent_peer_timeout?;
-        let on_object = matches!(self.ctrl.mode(), Mode::Contact | Mode::Push);
-        if !on_object {
+        if !matches!(self.ctrl.mode(), Mode::Contact | Mode::Push) {
             return None;
         }
-        self.team.iter().enumerate().find_map(|(i, s)| {
-            let s = s.as_ref()?;
-            (i != self.index && now.as_secs_f64() - s.stamp > limit).then_some(i)
-        })
+        crate::team::silent_peer(self.index, &self.team, now.as_secs_f64(), limit)
     }
 
     /// One 100 Hz tick at `now`.
     pub fn tick(&mut self, now: Time) -> TickReport {
         while let Some(env) = self.rx_wrench.try_recv() {
             if let Message::DesiredWrench(w) = env.msg
-                && env.sender == crate::sender_ids::LOGIC_ID
+                && env.sender == crate::channels::LOGIC_ID
             {
                 self.ctrl
                     .set_wrench(geometry::Vec3::new(w.f_d[0], w.f_d[1], w.f_d[2]), now);
@@ -156,44 +142,16 @@ impl<H: RobotHal> RobotNode<H> {
                 }),
             );
         }
-        let me = self.ctrl.status();
-        let ready = me.formation_id.is_some_and(|f| {
-            self.team.iter().enumerate().all(|(i, s)| {
-                if i == self.index {
-                    return true;
-                }
-                s.as_ref().is_some_and(|s| {
-                    s.formation == f
-                        && (s.mode == Mode::Contact.code() || s.mode == Mode::Push.code())
-                        && s.near_target
-                        && now.as_secs_f64() - s.stamp < 0.2
-                })
-            }) && me.near_target
-                && me.in_contact
-        });
+        let ready = crate::team::team_ready(
+            self.index,
+            self.ctrl.status(),
+            &self.team,
+            now.as_secs_f64(),
+        );
         self.ctrl.set_team_ready(ready);
-        // Give way to moving robots with a lower index (a fixed priority cannot deadlock), and
-        // never drive into a teammate that is not navigating: stopped short of it, the robot
-        // stalls and its organizer re-plans the path around it.
         let mut give_way = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];
         let mut standing = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];
-        let (mut k, mut m) = (0, 0);
-        for (i, st) in self.team.iter().enumerate() {
-            let Some(st) = st else { continue };
-            if i == self.index || !st.pose[0].is_finite() || k.max(m) >= give_way.len() {
-                continue;
-            }
-            let p = geometry::Vec2::new(st.pose[0], st.pose[1]);
-            if st.mode == Mode::Navigate.code() {
-                if i < self.index {
-                    give_way[k] = p;
-                    k += 1;
-                }
-            } else {
-                standing[m] = p;
-                m += 1;
-            }
-        }
+        let (k, m) = crate::team::neighbours(self.index, &self.team, &mut give_way, &mut standing);
         self.ctrl.set_standing_teammates(&standing[..m]);
         self.ctrl.set_give_way(&give_way[..k]);
         let report = self.ctrl.tick(&mut self.hal);
@@ -237,7 +195,7 @@ impl<H: RobotHal> RobotNode<H> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sender_ids::robot_node_id;
+    use crate::channels::robot_node_id;
 
     fn env(sender: u32, robot: u32, stamp: f64) -> comms::Envelope {
         comms::Envelope {

@@ -1,10 +1,10 @@
 //! What the nodes read and hand on, independent of where they run: in one process on the
 //! simulator (`cotransport run`) or as separate processes over LCM (`cotransport launch`).
 
-use super::robot_node::RobotNode;
+use super::robot::RobotNode;
 use control::robot::Assignment;
 use geometry::{ContactPoint, Vec2, Vec3};
-use sim::{SharedWorld, TrackingFrame};
+use hal::TrackingFrame;
 use std::cell::RefCell;
 use std::rc::Rc;
 
@@ -15,9 +15,11 @@ pub trait TrackingSource {
     fn latest(&mut self, now: hal::Time) -> TrackingFrame;
 }
 
-impl TrackingSource for SharedWorld {
-    fn latest(&mut self, _now: hal::Time) -> TrackingFrame {
-        sim::hal_backend::lock(self).tracking_frame().clone()
+/// Any closure from the time to the newest frame is a source (the simulator's world, a test's
+/// scripted frames).
+impl<F: FnMut(hal::Time) -> TrackingFrame> TrackingSource for F {
+    fn latest(&mut self, now: hal::Time) -> TrackingFrame {
+        self(now)
     }
 }
 

@@ -5,7 +5,7 @@
 //! every tick: estimation, safety and the mode machine run) plus one allocation QP for a
 //! five-robot formation (what the robot solves every tick in Push). Both are allocation-free.
 
-use super::{Histogram, RtConfig, RtLoop, RtReport, os};
+use super::{Histogram, RtConfig, RtDriver, RtReport, os};
 use control::allocation::{
     ActiveSetAllocator, AllocationConfig, AllocationProblem, ForceAllocator,
 };
@@ -13,9 +13,8 @@ use control::robot::{RobotConfig, RobotController};
 use geometry::{Polygon, Pose2, Vec3};
 use hal::mock::MockHal;
 use hal::{Clock, TrackingSample};
-use std::ops::ControlFlow;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 /// What to measure.
@@ -269,23 +268,25 @@ pub fn probe_host(rt: &RtConfig, seconds: f64) -> HostProbe {
 /// Runs the loop with [`TickBody`] for `opts.seconds` and returns the report, with the
 /// [`probe_host`] run before it when asked for.
 pub fn measure(opts: &BenchOptions) -> anyhow::Result<(RtReport, Option<HostProbe>)> {
-    let rt = RtLoop::new(opts.rt.clone())?;
+    let rt = RtDriver::new(opts.rt.clone())?;
     let period = Duration::from_nanos(opts.rt.period_ns());
     let mut body = TickBody::new(period)?;
     let ticks = (opts.seconds * opts.rt.rate_hz).round().max(1.0) as u64;
     let _load = opts.load.then(|| Load::start(opts.rt.cpu));
     let probe = (opts.probe_seconds > 0.0).then(|| probe_host(&opts.rt, opts.probe_seconds));
+    let done = AtomicU64::new(0);
     let mut sink = 0.0;
-    let report = rt.run(|tick| {
-        sink += body.tick();
-        if tick.index + 1 >= ticks {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    })?;
+    let run = rt.run(
+        |plan| {
+            plan.add("tick", period, |_t: hal::Time| {
+                sink += body.tick();
+                done.fetch_add(1, Ordering::Relaxed);
+            })
+        },
+        |_| done.load(Ordering::Relaxed) >= ticks,
+    )?;
     std::hint::black_box(sink);
-    Ok((report, probe))
+    Ok((run.report, probe))
 }
 
 #[cfg(test)]

@@ -24,7 +24,10 @@ fn three_rates(log: &Log) -> Executor<'static> {
 fn simulated_rates_and_order() {
     let log: Log = Rc::default();
     let mut ex = three_rates(&log);
-    assert_eq!(ex.step_until(Time::from_secs_f64(1.0)), 101 + 51 + 11);
+    assert_eq!(
+        ex.step_until(Time::from_secs_f64(1.0)).unwrap(),
+        101 + 51 + 11
+    );
     let log = log.borrow();
     let count = |n| log.iter().filter(|(m, _)| *m == n).count();
     assert_eq!(
@@ -82,10 +85,10 @@ fn simulated_run_is_independent_of_step_granularity() {
     )
     .unwrap();
     for k in 0..=2000u64 {
-        ea.step_until(Time::from_micros(1000 * k + 1)); // 1 kHz plant steps, off the grid
+        ea.step_until(Time::from_micros(1000 * k + 1)).unwrap(); // 1 kHz plant steps, off the grid
     }
-    eb.step_until(Time::from_millis(1000));
-    eb.step_until(Time::from_millis(2000));
+    eb.step_until(Time::from_millis(1000)).unwrap();
+    eb.step_until(Time::from_millis(2000)).unwrap();
     assert_eq!(*a.borrow(), *b.borrow());
     assert_eq!(
         a.borrow().iter().find(|(n, _)| *n == "offset").unwrap().1,
@@ -99,7 +102,7 @@ fn a_task_added_later_starts_at_its_first_release() {
     let mut ex = Executor::new(Time::ZERO);
     ex.add("early", Duration::from_millis(100), logger(&log, "early"))
         .unwrap();
-    ex.step_until(Time::from_millis(450));
+    ex.step_until(Time::from_millis(450)).unwrap();
     ex.add_starting_at(
         "late",
         Duration::from_millis(100),
@@ -107,7 +110,7 @@ fn a_task_added_later_starts_at_its_first_release() {
         logger(&log, "late"),
     )
     .unwrap();
-    ex.step_until(Time::from_millis(650));
+    ex.step_until(Time::from_millis(650)).unwrap();
     let late: Vec<_> = log
         .borrow()
         .iter()
@@ -125,10 +128,10 @@ fn zero_period_is_rejected() {
         Err(ExecutorError::ZeroPeriod { name: "bad" })
     );
     assert!(ex.is_empty());
-    assert_eq!(
+    assert!(matches!(
         ex.run_realtime(&ManualClock::default(), &mut JumpSleeper, |_| false),
-        RunEnd::NoTasks
-    );
+        PlanEnd::NoTasks
+    ));
 }
 
 #[test]
@@ -153,23 +156,24 @@ fn overruns_are_counted_with_a_jumping_clock() {
     let end = ex.run_realtime(&clock, &mut JumpSleeper, |now| {
         now >= Time::from_millis(100)
     });
-    assert_eq!(end, RunEnd::Stopped);
+    assert!(matches!(end, PlanEnd::Stopped));
 
     let sa = ex.stats(a).unwrap();
-    // a: 0, 10, 20 on time; release 30 starts at 55 (25 ms late: overrun, 40 and 50 skipped);
+    // a: 0, 10, 20 on time; release 20 runs to 55, past its deadline 30: an overrun, and 30, 40
+    // came due meanwhile (skipped); the next run is for 50, the latest due, at 55 (5 ms late);
     // then 60, 70, 80, 90 on time; 100 is not run (stop).
     assert_eq!(sa.runs, 8);
     assert_eq!(
         (sa.overruns, sa.consecutive_overruns, sa.skipped_releases),
         (1, 0, 2)
     );
-    assert_eq!(sa.max_lateness, Duration::from_millis(25));
+    assert_eq!(sa.max_lateness, Duration::from_millis(5));
     assert_eq!(sa.max_execution, Duration::from_millis(35));
-    // 7 on-time starts and one 25 ms late.
-    assert_eq!(sa.total_lateness_ns, 25_000_000);
-    // b: 0 on time; release 25 starts at 55 (30 ms late: overrun, 50 skipped); then 75.
+    assert_eq!(sa.total_lateness_ns, 5_000_000);
+    // b: 0 on time; release 25 starts at 55 (30 ms late) and ends past its deadline 50: an
+    // overrun; 50 has come due, so it runs next (at 55, after a's 50: registration order); 75.
     let sb = ex.stats(b).unwrap();
-    assert_eq!((sb.runs, sb.overruns, sb.skipped_releases), (3, 1, 1));
+    assert_eq!((sb.runs, sb.overruns, sb.skipped_releases), (4, 1, 0));
     assert_eq!(sb.max_lateness, Duration::from_millis(30));
     let bs: Vec<_> = log
         .borrow()
@@ -177,14 +181,14 @@ fn overruns_are_counted_with_a_jumping_clock() {
         .filter(|(n, _)| *n == "b")
         .map(|(_, t)| t.as_nanos() / 1_000_000)
         .collect();
-    assert_eq!(bs, [0, 25, 75]);
+    assert_eq!(bs, [0, 25, 50, 75]);
     let safety_view = ex.timing_handle(a).unwrap().loop_timing();
     assert_eq!(
         (safety_view.total_overruns, safety_view.consecutive_overruns),
         (1, 0)
     );
     let names: Vec<_> = ex.report().map(|(n, s)| (n, s.runs)).collect();
-    assert_eq!(names, [("a", 8), ("b", 3)]);
+    assert_eq!(names, [("a", 8), ("b", 4)]);
 }
 
 #[test]
@@ -211,10 +215,10 @@ fn a_task_sees_its_own_lateness_and_safety_trips_on_it() {
     });
     let seen = seen.borrow();
     let consecutive: Vec<u32> = seen.iter().map(|t| t.consecutive_overruns).collect();
-    // Releases 0, 10 on time; 10 runs 10→25: release 20 starts at 25 (5 ms late, within its
-    // period: not an overrun) and runs to 40; release 30 starts at 40 (10 ms = a full period late:
-    // overrun, 40 skipped), runs to 55 … then on time again.
-    assert_eq!(consecutive[..4], [0, 0, 0, 1]);
+    // Each task reads its state before its run. Release 0 on time; 10 runs 10→25, past its
+    // deadline 20 (overrun 1); 20 starts at 25 and runs to 40, past 30 (overrun 2; 30 came due
+    // and is skipped); 40 starts on time, ends on time (0 in a row again).
+    assert_eq!(consecutive[..5], [0, 0, 1, 2, 0]);
     assert_eq!(*consecutive.last().unwrap(), 0);
     let cfg = safety::SafetyConfig {
         max_consecutive_overruns: 1,
@@ -227,7 +231,7 @@ fn a_task_sees_its_own_lateness_and_safety_trips_on_it() {
     };
     assert!(matches!(
         mon.check(&inp).unwrap().reason,
-        safety::StandstillReason::Overrun { consecutive: 1, .. }
+        safety::StandstillReason::Overrun { consecutive: 2, .. }
     ));
 }
 
@@ -271,7 +275,7 @@ proptest::proptest! {
         let mut t = 7;
         for s in &steps {
             t += s;
-            ex.step_until(Time::from_millis(t));
+            ex.step_until(Time::from_millis(t)).unwrap();
         }
         let mut want = Vec::new();
         for (i, (p, o)) in specs.iter().enumerate() {

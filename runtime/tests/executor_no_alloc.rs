@@ -1,8 +1,8 @@
 //! Dispatching registered tasks allocates nothing, under the simulated clock and in the
 //! real-time runner (with a jumping manual clock).
 
-use control::executor::{Executor, JumpSleeper};
 use hal::{ManualClock, Time};
+use runtime::executor::{Executor, JumpSleeper};
 use std::cell::Cell;
 use std::time::Duration;
 
@@ -26,7 +26,7 @@ fn dispatch_does_not_allocate() {
     })
     .unwrap();
     testalloc::start();
-    ex.step_until(Time::from_secs_f64(10.0));
+    ex.step_until(Time::from_secs_f64(10.0)).unwrap();
     ex.run_realtime(&clock, &mut JumpSleeper, |now| {
         now >= Time::from_secs_f64(30.0)
     });

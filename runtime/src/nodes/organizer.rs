@@ -2,8 +2,8 @@
 //! negotiates the formation with the other organizers, plans the robot's path to its slot and
 //! hands the robot its [`Assignment`].
 
-use super::node_io::{AssignmentSink, TrackingSource};
-use super::robot_node::channels;
+use super::io::{AssignmentSink, TrackingSource};
+use crate::channels;
 use comms::{Bus, Message, Receiver, RobotId};
 use control::robot::{Mode, ModeConfig, reached_by_sliding};
 use geometry::{FeasibleSet, Polygon, Pose2, Vec2, Vec3};
@@ -356,7 +356,7 @@ impl OrganizerNode {
         let t = now.as_secs_f64();
         while let Some(env) = self.rx_wrench.try_recv() {
             if let Message::DesiredWrench(w) = env.msg
-                && env.sender == crate::sender_ids::LOGIC_ID
+                && env.sender == crate::channels::LOGIC_ID
             {
                 self.f_d = Vec3::new(w.f_d[0], w.f_d[1], w.f_d[2]);
                 self.lookahead = w
@@ -368,7 +368,7 @@ impl OrganizerNode {
         }
         while let Some(env) = self.rx_status.try_recv() {
             if let Message::RobotStatus(s) = env.msg
-                && crate::sender_ids::is_robot_node(env.sender, s.robot)
+                && crate::channels::is_robot_node(env.sender, s.robot)
                 && let Some(m) = self.modes.get_mut(s.robot as usize)
             {
                 *m = mode_of(s.mode);

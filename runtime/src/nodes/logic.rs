@@ -2,8 +2,8 @@
 //! the look-ahead for the organizers. The path-error limit is not watched here but by every
 //! robot's safety monitor (docs/safety.md).
 
-use super::node_io::TrackingSource;
-use super::robot_node::channels;
+use super::io::TrackingSource;
+use crate::channels;
 use comms::{Bus, DesiredWrenchMsg, Message};
 use control::logic::{ControlLogic, LogicOutput};
 use estimation::PoseFilter;

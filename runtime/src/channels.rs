@@ -1,0 +1,93 @@
+//! The topic table of a run, the same in process and over LCM: every channel name and the
+//! sender id of every participant. Receivers file a message by the sender in its header
+//! (authenticated when the run has a key), never by ids inside the message: a status about robot
+//! i counts only from robot i's node, a wrench only from the control logic (docs/comms.md).
+//!
+//! | channel | from → to | rate |
+//! |---|---|---|
+//! | [`STATUS`] | every robot node → all | 100 Hz |
+//! | [`WRENCH`] | control logic → robots, organizers | 10 Hz |
+//! | [`STANDSTILL`] | any node → all | on a stop |
+//! | [`TRACKING`] | world (motion capture) → all | the tracking rate |
+//! | [`wheel_channel`]`(i)` | robot i → world | 100 Hz |
+//! | [`sensors_channel`]`(i)` | world → robot i | 100 Hz |
+//! | [`assignment_channel`]`(i)` | organizer i → robot i | on adoption |
+//! | the negotiation's channel (`[negotiation] channel`) | organizers → organizers | 100 Hz |
+
+use comms::RobotId;
+
+/// Robot status broadcasts.
+pub const STATUS: &str = "ROBOT_STATUS";
+/// Desired wrench from the control logic.
+pub const WRENCH: &str = "DESIRED_WRENCH";
+/// System-wide standstill.
+pub const STANDSTILL: &str = "STANDSTILL";
+/// Motion-capture frames, world → everyone.
+pub const TRACKING: &str = "TRACKING";
+
+/// Wheel commands for robot `i`, robot → world.
+pub fn wheel_channel(i: usize) -> String {
+    format!("WHEEL_CMD_{i}")
+}
+/// Sensor readings of robot `i`, world → robot.
+pub fn sensors_channel(i: usize) -> String {
+    format!("SENSORS_{i}")
+}
+/// Assignments for robot `i`, organizer → robot.
+pub fn assignment_channel(i: usize) -> String {
+    format!("ASSIGNMENT_{i}")
+}
+
+/// Every channel of a team of `robots` whose organizers negotiate on `negotiation`, without a
+/// prefix (the launcher checks their length and subscribes its recorder to them).
+pub fn team_channels(robots: usize, negotiation: &str) -> Vec<String> {
+    let mut names: Vec<String> = [STATUS, WRENCH, STANDSTILL, TRACKING]
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    names.push(negotiation.to_string());
+    for i in 0..robots {
+        names.extend([wheel_channel(i), sensors_channel(i), assignment_channel(i)]);
+    }
+    names
+}
+
+/// Bus id of organizer `index` (organizers negotiate as members 0..N).
+pub fn organizer_id(index: usize) -> RobotId {
+    index as RobotId
+}
+
+/// Offset of the robot nodes' ids.
+const ROBOT_NODE_BASE: RobotId = 100;
+
+/// Bus id of robot `index`'s node (its controller and, over LCM, its HAL).
+pub fn robot_node_id(index: usize) -> RobotId {
+    index as RobotId + ROBOT_NODE_BASE
+}
+
+/// The control logic's bus id.
+pub const LOGIC_ID: RobotId = 1000;
+/// Bus id of the world process (plant, load cells, motion capture).
+pub const WORLD_ID: RobotId = 2000;
+/// Bus id of the launcher's recorder.
+pub const RECORDER_ID: RobotId = 3000;
+
+/// True when `sender` may speak about robot `robot`: it is that robot's node.
+pub fn is_robot_node(sender: RobotId, robot: u32) -> bool {
+    robot < LOGIC_ID - ROBOT_NODE_BASE && sender == robot + ROBOT_NODE_BASE
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_do_not_overlap_and_statuses_need_their_robot() {
+        assert!(is_robot_node(robot_node_id(3), 3));
+        assert!(!is_robot_node(robot_node_id(3), 1));
+        assert!(!is_robot_node(organizer_id(1), 1));
+        assert!(!is_robot_node(LOGIC_ID, 900));
+        assert!(!is_robot_node(WORLD_ID, 1900));
+        assert!(robot_node_id(control::allocation::MAX_ROBOTS) < LOGIC_ID);
+    }
+}

@@ -1,0 +1,196 @@
+//! The team's plan: every periodic task of a transport, with its rate, offset, overrun policy
+//! and where it runs. The in-process simulation steps the whole plan on one executor; each LCM
+//! process and the robot binary registers its own slice of the same plan
+//! ([`TeamPlan::slice`]), so rates and phases are defined once (docs/runtime.md has the diagram).
+
+use crate::executor::OverrunPolicy;
+use std::time::Duration;
+
+/// Period of the robot's control loop (the paper's 100 Hz).
+pub const CONTROL_PERIOD: Duration = Duration::from_millis(10);
+/// Period of the control logic (the paper's 10 Hz).
+pub const LOGIC_PERIOD: Duration = Duration::from_millis(100);
+/// The logic runs half a period after the control loop's releases, so a new wrench is never
+/// released in the same instant as the ticks that read it.
+pub const LOGIC_OFFSET: Duration = Duration::from_millis(50);
+/// Period of the organizers' negotiation messages.
+pub const NEGOTIATION_PERIOD: Duration = Duration::from_millis(10);
+/// The negotiation runs between two control ticks.
+pub const NEGOTIATION_OFFSET: Duration = Duration::from_millis(5);
+/// The organizers' first planning, after the first tracking frames have arrived.
+pub const PLANNING_START: Duration = Duration::from_millis(200);
+/// Consecutive overruns of a hard-deadline task that end the plan (safety's own watchdog
+/// latches a standstill long before: this is the backstop, docs/runtime.md).
+pub const HARD_OVERRUN_LIMIT: u32 = 10;
+
+/// What a task does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// Robot i's 100 Hz tick: estimation, safety, mode machine, force allocation, hybrid PI.
+    Control(usize),
+    /// Robot i's organizer exchanging negotiation messages.
+    Negotiation(usize),
+    /// Robot i's organizer planning (formation synthesis, navigation): may take long.
+    Planning(usize),
+    /// The control logic: the desired wrench from the object's deviation from its path.
+    Logic,
+}
+
+impl Role {
+    /// The task's name in logs and statistics.
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Control(_) => "robot-control",
+            Role::Negotiation(_) => "organizer-negotiation",
+            Role::Planning(_) => "organizer-planning",
+            Role::Logic => "logic",
+        }
+    }
+
+    /// The robot whose process runs the task (`None`: the logic, which one robot's process or
+    /// the in-process run hosts).
+    pub fn robot(self) -> Option<usize> {
+        match self {
+            Role::Control(i) | Role::Negotiation(i) | Role::Planning(i) => Some(i),
+            Role::Logic => None,
+        }
+    }
+}
+
+/// One entry of the plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TaskSpec {
+    /// What the task does.
+    pub role: Role,
+    /// Its period.
+    pub period: Duration,
+    /// Its first release after the plan's start.
+    pub offset: Duration,
+    /// What overruns mean for it.
+    pub policy: OverrunPolicy,
+}
+
+/// Which process runs a slice of the plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Process {
+    /// Robot i's controller (and the logic when it hosts it).
+    Robot {
+        /// Robot index.
+        index: usize,
+        /// This robot also runs the control logic.
+        logic: bool,
+    },
+    /// Robot i's organizer.
+    Organizer(usize),
+}
+
+/// The plan of a team.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamPlan {
+    tasks: Vec<TaskSpec>,
+}
+
+impl TeamPlan {
+    /// The plan of `robots` robots whose organizers plan every `planning_period` (staggered
+    /// across the team, so that their searches do not all fall in one instant).
+    pub fn new(robots: usize, planning_period: Duration) -> Self {
+        let mut tasks = Vec::with_capacity(3 * robots + 1);
+        for i in 0..robots {
+            tasks.push(TaskSpec {
+                role: Role::Control(i),
+                period: CONTROL_PERIOD,
+                offset: Duration::ZERO,
+                policy: OverrunPolicy::Limit(HARD_OVERRUN_LIMIT),
+            });
+        }
+        for i in 0..robots {
+            tasks.push(TaskSpec {
+                role: Role::Negotiation(i),
+                period: NEGOTIATION_PERIOD,
+                offset: NEGOTIATION_OFFSET,
+                policy: OverrunPolicy::Tolerate,
+            });
+            tasks.push(TaskSpec {
+                role: Role::Planning(i),
+                period: planning_period,
+                offset: planning_period.mul_f64(i as f64 / robots.max(1) as f64) + PLANNING_START,
+                policy: OverrunPolicy::Tolerate,
+            });
+        }
+        tasks.push(TaskSpec {
+            role: Role::Logic,
+            period: LOGIC_PERIOD,
+            offset: LOGIC_OFFSET,
+            policy: OverrunPolicy::Tolerate,
+        });
+        Self { tasks }
+    }
+
+    /// Every task, in registration order (control ticks first, so that at a common release the
+    /// robots act on the previous instant's messages, as the in-process run always has).
+    pub fn tasks(&self) -> &[TaskSpec] {
+        &self.tasks
+    }
+
+    /// The tasks `process` runs.
+    pub fn slice(&self, process: Process) -> impl Iterator<Item = &TaskSpec> + '_ {
+        self.tasks.iter().filter(move |t| match (process, t.role) {
+            (Process::Robot { index, .. }, Role::Control(i)) => i == index,
+            (Process::Robot { logic, .. }, Role::Logic) => logic,
+            (Process::Organizer(index), Role::Negotiation(i) | Role::Planning(i)) => i == index,
+            _ => false,
+        })
+    }
+
+    /// The spec of `role`, if the plan has it.
+    pub fn spec(&self, role: Role) -> Option<&TaskSpec> {
+        self.tasks.iter().find(|t| t.role == role)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_slices_partition_the_plan() {
+        let plan = TeamPlan::new(4, Duration::from_millis(500));
+        let mut covered = 0;
+        for i in 0..4 {
+            covered += plan
+                .slice(Process::Robot {
+                    index: i,
+                    logic: i == 0,
+                })
+                .count();
+            covered += plan.slice(Process::Organizer(i)).count();
+        }
+        assert_eq!(covered, plan.tasks().len());
+        assert_eq!(plan.tasks().len(), 13);
+        let robot0: Vec<_> = plan
+            .slice(Process::Robot {
+                index: 0,
+                logic: true,
+            })
+            .map(|t| t.role)
+            .collect();
+        assert_eq!(robot0, [Role::Control(0), Role::Logic]);
+    }
+
+    #[test]
+    fn planning_is_staggered_and_background() {
+        let plan = TeamPlan::new(4, Duration::from_millis(400));
+        let offsets: Vec<_> = (0..4)
+            .map(|i| plan.spec(Role::Planning(i)).unwrap().offset.as_millis())
+            .collect();
+        assert_eq!(offsets, [200, 300, 400, 500]);
+        assert_eq!(
+            plan.spec(Role::Planning(2)).unwrap().policy,
+            OverrunPolicy::Tolerate
+        );
+        assert_eq!(
+            plan.spec(Role::Control(3)).unwrap().policy,
+            OverrunPolicy::Limit(HARD_OVERRUN_LIMIT)
+        );
+    }
+}

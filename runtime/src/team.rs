@@ -1,0 +1,189 @@
+//! The team rules a robot node applies to its teammates' statuses, as pure functions of what it
+//! has heard: when the whole team is ready to push, which teammate has gone silent, and whom to
+//! give way to. Pure so that they are tested here on hand-made statuses, and so that a robot node
+//! in any process (in the simulation, over LCM, on hardware) applies exactly the same rules.
+
+use comms::RobotStatusMsg;
+use control::robot::{Mode, RobotStatus};
+use geometry::Vec2;
+
+/// A teammate's status counts as current for readiness this long after its stamp, s (20 status
+/// periods at 100 Hz: a few lost statuses do not drop the team out of Push).
+pub const READY_STATUS_MAX_AGE_S: f64 = 0.2;
+
+/// True when the team may push: this robot (`me`, index `index`) is in contact near its target in
+/// a formation, and every teammate has reported, within [`READY_STATUS_MAX_AGE_S`] of `now_s`,
+/// that it is in Contact or Push, near its target, in the same formation.
+pub fn team_ready(
+    index: usize,
+    me: &RobotStatus,
+    team: &[Option<RobotStatusMsg>],
+    now_s: f64,
+) -> bool {
+    let Some(f) = me.formation_id else {
+        return false;
+    };
+    me.near_target
+        && me.in_contact
+        && team.iter().enumerate().all(|(i, s)| {
+            i == index
+                || s.as_ref().is_some_and(|s| {
+                    s.formation == f
+                        && (s.mode == Mode::Contact.code() || s.mode == Mode::Push.code())
+                        && s.near_target
+                        && now_s - s.stamp < READY_STATUS_MAX_AGE_S
+                })
+        })
+}
+
+/// The first teammate (index) heard from before whose newest status is older than `timeout_s`
+/// at `now_s`. A NaN timeout or stamp counts as silent: a broken clock never hides a dead peer.
+pub fn silent_peer(
+    index: usize,
+    team: &[Option<RobotStatusMsg>],
+    now_s: f64,
+    timeout_s: f64,
+) -> Option<usize> {
+    team.iter().enumerate().find_map(|(i, s)| {
+        let s = s.as_ref()?;
+        let heard_within = (now_s - s.stamp).partial_cmp(&timeout_s);
+        (i != index
+            && !matches!(
+                heard_within,
+                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+            ))
+        .then_some(i)
+    })
+}
+
+/// Sorts the teammates with a known position into those this robot gives way to (navigating,
+/// lower index: a fixed priority cannot deadlock) and those standing (not navigating, never to be
+/// driven into). Fills the front of `give_way` and `standing` and returns how many of each;
+/// teammates beyond the buffers' length are left out. Allocation-free (the 100 Hz loop calls it).
+pub fn neighbours(
+    index: usize,
+    team: &[Option<RobotStatusMsg>],
+    give_way: &mut [Vec2],
+    standing: &mut [Vec2],
+) -> (usize, usize) {
+    let (mut k, mut m) = (0, 0);
+    for (i, st) in team.iter().enumerate() {
+        let Some(st) = st else { continue };
+        if i == index || !(st.pose[0].is_finite() && st.pose[1].is_finite()) {
+            continue;
+        }
+        let p = Vec2::new(st.pose[0], st.pose[1]);
+        if st.mode == Mode::Navigate.code() {
+            if i < index && k < give_way.len() {
+                give_way[k] = p;
+                k += 1;
+            }
+        } else if m < standing.len() {
+            standing[m] = p;
+            m += 1;
+        }
+    }
+    (k, m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn status(robot: u32, mode: Mode, formation: u64, stamp: f64) -> RobotStatusMsg {
+        RobotStatusMsg {
+            robot,
+            stamp,
+            mode: mode.code(),
+            formation,
+            in_contact: true,
+            near_target: true,
+            f_des: 0.0,
+            f_meas: 0.0,
+            pose: [robot as f64, 0.0, 0.0],
+            lateral_error: 0.0,
+            orientation_error: 0.0,
+            allocation_infeasible: false,
+            standstill: "".into(),
+        }
+    }
+
+    fn me(formation: Option<u64>) -> RobotStatus {
+        RobotStatus {
+            id: 0,
+            stamp: hal::Time::ZERO,
+            mode: Mode::Contact,
+            formation_id: formation,
+            in_contact: true,
+            near_target: true,
+            f_des: 0.0,
+            f_meas: 0.0,
+            f_avg: 0.0,
+            lateral_error: 0.0,
+            orientation_error: 0.0,
+            pose: None,
+            allocation_infeasible: false,
+            navigation_stalled: false,
+            standstill: None,
+        }
+    }
+
+    #[test]
+    fn ready_needs_every_teammate_current_in_the_same_formation() {
+        let team = vec![
+            None,
+            Some(status(1, Mode::Contact, 7, 10.0)),
+            Some(status(2, Mode::Push, 7, 10.0)),
+        ];
+        assert!(team_ready(0, &me(Some(7)), &team, 10.1));
+        // Another formation, a stale status, a navigating teammate, no formation: not ready.
+        assert!(!team_ready(0, &me(Some(8)), &team, 10.1));
+        assert!(!team_ready(
+            0,
+            &me(Some(7)),
+            &team,
+            10.01 + READY_STATUS_MAX_AGE_S
+        ));
+        let mut nav = team.clone();
+        nav[1] = Some(status(1, Mode::Navigate, 7, 10.0));
+        assert!(!team_ready(0, &me(Some(7)), &nav, 10.1));
+        assert!(!team_ready(0, &me(None), &team, 10.1));
+        // A teammate never heard from is not ready.
+        let mut unheard = team.clone();
+        unheard[2] = None;
+        assert!(!team_ready(0, &me(Some(7)), &unheard, 10.1));
+    }
+
+    #[test]
+    fn silence_is_the_age_of_the_newest_status() {
+        let team = vec![
+            Some(status(0, Mode::Push, 1, 0.0)),
+            Some(status(1, Mode::Push, 1, 9.9)),
+            Some(status(2, Mode::Push, 1, 9.0)),
+        ];
+        assert_eq!(silent_peer(1, &team, 10.0, 0.5), Some(0));
+        assert_eq!(silent_peer(0, &team[..2], 10.0, 0.5), None);
+        assert_eq!(silent_peer(1, &team, 10.0, 20.0), None);
+        // NaN never hides a peer.
+        assert_eq!(silent_peer(1, &team, 10.0, f64::NAN), Some(0));
+        let mut nan = team.clone();
+        nan[2].as_mut().unwrap().stamp = f64::NAN;
+        assert_eq!(silent_peer(0, &nan, 10.0, 20.0), Some(2));
+    }
+
+    #[test]
+    fn gives_way_to_lower_indices_and_stands_off_the_rest() {
+        let team = vec![
+            Some(status(0, Mode::Navigate, 1, 0.0)),
+            Some(status(1, Mode::Navigate, 1, 0.0)),
+            Some(status(2, Mode::Navigate, 1, 0.0)),
+            Some(status(3, Mode::Push, 1, 0.0)),
+        ];
+        let (mut g, mut s) = ([Vec2::zeros(); 4], [Vec2::zeros(); 4]);
+        assert_eq!(neighbours(2, &team, &mut g, &mut s), (2, 1));
+        assert_eq!((g[0].x, g[1].x, s[0].x), (0.0, 1.0, 3.0));
+        // Full buffers drop the rest, never panic.
+        let (mut g1, mut s0): ([Vec2; 1], [Vec2; 0]) = ([Vec2::zeros()], []);
+        assert_eq!(neighbours(2, &team, &mut g1, &mut s0), (1, 0));
+    }
+}
