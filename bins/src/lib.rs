@@ -4,7 +4,6 @@
 
 pub mod batch_summary;
 pub mod cli;
-pub mod hil;
 #[cfg(feature = "lcm")]
 pub mod lcm_run;
 pub mod metrics;

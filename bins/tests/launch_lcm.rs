@@ -374,10 +374,10 @@ fn an_assignment_message_rebuilds_the_in_process_assignment() {
     let Ok((_, comms::Message::Assignment(back))) = comms::wire::decode_message(&bytes) else {
         panic!("decodes");
     };
-    let rebuilt = cotransport::lcm_run::robot::assignment_from(&set, &back).unwrap();
+    let rebuilt = runtime::nodes::io::assignment_from(&set, &back).unwrap();
     assert_eq!(rebuilt, direct);
     let bad = comms::AssignmentMsg { slot: 9, ..back };
-    assert!(cotransport::lcm_run::robot::assignment_from(&set, &bad).is_err());
+    assert!(runtime::nodes::io::assignment_from(&set, &bad).is_err());
 }
 
 /// With a run key (`--key-file`, passed on to every process) forged packets change nothing:

@@ -11,6 +11,8 @@
 
 pub mod channels;
 pub mod executor;
+#[cfg(feature = "lcm")]
+pub mod lcm;
 pub mod nodes;
 pub mod plan;
 pub mod rt;

@@ -94,7 +94,7 @@ pub struct Scenario {
     /// Simulator parameters. `mu`, the areal density and the robot dimensions are taken from
     /// `[object]` and `[robots]`.
     #[serde(default)]
-    pub sim: sim::SimParams,
+    pub sim: sim_params::SimParams,
     /// Network faults of the in-process bus (latency, loss, duplication, reordering).
     #[serde(default)]
     pub network: comms::FaultConfig,
@@ -146,6 +146,17 @@ impl Scenario {
         Ok(s)
     }
 
+    /// A scenario named on a command line: a file when `arg` names one (or looks like a path:
+    /// it ends in `.toml` or has a `/`, so a missing file is reported as such), otherwise a
+    /// built-in scenario by name (`rect-square`, …).
+    pub fn from_arg(arg: &str) -> Result<Self, ScenarioError> {
+        let path = Path::new(arg);
+        if path.exists() || arg.ends_with(".toml") || arg.contains('/') {
+            return Self::load(path);
+        }
+        crate::builtin::builtin(arg)
+    }
+
     /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
@@ -168,7 +179,7 @@ impl Scenario {
     }
 
     /// Simulator parameters with the object's friction and density and the robots' size.
-    pub fn sim_params(&self) -> Result<sim::SimParams, ScenarioError> {
+    pub fn sim_params(&self) -> Result<sim_params::SimParams, ScenarioError> {
         let object = self.object()?;
         let mut p = self.sim.clone();
         p.mu = object.friction;

@@ -10,6 +10,7 @@ use crate::error::{ScenarioError, non_negative, positive};
 use crate::fit::max_robots;
 use crate::name::check_name;
 use crate::sweep::first_breach;
+#[cfg(feature = "sim")]
 use rand::SeedableRng;
 
 /// Shortest re-planning period, s: the organizers exchange messages every 10 ms, and planning
@@ -104,9 +105,11 @@ impl Scenario {
         }
 
         // The parts a run builds: any value they refuse is refused here, before anything runs.
-        let sim = self.sim_params()?;
+        // Without the simulator (a robot process) the parameters are still checked.
+        let _sim = self.sim_params()?;
+        #[cfg(feature = "sim")]
         sim::SimWorld::new(
-            &sim,
+            &_sim,
             &object.shape,
             start,
             &self.robots.start_poses(),

@@ -11,7 +11,7 @@ pub mod run;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use organization::Registration;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Cooperative non-prehensile transport: organize, simulate and analyze.
 #[derive(Debug, Parser)]
@@ -126,15 +126,7 @@ pub fn organizer_arg() -> impl clap::builder::TypedValueParser<Value = &'static 
 
 /// Loads a scenario from a file path, or a built-in one by name.
 pub fn load_scenario(arg: &str) -> Result<scenario::Scenario> {
-    let path = Path::new(arg);
-    if path.exists() {
-        return Ok(scenario::Scenario::load(path)?);
-    }
-    if arg.ends_with(".toml") || arg.contains('/') {
-        // Looks like a path: report it as a missing file rather than an unknown name.
-        return Ok(scenario::Scenario::load(&PathBuf::from(arg))?);
-    }
-    Ok(scenario::builtin::builtin(arg)?)
+    Ok(scenario::Scenario::from_arg(arg)?)
 }
 
 /// Runs a parsed command line.

@@ -141,7 +141,7 @@ fn bin_path(dir: &Path, name: &str) -> Result<PathBuf> {
     let p = dir.join(name);
     if !p.exists() {
         bail!(
-            "{} not found: build the LCM binaries with `cargo build --release -p cotransport --features lcm`",
+            "{} not found: build the LCM binaries with `cargo build --release -p cotransport -p robot --features lcm`",
             p.display()
         );
     }

@@ -5,10 +5,8 @@
 //! ([`crate::sim_run`]); only their HAL, bus and tracking source differ. See docs/comms.md.
 
 pub mod common;
-pub mod hal;
 pub mod launch;
 pub mod organizer;
-pub mod robot;
 pub mod world;
 
 pub use common::ProcessArgs;

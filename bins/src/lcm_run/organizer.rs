@@ -10,9 +10,10 @@ use anyhow::Result;
 use comms::{AssignmentMsg, Bus, Message};
 use geometry::{ContactPoint, Vec2, Vec3};
 use hal::{Clock, MonotonicClock, Time};
-use runtime::executor::{Sleeper, ThreadSleeper};
+use runtime::executor::{Executor, ThreadSleeper};
 use runtime::nodes::io::AssignmentSink;
 use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
+use runtime::plan::{Process, Role, TeamPlan};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -74,7 +75,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
     };
     let plug_in = s.build_organizer(args.organizer, index as u32, seed)?;
     let object = s.object()?;
-    let mut node = OrganizerNode::new(OrganizerNodeParts {
+    let node = OrganizerNode::new(OrganizerNodeParts {
         index,
         n,
         organizer: plug_in,
@@ -90,44 +91,63 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
         min_hold: s.formation_min_hold,
         robot_modes: s.robot.modes.clone(),
     })?;
-    let comm_period = Duration::from_millis(10);
-    let plan_period = Duration::from_secs_f64(s.organizer_period);
-    let mut next_comm = clock.now();
-    let mut next_plan = Time::ZERO
-        .saturating_add(plan_period.mul_f64(index as f64 / n as f64) + Duration::from_millis(200));
-    let mut resend = bus.clone();
+    let node = std::cell::RefCell::new(node);
+    let resend = bus.clone();
+    // This process's slice of the team's plan: the negotiation and the planning of organizer i,
+    // both background tasks (no busy-wait before their deadlines).
+    let plan = TeamPlan::new(n, Duration::from_secs_f64(s.organizer_period));
+    let mut exec = Executor::new(clock.now());
+    for spec in plan.slice(Process::Organizer(index)) {
+        let id = match spec.role {
+            Role::Negotiation(_) => {
+                exec.add_with_offset(spec.role.name(), spec.period, spec.offset, |now: Time| {
+                    if let Some(a) = node.borrow_mut().comm_tick(now) {
+                        tracing::info!(
+                            robot = index,
+                            digest = format!("{:016x}", a.digest),
+                            slot = a.slot,
+                            positions = ?a.positions,
+                            nav_error = ?a.nav_error,
+                            "formation adopted"
+                        );
+                    }
+                })?
+            }
+            Role::Planning(_) => {
+                let mut resend = resend.clone();
+                let last = last.clone();
+                let node = &node;
+                exec.add_with_offset(
+                    spec.role.name(),
+                    spec.period,
+                    spec.offset,
+                    move |now: Time| {
+                        if let Err(e) = node.borrow_mut().plan_tick(now) {
+                            tracing::info!(robot = index, "organizer: {e}");
+                        }
+                        let again = last.lock().unwrap_or_else(|p| p.into_inner()).clone();
+                        if let Some(m) = again {
+                            // A lost hand-over would leave the robot idle; the robot ignores repeats.
+                            let _ =
+                                resend.publish(&assignment_channel(index), Message::Assignment(m));
+                        }
+                    },
+                )?
+            }
+            Role::Control(_) | Role::Logic => continue,
+        };
+        exec.set_overrun_policy(id, spec.policy);
+    }
     tracing::info!(robot = index, "organizer running");
-    while !stop_requested() {
-        // A background process: no busy-wait before its deadlines.
-        ThreadSleeper {
+    let end = exec.run_realtime(
+        &clock,
+        &mut ThreadSleeper {
             spin: Duration::ZERO,
-        }
-        .sleep_until(&clock, next_comm.min(next_plan));
-        let now = clock.now();
-        if now >= next_comm {
-            if let Some(a) = node.comm_tick(now) {
-                tracing::info!(
-                    robot = index,
-                    digest = format!("{:016x}", a.digest),
-                    slot = a.slot,
-                    positions = ?a.positions,
-                    nav_error = ?a.nav_error,
-                    "formation adopted"
-                );
-            }
-            next_comm = next_comm.saturating_add(comm_period).max(now);
-        }
-        if now >= next_plan {
-            if let Err(e) = node.plan_tick(now) {
-                tracing::info!(robot = index, "organizer: {e}");
-            }
-            let again = last.lock().unwrap_or_else(|p| p.into_inner()).clone();
-            if let Some(m) = again {
-                // A lost hand-over would leave the robot idle; the robot ignores repeats.
-                let _ = resend.publish(&assignment_channel(index), Message::Assignment(m));
-            }
-            next_plan = next_plan.saturating_add(plan_period).max(now);
-        }
+        },
+        |_| stop_requested(),
+    );
+    if !end.is_normal() {
+        tracing::warn!(robot = index, ?end, "organizer plan ended");
     }
     super::common::warn_auth_failures("organizer", &resend.auth_failures());
     tracing::info!(robot = index, "organizer stopped");

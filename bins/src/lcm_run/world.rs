@@ -14,10 +14,11 @@ use crate::recording::WORLD_TRUTH;
 use anyhow::{Context, Result};
 use comms::{Bus, ForceStatus, Message, Receiver, RobotSensorsMsg, TrackedRobot, TrackingMsg};
 use geometry::Pose2;
-use hal::{Clock, SampleStatus, Time};
+use hal::{Clock, MonotonicClock, SampleStatus, Time};
 use rand::SeedableRng;
+use runtime::executor::{Executor, ThreadSleeper, fallible};
 use sim::SimWorld;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// A robot whose wheel commands stop for this long is stopped, s.
 pub const COMMAND_TIMEOUT_S: f64 = 0.1;
@@ -25,6 +26,9 @@ pub const COMMAND_TIMEOUT_S: f64 = 0.1;
 const SENSOR_PERIOD_S: f64 = 0.01;
 /// Ground-truth publishing period, s (the run log's sample period).
 pub const TRUTH_PERIOD_S: f64 = 0.01;
+
+/// How often the world catches up with the wall clock.
+const WORLD_PERIOD: Duration = Duration::from_millis(1);
 
 fn pose3(p: Pose2) -> [f64; 3] {
     [p.x, p.y, p.theta]
@@ -55,119 +59,135 @@ pub fn run_world(args: &ProcessArgs, duration_s: Option<f64>) -> Result<()> {
     let sensor_channels: Vec<String> = (0..n).map(sensors_channel).collect();
     let mut cmd = vec![([0.0f64; 4], f64::NEG_INFINITY); n];
     let mut stopped = vec![true; n];
-    let start = Instant::now();
     let mut next_sensors = 0.0;
     let mut next_truth = 0.0;
     let mut last_seq = 0;
     let mut send_errors = 0u64;
     tracing::info!(robots = n, "world running");
-    while !stop_requested() {
-        let target = Time::from_secs_f64(start.elapsed().as_secs_f64());
-        if duration_s.is_some_and(|d| target.as_secs_f64() > d) {
-            break;
-        }
-        while world.now() < target {
-            let t = world.now().as_secs_f64();
-            for (i, rx) in rx_cmd.iter_mut().enumerate() {
-                while let Some(env) = rx.try_recv() {
-                    if let Message::WheelCommand(c) = env.msg
-                        && c.robot as usize == i
-                        && env.sender == super::common::robot_id(i)
-                    {
-                        cmd[i] = (c.rad_s, t);
-                        stopped[i] = false;
+    // The world's one task: every millisecond of wall time, the plant catches up with it and
+    // publishes what its sensors and cameras produced meanwhile.
+    let wall = MonotonicClock::new();
+    let mut exec = Executor::new(wall.now());
+    exec.add(
+        "world",
+        WORLD_PERIOD,
+        fallible(|release: Time| -> Result<()> {
+            let target = release;
+            while world.now() < target {
+                let t = world.now().as_secs_f64();
+                for (i, rx) in rx_cmd.iter_mut().enumerate() {
+                    while let Some(env) = rx.try_recv() {
+                        if let Message::WheelCommand(c) = env.msg
+                            && c.robot as usize == i
+                            && env.sender == super::common::robot_id(i)
+                        {
+                            cmd[i] = (c.rad_s, t);
+                            stopped[i] = false;
+                        }
+                    }
+                    if !stopped[i] && t - cmd[i].1 > COMMAND_TIMEOUT_S {
+                        tracing::warn!(
+                            robot = i,
+                            "no wheel command for {COMMAND_TIMEOUT_S} s: stopped"
+                        );
+                        stopped[i] = true;
+                    }
+                    let w = if stopped[i] { [0.0; 4] } else { cmd[i].0 };
+                    world.set_wheel_speeds(i, w)?;
+                }
+                world.step();
+                let t = world.now().as_secs_f64();
+                let mut out: Vec<(&str, Message)> = Vec::new();
+                if t + 1e-9 >= next_sensors {
+                    next_sensors += SENSOR_PERIOD_S;
+                    for (i, ch) in sensor_channels.iter().enumerate() {
+                        let wheels = world.wheel_reading(i)?;
+                        let Some(f) = world.load_cell(i)? else {
+                            continue;
+                        };
+                        let force_status = match f.status {
+                            SampleStatus::Valid => ForceStatus::Valid,
+                            SampleStatus::Stale => ForceStatus::Stale,
+                            SampleStatus::Fault => ForceStatus::Fault,
+                        };
+                        out.push((
+                            ch,
+                            Message::RobotSensors(RobotSensorsMsg {
+                                robot: i as u32,
+                                wheel_stamp: wheels.stamp.as_secs_f64(),
+                                wheel_rad_s: wheels.rad_s,
+                                force_stamp: f.stamp.as_secs_f64(),
+                                force_n: f.force_n,
+                                force_status,
+                            }),
+                        ));
                     }
                 }
-                if !stopped[i] && t - cmd[i].1 > COMMAND_TIMEOUT_S {
-                    tracing::warn!(
-                        robot = i,
-                        "no wheel command for {COMMAND_TIMEOUT_S} s: stopped"
-                    );
-                    stopped[i] = true;
-                }
-                let w = if stopped[i] { [0.0; 4] } else { cmd[i].0 };
-                world.set_wheel_speeds(i, w)?;
-            }
-            world.step();
-            let t = world.now().as_secs_f64();
-            let mut out: Vec<(&str, Message)> = Vec::new();
-            if t + 1e-9 >= next_sensors {
-                next_sensors += SENSOR_PERIOD_S;
-                for (i, ch) in sensor_channels.iter().enumerate() {
-                    let wheels = world.wheel_reading(i)?;
-                    let Some(f) = world.load_cell(i)? else {
-                        continue;
-                    };
-                    let force_status = match f.status {
-                        SampleStatus::Valid => ForceStatus::Valid,
-                        SampleStatus::Stale => ForceStatus::Stale,
-                        SampleStatus::Fault => ForceStatus::Fault,
-                    };
+                let f = world.tracking_frame();
+                if f.seq != last_seq {
+                    last_seq = f.seq;
                     out.push((
-                        ch,
-                        Message::RobotSensors(RobotSensorsMsg {
-                            robot: i as u32,
-                            wheel_stamp: wheels.stamp.as_secs_f64(),
-                            wheel_rad_s: wheels.rad_s,
-                            force_stamp: f.stamp.as_secs_f64(),
-                            force_n: f.force_n,
-                            force_status,
+                        TRACKING,
+                        Message::Tracking(TrackingMsg {
+                            stamp: f.stamp.as_secs_f64(),
+                            object: f.object.map(pose3),
+                            robots: f
+                                .robots
+                                .iter()
+                                .enumerate()
+                                .filter_map(|(i, p)| {
+                                    p.map(|p| TrackedRobot {
+                                        robot: i as u32,
+                                        pose: pose3(p),
+                                    })
+                                })
+                                .collect(),
                         }),
                     ));
                 }
-            }
-            let f = world.tracking_frame();
-            if f.seq != last_seq {
-                last_seq = f.seq;
-                out.push((
-                    TRACKING,
-                    Message::Tracking(TrackingMsg {
-                        stamp: f.stamp.as_secs_f64(),
-                        object: f.object.map(pose3),
-                        robots: f
-                            .robots
-                            .iter()
-                            .enumerate()
-                            .filter_map(|(i, p)| {
-                                p.map(|p| TrackedRobot {
+                if t + 1e-9 >= next_truth {
+                    next_truth += TRUTH_PERIOD_S;
+                    let plant = world.plant();
+                    out.push((
+                        WORLD_TRUTH,
+                        Message::Tracking(TrackingMsg {
+                            stamp: t,
+                            object: Some(pose3(plant.object().pose)),
+                            robots: plant
+                                .robots()
+                                .iter()
+                                .enumerate()
+                                .map(|(i, r)| TrackedRobot {
                                     robot: i as u32,
-                                    pose: pose3(p),
+                                    pose: pose3(r.pose),
                                 })
-                            })
-                            .collect(),
-                    }),
-                ));
-            }
-            if t + 1e-9 >= next_truth {
-                next_truth += TRUTH_PERIOD_S;
-                let plant = world.plant();
-                out.push((
-                    WORLD_TRUTH,
-                    Message::Tracking(TrackingMsg {
-                        stamp: t,
-                        object: Some(pose3(plant.object().pose)),
-                        robots: plant
-                            .robots()
-                            .iter()
-                            .enumerate()
-                            .map(|(i, r)| TrackedRobot {
-                                robot: i as u32,
-                                pose: pose3(r.pose),
-                            })
-                            .collect(),
-                    }),
-                ));
-            }
-            for (ch, m) in out {
-                if let Err(e) = bus.publish(ch, m) {
-                    if send_errors == 0 {
-                        tracing::warn!(channel = ch, error = %e, "publish failed");
+                                .collect(),
+                        }),
+                    ));
+                }
+                for (ch, m) in out {
+                    if let Err(e) = bus.publish(ch, m) {
+                        if send_errors == 0 {
+                            tracing::warn!(channel = ch, error = %e, "publish failed");
+                        }
+                        send_errors += 1;
                     }
-                    send_errors += 1;
                 }
             }
-        }
-        std::thread::sleep(Duration::from_millis(1));
+            Ok(())
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let end = exec.run_realtime(
+        &wall,
+        &mut ThreadSleeper {
+            spin: Duration::ZERO,
+        },
+        |now| stop_requested() || duration_s.is_some_and(|d| now.as_secs_f64() > d),
+    );
+    drop(exec);
+    if !end.is_normal() {
+        tracing::error!(?end, "world plan ended");
     }
     let st = bus.stats();
     super::common::warn_auth_failures("world", &bus.auth_failures());

@@ -29,7 +29,7 @@ mod task;
 
 pub use sleeper::{JumpSleeper, Sleeper, ThreadSleeper};
 pub use stats::{TaskStats, TimingHandle};
-pub use task::{OverrunPolicy, Task, TaskError, TaskId};
+pub use task::{OverrunPolicy, Task, TaskError, TaskId, fallible};
 
 use crate::rt::Histogram;
 use hal::{Clock, Time, time::duration_nanos};

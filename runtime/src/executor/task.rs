@@ -72,3 +72,22 @@ impl TaskId {
         self.0
     }
 }
+
+/// A task from a closure that can fail: an error ends the plan as [`TaskError::Failed`].
+pub fn fallible<F, E>(f: F) -> impl Task
+where
+    F: FnMut(Time) -> Result<(), E>,
+    E: Into<Box<dyn std::error::Error + Send + Sync>>,
+{
+    struct Fallible<F>(F);
+    impl<F, E> Task for Fallible<F>
+    where
+        F: FnMut(Time) -> Result<(), E>,
+        E: Into<Box<dyn std::error::Error + Send + Sync>>,
+    {
+        fn run(&mut self, now: Time) -> Result<(), TaskError> {
+            (self.0)(now).map_err(|e| TaskError::Failed(e.into()))
+        }
+    }
+    Fallible(f)
+}

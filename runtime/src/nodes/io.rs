@@ -2,7 +2,9 @@
 //! simulator (`cotransport run`) or as separate processes over LCM (`cotransport launch`).
 
 use super::robot::RobotNode;
+use comms::AssignmentMsg;
 use control::robot::Assignment;
+use geometry::FeasibleSet;
 use geometry::{ContactPoint, Vec2, Vec3};
 use hal::TrackingFrame;
 use std::cell::RefCell;
@@ -66,4 +68,16 @@ impl<H: hal::RobotHal> AssignmentSink for Rc<RefCell<RobotNode<H>>> {
     fn navigation_stalled(&self) -> bool {
         self.borrow().ctrl.status().navigation_stalled
     }
+}
+
+/// The controller's assignment from a message (columns and contact point from the feasible
+/// set, which organizer and robot build from the same scenario).
+pub fn assignment_from(set: &FeasibleSet, m: &AssignmentMsg) -> Result<Assignment, String> {
+    let w = *m
+        .positions
+        .get(m.slot)
+        .ok_or_else(|| format!("slot {} of {} positions", m.slot, m.positions.len()))?;
+    let columns: Vec<Vec3> = m.positions.iter().map(|p| set.generator(*p)).collect();
+    let path: Vec<Vec2> = m.waypoints.iter().map(|p| Vec2::new(p[0], p[1])).collect();
+    Assignment::new(m.formation, m.slot, &columns, &m.f_max, set.point(w), &path)
 }

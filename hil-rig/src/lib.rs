@@ -17,6 +17,8 @@
 //! plant step (1 ms by default); run it on the simulated clock (tests) or on the wall clock
 //! ([`run_wall_clock`]).
 
+#![warn(missing_docs)]
+
 pub mod loopback;
 
 use hal::can::protocol::{self, Message};

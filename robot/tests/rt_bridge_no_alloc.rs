@@ -9,10 +9,10 @@
 use comms::bridge::{BridgeConfig, bridge};
 use comms::{Bus, DesiredWrenchMsg, InProcessNetwork, Message, RobotStatusMsg};
 use control::robot::{Assignment, RobotConfig, RobotController, TickReport};
-use cotransport::lcm_run::robot::NodeRtBody;
 use crossbeam::queue::ArrayQueue;
 use geometry::{Polygon, Vec2};
 use hal::Clock;
+use robot::NodeRtBody;
 use runtime::channels;
 use runtime::channels::{LOGIC_ID, robot_node_id};
 use runtime::nodes::robot::{PeerOptions, RobotNode};

@@ -7,12 +7,12 @@
 //! and the real-time loop's `Tick` with overruns.
 
 use control::robot::{Assignment, Mode, RobotConfig, RobotController, TickReport};
-use cotransport::hil::loopback::{Loopback, LoopbackSetup};
 use embedded_hal::i2c::{ErrorKind, ErrorType, I2c, NoAcknowledgeSource, Operation};
 use geometry::{ContactParams, FeasibleSet, Polygon, Pose2, Vec2};
 use hal::fx29::{Fx29, Fx29Config};
 use hal::mock::{MockHal, MockMotors, MockTracking, MotorCommandKind};
 use hal::{Clock, Hal, LoadCell, ManualClock};
+use hil_rig::loopback::{Loopback, LoopbackSetup};
 use runtime::rt::{RtConfig, RtLoop, Tick};
 use safety::StandstillReason;
 use std::ops::ControlFlow;

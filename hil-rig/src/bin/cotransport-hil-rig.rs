@@ -9,8 +9,8 @@
 
 use anyhow::Result;
 use clap::Parser;
-use cotransport::hil::loopback::{Loopback, LoopbackSetup};
-use cotransport::hil::{RigConfig, run_wall_clock};
+use hil_rig::loopback::{Loopback, LoopbackSetup};
+use hil_rig::{RigConfig, run_wall_clock};
 use runtime::rt::{RtConfig, RtLoop};
 use std::ops::ControlFlow;
 use std::sync::atomic::AtomicBool;
@@ -121,7 +121,7 @@ fn on_iface(args: &Args, s: scenario::Scenario, iface: &str) -> Result<()> {
         node: args.node,
         ..RigConfig::default()
     };
-    let mut rig = cotransport::hil::HilRig::new(world, 0, bus, cfg)?;
+    let mut rig = hil_rig::HilRig::new(world, 0, bus, cfg)?;
     let mut rt = rt_config(args.priority);
     rt.rate_hz = 1.0 / params.dt_s;
     tracing::info!(iface, node = args.node, "HIL rig running");
@@ -143,7 +143,7 @@ fn on_iface(_args: &Args, _s: scenario::Scenario, iface: &str) -> Result<()> {
     );
     let _ = AtomicBool::new(false);
     anyhow::bail!(
-        "--iface {iface}: this binary was built without feature `can`; rebuild with `cargo build --release -p cotransport --features can`"
+        "--iface {iface}: this binary was built without feature `can`; rebuild with `cargo build --release -p hil-rig --features can`"
     )
 }
 
@@ -156,7 +156,7 @@ fn main() -> Result<()> {
         .with_writer(std::io::stderr)
         .init();
     let args = Args::parse();
-    let s = cotransport::cli::load_scenario(&args.scenario)?;
+    let s = scenario::Scenario::from_arg(&args.scenario)?;
     match (&args.iface, args.loopback) {
         (_, true) => loopback(&args, s),
         (Some(iface), false) => on_iface(&args, s, iface),

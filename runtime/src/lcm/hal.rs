@@ -1,12 +1,13 @@
 //! "A simulated robot over LCM": the HAL of a robot process whose body lives in the world
 //! process. Motors publish `wheel_command`s; encoders and the load cell read the world's
-//! `robot_sensors`; tracking reads the `TRACKING` frames ([`super::common::LcmRobotTracking`],
+//! `robot_sensors`; tracking reads the `TRACKING` frames ([`super::tracking::LcmRobotTracking`],
 //! which a hardware robot with motion capture uses too); the clock is the process's own monotonic
 //! clock. Sample times are moved onto that clock by the estimated clock offset
-//! ([`super::common::ClockOffset`]). A world that falls silent leaves the samples' stamps old,
+//! ([`super::tracking::ClockOffset`]). A world that falls silent leaves the samples' stamps old,
 //! and the controller's watchdogs stop the robot.
 
-use super::common::{ClockOffset, LcmRobotTracking, TRACKING, sensors_channel, wheel_channel};
+use super::tracking::{ClockOffset, LcmRobotTracking};
+use crate::channels::{TRACKING, sensors_channel, wheel_channel};
 use anyhow::Result;
 use comms::{Bus, ForceStatus, Message, Receiver, RobotSensorsMsg, WheelCommandMsg};
 use hal::{
@@ -66,7 +67,7 @@ impl LcmRobotHal {
         while let Some(env) = self.rx_sensors.try_recv() {
             if let Message::RobotSensors(m) = env.msg
                 && m.robot as usize == self.index
-                && env.sender == runtime::channels::WORLD_ID
+                && env.sender == crate::channels::WORLD_ID
             {
                 self.offset.observe(now, env.sent_at);
                 let fs = self.offset.local(now, m.force_stamp);

@@ -7,7 +7,7 @@
 //! applied in the plant), not what the robot believes.
 
 use control::robot::{Mode, TransitionReason};
-use cotransport::hil::loopback::{Loopback, LoopbackSetup};
+use hil_rig::loopback::{Loopback, LoopbackSetup};
 
 fn setup() -> LoopbackSetup {
     LoopbackSetup::new(scenario::builtin::builtin(scenario::builtin::DEFAULT).unwrap())

@@ -8,12 +8,12 @@
 use comms::bridge::{BridgeConfig, bridge};
 use comms::{Bus, DesiredWrenchMsg, InProcessNetwork, Message};
 use control::robot::{Assignment, Mode, RobotController};
-use cotransport::hil::{HilRig, RigConfig, run_wall_clock};
-use cotransport::lcm_run::robot::{NodeRtIo, NodeRtOptions, NodeRtReport, run_node_rt};
 use geometry::{Pose2, Vec2};
 use hal::can::{CanNode, CanNodeConfig, InMemoryBus};
 use hal::{Hal, MonotonicClock};
+use hil_rig::{HilRig, RigConfig, run_wall_clock};
 use rand::SeedableRng;
+use robot::{NodeRtIo, NodeRtOptions, NodeRtReport, run_node_rt};
 use runtime::channels;
 use runtime::nodes::robot::RobotNode;
 use runtime::rt::RtConfig;

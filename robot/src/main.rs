@@ -4,10 +4,8 @@
 //! docs/cli.md).
 
 use clap::Parser;
-use cotransport::lcm_run::{
-    ProcessArgs,
-    robot::{HwArgs, run_robot},
-};
+use robot::{HwArgs, run_robot};
+use runtime::lcm::ProcessArgs;
 
 /// One robot of a multi-process run.
 #[derive(Debug, Parser)]
@@ -26,7 +24,13 @@ struct Args {
 }
 
 fn main() -> std::process::ExitCode {
-    cotransport::cli::init_tracing();
+    runtime::lcm::process::init_tracing();
     let a = Args::parse();
-    cotransport::cli::exit_code(run_robot(&a.common, a.index, a.logic, &a.hw))
+    match run_robot(&a.common, a.index, a.logic, &a.hw) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

@@ -1,20 +1,20 @@
-//! The robot process: one robot's onboard controller at 100 Hz on its monotonic clock;
+//! The robot process (`cotransport-robot`): one robot's onboard controller at 100 Hz on its
+//! monotonic clock, running its slice of the team's plan ([`runtime::plan`]);
 //! assignments arrive from its organizer process on `ASSIGNMENT_<i>`, wrench, team statuses and
 //! standstills on the bus ([`RobotNode`]). With `--logic` it also runs the control logic at
 //! 10 Hz (one robot of the team does; see docs/comms.md for why one and not all).
 //!
 //! Its hardware ([`HalKind`]): `lcm-sim` (default), a simulated robot in the world process over
-//! LCM ([`super::hal::LcmRobotHal`]), ticked when a load-cell sample arrives; or real hardware,
-//! `can` (motors and load cell over SocketCAN, [`hal::can::CanNode`]) or `rpi` (the Raspberry Pi
-//! backend, [`hal::rpi`]), ticked by the hard real-time loop [`runtime::rt::RtLoop`] at 100 Hz,
+//! LCM ([`runtime::lcm::LcmRobotHal`]), its tick a task of the executor on the monotonic
+//! clock; or real hardware, `can` (motors and load cell over SocketCAN, [`hal::can::CanNode`]) or
+//! `rpi` (the Raspberry Pi backend, [`hal::rpi`]), ticked by the real-time driver
+//! [`runtime::rt::RtLoop`] at 100 Hz,
 //! tracking from motion capture over LCM ([`LcmRobotTracking`]) or, against the HIL rig, from
 //! its CAN pose frames.
 
-use super::common::{
-    LcmRobotTracking, ProcessArgs, SharedBus, TRACKING, assignment_channel, install_stop_handler,
-    robot_id, stop_requested,
-};
-use super::hal::LcmRobotHal;
+#![cfg(feature = "lcm")]
+#![warn(missing_docs)]
+
 use anyhow::{Context, Result};
 use comms::bridge::{BridgeConfig, BridgeCounts, Pump, RtBus};
 use comms::{AssignmentMsg, Bus, Message, Receiver};
@@ -22,11 +22,20 @@ use control::logic::ControlLogic;
 use control::robot::{Assignment, RobotController};
 use crossbeam::queue::ArrayQueue;
 use estimation::PoseFilter;
-use geometry::{FeasibleSet, Vec2, Vec3};
+use geometry::FeasibleSet;
 use hal::{Clock, MonotonicClock, Motors, RobotHal};
 use runtime::channels::LOGIC_ID;
+use runtime::channels::{TRACKING, assignment_channel, robot_node_id as robot_id};
+use runtime::executor::{Executor, ThreadSleeper};
+use runtime::lcm::{
+    LcmRobotHal, LcmRobotTracking, ProcessArgs, SharedBus, install_stop_handler, stop_requested,
+};
+use runtime::nodes::control_task::ControlTask;
+use runtime::nodes::io::assignment_from;
 use runtime::nodes::logic::LogicNode;
 use runtime::nodes::robot::{PeerOptions, RobotNode};
+use runtime::plan::{Process, Role, TeamPlan};
+use std::cell::RefCell;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -38,25 +47,8 @@ use std::time::Duration;
 /// standstill within 200 ms of a teammate's death.
 pub const SILENT_PEER_TIMEOUT_S: f64 = 0.15;
 
-/// The control loop ticks at the latest this long after its previous tick.
-const TICK_TIMEOUT: Duration = Duration::from_millis(15);
-/// ... and at the earliest this long after it (a burst of late samples is not a burst of ticks).
-const MIN_TICK_GAP: Duration = Duration::from_millis(5);
-
 /// Least staleness limit of the load cell of a simulated robot over LCM, s.
 pub const LCM_LOAD_CELL_MAX_AGE_S: f64 = 0.2;
-
-/// The controller's assignment from a message (columns and contact point from the feasible
-/// set, which organizer and robot build from the same scenario).
-pub fn assignment_from(set: &FeasibleSet, m: &AssignmentMsg) -> Result<Assignment, String> {
-    let w = *m
-        .positions
-        .get(m.slot)
-        .ok_or_else(|| format!("slot {} of {} positions", m.slot, m.positions.len()))?;
-    let columns: Vec<Vec3> = m.positions.iter().map(|p| set.generator(*p)).collect();
-    let path: Vec<Vec2> = m.waypoints.iter().map(|p| Vec2::new(p[0], p[1])).collect();
-    Assignment::new(m.formation, m.slot, &columns, &m.f_max, set.point(w), &path)
-}
 
 /// The robot's hardware (`--hal`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -236,7 +228,7 @@ impl Setup {
     ) -> Result<LogicNode> {
         let s = &self.scenario;
         let mut lbus = args.open(LOGIC_ID, stamp)?;
-        let tracking = super::common::LcmTracking::new(lbus.subscribe(TRACKING)?, self.n);
+        let tracking = runtime::lcm::LcmTracking::new(lbus.subscribe(TRACKING)?, self.n);
         Ok(LogicNode::new(
             ControlLogic::new(s.logic.clone(), s.path_poses()?, s.object_load()?)?,
             PoseFilter::new(self.cfg.object_filter.clone())?,
@@ -311,13 +303,14 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
     // multicast group, so fewer endpoints is less work for the machine.
     let mut bus = SharedBus(Arc::new(Mutex::new(args.open(robot_id(index), stamp)?)));
     let hal = LcmRobotHal::new(index, n, Box::new(bus.clone()), clock)?;
-    let mut rx_assign = bus.subscribe(&assignment_channel(index))?;
-    let mut inbox = AssignmentInbox { index, last: None };
-    let mut logic_node = if logic {
+    let rx_assign = bus.subscribe(&assignment_channel(index))?;
+    let inbox = AssignmentInbox { index, last: None };
+    let logic_node = if logic {
         Some(setup.logic_node(args, stamp)?)
     } else {
         None
     };
+    let setup_period = setup.scenario.organizer_period;
     let set = setup.set;
     let endpoint = bus.clone();
     let mut node = RobotNode::new(index, n, setup.ctrl, hal, Box::new(bus))?;
@@ -325,38 +318,58 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
         restamp_on_receipt: true,
         silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
     });
-    // The loop runs when a new load-cell sample arrives (as a sensor's data-ready interrupt
-    // would trigger it), so a sample is used within a millisecond rather than up to a whole
-    // period later; without samples it ticks every TICK_TIMEOUT and the watchdogs see the gap.
-    let poll = Duration::from_micros(500);
-    let mut last_tick = clock.now();
-    let mut k: u64 = 0;
-    tracing::info!(robot = index, logic, "robot running");
-    while !stop_requested() {
-        let due = clock.now().saturating_since(last_tick);
-        let ready = due >= MIN_TICK_GAP && node.hal_mut().sensors_ready();
-        if !ready && due < TICK_TIMEOUT {
-            std::thread::sleep(poll);
-            continue;
-        }
-        let now = clock.now();
-        last_tick = now;
-        inbox.drain(rx_assign.as_mut(), &set, |a| node.ctrl.assign(a));
-        let rep = node.tick(now);
-        log_report(index, &rep);
-        if rep.standstill.is_some() {
-            // A key mismatch starves the robot of sensor data: say so beside the standstill.
-            super::common::warn_auth_failures("standstill", &endpoint.auth_failures());
-        }
-        if let Some(l) = logic_node.as_mut()
-            && k % 10 == 5
-        {
-            l.tick(now);
-        }
-        k += 1;
+    let node = RefCell::new(node);
+    let logic_node = logic_node.map(RefCell::new);
+    // This process's slice of the team's plan: robot i's control tick (and the logic, with
+    // `--logic`), on the monotonic clock; every end of the plan stops the motors (safe state).
+    let plan = TeamPlan::new(n, Duration::from_secs_f64(setup_period));
+    let mut exec = Executor::new(clock.now());
+    let mut control_io = Some((inbox, rx_assign, set, endpoint.clone()));
+    for spec in plan.slice(Process::Robot { index, logic }) {
+        let id = match spec.role {
+            Role::Control(_) => {
+                let Some((mut inbox, mut rx_assign, set, endpoint)) = control_io.take() else {
+                    continue;
+                };
+                exec.add_with_offset(
+                    spec.role.name(),
+                    spec.period,
+                    spec.offset,
+                    ControlTask::new(&node, move |node: &mut RobotNode<LcmRobotHal>, rep| {
+                        log_report(index, rep);
+                        if rep.standstill.is_some() {
+                            // A key mismatch starves the robot of sensor data: say so beside
+                            // the standstill.
+                            runtime::lcm::warn_auth_failures(
+                                "standstill",
+                                &endpoint.auth_failures(),
+                            );
+                        }
+                        // Taken now, used from the next tick on.
+                        inbox.drain(rx_assign.as_mut(), &set, |a| node.ctrl.assign(a));
+                    }),
+                )?
+            }
+            Role::Logic => {
+                exec.add_with_offset(spec.role.name(), spec.period, spec.offset, |now| {
+                    if let Some(l) = &logic_node {
+                        l.borrow_mut().tick(now);
+                    }
+                })?
+            }
+            Role::Negotiation(_) | Role::Planning(_) => continue,
+        };
+        exec.set_overrun_policy(id, spec.policy);
     }
+    tracing::info!(robot = index, logic, "robot running");
+    let end = exec.run_realtime(&clock, &mut ThreadSleeper::default(), |_| stop_requested());
+    drop(exec);
+    if !end.is_normal() {
+        tracing::warn!(robot = index, ?end, "robot plan ended");
+    }
+    let mut node = node.into_inner();
     node.hal_mut().stop().context("stopping the motors")?;
-    super::common::warn_auth_failures("robot", &endpoint.auth_failures());
+    runtime::lcm::warn_auth_failures("robot", &endpoint.auth_failures());
     tracing::info!(robot = index, "robot stopped");
     Ok(())
 }
@@ -489,9 +502,9 @@ fn open_rpi(_ctx: RtCtx<'_>, _pins: &hal::rpi::RpiConfig) -> Result<()> {
 }
 
 const NO_CAN: &str = "--hal can: this binary was built without feature `can`; rebuild with \
-                      `cargo build --release -p cotransport --features lcm,can`";
+                      `cargo build --release -p robot --features lcm,can`";
 const NO_RPI: &str = "--hal rpi: this binary was built without feature `rpi`; rebuild with \
-                      `cargo build --release -p cotransport --features lcm,rpi`";
+                      `cargo build --release -p robot --features lcm,rpi`";
 
 /// The robot on `hal` in the real-time loop: each release takes the assignments and ticks the
 /// [`RobotNode`] (wrench, standstills and team statuses in, status out), all through the
@@ -546,7 +559,7 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         &mut slow,
     )?;
     node.hal_mut().stop().context("stopping the motors")?;
-    super::common::warn_auth_failures("robot", &bus.auth_failures());
+    runtime::lcm::warn_auth_failures("robot", &bus.auth_failures());
     tracing::info!(
         robot = index,
         ticks = report.rt.ticks,
@@ -649,8 +662,6 @@ impl Drop for SetOnDrop<'_> {
 const SIDE_QUEUE: usize = 32;
 /// The calling thread hands assignments over and logs events this often.
 const SIDE_PERIOD: Duration = Duration::from_millis(5);
-/// ... and runs `slow` this often.
-const SLOW_PERIOD: Duration = Duration::from_millis(100);
 
 /// The hard real-time loop of a robot node, allocation-free: at each release of `rt` (stopping
 /// at SIGINT/SIGTERM, when `opts.stop` is set, or after `opts.ticks` releases) the loop's timing
@@ -659,17 +670,16 @@ const SLOW_PERIOD: Duration = Duration::from_millis(100);
 /// `io.pump` serves the bridge on a thread of its own, and the calling thread builds the
 /// assignments, logs the events and runs `slow` every 100 ms (the control logic of `--logic`,
 /// so it needs neither `Send` nor a hard deadline).
-pub fn run_node_rt<H, C>(
+pub fn run_node_rt<H>(
     node: &mut RobotNode<H>,
     io: NodeRtIo<'_>,
     rt: runtime::rt::RtConfig,
     opts: NodeRtOptions<'_>,
-    clock: C,
+    clock: MonotonicClock,
     slow: &mut dyn FnMut(hal::Time),
 ) -> Result<NodeRtReport>
 where
     H: RobotHal + Send,
-    C: Clock + Sync,
 {
     let rt = runtime::rt::RtLoop::new(rt)?;
     let NodeRtOptions { ticks, stop } = opts;
@@ -690,6 +700,25 @@ where
             log_report(index, &rep);
         }
     };
+    // The calling thread's plan: the side work (assignments in, events out) and the slow
+    // task (the logic's slot of the team plan), both background, until the loop ends.
+    let mut side = Executor::new(clock.now());
+    side.add("robot-side", SIDE_PERIOD, |_now: hal::Time| {
+        inbox.drain(assignments.as_mut(), set, |a| {
+            // The loop takes them every tick; a full queue means it stopped, and the
+            // newest assignment is the one that counts.
+            let _ = to_loop.force_push(a);
+        });
+        log_events();
+    })
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    side.add_with_offset(
+        runtime::plan::Role::Logic.name(),
+        runtime::plan::LOGIC_PERIOD,
+        runtime::plan::LOGIC_OFFSET,
+        |now: hal::Time| slow(now),
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
     let (rt_result, bridge) = std::thread::scope(|s| {
         let pump_thread = s.spawn(|| {
             let pump = pump;
@@ -711,21 +740,14 @@ where
             rt.run(|tick| body.tick(&tick))
         });
         let _pump_stop = SetOnDrop(&pump_stop);
-        let mut last_slow = clock.now();
-        while !done.load(Ordering::SeqCst) {
-            std::thread::sleep(SIDE_PERIOD);
-            inbox.drain(assignments.as_mut(), set, |a| {
-                // The loop takes them every tick; a full queue means it stopped, and the
-                // newest assignment is the one that counts.
-                let _ = to_loop.force_push(a);
-            });
-            log_events();
-            let now = clock.now();
-            if now.saturating_since(last_slow) >= SLOW_PERIOD {
-                last_slow = now;
-                slow(now);
-            }
-        }
+        side.run_realtime(
+            &clock,
+            &mut ThreadSleeper {
+                spin: Duration::ZERO,
+            },
+            |_| done.load(Ordering::SeqCst),
+        );
+        drop(side);
         let rt_result = rt_thread.join();
         log_events();
         // The loop's last statuses and standstills still go out.

@@ -1,0 +1,142 @@
+//! What every process of a multi-process run shares: its command-line arguments (the launcher
+//! passes the same to all), the stop signal, and the process's start-up and exit.
+
+use anyhow::{Context, Result};
+use comms::RobotId;
+use comms::auth::RunKey;
+use comms::lcm::{LcmBus, LcmConfig};
+use organization::Registration;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Arguments every process of a run takes (the launcher passes the same to all).
+#[derive(Debug, Clone, clap::Args)]
+pub struct ProcessArgs {
+    /// Scenario file or built-in name.
+    #[arg(long)]
+    pub scenario: String,
+    /// Seed (default: the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Organizer plug-in.
+    #[arg(long, default_value = organization::registry::default_organizer().name(),
+          value_parser = organizer_arg())]
+    pub organizer: &'static organization::Registration,
+    /// LCM URL; use `?ttl=1` to reach other machines of the subnet.
+    #[arg(long, default_value = comms::lcm::LOCAL_URL)]
+    pub url: String,
+    /// Channel prefix, so independent runs can share one multicast group.
+    #[arg(long, default_value = "")]
+    pub prefix: String,
+    /// Run key file: sign every packet and take only packets signed with the same key
+    /// (docs/comms.md; default: the file named by COTRANSPORT_KEY_FILE, else no key).
+    #[arg(long)]
+    pub key_file: Option<PathBuf>,
+    /// Run id: this run's sessions carry it, and packets of other runs on the same channels
+    /// are dropped (`launch` gives every run one).
+    #[arg(long)]
+    pub run_id: Option<u32>,
+}
+
+impl ProcessArgs {
+    /// The scenario.
+    pub fn scenario(&self) -> Result<scenario::Scenario> {
+        Ok(scenario::Scenario::from_arg(&self.scenario)?)
+    }
+
+    /// The LCM configuration.
+    pub fn lcm(&self) -> LcmConfig {
+        LcmConfig {
+            url: self.url.clone(),
+            channel_prefix: self.prefix.clone(),
+            run_id: self.run_id,
+            ..LcmConfig::default()
+        }
+    }
+
+    /// The run key (`--key-file`, else COTRANSPORT_KEY_FILE) and the file it came from; `None`
+    /// when neither is given.
+    pub fn key(&self) -> Result<Option<(RunKey, PathBuf)>> {
+        Ok(RunKey::from_option_or_env(self.key_file.as_deref())?)
+    }
+
+    /// Opens an endpoint with id `id`, messages stamped with `clock`, signed with the run key
+    /// if there is one.
+    pub fn open(&self, id: RobotId, clock: impl Fn() -> f64 + Send + 'static) -> Result<LcmBus> {
+        let key = self.key()?.map(|(k, _)| k);
+        let mut bus = LcmBus::with_key(id, &self.lcm(), key)
+            .with_context(|| format!("opening LCM endpoint {id} on {}", self.url))?;
+        bus.set_clock(clock);
+        Ok(bus)
+    }
+
+    /// The arguments as command-line words, for a child process.
+    pub fn to_args(&self, seed: u64) -> Vec<String> {
+        let mut args = vec![
+            "--scenario".into(),
+            self.scenario.clone(),
+            "--seed".into(),
+            seed.to_string(),
+            "--organizer".into(),
+            self.organizer.name().into(),
+            "--url".into(),
+            self.url.clone(),
+            "--prefix".into(),
+            self.prefix.clone(),
+        ];
+        if let Some(k) = &self.key_file {
+            args.extend(["--key-file".into(), k.display().to_string()]);
+        }
+        if let Some(r) = self.run_id {
+            args.extend(["--run-id".into(), r.to_string()]);
+        }
+        args
+    }
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// Makes SIGINT and SIGTERM set the stop flag instead of killing the process, so loops finish
+/// their tick, stop the motors and exit.
+pub fn install_stop_handler() {
+    let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, handler);
+        libc::signal(libc::SIGTERM, handler);
+    }
+}
+
+/// True once SIGINT or SIGTERM arrived.
+pub fn stop_requested() -> bool {
+    STOP.load(Ordering::SeqCst)
+}
+
+/// The `--organizer` value parser: the names of the registered organizers.
+pub fn organizer_arg() -> impl clap::builder::TypedValueParser<Value = &'static Registration> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    PossibleValuesParser::new(
+        organization::ORGANIZERS
+            .iter()
+            .map(|r| PossibleValue::new(r.name()).help(r.about())),
+    )
+    .map(|name| {
+        organization::registry::find(&name)
+            .expect("PossibleValuesParser passes only the registered names it was given")
+    })
+}
+
+/// Logs to stderr at the level of `RUST_LOG` (default `warn`).
+pub fn init_tracing() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+}
