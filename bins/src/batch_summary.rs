@@ -2,12 +2,12 @@
 //! and organizer) and `summary.html` (force-based and geometric figures side by side, and all
 //! object paths of a scenario over its desired path, as the paper's Fig. 6 left).
 
-use crate::metrics::{Metrics, median};
 use crate::report::ReportError;
 use crate::report::atomic::write_files_atomically;
 use crate::report::charts::{css, plot_err};
 use crate::report::html::{CSS, escape};
 use plotters::prelude::*;
+use runlog::metrics::{Metrics, median};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write;

@@ -6,8 +6,5 @@ pub mod batch_summary;
 pub mod cli;
 #[cfg(feature = "lcm")]
 pub mod lcm_run;
-pub mod metrics;
-pub mod recording;
 pub mod report;
-pub mod runlog;
 pub mod sim_run;

@@ -8,9 +8,9 @@
 mod mutate;
 
 use comms::auth::RunKey;
-use cotransport::recording::{RebuildOptions, parse_log, run_log_from_events};
 use mutate::{mutate, mutation};
 use proptest::prelude::*;
+use runlog::recording::{RebuildOptions, parse_log, run_log_from_events};
 use std::path::PathBuf;
 
 fn dir() -> PathBuf {

@@ -209,7 +209,7 @@ fn a_killed_robot_makes_the_others_stand_still_within_200_ms() {
         processes_with(&prefix).is_empty(),
         "processes outlived the launcher"
     );
-    let events = cotransport::recording::read_events(&out.join("run.lcmlog")).unwrap();
+    let events = runlog::recording::read_events(&out.join("run.lcmlog")).unwrap();
     let status_ch = format!("{prefix}ROBOT_STATUS");
     let mut last_of_1: Option<(u64, i64)> = None;
     let mut first_stop = [None::<i64>; 4];

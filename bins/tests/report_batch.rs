@@ -6,8 +6,8 @@ mod report_support;
 use cotransport::batch_summary::{
     BatchRun, SUMMARY_HTML, SUMMARY_JSON, Summary, render_summary, write_batch_summary,
 };
-use cotransport::metrics::Metrics;
 use report_support::square_run;
+use runlog::metrics::Metrics;
 use std::fs;
 
 fn run(scenario: &str, seed: u64, organizer: &str, max: f64, median: f64, ok: bool) -> BatchRun {

@@ -3,12 +3,12 @@
 
 mod report_support;
 
-use cotransport::metrics::{
+use proptest::prelude::*;
+use report_support::{DT, blank_log, square_run};
+use runlog::metrics::{
     Metrics, MetricsError, centred_moving_average, median, moving_average_window,
     percentile_nearest_rank,
 };
-use proptest::prelude::*;
-use report_support::{DT, blank_log, square_run};
 use std::f64::consts::PI;
 
 fn close(a: f64, b: f64, tol: f64) {
@@ -65,7 +65,7 @@ fn without_push_the_path_figures_fall_back_to_all_samples() {
 /// Log where robot 0 has f_des = 2 N and f_meas = 2 + a·sin(2π t / period), pushing over
 /// `push` samples starting at 300, with 300 samples of the same signal either side so the
 /// moving average never reaches the ends of the series.
-fn sine_force_log(a: f64, period: f64, push: usize) -> cotransport::runlog::RunLog {
+fn sine_force_log(a: f64, period: f64, push: usize) -> runlog::RunLog {
     let n = 600 + push;
     let mut log = blank_log(n, 4);
     for (i, s) in log.samples.iter_mut().enumerate() {
@@ -270,7 +270,7 @@ fn set_up_figures_from_the_first_sample_with_the_whole_team_in_push() {
 
 #[test]
 fn contact_losses_and_formation_changes_are_counted_from_the_events() {
-    use cotransport::runlog::Event;
+    use runlog::Event;
     let mut log = blank_log(10, 3);
     let ev = |t: f64, robot, kind: &str, text: &str| Event {
         t,

@@ -3,12 +3,12 @@
 
 mod report_support;
 
-use cotransport::metrics::Metrics;
 use cotransport::report::animation::MAX_FRAMES;
 use cotransport::report::{
     LOG_FILE, METRICS_FILE, REPORT_FILE, ReportError, read_run_log, write_run_outputs,
 };
 use report_support::{blank_log, square_run};
+use runlog::metrics::Metrics;
 use std::fs;
 use std::path::Path;
 

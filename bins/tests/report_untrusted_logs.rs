@@ -2,7 +2,7 @@
 //! status 1, never a panic (101); damage that leaves the run readable is printed as warnings
 //! with counts. Built from the recording corpus `fuzz/corpus/lcmlog/run.lcmlog`.
 
-use cotransport::recording::{LogWriter, RUN_HEADER, read_events};
+use runlog::recording::{LogWriter, RUN_HEADER, read_events};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -2,7 +2,7 @@
 //! with and without the corpus key (fuzz/corpus/lcmlog/keyed.key).
 #![no_main]
 
-use cotransport::recording::{RebuildOptions, parse_log, run_log_from_events};
+use runlog::recording::{RebuildOptions, parse_log, run_log_from_events};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

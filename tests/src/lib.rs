@@ -4,9 +4,9 @@
 //! and one simulated run through the same code path as `cotransport run`.
 
 use cotransport::cli::run::SAMPLE_PERIOD;
-use cotransport::runlog::RunLog;
 use cotransport::sim_run::{RunOptions, simulate};
 use organization::Registration;
+use runlog::RunLog;
 use scenario::Scenario;
 
 /// The four built-in scenarios' names (docs/architecture.md §7).

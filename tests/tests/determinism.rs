@@ -1,9 +1,9 @@
 //! A scenario and a seed determine the run: the same metrics and the same log (up to the
 //! wall-clock time it took) every time, through the simulation and through the files written.
 
-use cotransport::metrics::Metrics;
 use cotransport::report::{LOG_FILE, METRICS_FILE, write_run_outputs};
 use cotransport_tests::{builtin_names, organizer, short, simulate_run, without_wall_time};
+use runlog::metrics::Metrics;
 use std::fs;
 use std::path::Path;
 

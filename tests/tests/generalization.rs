@@ -3,8 +3,8 @@
 //! that needs most of the team's force, and a rotation in place — each on seed 1, completed with
 //! the path error below 4 cm and no contact lost outside a reorganization.
 
-use cotransport::metrics::Metrics;
 use cotransport_tests::{organizer, simulate_run};
+use runlog::metrics::Metrics;
 use scenario::Scenario;
 use std::path::Path;
 

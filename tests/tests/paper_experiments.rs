@@ -7,9 +7,9 @@
 //! The bounds are the (the paper reports 2.9–4.0 cm max and 0.8–1.5 cm median). Each test
 //! prints its figures: `cargo test -p cotransport-tests --test paper_experiments -- --nocapture`.
 
-use cotransport::metrics::Metrics;
-use cotransport::runlog::RunLog;
 use cotransport_tests::{full, organizer, simulate_run};
+use runlog::RunLog;
+use runlog::metrics::Metrics;
 
 /// Path error bounds, m.
 const MAX_PATH_ERROR: f64 = 0.04;

@@ -2,8 +2,8 @@
 //! the transport as separate processes over LCM (needs the `lcm` feature; see
 //! [`crate::lcm_run::launch`]).
 
-use crate::metrics::Metrics;
 use anyhow::Result;
+use runlog::metrics::Metrics;
 use std::path::PathBuf;
 
 /// Arguments of `launch`.

@@ -3,13 +3,13 @@
 //! run folder holding one; DIR defaults to the log's folder.
 //!
 //! LOG may also be an LCM event log (`run.lcmlog` of `launch`, or one `lcm-logger` recorded):
-//! the run log is rebuilt from its messages first ([`crate::recording`]).
+//! the run log is rebuilt from its messages first ([`runlog::recording`]).
 
-use crate::metrics::Metrics;
 use crate::report::atomic::write_files_atomically;
 use crate::report::{LOG_FILE, METRICS_FILE, REPORT_FILE, ReportError, html, read_run_log};
-use crate::runlog::RunLog;
 use anyhow::{Context, Result};
+use runlog::RunLog;
+use runlog::metrics::Metrics;
 use std::path::{Path, PathBuf};
 
 /// Writes `metrics.json`, `report.html` and `log.json` for `log` into `out`, all or nothing.
@@ -53,7 +53,7 @@ pub fn log_path(arg: &Path) -> PathBuf {
 }
 
 /// Runs `cotransport report`; returns the metrics. Prints them unless `quiet`. An LCM event
-/// log (told by its sync word) is turned into a run log first ([`crate::recording`]), its
+/// log (told by its sync word) is turned into a run log first ([`runlog::recording`]), its
 /// events verified with the run key if one is given (`key_file`, else the file named by
 /// `COTRANSPORT_KEY_FILE`); what was wrong with it is printed as warnings (even when `quiet`).
 pub fn report(
@@ -63,11 +63,11 @@ pub fn report(
     quiet: bool,
 ) -> Result<Metrics> {
     let path = log_path(arg);
-    let (log, original) = if crate::recording::is_event_log(&path) {
+    let (log, original) = if runlog::recording::is_event_log(&path) {
         let key = comms::auth::RunKey::from_option_or_env(key_file)?.map(|(k, _)| k);
-        let rebuilt = crate::recording::read_recording(
+        let rebuilt = runlog::recording::read_recording(
             &path,
-            crate::recording::RebuildOptions {
+            runlog::recording::RebuildOptions {
                 key: key.as_ref(),
                 run_id: None,
             },

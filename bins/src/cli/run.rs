@@ -2,11 +2,11 @@
 //! simulated transport, with a progress bar, the metrics printed, and `metrics.json`,
 //! `log.json` and `report.html` written to the output folder.
 
-use crate::metrics::Metrics;
 use crate::report::write_run_outputs;
 use crate::sim_run::{RunOptions, simulate};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
+use runlog::metrics::Metrics;
 use std::path::{Path, PathBuf};
 
 /// Default sampling period of the run log, s (the paper's motion capture ran at 50 Hz).

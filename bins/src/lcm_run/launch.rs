@@ -3,16 +3,16 @@
 //! run's channels into an LCM event log (`run.lcmlog`, the `lcm-logger` format), stops the
 //! processes when the path is completed, a standstill is announced, a process dies or the time
 //! limit passes, and then writes the same outputs as `run`, rebuilt from the recording
-//! ([`crate::recording`]). Children get SIGTERM when the launcher ends (also when it is killed:
+//! ([`runlog::recording`]). Children get SIGTERM when the launcher ends (also when it is killed:
 //! `PR_SET_PDEATHSIG`), so no process outlives a run.
 
 use super::common::{ProcessArgs, RECORDER_ID, WORLD_ID, install_stop_handler, stop_requested};
-use crate::metrics::Metrics;
-use crate::recording::{LogWriter, RUN_HEADER, RecordedHeader, WORLD_TRUTH, parse_events};
-use crate::runlog::RunHeader;
 use anyhow::{Context, Result, bail};
 use comms::Message;
 use comms::wire::decode_message;
+use runlog::RunHeader;
+use runlog::metrics::Metrics;
+use runlog::recording::{LogWriter, RUN_HEADER, RecordedHeader, WORLD_TRUTH, parse_events};
 use runtime::channels::{LOGIC_ID, is_robot_node};
 use std::io::BufWriter;
 use std::os::unix::process::CommandExt;
@@ -474,10 +474,10 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     }
     let bytes = std::fs::read(&rec_path)?;
     let events = parse_events(&bytes, &rec_path.display().to_string())?;
-    let rebuilt = crate::recording::run_log_from_events(
+    let rebuilt = runlog::recording::run_log_from_events(
         &events,
         &rec_path.display().to_string(),
-        crate::recording::RebuildOptions {
+        runlog::recording::RebuildOptions {
             key: key.as_ref(),
             run_id: opts.process.run_id,
         },

@@ -10,12 +10,12 @@ use super::common::{
     ProcessArgs, TRACKING, WORLD_ID, install_stop_handler, sensors_channel, stop_requested,
     wheel_channel,
 };
-use crate::recording::WORLD_TRUTH;
 use anyhow::{Context, Result};
 use comms::{Bus, ForceStatus, Message, Receiver, RobotSensorsMsg, TrackedRobot, TrackingMsg};
 use geometry::Pose2;
 use hal::{Clock, MonotonicClock, SampleStatus, Time};
 use rand::SeedableRng;
+use runlog::recording::WORLD_TRUTH;
 use runtime::executor::{Executor, ThreadSleeper, fallible};
 use sim::SimWorld;
 use std::time::Duration;

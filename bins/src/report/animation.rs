@@ -3,7 +3,7 @@
 
 use super::charts::{css, robot_color};
 use super::snapshot::view_box;
-use crate::runlog::RunLog;
+use runlog::RunLog;
 use serde::Serialize;
 
 /// Most frames embedded in a report; longer runs are thinned by a whole-number stride.
@@ -90,7 +90,7 @@ pub fn animation_data(log: &RunLog) -> AnimationData {
         sensor_length: h.sensor_length,
         max_force: h.max_force,
         colors: (0..h.robots).map(|i| css(robot_color(i))).collect(),
-        modes: (0..=6).map(crate::metrics::mode_name).collect(),
+        modes: (0..=6).map(runlog::metrics::mode_name).collect(),
         stride,
         frames,
     }

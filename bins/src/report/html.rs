@@ -6,9 +6,9 @@ use super::ReportError;
 use super::animation::{PLAYER_JS, animation_data};
 use super::charts::{ChartSpec, Series, decimate_min_max, line_chart, robot_color};
 use super::snapshot::{snapshot_indices, snapshot_svg};
-use crate::metrics::{Metrics, centred_moving_average, moving_average_window};
-use crate::runlog::RunLog;
 use plotters::style::RGBColor;
+use runlog::RunLog;
+use runlog::metrics::{Metrics, centred_moving_average, moving_average_window};
 use std::fmt::Write;
 
 /// Number of still images (the paper's Fig. 4 shows four to six per run).

@@ -7,8 +7,8 @@ pub mod charts;
 pub mod html;
 pub mod snapshot;
 
-use crate::metrics::{Metrics, MetricsError};
-use crate::runlog::{RUNLOG_VERSION, RunLog};
+use runlog::metrics::{Metrics, MetricsError};
+use runlog::{RUNLOG_VERSION, RunLog};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -61,7 +61,7 @@ pub enum ReportError {
         /// The file.
         path: PathBuf,
         /// What is wrong.
-        source: crate::runlog::LogError,
+        source: runlog::LogError,
     },
     /// A log file has a format version this program does not read.
     #[error("{} has run-log version {found}, this program reads version {expected}", path.display())]

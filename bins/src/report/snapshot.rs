@@ -4,8 +4,8 @@
 
 use super::ReportError;
 use super::charts::{plot_err, robot_color};
-use crate::runlog::RunLog;
 use plotters::prelude::*;
+use runlog::RunLog;
 
 /// Orange of the covered path.
 pub const COVERED: RGBColor = RGBColor(255, 140, 0);

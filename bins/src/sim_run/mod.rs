@@ -3,7 +3,6 @@
 //! in-process bus, all driven by one [`Executor`] on simulated time — deterministic for a
 //! scenario and a seed.
 
-use crate::runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use anyhow::{Context, Result};
 use comms::InProcessNetwork;
 use control::logic::ControlLogic;
@@ -12,6 +11,7 @@ use estimation::PoseFilter;
 use hal::Time;
 use organization::Registration;
 use rand::SeedableRng;
+use runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use runtime::executor::Executor;
 use runtime::nodes::logic::LogicNode;
 use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};

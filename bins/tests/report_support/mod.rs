@@ -3,9 +3,7 @@
 
 #![allow(dead_code)] // Each test file uses a different part of this helper.
 
-use cotransport::runlog::{
-    Event, RUNLOG_VERSION, RobotSample, RunHeader, RunLog, RunOutcome, Sample,
-};
+use runlog::{Event, RUNLOG_VERSION, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 
 /// Sample period of the synthetic logs, s.
 pub const DT: f64 = 0.01;

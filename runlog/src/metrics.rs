@@ -1,7 +1,7 @@
 //! The paper's figures of merit (Section 5) computed from a [`RunLog`]; `docs/report.md` defines
 //! each one.
 
-use crate::runlog::RunLog;
+use crate::RunLog;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -224,7 +224,7 @@ fn robot_metrics(log: &RunLog, id: usize, window: usize) -> RobotMetrics {
         }
     }
     let n_push = orientation.len();
-    let all = |f: fn(&crate::runlog::RobotSample) -> f64| -> Vec<f64> {
+    let all = |f: fn(&crate::RobotSample) -> f64| -> Vec<f64> {
         log.samples.iter().map(|s| f(&s.robots[id])).collect()
     };
     RobotMetrics {

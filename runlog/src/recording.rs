@@ -20,7 +20,7 @@
 //! with the object at the path's end) from the control logic. With the run key
 //! ([`RebuildOptions::key`]) only events whose tag verifies count.
 
-use crate::runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use crate::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use comms::Message;
 use comms::wire::decode_message;
 use runtime::channels;
@@ -356,14 +356,13 @@ const MAX_TIME_LIMIT_S: f64 = 1e6;
 
 impl RecordedHeader {
     /// Checks every field ([`RunHeader::validate`] and the ones added here).
-    pub fn validate(&self) -> Result<(), crate::runlog::LogError> {
+    pub fn validate(&self) -> Result<(), crate::LogError> {
         self.header.validate()?;
-        let bad =
-            |field: &'static str, value: f64, expected: &str| crate::runlog::LogError::Field {
-                field,
-                value: value.to_string(),
-                expected: expected.to_string(),
-            };
+        let bad = |field: &'static str, value: f64, expected: &str| crate::LogError::Field {
+            field,
+            value: value.to_string(),
+            expected: expected.to_string(),
+        };
         if !(self.characteristic_radius.is_finite() && self.characteristic_radius > 0.0) {
             return Err(bad(
                 "characteristic_radius",
@@ -937,7 +936,7 @@ mod rebuild_tests {
     fn recorded(run_id: Option<u32>) -> RecordedHeader {
         RecordedHeader {
             header: RunHeader {
-                version: crate::runlog::RUNLOG_VERSION,
+                version: crate::RUNLOG_VERSION,
                 scenario: "unit".into(),
                 seed: 1,
                 organizer: "force".into(),
