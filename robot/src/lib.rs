@@ -1,8 +1,8 @@
 //! The robot process (`cotransport-robot`): one robot's onboard controller at 100 Hz on its
 //! monotonic clock, running its slice of the team's plan ([`runtime::plan`]);
 //! assignments arrive from its organizer process on `ASSIGNMENT_<i>`, wrench, team statuses and
-//! standstills on the bus ([`RobotNode`]). With `--logic` it also runs the control logic at
-//! 10 Hz (one robot of the team does; see docs/comms.md for why one and not all).
+//! standstills on the bus ([`RobotNode`]). It also runs its own replica of the control logic at
+//! 10 Hz, whose wrench it uses (docs/runtime.md: no robot depends on another's wrench).
 //!
 //! Its hardware ([`HalKind`]): `lcm-sim` (default), a simulated robot in the world process over
 //! LCM ([`runtime::lcm::LcmRobotHal`]), its tick a task of the executor on the monotonic
@@ -24,7 +24,7 @@ use crossbeam::queue::ArrayQueue;
 use estimation::PoseFilter;
 use geometry::FeasibleSet;
 use hal::{Clock, MonotonicClock, Motors, RobotHal};
-use runtime::channels::LOGIC_ID;
+use runtime::channels::logic_id;
 use runtime::channels::{TRACKING, assignment_channel, robot_node_id as robot_id};
 use runtime::executor::{Executor, ThreadSleeper};
 use runtime::lcm::{
@@ -220,14 +220,15 @@ impl Setup {
         })
     }
 
-    /// The control-logic node (`--logic`), on its own endpoint.
+    /// This robot's replica of the control logic, on its own endpoint.
     fn logic_node(
         &self,
         args: &ProcessArgs,
+        index: usize,
         stamp: impl Fn() -> f64 + Send + 'static,
     ) -> Result<LogicNode> {
         let s = &self.scenario;
-        let mut lbus = args.open(LOGIC_ID, stamp)?;
+        let mut lbus = args.open(logic_id(index), stamp)?;
         let tracking = runtime::lcm::LcmTracking::new(lbus.subscribe(TRACKING)?, self.n);
         Ok(LogicNode::new(
             ControlLogic::new(s.logic.clone(), s.path_poses()?, s.object_load()?)?,
@@ -279,19 +280,19 @@ fn log_report(index: usize, rep: &control::robot::TickReport) {
     }
 }
 
-/// Runs robot `index` until SIGINT/SIGTERM (or `hw.seconds` on hardware); `logic` also runs the
-/// control logic; `hw` picks the hardware.
-pub fn run_robot(args: &ProcessArgs, index: usize, logic: bool, hw: &HwArgs) -> Result<()> {
+/// Runs robot `index` (its controller and its replica of the control logic) until SIGINT/SIGTERM
+/// (or `hw.seconds` on hardware); `hw` picks the hardware.
+pub fn run_robot(args: &ProcessArgs, index: usize, hw: &HwArgs) -> Result<()> {
     hw.check()?;
     install_stop_handler();
     match hw.hal {
-        HalKind::LcmSim => run_lcm_sim(args, index, logic),
-        HalKind::Can | HalKind::Rpi => run_hardware(args, index, logic, hw),
+        HalKind::LcmSim => run_lcm_sim(args, index),
+        HalKind::Can | HalKind::Rpi => run_hardware(args, index, hw),
     }
 }
 
 /// `--hal lcm-sim`: the event-driven loop on a simulated robot over LCM.
-fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
+fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
     // The simulated load cell is a network hop away (world process → robot process); a busy
     // machine delays a packet by tens of ms now and then, which a load cell on the robot's own
     // bus never is. Its staleness limit covers that hop.
@@ -305,11 +306,7 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
     let hal = LcmRobotHal::new(index, n, Box::new(bus.clone()), clock)?;
     let rx_assign = bus.subscribe(&assignment_channel(index))?;
     let inbox = AssignmentInbox { index, last: None };
-    let logic_node = if logic {
-        Some(setup.logic_node(args, stamp)?)
-    } else {
-        None
-    };
+    let logic_node = RefCell::new(setup.logic_node(args, index, stamp)?);
     let setup_period = setup.scenario.organizer_period;
     let set = setup.set;
     let endpoint = bus.clone();
@@ -319,13 +316,12 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
         silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
     });
     let node = RefCell::new(node);
-    let logic_node = logic_node.map(RefCell::new);
-    // This process's slice of the team's plan: robot i's control tick (and the logic, with
-    // `--logic`), on the monotonic clock; every end of the plan stops the motors (safe state).
+    // This process's slice of the team's plan: robot i's control tick and its replica of the
+    // control logic, on the monotonic clock; every end of the plan stops the motors (safe state).
     let plan = TeamPlan::new(n, Duration::from_secs_f64(setup_period));
     let mut exec = Executor::new(clock.now());
     let mut control_io = Some((inbox, rx_assign, set, endpoint.clone()));
-    for spec in plan.slice(Process::Robot { index, logic }) {
+    for spec in plan.slice(Process::Robot(index)) {
         let id = match spec.role {
             Role::Control(_) => {
                 let Some((mut inbox, mut rx_assign, set, endpoint)) = control_io.take() else {
@@ -350,10 +346,13 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
                     }),
                 )?
             }
-            Role::Logic => {
+            Role::Logic(_) => {
                 exec.add_with_offset(spec.role.name(), spec.period, spec.offset, |now| {
-                    if let Some(l) = &logic_node {
-                        l.borrow_mut().tick(now);
+                    let mut logic = logic_node.borrow_mut();
+                    logic.tick(now);
+                    // Straight to its own robot: no network between a robot and its logic.
+                    if let Some(w) = logic.wrench() {
+                        node.borrow_mut().ctrl.set_wrench(w, now);
                     }
                 })?
             }
@@ -361,7 +360,7 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
         };
         exec.set_overrun_policy(id, spec.policy);
     }
-    tracing::info!(robot = index, logic, "robot running");
+    tracing::info!(robot = index, "robot running");
     let end = exec.run_realtime(&clock, &mut ThreadSleeper::default(), |_| stop_requested());
     drop(exec);
     if !end.is_normal() {
@@ -376,7 +375,7 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize, logic: bool) -> Result<()> {
 
 /// `--hal can|rpi` (`hw.hal` is one of them): opens the hardware, then runs the robot on it in
 /// the real-time loop. The pin map is read before anything else, so a bad one is the error.
-fn run_hardware(args: &ProcessArgs, index: usize, logic: bool, hw: &HwArgs) -> Result<()> {
+fn run_hardware(args: &ProcessArgs, index: usize, hw: &HwArgs) -> Result<()> {
     let pins = if hw.hal == HalKind::Rpi {
         Some(load_pins(hw.pins.as_deref())?)
     } else {
@@ -392,7 +391,6 @@ fn run_hardware(args: &ProcessArgs, index: usize, logic: bool, hw: &HwArgs) -> R
     let ctx = RtCtx {
         args,
         index,
-        logic,
         hw,
         setup,
         bus,
@@ -426,7 +424,6 @@ pub fn load_pins(path: Option<&std::path::Path>) -> Result<hal::rpi::RpiConfig> 
 struct RtCtx<'a> {
     args: &'a ProcessArgs,
     index: usize,
-    logic: bool,
     hw: &'a HwArgs,
     setup: Setup,
     /// The process's LCM endpoint (assignments, read on the side thread).
@@ -508,14 +505,13 @@ const NO_RPI: &str = "--hal rpi: this binary was built without feature `rpi`; re
 
 /// The robot on `hal` in the real-time loop: each release takes the assignments and ticks the
 /// [`RobotNode`] (wrench, standstills and team statuses in, status out), all through the
-/// bridge's queues; the loop's own timing goes to safety first. The control logic (`--logic`,
+/// bridge's queues; the loop's own timing goes to safety first. The control logic replica (
 /// 10 Hz, no hard deadline) runs on the calling thread meanwhile.
 #[cfg_attr(not(any(feature = "can", feature = "rpi")), allow(dead_code))]
 fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     let RtCtx {
         args,
         index,
-        logic,
         hw,
         setup,
         mut bus,
@@ -525,11 +521,7 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     } = ctx;
     let stamp = move || clock.now().as_secs_f64();
     let rx_assign = bus.subscribe(&assignment_channel(index))?;
-    let mut logic_node = if logic {
-        Some(setup.logic_node(args, stamp)?)
-    } else {
-        None
-    };
+    let mut logic_node = setup.logic_node(args, index, stamp)?;
     let set = setup.set;
     let mut node = RobotNode::new(index, setup.n, setup.ctrl, hal, Box::new(rt_bus))?;
     node.set_peer_options(PeerOptions {
@@ -537,12 +529,9 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
     });
     let ticks = hw.seconds.map(|t| (t * 100.0).round().max(1.0) as u64);
-    tracing::info!(robot = index, logic, hal = ?hw.hal, "robot running in the real-time loop");
-    let mut slow = |now| {
-        if let Some(l) = logic_node.as_mut() {
-            l.tick(now);
-        }
-    };
+    tracing::info!(robot = index, hal = ?hw.hal, "robot running in the real-time loop");
+    // The logic replica's wrench reaches the loop over the bridge like any other message.
+    let mut slow = |now| logic_node.tick(now);
     let report = run_node_rt(
         &mut node,
         NodeRtIo {
@@ -668,7 +657,7 @@ const SIDE_PERIOD: Duration = Duration::from_millis(5);
 /// goes to safety, queued assignments to the controller, and [`RobotNode::tick`] does the rest
 /// on the bridge's queues; mode changes and standstills are queued for logging. Meanwhile
 /// `io.pump` serves the bridge on a thread of its own, and the calling thread builds the
-/// assignments, logs the events and runs `slow` every 100 ms (the control logic of `--logic`,
+/// assignments, logs the events and runs `slow` every 100 ms (this robot's control logic replica,
 /// so it needs neither `Send` nor a hard deadline).
 pub fn run_node_rt<H>(
     node: &mut RobotNode<H>,
@@ -713,7 +702,7 @@ where
     })
     .map_err(|e| anyhow::anyhow!("{e}"))?;
     side.add_with_offset(
-        runtime::plan::Role::Logic.name(),
+        runtime::plan::Role::Logic(index).name(),
         runtime::plan::LOGIC_PERIOD,
         runtime::plan::LOGIC_OFFSET,
         |now: hal::Time| slow(now),

@@ -1,4 +1,4 @@
-//! `cotransport-robot`: one robot's onboard controller (and, with `--logic`, the control logic)
+//! `cotransport-robot`: one robot's onboard controller and its replica of the control logic
 //! over LCM; its HAL a simulated robot in the world process (`--hal lcm-sim`, default) or real
 //! hardware in the real-time loop (`--hal can --iface can0`, `--hal rpi --pins pins.toml`; see
 //! docs/cli.md).
@@ -16,9 +16,6 @@ struct Args {
     /// Robot index, 0 .. N-1.
     #[arg(long)]
     index: usize,
-    /// Also run the control logic (one robot of the team does).
-    #[arg(long)]
-    logic: bool,
     #[command(flatten)]
     hw: HwArgs,
 }
@@ -26,7 +23,7 @@ struct Args {
 fn main() -> std::process::ExitCode {
     runtime::lcm::process::init_tracing();
     let a = Args::parse();
-    match run_robot(&a.common, a.index, a.logic, &a.hw) {
+    match run_robot(&a.common, a.index, &a.hw) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

@@ -24,7 +24,7 @@ use crate::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use comms::Message;
 use comms::wire::decode_message;
 use runtime::channels;
-use runtime::channels::{LOGIC_ID, WORLD_ID, is_robot_node};
+use runtime::channels::{WORLD_ID, is_logic, is_robot_node};
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 use std::path::Path;
@@ -602,7 +602,7 @@ pub fn run_log_from_events(
             {
                 b.status(s)
             }
-            (channels::WRENCH, Message::DesiredWrench(w)) if h.sender == LOGIC_ID => {
+            (channels::WRENCH, Message::DesiredWrench(w)) if is_logic(h.sender) => {
                 if w.finished && b.finished_at.is_none() {
                     if b.last_object.is_some_and(|o| rec.at_path_end(o)) {
                         b.finished_at = Some(b.last_truth);
@@ -927,7 +927,7 @@ mod rebuild_tests {
     use comms::auth::RunKey;
     use comms::wire::{Header, encode_message};
     use comms::{DesiredWrenchMsg, RobotStatusMsg, TrackedRobot, TrackingMsg};
-    use runtime::channels::robot_node_id;
+    use runtime::channels::{LOGIC_ID, robot_node_id};
     use std::collections::BTreeMap;
 
     const PREFIX: &str = "R/";

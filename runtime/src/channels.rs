@@ -65,8 +65,20 @@ pub fn robot_node_id(index: usize) -> RobotId {
     index as RobotId + ROBOT_NODE_BASE
 }
 
-/// The control logic's bus id.
+/// The bus id of the first control logic replica (robot 0's); robot i's is [`logic_id`]`(i)`.
 pub const LOGIC_ID: RobotId = 1000;
+
+/// Bus id of the control logic replica that robot `index` runs: every robot computes the desired
+/// wrench itself from its tracking and the shared path (docs/runtime.md), and publishes it under
+/// its own id for its organizer and the recorder.
+pub fn logic_id(index: usize) -> RobotId {
+    LOGIC_ID + index as RobotId
+}
+
+/// True when `sender` is one of the control logic replicas.
+pub fn is_logic(sender: RobotId) -> bool {
+    (LOGIC_ID..LOGIC_ID + control::allocation::MAX_ROBOTS as RobotId).contains(&sender)
+}
 /// Bus id of the world process (plant, load cells, motion capture).
 pub const WORLD_ID: RobotId = 2000;
 /// Bus id of the launcher's recorder.
@@ -89,5 +101,8 @@ mod tests {
         assert!(!is_robot_node(LOGIC_ID, 900));
         assert!(!is_robot_node(WORLD_ID, 1900));
         assert!(robot_node_id(control::allocation::MAX_ROBOTS) < LOGIC_ID);
+        assert!(is_logic(logic_id(0)) && is_logic(logic_id(control::allocation::MAX_ROBOTS - 1)));
+        assert!(!is_logic(logic_id(control::allocation::MAX_ROBOTS)) && !is_logic(WORLD_ID));
+        assert!(logic_id(control::allocation::MAX_ROBOTS) <= WORLD_ID);
     }
 }

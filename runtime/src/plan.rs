@@ -32,8 +32,9 @@ pub enum Role {
     Negotiation(usize),
     /// Robot i's organizer planning (formation synthesis, navigation): may take long.
     Planning(usize),
-    /// The control logic: the desired wrench from the object's deviation from its path.
-    Logic,
+    /// Robot i's replica of the control logic: the desired wrench from the object's deviation
+    /// from its path, handed straight to robot i's controller.
+    Logic(usize),
 }
 
 impl Role {
@@ -43,16 +44,14 @@ impl Role {
             Role::Control(_) => "robot-control",
             Role::Negotiation(_) => "organizer-negotiation",
             Role::Planning(_) => "organizer-planning",
-            Role::Logic => "logic",
+            Role::Logic(_) => "logic",
         }
     }
 
-    /// The robot whose process runs the task (`None`: the logic, which one robot's process or
-    /// the in-process run hosts).
-    pub fn robot(self) -> Option<usize> {
+    /// The robot whose process runs the task.
+    pub fn robot(self) -> usize {
         match self {
-            Role::Control(i) | Role::Negotiation(i) | Role::Planning(i) => Some(i),
-            Role::Logic => None,
+            Role::Control(i) | Role::Negotiation(i) | Role::Planning(i) | Role::Logic(i) => i,
         }
     }
 }
@@ -73,13 +72,8 @@ pub struct TaskSpec {
 /// Which process runs a slice of the plan.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Process {
-    /// Robot i's controller (and the logic when it hosts it).
-    Robot {
-        /// Robot index.
-        index: usize,
-        /// This robot also runs the control logic.
-        logic: bool,
-    },
+    /// Robot i's controller and its control logic replica.
+    Robot(usize),
     /// Robot i's organizer.
     Organizer(usize),
 }
@@ -94,7 +88,7 @@ impl TeamPlan {
     /// The plan of `robots` robots whose organizers plan every `planning_period` (staggered
     /// across the team, so that their searches do not all fall in one instant).
     pub fn new(robots: usize, planning_period: Duration) -> Self {
-        let mut tasks = Vec::with_capacity(3 * robots + 1);
+        let mut tasks = Vec::with_capacity(4 * robots);
         for i in 0..robots {
             tasks.push(TaskSpec {
                 role: Role::Control(i),
@@ -117,12 +111,14 @@ impl TeamPlan {
                 policy: OverrunPolicy::Tolerate,
             });
         }
-        tasks.push(TaskSpec {
-            role: Role::Logic,
-            period: LOGIC_PERIOD,
-            offset: LOGIC_OFFSET,
-            policy: OverrunPolicy::Tolerate,
-        });
+        for i in 0..robots {
+            tasks.push(TaskSpec {
+                role: Role::Logic(i),
+                period: LOGIC_PERIOD,
+                offset: LOGIC_OFFSET,
+                policy: OverrunPolicy::Tolerate,
+            });
+        }
         Self { tasks }
     }
 
@@ -135,8 +131,7 @@ impl TeamPlan {
     /// The tasks `process` runs.
     pub fn slice(&self, process: Process) -> impl Iterator<Item = &TaskSpec> + '_ {
         self.tasks.iter().filter(move |t| match (process, t.role) {
-            (Process::Robot { index, .. }, Role::Control(i)) => i == index,
-            (Process::Robot { logic, .. }, Role::Logic) => logic,
+            (Process::Robot(index), Role::Control(i) | Role::Logic(i)) => i == index,
             (Process::Organizer(index), Role::Negotiation(i) | Role::Planning(i)) => i == index,
             _ => false,
         })
@@ -157,24 +152,13 @@ mod tests {
         let plan = TeamPlan::new(4, Duration::from_millis(500));
         let mut covered = 0;
         for i in 0..4 {
-            covered += plan
-                .slice(Process::Robot {
-                    index: i,
-                    logic: i == 0,
-                })
-                .count();
+            covered += plan.slice(Process::Robot(i)).count();
             covered += plan.slice(Process::Organizer(i)).count();
         }
         assert_eq!(covered, plan.tasks().len());
-        assert_eq!(plan.tasks().len(), 13);
-        let robot0: Vec<_> = plan
-            .slice(Process::Robot {
-                index: 0,
-                logic: true,
-            })
-            .map(|t| t.role)
-            .collect();
-        assert_eq!(robot0, [Role::Control(0), Role::Logic]);
+        assert_eq!(plan.tasks().len(), 16);
+        let robot2: Vec<_> = plan.slice(Process::Robot(2)).map(|t| t.role).collect();
+        assert_eq!(robot2, [Role::Control(2), Role::Logic(2)]);
     }
 
     #[test]

@@ -36,6 +36,35 @@ pub fn team_ready(
         })
 }
 
+/// The least peer timeout, s: 15 status periods at 100 Hz (a robot that dies is noticed within
+/// 0.2 s, as over LCM on a lossless link).
+pub const MIN_PEER_TIMEOUT_S: f64 = 0.15;
+
+/// Probability below which a live teammate's silence is taken to be impossible.
+const FALSE_SILENCE: f64 = 1e-12;
+
+/// The peer timeout on a network that loses each status independently with probability `loss`
+/// and delays it by up to `max_delay_s`: long enough that `k` statuses in a row are lost with
+/// probability below 1e-12 (`loss^k`), plus the delay, and never below [`MIN_PEER_TIMEOUT_S`].
+/// Statuses come every `status_period_s`. `None` when the loss is 1 or not a probability (no
+/// timeout tells a dead peer from that network).
+pub fn peer_timeout_s(loss: f64, max_delay_s: f64, status_period_s: f64) -> Option<f64> {
+    let usable = (0.0..1.0).contains(&loss)
+        && max_delay_s.is_finite()
+        && max_delay_s >= 0.0
+        && status_period_s.is_finite()
+        && status_period_s > 0.0;
+    if !usable {
+        return None;
+    }
+    let lost_in_a_row = if loss > 0.0 {
+        (FALSE_SILENCE.ln() / loss.ln()).ceil()
+    } else {
+        1.0
+    };
+    Some((lost_in_a_row * status_period_s + max_delay_s).max(MIN_PEER_TIMEOUT_S))
+}
+
 /// The first teammate (index) heard from before whose newest status is older than `timeout_s`
 /// at `now_s`. A NaN timeout or stamp counts as silent: a broken clock never hides a dead peer.
 pub fn silent_peer(
@@ -169,6 +198,19 @@ mod tests {
         let mut nan = team.clone();
         nan[2].as_mut().unwrap().stamp = f64::NAN;
         assert_eq!(silent_peer(0, &nan, 10.0, 20.0), Some(2));
+    }
+
+    #[test]
+    fn the_peer_timeout_makes_a_live_peers_silence_a_1e12_event() {
+        assert_eq!(peer_timeout_s(0.0, 0.0, 0.01), Some(MIN_PEER_TIMEOUT_S));
+        let t = peer_timeout_s(0.3, 0.03, 0.01).unwrap();
+        // 23 losses in a row at 30 %: 0.3^23 ≈ 1e-12.
+        assert!((t - 0.26).abs() < 1e-9, "{t}");
+        assert!(0.3f64.powi(((t - 0.03) / 0.01).round() as i32) < 1e-12);
+        assert!(peer_timeout_s(0.5, 0.0, 0.01).unwrap() > 0.39);
+        assert_eq!(peer_timeout_s(1.0, 0.0, 0.01), None);
+        assert_eq!(peer_timeout_s(f64::NAN, 0.0, 0.01), None);
+        assert_eq!(peer_timeout_s(0.1, f64::NAN, 0.01), None);
     }
 
     #[test]

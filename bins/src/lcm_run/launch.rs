@@ -13,7 +13,7 @@ use comms::wire::decode_message;
 use runlog::RunHeader;
 use runlog::metrics::Metrics;
 use runlog::recording::{LogWriter, RUN_HEADER, RecordedHeader, WORLD_TRUTH, parse_events};
-use runtime::channels::{LOGIC_ID, is_robot_node};
+use runtime::channels::{is_logic, is_robot_node};
 use std::io::BufWriter;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -358,7 +358,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                     }
                 }
                 (runtime::channels::WRENCH, Message::DesiredWrench(w))
-                    if w.finished && stop_at.is_none() && h.sender == LOGIC_ID =>
+                    if w.finished && stop_at.is_none() && is_logic(h.sender) =>
                 {
                     // Only with the object really at the end: a `finished` sent earlier is
                     // no completion (the rebuild ignores it too).
@@ -387,9 +387,6 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                     a.extend(["--index".into(), i.to_string()]);
                     team.0
                         .push(spawn(&org_bin, &a, &format!("organizer-{i}"), &logs)?);
-                    if i == 0 {
-                        a.push("--logic".into());
-                    }
                     *slot = Some(team.0.len());
                     team.0
                         .push(spawn(&robot_bin, &a, &format!("robot-{i}"), &logs)?);

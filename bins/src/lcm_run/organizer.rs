@@ -134,7 +134,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
                     },
                 )?
             }
-            Role::Control(_) | Role::Logic => continue,
+            Role::Control(_) | Role::Logic(_) => continue,
         };
         exec.set_overrun_policy(id, spec.policy);
     }

@@ -15,7 +15,7 @@ use runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use runtime::executor::Executor;
 use runtime::nodes::logic::LogicNode;
 use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
-use runtime::nodes::robot::RobotNode;
+use runtime::nodes::robot::{PeerOptions, RobotNode};
 use runtime::plan::{Role, TeamPlan};
 use scenario::Scenario;
 use sim::{SharedWorld, SimRobot, SimWorld};
@@ -34,9 +34,6 @@ pub struct RunOptions {
     /// Sampling period of the log, s.
     pub sample_period: f64,
 }
-
-/// The control logic's id on the bus ([`runtime::channels`]).
-pub use runtime::channels::LOGIC_ID;
 
 /// Period of the control logic (the paper's 10 Hz).
 pub use runtime::plan::LOGIC_PERIOD;
@@ -89,6 +86,20 @@ pub fn simulate(
         .map_err(|e| anyhow::anyhow!("network: {e}"))?;
     let offset = s.robots.contact_params().offset();
 
+    // Every robot watches every other: silence past a timeout that the network's loss cannot
+    // explain (docs/runtime.md) stops the team.
+    let nw = &s.network;
+    let peer_timeout = runtime::team::peer_timeout_s(
+        nw.loss,
+        nw.latency
+            + nw.jitter
+            + if nw.reorder > 0.0 {
+                nw.reorder_delay
+            } else {
+                0.0
+            },
+        runtime::plan::CONTROL_PERIOD.as_secs_f64(),
+    );
     let mut robots = Vec::with_capacity(n);
     for (i, hal) in SimRobot::all(&world).into_iter().enumerate() {
         let ctrl = RobotController::new(
@@ -98,7 +109,7 @@ pub fn simulate(
             offset,
             s.logic_path()?,
         )?;
-        robots.push(Rc::new(RefCell::new(RobotNode::new(
+        let mut node = RobotNode::new(
             i,
             n,
             ctrl,
@@ -106,7 +117,12 @@ pub fn simulate(
             // Robot nodes are 100 + i on the bus; the organizers, which negotiate as members
             // 0..N, are i.
             Box::new(net.endpoint(runtime::channels::robot_node_id(i))),
-        )?)));
+        )?;
+        node.set_peer_options(PeerOptions {
+            restamp_on_receipt: false,
+            silent_peer_timeout: peer_timeout,
+        });
+        robots.push(Rc::new(RefCell::new(node)));
     }
     let mut organizers = Vec::with_capacity(n);
     for (i, robot) in robots.iter().enumerate() {
@@ -130,14 +146,18 @@ pub fn simulate(
             },
         )?)));
     }
-    let logic = ControlLogic::new(s.logic.clone(), path.clone(), s.object_load()?)?;
-    let filter = PoseFilter::new(robot_cfg.object_filter.clone())?;
-    let logic = Rc::new(RefCell::new(LogicNode::new(
-        logic,
-        filter,
-        Box::new(world_tracking(&world)),
-        Box::new(net.endpoint(LOGIC_ID)),
-    )));
+    // Every robot's replica of the control logic, on the frames its robot sees.
+    let mut logics = Vec::with_capacity(n);
+    for i in 0..n {
+        logics.push(Rc::new(RefCell::new(LogicNode::new(
+            ControlLogic::new(s.logic.clone(), path.clone(), s.object_load()?)?,
+            PoseFilter::new(robot_cfg.object_filter.clone())?,
+            Box::new(world_tracking(&world)),
+            Box::new(net.endpoint(runtime::channels::logic_id(i))),
+        ))));
+    }
+    // The log shows robot 0's replica (the replicas agree: tests/tests/replicated_logic.rs).
+    let logic = logics[0].clone();
     let eval_path = s.logic_path()?;
 
     let header = RunHeader::for_run(
@@ -272,13 +292,21 @@ pub fn simulate(
                     },
                 )?
             }
-            Role::Logic => {
-                let logic = logic.clone();
+            Role::Logic(i) => {
+                let logic = logics[i].clone();
+                let robot = robots[i].clone();
                 exec.add_with_offset(
                     spec.role.name(),
                     spec.period,
                     spec.offset,
-                    move |t: Time| logic.borrow_mut().tick(t),
+                    move |t: Time| {
+                        let mut logic = logic.borrow_mut();
+                        logic.tick(t);
+                        // Straight to its own robot: no network between a robot and its logic.
+                        if let Some(w) = logic.wrench() {
+                            robot.borrow_mut().ctrl.set_wrench(w, t);
+                        }
+                    },
                 )?
             }
         };
@@ -353,6 +381,10 @@ pub fn simulate(
             .borrow()
             .last
             .map_or((0.0, false), |l| (l.progress, l.finished));
+        let finished = finished
+            || logics
+                .iter()
+                .any(|l| l.borrow().last.is_some_and(|l| l.finished));
         if step.is_multiple_of(PROGRESS_EVERY) {
             progress(t.as_secs_f64(), p);
         }

@@ -1,5 +1,7 @@
-//! The control logic node (10 Hz): object pose from tracking → desired wrench for the robots and
-//! the look-ahead for the organizers. The path-error limit is not watched here but by every
+//! The control logic node (10 Hz): object pose from tracking → desired wrench and the look-ahead
+//! for the organizers. Every robot runs its own replica (bus id `channels::logic_id(i)`): the law
+//! is a function of the tracked object and the shared path, so the replicas agree, and a lost
+//! packet or a lost robot costs no other robot its wrench. The path-error limit is not watched here but by every
 //! robot's safety monitor (docs/safety.md).
 
 use super::io::TrackingSource;
@@ -39,6 +41,11 @@ impl LogicNode {
             last: None,
             lookahead: Vec::new(),
         }
+    }
+
+    /// The latest desired wrench in the object frame, once the object has been tracked.
+    pub fn wrench(&self) -> Option<Vec3> {
+        self.last.map(|o| o.f_d_s)
     }
 
     /// The logic.

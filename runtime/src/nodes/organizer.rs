@@ -356,7 +356,7 @@ impl OrganizerNode {
         let t = now.as_secs_f64();
         while let Some(env) = self.rx_wrench.try_recv() {
             if let Message::DesiredWrench(w) = env.msg
-                && env.sender == crate::channels::LOGIC_ID
+                && env.sender == crate::channels::logic_id(self.index)
             {
                 self.f_d = Vec3::new(w.f_d[0], w.f_d[1], w.f_d[2]);
                 self.lookahead = w

@@ -3,7 +3,7 @@
 
 use crate::channels;
 use comms::{Bus, Message, Receiver, RobotStatusMsg, StandstillMsg};
-use control::robot::{Mode, RobotController, TickReport};
+use control::robot::{RobotController, TickReport};
 use hal::{RobotHal, Time};
 use safety::ExternalSource;
 
@@ -14,8 +14,8 @@ pub struct PeerOptions {
     /// Stamp a teammate's status with this node's clock on receipt instead of trusting the
     /// sender's stamp (other processes have other clocks).
     pub restamp_on_receipt: bool,
-    /// A teammate heard from before that stays silent this long while this robot is on the
-    /// object (Contact or Push) latches a standstill naming it, s; `None` = no such watch.
+    /// A teammate heard from before that stays silent this long latches a standstill naming it,
+    /// in every mode, s (`team::peer_timeout_s` derives it from the network); `None` = no watch.
     pub silent_peer_timeout: Option<f64>,
 }
 
@@ -99,9 +99,7 @@ impl<H: RobotHal> RobotNode<H> {
     /// The teammate (index) whose status is older than the silent-peer timeout, if any.
     fn silent_peer(&self, now: Time) -> Option<usize> {
         let limit = self.peers.silent_peer_timeout?;
-        if !matches!(self.ctrl.mode(), Mode::Contact | Mode::Push) {
-            return None;
-        }
+        // Every mode: a robot that dies while the team navigates is noticed as well.
         crate::team::silent_peer(self.index, &self.team, now.as_secs_f64(), limit)
     }
 
@@ -109,7 +107,7 @@ impl<H: RobotHal> RobotNode<H> {
     pub fn tick(&mut self, now: Time) -> TickReport {
         while let Some(env) = self.rx_wrench.try_recv() {
             if let Message::DesiredWrench(w) = env.msg
-                && env.sender == crate::channels::LOGIC_ID
+                && env.sender == crate::channels::logic_id(self.index)
             {
                 self.ctrl
                     .set_wrench(geometry::Vec3::new(w.f_d[0], w.f_d[1], w.f_d[2]), now);
