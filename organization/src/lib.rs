@@ -10,17 +10,25 @@
 //! - [`assignment`]: exact minimum-cost assignment (Hungarian method).
 //! - [`negotiation`]: per-robot state machine agreeing on one formation and one assignment.
 //! - [`navigation`]: A* on an occupancy grid to the pre-contact poses.
+//! - [`escape`]: leaving a start inside an obstacle's grown margin along increasing clearance.
+//! - [`team_plan`]: the whole team's set-up in space and time (prioritized planning).
+//! - [`trajectory`]: time-parameterised paths, sampled and compared in time.
+//! - [`progress_watch`]: tells when no robot of a team plan makes progress (re-plan or report).
 //!
 //! Layering: depends on `geometry` and `comms` (the lower layer); see docs/organization.md.
 
 pub mod alpso;
 pub mod assignment;
+pub mod escape;
 pub mod navigation;
 pub mod negotiation;
 pub mod organizer;
 pub mod problem;
+pub mod progress_watch;
 pub mod registry;
 pub mod robots_needed;
+pub mod team_plan;
+pub mod trajectory;
 
 // The organizers: a new one is its file and one line here (`module => Type`), which declares
 // the module and registers the type (the first is the default).

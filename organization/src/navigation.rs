@@ -8,6 +8,7 @@
 //! to the requirement. Search is bounded by `max_expansions`: an unreachable goal is an error,
 //! never a hang.
 
+use crate::escape::escape_path;
 use geometry::{FeasibleSet, Polygon, PolygonError, Pose2, Vec2};
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
@@ -67,28 +68,33 @@ pub enum NavError {
         /// What is accepted.
         expected: &'static str,
     },
-    /// The start has less clearance than required (robot overlaps an obstacle or wall).
-    #[error(
-        "start ({x:.3}, {y:.3}) is inside an obstacle or too close to one (clearance {clearance:.3} m)"
-    )]
-    StartBlocked {
+    /// A start or goal coordinate is not a finite number.
+    #[error("{what} ({x}, {y}) is not a finite point")]
+    NonFinite {
+        /// Which point ("start" or "goal").
+        what: &'static str,
         /// x, m.
         x: f64,
         /// y, m.
         y: f64,
-        /// Its clearance beyond the requirement, m (negative).
-        clearance: f64,
     },
-    /// The goal has less clearance than required.
-    #[error(
-        "goal ({x:.3}, {y:.3}) is inside an obstacle or too close to one (clearance {clearance:.3} m)"
-    )]
+    /// No grid cell in the lab is free: there is nowhere to leave a start for.
+    #[error("no free grid cell in the lab to leave ({x:.3}, {y:.3}) for")]
+    NoFreeCell {
+        /// x, m.
+        x: f64,
+        /// y, m.
+        y: f64,
+    },
+    /// A robot standing at the goal would overlap an obstacle or leave the lab (its body, not
+    /// merely the margin: a goal inside the margin is reached by the reverse of its escape).
+    #[error("goal ({x:.3}, {y:.3}) is inside an obstacle (body clearance {clearance:.3} m)")]
     GoalBlocked {
         /// x, m.
         x: f64,
         /// y, m.
         y: f64,
-        /// Its clearance beyond the requirement, m (negative).
+        /// The robot body's clearance there, margins not counted, m (negative).
         clearance: f64,
     },
     /// Every reachable cell was searched: the goal is cut off.
@@ -210,6 +216,18 @@ impl Obstacles {
             .min(p.y - config.lab_min[1])
             .min(config.lab_max[1] - p.y);
         c.min(wall - r - config.wall_margin)
+    }
+
+    /// Clearance of the robot's body at `p`, margins not counted, m (< 0: it overlaps the
+    /// object or a teammate, or leaves the lab).
+    pub fn body_clearance(&self, config: &NavConfig, p: Vec2) -> f64 {
+        let bare = NavConfig {
+            object_margin: 0.0,
+            robot_margin: 0.0,
+            wall_margin: 0.0,
+            ..config.clone()
+        };
+        self.clearance(&bare, p)
     }
 
     /// Exactly `self.clearance(config, p) < threshold` (the grid's test), but cheaper: the
@@ -370,7 +388,7 @@ impl ObjectReach {
     }
 }
 
-fn cell_centre(config: &NavConfig, ix: usize, iy: usize) -> Vec2 {
+pub(crate) fn cell_centre(config: &NavConfig, ix: usize, iy: usize) -> Vec2 {
     Vec2::new(
         config.lab_min[0] + (ix as f64 + 0.5) * config.resolution,
         config.lab_min[1] + (iy as f64 + 0.5) * config.resolution,
@@ -412,6 +430,11 @@ pub fn plan_path(
 }
 
 /// As [`plan_path`] with a prebuilt grid (re-use it for several robots with the same obstacles).
+///
+/// A start inside an obstacle or its grown margin is left first along the direction of
+/// increasing clearance ([`escape_path`]); a goal inside the margin (but with the robot's body
+/// clear) is reached by the reverse of its own escape. Only the part between the two is
+/// shortened by line of sight: inside the margin no shortcut could be verified.
 pub fn plan_on_grid(
     config: &NavConfig,
     grid: &OccupancyGrid,
@@ -419,58 +442,151 @@ pub fn plan_on_grid(
     start: Vec2,
     goal: Vec2,
 ) -> Result<Vec<Vec2>, NavError> {
-    let cs = obstacles.clearance(config, start);
-    if cs.is_nan() || cs < 0.0 {
-        return Err(NavError::StartBlocked {
-            x: start.x,
-            y: start.y,
-            clearance: cs,
-        });
-    }
-    let cg = obstacles.clearance(config, goal);
-    if cg.is_nan() || cg < 0.0 {
-        return Err(NavError::GoalBlocked {
-            x: goal.x,
-            y: goal.y,
-            clearance: cg,
-        });
-    }
-    if obstacles.segment_clear(config, start, goal) {
+    let ends = GridEnds::find(config, grid, obstacles, start, goal)?;
+    if ends.lead.len() == 1 && ends.tail.len() == 1 && obstacles.segment_clear(config, start, goal)
+    {
         return Ok(vec![start, goal]);
     }
-    let (nx, ny) = grid.size();
-    // Entry/exit cells: the nearest free cells the start/goal can reach in a straight line.
-    let attach = |p: Vec2| -> Option<usize> {
-        let res = config.resolution;
-        let cx = ((p.x - config.lab_min[0]) / res).floor() as isize;
-        let cy = ((p.y - config.lab_min[1]) / res).floor() as isize;
-        let mut best: Option<(f64, usize)> = None;
-        for dy in -3..=3 {
-            for dx in -3..=3 {
-                let (ix, iy) = (cx + dx, cy + dy);
-                if ix < 0 || iy < 0 || grid.is_blocked(ix as usize, iy as usize) {
-                    continue;
-                }
-                let c = cell_centre(config, ix as usize, iy as usize);
-                let d = (c - p).norm();
-                if best.is_none_or(|(bd, _)| d < bd) && obstacles.segment_clear(config, p, c) {
-                    best = Some((d, iy as usize * nx + ix as usize));
-                }
+    let cells = grid_astar(config, grid, ends.start_cell, ends.goal_cell).map_err(|e| match e {
+        NavError::Unreachable { expanded, .. } => NavError::Unreachable {
+            x: goal.x,
+            y: goal.y,
+            expanded,
+        },
+        e => e,
+    })?;
+    let (nx, _) = grid.size();
+    let mut middle = Vec::with_capacity(cells.len() + 2);
+    middle.push(*ends.lead.last().unwrap_or(&start));
+    middle.extend(cells.iter().map(|&i| cell_centre(config, i % nx, i / nx)));
+    middle.push(*ends.tail.first().unwrap_or(&goal));
+    let mut path = ends.lead[..ends.lead.len() - 1].to_vec();
+    path.extend(shortcut(config, obstacles, &middle));
+    path.extend_from_slice(&ends.tail[1..]);
+    Ok(path)
+}
+
+/// Where a plan enters and leaves the grid: the escape from the start (`lead`, from the start
+/// to a point the grid can attach, both included), its cell, the goal's cell and the way from
+/// it to the goal (`tail`, from an attachable point to the goal, both included).
+#[derive(Debug, Clone)]
+pub(crate) struct GridEnds {
+    pub(crate) lead: Vec<Vec2>,
+    pub(crate) start_cell: usize,
+    pub(crate) goal_cell: usize,
+    pub(crate) tail: Vec<Vec2>,
+}
+
+impl GridEnds {
+    pub(crate) fn find(
+        config: &NavConfig,
+        grid: &OccupancyGrid,
+        obstacles: &Obstacles,
+        start: Vec2,
+        goal: Vec2,
+    ) -> Result<Self, NavError> {
+        for (what, p) in [("start", start), ("goal", goal)] {
+            if !(p.x.is_finite() && p.y.is_finite()) {
+                return Err(NavError::NonFinite {
+                    what,
+                    x: p.x,
+                    y: p.y,
+                });
             }
         }
-        best.map(|(_, i)| i)
-    };
-    let unreachable = |expanded| NavError::Unreachable {
-        x: goal.x,
-        y: goal.y,
-        expanded,
-    };
-    let s = attach(start).ok_or(unreachable(0))?;
-    let g = attach(goal).ok_or(unreachable(0))?;
-    let gc = cell_centre(config, g % nx, g / nx);
+        let body = obstacles.body_clearance(config, goal);
+        if body.is_nan() || body < 0.0 {
+            return Err(NavError::GoalBlocked {
+                x: goal.x,
+                y: goal.y,
+                clearance: body,
+            });
+        }
+        let enter = |p: Vec2| -> Result<(Vec<Vec2>, usize), NavError> {
+            if let Some(cell) = attach(config, grid, obstacles, p) {
+                return Ok((vec![p], cell));
+            }
+            let way = escape_path(config, obstacles, grid, p)?;
+            let last = *way.last().unwrap_or(&p);
+            let cell = attach(config, grid, obstacles, last)
+                .ok_or(NavError::NoFreeCell { x: p.x, y: p.y })?;
+            Ok((way, cell))
+        };
+        let (lead, start_cell) = enter(start)?;
+        let (mut tail, goal_cell) = enter(goal)?;
+        tail.reverse();
+        Ok(Self {
+            lead,
+            start_cell,
+            goal_cell,
+            tail,
+        })
+    }
+}
+
+/// The nearest free cell that `p` reaches in a straight line with clearance (within 3 cells).
+pub(crate) fn attach(
+    config: &NavConfig,
+    grid: &OccupancyGrid,
+    obstacles: &Obstacles,
+    p: Vec2,
+) -> Option<usize> {
+    let (nx, _) = grid.size();
+    let res = config.resolution;
+    let cx = ((p.x - config.lab_min[0]) / res).floor() as isize;
+    let cy = ((p.y - config.lab_min[1]) / res).floor() as isize;
+    let mut best: Option<(f64, usize)> = None;
+    for dy in -3..=3 {
+        for dx in -3..=3 {
+            let (ix, iy) = (cx + dx, cy + dy);
+            if ix < 0 || iy < 0 || grid.is_blocked(ix as usize, iy as usize) {
+                continue;
+            }
+            let c = cell_centre(config, ix as usize, iy as usize);
+            let d = (c - p).norm();
+            if best.is_none_or(|(bd, _)| d < bd) && obstacles.segment_clear(config, p, c) {
+                best = Some((d, iy as usize * nx + ix as usize));
+            }
+        }
+    }
+    best.map(|(_, i)| i)
+}
+
+/// The 8-connected moves on the grid: cell offset and length in cells.
+pub(crate) const MOVES: [(isize, isize, f64); 8] = [
+    (1, 0, 1.0),
+    (-1, 0, 1.0),
+    (0, 1, 1.0),
+    (0, -1, 1.0),
+    (1, 1, std::f64::consts::SQRT_2),
+    (1, -1, std::f64::consts::SQRT_2),
+    (-1, 1, std::f64::consts::SQRT_2),
+    (-1, -1, std::f64::consts::SQRT_2),
+];
+
+/// The free neighbour of cell `idx` one move `(dx, dy)` away, if any.
+pub(crate) fn neighbour(grid: &OccupancyGrid, idx: usize, dx: isize, dy: isize) -> Option<usize> {
+    let (nx, _) = grid.size();
+    let (jx, jy) = ((idx % nx) as isize + dx, (idx / nx) as isize + dy);
+    if jx < 0 || jy < 0 || grid.is_blocked(jx as usize, jy as usize) {
+        return None;
+    }
+    Some(jy as usize * nx + jx as usize)
+}
+
+/// Shortest 8-connected cell sequence from `s` to `g` (both included), A* with the octile
+/// heuristic, bounded by `max_expansions`.
+fn grid_astar(
+    config: &NavConfig,
+    grid: &OccupancyGrid,
+    s: usize,
+    g: usize,
+) -> Result<Vec<usize>, NavError> {
+    let (nx, ny) = grid.size();
+    let goal = cell_centre(config, g % nx, g / nx);
     let h = |i: usize| {
         let c = cell_centre(config, i % nx, i / nx);
-        let (dx, dy) = ((c.x - gc.x).abs(), (c.y - gc.y).abs());
+        let (dx, dy) = ((c.x - goal.x).abs(), (c.y - goal.y).abs());
         dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)
     };
     let mut cost = vec![f64::INFINITY; nx * ny];
@@ -499,28 +615,11 @@ pub fn plan_on_grid(
         if expanded >= config.max_expansions {
             return Err(NavError::SearchLimit(expanded));
         }
-        let (ix, iy) = ((idx % nx) as isize, (idx / nx) as isize);
-        for (dx, dy) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
-            let (jx, jy) = (ix + dx, iy + dy);
-            if jx < 0 || jy < 0 || grid.is_blocked(jx as usize, jy as usize) {
+        for (dx, dy, len) in MOVES {
+            let Some(j) = neighbour(grid, idx, dx, dy) else {
                 continue;
-            }
-            let j = jy as usize * nx + jx as usize;
-            let step = if dx != 0 && dy != 0 {
-                res * std::f64::consts::SQRT_2
-            } else {
-                res
             };
-            let gj = gi + step;
+            let gj = gi + len * res;
             if gj < cost[j] {
                 cost[j] = gj;
                 parent[j] = idx;
@@ -533,7 +632,11 @@ pub fn plan_on_grid(
         }
     }
     if !found {
-        return Err(unreachable(expanded));
+        return Err(NavError::Unreachable {
+            x: goal.x,
+            y: goal.y,
+            expanded,
+        });
     }
     let mut cells = vec![g];
     while let Some(&last) = cells.last() {
@@ -543,11 +646,7 @@ pub fn plan_on_grid(
         cells.push(parent[last]);
     }
     cells.reverse();
-    let mut raw = Vec::with_capacity(cells.len() + 2);
-    raw.push(start);
-    raw.extend(cells.iter().map(|&i| cell_centre(config, i % nx, i / nx)));
-    raw.push(goal);
-    Ok(shortcut(config, obstacles, &raw))
+    Ok(cells)
 }
 
 /// Line-of-sight shortcutting: from each kept point jump to the farthest point still visible.

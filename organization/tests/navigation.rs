@@ -40,6 +40,57 @@ fn assert_collision_free(
     }
 }
 
+/// Clearance beyond the margins from the raw geometry (not through `Obstacles`).
+fn raw_clearance(p: Vec2, object_w: &geometry::Polygon, robots: &[Vec2], cfg: &NavConfig) -> f64 {
+    let r = cfg.robot_radius;
+    let mut c = object_w.signed_distance(p) - r - cfg.object_margin;
+    for q in robots {
+        c = c.min((p - q).norm() - 2.0 * r - cfg.robot_margin);
+    }
+    let wall = p.x.min(4.0 - p.x).min(p.y).min(3.0 - p.y);
+    c.min(wall - r - cfg.wall_margin)
+}
+
+/// A path from a start (or to a goal) inside the margins: its first stretch climbs out (each
+/// vertex clearer than the one before, up to the first vertex clear by a cell diagonal), its last
+/// stretch mirrors that, and everything between passes the dense check.
+fn assert_safe_out_of_margins(
+    path: &[Vec2],
+    object_w: &geometry::Polygon,
+    robots: &[Vec2],
+    cfg: &NavConfig,
+) {
+    let out = cfg.resolution * std::f64::consts::SQRT_2 - 1e-9;
+    let c: Vec<f64> = path
+        .iter()
+        .map(|p| raw_clearance(*p, object_w, robots, cfg))
+        .collect();
+    let first = c.iter().position(|&x| x >= 0.0).unwrap_or(0);
+    let first = if first == 0 {
+        0
+    } else {
+        c.iter()
+            .position(|&x| x >= out)
+            .expect("the escape ends clear")
+    };
+    let last = c.len() - 1;
+    let last = if c[last] >= 0.0 {
+        last
+    } else {
+        c.iter()
+            .rposition(|&x| x >= out)
+            .expect("the goal's escape ends clear")
+    };
+    for w in c[..=first].windows(2) {
+        assert!(w[1] > w[0], "escape loses clearance: {c:?}");
+    }
+    for w in c[last..].windows(2) {
+        assert!(w[1] < w[0], "the way into the goal gains clearance: {c:?}");
+    }
+    assert!(first <= last, "{c:?}");
+    assert_collision_free(&path[first..=last], object_w, robots, cfg);
+}
+
 fn world_polygon(set: &FeasibleSet, pose: Pose2) -> geometry::Polygon {
     geometry::Polygon::new(
         set.polygon()
@@ -174,8 +225,8 @@ mod random {
             let obstacles = Obstacles::new(Some(set.polygon()), pose, &robots).unwrap();
             let goal = pre_contact_pose(&set, w * set.total_length(), pose, cfg.standoff).position();
             match plan_path(&cfg, &obstacles, Vec2::new(sx, sy), goal) {
-                Ok(path) => assert_collision_free(&path, &world_polygon(&set, pose), &robots, &cfg),
-                Err(NavError::StartBlocked { .. } | NavError::GoalBlocked { .. } | NavError::Unreachable { .. }) => {}
+                Ok(path) => assert_safe_out_of_margins(&path, &world_polygon(&set, pose), &robots, &cfg),
+                Err(NavError::GoalBlocked { .. } | NavError::Unreachable { .. }) => {}
                 Err(e) => prop_assert!(false, "unexpected error {e}"),
             }
         }

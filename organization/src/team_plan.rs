@@ -1,0 +1,777 @@
+//! The team's set-up as one problem: every robot's way from where it stands to its goal, in
+//! space and time, so that no two robots' discs ever come closer than the navigation margin
+//! allows. Prioritized planning (Silver, "Cooperative Pathfinding", 2005): robots are planned one
+//! after another in a priority order; each plans against the trajectories of those before it
+//! (the reservation table) with space-time A* over (grid cell, time step), waiting allowed; a
+//! robot that has arrived keeps its goal for ever. If an order fails, other orders are tried
+//! (deterministically), and only when all fail is the failure reported, naming robots and causes.
+//!
+//! The reservation table holds each planned robot's disc along its piecewise-linear trajectory,
+//! and a move is tested against it exactly (the closest approach of two points moving at
+//! constant velocity, [`Trajectory::closest_approach`]): this covers vertex, edge, swap and
+//! crossing conflicts at once, and costs one test per planned robot instead of one look-up per
+//! cell a disc covers.
+//!
+//! The result is a pure function of its inputs (no clocks, no hash-order dependence, seeded
+//! permutations), so every organizer that solves the same problem from the same adopted
+//! formation obtains the same team plan and drives its own trajectory from it.
+//!
+//! Each robot first tries its lone shortest path ([`plan_on_grid`]) at full speed; only if that
+//! conflicts with the robots before it does it search in space and time. The grid part of a
+//! searched trajectory is then shortened by line of sight wherever the shortcut is clear of the
+//! obstacles and of every reservation over the same times, so vertex times (and arrival) stay.
+
+use crate::navigation::{
+    GridEnds, MOVES, NavConfig, NavError, Obstacles, OccupancyGrid, cell_centre, neighbour,
+    plan_on_grid,
+};
+use crate::trajectory::{Trajectory, TrajectoryError};
+use geometry::Vec2;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use serde::{Deserialize, Serialize};
+use std::cmp::Ordering;
+use std::collections::{BinaryHeap, HashSet};
+use thiserror::Error;
+
+/// Slack of the separation tests for rounding, m.
+const SEPARATION_SLACK: f64 = 1e-9;
+
+/// Team planning parameters (the grid, robot size and margins come from [`NavConfig`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TeamPlanConfig {
+    /// Top speed the trajectories are timed at (diagonal grid steps run at it, straight ones at
+    /// 1/√2 of it), m/s.
+    pub speed: f64,
+    /// Cost of waiting one time step, as a multiple of one straight step (one cell).
+    pub wait_cost: f64,
+    /// Space-time A* expansions per robot and order before that order is given up.
+    pub max_expansions: usize,
+    /// Distinct priority orders tried before the plan fails.
+    pub max_orders: usize,
+}
+
+impl Default for TeamPlanConfig {
+    fn default() -> Self {
+        Self {
+            speed: 0.2,
+            wait_cost: 1.0,
+            max_expansions: 200_000,
+            max_orders: 6,
+        }
+    }
+}
+
+impl TeamPlanConfig {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), TeamPlanError> {
+        let bad = |field, value: f64, expected| {
+            Err(TeamPlanError::BadParameter {
+                field,
+                value,
+                expected,
+            })
+        };
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            return bad("speed", self.speed, "finite, > 0");
+        }
+        if !(self.wait_cost.is_finite() && self.wait_cost >= 0.0) {
+            return bad("wait_cost", self.wait_cost, "finite, ≥ 0");
+        }
+        if self.max_expansions == 0 {
+            return bad("max_expansions", 0.0, "≥ 1");
+        }
+        if self.max_orders == 0 {
+            return bad("max_orders", 0.0, "≥ 1");
+        }
+        Ok(())
+    }
+}
+
+/// One robot of the problem: where it stands and where it must go, W, m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeamMember {
+    /// Where it stands now (may be inside an obstacle's margin: it leaves first).
+    pub start: Vec2,
+    /// Its goal (its pre-contact pose's position).
+    pub goal: Vec2,
+}
+
+/// Why one robot could not be planned in one priority order.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum Blocked {
+    /// A robot before it in the order ends its trajectory too close to this robot's goal.
+    #[error("robot {by} ends within reach of its goal")]
+    GoalTaken {
+        /// The robot parked there.
+        by: usize,
+    },
+    /// Every reachable (cell, time) state was searched without a conflict-free way.
+    #[error("no conflict-free way after {expanded} (cell, time) expansions")]
+    NoPath {
+        /// States expanded.
+        expanded: usize,
+    },
+    /// The search hit `max_expansions`.
+    #[error("search gave up after {0} expansions (max_expansions)")]
+    SearchLimit(usize),
+}
+
+/// One failed priority order: which robot could not be planned, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OrderFailure {
+    /// Index of the order in the planner's sequence of orders.
+    pub order_index: usize,
+    /// The order (robot indices, highest priority first).
+    pub order: Vec<usize>,
+    /// The robot that could not be planned.
+    pub robot: usize,
+    /// Why.
+    pub cause: Blocked,
+}
+
+/// Why no team plan could be given.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum TeamPlanError {
+    /// A parameter is out of range.
+    #[error("team planning parameter `{field}` = {value} is invalid ({expected})")]
+    BadParameter {
+        /// Field.
+        field: &'static str,
+        /// Value.
+        value: f64,
+        /// What is accepted.
+        expected: &'static str,
+    },
+    /// The navigation settings or the grid are unusable.
+    #[error("navigation: {0}")]
+    Navigation(NavError),
+    /// A robot cannot reach its goal even with the others away: no order can help.
+    #[error("robot {robot} cannot reach its goal even alone: {source}")]
+    Alone {
+        /// The robot.
+        robot: usize,
+        /// Why.
+        source: NavError,
+    },
+    /// Two goals are so close that the robots' bodies would overlap there.
+    #[error("goals of robots {a} and {b} are {distance:.3} m apart: their bodies would overlap")]
+    GoalsOverlap {
+        /// One robot.
+        a: usize,
+        /// The other.
+        b: usize,
+        /// Distance between the goals, m.
+        distance: f64,
+    },
+    /// Every priority order tried failed.
+    #[error("no priority order of the {tried} tried works: {}", describe(failures))]
+    NoOrder {
+        /// Orders tried.
+        tried: usize,
+        /// Each order's failure, in the order tried.
+        failures: Vec<OrderFailure>,
+    },
+    /// A trajectory could not be formed (a bug, reported rather than hidden).
+    #[error("trajectory: {0}")]
+    Trajectory(#[from] TrajectoryError),
+}
+
+fn describe(failures: &[OrderFailure]) -> String {
+    failures
+        .iter()
+        .map(|f| {
+            format!(
+                "order {} stops at robot {}: {}",
+                f.order_index, f.robot, f.cause
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Every robot's trajectory, from the plan's time zero.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamPlan {
+    /// Per robot (the members' indices), its trajectory.
+    pub trajectories: Vec<Trajectory>,
+    /// The priority order that worked (robot indices, highest first).
+    pub order: Vec<usize>,
+    /// Its index in the planner's sequence of orders (re-plan from `order_index + 1` for a
+    /// different one).
+    pub order_index: usize,
+    /// The orders tried before it, and why each failed.
+    pub rejected: Vec<OrderFailure>,
+}
+
+impl TeamPlan {
+    /// Where `robot` is to be at time `t` (s from the plan's time zero); `None` for no such robot.
+    pub fn sample(&self, robot: usize, t: f64) -> Option<Vec2> {
+        self.trajectories.get(robot).map(|tr| tr.sample(t))
+    }
+
+    /// When the last robot arrives, s.
+    pub fn end_time(&self) -> f64 {
+        self.trajectories
+            .iter()
+            .map(Trajectory::end_time)
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Plans the whole team. `obstacles` holds the object and the robots that stand still (in
+/// contact and waiting: they are obstacles, not members); `members` the robots that move.
+/// Priority orders are tried from `first_order` on (0 for a new problem; `order_index + 1` of a
+/// plan that deadlocked, for a different one).
+pub fn plan_team(
+    nav: &NavConfig,
+    config: &TeamPlanConfig,
+    obstacles: &Obstacles,
+    members: &[TeamMember],
+    first_order: usize,
+) -> Result<TeamPlan, TeamPlanError> {
+    let grid = OccupancyGrid::build(nav, obstacles).map_err(TeamPlanError::Navigation)?;
+    plan_team_on_grid(nav, config, &grid, obstacles, members, first_order)
+}
+
+/// As [`plan_team`] with the grid already built from `obstacles`.
+pub fn plan_team_on_grid(
+    nav: &NavConfig,
+    config: &TeamPlanConfig,
+    grid: &OccupancyGrid,
+    obstacles: &Obstacles,
+    members: &[TeamMember],
+    first_order: usize,
+) -> Result<TeamPlan, TeamPlanError> {
+    nav.validate().map_err(TeamPlanError::Navigation)?;
+    config.validate()?;
+    let n = members.len();
+    for a in 0..n {
+        for b in a + 1..n {
+            let distance = (members[a].goal - members[b].goal).norm();
+            if distance.is_nan() || distance < 2.0 * nav.robot_radius {
+                return Err(TeamPlanError::GoalsOverlap { a, b, distance });
+            }
+        }
+    }
+    let mut singles = Vec::with_capacity(n);
+    for (robot, m) in members.iter().enumerate() {
+        let alone = |source| TeamPlanError::Alone { robot, source };
+        let lone = plan_on_grid(nav, grid, obstacles, m.start, m.goal).map_err(alone)?;
+        let ends = GridEnds::find(nav, grid, obstacles, m.start, m.goal).map_err(alone)?;
+        singles.push(Single { lone, ends });
+    }
+    let problem = Problem {
+        nav,
+        config,
+        grid,
+        obstacles,
+        members,
+        singles,
+        distance: vec![None; n],
+    };
+    problem.solve(first_order)
+}
+
+/// What one robot needs whatever the order: its lone path and where it enters the grid.
+struct Single {
+    lone: Vec<Vec2>,
+    ends: GridEnds,
+}
+
+struct Problem<'a> {
+    nav: &'a NavConfig,
+    config: &'a TeamPlanConfig,
+    grid: &'a OccupancyGrid,
+    obstacles: &'a Obstacles,
+    members: &'a [TeamMember],
+    singles: Vec<Single>,
+    /// Per robot, the static distance to its goal cell from every cell (the search's
+    /// heuristic), computed when first needed.
+    distance: Vec<Option<Vec<f64>>>,
+}
+
+/// A planned robot's trajectory as the later ones must respect it.
+struct Reservation<'t> {
+    robot: usize,
+    trajectory: &'t Trajectory,
+    /// Least allowed centre distance to the robot being planned, m.
+    separation: f64,
+}
+
+fn conflict_free(reservations: &[Reservation<'_>], a: Vec2, ta: f64, b: Vec2, tb: f64) -> bool {
+    reservations
+        .iter()
+        .all(|r| r.trajectory.closest_approach(a, ta, b, tb) >= r.separation - SEPARATION_SLACK)
+}
+
+fn trajectory_conflict_free(reservations: &[Reservation<'_>], points: &[(Vec2, f64)]) -> bool {
+    points
+        .windows(2)
+        .all(|w| conflict_free(reservations, w[0].0, w[0].1, w[1].0, w[1].1))
+}
+
+impl Problem<'_> {
+    /// Orders from `first` on, duplicates skipped, until `max_orders` distinct ones have failed.
+    fn solve(mut self, first: usize) -> Result<TeamPlan, TeamPlanError> {
+        let mut tried: Vec<Vec<usize>> = Vec::new();
+        let mut failures = Vec::new();
+        let lengths: Vec<f64> = self.singles.iter().map(|s| path_length(&s.lone)).collect();
+        // Permutations can repeat for small teams: bound the indices looked at, not just the
+        // distinct orders.
+        let last = first.saturating_add(self.config.max_orders.saturating_mul(4));
+        for order_index in first..last {
+            if tried.len() >= self.config.max_orders {
+                break;
+            }
+            let order = priority_order(&lengths, order_index);
+            if tried.contains(&order) {
+                continue;
+            }
+            tried.push(order.clone());
+            match self.plan_order(&order)? {
+                Ok(trajectories) => {
+                    return Ok(TeamPlan {
+                        trajectories,
+                        order,
+                        order_index,
+                        rejected: failures,
+                    });
+                }
+                Err((robot, cause)) => failures.push(OrderFailure {
+                    order_index,
+                    order,
+                    robot,
+                    cause,
+                }),
+            }
+        }
+        Err(TeamPlanError::NoOrder {
+            tried: tried.len(),
+            failures,
+        })
+    }
+
+    /// Separation the pair (a, b) must keep: the margin's, unless they start or end closer
+    /// (then they may not come closer than that).
+    fn separation(&self, a: usize, b: usize) -> f64 {
+        let (ma, mb) = (self.members[a], self.members[b]);
+        (2.0 * self.nav.robot_radius + self.nav.robot_margin)
+            .min((ma.start - mb.start).norm())
+            .min((ma.goal - mb.goal).norm())
+    }
+
+    /// Plans the robots in `order`; the first that cannot be planned and why.
+    #[allow(clippy::type_complexity)]
+    fn plan_order(
+        &mut self,
+        order: &[usize],
+    ) -> Result<Result<Vec<Trajectory>, (usize, Blocked)>, TeamPlanError> {
+        let n = self.members.len();
+        let mut planned: Vec<Option<Trajectory>> = vec![None; n];
+        for (rank, &k) in order.iter().enumerate() {
+            let trajectory = {
+                let reservations: Vec<Reservation<'_>> = order[..rank]
+                    .iter()
+                    .filter_map(|&j| {
+                        planned[j].as_ref().map(|trajectory| Reservation {
+                            robot: j,
+                            trajectory,
+                            separation: self.separation(k, j),
+                        })
+                    })
+                    .collect();
+                match self.plan_one(k, &reservations)? {
+                    Ok(t) => t,
+                    Err(cause) => return Ok(Err((k, cause))),
+                }
+            };
+            planned[k] = Some(trajectory);
+        }
+        Ok(Ok(planned.into_iter().flatten().collect()))
+    }
+
+    fn plan_one(
+        &mut self,
+        k: usize,
+        reservations: &[Reservation<'_>],
+    ) -> Result<Result<Trajectory, Blocked>, TeamPlanError> {
+        let goal = self.members[k].goal;
+        let mut free_after = 0.0_f64;
+        for r in reservations {
+            match r.trajectory.last_time_within(goal, r.separation) {
+                Some(t) if t.is_infinite() => return Ok(Err(Blocked::GoalTaken { by: r.robot })),
+                Some(t) => free_after = free_after.max(t),
+                None => {}
+            }
+        }
+        let lone = Trajectory::at_speed(&self.singles[k].lone, 0.0, self.config.speed)?;
+        if lone.end_time() >= free_after && trajectory_conflict_free(reservations, lone.points()) {
+            return Ok(Ok(lone));
+        }
+        if self.distance[k].is_none() {
+            self.distance[k] = Some(distance_field(
+                self.nav,
+                self.grid,
+                self.singles[k].ends.goal_cell,
+            ));
+        }
+        let search = Search {
+            nav: self.nav,
+            config: self.config,
+            grid: self.grid,
+            ends: &self.singles[k].ends,
+            distance: self.distance[k].as_deref().unwrap_or(&[]),
+            reservations,
+            free_after,
+        };
+        let points = match search.run() {
+            Ok(p) => p,
+            Err(cause) => return Ok(Err(cause)),
+        };
+        let points = smooth(self.nav, self.obstacles, reservations, points);
+        Ok(Ok(Trajectory::new(points)?))
+    }
+}
+
+/// Priority order number `index`: 0 farthest (lone path) first, 1 nearest first, then seeded
+/// permutations. Ties by robot index.
+fn priority_order(lengths: &[f64], index: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..lengths.len()).collect();
+    match index {
+        0 => order.sort_by(|&a, &b| lengths[b].total_cmp(&lengths[a]).then(a.cmp(&b))),
+        1 => order.sort_by(|&a, &b| lengths[a].total_cmp(&lengths[b]).then(a.cmp(&b))),
+        k => order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(k as u64)),
+    }
+    order
+}
+
+fn path_length(path: &[Vec2]) -> f64 {
+    path.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+}
+
+/// Shortest 8-connected distance from every cell to `goal` over free cells, m (∞: cut off).
+fn distance_field(config: &NavConfig, grid: &OccupancyGrid, goal: usize) -> Vec<f64> {
+    let (nx, ny) = grid.size();
+    let mut dist = vec![f64::INFINITY; nx * ny];
+    let mut open = BinaryHeap::new();
+    dist[goal] = 0.0;
+    open.push(Entry {
+        f: 0.0,
+        g: 0.0,
+        node: goal,
+    });
+    while let Some(Entry { g, node, .. }) = open.pop() {
+        if g > dist[node] {
+            continue;
+        }
+        for (dx, dy, len) in MOVES {
+            if let Some(j) = neighbour(grid, node, dx, dy) {
+                let gj = g + len * config.resolution;
+                if gj < dist[j] {
+                    dist[j] = gj;
+                    open.push(Entry {
+                        f: gj,
+                        g: gj,
+                        node: j,
+                    });
+                }
+            }
+        }
+    }
+    dist
+}
+
+/// An open-list entry: min-heap on `f`, ties by larger `g` (deeper first), then smaller node.
+#[derive(PartialEq)]
+struct Entry {
+    f: f64,
+    g: f64,
+    node: usize,
+}
+impl Eq for Entry {}
+impl Ord for Entry {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .f
+            .total_cmp(&self.f)
+            .then(self.g.total_cmp(&other.g))
+            .then(other.node.cmp(&self.node))
+    }
+}
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// Where a search state is: at the (possibly off-grid) start, in a grid cell, or arrived.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Place {
+    Start,
+    Cell(usize),
+    Goal,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct State {
+    place: Place,
+    tick: usize,
+    parent: usize,
+}
+
+/// One robot's space-time A* against the reservations.
+struct Search<'a> {
+    nav: &'a NavConfig,
+    config: &'a TeamPlanConfig,
+    grid: &'a OccupancyGrid,
+    ends: &'a GridEnds,
+    distance: &'a [f64],
+    reservations: &'a [Reservation<'a>],
+    /// Earliest time the goal is clear of every reservation for good, s.
+    free_after: f64,
+}
+
+impl Search<'_> {
+    fn centre(&self, cell: usize) -> Vec2 {
+        let (nx, _) = self.grid.size();
+        cell_centre(self.nav, cell % nx, cell / nx)
+    }
+
+    /// Time step: a diagonal step at the top speed, s.
+    fn dt(&self) -> f64 {
+        self.nav.resolution * std::f64::consts::SQRT_2 / self.config.speed
+    }
+
+    /// The lead from the start into its cell, and the tail from the goal's cell to the goal.
+    fn legs(&self) -> (Vec<Vec2>, Vec<Vec2>) {
+        let mut lead = self.ends.lead.clone();
+        lead.push(self.centre(self.ends.start_cell));
+        let mut tail = vec![self.centre(self.ends.goal_cell)];
+        tail.extend_from_slice(&self.ends.tail);
+        (lead, tail)
+    }
+
+    /// Steps a leg takes at the top speed (at least one).
+    fn leg_ticks(&self, leg: &[Vec2]) -> usize {
+        let steps = path_length(leg) / (self.config.speed * self.dt());
+        (steps.ceil() as usize).max(1)
+    }
+
+    fn run(&self) -> Result<Vec<(Vec2, f64)>, Blocked> {
+        let dt = self.dt();
+        let (lead, tail) = self.legs();
+        let (lead_ticks, tail_ticks) = (self.leg_ticks(&lead), self.leg_ticks(&tail));
+        let (lead_len, tail_len) = (path_length(&lead), path_length(&tail));
+        let last_reserved = self
+            .reservations
+            .iter()
+            .map(|r| r.trajectory.end_time())
+            .fold(self.free_after, f64::max);
+        // After every reservation has ended the world stands still: waiting gains nothing, and
+        // states differing only in time are the same state.
+        let still = (last_reserved / dt).ceil() as usize + 1;
+        let res = self.nav.resolution;
+        let wait = self.config.wait_cost * res;
+        let h = |place: Place| match place {
+            Place::Start => lead_len + self.distance[self.ends.start_cell] + tail_len,
+            Place::Cell(c) => self.distance[c] + tail_len,
+            Place::Goal => 0.0,
+        };
+        let mut states = vec![State {
+            place: Place::Start,
+            tick: 0,
+            parent: usize::MAX,
+        }];
+        let mut open = BinaryHeap::new();
+        open.push(Entry {
+            f: h(Place::Start),
+            g: 0.0,
+            node: 0,
+        });
+        let mut closed: HashSet<(Place, usize)> = HashSet::new();
+        let mut expanded = 0usize;
+        while let Some(Entry { g, node, .. }) = open.pop() {
+            let State { place, tick, .. } = states[node];
+            if place == Place::Goal {
+                return Ok(self.points(&states, node, &lead, &tail));
+            }
+            if !closed.insert((place, tick.min(still))) {
+                continue;
+            }
+            expanded += 1;
+            if expanded >= self.config.max_expansions {
+                return Err(Blocked::SearchLimit(expanded));
+            }
+            let mut push = |place: Place, tick: usize, cost: f64| {
+                if closed.contains(&(place, tick.min(still))) {
+                    return;
+                }
+                states.push(State {
+                    place,
+                    tick,
+                    parent: node,
+                });
+                open.push(Entry {
+                    f: g + cost + h(place),
+                    g: g + cost,
+                    node: states.len() - 1,
+                });
+            };
+            let t = tick as f64 * dt;
+            let t1 = (tick + 1) as f64 * dt;
+            match place {
+                Place::Start => {
+                    let here = lead[0];
+                    if tick < still && conflict_free(self.reservations, here, t, here, t1) {
+                        push(Place::Start, tick + 1, wait);
+                    }
+                    let timed = timed_leg(&lead, t, (tick + lead_ticks) as f64 * dt);
+                    if trajectory_conflict_free(self.reservations, &timed) {
+                        push(
+                            Place::Cell(self.ends.start_cell),
+                            tick + lead_ticks,
+                            lead_len,
+                        );
+                    }
+                }
+                Place::Cell(c) => {
+                    let here = self.centre(c);
+                    if tick < still && conflict_free(self.reservations, here, t, here, t1) {
+                        push(Place::Cell(c), tick + 1, wait);
+                    }
+                    for (dx, dy, len) in MOVES {
+                        let Some(j) = neighbour(self.grid, c, dx, dy) else {
+                            continue;
+                        };
+                        if self.distance[j].is_finite()
+                            && conflict_free(self.reservations, here, t, self.centre(j), t1)
+                        {
+                            push(Place::Cell(j), tick + 1, len * res);
+                        }
+                    }
+                    let arrival = (tick + tail_ticks) as f64 * dt;
+                    if c == self.ends.goal_cell
+                        && arrival >= self.free_after
+                        && trajectory_conflict_free(
+                            self.reservations,
+                            &timed_leg(&tail, t, arrival),
+                        )
+                    {
+                        push(Place::Goal, tick + tail_ticks, tail_len);
+                    }
+                }
+                Place::Goal => {}
+            }
+        }
+        Err(Blocked::NoPath { expanded })
+    }
+
+    /// The timed points of the state chain ending at `last`.
+    fn points(
+        &self,
+        states: &[State],
+        last: usize,
+        lead: &[Vec2],
+        tail: &[Vec2],
+    ) -> Vec<(Vec2, f64)> {
+        let dt = self.dt();
+        let mut chain = vec![last];
+        while let Some(&s) = chain.last() {
+            match states[s].parent {
+                usize::MAX => break,
+                p => chain.push(p),
+            }
+        }
+        chain.reverse();
+        let mut points: Vec<(Vec2, f64)> = vec![(lead[0], 0.0)];
+        for w in chain.windows(2) {
+            let (a, b) = (states[w[0]], states[w[1]]);
+            let (ta, tb) = (a.tick as f64 * dt, b.tick as f64 * dt);
+            match (a.place, b.place) {
+                (Place::Start, Place::Start) => points.push((lead[0], tb)),
+                (Place::Start, Place::Cell(_)) => {
+                    points.extend(timed_leg(lead, ta, tb).into_iter().skip(1))
+                }
+                (Place::Cell(_), Place::Goal) => {
+                    points.extend(timed_leg(tail, ta, tb).into_iter().skip(1))
+                }
+                (_, Place::Cell(c)) => points.push((self.centre(c), tb)),
+                _ => {}
+            }
+        }
+        points
+    }
+}
+
+/// A polyline driven from `t0` to `t1` at constant speed along its length (a zero-length one
+/// stands still); repeated points are dropped.
+fn timed_leg(leg: &[Vec2], t0: f64, t1: f64) -> Vec<(Vec2, f64)> {
+    let total = path_length(leg);
+    let mut out = vec![(leg[0], t0)];
+    let mut run = 0.0;
+    for w in leg.windows(2) {
+        let d = (w[1] - w[0]).norm();
+        if d == 0.0 {
+            continue;
+        }
+        run += d;
+        out.push((w[1], t0 + (t1 - t0) * (run / total)));
+    }
+    if out.len() > 1 {
+        let last = out.len() - 1;
+        out[last].1 = t1;
+    } else {
+        out.push((leg[leg.len() - 1], t1));
+    }
+    out
+}
+
+/// Drops vertices where the velocity does not change, then shortens the rest by line of sight
+/// wherever the straight run (same start and end times) is clear of the obstacles and of the
+/// reservations. The runs inside the margin (the start's escape, the goal's reverse escape) are
+/// kept: no shortcut there could be checked against the grid's clearance.
+fn smooth(
+    nav: &NavConfig,
+    obstacles: &Obstacles,
+    reservations: &[Reservation<'_>],
+    points: Vec<(Vec2, f64)>,
+) -> Vec<(Vec2, f64)> {
+    let mut kept: Vec<(Vec2, f64)> = Vec::with_capacity(points.len());
+    for p in points {
+        if kept.len() >= 2 {
+            let (a, ta) = kept[kept.len() - 2];
+            let (b, tb) = kept[kept.len() - 1];
+            let v1 = (b - a) / (tb - ta);
+            let v2 = (p.0 - b) / (p.1 - tb);
+            if (v1 - v2).norm() < 1e-9 {
+                kept.pop();
+            }
+        }
+        kept.push(p);
+    }
+    let clear = |i: usize| obstacles.clearance(nav, kept[i].0) >= 0.0;
+    let mut out = vec![kept[0]];
+    let mut i = 0;
+    while i + 1 < kept.len() {
+        let mut j = i + 1;
+        if clear(i) {
+            let mut k = kept.len() - 1;
+            while k > i + 1 {
+                let ((a, ta), (b, tb)) = (kept[i], kept[k]);
+                if clear(k)
+                    && conflict_free(reservations, a, ta, b, tb)
+                    && obstacles.segment_clear(nav, a, b)
+                {
+                    break;
+                }
+                k -= 1;
+            }
+            j = k;
+        }
+        out.push(kept[j]);
+        i = j;
+    }
+    out
+}
