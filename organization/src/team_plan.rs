@@ -44,8 +44,14 @@ pub struct TeamPlanConfig {
     /// Top speed the trajectories are timed at (diagonal grid steps run at it, straight ones at
     /// 1/√2 of it), m/s.
     pub speed: f64,
-    /// Cost of waiting one time step, as a multiple of one straight step (one cell).
-    pub wait_cost: f64,
+    /// The search minimises arrival time (in time steps) plus this weight times the cells
+    /// driven: among equally early ways, the shorter and the one that waits rather than
+    /// wanders (0: time only).
+    pub length_weight: f64,
+    /// Weight on the search's heuristic (weighted A*: ≥ 1; each robot's cost is within this
+    /// factor of the best against the same reservations, and the search expands far fewer
+    /// states than at 1).
+    pub heuristic_weight: f64,
     /// Space-time A* expansions per robot and order before that order is given up.
     pub max_expansions: usize,
     /// Distinct priority orders tried before the plan fails.
@@ -56,7 +62,8 @@ impl Default for TeamPlanConfig {
     fn default() -> Self {
         Self {
             speed: 0.2,
-            wait_cost: 1.0,
+            length_weight: 0.1,
+            heuristic_weight: 1.5,
             max_expansions: 200_000,
             max_orders: 6,
         }
@@ -76,8 +83,11 @@ impl TeamPlanConfig {
         if !(self.speed.is_finite() && self.speed > 0.0) {
             return bad("speed", self.speed, "finite, > 0");
         }
-        if !(self.wait_cost.is_finite() && self.wait_cost >= 0.0) {
-            return bad("wait_cost", self.wait_cost, "finite, ≥ 0");
+        if !(self.length_weight.is_finite() && self.length_weight >= 0.0) {
+            return bad("length_weight", self.length_weight, "finite, ≥ 0");
+        }
+        if !(self.heuristic_weight.is_finite() && self.heuristic_weight >= 1.0) {
+            return bad("heuristic_weight", self.heuristic_weight, "finite, ≥ 1");
         }
         if self.max_expansions == 0 {
             return bad("max_expansions", 0.0, "≥ 1");
@@ -287,9 +297,9 @@ struct Problem<'a> {
     obstacles: &'a Obstacles,
     members: &'a [TeamMember],
     singles: Vec<Single>,
-    /// Per robot, the static distance to its goal cell from every cell (the search's
+    /// Per robot, the static distances to its goal cell from every cell (the search's
     /// heuristic), computed when first needed.
-    distance: Vec<Option<Vec<f64>>>,
+    distance: Vec<Option<Field>>,
 }
 
 /// A planned robot's trajectory as the later ones must respect it.
@@ -422,7 +432,10 @@ impl Problem<'_> {
             config: self.config,
             grid: self.grid,
             ends: &self.singles[k].ends,
-            distance: self.distance[k].as_deref().unwrap_or(&[]),
+            distance: match &self.distance[k] {
+                Some(f) => f,
+                None => return Ok(Err(Blocked::NoPath { expanded: 0 })),
+            },
             reservations,
             free_after,
         };
@@ -451,26 +464,46 @@ fn path_length(path: &[Vec2]) -> f64 {
     path.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
 }
 
-/// Shortest 8-connected distance from every cell to `goal` over free cells, m (∞: cut off).
-fn distance_field(config: &NavConfig, grid: &OccupancyGrid, goal: usize) -> Vec<f64> {
+/// Static distances from every cell to one goal cell over free cells: in moves (a diagonal is
+/// one move, as it is one time step) and in metres (∞ / `u32::MAX`: cut off).
+#[derive(Clone)]
+struct Field {
+    steps: Vec<u32>,
+    metres: Vec<f64>,
+}
+
+fn distance_field(config: &NavConfig, grid: &OccupancyGrid, goal: usize) -> Field {
     let (nx, ny) = grid.size();
-    let mut dist = vec![f64::INFINITY; nx * ny];
+    let mut steps = vec![u32::MAX; nx * ny];
+    let mut queue = std::collections::VecDeque::from([goal]);
+    steps[goal] = 0;
+    while let Some(c) = queue.pop_front() {
+        for (dx, dy, _) in MOVES {
+            if let Some(j) = neighbour(grid, c, dx, dy)
+                && steps[j] == u32::MAX
+            {
+                steps[j] = steps[c] + 1;
+                queue.push_back(j);
+            }
+        }
+    }
+    let mut metres = vec![f64::INFINITY; nx * ny];
     let mut open = BinaryHeap::new();
-    dist[goal] = 0.0;
+    metres[goal] = 0.0;
     open.push(Entry {
         f: 0.0,
         g: 0.0,
         node: goal,
     });
     while let Some(Entry { g, node, .. }) = open.pop() {
-        if g > dist[node] {
+        if g > metres[node] {
             continue;
         }
         for (dx, dy, len) in MOVES {
             if let Some(j) = neighbour(grid, node, dx, dy) {
                 let gj = g + len * config.resolution;
-                if gj < dist[j] {
-                    dist[j] = gj;
+                if gj < metres[j] {
+                    metres[j] = gj;
                     open.push(Entry {
                         f: gj,
                         g: gj,
@@ -480,7 +513,7 @@ fn distance_field(config: &NavConfig, grid: &OccupancyGrid, goal: usize) -> Vec<
             }
         }
     }
-    dist
+    Field { steps, metres }
 }
 
 /// An open-list entry: min-heap on `f`, ties by larger `g` (deeper first), then smaller node.
@@ -506,6 +539,44 @@ impl PartialOrd for Entry {
     }
 }
 
+/// The reservations sampled at every time step, so that a move far from a reserved robot is
+/// passed without the exact test: within one step each of the two moves at most `reach`
+/// (a diagonal cell at the top speed), so a pair farther apart than its separation plus twice
+/// that at the step's start cannot meet during it.
+struct Table<'r> {
+    reservations: &'r [Reservation<'r>],
+    /// `at[tick][r]`: reservation r's position at that step (the last row holds for later).
+    at: Vec<Vec<Vec2>>,
+    reach: f64,
+}
+
+impl<'r> Table<'r> {
+    fn new(reservations: &'r [Reservation<'r>], dt: f64, still: usize, reach: f64) -> Self {
+        let at = (0..=still)
+            .map(|k| {
+                reservations
+                    .iter()
+                    .map(|r| r.trajectory.sample(k as f64 * dt))
+                    .collect()
+            })
+            .collect();
+        Self {
+            reservations,
+            at,
+            reach,
+        }
+    }
+
+    /// Whether moving from `a` at `ta` (step `tick`) to `b` at `tb` keeps every separation.
+    fn clear(&self, tick: usize, a: Vec2, ta: f64, b: Vec2, tb: f64) -> bool {
+        let row = &self.at[tick.min(self.at.len() - 1)];
+        self.reservations.iter().zip(row).all(|(r, q)| {
+            (a - q).norm() >= r.separation + 2.0 * self.reach
+                || r.trajectory.closest_approach(a, ta, b, tb) >= r.separation - SEPARATION_SLACK
+        })
+    }
+}
+
 /// Where a search state is: at the (possibly off-grid) start, in a grid cell, or arrived.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 enum Place {
@@ -527,7 +598,7 @@ struct Search<'a> {
     config: &'a TeamPlanConfig,
     grid: &'a OccupancyGrid,
     ends: &'a GridEnds,
-    distance: &'a [f64],
+    distance: &'a Field,
     reservations: &'a [Reservation<'a>],
     /// Earliest time the goal is clear of every reservation for good, s.
     free_after: f64,
@@ -561,9 +632,10 @@ impl Search<'_> {
 
     fn run(&self) -> Result<Vec<(Vec2, f64)>, Blocked> {
         let dt = self.dt();
+        let res = self.nav.resolution;
         let (lead, tail) = self.legs();
         let (lead_ticks, tail_ticks) = (self.leg_ticks(&lead), self.leg_ticks(&tail));
-        let (lead_len, tail_len) = (path_length(&lead), path_length(&tail));
+        let (lead_cells, tail_cells) = (path_length(&lead) / res, path_length(&tail) / res);
         let last_reserved = self
             .reservations
             .iter()
@@ -572,12 +644,23 @@ impl Search<'_> {
         // After every reservation has ended the world stands still: waiting gains nothing, and
         // states differing only in time are the same state.
         let still = (last_reserved / dt).ceil() as usize + 1;
-        let res = self.nav.resolution;
-        let wait = self.config.wait_cost * res;
-        let h = |place: Place| match place {
-            Place::Start => lead_len + self.distance[self.ends.start_cell] + tail_len,
-            Place::Cell(c) => self.distance[c] + tail_len,
-            Place::Goal => 0.0,
+        let table = Table::new(self.reservations, dt, still, res * std::f64::consts::SQRT_2);
+        let free_tick = (self.free_after / dt).ceil();
+        let weight = self.config.length_weight;
+        let hw = self.config.heuristic_weight;
+        // Arrival time in steps (never before the goal is free for good) plus the weighted
+        // cells still to drive: a lower bound of the remaining cost.
+        let h = |place: Place, tick: usize| {
+            let (steps, cells) = match place {
+                Place::Start => (
+                    lead_ticks as f64 + self.distance.steps[self.ends.start_cell] as f64,
+                    lead_cells + self.distance.metres[self.ends.start_cell] / res,
+                ),
+                Place::Cell(c) => (self.distance.steps[c] as f64, self.distance.metres[c] / res),
+                Place::Goal => return 0.0,
+            };
+            let steps = (steps + tail_ticks as f64).max(free_tick - tick as f64);
+            steps + weight * (cells + tail_cells)
         };
         let mut states = vec![State {
             place: Place::Start,
@@ -586,7 +669,7 @@ impl Search<'_> {
         }];
         let mut open = BinaryHeap::new();
         open.push(Entry {
-            f: h(Place::Start),
+            f: hw * h(Place::Start, 0),
             g: 0.0,
             node: 0,
         });
@@ -604,7 +687,8 @@ impl Search<'_> {
             if expanded >= self.config.max_expansions {
                 return Err(Blocked::SearchLimit(expanded));
             }
-            let mut push = |place: Place, tick: usize, cost: f64| {
+            let mut push = |place: Place, ticks: usize, cells: f64| {
+                let tick = tick + ticks;
                 if closed.contains(&(place, tick.min(still))) {
                     return;
                 }
@@ -613,9 +697,10 @@ impl Search<'_> {
                     tick,
                     parent: node,
                 });
+                let g = g + ticks as f64 + weight * cells;
                 open.push(Entry {
-                    f: g + cost + h(place),
-                    g: g + cost,
+                    f: g + hw * h(place, tick),
+                    g,
                     node: states.len() - 1,
                 });
             };
@@ -624,31 +709,27 @@ impl Search<'_> {
             match place {
                 Place::Start => {
                     let here = lead[0];
-                    if tick < still && conflict_free(self.reservations, here, t, here, t1) {
-                        push(Place::Start, tick + 1, wait);
+                    if tick < still && table.clear(tick, here, t, here, t1) {
+                        push(Place::Start, 1, 0.0);
                     }
                     let timed = timed_leg(&lead, t, (tick + lead_ticks) as f64 * dt);
                     if trajectory_conflict_free(self.reservations, &timed) {
-                        push(
-                            Place::Cell(self.ends.start_cell),
-                            tick + lead_ticks,
-                            lead_len,
-                        );
+                        push(Place::Cell(self.ends.start_cell), lead_ticks, lead_cells);
                     }
                 }
                 Place::Cell(c) => {
                     let here = self.centre(c);
-                    if tick < still && conflict_free(self.reservations, here, t, here, t1) {
-                        push(Place::Cell(c), tick + 1, wait);
+                    if tick < still && table.clear(tick, here, t, here, t1) {
+                        push(Place::Cell(c), 1, 0.0);
                     }
                     for (dx, dy, len) in MOVES {
                         let Some(j) = neighbour(self.grid, c, dx, dy) else {
                             continue;
                         };
-                        if self.distance[j].is_finite()
-                            && conflict_free(self.reservations, here, t, self.centre(j), t1)
+                        if self.distance.steps[j] != u32::MAX
+                            && table.clear(tick, here, t, self.centre(j), t1)
                         {
-                            push(Place::Cell(j), tick + 1, len * res);
+                            push(Place::Cell(j), 1, len);
                         }
                     }
                     let arrival = (tick + tail_ticks) as f64 * dt;
@@ -659,7 +740,7 @@ impl Search<'_> {
                             &timed_leg(&tail, t, arrival),
                         )
                     {
-                        push(Place::Goal, tick + tail_ticks, tail_len);
+                        push(Place::Goal, tail_ticks, tail_cells);
                     }
                 }
                 Place::Goal => {}
