@@ -331,3 +331,135 @@ proptest! {
         }
     }
 }
+
+/// Orders are tried in a fixed sequence: starting later in it gives another order (what a
+/// caller does when its plan stalls), and every order skipped on the way is named with the
+/// robot it stopped at.
+#[test]
+fn a_later_order_is_another_order_and_failed_ones_are_named() {
+    let nav = lab(4.0, 3.0);
+    let cfg = TeamPlanConfig::default();
+    let shape = u_shape();
+    let pose = Pose2::new(2.0, 1.2, 0.0);
+    let object = world(&shape, pose);
+    let obstacles = Obstacles::new(Some(&shape), pose, &[]).unwrap();
+    let members = [
+        TeamMember {
+            start: pose.transform_point(Vec2::new(-0.26 + nav.robot_radius, 0.24)),
+            goal: pose.transform_point(Vec2::new(0.0, -0.08 - 0.185)),
+        },
+        TeamMember {
+            start: pose.transform_point(Vec2::new(0.0, 0.36 + 0.3)),
+            goal: pose.transform_point(Vec2::new(0.0, 0.08 + 0.185)),
+        },
+        TeamMember {
+            start: Vec2::new(0.5, 0.4),
+            goal: pose.transform_point(Vec2::new(0.42 + 0.185, 0.1)),
+        },
+    ];
+    let first = plan_team(&nav, &cfg, &obstacles, &members, 0).unwrap();
+    let later = plan_team(&nav, &cfg, &obstacles, &members, first.order_index + 1).unwrap();
+    assert!(later.order_index > first.order_index);
+    assert_ne!(later.order, first.order);
+    check(&nav, &cfg, Some(&object), &[], &members, &later);
+    for f in &later.rejected {
+        assert!(f.robot < members.len());
+        assert!(f.order.contains(&f.robot));
+        assert!(f.order_index > first.order_index && f.order_index < later.order_index);
+    }
+}
+
+/// Two robots in a dead-end corridor one robot wide that must swap places: no order can do
+/// it, and the error names each order's stuck robot and the cause.
+#[test]
+fn a_swap_in_a_dead_end_is_reported_not_hidden() {
+    let nav = lab(4.0, 3.0);
+    let cfg = TeamPlanConfig {
+        max_expansions: 20_000,
+        ..TeamPlanConfig::default()
+    };
+    let mut parked: Vec<Vec2> = (0..7)
+        .flat_map(|k| {
+            let x = 1.25 + 0.25 * k as f64;
+            [Vec2::new(x, 1.1), Vec2::new(x, 1.9)]
+        })
+        .collect();
+    parked.extend([Vec2::new(2.95, 1.3), Vec2::new(2.95, 1.7)]);
+    let obstacles = Obstacles::new(None, Pose2::identity(), &parked).unwrap();
+    let (deep, mouth) = (Vec2::new(2.5, 1.5), Vec2::new(1.6, 1.5));
+    let members = [
+        TeamMember {
+            start: deep,
+            goal: mouth,
+        },
+        TeamMember {
+            start: mouth,
+            goal: deep,
+        },
+    ];
+    match plan_team(&nav, &cfg, &obstacles, &members, 0) {
+        Err(TeamPlanError::NoOrder { tried, failures }) => {
+            assert_eq!(tried, 2, "two robots have two orders");
+            assert_eq!(failures.len(), 2);
+            // Whoever goes second cannot get past the first.
+            for f in &failures {
+                assert_eq!(f.robot, f.order[1]);
+            }
+            let text = TeamPlanError::NoOrder { tried, failures }.to_string();
+            assert!(
+                text.contains("robot 0") && text.contains("robot 1"),
+                "{text}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// The C of c-cavity (cavity 0.45 m × 0.2 m, opening to +x): a robot whose centre stands in the
+/// cavity's mouth overlaps both arms (the cavity is narrower than a robot). Along the cavity the
+/// clearance is flat, so the way out is the straight run to the nearest free cell, out of the
+/// mouth, never through an arm; the team plan goes on from there.
+#[test]
+fn c_cavity_start_overlapping_both_arms_leaves_through_the_mouth() {
+    let nav = lab(4.0, 3.0);
+    let shape = Polygon::new(
+        [
+            (-0.3, -0.25),
+            (0.3, -0.25),
+            (0.3, -0.1),
+            (-0.15, -0.1),
+            (-0.15, 0.1),
+            (0.3, 0.1),
+            (0.3, 0.25),
+            (-0.3, 0.25),
+        ]
+        .iter()
+        .map(|&(x, y)| Vec2::new(x, y))
+        .collect(),
+    )
+    .unwrap();
+    let pose = Pose2::new(1.8, 1.5, 0.4);
+    let object = world(&shape, pose);
+    let obstacles = Obstacles::new(Some(&shape), pose, &[]).unwrap();
+    let start = pose.transform_point(Vec2::new(0.25, 0.0));
+    assert!(raw_clearance(&nav, Some(&object), &[], start) < -0.05);
+    let members = [
+        TeamMember {
+            start,
+            goal: Vec2::new(0.5, 0.5),
+        },
+        TeamMember {
+            start: Vec2::new(3.5, 2.5),
+            goal: pose.transform_point(Vec2::new(0.3 + 0.4, 0.0)),
+        },
+    ];
+    let cfg = TeamPlanConfig::default();
+    let plan = plan_team(&nav, &cfg, &obstacles, &members, 0).unwrap();
+    check(&nav, &cfg, Some(&object), &[], &members, &plan);
+    // Out of the mouth: the first way-point after the start lies beyond the arms' ends (+x in
+    // the object's frame) and the run there stays inside the cavity's band (|y| < 0.1).
+    let exit = pose
+        .inverse()
+        .transform_point(plan.trajectories[0].points()[1].0);
+    assert!(exit.x > 0.3 && exit.y.abs() < 0.1, "{exit:?}");
+}
