@@ -44,7 +44,10 @@ pub use organizer::{
     adopt_best,
 };
 pub use problem::{Evaluation, FormationEvaluator, FormationParams};
+pub use progress_watch::{Progress, ProgressWatch};
 pub use registry::{OrganizationConfig, Registered, Registration};
 pub use robots_needed::{
     FormationSegment, RobotsNeeded, RobotsNeededError, RobotsNeededInput, robots_needed,
 };
+pub use team_plan::{TeamMember, TeamPlan, TeamPlanConfig, TeamPlanError, plan_team};
+pub use trajectory::Trajectory;

@@ -101,6 +101,11 @@ pub struct Outcome {
     pub assignment: Vec<usize>,
     /// This robot's slot.
     pub my_slot: Option<usize>,
+    /// Each member's position (members sorted by id) as it broadcast it with its proposal, W, m:
+    /// the starts the assignment used, the same on every robot that agrees, so a team plan
+    /// made from them (`team_plan::plan_team`) is the same on every robot too (empty when
+    /// nothing was feasible).
+    pub starts: Vec<[f64; 2]>,
     /// Digest of all the above (equal on every robot that agrees).
     pub digest: u64,
 }
@@ -404,7 +409,8 @@ impl Negotiator {
                 targets: Vec::new(),
                 assignment: Vec::new(),
                 my_slot: None,
-                digest: digest(self.round, None, &[], &[]),
+                starts: Vec::new(),
+                digest: digest(self.round, None, &[], &[], &[]),
             },
             Some((cid, p)) => {
                 let cost: Vec<Vec<f64>> = self
@@ -425,14 +431,20 @@ impl Negotiator {
                 // Square and finite by construction, so the assignment cannot fail.
                 let (assignment, _) = hungarian(&cost).expect("square finite cost matrix");
                 let me = self.members.binary_search(&self.id).unwrap_or(0);
+                let starts: Vec<[f64; 2]> = self
+                    .members
+                    .iter()
+                    .map(|m| self.proposals[m].robot_position)
+                    .collect();
                 Outcome {
                     round: self.round,
                     chosen: Some(cid),
                     positions: p.positions.clone(),
                     targets: p.targets.clone(),
                     my_slot: Some(assignment[me]),
-                    digest: digest(self.round, Some(cid), &p.positions, &assignment),
+                    digest: digest(self.round, Some(cid), &p.positions, &assignment, &starts),
                     assignment,
+                    starts,
                 }
             }
         };
@@ -528,7 +540,13 @@ impl Negotiator {
 }
 
 /// FNV-1a over the conclusion, so robots can compare conclusions cheaply.
-fn digest(round: u32, chosen: Option<RobotId>, positions: &[f64], assignment: &[usize]) -> u64 {
+fn digest(
+    round: u32,
+    chosen: Option<RobotId>,
+    positions: &[f64],
+    assignment: &[usize],
+    starts: &[[f64; 2]],
+) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |x: u64| {
         for b in x.to_le_bytes() {
@@ -543,6 +561,10 @@ fn digest(round: u32, chosen: Option<RobotId>, positions: &[f64], assignment: &[
     }
     for &a in assignment {
         eat(a as u64);
+    }
+    for s in starts {
+        eat(s[0].to_bits());
+        eat(s[1].to_bits());
     }
     h
 }

@@ -32,6 +32,7 @@ use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashSet};
+use std::hash::{BuildHasherDefault, Hasher};
 use thiserror::Error;
 
 /// Slack of the separation tests for rounding, m.
@@ -577,8 +578,27 @@ impl<'r> Table<'r> {
     }
 }
 
+/// A multiplicative hash of one `u64` key (the closed set's): the set is only queried, never
+/// iterated, so its hasher decides the speed, never the result.
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+}
+
 /// Where a search state is: at the (possibly off-grid) start, in a grid cell, or arrived.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Place {
     Start,
     Cell(usize),
@@ -673,14 +693,27 @@ impl Search<'_> {
             g: 0.0,
             node: 0,
         });
-        let mut closed: HashSet<(Place, usize)> = HashSet::new();
+        let mut closed: HashSet<u64, BuildHasherDefault<KeyHasher>> = HashSet::default();
+        let n_cells = {
+            let (nx, ny) = self.grid.size();
+            (nx * ny) as u64
+        };
+        // One number per (place, time) state: place code × (still + 1) + time step.
+        let key = |place: Place, tick: usize| {
+            let code = match place {
+                Place::Start => n_cells,
+                Place::Cell(c) => c as u64,
+                Place::Goal => n_cells + 1,
+            };
+            code * (still as u64 + 1) + tick.min(still) as u64
+        };
         let mut expanded = 0usize;
         while let Some(Entry { g, node, .. }) = open.pop() {
             let State { place, tick, .. } = states[node];
             if place == Place::Goal {
                 return Ok(self.points(&states, node, &lead, &tail));
             }
-            if !closed.insert((place, tick.min(still))) {
+            if !closed.insert(key(place, tick)) {
                 continue;
             }
             expanded += 1;
@@ -689,7 +722,7 @@ impl Search<'_> {
             }
             let mut push = |place: Place, ticks: usize, cells: f64| {
                 let tick = tick + ticks;
-                if closed.contains(&(place, tick.min(still))) {
+                if closed.contains(&key(place, tick)) {
                     return;
                 }
                 states.push(State {

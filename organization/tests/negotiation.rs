@@ -110,6 +110,10 @@ fn check(setup: &Setup, outcomes: &[organization::negotiation::Outcome]) {
         .map(|(k, _)| 10 + k as u32);
     assert_eq!(outcomes[0].chosen, best);
     let Some(winner) = best else { return };
+    // Everyone has the same starts for the team plan: the positions the members broadcast.
+    for o in outcomes {
+        assert_eq!(o.starts, setup.positions);
+    }
     // Distinct slots, each robot's own slot matches the shared assignment.
     let mut slots: Vec<usize> = outcomes.iter().map(|o| o.my_slot.unwrap()).collect();
     assert_eq!(slots, outcomes[0].assignment);
