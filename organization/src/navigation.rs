@@ -668,9 +668,37 @@ pub fn shortcut(config: &NavConfig, obstacles: &Obstacles, path: &[Vec2]) -> Vec
 }
 
 /// Whether any segment of `path` (from the robot's position on) is blocked by `obstacles`.
+///
+/// A path that starts inside the margin (an escape) or ends inside it (a goal there) cannot be
+/// clear on those stretches by definition. Such a stretch runs up to the first vertex with the
+/// grid's clearance (half a cell diagonal; beyond it the escape's steps are provably clear) and
+/// is judged by whether its vertices still climb out, as an escape does; the rest by sampling.
 pub fn path_blocked(config: &NavConfig, obstacles: &Obstacles, path: &[Vec2]) -> bool {
-    path.windows(2)
-        .any(|s| !obstacles.segment_clear(config, s[0], s[1]))
+    let Some((&start, &end)) = path.first().zip(path.last()) else {
+        return false;
+    };
+    let c = |p: Vec2| obstacles.clearance(config, p);
+    let out = config.resolution * std::f64::consts::FRAC_1_SQRT_2;
+    let first = if c(start) >= 0.0 {
+        Some(0)
+    } else {
+        path.iter().position(|p| c(*p) >= out)
+    };
+    let last = if c(end) >= 0.0 {
+        Some(path.len() - 1)
+    } else {
+        path.iter().rposition(|p| c(*p) >= out)
+    };
+    let (Some(first), Some(last)) = (first, last) else {
+        return true;
+    };
+    let climbs = |stretch: Vec<f64>| stretch.windows(2).all(|w| w[1] > w[0]);
+    first > last
+        || !climbs(path[..=first].iter().map(|p| c(*p)).collect())
+        || !climbs(path[last..].iter().rev().map(|p| c(*p)).collect())
+        || path[first..=last]
+            .windows(2)
+            .any(|s| !obstacles.segment_clear(config, s[0], s[1]))
 }
 
 /// Follows one goal: keeps a path and re-plans it when the obstacles block it.

@@ -232,3 +232,30 @@ mod random {
         }
     }
 }
+
+/// A robot touching the object gets a path that first backs off it, and keeps that path while
+/// nothing changes (the escape inside the margin is not mistaken for a blocked path).
+#[test]
+fn navigator_from_a_start_touching_the_object_keeps_its_escape() {
+    let cfg = NavConfig::default();
+    let square = geometry::Polygon::rectangle(0.6, 0.6).unwrap();
+    let pose = Pose2::new(2.0, 1.5, 0.0);
+    let obstacles = Obstacles::new(Some(&square), pose, &[]).unwrap();
+    let start = Vec2::new(2.3 + cfg.robot_radius + 0.0005, 1.5);
+    assert!(obstacles.clearance(&cfg, start) < 0.0);
+    let goal = Vec2::new(1.2, 2.7);
+    let mut nav = Navigator::new(cfg.clone(), goal).unwrap();
+    let first = nav.update(&obstacles, start).unwrap().to_vec();
+    assert_eq!(first[0], start);
+    assert!(obstacles.clearance(&cfg, first[1]) > obstacles.clearance(&cfg, start));
+    assert_eq!(*first.last().unwrap(), goal);
+    nav.update(&obstacles, start).unwrap();
+    assert_eq!(nav.replans(), 0);
+    // A teammate on the way beyond the escape still makes it re-plan.
+    let blocker =
+        first[first.len() / 2] + (first[first.len() / 2 + 1] - first[first.len() / 2]) * 0.5;
+    let robots = [blocker];
+    let blocked = Obstacles::new(Some(&square), pose, &robots).unwrap();
+    nav.update(&blocked, start).unwrap();
+    assert_eq!(nav.replans(), 1);
+}
