@@ -463,3 +463,36 @@ fn c_cavity_start_overlapping_both_arms_leaves_through_the_mouth() {
         .transform_point(plan.trajectories[0].points()[1].0);
     assert!(exit.x > 0.3 && exit.y.abs() < 0.1, "{exit:?}");
 }
+
+/// u-eight's set-up: five robots in a row 1.2 m below the U to five pre-contact places spread
+/// round the whole outline (the cavity's edges included), on a lab centred on the object.
+#[test]
+fn u_eight_set_up_from_the_row_to_places_round_the_u() {
+    use geometry::{ContactParams, FeasibleSet};
+    use organization::navigation::pre_contact_pose;
+    let nav = NavConfig {
+        lab_min: [-2.0, -1.5],
+        lab_max: [2.0, 1.5],
+        ..NavConfig::default()
+    };
+    let cfg = TeamPlanConfig::default();
+    let (shape, _) = u_shape().centered();
+    let set = FeasibleSet::new(&shape, &ContactParams::default()).unwrap();
+    let pose = Pose2::identity();
+    let object = world(&shape, pose);
+    let obstacles = Obstacles::new(Some(&shape), pose, &[]).unwrap();
+    let l = set.total_length();
+    for phase in [0.1, 0.3, 0.5, 0.7] {
+        let members: Vec<TeamMember> = (0..5)
+            .map(|k| TeamMember {
+                start: Vec2::new(-1.4 + 0.7 * k as f64, -1.2),
+                goal: pre_contact_pose(&set, l * (k as f64 + phase) / 5.0, pose, nav.standoff)
+                    .position(),
+            })
+            .collect();
+        let plan = plan_team(&nav, &cfg, &obstacles, &members, 0)
+            .unwrap_or_else(|e| panic!("phase {phase}: {e}"));
+        check(&nav, &cfg, Some(&object), &[], &members, &plan);
+        check_against_lone_paths(&nav, &obstacles, &members, &plan);
+    }
+}
