@@ -8,6 +8,12 @@
 //!
 //! Unusable samples (non-finite, status `Stale`/`Fault`, time going backwards, implausible
 //! magnitude) are *reported* as [`ForceRejection`] and never enter the average.
+//!
+//! A live strain-gauge ADC always shows noise, so usable samples that repeat one reading exactly
+//! while their stamps advance are a stuck sensor, not a steady force: the estimator reports how
+//! long the reading has stayed unchanged ([`ForceEstimator::unchanged_for`]) and leaves the
+//! judgement to the safety monitor. A sample with the stamp of the previous one is the same
+//! conversion read twice; it is rejected as stale and never extends that run.
 
 use crate::error::{ConfigError, check};
 use crate::ring::Ring;
@@ -184,6 +190,8 @@ pub struct ForceEstimator {
     last_estimate: Option<ForceEstimate>,
     consecutive_rejections: u32,
     total_rejections: u64,
+    /// The current run of identical readings: the raw value and the stamp of its first sample.
+    unchanged: Option<(f64, Time)>,
 }
 
 impl ForceEstimator {
@@ -203,6 +211,7 @@ impl ForceEstimator {
             last_estimate: None,
             consecutive_rejections: 0,
             total_rejections: 0,
+            unchanged: None,
         })
     }
 
@@ -251,6 +260,17 @@ impl ForceEstimator {
         self.total_rejections
     }
 
+    /// How long the raw reading has stayed exactly the same: from the first to the newest usable
+    /// sample of the current run of identical readings (zero while the reading changes, and
+    /// before any usable sample). Rejected samples neither extend nor break the run. Taring does
+    /// not reset it: a cell stuck before the tare is as stuck after it.
+    pub fn unchanged_for(&self) -> std::time::Duration {
+        match (self.unchanged, self.last_usable) {
+            (Some((_, since)), Some(newest)) => newest.saturating_since(since),
+            _ => std::time::Duration::ZERO,
+        }
+    }
+
     fn reset_tare_accumulator(&mut self) {
         self.tare_sum = 0.0;
         self.tare_min = f64::INFINITY;
@@ -295,6 +315,10 @@ impl ForceEstimator {
         }
         self.consecutive_rejections = 0;
         self.last_usable = Some(s.stamp);
+        match self.unchanged {
+            Some((value, _)) if value == s.force_n => {}
+            _ => self.unchanged = Some((s.force_n, s.stamp)),
+        }
         let Some(offset) = self.offset_n else {
             return self.tare_step(s.force_n);
         };
@@ -476,6 +500,53 @@ mod tests {
             e.update(&at(10 * k, 3.0));
         }
         assert!((e.tare_offset().unwrap() - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_repeated_reading_counts_as_unchanged_from_its_first_stamp() {
+        let mut e = ForceEstimator::new(ForceFilterConfig::default()).unwrap();
+        assert_eq!(e.unchanged_for(), std::time::Duration::ZERO);
+        e.update(&at(0, 0.31));
+        e.update(&at(10, 0.32));
+        assert_eq!(e.unchanged_for(), std::time::Duration::ZERO);
+        for k in 2..=60 {
+            e.update(&at(10 * k, 0.32));
+        }
+        // From the first 0.32 at 10 ms to the newest at 600 ms, through the tare (50 samples).
+        assert!(e.is_tared());
+        assert_eq!(e.unchanged_for(), std::time::Duration::from_millis(590));
+        // The same conversion read again (same stamp) and a NaN are rejected: no change.
+        e.update(&at(600, 0.32));
+        e.update(&at(610, f64::NAN));
+        assert_eq!(e.unchanged_for(), std::time::Duration::from_millis(590));
+        e.update(&at(620, 0.32));
+        assert_eq!(e.unchanged_for(), std::time::Duration::from_millis(610));
+        e.update(&at(630, 0.33));
+        assert_eq!(e.unchanged_for(), std::time::Duration::ZERO);
+    }
+
+    proptest::proptest! {
+        /// A live cell's reading, quantised to ADC counts of any plausible size and noisy by at
+        /// least one count, never stays unchanged for anything near a stuck cell's time (the
+        /// safety's default threshold is 0.5 s; a run of 25 equal counts has a chance < 1e-13).
+        #[test]
+        fn noisy_quantised_readings_never_stay_unchanged(
+            seed in 0u64..1000,
+            count_n in 1e-4f64..0.01,
+            sigma_counts in 1.0f64..50.0,
+            force in -5.0f64..5.0,
+        ) {
+            let mut e = ForceEstimator::new(ForceFilterConfig::default()).unwrap();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let noise = Normal::new(0.0, sigma_counts * count_n).unwrap();
+            let mut longest = std::time::Duration::ZERO;
+            for k in 0..1000 {
+                let reading = ((force + noise.sample(&mut rng)) / count_n).round() * count_n;
+                e.update(&at(10 * k, reading));
+                longest = longest.max(e.unchanged_for());
+            }
+            proptest::prop_assert!(longest < std::time::Duration::from_millis(250), "{longest:?}");
+        }
     }
 
     #[test]

@@ -36,6 +36,11 @@ fn check(
     }
 }
 
+/// The stuck-load-cell threshold a scenario's robots use unless their `[robot.safety]` sets one,
+/// s: 50 identical conversions at 100 Hz. A live cell with the simulator's default noise
+/// (0.02 N) repeats a reading about once in 10¹⁴ conversions, twice in a row never.
+pub const LOAD_CELL_STUCK_AFTER_S: f64 = 0.5;
+
 fn positive(x: f64) -> bool {
     x.is_finite() && x > 0.0
 }
@@ -112,6 +117,12 @@ pub struct SafetyConfig {
     pub load_cell_max_age_s: f64,
     /// Consecutive rejected load-cell samples that count as a fault, count.
     pub load_cell_max_rejections: u32,
+    /// Longest time the load cell may repeat one reading exactly (over samples with advancing
+    /// stamps) before it counts as stuck, s. A live strain-gauge ADC always shows noise. `None`
+    /// (this struct's default) does not watch it: test rigs feed exact, repeated forces. A
+    /// scenario's robots watch it with [`LOAD_CELL_STUCK_AFTER_S`] unless `[robot.safety]` sets
+    /// another value (docs/faults.md).
+    pub load_cell_stuck_after_s: Option<f64>,
     /// Consecutive late runs of the real-time loop that trip the standstill, count.
     pub max_consecutive_overruns: u32,
     /// Lateness of a single run that trips the standstill on its own, s.
@@ -136,6 +147,7 @@ impl Default for SafetyConfig {
             wrench_max_age_s: 0.5,
             load_cell_max_age_s: 0.05,
             load_cell_max_rejections: 5,
+            load_cell_stuck_after_s: None,
             max_consecutive_overruns: 3,
             max_lateness_s: 0.05,
             force_limit_n: 8.0,
@@ -178,6 +190,15 @@ impl SafetyConfig {
             self.load_cell_max_rejections as f64,
             "≥ 1",
         )?;
+        if let Some(t) = self.load_cell_stuck_after_s {
+            check(
+                positive(t),
+                C,
+                "load_cell_stuck_after_s",
+                t,
+                "finite and > 0 s",
+            )?;
+        }
         check(
             self.max_consecutive_overruns >= 1,
             C,
@@ -231,6 +252,14 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_stuck_threshold_is_off_by_default_and_read_from_toml() {
+        assert_eq!(SafetyConfig::default().load_cell_stuck_after_s, None);
+        let c: SafetyConfig = toml::from_str("load_cell_stuck_after_s = 0.8").unwrap();
+        assert_eq!(c.load_cell_stuck_after_s, Some(0.8));
+        assert!(c.validate().is_ok());
+    }
+
+    #[test]
     fn defaults_validate_and_toml_is_strict() {
         assert!(SafetyConfig::default().validate().is_ok());
         let c: SafetyConfig =
@@ -257,6 +286,17 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(bad.validate().unwrap_err().field, "tracking_max_age_s");
+        for v in [f64::NAN, 0.0, -0.5, f64::INFINITY] {
+            let bad = SafetyConfig {
+                load_cell_stuck_after_s: Some(v),
+                ..Default::default()
+            };
+            assert_eq!(
+                bad.validate().unwrap_err().field,
+                "load_cell_stuck_after_s",
+                "{v}"
+            );
+        }
         let bad = SafetyConfig {
             workspace: WorkspaceConfig {
                 x_max_m: -1.0,

@@ -14,7 +14,7 @@ pub mod progress;
 pub mod reason;
 pub mod workspace;
 
-pub use config::{SafetyConfig, SafetyConfigError, WorkspaceConfig};
+pub use config::{LOAD_CELL_STUCK_AFTER_S, SafetyConfig, SafetyConfigError, WorkspaceConfig};
 pub use latch::StandstillLatch;
 pub use monitor::{LoadCellHealth, LoopTiming, SafetyInputs, SafetyMonitor, Stamp};
 pub use progress::{NoProgress, ProgressWatch, ProgressWatchError};

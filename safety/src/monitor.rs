@@ -63,6 +63,8 @@ pub struct LoadCellHealth {
     pub consecutive_rejections: u32,
     /// The latest HAL read failed.
     pub read_error: bool,
+    /// How long the raw reading has repeated exactly (over samples with advancing stamps).
+    pub unchanged_for: Duration,
 }
 
 /// One tick's snapshot of everything safety watches. `Default` watches nothing.
@@ -161,6 +163,15 @@ impl SafetyMonitor {
             {
                 return Some(StandstillReason::LoadCellFault {
                     kind: LoadCellFaultKind::Stale,
+                });
+            }
+            if c.load_cell_stuck_after_s
+                .is_some_and(|limit| lc.unchanged_for.as_secs_f64() >= limit)
+            {
+                return Some(StandstillReason::LoadCellFault {
+                    kind: LoadCellFaultKind::Stuck {
+                        unchanged_for: lc.unchanged_for,
+                    },
                 });
             }
         }
@@ -376,7 +387,7 @@ mod tests {
                     load_cell: Some(LoadCellHealth {
                         last_usable: Stamp::At(ms(1000)),
                         consecutive_rejections: 5,
-                        read_error: false,
+                        ..Default::default()
                     }),
                     ..base
                 },
@@ -473,6 +484,42 @@ mod tests {
             assert!(ok(&e.reason), "case {k}: {:?}", e.reason);
             assert_eq!(e.at, ms(1000));
         }
+    }
+
+    #[test]
+    fn a_load_cell_unchanged_for_the_threshold_is_stuck_and_just_below_is_not() {
+        let limit = 0.5;
+        let monitor = || {
+            SafetyMonitor::new(SafetyConfig {
+                load_cell_stuck_after_s: Some(limit),
+                ..Default::default()
+            })
+            .unwrap()
+        };
+        let with = |unchanged_for: Duration| SafetyInputs {
+            load_cell: Some(LoadCellHealth {
+                last_usable: Stamp::At(ms(1000)),
+                unchanged_for,
+                ..Default::default()
+            }),
+            ..healthy(&OBJ)
+        };
+        let below = Duration::from_secs_f64(limit) - Duration::from_millis(1);
+        assert_eq!(monitor().check(&with(below)), None);
+        let at_limit = Duration::from_secs_f64(limit);
+        assert_eq!(
+            monitor().check(&with(at_limit)).map(|e| e.reason),
+            Some(StandstillReason::LoadCellFault {
+                kind: LoadCellFaultKind::Stuck {
+                    unchanged_for: at_limit
+                }
+            })
+        );
+        // Not watched unless configured.
+        assert_eq!(
+            super::tests::monitor().check(&with(Duration::from_secs(60))),
+            None
+        );
     }
 
     #[test]

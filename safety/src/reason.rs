@@ -24,6 +24,12 @@ pub enum LoadCellFaultKind {
     Stale,
     /// The HAL reported an error reading it.
     ReadError,
+    /// It repeated one reading exactly, sample after sample, for too long: a live cell is
+    /// never that quiet.
+    Stuck {
+        /// How long the reading stayed unchanged.
+        unchanged_for: std::time::Duration,
+    },
 }
 
 /// Who asked for a standstill from outside this robot's own checks.

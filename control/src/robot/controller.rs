@@ -412,6 +412,7 @@ impl RobotController {
                 last_usable: Stamp::watched(self.force.last_usable_stamp()),
                 consecutive_rejections: self.force.consecutive_rejections(),
                 read_error: self.read_error,
+                unchanged_for: self.force.unchanged_for(),
             }),
             force_n: estimate.map(|e| e.tared_n),
             robot_position: robot.map(|r| r.pose.position()),
