@@ -3,6 +3,8 @@
 
 #![warn(missing_docs)]
 
+pub mod faults;
+
 use geometry::boxes::{BOX_LENGTH, BOX_MASS, BOX_WIDTH};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -35,6 +37,14 @@ pub enum SimError {
         index: usize,
         /// Number of robots.
         count: usize,
+    },
+    /// A scheduled sensor fault cannot be injected.
+    #[error("{fault}: {reason}")]
+    InvalidFault {
+        /// Which kind of fault.
+        fault: &'static str,
+        /// What is wrong with it.
+        reason: &'static str,
     },
     /// An initial pose is not finite.
     #[error("initial pose of {what} is not finite")]

@@ -8,12 +8,15 @@
 //! - [`SimParams`]: every parameter, serde-loadable, defaults from docs/architecture.md §6.
 //! - [`SimWorld`]: plant + load cells (100 Hz, offset, noise) + tracking (50 Hz, noise, latency,
 //!   dropouts) + the simulated clock, in lockstep.
+//! - [`faults`]: tracking dropouts and load-cell faults scheduled on the simulated clock
+//!   ([`SimWorld::set_sensor_faults`]).
 //! - [`SimRobot`]: one robot's `hal` backend (Motors, LoadCell, Tracking, Clock) on a
 //!   [`SharedWorld`].
 //!
 //! See `docs/sim.md` for the model, its validation and how to use the sim HAL.
 
 pub mod contact;
+pub use sim_params::faults;
 pub mod hal_backend;
 pub mod load_cell;
 pub mod mecanum;
@@ -25,6 +28,9 @@ pub mod support;
 pub mod tracking;
 pub mod world;
 
+pub use faults::{
+    LoadCellFault, LoadCellFaultMode, SensorFaults, TimeWindow, TrackedBodies, TrackingDropout,
+};
 pub use hal::TrackingFrame;
 pub use hal_backend::{SharedWorld, SimRobot};
 pub use mecanum::MecanumGeometry;

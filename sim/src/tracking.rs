@@ -1,8 +1,10 @@
 //! The external tracking system: frames of all poses captured at a fixed rate (50 Hz), each with
 //! Gaussian noise, a latency drawn uniformly from `[min, max]`, and per-body dropouts. Frames are
-//! delivered in capture order (a frame never overtakes an earlier one).
+//! delivered in capture order (a frame never overtakes an earlier one). Scheduled
+//! [`TrackingDropout`]s remove bodies from the frames captured in their windows.
 
 use crate::SimParams;
+use crate::faults::TrackingDropout;
 use geometry::Pose2;
 use hal::{Time, TrackingFrame};
 use rand::Rng;
@@ -26,6 +28,7 @@ pub struct TrackingModel {
     seq: u64,
     last_delivery: Time,
     latest: TrackingFrame,
+    dropouts: Vec<TrackingDropout>,
 }
 
 impl TrackingModel {
@@ -56,7 +59,14 @@ impl TrackingModel {
             seq: 0,
             last_delivery: Time::ZERO,
             latest: empty,
+            dropouts: Vec::new(),
         }
+    }
+
+    /// Schedules dropouts (replacing earlier ones): frames captured inside a window carry no
+    /// pose of its bodies.
+    pub fn set_dropouts(&mut self, dropouts: Vec<TrackingDropout>) {
+        self.dropouts = dropouts;
     }
 
     fn noisy<R: Rng>(&self, pose: Pose2, rng: &mut R) -> Option<Pose2> {
@@ -91,10 +101,15 @@ impl TrackingModel {
                 self.count -= 1;
             }
             let slot = (self.head + self.count) % self.ring.len();
-            let obj = self.noisy(object, rng);
+            // Noise is drawn for a body that drops out too: the random stream stays the same.
+            let obj = self
+                .noisy(object, rng)
+                .filter(|_| !self.dropouts.iter().any(|d| d.removes(now, None)));
             let mut frame = std::mem::take(&mut self.ring[slot].robots);
-            for (dst, &src) in frame.iter_mut().zip(robots) {
-                *dst = self.noisy(src, rng);
+            for (i, (dst, &src)) in frame.iter_mut().zip(robots).enumerate() {
+                *dst = self
+                    .noisy(src, rng)
+                    .filter(|_| !self.dropouts.iter().any(|d| d.removes(now, Some(i))));
             }
             let f = &mut self.ring[slot];
             f.robots = frame;

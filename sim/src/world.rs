@@ -3,6 +3,7 @@
 //! clock by exactly `dt` (integer nanoseconds, so 1 ms steps never drift), then lets the load
 //! cells convert and the tracking system capture and deliver whatever is due at the new time.
 
+use crate::faults::SensorFaults;
 use crate::load_cell::{LoadCellModel, SimRng};
 use crate::tracking::TrackingModel;
 use crate::{Plant, SimError, SimParams};
@@ -76,6 +77,18 @@ impl SimWorld {
         self.clock
             .advance(std::time::Duration::from_nanos(self.dt_ns));
         self.sample();
+    }
+
+    /// Schedules sensor faults on the simulated clock (replacing earlier tracking dropouts; a
+    /// load-cell fault replaces its robot's earlier one). Refused, with nothing changed, when
+    /// [`SensorFaults::validate`] refuses them.
+    pub fn set_sensor_faults(&mut self, faults: SensorFaults) -> Result<(), SimError> {
+        faults.validate(self.robot_count())?;
+        for f in &faults.load_cell_faults {
+            self.load_cells[f.robot].fail_from(f.from, f.mode);
+        }
+        self.tracking.set_dropouts(faults.tracking_dropouts);
+        Ok(())
     }
 
     /// Steps until the clock reaches `t` (no step when it already has).
