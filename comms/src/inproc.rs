@@ -5,9 +5,12 @@
 //! be lost, duplicated, delayed (base latency + uniform jitter) or held back extra (reordering).
 //! A copy becomes visible to `try_recv` once the network's time reaches its delivery time; copies
 //! with equal delivery times come out in publish order, so a run is reproducible for a given seed.
+//! A [`FaultSchedule`] adds partitions and loss bursts in windows of the network's time
+//! ([`InProcessNetwork::set_schedule`]).
 
 use crate::bus::{Bus, BusError, Envelope, Receiver, RobotId, validate_channel};
 use crate::message::Message;
+use crate::schedule::{FaultSchedule, FaultScheduleError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -99,6 +102,9 @@ struct Pending {
     envelope: Envelope,
 }
 
+/// A subscriber's id (for partitions) and its queue.
+type Subscription = (RobotId, Arc<Mutex<Queue>>);
+
 #[derive(Default)]
 struct Queue {
     pending: Vec<Pending>,
@@ -107,9 +113,11 @@ struct Queue {
 struct Shared {
     now: f64,
     faults: FaultConfig,
+    schedule: FaultSchedule,
     rng: ChaCha8Rng,
     order: u64,
-    subscribers: BTreeMap<String, Vec<Arc<Mutex<Queue>>>>,
+    /// Per channel, every subscription.
+    subscribers: BTreeMap<String, Vec<Subscription>>,
     stats: NetworkStats,
 }
 
@@ -118,8 +126,10 @@ struct Shared {
 pub struct NetworkStats {
     /// Messages published.
     pub published: u64,
-    /// Copies dropped by injected loss.
+    /// Copies dropped by injected loss (steady and bursts).
     pub lost: u64,
+    /// Copies dropped because a partition separated sender and subscriber.
+    pub partitioned: u64,
     /// Extra copies made by injected duplication.
     pub duplicated: u64,
     /// Copies scheduled for delivery (including duplicates).
@@ -145,6 +155,7 @@ impl InProcessNetwork {
             shared: Arc::new(Mutex::new(Shared {
                 now: 0.0,
                 faults,
+                schedule: FaultSchedule::default(),
                 rng: ChaCha8Rng::seed_from_u64(seed),
                 order: 0,
                 subscribers: BTreeMap::new(),
@@ -194,6 +205,13 @@ impl InProcessNetwork {
         Ok(())
     }
 
+    /// Schedules partitions and loss bursts on the network's time (replacing earlier ones).
+    pub fn set_schedule(&self, schedule: FaultSchedule) -> Result<(), FaultScheduleError> {
+        schedule.validate()?;
+        lock(&self.shared).schedule = schedule;
+        Ok(())
+    }
+
     /// What the network did so far.
     pub fn stats(&self) -> NetworkStats {
         lock(&self.shared).stats
@@ -206,8 +224,13 @@ impl InProcessNetwork {
         let Some(subs) = s.subscribers.get(&envelope.channel) else {
             return;
         };
-        for q in subs {
-            if s.faults.loss > 0.0 && s.rng.random::<f64>() < s.faults.loss {
+        let loss = (s.faults.loss + s.schedule.extra_loss(s.now)).min(1.0);
+        for (receiver, q) in subs {
+            if s.schedule.separates(s.now, envelope.sender, *receiver) {
+                s.stats.partitioned += 1;
+                continue;
+            }
+            if loss > 0.0 && s.rng.random::<f64>() < loss {
                 s.stats.lost += 1;
                 continue;
             }
@@ -279,7 +302,7 @@ impl Bus for InProcessBus {
             .subscribers
             .entry(channel.to_owned())
             .or_default()
-            .push(queue.clone());
+            .push((self.id, queue.clone()));
         Ok(Box::new(InProcessReceiver {
             network: self.network.clone(),
             queue,

@@ -2,7 +2,7 @@
 //! Communication between robots and the control logic: the message set ([`message`]), the
 //! transport-neutral [`Bus`] trait with its envelope ([`bus`]), and a deterministic in-process bus
 //! with injected latency, loss, duplication and reordering for tests and the default simulation
-//! ([`inproc`]). [`wire`] is the LCM encoding of every message (pure Rust, fingerprints as lcm-gen
+//! ([`inproc`]), with partitions and loss bursts scheduled in time ([`schedule`]). [`wire`] is the LCM encoding of every message (pure Rust, fingerprints as lcm-gen
 //! computes them from `comms/lcm/*.lcm`); [`sequence`] drops duplicated and stale packets; the
 //! LCM multicast transport is behind the `lcm` feature (`lcm` module, needs liblcm); [`bridge`]
 //! puts a bus behind lock-free queues for a hard real-time thread; [`auth`] signs and verifies
@@ -19,6 +19,7 @@ pub mod lcm;
 pub mod message;
 pub mod robot_io;
 pub mod runtime;
+pub mod schedule;
 pub mod sequence;
 pub mod wire;
 
@@ -27,3 +28,4 @@ pub use inproc::{FaultConfig, InProcessBus, InProcessNetwork};
 pub use message::{Agreement, FormationProposal, Message, PositionClaim};
 pub use robot_io::{ForceStatus, RobotSensorsMsg, TrackedRobot, TrackingMsg, WheelCommandMsg};
 pub use runtime::{AssignmentMsg, DesiredWrenchMsg, RobotStatusMsg, StandstillMsg};
+pub use schedule::{FaultSchedule, FaultScheduleError, LossBurst, NetworkWindow, Partition};
