@@ -3,12 +3,14 @@
 //! parameter of the run. A scenario is TOML (`deny_unknown_fields` everywhere) validated on load:
 //! [`Scenario::from_toml_str`] / [`Scenario::load`] return a [`ScenarioError`] naming the bad field.
 //! That validation ([`Scenario::validate`]) is the only one: `check`, `run` and `launch` all run it.
+//! Faults declared in `[[faults]]` become a [`FaultPlan`] ([`Scenario::fault_plan`]).
 //!
 //! The built-in scenarios (the paper's four experiments, docs/architecture.md §7) are compiled in
 //! ([`builtin`]), so the default run needs no file.
 
 pub mod builtin;
 pub mod error;
+pub mod faults;
 pub mod fit;
 pub mod name;
 pub mod object;
@@ -19,6 +21,7 @@ pub mod sweep;
 mod validate;
 
 pub use error::ScenarioError;
+pub use faults::{FaultPlan, FaultSpec, LossTime, RobotLoss};
 pub use object::{ObjectSpec, ShapeSpec};
 pub use path::PathSpec;
 pub use robots::RobotsSpec;

@@ -1,6 +1,7 @@
 //! The top-level scenario schema and its cross-section validation.
 
 use crate::error::ScenarioError;
+use crate::faults::{FaultPlan, FaultSpec};
 use crate::object::{Object, ObjectSpec};
 use crate::path::PathSpec;
 use crate::robots::RobotsSpec;
@@ -98,6 +99,10 @@ pub struct Scenario {
     /// Network faults of the in-process bus (latency, loss, duplication, reordering).
     #[serde(default)]
     pub network: comms::FaultConfig,
+    /// Faults at given times (`[[faults]]`: robot loss, tracking dropout, load-cell fault,
+    /// network partition, loss burst); see [`Scenario::fault_plan`] and docs/faults.md.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<FaultSpec>,
     /// Negotiation protocol.
     #[serde(default)]
     pub negotiation: organization::negotiation::NegotiationConfig,
@@ -204,7 +209,20 @@ impl Scenario {
         c.safety.workspace.x_max_m = self.lab.max[0];
         c.safety.workspace.y_max_m = self.lab.max[1];
         c.safety.path_error_limit_m = self.path_error_limit;
+        // Every scenario run watches for a stuck load cell; only a robot's own section may set
+        // another threshold.
+        c.safety
+            .load_cell_stuck_after_s
+            .get_or_insert(safety::LOAD_CELL_STUCK_AFTER_S);
         Ok(c)
+    }
+
+    /// The scenario's `[[faults]]`, typed for the layers that inject them: `sensors` for
+    /// `sim::SimWorld::set_sensor_faults`, [`FaultPlan::network_schedule`] for
+    /// [`comms::InProcessNetwork::set_schedule`], `robot_losses` for the runner's nodes.
+    pub fn fault_plan(&self) -> Result<FaultPlan, ScenarioError> {
+        crate::faults::validate(&self.faults, self.robots.count, self.time_limit)?;
+        Ok(FaultPlan::from_specs(&self.faults))
     }
 
     /// Navigation grid configuration for this lab and these robots.

@@ -105,17 +105,30 @@ impl Scenario {
         }
 
         // The parts a run builds: any value they refuse is refused here, before anything runs.
-        // Without the simulator (a robot process) the parameters are still checked.
-        let _sim = self.sim_params()?;
+        // Without the simulator (a robot process) the parameters and faults are still checked.
+        let faults = self.fault_plan()?;
+        let sim = self.sim_params()?;
         #[cfg(feature = "sim")]
         sim::SimWorld::new(
-            &_sim,
+            &sim,
             &object.shape,
             start,
             &self.robots.start_poses(),
             sim::load_cell::SimRng::seed_from_u64(self.seed),
         )
-        .map_err(|e| ScenarioError::invalid("sim", e.to_string()))?;
+        .map_err(|e| ScenarioError::invalid("sim", e.to_string()))?
+        .set_sensor_faults(faults.sensors.clone())
+        .map_err(|e| ScenarioError::invalid("faults", e.to_string()))?;
+        #[cfg(not(feature = "sim"))]
+        faults
+            .sensors
+            .validate(self.robots.count)
+            .map_err(|e| ScenarioError::invalid("faults", e.to_string()))?;
+        faults
+            .network_schedule(|i| vec![i as comms::RobotId])
+            .validate()
+            .map_err(|e| ScenarioError::invalid("faults", e.to_string()))?;
+        self.check_load_cell_noise(&sim)?;
         control::robot::RobotController::new(
             0,
             self.robot_config_for_sim()?,
@@ -151,6 +164,26 @@ impl Scenario {
         self.organization
             .validate()
             .map_err(|e| ScenarioError::invalid("organization", e.to_string()))
+    }
+
+    /// A simulated load cell without noise repeats its reading exactly whenever the force is
+    /// steady (every robot away from the object), which the stuck-load-cell watch rightly calls
+    /// stuck: such a file would stop every run, so it is refused unless the watch's threshold is
+    /// beyond the time limit.
+    fn check_load_cell_noise(&self, sim: &sim_params::SimParams) -> Result<(), ScenarioError> {
+        let threshold = self.robot_config_for_sim()?.safety.load_cell_stuck_after_s;
+        match threshold {
+            Some(t) if sim.sensor_noise_std_n == 0.0 && t < self.time_limit => {
+                Err(ScenarioError::invalid(
+                    "sim.sensor_noise_std_n",
+                    format!(
+                        "a noiseless load cell repeats its reading exactly, which the robots' safety reports as stuck after robot.safety.load_cell_stuck_after_s = {t} s: give the cells noise, or set that threshold above time_limit = {} s",
+                        self.time_limit
+                    ),
+                ))
+            }
+            _ => Ok(()),
+        }
     }
 
     /// `organizer_period` and `formation_min_hold` become timer periods and durations: finite,
