@@ -1,7 +1,8 @@
 //! `[[faults]]`: faults a scenario declares, validated like the rest of the file, and the
 //! [`FaultPlan`] a runner applies — each part where the fault lives: sensor faults in the
-//! simulator ([`sim_params::faults::SensorFaults`], for `sim::SimWorld::set_sensor_faults`), partitions and loss bursts in the in-process network
-//! ([`comms::FaultSchedule`]), robot losses at the nodes ([`RobotLoss`]). See docs/faults.md.
+//! simulator ([`sim_params::faults::SensorFaults`], for `sim::SimWorld::set_sensor_faults`),
+//! partitions and loss bursts in the in-process network ([`comms::FaultSchedule`]), robot losses
+//! at the nodes ([`RobotLoss`]). See docs/faults.md.
 
 use crate::error::ScenarioError;
 use hal::Time;
@@ -289,13 +290,13 @@ pub struct FaultPlan {
 
 impl FaultPlan {
     /// Builds the plan from validated specs (times in seconds of simulated time).
-    pub(crate) fn from_specs(specs: &[FaultSpec]) -> Self {
+    pub(crate) fn from_specs(specs: &[FaultSpec]) -> Result<Self, ScenarioError> {
         let mut plan = FaultPlan::default();
         let window = |from: f64, duration: f64| comms::NetworkWindow {
             from_s: from,
             until_s: from + duration,
         };
-        for spec in specs {
+        for (i, spec) in specs.iter().enumerate() {
             match spec {
                 FaultSpec::RobotLoss { robot, at } => plan.robot_losses.push(RobotLoss {
                     robot: *robot,
@@ -329,19 +330,7 @@ impl FaultPlan {
                     .push(sim_params::faults::LoadCellFault {
                         robot: *robot,
                         from: Time::from_secs_f64(*from),
-                        mode: match (mode, offset) {
-                            (LoadCellMode::Stuck, _) => {
-                                sim_params::faults::LoadCellFaultMode::Stuck
-                            }
-                            (LoadCellMode::Nan, _) => {
-                                sim_params::faults::LoadCellFaultMode::NotANumber
-                            }
-                            (LoadCellMode::Offset, o) => {
-                                sim_params::faults::LoadCellFaultMode::Offset {
-                                    offset_n: o.unwrap_or(f64::NAN), // validation requires it
-                                }
-                            }
-                        },
+                        mode: load_cell_mode(i, *mode, *offset)?,
                     }),
                 FaultSpec::NetworkPartition {
                     robots,
@@ -361,7 +350,7 @@ impl FaultPlan {
                 }),
             }
         }
-        plan
+        Ok(plan)
     }
 
     /// The network part for [`comms::InProcessNetwork::set_schedule`]; `participants(i)` gives
@@ -387,6 +376,35 @@ impl FaultPlan {
                 .collect(),
             loss_bursts: self.loss_bursts.clone(),
         }
+    }
+}
+
+/// The simulator's mode of entry `i`'s load-cell fault: `offset` given exactly for
+/// `mode = "offset"`, and finite.
+fn load_cell_mode(
+    i: usize,
+    mode: LoadCellMode,
+    offset: Option<f64>,
+) -> Result<sim_params::faults::LoadCellFaultMode, ScenarioError> {
+    let field = format!("faults[{i}].offset");
+    match (mode, offset) {
+        (LoadCellMode::Offset, None) => Err(ScenarioError::invalid(
+            field,
+            "mode = \"offset\" needs the added force: offset = N",
+        )),
+        (LoadCellMode::Offset, Some(o)) if !o.is_finite() => Err(ScenarioError::invalid(
+            field,
+            format!("must be a finite force in N, got {o}"),
+        )),
+        (LoadCellMode::Offset, Some(offset_n)) => {
+            Ok(sim_params::faults::LoadCellFaultMode::Offset { offset_n })
+        }
+        (LoadCellMode::Stuck | LoadCellMode::Nan, Some(_)) => Err(ScenarioError::invalid(
+            field,
+            "is only for mode = \"offset\"",
+        )),
+        (LoadCellMode::Stuck, None) => Ok(sim_params::faults::LoadCellFaultMode::Stuck),
+        (LoadCellMode::Nan, None) => Ok(sim_params::faults::LoadCellFaultMode::NotANumber),
     }
 }
 
@@ -480,27 +498,7 @@ pub(crate) fn validate(
             } => {
                 robot("robot", *r)?;
                 start("from", *from)?;
-                match (mode, offset) {
-                    (LoadCellMode::Offset, None) => {
-                        return Err(ScenarioError::invalid(
-                            field("offset"),
-                            "mode = \"offset\" needs the added force: offset = N",
-                        ));
-                    }
-                    (LoadCellMode::Offset, Some(o)) if !o.is_finite() => {
-                        return Err(ScenarioError::invalid(
-                            field("offset"),
-                            format!("must be a finite force in N, got {o}"),
-                        ));
-                    }
-                    (LoadCellMode::Stuck | LoadCellMode::Nan, Some(_)) => {
-                        return Err(ScenarioError::invalid(
-                            field("offset"),
-                            "is only for mode = \"offset\"",
-                        ));
-                    }
-                    _ => {}
-                }
+                load_cell_mode(i, *mode, *offset)?;
                 if let Some(k) = specs[..i].iter().position(
                     |s| matches!(s, FaultSpec::LoadCellFault { robot: other, .. } if other == r),
                 ) {
@@ -579,7 +577,8 @@ mod tests {
                 duration: 1.0,
                 loss: 0.25,
             },
-        ]);
+        ])
+        .unwrap();
         let ids = |i: usize| vec![10 + i as u32, 20 + i as u32];
         let s = plan.network_schedule(ids);
         assert_eq!(s.partitions.len(), 1);

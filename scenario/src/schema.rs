@@ -222,7 +222,7 @@ impl Scenario {
     /// [`comms::InProcessNetwork::set_schedule`], `robot_losses` for the runner's nodes.
     pub fn fault_plan(&self) -> Result<FaultPlan, ScenarioError> {
         crate::faults::validate(&self.faults, self.robots.count, self.time_limit)?;
-        Ok(FaultPlan::from_specs(&self.faults))
+        FaultPlan::from_specs(&self.faults)
     }
 
     /// Navigation grid configuration for this lab and these robots.
