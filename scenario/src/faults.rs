@@ -174,6 +174,21 @@ pub enum FaultSpec {
 }
 
 impl FaultSpec {
+    /// When the fault starts, s of simulated time (`None`: a robot loss at push, whose instant
+    /// only the run knows).
+    pub fn starts_at(&self) -> Option<f64> {
+        match self {
+            FaultSpec::RobotLoss { at, .. } => match at {
+                LossTime::Push => None,
+                LossTime::Seconds(t) => Some(*t),
+            },
+            FaultSpec::TrackingDropout { from, .. }
+            | FaultSpec::LoadCellFault { from, .. }
+            | FaultSpec::NetworkPartition { from, .. }
+            | FaultSpec::LossBurst { from, .. } => Some(*from),
+        }
+    }
+
     /// The `kind` as written in the file.
     pub fn kind(&self) -> &'static str {
         match self {

@@ -19,7 +19,7 @@ use runtime::nodes::robot::{PeerOptions, RobotNode};
 use runtime::plan::{Role, TeamPlan};
 use scenario::Scenario;
 use sim::{SharedWorld, SimRobot, SimWorld};
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -197,10 +197,26 @@ pub fn simulate(
     }
     // The whole team's plan on one executor: every robot's control tick, every organizer's
     // negotiation and planning, the logic (docs/runtime.md).
+    // The scenario's faults: sensors in the simulator, partitions and loss bursts on the bus,
+    // robot losses by the "faults" task below (docs/faults.md).
+    let faults = s.fault_plan()?;
+    sim::hal_backend::lock(&world)
+        .set_sensor_faults(faults.sensors.clone())
+        .context("the scenario's sensor faults")?;
+    net.set_schedule(faults.network_schedule(|i| {
+        vec![
+            runtime::channels::organizer_id(i),
+            runtime::channels::robot_node_id(i),
+            runtime::channels::logic_id(i),
+        ]
+    }))
+    .map_err(|e| anyhow::anyhow!("the scenario's network faults: {e}"))?;
+    let alive: Vec<Rc<Cell<bool>>> = (0..n).map(|_| Rc::new(Cell::new(true))).collect();
     let plan = TeamPlan::new(n, Duration::from_secs_f64(s.organizer_period));
     for spec in plan.tasks() {
         let id = match spec.role {
             Role::Control(i) => {
+                let alive = alive[i].clone();
                 let r = robots[i].clone();
                 let log = log.clone();
                 let stop = stop.clone();
@@ -209,6 +225,9 @@ pub fn simulate(
                     spec.period,
                     spec.offset,
                     move |t: Time| {
+                        if !alive.get() {
+                            return;
+                        }
                         let mut node = r.borrow_mut();
                         let rep = node.tick(t);
                         let id = node.index;
@@ -237,6 +256,7 @@ pub fn simulate(
                 )?
             }
             Role::Negotiation(i) => {
+                let alive = alive[i].clone();
                 let oc = organizers[i].clone();
                 let log_c = log.clone();
                 exec.add_with_offset(
@@ -244,6 +264,9 @@ pub fn simulate(
                     spec.period,
                     spec.offset,
                     move |t: Time| {
+                        if !alive.get() {
+                            return;
+                        }
                         if let Some(a) = oc.borrow_mut().comm_tick(t) {
                             let mut l = log_c.borrow_mut();
                             if i == 0 {
@@ -274,6 +297,7 @@ pub fn simulate(
                 )?
             }
             Role::Planning(i) => {
+                let alive = alive[i].clone();
                 let op = organizers[i].clone();
                 let log = log.clone();
                 exec.add_with_offset(
@@ -281,6 +305,9 @@ pub fn simulate(
                     spec.period,
                     spec.offset,
                     move |t: Time| {
+                        if !alive.get() {
+                            return;
+                        }
                         if let Err(e) = op.borrow_mut().plan_tick(t) {
                             log.borrow_mut().events.push(Event {
                                 t: t.as_secs_f64(),
@@ -293,6 +320,7 @@ pub fn simulate(
                 )?
             }
             Role::Logic(i) => {
+                let alive = alive[i].clone();
                 let logic = logics[i].clone();
                 let robot = robots[i].clone();
                 exec.add_with_offset(
@@ -300,6 +328,9 @@ pub fn simulate(
                     spec.period,
                     spec.offset,
                     move |t: Time| {
+                        if !alive.get() {
+                            return;
+                        }
                         let mut logic = logic.borrow_mut();
                         logic.tick(t);
                         // Straight to its own robot: no network between a robot and its logic.
@@ -311,6 +342,54 @@ pub fn simulate(
             }
         };
         exec.set_overrun_policy(id, spec.policy);
+    }
+    if !s.faults.is_empty() {
+        let robots = robots.clone();
+        let alive = alive.clone();
+        let log = log.clone();
+        let mut announced = vec![false; s.faults.len()];
+        let specs = s.faults.clone();
+        let mut losses = faults.robot_losses.clone();
+        let mut all_push_since: Option<Time> = None;
+        exec.add("faults", runtime::plan::CONTROL_PERIOD, move |t: Time| {
+            let ts = t.as_secs_f64();
+            for (spec, done) in specs.iter().zip(announced.iter_mut()) {
+                if !*done && spec.starts_at().is_some_and(|from| ts >= from) {
+                    *done = true;
+                    log.borrow_mut().events.push(Event {
+                        t: ts,
+                        robot: None,
+                        kind: "fault".into(),
+                        text: spec.to_string(),
+                    });
+                }
+            }
+            let pushing = robots
+                .iter()
+                .zip(&alive)
+                .all(|(r, a)| !a.get() || r.borrow().ctrl.mode() == Mode::Push);
+            if !pushing {
+                all_push_since = None;
+            } else if all_push_since.is_none() {
+                all_push_since = Some(t);
+            }
+            losses.retain(|loss| {
+                if !loss.is_due(t, all_push_since) {
+                    return true;
+                }
+                // The whole robot dies: controller, organizer, logic; its motor controller's
+                // watchdog stops the wheels.
+                alive[loss.robot].set(false);
+                let _ = hal::Motors::stop(robots[loss.robot].borrow_mut().hal_mut());
+                log.borrow_mut().events.push(Event {
+                    t: ts,
+                    robot: Some(loss.robot),
+                    kind: "fault".into(),
+                    text: format!("robot-loss: robot {} lost", loss.robot),
+                });
+                false
+            });
+        })?;
     }
     {
         let world = world.clone();
