@@ -7,6 +7,7 @@
 #[path = "support/robot_world.rs"]
 mod world;
 
+use control::approach::ApproachTask;
 use control::robot::{Mode, RobotConfig};
 use geometry::Vec3;
 use world::{Formation, World};
@@ -57,5 +58,36 @@ fn steady_state_push_ticks_do_not_allocate() {
         total, 0,
         "{total} allocations in {n_ticks} Push ticks (worst tick {} with {})",
         worst.0, worst.1
+    );
+}
+
+/// Navigate driven by the approach MPC: the tick (snapshot out, command in, MPC switch) allocates
+/// nothing; the task, which may allocate, runs outside the counted region every 10th tick.
+#[test]
+fn navigate_ticks_driven_by_the_mpc_do_not_allocate() {
+    let cfg = RobotConfig::default();
+    let mut world = World::new(geometry::Pose2::new(0.6, 0.9, 0.3));
+    let five = Formation::five(&world);
+    let mut ctrl = world.controller(cfg.clone());
+    let mut task = ApproachTask::new(&cfg.approach, ctrl.approach_link()).unwrap();
+    world.mock.motors.set_recording(false);
+    ctrl.assign(five.assignment(1));
+    let mut total = 0;
+    let mut counted = 0;
+    for k in 0..400u64 {
+        world.advance(&mut ctrl);
+        let (_, n) = testalloc::count(|| ctrl.tick(&mut world.hal));
+        if ctrl.mode() == Mode::Navigate && ctrl.status().mpc.driving {
+            total += n;
+            counted += 1;
+        }
+        if k.is_multiple_of(10) {
+            task.run(world.now());
+        }
+    }
+    assert!(counted > 200, "only {counted} ticks driven by the MPC");
+    assert_eq!(
+        total, 0,
+        "{total} allocations in {counted} MPC-driven ticks"
     );
 }

@@ -26,6 +26,7 @@ pub mod clarabel_ref;
 pub mod link;
 pub mod mpc;
 pub mod reference;
+pub mod task;
 
 pub use cautious::{CautiousApproach, CautiousApproachConfig, CautiousStatus};
 pub use clarabel_ref::{ClarabelApproachMpc, ReferencePlan};
@@ -35,6 +36,7 @@ pub use link::{
 };
 pub use mpc::ApproachMpc;
 pub use reference::{ApproachPath, reference_along_path, reference_along_waypoints};
+pub use task::{ApproachTask, ApproachTaskConfig, ApproachTaskError, TaskCounters, TaskOutcome};
 
 use crate::kinematics::Twist;
 use geometry::{Pose2, Vec2, wrap_angle};

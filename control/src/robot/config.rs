@@ -1,6 +1,7 @@
 //! Configuration of one robot's onboard runtime.
 
 use crate::allocation::AllocationConfig;
+use crate::approach::ApproachTaskConfig;
 use crate::hybrid::HybridConfig;
 use crate::kinematics::MecanumConfig;
 use estimation::{ContactConfig, ForceFilterConfig, PoseFilterConfig};
@@ -14,7 +15,8 @@ use thiserror::Error;
 pub struct ModeConfig {
     /// Distance of the pre-contact pose from the contact pose along the outward normal, m.
     pub standoff: f64,
-    /// Pre-contact pose reached within this distance, m.
+    /// Pre-contact pose reached within this distance, m: the neighbourhood in which the
+    /// approach MPC switches off and the cautious approach starts (Navigate → Approach).
     pub pre_contact_tolerance: f64,
     /// … and within this heading error, rad.
     pub pre_contact_heading_tolerance: f64,
@@ -114,6 +116,8 @@ pub struct RobotConfig {
     pub object_filter: PoseFilterConfig,
     /// Watchdog and limits.
     pub safety: SafetyConfig,
+    /// The approach MPC task (its limits within the navigation limits of `modes`).
+    pub approach: ApproachTaskConfig,
 }
 
 impl Default for RobotConfig {
@@ -167,7 +171,32 @@ impl Default for RobotConfig {
             robot_filter,
             object_filter,
             safety,
+            approach: ApproachTaskConfig::default(),
         }
+    }
+}
+
+impl RobotConfig {
+    /// Checks the approach task's configuration against the navigation limits: the MPC drives
+    /// where the fallback law drove, so no faster and no quicker to turn.
+    pub fn validate_approach(&self) -> Result<(), RobotConfigError> {
+        self.approach
+            .validate()
+            .map_err(|e| RobotConfigError(e.to_string()))?;
+        let (mpc, m) = (&self.approach.mpc, &self.modes);
+        if mpc.max_speed > m.navigate_max_speed {
+            return Err(RobotConfigError(format!(
+                "approach.mpc.max_speed = {} exceeds modes.navigate_max_speed = {}",
+                mpc.max_speed, m.navigate_max_speed
+            )));
+        }
+        if mpc.max_angular_speed > m.navigate_max_turn_rate {
+            return Err(RobotConfigError(format!(
+                "approach.mpc.max_angular_speed = {} exceeds modes.navigate_max_turn_rate = {}",
+                mpc.max_angular_speed, m.navigate_max_turn_rate
+            )));
+        }
+        Ok(())
     }
 }
 

@@ -4,13 +4,18 @@
 //! Inputs from the rest of the system (organization, control logic, teammates) arrive through
 //! plain setters ([`RobotController::assign`], [`RobotController::set_wrench`],
 //! [`RobotController::set_team_ready`]), so the controller knows nothing of buses or processes;
-//! the binaries wire messages to them. Nothing here allocates after construction.
+//! the binaries wire messages to them. The approach MPC runs as a task of its own, linked by
+//! [`RobotController::approach_link`]. Nothing here allocates after construction.
 
 use super::assignment::{Assignment, reached_by_sliding};
 use super::config::{RobotConfig, RobotConfigError};
-use super::mode::{Mode, ModeInputs, ModeMachine, Transition};
+use super::mode::{Mode, ModeInputs, ModeMachine, Transition, TransitionReason};
+use super::mpc_switch::{ApproachEvent, MpcUsage, usable_command};
 use crate::allocation::{
     ActiveSetAllocator, AllocationProblem, AllocationStatus, ForceAllocator, MAX_ROBOTS,
+};
+use crate::approach::{
+    ApproachLink, ApproachSnapshot, ControllerEnd, MAX_APPROACH_POINTS, approach_link,
 };
 use crate::hybrid::{HybridController, HybridInput, contact_frame_w};
 use crate::kinematics::Twist;
@@ -63,6 +68,8 @@ pub struct RobotStatus {
     pub navigation_stalled: bool,
     /// The latched standstill, if any.
     pub standstill: Option<StandstillReason>,
+    /// Whether the approach MPC or the fallback law drives in Navigate, and how often each did.
+    pub mpc: MpcUsage,
 }
 
 /// What one tick did.
@@ -72,6 +79,8 @@ pub struct TickReport {
     pub transition: Option<Transition>,
     /// A standstill newly latched this tick.
     pub standstill: Option<StandstillEvent>,
+    /// A change between the approach MPC, the fallback law and the cautious approach.
+    pub approach: Option<ApproachEvent>,
 }
 
 /// Targets of the current assignment in the world frame, recomputed every tick from the object
@@ -120,6 +129,14 @@ pub struct RobotController {
     last_tick: Option<Time>,
     read_error: bool,
     status: RobotStatus,
+    /// The controller's end of the link to the approach task, if one is linked.
+    approach: Option<ControllerEnd>,
+    /// Numbers the paths the robot drives (see `ApproachSnapshot::generation`).
+    generation: u64,
+    /// How Navigate was driven.
+    mpc_usage: MpcUsage,
+    /// World velocity and angular velocity commanded this tick (zero outside Navigate).
+    commanded_w: (Vec2, f64),
 }
 
 impl std::fmt::Debug for RobotController {
@@ -146,6 +163,7 @@ impl RobotController {
     ) -> Result<Self, RobotConfigError> {
         let e = |x: &dyn std::fmt::Display| RobotConfigError(x.to_string());
         cfg.modes.validate()?;
+        cfg.validate_approach()?;
         if !(offset.is_finite() && offset > 0.0) {
             return Err(RobotConfigError(format!(
                 "offset {offset} m must be finite and > 0"
@@ -212,7 +230,12 @@ impl RobotController {
                 allocation_infeasible: false,
                 navigation_stalled: false,
                 standstill: None,
+                mpc: MpcUsage::default(),
             },
+            approach: None,
+            generation: 0,
+            mpc_usage: MpcUsage::default(),
+            commanded_w: (Vec2::zeros(), 0.0),
             cfg,
         })
     }
@@ -225,6 +248,16 @@ impl RobotController {
     /// Current mode.
     pub fn mode(&self) -> Mode {
         self.modes.mode()
+    }
+
+    /// Links a new approach task (`ApproachTask::new(&cfg.approach, link)`), replacing any
+    /// earlier one (whose commands are no longer read). Allocates the link: call it at set-up,
+    /// not in the loop. The controller publishes a snapshot every tick and, in Navigate, drives
+    /// with the task's latest command while it is fresh.
+    pub fn approach_link(&mut self) -> ApproachLink {
+        let (controller_end, task_end) = approach_link();
+        self.approach = Some(controller_end);
+        task_end
     }
 
     /// The status after the latest tick.
@@ -268,6 +301,7 @@ impl RobotController {
                 if retarget {
                     self.waypoint = 0;
                     self.stall_anchor = None;
+                    self.generation += 1;
                 }
             }
         }
@@ -431,6 +465,7 @@ impl RobotController {
         let mut report = TickReport {
             standstill: self.safety.check(&inputs).filter(|_| !was_latched),
             transition: None,
+            approach: None,
         };
         if tracking_error && !in_grace {
             self.safety.request(ExternalSource::Comms, now);
@@ -468,6 +503,14 @@ impl RobotController {
         if let Some(tr) = report.transition {
             self.mode_since = now;
             self.on_transition(tr);
+            if tr.reason == TransitionReason::PreContactReached
+                && let (Some(t), Some(r)) = (&targets, &robot)
+            {
+                report.approach = Some(ApproachEvent::SwitchedToCautious {
+                    distance: (t.pre_contact_w - r.pose.position()).norm(),
+                    heading: t.heading_error,
+                });
+            }
         }
 
         // Act.
@@ -478,8 +521,15 @@ impl RobotController {
         };
         let mut f_des = 0.0;
         let mut infeasible = false;
+        let was_driving = self.mpc_usage.driving;
+        self.mpc_usage.driving = false;
+        self.commanded_w = (Vec2::zeros(), 0.0);
         let wheels = match (mode, &targets, &robot, &object) {
-            (Mode::Navigate, Some(t), Some(r), Some(o)) => Some(self.navigate(t, r, o)),
+            (Mode::Navigate, Some(t), Some(r), Some(o)) => {
+                let (wheels, event) = self.navigate(t, r, o, now, was_driving);
+                report.approach = report.approach.or(event);
+                Some(wheels)
+            }
             (Mode::Approach, Some(t), Some(r), Some(o)) => {
                 Some(self.along_normal(t, r, o, self.cfg.modes.approach_speed))
             }
@@ -555,7 +605,9 @@ impl RobotController {
             allocation_infeasible: infeasible,
             navigation_stalled: mode == Mode::Navigate && self.stalled(now, robot.as_ref()),
             standstill: self.safety.event().map(|e| e.reason),
+            mpc: self.mpc_usage,
         };
+        self.publish_snapshot(now, mode, targets.as_ref(), robot.as_ref(), object.as_ref());
         if !was_latched {
             // Latched after the check by a tracking or motor error.
             report.standstill = self.safety.event();
@@ -595,6 +647,7 @@ impl RobotController {
                     self.current = Some(p);
                 }
                 self.waypoint = 0;
+                self.generation += 1;
             }
             _ => {}
         }
@@ -615,13 +668,29 @@ impl RobotController {
 
     /// Follows the waypoints along their segments (cross-track error corrected, so the robot
     /// stays in the corridor the planner checked), then the live pre-contact pose.
-    fn navigate(&mut self, t: &Targets, r: &PoseEstimate, o: &PoseEstimate) -> [f64; 4] {
+    /// With a fresh approach-MPC command, drives with it instead (see [`super::mpc_switch`]);
+    /// the give-way rules apply to either.
+    fn navigate(
+        &mut self,
+        t: &Targets,
+        r: &PoseEstimate,
+        o: &PoseEstimate,
+        now: Time,
+        was_driving: bool,
+    ) -> ([f64; 4], Option<ApproachEvent>) {
         let m = &self.cfg.modes;
         let p = r.pose.position();
         let Some(a) = self.current else {
-            return [0.0; 4];
+            return ([0.0; 4], None);
         };
-        // A waypoint is passed when reached, or when the robot is beyond it along its segment.
+        let mpc = usable_command(
+            self.approach.as_mut().and_then(ControllerEnd::latest),
+            self.generation,
+            now,
+        );
+        // A waypoint is passed when reached, or when the robot is beyond it along its segment —
+        // or, while the MPC drives (it rounds corners the reference turns), when the robot is
+        // nearer the next segment than the current one.
         while self.waypoint < a.n_waypoints {
             let to = a.waypoints[self.waypoint];
             let from = if self.waypoint > 0 {
@@ -630,7 +699,18 @@ impl RobotController {
                 p
             };
             let beyond = self.waypoint > 0 && (p - to).dot(&(to - from)) > 0.0;
-            if (to - p).norm() < m.waypoint_tolerance || beyond {
+            let next = if self.waypoint + 1 < a.n_waypoints {
+                a.waypoints[self.waypoint + 1]
+            } else {
+                t.pre_contact_w
+            };
+            // (Before the first waypoint, "the current segment" is the waypoint itself: the
+            // robot heads straight for it.)
+            let current_from = if self.waypoint > 0 { from } else { to };
+            let rounding = mpc.is_ok()
+                && (geometry::polygon::closest_point_on_segment(p, to, next) - p).norm()
+                    < (geometry::polygon::closest_point_on_segment(p, current_from, to) - p).norm();
+            if (to - p).norm() < m.waypoint_tolerance || beyond || rounding {
                 self.waypoint += 1;
             } else {
                 break;
@@ -674,6 +754,29 @@ impl RobotController {
             // Follow the object as it (slowly) moves, so the pre-contact pose is reachable.
             v + o.velocity.linear()
         };
+        // Turning fast while driving makes the wheel lag bend the path; turn at a bounded rate.
+        let omega = (-m.heading_gain * t.heading_error)
+            .clamp(-m.navigate_max_turn_rate, m.navigate_max_turn_rate);
+        let (v_w, omega, event) = match mpc {
+            Ok((v, w)) => {
+                self.mpc_usage.driving = true;
+                self.mpc_usage.mpc_ticks += 1;
+                // The task's limits are validated within these; this only guards the wheels.
+                let n = v.norm();
+                let v = if n > m.navigate_max_speed {
+                    v * (m.navigate_max_speed / n)
+                } else {
+                    v
+                };
+                let w = w.clamp(-m.navigate_max_turn_rate, m.navigate_max_turn_rate);
+                (v, w, (!was_driving).then_some(ApproachEvent::MpcEngaged))
+            }
+            Err(reason) => {
+                self.mpc_usage.fallback_ticks += 1;
+                let event = was_driving.then_some(ApproachEvent::MpcStale { reason });
+                (v_w, omega, event)
+            }
+        };
         // Give way: wait while a robot of higher priority is close ahead.
         let clearance = 2.0 * self.offset + m.give_way_distance;
         // Only motion mostly towards it (within 60°) waits; a robot can still move aside.
@@ -698,14 +801,52 @@ impl RobotController {
                 v_w -= u * v_w.dot(&u).max(0.0);
             }
         }
-        // Turning fast while driving makes the wheel lag bend the path; turn at a bounded rate.
-        let omega = (-m.heading_gain * t.heading_error)
-            .clamp(-m.navigate_max_turn_rate, m.navigate_max_turn_rate);
+        self.commanded_w = (v_w, omega);
         let v_r = r.pose.rotate_inv(v_w);
-        self.hybrid
+        let wheels = self
+            .hybrid
             .mecanum()
             .wheel_speeds(Twist::new(v_r.x, v_r.y, omega))
-            .0
+            .0;
+        (wheels, event)
+    }
+
+    /// Hands the approach task what it needs (allocation- and wait-free).
+    fn publish_snapshot(
+        &self,
+        now: Time,
+        mode: Mode,
+        targets: Option<&Targets>,
+        robot: Option<&PoseEstimate>,
+        object: Option<&PoseEstimate>,
+    ) {
+        let Some(link) = &self.approach else {
+            return;
+        };
+        let mut s = ApproachSnapshot::EMPTY;
+        s.stamp = now;
+        s.generation = self.generation;
+        if let (Some(a), Some(t), Some(r), Some(o)) = (&self.current, targets, robot, object) {
+            s.wanted = mode == Mode::Navigate;
+            s.pose_w = r.pose;
+            (s.commanded_velocity_w, s.commanded_omega) = self.commanded_w;
+            let start = if self.waypoint > 0 {
+                a.waypoints[self.waypoint - 1]
+            } else {
+                r.pose.position()
+            };
+            let ahead = &a.waypoints[self.waypoint.min(a.n_waypoints)..a.n_waypoints];
+            let n = (ahead.len() + 1).min(MAX_APPROACH_POINTS);
+            s.points[0] = start;
+            s.points[1..n].copy_from_slice(&ahead[..n - 1]);
+            s.n_points = n;
+            s.pre_contact_w = Pose2::new(t.pre_contact_w.x, t.pre_contact_w.y, t.contact_w.theta);
+            let arm = t.pre_contact_w - o.pose.position();
+            s.pre_contact_velocity_w =
+                o.velocity.linear() + Vec2::new(-arm.y, arm.x) * o.velocity.omega;
+            s.object_omega = o.velocity.omega;
+        }
+        link.publish(&s);
     }
 
     /// Moves along the contact normal at `speed` (positive: towards the object), keeping the

@@ -1,0 +1,204 @@
+//! The approach task: the approach MPC as a periodic task of its own, at the MPC's step (10 Hz by
+//! default), off the 100 Hz release. Each run reads the controller's latest snapshot through the
+//! [`ApproachLink`], samples the remaining path at the MPC's step at the nominal speed (ending at
+//! the live pre-contact pose, which moves with the object), solves, and publishes the first
+//! step's command. It may allocate (the controller's side never does).
+//!
+//! Nothing a run can meet is fatal: without a fresh command the controller drives with its own
+//! law, so a refused snapshot or a solver failure is reported and the robot goes on.
+
+use super::{
+    ApproachError, ApproachLink, ApproachMpc, ApproachMpcConfig, ApproachPath, PublishedCommand,
+    RobotState, reference_along_path,
+};
+use geometry::Pose2;
+use hal::Time;
+use serde::{Deserialize, Serialize};
+use std::time::Duration;
+use thiserror::Error;
+
+/// Configuration of the approach task (`[robot.approach]` in a scenario).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ApproachTaskConfig {
+    /// The MPC; its `dt` is the task's period. Its speed and turn-rate limits may not exceed the
+    /// navigation limits of `[robot.modes]` (checked by the controller).
+    pub mpc: ApproachMpcConfig,
+    /// Speed at which the reference advances along the remaining path, m/s.
+    pub reference_speed: f64,
+}
+
+impl Default for ApproachTaskConfig {
+    fn default() -> Self {
+        Self {
+            mpc: ApproachMpcConfig::default(),
+            reference_speed: 0.2,
+        }
+    }
+}
+
+impl ApproachTaskConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ApproachError> {
+        self.mpc.validate()?;
+        if !(self.reference_speed.is_finite()
+            && self.reference_speed > 0.0
+            && self.reference_speed <= self.mpc.max_speed)
+        {
+            return Err(ApproachError::InvalidConfig {
+                name: "reference_speed",
+                value: self.reference_speed,
+                expected: "> 0 and ≤ mpc.max_speed",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Why a run published nothing although the controller wanted a command.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ApproachTaskError {
+    /// The snapshot is older than two MPC steps: the controller is not ticking.
+    #[error("the controller's snapshot is {age_s:.3} s old")]
+    StaleSnapshot {
+        /// Its age, s.
+        age_s: f64,
+    },
+    /// The snapshot or the reference built from it was refused, or the solver failed.
+    #[error(transparent)]
+    Mpc(#[from] ApproachError),
+}
+
+/// What one run did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TaskOutcome {
+    /// No snapshot yet, or the controller wants no command (not navigating).
+    Idle,
+    /// A command was published.
+    Published(PublishedCommand),
+    /// Nothing was published; the controller falls back to its own law.
+    Skipped(ApproachTaskError),
+}
+
+/// Counters of the task's runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct TaskCounters {
+    /// Commands published.
+    pub published: u64,
+    /// Runs that published nothing although a command was wanted.
+    pub skipped: u64,
+}
+
+/// The approach task.
+#[derive(Debug)]
+pub struct ApproachTask {
+    config: ApproachTaskConfig,
+    mpc: ApproachMpc,
+    link: ApproachLink,
+    reference: Vec<Pose2>,
+    generation: Option<u64>,
+    counters: TaskCounters,
+}
+
+impl ApproachTask {
+    /// A task solving with `config` for the controller at the other end of `link`
+    /// (`RobotController::approach_link`).
+    pub fn new(config: &ApproachTaskConfig, link: ApproachLink) -> Result<Self, ApproachError> {
+        config.validate()?;
+        Ok(Self {
+            mpc: ApproachMpc::new(config.mpc.clone())?,
+            reference: vec![Pose2::identity(); config.mpc.horizon],
+            config: config.clone(),
+            link,
+            generation: None,
+            counters: TaskCounters::default(),
+        })
+    }
+
+    /// The period to run it at: the MPC's step.
+    pub fn period(&self) -> Duration {
+        Duration::from_secs_f64(self.config.mpc.dt)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ApproachTaskConfig {
+        &self.config
+    }
+
+    /// Runs so far.
+    pub fn counters(&self) -> TaskCounters {
+        self.counters
+    }
+
+    /// The solver (e.g. for its predicted poses).
+    pub fn mpc(&self) -> &ApproachMpc {
+        &self.mpc
+    }
+
+    /// One run at `now`.
+    pub fn run(&mut self, now: Time) -> TaskOutcome {
+        let Some(snapshot) = self.link.snapshot() else {
+            return TaskOutcome::Idle;
+        };
+        if !snapshot.wanted {
+            return TaskOutcome::Idle;
+        }
+        let outcome = self.solve(now, &snapshot);
+        match outcome {
+            Ok(command) => {
+                self.link.publish(&command);
+                self.counters.published += 1;
+                TaskOutcome::Published(command)
+            }
+            Err(e) => {
+                self.counters.skipped += 1;
+                TaskOutcome::Skipped(e)
+            }
+        }
+    }
+
+    fn solve(
+        &mut self,
+        now: Time,
+        snapshot: &super::ApproachSnapshot,
+    ) -> Result<PublishedCommand, ApproachTaskError> {
+        let dt = self.config.mpc.dt;
+        let age_s = now.secs_since(snapshot.stamp);
+        if age_s > 2.0 * dt {
+            return Err(ApproachTaskError::StaleSnapshot { age_s });
+        }
+        if self.generation != Some(snapshot.generation) {
+            // A new path: the previous plan says nothing about this one.
+            self.mpc.reset_warm_start();
+            self.generation = Some(snapshot.generation);
+        }
+        let path = ApproachPath {
+            waypoints: snapshot.points(),
+            goal: snapshot.pre_contact_w,
+            goal_velocity: snapshot.pre_contact_velocity_w,
+            goal_omega: snapshot.object_omega,
+        };
+        reference_along_path(
+            &path,
+            snapshot.pose_w.position(),
+            self.config.reference_speed,
+            dt,
+            &mut self.reference,
+        )?;
+        let state = RobotState {
+            pose_w: snapshot.pose_w,
+            velocity_w: snapshot.commanded_velocity_w,
+            omega: snapshot.commanded_omega,
+        };
+        let cmd = self.mpc.track(&state, &self.reference)?;
+        Ok(PublishedCommand {
+            stamp: snapshot.stamp,
+            generation: snapshot.generation,
+            dt,
+            start_velocity_w: cmd.start_velocity_w,
+            start_omega: cmd.start_omega,
+            velocity_w: cmd.velocity_w,
+            omega: cmd.omega,
+        })
+    }
+}

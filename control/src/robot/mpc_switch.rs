@@ -1,0 +1,139 @@
+//! The switch between the approach MPC and the controller's own navigation law (paper §4): in
+//! Navigate the controller drives with the approach task's latest command while it is fresh
+//! (computed for the current path, at most two MPC steps old, finite) and with its own law
+//! otherwise; within the pre-contact neighbourhood the mode machine switches to Approach, and the
+//! cautious approach runs until contact. What happened is reported as [`ApproachEvent`]s and
+//! counted in [`MpcUsage`].
+
+use crate::approach::PublishedCommand;
+use geometry::Vec2;
+use hal::Time;
+
+/// A command is fresh for this many MPC steps after its snapshot.
+pub const FRESH_STEPS: f64 = 2.0;
+
+/// A change in what drives the robot towards its pre-contact pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ApproachEvent {
+    /// The MPC's commands drive the robot (first fresh command after none or a stale one).
+    MpcEngaged,
+    /// The MPC drove, and its latest command is no longer usable: the controller's own law
+    /// drives until a fresh one arrives.
+    MpcStale {
+        /// Why the command is not used.
+        reason: Unusable,
+    },
+    /// Within the pre-contact neighbourhood: the MPC is off, the cautious approach runs.
+    SwitchedToCautious {
+        /// Distance to the pre-contact pose at the switch, m.
+        distance: f64,
+        /// Heading error against the contact frame at the switch, rad.
+        heading: f64,
+    },
+}
+
+/// Why the approach task's latest command is not used.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Unusable {
+    /// No task is linked, or it has published nothing yet.
+    Missing,
+    /// It was computed for another path (before a new assignment or re-plan).
+    OtherPath,
+    /// Older than [`FRESH_STEPS`] MPC steps, s.
+    Stale {
+        /// Its age, s.
+        age_s: f64,
+    },
+    /// A number in it is NaN or infinite.
+    NonFinite,
+}
+
+/// How the robot was driven in Navigate so far.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MpcUsage {
+    /// The MPC drives this tick.
+    pub driving: bool,
+    /// Navigate ticks driven by the MPC.
+    pub mpc_ticks: u64,
+    /// Navigate ticks driven by the fallback law (no fresh MPC command).
+    pub fallback_ticks: u64,
+}
+
+/// The velocity (world) and angular velocity to command `now` from `command`, if it is usable
+/// for the path of `generation`.
+pub fn usable_command(
+    command: Option<PublishedCommand>,
+    generation: u64,
+    now: Time,
+) -> Result<(Vec2, f64), Unusable> {
+    let c = command.ok_or(Unusable::Missing)?;
+    if c.generation != generation {
+        return Err(Unusable::OtherPath);
+    }
+    if !c.is_finite() {
+        return Err(Unusable::NonFinite);
+    }
+    let age_s = now.secs_since(c.stamp);
+    // NaN-proof: only a finite age within the limit is fresh.
+    let fresh = age_s.is_finite() && age_s <= FRESH_STEPS * c.dt;
+    if !fresh {
+        return Err(Unusable::Stale { age_s });
+    }
+    Ok(c.at(age_s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn command() -> PublishedCommand {
+        PublishedCommand {
+            stamp: Time::from_millis(1000),
+            generation: 3,
+            dt: 0.1,
+            start_velocity_w: Vec2::new(0.1, 0.0),
+            start_omega: 0.0,
+            velocity_w: Vec2::new(0.15, 0.0),
+            omega: 0.1,
+        }
+    }
+
+    #[test]
+    fn fresh_for_two_steps_then_stale() {
+        let c = Some(command());
+        let (v, w) = usable_command(c, 3, Time::from_millis(1050)).unwrap();
+        assert!((v.x - 0.125).abs() < 1e-12 && (w - 0.05).abs() < 1e-12);
+        assert_eq!(
+            usable_command(c, 3, Time::from_millis(1200)).unwrap(),
+            (Vec2::new(0.15, 0.0), 0.1)
+        );
+        assert!(matches!(
+            usable_command(c, 3, Time::from_millis(1201)),
+            Err(Unusable::Stale { .. })
+        ));
+    }
+
+    #[test]
+    fn other_path_missing_and_nan_are_refused() {
+        assert_eq!(
+            usable_command(Some(command()), 4, Time::from_millis(1000)),
+            Err(Unusable::OtherPath)
+        );
+        assert_eq!(
+            usable_command(None, 3, Time::from_millis(1000)),
+            Err(Unusable::Missing)
+        );
+        let mut c = command();
+        c.velocity_w.y = f64::NAN;
+        assert_eq!(
+            usable_command(Some(c), 3, Time::from_millis(1000)),
+            Err(Unusable::NonFinite)
+        );
+        let mut c = command();
+        c.dt = f64::NAN;
+        assert_eq!(
+            usable_command(Some(c), 3, Time::from_millis(1000)),
+            Err(Unusable::NonFinite)
+        );
+    }
+}
