@@ -1,8 +1,9 @@
 #![warn(missing_docs)]
 //! Onboard control: force allocation QP ([`allocation`]), hybrid position/force controller
-//! ([`hybrid`]), Mecanum kinematics ([`kinematics`]), approach-phase MPC and cautious approach
-//! ([`approach`]), the control logic with the desired-wrench law ([`logic`]), the robot runtime
-//! ([`robot`]) and the scheduled executor.
+//! ([`hybrid`]), Mecanum kinematics ([`kinematics`]), the approach phase ([`approach`]: MPC with
+//! its structured solver and clarabel reference, its periodic task and the lock-free link to the
+//! controller, the cautious approach), the control logic with the desired-wrench law
+//! ([`logic`]), the robot runtime ([`robot`]) and the scheduled executor.
 //!
 //! Conventions (docs/architecture.md §3): SI units, angles wrapped to (−π, π]; frames world `W`,
 //! object `S`, robot `i`, contact `c`.

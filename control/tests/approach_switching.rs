@@ -238,3 +238,12 @@ fn a_nan_command_never_reaches_the_wheels_and_a_nan_snapshot_publishes_nothing()
     assert_eq!(controller_end.latest(), None);
     assert_eq!(task.counters().published, 0);
 }
+
+/// The robot binary runs the controller and the task on different threads.
+#[test]
+fn the_controller_and_the_task_can_move_to_other_threads() {
+    fn send<T: Send>() {}
+    send::<ApproachTask>();
+    send::<control::robot::RobotController>();
+    send::<control::approach::ApproachLink>();
+}

@@ -11,9 +11,13 @@ use std::fmt;
 pub enum Mode {
     /// No position assigned: wheels stopped.
     Idle,
-    /// Driving (grid path + MPC) to the pre-contact pose in front of the assigned position.
+    /// Driving to the pre-contact pose in front of the assigned position along the grid path:
+    /// with the approach MPC's latest command while it is fresh, with the controller's own path
+    /// follower otherwise (docs/control.md §4). Left within the pre-contact neighbourhood
+    /// (`pre_contact_tolerance`, `pre_contact_heading_tolerance`), where the MPC switches off.
     Navigate,
-    /// MPC off: slowly along the contact normal until the load cell reports contact.
+    /// The cautious approach (MPC off): slowly along the contact normal until the load cell
+    /// reports contact.
     Approach,
     /// In contact, holding a small preload, waiting until every robot is in contact.
     Contact,
