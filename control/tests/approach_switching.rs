@@ -31,8 +31,19 @@ fn commanded_velocity(world: &World) -> Vec2 {
 }
 
 fn drive(start: Pose2, waypoints: &[Vec2], task_until_s: f64, max_s: f64) -> Run {
+    drive_with_object(start, waypoints, Vec2::zeros(), task_until_s, max_s)
+}
+
+fn drive_with_object(
+    start: Pose2,
+    waypoints: &[Vec2],
+    object_velocity: Vec2,
+    task_until_s: f64,
+    max_s: f64,
+) -> Run {
     let cfg = RobotConfig::default();
     let mut world = World::new(start);
+    world.object_velocity = object_velocity;
     let formation = Formation::five(&world);
     let mut ctrl = world.controller(cfg.clone());
     let mut task = ApproachTask::new(&cfg.approach, ctrl.approach_link()).unwrap();
@@ -46,7 +57,6 @@ fn drive(start: Pose2, waypoints: &[Vec2], task_until_s: f64, max_s: f64) -> Run
     )
     .unwrap();
     ctrl.assign(a);
-    let goal = formation.pre_contact_w(&world::OBJECT_START, cfg.modes.standoff);
     let mut run = Run {
         events: Vec::new(),
         switch_error: None,
@@ -64,7 +74,8 @@ fn drive(start: Pose2, waypoints: &[Vec2], task_until_s: f64, max_s: f64) -> Run
         }
         if let Some(tr) = report.transition {
             if tr.reason == TransitionReason::PreContactReached {
-                // Against the world's true pose, not the controller's estimate.
+                // Against the world's true poses, not the controller's estimates.
+                let goal = formation.pre_contact_w(&world.object, cfg.modes.standoff);
                 run.switch_error = Some((
                     (world.robot.position() - goal.position()).norm(),
                     wrap_angle(world.robot.theta - goal.theta).abs(),
@@ -152,6 +163,23 @@ fn the_mpc_drives_to_the_pre_contact_pose_then_the_cautious_approach_to_contact(
             "{start:?}: {} m/s²",
             run.max_mpc_accel
         );
+    }
+}
+
+#[test]
+fn the_mpc_follows_a_creeping_object_to_its_pre_contact_pose() {
+    let cfg = RobotConfig::default();
+    for v in [Vec2::new(0.01, 0.0), Vec2::new(0.0, -0.01)] {
+        let run = drive_with_object(Pose2::new(0.9, 1.2, 0.3), &[], v, f64::INFINITY, 40.0);
+        let (d, h) = run.switch_error.expect("the pre-contact pose is reached");
+        // The object moves 0.1 mm per tick: the estimate the switch is judged on lags a little.
+        assert!(
+            d < cfg.modes.pre_contact_tolerance + 2e-3,
+            "{v:?}: {d} m off"
+        );
+        assert!(h < cfg.modes.pre_contact_heading_tolerance + 1e-3);
+        assert!(run.contact_at.is_some(), "{v:?}: no contact");
+        assert!(run.max_speed <= cfg.modes.navigate_max_speed + 1e-9);
     }
 }
 
