@@ -37,22 +37,38 @@ impl ApproachPath<'_> {
 }
 
 /// Fills `out` (one pose per horizon step 1..=H) along `path`: starting at the point of the path
-/// closest to `from`, advancing `speed·dt` per step, clamped at the goal. The goal at step k is
-/// where the object will have carried it by then (`goal + goal_velocity·t_k`); the heading of
-/// every reference pose is the goal's heading at that step, so the robot turns towards its
-/// contact heading all along, as the fallback law does. Allocation-free.
+/// closest to `from`, advancing per step by `speed·dt` — or, near the goal, by what a
+/// proportional approach at `arrival_gain` (1/s) covers (the remaining distance shrinks by
+/// `e^(−arrival_gain·dt)` per step), so the robot arrives slowly, as the fallback law's final leg
+/// does, instead of braking hard at its acceleration limit just before the object. Towards each
+/// waypoint it slows the same way but passes it at `corner_speed`. The goal at
+/// step k is where the object will have carried it by then (`goal + goal_velocity·t_k`); the
+/// heading of every reference pose is the goal's heading at that step, so the robot turns towards
+/// its contact heading all along, as the fallback law does. Allocation-free.
 pub fn reference_along_path(
     path: &ApproachPath<'_>,
     from: Vec2,
     speed: f64,
+    arrival_gain: f64,
+    corner_speed: f64,
     dt: f64,
     out: &mut [Pose2],
 ) -> Result<(), ApproachError> {
     if !(path.is_finite() && from.iter().all(|v| v.is_finite())) {
         return Err(ApproachError::NonFiniteInput("approach path"));
     }
-    if !(speed.is_finite() && speed >= 0.0 && dt.is_finite() && dt > 0.0) {
-        return Err(ApproachError::NonFiniteInput("reference speed or step"));
+    if !(speed.is_finite()
+        && speed >= 0.0
+        && arrival_gain.is_finite()
+        && arrival_gain > 0.0
+        && corner_speed.is_finite()
+        && corner_speed >= 0.0
+        && dt.is_finite()
+        && dt > 0.0)
+    {
+        return Err(ApproachError::NonFiniteInput(
+            "reference speed, arrival gain or step",
+        ));
     }
     let n = path.waypoints.len() + 1;
     let goal0 = path.goal.position();
@@ -68,10 +84,34 @@ pub fn reference_along_path(
         }
         s_acc += (b - a).norm();
     }
+    // Length of the fixed part (all segments but the last, which ends at the moving goal).
+    let fixed: f64 = (0..n.saturating_sub(2))
+        .map(|i| (path.vertex(i + 1, goal0) - path.vertex(i, goal0)).norm())
+        .sum();
+    let shrink = 1.0 - (-arrival_gain * dt).exp();
+    let mut s = best.1;
     for (k, o) in out.iter_mut().enumerate() {
         let t = dt * (k + 1) as f64;
         let goal = goal0 + path.goal_velocity * t;
-        let s = best.1 + speed * t;
+        let last = if n >= 2 {
+            (goal - path.vertex(n - 2, goal)).norm()
+        } else {
+            0.0
+        };
+        let remaining = (fixed + last - s).max(0.0);
+        // The next corner ahead (a waypoint, not the goal): the reference slows towards it as
+        // towards the goal, but passes it at `corner_speed` — as the fallback law turns corners —
+        // so the robot does not cut it (the planner checked the corridor along the segments).
+        let mut corner_step = f64::INFINITY;
+        let mut acc = 0.0;
+        for i in 1..n.saturating_sub(1) {
+            acc += (path.vertex(i, goal0) - path.vertex(i - 1, goal0)).norm();
+            if acc > s {
+                corner_step = (acc - s) * shrink + corner_speed * dt;
+                break;
+            }
+        }
+        s += (speed * dt).min(remaining * shrink).min(corner_step);
         let mut p = goal;
         let mut acc = 0.0;
         for i in 0..n - 1 {
@@ -162,14 +202,60 @@ mod tests {
             goal_omega: 0.0,
         };
         let mut out = [Pose2::identity(); 20];
-        reference_along_path(&path, Vec2::new(0.2, 0.05), 0.1, 0.1, &mut out).unwrap();
+        reference_along_path(&path, Vec2::new(0.2, 0.05), 0.1, 2.0, 0.05, 0.1, &mut out).unwrap();
         // Closest point (0.2, 0); 1 cm per step along +x.
         assert!((out[0].position() - Vec2::new(0.21, 0.0)).norm() < 1e-12);
         assert!((out[9].position() - Vec2::new(0.3, 0.0)).norm() < 1e-12);
         assert!(out.iter().all(|p| p.theta == 0.3));
         let mut far = [Pose2::identity(); 3];
-        reference_along_path(&path, Vec2::new(0.9, 0.0), 10.0, 0.1, &mut far).unwrap();
-        assert!((far[0].position() - Vec2::new(1.0, 0.5)).norm() < 1e-12);
+        reference_along_path(&path, Vec2::new(0.9, 0.0), 10.0, 1e6, 0.05, 0.1, &mut far).unwrap();
+        assert!((far[2].position() - Vec2::new(1.0, 0.5)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn near_the_goal_the_reference_slows_down_proportionally() {
+        let wps = [Vec2::new(0.0, 0.0)];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(0.1, 0.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let mut out = [Pose2::identity(); 10];
+        reference_along_path(&path, Vec2::zeros(), 0.2, 2.0, 0.05, 0.1, &mut out).unwrap();
+        // 10 cm to go: 2 cm per step is faster than the 10 cm · (1 − e^−0.2) ≈ 1.8 cm of the
+        // proportional approach, which then takes over: the remaining distance shrinks by
+        // e^−0.2 per step.
+        let mut remaining = 0.1;
+        for o in &out {
+            remaining *= (-0.2f64).exp();
+            assert!((0.1 - o.x - remaining).abs() < 1e-12, "{o:?}");
+        }
+    }
+
+    #[test]
+    fn the_reference_passes_corners_at_the_corner_speed() {
+        let wps = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(1.0, 1.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let mut out = [Pose2::identity(); 40];
+        reference_along_path(&path, Vec2::new(0.95, 0.0), 0.2, 2.0, 0.05, 0.1, &mut out).unwrap();
+        let steps: Vec<f64> = std::iter::once(Vec2::new(0.95, 0.0))
+            .chain(out.iter().map(Pose2::position))
+            .collect::<Vec<_>>()
+            .windows(2)
+            .map(|w| (w[1] - w[0]).norm())
+            .collect();
+        // Slower than 2 cm per step towards the corner, never below 5 mm per step before it.
+        assert!(steps[0] < 0.02 && steps[0] > 0.005);
+        let at_corner = out.iter().position(|p| p.y > 0.0).unwrap();
+        assert!(steps[..at_corner].iter().all(|d| *d >= 0.005 - 1e-12));
+        // Past the corner it speeds up again.
+        assert!(steps[at_corner + 3] > steps[at_corner]);
     }
 
     #[test]
@@ -181,7 +267,7 @@ mod tests {
             goal_omega: 0.1,
         };
         let mut out = [Pose2::identity(); 5];
-        reference_along_path(&path, Vec2::new(1.0, 0.0), 0.2, 0.1, &mut out).unwrap();
+        reference_along_path(&path, Vec2::new(1.0, 0.0), 0.2, 2.0, 0.05, 0.1, &mut out).unwrap();
         let t = 0.5;
         assert!((out[4].position() - Vec2::new(1.0, 0.02 * t)).norm() < 1e-12);
         assert!((out[4].theta - 0.1 * t).abs() < 1e-12);
@@ -197,6 +283,13 @@ mod tests {
             goal_omega: 0.0,
         };
         let mut out = [Pose2::identity(); 2];
-        assert!(reference_along_path(&path, Vec2::zeros(), 0.1, 0.1, &mut out).is_err());
+        assert!(reference_along_path(&path, Vec2::zeros(), 0.1, 2.0, 0.05, 0.1, &mut out).is_err());
+        let fine = ApproachPath {
+            waypoints: &[],
+            ..path
+        };
+        assert!(
+            reference_along_path(&fine, Vec2::zeros(), 0.1, f64::NAN, 0.05, 0.1, &mut out).is_err()
+        );
     }
 }

@@ -26,6 +26,13 @@ pub struct ApproachTaskConfig {
     pub mpc: ApproachMpcConfig,
     /// Speed at which the reference advances along the remaining path, m/s.
     pub reference_speed: f64,
+    /// Near the pre-contact pose the reference closes the remaining distance proportionally at
+    /// this rate, 1/s (as the fallback law's final leg, `modes.navigate_gain`): the robot
+    /// arrives slowly, five centimetres from the object, instead of braking at its limit.
+    pub arrival_gain: f64,
+    /// The reference passes waypoints at this speed, m/s (as the fallback law turns corners):
+    /// the MPC does not cut the corners of the corridor the planner checked.
+    pub corner_speed: f64,
 }
 
 impl Default for ApproachTaskConfig {
@@ -33,6 +40,8 @@ impl Default for ApproachTaskConfig {
         Self {
             mpc: ApproachMpcConfig::default(),
             reference_speed: 0.2,
+            arrival_gain: 2.0,
+            corner_speed: 0.05,
         }
     }
 }
@@ -49,6 +58,23 @@ impl ApproachTaskConfig {
                 name: "reference_speed",
                 value: self.reference_speed,
                 expected: "> 0 and ≤ mpc.max_speed",
+            });
+        }
+        if !(self.arrival_gain.is_finite() && self.arrival_gain > 0.0) {
+            return Err(ApproachError::InvalidConfig {
+                name: "arrival_gain",
+                value: self.arrival_gain,
+                expected: "> 0",
+            });
+        }
+        if !(self.corner_speed.is_finite()
+            && self.corner_speed >= 0.0
+            && self.corner_speed <= self.reference_speed)
+        {
+            return Err(ApproachError::InvalidConfig {
+                name: "corner_speed",
+                value: self.corner_speed,
+                expected: "≥ 0 and ≤ reference_speed",
             });
         }
         Ok(())
@@ -182,6 +208,8 @@ impl ApproachTask {
             &path,
             snapshot.pose_w.position(),
             self.config.reference_speed,
+            self.config.arrival_gain,
+            self.config.corner_speed,
             dt,
             &mut self.reference,
         )?;

@@ -244,3 +244,30 @@ impl ModeConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_approach_mpc_may_not_drive_faster_or_turn_quicker_than_navigation_allows() {
+        let mut c = RobotConfig::default();
+        assert_eq!(c.validate_approach(), Ok(()));
+        c.modes.navigate_max_speed = 0.2;
+        let e = c.validate_approach().unwrap_err();
+        assert!(e.0.contains("approach.mpc.max_speed"), "{e}");
+        c.approach.mpc.max_speed = 0.2;
+        c.approach.reference_speed = 0.15;
+        assert_eq!(c.validate_approach(), Ok(()));
+        c.modes.navigate_max_turn_rate = 0.5;
+        assert!(
+            c.validate_approach()
+                .unwrap_err()
+                .0
+                .contains("max_angular_speed")
+        );
+        c.modes.navigate_max_turn_rate = 1.0;
+        c.approach.mpc.dt = f64::NAN;
+        assert!(c.validate_approach().is_err(), "NaN refused");
+    }
+}
