@@ -154,6 +154,7 @@ mod tests {
             allocation_infeasible: false,
             navigation_stalled: false,
             standstill: None,
+            mpc: Default::default(),
         }
     }
 

@@ -1,6 +1,7 @@
 //! Configuration of one robot's onboard runtime.
 
 use crate::allocation::AllocationConfig;
+use crate::approach::ApproachTaskConfig;
 use crate::hybrid::HybridConfig;
 use crate::kinematics::MecanumConfig;
 use estimation::{ContactConfig, ForceFilterConfig, PoseFilterConfig};
@@ -14,7 +15,8 @@ use thiserror::Error;
 pub struct ModeConfig {
     /// Distance of the pre-contact pose from the contact pose along the outward normal, m.
     pub standoff: f64,
-    /// Pre-contact pose reached within this distance, m.
+    /// Pre-contact pose reached within this distance, m: the neighbourhood in which the
+    /// approach MPC switches off and the cautious approach starts (Navigate → Approach).
     pub pre_contact_tolerance: f64,
     /// … and within this heading error, rad.
     pub pre_contact_heading_tolerance: f64,
@@ -114,6 +116,8 @@ pub struct RobotConfig {
     pub object_filter: PoseFilterConfig,
     /// Watchdog and limits.
     pub safety: SafetyConfig,
+    /// The approach MPC task (its limits within the navigation limits of `modes`).
+    pub approach: ApproachTaskConfig,
 }
 
 impl Default for RobotConfig {
@@ -167,7 +171,32 @@ impl Default for RobotConfig {
             robot_filter,
             object_filter,
             safety,
+            approach: ApproachTaskConfig::default(),
         }
+    }
+}
+
+impl RobotConfig {
+    /// Checks the approach task's configuration against the navigation limits: the MPC drives
+    /// where the fallback law drove, so no faster and no quicker to turn.
+    pub fn validate_approach(&self) -> Result<(), RobotConfigError> {
+        self.approach
+            .validate()
+            .map_err(|e| RobotConfigError(e.to_string()))?;
+        let (mpc, m) = (&self.approach.mpc, &self.modes);
+        if mpc.max_speed > m.navigate_max_speed {
+            return Err(RobotConfigError(format!(
+                "approach.mpc.max_speed = {} exceeds modes.navigate_max_speed = {}",
+                mpc.max_speed, m.navigate_max_speed
+            )));
+        }
+        if mpc.max_angular_speed > m.navigate_max_turn_rate {
+            return Err(RobotConfigError(format!(
+                "approach.mpc.max_angular_speed = {} exceeds modes.navigate_max_turn_rate = {}",
+                mpc.max_angular_speed, m.navigate_max_turn_rate
+            )));
+        }
+        Ok(())
     }
 }
 
@@ -213,5 +242,32 @@ impl ModeConfig {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_approach_mpc_may_not_drive_faster_or_turn_quicker_than_navigation_allows() {
+        let mut c = RobotConfig::default();
+        assert_eq!(c.validate_approach(), Ok(()));
+        c.modes.navigate_max_speed = 0.2;
+        let e = c.validate_approach().unwrap_err();
+        assert!(e.0.contains("approach.mpc.max_speed"), "{e}");
+        c.approach.mpc.max_speed = 0.2;
+        c.approach.reference_speed = 0.15;
+        assert_eq!(c.validate_approach(), Ok(()));
+        c.modes.navigate_max_turn_rate = 0.5;
+        assert!(
+            c.validate_approach()
+                .unwrap_err()
+                .0
+                .contains("max_angular_speed")
+        );
+        c.modes.navigate_max_turn_rate = 1.0;
+        c.approach.mpc.dt = f64::NAN;
+        assert!(c.validate_approach().is_err(), "NaN refused");
     }
 }
