@@ -18,6 +18,7 @@
 use anyhow::{Context, Result};
 use comms::bridge::{BridgeConfig, BridgeCounts, Pump, RtBus};
 use comms::{AssignmentMsg, Bus, Message, Receiver};
+use control::approach::ApproachTask;
 use control::logic::ControlLogic;
 use control::robot::{Assignment, RobotController};
 use crossbeam::queue::ArrayQueue;
@@ -318,7 +319,14 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
     let node = RefCell::new(node);
     // This process's slice of the team's plan: robot i's control tick and its replica of the
     // control logic, on the monotonic clock; every end of the plan stops the motors (safe state).
-    let plan = TeamPlan::new(n, Duration::from_secs_f64(setup_period));
+    let approach_cfg = setup.cfg.approach.clone();
+    let plan = TeamPlan::new(
+        n,
+        Duration::from_secs_f64(setup_period),
+        approach_cfg
+            .enabled
+            .then(|| Duration::from_secs_f64(approach_cfg.mpc.dt)),
+    );
     let mut exec = Executor::new(clock.now());
     let mut control_io = Some((inbox, rx_assign, set, endpoint.clone()));
     for spec in plan.slice(Process::Robot(index)) {
@@ -345,6 +353,15 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
                         inbox.drain(rx_assign.as_mut(), &set, |a| node.ctrl.assign(a));
                     }),
                 )?
+            }
+            Role::Approach(_) => {
+                let link = node.borrow_mut().ctrl.approach_link();
+                let mut task = ApproachTask::new(&approach_cfg, link)?;
+                exec.add_with_offset(spec.role.name(), spec.period, spec.offset, move |now| {
+                    // An idle or skipped solve is no fault: the controller's own path follower
+                    // drives while the MPC has no fresh command.
+                    let _ = task.run(now);
+                })?
             }
             Role::Logic(_) => {
                 exec.add_with_offset(spec.role.name(), spec.period, spec.offset, |now| {
@@ -532,9 +549,16 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     tracing::info!(robot = index, hal = ?hw.hal, "robot running in the real-time loop");
     // The logic replica's wrench reaches the loop over the bridge like any other message.
     let mut slow = |now| logic_node.tick(now);
+    let approach = if setup.cfg.approach.enabled {
+        let link = node.ctrl.approach_link();
+        Some(ApproachTask::new(&setup.cfg.approach, link)?)
+    } else {
+        None
+    };
     let report = run_node_rt(
         &mut node,
         NodeRtIo {
+            approach,
             pump,
             assignments: rx_assign,
             set: &set,
@@ -582,6 +606,9 @@ pub struct NodeRtIo<'a> {
     pub assignments: Box<dyn Receiver>,
     /// The feasible set the assignments refer to.
     pub set: &'a FeasibleSet,
+    /// The approach MPC on its link to the node's controller, run by the calling thread at its
+    /// own period (`None`: the controller's own path follower drives Navigate).
+    pub approach: Option<ApproachTask>,
 }
 
 /// What [`run_node_rt`] measured.
@@ -676,6 +703,7 @@ where
         pump,
         mut assignments,
         set,
+        approach,
     } = io;
     let index = node.index;
     let mut inbox = AssignmentInbox { index, last: None };
@@ -701,6 +729,17 @@ where
         log_events();
     })
     .map_err(|e| anyhow::anyhow!("{e}"))?;
+    if let Some(mut task) = approach {
+        side.add(
+            runtime::plan::Role::Approach(index).name(),
+            task.period(),
+            move |now: hal::Time| {
+                // An idle or skipped solve is no fault (the fallback path follower drives).
+                let _ = task.run(now);
+            },
+        )
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
     side.add_with_offset(
         runtime::plan::Role::Logic(index).name(),
         runtime::plan::LOGIC_PERIOD,

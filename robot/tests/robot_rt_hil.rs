@@ -127,6 +127,7 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
         let report = run_node_rt(
             &mut node,
             NodeRtIo {
+                approach: None,
                 pump,
                 assignments: rx_assign,
                 set: &set,

@@ -32,6 +32,9 @@ pub enum Role {
     Negotiation(usize),
     /// Robot i's organizer planning (formation synthesis, navigation): may take long.
     Planning(usize),
+    /// Robot i's approach MPC (its own rate, the MPC's step; may allocate, off the 100 Hz
+    /// release): drives Navigate through the controller's lock-free link.
+    Approach(usize),
     /// Robot i's replica of the control logic: the desired wrench from the object's deviation
     /// from its path, handed straight to robot i's controller.
     Logic(usize),
@@ -44,6 +47,7 @@ impl Role {
             Role::Control(_) => "robot-control",
             Role::Negotiation(_) => "organizer-negotiation",
             Role::Planning(_) => "organizer-planning",
+            Role::Approach(_) => "approach-mpc",
             Role::Logic(_) => "logic",
         }
     }
@@ -51,7 +55,11 @@ impl Role {
     /// The robot whose process runs the task.
     pub fn robot(self) -> usize {
         match self {
-            Role::Control(i) | Role::Negotiation(i) | Role::Planning(i) | Role::Logic(i) => i,
+            Role::Control(i)
+            | Role::Approach(i)
+            | Role::Negotiation(i)
+            | Role::Planning(i)
+            | Role::Logic(i) => i,
         }
     }
 }
@@ -86,9 +94,15 @@ pub struct TeamPlan {
 
 impl TeamPlan {
     /// The plan of `robots` robots whose organizers plan every `planning_period` (staggered
-    /// across the team, so that their searches do not all fall in one instant).
-    pub fn new(robots: usize, planning_period: Duration) -> Self {
-        let mut tasks = Vec::with_capacity(4 * robots);
+    /// across the team, so that their searches do not all fall in one instant), with an approach
+    /// MPC task per robot every `approach_period` (`None`: no MPC, the controller's own path
+    /// follower drives Navigate).
+    pub fn new(
+        robots: usize,
+        planning_period: Duration,
+        approach_period: Option<Duration>,
+    ) -> Self {
+        let mut tasks = Vec::with_capacity(5 * robots);
         for i in 0..robots {
             tasks.push(TaskSpec {
                 role: Role::Control(i),
@@ -96,6 +110,18 @@ impl TeamPlan {
                 offset: Duration::ZERO,
                 policy: OverrunPolicy::Limit(HARD_OVERRUN_LIMIT),
             });
+        }
+        if let Some(period) = approach_period {
+            // Registered after the control ticks: at a common release the MPC plans from the
+            // state the tick has just published.
+            for i in 0..robots {
+                tasks.push(TaskSpec {
+                    role: Role::Approach(i),
+                    period,
+                    offset: Duration::ZERO,
+                    policy: OverrunPolicy::Tolerate,
+                });
+            }
         }
         for i in 0..robots {
             tasks.push(TaskSpec {
@@ -131,7 +157,9 @@ impl TeamPlan {
     /// The tasks `process` runs.
     pub fn slice(&self, process: Process) -> impl Iterator<Item = &TaskSpec> + '_ {
         self.tasks.iter().filter(move |t| match (process, t.role) {
-            (Process::Robot(index), Role::Control(i) | Role::Logic(i)) => i == index,
+            (Process::Robot(index), Role::Control(i) | Role::Approach(i) | Role::Logic(i)) => {
+                i == index
+            }
             (Process::Organizer(index), Role::Negotiation(i) | Role::Planning(i)) => i == index,
             _ => false,
         })
@@ -149,21 +177,28 @@ mod tests {
 
     #[test]
     fn the_slices_partition_the_plan() {
-        let plan = TeamPlan::new(4, Duration::from_millis(500));
+        let plan = TeamPlan::new(
+            4,
+            Duration::from_millis(500),
+            Some(Duration::from_millis(100)),
+        );
         let mut covered = 0;
         for i in 0..4 {
             covered += plan.slice(Process::Robot(i)).count();
             covered += plan.slice(Process::Organizer(i)).count();
         }
         assert_eq!(covered, plan.tasks().len());
-        assert_eq!(plan.tasks().len(), 16);
+        assert_eq!(plan.tasks().len(), 20);
         let robot2: Vec<_> = plan.slice(Process::Robot(2)).map(|t| t.role).collect();
-        assert_eq!(robot2, [Role::Control(2), Role::Logic(2)]);
+        assert_eq!(
+            robot2,
+            [Role::Control(2), Role::Approach(2), Role::Logic(2)]
+        );
     }
 
     #[test]
     fn planning_is_staggered_and_background() {
-        let plan = TeamPlan::new(4, Duration::from_millis(400));
+        let plan = TeamPlan::new(4, Duration::from_millis(400), None);
         let offsets: Vec<_> = (0..4)
             .map(|i| plan.spec(Role::Planning(i)).unwrap().offset.as_millis())
             .collect();

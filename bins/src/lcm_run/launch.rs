@@ -295,14 +295,24 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let mut team = Team(Vec::new());
     team.0.push(spawn(&world_bin, &args, "world", &logs)?);
     let mut started = false;
-    let mut robot_slots: Vec<Option<usize>> = vec![None; n];
     let mut last_header = None::<Instant>;
     let mut world_t = 0.0;
     let mut world_object: Option<[f64; 3]> = None;
     let mut early_finish = 0u64;
     let mut live_auth = comms::auth::AuthFailures::default();
     let mut stop_at: Option<(Instant, String)> = None;
-    let mut killed = false;
+    // Robot losses: `--kill-robot` and the scenario's `robot-loss` faults, each the whole robot
+    // (its controller's and its organizer's processes), as in the in-process run.
+    let mut losses: Vec<KillRobot> = opts.kill_robot.into_iter().collect();
+    for l in s.fault_plan()?.robot_losses {
+        losses.push(KillRobot {
+            robot: l.robot,
+            at: match l.at {
+                scenario::LossTime::Push => None,
+                scenario::LossTime::Seconds(t) => Some(t),
+            },
+        });
+    }
     let mut modes = vec![0u8; n];
     let mut all_push_at: Option<f64> = None;
     let wait_world = Instant::now();
@@ -382,12 +392,11 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         }
         if !started {
             if world_t > 0.0 {
-                for (i, slot) in robot_slots.iter_mut().enumerate() {
+                for i in 0..n {
                     let mut a = args.clone();
                     a.extend(["--index".into(), i.to_string()]);
                     team.0
                         .push(spawn(&org_bin, &a, &format!("organizer-{i}"), &logs)?);
-                    *slot = Some(team.0.len());
                     team.0
                         .push(spawn(&robot_bin, &a, &format!("robot-{i}"), &logs)?);
                 }
@@ -404,31 +413,35 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 );
             }
         }
-        let kill_due = opts.kill_robot.and_then(|k| {
-            let at = k.at.or(all_push_at.map(|t| t + KILL_AFTER_PUSH_S))?;
-            (world_t >= at).then_some(k.robot)
-        });
-        if let Some(i) = kill_due
-            && !killed
-            && started
-            && let Some(Some(k)) = robot_slots.get(i)
-        {
-            tracing::warn!(
-                robot = i,
-                t = world_t,
-                "killing the robot process (robustness test)"
-            );
-            let _ = team.0[*k].child.kill();
-            let _ = team.0[*k].child.wait();
-            // The dead robot is no longer a child to watch for exits.
-            let dead = team.0.remove(*k);
-            drop(dead);
-            robot_slots = robot_slots
-                .iter()
-                .map(|s| s.map(|j| if j > *k { j - 1 } else { j }))
-                .collect();
-            robot_slots[i] = None;
-            killed = true;
+        if started {
+            losses.retain(|k| {
+                let Some(at) = k.at.or(all_push_at.map(|t| t + KILL_AFTER_PUSH_S)) else {
+                    return true;
+                };
+                if world_t < at {
+                    return true;
+                }
+                tracing::warn!(
+                    robot = k.robot,
+                    t = world_t,
+                    "robot loss: killing its robot and organizer processes"
+                );
+                let names = [
+                    format!("robot-{}", k.robot),
+                    format!("organizer-{}", k.robot),
+                ];
+                // The dead robot's processes are no longer children to watch for exits.
+                team.0.retain_mut(|p| {
+                    if names.contains(&p.name) {
+                        let _ = p.child.kill();
+                        let _ = p.child.wait();
+                        false
+                    } else {
+                        true
+                    }
+                });
+                false
+            });
         }
         if stop_at.is_none() {
             if let Some((name, st)) = team.exited() {

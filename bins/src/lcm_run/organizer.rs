@@ -95,7 +95,8 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
     let resend = bus.clone();
     // This process's slice of the team's plan: the negotiation and the planning of organizer i,
     // both background tasks (no busy-wait before their deadlines).
-    let plan = TeamPlan::new(n, Duration::from_secs_f64(s.organizer_period));
+    // The organizer's slice does not depend on the approach MPC's rate.
+    let plan = TeamPlan::new(n, Duration::from_secs_f64(s.organizer_period), None);
     let mut exec = Executor::new(clock.now());
     for spec in plan.slice(Process::Organizer(index)) {
         let id = match spec.role {
@@ -134,7 +135,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
                     },
                 )?
             }
-            Role::Control(_) | Role::Logic(_) => continue,
+            Role::Control(_) | Role::Approach(_) | Role::Logic(_) => continue,
         };
         exec.set_overrun_policy(id, spec.policy);
     }

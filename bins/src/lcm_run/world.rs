@@ -51,6 +51,10 @@ pub fn run_world(args: &ProcessArgs, duration_s: Option<f64>) -> Result<()> {
         sim::load_cell::SimRng::seed_from_u64(seed),
     )
     .context("building the simulated world")?;
+    // The scenario's sensor faults live in the world, as in the in-process run.
+    world
+        .set_sensor_faults(s.fault_plan()?.sensors)
+        .context("the scenario's sensor faults")?;
     let clock = world.clock();
     let mut bus = args.open(WORLD_ID, move || clock.now().as_secs_f64())?;
     let mut rx_cmd: Vec<Box<dyn Receiver>> = (0..n)

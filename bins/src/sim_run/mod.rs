@@ -5,6 +5,7 @@
 
 use anyhow::{Context, Result};
 use comms::InProcessNetwork;
+use control::approach::ApproachTask;
 use control::logic::ControlLogic;
 use control::robot::{Mode, RobotController};
 use estimation::PoseFilter;
@@ -212,7 +213,15 @@ pub fn simulate(
     }))
     .map_err(|e| anyhow::anyhow!("the scenario's network faults: {e}"))?;
     let alive: Vec<Rc<Cell<bool>>> = (0..n).map(|_| Rc::new(Cell::new(true))).collect();
-    let plan = TeamPlan::new(n, Duration::from_secs_f64(s.organizer_period));
+    let approach_period = robot_cfg
+        .approach
+        .enabled
+        .then(|| Duration::from_secs_f64(robot_cfg.approach.mpc.dt));
+    let plan = TeamPlan::new(
+        n,
+        Duration::from_secs_f64(s.organizer_period),
+        approach_period,
+    );
     for spec in plan.tasks() {
         let id = match spec.role {
             Role::Control(i) => {
@@ -251,6 +260,33 @@ pub fn simulate(
                                 kind: "safety".into(),
                                 text: format!("{:?}", ev.reason),
                             });
+                        }
+                        if let Some(ev) = rep.approach {
+                            // MPC engaged, stale, or switched off for the cautious approach
+                            // (with the distance and heading it switched at).
+                            log.borrow_mut().events.push(Event {
+                                t: ts,
+                                robot: Some(id),
+                                kind: "approach".into(),
+                                text: format!("{ev:?}"),
+                            });
+                        }
+                    },
+                )?
+            }
+            Role::Approach(i) => {
+                let alive = alive[i].clone();
+                let link = robots[i].borrow_mut().ctrl.approach_link();
+                let mut task = ApproachTask::new(&robot_cfg.approach, link)?;
+                exec.add_with_offset(
+                    spec.role.name(),
+                    spec.period,
+                    spec.offset,
+                    move |t: Time| {
+                        if alive.get() {
+                            // An idle or skipped solve is no fault: the controller's own path
+                            // follower drives while the MPC has no fresh command.
+                            let _ = task.run(t);
                         }
                     },
                 )?

@@ -21,6 +21,9 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ApproachTaskConfig {
+    /// Whether the MPC task runs (and so drives Navigate); `false`: the controller's own path
+    /// follower drives it (docs/control.md §4 has the measured comparison).
+    pub enabled: bool,
     /// The MPC; its `dt` is the task's period. Its speed and turn-rate limits may not exceed the
     /// navigation limits of `[robot.modes]` (checked by the controller).
     pub mpc: ApproachMpcConfig,
@@ -38,6 +41,7 @@ pub struct ApproachTaskConfig {
 impl Default for ApproachTaskConfig {
     fn default() -> Self {
         Self {
+            enabled: true,
             mpc: ApproachMpcConfig::default(),
             reference_speed: 0.2,
             arrival_gain: 2.0,

@@ -62,6 +62,10 @@ pub struct ModeConfig {
     /// Tracking is watched by safety only after this long from the first tick, s (lets the
     /// first tracking frames arrive).
     pub startup_grace: f64,
+    /// Tracking of the robot or the object older than this holds the robot (wheels stopped,
+    /// nothing latched): a short dropout is waited out; safety latches a standstill only at
+    /// `safety.tracking_max_age_s`, s.
+    pub tracking_hold_s: f64,
 }
 
 impl Default for ModeConfig {
@@ -90,6 +94,7 @@ impl Default for ModeConfig {
             stall_distance: 0.02,
             slide_tolerance: 0.06,
             startup_grace: 1.0,
+            tracking_hold_s: 0.15,
         }
     }
 }
@@ -138,7 +143,9 @@ impl Default for RobotConfig {
         // Two lost tracking frames in a row (40 ms) plus latency must not stop a robot; the
         // paper's standstill is for a tracking system that has gone away.
         let safety = SafetyConfig {
-            tracking_max_age_s: 0.15,
+            // A dropout up to this long holds the robot (`modes.tracking_hold_s`) and is
+            // survived; a longer one is a standstill.
+            tracking_max_age_s: 1.0,
             ..SafetyConfig::default()
         };
         // The object's velocity is fed forward, so the force loop must be stiff enough to pull
@@ -232,6 +239,7 @@ impl ModeConfig {
             ("give_way_distance", self.give_way_distance),
             ("navigate_max_turn_rate", self.navigate_max_turn_rate),
             ("startup_grace", self.startup_grace),
+            ("tracking_hold_s", self.tracking_hold_s),
             ("slide_tolerance", self.slide_tolerance),
         ];
         for (name, v) in fields {

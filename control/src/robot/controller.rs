@@ -10,7 +10,7 @@
 use super::assignment::{Assignment, reached_by_sliding};
 use super::config::{RobotConfig, RobotConfigError};
 use super::mode::{Mode, ModeInputs, ModeMachine, Transition, TransitionReason};
-use super::mpc_switch::{ApproachEvent, MpcUsage, usable_command};
+use super::mpc_switch::{ApproachEvent, MpcUsage, Unusable, usable_command};
 use crate::allocation::{
     ActiveSetAllocator, AllocationProblem, AllocationStatus, ForceAllocator, MAX_ROBOTS,
 };
@@ -164,6 +164,13 @@ impl RobotController {
         let e = |x: &dyn std::fmt::Display| RobotConfigError(x.to_string());
         cfg.modes.validate()?;
         cfg.validate_approach()?;
+        // Holding must come before the latch, or a dropout is never waited out.
+        if cfg.modes.tracking_hold_s >= cfg.safety.tracking_max_age_s {
+            return Err(RobotConfigError(format!(
+                "modes.tracking_hold_s = {} must be below safety.tracking_max_age_s = {}",
+                cfg.modes.tracking_hold_s, cfg.safety.tracking_max_age_s
+            )));
+        }
         if !(offset.is_finite() && offset > 0.0) {
             return Err(RobotConfigError(format!(
                 "offset {offset} m must be finite and > 0"
@@ -578,6 +585,17 @@ impl RobotController {
             }
             _ => None,
         };
+        // Blind for longer than the hold time: stand still and wait for the tracking to come
+        // back (safety latches only at its own, longer limit).
+        let hold_s = self.cfg.modes.tracking_hold_s;
+        let blind = !in_grace
+            && [
+                self.tracking.robot_measured_at(),
+                self.tracking.object_measured_at(),
+            ]
+            .iter()
+            .any(|t| t.is_some_and(|t| now.secs_since(t) > hold_s));
+        let wheels = if blind { None } else { wheels };
         let command = match wheels {
             Some(w) if mode != Mode::Standstill && mode != Mode::Idle => hal.set_wheel_speeds(w),
             _ => hal.stop(),
@@ -684,14 +702,7 @@ impl RobotController {
         let Some(a) = self.current else {
             return ([0.0; 4], None);
         };
-        let mpc = usable_command(
-            self.approach.as_mut().and_then(ControllerEnd::latest),
-            self.generation,
-            now,
-        );
-        // A waypoint is passed when reached, or when the robot is beyond it along its segment —
-        // or, while the MPC drives (it rounds corners the reference turns), when the robot is
-        // nearer the next segment than the current one.
+        // A waypoint is passed when reached, or when the robot is beyond it along its segment.
         while self.waypoint < a.n_waypoints {
             let to = a.waypoints[self.waypoint];
             let from = if self.waypoint > 0 {
@@ -700,23 +711,25 @@ impl RobotController {
                 p
             };
             let beyond = self.waypoint > 0 && (p - to).dot(&(to - from)) > 0.0;
-            let next = if self.waypoint + 1 < a.n_waypoints {
-                a.waypoints[self.waypoint + 1]
-            } else {
-                t.pre_contact_w
-            };
-            // (Before the first waypoint, "the current segment" is the waypoint itself: the
-            // robot heads straight for it.)
-            let current_from = if self.waypoint > 0 { from } else { to };
-            let rounding = mpc.is_ok()
-                && (geometry::polygon::closest_point_on_segment(p, to, next) - p).norm()
-                    < (geometry::polygon::closest_point_on_segment(p, current_from, to) - p).norm();
-            if (to - p).norm() < m.waypoint_tolerance || beyond || rounding {
+            if (to - p).norm() < m.waypoint_tolerance || beyond {
                 self.waypoint += 1;
             } else {
                 break;
             }
         }
+        // The grid path is followed along its segments (the corridor the planner checked
+        // against the object and the teammates); after it, the approach MPC drives the last
+        // stretch to the pre-contact pose. Measured: the MPC on the whole path rounded corners
+        // into the object (rect-square 11 of 20 seeds, docs/control.md §4).
+        let mpc = if self.waypoint >= a.n_waypoints {
+            usable_command(
+                self.approach.as_mut().and_then(ControllerEnd::latest),
+                self.generation,
+                now,
+            )
+        } else {
+            Err(Unusable::OnGridPath)
+        };
         let v_w = if self.waypoint < a.n_waypoints {
             let to = a.waypoints[self.waypoint];
             let from = if self.waypoint > 0 {

@@ -46,6 +46,9 @@ pub enum Unusable {
     },
     /// A number in it is NaN or infinite.
     NonFinite,
+    /// The robot is still on the grid path: the path follower holds the corridor the planner
+    /// checked, and the MPC takes over for the last stretch to the pre-contact pose (paper §4).
+    OnGridPath,
 }
 
 /// How the robot was driven in Navigate so far.
