@@ -21,8 +21,10 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ApproachTaskConfig {
-    /// Whether the MPC task runs (and so drives Navigate); `false`: the controller's own path
-    /// follower drives it (docs/control.md §4 has the measured comparison).
+    /// Whether the MPC task runs (and so drives the last stretch of Navigate); `false`, the
+    /// default: the controller's own path follower drives it. Off by default because over the
+    /// paper's experiments and the generalization set it is measured worse (it leaves the
+    /// planner's corridor: long-bar 17 of 20 against 20 of 20; docs/control.md §4).
     pub enabled: bool,
     /// The MPC; its `dt` is the task's period. Its speed and turn-rate limits may not exceed the
     /// navigation limits of `[robot.modes]` (checked by the controller).
@@ -41,7 +43,7 @@ pub struct ApproachTaskConfig {
 impl Default for ApproachTaskConfig {
     fn default() -> Self {
         Self {
-            enabled: true,
+            enabled: false,
             mpc: ApproachMpcConfig::default(),
             reference_speed: 0.2,
             arrival_gain: 2.0,

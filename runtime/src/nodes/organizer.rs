@@ -78,7 +78,15 @@ pub struct OrganizerNode {
     infeasible_since: Option<f64>,
     /// When the robot's path was last re-planned because it stalled, s.
     last_replan: f64,
+    /// The newest tracked pose of the object and of every robot, with its capture time: a body
+    /// missing from one frame (a dropout) is planned with its last pose while that is recent.
+    last_seen: (Option<(Pose2, Time)>, Vec<Option<(Pose2, Time)>>),
 }
+
+/// A body missing from the newest frame is planned with its last tracked pose up to this old, s:
+/// at the navigation speed (0.25 m/s) a robot moves 5 cm in it, well inside the planner's margin,
+/// and one dropped frame no longer holds back a hand-over for a whole planning period.
+const LAST_POSE_MAX_AGE_S: f64 = 0.2;
 
 /// Construction parameters.
 pub struct OrganizerNodeParts {
@@ -180,6 +188,7 @@ impl OrganizerNode {
             slot: None,
             last_replan: f64::NEG_INFINITY,
             infeasible_since: None,
+            last_seen: (None, vec![None; n]),
         })
     }
 
@@ -202,13 +211,33 @@ impl OrganizerNode {
         }
     }
 
-    /// Measured poses from the latest delivered tracking frame: object, robots.
+    /// Measured poses from the latest delivered tracking frame: object, robots — a body the
+    /// frame lacks with its last pose if that is at most [`LAST_POSE_MAX_AGE_S`] old.
     fn observe(&mut self, now: Time) -> Option<(Pose2, Vec<Option<Pose2>>)> {
         let f = self.tracking.latest(now);
         if f.delivered > now {
             return None;
         }
-        Some((f.object?, f.robots))
+        let recent = |seen: &Option<(Pose2, Time)>| {
+            seen.and_then(|(p, at)| (now.secs_since(at) <= LAST_POSE_MAX_AGE_S).then_some(p))
+        };
+        if let Some(o) = f.object {
+            self.last_seen.0 = Some((o, f.stamp));
+        }
+        let object = f.object.or_else(|| recent(&self.last_seen.0))?;
+        let robots = f
+            .robots
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let seen = self.last_seen.1.get_mut(i)?;
+                if let Some(p) = p {
+                    *seen = Some((*p, f.stamp));
+                }
+                p.or_else(|| recent(seen))
+            })
+            .collect();
+        Some((object, robots))
     }
 
     /// Periodic re-planning: run the plug-in, and start a negotiation round with a proposal.
