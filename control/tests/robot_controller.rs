@@ -397,7 +397,15 @@ fn tracking_stale_trips_standstill_from_every_moving_mode() {
         run.ctrl.assign(Formation::five(&run.world).assignment(1));
         run.until_mode(mode, 15.0);
         run.world.tracking_on = false;
-        let t = run.until_mode(Mode::Standstill, 0.2);
+        let blind_at = run.world.now();
+        // Blind: the robot holds (modes.tracking_hold_s) and latches only at the safety limit.
+        let latch = run.cfg.safety.tracking_max_age_s;
+        let t = run.until_mode(Mode::Standstill, latch + 0.1);
+        let blind_for = run.world.now().secs_since(blind_at);
+        assert!(
+            blind_for >= latch - 0.03,
+            "latched after {blind_for} s blind, before the {latch} s limit"
+        );
         assert_eq!(t.from, mode);
         assert!(matches!(
             t.reason,
@@ -485,7 +493,8 @@ fn tick_report_names_a_standstill_only_on_the_tick_it_latches() {
     run.drive_to_push();
     run.world.tracking_on = false;
     let mut seen = Vec::new();
-    for _ in 0..60 {
+    let ticks = ((run.cfg.safety.tracking_max_age_s + 0.5) / world::DT) as usize;
+    for _ in 0..ticks {
         let r = run.step();
         if let Some(e) = r.standstill {
             seen.push((run.world.now(), e));

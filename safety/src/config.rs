@@ -108,8 +108,9 @@ impl WorkspaceConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SafetyConfig {
-    /// Largest age of the robot's and the object's tracked pose, s (50 Hz frames + 10–20 ms
-    /// latency; 0.1 s tolerates ~4 lost frames).
+    /// Largest age of the robot's and the object's tracked pose, s. The robot already holds
+    /// still once its tracking is `modes.tracking_hold_s` (0.15 s) old; this limit latches the
+    /// standstill for a dropout too long to wait out (1 s: 50 lost frames at 50 Hz).
     pub tracking_max_age_s: f64,
     /// Largest age of the wrench / force command from the 10 Hz logic, s.
     pub wrench_max_age_s: f64,
@@ -143,7 +144,7 @@ pub struct SafetyConfig {
 impl Default for SafetyConfig {
     fn default() -> Self {
         Self {
-            tracking_max_age_s: 0.1,
+            tracking_max_age_s: 1.0,
             wrench_max_age_s: 0.5,
             load_cell_max_age_s: 0.05,
             load_cell_max_rejections: 5,

@@ -282,7 +282,12 @@ mod tests {
     use super::*;
 
     fn monitor() -> SafetyMonitor {
-        SafetyMonitor::new(SafetyConfig::default()).unwrap()
+        // The tests' times are in tenths of a second: a 0.1 s tracking limit.
+        SafetyMonitor::new(SafetyConfig {
+            tracking_max_age_s: 0.1,
+            ..SafetyConfig::default()
+        })
+        .unwrap()
     }
 
     fn ms(x: u64) -> Time {

@@ -143,9 +143,6 @@ impl Default for RobotConfig {
         // Two lost tracking frames in a row (40 ms) plus latency must not stop a robot; the
         // paper's standstill is for a tracking system that has gone away.
         let safety = SafetyConfig {
-            // A dropout up to this long holds the robot (`modes.tracking_hold_s`) and is
-            // survived; a longer one is a standstill.
-            tracking_max_age_s: 1.0,
             ..SafetyConfig::default()
         };
         // The object's velocity is fed forward, so the force loop must be stiff enough to pull
