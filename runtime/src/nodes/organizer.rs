@@ -80,8 +80,11 @@ pub struct OrganizerNode {
     last_replan: f64,
     /// The newest tracked pose of the object and of every robot, with its capture time: a body
     /// missing from one frame (a dropout) is planned with its last pose while that is recent.
-    last_seen: (Option<(Pose2, Time)>, Vec<Option<(Pose2, Time)>>),
+    last_seen: (Option<Seen>, Vec<Option<Seen>>),
 }
+
+/// A tracked pose and its capture time.
+type Seen = (Pose2, Time);
 
 /// A body missing from the newest frame is planned with its last tracked pose up to this old, s:
 /// at the navigation speed (0.25 m/s) a robot moves 5 cm in it, well inside the planner's margin,
@@ -218,7 +221,7 @@ impl OrganizerNode {
         if f.delivered > now {
             return None;
         }
-        let recent = |seen: &Option<(Pose2, Time)>| {
+        let recent = |seen: &Option<Seen>| {
             seen.and_then(|(p, at)| (now.secs_since(at) <= LAST_POSE_MAX_AGE_S).then_some(p))
         };
         if let Some(o) = f.object {
