@@ -508,6 +508,11 @@ impl Negotiator {
         {
             tracing::info!(robot = self.id, round = self.round, "negotiation committed");
             self.committed = true;
+            // A proposal is for one round: once adopted it is in force, not a candidate. Kept,
+            // a robot that has not planned since would enter every later round with the
+            // formation already in force, win it again (its cost is as low as before) and make
+            // the team re-form in place under a new digest.
+            self.candidate.proposal = None;
         }
     }
 

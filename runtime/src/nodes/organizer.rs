@@ -78,6 +78,8 @@ pub struct OrganizerNode {
     infeasible_since: Option<f64>,
     /// When the robot's path was last re-planned because it stalled, s.
     last_replan: f64,
+    /// The places of the formation last adopted (kept when `current` is dropped to re-plan).
+    in_force: Option<Vec<f64>>,
     /// The newest tracked pose of the object and of every robot, with its capture time: a body
     /// missing from one frame (a dropout) is planned with its last pose while that is recent.
     last_seen: (Option<Seen>, Vec<Option<Seen>>),
@@ -191,6 +193,7 @@ impl OrganizerNode {
             slot: None,
             last_replan: f64::NEG_INFINITY,
             infeasible_since: None,
+            in_force: None,
             last_seen: (None, vec![None; n]),
         })
     }
@@ -356,8 +359,12 @@ impl OrganizerNode {
         let my_pos = robots[self.index].map_or([0.0, 0.0], |p| [p.x, p.y]);
         // The plug-in may "improve" on the formation with the same places (its hysteresis judges
         // the cost, not the places): re-negotiating them would only shuffle the robots.
+        // Compared with the formation in force, not `current` (which is dropped to make the
+        // plug-in search afresh): re-adopting the same places changes nothing but a new digest,
+        // which drops the whole team out of Push to re-form in place (rect-square seed 7 did
+        // that 70 times in 20 s while its formation could not quite produce the wrench).
         let same_places = |p: &organization::Proposal| {
-            self.current
+            self.in_force
                 .as_deref()
                 .is_some_and(|cur| same_positions(cur, &p.positions))
         };
@@ -432,6 +439,7 @@ impl OrganizerNode {
         let slot = outcome.my_slot?;
         self.committed = Some(outcome.digest);
         self.current = Some(outcome.positions.clone());
+        self.in_force = Some(outcome.positions.clone());
         self.infeasible_since = None;
         self.slot = Some(slot);
         self.adopted_at = t;
