@@ -172,14 +172,23 @@ fn the_simulated_and_the_real_time_path_run_the_same_plan_in_the_same_order() {
         let clock = MonotonicClock::new();
         let start = hal::Clock::now(&clock) + Duration::from_millis(5);
         let mut plan = logged_plan(start, &wall);
+        // Stopped well after the span, so that a release just before its end, started a little
+        // late, still runs; the releases after the span are then left out of the comparison.
         plan.run_realtime(&clock, &mut ThreadSleeper::default(), |now| {
-            now >= start + span
+            now >= start + span + Duration::from_millis(50)
         });
         if plan
             .report()
             .all(|(_, s)| s.overruns == 0 && s.skipped_releases == 0)
         {
-            assert_eq!(*wall.borrow(), *simulated.borrow());
+            let span_ns = span.as_nanos() as u64;
+            let within: Vec<_> = wall
+                .borrow()
+                .iter()
+                .copied()
+                .filter(|(_, t)| *t < span_ns)
+                .collect();
+            assert_eq!(within, *simulated.borrow());
             compared = true;
             break;
         }
