@@ -8,3 +8,4 @@ pub mod cli;
 pub mod lcm_run;
 pub mod report;
 pub mod sim_run;
+pub mod team_size;

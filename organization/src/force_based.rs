@@ -92,6 +92,22 @@ pub fn synthesize(
     seed: u64,
     start: Option<&[f64]>,
 ) -> Result<SearchResult, OrganizerError> {
+    synthesize_around(set, n, f_d, lookahead, config, seed, start, &[])
+}
+
+/// As [`synthesize`], with places taken by robots outside the team (`occupied`, centres in S):
+/// every slot keeps the free distance of (3c) from them.
+#[allow(clippy::too_many_arguments)]
+pub fn synthesize_around(
+    set: &FeasibleSet,
+    n: usize,
+    f_d: Vec3,
+    lookahead: &[Vec3],
+    config: &ForceBasedConfig,
+    seed: u64,
+    start: Option<&[f64]>,
+    occupied: &[geometry::Vec2],
+) -> Result<SearchResult, OrganizerError> {
     config.validate()?;
     if n == 0 {
         return Err(OrganizerError::NoRobots);
@@ -99,7 +115,7 @@ pub fn synthesize(
     if n > geometry::MAX_GENERATORS {
         return Err(OrganizerError::TooManyRobots(n));
     }
-    let evaluator = FormationEvaluator::new(set, config.problem.clone())?;
+    let evaluator = FormationEvaluator::new(set, config.problem.clone())?.with_occupied(occupied);
     let mut problem = FormationProblem {
         evaluator,
         n,
@@ -251,12 +267,13 @@ impl Organizer for ForceBasedOrganizer {
         self.calls += 1;
         let current_eval = match input.current {
             Some(cur) => {
-                let mut ev = FormationEvaluator::new(input.set, self.config.problem.clone())?;
+                let mut ev = FormationEvaluator::new(input.set, self.config.problem.clone())?
+                    .with_occupied(input.occupied);
                 Some(ev.evaluate(cur, input.f_d, input.lookahead))
             }
             None => None,
         };
-        let found = synthesize(
+        let found = synthesize_around(
             input.set,
             n,
             input.f_d,
@@ -264,6 +281,7 @@ impl Organizer for ForceBasedOrganizer {
             &self.config,
             seed,
             input.current,
+            input.occupied,
         )?
         .proposal;
         match current_eval {

@@ -37,7 +37,7 @@ registry::organizers! {
     geometric => GeometricOrganizer,
 }
 
-pub use force_based::{ForceBasedConfig, ForceBasedOrganizer, synthesize};
+pub use force_based::{ForceBasedConfig, ForceBasedOrganizer, synthesize, synthesize_around};
 pub use geometric::GeometricOrganizer;
 pub use organizer::{
     Decision, Organizer, OrganizerError, OrganizerInput, Proposal, RobotMode, RobotState,

@@ -86,6 +86,24 @@ impl NegotiationConfig {
     }
 }
 
+/// `members` sorted, checked to be distinct and to include `id`.
+fn checked_members(id: RobotId, members: &[RobotId]) -> Result<Vec<RobotId>, NegotiationError> {
+    let mut sorted = members.to_vec();
+    sorted.sort_unstable();
+    for w in sorted.windows(2) {
+        if w[0] == w[1] {
+            return Err(NegotiationError::DuplicateMember(w[0]));
+        }
+    }
+    if sorted.binary_search(&id).is_err() {
+        return Err(NegotiationError::NotAMember {
+            id,
+            members: sorted,
+        });
+    }
+    Ok(sorted)
+}
+
 /// The conclusion of a round.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
@@ -136,6 +154,8 @@ pub struct Negotiator {
     last_broadcast: f64,
     round_started_at: f64,
     conflicts: usize,
+    /// Rounds up to this one belonged to an earlier member list: their messages are ignored.
+    closed: u32,
 }
 
 impl Negotiator {
@@ -146,19 +166,7 @@ impl Negotiator {
         members: &[RobotId],
     ) -> Result<Self, NegotiationError> {
         config.validate()?;
-        let mut sorted = members.to_vec();
-        sorted.sort_unstable();
-        for w in sorted.windows(2) {
-            if w[0] == w[1] {
-                return Err(NegotiationError::DuplicateMember(w[0]));
-            }
-        }
-        if sorted.binary_search(&id).is_err() {
-            return Err(NegotiationError::NotAMember {
-                id,
-                members: sorted,
-            });
-        }
+        let sorted = checked_members(id, members)?;
         Ok(Self {
             config,
             id,
@@ -178,7 +186,39 @@ impl Negotiator {
             last_broadcast: f64::NEG_INFINITY,
             round_started_at: 0.0,
             conflicts: 0,
+            closed: 0,
         })
+    }
+
+    /// Replaces the members (a robot left the team): the round in progress and its conclusion
+    /// are dropped, and every round so far is closed (messages of those rounds, proposals made
+    /// for the old member count, are ignored). The next round started or joined is a new one
+    /// among `members`, which must include this robot; the candidate is cleared (its slot count
+    /// was for the old members).
+    pub fn set_members(&mut self, members: &[RobotId]) -> Result<(), NegotiationError> {
+        let sorted = checked_members(self.id, members)?;
+        self.members = sorted;
+        self.closed = self.round;
+        self.started = false;
+        self.proposals.clear();
+        self.agreements.clear();
+        self.claims.clear();
+        self.outcome = None;
+        self.committed = false;
+        self.candidate.proposal = None;
+        self.candidate.targets.clear();
+        Ok(())
+    }
+
+    /// The members, sorted by id: a member's position in this list is its index in
+    /// [`Outcome::assignment`].
+    pub fn members(&self) -> &[RobotId] {
+        &self.members
+    }
+
+    /// Whether a round is under way and not committed.
+    pub fn active(&self) -> bool {
+        self.started && !self.committed
     }
 
     /// Sets the candidate this robot brings to the next round it starts or joins: a proposal with
@@ -212,7 +252,8 @@ impl Negotiator {
             self.round + 1
         } else {
             self.round.max(1)
-        };
+        }
+        .max(self.closed + 1);
         self.enter_round(next, now);
         self.broadcast(now)
     }
@@ -311,6 +352,10 @@ impl Negotiator {
             Message::PositionClaim(c) => c.round,
             _ => return Vec::new(),
         };
+        if round <= self.closed {
+            // A round of an earlier member list.
+            return Vec::new();
+        }
         if round > self.round || !self.started {
             tracing::debug!(robot = self.id, round, "joining negotiation round");
             self.enter_round(round, now);

@@ -58,6 +58,10 @@ pub struct OrganizerInput<'a> {
     pub robots: &'a [RobotState],
     /// Current formation (`w_i ∈ I_e` per slot), if there is one.
     pub current: Option<&'a [f64]>,
+    /// Centres (object frame S) of robots outside the team standing by the object (robots that
+    /// left the team): no slot may be closer to them than to a teammate (3c). Plug-ins that do
+    /// not search places may ignore it.
+    pub occupied: &'a [geometry::Vec2],
 }
 
 /// A proposed formation.

@@ -4,7 +4,7 @@
 use crate::alpso::Problem;
 use crate::organizer::OrganizerError;
 use geometry::{
-    ContactPoint, FeasibleSet, MAX_GENERATORS, Robustness, RobustnessScale, Vec3, Zonotope,
+    ContactPoint, FeasibleSet, MAX_GENERATORS, Robustness, RobustnessScale, Vec2, Vec3, Zonotope,
 };
 use serde::{Deserialize, Serialize};
 
@@ -90,6 +90,9 @@ pub struct FormationEvaluator<'a> {
     zonotope: Zonotope,
     columns: Vec<Vec3>,
     points: Vec<ContactPoint>,
+    /// Centres (object frame S) of robots outside the team that stand where a slot's robot
+    /// would collide with them: (3c) holds against them as against a teammate.
+    occupied: Vec<Vec2>,
 }
 
 impl<'a> FormationEvaluator<'a> {
@@ -110,7 +113,20 @@ impl<'a> FormationEvaluator<'a> {
             zonotope: Zonotope::default(),
             columns: Vec::with_capacity(MAX_GENERATORS),
             points: Vec::with_capacity(MAX_GENERATORS),
+            occupied: Vec::new(),
         })
+    }
+
+    /// The evaluator with places taken by robots outside the team (their centres in S, e.g. a
+    /// robot that left the team and stopped on the object): a slot keeps the free distance of
+    /// (3c) from them too. Non-finite centres are dropped (a centre never seen blocks nothing).
+    pub fn with_occupied(mut self, occupied_s: &[Vec2]) -> Self {
+        self.occupied = occupied_s
+            .iter()
+            .copied()
+            .filter(|c| c.x.is_finite() && c.y.is_finite())
+            .collect();
+        self
     }
 
     /// The parameters.
@@ -140,6 +156,9 @@ impl<'a> FormationEvaluator<'a> {
                 let d =
                     (self.points[i].robot_center - self.points[j].robot_center).norm() - 2.0 * r;
                 min_free = min_free.min(d);
+            }
+            for c in &self.occupied {
+                min_free = min_free.min((self.points[i].robot_center - c).norm() - 2.0 * r);
             }
         }
         if self

@@ -49,6 +49,7 @@ fn five_robots_agree_and_drive_to_the_adopted_formation() {
             lookahead: &lookahead,
             robots: &robots,
             current: None,
+            occupied: &[],
         };
         let Decision::Propose(p) = org.organize(&input).unwrap() else {
             panic!("no formation yet: must propose")

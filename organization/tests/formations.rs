@@ -98,6 +98,7 @@ fn organizer_keeps_a_working_formation_and_replans_a_broken_one() {
         lookahead: &[],
         robots: &rs,
         current: None,
+        occupied: &[],
     };
     let Decision::Propose(first) = org.organize(&input).unwrap() else {
         panic!("no formation yet: must propose");
@@ -107,6 +108,7 @@ fn organizer_keeps_a_working_formation_and_replans_a_broken_one() {
     let again = org
         .organize(&OrganizerInput {
             current: Some(&first.positions),
+            occupied: &[],
             ..input
         })
         .unwrap();
@@ -121,6 +123,7 @@ fn organizer_keeps_a_working_formation_and_replans_a_broken_one() {
         .organize(&OrganizerInput {
             f_d: back,
             current: Some(&first.positions),
+            occupied: &[],
             ..input
         })
         .unwrap();
@@ -158,6 +161,7 @@ fn geometric_baseline_spreads_over_the_back_edges() {
         lookahead: &[],
         robots: &rs,
         current: None,
+        occupied: &[],
     };
     let Decision::Propose(p) = org.organize(&input).unwrap() else {
         panic!("must propose")

@@ -288,3 +288,98 @@ fn a_silent_member_times_out_and_is_named() {
         assert_eq!(n.missing(), vec![3]);
     }
 }
+
+/// A robot leaves: the others replace the members, the old round's messages (made for four
+/// slots) no longer count, and a new round among the three commits on a permutation of three
+/// slots, each robot's slot the one at its position in the member list.
+#[test]
+fn a_member_change_resets_the_round_and_renegotiates_among_the_rest() {
+    let net = InProcessNetwork::new(FaultConfig::default(), 1).unwrap();
+    let cfg = NegotiationConfig::default();
+    let all: Vec<u32> = vec![10, 11, 12, 13];
+    let proposal = |k: usize, n: usize| Proposal {
+        positions: (0..n).map(|j| j as f64 * 0.1 + k as f64).collect(),
+        cost: 1.0 + k as f64,
+        feasible: true,
+        margin: 0.2,
+    };
+    let mut nodes: Vec<_> = all
+        .iter()
+        .enumerate()
+        .map(|(k, &id)| {
+            let mut bus = net.endpoint(id);
+            let rx = bus.subscribe(&cfg.channel).unwrap();
+            let mut neg = Negotiator::new(cfg.clone(), id, &all).unwrap();
+            neg.set_candidate(Some(proposal(k, 4)), targets_for(k, 4), [k as f64, 0.0])
+                .unwrap();
+            (bus, rx, neg)
+        })
+        .collect();
+    let step = |nodes: &mut Vec<(comms::InProcessBus, Box<dyn comms::Receiver>, Negotiator)>,
+                t: f64| {
+        net.set_time(t);
+        for (bus, rx, neg) in nodes.iter_mut() {
+            let mut out = Vec::new();
+            while let Some(env) = rx.try_recv() {
+                out.extend(neg.handle(t, &env));
+            }
+            out.extend(neg.tick(t));
+            for m in out {
+                bus.publish(&cfg.channel, m).unwrap();
+            }
+        }
+    };
+    for m in nodes[0].2.start_round(0.0) {
+        nodes[0].0.publish(&cfg.channel, m).unwrap();
+    }
+    let mut t = 0.0;
+    while t < 5.0 && !nodes.iter().all(|(_, _, n)| n.committed()) {
+        t += 0.01;
+        step(&mut nodes, t);
+    }
+    assert!(nodes.iter().all(|(_, _, n)| n.committed()));
+    let old_round = nodes[0].2.round();
+    // Robot 11 leaves; it keeps talking in a new round of its own with four slots.
+    let left = nodes.remove(1);
+    let (mut left_bus, _, mut left_neg) = left;
+    let rest: Vec<u32> = vec![10, 12, 13];
+    for (k, (_, _, neg)) in nodes.iter_mut().enumerate() {
+        neg.set_members(&rest).unwrap();
+        assert!(!neg.committed() && neg.outcome().is_none() && !neg.active());
+        assert!(
+            neg.set_candidate(Some(proposal(k, 4)), targets_for(k, 4), [0.0; 2])
+                .is_err(),
+            "four slots for three members"
+        );
+        neg.set_candidate(Some(proposal(k, 3)), targets_for(k, 3), [k as f64, 1.0])
+            .unwrap();
+    }
+    for m in left_neg.start_round(t) {
+        left_bus.publish(&cfg.channel, m).unwrap();
+    }
+    for m in nodes[1].2.start_round(t) {
+        nodes[1].0.publish(&cfg.channel, m).unwrap();
+    }
+    let t0 = t;
+    while t < t0 + 5.0 && !nodes.iter().all(|(_, _, n)| n.committed()) {
+        t += 0.01;
+        step(&mut nodes, t);
+    }
+    let outcomes: Vec<_> = nodes
+        .iter()
+        .map(|(_, _, n)| n.outcome().cloned().expect("decided"))
+        .collect();
+    assert!(nodes.iter().all(|(_, _, n)| n.committed()), "not committed");
+    assert!(outcomes[0].round > old_round);
+    let mut slots = outcomes[0].assignment.clone();
+    slots.sort_unstable();
+    assert_eq!(slots, vec![0, 1, 2], "a permutation of three slots");
+    for (k, o) in outcomes.iter().enumerate() {
+        assert_eq!(o.digest, outcomes[0].digest);
+        assert_eq!(o.positions.len(), 3);
+        assert_eq!(o.my_slot, Some(o.assignment[k]), "slot by member position");
+    }
+    assert!(nodes.iter().all(|(_, _, n)| n.conflicts() == 0));
+    // A member list without this robot is refused.
+    assert!(nodes[0].2.set_members(&[12, 13]).is_err());
+}

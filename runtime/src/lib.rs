@@ -17,3 +17,4 @@ pub mod nodes;
 pub mod plan;
 pub mod rt;
 pub mod team;
+pub mod view;

@@ -1,6 +1,6 @@
 //! The team rules a robot node applies to its teammates' statuses, as pure functions of what it
-//! has heard: when the whole team is ready to push, which teammate has gone silent, and whom to
-//! give way to. Pure so that they are tested here on hand-made statuses, and so that a robot node
+//! has heard: when the whole team is ready to push, how long a silence means a teammate is gone
+//! (its leaving the team is [`crate::view`]'s rule), and whom to give way to. Pure so that they are tested here on hand-made statuses, and so that a robot node
 //! in any process (in the simulation, over LCM, on hardware) applies exactly the same rules.
 
 use comms::RobotStatusMsg;
@@ -12,12 +12,14 @@ use geometry::Vec2;
 pub const READY_STATUS_MAX_AGE_S: f64 = 0.2;
 
 /// True when the team may push: this robot (`me`, index `index`) is in contact near its target in
-/// a formation, and every teammate has reported, within [`READY_STATUS_MAX_AGE_S`] of `now_s`,
-/// that it is in Contact or Push, near its target, in the same formation.
+/// a formation, and every other member of the team (`members`, robot indices: robots that left
+/// the view do not count) has reported, within [`READY_STATUS_MAX_AGE_S`] of `now_s`, that it is
+/// in Contact or Push, near its target, in the same formation.
 pub fn team_ready(
     index: usize,
     me: &RobotStatus,
     team: &[Option<RobotStatusMsg>],
+    members: &[usize],
     now_s: f64,
 ) -> bool {
     let Some(f) = me.formation_id else {
@@ -25,9 +27,9 @@ pub fn team_ready(
     };
     me.near_target
         && me.in_contact
-        && team.iter().enumerate().all(|(i, s)| {
+        && members.iter().all(|&i| {
             i == index
-                || s.as_ref().is_some_and(|s| {
+                || team.get(i).and_then(Option::as_ref).is_some_and(|s| {
                     s.formation == f
                         && (s.mode == Mode::Contact.code() || s.mode == Mode::Push.code())
                         && s.near_target
@@ -63,26 +65,6 @@ pub fn peer_timeout_s(loss: f64, max_delay_s: f64, status_period_s: f64) -> Opti
         1.0
     };
     Some((lost_in_a_row * status_period_s + max_delay_s).max(MIN_PEER_TIMEOUT_S))
-}
-
-/// The first teammate (index) heard from before whose newest status is older than `timeout_s`
-/// at `now_s`. A NaN timeout or stamp counts as silent: a broken clock never hides a dead peer.
-pub fn silent_peer(
-    index: usize,
-    team: &[Option<RobotStatusMsg>],
-    now_s: f64,
-    timeout_s: f64,
-) -> Option<usize> {
-    team.iter().enumerate().find_map(|(i, s)| {
-        let s = s.as_ref()?;
-        let heard_within = (now_s - s.stamp).partial_cmp(&timeout_s);
-        (i != index
-            && !matches!(
-                heard_within,
-                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-            ))
-        .then_some(i)
-    })
 }
 
 /// Sorts the teammates with a known position into those this robot gives way to (navigating,
@@ -165,40 +147,28 @@ mod tests {
             Some(status(1, Mode::Contact, 7, 10.0)),
             Some(status(2, Mode::Push, 7, 10.0)),
         ];
-        assert!(team_ready(0, &me(Some(7)), &team, 10.1));
+        let all = [0, 1, 2];
+        assert!(team_ready(0, &me(Some(7)), &team, &all, 10.1));
         // Another formation, a stale status, a navigating teammate, no formation: not ready.
-        assert!(!team_ready(0, &me(Some(8)), &team, 10.1));
+        assert!(!team_ready(0, &me(Some(8)), &team, &all, 10.1));
         assert!(!team_ready(
             0,
             &me(Some(7)),
             &team,
+            &all,
             10.01 + READY_STATUS_MAX_AGE_S
         ));
         let mut nav = team.clone();
         nav[1] = Some(status(1, Mode::Navigate, 7, 10.0));
-        assert!(!team_ready(0, &me(Some(7)), &nav, 10.1));
-        assert!(!team_ready(0, &me(None), &team, 10.1));
+        assert!(!team_ready(0, &me(Some(7)), &nav, &all, 10.1));
+        assert!(!team_ready(0, &me(None), &team, &all, 10.1));
         // A teammate never heard from is not ready.
         let mut unheard = team.clone();
         unheard[2] = None;
-        assert!(!team_ready(0, &me(Some(7)), &unheard, 10.1));
-    }
-
-    #[test]
-    fn silence_is_the_age_of_the_newest_status() {
-        let team = vec![
-            Some(status(0, Mode::Push, 1, 0.0)),
-            Some(status(1, Mode::Push, 1, 9.9)),
-            Some(status(2, Mode::Push, 1, 9.0)),
-        ];
-        assert_eq!(silent_peer(1, &team, 10.0, 0.5), Some(0));
-        assert_eq!(silent_peer(0, &team[..2], 10.0, 0.5), None);
-        assert_eq!(silent_peer(1, &team, 10.0, 20.0), None);
-        // NaN never hides a peer.
-        assert_eq!(silent_peer(1, &team, 10.0, f64::NAN), Some(0));
-        let mut nan = team.clone();
-        nan[2].as_mut().unwrap().stamp = f64::NAN;
-        assert_eq!(silent_peer(0, &nan, 10.0, 20.0), Some(2));
+        assert!(!team_ready(0, &me(Some(7)), &unheard, &all, 10.1));
+        // ... unless it has left the team: only members count.
+        assert!(team_ready(0, &me(Some(7)), &unheard, &[0, 1], 10.1));
+        assert!(team_ready(0, &me(Some(7)), &nav, &[0, 2], 10.1));
     }
 
     #[test]

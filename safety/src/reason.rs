@@ -100,6 +100,13 @@ pub enum StandstillReason {
         /// Limit, m.
         limit_m: f64,
     },
+    /// Robots left the team and those left cannot exert what the rest of the path needs.
+    TooFewRobots {
+        /// Robots the remaining path needs.
+        need: u32,
+        /// Robots left in the team.
+        have: u32,
+    },
     /// Requested from outside.
     External(ExternalSource),
 }
@@ -116,6 +123,7 @@ impl StandstillReason {
             Self::ForceLimit { .. } => "ForceLimit",
             Self::Workspace { .. } => "Workspace",
             Self::PathError { .. } => "PathError",
+            Self::TooFewRobots { .. } => "TooFewRobots",
             Self::External(_) => "External",
         }
     }
@@ -152,6 +160,9 @@ impl std::fmt::Display for StandstillReason {
                     error_m * 1e3,
                     limit_m * 1e3
                 )
+            }
+            Self::TooFewRobots { need, have } => {
+                write!(f, "too few robots: need {need}, have {have}")
             }
             Self::External(src) => write!(f, "external standstill ({src:?})"),
         }

@@ -88,7 +88,7 @@ pub fn simulate(
     let offset = s.robots.contact_params().offset();
 
     // Every robot watches every other: silence past a timeout that the network's loss cannot
-    // explain (docs/runtime.md) stops the team.
+    // explain (docs/runtime.md) takes a robot out of the team; the others re-form without it.
     let nw = &s.network;
     let peer_timeout = runtime::team::peer_timeout_s(
         nw.loss,
@@ -128,24 +128,29 @@ pub fn simulate(
     let mut organizers = Vec::with_capacity(n);
     for (i, robot) in robots.iter().enumerate() {
         let plug_in = s.build_organizer(opts.organizer, i as u32, opts.seed)?;
-        organizers.push(Rc::new(RefCell::new(OrganizerNode::new(
-            OrganizerNodeParts {
-                index: i,
-                n,
-                organizer: plug_in,
-                negotiation: s.negotiation.clone(),
-                bus: Box::new(net.endpoint(runtime::channels::organizer_id(i))),
-                set: set.clone(),
-                shape: object.shape.clone(),
-                tracking: Box::new(world_tracking(&world)),
-                robot: Box::new(robot.clone()),
-                nav: s.nav_config(),
-                f_max: s.robots.max_force,
-                params: s.formation_params(),
-                min_hold: s.formation_min_hold,
-                robot_modes: s.robot.modes.clone(),
-            },
-        )?)));
+        let mut node = OrganizerNode::new(OrganizerNodeParts {
+            index: i,
+            n,
+            organizer: plug_in,
+            negotiation: s.negotiation.clone(),
+            bus: Box::new(net.endpoint(runtime::channels::organizer_id(i))),
+            set: set.clone(),
+            shape: object.shape.clone(),
+            tracking: Box::new(world_tracking(&world)),
+            robot: Box::new(robot.clone()),
+            nav: s.nav_config(),
+            f_max: s.robots.max_force,
+            params: s.formation_params(),
+            min_hold: s.formation_min_hold,
+            robot_modes: s.robot.modes.clone(),
+        })?;
+        // The same view rule as the robot nodes, on the same statuses.
+        node.set_peer_options(PeerOptions {
+            restamp_on_receipt: false,
+            silent_peer_timeout: peer_timeout,
+        });
+        node.set_team_size_check(crate::team_size::team_size_check(s)?);
+        organizers.push(Rc::new(RefCell::new(node)));
     }
     // Every robot's replica of the control logic, on the frames its robot sees.
     let mut logics = Vec::with_capacity(n);
@@ -430,7 +435,8 @@ pub fn simulate(
     {
         let world = world.clone();
         let robots = robots.clone();
-        let logic = logic.clone();
+        let logics = logics.clone();
+        let alive = alive.clone();
         let log = log.clone();
         exec.add_with_offset(
             "recorder",
@@ -439,7 +445,9 @@ pub fn simulate(
             move |t: Time| {
                 let w = sim::hal_backend::lock(&world);
                 let o = w.plant().object().pose;
-                let lg = logic.borrow();
+                // The first live robot's replica (robot 0's unless it is lost; they agree).
+                let live = alive.iter().position(|a| a.get()).unwrap_or(0);
+                let lg = logics[live].borrow();
                 let (reference, wrench, progress) =
                     lg.last.map_or(([o.x, o.y, o.theta], [0.0; 3], 0.0), |l| {
                         (
@@ -492,7 +500,9 @@ pub fn simulate(
         if let Err(end) = exec.step_until(t) {
             break format!("the plan ended: {end:?}");
         }
-        let (p, finished) = logic
+        // The progress as the first live robot's replica sees it (robot 0 may be lost).
+        let live = (0..n).find(|&i| alive[i].get()).unwrap_or(0);
+        let (p, finished) = logics[live]
             .borrow()
             .last
             .map_or((0.0, false), |l| (l.progress, l.finished));
@@ -510,7 +520,10 @@ pub fn simulate(
         if let Some(r) = stop.borrow().clone() {
             break r;
         }
-        let team_pushing = robots.iter().all(|r| r.borrow().ctrl.mode() == Mode::Push);
+        let team_pushing = robots
+            .iter()
+            .zip(&alive)
+            .all(|(r, a)| !a.get() || r.borrow().ctrl.mode() == Mode::Push);
         if let Some(stuck) = watch.update(t.as_secs_f64(), p * path_length, team_pushing) {
             break stuck.to_string();
         }

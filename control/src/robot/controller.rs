@@ -371,6 +371,12 @@ impl RobotController {
         self.safety.request(source, at);
     }
 
+    /// Latches a standstill for `reason`, decided outside this robot's own checks (the team
+    /// judged that too few robots are left, say).
+    pub fn trip_standstill(&mut self, reason: safety::StandstillReason, at: Time) {
+        self.safety.trip(reason, at);
+    }
+
     /// Clears a latched standstill (explicit operator action); the robot restarts from Idle and
     /// keeps its assignment.
     pub fn clear_standstill(&mut self) -> Option<Transition> {

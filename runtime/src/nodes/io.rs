@@ -47,6 +47,18 @@ pub trait AssignmentSink {
     fn navigation_stalled(&self) -> bool {
         false
     }
+
+    /// Latches the robot's standstill for `reason` at `now` (too few robots left for the rest of
+    /// the path). A sink that cannot reach the robot's controller says so; the organizer also
+    /// announces the standstill on the bus, which stops every robot.
+    fn stand_still(
+        &mut self,
+        reason: safety::StandstillReason,
+        now: hal::Time,
+    ) -> Result<(), String> {
+        let _ = (reason, now);
+        Err("this sink cannot latch the robot's standstill".into())
+    }
 }
 
 impl<H: hal::RobotHal> AssignmentSink for Rc<RefCell<RobotNode<H>>> {
@@ -67,6 +79,15 @@ impl<H: hal::RobotHal> AssignmentSink for Rc<RefCell<RobotNode<H>>> {
 
     fn navigation_stalled(&self) -> bool {
         self.borrow().ctrl.status().navigation_stalled
+    }
+
+    fn stand_still(
+        &mut self,
+        reason: safety::StandstillReason,
+        now: hal::Time,
+    ) -> Result<(), String> {
+        self.borrow_mut().stand_still(reason, now);
+        Ok(())
     }
 }
 

@@ -24,6 +24,12 @@ const UNPLANNED_GIVE_UP: f64 = 5.0;
 /// How long the formation may fail the live wrench while pushing before it is replaced, s.
 const INFEASIBLE_GRACE: f64 = 2.0;
 
+/// Whether the robots left can finish the path: given how many are left and the object's
+/// progress along the path (arc parameter, m), `Some(need)` when they are too few (the remaining
+/// path needs `need`), `None` when they suffice. The binary builds it from the scenario's path
+/// (organization's robots-needed search over the path's remaining wrenches).
+pub type TeamSizeCheck = Box<dyn FnMut(usize, f64) -> Option<usize>>;
+
 /// A formation change the node adopted (for the run log).
 #[derive(Debug, Clone)]
 pub struct Adopted {
@@ -78,6 +84,20 @@ pub struct OrganizerNode {
     infeasible_since: Option<f64>,
     /// When the robot's path was last re-planned because it stalled, s.
     last_replan: f64,
+    /// The newest status of each robot (index = robot), for the view rule.
+    team: Vec<Option<comms::RobotStatusMsg>>,
+    /// The team as this node sees it ([`crate::view`]).
+    view: crate::view::View,
+    /// How teammates' statuses are treated: restamping, the peer timeout of the view rule.
+    peers: super::robot::PeerOptions,
+    /// The object's progress along the path, from the control logic's wrench messages, m.
+    progress: f64,
+    /// Judges whether the robots left can finish the path; `None`: never judged.
+    team_size_check: Option<TeamSizeCheck>,
+    /// Set once too few robots are left: the node stops organizing.
+    too_few: bool,
+    /// Where each robot was last tracked, W (a robot that left keeps its place taken).
+    last_seen: Vec<Option<Vec2>>,
 }
 
 /// Construction parameters.
@@ -180,7 +200,88 @@ impl OrganizerNode {
             slot: None,
             last_replan: f64::NEG_INFINITY,
             infeasible_since: None,
+            team: vec![None; n],
+            view: crate::view::View::full(n),
+            peers: super::robot::PeerOptions::default(),
+            progress: 0.0,
+            team_size_check: None,
+            too_few: false,
+            last_seen: vec![None; n],
         })
+    }
+
+    /// Sets how teammates' statuses are treated: with a peer timeout, a silent robot leaves
+    /// this node's view and the team re-forms without it (see [`super::robot::PeerOptions`]).
+    pub fn set_peer_options(&mut self, peers: super::robot::PeerOptions) {
+        self.peers = peers;
+    }
+
+    /// Sets the check of whether the robots left after a robot leaves can finish the path.
+    pub fn set_team_size_check(&mut self, check: TeamSizeCheck) {
+        self.team_size_check = Some(check);
+    }
+
+    /// The team as this node sees it.
+    pub fn view(&self) -> &crate::view::View {
+        &self.view
+    }
+
+    /// Whether every member of the view is pushing.
+    fn pushing(&self) -> bool {
+        self.view
+            .members()
+            .iter()
+            .all(|&i| self.modes.get(i) == Some(&RobotMode::Push))
+    }
+
+    /// A robot left the view: negotiate among the members left, drop the formation (it was
+    /// made for the old count, and gives the gone robot a slot), and stop the team for good
+    /// when the robots left cannot finish the path.
+    fn on_view_change(&mut self, now: Time) {
+        let members: Vec<RobotId> = self.view.members().iter().map(|&i| i as RobotId).collect();
+        tracing::warn!(
+            robot = self.index,
+            ?members,
+            epoch = self.view.epoch(),
+            "team view changed"
+        );
+        if let Err(e) = self.negotiator.set_members(&members) {
+            // Unreachable: the own robot never leaves its view.
+            tracing::error!(robot = self.index, error = %e, "cannot change the members");
+        }
+        self.current = None;
+        self.committed = None;
+        self.slot = None;
+        self.unplanned = None;
+        self.unplanned_since = None;
+        self.infeasible_reports = 0;
+        self.infeasible_since = None;
+        self.adopted_at = f64::NEG_INFINITY;
+        let have = members.len();
+        let Some(need) = self
+            .team_size_check
+            .as_mut()
+            .and_then(|check| check(have, self.progress))
+        else {
+            return;
+        };
+        self.too_few = true;
+        let reason = safety::StandstillReason::TooFewRobots {
+            need: need as u32,
+            have: have as u32,
+        };
+        tracing::warn!(robot = self.index, need, have, "too few robots: standstill");
+        if let Err(e) = self.robot.stand_still(reason, now) {
+            tracing::warn!(robot = self.index, error = %e, "standstill not handed to the robot");
+        }
+        // Every agent stops (the paper's standstill command), whoever noticed first.
+        let _ = self.bus.publish(
+            channels::STANDSTILL,
+            Message::Standstill(comms::StandstillMsg {
+                source: self.bus.id(),
+                reason: reason.to_string(),
+            }),
+        );
     }
 
     /// The wrench to plan for. While the team is not pushing, the live desired wrench reflects
@@ -188,7 +289,7 @@ impl OrganizerNode {
     /// the path's own demand there (the first look-ahead wrench) is what the formation must
     /// produce once they push.
     fn planning_wrench(&self) -> Vec3 {
-        let pushing = self.modes.iter().all(|m| *m == RobotMode::Push);
+        let pushing = self.pushing();
         match self.lookahead.first() {
             Some(w) if !pushing => *w,
             _ => self.f_d,
@@ -213,6 +314,9 @@ impl OrganizerNode {
 
     /// Periodic re-planning: run the plug-in, and start a negotiation round with a proposal.
     pub fn plan_tick(&mut self, now: Time) -> anyhow::Result<()> {
+        if self.too_few {
+            return Ok(());
+        }
         let t = now.as_secs_f64();
         if let Some((digest, positions, slot)) = self.unplanned.take() {
             self.hand_over(now, digest, &positions, slot);
@@ -251,13 +355,18 @@ impl OrganizerNode {
         let Some((object, robots)) = self.observe(now) else {
             return Ok(());
         };
+        for (seen, p) in self.last_seen.iter_mut().zip(&robots) {
+            if let Some(p) = p {
+                *seen = Some(p.position());
+            }
+        }
         // Keep a formation that still produces the wrenches while the team is setting up, and
         // for a while after adopting it: a merely better formation is not worth a release and a
         // detour of every robot (the plug-in's hysteresis judges "better" only once pushing).
         if let Some(cur) = &self.current {
             let mut ev = FormationEvaluator::new(&self.set, self.params.clone())?;
             let e = ev.evaluate(cur, self.planning_wrench(), &self.lookahead);
-            let pushing = self.modes.iter().all(|m| *m == RobotMode::Push);
+            let pushing = self.pushing();
             // When the team starts to push, the live wrench still carries what the set-up did to
             // the object (a turn, an offset) and may briefly leave the formation's reach; only
             // an infeasibility that lasts is worth a reorganization.
@@ -289,14 +398,24 @@ impl OrganizerNode {
                 "re-planning"
             );
         }
+        // Only the view's robots are organized: a robot that left gets no slot.
         let states: Vec<RobotState> = robots
             .iter()
             .enumerate()
+            .filter(|(i, _)| self.view.contains(*i))
             .map(|(i, p)| RobotState {
                 id: i as RobotId,
                 pose_w: p.unwrap_or_default(),
                 mode: self.modes[i],
             })
+            .collect();
+        // A robot that left stays where it stopped, often on the object: its place is taken.
+        let occupied: Vec<Vec2> = self
+            .last_seen
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !self.view.contains(*i))
+            .filter_map(|(_, p)| p.map(|p| object.inverse_transform_point(p)))
             .collect();
         let input = organization::OrganizerInput {
             set: &self.set,
@@ -311,11 +430,10 @@ impl OrganizerNode {
             } else {
                 self.current.as_deref()
             },
+            occupied: &occupied,
         };
         // A round in progress is left to finish (or time out) before proposing again.
-        let busy = self.negotiator.round() > 0
-            && !self.negotiator.committed()
-            && !self.negotiator.timed_out(t);
+        let busy = self.negotiator.active() && !self.negotiator.timed_out(t);
         if busy {
             return Ok(());
         }
@@ -359,6 +477,9 @@ impl OrganizerNode {
                 && env.sender == crate::channels::logic_id(self.index)
             {
                 self.f_d = Vec3::new(w.f_d[0], w.f_d[1], w.f_d[2]);
+                if w.progress.is_finite() {
+                    self.progress = w.progress;
+                }
                 self.lookahead = w
                     .lookahead
                     .iter()
@@ -366,7 +487,9 @@ impl OrganizerNode {
                     .collect();
             }
         }
+        let restamp = self.peers.restamp_on_receipt.then_some(t);
         while let Some(env) = self.rx_status.try_recv() {
+            super::robot::file_status(&mut self.team, env.clone(), restamp);
             if let Message::RobotStatus(s) = env.msg
                 && crate::channels::is_robot_node(env.sender, s.robot)
                 && let Some(m) = self.modes.get_mut(s.robot as usize)
@@ -380,6 +503,18 @@ impl OrganizerNode {
                     }
                     self.watch_progress(t, &s);
                 }
+            }
+        }
+        if self.too_few {
+            return None;
+        }
+        if self
+            .view
+            .update(self.index, &self.team, t, self.peers.silent_peer_timeout)
+        {
+            self.on_view_change(now);
+            if self.too_few {
+                return None;
             }
         }
         let mut out = Vec::new();

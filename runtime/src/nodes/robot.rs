@@ -5,7 +5,7 @@ use crate::channels;
 use comms::{Bus, Message, Receiver, RobotStatusMsg, StandstillMsg};
 use control::robot::{RobotController, TickReport};
 use hal::{RobotHal, Time};
-use safety::ExternalSource;
+use safety::{ExternalSource, StandstillReason};
 
 /// How a node treats its teammates' statuses when they come from other processes (over LCM);
 /// the in-process run uses the defaults, which leave its behaviour unchanged.
@@ -14,8 +14,9 @@ pub struct PeerOptions {
     /// Stamp a teammate's status with this node's clock on receipt instead of trusting the
     /// sender's stamp (other processes have other clocks).
     pub restamp_on_receipt: bool,
-    /// A teammate heard from before that stays silent this long latches a standstill naming it,
-    /// in every mode, s (`team::peer_timeout_s` derives it from the network); `None` = no watch.
+    /// A teammate heard from before that stays silent this long leaves the team's view, in
+    /// every mode, s (`team::peer_timeout_s` derives it from the network); `None` = no watch
+    /// (the team is fixed).
     pub silent_peer_timeout: Option<f64>,
 }
 
@@ -61,6 +62,11 @@ pub struct RobotNode<H> {
     rx_stop: Box<dyn Receiver>,
     team: Vec<Option<RobotStatusMsg>>,
     announced_standstill: bool,
+    view: crate::view::View,
+    /// The formation this robot held when the view last changed: it was made for robots that
+    /// are gone, so the robot does not push in it (it holds until its organizer assigns it a
+    /// place in a formation of the new view).
+    stale_formation: Option<u64>,
 }
 
 impl<H: RobotHal> RobotNode<H> {
@@ -83,6 +89,8 @@ impl<H: RobotHal> RobotNode<H> {
             bus,
             team: vec![None; n],
             announced_standstill: false,
+            view: crate::view::View::full(n),
+            stale_formation: None,
         })
     }
 
@@ -96,11 +104,25 @@ impl<H: RobotHal> RobotNode<H> {
         &mut self.hal
     }
 
-    /// The teammate (index) whose status is older than the silent-peer timeout, if any.
-    fn silent_peer(&self, now: Time) -> Option<usize> {
-        let limit = self.peers.silent_peer_timeout?;
-        // Every mode: a robot that dies while the team navigates is noticed as well.
-        crate::team::silent_peer(self.index, &self.team, now.as_secs_f64(), limit)
+    /// The team as this node sees it.
+    pub fn view(&self) -> &crate::view::View {
+        &self.view
+    }
+
+    /// Latches a standstill for `reason` decided by the team's organization (too few robots
+    /// left, say) and announces it, so every agent stops.
+    pub fn stand_still(&mut self, reason: StandstillReason, now: Time) {
+        self.ctrl.trip_standstill(reason, now);
+        if !self.announced_standstill {
+            self.announced_standstill = true;
+            let _ = self.bus.publish(
+                channels::STANDSTILL,
+                Message::Standstill(StandstillMsg {
+                    source: self.bus.id(),
+                    reason: reason.to_string(),
+                }),
+            );
+        }
     }
 
     /// One 100 Hz tick at `now`.
@@ -123,29 +145,33 @@ impl<H: RobotHal> RobotNode<H> {
         while let Some(env) = self.rx_status.try_recv() {
             file_status(&mut self.team, env, restamp);
         }
-        if let Some(peer) = self.silent_peer(now)
-            && !self.announced_standstill
-        {
-            tracing::warn!(robot = self.index, peer, "teammate silent: standstill");
-            self.ctrl
-                .request_standstill(ExternalSource::Peer { robot: peer as u32 }, now);
-            // A requested standstill is latched before the tick, so the tick does not report
-            // it: announce it here, so every agent stops (the paper's standstill command).
-            self.announced_standstill = true;
-            let _ = self.bus.publish(
-                channels::STANDSTILL,
-                Message::Standstill(StandstillMsg {
-                    source: self.bus.id(),
-                    reason: format!("robot {peer} silent for more than the peer timeout"),
-                }),
-            );
-        }
-        let ready = crate::team::team_ready(
+        // A teammate silent past the timeout leaves the team (every mode: a robot that dies
+        // while the team navigates leaves as well); the others re-form without it.
+        if self.view.update(
             self.index,
-            self.ctrl.status(),
             &self.team,
             now.as_secs_f64(),
-        );
+            self.peers.silent_peer_timeout,
+        ) {
+            tracing::warn!(
+                robot = self.index,
+                members = ?self.view.members(),
+                epoch = self.view.epoch(),
+                "teammate silent: it leaves the team"
+            );
+            self.stale_formation = self.ctrl.status().formation_id;
+        }
+        let fresh = self
+            .stale_formation
+            .is_none_or(|f| self.ctrl.status().formation_id != Some(f));
+        let ready = fresh
+            && crate::team::team_ready(
+                self.index,
+                self.ctrl.status(),
+                &self.team,
+                self.view.members(),
+                now.as_secs_f64(),
+            );
         self.ctrl.set_team_ready(ready);
         let mut give_way = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];
         let mut standing = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];

@@ -1,0 +1,66 @@
+//! Whether the robots left after robots leave the team can finish the path: organization's
+//! robots-needed search (what `cotransport robots-needed` runs on the whole path) on the part of
+//! the path still ahead of the object. The organizer nodes call it when their view changes.
+
+use anyhow::Result;
+use organization::{RobotsNeededError, RobotsNeededInput, robots_needed};
+use runtime::nodes::organizer::TeamSizeCheck;
+use scenario::Scenario;
+
+/// Spacing of the path's wrench samples, m (as `cotransport robots-needed`).
+const SAMPLE_SPACING: f64 = 0.02;
+
+/// The check for scenario `s`: given the robots left and the object's progress (fraction of the
+/// path), `Some(need)` when they cannot exert every wrench of the rest of the path. `need` is
+/// the least count that can (searched up to the scenario's team size); when even the whole team
+/// could not, it is one more than the team, a lower bound.
+pub fn team_size_check(s: &Scenario) -> Result<TeamSizeCheck> {
+    let path = s.logic_path()?;
+    let length = path.length();
+    let wrenches =
+        control::logic::demanded_wrenches(&path, &s.logic, &s.object_load()?, SAMPLE_SPACING);
+    let set = s.feasible_set()?;
+    let cfg = s.organizer_config()?;
+    let (team, f_max, d_min, seed) = (
+        s.robots.count,
+        s.robots.max_force,
+        s.robots.min_distance,
+        s.seed,
+    );
+    Ok(Box::new(move |have: usize, progress: f64| {
+        // The part still ahead: the sample at or just behind the object's progress onwards.
+        let at = if progress.is_finite() {
+            progress.clamp(0.0, 1.0) * length
+        } else {
+            0.0
+        };
+        let first = wrenches.iter().rposition(|(s, _)| *s <= at).unwrap_or(0);
+        let ahead: Vec<_> = wrenches[first..].iter().map(|(_, w)| *w).collect();
+        if have == 0 {
+            return Some(1);
+        }
+        if ahead.is_empty() || have > geometry::MAX_GENERATORS {
+            return None;
+        }
+        let input = RobotsNeededInput {
+            set: &set,
+            wrenches: &ahead,
+            f_max,
+            d_min,
+            margin: cfg.problem.required_margin,
+            seed,
+            n_range: have..=team.max(have),
+        };
+        match robots_needed(&input, &cfg) {
+            Ok(plan) if plan.n <= have => None,
+            Ok(plan) => Some(plan.n),
+            Err(RobotsNeededError::NotEnough { n, .. }) => Some(n + 1),
+            Err(e) => {
+                // A malformed question (the scenario was validated, so this is a bug): do not
+                // stop the team on it.
+                tracing::error!(error = %e, "robots-needed check failed");
+                None
+            }
+        }
+    }))
+}
