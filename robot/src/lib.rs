@@ -43,10 +43,10 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-/// How long a teammate may stay silent while this robot is on the object, s. Statuses come at
-/// 100 Hz; 150 ms is 15 lost in a row, and with one 10 ms tick to notice, the robot latches a
-/// standstill within 200 ms of a teammate's death.
-pub const SILENT_PEER_TIMEOUT_S: f64 = 0.15;
+/// How long a teammate may stay silent before it leaves this robot's view of the team, s.
+/// Statuses come at 100 Hz; 150 ms is 15 lost in a row, and with one 10 ms tick to notice, a
+/// teammate's death is noticed within 200 ms. The organizer processes use the same value.
+pub const SILENT_PEER_TIMEOUT_S: f64 = runtime::team::MIN_PEER_TIMEOUT_S;
 
 /// Least staleness limit of the load cell of a simulated robot over LCM, s.
 pub const LCM_LOAD_CELL_MAX_AGE_S: f64 = 0.2;

@@ -297,6 +297,7 @@ pub fn simulate(
                 )?
             }
             Role::Negotiation(i) => {
+                let everyone = alive.clone();
                 let alive = alive[i].clone();
                 let oc = organizers[i].clone();
                 let log_c = log.clone();
@@ -310,7 +311,8 @@ pub fn simulate(
                         }
                         if let Some(a) = oc.borrow_mut().comm_tick(t) {
                             let mut l = log_c.borrow_mut();
-                            if i == 0 {
+                            // One organizer logs the team's formations: the first live one.
+                            if everyone.iter().position(|a| a.get()) == Some(i) {
                                 l.events.push(Event {
                                     t: t.as_secs_f64(),
                                     robot: None,

@@ -117,6 +117,10 @@ impl fmt::Display for TransitionReason {
             TransitionReason::TeamNotReady => f.write_str("a robot left its contact"),
             TransitionReason::FormationChanged => f.write_str("formation changed"),
             TransitionReason::BackedOff => f.write_str("backed off from the object"),
+            // The team's verdict reads as a sentence; the robot's own checks keep their data.
+            TransitionReason::Safety(r @ StandstillReason::TooFewRobots { .. }) => {
+                write!(f, "safety: {r}")
+            }
             TransitionReason::Safety(r) => write!(f, "safety: {r:?}"),
             TransitionReason::Cleared => f.write_str("standstill cleared"),
         }

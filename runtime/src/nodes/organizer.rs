@@ -97,8 +97,19 @@ pub struct OrganizerNode {
     /// Set once too few robots are left: the node stops organizing.
     too_few: bool,
     /// Where each robot was last tracked, W (a robot that left keeps its place taken).
-    last_seen: Vec<Option<Vec2>>,
+    places: Vec<Option<Vec2>>,
+    /// The newest tracked pose of the object and of every robot, with its capture time: a body
+    /// missing from one frame (a dropout) is planned with its last pose while that is recent.
+    last_seen: (Option<Seen>, Vec<Option<Seen>>),
 }
+
+/// A tracked pose and its capture time.
+type Seen = (Pose2, Time);
+
+/// A body missing from the newest frame is planned with its last tracked pose up to this old, s:
+/// at the navigation speed (0.25 m/s) a robot moves 5 cm in it, well inside the planner's margin,
+/// and one dropped frame no longer holds back a hand-over for a whole planning period.
+const LAST_POSE_MAX_AGE_S: f64 = 0.2;
 
 /// Construction parameters.
 pub struct OrganizerNodeParts {
@@ -206,7 +217,8 @@ impl OrganizerNode {
             progress: 0.0,
             team_size_check: None,
             too_few: false,
-            last_seen: vec![None; n],
+            places: vec![None; n],
+            last_seen: (None, vec![None; n]),
         })
     }
 
@@ -303,13 +315,33 @@ impl OrganizerNode {
         }
     }
 
-    /// Measured poses from the latest delivered tracking frame: object, robots.
+    /// Measured poses from the latest delivered tracking frame: object, robots — a body the
+    /// frame lacks with its last pose if that is at most [`LAST_POSE_MAX_AGE_S`] old.
     fn observe(&mut self, now: Time) -> Option<(Pose2, Vec<Option<Pose2>>)> {
         let f = self.tracking.latest(now);
         if f.delivered > now {
             return None;
         }
-        Some((f.object?, f.robots))
+        let recent = |seen: &Option<Seen>| {
+            seen.and_then(|(p, at)| (now.secs_since(at) <= LAST_POSE_MAX_AGE_S).then_some(p))
+        };
+        if let Some(o) = f.object {
+            self.last_seen.0 = Some((o, f.stamp));
+        }
+        let object = f.object.or_else(|| recent(&self.last_seen.0))?;
+        let robots = f
+            .robots
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let seen = self.last_seen.1.get_mut(i)?;
+                if let Some(p) = p {
+                    *seen = Some((*p, f.stamp));
+                }
+                p.or_else(|| recent(seen))
+            })
+            .collect();
+        Some((object, robots))
     }
 
     /// Periodic re-planning: run the plug-in, and start a negotiation round with a proposal.
@@ -355,7 +387,7 @@ impl OrganizerNode {
         let Some((object, robots)) = self.observe(now) else {
             return Ok(());
         };
-        for (seen, p) in self.last_seen.iter_mut().zip(&robots) {
+        for (seen, p) in self.places.iter_mut().zip(&robots) {
             if let Some(p) = p {
                 *seen = Some(p.position());
             }
@@ -411,7 +443,7 @@ impl OrganizerNode {
             .collect();
         // A robot that left stays where it stopped, often on the object: its place is taken.
         let occupied: Vec<Vec2> = self
-            .last_seen
+            .places
             .iter()
             .enumerate()
             .filter(|(i, _)| !self.view.contains(*i))
