@@ -75,7 +75,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
     };
     let plug_in = s.build_organizer(args.organizer, index as u32, seed)?;
     let object = s.object()?;
-    let node = OrganizerNode::new(OrganizerNodeParts {
+    let mut node = OrganizerNode::new(OrganizerNodeParts {
         index,
         n,
         organizer: plug_in,
@@ -91,6 +91,13 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
         min_hold: s.formation_min_hold,
         robot_modes: s.robot.modes.clone(),
     })?;
+    // The view rule of the robot processes (their `SILENT_PEER_TIMEOUT_S`), on receipt stamps:
+    // other processes have other clocks.
+    node.set_peer_options(runtime::nodes::robot::PeerOptions {
+        restamp_on_receipt: true,
+        silent_peer_timeout: Some(runtime::team::MIN_PEER_TIMEOUT_S),
+    });
+    node.set_team_size_check(crate::team_size::team_size_check(&s)?);
     let node = std::cell::RefCell::new(node);
     let resend = bus.clone();
     // This process's slice of the team's plan: the negotiation and the planning of organizer i,
