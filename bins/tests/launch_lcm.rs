@@ -8,6 +8,7 @@
 //! still within 200 ms. The path error is compared with the in-process run of the same scenario.
 #![cfg(feature = "lcm")]
 
+use control::robot::Mode;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -182,7 +183,7 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
 }
 
 #[test]
-fn a_killed_robot_makes_the_others_stand_still_within_200_ms() {
+fn a_killed_robot_makes_the_others_stop_pushing_within_200_ms_and_too_few_stop() {
     if !lcm_available() {
         return;
     }
@@ -211,42 +212,49 @@ fn a_killed_robot_makes_the_others_stand_still_within_200_ms() {
     );
     let events = runlog::recording::read_events(&out.join("run.lcmlog")).unwrap();
     let status_ch = format!("{prefix}ROBOT_STATUS");
+    let statuses: Vec<(i64, u64, comms::RobotStatusMsg)> = events
+        .iter()
+        .filter(|e| e.channel == status_ch)
+        .filter_map(|e| match comms::wire::decode_message(&e.data) {
+            Ok((h, comms::Message::RobotStatus(s))) => Some((e.utime, h.seq, s)),
+            _ => None,
+        })
+        .collect();
+    // The newest status's first arrival (the flood repeats packets later).
     let mut last_of_1: Option<(u64, i64)> = None;
-    let mut first_stop = [None::<i64>; 4];
-    for e in &events {
-        if e.channel != status_ch {
-            continue;
-        }
-        let Ok((h, comms::Message::RobotStatus(s))) = comms::wire::decode_message(&e.data) else {
-            continue;
-        };
-        let r = s.robot as usize;
-        if r == 1 {
-            // The newest status's first arrival (the flood repeats packets later).
-            if last_of_1.is_none_or(|(seq, _)| h.seq > seq) {
-                last_of_1 = Some((h.seq, e.utime));
-            }
-        } else if s.mode == 6 && first_stop[r].is_none() {
-            first_stop[r] = Some(e.utime);
+    for (utime, seq, s) in &statuses {
+        if s.robot == 1 && last_of_1.is_none_or(|(newest, _)| *seq > newest) {
+            last_of_1 = Some((*seq, *utime));
         }
     }
     let dead = last_of_1
         .expect("robot 1 sent statuses before it was killed")
         .1;
-    for r in [0, 2, 3] {
-        let stop = first_stop[r].unwrap_or_else(|| panic!("robot {r} never stood still"));
+    // Robot 1 leaves the others' view once silent past the peer timeout: they stop pushing
+    // (Push → Contact, holding) until the team re-forms without it — or, as here, stand still
+    // for good when the rest of the path needs more robots than are left.
+    for r in [0u32, 2, 3] {
+        let stop = statuses
+            .iter()
+            .find(|(utime, _, s)| s.robot == r && *utime > dead && s.mode != Mode::Push.code())
+            .map(|(utime, _, _)| *utime)
+            .unwrap_or_else(|| panic!("robot {r} never stopped pushing"));
         let ms = (stop - dead) as f64 / 1000.0;
-        eprintln!("robot {r}: standstill {ms:.0} ms after robot 1's last status");
+        eprintln!("robot {r}: stopped pushing {ms:.0} ms after robot 1's last status");
         assert!(
             (0.0..=200.0).contains(&ms),
-            "robot {r} stood still {ms} ms after robot 1 fell silent"
+            "robot {r} stopped pushing {ms} ms after robot 1 fell silent"
         );
     }
     let log: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("log.json")).unwrap()).unwrap();
     assert_eq!(log["outcome"]["success"], false);
     let reason = log["outcome"]["reason"].as_str().unwrap();
-    assert!(reason.contains("robot 1 silent"), "{reason}");
+    // lcm-short needs all four of its robots (`cotransport robots-needed`).
+    assert!(
+        reason.contains("too few robots: need 4, have 3"),
+        "{reason}"
+    );
 }
 
 /// Publishes junk on every channel of the run until `stop` (random bytes, a truncated message,
