@@ -1,38 +1,63 @@
-//! The team's membership view: which robots are still in the team, and how many have left (the
-//! epoch). Every node (robot and organizer, in any process) computes it with the same pure rule
-//! from the statuses it hears, so nodes that hear the same silence agree on the view without
-//! exchanging it.
+//! The team's membership view: which robots are in the team, and whether this node's side of
+//! the network holds a majority of it. Every node (robot and organizer, in any process) computes
+//! it with the same pure rule from the statuses it hears, so nodes that hear the same silence
+//! agree on the view without exchanging it.
 //!
-//! The rule: a member other than the node's own robot whose newest status is older than the peer
-//! timeout leaves, for good (no rejoin yet). A robot never heard from does not leave: at start-up
-//! nobody has spoken yet. The epoch is the number of robots that have left, a function of the
-//! member set alone, so two nodes that saw two robots leave in one tick or in two still agree.
+//! The rule, applied on every tick to the statuses heard:
+//! - A robot is *present* when its newest status is at most the peer timeout old. A member
+//!   never heard from counts as present (at start-up nobody has spoken yet); the node's own robot
+//!   always does.
+//! - **Quorum**: the present members must be more than half of the view. Then every member not
+//!   present leaves, and every robot outside the view that is present again (a robot that
+//!   restarted, the far side of a healed partition) rejoins: the new view is the present robots.
+//! - Without quorum the view is kept as it is and the node has no quorum: its robot stands still
+//!   and its organizer does not organize, until enough of the view is heard again. Under a
+//!   partition only the side holding a majority of the last view goes on (a tie stops both
+//!   sides); the same rule makes a node that hears nobody (its own link down) stand still
+//!   instead of carrying on alone. One robot lost at a time always leaves a majority
+//!   (n - 1 > n / 2 for n ≥ 3); half the team lost at once does not, and stops the rest.
+//!
+//! The view is a function of the member set alone, so two nodes that saw two robots leave in one
+//! tick or in two agree — as long as each step kept a majority.
 
 use comms::RobotStatusMsg;
 
-/// Members (robot indices, ascending) and epoch of the team as one node sees it.
+/// Members (robot indices, ascending) of the team as one node sees it, and whether that node's
+/// side of the network holds a majority of them.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct View {
     members: Vec<usize>,
     team_size: usize,
+    quorum: bool,
+}
+
+/// What one [`View::update`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ViewUpdate {
+    /// The member set changed (robots left or rejoined).
+    pub changed: bool,
+    /// The quorum was lost or regained.
+    pub quorum_changed: bool,
 }
 
 impl View {
-    /// The whole team of `n` robots, epoch 0.
+    /// The whole team of `n` robots.
     pub fn full(n: usize) -> Self {
         Self {
             members: (0..n).collect(),
             team_size: n,
+            quorum: true,
         }
     }
 
-    /// Robot indices still in the team, ascending: a robot's position in this list is its place
-    /// in the negotiation (slot assignment), never its index.
+    /// Robot indices in the team, ascending: a robot's position in this list is its place in
+    /// the negotiation (slot assignment), never its index.
     pub fn members(&self) -> &[usize] {
         &self.members
     }
 
-    /// How many robots have left the team since the start.
+    /// How many of the team's robots are outside the view (a function of the member set, so
+    /// nodes with the same view report the same number).
     pub fn epoch(&self) -> u64 {
         (self.team_size - self.members.len()) as u64
     }
@@ -42,29 +67,103 @@ impl View {
         self.members.binary_search(&i).is_ok()
     }
 
-    /// Applies the rule for node `me` at `now_s` to the statuses heard (`team`, index = robot):
-    /// every other member heard from before and silent for longer than `timeout_s` leaves. A NaN
-    /// stamp or timeout counts as silent (a broken clock never keeps a dead robot in). `None`:
-    /// no timeout, nobody leaves. True when the view changed.
+    /// Whether this node's side holds a majority of the view (else its robot stands still).
+    pub fn has_quorum(&self) -> bool {
+        self.quorum
+    }
+
+    /// How many members of the view this node hears (present, itself included), for the
+    /// standstill's reason.
+    pub fn present_count(
+        &self,
+        me: usize,
+        team: &[Option<RobotStatusMsg>],
+        now_s: f64,
+        timeout_s: f64,
+    ) -> usize {
+        self.members
+            .iter()
+            .filter(|&&i| i == me || present(team.get(i), now_s, timeout_s, true))
+            .count()
+    }
+
+    /// Applies the rule (module docs) for node `me` at `now_s` to the statuses heard (`team`,
+    /// index = robot). A NaN stamp or timeout counts as silent: a broken clock never keeps a
+    /// dead robot in. `None`: no timeout, the view never changes.
     pub fn update(
         &mut self,
         me: usize,
         team: &[Option<RobotStatusMsg>],
         now_s: f64,
         timeout_s: Option<f64>,
-    ) -> bool {
+    ) -> ViewUpdate {
         let Some(timeout_s) = timeout_s else {
-            return false;
+            return ViewUpdate::default();
         };
-        let before = self.members.len();
-        self.members.retain(|&i| {
-            let Some(Some(s)) = team.get(i) else {
-                return true;
+        let heard = self.present_count(me, team, now_s, timeout_s);
+        let quorum = 2 * heard > self.members.len();
+        let quorum_changed = quorum != self.quorum;
+        self.quorum = quorum;
+        if !quorum {
+            return ViewUpdate {
+                changed: false,
+                quorum_changed,
             };
-            let heard_within = (now_s - s.stamp) <= timeout_s;
-            i == me || heard_within
-        });
-        self.members.len() != before
+        }
+        let next: Vec<usize> = (0..self.team_size)
+            .filter(|&i| i == me || present(team.get(i), now_s, timeout_s, self.contains(i)))
+            .collect();
+        let changed = next != self.members;
+        self.members = next;
+        ViewUpdate {
+            changed,
+            quorum_changed,
+        }
+    }
+}
+
+/// One line for a view change from `old` to `new`, for logs and reports: who left, who
+/// rejoined, or that the quorum was lost or regained.
+pub fn describe(old: &View, new: &View) -> String {
+    let left: Vec<usize> = old
+        .members()
+        .iter()
+        .copied()
+        .filter(|&i| !new.contains(i))
+        .collect();
+    let joined: Vec<usize> = new
+        .members()
+        .iter()
+        .copied()
+        .filter(|&i| !old.contains(i))
+        .collect();
+    let mut parts = Vec::new();
+    if !left.is_empty() {
+        parts.push(format!("robots {left:?} left"));
+    }
+    if !joined.is_empty() {
+        parts.push(format!("robots {joined:?} rejoined"));
+    }
+    match (old.has_quorum(), new.has_quorum()) {
+        (true, false) => parts.push("no majority of the view heard: holding".into()),
+        (false, true) => parts.push("a majority heard again: resuming".into()),
+        _ => {}
+    }
+    format!("{}; members {:?}", parts.join(", "), new.members())
+}
+
+/// Whether a robot whose newest status is `status` counts as present at `now_s`. A robot never
+/// heard from counts as `unheard` says (present while it is a member at start-up; absent when
+/// it is outside the view).
+fn present(
+    status: Option<&Option<RobotStatusMsg>>,
+    now_s: f64,
+    timeout_s: f64,
+    unheard: bool,
+) -> bool {
+    match status {
+        Some(Some(s)) => (now_s - s.stamp) <= timeout_s,
+        _ => unheard,
     }
 }
 
@@ -91,42 +190,105 @@ mod tests {
     }
 
     #[test]
-    fn a_member_silent_past_the_timeout_leaves_for_good() {
+    fn a_member_silent_past_the_timeout_leaves_and_rejoins_when_heard_again() {
         let mut v = View::full(4);
         // Robot 1 last heard at 9.0, the others at 9.95; robot 3 never heard.
         let mut team = vec![heard(9.95), heard(9.0), heard(9.95), None];
-        assert!(
-            !v.update(0, &team, 10.0, Some(1.0)),
+        assert_eq!(
+            v.update(0, &team, 10.0, Some(1.0)),
+            ViewUpdate::default(),
             "1.0 s exactly is not past"
         );
-        assert!(v.update(0, &team, 10.01, Some(1.0)));
+        assert!(v.update(0, &team, 10.01, Some(1.0)).changed);
         assert_eq!((v.members(), v.epoch()), (&[0, 2, 3][..], 1));
-        assert!(!v.contains(1) && v.contains(3));
-        // Robot 1 speaks again: it stays out (no rejoin).
+        assert!(!v.contains(1) && v.contains(3) && v.has_quorum());
+        // Robot 1 speaks again (it restarted): it rejoins at the next update.
         team[1] = heard(10.0);
-        assert!(!v.update(0, &team, 10.02, Some(1.0)));
-        assert_eq!(v.members(), &[0, 2, 3]);
-        // No timeout: nobody leaves.
-        assert!(!v.update(0, &team, 1e9, None));
+        assert!(v.update(0, &team, 10.02, Some(1.0)).changed);
+        assert_eq!((v.members(), v.epoch()), (&[0, 1, 2, 3][..], 0));
+        // No timeout: the view never changes.
+        assert_eq!(v.update(0, &team, 1e9, None), ViewUpdate::default());
+        assert_eq!(v.members(), &[0, 1, 2, 3]);
     }
 
     #[test]
-    fn the_own_robot_never_leaves_and_nan_counts_as_silent() {
-        let mut v = View::full(3);
-        let team = vec![heard(0.0), heard(f64::NAN), heard(5.0)];
-        assert!(v.update(0, &team, 5.0, Some(1.0)));
-        assert_eq!(v.members(), &[0, 2]);
+    fn only_the_side_with_a_majority_of_the_last_view_goes_on() {
+        // Five robots split {0, 1} | {2, 3, 4} at t = 10 (statuses across stop at 10.0).
+        let now = 11.5;
+        let near = |me: usize, i: usize| (me < 2) == (i < 2);
+        for me in 0..5 {
+            let team: Vec<_> = (0..5)
+                .map(|i| heard(if near(me, i) { now } else { 10.0 }))
+                .collect();
+            let mut v = View::full(5);
+            let u = v.update(me, &team, now, Some(1.0));
+            if me < 2 {
+                assert_eq!(v.members(), &[0, 1, 2, 3, 4], "the minority keeps its view");
+                assert!(!v.has_quorum() && u.quorum_changed && !u.changed);
+                assert_eq!(v.present_count(me, &team, now, 1.0), 2);
+            } else {
+                assert_eq!(v.members(), &[2, 3, 4], "the majority goes on without 0, 1");
+                assert!(v.has_quorum() && u.changed && !u.quorum_changed);
+            }
+        }
+        // A tie (2 | 2 of 4) stops both sides; healing gives the quorum back, same view.
+        let mut v = View::full(4);
+        let mut team = vec![heard(now), heard(now), heard(10.0), heard(10.0)];
+        v.update(0, &team, now, Some(1.0));
+        assert!(!v.has_quorum());
+        team[2] = heard(now + 0.1);
+        team[3] = heard(now + 0.1);
+        let u = v.update(0, &team, now + 0.1, Some(1.0));
+        assert!(v.has_quorum() && u.quorum_changed && !u.changed);
+        assert_eq!(v.members(), &[0, 1, 2, 3]);
+    }
+
+    #[test]
+    fn the_own_robot_is_always_present_and_nan_counts_as_silent() {
+        let mut v = View::full(4);
+        let team = vec![heard(0.0), heard(f64::NAN), heard(5.0), heard(5.0)];
+        assert!(v.update(0, &team, 5.0, Some(1.0)).changed);
+        assert_eq!(v.members(), &[0, 2, 3]);
         let mut w = View::full(3);
-        assert!(w.update(2, &team, 5.0, Some(f64::NAN)));
-        assert_eq!(w.members(), &[2], "a NaN timeout keeps nobody but oneself");
+        w.update(2, &team, 5.0, Some(f64::NAN));
+        assert!(
+            !w.has_quorum() && w.members() == [0, 1, 2],
+            "a NaN timeout hears nobody but oneself: no quorum, nobody leaves"
+        );
+    }
+
+    #[test]
+    fn a_change_reads_as_a_sentence() {
+        let full = View::full(4);
+        let mut v = View::full(4);
+        let team = vec![heard(5.0), heard(1.0), heard(5.0), heard(5.0)];
+        v.update(0, &team, 5.0, Some(1.0));
+        assert_eq!(describe(&full, &v), "robots [1] left; members [0, 2, 3]");
+        assert_eq!(
+            describe(&v, &full),
+            "robots [1] rejoined; members [0, 1, 2, 3]"
+        );
+        let mut held = View::full(4);
+        let alone = vec![heard(5.0), heard(1.0), heard(1.0), heard(1.0)];
+        held.update(0, &alone, 5.0, Some(1.0));
+        assert_eq!(
+            describe(&full, &held),
+            "no majority of the view heard: holding; members [0, 1, 2, 3]"
+        );
     }
 
     #[test]
     fn nodes_that_saw_departures_in_different_ticks_agree() {
-        let team = vec![heard(10.0), heard(1.0), heard(1.5)];
-        let mut at_once = View::full(3);
+        let team = vec![
+            heard(10.0),
+            heard(1.0),
+            heard(1.5),
+            heard(10.0),
+            heard(10.0),
+        ];
+        let mut at_once = View::full(5);
         at_once.update(0, &team, 10.0, Some(1.0));
-        let mut one_by_one = View::full(3);
+        let mut one_by_one = View::full(5);
         one_by_one.update(0, &team, 2.2, Some(1.0));
         assert_eq!(one_by_one.epoch(), 1);
         one_by_one.update(0, &team, 10.0, Some(1.0));

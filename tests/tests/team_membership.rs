@@ -67,3 +67,80 @@ fn l_circle_stops_when_one_of_its_three_robots_is_lost() {
         log.outcome.reason
     );
 }
+
+/// `scenarios/faults/network-partition.toml` (rect-square, a 2 s partition at 40 s) with
+/// `side` cut off from the other robots.
+fn rect_square_partitioned(side: &[usize]) -> Scenario {
+    let file =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/faults/network-partition.toml");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let text = text.replace("robots = [0, 1]", &format!("robots = {side:?}"));
+    let s = Scenario::from_toml_str(&text, &file.display().to_string()).unwrap();
+    s.validate().unwrap();
+    s
+}
+
+/// The view events of robot `i`, in order.
+fn views_of(log: &runlog::RunLog, i: usize) -> Vec<String> {
+    log.events
+        .iter()
+        .filter(|e| e.kind == "view" && e.robot == Some(i))
+        .map(|e| e.text.clone())
+        .collect()
+}
+
+#[test]
+fn under_a_partition_only_the_majority_goes_on_and_the_cut_off_robot_rejoins() {
+    let s = rect_square_partitioned(&[1]);
+    let log = simulate_run(&s, 1, organizer("force")).unwrap();
+    let m = Metrics::from_log(&log).unwrap();
+    // Robot 1 alone holds no majority of the view of four: it holds, then resumes.
+    assert_eq!(
+        views_of(&log, 1),
+        [
+            "no majority of the view heard: holding; members [0, 1, 2, 3]",
+            "a majority heard again: resuming; members [0, 1, 2, 3]"
+        ]
+    );
+    // The three on the other side go on without it and take it back once it is heard.
+    for i in [0, 2, 3] {
+        assert_eq!(
+            views_of(&log, i),
+            [
+                "robots [1] left; members [0, 2, 3]",
+                "robots [1] rejoined; members [0, 1, 2, 3]"
+            ],
+            "robot {i}"
+        );
+    }
+    // A formation of three while robot 1 was away, then of four again.
+    let slots: Vec<usize> = log
+        .events
+        .iter()
+        .filter(|e| e.kind == "formation" && e.t > 40.0)
+        .map(|e| e.text.matches(',').count() + 1)
+        .collect();
+    assert!(
+        slots.len() >= 2 && slots[0] == 3 && slots[1] == 4,
+        "{slots:?}"
+    );
+    assert!(m.success, "{}", log.outcome.reason);
+}
+
+#[test]
+fn a_tied_partition_holds_both_halves_until_it_heals() {
+    let s = rect_square_partitioned(&[0, 1]);
+    let log = simulate_run(&s, 1, organizer("force")).unwrap();
+    let m = Metrics::from_log(&log).unwrap();
+    for i in 0..4 {
+        assert_eq!(
+            views_of(&log, i),
+            [
+                "no majority of the view heard: holding; members [0, 1, 2, 3]",
+                "a majority heard again: resuming; members [0, 1, 2, 3]"
+            ],
+            "robot {i}"
+        );
+    }
+    assert!(m.success, "{}", log.outcome.reason);
+}

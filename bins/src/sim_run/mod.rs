@@ -301,6 +301,7 @@ pub fn simulate(
                 let alive = alive[i].clone();
                 let oc = organizers[i].clone();
                 let log_c = log.clone();
+                let mut seen_view = oc.borrow().view().clone();
                 exec.add_with_offset(
                     spec.role.name(),
                     spec.period,
@@ -309,7 +310,20 @@ pub fn simulate(
                         if !alive.get() {
                             return;
                         }
-                        if let Some(a) = oc.borrow_mut().comm_tick(t) {
+                        let adopted = oc.borrow_mut().comm_tick(t);
+                        // Each robot's view as its organizer sees it: under a partition they
+                        // differ, so every change is the robot's own event.
+                        let view = oc.borrow().view().clone();
+                        if view != seen_view {
+                            log_c.borrow_mut().events.push(Event {
+                                t: t.as_secs_f64(),
+                                robot: Some(i),
+                                kind: "view".into(),
+                                text: runtime::view::describe(&seen_view, &view),
+                            });
+                            seen_view = view;
+                        }
+                        if let Some(a) = adopted {
                             let mut l = log_c.borrow_mut();
                             // One organizer logs the team's formations: the first live one.
                             if everyone.iter().position(|a| a.get()) == Some(i) {

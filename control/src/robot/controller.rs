@@ -112,6 +112,8 @@ pub struct RobotController {
     waypoint: usize,
     wrench: Option<(Vec3, Time)>,
     team_ready: bool,
+    /// Told to hold still (wheels stopped, no latch) by the team's view: see [`Self::set_hold`].
+    held: bool,
     loop_timing: Option<LoopTiming>,
     object_shape_s: Vec<Vec2>,
     object_points_w: Vec<Vec2>,
@@ -208,6 +210,7 @@ impl RobotController {
             waypoint: 0,
             wrench: None,
             team_ready: false,
+            held: false,
             loop_timing: None,
             object_shape_s,
             object_points_w,
@@ -342,6 +345,13 @@ impl RobotController {
     /// Whether every robot of the formation is in contact near its target.
     pub fn set_team_ready(&mut self, ready: bool) {
         self.team_ready = ready;
+    }
+
+    /// Holds the robot still (wheels stopped, mode kept, nothing latched) while `hold` is true:
+    /// the team's view has no quorum on this robot's side of the network (runtime's view rule),
+    /// so it must not act on a team it cannot hear; it goes on where it was once it can.
+    pub fn set_hold(&mut self, hold: bool) {
+        self.held = hold;
     }
 
     /// Robots this one gives way to while navigating (their centres, world frame): typically
@@ -601,7 +611,7 @@ impl RobotController {
             ]
             .iter()
             .any(|t| t.is_some_and(|t| now.secs_since(t) > hold_s));
-        let wheels = if blind { None } else { wheels };
+        let wheels = if blind || self.held { None } else { wheels };
         let command = match wheels {
             Some(w) if mode != Mode::Standstill && mode != Mode::Idle => hal.set_wheel_speeds(w),
             _ => hal.stop(),

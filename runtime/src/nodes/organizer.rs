@@ -249,7 +249,7 @@ impl OrganizerNode {
             .all(|&i| self.modes.get(i) == Some(&RobotMode::Push))
     }
 
-    /// A robot left the view: negotiate among the members left, drop the formation (it was
+    /// The view changed (robots left or rejoined): negotiate among the members, drop the formation (it was
     /// made for the old count, and gives the gone robot a slot), and stop the team for good
     /// when the robots left cannot finish the path.
     fn on_view_change(&mut self, now: Time) {
@@ -547,14 +547,20 @@ impl OrganizerNode {
         if self.too_few {
             return None;
         }
-        if self
+        let update = self
             .view
-            .update(self.index, &self.team, t, self.peers.silent_peer_timeout)
-        {
+            .update(self.index, &self.team, t, self.peers.silent_peer_timeout);
+        if update.changed {
             self.on_view_change(now);
             if self.too_few {
                 return None;
             }
+        }
+        if !self.view.has_quorum() {
+            // This side holds no majority of the view: it does not organize (its robot holds)
+            // until enough of the team is heard again; what it hears meanwhile is stale then.
+            while self.rx_neg.try_recv().is_some() {}
+            return None;
         }
         let mut out = Vec::new();
         while let Some(env) = self.rx_neg.try_recv() {

@@ -146,25 +146,42 @@ impl<H: RobotHal> RobotNode<H> {
             file_status(&mut self.team, env, restamp);
         }
         // A teammate silent past the timeout leaves the team (every mode: a robot that dies
-        // while the team navigates leaves as well); the others re-form without it.
-        if self.view.update(
+        // while the team navigates leaves as well), one heard again rejoins; the others re-form.
+        // Without a majority of the view on this side of the network the robot holds.
+        let update = self.view.update(
             self.index,
             &self.team,
             now.as_secs_f64(),
             self.peers.silent_peer_timeout,
-        ) {
+        );
+        if update.changed {
             tracing::warn!(
                 robot = self.index,
                 members = ?self.view.members(),
-                epoch = self.view.epoch(),
-                "teammate silent: it leaves the team"
+                "team view changed: teammates left or rejoined"
             );
             self.stale_formation = self.ctrl.status().formation_id;
         }
+        if update.quorum_changed {
+            if self.view.has_quorum() {
+                tracing::warn!(
+                    robot = self.index,
+                    "majority of the view heard again: resuming"
+                );
+            } else {
+                tracing::warn!(
+                    robot = self.index,
+                    members = ?self.view.members(),
+                    "no majority of the view heard: holding"
+                );
+            }
+        }
+        self.ctrl.set_hold(!self.view.has_quorum());
         let fresh = self
             .stale_formation
             .is_none_or(|f| self.ctrl.status().formation_id != Some(f));
         let ready = fresh
+            && self.view.has_quorum()
             && crate::team::team_ready(
                 self.index,
                 self.ctrl.status(),
