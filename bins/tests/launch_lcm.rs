@@ -38,9 +38,18 @@ fn lcm_available() -> bool {
 }
 
 fn launch(out: &Path, prefix: &str, extra: &[&str]) -> std::process::Output {
+    launch_scenario(SCENARIO, out, prefix, extra)
+}
+
+fn launch_scenario(
+    scenario: &str,
+    out: &Path,
+    prefix: &str,
+    extra: &[&str],
+) -> std::process::Output {
     let out = Command::new(bin())
         .current_dir(manifest())
-        .args(["launch", SCENARIO, "--out"])
+        .args(["launch", scenario, "--out"])
         .arg(out)
         .args(["--prefix", prefix])
         .args(extra)
@@ -255,6 +264,32 @@ fn a_killed_robot_makes_the_others_stop_pushing_within_200_ms_and_too_few_stop()
         reason.contains("too few robots: need 4, have 3"),
         "{reason}"
     );
+}
+
+/// tests/scenarios/lcm-partition.toml cuts robots 0, 1 off from 2, 3 for 1.5 s: over LCM each
+/// robot's endpoints drop what crosses the cut (on the world's clock). Neither half holds a
+/// majority of the view of four, so every robot holds until the cut heals, then all go on.
+#[test]
+fn a_tied_partition_over_lcm_holds_every_robot_until_it_heals() {
+    if !lcm_available() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let prefix = format!("LP{}/", std::process::id());
+    let out = tmp.path().join("partition");
+    let o = launch_scenario("tests/scenarios/lcm-partition.toml", &out, &prefix, &[]);
+    assert!(o.status.success(), "launch failed");
+    for r in 0..4 {
+        let log = std::fs::read_to_string(out.join(format!("logs/robot-{r}.log"))).unwrap();
+        let held = log.find("no majority of the view heard: holding");
+        let resumed = log.find("majority of the view heard again: resuming");
+        assert!(
+            held.is_some() && resumed > held,
+            "robot {r} did not hold and resume:\n{log}"
+        );
+    }
+    let m = metrics(&out);
+    assert_eq!(m["success"], true, "{m}");
 }
 
 /// Publishes junk on every channel of the run until `stop` (random bytes, a truncated message,

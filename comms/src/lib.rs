@@ -17,6 +17,7 @@ pub mod inproc;
 #[cfg(feature = "lcm")]
 pub mod lcm;
 pub mod message;
+pub mod receive_faults;
 pub mod robot_io;
 pub mod runtime;
 pub mod schedule;

@@ -81,6 +81,12 @@ pub fn is_logic(sender: RobotId) -> bool {
 }
 /// Bus id of the world process (plant, load cells, motion capture).
 pub const WORLD_ID: RobotId = 2000;
+
+/// Every bus id that speaks for robot `index` (its organizer, its node, its logic replica): the
+/// participants a network fault naming the robot applies to.
+pub fn participants_of(index: usize) -> Vec<RobotId> {
+    vec![organizer_id(index), robot_node_id(index), logic_id(index)]
+}
 /// Bus id of the launcher's recorder.
 pub const RECORDER_ID: RobotId = 3000;
 

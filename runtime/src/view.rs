@@ -6,30 +6,45 @@
 //! The rule, applied on every tick to the statuses heard:
 //! - A robot is *present* when its newest status is at most the peer timeout old. A member
 //!   never heard from counts as present (at start-up nobody has spoken yet); the node's own robot
-//!   always does.
-//! - **Quorum**: the present members must be more than half of the view. Then every member not
-//!   present leaves, and every robot outside the view that is present again (a robot that
-//!   restarted, the far side of a healed partition) rejoins: the new view is the present robots.
-//! - Without quorum the view is kept as it is and the node has no quorum: its robot stands still
-//!   and its organizer does not organize, until enough of the view is heard again. Under a
-//!   partition only the side holding a majority of the last view goes on (a tie stops both
-//!   sides); the same rule makes a node that hears nobody (its own link down) stand still
-//!   instead of carrying on alone. One robot lost at a time always leaves a majority
-//!   (n - 1 > n / 2 for n ≥ 3); half the team lost at once does not, and stops the rest.
+//!   always does. The *heard set* is the present robots, members or not.
+//! - A heard set that differs from the view is a **pending change**: while one is pending the
+//!   view is *unsettled* (the robot does not push). It is decided once the heard set has stayed
+//!   the same for one more peer timeout — so robots that fall silent together (a partition, seen
+//!   over a real network a few status periods apart) are judged together, not one by one.
+//! - **Quorum**: if the present members are then more than half of the view, the heard set
+//!   becomes the view (silent members leave; robots outside it heard again — restarted, or back
+//!   from a healed partition — rejoin). Otherwise the view is kept and the node has no quorum:
+//!   its robot stands still and its organizer does not organize, until enough of the view is
+//!   heard again. Under a partition only the side holding a majority of the last view goes on (a
+//!   tie stops both sides); a node that hears nobody (its own link down) stands still instead of
+//!   carrying on alone. One robot lost at a time always leaves a majority (n − 1 > n/2 for
+//!   n ≥ 3); half the team lost at once does not, and stops the rest.
 //!
-//! The view is a function of the member set alone, so two nodes that saw two robots leave in one
-//! tick or in two agree — as long as each step kept a majority.
+//! The view is a function of the member set and the heard statuses, so two nodes that saw two
+//! robots leave in one tick or in two agree — as long as each step kept a majority.
 
 use comms::RobotStatusMsg;
 
 /// Members (robot indices, ascending) of the team as one node sees it, and whether that node's
-/// side of the network holds a majority of them.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// side of the network holds a majority of them. Two views are equal when their members and
+/// quorum are (a pending change is not part of what a view says).
+#[derive(Debug, Clone)]
 pub struct View {
     members: Vec<usize>,
     team_size: usize,
     quorum: bool,
+    /// The heard set that differs from the view, and since when it has been the same, s.
+    pending: Option<(Vec<usize>, f64)>,
 }
+
+impl PartialEq for View {
+    fn eq(&self, other: &Self) -> bool {
+        (&self.members, self.team_size, self.quorum)
+            == (&other.members, other.team_size, other.quorum)
+    }
+}
+
+impl Eq for View {}
 
 /// What one [`View::update`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -47,6 +62,7 @@ impl View {
             members: (0..n).collect(),
             team_size: n,
             quorum: true,
+            pending: None,
         }
     }
 
@@ -70,6 +86,12 @@ impl View {
     /// Whether this node's side holds a majority of the view (else its robot stands still).
     pub fn has_quorum(&self) -> bool {
         self.quorum
+    }
+
+    /// Whether no change is pending: every member is heard and nobody else (a robot does not
+    /// push while a teammate may be leaving or joining).
+    pub fn is_settled(&self) -> bool {
+        self.pending.is_none()
     }
 
     /// How many members of the view this node hears (present, itself included), for the
@@ -100,8 +122,30 @@ impl View {
         let Some(timeout_s) = timeout_s else {
             return ViewUpdate::default();
         };
-        let heard = self.present_count(me, team, now_s, timeout_s);
-        let quorum = 2 * heard > self.members.len();
+        let heard: Vec<usize> = (0..self.team_size)
+            .filter(|&i| i == me || present(team.get(i), now_s, timeout_s, self.contains(i)))
+            .collect();
+        if heard == self.members {
+            self.pending = None;
+            let quorum_changed = !self.quorum;
+            self.quorum = true;
+            return ViewUpdate {
+                changed: false,
+                quorum_changed,
+            };
+        }
+        let since = match &self.pending {
+            Some((set, since)) if *set == heard => *since,
+            _ => now_s,
+        };
+        // A NaN clock never decides a change (the view holds as it is, unsettled).
+        let decided = now_s - since >= timeout_s;
+        self.pending = Some((heard.clone(), since));
+        if !decided {
+            return ViewUpdate::default();
+        }
+        let present = self.members.iter().filter(|&&i| heard.contains(&i)).count();
+        let quorum = 2 * present > self.members.len();
         let quorum_changed = quorum != self.quorum;
         self.quorum = quorum;
         if !quorum {
@@ -110,13 +154,10 @@ impl View {
                 quorum_changed,
             };
         }
-        let next: Vec<usize> = (0..self.team_size)
-            .filter(|&i| i == me || present(team.get(i), now_s, timeout_s, self.contains(i)))
-            .collect();
-        let changed = next != self.members;
-        self.members = next;
+        self.members = heard;
+        self.pending = None;
         ViewUpdate {
-            changed,
+            changed: true,
             quorum_changed,
         }
     }
@@ -199,12 +240,27 @@ mod tests {
             ViewUpdate::default(),
             "1.0 s exactly is not past"
         );
-        assert!(v.update(0, &team, 10.01, Some(1.0)).changed);
+        assert!(v.is_settled());
+        // Silent: a pending change (no push), decided one more timeout later.
+        assert!(!v.update(0, &team, 10.01, Some(1.0)).changed);
+        assert!(!v.is_settled() && v.members() == [0, 1, 2, 3]);
+        for t in [10.02, 10.03] {
+            team[0] = heard(t);
+            team[2] = heard(t);
+            assert!(!v.update(0, &team, 10.5, Some(1.0)).changed);
+        }
+        assert!(v.update(0, &team, 11.01, Some(1.0)).changed);
         assert_eq!((v.members(), v.epoch()), (&[0, 2, 3][..], 1));
-        assert!(!v.contains(1) && v.contains(3) && v.has_quorum());
-        // Robot 1 speaks again (it restarted): it rejoins at the next update.
-        team[1] = heard(10.0);
-        assert!(v.update(0, &team, 10.02, Some(1.0)).changed);
+        assert!(!v.contains(1) && v.contains(3) && v.has_quorum() && v.is_settled());
+        // Robot 1 speaks again (it restarted): it rejoins one timeout later.
+        team[1] = heard(11.5);
+        team[0] = heard(11.5);
+        team[2] = heard(11.5);
+        assert!(!v.update(0, &team, 11.5, Some(1.0)).changed && !v.is_settled());
+        team[1] = heard(12.4);
+        team[0] = heard(12.4);
+        team[2] = heard(12.4);
+        assert!(v.update(0, &team, 12.5, Some(1.0)).changed);
         assert_eq!((v.members(), v.epoch()), (&[0, 1, 2, 3][..], 0));
         // No timeout: the view never changes.
         assert_eq!(v.update(0, &team, 1e9, None), ViewUpdate::default());
@@ -214,13 +270,14 @@ mod tests {
     #[test]
     fn only_the_side_with_a_majority_of_the_last_view_goes_on() {
         // Five robots split {0, 1} | {2, 3, 4} at t = 10 (statuses across stop at 10.0).
-        let now = 11.5;
+        let now = 12.5;
         let near = |me: usize, i: usize| (me < 2) == (i < 2);
         for me in 0..5 {
             let team: Vec<_> = (0..5)
                 .map(|i| heard(if near(me, i) { now } else { 10.0 }))
                 .collect();
             let mut v = View::full(5);
+            v.update(me, &team, 11.1, Some(1.0));
             let u = v.update(me, &team, now, Some(1.0));
             if me < 2 {
                 assert_eq!(v.members(), &[0, 1, 2, 3, 4], "the minority keeps its view");
@@ -234,27 +291,75 @@ mod tests {
         // A tie (2 | 2 of 4) stops both sides; healing gives the quorum back, same view.
         let mut v = View::full(4);
         let mut team = vec![heard(now), heard(now), heard(10.0), heard(10.0)];
+        v.update(0, &team, 11.1, Some(1.0));
         v.update(0, &team, now, Some(1.0));
         assert!(!v.has_quorum());
         team[2] = heard(now + 0.1);
         team[3] = heard(now + 0.1);
         let u = v.update(0, &team, now + 0.1, Some(1.0));
-        assert!(v.has_quorum() && u.quorum_changed && !u.changed);
+        assert!(v.has_quorum() && u.quorum_changed && !u.changed && v.is_settled());
         assert_eq!(v.members(), &[0, 1, 2, 3]);
+    }
+
+    /// Over a real network two robots cut off together fall silent a few status periods apart:
+    /// judged one by one, each step would keep a majority (4 → 3 → 2) and the minority would
+    /// go on. The pending change waits for the heard set to stay the same.
+    #[test]
+    fn robots_silenced_a_moment_apart_are_judged_together() {
+        let mut v = View::full(4);
+        let mut team = vec![heard(10.0), heard(10.0), heard(10.0), heard(10.02)];
+        let mut t = 10.0;
+        while t < 12.0 {
+            team[0] = heard(t);
+            team[1] = heard(t);
+            v.update(0, &team, t, Some(0.15));
+            t += 0.01;
+        }
+        assert_eq!(v.members(), &[0, 1, 2, 3]);
+        assert!(!v.has_quorum(), "2 of 4 heard: no majority");
     }
 
     #[test]
     fn the_own_robot_is_always_present_and_nan_counts_as_silent() {
         let mut v = View::full(4);
         let team = vec![heard(0.0), heard(f64::NAN), heard(5.0), heard(5.0)];
-        assert!(v.update(0, &team, 5.0, Some(1.0)).changed);
+        v.update(0, &team, 5.0, Some(1.0));
+        assert!(v.update(0, &team, 6.0, Some(1.0)).changed);
         assert_eq!(v.members(), &[0, 2, 3]);
         let mut w = View::full(3);
         w.update(2, &team, 5.0, Some(f64::NAN));
+        w.update(2, &team, 9.0, Some(f64::NAN));
         assert!(
-            !w.has_quorum() && w.members() == [0, 1, 2],
-            "a NaN timeout hears nobody but oneself: no quorum, nobody leaves"
+            !w.is_settled() && w.members() == [0, 1, 2],
+            "a NaN timeout hears nobody but oneself and decides nothing: no push"
         );
+        let mut x = View::full(3);
+        x.update(2, &team, f64::NAN, Some(1.0));
+        x.update(2, &team, f64::NAN, Some(1.0));
+        assert!(!x.is_settled(), "a NaN clock decides nothing");
+    }
+
+    #[test]
+    fn nodes_that_saw_departures_in_different_ticks_agree() {
+        let team = vec![
+            heard(10.0),
+            heard(1.0),
+            heard(3.5),
+            heard(10.0),
+            heard(10.0),
+        ];
+        let mut at_once = View::full(5);
+        at_once.update(0, &team, 9.0, Some(1.0));
+        at_once.update(0, &team, 10.0, Some(1.0));
+        let mut one_by_one = View::full(5);
+        let early = vec![heard(3.2), heard(1.0), heard(3.2), heard(3.2), heard(3.2)];
+        one_by_one.update(0, &early, 2.1, Some(1.0));
+        one_by_one.update(0, &early, 3.2, Some(1.0));
+        assert_eq!(one_by_one.epoch(), 1);
+        one_by_one.update(0, &team, 9.0, Some(1.0));
+        one_by_one.update(0, &team, 10.0, Some(1.0));
+        assert_eq!(at_once, one_by_one);
+        assert_eq!(at_once.epoch(), 2);
     }
 
     #[test]
@@ -263,6 +368,7 @@ mod tests {
         let mut v = View::full(4);
         let team = vec![heard(5.0), heard(1.0), heard(5.0), heard(5.0)];
         v.update(0, &team, 5.0, Some(1.0));
+        v.update(0, &team, 6.0, Some(1.0));
         assert_eq!(describe(&full, &v), "robots [1] left; members [0, 2, 3]");
         assert_eq!(
             describe(&v, &full),
@@ -271,28 +377,10 @@ mod tests {
         let mut held = View::full(4);
         let alone = vec![heard(5.0), heard(1.0), heard(1.0), heard(1.0)];
         held.update(0, &alone, 5.0, Some(1.0));
+        held.update(0, &alone, 6.0, Some(1.0));
         assert_eq!(
             describe(&full, &held),
             "no majority of the view heard: holding; members [0, 1, 2, 3]"
         );
-    }
-
-    #[test]
-    fn nodes_that_saw_departures_in_different_ticks_agree() {
-        let team = vec![
-            heard(10.0),
-            heard(1.0),
-            heard(1.5),
-            heard(10.0),
-            heard(10.0),
-        ];
-        let mut at_once = View::full(5);
-        at_once.update(0, &team, 10.0, Some(1.0));
-        let mut one_by_one = View::full(5);
-        one_by_one.update(0, &team, 2.2, Some(1.0));
-        assert_eq!(one_by_one.epoch(), 1);
-        one_by_one.update(0, &team, 10.0, Some(1.0));
-        assert_eq!(at_once, one_by_one);
-        assert_eq!(at_once.epoch(), 2);
     }
 }

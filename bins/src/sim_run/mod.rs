@@ -209,14 +209,8 @@ pub fn simulate(
     sim::hal_backend::lock(&world)
         .set_sensor_faults(faults.sensors.clone())
         .context("the scenario's sensor faults")?;
-    net.set_schedule(faults.network_schedule(|i| {
-        vec![
-            runtime::channels::organizer_id(i),
-            runtime::channels::robot_node_id(i),
-            runtime::channels::logic_id(i),
-        ]
-    }))
-    .map_err(|e| anyhow::anyhow!("the scenario's network faults: {e}"))?;
+    net.set_schedule(faults.network_schedule(runtime::channels::participants_of))
+        .map_err(|e| anyhow::anyhow!("the scenario's network faults: {e}"))?;
     let alive: Vec<Rc<Cell<bool>>> = (0..n).map(|_| Rc::new(Cell::new(true))).collect();
     let approach_period = robot_cfg
         .approach

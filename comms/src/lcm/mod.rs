@@ -71,6 +71,8 @@ pub struct LcmStats {
     pub delivered: u64,
     /// Messages dropped because a subscription's queue was full (its oldest go first).
     pub overflowed: u64,
+    /// Copies dropped by the scheduled network faults ([`LcmBus::set_receive_faults`]).
+    pub injected: u64,
 }
 
 impl LcmStats {
@@ -113,6 +115,9 @@ struct Shared {
     key: Option<RunKey>,
     run_id: Option<u32>,
     auth: Mutex<AuthFailures>,
+    /// Scheduled network faults applied on receipt, and the local clock they read.
+    faults: Mutex<Option<crate::receive_faults::ReceiveFaults>>,
+    started: std::time::Instant,
 }
 
 impl Shared {
@@ -190,6 +195,13 @@ impl Shared {
         if self.run_id.is_some_and(|r| run_id_of(header.session) != r) {
             stats.other_run += 1;
             return;
+        }
+        if let Some(f) = lock(&self.faults).as_mut() {
+            let local_s = self.started.elapsed().as_secs_f64();
+            if f.drops(header.sender, header.sent_at, local_s) {
+                stats.injected += 1;
+                return;
+            }
         }
         let verdict = lock(&self.filter).check(
             header.sender,
@@ -387,6 +399,8 @@ impl LcmBus {
             key,
             run_id: cfg.run_id,
             auth: Mutex::new(AuthFailures::default()),
+            faults: Mutex::new(None),
+            started: std::time::Instant::now(),
         });
         let stop = Arc::new(AtomicBool::new(false));
         let rx = Subscribed::new(receiver, &shared, cfg)?;
@@ -437,6 +451,13 @@ impl LcmBus {
     /// Replaces the clock that stamps `sent_at`, s (e.g. the robot's monotonic clock).
     pub fn set_clock(&mut self, clock: impl Fn() -> f64 + Send + 'static) {
         self.clock = Box::new(clock);
+    }
+
+    /// Applies scheduled network faults (partitions, loss bursts) to what this endpoint
+    /// receives from now on: the scenario's `[[faults]]` over a real network, where nothing
+    /// else simulates them ([`crate::receive_faults`]).
+    pub fn set_receive_faults(&mut self, faults: crate::receive_faults::ReceiveFaults) {
+        *lock(&self.shared.faults) = Some(faults);
     }
 
     /// This endpoint's session (incarnation) as sent in every header.

@@ -62,11 +62,31 @@ impl ProcessArgs {
 
     /// Opens an endpoint with id `id`, messages stamped with `clock`, signed with the run key
     /// if there is one.
+    ///
+    /// A robot's endpoints (organizer, node, logic) also apply the scenario's network faults
+    /// (partitions, loss bursts) to what they receive, on the world's clock
+    /// ([`comms::receive_faults`]): over LCM nothing else simulates them. The world's and the
+    /// recorder's endpoints do not (they are cameras and cables, not the robots' radio).
     pub fn open(&self, id: RobotId, clock: impl Fn() -> f64 + Send + 'static) -> Result<LcmBus> {
         let key = self.key()?.map(|(k, _)| k);
         let mut bus = LcmBus::with_key(id, &self.lcm(), key)
             .with_context(|| format!("opening LCM endpoint {id} on {}", self.url))?;
         bus.set_clock(clock);
+        if id != crate::channels::WORLD_ID && id != crate::channels::RECORDER_ID {
+            let s = self.scenario()?;
+            let schedule = s
+                .fault_plan()?
+                .network_schedule(crate::channels::participants_of);
+            if !(schedule.partitions.is_empty() && schedule.loss_bursts.is_empty()) {
+                let seed = self.seed.unwrap_or(s.seed) ^ (u64::from(id) << 32);
+                bus.set_receive_faults(comms::receive_faults::ReceiveFaults::new(
+                    schedule,
+                    id,
+                    crate::channels::WORLD_ID,
+                    seed,
+                ));
+            }
+        }
         Ok(bus)
     }
 

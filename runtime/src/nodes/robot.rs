@@ -182,6 +182,7 @@ impl<H: RobotHal> RobotNode<H> {
             .is_none_or(|f| self.ctrl.status().formation_id != Some(f));
         let ready = fresh
             && self.view.has_quorum()
+            && self.view.is_settled()
             && crate::team::team_ready(
                 self.index,
                 self.ctrl.status(),
