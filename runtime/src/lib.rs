@@ -14,6 +14,7 @@ pub mod executor;
 #[cfg(feature = "lcm")]
 pub mod lcm;
 pub mod nodes;
+pub mod obstruction;
 pub mod plan;
 pub mod rt;
 pub mod team;

@@ -107,6 +107,14 @@ pub enum StandstillReason {
         /// Robots left in the team.
         have: u32,
     },
+    /// A robot that left the team stands where the object's remaining path must pass: its body,
+    /// braked where it stopped, is in the way, and the team cannot push through it.
+    PathObstructed {
+        /// The robot in the way.
+        robot: u32,
+        /// Where along the path the object would reach it (fraction of the path's length).
+        progress: f64,
+    },
     /// Requested from outside.
     External(ExternalSource),
 }
@@ -124,6 +132,7 @@ impl StandstillReason {
             Self::Workspace { .. } => "Workspace",
             Self::PathError { .. } => "PathError",
             Self::TooFewRobots { .. } => "TooFewRobots",
+            Self::PathObstructed { .. } => "PathObstructed",
             Self::External(_) => "External",
         }
     }
@@ -164,6 +173,11 @@ impl std::fmt::Display for StandstillReason {
             Self::TooFewRobots { need, have } => {
                 write!(f, "too few robots: need {need}, have {have}")
             }
+            Self::PathObstructed { robot, progress } => write!(
+                f,
+                "path obstructed: lost robot {robot} stands where the object must pass ({:.0} % along the path)",
+                100.0 * progress
+            ),
             Self::External(src) => write!(f, "external standstill ({src:?})"),
         }
     }

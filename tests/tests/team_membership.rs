@@ -80,11 +80,12 @@ fn rect_square_partitioned(side: &[usize]) -> Scenario {
     s
 }
 
-/// The view events of robot `i`, in order.
+/// The view changes robot `i` saw, in order (not its waits for a robot in the object's way).
 fn views_of(log: &runlog::RunLog, i: usize) -> Vec<String> {
     log.events
         .iter()
         .filter(|e| e.kind == "view" && e.robot == Some(i))
+        .filter(|e| !e.text.contains("in the object's way"))
         .map(|e| e.text.clone())
         .collect()
 }
@@ -113,17 +114,29 @@ fn under_a_partition_only_the_majority_goes_on_and_the_cut_off_robot_rejoins() {
             "robot {i}"
         );
     }
-    // A formation of three while robot 1 was away, then of four again.
-    let slots: Vec<usize> = log
+    // While robot 1 was away the three either re-formed (a formation of three) or, with robot
+    // 1 held where the object must pass, waited for it; after it rejoined, four again.
+    let rejoined = log
         .events
         .iter()
-        .filter(|e| e.kind == "formation" && e.t > 40.0)
-        .map(|e| e.text.matches(',').count() + 1)
-        .collect();
-    assert!(
-        slots.len() >= 2 && slots[0] == 3 && slots[1] == 4,
-        "{slots:?}"
-    );
+        .find(|e| e.kind == "view" && e.text.contains("rejoined"))
+        .map(|e| e.t)
+        .unwrap();
+    let slots = |from: f64, to: f64| -> Vec<usize> {
+        log.events
+            .iter()
+            .filter(|e| e.kind == "formation" && e.t > from && e.t <= to)
+            .map(|e| e.text.matches(',').count() + 1)
+            .collect()
+    };
+    let away = slots(40.0, rejoined);
+    let waited = log
+        .events
+        .iter()
+        .any(|e| e.kind == "view" && e.text.contains("in the object's way"));
+    assert!(away.iter().all(|&k| k == 3), "{away:?}");
+    assert!(waited || !away.is_empty(), "neither re-formed nor waited");
+    assert_eq!(slots(rejoined, f64::INFINITY).first(), Some(&4));
     assert!(m.success, "{}", log.outcome.reason);
 }
 
@@ -143,4 +156,35 @@ fn a_tied_partition_holds_both_halves_until_it_heals() {
         );
     }
     assert!(m.success, "{}", log.outcome.reason);
+}
+
+/// Robot 1 dies on the object's top edge, braked where it stopped; the object's climb of the
+/// square's second leg would run into it. The team waits for it to rejoin, then says so —
+/// instead of pushing into its body until "no progress" (60 s) or the time limit.
+#[test]
+fn a_lost_robot_in_the_objects_way_stops_the_team_with_that_reason() {
+    let s = rect_square_losing(1);
+    let log = simulate_run(&s, 1, organizer("force")).unwrap();
+    let reason = &log.outcome.reason;
+    eprintln!(
+        "rect-square, robot 1 lost: {reason} at {:.1} s",
+        log.outcome.end_time
+    );
+    assert!(!log.outcome.success);
+    assert!(
+        reason.contains("path obstructed: lost robot 1 stands where the object must pass"),
+        "{reason}"
+    );
+    let lost = log
+        .events
+        .iter()
+        .find(|e| e.kind == "fault" && e.text.contains("robot 1 lost"))
+        .map(|e| e.t)
+        .unwrap();
+    let wait = runtime::nodes::organizer::REJOIN_WINDOW_S;
+    assert!(
+        log.outcome.end_time < lost + wait + 1.0,
+        "stopped {:.1} s after the loss",
+        log.outcome.end_time - lost
+    );
 }

@@ -150,6 +150,7 @@ pub fn simulate(
             silent_peer_timeout: peer_timeout,
         });
         node.set_team_size_check(crate::team_size::team_size_check(s)?);
+        node.set_obstruction_path(s.logic_path()?);
         organizers.push(Rc::new(RefCell::new(node)));
     }
     // Every robot's replica of the control logic, on the frames its robot sees.
@@ -296,6 +297,7 @@ pub fn simulate(
                 let oc = organizers[i].clone();
                 let log_c = log.clone();
                 let mut seen_view = oc.borrow().view().clone();
+                let mut seen_obstruction = None;
                 exec.add_with_offset(
                     spec.role.name(),
                     spec.period,
@@ -316,6 +318,22 @@ pub fn simulate(
                                 text: runtime::view::describe(&seen_view, &view),
                             });
                             seen_view = view;
+                        }
+                        let obstructed = oc.borrow().obstructed();
+                        if obstructed != seen_obstruction {
+                            if let Some(reason) = obstructed {
+                                log_c.borrow_mut().events.push(Event {
+                                    t: t.as_secs_f64(),
+                                    robot: Some(i),
+                                    kind: "view".into(),
+                                    text: format!(
+                                        "a robot that left is in the object's way ({reason}): \
+                                         waiting up to {} s for it to rejoin",
+                                        runtime::nodes::organizer::REJOIN_WINDOW_S
+                                    ),
+                                });
+                            }
+                            seen_obstruction = obstructed;
                         }
                         if let Some(a) = adopted {
                             let mut l = log_c.borrow_mut();

@@ -118,7 +118,10 @@ impl fmt::Display for TransitionReason {
             TransitionReason::FormationChanged => f.write_str("formation changed"),
             TransitionReason::BackedOff => f.write_str("backed off from the object"),
             // The team's verdict reads as a sentence; the robot's own checks keep their data.
-            TransitionReason::Safety(r @ StandstillReason::TooFewRobots { .. }) => {
+            TransitionReason::Safety(
+                r @ (StandstillReason::TooFewRobots { .. }
+                | StandstillReason::PathObstructed { .. }),
+            ) => {
                 write!(f, "safety: {r}")
             }
             TransitionReason::Safety(r) => write!(f, "safety: {r:?}"),

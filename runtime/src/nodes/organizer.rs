@@ -21,11 +21,16 @@ const REPLAN_INTERVAL: f64 = 3.0;
 /// looks for another formation, s.
 const UNPLANNED_GIVE_UP: f64 = 5.0;
 
+/// How long the team waits for a robot that left and stands in the object's way to come back
+/// (a healed partition, a restarted process) before it concludes the path is obstructed for
+/// good, s. A robot cut off or restarting speaks again within seconds; a dead one never does.
+pub const REJOIN_WINDOW_S: f64 = 10.0;
+
 /// How long the formation may fail the live wrench while pushing before it is replaced, s.
 const INFEASIBLE_GRACE: f64 = 2.0;
 
 /// Whether the robots left can finish the path: given how many are left and the object's
-/// progress along the path (arc parameter, m), `Some(need)` when they are too few (the remaining
+/// progress along the path (fraction of its length), `Some(need)` when they are too few (the remaining
 /// path needs `need`), `None` when they suffice. The binary builds it from the scenario's path
 /// (organization's robots-needed search over the path's remaining wrenches).
 pub type TeamSizeCheck = Box<dyn FnMut(usize, f64) -> Option<usize>>;
@@ -92,11 +97,19 @@ pub struct OrganizerNode {
     view: crate::view::View,
     /// How teammates' statuses are treated: restamping, the peer timeout of the view rule.
     peers: super::robot::PeerOptions,
-    /// The object's progress along the path, from the control logic's wrench messages, m.
+    /// The object's progress along the path (fraction of its length), from the control logic's
+    /// wrench messages.
     progress: f64,
     /// Judges whether the robots left can finish the path; `None`: never judged.
     team_size_check: Option<TeamSizeCheck>,
-    /// Set once too few robots are left: the node stops organizing.
+    /// The object's path, to judge whether a robot that left stands in its way; `None`: never
+    /// judged.
+    obstruction_path: Option<estimation::Path>,
+    /// A robot that left stands in the object's way: the verdict, and since when (s). The node
+    /// does not organize meanwhile, and latches the verdict after [`REJOIN_WINDOW_S`].
+    obstructed: Option<(safety::StandstillReason, f64)>,
+    /// Set once the team cannot finish (too few robots left, a path obstructed): the node stops
+    /// organizing.
     too_few: bool,
     /// Where each robot was last tracked, W (a robot that left keeps its place taken).
     places: Vec<Option<Vec2>>,
@@ -219,6 +232,8 @@ impl OrganizerNode {
             peers: super::robot::PeerOptions::default(),
             progress: 0.0,
             team_size_check: None,
+            obstruction_path: None,
+            obstructed: None,
             too_few: false,
             places: vec![None; n],
             last_seen: (None, vec![None; n]),
@@ -234,6 +249,18 @@ impl OrganizerNode {
     /// Sets the check of whether the robots left after a robot leaves can finish the path.
     pub fn set_team_size_check(&mut self, check: TeamSizeCheck) {
         self.team_size_check = Some(check);
+    }
+
+    /// Sets the object's path, so that when robots leave the node judges whether one of them
+    /// stands where the object must pass ([`crate::obstruction`]).
+    pub fn set_obstruction_path(&mut self, path: estimation::Path) {
+        self.obstruction_path = Some(path);
+    }
+
+    /// A robot that left stands in the object's way and the node waits for it to rejoin (up to
+    /// [`REJOIN_WINDOW_S`]): why it would stop the team.
+    pub fn obstructed(&self) -> Option<safety::StandstillReason> {
+        self.obstructed.map(|(reason, _)| reason)
     }
 
     /// The team as this node sees it.
@@ -273,23 +300,59 @@ impl OrganizerNode {
         self.infeasible_since = None;
         self.adopted_at = f64::NEG_INFINITY;
         let have = members.len();
-        let Some(need) = self
+        if let Some(need) = self
             .team_size_check
             .as_mut()
             .and_then(|check| check(have, self.progress))
-        else {
+        {
+            let reason = safety::StandstillReason::TooFewRobots {
+                need: need as u32,
+                have: have as u32,
+            };
+            self.stop_team(reason, now);
             return;
-        };
+        }
+        self.obstructed = self.obstruction().map(|reason| {
+            tracing::warn!(
+                robot = self.index,
+                %reason,
+                "waiting up to {REJOIN_WINDOW_S} s for the robot in the way to rejoin"
+            );
+            (reason, now.as_secs_f64())
+        });
+    }
+
+    /// A robot that left standing where the object must pass on the rest of its path.
+    fn obstruction(&self) -> Option<safety::StandstillReason> {
+        let path = self.obstruction_path.as_ref()?;
+        let left: Vec<(usize, Vec2)> = self
+            .places
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !self.view.contains(*i))
+            .filter_map(|(i, p)| p.map(|p| (i, p)))
+            .collect();
+        let o = crate::obstruction::first_obstruction(
+            path,
+            &self.shape,
+            self.nav.robot_radius,
+            self.progress,
+            &left,
+        )?;
+        Some(safety::StandstillReason::PathObstructed {
+            robot: o.body as u32,
+            progress: o.progress,
+        })
+    }
+
+    /// Latches this robot's standstill for a verdict of the team's organization and announces
+    /// it, so that every agent stops whoever noticed first; the node stops organizing.
+    fn stop_team(&mut self, reason: safety::StandstillReason, now: Time) {
         self.too_few = true;
-        let reason = safety::StandstillReason::TooFewRobots {
-            need: need as u32,
-            have: have as u32,
-        };
-        tracing::warn!(robot = self.index, need, have, "too few robots: standstill");
+        tracing::warn!(robot = self.index, %reason, "the team cannot finish: standstill");
         if let Err(e) = self.robot.stand_still(reason, now) {
             tracing::warn!(robot = self.index, error = %e, "standstill not handed to the robot");
         }
-        // Every agent stops (the paper's standstill command), whoever noticed first.
         let _ = self.bus.publish(
             channels::STANDSTILL,
             Message::Standstill(comms::StandstillMsg {
@@ -555,6 +618,14 @@ impl OrganizerNode {
             if self.too_few {
                 return None;
             }
+        }
+        if let Some((reason, since)) = self.obstructed {
+            // Not organizing round a body in the way; for good once it has not come back.
+            if t - since >= REJOIN_WINDOW_S {
+                self.stop_team(reason, now);
+            }
+            while self.rx_neg.try_recv().is_some() {}
+            return None;
         }
         if !self.view.has_quorum() {
             // This side holds no majority of the view: it does not organize (its robot holds)
