@@ -27,6 +27,7 @@ pub mod problem;
 pub mod progress_watch;
 pub mod registry;
 pub mod robots_needed;
+pub mod setup;
 pub mod team_plan;
 pub mod trajectory;
 
@@ -49,5 +50,6 @@ pub use registry::{OrganizationConfig, Registered, Registration};
 pub use robots_needed::{
     FormationSegment, RobotsNeeded, RobotsNeededError, RobotsNeededInput, robots_needed,
 };
+pub use setup::{SetupConfig, SetupPlanner};
 pub use team_plan::{TeamMember, TeamPlan, TeamPlanConfig, TeamPlanError, plan_team};
 pub use trajectory::Trajectory;

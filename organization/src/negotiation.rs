@@ -246,6 +246,15 @@ impl Negotiator {
         Ok(())
     }
 
+    /// Updates the robot's position (world, m) the candidate brings, keeping its proposal: a
+    /// robot that joins a round before it has a proposal of its own still says where it stands
+    /// (the assignment's travel and the team plan's starts are made from these positions).
+    pub fn set_position(&mut self, position: [f64; 2]) {
+        if position.iter().all(|v| v.is_finite()) {
+            self.candidate.position = position;
+        }
+    }
+
     /// Starts a new round (the highest seen + 1) with the current candidate.
     pub fn start_round(&mut self, now: f64) -> Vec<Message> {
         let next = if self.started {

@@ -109,6 +109,10 @@ pub struct Scenario {
     /// Navigation grid (the lab bounds and robot radius come from `[lab]` and `[robots]`).
     #[serde(default)]
     pub navigation: organization::navigation::NavConfig,
+    /// How the team sets up after adopting a formation (`[setup]`: the team planner or a lone
+    /// path per robot).
+    #[serde(default)]
+    pub setup: organization::SetupConfig,
     /// Re-planning period of each robot's organizer, s.
     #[serde(default = "default_organizer_period")]
     pub organizer_period: f64,

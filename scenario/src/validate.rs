@@ -161,6 +161,9 @@ impl Scenario {
         self.navigation
             .validate()
             .map_err(|e| ScenarioError::invalid("navigation", e.to_string()))?;
+        self.setup
+            .validate()
+            .map_err(|e| ScenarioError::invalid("setup", e.to_string()))?;
         self.organization
             .validate()
             .map_err(|e| ScenarioError::invalid("organization", e.to_string()))

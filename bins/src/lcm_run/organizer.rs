@@ -90,6 +90,11 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
         params: s.formation_params(),
         min_hold: s.formation_min_hold,
         robot_modes: s.robot.modes.clone(),
+        // The assignment message carries no times: over LCM each robot plans a path alone.
+        setup: organization::SetupConfig {
+            planner: organization::SetupPlanner::Lone,
+            ..s.setup.clone()
+        },
     })?;
     // The view rule of the robot processes (their `SILENT_PEER_TIMEOUT_S`), on receipt stamps:
     // other processes have other clocks.

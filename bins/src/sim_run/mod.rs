@@ -51,6 +51,18 @@ pub const NO_PROGRESS_LIMIT_S: f64 = 60.0;
 /// The advance along the path that restarts the no-progress count, m.
 pub const NO_PROGRESS_MIN_ADVANCE_M: f64 = 0.01;
 
+/// Logs what organizer `i` noted about the team's set-up (`setup` events).
+fn log_setup_notes(log: &mut RunLog, t: Time, i: usize, organizer: &mut OrganizerNode) {
+    for text in organizer.take_notes() {
+        log.events.push(Event {
+            t: t.as_secs_f64(),
+            robot: Some(i),
+            kind: "setup".into(),
+            text,
+        });
+    }
+}
+
 /// The simulator's motion capture as the nodes' tracking source.
 fn world_tracking(world: &SharedWorld) -> impl FnMut(Time) -> hal::TrackingFrame + use<> {
     let world = world.clone();
@@ -143,6 +155,7 @@ pub fn simulate(
             params: s.formation_params(),
             min_hold: s.formation_min_hold,
             robot_modes: s.robot.modes.clone(),
+            setup: s.setup.clone(),
         })?;
         // The same view rule as the robot nodes, on the same statuses.
         node.set_peer_options(PeerOptions {
@@ -309,7 +322,9 @@ pub fn simulate(
                         if !alive.get() {
                             return;
                         }
-                        if let Some(a) = oc.borrow_mut().comm_tick(t) {
+                        let adopted = oc.borrow_mut().comm_tick(t);
+                        log_setup_notes(&mut log_c.borrow_mut(), t, i, &mut oc.borrow_mut());
+                        if let Some(a) = adopted {
                             let mut l = log_c.borrow_mut();
                             // One organizer logs the team's formations: the first live one.
                             if everyone.iter().position(|a| a.get()) == Some(i) {
@@ -351,7 +366,9 @@ pub fn simulate(
                         if !alive.get() {
                             return;
                         }
-                        if let Err(e) = op.borrow_mut().plan_tick(t) {
+                        let r = op.borrow_mut().plan_tick(t);
+                        log_setup_notes(&mut log.borrow_mut(), t, i, &mut op.borrow_mut());
+                        if let Err(e) = r {
                             log.borrow_mut().events.push(Event {
                                 t: t.as_secs_f64(),
                                 robot: Some(i),

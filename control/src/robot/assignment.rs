@@ -3,9 +3,11 @@
 
 use crate::allocation::MAX_ROBOTS;
 use geometry::{ContactPoint, Vec2, Vec3};
+use hal::Time;
 
-/// Most waypoints of a navigation path.
-pub const MAX_WAYPOINTS: usize = 32;
+/// Most waypoints of a navigation path (or points of a timed trajectory: a team plan's
+/// trajectory with its waits has more corners than a lone path).
+pub const MAX_WAYPOINTS: usize = 64;
 
 /// One robot's slot in an agreed formation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,6 +28,76 @@ pub struct Assignment {
     pub waypoints: [Vec2; MAX_WAYPOINTS],
     /// Number of valid waypoints.
     pub n_waypoints: usize,
+    /// When the waypoints are a timed trajectory (a team plan's): when each is to be reached,
+    /// s from `Schedule::start`. `None`: a path, followed as fast as the robot may.
+    pub schedule: Option<Schedule>,
+}
+
+/// The times of a timed trajectory: waypoint k is to be reached at `start + times[k]`, and the
+/// robot is to move straight and at constant velocity in between (the team plan's promise to
+/// the other robots).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Schedule {
+    /// The plan's time zero on the robot's clock.
+    pub start: Time,
+    /// Per waypoint, s from `start`, strictly increasing.
+    pub times: [f64; MAX_WAYPOINTS],
+}
+
+impl Schedule {
+    /// The times of the first `n` waypoints.
+    pub fn times(&self, n: usize) -> &[f64] {
+        &self.times[..n.min(MAX_WAYPOINTS)]
+    }
+}
+
+/// The time in `[from, to]` (s) at which a timed trajectory (`points` reached at `times`) passes
+/// closest to `p` (the earliest of equally close ones). Allocation-free.
+pub fn closest_time(points: &[Vec2], times: &[f64], p: Vec2, from: f64, to: f64) -> f64 {
+    let n = points.len().min(times.len());
+    let mut best = (sample_trajectory(points, times, from).0 - p).norm();
+    let mut at = from;
+    for k in 1..n {
+        let (ta, tb) = (times[k - 1].max(from), times[k].min(to));
+        if tb <= ta {
+            continue;
+        }
+        let a = sample_trajectory(points, times, ta).0;
+        let b = sample_trajectory(points, times, tb).0;
+        let ab = b - a;
+        let len2 = ab.norm_squared();
+        let u = if len2 > 1e-18 {
+            ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let d = (a + ab * u - p).norm();
+        if d < best - 1e-9 {
+            best = d;
+            at = ta + (tb - ta) * u;
+        }
+    }
+    at
+}
+
+/// Where a timed trajectory (`points` reached at `times`, s) asks the robot to be at `t` and with
+/// what velocity: before the first time at the first point, after the last at the last, standing.
+/// Allocation-free (the 100 Hz loop calls it).
+pub fn sample_trajectory(points: &[Vec2], times: &[f64], t: f64) -> (Vec2, Vec2) {
+    let n = points.len().min(times.len());
+    if n == 0 {
+        return (Vec2::zeros(), Vec2::zeros());
+    }
+    let k = times[..n].partition_point(|ti| *ti <= t);
+    if k == 0 {
+        return (points[0], Vec2::zeros());
+    }
+    if k == n {
+        return (points[n - 1], Vec2::zeros());
+    }
+    let (a, ta, b, tb) = (points[k - 1], times[k - 1], points[k], times[k]);
+    let v = (b - a) / (tb - ta);
+    (a + v * (t - ta), v)
 }
 
 impl Assignment {
@@ -62,10 +134,48 @@ impl Assignment {
             target,
             waypoints: [Vec2::zeros(); MAX_WAYPOINTS],
             n_waypoints: kept.len(),
+            schedule: None,
         };
         a.columns[..n].copy_from_slice(columns);
         a.f_max[..n].copy_from_slice(f_max);
         a.waypoints[..kept.len()].copy_from_slice(kept);
+        Ok(a)
+    }
+
+    /// An assignment whose way there is a timed trajectory: `points[k]` (W) to be reached at
+    /// `start + times[k]` s. Errors (as text) as [`Assignment::new`], and when the trajectory
+    /// does not fit the capacity (a timed trajectory cannot be cut short) or its times are not
+    /// finite and strictly increasing.
+    #[allow(clippy::too_many_arguments)]
+    pub fn timed(
+        formation_id: u64,
+        slot: usize,
+        columns: &[Vec3],
+        f_max: &[f64],
+        target: ContactPoint,
+        points: &[Vec2],
+        times: &[f64],
+        start: Time,
+    ) -> Result<Self, String> {
+        if points.is_empty() || points.len() != times.len() || points.len() > MAX_WAYPOINTS {
+            return Err(format!(
+                "a timed trajectory of {} points and {} times (1 to {MAX_WAYPOINTS} of each)",
+                points.len(),
+                times.len()
+            ));
+        }
+        let increasing =
+            times.iter().all(|t| t.is_finite()) && times.windows(2).all(|w| w[1] > w[0]);
+        if !increasing {
+            return Err("trajectory times must be finite and strictly increasing".into());
+        }
+        let mut a = Self::new(formation_id, slot, columns, f_max, target, points)?;
+        let mut schedule = Schedule {
+            start,
+            times: [0.0; MAX_WAYPOINTS],
+        };
+        schedule.times[..times.len()].copy_from_slice(times);
+        a.schedule = Some(schedule);
         Ok(a)
     }
 
@@ -82,6 +192,11 @@ impl Assignment {
     /// Navigation waypoints.
     pub fn waypoints(&self) -> &[Vec2] {
         &self.waypoints[..self.n_waypoints]
+    }
+
+    /// The waypoint times of a timed trajectory, s from its schedule's start.
+    pub fn times(&self) -> Option<&[f64]> {
+        self.schedule.as_ref().map(|s| s.times(self.n_waypoints))
     }
 }
 

@@ -7,7 +7,7 @@
 //! the binaries wire messages to them. The approach MPC runs as a task of its own, linked by
 //! [`RobotController::approach_link`]. Nothing here allocates after construction.
 
-use super::assignment::{Assignment, reached_by_sliding};
+use super::assignment::{Assignment, closest_time, reached_by_sliding, sample_trajectory};
 use super::config::{RobotConfig, RobotConfigError};
 use super::mode::{Mode, ModeInputs, ModeMachine, Transition, TransitionReason};
 use super::mpc_switch::{ApproachEvent, MpcUsage, Unusable, usable_command};
@@ -33,6 +33,9 @@ use safety::{
 const MAX_TRACKING_FRAMES_PER_TICK: usize = 8;
 /// Most object vertices watched by the workspace check.
 const MAX_OBJECT_VERTICES: usize = 64;
+/// How much faster than the plan's time a lagging robot's reference advances: the plan is timed
+/// at 0.2 m/s, the robot may drive 0.25 m/s.
+const CATCH_UP_RATE: f64 = 1.25;
 
 /// What a robot reports about itself every tick (broadcast as its status).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,6 +128,9 @@ pub struct RobotController {
     n_standing: usize,
     /// Where and when the robot last made navigation progress (stall detection).
     stall_anchor: Option<(Time, Vec2)>,
+    /// How far along a timed trajectory the robot's reference is, s from the schedule's start
+    /// (behind the plan's own time while the robot lags).
+    plan_clock: f64,
     first_tick: Option<Time>,
     last_tick: Option<Time>,
     read_error: bool,
@@ -218,6 +224,7 @@ impl RobotController {
             standing: [Vec2::zeros(); MAX_ROBOTS],
             n_standing: 0,
             stall_anchor: None,
+            plan_clock: 0.0,
             first_tick: None,
             last_tick: None,
             read_error: false,
@@ -302,11 +309,13 @@ impl RobotController {
                 let retarget = self.current.is_none_or(|c| {
                     (c.target.robot_center - a.target.robot_center).norm() >= 1e-3
                         || c.waypoints[..c.n_waypoints] != a.waypoints[..a.n_waypoints]
+                        || c.schedule != a.schedule
                 });
                 self.current = Some(a);
                 self.pending = None;
                 if retarget {
                     self.waypoint = 0;
+                    self.plan_clock = 0.0;
                     self.stall_anchor = None;
                     self.generation += 1;
                 }
@@ -540,7 +549,7 @@ impl RobotController {
         self.commanded_w = (Vec2::zeros(), 0.0);
         let wheels = match (mode, &targets, &robot, &object) {
             (Mode::Navigate, Some(t), Some(r), Some(o)) => {
-                let (wheels, event) = self.navigate(t, r, o, now, was_driving);
+                let (wheels, event) = self.navigate(t, r, o, now, dt, was_driving);
                 report.approach = report.approach.or(event);
                 Some(wheels)
             }
@@ -628,7 +637,11 @@ impl RobotController {
             orientation_error: targets.map_or(0.0, |t| t.heading_error),
             pose: robot.map(|r| r.pose),
             allocation_infeasible: infeasible,
-            navigation_stalled: mode == Mode::Navigate && self.stalled(now, robot.as_ref()),
+            // On a timed trajectory standing still may be the plan (a wait); whether the team is
+            // stuck is the organizer's judgement over the whole plan.
+            navigation_stalled: mode == Mode::Navigate
+                && self.current.is_some_and(|a| a.schedule.is_none())
+                && self.stalled(now, robot.as_ref()),
             standstill: self.safety.event().map(|e| e.reason),
             mpc: self.mpc_usage,
         };
@@ -678,6 +691,55 @@ impl RobotController {
         }
     }
 
+    /// The velocity that tracks a timed trajectory (world frame), and whether it is done (its
+    /// time is over and the robot is at its end). The reference runs on the robot's plan clock,
+    /// which follows the plan's time but never runs more than `waypoint_tolerance` ahead of the
+    /// robot — the corner a robot heading for its reference cuts, which the planner's object
+    /// margin allows for (a 5 cm lead cut rect-square's corners into the sensor's reach)
+    /// (a robot that backed off from the object first, or was held up, catches up at
+    /// [`CATCH_UP_RATE`] instead of cutting straight for a reference far ahead — round the
+    /// object's corner).
+    fn track_schedule(&mut self, a: &Assignment, p: Vec2, now: Time, dt: f64) -> (Vec2, bool) {
+        let m = &self.cfg.modes;
+        let (Some(schedule), Some(times)) = (a.schedule, a.times()) else {
+            return (Vec2::zeros(), true);
+        };
+        let points = a.waypoints();
+        let plan_time = now.secs_since(schedule.start);
+        // A robot ahead of its reference (it backed off from the object before it could
+        // follow) takes it up where it is, or the reference would pull it back.
+        let old = self.plan_clock.min(plan_time);
+        let old = closest_time(points, times, p, old, plan_time).max(old);
+        let next = (old + dt * CATCH_UP_RATE).min(plan_time).max(old);
+        let distance_at = |t: f64| (sample_trajectory(points, times, t).0 - p).norm();
+        let (d_next, d_old) = (distance_at(next), distance_at(old));
+        self.plan_clock = if d_next <= m.waypoint_tolerance || d_next <= d_old {
+            next
+        } else {
+            old
+        };
+        let rate = (self.plan_clock - old) / dt.max(1e-9);
+        let (p_ref, v_ref) = sample_trajectory(points, times, self.plan_clock);
+        let end = times.last().copied().unwrap_or(0.0);
+        let goal = points.last().copied().unwrap_or(p);
+        if self.plan_clock >= end && (goal - p).norm() < m.waypoint_tolerance {
+            return (Vec2::zeros(), true);
+        }
+        // The segment the reference is on, for the approach task's view of the path ahead.
+        self.waypoint = times
+            .partition_point(|t| *t <= self.plan_clock)
+            .min(a.n_waypoints.saturating_sub(1));
+        // The path follower's cross-track gain: the robot stays in the corridor planned.
+        let v = v_ref * rate + (p_ref - p) * (2.0 * m.navigate_gain);
+        let n = v.norm();
+        let v = if n > m.navigate_max_speed {
+            v * (m.navigate_max_speed / n)
+        } else {
+            v
+        };
+        (v, false)
+    }
+
     fn targets(&self, a: &Assignment, r: &PoseEstimate, o: &PoseEstimate) -> Targets {
         let contact_w = contact_frame_w(&o.pose, a.target.contact, a.target.normal);
         let normal_w = o.pose.rotate(a.target.normal);
@@ -701,15 +763,24 @@ impl RobotController {
         r: &PoseEstimate,
         o: &PoseEstimate,
         now: Time,
+        dt: f64,
         was_driving: bool,
     ) -> ([f64; 4], Option<ApproachEvent>) {
-        let m = &self.cfg.modes;
         let p = r.pose.position();
         let Some(a) = self.current else {
             return ([0.0; 4], None);
         };
+        // A team plan's trajectory is tracked in time; at its end the final leg takes over.
+        let mut timed = None;
+        if a.schedule.is_some() && self.waypoint < a.n_waypoints {
+            match self.track_schedule(&a, p, now, dt) {
+                (_, true) => self.waypoint = a.n_waypoints,
+                (v, false) => timed = Some(v),
+            }
+        }
+        let m = &self.cfg.modes;
         // A waypoint is passed when reached, or when the robot is beyond it along its segment.
-        while self.waypoint < a.n_waypoints {
+        while timed.is_none() && self.waypoint < a.n_waypoints {
             let to = a.waypoints[self.waypoint];
             let from = if self.waypoint > 0 {
                 a.waypoints[self.waypoint - 1]
@@ -736,7 +807,9 @@ impl RobotController {
         } else {
             Err(Unusable::OnGridPath)
         };
-        let v_w = if self.waypoint < a.n_waypoints {
+        let v_w = if let Some(v) = timed {
+            v
+        } else if self.waypoint < a.n_waypoints {
             let to = a.waypoints[self.waypoint];
             let from = if self.waypoint > 0 {
                 a.waypoints[self.waypoint - 1]
@@ -797,11 +870,17 @@ impl RobotController {
                 (v_w, omega, event)
             }
         };
-        // Give way: wait while a robot of higher priority is close ahead.
+        // Give way: wait while a robot of higher priority is close ahead — on a path of its
+        // own; a team plan's trajectory keeps clear of the others' in time already.
         let clearance = 2.0 * self.offset + m.give_way_distance;
         // Only motion mostly towards it (within 60°) waits; a robot can still move aside.
         let speed = v_w.norm().max(1e-9);
-        let blocked = self.neighbors[..self.n_neighbors].iter().any(|q| {
+        let giving_way = if timed.is_some() {
+            &self.neighbors[..0]
+        } else {
+            &self.neighbors[..self.n_neighbors]
+        };
+        let blocked = giving_way.iter().any(|q| {
             let d = q - p;
             d.norm() < clearance && v_w.dot(&d) > 0.5 * speed * d.norm()
         });
@@ -809,10 +888,7 @@ impl RobotController {
         // Close to a teammate standing still (or one it gives way to), drop the part of the
         // motion towards it: the robot slides around it, or stalls (and is re-planned) when
         // that is all it wanted to do.
-        let (standing, giving_way) = (
-            &self.standing[..self.n_standing],
-            &self.neighbors[..self.n_neighbors],
-        );
+        let standing = &self.standing[..self.n_standing];
         for q in standing.iter().chain(giving_way) {
             let d = q - p;
             let dist = d.norm();

@@ -9,7 +9,7 @@ pub mod controller;
 pub mod mode;
 pub mod mpc_switch;
 
-pub use assignment::{Assignment, MAX_WAYPOINTS, reached_by_sliding};
+pub use assignment::{Assignment, MAX_WAYPOINTS, Schedule, reached_by_sliding, sample_trajectory};
 pub use config::{ModeConfig, RobotConfig, RobotConfigError};
 pub use controller::{RobotController, RobotStatus, TickReport};
 pub use mode::{Mode, ModeInputs, ModeMachine, Transition, TransitionReason};

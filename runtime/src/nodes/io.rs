@@ -42,6 +42,29 @@ pub trait AssignmentSink {
         path: &[Vec2],
     ) -> Result<(), String>;
 
+    /// As [`assign`](Self::assign), with the way there a timed trajectory: `points` (W) to be
+    /// reached at `start + times[k]` s (`start` on the organizer's clock). A sink that cannot
+    /// carry times refuses (the organizer then plans the robot a path of its own): the points
+    /// without their times are no plan — a team plan's robot may be meant to wait.
+    #[allow(clippy::too_many_arguments)]
+    fn assign_timed(
+        &mut self,
+        digest: u64,
+        slot: usize,
+        positions: &[f64],
+        columns: &[Vec3],
+        f_max: &[f64],
+        target: ContactPoint,
+        points: &[Vec2],
+        times: &[f64],
+        start: hal::Time,
+    ) -> Result<(), String> {
+        let _ = (
+            digest, slot, positions, columns, f_max, target, points, times, start,
+        );
+        Err("this sink cannot carry a timed trajectory".into())
+    }
+
     /// The robot is navigating but not getting anywhere (its path should be re-planned). A sink
     /// that cannot tell says no.
     fn navigation_stalled(&self) -> bool {
@@ -73,6 +96,24 @@ impl<H: hal::RobotHal> AssignmentSink for Rc<RefCell<RobotNode<H>>> {
         path: &[Vec2],
     ) -> Result<(), String> {
         let a = Assignment::new(digest, slot, columns, f_max, target, path)?;
+        self.borrow_mut().ctrl.assign(a);
+        Ok(())
+    }
+
+    fn assign_timed(
+        &mut self,
+        digest: u64,
+        slot: usize,
+        _positions: &[f64],
+        columns: &[Vec3],
+        f_max: &[f64],
+        target: ContactPoint,
+        points: &[Vec2],
+        times: &[f64],
+        start: hal::Time,
+    ) -> Result<(), String> {
+        // One process, one clock: the organizer's time zero is the robot's.
+        let a = Assignment::timed(digest, slot, columns, f_max, target, points, times, start)?;
         self.borrow_mut().ctrl.assign(a);
         Ok(())
     }

@@ -8,3 +8,4 @@ pub mod io;
 pub mod logic;
 pub mod organizer;
 pub mod robot;
+pub mod team_setup;

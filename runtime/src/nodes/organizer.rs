@@ -3,6 +3,7 @@
 //! hands the robot its [`Assignment`].
 
 use super::io::{AssignmentSink, TrackingSource};
+use super::team_setup::{SetupProblem, TeamSetup, members_of};
 use crate::channels;
 use comms::{Bus, Message, Receiver, RobotId};
 use control::robot::{Mode, ModeConfig, reached_by_sliding};
@@ -11,7 +12,8 @@ use hal::Time;
 use organization::navigation::{NavConfig, Obstacles, plan_path, pre_contact_pose};
 use organization::negotiation::{NegotiationConfig, Negotiator};
 use organization::{
-    Decision, FormationEvaluator, FormationParams, Organizer, RobotMode, RobotState,
+    Decision, FormationEvaluator, FormationParams, Organizer, Progress, RobotMode, RobotState,
+    SetupConfig, SetupPlanner,
 };
 
 /// Least time between two re-plans of a stalled robot's path, s.
@@ -103,6 +105,12 @@ pub struct OrganizerNode {
     /// The newest tracked pose of the object and of every robot, with its capture time: a body
     /// missing from one frame (a dropout) is planned with its last pose while that is recent.
     last_seen: (Option<Seen>, Vec<Option<Seen>>),
+    /// How the team sets up after adopting a formation.
+    setup: SetupConfig,
+    /// The team plan being executed, if the team sets up by one.
+    team_setup: Option<TeamSetup>,
+    /// What happened to the set-up since last asked (for the run log).
+    notes: Vec<String>,
 }
 
 /// A tracked pose and its capture time.
@@ -145,6 +153,8 @@ pub struct OrganizerNodeParts {
     /// The robot's mode settings (`[robot.modes]`): a place within its slide tolerance on the
     /// same edge is handed over without a path; its stall rule is applied to its statuses.
     pub robot_modes: ModeConfig,
+    /// How the team sets up after adopting a formation (`[setup]`).
+    pub setup: SetupConfig,
 }
 
 fn mode_of(code: u8) -> RobotMode {
@@ -177,7 +187,9 @@ impl OrganizerNode {
             params,
             min_hold,
             robot_modes,
+            setup,
         } = p;
+        setup.validate()?;
         let members: Vec<RobotId> = (0..n as RobotId).collect();
         let neg_channel = negotiation.channel.clone();
         let negotiator = Negotiator::new(negotiation, index as RobotId, &members)?;
@@ -222,6 +234,9 @@ impl OrganizerNode {
             too_few: false,
             places: vec![None; n],
             last_seen: (None, vec![None; n]),
+            setup,
+            team_setup: None,
+            notes: Vec::new(),
         })
     }
 
@@ -239,6 +254,144 @@ impl OrganizerNode {
     /// The team as this node sees it.
     pub fn view(&self) -> &crate::view::View {
         &self.view
+    }
+
+    /// What happened to the team's set-up since the last call (plans made, re-planned, failed).
+    pub fn take_notes(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notes)
+    }
+
+    /// Plans the whole team's set-up for the adopted `outcome` from time zero `now`; a team plan
+    /// that cannot be made is noted and leaves the robot to a path of its own.
+    fn plan_team_setup(&mut self, now: Time, outcome: &organization::negotiation::Outcome) {
+        self.team_setup = None;
+        if self.setup.planner != SetupPlanner::Team {
+            return;
+        }
+        let ids: Vec<usize> = self
+            .negotiator
+            .members()
+            .iter()
+            .map(|&id| id as usize)
+            .collect();
+        let Some((robots, members)) = members_of(outcome, &ids) else {
+            self.notes
+                .push("set-up: the adopted formation does not describe every member".into());
+            return;
+        };
+        let Some((object, _)) = self.observe(now) else {
+            self.notes
+                .push("set-up: no tracking frame to plan the team with".into());
+            return;
+        };
+        self.team_setup = self.team_plan(now, object, robots, &members, 0);
+    }
+
+    /// A team plan for `members` (robot indices `robots`) from time zero `now`, noted either way.
+    fn team_plan(
+        &mut self,
+        now: Time,
+        object: Pose2,
+        robots: Vec<usize>,
+        members: &[organization::TeamMember],
+        first_order: usize,
+    ) -> Option<TeamSetup> {
+        // The robots that left the team stay where they stopped: obstacles, not members.
+        let parked: Vec<Vec2> = self
+            .places
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !self.view.contains(*i))
+            .filter_map(|(_, p)| *p)
+            .collect();
+        let problem = SetupProblem {
+            nav: &self.nav,
+            config: &self.setup,
+            shape: &self.shape,
+            object,
+            parked: &parked,
+        };
+        let wall = std::time::Instant::now();
+        match TeamSetup::plan(&problem, robots, members, first_order, now) {
+            Ok(s) => {
+                self.notes.push(format!(
+                    "set-up: team plan with priority order {:?} (order {}), last arrival at {:.1} s, solved in {:.0} ms",
+                    s.plan.order,
+                    s.plan.order_index,
+                    s.plan.end_time(),
+                    wall.elapsed().as_secs_f64() * 1e3
+                ));
+                Some(s)
+            }
+            Err(e) => {
+                self.notes.push(format!("set-up: no team plan: {e}"));
+                None
+            }
+        }
+    }
+
+    /// Watches the team plan in force: dropped once every robot is there; re-planned from
+    /// where the robots stand, with the next priority order, when no robot gets on.
+    fn watch_team_setup(&mut self, now: Time) {
+        let Some(mut setup) = self.team_setup.take() else {
+            return;
+        };
+        let Some((object, robots)) = self.observe(now) else {
+            self.team_setup = Some(setup);
+            return;
+        };
+        let positions: Vec<Option<Vec2>> = robots.iter().map(|p| p.map(|p| p.position())).collect();
+        let modes = self.modes.clone();
+        let on_object = |i: usize| {
+            matches!(
+                modes.get(i),
+                Some(RobotMode::Approach | RobotMode::Contact | RobotMode::Push)
+            )
+        };
+        match setup.observe(now, &positions, on_object) {
+            Progress::Arrived => {}
+            Progress::Moving => self.team_setup = Some(setup),
+            Progress::Stuck {
+                since,
+                robots: stuck,
+            } => {
+                self.notes.push(format!(
+                    "set-up: robots {:?} have not got on since {:.1} s into the plan: re-planning",
+                    stuck.iter().map(|&k| setup.robots[k]).collect::<Vec<_>>(),
+                    since
+                ));
+                let members: Option<Vec<organization::TeamMember>> = setup
+                    .robots
+                    .iter()
+                    .zip(&setup.plan.trajectories)
+                    .map(|(&i, tr)| {
+                        positions
+                            .get(i)
+                            .copied()
+                            .flatten()
+                            .map(|p| organization::TeamMember {
+                                start: if on_object(i) { tr.goal() } else { p },
+                                goal: tr.goal(),
+                            })
+                    })
+                    .collect();
+                let Some(members) = members else {
+                    self.notes
+                        .push("set-up: a member is not tracked: cannot re-plan the team".into());
+                    return;
+                };
+                let next = setup.plan.order_index + 1;
+                self.team_setup = self.team_plan(now, object, setup.robots.clone(), &members, next);
+                if let (Some(_), Some(digest), Some(positions), Some(slot)) = (
+                    &self.team_setup,
+                    self.committed,
+                    self.current.clone(),
+                    self.slot,
+                ) {
+                    self.hand_over(now, digest, &positions, slot);
+                }
+            }
+        }
     }
 
     /// Whether every member of the view is pushing.
@@ -267,6 +420,7 @@ impl OrganizerNode {
         self.current = None;
         self.committed = None;
         self.slot = None;
+        self.team_setup = None;
         self.unplanned = None;
         self.unplanned_since = None;
         self.infeasible_reports = 0;
@@ -353,6 +507,7 @@ impl OrganizerNode {
             return Ok(());
         }
         let t = now.as_secs_f64();
+        self.watch_team_setup(now);
         if let Some((digest, positions, slot)) = self.unplanned.take() {
             self.hand_over(now, digest, &positions, slot);
         }
@@ -374,7 +529,9 @@ impl OrganizerNode {
         }
         // A robot stuck on its way (a teammate stands on its path) gets a path around what
         // blocks it now.
-        let stalled = self.robot.navigation_stalled() || self.seen_stalled(t);
+        // On a team plan the progress watch over the whole team decides instead.
+        let stalled =
+            self.team_setup.is_none() && (self.robot.navigation_stalled() || self.seen_stalled(t));
         if stalled
             && t - self.last_replan > REPLAN_INTERVAL
             && let (Some(digest), Some(positions), Some(slot)) =
@@ -556,6 +713,13 @@ impl OrganizerNode {
                 return None;
             }
         }
+        // Where the robot stands now, for a round it joins before it proposes.
+        let tracked = self.tracking.latest(now);
+        if tracked.delivered <= now
+            && let Some(Some(p)) = tracked.robots.get(self.index)
+        {
+            self.negotiator.set_position([p.x, p.y]);
+        }
         let mut out = Vec::new();
         while let Some(env) = self.rx_neg.try_recv() {
             if env.sender != self.bus.id() {
@@ -580,6 +744,7 @@ impl OrganizerNode {
         self.adopted_at = t;
         // An older formation still waiting for its path must not overwrite this one.
         self.unplanned = None;
+        self.plan_team_setup(now, &outcome);
         let nav_error = self.hand_over(now, outcome.digest, &outcome.positions, slot);
         Some(Adopted {
             digest: outcome.digest,
@@ -661,6 +826,30 @@ impl OrganizerNode {
                 self.handed = Some(target);
             }
             return r.err();
+        }
+        // On a team plan: the robot's own trajectory of it, timed from the plan's time zero.
+        let timed = self.team_setup.as_ref().and_then(|s| {
+            let tr = s.trajectory_of(self.index)?;
+            let (points, times): (Vec<Vec2>, Vec<f64>) = tr.points().iter().copied().unzip();
+            Some((points, times, s.start))
+        });
+        if let Some((points, times, start)) = timed {
+            let r = self.robot.assign_timed(
+                digest, slot, positions, &columns, &f_max, target, &points, &times, start,
+            );
+            match r {
+                Ok(()) => {
+                    self.handed = Some(target);
+                    return None;
+                }
+                Err(e) => {
+                    self.notes.push(format!(
+                        "set-up: robot {} cannot take its team-plan trajectory ({e}); it plans a path of its own",
+                        self.index
+                    ));
+                    self.team_setup = None;
+                }
+            }
         }
         let others: Vec<Vec2> = robots
             .iter()

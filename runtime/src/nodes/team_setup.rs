@@ -1,0 +1,140 @@
+//! The team plan an organizer node executes after its team adopted a formation: every organizer
+//! solves the same problem — the negotiation's starts and targets, the object where it stands,
+//! the robots that left the team where they stopped — and so obtains the same plan; it hands its
+//! own robot its trajectory and watches the whole team's progress along the plan.
+
+use geometry::{Polygon, Pose2, Vec2};
+use hal::Time;
+use organization::navigation::{NavConfig, Obstacles};
+use organization::negotiation::Outcome;
+use organization::progress_watch::{Progress, ProgressWatch};
+use organization::{SetupConfig, TeamMember, TeamPlan, TeamPlanError, Trajectory, plan_team};
+
+/// The object pose a team plan is made for is rounded to this, m and rad: organizers that
+/// adopt the same formation a few ticks apart read the resting object through different noise,
+/// and the plan must come out the same on all of them (a millimetre moves the grid's cells).
+const POSE_QUANTUM: f64 = 0.005;
+
+/// A team plan being executed.
+#[derive(Debug, Clone)]
+pub struct TeamSetup {
+    /// The plan (its members are `robots`, in that order).
+    pub plan: TeamPlan,
+    /// The robot index of each member of the plan.
+    pub robots: Vec<usize>,
+    /// The plan's time zero on this node's clock.
+    pub start: Time,
+    watch: ProgressWatch,
+}
+
+/// What a team plan is made from.
+pub struct SetupProblem<'a> {
+    /// Navigation grid, robot size and margins.
+    pub nav: &'a NavConfig,
+    /// Set-up settings.
+    pub config: &'a SetupConfig,
+    /// The object's footprint in S.
+    pub shape: &'a Polygon,
+    /// The object's pose, W.
+    pub object: Pose2,
+    /// Robots that stand where they are and are not planned (they left the team), W.
+    pub parked: &'a [Vec2],
+}
+
+/// The members (robot indices, sorted as the negotiation sorts them), their starts and goals as
+/// the adopted `outcome` has them; `None` when the outcome does not describe every member.
+pub fn members_of(outcome: &Outcome, members: &[usize]) -> Option<(Vec<usize>, Vec<TeamMember>)> {
+    let n = members.len();
+    if outcome.starts.len() != n || outcome.assignment.len() != n {
+        return None;
+    }
+    let mut robots = members.to_vec();
+    robots.sort_unstable();
+    let team = outcome
+        .starts
+        .iter()
+        .zip(&outcome.assignment)
+        .map(|(s, &slot)| {
+            let g = outcome.targets.get(slot)?;
+            Some(TeamMember {
+                start: Vec2::new(s[0], s[1]),
+                goal: Vec2::new(g[0], g[1]),
+            })
+        })
+        .collect::<Option<Vec<_>>>()?;
+    Some((robots, team))
+}
+
+impl TeamSetup {
+    /// Plans `members` (robot indices `robots`) from time zero `start`, trying priority orders
+    /// from `first_order` on.
+    pub fn plan(
+        problem: &SetupProblem<'_>,
+        robots: Vec<usize>,
+        members: &[TeamMember],
+        first_order: usize,
+        start: Time,
+    ) -> Result<Self, TeamPlanError> {
+        let q = |v: f64| (v / POSE_QUANTUM).round() * POSE_QUANTUM;
+        let o = problem.object;
+        let object = Pose2::new(q(o.x), q(o.y), q(o.theta));
+        let obstacles = Obstacles::new(Some(problem.shape), object, problem.parked)
+            .map_err(TeamPlanError::Navigation)?;
+        let plan = plan_team(
+            problem.nav,
+            &problem.config.team_plan,
+            &obstacles,
+            members,
+            first_order,
+        )?;
+        let c = problem.config;
+        let watch = ProgressWatch::new(
+            &plan,
+            0.0,
+            c.stuck_window,
+            c.stuck_min_advance,
+            c.arrived_within,
+        )
+        .map_err(|e| TeamPlanError::BadParameter {
+            field: e.field,
+            value: e.value,
+            expected: "finite, > 0",
+        })?;
+        Ok(Self {
+            plan,
+            robots,
+            start,
+            watch,
+        })
+    }
+
+    /// The trajectory of robot `robot` (its index in the team), if it is a member.
+    pub fn trajectory_of(&self, robot: usize) -> Option<&Trajectory> {
+        let k = self.robots.iter().position(|&r| r == robot)?;
+        self.plan.trajectories.get(k)
+    }
+
+    /// Feeds the team's tracked positions at `now` (by robot index; `None`: not seen; a robot
+    /// already on the object, `on_object(i)`, counts as arrived).
+    pub fn observe(
+        &mut self,
+        now: Time,
+        positions: &[Option<Vec2>],
+        on_object: impl Fn(usize) -> bool,
+    ) -> Progress {
+        let at: Vec<Option<Vec2>> = self
+            .robots
+            .iter()
+            .zip(&self.plan.trajectories)
+            .map(|(&i, tr)| {
+                if on_object(i) {
+                    Some(tr.goal())
+                } else {
+                    positions.get(i).copied().flatten()
+                }
+            })
+            .collect();
+        self.watch
+            .observe(&self.plan, now.secs_since(self.start), &at)
+    }
+}
