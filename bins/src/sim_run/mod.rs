@@ -51,6 +51,16 @@ pub const NO_PROGRESS_LIMIT_S: f64 = 60.0;
 /// The advance along the path that restarts the no-progress count, m.
 pub const NO_PROGRESS_MIN_ADVANCE_M: f64 = 0.01;
 
+/// The team plan's failure since the last formation was adopted, if it failed.
+fn setup_failure(events: &[Event]) -> Option<String> {
+    events
+        .iter()
+        .rev()
+        .take_while(|e| e.kind != "formation")
+        .find(|e| e.kind == "setup" && e.text.starts_with("set-up: no team plan"))
+        .map(|e| e.text.clone())
+}
+
 /// Logs what organizer `i` noted about the team's set-up (`setup` events).
 fn log_setup_notes(log: &mut RunLog, t: Time, i: usize, organizer: &mut OrganizerNode) {
     for text in organizer.take_notes() {
@@ -555,6 +565,12 @@ pub fn simulate(
     let mut log = Rc::try_unwrap(log)
         .map_err(|_| anyhow::anyhow!("run log still shared after the run"))?
         .into_inner();
+    // A run that ends setting up, after the team plan failed, ends for the planner's reason.
+    let team_pushing = robots.iter().all(|r| r.borrow().ctrl.mode() == Mode::Push);
+    let reason = match setup_failure(&log.events) {
+        Some(cause) if completion.is_none() && !team_pushing => format!("{reason}; {cause}"),
+        _ => reason,
+    };
     log.outcome = RunOutcome {
         success: completion.is_some(),
         completion_time: completion,

@@ -631,7 +631,18 @@ impl OrganizerNode {
         }
         let decision = self.organizer.organize(&input)?;
         tracing::debug!(robot = self.index, ?decision, f_d = ?self.f_d, "organizer decision");
-        let my_pos = robots[self.index].map_or([0.0, 0.0], |p| [p.x, p.y]);
+        // Out of the frames for a while (a dropout), the robot is where it was last seen: the
+        // origin in its place made the assignment and the team plan start it there.
+        let my_pos = robots[self.index]
+            .or_else(|| {
+                self.last_seen
+                    .1
+                    .get(self.index)
+                    .copied()
+                    .flatten()
+                    .map(|(p, _)| p)
+            })
+            .map_or([0.0, 0.0], |p| [p.x, p.y]);
         // The plug-in may "improve" on the formation with the same places (its hysteresis judges
         // the cost, not the places): re-negotiating them would only shuffle the robots.
         // Compared with the formation in force, not `current` (which is dropped to make the
