@@ -207,3 +207,84 @@ pub fn reached_by_sliding(from: &ContactPoint, to: &ContactPoint, slide_toleranc
     (from.robot_center - to.robot_center).norm() < slide_tolerance
         && from.normal.dot(&to.normal) > 0.9999
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn legs() -> (Vec<Vec2>, Vec<f64>) {
+        // 1 m along x in 2 s, a 1 s wait, 1 m along y in 4 s.
+        let points = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+        ];
+        (points, vec![0.0, 2.0, 3.0, 7.0])
+    }
+
+    #[test]
+    fn samples_positions_and_velocities_by_hand() {
+        let (p, t) = legs();
+        let at = |s| sample_trajectory(&p, &t, s);
+        assert_eq!(at(-1.0), (Vec2::new(0.0, 0.0), Vec2::zeros()));
+        assert_eq!(at(1.0), (Vec2::new(0.5, 0.0), Vec2::new(0.5, 0.0)));
+        assert_eq!(at(2.5), (Vec2::new(1.0, 0.0), Vec2::zeros()));
+        assert_eq!(at(5.0), (Vec2::new(1.0, 0.5), Vec2::new(0.0, 0.25)));
+        assert_eq!(at(9.0), (Vec2::new(1.0, 1.0), Vec2::zeros()));
+        assert_eq!(sample_trajectory(&[], &[], 1.0).0, Vec2::zeros());
+    }
+
+    #[test]
+    fn the_closest_time_is_searched_within_its_window_only() {
+        let (p, t) = legs();
+        // Beside the first leg at x = 0.25: 0.5 s; on the second leg's line at y = 0.5: 5 s.
+        let near = closest_time(&p, &t, Vec2::new(0.25, -0.1), 0.0, 7.0);
+        assert!((near - 0.5).abs() < 1e-9, "{near}");
+        let up = closest_time(&p, &t, Vec2::new(1.1, 0.5), 0.0, 7.0);
+        assert!((up - 5.0).abs() < 1e-9, "{up}");
+        // At the wait's place: its first moment, not a later one.
+        assert!((closest_time(&p, &t, Vec2::new(1.0, 0.0), 0.0, 7.0) - 2.0).abs() < 1e-9);
+        // A window that ends before the second leg: the window's end is as far as it goes.
+        assert!((closest_time(&p, &t, Vec2::new(1.0, 0.9), 0.0, 1.0) - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_timed_assignment_refuses_what_it_cannot_keep() {
+        let columns = [Vec3::new(1.0, 0.0, 0.0)];
+        let target = ContactPoint {
+            w: 0.0,
+            edge: 0,
+            s: 0.0,
+            robot_center: Vec2::new(-0.1, 0.0),
+            contact: Vec2::zeros(),
+            normal: Vec2::new(1.0, 0.0),
+            lever: 0.0,
+            heading: 0.0,
+        };
+        let timed = |points: &[Vec2], times: &[f64]| {
+            Assignment::timed(1, 0, &columns, &[5.0], target, points, times, Time::ZERO)
+        };
+        let (p, t) = legs();
+        let a = timed(&p, &t).unwrap();
+        assert_eq!(a.times(), Some(&t[..]));
+        assert_eq!(a.waypoints(), &p[..]);
+        assert!(
+            timed(&p, &[0.0, 2.0, 2.0, 7.0]).is_err(),
+            "times must increase"
+        );
+        assert!(timed(&p, &t[..3]).is_err(), "a time per point");
+        let many = vec![Vec2::zeros(); MAX_WAYPOINTS + 1];
+        let times: Vec<f64> = (0..=MAX_WAYPOINTS).map(|k| k as f64).collect();
+        assert!(
+            timed(&many, &times).is_err(),
+            "a timed trajectory is never cut short"
+        );
+        assert_eq!(
+            Assignment::new(1, 0, &columns, &[5.0], target, &p)
+                .unwrap()
+                .times(),
+            None
+        );
+    }
+}

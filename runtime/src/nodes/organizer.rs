@@ -284,7 +284,7 @@ impl OrganizerNode {
                 .push("set-up: no tracking frame to plan the team with".into());
             return;
         };
-        self.team_setup = self.team_plan(now, object, robots, &members, 0);
+        self.team_setup = self.team_plan(now, object, robots, &members, &[], 0);
     }
 
     /// A team plan for `members` (robot indices `robots`) from time zero `now`, noted either way.
@@ -294,15 +294,18 @@ impl OrganizerNode {
         object: Pose2,
         robots: Vec<usize>,
         members: &[organization::TeamMember],
+        staying: &[Vec2],
         first_order: usize,
     ) -> Option<TeamSetup> {
-        // The robots that left the team stay where they stopped: obstacles, not members.
+        // The robots that left the team stay where they stopped: obstacles, not members; so do
+        // the robots already on the object when a plan is re-made (`staying`).
         let parked: Vec<Vec2> = self
             .places
             .iter()
             .enumerate()
             .filter(|(i, _)| !self.view.contains(*i))
             .filter_map(|(_, p)| *p)
+            .chain(staying.iter().copied())
             .collect();
         let problem = SetupProblem {
             nav: &self.nav,
@@ -360,34 +363,36 @@ impl OrganizerNode {
                     stuck.iter().map(|&k| setup.robots[k]).collect::<Vec<_>>(),
                     since
                 ));
-                let members: Option<Vec<organization::TeamMember>> = setup
-                    .robots
-                    .iter()
-                    .zip(&setup.plan.trajectories)
-                    .map(|(&i, tr)| {
-                        positions
-                            .get(i)
-                            .copied()
-                            .flatten()
-                            .map(|p| organization::TeamMember {
-                                start: if on_object(i) { tr.goal() } else { p },
+                // The robots on the object now are at their places: obstacles where they stand
+                // (as members they would be thought at their pre-contact places, a standoff
+                // off); the rest move on from where they are.
+                let (mut robots_moving, mut members, mut staying) =
+                    (Vec::new(), Vec::new(), Vec::new());
+                for (&i, tr) in setup.robots.iter().zip(&setup.plan.trajectories) {
+                    match positions.get(i).copied().flatten() {
+                        Some(p) if on_object(i) => staying.push(p),
+                        Some(p) => {
+                            robots_moving.push(i);
+                            members.push(organization::TeamMember {
+                                start: p,
                                 goal: tr.goal(),
-                            })
-                    })
-                    .collect();
-                let Some(members) = members else {
-                    self.notes
-                        .push("set-up: a member is not tracked: cannot re-plan the team".into());
-                    return;
-                };
+                            });
+                        }
+                        None => {
+                            self.notes.push(format!(
+                                "set-up: robot {i} is not tracked: cannot re-plan the team"
+                            ));
+                            return;
+                        }
+                    }
+                }
                 let next = setup.plan.order_index + 1;
-                self.team_setup = self.team_plan(now, object, setup.robots.clone(), &members, next);
-                if let (Some(_), Some(digest), Some(positions), Some(slot)) = (
-                    &self.team_setup,
-                    self.committed,
-                    self.current.clone(),
-                    self.slot,
-                ) {
+                self.team_setup =
+                    self.team_plan(now, object, robots_moving, &members, &staying, next);
+                // Re-planned or not (then on a path of its own), the robot gets its new way.
+                if let (Some(digest), Some(positions), Some(slot)) =
+                    (self.committed, self.current.clone(), self.slot)
+                {
                     self.hand_over(now, digest, &positions, slot);
                 }
             }

@@ -42,7 +42,11 @@ pub struct SetupProblem<'a> {
 }
 
 /// The members (robot indices, sorted as the negotiation sorts them), their starts and goals as
-/// the adopted `outcome` has them; `None` when the outcome does not describe every member.
+/// the adopted `outcome` has them; `None` when the outcome does not describe every member. Every
+/// member is planned, also one that stays on the object (it slides to its new place): which
+/// robots stay is not in the outcome, and the first try at telling it from there (start within a
+/// slide and a standoff of the goal) took robots for staying that had to go round a corner of
+/// the L, unwatched — three l-circle seeds of 20 never finished.
 pub fn members_of(outcome: &Outcome, members: &[usize]) -> Option<(Vec<usize>, Vec<TeamMember>)> {
     let n = members.len();
     if outcome.starts.len() != n || outcome.assignment.len() != n {
@@ -136,5 +140,84 @@ impl TeamSetup {
             .collect();
         self.watch
             .observe(&self.plan, now.secs_since(self.start), &at)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two robots below a 0.8 m × 0.4 m box at (2, 1.5) swap sides to reach places above it.
+    fn outcome() -> Outcome {
+        Outcome {
+            round: 3,
+            chosen: Some(0),
+            positions: vec![0.1, 0.2],
+            targets: vec![[1.6, 1.9], [2.4, 1.9]],
+            // Robot 0 takes slot 1 (the right one), robot 1 slot 0.
+            assignment: vec![1, 0],
+            my_slot: Some(1),
+            starts: vec![[1.5, 0.8], [2.5, 0.8]],
+            digest: 7,
+        }
+    }
+
+    fn problem_at(object: Pose2, f: impl FnOnce(&SetupProblem<'_>) -> TeamSetup) -> TeamSetup {
+        let nav = NavConfig::default();
+        let config = SetupConfig::default();
+        let shape = Polygon::rectangle(0.8, 0.4).unwrap();
+        f(&SetupProblem {
+            nav: &nav,
+            config: &config,
+            shape: &shape,
+            object,
+            parked: &[],
+        })
+    }
+
+    #[test]
+    fn members_take_their_starts_and_their_slots_targets() {
+        let (robots, team) = members_of(&outcome(), &[1, 0]).unwrap();
+        assert_eq!(robots, vec![0, 1]);
+        assert_eq!(team[0].start, Vec2::new(1.5, 0.8));
+        assert_eq!(team[0].goal, Vec2::new(2.4, 1.9));
+        assert_eq!(team[1].goal, Vec2::new(1.6, 1.9));
+        // An outcome for another team size describes nobody.
+        assert!(members_of(&outcome(), &[0, 1, 2]).is_none());
+    }
+
+    #[test]
+    fn every_organizer_gets_the_same_plan_through_the_tracking_noise() {
+        let (robots, team) = members_of(&outcome(), &[0, 1]).unwrap();
+        let plan = |object| {
+            problem_at(object, |p| {
+                TeamSetup::plan(p, robots.clone(), &team, 0, Time::ZERO).unwrap()
+            })
+        };
+        let a = plan(Pose2::new(2.0, 1.5, 0.0));
+        // The resting object seen through a millimetre of noise by another organizer.
+        let b = plan(Pose2::new(2.001, 1.4992, 0.0008));
+        assert_eq!(a.plan, b.plan);
+        for (k, m) in team.iter().enumerate() {
+            let tr = a.trajectory_of(robots[k]).unwrap();
+            assert_eq!((tr.start(), tr.goal()), (m.start, m.goal));
+        }
+        assert!(a.trajectory_of(5).is_none());
+    }
+
+    #[test]
+    fn a_team_that_does_not_get_on_is_stuck_and_one_on_the_object_has_arrived() {
+        let (robots, team) = members_of(&outcome(), &[0, 1]).unwrap();
+        let mut s = problem_at(Pose2::new(2.0, 1.5, 0.0), |p| {
+            TeamSetup::plan(p, robots.clone(), &team, 0, Time::ZERO).unwrap()
+        });
+        let stand = [Some(team[0].start), Some(team[1].start)];
+        let at = |secs: f64| Time::from_secs_f64(secs);
+        assert_eq!(s.observe(at(1.0), &stand, |_| false), Progress::Moving);
+        assert!(matches!(
+            s.observe(at(4.5), &stand, |_| false),
+            Progress::Stuck { .. }
+        ));
+        assert_eq!(s.observe(at(5.0), &stand, |_| true), Progress::Arrived);
     }
 }
