@@ -659,8 +659,23 @@ impl OrganizerNode {
                 .as_deref()
                 .is_some_and(|cur| same_positions(cur, &p.positions))
         };
+        // A formation whose robots' bodies would overlap at their places can never be set up:
+        // say so at once, and bring it to no round.
+        let overlap = match &decision {
+            Decision::Propose(p) if p.feasible => {
+                overlapping_places(&self.set, &p.positions, self.nav.robot_radius)
+            }
+            _ => None,
+        };
+        if let (Some((a, b, d)), Decision::Propose(p)) = (overlap, &decision) {
+            self.notes.push(format!(
+                "set-up: the plug-in's formation w = {:?} can never be set up: the robots at slots {a} and {b} would stand {d:.3} m apart, closer than two radii",
+                p.positions
+            ));
+        }
         if let Decision::Propose(p) = decision
             && p.feasible
+            && overlap.is_none()
             && !same_places(&p)
         {
             let targets = p
@@ -941,6 +956,24 @@ impl OrganizerNode {
     }
 }
 
+/// The first two slots of a formation (`positions` on `set`) whose robots would stand closer
+/// than two radii (`radius`, m) at their contact places, and that distance: around a concave
+/// corner places `d_min` apart along the contact set can put two bodies into each other.
+fn overlapping_places(
+    set: &FeasibleSet,
+    positions: &[f64],
+    radius: f64,
+) -> Option<(usize, usize, f64)> {
+    let centres: Vec<Vec2> = positions
+        .iter()
+        .map(|w| set.point(*w).robot_center)
+        .collect();
+    (0..centres.len())
+        .flat_map(|a| (a + 1..centres.len()).map(move |b| (a, b)))
+        .map(|(a, b)| (a, b, (centres[a] - centres[b]).norm()))
+        .find(|(_, _, d)| *d < 2.0 * radius)
+}
+
 /// Clearance a path's start or goal is moved to when it has less: enough for the planner's grid
 /// (which wants half a cell diagonal more than zero) to attach it, m.
 const LEAD_IN_CLEARANCE: f64 = 0.03;
@@ -987,4 +1020,38 @@ fn outward(polygon_w: &[Vec2], p: Vec2) -> Vec2 {
         }
     }
     best.1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geometry::ContactParams;
+
+    /// An L: the lower arm 2 m × 1 m, the upper 1 m × 1 m; the concave corner at (1, 1).
+    fn l_set() -> FeasibleSet {
+        let l = Polygon::new(vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(2.0, 0.0),
+            Vec2::new(2.0, 1.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(1.0, 2.0),
+            Vec2::new(0.0, 2.0),
+        ])
+        .unwrap();
+        FeasibleSet::new(&l, &ContactParams::default()).unwrap()
+    }
+
+    #[test]
+    fn two_robots_in_a_concave_corner_cannot_both_stand_there() {
+        let set = l_set();
+        let r = ContactParams::default().robot_radius;
+        // The feasible places closest to the corner on its two edges: outside the L, next to it.
+        let near = |p: Vec2| set.closest(p).unwrap().w;
+        let (a, b) = (near(Vec2::new(1.1, 1.2)), near(Vec2::new(1.2, 1.1)));
+        let (_, _, d) = overlapping_places(&set, &[0.3, a, b], r).expect("bodies overlap");
+        assert!(d < 2.0 * r);
+        // Far apart on the outer edges, they fit.
+        let (c, e) = (near(Vec2::new(1.0, -0.2)), near(Vec2::new(-0.2, 1.0)));
+        assert_eq!(overlapping_places(&set, &[c, e, a], r), None);
+    }
 }
