@@ -21,7 +21,13 @@ fn rect_square_losing(robot: usize) -> Scenario {
 
 #[test]
 fn rect_square_finishes_with_three_robots_after_robot_0_is_lost() {
-    let s = rect_square_losing(0);
+    let mut s = rect_square_losing(0);
+    // From the first start robot 0 is assigned the one place on the left edge (the nearest), and
+    // its body left there takes the room the +x push needs: the three left cannot finish. (This
+    // passed while the assignment met robots that had not proposed at the origin.) Robot 0 starts
+    // where robot 1 does instead, so the robot lost — the one that logged the formations — is
+    // one the team can do without.
+    s.robots.start.swap(0, 1);
     let log = simulate_run(&s, 1, organizer("force")).unwrap();
     let m = Metrics::from_log(&log).unwrap();
     let lost = log

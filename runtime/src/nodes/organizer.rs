@@ -314,15 +314,13 @@ impl OrganizerNode {
             object,
             parked: &parked,
         };
-        let wall = std::time::Instant::now();
         match TeamSetup::plan(&problem, robots, members, first_order, now) {
             Ok(s) => {
                 self.notes.push(format!(
-                    "set-up: team plan with priority order {:?} (order {}), last arrival at {:.1} s, solved in {:.0} ms",
+                    "set-up: team plan with priority order {:?} (order {}), last arrival at {:.1} s",
                     s.plan.order,
                     s.plan.order_index,
                     s.plan.end_time(),
-                    wall.elapsed().as_secs_f64() * 1e3
                 ));
                 Some(s)
             }
