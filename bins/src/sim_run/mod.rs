@@ -51,6 +51,28 @@ pub const NO_PROGRESS_LIMIT_S: f64 = 60.0;
 /// The advance along the path that restarts the no-progress count, m.
 pub const NO_PROGRESS_MIN_ADVANCE_M: f64 = 0.01;
 
+/// The team plan's failure since the last formation was adopted, if it failed.
+fn setup_failure(events: &[Event]) -> Option<String> {
+    events
+        .iter()
+        .rev()
+        .take_while(|e| e.kind != "formation")
+        .find(|e| e.kind == "setup" && e.text.starts_with("set-up: no team plan"))
+        .map(|e| e.text.clone())
+}
+
+/// Logs what organizer `i` noted about the team's set-up (`setup` events).
+fn log_setup_notes(log: &mut RunLog, t: Time, i: usize, organizer: &mut OrganizerNode) {
+    for text in organizer.take_notes() {
+        log.events.push(Event {
+            t: t.as_secs_f64(),
+            robot: Some(i),
+            kind: "setup".into(),
+            text,
+        });
+    }
+}
+
 /// The simulator's motion capture as the nodes' tracking source.
 fn world_tracking(world: &SharedWorld) -> impl FnMut(Time) -> hal::TrackingFrame + use<> {
     let world = world.clone();
@@ -143,6 +165,7 @@ pub fn simulate(
             params: s.formation_params(),
             min_hold: s.formation_min_hold,
             robot_modes: s.robot.modes.clone(),
+            setup: s.setup.clone(),
         })?;
         // The same view rule as the robot nodes, on the same statuses.
         node.set_peer_options(PeerOptions {
@@ -307,6 +330,7 @@ pub fn simulate(
                             return;
                         }
                         let adopted = oc.borrow_mut().comm_tick(t);
+                        log_setup_notes(&mut log_c.borrow_mut(), t, i, &mut oc.borrow_mut());
                         // Each robot's view as its organizer sees it: under a partition they
                         // differ, so every change is the robot's own event.
                         let view = oc.borrow().view().clone();
@@ -377,7 +401,9 @@ pub fn simulate(
                         if !alive.get() {
                             return;
                         }
-                        if let Err(e) = op.borrow_mut().plan_tick(t) {
+                        let r = op.borrow_mut().plan_tick(t);
+                        log_setup_notes(&mut log.borrow_mut(), t, i, &mut op.borrow_mut());
+                        if let Err(e) = r {
                             log.borrow_mut().events.push(Event {
                                 t: t.as_secs_f64(),
                                 robot: Some(i),
@@ -564,6 +590,12 @@ pub fn simulate(
     let mut log = Rc::try_unwrap(log)
         .map_err(|_| anyhow::anyhow!("run log still shared after the run"))?
         .into_inner();
+    // A run that ends setting up, after the team plan failed, ends for the planner's reason.
+    let team_pushing = robots.iter().all(|r| r.borrow().ctrl.mode() == Mode::Push);
+    let reason = match setup_failure(&log.events) {
+        Some(cause) if completion.is_none() && !team_pushing => format!("{reason}; {cause}"),
+        _ => reason,
+    };
     log.outcome = RunOutcome {
         success: completion.is_some(),
         completion_time: completion,

@@ -3,6 +3,7 @@
 //! hands the robot its [`Assignment`].
 
 use super::io::{AssignmentSink, TrackingSource};
+use super::team_setup::{SetupProblem, TeamSetup, members_of};
 use crate::channels;
 use comms::{Bus, Message, Receiver, RobotId};
 use control::robot::{Mode, ModeConfig, reached_by_sliding};
@@ -11,7 +12,8 @@ use hal::Time;
 use organization::navigation::{NavConfig, Obstacles, plan_path, pre_contact_pose};
 use organization::negotiation::{NegotiationConfig, Negotiator};
 use organization::{
-    Decision, FormationEvaluator, FormationParams, Organizer, RobotMode, RobotState,
+    Decision, FormationEvaluator, FormationParams, Organizer, Progress, RobotMode, RobotState,
+    SetupConfig, SetupPlanner,
 };
 
 /// Least time between two re-plans of a stalled robot's path, s.
@@ -116,6 +118,12 @@ pub struct OrganizerNode {
     /// The newest tracked pose of the object and of every robot, with its capture time: a body
     /// missing from one frame (a dropout) is planned with its last pose while that is recent.
     last_seen: (Option<Seen>, Vec<Option<Seen>>),
+    /// How the team sets up after adopting a formation.
+    setup: SetupConfig,
+    /// The team plan being executed, if the team sets up by one.
+    team_setup: Option<TeamSetup>,
+    /// What happened to the set-up since last asked (for the run log).
+    notes: Vec<String>,
 }
 
 /// A tracked pose and its capture time.
@@ -158,6 +166,8 @@ pub struct OrganizerNodeParts {
     /// The robot's mode settings (`[robot.modes]`): a place within its slide tolerance on the
     /// same edge is handed over without a path; its stall rule is applied to its statuses.
     pub robot_modes: ModeConfig,
+    /// How the team sets up after adopting a formation (`[setup]`).
+    pub setup: SetupConfig,
 }
 
 fn mode_of(code: u8) -> RobotMode {
@@ -190,7 +200,9 @@ impl OrganizerNode {
             params,
             min_hold,
             robot_modes,
+            setup,
         } = p;
+        setup.validate()?;
         let members: Vec<RobotId> = (0..n as RobotId).collect();
         let neg_channel = negotiation.channel.clone();
         let negotiator = Negotiator::new(negotiation, index as RobotId, &members)?;
@@ -237,6 +249,9 @@ impl OrganizerNode {
             too_few: false,
             places: vec![None; n],
             last_seen: (None, vec![None; n]),
+            setup,
+            team_setup: None,
+            notes: Vec::new(),
         })
     }
 
@@ -268,6 +283,147 @@ impl OrganizerNode {
         &self.view
     }
 
+    /// What happened to the team's set-up since the last call (plans made, re-planned, failed).
+    pub fn take_notes(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notes)
+    }
+
+    /// Plans the whole team's set-up for the adopted `outcome` from time zero `now`; a team plan
+    /// that cannot be made is noted and leaves the robot to a path of its own.
+    fn plan_team_setup(&mut self, now: Time, outcome: &organization::negotiation::Outcome) {
+        self.team_setup = None;
+        if self.setup.planner != SetupPlanner::Team {
+            return;
+        }
+        let ids: Vec<usize> = self
+            .negotiator
+            .members()
+            .iter()
+            .map(|&id| id as usize)
+            .collect();
+        let Some((robots, members)) = members_of(outcome, &ids) else {
+            self.notes
+                .push("set-up: the adopted formation does not describe every member".into());
+            return;
+        };
+        let Some((object, _)) = self.observe(now) else {
+            self.notes
+                .push("set-up: no tracking frame to plan the team with".into());
+            return;
+        };
+        self.team_setup = self.team_plan(now, object, robots, &members, &[], 0);
+    }
+
+    /// A team plan for `members` (robot indices `robots`) from time zero `now`, noted either way.
+    fn team_plan(
+        &mut self,
+        now: Time,
+        object: Pose2,
+        robots: Vec<usize>,
+        members: &[organization::TeamMember],
+        staying: &[Vec2],
+        first_order: usize,
+    ) -> Option<TeamSetup> {
+        // The robots that left the team stay where they stopped: obstacles, not members; so do
+        // the robots already on the object when a plan is re-made (`staying`).
+        let parked: Vec<Vec2> = self
+            .places
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !self.view.contains(*i))
+            .filter_map(|(_, p)| *p)
+            .chain(staying.iter().copied())
+            .collect();
+        let problem = SetupProblem {
+            nav: &self.nav,
+            config: &self.setup,
+            shape: &self.shape,
+            object,
+            parked: &parked,
+        };
+        match TeamSetup::plan(&problem, robots, members, first_order, now) {
+            Ok(s) => {
+                self.notes.push(format!(
+                    "set-up: team plan with priority order {:?} (order {}), last arrival at {:.1} s",
+                    s.plan.order,
+                    s.plan.order_index,
+                    s.plan.end_time(),
+                ));
+                Some(s)
+            }
+            Err(e) => {
+                self.notes.push(format!("set-up: no team plan: {e}"));
+                None
+            }
+        }
+    }
+
+    /// Watches the team plan in force: dropped once every robot is there; re-planned from
+    /// where the robots stand, with the next priority order, when no robot gets on.
+    fn watch_team_setup(&mut self, now: Time) {
+        let Some(mut setup) = self.team_setup.take() else {
+            return;
+        };
+        let Some((object, robots)) = self.observe(now) else {
+            self.team_setup = Some(setup);
+            return;
+        };
+        let positions: Vec<Option<Vec2>> = robots.iter().map(|p| p.map(|p| p.position())).collect();
+        let modes = self.modes.clone();
+        let on_object = |i: usize| {
+            matches!(
+                modes.get(i),
+                Some(RobotMode::Approach | RobotMode::Contact | RobotMode::Push)
+            )
+        };
+        match setup.observe(now, &positions, on_object) {
+            Progress::Arrived => {}
+            Progress::Moving => self.team_setup = Some(setup),
+            Progress::Stuck {
+                since,
+                robots: stuck,
+            } => {
+                self.notes.push(format!(
+                    "set-up: robots {:?} have not got on since {:.1} s into the plan: re-planning",
+                    stuck.iter().map(|&k| setup.robots[k]).collect::<Vec<_>>(),
+                    since
+                ));
+                // The robots on the object now are at their places: obstacles where they stand
+                // (as members they would be thought at their pre-contact places, a standoff
+                // off); the rest move on from where they are.
+                let (mut robots_moving, mut members, mut staying) =
+                    (Vec::new(), Vec::new(), Vec::new());
+                for (&i, tr) in setup.robots.iter().zip(&setup.plan.trajectories) {
+                    match positions.get(i).copied().flatten() {
+                        Some(p) if on_object(i) => staying.push(p),
+                        Some(p) => {
+                            robots_moving.push(i);
+                            members.push(organization::TeamMember {
+                                start: p,
+                                goal: tr.goal(),
+                            });
+                        }
+                        None => {
+                            self.notes.push(format!(
+                                "set-up: robot {i} is not tracked: cannot re-plan the team"
+                            ));
+                            return;
+                        }
+                    }
+                }
+                let next = setup.plan.order_index + 1;
+                self.team_setup =
+                    self.team_plan(now, object, robots_moving, &members, &staying, next);
+                // Re-planned or not (then on a path of its own), the robot gets its new way.
+                if let (Some(digest), Some(positions), Some(slot)) =
+                    (self.committed, self.current.clone(), self.slot)
+                {
+                    self.hand_over(now, digest, &positions, slot);
+                }
+            }
+        }
+    }
+
     /// Whether every member of the view is pushing.
     fn pushing(&self) -> bool {
         self.view
@@ -294,6 +450,7 @@ impl OrganizerNode {
         self.current = None;
         self.committed = None;
         self.slot = None;
+        self.team_setup = None;
         self.unplanned = None;
         self.unplanned_since = None;
         self.infeasible_reports = 0;
@@ -416,6 +573,7 @@ impl OrganizerNode {
             return Ok(());
         }
         let t = now.as_secs_f64();
+        self.watch_team_setup(now);
         if let Some((digest, positions, slot)) = self.unplanned.take() {
             self.hand_over(now, digest, &positions, slot);
         }
@@ -437,7 +595,9 @@ impl OrganizerNode {
         }
         // A robot stuck on its way (a teammate stands on its path) gets a path around what
         // blocks it now.
-        let stalled = self.robot.navigation_stalled() || self.seen_stalled(t);
+        // On a team plan the progress watch over the whole team decides instead.
+        let stalled =
+            self.team_setup.is_none() && (self.robot.navigation_stalled() || self.seen_stalled(t));
         if stalled
             && t - self.last_replan > REPLAN_INTERVAL
             && let (Some(digest), Some(positions), Some(slot)) =
@@ -537,7 +697,18 @@ impl OrganizerNode {
         }
         let decision = self.organizer.organize(&input)?;
         tracing::debug!(robot = self.index, ?decision, f_d = ?self.f_d, "organizer decision");
-        let my_pos = robots[self.index].map_or([0.0, 0.0], |p| [p.x, p.y]);
+        // Out of the frames for a while (a dropout), the robot is where it was last seen: the
+        // origin in its place made the assignment and the team plan start it there.
+        let my_pos = robots[self.index]
+            .or_else(|| {
+                self.last_seen
+                    .1
+                    .get(self.index)
+                    .copied()
+                    .flatten()
+                    .map(|(p, _)| p)
+            })
+            .map_or([0.0, 0.0], |p| [p.x, p.y]);
         // The plug-in may "improve" on the formation with the same places (its hysteresis judges
         // the cost, not the places): re-negotiating them would only shuffle the robots.
         // Compared with the formation in force, not `current` (which is dropped to make the
@@ -549,8 +720,23 @@ impl OrganizerNode {
                 .as_deref()
                 .is_some_and(|cur| same_positions(cur, &p.positions))
         };
+        // A formation whose robots' bodies would overlap at their places can never be set up:
+        // say so at once, and bring it to no round.
+        let overlap = match &decision {
+            Decision::Propose(p) if p.feasible => {
+                overlapping_places(&self.set, &p.positions, self.nav.robot_radius)
+            }
+            _ => None,
+        };
+        if let (Some((a, b, d)), Decision::Propose(p)) = (overlap, &decision) {
+            self.notes.push(format!(
+                "set-up: the plug-in's formation w = {:?} can never be set up: the robots at slots {a} and {b} would stand {d:.3} m apart, closer than two radii",
+                p.positions
+            ));
+        }
         if let Decision::Propose(p) = decision
             && p.feasible
+            && overlap.is_none()
             && !same_places(&p)
         {
             let targets = p
@@ -633,6 +819,13 @@ impl OrganizerNode {
             while self.rx_neg.try_recv().is_some() {}
             return None;
         }
+        // Where the robot stands now, for a round it joins before it proposes.
+        let tracked = self.tracking.latest(now);
+        if tracked.delivered <= now
+            && let Some(Some(p)) = tracked.robots.get(self.index)
+        {
+            self.negotiator.set_position([p.x, p.y]);
+        }
         let mut out = Vec::new();
         while let Some(env) = self.rx_neg.try_recv() {
             if env.sender != self.bus.id() {
@@ -657,6 +850,7 @@ impl OrganizerNode {
         self.adopted_at = t;
         // An older formation still waiting for its path must not overwrite this one.
         self.unplanned = None;
+        self.plan_team_setup(now, &outcome);
         let nav_error = self.hand_over(now, outcome.digest, &outcome.positions, slot);
         Some(Adopted {
             digest: outcome.digest,
@@ -739,6 +933,30 @@ impl OrganizerNode {
             }
             return r.err();
         }
+        // On a team plan: the robot's own trajectory of it, timed from the plan's time zero.
+        let timed = self.team_setup.as_ref().and_then(|s| {
+            let tr = s.trajectory_of(self.index)?;
+            let (points, times): (Vec<Vec2>, Vec<f64>) = tr.points().iter().copied().unzip();
+            Some((points, times, s.start))
+        });
+        if let Some((points, times, start)) = timed {
+            let r = self.robot.assign_timed(
+                digest, slot, positions, &columns, &f_max, target, &points, &times, start,
+            );
+            match r {
+                Ok(()) => {
+                    self.handed = Some(target);
+                    return None;
+                }
+                Err(e) => {
+                    self.notes.push(format!(
+                        "set-up: robot {} cannot take its team-plan trajectory ({e}); it plans a path of its own",
+                        self.index
+                    ));
+                    self.team_setup = None;
+                }
+            }
+        }
         let others: Vec<Vec2> = robots
             .iter()
             .enumerate()
@@ -813,6 +1031,24 @@ impl OrganizerNode {
     }
 }
 
+/// The first two slots of a formation (`positions` on `set`) whose robots would stand closer
+/// than two radii (`radius`, m) at their contact places, and that distance: around a concave
+/// corner places `d_min` apart along the contact set can put two bodies into each other.
+fn overlapping_places(
+    set: &FeasibleSet,
+    positions: &[f64],
+    radius: f64,
+) -> Option<(usize, usize, f64)> {
+    let centres: Vec<Vec2> = positions
+        .iter()
+        .map(|w| set.point(*w).robot_center)
+        .collect();
+    (0..centres.len())
+        .flat_map(|a| (a + 1..centres.len()).map(move |b| (a, b)))
+        .map(|(a, b)| (a, b, (centres[a] - centres[b]).norm()))
+        .find(|(_, _, d)| *d < 2.0 * radius)
+}
+
 /// Clearance a path's start or goal is moved to when it has less: enough for the planner's grid
 /// (which wants half a cell diagonal more than zero) to attach it, m.
 const LEAD_IN_CLEARANCE: f64 = 0.03;
@@ -859,4 +1095,38 @@ fn outward(polygon_w: &[Vec2], p: Vec2) -> Vec2 {
         }
     }
     best.1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geometry::ContactParams;
+
+    /// An L: the lower arm 2 m × 1 m, the upper 1 m × 1 m; the concave corner at (1, 1).
+    fn l_set() -> FeasibleSet {
+        let l = Polygon::new(vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(2.0, 0.0),
+            Vec2::new(2.0, 1.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(1.0, 2.0),
+            Vec2::new(0.0, 2.0),
+        ])
+        .unwrap();
+        FeasibleSet::new(&l, &ContactParams::default()).unwrap()
+    }
+
+    #[test]
+    fn two_robots_in_a_concave_corner_cannot_both_stand_there() {
+        let set = l_set();
+        let r = ContactParams::default().robot_radius;
+        // The feasible places closest to the corner on its two edges: outside the L, next to it.
+        let near = |p: Vec2| set.closest(p).unwrap().w;
+        let (a, b) = (near(Vec2::new(1.1, 1.2)), near(Vec2::new(1.2, 1.1)));
+        let (_, _, d) = overlapping_places(&set, &[0.3, a, b], r).expect("bodies overlap");
+        assert!(d < 2.0 * r);
+        // Far apart on the outer edges, they fit.
+        let (c, e) = (near(Vec2::new(1.0, -0.2)), near(Vec2::new(-0.2, 1.0)));
+        assert_eq!(overlapping_places(&set, &[c, e, a], r), None);
+    }
 }
