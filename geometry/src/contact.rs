@@ -277,6 +277,21 @@ impl FeasibleSet {
         Vec3::new(n.x, n.y, cross2(contact, n))
     }
 
+    /// The robot's centre (object frame) and its grasp-map column at arc length `w` (wrapped):
+    /// what the formation search needs of [`point`](Self::point), without its heading's atan2.
+    #[inline]
+    pub fn center_and_generator(&self, w: f64) -> (Vec2, Vec3) {
+        let w = self.wrap(w);
+        let piece = &self.pieces[self.piece_index(w)];
+        let s = (piece.s_start + (w - piece.w_start)).min(piece.s_end());
+        let contact = piece.edge_start + piece.tangent * s;
+        let n = piece.normal;
+        (
+            contact - n * self.params.offset(),
+            Vec3::new(n.x, n.y, cross2(contact, n)),
+        )
+    }
+
     /// The feasible robot position whose centre is closest to `p` (object frame). Its `w` maps back
     /// to the same place through [`point`](Self::point) (a piece's very end is nudged 1 nm inward,
     /// because `point` gives that arc length to the next piece's start).

@@ -43,6 +43,13 @@ pub const MAX_FACET_PAIRS: usize = MAX_GENERATORS * (MAX_GENERATORS - 1) / 2;
 const PARALLEL_TOL: f64 = 1e-9;
 /// All generators within this (unit-vector) distance of one plane make `Z` flat.
 const COPLANAR_TOL: f64 = 1e-9;
+/// Unit force directions whose cross product is below this share one facet normal (the pairs
+/// of a class differ in their normals by about this much).
+const FORCE_PARALLEL_TOL: f64 = 1e-12;
+/// A unit generator with a force part shorter than this is a (near) pure torque.
+const FORCE_ZERO_TOL: f64 = 1e-6;
+/// Class of a generator that shares its facet normals with none.
+const NO_CLASS: usize = usize::MAX;
 /// Below this length (relative to the largest generator) a generator is treated as zero.
 const ZERO_REL: f64 = 1e-12;
 /// Default membership tolerance, relative to the zonotope's size (at least 1 N or N·m).
@@ -320,24 +327,43 @@ impl Zonotope {
     }
 
     /// Uses the unit directions in `generators[..n_generators]` (≥ 2, pairwise non-parallel).
+    ///
+    /// Generators whose force parts `(x, y)` are parallel (robots on one edge, or on parallel
+    /// edges: every edge of a box-built object is one of two directions) give one normal for
+    /// all their pairs, `±(n⊥, 0)`; it is stored once. For N robots in two such classes of
+    /// sizes a and b that is `a·b + 2` pairs instead of `N(N−1)/2` (N = 16: 66 instead of 120),
+    /// and every query and the half-widths are linear in the pairs.
     fn finish_planar_or_full(&mut self) {
         let m = self.n_generators;
+        let class = self.force_direction_classes();
+        // The first pair's normal of each class is stored, the other pairs of the class skipped.
+        let mut class_done = [false; MAX_GENERATORS];
         let mut best = (0.0, Vec3::zeros());
         let mut p = 0;
         for i in 0..m {
             for j in (i + 1)..m {
                 let c = self.generators[i].cross(&self.generators[j]);
-                let len = c.norm();
-                // Merging guarantees len > PARALLEL_TOL, so the reciprocal is finite.
-                let a = c * len.recip();
-                if len > best.0 {
-                    best = (len, a);
+                let len2 = c.norm_squared();
+                let same = class[i] != NO_CLASS && class[i] == class[j];
+                if same && class_done[class[i]] {
+                    // Still a candidate for the plane of a flat Z, as every pair is.
+                    if len2 > best.0 {
+                        best = (len2, c);
+                    }
+                    continue;
                 }
-                self.pairs[p].normal = a;
+                if same {
+                    class_done[class[i]] = true;
+                }
+                if len2 > best.0 {
+                    best = (len2, c);
+                }
+                // Merging guarantees |c| > PARALLEL_TOL, so the reciprocal is finite.
+                self.pairs[p].normal = c * len2.sqrt().recip();
                 p += 1;
             }
         }
-        let nu = best.1;
+        let nu = best.1 * best.0.sqrt().recip();
         let flat = self.generators[..m]
             .iter()
             .all(|u| nu.dot(u).abs() <= COPLANAR_TOL);
@@ -352,6 +378,35 @@ impl Zonotope {
             self.rank = ZonotopeRank::Full;
             self.n_pairs = p;
         }
+    }
+
+    /// For every unit generator, the class of its force direction: generators whose `(x, y)`
+    /// parts are parallel or anti-parallel (to [`FORCE_PARALLEL_TOL`]) share one;
+    /// [`NO_CLASS`] for a (near) pure torque, whose pairs all keep their own normal.
+    fn force_direction_classes(&self) -> [usize; MAX_GENERATORS] {
+        let m = self.n_generators;
+        let mut class = [NO_CLASS; MAX_GENERATORS];
+        let mut dirs = [(0.0f64, 0.0f64); MAX_GENERATORS];
+        let mut n_classes = 0;
+        for k in 0..m {
+            let u = self.generators[k];
+            let len = u.x.hypot(u.y);
+            if len <= FORCE_ZERO_TOL {
+                continue;
+            }
+            let (dx, dy) = (u.x / len, u.y / len);
+            class[k] = match (0..n_classes)
+                .find(|&c| (dirs[c].0 * dy - dirs[c].1 * dx).abs() <= FORCE_PARALLEL_TOL)
+            {
+                Some(c) => c,
+                None => {
+                    dirs[n_classes] = (dx, dy);
+                    n_classes += 1;
+                    n_classes - 1
+                }
+            };
+        }
+        class
     }
 
     /// Centre `c = ½ Σ f̄_k g_k`.
@@ -464,33 +519,68 @@ impl Zonotope {
     #[inline]
     pub fn exits(&self, f_d: Vec3, d: crate::Vec2) -> Exits {
         let x = f_d - self.center;
-        let mut out = Exits {
-            margin: f64::INFINITY,
-            along: f64::INFINITY,
-            torque_up: f64::INFINITY,
-            torque_down: f64::INFINITY,
-        };
+        let mut margin = f64::INFINITY;
+        // Each exit is the least ratio slack / (normal component) over the facets facing its
+        // direction. Ratios are compared cross-multiplied (the denominators are positive) and
+        // divided once at the end: a division per facet and direction was a third of the
+        // organizer's time at N = 16.
+        let (mut along, mut up, mut down) = (Ratio::NONE, Ratio::NONE, Ratio::NONE);
         for p in self.facet_pairs() {
             let ax = p.normal.dot(&x);
             // Slack of the facet +a and of the facet −a.
             let (sp, sm) = (p.half_width - ax, p.half_width + ax);
-            out.margin = out.margin.min(sp.min(sm));
+            margin = margin.min(sp.min(sm));
             let az = p.normal.z;
             if az > 1e-12 {
-                out.torque_up = out.torque_up.min(sp / az);
-                out.torque_down = out.torque_down.min(sm / az);
+                up.offer(sp, az);
+                down.offer(sm, az);
             } else if az < -1e-12 {
-                out.torque_up = out.torque_up.min(sm / -az);
-                out.torque_down = out.torque_down.min(sp / -az);
+                up.offer(sm, -az);
+                down.offer(sp, -az);
             }
             let ad = p.normal.x * d.x + p.normal.y * d.y;
             if ad > 1e-12 {
-                out.along = out.along.min(sp / ad);
+                along.offer(sp, ad);
             } else if ad < -1e-12 {
-                out.along = out.along.min(sm / -ad);
+                along.offer(sm, -ad);
             }
         }
-        out
+        Exits {
+            margin,
+            along: along.value(),
+            torque_up: up.value(),
+            torque_down: down.value(),
+        }
+    }
+}
+
+/// The least of ratios `num / den` (`den > 0`) seen, kept as a fraction.
+#[derive(Debug, Clone, Copy)]
+struct Ratio {
+    num: f64,
+    den: f64,
+}
+
+impl Ratio {
+    /// No ratio yet: +∞.
+    const NONE: Ratio = Ratio {
+        num: f64::INFINITY,
+        den: 1.0,
+    };
+
+    #[inline(always)]
+    fn offer(&mut self, num: f64, den: f64) {
+        // num/den < self.num/self.den ⇔ num·self.den < self.num·den (both denominators > 0);
+        // with self = +∞/1 the right side is +∞, so any finite ratio wins.
+        if num * self.den < self.num * den {
+            self.num = num;
+            self.den = den;
+        }
+    }
+
+    #[inline(always)]
+    fn value(self) -> f64 {
+        self.num / self.den
     }
 }
 

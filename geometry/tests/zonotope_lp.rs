@@ -292,3 +292,71 @@ fn facet_offsets_are_brute_force_support_values() {
         }
     }
 }
+
+/// The margin over all pairs of merged generators, as the zonotope defined it before pairs with
+/// parallel force parts shared one normal: the reference for the deduplicated facet set.
+fn all_pairs_margin(z: &Zonotope, f_d: Vec3) -> f64 {
+    let h = z.generators();
+    let x = f_d - z.center();
+    let mut m = f64::INFINITY;
+    for i in 0..h.len() {
+        for j in i + 1..h.len() {
+            let a = h[i].cross(&h[j]).normalize();
+            let s: f64 = h.iter().map(|hk| a.dot(hk).abs()).sum();
+            m = m.min(s - a.dot(&x).abs());
+        }
+    }
+    m
+}
+
+#[test]
+fn shared_normals_of_parallel_pushes_keep_the_margin_of_all_pairs() {
+    // Up to 16 robots on box-built objects, where every force direction is one of two (plus
+    // random generators, where none is shared): the stored pairs give the same margin as all
+    // pairs, and fewer pairs whenever two pushes are parallel.
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let small = ContactParams {
+        robot_radius: 0.06,
+        sensor_length: 0.02,
+        corner_margin: 0.02,
+        body_clearance: 0.01,
+    };
+    let mut sets = paper_sets();
+    for o in [PaperObject::Rectangle, PaperObject::Plus] {
+        let (poly, _) = outline(&o.layout()).unwrap().centered();
+        sets.push(FeasibleSet::new(&poly, &small).unwrap());
+    }
+    let mut z = Zonotope::default();
+    let mut fewer = 0;
+    for i in 0..2000 {
+        let n = rng.random_range(2..=16);
+        let cols: Vec<Vec3> = if i % 4 == 3 {
+            (0..n)
+                .map(|_| {
+                    let (x, y) = random_unit2(&mut rng);
+                    Vec3::new(x, y, rng.random_range(-0.5..0.5))
+                })
+                .collect()
+        } else {
+            let set = &sets[rng.random_range(0..sets.len())];
+            (0..n)
+                .map(|_| set.generator(rng.random_range(0.0..set.total_length())))
+                .collect()
+        };
+        z.rebuild_uniform(&cols, 5.0).unwrap();
+        if z.rank() != ZonotopeRank::Full {
+            continue;
+        }
+        let m = z.generators().len();
+        fewer += (z.facet_pairs().len() < m * (m - 1) / 2) as usize;
+        for k in 0..4 {
+            let f_d = query(&mut rng, &cols, &[5.0; 16][..n], k * 3);
+            let (fast, slow) = (z.margin(f_d), all_pairs_margin(&z, f_d));
+            assert!(
+                (fast - slow).abs() <= 1e-9 * z.size().max(1.0),
+                "instance {i}: margin {fast} but over all pairs {slow}"
+            );
+        }
+    }
+    assert!(fewer > 1000, "only {fewer} instances shared a normal");
+}

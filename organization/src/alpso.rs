@@ -30,6 +30,14 @@ pub trait Problem {
     /// Objective at `x` (unscaled, within bounds); writes the constraint values into `g`
     /// (`g.len() == n_constraints()`). Must not allocate if it is to be used in real time.
     fn evaluate(&mut self, x: &[f64], g: &mut [f64]) -> f64;
+    /// A starting point drawn with the problem's knowledge (unscaled, within bounds, written
+    /// into `x`), for the share [`AlpsoConfig::sampled_share`] of the swarm; `false` (the
+    /// default) lets the solver draw uniformly in the box. Where uniform points almost never
+    /// meet the constraints (robots packed round an object), a sampler that meets most of them
+    /// by construction gives the swarm feasible points to start from.
+    fn sample(&mut self, _rng: &mut dyn rand::RngCore, _x: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// ALPSO parameters (defaults after pyOpt's ALPSO).
@@ -68,6 +76,8 @@ pub struct AlpsoConfig {
     pub gc_successes: usize,
     /// Guaranteed-convergence PSO: failures before the search radius halves.
     pub gc_failures: usize,
+    /// Share of the initial swarm drawn by [`Problem::sample`] (the rest uniformly), in [0, 1].
+    pub sampled_share: f64,
 }
 
 impl Default for AlpsoConfig {
@@ -89,6 +99,7 @@ impl Default for AlpsoConfig {
             stop_when_feasible: false,
             gc_successes: 15,
             gc_failures: 5,
+            sampled_share: 0.5,
         }
     }
 }
@@ -153,8 +164,13 @@ impl AlpsoConfig {
                 return bad(field, v, "[0, 4]");
             }
         }
-        if !(0.0..=1.0).contains(&self.craziness) {
-            return bad("craziness", self.craziness, "[0, 1]");
+        for (field, v) in [
+            ("craziness", self.craziness),
+            ("sampled_share", self.sampled_share),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(field, v, "[0, 1]");
+            }
         }
         for (field, v) in [
             ("tol", self.tol),
@@ -310,6 +326,17 @@ impl Alpso {
             self.x[k] = rng.random_range(-1.0..=1.0);
             self.v[k] = 0.1 * rng.random_range(-1.0..=1.0);
         }
+        // The problem's own samples take the swarm's last places (the first is the start's).
+        let sampled = ((cfg.sampled_share * s as f64).round() as usize).min(s);
+        for p in s - sampled..s {
+            if problem.sample(&mut rng, &mut self.unscaled) {
+                for i in 0..n {
+                    let (lo, hi) = (self.lo[i], self.hi[i]);
+                    self.x[p * n + i] =
+                        (2.0 * (self.unscaled[i] - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0);
+                }
+            }
+        }
         if let Some(x0) = start.filter(|x0| x0.len() == n) {
             for (i, &u0) in x0.iter().enumerate() {
                 let (lo, hi) = (self.lo[i], self.hi[i]);
@@ -338,11 +365,17 @@ impl Alpso {
 
         let mut stall = 0usize;
         let mut last_best = f64::INFINITY;
+        // A feasible starting point is already what a first-feasible search asks for.
+        let max_outer = if cfg.stop_when_feasible && inc.feasible {
+            0
+        } else {
+            cfg.max_outer
+        };
         let mut gc_rho = 0.5f64;
         let (mut gc_success, mut gc_failure) = (0usize, 0usize);
         let mut outer_done = 0usize;
 
-        'outer: for outer in 0..cfg.max_outer {
+        'outer: for outer in 0..max_outer {
             outer_done = outer + 1;
             // Exploration first, then contraction: the inertia decays towards its end value.
             let decay = (-(outer as f64) / cfg.inertia_decay).exp();

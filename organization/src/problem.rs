@@ -3,9 +3,7 @@
 
 use crate::alpso::Problem;
 use crate::organizer::OrganizerError;
-use geometry::{
-    ContactPoint, FeasibleSet, MAX_GENERATORS, Robustness, RobustnessScale, Vec2, Vec3, Zonotope,
-};
+use geometry::{FeasibleSet, MAX_GENERATORS, Robustness, RobustnessScale, Vec2, Vec3, Zonotope};
 use serde::{Deserialize, Serialize};
 
 /// The constants of problem (3).
@@ -89,7 +87,7 @@ pub struct FormationEvaluator<'a> {
     scale: RobustnessScale,
     zonotope: Zonotope,
     columns: Vec<Vec3>,
-    points: Vec<ContactPoint>,
+    centers: Vec<Vec2>,
     /// Centres (object frame S) of robots outside the team that stand where a slot's robot
     /// would collide with them: (3c) holds against them as against a teammate.
     occupied: Vec<Vec2>,
@@ -112,7 +110,7 @@ impl<'a> FormationEvaluator<'a> {
             scale,
             zonotope: Zonotope::default(),
             columns: Vec::with_capacity(MAX_GENERATORS),
-            points: Vec::with_capacity(MAX_GENERATORS),
+            centers: Vec::with_capacity(MAX_GENERATORS),
             occupied: Vec::new(),
         })
     }
@@ -142,25 +140,27 @@ impl<'a> FormationEvaluator<'a> {
     /// Evaluates `positions` for the current wrench `f_d` and look-ahead wrenches.
     pub fn evaluate(&mut self, positions: &[f64], f_d: Vec3, lookahead: &[Vec3]) -> Evaluation {
         let n = positions.len().min(MAX_GENERATORS);
-        self.points.clear();
+        self.centers.clear();
         self.columns.clear();
         for &w in &positions[..n] {
-            let p = self.set.point(w);
-            self.columns.push(p.generator());
-            self.points.push(p);
+            let (center, generator) = self.set.center_and_generator(w);
+            self.columns.push(generator);
+            self.centers.push(center);
         }
+        // Squared distances, one square root at the end: sqrt is monotone and correctly
+        // rounded, so this is the same number as the smallest of the distances.
         let r = self.set.params().robot_radius;
-        let mut min_free = f64::INFINITY;
+        let mut min_d2 = f64::INFINITY;
         for i in 0..n {
-            for j in i + 1..n {
-                let d =
-                    (self.points[i].robot_center - self.points[j].robot_center).norm() - 2.0 * r;
-                min_free = min_free.min(d);
+            let ci = self.centers[i];
+            for cj in &self.centers[i + 1..n] {
+                min_d2 = min_d2.min((ci - cj).norm_squared());
             }
             for c in &self.occupied {
-                min_free = min_free.min((self.points[i].robot_center - c).norm() - 2.0 * r);
+                min_d2 = min_d2.min((ci - c).norm_squared());
             }
         }
+        let min_free = min_d2.sqrt() - 2.0 * r;
         if self
             .zonotope
             .rebuild_uniform(&self.columns, self.params.f_max)
@@ -231,5 +231,36 @@ impl Problem for FormationProblem<'_, '_> {
             g[0] = f64::INFINITY;
         }
         e.cost
+    }
+    /// A spread formation: the robots in order round `I_e` with arc-length gaps of at least
+    /// `d_min` (when `n d_min` fits; else equal gaps), the rest of the length shared out at
+    /// random (uniform spacings), from a random first place. Two neighbours on one straight
+    /// piece are then at least `d_min` apart, so (3c) can fail only across corners, where the
+    /// uniform points of many robots nearly always fail it (N = 16: none of 43 000 in a run).
+    fn sample(&mut self, rng: &mut dyn rand::RngCore, x: &mut [f64]) -> bool {
+        use rand::Rng;
+        let n = self.n.min(x.len());
+        if n == 0 {
+            return false;
+        }
+        let length = self.evaluator.set.total_length();
+        let gap = self.evaluator.params.d_min.min(length / n as f64);
+        let slack = length - gap * n as f64;
+        // Uniform spacings: exponential draws normalised to the slack (the first n of the
+        // n + 1 gaps round the circle; the last closes it).
+        let mut total = 0.0;
+        for xi in x[..n].iter_mut() {
+            let e = -(1.0 - rng.random::<f64>()).ln();
+            *xi = e;
+            total += e;
+        }
+        total += -(1.0 - rng.random::<f64>()).ln();
+        let mut w = rng.random_range(0.0..length);
+        for xi in x[..n].iter_mut() {
+            let share = *xi / total;
+            *xi = self.evaluator.set.wrap(w);
+            w += gap + slack * share;
+        }
+        true
     }
 }
