@@ -102,12 +102,40 @@ struct Pending {
     envelope: Envelope,
 }
 
+/// Delivery order: earliest `deliver_at` first, publish order breaking ties. Reversed, so that
+/// the max-heap of a [`Queue`] has the next copy to deliver on top.
+impl Ord for Pending {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        other
+            .deliver_at
+            .total_cmp(&self.deliver_at)
+            .then(other.order.cmp(&self.order))
+    }
+}
+
+impl PartialOrd for Pending {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl PartialEq for Pending {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other).is_eq()
+    }
+}
+
+impl Eq for Pending {}
+
 /// A subscriber's id (for partitions) and its queue.
 type Subscription = (RobotId, Arc<Mutex<Queue>>);
 
+/// A subscriber's copies in flight, next to deliver on top: a receive is O(log n), not a scan
+/// of every copy (16 robots' status and negotiation traffic queues thousands of them, and the
+/// scan was 99 % of a 16-robot run).
 #[derive(Default)]
 struct Queue {
-    pending: Vec<Pending>,
+    pending: std::collections::BinaryHeap<Pending>,
 }
 
 struct Shared {
@@ -319,19 +347,13 @@ impl Receiver for InProcessReceiver {
     fn try_recv(&mut self) -> Option<Envelope> {
         let now = self.network.now();
         let mut q = lock(&self.queue);
-        // Earliest ready copy first; publish order breaks ties so delivery is deterministic.
-        let best = q
-            .pending
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| p.deliver_at <= now)
-            .min_by(|(_, a), (_, b)| {
-                a.deliver_at
-                    .total_cmp(&b.deliver_at)
-                    .then(a.order.cmp(&b.order))
-            })
-            .map(|(i, _)| i)?;
-        Some(q.pending.swap_remove(best).envelope)
+        // Earliest ready copy first; publish order breaks ties so delivery is deterministic. The
+        // earliest of all copies is ready exactly when any is.
+        if q.pending.peek()?.deliver_at <= now {
+            q.pending.pop().map(|p| p.envelope)
+        } else {
+            None
+        }
     }
 }
 
