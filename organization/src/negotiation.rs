@@ -136,8 +136,9 @@ struct Candidate {
 }
 
 /// One robot's negotiation state machine. Feed it every envelope from the negotiation channel
-/// ([`handle`](Self::handle)) and call [`tick`](Self::tick) periodically; publish what they return
-/// on [`NegotiationConfig::channel`].
+/// ([`handle`](Self::handle)) and call [`tick`](Self::tick) periodically — after the envelopes
+/// at hand, because the re-sends they call for go out with the tick, once; publish what they
+/// return on [`NegotiationConfig::channel`].
 #[derive(Debug, Clone)]
 pub struct Negotiator {
     config: NegotiationConfig,
@@ -152,6 +153,11 @@ pub struct Negotiator {
     outcome: Option<Outcome>,
     committed: bool,
     last_broadcast: f64,
+    /// A member lacks our proposal / agreement: re-sent once by the next [`tick`](Self::tick),
+    /// however many messages showed it. Answering each at once made every broadcast of N
+    /// robots draw up to N − 1 answers from each, all broadcasts too (a flood at N = 16).
+    owe_proposal: bool,
+    owe_agreement: bool,
     round_started_at: f64,
     conflicts: usize,
     /// Rounds up to this one belonged to an earlier member list: their messages are ignored.
@@ -184,6 +190,8 @@ impl Negotiator {
             outcome: None,
             committed: false,
             last_broadcast: f64::NEG_INFINITY,
+            owe_proposal: false,
+            owe_agreement: false,
             round_started_at: 0.0,
             conflicts: 0,
             closed: 0,
@@ -378,7 +386,7 @@ impl Negotiator {
                     .entry(env.sender)
                     .or_insert_with(|| p.clone());
                 if !p.have.contains(&self.id) {
-                    out.push(Message::FormationProposal(self.stamped_proposal()));
+                    self.owe_proposal = true;
                 }
                 if self.outcome.is_none() {
                     out.extend(self.try_decide());
@@ -399,7 +407,7 @@ impl Negotiator {
                     .entry(env.sender)
                     .or_insert_with(|| a.clone());
                 if self.outcome.is_some() && !a.have.contains(&self.id) {
-                    out.extend(self.agreement_messages());
+                    self.owe_agreement = true;
                 }
                 self.check_commit();
             }
@@ -577,15 +585,27 @@ impl Negotiator {
         }
     }
 
-    /// Periodic work: re-broadcast while not committed. Returns messages to publish.
+    /// Periodic work: the re-sends owed since the last tick, and a re-broadcast while not
+    /// committed. Returns messages to publish.
     pub fn tick(&mut self, now: f64) -> Vec<Message> {
-        if !self.started || self.committed {
-            return Vec::new();
-        }
-        if now - self.last_broadcast >= self.config.rebroadcast_interval {
+        let (owe_proposal, owe_agreement) = (self.owe_proposal, self.owe_agreement);
+        self.owe_proposal = false;
+        self.owe_agreement = false;
+        if self.started
+            && !self.committed
+            && now - self.last_broadcast >= self.config.rebroadcast_interval
+        {
+            // The broadcast carries the proposal, and the agreement once there is one.
             return self.broadcast(now);
         }
-        Vec::new()
+        let mut out = Vec::new();
+        if owe_proposal {
+            out.push(Message::FormationProposal(self.stamped_proposal()));
+        }
+        if owe_agreement {
+            out.extend(self.agreement_messages());
+        }
+        out
     }
 }
 
