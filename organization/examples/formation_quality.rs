@@ -3,7 +3,7 @@
 //! and of a first-feasible search, with the evaluations and CPU time they took. It uses only
 //! the crate's public API, so the same file measures another revision of the search.
 //!
-//! `cargo run --release -p organization --example formation_quality`
+//! `cargo run --release -p organization --example formation_quality [SEEDS]` (default 20)
 
 use geometry::boxes::{BoxPlacement, PaperObject, outline};
 use geometry::{ContactParams, FeasibleSet, Vec3};
@@ -91,7 +91,9 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    const SEEDS: u64 = 20;
+    let seeds: u64 = std::env::args()
+        .nth(1)
+        .map_or(20, |a| a.parse().expect("SEEDS is a whole number"));
     println!(
         "{:<10} {:>3} {:<6} {:>8} {:>10} {:>10} {:>10} {:>10}",
         "object", "N", "search", "feasible", "cost med", "margin med", "evals med", "ms med"
@@ -117,8 +119,8 @@ fn main() {
             }
             let (mut costs, mut margins, mut evals, mut ms) = (vec![], vec![], vec![], vec![]);
             let mut feasible = 0;
-            for seed in 1..=SEEDS {
-                let a = std::f64::consts::TAU * seed as f64 / SEEDS as f64;
+            for seed in 1..=seeds {
+                let a = std::f64::consts::TAU * seed as f64 / seeds as f64;
                 let f_d = Vec3::new(case.push * a.cos(), case.push * a.sin(), 0.1);
                 let lookahead: Vec<Vec3> = (1..=4)
                     .map(|k| {
@@ -142,7 +144,7 @@ fn main() {
                 (median(costs), median(margins))
             };
             println!(
-                "{:<10} {:>3} {:<6} {:>5}/{SEEDS} {:>10.4} {:>10.4} {:>10.0} {:>10.2}",
+                "{:<10} {:>3} {:<6} {:>5}/{seeds} {:>10.4} {:>10.4} {:>10.0} {:>10.2}",
                 case.name,
                 case.n,
                 if first { "first" } else { "full" },
