@@ -14,7 +14,9 @@
 //! normals is chosen so that the intersection is exactly `Z`:
 //!
 //! * rank 3 (full): `a = (h_i × h_j)/‖·‖` for every pair of merged generators (all facet normals of
-//!   a zonohedron are of this form; coplanar triples repeat a normal, which is harmless);
+//!   a zonohedron are of this form; coplanar triples repeat a normal, which is harmless), except
+//!   that pairs whose force parts `(x, y)` are parallel all have the normal `±(n⊥, 0)` and store
+//!   it once (robots on parallel edges: on a box-built object two classes of directions);
 //! * rank 2 (flat, all generators in one plane with unit normal `ν`): the pair `(ν, ≈0)` — zero
 //!   thickness — plus the in-plane edge normals `ν × u_k` of the 2-D zonotope;
 //! * rank 1 (a segment along `u`): `(u, ‖h‖)` plus two normals perpendicular to `u` with `s ≈ 0`;
@@ -388,14 +390,13 @@ impl Zonotope {
         let mut class = [NO_CLASS; MAX_GENERATORS];
         let mut dirs = [(0.0f64, 0.0f64); MAX_GENERATORS];
         let mut n_classes = 0;
-        for k in 0..m {
-            let u = self.generators[k];
+        for (u, class_k) in self.generators[..m].iter().zip(class.iter_mut()) {
             let len = u.x.hypot(u.y);
             if len <= FORCE_ZERO_TOL {
                 continue;
             }
             let (dx, dy) = (u.x / len, u.y / len);
-            class[k] = match (0..n_classes)
+            *class_k = match (0..n_classes)
                 .find(|&c| (dirs[c].0 * dy - dirs[c].1 * dx).abs() <= FORCE_PARALLEL_TOL)
             {
                 Some(c) => c,
