@@ -6,6 +6,10 @@ use crate::organizer::OrganizerError;
 use geometry::{FeasibleSet, MAX_GENERATORS, Robustness, RobustnessScale, Vec2, Vec3, Zonotope};
 use serde::{Deserialize, Serialize};
 
+/// Teams of at least this many robots start half the swarm from spread formations
+/// ([`FormationProblem`]'s sampler); smaller ones start uniformly, as the paper's ALPSO.
+pub const SPREAD_FROM: usize = 8;
+
 /// The constants of problem (3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -240,7 +244,9 @@ impl Problem for FormationProblem<'_, '_> {
     fn sample(&mut self, rng: &mut dyn rand::RngCore, x: &mut [f64]) -> bool {
         use rand::Rng;
         let n = self.n.min(x.len());
-        if n == 0 {
+        // Teams of the paper's size keep its uniform swarm (the reference): uniform points meet
+        // (3c) often enough there, and with the spread half l-circle seed 10 went 4.6 cm off.
+        if n < SPREAD_FROM {
             return false;
         }
         let length = self.evaluator.set.total_length();
