@@ -33,8 +33,9 @@ pub struct View {
     members: Vec<usize>,
     team_size: usize,
     quorum: bool,
-    /// The heard set that differs from the view, and since when it has been the same, s.
-    pending: Option<(Vec<usize>, f64)>,
+    /// The heard set (bit i: robot i) that differs from the view, and since when it has been
+    /// the same, s. A bit set, so that a tick allocates nothing.
+    pending: Option<(u64, f64)>,
 }
 
 impl PartialEq for View {
@@ -56,8 +57,13 @@ pub struct ViewUpdate {
 }
 
 impl View {
-    /// The whole team of `n` robots.
+    /// The largest team a view holds (its heard sets are bit sets of a `u64`).
+    pub const MAX_TEAM: usize = 64;
+
+    /// The whole team of `n` robots. At most [`Self::MAX_TEAM`] (a scenario allows far fewer:
+    /// robot counts are validated against the zonotope's generator limit); a larger `n` is cut.
     pub fn full(n: usize) -> Self {
+        let n = n.min(Self::MAX_TEAM);
         Self {
             members: (0..n).collect(),
             team_size: n,
@@ -122,10 +128,11 @@ impl View {
         let Some(timeout_s) = timeout_s else {
             return ViewUpdate::default();
         };
-        let heard: Vec<usize> = (0..self.team_size)
+        let heard = (0..self.team_size)
             .filter(|&i| i == me || present(team.get(i), now_s, timeout_s, self.contains(i)))
-            .collect();
-        if heard == self.members {
+            .fold(0u64, |m, i| m | 1 << i);
+        let members = self.members.iter().fold(0u64, |m, &i| m | 1 << i);
+        if heard == members {
             self.pending = None;
             let quorum_changed = !self.quorum;
             self.quorum = true;
@@ -134,17 +141,17 @@ impl View {
                 quorum_changed,
             };
         }
-        let since = match &self.pending {
-            Some((set, since)) if *set == heard => *since,
+        let since = match self.pending {
+            Some((set, since)) if set == heard => since,
             _ => now_s,
         };
         // A NaN clock never decides a change (the view holds as it is, unsettled).
         let decided = now_s - since >= timeout_s;
-        self.pending = Some((heard.clone(), since));
+        self.pending = Some((heard, since));
         if !decided {
             return ViewUpdate::default();
         }
-        let present = self.members.iter().filter(|&&i| heard.contains(&i)).count();
+        let present = (heard & members).count_ones() as usize;
         let quorum = 2 * present > self.members.len();
         let quorum_changed = quorum != self.quorum;
         self.quorum = quorum;
@@ -154,7 +161,10 @@ impl View {
                 quorum_changed,
             };
         }
-        self.members = heard;
+        // In place: the list keeps the capacity of the whole team (no allocation on a change).
+        self.members.clear();
+        self.members
+            .extend((0..self.team_size).filter(|&i| heard & (1 << i) != 0));
         self.pending = None;
         ViewUpdate {
             changed: true,
