@@ -16,10 +16,6 @@ use thiserror::Error;
 /// Standard gravity, m/s².
 pub const G: f64 = 9.81;
 
-/// Grid resolution per bounding-box side for the mean radius (400 × 400 cells: 0.1 % accurate
-/// on the paper's shapes, a few ms once per run).
-const MEAN_RADIUS_GRID: usize = 400;
-
 /// What is wrong with an object's friction parameters.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ObjectLoadError {
@@ -92,25 +88,39 @@ impl ObjectLoad {
     }
 }
 
-/// Mean distance of the footprint's points from the origin (its centroid), m, by the midpoint
-/// rule on a grid over the bounding box.
+/// Mean distance of the footprint's points from the origin (its centroid), m: exact, in closed
+/// form.
+///
+/// The polygon is the signed sum of the triangles (origin, a, b) over its edges. In polar
+/// coordinates a triangle contributes `∫ r(θ)³/3 dθ` with `r(θ) = h / cos u` on the edge's line
+/// (`h` its distance from the origin, `u` the angle from the foot of the perpendicular); with
+/// `w = h tan u` the primitive is `h (|q| w + h² asinh(w/h)) / 6`, `q` the point of the line at
+/// `w`. Dividing by the (signed) area gives `r̄`. The midpoint rule on a grid is the reference of
+/// the tests.
 pub fn mean_radius(shape: &Polygon) -> f64 {
-    let (lo, hi) = shape.bounds();
-    let (dx, dy) = (
-        (hi.x - lo.x) / MEAN_RADIUS_GRID as f64,
-        (hi.y - lo.y) / MEAN_RADIUS_GRID as f64,
-    );
-    let (mut sum, mut count) = (0.0, 0usize);
-    for i in 0..MEAN_RADIUS_GRID {
-        for j in 0..MEAN_RADIUS_GRID {
-            let p = Vec2::new(lo.x + (i as f64 + 0.5) * dx, lo.y + (j as f64 + 0.5) * dy);
-            if shape.contains(p) {
-                sum += p.norm();
-                count += 1;
-            }
+    let (mut integral, mut twice_area) = (0.0, 0.0);
+    for (a, b) in shape.edges() {
+        let cross = a.x * b.y - a.y * b.x;
+        twice_area += cross;
+        let length = (b - a).norm();
+        let h = cross.abs() / length;
+        if h.is_nan() || h <= 1e-15 {
+            // The origin lies on the edge's line: a triangle of no area.
+            continue;
         }
+        // Arc coordinate along the line, counter-clockwise about the origin.
+        let tangent = (b - a) * (cross.signum() / length);
+        let primitive = |q: Vec2| {
+            let w = q.dot(&tangent);
+            h * (q.norm() * w + h * h * (w / h).asinh()) / 6.0
+        };
+        integral += primitive(b) - primitive(a);
     }
-    if count == 0 { 0.0 } else { sum / count as f64 }
+    if twice_area == 0.0 {
+        0.0
+    } else {
+        integral / (twice_area / 2.0)
+    }
 }
 
 #[cfg(test)]
@@ -127,13 +137,56 @@ mod tests {
         .unwrap()
     }
 
+    /// The midpoint rule on an `n × n` grid over the bounding box: the reference.
+    fn mean_radius_on_a_grid(shape: &Polygon, n: usize) -> f64 {
+        let (lo, hi) = shape.bounds();
+        let (dx, dy) = ((hi.x - lo.x) / n as f64, (hi.y - lo.y) / n as f64);
+        let (mut sum, mut count) = (0.0, 0usize);
+        for i in 0..n {
+            for j in 0..n {
+                let p = Vec2::new(lo.x + (i as f64 + 0.5) * dx, lo.y + (j as f64 + 0.5) * dy);
+                if shape.contains(p) {
+                    sum += p.norm();
+                    count += 1;
+                }
+            }
+        }
+        sum / count as f64
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        /// Star-shaped, non-convex polygons in either orientation, the origin inside or not.
+        #[test]
+        fn mean_radius_equals_the_midpoint_rule(radii in proptest::collection::vec(0.05..0.6f64, 3..12),
+                                                 shift in (-0.1..0.1f64, -0.1..0.1f64),
+                                                 clockwise in proptest::bool::ANY) {
+            let n = radii.len();
+            let mut vertices: Vec<Vec2> = radii
+                .iter()
+                .enumerate()
+                .map(|(k, r)| {
+                    let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                    Vec2::new(shift.0 + r * a.cos(), shift.1 + r * a.sin())
+                })
+                .collect();
+            if clockwise {
+                vertices.reverse();
+            }
+            let Ok(poly) = Polygon::new(vertices) else { return Ok(()) };
+            let exact = mean_radius(&poly);
+            let grid = mean_radius_on_a_grid(&poly, 300);
+            proptest::prop_assert!((exact - grid).abs() < 2e-3 * grid, "{exact} vs {grid}");
+        }
+    }
+
     #[test]
     fn mean_radius_of_a_square_matches_its_closed_form() {
         // Square of side a: r̄ = a (√2 + ln(1 + √2)) / 6 ≈ 0.3826 a.
         let a = 0.5;
         let exact = a * (2f64.sqrt() + (1.0 + 2f64.sqrt()).ln()) / 6.0;
         let r = mean_radius(&rect(a, a));
-        assert!((r - exact).abs() < 1e-3 * exact, "{r} vs {exact}");
+        assert!((r - exact).abs() < 1e-12, "{r} vs {exact}");
     }
 
     #[test]

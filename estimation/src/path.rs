@@ -92,7 +92,14 @@ pub struct Path {
     /// `s[i]` = arc parameter at pose `i`; `s[0] = 0`.
     s: Vec<f64>,
     radius: f64,
+    /// Bounding box of each run of [`CHUNK`] segments, so that a closest-point query skips runs
+    /// that cannot hold a closer point.
+    chunk_bounds: Vec<(Vec2, Vec2)>,
 }
+
+/// Segments per bounding box of [`Path::closest_point`]'s pruning: the query tests every box and
+/// only the segments of boxes nearer than the best point so far.
+const CHUNK: usize = 8;
 
 impl PathSpec {
     /// Checks that the spec makes a valid [`Path`].
@@ -145,10 +152,27 @@ impl Path {
         if s[s.len() - 1] <= 0.0 {
             return Err(PathError::ZeroLength { count: poses.len() });
         }
+        let chunk_bounds = poses
+            .windows(2)
+            .collect::<Vec<_>>()
+            .chunks(CHUNK)
+            .map(|run| {
+                let mut lo = Vec2::repeat(f64::INFINITY);
+                let mut hi = Vec2::repeat(f64::NEG_INFINITY);
+                for w in run {
+                    for q in [w[0].position(), w[1].position()] {
+                        lo = lo.inf(&q);
+                        hi = hi.sup(&q);
+                    }
+                }
+                (lo, hi)
+            })
+            .collect();
         Ok(Self {
             poses,
             s,
             radius: characteristic_radius_m,
+            chunk_bounds,
         })
     }
 
@@ -287,13 +311,48 @@ impl Path {
     }
 
     /// Closest point of the whole path to a position (orientation ignored).
+    ///
+    /// Exact: the segments are visited in runs of [`CHUNK`], nearest bounding box first, and a
+    /// run whose box is farther than the best point found so far cannot hold a closer one.
     pub fn closest_point(&self, p: Vec2) -> PathPoint {
-        let mut best = PathPoint {
-            s: 0.0,
-            pose: self.poses[0],
-            distance: f64::INFINITY,
+        let box_distance = |(lo, hi): &(Vec2, Vec2)| {
+            let d = (lo - p).sup(&(p - hi)).sup(&Vec2::zeros());
+            d.norm_squared()
         };
-        for i in 0..self.poses.len() - 1 {
+        let first = self
+            .chunk_bounds
+            .iter()
+            .enumerate()
+            .min_by(|a, b| box_distance(a.1).total_cmp(&box_distance(b.1)))
+            .map_or(0, |(k, _)| k);
+        let mut best = (f64::INFINITY, 0, 0.0);
+        self.closest_in_chunk(first, p, &mut best);
+        for (k, bounds) in self.chunk_bounds.iter().enumerate() {
+            if k != first && box_distance(bounds) < best.0 {
+                self.closest_in_chunk(k, p, &mut best);
+            }
+        }
+        let (d2, i, u) = best;
+        if d2.is_finite() {
+            PathPoint {
+                s: self.s[i] + u * (self.s[i + 1] - self.s[i]),
+                pose: self.interpolate(i, u),
+                distance: d2.sqrt(),
+            }
+        } else {
+            PathPoint {
+                s: 0.0,
+                pose: self.poses[0],
+                // A NaN query is infinitely far: the path-error check trips, never passes.
+                distance: f64::INFINITY,
+            }
+        }
+    }
+
+    /// Updates `best = (squared distance, segment, fraction)` with the segments of run `k`.
+    fn closest_in_chunk(&self, k: usize, p: Vec2, best: &mut (f64, usize, f64)) {
+        let segments = self.poses.len() - 1;
+        for i in k * CHUNK..((k + 1) * CHUNK).min(segments) {
             let a = self.poses[i].position();
             let d = self.poses[i + 1].position() - a;
             let dd = d.norm_squared();
@@ -302,17 +361,11 @@ impl Path {
             } else {
                 0.0
             };
-            let dist = (p - (a + d * u)).norm();
-            if dist < best.distance {
-                let pose = self.interpolate(i, u);
-                best = PathPoint {
-                    s: self.s[i] + u * (self.s[i + 1] - self.s[i]),
-                    pose,
-                    distance: dist,
-                };
+            let dist2 = (p - (a + d * u)).norm_squared();
+            if dist2 < best.0 {
+                *best = (dist2, i, u);
             }
         }
-        best
     }
 
     /// Distance of a position to the path (the paper's path error for the object's centre of
@@ -502,5 +555,48 @@ pub(crate) mod tests {
                 proptest::prop_assert!(c.distance <= brute_pose + 1e-12, "{} vs {}", c.distance, brute_pose);
             }
         }
+    }
+
+    proptest::proptest! {
+        /// The pruned search finds the same point as a scan of every segment, on paths long
+        /// enough for many runs, with queries near, on and far from the path.
+        #[test]
+        fn closest_point_equals_a_scan_of_every_segment(seed in 0u64..10_000, count in 2usize..300,
+                                                        qx in -3.0..3.0f64, qy in -3.0..3.0f64) {
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut at = Pose2::new(0.0, 0.0, 0.0);
+            let poses: Vec<Pose2> = (0..count)
+                .map(|_| {
+                    at = Pose2::new(
+                        at.x + rng.random_range(-0.1..0.1),
+                        at.y + rng.random_range(-0.1..0.1),
+                        at.theta + rng.random_range(-0.2..0.2),
+                    );
+                    at
+                })
+                .collect();
+            let path = Path::new(poses, 0.15).unwrap();
+            let q = Vec2::new(qx, qy);
+            let scan = (0..path.poses().len() - 1)
+                .map(|i| {
+                    let a = path.poses()[i].position();
+                    let b = path.poses()[i + 1].position();
+                    (q - geometry::polygon::closest_point_on_segment(q, a, b)).norm()
+                })
+                .fold(f64::INFINITY, f64::min);
+            let c = path.closest_point(q);
+            proptest::prop_assert!((c.distance - scan).abs() < 1e-12, "{} vs {}", c.distance, scan);
+            proptest::prop_assert!((c.pose.position() - q).norm() - c.distance < 1e-9);
+        }
+    }
+
+    #[test]
+    fn a_nan_query_is_infinitely_far() {
+        let path = random_path(3);
+        assert_eq!(
+            path.distance_to_point(Vec2::new(f64::NAN, 0.0)),
+            f64::INFINITY
+        );
     }
 }
