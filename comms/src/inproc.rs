@@ -130,12 +130,48 @@ impl Eq for Pending {}
 /// A subscriber's id (for partitions) and its queue.
 type Subscription = (RobotId, Arc<Mutex<Queue>>);
 
-/// A subscriber's copies in flight, next to deliver on top: a receive is O(log n), not a scan
-/// of every copy (16 robots' status and negotiation traffic queues thousands of them, and the
-/// scan was 99 % of a 16-robot run).
+/// A subscriber's copies in flight: a receive is O(log n) at worst, not a scan of every copy
+/// (16 robots' status and negotiation traffic queues thousands of them, and the scan was 99 % of
+/// a 16-robot run).
+///
+/// Copies that arrive already in delivery order — every copy when the delay is constant, as on
+/// a perfect network — go to a FIFO, the others to a heap; a receive takes the earlier of the
+/// two heads. That is exactly the order of one heap (a merge of two sorted sequences), without
+/// the heap's sifting of 170-byte entries on the common path (a fifth of a paper run's CPU).
 #[derive(Default)]
 struct Queue {
-    pending: std::collections::BinaryHeap<Pending>,
+    in_order: std::collections::VecDeque<Pending>,
+    out_of_order: std::collections::BinaryHeap<Pending>,
+}
+
+impl Queue {
+    fn push(&mut self, copy: Pending) {
+        // `Pending`'s order is reversed for the max-heap: "greater" delivers earlier.
+        match self.in_order.back() {
+            Some(last) if copy > *last => self.out_of_order.push(copy),
+            _ => self.in_order.push_back(copy),
+        }
+    }
+
+    fn peek(&self) -> Option<&Pending> {
+        match (self.in_order.front(), self.out_of_order.peek()) {
+            (Some(a), Some(b)) => Some(if b > a { b } else { a }),
+            (a, b) => a.or(b),
+        }
+    }
+
+    fn pop(&mut self) -> Option<Pending> {
+        let from_heap = match (self.in_order.front(), self.out_of_order.peek()) {
+            (Some(a), Some(b)) => b > a,
+            (None, Some(_)) => true,
+            _ => false,
+        };
+        if from_heap {
+            self.out_of_order.pop()
+        } else {
+            self.in_order.pop_front()
+        }
+    }
 }
 
 struct Shared {
@@ -279,7 +315,7 @@ impl InProcessNetwork {
                 }
                 s.order += 1;
                 s.stats.scheduled += 1;
-                lock(q).pending.push(Pending {
+                lock(q).push(Pending {
                     deliver_at: s.now + delay,
                     order: s.order,
                     envelope: envelope.clone(),
@@ -349,8 +385,8 @@ impl Receiver for InProcessReceiver {
         let mut q = lock(&self.queue);
         // Earliest ready copy first; publish order breaks ties so delivery is deterministic. The
         // earliest of all copies is ready exactly when any is.
-        if q.pending.peek()?.deliver_at <= now {
-            q.pending.pop().map(|p| p.envelope)
+        if q.peek()?.deliver_at <= now {
+            q.pop().map(|p| p.envelope)
         } else {
             None
         }
@@ -374,6 +410,47 @@ mod tests {
         match &e.msg {
             Message::PositionClaim(c) => c.slot,
             other => panic!("unexpected {other:?}"),
+        }
+    }
+
+    proptest::proptest! {
+        /// The FIFO-plus-heap queue delivers exactly as one heap would, whatever mix of
+        /// in-order and out-of-order copies and interleaved receives.
+        #[test]
+        fn queue_delivers_in_the_order_of_one_heap(
+            ops in proptest::collection::vec((0u8..4, 0u32..50), 1..300)
+        ) {
+            let mut queue = Queue::default();
+            let mut reference = std::collections::BinaryHeap::new();
+            let (mut now, mut order) = (0.0, 0u64);
+            let envelope = || Envelope {
+                sender: 0,
+                seq: 0,
+                channel: "X".into(),
+                sent_at: 0.0,
+                msg: claim(0),
+            };
+            for (op, delay) in ops {
+                if op == 0 {
+                    let (a, b) = (queue.pop(), reference.pop());
+                    proptest::prop_assert_eq!(a.map(|p| p.order), b.map(|p: Pending| p.order));
+                    continue;
+                }
+                now += 0.01 * f64::from(op - 1);
+                order += 1;
+                // Half the copies with no delay (in order), the rest delayed (often out of order).
+                let deliver_at = now + if delay < 25 { 0.0 } else { 0.001 * f64::from(delay) };
+                queue.push(Pending { deliver_at, order, envelope: envelope() });
+                reference.push(Pending { deliver_at, order, envelope: envelope() });
+                proptest::prop_assert_eq!(
+                    queue.peek().map(|p| p.order),
+                    reference.peek().map(|p| p.order)
+                );
+            }
+            while let Some(b) = reference.pop() {
+                proptest::prop_assert_eq!(queue.pop().map(|p| p.order), Some(b.order));
+            }
+            proptest::prop_assert!(queue.pop().is_none());
         }
     }
 
