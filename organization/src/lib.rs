@@ -29,6 +29,7 @@ pub mod registry;
 pub mod robots_needed;
 pub mod setup;
 pub mod team_plan;
+pub mod team_plan_memo;
 pub mod trajectory;
 
 // The organizers: a new one is its file and one line here (`module => Type`), which declares
@@ -52,4 +53,5 @@ pub use robots_needed::{
 };
 pub use setup::{SetupConfig, SetupPlanner};
 pub use team_plan::{TeamMember, TeamPlan, TeamPlanConfig, TeamPlanError, plan_team};
+pub use team_plan_memo::TeamPlanMemo;
 pub use trajectory::Trajectory;

@@ -148,6 +148,8 @@ pub fn simulate(
         robots.push(Rc::new(RefCell::new(node)));
     }
     let mut organizers = Vec::with_capacity(n);
+    // The organizers solve the same team-plan problem; in one process one of them plans it.
+    let team_plans = std::sync::Arc::new(organization::TeamPlanMemo::new());
     for (i, robot) in robots.iter().enumerate() {
         let plug_in = s.build_organizer(opts.organizer, i as u32, opts.seed)?;
         let mut node = OrganizerNode::new(OrganizerNodeParts {
@@ -174,6 +176,7 @@ pub fn simulate(
         });
         node.set_team_size_check(crate::team_size::team_size_check(s)?);
         node.set_obstruction_path(s.logic_path()?);
+        node.share_team_plans(team_plans.clone());
         organizers.push(Rc::new(RefCell::new(node)));
     }
     // Every robot's replica of the control logic, on the frames its robot sees.

@@ -122,6 +122,8 @@ pub struct OrganizerNode {
     setup: SetupConfig,
     /// The team plan being executed, if the team sets up by one.
     team_setup: Option<TeamSetup>,
+    /// Team plans shared with the other organizers of this process (see [`TeamPlanMemo`]).
+    team_plan_memo: Option<std::sync::Arc<organization::TeamPlanMemo>>,
     /// What happened to the set-up since last asked (for the run log).
     notes: Vec<String>,
 }
@@ -251,6 +253,7 @@ impl OrganizerNode {
             last_seen: (None, vec![None; n]),
             setup,
             team_setup: None,
+            team_plan_memo: None,
             notes: Vec::new(),
         })
     }
@@ -264,6 +267,12 @@ impl OrganizerNode {
     /// Sets the check of whether the robots left after a robot leaves can finish the path.
     pub fn set_team_size_check(&mut self, check: TeamSizeCheck) {
         self.team_size_check = Some(check);
+    }
+
+    /// Shares team plans with the other organizers of this process: they solve the same
+    /// problem, so one of them plans and the others look the plan up (the outcome is the same).
+    pub fn share_team_plans(&mut self, memo: std::sync::Arc<organization::TeamPlanMemo>) {
+        self.team_plan_memo = Some(memo);
     }
 
     /// Sets the object's path, so that when robots leave the node judges whether one of them
@@ -340,6 +349,7 @@ impl OrganizerNode {
             shape: &self.shape,
             object,
             parked: &parked,
+            memo: self.team_plan_memo.as_deref(),
         };
         match TeamSetup::plan(&problem, robots, members, first_order, now) {
             Ok(s) => {

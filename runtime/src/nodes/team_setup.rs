@@ -8,7 +8,9 @@ use hal::Time;
 use organization::navigation::{NavConfig, Obstacles};
 use organization::negotiation::Outcome;
 use organization::progress_watch::{Progress, ProgressWatch};
-use organization::{SetupConfig, TeamMember, TeamPlan, TeamPlanError, Trajectory, plan_team};
+use organization::{
+    SetupConfig, TeamMember, TeamPlan, TeamPlanError, TeamPlanMemo, Trajectory, plan_team,
+};
 
 /// The object pose a team plan is made for is rounded to this, m and rad: organizers that
 /// adopt the same formation a few ticks apart read the resting object through different noise,
@@ -39,6 +41,8 @@ pub struct SetupProblem<'a> {
     pub object: Pose2,
     /// Robots that stand where they are and are not planned (they left the team), W.
     pub parked: &'a [Vec2],
+    /// Plans the organizers of this process made already (none for an organizer alone).
+    pub memo: Option<&'a TeamPlanMemo>,
 }
 
 /// The members (robot indices, sorted as the negotiation sorts them), their starts and goals as
@@ -84,13 +88,11 @@ impl TeamSetup {
         let object = Pose2::new(q(o.x), q(o.y), q(o.theta));
         let obstacles = Obstacles::new(Some(problem.shape), object, problem.parked)
             .map_err(TeamPlanError::Navigation)?;
-        let plan = plan_team(
-            problem.nav,
-            &problem.config.team_plan,
-            &obstacles,
-            members,
-            first_order,
-        )?;
+        let (nav, config) = (problem.nav, &problem.config.team_plan);
+        let plan = match problem.memo {
+            Some(memo) => memo.plan_team(nav, config, &obstacles, members, first_order),
+            None => plan_team(nav, config, &obstacles, members, first_order),
+        }?;
         let c = problem.config;
         let watch = ProgressWatch::new(
             &plan,
@@ -172,6 +174,7 @@ mod tests {
             shape: &shape,
             object,
             parked: &[],
+            memo: None,
         })
     }
 
