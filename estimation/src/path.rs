@@ -312,23 +312,13 @@ impl Path {
 
     /// Closest point of the whole path to a position (orientation ignored).
     ///
-    /// Exact: the segments are visited in runs of [`CHUNK`], nearest bounding box first, and a
-    /// run whose box is farther than the best point found so far cannot hold a closer one.
+    /// Exact: the segments are visited in runs of [`CHUNK`], and a run whose bounding box is
+    /// farther than the best point found so far cannot hold a closer one.
     pub fn closest_point(&self, p: Vec2) -> PathPoint {
-        let box_distance = |(lo, hi): &(Vec2, Vec2)| {
-            let d = (lo - p).sup(&(p - hi)).sup(&Vec2::zeros());
-            d.norm_squared()
-        };
-        let first = self
-            .chunk_bounds
-            .iter()
-            .enumerate()
-            .min_by(|a, b| box_distance(a.1).total_cmp(&box_distance(b.1)))
-            .map_or(0, |(k, _)| k);
         let mut best = (f64::INFINITY, 0, 0.0);
-        self.closest_in_chunk(first, p, &mut best);
-        for (k, bounds) in self.chunk_bounds.iter().enumerate() {
-            if k != first && box_distance(bounds) < best.0 {
+        for (k, (lo, hi)) in self.chunk_bounds.iter().enumerate() {
+            let outside = (lo - p).sup(&(p - hi)).sup(&Vec2::zeros());
+            if outside.norm_squared() < best.0 {
                 self.closest_in_chunk(k, p, &mut best);
             }
         }
