@@ -14,8 +14,9 @@ pub struct Envelope {
     pub sender: RobotId,
     /// Sequence number, counted per sender from 0 across all channels; duplicates share it.
     pub seq: u64,
-    /// Channel the message was published on.
-    pub channel: String,
+    /// Channel the message was published on (shared by the copies of one message: a copy per
+    /// subscriber costs no allocation).
+    pub channel: std::sync::Arc<str>,
     /// Sender's clock when published, s.
     pub sent_at: f64,
     /// The payload.

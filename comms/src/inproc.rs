@@ -180,8 +180,8 @@ struct Shared {
     schedule: FaultSchedule,
     rng: ChaCha8Rng,
     order: u64,
-    /// Per channel, every subscription.
-    subscribers: BTreeMap<String, Vec<Subscription>>,
+    /// Per channel, its name for the envelopes and every subscription.
+    subscribers: BTreeMap<String, (Arc<str>, Vec<Subscription>)>,
     stats: NetworkStats,
 }
 
@@ -281,12 +281,19 @@ impl InProcessNetwork {
         lock(&self.shared).stats
     }
 
-    fn publish(&self, envelope: Envelope) {
+    fn publish(&self, channel: &str, sender: RobotId, seq: u64, msg: Message) {
         let mut guard = lock(&self.shared);
         let s = &mut *guard;
         s.stats.published += 1;
-        let Some(subs) = s.subscribers.get(&envelope.channel) else {
+        let Some((name, subs)) = s.subscribers.get(channel) else {
             return;
+        };
+        let envelope = Envelope {
+            sender,
+            seq,
+            channel: name.clone(),
+            sent_at: s.now,
+            msg,
         };
         let loss = (s.faults.loss + s.schedule.extra_loss(s.now)).min(1.0);
         for (receiver, q) in subs {
@@ -348,14 +355,7 @@ impl Bus for InProcessBus {
         validate_channel(channel)?;
         let seq = self.next_seq;
         self.next_seq += 1;
-        let sent_at = self.network.now();
-        self.network.publish(Envelope {
-            sender: self.id,
-            seq,
-            channel: channel.to_owned(),
-            sent_at,
-            msg,
-        });
+        self.network.publish(channel, self.id, seq, msg);
         Ok(seq)
     }
 
@@ -365,7 +365,8 @@ impl Bus for InProcessBus {
         lock(&self.network.shared)
             .subscribers
             .entry(channel.to_owned())
-            .or_default()
+            .or_insert_with(|| (channel.into(), Vec::new()))
+            .1
             .push((self.id, queue.clone()));
         Ok(Box::new(InProcessReceiver {
             network: self.network.clone(),

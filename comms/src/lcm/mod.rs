@@ -220,7 +220,7 @@ impl Shared {
                 let channel = wire_channel
                     .strip_prefix(self.prefix.as_str())
                     .unwrap_or(wire_channel)
-                    .to_owned();
+                    .into();
                 let env = Envelope {
                     sender: header.sender,
                     seq: header.seq,
