@@ -17,5 +17,6 @@ pub mod nodes;
 pub mod obstruction;
 pub mod plan;
 pub mod rt;
+pub mod search_backoff;
 pub mod team;
 pub mod view;

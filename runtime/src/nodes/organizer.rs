@@ -5,6 +5,7 @@
 use super::io::{AssignmentSink, TrackingSource};
 use super::team_setup::{SetupProblem, TeamSetup, members_of};
 use crate::channels;
+use crate::search_backoff::{SearchBackoff, SearchProblem};
 use comms::{Bus, Message, Receiver, RobotId};
 use control::robot::{Mode, ModeConfig, reached_by_sliding};
 use geometry::{FeasibleSet, Polygon, Pose2, Vec2, Vec3};
@@ -124,6 +125,8 @@ pub struct OrganizerNode {
     team_setup: Option<TeamSetup>,
     /// Team plans shared with the other organizers of this process (see [`TeamPlanMemo`]).
     team_plan_memo: Option<std::sync::Arc<organization::TeamPlanMemo>>,
+    /// When to search again after a search found no formation ([`crate::search_backoff`]).
+    search_backoff: SearchBackoff,
     /// What happened to the set-up since last asked (for the run log).
     notes: Vec<String>,
 }
@@ -254,6 +257,7 @@ impl OrganizerNode {
             setup,
             team_setup: None,
             team_plan_memo: None,
+            search_backoff: SearchBackoff::default(),
             notes: Vec::new(),
         })
     }
@@ -705,7 +709,19 @@ impl OrganizerNode {
         if busy {
             return Ok(());
         }
+        // The same problem that found nothing a moment ago is searched again less and less often.
+        let problem = SearchProblem::new(
+            object,
+            super::team_setup::POSE_QUANTUM,
+            self.view.members(),
+            self.committed,
+        );
+        if !self.search_backoff.should_search(t, &problem) {
+            return Ok(());
+        }
         let decision = self.organizer.organize(&input)?;
+        let found = !matches!(&decision, Decision::Propose(p) if !p.feasible);
+        self.search_backoff.searched(t, problem, found);
         tracing::debug!(robot = self.index, ?decision, f_d = ?self.f_d, "organizer decision");
         // Out of the frames for a while (a dropout), the robot is where it was last seen: the
         // origin in its place made the assignment and the team plan start it there.

@@ -15,7 +15,7 @@ use organization::{
 /// The object pose a team plan is made for is rounded to this, m and rad: organizers that
 /// adopt the same formation a few ticks apart read the resting object through different noise,
 /// and the plan must come out the same on all of them (a millimetre moves the grid's cells).
-const POSE_QUANTUM: f64 = 0.005;
+pub(crate) const POSE_QUANTUM: f64 = 0.005;
 
 /// A team plan being executed.
 #[derive(Debug, Clone)]
