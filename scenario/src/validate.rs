@@ -87,6 +87,22 @@ impl Scenario {
             ));
         }
 
+        // A robot drops the part of its motion towards a teammate standing closer than the
+        // clearance: with a clearance beyond d_min, a robot could never take a place d_min from a
+        // teammate already there (small robots of the scale scenarios at the default 0.29 m,
+        // meant for r = 13.5 cm, stopped for good a few centimetres from their places).
+        let clearance = self.robot.modes.obstacle_clearance;
+        if clearance >= self.robots.min_distance {
+            return Err(ScenarioError::invalid(
+                "robot.modes.obstacle_clearance",
+                format!(
+                    "{clearance} m must be below robots.min_distance = {} m, or robots could never stand next to each other at their least spacing (two radii and the body clearance, {:.3} m, is the contact distance)",
+                    self.robots.min_distance,
+                    2.0 * self.robots.radius + self.robots.body_clearance
+                ),
+            ));
+        }
+
         let start = path[0];
         for (i, r) in self.robots.start_poses().iter().enumerate() {
             if !self.lab.contains(r.position(), self.robots.radius) {

@@ -179,6 +179,19 @@ fn a_bad_negotiation_channel_is_refused() {
     );
 }
 
+#[test]
+fn a_standing_clearance_beyond_the_least_spacing_is_refused() {
+    // Robots could never take places d_min apart when each keeps standing teammates farther.
+    refused(
+        &section(CIRCLE, "[robot.modes]\nobstacle_clearance = 0.35"),
+        &["robot.modes.obstacle_clearance", "robots.min_distance"],
+    );
+    refused(
+        &section(CIRCLE, "[robot.modes]\nobstacle_clearance = nan"),
+        &["obstacle_clearance"],
+    );
+}
+
 /// A star of `spikes` spikes (outer radius `outer`, inner `inner`) as a `vertices` shape line.
 fn star(spikes: usize, outer: f64, inner: f64) -> String {
     let v: Vec<String> = (0..2 * spikes)
