@@ -148,6 +148,21 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
         "every robot pushed: {pushed:?}"
     );
     assert_eq!(m["success"], true, "the transport over LCM completed");
+    // The team set up by one plan (`[setup] planner = "team"`, the default over LCM too):
+    // every organizer made it from the adopted formation, and every robot took its timed
+    // trajectory from the assignment message and followed it in time.
+    for i in 0..4 {
+        let org = std::fs::read_to_string(out.join(format!("logs/organizer-{i}.log"))).unwrap();
+        assert!(
+            org.contains("set-up: team plan with priority order"),
+            "organizer {i} made no team plan:\n{org}"
+        );
+        let rob = std::fs::read_to_string(out.join(format!("logs/robot-{i}.log"))).unwrap();
+        assert!(
+            rob.contains("timed trajectory of the team plan taken"),
+            "robot {i} took no timed trajectory:\n{rob}"
+        );
+    }
     // The bounds the in-process acceptance tests hold the paper's experiments to
     // (tests/tests/paper_experiments.rs: max 4 cm), and the in-process run meets here too.
     let got = m["path_error_max_m"].as_f64().unwrap();
@@ -401,26 +416,57 @@ fn an_assignment_message_rebuilds_the_in_process_assignment() {
         formation: 77,
         slot: 2,
         positions: positions.to_vec(),
-        f_max,
+        f_max: f_max.clone(),
         waypoints: path.iter().map(|p| [p.x, p.y]).collect(),
+        time_zero: 0.0,
+        times: Vec::new(),
     };
-    let bytes = comms::wire::encode_message(
-        &comms::wire::Header {
-            sender: 2,
-            session: 1,
-            seq: 0,
-            sent_at: 0.0,
-        },
-        &comms::Message::Assignment(msg),
+    let through_the_wire = |msg: comms::AssignmentMsg| {
+        let bytes = comms::wire::encode_message(
+            &comms::wire::Header {
+                sender: 2,
+                session: 1,
+                seq: 0,
+                sent_at: 0.0,
+            },
+            &comms::Message::Assignment(msg),
+        )
+        .unwrap();
+        let Ok((_, comms::Message::Assignment(back))) = comms::wire::decode_message(&bytes) else {
+            panic!("decodes");
+        };
+        back
+    };
+    let at = hal::Time::from_secs_f64(3.0);
+    let back = through_the_wire(msg.clone());
+    let rebuilt = runtime::nodes::io::assignment_from(&set, &back, at).unwrap();
+    assert_eq!(rebuilt, direct);
+    let bad = comms::AssignmentMsg {
+        slot: 9,
+        ..back.clone()
+    };
+    assert!(runtime::nodes::io::assignment_from(&set, &bad, at).is_err());
+    // A team plan's trajectory keeps its times, from the start the receiver gives it.
+    let times = [0.0, 2.5];
+    let timed = control::robot::Assignment::timed(
+        77,
+        2,
+        &columns,
+        &f_max,
+        set.point(positions[2]),
+        &path,
+        &times,
+        at,
     )
     .unwrap();
-    let Ok((_, comms::Message::Assignment(back))) = comms::wire::decode_message(&bytes) else {
-        panic!("decodes");
-    };
-    let rebuilt = runtime::nodes::io::assignment_from(&set, &back).unwrap();
-    assert_eq!(rebuilt, direct);
-    let bad = comms::AssignmentMsg { slot: 9, ..back };
-    assert!(runtime::nodes::io::assignment_from(&set, &bad).is_err());
+    let back = through_the_wire(comms::AssignmentMsg {
+        time_zero: 41.0,
+        times: times.to_vec(),
+        ..msg
+    });
+    let rebuilt = runtime::nodes::io::assignment_from(&set, &back, at).unwrap();
+    assert_eq!(rebuilt, timed);
+    assert_eq!(rebuilt.times(), Some(&times[..]));
 }
 
 /// With a run key (`--key-file`, passed on to every process) forged packets change nothing:

@@ -102,6 +102,10 @@ pub struct Agreement {
     pub assignment: Vec<usize>,
     /// Robots whose matching agreements the sender already holds (an implicit ack).
     pub have: Vec<RobotId>,
+    /// When the sender decided, on the world's (motion capture's) clock, s; `-∞` when it had
+    /// no tracking frame yet. Every member that commits holds every member's agreement, so the
+    /// latest of these is a moment they all know: the team plan's time zero.
+    pub decided_at: f64,
 }
 
 /// A robot taking position slot `slot` of the adopted formation in `round`.
@@ -137,6 +141,7 @@ mod tests {
                 chosen: 2,
                 digest: 0xdead_beef,
                 assignment: vec![1, 0],
+                decided_at: 4.5,
                 have: vec![],
             }),
             Message::PositionClaim(PositionClaim {

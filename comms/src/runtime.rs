@@ -80,4 +80,10 @@ pub struct AssignmentMsg {
     pub f_max: Vec<f64>,
     /// Navigation waypoints `[x, y]`, world frame, m.
     pub waypoints: Vec<[f64; 2]>,
+    /// The team plan's time zero on the sender's clock, s (0 for a path): the receiver moves it
+    /// onto its own clock as it does the header's `sent_at`.
+    pub time_zero: f64,
+    /// Empty: `waypoints` is a path, driven as fast as the robot may. Otherwise one time per
+    /// waypoint, s from `time_zero`, strictly increasing: a timed trajectory.
+    pub times: Vec<f64>,
 }

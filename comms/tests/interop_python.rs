@@ -190,6 +190,7 @@ fn python_samples() -> Vec<(&'static str, Header, Message)> {
                 digest: (-81985529216486896i64) as u64,
                 assignment: vec![2, 0, 1],
                 have: vec![4],
+                decided_at: 12.5,
             }),
         ),
         (
@@ -240,6 +241,8 @@ fn python_samples() -> Vec<(&'static str, Header, Message)> {
                 positions: vec![0.25, 0.5, 1.75],
                 f_max: vec![5.0, 5.0, 4.0],
                 waypoints: vec![[0.0, -1.0], [0.5, -0.75]],
+                time_zero: 41.25,
+                times: vec![0.0, 1.5],
             }),
         ),
     ]

@@ -123,6 +123,7 @@ fn two_endpoints_exchange_every_message_kind() {
             digest: 0xfeed_f00d_dead_beef,
             assignment: vec![2, 0, 1],
             have: vec![2],
+            decided_at: 3.25,
         }),
         claim(7, 2),
     ];

@@ -120,15 +120,17 @@ fn message() -> impl Strategy<Value = Message> {
             id(),
             any::<u64>(),
             proptest::collection::vec(0usize..64, 0..6),
-            proptest::collection::vec(id(), 0..6)
+            proptest::collection::vec(id(), 0..6),
+            prop_oneof![finite(), Just(f64::NEG_INFINITY)]
         )
-            .prop_map(|(round, chosen, digest, assignment, have)| {
+            .prop_map(|(round, chosen, digest, assignment, have, decided_at)| {
                 Message::Agreement(Agreement {
                     round,
                     chosen,
                     digest,
                     assignment,
                     have,
+                    decided_at,
                 })
             }),
         (any::<u32>(), 0usize..1000, finite()).prop_map(|(round, slot, position)| {
@@ -171,16 +173,28 @@ fn message() -> impl Strategy<Value = Message> {
             any::<u64>(),
             proptest::collection::vec((finite(), finite()), 1..6),
             any::<prop::sample::Index>(),
-            proptest::collection::vec(v2(), 0..20)
+            proptest::collection::vec((v2(), 0.001..10.0f64), 0..20),
+            finite(),
+            any::<bool>()
         )
-            .prop_map(|(robot, formation, pf, slot, waypoints)| {
+            .prop_map(|(robot, formation, pf, slot, legs, time_zero, timed)| {
+                // A timed trajectory's times: the running sum of positive steps.
+                let times = legs
+                    .iter()
+                    .scan(0.0, |t, (_, dt)| {
+                        *t += dt;
+                        Some(*t)
+                    })
+                    .collect();
                 Message::Assignment(AssignmentMsg {
                     robot,
                     formation,
                     slot: slot.index(pf.len()),
                     positions: pf.iter().map(|p| p.0).collect(),
                     f_max: pf.iter().map(|p| p.1).collect(),
-                    waypoints,
+                    waypoints: legs.iter().map(|l| l.0).collect(),
+                    time_zero: if timed { time_zero } else { 0.0 },
+                    times: if timed { times } else { Vec::new() },
                 })
             }),
     ]
@@ -369,6 +383,132 @@ fn oversized_and_negative_arrays_are_refused_before_allocating() {
         encode_message(&sample_header(), &too_many),
         Err(EncodeError::TooLong { max: 1024, .. })
     ));
+}
+
+fn timed_assignment() -> AssignmentMsg {
+    AssignmentMsg {
+        robot: 2,
+        formation: 9,
+        slot: 0,
+        positions: vec![0.5],
+        f_max: vec![5.0],
+        waypoints: vec![[0.0, 0.0], [0.5, 0.0], [0.5, 0.0]],
+        time_zero: 12.0,
+        times: vec![0.0, 2.0, 3.5],
+    }
+}
+
+/// Byte offset of `time_zero` in the encoded [`timed_assignment`]: fingerprint 8, header 32,
+/// robot 8, formation 8, slot 4, num_positions 4, one position and one force limit 16,
+/// num_waypoints 4, three waypoints 48.
+const ASSIGNMENT_TIME_ZERO: usize = 8 + 32 + 8 + 8 + 4 + 4 + 16 + 4 + 48;
+
+#[test]
+fn malformed_timed_assignments_are_refused_on_both_sides() {
+    let h = sample_header();
+    let good = timed_assignment();
+    let b = encode_message(&h, &Message::Assignment(good.clone())).unwrap();
+    assert_eq!(
+        decode_message(&b).unwrap().1,
+        Message::Assignment(good.clone())
+    );
+    // The sender refuses what no receiver would accept.
+    let refuse = |m: AssignmentMsg| encode_message(&h, &Message::Assignment(m)).unwrap_err();
+    let e = refuse(AssignmentMsg {
+        times: vec![0.0, 2.0],
+        ..good.clone()
+    });
+    assert!(
+        matches!(
+            e,
+            EncodeError::Mismatch {
+                field: "assignment.times",
+                len: 2,
+                expected: 3
+            }
+        ),
+        "{e}"
+    );
+    let e = refuse(AssignmentMsg {
+        times: vec![0.0, 2.0, 2.0],
+        ..good.clone()
+    });
+    assert!(
+        matches!(e, EncodeError::NotIncreasing { index: 2, .. }),
+        "{e}"
+    );
+    let e = refuse(AssignmentMsg {
+        time_zero: f64::NAN,
+        ..good.clone()
+    });
+    assert!(
+        matches!(
+            e,
+            EncodeError::NotFinite {
+                field: "assignment.time_zero",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // The receiver refuses damaged bytes with the member named.
+    let at = ASSIGNMENT_TIME_ZERO;
+    let mut c = b.clone();
+    c[at..at + 8].copy_from_slice(&f64::INFINITY.to_be_bytes());
+    assert!(matches!(
+        decode_message(&c),
+        Err(DecodeError::NotFinite {
+            field: "assignment.time_zero",
+            ..
+        })
+    ));
+    // num_times neither 0 nor num_waypoints (the bytes after it still hold two times).
+    let mut c = b.clone();
+    c[at + 8..at + 12].copy_from_slice(&2i32.to_be_bytes());
+    c.truncate(c.len() - 8);
+    assert!(matches!(
+        decode_message(&c),
+        Err(DecodeError::LengthMismatch {
+            field: "assignment.num_times",
+            len: 2,
+            expected: 3
+        })
+    ));
+    // Times out of order, a NaN time.
+    let times = at + 12;
+    let mut c = b.clone();
+    c[times + 8..times + 16].copy_from_slice(&(-1.0f64).to_be_bytes());
+    assert!(matches!(
+        decode_message(&c),
+        Err(DecodeError::NotIncreasing {
+            field: "assignment.times",
+            index: 1
+        })
+    ));
+    let mut c = b.clone();
+    c[times + 16..times + 24].copy_from_slice(&f64::NAN.to_be_bytes());
+    assert!(matches!(
+        decode_message(&c),
+        Err(DecodeError::NotFinite {
+            field: "assignment.times",
+            ..
+        })
+    ));
+    // A count larger than the bytes left is refused before anything is allocated.
+    let mut c = b.clone();
+    c[at + 8..at + 12].copy_from_slice(&1000i32.to_be_bytes());
+    assert!(matches!(
+        decode_message(&c),
+        Err(DecodeError::Truncated { .. })
+    ));
+    // A path carries no times.
+    let path = AssignmentMsg {
+        time_zero: 0.0,
+        times: Vec::new(),
+        ..good
+    };
+    let b = encode_message(&h, &Message::Assignment(path.clone())).unwrap();
+    assert_eq!(decode_message(&b).unwrap().1, Message::Assignment(path));
 }
 
 #[test]

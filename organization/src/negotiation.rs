@@ -126,6 +126,12 @@ pub struct Outcome {
     pub starts: Vec<[f64; 2]>,
     /// Digest of all the above (equal on every robot that agrees).
     pub digest: u64,
+    /// The team plan's time zero, on the world's (motion capture's) clock, s: the latest
+    /// decision time of the members' agreements. Known once committed — every member that
+    /// commits holds every member's agreement, so all take the same moment, not each its own
+    /// commit moment; `None` before, and when no member knew the world's time when it decided.
+    /// Not in the digest (each member's decision time is its own).
+    pub time_zero: Option<f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -162,6 +168,9 @@ pub struct Negotiator {
     conflicts: usize,
     /// Rounds up to this one belonged to an earlier member list: their messages are ignored.
     closed: u32,
+    /// The world's (motion capture's) clock now, s, as the caller last said
+    /// ([`set_world_time`](Self::set_world_time)); `-∞` while it does not know it.
+    world_time: f64,
 }
 
 impl Negotiator {
@@ -195,6 +204,7 @@ impl Negotiator {
             round_started_at: 0.0,
             conflicts: 0,
             closed: 0,
+            world_time: f64::NEG_INFINITY,
         })
     }
 
@@ -260,6 +270,15 @@ impl Negotiator {
     pub fn set_position(&mut self, position: [f64; 2]) {
         if position.iter().all(|v| v.is_finite()) {
             self.candidate.position = position;
+        }
+    }
+
+    /// Tells the negotiator the world's (motion capture's) clock now, s: an agreement this robot
+    /// makes carries it as its decision time, and the team's time zero is the latest of them
+    /// ([`Outcome::time_zero`]). A value that is not finite is ignored.
+    pub fn set_world_time(&mut self, t: f64) {
+        if t.is_finite() {
+            self.world_time = t;
         }
     }
 
@@ -473,6 +492,7 @@ impl Negotiator {
                 my_slot: None,
                 starts: Vec::new(),
                 digest: digest(self.round, None, &[], &[], &[]),
+                time_zero: None,
             },
             Some((cid, p)) => {
                 let cost: Vec<Vec<f64>> = self
@@ -507,6 +527,7 @@ impl Negotiator {
                     digest: digest(self.round, Some(cid), &p.positions, &assignment, &starts),
                     assignment,
                     starts,
+                    time_zero: None,
                 }
             }
         };
@@ -517,6 +538,7 @@ impl Negotiator {
             digest: outcome.digest,
             assignment: outcome.assignment.clone(),
             have: Vec::new(),
+            decided_at: self.world_time,
         };
         if let Some(slot) = outcome.my_slot {
             match self.claims.get(&slot) {
@@ -561,7 +583,7 @@ impl Negotiator {
     }
 
     fn check_commit(&mut self) {
-        if let Some(o) = &self.outcome
+        if let Some(o) = &mut self.outcome
             && !self.committed
             && self
                 .members
@@ -570,6 +592,13 @@ impl Negotiator {
         {
             tracing::info!(robot = self.id, round = self.round, "negotiation committed");
             self.committed = true;
+            let latest = self
+                .members
+                .iter()
+                .filter_map(|m| self.agreements.get(m))
+                .map(|a| a.decided_at)
+                .fold(f64::NEG_INFINITY, f64::max);
+            o.time_zero = latest.is_finite().then_some(latest);
             // A proposal is for one round: once adopted it is in force, not a candidate. Kept,
             // a robot that has not planned since would enter every later round with the
             // formation already in force, win it again (its cost is as low as before) and make

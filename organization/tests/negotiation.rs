@@ -55,10 +55,16 @@ fn run(
     }
     let dt = 0.01;
     let mut t = 0.0;
+    // When each robot committed: robots commit ticks apart under loss and delay.
+    let mut committed_at = vec![f64::INFINITY; n];
     while t < 30.0 {
         t += dt;
         net.set_time(t);
-        for (bus, rx, neg) in nodes.iter_mut() {
+        for (k, (bus, rx, neg)) in nodes.iter_mut().enumerate() {
+            neg.set_world_time(t);
+            if neg.committed() {
+                committed_at[k] = committed_at[k].min(t);
+            }
             let mut out = Vec::new();
             while let Some(env) = rx.try_recv() {
                 out.extend(neg.handle(t, &env));
@@ -71,6 +77,20 @@ fn run(
         if nodes.iter().all(|(_, _, n)| n.committed()) {
             break;
         }
+    }
+    // One time zero for the team, whoever committed when: the latest decision, which no
+    // robot's commit can precede (each commits holding every member's agreement).
+    let zeros: Vec<Option<f64>> = nodes
+        .iter()
+        .map(|(_, _, n)| n.outcome().and_then(|o| o.time_zero))
+        .collect();
+    let earliest = committed_at.iter().copied().fold(f64::INFINITY, f64::min);
+    for z in &zeros {
+        assert_eq!(*z, zeros[0], "time zeros {zeros:?}");
+        assert!(
+            z.is_some_and(|z| z <= earliest),
+            "time zero {z:?}, first commit {earliest}"
+        );
     }
     let stats = net.stats();
     if faults.loss > 0.0 {

@@ -29,7 +29,8 @@ use runtime::channels::logic_id;
 use runtime::channels::{TRACKING, assignment_channel, robot_node_id as robot_id};
 use runtime::executor::{Executor, ThreadSleeper};
 use runtime::lcm::{
-    LcmRobotHal, LcmRobotTracking, ProcessArgs, SharedBus, install_stop_handler, stop_requested,
+    ClockOffset, LcmRobotHal, LcmRobotTracking, ProcessArgs, SharedBus, install_stop_handler,
+    stop_requested,
 };
 use runtime::nodes::control_task::ControlTask;
 use runtime::nodes::io::assignment_from;
@@ -244,29 +245,74 @@ impl Setup {
 struct AssignmentInbox {
     index: usize,
     last: Option<AssignmentMsg>,
+    /// The organizer's clock on ours, from its assignment packets (re-sent every plan period):
+    /// a team plan's time zero comes on the organizer's clock.
+    organizer_clock: ClockOffset,
 }
 
 impl AssignmentInbox {
+    fn new(index: usize) -> Self {
+        Self {
+            index,
+            last: None,
+            organizer_clock: ClockOffset::default(),
+        }
+    }
+
     /// Reads every waiting message and hands each new assignment for this robot to `deliver`
-    /// (built on `set`; a message that does not fit it is logged and dropped).
+    /// (built on `set`, a timed trajectory's time zero moved onto this robot's clock, whose
+    /// time is `now`; a message that does not fit is logged and dropped).
     fn drain(
         &mut self,
         rx: &mut dyn Receiver,
         set: &FeasibleSet,
+        now: hal::Time,
         mut deliver: impl FnMut(Assignment),
     ) {
         while let Some(env) = rx.try_recv() {
-            if let Message::Assignment(m) = env.msg
-                && m.robot as usize == self.index
-                && env.sender == runtime::channels::organizer_id(self.index)
-                && self.last.as_ref() != Some(&m)
+            let Message::Assignment(m) = env.msg else {
+                continue;
+            };
+            if m.robot as usize != self.index
+                || env.sender != runtime::channels::organizer_id(self.index)
             {
-                match assignment_from(set, &m) {
-                    Ok(a) => deliver(a),
-                    Err(e) => tracing::warn!(robot = self.index, error = %e, "assignment refused"),
-                }
-                self.last = Some(m);
+                continue;
             }
+            self.organizer_clock.observe(now, env.sent_at);
+            if self.last.as_ref() == Some(&m) {
+                continue;
+            }
+            let start = if m.times.is_empty() {
+                hal::Time::ZERO
+            } else {
+                self.organizer_clock
+                    .local_at(m.time_zero)
+                    .unwrap_or_else(|| {
+                        // Only a plan made before this process started (a restart) lies
+                        // before its clock's zero: the robot starts it where it stands.
+                        tracing::warn!(
+                            robot = self.index,
+                            time_zero = m.time_zero,
+                            "the team plan began before this process: its time zero is taken as this clock's zero"
+                        );
+                        hal::Time::ZERO
+                    })
+            };
+            match assignment_from(set, &m, start) {
+                Ok(a) => {
+                    if !m.times.is_empty() {
+                        tracing::info!(
+                            robot = self.index,
+                            points = m.times.len(),
+                            plan_time = now.secs_since(start),
+                            "timed trajectory of the team plan taken"
+                        );
+                    }
+                    deliver(a)
+                }
+                Err(e) => tracing::warn!(robot = self.index, error = %e, "assignment refused"),
+            }
+            self.last = Some(m);
         }
     }
 }
@@ -306,7 +352,7 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
     let mut bus = SharedBus(Arc::new(Mutex::new(args.open(robot_id(index), stamp)?)));
     let hal = LcmRobotHal::new(index, n, Box::new(bus.clone()), clock)?;
     let rx_assign = bus.subscribe(&assignment_channel(index))?;
-    let inbox = AssignmentInbox { index, last: None };
+    let inbox = AssignmentInbox::new(index);
     let logic_node = RefCell::new(setup.logic_node(args, index, stamp)?);
     let setup_period = setup.scenario.organizer_period;
     let set = setup.set;
@@ -350,7 +396,9 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
                             );
                         }
                         // Taken now, used from the next tick on.
-                        inbox.drain(rx_assign.as_mut(), &set, |a| node.ctrl.assign(a));
+                        inbox.drain(rx_assign.as_mut(), &set, clock.now(), |a| {
+                            node.ctrl.assign(a)
+                        });
                     }),
                 )?
             }
@@ -706,7 +754,7 @@ where
         approach,
     } = io;
     let index = node.index;
-    let mut inbox = AssignmentInbox { index, last: None };
+    let mut inbox = AssignmentInbox::new(index);
     let to_loop = ArrayQueue::<Assignment>::new(SIDE_QUEUE);
     let events = ArrayQueue::<control::robot::TickReport>::new(SIDE_QUEUE);
     let events_dropped = AtomicU64::new(0);
@@ -720,8 +768,8 @@ where
     // The calling thread's plan: the side work (assignments in, events out) and the slow
     // task (the logic's slot of the team plan), both background, until the loop ends.
     let mut side = Executor::new(clock.now());
-    side.add("robot-side", SIDE_PERIOD, |_now: hal::Time| {
-        inbox.drain(assignments.as_mut(), set, |a| {
+    side.add("robot-side", SIDE_PERIOD, |now: hal::Time| {
+        inbox.drain(assignments.as_mut(), set, now, |a| {
             // The loop takes them every tick; a full queue means it stopped, and the
             // newest assignment is the one that counts.
             let _ = to_loop.force_push(a);

@@ -25,6 +25,17 @@ struct LcmAssignmentSink {
     last: Arc<Mutex<Option<AssignmentMsg>>>,
 }
 
+impl LcmAssignmentSink {
+    /// Sends `m` and keeps it for re-sending.
+    fn send(&mut self, m: AssignmentMsg) -> Result<(), String> {
+        *self.last.lock().unwrap_or_else(|p| p.into_inner()) = Some(m.clone());
+        self.bus
+            .publish(&self.channel, Message::Assignment(m))
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    }
+}
+
 impl AssignmentSink for LcmAssignmentSink {
     fn assign(
         &mut self,
@@ -36,19 +47,57 @@ impl AssignmentSink for LcmAssignmentSink {
         _target: ContactPoint,
         path: &[Vec2],
     ) -> Result<(), String> {
-        let m = AssignmentMsg {
+        self.send(AssignmentMsg {
             robot: self.robot,
             formation: digest,
             slot,
             positions: positions.to_vec(),
             f_max: f_max.to_vec(),
             waypoints: path.iter().map(|p| [p.x, p.y]).collect(),
-        };
-        *self.last.lock().unwrap_or_else(|p| p.into_inner()) = Some(m.clone());
-        self.bus
-            .publish(&self.channel, Message::Assignment(m))
-            .map(|_| ())
-            .map_err(|e| e.to_string())
+            time_zero: 0.0,
+            times: Vec::new(),
+        })
+    }
+
+    fn assign_timed(
+        &mut self,
+        digest: u64,
+        slot: usize,
+        positions: &[f64],
+        _columns: &[Vec3],
+        f_max: &[f64],
+        _target: ContactPoint,
+        points: &[Vec2],
+        times: &[f64],
+        start: Time,
+    ) -> Result<(), String> {
+        if points.len() != times.len() {
+            return Err(format!(
+                "a timed trajectory of {} points and {} times",
+                points.len(),
+                times.len()
+            ));
+        }
+        // The time zero on this process's clock, as the header's `sent_at`: the robot moves
+        // both onto its own clock with one offset.
+        self.send(AssignmentMsg {
+            robot: self.robot,
+            formation: digest,
+            slot,
+            positions: positions.to_vec(),
+            f_max: f_max.to_vec(),
+            waypoints: points.iter().map(|p| [p.x, p.y]).collect(),
+            time_zero: start.as_secs_f64(),
+            times: times.to_vec(),
+        })
+    }
+}
+
+/// The set-up's notes (team plans made, re-planned, failed) in the process's log, as the
+/// in-process run puts them in the run log's `setup` events.
+fn log_notes(index: usize, notes: Vec<String>) {
+    for note in notes {
+        tracing::info!(robot = index, "{note}");
     }
 }
 
@@ -90,11 +139,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
         params: s.formation_params(),
         min_hold: s.formation_min_hold,
         robot_modes: s.robot.modes.clone(),
-        // The assignment message carries no times: over LCM each robot plans a path alone.
-        setup: organization::SetupConfig {
-            planner: organization::SetupPlanner::Lone,
-            ..s.setup.clone()
-        },
+        setup: s.setup.clone(),
     })?;
     // The view rule of the robot processes (their `SILENT_PEER_TIMEOUT_S`), on receipt stamps:
     // other processes have other clocks.
@@ -115,7 +160,8 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
         let id = match spec.role {
             Role::Negotiation(_) => {
                 exec.add_with_offset(spec.role.name(), spec.period, spec.offset, |now: Time| {
-                    if let Some(a) = node.borrow_mut().comm_tick(now) {
+                    let mut node = node.borrow_mut();
+                    if let Some(a) = node.comm_tick(now) {
                         tracing::info!(
                             robot = index,
                             digest = format!("{:016x}", a.digest),
@@ -125,6 +171,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
                             "formation adopted"
                         );
                     }
+                    log_notes(index, node.take_notes());
                 })?
             }
             Role::Planning(_) => {
@@ -136,9 +183,12 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
                     spec.period,
                     spec.offset,
                     move |now: Time| {
-                        if let Err(e) = node.borrow_mut().plan_tick(now) {
+                        let mut n = node.borrow_mut();
+                        if let Err(e) = n.plan_tick(now) {
                             tracing::info!(robot = index, "organizer: {e}");
                         }
+                        log_notes(index, n.take_notes());
+                        drop(n);
                         let again = last.lock().unwrap_or_else(|p| p.into_inner()).clone();
                         if let Some(m) = again {
                             // A lost hand-over would leave the robot idle; the robot ignores repeats.

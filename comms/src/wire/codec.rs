@@ -87,6 +87,24 @@ pub enum DecodeError {
     /// Bytes are left after the message.
     #[error("{0} bytes left after the end of `{1}`")]
     TrailingBytes(usize, &'static str),
+    /// An optional array is neither empty nor as long as the array it goes with.
+    #[error("field `{field}` has length {len}, but must be 0 or {expected}")]
+    LengthMismatch {
+        /// Field.
+        field: &'static str,
+        /// Its length.
+        len: usize,
+        /// The length of the array it goes with.
+        expected: usize,
+    },
+    /// A sequence of times does not increase strictly.
+    #[error("field `{field}` does not increase strictly at index {index}")]
+    NotIncreasing {
+        /// Field.
+        field: &'static str,
+        /// The first element not after the one before.
+        index: usize,
+    },
 }
 
 /// Why a message could not be encoded (it would not decode on the other side).
@@ -141,6 +159,19 @@ pub enum EncodeError {
         /// The length of the array whose count it shares.
         expected: usize,
     },
+    /// A sequence of times does not increase strictly.
+    #[error("field `{field}` does not increase strictly at index {index}")]
+    NotIncreasing {
+        /// Field.
+        field: &'static str,
+        /// The first element not after the one before.
+        index: usize,
+    },
+}
+
+/// The first index of `v` not strictly after the one before it.
+pub fn first_not_increasing(v: &[f64]) -> Option<usize> {
+    v.windows(2).position(|w| w[1] <= w[0]).map(|k| k + 1)
 }
 
 /// Longest string accepted, bytes (status texts and standstill reasons are short).

@@ -234,6 +234,7 @@ pub static AGREEMENT: Schema = Schema {
         prim_arr("assignment", "int32_t", &[Dim::Var("num_assignment")]),
         prim("num_have", "int32_t"),
         prim_arr("have", "int64_t", &[Dim::Var("num_have")]),
+        prim("decided_at", "double"),
     ],
 };
 
@@ -296,6 +297,9 @@ pub static ASSIGNMENT: Schema = Schema {
             "double",
             &[Dim::Var("num_waypoints"), Dim::Const("2")],
         ),
+        prim("time_zero", "double"),
+        prim("num_times", "int32_t"),
+        prim_arr("times", "double", &[Dim::Var("num_times")]),
     ],
 };
 
@@ -330,12 +334,12 @@ mod tests {
             (&TRACKING_POSES, 0x16ae746188a48717),
             (&DESIRED_WRENCH, 0xec89a217ca2cad76),
             (&FORMATION_PROPOSAL, 0x70363da0820e4e6d),
-            (&AGREEMENT, 0x6e1094ffd28593a4),
+            (&AGREEMENT, 0x3e13bcf1976fb8de),
             (&POSITION_CLAIM, 0xa04ec06026e05b8f),
             (&WHEEL_COMMAND, 0xe12688f6e6a84baa),
             (&ROBOT_SENSORS, 0x181e3e86b2fcc471),
             (&STANDSTILL, 0xb7b81390143f6bc1),
-            (&ASSIGNMENT, 0x00e3abad1d7ddefb),
+            (&ASSIGNMENT, 0xa960b549c145acff),
         ];
         for (s, h) in expected {
             assert_eq!(s.base_hash(), h, "{}", s.name);

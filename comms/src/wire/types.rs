@@ -2,7 +2,9 @@
 //! its members in file order. Encoding checks the same rules decoding does (lengths, NaN), so
 //! whatever we send, every decoder accepts.
 
-use super::codec::{DecodeError, EncodeError, Reader, SliceSource, Source, Writer};
+use super::codec::{
+    DecodeError, EncodeError, Reader, SliceSource, Source, Writer, first_not_increasing,
+};
 use super::schema::{self, Schema};
 use crate::bus::RobotId;
 use crate::message::{Agreement, FormationProposal, PositionClaim};
@@ -358,7 +360,8 @@ impl Body for Agreement {
         for &a in &self.assignment {
             w.index("agreement.assignment", a)?;
         }
-        encode_ids(w, "agreement.num_have", &self.have)
+        encode_ids(w, "agreement.num_have", &self.have)?;
+        w.not_nan("agreement.decided_at", self.decided_at)
     }
 
     fn decode_body<S: Source + ?Sized>(r: &mut Reader<'_, S>) -> Result<Self, DecodeError> {
@@ -375,6 +378,7 @@ impl Body for Agreement {
             digest,
             assignment,
             have: decode_ids(r, "agreement.num_have", "agreement.have")?,
+            decided_at: r.not_nan("agreement.decided_at")?,
         })
     }
 }
@@ -504,7 +508,22 @@ impl Body for AssignmentMsg {
         for p in &self.waypoints {
             w.finite_array("assignment.waypoints", p)?;
         }
-        Ok(())
+        if !self.times.is_empty() && self.times.len() != self.waypoints.len() {
+            return Err(EncodeError::Mismatch {
+                field: "assignment.times",
+                len: self.times.len(),
+                expected: self.waypoints.len(),
+            });
+        }
+        if let Some(index) = first_not_increasing(&self.times) {
+            return Err(EncodeError::NotIncreasing {
+                field: "assignment.times",
+                index,
+            });
+        }
+        w.finite("assignment.time_zero", self.time_zero)?;
+        w.count("assignment.num_times", self.times.len(), MAX_WAYPOINTS)?;
+        w.finite_array("assignment.times", &self.times)
     }
 
     fn decode_body<S: Source + ?Sized>(r: &mut Reader<'_, S>) -> Result<Self, DecodeError> {
@@ -522,6 +541,24 @@ impl Body for AssignmentMsg {
         let waypoints = (0..m)
             .map(|_| r.finite_array("assignment.waypoints"))
             .collect::<Result<_, _>>()?;
+        let time_zero = r.finite("assignment.time_zero")?;
+        let k = r.count("assignment.num_times", MAX_WAYPOINTS, 8)?;
+        if k != 0 && k != m {
+            return Err(DecodeError::LengthMismatch {
+                field: "assignment.num_times",
+                len: k,
+                expected: m,
+            });
+        }
+        let times: Vec<f64> = (0..k)
+            .map(|_| r.finite("assignment.times"))
+            .collect::<Result<_, _>>()?;
+        if let Some(index) = first_not_increasing(&times) {
+            return Err(DecodeError::NotIncreasing {
+                field: "assignment.times",
+                index,
+            });
+        }
         Ok(Self {
             robot,
             formation,
@@ -529,6 +566,8 @@ impl Body for AssignmentMsg {
             positions,
             f_max,
             waypoints,
+            time_zero,
+            times,
         })
     }
 }

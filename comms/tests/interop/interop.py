@@ -60,6 +60,7 @@ def build():
     m = cotransport.agreement()
     m.hdr = hdr(5); m.round = 9; m.chosen = 3; m.digest = -81985529216486896
     m.num_assignment = 3; m.assignment = [2, 0, 1]; m.num_have = 1; m.have = [4]
+    m.decided_at = 12.5
     out["agreement"] = m
     m = cotransport.position_claim()
     m.hdr = hdr(6); m.round = 9; m.slot = 2; m.position = 1.125
@@ -78,6 +79,7 @@ def build():
     m.hdr = hdr(10); m.robot = 7; m.formation = -3; m.slot = 1
     m.num_positions = 3; m.positions = [0.25, 0.5, 1.75]; m.f_max = [5.0, 5.0, 4.0]
     m.num_waypoints = 2; m.waypoints = [[0.0, -1.0], [0.5, -0.75]]
+    m.time_zero = 41.25; m.num_times = 2; m.times = [0.0, 1.5]
     out["assignment"] = m
     return out
 

@@ -36,6 +36,19 @@ impl ClockOffset {
         });
     }
 
+    /// `local` (our clock) on the sender's clock, s; `None` before the first packet.
+    pub fn sender_time(&self, local: Time) -> Option<f64> {
+        self.best.map(|(off, _)| local.as_secs_f64() - off)
+    }
+
+    /// `stamp` (sender's clock, s) on our clock, in the future too; `None` before the first
+    /// packet, or when `stamp` is not finite or falls before our clock's zero.
+    pub fn local_at(&self, stamp: f64) -> Option<Time> {
+        let (off, _) = self.best?;
+        let t = stamp + off;
+        (t.is_finite() && t >= 0.0).then(|| Time::from_secs_f64(t))
+    }
+
     /// `stamp` (sender's clock, s) on our clock; never after `now`.
     pub fn local(&self, now: Time, stamp: f64) -> Time {
         let Some((off, _)) = self.best else {
@@ -127,6 +140,15 @@ impl TrackingSource for LcmTracking {
         self.drain(now);
         self.frame.clone()
     }
+
+    /// The world process's clock (the one its frames are sent and stamped on).
+    fn world_time(&self, now: Time) -> Option<f64> {
+        self.offset.sender_time(now)
+    }
+
+    fn local_time(&self, world: f64) -> Option<Time> {
+        self.offset.local_at(world)
+    }
 }
 
 /// Motion capture over LCM as one robot's [`hal::Tracking`]: the `TRACKING` frames, this
@@ -152,5 +174,28 @@ impl LcmRobotTracking {
 impl Tracking for LcmRobotTracking {
     fn poll(&mut self) -> Result<Option<TrackingSample>, hal::HalError> {
         Ok(self.inner.poll_robot(self.clock.now(), self.index))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_senders_clock_goes_both_ways_through_the_fastest_packets_offset() {
+        let mut off = ClockOffset::default();
+        let at = Time::from_secs_f64;
+        assert_eq!(off.sender_time(at(5.0)), None);
+        assert_eq!(off.local_at(1.0), None);
+        // The sender's clock runs 100 s behind ours; packets take 2 ms, then 0.5 ms.
+        off.observe(at(110.002), 10.0);
+        off.observe(at(111.0005), 11.0);
+        let w = off.sender_time(at(120.0)).unwrap();
+        assert!((w - 19.9995).abs() < 1e-9, "{w}");
+        // Back again, also for a moment after now (a stamp is clamped, a time zero is not).
+        assert!((off.local_at(w).unwrap().as_secs_f64() - 120.0).abs() < 1e-9);
+        assert!((off.local_at(30.0).unwrap().as_secs_f64() - 130.0005).abs() < 1e-9);
+        assert_eq!(off.local_at(f64::NAN), None);
+        assert_eq!(off.local_at(-200.0), None);
     }
 }

@@ -15,10 +15,23 @@ pub trait TrackingSource {
     /// The newest frame at `now` (sequence 0 before the first). `delivered` is when it reached
     /// this node, `stamp` when the cameras measured it, both on the node's clock.
     fn latest(&mut self, now: hal::Time) -> TrackingFrame;
+
+    /// The world's (motion capture's) clock at `now` (the node's clock), s: the clock the
+    /// organizers agree a team plan's time zero on. `None` while it is not known (no frame
+    /// yet). In one process the cameras' clock is the node's.
+    fn world_time(&self, now: hal::Time) -> Option<f64> {
+        Some(now.as_secs_f64())
+    }
+
+    /// A moment of the world's clock (s) on the node's clock; `None` while the clocks' offset
+    /// is not known, or when the moment is not a time (NaN, before the clock's zero).
+    fn local_time(&self, world: f64) -> Option<hal::Time> {
+        (world.is_finite() && world >= 0.0).then(|| hal::Time::from_secs_f64(world))
+    }
 }
 
 /// Any closure from the time to the newest frame is a source (the simulator's world, a test's
-/// scripted frames).
+/// scripted frames), on the node's clock.
 impl<F: FnMut(hal::Time) -> TrackingFrame> TrackingSource for F {
     fn latest(&mut self, now: hal::Time) -> TrackingFrame {
         self(now)
@@ -133,13 +146,31 @@ impl<H: hal::RobotHal> AssignmentSink for Rc<RefCell<RobotNode<H>>> {
 }
 
 /// The controller's assignment from a message (columns and contact point from the feasible
-/// set, which organizer and robot build from the same scenario).
-pub fn assignment_from(set: &FeasibleSet, m: &AssignmentMsg) -> Result<Assignment, String> {
+/// set, which organizer and robot build from the same scenario). A timed trajectory's time zero
+/// is the message's on the sender's clock; `start` is that moment on the robot's clock (the
+/// caller moves it, as it moves the sender's stamps).
+pub fn assignment_from(
+    set: &FeasibleSet,
+    m: &AssignmentMsg,
+    start: hal::Time,
+) -> Result<Assignment, String> {
     let w = *m
         .positions
         .get(m.slot)
         .ok_or_else(|| format!("slot {} of {} positions", m.slot, m.positions.len()))?;
     let columns: Vec<Vec3> = m.positions.iter().map(|p| set.generator(*p)).collect();
     let path: Vec<Vec2> = m.waypoints.iter().map(|p| Vec2::new(p[0], p[1])).collect();
-    Assignment::new(m.formation, m.slot, &columns, &m.f_max, set.point(w), &path)
+    if m.times.is_empty() {
+        return Assignment::new(m.formation, m.slot, &columns, &m.f_max, set.point(w), &path);
+    }
+    Assignment::timed(
+        m.formation,
+        m.slot,
+        &columns,
+        &m.f_max,
+        set.point(w),
+        &path,
+        &m.times,
+        start,
+    )
 }

@@ -311,13 +311,23 @@ impl OrganizerNode {
                 .push("set-up: no tracking frame to plan the team with".into());
             return;
         };
-        self.team_setup = self.team_plan(now, object, robots, &members, &[], 0);
+        // Time zero is the team's, not this organizer's commit moment: organizers commit
+        // ticks apart, and trajectories kept apart in time are only apart on one clock.
+        let Some(start) = outcome.time_zero.and_then(|z| self.tracking.local_time(z)) else {
+            self.notes.push(format!(
+                "set-up: the adopted formation has no time zero on this node's clock ({:?} on the world's)",
+                outcome.time_zero
+            ));
+            return;
+        };
+        self.team_setup = self.team_plan(start, object, robots, &members, &[], 0);
     }
 
-    /// A team plan for `members` (robot indices `robots`) from time zero `now`, noted either way.
+    /// A team plan for `members` (robot indices `robots`) from time zero `start`, noted either
+    /// way.
     fn team_plan(
         &mut self,
-        now: Time,
+        start: Time,
         object: Pose2,
         robots: Vec<usize>,
         members: &[organization::TeamMember],
@@ -341,7 +351,7 @@ impl OrganizerNode {
             object,
             parked: &parked,
         };
-        match TeamSetup::plan(&problem, robots, members, first_order, now) {
+        match TeamSetup::plan(&problem, robots, members, first_order, start) {
             Ok(s) => {
                 self.notes.push(format!(
                     "set-up: team plan with priority order {:?} (order {}), last arrival at {:.1} s",
@@ -818,6 +828,10 @@ impl OrganizerNode {
             // until enough of the team is heard again; what it hears meanwhile is stale then.
             while self.rx_neg.try_recv().is_some() {}
             return None;
+        }
+        // Agreements carry the world's time they were made at: the team's time zero.
+        if let Some(w) = self.tracking.world_time(now) {
+            self.negotiator.set_world_time(w);
         }
         // Where the robot stands now, for a round it joins before it proposes.
         let tracked = self.tracking.latest(now);

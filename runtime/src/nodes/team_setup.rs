@@ -159,6 +159,7 @@ mod tests {
             my_slot: Some(1),
             starts: vec![[1.5, 0.8], [2.5, 0.8]],
             digest: 7,
+            time_zero: Some(1.0),
         }
     }
 
