@@ -148,7 +148,7 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
         "every robot pushed: {pushed:?}"
     );
     assert_eq!(m["success"], true, "the transport over LCM completed");
-    // The team set up by one plan (`[setup] planner = "team"`, the default over LCM too):
+    // The team set up by one plan, over LCM as in process:
     // every organizer made it from the adopted formation, and every robot took its timed
     // trajectory from the assignment message and followed it in time.
     for i in 0..4 {

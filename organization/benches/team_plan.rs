@@ -1,7 +1,8 @@
 //! Planning the whole team's set-up round a big object (a 2.0 m × 1.2 m rectangle, turned by
 //! 0.2 rad) in a 6 m × 5 m lab: 4, 8 and 16 robots from rows along the two long walls to
 //! pre-contact places spread evenly round the object (grid, lone paths, distance fields and the
-//! space-time search, all included).
+//! space-time search, all included); and the 16 small robots round the big object of
+//! scenarios/scale/big-object-16.toml.
 //!
 //! `cargo bench -p organization --bench team_plan`
 
@@ -11,10 +12,9 @@ use organization::navigation::{NavConfig, Obstacles};
 use organization::team_plan::{TeamMember, TeamPlanConfig, plan_team};
 use std::hint::black_box;
 
-/// `n` robots: starts alternating between the bottom and the top wall, goals 0.185 m off the
-/// object's edges (robot radius + stand-off), evenly spaced along its perimeter.
-fn team(n: usize, pose: Pose2, half: (f64, f64)) -> Vec<TeamMember> {
-    let off = 0.185;
+/// `n` robots: starts alternating between the bottom and the top wall, goals `off` m off the
+/// object's edges, evenly spaced along its perimeter.
+fn team(n: usize, pose: Pose2, half: (f64, f64), off: f64) -> Vec<TeamMember> {
     let (a, b) = (half.0 + off, half.1 + off);
     let perimeter = 4.0 * (a + b);
     (0..n)
@@ -59,7 +59,8 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("team_plan");
     g.sample_size(10);
     for n in [4, 8, 16] {
-        let members = team(n, pose, half);
+        // 0.185 m: robot radius + stand-off.
+        let members = team(n, pose, half, 0.185);
         // A bench of a failing plan would measure the wrong thing.
         let plan = plan_team(&nav, &cfg, &obstacles, &members, 0).unwrap();
         eprintln!(
@@ -75,5 +76,47 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// scenarios/scale/big-object-16.toml: 16 robots (r = 6 cm) from rows along the long walls of a
+/// 6 m × 5 m lab (centred on the origin) round the 1.12 m × 0.64 m object at the path's start
+/// (−1.2, −0.6), goals 0.13 m off its edges (radius, sensor and stand-off). The grid's margins
+/// are the scenario's (`Scenario::nav_config`: 5 cm off the walls, 3.5 cm off the object).
+fn bench_scale(c: &mut Criterion) {
+    let nav = NavConfig {
+        lab_min: [-3.0, -2.5],
+        lab_max: [3.0, 2.5],
+        robot_radius: 0.06,
+        wall_margin: 0.05,
+        object_margin: 0.035,
+        ..NavConfig::default()
+    };
+    let cfg = TeamPlanConfig::default();
+    let half = (0.56, 0.32);
+    let shape = Polygon::rectangle(2.0 * half.0, 2.0 * half.1).unwrap();
+    let pose = Pose2::new(-1.2, -0.6, 0.0);
+    let obstacles = Obstacles::new(Some(&shape), pose, &[]).unwrap();
+    let starts: Vec<Vec2> = [-2.2, 2.2]
+        .iter()
+        .flat_map(|&y| (0..8).map(move |k| Vec2::new(-2.45 + 0.7 * k as f64, y)))
+        .collect();
+    let members: Vec<TeamMember> = team(16, pose, half, 0.13)
+        .into_iter()
+        .zip(starts)
+        .map(|(m, start)| TeamMember { start, ..m })
+        .collect();
+    let plan = plan_team(&nav, &cfg, &obstacles, &members, 0).unwrap();
+    eprintln!(
+        "big-object-16: order #{} ({} rejected), last arrival {:.1} s",
+        plan.order_index,
+        plan.rejected.len(),
+        plan.end_time()
+    );
+    let mut g = c.benchmark_group("team_plan_scale");
+    g.sample_size(10);
+    g.bench_function("big-object-16", |b| {
+        b.iter(|| plan_team(black_box(&nav), &cfg, &obstacles, black_box(&members), 0).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_scale);
 criterion_main!(benches);

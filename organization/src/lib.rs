@@ -50,6 +50,6 @@ pub use registry::{OrganizationConfig, Registered, Registration};
 pub use robots_needed::{
     FormationSegment, RobotsNeeded, RobotsNeededError, RobotsNeededInput, robots_needed,
 };
-pub use setup::{SetupConfig, SetupPlanner};
+pub use setup::SetupConfig;
 pub use team_plan::{TeamMember, TeamPlan, TeamPlanConfig, TeamPlanError, plan_team};
 pub use trajectory::Trajectory;

@@ -1,29 +1,16 @@
-//! How a team sets up once it has adopted a formation: every robot on a path of its own (the
-//! older way, held together by give-way and stall rules in the robots), or the whole team on one
-//! plan in space and time ([`crate::team_plan`]) watched for progress ([`crate::progress_watch`]).
+//! How a team sets up once it has adopted a formation: the whole team on one plan in space and
+//! time ([`crate::team_plan`]) watched for progress ([`crate::progress_watch`]).
+//! (Until 2026-12-18 `planner = "lone"` gave every robot a path of its own, held together by
+//! give-way and stall rules in the robots; docs/design-notes.md says why it went.)
 
 use crate::progress_watch::ProgressWatchError;
 use crate::team_plan::{TeamPlanConfig, TeamPlanError};
 use serde::{Deserialize, Serialize};
 
-/// Who plans the robots' ways to their pre-contact places.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum SetupPlanner {
-    /// Every organizer plans its robot's path alone, on a snapshot of the others.
-    Lone,
-    /// Every organizer computes the same team plan from the adopted formation and hands its
-    /// robot its own timed trajectory.
-    #[default]
-    Team,
-}
-
 /// The `[setup]` settings of a scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SetupConfig {
-    /// Who plans.
-    pub planner: SetupPlanner,
     /// The team planner's settings.
     pub team_plan: TeamPlanConfig,
     /// A team plan is stuck when no robot still on its way has advanced `stuck_min_advance`
@@ -39,7 +26,6 @@ pub struct SetupConfig {
 impl Default for SetupConfig {
     fn default() -> Self {
         Self {
-            planner: SetupPlanner::default(),
             team_plan: TeamPlanConfig::default(),
             stuck_window: 3.0,
             stuck_min_advance: 0.02,
@@ -89,9 +75,9 @@ mod tests {
         };
         let e = bad.validate().unwrap_err().to_string();
         assert!(e.contains("stuck_window"), "{e}");
-        let toml_text = "planner = \"lone\"\nstuck_window = 4.0\n";
-        let c: SetupConfig = toml::from_str(toml_text).unwrap();
-        assert_eq!((c.planner, c.stuck_window), (SetupPlanner::Lone, 4.0));
-        assert!(toml::from_str::<SetupConfig>("planer = \"team\"").is_err());
+        let c: SetupConfig = toml::from_str("stuck_window = 4.0\n").unwrap();
+        assert_eq!(c.stuck_window, 4.0);
+        // The lone planner is gone: a file that asks for it is refused, not silently re-read.
+        assert!(toml::from_str::<SetupConfig>("planner = \"lone\"").is_err());
     }
 }

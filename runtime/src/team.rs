@@ -1,6 +1,7 @@
 //! The team rules a robot node applies to its teammates' statuses, as pure functions of what it
 //! has heard: when the whole team is ready to push, how long a silence means a teammate is gone
-//! (its leaving the team is [`crate::view`]'s rule), and whom to give way to. Pure so that they are tested here on hand-made statuses, and so that a robot node
+//! (its leaving the team is [`crate::view`]'s rule), and which teammates stand in the way. Pure
+//! so that they are tested here on hand-made statuses, and so that a robot node
 //! in any process (in the simulation, over LCM, on hardware) applies exactly the same rules.
 
 use comms::RobotStatusMsg;
@@ -67,34 +68,28 @@ pub fn peer_timeout_s(loss: f64, max_delay_s: f64, status_period_s: f64) -> Opti
     Some((lost_in_a_row * status_period_s + max_delay_s).max(MIN_PEER_TIMEOUT_S))
 }
 
-/// Sorts the teammates with a known position into those this robot gives way to (navigating,
-/// lower index: a fixed priority cannot deadlock) and those standing (not navigating, never to be
-/// driven into). Fills the front of `give_way` and `standing` and returns how many of each;
-/// teammates beyond the buffers' length are left out. Allocation-free (the 100 Hz loop calls it).
-pub fn neighbours(
+/// The teammates with a known position that are not navigating (on the object, waiting,
+/// stopped): a navigating robot never drives into them. Fills the front of `standing` and
+/// returns how many; teammates beyond the buffer's length are left out. Allocation-free (the
+/// 100 Hz loop calls it). Navigating teammates are not in it: on a team plan their
+/// trajectories keep clear of this robot's in time.
+pub fn standing_teammates(
     index: usize,
     team: &[Option<RobotStatusMsg>],
-    give_way: &mut [Vec2],
     standing: &mut [Vec2],
-) -> (usize, usize) {
-    let (mut k, mut m) = (0, 0);
+) -> usize {
+    let mut m = 0;
     for (i, st) in team.iter().enumerate() {
         let Some(st) = st else { continue };
         if i == index || !(st.pose[0].is_finite() && st.pose[1].is_finite()) {
             continue;
         }
-        let p = Vec2::new(st.pose[0], st.pose[1]);
-        if st.mode == Mode::Navigate.code() {
-            if i < index && k < give_way.len() {
-                give_way[k] = p;
-                k += 1;
-            }
-        } else if m < standing.len() {
-            standing[m] = p;
+        if st.mode != Mode::Navigate.code() && m < standing.len() {
+            standing[m] = Vec2::new(st.pose[0], st.pose[1]);
             m += 1;
         }
     }
-    (k, m)
+    m
 }
 
 #[cfg(test)]
@@ -134,7 +129,6 @@ mod tests {
             orientation_error: 0.0,
             pose: None,
             allocation_infeasible: false,
-            navigation_stalled: false,
             standstill: None,
             mpc: Default::default(),
         }
@@ -185,18 +179,23 @@ mod tests {
     }
 
     #[test]
-    fn gives_way_to_lower_indices_and_stands_off_the_rest() {
-        let team = vec![
+    fn only_teammates_not_navigating_stand_in_the_way() {
+        let mut team = vec![
             Some(status(0, Mode::Navigate, 1, 0.0)),
-            Some(status(1, Mode::Navigate, 1, 0.0)),
+            Some(status(1, Mode::Contact, 1, 0.0)),
             Some(status(2, Mode::Navigate, 1, 0.0)),
             Some(status(3, Mode::Push, 1, 0.0)),
+            None,
         ];
-        let (mut g, mut s) = ([Vec2::zeros(); 4], [Vec2::zeros(); 4]);
-        assert_eq!(neighbours(2, &team, &mut g, &mut s), (2, 1));
-        assert_eq!((g[0].x, g[1].x, s[0].x), (0.0, 1.0, 3.0));
-        // Full buffers drop the rest, never panic.
-        let (mut g1, mut s0): ([Vec2; 1], [Vec2; 0]) = ([Vec2::zeros()], []);
-        assert_eq!(neighbours(2, &team, &mut g1, &mut s0), (1, 0));
+        let mut s = [Vec2::zeros(); 4];
+        assert_eq!(standing_teammates(2, &team, &mut s), 2);
+        assert_eq!((s[0].x, s[1].x), (1.0, 3.0));
+        // Itself and a teammate without a position are never in it.
+        assert_eq!(standing_teammates(1, &team, &mut s), 1);
+        team[3].as_mut().unwrap().pose[0] = f64::NAN;
+        assert_eq!(standing_teammates(2, &team, &mut s), 1);
+        // A full buffer drops the rest, never panics.
+        let mut none: [Vec2; 0] = [];
+        assert_eq!(standing_teammates(2, &team, &mut none), 0);
     }
 }

@@ -109,8 +109,8 @@ pub struct Scenario {
     /// Navigation grid (the lab bounds and robot radius come from `[lab]` and `[robots]`).
     #[serde(default)]
     pub navigation: organization::navigation::NavConfig,
-    /// How the team sets up after adopting a formation (`[setup]`: the team planner or a lone
-    /// path per robot).
+    /// How the team sets up after adopting a formation (`[setup]`: the team planner's settings
+    /// and its progress watch).
     #[serde(default)]
     pub setup: organization::SetupConfig,
     /// Re-planning period of each robot's organizer, s.

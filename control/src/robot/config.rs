@@ -43,19 +43,11 @@ pub struct ModeConfig {
     pub navigate_max_speed: f64,
     /// Turn-rate limit while navigating, rad/s.
     pub navigate_max_turn_rate: f64,
-    /// While navigating, wait for a robot one gives way to when it is closer ahead than two
-    /// robot reaches plus this, m.
-    pub give_way_distance: f64,
     /// A waypoint counts as passed within this distance, m.
     pub waypoint_tolerance: f64,
     /// While navigating, do not drive towards a teammate standing still closer than this
     /// centre distance (two robot radii and a little), m.
     pub obstacle_clearance: f64,
-    /// Navigating, the robot counts as stalled (blocked: its path should be re-planned) when it
-    /// has moved less than `stall_distance` for this long, s.
-    pub stall_window: f64,
-    /// See `stall_window`, m.
-    pub stall_distance: f64,
     /// A new contact position on the same edge closer than this to the current one is reached
     /// by sliding along the edge, without releasing the object, m.
     pub slide_tolerance: f64,
@@ -87,11 +79,8 @@ impl Default for ModeConfig {
             navigate_gain: 2.0,
             navigate_max_speed: 0.25,
             navigate_max_turn_rate: 1.0,
-            give_way_distance: 0.08,
             waypoint_tolerance: 0.015,
             obstacle_clearance: 0.29,
-            stall_window: 3.0,
-            stall_distance: 0.02,
             slide_tolerance: 0.06,
             startup_grace: 1.0,
             tracking_hold_s: 0.15,
@@ -231,9 +220,6 @@ impl ModeConfig {
             ("navigate_max_speed", self.navigate_max_speed),
             ("waypoint_tolerance", self.waypoint_tolerance),
             ("obstacle_clearance", self.obstacle_clearance),
-            ("stall_window", self.stall_window),
-            ("stall_distance", self.stall_distance),
-            ("give_way_distance", self.give_way_distance),
             ("navigate_max_turn_rate", self.navigate_max_turn_rate),
             ("startup_grace", self.startup_grace),
             ("tracking_hold_s", self.tracking_hold_s),

@@ -66,9 +66,6 @@ pub struct RobotStatus {
     pub pose: Option<Pose2>,
     /// The last allocation QP could not meet the softened wrench: the formation should change.
     pub allocation_infeasible: bool,
-    /// Navigating but not getting anywhere (blocked by a teammate or an obstacle the path did
-    /// not know of): the path should be re-planned.
-    pub navigation_stalled: bool,
     /// The latched standstill, if any.
     pub standstill: Option<StandstillReason>,
     /// Whether the approach MPC or the fallback law drives in Navigate, and how often each did.
@@ -124,12 +121,8 @@ pub struct RobotController {
     /// to it.
     path: Path,
     mode_since: Time,
-    neighbors: [Vec2; MAX_ROBOTS],
-    n_neighbors: usize,
     standing: [Vec2; MAX_ROBOTS],
     n_standing: usize,
-    /// Where and when the robot last made navigation progress (stall detection).
-    stall_anchor: Option<(Time, Vec2)>,
     /// How far along a timed trajectory the robot's reference is, s from the schedule's start
     /// (behind the plan's own time while the robot lags).
     plan_clock: f64,
@@ -222,11 +215,8 @@ impl RobotController {
             object_points_w,
             path,
             mode_since: Time::ZERO,
-            neighbors: [Vec2::zeros(); MAX_ROBOTS],
-            n_neighbors: 0,
             standing: [Vec2::zeros(); MAX_ROBOTS],
             n_standing: 0,
-            stall_anchor: None,
             plan_clock: 0.0,
             first_tick: None,
             last_tick: None,
@@ -245,7 +235,6 @@ impl RobotController {
                 orientation_error: 0.0,
                 pose: None,
                 allocation_infeasible: false,
-                navigation_stalled: false,
                 standstill: None,
                 mpc: MpcUsage::default(),
             },
@@ -319,7 +308,6 @@ impl RobotController {
                 if retarget {
                     self.waypoint = 0;
                     self.plan_clock = 0.0;
-                    self.stall_anchor = None;
                     self.generation += 1;
                 }
             }
@@ -363,17 +351,8 @@ impl RobotController {
         self.held = hold;
     }
 
-    /// Robots this one gives way to while navigating (their centres, world frame): typically
-    /// the moving robots with a lower id. Robots standing still are obstacles for the path
-    /// planner instead. At most `MAX_ROBOTS` are kept.
-    pub fn set_give_way(&mut self, positions: &[Vec2]) {
-        let n = positions.len().min(MAX_ROBOTS);
-        self.neighbors[..n].copy_from_slice(&positions[..n]);
-        self.n_neighbors = n;
-    }
-
     /// Positions of teammates standing still (on the object, waiting, stopped), world frame: a
-    /// navigating robot does not drive into them (it stalls instead, and is re-planned).
+    /// navigating robot does not drive into them (it slides round them).
     pub fn set_standing_teammates(&mut self, positions: &[Vec2]) {
         let n = positions.len().min(MAX_ROBOTS);
         self.standing[..n].copy_from_slice(&positions[..n]);
@@ -647,11 +626,6 @@ impl RobotController {
             orientation_error: targets.map_or(0.0, |t| t.heading_error),
             pose: robot.map(|r| r.pose),
             allocation_infeasible: infeasible,
-            // On a timed trajectory standing still may be the plan (a wait); whether the team is
-            // stuck is the organizer's judgement over the whole plan.
-            navigation_stalled: mode == Mode::Navigate
-                && self.current.is_some_and(|a| a.schedule.is_none())
-                && self.stalled(now, robot.as_ref()),
             standstill: self.safety.event().map(|e| e.reason),
             mpc: self.mpc_usage,
         };
@@ -663,29 +637,7 @@ impl RobotController {
         report
     }
 
-    /// Tracks navigation progress; true once the robot has stayed within `stall_distance` of
-    /// one spot for `stall_window`.
-    fn stalled(&mut self, now: Time, robot: Option<&PoseEstimate>) -> bool {
-        let Some(r) = robot else {
-            return false;
-        };
-        let p = r.pose.position();
-        let m = &self.cfg.modes;
-        match self.stall_anchor {
-            Some((t0, p0)) if (p - p0).norm() < m.stall_distance => {
-                now.secs_since(t0) > m.stall_window
-            }
-            _ => {
-                self.stall_anchor = Some((now, p));
-                false
-            }
-        }
-    }
-
     fn on_transition(&mut self, tr: Transition) {
-        if tr.to == Mode::Navigate {
-            self.stall_anchor = None;
-        }
         match tr.to {
             Mode::Push | Mode::Contact | Mode::Idle => self.hybrid.reset(),
             Mode::Navigate => {
@@ -880,26 +832,11 @@ impl RobotController {
                 (v_w, omega, event)
             }
         };
-        // Give way: wait while a robot of higher priority is close ahead — on a path of its
-        // own; a team plan's trajectory keeps clear of the others' in time already.
-        let clearance = 2.0 * self.offset + m.give_way_distance;
-        // Only motion mostly towards it (within 60°) waits; a robot can still move aside.
-        let speed = v_w.norm().max(1e-9);
-        let giving_way = if timed.is_some() {
-            &self.neighbors[..0]
-        } else {
-            &self.neighbors[..self.n_neighbors]
-        };
-        let blocked = giving_way.iter().any(|q| {
-            let d = q - p;
-            d.norm() < clearance && v_w.dot(&d) > 0.5 * speed * d.norm()
-        });
-        let mut v_w = if blocked { Vec2::zeros() } else { v_w };
-        // Close to a teammate standing still (or one it gives way to), drop the part of the
-        // motion towards it: the robot slides around it, or stalls (and is re-planned) when
-        // that is all it wanted to do.
-        let standing = &self.standing[..self.n_standing];
-        for q in standing.iter().chain(giving_way) {
+        // Close to a teammate standing still, drop the part of the motion towards it: a guard
+        // only — a team plan's trajectory keeps `2r + robot_margin` from it, where the guard
+        // starts, so it does not act on a robot that keeps to its plan.
+        let mut v_w = v_w;
+        for q in &self.standing[..self.n_standing] {
             let d = q - p;
             let dist = d.norm();
             if dist < m.obstacle_clearance && dist > 1e-9 {

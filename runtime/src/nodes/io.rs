@@ -78,12 +78,6 @@ pub trait AssignmentSink {
         Err("this sink cannot carry a timed trajectory".into())
     }
 
-    /// The robot is navigating but not getting anywhere (its path should be re-planned). A sink
-    /// that cannot tell says no.
-    fn navigation_stalled(&self) -> bool {
-        false
-    }
-
     /// Latches the robot's standstill for `reason` at `now` (too few robots left for the rest of
     /// the path). A sink that cannot reach the robot's controller says so; the organizer also
     /// announces the standstill on the bus, which stops every robot.
@@ -129,10 +123,6 @@ impl<H: hal::RobotHal> AssignmentSink for Rc<RefCell<RobotNode<H>>> {
         let a = Assignment::timed(digest, slot, columns, f_max, target, points, times, start)?;
         self.borrow_mut().ctrl.assign(a);
         Ok(())
-    }
-
-    fn navigation_stalled(&self) -> bool {
-        self.borrow().ctrl.status().navigation_stalled
     }
 
     fn stand_still(

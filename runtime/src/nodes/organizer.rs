@@ -9,19 +9,12 @@ use comms::{Bus, Message, Receiver, RobotId};
 use control::robot::{Mode, ModeConfig, reached_by_sliding};
 use geometry::{FeasibleSet, Polygon, Pose2, Vec2, Vec3};
 use hal::Time;
-use organization::navigation::{NavConfig, Obstacles, plan_path, pre_contact_pose};
+use organization::navigation::{NavConfig, pre_contact_pose};
 use organization::negotiation::{NegotiationConfig, Negotiator};
 use organization::{
     Decision, FormationEvaluator, FormationParams, Organizer, Progress, RobotMode, RobotState,
-    SetupConfig, SetupPlanner,
+    SetupConfig,
 };
-
-/// Least time between two re-plans of a stalled robot's path, s.
-const REPLAN_INTERVAL: f64 = 3.0;
-
-/// How long an agreed place may stay out of the planner's reach before the robot's organizer
-/// looks for another formation, s.
-const UNPLANNED_GIVE_UP: f64 = 5.0;
 
 /// How long the team waits for a robot that left and stands in the object's way to come back
 /// (a healed partition, a restarted process) before it concludes the path is obstructed for
@@ -79,18 +72,12 @@ pub struct OrganizerNode {
     unplanned: Option<(u64, Vec<f64>, usize)>,
     /// The contact point last handed to the robot.
     handed: Option<geometry::ContactPoint>,
-    /// The robot's mode settings: its slide tolerance and stall rule, judged from here too.
+    /// The robot's mode settings: its slide tolerance, judged from here too.
     robot_modes: ModeConfig,
-    /// Where and when the robot was last seen making navigation progress.
-    progress_anchor: Option<(f64, Vec2)>,
-    /// Since when `unplanned` has been waiting, s.
-    unplanned_since: Option<f64>,
     /// This robot's slot in the committed formation.
     slot: Option<usize>,
     /// Since when the current formation has been unable to produce the live wrench, s.
     infeasible_since: Option<f64>,
-    /// When the robot's path was last re-planned because it stalled, s.
-    last_replan: f64,
     /// The places of the formation last adopted (kept when `current` is dropped to re-plan).
     in_force: Option<Vec<f64>>,
     /// The newest status of each robot (index = robot), for the view rule.
@@ -231,12 +218,9 @@ impl OrganizerNode {
             adopted_at: f64::NEG_INFINITY,
             min_hold,
             unplanned: None,
-            unplanned_since: None,
-            progress_anchor: None,
             handed: None,
             robot_modes,
             slot: None,
-            last_replan: f64::NEG_INFINITY,
             infeasible_since: None,
             in_force: None,
             team: vec![None; n],
@@ -288,13 +272,10 @@ impl OrganizerNode {
         std::mem::take(&mut self.notes)
     }
 
-    /// Plans the whole team's set-up for the adopted `outcome` from time zero `now`; a team plan
-    /// that cannot be made is noted and leaves the robot to a path of its own.
+    /// Plans the whole team's set-up for the adopted `outcome`, from the outcome's time zero; a
+    /// team plan that cannot be made is noted (the hand-over then drops the formation).
     fn plan_team_setup(&mut self, now: Time, outcome: &organization::negotiation::Outcome) {
         self.team_setup = None;
-        if self.setup.planner != SetupPlanner::Team {
-            return;
-        }
         let ids: Vec<usize> = self
             .negotiator
             .members()
@@ -302,20 +283,21 @@ impl OrganizerNode {
             .map(|&id| id as usize)
             .collect();
         let Some((robots, members)) = members_of(outcome, &ids) else {
-            self.notes
-                .push("set-up: the adopted formation does not describe every member".into());
+            self.notes.push(
+                "set-up: no team plan: the adopted formation does not describe every member".into(),
+            );
             return;
         };
         let Some((object, _)) = self.observe(now) else {
             self.notes
-                .push("set-up: no tracking frame to plan the team with".into());
+                .push("set-up: no team plan yet: no tracking frame to plan the team with".into());
             return;
         };
         // Time zero is the team's, not this organizer's commit moment: organizers commit
         // ticks apart, and trajectories kept apart in time are only apart on one clock.
         let Some(start) = outcome.time_zero.and_then(|z| self.tracking.local_time(z)) else {
             self.notes.push(format!(
-                "set-up: the adopted formation has no time zero on this node's clock ({:?} on the world's)",
+                "set-up: no team plan: the adopted formation has no time zero on this node's clock ({:?} on the world's)",
                 outcome.time_zero
             ));
             return;
@@ -359,6 +341,11 @@ impl OrganizerNode {
                     s.plan.order_index,
                     s.plan.end_time(),
                 ));
+                if let Some(r) = s.held {
+                    self.notes.push(format!(
+                        "set-up: no priority order plans the team at once: robot {r} waits where it stands until the others have arrived"
+                    ));
+                }
                 Some(s)
             }
             Err(e) => {
@@ -404,7 +391,11 @@ impl OrganizerNode {
                 let (mut robots_moving, mut members, mut staying) =
                     (Vec::new(), Vec::new(), Vec::new());
                 for (&i, tr) in setup.robots.iter().zip(&setup.plan.trajectories) {
-                    match positions.get(i).copied().flatten() {
+                    // A robot on the object does not move: out of this frame, it stands where
+                    // it was last tracked.
+                    let seen = positions.get(i).copied().flatten();
+                    let last = || self.places.get(i).copied().flatten();
+                    match seen.or_else(|| on_object(i).then(last).flatten()) {
                         Some(p) if on_object(i) => staying.push(p),
                         Some(p) => {
                             robots_moving.push(i);
@@ -414,9 +405,12 @@ impl OrganizerNode {
                             });
                         }
                         None => {
+                            // Kept and re-judged on the next plan tick: dropped, its robot would
+                            // keep a trajectory nobody watches any more.
                             self.notes.push(format!(
-                                "set-up: robot {i} is not tracked: cannot re-plan the team"
+                                "set-up: robot {i} is not tracked: the team is re-planned once it is"
                             ));
+                            self.team_setup = Some(setup);
                             return;
                         }
                     }
@@ -462,7 +456,6 @@ impl OrganizerNode {
         self.slot = None;
         self.team_setup = None;
         self.unplanned = None;
-        self.unplanned_since = None;
         self.infeasible_reports = 0;
         self.infeasible_since = None;
         self.adopted_at = f64::NEG_INFINITY;
@@ -585,39 +578,13 @@ impl OrganizerNode {
         let t = now.as_secs_f64();
         self.watch_team_setup(now);
         if let Some((digest, positions, slot)) = self.unplanned.take() {
-            self.hand_over(now, digest, &positions, slot);
-        }
-        // A formation this robot cannot get to is no formation: after a while, look for
-        // another one (the team re-negotiates).
-        match (&self.unplanned, self.unplanned_since) {
-            (Some(_), None) => self.unplanned_since = Some(t),
-            (Some(_), Some(since)) if t - since > UNPLANNED_GIVE_UP => {
-                tracing::debug!(
-                    robot = self.index,
-                    "no path to the agreed place; re-planning"
-                );
-                self.unplanned = None;
-                self.unplanned_since = None;
-                self.current = None;
+            // Kept back for want of a tracking frame: the team plan may be waiting for one too.
+            if self.team_setup.is_none()
+                && let Some(outcome) = self.negotiator.outcome().cloned()
+                && outcome.digest == digest
+            {
+                self.plan_team_setup(now, &outcome);
             }
-            (None, _) => self.unplanned_since = None,
-            _ => {}
-        }
-        // A robot stuck on its way (a teammate stands on its path) gets a path around what
-        // blocks it now.
-        // On a team plan the progress watch over the whole team decides instead.
-        let stalled =
-            self.team_setup.is_none() && (self.robot.navigation_stalled() || self.seen_stalled(t));
-        if stalled
-            && t - self.last_replan > REPLAN_INTERVAL
-            && let (Some(digest), Some(positions), Some(slot)) =
-                (self.committed, self.current.clone(), self.slot)
-        {
-            self.last_replan = t;
-            tracing::debug!(
-                robot = self.index,
-                "navigation stalled; re-planning the path"
-            );
             self.hand_over(now, digest, &positions, slot);
         }
         let Some((object, robots)) = self.observe(now) else {
@@ -799,7 +766,6 @@ impl OrganizerNode {
                     } else {
                         self.infeasible_reports = 0;
                     }
-                    self.watch_progress(t, &s);
                 }
             }
         }
@@ -874,27 +840,6 @@ impl OrganizerNode {
         })
     }
 
-    /// Follows the robot's reported position while it navigates (stall detection from the
-    /// status messages, for robots whose controller is in another process).
-    fn watch_progress(&mut self, t: f64, s: &comms::RobotStatusMsg) {
-        let p = Vec2::new(s.pose[0], s.pose[1]);
-        if s.mode != Mode::Navigate.code() || !p.x.is_finite() || !p.y.is_finite() {
-            self.progress_anchor = None;
-            return;
-        }
-        match self.progress_anchor {
-            Some((_, q)) if (p - q).norm() < self.robot_modes.stall_distance => {}
-            _ => self.progress_anchor = Some((t, p)),
-        }
-    }
-
-    /// The robot has been navigating without moving `stall_distance` for `stall_window` (the
-    /// controller's own rule, seen from the status messages).
-    fn seen_stalled(&self, t: f64) -> bool {
-        self.progress_anchor
-            .is_some_and(|(t0, _)| t - t0 > self.robot_modes.stall_window)
-    }
-
     /// Whether the robot, on the object now, takes `target` by sliding along the edge it
     /// pushes on (the controller's rule, `RobotController::slides_to`, judged from here).
     fn slides_to(&self, target: &geometry::ContactPoint) -> bool {
@@ -908,9 +853,10 @@ impl OrganizerNode {
             })
     }
 
-    /// Plans the robot's path to its slot and hands it the assignment. When no path can be
-    /// planned the assignment is kept back and retried on the next plan tick (driving straight
-    /// could cross the object); the error is returned for the log.
+    /// Hands the robot its slot and its trajectory of the team plan (or, for a place on the
+    /// edge it pushes on, the slide there). Without a tracking frame the assignment is kept back
+    /// and retried on the next plan tick; without a team plan the formation is dropped and the
+    /// team looks for another. What went wrong is returned for the log.
     fn hand_over(
         &mut self,
         now: Time,
@@ -925,10 +871,10 @@ impl OrganizerNode {
         let columns: Vec<Vec3> = positions.iter().map(|w| self.set.generator(*w)).collect();
         let f_max = vec![self.f_max; columns.len()];
         let target = self.set.point(positions[slot]);
-        let Some(me_pose) = robots[self.index] else {
+        if robots[self.index].is_none() {
             self.unplanned = Some((digest, positions.to_vec(), slot));
             return Some("own pose not tracked".into());
-        };
+        }
         let goal = pre_contact_pose(&self.set, positions[slot], object, self.nav.standoff);
         // A place on the edge the robot pushes on now is reached by sliding: no path needed
         // (and none may exist from a start deep in the grid's grown object).
@@ -964,84 +910,19 @@ impl OrganizerNode {
                 }
                 Err(e) => {
                     self.notes.push(format!(
-                        "set-up: robot {} cannot take its team-plan trajectory ({e}); it plans a path of its own",
+                        "set-up: no team plan: robot {} cannot take its trajectory ({e})",
                         self.index
                     ));
                     self.team_setup = None;
                 }
             }
         }
-        let others: Vec<Vec2> = robots
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != self.index)
-            .filter_map(|(_, p)| p.map(|p| p.position()))
-            .collect();
-        let object_w: Vec<Vec2> = self
-            .shape
-            .vertices()
-            .iter()
-            .map(|v| object.transform_point(*v))
-            .collect();
-        // A robot on or near the object starts inside the grown obstacle: plan from the closest
-        // free point straight out from the object, which it reaches by backing off.
-        let mut start = me_pose.position();
-        let mut lead_in = Vec::new();
-        if let Ok(obs) = Obstacles::new(Some(&self.shape), object, &[])
-            && obs.clearance(&self.nav, start) < 0.0
-        {
-            let away = outward(&object_w, start);
-            for k in 1..=40 {
-                let p = start + away * (0.005 * k as f64);
-                if obs.clearance(&self.nav, p) > LEAD_IN_CLEARANCE {
-                    lead_in.push(p);
-                    start = p;
-                    break;
-                }
-            }
-        }
-        // Hemmed in by teammates (closer than the planner's clearance, say after giving way to
-        // one): start from the closest point clear of everything, reached by moving away.
-        if let Ok(obs) = Obstacles::new(Some(&self.shape), object, &others)
-            && obs.clearance(&self.nav, start) < LEAD_IN_CLEARANCE
-            && let Some(p) = closest_free(&obs, &self.nav, start)
-        {
-            lead_in.push(p);
-            start = p;
-        }
-        // Near a concave corner the pre-contact pose can lie inside the grid's grown object
-        // (the grid keeps a margin beyond the robot radius; the feasible set does not): plan to
-        // the closest free point, and let the robot's final leg drive the rest.
-        let mut plan_goal = goal.position();
-        if let Ok(obs) = Obstacles::new(Some(&self.shape), object, &[])
-            && obs.clearance(&self.nav, plan_goal) < 0.0
-            && let Some(p) = closest_free(&obs, &self.nav, goal.position())
-        {
-            plan_goal = p;
-        }
-        // Other robots are obstacles; if one stands at the start or the goal right now (it is
-        // about to leave), plan around the object alone.
-        let plan = |robots: &[Vec2]| {
-            Obstacles::new(Some(&self.shape), object, robots)
-                .and_then(|obs| plan_path(&self.nav, &obs, start, plan_goal))
-        };
-        match plan(&others).or_else(|_| plan(&[])) {
-            Ok(mut path) => {
-                path.splice(0..0, lead_in);
-                tracing::debug!(robot = self.index, ?path, "planned path");
-                let r = self
-                    .robot
-                    .assign(digest, slot, positions, &columns, &f_max, target, &path);
-                if r.is_ok() {
-                    self.handed = Some(target);
-                }
-                r.err()
-            }
-            Err(e) => {
-                self.unplanned = Some((digest, positions.to_vec(), slot));
-                Some(e.to_string())
-            }
-        }
+        // No trajectory of a team plan: the planner said why (a `setup` note). Every organizer
+        // made the same plan from the same outcome, so every one drops the formation here, and
+        // the team looks for another from where the robots stand now — the same places too.
+        self.current = None;
+        self.in_force = None;
+        Some("no team plan for this formation: looking for another".into())
     }
 }
 
@@ -1063,10 +944,6 @@ fn overlapping_places(
         .find(|(_, _, d)| *d < 2.0 * radius)
 }
 
-/// Clearance a path's start or goal is moved to when it has less: enough for the planner's grid
-/// (which wants half a cell diagonal more than zero) to attach it, m.
-const LEAD_IN_CLEARANCE: f64 = 0.03;
-
 /// Two formations with the same contact places (in any slot order), within 1 cm of arc length
 /// (a robot slides that far along its edge without a re-formation).
 fn same_positions(a: &[f64], b: &[f64]) -> bool {
@@ -1080,35 +957,6 @@ fn same_positions(a: &[f64], b: &[f64]) -> bool {
             .iter()
             .zip(sorted(b))
             .all(|(x, y)| (x - y).abs() < 0.01)
-}
-
-/// The closest point to `p` with [`LEAD_IN_CLEARANCE`]: rings of growing radius (1 cm steps, up
-/// to 30 cm), 16 directions each.
-fn closest_free(obs: &Obstacles, nav: &NavConfig, p: Vec2) -> Option<Vec2> {
-    (1..=30)
-        .flat_map(|k| {
-            (0..16).map(move |j| {
-                let a = std::f64::consts::TAU * j as f64 / 16.0;
-                Vec2::new(a.cos(), a.sin()) * (0.01 * k as f64)
-            })
-        })
-        .map(|d| p + d)
-        .find(|q| obs.clearance(nav, *q) > LEAD_IN_CLEARANCE)
-}
-
-/// Unit vector from the closest point of the polygon's boundary towards `p`.
-fn outward(polygon_w: &[Vec2], p: Vec2) -> Vec2 {
-    let n = polygon_w.len();
-    let mut best = (f64::INFINITY, Vec2::new(1.0, 0.0));
-    for i in 0..n {
-        let q =
-            geometry::polygon::closest_point_on_segment(p, polygon_w[i], polygon_w[(i + 1) % n]);
-        let d = (p - q).norm();
-        if d < best.0 && d > 1e-9 {
-            best = (d, (p - q) / d);
-        }
-    }
-    best.1
 }
 
 #[cfg(test)]

@@ -191,11 +191,9 @@ impl<H: RobotHal> RobotNode<H> {
                 now.as_secs_f64(),
             );
         self.ctrl.set_team_ready(ready);
-        let mut give_way = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];
         let mut standing = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];
-        let (k, m) = crate::team::neighbours(self.index, &self.team, &mut give_way, &mut standing);
+        let m = crate::team::standing_teammates(self.index, &self.team, &mut standing);
         self.ctrl.set_standing_teammates(&standing[..m]);
-        self.ctrl.set_give_way(&give_way[..k]);
         let report = self.ctrl.tick(&mut self.hal);
         let st = *self.ctrl.status();
         let pose = st.pose.map_or([f64::NAN; 3], |p| [p.x, p.y, p.theta]);

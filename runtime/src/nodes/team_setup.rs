@@ -24,7 +24,73 @@ pub struct TeamSetup {
     pub robots: Vec<usize>,
     /// The plan's time zero on this node's clock.
     pub start: Time,
+    /// The robot (index) that waits where it stands until the others have arrived, when no
+    /// priority order could plan them all at once.
+    pub held: Option<usize>,
     watch: ProgressWatch,
+}
+
+/// A held robot sets off this long after the others' last planned arrival, s: the others' plan
+/// clocks may lag their plan a little (each robot's reference never runs ahead of it), and the
+/// held robot's way was planned round them at their goals, not on their way there.
+const HELD_START_MARGIN_S: f64 = 1.0;
+
+/// The team planned with member `held` standing where it is (a static obstacle), then `held`
+/// planned alone to its goal round the others at their goals, setting off once they are there.
+fn plan_holding(
+    problem: &SetupProblem<'_>,
+    object: Pose2,
+    members: &[TeamMember],
+    held: usize,
+    first_order: usize,
+) -> Result<TeamPlan, TeamPlanError> {
+    let h = members[held];
+    let others: Vec<TeamMember> = members
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| *k != held)
+        .map(|(_, m)| *m)
+        .collect();
+    let plan_with = |parked: Vec<Vec2>, team: &[TeamMember], first: usize| {
+        let obstacles = Obstacles::new(Some(problem.shape), object, &parked)
+            .map_err(TeamPlanError::Navigation)?;
+        plan_team(
+            problem.nav,
+            &problem.config.team_plan,
+            &obstacles,
+            team,
+            first,
+        )
+    };
+    let mut parked = problem.parked.to_vec();
+    parked.push(h.start);
+    let first = plan_with(parked, &others, first_order)?;
+    let mut parked = problem.parked.to_vec();
+    parked.extend(first.trajectories.iter().map(Trajectory::goal));
+    let last = plan_with(parked, &[h], 0)?;
+    let after = first.end_time().max(0.0) + HELD_START_MARGIN_S;
+    let mut points = vec![(h.start, 0.0)];
+    points.extend(
+        last.trajectories[0]
+            .points()
+            .iter()
+            .map(|&(p, t)| (p, t + after)),
+    );
+    let mut trajectories = first.trajectories;
+    trajectories.insert(held, Trajectory::new(points)?);
+    // Back to the members' indices: the others' skip `held`, which goes last.
+    let mut order: Vec<usize> = first
+        .order
+        .iter()
+        .map(|&k| if k >= held { k + 1 } else { k })
+        .collect();
+    order.push(held);
+    Ok(TeamPlan {
+        trajectories,
+        order,
+        order_index: first.order_index,
+        rejected: first.rejected,
+    })
 }
 
 /// What a team plan is made from.
@@ -84,13 +150,25 @@ impl TeamSetup {
         let object = Pose2::new(q(o.x), q(o.y), q(o.theta));
         let obstacles = Obstacles::new(Some(problem.shape), object, problem.parked)
             .map_err(TeamPlanError::Navigation)?;
-        let plan = plan_team(
+        let (plan, held) = match plan_team(
             problem.nav,
             &problem.config.team_plan,
             &obstacles,
             members,
             first_order,
-        )?;
+        ) {
+            Ok(plan) => (plan, None),
+            // No order works: one robot is in the others' way. Each in turn waits where it
+            // stands while the rest are planned round it, and goes last.
+            Err(e @ TeamPlanError::NoOrder { .. }) => (0..members.len())
+                .find_map(|k| {
+                    plan_holding(problem, object, members, k, first_order)
+                        .ok()
+                        .map(|p| (p, Some(robots[k])))
+                })
+                .ok_or(e)?,
+            Err(e) => return Err(e),
+        };
         let c = problem.config;
         let watch = ProgressWatch::new(
             &plan,
@@ -108,6 +186,7 @@ impl TeamSetup {
             plan,
             robots,
             start,
+            held,
             watch,
         })
     }
@@ -204,6 +283,38 @@ mod tests {
             assert_eq!((tr.start(), tr.goal()), (m.start, m.goal));
         }
         assert!(a.trajectory_of(5).is_none());
+    }
+
+    #[test]
+    fn a_held_robot_waits_where_it_stands_and_goes_last_clear_of_everyone() {
+        let (_, team) = members_of(&outcome(), &[0, 1]).unwrap();
+        let nav = NavConfig::default();
+        let config = SetupConfig::default();
+        let shape = Polygon::rectangle(0.8, 0.4).unwrap();
+        let object = Pose2::new(2.0, 1.5, 0.0);
+        let problem = SetupProblem {
+            nav: &nav,
+            config: &config,
+            shape: &shape,
+            object,
+            parked: &[],
+        };
+        let plan = plan_holding(&problem, object, &team, 0, 0).unwrap();
+        assert_eq!(plan.order, vec![1, 0], "the held robot goes last");
+        let (held, other) = (&plan.trajectories[0], &plan.trajectories[1]);
+        // It stands still until the other has arrived, then drives to its own goal.
+        let go = other.end_time() + HELD_START_MARGIN_S;
+        assert_eq!(held.sample(go), team[0].start);
+        assert_eq!((held.goal(), other.goal()), (team[0].goal, team[1].goal));
+        assert!(held.end_time() > go);
+        // Never closer than two radii and the margin (sampled every 10 ms).
+        let least = (0..=((held.end_time() / 0.01) as usize))
+            .map(|k| (held.sample(k as f64 * 0.01) - other.sample(k as f64 * 0.01)).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            least >= 2.0 * nav.robot_radius + nav.robot_margin - 0.01,
+            "{least}"
+        );
     }
 
     #[test]
