@@ -57,8 +57,8 @@ pub trait AssignmentSink {
 
     /// As [`assign`](Self::assign), with the way there a timed trajectory: `points` (W) to be
     /// reached at `start + times[k]` s (`start` on the organizer's clock). A sink that cannot
-    /// carry times refuses (the organizer then plans the robot a path of its own): the points
-    /// without their times are no plan — a team plan's robot may be meant to wait.
+    /// carry times refuses (the organizer then drops the formation, as for a failed team plan):
+    /// the points without their times are no plan — a team plan's robot may be meant to wait.
     #[allow(clippy::too_many_arguments)]
     fn assign_timed(
         &mut self,

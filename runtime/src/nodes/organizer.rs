@@ -1,6 +1,6 @@
 //! One robot's organizer node: runs the `Organizer` plug-in on what tracking and the bus tell it,
-//! negotiates the formation with the other organizers, plans the robot's path to its slot and
-//! hands the robot its [`Assignment`].
+//! negotiates the formation with the other organizers, plans the team's way to the places (one
+//! team plan, the same on every organizer) and hands the robot its [`Assignment`].
 
 use super::io::{AssignmentSink, TrackingSource};
 use super::team_setup::{SetupProblem, TeamSetup, members_of};
@@ -151,7 +151,7 @@ pub struct OrganizerNodeParts {
     /// working formation is never replaced for a cheaper one.
     pub min_hold: Option<f64>,
     /// The robot's mode settings (`[robot.modes]`): a place within its slide tolerance on the
-    /// same edge is handed over without a path; its stall rule is applied to its statuses.
+    /// same edge is handed over without a path.
     pub robot_modes: ModeConfig,
     /// How the team sets up after adopting a formation (`[setup]`).
     pub setup: SetupConfig,
@@ -418,7 +418,7 @@ impl OrganizerNode {
                 let next = setup.plan.order_index + 1;
                 self.team_setup =
                     self.team_plan(now, object, robots_moving, &members, &staying, next);
-                // Re-planned or not (then on a path of its own), the robot gets its new way.
+                // Re-planned or not (then the formation is dropped), the robot's organizer acts.
                 if let (Some(digest), Some(positions), Some(slot)) =
                     (self.committed, self.current.clone(), self.slot)
                 {
@@ -604,7 +604,9 @@ impl OrganizerNode {
             let pushing = self.pushing();
             // When the team starts to push, the live wrench still carries what the set-up did to
             // the object (a turn, an offset) and may briefly leave the formation's reach; only
-            // an infeasibility that lasts is worth a reorganization.
+            // an infeasibility that lasts is worth a reorganization. The team plan does not
+            // change that (the contacts' transients remain): without this grace every l-circle
+            // seed of 20 re-formed 47-71 times and hit the time limit (docs/design-notes.md).
             let passing = match (e.feasible, pushing) {
                 (false, true) => {
                     let since = *self.infeasible_since.get_or_insert(t);
