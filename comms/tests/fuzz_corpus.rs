@@ -72,8 +72,19 @@ proptest! {
             mutate(&mut bytes, m, other);
         }
         if let Ok((h, m)) = decode_message(&bytes) {
-            // Whatever decodes is a valid message: it encodes back to exactly these bytes.
-            prop_assert_eq!(comms::wire::encode_message(&h, &m).unwrap(), bytes);
+            // Whatever decodes is a valid message: it encodes, and that encoding is canonical
+            // (it decodes and encodes back to itself).
+            let again = comms::wire::encode_message(&h, &m).unwrap();
+            let (h2, m2) = decode_message(&again).unwrap();
+            prop_assert_eq!(&comms::wire::encode_message(&h2, &m2).unwrap(), &again);
+            // It is these very bytes, but where the format leaves a field free: the pose of an
+            // object the frame does not see (other senders leave NaN or anything there).
+            if again != bytes {
+                prop_assert!(
+                    matches!(&m, comms::Message::Tracking(t) if t.object.is_none()),
+                    "{m:?} encodes to other bytes"
+                );
+            }
         }
     }
 }
