@@ -99,8 +99,13 @@ impl ProgressWatch {
                     *entry = (s, t);
                 }
             }
+            // What the plan asked of it over the window; past its trajectory's end a robot not
+            // yet at its goal is late and asked to get on. (Counting that as "asked nothing" let
+            // an organizer whose window closed after the trajectories ended watch a deadlocked
+            // team for good while its teammates' organizers re-planned: l-circle seed 19.)
+            let late = t >= tr.end_time();
             let asked = tr.length_at(t) - tr.length_at(t - self.window);
-            if t - entry.1 < self.window || asked < self.min_advance {
+            if t - entry.1 < self.window || (asked < self.min_advance && !late) {
                 any_moving = true;
             }
         }
@@ -200,5 +205,33 @@ mod tests {
         assert_eq!(w.observe(&p, 10.0, &here), Progress::Moving);
         assert!(matches!(w.observe(&p, 25.0, &here), Progress::Stuck { .. }));
         assert!(ProgressWatch::new(&p, 0.0, f64::NAN, 0.02, 0.01).is_err());
+    }
+
+    /// A robot past its trajectory's end, short of its goal and standing, is stuck: the plan
+    /// asked it to be there.
+    #[test]
+    fn a_robot_late_and_standing_is_stuck() {
+        let p = plan(vec![line(0.0)]);
+        let mut w = ProgressWatch::new(&p, 0.0, 3.0, 0.02, 0.01).unwrap();
+        // It got halfway by the end (10 s) and stands there.
+        for k in 0..=10 {
+            let t = k as f64;
+            let x = (0.05 * t).min(0.5);
+            assert_eq!(
+                w.observe(&p, t, &[Some(Vec2::new(x, 0.0))]),
+                Progress::Moving
+            );
+        }
+        assert_eq!(
+            w.observe(&p, 12.0, &[Some(Vec2::new(0.5, 0.0))]),
+            Progress::Moving
+        );
+        match w.observe(&p, 13.5, &[Some(Vec2::new(0.5, 0.0))]) {
+            Progress::Stuck { robots, since } => {
+                assert_eq!(robots, vec![0]);
+                assert_eq!(since, 10.0);
+            }
+            other => panic!("{other:?}"),
+        }
     }
 }

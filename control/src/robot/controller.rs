@@ -36,6 +36,9 @@ const MAX_OBJECT_VERTICES: usize = 64;
 /// How much faster than the plan's time a lagging robot's reference advances: the plan is timed
 /// at 0.2 m/s, the robot may drive 0.25 m/s.
 const CATCH_UP_RATE: f64 = 1.25;
+/// How much closer than its goal's distance to a standing teammate the guard lets a robot come
+/// (tracking noise and the last millimetres of convergence), m.
+const GOAL_GUARD_SLACK: f64 = 0.005;
 
 /// What a robot reports about itself every tick (broadcast as its status).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -834,12 +837,19 @@ impl RobotController {
         };
         // Close to a teammate standing still, drop the part of the motion towards it: a guard
         // only — a team plan's trajectory keeps `2r + robot_margin` from it, where the guard
-        // starts, so it does not act on a robot that keeps to its plan.
+        // starts, so it does not act on a robot that keeps to its plan. Where this robot's goal
+        // is closer to the teammate than that (pre-contact poses round a concave corner are
+        // closer than the contacts), the plan may come that close, and so may the robot: the
+        // planner's own rule for a pair that ends closer. A guard at the full clearance kept
+        // such a robot short of its place for good (l-circle, a robot beside the inner corner).
         let mut v_w = v_w;
         for q in &self.standing[..self.n_standing] {
             let d = q - p;
             let dist = d.norm();
-            if dist < m.obstacle_clearance && dist > 1e-9 {
+            let guard = m
+                .obstacle_clearance
+                .min((t.pre_contact_w - q).norm() - GOAL_GUARD_SLACK);
+            if dist < guard && dist > 1e-9 {
                 let u = d / dist;
                 v_w -= u * v_w.dot(&u).max(0.0);
             }

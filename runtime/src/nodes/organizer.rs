@@ -429,6 +429,18 @@ impl OrganizerNode {
                         }
                     }
                 }
+                // The view's robots the plan does not move (on the object since an earlier
+                // re-plan, or keeping their places) stand where they are: obstacles too. Left
+                // out, a second re-plan sent a robot through a teammate in contact.
+                for &i in self.view.members() {
+                    if setup.robots.contains(&i) {
+                        continue;
+                    }
+                    let last = || self.places.get(i).copied().flatten();
+                    if let Some(p) = positions.get(i).copied().flatten().or_else(last) {
+                        staying.push(p);
+                    }
+                }
                 let next = setup.plan.order_index + 1;
                 self.team_setup =
                     self.team_plan(now, object, robots_moving, &members, &staying, next);
