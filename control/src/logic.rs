@@ -3,8 +3,9 @@
 //! deviation retrieved from the path parametrization, but upper bounded").
 //!
 //! The reference is a *carrot* on the path: it advances at `reference_speed` along the path's arc
-//! parameter but never more than `max_lead` ahead of the object's progress (the closest path point,
-//! which never goes backwards). The design first read the reference as "progress + look-ahead"
+//! parameter but never more than [`carrot_lead`] ahead of the object's progress (the closest path
+//! point, which never goes backwards): the lag at which the law slides the object at that speed,
+//! with a margin, at most `max_lead`. The design first read the reference as "progress + look-ahead"
 //! (docs/design-notes.md); with pushing-only robots that demands a constant force whenever the
 //! object is on the path, and the object then accelerates until the robots saturate. A carrot
 //! moving at a set speed makes the lag — and so the force — just large enough to keep the object
@@ -51,8 +52,13 @@ pub struct LogicConfig {
     pub friction_feedforward: FrictionFeedforward,
     /// Speed of the reference along the path's arc parameter, m/s.
     pub reference_speed: f64,
-    /// The reference is at most this far ahead of the object's progress, m (arc parameter).
+    /// The reference is at most this far ahead of the object's progress, m (arc parameter):
+    /// the bound of [`carrot_lead`], which for a light object is shorter.
     pub max_lead: f64,
+    /// The carrot leads by at most the lag at which the law slides the object at
+    /// `reference_speed` (its friction known), times `1 + lead_margin`, and never more than
+    /// `max_lead` ([`carrot_lead`]).
+    pub lead_margin: f64,
     /// How far ahead the closest path point is searched, m.
     pub search_window: f64,
     /// The path is finished when the progress is within this of its end and the object within
@@ -80,6 +86,7 @@ impl Default for LogicConfig {
             friction_feedforward: FrictionFeedforward::Auto,
             reference_speed: 0.02,
             max_lead: 0.06,
+            lead_margin: 0.1,
             search_window: 0.3,
             finish_tolerance: 0.05,
             lookahead_spacing: 0.04,
@@ -145,6 +152,7 @@ impl LogicConfig {
             ("d_t", self.d_t),
             ("d_tau", self.d_tau),
             ("finish_tolerance", self.finish_tolerance),
+            ("lead_margin", self.lead_margin),
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(LogicConfigError {
@@ -212,7 +220,7 @@ impl ControlLogic {
             .map_err(|e| LogicError::Path(e.to_string()))?;
         let tracker = PathTracker::new(PathTrackerConfig {
             search_window_m: cfg.search_window,
-            look_ahead_m: cfg.max_lead,
+            look_ahead_m: carrot_lead(&cfg, &load),
             finish_tolerance_m: cfg.finish_tolerance,
         })
         .map_err(|e| LogicError::Path(e.to_string()))?;
@@ -334,11 +342,36 @@ pub fn wrench_law(
     Vec3::new(f_s.x, f_s.y, tau)
 }
 
+/// How far the carrot may lead the object's progress, m (arc parameter): the lag at which the
+/// law slides the object at the reference speed — translating, `(μ m g + D_t v) / K_t`; turning
+/// at `v / ρ`, `ρ (μ m g r̄ + D_τ v / ρ) / K_τ`; the larger — times `1 + lead_margin`, at most
+/// `max_lead`; `max_lead` when the friction is not known.
+///
+/// The carrot runs to its full lead whenever the object stands (while the team re-forms), so
+/// the first push after every re-formation demands the force at the full lead. With a fixed
+/// 6 cm lead that was 2.4 N against the L's 1.06 N of friction: the object broke away and
+/// overshot, the allocation left the formation's reach and the team re-formed again (l-circle,
+/// 49 % of the time after the first all-Push out of Push). A lead that slides the object at the
+/// reference speed asks for what the path needs, for any object.
+pub fn carrot_lead(cfg: &LogicConfig, load: &ObjectLoad) -> f64 {
+    let (f, t) = (load.friction_force, load.friction_torque);
+    if !(f.is_finite() && t.is_finite() && f > 0.0) {
+        return cfg.max_lead;
+    }
+    let v = cfg.reference_speed;
+    let rho = cfg.characteristic_radius;
+    let translating = (f + cfg.d_t * v) / cfg.k_t;
+    let turning = rho * (t + cfg.d_tau * v / rho) / cfg.k_tau;
+    let lag = translating.max(turning) * (1.0 + cfg.lead_margin);
+    // `min` keeps `max_lead` should the lag not be a number.
+    cfg.max_lead.min(lag)
+}
+
 /// The wrench the control logic demands with the object at rest on the path at arc parameter
-/// `s` and the reference `max_lead` ahead: what a formation must be able to exert there.
+/// `s` and the reference [`carrot_lead`] ahead: what a formation must be able to exert there.
 pub fn demanded_wrench(path: &Path, cfg: &LogicConfig, load: &ObjectLoad, s: f64) -> Vec3 {
     let here = path.pose_at(s);
-    let ahead = path.pose_at((s + cfg.max_lead).min(path.length()));
+    let ahead = path.pose_at((s + carrot_lead(cfg, load)).min(path.length()));
     wrench_law(cfg, load, &here, &ahead, Vec2::zeros(), 0.0)
 }
 
@@ -533,5 +566,54 @@ mod tests {
         .unwrap();
         let w = demanded_wrench(&path, &LogicConfig::default(), &ObjectLoad::NONE, 0.05);
         assert!(w.x.abs() < 1e-12 && w.y.abs() < 1e-12 && w.z > 0.0);
+    }
+
+    /// The lead is the lag at which the law slides the object at the reference speed (closed
+    /// form), with the margin; bounded by `max_lead`; `max_lead` without a known friction.
+    #[test]
+    fn the_carrot_leads_by_the_lag_that_slides_the_object_at_the_reference_speed() {
+        let cfg = LogicConfig::default();
+        // The L of l-circle: 360 g, μ = 0.3.
+        let l = ObjectLoad {
+            friction_force: 0.3 * 0.36 * 9.81,
+            friction_torque: 0.3 * 0.36 * 9.81 * 0.15,
+        };
+        let lag = (l.friction_force + cfg.d_t * cfg.reference_speed) / cfg.k_t;
+        let lead = carrot_lead(&cfg, &l);
+        assert!(
+            (lead - lag * (1.0 + cfg.lead_margin)).abs() < 1e-12,
+            "{lead} vs {lag}"
+        );
+        assert!(lead < cfg.max_lead);
+        // With the carrot standing at that lead, the law's force balances friction and damping
+        // at (1 + margin)-ish of the reference speed: the object slides on, it is not launched.
+        let v_terminal = (cfg.k_t * lead - l.friction_force) / cfg.d_t;
+        assert!(v_terminal > cfg.reference_speed && v_terminal < 2.0 * cfg.reference_speed);
+        // A heavy object: the bound.
+        let heavy = ObjectLoad {
+            friction_force: 13.0,
+            friction_torque: 2.0,
+        };
+        assert_eq!(carrot_lead(&cfg, &heavy), cfg.max_lead);
+        // Turning dominates for a wide, light object.
+        let wide = ObjectLoad {
+            friction_force: 0.5,
+            friction_torque: 1.0,
+        };
+        let rho = cfg.characteristic_radius;
+        let turning = rho * (1.0 + cfg.d_tau * cfg.reference_speed / rho) / cfg.k_tau;
+        assert!(turning > (0.5 + cfg.d_t * cfg.reference_speed) / cfg.k_t);
+        let expected = cfg.max_lead.min(turning * (1.0 + cfg.lead_margin));
+        assert!((carrot_lead(&cfg, &wide) - expected).abs() < 1e-12);
+        // Unknown or broken friction: the bound, never NaN.
+        for bad in [
+            ObjectLoad::NONE,
+            ObjectLoad {
+                friction_force: f64::NAN,
+                friction_torque: 0.1,
+            },
+        ] {
+            assert_eq!(carrot_lead(&cfg, &bad), cfg.max_lead);
+        }
     }
 }

@@ -381,11 +381,23 @@ impl OrganizerNode {
         };
         let positions: Vec<Option<Vec2>> = robots.iter().map(|p| p.map(|p| p.position())).collect();
         let modes = self.modes.clone();
+        // On the object *in this formation*: its status names the formation being set up. A
+        // status from before the robot took the plan (the robot still pushing in the old one, its
+        // newer statuses lost) made every robot look arrived, and the watch ended at once: that
+        // organizer never re-planned its robot, which stood in front of a teammate for good
+        // (rect-square with 50 % loss, seed 1).
+        let committed = self.committed;
+        let formations: Vec<Option<u64>> = self
+            .team
+            .iter()
+            .map(|st| st.as_ref().map(|s| s.formation))
+            .collect();
         let on_object = |i: usize| {
             matches!(
                 modes.get(i),
                 Some(RobotMode::Approach | RobotMode::Contact | RobotMode::Push)
-            )
+            ) && committed.is_some()
+                && formations.get(i).copied().flatten() == committed
         };
         match setup.observe(now, &positions, on_object) {
             Progress::Arrived => {}
