@@ -51,13 +51,19 @@ pub const NO_PROGRESS_LIMIT_S: f64 = 60.0;
 /// The advance along the path that restarts the no-progress count, m.
 pub const NO_PROGRESS_MIN_ADVANCE_M: f64 = 0.01;
 
-/// The team plan's failure since the last formation was adopted, if it failed.
+/// Why the team could not be set up since the last formation was adopted, if it could not: the
+/// team plan failed, or the organizer's formation cannot be set up at all (robots that do not
+/// fit at `d_min`, a wrench out of reach).
 fn setup_failure(events: &[Event]) -> Option<String> {
     events
         .iter()
         .rev()
         .take_while(|e| e.kind != "formation")
-        .find(|e| e.kind == "setup" && e.text.starts_with("set-up: no team plan"))
+        .find(|e| {
+            e.kind == "setup"
+                && (e.text.starts_with("set-up: no team plan")
+                    || e.text.starts_with(runtime::nodes::organizer::UNUSABLE_NOTE))
+        })
         .map(|e| e.text.clone())
 }
 

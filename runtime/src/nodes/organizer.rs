@@ -25,6 +25,57 @@ pub const REJOIN_WINDOW_S: f64 = 10.0;
 /// How long the formation may fail the live wrench while pushing before it is replaced, s.
 const INFEASIBLE_GRACE: f64 = 2.0;
 
+/// How a set-up note saying that no formation of the plug-in can be set up begins (the runner
+/// ends a run that never gets further with it).
+pub const UNUSABLE_NOTE: &str = "set-up: no formation that can be set up:";
+
+/// Which constraint of problem (3) a proposal breaks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Unusable {
+    /// (3c): two robots closer than `d_min`.
+    TooClose,
+    /// (3b): a wrench outside the formation's manipulation space.
+    OutOfReach,
+    /// The evaluator refused the problem.
+    Unevaluable,
+}
+
+/// Why proposal `p` cannot be set up, in words: the closest pair against `d_min` (3c), else the
+/// wrench out of reach (3b), with the figures.
+fn unusable_cause(
+    set: &FeasibleSet,
+    params: &FormationParams,
+    p: &organization::Proposal,
+    f_d: Vec3,
+    lookahead: &[Vec3],
+) -> Result<(Unusable, String), organization::OrganizerError> {
+    let mut ev = FormationEvaluator::new(set, params.clone())?;
+    let e = ev.evaluate(&p.positions, f_d, lookahead);
+    let r = set.params().robot_radius;
+    let need = params.d_min - 2.0 * r;
+    // A distance that is not a number counts as too close.
+    let fits = e.min_free_distance >= need - 1e-9;
+    Ok(if !fits {
+        (
+            Unusable::TooClose,
+            format!(
+                "puts robots {:.3} m apart (centres), closer than d_min = {:.3} m: {} robots do not fit on the edges it picks",
+                e.min_free_distance + 2.0 * r,
+                params.d_min,
+                p.positions.len()
+            ),
+        )
+    } else {
+        (
+            Unusable::OutOfReach,
+            format!(
+                "cannot exert the wrenches the path demands (zonotope margin {:.3} N, at least 0 needed)",
+                e.margin
+            ),
+        )
+    })
+}
+
 /// Whether the robots left can finish the path: given how many are left and the object's
 /// progress along the path (fraction of its length), `Some(need)` when they are too few (the remaining
 /// path needs `need`), `None` when they suffice. The binary builds it from the scenario's path
@@ -114,6 +165,9 @@ pub struct OrganizerNode {
     team_plan_memo: Option<std::sync::Arc<organization::TeamPlanMemo>>,
     /// When to search again after a search found no formation ([`crate::search_backoff`]).
     search_backoff: SearchBackoff,
+    /// Why the plug-in's last proposal cannot be set up, once said (said again only when it
+    /// changes, or after a proposal that can).
+    unusable: Option<Unusable>,
     /// What happened to the set-up since last asked (for the run log).
     notes: Vec<String>,
 }
@@ -242,6 +296,7 @@ impl OrganizerNode {
             team_setup: None,
             team_plan_memo: None,
             search_backoff: SearchBackoff::default(),
+            unusable: None,
             notes: Vec::new(),
         })
     }
@@ -572,6 +627,25 @@ impl OrganizerNode {
         }
     }
 
+    /// Says at once, as a set-up note, why the plug-in's proposal cannot be set up (`why`,
+    /// `None` for one that can): robots that would stand closer than `d_min` on the edges it
+    /// picks, or a wrench the formation cannot exert. Said again only when the cause changes.
+    /// A run that never gets further ends with it (the runner's set-up cause).
+    fn note_unusable(&mut self, why: Option<(Unusable, String)>) {
+        let Some((kind, why)) = why else {
+            self.unusable = None;
+            return;
+        };
+        if self.unusable == Some(kind) {
+            return;
+        }
+        self.notes.push(format!(
+            "{UNUSABLE_NOTE} the {} organizer's best {why}",
+            self.organizer.name()
+        ));
+        self.unusable = Some(kind);
+    }
+
     fn publish_all(&mut self, msgs: Vec<Message>) {
         for m in msgs {
             // A lost negotiation message is re-sent by the protocol.
@@ -725,6 +799,18 @@ impl OrganizerNode {
         let decision = self.organizer.organize(&input)?;
         let found = !matches!(&decision, Decision::Propose(p) if !p.feasible);
         self.search_backoff.searched(t, problem, found);
+        let unusable = match &decision {
+            Decision::Propose(p) if !p.feasible => Some(
+                unusable_cause(&self.set, &self.params, p, input.f_d, input.lookahead)
+                    .unwrap_or_else(|e| {
+                        (Unusable::Unevaluable, format!("cannot be evaluated ({e})"))
+                    }),
+            ),
+            _ => None,
+        };
+        if matches!(&decision, Decision::Propose(_)) {
+            self.note_unusable(unusable);
+        }
         tracing::debug!(robot = self.index, ?decision, f_d = ?self.f_d, "organizer decision");
         // Out of the frames for a while (a dropout), the robot is where it was last seen: the
         // origin in its place made the assignment and the team plan start it there.
