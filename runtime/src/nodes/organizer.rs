@@ -165,6 +165,8 @@ pub struct OrganizerNode {
     team_plan_memo: Option<std::sync::Arc<organization::TeamPlanMemo>>,
     /// When to search again after a search found no formation ([`crate::search_backoff`]).
     search_backoff: SearchBackoff,
+    /// Where this robot was last seen in any tracking frame (the fast tick's or the plan tick's).
+    own_position: Option<Vec2>,
     /// Why the plug-in's last proposal cannot be set up, once said (said again only when it
     /// changes, or after a proposal that can).
     unusable: Option<Unusable>,
@@ -297,6 +299,7 @@ impl OrganizerNode {
             team_plan_memo: None,
             search_backoff: SearchBackoff::default(),
             unusable: None,
+            own_position: None,
             notes: Vec::new(),
         })
     }
@@ -702,6 +705,17 @@ impl OrganizerNode {
         let Some((object, robots)) = self.observe(now) else {
             return Ok(());
         };
+        if let Some(p) = robots[self.index] {
+            self.own_position = Some(p.position());
+        }
+        // Out of this frame (a dropout), the robot is where it was last seen, by either tick; never
+        // seen, it has nowhere to be planned from yet. The origin in its place made the
+        // assignment and the team plan start it there: big-object-16 seed 2, a robot out of the
+        // plan tick's first frame was planned from (0, 0) across the object, which it pushed
+        // 15 cm off its path.
+        let Some(my_pos) = self.own_position.map(|p| [p.x, p.y]) else {
+            return Ok(());
+        };
         for (seen, p) in self.places.iter_mut().zip(&robots) {
             if let Some(p) = p {
                 *seen = Some(p.position());
@@ -812,18 +826,6 @@ impl OrganizerNode {
             self.note_unusable(unusable);
         }
         tracing::debug!(robot = self.index, ?decision, f_d = ?self.f_d, "organizer decision");
-        // Out of the frames for a while (a dropout), the robot is where it was last seen: the
-        // origin in its place made the assignment and the team plan start it there.
-        let my_pos = robots[self.index]
-            .or_else(|| {
-                self.last_seen
-                    .1
-                    .get(self.index)
-                    .copied()
-                    .flatten()
-                    .map(|(p, _)| p)
-            })
-            .map_or([0.0, 0.0], |p| [p.x, p.y]);
         // The plug-in may "improve" on the formation with the same places (its hysteresis judges
         // the cost, not the places): re-negotiating them would only shuffle the robots.
         // Compared with the formation in force, not `current` (which is dropped to make the
@@ -942,7 +944,14 @@ impl OrganizerNode {
         if tracked.delivered <= now
             && let Some(Some(p)) = tracked.robots.get(self.index)
         {
+            self.own_position = Some(p.position());
             self.negotiator.set_position([p.x, p.y]);
+        }
+        if self.own_position.is_none() {
+            // Never seen yet: a round joined now would carry a made-up position, and the
+            // assignment and the team plan would start the robot there. The rounds' messages
+            // wait, as on a slow link.
+            return None;
         }
         let mut out = Vec::new();
         while let Some(env) = self.rx_neg.try_recv() {
