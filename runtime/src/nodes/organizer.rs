@@ -947,12 +947,10 @@ impl OrganizerNode {
             self.own_position = Some(p.position());
             self.negotiator.set_position([p.x, p.y]);
         }
-        if self.own_position.is_none() {
-            // Never seen yet: a round joined now would carry a made-up position, and the
-            // assignment and the team plan would start the robot there. The rounds' messages
-            // wait, as on a slow link.
-            return None;
-        }
+        // Never seen yet: a round joined now would carry a made-up position, and the assignment
+        // and the team plan would start the robot there. The rounds' messages wait, as on a
+        // slow link.
+        self.own_position?;
         let mut out = Vec::new();
         while let Some(env) = self.rx_neg.try_recv() {
             if env.sender != self.bus.id() {
