@@ -24,7 +24,9 @@ pub fn attachable_clearance(config: &NavConfig) -> f64 {
 }
 
 /// The way out from `from`: a polyline starting at `from` whose clearance grows at every vertex
-/// and whose last vertex has [`attachable_clearance`] (only `from` itself when it already has).
+/// and whose last vertex has [`attachable_clearance`] (only `from` itself when it already has) or,
+/// where the ascent meets a ridge inside the margin, is the centre of the nearest free grid cell
+/// (clearance at least half a cell diagonal, the grid's own rule).
 ///
 /// Errors: a non-finite `from`, or no free cell anywhere in the grid.
 pub fn escape_path(

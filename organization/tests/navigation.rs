@@ -52,15 +52,19 @@ fn raw_clearance(p: Vec2, object_w: &geometry::Polygon, robots: &[Vec2], cfg: &N
 }
 
 /// A path from a start (or to a goal) inside the margins: its first stretch climbs out (each
-/// vertex clearer than the one before, up to the first vertex clear by a cell diagonal), its last
-/// stretch mirrors that, and everything between passes the dense check.
+/// vertex clearer than the one before, up to the first vertex with the clearance of a free grid
+/// cell's centre, half a cell diagonal: where the escape ends, at the attachable clearance or,
+/// from a ridge inside the margin, at the nearest free cell), its last stretch mirrors that, and
+/// everything between passes the dense check. (A threshold of a whole diagonal took the grid
+/// path after a ridge's jump for part of the climb: CI's random case with clearances −0.046,
+/// 0.025 at the free cell, 0.023 on the grid path.)
 fn assert_safe_out_of_margins(
     path: &[Vec2],
     object_w: &geometry::Polygon,
     robots: &[Vec2],
     cfg: &NavConfig,
 ) {
-    let out = cfg.resolution * std::f64::consts::SQRT_2 - 1e-9;
+    let out = cfg.resolution * std::f64::consts::FRAC_1_SQRT_2 - 1e-9;
     let c: Vec<f64> = path
         .iter()
         .map(|p| raw_clearance(*p, object_w, robots, cfg))
