@@ -813,17 +813,14 @@ impl OrganizerNode {
         let decision = self.organizer.organize(&input)?;
         let found = !matches!(&decision, Decision::Propose(p) if !p.feasible);
         self.search_backoff.searched(t, problem, found);
-        let unusable = match &decision {
-            Decision::Propose(p) if !p.feasible => Some(
+        if let Decision::Propose(p) = &decision {
+            let why = (!p.feasible).then(|| {
                 unusable_cause(&self.set, &self.params, p, input.f_d, input.lookahead)
                     .unwrap_or_else(|e| {
                         (Unusable::Unevaluable, format!("cannot be evaluated ({e})"))
-                    }),
-            ),
-            _ => None,
-        };
-        if matches!(&decision, Decision::Propose(_)) {
-            self.note_unusable(unusable);
+                    })
+            });
+            self.note_unusable(why);
         }
         tracing::debug!(robot = self.index, ?decision, f_d = ?self.f_d, "organizer decision");
         // The plug-in may "improve" on the formation with the same places (its hysteresis judges
