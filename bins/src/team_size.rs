@@ -10,15 +10,23 @@ use scenario::Scenario;
 /// Spacing of the path's wrench samples, m (as `cotransport robots-needed`).
 const SAMPLE_SPACING: f64 = 0.02;
 
-/// The check for scenario `s`: given the robots left and the object's progress (fraction of the
-/// path), `Some(need)` when they cannot exert every wrench of the rest of the path. `need` is
+/// The check for scenario `s`: given the robots left, the object's progress (fraction of the
+/// path) and the control logic's current look-ahead wrenches (made from its estimate of the
+/// object's load), `Some(need)` when they cannot exert every wrench of the rest of the path —
+/// the path's wrenches from what the robots were told of the load (the prior; without one the
+/// proportional law's) and the look-ahead. `need` is
 /// the least count that can (searched up to the scenario's team size); when even the whole team
 /// could not, it is one more than the team, a lower bound.
 pub fn team_size_check(s: &Scenario) -> Result<TeamSizeCheck> {
     let path = s.logic_path()?;
     let length = path.length();
     let wrenches =
-        control::logic::demanded_wrenches(&path, &s.logic, &s.object_load()?, SAMPLE_SPACING);
+        control::logic::demanded_wrenches(
+            &path,
+            &s.logic,
+            &s.prior_load()?.unwrap_or(control::friction::ObjectLoad::NONE),
+            SAMPLE_SPACING,
+        );
     let set = s.feasible_set()?;
     let cfg = s.organizer_config()?;
     let (team, f_max, d_min, seed) = (
@@ -27,7 +35,7 @@ pub fn team_size_check(s: &Scenario) -> Result<TeamSizeCheck> {
         s.robots.min_distance,
         s.seed,
     );
-    Ok(Box::new(move |have: usize, progress: f64| {
+    Ok(Box::new(move |have: usize, progress: f64, lookahead: &[geometry::Vec3]| {
         // The part still ahead: the sample at or just behind the object's progress onwards.
         let at = if progress.is_finite() {
             progress.clamp(0.0, 1.0) * length
@@ -35,7 +43,11 @@ pub fn team_size_check(s: &Scenario) -> Result<TeamSizeCheck> {
             0.0
         };
         let first = wrenches.iter().rposition(|(s, _)| *s <= at).unwrap_or(0);
-        let ahead: Vec<_> = wrenches[first..].iter().map(|(_, w)| *w).collect();
+        let ahead: Vec<_> = wrenches[first..]
+            .iter()
+            .map(|(_, w)| *w)
+            .chain(lookahead.iter().copied().filter(|w| w.norm() > 1e-9))
+            .collect();
         if have == 0 {
             return Some(1);
         }

@@ -13,5 +13,6 @@ pub mod approach;
 pub mod friction;
 pub mod hybrid;
 pub mod kinematics;
+pub mod load_estimate;
 pub mod logic;
 pub mod robot;

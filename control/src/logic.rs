@@ -12,20 +12,30 @@
 //! sliding at that speed, while the lead cap keeps a stopped object (during reorganization) from
 //! being left behind. See docs/control.md.
 //!
+//! What the object needs to slide is not told but identified while pushing
+//! ([`crate::load_estimate`]: from the robots' measured forces and the object's tracked motion,
+//! starting from a prior if the robots are told one): the carrot's lead, the friction
+//! feed-forward and the look-ahead wrenches follow the estimate. An underestimate is raised
+//! whenever the object withstands a push, so the demand grows until the object breaks away;
+//! an overestimate is corrected as soon as it slides.
+//!
 //! On top of the proportional–derivative law the logic feeds forward the object's friction
 //! ([`crate::friction::ObjectLoad::breakaway`]: `μ m g` along the wanted motion, `μ m g r̄` for
 //! rotation, on the ellipsoidal limit surface), ramped in linearly over the carrot's lead: zero at
-//! the reference, the whole friction at `max_lead`. Without it a heavy object whose `μ m g`
-//! exceeds what the bounded proportional part asks for never moves. Ramped in over the lead, the
-//! total force grows continuously with the deviation, so a stuck object breaks away as soon as
-//! the total reaches `μ m g` — with no force to spare, as in the paper's law (a step of `μ m g`
-//! at any deviation launched objects after every reorganization in trials: the carrot had run to
-//! its full lead while nobody pushed). The term is a function of the object's pose and the path
-//! only (no integral state), so every robot can compute it alike.
+//! the reference, the whole friction at `max_lead` — when the proportional part alone could not
+//! slide the object within `max_lead`. Ramped in over the lead, the total force grows
+//! continuously with the deviation, so a stuck object breaks away as soon as the total reaches
+//! `μ m g` — with no force to spare, as in the paper's law (a step of `μ m g` at any deviation
+//! launched objects after every reorganization in trials: the carrot had run to its full lead
+//! while nobody pushed). Either way the lead is the lag at which the *whole* law (with the
+//! feed-forward when it is on) asks for what sliding at the reference speed needs, so the demand
+//! at rest is about `(μ m g + D_t v)(1 + lead_margin)` for any object: what the team must be
+//! able to exert, and no more.
 
 use crate::friction::ObjectLoad;
+use crate::load_estimate::{LoadEstimate, LoadEstimator, LoadEstimatorConfig, LoadEstimatorConfigError};
 use estimation::{Path, PathTracker, PathTrackerConfig};
-use geometry::{Pose2, Vec2, Vec3, wrap_angle};
+use geometry::{Polygon, Pose2, Vec2, Vec3, wrap_angle};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -72,6 +82,8 @@ pub struct LogicConfig {
     pub lookahead_count: usize,
     /// Characteristic radius converting rotation into arc length for the path parameter, m.
     pub characteristic_radius: f64,
+    /// How the object's load is identified while pushing (`[logic.identification]`).
+    pub identification: LoadEstimatorConfig,
 }
 
 impl Default for LogicConfig {
@@ -92,6 +104,7 @@ impl Default for LogicConfig {
             lookahead_spacing: 0.04,
             lookahead_count: 4,
             characteristic_radius: estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,
+            identification: LoadEstimatorConfig::default(),
         }
     }
 }
@@ -104,12 +117,12 @@ pub enum FrictionFeedforward {
     Off,
     /// Always.
     On,
-    /// Only for an object whose sliding friction `μ m g` exceeds the proportional part's force
-    /// at the full lead (`K_t · max_lead`): one the paper's law alone cannot break away. For the
-    /// paper's objects (μ m g = 1.1–1.8 N against 2.4 N) the law stays the paper's; in trials the
-    /// feed-forward there raised the force every formation must be able to exert by μ m g, and
-    /// l-circle (three robots on an L) then failed 3 of 4 seeds on the path-error limit against 0
-    /// of 4 without it.
+    /// Only for an object the proportional–derivative part alone cannot slide at the reference
+    /// speed within `max_lead` (`(μ m g + D_t v)(1 + lead_margin) > K_t · max_lead`). For the
+    /// paper's objects (μ m g = 1.1–1.8 N) the law stays the paper's; in trials the feed-forward
+    /// there (with the lead then fixed at `max_lead`) raised the force every formation must be
+    /// able to exert by μ m g, and l-circle (three robots on an L) then failed 3 of 4 seeds on the
+    /// path-error limit against 0 of 4 without it.
     Auto,
 }
 
@@ -186,6 +199,8 @@ pub struct LogicOutput {
     pub progress: f64,
     /// The path has been completed.
     pub finished: bool,
+    /// What the logic believes the object needs to slide, with its uncertainty.
+    pub load: LoadEstimate,
 }
 
 /// The control logic for one path.
@@ -193,6 +208,7 @@ pub struct LogicOutput {
 pub struct ControlLogic {
     cfg: LogicConfig,
     load: ObjectLoad,
+    estimator: LoadEstimator,
     path: Path,
     tracker: PathTracker,
     s_ref: f64,
@@ -209,15 +225,31 @@ pub enum LogicError {
     /// Bad path.
     #[error("invalid path: {0}")]
     Path(String),
+    /// Bad identification settings.
+    #[error(transparent)]
+    Identification(#[from] LoadEstimatorConfigError),
 }
 
 impl ControlLogic {
-    /// Control logic for the path through `poses`, pushing an object whose friction is `load`
-    /// (used when `friction_feedforward` is on).
-    pub fn new(cfg: LogicConfig, poses: Vec<Pose2>, load: ObjectLoad) -> Result<Self, LogicError> {
+    /// Control logic for the path through `poses`, pushing an object of footprint `shape`
+    /// (centroid at the origin) about whose friction the robots are told `prior` (`None`: the
+    /// shape only, the paper's assumption); the load is identified while pushing.
+    pub fn new(
+        cfg: LogicConfig,
+        poses: Vec<Pose2>,
+        shape: &Polygon,
+        prior: Option<ObjectLoad>,
+    ) -> Result<Self, LogicError> {
         cfg.validate()?;
         let path = Path::new(poses, cfg.characteristic_radius)
             .map_err(|e| LogicError::Path(e.to_string()))?;
+        let estimator = LoadEstimator::new(
+            cfg.identification.clone(),
+            shape,
+            cfg.characteristic_radius,
+            prior,
+        )?;
+        let load = estimator.estimate().load;
         let tracker = PathTracker::new(PathTrackerConfig {
             search_window_m: cfg.search_window,
             look_ahead_m: carrot_lead(&cfg, &load),
@@ -227,12 +259,18 @@ impl ControlLogic {
         Ok(Self {
             cfg,
             load,
+            estimator,
             path,
             tracker,
             s_ref: 0.0,
             last_update_s: None,
             finished: false,
         })
+    }
+
+    /// The object's load as the logic currently believes it.
+    pub fn load(&self) -> &ObjectLoad {
+        &self.load
     }
 
     /// The configuration.
@@ -245,12 +283,25 @@ impl ControlLogic {
         &self.path
     }
 
-    /// One update at time `t_s` (s) with the object's pose and velocity (world frame).
-    pub fn update(&mut self, t_s: f64, object: &Pose2, velocity: Vec2, omega: f64) -> LogicOutput {
+    /// One update at time `t_s` (s) with the object's pose and velocity (world frame) and the
+    /// net wrench the robots' load cells exert on it (`[f_x, f_y, τ]`, world frame, torque about
+    /// the object's origin; `None` when some robot's force is not known this period).
+    pub fn update(
+        &mut self,
+        t_s: f64,
+        object: &Pose2,
+        velocity: Vec2,
+        omega: f64,
+        push: Option<Vec3>,
+    ) -> LogicOutput {
         let dt = self
             .last_update_s
             .map_or(0.0, |last| (t_s - last).clamp(0.0, 1.0));
         self.last_update_s = Some(t_s);
+        let load = self.estimator.update(t_s, object, push);
+        self.load = load.load;
+        self.tracker
+            .set_look_ahead(carrot_lead(&self.cfg, &self.load));
         let r = self.tracker.update(&self.path, object);
         // The carrot advances at the reference speed, but not beyond the lead cap.
         self.s_ref = (self.s_ref + self.cfg.reference_speed * dt)
@@ -277,6 +328,7 @@ impl ControlLogic {
             path_error,
             progress,
             finished: self.finished,
+            load,
         }
     }
 
@@ -324,12 +376,7 @@ pub fn wrench_law(
     let e_theta = wrap_angle(reference.theta - object.theta);
     let mut f_w = saturate_norm(cfg.k_t * e_w - cfg.d_t * velocity, cfg.max_force);
     let mut tau = (cfg.k_tau * e_theta - cfg.d_tau * omega).clamp(-cfg.max_torque, cfg.max_torque);
-    let feed_friction = match cfg.friction_feedforward {
-        FrictionFeedforward::Off => false,
-        FrictionFeedforward::On => true,
-        FrictionFeedforward::Auto => load.friction_force > cfg.k_t * cfg.max_lead,
-    };
-    if feed_friction {
+    if feeds_friction(cfg, load) {
         let rho = cfg.characteristic_radius;
         let wanted = Vec3::new(e_w.x, e_w.y, e_theta * rho);
         // Rotation counts as arc length at the characteristic radius, as in the path parameter.
@@ -342,29 +389,51 @@ pub fn wrench_law(
     Vec3::new(f_s.x, f_s.y, tau)
 }
 
+/// Whether the law feeds `load`'s friction forward: always, never, or (`Auto`) when the
+/// proportional–derivative part alone could not slide the object at the reference speed within
+/// `max_lead` (see [`FrictionFeedforward::Auto`]).
+pub fn feeds_friction(cfg: &LogicConfig, load: &ObjectLoad) -> bool {
+    match cfg.friction_feedforward {
+        FrictionFeedforward::Off => false,
+        FrictionFeedforward::On => true,
+        FrictionFeedforward::Auto => {
+            let need = (load.friction_force + cfg.d_t * cfg.reference_speed) * (1.0 + cfg.lead_margin);
+            need > cfg.k_t * cfg.max_lead
+        }
+    }
+}
+
 /// How far the carrot may lead the object's progress, m (arc parameter): the lag at which the
-/// law slides the object at the reference speed — translating, `(μ m g + D_t v) / K_t`; turning
-/// at `v / ρ`, `ρ (μ m g r̄ + D_τ v / ρ) / K_τ`; the larger — times `1 + lead_margin`, at most
-/// `max_lead`; `max_lead` when the friction is not known.
+/// whole law slides the object at the reference speed `v`, times `1 + lead_margin`, at most
+/// `max_lead`. Translating, the law at lag `L` asks `K_t L + φ F L / max_lead` (`φ` = 1 when
+/// the friction `F` is fed forward, [`feeds_friction`]; the ramp) and sliding at `v` needs
+/// `F + D_t v`; turning at `v / ρ` likewise with `K_τ / ρ`, `T` and `D_τ v / ρ`. The larger of
+/// the two lags. `max_lead` while nothing is known of the friction (`F = 0`: no prior and no
+/// push measured yet), the paper's proportional law.
 ///
 /// The carrot runs to its full lead whenever the object stands (while the team re-forms), so
 /// the first push after every re-formation demands the force at the full lead. With a fixed
 /// 6 cm lead that was 2.4 N against the L's 1.06 N of friction: the object broke away and
 /// overshot, the allocation left the formation's reach and the team re-formed again (l-circle,
 /// 49 % of the time after the first all-Push out of Push). A lead that slides the object at the
-/// reference speed asks for what the path needs, for any object.
+/// reference speed asks for what the path needs, for any object; with the feed-forward counted
+/// in it, a heavy object's demand is its friction and a margin, not its friction on top of the
+/// proportional part's full force (5.2 N against 2.8 N of friction for the rectangle on a floor
+/// of μ 0.6, more than the one robot that fits on its short side can push).
 pub fn carrot_lead(cfg: &LogicConfig, load: &ObjectLoad) -> f64 {
     let (f, t) = (load.friction_force, load.friction_torque);
-    if !(f.is_finite() && t.is_finite() && f > 0.0) {
+    if !(f.is_finite() && t.is_finite() && f > 0.0 && t >= 0.0) {
         return cfg.max_lead;
     }
     let v = cfg.reference_speed;
     let rho = cfg.characteristic_radius;
-    let translating = (f + cfg.d_t * v) / cfg.k_t;
-    let turning = rho * (t + cfg.d_tau * v / rho) / cfg.k_tau;
-    let lag = translating.max(turning) * (1.0 + cfg.lead_margin);
+    let ff = if feeds_friction(cfg, load) { 1.0 } else { 0.0 };
+    let margin = 1.0 + cfg.lead_margin;
+    let translating = (f + cfg.d_t * v) * margin / (cfg.k_t + ff * f / cfg.max_lead);
+    let turning =
+        (t + cfg.d_tau * v / rho) * margin / (cfg.k_tau / rho + ff * t / cfg.max_lead);
     // `min` keeps `max_lead` should the lag not be a number.
-    cfg.max_lead.min(lag)
+    cfg.max_lead.min(translating.max(turning))
 }
 
 /// The wrench the control logic demands with the object at rest on the path at arc parameter
@@ -402,12 +471,24 @@ fn saturate_norm(v: Vec2, max: f64) -> Vec2 {
 mod tests {
     use super::*;
 
+    /// One of the paper's boxes, 280 × 160 mm.
+    fn one_box() -> Polygon {
+        Polygon::new(vec![
+            Vec2::new(-0.14, -0.08),
+            Vec2::new(0.14, -0.08),
+            Vec2::new(0.14, 0.08),
+            Vec2::new(-0.14, 0.08),
+        ])
+        .unwrap()
+    }
+
     /// The paper's pure proportional law (no friction feed-forward).
     fn straight() -> ControlLogic {
         ControlLogic::new(
             LogicConfig::default(),
             vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(1.0, 0.0, 0.0)],
-            ObjectLoad::NONE,
+            &one_box(),
+            None,
         )
         .unwrap()
     }
@@ -496,15 +577,15 @@ mod tests {
     fn carrot_advances_at_reference_speed_and_is_capped() {
         let mut l = straight();
         let o = Pose2::new(0.0, 0.0, 0.0);
-        l.update(0.0, &o, Vec2::zeros(), 0.0);
-        let out = l.update(1.0, &o, Vec2::zeros(), 0.0);
+        l.update(0.0, &o, Vec2::zeros(), 0.0, None);
+        let out = l.update(1.0, &o, Vec2::zeros(), 0.0, None);
         // 1 s at 0.02 m/s: carrot 2 cm ahead, force K_t · 0.02 along +x (S = W here).
         assert!((out.reference.x - 0.02).abs() < 1e-9);
         assert!((out.f_d_s.x - 40.0 * 0.02).abs() < 1e-9 && out.f_d_s.y.abs() < 1e-12);
         // Object stuck: the carrot stops at max_lead.
-        let mut out = l.update(2.0, &o, Vec2::zeros(), 0.0);
+        let mut out = l.update(2.0, &o, Vec2::zeros(), 0.0, None);
         for k in 3..100 {
-            out = l.update(k as f64, &o, Vec2::zeros(), 0.0);
+            out = l.update(k as f64, &o, Vec2::zeros(), 0.0, None);
         }
         assert!((out.reference.x - 0.06).abs() < 1e-9);
         assert!((out.f_d_s.x - 40.0 * 0.06).abs() < 1e-9);
@@ -551,9 +632,9 @@ mod tests {
         for k in 0..=200 {
             let o = Pose2::new((k as f64 / 200.0).min(1.0), 0.0, 0.0);
             t += 1.0;
-            l.update(t, &o, Vec2::zeros(), 0.0);
+            l.update(t, &o, Vec2::zeros(), 0.0, None);
         }
-        let out = l.update(t + 1.0, &end, Vec2::zeros(), 0.0);
+        let out = l.update(t + 1.0, &end, Vec2::zeros(), 0.0, None);
         assert!(out.finished && (out.progress - 1.0).abs() < 1e-9);
     }
 

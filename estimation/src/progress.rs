@@ -101,6 +101,14 @@ impl PathTracker {
         self.progress_s
     }
 
+    /// Sets how far ahead of the progress the reference lies, m (finite and ≥ 0; anything else is
+    /// ignored): the control logic's carrot lead follows its estimate of the object's load.
+    pub fn set_look_ahead(&mut self, look_ahead_m: f64) {
+        if look_ahead_m.is_finite() && look_ahead_m >= 0.0 {
+            self.cfg.look_ahead_m = look_ahead_m;
+        }
+    }
+
     /// Back to the start.
     pub fn reset(&mut self) {
         self.progress_s = 0.0;

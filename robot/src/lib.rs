@@ -232,12 +232,19 @@ impl Setup {
         let s = &self.scenario;
         let mut lbus = args.open(logic_id(index), stamp)?;
         let tracking = runtime::lcm::LcmTracking::new(lbus.subscribe(TRACKING)?, self.n);
-        Ok(LogicNode::new(
-            ControlLogic::new(s.logic.clone(), s.path_poses()?, s.object_load()?)?,
+        LogicNode::new(
+            ControlLogic::new(
+                s.logic.clone(),
+                s.path_poses()?,
+                &s.object()?.shape,
+                s.prior_load()?,
+            )?,
             PoseFilter::new(self.cfg.object_filter.clone())?,
             Box::new(tracking),
             Box::new(lbus),
-        ))
+            self.n,
+            s.robots.contact_params().offset(),
+        )
     }
 }
 

@@ -104,6 +104,10 @@ pub struct Sample {
     pub wrench: [f64; 3],
     /// One entry per robot, in robot id order.
     pub robots: Vec<RobotSample>,
+    /// What the control logic believes the object needs to slide, `[F (N), T (N·m), σ_F (N)]`
+    /// (its identified load, control::load_estimate), when the run recorded it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load_estimate: Option<[f64; 3]>,
 }
 
 /// Something that happened once.
@@ -344,6 +348,7 @@ mod tests {
             progress: 0.0,
             wrench: [0.0; 3],
             robots: vec![r; n],
+            load_estimate: None,
         }
     }
 

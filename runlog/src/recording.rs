@@ -828,6 +828,7 @@ impl Builder {
             progress,
             wrench,
             robots,
+            load_estimate: None,
         });
     }
 }

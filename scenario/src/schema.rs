@@ -180,7 +180,14 @@ impl Scenario {
         self.object.build()
     }
 
-    /// The object's friction against the floor, as the control logic feeds it forward.
+    /// What the robots are told of the object's friction before they push it: nothing (they
+    /// know its shape only, the paper's assumption; the control logic identifies the load while
+    /// pushing, control::load_estimate).
+    pub fn prior_load(&self) -> Result<Option<control::friction::ObjectLoad>, ScenarioError> {
+        Ok(None)
+    }
+
+    /// The object's true friction against the floor (the simulator's; the robots are not told it).
     pub fn object_load(&self) -> Result<control::friction::ObjectLoad, ScenarioError> {
         let object = self.object()?;
         control::friction::ObjectLoad::new(&object.shape, object.mass, object.friction)

@@ -51,7 +51,12 @@ impl Scenario {
             .validate()
             .map_err(|e| ScenarioError::invalid(format!("logic.{}", e.field), e.to_string()))?;
         self.check_sections_as_given(&object)?;
-        control::logic::ControlLogic::new(self.logic.clone(), path.clone(), self.object_load()?)
+        control::logic::ControlLogic::new(
+            self.logic.clone(),
+            path.clone(),
+            &object.shape,
+            self.prior_load()?,
+        )
             .map_err(|e| ScenarioError::invalid("logic", e.to_string()))?;
         self.logic_path()?;
         positive("path_error_limit", self.path_error_limit)?;

@@ -1,7 +1,8 @@
 //! Every robot runs its own replica of the control logic: in process the replicas see the same
 //! tracking frames, so their wrenches must agree at every tick (tolerance 1e-12 N, float
 //! round-off only), and a lossy network cannot take a robot's wrench away (it never crosses the
-//! network).
+//! network). The replicas identify the object's load from the same statuses, so the estimate
+//! (and the wrench made from it) agrees too.
 
 use control::logic::ControlLogic;
 use estimation::PoseFilter;
@@ -27,12 +28,25 @@ fn replicas_fed_the_same_frames_agree_at_every_tick() {
         .map(|i| {
             let f = frame.clone();
             LogicNode::new(
-                ControlLogic::new(s.logic.clone(), path.clone(), s.object_load().unwrap()).unwrap(),
+                ControlLogic::new(
+                    s.logic.clone(),
+                    path.clone(),
+                    &s.object().unwrap().shape,
+                    None,
+                )
+                .unwrap(),
                 PoseFilter::new(s.robot.object_filter.clone()).unwrap(),
                 Box::new(move |_now: Time| f.borrow().clone()),
                 Box::new(net.endpoint(runtime::channels::logic_id(i))),
+                4,
+                s.robots.contact_params().offset(),
             )
+            .unwrap()
         })
+        .collect();
+    // Two robots behind the object push it, their statuses broadcast at 100 Hz.
+    let mut pushers: Vec<comms::InProcessBus> = (0..2)
+        .map(|i| net.endpoint(runtime::channels::robot_node_id(i)))
         .collect();
     let start = path[0];
     let mut compared = 0;
@@ -50,6 +64,33 @@ fn replicas_fed_the_same_frames_agree_at_every_tick() {
                 start.theta + 0.02 * (0.7 * x).sin(),
             ));
         }
+        for (i, bus) in pushers.iter_mut().enumerate() {
+            use comms::Bus;
+            let x = t.as_secs_f64();
+            let status = comms::RobotStatusMsg {
+                robot: i as u32,
+                stamp: x,
+                mode: 4,
+                formation: 1,
+                in_contact: x > 2.0,
+                near_target: true,
+                f_des: 1.0,
+                f_meas: 0.8 + 0.3 * (0.9 * x + i as f64).sin(),
+                pose: [start.x - 0.4, start.y + 0.1 * (i as f64 - 0.5), start.theta],
+                lateral_error: 0.0,
+                orientation_error: 0.0,
+                allocation_infeasible: false,
+                standstill: String::new(),
+            };
+            for _ in 0..2 {
+                bus.publish(
+                    runtime::channels::STATUS,
+                    comms::Message::RobotStatus(status.clone()),
+                )
+                .unwrap();
+            }
+        }
+        net.set_time(t.as_secs_f64());
         if k % 5 == 2 {
             let w: Vec<_> = replicas
                 .iter_mut()
@@ -68,4 +109,7 @@ fn replicas_fed_the_same_frames_agree_at_every_tick() {
         }
     }
     assert!(compared > 100, "compared {compared} ticks");
+    let loads: Vec<_> = replicas.iter().map(|r| *r.logic().load()).collect();
+    assert!(loads[0].friction_force > 0.0, "the pushes taught something: {loads:?}");
+    assert!(loads.iter().all(|l| *l == loads[0]), "{loads:?}");
 }

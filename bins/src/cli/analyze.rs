@@ -11,15 +11,17 @@ use scenario::Scenario;
 /// Spacing of the analysed path samples, m of arc parameter.
 const SAMPLE_SPACING: f64 = 0.02;
 
-/// The wrenches the path demands, in path order (see [`control::logic::demanded_wrench`]).
+/// The wrenches the path demands, in path order (see [`control::logic::demanded_wrench`]), for
+/// the object's load as the robots are told it (`[object.prior]`) or, without a prior, as the
+/// scenario describes the object: what a team must be able to exert before it has identified
+/// the load itself.
 pub fn path_wrenches(s: &Scenario) -> Result<Vec<(f64, Vec3)>> {
     let path = s.logic_path()?;
-    Ok(demanded_wrenches(
-        &path,
-        &s.logic,
-        &s.object_load()?,
-        SAMPLE_SPACING,
-    ))
+    let load = match s.prior_load()? {
+        Some(prior) => prior,
+        None => s.object_load()?,
+    };
+    Ok(demanded_wrenches(&path, &s.logic, &load, SAMPLE_SPACING))
 }
 
 /// Prints the feasible set, the demanded wrenches and, for the scenario's robot count, which of

@@ -189,11 +189,18 @@ pub fn simulate(
     let mut logics = Vec::with_capacity(n);
     for i in 0..n {
         logics.push(Rc::new(RefCell::new(LogicNode::new(
-            ControlLogic::new(s.logic.clone(), path.clone(), s.object_load()?)?,
+            ControlLogic::new(
+                s.logic.clone(),
+                path.clone(),
+                &object.shape,
+                s.prior_load()?,
+            )?,
             PoseFilter::new(robot_cfg.object_filter.clone())?,
             Box::new(world_tracking(&world)),
             Box::new(net.endpoint(runtime::channels::logic_id(i))),
-        ))));
+            n,
+            offset,
+        )?)));
     }
     // The log shows robot 0's replica (the replicas agree: tests/tests/replicated_logic.rs).
     let logic = logics[0].clone();
@@ -519,6 +526,13 @@ pub fn simulate(
                             l.progress,
                         )
                     });
+                let load_estimate = lg.last.map(|l| {
+                    [
+                        l.load.load.friction_force,
+                        l.load.load.friction_torque,
+                        l.load.force_std,
+                    ]
+                });
                 let robots_s = robots
                     .iter()
                     .zip(w.plant().robots())
@@ -543,6 +557,7 @@ pub fn simulate(
                     progress,
                     wrench,
                     robots: robots_s,
+                    load_estimate,
                 });
             },
         )?;

@@ -73,6 +73,7 @@ pub fn blank_log(n: usize, robots: usize) -> RunLog {
             robots: (0..robots)
                 .map(|r| robot([0.4, 0.4 + 0.4 * r as f64, 0.0], 0))
                 .collect(),
+            load_estimate: None,
         })
         .collect();
     RunLog {

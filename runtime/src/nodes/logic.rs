@@ -1,10 +1,12 @@
-//! The control logic node (10 Hz): object pose from tracking → desired wrench and the look-ahead
-//! for the organizers. Every robot runs its own replica (bus id `channels::logic_id(i)`): the law
-//! is a function of the tracked object and the shared path, so the replicas agree, and a lost
-//! packet or a lost robot costs no other robot its wrench. The path-error limit is not watched here but by every
+//! The control logic node (10 Hz): object pose from tracking and the robots' measured forces →
+//! desired wrench and the look-ahead for the organizers. Every robot runs its own replica (bus id
+//! `channels::logic_id(i)`): the law is a function of the tracked object, the shared path and
+//! the robots' broadcast statuses, so the replicas agree, and a lost packet or a lost robot
+//! costs no other robot its wrench. The path-error limit is not watched here but by every
 //! robot's safety monitor (docs/safety.md).
 
 use super::io::TrackingSource;
+use super::team_push::TeamPush;
 use crate::channels;
 use comms::{Bus, DesiredWrenchMsg, Message};
 use control::logic::{ControlLogic, LogicOutput};
@@ -18,6 +20,7 @@ pub struct LogicNode {
     filter: PoseFilter,
     tracking: Box<dyn TrackingSource>,
     bus: Box<dyn Bus>,
+    push: TeamPush,
     last_seq: u64,
     /// The latest output.
     pub last: Option<LogicOutput>,
@@ -25,22 +28,28 @@ pub struct LogicNode {
 }
 
 impl LogicNode {
-    /// A logic node.
+    /// A logic node for a team of `n` robots whose load cells touch the object `offset` (m) in
+    /// front of their centres (`geometry::ContactParams::offset`): it reads their statuses on
+    /// `bus` to know how hard the team pushes.
     pub fn new(
         logic: ControlLogic,
         filter: PoseFilter,
         tracking: Box<dyn TrackingSource>,
-        bus: Box<dyn Bus>,
-    ) -> Self {
-        Self {
+        mut bus: Box<dyn Bus>,
+        n: usize,
+        offset: f64,
+    ) -> anyhow::Result<Self> {
+        let push = TeamPush::new(bus.subscribe(channels::STATUS)?, n, offset);
+        Ok(Self {
             logic,
             filter,
             tracking,
             bus,
+            push,
             last_seq: 0,
             last: None,
             lookahead: Vec::new(),
-        }
+        })
     }
 
     /// The latest desired wrench in the object frame, once the object has been tracked.
@@ -65,14 +74,17 @@ impl LogicNode {
                 }
             }
         }
+        self.push.receive(now.as_secs_f64());
         let Some(est) = self.filter.estimate(now) else {
             return;
         };
+        let push = self.push.net_push(&est.pose, now.as_secs_f64());
         let out = self.logic.update(
             now.as_secs_f64(),
             &est.pose,
             est.velocity.linear(),
             est.velocity.omega,
+            push,
         );
         self.last = Some(out);
         self.logic.lookahead(&mut self.lookahead);

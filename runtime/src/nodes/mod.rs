@@ -8,4 +8,5 @@ pub mod io;
 pub mod logic;
 pub mod organizer;
 pub mod robot;
+pub mod team_push;
 pub mod team_setup;

@@ -76,11 +76,12 @@ fn unusable_cause(
     })
 }
 
-/// Whether the robots left can finish the path: given how many are left and the object's
-/// progress along the path (fraction of its length), `Some(need)` when they are too few (the remaining
+/// Whether the robots left can finish the path: given how many are left, the object's
+/// progress along the path (fraction of its length) and the control logic's current look-ahead
+/// wrenches (which carry its estimate of the object's load), `Some(need)` when they are too few (the remaining
 /// path needs `need`), `None` when they suffice. The binary builds it from the scenario's path
 /// (organization's robots-needed search over the path's remaining wrenches).
-pub type TeamSizeCheck = Box<dyn FnMut(usize, f64) -> Option<usize>>;
+pub type TeamSizeCheck = Box<dyn FnMut(usize, f64, &[Vec3]) -> Option<usize>>;
 
 /// A formation change the node adopted (for the run log).
 #[derive(Debug, Clone)]
@@ -559,7 +560,7 @@ impl OrganizerNode {
         if let Some(need) = self
             .team_size_check
             .as_mut()
-            .and_then(|check| check(have, self.progress))
+            .and_then(|check| check(have, self.progress, &self.lookahead))
         {
             let reason = safety::StandstillReason::TooFewRobots {
                 need: need as u32,
