@@ -300,12 +300,12 @@ impl ControlLogic {
         self.last_update_s = Some(t_s);
         let load = self.estimator.update(t_s, object, push);
         self.load = load.load;
-        self.tracker
-            .set_look_ahead(carrot_lead(&self.cfg, &self.load));
+        let lead = carrot_lead(&self.cfg, &self.load);
+        self.tracker.set_look_ahead(lead);
         let r = self.tracker.update(&self.path, object);
         // The carrot advances at the reference speed, but not beyond the lead cap.
         self.s_ref = (self.s_ref + self.cfg.reference_speed * dt)
-            .min(r.reference_s)
+            .min(carrot_cap(&self.path, object, r.progress_s, lead))
             .max(r.progress_s);
         let reference = self.path.pose_at(self.s_ref);
         let end = self.path.end();
@@ -436,11 +436,52 @@ pub fn carrot_lead(cfg: &LogicConfig, load: &ObjectLoad) -> f64 {
     cfg.max_lead.min(translating.max(turning))
 }
 
+/// How far along the path (arc parameter, m) the carrot may run ahead of an object at `object`
+/// whose progress is `from_s`: to the first path pose at pose distance `lead` from the object
+/// (`√(|Δp|² + (ρ Δθ)²)`, the metric of the path parameter), or the path's end.
+///
+/// The lead is the *deviation* at which the law asks for what sliding the object needs, so it is
+/// measured from the object, not along the path: at a corner the path point `lead` further along
+/// in arc length lies closer than `lead` to an object standing in the corner (about `lead / √2`
+/// at a right angle), and a cap in arc length there asked 30 % less than the object's friction —
+/// it crept round the corner for 10–20 s (rect-square, every corner).
+pub fn carrot_cap(path: &Path, object: &Pose2, from_s: f64, lead: f64) -> f64 {
+    let length = path.length();
+    let rho = path.characteristic_radius();
+    let distance = |s: f64| {
+        let p = path.pose_at(s);
+        let d = p.position() - object.position();
+        (d.norm_squared() + (rho * wrap_angle(p.theta - object.theta)).powi(2)).sqrt()
+    };
+    if !(lead.is_finite() && lead > 0.0) {
+        return from_s.min(length);
+    }
+    // The distance grows along the path from the object's progress, at most one for one; steps of
+    // an eighth of the lead, then one linear refinement. A path folding back on itself could
+    // bring the distance down again: the first crossing is the one taken.
+    let step = lead / 8.0;
+    let (mut s, mut d) = (from_s.min(length), distance(from_s.min(length)));
+    if d >= lead {
+        return s;
+    }
+    let limit = (from_s + 4.0 * lead).min(length);
+    while s < limit {
+        let next = (s + step).min(limit);
+        let dn = distance(next);
+        if dn >= lead {
+            let frac = if dn > d { (lead - d) / (dn - d) } else { 1.0 };
+            return s + frac.clamp(0.0, 1.0) * (next - s);
+        }
+        (s, d) = (next, dn);
+    }
+    limit
+}
+
 /// The wrench the control logic demands with the object at rest on the path at arc parameter
 /// `s` and the reference [`carrot_lead`] ahead: what a formation must be able to exert there.
 pub fn demanded_wrench(path: &Path, cfg: &LogicConfig, load: &ObjectLoad, s: f64) -> Vec3 {
     let here = path.pose_at(s);
-    let ahead = path.pose_at((s + carrot_lead(cfg, load)).min(path.length()));
+    let ahead = path.pose_at(carrot_cap(path, &here, s, carrot_lead(cfg, load)));
     wrench_law(cfg, load, &here, &ahead, Vec2::zeros(), 0.0)
 }
 
