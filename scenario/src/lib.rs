@@ -5,6 +5,10 @@
 //! That validation ([`Scenario::validate`]) is the only one: `check`, `run` and `launch` all run it.
 //! Faults declared in `[[faults]]` become a [`FaultPlan`] ([`Scenario::fault_plan`]).
 //!
+//! `[object]` and `[floor]` are the world as it is (the simulator's truth: mass, friction, centre
+//! of mass, patches of other friction); what the robots are told is apart, in `[object.prior]`
+//! ([`Scenario::prior_load`]), and without it they know the shape only.
+//!
 //! The built-in scenarios (the paper's four experiments, docs/architecture.md §7) are compiled in
 //! ([`builtin`]), so the default run needs no file.
 
@@ -12,8 +16,10 @@ pub mod builtin;
 pub mod error;
 pub mod faults;
 pub mod fit;
+pub mod floor;
 pub mod name;
 pub mod object;
+mod pair;
 pub mod path;
 pub mod robots;
 mod schema;
@@ -22,7 +28,8 @@ mod validate;
 
 pub use error::ScenarioError;
 pub use faults::{FaultPlan, FaultSpec, LossTime, RobotLoss};
-pub use object::{ObjectSpec, ShapeSpec};
+pub use floor::{FloorSpec, ZoneSpec};
+pub use object::{ObjectSpec, PriorSpec, ShapeSpec};
 pub use path::PathSpec;
 pub use robots::RobotsSpec;
 pub use schema::{Lab, Scenario};

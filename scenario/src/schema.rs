@@ -2,6 +2,7 @@
 
 use crate::error::ScenarioError;
 use crate::faults::{FaultPlan, FaultSpec};
+use crate::floor::FloorSpec;
 use crate::object::{Object, ObjectSpec};
 use crate::path::PathSpec;
 use crate::robots::RobotsSpec;
@@ -73,8 +74,11 @@ pub struct Scenario {
     /// Admissible workspace.
     #[serde(default)]
     pub lab: Lab,
-    /// The object.
+    /// The object as it is, and (`[object.prior]`) what the robots are told of it.
     pub object: ObjectSpec,
+    /// The floor's patches of other friction (`[[floor.zones]]`).
+    #[serde(default, skip_serializing_if = "FloorSpec::is_empty")]
+    pub floor: FloorSpec,
     /// The robots.
     pub robots: RobotsSpec,
     /// The object's path; its first pose is where the object starts.
@@ -92,8 +96,8 @@ pub struct Scenario {
     /// Mecanum geometry is taken from `[sim]` in simulation, so model and plant agree.
     #[serde(default)]
     pub robot: control::robot::RobotConfig,
-    /// Simulator parameters. `mu`, the areal density and the robot dimensions are taken from
-    /// `[object]` and `[robots]`.
+    /// Simulator parameters. `mu`, the areal density, the centre of mass, the floor's patches
+    /// and the robot dimensions are taken from `[object]`, `[floor]` and `[robots]`.
     #[serde(default)]
     pub sim: sim_params::SimParams,
     /// Network faults of the in-process bus (latency, loss, duplication, reordering).
@@ -180,23 +184,44 @@ impl Scenario {
         self.object.build()
     }
 
-    /// The object's friction against the floor, as the control logic feeds it forward.
+    /// The object's true friction against the floor (`[object]` mass and friction, uniform
+    /// pressure, ignoring `[[floor.zones]]`), as the control logic feeds it forward.
     pub fn object_load(&self) -> Result<control::friction::ObjectLoad, ScenarioError> {
         let object = self.object()?;
         control::friction::ObjectLoad::new(&object.shape, object.mass, object.friction)
             .map_err(|e| ScenarioError::invalid("object", e.to_string()))
     }
 
-    /// Simulator parameters with the object's friction and density and the robots' size.
+    /// The friction the robots are told of (`[object.prior]`'s mass and friction over the
+    /// object's shape), or `None` when they are told nothing but the shape.
+    pub fn prior_load(&self) -> Result<Option<control::friction::ObjectLoad>, ScenarioError> {
+        let object = self.object()?;
+        self.object
+            .prior
+            .map(|prior| {
+                control::friction::ObjectLoad::new(&object.shape, prior.mass, prior.friction)
+                    .map_err(|e| ScenarioError::invalid("object.prior", e.to_string()))
+            })
+            .transpose()
+    }
+
+    /// The floor's patches as the simulator takes them (lab frame; later ones on top).
+    pub fn floor_zones(&self) -> Vec<sim_params::FloorZone> {
+        self.floor.zones()
+    }
+
+    /// Simulator parameters with the object as it is — friction, density, centre of mass — the
+    /// floor's patches and the robots' size: everything the plant is to know of the truth.
     pub fn sim_params(&self) -> Result<sim_params::SimParams, ScenarioError> {
         let object = self.object()?;
         let mut p = self.sim.clone();
         p.mu = object.friction;
         p.areal_density_kg_m2 = object.mass / object.shape.area();
+        p.center_of_mass_m = [object.center_of_mass.x, object.center_of_mass.y];
+        p.floor_zones = self.floor_zones();
         p.robot_radius_m = self.robots.radius;
         p.sensor_length_m = self.robots.sensor_length;
-        p.validate()
-            .map_err(|e| ScenarioError::invalid("sim", e.to_string()))?;
+        p.validate().map_err(sim_error)?;
         Ok(p)
     }
 
@@ -308,5 +333,19 @@ impl Scenario {
     /// The validated path poses.
     pub fn path_poses(&self) -> Result<Vec<Pose2>, ScenarioError> {
         self.path.poses()
+    }
+}
+
+/// A refusal of the simulator's parameters or world, named by the scenario field it comes from:
+/// the centre of mass (`[object]`), a floor patch (`[[floor.zones]]`), else `[sim]`.
+pub(crate) fn sim_error(e: sim_params::SimError) -> ScenarioError {
+    match &e {
+        sim_params::SimError::CenterOfMass { .. } => {
+            ScenarioError::invalid("object.center_of_mass", e.to_string())
+        }
+        sim_params::SimError::InvalidZone { index, source } => {
+            ScenarioError::invalid(format!("floor.zones[{index}]"), source.to_string())
+        }
+        _ => ScenarioError::invalid("sim", e.to_string()),
     }
 }

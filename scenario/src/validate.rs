@@ -27,6 +27,7 @@ impl Scenario {
         positive("time_limit", self.time_limit)?;
         self.lab.validate()?;
         let object = self.object.build()?;
+        self.floor.validate(&self.lab)?;
         self.robots.validate()?;
         let path = self.path.poses()?;
         if let Some(b) = first_breach(&self.lab, &object.shape, &path) {
@@ -132,7 +133,7 @@ impl Scenario {
             &self.robots.start_poses(),
             sim::load_cell::SimRng::seed_from_u64(self.seed),
         )
-        .map_err(|e| ScenarioError::invalid("sim", e.to_string()))?
+        .map_err(crate::schema::sim_error)?
         .set_sensor_faults(faults.sensors.clone())
         .map_err(|e| ScenarioError::invalid("faults", e.to_string()))?;
         #[cfg(not(feature = "sim"))]
@@ -224,3 +225,4 @@ impl Scenario {
         }
     }
 }
+

@@ -4,6 +4,9 @@
 #![warn(missing_docs)]
 
 pub mod faults;
+pub mod floor;
+
+pub use floor::{FloorZone, FloorZoneError};
 
 use geometry::boxes::{BOX_LENGTH, BOX_MASS, BOX_WIDTH};
 use serde::{Deserialize, Serialize};
@@ -45,6 +48,25 @@ pub enum SimError {
         fault: &'static str,
         /// What is wrong with it.
         reason: &'static str,
+    },
+    /// A floor patch is not acceptable.
+    #[error("floor zone {index}: {source}")]
+    InvalidZone {
+        /// Index in [`SimParams::floor_zones`].
+        index: usize,
+        /// What is wrong with it.
+        source: FloorZoneError,
+    },
+    /// The centre of mass cannot be carried by the footprint: it lies outside it, or the linear
+    /// pressure whose resultant passes through it would be negative somewhere (docs/sim.md).
+    #[error("centre of mass ({x}, {y}) m from the footprint's centroid: {reason}")]
+    CenterOfMass {
+        /// Offset along the object frame's x, m.
+        x: f64,
+        /// Offset along y, m.
+        y: f64,
+        /// Why it cannot be carried.
+        reason: String,
     },
     /// An initial pose is not finite.
     #[error("initial pose of {what} is not finite")]
@@ -132,6 +154,16 @@ pub struct SimParams {
     pub tracking_latency_max_s: f64,
     /// Probability that one body is missing from one frame, 0–1.
     pub tracking_dropout_prob: f64,
+
+    /// Patches of the floor with their own friction coefficient, lab frame; where they overlap
+    /// the later one lies on top. Elsewhere the floor has `mu`. Taken from the scenario's
+    /// `[[floor.zones]]` (not settable in `[sim]`).
+    #[serde(skip)]
+    pub floor_zones: Vec<FloorZone>,
+    /// Offset of the object's centre of mass from its footprint's centroid, object frame, m.
+    /// Taken from the scenario's `[object] center_of_mass` (not settable in `[sim]`).
+    #[serde(skip)]
+    pub center_of_mass_m: [f64; 2],
 }
 
 impl Default for SimParams {
@@ -171,6 +203,8 @@ impl Default for SimParams {
             tracking_latency_min_s: 0.010,
             tracking_latency_max_s: 0.020,
             tracking_dropout_prob: 0.01,
+            floor_zones: Vec::new(),
+            center_of_mass_m: [0.0, 0.0],
         }
     }
 }
@@ -349,7 +383,25 @@ impl SimParams {
             (0.0..=1.0).contains(&p),
             "must be in [0, 1]",
         )?;
+        for (index, zone) in self.floor_zones.iter().enumerate() {
+            zone.validate()
+                .map_err(|source| SimError::InvalidZone { index, source })?;
+        }
+        let [x, y] = self.center_of_mass_m;
+        if !(x.is_finite() && y.is_finite()) {
+            return Err(SimError::CenterOfMass {
+                x,
+                y,
+                reason: "must be finite".into(),
+            });
+        }
         Ok(())
+    }
+
+    /// Whether the floor has the one coefficient `mu` everywhere and the object's mass is spread
+    /// evenly: the plant then runs exactly as it did before patches and offsets existed.
+    pub fn uniform_object_and_floor(&self) -> bool {
+        self.floor_zones.is_empty() && self.center_of_mass_m == [0.0, 0.0]
     }
 
     /// The same parameters with every noise, offset, latency and dropout switched off, for tests
@@ -392,6 +444,37 @@ mod tests {
         assert_eq!(p.dt_s, 0.0005);
         assert_eq!(p.robot_radius_m, 0.135);
         assert!(toml::from_str::<SimParams>("friction = 0.4").is_err());
+        // Patches and the centre of mass come from `[floor]` and `[object]` only.
+        assert!(toml::from_str::<SimParams>("center_of_mass_m = [0.01, 0.0]").is_err());
+        assert!(toml::from_str::<SimParams>("floor_zones = []").is_err());
+    }
+
+    #[test]
+    fn bad_zones_and_offsets_are_refused() {
+        let zone = |mu: f64| FloorZone {
+            vertices: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+            friction: mu,
+        };
+        let p = SimParams {
+            floor_zones: vec![zone(0.5), zone(-1.0)],
+            ..SimParams::default()
+        };
+        assert!(matches!(
+            p.validate(),
+            Err(SimError::InvalidZone { index: 1, .. })
+        ));
+        let p = SimParams {
+            center_of_mass_m: [f64::NAN, 0.0],
+            ..SimParams::default()
+        };
+        assert!(matches!(p.validate(), Err(SimError::CenterOfMass { .. })));
+        assert!(SimParams::default().uniform_object_and_floor());
+        let p = SimParams {
+            floor_zones: vec![zone(0.5)],
+            ..SimParams::default()
+        };
+        p.validate().unwrap();
+        assert!(!p.uniform_object_and_floor());
     }
 
     #[test]

@@ -5,7 +5,9 @@
 //! - [`Plant`]: the physics (1 kHz): object with Coulomb friction and true stiction solved by
 //!   projected Gauss–Seidel on support-point impulses, robots with wheel lag, saturation and
 //!   traction limit, compliant sensor tips, non-penetrating discs.
-//! - [`SimParams`]: every parameter, serde-loadable, defaults from docs/architecture.md §6.
+//! - [`SimParams`]: every parameter, serde-loadable, defaults from docs/architecture.md §6; with
+//!   the floor's patches of other friction ([`FloorZone`]) and the object's centre of mass off
+//!   its footprint's centroid ([`pressure`]: the linear floor pressure that carries it).
 //! - [`SimWorld`]: plant + load cells (100 Hz, offset, noise) + tracking (50 Hz, noise, latency,
 //!   dropouts) + the simulated clock, in lockstep.
 //! - [`faults`]: tracking dropouts and load-cell faults scheduled on the simulated clock
@@ -17,11 +19,13 @@
 
 pub mod contact;
 pub use sim_params::faults;
+mod floor;
 pub mod hal_backend;
 pub mod load_cell;
 pub mod mecanum;
 pub mod params;
 pub mod plant;
+pub mod pressure;
 mod slide;
 mod solver;
 pub mod support;
@@ -35,6 +39,7 @@ pub use hal::TrackingFrame;
 pub use hal_backend::{SharedWorld, SimRobot};
 pub use mecanum::MecanumGeometry;
 pub use params::{SimError, SimParams};
-pub use plant::{ExternalLoad, ObjectState, Plant, RobotState};
+pub use plant::{ExternalLoad, ObjectState, Plant, RobotState, SupportState};
+pub use sim_params::FloorZone;
 pub use tracking::TrackingModel;
 pub use world::SimWorld;

@@ -23,6 +23,8 @@ use crate::slide::SlideSupport;
 use crate::solver::{
     self, Drive, FrictionPoint, FrictionSum, NormalContact, Other, SolveSettings, Velocities,
 };
+use crate::floor::Floor;
+use crate::pressure::LinearDensity;
 use crate::support::support_grid;
 use crate::{SimError, SimParams};
 use geometry::{Polygon, Pose2, Vec2, cross2};
@@ -55,21 +57,42 @@ impl Rot {
 pub struct ExternalLoad {
     /// Force, object frame, N.
     pub force_s: Vec2,
-    /// Point of application relative to the centre of mass, object frame, m.
+    /// Point of application in the object frame `S` (origin at the footprint's centroid), m.
     pub point_s: Vec2,
     /// Additional pure torque, N·m.
     pub torque_nm: f64,
 }
 
-/// State of the object: pose of its centre-of-mass frame `S` in `W`, and its velocity.
+/// State of the object: pose of its frame `S` (origin at the footprint's centroid, where the
+/// mass centre is too unless `SimParams::center_of_mass_m` moves it) in `W`, and its velocity.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ObjectState {
     /// Pose of `S` in `W`.
     pub pose: Pose2,
-    /// Velocity of the centre of mass, world frame, m/s.
+    /// Velocity of the origin of `S`, world frame, m/s.
     pub velocity: Vec2,
     /// Angular velocity, rad/s.
     pub omega: f64,
+}
+
+/// One support point as [`Plant::support_points`] reports it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupportState {
+    /// Position in the object frame `S`, m.
+    pub r_s: Vec2,
+    /// Normal load the floor carries there, N.
+    pub normal_n: f64,
+    /// Friction coefficient of the floor under it.
+    pub mu: f64,
+}
+
+/// A support point's share of the footprint, the pressure on it and the floor's coefficient.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SupportLoad {
+    area: f64,
+    /// N/m².
+    pressure: f64,
+    mu: f64,
 }
 
 /// State of one robot.
@@ -94,21 +117,56 @@ pub struct RobotState {
     pub drive_force: Vec2,
 }
 
+/// `μ m g dt` and `Σ c_k ‖r_k‖²` (`c_k = cap_k / Σ cap`) of a support under a uniform pressure on
+/// a floor of one coefficient, where the first moment `Σ c_k r_k` vanishes.
+fn uniform_sums(points: &[FrictionPoint], params: &SimParams, mass: f64) -> (f64, f64) {
+    let cap_total: f64 = points.iter().map(|p| p.cap).sum();
+    let stick_j = if cap_total > 0.0 {
+        points
+            .iter()
+            .map(|p| p.cap / cap_total * p.r.norm_squared())
+            .sum()
+    } else {
+        0.0 // frictionless floor: the stick correction never applies
+    };
+    (
+        params.mu * mass * params.gravity_m_s2 * params.dt_s,
+        stick_j,
+    )
+}
+
 /// The planar plant. See the module documentation for the model.
 #[derive(Debug, Clone)]
 pub struct Plant {
     params: SimParams,
+    /// Footprint in the centroid frame `S` (what the world sees).
     shape: Polygon,
+    /// Footprint about the mass centre (frame `B`: `S` shifted by `com`), what the step uses.
+    body_shape: Polygon,
+    /// Offset of the mass centre from the centroid in `S`; `None` when it is exactly zero.
+    com: Option<Vec2>,
+    /// Radius of the smallest disc about the mass centre containing the footprint.
     bound_radius: f64,
     mass: f64,
+    /// About the mass centre.
     inertia: f64,
+    /// The mass centre's state (frame `B`).
+    body: ObjectState,
+    /// The same motion as the centroid frame `S` moves: what [`Plant::object`] reports.
     object: ObjectState,
     robots: Vec<RobotState>,
     load: ExternalLoad,
+    /// Levers from the mass centre (object frame), bounds and warm-start impulses.
     points: Vec<FrictionPoint>,
+    /// Each point's share of the footprint, pressure and current friction coefficient.
+    support: Vec<SupportLoad>,
+    floor: Floor,
     slide: SlideSupport,
     friction_sum: FrictionSum,
+    /// `Σ cap` (with patches or an offset) or `μ m g dt`.
+    friction_impulse: f64,
     stick_j: f64,
+    stick_d: Vec2,
     contacts: Vec<NormalContact>,
     warm: Vec<f64>,
     robot_v: Vec<Vec2>,
@@ -122,7 +180,10 @@ pub struct Plant {
 
 impl Plant {
     /// Builds the plant. `shape` may be given in any frame: it is re-centred on its centroid, and
-    /// `object_pose` is the pose of that centre-of-mass frame `S` in `W`. Robots start at rest.
+    /// `object_pose` is the pose of that frame `S` in `W`. The mass centre lies at
+    /// `params.center_of_mass_m` in `S` (refused outside the footprint or where the floor could
+    /// not carry it: [`crate::pressure`]); the floor has `params.floor_zones` over `params.mu`.
+    /// Robots start at rest.
     pub fn new(
         params: &SimParams,
         shape: &Polygon,
@@ -142,15 +203,57 @@ impl Plant {
         }
         let (shape, _) = shape.centered();
         let mass = params.areal_density_kg_m2 * shape.area();
-        let inertia = mass * shape.polar_inertia_per_mass();
-        let pressure = params.gravity_m_s2 * params.areal_density_kg_m2; // N per m² of footprint
-        let points: Vec<FrictionPoint> = support_grid(&shape, params.grid_spacing_m)?
-            .into_iter()
-            .map(|s| {
-                let m_eff = 1.0 / (1.0 / mass + s.r.norm_squared() / inertia);
+        let grid = support_grid(&shape, params.grid_spacing_m)?;
+        let [cx, cy] = params.center_of_mass_m;
+        let com = (cx != 0.0 || cy != 0.0).then(|| Vec2::new(cx, cy));
+        // N per m² of footprint under each support point.
+        let (inertia, pressures, body_shape) = match com {
+            None => {
+                let pressure = params.gravity_m_s2 * params.areal_density_kg_m2;
+                (
+                    mass * shape.polar_inertia_per_mass(),
+                    vec![pressure; grid.len()],
+                    shape.clone(),
+                )
+            }
+            Some(c) => {
+                let rho = LinearDensity::fit(&shape, &grid, mass, c)?;
+                let moved = Polygon::new(shape.vertices().iter().map(|v| v - c).collect())
+                    .map_err(|e| SimError::CenterOfMass {
+                        x: c.x,
+                        y: c.y,
+                        reason: e.to_string(),
+                    })?;
+                (
+                    rho.inertia_about(&shape, c),
+                    grid.iter()
+                        .map(|s| params.gravity_m_s2 * rho.at(s.r))
+                        .collect(),
+                    moved,
+                )
+            }
+        };
+        let support: Vec<SupportLoad> = grid
+            .iter()
+            .zip(&pressures)
+            .map(|(s, &pressure)| SupportLoad {
+                area: s.area,
+                pressure,
+                mu: params.mu,
+            })
+            .collect();
+        let points: Vec<FrictionPoint> = grid
+            .iter()
+            .zip(&support)
+            .map(|(s, l)| {
+                let r = match com {
+                    None => s.r,
+                    Some(c) => s.r - c,
+                };
+                let m_eff = 1.0 / (1.0 / mass + r.norm_squared() / inertia);
                 FrictionPoint {
-                    r: s.r,
-                    cap: params.mu * pressure * s.area * params.dt_s,
+                    r,
+                    cap: params.mu * l.pressure * l.area * params.dt_s,
                     m_eff,
                     inv_m_eff2: 1.0 / (m_eff * m_eff),
                     lambda: Vec2::zeros(),
@@ -158,15 +261,7 @@ impl Plant {
             })
             .collect();
         let slide = SlideSupport::new(points.iter().map(|p| (p.r.x, p.r.y, p.cap, p.m_eff)));
-        let cap_total: f64 = points.iter().map(|p| p.cap).sum();
-        let stick_j = if cap_total > 0.0 {
-            points
-                .iter()
-                .map(|p| p.cap / cap_total * p.r.norm_squared())
-                .sum()
-        } else {
-            0.0 // frictionless floor: the stick correction never applies
-        };
+        let (friction_impulse, stick_j) = uniform_sums(&points, params, mass);
         let n = robot_poses.len();
         let e = shape.len();
         let robots = robot_poses
@@ -181,22 +276,37 @@ impl Plant {
         } else {
             1.0
         };
-        Ok(Self {
-            bound_radius: shape.max_radius(),
+        let body_pose = match com {
+            None => object_pose,
+            Some(c) => {
+                let rc = object_pose.rotate(c);
+                Pose2::new(object_pose.x + rc.x, object_pose.y + rc.y, object_pose.theta)
+            }
+        };
+        let body = ObjectState {
+            pose: body_pose,
+            ..ObjectState::default()
+        };
+        let mut plant = Self {
+            bound_radius: body_shape.max_radius(),
             params: params.clone(),
             shape,
+            body_shape,
+            com,
             mass,
             inertia,
-            object: ObjectState {
-                pose: object_pose,
-                ..ObjectState::default()
-            },
+            body,
+            object: body,
             robots,
             load: ExternalLoad::default(),
             points,
+            support,
+            floor: Floor::new(params)?,
             slide,
             friction_sum: FrictionSum::default(),
+            friction_impulse,
             stick_j,
+            stick_d: Vec2::zeros(),
             contacts: Vec::with_capacity(n * (e + n)),
             warm: vec![0.0; n * (e + n)],
             robot_v: vec![Vec2::zeros(); n],
@@ -217,16 +327,27 @@ impl Plant {
             steps: 0,
             max_penetration: 0.0,
             last_iterations: 0,
-        })
+        };
+        if plant.com.is_some() {
+            plant.refresh_support_sums();
+        }
+        if !plant.floor.is_uniform() {
+            plant.update_floor();
+        }
+        plant.sync_view();
+        Ok(plant)
     }
 
     /// Advances the plant by one step `dt_s`.
     pub fn step(&mut self) {
+        if !self.floor.is_uniform() {
+            self.update_floor();
+        }
         let p = &self.params;
         let dt = p.dt_s;
         let n = self.robots.len();
-        let e = self.shape.len();
-        let obj_pose = self.object.pose;
+        let e = self.body_shape.len();
+        let obj_pose = self.body.pose;
         let obj_c = obj_pose.position();
         let obj_rot = Rot::of(&obj_pose);
         let to_obj = |q: Vec2| obj_rot.inv(q - obj_c);
@@ -235,7 +356,11 @@ impl Plant {
         // External load (object frame, follows the object).
         let f_ext = obj_rot.apply(self.load.force_s);
         let mut f_obj = f_ext;
-        let mut tau_obj = cross2(obj_rot.apply(self.load.point_s), f_ext) + self.load.torque_nm;
+        let lever = match self.com {
+            None => self.load.point_s,
+            Some(c) => self.load.point_s - c,
+        };
+        let mut tau_obj = cross2(obj_rot.apply(lever), f_ext) + self.load.torque_nm;
 
         for (r, drive) in self.robots.iter_mut().zip(self.drives.iter_mut()) {
             // 1. Wheel velocity loops.
@@ -260,7 +385,7 @@ impl Plant {
             let tip = r.pose.position() + axis * reach;
             let tip_s = to_obj(tip);
             let delta = if tip_s.norm_squared() <= self.bound_radius * self.bound_radius {
-                tip_penetration(&self.shape, tip_s, obj_rot.inv(axis))
+                tip_penetration(&self.body_shape, tip_s, obj_rot.inv(axis))
             } else {
                 0.0
             };
@@ -274,7 +399,7 @@ impl Plant {
                 let arm_r = tip - r.pose.position();
                 let arm_o = tip - obj_c;
                 let v_tip = r.velocity + Vec2::new(-arm_r.y, arm_r.x) * r.omega;
-                let v_obj = self.object.velocity + Vec2::new(-arm_o.y, arm_o.x) * self.object.omega;
+                let v_obj = self.body.velocity + Vec2::new(-arm_o.y, arm_o.x) * self.body.omega;
                 let bound = (v_tip - v_obj).norm();
                 ((delta - r.sensor_compression_m) / dt).clamp(-bound, bound)
             } else {
@@ -292,8 +417,8 @@ impl Plant {
 
             r.velocity -= axis * (force * dt / p.robot_mass_kg);
         }
-        self.object.velocity += f_obj * (dt / self.mass);
-        self.object.omega += tau_obj * (dt / self.inertia);
+        self.body.velocity += f_obj * (dt / self.mass);
+        self.body.omega += tau_obj * (dt / self.inertia);
 
         // 3. Contacts at the current positions, warm-started from last step's impulses.
         self.contacts.clear();
@@ -311,7 +436,7 @@ impl Plant {
             let c_s = to_obj(self.robots[i].pose.position());
             if c_s.norm_squared() < (self.bound_radius + radius).powi(2) {
                 let (contacts, warm) = (&mut self.contacts, &self.warm);
-                disc_edge_contacts(&self.shape, c_s, radius, |c| {
+                disc_edge_contacts(&self.body_shape, c_s, radius, |c| {
                     max_pen = max_pen.max(c.depth);
                     let rn = cross2(c.point, c.normal);
                     let key = i * (e + n) + c.edge;
@@ -360,8 +485,8 @@ impl Plant {
             *v = r.velocity;
         }
         let mut vel = Velocities {
-            obj_v: obj_rot.inv(self.object.velocity),
-            obj_w: self.object.omega,
+            obj_v: obj_rot.inv(self.body.velocity),
+            obj_w: self.body.omega,
             inv_m,
             inv_i,
             robot_v: &mut self.robot_v,
@@ -372,11 +497,12 @@ impl Plant {
             max_iter: p.pgs_iterations,
             tol: p.pgs_tolerance_m_s,
             reach: self.bound_radius,
-            friction_impulse: p.mu * self.mass * p.gravity_m_s2 * dt,
+            friction_impulse: self.friction_impulse,
             lever: (self.inertia / self.mass).sqrt(),
             rel_tol: p.pgs_sliding_rel_tol,
             sliding_speed: p.pgs_sliding_speed_m_s,
             stick_j: self.stick_j,
+            stick_d: self.stick_d,
         };
         self.last_iterations = solver::solve(
             &mut self.points,
@@ -387,8 +513,8 @@ impl Plant {
             &settings,
             &mut self.slide,
         );
-        self.object.velocity = obj_rot.apply(vel.obj_v);
-        self.object.omega = vel.obj_w;
+        self.body.velocity = obj_rot.apply(vel.obj_v);
+        self.body.omega = vel.obj_w;
         self.warm.iter_mut().for_each(|w| *w = 0.0);
         for c in &self.contacts {
             self.warm[c.key] = c.lambda;
@@ -404,13 +530,107 @@ impl Plant {
                 r.pose.theta + r.omega * dt,
             );
         }
-        let o = &mut self.object;
+        let o = &mut self.body;
         o.pose = Pose2::new(
             o.pose.x + o.velocity.x * dt,
             o.pose.y + o.velocity.y * dt,
             o.pose.theta + o.omega * dt,
         );
         self.steps += 1;
+        self.sync_view();
+    }
+
+    /// Gives every support point the friction coefficient of the floor where it stands now; where
+    /// one changed, its impulse bound (the warm-start impulse is pulled into the new disc) and the
+    /// support's sums follow.
+    fn update_floor(&mut self) {
+        let pose = self.body.pose;
+        let centre = pose.position();
+        let rot = Rot::of(&pose);
+        self.floor.prepare(centre, self.bound_radius);
+        let dt = self.params.dt_s;
+        let (mut changed, mut clamped) = (false, false);
+        for (k, pt) in self.points.iter_mut().enumerate() {
+            let s = &mut self.support[k];
+            let mu = self.floor.mu_at(centre + rot.apply(pt.r));
+            if mu == s.mu {
+                continue;
+            }
+            s.mu = mu;
+            let cap = mu * s.pressure * s.area * dt;
+            pt.cap = cap;
+            self.slide.set_cap(k, cap);
+            let n = pt.lambda.norm();
+            if n > cap {
+                pt.lambda = if n > 0.0 {
+                    pt.lambda * (cap / n)
+                } else {
+                    Vec2::zeros()
+                };
+                clamped = true;
+            }
+            changed = true;
+        }
+        if clamped {
+            let (mut f, mut t) = (Vec2::zeros(), 0.0);
+            for pt in &self.points {
+                f += pt.lambda;
+                t += cross2(pt.r, pt.lambda);
+            }
+            self.friction_sum = FrictionSum {
+                force: f,
+                torque: t,
+            };
+        }
+        if changed {
+            self.refresh_support_sums();
+        }
+    }
+
+    /// The friction scale `Σ cap` and the stick corrections' `Σ c_k ‖r_k‖²` and `Σ c_k r_k`
+    /// (`c_k = cap_k / Σ cap`) of the current bounds: for a support whose bounds are not
+    /// proportional to a pressure with its resultant at the mass centre.
+    fn refresh_support_sums(&mut self) {
+        if self.com.is_none() && self.support.iter().all(|s| s.mu == self.params.mu) {
+            // Off every patch again: exactly the sums of a floor without patches.
+            (self.friction_impulse, self.stick_j) =
+                uniform_sums(&self.points, &self.params, self.mass);
+            self.stick_d = Vec2::zeros();
+            return;
+        }
+        let total: f64 = self.points.iter().map(|p| p.cap).sum();
+        self.friction_impulse = total;
+        if total > 0.0 {
+            let (mut j, mut d) = (0.0, Vec2::zeros());
+            for p in &self.points {
+                let c = p.cap / total;
+                j += c * p.r.norm_squared();
+                d += p.r * c;
+            }
+            self.stick_j = j;
+            self.stick_d = d;
+        } else {
+            // Frictionless floor under the whole object: the stick corrections never apply.
+            self.stick_j = 0.0;
+            self.stick_d = Vec2::zeros();
+        }
+    }
+
+    /// The object's state as seen from outside (the footprint's centroid frame) from the state
+    /// of its mass centre.
+    fn sync_view(&mut self) {
+        self.object = match self.com {
+            None => self.body,
+            Some(c) => {
+                let b = &self.body;
+                let rc = b.pose.rotate(c);
+                ObjectState {
+                    pose: Pose2::new(b.pose.x - rc.x, b.pose.y - rc.y, b.pose.theta),
+                    velocity: b.velocity - Vec2::new(-rc.y, rc.x) * b.omega,
+                    omega: b.omega,
+                }
+            }
+        };
     }
 
     /// Sets a robot's wheel-speed command `[FL, FR, RL, RR]`, rad/s. Non-finite values command
@@ -430,10 +650,18 @@ impl Plant {
         self.load = load;
     }
 
-    /// Overrides the object's velocity (world frame) — for tests and scenario initial conditions.
+    /// Overrides the object's velocity (of the origin of `S`, world frame) — for tests and
+    /// scenario initial conditions.
     pub fn set_object_velocity(&mut self, velocity: Vec2, omega: f64) {
-        self.object.velocity = velocity;
-        self.object.omega = omega;
+        self.body.velocity = match self.com {
+            None => velocity,
+            Some(c) => {
+                let rc = self.body.pose.rotate(c);
+                velocity + Vec2::new(-rc.y, rc.x) * omega
+            }
+        };
+        self.body.omega = omega;
+        self.sync_view();
     }
 
     /// The object's state.
@@ -454,9 +682,28 @@ impl Plant {
         })
     }
 
-    /// The object's outline in its centre-of-mass frame `S`.
+    /// The object's outline in its frame `S` (centroid at the origin).
     pub fn shape(&self) -> &Polygon {
         &self.shape
+    }
+
+    /// Where the mass centre lies in `S` (zero unless `SimParams::center_of_mass_m` moves it), m.
+    pub fn center_of_mass(&self) -> Vec2 {
+        self.com.unwrap_or_else(Vec2::zeros)
+    }
+
+    /// The support points as the floor carries them now: position in `S`, normal load and the
+    /// friction coefficient of the floor under it.
+    pub fn support_points(&self) -> impl Iterator<Item = SupportState> + '_ {
+        let c = self.center_of_mass();
+        self.points
+            .iter()
+            .zip(&self.support)
+            .map(move |(p, s)| SupportState {
+                r_s: p.r + c,
+                normal_n: s.pressure * s.area,
+                mu: s.mu,
+            })
     }
 
     /// Object mass, kg.
@@ -475,16 +722,21 @@ impl Plant {
     }
 
     /// Friction wrench the floor exerted on the object in the last step: force in the world
-    /// frame, N, and torque about the centre of mass, N·m.
+    /// frame, N, and torque about the origin of `S` (the footprint's centroid), N·m.
     pub fn friction_wrench(&self) -> (Vec2, f64) {
         let dt = self.params.dt_s;
         let s = &self.friction_sum;
-        (self.object.pose.rotate(s.force) / dt, s.torque / dt)
+        let f = self.body.pose.rotate(s.force) / dt;
+        let tau = s.torque / dt;
+        match self.com {
+            None => (f, tau),
+            Some(c) => (f, tau + cross2(self.body.pose.rotate(c), f)),
+        }
     }
 
     /// Kinetic energy of object and robots, J.
     pub fn kinetic_energy(&self) -> f64 {
-        let o = &self.object;
+        let o = &self.body;
         let mut e =
             0.5 * self.mass * o.velocity.norm_squared() + 0.5 * self.inertia * o.omega * o.omega;
         for r in &self.robots {

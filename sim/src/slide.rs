@@ -66,6 +66,11 @@ impl SlideSupport {
         s
     }
 
+    /// Sets point `k`'s impulse bound (the floor under it changed).
+    pub(crate) fn set_cap(&mut self, k: usize, cap: f64) {
+        self.cap[k] = cap;
+    }
+
     /// The impulses of the last successful solve, object frame.
     pub(crate) fn impulses(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
         self.lx.iter().copied().zip(self.ly.iter().copied())

@@ -153,6 +153,10 @@ pub(crate) struct SolveSettings {
     pub sliding_speed: f64,
     /// `Σ c_k ‖r_k‖²` with `c_k = cap_k / Σ cap` (m²), for the rigid stick correction.
     pub stick_j: f64,
+    /// `Σ c_k r_k` (m): zero when the bounds are proportional to a pressure whose resultant
+    /// passes through the mass centre on a floor of one coefficient (then the corrections take
+    /// their simpler form); otherwise (patches of other friction) the bounds' centre.
+    pub stick_d: Vec2,
 }
 
 /// Solves the step's impulses; returns the number of Gauss–Seidel friction sweeps done.
@@ -270,12 +274,15 @@ pub(crate) fn solve(
 }
 
 /// Rigid stick correction: tries to bring the object exactly to rest with one impulse change per
-/// point that is rigid in shape, `Δλ_k = c_k (α + β ⊥r_k)`, `c_k = cap_k / Σ cap`. Because the
-/// support's first moment vanishes (`Σ c_k r_k = 0`), `Σ Δλ_k = α` and `Σ r_k × Δλ_k = β Σ c_k ‖r_k‖²`,
-/// so `α = −m v`, `β = −I ω / Σ c_k ‖r_k‖²` cancel the twist exactly. Accepted only when every new
-/// impulse stays inside its disc: zero slip with admissible impulses *is* a solution of the
-/// friction problem (the one Gauss–Seidel converges to while the object sticks), reached here
-/// without the sweep's dependency chain. Otherwise nothing changes and the sweep runs.
+/// point that is rigid in shape, `Δλ_k = c_k (α + β ⊥r_k)`, `c_k = cap_k / Σ cap`. With
+/// `d = Σ c_k r_k` and `J = Σ c_k ‖r_k‖²`, `Σ Δλ_k = α + β ⊥d` and
+/// `Σ r_k × Δλ_k = d × α + β J`, so ([`rigid_coefficients`]) the change that cancels the momentum
+/// `(m v, I ω)` exactly is `β = (L − d × P) / (J − ‖d‖²)`, `α = P − β ⊥d` with `P = −m v`,
+/// `L = −I ω`; where the support's first moment vanishes (`d = 0`: one floor coefficient) that is
+/// `α = −m v`, `β = −I ω / J`. Accepted only when every new impulse stays inside its disc: zero
+/// slip with admissible impulses *is* a solution of the friction problem (the one Gauss–Seidel
+/// converges to while the object sticks), reached here without the sweep's dependency chain.
+/// Otherwise nothing changes and the sweep runs.
 fn stick_correction(
     points: &mut [FrictionPoint],
     sum: &mut FrictionSum,
@@ -287,10 +294,19 @@ fn stick_correction(
     }
     let m = 1.0 / vel.inv_m;
     let i = 1.0 / vel.inv_i;
-    let ax = -m * vel.obj_v.x / s.friction_impulse;
-    let ay = -m * vel.obj_v.y / s.friction_impulse;
-    let b = -i * vel.obj_w / (s.stick_j * s.friction_impulse);
-    // c_k = cap_k / Σcap, so c_k (α + β ⊥r) = cap_k (α' + β' ⊥r) with the primed values above.
+    let uniform = s.stick_d == Vec2::zeros();
+    // Normalised by Σ cap: c_k (α + β ⊥r) = cap_k (α' + β' ⊥r) with the primed values below.
+    let px = -m * vel.obj_v.x / s.friction_impulse;
+    let py = -m * vel.obj_v.y / s.friction_impulse;
+    let l = -i * vel.obj_w / s.friction_impulse;
+    let [ax, ay, b] = if uniform {
+        [px, py, -i * vel.obj_w / (s.stick_j * s.friction_impulse)]
+    } else {
+        match rigid_coefficients(Vec2::new(px, py), l, s) {
+            Some(c) => c,
+            None => return false,
+        }
+    };
     let feasible = points.iter().all(|p| {
         let lx = p.lambda.x + p.cap * (ax - b * p.r.y);
         let ly = p.lambda.y + p.cap * (ay + b * p.r.x);
@@ -303,22 +319,40 @@ fn stick_correction(
         p.lambda.x += p.cap * (ax - b * p.r.y);
         p.lambda.y += p.cap * (ay + b * p.r.x);
     }
-    sum.force += Vec2::new(ax, ay) * s.friction_impulse;
-    sum.torque += b * s.stick_j * s.friction_impulse;
+    if uniform {
+        sum.force += Vec2::new(ax, ay) * s.friction_impulse;
+        sum.torque += b * s.stick_j * s.friction_impulse;
+    } else {
+        sum.force += Vec2::new(px, py) * s.friction_impulse;
+        sum.torque += l * s.friction_impulse;
+    }
     vel.obj_v = Vec2::zeros();
     vel.obj_w = 0.0;
     true
 }
 
+/// `[α, β]` (as `[α_x, α_y, β]`) of the rigid impulse field `c_k (α + β ⊥r_k)` whose sum is `p`
+/// and whose moment is `l` (both over `Σ cap`); `None` when the bounds sit on one point.
+fn rigid_coefficients(p: Vec2, l: f64, s: &SolveSettings) -> Option<[f64; 3]> {
+    let d = s.stick_d;
+    let spread = s.stick_j - d.norm_squared();
+    if !(spread > 0.0) {
+        return None;
+    }
+    let b = (l - cross2(d, p)) / spread;
+    Some([p.x + b * d.y, p.y - b * d.x, b])
+}
+
 /// Second stick candidate, tried when the rigid correction of the warm start leaves a disc: the
 /// whole friction impulse the object needs to stop, spread rigidly over the support,
 /// `λ_k = cap_k (α + β ⊥r_k)` with `(α, β)` giving the total (the warm start's sum plus the
-/// correction `[ax, ay, b]`, in the same normalised units as [`stick_correction`]). Gauss–Seidel
-/// leaves the impulses of a stuck object unevenly loaded (the first points in the sweep order
-/// saturate), so the correction of the warm start often fails although the load is well inside
-/// the limit surface; this candidate does not depend on that history. Accepted only when every
-/// impulse lies in its disc (then it is an exact solution: zero slip, admissible impulses, the
-/// required total); the sum is recomputed from the new impulses.
+/// correction `[ax, ay, b]`, in the same normalised units as [`stick_correction`]; the
+/// coefficients are linear in the total). Gauss–Seidel leaves the impulses of a stuck object
+/// unevenly loaded (the first points in the sweep order saturate), so the correction of the warm
+/// start often fails although the load is well inside the limit surface; this candidate does not
+/// depend on that history. Accepted only when every impulse lies in its disc (then it is an exact
+/// solution: zero slip, admissible impulses, the required total); the sum is recomputed from the
+/// new impulses.
 fn rigid_distribution(
     points: &mut [FrictionPoint],
     sum: &mut FrictionSum,
@@ -326,9 +360,22 @@ fn rigid_distribution(
     s: &SolveSettings,
     [ax, ay, b]: [f64; 3],
 ) -> bool {
-    let px = sum.force.x / s.friction_impulse + ax;
-    let py = sum.force.y / s.friction_impulse + ay;
-    let pb = sum.torque / (s.stick_j * s.friction_impulse) + b;
+    let (px, py, pb) = if s.stick_d == Vec2::zeros() {
+        (
+            sum.force.x / s.friction_impulse + ax,
+            sum.force.y / s.friction_impulse + ay,
+            sum.torque / (s.stick_j * s.friction_impulse) + b,
+        )
+    } else {
+        let Some([sx, sy, sb]) = rigid_coefficients(
+            sum.force / s.friction_impulse,
+            sum.torque / s.friction_impulse,
+            s,
+        ) else {
+            return false;
+        };
+        (sx + ax, sy + ay, sb + b)
+    };
     // Unit discs: the candidate impulse over its cap.
     let feasible = points.iter().all(|p| {
         let lx = px - pb * p.r.y;
