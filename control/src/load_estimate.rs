@@ -78,7 +78,7 @@ impl Default for LoadEstimatorConfig {
             push_noise_n: 0.05,
             push_noise_rel: 0.1,
             gate_sigma: 3.0,
-            max_consecutive_gated: 5,
+            max_consecutive_gated: 10,
         }
     }
 }
@@ -429,11 +429,22 @@ impl LoadEstimator {
             return;
         }
         let innovation = y - (x[0] * self.theta[0] + x[1] * self.theta[1]);
+        let mut px = px;
+        let mut innovation_var = innovation_var;
         if innovation * innovation > (self.cfg.gate_sigma.powi(2)) * innovation_var {
             self.gated += 1;
             if self.gated < self.cfg.max_consecutive_gated {
                 return;
             }
+            // The floor has changed: the estimate is as uncertain as the disagreement is large,
+            // so the new floor is learnt at once rather than at the forgetting's pace.
+            let grow = innovation * innovation / (x[0] * x[0] + x[1] * x[1]).max(1e-12);
+            self.cov[0][0] += grow;
+            px = [
+                self.cov[0][0] * x[0] + self.cov[0][1] * x[1],
+                self.cov[1][0] * x[0] + self.cov[1][1] * x[1],
+            ];
+            innovation_var = x[0] * px[0] + x[1] * px[1] + r;
         }
         self.gated = 0;
         let k = [px[0] / innovation_var, px[1] / innovation_var];

@@ -27,6 +27,7 @@ impl Scenario {
         positive("time_limit", self.time_limit)?;
         self.lab.validate()?;
         let object = self.object.build()?;
+        self.floor.validate(&self.lab)?;
         self.robots.validate()?;
         let path = self.path.poses()?;
         if let Some(b) = first_breach(&self.lab, &object.shape, &path) {
@@ -137,7 +138,7 @@ impl Scenario {
             &self.robots.start_poses(),
             sim::load_cell::SimRng::seed_from_u64(self.seed),
         )
-        .map_err(|e| ScenarioError::invalid("sim", e.to_string()))?
+        .map_err(crate::schema::sim_error)?
         .set_sensor_faults(faults.sensors.clone())
         .map_err(|e| ScenarioError::invalid("faults", e.to_string()))?;
         #[cfg(not(feature = "sim"))]
@@ -229,3 +230,4 @@ impl Scenario {
         }
     }
 }
+
