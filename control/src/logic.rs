@@ -33,7 +33,9 @@
 //! able to exert, and no more.
 
 use crate::friction::ObjectLoad;
-use crate::load_estimate::{LoadEstimate, LoadEstimator, LoadEstimatorConfig, LoadEstimatorConfigError};
+use crate::load_estimate::{
+    LoadEstimate, LoadEstimator, LoadEstimatorConfig, LoadEstimatorConfigError, Motion,
+};
 use estimation::{Path, PathTracker, PathTrackerConfig};
 use geometry::{Polygon, Pose2, Vec2, Vec3, wrap_angle};
 use serde::{Deserialize, Serialize};
@@ -84,6 +86,11 @@ pub struct LogicConfig {
     pub characteristic_radius: f64,
     /// How the object's load is identified while pushing (`[logic.identification]`).
     pub identification: LoadEstimatorConfig,
+    /// The team stops with `ObjectTooHeavy` once the object has stood this long, in all, under
+    /// the hardest push the whole team has given it (every robot in Push), s: the demand grows
+    /// whenever the object withstands a push, so a push that stops growing while the object
+    /// stands is the most this team can do.
+    pub immovable_after_s: f64,
 }
 
 impl Default for LogicConfig {
@@ -105,6 +112,7 @@ impl Default for LogicConfig {
             lookahead_count: 4,
             characteristic_radius: estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,
             identification: LoadEstimatorConfig::default(),
+            immovable_after_s: 30.0,
         }
     }
 }
@@ -151,6 +159,7 @@ impl LogicConfig {
             ("search_window", self.search_window),
             ("lookahead_spacing", self.lookahead_spacing),
             ("characteristic_radius", self.characteristic_radius),
+            ("immovable_after_s", self.immovable_after_s),
         ];
         for (field, value) in pos {
             if !(value.is_finite() && value > 0.0) {
@@ -201,6 +210,18 @@ pub struct LogicOutput {
     pub finished: bool,
     /// What the logic believes the object needs to slide, with its uncertainty.
     pub load: LoadEstimate,
+    /// How long, in all, the object has stood under the hardest push the whole team gave it
+    /// since it last slid, s (`immovable_after_s` of it stops the team).
+    pub withstood_for_s: f64,
+}
+
+/// The robots' net push on the object in one logic period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeamPush {
+    /// `[f_x, f_y, τ]`, world frame, the torque about the object's origin.
+    pub wrench: Vec3,
+    /// Every robot heard from is in Push: the team pushes as the logic asks.
+    pub all_pushing: bool,
 }
 
 /// The control logic for one path.
@@ -214,6 +235,7 @@ pub struct ControlLogic {
     s_ref: f64,
     last_update_s: Option<f64>,
     finished: bool,
+    withstood_for_s: f64,
 }
 
 /// Why the control logic cannot be built.
@@ -265,6 +287,7 @@ impl ControlLogic {
             s_ref: 0.0,
             last_update_s: None,
             finished: false,
+            withstood_for_s: 0.0,
         })
     }
 
@@ -292,14 +315,28 @@ impl ControlLogic {
         object: &Pose2,
         velocity: Vec2,
         omega: f64,
-        push: Option<Vec3>,
+        push: Option<TeamPush>,
     ) -> LogicOutput {
         let dt = self
             .last_update_s
             .map_or(0.0, |last| (t_s - last).clamp(0.0, 1.0));
         self.last_update_s = Some(t_s);
-        let load = self.estimator.update(t_s, object, push);
+        let load = self.estimator.update(t_s, object, push.map(|p| p.wrench));
         self.load = load.load;
+        // The clock of the immovable verdict: the object stands under (nearly) the hardest push
+        // the whole team has given it since it last slid.
+        match load.motion {
+            Motion::Sliding => self.withstood_for_s = 0.0,
+            Motion::Resting => {
+                if let Some(p) = push {
+                    let f = Vec2::new(p.wrench.x, p.wrench.y).norm();
+                    if p.all_pushing && load.withstood_n > 0.0 && f >= 0.9 * load.withstood_n {
+                        self.withstood_for_s += dt;
+                    }
+                }
+            }
+            Motion::Creeping | Motion::Unknown => {}
+        }
         let lead = carrot_lead(&self.cfg, &self.load);
         self.tracker.set_look_ahead(lead);
         let r = self.tracker.update(&self.path, object);
@@ -329,6 +366,7 @@ impl ControlLogic {
             progress,
             finished: self.finished,
             load,
+            withstood_for_s: self.withstood_for_s,
         }
     }
 
@@ -346,6 +384,13 @@ impl ControlLogic {
             let s = (self.s_ref + k as f64 * self.cfg.lookahead_spacing).min(self.path.length());
             out.push(demanded_wrench(&self.path, &self.cfg, &self.load, s));
         }
+    }
+
+    /// Whether the object has proved immovable by this team: it stood `immovable_after_s` under
+    /// the hardest push the whole team gave it. Returns the push it withstood, N.
+    pub fn immovable(&self) -> Option<f64> {
+        (self.withstood_for_s >= self.cfg.immovable_after_s)
+            .then(|| self.estimator.estimate().withstood_n)
     }
 
     /// Whether the path is completed.

@@ -242,8 +242,11 @@ impl Setup {
             PoseFilter::new(self.cfg.object_filter.clone())?,
             Box::new(tracking),
             Box::new(lbus),
-            self.n,
-            s.robots.contact_params().offset(),
+            runtime::nodes::logic::TeamForces {
+                robots: self.n,
+                offset: s.robots.contact_params().offset(),
+                max_force: s.robots.max_force,
+            },
         )
     }
 }
@@ -425,6 +428,9 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
                     // Straight to its own robot: no network between a robot and its logic.
                     if let Some(w) = logic.wrench() {
                         node.borrow_mut().ctrl.set_wrench(w, now);
+                    }
+                    if let Some(reason) = logic.verdict() {
+                        node.borrow_mut().stand_still(reason, now);
                     }
                 })?
             }

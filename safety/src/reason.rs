@@ -107,6 +107,15 @@ pub enum StandstillReason {
         /// Robots left in the team.
         have: u32,
     },
+    /// The object withstood, at rest, the hardest push the whole team (every robot in Push) could
+    /// give it, for long enough that no escalation of the demand was followed: this team cannot
+    /// move it (control::logic, `immovable_after_s`).
+    ObjectTooHeavy {
+        /// The largest net push the object withstood at rest, N: what it needs is more.
+        withstood_n: f64,
+        /// What the team's robots could push together at most (their force limits summed), N.
+        team_limit_n: f64,
+    },
     /// A robot that left the team stands where the object's remaining path must pass: its body,
     /// braked where it stopped, is in the way, and the team cannot push through it.
     PathObstructed {
@@ -132,6 +141,7 @@ impl StandstillReason {
             Self::Workspace { .. } => "Workspace",
             Self::PathError { .. } => "PathError",
             Self::TooFewRobots { .. } => "TooFewRobots",
+            Self::ObjectTooHeavy { .. } => "ObjectTooHeavy",
             Self::PathObstructed { .. } => "PathObstructed",
             Self::External(_) => "External",
         }
@@ -170,6 +180,13 @@ impl std::fmt::Display for StandstillReason {
                     limit_m * 1e3
                 )
             }
+            Self::ObjectTooHeavy {
+                withstood_n,
+                team_limit_n,
+            } => write!(
+                f,
+                "object too heavy for the team: it withstood {withstood_n:.2} N, the hardest the team pushed it (its robots push {team_limit_n:.1} N together at most); moving it needs more"
+            ),
             Self::TooFewRobots { need, have } => {
                 write!(f, "too few robots: need {need}, have {have}")
             }

@@ -38,8 +38,11 @@ fn replicas_fed_the_same_frames_agree_at_every_tick() {
                 PoseFilter::new(s.robot.object_filter.clone()).unwrap(),
                 Box::new(move |_now: Time| f.borrow().clone()),
                 Box::new(net.endpoint(runtime::channels::logic_id(i))),
-                4,
-                s.robots.contact_params().offset(),
+                runtime::nodes::logic::TeamForces {
+                    robots: 4,
+                    offset: s.robots.contact_params().offset(),
+                    max_force: s.robots.max_force,
+                },
             )
             .unwrap()
         })

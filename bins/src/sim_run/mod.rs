@@ -14,7 +14,7 @@ use organization::Registration;
 use rand::SeedableRng;
 use runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use runtime::executor::Executor;
-use runtime::nodes::logic::LogicNode;
+use runtime::nodes::logic::{LogicNode, TeamForces};
 use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
 use runtime::nodes::robot::{PeerOptions, RobotNode};
 use runtime::plan::{Role, TeamPlan};
@@ -198,8 +198,11 @@ pub fn simulate(
             PoseFilter::new(robot_cfg.object_filter.clone())?,
             Box::new(world_tracking(&world)),
             Box::new(net.endpoint(runtime::channels::logic_id(i))),
-            n,
-            offset,
+            TeamForces {
+                robots: n,
+                offset,
+                max_force: s.robots.max_force,
+            },
         )?)));
     }
     // The log shows robot 0's replica (the replicas agree: tests/tests/replicated_logic.rs).
@@ -447,6 +450,9 @@ pub fn simulate(
                         // Straight to its own robot: no network between a robot and its logic.
                         if let Some(w) = logic.wrench() {
                             robot.borrow_mut().ctrl.set_wrench(w, t);
+                        }
+                        if let Some(reason) = logic.verdict() {
+                            robot.borrow_mut().stand_still(reason, t);
                         }
                     },
                 )?

@@ -14,6 +14,18 @@ use estimation::PoseFilter;
 use geometry::Vec3;
 use hal::Time;
 
+/// What the logic node must know of the team to read its pushes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeamForces {
+    /// Robots in the team.
+    pub robots: usize,
+    /// Distance from a robot's centre to where its runner touches the object, m
+    /// (`geometry::ContactParams::offset`).
+    pub offset: f64,
+    /// One robot's force limit, N.
+    pub max_force: f64,
+}
+
 /// The logic node.
 pub struct LogicNode {
     logic: ControlLogic,
@@ -21,6 +33,8 @@ pub struct LogicNode {
     tracking: Box<dyn TrackingSource>,
     bus: Box<dyn Bus>,
     push: TeamPush,
+    max_force: f64,
+    now_s: f64,
     last_seq: u64,
     /// The latest output.
     pub last: Option<LogicOutput>,
@@ -28,24 +42,24 @@ pub struct LogicNode {
 }
 
 impl LogicNode {
-    /// A logic node for a team of `n` robots whose load cells touch the object `offset` (m) in
-    /// front of their centres (`geometry::ContactParams::offset`): it reads their statuses on
-    /// `bus` to know how hard the team pushes.
+    /// A logic node for a team of `team.robots` robots: it reads their statuses on `bus` to
+    /// know how hard the team pushes.
     pub fn new(
         logic: ControlLogic,
         filter: PoseFilter,
         tracking: Box<dyn TrackingSource>,
         mut bus: Box<dyn Bus>,
-        n: usize,
-        offset: f64,
+        team: TeamForces,
     ) -> anyhow::Result<Self> {
-        let push = TeamPush::new(bus.subscribe(channels::STATUS)?, n, offset);
+        let push = TeamPush::new(bus.subscribe(channels::STATUS)?, team.robots, team.offset);
         Ok(Self {
             logic,
             filter,
             tracking,
             bus,
             push,
+            max_force: team.max_force,
+            now_s: 0.0,
             last_seq: 0,
             last: None,
             lookahead: Vec::new(),
@@ -62,6 +76,18 @@ impl LogicNode {
         &self.logic
     }
 
+    /// The team cannot move the object: the standstill that says so, once the logic has seen
+    /// the object withstand the whole team's hardest push for `immovable_after_s`
+    /// ([`ControlLogic::immovable`]). The caller latches it on its robot.
+    pub fn verdict(&self) -> Option<safety::StandstillReason> {
+        self.logic
+            .immovable()
+            .map(|withstood_n| safety::StandstillReason::ObjectTooHeavy {
+                withstood_n,
+                team_limit_n: self.push.team_limit(self.now_s, self.max_force),
+            })
+    }
+
     /// One 10 Hz tick: publishes the desired wrench once the object has been tracked.
     pub fn tick(&mut self, now: Time) {
         {
@@ -74,7 +100,8 @@ impl LogicNode {
                 }
             }
         }
-        self.push.receive(now.as_secs_f64());
+        self.now_s = now.as_secs_f64();
+        self.push.receive(self.now_s);
         let Some(est) = self.filter.estimate(now) else {
             return;
         };

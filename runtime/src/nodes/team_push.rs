@@ -16,6 +16,8 @@
 
 use super::robot::file_status;
 use comms::{Receiver, RobotStatusMsg};
+use control::logic::TeamPush as Push;
+use control::robot::Mode;
 use geometry::{Pose2, Vec2, Vec3};
 
 /// A status at most this old tells the robot's current force, s (ten control periods: a lost
@@ -50,9 +52,32 @@ impl TeamPush {
     }
 
     /// The net push `[f_x, f_y, τ]` (world frame, torque about `object`'s origin) at `now_s`, or
-    /// `None` when a robot that may be touching the object has not been heard from recently.
-    pub fn net_push(&self, object: &Pose2, now_s: f64) -> Option<Vec3> {
-        net_push(&self.team, self.offset, object, now_s)
+    /// `None` when a robot that may be touching the object has not been heard from recently;
+    /// with whether every robot heard from is in Push.
+    pub fn net_push(&self, object: &Pose2, now_s: f64) -> Option<Push> {
+        let wrench = net_push(&self.team, self.offset, object, now_s)?;
+        let mut heard = self
+            .team
+            .iter()
+            .flatten()
+            .filter(|s| now_s - s.stamp <= GONE_S)
+            .peekable();
+        let any = heard.peek().is_some();
+        let all_pushing = any && heard.all(|s| s.mode == Mode::Push.code());
+        Some(Push {
+            wrench,
+            all_pushing,
+        })
+    }
+
+    /// The robots' force limits summed over those heard from within [`GONE_S`], N.
+    pub fn team_limit(&self, now_s: f64, max_force: f64) -> f64 {
+        self.team
+            .iter()
+            .flatten()
+            .filter(|s| now_s - s.stamp <= GONE_S)
+            .count() as f64
+            * max_force
     }
 }
 
