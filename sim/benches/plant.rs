@@ -11,7 +11,7 @@ use criterion::measurement::{Measurement, ValueFormatter};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use geometry::Pose2;
 use geometry::boxes::{PaperObject, outline};
-use sim::{Plant, SimParams};
+use sim::{FloorZone, Plant, SimParams};
 use std::f64::consts::FRAC_PI_2;
 use std::hint::black_box;
 
@@ -105,16 +105,30 @@ impl ValueFormatter for NanosFormatter {
 
 fn cases() -> Vec<(&'static str, Plant)> {
     // From t = 1 s the robots are still bumping into contact and hitting their traction limits
-    // (the friction is re-solved nearly every step); from t = 4 s the push is steady.
+    // (the friction is re-solved nearly every step); from t = 4 s the push is steady. The last
+    // case puts the object across the edges of two floor patches (a rectangle of μ 0.6 and a
+    // triangle of μ 0.15): every step looks up every support point's coefficient.
+    let patches = vec![
+        FloorZone {
+            vertices: vec![[0.0, -1.0], [1.5, -1.0], [1.5, 1.0], [0.0, 1.0]],
+            friction: 0.6,
+        },
+        FloorZone {
+            vertices: vec![[-1.5, -1.0], [0.0, -1.0], [-1.5, 1.0]],
+            friction: 0.15,
+        },
+    ];
     [
-        ("default_grid_4cm_from_1s", 0.04, 1000),
-        ("default_grid_4cm_from_4s", 0.04, 4000),
-        ("grid_2cm_from_1s", 0.02, 1000),
+        ("default_grid_4cm_from_1s", 0.04, 1000, Vec::new()),
+        ("default_grid_4cm_from_4s", 0.04, 4000, Vec::new()),
+        ("grid_2cm_from_1s", 0.02, 1000, Vec::new()),
+        ("patch_edges_4cm_from_1s", 0.04, 1000, patches),
     ]
     .into_iter()
-    .map(|(name, spacing, settle)| {
+    .map(|(name, spacing, settle, floor_zones)| {
         let params = SimParams {
             grid_spacing_m: spacing,
+            floor_zones,
             ..SimParams::default()
         };
         (name, pushing_plant(&params, settle))

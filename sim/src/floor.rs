@@ -2,7 +2,9 @@
 //!
 //! The plant asks once per step for every support point, so each patch keeps its bounding box:
 //! a patch whose box the object's bounding disc misses is skipped for all points, and a point
-//! outside a box needs no polygon test.
+//! outside a box needs no polygon test. When the disc lies wholly inside a rectangular patch with
+//! nothing above it, or touches no patch at all, every point has the same coefficient and
+//! [`Floor::prepare`] says so, so the plant need not look at the points.
 
 use crate::{SimError, SimParams};
 use geometry::Vec2;
@@ -14,8 +16,19 @@ pub(crate) struct Patch {
     lo: Vec2,
     hi: Vec2,
     mu: f64,
+    /// Whether the patch is its bounding box (an axis-aligned rectangle).
+    is_box: bool,
     /// Whether the object's bounding disc reaches the box this step (see [`Floor::prepare`]).
     near: bool,
+}
+
+/// What the floor under the object's bounding disc is this step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Cover {
+    /// One coefficient under the whole disc.
+    All(f64),
+    /// Patch edges cross the disc: ask [`Floor::mu_at`] point by point.
+    Mixed,
 }
 
 impl Patch {
@@ -57,11 +70,17 @@ impl Floor {
                 .polygon()
                 .map_err(|source| SimError::InvalidZone { index, source })?;
             let (lo, hi) = poly.bounds();
+            let is_box = poly.len() == 4
+                && poly
+                    .vertices()
+                    .iter()
+                    .all(|v| (v.x == lo.x || v.x == hi.x) && (v.y == lo.y || v.y == hi.y));
             patches.push(Patch {
                 vertices: poly.vertices().to_vec(),
                 lo,
                 hi,
                 mu: zone.friction,
+                is_box,
                 near: true,
             });
         }
@@ -76,15 +95,28 @@ impl Floor {
         self.patches.is_empty()
     }
 
-    /// Marks the patches the object, within `radius` of `centre`, can touch this step.
-    pub(crate) fn prepare(&mut self, centre: Vec2, radius: f64) {
+    /// Marks the patches the object, within `radius` of `centre`, can touch this step, and says
+    /// whether the whole disc has one coefficient.
+    pub(crate) fn prepare(&mut self, centre: Vec2, radius: f64) -> Cover {
+        let mut cover = Cover::All(self.mu);
         for p in &mut self.patches {
             let nearest = Vec2::new(
                 centre.x.clamp(p.lo.x, p.hi.x),
                 centre.y.clamp(p.lo.y, p.hi.y),
             );
             p.near = (centre - nearest).norm_squared() <= radius * radius;
+            if !p.near {
+                continue;
+            }
+            // Later patches lie on top: a patch under the whole disc hides everything below.
+            let whole = p.is_box
+                && centre.x - radius >= p.lo.x
+                && centre.x + radius <= p.hi.x
+                && centre.y - radius >= p.lo.y
+                && centre.y + radius <= p.hi.y;
+            cover = if whole { Cover::All(p.mu) } else { Cover::Mixed };
         }
+        cover
     }
 
     /// The coefficient at lab point `p`: the topmost (last listed) patch prepared as near that
@@ -139,6 +171,29 @@ mod tests {
         assert_eq!(f.mu_at(Vec2::new(1.5, 0.6)), 0.15);
         assert_eq!(f.mu_at(Vec2::new(1.5, 1.5)), 0.3, "inside the L's box, outside the L");
         assert_eq!(f.mu_at(Vec2::new(-0.1, 0.5)), 0.3);
+    }
+
+    #[test]
+    fn a_disc_under_one_coefficient_is_reported_as_such() {
+        let mut f = floor();
+        assert_eq!(f.prepare(Vec2::new(-1.0, -1.0), 0.5), Cover::All(0.3));
+        assert_eq!(f.prepare(Vec2::new(0.25, 0.25), 0.2), Cover::All(0.6));
+        // Inside the square but the L (above it) is near: mixed.
+        assert_eq!(f.prepare(Vec2::new(0.4, 0.4), 0.2), Cover::Mixed);
+        // Inside the L's box, which is no rectangle: mixed.
+        assert_eq!(f.prepare(Vec2::new(1.3, 1.3), 0.1), Cover::Mixed);
+        assert_eq!(f.prepare(Vec2::new(0.5, -0.05), 0.2), Cover::Mixed);
+        // Whatever it reports, the points agree.
+        for (c, r) in [(Vec2::new(-1.0, -1.0), 0.5), (Vec2::new(0.25, 0.25), 0.2)] {
+            let Cover::All(mu) = f.prepare(c, r) else {
+                panic!("uniform")
+            };
+            for k in 0..100 {
+                let a = k as f64 * 0.7;
+                let p = c + Vec2::new(a.cos(), a.sin()) * (r * (k as f64 / 100.0));
+                assert_eq!(f.mu_at(p), mu);
+            }
+        }
     }
 
     #[test]

@@ -23,7 +23,7 @@ use crate::slide::SlideSupport;
 use crate::solver::{
     self, Drive, FrictionPoint, FrictionSum, NormalContact, Other, SolveSettings, Velocities,
 };
-use crate::floor::Floor;
+use crate::floor::{Cover, Floor};
 use crate::pressure::LinearDensity;
 use crate::support::support_grid;
 use crate::{SimError, SimParams};
@@ -161,6 +161,10 @@ pub struct Plant {
     /// Each point's share of the footprint, pressure and current friction coefficient.
     support: Vec<SupportLoad>,
     floor: Floor,
+    /// The pose the support's coefficients were last looked up at.
+    floor_pose: Option<Pose2>,
+    /// The one coefficient every point has, when the last look-up found one under all of them.
+    floor_all: Option<f64>,
     slide: SlideSupport,
     friction_sum: FrictionSum,
     /// `Σ cap` (with patches or an offset) or `μ m g dt`.
@@ -302,6 +306,8 @@ impl Plant {
             points,
             support,
             floor: Floor::new(params)?,
+            floor_pose: None,
+            floor_all: None,
             slide,
             friction_sum: FrictionSum::default(),
             friction_impulse,
@@ -542,17 +548,30 @@ impl Plant {
 
     /// Gives every support point the friction coefficient of the floor where it stands now; where
     /// one changed, its impulse bound (the warm-start impulse is pulled into the new disc) and the
-    /// support's sums follow.
+    /// support's sums follow. Nothing to do while the object has not moved, or while one
+    /// coefficient lies under all of it and every point has it already.
     fn update_floor(&mut self) {
         let pose = self.body.pose;
+        if self.floor_pose == Some(pose) {
+            return;
+        }
+        self.floor_pose = Some(pose);
         let centre = pose.position();
         let rot = Rot::of(&pose);
-        self.floor.prepare(centre, self.bound_radius);
+        let all = match self.floor.prepare(centre, self.bound_radius) {
+            Cover::All(mu) if self.floor_all == Some(mu) => return,
+            Cover::All(mu) => Some(mu),
+            Cover::Mixed => None,
+        };
+        self.floor_all = all;
         let dt = self.params.dt_s;
         let (mut changed, mut clamped) = (false, false);
         for (k, pt) in self.points.iter_mut().enumerate() {
             let s = &mut self.support[k];
-            let mu = self.floor.mu_at(centre + rot.apply(pt.r));
+            let mu = match all {
+                Some(mu) => mu,
+                None => self.floor.mu_at(centre + rot.apply(pt.r)),
+            };
             if mu == s.mu {
                 continue;
             }

@@ -6,14 +6,35 @@ use geometry::boxes::{PaperObject, outline};
 use hal::{LoadCell, Motors, Tracking};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use sim::{SimParams, SimRobot, SimWorld, hal_backend::lock};
+use sim::{FloorZone, SimParams, SimRobot, SimWorld, hal_backend::lock};
 use std::sync::{Arc, Mutex};
 
 testalloc::install!();
 
 #[test]
 fn stepping_and_hal_calls_do_not_allocate() {
-    let p = SimParams::default();
+    count_allocations(SimParams::default());
+}
+
+#[test]
+fn stepping_over_floor_patches_with_an_offset_mass_centre_does_not_allocate() {
+    count_allocations(SimParams {
+        center_of_mass_m: [0.05, -0.03],
+        floor_zones: vec![
+            FloorZone {
+                vertices: vec![[-0.1, -1.0], [1.5, -1.0], [1.5, 1.0], [-0.1, 1.0]],
+                friction: 0.6,
+            },
+            FloorZone {
+                vertices: vec![[-1.5, -1.0], [0.0, -1.0], [-1.5, 1.0]],
+                friction: 0.15,
+            },
+        ],
+        ..SimParams::default()
+    });
+}
+
+fn count_allocations(p: SimParams) {
     let shape = outline(&PaperObject::Plus.layout()).unwrap();
     let reach = p.sensor_reach_m() - 0.003;
     let robots = [
