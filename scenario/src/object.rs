@@ -148,7 +148,7 @@ impl ObjectSpec {
                     ));
                 }
                 // Strictly: a mass centre on the outline would need all the weight on an edge.
-                if !(shape.signed_distance(c) < 0.0) {
+                if shape.signed_distance(c).is_nan() || shape.signed_distance(c) >= 0.0 {
                     return Err(ScenarioError::invalid(
                         "object.center_of_mass",
                         format!(

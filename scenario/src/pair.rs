@@ -14,7 +14,9 @@ fn exact<E: serde::de::Error>(v: Vec<f64>, what: &str) -> Result<[f64; 2], E> {
 }
 
 /// One point `[x, y]`.
-pub(crate) fn optional_point<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+pub(crate) fn optional_point<'de, D: Deserializer<'de>>(
+    d: D,
+) -> Result<Option<[f64; 2]>, D::Error> {
     let v = Vec::<f64>::deserialize(d)?;
     exact(v, "the point").map(Some)
 }

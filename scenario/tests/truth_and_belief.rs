@@ -55,7 +55,8 @@ fn truth_prior_and_floor_reach_the_simulator_and_the_robots_apart() {
     let prior = s.prior_load().unwrap().expect("a prior was given");
     assert!((prior.friction_force - 0.15 * 0.24 * 9.81).abs() < 1e-12);
     assert!(
-        (prior.friction_torque / prior.friction_force - truth.friction_torque / truth.friction_force)
+        (prior.friction_torque / prior.friction_force
+            - truth.friction_torque / truth.friction_force)
             .abs()
             < 1e-12,
         "the same footprint"
@@ -121,7 +122,10 @@ fn bad_patches_are_refused_with_the_zone_named() {
     );
     refused(&two, &["floor.zones[1].friction"]);
     refused(
-        &square_with("", &format!("[[floor.zones]]\nvertices = {square}\nfriction = 0.3\nmu = 0.2")),
+        &square_with(
+            "",
+            &format!("[[floor.zones]]\nvertices = {square}\nfriction = 0.3\nmu = 0.2"),
+        ),
         &["mu"],
     );
 }
@@ -188,7 +192,89 @@ fn a_bad_prior_is_refused_with_its_field_named() {
         &["friction"],
     );
     refused(
-        &square_with("\n[object.prior]\nmass = 0.48\nfriction = 0.3\ncom = 1.0", ""),
+        &square_with(
+            "\n[object.prior]\nmass = 0.48\nfriction = 0.3\ncom = 1.0",
+            "",
+        ),
         &["com"],
     );
+}
+
+/// Dotted paths of every float under `v`.
+fn floats(v: &toml::Value, prefix: &str, out: &mut Vec<String>) {
+    match v {
+        toml::Value::Float(_) => out.push(prefix.to_string()),
+        toml::Value::Table(t) => {
+            for (k, x) in t {
+                floats(x, &format!("{prefix}.{k}"), out);
+            }
+        }
+        toml::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                floats(x, &format!("{prefix}[{i}]"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+fn at<'a>(mut v: &'a mut toml::Value, path: &str) -> &'a mut toml::Value {
+    for part in path.trim_start_matches('.').split('.') {
+        let mut pieces = part.split('[');
+        v = v.get_mut(pieces.next().unwrap()).unwrap();
+        for i in pieces {
+            v = v
+                .get_mut(i.trim_end_matches(']').parse::<usize>().unwrap())
+                .unwrap();
+        }
+    }
+    v
+}
+
+#[test]
+fn nan_or_infinity_in_any_new_field_is_refused_with_its_section_named() {
+    let text = square_with(
+        "center_of_mass = [0.03, 0.02]\n\n[object.prior]\nmass = 0.24\nfriction = 0.15",
+        ZONES,
+    );
+    let s = Scenario::from_toml_str(&text, "test").unwrap();
+    let v = toml::Value::try_from(&s).unwrap();
+    let mut paths = Vec::new();
+    floats(v.get("object").unwrap(), ".object", &mut paths);
+    floats(v.get("floor").unwrap(), ".floor", &mut paths);
+    // center_of_mass, friction, the prior's two; two patches of four vertices and a friction.
+    assert_eq!(paths.len(), 2 + 1 + 2 + 2 * (4 * 2 + 1), "{paths:?}");
+    for path in &paths {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut w = v.clone();
+            *at(&mut w, path) = toml::Value::Float(bad);
+            let section = if path.starts_with(".floor") {
+                "floor.zones["
+            } else {
+                "object"
+            };
+            match Scenario::from_toml_str(&toml::to_string(&w).unwrap(), "test") {
+                Ok(_) => panic!("{path} = {bad} accepted"),
+                Err(e) => assert!(e.to_string().contains(section), "{path} = {bad}: {e}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn the_belief_scenarios_load_under_their_own_names() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/belief");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let s = Scenario::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert_eq!(
+                Some(s.name.as_str()),
+                path.file_stem().and_then(|x| x.to_str())
+            );
+            n += 1;
+        }
+    }
+    assert!(n >= 20, "{n} scenarios");
 }

@@ -34,7 +34,10 @@ impl FloorZone {
     /// The patch's outline, validated (simple, finite, non-zero area), counter-clockwise.
     pub fn polygon(&self) -> Result<Polygon, FloorZoneError> {
         Ok(Polygon::new(
-            self.vertices.iter().map(|&[x, y]| Vec2::new(x, y)).collect(),
+            self.vertices
+                .iter()
+                .map(|&[x, y]| Vec2::new(x, y))
+                .collect(),
         )?)
     }
 
@@ -87,7 +90,10 @@ mod tests {
         };
         assert!(matches!(
             nan.validate(),
-            Err(FloorZoneError::Polygon(PolygonError::NonFinite { index: 1, .. }))
+            Err(FloorZoneError::Polygon(PolygonError::NonFinite {
+                index: 1,
+                ..
+            }))
         ));
     }
 }

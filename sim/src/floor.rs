@@ -114,7 +114,11 @@ impl Floor {
                 && centre.x + radius <= p.hi.x
                 && centre.y - radius >= p.lo.y
                 && centre.y + radius <= p.hi.y;
-            cover = if whole { Cover::All(p.mu) } else { Cover::Mixed };
+            cover = if whole {
+                Cover::All(p.mu)
+            } else {
+                Cover::Mixed
+            };
         }
         cover
     }
@@ -166,10 +170,18 @@ mod tests {
         let mut f = floor();
         f.prepare(Vec2::new(0.5, 0.5), 10.0);
         assert_eq!(f.mu_at(Vec2::new(0.2, 0.2)), 0.6);
-        assert_eq!(f.mu_at(Vec2::new(0.6, 0.6)), 0.15, "the later patch lies on top");
+        assert_eq!(
+            f.mu_at(Vec2::new(0.6, 0.6)),
+            0.15,
+            "the later patch lies on top"
+        );
         assert_eq!(f.mu_at(Vec2::new(0.9, 0.9)), 0.6, "in the L's notch");
         assert_eq!(f.mu_at(Vec2::new(1.5, 0.6)), 0.15);
-        assert_eq!(f.mu_at(Vec2::new(1.5, 1.5)), 0.3, "inside the L's box, outside the L");
+        assert_eq!(
+            f.mu_at(Vec2::new(1.5, 1.5)),
+            0.3,
+            "inside the L's box, outside the L"
+        );
         assert_eq!(f.mu_at(Vec2::new(-0.1, 0.5)), 0.3);
     }
 

@@ -18,13 +18,13 @@
 //! The step allocates nothing: every buffer is sized in [`Plant::new`].
 
 use crate::contact::{disc_edge_contacts, tip_penetration};
+use crate::floor::{Cover, Floor};
 use crate::mecanum::MecanumGeometry;
+use crate::pressure::LinearDensity;
 use crate::slide::SlideSupport;
 use crate::solver::{
     self, Drive, FrictionPoint, FrictionSum, NormalContact, Other, SolveSettings, Velocities,
 };
-use crate::floor::{Cover, Floor};
-use crate::pressure::LinearDensity;
 use crate::support::support_grid;
 use crate::{SimError, SimParams};
 use geometry::{Polygon, Pose2, Vec2, cross2};
@@ -284,7 +284,11 @@ impl Plant {
             None => object_pose,
             Some(c) => {
                 let rc = object_pose.rotate(c);
-                Pose2::new(object_pose.x + rc.x, object_pose.y + rc.y, object_pose.theta)
+                Pose2::new(
+                    object_pose.x + rc.x,
+                    object_pose.y + rc.y,
+                    object_pose.theta,
+                )
             }
         };
         let body = ObjectState {

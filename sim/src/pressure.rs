@@ -116,14 +116,13 @@ impl LinearDensity {
             a,
             b: Vec2::new(bx, by),
         };
-        let (worst, low) = shape
-            .vertices()
-            .iter()
-            .map(|&v| (v, rho.at(v)))
-            .fold((Vec2::zeros(), f64::INFINITY), |acc, x| {
+        let (worst, low) = shape.vertices().iter().map(|&v| (v, rho.at(v))).fold(
+            (Vec2::zeros(), f64::INFINITY),
+            |acc, x| {
                 if x.1 < acc.1 { x } else { acc }
-            });
-        if !(low >= 0.0) {
+            },
+        );
+        if low.is_nan() || low < 0.0 {
             // b is linear in com: the offset t·com keeps every vertex at or above zero while
             // a + t b·v ≥ 0 for all v.
             let t = shape
@@ -149,7 +148,10 @@ impl LinearDensity {
     pub fn inertia_about(&self, shape: &Polygon, com: Vec2) -> f64 {
         let m = moments(shape);
         let [sxx, sxy, syy] = m.second;
-        let sb = Vec2::new(sxx * self.b.x + sxy * self.b.y, sxy * self.b.x + syy * self.b.y);
+        let sb = Vec2::new(
+            sxx * self.b.x + sxy * self.b.y,
+            sxy * self.b.x + syy * self.b.y,
+        );
         // ∫ (a + b·x)(|x|² − 2 c·x + |c|²) dA, term by term.
         let about_origin = self.a * (sxx + syy) + self.b.dot(&m.third);
         let cross = 2.0 * com.dot(&(m.first * self.a + sb));
@@ -306,6 +308,48 @@ mod tests {
         let uniform = LinearDensity::fit(&shape, &pts, 0.48, Vec2::zeros()).unwrap();
         let i0 = uniform.inertia_about(&shape, Vec2::zeros());
         assert!((i0 - 0.48 * shape.polar_inertia_per_mass()).abs() < 1e-15);
+    }
+
+    proptest::proptest! {
+        /// Any offset is either carried — the loads sum to m g with the moment m g c, and no
+        /// vertex's density is negative — or refused; a refusal for negative pressure names the
+        /// largest offset in that direction, and 0.99 of it is carried.
+        #[test]
+        fn every_offset_is_carried_exactly_or_refused_with_the_limit(
+            which in 0usize..4,
+            angle in 0.0..std::f64::consts::TAU,
+            frac in 0.0..0.6f64,
+        ) {
+            let obj = [PaperObject::Rectangle, PaperObject::Plus, PaperObject::T, PaperObject::L][which];
+            let (shape, _) = outline(&obj.layout()).unwrap().centered();
+            let pts = support_grid(&shape, 0.04).unwrap();
+            let mass = 0.12 * obj.layout().len() as f64;
+            let dir = Vec2::new(angle.cos(), angle.sin());
+            let com = dir * (frac * shape.max_radius());
+            match LinearDensity::fit(&shape, &pts, mass, com) {
+                Ok(rho) => {
+                    let total: f64 = pts.iter().map(|p| rho.at(p.r) * p.area).sum();
+                    let moment: Vec2 = pts.iter().map(|p| p.r * (rho.at(p.r) * p.area)).sum();
+                    proptest::prop_assert!((total - mass).abs() < 1e-12);
+                    proptest::prop_assert!((moment - com * mass).norm() < 1e-12);
+                    proptest::prop_assert!(shape.vertices().iter().all(|&v| rho.at(v) >= 0.0));
+                    proptest::prop_assert!(shape.signed_distance(com) < 0.0);
+                }
+                Err(SimError::CenterOfMass { reason, .. }) if reason.contains("at most") => {
+                    let limit: f64 = reason
+                        .rsplit("at most ")
+                        .next()
+                        .and_then(|t| t.trim_end_matches(" m").parse().ok())
+                        .expect("the limit in metres");
+                    proptest::prop_assert!(limit < com.norm());
+                    let inside = dir * (0.99 * limit);
+                    if shape.signed_distance(inside) < 0.0 {
+                        proptest::prop_assert!(LinearDensity::fit(&shape, &pts, mass, inside).is_ok());
+                    }
+                }
+                Err(e) => proptest::prop_assert!(shape.signed_distance(com) >= 0.0, "{}", e),
+            }
+        }
     }
 
     #[test]

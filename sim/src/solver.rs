@@ -336,7 +336,7 @@ fn stick_correction(
 fn rigid_coefficients(p: Vec2, l: f64, s: &SolveSettings) -> Option<[f64; 3]> {
     let d = s.stick_d;
     let spread = s.stick_j - d.norm_squared();
-    if !(spread > 0.0) {
+    if spread.is_nan() || spread <= 0.0 {
         return None;
     }
     let b = (l - cross2(d, p)) / spread;

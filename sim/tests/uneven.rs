@@ -97,7 +97,10 @@ fn a_box_half_over_a_patch_slides_against_the_sum_of_its_halves() {
     let m = pl.object_mass();
     let on: Vec<_> = pl.support_points().collect();
     assert_eq!(on.len(), 32);
-    assert!(on.iter().all(|s| s.mu == if s.r_s.x < 0.0 { mu_l } else { mu_r }));
+    assert!(
+        on.iter()
+            .all(|s| s.mu == if s.r_s.x < 0.0 { mu_l } else { mu_r })
+    );
     // Sliding along the patch's edge: each half's friction μ_i (m g / 2) at its centroid ±w/4.
     // (Fast, so that the turn the uneven friction starts within the step tilts no slip much.)
     pl.set_object_velocity(Vec2::new(0.0, 5.0), 0.0);
@@ -105,7 +108,10 @@ fn a_box_half_over_a_patch_slides_against_the_sum_of_its_halves() {
     let (f, tau) = pl.friction_wrench();
     let f_ref = Vec2::new(0.0, -(mu_l + mu_r) * m * G / 2.0);
     let tau_ref = (mu_l - mu_r) * m * G * w / 8.0;
-    assert!((f - f_ref).norm() < 1e-3 * f_ref.norm(), "{f:?} vs {f_ref:?}");
+    assert!(
+        (f - f_ref).norm() < 1e-3 * f_ref.norm(),
+        "{f:?} vs {f_ref:?}"
+    );
     assert!((tau - tau_ref).abs() < 1e-3 * tau_ref, "{tau} vs {tau_ref}");
 
     // Sliding at 0.3 m/s, a push of exactly the friction through the friction centre (where
@@ -198,9 +204,18 @@ fn a_patch_the_object_never_reaches_or_one_of_the_floors_own_coefficient_changes
         floor_zones: vec![patch(-1.9, 1.9, -1.4, 1.4, base.mu)],
         ..base.clone()
     };
-    assert!(reference.last().unwrap()[0] != 0.0_f64.to_bits(), "the object moved");
-    assert!(trace(&far) == reference, "a patch out of reach changed the run");
-    assert!(trace(&same) == reference, "a patch of the floor's own μ changed the run");
+    assert!(
+        reference.last().unwrap()[0] != 0.0_f64.to_bits(),
+        "the object moved"
+    );
+    assert!(
+        trace(&far) == reference,
+        "a patch out of reach changed the run"
+    );
+    assert!(
+        trace(&same) == reference,
+        "a patch of the floor's own μ changed the run"
+    );
 }
 
 /// The 560 × 320 mm rectangle (rect-square's object, 0.48 kg) with its mass centre at `c`.
@@ -242,7 +257,10 @@ fn the_offset_pressure_carries_the_weight_with_its_resultant_through_the_mass_ce
         assert!((pressure(s) - predicted).abs() < 1e-9 * pressure(s));
         assert!(s.normal_n > 0.0);
     }
-    assert!(grad.x > 0.0 && grad.y > 0.0, "heavier towards the mass centre: {grad:?}");
+    assert!(
+        grad.x > 0.0 && grad.y > 0.0,
+        "heavier towards the mass centre: {grad:?}"
+    );
     // The mean pressure is the uniform one; the plate's inertia about its mass centre is
     // ∫ ρ |x − c|² dA by a 1 mm midpoint rule with ρ from the loads' plane.
     let h = 0.001;
@@ -273,7 +291,11 @@ fn a_push_through_the_mass_centre_slides_the_object_straight_one_beside_it_turns
     let o = *pl.object();
     let y_ref = 0.5 * (f - p.mu * m * G) / m * 0.25;
     assert!(o.pose.theta.abs() < 1e-9, "turned {} rad", o.pose.theta);
-    assert!((o.pose.y - y_ref).abs() < 0.01 * y_ref, "{} vs {y_ref}", o.pose.y);
+    assert!(
+        (o.pose.y - y_ref).abs() < 0.01 * y_ref,
+        "{} vs {y_ref}",
+        o.pose.y
+    );
     // Through the centroid, left of the mass centre: the torque −c_x F turns it clockwise.
     let mut pl = plant_at(&p, &shape, Pose2::identity());
     push(&mut pl, Vec2::new(0.0, f), Vec2::zeros());
@@ -387,7 +409,10 @@ fn spinning_about_the_centroid_meets_the_friction_of_the_linear_pressure() {
         let scale = p.mu * m * G;
         let lever = shape.polar_inertia_per_mass().sqrt();
         assert!((f - f_ref).norm() < 0.02 * scale, "{f:?} vs {f_ref:?}");
-        assert!((tau - tau_ref).abs() < 0.02 * scale * lever, "{tau} vs {tau_ref}");
+        assert!(
+            (tau - tau_ref).abs() < 0.02 * scale * lever,
+            "{tau} vs {tau_ref}"
+        );
         // The change the offset makes, where the grid's own error cancels.
         let (df, dtau) = (f - f0, tau - tau0);
         let (df_ref, dtau_ref) = (f_ref - f0_ref, tau_ref - tau0_ref);
@@ -411,7 +436,11 @@ fn the_pure_torque_breakaway_of_an_offset_object_is_the_weighted_minimum_over_ro
     let rho = density_on(&q, m, c);
     // Under a pure torque the object turns about the point minimising ∫ ρ |x − q| dA (where the
     // friction forces cancel): Weiszfeld's iteration with the density as weights.
-    let weighted = |z: Vec2| q.iter().map(|(x, a)| rho(*x) * a * (x - z).norm()).sum::<f64>();
+    let weighted = |z: Vec2| {
+        q.iter()
+            .map(|(x, a)| rho(*x) * a * (x - z).norm())
+            .sum::<f64>()
+    };
     let mut z = Vec2::zeros();
     for _ in 0..200 {
         let (mut num, mut den) = (Vec2::zeros(), 0.0);
@@ -422,7 +451,10 @@ fn the_pure_torque_breakaway_of_an_offset_object_is_the_weighted_minimum_over_ro
         }
         z = num / den;
     }
-    assert!(z.x > 0.0, "turns about a point towards the heavier side: {z:?}");
+    assert!(
+        z.x > 0.0,
+        "turns about a point towards the heavier side: {z:?}"
+    );
     let limit = p.mu * G * weighted(z);
     let dt = p.dt_s;
     let mut pl = plant_at(&p, &shape, Pose2::identity());
@@ -441,7 +473,10 @@ fn the_pure_torque_breakaway_of_an_offset_object_is_the_weighted_minimum_over_ro
             break;
         }
     }
-    assert!((ratio - 1.0).abs() < 0.02, "breakaway at {ratio} of the limit");
+    assert!(
+        (ratio - 1.0).abs() < 0.02,
+        "breakaway at {ratio} of the limit"
+    );
 }
 
 #[test]
@@ -467,7 +502,10 @@ fn neither_an_offset_nor_patches_ever_add_energy() {
         for _ in 0..3000 {
             pl.step();
             let e2 = pl.kinetic_energy();
-            assert!(e2 <= e * (1.0 + 1e-12) + 1e-15, "energy rose from {e} to {e2}");
+            assert!(
+                e2 <= e * (1.0 + 1e-12) + 1e-15,
+                "energy rose from {e} to {e2}"
+            );
             e = e2;
         }
         assert!(e < 1e-20, "stops: {e}");
@@ -481,7 +519,10 @@ fn a_mass_centre_the_floor_cannot_carry_and_a_bad_patch_are_refused() {
         let (p, _) = offset_rect(Vec2::new(c[0], c[1]), 0.04);
         match Plant::new(&p, &shape, Pose2::identity(), &[]) {
             Err(SimError::CenterOfMass { reason, .. }) => {
-                assert!(reason.contains("inside") || reason.contains("negative"), "{reason}")
+                assert!(
+                    reason.contains("inside") || reason.contains("negative"),
+                    "{reason}"
+                )
             }
             other => panic!("{c:?}: {other:?}"),
         }
