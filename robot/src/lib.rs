@@ -15,6 +15,13 @@
 #![cfg(feature = "lcm")]
 #![warn(missing_docs)]
 
+mod rt_task;
+
+pub use rt_task::{
+    ExitCause, ExitRecord, FaultHook, LoopExit, NodeRtBody, RobotTaskIo, ThreadWatch,
+    add_robot_task,
+};
+
 use anyhow::{Context, Result};
 use comms::bridge::{BridgeConfig, BridgeCounts, Pump, RtBus};
 use comms::{AssignmentMsg, Bus, Message, Receiver};
@@ -38,7 +45,6 @@ use runtime::nodes::logic::LogicNode;
 use runtime::nodes::robot::{PeerOptions, RobotNode};
 use runtime::plan::{Process, Role, TeamPlan};
 use std::cell::RefCell;
-use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -222,6 +228,18 @@ impl Setup {
         })
     }
 
+    /// The team's plan as the scenario sets it (the organizers' period, the approach MPC's).
+    fn team_plan(&self) -> TeamPlan {
+        let approach = &self.cfg.approach;
+        TeamPlan::new(
+            self.n,
+            Duration::from_secs_f64(self.scenario.organizer_period),
+            approach
+                .enabled
+                .then(|| Duration::from_secs_f64(approach.mpc.dt)),
+        )
+    }
+
     /// This robot's replica of the control logic, on its own endpoint.
     fn logic_node(
         &self,
@@ -345,6 +363,7 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
     // bus never is. Its staleness limit covers that hop.
     let setup = Setup::new(args, index, LCM_LOAD_CELL_MAX_AGE_S)?;
     let n = setup.n;
+    let plan = setup.team_plan();
     let clock = MonotonicClock::new();
     let stamp = move || clock.now().as_secs_f64();
     // One endpoint for the node and its hardware: every endpoint receives every packet of the
@@ -354,7 +373,6 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
     let rx_assign = bus.subscribe(&assignment_channel(index))?;
     let inbox = AssignmentInbox::new(index);
     let logic_node = RefCell::new(setup.logic_node(args, index, stamp)?);
-    let setup_period = setup.scenario.organizer_period;
     let set = setup.set;
     let endpoint = bus.clone();
     let mut node = RobotNode::new(index, n, setup.ctrl, hal, Box::new(bus))?;
@@ -366,13 +384,6 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
     // This process's slice of the team's plan: robot i's control tick and its replica of the
     // control logic, on the monotonic clock; every end of the plan stops the motors (safe state).
     let approach_cfg = setup.cfg.approach.clone();
-    let plan = TeamPlan::new(
-        n,
-        Duration::from_secs_f64(setup_period),
-        approach_cfg
-            .enabled
-            .then(|| Duration::from_secs_f64(approach_cfg.mpc.dt)),
-    );
     let mut exec = Executor::new(clock.now());
     let mut control_io = Some((inbox, rx_assign, set, endpoint.clone()));
     for spec in plan.slice(Process::Robot(index)) {
@@ -587,6 +598,7 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     let stamp = move || clock.now().as_secs_f64();
     let rx_assign = bus.subscribe(&assignment_channel(index))?;
     let mut logic_node = setup.logic_node(args, index, stamp)?;
+    let plan = setup.team_plan();
     let set = setup.set;
     let mut node = RobotNode::new(index, setup.n, setup.ctrl, hal, Box::new(rt_bus))?;
     node.set_peer_options(PeerOptions {
@@ -603,7 +615,8 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     } else {
         None
     };
-    let report = run_node_rt(
+    let exit = ExitRecord::new();
+    let result = run_node_rt(
         &mut node,
         NodeRtIo {
             approach,
@@ -613,14 +626,17 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         },
         hw.rt_config(),
         NodeRtOptions {
+            plan: &plan,
             ticks,
             stop: &AtomicBool::new(false),
+            exit: &exit,
+            fault: None,
         },
         clock,
         &mut slow,
-    )?;
-    node.hal_mut().stop().context("stopping the motors")?;
+    );
     runtime::lcm::warn_auth_failures("robot", &bus.auth_failures());
+    let report = result?;
     tracing::info!(
         robot = index,
         ticks = report.rt.ticks,
@@ -632,16 +648,37 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     if hw.rt_report {
         runtime::rt::report_to_stderr(&report.rt);
     }
-    Ok(())
+    match report.exit {
+        Some(e) if matches!(e.cause, ExitCause::Requested | ExitCause::Signal) => {
+            anyhow::ensure!(
+                e.motors_stopped,
+                "the motors refused the zero wheel command at exit"
+            );
+            Ok(())
+        }
+        Some(e) => anyhow::bail!("the real-time loop ended: {} ({})", e.cause, e.reason),
+        None => anyhow::bail!(
+            "the real-time loop ended without its safe state: {:?}",
+            report.end
+        ),
+    }
 }
 
 /// How [`run_node_rt`] runs.
-#[derive(Debug, Clone, Copy)]
 pub struct NodeRtOptions<'a> {
+    /// The team's plan: robot `node.index`'s slice of it is what runs (`Control` on the
+    /// real-time thread with its overrun policy and safe state, `Approach` and `Logic` on the
+    /// calling thread).
+    pub plan: &'a TeamPlan,
     /// Stop after this many releases (`None`: at SIGINT/SIGTERM or `stop` only).
     pub ticks: Option<u64>,
     /// Set it (from any thread) to stop the loop at its next release.
     pub stop: &'a AtomicBool,
+    /// Where the safe state records why the loop ended (readable even when `run_node_rt`
+    /// returns an error, a panic's included).
+    pub exit: &'a ExitRecord,
+    /// A fault injected before each release (`None` in service; tests of the exit paths).
+    pub fault: Option<FaultHook<'a>>,
 }
 
 /// The transport side of a robot node in the real-time loop.
@@ -654,62 +691,34 @@ pub struct NodeRtIo<'a> {
     pub assignments: Box<dyn Receiver>,
     /// The feasible set the assignments refer to.
     pub set: &'a FeasibleSet,
-    /// The approach MPC on its link to the node's controller, run by the calling thread at its
-    /// own period (`None`: the controller's own path follower drives Navigate).
+    /// The approach MPC on its link to the node's controller, run by the calling thread in the
+    /// plan's `Approach` slot (`None`: the controller's own path follower drives Navigate).
     pub approach: Option<ApproachTask>,
 }
 
 /// What [`run_node_rt`] measured.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct NodeRtReport {
     /// The loop's timing.
     pub rt: runtime::rt::RtReport,
+    /// How the loop's plan ended.
+    pub end: runtime::executor::PlanEnd,
+    /// What its safe state did.
+    pub exit: Option<LoopExit>,
     /// The bridge's traffic and drops.
     pub bridge: BridgeCounts,
     /// Tick events (mode changes, standstills) the logging queue had no room for.
     pub events_dropped: u64,
 }
 
-/// One release of a robot node's real-time loop, as [`run_node_rt`] runs it (public so that
-/// its allocation-freedom can be tested on a thread of the test's choosing).
-pub struct NodeRtBody<'a, H, C> {
-    /// The node.
-    pub node: &'a mut RobotNode<H>,
-    /// Assignments built by the side thread, taken every release.
-    pub assignments: &'a ArrayQueue<Assignment>,
-    /// Tick reports with a mode change or a standstill, for the side thread to log.
-    pub events: &'a ArrayQueue<control::robot::TickReport>,
-    /// Reports `events` had no room for.
-    pub events_dropped: &'a AtomicU64,
-    /// The node's clock.
-    pub clock: &'a C,
-    /// Stop after this many releases.
-    pub ticks: Option<u64>,
-    /// Stop when set.
-    pub stop: &'a AtomicBool,
-}
+/// Sets its flag when dropped while a panic unwinds.
+struct FlagOnPanic<'a>(&'a AtomicBool);
 
-impl<H: RobotHal, C: Clock> NodeRtBody<'_, H, C> {
-    /// The loop's timing to safety, queued assignments to the controller, one node tick;
-    /// `Break` at SIGINT/SIGTERM, `stop` or the tick budget.
-    pub fn tick(&mut self, tick: &runtime::rt::Tick) -> ControlFlow<()> {
-        if stop_requested()
-            || self.stop.load(Ordering::Relaxed)
-            || self.ticks.is_some_and(|t| tick.index >= t)
-        {
-            return ControlFlow::Break(());
+impl Drop for FlagOnPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.store(true, Ordering::SeqCst);
         }
-        self.node.ctrl.set_loop_timing(tick.loop_timing());
-        let now = self.clock.now();
-        while let Some(a) = self.assignments.pop() {
-            self.node.ctrl.assign(a);
-        }
-        let rep = self.node.tick(now);
-        if (rep.transition.is_some() || rep.standstill.is_some()) && self.events.push(rep).is_err()
-        {
-            self.events_dropped.fetch_add(1, Ordering::Relaxed);
-        }
-        ControlFlow::Continue(())
     }
 }
 
@@ -727,13 +736,17 @@ const SIDE_QUEUE: usize = 32;
 /// The calling thread hands assignments over and logs events this often.
 const SIDE_PERIOD: Duration = Duration::from_millis(5);
 
-/// The hard real-time loop of a robot node, allocation-free: at each release of `rt` (stopping
-/// at SIGINT/SIGTERM, when `opts.stop` is set, or after `opts.ticks` releases) the loop's timing
-/// goes to safety, queued assignments to the controller, and [`RobotNode::tick`] does the rest
-/// on the bridge's queues; mode changes and standstills are queued for logging. Meanwhile
-/// `io.pump` serves the bridge on a thread of its own, and the calling thread builds the
-/// assignments, logs the events and runs `slow` every 100 ms (this robot's control logic replica,
-/// so it needs neither `Send` nor a hard deadline).
+/// The hard real-time loop of a robot node, allocation-free: robot `node.index`'s slice of
+/// `opts.plan`. Its `Control` task ([`add_robot_task`]) runs on the real-time driver with the
+/// plan's overrun policy: at each release the loop's timing goes to safety, queued assignments
+/// to the controller, and [`RobotNode::tick`] does the rest on the bridge's queues; mode
+/// changes and standstills are queued for logging. However the loop ends — `opts.stop`, the
+/// tick budget, SIGINT/SIGTERM, a task error, the overrun limit, a panic of the loop's thread
+/// or of the threads below — its safe state zeroes the wheels, sends the robot's standstill
+/// and records the exit in `opts.exit`. Meanwhile `io.pump` serves the bridge on a thread of
+/// its own, and the calling thread builds the assignments, logs the events and runs the
+/// plan's `Approach` (`io.approach`) and `Logic` (`slow`: this robot's control logic replica,
+/// so it needs neither `Send` nor a hard deadline) tasks.
 pub fn run_node_rt<H>(
     node: &mut RobotNode<H>,
     io: NodeRtIo<'_>,
@@ -745,8 +758,14 @@ pub fn run_node_rt<H>(
 where
     H: RobotHal + Send,
 {
-    let rt = runtime::rt::RtLoop::new(rt)?;
-    let NodeRtOptions { ticks, stop } = opts;
+    let driver = runtime::rt::RtDriver::new(rt)?;
+    let NodeRtOptions {
+        plan,
+        ticks,
+        stop,
+        exit,
+        mut fault,
+    } = opts;
     let NodeRtIo {
         pump,
         mut assignments,
@@ -754,19 +773,23 @@ where
         approach,
     } = io;
     let index = node.index;
+    let control = *plan
+        .spec(Role::Control(index))
+        .ok_or_else(|| anyhow::anyhow!("the team plan has no robot {index}"))?;
     let mut inbox = AssignmentInbox::new(index);
     let to_loop = ArrayQueue::<Assignment>::new(SIDE_QUEUE);
     let events = ArrayQueue::<control::robot::TickReport>::new(SIDE_QUEUE);
     let events_dropped = AtomicU64::new(0);
     let done = AtomicBool::new(false);
     let pump_stop = AtomicBool::new(false);
+    let threads = ThreadWatch::default();
     let log_events = || {
         while let Some(rep) = events.pop() {
             log_report(index, &rep);
         }
     };
-    // The calling thread's plan: the side work (assignments in, events out) and the slow
-    // task (the logic's slot of the team plan), both background, until the loop ends.
+    // The calling thread's plan: the side work (assignments in, events out) and the robot's
+    // background slots of the team plan, until the loop ends.
     let mut side = Executor::new(clock.now());
     side.add("robot-side", SIDE_PERIOD, |now: hal::Time| {
         inbox.drain(assignments.as_mut(), set, now, |a| {
@@ -777,26 +800,41 @@ where
         log_events();
     })
     .map_err(|e| anyhow::anyhow!("{e}"))?;
-    if let Some(mut task) = approach {
-        side.add(
-            runtime::plan::Role::Approach(index).name(),
-            task.period(),
-            move |now: hal::Time| {
-                // An idle or skipped solve is no fault (the fallback path follower drives).
-                let _ = task.run(now);
-            },
-        )
+    let mut approach = approach;
+    let mut slow = Some(slow);
+    for spec in plan.slice(Process::Robot(index)) {
+        let id = match spec.role {
+            Role::Approach(_) => {
+                let Some(mut task) = approach.take() else {
+                    continue;
+                };
+                side.add_with_offset(
+                    spec.role.name(),
+                    spec.period,
+                    spec.offset,
+                    move |now: hal::Time| {
+                        // An idle or skipped solve is no fault (the fallback path follower
+                        // drives).
+                        let _ = task.run(now);
+                    },
+                )
+            }
+            Role::Logic(_) => {
+                let Some(slow) = slow.take() else { continue };
+                side.add_with_offset(spec.role.name(), spec.period, spec.offset, slow)
+            }
+            Role::Control(_) | Role::Negotiation(_) | Role::Planning(_) => continue,
+        }
         .map_err(|e| anyhow::anyhow!("{e}"))?;
+        side.set_overrun_policy(id, spec.policy);
     }
-    side.add_with_offset(
-        runtime::plan::Role::Logic(index).name(),
-        runtime::plan::LOGIC_PERIOD,
-        runtime::plan::LOGIC_OFFSET,
-        |now: hal::Time| slow(now),
-    )
-    .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let (rt_result, bridge) = std::thread::scope(|s| {
+    anyhow::ensure!(
+        approach.is_none(),
+        "an approach MPC was given but the team plan has no approach task for robot {index}"
+    );
+    let (rt_result, bridge, side_result) = std::thread::scope(|s| {
         let pump_thread = s.spawn(|| {
+            let _watch = FlagOnPanic(&threads.pump);
             let pump = pump;
             pump.run(&pump_stop, Duration::from_millis(1));
             pump.counts()
@@ -804,7 +842,7 @@ where
         let rt_thread = s.spawn(|| {
             // Set however the loop ends, a panic included, so the threads below stop.
             let _done = SetOnDrop(&done);
-            let mut body = NodeRtBody {
+            let body = NodeRtBody {
                 node: &mut *node,
                 assignments: &to_loop,
                 events: &events,
@@ -813,29 +851,54 @@ where
                 ticks,
                 stop,
             };
-            rt.run(|tick| body.tick(&tick))
+            let io = RobotTaskIo {
+                exit,
+                threads: &threads,
+                // Reborrowed for the plan's lifetime.
+                fault: match fault.as_mut() {
+                    Some(f) => Some(&mut **f),
+                    None => None,
+                },
+            };
+            driver.run(
+                move |plan| add_robot_task(plan, &control, body, io),
+                // Every end is the task's own (it knows the cause) or the overrun limit's.
+                |_| false,
+            )
         });
         let _pump_stop = SetOnDrop(&pump_stop);
-        side.run_realtime(
-            &clock,
-            &mut ThreadSleeper {
-                spin: Duration::ZERO,
-            },
-            |_| done.load(Ordering::SeqCst),
-        );
+        // A panic of the side work stops the loop (in its safe state) before it is passed on.
+        let side_result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let _watch = FlagOnPanic(&threads.side);
+            side.run_realtime(
+                &clock,
+                &mut ThreadSleeper {
+                    spin: Duration::ZERO,
+                },
+                |_| done.load(Ordering::SeqCst),
+            );
+        }));
         drop(side);
         let rt_result = rt_thread.join();
         log_events();
         // The loop's last statuses and standstills still go out.
         drop(_pump_stop);
         let bridge = pump_thread.join();
-        (rt_result, bridge)
+        (rt_result, bridge, side_result)
     });
-    let rt_report =
+    if let Some(e) = exit.get() {
+        tracing::info!(robot = index, cause = %e.cause, reason = %e.reason, "robot loop exit recorded");
+    }
+    if side_result.is_err() {
+        anyhow::bail!("the robot's side thread (assignments, approach MPC, logic) panicked");
+    }
+    let rt_run =
         rt_result.map_err(|_| anyhow::anyhow!("the real-time loop's thread panicked"))??;
     let bridge = bridge.map_err(|_| anyhow::anyhow!("the bridge's pump thread panicked"))?;
     Ok(NodeRtReport {
-        rt: rt_report,
+        rt: rt_run.report,
+        end: rt_run.end,
+        exit: exit.get().copied(),
         bridge,
         events_dropped: events_dropped.load(Ordering::Relaxed),
     })

@@ -84,6 +84,7 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
     let f = target.generator() * 2.0;
 
     let stop = AtomicBool::new(false);
+    let exit = robot::ExitRecord::new();
     let mut best_mode = Mode::Navigate.code();
     let mut statuses = 0u64;
     let seconds = 20.0;
@@ -134,8 +135,11 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
             },
             robot_rt.clone(),
             NodeRtOptions {
+                plan: &runtime::plan::TeamPlan::new(1, std::time::Duration::from_millis(500), None),
                 ticks: Some((seconds * 100.0) as u64),
                 stop: &stop,
+                exit: &exit,
+                fault: None,
             },
             clock,
             &mut slow,
@@ -145,8 +149,15 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
         report.unwrap()
     });
     let NodeRtReport {
-        rt: report, bridge, ..
+        rt: report,
+        bridge,
+        exit: loop_exit,
+        ..
     } = report;
+    // It stopped on request, in its safe state.
+    let loop_exit = loop_exit.expect("the safe state ran");
+    assert_eq!(loop_exit.cause, robot::ExitCause::Requested);
+    assert!(loop_exit.motors_stopped);
     assert!(report.ticks > 10, "{report}");
     assert!(bridge.published > 10 && bridge.received > 0, "{bridge:?}");
     assert_eq!(

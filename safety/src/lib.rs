@@ -18,5 +18,7 @@ pub use config::{LOAD_CELL_STUCK_AFTER_S, SafetyConfig, SafetyConfigError, Works
 pub use latch::StandstillLatch;
 pub use monitor::{LoadCellHealth, LoopTiming, SafetyInputs, SafetyMonitor, Stamp};
 pub use progress::{NoProgress, ProgressWatch, ProgressWatchError};
-pub use reason::{Body, ExternalSource, LoadCellFaultKind, StandstillEvent, StandstillReason};
+pub use reason::{
+    Body, ExternalSource, LoadCellFaultKind, LoopFailure, StandstillEvent, StandstillReason,
+};
 pub use workspace::Workspace;

@@ -50,6 +50,17 @@ pub enum ExternalSource {
     Motors,
 }
 
+/// How the robot's real-time loop failed (its safe state's reason when neither safety nor the
+/// operator stopped it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum LoopFailure {
+    /// A task of the loop's plan returned an error.
+    TaskError,
+    /// A thread of the robot's loop (the loop itself, its side thread, its bridge pump)
+    /// panicked.
+    Panic,
+}
+
 /// The reason of a latched standstill.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum StandstillReason {
@@ -117,6 +128,11 @@ pub enum StandstillReason {
     },
     /// Requested from outside.
     External(ExternalSource),
+    /// The robot's real-time loop ended on a failure of its own.
+    LoopFailed {
+        /// What failed.
+        failure: LoopFailure,
+    },
 }
 
 impl StandstillReason {
@@ -134,6 +150,7 @@ impl StandstillReason {
             Self::TooFewRobots { .. } => "TooFewRobots",
             Self::PathObstructed { .. } => "PathObstructed",
             Self::External(_) => "External",
+            Self::LoopFailed { .. } => "LoopFailed",
         }
     }
 }
@@ -179,6 +196,7 @@ impl std::fmt::Display for StandstillReason {
                 100.0 * progress
             ),
             Self::External(src) => write!(f, "external standstill ({src:?})"),
+            Self::LoopFailed { failure } => write!(f, "real-time loop failed ({failure:?})"),
         }
     }
 }

@@ -195,23 +195,7 @@ impl<H: RobotHal> RobotNode<H> {
         let m = crate::team::standing_teammates(self.index, &self.team, &mut standing);
         self.ctrl.set_standing_teammates(&standing[..m]);
         let report = self.ctrl.tick(&mut self.hal);
-        let st = *self.ctrl.status();
-        let pose = st.pose.map_or([f64::NAN; 3], |p| [p.x, p.y, p.theta]);
-        let msg = RobotStatusMsg {
-            robot: self.index as u32,
-            stamp: now.as_secs_f64(),
-            mode: st.mode.code(),
-            formation: st.formation_id.unwrap_or(0),
-            in_contact: st.in_contact,
-            near_target: st.near_target,
-            f_des: st.f_des,
-            f_meas: st.f_meas,
-            pose,
-            lateral_error: st.lateral_error,
-            orientation_error: st.orientation_error,
-            allocation_infeasible: st.allocation_infeasible,
-            standstill: st.standstill.map_or("", |r| r.name()).into(),
-        };
+        let msg = self.status_msg(now);
         // A failed publish only loses one status; the next tick sends a fresh one.
         let _ = self
             .bus
@@ -229,6 +213,54 @@ impl<H: RobotHal> RobotNode<H> {
             );
         }
         report
+    }
+
+    /// The controller's status as the team hears it, stamped `now`.
+    fn status_msg(&self, now: Time) -> RobotStatusMsg {
+        let st = *self.ctrl.status();
+        let pose = st.pose.map_or([f64::NAN; 3], |p| [p.x, p.y, p.theta]);
+        RobotStatusMsg {
+            robot: self.index as u32,
+            stamp: now.as_secs_f64(),
+            mode: st.mode.code(),
+            formation: st.formation_id.unwrap_or(0),
+            in_contact: st.in_contact,
+            near_target: st.near_target,
+            f_des: st.f_des,
+            f_meas: st.f_meas,
+            pose,
+            lateral_error: st.lateral_error,
+            orientation_error: st.orientation_error,
+            allocation_infeasible: st.allocation_infeasible,
+            standstill: st.standstill.map_or("", |r| r.name()).into(),
+        }
+    }
+
+    /// The robot's safe state when its loop ends (docs/runtime.md, "Ways out of the hardware
+    /// loop"): the wheels are commanded to zero first, then `reason` is latched and one last
+    /// status — mode standstill, `reason`'s name — goes to the team. The robot then falls
+    /// silent, so its teammates drop it from their view after the peer timeout and re-form
+    /// without it, as for any lost robot; it does not announce on `STANDSTILL`, which would stop
+    /// the whole team. Touches nothing but the HAL, the latch and the bus, so that it can run
+    /// while a panic unwinds. Idempotent but for the status it re-sends. Returns the motors'
+    /// error, if the zero command could not be sent.
+    pub fn enter_safe_state(
+        &mut self,
+        reason: StandstillReason,
+        now: Time,
+    ) -> Result<(), hal::HalError> {
+        let stopped = hal::Motors::stop(&mut self.hal);
+        self.ctrl.trip_standstill(reason, now);
+        let mut msg = self.status_msg(now);
+        msg.mode = control::robot::Mode::Standstill.code();
+        // A standstill latched before (safety's own) keeps its reason in the status.
+        if msg.standstill.is_empty() {
+            msg.standstill = reason.name().into();
+        }
+        let _ = self
+            .bus
+            .publish(channels::STATUS, Message::RobotStatus(msg));
+        stopped
     }
 }
 
