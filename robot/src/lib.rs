@@ -201,7 +201,15 @@ struct Setup {
 }
 
 impl Setup {
-    fn new(args: &ProcessArgs, index: usize, min_load_cell_age_s: f64) -> Result<Self> {
+    /// Robot `index` of the scenario; `simulated` picks its configuration: the simulated
+    /// robot's (`[sim]`'s geometry) for `--hal lcm-sim`, the deployed robot's own
+    /// (`[robot.mecanum]` as written) on hardware, with a warning where the two differ.
+    fn new(
+        args: &ProcessArgs,
+        index: usize,
+        min_load_cell_age_s: f64,
+        simulated: bool,
+    ) -> Result<Self> {
         let s = args.scenario()?;
         let object = s.object()?;
         let set = s.feasible_set()?;
@@ -210,7 +218,17 @@ impl Setup {
             index < n,
             "robot index {index} but the scenario has {n} robots"
         );
-        let mut cfg = s.robot_config_for_sim()?;
+        let mut cfg = if simulated {
+            s.robot_config_for_sim()?
+        } else {
+            for m in s.model_mismatches()? {
+                tracing::warn!(
+                    robot = index,
+                    "{m}: this robot drives by [robot.mecanum], simulations of the scenario by [sim]"
+                );
+            }
+            s.robot_config_deployed()?
+        };
         cfg.safety.load_cell_max_age_s = cfg.safety.load_cell_max_age_s.max(min_load_cell_age_s);
         let ctrl = RobotController::new(
             index as u32,
@@ -361,7 +379,7 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
     // The simulated load cell is a network hop away (world process → robot process); a busy
     // machine delays a packet by tens of ms now and then, which a load cell on the robot's own
     // bus never is. Its staleness limit covers that hop.
-    let setup = Setup::new(args, index, LCM_LOAD_CELL_MAX_AGE_S)?;
+    let setup = Setup::new(args, index, LCM_LOAD_CELL_MAX_AGE_S, true)?;
     let n = setup.n;
     let plan = setup.team_plan();
     let clock = MonotonicClock::new();
@@ -457,7 +475,7 @@ fn run_hardware(args: &ProcessArgs, index: usize, hw: &HwArgs) -> Result<()> {
     } else {
         None
     };
-    let setup = Setup::new(args, index, 0.0)?;
+    let setup = Setup::new(args, index, 0.0, false)?;
     let clock = MonotonicClock::new();
     let stamp = move || clock.now().as_secs_f64();
     let bus = SharedBus(Arc::new(Mutex::new(args.open(robot_id(index), stamp)?)));

@@ -25,5 +25,5 @@ pub use faults::{FaultPlan, FaultSpec, LossTime, RobotLoss};
 pub use object::{ObjectSpec, ShapeSpec};
 pub use path::PathSpec;
 pub use robots::RobotsSpec;
-pub use schema::{Lab, Scenario};
+pub use schema::{Lab, ModelMismatch, Scenario};
 pub use validate::MIN_ORGANIZER_PERIOD;

@@ -55,6 +55,30 @@ impl Lab {
     }
 }
 
+/// A value of the robot's own configuration that differs from the simulator's model of it
+/// ([`Scenario::model_mismatches`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelMismatch {
+    /// The field of `[robot.mecanum]`.
+    pub robot_field: &'static str,
+    /// Its value.
+    pub robot: f64,
+    /// The field of `[sim]` that models it.
+    pub sim_field: &'static str,
+    /// Its value.
+    pub sim: f64,
+}
+
+impl std::fmt::Display for ModelMismatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "[robot.mecanum] {} = {} but [sim] {} = {}",
+            self.robot_field, self.robot, self.sim_field, self.sim
+        )
+    }
+}
+
 /// A whole scenario file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -88,8 +112,10 @@ pub struct Scenario {
     /// (see `organization::registry`).
     #[serde(default)]
     pub organization: organization::OrganizationConfig,
-    /// Onboard runtime of every robot (modes, hybrid controller, QP, filters, safety). The
-    /// Mecanum geometry is taken from `[sim]` in simulation, so model and plant agree.
+    /// Onboard runtime of every robot (modes, hybrid controller, QP, filters, safety, its
+    /// `[robot.mecanum]` geometry and limits). A robot on hardware runs it as written
+    /// ([`Scenario::robot_config_deployed`]); a simulated robot takes the Mecanum geometry
+    /// from `[sim]` ([`Scenario::robot_config_for_sim`]), so its model and its plant agree.
     #[serde(default)]
     pub robot: control::robot::RobotConfig,
     /// Simulator parameters. `mu`, the areal density and the robot dimensions are taken from
@@ -200,14 +226,13 @@ impl Scenario {
         Ok(p)
     }
 
-    /// The robots' onboard configuration with the Mecanum geometry of the simulated robots.
-    pub fn robot_config_for_sim(&self) -> Result<control::robot::RobotConfig, ScenarioError> {
-        let p = self.sim_params()?;
+    /// The robots' onboard configuration as deployed on a robot (`cotransport-robot --hal
+    /// can|rpi`): `[robot]` as written — its `[robot.mecanum]` geometry and limits included —
+    /// with the scenario's lab as the safety's workspace and its path-error limit. Where it
+    /// differs from what `[sim]` models, [`Scenario::model_mismatches`] says so (`cotransport
+    /// check` prints it).
+    pub fn robot_config_deployed(&self) -> Result<control::robot::RobotConfig, ScenarioError> {
         let mut c = self.robot.clone();
-        c.mecanum.wheel_radius = p.wheel_radius_m;
-        c.mecanum.lx = p.half_wheelbase_m;
-        c.mecanum.ly = p.half_track_m;
-        c.mecanum.max_wheel_speed = p.wheel_speed_max_rad_s;
         c.safety.workspace.x_min_m = self.lab.min[0];
         c.safety.workspace.y_min_m = self.lab.min[1];
         c.safety.workspace.x_max_m = self.lab.max[0];
@@ -218,7 +243,62 @@ impl Scenario {
         c.safety
             .load_cell_stuck_after_s
             .get_or_insert(safety::LOAD_CELL_STUCK_AFTER_S);
+        c.mecanum
+            .validate()
+            .map_err(|e| ScenarioError::invalid("robot.mecanum", e.to_string()))?;
         Ok(c)
+    }
+
+    /// The onboard configuration of a simulated robot: [`Scenario::robot_config_deployed`]
+    /// with the Mecanum geometry and wheel-speed limit of the robot `[sim]` models, so that the
+    /// simulated robot's controller knows its plant (a robot on hardware knows only its own
+    /// `[robot.mecanum]`).
+    pub fn robot_config_for_sim(&self) -> Result<control::robot::RobotConfig, ScenarioError> {
+        let p = self.sim_params()?;
+        let mut c = self.robot_config_deployed()?;
+        c.mecanum.wheel_radius = p.wheel_radius_m;
+        c.mecanum.lx = p.half_wheelbase_m;
+        c.mecanum.ly = p.half_track_m;
+        c.mecanum.max_wheel_speed = p.wheel_speed_max_rad_s;
+        Ok(c)
+    }
+
+    /// Where the robot's own configuration (`[robot.mecanum]`) differs from the robot `[sim]`
+    /// models: a robot on hardware drives by the former, the simulator by the latter, so a
+    /// simulation of this scenario is not a simulation of the deployed robot there. Empty when
+    /// they agree (to 1e-9, relative).
+    pub fn model_mismatches(&self) -> Result<Vec<ModelMismatch>, ScenarioError> {
+        let p = self.sim_params()?;
+        let m = &self.robot.mecanum;
+        let pairs = [
+            (
+                "wheel_radius",
+                m.wheel_radius,
+                "wheel_radius_m",
+                p.wheel_radius_m,
+            ),
+            ("lx", m.lx, "half_wheelbase_m", p.half_wheelbase_m),
+            ("ly", m.ly, "half_track_m", p.half_track_m),
+            (
+                "max_wheel_speed",
+                m.max_wheel_speed,
+                "wheel_speed_max_rad_s",
+                p.wheel_speed_max_rad_s,
+            ),
+        ];
+        Ok(pairs
+            .into_iter()
+            .filter(|(_, robot, _, sim)| {
+                // NaN never passes as agreement.
+                !((robot - sim).abs() <= 1e-9 * robot.abs().max(sim.abs()))
+            })
+            .map(|(robot_field, robot, sim_field, sim)| ModelMismatch {
+                robot_field,
+                robot,
+                sim_field,
+                sim,
+            })
+            .collect())
     }
 
     /// The scenario's `[[faults]]`, typed for the layers that inject them: `sensors` for

@@ -30,5 +30,17 @@ pub fn check(arg: &str) -> Result<()> {
         translational_length(&path),
         total_rotation(&path).to_degrees()
     );
+    // Not an error: a simulation study may model another robot on purpose. But a robot on
+    // hardware drives by `[robot.mecanum]` and every simulated run by `[sim]`.
+    let mismatches = s.model_mismatches()?;
+    if !mismatches.is_empty() {
+        println!(
+            "  warning: the robot's own configuration differs from the robot [sim] models \
+             (hardware drives by [robot.mecanum], simulation by [sim]):"
+        );
+        for m in mismatches {
+            println!("    {m}");
+        }
+    }
     Ok(())
 }
