@@ -289,8 +289,9 @@ impl Scenario {
         Ok(pairs
             .into_iter()
             .filter(|(_, robot, _, sim)| {
+                let agree = (robot - sim).abs() <= 1e-9 * robot.abs().max(sim.abs());
                 // NaN never passes as agreement.
-                !((robot - sim).abs() <= 1e-9 * robot.abs().max(sim.abs()))
+                !agree
             })
             .map(|(robot_field, robot, sim_field, sim)| ModelMismatch {
                 robot_field,
