@@ -38,8 +38,9 @@ pub enum ExitCause {
         /// Which: the loop's own, or the side thread or the bridge pump the loop saw die.
         thread: &'static str,
     },
-    /// The plan was dropped without ending (its driver failed between runs).
-    Dropped,
+    /// The plan was ended by its driver (`Executor::stop`), or dropped without ending (its
+    /// driver failed between runs): neither this task nor its overrun limit ended it.
+    Driver,
 }
 
 impl std::fmt::Display for ExitCause {
@@ -52,7 +53,7 @@ impl std::fmt::Display for ExitCause {
                 write!(f, "overrun limit ({consecutive} overruns in a row)")
             }
             Self::Panic { thread } => write!(f, "panic in {thread}"),
-            Self::Dropped => f.write_str("plan dropped"),
+            Self::Driver => f.write_str("plan ended by its driver"),
         }
     }
 }
@@ -181,8 +182,8 @@ impl<H: RobotHal, C: Clock> RobotRtTask<'_, H, C> {
     }
 
     /// Zeroes the wheels first, then records and logs why (once). `fallback` is the cause
-    /// when the task did not see one itself: a panic unwinding, or (`Dropped`) an end the
-    /// executor decided — the overrun limit, when the runs in a row say so.
+    /// when the task did not see one itself: a panic unwinding, or (`Driver`) an end the
+    /// executor or its driver decided — the overrun limit, when the runs in a row say so.
     fn enter_safe_state(&mut self, fallback: ExitCause) {
         if self.safe {
             return;
@@ -196,9 +197,7 @@ impl<H: RobotHal, C: Clock> RobotRtTask<'_, H, C> {
                 lateness_s: s.last_lateness.as_secs_f64(),
             };
             match self.limit {
-                Some(limit)
-                    if s.consecutive_overruns >= limit && fallback == ExitCause::Dropped =>
-                {
+                Some(limit) if s.consecutive_overruns >= limit && fallback == ExitCause::Driver => {
                     (
                         ExitCause::OverrunLimit {
                             consecutive: s.consecutive_overruns,
@@ -248,7 +247,7 @@ fn reason_of(cause: ExitCause) -> StandstillReason {
             consecutive,
             lateness_s: f64::NAN,
         },
-        ExitCause::TaskError | ExitCause::Dropped => StandstillReason::LoopFailed {
+        ExitCause::TaskError | ExitCause::Driver => StandstillReason::LoopFailed {
             failure: LoopFailure::TaskError,
         },
         ExitCause::Panic { .. } => StandstillReason::LoopFailed {
@@ -294,7 +293,7 @@ impl<H: RobotHal, C: Clock> Task for RobotRtTask<'_, H, C> {
 
     fn safe_state(&mut self) {
         // An end the task did not see itself is the executor's: the overrun limit.
-        self.enter_safe_state(ExitCause::Dropped);
+        self.enter_safe_state(ExitCause::Driver);
     }
 }
 
@@ -305,7 +304,7 @@ impl<H: RobotHal, C: Clock> Drop for RobotRtTask<'_, H, C> {
                 thread: "the real-time loop",
             });
         } else {
-            self.enter_safe_state(ExitCause::Dropped);
+            self.enter_safe_state(ExitCause::Driver);
         }
     }
 }

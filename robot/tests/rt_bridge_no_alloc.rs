@@ -1,4 +1,5 @@
-//! The hardware robot's real-time release ([`NodeRtBody`], what `run_node_rt` runs) allocates
+//! The hardware robot's real-time release ([`NodeRtBody`] in the team plan's `Control(0)` task
+//! as `robot::add_robot_task` registers it, what `run_node_rt` runs on the driver) allocates
 //! nothing with its traffic going through the bridge: team statuses and the desired wrench in,
 //! its status out, an assignment handed over mid-way — while the bridge's pump forwards on its
 //! own thread (and allocates there, which is its job). Counted with a global allocator that
@@ -12,11 +13,12 @@ use control::robot::{Assignment, RobotConfig, RobotController, TickReport};
 use crossbeam::queue::ArrayQueue;
 use geometry::{Polygon, Vec2};
 use hal::Clock;
-use robot::NodeRtBody;
+use robot::{ExitCause, ExitRecord, NodeRtBody, RobotTaskIo, ThreadWatch, add_robot_task};
 use runtime::channels;
 use runtime::channels::{LOGIC_ID, robot_node_id};
+use runtime::executor::Executor;
 use runtime::nodes::robot::{PeerOptions, RobotNode};
-use runtime::rt::Tick;
+use runtime::plan::{Role, TeamPlan};
 use runtime::rt::bench::{OBJECT, ROBOT, object_path, one_frame_per_tick};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
@@ -80,12 +82,14 @@ fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
     let events_dropped = AtomicU64::new(0);
     let stop = AtomicBool::new(false);
     let pump_stop = AtomicBool::new(false);
+    let exit = ExitRecord::new();
+    let threads = ThreadWatch::default();
     let (counted, statuses) = std::thread::scope(|s| {
         s.spawn(|| {
             let pump = pump;
             pump.run(&pump_stop, Duration::from_millis(1));
         });
-        let mut body = NodeRtBody {
+        let body = NodeRtBody {
             node: &mut node,
             assignments: &assignments,
             events: &events,
@@ -94,6 +98,21 @@ fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
             ticks: None,
             stop: &stop,
         };
+        // The release as the real-time driver runs it: the team plan's Control(0) task with
+        // its overrun policy and safe state (robot::add_robot_task), one release per step.
+        let team = TeamPlan::new(3, Duration::from_millis(500), None);
+        let mut plan = Executor::new(clock.now() + Duration::from_millis(10));
+        add_robot_task(
+            &mut plan,
+            team.spec(Role::Control(0)).unwrap(),
+            body,
+            RobotTaskIo {
+                exit: &exit,
+                threads: &threads,
+                fault: None,
+            },
+        )
+        .unwrap();
         let mut statuses = 0;
         let mut counted = 0;
         for k in 0..400u64 {
@@ -124,26 +143,21 @@ fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
             net.advance(0.01);
             // Give the pump its turn, as the loop's period would.
             std::thread::sleep(Duration::from_millis(2));
-            let tick = Tick {
-                index: k,
-                deadline_ns: 0,
-                lateness_ns: 0,
-                overruns: 0,
-                consecutive_overruns: 0,
-            };
             // Warm-up first: the first publish on a channel keeps its name.
             let measure = k >= 50;
             if measure {
                 testalloc::start();
             }
-            let flow = body.tick(&tick);
+            let runs = plan.step_until(clock.now());
             if measure {
                 counted += testalloc::stop();
             }
-            assert!(flow.is_continue());
+            assert_eq!(runs.unwrap(), 1, "one release per period");
             statuses += rx_status.drain().len();
         }
         pump_stop.store(true, Ordering::SeqCst);
+        // Its end runs the safe state (outside the counted window: logging it allocates).
+        plan.stop(clock.now());
         (counted, statuses)
     });
     assert_eq!(counted, 0, "allocations in 350 releases");
@@ -159,4 +173,7 @@ fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
     );
     assert_eq!(st.standstill, None, "the robot stayed out of standstill");
     assert_eq!(events_dropped.load(Ordering::Relaxed), 0);
+    // The plan's end was the safe state's: wheels zeroed.
+    assert!(mock.motors.is_stopped());
+    assert_eq!(exit.get().map(|e| e.cause), Some(ExitCause::Driver));
 }
