@@ -7,10 +7,12 @@
 //! Its hardware ([`HalKind`]): `lcm-sim` (default), a simulated robot in the world process over
 //! LCM ([`runtime::lcm::LcmRobotHal`]), its tick a task of the executor on the monotonic
 //! clock; or real hardware, `can` (motors and load cell over SocketCAN, [`hal::can::CanNode`]) or
-//! `rpi` (the Raspberry Pi backend, [`hal::rpi`]), ticked by the real-time driver
-//! [`runtime::rt::RtLoop`] at 100 Hz,
-//! tracking from motion capture over LCM ([`LcmRobotTracking`]) or, against the HIL rig, from
-//! its CAN pose frames.
+//! `rpi` (the Raspberry Pi backend, [`hal::rpi`]), its tick the plan's `Control` task on the
+//! real-time driver [`runtime::rt::RtDriver`] with the plan's overrun policy and the robot's safe
+//! state on every way out ([`run_node_rt`], [`add_robot_task`]; docs/runtime.md), tracking from
+//! motion capture over LCM ([`LcmRobotTracking`]) or, against the HIL rig, from its CAN pose
+//! frames. On hardware the robot drives by its own `[robot.mecanum]`
+//! ([`scenario::Scenario::robot_config_deployed`]), a simulated one by `[sim]`'s.
 
 #![cfg(feature = "lcm")]
 #![warn(missing_docs)]

@@ -824,6 +824,77 @@ fn can_lost_drive_zeroes_the_wheels_within_one_period_of_the_feedback_timeout() 
     );
 }
 
+#[test]
+fn can_lost_tracking_zeroes_the_wheels_within_one_period_of_the_limit() {
+    let mut case = can_case();
+    // Motion capture loses the robot from 3 s on (its pose frames on the bus go empty).
+    let from = Time::from_secs_f64(3.0);
+    sim::hal_backend::lock(case.sleeper.rig.world())
+        .set_sensor_faults(sim::faults::SensorFaults {
+            tracking_dropouts: vec![sim::faults::TrackingDropout {
+                window: sim::faults::TimeWindow::from_secs(3.0, 100.0),
+                bodies: sim::faults::TrackedBodies::All,
+            }],
+            load_cell_faults: vec![],
+        })
+        .unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let script = {
+        let (clock, stop) = (case.clock.clone(), stop.clone());
+        Script {
+            fault: Fault::Requested,
+            at: u64::MAX,
+            clock: case.clock.clone(),
+            stop: stop.clone(),
+            struck: Arc::new(Mutex::new(None)),
+            feed: Box::new(move |_| {
+                if clock.now() >= Time::from_secs_f64(5.0) {
+                    stop.store(true, Ordering::SeqCst);
+                }
+            }),
+        }
+    };
+    let exit = ExitRecord::new();
+    let clock = case.clock.clone();
+    let (_, reports) = run_task_events(
+        &mut case.rig.node,
+        &clock,
+        &mut case.sleeper,
+        script,
+        &stop,
+        &exit,
+    );
+    let latched = reports
+        .iter()
+        .find_map(|r| r.standstill)
+        .expect("a standstill latched after the tracking went");
+    assert!(
+        matches!(latched.reason, StandstillReason::TrackingStale { .. }),
+        "{}",
+        latched.reason
+    );
+    // The last frame with poses was captured before 3 s (and reached the robot up to the
+    // tracking's latency later): the limit runs from its capture.
+    let limit = scenario::builtin::builtin(scenario::builtin::DEFAULT)
+        .unwrap()
+        .robot_config_for_sim()
+        .unwrap()
+        .safety
+        .tracking_max_age_s;
+    assert!(
+        latched.at > from + Duration::from_secs_f64(limit * 0.5)
+            && latched.at.as_nanos() <= from.as_nanos() + (limit * 1e9) as u64 + PERIOD_NS,
+        "latched at {:?} (limit {limit} s from {from:?})",
+        latched.at
+    );
+    // The controller commands zero in the tick it latches (hil-rig/tests/hw_faults.rs); the
+    // plant's wheels are zero at the end.
+    assert_eq!(plant_wheels(&case.sleeper.rig), [0.0; 4]);
+    assert_eq!(exit.get().unwrap().cause, ExitCause::Requested);
+    let (_, reason) = last_status_reason(case.rig.rx_status.as_mut()).unwrap();
+    assert_eq!(reason, "TrackingStale");
+}
+
 // ---------------------------------------------------------------------------------------------
 // On the real-time driver's own thread, on the wall clock (`run_node_rt`, as the robot binary
 // runs it): a panic there, and one on the side thread.
