@@ -32,5 +32,5 @@ pub use floor::{FloorSpec, ZoneSpec};
 pub use object::{ObjectSpec, PriorSpec, ShapeSpec};
 pub use path::PathSpec;
 pub use robots::RobotsSpec;
-pub use schema::{Lab, Scenario};
+pub use schema::{Lab, ModelMismatch, Scenario};
 pub use validate::MIN_ORGANIZER_PERIOD;
