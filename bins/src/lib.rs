@@ -4,6 +4,7 @@
 
 pub mod batch_summary;
 pub mod cli;
+pub mod interrupt;
 #[cfg(feature = "lcm")]
 pub mod lcm_run;
 pub mod report;

@@ -71,6 +71,19 @@ fn bad_options_are_refused_before_any_process_or_file() {
             vec!["--kill-robot", "4@1"],
             vec!["--kill-robot", "4 robots"],
         ),
+        // One rule with `[[faults]]`: a loss after the run's end would never happen.
+        (
+            vec!["--kill-robot", "0@1000", "--time-limit", "10"],
+            vec!["--kill-robot", "--time-limit", "never happen"],
+        ),
+        (
+            vec!["--kill-robot", "0@nan"],
+            vec!["--kill-robot", "finite"],
+        ),
+        (
+            vec!["--kill-robot=0@-1"],
+            vec!["--kill-robot", "≥ 0"],
+        ),
         (
             vec!["--prefix", long_prefix.as_str()],
             vec!["--prefix", "63"],

@@ -51,7 +51,9 @@ pub trait Registered: Organizer + Sized + 'static {
     const ABOUT: &'static str;
     /// Its section of `[organization]` (`serde(default, deny_unknown_fields)`, like every
     /// config).
-    type Config: DeserializeOwned + Default;
+    /// Serialized again, it shows what the parse kept of the section (a scenario's check that
+    /// no array of it was cut, `scenario::exact`).
+    type Config: DeserializeOwned + Serialize + Default;
     /// Checks the section's values (those not checked by parsing).
     fn validate(config: &Self::Config) -> Result<(), OrganizerError>;
     /// Builds the organizer from its section and the context.
@@ -66,6 +68,7 @@ pub struct Registration {
     name: &'static str,
     about: &'static str,
     check: fn(Option<&toml::Table>) -> Result<(), RegistryError>,
+    held: fn(&toml::Table) -> Result<toml::Table, RegistryError>,
     build: Builder,
 }
 
@@ -118,6 +121,7 @@ pub const fn register<T: Registered>() -> Registration {
         name: T::NAME,
         about: T::ABOUT,
         check: check_section::<T>,
+        held: held_section::<T>,
         build: build_boxed::<T>,
     }
 }
@@ -139,6 +143,22 @@ fn check_section<T: Registered>(section: Option<&toml::Table>) -> Result<(), Reg
         organizer: T::NAME,
         source,
     })
+}
+
+/// The section as its config holds it, serialized again.
+fn held_section<T: Registered>(section: &toml::Table) -> Result<toml::Table, RegistryError> {
+    let config = parse::<T>(Some(section))?;
+    match toml::Value::try_from(&config) {
+        Ok(toml::Value::Table(t)) => Ok(t),
+        Ok(_) => Err(RegistryError::Section {
+            organizer: T::NAME,
+            message: "the config does not serialize to a table".into(),
+        }),
+        Err(e) => Err(RegistryError::Section {
+            organizer: T::NAME,
+            message: e.to_string(),
+        }),
+    }
 }
 
 fn build_boxed<T: Registered>(
@@ -237,6 +257,30 @@ impl OrganizationConfig {
             (find(name)?.check)(Some(table))?;
         }
         Ok(())
+    }
+
+    /// The table as this config holds it, in the layout of `written` (the table it was read
+    /// from): the problem and every section parsed and serialized again, so that what the parse
+    /// dropped (an array cut to its field's length) shows as a difference.
+    pub fn held_in_layout_of(&self, written: &toml::Table) -> Result<toml::Table, RegistryError> {
+        let problem = toml::Value::try_from(&self.problem).map_err(|e| RegistryError::Section {
+            organizer: PROBLEM_KEY,
+            message: e.to_string(),
+        })?;
+        let mut held = toml::Table::new();
+        let untagged = written
+            .keys()
+            .all(|k| k == PROBLEM_KEY || find(k).is_err());
+        for (name, section) in &self.sections {
+            let t = (find(name)?.held)(section)?;
+            if untagged && name == UNTAGGED {
+                held.extend(t);
+            } else {
+                held.insert(name.clone(), toml::Value::Table(t));
+            }
+        }
+        held.insert(PROBLEM_KEY.to_string(), problem);
+        Ok(held)
     }
 
     /// Reads the table in either layout (see the module docs).

@@ -477,7 +477,8 @@ pub fn load_pins(path: Option<&std::path::Path>) -> Result<hal::rpi::RpiConfig> 
     };
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading the pin map --pins {}", path.display()))?;
-    let cfg: hal::rpi::RpiConfig = toml::from_str(&text)
+    // An array longer than its field (five PWM pins for four wheels) is refused, not cut.
+    let cfg: hal::rpi::RpiConfig = scenario::exact::from_toml_exact(&text)
         .with_context(|| format!("parsing the pin map --pins {}", path.display()))?;
     cfg.validate()
         .with_context(|| format!("the pin map --pins {}", path.display()))?;

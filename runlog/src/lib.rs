@@ -5,6 +5,7 @@
 
 #![warn(missing_docs)]
 
+pub mod consistency;
 pub mod metrics;
 pub mod recording;
 
@@ -75,7 +76,8 @@ impl RunHeader {
 pub struct RobotSample {
     /// True pose `[x, y, θ]` in the world (from the simulator, or tracking on hardware).
     pub pose: [f64; 3],
-    /// Mode code (`control::robot::Mode::code`).
+    /// Mode code (`control::robot::Mode::code`), or [`metrics::MODE_LOST`] once the robot is
+    /// lost.
     pub mode: u8,
     /// Desired contact force from the allocation QP, N (0 when not pushing).
     pub f_des: f64,
@@ -149,8 +151,11 @@ pub struct RunLog {
 
 /// Most robots a log may describe (the allocation's limit, `control::allocation::MAX_ROBOTS`).
 pub const MAX_LOG_ROBOTS: usize = control::allocation::MAX_ROBOTS;
-/// Most path poses or outline vertices a log may hold.
+/// Most path poses a log may hold.
 pub const MAX_LOG_POINTS: usize = 1 << 20;
+/// Most outline vertices a log may hold: the outline is checked for self-intersection, pair by
+/// pair of edges.
+pub const MAX_LOG_OUTLINE: usize = 4096;
 /// Shortest and longest sample period a log may have, s.
 pub const SAMPLE_PERIOD_RANGE_S: (f64, f64) = (1e-4, 10.0);
 
@@ -195,6 +200,31 @@ pub enum LogError {
         /// The previous sample's time, s.
         previous: f64,
     },
+    /// A sample holds a value no run records.
+    #[error("sample {index} (t = {t} s): {problem}")]
+    Sample {
+        /// Index of the sample.
+        index: usize,
+        /// Its time, s.
+        t: f64,
+        /// What is wrong.
+        problem: String,
+    },
+    /// An event is out of order, out of the run or about a robot the run does not have.
+    #[error("event {index} ({kind} at t = {t} s): {problem}")]
+    Event {
+        /// Index of the event.
+        index: usize,
+        /// Its kind.
+        kind: String,
+        /// Its time, s.
+        t: f64,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The outcome contradicts itself or the samples.
+    #[error("outcome: {0}")]
+    Outcome(String),
 }
 
 fn field(
@@ -260,11 +290,11 @@ impl RunHeader {
         if !self.path.iter().flatten().all(|v| v.is_finite()) {
             return Err(field("path", "a non-finite pose", "finite poses"));
         }
-        if self.object_shape.len() < 3 || self.object_shape.len() > MAX_LOG_POINTS {
+        if self.object_shape.len() < 3 || self.object_shape.len() > MAX_LOG_OUTLINE {
             return Err(field(
                 "object_shape",
                 self.object_shape.len(),
-                "3 ..= 2^20 vertices",
+                format!("3 ..= {MAX_LOG_OUTLINE} vertices"),
             ));
         }
         if !self.object_shape.iter().flatten().all(|v| v.is_finite()) {
@@ -274,13 +304,23 @@ impl RunHeader {
                 "finite vertices",
             ));
         }
+        // The scenario's rule for an outline: a simple polygon (no self-intersection, no
+        // repeated vertex, an area).
+        geometry::Polygon::new(
+            self.object_shape
+                .iter()
+                .map(|&[x, y]| geometry::Vec2::new(x, y))
+                .collect(),
+        )
+        .map_err(|e| field("object_shape", "the outline", format!("a simple polygon ({e})")))?;
         Ok(())
     }
 }
 
 impl RunLog {
-    /// Checks the header ([`RunHeader::validate`]) and the samples: one entry per robot of the
-    /// header, times finite and strictly increasing.
+    /// Checks the header ([`RunHeader::validate`]), the samples (one entry per robot of the
+    /// header, times finite and strictly increasing, known mode codes), the events and the
+    /// outcome ([`consistency`]).
     pub fn validate(&self) -> Result<(), LogError> {
         self.header.validate()?;
         let mut previous = f64::NEG_INFINITY;
@@ -302,7 +342,9 @@ impl RunLog {
             }
             previous = s.t;
         }
-        Ok(())
+        self.check_sample_values()?;
+        self.check_events()?;
+        self.check_outcome()
     }
 }
 

@@ -9,6 +9,13 @@ use thiserror::Error;
 /// only while a robot is in it, as the paper does ("while the hybrid controller is active").
 pub const MODE_PUSH: u8 = 4;
 
+/// Mode code of a robot that is lost: the run stopped it (a `robot-loss` fault, `launch
+/// --kill-robot`), or the recording stopped hearing its statuses
+/// ([`crate::recording::STATUS_SILENCE_S`]). No mode of `control::robot::Mode` has it. A lost
+/// robot's samples count for none of its figures (its push time stops at its loss), and the
+/// team's "every robot in Push" is every robot not lost.
+pub const MODE_LOST: u8 = u8::MAX;
+
 /// Width of the moving window the measured force is smoothed with before it is compared with the
 /// desired force (the paper's Fig. 6, black curves), s.
 pub const FORCE_AVERAGE_WINDOW_S: f64 = 0.25;
@@ -23,6 +30,7 @@ pub fn mode_name(code: u8) -> &'static str {
         4 => "push",
         5 => "reorganize",
         6 => "standstill",
+        MODE_LOST => "lost",
         _ => "unknown",
     }
 }
@@ -151,16 +159,13 @@ impl Metrics {
             .collect();
 
         let count_kind = |kind: &str| log.events.iter().filter(|e| e.kind == kind).count();
-        let all_push = log
-            .samples
-            .iter()
-            .position(|s| s.robots.iter().all(|r| r.mode == MODE_PUSH));
+        let all_push = log.samples.iter().position(team_pushing);
         let end_t = log.outcome.completion_time.unwrap_or(f64::INFINITY);
         let outside_push_share = all_push.map(|i| {
             let (mut all, mut outside) = (0usize, 0usize);
             for s in log.samples[i..].iter().filter(|s| s.t <= end_t) {
                 all += 1;
-                outside += usize::from(s.robots.iter().any(|r| r.mode != MODE_PUSH));
+                outside += usize::from(!team_pushing(s));
             }
             outside as f64 / all.max(1) as f64
         });
@@ -186,6 +191,12 @@ impl Metrics {
             robots,
         })
     }
+}
+
+/// Every robot that is not lost is in Push, and some robot is.
+fn team_pushing(s: &crate::Sample) -> bool {
+    let mut live = s.robots.iter().filter(|r| r.mode != MODE_LOST).peekable();
+    live.peek().is_some() && live.all(|r| r.mode == MODE_PUSH)
 }
 
 /// How a `mode` event's text ends when a robot lost contact (`control::robot::TransitionReason`'s

@@ -517,6 +517,8 @@ pub fn run_log_from_events(
     let n = rec.header.robots;
     let mut b = Builder {
         status: vec![None; n],
+        heard_at: vec![None; n],
+        silent: vec![false; n],
         formations: Vec::new(),
         wrench: None,
         samples: Vec::new(),
@@ -746,8 +748,17 @@ impl Counts {
     }
 }
 
+/// A robot whose statuses (100 Hz) the recording has not heard for this long is recorded as
+/// lost ([`crate::metrics::MODE_LOST`]) until it is heard again, s: its last status, held,
+/// would credit a killed robot with pushing to the end of the run.
+pub const STATUS_SILENCE_S: f64 = 1.0;
+
 struct Builder {
     status: Vec<Option<comms::RobotStatusMsg>>,
+    /// World time of each robot's last status.
+    heard_at: Vec<Option<f64>>,
+    /// Whether each robot is recorded as lost (silent for [`STATUS_SILENCE_S`]).
+    silent: Vec<bool>,
     formations: Vec<u64>,
     wrench: Option<comms::DesiredWrenchMsg>,
     samples: Vec<Sample>,
@@ -759,6 +770,9 @@ struct Builder {
 }
 
 fn mode_name(code: u8) -> String {
+    if code == crate::metrics::MODE_LOST {
+        return "lost".into();
+    }
     control::robot::Mode::from_code(code).map_or_else(|| format!("mode {code}"), |m| m.to_string())
 }
 
@@ -769,7 +783,13 @@ impl Builder {
         };
         let t = self.last_truth;
         let robot = s.robot as usize;
-        let old_mode = slot.as_ref().map(|o| o.mode);
+        let old_mode = if self.silent[robot] {
+            Some(crate::metrics::MODE_LOST)
+        } else {
+            slot.as_ref().map(|o| o.mode)
+        };
+        self.heard_at[robot] = Some(t);
+        self.silent[robot] = false;
         if old_mode != Some(s.mode) {
             self.events.push(Event {
                 t,
@@ -796,6 +816,22 @@ impl Builder {
 
     fn sample(&mut self, truth: &comms::TrackingMsg, eval_path: &estimation::Path, n: usize) {
         let Some(o) = truth.object else { return };
+        for i in 0..n {
+            let silent = self.heard_at[i].is_some_and(|h| truth.stamp - h > STATUS_SILENCE_S);
+            if silent && !self.silent[i] {
+                self.silent[i] = true;
+                let last = self.status[i].as_ref().map_or(0, |s| s.mode);
+                self.events.push(Event {
+                    t: truth.stamp,
+                    robot: Some(i),
+                    kind: "mode".into(),
+                    text: format!(
+                        "{} → lost: no status for {STATUS_SILENCE_S} s",
+                        mode_name(last)
+                    ),
+                });
+            }
+        }
         let robots = (0..n)
             .map(|i| {
                 let pose = truth
@@ -803,6 +839,16 @@ impl Builder {
                     .iter()
                     .find(|r| r.robot as usize == i)
                     .map_or([f64::NAN; 3], |r| r.pose);
+                if self.silent[i] {
+                    return RobotSample {
+                        pose,
+                        mode: crate::metrics::MODE_LOST,
+                        f_des: 0.0,
+                        f_meas: 0.0,
+                        orientation_error: 0.0,
+                        lateral_error: 0.0,
+                    };
+                }
                 let st = self.status[i].as_ref();
                 RobotSample {
                     pose,

@@ -430,18 +430,48 @@ pub(crate) fn validate(
     robots: usize,
     time_limit: f64,
 ) -> Result<(), ScenarioError> {
+    let limit = RunLimit {
+        seconds: time_limit,
+        name: "time_limit",
+    };
+    validate_named(specs, robots, limit, &|i, name| format!("faults[{i}].{name}"))
+}
+
+/// The time a run stops at, and how it is named in errors (`time_limit` in a file,
+/// `--time-limit` on a command line).
+#[derive(Debug, Clone, Copy)]
+pub struct RunLimit<'a> {
+    /// Seconds of simulated (or world) time.
+    pub seconds: f64,
+    /// Its name in messages.
+    pub name: &'a str,
+}
+
+/// The one rule for faults, whichever door they come in by (`[[faults]]`, `launch
+/// --kill-robot`): robots that exist, times that are finite, ≥ 0 and before the run's end (a
+/// fault after it would never happen), durations > 0. `field(i, name)` names field `name` of
+/// entry `i` in errors.
+pub fn validate_named(
+    specs: &[FaultSpec],
+    robots: usize,
+    limit: RunLimit<'_>,
+    field: &dyn Fn(usize, &str) -> String,
+) -> Result<(), ScenarioError> {
+    let time_limit = limit.seconds;
+    let limit_name = limit.name;
     for (i, spec) in specs.iter().enumerate() {
-        let field = |name: &str| format!("faults[{i}].{name}");
+        let field = |name: &str| field(i, name);
         let robot = |name: &str, r: usize| {
             if r < robots {
                 Ok(())
             } else {
+                let which = match robots.checked_sub(1) {
+                    Some(last) => format!(" (0 to {last})"),
+                    None => String::new(),
+                };
                 Err(ScenarioError::invalid(
                     field(name),
-                    format!(
-                        "robot {r} does not exist: the scenario has {robots} robots (0 to {})",
-                        robots - 1
-                    ),
+                    format!("robot {r} does not exist: the scenario has {robots} robots{which}"),
                 ))
             }
         };
@@ -455,7 +485,7 @@ pub(crate) fn validate(
                 Err(ScenarioError::invalid(
                     field(name),
                     format!(
-                        "{t} s is not before time_limit = {time_limit} s: the fault would never happen"
+                        "{t} s is not before {limit_name} = {time_limit} s: the fault would never happen"
                     ),
                 ))
             } else {

@@ -10,6 +10,7 @@
 
 pub mod builtin;
 pub mod error;
+pub mod exact;
 pub mod faults;
 pub mod fit;
 pub mod name;

@@ -147,12 +147,45 @@ fn default_time_limit() -> f64 {
 impl Scenario {
     /// Parses and validates a scenario from TOML text; `origin` names it in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ScenarioError> {
-        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        let parse_error = |message: String| ScenarioError::Parse {
             origin: origin.to_string(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        let s: Scenario = toml::from_str(text).map_err(|e| parse_error(e.to_string()))?;
+        let written: toml::Value = toml::from_str(text).map_err(|e| parse_error(e.to_string()))?;
+        s.check_array_lengths(&written)?;
         s.validate()?;
         Ok(s)
+    }
+
+    /// Every array of the file at the length its field holds (`crate::exact`): the parser cuts
+    /// a longer array to a fixed-size field's length without a word.
+    fn check_array_lengths(&self, written: &toml::Value) -> Result<(), ScenarioError> {
+        let internal = |e: String| {
+            ScenarioError::invalid("(scenario)", format!("cannot be serialized again: {e}"))
+        };
+        let mut held = toml::Value::try_from(self).map_err(|e| internal(e.to_string()))?;
+        // `[organization]` is kept as written until an organizer parses its section: compare
+        // with what the sections' configs hold.
+        if let (Some(toml::Value::Table(w)), toml::Value::Table(h)) =
+            (written.get("organization"), &mut held)
+        {
+            let org = self
+                .organization
+                .held_in_layout_of(w)
+                .map_err(|e| ScenarioError::invalid("organization", e.to_string()))?;
+            h.insert("organization".into(), toml::Value::Table(org));
+        }
+        match crate::exact::first_length_mismatch(written, &held) {
+            Some(m) => Err(ScenarioError::invalid(
+                m.field,
+                format!(
+                    "{} values written where the field holds {}: an array longer than its meaning is refused, not cut",
+                    m.written, m.held
+                ),
+            )),
+            None => Ok(()),
+        }
     }
 
     /// A scenario named on a command line: a file when `arg` names one (or looks like a path:
@@ -227,6 +260,39 @@ impl Scenario {
     pub fn fault_plan(&self) -> Result<FaultPlan, ScenarioError> {
         crate::faults::validate(&self.faults, self.robots.count, self.time_limit)?;
         FaultPlan::from_specs(&self.faults)
+    }
+
+    /// The scenario's `[[faults]]` and `extra` robot losses (a command line's `--kill-robot`,
+    /// named `extra_name` in errors) under the one rule of [`crate::faults::validate_named`],
+    /// for a run that ends at `limit` (the scenario's time limit, or a command line's).
+    pub fn check_faults_for_run(
+        &self,
+        extra: &[crate::RobotLoss],
+        extra_name: &str,
+        limit: crate::faults::RunLimit<'_>,
+    ) -> Result<(), ScenarioError> {
+        let file = self.faults.len();
+        let specs: Vec<FaultSpec> = self
+            .faults
+            .iter()
+            .cloned()
+            .chain(extra.iter().map(|l| FaultSpec::RobotLoss {
+                robot: l.robot,
+                at: l.at,
+            }))
+            .collect();
+        crate::faults::validate_named(&specs, self.robots.count, limit, &|i, name| {
+            if i < file {
+                format!("faults[{i}].{name}")
+            } else {
+                let part = if name == "robot" {
+                    "the robot before @"
+                } else {
+                    "the time after @"
+                };
+                format!("{extra_name} ({part})")
+            }
+        })
     }
 
     /// Navigation grid configuration for this lab and these robots.

@@ -10,7 +10,7 @@
 use super::run::SAMPLE_PERIOD;
 use crate::batch_summary::{BatchRun, RunError, Summary, write_batch_summary};
 use crate::report::write_run_outputs;
-use crate::sim_run::{RunOptions, simulate};
+use crate::sim_run::{RunOptions, simulate_until};
 use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use organization::Registration;
@@ -18,7 +18,7 @@ use scenario::Scenario;
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Which organizers a batch runs, in registry order (the default one first), each once.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -146,7 +146,8 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
         );
         b
     };
-    let results = run_all(&jobs, threads, |job| {
+    let interrupt = crate::interrupt::stop_flag();
+    let results = run_all(&jobs, threads, interrupt, |job| {
         let s = &scenarios[job.scenario];
         let r = run_one(s, job);
         match (&r, opts.quiet) {
@@ -191,6 +192,17 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
             runs.len()
         );
     }
+    if interrupt.load(Ordering::SeqCst) {
+        return Err(super::Interrupted {
+            what: format!(
+                "{} of {} runs were started (those under way ended at their step, reason `interrupted`); the summary of them is in {}",
+                runs.len(),
+                jobs.len(),
+                opts.out.display()
+            ),
+        }
+        .into());
+    }
     if !errors.is_empty() {
         let lines: Vec<String> = errors
             .iter()
@@ -211,12 +223,17 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
     Ok(summary)
 }
 
+/// The error of a job that was not started because the batch was interrupted.
+pub const NOT_RUN_INTERRUPTED: &str = "not run: the batch was interrupted";
+
 /// Runs `work` on every job, `threads` at a time, and returns the results in job order. A job
 /// that panics is that job's error (the panic's message), never the batch's end: the other
-/// jobs run on, and the summary is written.
+/// jobs run on, and the summary is written. Once `stop` is set no job is started (those under
+/// way see it themselves); the rest are [`NOT_RUN_INTERRUPTED`].
 fn run_all<J: Sync, T: Send>(
     jobs: &[J],
     threads: usize,
+    stop: &AtomicBool,
     work: impl Fn(&J) -> Result<T> + Sync,
 ) -> Vec<Result<T>> {
     let results: Vec<Mutex<Option<Result<T>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
@@ -225,6 +242,9 @@ fn run_all<J: Sync, T: Send>(
         for _ in 0..threads.max(1) {
             scope.spawn(|| {
                 loop {
+                    if stop.load(Ordering::SeqCst) {
+                        break;
+                    }
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(job) = jobs.get(k) else { break };
                     let r = std::panic::catch_unwind(AssertUnwindSafe(|| work(job)))
@@ -243,7 +263,13 @@ fn run_all<J: Sync, T: Send>(
         .map(|slot| {
             slot.into_inner()
                 .unwrap_or_else(|e| e.into_inner())
-                .unwrap_or_else(|| Err(anyhow!("not run (a worker thread stopped)")))
+                .unwrap_or_else(|| {
+                    Err(if stop.load(Ordering::SeqCst) {
+                        anyhow!(NOT_RUN_INTERRUPTED)
+                    } else {
+                        anyhow!("not run (a worker thread stopped)")
+                    })
+                })
         })
         .collect()
 }
@@ -265,7 +291,7 @@ fn run_one(s: &Scenario, job: &Job) -> Result<(BatchRun, String)> {
         organizer: job.organizer,
         sample_period: SAMPLE_PERIOD,
     };
-    let log = simulate(s, &opts, &mut |_, _| {})?;
+    let log = simulate_until(s, &opts, &mut |_, _| {}, crate::interrupt::stop_flag())?;
     let metrics = write_run_outputs(&job.dir, &log)?;
     let run = BatchRun {
         scenario: s.name.clone(),
@@ -352,7 +378,7 @@ mod tests {
     fn a_panicking_job_is_its_own_error_and_the_others_run() {
         for threads in [1, 3] {
             let jobs: Vec<u32> = (0..6).collect();
-            let r = run_all(&jobs, threads, |&j| {
+            let r = run_all(&jobs, threads, &AtomicBool::new(false), |&j| {
                 if j == 2 {
                     panic!("job {j} blew up");
                 }

@@ -51,10 +51,9 @@ fn parse_kill(s: &str) -> Result<(usize, Option<f64>), String> {
     if t == "push" {
         return Ok((i, None));
     }
+    // Its range (finite, ≥ 0, before the run's end) is the `[[faults]]` rule, checked with
+    // the scenario (`scenario::faults::validate_named`).
     let t: f64 = t.parse().map_err(|_| format!("{t:?} is no time in s"))?;
-    if !(t.is_finite() && t >= 0.0) {
-        return Err(format!("kill time {t} s must be ≥ 0"));
-    }
     Ok((i, Some(t)))
 }
 

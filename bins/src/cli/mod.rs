@@ -8,7 +8,7 @@ pub mod report;
 pub mod rt_report;
 pub mod run;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use organization::Registration;
 use std::path::PathBuf;
@@ -131,6 +131,9 @@ pub fn load_scenario(arg: &str) -> Result<scenario::Scenario> {
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
+    if matches!(cli.command, Command::Run { .. } | Command::Batch { .. }) {
+        crate::interrupt::install().context("installing the SIGINT/SIGTERM handler")?;
+    }
     match cli.command {
         Command::Check { scenario } => check::check(&scenario),
         Command::Run {

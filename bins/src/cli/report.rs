@@ -75,6 +75,15 @@ pub fn report(
         for w in &rebuilt.warnings {
             eprintln!("warning: {w}");
         }
+        // The rebuilt log is held to the rules of a log.json (a forged packet may carry any
+        // mode code or progress).
+        rebuilt
+            .log
+            .validate()
+            .map_err(|source| crate::report::ReportError::Invalid {
+                path: path.clone(),
+                source,
+            })?;
         (rebuilt.log, None)
     } else {
         let log = read_run_log(&path)?;

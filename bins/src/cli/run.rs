@@ -3,7 +3,7 @@
 //! `log.json` and `report.html` written to the output folder.
 
 use crate::report::write_run_outputs;
-use crate::sim_run::{RunOptions, simulate};
+use crate::sim_run::{RunOptions, simulate_until};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use runlog::metrics::Metrics;
@@ -42,10 +42,15 @@ pub fn run(
         organizer,
         sample_period: SAMPLE_PERIOD,
     };
-    let log = simulate(&s, &opts, &mut |t, p| {
-        bar.set_position((p * 1000.0) as u64);
-        bar.set_message(format!("t = {t:.0} s"));
-    })?;
+    let log = simulate_until(
+        &s,
+        &opts,
+        &mut |t, p| {
+            bar.set_position((p * 1000.0) as u64);
+            bar.set_message(format!("t = {t:.0} s"));
+        },
+        crate::interrupt::stop_flag(),
+    )?;
     bar.finish_and_clear();
     let metrics = write_run_outputs(&out, &log)?;
     if !quiet {
@@ -60,6 +65,16 @@ pub fn run(
             "wrote {}/{{metrics.json, log.json, report.html}}",
             out.display()
         );
+    }
+    if log.outcome.reason == crate::interrupt::INTERRUPTED {
+        return Err(super::Interrupted {
+            what: format!(
+                "the run up to t = {:.1} s is in {}",
+                log.outcome.end_time,
+                out.display()
+            ),
+        }
+        .into());
     }
     Ok(metrics)
 }

@@ -186,26 +186,59 @@ pub fn check_options(opts: &LaunchOptions, s: &scenario::Scenario) -> Result<()>
     {
         bail!("--time-limit {t}: must be a finite number of seconds > 0");
     }
-    if let Some(k) = opts.kill_robot
-        && k.robot >= s.robots.count
-    {
-        bail!(
-            "--kill-robot {}@…: the scenario has {} robots (indices 0 to {})",
-            k.robot,
-            s.robots.count,
-            s.robots.count - 1
-        );
-    }
+    // `--kill-robot` and the scenario's `[[faults]]` under one rule, against the time this
+    // launch stops at: a loss after it would never happen.
+    let kill: Vec<scenario::RobotLoss> = opts
+        .kill_robot
+        .iter()
+        .map(|k| scenario::RobotLoss {
+            robot: k.robot,
+            at: k
+                .at
+                .map_or(scenario::LossTime::Push, scenario::LossTime::Seconds),
+        })
+        .collect();
+    let limit = match opts.time_limit {
+        Some(seconds) => scenario::faults::RunLimit {
+            seconds,
+            name: "--time-limit",
+        },
+        None => scenario::faults::RunLimit {
+            seconds: s.time_limit,
+            name: "the scenario's time_limit",
+        },
+    };
+    s.check_faults_for_run(&kill, "--kill-robot", limit)
+        .map_err(|e| match e {
+            // An option's fault is no fault of the scenario file's.
+            scenario::ScenarioError::Invalid { field, message } if field.starts_with("--") => {
+                anyhow::anyhow!("{field}: {message}")
+            }
+            other => other.into(),
+        })?;
     opts.process.lcm().validate().context("--url / --prefix")?;
     let prefix = &opts.process.prefix;
-    if let Some(longest) = run_channels(s).iter().max_by_key(|c| c.len())
-        && prefix.len() + longest.len() > LCM_MAX_CHANNEL
-    {
+    if let Some(longest) = run_channels(s).iter().max_by_key(|c| c.len()) {
+        check_prefix_room(prefix, longest)?;
+    }
+    Ok(())
+}
+
+/// Whether `prefix` in front of the run's longest channel stays within [`LCM_MAX_CHANNEL`]; a
+/// channel that is too long on its own (the scenario's `negotiation.channel`) is named as the
+/// cause, since no prefix could help.
+fn check_prefix_room(prefix: &str, longest: &str) -> Result<()> {
+    let Some(room) = LCM_MAX_CHANNEL.checked_sub(longest.len()) else {
         bail!(
-            "--prefix {prefix:?} is {} bytes: with the run's longest channel {longest:?} ({} bytes) behind it, channel names would exceed LCM's limit of {LCM_MAX_CHANNEL} bytes; use a prefix of at most {} bytes",
+            "the run's channel {longest:?} is {} bytes, beyond LCM's limit of {LCM_MAX_CHANNEL} bytes even without a prefix: shorten the scenario's negotiation.channel",
+            longest.len()
+        );
+    };
+    if prefix.len() > room {
+        bail!(
+            "--prefix {prefix:?} is {} bytes: with the run's longest channel {longest:?} ({} bytes) behind it, channel names would exceed LCM's limit of {LCM_MAX_CHANNEL} bytes; use a prefix of at most {room} bytes",
             prefix.len(),
             longest.len(),
-            LCM_MAX_CHANNEL - longest.len()
         );
     }
     Ok(())
@@ -537,4 +570,41 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         .into());
     }
     Ok(metrics)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The audit's case: a 100-byte channel made the message offer a prefix of
+        /// 18446744073709551579 bytes (an unsigned subtraction that wrapped). Against the
+        /// rule itself: refused exactly when prefix and channel together exceed the limit, and
+        /// no figure in the message beyond what was given.
+        #[test]
+        fn the_prefix_room_is_the_limit_minus_the_channel_or_none(
+            prefix_len in 0usize..200, channel_len in 1usize..200,
+        ) {
+            let prefix = "p".repeat(prefix_len);
+            let channel = "c".repeat(channel_len);
+            let r = check_prefix_room(&prefix, &channel);
+            prop_assert_eq!(r.is_ok(), prefix_len + channel_len <= LCM_MAX_CHANNEL);
+            if let Err(e) = r {
+                let e = e.to_string();
+                let biggest = e
+                    .split(|c: char| !c.is_ascii_digit())
+                    .filter_map(|n| n.parse::<u64>().ok())
+                    .max()
+                    .unwrap_or(0);
+                prop_assert!(biggest <= 200, "{}", e);
+                if channel_len > LCM_MAX_CHANNEL {
+                    prop_assert!(e.contains("negotiation.channel"), "{}", e);
+                } else {
+                    let room = LCM_MAX_CHANNEL - channel_len;
+                    prop_assert!(e.contains(&format!("at most {room} bytes")), "{}", e);
+                }
+            }
+        }
+    }
 }

@@ -26,7 +26,8 @@ pub struct AnimationData {
     pub max_force: f64,
     /// CSS colour of each robot.
     pub colors: Vec<String>,
-    /// Mode names by code.
+    /// Mode names by a frame's mode index: the mode codes 0 to 6, then 7 for a lost robot
+    /// (`runlog::metrics::MODE_LOST`).
     pub modes: Vec<&'static str>,
     /// Sample stride used for thinning.
     pub stride: usize,
@@ -41,6 +42,18 @@ fn round(v: f64, digits: i32) -> f64 {
         (v * k).round() / k
     } else {
         0.0
+    }
+}
+
+/// A lost robot's index in [`AnimationData::modes`] (after the seven mode codes).
+const LOST_INDEX: u8 = 7;
+
+/// A mode code as the index of its name in [`AnimationData::modes`].
+fn frame_mode(code: u8) -> u8 {
+    if code == runlog::metrics::MODE_LOST {
+        LOST_INDEX
+    } else {
+        code
     }
 }
 
@@ -74,7 +87,7 @@ pub fn animation_data(log: &RunLog) -> AnimationData {
                     round(r.pose[0], 4),
                     round(r.pose[1], 4),
                     round(r.pose[2], 4),
-                    f64::from(r.mode),
+                    f64::from(frame_mode(r.mode)),
                     round(r.f_meas, 3),
                     round(r.f_des, 3),
                 ]);
@@ -90,7 +103,10 @@ pub fn animation_data(log: &RunLog) -> AnimationData {
         sensor_length: h.sensor_length,
         max_force: h.max_force,
         colors: (0..h.robots).map(|i| css(robot_color(i))).collect(),
-        modes: (0..=6).map(runlog::metrics::mode_name).collect(),
+        modes: (0..=LOST_INDEX - 1)
+            .chain([runlog::metrics::MODE_LOST])
+            .map(runlog::metrics::mode_name)
+            .collect(),
         stride,
         frames,
     }

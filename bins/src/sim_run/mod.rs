@@ -22,6 +22,7 @@ use scenario::Scenario;
 use sim::{SharedWorld, SimRobot, SimWorld};
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -91,6 +92,18 @@ pub fn simulate(
     s: &Scenario,
     opts: &RunOptions,
     progress: &mut dyn FnMut(f64, f64),
+) -> Result<RunLog> {
+    simulate_until(s, opts, progress, &AtomicBool::new(false))
+}
+
+/// [`simulate`], ended at the control-logic step in which `stop` is found set (SIGINT or
+/// SIGTERM, [`crate::interrupt`]): the log is complete up to that step, with the reason
+/// [`crate::interrupt::INTERRUPTED`].
+pub fn simulate_until(
+    s: &Scenario,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(f64, f64),
+    stop_flag: &AtomicBool,
 ) -> Result<RunLog> {
     let wall = std::time::Instant::now();
     let object = s.object()?;
@@ -522,11 +535,25 @@ pub fn simulate(
                 let robots_s = robots
                     .iter()
                     .zip(w.plant().robots())
-                    .map(|(r, truth)| {
+                    .zip(&alive)
+                    .map(|((r, truth), a)| {
+                        let pose = [truth.pose.x, truth.pose.y, truth.pose.theta];
+                        if !a.get() {
+                            // A lost robot's controller is frozen in its last mode: recorded as
+                            // lost, so its figures end at the loss.
+                            return RobotSample {
+                                pose,
+                                mode: runlog::metrics::MODE_LOST,
+                                f_des: 0.0,
+                                f_meas: 0.0,
+                                orientation_error: 0.0,
+                                lateral_error: 0.0,
+                            };
+                        }
                         let node = r.borrow();
                         let st = node.ctrl.status();
                         RobotSample {
-                            pose: [truth.pose.x, truth.pose.y, truth.pose.theta],
+                            pose,
                             mode: st.mode.code(),
                             f_des: st.f_des,
                             f_meas: st.f_meas,
@@ -562,6 +589,9 @@ pub fn simulate(
         step += 1;
         if let Err(end) = exec.step_until(t) {
             break format!("the plan ended: {end:?}");
+        }
+        if stop_flag.load(Ordering::Relaxed) {
+            break crate::interrupt::INTERRUPTED.to_string();
         }
         // The progress as the first live robot's replica sees it (robot 0 may be lost).
         let live = (0..n).find(|&i| alive[i].get()).unwrap_or(0);
@@ -602,7 +632,13 @@ pub fn simulate(
     // A run that ends setting up, after the team plan failed, ends for the planner's reason.
     let team_pushing = robots.iter().all(|r| r.borrow().ctrl.mode() == Mode::Push);
     let reason = match setup_failure(&log.events) {
-        Some(cause) if completion.is_none() && !team_pushing => format!("{reason}; {cause}"),
+        Some(cause)
+            if completion.is_none()
+                && !team_pushing
+                && reason != crate::interrupt::INTERRUPTED =>
+        {
+            format!("{reason}; {cause}")
+        }
         _ => reason,
     };
     log.outcome = RunOutcome {

@@ -31,11 +31,12 @@ struct Args {
     /// Run the robot stack in this process over an in-memory bus instead.
     #[arg(long)]
     loopback: bool,
-    /// Stop after this many seconds (default: run until killed; loopback: 20 s).
-    #[arg(long)]
+    /// Stop after this many seconds, a finite number > 0 (default: run until killed;
+    /// loopback: 20 s).
+    #[arg(long, value_parser = positive_seconds)]
     seconds: Option<f64>,
     /// Robot start pose `x,y,theta` (m, m, rad) for `--iface` (default: the scenario's first).
-    #[arg(long, value_delimiter = ',', num_args = 3)]
+    #[arg(long, value_delimiter = ',', num_args = 3, value_parser = finite)]
     start: Option<Vec<f64>>,
     /// SCHED_FIFO priority of the plant loop (0: normal scheduler).
     #[arg(long, default_value_t = 70)]
@@ -43,6 +44,27 @@ struct Args {
     /// Print the plant loop's timing report at the end.
     #[arg(long)]
     rt_report: bool,
+}
+
+/// `--seconds`: a duration the loop can run for. NaN, 0 or a negative value would end the run
+/// after its first step and exit 0 as if it had run: a usage error instead.
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s:?} is no number of seconds"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} s: must be a finite number of seconds > 0"))
+    }
+}
+
+/// A finite number (a coordinate, an angle).
+fn finite(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s:?} is no number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("{v}: must be a finite number"))
+    }
 }
 
 fn rt_config(priority: u8) -> RtConfig {
