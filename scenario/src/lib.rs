@@ -16,6 +16,7 @@ pub mod fit;
 pub mod name;
 pub mod object;
 pub mod path;
+mod plausible;
 pub mod robots;
 mod schema;
 pub mod sweep;

@@ -51,6 +51,9 @@ impl Scenario {
             .validate()
             .map_err(|e| ScenarioError::invalid(format!("logic.{}", e.field), e.to_string()))?;
         self.check_sections_as_given(&object)?;
+        // Before the fit on the edges: an object the team cannot move must be named as such,
+        // not as robots that do not fit.
+        self.check_physically_possible(&object)?;
         control::logic::ControlLogic::new(self.logic.clone(), path.clone(), self.object_load()?)
             .map_err(|e| ScenarioError::invalid("logic", e.to_string()))?;
         self.logic_path()?;

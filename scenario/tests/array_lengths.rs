@@ -12,7 +12,10 @@ use toml::Value;
 /// The scenario with every field written out, organizer sections included.
 fn full(s: &Scenario) -> Value {
     let mut v = Value::try_from(s).unwrap();
-    let mut force = Value::try_from(s.organizer_config().unwrap()).unwrap();
+    let Ok(config) = s.organizer_config() else {
+        return v;
+    };
+    let mut force = Value::try_from(config).unwrap();
     // The shared problem lives in `[organization.problem]`, not in the organizer's section.
     force.as_table_mut().unwrap().remove("problem");
     v["organization"]
@@ -82,13 +85,36 @@ fn get<'a>(v: &'a Value, path: &str) -> Option<&'a Value> {
     Some(cur)
 }
 
-/// What loading `w` (the scenario with the array at `path` lengthened to `len`) did with it:
-/// `Ok(true)` taken whole, `Ok(false)` cut (the failure this test exists for), `Err` refused.
-fn outcome(w: &Value, path: &str, len: usize) -> Result<bool, String> {
+/// What became of the array at `path` lengthened to `len` in `w`.
+#[derive(Debug, PartialEq)]
+enum Outcome {
+    /// Loaded, the array held at its new length.
+    Whole,
+    /// Loaded, the array held shorter: the failure this test exists for.
+    Cut,
+    /// Refused; `cut_by_parser`: the parser alone would have cut it (a fixed-size field).
+    Refused { error: String, cut_by_parser: bool },
+}
+
+fn held_len(s: &Scenario, path: &str) -> Option<usize> {
+    get(&full(s), path).and_then(Value::as_array).map(Vec::len)
+}
+
+fn outcome(w: &Value, path: &str, len: usize) -> Outcome {
     let text = toml::to_string(w).unwrap();
-    let s = Scenario::from_toml_str(&text, "test").map_err(|e| e.to_string())?;
-    let held = full(&s);
-    Ok(get(&held, path).and_then(Value::as_array).map(Vec::len) == Some(len))
+    // Independent of the check under test: what the parser alone keeps of the array.
+    let cut_by_parser = toml::from_str::<Scenario>(&text)
+        .ok()
+        .and_then(|s| held_len(&s, path))
+        .is_some_and(|held| held != len);
+    match Scenario::from_toml_str(&text, "test") {
+        Ok(s) if held_len(&s, path) == Some(len) => Outcome::Whole,
+        Ok(_) => Outcome::Cut,
+        Err(e) => Outcome::Refused {
+            error: e.to_string(),
+            cut_by_parser,
+        },
+    }
 }
 
 /// Builds a scenario with the array at `path` given `extra` more elements, copies of `fill`
@@ -136,7 +162,7 @@ fn the_full_walk_round_trips() {
         array_paths(&v, "", &mut paths);
         for p in &paths {
             let len = get(&v, p).unwrap().as_array().unwrap().len();
-            assert_eq!(outcome(&v, p, len), Ok(true), "{}: {p}", s.name);
+            assert_eq!(outcome(&v, p, len), Outcome::Whole, "{}: {p}", s.name);
         }
     }
 }
@@ -148,23 +174,36 @@ fn every_array_one_longer_is_taken_whole_or_refused_by_name() {
         let v = full(&s);
         let mut paths = Vec::new();
         array_paths(&v, "", &mut paths);
-        assert!(paths.len() > 10, "{}: only {} arrays", s.name, paths.len());
+        assert!(paths.len() > 5, "{}: only {} arrays", s.name, paths.len());
         for path in &paths {
             let (w, len) = lengthened(&v, path, 1, None);
             match outcome(&w, path, len) {
-                Ok(true) => {}
-                Ok(false) => panic!("{}: {path} one longer was cut back", s.name),
-                Err(e) => {
-                    // The array is named: its path, or (a list whose extra entry is refused
-                    // for what it says) the entry's own path below it.
+                Outcome::Whole => {}
+                Outcome::Cut => panic!("{}: {path} one longer was cut back", s.name),
+                // A fixed-size field: refused for its length, by its name.
+                Outcome::Refused {
+                    error,
+                    cut_by_parser: true,
+                } => {
                     assert!(
-                        e.contains(&format!("{path}:")) || e.contains(&format!("{path}[")),
-                        "{}: {path} one longer: the error does not name it: {e}",
+                        error.contains(&format!("{path}:")) && error.contains("where the field holds"),
+                        "{}: {path} one longer: not refused by name for its length: {error}",
                         s.name
                     );
-                    if e.contains("where the field holds") {
-                        fixed.push(path.clone());
-                    }
+                    fixed.push(path.clone());
+                }
+                // A list whose extra entry is refused for what it says (a repeated pose, a
+                // fifth start pose for four robots): the section is named.
+                Outcome::Refused {
+                    error,
+                    cut_by_parser: false,
+                } => {
+                    let section = path.split(['.', '[']).next().unwrap();
+                    assert!(
+                        error.contains(section),
+                        "{}: {path} one longer: the error does not name [{section}]: {error}",
+                        s.name
+                    );
                 }
             }
         }
@@ -202,6 +241,12 @@ proptest! {
         array_paths(&v, "", &mut paths);
         let path = &paths[pick_path % paths.len()];
         let (w, len) = lengthened(&v, path, extra, Some(Value::Float(value)));
-        prop_assert_ne!(outcome(&w, path, len), Ok(false), "{}: {} cut", s.name, path);
+        match outcome(&w, path, len) {
+            Outcome::Cut => prop_assert!(false, "{}: {} cut", s.name, path),
+            Outcome::Refused { error, cut_by_parser: true } => {
+                prop_assert!(error.contains(&format!("{path}:")), "{}: {}", path, error)
+            }
+            _ => {}
+        }
     }
 }

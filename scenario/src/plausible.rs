@@ -1,0 +1,145 @@
+//! Ranges that come from the physics and the team, not from any one field: values each valid on
+//! their own that no run could carry out, refused with the cause named (docs/scenario.md,
+//! *Physical ranges*). Without them a file passed `check` and then failed for a reason that was
+//! not the cause — a 1e12 kg object "did not fit on its edges", a 1e-12 kg one left the lab at
+//! 1.8e7 m as the explicit steps diverged.
+//!
+//! - **The team can slide the object**: Coulomb friction holds it until the pushes exceed
+//!   `μ m g`, and `N` robots push at most `N f̄` together (each contact force is at most `f̄`,
+//!   their sum no more than the sum of their sizes). A necessary condition: whether the team
+//!   can also turn it along the path, in the formations the geometry allows, is what `analyze`
+//!   and `robots-needed` search.
+//! - **A robot can push as hard as its limit**: its wheels transmit at most the traction limit
+//!   `sim.traction_force_max_n`; a force limit above it asks for pushes the robot cannot make.
+//! - **The explicit step is stable**: the sensor unit, a spring `k` with damper `c` between a
+//!   robot and the object, is integrated by semi-implicit Euler with step `h`. A spring-damper
+//!   on a reduced mass `μ` is stable under that scheme only if `(h² k + 2 h c) / μ < 4` (the
+//!   roots of `z² − (2 − h²k/μ − hc/μ) z + (1 − hc/μ)` inside the unit circle). With every
+//!   robot on the object, at the object's farthest point, the fastest mode's `1/μ` is at most
+//!   `1/m_robot + N / m_object,eff`, where `m_object,eff = m ρ² / (ρ² + R²)` is the object's
+//!   mass seen at a lever arm `R` (its farthest vertex; `ρ²` its polar inertia per mass).
+
+use crate::Scenario;
+use crate::error::ScenarioError;
+use crate::object::Object;
+
+/// The largest `(h² k + 2 h c) / μ` the explicit step is stable for.
+const STABILITY_LIMIT: f64 = 4.0;
+
+impl Scenario {
+    /// The checks of the module docs, on the built object.
+    pub(crate) fn check_physically_possible(&self, object: &Object) -> Result<(), ScenarioError> {
+        self.check_team_can_slide(object)?;
+        self.check_force_within_traction()?;
+        self.check_step_stable(object)
+    }
+
+    fn check_team_can_slide(&self, object: &Object) -> Result<(), ScenarioError> {
+        let load = self.object_load()?;
+        let team = self.robots.count as f64 * self.robots.max_force;
+        if !(load.friction_force < team) {
+            return Err(ScenarioError::invalid(
+                "object.mass",
+                format!(
+                    "the object needs {:.4} N to slide (μ m g: friction {} × {} kg × g), the team can push at most {team:.4} N (robots.count {} × robots.max_force {} N): make the object lighter or the team stronger",
+                    load.friction_force,
+                    object.friction,
+                    object.mass,
+                    self.robots.count,
+                    self.robots.max_force
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn check_force_within_traction(&self) -> Result<(), ScenarioError> {
+        let traction = self.sim.traction_force_max_n;
+        if self.robots.max_force > traction {
+            return Err(ScenarioError::invalid(
+                "robots.max_force",
+                format!(
+                    "{} N is more than a robot's wheels transmit (sim.traction_force_max_n = {traction} N): the robots would be asked for pushes they cannot make",
+                    self.robots.max_force
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn check_step_stable(&self, object: &Object) -> Result<(), ScenarioError> {
+        let p = &self.sim;
+        let (h, k, c) = (p.dt_s, p.sensor_stiffness_n_m, p.sensor_damping_n_s_m);
+        let rho2 = object.shape.polar_inertia_per_mass();
+        let arm = object.shape.max_radius();
+        let object_eff = object.mass * rho2 / (rho2 + arm * arm);
+        let n = self.robots.count as f64;
+        let inv_mu = 1.0 / p.robot_mass_kg + n / object_eff;
+        let index = (h * h * k + 2.0 * h * c) * inv_mu;
+        if !(index < STABILITY_LIMIT) {
+            // The lighter side is the cause to name.
+            let (field, what) = if n / object_eff >= 1.0 / p.robot_mass_kg {
+                ("object.mass", format!("the object's {} kg", object.mass))
+            } else {
+                (
+                    "sim.robot_mass_kg",
+                    format!("the robots' {} kg", p.robot_mass_kg),
+                )
+            };
+            let least_object = n / (STABILITY_LIMIT / (h * h * k + 2.0 * h * c) - 1.0 / p.robot_mass_kg)
+                * (rho2 + arm * arm)
+                / rho2;
+            let hint = if least_object.is_finite() && least_object > 0.0 {
+                format!("; with these robots and this step the object needs at least {least_object:.4} kg")
+            } else {
+                String::new()
+            };
+            return Err(ScenarioError::invalid(
+                field,
+                format!(
+                    "{what} is too light for the simulation's explicit step: the sensor spring (sim.sensor_stiffness_n_m = {k} N/m, damping {c} N·s/m) integrated at sim.dt_s = {h} s diverges ((h²k + 2hc)/μ = {index:.3}, stable below {STABILITY_LIMIT}){hint}"
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::STABILITY_LIMIT;
+    use proptest::prelude::*;
+
+    /// The scheme of `sim`'s sensor spring, on its own: velocity from the force at the old
+    /// position, then position from the new velocity, `n` steps; the largest |x| reached.
+    fn largest_excursion(mu: f64, k: f64, c: f64, h: f64, n: usize) -> f64 {
+        let (mut x, mut v, mut most) = (1e-3, 0.0, 0.0f64);
+        for _ in 0..n {
+            v -= (k * x + c * v) * h / mu;
+            x += v * h;
+            most = most.max(x.abs());
+        }
+        most
+    }
+
+    proptest! {
+        /// Against a brute-force integration: below the limit the excursion never grows past
+        /// its start (up to the transient's overshoot), above it the step diverges.
+        #[test]
+        fn the_stability_limit_is_where_the_step_diverges(
+            index in 0.2..7.8f64, share_c in 0.0..1.0f64,
+        ) {
+            prop_assume!((index - STABILITY_LIMIT).abs() > 0.05);
+            let (h, mu) = (1e-3, 1.0);
+            // index = (h²k + 2hc)/μ, split between the spring and the damper.
+            let k = index * share_c.max(0.05) * mu / (h * h);
+            let c = index * (1.0 - share_c.max(0.05)) * mu / (2.0 * h);
+            let most = largest_excursion(mu, k, c, h, 20_000);
+            if index < STABILITY_LIMIT {
+                prop_assert!(most < 1e-3 * 50.0, "index {index}: reached {most}");
+            } else {
+                prop_assert!(most > 1.0, "index {index}: only {most}");
+            }
+        }
+    }
+}

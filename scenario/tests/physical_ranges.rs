@@ -1,0 +1,86 @@
+//! Physically implausible values are refused by `check` with their true cause (the audit: a
+//! 1e12 kg object or a 1e-9 N force limit "did not fit on the edges", a 1e-12 kg object made the
+//! simulation diverge). Over the whole range of masses and force limits, a scenario loads
+//! exactly when the closed forms of docs/cli.md (*Physical ranges*), computed here on their own,
+//! say the team can slide the object, each robot can push as hard as its limit and the explicit
+//! step is stable; a refusal names the cause.
+
+use proptest::prelude::*;
+use scenario::Scenario;
+
+const RECT: &str = include_str!("../../scenarios/rect-square.toml");
+
+/// rect-square with the object's mass and the robots' force limit set.
+fn with(mass: f64, max_force: f64) -> Result<Scenario, String> {
+    let text = RECT
+        .replace("friction = 0.3", &format!("friction = 0.3\nmass = {mass:e}"))
+        .replace("max_force = 5.0", &format!("max_force = {max_force:e}"));
+    Scenario::from_toml_str(&text, "test").map_err(|e| e.to_string())
+}
+
+/// The defaults of `[sim]` (rect-square changes none of these).
+const DT: f64 = 1e-3;
+const K: f64 = 1000.0;
+const C: f64 = 20.0;
+const ROBOT_MASS: f64 = 2.0;
+const TRACTION: f64 = 6.0;
+const ROBOTS: f64 = 4.0;
+/// The 560 × 320 mm block: ρ² = (w² + h²)/12, farthest vertex R² = (w² + h²)/4.
+const RHO2_OVER_R2_PLUS_RHO2: f64 = 0.25;
+
+fn slides(mass: f64, max_force: f64) -> bool {
+    0.3 * mass * 9.81 < ROBOTS * max_force
+}
+
+fn stable(mass: f64) -> bool {
+    let object_eff = mass * RHO2_OVER_R2_PLUS_RHO2;
+    (DT * DT * K + 2.0 * DT * C) * (1.0 / ROBOT_MASS + ROBOTS / object_eff) < 4.0
+}
+
+#[test]
+fn the_audit_cases_name_their_cause() {
+    let heavy = with(1e12, 5.0).unwrap_err();
+    assert!(
+        heavy.contains("object.mass") && heavy.contains("to slide") && heavy.contains("20.0000 N"),
+        "{heavy}"
+    );
+    let weak = with(0.48, 1e-9).unwrap_err();
+    assert!(
+        weak.contains("the team can push at most") && weak.contains("robots.max_force"),
+        "{weak}"
+    );
+    let light = with(1e-12, 5.0).unwrap_err();
+    assert!(
+        light.contains("object.mass") && light.contains("explicit step"),
+        "{light}"
+    );
+    let strong = with(0.48, 7.0).unwrap_err();
+    assert!(
+        strong.contains("robots.max_force") && strong.contains("traction"),
+        "{strong}"
+    );
+    with(0.48, 5.0).unwrap();
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    /// Masses from 1e-15 to 1e15 kg and force limits from 1e-12 to 1e3 N.
+    #[test]
+    fn loads_exactly_when_the_physics_allows(
+        log_mass in -15.0..15.0f64,
+        log_force in -12.0..3.0f64,
+    ) {
+        let (mass, force) = (10f64.powf(log_mass), 10f64.powf(log_force));
+        let possible = slides(mass, force) && force <= TRACTION && stable(mass);
+        match with(mass, force) {
+            Ok(_) => prop_assert!(possible, "m = {mass} kg, f̄ = {force} N accepted"),
+            Err(e) => {
+                prop_assert!(!possible, "m = {mass} kg, f̄ = {force} N refused: {e}");
+                let named = (!slides(mass, force) && e.contains("to slide"))
+                    || (force > TRACTION && e.contains("traction"))
+                    || (!stable(mass) && e.contains("explicit step"));
+                prop_assert!(named, "m = {mass} kg, f̄ = {force} N: the cause is not named: {e}");
+            }
+        }
+    }
+}
