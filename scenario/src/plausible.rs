@@ -18,10 +18,25 @@
 //!   robot on the object, at the object's farthest point, the fastest mode's `1/μ` is at most
 //!   `1/m_robot + N / m_object,eff`, where `m_object,eff = m ρ² / (ρ² + R²)` is the object's
 //!   mass seen at a lever arm `R` (its farthest vertex; `ρ²` its polar inertia per mass).
+//! - **The navigation grid resolves a robot**: a grid cell is free only with half its diagonal
+//!   of clearance beyond what the robot needs (`organization::navigation`), so a cell larger
+//!   than the robots' radius inflates every obstacle by more than a robot, closing gaps the
+//!   robots fit through (on rect-square, cells of 1 m leave no free cell at all and the team
+//!   never sets up; 0.3–0.5 m cells still succeed, 10–30 % slower).
 
 use crate::Scenario;
 use crate::error::ScenarioError;
 use crate::object::Object;
+
+/// A figure for a message: four decimals in the range of robots' pushes, else three digits and
+/// an exponent.
+fn short(f: f64) -> String {
+    if (1e-3..1e5).contains(&f.abs()) {
+        format!("{f:.4}")
+    } else {
+        format!("{f:.3e}")
+    }
+}
 
 /// The largest `(h² k + 2 h c) / μ` the explicit step is stable for.
 const STABILITY_LIMIT: f64 = 4.0;
@@ -31,7 +46,23 @@ impl Scenario {
     pub(crate) fn check_physically_possible(&self, object: &Object) -> Result<(), ScenarioError> {
         self.check_team_can_slide(object)?;
         self.check_force_within_traction()?;
-        self.check_step_stable(object)
+        self.check_step_stable(object)?;
+        self.check_grid_resolves_a_robot()
+    }
+
+    fn check_grid_resolves_a_robot(&self) -> Result<(), ScenarioError> {
+        let cell = self.navigation.resolution;
+        if cell > self.robots.radius {
+            return Err(ScenarioError::invalid(
+                "navigation.resolution",
+                format!(
+                    "cells of {cell} m are larger than a robot (robots.radius = {} m): a free cell needs half its diagonal ({:.3} m) of clearance beyond the robot's, which closes the gaps robots fit through; use cells of at most the radius",
+                    self.robots.radius,
+                    cell * std::f64::consts::FRAC_1_SQRT_2
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn check_team_can_slide(&self, object: &Object) -> Result<(), ScenarioError> {
@@ -41,10 +72,11 @@ impl Scenario {
             return Err(ScenarioError::invalid(
                 "object.mass",
                 format!(
-                    "the object needs {:.4} N to slide (μ m g: friction {} × {} kg × g), the team can push at most {team:.4} N (robots.count {} × robots.max_force {} N): make the object lighter or the team stronger",
-                    load.friction_force,
+                    "the object needs {} N to slide (μ m g: friction {} × {} kg × g), the team can push at most {} N (robots.count {} × robots.max_force {} N): make the object lighter or the team stronger",
+                    short(load.friction_force),
                     object.friction,
                     object.mass,
+                    short(team),
                     self.robots.count,
                     self.robots.max_force
                 ),
@@ -97,7 +129,8 @@ impl Scenario {
             return Err(ScenarioError::invalid(
                 field,
                 format!(
-                    "{what} is too light for the simulation's explicit step: the sensor spring (sim.sensor_stiffness_n_m = {k} N/m, damping {c} N·s/m) integrated at sim.dt_s = {h} s diverges ((h²k + 2hc)/μ = {index:.3}, stable below {STABILITY_LIMIT}){hint}"
+                    "{what} is too light for the simulation's explicit step: the sensor spring (sim.sensor_stiffness_n_m = {k} N/m, damping {c} N·s/m) integrated at sim.dt_s = {h} s diverges ((h²k + 2hc)/μ = {}, stable below {STABILITY_LIMIT}){hint}",
+                    short(index)
                 ),
             ));
         }

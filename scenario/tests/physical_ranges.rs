@@ -62,6 +62,29 @@ fn the_audit_cases_name_their_cause() {
     with(0.48, 5.0).unwrap();
 }
 
+/// A navigation grid coarser than a robot is refused by name (the audit: 10 m cells gave 719
+/// reorganizations, then "no free grid cell"); one as fine as the robot's radius loads.
+#[test]
+fn a_grid_coarser_than_a_robot_is_refused() {
+    let grid = |cell: f64| {
+        let text = RECT.replace(
+            "[organization]",
+            &format!("[navigation]\nresolution = {cell}\n\n[organization]"),
+        );
+        Scenario::from_toml_str(&text, "test").map_err(|e| e.to_string())
+    };
+    for cell in [10.0, 1.0, 0.136] {
+        let e = grid(cell).unwrap_err();
+        assert!(
+            e.contains("navigation.resolution") && e.contains("robots.radius"),
+            "{cell}: {e}"
+        );
+    }
+    for cell in [0.135, 0.02, 0.005] {
+        grid(cell).unwrap();
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     /// Masses from 1e-15 to 1e15 kg and force limits from 1e-12 to 1e3 N.
