@@ -80,10 +80,7 @@ fn bad_options_are_refused_before_any_process_or_file() {
             vec!["--kill-robot", "0@nan"],
             vec!["--kill-robot", "finite"],
         ),
-        (
-            vec!["--kill-robot=0@-1"],
-            vec!["--kill-robot", "≥ 0"],
-        ),
+        (vec!["--kill-robot=0@-1"], vec!["--kill-robot", "≥ 0"]),
         (
             vec!["--prefix", long_prefix.as_str()],
             vec!["--prefix", "63"],
@@ -191,43 +188,46 @@ fn an_interrupted_launch_exits_130_with_its_outputs_written() {
     if !lcm_available() {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    let prefix = format!("AONI{}/", std::process::id());
-    let child = Command::new(env!("CARGO_BIN_EXE_cotransport"))
-        .args([
-            "launch",
-            SCENARIO,
-            "--out",
-            out.to_str().unwrap(),
-            "--prefix",
-            &prefix,
-        ])
-        .env("RUST_LOG", "error")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Long enough for the world and the robots to be running and recorded.
-    std::thread::sleep(Duration::from_secs(8));
-    // SAFETY: kill(2) on our own child.
-    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(130),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(String::from_utf8_lossy(&o.stderr).contains("interrupted"));
-    for f in ["metrics.json", "log.json", "report.html", "run.lcmlog"] {
-        assert!(out.join(f).is_file(), "{f} missing");
+    // SIGINT (Ctrl-C) and SIGTERM (a service manager's stop) alike.
+    for (name, signal) in [("SIGINT", libc::SIGINT), ("SIGTERM", libc::SIGTERM)] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run");
+        let prefix = format!("AONI{}{name}/", std::process::id());
+        let child = Command::new(env!("CARGO_BIN_EXE_cotransport"))
+            .args([
+                "launch",
+                SCENARIO,
+                "--out",
+                out.to_str().unwrap(),
+                "--prefix",
+                &prefix,
+            ])
+            .env("RUST_LOG", "error")
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Long enough for the world and the robots to be running and recorded.
+        std::thread::sleep(Duration::from_secs(8));
+        // SAFETY: kill(2) on our own child.
+        unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(130),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(String::from_utf8_lossy(&o.stderr).contains("interrupted"));
+        for f in ["metrics.json", "log.json", "report.html", "run.lcmlog"] {
+            assert!(out.join(f).is_file(), "{name}: {f} missing");
+        }
+        let log: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("log.json")).unwrap()).unwrap();
+        assert_eq!(log["outcome"]["reason"], "interrupted", "{name}");
+        assert!(
+            processes_with(&prefix).is_empty(),
+            "{name}: processes outlived the launcher"
+        );
     }
-    let log: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("log.json")).unwrap()).unwrap();
-    assert_eq!(log["outcome"]["reason"], "interrupted");
-    assert!(
-        processes_with(&prefix).is_empty(),
-        "processes outlived the launcher"
-    );
 }

@@ -38,7 +38,9 @@ fn hil_rig_loopback_runs_and_a_missing_interface_is_a_clear_error() {
 #[test]
 fn seconds_that_are_no_duration_are_a_usage_error() {
     let rig = env!("CARGO_BIN_EXE_cotransport-hil-rig");
-    for bad in ["nan", "NaN", "0", "-0", "-1", "inf", "-inf", "1e-400", "soon"] {
+    for bad in [
+        "nan", "NaN", "0", "-0", "-1", "inf", "-inf", "1e-400", "soon",
+    ] {
         let out = Command::new(rig)
             .args(["--loopback", "--priority", "0"])
             .arg(format!("--seconds={bad}"))

@@ -268,9 +268,7 @@ impl OrganizationConfig {
             message: e.to_string(),
         })?;
         let mut held = toml::Table::new();
-        let untagged = written
-            .keys()
-            .all(|k| k == PROBLEM_KEY || find(k).is_err());
+        let untagged = written.keys().all(|k| k == PROBLEM_KEY || find(k).is_err());
         for (name, section) in &self.sections {
             let t = (find(name)?.held)(section)?;
             if untagged && name == UNTAGGED {

@@ -44,7 +44,12 @@ impl RunLog {
                     s.path_error
                 )));
             }
-            if let Some((i, r)) = s.robots.iter().enumerate().find(|(_, r)| !known_mode(r.mode)) {
+            if let Some((i, r)) = s
+                .robots
+                .iter()
+                .enumerate()
+                .find(|(_, r)| !known_mode(r.mode))
+            {
                 return Err(bad(format!("robot {i} has mode code {}, no mode", r.mode)));
             }
         }
@@ -124,9 +129,7 @@ impl RunLog {
             (false, None) => Ok(()),
             (true, Some(t)) => {
                 if !(t.is_finite() && t >= 0.0) {
-                    return bad(format!(
-                        "completion_time {t} s is not a finite time ≥ 0"
-                    ));
+                    return bad(format!("completion_time {t} s is not a finite time ≥ 0"));
                 }
                 if t > o.end_time + TIME_SLACK_S {
                     return bad(format!(
@@ -157,6 +160,172 @@ impl RunLog {
                 }
                 Ok(())
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Event, RobotSample, RunHeader, RunOutcome, Sample};
+    use proptest::prelude::*;
+
+    const N: usize = 4;
+    const DT: f64 = 0.1;
+    const SAMPLES: usize = 101;
+
+    /// A consistent log: the object goes from x = 0 to the path's end at x = 1 over 10 s and
+    /// the run succeeds at the end; one event per robot.
+    fn good() -> RunLog {
+        let robot = RobotSample {
+            pose: [0.0; 3],
+            mode: 4,
+            f_des: 1.0,
+            f_meas: 1.0,
+            orientation_error: 0.0,
+            lateral_error: 0.0,
+        };
+        let samples = (0..SAMPLES)
+            .map(|k| {
+                let x = k as f64 / (SAMPLES - 1) as f64;
+                Sample {
+                    t: k as f64 * DT,
+                    object: [x, 0.0, 0.0],
+                    reference: [x, 0.0, 0.0],
+                    path_error: 0.0,
+                    progress: x,
+                    wrench: [1.0, 0.0, 0.0],
+                    robots: vec![robot; N],
+                }
+            })
+            .collect();
+        let end = (SAMPLES - 1) as f64 * DT;
+        RunLog {
+            header: RunHeader {
+                version: crate::RUNLOG_VERSION,
+                scenario: "unit".into(),
+                seed: 1,
+                organizer: "force".into(),
+                object_shape: vec![[-0.2, -0.1], [0.2, -0.1], [0.2, 0.1], [-0.2, 0.1]],
+                path: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
+                lab: [[-2.0, -2.0], [2.0, 2.0]],
+                robot_radius: 0.135,
+                sensor_length: 0.03,
+                max_force: 5.0,
+                robots: N,
+                sample_period: DT,
+            },
+            samples,
+            events: (0..N)
+                .map(|i| Event {
+                    t: i as f64,
+                    robot: Some(i),
+                    kind: "mode".into(),
+                    text: "idle → push".into(),
+                })
+                .collect(),
+            outcome: RunOutcome {
+                success: true,
+                completion_time: Some(end),
+                reason: "path completed".into(),
+                end_time: end,
+                wall_time: 1.0,
+            },
+        }
+    }
+
+    fn error(change: impl Fn(&mut RunLog)) -> String {
+        let mut log = good();
+        change(&mut log);
+        match log.validate() {
+            Ok(()) => "accepted".into(),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    /// The audit's cases and their neighbours, each refused with the problem named.
+    #[test]
+    fn inconsistent_logs_are_refused_by_name() {
+        good().validate().unwrap();
+        type Change = Box<dyn Fn(&mut RunLog)>;
+        let cases: Vec<(&str, Change)> = vec![
+            (
+                "completion_time -5",
+                Box::new(|l| l.outcome.completion_time = Some(-5.0)),
+            ),
+            (
+                "comes after end_time",
+                Box::new(|l| l.outcome.completion_time = Some(11.0)),
+            ),
+            (
+                "completion_time NaN",
+                Box::new(|l| l.outcome.completion_time = Some(f64::NAN)),
+            ),
+            (
+                "success without",
+                Box::new(|l| l.outcome.completion_time = None),
+            ),
+            ("but no success", Box::new(|l| l.outcome.success = false)),
+            (
+                "from the path's end",
+                Box::new(|l| l.outcome.completion_time = Some(2.0)),
+            ),
+            ("end_time", Box::new(|l| l.outcome.end_time = f64::INFINITY)),
+            (
+                "before the last sample",
+                Box::new(|l| l.outcome.end_time = 5.0),
+            ),
+            ("wall_time", Box::new(|l| l.outcome.wall_time = -1.0)),
+            ("robot 99", Box::new(|l| l.events[0].robot = Some(99))),
+            ("time order", Box::new(|l| l.events[3].t = 0.5)),
+            ("finite", Box::new(|l| l.events[1].t = f64::NAN)),
+            ("after the run's end", Box::new(|l| l.events[3].t = 50.0)),
+            ("mode code 9", Box::new(|l| l.samples[7].robots[2].mode = 9)),
+            ("progress", Box::new(|l| l.samples[3].progress = 1.5)),
+            (
+                "object pose",
+                Box::new(|l| l.samples[3].object[1] = f64::NAN),
+            ),
+            ("path error", Box::new(|l| l.samples[3].path_error = -1.0)),
+            // A bow tie: the self-intersecting outline of the audit.
+            (
+                "simple polygon",
+                Box::new(|l| {
+                    l.header.object_shape = vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]
+                }),
+            ),
+        ];
+        for (expect, change) in cases {
+            let e = error(change);
+            assert!(e.contains(expect), "{expect}: {e}");
+        }
+        // A lost robot's code is a known one.
+        let e = error(|l| l.samples[9].robots[1].mode = crate::metrics::MODE_LOST);
+        assert_eq!(e, "accepted");
+    }
+
+    proptest! {
+        /// Against the rule computed here on its own: an event about robot `r` at time `t`
+        /// (appended last) is accepted exactly when the robot exists and the time is in
+        /// [last event, end + a sample period]; a completion at `c` exactly when the object's
+        /// last sample up to `c` (x = ⌊c / DT⌋ / 100 along the path) is within reach of the end.
+        #[test]
+        fn events_and_completions_are_accepted_exactly_when_consistent(
+            r in 0usize..200, t in -5.0..20.0f64, c in -5.0..15.0f64,
+        ) {
+            let end = (SAMPLES - 1) as f64 * DT;
+            let e = error(|l| l.events.push(Event {
+                t, robot: Some(r), kind: "info".into(), text: String::new(),
+            }));
+            let ok = r < N && t >= (N - 1) as f64 && t <= end + DT + 1e-6;
+            prop_assert_eq!(e == "accepted", ok, "robot {} at {} s: {}", r, t, e);
+
+            let e = error(|l| l.outcome.completion_time = Some(c));
+            let reached = c >= 0.0 && c <= end + 1e-6 && {
+                let k = ((c + 1e-6) / DT).floor().min((SAMPLES - 1) as f64);
+                1.0 - k / (SAMPLES - 1) as f64 <= SUCCESS_REACH_M
+            };
+            prop_assert_eq!(e == "accepted", reached, "completion {} s: {}", c, e);
         }
     }
 }

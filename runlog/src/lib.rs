@@ -312,7 +312,13 @@ impl RunHeader {
                 .map(|&[x, y]| geometry::Vec2::new(x, y))
                 .collect(),
         )
-        .map_err(|e| field("object_shape", "the outline", format!("a simple polygon ({e})")))?;
+        .map_err(|e| {
+            field(
+                "object_shape",
+                "the outline",
+                format!("a simple polygon ({e})"),
+            )
+        })?;
         Ok(())
     }
 }
@@ -390,6 +396,7 @@ mod tests {
     }
 
     fn log(samples: Vec<Sample>) -> RunLog {
+        let end_time = samples.iter().map(|s| s.t).fold(0.0, f64::max);
         RunLog {
             header: header(),
             samples,
@@ -398,7 +405,7 @@ mod tests {
                 success: false,
                 completion_time: None,
                 reason: String::new(),
-                end_time: 0.0,
+                end_time,
                 wall_time: 0.0,
             },
         }

@@ -1134,6 +1134,55 @@ mod rebuild_tests {
         assert_eq!(out.log.outcome.completion_time, Some(5.0));
     }
 
+    /// The audit's failure: after `--kill-robot 1@push` robot 1's last status (Push) was held
+    /// to the end, 146.8 s of push time for a robot lost at 12.5 s. A robot not heard for
+    /// [`STATUS_SILENCE_S`] is recorded as lost until it is heard again, whatever the silence.
+    #[test]
+    fn a_silent_robot_is_recorded_lost_and_its_push_time_stops() {
+        for silence in [1.5, 3.0, 20.0] {
+            let mut r = Rec::new(None, None);
+            let dt = 0.01;
+            let quiet_from = 2.0;
+            let steps = ((quiet_from + silence + 1.0) / dt) as usize;
+            for k in 0..steps {
+                let t = k as f64 * dt;
+                r.status(robot_node_id(0), 0, 4);
+                // Robot 1 pushes, falls silent at 2 s for `silence`, then is heard again.
+                if t < quiet_from || t >= quiet_from + silence {
+                    r.status(robot_node_id(1), 1, 4);
+                }
+                r.truth(t, 0.0);
+            }
+            let out = rebuild(&r.events(), None).unwrap();
+            let log = &out.log;
+            let lost = |s: &crate::Sample| s.robots[1].mode == crate::metrics::MODE_LOST;
+            // Lost from a second into the silence to its end (to a sample or two: a status
+            // is heard at the truth frame before it).
+            let (from, to) = (quiet_from + STATUS_SILENCE_S, quiet_from + silence);
+            for s in &log.samples {
+                if (s.t - from).abs() > 2.5 * dt && (s.t - to).abs() > 2.5 * dt {
+                    let expect = s.t > from && s.t < to;
+                    assert_eq!(lost(s), expect, "silence {silence}: t = {}", s.t);
+                }
+            }
+            let m = crate::metrics::Metrics::from_log(log).unwrap();
+            let heard = log.samples.len() as f64 * dt - (silence - STATUS_SILENCE_S);
+            assert!(
+                (m.robots[1].push_time_s - heard).abs() < 3.0 * dt,
+                "silence {silence}: push time {} s, heard {heard} s",
+                m.robots[1].push_time_s
+            );
+            // The team was pushing all along: robot 0 and the team figures see no gap.
+            assert_eq!(m.outside_push_share, Some(0.0));
+            assert!(
+                log.events
+                    .iter()
+                    .any(|e| e.robot == Some(1) && e.text.contains("→ lost"))
+            );
+            log.validate().unwrap();
+        }
+    }
+
     /// The audit's failure: a status re-published under another sender kept a dead robot
     /// "alive". A status about robot i counts only from robot i's node.
     #[test]

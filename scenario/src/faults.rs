@@ -434,7 +434,9 @@ pub(crate) fn validate(
         seconds: time_limit,
         name: "time_limit",
     };
-    validate_named(specs, robots, limit, &|i, name| format!("faults[{i}].{name}"))
+    validate_named(specs, robots, limit, &|i, name| {
+        format!("faults[{i}].{name}")
+    })
 }
 
 /// The time a run stops at, and how it is named in errors (`time_limit` in a file,

@@ -118,11 +118,14 @@ impl Scenario {
                     format!("the robots' {} kg", p.robot_mass_kg),
                 )
             };
-            let least_object = n / (STABILITY_LIMIT / (h * h * k + 2.0 * h * c) - 1.0 / p.robot_mass_kg)
+            let least_object = n
+                / (STABILITY_LIMIT / (h * h * k + 2.0 * h * c) - 1.0 / p.robot_mass_kg)
                 * (rho2 + arm * arm)
                 / rho2;
             let hint = if least_object.is_finite() && least_object > 0.0 {
-                format!("; with these robots and this step the object needs at least {least_object:.4} kg")
+                format!(
+                    "; with these robots and this step the object needs at least {least_object:.4} kg"
+                )
             } else {
                 String::new()
             };

@@ -186,7 +186,8 @@ fn every_array_one_longer_is_taken_whole_or_refused_by_name() {
                     cut_by_parser: true,
                 } => {
                     assert!(
-                        error.contains(&format!("{path}:")) && error.contains("where the field holds"),
+                        error.contains(&format!("{path}:"))
+                            && error.contains("where the field holds"),
                         "{}: {path} one longer: not refused by name for its length: {error}",
                         s.name
                     );

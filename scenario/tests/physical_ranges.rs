@@ -13,7 +13,10 @@ const RECT: &str = include_str!("../../scenarios/rect-square.toml");
 /// rect-square with the object's mass and the robots' force limit set.
 fn with(mass: f64, max_force: f64) -> Result<Scenario, String> {
     let text = RECT
-        .replace("friction = 0.3", &format!("friction = 0.3\nmass = {mass:e}"))
+        .replace(
+            "friction = 0.3",
+            &format!("friction = 0.3\nmass = {mass:e}"),
+        )
         .replace("max_force = 5.0", &format!("max_force = {max_force:e}"));
     Scenario::from_toml_str(&text, "test").map_err(|e| e.to_string())
 }

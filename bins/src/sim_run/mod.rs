@@ -633,9 +633,7 @@ pub fn simulate_until(
     let team_pushing = robots.iter().all(|r| r.borrow().ctrl.mode() == Mode::Push);
     let reason = match setup_failure(&log.events) {
         Some(cause)
-            if completion.is_none()
-                && !team_pushing
-                && reason != crate::interrupt::INTERRUPTED =>
+            if completion.is_none() && !team_pushing && reason != crate::interrupt::INTERRUPTED =>
         {
             format!("{reason}; {cause}")
         }

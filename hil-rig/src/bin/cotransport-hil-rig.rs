@@ -49,7 +49,9 @@ struct Args {
 /// `--seconds`: a duration the loop can run for. NaN, 0 or a negative value would end the run
 /// after its first step and exit 0 as if it had run: a usage error instead.
 fn positive_seconds(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("{s:?} is no number of seconds"))?;
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("{s:?} is no number of seconds"))?;
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
