@@ -149,12 +149,16 @@ pub fn square_run(n: usize) -> RunLog {
             kind: "safety".into(),
             text: "force above limit".into(),
         },
+    ];
+    // In time order, as every run writes them (a log out of order is refused).
+    log.events.insert(
+        0,
         Event {
             t: 0.1 * end,
             robot: Some(1),
             kind: "mode".into(),
             text: "approach → contact: touched".into(),
         },
-    ];
+    );
     log
 }
