@@ -68,7 +68,8 @@ impl Scenario {
     fn check_team_can_slide(&self, object: &Object) -> Result<(), ScenarioError> {
         let load = self.object_load()?;
         let team = self.robots.count as f64 * self.robots.max_force;
-        if !(load.friction_force < team) {
+        // NaN (an overflow of the product) refuses too.
+        if load.friction_force.is_nan() || load.friction_force >= team {
             return Err(ScenarioError::invalid(
                 "object.mass",
                 format!(
@@ -108,7 +109,7 @@ impl Scenario {
         let n = self.robots.count as f64;
         let inv_mu = 1.0 / p.robot_mass_kg + n / object_eff;
         let index = (h * h * k + 2.0 * h * c) * inv_mu;
-        if !(index < STABILITY_LIMIT) {
+        if index.is_nan() || index >= STABILITY_LIMIT {
             // The lighter side is the cause to name.
             let (field, what) = if n / object_eff >= 1.0 / p.robot_mass_kg {
                 ("object.mass", format!("the object's {} kg", object.mass))
