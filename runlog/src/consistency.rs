@@ -131,7 +131,9 @@ impl RunLog {
                 if !(t.is_finite() && t >= 0.0) {
                     return bad(format!("completion_time {t} s is not a finite time ≥ 0"));
                 }
-                if t > o.end_time + TIME_SLACK_S {
+                // A recording's completion is the truth frame the logic's `finished` came
+                // after, up to a sample period past its last (thinned) sample.
+                if t > o.end_time + self.header.sample_period + TIME_SLACK_S {
                     return bad(format!(
                         "completion_time {t} s comes after end_time {} s",
                         o.end_time
@@ -321,7 +323,7 @@ mod tests {
             prop_assert_eq!(e == "accepted", ok, "robot {} at {} s: {}", r, t, e);
 
             let e = error(|l| l.outcome.completion_time = Some(c));
-            let reached = c >= 0.0 && c <= end + 1e-6 && {
+            let reached = c >= 0.0 && c <= end + DT + 1e-6 && {
                 let k = ((c + 1e-6) / DT).floor().min((SAMPLES - 1) as f64);
                 1.0 - k / (SAMPLES - 1) as f64 <= SUCCESS_REACH_M
             };
