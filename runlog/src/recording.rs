@@ -517,6 +517,8 @@ pub fn run_log_from_events(
     let n = rec.header.robots;
     let mut b = Builder {
         status: vec![None; n],
+        heard_at: vec![None; n],
+        silent: vec![false; n],
         formations: Vec::new(),
         wrench: None,
         samples: Vec::new(),
@@ -746,8 +748,17 @@ impl Counts {
     }
 }
 
+/// A robot whose statuses (100 Hz) the recording has not heard for this long is recorded as
+/// lost ([`crate::metrics::MODE_LOST`]) until it is heard again, s: its last status, held,
+/// would credit a killed robot with pushing to the end of the run.
+pub const STATUS_SILENCE_S: f64 = 1.0;
+
 struct Builder {
     status: Vec<Option<comms::RobotStatusMsg>>,
+    /// World time of each robot's last status.
+    heard_at: Vec<Option<f64>>,
+    /// Whether each robot is recorded as lost (silent for [`STATUS_SILENCE_S`]).
+    silent: Vec<bool>,
     formations: Vec<u64>,
     wrench: Option<comms::DesiredWrenchMsg>,
     samples: Vec<Sample>,
@@ -759,6 +770,9 @@ struct Builder {
 }
 
 fn mode_name(code: u8) -> String {
+    if code == crate::metrics::MODE_LOST {
+        return "lost".into();
+    }
     control::robot::Mode::from_code(code).map_or_else(|| format!("mode {code}"), |m| m.to_string())
 }
 
@@ -769,7 +783,13 @@ impl Builder {
         };
         let t = self.last_truth;
         let robot = s.robot as usize;
-        let old_mode = slot.as_ref().map(|o| o.mode);
+        let old_mode = if self.silent[robot] {
+            Some(crate::metrics::MODE_LOST)
+        } else {
+            slot.as_ref().map(|o| o.mode)
+        };
+        self.heard_at[robot] = Some(t);
+        self.silent[robot] = false;
         if old_mode != Some(s.mode) {
             self.events.push(Event {
                 t,
@@ -796,6 +816,22 @@ impl Builder {
 
     fn sample(&mut self, truth: &comms::TrackingMsg, eval_path: &estimation::Path, n: usize) {
         let Some(o) = truth.object else { return };
+        for i in 0..n {
+            let silent = self.heard_at[i].is_some_and(|h| truth.stamp - h > STATUS_SILENCE_S);
+            if silent && !self.silent[i] {
+                self.silent[i] = true;
+                let last = self.status[i].as_ref().map_or(0, |s| s.mode);
+                self.events.push(Event {
+                    t: truth.stamp,
+                    robot: Some(i),
+                    kind: "mode".into(),
+                    text: format!(
+                        "{} → lost: no status for {STATUS_SILENCE_S} s",
+                        mode_name(last)
+                    ),
+                });
+            }
+        }
         let robots = (0..n)
             .map(|i| {
                 let pose = truth
@@ -803,6 +839,16 @@ impl Builder {
                     .iter()
                     .find(|r| r.robot as usize == i)
                     .map_or([f64::NAN; 3], |r| r.pose);
+                if self.silent[i] {
+                    return RobotSample {
+                        pose,
+                        mode: crate::metrics::MODE_LOST,
+                        f_des: 0.0,
+                        f_meas: 0.0,
+                        orientation_error: 0.0,
+                        lateral_error: 0.0,
+                    };
+                }
                 let st = self.status[i].as_ref();
                 RobotSample {
                     pose,
@@ -1087,6 +1133,55 @@ mod rebuild_tests {
         let out = rebuild(&r.events(), None).unwrap();
         assert!(out.log.outcome.success, "{:?}", out.log.outcome);
         assert_eq!(out.log.outcome.completion_time, Some(5.0));
+    }
+
+    /// The audit's failure: after `--kill-robot 1@push` robot 1's last status (Push) was held
+    /// to the end, 146.8 s of push time for a robot lost at 12.5 s. A robot not heard for
+    /// [`STATUS_SILENCE_S`] is recorded as lost until it is heard again, whatever the silence.
+    #[test]
+    fn a_silent_robot_is_recorded_lost_and_its_push_time_stops() {
+        for silence in [1.5, 3.0, 20.0] {
+            let mut r = Rec::new(None, None);
+            let dt = 0.01;
+            let quiet_from = 2.0;
+            let steps = ((quiet_from + silence + 1.0) / dt) as usize;
+            for k in 0..steps {
+                let t = k as f64 * dt;
+                r.status(robot_node_id(0), 0, 4);
+                // Robot 1 pushes, falls silent at 2 s for `silence`, then is heard again.
+                if t < quiet_from || t >= quiet_from + silence {
+                    r.status(robot_node_id(1), 1, 4);
+                }
+                r.truth(t, 0.0);
+            }
+            let out = rebuild(&r.events(), None).unwrap();
+            let log = &out.log;
+            let lost = |s: &crate::Sample| s.robots[1].mode == crate::metrics::MODE_LOST;
+            // Lost from a second into the silence to its end (to a sample or two: a status
+            // is heard at the truth frame before it).
+            let (from, to) = (quiet_from + STATUS_SILENCE_S, quiet_from + silence);
+            for s in &log.samples {
+                if (s.t - from).abs() > 2.5 * dt && (s.t - to).abs() > 2.5 * dt {
+                    let expect = s.t > from && s.t < to;
+                    assert_eq!(lost(s), expect, "silence {silence}: t = {}", s.t);
+                }
+            }
+            let m = crate::metrics::Metrics::from_log(log).unwrap();
+            let heard = log.samples.len() as f64 * dt - (silence - STATUS_SILENCE_S);
+            assert!(
+                (m.robots[1].push_time_s - heard).abs() < 3.0 * dt,
+                "silence {silence}: push time {} s, heard {heard} s",
+                m.robots[1].push_time_s
+            );
+            // The team was pushing all along: robot 0 and the team figures see no gap.
+            assert_eq!(m.outside_push_share, Some(0.0));
+            assert!(
+                log.events
+                    .iter()
+                    .any(|e| e.robot == Some(1) && e.text.contains("→ lost"))
+            );
+            log.validate().unwrap();
+        }
     }
 
     /// The audit's failure: a status re-published under another sender kept a dead robot

@@ -14,6 +14,7 @@
 
 pub mod builtin;
 pub mod error;
+pub mod exact;
 pub mod faults;
 pub mod fit;
 pub mod floor;
@@ -21,6 +22,7 @@ pub mod name;
 pub mod object;
 mod pair;
 pub mod path;
+mod plausible;
 pub mod robots;
 mod schema;
 pub mod sweep;

@@ -30,6 +30,10 @@ pub fn check(arg: &str) -> Result<()> {
         translational_length(&path),
         total_rotation(&path).to_degrees()
     );
+    // Not an error: the robots are not told the mass, and finding out is what such a run tests.
+    if let Some(note) = s.too_heavy_for_team()? {
+        println!("  warning: {note}");
+    }
     // Not an error: a simulation study may model another robot on purpose. But a robot on
     // hardware drives by `[robot.mecanum]` and every simulated run by `[sim]`.
     let mismatches = s.model_mismatches()?;
