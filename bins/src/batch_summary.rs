@@ -233,6 +233,12 @@ const PALETTE: [RGBColor; 6] = [
 
 /// Position of an organizer in `organization::ORGANIZERS`; a name it does not hold (a log
 /// from another build) comes after all of them.
+/// Name of a run's folder inside the batch folder (`cli::batch::run_dir` puts it there), which
+/// the summary links to.
+pub fn run_folder_name(scenario: &str, organizer: &str, seed: u64) -> String {
+    format!("{scenario}-{organizer}-seed{seed}")
+}
+
 fn registry_index(organizer: &str) -> usize {
     organization::registry::find(organizer).map_or(organization::ORGANIZERS.len(), |r| r.index())
 }
@@ -301,13 +307,16 @@ pub fn render_summary(summary: &Summary, runs: &[BatchRun]) -> Result<String, Re
 
     page.push_str("<section id=\"comparison\"><h2>Organizers side by side</h2><table><tr><th class=\"l\" rowspan=\"2\">scenario</th>");
     for o in &organizers {
-        let _ = write!(page, "<th colspan=\"5\">{}</th>", escape(o));
+        let _ = write!(page, "<th colspan=\"7\">{}</th>", escape(o));
     }
     page.push_str("</tr><tr>");
     for _ in &organizers {
         page.push_str(
-            "<th>success</th><th>path error max: mean / max, cm</th>\
-             <th>median: mean / max, cm</th><th>mean completion, s</th><th>runs</th>",
+            "<th>successes / runs</th><th>largest path error, mean over runs, cm</th>\
+             <th>largest path error, worst run, cm</th>\
+             <th>median path error, mean over runs, cm</th>\
+             <th>median path error, worst run, cm</th><th>completion time, mean, s</th>\
+             <th>runs</th>",
         );
     }
     page.push_str("</tr>\n");
@@ -322,8 +331,8 @@ pub fn render_summary(summary: &Summary, runs: &[BatchRun]) -> Result<String, Re
                 Some(a) => {
                     let _ = write!(
                         page,
-                        "<td class=\"{}\">{} / {}</td><td>{:.2} / {:.2}</td><td>{:.2} / {:.2}</td>\
-                         <td>{}</td><td>{}</td>",
+                        "<td class=\"{}\">{} / {}</td><td>{:.2}</td><td>{:.2}</td><td>{:.2}</td>\
+                         <td>{:.2}</td><td>{}</td><td>{}</td>",
                         if a.successes == a.runs { "ok" } else { "fail" },
                         a.successes,
                         a.runs,
@@ -336,7 +345,7 @@ pub fn render_summary(summary: &Summary, runs: &[BatchRun]) -> Result<String, Re
                         a.runs
                     );
                 }
-                None => page.push_str("<td colspan=\"5\">not run</td>"),
+                None => page.push_str("<td colspan=\"7\">not run</td>"),
             }
         }
         page.push_str("</tr>\n");
@@ -381,20 +390,23 @@ pub fn render_summary(summary: &Summary, runs: &[BatchRun]) -> Result<String, Re
 
     page.push_str(
         "<section id=\"runs\"><h2>Runs</h2><table><tr><th class=\"l\">scenario</th><th>seed</th>\
-         <th class=\"l\">organizer</th><th>success</th><th>path error max, cm</th>\
-         <th>median, cm</th><th>completion, s</th><th>reorganizations</th>\
+         <th class=\"l\">organizer</th><th class=\"l\">report</th><th>success</th>\
+         <th>largest path error, cm</th><th>median path error, cm</th><th>completion time, s</th>\
+         <th>formation adoptions</th>\
          <th>formation changes</th><th>contact losses</th><th>all in Push at, s</th>\
-         <th>outside Push after, %</th><th>safety events</th><th>max f_des, N</th><th>orientation p95 (worst robot), °</th></tr>\n",
+         <th>outside Push after, %</th><th>safety events</th><th>largest desired force, N</th><th>orientation error p95, worst robot, °</th></tr>\n",
     );
     for r in &summary.runs {
         let _ = writeln!(
             page,
-            "<tr><td class=\"l\">{}</td><td>{}</td><td class=\"l\">{}</td><td class=\"{}\">{}</td>\
+            "<tr><td class=\"l\">{}</td><td>{}</td><td class=\"l\">{}</td>\
+             <td class=\"l\"><a href=\"{}/report.html\">report</a></td><td class=\"{}\">{}</td>\
              <td>{:.2}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
              <td>{}</td><td>{}</td><td>{:.2}</td><td>{:.3}</td></tr>",
             escape(&r.scenario),
             r.seed,
             escape(&r.organizer),
+            escape(&run_folder_name(&r.scenario, &r.organizer, r.seed)),
             if r.success { "ok" } else { "fail" },
             if r.success { "yes" } else { "no" },
             100.0 * r.path_error_max_m,

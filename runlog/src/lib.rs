@@ -1,10 +1,12 @@
 //! The record of one run: what every robot and the object did, sample by sample. `run` writes it,
 //! `report` rebuilds the HTML report and the metrics from it, and `launch` gathers it from the
-//! per-robot processes. [`metrics`] turns it into the paper's figures; [`recording`] reads and
-//! writes the LCM recording of a multi-process run (`run.lcmlog`) it is rebuilt from.
+//! per-robot processes. [`metrics`] turns it into the paper's figures; [`mcap_recording`] writes it
+//! as an MCAP recording for Foxglove (`run.mcap`); [`recording`] reads and writes the LCM
+//! recording of a multi-process run (`run.lcmlog`) it is rebuilt from.
 
 #![warn(missing_docs)]
 
+pub mod mcap_recording;
 pub mod metrics;
 pub mod recording;
 

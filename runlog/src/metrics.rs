@@ -243,6 +243,31 @@ fn robot_metrics(log: &RunLog, id: usize, window: usize) -> RobotMetrics {
     }
 }
 
+/// The object's heading error at every sample: its heading minus the path's heading at the
+/// point of the path closest to its centre of mass (the point the path error is measured to),
+/// wrapped to (−π, π], rad — the orientation companion of the path error. NaN at every sample
+/// of a log whose path is unusable (it cannot be measured, and NaN is never taken for 0).
+pub fn object_heading_errors(log: &RunLog) -> Vec<f64> {
+    let poses = log
+        .header
+        .path
+        .iter()
+        .map(|p| geometry::Pose2::new(p[0], p[1], p[2]))
+        .collect();
+    // The characteristic radius weighs heading in the pose metric only; the closest point by
+    // position does not use it.
+    let Ok(path) = estimation::Path::new(poses, 1.0) else {
+        return vec![f64::NAN; log.samples.len()];
+    };
+    log.samples
+        .iter()
+        .map(|s| {
+            let p = path.closest_point(geometry::Vec2::new(s.object[0], s.object[1]));
+            geometry::wrap_angle(s.object[2] - p.pose.theta)
+        })
+        .collect()
+}
+
 /// Number of samples in the centred moving-average window for a sample period `dt` (s):
 /// `2·⌊250 ms / (2·dt)⌋ + 1`, the odd count nearest to 250 ms / dt (25 at 10 ms), so the window
 /// is symmetric and adds no lag.

@@ -85,7 +85,11 @@ struct Job {
 
 /// Folder of one run inside the batch folder.
 pub fn run_dir(out: &Path, scenario: &str, organizer: &Registration, seed: u64) -> PathBuf {
-    out.join(format!("{scenario}-{}-seed{seed}", organizer.name()))
+    out.join(crate::batch_summary::run_folder_name(
+        scenario,
+        organizer.name(),
+        seed,
+    ))
 }
 
 /// Runs the batch, writes every run folder and the summary; returns the summary. A run whose

@@ -57,7 +57,7 @@ pub fn run(
             log.outcome.end_time,
         );
         println!(
-            "wrote {}/{{metrics.json, log.json, report.html}}",
+            "wrote {}/{{metrics.json, log.json, report.html, run.mcap}}",
             out.display()
         );
     }

@@ -526,7 +526,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             log.outcome.end_time,
         );
         println!(
-            "wrote {}/{{metrics.json, log.json, report.html, {RECORDING_FILE}, logs/}}",
+            "wrote {}/{{metrics.json, log.json, report.html, run.mcap, {RECORDING_FILE}, logs/}}",
             opts.out.display()
         );
     }

@@ -40,6 +40,73 @@ pub struct Series {
     pub dashed: bool,
 }
 
+/// Smallest font size in the charts, as given to plotters, px. Its SVG text comes out at about
+/// 0.8 of it: 16 renders at 13 px, so ticks and legends stay legible at 100 % zoom
+/// (`scripts/check-report.sh` fails a report whose chart text renders below 12 px).
+pub const MIN_TEXT_PX: u32 = 16;
+/// Font size of axis descriptions, px (as given to plotters).
+pub const LABEL_TEXT_PX: u32 = 18;
+/// Font size of a chart's caption, px (as given to plotters).
+pub const CAPTION_TEXT_PX: u32 = 20;
+
+/// A moment marked on a time chart with a vertical line (a reorganization, a contact loss, a
+/// standstill).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Marker {
+    /// Time, s.
+    pub t: f64,
+    /// What happened.
+    pub kind: MarkerKind,
+}
+
+/// What a [`Marker`] marks; each has its colour and its legend text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarkerKind {
+    /// A formation adopted.
+    Formation,
+    /// A robot lost contact.
+    ContactLost,
+    /// A standstill.
+    Standstill,
+}
+
+impl MarkerKind {
+    /// Colour of the line.
+    pub fn color(self) -> RGBColor {
+        match self {
+            MarkerKind::Formation => RGBColor(0, 150, 60),
+            MarkerKind::ContactLost => RGBColor(230, 140, 0),
+            MarkerKind::Standstill => RGBColor(200, 0, 0),
+        }
+    }
+
+    /// Legend text.
+    pub fn label(self) -> &'static str {
+        match self {
+            MarkerKind::Formation => "formation adopted",
+            MarkerKind::ContactLost => "contact lost",
+            MarkerKind::Standstill => "standstill",
+        }
+    }
+}
+
+/// The markers of a run: formation adoptions, contact losses (a mode change for the reason
+/// "contact lost", as `runlog::metrics` counts them) and standstills (`safety` events).
+pub fn markers(log: &runlog::RunLog) -> Vec<Marker> {
+    log.events
+        .iter()
+        .filter_map(|e| {
+            let kind = match e.kind.as_str() {
+                "formation" => MarkerKind::Formation,
+                "safety" => MarkerKind::Standstill,
+                "mode" if e.text.ends_with("contact lost") => MarkerKind::ContactLost,
+                _ => return None,
+            };
+            Some(Marker { t: e.t, kind })
+        })
+        .collect()
+}
+
 /// Axis texts and size of a chart.
 pub struct ChartSpec<'a> {
     /// Caption above the plot.
@@ -50,6 +117,8 @@ pub struct ChartSpec<'a> {
     pub y_label: &'a str,
     /// Size in px.
     pub size: (u32, u32),
+    /// Moments marked with vertical lines.
+    pub markers: &'a [Marker],
 }
 
 /// Converts any plotters error into ours, keeping its text.
@@ -84,16 +153,18 @@ pub fn line_chart(spec: &ChartSpec, series: &[Series]) -> Result<String, ReportE
         let root = SVGBackend::with_string(&mut svg, spec.size).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
         let mut chart = ChartBuilder::on(&root)
-            .caption(spec.title, ("sans-serif", 16))
+            .caption(spec.title, ("sans-serif", CAPTION_TEXT_PX))
             .margin(8)
-            .x_label_area_size(36)
-            .y_label_area_size(56)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(plot_err)?;
         chart
             .configure_mesh()
             .x_desc(spec.x_label)
             .y_desc(spec.y_label)
+            .label_style(("sans-serif", MIN_TEXT_PX))
+            .axis_desc_style(("sans-serif", LABEL_TEXT_PX))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(plot_err)?;
@@ -113,8 +184,29 @@ pub fn line_chart(spec: &ChartSpec, series: &[Series]) -> Result<String, ReportE
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
             });
         }
+        // One legend entry per kind of marker that occurs.
+        let mut seen = Vec::new();
+        for m in spec.markers {
+            if !(m.t.is_finite() && m.t >= x0 && m.t <= x1) {
+                continue;
+            }
+            let color = m.kind.color();
+            let anno = chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(m.t, y0), (m.t, y1)],
+                    color.mix(0.7).stroke_width(1),
+                )))
+                .map_err(plot_err)?;
+            if !seen.contains(&m.kind) {
+                seen.push(m.kind);
+                anno.label(m.kind.label()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x + 9, y - 6), (x + 9, y + 6)], color.stroke_width(2))
+                });
+            }
+        }
         chart
             .configure_series_labels()
+            .label_font(("sans-serif", MIN_TEXT_PX))
             .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))

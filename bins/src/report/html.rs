@@ -1,14 +1,21 @@
 //! The self-contained `report.html` of one run: header and metrics, Fig. 4-like snapshots, path
-//! error (Fig. 5), per-robot forces (Fig. 6 right), an animation and the event list. Everything is
+//! error (Fig. 5) and the object's heading error beside it, a mode timeline per robot, per-robot
+//! forces (Fig. 6 right), an animation and the event list in words. The time charts mark
+//! formation adoptions, contact losses and standstills. Everything is
 //! inline (SVG, CSS, JS, JSON); the page loads nothing from anywhere.
 
 use super::ReportError;
 use super::animation::{PLAYER_JS, animation_data};
-use super::charts::{ChartSpec, Series, decimate_min_max, line_chart, robot_color};
+use super::charts::{
+    ChartSpec, Marker, Series, css, decimate_min_max, line_chart, markers, robot_color,
+};
+use super::modes::{mode_color, mode_timeline_svg, modes_used};
 use super::snapshot::{snapshot_indices, snapshot_svg};
 use plotters::style::RGBColor;
 use runlog::RunLog;
-use runlog::metrics::{Metrics, centred_moving_average, moving_average_window};
+use runlog::metrics::{
+    Metrics, centred_moving_average, mode_name, moving_average_window, object_heading_errors,
+};
 use std::fmt::Write;
 
 /// Number of still images (the paper's Fig. 4 shows four to six per run).
@@ -44,7 +51,9 @@ pub const CSS: &str = "body{font-family:sans-serif;margin:1.5em;max-width:1250px
 table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;\
 text-align:right}th{background:#f0f0f0}td.l,th.l{text-align:left}.ok{color:#080;font-weight:bold}\
 .fail{color:#b00;font-weight:bold}.grid{display:flex;flex-wrap:wrap;gap:8px}\
-.grid>div{border:1px solid #ddd}section{margin-bottom:2em}canvas{border:1px solid #ccc}";
+.grid>div{border:1px solid #ddd}section{margin-bottom:2em}canvas{border:1px solid #ccc}\
+.legend span{display:inline-block;width:14px;height:14px;margin:0 4px 0 12px;vertical-align:middle}\
+.pair{display:flex;flex-wrap:wrap;gap:8px}";
 
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or_else(|| "—".to_string(), |x| format!("{x:.digits$}"))
@@ -89,8 +98,10 @@ pub fn render_report(log: &RunLog, metrics: &Metrics) -> Result<String, ReportEr
     );
     metrics_section(&mut page, metrics);
     snapshots_section(&mut page, log)?;
-    path_error_section(&mut page, log, metrics)?;
-    forces_section(&mut page, log)?;
+    let marks = markers(log);
+    path_error_section(&mut page, log, metrics, &marks)?;
+    modes_section(&mut page, log)?;
+    forces_section(&mut page, log, &marks)?;
     animation_section(&mut page, log)?;
     events_section(&mut page, log);
     page.push_str("</body></html>\n");
@@ -156,7 +167,12 @@ fn snapshots_section(page: &mut String, log: &RunLog) -> Result<(), ReportError>
     Ok(())
 }
 
-fn path_error_section(page: &mut String, log: &RunLog, m: &Metrics) -> Result<(), ReportError> {
+fn path_error_section(
+    page: &mut String,
+    log: &RunLog,
+    m: &Metrics,
+    marks: &[Marker],
+) -> Result<(), ReportError> {
     let points: Vec<(f64, f64)> = log
         .samples
         .iter()
@@ -193,18 +209,62 @@ fn path_error_section(page: &mut String, log: &RunLog, m: &Metrics) -> Result<()
             title: "Path error (distance of the centre of mass to the path)",
             x_label: "t [s]",
             y_label: "path error [cm]",
-            size: (1100, 320),
+            size: (610, 340),
+            markers: marks,
         },
         &series,
     )?;
+    let heading: Vec<(f64, f64)> = log
+        .samples
+        .iter()
+        .zip(object_heading_errors(log))
+        .map(|(s, e)| (s.t, e.to_degrees()))
+        .collect();
+    let heading_svg = line_chart(
+        &ChartSpec {
+            title: "Heading error (object against the path there)",
+            x_label: "t [s]",
+            y_label: "heading error [°]",
+            size: (610, 340),
+            markers: marks,
+        },
+        &[Series {
+            label: "heading error".into(),
+            points: decimate_min_max(&heading, MAX_PLOT_POINTS),
+            color: RGBColor(148, 103, 189),
+            opacity: 1.0,
+            width: 1,
+            dashed: false,
+        }],
+    )?;
     let _ = writeln!(
         page,
-        "<section id=\"path-error\"><h2>Path error</h2>{svg}</section>"
+        "<section id=\"path-error\"><h2>Path and heading error</h2><div class=\"pair\">\
+         <div id=\"path-error-chart\">{svg}</div><div id=\"heading-error-chart\">{heading_svg}</div>\
+         </div></section>"
     );
     Ok(())
 }
 
-fn forces_section(page: &mut String, log: &RunLog) -> Result<(), ReportError> {
+fn modes_section(page: &mut String, log: &RunLog) -> Result<(), ReportError> {
+    let svg = mode_timeline_svg(log, 1230)?;
+    let mut legend = String::new();
+    for code in modes_used(log) {
+        let _ = write!(
+            legend,
+            "<span style=\"background:{}\"></span>{}",
+            css(mode_color(code)),
+            mode_name(code)
+        );
+    }
+    let _ = writeln!(
+        page,
+        "<section id=\"modes\"><h2>Modes</h2><p class=\"legend\">{legend}</p>{svg}</section>"
+    );
+    Ok(())
+}
+
+fn forces_section(page: &mut String, log: &RunLog, marks: &[Marker]) -> Result<(), ReportError> {
     let h = &log.header;
     let window = moving_average_window(h.sample_period);
     page.push_str(
@@ -266,7 +326,8 @@ fn forces_section(page: &mut String, log: &RunLog) -> Result<(), ReportError> {
                 title: &title,
                 x_label: "t [s]",
                 y_label: "force [N]",
-                size: (1100, 260),
+                size: (1230, 280),
+                markers: marks,
             },
             &series,
         )?;
@@ -291,12 +352,28 @@ fn animation_section(page: &mut String, log: &RunLog) -> Result<(), ReportError>
     Ok(())
 }
 
+/// An event kind of the log in words.
+pub fn event_kind_words(kind: &str) -> String {
+    match kind {
+        "mode" => "mode change".into(),
+        "formation" => "formation adopted".into(),
+        "safety" => "standstill".into(),
+        "approach" => "approach driver".into(),
+        "view" => "team view".into(),
+        "fault" => "injected fault".into(),
+        "setup" => "set-up".into(),
+        "info" => "note".into(),
+        other => escape(other),
+    }
+}
+
 fn events_section(page: &mut String, log: &RunLog) {
     const MAX_EVENTS: usize = 1000;
     let _ = write!(
         page,
         "<section id=\"events\"><h2>Events</h2><p>{} events{}.</p><table>\
-         <tr><th>t, s</th><th>robot</th><th class=\"l\">kind</th><th class=\"l\">text</th></tr>",
+         <tr><th>time, s</th><th class=\"l\">who</th><th class=\"l\">what</th>\
+         <th class=\"l\">details</th></tr>",
         log.events.len(),
         if log.events.len() > MAX_EVENTS {
             format!(", the first {MAX_EVENTS} shown")
@@ -310,8 +387,8 @@ fn events_section(page: &mut String, log: &RunLog) {
             "<tr><td>{:.2}</td><td>{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td></tr>",
             e.t,
             e.robot
-                .map_or_else(|| "team".to_string(), |r| r.to_string()),
-            escape(&e.kind),
+                .map_or_else(|| "the team".to_string(), |r| format!("robot {r}")),
+            event_kind_words(&e.kind),
             escape(&e.text)
         );
     }

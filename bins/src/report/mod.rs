@@ -1,10 +1,11 @@
-//! The outputs of one run — `metrics.json`, `log.json` and a self-contained `report.html` —
-//! written all or nothing, and the log read back for `cotransport report LOG`.
+//! The outputs of one run — `metrics.json`, `log.json`, a self-contained `report.html` and the
+//! MCAP recording `run.mcap` (`runlog::mcap_recording`) — written all or nothing, and the log read back for `cotransport report LOG`.
 
 pub mod animation;
 pub mod atomic;
 pub mod charts;
 pub mod html;
+pub mod modes;
 pub mod snapshot;
 
 use runlog::metrics::{Metrics, MetricsError};
@@ -18,6 +19,8 @@ pub const METRICS_FILE: &str = "metrics.json";
 pub const LOG_FILE: &str = "log.json";
 /// Name of the HTML report in a run folder.
 pub const REPORT_FILE: &str = "report.html";
+/// Name of the MCAP recording (for Foxglove) in a run folder.
+pub const MCAP_FILE: &str = runlog::mcap_recording::MCAP_FILE;
 
 /// What went wrong while writing or reading run outputs.
 #[derive(Debug, Error)]
@@ -28,6 +31,9 @@ pub enum ReportError {
     /// Serializing to JSON failed.
     #[error("cannot serialize to JSON: {0}")]
     Json(#[from] serde_json::Error),
+    /// The MCAP recording could not be built.
+    #[error(transparent)]
+    Mcap(#[from] runlog::mcap_recording::McapWriteError),
     /// A plot could not be drawn.
     #[error("cannot draw a plot: {0}")]
     Plot(String),
@@ -76,19 +82,21 @@ pub enum ReportError {
 }
 
 /// Computes the metrics of `log` and writes `metrics.json` (pretty), `log.json` (the whole
-/// [`RunLog`], compact) and `report.html` into `dir` (created if missing), all or nothing: on
+/// [`RunLog`], compact), `report.html` and `run.mcap` into `dir` (created if missing), all or nothing: on
 /// error the folder is as it was before. Returns the metrics.
 pub fn write_run_outputs(dir: &Path, log: &RunLog) -> Result<Metrics, ReportError> {
     let metrics = Metrics::from_log(log)?;
     let metrics_json = serde_json::to_string_pretty(&metrics)?;
     let log_json = serde_json::to_string(log)?;
     let page = html::render_report(log, &metrics)?;
+    let mcap = runlog::mcap_recording::mcap_bytes(log)?;
     atomic::write_files_atomically(
         dir,
         &[
             (METRICS_FILE, metrics_json.as_bytes()),
             (LOG_FILE, log_json.as_bytes()),
             (REPORT_FILE, page.as_bytes()),
+            (MCAP_FILE, &mcap),
         ],
     )
     .map_err(|source| ReportError::Write {

@@ -1,9 +1,10 @@
 //! Still images of the scene at one instant, like the paper's Fig. 4: the object's outline, the
 //! robots as discs with their sensor as a white bar and the exerted force as a red overlay on it
-//! (length ∝ f_meas / f̄), the desired path dashed and the path covered so far in orange.
+//! (length ∝ f_meas / f̄) and their number beside them, the desired path dashed, the path covered
+//! so far in orange, the lab's walls where they cross the view and a scale bar.
 
 use super::ReportError;
-use super::charts::{plot_err, robot_color};
+use super::charts::{CAPTION_TEXT_PX, MIN_TEXT_PX, plot_err, robot_color};
 use plotters::prelude::*;
 use runlog::RunLog;
 
@@ -53,6 +54,40 @@ pub fn view_box(log: &RunLog) -> [f64; 4] {
     [b[0] - m, b[1] - m, b[2] + m, b[3] + m]
 }
 
+/// A round length for a scale bar about a fifth of `span` (m): 1, 2 or 5 × 10^k m.
+pub fn scale_bar_length(span: f64) -> f64 {
+    if !(span.is_finite() && span > 0.0) {
+        return 1.0;
+    }
+    let target = span / 5.0;
+    let p = 10f64.powf(target.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|k| k * p)
+        .find(|&l| l <= target)
+        .unwrap_or(p)
+}
+
+/// The lab's walls (the rectangle `lab`) as segments clipped to the view `vb`; walls outside
+/// the view are left out.
+pub fn lab_walls_in_view(lab: [[f64; 2]; 2], vb: [f64; 4]) -> Vec<[(f64, f64); 2]> {
+    let [lo, hi] = lab;
+    let clamp_x = |x: f64| x.clamp(vb[0], vb[2]);
+    let clamp_y = |y: f64| y.clamp(vb[1], vb[3]);
+    let mut out = Vec::new();
+    for x in [lo[0], hi[0]] {
+        if x >= vb[0] && x <= vb[2] && hi[1] >= vb[1] && lo[1] <= vb[3] {
+            out.push([(x, clamp_y(lo[1])), (x, clamp_y(hi[1]))]);
+        }
+    }
+    for y in [lo[1], hi[1]] {
+        if y >= vb[1] && y <= vb[3] && hi[0] >= vb[0] && lo[0] <= vb[2] {
+            out.push([(clamp_x(lo[0]), y), (clamp_x(hi[0]), y)]);
+        }
+    }
+    out
+}
+
 /// The object's outline in the world at pose `[x, y, θ]`.
 pub fn outline(shape: &[[f64; 2]], pose: [f64; 3]) -> Vec<(f64, f64)> {
     let (s, c) = pose[2].sin_cos();
@@ -79,10 +114,21 @@ pub fn snapshot_svg(log: &RunLog, index: usize, width: u32) -> Result<String, Re
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
         let mut chart = ChartBuilder::on(&root)
-            .caption(format!("t = {:.1} s", sample.t), ("sans-serif", 14))
+            .caption(
+                format!("t = {:.1} s", sample.t),
+                ("sans-serif", CAPTION_TEXT_PX),
+            )
             .margin(margin)
             .build_cartesian_2d(vb[0]..vb[2], vb[1]..vb[3])
             .map_err(plot_err)?;
+        for wall in lab_walls_in_view(h.lab, vb) {
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    wall.to_vec(),
+                    RGBColor(60, 60, 60).stroke_width(3),
+                )))
+                .map_err(plot_err)?;
+        }
         // The object first, so the paths on the floor stay visible over it.
         let mut body = outline(&h.object_shape, sample.object);
         chart
@@ -137,6 +183,21 @@ pub fn snapshot_svg(log: &RunLog, index: usize, width: u32) -> Result<String, Re
                     WHITE.stroke_width(bar_w),
                 )))
                 .map_err(plot_err)?;
+            // The number beside the disc, away from the sensor.
+            let label_at = (x - c * 1.6 * len, y - s * 1.6 * len);
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    id.to_string(),
+                    label_at,
+                    ("sans-serif", MIN_TEXT_PX + 1)
+                        .into_font()
+                        .color(&BLACK)
+                        .pos(plotters::style::text_anchor::Pos::new(
+                            plotters::style::text_anchor::HPos::Center,
+                            plotters::style::text_anchor::VPos::Center,
+                        )),
+                )))
+                .map_err(plot_err)?;
             let share = if h.max_force > 0.0 {
                 (r.f_meas / h.max_force).clamp(0.0, 1.0)
             } else {
@@ -152,6 +213,29 @@ pub fn snapshot_svg(log: &RunLog, index: usize, width: u32) -> Result<String, Re
                     .map_err(plot_err)?;
             }
         }
+        let bar = scale_bar_length(vb[2] - vb[0]);
+        let (bx, by) = (
+            vb[0] + 0.03 * (vb[2] - vb[0]),
+            vb[1] + 0.05 * (vb[3] - vb[1]),
+        );
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(bx, by), (bx + bar, by)],
+                BLACK.stroke_width(3),
+            )))
+            .map_err(plot_err)?;
+        let bar_text = if bar >= 1.0 {
+            format!("{bar} m")
+        } else {
+            format!("{} cm", (bar * 100.0).round())
+        };
+        chart
+            .draw_series(std::iter::once(Text::new(
+                bar_text,
+                (bx, by + 0.03 * (vb[3] - vb[1])),
+                ("sans-serif", MIN_TEXT_PX).into_font().color(&BLACK),
+            )))
+            .map_err(plot_err)?;
         root.present().map_err(plot_err)?;
     }
     Ok(svg)

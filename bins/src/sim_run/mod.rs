@@ -290,7 +290,7 @@ pub fn simulate(
                                 t: ts,
                                 robot: Some(id),
                                 kind: "safety".into(),
-                                text: format!("{:?}", ev.reason),
+                                text: ev.reason.to_string(),
                             });
                         }
                         if let Some(ev) = rep.approach {
@@ -300,7 +300,7 @@ pub fn simulate(
                                 t: ts,
                                 robot: Some(id),
                                 kind: "approach".into(),
-                                text: format!("{ev:?}"),
+                                text: describe_approach(&ev),
                             });
                         }
                     },
@@ -613,4 +613,27 @@ pub fn simulate(
         wall_time: wall.elapsed().as_secs_f64(),
     };
     Ok(log)
+}
+
+/// An approach event in words, for the log and the report's event table.
+fn describe_approach(ev: &control::robot::mpc_switch::ApproachEvent) -> String {
+    use control::robot::mpc_switch::{ApproachEvent, Unusable};
+    match ev {
+        ApproachEvent::MpcEngaged => "the approach MPC drives".into(),
+        ApproachEvent::MpcStale { reason } => {
+            let why = match reason {
+                Unusable::Missing => "it has sent no command".to_string(),
+                Unusable::OtherPath => "its command is for another path".to_string(),
+                Unusable::Stale { age_s } => format!("its command is {age_s:.2} s old"),
+                Unusable::NonFinite => "its command holds a non-finite number".to_string(),
+                Unusable::OnGridPath => "the robot is still on the grid path".to_string(),
+            };
+            format!("the robot's own path follower drives: {why}")
+        }
+        ApproachEvent::SwitchedToCautious { distance, heading } => format!(
+            "cautious approach from {:.1} cm and {:.1}° off the pre-contact pose",
+            distance * 100.0,
+            heading.to_degrees()
+        ),
+    }
 }

@@ -1,0 +1,574 @@
+//! `run.mcap`: a run as robotics tools read it. Foxglove (and any MCAP reader) opens it without
+//! set-up; `docs/foxglove-layout.json` arranges the panels (3D scene, forces, path error, events).
+//!
+//! Written from the [`RunLog`] once the run is over, so the 100 Hz loop is untouched and every
+//! way of running (`run`, `batch`, `launch`, `report`) writes the same file. Log time is the
+//! run's time since its start (the samples' `t`), in nanoseconds; publish time equals it.
+//!
+//! Channels (topic, schema, encoding), one message per sample unless said otherwise:
+//!
+//! | topic | schema | encoding |
+//! |---|---|---|
+//! | `/tf` | `foxglove.FrameTransforms`: world → `object`, `reference`, `robot_<i>` | protobuf |
+//! | `/scene` | `foxglove.SceneUpdate`: lab, path, covered path, object, robots with numbers; at the first sample and at every sample that starts a new [`SCENE_PERIOD_S`] | protobuf |
+//! | `/forces` | `foxglove.SceneUpdate`: measured and desired force arrows, desired wrench; at the first sample and at every sample that starts a new [`FORCES_PERIOD_S`] | protobuf |
+//! | `/object` | `cotransport.ObjectState` | json |
+//! | `/wrench` | `cotransport.Wrench` | json |
+//! | `/robot/<i>` | `cotransport.RobotState` (one channel per robot) | json |
+//! | `/events` | `foxglove.Log`: every event of the log | protobuf |
+//! | `/formation` | `cotransport.Event`: the `formation` events | json |
+//! | `/standstill` | `cotransport.Event`: the `safety` events | json |
+//! | `/run` | `cotransport.Run`: once, at the first sample | json |
+//! | `/outcome` | `cotransport.Outcome`: once, at the end time (or the last sample or event, if later) | json |
+//!
+//! A metadata record `cotransport.run` holds the scenario, seed, organizer and outcome as text.
+
+pub mod messages;
+pub mod scene;
+
+use crate::metrics::mode_name;
+use crate::{Event, RunLog};
+use foxglove::Encode;
+use foxglove::messages::Log;
+use foxglove::messages::log::Level;
+use mcap::records::{MessageHeader, Metadata};
+use messages::{ObjectState, Outcome, RobotState, Run, Wrench};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::{Cursor, Seek, Write};
+use thiserror::Error;
+
+/// Name of the recording in a run folder.
+pub const MCAP_FILE: &str = "run.mcap";
+/// How often the (frame-locked) scene is sent again, so a viewer that seeks finds it, s.
+pub const SCENE_PERIOD_S: f64 = 1.0;
+/// How often the force arrows are sent, s: a viewer's eye needs no more, and at every sample
+/// they would be the bulk of the file (the forces' values are on `/robot/<i>` at every sample).
+pub const FORCES_PERIOD_S: f64 = 0.1;
+/// Spacing of the covered path's points in the scene, s of run time.
+pub const COVERED_SPACING_S: f64 = 0.25;
+/// Latest time a recording can hold: Foxglove's timestamps count seconds in a u32.
+const MAX_TIME_S: f64 = u32::MAX as f64;
+
+/// Topics of the recording.
+pub mod topics {
+    /// Frame transforms.
+    pub const TF: &str = "/tf";
+    /// The scene (bodies, lab, path).
+    pub const SCENE: &str = "/scene";
+    /// Force arrows.
+    pub const FORCES: &str = "/forces";
+    /// The object's state.
+    pub const OBJECT: &str = "/object";
+    /// The desired wrench.
+    pub const WRENCH: &str = "/wrench";
+    /// Every event.
+    pub const EVENTS: &str = "/events";
+    /// Formation events.
+    pub const FORMATION: &str = "/formation";
+    /// Safety (standstill) events.
+    pub const STANDSTILL: &str = "/standstill";
+    /// The run's description.
+    pub const RUN: &str = "/run";
+    /// The run's outcome.
+    pub const OUTCOME: &str = "/outcome";
+
+    /// Robot `i`'s state.
+    pub fn robot(i: usize) -> String {
+        format!("/robot/{i}")
+    }
+}
+
+/// Why the recording could not be written.
+#[derive(Debug, Error)]
+pub enum McapWriteError {
+    /// The MCAP writer failed (I/O, or a record it refused).
+    #[error("cannot write the MCAP recording: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// A time in the log cannot be a recording's timestamp.
+    #[error("{what} at t = {t} s: a recording's times must be finite, ≥ 0 and below 2^32 s")]
+    Time {
+        /// Which record.
+        what: String,
+        /// Its time, s.
+        t: f64,
+    },
+    /// A message could not be encoded.
+    #[error("cannot encode a {what} message: {reason}")]
+    Encode {
+        /// The message type.
+        what: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Nanoseconds since the start of a time `t` in seconds, or why it cannot be one.
+fn nanos(t: f64, what: impl FnOnce() -> String) -> Result<u64, McapWriteError> {
+    if t.is_finite() && (0.0..MAX_TIME_S).contains(&t) {
+        Ok((t * 1e9).round() as u64)
+    } else {
+        Err(McapWriteError::Time { what: what(), t })
+    }
+}
+
+/// Level of an event's log line: safety stops are errors, faults warnings, chatter debug.
+pub fn event_level(kind: &str) -> Level {
+    match kind {
+        "safety" => Level::Error,
+        "fault" => Level::Warning,
+        "approach" | "view" => Level::Debug,
+        _ => Level::Info,
+    }
+}
+
+/// Who an event is about, as the log line's name.
+pub fn event_source(e: &Event) -> String {
+    match e.robot {
+        Some(i) => format!("robot {i}"),
+        None => "team".into(),
+    }
+}
+
+struct Out<W: Write + Seek> {
+    w: mcap::Writer<W>,
+    seq: BTreeMap<u16, u32>,
+    buf: Vec<u8>,
+}
+
+impl<W: Write + Seek> Out<W> {
+    fn proto_channel<T: Encode>(&mut self, topic: &str) -> Result<u16, McapWriteError> {
+        let schema = T::get_schema().ok_or(McapWriteError::Encode {
+            what: "well-known",
+            reason: format!("no schema for the messages of {topic}"),
+        })?;
+        let id = self
+            .w
+            .add_schema(&schema.name, &schema.encoding, &schema.data)?;
+        Ok(self
+            .w
+            .add_channel(id, topic, &T::get_message_encoding(), &BTreeMap::new())?)
+    }
+
+    fn json_channel<T: schemars::JsonSchema>(
+        &mut self,
+        topic: &str,
+    ) -> Result<u16, McapWriteError> {
+        let (name, data) = messages::schema_of::<T>();
+        let id = self.w.add_schema(&name, "jsonschema", &data)?;
+        Ok(self.w.add_channel(id, topic, "json", &BTreeMap::new())?)
+    }
+
+    fn put(&mut self, channel: u16, ns: u64) -> Result<(), McapWriteError> {
+        let seq = self.seq.entry(channel).or_insert(0);
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: *seq,
+            log_time: ns,
+            publish_time: ns,
+        };
+        *seq = seq.wrapping_add(1);
+        self.w.write_to_known_channel(&header, &self.buf)?;
+        Ok(())
+    }
+
+    fn proto<T: Encode>(&mut self, channel: u16, ns: u64, msg: &T) -> Result<(), McapWriteError> {
+        self.buf.clear();
+        msg.encode(&mut self.buf)
+            .map_err(|e| McapWriteError::Encode {
+                what: "protobuf",
+                reason: e.to_string(),
+            })?;
+        self.put(channel, ns)
+    }
+
+    fn json<T: Serialize>(&mut self, channel: u16, ns: u64, msg: &T) -> Result<(), McapWriteError> {
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, msg).map_err(|e| McapWriteError::Encode {
+            what: "JSON",
+            reason: e.to_string(),
+        })?;
+        self.put(channel, ns)
+    }
+}
+
+/// Channel ids of one recording.
+struct Channels {
+    tf: u16,
+    scene: u16,
+    forces: u16,
+    object: u16,
+    wrench: u16,
+    robots: Vec<u16>,
+    events: u16,
+    formation: u16,
+    standstill: u16,
+    run: u16,
+    outcome: u16,
+}
+
+/// Writes `log` as an MCAP recording into `out` (see the module documentation) and returns the
+/// sink. Checks every time first: nothing is written for a log with a time that cannot be a
+/// timestamp.
+pub fn write_mcap<W: Write + Seek>(log: &RunLog, out: W) -> Result<W, McapWriteError> {
+    let h = &log.header;
+    let sample_ns = log
+        .samples
+        .iter()
+        .enumerate()
+        .map(|(i, s)| nanos(s.t, || format!("sample {i}")))
+        .collect::<Result<Vec<_>, _>>()?;
+    let event_ns = log
+        .events
+        .iter()
+        .enumerate()
+        .map(|(i, e)| nanos(e.t, || format!("event {i} ({})", e.text)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let end_ns = nanos(log.outcome.end_time, || "the end time".into())?;
+    let start_ns = sample_ns.first().copied().unwrap_or(0);
+    // The outcome comes last: at the end time, or at the last sample or event if one is later.
+    let end_ns = end_ns
+        .max(sample_ns.last().copied().unwrap_or(0))
+        .max(event_ns.iter().copied().max().unwrap_or(0));
+    let heading = crate::metrics::object_heading_errors(log);
+
+    let opts = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(1)
+        .compression_threads(0)
+        .profile("")
+        .library(format!("cotransport runlog {}", env!("CARGO_PKG_VERSION")));
+    let mut o = Out {
+        w: opts.create(out)?,
+        seq: BTreeMap::new(),
+        buf: Vec::with_capacity(4096),
+    };
+    let c = Channels {
+        tf: o.proto_channel::<foxglove::messages::FrameTransforms>(topics::TF)?,
+        scene: o.proto_channel::<foxglove::messages::SceneUpdate>(topics::SCENE)?,
+        forces: o.proto_channel::<foxglove::messages::SceneUpdate>(topics::FORCES)?,
+        object: o.json_channel::<ObjectState>(topics::OBJECT)?,
+        wrench: o.json_channel::<Wrench>(topics::WRENCH)?,
+        robots: (0..h.robots)
+            .map(|i| o.json_channel::<RobotState>(&topics::robot(i)))
+            .collect::<Result<_, _>>()?,
+        events: o.proto_channel::<Log>(topics::EVENTS)?,
+        formation: o.json_channel::<messages::Event>(topics::FORMATION)?,
+        standstill: o.json_channel::<messages::Event>(topics::STANDSTILL)?,
+        run: o.json_channel::<Run>(topics::RUN)?,
+        outcome: o.json_channel::<Outcome>(topics::OUTCOME)?,
+    };
+    o.w.write_metadata(&Metadata {
+        name: "cotransport.run".into(),
+        metadata: BTreeMap::from([
+            ("scenario".into(), h.scenario.clone()),
+            ("seed".into(), h.seed.to_string()),
+            ("organizer".into(), h.organizer.clone()),
+            ("robots".into(), h.robots.to_string()),
+            ("success".into(), log.outcome.success.to_string()),
+            ("reason".into(), log.outcome.reason.clone()),
+        ]),
+    })?;
+    let run = Run {
+        scenario: h.scenario.clone(),
+        seed: h.seed,
+        organizer: h.organizer.clone(),
+        robots: h.robots,
+        robot_radius: h.robot_radius,
+        sensor_length: h.sensor_length,
+        max_force: h.max_force,
+        sample_period: h.sample_period,
+        lab: h.lab,
+    };
+    o.json(c.run, start_ns, &run)?;
+
+    // Events go in between the samples, in time order (the log keeps them in time order; a
+    // stable sort keeps ties as logged).
+    let mut order: Vec<usize> = (0..log.events.len()).collect();
+    order.sort_by_key(|&i| event_ns[i]);
+    let mut next_event = order.iter().peekable();
+    let mut covered: Vec<[f64; 2]> = Vec::new();
+    let mut next_covered = f64::NEG_INFINITY;
+    let mut last_scene_slot = None;
+    let mut last_forces_slot = None;
+    for (k, s) in log.samples.iter().enumerate() {
+        let ns = sample_ns[k];
+        while let Some(&&i) = next_event.peek()
+            && event_ns[i] <= ns
+        {
+            write_event(&mut o, &c, &log.events[i], event_ns[i])?;
+            next_event.next();
+        }
+        let at = scene::stamp(ns);
+        o.proto(c.tf, ns, &scene::transforms(s, at))?;
+        if s.t >= next_covered {
+            covered.push([s.object[0], s.object[1]]);
+            next_covered = s.t + COVERED_SPACING_S;
+        }
+        let slot = (s.t / SCENE_PERIOD_S).floor();
+        if last_scene_slot != Some(slot) {
+            last_scene_slot = Some(slot);
+            o.proto(c.scene, ns, &scene::scene(h, &covered, at))?;
+        }
+        let slot = (s.t / FORCES_PERIOD_S).floor();
+        if last_forces_slot != Some(slot) {
+            last_forces_slot = Some(slot);
+            o.proto(c.forces, ns, &scene::forces(h, s, at))?;
+        }
+        o.json(
+            c.object,
+            ns,
+            &ObjectState {
+                pose: s.object.into(),
+                reference: s.reference.into(),
+                path_error: s.path_error,
+                heading_error: heading.get(k).copied().unwrap_or(f64::NAN),
+                progress: s.progress,
+            },
+        )?;
+        o.json(
+            c.wrench,
+            ns,
+            &Wrench {
+                fx: s.wrench[0],
+                fy: s.wrench[1],
+                tau: s.wrench[2],
+            },
+        )?;
+        for (i, (r, &ch)) in s.robots.iter().zip(&c.robots).enumerate() {
+            o.json(
+                ch,
+                ns,
+                &RobotState {
+                    robot: i,
+                    pose: r.pose.into(),
+                    mode: mode_name(r.mode).into(),
+                    mode_code: r.mode,
+                    f_des: r.f_des,
+                    f_meas: r.f_meas,
+                    orientation_error: r.orientation_error,
+                    lateral_error: r.lateral_error,
+                },
+            )?;
+        }
+    }
+    for &i in next_event {
+        write_event(&mut o, &c, &log.events[i], event_ns[i])?;
+    }
+    let outcome = Outcome {
+        success: log.outcome.success,
+        completion_time: log.outcome.completion_time,
+        reason: log.outcome.reason.clone(),
+        end_time: log.outcome.end_time,
+    };
+    o.json(c.outcome, end_ns, &outcome)?;
+    o.w.finish()?;
+    Ok(o.w.into_inner())
+}
+
+fn write_event<W: Write + Seek>(
+    o: &mut Out<W>,
+    c: &Channels,
+    e: &Event,
+    ns: u64,
+) -> Result<(), McapWriteError> {
+    let line = Log {
+        timestamp: Some(scene::stamp(ns)),
+        level: event_level(&e.kind) as i32,
+        message: format!("{}: {}", e.kind, e.text),
+        name: event_source(e),
+        file: String::new(),
+        line: 0,
+    };
+    o.proto(c.events, ns, &line)?;
+    let own = messages::Event {
+        robot: e.robot,
+        kind: e.kind.clone(),
+        text: e.text.clone(),
+    };
+    match e.kind.as_str() {
+        "formation" => o.json(c.formation, ns, &own),
+        "safety" => o.json(c.standstill, ns, &own),
+        _ => Ok(()),
+    }
+}
+
+/// The recording of `log` as bytes ([`write_mcap`] into memory), for writing beside log.json in
+/// one transaction.
+pub fn mcap_bytes(log: &RunLog) -> Result<Vec<u8>, McapWriteError> {
+    Ok(write_mcap(log, Cursor::new(Vec::new()))?.into_inner())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{RobotSample, RunHeader, RunOutcome, Sample};
+    use mcap::MessageStream;
+
+    fn log(times: &[f64], events: Vec<Event>) -> RunLog {
+        let robot = RobotSample {
+            pose: [0.5, 0.0, 3.0],
+            mode: 4,
+            f_des: 1.5,
+            f_meas: 1.25,
+            orientation_error: 0.0,
+            lateral_error: 0.0,
+        };
+        RunLog {
+            header: RunHeader {
+                version: crate::RUNLOG_VERSION,
+                scenario: "t".into(),
+                seed: 3,
+                organizer: "force".into(),
+                object_shape: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+                path: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
+                lab: [[-1.0, -1.0], [2.0, 1.0]],
+                robot_radius: 0.1,
+                sensor_length: 0.05,
+                max_force: 5.0,
+                robots: 2,
+                sample_period: 0.02,
+            },
+            samples: times
+                .iter()
+                .map(|&t| Sample {
+                    t,
+                    object: [t, 0.01, 0.1],
+                    reference: [t, 0.0, 0.0],
+                    path_error: 0.01,
+                    progress: t,
+                    wrench: [1.0, 0.0, 0.0],
+                    robots: vec![robot; 2],
+                })
+                .collect(),
+            events,
+            outcome: RunOutcome {
+                success: true,
+                completion_time: Some(1.0),
+                reason: "path completed".into(),
+                end_time: times.last().copied().unwrap_or(0.0),
+                wall_time: 0.1,
+            },
+        }
+    }
+
+    fn event(t: f64, kind: &str) -> Event {
+        Event {
+            t,
+            robot: Some(1),
+            kind: kind.into(),
+            text: "x".into(),
+        }
+    }
+
+    /// (topic, log time) of every message, in file order.
+    fn messages(bytes: &[u8]) -> Vec<(String, u64)> {
+        MessageStream::new(bytes)
+            .unwrap()
+            .map(|m| {
+                let m = m.unwrap();
+                (m.channel.topic.clone(), m.log_time)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn one_message_per_sample_and_events_in_time_order() {
+        let times: Vec<f64> = (0..150).map(|k| f64::from(k) * 0.02).collect();
+        let l = log(
+            &times,
+            vec![
+                event(0.5, "formation"),
+                event(1.0, "safety"),
+                event(2.99, "mode"),
+            ],
+        );
+        let bytes = mcap_bytes(&l).unwrap();
+        let msgs = messages(&bytes);
+        let count = |topic: &str| msgs.iter().filter(|(t, _)| t == topic).count();
+        assert_eq!(count(topics::TF), 150);
+        assert_eq!(count(&topics::robot(1)), 150);
+        // Scene at 0, 1 and 2 s; forces every 0.1 s (0.02 s samples: every fifth).
+        assert_eq!(count(topics::SCENE), 3);
+        assert_eq!(count(topics::FORCES), 30);
+        assert_eq!(count(topics::EVENTS), 3);
+        assert_eq!(count(topics::FORMATION), 1);
+        assert_eq!(count(topics::STANDSTILL), 1);
+        assert_eq!(count(topics::RUN), 1);
+        assert_eq!(count(topics::OUTCOME), 1);
+        let times: Vec<u64> = msgs.iter().map(|m| m.1).collect();
+        assert!(times.windows(2).all(|w| w[0] <= w[1]), "out of order");
+        let formation = msgs.iter().find(|m| m.0 == topics::FORMATION).unwrap();
+        assert_eq!(formation.1, 500_000_000);
+    }
+
+    #[test]
+    fn a_time_that_cannot_be_a_timestamp_is_refused_by_name() {
+        for bad in [f64::NAN, -0.5, f64::INFINITY] {
+            let l = log(&[0.0, 0.02], vec![event(bad, "mode")]);
+            match mcap_bytes(&l) {
+                Err(McapWriteError::Time { what, .. }) => {
+                    assert!(what.contains("event 0"), "{what}")
+                }
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn heading_error_is_measured_against_the_closest_path_point() {
+        // Object at heading 0.1 rad over a straight path at heading 0: 0.1 everywhere.
+        let l = log(&[0.0, 0.5, 1.0], Vec::new());
+        for e in crate::metrics::object_heading_errors(&l) {
+            assert!((e - 0.1).abs() < 1e-12, "{e}");
+        }
+    }
+
+    /// docs/foxglove-layout.json plots and shows only topics the recording has.
+    #[test]
+    fn the_checked_in_layout_names_only_recorded_topics() {
+        let text = include_str!("../../../docs/foxglove-layout.json");
+        let layout: serde_json::Value = serde_json::from_str(text).unwrap();
+        let mut known: Vec<String> = [
+            topics::TF,
+            topics::SCENE,
+            topics::FORCES,
+            topics::OBJECT,
+            topics::WRENCH,
+            topics::EVENTS,
+            topics::FORMATION,
+            topics::STANDSTILL,
+            topics::RUN,
+            topics::OUTCOME,
+        ]
+        .map(String::from)
+        .to_vec();
+        known.extend((0..4).map(topics::robot));
+        let mut named = Vec::new();
+        fn walk(v: &serde_json::Value, key: Option<&str>, out: &mut Vec<String>) {
+            match v {
+                serde_json::Value::Object(m) => {
+                    for (k, v) in m {
+                        if k.starts_with('/') {
+                            out.push(k.clone());
+                        }
+                        walk(v, Some(k), out);
+                    }
+                }
+                serde_json::Value::Array(a) => a.iter().for_each(|v| walk(v, key, out)),
+                serde_json::Value::String(s) if matches!(key, Some("value" | "topicToRender")) => {
+                    out.push(s.split('.').next().unwrap_or(s).to_string())
+                }
+                _ => {}
+            }
+        }
+        walk(&layout, None, &mut named);
+        assert!(named.len() > 10, "{named:?}");
+        for t in named {
+            assert!(
+                known.contains(&t),
+                "the layout names {t}, which run.mcap does not have"
+            );
+        }
+    }
+}
