@@ -58,7 +58,7 @@ fn batch_writes_every_run_and_a_summary_independent_of_jobs() {
         for organizer in ["force", "geometric"] {
             for seed in 1..=2 {
                 let run = out.join(format!("rect-square-{organizer}-seed{seed}"));
-                for f in ["metrics.json", "log.json", "report.html"] {
+                for f in ["metrics.json", "log.json", "report.html", "run.mcap"] {
                     assert!(run.join(f).is_file(), "missing {}/{f}", run.display());
                 }
             }

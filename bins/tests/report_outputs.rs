@@ -5,7 +5,7 @@ mod report_support;
 
 use cotransport::report::animation::MAX_FRAMES;
 use cotransport::report::{
-    LOG_FILE, METRICS_FILE, REPORT_FILE, ReportError, read_run_log, write_run_outputs,
+    LOG_FILE, MCAP_FILE, METRICS_FILE, REPORT_FILE, ReportError, read_run_log, write_run_outputs,
 };
 use report_support::{blank_log, square_run};
 use runlog::metrics::Metrics;
@@ -43,7 +43,10 @@ fn writes_metrics_log_and_report() {
     let dir = tmp.path().join("run");
     let log = square_run(1200);
     let metrics = write_run_outputs(&dir, &log).unwrap();
-    assert_eq!(entries(&dir), vec![LOG_FILE, METRICS_FILE, REPORT_FILE]);
+    assert_eq!(
+        entries(&dir),
+        vec![LOG_FILE, METRICS_FILE, REPORT_FILE, MCAP_FILE]
+    );
 
     let on_disk: Metrics =
         serde_json::from_str(&fs::read_to_string(dir.join(METRICS_FILE)).unwrap()).unwrap();
@@ -90,9 +93,16 @@ fn report_has_every_section_and_fetches_nothing() {
         assert!(summary.contains(text), "header lacks {text}");
     }
     assert!(section(&html, "metrics").contains("path error max"));
-    // Six snapshots, one path-error chart, one force chart per robot, one animation canvas.
+    // Six snapshots, the path-error and heading-error charts, the mode timeline, one force
+    // chart per robot, one animation canvas.
     assert_eq!(section(&html, "snapshots").matches("<svg").count(), 6);
-    assert_eq!(section(&html, "path-error").matches("<svg").count(), 1);
+    assert_eq!(section(&html, "path-error").matches("<svg").count(), 2);
+    let modes = section(&html, "modes");
+    assert_eq!(modes.matches("<svg").count(), 1);
+    assert!(
+        modes.contains("robot 3") && modes.contains("push"),
+        "{modes}"
+    );
     assert_eq!(section(&html, "forces").matches("<svg").count(), 4);
     let anim = section(&html, "animation");
     for id in ["id=\"anim\"", "id=\"play\"", "id=\"slider\""] {
@@ -214,7 +224,7 @@ fn rewriting_a_folder_replaces_the_files_and_keeps_no_backups() {
     write_run_outputs(tmp.path(), &other).unwrap();
     assert_eq!(
         entries(tmp.path()),
-        vec![LOG_FILE, METRICS_FILE, REPORT_FILE]
+        vec![LOG_FILE, METRICS_FILE, REPORT_FILE, MCAP_FILE]
     );
     assert_eq!(
         read_run_log(&tmp.path().join(LOG_FILE))
