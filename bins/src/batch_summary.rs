@@ -467,10 +467,13 @@ fn overlay_svg(scenario: &str, runs: &[&BatchRun]) -> Result<String, ReportError
     {
         // A square plotting area (440 px: width − 2·margin − y labels; height − 2·margin −
         // x labels − caption) keeps the two axes' pixel scales equal.
-        let root = SVGBackend::with_string(&mut svg, (520, 522)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (520, 526)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
         let mut chart = ChartBuilder::on(&root)
-            .caption(scenario, ("sans-serif", 16))
+            .caption(
+                scenario,
+                ("sans-serif", crate::report::charts::CAPTION_TEXT_PX),
+            )
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -480,6 +483,8 @@ fn overlay_svg(scenario: &str, runs: &[&BatchRun]) -> Result<String, ReportError
             .configure_mesh()
             .x_desc("x [m]")
             .y_desc("y [m]")
+            .label_style(("sans-serif", crate::report::charts::MIN_TEXT_PX))
+            .axis_desc_style(("sans-serif", crate::report::charts::LABEL_TEXT_PX))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(plot_err)?;
