@@ -83,7 +83,7 @@ fn replicas_fed_the_same_frames_agree_at_every_tick() {
                 lateral_error: 0.0,
                 orientation_error: 0.0,
                 allocation_infeasible: false,
-                standstill: String::new(),
+                standstill: "".into(),
             };
             for _ in 0..2 {
                 bus.publish(
