@@ -1,11 +1,16 @@
 //! The cost of authentication per message (docs/comms.md, "Authentication"): signing and
-//! verifying a typical robot status (the 100 Hz message every robot sends) with HMAC-SHA256,
-//! tag cut to 16 bytes. Target (issue 16): sign + verify < 2 µs.
+//! verifying a typical robot status (the 100 Hz message every robot sends) with the shared run
+//! key (HMAC-SHA256, tag cut to 16 bytes) and with a participant's Ed25519 key (what `launch`
+//! uses by default). docs/comms.md turns these into the CPU share of a 16-robot run.
 
 use comms::auth::RunKey;
+use comms::roster::Roster;
+use comms::signed::{RunId, Signer, Verifier};
 use comms::wire::{Header, encode_message};
 use comms::{Message, RobotStatusMsg};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use ed25519_dalek::SigningKey;
+use std::sync::Arc;
 
 fn typical_status() -> Vec<u8> {
     let h = Header {
@@ -36,7 +41,7 @@ fn bench(c: &mut Criterion) {
     let key = RunKey::new(b"an example run key of 32 bytes!!").expect("long enough");
     let channel = "CT12345/ROBOT_STATUS";
     let payload = typical_status();
-    println!("typical status: {} bytes + 16 tag", payload.len());
+    println!("typical status: {} bytes + 16 tag or 64 signature", payload.len());
     let mut signed = payload.clone();
     key.sign(channel, &mut signed);
     c.bench_function("auth sign", |b| {
@@ -45,12 +50,37 @@ fn bench(c: &mut Criterion) {
     c.bench_function("auth verify", |b| {
         b.iter(|| black_box(key.verify(black_box(channel), black_box(&signed)).is_some()))
     });
-    c.bench_function("auth sign + verify", |b| {
+
+    let run = RunId([9; 16]);
+    let sk = SigningKey::from_bytes(&[7; 32]);
+    // A 16-robot roster, so the lookup is the real one.
+    let mut entries = vec![("robot-1".to_string(), vec![101, 1001], sk.verifying_key())];
+    for i in 0..40u32 {
+        let k = SigningKey::from_bytes(&[i as u8 + 20; 32]).verifying_key();
+        entries.push((format!("p{i}"), vec![5000 + i], k));
+    }
+    let roster = Arc::new(Roster::from_keys(entries).expect("a valid roster"));
+    let signer = Signer::new("robot-1", vec![101, 1001], sk, run);
+    let verifier = Verifier::new(roster, run);
+    let mut scratch = Vec::new();
+    let mut sig = payload.clone();
+    signer.sign(channel, &mut sig, &mut scratch);
+    assert!(verifier.verify(channel, &sig).is_ok());
+    c.bench_function("ed25519 sign", |b| {
         b.iter(|| {
             let mut p = payload.clone();
-            key.sign(black_box(channel), &mut p);
-            black_box(key.verify(channel, &p).is_some())
+            signer.sign(black_box(channel), &mut p, &mut scratch);
+            black_box(p)
         })
+    });
+    c.bench_function("ed25519 verify", |b| {
+        b.iter(|| black_box(verifier.verify(black_box(channel), black_box(&sig)).is_ok()))
+    });
+    let mut stranger = sig.clone();
+    // An unknown sender id is refused before any curve arithmetic.
+    stranger[8..16].copy_from_slice(&9999i64.to_be_bytes());
+    c.bench_function("ed25519 refuse unknown sender", |b| {
+        b.iter(|| black_box(verifier.verify(black_box(channel), black_box(&stranger)).is_err()))
     });
 }
 

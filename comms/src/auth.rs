@@ -1,4 +1,6 @@
-//! Message authentication with a run key (docs/comms.md, "Authentication").
+//! Message authentication (docs/comms.md, "Authentication"): an [`Authenticator`] is either
+//! per-participant signatures ([`crate::signed`], what `launch` uses by default) or the older
+//! run key described here, one secret shared by every process.
 //!
 //! LCM has none: anyone who can send to the multicast group can speak for any sender. With a
 //! [`RunKey`] every packet carries a tag, the first [`TAG_LEN`] bytes of
@@ -157,6 +159,77 @@ impl RunKey {
     }
 }
 
+/// How an endpoint (or a reader of a recording) authenticates packets.
+#[derive(Debug, Clone)]
+pub enum Authenticator {
+    /// One HMAC key shared by every process: whoever holds it can speak as any participant.
+    Shared(RunKey),
+    /// Per-participant Ed25519 signatures checked against the run's roster, bound to the run's
+    /// id: a key holder can speak only as its own participant, and only in this run.
+    Signed {
+        /// This participant's key; `None` for a receiver that only verifies (a report).
+        signer: Option<crate::signed::Signer>,
+        /// The run's roster and id.
+        verifier: crate::signed::Verifier,
+    },
+}
+
+impl Authenticator {
+    /// Bytes appended to every packet (tag or signature).
+    pub fn trailer_len(&self) -> usize {
+        match self {
+            Authenticator::Shared(_) => TAG_LEN,
+            Authenticator::Signed { .. } => crate::signed::SIG_LEN,
+        }
+    }
+
+    /// True when a verified packet's sender is known to be the participant its header names
+    /// (signatures); false when any key holder could have sent it (a shared key).
+    pub fn proves_sender(&self) -> bool {
+        matches!(self, Authenticator::Signed { .. })
+    }
+
+    /// The participant's signer, if this authenticator signs per participant.
+    pub fn signer(&self) -> Option<&crate::signed::Signer> {
+        match self {
+            Authenticator::Signed { signer, .. } => signer.as_ref(),
+            Authenticator::Shared(_) => None,
+        }
+    }
+
+    /// Appends the tag or signature of `payload` on `channel` (the name on the wire);
+    /// `scratch` is reused between calls. A verify-only authenticator appends nothing (its
+    /// packets are refused by every receiver).
+    pub fn seal(&self, channel: &str, payload: &mut Vec<u8>, scratch: &mut Vec<u8>) {
+        match self {
+            Authenticator::Shared(k) => k.sign(channel, payload),
+            Authenticator::Signed {
+                signer: Some(s), ..
+            } => s.sign(channel, payload, scratch),
+            Authenticator::Signed { signer: None, .. } => {}
+        }
+    }
+
+    /// The payload of `packet` on `channel`, trailer removed, when it authenticates.
+    pub fn open<'a>(&self, channel: &str, packet: &'a [u8]) -> Option<&'a [u8]> {
+        match self {
+            Authenticator::Shared(k) => k.verify(channel, packet),
+            Authenticator::Signed { verifier, .. } => verifier.verify(channel, packet).ok(),
+        }
+    }
+
+    /// [`Authenticator::open`] for a packet without a header, sent by bus id `sender` (the run
+    /// header, JSON, from the launcher).
+    pub fn open_as<'a>(&self, channel: &str, packet: &'a [u8], sender: RobotId) -> Option<&'a [u8]> {
+        match self {
+            Authenticator::Shared(k) => k.verify(channel, packet),
+            Authenticator::Signed { verifier, .. } => {
+                verifier.verify_as(channel, packet, sender).ok()
+            }
+        }
+    }
+}
+
 /// Packets that failed authentication, counted per sender named in their (unverified) header.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct AuthFailures {
@@ -199,6 +272,27 @@ impl AuthFailures {
             .by_sender
             .iter()
             .map(|(s, n)| format!("{n} packets from sender {s} failed authentication"))
+            .collect();
+        if self.unknown_sender > 0 {
+            out.push(format!(
+                "{} packets with an unreadable header failed authentication",
+                self.unknown_sender
+            ));
+        }
+        out
+    }
+
+    /// [`AuthFailures::lines`] with each sender's participant name where `name` knows it.
+    pub fn lines_named(&self, name: impl Fn(RobotId) -> Option<String>) -> Vec<String> {
+        let mut out: Vec<String> = self
+            .by_sender
+            .iter()
+            .map(|(s, n)| match name(*s) {
+                Some(p) => format!("{n} packets from sender {s} ({p}) failed authentication"),
+                None => format!(
+                    "{n} packets from sender {s} (no participant of the run) failed authentication"
+                ),
+            })
             .collect();
         if self.unknown_sender > 0 {
             out.push(format!(

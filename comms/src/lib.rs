@@ -6,7 +6,8 @@
 //! computes them from `comms/lcm/*.lcm`); [`sequence`] drops duplicated and stale packets; the
 //! LCM multicast transport is behind the `lcm` feature (`lcm` module, needs liblcm); [`bridge`]
 //! puts a bus behind lock-free queues for a hard real-time thread; [`auth`] signs and verifies
-//! packets with a run key. See docs/comms.md.
+//! packets ([`signed`]: per-participant Ed25519 signatures against the run's [`roster`]; or one
+//! shared run key). See docs/comms.md.
 //!
 //! Layering: `comms` depends only on `geometry`; `organization` sits above it (docs/organization.md).
 
@@ -19,9 +20,11 @@ pub mod lcm;
 pub mod message;
 pub mod receive_faults;
 pub mod robot_io;
+pub mod roster;
 pub mod runtime;
 pub mod schedule;
 pub mod sequence;
+pub mod signed;
 pub mod wire;
 
 pub use bus::{Bus, BusError, Envelope, Receiver, RobotId};

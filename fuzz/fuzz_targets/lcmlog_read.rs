@@ -12,6 +12,7 @@ fuzz_target!(|data: &[u8]| {
             let opts = RebuildOptions {
                 key: k,
                 run_id: None,
+                roster: None,
             };
             let _ = run_log_from_events(&read.events, "fuzz", opts);
         }

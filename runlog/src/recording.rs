@@ -17,11 +17,17 @@
 //! from it, a damaged stretch of the file is skipped to the next event and reported, and a
 //! message counts only from the sender allowed to send it ([`runtime::channels`]): truth from
 //! the world, a status about robot i from robot i's node, the wrench (and its `finished`, only
-//! with the object at the path's end) from the control logic. With the run key
-//! ([`RebuildOptions::key`]) only events whose tag verifies count.
+//! with the object at the path's end) from the control logic. A run with per-participant
+//! signatures records its roster and run id in its header (itself signed by the launcher):
+//! every event is then verified against that roster (or a keystore's,
+//! [`RebuildOptions::roster`]), and only events whose signature is the claimed sender's, for
+//! this run, count; with a shared run key ([`RebuildOptions::key`]) only events whose tag
+//! verifies count. World truth frames whose stamps run ahead of the recording's own receive
+//! clock are refused, not obeyed.
 
 use crate::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use comms::Message;
+use comms::auth::Authenticator;
 use comms::wire::decode_message;
 use runtime::channels;
 use runtime::channels::{WORLD_ID, is_logic, is_robot_node};
@@ -90,6 +96,14 @@ pub enum RecordingError {
         path: String,
         /// Why.
         reason: String,
+    },
+    /// The recording's roster is not the keystore's.
+    #[error(
+        "{path}: the run header's roster is not the one of the keystore given (another run's keys, or a forged header)"
+    )]
+    OtherRoster {
+        /// The file.
+        path: String,
     },
     /// With a key, no run header authenticates.
     #[error(
@@ -346,7 +360,40 @@ pub struct RecordedHeader {
     /// packets of other runs on the same channels are left out. Absent: every run's are taken.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub run_id: Option<u32>,
+    /// The run's full identity, bound into every signature (docs/comms.md). Absent in
+    /// recordings made before per-participant signatures.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<comms::signed::RunId>,
+    /// How the run's packets were authenticated. Absent in recordings made before this was
+    /// recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub auth: Option<RecordedAuth>,
+    /// The launcher's clock (µs since the Unix epoch) before it started the world: no world
+    /// stamp can be later than the time since then (receive times on the recorder's clock).
+    /// Absent in older recordings (then stamps are not checked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world_started_utime: Option<i64>,
 }
+
+/// How a recorded run authenticated its packets (in its header).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "mode", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum RecordedAuth {
+    /// Turned off on purpose (`launch --no-auth`).
+    Off,
+    /// One run key shared by every process (any key holder could send as anyone).
+    SharedKey,
+    /// Per-participant Ed25519 signatures, checked against this roster.
+    Signed {
+        /// The run's roster.
+        roster: comms::roster::RosterFile,
+    },
+}
+
+/// How far a world truth frame's stamp may run ahead of the time since the world was started,
+/// s (the world's clock never runs ahead of the wall clock; this covers receipt jitter and a
+/// recorder on another machine whose clock is a little behind).
+pub const FUTURE_SLACK_S: f64 = 1.0;
 
 /// How far beyond the finish tolerance the true object may be when the logic, which sees the
 /// tracked (noisy, late) object, declares the path finished, m.
@@ -406,6 +453,9 @@ pub struct RebuildOptions<'a> {
     /// Take the run header with this run id (the launcher rebuilding its own run); `None`:
     /// the first header.
     pub run_id: Option<u32>,
+    /// The roster to verify a signed recording against (a keystore's); `None`: the roster the
+    /// recording's header carries, which proves who sent what relative to that roster only.
+    pub roster: Option<&'a comms::roster::Roster>,
 }
 
 /// A run log rebuilt from a recording, with what the reader should be told.
@@ -417,20 +467,48 @@ pub struct Rebuilt {
     pub warnings: Vec<String>,
     /// The events that failed authentication, per claimed sender.
     pub auth_failures: comms::auth::AuthFailures,
+    /// How the events were authenticated and how many verified (`None`: not at all).
+    pub auth_note: Option<String>,
 }
 
-/// A run header event, its tag checked with `key`.
+/// A run header event, its signature checked against the roster it names (or `roster`), else
+/// its tag with `key`; with the authenticator the rest of the recording is checked with.
 fn header_from(
     e: &LogEvent,
     key: Option<&comms::auth::RunKey>,
-) -> Result<RecordedHeader, HeaderProblem> {
+    roster: Option<&comms::roster::Roster>,
+) -> Result<(RecordedHeader, Option<Authenticator>), HeaderProblem> {
+    use comms::signed::SIG_LEN;
+    // A signed header's JSON, before the signature, names the roster and run to verify with.
+    if let Some(json) = e.data.len().checked_sub(SIG_LEN).map(|n| &e.data[..n])
+        && let Ok(h) = serde_json::from_slice::<RecordedHeader>(json)
+        && let (Some(RecordedAuth::Signed { roster: file }), Some(run)) = (&h.auth, h.run)
+    {
+        let r = match roster {
+            Some(r) if r.file() != file => return Err(HeaderProblem::OtherRoster),
+            Some(r) => r.clone(),
+            None => comms::roster::Roster::from_file(
+                file.clone(),
+                Path::new("<the run header's roster>"),
+            )
+            .map_err(|e| HeaderProblem::Json(e.to_string()))?,
+        };
+        let a = Authenticator::Signed {
+            signer: None,
+            verifier: comms::signed::Verifier::new(std::sync::Arc::new(r), run),
+        };
+        return match a.open_as(&e.channel, &e.data, channels::RECORDER_ID) {
+            Some(_) => Ok((h, Some(a))),
+            None => Err(HeaderProblem::Unauthentic),
+        };
+    }
     let data = match key {
         Some(k) => k
             .verify(&e.channel, &e.data)
             .ok_or(HeaderProblem::Unauthentic)?,
         None => &e.data,
     };
-    serde_json::from_slice::<RecordedHeader>(data).map_err(|err| {
+    let h = serde_json::from_slice::<RecordedHeader>(data).map_err(|err| {
         let tagged = data.len() >= comms::auth::TAG_LEN
             && serde_json::from_slice::<RecordedHeader>(&data[..data.len() - comms::auth::TAG_LEN])
                 .is_ok();
@@ -439,11 +517,17 @@ fn header_from(
         } else {
             HeaderProblem::Json(err.to_string())
         }
-    })
+    })?;
+    // An unsigned header claiming a signed run, or one read with a keystore that wants them.
+    if matches!(h.auth, Some(RecordedAuth::Signed { .. })) || roster.is_some() {
+        return Err(HeaderProblem::Unauthentic);
+    }
+    Ok((h, key.cloned().map(Authenticator::Shared)))
 }
 
 enum HeaderProblem {
     Unauthentic,
+    OtherRoster,
     Tagged,
     Json(String),
 }
@@ -454,7 +538,6 @@ pub fn run_log_from_events(
     path: &str,
     opts: RebuildOptions<'_>,
 ) -> Result<Rebuilt, RecordingError> {
-    let key = opts.key;
     let mut auth = comms::auth::AuthFailures::default();
     let mut found = None;
     let mut first_problem = None;
@@ -463,12 +546,15 @@ pub fn run_log_from_events(
         let Some(prefix) = e.channel.strip_suffix(RUN_HEADER) else {
             continue;
         };
-        match header_from(e, key) {
-            Ok(h) if opts.run_id.is_some() && h.run_id != opts.run_id => other_headers += 1,
-            Ok(h) => {
+        match header_from(e, opts.key, opts.roster) {
+            Ok((h, _)) if opts.run_id.is_some() && h.run_id != opts.run_id => other_headers += 1,
+            Ok((h, a)) => {
                 if found.is_none() {
-                    found = Some((prefix.to_owned(), h));
-                } else if found.as_ref().is_some_and(|(_, f)| f.run_id != h.run_id) {
+                    found = Some((prefix.to_owned(), h, a));
+                } else if found
+                    .as_ref()
+                    .is_some_and(|(_, f, _)| f.run_id != h.run_id || f.run != h.run)
+                {
                     other_headers += 1;
                 }
             }
@@ -480,12 +566,15 @@ pub fn run_log_from_events(
             }
         }
     }
-    let Some((prefix, rec)) = found else {
+    let Some((prefix, rec, authenticator)) = found else {
         return Err(match first_problem {
             None => RecordingError::NoHeader {
                 path: path.to_owned(),
             },
             Some(HeaderProblem::Unauthentic) => RecordingError::Unauthentic {
+                path: path.to_owned(),
+            },
+            Some(HeaderProblem::OtherRoster) => RecordingError::OtherRoster {
                 path: path.to_owned(),
             },
             Some(HeaderProblem::Tagged) => RecordingError::KeyNeeded {
@@ -537,9 +626,12 @@ pub fn run_log_from_events(
         if ch == RUN_HEADER {
             continue;
         }
-        let data = match key {
-            Some(k) => match k.verify(&e.channel, &e.data) {
-                Some(d) => d,
+        let data = match &authenticator {
+            Some(a) => match a.open(&e.channel, &e.data) {
+                Some(d) => {
+                    count.verified += 1;
+                    d
+                }
                 None => {
                     auth.record(&e.data);
                     continue;
@@ -549,8 +641,9 @@ pub fn run_log_from_events(
         };
         let (h, msg) = match decode_message(data) {
             Ok(v) => v,
-            Err(comms::wire::DecodeError::TrailingBytes(comms::auth::TAG_LEN, _))
-                if key.is_none() =>
+            Err(comms::wire::DecodeError::TrailingBytes(n, _))
+                if authenticator.is_none()
+                    && (n == comms::auth::TAG_LEN || n == comms::signed::SIG_LEN) =>
             {
                 count.tagged += 1;
                 continue;
@@ -573,7 +666,7 @@ pub fn run_log_from_events(
             ch,
             h.seq,
             msg.is_state(),
-            key.is_some(),
+            authenticator.is_some(),
         );
         if v != comms::sequence::Verdict::Deliver {
             continue;
@@ -585,6 +678,14 @@ pub fn run_log_from_events(
                     // refused at the end.
                     count.odd_truth.get_or_insert(truth.robots.len());
                     count.misfiled += 1;
+                    continue;
+                }
+                // A stamp ahead of the receive clock since the previous frame is refused:
+                // obeyed, it would end the run early (time limit) or jump the samples.
+                if let Some(t0) = rec.world_started_utime
+                    && truth.stamp > e.utime.saturating_sub(t0) as f64 * 1e-6 + FUTURE_SLACK_S
+                {
+                    count.future += 1;
                     continue;
                 }
                 count.truth += 1;
@@ -654,7 +755,33 @@ pub fn run_log_from_events(
             "the recording has no finish tolerance (made before the end-of-path check): `finished` was taken as sent".into(),
         );
     }
-    warnings.extend(auth.lines());
+    let roster = match &authenticator {
+        Some(Authenticator::Signed { verifier, .. }) => Some(verifier.roster()),
+        _ => None,
+    };
+    warnings.extend(match roster {
+        Some(r) => auth.lines_named(|id| r.name_of(id).map(String::from)),
+        None => auth.lines(),
+    });
+    let auth_note = authenticator.as_ref().map(|a| match (a, opts.roster) {
+        (Authenticator::Signed { verifier, .. }, given) => format!(
+            "{} of {} events verified: each signed by the participant its sender id belongs to ({} participants; roster {}), for run {}",
+            count.verified,
+            events.len(),
+            verifier.roster().file().participants.len(),
+            if given.is_some() {
+                "of the keystore given"
+            } else {
+                "recorded in the run header, not checked against a keystore (give --keys)"
+            },
+            verifier.run()
+        ),
+        (Authenticator::Shared(_), _) => format!(
+            "{} of {} events verified with the shared run key (any key holder could have sent them)",
+            count.verified,
+            events.len()
+        ),
+    });
     for w in &warnings {
         tracing::warn!(path, "{w}");
     }
@@ -692,6 +819,7 @@ pub fn run_log_from_events(
         },
         warnings,
         auth_failures: auth,
+        auth_note,
     })
 }
 
@@ -707,6 +835,10 @@ struct Counts {
     other_run: u64,
     misfiled: u64,
     early_finish: u64,
+    /// Events whose signature or tag verified.
+    verified: u64,
+    /// Truth frames stamped ahead of the receive clock.
+    future: u64,
 }
 
 impl Counts {
@@ -734,6 +866,12 @@ impl Counts {
             out.push(format!(
                 "{} events came from a sender that may not send them (e.g. a status about robot i not from robot i's node): ignored",
                 self.misfiled
+            ));
+        }
+        if self.future > 0 {
+            out.push(format!(
+                "{} world truth frames were stamped more than {FUTURE_SLACK_S} s after the time since the world was started: refused",
+                self.future
             ));
         }
         if self.early_finish > 0 {
@@ -953,6 +1091,9 @@ mod rebuild_tests {
             time_limit: 100.0,
             finish_tolerance: Some(0.05),
             run_id,
+            run: None,
+            auth: None,
+            world_started_utime: None,
         }
     }
 
@@ -1059,7 +1200,7 @@ mod rebuild_tests {
     }
 
     fn rebuild(ev: &[LogEvent], key: Option<&RunKey>) -> Result<Rebuilt, RecordingError> {
-        run_log_from_events(ev, "mem", RebuildOptions { key, run_id: None })
+        run_log_from_events(ev, "mem", RebuildOptions { key, run_id: None, roster: None })
     }
 
     /// The audit's failure: one forged `finished` at 12 s ended a run as a success, though the
@@ -1272,6 +1413,7 @@ mod rebuild_tests {
             RebuildOptions {
                 key: None,
                 run_id: Some(2),
+                roster: None,
             },
         )
         .unwrap();

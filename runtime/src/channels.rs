@@ -90,6 +90,43 @@ pub fn participants_of(index: usize) -> Vec<RobotId> {
 /// Bus id of the launcher's recorder.
 pub const RECORDER_ID: RobotId = 3000;
 
+/// Name of the world's participant in a roster: the world process, or in a lab the
+/// motion-capture bridge that sends [`TRACKING`] under [`WORLD_ID`].
+pub const WORLD_PARTICIPANT: &str = "world";
+/// Name of the launcher's participant (its recorder, which also sends the run header).
+pub const LAUNCHER_PARTICIPANT: &str = "launcher";
+
+/// The participant (its keystore name) that speaks under bus id `id`: `organizer-i`,
+/// `robot-i` (its node and its logic replica), [`WORLD_PARTICIPANT`] or
+/// [`LAUNCHER_PARTICIPANT`]; `None` for an id of nobody's.
+pub fn participant_of(id: RobotId) -> Option<String> {
+    let max = control::allocation::MAX_ROBOTS as RobotId;
+    match id {
+        WORLD_ID => Some(WORLD_PARTICIPANT.into()),
+        RECORDER_ID => Some(LAUNCHER_PARTICIPANT.into()),
+        i if i < max => Some(format!("organizer-{i}")),
+        i if (ROBOT_NODE_BASE..ROBOT_NODE_BASE + max).contains(&i) => {
+            Some(format!("robot-{}", i - ROBOT_NODE_BASE))
+        }
+        i if is_logic(i) => Some(format!("robot-{}", i - LOGIC_ID)),
+        _ => None,
+    }
+}
+
+/// Every participant of a run of `robots` robots with the bus ids it speaks under: what a
+/// keystore's roster lists (one key pair each).
+pub fn run_participants(robots: usize) -> Vec<(String, Vec<RobotId>)> {
+    let mut out = vec![
+        (WORLD_PARTICIPANT.to_string(), vec![WORLD_ID]),
+        (LAUNCHER_PARTICIPANT.to_string(), vec![RECORDER_ID]),
+    ];
+    for i in 0..robots {
+        out.push((format!("robot-{i}"), vec![robot_node_id(i), logic_id(i)]));
+        out.push((format!("organizer-{i}"), vec![organizer_id(i)]));
+    }
+    out
+}
+
 /// True when `sender` may speak about robot `robot`: it is that robot's node.
 pub fn is_robot_node(sender: RobotId, robot: u32) -> bool {
     robot < LOGIC_ID - ROBOT_NODE_BASE && sender == robot + ROBOT_NODE_BASE
@@ -110,5 +147,26 @@ mod tests {
         assert!(is_logic(logic_id(0)) && is_logic(logic_id(control::allocation::MAX_ROBOTS - 1)));
         assert!(!is_logic(logic_id(control::allocation::MAX_ROBOTS)) && !is_logic(WORLD_ID));
         assert!(logic_id(control::allocation::MAX_ROBOTS) <= WORLD_ID);
+    }
+
+    /// Every id of a run's participants maps back to the participant that lists it, and
+    /// no id is listed twice.
+    #[test]
+    fn participants_own_exactly_their_ids() {
+        let n = control::allocation::MAX_ROBOTS;
+        let ps = run_participants(n);
+        let mut seen = std::collections::BTreeSet::new();
+        for (name, ids) in &ps {
+            for &id in ids {
+                assert!(seen.insert(id), "{id} listed twice");
+                assert_eq!(participant_of(id).as_deref(), Some(name.as_str()), "{id}");
+            }
+        }
+        assert_eq!(ps.len(), 2 + 2 * n);
+        assert_eq!(participant_of(robot_node_id(3)).as_deref(), Some("robot-3"));
+        assert_eq!(participant_of(logic_id(3)).as_deref(), Some("robot-3"));
+        for stranger in [n as RobotId, 99, 999, 1999, 2001, 9999] {
+            assert_eq!(participant_of(stranger), None, "{stranger}");
+        }
     }
 }

@@ -30,10 +30,19 @@ pub struct LaunchArgs {
     /// Stop after this much time, s (default: the scenario's time limit).
     #[arg(long)]
     pub time_limit: Option<f64>,
-    /// Run key file, passed on to every process: packets are signed and only packets signed
-    /// with it are taken (default: the file named by COTRANSPORT_KEY_FILE, else no key).
-    #[arg(long)]
+    /// Run key file, passed on to every process: one key shared by all, so any key holder can
+    /// speak for any participant (default: the file named by COTRANSPORT_KEY_FILE; without
+    /// one, every packet is signed by its participant with keys made for this run).
+    #[arg(long, conflicts_with_all = ["keys", "no_auth"])]
     pub key_file: Option<PathBuf>,
+    /// Keystore of `cotransport keygen`: every process signs with its participant's key from
+    /// it (default: keys made for this run).
+    #[arg(long, conflicts_with = "no_auth")]
+    pub keys: Option<PathBuf>,
+    /// Turn authentication off (recorded in the run header): anyone on the network can then
+    /// speak for any participant.
+    #[arg(long)]
+    pub no_auth: bool,
     /// Folder holding cotransport-world, -robot, -organizer (default: beside this binary).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
@@ -82,6 +91,7 @@ pub fn launch_cmd(a: &LaunchArgs) -> Result<Metrics> {
             url: a.url.clone(),
             prefix,
             key_file: a.key_file.clone(),
+            keys: a.keys.clone(),
             run_id: None,
         },
         out,
@@ -91,6 +101,7 @@ pub fn launch_cmd(a: &LaunchArgs) -> Result<Metrics> {
             .kill_robot
             .map(|(robot, at)| crate::lcm_run::launch::KillRobot { robot, at }),
         quiet: false,
+        no_auth: a.no_auth,
     })
 }
 

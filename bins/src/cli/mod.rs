@@ -3,6 +3,7 @@
 pub mod analyze;
 pub mod batch;
 pub mod check;
+pub mod keygen;
 pub mod launch;
 pub mod report;
 pub mod rt_report;
@@ -101,8 +102,23 @@ pub enum Command {
         out: Option<PathBuf>,
         /// Run key of an authenticated recording: only events signed with it count (default:
         /// the file named by COTRANSPORT_KEY_FILE).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "keys")]
         key_file: Option<PathBuf>,
+        /// Keystore (or roster file) to check a signed recording's roster against: without it
+        /// the recording's own roster is used, which shows who sent what relative to that
+        /// roster only.
+        #[arg(long)]
+        keys: Option<PathBuf>,
+    },
+    /// Write a keystore for a scenario's team: one Ed25519 key pair per participant (world,
+    /// launcher, each robot, each organizer), private keys readable by their owner only, and
+    /// the roster (`roster.json`), for `launch --keys DIR` and each process's `--keys DIR`.
+    Keygen {
+        /// Scenario file or built-in name (its robot count sets the participants).
+        scenario: String,
+        /// Folder to write (must not hold a keystore already).
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Period jitter of the robot's real-time loop (SCHED_FIFO, mlockall, absolute deadlines)
     /// with a robot-like tick: p50/p99/p99.9/max and overruns.
@@ -160,9 +176,14 @@ pub fn run(cli: Cli) -> Result<()> {
             quiet: false,
         })
         .map(|_| ()),
-        Command::Report { log, out, key_file } => {
-            report::report(&log, out, key_file.as_deref(), false).map(|_| ())
-        }
+        Command::Report {
+            log,
+            out,
+            key_file,
+            keys,
+        } => report::report_with(&log, out, key_file.as_deref(), keys.as_deref(), false)
+            .map(|_| ()),
+        Command::Keygen { scenario, out } => keygen::keygen(&scenario, &out),
         Command::RtReport(a) => rt_report::rt_report(&a),
         Command::Launch(a) => launch::launch_cmd(&a).map(|_| ()),
     }

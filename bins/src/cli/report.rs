@@ -62,18 +62,36 @@ pub fn report(
     key_file: Option<&Path>,
     quiet: bool,
 ) -> Result<Metrics> {
+    report_with(arg, out, key_file, None, quiet)
+}
+
+/// [`report`] with a keystore (or roster file) `keys` that a signed recording's roster must
+/// be; every event's signature is checked against the roster, and what failed is printed per
+/// sender.
+pub fn report_with(
+    arg: &Path,
+    out: Option<PathBuf>,
+    key_file: Option<&Path>,
+    keys: Option<&Path>,
+    quiet: bool,
+) -> Result<Metrics> {
     let path = log_path(arg);
     let (log, original) = if runlog::recording::is_event_log(&path) {
         let key = comms::auth::RunKey::from_option_or_env(key_file)?.map(|(k, _)| k);
+        let roster = keys.map(comms::roster::Roster::load).transpose()?;
         let rebuilt = runlog::recording::read_recording(
             &path,
             runlog::recording::RebuildOptions {
                 key: key.as_ref(),
                 run_id: None,
+                roster: roster.as_ref(),
             },
         )?;
         for w in &rebuilt.warnings {
             eprintln!("warning: {w}");
+        }
+        if let Some(note) = &rebuilt.auth_note {
+            eprintln!("{note}");
         }
         (rebuilt.log, None)
     } else {

@@ -41,6 +41,9 @@ pub struct LaunchOptions {
     pub kill_robot: Option<KillRobot>,
     /// No printing.
     pub quiet: bool,
+    /// Authentication off (the run header records it); by default every packet is signed by
+    /// its participant ([`super::trust`]).
+    pub no_auth: bool,
 }
 
 /// With [`KillRobot::at`] `None`, the kill comes this long after every robot is in Push, s.
@@ -219,32 +222,12 @@ fn log_tail(path: &Path, lines: usize) -> String {
     all[all.len().saturating_sub(lines)..].join("\n")
 }
 
-/// An id for a new run: different for every launch on this machine (time and process id).
-fn new_run_id() -> u32 {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64);
-    let mixed = nanos ^ (u64::from(std::process::id()) << 21);
-    (mixed ^ (mixed >> 32)) as u32
-}
-
 /// Runs `cotransport launch`; returns the metrics. Options are checked before anything is
 /// started or written; the outputs appear in `opts.out` only when the run completed (an
 /// existing folder there is replaced as a whole, never partly overwritten). An interrupted run
 /// (SIGINT, SIGTERM) writes its outputs and then returns [`crate::cli::Interrupted`].
 pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     install_stop_handler();
-    // The key (from --key-file or the environment) goes to every process by its path, and
-    // every process of this run carries the run's id in its sessions.
-    let key = opts.process.key()?;
-    let mut process = opts.process.clone();
-    process.key_file = key.as_ref().map(|(_, p)| p.clone());
-    process.run_id = Some(process.run_id.unwrap_or_else(new_run_id));
-    let key = key.map(|(k, _)| k);
-    let opts = &LaunchOptions {
-        process,
-        ..opts.clone()
-    };
     let s = opts.process.scenario()?;
     check_options(opts, &s)?;
     let seed = opts.process.seed.unwrap_or(s.seed);
@@ -262,6 +245,22 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let org_bin = bin_path(&bin_dir, "cotransport-organizer")?;
     let staging = crate::report::atomic::StagedDir::new(&opts.out)
         .with_context(|| format!("preparing the outputs of {}", opts.out.display()))?;
+    // The run's id and keys go to every process (a keystore by its path, a run key by its
+    // file's), and every process of this run carries the run's id in its sessions.
+    let mut process = opts.process.clone();
+    let trust = super::trust::prepare(&mut process, opts.no_auth, n, staging.path())?;
+    let opts = &LaunchOptions {
+        process,
+        ..opts.clone()
+    };
+    let run_tag = opts.process.run_id.map(|r| r.session_tag());
+    let key = match &trust {
+        super::trust::RunTrust::SharedKey => opts.process.key()?.map(|(k, _)| k),
+        _ => None,
+    };
+    // What the run's processes take is what the launcher takes: its own view of the bus.
+    let auth = opts.process.authenticator(RECORDER_ID)?;
+    tracing::info!("{}", trust.describe(opts.process.run_id));
     let logs = staging.path().join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
 
@@ -279,7 +278,14 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         characteristic_radius: s.logic.characteristic_radius,
         time_limit,
         finish_tolerance: Some(s.logic.finish_tolerance),
-        run_id: opts.process.run_id,
+        run_id: run_tag,
+        run: opts.process.run_id,
+        auth: Some(trust.recorded()),
+        world_started_utime: Some(
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_micros() as i64),
+        ),
     };
     let header_json = serde_json::to_vec(&recorded)?;
 
@@ -293,7 +299,9 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let wall = Instant::now();
     let args = opts.process.to_args(seed);
     let mut team = Team(Vec::new());
+    let world_spawned = Instant::now();
     team.0.push(spawn(&world_bin, &args, "world", &logs)?);
+    let mut future_stamps = 0u64;
     let mut started = false;
     let mut last_header = None::<Instant>;
     let mut world_t = 0.0;
@@ -331,8 +339,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 .unwrap_or(&p.channel);
             // What the run's processes would take: authentic, of this run, from the sender
             // allowed to send it (the recording is judged the same way when rebuilt).
-            let data = match &key {
-                Some(k) => match k.verify(&p.channel, &p.data) {
+            let data = match &auth {
+                Some(a) => match a.open(&p.channel, &p.data) {
                     Some(d) => d,
                     None => {
                         live_auth.record(&p.data);
@@ -344,14 +352,20 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             let Ok((h, msg)) = decode_message(data) else {
                 continue;
             };
-            if opts
-                .process
-                .run_id
-                .is_some_and(|r| comms::sequence::run_id_of(h.session) != r)
-            {
+            if run_tag.is_some_and(|r| comms::sequence::run_id_of(h.session) != r) {
                 continue;
             }
             match (ch, msg) {
+                // The world's clock starts after the launcher started it: a later stamp is
+                // from the future, and obeyed it would end the run at a false time limit.
+                (WORLD_TRUTH, Message::Tracking(t))
+                    if h.sender == WORLD_ID
+                        && t.stamp
+                            > world_spawned.elapsed().as_secs_f64()
+                                + runlog::recording::FUTURE_SLACK_S =>
+                {
+                    future_stamps += 1;
+                }
                 (WORLD_TRUTH, Message::Tracking(t)) if h.sender == WORLD_ID => {
                     world_t = t.stamp;
                     world_object = t.object.or(world_object);
@@ -476,6 +490,13 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     writer.finish()?;
     let stats = recorder.stats();
     drop(recorder);
+    trust.forget_private_keys()?;
+    if future_stamps > 0 {
+        tracing::warn!(
+            future_stamps,
+            "world truth frames stamped after the launcher's own clock: refused"
+        );
+    }
     if early_finish > 0 {
         tracing::warn!(
             early_finish,
@@ -489,7 +510,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         &rec_path.display().to_string(),
         runlog::recording::RebuildOptions {
             key: key.as_ref(),
-            run_id: opts.process.run_id,
+            run_id: run_tag,
+            roster: trust.roster(),
         },
     )?;
     let mut log = rebuilt.log;
@@ -517,6 +539,10 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     if !opts.quiet {
         for w in &rebuilt.warnings {
             eprintln!("warning: {w}");
+        }
+        eprintln!("{}", trust.describe(opts.process.run_id));
+        if let Some(note) = &rebuilt.auth_note {
+            eprintln!("{note}");
         }
         crate::cli::run::print_metrics(
             &s.name,

@@ -7,6 +7,7 @@
 pub mod common;
 pub mod launch;
 pub mod organizer;
+pub mod trust;
 pub mod world;
 
 pub use common::ProcessArgs;

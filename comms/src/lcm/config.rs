@@ -69,6 +69,9 @@ pub enum LcmError {
     /// Our own probe packets never came back: multicast loopback does not work here.
     #[error("LCM on {0:?} does not receive its own packets (multicast loopback or route missing?)")]
     NotReceiving(String),
+    /// The endpoint cannot sign as its own id (no key, or the id is another participant's).
+    #[error("authentication: {0}")]
+    Identity(String),
     /// The receive thread could not be started.
     #[error("could not start the LCM receive thread: {0}")]
     Thread(String),

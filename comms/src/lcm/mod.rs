@@ -6,8 +6,9 @@
 //! subscription for [`Receiver::try_recv`]. Undecodable packets (foreign fingerprint, truncated,
 //! NaN, …) are counted in [`LcmStats`] and dropped, never a crash.
 //!
-//! With a run key ([`LcmBus::with_key`], [`crate::auth`]) every packet sent carries a tag and
-//! every packet received must: one without a valid tag is counted per claimed sender
+//! With an [`Authenticator`] ([`LcmBus::with_auth`]: per-participant signatures, or a shared
+//! run key with [`LcmBus::with_key`]) every packet sent carries a signature or tag and every
+//! packet received must: one that does not verify is counted per claimed sender
 //! ([`LcmBus::auth_failures`]) and dropped. With [`LcmConfig::run_id`] the sessions of this
 //! endpoint carry the run's id, and packets of other runs on the same channels are dropped.
 //!
@@ -22,7 +23,7 @@ mod ffi;
 
 pub use config::{LOCAL_URL, LcmConfig, LcmError};
 
-use crate::auth::{AuthFailures, RunKey, TAG_LEN};
+use crate::auth::{AuthFailures, Authenticator, RunKey, TAG_LEN};
 use crate::bus::{Bus, BusError, Envelope, Receiver, RobotId, validate_channel};
 use crate::message::Message;
 use crate::sequence::{SequenceFilter, Verdict};
@@ -112,9 +113,9 @@ struct Shared {
     taps: Mutex<Vec<Weak<RawQueue>>>,
     filter: Mutex<SequenceFilter>,
     stats: Mutex<LcmStats>,
-    key: Option<RunKey>,
+    auth: Option<Authenticator>,
     run_id: Option<u32>,
-    auth: Mutex<AuthFailures>,
+    failures: Mutex<AuthFailures>,
     /// Scheduled network faults applied on receipt, and the local clock they read.
     faults: Mutex<Option<crate::receive_faults::ReceiveFaults>>,
     started: std::time::Instant,
@@ -160,12 +161,12 @@ impl Shared {
             stats.unsubscribed += 1;
             return;
         }
-        let payload = match &self.key {
-            Some(k) => match k.verify(wire_channel, bytes) {
+        let payload = match &self.auth {
+            Some(a) => match a.open(wire_channel, bytes) {
                 Some(p) => p,
                 None => {
                     stats.unauthenticated += 1;
-                    let mut auth = lock(&self.auth);
+                    let mut auth = lock(&self.failures);
                     if auth.is_empty() {
                         tracing::warn!(
                             channel = wire_channel,
@@ -183,7 +184,9 @@ impl Shared {
             Err(e) => {
                 match e {
                     DecodeError::UnknownFingerprint(_) => stats.foreign += 1,
-                    DecodeError::TrailingBytes(TAG_LEN, _) if self.key.is_none() => {
+                    DecodeError::TrailingBytes(n, _)
+                        if self.auth.is_none() && (n == TAG_LEN || n == crate::signed::SIG_LEN) =>
+                    {
                         stats.tagged_without_key += 1
                     }
                     _ => stats.malformed += 1,
@@ -209,7 +212,7 @@ impl Shared {
             wire_channel,
             header.seq,
             msg.is_state(),
-            self.key.is_some(),
+            self.auth.is_some(),
         );
         match verdict {
             Verdict::Duplicate => stats.duplicates += 1,
@@ -363,6 +366,8 @@ pub struct LcmBus {
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
     clock: Box<dyn Fn() -> f64 + Send>,
+    /// Reused by every signature.
+    scratch: Vec<u8>,
 }
 
 impl LcmBus {
@@ -375,7 +380,34 @@ impl LcmBus {
     /// [`LcmBus::new`] with a run key: every packet sent is signed, every packet received must
     /// carry a valid tag ([`crate::auth`]); `None` is [`LcmBus::new`].
     pub fn with_key(id: RobotId, cfg: &LcmConfig, key: Option<RunKey>) -> Result<Self, LcmError> {
+        Self::with_auth(id, cfg, key.map(Authenticator::Shared))
+    }
+
+    /// [`LcmBus::new`] with an authenticator: every packet sent is signed (or tagged), every
+    /// packet received must verify; with signatures, `id` must be one of the signing
+    /// participant's bus ids.
+    pub fn with_auth(
+        id: RobotId,
+        cfg: &LcmConfig,
+        auth: Option<Authenticator>,
+    ) -> Result<Self, LcmError> {
         cfg.validate()?;
+        if let Some(a @ Authenticator::Signed { .. }) = &auth {
+            match a.signer() {
+                None => {
+                    return Err(LcmError::Identity(format!(
+                        "endpoint {id} has no signing key"
+                    )));
+                }
+                Some(s) if !s.speaks_as(id) => {
+                    return Err(LcmError::Identity(format!(
+                        "endpoint {id} is not among the bus ids of participant {}",
+                        s.name()
+                    )));
+                }
+                Some(_) => {}
+            }
+        }
         // A new session per endpoint tells receivers that numbering restarts; the time in ns and
         // the process id differ between incarnations (this is no randomness the run depends on).
         let nanos = SystemTime::now()
@@ -396,9 +428,9 @@ impl LcmBus {
             taps: Mutex::new(Vec::new()),
             filter: Mutex::new(SequenceFilter::new()),
             stats: Mutex::new(LcmStats::default()),
-            key,
+            auth,
             run_id: cfg.run_id,
-            auth: Mutex::new(AuthFailures::default()),
+            failures: Mutex::new(AuthFailures::default()),
             faults: Mutex::new(None),
             started: std::time::Instant::now(),
         });
@@ -421,6 +453,7 @@ impl LcmBus {
             stop,
             thread: Some(thread),
             clock: Box::new(wall_clock),
+            scratch: Vec::new(),
         };
         bus.wait_until_receiving(&cfg.url)?;
         Ok(bus)
@@ -481,12 +514,12 @@ impl LcmBus {
 
     /// The packets that failed authentication so far, per claimed sender (empty without a key).
     pub fn auth_failures(&self) -> AuthFailures {
-        lock(&self.shared.auth).clone()
+        lock(&self.shared.failures).clone()
     }
 
-    /// True when this endpoint signs and verifies with a run key.
+    /// True when this endpoint signs and verifies (a run key or per-participant signatures).
     pub fn is_keyed(&self) -> bool {
-        self.shared.key.is_some()
+        self.shared.auth.is_some()
     }
 
     /// Publishes raw bytes on a channel (prefix applied), bypassing encoding — signed when the
@@ -494,10 +527,14 @@ impl LcmBus {
     /// header (JSON).
     pub fn publish_raw(&mut self, channel: &str, bytes: &[u8]) -> Result<(), BusError> {
         validate_channel(channel)?;
-        match &self.shared.key {
-            Some(k) => {
+        match &self.shared.auth {
+            Some(a) => {
                 let mut signed = bytes.to_vec();
-                k.sign(&format!("{}{channel}", self.prefix), &mut signed);
+                a.seal(
+                    &format!("{}{channel}", self.prefix),
+                    &mut signed,
+                    &mut self.scratch,
+                );
                 self.send(channel, &signed)
             }
             None => self.send(channel, bytes),
@@ -552,8 +589,12 @@ impl Bus for LcmBus {
             reason: e.to_string(),
         })?;
         self.next_seq += 1;
-        if let Some(k) = &self.shared.key {
-            k.sign(&format!("{}{channel}", self.prefix), &mut bytes);
+        if let Some(a) = &self.shared.auth {
+            a.seal(
+                &format!("{}{channel}", self.prefix),
+                &mut bytes,
+                &mut self.scratch,
+            );
         }
         self.send(channel, &bytes)?;
         Ok(seq)

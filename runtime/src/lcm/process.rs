@@ -3,7 +3,8 @@
 
 use anyhow::{Context, Result};
 use comms::RobotId;
-use comms::auth::RunKey;
+use comms::auth::{Authenticator, RunKey};
+use comms::signed::RunId;
 use comms::lcm::{LcmBus, LcmConfig};
 use organization::Registration;
 use std::path::PathBuf;
@@ -32,10 +33,16 @@ pub struct ProcessArgs {
     /// (docs/comms.md; default: the file named by COTRANSPORT_KEY_FILE, else no key).
     #[arg(long)]
     pub key_file: Option<PathBuf>,
-    /// Run id: this run's sessions carry it, and packets of other runs on the same channels
-    /// are dropped (`launch` gives every run one).
+    /// Keystore folder (`cotransport keygen`): sign with this participant's own key and take
+    /// only packets signed by the roster's participant of their sender id, for this run id
+    /// (docs/comms.md). Needs `--run-id`; excludes `--key-file`.
+    #[arg(long, conflicts_with = "key_file")]
+    pub keys: Option<PathBuf>,
+    /// Run id, 32 hex digits: bound into every signature (with `--keys`) and carried in this
+    /// run's sessions, so packets of other runs are dropped (`launch` gives every run a random
+    /// one).
     #[arg(long)]
-    pub run_id: Option<u32>,
+    pub run_id: Option<RunId>,
 }
 
 impl ProcessArgs {
@@ -49,7 +56,7 @@ impl ProcessArgs {
         LcmConfig {
             url: self.url.clone(),
             channel_prefix: self.prefix.clone(),
-            run_id: self.run_id,
+            run_id: self.run_id.map(|r| r.session_tag()),
             ..LcmConfig::default()
         }
     }
@@ -60,16 +67,39 @@ impl ProcessArgs {
         Ok(RunKey::from_option_or_env(self.key_file.as_deref())?)
     }
 
-    /// Opens an endpoint with id `id`, messages stamped with `clock`, signed with the run key
-    /// if there is one.
+    /// How endpoint `id` authenticates: with `--keys`, its participant's signatures against
+    /// the keystore's roster for `--run-id`; else the run key if there is one; else not at all.
+    pub fn authenticator(&self, id: RobotId) -> Result<Option<Authenticator>> {
+        let Some(dir) = &self.keys else {
+            return Ok(self.key()?.map(|(k, _)| Authenticator::Shared(k)));
+        };
+        let run = self
+            .run_id
+            .context("--keys needs --run-id (the run's id, as `launch` prints it)")?;
+        let name = crate::channels::participant_of(id)
+            .with_context(|| format!("bus id {id} belongs to no participant of a run"))?;
+        let roster = comms::roster::Roster::load(dir)?;
+        let (entry, _) = roster.entry(&name).with_context(|| {
+            format!("the keystore {} has no participant {name}", dir.display())
+        })?;
+        let ids = entry.ids.clone();
+        let key = comms::roster::load_private(dir, &roster, &name)?;
+        Ok(Some(Authenticator::Signed {
+            signer: Some(comms::signed::Signer::new(&name, ids, key, run)),
+            verifier: comms::signed::Verifier::new(std::sync::Arc::new(roster), run),
+        }))
+    }
+
+    /// Opens an endpoint with id `id`, messages stamped with `clock`, signed with its
+    /// participant's key ([`ProcessArgs::authenticator`]) or the run key if there is one.
     ///
     /// A robot's endpoints (organizer, node, logic) also apply the scenario's network faults
     /// (partitions, loss bursts) to what they receive, on the world's clock
     /// ([`comms::receive_faults`]): over LCM nothing else simulates them. The world's and the
     /// recorder's endpoints do not (they are cameras and cables, not the robots' radio).
     pub fn open(&self, id: RobotId, clock: impl Fn() -> f64 + Send + 'static) -> Result<LcmBus> {
-        let key = self.key()?.map(|(k, _)| k);
-        let mut bus = LcmBus::with_key(id, &self.lcm(), key)
+        let auth = self.authenticator(id)?;
+        let mut bus = LcmBus::with_auth(id, &self.lcm(), auth)
             .with_context(|| format!("opening LCM endpoint {id} on {}", self.url))?;
         bus.set_clock(clock);
         if id != crate::channels::WORLD_ID && id != crate::channels::RECORDER_ID {
@@ -106,6 +136,9 @@ impl ProcessArgs {
         ];
         if let Some(k) = &self.key_file {
             args.extend(["--key-file".into(), k.display().to_string()]);
+        }
+        if let Some(k) = &self.keys {
+            args.extend(["--keys".into(), k.display().to_string()]);
         }
         if let Some(r) = self.run_id {
             args.extend(["--run-id".into(), r.to_string()]);

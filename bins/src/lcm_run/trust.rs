@@ -1,0 +1,146 @@
+//! How a launched run authenticates (docs/comms.md, "Authentication"): by default the launcher
+//! makes a fresh keystore for the run (one Ed25519 key pair per participant and the roster) and
+//! passes it to every process; `--keys DIR` uses a lab's keystore instead (`cotransport
+//! keygen`); `--key-file` the older shared run key; `--no-auth` turns it off, which the run
+//! header records. Every run gets a fresh random run id, bound into every signature.
+
+use super::common::ProcessArgs;
+use anyhow::{Context, Result, bail};
+use comms::roster::{ROSTER_FILE, Roster};
+use comms::signed::RunId;
+use runlog::recording::RecordedAuth;
+use std::path::{Path, PathBuf};
+
+/// How this run's packets are authenticated.
+#[derive(Debug, Clone)]
+pub enum RunTrust {
+    /// Off on purpose (`--no-auth`).
+    Off,
+    /// One run key shared by every process (`--key-file`).
+    SharedKey,
+    /// Per-participant signatures.
+    Signed {
+        /// The run's roster.
+        roster: Roster,
+        /// The keystore the launcher made for this run (its private keys are deleted after
+        /// the run; the roster stays), `None` for a keystore given with `--keys`.
+        generated: Option<PathBuf>,
+    },
+}
+
+impl RunTrust {
+    /// What the run header records.
+    pub fn recorded(&self) -> RecordedAuth {
+        match self {
+            RunTrust::Off => RecordedAuth::Off,
+            RunTrust::SharedKey => RecordedAuth::SharedKey,
+            RunTrust::Signed { roster, .. } => RecordedAuth::Signed {
+                roster: roster.file().clone(),
+            },
+        }
+    }
+
+    /// The roster, for a signed run.
+    pub fn roster(&self) -> Option<&Roster> {
+        match self {
+            RunTrust::Signed { roster, .. } => Some(roster),
+            _ => None,
+        }
+    }
+
+    /// One line for the operator.
+    pub fn describe(&self, run: Option<RunId>) -> String {
+        let run = run.map_or_else(String::new, |r| format!("run {r}: "));
+        match self {
+            RunTrust::Off => format!("{run}authentication OFF (--no-auth): anyone on the network can speak for any participant"),
+            RunTrust::SharedKey => format!("{run}authentication with one shared run key: any key holder can speak for any participant"),
+            RunTrust::Signed { roster, generated } => format!(
+                "{run}every packet signed by its participant ({} in the roster, {})",
+                roster.file().participants.len(),
+                if generated.is_some() { "keys made for this run" } else { "keys of --keys" }
+            ),
+        }
+    }
+
+    /// After the run: a keystore made for it keeps only its roster (the private keys go).
+    pub fn forget_private_keys(&self) -> Result<()> {
+        let RunTrust::Signed {
+            generated: Some(dir),
+            ..
+        } = self
+        else {
+            return Ok(());
+        };
+        for e in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+            let p = e?.path();
+            if p.file_name().is_some_and(|n| n != ROSTER_FILE) {
+                std::fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks that `roster` lists every participant of a run of `robots` robots with the bus ids
+/// it speaks under.
+pub fn check_roster_covers(roster: &Roster, robots: usize, dir: &Path) -> Result<()> {
+    for (name, ids) in runtime::channels::run_participants(robots) {
+        let Some((entry, _)) = roster.entry(&name) else {
+            bail!(
+                "the keystore {} has no participant {name} (a scenario with more robots needs `cotransport keygen` for it)",
+                dir.display()
+            );
+        };
+        if entry.ids != ids {
+            bail!(
+                "the keystore {} gives {name} the bus ids {:?}; this run's are {ids:?}",
+                dir.display(),
+                entry.ids
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Settles how the run authenticates and fills in `process` (its run id, and the keystore
+/// every process is started with): see the module documentation. A made keystore goes into
+/// `staging/keys`.
+pub fn prepare(
+    process: &mut ProcessArgs,
+    no_auth: bool,
+    robots: usize,
+    staging: &Path,
+) -> Result<RunTrust> {
+    process.run_id = Some(match process.run_id {
+        Some(r) => r,
+        None => RunId::random().context("no randomness for the run id")?,
+    });
+    if no_auth {
+        if process.keys.is_some() || process.key_file.is_some() {
+            bail!("--no-auth turns authentication off: drop --keys / --key-file");
+        }
+        return Ok(RunTrust::Off);
+    }
+    if let Some(dir) = &process.keys {
+        let roster = Roster::load(dir)?;
+        check_roster_covers(&roster, robots, dir)?;
+        // The launcher's own key is checked here, before any process starts.
+        comms::roster::load_private(dir, &roster, runtime::channels::LAUNCHER_PARTICIPANT)?;
+        return Ok(RunTrust::Signed {
+            roster,
+            generated: None,
+        });
+    }
+    if let Some((_, path)) = process.key()? {
+        process.key_file = Some(path);
+        return Ok(RunTrust::SharedKey);
+    }
+    let dir = staging.join("keys");
+    let roster =
+        comms::roster::write_keystore(&dir, &runtime::channels::run_participants(robots))?;
+    process.keys = Some(dir.clone());
+    Ok(RunTrust::Signed {
+        roster,
+        generated: Some(dir),
+    })
+}
