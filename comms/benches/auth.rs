@@ -41,7 +41,10 @@ fn bench(c: &mut Criterion) {
     let key = RunKey::new(b"an example run key of 32 bytes!!").expect("long enough");
     let channel = "CT12345/ROBOT_STATUS";
     let payload = typical_status();
-    println!("typical status: {} bytes + 16 tag or 64 signature", payload.len());
+    println!(
+        "typical status: {} bytes + 16 tag or 64 signature",
+        payload.len()
+    );
     let mut signed = payload.clone();
     key.sign(channel, &mut signed);
     c.bench_function("auth sign", |b| {
@@ -80,7 +83,13 @@ fn bench(c: &mut Criterion) {
     // An unknown sender id is refused before any curve arithmetic.
     stranger[8..16].copy_from_slice(&9999i64.to_be_bytes());
     c.bench_function("ed25519 refuse unknown sender", |b| {
-        b.iter(|| black_box(verifier.verify(black_box(channel), black_box(&stranger)).is_err()))
+        b.iter(|| {
+            black_box(
+                verifier
+                    .verify(black_box(channel), black_box(&stranger))
+                    .is_err(),
+            )
+        })
     });
 }
 

@@ -220,7 +220,12 @@ impl Authenticator {
 
     /// [`Authenticator::open`] for a packet without a header, sent by bus id `sender` (the run
     /// header, JSON, from the launcher).
-    pub fn open_as<'a>(&self, channel: &str, packet: &'a [u8], sender: RobotId) -> Option<&'a [u8]> {
+    pub fn open_as<'a>(
+        &self,
+        channel: &str,
+        packet: &'a [u8],
+        sender: RobotId,
+    ) -> Option<&'a [u8]> {
         match self {
             Authenticator::Shared(k) => k.verify(channel, packet),
             Authenticator::Signed { verifier, .. } => {

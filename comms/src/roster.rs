@@ -185,7 +185,9 @@ impl Roster {
     }
 
     /// A roster of `(name, ids, public key)`.
-    pub fn from_keys(entries: Vec<(String, Vec<RobotId>, VerifyingKey)>) -> Result<Self, RosterError> {
+    pub fn from_keys(
+        entries: Vec<(String, Vec<RobotId>, VerifyingKey)>,
+    ) -> Result<Self, RosterError> {
         let file = RosterFile {
             version: VERSION,
             participants: entries
@@ -401,9 +403,15 @@ mod tests {
         for mode in [0o644, 0o640, 0o604, 0o620, 0o602] {
             std::fs::set_permissions(&p, std::fs::Permissions::from_mode(mode)).unwrap();
             let e = load_private(dir.path(), &r, "robot-0").unwrap_err();
-            assert!(matches!(e, RosterError::Exposed { mode: m, .. } if m == mode), "{e}");
+            assert!(
+                matches!(e, RosterError::Exposed { mode: m, .. } if m == mode),
+                "{e}"
+            );
             let msg = e.to_string();
-            assert!(msg.contains(&format!("{mode:04o}")) && msg.contains("chmod 600"), "{msg}");
+            assert!(
+                msg.contains(&format!("{mode:04o}")) && msg.contains("chmod 600"),
+                "{msg}"
+            );
         }
         std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o400)).unwrap();
         load_private(dir.path(), &r, "robot-0").unwrap();
@@ -422,11 +430,8 @@ mod tests {
     #[test]
     fn bad_rosters_are_refused_naming_the_fault() {
         let k = new_key().unwrap().verifying_key();
-        let e = Roster::from_keys(vec![
-            ("a".into(), vec![1], k),
-            ("b".into(), vec![2, 1], k),
-        ])
-        .unwrap_err();
+        let e = Roster::from_keys(vec![("a".into(), vec![1], k), ("b".into(), vec![2, 1], k)])
+            .unwrap_err();
         assert!(e.to_string().contains("bus id 1 belongs to both"), "{e}");
         let e = Roster::from_keys(vec![("A b".into(), vec![1], k)]).unwrap_err();
         assert!(e.to_string().contains("participant name"), "{e}");

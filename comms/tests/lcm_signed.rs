@@ -187,7 +187,9 @@ fn forged_packets_without_a_key_are_refused_and_counted_per_claimed_sender() {
     let Some(mut robot) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg) else {
         return;
     };
-    let Some(mut evil) = attacker(&cfg) else { return };
+    let Some(mut evil) = attacker(&cfg) else {
+        return;
+    };
     let mut rx = robot.subscribe("TRACKING").unwrap();
     let mut rx_stop = robot.subscribe("STANDSTILL").unwrap();
     let wire = format!("{}TRACKING", cfg.channel_prefix);
@@ -225,7 +227,9 @@ fn a_key_holder_can_speak_only_as_itself() {
     let Some(mut robot0) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg) else {
         return;
     };
-    let Some(mut evil) = attacker(&cfg) else { return };
+    let Some(mut evil) = attacker(&cfg) else {
+        return;
+    };
     // Robot 1's key, stolen (or robot 1 compromised).
     let stolen = signer(dir.path(), &roster, "robot-1", run);
     // An endpoint cannot even be opened under another participant's id.
@@ -320,7 +324,9 @@ fn a_recording_of_an_earlier_run_replayed_with_the_same_keys_is_refused() {
     let Some(mut robot1) = endpoint(dir.path(), &roster, "robot-1", ROBOT1, now, &cfg) else {
         return;
     };
-    let Some(mut evil) = attacker(&cfg) else { return };
+    let Some(mut evil) = attacker(&cfg) else {
+        return;
+    };
     let mut rx_t = robot1.subscribe("TRACKING").unwrap();
     let mut rx_s = robot1.subscribe("STANDSTILL").unwrap();
     for (k, p) in old.iter().enumerate() {
@@ -359,7 +365,9 @@ fn a_replay_within_the_run_is_delivered_once() {
     let first_s = drain(rx_s.as_mut(), Duration::from_millis(50));
     assert_eq!(first_t.len(), 30);
     assert_eq!(first_s.len(), 30);
-    let Some(mut evil) = attacker(&cfg) else { return };
+    let Some(mut evil) = attacker(&cfg) else {
+        return;
+    };
     // Every packet again, twice, the second time backwards.
     for p in genuine.iter().chain(genuine.iter().rev()) {
         let ch = p.channel.strip_prefix(cfg.channel_prefix.as_str()).unwrap();
@@ -370,7 +378,10 @@ fn a_replay_within_the_run_is_delivered_once() {
     assert!(drain(rx_s.as_mut(), Duration::from_millis(50)).is_empty());
     let st = robot1.stats();
     assert_eq!(st.duplicates + st.stale, 120, "{st:?}");
-    assert!(robot1.auth_failures().is_empty(), "replays carry valid signatures");
+    assert!(
+        robot1.auth_failures().is_empty(),
+        "replays carry valid signatures"
+    );
 }
 
 #[test]
@@ -385,7 +396,9 @@ fn a_flood_from_an_unknown_sender_changes_nothing_and_is_counted() {
     let Some(mut robot0) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg) else {
         return;
     };
-    let Some(mut evil) = attacker(&cfg) else { return };
+    let Some(mut evil) = attacker(&cfg) else {
+        return;
+    };
     let mut rx = robot0.subscribe("TRACKING").unwrap();
     let wire = format!("{}TRACKING", cfg.channel_prefix);
     // A key of its own, in no roster.

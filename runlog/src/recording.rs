@@ -1097,6 +1097,10 @@ mod rebuild_tests {
         }
     }
 
+    pub(super) fn header_for_tests() -> RecordedHeader {
+        recorded(None)
+    }
+
     /// Writes events as the run's processes would send them.
     struct Rec {
         w: LogWriter<Vec<u8>>,
@@ -1200,7 +1204,15 @@ mod rebuild_tests {
     }
 
     fn rebuild(ev: &[LogEvent], key: Option<&RunKey>) -> Result<Rebuilt, RecordingError> {
-        run_log_from_events(ev, "mem", RebuildOptions { key, run_id: None, roster: None })
+        run_log_from_events(
+            ev,
+            "mem",
+            RebuildOptions {
+                key,
+                run_id: None,
+                roster: None,
+            },
+        )
     }
 
     /// The audit's failure: one forged `finished` at 12 s ended a run as a success, though the
@@ -1423,5 +1435,212 @@ mod rebuild_tests {
         assert_eq!(first.log.samples.len(), 2);
         assert!(first.log.samples.iter().all(|s| s.object[0] == 0.0));
         assert!(first.warnings.iter().any(|w| w.contains("other runs")));
+    }
+}
+
+/// A recording of a signed run: every event checked against the recorded roster.
+#[cfg(test)]
+mod signed_rebuild_tests {
+    use super::*;
+    use comms::roster::{Roster, new_key};
+    use comms::signed::{RunId, Signer};
+    use comms::wire::{Header, encode_message};
+    use comms::{DesiredWrenchMsg, RobotStatusMsg, TrackedRobot, TrackingMsg};
+
+    const PREFIX: &str = "S/";
+
+    struct Team {
+        world: Signer,
+        launcher: Signer,
+        robot1: Signer,
+        roster: Roster,
+    }
+
+    fn team(run: RunId) -> Team {
+        let mk = |name: &str, ids: Vec<u32>| Signer::new(name, ids, new_key().unwrap(), run);
+        let world = mk("world", vec![WORLD_ID]);
+        let launcher = mk("launcher", vec![channels::RECORDER_ID]);
+        let robot0 = mk("robot-0", vec![100, 1000]);
+        let robot1 = mk("robot-1", vec![101, 1001]);
+        let roster = Roster::from_keys(
+            [&world, &launcher, &robot0, &robot1]
+                .iter()
+                .map(|s| {
+                    let ids = match s.name() {
+                        "world" => vec![WORLD_ID],
+                        "launcher" => vec![channels::RECORDER_ID],
+                        "robot-0" => vec![100, 1000],
+                        _ => vec![101, 1001],
+                    };
+                    (s.name().to_string(), ids, s.verifying_key())
+                })
+                .collect(),
+        )
+        .unwrap();
+        Team {
+            world,
+            launcher,
+            robot1,
+            roster,
+        }
+    }
+
+    fn header(run: RunId, roster: &Roster) -> RecordedHeader {
+        let mut h = super::rebuild_tests::header_for_tests();
+        h.run = Some(run);
+        h.run_id = Some(run.session_tag());
+        h.auth = Some(RecordedAuth::Signed {
+            roster: roster.file().clone(),
+        });
+        h.world_started_utime = Some(0);
+        h
+    }
+
+    struct Rec {
+        w: LogWriter<Vec<u8>>,
+        run: RunId,
+        seq: u64,
+    }
+
+    impl Rec {
+        fn put(&mut self, utime: i64, ch: &str, mut data: Vec<u8>, by: &Signer) {
+            let wire = format!("{PREFIX}{ch}");
+            by.sign(&wire, &mut data, &mut Vec::new());
+            self.w.write(utime, &wire, &data).unwrap();
+        }
+
+        fn msg(&mut self, utime: i64, sender: u32, ch: &str, m: Message, by: &Signer) {
+            self.seq += 1;
+            let h = Header {
+                sender,
+                session: comms::sequence::session_for(Some(self.run.session_tag()), 7),
+                seq: self.seq,
+                sent_at: 0.0,
+            };
+            self.put(utime, ch, encode_message(&h, &m).unwrap(), by);
+        }
+    }
+
+    fn truth(t: f64, x: f64) -> Message {
+        Message::Tracking(TrackingMsg {
+            stamp: t,
+            object: Some([x, 0.0, 0.0]),
+            robots: (0..2)
+                .map(|robot| TrackedRobot {
+                    robot,
+                    pose: [x - 0.3, f64::from(robot), 0.0],
+                })
+                .collect(),
+        })
+    }
+
+    /// A run that reaches the path's end, with a robot-1 key holder's forgeries and a world
+    /// frame from the future mixed in.
+    fn recording(run: RunId, t: &Team) -> Vec<LogEvent> {
+        let mut r = Rec {
+            w: LogWriter::new(Vec::new()),
+            run,
+            seq: 0,
+        };
+        let h = serde_json::to_vec(&header(run, &t.roster)).unwrap();
+        r.put(0, RUN_HEADER, h, &t.launcher);
+        for k in 0..=100 {
+            let time = k as f64 * 0.01;
+            let utime = 1000 + (time * 1e6) as i64;
+            r.msg(utime, WORLD_ID, WORLD_TRUTH, truth(time, time), &t.world);
+            if k == 10 {
+                // Robot 1's key: the object at the end, as the world; a status as robot 0.
+                r.msg(utime, WORLD_ID, WORLD_TRUTH, truth(0.11, 1.0), &t.robot1);
+                let st = Message::RobotStatus(RobotStatusMsg {
+                    robot: 0,
+                    stamp: 0.0,
+                    mode: 4,
+                    formation: 0,
+                    in_contact: false,
+                    near_target: false,
+                    f_des: 0.0,
+                    f_meas: 0.0,
+                    pose: [0.0; 3],
+                    lateral_error: 0.0,
+                    orientation_error: 0.0,
+                    allocation_infeasible: false,
+                    standstill: "".into(),
+                });
+                r.msg(utime, 100, channels::STATUS, st, &t.robot1);
+                // The world's own key, a stamp 50 s after the run began.
+                r.msg(utime, WORLD_ID, WORLD_TRUTH, truth(50.0, 0.5), &t.world);
+            }
+        }
+        // Robot 1's logic replica, under its own id: taken, as the object is at the end.
+        let w = Message::DesiredWrench(DesiredWrenchMsg {
+            stamp: 1.0,
+            f_d: [0.0; 3],
+            lookahead: Vec::new(),
+            progress: 1.0,
+            finished: true,
+        });
+        r.msg(1_002_000, 1001, channels::WRENCH, w, &t.robot1);
+        parse_events(&r.w.finish().unwrap(), "mem").unwrap()
+    }
+
+    #[test]
+    fn every_event_is_verified_and_failures_are_named_per_sender() {
+        let run = RunId::random().unwrap();
+        let t = team(run);
+        let ev = recording(run, &t);
+        let r = run_log_from_events(&ev, "mem", RebuildOptions::default()).unwrap();
+        assert!(r.log.outcome.success, "{}", r.log.outcome.reason);
+        let want: std::collections::BTreeMap<u32, u64> = [(100, 1), (WORLD_ID, 1)].into();
+        assert_eq!(r.auth_failures.by_sender, want);
+        let all = r.warnings.join("\n");
+        assert!(all.contains("sender 100 (robot-0) failed"), "{all}");
+        assert!(all.contains("sender 2000 (world) failed"), "{all}");
+        assert!(all.contains("1 world truth frames were stamped"), "{all}");
+        // The future frame never became a sample: the last is the genuine t = 1 s.
+        assert_eq!(r.log.outcome.end_time, 1.0);
+        let note = r.auth_note.unwrap();
+        assert!(
+            note.starts_with(&format!("{} of {} events verified", ev.len() - 3, ev.len())),
+            "{note}"
+        );
+        // Checked against the keystore's roster: the same outcome; another keystore's: refused.
+        let same = run_log_from_events(
+            &ev,
+            "mem",
+            RebuildOptions {
+                roster: Some(&t.roster),
+                ..RebuildOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(same.log.outcome.success);
+        let other = team(run);
+        let e = run_log_from_events(
+            &ev,
+            "mem",
+            RebuildOptions {
+                roster: Some(&other.roster),
+                ..RebuildOptions::default()
+            },
+        )
+        .unwrap_err();
+        assert!(matches!(e, RecordingError::OtherRoster { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_recording_of_another_run_does_not_verify_under_this_run_header() {
+        // The same keys, another run: its events, behind this run's (genuinely signed) header.
+        let run = RunId::random().unwrap();
+        let t = team(run);
+        let mut earlier = recording(RunId::random().unwrap(), &t);
+        let now = recording(run, &t);
+        earlier[0] = now[0].clone();
+        let r = run_log_from_events(&earlier, "mem", RebuildOptions::default()).unwrap_err();
+        // Not one world frame verifies, so there is nothing to sample.
+        assert!(
+            matches!(r, RecordingError::NoAuthenticSamples { .. }),
+            "{r}"
+        );
+        assert!(r.to_string().contains("sender 2000"), "{r}");
     }
 }

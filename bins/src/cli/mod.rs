@@ -181,8 +181,9 @@ pub fn run(cli: Cli) -> Result<()> {
             out,
             key_file,
             keys,
-        } => report::report_with(&log, out, key_file.as_deref(), keys.as_deref(), false)
-            .map(|_| ()),
+        } => {
+            report::report_with(&log, out, key_file.as_deref(), keys.as_deref(), false).map(|_| ())
+        }
         Command::Keygen { scenario, out } => keygen::keygen(&scenario, &out),
         Command::RtReport(a) => rt_report::rt_report(&a),
         Command::Launch(a) => launch::launch_cmd(&a).map(|_| ()),

@@ -339,6 +339,17 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 .unwrap_or(&p.channel);
             // What the run's processes would take: authentic, of this run, from the sender
             // allowed to send it (the recording is judged the same way when rebuilt).
+            // Only what the launcher judges by is verified here (a signature check costs tens
+            // of µs; the recording keeps every packet, and the rebuild verifies them all).
+            let judged = [
+                WORLD_TRUTH,
+                runtime::channels::STATUS,
+                runtime::channels::WRENCH,
+                runtime::channels::STANDSTILL,
+            ];
+            if !judged.contains(&ch) {
+                continue;
+            }
             let data = match &auth {
                 Some(a) => match a.open(&p.channel, &p.data) {
                     Some(d) => d,

@@ -52,12 +52,20 @@ impl RunTrust {
     pub fn describe(&self, run: Option<RunId>) -> String {
         let run = run.map_or_else(String::new, |r| format!("run {r}: "));
         match self {
-            RunTrust::Off => format!("{run}authentication OFF (--no-auth): anyone on the network can speak for any participant"),
-            RunTrust::SharedKey => format!("{run}authentication with one shared run key: any key holder can speak for any participant"),
+            RunTrust::Off => format!(
+                "{run}authentication OFF (--no-auth): anyone on the network can speak for any participant"
+            ),
+            RunTrust::SharedKey => format!(
+                "{run}authentication with one shared run key: any key holder can speak for any participant"
+            ),
             RunTrust::Signed { roster, generated } => format!(
                 "{run}every packet signed by its participant ({} in the roster, {})",
                 roster.file().participants.len(),
-                if generated.is_some() { "keys made for this run" } else { "keys of --keys" }
+                if generated.is_some() {
+                    "keys made for this run"
+                } else {
+                    "keys of --keys"
+                }
             ),
         }
     }
@@ -136,8 +144,7 @@ pub fn prepare(
         return Ok(RunTrust::SharedKey);
     }
     let dir = staging.join("keys");
-    let roster =
-        comms::roster::write_keystore(&dir, &runtime::channels::run_participants(robots))?;
+    let roster = comms::roster::write_keystore(&dir, &runtime::channels::run_participants(robots))?;
     process.keys = Some(dir.clone());
     Ok(RunTrust::Signed {
         roster,

@@ -4,8 +4,8 @@
 use anyhow::{Context, Result};
 use comms::RobotId;
 use comms::auth::{Authenticator, RunKey};
-use comms::signed::RunId;
 use comms::lcm::{LcmBus, LcmConfig};
+use comms::signed::RunId;
 use organization::Registration;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -79,9 +79,9 @@ impl ProcessArgs {
         let name = crate::channels::participant_of(id)
             .with_context(|| format!("bus id {id} belongs to no participant of a run"))?;
         let roster = comms::roster::Roster::load(dir)?;
-        let (entry, _) = roster.entry(&name).with_context(|| {
-            format!("the keystore {} has no participant {name}", dir.display())
-        })?;
+        let (entry, _) = roster
+            .entry(&name)
+            .with_context(|| format!("the keystore {} has no participant {name}", dir.display()))?;
         let ids = entry.ids.clone();
         let key = comms::roster::load_private(dir, &roster, &name)?;
         Ok(Some(Authenticator::Signed {
