@@ -127,6 +127,13 @@ pub fn prepare(
         if process.keys.is_some() || process.key_file.is_some() {
             bail!("--no-auth turns authentication off: drop --keys / --key-file");
         }
+        // The processes would take the key from the environment and refuse each other.
+        if std::env::var_os(comms::auth::KEY_FILE_ENV).is_some_and(|v| !v.is_empty()) {
+            bail!(
+                "--no-auth, but {} names a run key: unset it, or drop --no-auth",
+                comms::auth::KEY_FILE_ENV
+            );
+        }
         return Ok(RunTrust::Off);
     }
     if let Some(dir) = &process.keys {
@@ -150,4 +157,73 @@ pub fn prepare(
         roster,
         generated: Some(dir),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args() -> ProcessArgs {
+        ProcessArgs {
+            scenario: "rect-square".into(),
+            seed: None,
+            organizer: organization::registry::default_organizer(),
+            url: comms::lcm::LOCAL_URL.into(),
+            prefix: "T/".into(),
+            key_file: None,
+            keys: None,
+            run_id: None,
+        }
+    }
+
+    #[test]
+    fn by_default_a_run_gets_its_own_keys_and_a_fresh_id() {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut a, mut b) = (args(), args());
+        let ta = prepare(&mut a, false, 4, &dir.path().join("a")).unwrap();
+        let tb = prepare(&mut b, false, 4, &dir.path().join("b")).unwrap();
+        assert_ne!(a.run_id, b.run_id);
+        let (ra, rb) = (ta.roster().unwrap(), tb.roster().unwrap());
+        assert_ne!(ra, rb, "fresh keys per run");
+        check_roster_covers(ra, 4, dir.path()).unwrap();
+        // Every process of the run can open its participant's signer.
+        for id in [2000, 3000, 0, 3, 100, 103, 1000, 1003] {
+            let auth = a.authenticator(id).unwrap().unwrap();
+            assert!(auth.signer().unwrap().speaks_as(id), "{id}");
+        }
+        assert!(matches!(ta.recorded(), RecordedAuth::Signed { .. }));
+        ta.forget_private_keys().unwrap();
+        let left: Vec<_> = std::fs::read_dir(a.keys.as_ref().unwrap())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert_eq!(left, vec![ROSTER_FILE.to_string()]);
+    }
+
+    #[test]
+    fn a_keystore_must_cover_the_team_and_no_auth_takes_no_keys() {
+        let dir = tempfile::tempdir().unwrap();
+        let ks = dir.path().join("ks");
+        comms::roster::write_keystore(&ks, &runtime::channels::run_participants(2)).unwrap();
+        let mut a = args();
+        a.keys = Some(ks.clone());
+        let e = prepare(&mut a, false, 4, dir.path()).unwrap_err();
+        assert!(e.to_string().contains("no participant robot-2"), "{e}");
+        let t = prepare(&mut a, false, 2, dir.path()).unwrap();
+        assert!(matches!(
+            t,
+            RunTrust::Signed {
+                generated: None,
+                ..
+            }
+        ));
+        let e = prepare(&mut a, true, 2, dir.path()).unwrap_err();
+        assert!(e.to_string().contains("--no-auth"), "{e}");
+        let mut off = args();
+        assert!(matches!(
+            prepare(&mut off, true, 2, dir.path()).unwrap(),
+            RunTrust::Off
+        ));
+        assert_eq!(off.keys, None);
+    }
 }
