@@ -17,11 +17,17 @@
 //! from it, a damaged stretch of the file is skipped to the next event and reported, and a
 //! message counts only from the sender allowed to send it ([`runtime::channels`]): truth from
 //! the world, a status about robot i from robot i's node, the wrench (and its `finished`, only
-//! with the object at the path's end) from the control logic. With the run key
-//! ([`RebuildOptions::key`]) only events whose tag verifies count.
+//! with the object at the path's end) from the control logic. A run with per-participant
+//! signatures records its roster and run id in its header (itself signed by the launcher):
+//! every event is then verified against that roster (or a keystore's,
+//! [`RebuildOptions::roster`]), and only events whose signature is the claimed sender's, for
+//! this run, count; with a shared run key ([`RebuildOptions::key`]) only events whose tag
+//! verifies count. World truth frames whose stamps run ahead of the recording's own receive
+//! clock are refused, not obeyed.
 
 use crate::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use comms::Message;
+use comms::auth::Authenticator;
 use comms::wire::decode_message;
 use runtime::channels;
 use runtime::channels::{WORLD_ID, is_logic, is_robot_node};
@@ -90,6 +96,14 @@ pub enum RecordingError {
         path: String,
         /// Why.
         reason: String,
+    },
+    /// The recording's roster is not the keystore's.
+    #[error(
+        "{path}: the run header's roster is not the one of the keystore given (another run's keys, or a forged header)"
+    )]
+    OtherRoster {
+        /// The file.
+        path: String,
     },
     /// With a key, no run header authenticates.
     #[error(
@@ -346,7 +360,40 @@ pub struct RecordedHeader {
     /// packets of other runs on the same channels are left out. Absent: every run's are taken.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub run_id: Option<u32>,
+    /// The run's full identity, bound into every signature (docs/comms.md). Absent in
+    /// recordings made before per-participant signatures.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<comms::signed::RunId>,
+    /// How the run's packets were authenticated. Absent in recordings made before this was
+    /// recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub auth: Option<RecordedAuth>,
+    /// The launcher's clock (µs since the Unix epoch) before it started the world: no world
+    /// stamp can be later than the time since then (receive times on the recorder's clock).
+    /// Absent in older recordings (then stamps are not checked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world_started_utime: Option<i64>,
 }
+
+/// How a recorded run authenticated its packets (in its header).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "mode", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum RecordedAuth {
+    /// Turned off on purpose (`launch --no-auth`).
+    Off,
+    /// One run key shared by every process (any key holder could send as anyone).
+    SharedKey,
+    /// Per-participant Ed25519 signatures, checked against this roster.
+    Signed {
+        /// The run's roster.
+        roster: comms::roster::RosterFile,
+    },
+}
+
+/// How far a world truth frame's stamp may run ahead of the time since the world was started,
+/// s (the world's clock never runs ahead of the wall clock; this covers receipt jitter and a
+/// recorder on another machine whose clock is a little behind).
+pub const FUTURE_SLACK_S: f64 = 1.0;
 
 /// How far beyond the finish tolerance the true object may be when the logic, which sees the
 /// tracked (noisy, late) object, declares the path finished, m.
@@ -406,6 +453,9 @@ pub struct RebuildOptions<'a> {
     /// Take the run header with this run id (the launcher rebuilding its own run); `None`:
     /// the first header.
     pub run_id: Option<u32>,
+    /// The roster to verify a signed recording against (a keystore's); `None`: the roster the
+    /// recording's header carries, which proves who sent what relative to that roster only.
+    pub roster: Option<&'a comms::roster::Roster>,
 }
 
 /// A run log rebuilt from a recording, with what the reader should be told.
@@ -417,20 +467,48 @@ pub struct Rebuilt {
     pub warnings: Vec<String>,
     /// The events that failed authentication, per claimed sender.
     pub auth_failures: comms::auth::AuthFailures,
+    /// How the events were authenticated and how many verified (`None`: not at all).
+    pub auth_note: Option<String>,
 }
 
-/// A run header event, its tag checked with `key`.
+/// A run header event, its signature checked against the roster it names (or `roster`), else
+/// its tag with `key`; with the authenticator the rest of the recording is checked with.
 fn header_from(
     e: &LogEvent,
     key: Option<&comms::auth::RunKey>,
-) -> Result<RecordedHeader, HeaderProblem> {
+    roster: Option<&comms::roster::Roster>,
+) -> Result<(RecordedHeader, Option<Authenticator>), HeaderProblem> {
+    use comms::signed::SIG_LEN;
+    // A signed header's JSON, before the signature, names the roster and run to verify with.
+    if let Some(json) = e.data.len().checked_sub(SIG_LEN).map(|n| &e.data[..n])
+        && let Ok(h) = serde_json::from_slice::<RecordedHeader>(json)
+        && let (Some(RecordedAuth::Signed { roster: file }), Some(run)) = (&h.auth, h.run)
+    {
+        let r = match roster {
+            Some(r) if r.file() != file => return Err(HeaderProblem::OtherRoster),
+            Some(r) => r.clone(),
+            None => comms::roster::Roster::from_file(
+                file.clone(),
+                Path::new("<the run header's roster>"),
+            )
+            .map_err(|e| HeaderProblem::Json(e.to_string()))?,
+        };
+        let a = Authenticator::Signed {
+            signer: None,
+            verifier: comms::signed::Verifier::new(std::sync::Arc::new(r), run),
+        };
+        return match a.open_as(&e.channel, &e.data, channels::RECORDER_ID) {
+            Some(_) => Ok((h, Some(a))),
+            None => Err(HeaderProblem::Unauthentic),
+        };
+    }
     let data = match key {
         Some(k) => k
             .verify(&e.channel, &e.data)
             .ok_or(HeaderProblem::Unauthentic)?,
         None => &e.data,
     };
-    serde_json::from_slice::<RecordedHeader>(data).map_err(|err| {
+    let h = serde_json::from_slice::<RecordedHeader>(data).map_err(|err| {
         let tagged = data.len() >= comms::auth::TAG_LEN
             && serde_json::from_slice::<RecordedHeader>(&data[..data.len() - comms::auth::TAG_LEN])
                 .is_ok();
@@ -439,11 +517,17 @@ fn header_from(
         } else {
             HeaderProblem::Json(err.to_string())
         }
-    })
+    })?;
+    // An unsigned header claiming a signed run, or one read with a keystore that wants them.
+    if matches!(h.auth, Some(RecordedAuth::Signed { .. })) || roster.is_some() {
+        return Err(HeaderProblem::Unauthentic);
+    }
+    Ok((h, key.cloned().map(Authenticator::Shared)))
 }
 
 enum HeaderProblem {
     Unauthentic,
+    OtherRoster,
     Tagged,
     Json(String),
 }
@@ -454,7 +538,6 @@ pub fn run_log_from_events(
     path: &str,
     opts: RebuildOptions<'_>,
 ) -> Result<Rebuilt, RecordingError> {
-    let key = opts.key;
     let mut auth = comms::auth::AuthFailures::default();
     let mut found = None;
     let mut first_problem = None;
@@ -463,12 +546,15 @@ pub fn run_log_from_events(
         let Some(prefix) = e.channel.strip_suffix(RUN_HEADER) else {
             continue;
         };
-        match header_from(e, key) {
-            Ok(h) if opts.run_id.is_some() && h.run_id != opts.run_id => other_headers += 1,
-            Ok(h) => {
+        match header_from(e, opts.key, opts.roster) {
+            Ok((h, _)) if opts.run_id.is_some() && h.run_id != opts.run_id => other_headers += 1,
+            Ok((h, a)) => {
                 if found.is_none() {
-                    found = Some((prefix.to_owned(), h));
-                } else if found.as_ref().is_some_and(|(_, f)| f.run_id != h.run_id) {
+                    found = Some((prefix.to_owned(), h, a));
+                } else if found
+                    .as_ref()
+                    .is_some_and(|(_, f, _)| f.run_id != h.run_id || f.run != h.run)
+                {
                     other_headers += 1;
                 }
             }
@@ -480,12 +566,15 @@ pub fn run_log_from_events(
             }
         }
     }
-    let Some((prefix, rec)) = found else {
+    let Some((prefix, rec, authenticator)) = found else {
         return Err(match first_problem {
             None => RecordingError::NoHeader {
                 path: path.to_owned(),
             },
             Some(HeaderProblem::Unauthentic) => RecordingError::Unauthentic {
+                path: path.to_owned(),
+            },
+            Some(HeaderProblem::OtherRoster) => RecordingError::OtherRoster {
                 path: path.to_owned(),
             },
             Some(HeaderProblem::Tagged) => RecordingError::KeyNeeded {
@@ -539,9 +628,12 @@ pub fn run_log_from_events(
         if ch == RUN_HEADER {
             continue;
         }
-        let data = match key {
-            Some(k) => match k.verify(&e.channel, &e.data) {
-                Some(d) => d,
+        let data = match &authenticator {
+            Some(a) => match a.open(&e.channel, &e.data) {
+                Some(d) => {
+                    count.verified += 1;
+                    d
+                }
                 None => {
                     auth.record(&e.data);
                     continue;
@@ -551,8 +643,9 @@ pub fn run_log_from_events(
         };
         let (h, msg) = match decode_message(data) {
             Ok(v) => v,
-            Err(comms::wire::DecodeError::TrailingBytes(comms::auth::TAG_LEN, _))
-                if key.is_none() =>
+            Err(comms::wire::DecodeError::TrailingBytes(n, _))
+                if authenticator.is_none()
+                    && (n == comms::auth::TAG_LEN || n == comms::signed::SIG_LEN) =>
             {
                 count.tagged += 1;
                 continue;
@@ -575,7 +668,7 @@ pub fn run_log_from_events(
             ch,
             h.seq,
             msg.is_state(),
-            key.is_some(),
+            authenticator.is_some(),
         );
         if v != comms::sequence::Verdict::Deliver {
             continue;
@@ -587,6 +680,14 @@ pub fn run_log_from_events(
                     // refused at the end.
                     count.odd_truth.get_or_insert(truth.robots.len());
                     count.misfiled += 1;
+                    continue;
+                }
+                // A stamp ahead of the receive clock since the previous frame is refused:
+                // obeyed, it would end the run early (time limit) or jump the samples.
+                if let Some(t0) = rec.world_started_utime
+                    && truth.stamp > e.utime.saturating_sub(t0) as f64 * 1e-6 + FUTURE_SLACK_S
+                {
+                    count.future += 1;
                     continue;
                 }
                 count.truth += 1;
@@ -656,7 +757,33 @@ pub fn run_log_from_events(
             "the recording has no finish tolerance (made before the end-of-path check): `finished` was taken as sent".into(),
         );
     }
-    warnings.extend(auth.lines());
+    let roster = match &authenticator {
+        Some(Authenticator::Signed { verifier, .. }) => Some(verifier.roster()),
+        _ => None,
+    };
+    warnings.extend(match roster {
+        Some(r) => auth.lines_named(|id| r.name_of(id).map(String::from)),
+        None => auth.lines(),
+    });
+    let auth_note = authenticator.as_ref().map(|a| match (a, opts.roster) {
+        (Authenticator::Signed { verifier, .. }, given) => format!(
+            "{} of {} events verified: each signed by the participant its sender id belongs to ({} participants; roster {}), for run {}",
+            count.verified,
+            events.len(),
+            verifier.roster().file().participants.len(),
+            if given.is_some() {
+                "of the keystore given"
+            } else {
+                "recorded in the run header, not checked against a keystore (give --keys)"
+            },
+            verifier.run()
+        ),
+        (Authenticator::Shared(_), _) => format!(
+            "{} of {} events verified with the shared run key (any key holder could have sent them)",
+            count.verified,
+            events.len()
+        ),
+    });
     for w in &warnings {
         tracing::warn!(path, "{w}");
     }
@@ -694,6 +821,7 @@ pub fn run_log_from_events(
         },
         warnings,
         auth_failures: auth,
+        auth_note,
     })
 }
 
@@ -709,6 +837,10 @@ struct Counts {
     other_run: u64,
     misfiled: u64,
     early_finish: u64,
+    /// Events whose signature or tag verified.
+    verified: u64,
+    /// Truth frames stamped ahead of the receive clock.
+    future: u64,
 }
 
 impl Counts {
@@ -736,6 +868,12 @@ impl Counts {
             out.push(format!(
                 "{} events came from a sender that may not send them (e.g. a status about robot i not from robot i's node): ignored",
                 self.misfiled
+            ));
+        }
+        if self.future > 0 {
+            out.push(format!(
+                "{} world truth frames were stamped more than {FUTURE_SLACK_S} s after the time since the world was started: refused",
+                self.future
             ));
         }
         if self.early_finish > 0 {
@@ -1000,7 +1138,14 @@ mod rebuild_tests {
             time_limit: 100.0,
             finish_tolerance: Some(0.05),
             run_id,
+            run: None,
+            auth: None,
+            world_started_utime: None,
         }
+    }
+
+    pub(super) fn header_for_tests() -> RecordedHeader {
+        recorded(None)
     }
 
     /// Writes events as the run's processes would send them.
@@ -1106,7 +1251,15 @@ mod rebuild_tests {
     }
 
     fn rebuild(ev: &[LogEvent], key: Option<&RunKey>) -> Result<Rebuilt, RecordingError> {
-        run_log_from_events(ev, "mem", RebuildOptions { key, run_id: None })
+        run_log_from_events(
+            ev,
+            "mem",
+            RebuildOptions {
+                key,
+                run_id: None,
+                roster: None,
+            },
+        )
     }
 
     /// The audit's failure: one forged `finished` at 12 s ended a run as a success, though the
@@ -1368,6 +1521,7 @@ mod rebuild_tests {
             RebuildOptions {
                 key: None,
                 run_id: Some(2),
+                roster: None,
             },
         )
         .unwrap();
@@ -1377,5 +1531,212 @@ mod rebuild_tests {
         assert_eq!(first.log.samples.len(), 2);
         assert!(first.log.samples.iter().all(|s| s.object[0] == 0.0));
         assert!(first.warnings.iter().any(|w| w.contains("other runs")));
+    }
+}
+
+/// A recording of a signed run: every event checked against the recorded roster.
+#[cfg(test)]
+mod signed_rebuild_tests {
+    use super::*;
+    use comms::roster::{Roster, new_key};
+    use comms::signed::{RunId, Signer};
+    use comms::wire::{Header, encode_message};
+    use comms::{DesiredWrenchMsg, RobotStatusMsg, TrackedRobot, TrackingMsg};
+
+    const PREFIX: &str = "S/";
+
+    struct Team {
+        world: Signer,
+        launcher: Signer,
+        robot1: Signer,
+        roster: Roster,
+    }
+
+    fn team(run: RunId) -> Team {
+        let mk = |name: &str, ids: Vec<u32>| Signer::new(name, ids, new_key().unwrap(), run);
+        let world = mk("world", vec![WORLD_ID]);
+        let launcher = mk("launcher", vec![channels::RECORDER_ID]);
+        let robot0 = mk("robot-0", vec![100, 1000]);
+        let robot1 = mk("robot-1", vec![101, 1001]);
+        let roster = Roster::from_keys(
+            [&world, &launcher, &robot0, &robot1]
+                .iter()
+                .map(|s| {
+                    let ids = match s.name() {
+                        "world" => vec![WORLD_ID],
+                        "launcher" => vec![channels::RECORDER_ID],
+                        "robot-0" => vec![100, 1000],
+                        _ => vec![101, 1001],
+                    };
+                    (s.name().to_string(), ids, s.verifying_key())
+                })
+                .collect(),
+        )
+        .unwrap();
+        Team {
+            world,
+            launcher,
+            robot1,
+            roster,
+        }
+    }
+
+    fn header(run: RunId, roster: &Roster) -> RecordedHeader {
+        let mut h = super::rebuild_tests::header_for_tests();
+        h.run = Some(run);
+        h.run_id = Some(run.session_tag());
+        h.auth = Some(RecordedAuth::Signed {
+            roster: roster.file().clone(),
+        });
+        h.world_started_utime = Some(0);
+        h
+    }
+
+    struct Rec {
+        w: LogWriter<Vec<u8>>,
+        run: RunId,
+        seq: u64,
+    }
+
+    impl Rec {
+        fn put(&mut self, utime: i64, ch: &str, mut data: Vec<u8>, by: &Signer) {
+            let wire = format!("{PREFIX}{ch}");
+            by.sign(&wire, &mut data, &mut Vec::new());
+            self.w.write(utime, &wire, &data).unwrap();
+        }
+
+        fn msg(&mut self, utime: i64, sender: u32, ch: &str, m: Message, by: &Signer) {
+            self.seq += 1;
+            let h = Header {
+                sender,
+                session: comms::sequence::session_for(Some(self.run.session_tag()), 7),
+                seq: self.seq,
+                sent_at: 0.0,
+            };
+            self.put(utime, ch, encode_message(&h, &m).unwrap(), by);
+        }
+    }
+
+    fn truth(t: f64, x: f64) -> Message {
+        Message::Tracking(TrackingMsg {
+            stamp: t,
+            object: Some([x, 0.0, 0.0]),
+            robots: (0..2)
+                .map(|robot| TrackedRobot {
+                    robot,
+                    pose: [x - 0.3, f64::from(robot), 0.0],
+                })
+                .collect(),
+        })
+    }
+
+    /// A run that reaches the path's end, with a robot-1 key holder's forgeries and a world
+    /// frame from the future mixed in.
+    fn recording(run: RunId, t: &Team) -> Vec<LogEvent> {
+        let mut r = Rec {
+            w: LogWriter::new(Vec::new()),
+            run,
+            seq: 0,
+        };
+        let h = serde_json::to_vec(&header(run, &t.roster)).unwrap();
+        r.put(0, RUN_HEADER, h, &t.launcher);
+        for k in 0..=100 {
+            let time = k as f64 * 0.01;
+            let utime = 1000 + (time * 1e6) as i64;
+            r.msg(utime, WORLD_ID, WORLD_TRUTH, truth(time, time), &t.world);
+            if k == 10 {
+                // Robot 1's key: the object at the end, as the world; a status as robot 0.
+                r.msg(utime, WORLD_ID, WORLD_TRUTH, truth(0.11, 1.0), &t.robot1);
+                let st = Message::RobotStatus(RobotStatusMsg {
+                    robot: 0,
+                    stamp: 0.0,
+                    mode: 4,
+                    formation: 0,
+                    in_contact: false,
+                    near_target: false,
+                    f_des: 0.0,
+                    f_meas: 0.0,
+                    pose: [0.0; 3],
+                    lateral_error: 0.0,
+                    orientation_error: 0.0,
+                    allocation_infeasible: false,
+                    standstill: "".into(),
+                });
+                r.msg(utime, 100, channels::STATUS, st, &t.robot1);
+                // The world's own key, a stamp 50 s after the run began.
+                r.msg(utime, WORLD_ID, WORLD_TRUTH, truth(50.0, 0.5), &t.world);
+            }
+        }
+        // Robot 1's logic replica, under its own id: taken, as the object is at the end.
+        let w = Message::DesiredWrench(DesiredWrenchMsg {
+            stamp: 1.0,
+            f_d: [0.0; 3],
+            lookahead: Vec::new(),
+            progress: 1.0,
+            finished: true,
+        });
+        r.msg(1_002_000, 1001, channels::WRENCH, w, &t.robot1);
+        parse_events(&r.w.finish().unwrap(), "mem").unwrap()
+    }
+
+    #[test]
+    fn every_event_is_verified_and_failures_are_named_per_sender() {
+        let run = RunId::random().unwrap();
+        let t = team(run);
+        let ev = recording(run, &t);
+        let r = run_log_from_events(&ev, "mem", RebuildOptions::default()).unwrap();
+        assert!(r.log.outcome.success, "{}", r.log.outcome.reason);
+        let want: std::collections::BTreeMap<u32, u64> = [(100, 1), (WORLD_ID, 1)].into();
+        assert_eq!(r.auth_failures.by_sender, want);
+        let all = r.warnings.join("\n");
+        assert!(all.contains("sender 100 (robot-0) failed"), "{all}");
+        assert!(all.contains("sender 2000 (world) failed"), "{all}");
+        assert!(all.contains("1 world truth frames were stamped"), "{all}");
+        // The future frame never became a sample: the last is the genuine t = 1 s.
+        assert_eq!(r.log.outcome.end_time, 1.0);
+        let note = r.auth_note.unwrap();
+        assert!(
+            note.starts_with(&format!("{} of {} events verified", ev.len() - 3, ev.len())),
+            "{note}"
+        );
+        // Checked against the keystore's roster: the same outcome; another keystore's: refused.
+        let same = run_log_from_events(
+            &ev,
+            "mem",
+            RebuildOptions {
+                roster: Some(&t.roster),
+                ..RebuildOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(same.log.outcome.success);
+        let other = team(run);
+        let e = run_log_from_events(
+            &ev,
+            "mem",
+            RebuildOptions {
+                roster: Some(&other.roster),
+                ..RebuildOptions::default()
+            },
+        )
+        .unwrap_err();
+        assert!(matches!(e, RecordingError::OtherRoster { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_recording_of_another_run_does_not_verify_under_this_run_header() {
+        // The same keys, another run: its events, behind this run's (genuinely signed) header.
+        let run = RunId::random().unwrap();
+        let t = team(run);
+        let mut earlier = recording(RunId::random().unwrap(), &t);
+        let now = recording(run, &t);
+        earlier[0] = now[0].clone();
+        let r = run_log_from_events(&earlier, "mem", RebuildOptions::default()).unwrap_err();
+        // Not one world frame verifies, so there is nothing to sample.
+        assert!(
+            matches!(r, RecordingError::NoAuthenticSamples { .. }),
+            "{r}"
+        );
+        assert!(r.to_string().contains("sender 2000"), "{r}");
     }
 }
