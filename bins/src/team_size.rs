@@ -20,13 +20,13 @@ const SAMPLE_SPACING: f64 = 0.02;
 pub fn team_size_check(s: &Scenario) -> Result<TeamSizeCheck> {
     let path = s.logic_path()?;
     let length = path.length();
-    let wrenches =
-        control::logic::demanded_wrenches(
-            &path,
-            &s.logic,
-            &s.prior_load()?.unwrap_or(control::friction::ObjectLoad::NONE),
-            SAMPLE_SPACING,
-        );
+    let wrenches = control::logic::demanded_wrenches(
+        &path,
+        &s.logic,
+        &s.prior_load()?
+            .unwrap_or(control::friction::ObjectLoad::NONE),
+        SAMPLE_SPACING,
+    );
     let set = s.feasible_set()?;
     let cfg = s.organizer_config()?;
     let (team, f_max, d_min, seed) = (
@@ -35,44 +35,46 @@ pub fn team_size_check(s: &Scenario) -> Result<TeamSizeCheck> {
         s.robots.min_distance,
         s.seed,
     );
-    Ok(Box::new(move |have: usize, progress: f64, lookahead: &[geometry::Vec3]| {
-        // The part still ahead: the sample at or just behind the object's progress onwards.
-        let at = if progress.is_finite() {
-            progress.clamp(0.0, 1.0) * length
-        } else {
-            0.0
-        };
-        let first = wrenches.iter().rposition(|(s, _)| *s <= at).unwrap_or(0);
-        let ahead: Vec<_> = wrenches[first..]
-            .iter()
-            .map(|(_, w)| *w)
-            .chain(lookahead.iter().copied().filter(|w| w.norm() > 1e-9))
-            .collect();
-        if have == 0 {
-            return Some(1);
-        }
-        if ahead.is_empty() || have > geometry::MAX_GENERATORS {
-            return None;
-        }
-        let input = RobotsNeededInput {
-            set: &set,
-            wrenches: &ahead,
-            f_max,
-            d_min,
-            margin: cfg.problem.required_margin,
-            seed,
-            n_range: have..=team.max(have),
-        };
-        match robots_needed(&input, &cfg) {
-            Ok(plan) if plan.n <= have => None,
-            Ok(plan) => Some(plan.n),
-            Err(RobotsNeededError::NotEnough { n, .. }) => Some(n + 1),
-            Err(e) => {
-                // A malformed question (the scenario was validated, so this is a bug): do not
-                // stop the team on it.
-                tracing::error!(error = %e, "robots-needed check failed");
-                None
+    Ok(Box::new(
+        move |have: usize, progress: f64, lookahead: &[geometry::Vec3]| {
+            // The part still ahead: the sample at or just behind the object's progress onwards.
+            let at = if progress.is_finite() {
+                progress.clamp(0.0, 1.0) * length
+            } else {
+                0.0
+            };
+            let first = wrenches.iter().rposition(|(s, _)| *s <= at).unwrap_or(0);
+            let ahead: Vec<_> = wrenches[first..]
+                .iter()
+                .map(|(_, w)| *w)
+                .chain(lookahead.iter().copied().filter(|w| w.norm() > 1e-9))
+                .collect();
+            if have == 0 {
+                return Some(1);
             }
-        }
-    }))
+            if ahead.is_empty() || have > geometry::MAX_GENERATORS {
+                return None;
+            }
+            let input = RobotsNeededInput {
+                set: &set,
+                wrenches: &ahead,
+                f_max,
+                d_min,
+                margin: cfg.problem.required_margin,
+                seed,
+                n_range: have..=team.max(have),
+            };
+            match robots_needed(&input, &cfg) {
+                Ok(plan) if plan.n <= have => None,
+                Ok(plan) => Some(plan.n),
+                Err(RobotsNeededError::NotEnough { n, .. }) => Some(n + 1),
+                Err(e) => {
+                    // A malformed question (the scenario was validated, so this is a bug): do not
+                    // stop the team on it.
+                    tracing::error!(error = %e, "robots-needed check failed");
+                    None
+                }
+            }
+        },
+    ))
 }

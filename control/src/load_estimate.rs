@@ -311,9 +311,10 @@ impl LoadEstimator {
     /// (`F r_max`).
     fn torque_for(&self, f: f64) -> f64 {
         let t2 = self.r_bar * self.r_bar * f * f + self.theta[1];
-        t2.max(0.0)
-            .sqrt()
-            .clamp(TORQUE_FLOOR * f * self.r_bar, f * self.r_max.max(self.r_bar))
+        t2.max(0.0).sqrt().clamp(
+            TORQUE_FLOOR * f * self.r_bar,
+            f * self.r_max.max(self.r_bar),
+        )
     }
 
     /// One logic period at `t_s` (s): the object's tracked `pose` and the net wrench the robots'
@@ -450,9 +451,9 @@ impl LoadEstimator {
         let k = [px[0] / innovation_var, px[1] / innovation_var];
         self.theta[0] += k[0] * innovation;
         self.theta[1] += k[1] * innovation;
-        for i in 0..2 {
-            for j in 0..2 {
-                self.cov[i][j] -= k[i] * px[j];
+        for (row, k_i) in self.cov.iter_mut().zip(k) {
+            for (c, px_j) in row.iter_mut().zip(px) {
+                *c -= k_i * px_j;
             }
         }
         // Symmetric and positive, whatever rounding did.
@@ -556,7 +557,9 @@ mod tests {
             truth.friction_force
         );
         // With no turning, the torque is the uniform pressure's.
-        assert!((e.load.friction_torque - truth.friction_torque).abs() < 0.03 * truth.friction_torque);
+        assert!(
+            (e.load.friction_torque - truth.friction_torque).abs() < 0.03 * truth.friction_torque
+        );
         assert!(e.force_std < 0.2 * f, "std {}", e.force_std);
     }
 
@@ -592,8 +595,22 @@ mod tests {
             LoadEstimator::new(LoadEstimatorConfig::default(), &shape, 0.2, None).unwrap();
         let (mut pose, mut t) = (Pose2::identity(), 0.0);
         // Translate, then turn while translating.
-        slide(&mut est, &truth, &mut pose, &mut t, Vec3::new(0.02, 0.0, 0.0), 5.0);
-        let e = slide(&mut est, &truth, &mut pose, &mut t, Vec3::new(0.01, 0.0, 0.08), 8.0);
+        slide(
+            &mut est,
+            &truth,
+            &mut pose,
+            &mut t,
+            Vec3::new(0.02, 0.0, 0.0),
+            5.0,
+        );
+        let e = slide(
+            &mut est,
+            &truth,
+            &mut pose,
+            &mut t,
+            Vec3::new(0.01, 0.0, 0.08),
+            8.0,
+        );
         let rel_f = (e.load.friction_force - truth.friction_force).abs() / truth.friction_force;
         let rel_t = (e.load.friction_torque - truth.friction_torque).abs() / truth.friction_torque;
         assert!(rel_f < 0.05 && rel_t < 0.05, "{rel_f} {rel_t}: {e:?}");
@@ -612,8 +629,8 @@ mod tests {
             e = est.update(k as f64 * 0.1, &pose, Some(push));
         }
         assert_eq!(e.motion, Motion::Resting);
-        let on_surface = (1.3f64 / e.load.friction_force).powi(2)
-            + (0.05 / e.load.friction_torque).powi(2);
+        let on_surface =
+            (1.3f64 / e.load.friction_force).powi(2) + (0.05 / e.load.friction_torque).powi(2);
         assert!((on_surface - 1.0).abs() < 1e-9, "{on_surface}");
         assert!((e.withstood_n - 1.3).abs() < 1e-9);
         // A smaller push at rest changes nothing.
@@ -639,7 +656,11 @@ mod tests {
             LoadEstimator::new(LoadEstimatorConfig::default(), &shape, 0.2, None).unwrap();
         let pose = Pose2::identity();
         for k in 1..=10 {
-            let push = if k == 5 { None } else { Some(Vec3::new(3.0, 0.0, 0.0)) };
+            let push = if k == 5 {
+                None
+            } else {
+                Some(Vec3::new(3.0, 0.0, 0.0))
+            };
             est.update(k as f64 * 0.1, &pose, push);
         }
         // The window with the unknown push is skipped; the later full window is not.
@@ -648,7 +669,11 @@ mod tests {
         let nan_pose = Pose2::new(f64::NAN, 0.0, 0.0);
         let before = est.estimate();
         assert_eq!(est.update(1.2, &nan_pose, Some(Vec3::zeros())), before);
-        assert_eq!(est.update(0.5, &pose, Some(Vec3::zeros())), before, "out of order");
+        assert_eq!(
+            est.update(0.5, &pose, Some(Vec3::zeros())),
+            before,
+            "out of order"
+        );
         assert!(
             LoadEstimator::new(
                 LoadEstimatorConfig {

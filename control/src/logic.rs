@@ -442,7 +442,8 @@ pub fn feeds_friction(cfg: &LogicConfig, load: &ObjectLoad) -> bool {
         FrictionFeedforward::Off => false,
         FrictionFeedforward::On => true,
         FrictionFeedforward::Auto => {
-            let need = (load.friction_force + cfg.d_t * cfg.reference_speed) * (1.0 + cfg.lead_margin);
+            let need =
+                (load.friction_force + cfg.d_t * cfg.reference_speed) * (1.0 + cfg.lead_margin);
             need > cfg.k_t * cfg.max_lead
         }
     }
@@ -475,8 +476,7 @@ pub fn carrot_lead(cfg: &LogicConfig, load: &ObjectLoad) -> f64 {
     let ff = if feeds_friction(cfg, load) { 1.0 } else { 0.0 };
     let margin = 1.0 + cfg.lead_margin;
     let translating = (f + cfg.d_t * v) * margin / (cfg.k_t + ff * f / cfg.max_lead);
-    let turning =
-        (t + cfg.d_tau * v / rho) * margin / (cfg.k_tau / rho + ff * t / cfg.max_lead);
+    let turning = (t + cfg.d_tau * v / rho) * margin / (cfg.k_tau / rho + ff * t / cfg.max_lead);
     // `min` keeps `max_lead` should the lag not be a number.
     cfg.max_lead.min(translating.max(turning))
 }

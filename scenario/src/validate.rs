@@ -58,7 +58,7 @@ impl Scenario {
             &object.shape,
             self.prior_load()?,
         )
-            .map_err(|e| ScenarioError::invalid("logic", e.to_string()))?;
+        .map_err(|e| ScenarioError::invalid("logic", e.to_string()))?;
         self.logic_path()?;
         positive("path_error_limit", self.path_error_limit)?;
         self.check_organizer_timing()?;

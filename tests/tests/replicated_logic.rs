@@ -113,6 +113,9 @@ fn replicas_fed_the_same_frames_agree_at_every_tick() {
     }
     assert!(compared > 100, "compared {compared} ticks");
     let loads: Vec<_> = replicas.iter().map(|r| *r.logic().load()).collect();
-    assert!(loads[0].friction_force > 0.0, "the pushes taught something: {loads:?}");
+    assert!(
+        loads[0].friction_force > 0.0,
+        "the pushes taught something: {loads:?}"
+    );
     assert!(loads.iter().all(|l| *l == loads[0]), "{loads:?}");
 }

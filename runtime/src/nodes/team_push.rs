@@ -168,13 +168,20 @@ mod tests {
             Some(status(1, 9.8, [0.0, -0.3, 1.57], 1.0, true)),
             None,
         ];
-        assert_eq!(net_push(&team, 0.15, &object, 10.0), None, "robot 1 is 0.2 s old");
+        assert_eq!(
+            net_push(&team, 0.15, &object, 10.0),
+            None,
+            "robot 1 is 0.2 s old"
+        );
         team[1].as_mut().unwrap().in_contact = false;
         let w = net_push(&team, 0.15, &object, 10.0).unwrap();
         assert!((w.x - 1.0).abs() < 1e-12 && w.z.abs() < 1e-12, "{w:?}");
         team[1] = Some(status(1, 8.0, [0.0, -0.3, 1.57], 3.0, true));
         let w = net_push(&team, 0.15, &object, 10.0).unwrap();
-        assert!((w.x - 1.0).abs() < 1e-12, "a robot silent for 2 s is gone: {w:?}");
+        assert!(
+            (w.x - 1.0).abs() < 1e-12,
+            "a robot silent for 2 s is gone: {w:?}"
+        );
         team[0].as_mut().unwrap().f_meas = f64::NAN;
         assert_eq!(net_push(&team, 0.15, &object, 10.0), None);
         team[0].as_mut().unwrap().f_meas = -0.2;
