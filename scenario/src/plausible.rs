@@ -75,17 +75,15 @@ impl Scenario {
         let team = self.robots.count as f64 * self.robots.max_force;
         // NaN (an overflow of the product) warns too.
         if load.friction_force.is_nan() || load.friction_force >= team {
-            return Ok(Some(
-                format!(
-                    "the object needs {} N to slide (μ m g: friction {} × {} kg × g), the team can push at most {} N (robots.count {} × robots.max_force {} N): the robots will push until they find out and stop (ObjectTooHeavy)",
-                    short(load.friction_force),
-                    object.friction,
-                    object.mass,
-                    short(team),
-                    self.robots.count,
-                    self.robots.max_force
-                ),
-            ));
+            return Ok(Some(format!(
+                "the object needs {} N to slide (μ m g: friction {} × {} kg × g), the team can push at most {} N (robots.count {} × robots.max_force {} N): the robots will push until they find out and stop (ObjectTooHeavy)",
+                short(load.friction_force),
+                object.friction,
+                object.mass,
+                short(team),
+                self.robots.count,
+                self.robots.max_force
+            )));
         }
         Ok(None)
     }
