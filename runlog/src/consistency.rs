@@ -198,6 +198,7 @@ mod tests {
                     progress: x,
                     wrench: [1.0, 0.0, 0.0],
                     robots: vec![robot; N],
+                    load_estimate: None,
                 }
             })
             .collect();

@@ -439,6 +439,7 @@ mod tests {
                     progress: t,
                     wrench: [1.0, 0.0, 0.0],
                     robots: vec![robot; 2],
+                    load_estimate: None,
                 })
                 .collect(),
             events,
