@@ -486,13 +486,27 @@ impl LoadEstimator {
             // Nothing known: the uniform pressure's surface through the push.
             let r2 = (self.r_bar * self.r_bar).max(1e-12);
             self.theta = [f * f + tau * tau / r2, 0.0];
+            self.bound_uncertainty();
             return;
         }
         let g = (f / f_hat).powi(2) + (tau / t_hat).powi(2);
         if g > 1.0 {
             self.theta[0] *= g;
             self.theta[1] *= g;
+            self.bound_uncertainty();
         }
+    }
+
+    /// A withstood push is knowledge like a prior: the load is at least it, and (the demand
+    /// grows from it by steps of a tenth) not many times more. Without this a team told nothing
+    /// kept the "unknown" variance while its estimate rose to 9.7 N under a 3.5 kg block, and the
+    /// first sliding window after it — the block jolted by the robots' springs as they backed
+    /// off to re-form, the push gone — took the estimate to 0.35 N (heavy-block, seed 1).
+    fn bound_uncertainty(&mut self) {
+        let cap = (2.0 * self.cfg.prior_rel_std * self.theta[0]).powi(2);
+        self.cov[0][0] = self.cov[0][0].min(cap);
+        self.cov[0][1] = 0.0;
+        self.cov[1][0] = 0.0;
     }
 }
 

@@ -112,7 +112,7 @@ impl Default for LogicConfig {
             lookahead_count: 4,
             characteristic_radius: estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,
             identification: LoadEstimatorConfig::default(),
-            immovable_after_s: 20.0,
+            immovable_after_s: 30.0,
         }
     }
 }
