@@ -73,7 +73,7 @@ impl Default for MecanumConfig {
         // A small lab robot of radius 0.135 m: 30 mm wheels, ~0.6 m/s top speed.
         Self {
             wheel_radius: 0.03,
-            lx: 0.075,
+            lx: 0.07,
             ly: 0.09,
             max_wheel_speed: 20.0,
         }
