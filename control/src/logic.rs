@@ -756,12 +756,29 @@ mod tests {
         // at (1 + margin)-ish of the reference speed: the object slides on, it is not launched.
         let v_terminal = (cfg.k_t * lead - l.friction_force) / cfg.d_t;
         assert!(v_terminal > cfg.reference_speed && v_terminal < 2.0 * cfg.reference_speed);
-        // A heavy object: the bound.
+        // A heavy object: its friction is fed forward, and the lead is the lag at which the
+        // proportional part and the ramped feed-forward together ask for what sliding at the
+        // reference speed needs, with the margin — not the bound, where they asked F + 2.4 N.
         let heavy = ObjectLoad {
             friction_force: 13.0,
             friction_torque: 2.0,
         };
-        assert_eq!(carrot_lead(&cfg, &heavy), cfg.max_lead);
+        assert!(feeds_friction(&cfg, &heavy));
+        let lead = carrot_lead(&cfg, &heavy);
+        assert!(lead < cfg.max_lead, "{lead}");
+        let need = (13.0 + cfg.d_t * cfg.reference_speed) * (1.0 + cfg.lead_margin);
+        let asked = cfg.k_t * lead + 13.0 * lead / cfg.max_lead;
+        assert!((asked - need).abs() < 1e-9, "{asked} vs {need}");
+        // The same from the law itself: at rest, the carrot `lead` ahead on a straight path.
+        let w = wrench_law(
+            &cfg,
+            &heavy,
+            &Pose2::new(0.0, 0.0, 0.0),
+            &Pose2::new(lead, 0.0, 0.0),
+            Vec2::zeros(),
+            0.0,
+        );
+        assert!((w.x - need).abs() < 1e-9, "{w:?}");
         // Turning dominates for a wide, light object.
         let wide = ObjectLoad {
             friction_force: 0.5,
