@@ -239,8 +239,8 @@ fn a_killed_robot_makes_the_others_stop_pushing_within_200_ms_and_too_few_stop()
     let statuses: Vec<(i64, u64, comms::RobotStatusMsg)> = events
         .iter()
         .filter(|e| e.channel == status_ch)
-        .filter_map(|e| match comms::wire::decode_message(&e.data) {
-            Ok((h, comms::Message::RobotStatus(s))) => Some((e.utime, h.seq, s)),
+        .filter_map(|e| match decode_recorded(&e.data) {
+            Some((h, comms::Message::RobotStatus(s))) => Some((e.utime, h.seq, s)),
             _ => None,
         })
         .collect();
@@ -362,7 +362,7 @@ fn flood(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
             }
         }
         while let Some(p) = tap.try_recv() {
-            let Ok((h, _)) = comms::wire::decode_message(&p.data) else {
+            let Some((h, _)) = decode_recorded(&p.data) else {
                 continue;
             };
             k += 1;
@@ -598,4 +598,13 @@ fn forge(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     sent
+}
+
+/// A recorded packet's message: unsigned, or signed (launch signs by default: the Ed25519
+/// signature follows the message, docs/comms.md).
+fn decode_recorded(data: &[u8]) -> Option<(comms::wire::Header, comms::Message)> {
+    comms::wire::decode_message(data).ok().or_else(|| {
+        let body = data.len().checked_sub(comms::signed::SIG_LEN)?;
+        comms::wire::decode_message(&data[..body]).ok()
+    })
 }

@@ -72,10 +72,13 @@ fn a_robot_section_that_matches_the_simulator_has_no_mismatch() {
 }
 
 #[test]
-fn the_default_robot_section_differs_from_the_default_simulated_robot() {
-    // `control::kinematics::MecanumConfig::default` (lx 0.075 m) and `[sim]`'s default
-    // half_wheelbase_m (0.07 m) disagree: a scenario that sets neither gets the report.
-    let m = with("").model_mismatches().unwrap();
+fn the_default_robot_section_is_the_default_simulated_robot() {
+    // `control::kinematics::MecanumConfig::default` and `[sim]`'s defaults describe one robot:
+    // a scenario that sets neither gets no report, and one that changes a side gets one line.
+    assert_eq!(with("").model_mismatches().unwrap(), []);
+    let m = with("[robot.mecanum]\nlx = 0.075\n")
+        .model_mismatches()
+        .unwrap();
     assert_eq!(m.len(), 1, "{m:?}");
     assert_eq!(m[0].robot_field, "lx");
 }

@@ -81,7 +81,10 @@ fn without_a_prior_the_robots_know_only_the_shape() {
     assert!(p.uniform_object_and_floor(), "no patches, no offset");
     // Serialized without the new sections when they are absent.
     let text = toml::to_string(&s).unwrap();
-    assert!(!text.contains("floor") && !text.contains("prior") && !text.contains("center_of"));
+    assert!(
+        !text.contains("[floor") && !text.contains("[object.prior]") && !text.contains("center_of"),
+        "{text}"
+    );
 }
 
 #[test]
