@@ -217,6 +217,7 @@ mod tests {
                 max_force: 5.0,
                 robots: N,
                 sample_period: DT,
+                object_friction_force: None,
             },
             samples,
             events: (0..N)

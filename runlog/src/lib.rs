@@ -43,6 +43,10 @@ pub struct RunHeader {
     pub robots: usize,
     /// Sampling period of [`RunLog::samples`], s.
     pub sample_period: f64,
+    /// The force that truly slides the object, `μ m g` of `[object]`, N: the simulator's
+    /// truth, which the robots are not told (the report draws their estimate beside it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object_friction_force: Option<f64>,
 }
 
 impl RunHeader {
@@ -69,6 +73,7 @@ impl RunHeader {
             max_force: s.robots.max_force,
             robots: s.robots.count,
             sample_period,
+            object_friction_force: s.object_load().ok().map(|l| l.friction_force),
         }
     }
 }
@@ -378,6 +383,7 @@ mod tests {
             max_force: 5.0,
             robots: 2,
             sample_period: 0.01,
+            object_friction_force: None,
         }
     }
 

@@ -1133,6 +1133,7 @@ mod rebuild_tests {
                 max_force: 5.0,
                 robots: N,
                 sample_period: 0.01,
+                object_friction_force: None,
             },
             characteristic_radius: 0.5,
             time_limit: 100.0,

@@ -101,6 +101,7 @@ pub fn render_report(log: &RunLog, metrics: &Metrics) -> Result<String, ReportEr
     let marks = markers(log);
     path_error_section(&mut page, log, metrics, &marks)?;
     modes_section(&mut page, log)?;
+    load_section(&mut page, log, &marks)?;
     forces_section(&mut page, log, &marks)?;
     animation_section(&mut page, log)?;
     events_section(&mut page, log);
@@ -242,6 +243,85 @@ fn path_error_section(
         "<section id=\"path-error\"><h2>Path and heading error</h2><div class=\"pair\">\
          <div id=\"path-error-chart\">{svg}</div><div id=\"heading-error-chart\">{heading_svg}</div>\
          </div></section>"
+    );
+    Ok(())
+}
+
+/// What the robots believed the object needs to slide (robot 0's logic, or the first live
+/// robot's: the replicas agree), with one standard deviation, beside the simulator's truth when
+/// the log has it. Nothing when the run recorded no estimate (an LCM recording).
+fn load_section(page: &mut String, log: &RunLog, marks: &[Marker]) -> Result<(), ReportError> {
+    let estimates: Vec<(f64, [f64; 3])> = log
+        .samples
+        .iter()
+        .filter_map(|s| s.load_estimate.map(|e| (s.t, e)))
+        .filter(|(_, e)| e.iter().all(|v| v.is_finite()))
+        .collect();
+    if estimates.is_empty() {
+        return Ok(());
+    }
+    let line = |label: String, points: Vec<(f64, f64)>, color, opacity, dashed| Series {
+        label,
+        points: decimate_min_max(&points, MAX_PLOT_POINTS),
+        color,
+        opacity,
+        width: 1,
+        dashed,
+    };
+    // A standard deviation above a few newtons means "nothing known yet": drawn capped.
+    let cap = |f: f64, sd: f64| (f + sd.min(5.0), (f - sd.min(5.0)).max(0.0));
+    let mut series = vec![
+        line(
+            "estimated sliding force F̂".into(),
+            estimates.iter().map(|(t, e)| (*t, e[0])).collect(),
+            RGBColor(214, 39, 40),
+            1.0,
+            false,
+        ),
+        line(
+            "F̂ + σ".into(),
+            estimates
+                .iter()
+                .map(|(t, e)| (*t, cap(e[0], e[2]).0))
+                .collect(),
+            RGBColor(214, 39, 40),
+            0.35,
+            true,
+        ),
+        line(
+            "F̂ − σ".into(),
+            estimates
+                .iter()
+                .map(|(t, e)| (*t, cap(e[0], e[2]).1))
+                .collect(),
+            RGBColor(214, 39, 40),
+            0.35,
+            true,
+        ),
+    ];
+    if let Some(truth) = log.header.object_friction_force.filter(|f| f.is_finite()) {
+        let (t0, t1) = (estimates[0].0, estimates[estimates.len() - 1].0);
+        series.push(line(
+            format!("true μ m g {truth:.2} N (not told)"),
+            vec![(t0, truth), (t1, truth)],
+            RGBColor(0, 0, 0),
+            0.8,
+            true,
+        ));
+    }
+    let svg = line_chart(
+        &ChartSpec {
+            title: "The object's load as the robots identify it",
+            x_label: "t [s]",
+            y_label: "sliding force [N]",
+            size: (1230, 300),
+            markers: marks,
+        },
+        &series,
+    )?;
+    let _ = writeln!(
+        page,
+        "<section id=\"load\"><h2>Identified load</h2><div id=\"load-chart\">{svg}</div></section>"
     );
     Ok(())
 }

@@ -44,6 +44,7 @@ pub fn header(robots: usize) -> RunHeader {
         max_force: 5.0,
         robots,
         sample_period: DT,
+        object_friction_force: None,
     }
 }
 

@@ -428,6 +428,7 @@ mod tests {
                 max_force: 5.0,
                 robots: 2,
                 sample_period: 0.02,
+                object_friction_force: None,
             },
             samples: times
                 .iter()
