@@ -34,7 +34,7 @@
 
 use crate::friction::ObjectLoad;
 use crate::load_estimate::{
-    LoadEstimate, LoadEstimator, LoadEstimatorConfig, LoadEstimatorConfigError, Motion,
+    LoadEstimate, LoadEstimator, LoadEstimatorConfig, LoadEstimatorConfigError,
 };
 use estimation::{Path, PathTracker, PathTrackerConfig};
 use geometry::{Polygon, Pose2, Vec2, Vec3, wrap_angle};
@@ -86,11 +86,16 @@ pub struct LogicConfig {
     pub characteristic_radius: f64,
     /// How the object's load is identified while pushing (`[logic.identification]`).
     pub identification: LoadEstimatorConfig,
-    /// The team stops with `ObjectTooHeavy` once the object has stood this long, in all, under
-    /// the hardest push the whole team has given it (every robot in Push), s: the demand grows
-    /// whenever the object withstands a push, so a push that stops growing while the object
-    /// stands is the most this team can do.
+    /// The team stops with `ObjectTooHeavy` once the whole team (every robot in Push) has pushed
+    /// this long without the object advancing `immovable_advance_m` along its path, and the
+    /// formation is exerting all it can (its allocation falls short of the demand), s. The demand
+    /// grows whenever the object withstands a push, so a team that pushes at the limit of its
+    /// formation, for this long, without moving the object, cannot move it.
     pub immovable_after_s: f64,
+    /// The advance along the path that shows the object is movable and restarts the count of
+    /// `immovable_after_s`, m (arc parameter): a heavy object the team can only just slide
+    /// creeps — it is not immovable.
+    pub immovable_advance_m: f64,
 }
 
 impl Default for LogicConfig {
@@ -113,6 +118,7 @@ impl Default for LogicConfig {
             characteristic_radius: estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,
             identification: LoadEstimatorConfig::default(),
             immovable_after_s: 30.0,
+            immovable_advance_m: 0.01,
         }
     }
 }
@@ -160,6 +166,7 @@ impl LogicConfig {
             ("lookahead_spacing", self.lookahead_spacing),
             ("characteristic_radius", self.characteristic_radius),
             ("immovable_after_s", self.immovable_after_s),
+            ("immovable_advance_m", self.immovable_advance_m),
         ];
         for (field, value) in pos {
             if !(value.is_finite() && value > 0.0) {
@@ -210,8 +217,9 @@ pub struct LogicOutput {
     pub finished: bool,
     /// What the logic believes the object needs to slide, with its uncertainty.
     pub load: LoadEstimate,
-    /// How long, in all, the object has stood under the hardest push the whole team gave it
-    /// since it last slid, s (`immovable_after_s` of it stops the team).
+    /// How long the whole team has pushed since the object last advanced `immovable_advance_m`
+    /// along its path, s (`immovable_after_s` of it, with the formation at the limit of its
+    /// reach, stops the team).
     pub withstood_for_s: f64,
 }
 
@@ -222,6 +230,10 @@ pub struct TeamPush {
     pub wrench: Vec3,
     /// Every robot heard from is in Push: the team pushes as the logic asks.
     pub all_pushing: bool,
+    /// A robot in Push reports that its formation cannot exert the whole demand: the robots
+    /// exert the largest part of it they can (control's allocation::reach), the most this
+    /// formation can do.
+    pub at_reach: bool,
 }
 
 /// The control logic for one path.
@@ -236,6 +248,10 @@ pub struct ControlLogic {
     last_update_s: Option<f64>,
     finished: bool,
     withstood_for_s: f64,
+    /// The progress at which the count of `withstood_for_s` last restarted, m.
+    withstood_from_s: f64,
+    /// The last push heard was at the formation's reach.
+    at_reach: bool,
 }
 
 /// Why the control logic cannot be built.
@@ -288,6 +304,8 @@ impl ControlLogic {
             last_update_s: None,
             finished: false,
             withstood_for_s: 0.0,
+            withstood_from_s: 0.0,
+            at_reach: false,
         })
     }
 
@@ -323,23 +341,22 @@ impl ControlLogic {
         self.last_update_s = Some(t_s);
         let load = self.estimator.update(t_s, object, push.map(|p| p.wrench));
         self.load = load.load;
-        // The clock of the immovable verdict: the object stands under (nearly) the hardest push
-        // the whole team has given it since it last slid.
-        match load.motion {
-            Motion::Sliding => self.withstood_for_s = 0.0,
-            Motion::Resting => {
-                if let Some(p) = push {
-                    let f = Vec2::new(p.wrench.x, p.wrench.y).norm();
-                    if p.all_pushing && load.withstood_n > 0.0 && f >= 0.9 * load.withstood_n {
-                        self.withstood_for_s += dt;
-                    }
-                }
-            }
-            Motion::Creeping | Motion::Unknown => {}
-        }
         let lead = carrot_lead(&self.cfg, &self.load);
         self.tracker.set_look_ahead(lead);
         let r = self.tracker.update(&self.path, object);
+        // The clock of the immovable verdict: whole-team pushing since the object last advanced
+        // (the progress never goes backwards, so a creeping object restarts it).
+        if r.progress_s - self.withstood_from_s >= self.cfg.immovable_advance_m {
+            self.withstood_from_s = r.progress_s;
+            self.withstood_for_s = 0.0;
+        }
+        self.at_reach = false;
+        if let Some(p) = push
+            && p.all_pushing
+        {
+            self.withstood_for_s += dt;
+            self.at_reach = p.at_reach;
+        }
         // The carrot advances at the reference speed, but not beyond the lead cap.
         self.s_ref = (self.s_ref + self.cfg.reference_speed * dt)
             .min(carrot_cap(&self.path, object, r.progress_s, lead))
@@ -386,10 +403,11 @@ impl ControlLogic {
         }
     }
 
-    /// Whether the object has proved immovable by this team: it stood `immovable_after_s` under
-    /// the hardest push the whole team gave it. Returns the push it withstood, N.
+    /// Whether the object has proved immovable by this team: the whole team pushed
+    /// `immovable_after_s` without it advancing `immovable_advance_m`, and pushes now at the
+    /// limit of its formation's reach. Returns the push it withstood, N.
     pub fn immovable(&self) -> Option<f64> {
-        (self.withstood_for_s >= self.cfg.immovable_after_s)
+        (self.at_reach && self.withstood_for_s >= self.cfg.immovable_after_s)
             .then(|| self.estimator.estimate().withstood_n)
     }
 
@@ -799,5 +817,39 @@ mod tests {
         ] {
             assert_eq!(carrot_lead(&cfg, &bad), cfg.max_lead);
         }
+    }
+
+    /// The verdict on an object the team cannot move, against its three conditions: the whole
+    /// team pushing, the object not advancing `immovable_advance_m`, the formation at its reach.
+    #[test]
+    fn immovable_only_when_the_team_pushes_at_its_reach_and_the_object_does_not_advance() {
+        let cfg = LogicConfig::default();
+        let push = |at_reach| {
+            Some(TeamPush {
+                wrench: Vec3::new(3.0, 0.0, 0.0),
+                all_pushing: true,
+                at_reach,
+            })
+        };
+        let run = |speed: f64, at_reach: bool, seconds: f64| {
+            let mut l = straight();
+            let mut verdict_at = None;
+            for k in 0..=(seconds * 10.0) as usize {
+                let t = k as f64 * 0.1;
+                let obj = Pose2::new(speed * t, 0.0, 0.0);
+                l.update(t, &obj, Vec2::new(speed, 0.0), 0.0, push(at_reach));
+                if verdict_at.is_none() && l.immovable().is_some() {
+                    verdict_at = Some(t);
+                }
+            }
+            verdict_at
+        };
+        // Standing, at reach: named after immovable_after_s of pushing.
+        let t = run(0.0, true, 40.0).expect("an object that stands at the team's reach");
+        assert!((t - cfg.immovable_after_s).abs() <= 0.15, "{t}");
+        // Standing, but the formation could push harder: not yet.
+        assert_eq!(run(0.0, false, 40.0), None);
+        // Creeping at 1 mm/s (1 cm in 10 s): movable, never named.
+        assert_eq!(run(0.001, true, 60.0), None);
     }
 }

@@ -10,7 +10,7 @@
 #[path = "support/robot_world.rs"]
 mod world;
 
-use control::allocation::{AllocationProblem, ClarabelAllocator, ForceAllocator};
+use control::allocation::{AllocationProblem, ClarabelAllocator, allocate_within_reach};
 use control::robot::{
     Mode, RobotConfig, RobotController, TickReport, Transition, TransitionReason,
 };
@@ -119,8 +119,10 @@ fn reference_force(f: &Formation, f_d: Vec3, preload: f64) -> f64 {
         f_max: &f.f_max,
     };
     let mut out = vec![0.0; columns.len()];
+    // The robot exerts the part of the wrench within the formation's reach; the reference
+    // solver finds it the same way.
     let mut clarabel = ClarabelAllocator::new(RobotConfig::default().allocation).unwrap();
-    clarabel.allocate(&problem, &mut out).unwrap();
+    allocate_within_reach(&mut clarabel, &problem, &mut out).unwrap();
     out[0].max(preload)
 }
 

@@ -95,6 +95,8 @@ pub struct FormationEvaluator<'a> {
     /// Centres (object frame S) of robots outside the team that stand where a slot's robot
     /// would collide with them: (3c) holds against them as against a teammate.
     occupied: Vec<Vec2>,
+    /// Scratch for [`reach`](Self::reach)'s scaled look-ahead wrenches.
+    scaled: Vec<Vec3>,
 }
 
 impl<'a> FormationEvaluator<'a> {
@@ -116,6 +118,7 @@ impl<'a> FormationEvaluator<'a> {
             columns: Vec::with_capacity(MAX_GENERATORS),
             centers: Vec::with_capacity(MAX_GENERATORS),
             occupied: Vec::new(),
+            scaled: Vec::new(),
         })
     }
 
@@ -197,6 +200,45 @@ impl<'a> FormationEvaluator<'a> {
     }
 }
 
+/// Bisection steps of [`FormationEvaluator::reach`]: the part is found to `2⁻¹⁰` of the demand.
+pub const REACH_STEPS: usize = 10;
+
+impl FormationEvaluator<'_> {
+    /// The largest part `α ∈ [0, 1]` of the wrenches (`f_d` and every look-ahead wrench scaled
+    /// alike) that `positions` can exert with (3c) met: 1 when [`evaluate`](Self::evaluate) finds
+    /// it feasible, 0 when it cannot exert even a little of them (or its robots do not fit).
+    ///
+    /// The formation's zonotope holds the origin (every robot idle) and is convex, so the
+    /// wrenches it holds scaled by `α` are those with `α ≤ α*`: bisection finds `α*`. The scaled
+    /// look-ahead goes through a buffer kept in the evaluator (no allocation once it has grown).
+    pub fn reach(&mut self, positions: &[f64], f_d: Vec3, lookahead: &[Vec3]) -> f64 {
+        if self.evaluate(positions, f_d, lookahead).feasible {
+            return 1.0;
+        }
+        let mut scaled = std::mem::take(&mut self.scaled);
+        let mut at = |ev: &mut Self, alpha: f64| {
+            scaled.clear();
+            scaled.extend(lookahead.iter().map(|w| w * alpha));
+            ev.evaluate(positions, f_d * alpha, &scaled).feasible
+        };
+        let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+        if !at(self, 0.0) {
+            self.scaled = scaled;
+            return 0.0;
+        }
+        for _ in 0..REACH_STEPS {
+            let mid = 0.5 * (lo + hi);
+            if at(self, mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        self.scaled = scaled;
+        lo
+    }
+}
+
 /// Problem (3) for ALPSO: `n` periodic variables on `[0, L)`, two constraints
 /// (margin short of `required_margin`, scaled by `f̄`; free distance short of `d_min − 2r`,
 /// scaled by `d_min`).
@@ -268,5 +310,71 @@ impl Problem for FormationProblem<'_, '_> {
             w += gap + slack * share;
         }
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geometry::{ContactParams, Polygon};
+    use proptest::prelude::*;
+
+    fn square_set() -> FeasibleSet {
+        let sq = Polygon::new(vec![
+            Vec2::new(-0.5, -0.5),
+            Vec2::new(0.5, -0.5),
+            Vec2::new(0.5, 0.5),
+            Vec2::new(-0.5, 0.5),
+        ])
+        .unwrap();
+        FeasibleSet::new(&sq, &ContactParams::default()).unwrap()
+    }
+
+    /// The part of `w` inside the zonotope by its ray from the origin (the robots idle), a
+    /// second reading of reach independent of the bisection.
+    fn ray_part(z: &Zonotope, w: Vec3) -> f64 {
+        if w.norm() == 0.0 {
+            return 1.0;
+        }
+        (z.ray_exit(Vec3::zeros(), w) / w.norm()).clamp(0.0, 1.0)
+    }
+
+    proptest! {
+        /// Against the ray exits of the formation's zonotope: the reach of a set of wrenches is
+        /// the least part of any of them inside it (when the robots fit).
+        #[test]
+        fn reach_is_the_least_ray_part(
+            places in prop::collection::vec(0.0..1.0f64, 3..6),
+            wrenches in prop::collection::vec((-20.0..20.0f64, -20.0..20.0f64, -3.0..3.0f64), 1..4),
+        ) {
+            let set = square_set();
+            let params = FormationParams { d_min: 0.3, ..FormationParams::default() };
+            let positions: Vec<f64> = places.iter().map(|u| u * set.total_length()).collect();
+            let mut ev = FormationEvaluator::new(&set, params.clone()).unwrap();
+            let w: Vec<Vec3> = wrenches.iter().map(|(x, y, t)| Vec3::new(*x, *y, *t)).collect();
+            let fits = ev.evaluate(&positions, Vec3::zeros(), &[]).feasible;
+            let reach = ev.reach(&positions, w[0], &w[1..]);
+            if !fits {
+                prop_assert_eq!(reach, 0.0);
+                return Ok(());
+            }
+            let columns: Vec<Vec3> = positions.iter().map(|p| set.center_and_generator(*p).1).collect();
+            let z = Zonotope::with_uniform_limit(&columns, params.f_max).unwrap();
+            let truth = w.iter().map(|w| ray_part(&z, *w)).fold(1.0, f64::min);
+            prop_assert!((reach - truth).abs() <= 2.0 / (1 << REACH_STEPS) as f64 + 1e-6,
+                "reach {reach} against the rays' {truth}");
+        }
+    }
+
+    #[test]
+    fn a_wrench_within_reach_is_reached_whole_and_a_pull_not_at_all() {
+        let set = square_set();
+        let mut ev = FormationEvaluator::new(&set, FormationParams::default()).unwrap();
+        // One robot on each edge's middle: every pure force up to f̄ is within reach.
+        let l = set.total_length();
+        let positions = [0.125 * l, 0.375 * l, 0.625 * l, 0.875 * l];
+        assert_eq!(ev.reach(&positions, Vec3::new(1.0, 0.5, 0.0), &[]), 1.0);
+        let far = ev.reach(&positions, Vec3::new(20.0, 0.0, 0.0), &[]);
+        assert!(far > 0.0 && far < 0.5, "{far}");
     }
 }

@@ -118,9 +118,9 @@ pub enum StandstillReason {
         /// Robots left in the team.
         have: u32,
     },
-    /// The object withstood, at rest, the hardest push the whole team (every robot in Push) could
-    /// give it, for long enough that no escalation of the demand was followed: this team cannot
-    /// move it (control::logic, `immovable_after_s`).
+    /// The whole team (every robot in Push) pushed the object at the limit of its formation's
+    /// reach and it did not advance along its path for `immovable_after_s`: this team cannot
+    /// move it (control::logic, `immovable_after_s`, `immovable_advance_m`).
     ObjectTooHeavy {
         /// The largest net push the object withstood at rest, N: what it needs is more.
         withstood_n: f64,

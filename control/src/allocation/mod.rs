@@ -3,8 +3,10 @@
 //! `min_f ‖G f − f_d‖²_Q + ‖f − f_set‖²_R − q̃ fᵀGᵀf_d`
 //! s.t. `C_⋄ G f ≤ d_⋄` (softened wrench, [`rhombus`]) and `0 ≤ f ≤ f̄`.
 //!
-//! When (4b) cannot be met even softened, the box-only problem is solved instead and the result is
-//! [`AllocationStatus::Infeasible`], so that organization re-plans. Two solvers implement
+//! When (4b) cannot be met even softened, [`ForceAllocator::allocate`] solves the box-only problem
+//! instead and the result is [`AllocationStatus::Infeasible`], so that organization re-plans;
+//! [`allocate_within_reach`] then exerts the largest part of the wrench that is feasible
+//! (direction kept, [`reach`]), which is what the robots do. Two solvers implement
 //! [`ForceAllocator`]: [`ClarabelAllocator`] (interior point, the reference) and
 //! [`ActiveSetAllocator`] (dense Goldfarb–Idnani dual active set, warm-started, no heap
 //! allocation per call) for the 100 Hz loop.
@@ -13,12 +15,14 @@ pub mod active_set;
 pub mod clarabel_ref;
 pub mod config;
 pub mod qp;
+pub mod reach;
 pub mod rhombus;
 
 pub use active_set::ActiveSetAllocator;
 pub use clarabel_ref::ClarabelAllocator;
 pub use config::{AllocationConfig, AllocationConfigError, Softening};
 pub use qp::DenseQp;
+pub use reach::{Reach, allocate_within_reach};
 pub use rhombus::SofteningRows;
 
 use geometry::Vec3;

@@ -12,7 +12,7 @@ use super::config::{RobotConfig, RobotConfigError};
 use super::mode::{Mode, ModeInputs, ModeMachine, Transition, TransitionReason};
 use super::mpc_switch::{ApproachEvent, MpcUsage, Unusable, usable_command};
 use crate::allocation::{
-    ActiveSetAllocator, AllocationProblem, AllocationStatus, ForceAllocator, MAX_ROBOTS,
+    ActiveSetAllocator, AllocationProblem, AllocationStatus, MAX_ROBOTS, allocate_within_reach,
 };
 use crate::approach::{
     ApproachLink, ApproachSnapshot, ControllerEnd, MAX_APPROACH_POINTS, approach_link,
@@ -939,10 +939,12 @@ impl RobotController {
         };
         let n = a.n;
         let slot = a.slot;
-        match self.allocator.allocate(&problem, &mut self.forces[..n]) {
+        // Out of the formation's reach, the robots exert the largest part of the wrench they can,
+        // its direction kept (allocation::reach); the status still says it fell short.
+        match allocate_within_reach(&mut self.allocator, &problem, &mut self.forces[..n]) {
             // The solver meets its box to rounding (5 N can come out as 5 + 1e-15); the robot
             // is never asked for more than its limit.
-            Ok(status) => (self.forces[slot].clamp(0.0, a.f_max()[slot]), status),
+            Ok(reach) => (self.forces[slot].clamp(0.0, a.f_max()[slot]), reach.status),
             Err(_) => (0.0, AllocationStatus::Infeasible),
         }
     }

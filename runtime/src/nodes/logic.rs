@@ -6,7 +6,7 @@
 //! robot's safety monitor (docs/safety.md).
 
 use super::io::TrackingSource;
-use super::team_push::TeamPush;
+use super::team_push::TeamPushReader;
 use crate::channels;
 use comms::{Bus, DesiredWrenchMsg, Message};
 use control::logic::{ControlLogic, LogicOutput};
@@ -32,7 +32,7 @@ pub struct LogicNode {
     filter: PoseFilter,
     tracking: Box<dyn TrackingSource>,
     bus: Box<dyn Bus>,
-    push: TeamPush,
+    push: TeamPushReader,
     max_force: f64,
     now_s: f64,
     last_seq: u64,
@@ -51,7 +51,7 @@ impl LogicNode {
         mut bus: Box<dyn Bus>,
         team: TeamForces,
     ) -> anyhow::Result<Self> {
-        let push = TeamPush::new(bus.subscribe(channels::STATUS)?, team.robots, team.offset);
+        let push = TeamPushReader::new(bus.subscribe(channels::STATUS)?, team.robots, team.offset);
         Ok(Self {
             logic,
             filter,

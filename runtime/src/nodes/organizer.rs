@@ -25,6 +25,11 @@ pub const REJOIN_WINDOW_S: f64 = 10.0;
 /// How long the formation may fail the live wrench while pushing before it is replaced, s.
 const INFEASIBLE_GRACE: f64 = 2.0;
 
+/// A formation that cannot exert the whole demand is replaced by one that cannot either only when
+/// that one exerts at least this much more of it: a re-formation costs the team its push for
+/// several seconds, worth it for a fifth more force, not for rounding.
+const REACH_GAIN: f64 = 1.2;
+
 /// How a set-up note saying that no formation of the plug-in can be set up begins (the runner
 /// ends a run that never gets further with it).
 pub const UNUSABLE_NOTE: &str = "set-up: no formation that can be set up:";
@@ -725,9 +730,16 @@ impl OrganizerNode {
         // Keep a formation that still produces the wrenches while the team is setting up, and
         // for a while after adopting it: a merely better formation is not worth a release and a
         // detour of every robot (the plug-in's hysteresis judges "better" only once pushing).
+        // How much of the demand the formation in force can exert (1: all of it).
+        let mut reach_in_force = 0.0;
         if let Some(cur) = &self.current {
             let mut ev = FormationEvaluator::new(&self.set, self.params.clone())?;
             let e = ev.evaluate(cur, self.planning_wrench(), &self.lookahead);
+            reach_in_force = if e.feasible {
+                1.0
+            } else {
+                ev.reach(cur, self.planning_wrench(), &self.lookahead)
+            };
             let pushing = self.pushing();
             // When the team starts to push, the live wrench still carries what the set-up did to
             // the object (a turn, an offset) and may briefly leave the formation's reach; only
@@ -811,8 +823,36 @@ impl OrganizerNode {
         if !self.search_backoff.should_search(t, &problem) {
             return Ok(());
         }
-        let decision = self.organizer.organize(&input)?;
-        let found = !matches!(&decision, Decision::Propose(p) if !p.feasible);
+        let mut decision = self.organizer.organize(&input)?;
+        // A demand out of every formation's reach (one the team cannot meet whole: a prior that
+        // overstates the load, a floor rougher than thought) is not refused: the best proposal
+        // is set up when it reaches a part of the demand, and further than the formation in
+        // force, and the robots exert that part (control's allocation::reach) — the object is
+        // moved slowly, the load estimate learns from it, and an object that withstands the
+        // most this team can exert is named too heavy by the control logic.
+        if let Decision::Propose(p) = &mut decision
+            && !p.feasible
+        {
+            let mut ev =
+                FormationEvaluator::new(&self.set, self.params.clone())?.with_occupied(&occupied);
+            let reach = ev.reach(&p.positions, input.f_d, input.lookahead);
+            if reach > 0.0 && reach > REACH_GAIN * reach_in_force {
+                p.feasible = true;
+                tracing::debug!(
+                    robot = self.index,
+                    reach,
+                    reach_in_force,
+                    "softened proposal"
+                );
+            } else if reach_in_force > 0.0 {
+                // No formation reaches further than the one pushing: it keeps pushing.
+                decision = Decision::Keep;
+            }
+        }
+        let found = match &decision {
+            Decision::Propose(p) => p.feasible,
+            Decision::Keep => reach_in_force >= 1.0,
+        };
         self.search_backoff.searched(t, problem, found);
         if let Decision::Propose(p) = &decision {
             let why = (!p.feasible).then(|| {

@@ -27,13 +27,13 @@ pub const FRESH_S: f64 = 0.1;
 pub const GONE_S: f64 = 1.0;
 
 /// The statuses the logic reads and the push they add up to.
-pub struct TeamPush {
+pub struct TeamPushReader {
     rx: Box<dyn Receiver>,
     team: Vec<Option<RobotStatusMsg>>,
     offset: f64,
 }
 
-impl TeamPush {
+impl TeamPushReader {
     /// Reads robot statuses from `rx` for a team of `n` whose runners touch `offset` (m) ahead
     /// of the robots' centres.
     pub fn new(rx: Box<dyn Receiver>, n: usize, offset: f64) -> Self {
@@ -53,7 +53,8 @@ impl TeamPush {
 
     /// The net push `[f_x, f_y, τ]` (world frame, torque about `object`'s origin) at `now_s`, or
     /// `None` when a robot that may be touching the object has not been heard from recently;
-    /// with whether every robot heard from is in Push.
+    /// with whether every robot heard from is in Push, and whether one in Push (heard within
+    /// [`FRESH_S`]) reports its formation short of the demand.
     pub fn net_push(&self, object: &Pose2, now_s: f64) -> Option<Push> {
         let wrench = net_push(&self.team, self.offset, object, now_s)?;
         let mut heard = self
@@ -63,10 +64,16 @@ impl TeamPush {
             .filter(|s| now_s - s.stamp <= GONE_S)
             .peekable();
         let any = heard.peek().is_some();
-        let all_pushing = any && heard.all(|s| s.mode == Mode::Push.code());
+        let (mut all_pushing, mut at_reach) = (any, false);
+        for s in heard {
+            let pushing = s.mode == Mode::Push.code();
+            all_pushing &= pushing;
+            at_reach |= pushing && s.allocation_infeasible && now_s - s.stamp <= FRESH_S;
+        }
         Some(Push {
             wrench,
             all_pushing,
+            at_reach,
         })
     }
 
@@ -81,7 +88,7 @@ impl TeamPush {
     }
 }
 
-/// [`TeamPush::net_push`] on filed statuses (receipt-stamped).
+/// [`TeamPushReader::net_push`] on filed statuses (receipt-stamped).
 pub fn net_push(
     team: &[Option<RobotStatusMsg>],
     offset: f64,
