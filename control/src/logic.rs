@@ -87,10 +87,11 @@ pub struct LogicConfig {
     /// How the object's load is identified while pushing (`[logic.identification]`).
     pub identification: LoadEstimatorConfig,
     /// The team stops with `ObjectTooHeavy` once the whole team (every robot in Push) has pushed
-    /// this long without the object advancing `immovable_advance_m` along its path, and the
-    /// formation is exerting all it can (its allocation falls short of the demand), s. The demand
+    /// this long at the limit of its formation's reach (a robot's allocation falls short of the
+    /// demand) without the object advancing `immovable_advance_m` along its path, s. The demand
     /// grows whenever the object withstands a push, so a team that pushes at the limit of its
-    /// formation, for this long, without moving the object, cannot move it.
+    /// formation, for this long, without moving the object, cannot move it; the organizers have
+    /// this long to find a formation that reaches further (re-forming restarts the count).
     pub immovable_after_s: f64,
     /// The advance along the path that shows the object is movable and restarts the count of
     /// `immovable_after_s`, m (arc parameter): a heavy object the team can only just slide
@@ -117,7 +118,7 @@ impl Default for LogicConfig {
             lookahead_count: 4,
             characteristic_radius: estimation::DEFAULT_CHARACTERISTIC_RADIUS_M,
             identification: LoadEstimatorConfig::default(),
-            immovable_after_s: 30.0,
+            immovable_after_s: 10.0,
             immovable_advance_m: 0.01,
         }
     }
@@ -217,9 +218,9 @@ pub struct LogicOutput {
     pub finished: bool,
     /// What the logic believes the object needs to slide, with its uncertainty.
     pub load: LoadEstimate,
-    /// How long the whole team has pushed since the object last advanced `immovable_advance_m`
-    /// along its path, s (`immovable_after_s` of it, with the formation at the limit of its
-    /// reach, stops the team).
+    /// How long the whole team has pushed at its formation's reach, in this stretch of pushing,
+    /// since the object last advanced `immovable_advance_m` along its path, s
+    /// (`immovable_after_s` of it stops the team).
     pub withstood_for_s: f64,
 }
 
@@ -350,12 +351,19 @@ impl ControlLogic {
             self.withstood_from_s = r.progress_s;
             self.withstood_for_s = 0.0;
         }
+        // Only pushing at the formation's reach counts, and only in one stretch of whole-team
+        // pushing: a re-formation (everyone leaves Push) brings a formation that may reach
+        // further, whose push the object has not withstood yet.
         self.at_reach = false;
-        if let Some(p) = push
-            && p.all_pushing
-        {
-            self.withstood_for_s += dt;
-            self.at_reach = p.at_reach;
+        match push {
+            Some(p) if p.all_pushing => {
+                if p.at_reach {
+                    self.withstood_for_s += dt;
+                    self.at_reach = true;
+                }
+            }
+            Some(_) => self.withstood_for_s = 0.0,
+            None => {}
         }
         // The carrot advances at the reference speed, but not beyond the lead cap.
         self.s_ref = (self.s_ref + self.cfg.reference_speed * dt)
@@ -404,8 +412,8 @@ impl ControlLogic {
     }
 
     /// Whether the object has proved immovable by this team: the whole team pushed
-    /// `immovable_after_s` without it advancing `immovable_advance_m`, and pushes now at the
-    /// limit of its formation's reach. Returns the push it withstood, N.
+    /// `immovable_after_s` at the limit of its formation's reach without it advancing
+    /// `immovable_advance_m`, and still does. Returns the push it withstood, N.
     pub fn immovable(&self) -> Option<f64> {
         (self.at_reach && self.withstood_for_s >= self.cfg.immovable_after_s)
             .then(|| self.estimator.estimate().withstood_n)
@@ -849,7 +857,27 @@ mod tests {
         assert!((t - cfg.immovable_after_s).abs() <= 0.15, "{t}");
         // Standing, but the formation could push harder: not yet.
         assert_eq!(run(0.0, false, 40.0), None);
-        // Creeping at 1 mm/s (1 cm in 10 s): movable, never named.
-        assert_eq!(run(0.001, true, 60.0), None);
+        // Creeping at 2 mm/s (1 cm in 5 s): movable, never named.
+        assert_eq!(run(0.002, true, 60.0), None);
+        // A re-formation (the team out of Push) restarts the count.
+        let mut l = straight();
+        let obj = Pose2::new(0.0, 0.0, 0.0);
+        let mut named = None;
+        for k in 0..=300 {
+            let t = k as f64 * 0.1;
+            let mut p = push(true);
+            if k == 50 {
+                p = p.map(|p| TeamPush {
+                    all_pushing: false,
+                    ..p
+                });
+            }
+            l.update(t, &obj, Vec2::zeros(), 0.0, p);
+            if named.is_none() && l.immovable().is_some() {
+                named = Some(t);
+            }
+        }
+        let t = named.expect("named after the second stretch");
+        assert!((t - 5.0 - cfg.immovable_after_s).abs() <= 0.25, "{t}");
     }
 }
