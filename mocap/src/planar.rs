@@ -111,10 +111,13 @@ mod tests {
             ground_pose(&body([0.0; 3], [0.0, 0.0, 0.0, 0.5]), UpAxis::Z, c),
             Err(BodyFault::NotRotation(_))
         ));
-        // 30° about x is tilted for a z-up body, a heading change for a y-up one... no: about
-        // x tilts both (x is in both ground planes).
+        // 30° about x tilts a body whichever axis is up (x lies in both ground planes).
         for up in [UpAxis::Z, UpAxis::Y] {
-            let e = ground_pose(&body([0.0; 3], axis_quaternion(0, 0.5236)), up, c);
+            let e = ground_pose(
+                &body([0.0; 3], axis_quaternion(0, std::f64::consts::FRAC_PI_6)),
+                up,
+                c,
+            );
             assert!(
                 matches!(e, Err(BodyFault::Tilted(t)) if (t - 30.0).abs() < 0.01),
                 "{e:?}"
