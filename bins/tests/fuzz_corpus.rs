@@ -44,6 +44,7 @@ fn read(bytes: &[u8], key: &RunKey) -> Option<bool> {
             key: k,
             run_id: None,
             roster: None,
+            ..Default::default()
         };
         if let Ok(r) = run_log_from_events(&read.events, "fuzz", opts) {
             completed = Some(r.log.outcome.success);
@@ -72,6 +73,7 @@ fn the_corpus_replays() {
                 key: k,
                 run_id: None,
                 roster: None,
+                ..Default::default()
             },
         )
         .unwrap();
@@ -112,7 +114,7 @@ proptest! {
         bytes[i] ^= 1 << bit;
         let Ok(read) = parse_log(&bytes, "fuzz") else { return Ok(()) };
         let k = key();
-        if let Ok(r) = run_log_from_events(&read.events, "fuzz", RebuildOptions { key: Some(&k), run_id: None, roster: None }) {
+        if let Ok(r) = run_log_from_events(&read.events, "fuzz", RebuildOptions { key: Some(&k), ..Default::default() }) {
             prop_assert!(r.log.samples.len() <= 20);
             prop_assert!(r.log.samples.iter().all(|s| s.object[0] >= 0.0 && s.object[0] <= 0.2 + 1e-12));
         }

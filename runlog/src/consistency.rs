@@ -218,6 +218,7 @@ mod tests {
                 robots: N,
                 sample_period: DT,
                 object_friction_force: None,
+                provenance: None,
             },
             samples,
             events: (0..N)

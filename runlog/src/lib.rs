@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod consistency;
+pub mod hardware;
 pub mod mcap_recording;
 pub mod metrics;
 pub mod recording;
@@ -47,6 +48,22 @@ pub struct RunHeader {
     /// truth, which the robots are not told (the report draws their estimate beside it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub object_friction_force: Option<f64>,
+    /// Where the samples' poses come from when not from the simulator's truth (a hardware
+    /// run's recording), and what such a record lacks; absent: the simulator's truth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<Provenance>,
+}
+
+/// Where a run log's poses come from when there was no simulator to tell the truth, and what
+/// the record lacks (`report` shows both; docs/report.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The channel the samples' object and robot poses come from: `TRACKING`, the motion
+    /// capture as the robots saw it (its noise, latency and dropouts included), so every
+    /// pose-based figure (path error, trajectories, snapshots) is the tracker's word.
+    pub poses_from: String,
+    /// What the recording does not hold, in words, each with what it costs the report.
+    pub lacks: Vec<String>,
 }
 
 impl RunHeader {
@@ -74,6 +91,7 @@ impl RunHeader {
             robots: s.robots.count,
             sample_period,
             object_friction_force: s.object_load().ok().map(|l| l.friction_force),
+            provenance: None,
         }
     }
 }
@@ -384,6 +402,7 @@ mod tests {
             robots: 2,
             sample_period: 0.01,
             object_friction_force: None,
+            provenance: None,
         }
     }
 

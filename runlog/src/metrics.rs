@@ -122,6 +122,11 @@ pub struct Metrics {
     pub safety_events: usize,
     /// One entry per robot, in id order.
     pub robots: Vec<RobotMetrics>,
+    /// Where the poses behind the pose-based figures (path errors, completion at the path's
+    /// end) come from when not from the simulator's truth, and what the record lacks (the
+    /// run header's [`crate::Provenance`]); absent: the simulator's truth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<crate::Provenance>,
 }
 
 impl Metrics {
@@ -189,6 +194,7 @@ impl Metrics {
             outside_push_share,
             safety_events: count_kind("safety"),
             robots,
+            provenance: log.header.provenance.clone(),
         })
     }
 }

@@ -83,9 +83,26 @@ pub enum RecordingError {
     },
     /// No run header in the log.
     #[error(
-        "{path} holds no {RUN_HEADER} event: record the channels of a `cotransport launch` run (e.g. `lcm-logger -c 'PREFIX.*'`)"
+        "{path} holds no {RUN_HEADER} event: record the channels of a `cotransport launch` run (e.g. `lcm-logger -c 'PREFIX.*'`), or, for a run without a launcher (hardware), give the scenario the team ran (`report --scenario`)"
     )]
     NoHeader {
+        /// The file.
+        path: String,
+    },
+    /// Neither a run header nor a tracking frame: nothing to sample.
+    #[error(
+        "{path} holds neither a {RUN_HEADER} event nor a {} frame from the world (2000): nothing to build samples from",
+        channels::TRACKING
+    )]
+    NoTracking {
+        /// The file.
+        path: String,
+    },
+    /// A keystore was given for a recording without a run header, but no run id.
+    #[error(
+        "{path} has no run header to name its run: give the run's id (--run-id) with --keys to verify its signatures"
+    )]
+    RunIdNeeded {
         /// The file.
         path: String,
     },
@@ -456,6 +473,12 @@ pub struct RebuildOptions<'a> {
     /// The roster to verify a signed recording against (a keystore's); `None`: the roster the
     /// recording's header carries, which proves who sent what relative to that roster only.
     pub roster: Option<&'a comms::roster::Roster>,
+    /// The run's description for a recording without a run header (a run no launcher started,
+    /// e.g. on hardware: [`crate::hardware::header_from_scenario`]); its samples then come from
+    /// the tracking stream (`TRACKING`) and the log says so ([`crate::Provenance`]).
+    pub without_header: Option<&'a RecordedHeader>,
+    /// The run's id, to verify a signed recording without a run header against `roster`.
+    pub run: Option<comms::signed::RunId>,
 }
 
 /// A run log rebuilt from a recording, with what the reader should be told.
@@ -566,7 +589,11 @@ pub fn run_log_from_events(
             }
         }
     }
-    let Some((prefix, rec, authenticator)) = found else {
+    let hardware = found.is_none() && first_problem.is_none() && opts.without_header.is_some();
+    if hardware && let Some(without) = opts.without_header {
+        found = Some(crate::hardware::adopt(events, path, without, &opts)?);
+    }
+    let Some((prefix, mut rec, authenticator)) = found else {
         return Err(match first_problem {
             None => RecordingError::NoHeader {
                 path: path.to_owned(),
@@ -617,6 +644,14 @@ pub fn run_log_from_events(
         last_truth: 0.0,
         last_object: None,
     };
+    // Samples come from the simulator's truth, or on hardware from the tracking stream,
+    // whose stamps (the bridge's clock) are counted from its first frame.
+    let sample_channel = if hardware {
+        channels::TRACKING
+    } else {
+        WORLD_TRUTH
+    };
+    let mut time_zero: Option<f64> = None;
     let mut next_sample = f64::NEG_INFINITY;
     let mut count = Counts::default();
     // Duplicated and reordered packets are judged as the bus judges them.
@@ -674,8 +709,20 @@ pub fn run_log_from_events(
             continue;
         }
         match (ch, msg) {
-            (WORLD_TRUTH, Message::Tracking(truth)) if h.sender == WORLD_ID => {
-                if truth.robots.len() != n {
+            (c, Message::Tracking(mut truth)) if c == sample_channel && h.sender == WORLD_ID => {
+                if hardware {
+                    // The tracker reports the robots it sees: any subset of the team.
+                    if truth.robots.iter().any(|r| r.robot as usize >= n) {
+                        count.misfiled += 1;
+                        continue;
+                    }
+                    let t0 = *time_zero.get_or_insert(truth.stamp);
+                    truth.stamp -= t0;
+                    if !(truth.stamp > b.last_truth || count.truth == 0) {
+                        count.backwards += 1;
+                        continue;
+                    }
+                } else if truth.robots.len() != n {
                     // One odd frame is ignored; a header that disagrees with every frame is
                     // refused at the end.
                     count.odd_truth.get_or_insert(truth.robots.len());
@@ -693,8 +740,20 @@ pub fn run_log_from_events(
                 count.truth += 1;
                 b.last_truth = truth.stamp;
                 b.last_object = truth.object.or(b.last_object);
-                // Thin to the header's period (the world may publish faster).
-                if truth.stamp + 1e-9 < next_sample {
+                if truth.object.is_none() {
+                    // A frame that did not see the object gives no sample (the tracker's
+                    // dropout; the simulator always sees it).
+                    count.unseen += 1;
+                    continue;
+                }
+                // Thin to the header's period (the world may publish faster); tracking frames
+                // jitter, so on hardware a frame a quarter period early still fills the slot.
+                let early = if hardware {
+                    0.25 * rec.header.sample_period
+                } else {
+                    1e-9
+                };
+                if truth.stamp + early < next_sample {
                     continue;
                 }
                 next_sample = truth.stamp + rec.header.sample_period;
@@ -726,7 +785,13 @@ pub fn run_log_from_events(
                     b.standstill = Some(format!("standstill from {}: {}", s.source, s.reason));
                 }
             }
-            (WORLD_TRUTH | channels::STATUS | channels::WRENCH | channels::STANDSTILL, _) => {
+            (c, _)
+                if c == sample_channel
+                    || matches!(
+                        c,
+                        channels::STATUS | channels::WRENCH | channels::STANDSTILL
+                    ) =>
+            {
                 count.misfiled += 1
             }
             _ => {}
@@ -747,6 +812,18 @@ pub fn run_log_from_events(
         });
     }
     let mut warnings = count.warnings(events.len());
+    if hardware {
+        let lacks = crate::hardware::lacks(count.truth, count.unseen);
+        warnings.push(format!(
+            "no {RUN_HEADER}: the run's description is the scenario's given; poses come from {} (the tracker's word, not a simulator's truth); the recording lacks: {}",
+            channels::TRACKING,
+            lacks.join("; ")
+        ));
+        rec.header.provenance = Some(crate::Provenance {
+            poses_from: channels::TRACKING.into(),
+            lacks,
+        });
+    }
     if other_headers > 0 {
         warnings.push(format!(
             "the recording holds {other_headers} run header(s) of other runs on the same channels: their packets were left out"
@@ -841,6 +918,10 @@ struct Counts {
     verified: u64,
     /// Truth frames stamped ahead of the receive clock.
     future: u64,
+    /// Sampled frames that did not see the object.
+    unseen: u64,
+    /// Tracking frames stamped before the previous one (a restarted bridge's new clock).
+    backwards: u64,
 }
 
 impl Counts {
@@ -874,6 +955,12 @@ impl Counts {
             out.push(format!(
                 "{} world truth frames were stamped more than {FUTURE_SLACK_S} s after the time since the world was started: refused",
                 self.future
+            ));
+        }
+        if self.backwards > 0 {
+            out.push(format!(
+                "{} tracking frames were stamped before the one before them (a restarted bridge?): left out",
+                self.backwards
             ));
         }
         if self.early_finish > 0 {
@@ -1134,6 +1221,7 @@ mod rebuild_tests {
                 robots: N,
                 sample_period: 0.01,
                 object_friction_force: None,
+                provenance: None,
             },
             characteristic_radius: 0.5,
             time_limit: 100.0,
@@ -1169,6 +1257,35 @@ mod rebuild_tests {
             };
             r.header(&recorded(run_id));
             r
+        }
+
+        /// A recorder that writes no run header (a hardware run's `lcm-logger`).
+        fn bare() -> Self {
+            Self {
+                w: LogWriter::new(Vec::new()),
+                key: None,
+                seq: BTreeMap::new(),
+                run_id: None,
+                utime: 0,
+            }
+        }
+
+        /// A motion-capture frame from `sender` on `TRACKING`: the object at `(x, y)` if seen,
+        /// the robots `seen` at `(x − 0.3, robot)`.
+        fn tracking(&mut self, sender: u32, t: f64, object: Option<[f64; 2]>, seen: &[u32]) {
+            let x = object.map_or(0.0, |o| o[0]);
+            let m = Message::Tracking(TrackingMsg {
+                stamp: t,
+                object: object.map(|o| [o[0], o[1], 0.0]),
+                robots: seen
+                    .iter()
+                    .map(|&robot| TrackedRobot {
+                        robot,
+                        pose: [x - 0.3, f64::from(robot), 0.0],
+                    })
+                    .collect(),
+            });
+            self.send(sender, 1, None, channels::TRACKING, m);
         }
 
         fn raw(&mut self, channel: &str, mut data: Vec<u8>, sign: bool) {
@@ -1259,8 +1376,141 @@ mod rebuild_tests {
                 key,
                 run_id: None,
                 roster: None,
+                ..Default::default()
             },
         )
+    }
+
+    /// A hardware run: no run header, no world truth; the tracking stream (stamped on the
+    /// bridge's clock, from 1000 s) with dropouts, the robots' statuses and the logic's
+    /// wrench. The description is the scenario's; the path runs along x, so the tracked
+    /// object's path error is its |y|.
+    #[test]
+    fn a_hardware_recording_reports_from_the_tracking_stream() {
+        let mut r = Rec::bare();
+        let t0 = 1000.0;
+        // 2 s at 50 Hz: the object moves along x at 0.5 m/s, 1 cm off the path, unseen in
+        // every fifth frame; robot 1 unseen in every third.
+        for k in 0..100 {
+            let t = t0 + 0.02 * k as f64;
+            r.status(robot_node_id(0), 0, 4);
+            r.status(robot_node_id(1), 1, 4);
+            let object = (k % 5 != 4).then_some([0.005 * k as f64, 0.01]);
+            let seen: &[u32] = if k % 3 == 2 { &[0] } else { &[0, 1] };
+            r.tracking(WORLD_ID, t, object, seen);
+        }
+        // A frame from someone else than the world (the bridge's id) is refused, as is the
+        // simulator's truth channel, which has no say on hardware.
+        r.tracking(robot_node_id(0), t0 + 5.0, Some([0.0, 0.5]), &[0]);
+        r.truth(7.0, 0.0);
+        // At the path's end, the logic says finished.
+        r.tracking(WORLD_ID, t0 + 2.0, Some([0.99, 0.01]), &[0, 1]);
+        r.wrench(LOGIC_ID, true);
+        let ev = r.events();
+        let mut description = recorded(None);
+        description.header.sample_period = crate::hardware::HARDWARE_SAMPLE_PERIOD_S;
+        let out = run_log_from_events(
+            &ev,
+            "mem",
+            RebuildOptions {
+                without_header: Some(&description),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let log = &out.log;
+        log.validate().unwrap();
+        // One sample per frame that saw the object: 80 of the 100, and the last.
+        assert_eq!(log.samples.len(), 81);
+        assert_eq!(log.samples[0].t, 0.0);
+        for s in &log.samples {
+            assert!(
+                (s.path_error - 0.01).abs() < 1e-9,
+                "{}: {}",
+                s.t,
+                s.path_error
+            );
+            let k = (s.t / 0.02).round() as usize;
+            assert_eq!(
+                s.robots[1].pose[0].is_nan(),
+                k % 3 == 2 && k < 100,
+                "t = {}",
+                s.t
+            );
+            assert_eq!(s.robots[0].mode, 4);
+        }
+        assert!(log.outcome.success, "{:?}", log.outcome);
+        assert!((log.outcome.completion_time.unwrap() - 2.0).abs() < 1e-9);
+        let p = log.header.provenance.as_ref().expect("provenance");
+        assert_eq!(p.poses_from, "TRACKING");
+        assert!(
+            p.lacks
+                .iter()
+                .any(|l| l.contains("20 of 101 tracking frames did not see"))
+        );
+        assert!(out.warnings.iter().any(|w| w.contains("no RUN_HEADER")));
+        assert!(out.warnings.iter().any(|w| w.contains("may not send them")));
+        let m = crate::metrics::Metrics::from_log(log).unwrap();
+        assert!((m.path_error_max_m - 0.01).abs() < 1e-9);
+        assert_eq!(m.provenance.as_ref(), Some(p));
+
+        // Without the scenario's description the error says what to give.
+        let e = run_log_from_events(&ev, "mem", RebuildOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("report --scenario"), "{e}");
+        // A keystore without the run's id cannot verify anything: said so.
+        let roster = comms::roster::Roster::from_keys(vec![(
+            "world".into(),
+            vec![WORLD_ID],
+            comms::roster::new_key().unwrap().verifying_key(),
+        )])
+        .unwrap();
+        let e = run_log_from_events(
+            &ev,
+            "mem",
+            RebuildOptions {
+                without_header: Some(&description),
+                roster: Some(&roster),
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
+        assert!(matches!(e, RecordingError::RunIdNeeded { .. }), "{e}");
+        // Nothing on TRACKING: nothing to sample.
+        let mut r = Rec::bare();
+        r.status(robot_node_id(0), 0, 4);
+        let e = run_log_from_events(
+            &r.events(),
+            "mem",
+            RebuildOptions {
+                without_header: Some(&description),
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
+        assert!(matches!(e, RecordingError::NoTracking { .. }), "{e}");
+    }
+
+    /// A recording with a run header is read as before, its tracking stream ignored, even when
+    /// a scenario is given.
+    #[test]
+    fn a_run_header_wins_over_the_scenario() {
+        let mut r = Rec::new(None, None);
+        r.truth(0.0, 0.0);
+        r.tracking(WORLD_ID, 0.0, Some([0.0, 0.3]), &[0, 1]);
+        r.truth(0.01, 0.0);
+        let description = recorded(None);
+        let out = run_log_from_events(
+            &r.events(),
+            "mem",
+            RebuildOptions {
+                without_header: Some(&description),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(out.log.samples.len(), 2);
+        assert!(out.log.samples.iter().all(|s| s.path_error == 0.0));
+        assert_eq!(out.log.header.provenance, None);
     }
 
     /// The audit's failure: one forged `finished` at 12 s ended a run as a success, though the
@@ -1523,6 +1773,7 @@ mod rebuild_tests {
                 key: None,
                 run_id: Some(2),
                 roster: None,
+                ..Default::default()
             },
         )
         .unwrap();

@@ -109,6 +109,15 @@ pub enum Command {
         /// roster only.
         #[arg(long)]
         keys: Option<PathBuf>,
+        /// The scenario the team ran (file or built-in name), for a recording without a run
+        /// header (a hardware run recorded with `lcm-logger`): the run's description comes from
+        /// it and the samples from the tracking stream (docs/report.md).
+        #[arg(long)]
+        scenario: Option<String>,
+        /// The run's id (32 hex digits), to verify a signed recording without a run header
+        /// with `--keys`.
+        #[arg(long, requires = "keys")]
+        run_id: Option<comms::signed::RunId>,
     },
     /// Write a keystore for a scenario's team: one Ed25519 key pair per participant (world,
     /// launcher, each robot, each organizer), private keys readable by their owner only, and
@@ -184,9 +193,20 @@ pub fn run(cli: Cli) -> Result<()> {
             out,
             key_file,
             keys,
-        } => {
-            report::report_with(&log, out, key_file.as_deref(), keys.as_deref(), false).map(|_| ())
-        }
+            scenario,
+            run_id,
+        } => report::report_with(
+            &log,
+            out,
+            &report::RecordingOptions {
+                key_file: key_file.as_deref(),
+                keys: keys.as_deref(),
+                scenario: scenario.as_deref(),
+                run_id,
+            },
+            false,
+        )
+        .map(|_| ()),
         Command::Keygen { scenario, out } => keygen::keygen(&scenario, &out),
         Command::RtReport(a) => rt_report::rt_report(&a),
         Command::Launch(a) => launch::launch_cmd(&a).map(|_| ()),

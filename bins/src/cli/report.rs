@@ -67,29 +67,61 @@ pub fn report(
     key_file: Option<&Path>,
     quiet: bool,
 ) -> Result<Metrics> {
-    report_with(arg, out, key_file, None, quiet)
+    report_with(
+        arg,
+        out,
+        &RecordingOptions {
+            key_file,
+            ..RecordingOptions::default()
+        },
+        quiet,
+    )
+}
+
+/// How an LCM recording is read: its key or keystore, and for a recording without a run
+/// header (a hardware run) the scenario the team ran and the run's id.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RecordingOptions<'a> {
+    /// The run key file (else the file named by COTRANSPORT_KEY_FILE).
+    pub key_file: Option<&'a Path>,
+    /// A keystore (or roster file) the recording's roster must be.
+    pub keys: Option<&'a Path>,
+    /// The scenario file or built-in name the team ran: the run's description when the
+    /// recording has no run header.
+    pub scenario: Option<&'a str>,
+    /// The run's id, to verify a signed recording without a run header with `keys`.
+    pub run_id: Option<comms::signed::RunId>,
 }
 
 /// [`report`] with a keystore (or roster file) `keys` that a signed recording's roster must
-/// be; every event's signature is checked against the roster, and what failed is printed per
-/// sender.
+/// be (every event's signature is checked against the roster, and what failed is printed per
+/// sender), and for a recording without a run header the scenario the team ran
+/// ([`runlog::hardware`]: samples from the tracking stream).
 pub fn report_with(
     arg: &Path,
     out: Option<PathBuf>,
-    key_file: Option<&Path>,
-    keys: Option<&Path>,
+    rec: &RecordingOptions<'_>,
     quiet: bool,
 ) -> Result<Metrics> {
     let path = log_path(arg);
     let (log, original) = if runlog::recording::is_event_log(&path) {
-        let key = comms::auth::RunKey::from_option_or_env(key_file)?.map(|(k, _)| k);
-        let roster = keys.map(comms::roster::Roster::load).transpose()?;
+        let key = comms::auth::RunKey::from_option_or_env(rec.key_file)?.map(|(k, _)| k);
+        let roster = rec.keys.map(comms::roster::Roster::load).transpose()?;
+        let without_header = match rec.scenario {
+            Some(arg) => Some(
+                runlog::hardware::header_from_scenario(&super::load_scenario(arg)?)
+                    .with_context(|| format!("the run's description from the scenario {arg}"))?,
+            ),
+            None => None,
+        };
         let rebuilt = runlog::recording::read_recording(
             &path,
             runlog::recording::RebuildOptions {
                 key: key.as_ref(),
                 run_id: None,
                 roster: roster.as_ref(),
+                without_header: without_header.as_ref(),
+                run: rec.run_id,
             },
         )?;
         for w in &rebuilt.warnings {

@@ -556,6 +556,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             key: key.as_ref(),
             run_id: run_tag,
             roster: trust.roster(),
+            ..Default::default()
         },
     )?;
     let mut log = rebuilt.log;

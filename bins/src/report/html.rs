@@ -96,6 +96,7 @@ pub fn render_report(log: &RunLog, metrics: &Metrics) -> Result<String, ReportEr
         log.outcome.end_time,
         log.outcome.wall_time,
     );
+    provenance_section(&mut page, log);
     metrics_section(&mut page, metrics);
     snapshots_section(&mut page, log)?;
     let marks = markers(log);
@@ -107,6 +108,28 @@ pub fn render_report(log: &RunLog, metrics: &Metrics) -> Result<String, ReportEr
     events_section(&mut page, log);
     page.push_str("</body></html>\n");
     Ok(page)
+}
+
+/// For a log without the simulator's truth (a hardware run): which figures come from the
+/// tracking stream, and what the record lacks.
+fn provenance_section(page: &mut String, log: &RunLog) {
+    let Some(p) = &log.header.provenance else {
+        return;
+    };
+    let _ = write!(
+        page,
+        "<section id=\"provenance\"><h2>Where the figures come from</h2>\
+         <p class=\"fail\">No simulator's truth: every pose — the object's and the robots' in \
+         the snapshots, the animation and the trajectories, the path error and its maxima and \
+         medians, the completion at the path's end — is from <b>{}</b>, the motion capture as \
+         the robots saw it. Modes, forces, wrenches and events are the robots' own statuses.</p>\
+         <p>The recording lacks:</p><ul>",
+        escape(&p.poses_from)
+    );
+    for l in &p.lacks {
+        let _ = write!(page, "<li>{}</li>", escape(l));
+    }
+    page.push_str("</ul></section>");
 }
 
 fn metrics_section(page: &mut String, m: &Metrics) {

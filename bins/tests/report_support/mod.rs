@@ -45,6 +45,7 @@ pub fn header(robots: usize) -> RunHeader {
         robots,
         sample_period: DT,
         object_friction_force: None,
+        provenance: None,
     }
 }
 

@@ -429,6 +429,7 @@ mod tests {
                 robots: 2,
                 sample_period: 0.02,
                 object_friction_force: None,
+                provenance: None,
             },
             samples: times
                 .iter()

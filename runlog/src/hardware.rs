@@ -1,0 +1,99 @@
+//! Reports of runs no launcher started — a team on hardware recorded with `lcm-logger` — whose
+//! recordings hold neither a run header nor the simulator's truth: the run's description comes
+//! from the scenario the team ran, the samples from the tracking stream (the motion-capture
+//! bridge's `TRACKING`, docs/tracking.md) with the robots' statuses and wrenches, and the log
+//! says what it lacks ([`crate::Provenance`]; docs/report.md).
+
+use crate::RunHeader;
+use crate::recording::{LogEvent, RebuildOptions, RecordedHeader, RecordingError};
+use comms::auth::Authenticator;
+use runtime::channels;
+
+/// Sample period of a hardware run's log, s: the tracking stream's 50 Hz.
+pub const HARDWARE_SAMPLE_PERIOD_S: f64 = 0.02;
+
+/// The run's description from the scenario the team ran (`name` as given, for the report's
+/// title): its object, path, team, limits and logic's tolerances. What only a simulator or a
+/// launcher knows — the true friction, the seed, the organizer — is left out.
+pub fn header_from_scenario(
+    s: &scenario::Scenario,
+) -> Result<RecordedHeader, scenario::ScenarioError> {
+    let object = s.object()?;
+    let path = s.path_poses()?;
+    let mut header = RunHeader::for_run(
+        s,
+        &object.shape,
+        &path,
+        s.seed,
+        "not recorded",
+        HARDWARE_SAMPLE_PERIOD_S,
+    );
+    header.object_friction_force = None;
+    Ok(RecordedHeader {
+        header,
+        characteristic_radius: s.logic.characteristic_radius,
+        time_limit: s.time_limit,
+        finish_tolerance: Some(s.logic.finish_tolerance),
+        run_id: None,
+        run: None,
+        auth: None,
+        world_started_utime: None,
+    })
+}
+
+/// The channel prefix, description and authenticator of a recording without a run header:
+/// the prefix of its first tracking frame; signatures checked against `opts.roster` for
+/// `opts.run`, or tags against `opts.key`.
+pub(crate) fn adopt(
+    events: &[LogEvent],
+    path: &str,
+    without: &RecordedHeader,
+    opts: &RebuildOptions<'_>,
+) -> Result<(String, RecordedHeader, Option<Authenticator>), RecordingError> {
+    let prefix = events
+        .iter()
+        .find_map(|e| e.channel.strip_suffix(channels::TRACKING))
+        .ok_or_else(|| RecordingError::NoTracking {
+            path: path.to_owned(),
+        })?;
+    let auth = match (opts.roster, opts.run, opts.key) {
+        (Some(r), Some(run), _) => Some(Authenticator::Signed {
+            signer: None,
+            verifier: comms::signed::Verifier::new(std::sync::Arc::new(r.clone()), run),
+        }),
+        (Some(_), None, _) => {
+            return Err(RecordingError::RunIdNeeded {
+                path: path.to_owned(),
+            });
+        }
+        (None, _, Some(k)) => Some(Authenticator::Shared(k.clone())),
+        (None, _, None) => None,
+    };
+    without.validate().map_err(|e| RecordingError::BadHeader {
+        path: path.to_owned(),
+        reason: format!("the scenario's description: {e}"),
+    })?;
+    Ok((prefix.to_owned(), without.clone(), auth))
+}
+
+/// What a hardware run's log lacks, each with what it costs the report, given the tracking
+/// frames used and how many of them did not see the object.
+pub(crate) fn lacks(frames: u64, unseen: u64) -> Vec<String> {
+    vec![
+        format!(
+            "the simulator's truth (WORLD_TRUTH): object and robot poses, the path error, \
+             trajectories and snapshots are the motion capture's, with its noise, latency and \
+             dropouts ({unseen} of {frames} tracking frames did not see the object and give no \
+             sample; a robot not seen has no pose in its sample)"
+        ),
+        "a run header (RUN_HEADER): the path, object, team and limits are the scenario \
+         file's; the seed and organizer were not recorded"
+            .into(),
+        "the robots' sensor and wheel channels (they stay inside each robot on hardware): no \
+         raw load-cell or wheel data"
+            .into(),
+        "the object's true friction (μ m g): the identified load, if drawn, has no truth beside \
+         it"
+        .into(),
+    ]
+}
