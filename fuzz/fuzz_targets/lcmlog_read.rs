@@ -13,6 +13,7 @@ fuzz_target!(|data: &[u8]| {
                 key: k,
                 run_id: None,
                 roster: None,
+                ..Default::default()
             };
             let _ = run_log_from_events(&read.events, "fuzz", opts);
         }

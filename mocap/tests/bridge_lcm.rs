@@ -228,6 +228,7 @@ rigid_body = 4
         .lines()
         .find(|l| l.starts_with("natnet bridge:"))
         .unwrap_or_else(|| panic!("no summary in {log}"));
+    eprintln!("{summary}");
     assert!(
         summary.contains(&format!("{} malformed", sent_junk[0])),
         "{summary}"
