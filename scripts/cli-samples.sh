@@ -3,6 +3,7 @@
 #
 #   scripts/cli-samples.sh          # every marked sample: fast ones and whole runs, launches
 #                                   # over LCM and the robot binary (needs liblcm-dev; minutes)
+#   scripts/cli-samples.sh --no-lcm # all but the LCM ones (a minute; no liblcm-dev needed)
 #   scripts/cli-samples.sh --fast   # only the samples CI compares (seconds)
 #   scripts/cli-samples.sh --check  # compare instead of rewrite (what CI does, fast ones only)
 #
@@ -14,8 +15,9 @@ mode=all
 case "${1:-}" in
   "") ;;
   --fast) mode=fast ;;
+  --no-lcm) mode=no-lcm ;;
   --check) mode=check ;;
-  *) echo "usage: $0 [--fast|--check]" >&2; exit 2 ;;
+  *) echo "usage: $0 [--no-lcm|--fast|--check]" >&2; exit 2 ;;
 esac
 
 if [ "$mode" = check ]; then
@@ -25,7 +27,10 @@ export COTRANSPORT_BLESS=1
 if [ "$mode" = all ]; then
   # `launch` starts the robot binary found beside `cotransport`.
   cargo build --release -p robot --features lcm
-  COTRANSPORT_SAMPLES_SLOW=1 cargo test --release -p cotransport --features lcm --test cli_doc_samples
+  COTRANSPORT_SAMPLES_SLOW=1 COTRANSPORT_SAMPLES_LCM=1 \
+    cargo test --release -p cotransport --features lcm --test cli_doc_samples
+elif [ "$mode" = no-lcm ]; then
+  COTRANSPORT_SAMPLES_SLOW=1 cargo test --release -p cotransport --test cli_doc_samples
 else
   cargo test --release -p cotransport --test cli_doc_samples
 fi

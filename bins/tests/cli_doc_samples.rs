@@ -1,8 +1,9 @@
 //! The samples of docs/cli.md are what the commands print. A ```` ```console ```` block under a
 //! `<!-- sample -->` line is run here, command by command (`$ …` lines, in one shell from the
 //! repository root, with the built binaries first on `PATH`), and compared with the text below
-//! each command; blocks marked `<!-- sample: slow -->` (whole runs, real-time launches, the
-//! robot binary) are run only when `COTRANSPORT_SAMPLES_SLOW=1`. With `COTRANSPORT_BLESS=1` the
+//! each command; blocks marked `<!-- sample: slow -->` (whole runs) are run only when
+//! `COTRANSPORT_SAMPLES_SLOW=1`, those marked `<!-- sample: lcm -->` (real-time launches over
+//! LCM, the robot binary: feature `lcm`) only when `COTRANSPORT_SAMPLES_LCM=1`. With `COTRANSPORT_BLESS=1` the
 //! file is rewritten with what the commands printed instead: `scripts/cli-samples.sh` does both.
 
 use std::path::{Path, PathBuf};
@@ -11,6 +12,7 @@ use std::process::Command;
 const DOC: &str = "docs/cli.md";
 const MARK: &str = "<!-- sample -->";
 const MARK_SLOW: &str = "<!-- sample: slow -->";
+const MARK_LCM: &str = "<!-- sample: lcm -->";
 /// Separates the outputs of a block's commands in the shell's output.
 const SEPARATOR: &str = "\u{1e}cli-sample\u{1e}";
 
@@ -26,6 +28,7 @@ fn flag(name: &str) -> bool {
 #[derive(Debug)]
 struct Block {
     slow: bool,
+    lcm: bool,
     /// Index of the first line after ```` ```console ````.
     first: usize,
     /// Index of the closing ```` ``` ````.
@@ -36,9 +39,10 @@ struct Block {
 fn blocks(lines: &[&str]) -> Vec<Block> {
     let mut out = Vec::new();
     for (i, l) in lines.iter().enumerate() {
-        let slow = match l.trim() {
-            MARK => false,
-            MARK_SLOW => true,
+        let (slow, lcm) = match l.trim() {
+            MARK => (false, false),
+            MARK_SLOW => (true, false),
+            MARK_LCM => (false, true),
             _ => continue,
         };
         assert_eq!(
@@ -64,6 +68,7 @@ fn blocks(lines: &[&str]) -> Vec<Block> {
         );
         out.push(Block {
             slow,
+            lcm,
             first,
             end,
             commands,
@@ -119,8 +124,15 @@ fn the_samples_are_what_the_commands_print() {
     let text = std::fs::read_to_string(&path).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let blocks = blocks(&lines);
-    assert!(blocks.iter().filter(|b| !b.slow).count() >= 3, "{blocks:?}");
-    let (bless, slow) = (flag("COTRANSPORT_BLESS"), flag("COTRANSPORT_SAMPLES_SLOW"));
+    assert!(
+        blocks.iter().filter(|b| !b.slow && !b.lcm).count() >= 3,
+        "{blocks:?}"
+    );
+    let bless = flag("COTRANSPORT_BLESS");
+    let (slow, lcm) = (
+        flag("COTRANSPORT_SAMPLES_SLOW"),
+        flag("COTRANSPORT_SAMPLES_LCM"),
+    );
     let mut rewritten: Vec<String> = Vec::new();
     let mut next = 0;
     let mut stale = Vec::new();
@@ -130,7 +142,7 @@ fn the_samples_are_what_the_commands_print() {
             .iter()
             .map(|l| l.to_string())
             .collect();
-        let now = if b.slow && !slow {
+        let now = if (b.slow && !slow) || (b.lcm && !lcm) {
             written.clone()
         } else {
             run(b)
@@ -161,12 +173,12 @@ fn the_samples_are_what_the_commands_print() {
 
 #[test]
 fn the_block_reader_finds_marked_blocks_only() {
-    let doc = "text\n<!-- sample -->\n```console\n$ a\nout\n$ b\n```\n```console\n$ c\n```\n<!-- sample: slow -->\n```console\n$ d\n```\n";
+    let doc = "text\n<!-- sample -->\n```console\n$ a\nout\n$ b\n```\n```console\n$ c\n```\n<!-- sample: slow -->\n```console\n$ d\n```\n<!-- sample: lcm -->\n```console\n$ e\n```\n";
     let lines: Vec<&str> = doc.lines().collect();
     let b = blocks(&lines);
-    assert_eq!(b.len(), 2);
+    assert_eq!(b.len(), 3);
     assert_eq!(b[0].commands, ["a", "b"]);
-    assert!(!b[0].slow && b[1].slow);
+    assert!(!b[0].slow && b[1].slow && b[2].lcm && !b[2].slow);
     assert_eq!(lines[b[0].end], "```");
     assert_eq!(b[1].commands, ["d"]);
 }

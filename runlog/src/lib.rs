@@ -7,6 +7,8 @@
 #![warn(missing_docs)]
 
 pub mod consistency;
+#[cfg(feature = "live")]
+pub mod live;
 pub mod mcap_recording;
 pub mod metrics;
 pub mod recording;

@@ -41,6 +41,9 @@ pub enum Command {
         /// Output folder (default: out/SCENARIO-ORGANIZER-seedN).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// The live view (`--live`, `--live-bind`, `--live-port`).
+        #[command(flatten)]
+        live: LiveArgs,
     },
     /// Validate a scenario file; exit status ≠ 0 with a clear message on error.
     Check {
@@ -145,6 +148,32 @@ pub fn load_scenario(arg: &str) -> Result<scenario::Scenario> {
     Ok(scenario::Scenario::from_arg(arg)?)
 }
 
+/// The live view's options (`run --live`, `launch --live`).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct LiveArgs {
+    /// Serve the run's channels (those of run.mcap) to Foxglove over its WebSocket protocol
+    /// while it goes on; `run` then keeps real-time pace. Off by default.
+    #[arg(long)]
+    pub live: bool,
+    /// Address the live view listens on (127.0.0.1: this machine only; 0.0.0.0: every
+    /// interface).
+    #[arg(long, default_value = "127.0.0.1", requires = "live")]
+    pub live_bind: std::net::IpAddr,
+    /// Port of the live view (0: any free port, printed at the start).
+    #[arg(long, default_value_t = runlog::live::DEFAULT_PORT, requires = "live")]
+    pub live_port: u16,
+}
+
+impl LiveArgs {
+    /// The live view's options, when `--live` is given.
+    pub fn options(&self) -> Option<runlog::live::LiveOptions> {
+        self.live.then_some(runlog::live::LiveOptions {
+            bind: self.live_bind,
+            port: self.live_port,
+        })
+    }
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     if matches!(cli.command, Command::Run { .. } | Command::Batch { .. }) {
@@ -157,7 +186,8 @@ pub fn run(cli: Cli) -> Result<()> {
             seed,
             organizer,
             out,
-        } => run::run(&scenario, seed, organizer, out, false).map(|_| ()),
+            live,
+        } => run::run_with(&scenario, seed, organizer, out, false, live.options()).map(|_| ()),
         Command::Analyze { scenario, seed } => analyze::analyze(&scenario, seed),
         Command::RobotsNeeded {
             scenario,

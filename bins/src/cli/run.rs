@@ -3,11 +3,13 @@
 //! `log.json` and `report.html` written to the output folder.
 
 use crate::report::write_run_outputs;
-use crate::sim_run::{RunOptions, simulate_until};
+use crate::sim_run::{RunOptions, simulate_watched};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
+use runlog::live::{LiveOptions, LiveView};
 use runlog::metrics::Metrics;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// Default sampling period of the run log, s (the paper's motion capture ran at 50 Hz).
 pub const SAMPLE_PERIOD: f64 = 0.02;
@@ -19,6 +21,19 @@ pub fn run(
     organizer: &'static organization::Registration,
     out: Option<PathBuf>,
     quiet: bool,
+) -> Result<Metrics> {
+    run_with(arg, seed, organizer, out, quiet, None)
+}
+
+/// [`run`], and with `live` the run at real-time pace, its channels served to Foxglove while
+/// it goes on (`runlog::live`; the address is printed on stderr as `live view: ws://…`).
+pub fn run_with(
+    arg: &str,
+    seed: Option<u64>,
+    organizer: &'static organization::Registration,
+    out: Option<PathBuf>,
+    quiet: bool,
+    live: Option<LiveOptions>,
 ) -> Result<Metrics> {
     let s = super::load_scenario(arg)?;
     let seed = seed.unwrap_or(s.seed);
@@ -42,7 +57,8 @@ pub fn run(
         organizer,
         sample_period: SAMPLE_PERIOD,
     };
-    let log = simulate_until(
+    let mut view: Option<(LiveView, Instant)> = None;
+    let log = simulate_watched(
         &s,
         &opts,
         &mut |t, p| {
@@ -50,8 +66,34 @@ pub fn run(
             bar.set_message(format!("t = {t:.0} s"));
         },
         crate::interrupt::stop_flag(),
+        &mut |log, t| {
+            let Some(o) = live else { return Ok(()) };
+            let (v, start) = match &mut view {
+                Some(v) => v,
+                None => {
+                    let v = LiveView::start(&log.header, o)?;
+                    bar.suspend(|| {
+                        eprintln!(
+                            "live view: ws://{} (Foxglove: Open connection; docs/foxglove.md)",
+                            v.address()
+                        )
+                    });
+                    view.insert((v, Instant::now() - Duration::from_secs_f64(t)))
+                }
+            };
+            v.publish(log)?;
+            // Real-time pace: simulated time t is due t after the start.
+            let due = *start + Duration::from_secs_f64(t);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            Ok(())
+        },
     )?;
     bar.finish_and_clear();
+    if let Some((v, _)) = &mut view {
+        v.finish(&log)?;
+    }
     let metrics = write_run_outputs(&out, &log)?;
     if !quiet {
         print_metrics(

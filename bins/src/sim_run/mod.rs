@@ -105,6 +105,19 @@ pub fn simulate_until(
     progress: &mut dyn FnMut(f64, f64),
     stop_flag: &AtomicBool,
 ) -> Result<RunLog> {
+    simulate_watched(s, opts, progress, stop_flag, &mut |_, _| Ok(()))
+}
+
+/// [`simulate_until`], with `observe(log so far, simulated time)` called after every control-logic
+/// step (`run --live` serves the new samples and keeps real-time pace in it); an error it
+/// returns ends the run with that error.
+pub fn simulate_watched(
+    s: &Scenario,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(f64, f64),
+    stop_flag: &AtomicBool,
+    observe: &mut dyn FnMut(&RunLog, f64) -> Result<()>,
+) -> Result<RunLog> {
     let wall = std::time::Instant::now();
     let object = s.object()?;
     let set = s.feasible_set()?;
@@ -611,6 +624,7 @@ pub fn simulate_until(
         if let Err(end) = exec.step_until(t) {
             break format!("the plan ended: {end:?}");
         }
+        observe(&log.borrow(), t.as_secs_f64())?;
         if stop_flag.load(Ordering::Relaxed) {
             break crate::interrupt::INTERRUPTED.to_string();
         }

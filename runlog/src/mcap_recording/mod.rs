@@ -25,17 +25,14 @@
 
 pub mod messages;
 pub mod scene;
+pub mod stream;
 
-use crate::metrics::mode_name;
 use crate::{Event, RunLog};
-use foxglove::Encode;
-use foxglove::messages::Log;
 use foxglove::messages::log::Level;
 use mcap::records::{MessageHeader, Metadata};
-use messages::{ObjectState, Outcome, RobotState, Run, Wrench};
-use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{Cursor, Seek, Write};
+pub use stream::{COVERED_SPACING_S, ChannelIndex, ChannelSpec, Stream};
 use thiserror::Error;
 
 /// Name of the recording in a run folder.
@@ -45,8 +42,6 @@ pub const SCENE_PERIOD_S: f64 = 1.0;
 /// How often the force arrows are sent, s: a viewer's eye needs no more, and at every sample
 /// they would be the bulk of the file (the forces' values are on `/robot/<i>` at every sample).
 pub const FORCES_PERIOD_S: f64 = 0.1;
-/// Spacing of the covered path's points in the scene, s of run time.
-pub const COVERED_SPACING_S: f64 = 0.25;
 /// Latest time a recording can hold: Foxglove's timestamps count seconds in a u32.
 const MAX_TIME_S: f64 = u32::MAX as f64;
 
@@ -104,7 +99,7 @@ pub enum McapWriteError {
 }
 
 /// Nanoseconds since the start of a time `t` in seconds, or why it cannot be one.
-fn nanos(t: f64, what: impl FnOnce() -> String) -> Result<u64, McapWriteError> {
+pub fn nanos(t: f64, what: impl FnOnce() -> String) -> Result<u64, McapWriteError> {
     if t.is_finite() && (0.0..MAX_TIME_S).contains(&t) {
         Ok((t * 1e9).round() as u64)
     } else {
@@ -130,83 +125,6 @@ pub fn event_source(e: &Event) -> String {
     }
 }
 
-struct Out<W: Write + Seek> {
-    w: mcap::Writer<W>,
-    seq: BTreeMap<u16, u32>,
-    buf: Vec<u8>,
-}
-
-impl<W: Write + Seek> Out<W> {
-    fn proto_channel<T: Encode>(&mut self, topic: &str) -> Result<u16, McapWriteError> {
-        let schema = T::get_schema().ok_or(McapWriteError::Encode {
-            what: "well-known",
-            reason: format!("no schema for the messages of {topic}"),
-        })?;
-        let id = self
-            .w
-            .add_schema(&schema.name, &schema.encoding, &schema.data)?;
-        Ok(self
-            .w
-            .add_channel(id, topic, &T::get_message_encoding(), &BTreeMap::new())?)
-    }
-
-    fn json_channel<T: schemars::JsonSchema>(
-        &mut self,
-        topic: &str,
-    ) -> Result<u16, McapWriteError> {
-        let (name, data) = messages::schema_of::<T>();
-        let id = self.w.add_schema(&name, "jsonschema", &data)?;
-        Ok(self.w.add_channel(id, topic, "json", &BTreeMap::new())?)
-    }
-
-    fn put(&mut self, channel: u16, ns: u64) -> Result<(), McapWriteError> {
-        let seq = self.seq.entry(channel).or_insert(0);
-        let header = MessageHeader {
-            channel_id: channel,
-            sequence: *seq,
-            log_time: ns,
-            publish_time: ns,
-        };
-        *seq = seq.wrapping_add(1);
-        self.w.write_to_known_channel(&header, &self.buf)?;
-        Ok(())
-    }
-
-    fn proto<T: Encode>(&mut self, channel: u16, ns: u64, msg: &T) -> Result<(), McapWriteError> {
-        self.buf.clear();
-        msg.encode(&mut self.buf)
-            .map_err(|e| McapWriteError::Encode {
-                what: "protobuf",
-                reason: e.to_string(),
-            })?;
-        self.put(channel, ns)
-    }
-
-    fn json<T: Serialize>(&mut self, channel: u16, ns: u64, msg: &T) -> Result<(), McapWriteError> {
-        self.buf.clear();
-        serde_json::to_writer(&mut self.buf, msg).map_err(|e| McapWriteError::Encode {
-            what: "JSON",
-            reason: e.to_string(),
-        })?;
-        self.put(channel, ns)
-    }
-}
-
-/// Channel ids of one recording.
-struct Channels {
-    tf: u16,
-    scene: u16,
-    forces: u16,
-    object: u16,
-    wrench: u16,
-    robots: Vec<u16>,
-    events: u16,
-    formation: u16,
-    standstill: u16,
-    run: u16,
-    outcome: u16,
-}
-
 /// Writes `log` as an MCAP recording into `out` (see the module documentation) and returns the
 /// sink. Checks every time first: nothing is written for a log with a time that cannot be a
 /// timestamp.
@@ -230,7 +148,6 @@ pub fn write_mcap<W: Write + Seek>(log: &RunLog, out: W) -> Result<W, McapWriteE
     let end_ns = end_ns
         .max(sample_ns.last().copied().unwrap_or(0))
         .max(event_ns.iter().copied().max().unwrap_or(0));
-    let heading = crate::metrics::object_heading_errors(log);
 
     let opts = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
@@ -238,27 +155,14 @@ pub fn write_mcap<W: Write + Seek>(log: &RunLog, out: W) -> Result<W, McapWriteE
         .compression_threads(0)
         .profile("")
         .library(format!("cotransport runlog {}", env!("CARGO_PKG_VERSION")));
-    let mut o = Out {
-        w: opts.create(out)?,
-        seq: BTreeMap::new(),
-        buf: Vec::with_capacity(4096),
-    };
-    let c = Channels {
-        tf: o.proto_channel::<foxglove::messages::FrameTransforms>(topics::TF)?,
-        scene: o.proto_channel::<foxglove::messages::SceneUpdate>(topics::SCENE)?,
-        forces: o.proto_channel::<foxglove::messages::SceneUpdate>(topics::FORCES)?,
-        object: o.json_channel::<ObjectState>(topics::OBJECT)?,
-        wrench: o.json_channel::<Wrench>(topics::WRENCH)?,
-        robots: (0..h.robots)
-            .map(|i| o.json_channel::<RobotState>(&topics::robot(i)))
-            .collect::<Result<_, _>>()?,
-        events: o.proto_channel::<Log>(topics::EVENTS)?,
-        formation: o.json_channel::<messages::Event>(topics::FORMATION)?,
-        standstill: o.json_channel::<messages::Event>(topics::STANDSTILL)?,
-        run: o.json_channel::<Run>(topics::RUN)?,
-        outcome: o.json_channel::<Outcome>(topics::OUTCOME)?,
-    };
-    o.w.write_metadata(&Metadata {
+    let mut w = opts.create(out)?;
+    let mut stream = Stream::new(h)?;
+    let mut ids = Vec::with_capacity(stream.channels().len());
+    for c in stream.channels() {
+        let schema = w.add_schema(&c.schema_name, &c.schema_encoding, &c.schema_data)?;
+        ids.push(w.add_channel(schema, &c.topic, &c.message_encoding, &BTreeMap::new())?);
+    }
+    w.write_metadata(&Metadata {
         name: "cotransport.run".into(),
         metadata: BTreeMap::from([
             ("scenario".into(), h.scenario.clone()),
@@ -269,128 +173,41 @@ pub fn write_mcap<W: Write + Seek>(log: &RunLog, out: W) -> Result<W, McapWriteE
             ("reason".into(), log.outcome.reason.clone()),
         ]),
     })?;
-    let run = Run {
-        scenario: h.scenario.clone(),
-        seed: h.seed,
-        organizer: h.organizer.clone(),
-        robots: h.robots,
-        robot_radius: h.robot_radius,
-        sensor_length: h.sensor_length,
-        max_force: h.max_force,
-        sample_period: h.sample_period,
-        lab: h.lab,
+    let mut seq = vec![0u32; ids.len()];
+    let mut put = |ch: ChannelIndex, ns: u64, data: &[u8]| -> Result<(), McapWriteError> {
+        let header = MessageHeader {
+            channel_id: ids[ch],
+            sequence: seq[ch],
+            log_time: ns,
+            publish_time: ns,
+        };
+        seq[ch] = seq[ch].wrapping_add(1);
+        w.write_to_known_channel(&header, data)?;
+        Ok(())
     };
-    o.json(c.run, start_ns, &run)?;
+    stream.start(start_ns, &mut put)?;
 
     // Events go in between the samples, in time order (the log keeps them in time order; a
     // stable sort keeps ties as logged).
     let mut order: Vec<usize> = (0..log.events.len()).collect();
     order.sort_by_key(|&i| event_ns[i]);
     let mut next_event = order.iter().peekable();
-    let mut covered: Vec<[f64; 2]> = Vec::new();
-    let mut next_covered = f64::NEG_INFINITY;
-    let mut last_scene_slot = None;
-    let mut last_forces_slot = None;
     for (k, s) in log.samples.iter().enumerate() {
         let ns = sample_ns[k];
         while let Some(&&i) = next_event.peek()
             && event_ns[i] <= ns
         {
-            write_event(&mut o, &c, &log.events[i], event_ns[i])?;
+            stream.event(&log.events[i], event_ns[i], &mut put)?;
             next_event.next();
         }
-        let at = scene::stamp(ns);
-        o.proto(c.tf, ns, &scene::transforms(s, at))?;
-        if s.t >= next_covered {
-            covered.push([s.object[0], s.object[1]]);
-            next_covered = s.t + COVERED_SPACING_S;
-        }
-        let slot = (s.t / SCENE_PERIOD_S).floor();
-        if last_scene_slot != Some(slot) {
-            last_scene_slot = Some(slot);
-            o.proto(c.scene, ns, &scene::scene(h, &covered, at))?;
-        }
-        let slot = (s.t / FORCES_PERIOD_S).floor();
-        if last_forces_slot != Some(slot) {
-            last_forces_slot = Some(slot);
-            o.proto(c.forces, ns, &scene::forces(h, s, at))?;
-        }
-        o.json(
-            c.object,
-            ns,
-            &ObjectState {
-                pose: s.object.into(),
-                reference: s.reference.into(),
-                path_error: s.path_error,
-                heading_error: heading.get(k).copied().unwrap_or(f64::NAN),
-                progress: s.progress,
-            },
-        )?;
-        o.json(
-            c.wrench,
-            ns,
-            &Wrench {
-                fx: s.wrench[0],
-                fy: s.wrench[1],
-                tau: s.wrench[2],
-            },
-        )?;
-        for (i, (r, &ch)) in s.robots.iter().zip(&c.robots).enumerate() {
-            o.json(
-                ch,
-                ns,
-                &RobotState {
-                    robot: i,
-                    pose: r.pose.into(),
-                    mode: mode_name(r.mode).into(),
-                    mode_code: r.mode,
-                    f_des: r.f_des,
-                    f_meas: r.f_meas,
-                    orientation_error: r.orientation_error,
-                    lateral_error: r.lateral_error,
-                },
-            )?;
-        }
+        stream.sample(s, ns, &mut put)?;
     }
     for &i in next_event {
-        write_event(&mut o, &c, &log.events[i], event_ns[i])?;
+        stream.event(&log.events[i], event_ns[i], &mut put)?;
     }
-    let outcome = Outcome {
-        success: log.outcome.success,
-        completion_time: log.outcome.completion_time,
-        reason: log.outcome.reason.clone(),
-        end_time: log.outcome.end_time,
-    };
-    o.json(c.outcome, end_ns, &outcome)?;
-    o.w.finish()?;
-    Ok(o.w.into_inner())
-}
-
-fn write_event<W: Write + Seek>(
-    o: &mut Out<W>,
-    c: &Channels,
-    e: &Event,
-    ns: u64,
-) -> Result<(), McapWriteError> {
-    let line = Log {
-        timestamp: Some(scene::stamp(ns)),
-        level: event_level(&e.kind) as i32,
-        message: format!("{}: {}", e.kind, e.text),
-        name: event_source(e),
-        file: String::new(),
-        line: 0,
-    };
-    o.proto(c.events, ns, &line)?;
-    let own = messages::Event {
-        robot: e.robot,
-        kind: e.kind.clone(),
-        text: e.text.clone(),
-    };
-    match e.kind.as_str() {
-        "formation" => o.json(c.formation, ns, &own),
-        "safety" => o.json(c.standstill, ns, &own),
-        _ => Ok(()),
-    }
+    stream.outcome(&log.outcome, end_ns, &mut put)?;
+    w.finish()?;
+    Ok(w.into_inner())
 }
 
 /// The recording of `log` as bytes ([`write_mcap`] into memory), for writing beside log.json in

@@ -1,0 +1,210 @@
+//! `run --live`: a Foxglove WebSocket client (the protocol's own framing, written here from its
+//! specification: `foxglove.sdk.v1`, inline schemas, advertise, subscribe, binary message data) connects
+//! to a running simulation, subscribes and receives the robots' poses and the object's state,
+//! at real-time pace; then SIGTERM ends the run with its outputs written.
+
+use std::io::{BufRead, BufReader};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use tungstenite::client::IntoClientRequest;
+use tungstenite::stream::MaybeTlsStream;
+use tungstenite::{Message, WebSocket};
+
+/// Ends the child if the test fails half-way.
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn start_run(out: &std::path::Path) -> (Killed, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cotransport"))
+        .args(["run", "rect-square", "--live", "--live-port", "0", "--out"])
+        .arg(out)
+        .env("RUST_LOG", "error")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary starts");
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if let Some(rest) = line.strip_prefix("live view: ws://") {
+                let addr = rest.split_whitespace().next().unwrap_or("").to_string();
+                let _ = tx.send(addr);
+            }
+        }
+    });
+    let addr = rx
+        .recv_timeout(Duration::from_secs(120))
+        .expect("`run --live` prints its address");
+    (Killed(child), addr)
+}
+
+fn connect(addr: &str) -> WebSocket<MaybeTlsStream<TcpStream>> {
+    let mut req = format!("ws://{addr}").into_client_request().unwrap();
+    req.headers_mut()
+        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut ws, resp) = tungstenite::connect(req).expect("the live view accepts a client");
+    assert_eq!(
+        resp.headers()
+            .get("Sec-WebSocket-Protocol")
+            .and_then(|v| v.to_str().ok()),
+        Some("foxglove.sdk.v1")
+    );
+    if let MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    }
+    ws
+}
+
+/// Channel id and schema name of every advertised topic.
+fn advertised(ws: &mut WebSocket<MaybeTlsStream<TcpStream>>) -> Vec<(String, u64, String)> {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < deadline {
+        let Message::Text(t) = ws.read().expect("the server speaks") else {
+            continue;
+        };
+        let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+        if v["op"] == "advertise" {
+            return v["channels"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| {
+                    (
+                        c["topic"].as_str().unwrap().to_string(),
+                        c["id"].as_u64().unwrap(),
+                        c["schemaName"].as_str().unwrap().to_string(),
+                    )
+                })
+                .collect();
+        }
+    }
+    panic!("no advertise message");
+}
+
+#[test]
+fn a_client_subscribes_and_receives_the_run_as_it_happens() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let (mut child, addr) = start_run(&out);
+    assert!(
+        addr.starts_with("127.0.0.1:"),
+        "localhost by default: {addr}"
+    );
+    let mut ws = connect(&addr);
+    let channels = advertised(&mut ws);
+    let find = |topic: &str| {
+        channels
+            .iter()
+            .find(|c| c.0 == topic)
+            .unwrap_or_else(|| panic!("{topic} is not advertised: {channels:?}"))
+    };
+    // The channels of run.mcap, with their schemas.
+    assert_eq!(find("/tf").2, "foxglove.FrameTransforms");
+    assert_eq!(find("/scene").2, "foxglove.SceneUpdate");
+    assert_eq!(find("/events").2, "foxglove.Log");
+    assert_eq!(find("/object").2, "cotransport.ObjectState");
+    for i in 0..4 {
+        assert_eq!(find(&format!("/robot/{i}")).2, "cotransport.RobotState");
+    }
+    let (robot, object) = (find("/robot/0").1, find("/object").1);
+    let subscribe = serde_json::json!({
+        "op": "subscribe",
+        "subscriptions": [{"id": 7, "channelId": robot}, {"id": 8, "channelId": object}],
+    });
+    ws.send(Message::text(subscribe.to_string())).unwrap();
+
+    let started = Instant::now();
+    let (mut poses, mut objects) = (Vec::new(), 0);
+    while poses.len() < 100 {
+        let Message::Binary(b) = ws.read().expect("messages keep coming") else {
+            continue;
+        };
+        // Message data: opcode 1, subscription id (u32 LE), log time (u64 LE), payload.
+        assert_eq!(b[0], 1, "a message-data frame");
+        let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
+        let ns = u64::from_le_bytes(b[5..13].try_into().unwrap());
+        let msg: serde_json::Value = serde_json::from_slice(&b[13..]).unwrap();
+        match sub {
+            7 => {
+                assert_eq!(msg["robot"], 0);
+                let (x, y) = (
+                    msg["pose"]["x"].as_f64().unwrap(),
+                    msg["pose"]["y"].as_f64().unwrap(),
+                );
+                // rect-square's lab is 4 m × 3 m around the origin.
+                assert!(x.abs() < 2.0 && y.abs() < 1.5, "pose ({x}, {y})");
+                assert!(msg["mode"].is_string(), "{msg}");
+                poses.push((ns, x, y));
+            }
+            8 => {
+                assert!(msg["path_error"].as_f64().unwrap() >= 0.0, "{msg}");
+                objects += 1;
+            }
+            other => panic!("a message for subscription {other}"),
+        }
+    }
+    let wall = started.elapsed().as_secs_f64();
+    assert!(objects > 50, "only {objects} object states");
+    assert!(
+        poses.windows(2).all(|w| w[0].0 < w[1].0),
+        "log times increase"
+    );
+    // 100 samples at 50 Hz are 2 s of run time: at real-time pace they take about as long
+    // (the first arrive in one burst with what the run had before the client subscribed).
+    let span = (poses[99].0 - poses[0].0) as f64 * 1e-9;
+    assert!((1.9..2.1).contains(&span), "span {span} s");
+    assert!(
+        wall > 0.5 * span,
+        "2 s of run time arrived in {wall:.2} s: not real time"
+    );
+    // The robot drives towards the object: its pose changes.
+    let moved = ((poses[99].1 - poses[0].1).powi(2) + (poses[99].2 - poses[0].2).powi(2)).sqrt();
+    assert!(moved > 0.0, "the pose does not change");
+
+    // SIGTERM ends the run at its step; its outputs are written and the status is 130.
+    unsafe { libc::kill(child.0.id() as i32, libc::SIGTERM) };
+    let status = child.0.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    assert!(out.join("run.mcap").exists() && out.join("log.json").exists());
+}
+
+#[test]
+fn live_options_are_checked_before_anything_runs() {
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_cotransport"))
+            .args(args)
+            .env("RUST_LOG", "error")
+            .output()
+            .unwrap()
+    };
+    // The address options without --live, or malformed: usage errors.
+    for args in [
+        &["run", "--live-port", "9000"][..],
+        &["run", "--live", "--live-bind", "not-an-address"],
+        &["run", "--live", "--live-port", "70000"],
+    ] {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {o:?}");
+    }
+    // An address of no interface of this machine: an error naming it, exit 1.
+    let o = run(&[
+        "run",
+        "--live",
+        "--live-bind",
+        "192.0.2.1",
+        "--out",
+        "/nonexistent/x",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("192.0.2.1"), "{err}");
+}
