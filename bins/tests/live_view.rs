@@ -158,10 +158,11 @@ fn a_client_subscribes_and_receives_the_run_as_it_happens() {
         poses.windows(2).all(|w| w[0].0 < w[1].0),
         "log times increase"
     );
-    // 100 samples at 50 Hz are 2 s of run time: at real-time pace they take about as long
-    // (the first arrive in one burst with what the run had before the client subscribed).
+    // 100 samples at 50 Hz are 2 s of run time: at real-time pace they take about as long (the
+    // server sends each logic step's samples at once, every 0.1 s).
+    // (A message the server could not send at once may be dropped: at least, not exactly, 2 s.)
     let span = (poses[99].0 - poses[0].0) as f64 * 1e-9;
-    assert!((1.9..2.1).contains(&span), "span {span} s");
+    assert!(span >= 1.9, "span {span} s");
     assert!(
         wall > 0.5 * span,
         "2 s of run time arrived in {wall:.2} s: not real time"
