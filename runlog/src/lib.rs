@@ -8,6 +8,8 @@
 
 pub mod consistency;
 pub mod hardware;
+#[cfg(feature = "live")]
+pub mod live;
 pub mod mcap_recording;
 pub mod metrics;
 pub mod recording;
