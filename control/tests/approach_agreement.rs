@@ -2,9 +2,12 @@
 //! (`ClarabelApproachMpc`, interior point) on random states and references: the cost of each
 //! plan, evaluated here by rolling the double integrator out step by step (not with either
 //! solver's matrices), agrees within a stated tolerance; the structured plan meets the limits;
-//! both first commands agree.
+//! both first commands agree. With a corridor (per-step position boxes in a turned frame, as the
+//! approach task builds them) the same, and both plans keep to every box.
 
-use control::approach::{ApproachMpc, ApproachMpcConfig, ClarabelApproachMpc, RobotState};
+use control::approach::{
+    ApproachMpc, ApproachMpcConfig, ClarabelApproachMpc, Corridor, RobotState,
+};
 use geometry::{Pose2, Vec2, wrap_angle};
 use proptest::prelude::*;
 
@@ -107,8 +110,98 @@ fn check(horizon: usize, state: RobotState, reference: Vec<Pose2>) -> Result<(),
     Ok(())
 }
 
+/// Tolerance on the boxes, m.
+const BOX_TOL: f64 = 1e-4;
+
+/// Largest distance by which the positions of an acceleration plan leave their boxes, m.
+fn box_violation(
+    c: &ApproachMpcConfig,
+    p0: [f64; 3],
+    v0: [f64; 3],
+    corridor: &Corridor<'_>,
+    accel: &[[f64; 3]],
+) -> f64 {
+    let (mut p, mut v) = ([p0[0], p0[1]], [v0[0], v0[1]]);
+    let (sin, cos) = corridor.angle.sin_cos();
+    let mut worst = 0.0f64;
+    for (k, a) in accel.iter().enumerate() {
+        for j in 0..2 {
+            p[j] += c.dt * v[j] + 0.5 * c.dt * c.dt * a[j];
+            v[j] += c.dt * a[j];
+        }
+        let q = [cos * p[0] + sin * p[1], -sin * p[0] + cos * p[1]];
+        for j in 0..2 {
+            worst = worst
+                .max(corridor.lower[k][j] - q[j])
+                .max(q[j] - corridor.upper[k][j]);
+        }
+    }
+    worst
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn agrees_with_clarabel_in_a_corridor(
+        state in state_strategy(),
+        gx in -1.5..1.5f64, gy in -1.5..1.5f64, gth in -3.1..3.1f64,
+        angle in -3.1..3.1f64,
+        // Per side, how far the box reaches beyond the robot's braking reach, m.
+        sides in prop::array::uniform4(0.01..0.4f64),
+        // How much the boxes widen per step, m.
+        widen in 0.0..0.05f64,
+    ) {
+        let c = ApproachMpcConfig::default();
+        let h = c.horizon;
+        let (sin, cos) = f64::sin_cos(angle);
+        let p = state.pose_w.position();
+        let q = Vec2::new(cos * p.x + sin * p.y, -sin * p.x + cos * p.y);
+        let v = state.velocity_w.norm();
+        // The robot can always brake inside: its reach along any axis is below this.
+        let reach = v * v / (2.0 * c.max_accel) + v * c.dt + 0.01;
+        let lower: Vec<Vec2> = (0..h)
+            .map(|k| q - Vec2::new(reach + sides[0], reach + sides[1]) - Vec2::repeat(widen * k as f64))
+            .collect();
+        let upper: Vec<Vec2> = (0..h)
+            .map(|k| q + Vec2::new(reach + sides[2], reach + sides[3]) + Vec2::repeat(widen * k as f64))
+            .collect();
+        let corridor = Corridor { angle, lower: &lower, upper: &upper };
+        let reference = vec![Pose2::new(gx, gy, gth); h];
+        let mut fast = ApproachMpc::new(c.clone()).unwrap();
+        let slow = ClarabelApproachMpc::new(c.clone()).unwrap();
+        let cmd = fast.track_in(&state, &reference, &corridor).unwrap();
+        let plan = slow.track_in(&state, &reference, &corridor).unwrap();
+        let v0 = [cmd.start_velocity_w.x, cmd.start_velocity_w.y, cmd.start_omega];
+        let p0 = [state.pose_w.x, state.pose_w.y, state.pose_w.theta];
+        let (j_fast, viol_fast) = rollout(&c, p0, v0, &reference, fast.planned_accelerations());
+        let (j_ref, _) = rollout(&c, p0, v0, &reference, &plan.accelerations);
+        prop_assert!(
+            (j_fast - j_ref).abs() <= COST_TOL * j_ref.max(1.0),
+            "cost {j_fast} vs clarabel {j_ref} ({} iterations)",
+            fast.last_iterations()
+        );
+        prop_assert!(viol_fast <= LIMIT_TOL, "limits exceeded by {viol_fast}");
+        let out_fast = box_violation(&c, p0, v0, &corridor, fast.planned_accelerations());
+        let out_ref = box_violation(&c, p0, v0, &corridor, &plan.accelerations);
+        prop_assert!(out_fast <= BOX_TOL, "structured plan leaves its box by {out_fast} m");
+        prop_assert!(out_ref <= BOX_TOL, "clarabel plan leaves its box by {out_ref} m");
+    }
+
+    #[test]
+    fn an_empty_box_is_refused(state in state_strategy(), step in 0usize..15) {
+        let c = ApproachMpcConfig::default();
+        let mut lower = vec![Vec2::repeat(-10.0); c.horizon];
+        let upper = vec![Vec2::repeat(10.0); c.horizon];
+        lower[step].x = 11.0;
+        let corridor = Corridor { angle: 0.3, lower: &lower, upper: &upper };
+        let mut fast = ApproachMpc::new(c.clone()).unwrap();
+        let r = fast.track_in(&state, &vec![Pose2::identity(); c.horizon], &corridor);
+        prop_assert_eq!(
+            r.err(),
+            Some(control::approach::ApproachError::EmptyCorridor { step: step + 1 })
+        );
+    }
 
     #[test]
     fn agrees_with_clarabel_on_a_fixed_goal(

@@ -21,6 +21,8 @@ struct Run {
     contact_at: Option<f64>,
     max_speed: f64,
     max_mpc_accel: f64,
+    /// Straight distance from the start to the pre-contact pose, m.
+    start_distance: f64,
 }
 
 /// The robot's commanded world velocity this tick (from the wheels it was sent).
@@ -63,6 +65,11 @@ fn drive_with_object(
         contact_at: None,
         max_speed: 0.0,
         max_mpc_accel: 0.0,
+        start_distance: (world.robot.position()
+            - formation
+                .pre_contact_w(&world.object, cfg.modes.standoff)
+                .position())
+        .norm(),
     };
     let mut prev: Option<Vec2> = None;
     let mut k = 0u64;
@@ -145,6 +152,17 @@ fn the_mpc_drives_to_the_pre_contact_pose_then_the_cautious_approach_to_contact(
             .filter(|(_, e)| matches!(e, ApproachEvent::SwitchedToCautious { .. }))
             .count();
         assert_eq!(switched, 1, "{start:?}: {:?}", run.events);
+        // The MPC drives the last `approach.handover_distance` of the path without a break (at
+        // least the straight distance, when the start is nearer than that).
+        let stretch = run.events.iter().find_map(|(_, e)| match e {
+            ApproachEvent::SwitchedToCautious { mpc_distance, .. } => Some(*mpc_distance),
+            _ => None,
+        });
+        let wanted = cfg.approach.handover_distance.min(run.start_distance) - 0.02;
+        assert!(
+            stretch.is_some_and(|d| d >= wanted),
+            "{start:?}: the MPC drove {stretch:?} m of the last stretch, wanted {wanted} m"
+        );
         assert!(
             !run.events
                 .iter()

@@ -6,6 +6,7 @@
 
 #![warn(missing_docs)]
 
+pub mod approach_metrics;
 pub mod consistency;
 pub mod mcap_recording;
 pub mod metrics;

@@ -122,6 +122,10 @@ pub struct Metrics {
     pub safety_events: usize,
     /// One entry per robot, in id order.
     pub robots: Vec<RobotMetrics>,
+    /// How the robots reached their pre-contact poses: the approach MPC's stretches, its
+    /// hand-backs to the fallback, the least clearances while navigating.
+    #[serde(default)]
+    pub approach: crate::approach_metrics::ApproachMetrics,
 }
 
 impl Metrics {
@@ -189,6 +193,7 @@ impl Metrics {
             outside_push_share,
             safety_events: count_kind("safety"),
             robots,
+            approach: crate::approach_metrics::ApproachMetrics::from_log(log),
         })
     }
 }

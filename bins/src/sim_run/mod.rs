@@ -682,13 +682,24 @@ fn describe_approach(ev: &control::robot::mpc_switch::ApproachEvent) -> String {
                 Unusable::Stale { age_s } => format!("its command is {age_s:.2} s old"),
                 Unusable::NonFinite => "its command holds a non-finite number".to_string(),
                 Unusable::OnGridPath => "the robot is still on the grid path".to_string(),
+                Unusable::Settling { streak } => {
+                    format!("only {streak} fresh commands in a row since it was dropped")
+                }
             };
             format!("the robot's own path follower drives: {why}")
         }
-        ApproachEvent::SwitchedToCautious { distance, heading } => format!(
-            "cautious approach from {:.1} cm and {:.1}° off the pre-contact pose",
+        ApproachEvent::SwitchedToCautious {
+            distance,
+            heading,
+            mpc_distance,
+            mpc_time,
+        } => format!(
+            "cautious approach from {:.1} cm and {:.1}° off the pre-contact pose{}{:.1} cm in {:.2} s",
             distance * 100.0,
-            heading.to_degrees()
+            heading.to_degrees(),
+            runlog::approach_metrics::MPC_STRETCH_MARK,
+            mpc_distance * 100.0,
+            mpc_time
         ),
     }
 }

@@ -2,7 +2,9 @@
 //! variables): the reference the structured solver ([`super::ApproachMpc`]) is tested and
 //! benchmarked against. Builds its problem per call, so it allocates and takes ~1 ms.
 
-use super::{ApproachCommand, ApproachError, ApproachMpcConfig, RobotState, command_from, prepare};
+use super::{
+    ApproachCommand, ApproachError, ApproachMpcConfig, Corridor, RobotState, command_from, prepare,
+};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use geometry::Pose2;
@@ -51,6 +53,26 @@ impl ClarabelApproachMpc {
         &self,
         state: &RobotState,
         reference: &[Pose2],
+    ) -> Result<ReferencePlan, ApproachError> {
+        self.solve(state, reference, None)
+    }
+
+    /// As [`Self::track`], every step's position inside `corridor`'s box (linear inequalities
+    /// on the world positions here, not a turned frame as in the structured solver).
+    pub fn track_in(
+        &self,
+        state: &RobotState,
+        reference: &[Pose2],
+        corridor: &Corridor<'_>,
+    ) -> Result<ReferencePlan, ApproachError> {
+        self.solve(state, reference, Some(corridor))
+    }
+
+    fn solve(
+        &self,
+        state: &RobotState,
+        reference: &[Pose2],
+        corridor: Option<&Corridor<'_>>,
     ) -> Result<ReferencePlan, ApproachError> {
         let c = &self.config;
         let h = c.horizon;
@@ -125,6 +147,32 @@ impl ClarabelApproachMpc {
                 push(row, col, -1.0);
                 b.push(lim);
                 row += 1;
+            }
+        }
+        // Position boxes: lo ≤ R(−φ) p_k ≤ hi, as ±(row of R(−φ)) p_k ≤ ±bound.
+        if let Some(cor) = corridor {
+            if cor.lower.len() != h || cor.upper.len() != h {
+                return Err(ApproachError::ReferenceLength {
+                    got: cor.lower.len().min(cor.upper.len()),
+                    expected: h,
+                });
+            }
+            let (sin, cos) = cor.angle.sin_cos();
+            for k in 0..h {
+                for (axis, coef) in [(0, [cos, sin]), (1, [-sin, cos])] {
+                    for (sign, bound) in [(1.0, cor.upper[k][axis]), (-1.0, -cor.lower[k][axis])] {
+                        if bound.is_nan() {
+                            return Err(ApproachError::NonFiniteInput("corridor bound"));
+                        }
+                        if bound.is_infinite() {
+                            continue;
+                        }
+                        push(row, pp + ia(k, 0), sign * coef[0]);
+                        push(row, pp + ia(k, 1), sign * coef[1]);
+                        b.push(bound);
+                        row += 1;
+                    }
+                }
             }
         }
         let n_box = row - n_eq;

@@ -17,24 +17,28 @@
 //! * [`reference`]: the horizon's reference poses along the remaining path.
 //! * [`link`] and [`task`]: the periodic task that solves the MPC off the 100 Hz release and the
 //!   lock-free link through which it reads the controller's snapshot and hands back its command.
-//! * [`cautious`]: the cautious approach law (MPC off).
+//! * [`corridor`]: the per-step position boxes (the planner's corridor, the stand-off) every
+//!   solve of the task is held in.
+//!
+//! The cautious approach itself (MPC off, along the contact normal until contact) is the
+//! controller's Approach mode (`robot/controller.rs`, `along_normal`).
 //!
 //! docs/control.md §4 describes how the robot controller switches between them.
 
-pub mod cautious;
 pub mod clarabel_ref;
+pub mod corridor;
 pub mod link;
 pub mod mpc;
 pub mod reference;
 pub mod task;
 
-pub use cautious::{CautiousApproach, CautiousApproachConfig, CautiousStatus};
 pub use clarabel_ref::{ClarabelApproachMpc, ReferencePlan};
 pub use link::{
     ApproachLink, ApproachSnapshot, ControllerEnd, MAX_APPROACH_POINTS, PublishedCommand,
     approach_link,
 };
-pub use mpc::ApproachMpc;
+pub use corridor::{CorridorConfig, corridor_boxes};
+pub use mpc::{ApproachMpc, Corridor};
 pub use reference::{ApproachPath, reference_along_path, reference_along_waypoints};
 pub use task::{ApproachTask, ApproachTaskConfig, ApproachTaskError, TaskCounters, TaskOutcome};
 
@@ -73,6 +77,12 @@ pub enum ApproachError {
     /// The reference solver (clarabel) did not return a solution.
     #[error("approach MPC: clarabel {0}")]
     Solver(String),
+    /// A step's corridor box is empty (a lower bound above its upper bound).
+    #[error("approach MPC: the corridor's box at step {step} is empty")]
+    EmptyCorridor {
+        /// The step (1..=H).
+        step: usize,
+    },
     /// The structured solver did not meet its tolerances within its iteration limit.
     #[error("approach MPC: not converged after {iterations} iterations")]
     NotConverged {

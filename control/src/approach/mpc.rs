@@ -10,12 +10,19 @@
 //! once per penalty ρ (a ladder of them, filled as the adaptive-ρ rule asks for them) and each
 //! iteration is a few H×H products and projections. Consecutive solves start from the previous
 //! solution shifted by one step.
+//!
+//! Position boxes ([`Corridor`]): for (x, y) the constraints may also hold the positions,
+//! `A = [I; L; S G]` with `S` scaling row k of `G` to unit ∞-norm, each step's position boxed
+//! in a frame turned by the corridor's angle (the problem is solved in that frame: the disks and
+//! the tracking cost do not depend on it). `AᵀA` is fixed again, so the constrained problem has
+//! its own ladder of fixed inverses. An empty intersection of the boxes and the reachable set
+//! shows as no convergence within `max_iterations`: the caller falls back.
 
 // Matrix code: one step index addresses several arrays at once.
 #![allow(clippy::needless_range_loop)]
 
 use super::{ApproachCommand, ApproachError, ApproachMpcConfig, RobotState, command_from, prepare};
-use geometry::Pose2;
+use geometry::{Pose2, Vec2};
 use nalgebra::DMatrix;
 
 /// ADMM over-relaxation (OSQP's default).
@@ -35,11 +42,27 @@ const FIRST_ADAPT: usize = 25;
 /// ρ moves only when the residual balance asks for at least this factor (OSQP: 5).
 const RHO_CHANGE_FACTOR: f64 = 5.0;
 
-/// Inverses of the ADMM system for one ρ: for (x, y) and for θ, H×H row-major.
+/// Inverses of the ADMM system for one ρ: for (x, y) without and with the position rows, and
+/// for θ, H×H row-major.
 #[derive(Debug, Clone)]
 struct Inverses {
     xy: Vec<f64>,
+    xy_pos: Vec<f64>,
     theta: Vec<f64>,
+}
+
+/// Position boxes for the horizon's steps 1..=H, in a frame turned by `angle` against the world:
+/// step k's position `R(−angle) p_k` lies in `[lower[k], upper[k]]` per axis (an infinite
+/// bound leaves that side free). The approach task builds them from the planner's corridor and
+/// the stand-off (`super::corridor`).
+#[derive(Debug, Clone, Copy)]
+pub struct Corridor<'a> {
+    /// Angle of the frame's x-axis in the world, rad.
+    pub angle: f64,
+    /// Lower bounds per step (frame coordinates), m.
+    pub lower: &'a [Vec2],
+    /// Upper bounds per step (frame coordinates), m.
+    pub upper: &'a [Vec2],
 }
 
 /// The approach-phase MPC (structured solver; [`super::ClarabelApproachMpc`] is its reference).
@@ -49,6 +72,10 @@ pub struct ApproachMpc {
     h: usize,
     /// Position response to the accelerations, H×H row-major.
     g: Vec<f64>,
+    /// `S G`: the position rows of the constraints, each scaled to unit ∞-norm, H×H row-major.
+    gs: Vec<f64>,
+    /// The row scales `S`.
+    s_pos: Vec<f64>,
     /// Tracking weight per step: positions, then orientation.
     w_pos: Vec<f64>,
     w_ang: Vec<f64>,
@@ -64,6 +91,16 @@ pub struct ApproachMpc {
     z_v: Vec<f64>,
     y_a: Vec<f64>,
     y_v: Vec<f64>,
+    /// Position rows (x, y only): iterate, dual, offset `S f`, bounds (scaled), scratch.
+    z_p: Vec<f64>,
+    y_p: Vec<f64>,
+    c_p: Vec<f64>,
+    lo_p: Vec<f64>,
+    hi_p: Vec<f64>,
+    ap: Vec<f64>,
+    /// Whether the latest solve had position rows, and the angle of its frame.
+    constrained: bool,
+    frame_angle: f64,
     q: Vec<f64>,
     rhs: Vec<f64>,
     xt: Vec<f64>,
@@ -123,6 +160,8 @@ impl ApproachMpc {
                 g[k * h + i] = dt * dt * ((k - i) as f64 + 0.5);
             }
         }
+        let s_pos: Vec<f64> = (0..h).map(|k| 1.0 / (dt * dt * (k as f64 + 0.5))).collect();
+        let gs: Vec<f64> = (0..h * h).map(|n| g[n] * s_pos[n / h]).collect();
         let weights = |base: f64| -> Vec<f64> {
             (0..h)
                 .map(|k| {
@@ -159,6 +198,8 @@ impl ApproachMpc {
             config,
             h,
             g,
+            gs,
+            s_pos,
             w_pos,
             w_ang,
             p_xy,
@@ -170,6 +211,14 @@ impl ApproachMpc {
             z_v: vec![0.0; 3 * h],
             y_a: vec![0.0; 3 * h],
             y_v: vec![0.0; 3 * h],
+            z_p: vec![0.0; 2 * h],
+            y_p: vec![0.0; 2 * h],
+            c_p: vec![0.0; 2 * h],
+            lo_p: vec![f64::NEG_INFINITY; 2 * h],
+            hi_p: vec![f64::INFINITY; 2 * h],
+            ap: vec![0.0; 2 * h],
+            constrained: false,
+            frame_angle: 0.0,
             q: vec![0.0; 3 * h],
             rhs: vec![0.0; 3 * h],
             xt: vec![0.0; 3 * h],
@@ -217,9 +266,13 @@ impl ApproachMpc {
         }
         let h = self.h;
         let rho = rho_of(exp);
-        let invert = |p: &[f64]| -> Result<Vec<f64>, ApproachError> {
+        let gs = &self.gs;
+        let invert = |p: &[f64], pos: bool| -> Result<Vec<f64>, ApproachError> {
             let m = DMatrix::from_fn(h, h, |i, l| {
-                let ata = (h - i.max(l)) as f64 + if i == l { 1.0 } else { 0.0 };
+                let mut ata = (h - i.max(l)) as f64 + if i == l { 1.0 } else { 0.0 };
+                if pos {
+                    ata += (0..h).map(|k| gs[k * h + i] * gs[k * h + l]).sum::<f64>();
+                }
                 p[i * h + l] + rho * ata + if i == l { SIGMA } else { 0.0 }
             });
             let inv = m
@@ -229,8 +282,9 @@ impl ApproachMpc {
             Ok((0..h * h).map(|n| inv[(n / h, n % h)]).collect())
         };
         self.inverses[slot] = Some(Inverses {
-            xy: invert(&self.p_xy)?,
-            theta: invert(&self.p_theta)?,
+            xy: invert(&self.p_xy, false)?,
+            xy_pos: invert(&self.p_xy, true)?,
+            theta: invert(&self.p_theta, false)?,
         });
         Ok(())
     }
@@ -255,14 +309,90 @@ impl ApproachMpc {
         state: &RobotState,
         reference: &[Pose2],
     ) -> Result<ApproachCommand, ApproachError> {
+        self.solve(state, reference, None)
+    }
+
+    /// As [`Self::track`], with every step's position kept inside `corridor`'s box. A corridor
+    /// the robot cannot keep to (an empty box, or one out of its reach) ends in
+    /// [`ApproachError::EmptyCorridor`] or [`ApproachError::NotConverged`].
+    pub fn track_in(
+        &mut self,
+        state: &RobotState,
+        reference: &[Pose2],
+        corridor: &Corridor<'_>,
+    ) -> Result<ApproachCommand, ApproachError> {
+        self.solve(state, reference, Some(corridor))
+    }
+
+    fn solve(
+        &mut self,
+        state: &RobotState,
+        reference: &[Pose2],
+        corridor: Option<&Corridor<'_>>,
+    ) -> Result<ApproachCommand, ApproachError> {
         let c = self.config.clone();
         let h = self.h;
         let prepared = prepare(&c, state, reference, &mut self.refs)?;
         let dt = c.dt;
+        let angle = match corridor {
+            Some(cor) => {
+                if cor.lower.len() != h || cor.upper.len() != h {
+                    return Err(ApproachError::ReferenceLength {
+                        got: cor.lower.len().min(cor.upper.len()),
+                        expected: h,
+                    });
+                }
+                if !cor.angle.is_finite() {
+                    return Err(ApproachError::NonFiniteInput("corridor angle"));
+                }
+                for k in 0..h {
+                    for j in 0..2 {
+                        let (lo, hi) = (cor.lower[k][j], cor.upper[k][j]);
+                        // NaN never opens a bound: it is refused.
+                        if lo.is_nan() || hi.is_nan() {
+                            return Err(ApproachError::NonFiniteInput("corridor bound"));
+                        }
+                        if lo > hi {
+                            return Err(ApproachError::EmptyCorridor { step: k + 1 });
+                        }
+                        self.lo_p[j * h + k] = lo;
+                        self.hi_p[j * h + k] = hi;
+                    }
+                }
+                cor.angle
+            }
+            None => 0.0,
+        };
+        // The problem in the corridor's frame: start, velocity and references turned by −angle.
+        let (sin, cos) = angle.sin_cos();
+        let to_frame = |x: f64, y: f64| (cos * x + sin * y, -sin * x + cos * y);
+        let mut local = prepared;
+        (local.p0[0], local.p0[1]) = to_frame(prepared.p0[0], prepared.p0[1]);
+        (local.v0[0], local.v0[1]) = to_frame(prepared.v0[0], prepared.v0[1]);
+        // Its origin at the robot: the scaled position rows then stay small, and the solver's
+        // relative tolerance with them.
+        let origin = [local.p0[0], local.p0[1]];
+        local.p0[0] = 0.0;
+        local.p0[1] = 0.0;
+        for r in self.refs.iter_mut() {
+            (r[0], r[1]) = to_frame(r[0], r[1]);
+            r[0] -= origin[0];
+            r[1] -= origin[1];
+        }
+        if corridor.is_some() {
+            for j in 0..2 {
+                for k in 0..h {
+                    let n = j * h + k;
+                    self.lo_p[n] = (self.lo_p[n] - origin[j]) * self.s_pos[k];
+                    self.hi_p[n] = (self.hi_p[n] - origin[j]) * self.s_pos[k];
+                }
+            }
+        }
+        let constrained = corridor.is_some();
         // Linear cost term per axis: q = 2(Gᵀ W (f − r) + w_v Δt v₀ Lᵀ1).
         for j in 0..3 {
             let w = if j < 2 { &self.w_pos } else { &self.w_ang };
-            let (p0, v0) = (prepared.p0[j], prepared.v0[j]);
+            let (p0, v0) = (local.p0[j], local.v0[j]);
             for i in 0..h {
                 let mut s = 0.0;
                 for k in i..h {
@@ -272,12 +402,14 @@ impl ApproachMpc {
                 self.q[j * h + i] = 2.0 * (s + c.velocity_weight * dt * v0 * (h - i) as f64);
             }
         }
+        for j in 0..2 {
+            for k in 0..h {
+                let f = local.p0[j] + (k + 1) as f64 * dt * local.v0[j];
+                self.c_p[j * h + k] = self.s_pos[k] * f;
+            }
+        }
         // Constraint offsets (velocity rows scaled by 1/Δt) and limits.
-        let c_v = [
-            prepared.v0[0] / dt,
-            prepared.v0[1] / dt,
-            prepared.v0[2] / dt,
-        ];
+        let c_v = [local.v0[0] / dt, local.v0[1] / dt, local.v0[2] / dt];
         let limits = Limits {
             accel: c.max_accel,
             speed: c.max_speed / dt,
@@ -285,18 +417,40 @@ impl ApproachMpc {
             omega: c.max_angular_speed / dt,
         };
         if self.warm {
+            // The previous solution, shifted by a step and turned into this solve's frame (the
+            // disks do not depend on the frame; the boxes' duals are kept only in the same
+            // kind of solve).
+            let turn = self.frame_angle - angle;
+            let (st, ct) = turn.sin_cos();
             for v in [&mut self.x, &mut self.y_a, &mut self.y_v] {
                 for j in 0..3 {
                     let axis = &mut v[j * h..(j + 1) * h];
                     axis.copy_within(1.., 0);
                     axis[h - 1] = 0.0;
                 }
+                for k in 0..h {
+                    let (a, b) = (v[k], v[h + k]);
+                    v[k] = ct * a - st * b;
+                    v[h + k] = st * a + ct * b;
+                }
+            }
+            if constrained && self.constrained {
+                for j in 0..2 {
+                    let axis = &mut self.y_p[j * h..(j + 1) * h];
+                    axis.copy_within(1.., 0);
+                    axis[h - 1] = 0.0;
+                }
+            } else {
+                self.y_p.fill(0.0);
             }
         } else {
             self.x.fill(0.0);
             self.y_a.fill(0.0);
             self.y_v.fill(0.0);
+            self.y_p.fill(0.0);
         }
+        self.constrained = constrained;
+        self.frame_angle = angle;
         // z starts at the projection of A x + c.
         for j in 0..3 {
             let mut acc = c_v[j];
@@ -307,6 +461,13 @@ impl ApproachMpc {
             }
         }
         limits.project(&mut self.z_a, &mut self.z_v, h);
+        if constrained {
+            for j in 0..2 {
+                let r = j * h..(j + 1) * h;
+                mat_vec(&self.gs, &self.x[r.clone()], &mut self.z_p[r]);
+            }
+            self.project_positions();
+        }
 
         let tol = c.tolerance;
         let mut converged = false;
@@ -350,28 +511,39 @@ impl ApproachMpc {
             return Err(ApproachError::NotConverged { iterations: it });
         }
         self.warm = true;
+        let to_world = |x: f64, y: f64| (cos * x - sin * y, sin * x + cos * y);
         for k in 0..h {
-            self.plan[k] = [self.x[k], self.x[h + k], self.x[2 * h + k]];
+            let (ax, ay) = to_world(self.x[k], self.x[h + k]);
+            self.plan[k] = [ax, ay, self.x[2 * h + k]];
         }
         for k in 0..h {
             let mut p = [0.0; 3];
             for (j, pj) in p.iter_mut().enumerate() {
-                let f = prepared.p0[j] + (k + 1) as f64 * dt * prepared.v0[j];
+                let f = local.p0[j] + (k + 1) as f64 * dt * local.v0[j];
                 let gu: f64 = (0..=k).map(|i| self.g[k * h + i] * self.x[j * h + i]).sum();
                 *pj = f + gu;
             }
-            self.predicted[k] = Pose2::new(p[0], p[1], p[2]);
+            let (px, py) = to_world(p[0] + origin[0], p[1] + origin[1]);
+            self.predicted[k] = Pose2::new(px, py, p[2]);
         }
         Ok(command_from(&c, state, &prepared, self.plan[0]))
+    }
+
+    /// Projects the position rows onto their boxes.
+    fn project_positions(&mut self) {
+        for ((z, lo), hi) in self.z_p.iter_mut().zip(&self.lo_p).zip(&self.hi_p) {
+            *z = z.max(*lo).min(*hi);
+        }
     }
 
     /// One ADMM iteration at penalty `rho`.
     fn iterate(&mut self, rho: f64, c_v: &[f64; 3], limits: &Limits) {
         let h = self.h;
+        let constrained = self.constrained;
         let inv = self.inverses[(self.rho_exp - RHO_EXP_MIN) as usize]
             .as_ref()
             .expect("ensured before iterating");
-        // rhs = σx − q + (ρ z_a − y_a) + Lᵀ(ρ(z_v − c) − y_v)
+        // rhs = σx − q + (ρ z_a − y_a) + Lᵀ(ρ(z_v − c) − y_v) [+ (SG)ᵀ(ρ(z_p − c_p) − y_p)]
         for j in 0..3 {
             let r = j * h..(j + 1) * h;
             let mut acc = 0.0;
@@ -380,8 +552,41 @@ impl ApproachMpc {
                 acc += rho * (self.z_v[n] - c_v[j]) - self.y_v[n];
                 self.rhs[n] = SIGMA * self.x[n] - self.q[n] + rho * self.z_a[n] - self.y_a[n] + acc;
             }
-            let m = if j < 2 { &inv.xy } else { &inv.theta };
+            if constrained && j < 2 {
+                for k in 0..h {
+                    let n = j * h + k;
+                    self.ap[n] = rho * (self.z_p[n] - self.c_p[n]) - self.y_p[n];
+                }
+                for i in 0..h {
+                    let mut s = 0.0;
+                    for k in i..h {
+                        s += self.gs[k * h + i] * self.ap[j * h + k];
+                    }
+                    self.rhs[j * h + i] += s;
+                }
+            }
+            let m = match (j < 2, constrained) {
+                (true, false) => &inv.xy,
+                (true, true) => &inv.xy_pos,
+                (false, _) => &inv.theta,
+            };
             mat_vec(m, &self.rhs[r.clone()], &mut self.xt[r]);
+        }
+        if constrained {
+            // Relaxed position rows from x̃ (before x̃ is overwritten below).
+            for j in 0..2 {
+                let r = j * h..(j + 1) * h;
+                mat_vec(&self.gs, &self.xt[r.clone()], &mut self.ap[r]);
+            }
+            for n in 0..2 * h {
+                let zp = ALPHA * (self.ap[n] + self.c_p[n]) + (1.0 - ALPHA) * self.z_p[n];
+                self.ap[n] = zp;
+                self.z_p[n] = zp + self.y_p[n] / rho;
+            }
+            self.project_positions();
+            for n in 0..2 * h {
+                self.y_p[n] += rho * (self.ap[n] - self.z_p[n]);
+            }
         }
         let inv_rho = 1.0 / rho;
         for j in 0..3 {
@@ -422,6 +627,18 @@ impl ApproachMpc {
                 z_max = z_max.max(self.z_a[n].abs()).max(self.z_v[n].abs());
             }
         }
+        if self.constrained {
+            for j in 0..2 {
+                let rg = j * h..(j + 1) * h;
+                mat_vec(&self.gs, &self.x[rg.clone()], &mut self.ap[rg]);
+            }
+            for n in 0..2 * h {
+                let axc = self.ap[n] + self.c_p[n];
+                r.prim = r.prim.max((axc - self.z_p[n]).abs());
+                ax_max = ax_max.max(axc.abs());
+                z_max = z_max.max(self.z_p[n].abs());
+            }
+        }
         r.prim_scale = ax_max.max(z_max);
         let (mut px_max, mut aty_max, mut q_max) = (0.0f64, 0.0f64, 0.0f64);
         for j in 0..3 {
@@ -429,6 +646,15 @@ impl ApproachMpc {
             let p = if j < 2 { &self.p_xy } else { &self.p_theta };
             mat_vec(p, &self.x[rg.clone()], &mut self.rhs[rg.clone()]);
             lt_mul(&self.y_v[rg.clone()], &mut self.xt[rg.clone()]);
+            if self.constrained && j < 2 {
+                for i in 0..h {
+                    let mut s = 0.0;
+                    for k in i..h {
+                        s += self.gs[k * h + i] * self.y_p[j * h + k];
+                    }
+                    self.xt[j * h + i] += s;
+                }
+            }
             for n in rg {
                 let aty = self.y_a[n] + self.xt[n];
                 let d = self.rhs[n] + self.q[n] + aty;

@@ -20,7 +20,8 @@ pub struct ApproachPath<'a> {
 }
 
 impl ApproachPath<'_> {
-    fn vertex(&self, i: usize, goal: Vec2) -> Vec2 {
+    /// Vertex `i` of the path whose last vertex is `goal` (the pre-contact point at some step).
+    pub(crate) fn vertex(&self, i: usize, goal: Vec2) -> Vec2 {
         self.waypoints.get(i).copied().unwrap_or(goal)
     }
 
@@ -54,6 +55,24 @@ pub fn reference_along_path(
     dt: f64,
     out: &mut [Pose2],
 ) -> Result<(), ApproachError> {
+    reference_with_arcs(path, from, speed, arrival_gain, corner_speed, dt, out, |_, _| {})
+        .map(|_| ())
+}
+
+/// As [`reference_along_path`], also handing `arc(k, s_k)` the arc length along the path of
+/// step k's reference point; returns the arc length of the point of the path closest to `from`
+/// (the approach task boxes each step's position around these, [`super::corridor`]).
+#[allow(clippy::too_many_arguments)]
+pub fn reference_with_arcs(
+    path: &ApproachPath<'_>,
+    from: Vec2,
+    speed: f64,
+    arrival_gain: f64,
+    corner_speed: f64,
+    dt: f64,
+    out: &mut [Pose2],
+    mut arc: impl FnMut(usize, f64),
+) -> Result<f64, ApproachError> {
     if !(path.is_finite() && from.iter().all(|v| v.is_finite())) {
         return Err(ApproachError::NonFiniteInput("approach path"));
     }
@@ -112,6 +131,7 @@ pub fn reference_along_path(
             }
         }
         s += (speed * dt).min(remaining * shrink).min(corner_step);
+        arc(k, s);
         let mut p = goal;
         let mut acc = 0.0;
         for i in 0..n - 1 {
@@ -125,7 +145,7 @@ pub fn reference_along_path(
         }
         *o = Pose2::new(p.x, p.y, path.goal.theta + path.goal_omega * t);
     }
-    Ok(())
+    Ok(best.1)
 }
 
 /// Reference poses for the horizon along a waypoint polyline: starting at the point of the

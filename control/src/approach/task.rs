@@ -7,11 +7,12 @@
 //! Nothing a run can meet is fatal: without a fresh command the controller drives with its own
 //! law, so a refused snapshot or a solver failure is reported and the robot goes on.
 
+use super::corridor::{CorridorConfig, Start, corridor_boxes};
 use super::{
-    ApproachError, ApproachLink, ApproachMpc, ApproachMpcConfig, ApproachPath, PublishedCommand,
-    RobotState, reference_along_path,
+    ApproachError, ApproachLink, ApproachMpc, ApproachMpcConfig, ApproachPath, Corridor,
+    PublishedCommand, RobotState, reference::reference_with_arcs,
 };
-use geometry::Pose2;
+use geometry::{Pose2, Vec2};
 use hal::Time;
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
@@ -38,6 +39,11 @@ pub struct ApproachTaskConfig {
     /// The reference passes waypoints at this speed, m/s (as the fallback law turns corners):
     /// the MPC does not cut the corners of the corridor the planner checked.
     pub corner_speed: f64,
+    /// The MPC takes over from the path follower when the path left to the pre-contact pose is
+    /// this short, m (and after the last waypoint in any case).
+    pub handover_distance: f64,
+    /// The corridor and stand-off constraints of every solve.
+    pub corridor: CorridorConfig,
 }
 
 impl Default for ApproachTaskConfig {
@@ -48,6 +54,8 @@ impl Default for ApproachTaskConfig {
             reference_speed: 0.2,
             arrival_gain: 2.0,
             corner_speed: 0.05,
+            handover_distance: 0.4,
+            corridor: CorridorConfig::default(),
         }
     }
 }
@@ -83,7 +91,14 @@ impl ApproachTaskConfig {
                 expected: "≥ 0 and ≤ reference_speed",
             });
         }
-        Ok(())
+        if !(self.handover_distance.is_finite() && self.handover_distance >= 0.0) {
+            return Err(ApproachError::InvalidConfig {
+                name: "handover_distance",
+                value: self.handover_distance,
+                expected: "≥ 0",
+            });
+        }
+        self.corridor.validate()
     }
 }
 
@@ -128,6 +143,9 @@ pub struct ApproachTask {
     mpc: ApproachMpc,
     link: ApproachLink,
     reference: Vec<Pose2>,
+    arcs: Vec<f64>,
+    lower: Vec<Vec2>,
+    upper: Vec<Vec2>,
     generation: Option<u64>,
     counters: TaskCounters,
 }
@@ -140,6 +158,9 @@ impl ApproachTask {
         Ok(Self {
             mpc: ApproachMpc::new(config.mpc.clone())?,
             reference: vec![Pose2::identity(); config.mpc.horizon],
+            arcs: vec![0.0; config.mpc.horizon],
+            lower: vec![Vec2::zeros(); config.mpc.horizon],
+            upper: vec![Vec2::zeros(); config.mpc.horizon],
             config: config.clone(),
             link,
             generation: None,
@@ -210,7 +231,8 @@ impl ApproachTask {
             goal_velocity: snapshot.pre_contact_velocity_w,
             goal_omega: snapshot.object_omega,
         };
-        reference_along_path(
+        let arcs = &mut self.arcs;
+        let arc0 = reference_with_arcs(
             &path,
             snapshot.pose_w.position(),
             self.config.reference_speed,
@@ -218,13 +240,34 @@ impl ApproachTask {
             self.config.corner_speed,
             dt,
             &mut self.reference,
+            |k, s| arcs[k] = s,
         )?;
         let state = RobotState {
             pose_w: snapshot.pose_w,
             velocity_w: snapshot.commanded_velocity_w,
             omega: snapshot.commanded_omega,
         };
-        let cmd = self.mpc.track(&state, &self.reference)?;
+        let start = Start {
+            position_w: snapshot.pose_w.position(),
+            velocity_w: snapshot.commanded_velocity_w,
+            arc: arc0,
+        };
+        let angle = corridor_boxes(
+            &self.config.corridor,
+            &path,
+            &start,
+            &self.arcs,
+            self.config.mpc.max_accel,
+            dt,
+            &mut self.lower,
+            &mut self.upper,
+        )?;
+        let corridor = Corridor {
+            angle,
+            lower: &self.lower,
+            upper: &self.upper,
+        };
+        let cmd = self.mpc.track_in(&state, &self.reference, &corridor)?;
         Ok(PublishedCommand {
             stamp: snapshot.stamp,
             generation: snapshot.generation,

@@ -10,7 +10,7 @@
 use super::assignment::{Assignment, closest_time, reached_by_sliding, sample_trajectory};
 use super::config::{RobotConfig, RobotConfigError};
 use super::mode::{Mode, ModeInputs, ModeMachine, Transition, TransitionReason};
-use super::mpc_switch::{ApproachEvent, MpcUsage, Unusable, usable_command};
+use super::mpc_switch::{ApproachEvent, MpcUsage, REENGAGE_COMMANDS, Unusable, usable_command};
 use crate::allocation::{
     ActiveSetAllocator, AllocationProblem, AllocationStatus, ForceAllocator, MAX_ROBOTS,
 };
@@ -141,6 +141,14 @@ pub struct RobotController {
     mpc_usage: MpcUsage,
     /// World velocity and angular velocity commanded this tick (zero outside Navigate).
     commanded_w: (Vec2, f64),
+    /// Path length left to the pre-contact pose as of the latest Navigate tick, m.
+    remaining_m: f64,
+    /// Fresh MPC commands in a row, and the stamp of the latest counted.
+    fresh_streak: u32,
+    last_command_stamp: Option<Time>,
+    /// The MPC drove on this path and was dropped: it takes [`REENGAGE_COMMANDS`] fresh
+    /// commands to drive again.
+    mpc_dropped: bool,
 }
 
 impl std::fmt::Debug for RobotController {
@@ -245,6 +253,10 @@ impl RobotController {
             generation: 0,
             mpc_usage: MpcUsage::default(),
             commanded_w: (Vec2::zeros(), 0.0),
+            remaining_m: f64::INFINITY,
+            fresh_streak: 0,
+            last_command_stamp: None,
+            mpc_dropped: false,
             cfg,
         })
     }
@@ -524,6 +536,8 @@ impl RobotController {
                 report.approach = Some(ApproachEvent::SwitchedToCautious {
                     distance: (t.pre_contact_w - r.pose.position()).norm(),
                     heading: t.heading_error,
+                    mpc_distance: self.mpc_usage.stretch_m,
+                    mpc_time: self.mpc_usage.stretch_s,
                 });
             }
         }
@@ -651,6 +665,11 @@ impl RobotController {
                 }
                 self.waypoint = 0;
                 self.generation += 1;
+                self.remaining_m = f64::INFINITY;
+                self.fresh_streak = 0;
+                self.mpc_dropped = false;
+                self.mpc_usage.stretch_m = 0.0;
+                self.mpc_usage.stretch_s = 0.0;
             }
             _ => {}
         }
@@ -760,15 +779,42 @@ impl RobotController {
             }
         }
         // The grid path is followed along its segments (the corridor the planner checked
-        // against the object and the teammates); after it, the approach MPC drives the last
-        // stretch to the pre-contact pose. Measured: the MPC on the whole path rounded corners
-        // into the object (rect-square 11 of 20 seeds, docs/control.md §4).
-        let mpc = if self.waypoint >= a.n_waypoints {
-            usable_command(
-                self.approach.as_mut().and_then(ControllerEnd::latest),
-                self.generation,
-                now,
-            )
+        // against the object and the teammates) until the path left to the pre-contact pose is
+        // `approach.handover_distance` long; the approach MPC drives from there, held in the
+        // same corridor and behind the stand-off by its constraints (approach/corridor.rs).
+        // Measured: an unconstrained MPC on the whole path rounded corners into the object
+        // (rect-square 11 of 20 seeds, docs/control.md §4).
+        self.remaining_m = remaining_path(&a, self.waypoint, p, t.pre_contact_w);
+        let handover = self.waypoint >= a.n_waypoints
+            || self.remaining_m <= self.cfg.approach.handover_distance;
+        let mpc = if handover {
+            let latest = self.approach.as_mut().and_then(ControllerEnd::latest);
+            let usable = usable_command(latest, self.generation, now);
+            match (usable, latest) {
+                (Ok(cmd), Some(c)) => {
+                    if self.last_command_stamp != Some(c.stamp) {
+                        self.last_command_stamp = Some(c.stamp);
+                        self.fresh_streak = self.fresh_streak.saturating_add(1);
+                    }
+                    let needed = if self.mpc_dropped && !was_driving {
+                        REENGAGE_COMMANDS
+                    } else {
+                        1
+                    };
+                    if self.fresh_streak >= needed {
+                        Ok(cmd)
+                    } else {
+                        Err(Unusable::Settling {
+                            streak: self.fresh_streak,
+                        })
+                    }
+                }
+                (Ok(_), None) => Err(Unusable::Missing),
+                (Err(e), _) => {
+                    self.fresh_streak = 0;
+                    Err(e)
+                }
+            }
         } else {
             Err(Unusable::OnGridPath)
         };
@@ -826,11 +872,20 @@ impl RobotController {
                 } else {
                     v
                 };
+                let step = v.norm() * dt;
+                self.mpc_usage.mpc_distance_m += step;
+                self.mpc_usage.stretch_m += step;
+                self.mpc_usage.stretch_s += dt;
                 let w = w.clamp(-m.navigate_max_turn_rate, m.navigate_max_turn_rate);
                 (v, w, (!was_driving).then_some(ApproachEvent::MpcEngaged))
             }
             Err(reason) => {
                 self.mpc_usage.fallback_ticks += 1;
+                self.mpc_usage.stretch_m = 0.0;
+                self.mpc_usage.stretch_s = 0.0;
+                if was_driving {
+                    self.mpc_dropped = true;
+                }
                 let event = was_driving.then_some(ApproachEvent::MpcStale { reason });
                 (v_w, omega, event)
             }
@@ -880,7 +935,13 @@ impl RobotController {
         s.stamp = now;
         s.generation = self.generation;
         if let (Some(a), Some(t), Some(r), Some(o)) = (&self.current, targets, robot, object) {
-            s.wanted = mode == Mode::Navigate;
+            // The task solves only near the hand-over (a step's travel before it, so that its
+            // first command is there when the path follower hands over).
+            s.wanted = mode == Mode::Navigate
+                && (self.waypoint >= a.n_waypoints
+                    || self.remaining_m
+                        <= self.cfg.approach.handover_distance
+                            + self.cfg.approach.mpc.max_speed * self.cfg.approach.mpc.dt * 2.0);
             s.pose_w = r.pose;
             (s.commanded_velocity_w, s.commanded_omega) = self.commanded_w;
             let start = if self.waypoint > 0 {
@@ -946,4 +1007,17 @@ impl RobotController {
             Err(_) => (0.0, AllocationStatus::Infeasible),
         }
     }
+}
+
+/// The path length from `p` along the waypoints from `waypoint` on to `goal`, m
+/// (allocation-free).
+fn remaining_path(a: &Assignment, waypoint: usize, p: Vec2, goal: Vec2) -> f64 {
+    let ahead = &a.waypoints[waypoint.min(a.n_waypoints)..a.n_waypoints];
+    let mut at = p;
+    let mut len = 0.0;
+    for w in ahead.iter().chain(std::iter::once(&goal)) {
+        len += (w - at).norm();
+        at = *w;
+    }
+    len
 }

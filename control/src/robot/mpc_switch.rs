@@ -12,6 +12,11 @@ use hal::Time;
 /// A command is fresh for this many MPC steps after its snapshot.
 pub const FRESH_STEPS: f64 = 2.0;
 
+/// After the MPC was dropped on an approach (its command stale, refused or for another path),
+/// it drives again only once this many consecutive fresh commands have arrived: one late
+/// solve does not flip the robot between the two laws every tick.
+pub const REENGAGE_COMMANDS: u32 = 3;
+
 /// A change in what drives the robot towards its pre-contact pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ApproachEvent {
@@ -29,6 +34,11 @@ pub enum ApproachEvent {
         distance: f64,
         /// Heading error against the contact frame at the switch, rad.
         heading: f64,
+        /// Path length the MPC drove without a break up to the switch, m (commanded speed
+        /// integrated over the ticks it drove; 0 if the fallback law drove the last tick).
+        mpc_distance: f64,
+        /// Time the MPC drove without a break up to the switch, s.
+        mpc_time: f64,
     },
 }
 
@@ -46,13 +56,20 @@ pub enum Unusable {
     },
     /// A number in it is NaN or infinite.
     NonFinite,
-    /// The robot is still on the grid path: the path follower holds the corridor the planner
-    /// checked, and the MPC takes over for the last stretch to the pre-contact pose (paper §4).
+    /// The robot is still on the grid path, farther from the pre-contact pose than
+    /// `approach.handover_distance`: the path follower holds the corridor the planner checked,
+    /// and the MPC takes over for the last stretch (paper §4).
     OnGridPath,
+    /// Fresh again after the MPC was dropped, but fewer than [`REENGAGE_COMMANDS`] fresh
+    /// commands in a row so far.
+    Settling {
+        /// Fresh commands in a row.
+        streak: u32,
+    },
 }
 
 /// How the robot was driven in Navigate so far.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MpcUsage {
     /// The MPC drives this tick.
     pub driving: bool,
@@ -60,6 +77,13 @@ pub struct MpcUsage {
     pub mpc_ticks: u64,
     /// Navigate ticks driven by the fallback law (no fresh MPC command).
     pub fallback_ticks: u64,
+    /// Path length driven by the MPC in all, m (commanded speed × tick).
+    pub mpc_distance_m: f64,
+    /// Path length the MPC has driven without a break up to now, m (0 while the fallback
+    /// drives).
+    pub stretch_m: f64,
+    /// Time the MPC has driven without a break up to now, s.
+    pub stretch_s: f64,
 }
 
 /// The velocity (world) and angular velocity to command `now` from `command`, if it is usable

@@ -1,0 +1,284 @@
+//! The approach MPC's safety constraints: per horizon step, a box in the contact frame (x along
+//! the contact normal, towards the object) that holds the robot's position
+//!
+//! * in the corridor the planner checked: the bounding box of the stretch of the remaining path
+//!   between the robot's closest point and a little beyond that step's reference point, grown by
+//!   `half_width`, and never excluding where the robot can brake to from where it is (so a robot
+//!   a little off its path can start: the box does not push it out of where it is);
+//! * behind the stand-off: never closer to the line of the contact edge than the pre-contact
+//!   pose (where the object carries it by that step) — or than where the robot is now plus its
+//!   braking distance, when it is already closer. For a convex object the whole object lies
+//!   beyond that line, so the robot cannot touch it however it curves towards its goal (on a long
+//!   bar, the curved path from the last waypoint had reached the bar's end and turned it).
+//!
+//! Allocation-free; the boxes go to [`super::ApproachMpc::track_in`].
+
+use super::{ApproachError, ApproachPath};
+use geometry::Vec2;
+use serde::{Deserialize, Serialize};
+
+/// How wide the approach MPC's corridor is (`[robot.approach.corridor]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CorridorConfig {
+    /// Half-width of the corridor round the planner's path, m (the planner's object and robot
+    /// margins are 2 cm: within them the checked clearance holds).
+    pub half_width: f64,
+    /// How far beyond a step's reference point its box reaches along the path, m.
+    pub lead: f64,
+    /// How far past the pre-contact pose along the normal a step may be, m (well inside
+    /// `modes.pre_contact_tolerance`).
+    pub standoff_tolerance: f64,
+}
+
+impl Default for CorridorConfig {
+    fn default() -> Self {
+        Self {
+            half_width: 0.02,
+            lead: 0.03,
+            standoff_tolerance: 0.002,
+        }
+    }
+}
+
+impl CorridorConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ApproachError> {
+        for (name, value) in [
+            ("corridor.half_width", self.half_width),
+            ("corridor.lead", self.lead),
+            ("corridor.standoff_tolerance", self.standoff_tolerance),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ApproachError::InvalidConfig {
+                    name,
+                    value,
+                    expected: "≥ 0",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The robot's state as the boxes need it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Start {
+    /// Position, world frame, m.
+    pub position_w: Vec2,
+    /// Velocity, world frame, m/s.
+    pub velocity_w: Vec2,
+    /// Arc length of the path's point closest to the robot, m.
+    pub arc: f64,
+}
+
+/// Fills `lower` / `upper` (one box per step 1..=H, in the frame turned by the goal's heading,
+/// which this returns) for `path`, given each step's reference arc length `arcs`. `max_accel`
+/// (m/s²) gives the braking distance, `dt` the step. Errors on non-finite input or mismatched
+/// lengths.
+#[allow(clippy::too_many_arguments)]
+pub fn corridor_boxes(
+    config: &CorridorConfig,
+    path: &ApproachPath<'_>,
+    start: &Start,
+    arcs: &[f64],
+    max_accel: f64,
+    dt: f64,
+    lower: &mut [Vec2],
+    upper: &mut [Vec2],
+) -> Result<f64, ApproachError> {
+    if arcs.len() != lower.len() || arcs.len() != upper.len() {
+        return Err(ApproachError::ReferenceLength {
+            got: lower.len().min(upper.len()),
+            expected: arcs.len(),
+        });
+    }
+    let finite = |v: Vec2| v.iter().all(|x| x.is_finite());
+    if !(path.is_finite()
+        && finite(start.position_w)
+        && finite(start.velocity_w)
+        && start.arc.is_finite()
+        && arcs.iter().all(|a| a.is_finite())
+        && max_accel.is_finite()
+        && max_accel > 0.0
+        && dt.is_finite()
+        && dt > 0.0)
+    {
+        return Err(ApproachError::NonFiniteInput("corridor"));
+    }
+    let angle = path.goal.theta;
+    let (sin, cos) = angle.sin_cos();
+    let to_frame = |p: Vec2| Vec2::new(cos * p.x + sin * p.y, -sin * p.x + cos * p.y);
+    let n = path.waypoints.len() + 1;
+    let goal0 = path.goal.position();
+    let half = config.half_width;
+    let p0 = to_frame(start.position_w);
+    let v0 = to_frame(start.velocity_w);
+    // Where braking at ā along each axis takes the robot (one step's delay included): a box
+    // never excludes it, or a robot that is where it is could not stop there.
+    let reach = |v: f64| v * v / (2.0 * max_accel) + v.abs() * dt;
+    let braking = reach(v0.x.max(0.0));
+    let reach_lo = Vec2::new(reach(v0.x.min(0.0)), reach(v0.y.min(0.0)));
+    let reach_hi = Vec2::new(reach(v0.x.max(0.0)), reach(v0.y.max(0.0)));
+    for (k, &s_k) in arcs.iter().enumerate() {
+        let t = dt * (k + 1) as f64;
+        let goal = goal0 + path.goal_velocity * t;
+        let (from, to) = (start.arc.min(s_k), s_k + config.lead);
+        let mut lo = Vec2::repeat(f64::INFINITY);
+        let mut hi = Vec2::repeat(f64::NEG_INFINITY);
+        let mut any = false;
+        let mut acc = 0.0;
+        for i in 0..n.saturating_sub(1) {
+            let (a, b) = (path.vertex(i, goal), path.vertex(i + 1, goal));
+            let len = (b - a).norm();
+            let (s0, s1) = (acc, acc + len);
+            acc = s1;
+            if s1 < from || s0 > to || len <= 0.0 {
+                continue;
+            }
+            let at = |s: f64| to_frame(a + (b - a) * ((s - s0) / len).clamp(0.0, 1.0));
+            for q in [at(from.max(s0)), at(to.min(s1))] {
+                lo = lo.inf(&q);
+                hi = hi.sup(&q);
+            }
+            any = true;
+        }
+        // Past the path's end (or a path of the goal alone): the goal.
+        if from >= acc || !any {
+            let q = to_frame(goal);
+            lo = lo.inf(&q);
+            hi = hi.sup(&q);
+        }
+        lo -= Vec2::repeat(half);
+        hi += Vec2::repeat(half);
+        lo = lo.inf(&(p0 - reach_lo));
+        hi = hi.sup(&(p0 + reach_hi));
+        let cap = (to_frame(goal).x + config.standoff_tolerance).max(p0.x + braking);
+        hi.x = hi.x.min(cap);
+        // A box the cap empties (the path runs beyond the stand-off line) is left empty: the
+        // solver refuses it and the fallback follower drives.
+        lower[k] = lo;
+        upper[k] = hi;
+    }
+    Ok(angle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geometry::Pose2;
+
+    fn boxes(path: &ApproachPath<'_>, start: Start, arcs: &[f64]) -> (f64, Vec<Vec2>, Vec<Vec2>) {
+        let mut lo = vec![Vec2::zeros(); arcs.len()];
+        let mut hi = vec![Vec2::zeros(); arcs.len()];
+        let a = corridor_boxes(
+            &CorridorConfig::default(),
+            path,
+            &start,
+            arcs,
+            0.5,
+            0.1,
+            &mut lo,
+            &mut hi,
+        )
+        .unwrap();
+        (a, lo, hi)
+    }
+
+    #[test]
+    fn straight_final_leg_gives_a_lateral_band_capped_at_the_standoff() {
+        // Goal at (1, 0) facing +x (the object beyond x = 1); the path comes along the x-axis.
+        let wps = [Vec2::new(0.0, 0.0)];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(1.0, 0.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let start = Start {
+            position_w: Vec2::new(0.5, 0.0),
+            velocity_w: Vec2::new(0.1, 0.0),
+            arc: 0.5,
+        };
+        let (angle, lo, hi) = boxes(&path, start, &[0.52, 0.9, 1.0]);
+        assert_eq!(angle, 0.0);
+        for k in 0..3 {
+            assert!((lo[k].y + 0.02).abs() < 1e-12 && (hi[k].y - 0.02).abs() < 1e-12);
+            assert!((lo[k].x - 0.48).abs() < 1e-12, "{:?}", lo[k]);
+            assert!(hi[k].x <= 1.002 + 1e-12);
+        }
+        assert!((hi[0].x - 0.57).abs() < 1e-12);
+        assert!((hi[2].x - 1.002).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_frame_turns_with_the_contact_heading() {
+        // Goal facing +y at (0, 1), path along the y-axis: in the frame, x is world y.
+        let wps = [Vec2::new(0.0, 0.0)];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(0.0, 1.0, std::f64::consts::FRAC_PI_2),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let start = Start {
+            position_w: Vec2::new(0.03, 0.2),
+            velocity_w: Vec2::zeros(),
+            arc: 0.2,
+        };
+        let (_, lo, hi) = boxes(&path, start, &[1.0]);
+        // Lateral (frame y = −world x): the robot is 3 cm off, beyond the 2 cm band on its side,
+        // which reaches out to it.
+        assert!((lo[0].y + 0.03).abs() < 1e-9 && (hi[0].y - 0.02).abs() < 1e-9);
+        assert!((hi[0].x - 1.002).abs() < 1e-9);
+        assert!((lo[0].x - 0.18).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_robot_past_the_line_may_brake_but_not_go_further() {
+        let wps: [Vec2; 0] = [];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(1.0, 0.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let start = Start {
+            position_w: Vec2::new(1.01, 0.0),
+            velocity_w: Vec2::new(0.1, 0.0),
+            arc: 0.0,
+        };
+        let (_, _, hi) = boxes(&path, start, &[0.0]);
+        // 1.01 + 0.1²/(2·0.5) + 0.1·0.1 = 1.03
+        assert!((hi[0].x - 1.03).abs() < 1e-12);
+    }
+
+    #[test]
+    fn nan_is_refused() {
+        let wps = [Vec2::new(f64::NAN, 0.0)];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(1.0, 0.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let start = Start {
+            position_w: Vec2::zeros(),
+            velocity_w: Vec2::zeros(),
+            arc: 0.0,
+        };
+        let mut lo = [Vec2::zeros(); 1];
+        let mut hi = [Vec2::zeros(); 1];
+        let r = corridor_boxes(
+            &CorridorConfig::default(),
+            &path,
+            &start,
+            &[0.0],
+            0.5,
+            0.1,
+            &mut lo,
+            &mut hi,
+        );
+        assert!(matches!(r, Err(ApproachError::NonFiniteInput(_))));
+    }
+}

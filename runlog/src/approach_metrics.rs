@@ -1,0 +1,148 @@
+//! How the robots got to their pre-contact poses: how far and how long the approach MPC drove
+//! each approach (from the `approach` events the run writes when a robot switches to the
+//! cautious approach), how often it handed back to the fallback follower, and how close a
+//! navigating robot came to the object and to its teammates (from the true poses of the
+//! samples). `docs/report.md` defines each figure.
+
+use crate::RunLog;
+use geometry::{Polygon, Pose2, Vec2};
+use serde::{Deserialize, Serialize};
+
+/// Mode code of Navigate (`control::robot::Mode::code`).
+pub const MODE_NAVIGATE: u8 = 1;
+
+/// What an `approach` event's text holds before the MPC's stretch ("… pose; the MPC drove the
+/// last 35.0 cm in 2.10 s"): the run (`bins/src/sim_run`) writes it, this module reads it.
+pub const MPC_STRETCH_MARK: &str = "; the MPC drove the last ";
+
+/// What an `approach` event's text starts with when the fallback follower takes over from the
+/// MPC.
+pub const FALLBACK_MARK: &str = "the robot's own path follower drives";
+
+/// The approach figures of one run (`metrics.json`, `approach`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct ApproachMetrics {
+    /// Switches to the cautious approach that report the MPC's stretch, all robots.
+    pub approaches: usize,
+    /// Per robot, the shortest stretch the MPC drove up to a switch to the cautious approach
+    /// (its worst approach); the median over the robots that approached, m.
+    pub mpc_distance_median_m: Option<f64>,
+    /// The same, the least over the robots, m.
+    pub mpc_distance_min_m: Option<f64>,
+    /// As `mpc_distance_median_m`, for the time the MPC drove, s.
+    pub mpc_time_median_s: Option<f64>,
+    /// As `mpc_distance_min_m`, for the time, s.
+    pub mpc_time_min_s: Option<f64>,
+    /// Hand-backs from the MPC to the fallback follower, all robots.
+    pub fallback_switches: usize,
+    /// Least distance between a navigating robot's disc and the object's outline over all
+    /// samples, m (negative: overlapping); `None` if no robot navigated.
+    pub min_object_clearance_m: Option<f64>,
+    /// Least gap between a navigating robot's disc and any teammate's disc, m.
+    pub min_teammate_clearance_m: Option<f64>,
+}
+
+/// `(distance m, time s)` of an approach event's MPC stretch, if it reports one.
+pub fn parse_stretch(text: &str) -> Option<(f64, f64)> {
+    let (_, rest) = text.split_once(MPC_STRETCH_MARK)?;
+    let (cm, rest) = rest.split_once(" cm in ")?;
+    let s = rest.strip_suffix(" s")?;
+    let (cm, s) = (cm.trim().parse::<f64>().ok()?, s.trim().parse::<f64>().ok()?);
+    (cm.is_finite() && s.is_finite()).then_some((cm / 100.0, s))
+}
+
+fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
+}
+
+impl ApproachMetrics {
+    /// The figures of `log`.
+    pub fn from_log(log: &RunLog) -> ApproachMetrics {
+        let n = log.header.robots;
+        let mut worst: Vec<Option<(f64, f64)>> = vec![None; n];
+        let mut out = ApproachMetrics::default();
+        for e in log.events.iter().filter(|e| e.kind == "approach") {
+            if e.text.starts_with(FALLBACK_MARK) {
+                out.fallback_switches += 1;
+            }
+            let (Some(id), Some((d, t))) = (e.robot, parse_stretch(&e.text)) else {
+                continue;
+            };
+            out.approaches += 1;
+            if let Some(w) = worst.get_mut(id) {
+                *w = Some(w.map_or((d, t), |(wd, wt)| (wd.min(d), wt.min(t))));
+            }
+        }
+        let mut d: Vec<f64> = worst.iter().flatten().map(|w| w.0).collect();
+        let mut t: Vec<f64> = worst.iter().flatten().map(|w| w.1).collect();
+        out.mpc_distance_min_m = d.iter().copied().reduce(f64::min);
+        out.mpc_time_min_s = t.iter().copied().reduce(f64::min);
+        out.mpc_distance_median_m = median(&mut d);
+        out.mpc_time_median_s = median(&mut t);
+
+        let shape: Vec<Vec2> = log
+            .header
+            .object_shape
+            .iter()
+            .map(|p| Vec2::new(p[0], p[1]))
+            .collect();
+        let outline = Polygon::new(shape).ok();
+        let r = log.header.robot_radius;
+        for s in &log.samples {
+            let object = Pose2::new(s.object[0], s.object[1], s.object[2]);
+            for (i, a) in s.robots.iter().enumerate() {
+                if a.mode != MODE_NAVIGATE {
+                    continue;
+                }
+                let p = Vec2::new(a.pose[0], a.pose[1]);
+                if let Some(o) = &outline {
+                    let gap = o.signed_distance(object.inverse_transform_point(p)) - r;
+                    out.min_object_clearance_m =
+                        Some(out.min_object_clearance_m.map_or(gap, |m| m.min(gap)));
+                }
+                for (j, b) in s.robots.iter().enumerate() {
+                    if j == i || b.mode == crate::metrics::MODE_LOST {
+                        continue;
+                    }
+                    let gap = (Vec2::new(b.pose[0], b.pose[1]) - p).norm() - 2.0 * r;
+                    out.min_teammate_clearance_m =
+                        Some(out.min_teammate_clearance_m.map_or(gap, |m| m.min(gap)));
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stretch_is_read_back_as_written() {
+        let text = format!("cautious approach from 0.4 cm and 0.1° off the pre-contact pose{MPC_STRETCH_MARK}35.2 cm in 2.10 s");
+        let (d, t) = parse_stretch(&text).unwrap();
+        assert!((d - 0.352).abs() < 1e-12 && (t - 2.1).abs() < 1e-12);
+        assert_eq!(parse_stretch("cautious approach from 0.4 cm"), None);
+        assert_eq!(
+            parse_stretch(&format!("x{MPC_STRETCH_MARK}NaN cm in 2.10 s")),
+            None
+        );
+    }
+
+    #[test]
+    fn median_of_even_and_odd() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), Some(2.5));
+        assert_eq!(median(&mut []), None);
+    }
+}
