@@ -40,18 +40,42 @@ fn drive_in_corridor(c: &ApproachMpcConfig) -> Vec<Boxed> {
     for _ in 0..80 {
         let mut reference = vec![Pose2::identity(); h];
         let mut arcs = vec![0.0; h];
-        let arc = reference_with_arcs(&path, s.pose_w.position(), 0.2, 2.0, 0.05, c.dt, &mut reference, |k, a| arcs[k] = a)
-            .expect("finite path");
+        let arc = reference_with_arcs(
+            &path,
+            s.pose_w.position(),
+            0.2,
+            2.0,
+            0.05,
+            c.dt,
+            &mut reference,
+            |k, a| arcs[k] = a,
+        )
+        .expect("finite path");
         let (mut lo, mut hi) = (vec![Vec2::zeros(); h], vec![Vec2::zeros(); h]);
         let start = Start {
             position_w: s.pose_w.position(),
             velocity_w: s.velocity_w,
             arc,
         };
-        let angle = corridor_boxes(&CorridorConfig::default(), &path, &start, &arcs, c.max_accel, c.dt, &mut lo, &mut hi)
-            .expect("finite corridor");
-        let corridor = Corridor { angle, lower: &lo, upper: &hi };
-        let cmd = mpc.track_in(&s, &reference, &corridor).expect("the drive converges");
+        let angle = corridor_boxes(
+            &CorridorConfig::default(),
+            &path,
+            &start,
+            &arcs,
+            c.max_accel,
+            c.dt,
+            &mut lo,
+            &mut hi,
+        )
+        .expect("finite corridor");
+        let corridor = Corridor {
+            angle,
+            lower: &lo,
+            upper: &hi,
+        };
+        let cmd = mpc
+            .track_in(&s, &reference, &corridor)
+            .expect("the drive converges");
         out.push((s, reference, angle, lo.clone(), hi.clone()));
         let a = (cmd.velocity_w - cmd.start_velocity_w) / c.dt;
         let p = s.pose_w.position() + cmd.start_velocity_w * c.dt + a * (0.5 * c.dt * c.dt);
@@ -67,10 +91,14 @@ fn drive_in_corridor(c: &ApproachMpcConfig) -> Vec<Boxed> {
 
 fn solve_boxed(mpc: &mut ApproachMpc, problems: &[Boxed], k: usize) {
     let (s, r, angle, lo, hi) = &problems[k % problems.len()];
-    if k % problems.len() == 0 {
+    if k.is_multiple_of(problems.len()) {
         mpc.reset_warm_start();
     }
-    let corridor = Corridor { angle: *angle, lower: lo, upper: hi };
+    let corridor = Corridor {
+        angle: *angle,
+        lower: lo,
+        upper: hi,
+    };
     black_box(mpc.track_in(s, r, &corridor).expect("converges"));
 }
 
@@ -141,7 +169,7 @@ fn bench(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("structured", horizon), |b| {
             b.iter(|| {
                 let (s, r) = &problems[k % problems.len()];
-                if k % problems.len() == 0 {
+                if k.is_multiple_of(problems.len()) {
                     mpc.reset_warm_start();
                 }
                 k += 1;

@@ -47,7 +47,10 @@ pub fn parse_stretch(text: &str) -> Option<(f64, f64)> {
     let (_, rest) = text.split_once(MPC_STRETCH_MARK)?;
     let (cm, rest) = rest.split_once(" cm in ")?;
     let s = rest.strip_suffix(" s")?;
-    let (cm, s) = (cm.trim().parse::<f64>().ok()?, s.trim().parse::<f64>().ok()?);
+    let (cm, s) = (
+        cm.trim().parse::<f64>().ok()?,
+        s.trim().parse::<f64>().ok()?,
+    );
     (cm.is_finite() && s.is_finite()).then_some((cm / 100.0, s))
 }
 
@@ -129,7 +132,9 @@ mod tests {
 
     #[test]
     fn the_stretch_is_read_back_as_written() {
-        let text = format!("cautious approach from 0.4 cm and 0.1° off the pre-contact pose{MPC_STRETCH_MARK}35.2 cm in 2.10 s");
+        let text = format!(
+            "cautious approach from 0.4 cm and 0.1° off the pre-contact pose{MPC_STRETCH_MARK}35.2 cm in 2.10 s"
+        );
         let (d, t) = parse_stretch(&text).unwrap();
         assert!((d - 0.352).abs() < 1e-12 && (t - 2.1).abs() < 1e-12);
         assert_eq!(parse_stretch("cautious approach from 0.4 cm"), None);

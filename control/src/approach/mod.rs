@@ -33,11 +33,11 @@ pub mod reference;
 pub mod task;
 
 pub use clarabel_ref::{ClarabelApproachMpc, ReferencePlan};
+pub use corridor::{CorridorConfig, corridor_boxes};
 pub use link::{
     ApproachLink, ApproachSnapshot, ControllerEnd, MAX_APPROACH_POINTS, PublishedCommand,
     approach_link,
 };
-pub use corridor::{CorridorConfig, corridor_boxes};
 pub use mpc::{ApproachMpc, Corridor};
 pub use reference::{ApproachPath, reference_along_path, reference_along_waypoints};
 pub use task::{ApproachTask, ApproachTaskConfig, ApproachTaskError, TaskCounters, TaskOutcome};

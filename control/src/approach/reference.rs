@@ -55,8 +55,17 @@ pub fn reference_along_path(
     dt: f64,
     out: &mut [Pose2],
 ) -> Result<(), ApproachError> {
-    reference_with_arcs(path, from, speed, arrival_gain, corner_speed, dt, out, |_, _| {})
-        .map(|_| ())
+    reference_with_arcs(
+        path,
+        from,
+        speed,
+        arrival_gain,
+        corner_speed,
+        dt,
+        out,
+        |_, _| {},
+    )
+    .map(|_| ())
 }
 
 /// As [`reference_along_path`], also handing `arc(k, s_k)` the arc length along the path of

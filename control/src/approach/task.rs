@@ -22,10 +22,11 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ApproachTaskConfig {
-    /// Whether the MPC task runs (and so drives the last stretch of Navigate); `false`, the
-    /// default: the controller's own path follower drives it. Off by default because over the
-    /// paper's experiments and the generalization set it is measured worse (it leaves the
-    /// planner's corridor: long-bar 17 of 20 against 20 of 20; docs/control.md §4).
+    /// Whether the MPC task runs (and so drives the last `handover_distance` of Navigate);
+    /// `false`, the default: the controller's own path follower drives it. Off by default
+    /// because, with its corridor and stand-off constraints, it is measured as successful as the
+    /// follower but slower to set the team up and once in contact with the object while
+    /// navigating (docs/control.md §4, *Not done here*).
     pub enabled: bool,
     /// The MPC; its `dt` is the task's period. Its speed and turn-rate limits may not exceed the
     /// navigation limits of `[robot.modes]` (checked by the controller).
@@ -51,8 +52,11 @@ impl Default for ApproachTaskConfig {
         Self {
             enabled: false,
             mpc: ApproachMpcConfig::default(),
-            reference_speed: 0.2,
-            arrival_gain: 2.0,
+            // The navigation speed limit (`modes.navigate_max_speed`) and twice the fallback's
+            // arrival gain: measured, 0.2 m/s and 2 /s set the team up a second later than the
+            // path follower (long-bar, all-Push 9.6 s against 8.5 s).
+            reference_speed: 0.25,
+            arrival_gain: 4.0,
             corner_speed: 0.05,
             handover_distance: 0.4,
             corridor: CorridorConfig::default(),

@@ -149,6 +149,9 @@ pub struct RobotController {
     /// The MPC drove on this path and was dropped: it takes [`REENGAGE_COMMANDS`] fresh
     /// commands to drive again.
     mpc_dropped: bool,
+    /// The generation of the path on which the path left was once within the hand-over
+    /// distance.
+    handed_over: Option<u64>,
 }
 
 impl std::fmt::Debug for RobotController {
@@ -257,6 +260,7 @@ impl RobotController {
             fresh_streak: 0,
             last_command_stamp: None,
             mpc_dropped: false,
+            handed_over: None,
             cfg,
         })
     }
@@ -785,8 +789,13 @@ impl RobotController {
         // Measured: an unconstrained MPC on the whole path rounded corners into the object
         // (rect-square 11 of 20 seeds, docs/control.md §4).
         self.remaining_m = remaining_path(&a, self.waypoint, p, t.pre_contact_w);
-        let handover = self.waypoint >= a.n_waypoints
-            || self.remaining_m <= self.cfg.approach.handover_distance;
+        // Once handed over, the MPC keeps the path (until a new one): the remaining length
+        // jitters with the estimate around the hand-over distance.
+        if self.waypoint >= a.n_waypoints || self.remaining_m <= self.cfg.approach.handover_distance
+        {
+            self.handed_over = Some(self.generation);
+        }
+        let handover = self.handed_over == Some(self.generation);
         let mpc = if handover {
             let latest = self.approach.as_mut().and_then(ControllerEnd::latest);
             let usable = usable_command(latest, self.generation, now);
@@ -938,7 +947,8 @@ impl RobotController {
             // The task solves only near the hand-over (a step's travel before it, so that its
             // first command is there when the path follower hands over).
             s.wanted = mode == Mode::Navigate
-                && (self.waypoint >= a.n_waypoints
+                && (self.handed_over == Some(self.generation)
+                    || self.waypoint >= a.n_waypoints
                     || self.remaining_m
                         <= self.cfg.approach.handover_distance
                             + self.cfg.approach.mpc.max_speed * self.cfg.approach.mpc.dt * 2.0);
