@@ -130,10 +130,10 @@ fn box_violation(
             v[j] += c.dt * a[j];
         }
         let q = [cos * p[0] + sin * p[1], -sin * p[0] + cos * p[1]];
-        for j in 0..2 {
+        for (j, qj) in q.iter().enumerate() {
             worst = worst
-                .max(corridor.lower[k][j] - q[j])
-                .max(q[j] - corridor.upper[k][j]);
+                .max(corridor.lower[k][j] - qj)
+                .max(qj - corridor.upper[k][j]);
         }
     }
     worst
