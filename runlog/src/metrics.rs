@@ -127,6 +127,10 @@ pub struct Metrics {
     /// run header's [`crate::Provenance`]); absent: the simulator's truth.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub provenance: Option<crate::Provenance>,
+    /// How the robots reached their pre-contact poses: the approach MPC's stretches, its
+    /// hand-backs to the fallback, the least clearances while navigating.
+    #[serde(default)]
+    pub approach: crate::approach_metrics::ApproachMetrics,
 }
 
 impl Metrics {
@@ -195,6 +199,7 @@ impl Metrics {
             safety_events: count_kind("safety"),
             robots,
             provenance: log.header.provenance.clone(),
+            approach: crate::approach_metrics::ApproachMetrics::from_log(log),
         })
     }
 }
