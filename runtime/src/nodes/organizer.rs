@@ -30,6 +30,10 @@ const INFEASIBLE_GRACE: f64 = 2.0;
 /// several seconds, worth it for a fifth more force, not for rounding.
 const REACH_GAIN: f64 = 1.2;
 
+/// The parts of an out-of-reach demand the plug-in is asked to search for when its best
+/// formation for the whole demand reaches none of it.
+const PARTS_SEARCHED: [f64; 2] = [0.5, 0.25];
+
 /// How a set-up note saying that no formation of the plug-in can be set up begins (the runner
 /// ends a run that never gets further with it).
 pub const UNUSABLE_NOTE: &str = "set-up: no formation that can be set up:";
@@ -830,11 +834,35 @@ impl OrganizerNode {
         // force, and the robots exert that part (control's allocation::reach) — the object is
         // moved slowly, the load estimate learns from it, and an object that withstands the
         // most this team can exert is named too heavy by the control logic.
+        // The plug-in searched for the whole demand; when its best reaches none of it (the
+        // robots crowd onto the edges that could give the most and stop fitting), it searches
+        // again for a half and a quarter of it, and the proposal is judged by what it reaches of
+        // the whole.
+        let mut ev =
+            FormationEvaluator::new(&self.set, self.params.clone())?.with_occupied(&occupied);
+        let mut scaled = Vec::new();
+        for part in PARTS_SEARCHED {
+            let Decision::Propose(p) = &decision else {
+                break;
+            };
+            if p.feasible || ev.reach(&p.positions, input.f_d, input.lookahead) > 0.0 {
+                break;
+            }
+            scaled.clear();
+            scaled.extend(input.lookahead.iter().map(|w| w * part));
+            let smaller = organization::OrganizerInput {
+                f_d: input.f_d * part,
+                lookahead: &scaled,
+                ..input
+            };
+            if let Decision::Propose(mut q) = self.organizer.organize(&smaller)? {
+                q.feasible = false;
+                decision = Decision::Propose(q);
+            }
+        }
         if let Decision::Propose(p) = &mut decision
             && !p.feasible
         {
-            let mut ev =
-                FormationEvaluator::new(&self.set, self.params.clone())?.with_occupied(&occupied);
             let reach = ev.reach(&p.positions, input.f_d, input.lookahead);
             if reach > 0.0 && reach > REACH_GAIN * reach_in_force {
                 p.feasible = true;
