@@ -356,14 +356,12 @@ impl ControlLogic {
         // further, whose push the object has not withstood yet.
         self.at_reach = false;
         match push {
-            Some(p) if p.all_pushing => {
-                if p.at_reach {
-                    self.withstood_for_s += dt;
-                    self.at_reach = true;
-                }
+            Some(p) if p.all_pushing && p.at_reach => {
+                self.withstood_for_s += dt;
+                self.at_reach = true;
             }
-            Some(_) => self.withstood_for_s = 0.0,
-            None => {}
+            Some(p) if !p.all_pushing => self.withstood_for_s = 0.0,
+            _ => {}
         }
         // The carrot advances at the reference speed, but not beyond the lead cap.
         self.s_ref = (self.s_ref + self.cfg.reference_speed * dt)
