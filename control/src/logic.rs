@@ -837,45 +837,31 @@ mod tests {
                 at_reach,
             })
         };
-        let run = |speed: f64, at_reach: bool, seconds: f64| {
+        // When the verdict comes, for an object moving at `speed` under `push_at(period)`.
+        let verdict = |speed: f64, seconds: f64, push_at: &dyn Fn(usize) -> Option<TeamPush>| {
             let mut l = straight();
-            let mut verdict_at = None;
-            for k in 0..=(seconds * 10.0) as usize {
+            (0..=(seconds * 10.0) as usize).find_map(|k| {
                 let t = k as f64 * 0.1;
                 let obj = Pose2::new(speed * t, 0.0, 0.0);
-                l.update(t, &obj, Vec2::new(speed, 0.0), 0.0, push(at_reach));
-                if verdict_at.is_none() && l.immovable().is_some() {
-                    verdict_at = Some(t);
-                }
-            }
-            verdict_at
+                l.update(t, &obj, Vec2::new(speed, 0.0), 0.0, push_at(k));
+                l.immovable().map(|_| t)
+            })
         };
         // Standing, at reach: named after immovable_after_s of pushing.
-        let t = run(0.0, true, 40.0).expect("an object that stands at the team's reach");
+        let t = verdict(0.0, 40.0, &|_| push(true)).expect("an object that stands at reach");
         assert!((t - cfg.immovable_after_s).abs() <= 0.15, "{t}");
         // Standing, but the formation could push harder: not yet.
-        assert_eq!(run(0.0, false, 40.0), None);
+        assert_eq!(verdict(0.0, 40.0, &|_| push(false)), None);
         // Creeping at 2 mm/s (1 cm in 5 s): movable, never named.
-        assert_eq!(run(0.002, true, 60.0), None);
-        // A re-formation (the team out of Push) restarts the count.
-        let mut l = straight();
-        let obj = Pose2::new(0.0, 0.0, 0.0);
-        let mut named = None;
-        for k in 0..=300 {
-            let t = k as f64 * 0.1;
-            let mut p = push(true);
-            if k == 50 {
-                p = p.map(|p| TeamPush {
-                    all_pushing: false,
-                    ..p
-                });
-            }
-            l.update(t, &obj, Vec2::zeros(), 0.0, p);
-            if named.is_none() && l.immovable().is_some() {
-                named = Some(t);
-            }
-        }
-        let t = named.expect("named after the second stretch");
+        assert_eq!(verdict(0.002, 60.0, &|_| push(true)), None);
+        // A re-formation (the team out of Push at 5 s) restarts the count.
+        let reforming = |k: usize| {
+            push(true).map(|p| TeamPush {
+                all_pushing: k != 50,
+                ..p
+            })
+        };
+        let t = verdict(0.0, 30.0, &reforming).expect("named after the second stretch");
         assert!((t - 5.0 - cfg.immovable_after_s).abs() <= 0.25, "{t}");
     }
 }
