@@ -125,7 +125,14 @@ fn a_client_subscribes_and_receives_the_run_as_it_happens() {
     let started = Instant::now();
     let (mut poses, mut objects) = (Vec::new(), 0);
     while poses.len() < 100 {
-        let Message::Binary(b) = ws.read().expect("messages keep coming") else {
+        // A signal to this process (another test's child exiting) interrupts the read: retry.
+        let read = match ws.read() {
+            Err(tungstenite::Error::Io(e)) if e.kind() == std::io::ErrorKind::Interrupted => {
+                continue;
+            }
+            read => read,
+        };
+        let Message::Binary(b) = read.expect("messages keep coming") else {
             continue;
         };
         // Message data: opcode 1, subscription id (u32 LE), log time (u64 LE), payload.
