@@ -33,6 +33,14 @@ pub struct BatchRun {
     pub object_path: Vec<[f64; 2]>,
     /// The scenario's desired path `[x, y]`, m (the first run of a scenario that has one is drawn).
     pub desired_path: Vec<[f64; 2]>,
+    /// Why the run stopped (the log's outcome).
+    pub reason: String,
+    /// Whether the scenario loses a robot (a `robot-loss` fault), so the batch tells how its
+    /// runs ended ([`crate::loss_table`]).
+    pub loses_robot: bool,
+    /// When the first robot was lost, s (`None`: none was, e.g. lost "at push" in a team that
+    /// never pushed).
+    pub robot_lost_at_s: Option<f64>,
 }
 
 /// A run that could not be carried out (an error or a panic, not a failed transport).
@@ -59,6 +67,18 @@ pub struct RunRow {
     pub organizer: String,
     /// Success flag.
     pub success: bool,
+    /// Why the run stopped.
+    #[serde(default)]
+    pub reason: String,
+    /// Simulated time at the end, s.
+    #[serde(default)]
+    pub end_time_s: f64,
+    /// Whether the scenario loses a robot.
+    #[serde(default)]
+    pub loses_robot: bool,
+    /// When the first robot was lost, s.
+    #[serde(default)]
+    pub robot_lost_at_s: Option<f64>,
     /// Path error max from the first Push on, m.
     pub path_error_max_m: f64,
     /// Path error median from the first Push on, m.
@@ -151,6 +171,10 @@ impl Summary {
                 seed: r.seed,
                 organizer: r.organizer.clone(),
                 success: r.metrics.success,
+                reason: r.reason.clone(),
+                end_time_s: r.metrics.end_time_s,
+                loses_robot: r.loses_robot,
+                robot_lost_at_s: r.robot_lost_at_s,
                 path_error_max_m: r.metrics.path_error_max_m,
                 path_error_median_m: r.metrics.path_error_median_m,
                 completion_time_s: r.metrics.completion_time_s,

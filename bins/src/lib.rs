@@ -7,6 +7,7 @@ pub mod cli;
 pub mod interrupt;
 #[cfg(feature = "lcm")]
 pub mod lcm_run;
+pub mod loss_table;
 pub mod report;
 pub mod sim_run;
 pub mod team_size;

@@ -19,4 +19,5 @@ pub mod plan;
 pub mod rt;
 pub mod search_backoff;
 pub mod team;
+pub mod unpushable;
 pub mod view;

@@ -25,6 +25,27 @@ pub const FIRST_WAIT_S: f64 = 1.0;
 /// gets.
 pub const MAX_INTERVAL_S: f64 = 8.0;
 
+/// The back-off's whole ramp for one problem: how many searches it makes up to and including the
+/// first after its longest wait, and how long that takes, s (the retry at the next planning
+/// tick not counted in the time): 6 searches in 15 s — at 0, the next tick, then after 1, 2, 4
+/// and 8 s. A search that has failed along all of it has been given every chance a changed seed
+/// and a grown wrench give.
+pub const fn whole_ramp() -> (u32, f64) {
+    let (mut searches, mut time, mut wait) = (2, 0.0, FIRST_WAIT_S);
+    loop {
+        searches += 1;
+        time += wait;
+        if wait >= MAX_INTERVAL_S {
+            return (searches, time);
+        }
+        wait = if 2.0 * wait > MAX_INTERVAL_S {
+            MAX_INTERVAL_S
+        } else {
+            2.0 * wait
+        };
+    }
+}
+
 /// What a search was for: the rounded object pose, the team and the formation in force.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchProblem {
@@ -122,6 +143,27 @@ mod tests {
             searches,
             vec![0.0, 0.5, 1.5, 3.5, 7.5, 15.5, 23.5, 31.5, 39.5]
         );
+    }
+
+    #[test]
+    fn the_whole_ramp_is_the_searches_up_to_the_first_after_the_longest_wait() {
+        // Counted on the schedule itself: searches of one failing problem every 0.5 s tick.
+        let mut b = SearchBackoff::default();
+        let (mut t, mut searches, mut first_after_longest) = (0.0, 0u32, None);
+        while first_after_longest.is_none() {
+            if b.should_search(t, &problem(0.0)) {
+                let waited_longest = b.interval() == Some(MAX_INTERVAL_S);
+                searches += 1;
+                b.searched(t, problem(0.0), false);
+                if waited_longest {
+                    first_after_longest = Some(t);
+                }
+            }
+            t += 0.5;
+        }
+        // The first search at 0, the tick's retry at 0.5: the ramp's time starts there.
+        assert_eq!(whole_ramp(), (searches, first_after_longest.unwrap() - 0.5));
+        assert_eq!(whole_ramp(), (6, 15.0));
     }
 
     #[test]

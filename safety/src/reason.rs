@@ -135,6 +135,20 @@ pub enum StandstillReason {
         /// Where along the path the object would reach it (fraction of the path's length).
         progress: f64,
     },
+    /// The formation search over the team's robots, of the whole demanded wrench and of its
+    /// parts, found no formation that exerts any of it, search after search while the back-off
+    /// ran its whole ramp (`runtime::unpushable`): no formation of these robots can push the
+    /// object along its path from where it stands.
+    CannotPush {
+        /// Robots in the team.
+        have: u32,
+        /// A robot that left the team and stands where a formation that could push would put a
+        /// robot: without it the same search finds one (`None`: none would, the robots left
+        /// are too few or too weak for the wrench).
+        place_taken_by: Option<u32>,
+        /// How long the searches found nothing, s.
+        searched_s: f64,
+    },
     /// Requested from outside.
     External(ExternalSource),
     /// The robot's real-time loop ended on a failure of its own.
@@ -159,6 +173,7 @@ impl StandstillReason {
             Self::TooFewRobots { .. } => "TooFewRobots",
             Self::ObjectTooHeavy { .. } => "ObjectTooHeavy",
             Self::PathObstructed { .. } => "PathObstructed",
+            Self::CannotPush { .. } => "CannotPush",
             Self::External(_) => "External",
             Self::LoopFailed { .. } => "LoopFailed",
         }
@@ -212,6 +227,23 @@ impl std::fmt::Display for StandstillReason {
                 "path obstructed: lost robot {robot} stands where the object must pass ({:.0} % along the path)",
                 100.0 * progress
             ),
+            Self::CannotPush {
+                have,
+                place_taken_by,
+                searched_s,
+            } => {
+                write!(
+                    f,
+                    "cannot push: no formation of the {have} robots in the team exerts any of the wrench the path demands (searched {searched_s:.1} s)"
+                )?;
+                match place_taken_by {
+                    Some(r) => write!(
+                        f,
+                        ": lost robot {r} stands where the robots would have to push from"
+                    ),
+                    None => Ok(()),
+                }
+            }
             Self::External(src) => write!(f, "external standstill ({src:?})"),
             Self::LoopFailed { failure } => write!(f, "real-time loop failed ({failure:?})"),
         }

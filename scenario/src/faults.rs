@@ -15,7 +15,7 @@ use std::time::Duration;
 /// `launch --kill-robot I@push`).
 pub const PUSH_LOSS_DELAY: Duration = Duration::from_millis(200);
 
-/// When a robot is lost.
+/// When a robot is lost, as a run applies it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LossTime {
     /// [`PUSH_LOSS_DELAY`] after every robot is in Push (`at = "push"`).
@@ -24,37 +24,109 @@ pub enum LossTime {
     Seconds(f64),
 }
 
-impl Serialize for LossTime {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match self {
-            LossTime::Push => s.serialize_str("push"),
-            LossTime::Seconds(t) => s.serialize_f64(*t),
+/// When a robot is lost, as a scenario file says it: a [`LossTime`], or a time drawn from the
+/// run's seed (`at = { between = [5.0, 100.0] }`), so that a batch over seeds loses the robot at
+/// as many moments — in set-up, pushing, at a corner — as it has seeds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LossAt {
+    /// [`PUSH_LOSS_DELAY`] after every robot is in Push (`at = "push"`).
+    Push,
+    /// At this simulated time, s (`at = 12.5`).
+    Seconds(f64),
+    /// At a time drawn uniformly from `[from, to]` s by the run's seed
+    /// ([`LossAt::resolve`]).
+    Between {
+        /// Earliest, s.
+        from: f64,
+        /// Latest, s.
+        to: f64,
+    },
+}
+
+impl From<LossTime> for LossAt {
+    fn from(t: LossTime) -> Self {
+        match t {
+            LossTime::Push => LossAt::Push,
+            LossTime::Seconds(s) => LossAt::Seconds(s),
         }
     }
 }
 
-impl<'de> Deserialize<'de> for LossTime {
+impl LossAt {
+    /// The time the run applies for the scenario's `seed` and the entry's index `entry`: a
+    /// drawn time is the same for the same seed and entry, and differs between entries.
+    pub fn resolve(&self, seed: u64, entry: usize) -> LossTime {
+        match *self {
+            LossAt::Push => LossTime::Push,
+            LossAt::Seconds(t) => LossTime::Seconds(t),
+            LossAt::Between { from, to } => {
+                use rand::{Rng, SeedableRng};
+                // Mixed so that neighbouring seeds and entries draw unrelated times.
+                let key = seed ^ (entry as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                let mut rng = rand::rngs::StdRng::seed_from_u64(key);
+                let u: f64 = rng.random();
+                LossTime::Seconds(from + u * (to - from))
+            }
+        }
+    }
+}
+
+impl Serialize for LossAt {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            LossAt::Push => s.serialize_str("push"),
+            LossAt::Seconds(t) => s.serialize_f64(*t),
+            LossAt::Between { from, to } => {
+                use serde::ser::SerializeMap;
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("between", &[*from, *to])?;
+                m.end()
+            }
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for LossAt {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         struct V;
-        impl Visitor<'_> for V {
-            type Value = LossTime;
+        impl<'de> Visitor<'de> for V {
+            type Value = LossAt;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("at = \"push\" or a number of seconds")
+                f.write_str(
+                    "at = \"push\", a number of seconds or { between = [from, to] } (seconds)",
+                )
             }
-            fn visit_str<E: de::Error>(self, v: &str) -> Result<LossTime, E> {
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<LossAt, E> {
                 match v {
-                    "push" => Ok(LossTime::Push),
+                    "push" => Ok(LossAt::Push),
                     _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
                 }
             }
-            fn visit_f64<E: de::Error>(self, v: f64) -> Result<LossTime, E> {
-                Ok(LossTime::Seconds(v))
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<LossAt, E> {
+                Ok(LossAt::Seconds(v))
             }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<LossTime, E> {
-                Ok(LossTime::Seconds(v as f64))
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<LossAt, E> {
+                Ok(LossAt::Seconds(v as f64))
             }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<LossTime, E> {
-                Ok(LossTime::Seconds(v as f64))
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<LossAt, E> {
+                Ok(LossAt::Seconds(v as f64))
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, mut map: A) -> Result<LossAt, A::Error> {
+                let mut window: Option<Vec<f64>> = None;
+                while let Some(key) = map.next_key::<String>()? {
+                    if key != "between" {
+                        return Err(de::Error::unknown_field(&key, &["between"]));
+                    }
+                    if window.is_some() {
+                        return Err(de::Error::duplicate_field("between"));
+                    }
+                    window = Some(map.next_value()?);
+                }
+                match window.as_deref() {
+                    Some(&[from, to]) => Ok(LossAt::Between { from, to }),
+                    Some(w) => Err(de::Error::invalid_length(w.len(), &"two times: [from, to]")),
+                    None => Err(de::Error::missing_field("between")),
+                }
             }
         }
         d.deserialize_any(V)
@@ -130,7 +202,7 @@ pub enum FaultSpec {
         /// Robot index.
         robot: usize,
         /// When.
-        at: LossTime,
+        at: LossAt,
     },
     /// The tracking system loses bodies for a while.
     TrackingDropout {
@@ -174,13 +246,14 @@ pub enum FaultSpec {
 }
 
 impl FaultSpec {
-    /// When the fault starts, s of simulated time (`None`: a robot loss at push, whose instant
-    /// only the run knows).
+    /// When the fault starts, s of simulated time (`None`: a robot loss at push or at a time
+    /// drawn from the run's seed, whose instant only the run knows).
     pub fn starts_at(&self) -> Option<f64> {
         match self {
             FaultSpec::RobotLoss { at, .. } => match at {
-                LossTime::Push => None,
-                LossTime::Seconds(t) => Some(*t),
+                LossAt::Push => None,
+                LossAt::Seconds(t) => Some(*t),
+                LossAt::Between { .. } => None,
             },
             FaultSpec::TrackingDropout { from, .. }
             | FaultSpec::LoadCellFault { from, .. }
@@ -206,8 +279,12 @@ impl std::fmt::Display for FaultSpec {
         let kind = self.kind();
         match self {
             FaultSpec::RobotLoss { robot, at } => match at {
-                LossTime::Push => write!(f, "{kind}: robot {robot} at push"),
-                LossTime::Seconds(t) => write!(f, "{kind}: robot {robot} at {t} s"),
+                LossAt::Push => write!(f, "{kind}: robot {robot} at push"),
+                LossAt::Seconds(t) => write!(f, "{kind}: robot {robot} at {t} s"),
+                LossAt::Between { from, to } => write!(
+                    f,
+                    "{kind}: robot {robot} at a time drawn from [{from}, {to}] s by the seed"
+                ),
             },
             FaultSpec::TrackingDropout {
                 from,
@@ -305,7 +382,8 @@ pub struct FaultPlan {
 
 impl FaultPlan {
     /// Builds the plan from validated specs (times in seconds of simulated time).
-    pub(crate) fn from_specs(specs: &[FaultSpec]) -> Result<Self, ScenarioError> {
+    /// `seed` draws the times of losses `at = { between = … }` ([`LossAt::resolve`]).
+    pub(crate) fn from_specs(specs: &[FaultSpec], seed: u64) -> Result<Self, ScenarioError> {
         let mut plan = FaultPlan::default();
         let window = |from: f64, duration: f64| comms::NetworkWindow {
             from_s: from,
@@ -315,7 +393,7 @@ impl FaultPlan {
             match spec {
                 FaultSpec::RobotLoss { robot, at } => plan.robot_losses.push(RobotLoss {
                     robot: *robot,
-                    at: *at,
+                    at: at.resolve(seed, i),
                 }),
                 FaultSpec::TrackingDropout {
                     from,
@@ -522,8 +600,19 @@ pub fn validate_named(
         match spec {
             FaultSpec::RobotLoss { robot: r, at } => {
                 robot("robot", *r)?;
-                if let LossTime::Seconds(t) = at {
-                    start("at", *t)?;
+                match *at {
+                    LossAt::Push => {}
+                    LossAt::Seconds(t) => start("at", t)?,
+                    LossAt::Between { from, to } => {
+                        start("at", from)?;
+                        start("at", to)?;
+                        if from > to {
+                            return Err(ScenarioError::invalid(
+                                field("at"),
+                                format!("between = [{from}, {to}]: the first time is after the second"),
+                            ));
+                        }
+                    }
                 }
             }
             FaultSpec::TrackingDropout {
@@ -624,7 +713,7 @@ mod tests {
                 duration: 1.0,
                 loss: 0.25,
             },
-        ])
+        ], 1)
         .unwrap();
         let ids = |i: usize| vec![10 + i as u32, 20 + i as u32];
         let s = plan.network_schedule(ids);

@@ -29,7 +29,7 @@ pub mod sweep;
 mod validate;
 
 pub use error::ScenarioError;
-pub use faults::{FaultPlan, FaultSpec, LossTime, RobotLoss};
+pub use faults::{FaultPlan, FaultSpec, LossAt, LossTime, RobotLoss};
 pub use floor::{FloorSpec, ZoneSpec};
 pub use object::{ObjectSpec, PriorSpec, ShapeSpec};
 pub use path::PathSpec;

@@ -366,7 +366,7 @@ impl Scenario {
     /// [`comms::InProcessNetwork::set_schedule`], `robot_losses` for the runner's nodes.
     pub fn fault_plan(&self) -> Result<FaultPlan, ScenarioError> {
         crate::faults::validate(&self.faults, self.robots.count, self.time_limit)?;
-        FaultPlan::from_specs(&self.faults)
+        FaultPlan::from_specs(&self.faults, self.seed)
     }
 
     /// The scenario's `[[faults]]` and `extra` robot losses (a command line's `--kill-robot`,
@@ -385,7 +385,7 @@ impl Scenario {
             .cloned()
             .chain(extra.iter().map(|l| FaultSpec::RobotLoss {
                 robot: l.robot,
-                at: l.at,
+                at: l.at.into(),
             }))
             .collect();
         crate::faults::validate_named(&specs, self.robots.count, limit, &|i, name| {

@@ -191,3 +191,67 @@ fn a_lost_robot_in_the_objects_way_stops_the_team_with_that_reason() {
         log.outcome.end_time - lost
     );
 }
+
+/// Robot 0 dies on the left edge, the only edge whose pushes point along the first leg (+x):
+/// its body keeps every place on that edge within `d_min` of it, so no formation of the three
+/// left can exert any of the leg's wrench (checked below on the feasible set, independently of
+/// the search). Their searches find nothing along the back-off's whole ramp, and the team stops
+/// with `CannotPush`, naming robot 0 — well within a minute of the loss, never at the time limit.
+#[test]
+fn three_robots_that_cannot_push_the_leg_stop_named_within_a_minute() {
+    let s = rect_square_losing(0);
+    let log = simulate_run(&s, 1, organizer("force")).unwrap();
+    let reason = &log.outcome.reason;
+    let lost = log
+        .events
+        .iter()
+        .find(|e| e.kind == "fault" && e.text.contains("robot 0 lost"))
+        .map(|e| e.t)
+        .expect("robot 0 was lost");
+    eprintln!(
+        "rect-square, robot 0 lost at {lost:.1} s: {reason} at {:.1} s",
+        log.outcome.end_time
+    );
+    assert!(!log.outcome.success);
+    assert!(
+        reason.contains("robot") && reason.contains("standstill: safety: cannot push: no formation of the 3 robots"),
+        "{reason}"
+    );
+    assert!(
+        reason.contains("lost robot 0 stands where the robots would have to push from"),
+        "{reason}"
+    );
+    let (searches, window) = runtime::search_backoff::whole_ramp();
+    assert!(searches >= 2);
+    let after = log.outcome.end_time - lost;
+    assert!(
+        after >= window && after <= 60.0,
+        "stopped {after:.1} s after the loss"
+    );
+    // Independent truth: where robot 0 stopped, in the object's frame, every place on the
+    // feasible set that pushes along +x is within d_min of it.
+    let at = log
+        .samples
+        .iter()
+        .find(|x| x.t > lost + 1.0)
+        .expect("samples after the loss");
+    let object = geometry::Pose2::new(at.object[0], at.object[1], at.object[2]);
+    let r0 = at.robots[0].pose;
+    let c0 = object.inverse_transform_point(geometry::Vec2::new(r0[0], r0[1]));
+    let set = s.feasible_set().unwrap();
+    let steps = 20_000;
+    let mut pushing_x = 0;
+    for k in 0..steps {
+        let w = set.total_length() * k as f64 / steps as f64;
+        let p = set.point(w);
+        if set.generator(w).x > 1e-6 {
+            pushing_x += 1;
+            let d = (p.robot_center - c0).norm();
+            assert!(
+                d < s.robots.min_distance,
+                "a place at w = {w:.3} pushes +x {d:.3} m from robot 0"
+            );
+        }
+    }
+    assert!(pushing_x > 0, "the left edge has places");
+}

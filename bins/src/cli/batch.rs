@@ -190,6 +190,9 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
         .with_context(|| format!("writing the batch summary into {}", opts.out.display()))?;
     if !opts.quiet {
         print!("{}", summary_table(&summary));
+        if let Some(t) = crate::loss_table::loss_table(&summary.runs) {
+            print!("{t}");
+        }
         println!(
             "wrote {}/{{summary.json, summary.html}} and {} run folders",
             opts.out.display(),
@@ -308,6 +311,9 @@ fn run_one(s: &Scenario, job: &Job) -> Result<(BatchRun, String)> {
             .map(|x| [x.object[0], x.object[1]])
             .collect(),
         desired_path: log.header.path.iter().map(|p| [p[0], p[1]]).collect(),
+        reason: log.outcome.reason.clone(),
+        loses_robot: !s.fault_plan()?.robot_losses.is_empty(),
+        robot_lost_at_s: crate::loss_table::first_loss(&log.events),
     };
     Ok((run, log.outcome.reason))
 }

@@ -148,7 +148,10 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
         silent_peer_timeout: Some(runtime::team::MIN_PEER_TIMEOUT_S),
     });
     node.set_team_size_check(crate::team_size::team_size_check(&s)?);
-    node.set_obstruction_path(s.logic_path()?);
+    node.set_obstruction_path(
+        s.logic_path()?,
+        s.logic.lookahead_count as f64 * s.logic.lookahead_spacing,
+    );
     let node = std::cell::RefCell::new(node);
     let resend = bus.clone();
     // This process's slice of the team's plan: the negotiation and the planning of organizer i,

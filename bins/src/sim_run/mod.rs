@@ -207,7 +207,10 @@ pub fn simulate_watched(
             silent_peer_timeout: peer_timeout,
         });
         node.set_team_size_check(crate::team_size::team_size_check(s)?);
-        node.set_obstruction_path(s.logic_path()?);
+        node.set_obstruction_path(
+            s.logic_path()?,
+            s.logic.lookahead_count as f64 * s.logic.lookahead_spacing,
+        );
         node.share_team_plans(team_plans.clone());
         organizers.push(Rc::new(RefCell::new(node)));
     }
@@ -255,7 +258,10 @@ pub fn simulate_watched(
             wall_time: 0.0,
         },
     }));
-    let stop: Rc<RefCell<Option<String>>> = Rc::new(RefCell::new(None));
+    // Why the first robot stood still, and whether it only followed a teammate's announcement:
+    // the run ends for the reason of the robot that stopped the team, which may latch its own
+    // a few node ticks after a teammate has heard of it.
+    let stop: Rc<RefCell<Option<(String, bool)>>> = Rc::new(RefCell::new(None));
 
     let mut exec = Executor::new(Time::ZERO);
     {
@@ -316,9 +322,23 @@ pub fn simulate_watched(
                                 kind: "mode".into(),
                                 text: format!("{} → {}: {}", tr.from, tr.to, tr.reason),
                             });
-                            if tr.to == Mode::Standstill && stop.borrow().is_none() {
-                                *stop.borrow_mut() =
-                                    Some(format!("robot {id} standstill: {}", tr.reason));
+                            let from_peer = matches!(
+                                tr.reason,
+                                control::robot::TransitionReason::Safety(
+                                    safety::StandstillReason::External(
+                                        safety::ExternalSource::Peer { .. }
+                                    )
+                                )
+                            );
+                            let replaces = match &*stop.borrow() {
+                                None => true,
+                                Some((_, first_from_peer)) => *first_from_peer && !from_peer,
+                            };
+                            if tr.to == Mode::Standstill && replaces {
+                                *stop.borrow_mut() = Some((
+                                    format!("robot {id} standstill: {}", tr.reason),
+                                    from_peer,
+                                ));
                             }
                         }
                         if let Some(ev) = rep.standstill {
@@ -615,6 +635,7 @@ pub fn simulate_watched(
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut t = Time::ZERO;
     let mut completion = None;
+    let mut peer_stop_seen = false;
     let mut step = 0u64;
     // The loop looks at the outcome once per control-logic period, so a completion time is
     // exact to that period (100 ms), not rounded up to the next second.
@@ -645,8 +666,12 @@ pub fn simulate_watched(
             completion = Some(t.as_secs_f64());
             break "path completed".to_string();
         }
-        if let Some(r) = stop.borrow().clone() {
-            break r;
+        // A stop heard from a teammate waits one period for the teammate's own reason.
+        if let Some((r, from_peer)) = stop.borrow().clone() {
+            if !from_peer || peer_stop_seen {
+                break r;
+            }
+            peer_stop_seen = true;
         }
         let team_pushing = robots
             .iter()

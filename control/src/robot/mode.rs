@@ -120,7 +120,8 @@ impl fmt::Display for TransitionReason {
             // The team's verdict reads as a sentence; the robot's own checks keep their data.
             TransitionReason::Safety(
                 r @ (StandstillReason::TooFewRobots { .. }
-                | StandstillReason::PathObstructed { .. }),
+                | StandstillReason::PathObstructed { .. }
+                | StandstillReason::CannotPush { .. }),
             ) => {
                 write!(f, "safety: {r}")
             }

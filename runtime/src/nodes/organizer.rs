@@ -156,6 +156,9 @@ pub struct OrganizerNode {
     /// The object's path, to judge whether a robot that left stands in its way; `None`: never
     /// judged.
     obstruction_path: Option<estimation::Path>,
+    /// How far along the path (arc length, m) the places of robots that left are kept free of
+    /// the formation ([`Self::occupied_ahead`]).
+    lost_sweep_ahead: f64,
     /// A robot that left stands in the object's way: the verdict, and since when (s). The node
     /// does not organize meanwhile, and latches the verdict after [`REJOIN_WINDOW_S`].
     obstructed: Option<(safety::StandstillReason, f64)>,
@@ -175,6 +178,9 @@ pub struct OrganizerNode {
     team_plan_memo: Option<std::sync::Arc<organization::TeamPlanMemo>>,
     /// When to search again after a search found no formation ([`crate::search_backoff`]).
     search_backoff: SearchBackoff,
+    /// The searches that found nothing within reach, to conclude the team cannot push
+    /// ([`crate::unpushable`]).
+    fruitless: crate::unpushable::FruitlessSearches,
     /// Where this robot was last seen in any tracking frame (the fast tick's or the plan tick's).
     own_position: Option<Vec2>,
     /// Why the plug-in's last proposal cannot be set up, once said (said again only when it
@@ -300,6 +306,7 @@ impl OrganizerNode {
             progress: 0.0,
             team_size_check: None,
             obstruction_path: None,
+            lost_sweep_ahead: 0.0,
             obstructed: None,
             too_few: false,
             places: vec![None; n],
@@ -308,6 +315,7 @@ impl OrganizerNode {
             team_setup: None,
             team_plan_memo: None,
             search_backoff: SearchBackoff::default(),
+            fruitless: Default::default(),
             unusable: None,
             own_position: None,
             notes: Vec::new(),
@@ -332,9 +340,42 @@ impl OrganizerNode {
     }
 
     /// Sets the object's path, so that when robots leave the node judges whether one of them
-    /// stands where the object must pass ([`crate::obstruction`]).
-    pub fn set_obstruction_path(&mut self, path: estimation::Path) {
+    /// stands where the object must pass ([`crate::obstruction`]), and where a robot that left
+    /// will be next to the object while it moves on by `ahead` (arc length, m: the control
+    /// logic's look-ahead, `lookahead_count × lookahead_spacing`).
+    pub fn set_obstruction_path(&mut self, path: estimation::Path, ahead: f64) {
         self.obstruction_path = Some(path);
+        self.lost_sweep_ahead = if ahead.is_finite() { ahead.max(0.0) } else { 0.0 };
+    }
+
+    /// The places robots that left (`lost`: index, centre in S at the object's pose `object`)
+    /// take next to the object, in S: where they stand now, and where they will stand relative
+    /// to it while it moves along the path's next `lost_sweep_ahead` — a teammate moves with
+    /// the object and keeps its place in S, a braked robot does not, and a pusher on the edge
+    /// it stands by would run into it (rect-square, robot 2 lost below the bottom edge: robot 1
+    /// pushed along that edge into it and the object stood for a minute). The formation must keep
+    /// (3c) from all of them over the stretch it must exert the look-ahead wrenches for.
+    fn occupied_ahead(&self, object: Pose2, lost: &[(usize, Vec2)]) -> Vec<Vec2> {
+        let mut occupied: Vec<Vec2> = lost.iter().map(|(_, c)| *c).collect();
+        let Some(path) = self.obstruction_path.as_ref().filter(|_| !lost.is_empty()) else {
+            return occupied;
+        };
+        let length = path.length();
+        let from = if self.progress.is_finite() {
+            self.progress.clamp(0.0, 1.0) * length
+        } else {
+            0.0
+        };
+        let until = (from + self.lost_sweep_ahead).min(length);
+        let steps = ((until - from) / crate::obstruction::SWEEP_STEP_M).ceil() as usize;
+        for k in 1..=steps {
+            let pose = path.pose_at((from + k as f64 * crate::obstruction::SWEEP_STEP_M).min(until));
+            for (_, c) in lost {
+                // Its place in W, from where it is seen now, then in S at the pose ahead.
+                occupied.push(pose.inverse_transform_point(object.transform_point(*c)));
+            }
+        }
+        occupied
     }
 
     /// A robot that left stands in the object's way and the node waits for it to rejoin (up to
@@ -565,6 +606,7 @@ impl OrganizerNode {
         self.infeasible_reports = 0;
         self.infeasible_since = None;
         self.adopted_at = f64::NEG_INFINITY;
+        self.fruitless.reset();
         let have = members.len();
         if let Some(need) = self
             .team_size_check
@@ -734,10 +776,20 @@ impl OrganizerNode {
         // Keep a formation that still produces the wrenches while the team is setting up, and
         // for a while after adopting it: a merely better formation is not worth a release and a
         // detour of every robot (the plug-in's hysteresis judges "better" only once pushing).
+        // A robot that left stays where it stopped, often on the object: its place is taken.
+        let lost: Vec<(usize, Vec2)> = self
+            .places
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !self.view.contains(*i))
+            .filter_map(|(i, p)| p.map(|p| (i, object.inverse_transform_point(p))))
+            .collect();
+        let occupied = self.occupied_ahead(object, &lost);
         // How much of the demand the formation in force can exert (1: all of it).
         let mut reach_in_force = 0.0;
         if let Some(cur) = &self.current {
-            let mut ev = FormationEvaluator::new(&self.set, self.params.clone())?;
+            let mut ev =
+                FormationEvaluator::new(&self.set, self.params.clone())?.with_occupied(&occupied);
             let e = ev.evaluate(cur, self.planning_wrench(), &self.lookahead);
             reach_in_force = if e.feasible {
                 1.0
@@ -788,14 +840,6 @@ impl OrganizerNode {
                 pose_w: p.unwrap_or_default(),
                 mode: self.modes[i],
             })
-            .collect();
-        // A robot that left stays where it stopped, often on the object: its place is taken.
-        let occupied: Vec<Vec2> = self
-            .places
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| !self.view.contains(*i))
-            .filter_map(|(_, p)| p.map(|p| object.inverse_transform_point(p)))
             .collect();
         let input = organization::OrganizerInput {
             set: &self.set,
@@ -882,6 +926,23 @@ impl OrganizerNode {
             Decision::Keep => reach_in_force >= 1.0,
         };
         self.search_backoff.searched(t, problem, found);
+        // Whether anything of the demand is within reach: the formation in force, or a proposal
+        // the softening let through whose robots' bodies do not overlap.
+        let reached = reach_in_force > 0.0
+            || matches!(&decision, Decision::Propose(p) if p.feasible
+                && overlapping_places(&self.set, &p.positions, self.nav.robot_radius).is_none());
+        self.fruitless.searched(t, reached);
+        if let Some(searched_s) = self.fruitless.verdict(t) {
+            let place_taken_by =
+                place_taken_by(self.organizer.as_mut(), &self.set, &self.params, &input, &lost)?;
+            let reason = safety::StandstillReason::CannotPush {
+                have: states.len() as u32,
+                place_taken_by: place_taken_by.map(|r| r as u32),
+                searched_s,
+            };
+            self.stop_team(reason, now);
+            return Ok(());
+        }
         if let Decision::Propose(p) = &decision {
             let why = (!p.feasible).then(|| {
                 unusable_cause(&self.set, &self.params, p, input.f_d, input.lookahead)
@@ -1036,6 +1097,7 @@ impl OrganizerNode {
         self.committed = Some(outcome.digest);
         self.current = Some(outcome.positions.clone());
         self.in_force = Some(outcome.positions.clone());
+        self.fruitless.reset();
         self.infeasible_since = None;
         self.slot = Some(slot);
         self.adopted_at = t;
@@ -1135,6 +1197,53 @@ impl OrganizerNode {
         self.in_force = None;
         Some("no team plan for this formation: looking for another".into())
     }
+}
+
+/// Which robot that left the team (`lost`: index, centre in S) takes the place a formation that
+/// could push needs: the plug-in searches `input`'s problem as if no robot had left (the whole
+/// demand, then the parts the organizer node searches), and of its first proposal that exerts a
+/// part of the demand, the lost robot closest to one of its robots, if closer than `d_min`.
+/// `None` when even then nothing is within reach (the robots are too few or too weak) or no
+/// robot left.
+fn place_taken_by(
+    organizer: &mut dyn Organizer,
+    set: &FeasibleSet,
+    params: &FormationParams,
+    input: &organization::OrganizerInput<'_>,
+    lost: &[(usize, Vec2)],
+) -> anyhow::Result<Option<usize>> {
+    if lost.is_empty() {
+        return Ok(None);
+    }
+    let mut ev = FormationEvaluator::new(set, params.clone())?;
+    let mut scaled = Vec::new();
+    for part in std::iter::once(1.0).chain(PARTS_SEARCHED) {
+        scaled.clear();
+        scaled.extend(input.lookahead.iter().map(|w| w * part));
+        let free = organization::OrganizerInput {
+            f_d: input.f_d * part,
+            lookahead: &scaled,
+            current: None,
+            occupied: &[],
+            ..*input
+        };
+        let Decision::Propose(p) = organizer.organize(&free)? else {
+            continue;
+        };
+        if ev.reach(&p.positions, input.f_d, input.lookahead) <= 0.0 {
+            continue;
+        }
+        let nearest = lost
+            .iter()
+            .flat_map(|&(i, c)| {
+                p.positions
+                    .iter()
+                    .map(move |&w| (i, (set.point(w).robot_center - c).norm()))
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        return Ok(nearest.and_then(|(i, d)| (d < params.d_min).then_some(i)));
+    }
+    Ok(None)
 }
 
 /// The first two slots of a formation (`positions` on `set`) whose robots would stand closer

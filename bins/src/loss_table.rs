@@ -1,0 +1,228 @@
+//! How the runs of scenarios that lose a robot ended: completed, stopped with a standstill that
+//! names why, or neither (a time limit, the runner's no-progress rule) — and how long after the
+//! loss a run that did not complete stopped. `batch` prints it after its summary table when a
+//! scenario loses a robot; the property it checks (docs/reliability.md) is that every run
+//! completes or stops, named, within [`NAMED_WITHIN_S`] of the loss.
+
+use crate::batch_summary::RunRow;
+use runlog::Event;
+use std::collections::BTreeMap;
+
+/// A run that loses a robot and does not complete must stop, named, within this long of the
+/// loss, s.
+pub const NAMED_WITHIN_S: f64 = 60.0;
+
+/// What the runner writes before a robot's standstill reason (`robot 2 standstill: …`).
+const STANDSTILL: &str = " standstill: ";
+
+/// How one run ended.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Ending {
+    /// The path was completed.
+    Completed,
+    /// A robot's standstill, by the kind of its reason ("path obstructed", "cannot push",
+    /// "too few robots", …).
+    Named(String),
+    /// Anything else: the time limit, the runner's no-progress rule (the words before the first
+    /// `:` or `(`).
+    Other(String),
+}
+
+impl Ending {
+    /// The ending of a run that stopped for `reason` (the log's outcome) and `success`.
+    pub fn of(success: bool, reason: &str) -> Ending {
+        if success {
+            return Ending::Completed;
+        }
+        let head = |text: &str| {
+            let end = text.find([':', '(', '{', ';']).unwrap_or(text.len());
+            text[..end].trim().to_string()
+        };
+        match reason.find(STANDSTILL) {
+            Some(at) => {
+                let why = &reason[at + STANDSTILL.len()..];
+                Ending::Named(head(why.strip_prefix("safety: ").unwrap_or(why)))
+            }
+            None => Ending::Other(head(reason)),
+        }
+    }
+}
+
+/// When the first robot was lost in a run's events (the runner's `fault` event
+/// "robot-loss: robot I lost"), s.
+pub fn first_loss(events: &[Event]) -> Option<f64> {
+    events
+        .iter()
+        .find(|e| e.kind == "fault" && e.text.starts_with("robot-loss:") && e.text.ends_with(" lost"))
+        .map(|e| e.t)
+}
+
+/// Whether a run holds the property: completed, or stopped named within [`NAMED_WITHIN_S`] of
+/// the loss (a named stop with no loss — the team never pushed, so a loss at push never came —
+/// holds it too: it was named).
+pub fn holds(row: &RunRow) -> bool {
+    match Ending::of(row.success, &row.reason) {
+        Ending::Completed => true,
+        Ending::Named(_) => row
+            .robot_lost_at_s
+            .is_none_or(|at| row.end_time_s - at <= NAMED_WITHIN_S),
+        Ending::Other(_) => false,
+    }
+}
+
+/// The table for the runs of scenarios that lose a robot, `None` when there are none: per
+/// scenario the runs, how many completed, the named standstills by kind, the longest time from
+/// the loss to the stop of a run that did not complete, the other endings — then whether every
+/// run held the property, and which did not.
+pub fn loss_table(rows: &[RunRow]) -> Option<String> {
+    let rows: Vec<&RunRow> = rows.iter().filter(|r| r.loses_robot).collect();
+    if rows.is_empty() {
+        return None;
+    }
+    let mut by_scenario: BTreeMap<(&str, &str), Vec<&RunRow>> = BTreeMap::new();
+    for r in &rows {
+        by_scenario
+            .entry((&r.scenario, &r.organizer))
+            .or_default()
+            .push(r);
+    }
+    let mut t = format!(
+        "\nrobot loss: how the runs ended (a run that does not complete must stop, named, within {NAMED_WITHIN_S:.0} s of the loss)\n{:<26} {:<10} {:>4} {:>9}  {:<34} {:>12}  {}\n",
+        "scenario", "organizer", "runs", "completed", "named standstill", "loss→stop s", "other"
+    );
+    for ((scenario, organizer), g) in &by_scenario {
+        let mut named: BTreeMap<String, usize> = BTreeMap::new();
+        let mut other: BTreeMap<String, usize> = BTreeMap::new();
+        let mut completed = 0;
+        let mut worst: Option<f64> = None;
+        for r in g {
+            let ending = Ending::of(r.success, &r.reason);
+            if ending != Ending::Completed
+                && let Some(at) = r.robot_lost_at_s
+            {
+                let d = r.end_time_s - at;
+                worst = Some(worst.map_or(d, |w| w.max(d)));
+            }
+            match ending {
+                Ending::Completed => completed += 1,
+                Ending::Named(k) => *named.entry(k).or_default() += 1,
+                Ending::Other(k) => *other.entry(k).or_default() += 1,
+            }
+        }
+        let list = |m: &BTreeMap<String, usize>| {
+            if m.is_empty() {
+                "-".to_string()
+            } else {
+                m.iter()
+                    .map(|(k, n)| format!("{k} {n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+        };
+        t.push_str(&format!(
+            "{:<26} {:<10} {:>4} {:>9}  {:<34} {:>12}  {}\n",
+            scenario,
+            organizer,
+            g.len(),
+            completed,
+            list(&named),
+            worst.map_or_else(|| "-".to_string(), |w| format!("{w:.1}")),
+            list(&other),
+        ));
+    }
+    let failing: Vec<String> = rows
+        .iter()
+        .filter(|r| !holds(r))
+        .map(|r| format!("{} seed {} ({})", r.scenario, r.seed, r.reason))
+        .collect();
+    t.push_str(&format!(
+        "property: {} of {} runs completed or stopped named within {NAMED_WITHIN_S:.0} s of the loss\n",
+        rows.len() - failing.len(),
+        rows.len()
+    ));
+    for f in failing {
+        t.push_str(&format!("  not: {f}\n"));
+    }
+    Some(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(scenario: &str, seed: u64, success: bool, reason: &str, lost: Option<f64>, end: f64) -> RunRow {
+        RunRow {
+            scenario: scenario.into(),
+            seed,
+            organizer: "force".into(),
+            success,
+            reason: reason.into(),
+            end_time_s: end,
+            loses_robot: true,
+            robot_lost_at_s: lost,
+            path_error_max_m: 0.01,
+            path_error_median_m: 0.001,
+            completion_time_s: success.then_some(end),
+            reorganizations: 1,
+            formation_changes: 1,
+            contact_losses: 0,
+            all_push_start_s: Some(12.0),
+            outside_push_share: Some(0.2),
+            safety_events: 0,
+            max_desired_force_n: 1.0,
+            orientation_error_p95_deg: 0.5,
+        }
+    }
+
+    #[test]
+    fn endings_are_read_from_the_runners_words() {
+        assert_eq!(Ending::of(true, "path completed"), Ending::Completed);
+        assert_eq!(
+            Ending::of(false, "robot 0 standstill: safety: path obstructed: lost robot 3 stands where the object must pass (28 % along the path)"),
+            Ending::Named("path obstructed".into())
+        );
+        assert_eq!(
+            Ending::of(false, "robot 1 standstill: safety: too few robots: need 3, have 2"),
+            Ending::Named("too few robots".into())
+        );
+        assert_eq!(
+            Ending::of(false, "robot 2 standstill: safety: PathError { error_m: 0.2, limit_m: 0.1 }"),
+            Ending::Named("PathError".into())
+        );
+        assert_eq!(
+            Ending::of(false, "time limit of 500 s reached; set-up: no formation that can be set up: …"),
+            Ending::Other("time limit of 500 s reached".into())
+        );
+        assert_eq!(
+            Ending::of(false, "no progress: the whole team pushed for 60.1 s and the object advanced 0.007 m"),
+            Ending::Other("no progress".into())
+        );
+    }
+
+    #[test]
+    fn the_property_holds_for_completions_and_prompt_named_stops_only() {
+        let named = "robot 0 standstill: safety: cannot push: no formation …";
+        let rows = vec![
+            row("a", 1, true, "path completed", Some(12.0), 150.0),
+            row("a", 2, false, named, Some(12.0), 30.0),
+            // Named, but 70 s after the loss.
+            row("a", 3, false, named, Some(12.0), 82.0),
+            row("b", 1, false, "time limit of 500 s reached", Some(12.0), 500.0),
+            // Named with no loss (the team stopped before it ever pushed).
+            row("b", 2, false, named, None, 40.0),
+        ];
+        let held: Vec<bool> = rows.iter().map(holds).collect();
+        assert_eq!(held, [true, true, false, false, true]);
+        let t = loss_table(&rows).unwrap();
+        assert!(t.contains("property: 3 of 5 runs"), "{t}");
+        assert!(t.contains("not: a seed 3") && t.contains("not: b seed 1"), "{t}");
+        let a = t.lines().find(|l| l.starts_with("a ")).unwrap();
+        assert!(a.contains("cannot push 2") && a.contains("70.0"), "{a}");
+        let b = t.lines().find(|l| l.starts_with("b ")).unwrap();
+        assert!(b.contains("time limit of 500 s reached 1"), "{b}");
+        // No scenario loses a robot: no table.
+        let mut plain = rows[0].clone();
+        plain.loses_robot = false;
+        assert_eq!(loss_table(&[plain]), None);
+    }
+}

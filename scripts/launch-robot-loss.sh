@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# The robot-loss property over LCM: 20 launches of rect-square — 5 plain, 15 with
+# `--kill-robot N@push` spread over N = 0..3 (4, 4, 4, 3) — each printed as a table row: how it
+# ended (completed; a standstill naming why; or neither: a time limit, a process exit) and, for
+# a launch that lost a robot and did not complete, how long after the kill it stopped (the
+# property: at most 60 s). docs/reliability.md keeps the table. Slow (a launch runs in real
+# time, up to the 500 s limit) and load-sensitive: run it on an otherwise idle machine.
+#
+#   cargo build --release -p robot --features lcm -p cotransport --features lcm
+#   scripts/launch-robot-loss.sh [--bin-dir DIR] [--out DIR] [--seed S]
+#
+# Default BIN-DIR: target/release; OUT: a temporary folder, removed at the end (each launch's
+# folder holds its whole log); seed: the scenario's.
+set -euo pipefail
+bin_dir=target/release
+out=
+seed=()
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --bin-dir) bin_dir=$2; shift 2 ;;
+    --out) out=$2; shift 2 ;;
+    --seed) seed=(--seed "$2"); shift 2 ;;
+    *) echo "usage: $0 [--bin-dir DIR] [--out DIR] [--seed S]" >&2; exit 2 ;;
+  esac
+done
+for b in cotransport cotransport-world cotransport-organizer cotransport-robot; do
+  [[ -x $bin_dir/$b ]] || {
+    echo "$bin_dir/$b missing: cargo build --release -p robot --features lcm -p cotransport --features lcm" >&2
+    exit 1
+  }
+done
+command -v python3 > /dev/null || { echo "needs python3 (to read the launches' logs)" >&2; exit 1; }
+if [[ -z $out ]]; then
+  out=$(mktemp -d)
+  trap 'rm -rf "$out"' EXIT
+fi
+mkdir -p "$out"
+kills=(none none none none none 0 0 0 0 1 1 1 1 2 2 2 2 3 3 3)
+echo "| launch | robot lost | outcome | why | end s | kill → stop s |"
+echo "|---:|---|---|---|---:|---:|"
+for i in "${!kills[@]}"; do
+  k=${kills[$i]}
+  dir=$out/launch-$i
+  args=(launch rect-square "${seed[@]}" --bin-dir "$bin_dir" --out "$dir")
+  [[ $k == none ]] || args+=(--kill-robot "$k@push")
+  RUST_LOG=warn "$bin_dir/cotransport" "${args[@]}" > "$out/launch-$i.stdout" 2> "$out/launch-$i.stderr" || true
+  # The launcher says when it killed the robot (world time, s).
+  killed=$(grep -a "killing its robot" "$out/launch-$i.stderr" | grep -o 't=[0-9.]*' | head -1 | cut -d= -f2 || true)
+  python3 - "$dir/log.json" "$i" "$k" "${killed:-}" <<'PY'
+import json, sys
+path, i, k, killed = sys.argv[1:5]
+try:
+    o = json.load(open(path))["outcome"]
+except (OSError, ValueError, KeyError) as e:
+    print(f"| {i} | {k} | error | no log ({e}) | - | - |")
+    sys.exit(0)
+reason = o["reason"]
+if o["success"]:
+    outcome = "completed"
+elif " standstill: " in reason:
+    outcome = "named"
+else:
+    outcome = "not named"
+end = o["end_time"]
+after = "-"
+if killed and not o["success"]:
+    after = f"{end - float(killed):.1f}"
+print(f"| {i} | {k} | {outcome} | {reason[:140]} | {end:.1f} | {after} |")
+PY
+done
