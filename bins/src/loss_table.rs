@@ -53,7 +53,9 @@ impl Ending {
 pub fn first_loss(events: &[Event]) -> Option<f64> {
     events
         .iter()
-        .find(|e| e.kind == "fault" && e.text.starts_with("robot-loss:") && e.text.ends_with(" lost"))
+        .find(|e| {
+            e.kind == "fault" && e.text.starts_with("robot-loss:") && e.text.ends_with(" lost")
+        })
         .map(|e| e.t)
 }
 
@@ -150,7 +152,14 @@ pub fn loss_table(rows: &[RunRow]) -> Option<String> {
 mod tests {
     use super::*;
 
-    fn row(scenario: &str, seed: u64, success: bool, reason: &str, lost: Option<f64>, end: f64) -> RunRow {
+    fn row(
+        scenario: &str,
+        seed: u64,
+        success: bool,
+        reason: &str,
+        lost: Option<f64>,
+        end: f64,
+    ) -> RunRow {
         RunRow {
             scenario: scenario.into(),
             seed,
@@ -178,23 +187,38 @@ mod tests {
     fn endings_are_read_from_the_runners_words() {
         assert_eq!(Ending::of(true, "path completed"), Ending::Completed);
         assert_eq!(
-            Ending::of(false, "robot 0 standstill: safety: path obstructed: lost robot 3 stands where the object must pass (28 % along the path)"),
+            Ending::of(
+                false,
+                "robot 0 standstill: safety: path obstructed: lost robot 3 stands where the object must pass (28 % along the path)"
+            ),
             Ending::Named("path obstructed".into())
         );
         assert_eq!(
-            Ending::of(false, "robot 1 standstill: safety: too few robots: need 3, have 2"),
+            Ending::of(
+                false,
+                "robot 1 standstill: safety: too few robots: need 3, have 2"
+            ),
             Ending::Named("too few robots".into())
         );
         assert_eq!(
-            Ending::of(false, "robot 2 standstill: safety: PathError { error_m: 0.2, limit_m: 0.1 }"),
+            Ending::of(
+                false,
+                "robot 2 standstill: safety: PathError { error_m: 0.2, limit_m: 0.1 }"
+            ),
             Ending::Named("PathError".into())
         );
         assert_eq!(
-            Ending::of(false, "time limit of 500 s reached; set-up: no formation that can be set up: …"),
+            Ending::of(
+                false,
+                "time limit of 500 s reached; set-up: no formation that can be set up: …"
+            ),
             Ending::Other("time limit of 500 s reached".into())
         );
         assert_eq!(
-            Ending::of(false, "no progress: the whole team pushed for 60.1 s and the object advanced 0.007 m"),
+            Ending::of(
+                false,
+                "no progress: the whole team pushed for 60.1 s and the object advanced 0.007 m"
+            ),
             Ending::Other("no progress".into())
         );
     }
@@ -207,7 +231,14 @@ mod tests {
             row("a", 2, false, named, Some(12.0), 30.0),
             // Named, but 70 s after the loss.
             row("a", 3, false, named, Some(12.0), 82.0),
-            row("b", 1, false, "time limit of 500 s reached", Some(12.0), 500.0),
+            row(
+                "b",
+                1,
+                false,
+                "time limit of 500 s reached",
+                Some(12.0),
+                500.0,
+            ),
             // Named with no loss (the team stopped before it ever pushed).
             row("b", 2, false, named, None, 40.0),
         ];
@@ -215,7 +246,10 @@ mod tests {
         assert_eq!(held, [true, true, false, false, true]);
         let t = loss_table(&rows).unwrap();
         assert!(t.contains("property: 3 of 5 runs"), "{t}");
-        assert!(t.contains("not: a seed 3") && t.contains("not: b seed 1"), "{t}");
+        assert!(
+            t.contains("not: a seed 3") && t.contains("not: b seed 1"),
+            "{t}"
+        );
         let a = t.lines().find(|l| l.starts_with("a ")).unwrap();
         assert!(a.contains("cannot push 2") && a.contains("70.0"), "{a}");
         let b = t.lines().find(|l| l.starts_with("b ")).unwrap();

@@ -28,7 +28,12 @@ fn run(scenario: &str, seed: u64, organizer: &str, max: f64, median: f64, ok: bo
             .map(|s| [s.object[0], s.object[1]])
             .collect(),
         desired_path: log.header.path.iter().map(|p| [p[0], p[1]]).collect(),
-        reason: if ok { "path completed" } else { "time limit of 500 s reached" }.into(),
+        reason: if ok {
+            "path completed"
+        } else {
+            "time limit of 500 s reached"
+        }
+        .into(),
         loses_robot: false,
         robot_lost_at_s: None,
     }

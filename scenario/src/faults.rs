@@ -609,7 +609,9 @@ pub fn validate_named(
                         if from > to {
                             return Err(ScenarioError::invalid(
                                 field("at"),
-                                format!("between = [{from}, {to}]: the first time is after the second"),
+                                format!(
+                                    "between = [{from}, {to}]: the first time is after the second"
+                                ),
                             ));
                         }
                     }
@@ -702,18 +704,21 @@ mod tests {
 
     #[test]
     fn partitions_map_robots_to_all_their_participants() {
-        let plan = FaultPlan::from_specs(&[
-            FaultSpec::NetworkPartition {
-                robots: vec![0, 2],
-                from: 1.0,
-                duration: 2.0,
-            },
-            FaultSpec::LossBurst {
-                from: 4.0,
-                duration: 1.0,
-                loss: 0.25,
-            },
-        ], 1)
+        let plan = FaultPlan::from_specs(
+            &[
+                FaultSpec::NetworkPartition {
+                    robots: vec![0, 2],
+                    from: 1.0,
+                    duration: 2.0,
+                },
+                FaultSpec::LossBurst {
+                    from: 4.0,
+                    duration: 1.0,
+                    loss: 0.25,
+                },
+            ],
+            1,
+        )
         .unwrap();
         let ids = |i: usize| vec![10 + i as u32, 20 + i as u32];
         let s = plan.network_schedule(ids);

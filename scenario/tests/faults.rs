@@ -75,7 +75,9 @@ at = "push"           # 0.2 s after every robot is in Push, or a number of secon
 
 #[test]
 fn a_loss_between_two_times_is_drawn_by_the_seed_within_them() {
-    let text = with_faults("[[faults]]\nkind = \"robot-loss\"\nrobot = 2\nat = { between = [5.0, 100.0] }\n");
+    let text = with_faults(
+        "[[faults]]\nkind = \"robot-loss\"\nrobot = 2\nat = { between = [5.0, 100.0] }\n",
+    );
     let mut s = load(&text).unwrap();
     assert_eq!(
         s.faults[0].to_string(),
@@ -90,30 +92,51 @@ fn a_loss_between_two_times_is_drawn_by_the_seed_within_them() {
         };
         assert!((5.0..=100.0).contains(&t), "seed {seed}: {t}");
         // The same seed draws the same time.
-        assert_eq!(s.fault_plan().unwrap().robot_losses[0].at, LossTime::Seconds(t));
+        assert_eq!(
+            s.fault_plan().unwrap().robot_losses[0].at,
+            LossTime::Seconds(t)
+        );
         drawn.push(t);
     }
     // Forty seeds spread over the window: some in each quarter.
     for q in 0..4 {
         let (lo, hi) = (5.0 + 23.75 * q as f64, 5.0 + 23.75 * (q + 1) as f64);
-        assert!(drawn.iter().any(|t| (lo..hi).contains(t)), "none in [{lo}, {hi}): {drawn:?}");
+        assert!(
+            drawn.iter().any(|t| (lo..hi).contains(t)),
+            "none in [{lo}, {hi}): {drawn:?}"
+        );
     }
     // Written back, it reads the same.
     let back = load(&toml::to_string(&s).unwrap()).unwrap();
     assert_eq!(back.faults, s.faults);
     // A window of one instant is that instant.
-    let one = load(&with_faults("[[faults]]\nkind = \"robot-loss\"\nrobot = 0\nat = { between = [7, 7] }\n")).unwrap();
-    assert_eq!(one.fault_plan().unwrap().robot_losses[0].at, LossTime::Seconds(7.0));
+    let one = load(&with_faults(
+        "[[faults]]\nkind = \"robot-loss\"\nrobot = 0\nat = { between = [7, 7] }\n",
+    ))
+    .unwrap();
+    assert_eq!(
+        one.fault_plan().unwrap().robot_losses[0].at,
+        LossTime::Seconds(7.0)
+    );
     for (at, words) in [
-        ("{ between = [50.0, 10.0] }", &["faults[0].at", "after the second"][..]),
-        ("{ between = [10.0, 500.0] }", &["faults[0].at", "never happen"][..]),
+        (
+            "{ between = [50.0, 10.0] }",
+            &["faults[0].at", "after the second"][..],
+        ),
+        (
+            "{ between = [10.0, 500.0] }",
+            &["faults[0].at", "never happen"][..],
+        ),
         ("{ between = [-1.0, 10.0] }", &["faults[0].at", "≥ 0"][..]),
         ("{ between = [1.0, nan] }", &["faults[0].at"][..]),
         ("{ between = [1.0] }", &["two times"][..]),
         ("{ within = [1.0, 2.0] }", &["within"][..]),
         ("{}", &["between"][..]),
     ] {
-        refused(&format!("[[faults]]\nkind = \"robot-loss\"\nrobot = 0\nat = {at}\n"), words);
+        refused(
+            &format!("[[faults]]\nkind = \"robot-loss\"\nrobot = 0\nat = {at}\n"),
+            words,
+        );
     }
 }
 

@@ -214,7 +214,8 @@ fn three_robots_that_cannot_push_the_leg_stop_named_within_a_minute() {
     );
     assert!(!log.outcome.success);
     assert!(
-        reason.contains("robot") && reason.contains("standstill: safety: cannot push: no formation of the 3 robots"),
+        reason.contains("robot")
+            && reason.contains("standstill: safety: cannot push: no formation of the 3 robots"),
         "{reason}"
     );
     assert!(

@@ -345,7 +345,11 @@ impl OrganizerNode {
     /// logic's look-ahead, `lookahead_count × lookahead_spacing`).
     pub fn set_obstruction_path(&mut self, path: estimation::Path, ahead: f64) {
         self.obstruction_path = Some(path);
-        self.lost_sweep_ahead = if ahead.is_finite() { ahead.max(0.0) } else { 0.0 };
+        self.lost_sweep_ahead = if ahead.is_finite() {
+            ahead.max(0.0)
+        } else {
+            0.0
+        };
     }
 
     /// The places robots that left (`lost`: index, centre in S at the object's pose `object`)
@@ -369,7 +373,8 @@ impl OrganizerNode {
         let until = (from + self.lost_sweep_ahead).min(length);
         let steps = ((until - from) / crate::obstruction::SWEEP_STEP_M).ceil() as usize;
         for k in 1..=steps {
-            let pose = path.pose_at((from + k as f64 * crate::obstruction::SWEEP_STEP_M).min(until));
+            let pose =
+                path.pose_at((from + k as f64 * crate::obstruction::SWEEP_STEP_M).min(until));
             for (_, c) in lost {
                 // Its place in W, from where it is seen now, then in S at the pose ahead.
                 occupied.push(pose.inverse_transform_point(object.transform_point(*c)));
@@ -933,8 +938,13 @@ impl OrganizerNode {
                 && overlapping_places(&self.set, &p.positions, self.nav.robot_radius).is_none());
         self.fruitless.searched(t, reached);
         if let Some(searched_s) = self.fruitless.verdict(t) {
-            let place_taken_by =
-                place_taken_by(self.organizer.as_mut(), &self.set, &self.params, &input, &lost)?;
+            let place_taken_by = place_taken_by(
+                self.organizer.as_mut(),
+                &self.set,
+                &self.params,
+                &input,
+                &lost,
+            )?;
             let reason = safety::StandstillReason::CannotPush {
                 have: states.len() as u32,
                 place_taken_by: place_taken_by.map(|r| r as u32),
