@@ -20,16 +20,16 @@
 mod rt_task;
 
 pub use rt_task::{
-    ExitCause, ExitRecord, FaultHook, LoopExit, NodeRtBody, RobotTaskIo, ThreadWatch,
+    ExitCause, ExitRecord, FaultHook, LoopExit, NodeRtBody, RobotTaskIo, RtHooks, ThreadWatch,
     add_robot_task,
 };
 
 use anyhow::{Context, Result};
 use comms::bridge::{BridgeConfig, BridgeCounts, Pump, RtBus};
 use comms::{AssignmentMsg, Bus, Message, Receiver};
-use control::approach::ApproachTask;
+use control::approach::ApproachTaskConfig;
 use control::logic::ControlLogic;
-use control::robot::{Assignment, RobotController};
+use control::robot::{Assignment, RobotController, TickReport};
 use crossbeam::queue::ArrayQueue;
 use estimation::PoseFilter;
 use geometry::FeasibleSet;
@@ -41,11 +41,14 @@ use runtime::lcm::{
     ClockOffset, LcmRobotHal, LcmRobotTracking, ProcessArgs, SharedBus, install_stop_handler,
     stop_requested,
 };
-use runtime::nodes::control_task::ControlTask;
 use runtime::nodes::io::assignment_from;
 use runtime::nodes::logic::LogicNode;
 use runtime::nodes::robot::{PeerOptions, RobotNode};
-use runtime::plan::{Process, Role, TeamPlan};
+use runtime::nodes::robot_task::{
+    LogicQueue, LogicReplica, RobotParts, TickHooks, always_live, bind_robot, register_background,
+    register_control,
+};
+use runtime::plan::TeamPlan;
 use std::cell::RefCell;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -386,6 +389,33 @@ pub fn run_robot(args: &ProcessArgs, index: usize, hw: &HwArgs) -> Result<()> {
     }
 }
 
+/// What the robot process adds around a simulated robot's tick: the tick's log, the
+/// authentication failures beside a standstill, and the organizer's assignments, taken after
+/// each tick for the next.
+struct LcmSimHooks {
+    index: usize,
+    endpoint: SharedBus,
+    inbox: AssignmentInbox,
+    rx_assign: Box<dyn Receiver>,
+    set: FeasibleSet,
+    clock: MonotonicClock,
+}
+
+impl TickHooks<LcmRobotHal> for LcmSimHooks {
+    fn after(&mut self, node: &mut RobotNode<LcmRobotHal>, rep: &TickReport, _now: hal::Time) {
+        log_report(self.index, rep);
+        if rep.standstill.is_some() {
+            // A key mismatch starves the robot of sensor data: say so beside the standstill.
+            runtime::lcm::warn_auth_failures("standstill", &self.endpoint.auth_failures());
+        }
+        // Taken now, used from the next tick on.
+        self.inbox
+            .drain(self.rx_assign.as_mut(), &self.set, self.clock.now(), |a| {
+                node.ctrl.assign(a)
+            });
+    }
+}
+
 /// `--hal lcm-sim`: the event-driven loop on a simulated robot over LCM.
 fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
     // The simulated load cell is a network hop away (world process → robot process); a busy
@@ -411,64 +441,30 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
         silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
     });
     let node = RefCell::new(node);
-    // This process's slice of the team's plan: robot i's control tick and its replica of the
-    // control logic, on the monotonic clock; every end of the plan stops the motors (safe state).
-    let approach_cfg = setup.cfg.approach.clone();
+    // This process's slice of the team's plan, bound as on every front end: robot i's control
+    // tick (its safe state stops the motors on every end of the plan), its approach MPC and its
+    // replica of the control logic, on the monotonic clock.
     let mut exec = Executor::new(clock.now());
-    let mut control_io = Some((inbox, rx_assign, set, endpoint.clone()));
-    for spec in plan.slice(Process::Robot(index)) {
-        let id = match spec.role {
-            Role::Control(_) => {
-                let Some((mut inbox, mut rx_assign, set, endpoint)) = control_io.take() else {
-                    continue;
-                };
-                exec.add_with_offset(
-                    spec.role.name(),
-                    spec.period,
-                    spec.offset,
-                    ControlTask::new(&node, move |node: &mut RobotNode<LcmRobotHal>, rep| {
-                        log_report(index, rep);
-                        if rep.standstill.is_some() {
-                            // A key mismatch starves the robot of sensor data: say so beside
-                            // the standstill.
-                            runtime::lcm::warn_auth_failures(
-                                "standstill",
-                                &endpoint.auth_failures(),
-                            );
-                        }
-                        // Taken now, used from the next tick on.
-                        inbox.drain(rx_assign.as_mut(), &set, clock.now(), |a| {
-                            node.ctrl.assign(a)
-                        });
-                    }),
-                )?
-            }
-            Role::Approach(_) => {
-                let link = node.borrow_mut().ctrl.approach_link();
-                let mut task = ApproachTask::new(&approach_cfg, link)?;
-                exec.add_with_offset(spec.role.name(), spec.period, spec.offset, move |now| {
-                    // An idle or skipped solve is no fault: the controller's own path follower
-                    // drives while the MPC has no fresh command.
-                    let _ = task.run(now);
-                })?
-            }
-            Role::Logic(_) => {
-                exec.add_with_offset(spec.role.name(), spec.period, spec.offset, |now| {
-                    let mut logic = logic_node.borrow_mut();
-                    logic.tick(now);
-                    // Straight to its own robot: no network between a robot and its logic.
-                    if let Some(w) = logic.wrench() {
-                        node.borrow_mut().ctrl.set_wrench(w, now);
-                    }
-                    if let Some(reason) = logic.verdict() {
-                        node.borrow_mut().stand_still(reason, now);
-                    }
-                })?
-            }
-            Role::Negotiation(_) | Role::Planning(_) => continue,
-        };
-        exec.set_overrun_policy(id, spec.policy);
-    }
+    bind_robot(
+        &plan,
+        RobotParts {
+            index,
+            node: &node,
+            hooks: LcmSimHooks {
+                index,
+                endpoint: endpoint.clone(),
+                inbox,
+                rx_assign,
+                set,
+                clock,
+            },
+            logic: &logic_node,
+            inbox: &node,
+            approach: &setup.cfg.approach,
+            live: always_live as fn() -> bool,
+        },
+    )?
+    .register_all(&mut exec)?;
     tracing::info!(robot = index, "robot running");
     let end = exec.run_realtime(&clock, &mut ThreadSleeper::default(), |_| stop_requested());
     drop(exec);
@@ -631,7 +627,7 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     } = ctx;
     let stamp = move || clock.now().as_secs_f64();
     let rx_assign = bus.subscribe(&assignment_channel(index))?;
-    let mut logic_node = setup.logic_node(args, index, stamp)?;
+    let logic_node = RefCell::new(setup.logic_node(args, index, stamp)?);
     let plan = setup.team_plan();
     let set = setup.set;
     let mut node = RobotNode::new(index, setup.n, setup.ctrl, hal, Box::new(rt_bus))?;
@@ -641,22 +637,15 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     });
     let ticks = hw.seconds.map(|t| (t * 100.0).round().max(1.0) as u64);
     tracing::info!(robot = index, hal = ?hw.hal, "robot running in the real-time loop");
-    // The logic replica's wrench reaches the loop over the bridge like any other message.
-    let mut slow = |now| logic_node.tick(now);
-    let approach = if setup.cfg.approach.enabled {
-        let link = node.ctrl.approach_link();
-        Some(ApproachTask::new(&setup.cfg.approach, link)?)
-    } else {
-        None
-    };
     let exit = ExitRecord::new();
     let result = run_node_rt(
         &mut node,
         NodeRtIo {
-            approach,
             pump,
             assignments: rx_assign,
             set: &set,
+            logic: &logic_node,
+            approach: &setup.cfg.approach,
         },
         hw.rt_config(),
         NodeRtOptions {
@@ -667,7 +656,6 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
             fault: None,
         },
         clock,
-        &mut slow,
     );
     runtime::lcm::warn_auth_failures("robot", &bus.auth_failures());
     let report = result?;
@@ -725,9 +713,13 @@ pub struct NodeRtIo<'a> {
     pub assignments: Box<dyn Receiver>,
     /// The feasible set the assignments refer to.
     pub set: &'a FeasibleSet,
-    /// The approach MPC on its link to the node's controller, run by the calling thread in the
-    /// plan's `Approach` slot (`None`: the controller's own path follower drives Navigate).
-    pub approach: Option<ApproachTask>,
+    /// This robot's replica of the control logic, run by the calling thread in the plan's
+    /// `Logic` slot (no hard deadline); its wrench and verdict reach the loop through a
+    /// lock-free queue.
+    pub logic: &'a RefCell<dyn LogicReplica + 'a>,
+    /// The approach MPC's configuration: enabled, the MPC runs on the calling thread in the
+    /// plan's `Approach` slot (disabled: the controller's own path follower drives Navigate).
+    pub approach: &'a ApproachTaskConfig,
 }
 
 /// What [`run_node_rt`] measured.
@@ -771,23 +763,23 @@ const SIDE_QUEUE: usize = 32;
 const SIDE_PERIOD: Duration = Duration::from_millis(5);
 
 /// The hard real-time loop of a robot node, allocation-free: robot `node.index`'s slice of
-/// `opts.plan`. Its `Control` task ([`add_robot_task`]) runs on the real-time driver with the
-/// plan's overrun policy: at each release the loop's timing goes to safety, queued assignments
-/// to the controller, and [`RobotNode::tick`] does the rest on the bridge's queues; mode
-/// changes and standstills are queued for logging. However the loop ends — `opts.stop`, the
-/// tick budget, SIGINT/SIGTERM, a task error, the overrun limit, a panic of the loop's thread
-/// or of the threads below — its safe state zeroes the wheels, sends the robot's standstill
-/// and records the exit in `opts.exit`. Meanwhile `io.pump` serves the bridge on a thread of
-/// its own, and the calling thread builds the assignments, logs the events and runs the
-/// plan's `Approach` (`io.approach`) and `Logic` (`slow`: this robot's control logic replica,
-/// so it needs neither `Send` nor a hard deadline) tasks.
+/// `opts.plan`, bound as on every front end ([`bind_robot`]). Its `Control` task runs on the
+/// real-time driver with the plan's overrun policy and the hardware loop's hooks
+/// ([`RtHooks`]): at each release the loop's timing goes to safety, queued assignments and the
+/// logic's wrench to the controller, and [`RobotNode::tick`] does the rest on the bridge's
+/// queues; mode changes and standstills are queued for logging. However the loop ends —
+/// `opts.stop`, the tick budget, SIGINT/SIGTERM, a task error, the overrun limit, a panic of
+/// the loop's thread or of the threads below — its safe state zeroes the wheels, sends the
+/// robot's standstill and records the exit in `opts.exit`. Meanwhile `io.pump` serves the
+/// bridge on a thread of its own, and the calling thread builds the assignments, logs the
+/// events and runs the plan's `Approach` and `Logic` tasks (so the logic replica needs neither
+/// `Send` nor a hard deadline).
 pub fn run_node_rt<H>(
     node: &mut RobotNode<H>,
     io: NodeRtIo<'_>,
     rt: runtime::rt::RtConfig,
     opts: NodeRtOptions<'_>,
     clock: MonotonicClock,
-    slow: &mut dyn FnMut(hal::Time),
 ) -> Result<NodeRtReport>
 where
     H: RobotHal + Send,
@@ -804,19 +796,55 @@ where
         pump,
         mut assignments,
         set,
+        logic,
         approach,
     } = io;
     let index = node.index;
-    let control = *plan
-        .spec(Role::Control(index))
-        .ok_or_else(|| anyhow::anyhow!("the team plan has no robot {index}"))?;
     let mut inbox = AssignmentInbox::new(index);
     let to_loop = ArrayQueue::<Assignment>::new(SIDE_QUEUE);
+    let from_logic = LogicQueue::new();
     let events = ArrayQueue::<control::robot::TickReport>::new(SIDE_QUEUE);
     let events_dropped = AtomicU64::new(0);
     let done = AtomicBool::new(false);
     let pump_stop = AtomicBool::new(false);
     let threads = ThreadWatch::default();
+    let exit_io = RobotTaskIo {
+        exit,
+        threads: &threads,
+        // Reborrowed for the plan's lifetime.
+        fault: match fault.as_mut() {
+            Some(f) => Some(&mut **f),
+            None => None,
+        },
+    };
+    let (node, hooks) = RtHooks::new(
+        NodeRtBody {
+            node,
+            assignments: &to_loop,
+            logic: Some(&from_logic),
+            events: &events,
+            events_dropped: &events_dropped,
+            clock: &clock,
+            ticks,
+            stop,
+        },
+        exit_io,
+    );
+    let bound = bind_robot(
+        plan,
+        RobotParts {
+            index,
+            node,
+            hooks,
+            logic,
+            inbox: &from_logic,
+            approach,
+            live: always_live as fn() -> bool,
+        },
+    )?;
+    let Some((control, control_task)) = bound.control else {
+        anyhow::bail!("the team plan has no control task for robot {index}");
+    };
     let log_events = || {
         while let Some(rep) = events.pop() {
             log_report(index, &rep);
@@ -834,38 +862,9 @@ where
         log_events();
     })
     .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut approach = approach;
-    let mut slow = Some(slow);
-    for spec in plan.slice(Process::Robot(index)) {
-        let id = match spec.role {
-            Role::Approach(_) => {
-                let Some(mut task) = approach.take() else {
-                    continue;
-                };
-                side.add_with_offset(
-                    spec.role.name(),
-                    spec.period,
-                    spec.offset,
-                    move |now: hal::Time| {
-                        // An idle or skipped solve is no fault (the fallback path follower
-                        // drives).
-                        let _ = task.run(now);
-                    },
-                )
-            }
-            Role::Logic(_) => {
-                let Some(slow) = slow.take() else { continue };
-                side.add_with_offset(spec.role.name(), spec.period, spec.offset, slow)
-            }
-            Role::Control(_) | Role::Negotiation(_) | Role::Planning(_) => continue,
-        }
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-        side.set_overrun_policy(id, spec.policy);
+    for (spec, task) in bound.background {
+        register_background(&mut side, &spec, task).map_err(|e| anyhow::anyhow!("{e}"))?;
     }
-    anyhow::ensure!(
-        approach.is_none(),
-        "an approach MPC was given but the team plan has no approach task for robot {index}"
-    );
     let (rt_result, bridge, side_result) = std::thread::scope(|s| {
         let pump_thread = s.spawn(|| {
             let _watch = FlagOnPanic(&threads.pump);
@@ -876,26 +875,8 @@ where
         let rt_thread = s.spawn(|| {
             // Set however the loop ends, a panic included, so the threads below stop.
             let _done = SetOnDrop(&done);
-            let body = NodeRtBody {
-                node: &mut *node,
-                assignments: &to_loop,
-                events: &events,
-                events_dropped: &events_dropped,
-                clock: &clock,
-                ticks,
-                stop,
-            };
-            let io = RobotTaskIo {
-                exit,
-                threads: &threads,
-                // Reborrowed for the plan's lifetime.
-                fault: match fault.as_mut() {
-                    Some(f) => Some(&mut **f),
-                    None => None,
-                },
-            };
             driver.run(
-                move |plan| add_robot_task(plan, &control, body, io),
+                move |plan| register_control(plan, &control, control_task),
                 // Every end is the task's own (it knows the cause) or the overrun limit's.
                 |_| false,
             )

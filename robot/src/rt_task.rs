@@ -9,13 +9,15 @@
 use control::robot::{Assignment, TickReport};
 use crossbeam::queue::ArrayQueue;
 use hal::{Clock, RobotHal};
-use runtime::executor::{Executor, ExecutorError, Task, TaskError, TaskId, TimingHandle};
+use runtime::executor::{Executor, ExecutorError, TaskError, TaskId};
 use runtime::lcm::stop_requested;
 use runtime::nodes::robot::RobotNode;
-use runtime::plan::{Role, TaskSpec};
+use runtime::nodes::robot_task::{
+    ControlTask, LogicQueue, PlanEndTiming, TickHooks, always_live, register_control,
+};
+use runtime::plan::TaskSpec;
 use runtime::rt::Tick;
 use safety::{ExternalSource, LoopFailure, StandstillReason};
-use std::ops::ControlFlow;
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
@@ -102,6 +104,9 @@ pub struct NodeRtBody<'a, H, C> {
     pub node: &'a mut RobotNode<H>,
     /// Assignments built by the side thread, taken every release.
     pub assignments: &'a ArrayQueue<Assignment>,
+    /// The control logic replica's wrench and verdict, queued by the side thread (`None`: the
+    /// wrench comes over the bus only).
+    pub logic: Option<&'a LogicQueue>,
     /// Tick reports with a mode change or a standstill, for the side thread to log.
     pub events: &'a ArrayQueue<TickReport>,
     /// Reports `events` had no room for.
@@ -112,31 +117,6 @@ pub struct NodeRtBody<'a, H, C> {
     pub ticks: Option<u64>,
     /// Stop when set.
     pub stop: &'a AtomicBool,
-}
-
-impl<H: RobotHal, C: Clock> NodeRtBody<'_, H, C> {
-    /// The loop's timing to safety, queued assignments to the controller, one node tick;
-    /// `Break` with the cause at SIGINT/SIGTERM, `stop` or the tick budget (then nothing is
-    /// ticked).
-    pub fn tick(&mut self, tick: &Tick) -> ControlFlow<ExitCause> {
-        if stop_requested() {
-            return ControlFlow::Break(ExitCause::Signal);
-        }
-        if self.stop.load(Ordering::Relaxed) || self.ticks.is_some_and(|t| tick.index >= t) {
-            return ControlFlow::Break(ExitCause::Requested);
-        }
-        self.node.ctrl.set_loop_timing(tick.loop_timing());
-        let now = self.clock.now();
-        while let Some(a) = self.assignments.pop() {
-            self.node.ctrl.assign(a);
-        }
-        let rep = self.node.tick(now);
-        if (rep.transition.is_some() || rep.standstill.is_some()) && self.events.push(rep).is_err()
-        {
-            self.events_dropped.fetch_add(1, Ordering::Relaxed);
-        }
-        ControlFlow::Continue(())
-    }
 }
 
 /// The robot's other threads, watched by the loop: set when one of them panicked.
@@ -160,58 +140,96 @@ impl ThreadWatch {
     }
 }
 
-/// The `Control(i)` task on hardware: [`NodeRtBody`] per release, the safe state however the
-/// plan ends.
-struct RobotRtTask<'a, H: RobotHal, C: Clock> {
-    body: NodeRtBody<'a, H, C>,
-    timing: TimingHandle,
-    index: u64,
+/// What the hardware loop adds around the `Control(i)` tick ([`TickHooks`] of the one robot
+/// task, [`runtime::nodes::robot_task`]): the loop's timing to safety, the side thread's
+/// assignments and the logic's commands in, the events out, and the exit paths with their
+/// causes.
+pub struct RtHooks<'a, C: Clock> {
+    assignments: &'a ArrayQueue<Assignment>,
+    logic: Option<&'a LogicQueue>,
+    events: &'a ArrayQueue<TickReport>,
+    events_dropped: &'a AtomicU64,
+    clock: &'a C,
+    ticks: Option<u64>,
+    stop: &'a AtomicBool,
     exit: &'a ExitRecord,
     threads: &'a ThreadWatch,
     fault: Option<FaultHook<'a>>,
-    /// The overrun limit of the task's policy.
-    limit: Option<u32>,
     /// The cause the task itself saw, and when.
     ended: Option<(ExitCause, StandstillReason, hal::Time)>,
     safe: bool,
 }
 
-impl<H: RobotHal, C: Clock> RobotRtTask<'_, H, C> {
+impl<'a, C: Clock> RtHooks<'a, C> {
+    /// The hooks of `body` (whose node goes to the task) with `io`.
+    pub fn new<H>(body: NodeRtBody<'a, H, C>, io: RobotTaskIo<'a>) -> (&'a mut RobotNode<H>, Self) {
+        let NodeRtBody {
+            node,
+            assignments,
+            logic,
+            events,
+            events_dropped,
+            clock,
+            ticks,
+            stop,
+        } = body;
+        (
+            node,
+            Self {
+                assignments,
+                logic,
+                events,
+                events_dropped,
+                clock,
+                ticks,
+                stop,
+                exit: io.exit,
+                threads: io.threads,
+                fault: io.fault,
+                ended: None,
+                safe: false,
+            },
+        )
+    }
+
     fn end(&mut self, cause: ExitCause, reason: StandstillReason) {
-        self.ended = Some((cause, reason, self.body.clock.now()));
+        self.ended = Some((cause, reason, self.clock.now()));
     }
 
     /// Zeroes the wheels first, then records and logs why (once). `fallback` is the cause
     /// when the task did not see one itself: a panic unwinding, or (`Driver`) an end the
     /// executor or its driver decided — the overrun limit, when the runs in a row say so.
-    fn enter_safe_state(&mut self, fallback: ExitCause) {
+    fn enter_safe_state<H: RobotHal>(
+        &mut self,
+        node: &mut RobotNode<H>,
+        end: &PlanEndTiming,
+        fallback: ExitCause,
+    ) {
         if self.safe {
             return;
         }
         self.safe = true;
-        let now = self.body.clock.now();
+        let now = self.clock.now();
         let (cause, reason, at) = self.ended.unwrap_or_else(|| {
-            let s = self.timing.snapshot();
-            let overrun = StandstillReason::Overrun {
-                consecutive: s.consecutive_overruns,
-                lateness_s: s.last_lateness.as_secs_f64(),
-            };
-            match self.limit {
-                Some(limit) if s.consecutive_overruns >= limit && fallback == ExitCause::Driver => {
-                    (
-                        ExitCause::OverrunLimit {
-                            consecutive: s.consecutive_overruns,
-                        },
-                        overrun,
-                        now,
-                    )
-                }
-                _ => (fallback, reason_of(fallback), now),
+            let s = end.stats;
+            if fallback == ExitCause::Driver && end.overrun_limit_reached() {
+                (
+                    ExitCause::OverrunLimit {
+                        consecutive: s.consecutive_overruns,
+                    },
+                    StandstillReason::Overrun {
+                        consecutive: s.consecutive_overruns,
+                        lateness_s: s.last_lateness.as_secs_f64(),
+                    },
+                    now,
+                )
+            } else {
+                (fallback, reason_of(fallback), now)
             }
         });
-        let stopped = self.body.node.enter_safe_state(reason, now);
-        let stopped_at = self.body.clock.now();
-        let robot = self.body.node.index;
+        let stopped = node.enter_safe_state(reason, now);
+        let stopped_at = self.clock.now();
+        let robot = node.index;
         match &stopped {
             Ok(()) => tracing::error!(
                 robot,
@@ -256,17 +274,16 @@ fn reason_of(cause: ExitCause) -> StandstillReason {
     }
 }
 
-impl<H: RobotHal, C: Clock> Task for RobotRtTask<'_, H, C> {
-    fn run(&mut self, now: hal::Time) -> Result<(), TaskError> {
-        let s = self.timing.snapshot();
-        let tick = Tick {
-            index: self.index,
-            deadline_ns: now.as_nanos(),
-            lateness_ns: u64::try_from(s.last_lateness.as_nanos()).unwrap_or(u64::MAX),
-            overruns: s.overruns,
-            consecutive_overruns: s.consecutive_overruns,
-        };
-        self.index += 1;
+impl<H: RobotHal, C: Clock> TickHooks<H> for RtHooks<'_, C> {
+    /// The exit checks (a dead thread, an injected fault, SIGINT/SIGTERM, the stop flag, the
+    /// tick budget), then the loop's timing to safety and the queued inputs; the node ticks on
+    /// the clock's time.
+    fn before(
+        &mut self,
+        node: &mut RobotNode<H>,
+        tick: &Tick,
+        _release: hal::Time,
+    ) -> Result<Option<hal::Time>, TaskError> {
         if let Some(thread) = self.threads.failed() {
             let cause = ExitCause::Panic { thread };
             self.end(cause, reason_of(cause));
@@ -282,30 +299,51 @@ impl<H: RobotHal, C: Clock> Task for RobotRtTask<'_, H, C> {
             self.end(ExitCause::TaskError, reason);
             return Err(e);
         }
-        match self.body.tick(&tick) {
-            ControlFlow::Continue(()) => Ok(()),
-            ControlFlow::Break(cause) => {
-                self.end(cause, reason_of(cause));
-                Err(TaskError::Finished("the robot's loop"))
-            }
-        }
-    }
-
-    fn safe_state(&mut self) {
-        // An end the task did not see itself is the executor's: the overrun limit.
-        self.enter_safe_state(ExitCause::Driver);
-    }
-}
-
-impl<H: RobotHal, C: Clock> Drop for RobotRtTask<'_, H, C> {
-    fn drop(&mut self) {
-        if std::thread::panicking() {
-            self.enter_safe_state(ExitCause::Panic {
-                thread: "the real-time loop",
-            });
+        let cause = if stop_requested() {
+            Some(ExitCause::Signal)
+        } else if self.stop.load(Ordering::Relaxed) || self.ticks.is_some_and(|t| tick.index >= t) {
+            Some(ExitCause::Requested)
         } else {
-            self.enter_safe_state(ExitCause::Driver);
+            None
+        };
+        if let Some(cause) = cause {
+            self.end(cause, reason_of(cause));
+            return Err(TaskError::Finished("the robot's loop"));
         }
+        node.ctrl.set_loop_timing(tick.loop_timing());
+        let now = self.clock.now();
+        while let Some(a) = self.assignments.pop() {
+            node.ctrl.assign(a);
+        }
+        if let Some(q) = self.logic {
+            q.apply(node);
+        }
+        Ok(Some(now))
+    }
+
+    fn after(&mut self, _node: &mut RobotNode<H>, rep: &TickReport, _now: hal::Time) {
+        if (rep.transition.is_some() || rep.standstill.is_some()) && self.events.push(*rep).is_err()
+        {
+            self.events_dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    fn safe_state(&mut self, node: &mut RobotNode<H>, end: &PlanEndTiming) {
+        // An end the task did not see itself is the executor's: the overrun limit.
+        self.enter_safe_state(node, end, ExitCause::Driver);
+    }
+
+    const GUARDS_DROP: bool = true;
+
+    fn dropped(&mut self, node: &mut RobotNode<H>, end: &PlanEndTiming, panicking: bool) {
+        let cause = if panicking {
+            ExitCause::Panic {
+                thread: "the real-time loop",
+            }
+        } else {
+            ExitCause::Driver
+        };
+        self.enter_safe_state(node, end, cause);
     }
 }
 
@@ -321,8 +359,10 @@ pub struct RobotTaskIo<'a> {
 
 /// Registers robot `body.node`'s 100 Hz task on `plan` as the team plan's `spec` (a
 /// `Control(i)` entry: its period, offset and overrun policy) with the robot's safe state on
-/// every end of the plan; returns its id (the hard-deadline task whose timing the real-time
-/// driver reports).
+/// every end of the plan — the one robot task ([`ControlTask`]) with the hardware loop's hooks
+/// ([`RtHooks`]); returns its id (the hard-deadline task whose timing the real-time driver
+/// reports). [`crate::run_node_rt`] binds the whole slice ([`runtime::nodes::robot_task::bind_robot`]);
+/// this registers the control task alone, for tests of its releases.
 pub fn add_robot_task<'a, H, C>(
     plan: &mut Executor<'a>,
     spec: &TaskSpec,
@@ -333,24 +373,10 @@ where
     H: RobotHal + 'a,
     C: Clock + 'a,
 {
-    debug_assert!(matches!(spec.role, Role::Control(_)));
-    let limit = match spec.policy {
-        runtime::executor::OverrunPolicy::Limit(n) => Some(n),
-        runtime::executor::OverrunPolicy::Tolerate => None,
-    };
-    let id = plan.add_with_timing(spec.role.name(), spec.period, spec.offset, |timing| {
-        RobotRtTask {
-            body,
-            timing,
-            index: 0,
-            exit: io.exit,
-            threads: io.threads,
-            fault: io.fault,
-            limit,
-            ended: None,
-            safe: false,
-        }
-    })?;
-    plan.set_overrun_policy(id, spec.policy);
-    Ok(id)
+    let (node, hooks) = RtHooks::new(body, io);
+    register_control(
+        plan,
+        spec,
+        ControlTask::new(node, hooks, always_live as fn() -> bool),
+    )
 }

@@ -7,6 +7,7 @@
 
 use comms::bridge::{BridgeConfig, bridge};
 use comms::{Bus, DesiredWrenchMsg, InProcessNetwork, Message};
+use control::approach::ApproachTaskConfig;
 use control::robot::{Assignment, Mode, RobotController};
 use geometry::{Pose2, Vec2};
 use hal::can::{CanNode, CanNodeConfig, InMemoryBus};
@@ -101,7 +102,7 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
     };
     let report = std::thread::scope(|sc| {
         let rig_thread = sc.spawn(|| run_wall_clock(&mut rig, rig_rt, Some(seconds), &stop));
-        let mut slow = |now: hal::Time| {
+        let slow = |now: hal::Time| {
             // The control logic's part: the desired wrench, 10 Hz.
             let _ = logic.publish(
                 channels::WRENCH,
@@ -128,10 +129,12 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
         let report = run_node_rt(
             &mut node,
             NodeRtIo {
-                approach: None,
                 pump,
                 assignments: rx_assign,
                 set: &set,
+                // The control logic's part, scripted: its wrench goes over the bus.
+                logic: &std::cell::RefCell::new(slow),
+                approach: &ApproachTaskConfig::default(),
             },
             robot_rt.clone(),
             NodeRtOptions {
@@ -142,7 +145,6 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
                 fault: None,
             },
             clock,
-            &mut slow,
         );
         stop.store(true, Ordering::Relaxed);
         rig_thread.join().unwrap().unwrap();

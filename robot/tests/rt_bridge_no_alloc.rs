@@ -92,6 +92,7 @@ fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
         let body = NodeRtBody {
             node: &mut node,
             assignments: &assignments,
+            logic: None,
             events: &events,
             events_dropped: &events_dropped,
             clock: &clock,

@@ -155,6 +155,7 @@ fn run_task_events<H: RobotHal, S: Sleeper<ManualClock>>(
         let body = NodeRtBody {
             node: &mut *node,
             assignments: &assignments,
+            logic: None,
             events: &events,
             events_dropped: &dropped,
             clock,
@@ -903,7 +904,7 @@ fn can_lost_tracking_zeroes_the_wheels_within_one_period_of_the_limit() {
 /// the result, the exit and the mock.
 fn wall_clock_run(
     fault: FaultHook<'_>,
-    slow: &mut dyn FnMut(Time),
+    slow: impl FnMut(Time),
 ) -> (
     anyhow::Result<robot::NodeRtReport>,
     Option<LoopExit>,
@@ -941,7 +942,8 @@ fn wall_clock_run(
             pump,
             assignments: net.endpoint(100).subscribe("ASSIGNMENT_0").unwrap(),
             set: &set,
-            approach: None,
+            logic: &std::cell::RefCell::new(slow),
+            approach: &Default::default(),
         },
         runtime::rt::RtConfig {
             rate_hz: 100.0,
@@ -958,7 +960,6 @@ fn wall_clock_run(
             fault: Some(fault),
         },
         hal::MonotonicClock::new(),
-        slow,
     );
     (result, exit.get().copied(), case.mock)
 }
@@ -971,7 +972,7 @@ fn a_panic_on_the_drivers_thread_zeroes_the_wheels_and_fails_the_run() {
         }
         Ok(())
     };
-    let (result, exit, mock) = wall_clock_run(&mut hook, &mut |_| {});
+    let (result, exit, mock) = wall_clock_run(&mut hook, |_| {});
     let err = result.expect_err("a panic fails the run");
     assert!(format!("{err:#}").contains("panicked"), "{err:#}");
     let exit = exit.expect("recorded while unwinding");
@@ -991,13 +992,13 @@ fn a_panic_on_the_drivers_thread_zeroes_the_wheels_and_fails_the_run() {
 fn a_panic_on_the_side_thread_ends_the_loop_in_its_safe_state() {
     let mut hook = |_k: u64| -> Result<(), TaskError> { Ok(()) };
     let mut calls = 0;
-    let mut slow = |_t: Time| {
+    let slow = |_t: Time| {
         calls += 1;
         if calls == 3 {
             panic!("injected panic in the control logic replica");
         }
     };
-    let (result, exit, mock) = wall_clock_run(&mut hook, &mut slow);
+    let (result, exit, mock) = wall_clock_run(&mut hook, slow);
     let err = result.expect_err("a side panic fails the run");
     assert!(format!("{err:#}").contains("side thread"), "{err:#}");
     let exit = exit.expect("recorded");

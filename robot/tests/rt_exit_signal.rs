@@ -56,7 +56,8 @@ fn sigterm_zeroes_the_wheels_at_the_next_release() {
             pump,
             assignments: net.endpoint(100).subscribe("ASSIGNMENT_0").unwrap(),
             set: &set,
-            approach: None,
+            logic: &std::cell::RefCell::new(|_: hal::Time| {}),
+            approach: &Default::default(),
         },
         runtime::rt::RtConfig {
             rate_hz: 100.0,
@@ -73,7 +74,6 @@ fn sigterm_zeroes_the_wheels_at_the_next_release() {
             fault: Some(&mut hook),
         },
         clock,
-        &mut |_| {},
     )
     .expect("a signal is a normal end");
     let exit = report.exit.expect("recorded");

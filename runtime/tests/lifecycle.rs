@@ -9,8 +9,8 @@ use hal::{ManualClock, MonotonicClock, Time};
 use runtime::executor::{
     Executor, JumpSleeper, OverrunPolicy, PlanEnd, TaskError, ThreadSleeper, fallible,
 };
-use runtime::nodes::control_task::ControlTask;
 use runtime::nodes::robot::RobotNode;
+use runtime::nodes::robot_task::{ControlTask, always_live};
 use std::cell::RefCell;
 use std::rc::Rc;
 use std::time::Duration;
@@ -35,7 +35,7 @@ fn a_stop_puts_the_robot_in_its_safe_state() {
     plan.add(
         "robot-control",
         Duration::from_millis(10),
-        ControlTask::new(&node, |_, _| {}),
+        ControlTask::new(&node, |_: &mut RobotNode<_>, _: &_| {}, always_live),
     )
     .unwrap();
     plan.step_until(Time::from_millis(500)).unwrap();
@@ -60,7 +60,11 @@ fn another_tasks_error_puts_the_robot_in_its_safe_state() {
     plan.add(
         "robot-control",
         Duration::from_millis(10),
-        ControlTask::new(&node, move |_, _| *t.borrow_mut() += 1),
+        ControlTask::new(
+            &node,
+            move |_: &mut RobotNode<_>, _: &_| *t.borrow_mut() += 1,
+            always_live,
+        ),
     )
     .unwrap();
     plan.add_with_offset(
@@ -99,9 +103,13 @@ fn an_overrun_limit_puts_the_robot_in_its_safe_state() {
         .add(
             "robot-control",
             Duration::from_millis(10),
-            ControlTask::new(&node, move |_, _| {
-                c.advance(Duration::from_millis(15));
-            }),
+            ControlTask::new(
+                &node,
+                move |_: &mut RobotNode<_>, _: &_| {
+                    c.advance(Duration::from_millis(15));
+                },
+                always_live,
+            ),
         )
         .unwrap();
     plan.set_overrun_policy(id, OverrunPolicy::Limit(3));

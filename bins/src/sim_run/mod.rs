@@ -5,9 +5,8 @@
 
 use anyhow::{Context, Result};
 use comms::InProcessNetwork;
-use control::approach::ApproachTask;
 use control::logic::ControlLogic;
-use control::robot::{Mode, RobotController};
+use control::robot::{Mode, RobotController, TickReport};
 use estimation::PoseFilter;
 use hal::Time;
 use organization::Registration;
@@ -17,6 +16,7 @@ use runtime::executor::Executor;
 use runtime::nodes::logic::{LogicNode, TeamForces};
 use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
 use runtime::nodes::robot::{PeerOptions, RobotNode};
+use runtime::nodes::robot_task::{RobotParts, TickHooks, bind_robot};
 use runtime::plan::{Role, TeamPlan};
 use scenario::Scenario;
 use sim::{SharedWorld, SimRobot, SimWorld};
@@ -84,6 +84,50 @@ fn log_setup_notes(log: &mut RunLog, t: Time, i: usize, organizer: &mut Organize
 fn world_tracking(world: &SharedWorld) -> impl FnMut(Time) -> hal::TrackingFrame + use<> {
     let world = world.clone();
     move |_now| sim::hal_backend::lock(&world).tracking_frame().clone()
+}
+
+/// What the in-process run adds around a robot's tick: its mode changes, standstills and
+/// approach events in the run log, and the first standstill as the run's end.
+struct RunLogHooks {
+    log: Rc<RefCell<RunLog>>,
+    stop: Rc<RefCell<Option<String>>>,
+}
+
+impl TickHooks<SimRobot> for RunLogHooks {
+    fn after(&mut self, node: &mut RobotNode<SimRobot>, rep: &TickReport, t: Time) {
+        let id = node.index;
+        let ts = t.as_secs_f64();
+        let mut log = self.log.borrow_mut();
+        if let Some(tr) = rep.transition {
+            log.events.push(Event {
+                t: ts,
+                robot: Some(id),
+                kind: "mode".into(),
+                text: format!("{} → {}: {}", tr.from, tr.to, tr.reason),
+            });
+            if tr.to == Mode::Standstill && self.stop.borrow().is_none() {
+                *self.stop.borrow_mut() = Some(format!("robot {id} standstill: {}", tr.reason));
+            }
+        }
+        if let Some(ev) = rep.standstill {
+            log.events.push(Event {
+                t: ts,
+                robot: Some(id),
+                kind: "safety".into(),
+                text: ev.reason.to_string(),
+            });
+        }
+        if let Some(ev) = rep.approach {
+            // MPC engaged, stale, or switched off for the cautious approach (with the distance
+            // and heading it switched at).
+            log.events.push(Event {
+                t: ts,
+                robot: Some(id),
+                kind: "approach".into(),
+                text: describe_approach(&ev),
+            });
+        }
+    }
 }
 
 /// Runs one simulated transport. `progress(sim_time_s, path_progress)` is called about once per
@@ -277,74 +321,33 @@ pub fn simulate_until(
         Duration::from_secs_f64(s.organizer_period),
         approach_period,
     );
+    // Every robot's slice of the plan, bound as on every front end (its control tick with the
+    // run log's hooks and the robot's safe state, its approach MPC, its logic replica feeding
+    // it directly), registered below in the team plan's order.
+    let mut bound = Vec::with_capacity(n);
+    for i in 0..n {
+        let live = alive[i].clone();
+        bound.push(bind_robot(
+            &plan,
+            RobotParts {
+                index: i,
+                node: &*robots[i],
+                hooks: RunLogHooks {
+                    log: log.clone(),
+                    stop: stop.clone(),
+                },
+                logic: &*logics[i],
+                inbox: &*robots[i],
+                approach: &robot_cfg.approach,
+                live: move || live.get(),
+            },
+        )?);
+    }
     for spec in plan.tasks() {
         let id = match spec.role {
-            Role::Control(i) => {
-                let alive = alive[i].clone();
-                let r = robots[i].clone();
-                let log = log.clone();
-                let stop = stop.clone();
-                exec.add_with_offset(
-                    spec.role.name(),
-                    spec.period,
-                    spec.offset,
-                    move |t: Time| {
-                        if !alive.get() {
-                            return;
-                        }
-                        let mut node = r.borrow_mut();
-                        let rep = node.tick(t);
-                        let id = node.index;
-                        let ts = t.as_secs_f64();
-                        if let Some(tr) = rep.transition {
-                            log.borrow_mut().events.push(Event {
-                                t: ts,
-                                robot: Some(id),
-                                kind: "mode".into(),
-                                text: format!("{} → {}: {}", tr.from, tr.to, tr.reason),
-                            });
-                            if tr.to == Mode::Standstill && stop.borrow().is_none() {
-                                *stop.borrow_mut() =
-                                    Some(format!("robot {id} standstill: {}", tr.reason));
-                            }
-                        }
-                        if let Some(ev) = rep.standstill {
-                            log.borrow_mut().events.push(Event {
-                                t: ts,
-                                robot: Some(id),
-                                kind: "safety".into(),
-                                text: ev.reason.to_string(),
-                            });
-                        }
-                        if let Some(ev) = rep.approach {
-                            // MPC engaged, stale, or switched off for the cautious approach
-                            // (with the distance and heading it switched at).
-                            log.borrow_mut().events.push(Event {
-                                t: ts,
-                                robot: Some(id),
-                                kind: "approach".into(),
-                                text: describe_approach(&ev),
-                            });
-                        }
-                    },
-                )?
-            }
-            Role::Approach(i) => {
-                let alive = alive[i].clone();
-                let link = robots[i].borrow_mut().ctrl.approach_link();
-                let mut task = ApproachTask::new(&robot_cfg.approach, link)?;
-                exec.add_with_offset(
-                    spec.role.name(),
-                    spec.period,
-                    spec.offset,
-                    move |t: Time| {
-                        if alive.get() {
-                            // An idle or skipped solve is no fault: the controller's own path
-                            // follower drives while the MPC has no fresh command.
-                            let _ = task.run(t);
-                        }
-                    },
-                )?
+            Role::Control(i) | Role::Approach(i) | Role::Logic(i) => {
+                bound[i].register_role(&mut exec, spec.role)?;
+                continue;
             }
             Role::Negotiation(i) => {
                 let everyone = alive.clone();
@@ -442,30 +445,6 @@ pub fn simulate_until(
                                 kind: "info".into(),
                                 text: format!("organizer: {e}"),
                             });
-                        }
-                    },
-                )?
-            }
-            Role::Logic(i) => {
-                let alive = alive[i].clone();
-                let logic = logics[i].clone();
-                let robot = robots[i].clone();
-                exec.add_with_offset(
-                    spec.role.name(),
-                    spec.period,
-                    spec.offset,
-                    move |t: Time| {
-                        if !alive.get() {
-                            return;
-                        }
-                        let mut logic = logic.borrow_mut();
-                        logic.tick(t);
-                        // Straight to its own robot: no network between a robot and its logic.
-                        if let Some(w) = logic.wrench() {
-                            robot.borrow_mut().ctrl.set_wrench(w, t);
-                        }
-                        if let Some(reason) = logic.verdict() {
-                            robot.borrow_mut().stand_still(reason, t);
                         }
                     },
                 )?

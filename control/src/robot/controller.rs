@@ -342,6 +342,11 @@ impl RobotController {
         }
     }
 
+    /// The latest desired wrench from the control logic and when it was received.
+    pub fn wrench(&self) -> Option<(Vec3, Time)> {
+        self.wrench
+    }
+
     /// Whether every robot of the formation is in contact near its target.
     pub fn set_team_ready(&mut self, ready: bool) {
         self.team_ready = ready;

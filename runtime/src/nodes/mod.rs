@@ -3,10 +3,10 @@
 //! and the simulator; over LCM each robot's node and organizer are processes of their own. Each
 //! node is stepped by tasks of the executor's plan ([`crate::plan`]), never by a loop of its own.
 
-pub mod control_task;
 pub mod io;
 pub mod logic;
 pub mod organizer;
 pub mod robot;
+pub mod robot_task;
 pub mod team_push;
 pub mod team_setup;
