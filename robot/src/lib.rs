@@ -94,7 +94,9 @@ pub struct HwArgs {
     /// The robot's hardware.
     #[arg(long, value_enum, default_value_t = HalKind::LcmSim)]
     pub hal: HalKind,
-    /// SocketCAN interface of `--hal can` (`can0`, `vcan0` …).
+    /// The bus of `--hal can`: a SocketCAN interface (`can0`, `vcan0` …; feature `can`), or
+    /// `udp:HOST:PORT`, CAN over UDP in the cannelloni format to a CAN–Ethernet gateway or the
+    /// HIL rig (`cotransport-hil-rig --iface udp:HOST:PORT`).
     #[arg(long)]
     pub iface: Option<String>,
     /// CAN node id of `--hal can` (default: the robot index).
@@ -183,11 +185,16 @@ impl HwArgs {
             );
         }
         if self.hal == HalKind::Can {
+            let Some(iface) = &self.iface else {
+                anyhow::bail!(
+                    "--hal can needs --iface IFACE (the SocketCAN interface, e.g. can0, or \
+                     udp:HOST:PORT for CAN over UDP in the cannelloni format)"
+                );
+            };
             anyhow::ensure!(
-                self.iface.is_some(),
-                "--hal can needs --iface IFACE (the SocketCAN interface, e.g. can0)"
+                iface.starts_with("udp:") || cfg!(feature = "can"),
+                "--iface {iface}: {NO_CAN} (or give --iface udp:HOST:PORT)"
             );
-            anyhow::ensure!(cfg!(feature = "can"), "{}", NO_CAN);
         }
         if self.hal == HalKind::Rpi {
             anyhow::ensure!(cfg!(feature = "rpi"), "{}", NO_RPI);
@@ -554,24 +561,46 @@ impl RtCtx<'_> {
     }
 }
 
+/// `--hal can`: the bus `--iface` names — `udp:HOST:PORT`, CAN over UDP in the cannelloni
+/// format to a gateway or the HIL rig ([`hal::can::UdpCanBus`], no kernel CAN), or a SocketCAN
+/// interface (feature `can`) — then the robot on it.
+fn open_can(ctx: RtCtx<'_>) -> Result<()> {
+    let iface = ctx.hw.iface.as_deref().unwrap_or_default();
+    if let Some(addr) = iface.strip_prefix("udp:") {
+        let bus = hal::can::UdpCanBus::connect(addr, hal::Device::Motors)
+            .with_context(|| format!("--iface {iface}: opening CAN over UDP"))?;
+        return run_can(ctx, bus);
+    }
+    open_socketcan(ctx, iface)
+}
+
 #[cfg(feature = "can")]
-fn open_can(mut ctx: RtCtx<'_>) -> Result<()> {
-    use hal::can::{CanNode, CanNodeConfig, SocketCanBus};
+fn open_socketcan(ctx: RtCtx<'_>, iface: &str) -> Result<()> {
+    let bus = hal::can::SocketCanBus::open(iface, hal::Device::Motors)
+        .with_context(|| format!("--iface {iface}: opening the CAN interface"))?;
+    run_can(ctx, bus)
+}
+
+#[cfg(not(feature = "can"))]
+fn open_socketcan(_ctx: RtCtx<'_>, iface: &str) -> Result<()> {
+    anyhow::bail!("--iface {iface}: {NO_CAN} (or give --iface udp:HOST:PORT)")
+}
+
+/// The robot on CAN bus `bus`: motors and load cell, and its pose frames with `--tracking can`.
+fn run_can<B: hal::can::CanBus + Send + 'static>(mut ctx: RtCtx<'_>, bus: B) -> Result<()> {
+    use hal::can::{CanNode, CanNodeConfig};
     let hw = ctx.hw;
-    let iface = hw.iface.as_deref().unwrap_or_default();
     let node = match hw.node {
         Some(n) => n,
         None => u8::try_from(ctx.index)
             .with_context(|| format!("robot index {}: give --node (0..=255)", ctx.index))?,
     };
-    let bus = SocketCanBus::open(iface, hal::Device::Motors)
-        .with_context(|| format!("--iface {iface}: opening the CAN interface"))?;
     let cfg = CanNodeConfig {
         node,
         ..CanNodeConfig::default()
     };
     let clock = ctx.clock;
-    tracing::info!(iface, node, tracking = ?hw.tracking, "CAN HAL open");
+    tracing::info!(iface = ?hw.iface, node, tracking = ?hw.tracking, "CAN HAL open");
     match hw.tracking {
         TrackingKind::Can => {
             let (m, l, t) = CanNode::split_with_tracking(bus, clock, cfg)?;
@@ -583,11 +612,6 @@ fn open_can(mut ctx: RtCtx<'_>) -> Result<()> {
             run_rt(ctx, hal::Hal::new(m, l, t, clock))
         }
     }
-}
-
-#[cfg(not(feature = "can"))]
-fn open_can(_ctx: RtCtx<'_>) -> Result<()> {
-    anyhow::bail!("{}", NO_CAN)
 }
 
 #[cfg(feature = "rpi")]

@@ -10,7 +10,7 @@ use comms::{Bus, DesiredWrenchMsg, InProcessNetwork, Message};
 use control::approach::ApproachTaskConfig;
 use control::robot::{Assignment, Mode, RobotController};
 use geometry::{Pose2, Vec2};
-use hal::can::{CanNode, CanNodeConfig, InMemoryBus};
+use hal::can::{CanBus, CanNode, CanNodeConfig, InMemoryBus, UdpCanBus};
 use hal::{Hal, MonotonicClock};
 use hil_rig::{HilRig, RigConfig, run_wall_clock};
 use rand::SeedableRng;
@@ -23,6 +23,26 @@ use std::sync::{Arc, Mutex};
 
 #[test]
 fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
+    let (robot_can, rig_can) = InMemoryBus::pair(256);
+    reaches_push_against_the_rig(robot_can, rig_can);
+}
+
+/// The same over UDP in the cannelloni format on the loopback interface, as
+/// `cotransport-robot --hal can --iface udp:HOST:PORT` talks to `cotransport-hil-rig --iface
+/// udp:HOST:PORT`.
+#[test]
+fn robot_rt_loop_over_can_on_udp_reaches_push_against_the_rig() {
+    let rig_can = UdpCanBus::serve("127.0.0.1:0", hal::Device::Motors).unwrap();
+    let at = rig_can.local_addr().unwrap().to_string();
+    let robot_can = UdpCanBus::connect(&at, hal::Device::Motors).unwrap();
+    reaches_push_against_the_rig(robot_can, rig_can);
+}
+
+fn reaches_push_against_the_rig<R, G>(robot_can: R, rig_can: G)
+where
+    R: CanBus + Send + 'static,
+    G: CanBus + Send,
+{
     let s = scenario::builtin::builtin(scenario::builtin::DEFAULT).unwrap();
     let object = s.object().unwrap();
     let set = s.feasible_set().unwrap();
@@ -43,7 +63,6 @@ fn robot_rt_loop_over_can_reaches_push_against_the_rig() {
         sim::load_cell::SimRng::seed_from_u64(1),
     )
     .unwrap();
-    let (robot_can, rig_can) = InMemoryBus::pair(256);
     let mut rig = HilRig::new(
         Arc::new(Mutex::new(world)),
         0,

@@ -4,6 +4,8 @@
 //! - `--iface can0` (feature `can`): a one-robot simulated world with the scenario's object;
 //!   answers the robot's wheel commands on the SocketCAN interface with encoder and load-cell
 //!   frames, on the wall clock at the plant rate.
+//! - `--iface udp:HOST:PORT`: the same over UDP in the cannelloni format
+//!   (`hal::can::UdpCanBus`), for a robot started with `--hal can --iface udp:HOST:PORT`.
 //! - `--loopback`: the robot stack and the rig in this process over an in-memory bus, on the
 //!   wall clock (what the tests run on simulated time): Navigate → Approach → Contact → Push.
 
@@ -25,7 +27,8 @@ struct Args {
     /// CAN node id of the robot.
     #[arg(long, default_value_t = 0)]
     node: u8,
-    /// SocketCAN interface (needs feature `can`).
+    /// SocketCAN interface (needs feature `can`), or `udp:HOST:PORT` to serve the robot over
+    /// UDP in the cannelloni format.
     #[arg(long)]
     iface: Option<String>,
     /// Run the robot stack in this process over an in-memory bus instead.
@@ -119,8 +122,43 @@ fn loopback(args: &Args, s: scenario::Scenario) -> Result<()> {
     Ok(())
 }
 
-#[cfg(feature = "can")]
+/// The rig on `iface`: `udp:HOST:PORT` serves the cannelloni format on that UDP address
+/// (`hal::can::UdpCanBus`, no kernel CAN needed), anything else is a SocketCAN interface
+/// (feature `can`).
 fn on_iface(args: &Args, s: scenario::Scenario, iface: &str) -> Result<()> {
+    if let Some(addr) = iface.strip_prefix("udp:") {
+        let bus = hal::can::UdpCanBus::serve(addr, hal::Device::Motors)
+            .map_err(|e| anyhow::anyhow!("--iface {iface}: {e}"))?;
+        tracing::info!(
+            addr = %bus.local_addr()?,
+            "serving CAN over UDP (cannelloni format)"
+        );
+        return run_rig(args, s, iface, bus);
+    }
+    on_socketcan(args, s, iface)
+}
+
+#[cfg(feature = "can")]
+fn on_socketcan(args: &Args, s: scenario::Scenario, iface: &str) -> Result<()> {
+    let bus = hal::can::SocketCanBus::open(iface, hal::Device::Motors)?;
+    run_rig(args, s, iface, bus)
+}
+
+#[cfg(not(feature = "can"))]
+fn on_socketcan(_args: &Args, _s: scenario::Scenario, iface: &str) -> Result<()> {
+    anyhow::bail!(
+        "--iface {iface}: this binary was built without feature `can`; rebuild with `cargo build --release -p hil-rig --features can`, or give --iface udp:HOST:PORT"
+    )
+}
+
+/// A one-robot simulated world with the scenario's object, answering the robot on `bus` at the
+/// plant rate on the wall clock.
+fn run_rig<B: hal::can::CanBus + Send>(
+    args: &Args,
+    s: scenario::Scenario,
+    iface: &str,
+    bus: B,
+) -> Result<()> {
     use rand::SeedableRng;
     let object = s.object()?;
     let params = s.sim_params()?;
@@ -140,7 +178,6 @@ fn on_iface(args: &Args, s: scenario::Scenario, iface: &str) -> Result<()> {
         sim::load_cell::SimRng::seed_from_u64(s.seed),
     )?;
     let world = std::sync::Arc::new(std::sync::Mutex::new(world));
-    let bus = hal::can::SocketCanBus::open(iface, hal::Device::Motors)?;
     let cfg = RigConfig {
         node: args.node,
         ..RigConfig::default()
@@ -156,19 +193,6 @@ fn on_iface(args: &Args, s: scenario::Scenario, iface: &str) -> Result<()> {
         runtime::rt::report_to_stderr(&report);
     }
     Ok(())
-}
-
-#[cfg(not(feature = "can"))]
-fn on_iface(_args: &Args, _s: scenario::Scenario, iface: &str) -> Result<()> {
-    // Keep the imports used in both configurations.
-    let _ = (
-        RigConfig::default(),
-        run_wall_clock::<hal::can::InMemoryBus>,
-    );
-    let _ = AtomicBool::new(false);
-    anyhow::bail!(
-        "--iface {iface}: this binary was built without feature `can`; rebuild with `cargo build --release -p hil-rig --features can`"
-    )
 }
 
 fn main() -> Result<()> {
