@@ -41,6 +41,9 @@ pub enum Command {
         /// Output folder (default: out/SCENARIO-ORGANIZER-seedN).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// The live view (`--live`, `--live-bind`, `--live-port`).
+        #[command(flatten)]
+        live: LiveArgs,
     },
     /// Validate a scenario file; exit status ≠ 0 with a clear message on error.
     Check {
@@ -109,6 +112,15 @@ pub enum Command {
         /// roster only.
         #[arg(long)]
         keys: Option<PathBuf>,
+        /// The scenario the team ran (file or built-in name), for a recording without a run
+        /// header (a hardware run recorded with `lcm-logger`): the run's description comes from
+        /// it and the samples from the tracking stream (docs/report.md).
+        #[arg(long)]
+        scenario: Option<String>,
+        /// The run's id (32 hex digits), to verify a signed recording without a run header
+        /// with `--keys`.
+        #[arg(long, requires = "keys")]
+        run_id: Option<comms::signed::RunId>,
     },
     /// Write a keystore for a scenario's team: one Ed25519 key pair per participant (world,
     /// launcher, each robot, each organizer), private keys readable by their owner only, and
@@ -145,6 +157,32 @@ pub fn load_scenario(arg: &str) -> Result<scenario::Scenario> {
     Ok(scenario::Scenario::from_arg(arg)?)
 }
 
+/// The live view's options (`run --live`, `launch --live`).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct LiveArgs {
+    /// Serve the run's channels (those of run.mcap) to Foxglove over its WebSocket protocol
+    /// while it goes on; `run` then keeps real-time pace. Off by default.
+    #[arg(long)]
+    pub live: bool,
+    /// Address the live view listens on (127.0.0.1: this machine only; 0.0.0.0: every
+    /// interface).
+    #[arg(long, default_value = "127.0.0.1", requires = "live")]
+    pub live_bind: std::net::IpAddr,
+    /// Port of the live view (0: any free port, printed at the start).
+    #[arg(long, default_value_t = runlog::live::DEFAULT_PORT, requires = "live")]
+    pub live_port: u16,
+}
+
+impl LiveArgs {
+    /// The live view's options, when `--live` is given.
+    pub fn options(&self) -> Option<runlog::live::LiveOptions> {
+        self.live.then_some(runlog::live::LiveOptions {
+            bind: self.live_bind,
+            port: self.live_port,
+        })
+    }
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     if matches!(cli.command, Command::Run { .. } | Command::Batch { .. }) {
@@ -157,7 +195,8 @@ pub fn run(cli: Cli) -> Result<()> {
             seed,
             organizer,
             out,
-        } => run::run(&scenario, seed, organizer, out, false).map(|_| ()),
+            live,
+        } => run::run_with(&scenario, seed, organizer, out, false, live.options()).map(|_| ()),
         Command::Analyze { scenario, seed } => analyze::analyze(&scenario, seed),
         Command::RobotsNeeded {
             scenario,
@@ -184,9 +223,20 @@ pub fn run(cli: Cli) -> Result<()> {
             out,
             key_file,
             keys,
-        } => {
-            report::report_with(&log, out, key_file.as_deref(), keys.as_deref(), false).map(|_| ())
-        }
+            scenario,
+            run_id,
+        } => report::report_with(
+            &log,
+            out,
+            &report::RecordingOptions {
+                key_file: key_file.as_deref(),
+                keys: keys.as_deref(),
+                scenario: scenario.as_deref(),
+                run_id,
+            },
+            false,
+        )
+        .map(|_| ()),
         Command::Keygen { scenario, out } => keygen::keygen(&scenario, &out),
         Command::RtReport(a) => rt_report::rt_report(&a),
         Command::Launch(a) => launch::launch_cmd(&a).map(|_| ()),

@@ -149,6 +149,19 @@ pub fn simulate_until(
     progress: &mut dyn FnMut(f64, f64),
     stop_flag: &AtomicBool,
 ) -> Result<RunLog> {
+    simulate_watched(s, opts, progress, stop_flag, &mut |_, _| Ok(()))
+}
+
+/// [`simulate_until`], with `observe(log so far, simulated time)` called after every control-logic
+/// step (`run --live` serves the new samples and keeps real-time pace in it); an error it
+/// returns ends the run with that error.
+pub fn simulate_watched(
+    s: &Scenario,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(f64, f64),
+    stop_flag: &AtomicBool,
+    observe: &mut dyn FnMut(&RunLog, f64) -> Result<()>,
+) -> Result<RunLog> {
     let wall = std::time::Instant::now();
     let object = s.object()?;
     let set = s.feasible_set()?;
@@ -590,6 +603,7 @@ pub fn simulate_until(
         if let Err(end) = exec.step_until(t) {
             break format!("the plan ended: {end:?}");
         }
+        observe(&log.borrow(), t.as_secs_f64())?;
         if stop_flag.load(Ordering::Relaxed) {
             break crate::interrupt::INTERRUPTED.to_string();
         }
@@ -661,13 +675,24 @@ fn describe_approach(ev: &control::robot::mpc_switch::ApproachEvent) -> String {
                 Unusable::Stale { age_s } => format!("its command is {age_s:.2} s old"),
                 Unusable::NonFinite => "its command holds a non-finite number".to_string(),
                 Unusable::OnGridPath => "the robot is still on the grid path".to_string(),
+                Unusable::Settling { streak } => {
+                    format!("only {streak} fresh commands in a row since it was dropped")
+                }
             };
             format!("the robot's own path follower drives: {why}")
         }
-        ApproachEvent::SwitchedToCautious { distance, heading } => format!(
-            "cautious approach from {:.1} cm and {:.1}° off the pre-contact pose",
+        ApproachEvent::SwitchedToCautious {
+            distance,
+            heading,
+            mpc_distance,
+            mpc_time,
+        } => format!(
+            "cautious approach from {:.1} cm and {:.1}° off the pre-contact pose{}{:.1} cm in {:.2} s",
             distance * 100.0,
-            heading.to_degrees()
+            heading.to_degrees(),
+            runlog::approach_metrics::MPC_STRETCH_MARK,
+            mpc_distance * 100.0,
+            mpc_time
         ),
     }
 }
