@@ -17,8 +17,10 @@
 #![cfg(feature = "lcm")]
 #![warn(missing_docs)]
 
+pub mod config;
 mod rt_task;
 
+pub use config::{OwnRobot, RobotFile, RobotSetup};
 pub use rt_task::{
     ExitCause, ExitRecord, FaultHook, LoopExit, NodeRtBody, RobotTaskIo, RtHooks, ThreadWatch,
     add_robot_task,
@@ -214,15 +216,21 @@ struct Setup {
 
 impl Setup {
     /// Robot `index` of the scenario; `simulated` picks its configuration: the simulated
-    /// robot's (`[sim]`'s geometry) for `--hal lcm-sim`, the deployed robot's own
-    /// (`[robot.mecanum]` as written) on hardware, with a warning where the two differ.
+    /// robot's (`[sim]`'s geometry) for `--hal lcm-sim`, the deployed robot's own on hardware
+    /// (its robot file's `[mecanum]` in `own`, else `[robot.mecanum]` as written), with a
+    /// warning where it differs from what simulations model.
     fn new(
         args: &ProcessArgs,
         index: usize,
         min_load_cell_age_s: f64,
         simulated: bool,
+        own: &OwnRobot,
     ) -> Result<Self> {
-        let s = args.scenario()?;
+        let mut s = args.scenario()?;
+        own.check_against(&s)?;
+        if let (Some(m), false) = (&own.mecanum, simulated) {
+            s.robot.mecanum = m.clone();
+        }
         let object = s.object()?;
         let set = s.feasible_set()?;
         let n = s.robots.count;
@@ -233,10 +241,15 @@ impl Setup {
         let mut cfg = if simulated {
             s.robot_config_for_sim()?
         } else {
+            let own_base = if own.mecanum.is_some() {
+                "its robot file's [mecanum]"
+            } else {
+                "[robot.mecanum]"
+            };
             for m in s.model_mismatches()? {
                 tracing::warn!(
                     robot = index,
-                    "{m}: this robot drives by [robot.mecanum], simulations of the scenario by [sim]"
+                    "{m}: this robot drives by {own_base}, simulations of the scenario by [sim]"
                 );
             }
             s.robot_config_deployed()?
@@ -388,11 +401,17 @@ fn log_report(index: usize, rep: &control::robot::TickReport) {
 /// Runs robot `index` (its controller and its replica of the control logic) until SIGINT/SIGTERM
 /// (or `hw.seconds` on hardware); `hw` picks the hardware.
 pub fn run_robot(args: &ProcessArgs, index: usize, hw: &HwArgs) -> Result<()> {
+    run_robot_as(args, index, hw, &OwnRobot::default())
+}
+
+/// [`run_robot`] for a robot that knows itself (its robot file, [`config::RobotFile`]): its own
+/// base, force limit and pin map instead of the scenario's and the `--pins` file.
+pub fn run_robot_as(args: &ProcessArgs, index: usize, hw: &HwArgs, own: &OwnRobot) -> Result<()> {
     hw.check()?;
     install_stop_handler();
     match hw.hal {
-        HalKind::LcmSim => run_lcm_sim(args, index),
-        HalKind::Can | HalKind::Rpi => run_hardware(args, index, hw),
+        HalKind::LcmSim => run_lcm_sim(args, index, own),
+        HalKind::Can | HalKind::Rpi => run_hardware(args, index, hw, own),
     }
 }
 
@@ -424,11 +443,11 @@ impl TickHooks<LcmRobotHal> for LcmSimHooks {
 }
 
 /// `--hal lcm-sim`: the event-driven loop on a simulated robot over LCM.
-fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
+fn run_lcm_sim(args: &ProcessArgs, index: usize, own: &OwnRobot) -> Result<()> {
     // The simulated load cell is a network hop away (world process → robot process); a busy
     // machine delays a packet by tens of ms now and then, which a load cell on the robot's own
     // bus never is. Its staleness limit covers that hop.
-    let setup = Setup::new(args, index, LCM_LOAD_CELL_MAX_AGE_S, true)?;
+    let setup = Setup::new(args, index, LCM_LOAD_CELL_MAX_AGE_S, true, own)?;
     let n = setup.n;
     let plan = setup.team_plan();
     let clock = MonotonicClock::new();
@@ -487,13 +506,13 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
 
 /// `--hal can|rpi` (`hw.hal` is one of them): opens the hardware, then runs the robot on it in
 /// the real-time loop. The pin map is read before anything else, so a bad one is the error.
-fn run_hardware(args: &ProcessArgs, index: usize, hw: &HwArgs) -> Result<()> {
-    let pins = if hw.hal == HalKind::Rpi {
-        Some(load_pins(hw.pins.as_deref())?)
-    } else {
-        None
+fn run_hardware(args: &ProcessArgs, index: usize, hw: &HwArgs, own: &OwnRobot) -> Result<()> {
+    let pins = match (hw.hal, &own.pin_map) {
+        (HalKind::Rpi, Some(map)) => Some(map.clone()),
+        (HalKind::Rpi, None) => Some(load_pins(hw.pins.as_deref())?),
+        _ => None,
     };
-    let setup = Setup::new(args, index, 0.0, false)?;
+    let setup = Setup::new(args, index, 0.0, false, own)?;
     let clock = MonotonicClock::new();
     let stamp = move || clock.now().as_secs_f64();
     let bus = SharedBus(Arc::new(Mutex::new(args.open(robot_id(index), stamp)?)));
