@@ -608,3 +608,91 @@ fn decode_recorded(data: &[u8]) -> Option<(comms::wire::Header, comms::Message)>
         comms::wire::decode_message(&data[..body]).ok()
     })
 }
+
+/// The hardware-in-the-loop team (`--hil`): every robot on its CAN backend in its real-time
+/// loop against its own rig process over CAN-over-UDP, and one robot's loop failing on
+/// purpose (`--fault 1:error@4`). The run's outputs hold each robot's loop timing, the faulted
+/// robot's cause, and the rig's observation of its zeroed wheels with the delay; the others'
+/// loops ran to the end. (Needs the rig: CI's LCM step builds `-p hil-rig --features lcm`.)
+#[test]
+fn a_hil_team_records_each_loop_and_a_faulted_robots_zeroed_wheels() {
+    if !lcm_available() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let prefix = format!("LH{}/", std::process::id());
+    let out = tmp.path().join("hil");
+    let _ = launch(
+        &out,
+        &prefix,
+        &["--hil", "--fault", "1:error@4", "--time-limit", "12"],
+    );
+    assert!(
+        processes_with(&prefix).is_empty(),
+        "processes outlived the launcher: {:?}",
+        processes_with(&prefix)
+    );
+    let logs: Vec<_> = std::fs::read_dir(out.join("logs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    for i in 0..4 {
+        assert!(logs.contains(&format!("rig-{i}.log")), "{logs:?}");
+    }
+    let hil: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("hil.json")).unwrap()).unwrap();
+    eprintln!("hil.json: {hil:#}");
+    for i in 0..4 {
+        let r = &hil["robots"][i];
+        assert_eq!(r["robot"], i, "robot {i} wrote its record");
+        let cause = r["exit"]["cause"].as_str().unwrap();
+        if i == 1 {
+            assert_eq!(cause, "task error");
+            assert!(
+                r["exit"]["reason"].as_str().unwrap().contains("TaskError"),
+                "{r}"
+            );
+        } else {
+            assert_eq!(cause, "SIGINT/SIGTERM", "robot {i} ran to the end: {r}");
+            // Eight seconds and more of the 100 Hz loop, timed.
+            let t = &r["timing"];
+            assert!(t["ticks"].as_u64().unwrap() > 800, "{t}");
+            assert!(t["jitter_p99_us"].as_f64().is_some(), "{t}");
+        }
+        assert_eq!(r["exit"]["motors_stopped"], true, "{r}");
+    }
+    let f = &hil["fault"];
+    assert_eq!(f["robot"], 1);
+    let zero = &f["zero"];
+    // The zero command goes out in the safe state at once; the rig sees it within its next
+    // steps (a loaded machine delays a process by tens of ms now and then: the bound is loose,
+    // the figure is measured by scripts and docs/runtime.md).
+    let after_cause = zero["after_cause_ms"].as_f64().unwrap();
+    assert!((0.0..100.0).contains(&after_cause), "{f}");
+    assert!(
+        f["robot_zeroed_after_cause_ms"].as_f64().unwrap() < 10.0,
+        "{f}"
+    );
+    let log: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("log.json")).unwrap()).unwrap();
+    let events: Vec<&serde_json::Value> = log["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["robot"] == 1 && (e["kind"] == "fault" || e["kind"] == "hil"))
+        .collect();
+    assert!(
+        events.iter().any(|e| e["text"]
+            .as_str()
+            .unwrap()
+            .contains("robot loop exit: task error")),
+        "{events:?}"
+    );
+    assert!(
+        events.iter().any(|e| e["text"]
+            .as_str()
+            .unwrap()
+            .starts_with("wheels commanded to zero")),
+        "{events:?}"
+    );
+}

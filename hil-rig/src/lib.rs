@@ -12,6 +12,9 @@
 //! pose frames on the bus ([`RigConfig::send_tracking`]); the robot reads them with
 //! `hal::can::CanTracking` (`CanNode::split_with_tracking`).
 //!
+//! For a team ([`bridge`], `cotransport launch --hil`) the plant is the world process's: the
+//! rig of each robot plays its drive and load cell from the world's data over LCM instead.
+//!
 //! The rig is generic over [`CanBus`]: an `InMemoryBus` in tests and in loopback mode, a
 //! `SocketCanBus` (`--iface can0`, feature `can`) against a real robot. [`HilRig::step`] is one
 //! plant step (1 ms by default); run it on the simulated clock (tests) or on the wall clock
@@ -19,6 +22,7 @@
 
 #![warn(missing_docs)]
 
+pub mod bridge;
 pub mod loopback;
 
 use hal::can::protocol::{self, Message};

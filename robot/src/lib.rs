@@ -18,6 +18,7 @@
 #![warn(missing_docs)]
 
 mod rt_task;
+pub mod test_fault;
 
 pub use rt_task::{
     ExitCause, ExitRecord, FaultHook, LoopExit, NodeRtBody, RobotTaskIo, RtHooks, ThreadWatch,
@@ -123,6 +124,19 @@ pub struct HwArgs {
     /// Stop after this many seconds of the real-time loop (default: until SIGINT/SIGTERM).
     #[arg(long)]
     pub seconds: Option<f64>,
+    /// Write the real-time loop's timing and exit record as JSON to this file at exit
+    /// (`runtime::hil::RobotRtRecord`; `launch --hil` reads it).
+    #[arg(long)]
+    pub timing_file: Option<PathBuf>,
+    /// `--hal can`: encoder and load-cell frames older than this are a timeout, s [default:
+    /// 0.05]. Against the HIL rig of a team the plant is a network hop away, which a loaded
+    /// machine delays by tens of ms now and then (`launch --hil` gives 0.2).
+    #[arg(long)]
+    pub can_feedback_timeout: Option<f64>,
+    /// Testing the exit paths: SIGUSR1 makes the loop's task panic, fail or overrun from its
+    /// next run on (`launch --hil --fault`).
+    #[arg(long, value_enum, hide = true)]
+    pub test_fault: Option<test_fault::TestFault>,
 }
 
 impl HwArgs {
@@ -167,9 +181,22 @@ impl HwArgs {
                     && self.rt_priority.is_none()
                     && self.cpu.is_none()
                     && !self.no_mlock
-                    && self.seconds.is_none(),
-                "--rt-report/--rt-priority/--cpu/--no-mlock/--seconds are options of the \
-                 real-time loop of --hal can|rpi; --hal lcm-sim runs the event-driven loop"
+                    && self.seconds.is_none()
+                    && self.timing_file.is_none()
+                    && self.test_fault.is_none(),
+                "--rt-report/--rt-priority/--cpu/--no-mlock/--seconds/--timing-file/--test-fault \
+                 are options of the real-time loop of --hal can|rpi; --hal lcm-sim runs the \
+                 event-driven loop"
+            );
+        }
+        if let Some(t) = self.can_feedback_timeout {
+            anyhow::ensure!(
+                self.hal == HalKind::Can,
+                "--can-feedback-timeout is an option of --hal can"
+            );
+            anyhow::ensure!(
+                t.is_finite() && t > 0.0,
+                "--can-feedback-timeout {t}: must be a finite number of seconds > 0"
             );
         }
         if let Some(p) = self.rt_priority {
@@ -595,9 +622,13 @@ fn run_can<B: hal::can::CanBus + Send + 'static>(mut ctx: RtCtx<'_>, bus: B) -> 
         None => u8::try_from(ctx.index)
             .with_context(|| format!("robot index {}: give --node (0..=255)", ctx.index))?,
     };
+    let default = CanNodeConfig::default();
     let cfg = CanNodeConfig {
         node,
-        ..CanNodeConfig::default()
+        feedback_timeout_s: hw
+            .can_feedback_timeout
+            .unwrap_or(default.feedback_timeout_s),
+        ..default
     };
     let clock = ctx.clock;
     tracing::info!(iface = ?hw.iface, node, tracking = ?hw.tracking, "CAN HAL open");
@@ -659,7 +690,15 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         restamp_on_receipt: true,
         silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
     });
+    // A robot that cannot drive leaves the team (its loop ends in the safe state) rather than
+    // stopping it: the others re-form without it, as without a dead robot.
+    node.set_leave_on_lost_drive(true);
     let ticks = hw.seconds.map(|t| (t * 100.0).round().max(1.0) as u64);
+    let mut fault = hw.test_fault.map(|kind| {
+        test_fault::arm_on_sigusr1();
+        tracing::warn!(robot = index, ?kind, "test fault armed: SIGUSR1 fires it");
+        test_fault::hook(kind)
+    });
     tracing::info!(robot = index, hal = ?hw.hal, "robot running in the real-time loop");
     let exit = ExitRecord::new();
     let result = run_node_rt(
@@ -677,12 +716,24 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
             ticks,
             stop: &AtomicBool::new(false),
             exit: &exit,
-            fault: None,
+            fault: fault.as_mut().map(|f| f as FaultHook<'_>),
         },
         clock,
     );
     runtime::lcm::warn_auth_failures("robot", &bus.auth_failures());
-    let report = result?;
+    let record = |timing, error: Option<&anyhow::Error>| runtime::hil::RobotRtRecord {
+        robot: index,
+        timing,
+        exit: exit.get().map(|e| exit_record(e, &clock)),
+        error: error.map(|e| format!("{e:#}")),
+    };
+    let report = match result {
+        Ok(r) => r,
+        Err(e) => {
+            write_timing(hw, &record(None, Some(&e)));
+            return Err(e);
+        }
+    };
     tracing::info!(
         robot = index,
         ticks = report.rt.ticks,
@@ -694,19 +745,60 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     if hw.rt_report {
         runtime::rt::report_to_stderr(&report.rt);
     }
-    match report.exit {
+    let verdict = match report.exit {
         Some(e) if matches!(e.cause, ExitCause::Requested | ExitCause::Signal) => {
-            anyhow::ensure!(
-                e.motors_stopped,
-                "the motors refused the zero wheel command at exit"
-            );
-            Ok(())
+            if e.motors_stopped {
+                Ok(())
+            } else {
+                Err(anyhow::anyhow!(
+                    "the motors refused the zero wheel command at exit"
+                ))
+            }
         }
-        Some(e) => anyhow::bail!("the real-time loop ended: {} ({})", e.cause, e.reason),
-        None => anyhow::bail!(
+        Some(e) => Err(anyhow::anyhow!(
+            "the real-time loop ended: {} ({})",
+            e.cause,
+            e.reason
+        )),
+        None => Err(anyhow::anyhow!(
             "the real-time loop ended without its safe state: {:?}",
             report.end
+        )),
+    };
+    write_timing(
+        hw,
+        &record(
+            Some(runtime::hil::LoopTiming::of(&report.rt)),
+            verdict.as_ref().err(),
         ),
+    );
+    verdict
+}
+
+/// The safe state's record with its times on the machine's real-time clock (the loop's
+/// clock is the process's own).
+fn exit_record(e: &LoopExit, clock: &MonotonicClock) -> runtime::hil::LoopExitRecord {
+    let offset_us = runtime::hil::unix_us_now() - (clock.now().as_nanos() / 1000) as i64;
+    let unix = |t: hal::Time| (t.as_nanos() / 1000) as i64 + offset_us;
+    runtime::hil::LoopExitRecord {
+        cause: e.cause.to_string(),
+        reason: format!("{:?}", e.reason),
+        at_unix_us: unix(e.at),
+        stopped_at_unix_us: unix(e.stopped_at),
+        motors_stopped: e.motors_stopped,
+    }
+}
+
+/// Writes `--timing-file` (a failure to is logged: the robot's own exit status stands).
+fn write_timing(hw: &HwArgs, record: &runtime::hil::RobotRtRecord) {
+    let Some(path) = &hw.timing_file else {
+        return;
+    };
+    let written = serde_json::to_vec_pretty(record)
+        .map_err(anyhow::Error::from)
+        .and_then(|b| Ok(std::fs::write(path, b)?));
+    if let Err(e) = written {
+        tracing::error!(path = %path.display(), error = %e, "--timing-file not written");
     }
 }
 

@@ -35,6 +35,9 @@ pub enum ExitCause {
         /// Overruns in a row.
         consecutive: u32,
     },
+    /// The drive refused a command or stopped answering (its heartbeat lost): the robot leaves
+    /// the team ([`RobotNode::set_leave_on_lost_drive`]).
+    DriveLost,
     /// A thread of the robot panicked.
     Panic {
         /// Which: the loop's own, or the side thread or the bridge pump the loop saw die.
@@ -54,6 +57,7 @@ impl std::fmt::Display for ExitCause {
             Self::OverrunLimit { consecutive } => {
                 write!(f, "overrun limit ({consecutive} overruns in a row)")
             }
+            Self::DriveLost => f.write_str("drive lost"),
             Self::Panic { thread } => write!(f, "panic in {thread}"),
             Self::Driver => f.write_str("plan ended by its driver"),
         }
@@ -265,6 +269,7 @@ fn reason_of(cause: ExitCause) -> StandstillReason {
             consecutive,
             lateness_s: f64::NAN,
         },
+        ExitCause::DriveLost => StandstillReason::External(ExternalSource::Motors),
         ExitCause::TaskError | ExitCause::Driver => StandstillReason::LoopFailed {
             failure: LoopFailure::TaskError,
         },
@@ -275,15 +280,19 @@ fn reason_of(cause: ExitCause) -> StandstillReason {
 }
 
 impl<H: RobotHal, C: Clock> TickHooks<H> for RtHooks<'_, C> {
-    /// The exit checks (a dead thread, an injected fault, SIGINT/SIGTERM, the stop flag, the
-    /// tick budget), then the loop's timing to safety and the queued inputs; the node ticks on
-    /// the clock's time.
+    /// The exit checks (a lost drive seen by the last run, a dead thread, an injected fault,
+    /// SIGINT/SIGTERM, the stop flag, the tick budget), then the loop's timing to safety and
+    /// the queued inputs; the node ticks on the clock's time.
     fn before(
         &mut self,
         node: &mut RobotNode<H>,
         tick: &Tick,
         _release: hal::Time,
     ) -> Result<Option<hal::Time>, TaskError> {
+        // The last run saw the drive lost: the loop ends now, in its safe state.
+        if self.ended.is_some() {
+            return Err(TaskError::Finished("the robot's drive is lost"));
+        }
         if let Some(thread) = self.threads.failed() {
             let cause = ExitCause::Panic { thread };
             self.end(cause, reason_of(cause));
@@ -321,7 +330,13 @@ impl<H: RobotHal, C: Clock> TickHooks<H> for RtHooks<'_, C> {
         Ok(Some(now))
     }
 
-    fn after(&mut self, _node: &mut RobotNode<H>, rep: &TickReport, _now: hal::Time) {
+    fn after(&mut self, node: &mut RobotNode<H>, rep: &TickReport, _now: hal::Time) {
+        if let Some(ev) = &rep.standstill
+            && node.leaves_on_lost_drive()
+            && runtime::nodes::robot::is_lost_drive(&ev.reason)
+        {
+            self.ended = Some((ExitCause::DriveLost, ev.reason, ev.at));
+        }
         if (rep.transition.is_some() || rep.standstill.is_some()) && self.events.push(*rep).is_err()
         {
             self.events_dropped.fetch_add(1, Ordering::Relaxed);

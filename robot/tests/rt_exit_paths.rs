@@ -522,6 +522,80 @@ fn mock_lost_drive_zeroes_the_wheels_within_one_period() {
     assert_last_status(&mut case, "External");
 }
 
+/// The hardware robot leaves the team when its drive is lost (`set_leave_on_lost_drive`, as
+/// the robot binary sets it): the loop ends by itself in its safe state, cause `DriveLost`,
+/// and no team standstill is announced (the others re-form without it).
+#[test]
+fn mock_lost_drive_ends_the_loop_and_leaves_the_team_without_a_team_standstill() {
+    let mut case = mock_case();
+    case.rig.node.set_leave_on_lost_drive(true);
+    let mut rx_stop = case
+        .rig
+        ._net
+        .endpoint(998)
+        .subscribe(channels::STANDSTILL)
+        .unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let lost_at = Arc::new(Mutex::new(None));
+    let mock = case.mock.clone();
+    let script = {
+        let mut feed = mock_feed(&case.mock, Arc::new(AtomicBool::new(true)));
+        let (lost_at, stop) = (lost_at.clone(), stop.clone());
+        Script {
+            fault: Fault::Requested,
+            at: u64::MAX,
+            clock: case.mock.clock.clone(),
+            stop: stop.clone(),
+            struck: Arc::new(Mutex::new(None)),
+            feed: Box::new(move |k| {
+                feed(k);
+                if k == 200 {
+                    mock.motors.push_command_error(HalError::Timeout {
+                        device: hal::Device::Motors,
+                    });
+                    *lost_at.lock().unwrap() = Some(mock.clock.now());
+                }
+                // Only if the loop did not end by itself (the test then fails on the cause).
+                if k == 400 {
+                    stop.store(true, Ordering::SeqCst);
+                }
+            }),
+        }
+    };
+    let exit = ExitRecord::new();
+    run_task(
+        &mut case.rig.node,
+        &case.mock.clock.clone(),
+        &mut JumpSleeper,
+        script,
+        &stop,
+        &exit,
+    );
+    let lost_at = lost_at.lock().unwrap().unwrap();
+    let exit = exit.get().expect("the safe state ran");
+    assert_eq!(exit.cause, ExitCause::DriveLost);
+    assert_eq!(
+        exit.reason,
+        StandstillReason::External(ExternalSource::Motors)
+    );
+    assert!(exit.at.as_nanos() - lost_at.as_nanos() <= PERIOD_NS);
+    assert!(exit.stopped_at.as_nanos() - lost_at.as_nanos() <= 2 * PERIOD_NS);
+    let first_stop = case
+        .mock
+        .motors
+        .commands()
+        .into_iter()
+        .find(|c| c.stamp >= lost_at && c.kind == MotorCommandKind::Stop)
+        .expect("a stop after the drive was lost");
+    assert!(first_stop.stamp.as_nanos() - lost_at.as_nanos() <= PERIOD_NS);
+    let mut announced = Vec::new();
+    while let Some(env) = rx_stop.try_recv() {
+        announced.push(env.msg);
+    }
+    assert!(announced.is_empty(), "a team standstill: {announced:?}");
+    assert_last_status(&mut case, "External");
+}
+
 // ---------------------------------------------------------------------------------------------
 // The CAN rig in memory: the robot's motors, load cell and tracking over CAN frames, the rig
 // playing the plant on the same jumping clock (its steps are the loop's "sleep").

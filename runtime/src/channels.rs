@@ -12,6 +12,9 @@
 //! | [`wheel_channel`]`(i)` | robot i → world | 100 Hz |
 //! | [`sensors_channel`]`(i)` | world → robot i | 100 Hz |
 //! | [`assignment_channel`]`(i)` | organizer i → robot i | on adoption |
+//!
+//! In a hardware-in-the-loop run (`launch --hil`) robot i drives over CAN and its rig
+//! ([`rig_id`]) takes `SENSORS_<i>` and sends `WHEEL_CMD_<i>` in its place.
 //! | the negotiation's channel (`[negotiation] channel`) | organizers → organizers | 100 Hz |
 
 use comms::RobotId;
@@ -90,6 +93,21 @@ pub fn participants_of(index: usize) -> Vec<RobotId> {
 /// Bus id of the launcher's recorder.
 pub const RECORDER_ID: RobotId = 3000;
 
+/// Offset of the HIL rigs' ids.
+const RIG_BASE: RobotId = 4000;
+
+/// Bus id of robot `index`'s hardware-in-the-loop rig (`cotransport-hil-bridge`): in a HIL run
+/// (`launch --hil`) it plays robot i's drive, so the world takes robot i's wheel commands from
+/// this id, not from the robot's node (docs/comms.md, "Authentication").
+pub fn rig_id(index: usize) -> RobotId {
+    index as RobotId + RIG_BASE
+}
+
+/// True when `sender` is a HIL rig's id.
+pub fn is_rig(sender: RobotId) -> bool {
+    (RIG_BASE..RIG_BASE + control::allocation::MAX_ROBOTS as RobotId).contains(&sender)
+}
+
 /// Name of the world's participant in a roster: the world process, or in a lab the
 /// motion-capture bridge that sends [`TRACKING`] under [`WORLD_ID`].
 pub const WORLD_PARTICIPANT: &str = "world";
@@ -97,7 +115,7 @@ pub const WORLD_PARTICIPANT: &str = "world";
 pub const LAUNCHER_PARTICIPANT: &str = "launcher";
 
 /// The participant (its keystore name) that speaks under bus id `id`: `organizer-i`,
-/// `robot-i` (its node and its logic replica), [`WORLD_PARTICIPANT`] or
+/// `robot-i` (its node and its logic replica), `rig-i` (its HIL rig), [`WORLD_PARTICIPANT`] or
 /// [`LAUNCHER_PARTICIPANT`]; `None` for an id of nobody's.
 pub fn participant_of(id: RobotId) -> Option<String> {
     let max = control::allocation::MAX_ROBOTS as RobotId;
@@ -109,6 +127,7 @@ pub fn participant_of(id: RobotId) -> Option<String> {
             Some(format!("robot-{}", i - ROBOT_NODE_BASE))
         }
         i if is_logic(i) => Some(format!("robot-{}", i - LOGIC_ID)),
+        i if is_rig(i) => Some(format!("rig-{}", i - RIG_BASE)),
         _ => None,
     }
 }
@@ -124,6 +143,14 @@ pub fn run_participants(robots: usize) -> Vec<(String, Vec<RobotId>)> {
         out.push((format!("robot-{i}"), vec![robot_node_id(i), logic_id(i)]));
         out.push((format!("organizer-{i}"), vec![organizer_id(i)]));
     }
+    out
+}
+
+/// The participants of a hardware-in-the-loop run of `robots` robots (`launch --hil`):
+/// [`run_participants`] and one `rig-i` per robot, speaking under [`rig_id`]`(i)`.
+pub fn hil_participants(robots: usize) -> Vec<(String, Vec<RobotId>)> {
+    let mut out = run_participants(robots);
+    out.extend((0..robots).map(|i| (format!("rig-{i}"), vec![rig_id(i)])));
     out
 }
 
@@ -163,9 +190,22 @@ mod tests {
             }
         }
         assert_eq!(ps.len(), 2 + 2 * n);
+        let hil = hil_participants(n);
+        assert_eq!(hil.len(), 2 + 3 * n);
+        for (name, ids) in &hil {
+            for &id in ids {
+                assert_eq!(participant_of(id).as_deref(), Some(name.as_str()), "{id}");
+            }
+        }
+        assert!(hil.iter().all(|(_, ids)| {
+            ids.iter()
+                .all(|id| hil.iter().filter(|(_, o)| o.contains(id)).count() == 1)
+        }));
+        assert_eq!(participant_of(rig_id(2)).as_deref(), Some("rig-2"));
+        assert!(!is_rig(rig_id(n)) && !is_rig(RECORDER_ID) && is_rig(rig_id(0)));
         assert_eq!(participant_of(robot_node_id(3)).as_deref(), Some("robot-3"));
         assert_eq!(participant_of(logic_id(3)).as_deref(), Some("robot-3"));
-        for stranger in [n as RobotId, 99, 999, 1999, 2001, 9999] {
+        for stranger in [n as RobotId, 99, 999, 1999, 2001, 3999, 9999] {
             assert_eq!(participant_of(stranger), None, "{stranger}");
         }
     }

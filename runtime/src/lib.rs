@@ -11,6 +11,7 @@
 
 pub mod channels;
 pub mod executor;
+pub mod hil;
 #[cfg(feature = "lcm")]
 pub mod lcm;
 pub mod nodes;

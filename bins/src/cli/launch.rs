@@ -50,6 +50,33 @@ pub struct LaunchArgs {
     /// robot is pushing (`I@push`).
     #[arg(long, value_parser = parse_kill)]
     pub kill_robot: Option<(usize, Option<f64>)>,
+    /// Hardware-in-the-loop team: every robot as `cotransport-robot --hal can` (its real-time
+    /// loop on the CAN node backend) against its own rig process (`cotransport-hil-bridge`)
+    /// over CAN-over-UDP, the rig playing the robot's drive and load cell from the world.
+    #[arg(long)]
+    pub hil: bool,
+    /// Exit-path test of the HIL team (`ROBOT:KIND@PHASE`, KIND panic, error, overrun or
+    /// rig-lost, PHASE as --kill-robot's): robot ROBOT's loop panics, fails or overruns, or
+    /// its rig is killed.
+    #[arg(long, value_parser = parse_fault, requires = "hil")]
+    pub fault: Option<FaultArg>,
+}
+
+/// `--fault`'s value (parsed by the launcher's rule when built with `lcm`).
+#[cfg(feature = "lcm")]
+pub type FaultArg = crate::lcm_run::hil::HilFault;
+/// `--fault`'s value (without `lcm` there is nothing to launch; the text is kept).
+#[cfg(not(feature = "lcm"))]
+pub type FaultArg = String;
+
+#[cfg(feature = "lcm")]
+fn parse_fault(s: &str) -> Result<FaultArg, String> {
+    crate::lcm_run::hil::parse_fault(s)
+}
+
+#[cfg(not(feature = "lcm"))]
+fn parse_fault(s: &str) -> Result<FaultArg, String> {
+    Ok(s.to_string())
 }
 
 fn parse_kill(s: &str) -> Result<(usize, Option<f64>), String> {
@@ -101,6 +128,8 @@ pub fn launch_cmd(a: &LaunchArgs) -> Result<Metrics> {
             .map(|(robot, at)| crate::lcm_run::launch::KillRobot { robot, at }),
         quiet: false,
         no_auth: a.no_auth,
+        hil: a.hil,
+        fault: a.fault,
     })
 }
 

@@ -44,6 +44,11 @@ pub struct LaunchOptions {
     /// Authentication off (the run header records it); by default every packet is signed by
     /// its participant ([`super::trust`]).
     pub no_auth: bool,
+    /// The hardware-in-the-loop team ([`super::hil`]): every robot on its CAN backend against
+    /// its own rig process.
+    pub hil: bool,
+    /// A fault injected into one robot of the HIL team (needs `hil`).
+    pub fault: Option<super::hil::HilFault>,
 }
 
 /// With [`KillRobot::at`] `None`, the kill comes this long after every robot is in Push, s.
@@ -105,6 +110,80 @@ impl Team {
             Ok(Some(st)) => Some((p.name.clone(), st)),
             _ => None,
         })
+    }
+}
+
+impl Team {
+    /// Removes the child `name` from the watch, when it has exited; its exit status.
+    fn take_exited(&mut self, name: &str) -> Option<std::process::ExitStatus> {
+        let i = self.0.iter().position(|p| p.name == name)?;
+        let st = self.0[i].child.try_wait().ok().flatten()?;
+        self.0.remove(i);
+        Some(st)
+    }
+
+    /// Removes the child `name` from the watch, running or not.
+    fn take(&mut self, name: &str) -> Option<Proc> {
+        let i = self.0.iter().position(|p| p.name == name)?;
+        Some(self.0.remove(i))
+    }
+}
+
+/// Fires `f`: SIGUSR1 to the robot's process (its armed `--test-fault`), or SIGKILL to its rig.
+fn inject(team: &mut Team, f: super::hil::HilFault) {
+    let (name, sig) = match f.kind {
+        super::hil::FaultKind::RigLost => (format!("rig-{}", f.robot), libc::SIGKILL),
+        _ => (format!("robot-{}", f.robot), libc::SIGUSR1),
+    };
+    let mut running = team.0.iter_mut().find(|p| p.name == name);
+    if running
+        .as_mut()
+        .is_some_and(|p| !matches!(p.child.try_wait(), Ok(None)))
+    {
+        running = None;
+    }
+    match running {
+        Some(p) => {
+            // SAFETY: kill(2) on our own running child's pid.
+            unsafe { libc::kill(p.child.id() as libc::pid_t, sig) };
+        }
+        None => tracing::error!(process = %name, "--fault: the process is not running"),
+    }
+}
+
+/// The HIL run's figures for the operator: each robot's loop timing, and the fault's outcome.
+fn print_hil(h: &super::hil::HilOutputs) {
+    let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.0}"));
+    for (i, r) in h.robots.iter().enumerate() {
+        match r.as_ref().and_then(|r| r.timing.as_ref()) {
+            Some(t) => println!(
+                "robot {i} loop: {} ticks, {} overruns, jitter p99 {} µs, p99.9 {} µs, max {} µs (SCHED_FIFO {})",
+                t.ticks,
+                t.overruns,
+                f(t.jitter_p99_us),
+                f(t.jitter_p999_us),
+                f(t.jitter_max_us),
+                t.fifo
+            ),
+            None => println!("robot {i} loop: no timing recorded"),
+        }
+    }
+    if let Some(fo) = &h.fault {
+        println!(
+            "fault {}:{}: cause {}; wheels zeroed {}",
+            fo.robot,
+            fo.kind,
+            fo.cause.as_deref().unwrap_or("none recorded"),
+            fo.zero
+                .as_ref()
+                .map_or("— not observed".to_string(), |z| format!(
+                    "by {} {:.2} ms after the injection{}",
+                    z.by,
+                    z.after_injection_ms,
+                    z.after_cause_ms
+                        .map_or(String::new(), |d| format!(", {d:.2} ms after the cause"))
+                ))
+        );
     }
 }
 
@@ -211,14 +290,28 @@ pub fn check_options(opts: &LaunchOptions, s: &scenario::Scenario) -> Result<()>
             name: "the scenario's time_limit",
         },
     };
+    // An option's fault is no fault of the scenario file's.
+    let option_error = |e| match e {
+        scenario::ScenarioError::Invalid { field, message } if field.starts_with("--") => {
+            anyhow::anyhow!("{field}: {message}")
+        }
+        other => other.into(),
+    };
     s.check_faults_for_run(&kill, "--kill-robot", limit)
-        .map_err(|e| match e {
-            // An option's fault is no fault of the scenario file's.
-            scenario::ScenarioError::Invalid { field, message } if field.starts_with("--") => {
-                anyhow::anyhow!("{field}: {message}")
-            }
-            other => other.into(),
-        })?;
+        .map_err(option_error)?;
+    if let Some(f) = &opts.fault {
+        if !opts.hil {
+            bail!("--fault needs --hil (it tests the exit paths of the robots' hardware loop)");
+        }
+        let at =
+            f.at.map_or(scenario::LossTime::Push, scenario::LossTime::Seconds);
+        s.check_faults_for_run(
+            &[scenario::RobotLoss { robot: f.robot, at }],
+            "--fault",
+            limit,
+        )
+        .map_err(option_error)?;
+    }
     opts.process.lcm().validate().context("--url / --prefix")?;
     let prefix = &opts.process.prefix;
     if let Some(longest) = run_channels(s).iter().max_by_key(|c| c.len()) {
@@ -276,12 +369,29 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let world_bin = bin_path(&bin_dir, "cotransport-world")?;
     let robot_bin = bin_path(&bin_dir, "cotransport-robot")?;
     let org_bin = bin_path(&bin_dir, "cotransport-organizer")?;
+    let rig_bin = if opts.hil {
+        let p = bin_dir.join(super::hil::RIG_BIN);
+        if !p.exists() {
+            bail!(
+                "{} not found: --hil needs the rig, `cargo build --release -p hil-rig --features lcm`",
+                p.display()
+            );
+        }
+        Some(p)
+    } else {
+        None
+    };
+    let ports = if opts.hil {
+        super::hil::free_udp_ports(n)?
+    } else {
+        Vec::new()
+    };
     let staging = crate::report::atomic::StagedDir::new(&opts.out)
         .with_context(|| format!("preparing the outputs of {}", opts.out.display()))?;
     // The run's id and keys go to every process (a keystore by its path, a run key by its
     // file's), and every process of this run carries the run's id in its sessions.
     let mut process = opts.process.clone();
-    let trust = super::trust::prepare(&mut process, opts.no_auth, n, staging.path())?;
+    let trust = super::trust::prepare(&mut process, opts.no_auth, n, opts.hil, staging.path())?;
     let opts = &LaunchOptions {
         process,
         ..opts.clone()
@@ -333,7 +443,26 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let args = opts.process.to_args(seed);
     let mut team = Team(Vec::new());
     let world_spawned = Instant::now();
-    team.0.push(spawn(&world_bin, &args, "world", &logs)?);
+    let mut world_args = args.clone();
+    if opts.hil {
+        world_args.push("--hil".into());
+    }
+    team.0.push(spawn(&world_bin, &world_args, "world", &logs)?);
+    // The rigs start with the world, so that each serves its robot's bus before the robot
+    // starts.
+    if let Some(rig_bin) = &rig_bin {
+        for (i, port) in ports.iter().enumerate() {
+            let mut a = args.clone();
+            a.extend(super::hil::rig_args(i, *port));
+            team.0.push(spawn(rig_bin, &a, &format!("rig-{i}"), &logs)?);
+        }
+    }
+    // The fault of a HIL run: when it was injected, and the faulted robot's process's end.
+    let mut fault = opts.fault;
+    let mut injected: Option<super::hil::Injected> = None;
+    let mut faulted_exit: Option<String> = None;
+    // Processes of the faulted robot that left the watch, stopped with the rest at the end.
+    let mut retired = Team(Vec::new());
     let mut future_stamps = 0u64;
     let mut started = false;
     let mut last_header = None::<Instant>;
@@ -455,6 +584,14 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                     a.extend(["--index".into(), i.to_string()]);
                     team.0
                         .push(spawn(&org_bin, &a, &format!("organizer-{i}"), &logs)?);
+                    if let Some(port) = ports.get(i) {
+                        a.extend(super::hil::robot_args(
+                            i,
+                            *port,
+                            &super::hil::timing_file(&logs, i),
+                            fault.filter(|f| f.robot == i).map(|f| f.kind),
+                        ));
+                    }
                     team.0
                         .push(spawn(&robot_bin, &a, &format!("robot-{i}"), &logs)?);
                 }
@@ -501,6 +638,41 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 false
             });
         }
+        if started
+            && let Some(f) = fault
+            && f.at
+                .or(all_push_at.map(|t| t + KILL_AFTER_PUSH_S))
+                .is_some_and(|at| world_t >= at)
+        {
+            fault = None;
+            injected = Some(super::hil::Injected {
+                world_t,
+                unix_us: runtime::hil::unix_us_now(),
+            });
+            tracing::warn!(
+                robot = f.robot,
+                t = world_t,
+                kind = f.kind.name(),
+                "--fault injected"
+            );
+            inject(&mut team, f);
+        }
+        // The faulted robot's process ended (as it should): it and its organizer and rig leave
+        // the watch, and the team goes on without them.
+        if injected.is_some() && faulted_exit.is_none() {
+            let r = opts.fault.map_or(0, |f| f.robot);
+            if let Some(st) = team.take_exited(&format!("robot-{r}")) {
+                tracing::warn!(robot = r, status = %st, "the faulted robot's process ended");
+                faulted_exit = Some(st.to_string());
+                for name in [format!("organizer-{r}"), format!("rig-{r}")] {
+                    if let Some(p) = team.take(&name) {
+                        retired.0.push(p);
+                    }
+                }
+                // The rig finishes its step (its last zero line) and exits on SIGTERM.
+                retired.signal_all(libc::SIGTERM);
+            }
+        }
         if stop_at.is_none() {
             if let Some((name, st)) = team.exited() {
                 stop_at = Some((Instant::now(), format!("process {name} exited ({st})")));
@@ -523,6 +695,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let reason = stop_at.map(|s| s.1).unwrap_or_default();
     let interrupted = reason == INTERRUPTED;
     team.stop(Duration::from_secs(2));
+    retired.stop(Duration::from_secs(2));
     // The last packets in flight.
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_millis(100) {
@@ -560,6 +733,22 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         },
     )?;
     let mut log = rebuilt.log;
+    let hil = if opts.hil {
+        let (out, events) = super::hil::collect(
+            &logs,
+            n,
+            opts.fault.map(|f| (f, injected, faulted_exit.clone())),
+        )?;
+        log.events.extend(events);
+        log.events.sort_by(|a, b| a.t.total_cmp(&b.t));
+        std::fs::write(
+            staging.path().join(super::hil::HIL_FILE),
+            serde_json::to_vec_pretty(&out)?,
+        )?;
+        Some(out)
+    } else {
+        None
+    };
     if !log.outcome.success && !reason.is_empty() && !reason.starts_with("standstill") {
         log.outcome.reason = reason;
         // A key mismatch is the cause to name, not what it led to.
@@ -596,9 +785,13 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             log.outcome.wall_time,
             log.outcome.end_time,
         );
+        if let Some(h) = &hil {
+            print_hil(h);
+        }
         println!(
-            "wrote {}/{{metrics.json, log.json, report.html, run.mcap, {RECORDING_FILE}, logs/}}",
-            opts.out.display()
+            "wrote {}/{{metrics.json, log.json, report.html, run.mcap, {RECORDING_FILE}, {}logs/}}",
+            opts.out.display(),
+            if hil.is_some() { "hil.json, " } else { "" }
         );
     }
     if interrupted {

@@ -5,6 +5,7 @@
 //! ([`crate::sim_run`]); only their HAL, bus and tracking source differ. See docs/comms.md.
 
 pub mod common;
+pub mod hil;
 pub mod launch;
 pub mod organizer;
 pub mod trust;

@@ -89,10 +89,20 @@ impl RunTrust {
     }
 }
 
-/// Checks that `roster` lists every participant of a run of `robots` robots with the bus ids
-/// it speaks under.
-pub fn check_roster_covers(roster: &Roster, robots: usize, dir: &Path) -> Result<()> {
-    for (name, ids) in runtime::channels::run_participants(robots) {
+/// The participants of a run of `robots` robots: with `hil`, a rig per robot too
+/// ([`runtime::channels::hil_participants`]).
+pub fn participants(robots: usize, hil: bool) -> Vec<(String, Vec<comms::RobotId>)> {
+    if hil {
+        runtime::channels::hil_participants(robots)
+    } else {
+        runtime::channels::run_participants(robots)
+    }
+}
+
+/// Checks that `roster` lists every participant of a run of `robots` robots (with `hil`, their
+/// rigs too) with the bus ids it speaks under.
+pub fn check_roster_covers(roster: &Roster, robots: usize, hil: bool, dir: &Path) -> Result<()> {
+    for (name, ids) in participants(robots, hil) {
         let Some((entry, _)) = roster.entry(&name) else {
             bail!(
                 "the keystore {} has no participant {name} (a scenario with more robots needs `cotransport keygen` for it)",
@@ -112,11 +122,12 @@ pub fn check_roster_covers(roster: &Roster, robots: usize, dir: &Path) -> Result
 
 /// Settles how the run authenticates and fills in `process` (its run id, and the keystore
 /// every process is started with): see the module documentation. A made keystore goes into
-/// `staging/keys`.
+/// `staging/keys`; with `hil` it holds a key for each robot's rig.
 pub fn prepare(
     process: &mut ProcessArgs,
     no_auth: bool,
     robots: usize,
+    hil: bool,
     staging: &Path,
 ) -> Result<RunTrust> {
     process.run_id = Some(match process.run_id {
@@ -138,7 +149,7 @@ pub fn prepare(
     }
     if let Some(dir) = &process.keys {
         let roster = Roster::load(dir)?;
-        check_roster_covers(&roster, robots, dir)?;
+        check_roster_covers(&roster, robots, hil, dir)?;
         // The launcher's own key is checked here, before any process starts.
         comms::roster::load_private(dir, &roster, runtime::channels::LAUNCHER_PARTICIPANT)?;
         return Ok(RunTrust::Signed {
@@ -151,7 +162,7 @@ pub fn prepare(
         return Ok(RunTrust::SharedKey);
     }
     let dir = staging.join("keys");
-    let roster = comms::roster::write_keystore(&dir, &runtime::channels::run_participants(robots))?;
+    let roster = comms::roster::write_keystore(&dir, &participants(robots, hil))?;
     process.keys = Some(dir.clone());
     Ok(RunTrust::Signed {
         roster,
@@ -180,12 +191,15 @@ mod tests {
     fn by_default_a_run_gets_its_own_keys_and_a_fresh_id() {
         let dir = tempfile::tempdir().unwrap();
         let (mut a, mut b) = (args(), args());
-        let ta = prepare(&mut a, false, 4, &dir.path().join("a")).unwrap();
-        let tb = prepare(&mut b, false, 4, &dir.path().join("b")).unwrap();
+        let ta = prepare(&mut a, false, 4, false, &dir.path().join("a")).unwrap();
+        let tb = prepare(&mut b, false, 4, false, &dir.path().join("b")).unwrap();
         assert_ne!(a.run_id, b.run_id);
         let (ra, rb) = (ta.roster().unwrap(), tb.roster().unwrap());
         assert_ne!(ra, rb, "fresh keys per run");
-        check_roster_covers(ra, 4, dir.path()).unwrap();
+        check_roster_covers(ra, 4, false, dir.path()).unwrap();
+        // A HIL run needs the rigs' keys: this keystore has none.
+        let e = check_roster_covers(ra, 4, true, dir.path()).unwrap_err();
+        assert!(e.to_string().contains("no participant rig-0"), "{e}");
         // Every process of the run can open its participant's signer.
         for id in [2000, 3000, 0, 3, 100, 103, 1000, 1003] {
             let auth = a.authenticator(id).unwrap().unwrap();
@@ -200,6 +214,22 @@ mod tests {
         assert_eq!(left, vec![ROSTER_FILE.to_string()]);
     }
 
+    /// A HIL run's own keys: every rig signs as its participant, under its id only.
+    #[test]
+    fn a_hil_run_gets_a_key_per_rig() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut a = args();
+        let t = prepare(&mut a, false, 4, true, &dir.path().join("k")).unwrap();
+        check_roster_covers(t.roster().unwrap(), 4, true, dir.path()).unwrap();
+        for i in 0..4 {
+            let id = runtime::channels::rig_id(i);
+            let auth = a.authenticator(id).unwrap().unwrap();
+            let signer = auth.signer().unwrap();
+            assert!(signer.speaks_as(id), "{id}");
+            assert!(!signer.speaks_as(runtime::channels::robot_node_id(i)));
+        }
+    }
+
     #[test]
     fn a_keystore_must_cover_the_team_and_no_auth_takes_no_keys() {
         let dir = tempfile::tempdir().unwrap();
@@ -207,9 +237,9 @@ mod tests {
         comms::roster::write_keystore(&ks, &runtime::channels::run_participants(2)).unwrap();
         let mut a = args();
         a.keys = Some(ks.clone());
-        let e = prepare(&mut a, false, 4, dir.path()).unwrap_err();
+        let e = prepare(&mut a, false, 4, false, dir.path()).unwrap_err();
         assert!(e.to_string().contains("no participant robot-2"), "{e}");
-        let t = prepare(&mut a, false, 2, dir.path()).unwrap();
+        let t = prepare(&mut a, false, 2, false, dir.path()).unwrap();
         assert!(matches!(
             t,
             RunTrust::Signed {
@@ -217,11 +247,11 @@ mod tests {
                 ..
             }
         ));
-        let e = prepare(&mut a, true, 2, dir.path()).unwrap_err();
+        let e = prepare(&mut a, true, 2, false, dir.path()).unwrap_err();
         assert!(e.to_string().contains("--no-auth"), "{e}");
         let mut off = args();
         assert!(matches!(
-            prepare(&mut off, true, 2, dir.path()).unwrap(),
+            prepare(&mut off, true, 2, false, dir.path()).unwrap(),
             RunTrust::Off
         ));
         assert_eq!(off.keys, None);

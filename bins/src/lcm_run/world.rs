@@ -34,8 +34,31 @@ fn pose3(p: Pose2) -> [f64; 3] {
     [p.x, p.y, p.theta]
 }
 
-/// Runs the world until SIGINT/SIGTERM (or `duration_s` of simulated time, if given).
-pub fn run_world(args: &ProcessArgs, duration_s: Option<f64>) -> Result<()> {
+/// Whose wheel commands the world takes for robot i.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WheelsFrom {
+    /// Robot i's node (`--hal lcm-sim`: its HAL is this world's robot).
+    #[default]
+    Robot,
+    /// Robot i's HIL rig (`launch --hil`: the robot drives over CAN, its rig passes the
+    /// commands on under [`runtime::channels::rig_id`]).
+    Rig,
+}
+
+impl WheelsFrom {
+    /// The sender robot `i`'s wheel commands count from.
+    pub fn sender(self, i: usize) -> comms::RobotId {
+        match self {
+            Self::Robot => super::common::robot_id(i),
+            Self::Rig => runtime::channels::rig_id(i),
+        }
+    }
+}
+
+/// Runs the world until SIGINT/SIGTERM (or `duration_s` of simulated time, if given), taking
+/// robot i's wheel commands from `wheels`. When its command watchdog stops a turning robot it
+/// prints a [`runtime::hil::ZeroSeen`] line on stdout.
+pub fn run_world(args: &ProcessArgs, duration_s: Option<f64>, wheels: WheelsFrom) -> Result<()> {
     install_stop_handler();
     let s = args.scenario()?;
     let seed = args.seed.unwrap_or(s.seed);
@@ -83,7 +106,7 @@ pub fn run_world(args: &ProcessArgs, duration_s: Option<f64>) -> Result<()> {
                     while let Some(env) = rx.try_recv() {
                         if let Message::WheelCommand(c) = env.msg
                             && c.robot as usize == i
-                            && env.sender == super::common::robot_id(i)
+                            && env.sender == wheels.sender(i)
                         {
                             cmd[i] = (c.rad_s, t);
                             stopped[i] = false;
@@ -94,6 +117,14 @@ pub fn run_world(args: &ProcessArgs, duration_s: Option<f64>) -> Result<()> {
                             robot = i,
                             "no wheel command for {COMMAND_TIMEOUT_S} s: stopped"
                         );
+                        if cmd[i].0 != [0.0; 4] {
+                            let z = runtime::hil::ZeroSeen {
+                                robot: i,
+                                unix_us: runtime::hil::unix_us_now(),
+                                by: runtime::hil::ZeroBy::WorldWatchdog,
+                            };
+                            println!("{}", z.line());
+                        }
                         stopped[i] = true;
                     }
                     let w = if stopped[i] { [0.0; 4] } else { cmd[i].0 };

@@ -96,13 +96,17 @@ impl ProcessArgs {
     /// A robot's endpoints (organizer, node, logic) also apply the scenario's network faults
     /// (partitions, loss bursts) to what they receive, on the world's clock
     /// ([`comms::receive_faults`]): over LCM nothing else simulates them. The world's and the
-    /// recorder's endpoints do not (they are cameras and cables, not the robots' radio).
+    /// recorder's endpoints do not, nor a HIL rig's (they are cameras and cables, not the
+    /// robots' radio).
     pub fn open(&self, id: RobotId, clock: impl Fn() -> f64 + Send + 'static) -> Result<LcmBus> {
         let auth = self.authenticator(id)?;
         let mut bus = LcmBus::with_auth(id, &self.lcm(), auth)
             .with_context(|| format!("opening LCM endpoint {id} on {}", self.url))?;
         bus.set_clock(clock);
-        if id != crate::channels::WORLD_ID && id != crate::channels::RECORDER_ID {
+        if id != crate::channels::WORLD_ID
+            && id != crate::channels::RECORDER_ID
+            && !crate::channels::is_rig(id)
+        {
             let s = self.scenario()?;
             let schedule = s
                 .fault_plan()?

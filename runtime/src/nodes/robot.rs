@@ -20,6 +20,15 @@ pub struct PeerOptions {
     pub silent_peer_timeout: Option<f64>,
 }
 
+/// True for the standstill of a robot whose drive refused a command or stopped answering
+/// (`ExternalSource::Motors`).
+pub fn is_lost_drive(reason: &StandstillReason) -> bool {
+    matches!(
+        reason,
+        StandstillReason::External(safety::ExternalSource::Motors)
+    )
+}
+
 /// Files a teammate's status in `team` (index = robot) by who sent it: a status about robot i
 /// counts only from robot i's node ([`crate::channels`]), so another sender cannot keep a
 /// dead robot "alive". `restamp` replaces the sender's stamp (receipt time, s). An older
@@ -62,6 +71,7 @@ pub struct RobotNode<H> {
     rx_stop: Box<dyn Receiver>,
     team: Vec<Option<RobotStatusMsg>>,
     announced_standstill: bool,
+    leave_on_lost_drive: bool,
     view: crate::view::View,
     /// The formation this robot held when the view last changed: it was made for robots that
     /// are gone, so the robot does not push in it (it holds until its organizer assigns it a
@@ -89,9 +99,25 @@ impl<H: RobotHal> RobotNode<H> {
             bus,
             team: vec![None; n],
             announced_standstill: false,
+            leave_on_lost_drive: false,
             view: crate::view::View::full(n),
             stale_formation: None,
         })
+    }
+
+    /// On: a standstill for a lost drive ([`is_lost_drive`]) is not announced on `STANDSTILL`
+    /// (which would stop the whole team): the robot's loop leaves the team instead, its last
+    /// status naming the reason, as a robot whose loop ended (the hardware loop,
+    /// `robot::RtHooks`). A robot that cannot drive is an obstacle at rest, the same as a
+    /// dead one, and the others can re-form without it. Off (default): announced, as every
+    /// standstill.
+    pub fn set_leave_on_lost_drive(&mut self, on: bool) {
+        self.leave_on_lost_drive = on;
+    }
+
+    /// Whether a lost drive makes this robot leave the team ([`Self::set_leave_on_lost_drive`]).
+    pub fn leaves_on_lost_drive(&self) -> bool {
+        self.leave_on_lost_drive
     }
 
     /// Sets how teammates' statuses are treated (see [`PeerOptions`]).
@@ -202,6 +228,7 @@ impl<H: RobotHal> RobotNode<H> {
             .publish(channels::STATUS, Message::RobotStatus(msg));
         if let Some(ev) = &report.standstill
             && !self.announced_standstill
+            && !(self.leave_on_lost_drive && is_lost_drive(&ev.reason))
         {
             self.announced_standstill = true;
             let _ = self.bus.publish(
