@@ -325,10 +325,10 @@ mod tests {
                 self.rig.step().unwrap();
             }
         }
-        fn to_rig(&mut self, m: Message) {
+        fn send_to_rig(&mut self, m: Message) {
             self.robot.send(&protocol::encode(&m).unwrap()).unwrap();
         }
-        fn from_rig(&mut self) -> Vec<Message> {
+        fn frames_from_rig(&mut self) -> Vec<Message> {
             let mut v = Vec::new();
             while let Some(f) = self.robot.try_recv().unwrap() {
                 v.push(protocol::decode(&f).unwrap());
@@ -369,12 +369,12 @@ mod tests {
     #[test]
     fn the_robots_commands_reach_the_world_under_the_rigs_id() {
         let mut c = case();
-        c.to_rig(Message::WheelCommand {
+        c.send_to_rig(Message::WheelCommand {
             node: 2,
             rad_s: [1.5, -1.5, 0.5, 0.25],
         });
         // Another node's command is not this robot's.
-        c.to_rig(Message::WheelCommand {
+        c.send_to_rig(Message::WheelCommand {
             node: 3,
             rad_s: [9.0; 4],
         });
@@ -398,7 +398,7 @@ mod tests {
         c.sensors(true, 1, 0.53, 99.0); // another robot's
         c.step_ms(1);
         let got: Vec<Message> = c
-            .from_rig()
+            .frames_from_rig()
             .into_iter()
             .filter(|m| !matches!(m, Message::DriveHeartbeat { .. }))
             .collect();
@@ -414,14 +414,7 @@ mod tests {
         };
         assert_eq!(
             got,
-            vec![
-                enc.clone(),
-                load(3.25, 1),
-                enc.clone(),
-                load(3.25, 1),
-                enc,
-                load(4.0, 2)
-            ]
+            vec![enc, load(3.25, 1), enc, load(3.25, 1), enc, load(4.0, 2)]
         );
         assert_eq!(c.rig.stats().foreign_sensors, 2);
     }
@@ -430,23 +423,23 @@ mod tests {
     fn zeroed_wheels_are_observed_once_per_stop_and_held() {
         let mut c = case();
         // A zero command before the wheels ever turned is no stop.
-        c.to_rig(Message::WheelCommand {
+        c.send_to_rig(Message::WheelCommand {
             node: 2,
             rad_s: [0.0; 4],
         });
         c.step_ms(1);
         assert!(c.rig.take_zeros().is_empty());
-        c.to_rig(Message::WheelCommand {
+        c.send_to_rig(Message::WheelCommand {
             node: 2,
             rad_s: [1.0; 4],
         });
         c.step_ms(1);
         let before = runtime::hil::unix_us_now();
-        c.to_rig(Message::WheelCommand {
+        c.send_to_rig(Message::WheelCommand {
             node: 2,
             rad_s: [0.0; 4],
         });
-        c.to_rig(Message::Stop { node: 2 });
+        c.send_to_rig(Message::Stop { node: 2 });
         c.step_ms(1);
         let zeros = c.rig.take_zeros();
         assert_eq!(zeros.len(), 1, "{zeros:?}");
@@ -458,12 +451,12 @@ mod tests {
         let held = c.world_commands();
         assert!((4..=6).contains(&held.len()), "{held:?}");
         assert!(held.iter().all(|(_, w)| *w == [0.0; 4]));
-        c.to_rig(Message::WheelCommand {
+        c.send_to_rig(Message::WheelCommand {
             node: 2,
             rad_s: [2.0; 4],
         });
         c.step_ms(1);
-        c.to_rig(Message::Stop { node: 2 });
+        c.send_to_rig(Message::Stop { node: 2 });
         c.step_ms(1);
         let zeros = c.rig.take_zeros();
         assert_eq!(
@@ -475,7 +468,7 @@ mod tests {
     #[test]
     fn a_silent_robot_is_stopped_by_the_drive_timeout() {
         let mut c = case();
-        c.to_rig(Message::WheelCommand {
+        c.send_to_rig(Message::WheelCommand {
             node: 2,
             rad_s: [1.0; 4],
         });
@@ -496,7 +489,7 @@ mod tests {
         // The drive's next heartbeat says so.
         c.step_ms(60);
         assert!(
-            c.from_rig()
+            c.frames_from_rig()
                 .iter()
                 .any(|m| matches!(m, Message::DriveHeartbeat { stopped: true, .. }))
         );

@@ -129,8 +129,9 @@ pub struct HwArgs {
     #[arg(long)]
     pub timing_file: Option<PathBuf>,
     /// `--hal can`: encoder and load-cell frames older than this are a timeout, s [default:
-    /// 0.05]. Against the HIL rig of a team the plant is a network hop away, which a loaded
-    /// machine delays by tens of ms now and then (`launch --hil` gives 0.2).
+    /// 0.05]; the controller's load-cell watch then allows samples as old, and as long a run
+    /// of repeated ones. Against the HIL rig of a team the plant is a network hop away, which a
+    /// loaded machine delays by tens of ms now and then (`launch --hil` gives 0.2).
     #[arg(long)]
     pub can_feedback_timeout: Option<f64>,
     /// Testing the exit paths: SIGUSR1 makes the loop's task panic, fail or overrun from its
@@ -269,6 +270,12 @@ impl Setup {
             s.robot_config_deployed()?
         };
         cfg.safety.load_cell_max_age_s = cfg.safety.load_cell_max_age_s.max(min_load_cell_age_s);
+        if !simulated && min_load_cell_age_s > 0.0 {
+            // Samples that may be this old may also fail to renew for this long: the run of
+            // repeated (stale) samples the 100 Hz loop then reads is no sensor fault.
+            let repeats = (min_load_cell_age_s / 0.01).ceil() as u32;
+            cfg.safety.load_cell_max_rejections = cfg.safety.load_cell_max_rejections.max(repeats);
+        }
         let ctrl = RobotController::new(
             index as u32,
             cfg.clone(),
@@ -520,7 +527,9 @@ fn run_hardware(args: &ProcessArgs, index: usize, hw: &HwArgs) -> Result<()> {
     } else {
         None
     };
-    let setup = Setup::new(args, index, 0.0, false)?;
+    // `--can-feedback-timeout`: the load cell's frames may be as old, and the controller's
+    // staleness watch allows it too.
+    let setup = Setup::new(args, index, hw.can_feedback_timeout.unwrap_or(0.0), false)?;
     let clock = MonotonicClock::new();
     let stamp = move || clock.now().as_secs_f64();
     let bus = SharedBus(Arc::new(Mutex::new(args.open(robot_id(index), stamp)?)));

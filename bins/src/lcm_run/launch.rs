@@ -23,6 +23,9 @@ use std::time::{Duration, Instant};
 /// The stop reason of a launch ended by SIGINT or SIGTERM.
 const INTERRUPTED: &str = "interrupted";
 
+/// Most packets the launcher records and judges before it looks at the clock again.
+const TAP_BUDGET: usize = 2000;
+
 /// Name of the recording in the output folder.
 pub const RECORDING_FILE: &str = "run.lcmlog";
 
@@ -493,7 +496,13 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 .context("publishing the run header")?;
             last_header = Some(Instant::now());
         }
-        while let Some(p) = tap.try_recv() {
+        // A bounded share per round: on a machine too loaded to keep up, the checks below (the
+        // time limit, `--kill-robot`, `--fault`) still run on what was read so far.
+        let mut budget = TAP_BUDGET;
+        while budget > 0
+            && let Some(p) = tap.try_recv()
+        {
+            budget -= 1;
             writer.write(p.recv_utime, &p.channel, &p.data)?;
             let ch = p
                 .channel
