@@ -498,6 +498,8 @@ impl RobotFile {
             no_mlock: !rt.lock_memory,
             rt_report: false,
             seconds: None,
+            // The run's outputs and test options come from the command line.
+            ..HwArgs::default()
         };
         Ok(RobotSetup {
             process,

@@ -17,7 +17,7 @@ use std::path::PathBuf;
 struct Args {
     /// The robot's own configuration file (docs/deploy.md): its index, scenario, hardware,
     /// base, force limit, network, keys and loop in one file, instead of the options here;
-    /// only --run-id, --seconds and --rt-report may be added to it.
+    /// only --run-id, --seconds, --rt-report and --timing-file may be added to it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     #[command(flatten)]
@@ -30,7 +30,7 @@ struct Args {
 }
 
 /// The options a run adds to a robot file.
-const WITH_CONFIG: [&str; 4] = ["config", "run_id", "seconds", "rt_report"];
+const WITH_CONFIG: [&str; 5] = ["config", "run_id", "seconds", "rt_report", "timing_file"];
 
 /// What to run: the robot file's setup (with the run's options over it) or the command line's.
 fn setup(cmd: &Command, matches: &ArgMatches) -> anyhow::Result<RobotSetup> {
@@ -63,6 +63,9 @@ fn setup(cmd: &Command, matches: &ArgMatches) -> anyhow::Result<RobotSetup> {
         s.hw.seconds = Some(*t);
     }
     s.hw.rt_report |= matches.get_flag("rt_report");
+    if let Some(f) = matches.get_one::<PathBuf>("timing_file") {
+        s.hw.timing_file = Some(f.clone());
+    }
     Ok(s)
 }
 
