@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Opens a run's report.html in headless Chromium as a reader would and fails when an element is
-# missing, when any chart text renders smaller than MIN_PX CSS pixels at 100 % zoom, or when the
-# events table shows program text (Rust debug output) instead of words. Writes a screenshot of
+# missing (a snapshot's scale bar or robot numbers, the formation markers on the time charts
+# among them), when any chart text renders smaller than MIN_PX CSS pixels at 100 % zoom, or when
+# the events table shows program text (Rust debug output) instead of words. Writes a screenshot of
 # the page beside the check's output for a person to look at.
 #
 # Usage: scripts/check-report.sh RUN_DIR|REPORT.html [MIN_PX (default 12)]
@@ -43,6 +44,19 @@ probe=$(cat <<'JS'
   const debug = /[A-Z][A-Za-z]+ \{|Some\(|\bNone\b|[A-Z][a-z]+[A-Z][A-Za-z]*\(/;
   for (const td of document.querySelectorAll("#events td")) {
     if (debug.test(td.textContent)) { problems.push("program text in the events table: " + td.textContent.slice(0, 80)); break; }
+  }
+  // Every snapshot: a scale bar's length in words and each robot's number beside it.
+  const snaps = document.querySelectorAll("#snapshots svg");
+  snaps.forEach((svg, k) => {
+    const words = Array.from(svg.querySelectorAll("text"), t => t.textContent.trim());
+    if (!words.some(w => /^\d+(\.\d+)? (cm|m)$/.test(w))) problems.push("snapshot " + k + " has no scale bar");
+    if (!words.includes("0")) problems.push("snapshot " + k + " has no robot numbers");
+  });
+  // The run's formation adoptions are marked on the time charts (with their legend entry).
+  const formations = Array.from(document.querySelectorAll("#events td")).some(td => /formation/.test(td.textContent));
+  for (const sel of ["#path-error-chart", "#heading-error-chart"]) {
+    const el = document.querySelector(sel);
+    if (formations && el && !/formation adopted/.test(el.textContent)) problems.push(sel + " does not mark the formation adoptions");
   }
   for (const sel of ["#path-error-chart", "#heading-error-chart", "#forces"]) {
     const el = document.querySelector(sel);

@@ -23,7 +23,8 @@ try:
 except ImportError:
     DecoderFactory = None
 
-MODES = ["idle", "navigate", "approach", "contact", "push", "reorganize", "standstill"]
+MODES = {0: "idle", 1: "navigate", 2: "approach", 3: "contact", 4: "push", 5: "reorganize",
+         6: "standstill", 255: "lost"}
 SCENE_PERIOD_S = 1.0
 FORCES_PERIOD_S = 0.1
 
@@ -143,9 +144,13 @@ def main(run_dir):
     for i in range(n):
         for s, m in zip(samples, payloads.get(f"/robot/{i}", {}).get("msgs", [])):
             r = s["robots"][i]
-            ok = (m["robot"] == i and m["mode_code"] == r["mode"] and m["mode"] == MODES[r["mode"]]
+            # A robot without a pose (log.json's null: a hardware run's tracker did not see it)
+            # has none in its message either.
+            seen = r["pose"][0] is not None
+            ok = (m["robot"] == i and m["mode_code"] == r["mode"]
+                  and m["mode"] == MODES.get(r["mode"])
                   and close(m["f_meas"], r["f_meas"]) and close(m["f_des"], r["f_des"])
-                  and close(m["pose"]["x"], r["pose"][0]))
+                  and (close(m["pose"]["x"], r["pose"][0]) if seen else m["pose"] is None))
             if not ok:
                 check(False, f"/robot/{i} at t = {s['t']}: {m} does not match {r}")
                 break
@@ -153,6 +158,13 @@ def main(run_dir):
         if not all(close(m[k], s["wrench"][j]) for j, k in enumerate(["fx", "fy", "tau"])):
             check(False, f"/wrench at t = {s['t']}: {m} != {s['wrench']}")
             break
+    prov = header.get("provenance") or {}
+    for m in payloads.get("/run", {}).get("msgs", []):
+        check(m["poses_from"] == prov.get("poses_from", "simulator")
+              and m["lacks"] == prov.get("lacks", []) and m["robots"] == n,
+              f"/run {m} does not match the header's provenance {prov}")
+    check(run_meta.get("poses_from") == prov.get("poses_from", "simulator"),
+          f"metadata cotransport.run poses_from = {run_meta.get('poses_from')}")
     forms = [e for e in events if e["kind"] == "formation"]
     for e, m in zip(forms, payloads.get("/formation", {}).get("msgs", [])):
         check(m["text"] == e["text"] and m["robot"] == e["robot"], f"/formation {m} != {e}")
@@ -168,8 +180,11 @@ def main(run_dir):
             ok = (o is not None and close(o.translation.x, s["object"][0])
                   and abs(math.remainder(2 * math.atan2(o.rotation.z, o.rotation.w)
                                          - s["object"][2], 2 * math.pi)) < 1e-9)
-            ok = ok and all(close(frames[f"robot_{i}"].translation.y, s["robots"][i]["pose"][1])
-                            for i in range(n))
+            for i in range(n):
+                y = s["robots"][i]["pose"][1]
+                f = frames.get(f"robot_{i}")
+                # No transform for a robot without a pose: Foxglove keeps its last one.
+                ok = ok and (f is None if y is None else f is not None and close(f.translation.y, y))
             if not ok:
                 check(False, f"/tf at t = {s['t']} does not match the sample")
                 break

@@ -70,6 +70,17 @@ fn batch_writes_every_run_and_a_summary_independent_of_jobs() {
         assert_eq!(organizers, ["force", "geometric"]);
         let page = String::from_utf8(read(&out.join("summary.html"))).unwrap();
         assert!(page.contains("geometric") && page.contains("force"));
+        // Each run's row links its report, and every link leads to one.
+        let links: Vec<&str> = page
+            .split("href=\"")
+            .skip(1)
+            .filter_map(|rest| rest.split('"').next())
+            .filter(|href| href.ends_with("/report.html"))
+            .collect();
+        assert_eq!(links.len(), 4, "{links:?}");
+        for href in &links {
+            assert!(out.join(href).is_file(), "summary.html links {href}: no such report");
+        }
         summaries.push((out, s));
     }
     // Runs are independent and deterministic: the thread count changes nothing.

@@ -5,12 +5,16 @@
 //!
 //! Checks: the run produces the outputs of `run` and a recording from which `report` rebuilds the
 //! same metrics; no process outlives the launcher; a killed robot process makes the others stand
-//! still within 200 ms. The path error is compared with the in-process run of the same scenario.
+//! still within 200 ms; `--live` serves the run to a Foxglove client as it goes on. The path error
+//! is compared with the in-process run of the same scenario.
 #![cfg(feature = "lcm")]
+
+mod foxglove_client;
 
 use control::robot::Mode;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::time::{Duration, Instant};
 
 const SCENARIO: &str = "tests/scenarios/lcm-short.toml";
 /// Largest path error from the first push, m (as tests/tests/paper_experiments.rs).
@@ -278,6 +282,110 @@ fn a_killed_robot_makes_the_others_stop_pushing_within_200_ms_and_too_few_stop()
     assert!(
         reason.contains("too few robots: need 4, have 3"),
         "{reason}"
+    );
+}
+
+/// `launch --live`: a Foxglove client connects while the launch runs, subscribes and receives
+/// robot 0's poses and the object's state as the run goes on; every pose it got is the one
+/// the report's log holds for that time (the view replays the recording's packets with the
+/// recording's own rebuild), and the launch's outcome closes the stream. Cut short by
+/// `--time-limit` (the outcome is the time limit's).
+#[test]
+fn launch_live_serves_the_run_as_it_goes_on() {
+    use foxglove_client::{Killed, advertised, connect, find, next_message, subscribe};
+    if !lcm_available() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let prefix = format!("LV{}/", std::process::id());
+    let out = tmp.path().join("live");
+    let mut child = Command::new(bin())
+        .current_dir(manifest())
+        .args(["launch", SCENARIO, "--out"])
+        .arg(&out)
+        .args(["--prefix", &prefix, "--time-limit", "8"])
+        .args(["--live", "--live-port", "0"])
+        .env("RUST_LOG", "warn")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("cotransport runs");
+    let stderr = child.stderr.take().unwrap();
+    let mut child = Killed(child);
+    let addr = foxglove_client::printed_address(stderr, Duration::from_secs(30));
+    assert!(addr.starts_with("127.0.0.1:"), "localhost by default: {addr}");
+    let mut ws = connect(&addr);
+    let channels = advertised(&mut ws);
+    assert_eq!(find(&channels, "/tf").2, "foxglove.FrameTransforms");
+    assert_eq!(find(&channels, "/scene").2, "foxglove.SceneUpdate");
+    for i in 0..4 {
+        assert_eq!(
+            find(&channels, &format!("/robot/{i}")).2,
+            "cotransport.RobotState"
+        );
+    }
+    subscribe(
+        &mut ws,
+        &[
+            (1, find(&channels, "/robot/0").1),
+            (2, find(&channels, "/object").1),
+            (3, find(&channels, "/outcome").1),
+        ],
+    );
+    let (mut poses, mut objects, mut outcome) = (Vec::new(), 0, None);
+    while let Some(m) = next_message(&mut ws) {
+        match m.subscription {
+            1 => {
+                assert_eq!(m.json["robot"], 0);
+                let p = &m.json["pose"];
+                poses.push((
+                    m.log_time,
+                    Instant::now(),
+                    [p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()],
+                ));
+            }
+            2 => objects += 1,
+            3 => outcome = Some(m.json),
+            other => panic!("a message for subscription {other}"),
+        }
+    }
+    let status = child.0.wait().unwrap();
+    assert!(status.success(), "launch failed: {status}");
+    let outcome = outcome.expect("the outcome closes the stream");
+    let log: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("log.json")).unwrap()).unwrap();
+    assert_eq!(outcome["reason"], log["outcome"]["reason"]);
+    assert_eq!(outcome["success"], false);
+    // 8 s of world time at 50 Hz: 400 samples, less the ones before the client subscribed.
+    assert!(poses.len() >= 200, "only {} poses", poses.len());
+    assert!(objects >= 200, "only {objects} object states");
+    assert!(poses.windows(2).all(|w| w[0].0 < w[1].0), "log times increase");
+    // They came as the run went on, not at its end.
+    let span = (poses.last().unwrap().0 - poses[0].0) as f64 * 1e-9;
+    let wall = (poses.last().unwrap().1 - poses[0].1).as_secs_f64();
+    assert!(wall > 0.5 * span, "{span:.1} s of the run came in {wall:.2} s");
+    // Each pose is the report's, at the same time.
+    let by_time: std::collections::BTreeMap<u64, [f64; 2]> = log["samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            let t = s["t"].as_f64().unwrap();
+            let p = &s["robots"][0]["pose"];
+            (
+                (t * 1e9).round() as u64,
+                [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()],
+            )
+        })
+        .collect();
+    for (ns, _, xy) in &poses {
+        assert_eq!(by_time.get(ns), Some(xy), "the pose at {ns} ns");
+    }
+    let moved = (poses.last().unwrap().2[1] - poses[0].2[1]).abs();
+    assert!(moved > 0.01, "robot 0 did not move: {moved} m");
+    assert!(
+        processes_with(&prefix).is_empty(),
+        "processes outlived the launcher"
     );
 }
 

@@ -1,26 +1,13 @@
-//! `run --live`: a Foxglove WebSocket client (the protocol's own framing, written here from its
-//! specification: `foxglove.sdk.v1`, inline schemas, advertise, subscribe, binary message data) connects
-//! to a running simulation, subscribes and receives the robots' poses and the object's state,
-//! at real-time pace; then SIGTERM ends the run with its outputs written.
+//! `run --live`: a Foxglove WebSocket client (tests/foxglove_client: the protocol's own framing,
+//! written from its specification) connects to a running simulation, subscribes and receives
+//! the robots' poses and the object's state, at real-time pace; then SIGTERM ends the run with
+//! its outputs written. (`launch --live` is tested in tests/launch_lcm.rs.)
 
-use std::io::{BufRead, BufReader};
-use std::net::TcpStream;
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
+mod foxglove_client;
+
+use foxglove_client::{Killed, advertised, connect, find, next_message, printed_address, subscribe};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use tungstenite::client::IntoClientRequest;
-use tungstenite::stream::MaybeTlsStream;
-use tungstenite::{Message, WebSocket};
-
-/// Ends the child if the test fails half-way.
-struct Killed(Child);
-
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 fn start_run(out: &std::path::Path) -> (Killed, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_cotransport"))
@@ -32,62 +19,8 @@ fn start_run(out: &std::path::Path) -> (Killed, String) {
         .spawn()
         .expect("the binary starts");
     let stderr = child.stderr.take().unwrap();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if let Some(rest) = line.strip_prefix("live view: ws://") {
-                let addr = rest.split_whitespace().next().unwrap_or("").to_string();
-                let _ = tx.send(addr);
-            }
-        }
-    });
-    let addr = rx
-        .recv_timeout(Duration::from_secs(120))
-        .expect("`run --live` prints its address");
+    let addr = printed_address(stderr, Duration::from_secs(120));
     (Killed(child), addr)
-}
-
-fn connect(addr: &str) -> WebSocket<MaybeTlsStream<TcpStream>> {
-    let mut req = format!("ws://{addr}").into_client_request().unwrap();
-    req.headers_mut()
-        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
-    let (mut ws, resp) = tungstenite::connect(req).expect("the live view accepts a client");
-    assert_eq!(
-        resp.headers()
-            .get("Sec-WebSocket-Protocol")
-            .and_then(|v| v.to_str().ok()),
-        Some("foxglove.sdk.v1")
-    );
-    if let MaybeTlsStream::Plain(s) = ws.get_mut() {
-        s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
-    }
-    ws
-}
-
-/// Channel id and schema name of every advertised topic.
-fn advertised(ws: &mut WebSocket<MaybeTlsStream<TcpStream>>) -> Vec<(String, u64, String)> {
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while Instant::now() < deadline {
-        let Message::Text(t) = ws.read().expect("the server speaks") else {
-            continue;
-        };
-        let v: serde_json::Value = serde_json::from_str(&t).unwrap();
-        if v["op"] == "advertise" {
-            return v["channels"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|c| {
-                    (
-                        c["topic"].as_str().unwrap().to_string(),
-                        c["id"].as_u64().unwrap(),
-                        c["schemaName"].as_str().unwrap().to_string(),
-                    )
-                })
-                .collect();
-        }
-    }
-    panic!("no advertise message");
 }
 
 #[test]
@@ -101,12 +34,7 @@ fn a_client_subscribes_and_receives_the_run_as_it_happens() {
     );
     let mut ws = connect(&addr);
     let channels = advertised(&mut ws);
-    let find = |topic: &str| {
-        channels
-            .iter()
-            .find(|c| c.0 == topic)
-            .unwrap_or_else(|| panic!("{topic} is not advertised: {channels:?}"))
-    };
+    let find = |topic: &str| find(&channels, topic);
     // The channels of run.mcap, with their schemas.
     assert_eq!(find("/tf").2, "foxglove.FrameTransforms");
     assert_eq!(find("/scene").2, "foxglove.SceneUpdate");
@@ -115,32 +43,14 @@ fn a_client_subscribes_and_receives_the_run_as_it_happens() {
     for i in 0..4 {
         assert_eq!(find(&format!("/robot/{i}")).2, "cotransport.RobotState");
     }
-    let (robot, object) = (find("/robot/0").1, find("/object").1);
-    let subscribe = serde_json::json!({
-        "op": "subscribe",
-        "subscriptions": [{"id": 7, "channelId": robot}, {"id": 8, "channelId": object}],
-    });
-    ws.send(Message::text(subscribe.to_string())).unwrap();
+    subscribe(&mut ws, &[(7, find("/robot/0").1), (8, find("/object").1)]);
 
     let started = Instant::now();
     let (mut poses, mut objects) = (Vec::new(), 0);
     while poses.len() < 100 {
-        // A signal to this process (another test's child exiting) interrupts the read: retry.
-        let read = match ws.read() {
-            Err(tungstenite::Error::Io(e)) if e.kind() == std::io::ErrorKind::Interrupted => {
-                continue;
-            }
-            read => read,
-        };
-        let Message::Binary(b) = read.expect("messages keep coming") else {
-            continue;
-        };
-        // Message data: opcode 1, subscription id (u32 LE), log time (u64 LE), payload.
-        assert_eq!(b[0], 1, "a message-data frame");
-        let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
-        let ns = u64::from_le_bytes(b[5..13].try_into().unwrap());
-        let msg: serde_json::Value = serde_json::from_slice(&b[13..]).unwrap();
-        match sub {
+        let m = next_message(&mut ws).expect("messages keep coming");
+        let (ns, msg) = (m.log_time, m.json);
+        match m.subscription {
             7 => {
                 assert_eq!(msg["robot"], 0);
                 let (x, y) = (

@@ -1,31 +1,15 @@
 //! `run.mcap` read back by an independent reader: Python's `mcap` library (bins/tests/check_mcap.py)
 //! checks a run folder's recording against its log.json — channels, schemas, message counts, log
 //! times and the JSON channels' values. Skipped, with the reason printed, only when python's
-//! `mcap` cannot be imported (`.ci/run` installs it).
+//! `mcap` cannot be imported (`.ci/run` installs it). A hardware recording's run.mcap is checked
+//! the same way in tests/report_hardware.rs.
 
 mod cli_support;
 
-use cli_support::{cotransport, short_variant, stderr, write};
-use std::path::Path;
-use std::process::Command;
+use cli_support::{cotransport, python_check, short_variant, stderr, write};
 
 /// Simulated seconds: long enough for formations, contact and pushing.
 const SHORT: f64 = 30.0;
-
-fn python_check(run: &Path) -> Option<std::process::Output> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/check_mcap.py");
-    let o = Command::new("python3")
-        .arg(script)
-        .arg(run)
-        .output()
-        .map_err(|e| eprintln!("SKIPPED: python3 cannot be started ({e})"))
-        .ok()?;
-    if o.status.code() == Some(77) {
-        eprintln!("SKIPPED: {}", String::from_utf8_lossy(&o.stderr).trim());
-        return None;
-    }
-    Some(o)
-}
 
 #[test]
 fn run_mcap_matches_log_json_for_python_mcap() {

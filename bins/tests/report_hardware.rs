@@ -4,6 +4,8 @@
 //! recording is synthesized: the object follows rect-square's path 5 mm to its left, so the
 //! path error the report finds is known.
 
+mod cli_support;
+
 use comms::wire::{Header, encode_message};
 use comms::{DesiredWrenchMsg, Message, RobotStatusMsg, TrackedRobot, TrackingMsg};
 use runlog::recording::LogWriter;
@@ -90,7 +92,9 @@ fn hardware_recording(path: &Path) {
         let m = Message::Tracking(TrackingMsg {
             stamp: t,
             object: (k % 10 != 9).then_some(o),
+            // Robot 2 unseen in every seventh frame: no pose for it in that sample.
             robots: (0..n)
+                .filter(|&robot| !(robot == 2 && k % 7 == 3))
                 .map(|robot| TrackedRobot {
                     robot,
                     pose: [o[0] - 0.4, o[1] + f64::from(robot) * 0.1, 0.0],
@@ -173,4 +177,30 @@ fn a_hardware_recording_reports_from_tracking_and_says_what_it_lacks() {
         serde_json::from_slice(&std::fs::read(out.join("log.json")).unwrap()).unwrap();
     assert_eq!(run["samples"].as_array().unwrap().len(), 450);
     assert_eq!(run["header"]["provenance"]["poses_from"], "TRACKING");
+    let unseen = run["samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["robots"][2]["pose"][0].is_null())
+        .count();
+    assert!(unseen > 50, "{unseen} samples without robot 2");
+
+    // run.mcap, read back by Python's mcap: its channels and values are log.json's, a robot
+    // the tracker did not see has no pose, and /run says whose poses they are.
+    if let Some(check) = cli_support::python_check(&out) {
+        assert!(
+            check.status.success(),
+            "{}{}",
+            String::from_utf8_lossy(&check.stdout),
+            String::from_utf8_lossy(&check.stderr)
+        );
+    }
+    // The run folder's log.json, unseen poses and all, rebuilds the same outputs.
+    let metrics = std::fs::read(out.join("metrics.json")).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cotransport"))
+        .args(["report", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(out.join("metrics.json")).unwrap(), metrics);
 }

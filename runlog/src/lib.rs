@@ -8,6 +8,7 @@
 
 pub mod approach_metrics;
 pub mod consistency;
+pub mod follow;
 pub mod hardware;
 #[cfg(feature = "live")]
 pub mod live;

@@ -6,11 +6,12 @@
 //! The messages are the very bytes the recording holds ([`Stream`]); log time is the run's time
 //! since its start, as in the file. The server runs on its own threads (the `foxglove` crate's
 //! tokio runtime); [`LiveView::publish`] only hands encoded messages to it, and is called by the
-//! runner between steps, never from a robot's loop. A client that connects late gets the
+//! runner between steps (by `launch` from a thread of its own, fed the packets it records),
+//! never from a robot's loop. A client that connects late gets the
 //! messages from then on (the scene is sent again every [`crate::mcap_recording::SCENE_PERIOD_S`]).
 
 use crate::mcap_recording::{ChannelIndex, McapWriteError, Stream, nanos};
-use crate::{RunHeader, RunLog, RunOutcome};
+use crate::{Event, RunHeader, RunLog, RunOutcome, Sample};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use std::net::{IpAddr, SocketAddr};
 use std::sync::Arc;
@@ -137,19 +138,26 @@ impl LiveView {
     /// Sends what `log` holds beyond what was sent before: the run's description first, then
     /// the new samples with the new events in time order between them.
     pub fn publish(&mut self, log: &RunLog) -> Result<(), LiveError> {
+        self.publish_new(&log.samples, &log.events)
+    }
+
+    /// [`Self::publish`] for a run log as parts: the samples and events so far (a launch's,
+    /// rebuilt as its packets arrive: [`crate::follow`]), each a continuation of what was
+    /// given before.
+    pub fn publish_new(&mut self, samples: &[Sample], events: &[Event]) -> Result<(), LiveError> {
         let channels = &self.channels;
         let mut put = |ch: ChannelIndex, ns: u64, data: &[u8]| {
             Self::send(channels, ch, ns, data);
             Ok(())
         };
-        if !self.started && !log.samples.is_empty() {
-            let ns = nanos(log.samples[0].t, || "the first sample".into())?;
+        if !self.started && !samples.is_empty() {
+            let ns = nanos(samples[0].t, || "the first sample".into())?;
             self.stream.start(ns, &mut put)?;
             self.started = true;
         }
-        for s in &log.samples[self.next_sample.min(log.samples.len())..] {
+        for s in &samples[self.next_sample.min(samples.len())..] {
             let ns = nanos(s.t, || format!("sample at {} s", s.t))?;
-            while let Some(e) = log.events.get(self.next_event)
+            while let Some(e) = events.get(self.next_event)
                 && e.t <= s.t
             {
                 let ens = nanos(e.t, || format!("event {}", e.text))?;
@@ -164,21 +172,30 @@ impl LiveView {
 
     /// Sends the rest of `log` and its outcome.
     pub fn finish(&mut self, log: &RunLog) -> Result<(), LiveError> {
-        self.publish(log)?;
+        self.finish_with(&log.samples, &log.events, &log.outcome)
+    }
+
+    /// [`Self::finish`] for a run log as parts.
+    pub fn finish_with(
+        &mut self,
+        samples: &[Sample],
+        events: &[Event],
+        outcome: &RunOutcome,
+    ) -> Result<(), LiveError> {
+        self.publish_new(samples, events)?;
         let channels = &self.channels;
         let mut put = |ch: ChannelIndex, ns: u64, data: &[u8]| {
             Self::send(channels, ch, ns, data);
             Ok(())
         };
-        for e in &log.events[self.next_event.min(log.events.len())..] {
+        for e in &events[self.next_event.min(events.len())..] {
             let ns = nanos(e.t, || format!("event {}", e.text))?;
             self.stream.event(e, ns, &mut put)?;
         }
-        self.next_event = log.events.len();
-        let o: &RunOutcome = &log.outcome;
-        let last = log.samples.last().map_or(0.0, |s| s.t);
-        let ns = nanos(o.end_time.max(last), || "the end time".into())?;
-        self.stream.outcome(o, ns, &mut put)?;
+        self.next_event = events.len();
+        let last = samples.last().map_or(0.0, |s| s.t);
+        let ns = nanos(outcome.end_time.max(last), || "the end time".into())?;
+        self.stream.outcome(outcome, ns, &mut put)?;
         Ok(())
     }
 }

@@ -593,7 +593,7 @@ pub fn run_log_from_events(
     if hardware && let Some(without) = opts.without_header {
         found = Some(crate::hardware::adopt(events, path, without, &opts)?);
     }
-    let Some((prefix, mut rec, authenticator)) = found else {
+    let Some((prefix, rec, authenticator)) = found else {
         return Err(match first_problem {
             None => RecordingError::NoHeader {
                 path: path.to_owned(),
@@ -613,65 +613,155 @@ pub fn run_log_from_events(
             },
         });
     };
-    rec.validate().map_err(|e| RecordingError::BadHeader {
-        path: path.to_owned(),
-        reason: e.to_string(),
-    })?;
-    let poses: Vec<geometry::Pose2> = rec
-        .header
-        .path
-        .iter()
-        .map(|p| geometry::Pose2::new(p[0], p[1], p[2]))
-        .collect();
-    let eval_path = estimation::Path::new(poses, rec.characteristic_radius).map_err(|e| {
-        RecordingError::BadPath {
+    let mut replay = Replay::new(prefix, rec, authenticator, hardware, path, auth)?;
+    for e in events {
+        replay.push(e);
+    }
+    let wall_time = match (events.first(), events.last()) {
+        (Some(a), Some(z)) => (z.utime.saturating_sub(a.utime)) as f64 * 1e-6,
+        _ => 0.0,
+    };
+    replay.finish(
+        path,
+        events.len(),
+        wall_time,
+        other_headers,
+        opts.roster.is_some(),
+    )
+}
+
+/// A run header found in a recording's events: its channel prefix, the header and the
+/// authenticator the rest is checked with ([`header_from`]). For [`crate::follow`], which
+/// finds the header as the events come.
+pub(crate) fn header_event(
+    e: &LogEvent,
+    key: Option<&comms::auth::RunKey>,
+    roster: Option<&comms::roster::Roster>,
+    run_id: Option<u32>,
+) -> Option<(String, RecordedHeader, Option<Authenticator>)> {
+    let prefix = e.channel.strip_suffix(RUN_HEADER)?;
+    match header_from(e, key, roster) {
+        Ok((h, a)) if run_id.is_none() || h.run_id == run_id => Some((prefix.to_owned(), h, a)),
+        _ => None,
+    }
+}
+
+/// The rebuild's pass over a recording once its header is known, fed one event at a time: the
+/// whole recording ([`run_log_from_events`]) and a launch as it goes on ([`crate::follow`])
+/// are built by the same code, so the live view shows what the report will.
+pub(crate) struct Replay {
+    prefix: String,
+    rec: RecordedHeader,
+    authenticator: Option<Authenticator>,
+    hardware: bool,
+    eval_path: estimation::Path,
+    b: Builder,
+    /// Samples come from the simulator's truth, or on hardware from the tracking stream,
+    /// whose stamps (the bridge's clock) are counted from its first frame.
+    sample_channel: &'static str,
+    time_zero: Option<f64>,
+    next_sample: f64,
+    count: Counts,
+    /// Duplicated and reordered packets are judged as the bus judges them.
+    filter: comms::sequence::SequenceFilter,
+    auth: comms::auth::AuthFailures,
+}
+
+impl Replay {
+    /// A replay of the run `rec` describes, its events on channels under `prefix`; `auth`
+    /// holds the failures found while looking for the header.
+    pub(crate) fn new(
+        prefix: String,
+        rec: RecordedHeader,
+        authenticator: Option<Authenticator>,
+        hardware: bool,
+        path: &str,
+        auth: comms::auth::AuthFailures,
+    ) -> Result<Self, RecordingError> {
+        rec.validate().map_err(|e| RecordingError::BadHeader {
             path: path.to_owned(),
             reason: e.to_string(),
-        }
-    })?;
-    // Bounded by the header's validation.
-    let n = rec.header.robots;
-    let mut b = Builder {
-        status: vec![None; n],
-        heard_at: vec![None; n],
-        silent: vec![false; n],
-        formations: Vec::new(),
-        wrench: None,
-        samples: Vec::new(),
-        events: Vec::new(),
-        finished_at: None,
-        standstill: None,
-        last_truth: 0.0,
-        last_object: None,
-    };
-    // Samples come from the simulator's truth, or on hardware from the tracking stream,
-    // whose stamps (the bridge's clock) are counted from its first frame.
-    let sample_channel = if hardware {
-        channels::TRACKING
-    } else {
-        WORLD_TRUTH
-    };
-    let mut time_zero: Option<f64> = None;
-    let mut next_sample = f64::NEG_INFINITY;
-    let mut count = Counts::default();
-    // Duplicated and reordered packets are judged as the bus judges them.
-    let mut filter = comms::sequence::SequenceFilter::new();
-    for e in events {
-        let Some(ch) = e.channel.strip_prefix(prefix.as_str()) else {
-            continue;
+        })?;
+        let poses: Vec<geometry::Pose2> = rec
+            .header
+            .path
+            .iter()
+            .map(|p| geometry::Pose2::new(p[0], p[1], p[2]))
+            .collect();
+        let eval_path = estimation::Path::new(poses, rec.characteristic_radius).map_err(|e| {
+            RecordingError::BadPath {
+                path: path.to_owned(),
+                reason: e.to_string(),
+            }
+        })?;
+        // Bounded by the header's validation.
+        let n = rec.header.robots;
+        let b = Builder {
+            status: vec![None; n],
+            heard_at: vec![None; n],
+            silent: vec![false; n],
+            formations: Vec::new(),
+            wrench: None,
+            samples: Vec::new(),
+            events: Vec::new(),
+            finished_at: None,
+            standstill: None,
+            last_truth: 0.0,
+            last_object: None,
+        };
+        Ok(Self {
+            prefix,
+            rec,
+            authenticator,
+            hardware,
+            eval_path,
+            b,
+            sample_channel: if hardware {
+                channels::TRACKING
+            } else {
+                WORLD_TRUTH
+            },
+            time_zero: None,
+            next_sample: f64::NEG_INFINITY,
+            count: Counts::default(),
+            filter: comms::sequence::SequenceFilter::new(),
+            auth,
+        })
+    }
+
+    /// The run's description.
+    pub(crate) fn header(&self) -> &RunHeader {
+        &self.rec.header
+    }
+
+    /// The samples so far.
+    pub(crate) fn samples(&self) -> &[Sample] {
+        &self.b.samples
+    }
+
+    /// The events so far.
+    pub(crate) fn events(&self) -> &[Event] {
+        &self.b.events
+    }
+
+    /// Takes one event.
+    pub(crate) fn push(&mut self, e: &LogEvent) {
+        let Some(ch) = e.channel.strip_prefix(self.prefix.as_str()) else {
+            return;
         };
         if ch == RUN_HEADER {
-            continue;
+            return;
         }
-        let data = match &authenticator {
+        let (count, b, rec) = (&mut self.count, &mut self.b, &self.rec);
+        let data = match &self.authenticator {
             Some(a) => match a.open(&e.channel, &e.data) {
                 Some(d) => {
                     count.verified += 1;
                     d
                 }
                 None => {
-                    auth.record(&e.data);
-                    continue;
+                    self.auth.record(&e.data);
+                    return;
                 }
             },
             None => &e.data[..],
@@ -679,15 +769,15 @@ pub fn run_log_from_events(
         let (h, msg) = match decode_message(data) {
             Ok(v) => v,
             Err(comms::wire::DecodeError::TrailingBytes(n, _))
-                if authenticator.is_none()
+                if self.authenticator.is_none()
                     && (n == comms::auth::TAG_LEN || n == comms::signed::SIG_LEN) =>
             {
                 count.tagged += 1;
-                continue;
+                return;
             }
             Err(_) => {
                 count.corrupt += 1;
-                continue;
+                return;
             }
         };
         if rec
@@ -695,39 +785,41 @@ pub fn run_log_from_events(
             .is_some_and(|r| comms::sequence::run_id_of(h.session) != r)
         {
             count.other_run += 1;
-            continue;
+            return;
         }
-        let v = filter.check(
+        let v = self.filter.check(
             h.sender,
             h.session,
             ch,
             h.seq,
             msg.is_state(),
-            authenticator.is_some(),
+            self.authenticator.is_some(),
         );
         if v != comms::sequence::Verdict::Deliver {
-            continue;
+            return;
         }
+        let n = rec.header.robots;
+        let sample_channel = self.sample_channel;
         match (ch, msg) {
             (c, Message::Tracking(mut truth)) if c == sample_channel && h.sender == WORLD_ID => {
-                if hardware {
+                if self.hardware {
                     // The tracker reports the robots it sees: any subset of the team.
                     if truth.robots.iter().any(|r| r.robot as usize >= n) {
                         count.misfiled += 1;
-                        continue;
+                        return;
                     }
-                    let t0 = *time_zero.get_or_insert(truth.stamp);
+                    let t0 = *self.time_zero.get_or_insert(truth.stamp);
                     truth.stamp -= t0;
                     if !(truth.stamp > b.last_truth || count.truth == 0) {
                         count.backwards += 1;
-                        continue;
+                        return;
                     }
                 } else if truth.robots.len() != n {
                     // One odd frame is ignored; a header that disagrees with every frame is
                     // refused at the end.
                     count.odd_truth.get_or_insert(truth.robots.len());
                     count.misfiled += 1;
-                    continue;
+                    return;
                 }
                 // A stamp ahead of the receive clock since the previous frame is refused:
                 // obeyed, it would end the run early (time limit) or jump the samples.
@@ -735,7 +827,7 @@ pub fn run_log_from_events(
                     && truth.stamp > e.utime.saturating_sub(t0) as f64 * 1e-6 + FUTURE_SLACK_S
                 {
                     count.future += 1;
-                    continue;
+                    return;
                 }
                 count.truth += 1;
                 b.last_truth = truth.stamp;
@@ -744,20 +836,20 @@ pub fn run_log_from_events(
                     // A frame that did not see the object gives no sample (the tracker's
                     // dropout; the simulator always sees it).
                     count.unseen += 1;
-                    continue;
+                    return;
                 }
                 // Thin to the header's period (the world may publish faster); tracking frames
                 // jitter, so on hardware a frame a quarter period early still fills the slot.
-                let early = if hardware {
+                let early = if self.hardware {
                     0.25 * rec.header.sample_period
                 } else {
                     1e-9
                 };
-                if truth.stamp + early < next_sample {
-                    continue;
+                if truth.stamp + early < self.next_sample {
+                    return;
                 }
-                next_sample = truth.stamp + rec.header.sample_period;
-                b.sample(&truth, &eval_path, n);
+                self.next_sample = truth.stamp + rec.header.sample_period;
+                b.sample(&truth, &self.eval_path, n);
             }
             (channels::STATUS, Message::RobotStatus(s))
                 if is_robot_node(h.sender, s.robot) && (s.robot as usize) < n =>
@@ -797,109 +889,126 @@ pub fn run_log_from_events(
             _ => {}
         }
     }
-    if b.samples.is_empty() && !auth.is_empty() {
-        // A key mismatch with the world: name it, not the missing samples it causes.
-        return Err(RecordingError::NoAuthenticSamples {
-            path: path.to_owned(),
-            failures: auth.summary(),
-        });
-    }
-    if let (0, Some(truth)) = (count.truth, count.odd_truth) {
-        return Err(RecordingError::RobotCount {
-            path: path.to_owned(),
-            header: n,
-            truth,
-        });
-    }
-    let mut warnings = count.warnings(events.len());
-    if hardware {
-        let lacks = crate::hardware::lacks(count.truth, count.unseen);
-        warnings.push(format!(
-            "no {RUN_HEADER}: the run's description is the scenario's given; poses come from {} (the tracker's word, not a simulator's truth); the recording lacks: {}",
-            channels::TRACKING,
-            lacks.join("; ")
-        ));
-        rec.header.provenance = Some(crate::Provenance {
-            poses_from: channels::TRACKING.into(),
-            lacks,
-        });
-    }
-    if other_headers > 0 {
-        warnings.push(format!(
-            "the recording holds {other_headers} run header(s) of other runs on the same channels: their packets were left out"
-        ));
-    }
-    if rec.finish_tolerance.is_none() {
-        warnings.push(
-            "the recording has no finish tolerance (made before the end-of-path check): `finished` was taken as sent".into(),
-        );
-    }
-    let roster = match &authenticator {
-        Some(Authenticator::Signed { verifier, .. }) => Some(verifier.roster()),
-        _ => None,
-    };
-    warnings.extend(match roster {
-        Some(r) => auth.lines_named(|id| r.name_of(id).map(String::from)),
-        None => auth.lines(),
-    });
-    let auth_note = authenticator.as_ref().map(|a| match (a, opts.roster) {
-        (Authenticator::Signed { verifier, .. }, given) => format!(
-            "{} of {} events verified: each signed by the participant its sender id belongs to ({} participants; roster {}), for run {}",
-            count.verified,
-            events.len(),
-            verifier.roster().file().participants.len(),
-            if given.is_some() {
-                "of the keystore given"
-            } else {
-                "recorded in the run header, not checked against a keystore (give --keys)"
-            },
-            verifier.run()
-        ),
-        (Authenticator::Shared(_), _) => format!(
-            "{} of {} events verified with the shared run key (any key holder could have sent them)",
-            count.verified,
-            events.len()
-        ),
-    });
-    for w in &warnings {
-        tracing::warn!(path, "{w}");
-    }
-    let end_time = b.samples.last().map_or(0.0, |s| s.t);
-    let wall_time = match (events.first(), events.last()) {
-        (Some(a), Some(z)) => (z.utime.saturating_sub(a.utime)) as f64 * 1e-6,
-        _ => 0.0,
-    };
-    let (success, mut reason) = match (&b.finished_at, &b.standstill) {
-        (Some(_), _) => (true, "path completed".to_string()),
-        (None, Some(r)) => (false, r.clone()),
-        (None, None) if end_time >= rec.time_limit => {
-            (false, format!("time limit of {} s reached", rec.time_limit))
+
+    /// The run log of the events taken, with what the reader should be told: `total` events
+    /// in the recording over `wall_time` s, `other_headers` headers of other runs, a keystore's
+    /// roster given or not.
+    fn finish(
+        self,
+        path: &str,
+        total: usize,
+        wall_time: f64,
+        other_headers: u64,
+        roster_given: bool,
+    ) -> Result<Rebuilt, RecordingError> {
+        let Self {
+            mut rec,
+            authenticator,
+            hardware,
+            b,
+            count,
+            auth,
+            ..
+        } = self;
+        let n = rec.header.robots;
+        if b.samples.is_empty() && !auth.is_empty() {
+            // A key mismatch with the world: name it, not the missing samples it causes.
+            return Err(RecordingError::NoAuthenticSamples {
+                path: path.to_owned(),
+                failures: auth.summary(),
+            });
         }
-        (None, None) => (
-            false,
-            "recording ended before the path was completed".into(),
-        ),
-    };
-    if !success && !auth.is_empty() {
-        reason = format!("{reason} ({})", auth.summary());
-    }
-    Ok(Rebuilt {
-        log: RunLog {
-            header: rec.header,
-            samples: b.samples,
-            events: b.events,
-            outcome: RunOutcome {
-                success,
-                completion_time: b.finished_at,
-                reason,
-                end_time,
-                wall_time,
+        if let (0, Some(truth)) = (count.truth, count.odd_truth) {
+            return Err(RecordingError::RobotCount {
+                path: path.to_owned(),
+                header: n,
+                truth,
+            });
+        }
+        let mut warnings = count.warnings(total);
+        if hardware {
+            let lacks = crate::hardware::lacks(count.truth, count.unseen);
+            warnings.push(format!(
+                "no {RUN_HEADER}: the run's description is the scenario's given; poses come from {} (the tracker's word, not a simulator's truth); the recording lacks: {}",
+                channels::TRACKING,
+                lacks.join("; ")
+            ));
+            rec.header.provenance = Some(crate::Provenance {
+                poses_from: channels::TRACKING.into(),
+                lacks,
+            });
+        }
+        if other_headers > 0 {
+            warnings.push(format!(
+                "the recording holds {other_headers} run header(s) of other runs on the same channels: their packets were left out"
+            ));
+        }
+        if rec.finish_tolerance.is_none() {
+            warnings.push(
+                "the recording has no finish tolerance (made before the end-of-path check): `finished` was taken as sent".into(),
+            );
+        }
+        let roster = match &authenticator {
+            Some(Authenticator::Signed { verifier, .. }) => Some(verifier.roster()),
+            _ => None,
+        };
+        warnings.extend(match roster {
+            Some(r) => auth.lines_named(|id| r.name_of(id).map(String::from)),
+            None => auth.lines(),
+        });
+        let auth_note = authenticator.as_ref().map(|a| match a {
+            Authenticator::Signed { verifier, .. } => format!(
+                "{} of {total} events verified: each signed by the participant its sender id belongs to ({} participants; roster {}), for run {}",
+                count.verified,
+                verifier.roster().file().participants.len(),
+                if roster_given {
+                    "of the keystore given"
+                } else {
+                    "recorded in the run header, not checked against a keystore (give --keys)"
+                },
+                verifier.run()
+            ),
+            Authenticator::Shared(_) => format!(
+                "{} of {total} events verified with the shared run key (any key holder could have sent them)",
+                count.verified,
+            ),
+        });
+        for w in &warnings {
+            tracing::warn!(path, "{w}");
+        }
+        let end_time = b.samples.last().map_or(0.0, |s| s.t);
+        let (success, mut reason) = match (&b.finished_at, &b.standstill) {
+            (Some(_), _) => (true, "path completed".to_string()),
+            (None, Some(r)) => (false, r.clone()),
+            (None, None) if end_time >= rec.time_limit => {
+                (false, format!("time limit of {} s reached", rec.time_limit))
+            }
+            (None, None) => (
+                false,
+                "recording ended before the path was completed".into(),
+            ),
+        };
+        if !success && !auth.is_empty() {
+            reason = format!("{reason} ({})", auth.summary());
+        }
+        Ok(Rebuilt {
+            log: RunLog {
+                header: rec.header,
+                samples: b.samples,
+                events: b.events,
+                outcome: RunOutcome {
+                    success,
+                    completion_time: b.finished_at,
+                    reason,
+                    end_time,
+                    wall_time,
+                },
             },
-        },
-        warnings,
-        auth_failures: auth,
-        auth_note,
-    })
+            warnings,
+            auth_failures: auth,
+            auth_note,
+        })
+    }
 }
 
 /// Events a rebuild left out, by why.
@@ -1194,7 +1303,7 @@ mod tests {
 
 /// Recordings made in memory, as the launcher would record them, to rebuild from.
 #[cfg(test)]
-mod rebuild_tests {
+pub(crate) mod rebuild_tests {
     use super::*;
     use comms::auth::RunKey;
     use comms::wire::{Header, encode_message};
@@ -1233,7 +1342,7 @@ mod rebuild_tests {
         }
     }
 
-    pub(super) fn header_for_tests() -> RecordedHeader {
+    pub(crate) fn header_for_tests() -> RecordedHeader {
         recorded(None)
     }
 
@@ -1379,6 +1488,82 @@ mod rebuild_tests {
                 ..Default::default()
             },
         )
+    }
+
+    proptest::proptest! {
+        /// The live view's rebuild ([`crate::follow`]): fed one event at a time, it holds at
+        /// every event a prefix of the whole recording's rebuild, and at the end all of it:
+        /// with or without a key, wherever the run header came, with mode changes, repeated
+        /// packets, a `finished` wrench and a standstill among the events.
+        #[test]
+        fn the_follower_holds_a_prefix_of_the_whole_rebuild_at_every_event(
+            steps in proptest::collection::vec((1u8..6, 1u8..6, 0u8..8), 1..60),
+            header_at in 0usize..400,
+            keyed in proptest::prelude::any::<bool>(),
+        ) {
+            let key = keyed.then(|| RunKey::new(&[9; 32]).unwrap());
+            let mut r = Rec::new(key.clone(), None);
+            let n_steps = steps.len();
+            for (k, &(m0, m1, extra)) in steps.iter().enumerate() {
+                let x = k as f64 / n_steps as f64;
+                r.truth(0.01 * k as f64, x);
+                r.status(robot_node_id(0), 0, m0);
+                r.status(robot_node_id(1), 1, m1);
+                match extra {
+                    // The same status again (the bus's duplicate): dropped by the filter.
+                    0 => r.send(robot_node_id(1), 1, Some(0), channels::STATUS, Message::RobotStatus(RobotStatusMsg {
+                        robot: 1, stamp: 0.0, mode: m0, formation: 0, in_contact: false,
+                        near_target: false, f_des: 0.0, f_meas: 0.0, pose: [0.0; 3],
+                        lateral_error: 0.0, orientation_error: 0.0,
+                        allocation_infeasible: false, standstill: "".into(),
+                    })),
+                    1 => r.wrench(LOGIC_ID, k + 1 == n_steps),
+                    2 => r.send(robot_node_id(0), 1, None, channels::STANDSTILL,
+                        Message::Standstill(comms::StandstillMsg {
+                            source: robot_node_id(0),
+                            reason: "test".into(),
+                        })),
+                    _ => {}
+                }
+            }
+            let mut ev = r.events();
+            // Rec writes the header first: move it.
+            let h = ev.remove(0);
+            ev.insert(header_at.min(ev.len()), h);
+            let whole = rebuild(&ev, key.as_ref()).unwrap().log;
+            proptest::prop_assert!(!whole.samples.is_empty());
+            let mut f = crate::follow::Follower::new("mem", crate::follow::FollowOptions {
+                key: key.clone(),
+                ..Default::default()
+            });
+            for e in ev {
+                f.push(e).unwrap();
+                let (s, e) = (f.samples(), f.events());
+                proptest::prop_assert!(s.len() <= whole.samples.len());
+                proptest::prop_assert_eq!(s, &whole.samples[..s.len()]);
+                proptest::prop_assert!(e.len() <= whole.events.len());
+                proptest::prop_assert_eq!(e, &whole.events[..e.len()]);
+            }
+            proptest::prop_assert_eq!(f.header(), Some(&whole.header));
+            proptest::prop_assert_eq!(f.samples(), &whole.samples[..]);
+            proptest::prop_assert_eq!(f.events(), &whole.events[..]);
+        }
+    }
+
+    /// Without its key the follower builds nothing (as the whole rebuild refuses the run).
+    #[test]
+    fn the_follower_without_the_key_builds_nothing() {
+        let key = RunKey::new(&[9; 32]).unwrap();
+        let mut r = Rec::new(Some(key), None);
+        for k in 0..10 {
+            r.truth(0.01 * k as f64, 0.0);
+            r.status(robot_node_id(0), 0, 2);
+        }
+        let mut f = crate::follow::Follower::new("mem", Default::default());
+        for e in r.events() {
+            f.push(e).unwrap();
+        }
+        assert!(f.header().is_none() && f.samples().is_empty() && f.events().is_empty());
     }
 
     /// A hardware run: no run header, no world truth; the tracking stream (stamped on the

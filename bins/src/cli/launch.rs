@@ -50,6 +50,9 @@ pub struct LaunchArgs {
     /// robot is pushing (`I@push`).
     #[arg(long, value_parser = parse_kill)]
     pub kill_robot: Option<(usize, Option<f64>)>,
+    /// The live view (`--live`, `--live-bind`, `--live-port`).
+    #[command(flatten)]
+    pub live: super::LiveArgs,
 }
 
 fn parse_kill(s: &str) -> Result<(usize, Option<f64>), String> {
@@ -101,6 +104,7 @@ pub fn launch_cmd(a: &LaunchArgs) -> Result<Metrics> {
             .map(|(robot, at)| crate::lcm_run::launch::KillRobot { robot, at }),
         quiet: false,
         no_auth: a.no_auth,
+        live: a.live.options(),
     })
 }
 

@@ -3,7 +3,8 @@
 //! run's channels into an LCM event log (`run.lcmlog`, the `lcm-logger` format), stops the
 //! processes when the path is completed, a standstill is announced, a process dies or the time
 //! limit passes, and then writes the same outputs as `run`, rebuilt from the recording
-//! ([`runlog::recording`]). Children get SIGTERM when the launcher ends (also when it is killed:
+//! ([`runlog::recording`]); with `--live` the run is served to Foxglove as it goes on
+//! ([`super::live`]). Children get SIGTERM when the launcher ends (also when it is killed:
 //! `PR_SET_PDEATHSIG`), so no process outlives a run.
 
 use super::common::{ProcessArgs, RECORDER_ID, WORLD_ID, install_stop_handler, stop_requested};
@@ -44,6 +45,8 @@ pub struct LaunchOptions {
     /// Authentication off (the run header records it); by default every packet is signed by
     /// its participant ([`super::trust`]).
     pub no_auth: bool,
+    /// Serve the run to Foxglove while it goes on ([`super::live`]).
+    pub live: Option<runlog::live::LiveOptions>,
 }
 
 /// With [`KillRobot::at`] `None`, the kill comes this long after every robot is in Push, s.
@@ -321,10 +324,23 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         ),
     };
     let header_json = serde_json::to_vec(&recorded)?;
+    let rec_path = staging.path().join(RECORDING_FILE);
+    let mut live = match opts.live {
+        Some(o) => Some(super::live::LaunchLive::start(
+            &recorded.header,
+            o,
+            &rec_path.display().to_string(),
+            runlog::follow::FollowOptions {
+                key: key.clone(),
+                run_id: run_tag,
+                roster: trust.roster().cloned(),
+            },
+        )?),
+        None => None,
+    };
 
     let mut recorder = opts.process.open(RECORDER_ID, || 0.0)?;
     let mut tap = recorder.tap();
-    let rec_path = staging.path().join(RECORDING_FILE);
     let mut writer = LogWriter::new(BufWriter::new(
         std::fs::File::create(&rec_path)
             .with_context(|| format!("creating {}", rec_path.display()))?,
@@ -366,6 +382,9 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         }
         while let Some(p) = tap.try_recv() {
             writer.write(p.recv_utime, &p.channel, &p.data)?;
+            if let Some(l) = &mut live {
+                l.feed(&p);
+            }
             let ch = p
                 .channel
                 .strip_prefix(opts.process.prefix.as_str())
@@ -528,6 +547,9 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     while t0.elapsed() < Duration::from_millis(100) {
         while let Some(p) = tap.try_recv() {
             writer.write(p.recv_utime, &p.channel, &p.data)?;
+            if let Some(l) = &mut live {
+                l.feed(&p);
+            }
         }
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -572,6 +594,12 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         }
     }
     log.outcome.wall_time = wall.elapsed().as_secs_f64();
+    if let Some(l) = live
+        && let Err(e) = l.finish(&log.outcome)
+    {
+        // The outputs come from the recording, whole: a view that failed spoils none of them.
+        eprintln!("warning: {e:#}");
+    }
     tracing::info!(
         events = events.len(),
         overflowed = stats.overflowed,

@@ -6,6 +6,7 @@
 
 pub mod common;
 pub mod launch;
+pub mod live;
 pub mod organizer;
 pub mod trust;
 pub mod world;

@@ -65,3 +65,20 @@ pub fn write(dir: &Path, file: &str, text: &str) -> PathBuf {
 pub fn builtin_names() -> Vec<&'static str> {
     scenario::builtin::BUILTIN.iter().map(|(n, _)| *n).collect()
 }
+
+/// Runs bins/tests/check_mcap.py (Python's `mcap`, a reader independent of the writer) on a
+/// run folder: its output, or `None` with the skip printed when python or its `mcap` is missing.
+pub fn python_check(run: &Path) -> Option<Output> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/check_mcap.py");
+    let o = Command::new("python3")
+        .arg(script)
+        .arg(run)
+        .output()
+        .map_err(|e| eprintln!("SKIPPED: python3 cannot be started ({e})"))
+        .ok()?;
+    if o.status.code() == Some(77) {
+        eprintln!("SKIPPED: {}", String::from_utf8_lossy(&o.stderr).trim());
+        return None;
+    }
+    Some(o)
+}

@@ -60,8 +60,9 @@ pub struct Wrench {
 pub struct RobotState {
     /// Robot id.
     pub robot: usize,
-    /// True pose.
-    pub pose: Pose2,
+    /// True pose; none when the recording has no pose of it at this time (a hardware run's
+    /// tracker did not see it in this frame).
+    pub pose: Option<Pose2>,
     /// Mode name (`idle`, `navigate`, `approach`, `contact`, `push`, `reorganize`, `standstill`).
     pub mode: String,
     /// Mode code as in log.json (`control::robot::Mode::code`).
@@ -110,6 +111,12 @@ pub struct Run {
     pub sample_period: f64,
     /// Lab rectangle `[[xmin, ymin], [xmax, ymax]]`, m.
     pub lab: [[f64; 2]; 2],
+    /// Where the poses come from: `simulator` (its truth), or on hardware the recording's
+    /// tracking channel (`TRACKING`: the motion capture's word, noise and dropouts included).
+    pub poses_from: String,
+    /// What a hardware recording lacks that a simulated run has, in words (empty for a
+    /// simulated run).
+    pub lacks: Vec<String>,
 }
 
 /// How the run ended (`/outcome`, once at the end).

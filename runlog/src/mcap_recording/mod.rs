@@ -21,7 +21,13 @@
 //! | `/run` | `cotransport.Run`: once, at the first sample | json |
 //! | `/outcome` | `cotransport.Outcome`: once, at the end time (or the last sample or event, if later) | json |
 //!
-//! A metadata record `cotransport.run` holds the scenario, seed, organizer and outcome as text.
+//! A metadata record `cotransport.run` holds the scenario, seed, organizer, where the poses come
+//! from and the outcome as text.
+//!
+//! A hardware recording's log (`report REC --scenario S`, `crate::hardware`) has the poses the
+//! tracker saw: a robot it did not see in a frame has no transform in that `/tf` message and no
+//! pose in its `/robot/<i>` message, and `/run` says the poses are the tracker's and what the
+//! recording lacks.
 
 pub mod messages;
 pub mod scene;
@@ -107,6 +113,13 @@ pub fn nanos(t: f64, what: impl FnOnce() -> String) -> Result<u64, McapWriteErro
     }
 }
 
+/// Where a run's poses come from: the simulator's truth, or a hardware recording's channel.
+pub fn poses_from(h: &crate::RunHeader) -> &str {
+    h.provenance
+        .as_ref()
+        .map_or("simulator", |p| p.poses_from.as_str())
+}
+
 /// Level of an event's log line: safety stops are errors, faults warnings, chatter debug.
 pub fn event_level(kind: &str) -> Level {
     match kind {
@@ -169,6 +182,7 @@ pub fn write_mcap<W: Write + Seek>(log: &RunLog, out: W) -> Result<W, McapWriteE
             ("seed".into(), h.seed.to_string()),
             ("organizer".into(), h.organizer.clone()),
             ("robots".into(), h.robots.to_string()),
+            ("poses_from".into(), poses_from(h).into()),
             ("success".into(), log.outcome.success.to_string()),
             ("reason".into(), log.outcome.reason.clone()),
         ]),

@@ -97,8 +97,12 @@ pub fn transforms(s: &Sample, at: Timestamp) -> FrameTransforms {
     let mut transforms = Vec::with_capacity(2 + s.robots.len());
     transforms.push(tf(OBJECT.into(), s.object));
     transforms.push(tf(REFERENCE.into(), s.reference));
+    // A robot without a pose at this time (unseen by a hardware run's tracker) gets no
+    // transform: Foxglove keeps it where it was last seen, rather than at a NaN.
     for (i, r) in s.robots.iter().enumerate() {
-        transforms.push(tf(robot_frame(i), r.pose));
+        if r.pose.iter().all(|v| v.is_finite()) {
+            transforms.push(tf(robot_frame(i), r.pose));
+        }
     }
     FrameTransforms { transforms }
 }

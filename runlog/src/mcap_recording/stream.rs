@@ -170,6 +170,11 @@ impl Stream {
             max_force: h.max_force,
             sample_period: h.sample_period,
             lab: h.lab,
+            poses_from: super::poses_from(h).into(),
+            lacks: h
+                .provenance
+                .as_ref()
+                .map_or_else(Vec::new, |p| p.lacks.clone()),
         };
         self.json(RUN, ns, &run, put)
     }
@@ -220,7 +225,7 @@ impl Stream {
         for (i, r) in s.robots.iter().enumerate().take(self.header.robots) {
             let state = RobotState {
                 robot: i,
-                pose: r.pose.into(),
+                pose: r.pose.iter().all(|v| v.is_finite()).then(|| r.pose.into()),
                 mode: mode_name(r.mode).into(),
                 mode_code: r.mode,
                 f_des: r.f_des,
