@@ -79,7 +79,10 @@ fn batch_writes_every_run_and_a_summary_independent_of_jobs() {
             .collect();
         assert_eq!(links.len(), 4, "{links:?}");
         for href in &links {
-            assert!(out.join(href).is_file(), "summary.html links {href}: no such report");
+            assert!(
+                out.join(href).is_file(),
+                "summary.html links {href}: no such report"
+            );
         }
         summaries.push((out, s));
     }

@@ -5,7 +5,9 @@
 
 mod foxglove_client;
 
-use foxglove_client::{Killed, advertised, connect, find, next_message, printed_address, subscribe};
+use foxglove_client::{
+    Killed, advertised, connect, find, next_message, printed_address, subscribe,
+};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 

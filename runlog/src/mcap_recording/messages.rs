@@ -155,7 +155,7 @@ mod tests {
         let props = v["properties"].as_object().unwrap();
         let msg = serde_json::to_value(RobotState {
             robot: 1,
-            pose: [0.0; 3].into(),
+            pose: Some([0.0; 3].into()),
             mode: "push".into(),
             mode_code: 4,
             f_des: 1.0,
