@@ -100,10 +100,19 @@ impl RunHeader {
     }
 }
 
+/// A pose as log.json holds it: JSON has no NaN, so a pose the recording lacks (a robot the
+/// tracker did not see) is written `null` and read back as NaN.
+fn pose_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    let p: [Option<f64>; 3] = Deserialize::deserialize(d)?;
+    Ok(p.map(|v| v.unwrap_or(f64::NAN)))
+}
+
 /// One robot at one sample time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RobotSample {
-    /// True pose `[x, y, θ]` in the world (from the simulator, or tracking on hardware).
+    /// True pose `[x, y, θ]` in the world (from the simulator, or tracking on hardware; NaN
+    /// where the tracker did not see the robot, written `null` in log.json).
+    #[serde(deserialize_with = "pose_or_nan")]
     pub pose: [f64; 3],
     /// Mode code (`control::robot::Mode::code`), or [`metrics::MODE_LOST`] once the robot is
     /// lost.
