@@ -60,6 +60,9 @@ pub struct LaunchArgs {
     /// its rig is killed.
     #[arg(long, value_parser = parse_fault, requires = "hil")]
     pub fault: Option<FaultArg>,
+    /// The live view (`--live`, `--live-bind`, `--live-port`).
+    #[command(flatten)]
+    pub live: super::LiveArgs,
 }
 
 /// `--fault`'s value (parsed by the launcher's rule when built with `lcm`).
@@ -130,6 +133,7 @@ pub fn launch_cmd(a: &LaunchArgs) -> Result<Metrics> {
         no_auth: a.no_auth,
         hil: a.hil,
         fault: a.fault,
+        live: a.live.options(),
     })
 }
 

@@ -7,6 +7,7 @@
 pub mod common;
 pub mod hil;
 pub mod launch;
+pub mod live;
 pub mod organizer;
 pub mod trust;
 pub mod world;
