@@ -235,7 +235,7 @@ impl<H: RobotHal> RobotNode<H> {
                 channels::STANDSTILL,
                 Message::Standstill(StandstillMsg {
                     source: self.bus.id(),
-                    reason: format!("{:?}", ev.reason),
+                    reason: ev.reason.to_string(),
                 }),
             );
         }
