@@ -1,5 +1,6 @@
 //! The robot files shown in docs/examples pass validation as deployed (copied beside the team's
 //! scenario) and map onto the options they say.
+#![cfg(feature = "lcm")]
 
 use robot::{HalKind, RobotFile, TrackingKind};
 use std::path::Path;
