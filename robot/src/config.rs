@@ -53,7 +53,7 @@ pub enum RobotFileError {
 #[serde(deny_unknown_fields)]
 pub struct HalSection {
     /// `lcm-sim`, `can` or `rpi` (as `--hal`).
-    pub backend: Backend,
+    pub backend: HalKind,
     /// `can`: the SocketCAN interface (`can0`) or `udp:HOST:PORT` (CAN over UDP, cannelloni).
     #[serde(default)]
     pub iface: Option<String>,
@@ -63,7 +63,7 @@ pub struct HalSection {
     /// `can`: where tracking comes from, `lcm` (motion capture, default) or `can` (the HIL
     /// rig's pose frames).
     #[serde(default)]
-    pub tracking: Option<Tracking>,
+    pub tracking: Option<TrackingKind>,
     /// `rpi`: a pin-map file (`hal::rpi::RpiConfig`, docs/hal.md), relative to this file.
     #[serde(default)]
     pub pins: Option<PathBuf>,
@@ -71,28 +71,6 @@ pub struct HalSection {
     /// (`[hal.pin_map]`, the fields of `hal::rpi::RpiConfig`).
     #[serde(default)]
     pub pin_map: Option<hal::rpi::RpiConfig>,
-}
-
-/// The robot's hardware, as `--hal`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Backend {
-    /// A simulated robot in the world process over LCM.
-    LcmSim,
-    /// Motors and load cell over CAN.
-    Can,
-    /// The Raspberry Pi backend.
-    Rpi,
-}
-
-/// Where a hardware robot's tracking comes from, as `--tracking`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Tracking {
-    /// Motion capture's `TRACKING` frames over LCM.
-    Lcm,
-    /// The HIL rig's pose frames on the CAN bus.
-    Can,
 }
 
 /// `[mecanum]`: this robot's own base, every field required (a deployed robot's geometry is
@@ -295,18 +273,14 @@ impl RobotFile {
             }
         };
         let h = &self.hal;
-        let backend = match h.backend {
-            Backend::LcmSim => "lcm-sim",
-            Backend::Can => "can",
-            Backend::Rpi => "rpi",
-        };
+        let backend = h.backend.name();
         let not_of = |field: &str, of: &str| {
             bad(
                 field,
                 format!("is a field of backend = \"{of}\", not of backend = \"{backend}\""),
             )
         };
-        if h.backend != Backend::Can {
+        if h.backend != HalKind::Can {
             for (field, set) in [
                 ("hal.iface", h.iface.is_some()),
                 ("hal.node", h.node.is_some()),
@@ -317,7 +291,7 @@ impl RobotFile {
                 }
             }
         }
-        if h.backend != Backend::Rpi {
+        if h.backend != HalKind::Rpi {
             for (field, set) in [
                 ("hal.pins", h.pins.is_some()),
                 ("hal.pin_map", h.pin_map.is_some()),
@@ -327,7 +301,7 @@ impl RobotFile {
                 }
             }
         }
-        if h.backend == Backend::Can {
+        if h.backend == HalKind::Can {
             match &h.iface {
                 None => {
                     return Err(bad(
@@ -361,7 +335,7 @@ impl RobotFile {
             map.validate()
                 .map_err(|e| bad("hal.pin_map", e.to_string()))?;
         }
-        let simulated = h.backend == Backend::LcmSim;
+        let simulated = h.backend == HalKind::LcmSim;
         let mecanum = match (&self.mecanum, simulated) {
             (Some(_), true) => {
                 return Err(bad(
@@ -479,19 +453,11 @@ impl RobotFile {
         };
         own.check_against(&scenario)
             .map_err(|e| bad("max_force", format!("{e:#}")))?;
-        let hal = match h.backend {
-            Backend::LcmSim => HalKind::LcmSim,
-            Backend::Can => HalKind::Can,
-            Backend::Rpi => HalKind::Rpi,
-        };
         let hw = HwArgs {
-            hal,
+            hal: h.backend,
             iface: h.iface.clone(),
             node: h.node,
-            tracking: match h.tracking {
-                None | Some(Tracking::Lcm) => TrackingKind::Lcm,
-                Some(Tracking::Can) => TrackingKind::Can,
-            },
+            tracking: h.tracking.unwrap_or_default(),
             pins: None,
             rt_priority: (!simulated).then_some(rt.priority),
             cpu: rt.cpu,

@@ -66,8 +66,19 @@ pub const SILENT_PEER_TIMEOUT_S: f64 = runtime::team::MIN_PEER_TIMEOUT_S;
 /// Least staleness limit of the load cell of a simulated robot over LCM, s.
 pub const LCM_LOAD_CELL_MAX_AGE_S: f64 = 0.2;
 
-/// The robot's hardware (`--hal`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+/// The robot's hardware (`--hal`, or `[hal] backend` of its robot file).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum HalKind {
     /// A simulated robot in the world process over LCM (event-driven loop).
     #[default]
@@ -78,8 +89,30 @@ pub enum HalKind {
     Rpi,
 }
 
-/// Where a hardware robot's tracking comes from (`--tracking`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+impl HalKind {
+    /// The name `--hal` and a robot file's `backend` give it.
+    pub fn name(self) -> &'static str {
+        match self {
+            HalKind::LcmSim => "lcm-sim",
+            HalKind::Can => "can",
+            HalKind::Rpi => "rpi",
+        }
+    }
+}
+
+/// Where a hardware robot's tracking comes from (`--tracking`, or `[hal] tracking`).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum TrackingKind {
     /// Motion capture's `TRACKING` frames over LCM.
     #[default]
@@ -157,11 +190,7 @@ impl HwArgs {
     /// Refuses options that do not fit `--hal`, naming them.
     pub fn check(&self) -> Result<()> {
         let sim = self.hal == HalKind::LcmSim;
-        let hal = match self.hal {
-            HalKind::LcmSim => "lcm-sim",
-            HalKind::Can => "can",
-            HalKind::Rpi => "rpi",
-        };
+        let hal = self.hal.name();
         if self.hal != HalKind::Can {
             anyhow::ensure!(
                 self.iface.is_none() && self.node.is_none(),
