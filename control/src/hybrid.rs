@@ -16,6 +16,15 @@
 //! clamped to its limit; and an integration step is undone (conditional integration) when the
 //! output is saturated — by the per-axis limit or by the wheel-speed scaling — and the step
 //! would drive it further into saturation. No heap allocation.
+//!
+//! The force integral's limit is a band around `kp (1 − β) f_des`, not around zero: with the
+//! set-point weight β the proportional term at zero error is `−kp (1 − β) f_des`, so in steady
+//! state the integral must hold exactly that much besides its correction of the feed-forward.
+//! A band around zero capped the force a robot could hold at `β f_des + limit / kp`: a robot
+//! asked for 9 N held 7 N (kp 0.02 m/s/N, β 0.5, limit 0.05 m/s) and a 2 kg
+//! object its team could push crept at its friction. The band moves with `f_des` without
+//! jumping the integral (a step of `f_des` is still softened by β): only integration further
+//! out of the band is refused.
 
 use crate::kinematics::{KinematicsError, Mecanum, MecanumConfig, Twist};
 use geometry::{Pose2, Vec2, wrap_angle};
@@ -37,7 +46,8 @@ pub struct HybridConfig {
     pub force_kp: f64,
     /// Force loop integral gain, (m/s)/(N·s).
     pub force_ki: f64,
-    /// Limit of the force loop's integral term, m/s.
+    /// Limit of the force loop's integral correction, m/s: the integral stays within this of
+    /// `kp (1 − β) f_des`, the share of the steady-state output the set-point weight hands it.
     pub force_i_limit: f64,
     /// Set-point weight `β ∈ [0, 1]` of the force loop's proportional term,
     /// `kp·(β f_des − f_meas)` (the integral always sees `f_des − f_meas`, so the steady state is
@@ -296,9 +306,20 @@ impl HybridController {
         let old = self.integral;
         let mut out = [0.0; 3];
         let mut saturated = false;
+        // The band each integral stays in: the force integral's is centred on the share of the
+        // steady-state output the set-point weight hands it (module docs).
+        let centres = [
+            cfg.force_kp * (1.0 - cfg.force_setpoint_weight) * inp.f_des,
+            0.0,
+            0.0,
+        ];
         for k in 0..3 {
             let (kp, ki, ilim, umax) = gains[k];
-            let candidate = (old[k] + ki * errors[k] * inp.dt).clamp(-ilim, ilim);
+            // Integration out of the band is refused; an integral the band has moved away from
+            // (a step of `f_des`) is kept where it is, not jumped: that would undo β's softening.
+            let (lo, hi) = (centres[k] - ilim, centres[k] + ilim);
+            let candidate =
+                (old[k] + ki * errors[k] * inp.dt).clamp(lo.min(old[k]), hi.max(old[k]));
             let u = ffs[k] + kp * p_errors[k] + candidate;
             let u_sat = u.clamp(-umax, umax);
             let pushes_deeper = (candidate - old[k]) * (u - u_sat) > 0.0;
@@ -466,6 +487,64 @@ mod tests {
         }
     }
 
+    /// The robots' force gains (`RobotConfig`'s hybrid section) on a spring wall moving at
+    /// `v_wall`, asked for `f_des`: the controller and the force after `seconds`.
+    fn hold(f_des: f64, v_wall: f64, seconds: f64) -> (HybridController, SpringWall) {
+        let cfg = HybridConfig {
+            force_kp: 0.02,
+            force_ki: 0.02,
+            ..HybridConfig::default()
+        };
+        let mut c = HybridController::new(cfg, MecanumConfig::default()).unwrap();
+        let edge = 0.5;
+        let mut w = SpringWall {
+            k: 1000.0,
+            edge,
+            v_wall,
+            robot: Pose2::new(edge - R_TIP + 0.001, 0.0, 0.0),
+            vel: Twist::default(),
+        };
+        let dt = 0.01;
+        for _ in 0..(seconds / dt) as usize {
+            let out = c.step(&w.input(f_des, dt)).unwrap();
+            w.advance(out.twist_robot, dt);
+        }
+        (c, w)
+    }
+
+    #[test]
+    fn every_force_is_held_whatever_the_set_point_weight() {
+        // A PI loop's steady state is its set-point. With the integral's band around zero the
+        // set-point weight capped it at β f_des + limit / kp: 7.0 N of 9 at these gains.
+        for f_des in [0.2, 1.0, 5.0, 9.0, 10.0] {
+            for v_wall in [0.0, 0.05] {
+                let (_, w) = hold(f_des, v_wall, 60.0);
+                let f = w.force();
+                assert!(
+                    (f - f_des).abs() < 0.01 * f_des,
+                    "asked {f_des} N, wall at {v_wall} m/s: held {f} N"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_step_of_the_set_point_does_not_jump_the_integral() {
+        // The band moves with f_des; the integral is not pulled along with it (that would put
+        // back the proportional kick β takes out), it integrates there.
+        let (mut c, w) = hold(1.0, 0.0, 30.0);
+        let before = c.integrators()[0];
+        let mut inp = w.input(9.0, 0.01);
+        inp.f_meas = w.force();
+        c.step(&inp).unwrap();
+        let step = c.integrators()[0] - before;
+        let expected = c.config().force_ki * (9.0 - w.force()) * 0.01;
+        assert!(
+            (step - expected).abs() < 1e-12,
+            "integral moved {step}, expected {expected}"
+        );
+    }
+
     #[test]
     fn feed_forward_tracks_a_moving_object() {
         let (_, f, _, _) = run(1000.0, 0.05, 0.0, 0.0);
@@ -550,7 +629,9 @@ mod tests {
         for _ in 0..100_000 {
             c.step(&inp).unwrap();
         }
-        assert!((c.integrators()[0] - cfg.force_i_limit).abs() < 1e-12);
+        // The band's centre is the set-point weight's share of the steady-state output.
+        let centre = cfg.force_kp * (1.0 - cfg.force_setpoint_weight) * inp.f_des;
+        assert!((c.integrators()[0] - (centre + cfg.force_i_limit)).abs() < 1e-12);
     }
 
     #[test]
