@@ -183,6 +183,9 @@ pub struct ForceEstimator {
     window: Ring<(Time, f64)>,
     offset_n: Option<f64>,
     tare_sum: f64,
+    tare_sum_sq: f64,
+    /// The standard deviation of the last completed tare's samples, N.
+    tare_noise_n: Option<f64>,
     tare_min: f64,
     tare_max: f64,
     tare_count: usize,
@@ -204,6 +207,8 @@ impl ForceEstimator {
             window: Ring::with_capacity(cap),
             offset_n: None,
             tare_sum: 0.0,
+            tare_sum_sq: 0.0,
+            tare_noise_n: None,
             tare_min: f64::INFINITY,
             tare_max: f64::NEG_INFINITY,
             tare_count: 0,
@@ -218,6 +223,7 @@ impl ForceEstimator {
     /// Discards the offset and the window and collects a new tare.
     pub fn start_tare(&mut self) {
         self.offset_n = None;
+        self.tare_noise_n = None;
         self.reset_tare_accumulator();
         self.window.clear();
         self.last_estimate = None;
@@ -226,6 +232,7 @@ impl ForceEstimator {
     /// Uses a known offset instead of taring, N.
     pub fn set_tare_offset(&mut self, offset_n: f64) {
         self.offset_n = Some(offset_n);
+        self.tare_noise_n = None;
         self.window.clear();
         self.last_estimate = None;
     }
@@ -233,6 +240,13 @@ impl ForceEstimator {
     /// The tare offset, N, once known.
     pub fn tare_offset(&self) -> Option<f64> {
         self.offset_n
+    }
+
+    /// The standard deviation of the samples the last tare averaged, N: the load cell's noise
+    /// at rest as measured, for the contact test's scale. `None` before a tare completes and
+    /// after [`ForceEstimator::set_tare_offset`] (no samples were taken).
+    pub fn tare_noise_std(&self) -> Option<f64> {
+        self.tare_noise_n
     }
 
     /// True once the tare is done.
@@ -273,6 +287,7 @@ impl ForceEstimator {
 
     fn reset_tare_accumulator(&mut self) {
         self.tare_sum = 0.0;
+        self.tare_sum_sq = 0.0;
         self.tare_min = f64::INFINITY;
         self.tare_max = f64::NEG_INFINITY;
         self.tare_count = 0;
@@ -347,6 +362,7 @@ impl ForceEstimator {
 
     fn tare_step(&mut self, f: f64) -> ForceUpdate {
         self.tare_sum += f;
+        self.tare_sum_sq += f * f;
         self.tare_min = self.tare_min.min(f);
         self.tare_max = self.tare_max.max(f);
         self.tare_count += 1;
@@ -357,15 +373,27 @@ impl ForceEstimator {
             );
             self.reset_tare_accumulator();
             self.tare_sum = f;
+            self.tare_sum_sq = f * f;
             self.tare_min = f;
             self.tare_max = f;
             self.tare_count = 1;
         }
         let needed = self.cfg.tare_samples;
         if self.tare_count >= needed {
-            let offset = self.tare_sum / self.tare_count as f64;
-            tracing::info!(offset_n = offset, "load-cell tare done");
+            let n = self.tare_count as f64;
+            let offset = self.tare_sum / n;
+            // The samples are within `tare_max_spread_n` of each other, so the one-pass variance
+            // loses nothing that matters; a rounding below zero is zero.
+            let variance =
+                (self.tare_sum_sq / n - offset * offset).max(0.0) * n / (n - 1.0).max(1.0);
+            let noise = variance.sqrt();
+            tracing::info!(
+                offset_n = offset,
+                noise_std_n = noise,
+                "load-cell tare done"
+            );
             self.offset_n = Some(offset);
+            self.tare_noise_n = Some(noise);
         }
         ForceUpdate::Taring {
             collected: self.tare_count,
@@ -409,6 +437,9 @@ mod tests {
         let tare = e.tare_offset().unwrap();
         // Mean of 50 samples with σ = 0.02: standard error 0.0028; 5σ bound.
         assert!((tare - offset).abs() < 0.015, "tare {tare}");
+        // Their standard deviation is the noise's: σ/√(2·49) = 0.002 standard error, 5σ bound.
+        let noise = e.tare_noise_std().unwrap();
+        assert!((noise - 0.02).abs() < 0.01, "tare's noise {noise}");
         // A step to 2 N (true): the average reaches 2 N after 25 samples (250 ms) exactly.
         let mut last = None;
         for k in 0..40 {

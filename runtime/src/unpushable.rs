@@ -15,25 +15,37 @@
 //! depend on why; the organizer node names the cause.
 //!
 //! Anything found — a formation reaching a part of the demand, a formation adopted, the team
-//! changed — ends the streak.
+//! changed — ends the streak. So does the object advancing [`ADVANCE_M`] along its path since
+//! the streak began: a team that moves its object can push it, whatever the evaluator makes of
+//! its formation (a triangle spun on the spot by a formation whose zonotope, by the evaluator,
+//! reached none of the look-ahead's torque was stopped as unable to push after 15 s of turning
+//! it along its path).
 
 use crate::search_backoff::whole_ramp;
+
+/// How far the object must advance along its path during a streak to end it, m: the control
+/// logic's test of an object that does not move (`immovable_advance_m`'s default) in the
+/// organizer's terms.
+pub const ADVANCE_M: f64 = 0.01;
 
 /// The streak of searches that found nothing, of one organizer.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct FruitlessSearches {
-    /// Since when (s) every search found nothing, and how many.
-    streak: Option<(f64, u32)>,
+    /// Since when (s) every search found nothing, how many, and where along the path the object
+    /// was when it began (m; NaN when unknown).
+    streak: Option<(f64, u32, f64)>,
 }
 
 impl FruitlessSearches {
     /// Records a search at `t` (s): `reached` whether it (or the formation in force) exerts any
-    /// part of the demand.
-    pub fn searched(&mut self, t: f64, reached: bool) {
+    /// part of the demand; `progress_m` how far along its path the object is, m (NaN when not
+    /// known: then only a find ends the streak).
+    pub fn searched(&mut self, t: f64, reached: bool, progress_m: f64) {
         self.streak = match (reached, self.streak) {
             (true, _) => None,
-            (false, None) => Some((t, 1)),
-            (false, Some((since, n))) => Some((since, n.saturating_add(1))),
+            (false, Some((_, _, from))) if progress_m - from >= ADVANCE_M => None,
+            (false, None) => Some((t, 1, progress_m)),
+            (false, Some((since, n, from))) => Some((since, n.saturating_add(1), from)),
         };
     }
 
@@ -47,7 +59,7 @@ impl FruitlessSearches {
     /// whole ramp in number and in time: the team cannot push. A time that is not a number
     /// never concludes.
     pub fn verdict(&self, t: f64) -> Option<f64> {
-        let (since, n) = self.streak?;
+        let (since, n, _) = self.streak?;
         let (searches, window) = whole_ramp();
         let lasted = t - since;
         (n >= searches && lasted >= window).then_some(lasted)
@@ -71,7 +83,7 @@ mod tests {
                 let f = found(k, t);
                 k += 1;
                 backoff.searched(t, problem, f);
-                streak.searched(t, f);
+                streak.searched(t, f, f64::NAN);
             }
             streak.verdict(t).is_some()
         })
@@ -94,7 +106,7 @@ mod tests {
         assert_eq!(run(400, |k, _| k % 5 == 4), None);
         let mut s = FruitlessSearches::default();
         for k in 0..40 {
-            s.searched(k as f64, false);
+            s.searched(k as f64, false, 0.0);
         }
         assert!(s.verdict(40.0).is_some());
         s.reset();
@@ -107,15 +119,39 @@ mod tests {
         // in 14.5 s are not enough time.
         let mut s = FruitlessSearches::default();
         for k in 0..30 {
-            s.searched(0.5 * k as f64, false);
+            s.searched(0.5 * k as f64, false, f64::NAN);
         }
         assert_eq!(s.verdict(14.5), None);
         assert!(s.verdict(15.0).is_some());
         // Two searches a minute apart are not enough searches.
         let mut s = FruitlessSearches::default();
-        s.searched(0.0, false);
-        s.searched(60.0, false);
+        s.searched(0.0, false, 0.0);
+        s.searched(60.0, false, 0.0);
         assert_eq!(s.verdict(60.0), None);
         assert_eq!(s.verdict(f64::NAN), None);
+    }
+
+    #[test]
+    fn a_team_that_moves_its_object_is_no_verdict() {
+        // Forty fruitless searches a second apart while the object creeps 1 mm per search: it
+        // passes 1 cm every 10 searches (10 s, inside the ramp's 15 s), and each time the
+        // streak starts again.
+        let mut s = FruitlessSearches::default();
+        for k in 0..40 {
+            s.searched(k as f64, false, 0.001 * k as f64);
+            assert_eq!(s.verdict(k as f64 + 0.5), None, "search {k}");
+        }
+        // Standing still (under 1 cm in all), the same searches conclude.
+        let mut s = FruitlessSearches::default();
+        for k in 0..40 {
+            s.searched(k as f64, false, 0.0002 * k as f64);
+        }
+        assert!(s.verdict(40.0).is_some());
+        // An unknown position ends nothing, and NaN never hides the verdict.
+        let mut s = FruitlessSearches::default();
+        for k in 0..40 {
+            s.searched(k as f64, false, if k == 0 { 0.0 } else { f64::NAN });
+        }
+        assert!(s.verdict(40.0).is_some());
     }
 }

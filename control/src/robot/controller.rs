@@ -438,6 +438,9 @@ impl RobotController {
             Ok(sample) => {
                 self.read_error = false;
                 if let ForceUpdate::Estimate(e) = self.force.update(&sample) {
+                    if let Some(noise) = self.force.tare_noise_std() {
+                        self.contact.set_measured_noise(noise);
+                    }
                     self.contact.update_with_average(e.tared_n, e.filtered_n);
                 }
             }

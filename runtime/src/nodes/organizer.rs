@@ -936,7 +936,11 @@ impl OrganizerNode {
         let reached = reach_in_force > 0.0
             || matches!(&decision, Decision::Propose(p) if p.feasible
                 && overlapping_places(&self.set, &p.positions, self.nav.robot_radius).is_none());
-        self.fruitless.searched(t, reached);
+        let progress_m = match &self.obstruction_path {
+            Some(path) if self.progress.is_finite() => self.progress * path.length(),
+            _ => f64::NAN,
+        };
+        self.fruitless.searched(t, reached, progress_m);
         if let Some(searched_s) = self.fruitless.verdict(t) {
             let place_taken_by = place_taken_by(
                 self.organizer.as_mut(),
