@@ -288,10 +288,10 @@ fn a_killed_robot_makes_the_others_stop_pushing_within_200_ms_and_too_few_stop()
 /// `launch --live`: a Foxglove client connects while the launch runs, subscribes and receives
 /// robot 0's poses and the object's state as the run goes on; every pose it got is the one
 /// the report's log holds for that time (the view replays the recording's packets with the
-/// recording's own rebuild), and the launch's outcome closes the stream. Cut short by
+/// recording's own rebuild), and the launch's outcome closes the stream: the client leaves on
+/// it, and the view, which waits for that, stops with no client connected. Cut short by
 /// `--time-limit`.
 #[test]
-#[ignore = "the launch's outcome does not always reach the client before the view stops (failed on a quiet machine, passed once under load; docs/foxglove.md): run with --ignored once that is fixed"]
 fn launch_live_serves_the_run_as_it_goes_on() {
     use foxglove_client::{Killed, advertised, connect, find, next_message, subscribe};
     if !lcm_available() {
@@ -313,7 +313,7 @@ fn launch_live_serves_the_run_as_it_goes_on() {
         .expect("cotransport runs");
     let stderr = child.stderr.take().unwrap();
     let mut child = Killed(child);
-    let addr = foxglove_client::printed_address(stderr, Duration::from_secs(30));
+    let (addr, stderr) = foxglove_client::printed_address_and_rest(stderr, Duration::from_secs(30));
     assert!(
         addr.starts_with("127.0.0.1:"),
         "localhost by default: {addr}"
@@ -337,6 +337,7 @@ fn launch_live_serves_the_run_as_it_goes_on() {
         ],
     );
     let (mut poses, mut objects, mut outcome) = (Vec::new(), 0, None);
+    let mut outcome_at = Instant::now();
     while let Some(m) = next_message(&mut ws) {
         match m.subscription {
             1 => {
@@ -349,13 +350,25 @@ fn launch_live_serves_the_run_as_it_goes_on() {
                 ));
             }
             2 => objects += 1,
-            3 => outcome = Some(m.json),
+            3 => {
+                assert!(outcome.is_none(), "a second outcome: {}", m.json);
+                outcome = Some(m.json);
+                outcome_at = Instant::now();
+                // The whole run is here: the client leaves (the handshake ends in the reads
+                // that follow), and the view may stop.
+                ws.close(None).unwrap();
+            }
             other => panic!("a message for subscription {other}"),
         }
     }
     let status = child.0.wait().unwrap();
+    let stderr = stderr.join().unwrap();
     assert!(status.success(), "launch failed: {status}");
     let outcome = outcome.expect("the outcome closes the stream");
+    assert!(
+        !stderr.iter().any(|l| l.contains("live view")),
+        "the view stopped with the client still there, or failed: {stderr:?}"
+    );
     let log: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("log.json")).unwrap()).unwrap();
     assert_eq!(outcome["reason"], log["outcome"]["reason"]);
@@ -363,8 +376,11 @@ fn launch_live_serves_the_run_as_it_goes_on() {
     // At most 8 s of world time at 50 Hz, less the samples before the client subscribed (on a
     // loaded machine a robot's load-cell watchdog may stand the team still earlier).
     eprintln!(
-        "{} poses and {objects} object states received; outcome {outcome}",
-        poses.len()
+        "{} poses and {objects} object states received; outcome {outcome}, {:.1} s after the last pose",
+        poses.len(),
+        poses
+            .last()
+            .map_or(0.0, |p| (outcome_at - p.1).as_secs_f64())
     );
     assert!(poses.len() >= 25, "only {} poses", poses.len());
     assert!(objects >= 25, "only {objects} object states");

@@ -1,17 +1,19 @@
 //! `run --live`: a Foxglove WebSocket client (tests/foxglove_client: the protocol's own framing,
 //! written from its specification) connects to a running simulation, subscribes and receives
 //! the robots' poses and the object's state, at real-time pace; then SIGTERM ends the run with
-//! its outputs written. (`launch --live` is tested in tests/launch_lcm.rs.)
+//! its outputs written, and the client, which stays connected as Foxglove does, gets the
+//! outcome before the server stops. (`launch --live` is tested in tests/launch_lcm.rs.)
 
 mod foxglove_client;
 
 use foxglove_client::{
-    Killed, advertised, connect, find, next_message, printed_address, subscribe,
+    Killed, advertised, connect, find, next_message, printed_address_and_rest, subscribe,
 };
 use std::process::{Command, Stdio};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-fn start_run(out: &std::path::Path) -> (Killed, String) {
+fn start_run(out: &std::path::Path) -> (Killed, String, JoinHandle<Vec<String>>) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_cotransport"))
         .args(["run", "rect-square", "--live", "--live-port", "0", "--out"])
         .arg(out)
@@ -21,15 +23,15 @@ fn start_run(out: &std::path::Path) -> (Killed, String) {
         .spawn()
         .expect("the binary starts");
     let stderr = child.stderr.take().unwrap();
-    let addr = printed_address(stderr, Duration::from_secs(120));
-    (Killed(child), addr)
+    let (addr, rest) = printed_address_and_rest(stderr, Duration::from_secs(120));
+    (Killed(child), addr, rest)
 }
 
 #[test]
 fn a_client_subscribes_and_receives_the_run_as_it_happens() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let (mut child, addr) = start_run(&out);
+    let (mut child, addr, stderr) = start_run(&out);
     assert!(
         addr.starts_with("127.0.0.1:"),
         "localhost by default: {addr}"
@@ -45,7 +47,14 @@ fn a_client_subscribes_and_receives_the_run_as_it_happens() {
     for i in 0..4 {
         assert_eq!(find(&format!("/robot/{i}")).2, "cotransport.RobotState");
     }
-    subscribe(&mut ws, &[(7, find("/robot/0").1), (8, find("/object").1)]);
+    subscribe(
+        &mut ws,
+        &[
+            (7, find("/robot/0").1),
+            (8, find("/object").1),
+            (9, find("/outcome").1),
+        ],
+    );
 
     let started = Instant::now();
     let (mut poses, mut objects) = (Vec::new(), 0);
@@ -92,9 +101,30 @@ fn a_client_subscribes_and_receives_the_run_as_it_happens() {
 
     // SIGTERM ends the run at its step; its outputs are written and the status is 130.
     unsafe { libc::kill(child.0.id() as i32, libc::SIGTERM) };
+    // The outcome comes last; this client stays until the server closes the connection.
+    let mut outcome = None;
+    while let Some(m) = next_message(&mut ws) {
+        if m.subscription == 9 {
+            assert!(outcome.is_none(), "a second outcome: {}", m.json);
+            outcome = Some(m.json);
+        }
+    }
     let status = child.0.wait().unwrap();
     assert_eq!(status.code(), Some(130));
     assert!(out.join("run.mcap").exists() && out.join("log.json").exists());
+    let outcome = outcome.expect("the outcome reached the client before the server stopped");
+    let log: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("log.json")).unwrap()).unwrap();
+    assert_eq!(outcome["reason"], log["outcome"]["reason"]);
+    assert_eq!(outcome["reason"], "interrupted");
+    // A client still connected when the server stopped is named.
+    let stderr = stderr.join().unwrap();
+    assert!(
+        stderr
+            .iter()
+            .any(|l| l.contains("live view stopped with 1 client(s) still connected")),
+        "{stderr:?}"
+    );
 }
 
 #[test]

@@ -108,6 +108,13 @@ pub fn run_with(
             out.display()
         );
     }
+    // The outcome went out before the outputs were written; the server stops once its clients
+    // have left, or after the linger (stopping drops what it had not yet written).
+    if let Some((v, _)) = view
+        && let Some(w) = v.close(runlog::live::LINGER).warning()
+    {
+        eprintln!("warning: {w}");
+    }
     if log.outcome.reason == crate::interrupt::INTERRUPTED {
         return Err(super::Interrupted {
             what: format!(

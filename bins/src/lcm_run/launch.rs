@@ -792,11 +792,9 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         }
     }
     log.outcome.wall_time = wall.elapsed().as_secs_f64();
-    if let Some(l) = live
-        && let Err(e) = l.finish(&log.outcome)
-    {
-        // The outputs come from the recording, whole: a view that failed spoils none of them.
-        eprintln!("warning: {e:#}");
+    // The view sends the outcome and closes while the outputs are written.
+    if let Some(l) = &mut live {
+        l.end(&log.outcome);
     }
     tracing::info!(
         events = events.len(),
@@ -830,6 +828,13 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             opts.out.display(),
             if hil.is_some() { "hil.json, " } else { "" }
         );
+    }
+    // The outputs come from the recording, whole: a view that failed spoils none of them.
+    for w in live
+        .map(super::live::LaunchLive::finish)
+        .unwrap_or_default()
+    {
+        eprintln!("warning: {w}");
     }
     if interrupted {
         return Err(crate::cli::Interrupted {

@@ -7,13 +7,16 @@
 //! recording's own replay ([`runlog::follow`]: signatures checked, senders judged, samples
 //! thinned as the report's) and sends what is new every [`PUBLISH_PERIOD`]. The launcher's
 //! loop thus does no rebuilding, encoding or sending. When the run has ended, its outcome (the
-//! launcher's, from the whole recording) closes the stream ([`LaunchLive::finish`]).
+//! launcher's, from the whole recording) closes the stream ([`LaunchLive::end`]); the view's
+//! thread then stops the server once its clients have left or after [`LINGER`]
+//! ([`LiveView::close`]: stopping discards what the server had not yet written), while the
+//! launcher writes the outputs, and [`LaunchLive::finish`] collects what went wrong.
 
 use anyhow::{Context, Result};
 use comms::lcm::RawPacket;
 use crossbeam::channel::{Receiver, RecvTimeoutError, Sender, TrySendError, bounded};
 use runlog::follow::{FollowOptions, Follower};
-use runlog::live::{LiveOptions, LiveView};
+use runlog::live::{Closed, LINGER, LiveOptions, LiveView};
 use runlog::recording::LogEvent;
 use runlog::{RunHeader, RunOutcome};
 use std::net::SocketAddr;
@@ -35,7 +38,7 @@ enum Feed {
 /// The live view of a running launch.
 pub struct LaunchLive {
     tx: Option<Sender<Feed>>,
-    thread: Option<JoinHandle<Result<()>>>,
+    thread: Option<JoinHandle<Result<Option<Closed>>>>,
     address: SocketAddr,
     next: i64,
     dropped: u64,
@@ -91,53 +94,66 @@ impl LaunchLive {
         }
     }
 
-    /// Sends the rest of the run and its outcome, and stops the server. A view that failed is
-    /// an error here, naming why; the run's outputs do not depend on it.
-    pub fn finish(mut self, outcome: &RunOutcome) -> Result<()> {
+    /// Hands over the run's outcome: the view's thread sends the rest of the run and the
+    /// outcome, then closes the view ([`LiveView::close`], at most [`LINGER`]). Never waits.
+    pub fn end(&mut self, outcome: &RunOutcome) {
         if let Some(tx) = self.tx.take() {
-            // The thread drains the queue before it takes this: waits at most for that.
+            // The thread drains the queue before it takes this; a full queue waits for that.
             let _ = tx.send(Feed::End(outcome.clone()));
         }
-        self.join()?;
-        if self.dropped > 0 {
-            anyhow::bail!(
-                "the live view fell behind and missed {} packets (the recording and the report have them all)",
-                self.dropped
-            );
-        }
-        Ok(())
     }
 
-    fn join(&mut self) -> Result<()> {
+    /// Waits for the view's thread (after [`Self::end`]: until it has closed the view) and
+    /// returns what went wrong, each a sentence for a warning: the view failed, missed
+    /// packets, or stopped with clients still connected. The run's outputs depend on none.
+    pub fn finish(mut self) -> Vec<String> {
+        let mut warnings = Vec::new();
+        match self.join() {
+            Ok(Some(closed)) => warnings.extend(closed.warning()),
+            Ok(None) => {}
+            Err(e) => warnings.push(format!("{e:#}")),
+        }
+        if self.dropped > 0 {
+            warnings.push(format!(
+                "the live view fell behind and missed {} packets (the recording and the report have them all)",
+                self.dropped
+            ));
+        }
+        warnings
+    }
+
+    fn join(&mut self) -> Result<Option<Closed>> {
+        self.tx.take();
         match self.thread.take().map(JoinHandle::join) {
             Some(Ok(served)) => served,
             Some(Err(_)) => anyhow::bail!("the live view's thread panicked"),
-            None => Ok(()),
+            None => Ok(None),
         }
     }
 }
 
 impl Drop for LaunchLive {
-    /// A launch that failed: the view stops with what it sent (no outcome).
+    /// A launch that failed before [`Self::end`]: the view stops at once with what it sent
+    /// (no outcome).
     fn drop(&mut self) {
-        self.tx.take();
         let _ = self.join();
     }
 }
 
-/// The view's thread: the packets into the follower, what is new out every [`PUBLISH_PERIOD`].
-fn serve(mut view: LiveView, mut follower: Follower, rx: Receiver<Feed>) -> Result<()> {
+/// The view's thread: the packets into the follower, what is new out every [`PUBLISH_PERIOD`];
+/// at the end, the outcome and the view's close (`None`: the launch failed, no outcome).
+fn serve(mut view: LiveView, mut follower: Follower, rx: Receiver<Feed>) -> Result<Option<Closed>> {
     let mut due = Instant::now() + PUBLISH_PERIOD;
     loop {
         match rx.recv_deadline(due) {
             Ok(Feed::Packet(e)) => follower.push(e)?,
             Ok(Feed::End(outcome)) => {
                 view.finish_with(follower.samples(), follower.events(), &outcome)?;
-                return Ok(());
+                return Ok(Some(view.close(LINGER)));
             }
             Err(RecvTimeoutError::Timeout) => {}
             // The launch failed (the launcher dropped its end): nothing more to send.
-            Err(RecvTimeoutError::Disconnected) => return Ok(()),
+            Err(RecvTimeoutError::Disconnected) => return Ok(None),
         }
         if Instant::now() >= due {
             view.publish_new(follower.samples(), follower.events())?;

@@ -8,6 +8,7 @@ use std::io::{BufRead, BufReader};
 use std::net::TcpStream;
 use std::process::{Child, ChildStderr};
 use std::sync::mpsc;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::stream::MaybeTlsStream;
@@ -29,19 +30,32 @@ impl Drop for Killed {
 /// The address a live view prints on stderr (`live view: ws://ADDR …`), waited for up to
 /// `timeout`; the rest of stderr is passed on to the test's own, so a failure shows it.
 pub fn printed_address(stderr: ChildStderr, timeout: Duration) -> String {
+    printed_address_and_rest(stderr, timeout).0
+}
+
+/// [`printed_address`], and the other lines of stderr (passed on too) once it is closed.
+pub fn printed_address_and_rest(
+    stderr: ChildStderr,
+    timeout: Duration,
+) -> (String, JoinHandle<Vec<String>>) {
     let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
+    let rest = std::thread::spawn(move || {
+        let mut rest = Vec::new();
         for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if let Some(rest) = line.strip_prefix("live view: ws://") {
-                let addr = rest.split_whitespace().next().unwrap_or("").to_string();
+            if let Some(addr) = line.strip_prefix("live view: ws://") {
+                let addr = addr.split_whitespace().next().unwrap_or("").to_string();
                 let _ = tx.send(addr);
             } else {
                 eprintln!("{line}");
+                rest.push(line);
             }
         }
+        rest
     });
-    rx.recv_timeout(timeout)
-        .expect("the live view prints its address")
+    let addr = rx
+        .recv_timeout(timeout)
+        .expect("the live view prints its address");
+    (addr, rest)
 }
 
 /// Connects with the protocol's subprotocol and checks the server agreed to it.

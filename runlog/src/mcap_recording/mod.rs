@@ -231,12 +231,13 @@ pub fn mcap_bytes(log: &RunLog) -> Result<Vec<u8>, McapWriteError> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::{RobotSample, RunHeader, RunOutcome, Sample};
     use mcap::MessageStream;
 
-    fn log(times: &[f64], events: Vec<Event>) -> RunLog {
+    /// A run of two robots with samples at `times` and these events (the live view's tests too).
+    pub(crate) fn log(times: &[f64], events: Vec<Event>) -> RunLog {
         let robot = RobotSample {
             pose: [0.5, 0.0, 3.0],
             mode: 4,
