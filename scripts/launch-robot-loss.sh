@@ -57,7 +57,9 @@ except (OSError, ValueError, KeyError) as e:
 reason = o["reason"]
 if o["success"]:
     outcome = "completed"
-elif " standstill: " in reason:
+# The launcher's own words for an announced standstill (bins/src/lcm_run/launch.rs):
+# "standstill from SENDER: REASON"; the in-process run's are "robot N standstill: REASON".
+elif reason.startswith("standstill from ") or " standstill: " in reason:
     outcome = "named"
 else:
     outcome = "not named"
