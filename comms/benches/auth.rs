@@ -1,9 +1,12 @@
-//! The cost of authentication per message (docs/comms.md, "Authentication"): signing and
+//! The cost of authentication per message (docs/comms.md, "Authentication"): sealing and
 //! verifying a typical robot status (the 100 Hz message every robot sends) with the shared run
-//! key (HMAC-SHA256, tag cut to 16 bytes) and with a participant's Ed25519 key (what `launch`
-//! uses by default). docs/comms.md turns these into the CPU share of a 16-robot run.
+//! key (HMAC-SHA256, tag cut to 16 bytes), with a participant's Ed25519 key, and with pair MACs
+//! (what `launch` uses by default) for rosters of 4, 16 and 64 participants (the sender tags
+//! for every one; a receiver checks its own tag). All in one run, so their ratios hold even on
+//! a loaded machine. docs/comms.md turns these into the CPU share of a 16-robot run.
 
 use comms::auth::RunKey;
+use comms::pairmac::PairKeys;
 use comms::roster::Roster;
 use comms::signed::{RunId, Signer, Verifier};
 use comms::wire::{Header, encode_message};
@@ -79,6 +82,38 @@ fn bench(c: &mut Criterion) {
     c.bench_function("ed25519 verify", |b| {
         b.iter(|| black_box(verifier.verify(black_box(channel), black_box(&sig)).is_ok()))
     });
+    // Pair MACs: a roster of n participants, the sender robot-1 (index 0), the receiver the
+    // last one (its tag sits at the end of the trailer).
+    for n in [4usize, 16, 64] {
+        let secrets: Vec<SigningKey> = (0..n)
+            .map(|i| SigningKey::from_bytes(&[i as u8 + 1; 32]))
+            .collect();
+        let entries = (0..n)
+            .map(|i| {
+                let ids = if i == 0 { vec![101, 1001] } else { vec![5000 + i as u32] };
+                (format!("p{i}"), ids, secrets[i].verifying_key())
+            })
+            .collect();
+        let roster = Arc::new(Roster::from_keys(entries).expect("a valid roster"));
+        let sender = PairKeys::new(roster.clone(), "p0", &secrets[0], run).expect("keys");
+        let receiver =
+            PairKeys::new(roster, &format!("p{}", n - 1), &secrets[n - 1], run).expect("keys");
+        let mut sealed = payload.clone();
+        sender.seal(channel, &mut sealed);
+        assert!(receiver.open(channel, &sealed).is_ok());
+        let mut buf = Vec::with_capacity(payload.len() + sender.trailer_len());
+        c.bench_function(&format!("pairmac seal {n} receivers"), |b| {
+            b.iter(|| {
+                buf.clear();
+                buf.extend_from_slice(&payload);
+                sender.seal(black_box(channel), &mut buf);
+                black_box(buf.len())
+            })
+        });
+        c.bench_function(&format!("pairmac verify {n} receivers"), |b| {
+            b.iter(|| black_box(receiver.open(black_box(channel), black_box(&sealed)).is_ok()))
+        });
+    }
     let mut stranger = sig.clone();
     // An unknown sender id is refused before any curve arithmetic.
     stranger[8..16].copy_from_slice(&9999i64.to_be_bytes());

@@ -1,6 +1,6 @@
-//! Message authentication (docs/comms.md, "Authentication"): an [`Authenticator`] is either
-//! per-participant signatures ([`crate::signed`], what `launch` uses by default) or the older
-//! run key described here, one secret shared by every process.
+//! Message authentication (docs/comms.md, "Authentication"): an [`Authenticator`] is per-pair
+//! MACs ([`crate::pairmac`], what `launch` uses by default), per-participant signatures
+//! ([`crate::signed`]), or the older run key described here, one secret shared by every process.
 //!
 //! LCM has none: anyone who can send to the multicast group can speak for any sender. With a
 //! [`RunKey`] every packet carries a tag, the first [`TAG_LEN`] bytes of
@@ -172,6 +172,28 @@ pub enum Authenticator {
         /// The run's roster and id.
         verifier: crate::signed::Verifier,
     },
+    /// Per-pair MACs ([`crate::pairmac`]): one tag per participant of the roster in every
+    /// packet, keyed per (sender, receiver) pair from the roster's keys and the run id, so a
+    /// key holder can speak only as its own participant to anyone but itself. The run header
+    /// keeps an Ed25519 signature ([`Authenticator::seal_header`]): sent once a second, and
+    /// checkable without private keys.
+    PairMac {
+        /// This participant's Ed25519 key (its bus ids, the run header); `None` for a receiver
+        /// that only verifies (a report holding the launcher's pair keys).
+        signer: Option<crate::signed::Signer>,
+        /// This participant's pair keys.
+        pairs: std::sync::Arc<crate::pairmac::PairKeys>,
+        /// The run's roster and id, for the run header's signature.
+        verifier: crate::signed::Verifier,
+    },
+}
+
+/// True when `n` trailing bytes after a decoded message look like an authentication trailer
+/// (a run-key tag, a signature, or a whole number of pair-MAC tags): what a receiver without
+/// keys sees of an authenticated run.
+pub fn looks_like_trailer(n: usize) -> bool {
+    use crate::pairmac::MAC_LEN;
+    n == TAG_LEN || n == crate::signed::SIG_LEN || (n >= 2 * MAC_LEN && n % MAC_LEN == 0)
 }
 
 impl Authenticator {
@@ -180,19 +202,35 @@ impl Authenticator {
         match self {
             Authenticator::Shared(_) => TAG_LEN,
             Authenticator::Signed { .. } => crate::signed::SIG_LEN,
+            Authenticator::PairMac { pairs, .. } => pairs.trailer_len(),
         }
     }
 
     /// True when a verified packet's sender is known to be the participant its header names
     /// (signatures); false when any key holder could have sent it (a shared key).
     pub fn proves_sender(&self) -> bool {
-        matches!(self, Authenticator::Signed { .. })
+        matches!(
+            self,
+            Authenticator::Signed { .. } | Authenticator::PairMac { .. }
+        )
+    }
+
+    /// The run's roster and id, when authentication is per participant.
+    pub fn verifier(&self) -> Option<&crate::signed::Verifier> {
+        match self {
+            Authenticator::Signed { verifier, .. } | Authenticator::PairMac { verifier, .. } => {
+                Some(verifier)
+            }
+            Authenticator::Shared(_) => None,
+        }
     }
 
     /// The participant's signer, if this authenticator signs per participant.
     pub fn signer(&self) -> Option<&crate::signed::Signer> {
         match self {
-            Authenticator::Signed { signer, .. } => signer.as_ref(),
+            Authenticator::Signed { signer, .. } | Authenticator::PairMac { signer, .. } => {
+                signer.as_ref()
+            }
             Authenticator::Shared(_) => None,
         }
     }
@@ -207,6 +245,24 @@ impl Authenticator {
                 signer: Some(s), ..
             } => s.sign(channel, payload, scratch),
             Authenticator::Signed { signer: None, .. } => {}
+            Authenticator::PairMac {
+                signer: Some(_),
+                pairs,
+                ..
+            } => pairs.seal(channel, payload),
+            Authenticator::PairMac { signer: None, .. } => {}
+        }
+    }
+
+    /// [`Authenticator::seal`] for the run header: with pair MACs it is signed with the
+    /// participant's Ed25519 key instead, as with per-packet signatures, so that a reader of a
+    /// recording can check it without private keys ([`Authenticator::open_as`]).
+    pub fn seal_header(&self, channel: &str, payload: &mut Vec<u8>, scratch: &mut Vec<u8>) {
+        match self {
+            Authenticator::PairMac {
+                signer: Some(s), ..
+            } => s.sign(channel, payload, scratch),
+            _ => self.seal(channel, payload, scratch),
         }
     }
 
@@ -215,11 +271,12 @@ impl Authenticator {
         match self {
             Authenticator::Shared(k) => k.verify(channel, packet),
             Authenticator::Signed { verifier, .. } => verifier.verify(channel, packet).ok(),
+            Authenticator::PairMac { pairs, .. } => pairs.open(channel, packet).ok(),
         }
     }
 
-    /// [`Authenticator::open`] for a packet without a header, sent by bus id `sender` (the run
-    /// header, JSON, from the launcher).
+    /// What [`Authenticator::seal_header`] sealed: the run header (JSON, without a packet
+    /// header) sent by bus id `sender`, the launcher.
     pub fn open_as<'a>(
         &self,
         channel: &str,
@@ -228,7 +285,7 @@ impl Authenticator {
     ) -> Option<&'a [u8]> {
         match self {
             Authenticator::Shared(k) => k.verify(channel, packet),
-            Authenticator::Signed { verifier, .. } => {
+            Authenticator::Signed { verifier, .. } | Authenticator::PairMac { verifier, .. } => {
                 verifier.verify_as(channel, packet, sender).ok()
             }
         }

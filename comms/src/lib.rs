@@ -6,8 +6,9 @@
 //! computes them from `comms/lcm/*.lcm`); [`sequence`] drops duplicated and stale packets; the
 //! LCM multicast transport is behind the `lcm` feature (`lcm` module, needs liblcm); [`bridge`]
 //! puts a bus behind lock-free queues for a hard real-time thread; [`auth`] signs and verifies
-//! packets ([`signed`]: per-participant Ed25519 signatures against the run's [`roster`]; or one
-//! shared run key). See docs/comms.md.
+//! packets ([`pairmac`]: one MAC per receiver with keys per pair of participants, the default;
+//! [`signed`]: per-participant Ed25519 signatures against the run's [`roster`]; or one shared run
+//! key). See docs/comms.md.
 //!
 //! Layering: `comms` depends only on `geometry`; `organization` sits above it (docs/organization.md).
 
@@ -18,6 +19,7 @@ pub mod inproc;
 #[cfg(feature = "lcm")]
 pub mod lcm;
 pub mod message;
+pub mod pairmac;
 pub mod receive_faults;
 pub mod robot_io;
 pub mod roster;

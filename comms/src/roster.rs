@@ -8,7 +8,8 @@
 //! own key file only. A private key file that others can read is refused, as ssh refuses one.
 
 use crate::bus::RobotId;
-use ed25519_dalek::{SigningKey, VerifyingKey};
+pub use ed25519_dalek::SigningKey;
+use ed25519_dalek::VerifyingKey;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -233,6 +234,33 @@ impl Roster {
         self.by_id
             .get(&id)
             .map(|&i| self.file.participants[i].name.as_str())
+    }
+
+    /// The roster index of the participant speaking under bus id `id` (its slot in a
+    /// packet's pair-MAC trailer, [`crate::pairmac`]).
+    pub fn index_of(&self, id: RobotId) -> Option<usize> {
+        self.by_id.get(&id).copied()
+    }
+
+    /// How many participants the roster lists.
+    pub fn len(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// True when the roster lists nobody (never, for a checked roster).
+    pub fn is_empty(&self) -> bool {
+        self.keys.is_empty()
+    }
+
+    /// The name and public key of the participant at roster index `i` (`i < len()`).
+    pub fn at(&self, i: usize) -> (&str, &VerifyingKey) {
+        (self.file.participants[i].name.as_str(), &self.keys[i])
+    }
+
+    /// Participant `name`'s roster index, entry and public key.
+    pub fn participant(&self, name: &str) -> Option<(usize, &RosterEntry, &VerifyingKey)> {
+        let i = self.file.participants.iter().position(|p| p.name == name)?;
+        Some((i, &self.file.participants[i], &self.keys[i]))
     }
 
     /// The entry of participant `name`.

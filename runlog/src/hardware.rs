@@ -57,10 +57,7 @@ pub(crate) fn adopt(
             path: path.to_owned(),
         })?;
     let auth = match (opts.roster, opts.run, opts.key) {
-        (Some(r), Some(run), _) => Some(Authenticator::Signed {
-            signer: None,
-            verifier: comms::signed::Verifier::new(std::sync::Arc::new(r.clone()), run),
-        }),
+        (Some(r), Some(run), _) => Some(per_participant(events, path, prefix, r, run, opts)?),
         (Some(_), None, _) => {
             return Err(RecordingError::RunIdNeeded {
                 path: path.to_owned(),
@@ -74,6 +71,44 @@ pub(crate) fn adopt(
         reason: format!("the scenario's description: {e}"),
     })?;
     Ok((prefix.to_owned(), without.clone(), auth))
+}
+
+/// How a recording without a run header was authenticated per participant: with pair MACs
+/// when the launcher's key is given and the first tracking frame verifies with it, else with
+/// Ed25519 signatures (nothing names the mode without a header; a frame that verifies settles
+/// it, and either check refuses what no participant sent).
+fn per_participant(
+    events: &[LogEvent],
+    path: &str,
+    prefix: &str,
+    roster: &comms::roster::Roster,
+    run: comms::signed::RunId,
+    opts: &RebuildOptions<'_>,
+) -> Result<Authenticator, RecordingError> {
+    let r = std::sync::Arc::new(roster.clone());
+    let verifier = comms::signed::Verifier::new(r.clone(), run);
+    if let Some(key) = opts.launcher_key {
+        let pairs =
+            comms::pairmac::PairKeys::new(r, channels::LAUNCHER_PARTICIPANT, key, run).map_err(
+                |e| RecordingError::PairKeys {
+                    path: path.to_owned(),
+                    reason: format!("the launcher key given: {e}"),
+                },
+            )?;
+        let channel = format!("{prefix}{}", channels::TRACKING);
+        let first = events.iter().find(|e| e.channel == channel);
+        if first.is_some_and(|e| pairs.open(&e.channel, &e.data).is_ok()) {
+            return Ok(Authenticator::PairMac {
+                signer: None,
+                pairs: std::sync::Arc::new(pairs),
+                verifier,
+            });
+        }
+    }
+    Ok(Authenticator::Signed {
+        signer: None,
+        verifier,
+    })
 }
 
 /// What a hardware run's log lacks, each with what it costs the report, given the tracking

@@ -138,6 +138,14 @@ pub enum RecordingError {
         /// The failures per sender.
         failures: String,
     },
+    /// A recording with pair MACs read without the launcher's key, or with another's.
+    #[error("{path}: {reason}")]
+    PairKeys {
+        /// The file.
+        path: String,
+        /// What is missing or wrong.
+        reason: String,
+    },
     /// The run had a key but none was given.
     #[error(
         "{path} was recorded with a run key (its events carry tags): give the key with --key-file or {}",
@@ -405,6 +413,13 @@ pub enum RecordedAuth {
         /// The run's roster.
         roster: comms::roster::RosterFile,
     },
+    /// Per-pair MACs (`comms::pairmac`) between the participants of this roster; the run
+    /// header is signed with the launcher's Ed25519 key. The events are verified with the
+    /// launcher's pair keys, so reading them needs the launcher's private key.
+    PairMac {
+        /// The run's roster.
+        roster: comms::roster::RosterFile,
+    },
 }
 
 /// How far a world truth frame's stamp may run ahead of the time since the world was started,
@@ -479,6 +494,10 @@ pub struct RebuildOptions<'a> {
     pub without_header: Option<&'a RecordedHeader>,
     /// The run's id, to verify a signed recording without a run header against `roster`.
     pub run: Option<comms::signed::RunId>,
+    /// The launcher's private key (of `roster`'s keystore, or the run's `keys/`): what reads
+    /// a recording made with pair MACs, whose events carry a tag for the launcher and for no
+    /// third party.
+    pub launcher_key: Option<&'a comms::roster::SigningKey>,
 }
 
 /// A run log rebuilt from a recording, with what the reader should be told.
@@ -500,12 +519,16 @@ fn header_from(
     e: &LogEvent,
     key: Option<&comms::auth::RunKey>,
     roster: Option<&comms::roster::Roster>,
+    launcher_key: Option<&comms::roster::SigningKey>,
 ) -> Result<(RecordedHeader, Option<Authenticator>), HeaderProblem> {
     use comms::signed::SIG_LEN;
     // A signed header's JSON, before the signature, names the roster and run to verify with.
     if let Some(json) = e.data.len().checked_sub(SIG_LEN).map(|n| &e.data[..n])
         && let Ok(h) = serde_json::from_slice::<RecordedHeader>(json)
-        && let (Some(RecordedAuth::Signed { roster: file }), Some(run)) = (&h.auth, h.run)
+        && let (
+            Some(RecordedAuth::Signed { roster: file } | RecordedAuth::PairMac { roster: file }),
+            Some(run),
+        ) = (&h.auth, h.run)
     {
         let r = match roster {
             Some(r) if r.file() != file => return Err(HeaderProblem::OtherRoster),
@@ -516,14 +539,38 @@ fn header_from(
             )
             .map_err(|e| HeaderProblem::Json(e.to_string()))?,
         };
-        let a = Authenticator::Signed {
-            signer: None,
-            verifier: comms::signed::Verifier::new(std::sync::Arc::new(r), run),
+        let r = std::sync::Arc::new(r);
+        let verifier = comms::signed::Verifier::new(r.clone(), run);
+        if verifier
+            .verify_as(&e.channel, &e.data, channels::RECORDER_ID)
+            .is_err()
+        {
+            return Err(HeaderProblem::Unauthentic);
+        }
+        let a = match &h.auth {
+            Some(RecordedAuth::PairMac { .. }) => {
+                let key = launcher_key.ok_or_else(|| HeaderProblem::Pair(
+                    "recorded with pair MACs (every event carries one tag per participant, none for a third party): verifying them needs the launcher's private key, give --keys DIR with DIR/launcher.key (a launched run keeps it in its output's keys/)".into(),
+                ))?;
+                let pairs = comms::pairmac::PairKeys::new(
+                    r,
+                    channels::LAUNCHER_PARTICIPANT,
+                    key,
+                    run,
+                )
+                .map_err(|e| HeaderProblem::Pair(format!("the launcher key given: {e}")))?;
+                Authenticator::PairMac {
+                    signer: None,
+                    pairs: std::sync::Arc::new(pairs),
+                    verifier,
+                }
+            }
+            _ => Authenticator::Signed {
+                signer: None,
+                verifier,
+            },
         };
-        return match a.open_as(&e.channel, &e.data, channels::RECORDER_ID) {
-            Some(_) => Ok((h, Some(a))),
-            None => Err(HeaderProblem::Unauthentic),
-        };
+        return Ok((h, Some(a)));
     }
     let data = match key {
         Some(k) => k
@@ -542,7 +589,11 @@ fn header_from(
         }
     })?;
     // An unsigned header claiming a signed run, or one read with a keystore that wants them.
-    if matches!(h.auth, Some(RecordedAuth::Signed { .. })) || roster.is_some() {
+    if matches!(
+        h.auth,
+        Some(RecordedAuth::Signed { .. } | RecordedAuth::PairMac { .. })
+    ) || roster.is_some()
+    {
         return Err(HeaderProblem::Unauthentic);
     }
     Ok((h, key.cloned().map(Authenticator::Shared)))
@@ -553,6 +604,7 @@ enum HeaderProblem {
     OtherRoster,
     Tagged,
     Json(String),
+    Pair(String),
 }
 
 /// Rebuilds a [`RunLog`] from a recording's events (see the module documentation).
@@ -569,7 +621,7 @@ pub fn run_log_from_events(
         let Some(prefix) = e.channel.strip_suffix(RUN_HEADER) else {
             continue;
         };
-        match header_from(e, opts.key, opts.roster) {
+        match header_from(e, opts.key, opts.roster, opts.launcher_key) {
             Ok((h, _)) if opts.run_id.is_some() && h.run_id != opts.run_id => other_headers += 1,
             Ok((h, a)) => {
                 if found.is_none() {
@@ -608,6 +660,10 @@ pub fn run_log_from_events(
                 path: path.to_owned(),
             },
             Some(HeaderProblem::Json(reason)) => RecordingError::BadHeader {
+                path: path.to_owned(),
+                reason,
+            },
+            Some(HeaderProblem::Pair(reason)) => RecordingError::PairKeys {
                 path: path.to_owned(),
                 reason,
             },
@@ -679,8 +735,7 @@ pub fn run_log_from_events(
         let (h, msg) = match decode_message(data) {
             Ok(v) => v,
             Err(comms::wire::DecodeError::TrailingBytes(n, _))
-                if authenticator.is_none()
-                    && (n == comms::auth::TAG_LEN || n == comms::signed::SIG_LEN) =>
+                if authenticator.is_none() && comms::auth::looks_like_trailer(n) =>
             {
                 count.tagged += 1;
                 continue;
@@ -834,10 +889,10 @@ pub fn run_log_from_events(
             "the recording has no finish tolerance (made before the end-of-path check): `finished` was taken as sent".into(),
         );
     }
-    let roster = match &authenticator {
-        Some(Authenticator::Signed { verifier, .. }) => Some(verifier.roster()),
-        _ => None,
-    };
+    let roster = authenticator
+        .as_ref()
+        .and_then(|a| a.verifier())
+        .map(|v| v.roster());
     warnings.extend(match roster {
         Some(r) => auth.lines_named(|id| r.name_of(id).map(String::from)),
         None => auth.lines(),
@@ -852,6 +907,18 @@ pub fn run_log_from_events(
                 "of the keystore given"
             } else {
                 "recorded in the run header, not checked against a keystore (give --keys)"
+            },
+            verifier.run()
+        ),
+        (Authenticator::PairMac { verifier, .. }, given) => format!(
+            "{} of {} events verified with the launcher's pair keys: each from the participant its sender id belongs to, as the launcher received it ({} participants; roster {}), for run {}",
+            count.verified,
+            events.len(),
+            verifier.roster().file().participants.len(),
+            if given.is_some() {
+                "of the keystore given"
+            } else {
+                "recorded in the run header"
             },
             verifier.run()
         ),

@@ -39,6 +39,12 @@ pub struct LaunchArgs {
     /// it (default: keys made for this run).
     #[arg(long, conflicts_with = "no_auth")]
     pub keys: Option<PathBuf>,
+    /// How packets are authenticated with keys (made for the run or `--keys`): `pair-mac`
+    /// (default: one 8-byte MAC per participant, keyed per pair; the recording is verified
+    /// with the launcher's key, kept in `keys/`) or `ed25519` (a signature per packet, ~0.1 ms
+    /// to verify: too slow at 16 robots, but a recording anyone with the roster can verify).
+    #[arg(long, value_enum, default_value_t = runtime::lcm::PacketAuth::PairMac, conflicts_with_all = ["key_file", "no_auth"])]
+    pub packet_auth: runtime::lcm::PacketAuth,
     /// Turn authentication off (recorded in the run header): anyone on the network can then
     /// speak for any participant.
     #[arg(long)]
@@ -92,6 +98,7 @@ pub fn launch_cmd(a: &LaunchArgs) -> Result<Metrics> {
             key_file: a.key_file.clone(),
             keys: a.keys.clone(),
             run_id: None,
+            packet_auth: a.packet_auth,
         },
         out,
         time_limit: a.time_limit,

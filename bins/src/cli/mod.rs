@@ -109,7 +109,8 @@ pub enum Command {
         key_file: Option<PathBuf>,
         /// Keystore (or roster file) to check a signed recording's roster against: without it
         /// the recording's own roster is used, which shows who sent what relative to that
-        /// roster only.
+        /// roster only. A recording with pair MACs (launch's default) needs the launcher's
+        /// private key from it (`DIR/launcher.key`; a launched run keeps it in `keys/`).
         #[arg(long)]
         keys: Option<PathBuf>,
         /// The scenario the team ran (file or built-in name), for a recording without a run

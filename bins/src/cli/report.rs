@@ -107,6 +107,10 @@ pub fn report_with(
     let (log, original) = if runlog::recording::is_event_log(&path) {
         let key = comms::auth::RunKey::from_option_or_env(rec.key_file)?.map(|(k, _)| k);
         let roster = rec.keys.map(comms::roster::Roster::load).transpose()?;
+        let launcher_key = match (rec.keys, &roster) {
+            (Some(dir), Some(r)) => launcher_key(dir, r)?,
+            _ => None,
+        };
         let without_header = match rec.scenario {
             Some(arg) => Some(
                 runlog::hardware::header_from_scenario(&super::load_scenario(arg)?)
@@ -122,6 +126,7 @@ pub fn report_with(
                 roster: roster.as_ref(),
                 without_header: without_header.as_ref(),
                 run: rec.run_id,
+                launcher_key: launcher_key.as_ref(),
             },
         )?;
         for w in &rebuilt.warnings {
@@ -165,4 +170,18 @@ pub fn report_with(
         );
     }
     Ok(metrics)
+}
+
+/// The launcher's private key in keystore `dir`, if it holds one (a pair-MAC recording is
+/// verified with it): checked like every private key (its permissions, its match with the
+/// roster).
+fn launcher_key(
+    dir: &Path,
+    roster: &comms::roster::Roster,
+) -> Result<Option<comms::roster::SigningKey>> {
+    let name = runtime::channels::LAUNCHER_PARTICIPANT;
+    if !dir.is_dir() || !comms::roster::key_path(dir, name).exists() {
+        return Ok(None);
+    }
+    Ok(Some(comms::roster::load_private(dir, roster, name)?))
 }

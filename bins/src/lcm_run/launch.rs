@@ -360,7 +360,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     loop {
         if last_header.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
             recorder
-                .publish_raw(RUN_HEADER, &header_json)
+                .publish_header(RUN_HEADER, &header_json)
                 .context("publishing the run header")?;
             last_header = Some(Instant::now());
         }
@@ -534,6 +534,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     writer.finish()?;
     let stats = recorder.stats();
     drop(recorder);
+    let launcher_key = trust.launcher_key()?;
     trust.forget_private_keys()?;
     if future_stamps > 0 {
         tracing::warn!(
@@ -556,6 +557,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             key: key.as_ref(),
             run_id: run_tag,
             roster: trust.roster(),
+            launcher_key: launcher_key.as_ref(),
             ..Default::default()
         },
     )?;

@@ -1,10 +1,13 @@
 //! How a launched run authenticates (docs/comms.md, "Authentication"): by default the launcher
 //! makes a fresh keystore for the run (one Ed25519 key pair per participant and the roster) and
-//! passes it to every process; `--keys DIR` uses a lab's keystore instead (`cotransport
-//! keygen`); `--key-file` the older shared run key; `--no-auth` turns it off, which the run
-//! header records. Every run gets a fresh random run id, bound into every signature.
+//! passes it to every process, which authenticate every packet with pair MACs derived from it
+//! (or `--packet-auth ed25519`: a signature per packet); `--keys DIR` uses a lab's keystore
+//! instead (`cotransport keygen`); `--key-file` the older shared run key; `--no-auth` turns it
+//! off, which the run header records. Every run gets a fresh random run id, bound into every
+//! signature and pair key.
 
 use super::common::ProcessArgs;
+use runtime::lcm::PacketAuth;
 use anyhow::{Context, Result, bail};
 use comms::roster::{ROSTER_FILE, Roster};
 use comms::signed::RunId;
@@ -18,13 +21,18 @@ pub enum RunTrust {
     Off,
     /// One run key shared by every process (`--key-file`).
     SharedKey,
-    /// Per-participant signatures.
+    /// Per-participant keys: pair MACs or Ed25519 signatures.
     Signed {
         /// The run's roster.
         roster: Roster,
         /// The keystore the launcher made for this run (its private keys are deleted after
-        /// the run; the roster stays), `None` for a keystore given with `--keys`.
+        /// the run but the launcher's, which reads the recording of a pair-MAC run; the roster
+        /// stays), `None` for a keystore given with `--keys`.
         generated: Option<PathBuf>,
+        /// The keystore's folder.
+        dir: PathBuf,
+        /// How packets are authenticated with the keys.
+        mode: PacketAuth,
     },
 }
 
@@ -34,7 +42,18 @@ impl RunTrust {
         match self {
             RunTrust::Off => RecordedAuth::Off,
             RunTrust::SharedKey => RecordedAuth::SharedKey,
-            RunTrust::Signed { roster, .. } => RecordedAuth::Signed {
+            RunTrust::Signed {
+                roster,
+                mode: PacketAuth::Ed25519,
+                ..
+            } => RecordedAuth::Signed {
+                roster: roster.file().clone(),
+            },
+            RunTrust::Signed {
+                roster,
+                mode: PacketAuth::PairMac,
+                ..
+            } => RecordedAuth::PairMac {
                 roster: roster.file().clone(),
             },
         }
@@ -48,6 +67,23 @@ impl RunTrust {
         }
     }
 
+    /// The launcher's private key, which reads the recording of a pair-MAC run.
+    pub fn launcher_key(&self) -> Result<Option<comms::roster::SigningKey>> {
+        match self {
+            RunTrust::Signed {
+                roster,
+                dir,
+                mode: PacketAuth::PairMac,
+                ..
+            } => Ok(Some(comms::roster::load_private(
+                dir,
+                roster,
+                runtime::channels::LAUNCHER_PARTICIPANT,
+            )?)),
+            _ => Ok(None),
+        }
+    }
+
     /// One line for the operator.
     pub fn describe(&self, run: Option<RunId>) -> String {
         let run = run.map_or_else(String::new, |r| format!("run {r}: "));
@@ -58,8 +94,18 @@ impl RunTrust {
             RunTrust::SharedKey => format!(
                 "{run}authentication with one shared run key: any key holder can speak for any participant"
             ),
-            RunTrust::Signed { roster, generated } => format!(
-                "{run}every packet signed by its participant ({} in the roster, {})",
+            RunTrust::Signed {
+                roster,
+                generated,
+                mode,
+                ..
+            } => format!(
+                "{run}every packet {} ({} in the roster, {})",
+                match mode {
+                    PacketAuth::PairMac =>
+                        "authenticated for each participant by a MAC with a key of that sender and receiver only",
+                    PacketAuth::Ed25519 => "signed by its participant",
+                },
                 roster.file().participants.len(),
                 if generated.is_some() {
                     "keys made for this run"
@@ -70,18 +116,26 @@ impl RunTrust {
         }
     }
 
-    /// After the run: a keystore made for it keeps only its roster (the private keys go).
+    /// After the run: a keystore made for it keeps only its roster, and with pair MACs the
+    /// launcher's key, which reads the recording (`report --keys DIR`): it can forge packets to
+    /// the launcher only, i.e. a recording of this run, which its recorder could write anyway.
     pub fn forget_private_keys(&self) -> Result<()> {
         let RunTrust::Signed {
             generated: Some(dir),
+            mode,
             ..
         } = self
         else {
             return Ok(());
         };
+        let launcher = comms::roster::key_path(dir, runtime::channels::LAUNCHER_PARTICIPANT);
+        let keep = |p: &Path| {
+            p.file_name().is_some_and(|n| n == ROSTER_FILE)
+                || (*mode == PacketAuth::PairMac && p == launcher)
+        };
         for e in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
             let p = e?.path();
-            if p.file_name().is_some_and(|n| n != ROSTER_FILE) {
+            if !keep(&p) {
                 std::fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
             }
         }
@@ -144,6 +198,8 @@ pub fn prepare(
         return Ok(RunTrust::Signed {
             roster,
             generated: None,
+            dir: dir.clone(),
+            mode: process.packet_auth,
         });
     }
     if let Some((_, path)) = process.key()? {
@@ -155,7 +211,9 @@ pub fn prepare(
     process.keys = Some(dir.clone());
     Ok(RunTrust::Signed {
         roster,
-        generated: Some(dir),
+        generated: Some(dir.clone()),
+        dir,
+        mode: process.packet_auth,
     })
 }
 
@@ -173,6 +231,7 @@ mod tests {
             key_file: None,
             keys: None,
             run_id: None,
+            packet_auth: runtime::lcm::PacketAuth::PairMac,
         }
     }
 
@@ -191,13 +250,36 @@ mod tests {
             let auth = a.authenticator(id).unwrap().unwrap();
             assert!(auth.signer().unwrap().speaks_as(id), "{id}");
         }
-        assert!(matches!(ta.recorded(), RecordedAuth::Signed { .. }));
+        assert!(matches!(ta.recorded(), RecordedAuth::PairMac { .. }));
+        assert!(matches!(
+            a.authenticator(3000).unwrap(),
+            Some(comms::auth::Authenticator::PairMac { .. })
+        ));
+        let launcher = ta.launcher_key().unwrap().unwrap();
         ta.forget_private_keys().unwrap();
-        let left: Vec<_> = std::fs::read_dir(a.keys.as_ref().unwrap())
-            .unwrap()
-            .map(|e| e.unwrap().file_name().into_string().unwrap())
-            .collect();
-        assert_eq!(left, vec![ROSTER_FILE.to_string()]);
+        let left = |p: &ProcessArgs| {
+            let mut v: Vec<_> = std::fs::read_dir(p.keys.as_ref().unwrap())
+                .unwrap()
+                .map(|e| e.unwrap().file_name().into_string().unwrap())
+                .collect();
+            v.sort();
+            v
+        };
+        // With pair MACs the launcher's key stays: it reads the recording.
+        assert_eq!(left(&a), vec!["launcher.key".to_string(), ROSTER_FILE.into()]);
+        assert_eq!(ta.launcher_key().unwrap().unwrap(), launcher);
+        // With per-packet signatures no private key stays.
+        let mut c = args();
+        c.packet_auth = PacketAuth::Ed25519;
+        let tc = prepare(&mut c, false, 2, &dir.path().join("c")).unwrap();
+        assert!(matches!(tc.recorded(), RecordedAuth::Signed { .. }));
+        assert!(matches!(
+            c.authenticator(100).unwrap(),
+            Some(comms::auth::Authenticator::Signed { .. })
+        ));
+        assert!(tc.launcher_key().unwrap().is_none());
+        tc.forget_private_keys().unwrap();
+        assert_eq!(left(&c), vec![ROSTER_FILE.to_string()]);
     }
 
     #[test]

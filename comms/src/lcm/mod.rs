@@ -23,7 +23,7 @@ mod ffi;
 
 pub use config::{LOCAL_URL, LcmConfig, LcmError};
 
-use crate::auth::{AuthFailures, Authenticator, RunKey, TAG_LEN};
+use crate::auth::{AuthFailures, Authenticator, RunKey};
 use crate::bus::{Bus, BusError, Envelope, Receiver, RobotId, validate_channel};
 use crate::message::Message;
 use crate::sequence::{SequenceFilter, Verdict};
@@ -185,7 +185,7 @@ impl Shared {
                 match e {
                     DecodeError::UnknownFingerprint(_) => stats.foreign += 1,
                     DecodeError::TrailingBytes(n, _)
-                        if self.auth.is_none() && (n == TAG_LEN || n == crate::signed::SIG_LEN) =>
+                        if self.auth.is_none() && crate::auth::looks_like_trailer(n) =>
                     {
                         stats.tagged_without_key += 1
                     }
@@ -392,7 +392,7 @@ impl LcmBus {
         auth: Option<Authenticator>,
     ) -> Result<Self, LcmError> {
         cfg.validate()?;
-        if let Some(a @ Authenticator::Signed { .. }) = &auth {
+        if let Some(a @ (Authenticator::Signed { .. } | Authenticator::PairMac { .. })) = &auth {
             match a.signer() {
                 None => {
                     return Err(LcmError::Identity(format!(
@@ -531,6 +531,24 @@ impl LcmBus {
             Some(a) => {
                 let mut signed = bytes.to_vec();
                 a.seal(
+                    &format!("{}{channel}", self.prefix),
+                    &mut signed,
+                    &mut self.scratch,
+                );
+                self.send(channel, &signed)
+            }
+            None => self.send(channel, bytes),
+        }
+    }
+
+    /// Publishes the run header (JSON) on `channel`: as [`LcmBus::publish_raw`], but with pair
+    /// MACs signed with the endpoint's Ed25519 key ([`Authenticator::seal_header`]).
+    pub fn publish_header(&mut self, channel: &str, bytes: &[u8]) -> Result<(), BusError> {
+        validate_channel(channel)?;
+        match &self.shared.auth {
+            Some(a) => {
+                let mut signed = bytes.to_vec();
+                a.seal_header(
                     &format!("{}{channel}", self.prefix),
                     &mut signed,
                     &mut self.scratch,

@@ -40,6 +40,9 @@ struct Args {
     /// The run's id, 32 hex digits.
     #[arg(long)]
     run_id: Option<comms::signed::RunId>,
+    /// With `--keys`, how packets are authenticated: as the run's other processes.
+    #[arg(long, value_enum, default_value_t = runtime::lcm::PacketAuth::PairMac)]
+    packet_auth: runtime::lcm::PacketAuth,
     /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
     #[arg(long)]
     duration: Option<f64>,
@@ -139,6 +142,7 @@ fn run(a: &Args) -> Result<()> {
         key_file: a.key_file.clone(),
         keys: a.keys.clone(),
         run_id: a.run_id,
+        packet_auth: a.packet_auth,
     };
     let t0 = Instant::now();
     let now = move || t0.elapsed().as_secs_f64();

@@ -9,5 +9,5 @@ pub mod tracking;
 
 pub use bus::{SharedBus, warn_auth_failures};
 pub use hal::LcmRobotHal;
-pub use process::{ProcessArgs, install_stop_handler, stop_requested};
+pub use process::{PacketAuth, ProcessArgs, install_stop_handler, stop_requested};
 pub use tracking::{ClockOffset, LcmRobotTracking, LcmTracking, frame_from};

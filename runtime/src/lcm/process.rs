@@ -43,6 +43,31 @@ pub struct ProcessArgs {
     /// one).
     #[arg(long)]
     pub run_id: Option<RunId>,
+    /// With `--keys`, how every packet is authenticated (docs/comms.md, "Authentication").
+    #[arg(long, value_enum, default_value_t = PacketAuth::PairMac)]
+    pub packet_auth: PacketAuth,
+}
+
+/// How a run with a keystore authenticates its packets (the run header records it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PacketAuth {
+    /// One 8-byte MAC per participant of the roster in every packet, keyed per (sender,
+    /// receiver) pair from the roster's keys and the run id (`comms::pairmac`): about a
+    /// microsecond to check. A recording is verified with the launcher's private key.
+    PairMac,
+    /// An Ed25519 signature per packet (`comms::signed`): ~0.1 ms to check, too slow for 16
+    /// robots on a robot's computer, but anyone with the roster can verify a recording.
+    Ed25519,
+}
+
+impl PacketAuth {
+    /// The option's value on a command line.
+    pub fn arg(self) -> &'static str {
+        match self {
+            PacketAuth::PairMac => "pair-mac",
+            PacketAuth::Ed25519 => "ed25519",
+        }
+    }
 }
 
 impl ProcessArgs {
@@ -67,8 +92,9 @@ impl ProcessArgs {
         Ok(RunKey::from_option_or_env(self.key_file.as_deref())?)
     }
 
-    /// How endpoint `id` authenticates: with `--keys`, its participant's signatures against
-    /// the keystore's roster for `--run-id`; else the run key if there is one; else not at all.
+    /// How endpoint `id` authenticates: with `--keys`, as its participant of the keystore's
+    /// roster for `--run-id` (pair MACs or Ed25519 signatures, `--packet-auth`); else the run
+    /// key if there is one; else not at all.
     pub fn authenticator(&self, id: RobotId) -> Result<Option<Authenticator>> {
         let Some(dir) = &self.keys else {
             return Ok(self.key()?.map(|(k, _)| Authenticator::Shared(k)));
@@ -84,9 +110,20 @@ impl ProcessArgs {
             .with_context(|| format!("the keystore {} has no participant {name}", dir.display()))?;
         let ids = entry.ids.clone();
         let key = comms::roster::load_private(dir, &roster, &name)?;
-        Ok(Some(Authenticator::Signed {
-            signer: Some(comms::signed::Signer::new(&name, ids, key, run)),
-            verifier: comms::signed::Verifier::new(std::sync::Arc::new(roster), run),
+        let roster = std::sync::Arc::new(roster);
+        let verifier = comms::signed::Verifier::new(roster.clone(), run);
+        Ok(Some(match self.packet_auth {
+            PacketAuth::Ed25519 => Authenticator::Signed {
+                signer: Some(comms::signed::Signer::new(&name, ids, key, run)),
+                verifier,
+            },
+            PacketAuth::PairMac => Authenticator::PairMac {
+                pairs: std::sync::Arc::new(comms::pairmac::PairKeys::new(
+                    roster, &name, &key, run,
+                )?),
+                signer: Some(comms::signed::Signer::new(&name, ids, key, run)),
+                verifier,
+            },
         }))
     }
 
@@ -143,6 +180,7 @@ impl ProcessArgs {
         if let Some(r) = self.run_id {
             args.extend(["--run-id".into(), r.to_string()]);
         }
+        args.extend(["--packet-auth".into(), self.packet_auth.arg().into()]);
         args
     }
 }
