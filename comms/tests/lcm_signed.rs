@@ -1,7 +1,8 @@
-//! Attacks on per-participant signatures over real LCM multicast (`ttl=0`), as a device on the
-//! run's network would try them (docs/comms.md, "Threat model"): forged packets without a key,
-//! a key holder speaking as another participant, a recording of an earlier run replayed with
-//! the same keys, a replay within the run, a flood from an unknown sender. In each, the
+//! Attacks on per-participant authentication over real LCM multicast (`ttl=0`), as a device on
+//! the run's network would try them (docs/comms.md, "Threat model"): forged packets without a
+//! key, a key holder speaking as another participant, a recording of an earlier run replayed
+//! with the same keys, a replay within the run, a flood from an unknown sender. Each in both
+//! modes, pair MACs (launch's default) and Ed25519 signatures per packet. In each, the
 //! receiver gets exactly what it gets without the attack, and every refused packet is counted
 //! under the sender it claimed. Skipped (with the reason) where multicast does not work, except
 //! under CI (`CI` set).
@@ -10,6 +11,7 @@
 use comms::auth::Authenticator;
 use comms::lcm::{LcmBus, LcmConfig, RawPacket};
 use comms::roster::{Roster, load_private, write_keystore};
+use comms::pairmac::PairKeys;
 use comms::signed::{RunId, Signer, Verifier};
 use comms::wire::{Header, encode_message};
 use comms::*;
@@ -21,9 +23,18 @@ const WORLD: RobotId = 2000;
 const ROBOT0: RobotId = 100;
 const ROBOT1: RobotId = 101;
 
-fn config(test: &str, run: RunId) -> LcmConfig {
+/// How the participants authenticate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    PairMac,
+    Ed25519,
+}
+
+const MODES: [Mode; 2] = [Mode::PairMac, Mode::Ed25519];
+
+fn config(test: &str, run: RunId, mode: Mode) -> LcmConfig {
     LcmConfig {
-        channel_prefix: format!("S{}_{test}/", std::process::id()),
+        channel_prefix: format!("S{}_{test}_{mode:?}/", std::process::id()),
         run_id: Some(run.session_tag()),
         ..LcmConfig::default()
     }
@@ -42,9 +53,33 @@ fn keystore(dir: &Path) -> Roster {
     .unwrap()
 }
 
-fn signer(dir: &Path, roster: &Roster, name: &str, run: RunId) -> Signer {
+/// Participant `name`'s authenticator in `mode` (its key from keystore `dir`).
+fn auth(dir: &Path, roster: &Roster, name: &str, run: RunId, mode: Mode) -> Authenticator {
+    let key = load_private(dir, roster, name).unwrap();
+    auth_with(roster, name, key, run, mode)
+}
+
+fn auth_with(
+    roster: &Roster,
+    name: &str,
+    key: comms::roster::SigningKey,
+    run: RunId,
+    mode: Mode,
+) -> Authenticator {
     let ids = roster.entry(name).unwrap().0.ids.clone();
-    Signer::new(name, ids, load_private(dir, roster, name).unwrap(), run)
+    let r = Arc::new(roster.clone());
+    let verifier = Verifier::new(r.clone(), run);
+    match mode {
+        Mode::Ed25519 => Authenticator::Signed {
+            signer: Some(Signer::new(name, ids, key, run)),
+            verifier,
+        },
+        Mode::PairMac => Authenticator::PairMac {
+            pairs: Arc::new(PairKeys::new(r, name, &key, run).unwrap()),
+            signer: Some(Signer::new(name, ids, key, run)),
+            verifier,
+        },
+    }
 }
 
 fn skip_or_panic(e: impl std::fmt::Display) -> Option<LcmBus> {
@@ -63,12 +98,9 @@ fn endpoint(
     id: RobotId,
     run: RunId,
     cfg: &LcmConfig,
+    mode: Mode,
 ) -> Option<LcmBus> {
-    let auth = Authenticator::Signed {
-        signer: Some(signer(dir, roster, name, run)),
-        verifier: Verifier::new(Arc::new(roster.clone()), run),
-    };
-    match LcmBus::with_auth(id, cfg, Some(auth)) {
+    match LcmBus::with_auth(id, cfg, Some(auth(dir, roster, name, run, mode))) {
         Ok(b) => Some(b),
         Err(e) => skip_or_panic(e),
     }
@@ -119,7 +151,7 @@ fn standstill(source: RobotId) -> Message {
     })
 }
 
-/// Bytes of `msg` as sent by `sender`, signed with `signer` (or not) for `wire` channel.
+/// Bytes of `msg` as sent by `sender`, sealed by `signer` (or not) for `wire` channel.
 /// The session carries the run's tag, as the genuine sender's does: only authentication can
 /// refuse the packet.
 fn craft(
@@ -127,7 +159,7 @@ fn craft(
     sender: RobotId,
     seq: u64,
     msg: &Message,
-    signer: Option<&Signer>,
+    signer: Option<&Authenticator>,
     wire: &str,
 ) -> Vec<u8> {
     let h = Header {
@@ -138,7 +170,7 @@ fn craft(
     };
     let mut b = encode_message(&h, msg).unwrap();
     if let Some(s) = signer {
-        s.sign(wire, &mut b, &mut Vec::new());
+        s.seal(wire, &mut b, &mut Vec::new());
     }
     b
 }
@@ -177,16 +209,22 @@ fn pace() {
 
 #[test]
 fn forged_packets_without_a_key_are_refused_and_counted_per_claimed_sender() {
+    MODES.into_iter().for_each(forged_packets_without_a_key);
+}
+
+fn forged_packets_without_a_key(mode: Mode) {
     let dir = tempfile::tempdir().unwrap();
     let roster = keystore(dir.path());
     let run = RunId::random().unwrap();
-    let cfg = config("forge", run);
-    let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, run, &cfg) else {
+    let cfg = config("forge", run, mode);
+    let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, run, &cfg, mode) else {
         return;
     };
-    let Some(mut robot) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg) else {
+    let Some(mut robot) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg, mode)
+    else {
         return;
     };
+    let trailer = auth(dir.path(), &roster, "world", run, mode).trailer_len();
     let Some(mut evil) = attacker(&cfg) else {
         return;
     };
@@ -196,10 +234,10 @@ fn forged_packets_without_a_key_are_refused_and_counted_per_claimed_sender() {
     for k in 0..100u64 {
         world.publish("TRACKING", frame(k as f64 * 0.02)).unwrap();
         // The world's id, the object at the path's end, a far-future stamp: unsigned, then
-        // with 64 bytes of junk where the signature goes.
+        // with junk where the signature or the tags go.
         let mut forged = craft(run, WORLD, 10_000 + k, &frame(1e6), None, &wire);
         evil.publish_raw("TRACKING", &forged).unwrap();
-        forged.extend_from_slice(&[0x5a; 64]);
+        forged.extend(std::iter::repeat_n(0x5a, trailer));
         evil.publish_raw("TRACKING", &forged).unwrap();
         let stop = craft(run, ROBOT1, k, &standstill(ROBOT1), None, "x");
         evil.publish_raw("STANDSTILL", &stop).unwrap();
@@ -217,30 +255,28 @@ fn forged_packets_without_a_key_are_refused_and_counted_per_claimed_sender() {
 
 #[test]
 fn a_key_holder_can_speak_only_as_itself() {
+    MODES.into_iter().for_each(a_key_holder_speaks_as_itself);
+}
+
+fn a_key_holder_speaks_as_itself(mode: Mode) {
     let dir = tempfile::tempdir().unwrap();
     let roster = keystore(dir.path());
     let run = RunId::random().unwrap();
-    let cfg = config("holder", run);
-    let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, run, &cfg) else {
+    let cfg = config("holder", run, mode);
+    let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, run, &cfg, mode) else {
         return;
     };
-    let Some(mut robot0) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg) else {
+    let Some(mut robot0) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg, mode)
+    else {
         return;
     };
     let Some(mut evil) = attacker(&cfg) else {
         return;
     };
     // Robot 1's key, stolen (or robot 1 compromised).
-    let stolen = signer(dir.path(), &roster, "robot-1", run);
+    let stolen = auth(dir.path(), &roster, "robot-1", run, mode);
     // An endpoint cannot even be opened under another participant's id.
-    let e = LcmBus::with_auth(
-        ROBOT0,
-        &cfg,
-        Some(Authenticator::Signed {
-            signer: Some(stolen.clone()),
-            verifier: Verifier::new(Arc::new(roster.clone()), run),
-        }),
-    )
+    let e = LcmBus::with_auth(ROBOT0, &cfg, Some(stolen.clone()))
     .err()
     .expect("robot-1's key does not open robot 0's endpoint");
     assert!(e.to_string().contains("robot-1"), "{e}");
@@ -279,10 +315,17 @@ fn a_key_holder_can_speak_only_as_itself() {
 
 /// Sends `n` frames from the world and statuses from robot 0 in run `run`; returns what the
 /// recorder's tap saw (the raw packets, as a recording holds them).
-fn record_run(dir: &Path, roster: &Roster, run: RunId, cfg: &LcmConfig, n: u64) -> Vec<RawPacket> {
+fn record_run(
+    dir: &Path,
+    roster: &Roster,
+    run: RunId,
+    cfg: &LcmConfig,
+    n: u64,
+    mode: Mode,
+) -> Vec<RawPacket> {
     let (Some(mut world), Some(mut robot0)) = (
-        endpoint(dir, roster, "world", WORLD, run, cfg),
-        endpoint(dir, roster, "robot-0", ROBOT0, run, cfg),
+        endpoint(dir, roster, "world", WORLD, run, cfg, mode),
+        endpoint(dir, roster, "robot-0", ROBOT0, run, cfg, mode),
     ) else {
         return Vec::new();
     };
@@ -305,6 +348,10 @@ fn record_run(dir: &Path, roster: &Roster, run: RunId, cfg: &LcmConfig, n: u64) 
 
 #[test]
 fn a_recording_of_an_earlier_run_replayed_with_the_same_keys_is_refused() {
+    MODES.into_iter().for_each(an_earlier_run_replayed);
+}
+
+fn an_earlier_run_replayed(mode: Mode) {
     let dir = tempfile::tempdir().unwrap();
     let roster = keystore(dir.path());
     let earlier = RunId::random().unwrap();
@@ -312,16 +359,17 @@ fn a_recording_of_an_earlier_run_replayed_with_the_same_keys_is_refused() {
     // apart.
     let mut now = earlier;
     now.0[15] ^= 1;
-    let cfg = config("replay_runs", now);
-    let old = record_run(dir.path(), &roster, earlier, &cfg, 50);
+    let cfg = config("replay_runs", now, mode);
+    let old = record_run(dir.path(), &roster, earlier, &cfg, 50, mode);
     if old.is_empty() {
         return;
     }
     assert_eq!(old.len(), 100, "the earlier run's packets were recorded");
-    let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, now, &cfg) else {
+    let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, now, &cfg, mode) else {
         return;
     };
-    let Some(mut robot1) = endpoint(dir.path(), &roster, "robot-1", ROBOT1, now, &cfg) else {
+    let Some(mut robot1) = endpoint(dir.path(), &roster, "robot-1", ROBOT1, now, &cfg, mode)
+    else {
         return;
     };
     let Some(mut evil) = attacker(&cfg) else {
@@ -348,16 +396,21 @@ fn a_recording_of_an_earlier_run_replayed_with_the_same_keys_is_refused() {
 
 #[test]
 fn a_replay_within_the_run_is_delivered_once() {
+    MODES.into_iter().for_each(a_replay_within_the_run);
+}
+
+fn a_replay_within_the_run(mode: Mode) {
     let dir = tempfile::tempdir().unwrap();
     let roster = keystore(dir.path());
     let run = RunId::random().unwrap();
-    let cfg = config("replay_within", run);
-    let Some(mut robot1) = endpoint(dir.path(), &roster, "robot-1", ROBOT1, run, &cfg) else {
+    let cfg = config("replay_within", run, mode);
+    let Some(mut robot1) = endpoint(dir.path(), &roster, "robot-1", ROBOT1, run, &cfg, mode)
+    else {
         return;
     };
     let mut rx_t = robot1.subscribe("TRACKING").unwrap();
     let mut rx_s = robot1.subscribe("STANDSTILL").unwrap();
-    let genuine = record_run(dir.path(), &roster, run, &cfg, 30);
+    let genuine = record_run(dir.path(), &roster, run, &cfg, 30, mode);
     if genuine.is_empty() {
         return;
     }
@@ -386,14 +439,19 @@ fn a_replay_within_the_run_is_delivered_once() {
 
 #[test]
 fn a_flood_from_an_unknown_sender_changes_nothing_and_is_counted() {
+    MODES.into_iter().for_each(a_flood_from_an_unknown_sender);
+}
+
+fn a_flood_from_an_unknown_sender(mode: Mode) {
     let dir = tempfile::tempdir().unwrap();
     let roster = keystore(dir.path());
     let run = RunId::random().unwrap();
-    let cfg = config("flood", run);
-    let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, run, &cfg) else {
+    let cfg = config("flood", run, mode);
+    let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, run, &cfg, mode) else {
         return;
     };
-    let Some(mut robot0) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg) else {
+    let Some(mut robot0) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg, mode)
+    else {
         return;
     };
     let Some(mut evil) = attacker(&cfg) else {
@@ -401,13 +459,18 @@ fn a_flood_from_an_unknown_sender_changes_nothing_and_is_counted() {
     };
     let mut rx = robot0.subscribe("TRACKING").unwrap();
     let wire = format!("{}TRACKING", cfg.channel_prefix);
-    // A key of its own, in no roster.
-    let stranger = Signer::new(
-        "stranger",
-        vec![9999],
-        comms::roster::new_key().unwrap(),
-        run,
-    );
+    // A key of its own, in no roster of the run (its own roster lists the run's participants
+    // and itself, so its pair-MAC trailer has a tag for each of them).
+    let key = comms::roster::new_key().unwrap();
+    let mut entries: Vec<_> = (0..roster.len())
+        .map(|i| {
+            let (name, k) = roster.at(i);
+            (name.to_owned(), roster.entry(name).unwrap().0.ids.clone(), *k)
+        })
+        .collect();
+    entries.push(("stranger".into(), vec![9999], key.verifying_key()));
+    let own = Roster::from_keys(entries).unwrap();
+    let stranger = auth_with(&own, "stranger", key, run, mode);
     let mut sent = 0u64;
     for k in 0..100u64 {
         world.publish("TRACKING", frame(k as f64 * 0.02)).unwrap();
