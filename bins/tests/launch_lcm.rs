@@ -5,7 +5,8 @@
 //!
 //! Checks: the run produces the outputs of `run` and a recording from which `report` rebuilds the
 //! same metrics; no process outlives the launcher; a killed robot process makes the others stand
-//! still within 200 ms. The path error is compared with the in-process run of the same scenario.
+//! still within 200 ms; forged packets change no outcome, with pair MACs (the default) as with a
+//! shared key. The path error is compared with the in-process run of the same scenario.
 #![cfg(feature = "lcm")]
 
 use control::robot::Mode;
@@ -108,7 +109,17 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
         eprintln!("lcm-logger not installed: its part is skipped");
     }
     let logger_ran = logger.is_ok();
+    // A keyless device forges packets all along (as in `with_a_key_forged_packets_change_no_outcome`):
+    // with pair MACs, launch's default, they change nothing either.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let forger = {
+        let (stop, prefix) = (stop.clone(), prefix.clone());
+        std::thread::spawn(move || forge(&prefix, &stop))
+    };
     let o = launch(&out, &prefix, &[]);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let forged = forger.join().unwrap();
+    assert!(forged > 100, "the forger sent {forged} packets");
     if let Ok(mut l) = logger {
         // SIGINT makes lcm-logger flush and close its file.
         unsafe { libc::kill(l.id() as libc::pid_t, libc::SIGINT) };
@@ -118,6 +129,22 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
     for f in ["metrics.json", "log.json", "report.html", "run.lcmlog"] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("packets from sender 1000 (robot-0) failed authentication"),
+        "the forged wrenches are named"
+    );
+    assert!(
+        stderr.contains("verified with the launcher's pair keys"),
+        "{stderr}"
+    );
+    // The run's keys: the roster and the launcher's key (it reads the recording), no other.
+    let mut kept: Vec<_> = std::fs::read_dir(out.join("keys"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    kept.sort();
+    assert_eq!(kept, ["launcher.key", "roster.json"]);
     let logs: Vec<_> = std::fs::read_dir(out.join("logs")).unwrap().collect();
     assert_eq!(logs.len(), 1 + 4 + 4, "one log per process");
     assert!(
@@ -173,15 +200,24 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
         "path error max {got} m over LCM (in-process {inp} m)"
     );
 
-    // `report` rebuilds the same metrics from the recording alone.
+    // `report` rebuilds the same metrics from the recording and the launcher's key; without
+    // the key it refuses, naming what to give.
     let again = tmp.path().join("again");
-    let r = Command::new(bin())
-        .args(["report"])
-        .arg(out.join("run.lcmlog"))
-        .arg("--out")
-        .arg(&again)
-        .output()
-        .unwrap();
+    let report = |log: &Path, dir: &Path, keys: bool| {
+        let mut c = Command::new(bin());
+        c.args(["report"]).arg(log).arg("--out").arg(dir);
+        if keys {
+            c.arg("--keys").arg(out.join("keys"));
+        }
+        c.output().unwrap()
+    };
+    let r = report(&out.join("run.lcmlog"), &tmp.path().join("nokeys"), false);
+    assert!(
+        !r.status.success(),
+        "a pair-MAC recording read without the launcher's key"
+    );
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--keys"));
+    let r = report(&out.join("run.lcmlog"), &again, true);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(metrics(&again), m);
 
@@ -190,13 +226,7 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
     if logger_ran {
         assert!(logged.is_file(), "lcm-logger wrote no file");
         let from_logger = tmp.path().join("from-logger");
-        let r = Command::new(bin())
-            .args(["report"])
-            .arg(&logged)
-            .arg("--out")
-            .arg(&from_logger)
-            .output()
-            .unwrap();
+        let r = report(&logged, &from_logger, true);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         let ml = metrics(&from_logger);
         eprintln!("from lcm-logger's recording: {ml}");
@@ -600,11 +630,11 @@ fn forge(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
     sent
 }
 
-/// A recorded packet's message: unsigned, or signed (launch signs by default: the Ed25519
-/// signature follows the message, docs/comms.md).
+/// A recorded packet's message: unauthenticated, or followed by an authentication trailer
+/// (launch's default: one 8-byte pair MAC per participant, docs/comms.md; or a signature).
+/// Trailers are cut by whole tags until the message decodes.
 fn decode_recorded(data: &[u8]) -> Option<(comms::wire::Header, comms::Message)> {
-    comms::wire::decode_message(data).ok().or_else(|| {
-        let body = data.len().checked_sub(comms::signed::SIG_LEN)?;
-        comms::wire::decode_message(&data[..body]).ok()
-    })
+    (0..=data.len())
+        .step_by(comms::pairmac::MAC_LEN)
+        .find_map(|cut| comms::wire::decode_message(&data[..data.len() - cut]).ok())
 }

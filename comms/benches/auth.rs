@@ -90,7 +90,11 @@ fn bench(c: &mut Criterion) {
             .collect();
         let entries = (0..n)
             .map(|i| {
-                let ids = if i == 0 { vec![101, 1001] } else { vec![5000 + i as u32] };
+                let ids = if i == 0 {
+                    vec![101, 1001]
+                } else {
+                    vec![5000 + i as u32]
+                };
                 (format!("p{i}"), ids, secrets[i].verifying_key())
             })
             .collect();
@@ -111,7 +115,13 @@ fn bench(c: &mut Criterion) {
             })
         });
         c.bench_function(&format!("pairmac verify {n} receivers"), |b| {
-            b.iter(|| black_box(receiver.open(black_box(channel), black_box(&sealed)).is_ok()))
+            b.iter(|| {
+                black_box(
+                    receiver
+                        .open(black_box(channel), black_box(&sealed))
+                        .is_ok(),
+                )
+            })
         });
     }
     let mut stranger = sig.clone();

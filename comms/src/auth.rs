@@ -193,7 +193,7 @@ pub enum Authenticator {
 /// keys sees of an authenticated run.
 pub fn looks_like_trailer(n: usize) -> bool {
     use crate::pairmac::MAC_LEN;
-    n == TAG_LEN || n == crate::signed::SIG_LEN || (n >= 2 * MAC_LEN && n % MAC_LEN == 0)
+    n == TAG_LEN || n == crate::signed::SIG_LEN || (n >= 2 * MAC_LEN && n.is_multiple_of(MAC_LEN))
 }
 
 impl Authenticator {

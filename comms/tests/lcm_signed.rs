@@ -10,8 +10,8 @@
 
 use comms::auth::Authenticator;
 use comms::lcm::{LcmBus, LcmConfig, RawPacket};
-use comms::roster::{Roster, load_private, write_keystore};
 use comms::pairmac::PairKeys;
+use comms::roster::{Roster, load_private, write_keystore};
 use comms::signed::{RunId, Signer, Verifier};
 use comms::wire::{Header, encode_message};
 use comms::*;
@@ -220,8 +220,7 @@ fn forged_packets_without_a_key(mode: Mode) {
     let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, run, &cfg, mode) else {
         return;
     };
-    let Some(mut robot) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg, mode)
-    else {
+    let Some(mut robot) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg, mode) else {
         return;
     };
     let trailer = auth(dir.path(), &roster, "world", run, mode).trailer_len();
@@ -266,8 +265,7 @@ fn a_key_holder_speaks_as_itself(mode: Mode) {
     let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, run, &cfg, mode) else {
         return;
     };
-    let Some(mut robot0) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg, mode)
-    else {
+    let Some(mut robot0) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg, mode) else {
         return;
     };
     let Some(mut evil) = attacker(&cfg) else {
@@ -277,8 +275,8 @@ fn a_key_holder_speaks_as_itself(mode: Mode) {
     let stolen = auth(dir.path(), &roster, "robot-1", run, mode);
     // An endpoint cannot even be opened under another participant's id.
     let e = LcmBus::with_auth(ROBOT0, &cfg, Some(stolen.clone()))
-    .err()
-    .expect("robot-1's key does not open robot 0's endpoint");
+        .err()
+        .expect("robot-1's key does not open robot 0's endpoint");
     assert!(e.to_string().contains("robot-1"), "{e}");
     let mut rx_t = robot0.subscribe("TRACKING").unwrap();
     let mut rx_s = robot0.subscribe("ROBOT_STATUS").unwrap();
@@ -368,8 +366,7 @@ fn an_earlier_run_replayed(mode: Mode) {
     let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, now, &cfg, mode) else {
         return;
     };
-    let Some(mut robot1) = endpoint(dir.path(), &roster, "robot-1", ROBOT1, now, &cfg, mode)
-    else {
+    let Some(mut robot1) = endpoint(dir.path(), &roster, "robot-1", ROBOT1, now, &cfg, mode) else {
         return;
     };
     let Some(mut evil) = attacker(&cfg) else {
@@ -404,8 +401,7 @@ fn a_replay_within_the_run(mode: Mode) {
     let roster = keystore(dir.path());
     let run = RunId::random().unwrap();
     let cfg = config("replay_within", run, mode);
-    let Some(mut robot1) = endpoint(dir.path(), &roster, "robot-1", ROBOT1, run, &cfg, mode)
-    else {
+    let Some(mut robot1) = endpoint(dir.path(), &roster, "robot-1", ROBOT1, run, &cfg, mode) else {
         return;
     };
     let mut rx_t = robot1.subscribe("TRACKING").unwrap();
@@ -450,8 +446,7 @@ fn a_flood_from_an_unknown_sender(mode: Mode) {
     let Some(mut world) = endpoint(dir.path(), &roster, "world", WORLD, run, &cfg, mode) else {
         return;
     };
-    let Some(mut robot0) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg, mode)
-    else {
+    let Some(mut robot0) = endpoint(dir.path(), &roster, "robot-0", ROBOT0, run, &cfg, mode) else {
         return;
     };
     let Some(mut evil) = attacker(&cfg) else {
@@ -465,7 +460,11 @@ fn a_flood_from_an_unknown_sender(mode: Mode) {
     let mut entries: Vec<_> = (0..roster.len())
         .map(|i| {
             let (name, k) = roster.at(i);
-            (name.to_owned(), roster.entry(name).unwrap().0.ids.clone(), *k)
+            (
+                name.to_owned(),
+                roster.entry(name).unwrap().0.ids.clone(),
+                *k,
+            )
         })
         .collect();
     entries.push(("stranger".into(), vec![9999], key.verifying_key()));

@@ -88,13 +88,11 @@ fn per_participant(
     let r = std::sync::Arc::new(roster.clone());
     let verifier = comms::signed::Verifier::new(r.clone(), run);
     if let Some(key) = opts.launcher_key {
-        let pairs =
-            comms::pairmac::PairKeys::new(r, channels::LAUNCHER_PARTICIPANT, key, run).map_err(
-                |e| RecordingError::PairKeys {
-                    path: path.to_owned(),
-                    reason: format!("the launcher key given: {e}"),
-                },
-            )?;
+        let pairs = comms::pairmac::PairKeys::new(r, channels::LAUNCHER_PARTICIPANT, key, run)
+            .map_err(|e| RecordingError::PairKeys {
+                path: path.to_owned(),
+                reason: format!("the launcher key given: {e}"),
+            })?;
         let channel = format!("{prefix}{}", channels::TRACKING);
         let first = events.iter().find(|e| e.channel == channel);
         if first.is_some_and(|e| pairs.open(&e.channel, &e.data).is_ok()) {

@@ -552,13 +552,9 @@ fn header_from(
                 let key = launcher_key.ok_or_else(|| HeaderProblem::Pair(
                     "recorded with pair MACs (every event carries one tag per participant, none for a third party): verifying them needs the launcher's private key, give --keys DIR with DIR/launcher.key (a launched run keeps it in its output's keys/)".into(),
                 ))?;
-                let pairs = comms::pairmac::PairKeys::new(
-                    r,
-                    channels::LAUNCHER_PARTICIPANT,
-                    key,
-                    run,
-                )
-                .map_err(|e| HeaderProblem::Pair(format!("the launcher key given: {e}")))?;
+                let pairs =
+                    comms::pairmac::PairKeys::new(r, channels::LAUNCHER_PARTICIPANT, key, run)
+                        .map_err(|e| HeaderProblem::Pair(format!("the launcher key given: {e}")))?;
                 Authenticator::PairMac {
                     signer: None,
                     pairs: std::sync::Arc::new(pairs),
@@ -1853,59 +1849,93 @@ mod rebuild_tests {
     }
 }
 
-/// A recording of a signed run: every event checked against the recorded roster.
+/// A recording of a run with per-participant keys, in both modes (Ed25519 signatures, pair
+/// MACs): every event checked against the recorded roster.
 #[cfg(test)]
 mod signed_rebuild_tests {
     use super::*;
-    use comms::roster::{Roster, new_key};
-    use comms::signed::{RunId, Signer};
+    use comms::pairmac::PairKeys;
+    use comms::roster::{Roster, SigningKey, new_key};
+    use comms::signed::{RunId, Signer, Verifier};
     use comms::wire::{Header, encode_message};
     use comms::{DesiredWrenchMsg, RobotStatusMsg, TrackedRobot, TrackingMsg};
+    use std::sync::Arc;
 
     const PREFIX: &str = "S/";
 
+    /// Per-packet signatures (false) or pair MACs (true).
+    const MODES: [bool; 2] = [false, true];
+
     struct Team {
-        world: Signer,
-        launcher: Signer,
-        robot1: Signer,
+        world: Authenticator,
+        launcher: Authenticator,
+        robot1: Authenticator,
         roster: Roster,
+        launcher_key: SigningKey,
+        pair_macs: bool,
     }
 
-    fn team(run: RunId) -> Team {
-        let mk = |name: &str, ids: Vec<u32>| Signer::new(name, ids, new_key().unwrap(), run);
-        let world = mk("world", vec![WORLD_ID]);
-        let launcher = mk("launcher", vec![channels::RECORDER_ID]);
-        let robot0 = mk("robot-0", vec![100, 1000]);
-        let robot1 = mk("robot-1", vec![101, 1001]);
-        let roster = Roster::from_keys(
-            [&world, &launcher, &robot0, &robot1]
-                .iter()
-                .map(|s| {
-                    let ids = match s.name() {
-                        "world" => vec![WORLD_ID],
-                        "launcher" => vec![channels::RECORDER_ID],
-                        "robot-0" => vec![100, 1000],
-                        _ => vec![101, 1001],
-                    };
-                    (s.name().to_string(), ids, s.verifying_key())
-                })
-                .collect(),
-        )
-        .unwrap();
+    fn team(run: RunId, pair_macs: bool) -> Team {
+        let names: [(&str, Vec<u32>); 4] = [
+            ("world", vec![WORLD_ID]),
+            ("launcher", vec![channels::RECORDER_ID]),
+            ("robot-0", vec![100, 1000]),
+            ("robot-1", vec![101, 1001]),
+        ];
+        let keys: Vec<SigningKey> = names.iter().map(|_| new_key().unwrap()).collect();
+        let roster = Arc::new(
+            Roster::from_keys(
+                names
+                    .iter()
+                    .zip(&keys)
+                    .map(|((n, ids), k)| (n.to_string(), ids.clone(), k.verifying_key()))
+                    .collect(),
+            )
+            .unwrap(),
+        );
+        let mk = |i: usize| {
+            let (name, ids) = &names[i];
+            let signer = Some(Signer::new(name, ids.clone(), keys[i].clone(), run));
+            let verifier = Verifier::new(roster.clone(), run);
+            if pair_macs {
+                Authenticator::PairMac {
+                    signer,
+                    pairs: Arc::new(PairKeys::new(roster.clone(), name, &keys[i], run).unwrap()),
+                    verifier,
+                }
+            } else {
+                Authenticator::Signed { signer, verifier }
+            }
+        };
         Team {
-            world,
-            launcher,
-            robot1,
-            roster,
+            world: mk(0),
+            launcher: mk(1),
+            robot1: mk(3),
+            roster: (*roster).clone(),
+            launcher_key: keys[1].clone(),
+            pair_macs,
         }
     }
 
-    fn header(run: RunId, roster: &Roster) -> RecordedHeader {
+    impl Team {
+        /// How the recording is read: with pair MACs, with the launcher's key.
+        fn opts(&self) -> RebuildOptions<'_> {
+            RebuildOptions {
+                launcher_key: self.pair_macs.then_some(&self.launcher_key),
+                ..RebuildOptions::default()
+            }
+        }
+    }
+
+    fn header(run: RunId, t: &Team) -> RecordedHeader {
         let mut h = super::rebuild_tests::header_for_tests();
         h.run = Some(run);
         h.run_id = Some(run.session_tag());
-        h.auth = Some(RecordedAuth::Signed {
-            roster: roster.file().clone(),
+        let roster = t.roster.file().clone();
+        h.auth = Some(if t.pair_macs {
+            RecordedAuth::PairMac { roster }
+        } else {
+            RecordedAuth::Signed { roster }
         });
         h.world_started_utime = Some(0);
         h
@@ -1918,13 +1948,17 @@ mod signed_rebuild_tests {
     }
 
     impl Rec {
-        fn put(&mut self, utime: i64, ch: &str, mut data: Vec<u8>, by: &Signer) {
+        fn put(&mut self, utime: i64, ch: &str, mut data: Vec<u8>, by: &Authenticator) {
             let wire = format!("{PREFIX}{ch}");
-            by.sign(&wire, &mut data, &mut Vec::new());
+            if ch == RUN_HEADER {
+                by.seal_header(&wire, &mut data, &mut Vec::new());
+            } else {
+                by.seal(&wire, &mut data, &mut Vec::new());
+            }
             self.w.write(utime, &wire, &data).unwrap();
         }
 
-        fn msg(&mut self, utime: i64, sender: u32, ch: &str, m: Message, by: &Signer) {
+        fn msg(&mut self, utime: i64, sender: u32, ch: &str, m: Message, by: &Authenticator) {
             self.seq += 1;
             let h = Header {
                 sender,
@@ -1957,7 +1991,7 @@ mod signed_rebuild_tests {
             run,
             seq: 0,
         };
-        let h = serde_json::to_vec(&header(run, &t.roster)).unwrap();
+        let h = serde_json::to_vec(&header(run, t)).unwrap();
         r.put(0, RUN_HEADER, h, &t.launcher);
         for k in 0..=100 {
             let time = k as f64 * 0.01;
@@ -2000,10 +2034,14 @@ mod signed_rebuild_tests {
 
     #[test]
     fn every_event_is_verified_and_failures_are_named_per_sender() {
+        MODES.into_iter().for_each(every_event_is_verified);
+    }
+
+    fn every_event_is_verified(pair_macs: bool) {
         let run = RunId::random().unwrap();
-        let t = team(run);
+        let t = team(run, pair_macs);
         let ev = recording(run, &t);
-        let r = run_log_from_events(&ev, "mem", RebuildOptions::default()).unwrap();
+        let r = run_log_from_events(&ev, "mem", t.opts()).unwrap();
         assert!(r.log.outcome.success, "{}", r.log.outcome.reason);
         let want: std::collections::BTreeMap<u32, u64> = [(100, 1), (WORLD_ID, 1)].into();
         assert_eq!(r.auth_failures.by_sender, want);
@@ -2024,33 +2062,55 @@ mod signed_rebuild_tests {
             "mem",
             RebuildOptions {
                 roster: Some(&t.roster),
-                ..RebuildOptions::default()
+                ..t.opts()
             },
         )
         .unwrap();
         assert!(same.log.outcome.success);
-        let other = team(run);
+        let other = team(run, pair_macs);
         let e = run_log_from_events(
             &ev,
             "mem",
             RebuildOptions {
                 roster: Some(&other.roster),
-                ..RebuildOptions::default()
+                ..t.opts()
             },
         )
         .unwrap_err();
         assert!(matches!(e, RecordingError::OtherRoster { .. }), "{e}");
+        if pair_macs {
+            // Without the launcher's key there is nothing to verify the events with: refused,
+            // naming the option; with another keystore's launcher key: refused as such.
+            let e = run_log_from_events(&ev, "mem", RebuildOptions::default()).unwrap_err();
+            assert!(matches!(e, RecordingError::PairKeys { .. }), "{e}");
+            assert!(e.to_string().contains("--keys"), "{e}");
+            let e = run_log_from_events(
+                &ev,
+                "mem",
+                RebuildOptions {
+                    launcher_key: Some(&other.launcher_key),
+                    ..RebuildOptions::default()
+                },
+            )
+            .unwrap_err();
+            assert!(e.to_string().contains("launcher key given"), "{e}");
+            assert!(note.contains("launcher's pair keys"), "{note}");
+        }
     }
 
     #[test]
     fn a_recording_of_another_run_does_not_verify_under_this_run_header() {
+        MODES.into_iter().for_each(another_run_under_this_header);
+    }
+
+    fn another_run_under_this_header(pair_macs: bool) {
         // The same keys, another run: its events, behind this run's (genuinely signed) header.
         let run = RunId::random().unwrap();
-        let t = team(run);
+        let t = team(run, pair_macs);
         let mut earlier = recording(RunId::random().unwrap(), &t);
         let now = recording(run, &t);
         earlier[0] = now[0].clone();
-        let r = run_log_from_events(&earlier, "mem", RebuildOptions::default()).unwrap_err();
+        let r = run_log_from_events(&earlier, "mem", t.opts()).unwrap_err();
         // Not one world frame verifies, so there is nothing to sample.
         assert!(
             matches!(r, RecordingError::NoAuthenticSamples { .. }),

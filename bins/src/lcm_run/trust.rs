@@ -7,11 +7,11 @@
 //! signature and pair key.
 
 use super::common::ProcessArgs;
-use runtime::lcm::PacketAuth;
 use anyhow::{Context, Result, bail};
 use comms::roster::{ROSTER_FILE, Roster};
 use comms::signed::RunId;
 use runlog::recording::RecordedAuth;
+use runtime::lcm::PacketAuth;
 use std::path::{Path, PathBuf};
 
 /// How this run's packets are authenticated.
@@ -266,7 +266,10 @@ mod tests {
             v
         };
         // With pair MACs the launcher's key stays: it reads the recording.
-        assert_eq!(left(&a), vec!["launcher.key".to_string(), ROSTER_FILE.into()]);
+        assert_eq!(
+            left(&a),
+            vec!["launcher.key".to_string(), ROSTER_FILE.into()]
+        );
         assert_eq!(ta.launcher_key().unwrap().unwrap(), launcher);
         // With per-packet signatures no private key stays.
         let mut c = args();
