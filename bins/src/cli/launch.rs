@@ -43,8 +43,8 @@ pub struct LaunchArgs {
     /// (default: one 8-byte MAC per participant, keyed per pair; the recording is verified
     /// with the launcher's key, kept in `keys/`) or `ed25519` (a signature per packet, ~0.1 ms
     /// to verify: too slow at 16 robots, but a recording anyone with the roster can verify).
-    #[arg(long, value_enum, default_value_t = runtime::lcm::PacketAuth::PairMac, conflicts_with_all = ["key_file", "no_auth"])]
-    pub packet_auth: runtime::lcm::PacketAuth,
+    #[arg(long, value_enum, default_value_t = PacketAuthArg::PairMac, conflicts_with_all = ["key_file", "no_auth"])]
+    pub packet_auth: PacketAuthArg,
     /// Turn authentication off (recorded in the run header): anyone on the network can then
     /// speak for any participant.
     #[arg(long)]
@@ -56,6 +56,16 @@ pub struct LaunchArgs {
     /// robot is pushing (`I@push`).
     #[arg(long, value_parser = parse_kill)]
     pub kill_robot: Option<(usize, Option<f64>)>,
+}
+
+/// `--packet-auth`: the values of `runtime::lcm::PacketAuth` (which exists with the `lcm`
+/// feature only; without it `launch` refuses to run, but parses its options the same).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PacketAuthArg {
+    /// One 8-byte MAC per participant, keyed per sender–receiver pair.
+    PairMac,
+    /// An Ed25519 signature per packet.
+    Ed25519,
 }
 
 fn parse_kill(s: &str) -> Result<(usize, Option<f64>), String> {
@@ -98,7 +108,10 @@ pub fn launch_cmd(a: &LaunchArgs) -> Result<Metrics> {
             key_file: a.key_file.clone(),
             keys: a.keys.clone(),
             run_id: None,
-            packet_auth: a.packet_auth,
+            packet_auth: match a.packet_auth {
+                PacketAuthArg::PairMac => runtime::lcm::PacketAuth::PairMac,
+                PacketAuthArg::Ed25519 => runtime::lcm::PacketAuth::Ed25519,
+            },
         },
         out,
         time_limit: a.time_limit,

@@ -41,8 +41,8 @@ pub struct LaunchOptions {
     pub kill_robot: Option<KillRobot>,
     /// No printing.
     pub quiet: bool,
-    /// Authentication off (the run header records it); by default every packet is signed by
-    /// its participant ([`super::trust`]).
+    /// Authentication off (the run header records it); by default every packet carries a
+    /// pair MAC for each participant, or a signature ([`super::trust`]).
     pub no_auth: bool,
 }
 
@@ -372,8 +372,9 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 .unwrap_or(&p.channel);
             // What the run's processes would take: authentic, of this run, from the sender
             // allowed to send it (the recording is judged the same way when rebuilt).
-            // Only what the launcher judges by is verified here (a signature check costs tens
-            // of µs; the recording keeps every packet, and the rebuild verifies them all).
+            // Only what the launcher judges by is verified here (an Ed25519 check costs tens
+            // of µs, a pair MAC about one; the recording keeps every packet, and the rebuild
+            // verifies them all).
             let judged = [
                 WORLD_TRUTH,
                 runtime::channels::STATUS,
