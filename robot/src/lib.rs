@@ -17,19 +17,22 @@
 #![cfg(feature = "lcm")]
 #![warn(missing_docs)]
 
+pub mod config;
 mod rt_task;
+pub mod test_fault;
 
+pub use config::{OwnRobot, RobotFile, RobotSetup};
 pub use rt_task::{
-    ExitCause, ExitRecord, FaultHook, LoopExit, NodeRtBody, RobotTaskIo, ThreadWatch,
+    ExitCause, ExitRecord, FaultHook, LoopExit, NodeRtBody, RobotTaskIo, RtHooks, ThreadWatch,
     add_robot_task,
 };
 
 use anyhow::{Context, Result};
 use comms::bridge::{BridgeConfig, BridgeCounts, Pump, RtBus};
 use comms::{AssignmentMsg, Bus, Message, Receiver};
-use control::approach::ApproachTask;
+use control::approach::ApproachTaskConfig;
 use control::logic::ControlLogic;
-use control::robot::{Assignment, RobotController};
+use control::robot::{Assignment, RobotController, TickReport};
 use crossbeam::queue::ArrayQueue;
 use estimation::PoseFilter;
 use geometry::FeasibleSet;
@@ -41,11 +44,14 @@ use runtime::lcm::{
     ClockOffset, LcmRobotHal, LcmRobotTracking, ProcessArgs, SharedBus, install_stop_handler,
     stop_requested,
 };
-use runtime::nodes::control_task::ControlTask;
 use runtime::nodes::io::assignment_from;
 use runtime::nodes::logic::LogicNode;
 use runtime::nodes::robot::{PeerOptions, RobotNode};
-use runtime::plan::{Process, Role, TeamPlan};
+use runtime::nodes::robot_task::{
+    LogicQueue, LogicReplica, RobotParts, TickHooks, always_live, bind_robot, register_background,
+    register_control,
+};
+use runtime::plan::TeamPlan;
 use std::cell::RefCell;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -60,8 +66,19 @@ pub const SILENT_PEER_TIMEOUT_S: f64 = runtime::team::MIN_PEER_TIMEOUT_S;
 /// Least staleness limit of the load cell of a simulated robot over LCM, s.
 pub const LCM_LOAD_CELL_MAX_AGE_S: f64 = 0.2;
 
-/// The robot's hardware (`--hal`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+/// The robot's hardware (`--hal`, or `[hal] backend` of its robot file).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum HalKind {
     /// A simulated robot in the world process over LCM (event-driven loop).
     #[default]
@@ -72,8 +89,30 @@ pub enum HalKind {
     Rpi,
 }
 
-/// Where a hardware robot's tracking comes from (`--tracking`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+impl HalKind {
+    /// The name `--hal` and a robot file's `backend` give it.
+    pub fn name(self) -> &'static str {
+        match self {
+            HalKind::LcmSim => "lcm-sim",
+            HalKind::Can => "can",
+            HalKind::Rpi => "rpi",
+        }
+    }
+}
+
+/// Where a hardware robot's tracking comes from (`--tracking`, or `[hal] tracking`).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum TrackingKind {
     /// Motion capture's `TRACKING` frames over LCM.
     #[default]
@@ -120,6 +159,20 @@ pub struct HwArgs {
     /// Stop after this many seconds of the real-time loop (default: until SIGINT/SIGTERM).
     #[arg(long)]
     pub seconds: Option<f64>,
+    /// Write the real-time loop's timing and exit record as JSON to this file at exit
+    /// (`runtime::hil::RobotRtRecord`; `launch --hil` reads it).
+    #[arg(long)]
+    pub timing_file: Option<PathBuf>,
+    /// `--hal can`: encoder and load-cell frames older than this are a timeout, s [default:
+    /// 0.05]; the controller's load-cell watch then allows samples as old, and as long a run
+    /// of repeated ones. Against the HIL rig of a team the plant is a network hop away, which a
+    /// loaded machine delays by tens of ms now and then (`launch --hil` gives 0.2).
+    #[arg(long)]
+    pub can_feedback_timeout: Option<f64>,
+    /// Testing the exit paths: SIGUSR1 makes the loop's task panic, fail or overrun from its
+    /// next run on (`launch --hil --fault`).
+    #[arg(long, value_enum, hide = true)]
+    pub test_fault: Option<test_fault::TestFault>,
 }
 
 impl HwArgs {
@@ -137,11 +190,7 @@ impl HwArgs {
     /// Refuses options that do not fit `--hal`, naming them.
     pub fn check(&self) -> Result<()> {
         let sim = self.hal == HalKind::LcmSim;
-        let hal = match self.hal {
-            HalKind::LcmSim => "lcm-sim",
-            HalKind::Can => "can",
-            HalKind::Rpi => "rpi",
-        };
+        let hal = self.hal.name();
         if self.hal != HalKind::Can {
             anyhow::ensure!(
                 self.iface.is_none() && self.node.is_none(),
@@ -164,9 +213,22 @@ impl HwArgs {
                     && self.rt_priority.is_none()
                     && self.cpu.is_none()
                     && !self.no_mlock
-                    && self.seconds.is_none(),
-                "--rt-report/--rt-priority/--cpu/--no-mlock/--seconds are options of the \
-                 real-time loop of --hal can|rpi; --hal lcm-sim runs the event-driven loop"
+                    && self.seconds.is_none()
+                    && self.timing_file.is_none()
+                    && self.test_fault.is_none(),
+                "--rt-report/--rt-priority/--cpu/--no-mlock/--seconds/--timing-file/--test-fault \
+                 are options of the real-time loop of --hal can|rpi; --hal lcm-sim runs the \
+                 event-driven loop"
+            );
+        }
+        if let Some(t) = self.can_feedback_timeout {
+            anyhow::ensure!(
+                self.hal == HalKind::Can,
+                "--can-feedback-timeout is an option of --hal can"
+            );
+            anyhow::ensure!(
+                t.is_finite() && t > 0.0,
+                "--can-feedback-timeout {t}: must be a finite number of seconds > 0"
             );
         }
         if let Some(p) = self.rt_priority {
@@ -211,15 +273,21 @@ struct Setup {
 
 impl Setup {
     /// Robot `index` of the scenario; `simulated` picks its configuration: the simulated
-    /// robot's (`[sim]`'s geometry) for `--hal lcm-sim`, the deployed robot's own
-    /// (`[robot.mecanum]` as written) on hardware, with a warning where the two differ.
+    /// robot's (`[sim]`'s geometry) for `--hal lcm-sim`, the deployed robot's own on hardware
+    /// (its robot file's `[mecanum]` in `own`, else `[robot.mecanum]` as written), with a
+    /// warning where it differs from what simulations model.
     fn new(
         args: &ProcessArgs,
         index: usize,
         min_load_cell_age_s: f64,
         simulated: bool,
+        own: &OwnRobot,
     ) -> Result<Self> {
-        let s = args.scenario()?;
+        let mut s = args.scenario()?;
+        own.check_against(&s)?;
+        if let (Some(m), false) = (&own.mecanum, simulated) {
+            s.robot.mecanum = m.clone();
+        }
         let object = s.object()?;
         let set = s.feasible_set()?;
         let n = s.robots.count;
@@ -230,15 +298,26 @@ impl Setup {
         let mut cfg = if simulated {
             s.robot_config_for_sim()?
         } else {
+            let own_base = if own.mecanum.is_some() {
+                "its robot file's [mecanum]"
+            } else {
+                "[robot.mecanum]"
+            };
             for m in s.model_mismatches()? {
                 tracing::warn!(
                     robot = index,
-                    "{m}: this robot drives by [robot.mecanum], simulations of the scenario by [sim]"
+                    "{m}: this robot drives by {own_base}, simulations of the scenario by [sim]"
                 );
             }
             s.robot_config_deployed()?
         };
         cfg.safety.load_cell_max_age_s = cfg.safety.load_cell_max_age_s.max(min_load_cell_age_s);
+        if !simulated && min_load_cell_age_s > 0.0 {
+            // Samples that may be this old may also fail to renew for this long: the run of
+            // repeated (stale) samples the 100 Hz loop then reads is no sensor fault.
+            let repeats = (min_load_cell_age_s / 0.01).ceil() as u32;
+            cfg.safety.load_cell_max_rejections = cfg.safety.load_cell_max_rejections.max(repeats);
+        }
         let ctrl = RobotController::new(
             index as u32,
             cfg.clone(),
@@ -385,20 +464,53 @@ fn log_report(index: usize, rep: &control::robot::TickReport) {
 /// Runs robot `index` (its controller and its replica of the control logic) until SIGINT/SIGTERM
 /// (or `hw.seconds` on hardware); `hw` picks the hardware.
 pub fn run_robot(args: &ProcessArgs, index: usize, hw: &HwArgs) -> Result<()> {
+    run_robot_as(args, index, hw, &OwnRobot::default())
+}
+
+/// [`run_robot`] for a robot that knows itself (its robot file, [`config::RobotFile`]): its own
+/// base, force limit and pin map instead of the scenario's and the `--pins` file.
+pub fn run_robot_as(args: &ProcessArgs, index: usize, hw: &HwArgs, own: &OwnRobot) -> Result<()> {
     hw.check()?;
     install_stop_handler();
     match hw.hal {
-        HalKind::LcmSim => run_lcm_sim(args, index),
-        HalKind::Can | HalKind::Rpi => run_hardware(args, index, hw),
+        HalKind::LcmSim => run_lcm_sim(args, index, own),
+        HalKind::Can | HalKind::Rpi => run_hardware(args, index, hw, own),
+    }
+}
+
+/// What the robot process adds around a simulated robot's tick: the tick's log, the
+/// authentication failures beside a standstill, and the organizer's assignments, taken after
+/// each tick for the next.
+struct LcmSimHooks {
+    index: usize,
+    endpoint: SharedBus,
+    inbox: AssignmentInbox,
+    rx_assign: Box<dyn Receiver>,
+    set: FeasibleSet,
+    clock: MonotonicClock,
+}
+
+impl TickHooks<LcmRobotHal> for LcmSimHooks {
+    fn after(&mut self, node: &mut RobotNode<LcmRobotHal>, rep: &TickReport, _now: hal::Time) {
+        log_report(self.index, rep);
+        if rep.standstill.is_some() {
+            // A key mismatch starves the robot of sensor data: say so beside the standstill.
+            runtime::lcm::warn_auth_failures("standstill", &self.endpoint.auth_failures());
+        }
+        // Taken now, used from the next tick on.
+        self.inbox
+            .drain(self.rx_assign.as_mut(), &self.set, self.clock.now(), |a| {
+                node.ctrl.assign(a)
+            });
     }
 }
 
 /// `--hal lcm-sim`: the event-driven loop on a simulated robot over LCM.
-fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
+fn run_lcm_sim(args: &ProcessArgs, index: usize, own: &OwnRobot) -> Result<()> {
     // The simulated load cell is a network hop away (world process → robot process); a busy
     // machine delays a packet by tens of ms now and then, which a load cell on the robot's own
     // bus never is. Its staleness limit covers that hop.
-    let setup = Setup::new(args, index, LCM_LOAD_CELL_MAX_AGE_S, true)?;
+    let setup = Setup::new(args, index, LCM_LOAD_CELL_MAX_AGE_S, true, own)?;
     let n = setup.n;
     let plan = setup.team_plan();
     let clock = MonotonicClock::new();
@@ -418,64 +530,30 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
         silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
     });
     let node = RefCell::new(node);
-    // This process's slice of the team's plan: robot i's control tick and its replica of the
-    // control logic, on the monotonic clock; every end of the plan stops the motors (safe state).
-    let approach_cfg = setup.cfg.approach.clone();
+    // This process's slice of the team's plan, bound as on every front end: robot i's control
+    // tick (its safe state stops the motors on every end of the plan), its approach MPC and its
+    // replica of the control logic, on the monotonic clock.
     let mut exec = Executor::new(clock.now());
-    let mut control_io = Some((inbox, rx_assign, set, endpoint.clone()));
-    for spec in plan.slice(Process::Robot(index)) {
-        let id = match spec.role {
-            Role::Control(_) => {
-                let Some((mut inbox, mut rx_assign, set, endpoint)) = control_io.take() else {
-                    continue;
-                };
-                exec.add_with_offset(
-                    spec.role.name(),
-                    spec.period,
-                    spec.offset,
-                    ControlTask::new(&node, move |node: &mut RobotNode<LcmRobotHal>, rep| {
-                        log_report(index, rep);
-                        if rep.standstill.is_some() {
-                            // A key mismatch starves the robot of sensor data: say so beside
-                            // the standstill.
-                            runtime::lcm::warn_auth_failures(
-                                "standstill",
-                                &endpoint.auth_failures(),
-                            );
-                        }
-                        // Taken now, used from the next tick on.
-                        inbox.drain(rx_assign.as_mut(), &set, clock.now(), |a| {
-                            node.ctrl.assign(a)
-                        });
-                    }),
-                )?
-            }
-            Role::Approach(_) => {
-                let link = node.borrow_mut().ctrl.approach_link();
-                let mut task = ApproachTask::new(&approach_cfg, link)?;
-                exec.add_with_offset(spec.role.name(), spec.period, spec.offset, move |now| {
-                    // An idle or skipped solve is no fault: the controller's own path follower
-                    // drives while the MPC has no fresh command.
-                    let _ = task.run(now);
-                })?
-            }
-            Role::Logic(_) => {
-                exec.add_with_offset(spec.role.name(), spec.period, spec.offset, |now| {
-                    let mut logic = logic_node.borrow_mut();
-                    logic.tick(now);
-                    // Straight to its own robot: no network between a robot and its logic.
-                    if let Some(w) = logic.wrench() {
-                        node.borrow_mut().ctrl.set_wrench(w, now);
-                    }
-                    if let Some(reason) = logic.verdict() {
-                        node.borrow_mut().stand_still(reason, now);
-                    }
-                })?
-            }
-            Role::Negotiation(_) | Role::Planning(_) => continue,
-        };
-        exec.set_overrun_policy(id, spec.policy);
-    }
+    bind_robot(
+        &plan,
+        RobotParts {
+            index,
+            node: &node,
+            hooks: LcmSimHooks {
+                index,
+                endpoint: endpoint.clone(),
+                inbox,
+                rx_assign,
+                set,
+                clock,
+            },
+            logic: &logic_node,
+            inbox: &node,
+            approach: &setup.cfg.approach,
+            live: always_live as fn() -> bool,
+        },
+    )?
+    .register_all(&mut exec)?;
     tracing::info!(robot = index, "robot running");
     let end = exec.run_realtime(&clock, &mut ThreadSleeper::default(), |_| stop_requested());
     drop(exec);
@@ -491,13 +569,21 @@ fn run_lcm_sim(args: &ProcessArgs, index: usize) -> Result<()> {
 
 /// `--hal can|rpi` (`hw.hal` is one of them): opens the hardware, then runs the robot on it in
 /// the real-time loop. The pin map is read before anything else, so a bad one is the error.
-fn run_hardware(args: &ProcessArgs, index: usize, hw: &HwArgs) -> Result<()> {
-    let pins = if hw.hal == HalKind::Rpi {
-        Some(load_pins(hw.pins.as_deref())?)
-    } else {
-        None
+fn run_hardware(args: &ProcessArgs, index: usize, hw: &HwArgs, own: &OwnRobot) -> Result<()> {
+    let pins = match (hw.hal, &own.pin_map) {
+        (HalKind::Rpi, Some(map)) => Some(map.clone()),
+        (HalKind::Rpi, None) => Some(load_pins(hw.pins.as_deref())?),
+        _ => None,
     };
-    let setup = Setup::new(args, index, 0.0, false)?;
+    // `--can-feedback-timeout`: the load cell's frames may be as old, and the controller's
+    // staleness watch allows it too.
+    let setup = Setup::new(
+        args,
+        index,
+        hw.can_feedback_timeout.unwrap_or(0.0),
+        false,
+        own,
+    )?;
     let clock = MonotonicClock::new();
     let stamp = move || clock.now().as_secs_f64();
     let bus = SharedBus(Arc::new(Mutex::new(args.open(robot_id(index), stamp)?)));
@@ -599,9 +685,13 @@ fn run_can<B: hal::can::CanBus + Send + 'static>(mut ctx: RtCtx<'_>, bus: B) -> 
         None => u8::try_from(ctx.index)
             .with_context(|| format!("robot index {}: give --node (0..=255)", ctx.index))?,
     };
+    let default = CanNodeConfig::default();
     let cfg = CanNodeConfig {
         node,
-        ..CanNodeConfig::default()
+        feedback_timeout_s: hw
+            .can_feedback_timeout
+            .unwrap_or(default.feedback_timeout_s),
+        ..default
     };
     let clock = ctx.clock;
     tracing::info!(iface = ?hw.iface, node, tracking = ?hw.tracking, "CAN HAL open");
@@ -655,7 +745,7 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     } = ctx;
     let stamp = move || clock.now().as_secs_f64();
     let rx_assign = bus.subscribe(&assignment_channel(index))?;
-    let mut logic_node = setup.logic_node(args, index, stamp)?;
+    let logic_node = RefCell::new(setup.logic_node(args, index, stamp)?);
     let plan = setup.team_plan();
     let set = setup.set;
     let mut node = RobotNode::new(index, setup.n, setup.ctrl, hal, Box::new(rt_bus))?;
@@ -663,24 +753,25 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         restamp_on_receipt: true,
         silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
     });
+    // A robot that cannot drive leaves the team (its loop ends in the safe state) rather than
+    // stopping it: the others re-form without it, as without a dead robot.
+    node.set_leave_on_lost_drive(true);
     let ticks = hw.seconds.map(|t| (t * 100.0).round().max(1.0) as u64);
+    let mut fault = hw.test_fault.map(|kind| {
+        test_fault::arm_on_sigusr1();
+        tracing::warn!(robot = index, ?kind, "test fault armed: SIGUSR1 fires it");
+        test_fault::hook(kind)
+    });
     tracing::info!(robot = index, hal = ?hw.hal, "robot running in the real-time loop");
-    // The logic replica's wrench reaches the loop over the bridge like any other message.
-    let mut slow = |now| logic_node.tick(now);
-    let approach = if setup.cfg.approach.enabled {
-        let link = node.ctrl.approach_link();
-        Some(ApproachTask::new(&setup.cfg.approach, link)?)
-    } else {
-        None
-    };
     let exit = ExitRecord::new();
     let result = run_node_rt(
         &mut node,
         NodeRtIo {
-            approach,
             pump,
             assignments: rx_assign,
             set: &set,
+            logic: &logic_node,
+            approach: &setup.cfg.approach,
         },
         hw.rt_config(),
         NodeRtOptions {
@@ -688,13 +779,24 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
             ticks,
             stop: &AtomicBool::new(false),
             exit: &exit,
-            fault: None,
+            fault: fault.as_mut().map(|f| f as FaultHook<'_>),
         },
         clock,
-        &mut slow,
     );
     runtime::lcm::warn_auth_failures("robot", &bus.auth_failures());
-    let report = result?;
+    let record = |timing, error: Option<&anyhow::Error>| runtime::hil::RobotRtRecord {
+        robot: index,
+        timing,
+        exit: exit.get().map(|e| exit_record(e, &clock)),
+        error: error.map(|e| format!("{e:#}")),
+    };
+    let report = match result {
+        Ok(r) => r,
+        Err(e) => {
+            write_timing(hw, &record(None, Some(&e)));
+            return Err(e);
+        }
+    };
     tracing::info!(
         robot = index,
         ticks = report.rt.ticks,
@@ -706,19 +808,60 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
     if hw.rt_report {
         runtime::rt::report_to_stderr(&report.rt);
     }
-    match report.exit {
+    let verdict = match report.exit {
         Some(e) if matches!(e.cause, ExitCause::Requested | ExitCause::Signal) => {
-            anyhow::ensure!(
-                e.motors_stopped,
-                "the motors refused the zero wheel command at exit"
-            );
-            Ok(())
+            if e.motors_stopped {
+                Ok(())
+            } else {
+                Err(anyhow::anyhow!(
+                    "the motors refused the zero wheel command at exit"
+                ))
+            }
         }
-        Some(e) => anyhow::bail!("the real-time loop ended: {} ({})", e.cause, e.reason),
-        None => anyhow::bail!(
+        Some(e) => Err(anyhow::anyhow!(
+            "the real-time loop ended: {} ({})",
+            e.cause,
+            e.reason
+        )),
+        None => Err(anyhow::anyhow!(
             "the real-time loop ended without its safe state: {:?}",
             report.end
+        )),
+    };
+    write_timing(
+        hw,
+        &record(
+            Some(runtime::hil::LoopTiming::of(&report.rt)),
+            verdict.as_ref().err(),
         ),
+    );
+    verdict
+}
+
+/// The safe state's record with its times on the machine's real-time clock (the loop's
+/// clock is the process's own).
+fn exit_record(e: &LoopExit, clock: &MonotonicClock) -> runtime::hil::LoopExitRecord {
+    let offset_us = runtime::hil::unix_us_now() - (clock.now().as_nanos() / 1000) as i64;
+    let unix = |t: hal::Time| (t.as_nanos() / 1000) as i64 + offset_us;
+    runtime::hil::LoopExitRecord {
+        cause: e.cause.to_string(),
+        reason: format!("{:?}", e.reason),
+        at_unix_us: unix(e.at),
+        stopped_at_unix_us: unix(e.stopped_at),
+        motors_stopped: e.motors_stopped,
+    }
+}
+
+/// Writes `--timing-file` (a failure to is logged: the robot's own exit status stands).
+fn write_timing(hw: &HwArgs, record: &runtime::hil::RobotRtRecord) {
+    let Some(path) = &hw.timing_file else {
+        return;
+    };
+    let written = serde_json::to_vec_pretty(record)
+        .map_err(anyhow::Error::from)
+        .and_then(|b| Ok(std::fs::write(path, b)?));
+    if let Err(e) = written {
+        tracing::error!(path = %path.display(), error = %e, "--timing-file not written");
     }
 }
 
@@ -749,9 +892,13 @@ pub struct NodeRtIo<'a> {
     pub assignments: Box<dyn Receiver>,
     /// The feasible set the assignments refer to.
     pub set: &'a FeasibleSet,
-    /// The approach MPC on its link to the node's controller, run by the calling thread in the
-    /// plan's `Approach` slot (`None`: the controller's own path follower drives Navigate).
-    pub approach: Option<ApproachTask>,
+    /// This robot's replica of the control logic, run by the calling thread in the plan's
+    /// `Logic` slot (no hard deadline); its wrench and verdict reach the loop through a
+    /// lock-free queue.
+    pub logic: &'a RefCell<dyn LogicReplica + 'a>,
+    /// The approach MPC's configuration: enabled, the MPC runs on the calling thread in the
+    /// plan's `Approach` slot (disabled: the controller's own path follower drives Navigate).
+    pub approach: &'a ApproachTaskConfig,
 }
 
 /// What [`run_node_rt`] measured.
@@ -795,23 +942,23 @@ const SIDE_QUEUE: usize = 32;
 const SIDE_PERIOD: Duration = Duration::from_millis(5);
 
 /// The hard real-time loop of a robot node, allocation-free: robot `node.index`'s slice of
-/// `opts.plan`. Its `Control` task ([`add_robot_task`]) runs on the real-time driver with the
-/// plan's overrun policy: at each release the loop's timing goes to safety, queued assignments
-/// to the controller, and [`RobotNode::tick`] does the rest on the bridge's queues; mode
-/// changes and standstills are queued for logging. However the loop ends — `opts.stop`, the
-/// tick budget, SIGINT/SIGTERM, a task error, the overrun limit, a panic of the loop's thread
-/// or of the threads below — its safe state zeroes the wheels, sends the robot's standstill
-/// and records the exit in `opts.exit`. Meanwhile `io.pump` serves the bridge on a thread of
-/// its own, and the calling thread builds the assignments, logs the events and runs the
-/// plan's `Approach` (`io.approach`) and `Logic` (`slow`: this robot's control logic replica,
-/// so it needs neither `Send` nor a hard deadline) tasks.
+/// `opts.plan`, bound as on every front end ([`bind_robot`]). Its `Control` task runs on the
+/// real-time driver with the plan's overrun policy and the hardware loop's hooks
+/// ([`RtHooks`]): at each release the loop's timing goes to safety, queued assignments and the
+/// logic's wrench to the controller, and [`RobotNode::tick`] does the rest on the bridge's
+/// queues; mode changes and standstills are queued for logging. However the loop ends —
+/// `opts.stop`, the tick budget, SIGINT/SIGTERM, a task error, the overrun limit, a panic of
+/// the loop's thread or of the threads below — its safe state zeroes the wheels, sends the
+/// robot's standstill and records the exit in `opts.exit`. Meanwhile `io.pump` serves the
+/// bridge on a thread of its own, and the calling thread builds the assignments, logs the
+/// events and runs the plan's `Approach` and `Logic` tasks (so the logic replica needs neither
+/// `Send` nor a hard deadline).
 pub fn run_node_rt<H>(
     node: &mut RobotNode<H>,
     io: NodeRtIo<'_>,
     rt: runtime::rt::RtConfig,
     opts: NodeRtOptions<'_>,
     clock: MonotonicClock,
-    slow: &mut dyn FnMut(hal::Time),
 ) -> Result<NodeRtReport>
 where
     H: RobotHal + Send,
@@ -828,19 +975,55 @@ where
         pump,
         mut assignments,
         set,
+        logic,
         approach,
     } = io;
     let index = node.index;
-    let control = *plan
-        .spec(Role::Control(index))
-        .ok_or_else(|| anyhow::anyhow!("the team plan has no robot {index}"))?;
     let mut inbox = AssignmentInbox::new(index);
     let to_loop = ArrayQueue::<Assignment>::new(SIDE_QUEUE);
+    let from_logic = LogicQueue::new();
     let events = ArrayQueue::<control::robot::TickReport>::new(SIDE_QUEUE);
     let events_dropped = AtomicU64::new(0);
     let done = AtomicBool::new(false);
     let pump_stop = AtomicBool::new(false);
     let threads = ThreadWatch::default();
+    let exit_io = RobotTaskIo {
+        exit,
+        threads: &threads,
+        // Reborrowed for the plan's lifetime.
+        fault: match fault.as_mut() {
+            Some(f) => Some(&mut **f),
+            None => None,
+        },
+    };
+    let (node, hooks) = RtHooks::new(
+        NodeRtBody {
+            node,
+            assignments: &to_loop,
+            logic: Some(&from_logic),
+            events: &events,
+            events_dropped: &events_dropped,
+            clock: &clock,
+            ticks,
+            stop,
+        },
+        exit_io,
+    );
+    let bound = bind_robot(
+        plan,
+        RobotParts {
+            index,
+            node,
+            hooks,
+            logic,
+            inbox: &from_logic,
+            approach,
+            live: always_live as fn() -> bool,
+        },
+    )?;
+    let Some((control, control_task)) = bound.control else {
+        anyhow::bail!("the team plan has no control task for robot {index}");
+    };
     let log_events = || {
         while let Some(rep) = events.pop() {
             log_report(index, &rep);
@@ -858,38 +1041,9 @@ where
         log_events();
     })
     .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut approach = approach;
-    let mut slow = Some(slow);
-    for spec in plan.slice(Process::Robot(index)) {
-        let id = match spec.role {
-            Role::Approach(_) => {
-                let Some(mut task) = approach.take() else {
-                    continue;
-                };
-                side.add_with_offset(
-                    spec.role.name(),
-                    spec.period,
-                    spec.offset,
-                    move |now: hal::Time| {
-                        // An idle or skipped solve is no fault (the fallback path follower
-                        // drives).
-                        let _ = task.run(now);
-                    },
-                )
-            }
-            Role::Logic(_) => {
-                let Some(slow) = slow.take() else { continue };
-                side.add_with_offset(spec.role.name(), spec.period, spec.offset, slow)
-            }
-            Role::Control(_) | Role::Negotiation(_) | Role::Planning(_) => continue,
-        }
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-        side.set_overrun_policy(id, spec.policy);
+    for (spec, task) in bound.background {
+        register_background(&mut side, &spec, task).map_err(|e| anyhow::anyhow!("{e}"))?;
     }
-    anyhow::ensure!(
-        approach.is_none(),
-        "an approach MPC was given but the team plan has no approach task for robot {index}"
-    );
     let (rt_result, bridge, side_result) = std::thread::scope(|s| {
         let pump_thread = s.spawn(|| {
             let _watch = FlagOnPanic(&threads.pump);
@@ -900,26 +1054,8 @@ where
         let rt_thread = s.spawn(|| {
             // Set however the loop ends, a panic included, so the threads below stop.
             let _done = SetOnDrop(&done);
-            let body = NodeRtBody {
-                node: &mut *node,
-                assignments: &to_loop,
-                events: &events,
-                events_dropped: &events_dropped,
-                clock: &clock,
-                ticks,
-                stop,
-            };
-            let io = RobotTaskIo {
-                exit,
-                threads: &threads,
-                // Reborrowed for the plan's lifetime.
-                fault: match fault.as_mut() {
-                    Some(f) => Some(&mut **f),
-                    None => None,
-                },
-            };
             driver.run(
-                move |plan| add_robot_task(plan, &control, body, io),
+                move |plan| register_control(plan, &control, control_task),
                 // Every end is the task's own (it knows the cause) or the overrun limit's.
                 |_| false,
             )

@@ -155,6 +155,7 @@ fn run_task_events<H: RobotHal, S: Sleeper<ManualClock>>(
         let body = NodeRtBody {
             node: &mut *node,
             assignments: &assignments,
+            logic: None,
             events: &events,
             events_dropped: &dropped,
             clock,
@@ -518,6 +519,80 @@ fn mock_lost_drive_zeroes_the_wheels_within_one_period() {
         .expect("a stop after the drive was lost");
     assert!(first_stop.stamp.as_nanos() - lost_at.as_nanos() <= PERIOD_NS);
     assert!(exit.get().is_some());
+    assert_last_status(&mut case, "External");
+}
+
+/// The hardware robot leaves the team when its drive is lost (`set_leave_on_lost_drive`, as
+/// the robot binary sets it): the loop ends by itself in its safe state, cause `DriveLost`,
+/// and no team standstill is announced (the others re-form without it).
+#[test]
+fn mock_lost_drive_ends_the_loop_and_leaves_the_team_without_a_team_standstill() {
+    let mut case = mock_case();
+    case.rig.node.set_leave_on_lost_drive(true);
+    let mut rx_stop = case
+        .rig
+        ._net
+        .endpoint(998)
+        .subscribe(channels::STANDSTILL)
+        .unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let lost_at = Arc::new(Mutex::new(None));
+    let mock = case.mock.clone();
+    let script = {
+        let mut feed = mock_feed(&case.mock, Arc::new(AtomicBool::new(true)));
+        let (lost_at, stop) = (lost_at.clone(), stop.clone());
+        Script {
+            fault: Fault::Requested,
+            at: u64::MAX,
+            clock: case.mock.clock.clone(),
+            stop: stop.clone(),
+            struck: Arc::new(Mutex::new(None)),
+            feed: Box::new(move |k| {
+                feed(k);
+                if k == 200 {
+                    mock.motors.push_command_error(HalError::Timeout {
+                        device: hal::Device::Motors,
+                    });
+                    *lost_at.lock().unwrap() = Some(mock.clock.now());
+                }
+                // Only if the loop did not end by itself (the test then fails on the cause).
+                if k == 400 {
+                    stop.store(true, Ordering::SeqCst);
+                }
+            }),
+        }
+    };
+    let exit = ExitRecord::new();
+    run_task(
+        &mut case.rig.node,
+        &case.mock.clock.clone(),
+        &mut JumpSleeper,
+        script,
+        &stop,
+        &exit,
+    );
+    let lost_at = lost_at.lock().unwrap().unwrap();
+    let exit = exit.get().expect("the safe state ran");
+    assert_eq!(exit.cause, ExitCause::DriveLost);
+    assert_eq!(
+        exit.reason,
+        StandstillReason::External(ExternalSource::Motors)
+    );
+    assert!(exit.at.as_nanos() - lost_at.as_nanos() <= PERIOD_NS);
+    assert!(exit.stopped_at.as_nanos() - lost_at.as_nanos() <= 2 * PERIOD_NS);
+    let first_stop = case
+        .mock
+        .motors
+        .commands()
+        .into_iter()
+        .find(|c| c.stamp >= lost_at && c.kind == MotorCommandKind::Stop)
+        .expect("a stop after the drive was lost");
+    assert!(first_stop.stamp.as_nanos() - lost_at.as_nanos() <= PERIOD_NS);
+    let mut announced = Vec::new();
+    while let Some(env) = rx_stop.try_recv() {
+        announced.push(env.msg);
+    }
+    assert!(announced.is_empty(), "a team standstill: {announced:?}");
     assert_last_status(&mut case, "External");
 }
 
@@ -903,7 +978,7 @@ fn can_lost_tracking_zeroes_the_wheels_within_one_period_of_the_limit() {
 /// the result, the exit and the mock.
 fn wall_clock_run(
     fault: FaultHook<'_>,
-    slow: &mut dyn FnMut(Time),
+    slow: impl FnMut(Time),
 ) -> (
     anyhow::Result<robot::NodeRtReport>,
     Option<LoopExit>,
@@ -941,7 +1016,8 @@ fn wall_clock_run(
             pump,
             assignments: net.endpoint(100).subscribe("ASSIGNMENT_0").unwrap(),
             set: &set,
-            approach: None,
+            logic: &std::cell::RefCell::new(slow),
+            approach: &Default::default(),
         },
         runtime::rt::RtConfig {
             rate_hz: 100.0,
@@ -958,7 +1034,6 @@ fn wall_clock_run(
             fault: Some(fault),
         },
         hal::MonotonicClock::new(),
-        slow,
     );
     (result, exit.get().copied(), case.mock)
 }
@@ -971,7 +1046,7 @@ fn a_panic_on_the_drivers_thread_zeroes_the_wheels_and_fails_the_run() {
         }
         Ok(())
     };
-    let (result, exit, mock) = wall_clock_run(&mut hook, &mut |_| {});
+    let (result, exit, mock) = wall_clock_run(&mut hook, |_| {});
     let err = result.expect_err("a panic fails the run");
     assert!(format!("{err:#}").contains("panicked"), "{err:#}");
     let exit = exit.expect("recorded while unwinding");
@@ -991,13 +1066,13 @@ fn a_panic_on_the_drivers_thread_zeroes_the_wheels_and_fails_the_run() {
 fn a_panic_on_the_side_thread_ends_the_loop_in_its_safe_state() {
     let mut hook = |_k: u64| -> Result<(), TaskError> { Ok(()) };
     let mut calls = 0;
-    let mut slow = |_t: Time| {
+    let slow = |_t: Time| {
         calls += 1;
         if calls == 3 {
             panic!("injected panic in the control logic replica");
         }
     };
-    let (result, exit, mock) = wall_clock_run(&mut hook, &mut slow);
+    let (result, exit, mock) = wall_clock_run(&mut hook, slow);
     let err = result.expect_err("a side panic fails the run");
     assert!(format!("{err:#}").contains("side thread"), "{err:#}");
     let exit = exit.expect("recorded");

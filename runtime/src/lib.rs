@@ -11,6 +11,7 @@
 
 pub mod channels;
 pub mod executor;
+pub mod hil;
 #[cfg(feature = "lcm")]
 pub mod lcm;
 pub mod nodes;
@@ -19,4 +20,5 @@ pub mod plan;
 pub mod rt;
 pub mod search_backoff;
 pub mod team;
+pub mod unpushable;
 pub mod view;

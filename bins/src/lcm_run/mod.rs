@@ -5,7 +5,9 @@
 //! ([`crate::sim_run`]); only their HAL, bus and tracking source differ. See docs/comms.md.
 
 pub mod common;
+pub mod hil;
 pub mod launch;
+pub mod live;
 pub mod organizer;
 pub mod trust;
 pub mod world;
