@@ -1,16 +1,18 @@
 //! The bridge process end to end: synthesized NatNet frames sent over UDP multicast on this
 //! machine, malformed datagrams among them, into `cotransport-natnet`; out of it, `TRACKING`
-//! over LCM, signed as the roster's `world` participant and verified by a receiver of the same
-//! run. Skipped (with the reason) where multicast does not work, except under CI (`CI` set).
+//! over LCM, authenticated as the roster's `world` participant (pair MACs, the default, and
+//! Ed25519 signatures) and verified by a receiver of the same run. Skipped (with the reason) where multicast does not work, except under CI (`CI` set).
 #![cfg(feature = "lcm")]
 
 use comms::auth::Authenticator;
 use comms::lcm::{LcmBus, LcmConfig};
+use comms::pairmac::PairKeys;
 use comms::roster::{load_private, write_keystore};
 use comms::signed::{RunId, Signer, Verifier};
 use comms::{Bus, Message};
 use mocap::natnet::Version;
 use mocap::synth::{SynthBody, SynthFrame, axis_quaternion, frame_datagram};
+use runtime::lcm::PacketAuth;
 use std::io::Read;
 use std::net::{Ipv4Addr, UdpSocket};
 use std::process::{Command, Stdio};
@@ -48,7 +50,16 @@ impl Drop for Bridge {
 }
 
 #[test]
+fn natnet_over_udp_in_tracking_with_pair_macs_over_lcm_out() {
+    bridge_end_to_end(PacketAuth::PairMac);
+}
+
+#[test]
 fn natnet_over_udp_in_signed_tracking_over_lcm_out() {
+    bridge_end_to_end(PacketAuth::Ed25519);
+}
+
+fn bridge_end_to_end(mode: PacketAuth) {
     let dir = tempfile::tempdir().unwrap();
     let keys = dir.path().join("keys");
     let roster = write_keystore(
@@ -61,7 +72,7 @@ fn natnet_over_udp_in_signed_tracking_over_lcm_out() {
     .unwrap();
     let run = RunId::random().unwrap();
     // A port of this test's own, so parallel runs and a real Motive on 1511 do not mix.
-    let port = 20_000 + (std::process::id() % 20_000) as u16;
+    let port = 20_000 + (std::process::id() % 10_000) as u16 * 2 + mode as u16;
     let config = dir.path().join("natnet.toml");
     std::fs::write(
         &config,
@@ -93,21 +104,26 @@ rigid_body = 4
         ),
     )
     .unwrap();
-    let prefix = format!("NN{}/", std::process::id());
+    let prefix = format!("NN{}{}/", std::process::id(), mode as u8);
     let cfg = LcmConfig {
         channel_prefix: prefix.clone(),
         run_id: Some(run.session_tag()),
         ..LcmConfig::default()
     };
     let ids = roster.entry("launcher").unwrap().0.ids.clone();
-    let auth = Authenticator::Signed {
-        signer: Some(Signer::new(
-            "launcher",
-            ids,
-            load_private(&keys, &roster, "launcher").unwrap(),
-            run,
-        )),
-        verifier: Verifier::new(Arc::new(roster.clone()), run),
+    let key = load_private(&keys, &roster, "launcher").unwrap();
+    let roster = Arc::new(roster);
+    let verifier = Verifier::new(roster.clone(), run);
+    let auth = match mode {
+        PacketAuth::Ed25519 => Authenticator::Signed {
+            signer: Some(Signer::new("launcher", ids, key, run)),
+            verifier,
+        },
+        PacketAuth::PairMac => Authenticator::PairMac {
+            pairs: Arc::new(PairKeys::new(roster, "launcher", &key, run).unwrap()),
+            signer: Some(Signer::new("launcher", ids, key, run)),
+            verifier,
+        },
     };
     let mut rx_bus = match LcmBus::with_auth(3000, &cfg, Some(auth)) {
         Ok(b) => b,
@@ -120,6 +136,7 @@ rigid_body = 4
             .args(["--config", config.to_str().unwrap()])
             .args(["--keys", keys.to_str().unwrap()])
             .args(["--run-id", &run.to_string(), "--prefix", &prefix])
+            .args(["--packet-auth", mode.arg()])
             .stderr(Stdio::piped())
             .spawn()
             .unwrap(),

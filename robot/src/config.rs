@@ -126,6 +126,10 @@ pub struct AuthSection {
     /// The run's id, 32 hex digits (or `--run-id` on the command line, which wins).
     #[serde(default)]
     pub run_id: Option<String>,
+    /// With `keys`, how packets are authenticated: `"pair-mac"` (default) or `"ed25519"`, as
+    /// the run's other processes (or `--packet-auth` on the command line, which wins).
+    #[serde(default)]
+    pub packet_auth: Option<runtime::lcm::PacketAuth>,
 }
 
 /// `[realtime]`: the hardware loop's scheduling.
@@ -402,6 +406,14 @@ impl RobotFile {
                     .into(),
             ));
         }
+        if a.packet_auth.is_some() && a.keys.is_none() {
+            return Err(bad(
+                "auth.packet_auth",
+                "says how packets are authenticated with a keystore: give auth.keys (a shared \
+                 key_file has one way only)"
+                    .into(),
+            ));
+        }
         let run_id = match &a.run_id {
             None => None,
             Some(s) => Some(
@@ -430,7 +442,7 @@ impl RobotFile {
             key_file: a.key_file.as_deref().map(resolve),
             keys: a.keys.as_deref().map(resolve),
             run_id,
-            packet_auth: runtime::lcm::PacketAuth::PairMac,
+            packet_auth: a.packet_auth.unwrap_or(runtime::lcm::PacketAuth::PairMac),
         };
         let scenario = process
             .scenario()
@@ -532,6 +544,10 @@ cpu = 3
             s.process.run_id.map(|r| r.to_string()).as_deref(),
             Some("0123456789abcdef0123456789abcdef")
         );
+        assert_eq!(s.process.packet_auth, runtime::lcm::PacketAuth::PairMac);
+        let ed =
+            parse(&CAN.replacen("[auth]\n", "[auth]\npacket_auth = \"ed25519\"\n", 1)).unwrap();
+        assert_eq!(ed.process.packet_auth, runtime::lcm::PacketAuth::Ed25519);
         assert_eq!(s.own.max_force, Some(8.0));
         assert_eq!(s.own.mecanum.as_ref().map(|m| m.lx), Some(0.07));
         // The options the file maps to pass the command line's own check.
@@ -540,7 +556,7 @@ cpu = 3
 
     #[test]
     fn errors_name_the_field() {
-        let cases: [(&str, &str, &str); 12] = [
+        let cases: [(&str, &str, &str); 14] = [
             ("node = 7", "node = 7\nbogus = 1", "unknown field `bogus`"),
             (
                 "backend = \"can\"",
@@ -564,6 +580,16 @@ cpu = 3
                 "auth.key_file",
             ),
             ("node = 7", "node = 7\npins = \"pins.toml\"", "hal.pins"),
+            (
+                "keys = \"keys\"",
+                "keys = \"keys\"\npacket_auth = \"hmac\"",
+                "unknown variant `hmac`",
+            ),
+            (
+                "keys = \"keys\"",
+                "key_file = \"k\"\npacket_auth = \"pair-mac\"",
+                "auth.packet_auth",
+            ),
             (
                 "scenario = \"rect-square\"",
                 "scenario = \"no-such-scenario\"",

@@ -17,7 +17,8 @@ use std::path::PathBuf;
 struct Args {
     /// The robot's own configuration file (docs/deploy.md): its index, scenario, hardware,
     /// base, force limit, network, keys and loop in one file, instead of the options here;
-    /// only --run-id, --seconds, --rt-report and --timing-file may be added to it.
+    /// only --run-id, --packet-auth, --seconds, --rt-report and --timing-file may be added to
+    /// it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     #[command(flatten)]
@@ -29,8 +30,16 @@ struct Args {
     hw: HwArgs,
 }
 
-/// The options a run adds to a robot file.
-const WITH_CONFIG: [&str; 5] = ["config", "run_id", "seconds", "rt_report", "timing_file"];
+/// The options a run adds to a robot file (the run's id and packet authentication are the
+/// run's, which a launcher passes to every process).
+const WITH_CONFIG: [&str; 6] = [
+    "config",
+    "run_id",
+    "packet_auth",
+    "seconds",
+    "rt_report",
+    "timing_file",
+];
 
 /// What to run: the robot file's setup (with the run's options over it) or the command line's.
 fn setup(cmd: &Command, matches: &ArgMatches) -> anyhow::Result<RobotSetup> {
@@ -58,6 +67,11 @@ fn setup(cmd: &Command, matches: &ArgMatches) -> anyhow::Result<RobotSetup> {
     let mut s = RobotFile::load(path)?;
     if let Some(id) = matches.get_one::<RunId>("run_id") {
         s.process.run_id = Some(*id);
+    }
+    if matches.value_source("packet_auth") == Some(ValueSource::CommandLine)
+        && let Some(m) = matches.get_one::<runtime::lcm::PacketAuth>("packet_auth")
+    {
+        s.process.packet_auth = *m;
     }
     if let Some(t) = matches.get_one::<f64>("seconds") {
         s.hw.seconds = Some(*t);

@@ -26,6 +26,9 @@ pub struct FollowOptions {
     pub run_id: Option<u32>,
     /// The roster to verify a signed recording against; `None`: the header's own.
     pub roster: Option<comms::roster::Roster>,
+    /// The launcher's private key, which verifies a recording made with pair MACs (as
+    /// [`crate::recording::RebuildOptions::launcher_key`]).
+    pub launcher_key: Option<comms::roster::SigningKey>,
 }
 
 /// A run log rebuilt event by event.
@@ -62,6 +65,7 @@ impl Follower {
                 &e,
                 self.opts.key.as_ref(),
                 self.opts.roster.as_ref(),
+                self.opts.launcher_key.as_ref(),
                 self.opts.run_id,
             )
         {

@@ -689,10 +689,11 @@ pub(crate) fn header_event(
     e: &LogEvent,
     key: Option<&comms::auth::RunKey>,
     roster: Option<&comms::roster::Roster>,
+    launcher_key: Option<&comms::roster::SigningKey>,
     run_id: Option<u32>,
 ) -> Option<(String, RecordedHeader, Option<Authenticator>)> {
     let prefix = e.channel.strip_suffix(RUN_HEADER)?;
-    match header_from(e, key, roster, None) {
+    match header_from(e, key, roster, launcher_key) {
         Ok((h, a)) if run_id.is_none() || h.run_id == run_id => Some((prefix.to_owned(), h, a)),
         _ => None,
     }
@@ -2240,6 +2241,30 @@ mod signed_rebuild_tests {
             note.starts_with(&format!("{} of {} events verified", ev.len() - 3, ev.len())),
             "{note}"
         );
+        // Followed event by event (`launch --live`), with the same keys: the same samples and
+        // events; with pair MACs and without the launcher's key: nothing (as the whole
+        // rebuild refuses it below).
+        let follow = |launcher_key: Option<SigningKey>| {
+            let mut f = crate::follow::Follower::new(
+                "mem",
+                crate::follow::FollowOptions {
+                    launcher_key,
+                    ..Default::default()
+                },
+            );
+            for e in &ev {
+                f.push(e.clone()).unwrap();
+            }
+            f
+        };
+        let f = follow(pair_macs.then(|| t.launcher_key.clone()));
+        assert_eq!(f.samples(), &r.log.samples[..]);
+        assert_eq!(f.events(), &r.log.events[..]);
+        assert!(!f.samples().is_empty());
+        if pair_macs {
+            let f = follow(None);
+            assert!(f.header().is_none() && f.samples().is_empty());
+        }
         // Checked against the keystore's roster: the same outcome; another keystore's: refused.
         let same = run_log_from_events(
             &ev,

@@ -409,6 +409,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     };
     // What the run's processes take is what the launcher takes: its own view of the bus.
     let auth = opts.process.authenticator(RECORDER_ID)?;
+    // With pair MACs the launcher's key is what reads the recording (live and after the run).
+    let launcher_key = trust.launcher_key()?;
     tracing::info!("{}", trust.describe(opts.process.run_id));
     let logs = staging.path().join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
@@ -447,6 +449,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 key: key.clone(),
                 run_id: run_tag,
                 roster: trust.roster().cloned(),
+                launcher_key: launcher_key.clone(),
             },
         )?),
         None => None,
@@ -739,7 +742,6 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     writer.finish()?;
     let stats = recorder.stats();
     drop(recorder);
-    let launcher_key = trust.launcher_key()?;
     trust.forget_private_keys()?;
     if future_stamps > 0 {
         tracing::warn!(

@@ -299,19 +299,57 @@ mod tests {
         assert_eq!(left(&c), vec![ROSTER_FILE.to_string()]);
     }
 
-    /// A HIL run's own keys: every rig signs as its participant, under its id only.
+    /// A HIL run's own keys, in both modes: every rig authenticates as its participant, under
+    /// its id only, and the world takes a rig's wheel command from that rig and no other.
     #[test]
     fn a_hil_run_gets_a_key_per_rig() {
-        let dir = tempfile::tempdir().unwrap();
-        let mut a = args();
-        let t = prepare(&mut a, false, 4, true, &dir.path().join("k")).unwrap();
-        check_roster_covers(t.roster().unwrap(), 4, true, dir.path()).unwrap();
-        for i in 0..4 {
-            let id = runtime::channels::rig_id(i);
-            let auth = a.authenticator(id).unwrap().unwrap();
-            let signer = auth.signer().unwrap();
-            assert!(signer.speaks_as(id), "{id}");
-            assert!(!signer.speaks_as(runtime::channels::robot_node_id(i)));
+        for mode in [PacketAuth::PairMac, PacketAuth::Ed25519] {
+            let dir = tempfile::tempdir().unwrap();
+            let mut a = args();
+            a.packet_auth = mode;
+            let t = prepare(&mut a, false, 4, true, &dir.path().join("k")).unwrap();
+            check_roster_covers(t.roster().unwrap(), 4, true, dir.path()).unwrap();
+            let world = a
+                .authenticator(runtime::channels::WORLD_ID)
+                .unwrap()
+                .unwrap();
+            let command = |sender: u32| {
+                let h = comms::wire::Header {
+                    sender,
+                    session: 1,
+                    seq: 0,
+                    sent_at: 0.0,
+                };
+                let m = comms::Message::Standstill(comms::StandstillMsg {
+                    source: sender,
+                    reason: "wheel command stand-in".into(),
+                });
+                comms::wire::encode_message(&h, &m).unwrap()
+            };
+            for i in 0..4 {
+                let id = runtime::channels::rig_id(i);
+                let auth = a.authenticator(id).unwrap().unwrap();
+                assert_eq!(
+                    matches!(auth, comms::auth::Authenticator::PairMac { .. }),
+                    mode == PacketAuth::PairMac
+                );
+                let signer = auth.signer().unwrap();
+                assert!(signer.speaks_as(id), "{id}");
+                assert!(!signer.speaks_as(runtime::channels::robot_node_id(i)));
+                let ch = format!("T/WHEEL_CMD_{i}");
+                let payload = command(id);
+                let mut p = payload.clone();
+                auth.seal(&ch, &mut p, &mut Vec::new());
+                assert_eq!(world.open(&ch, &p), Some(&payload[..]), "{mode:?} rig-{i}");
+                // The rig's key speaking as another rig: refused.
+                let mut forged = command(runtime::channels::rig_id((i + 1) % 4));
+                auth.seal(&ch, &mut forged, &mut Vec::new());
+                assert_eq!(
+                    world.open(&ch, &forged),
+                    None,
+                    "{mode:?} rig-{i} as another"
+                );
+            }
         }
     }
 

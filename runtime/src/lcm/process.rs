@@ -48,8 +48,12 @@ pub struct ProcessArgs {
     pub packet_auth: PacketAuth,
 }
 
-/// How a run with a keystore authenticates its packets (the run header records it).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+/// How a run with a keystore authenticates its packets (the run header records it). Written
+/// `pair-mac` or `ed25519` on a command line and in a robot file.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum PacketAuth {
     /// One 8-byte MAC per participant of the roster in every packet, keyed per (sender,
     /// receiver) pair from the roster's keys and the run id (`comms::pairmac`): about a
