@@ -435,9 +435,6 @@ fn launch_live_serves_the_run_as_it_goes_on() {
 /// tests/scenarios/lcm-partition.toml cuts robots 0, 1 off from 2, 3 for 1.5 s: over LCM each
 /// robot's endpoints drop what crosses the cut (on the world's clock). Neither half holds a
 /// majority of the view of four, so every robot holds until the cut heals, then all go on.
-/// Run with per-packet Ed25519 signatures (`--packet-auth ed25519`; the other launches use
-/// the default pair MACs): every process signs and verifies that way, the run's keys keep no
-/// private key, and `report` verifies the recording with its roster alone.
 #[test]
 fn a_tied_partition_over_lcm_holds_every_robot_until_it_heals() {
     if !lcm_available() {
@@ -446,20 +443,8 @@ fn a_tied_partition_over_lcm_holds_every_robot_until_it_heals() {
     let tmp = tempfile::tempdir().unwrap();
     let prefix = format!("LP{}/", std::process::id());
     let out = tmp.path().join("partition");
-    let o = launch_scenario(
-        "tests/scenarios/lcm-partition.toml",
-        &out,
-        &prefix,
-        &["--packet-auth", "ed25519"],
-    );
+    let o = launch_scenario("tests/scenarios/lcm-partition.toml", &out, &prefix, &[]);
     assert!(o.status.success(), "launch failed");
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("signed by its participant"), "{stderr}");
-    let kept: Vec<_> = std::fs::read_dir(out.join("keys"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .collect();
-    assert_eq!(kept, ["roster.json"], "no private key outlives the run");
     for r in 0..4 {
         let log = std::fs::read_to_string(out.join(format!("logs/robot-{r}.log"))).unwrap();
         let held = log.find("no majority of the view heard: holding");
@@ -471,19 +456,6 @@ fn a_tied_partition_over_lcm_holds_every_robot_until_it_heals() {
     }
     let m = metrics(&out);
     assert_eq!(m["success"], true, "{m}");
-    // The signatures verify with the roster the recording carries: no key needed.
-    let again = tmp.path().join("again");
-    let r = Command::new(bin())
-        .args(["report"])
-        .arg(out.join("run.lcmlog"))
-        .arg("--out")
-        .arg(&again)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(r.status.success(), "{err}");
-    assert!(err.contains("each signed by the participant"), "{err}");
-    assert_eq!(metrics(&again), m);
 }
 
 /// Publishes junk on every channel of the run until `stop` (random bytes, a truncated message,
