@@ -138,6 +138,14 @@ pub enum RecordingError {
         /// The failures per sender.
         failures: String,
     },
+    /// A recording with pair MACs read without the launcher's key, or with another's.
+    #[error("{path}: {reason}")]
+    PairKeys {
+        /// The file.
+        path: String,
+        /// What is missing or wrong.
+        reason: String,
+    },
     /// The run had a key but none was given.
     #[error(
         "{path} was recorded with a run key (its events carry tags): give the key with --key-file or {}",
@@ -405,6 +413,13 @@ pub enum RecordedAuth {
         /// The run's roster.
         roster: comms::roster::RosterFile,
     },
+    /// Per-pair MACs (`comms::pairmac`) between the participants of this roster; the run
+    /// header is signed with the launcher's Ed25519 key. The events are verified with the
+    /// launcher's pair keys, so reading them needs the launcher's private key.
+    PairMac {
+        /// The run's roster.
+        roster: comms::roster::RosterFile,
+    },
 }
 
 /// How far a world truth frame's stamp may run ahead of the time since the world was started,
@@ -479,6 +494,10 @@ pub struct RebuildOptions<'a> {
     pub without_header: Option<&'a RecordedHeader>,
     /// The run's id, to verify a signed recording without a run header against `roster`.
     pub run: Option<comms::signed::RunId>,
+    /// The launcher's private key (of `roster`'s keystore, or the run's `keys/`): what reads
+    /// a recording made with pair MACs, whose events carry a tag for the launcher and for no
+    /// third party.
+    pub launcher_key: Option<&'a comms::roster::SigningKey>,
 }
 
 /// A run log rebuilt from a recording, with what the reader should be told.
@@ -500,12 +519,16 @@ fn header_from(
     e: &LogEvent,
     key: Option<&comms::auth::RunKey>,
     roster: Option<&comms::roster::Roster>,
+    launcher_key: Option<&comms::roster::SigningKey>,
 ) -> Result<(RecordedHeader, Option<Authenticator>), HeaderProblem> {
     use comms::signed::SIG_LEN;
     // A signed header's JSON, before the signature, names the roster and run to verify with.
     if let Some(json) = e.data.len().checked_sub(SIG_LEN).map(|n| &e.data[..n])
         && let Ok(h) = serde_json::from_slice::<RecordedHeader>(json)
-        && let (Some(RecordedAuth::Signed { roster: file }), Some(run)) = (&h.auth, h.run)
+        && let (
+            Some(RecordedAuth::Signed { roster: file } | RecordedAuth::PairMac { roster: file }),
+            Some(run),
+        ) = (&h.auth, h.run)
     {
         let r = match roster {
             Some(r) if r.file() != file => return Err(HeaderProblem::OtherRoster),
@@ -516,14 +539,34 @@ fn header_from(
             )
             .map_err(|e| HeaderProblem::Json(e.to_string()))?,
         };
-        let a = Authenticator::Signed {
-            signer: None,
-            verifier: comms::signed::Verifier::new(std::sync::Arc::new(r), run),
+        let r = std::sync::Arc::new(r);
+        let verifier = comms::signed::Verifier::new(r.clone(), run);
+        if verifier
+            .verify_as(&e.channel, &e.data, channels::RECORDER_ID)
+            .is_err()
+        {
+            return Err(HeaderProblem::Unauthentic);
+        }
+        let a = match &h.auth {
+            Some(RecordedAuth::PairMac { .. }) => {
+                let key = launcher_key.ok_or_else(|| HeaderProblem::Pair(
+                    "recorded with pair MACs (every event carries one tag per participant, none for a third party): verifying them needs the launcher's private key, give --keys DIR with DIR/launcher.key (a launched run keeps it in its output's keys/)".into(),
+                ))?;
+                let pairs =
+                    comms::pairmac::PairKeys::new(r, channels::LAUNCHER_PARTICIPANT, key, run)
+                        .map_err(|e| HeaderProblem::Pair(format!("the launcher key given: {e}")))?;
+                Authenticator::PairMac {
+                    signer: None,
+                    pairs: std::sync::Arc::new(pairs),
+                    verifier,
+                }
+            }
+            _ => Authenticator::Signed {
+                signer: None,
+                verifier,
+            },
         };
-        return match a.open_as(&e.channel, &e.data, channels::RECORDER_ID) {
-            Some(_) => Ok((h, Some(a))),
-            None => Err(HeaderProblem::Unauthentic),
-        };
+        return Ok((h, Some(a)));
     }
     let data = match key {
         Some(k) => k
@@ -542,7 +585,11 @@ fn header_from(
         }
     })?;
     // An unsigned header claiming a signed run, or one read with a keystore that wants them.
-    if matches!(h.auth, Some(RecordedAuth::Signed { .. })) || roster.is_some() {
+    if matches!(
+        h.auth,
+        Some(RecordedAuth::Signed { .. } | RecordedAuth::PairMac { .. })
+    ) || roster.is_some()
+    {
         return Err(HeaderProblem::Unauthentic);
     }
     Ok((h, key.cloned().map(Authenticator::Shared)))
@@ -553,6 +600,7 @@ enum HeaderProblem {
     OtherRoster,
     Tagged,
     Json(String),
+    Pair(String),
 }
 
 /// Rebuilds a [`RunLog`] from a recording's events (see the module documentation).
@@ -569,7 +617,7 @@ pub fn run_log_from_events(
         let Some(prefix) = e.channel.strip_suffix(RUN_HEADER) else {
             continue;
         };
-        match header_from(e, opts.key, opts.roster) {
+        match header_from(e, opts.key, opts.roster, opts.launcher_key) {
             Ok((h, _)) if opts.run_id.is_some() && h.run_id != opts.run_id => other_headers += 1,
             Ok((h, a)) => {
                 if found.is_none() {
@@ -611,6 +659,10 @@ pub fn run_log_from_events(
                 path: path.to_owned(),
                 reason,
             },
+            Some(HeaderProblem::Pair(reason)) => RecordingError::PairKeys {
+                path: path.to_owned(),
+                reason,
+            },
         });
     };
     let mut replay = Replay::new(prefix, rec, authenticator, hardware, path, auth)?;
@@ -637,10 +689,11 @@ pub(crate) fn header_event(
     e: &LogEvent,
     key: Option<&comms::auth::RunKey>,
     roster: Option<&comms::roster::Roster>,
+    launcher_key: Option<&comms::roster::SigningKey>,
     run_id: Option<u32>,
 ) -> Option<(String, RecordedHeader, Option<Authenticator>)> {
     let prefix = e.channel.strip_suffix(RUN_HEADER)?;
-    match header_from(e, key, roster) {
+    match header_from(e, key, roster, launcher_key) {
         Ok((h, a)) if run_id.is_none() || h.run_id == run_id => Some((prefix.to_owned(), h, a)),
         _ => None,
     }
@@ -769,8 +822,7 @@ impl Replay {
         let (h, msg) = match decode_message(data) {
             Ok(v) => v,
             Err(comms::wire::DecodeError::TrailingBytes(n, _))
-                if self.authenticator.is_none()
-                    && (n == comms::auth::TAG_LEN || n == comms::signed::SIG_LEN) =>
+                if self.authenticator.is_none() && comms::auth::looks_like_trailer(n) =>
             {
                 count.tagged += 1;
                 return;
@@ -948,10 +1000,10 @@ impl Replay {
                 "the recording has no finish tolerance (made before the end-of-path check): `finished` was taken as sent".into(),
             );
         }
-        let roster = match &authenticator {
-            Some(Authenticator::Signed { verifier, .. }) => Some(verifier.roster()),
-            _ => None,
-        };
+        let roster = authenticator
+            .as_ref()
+            .and_then(|a| a.verifier())
+            .map(|v| v.roster());
         warnings.extend(match roster {
             Some(r) => auth.lines_named(|id| r.name_of(id).map(String::from)),
             None => auth.lines(),
@@ -965,6 +1017,17 @@ impl Replay {
                     "of the keystore given"
                 } else {
                     "recorded in the run header, not checked against a keystore (give --keys)"
+                },
+                verifier.run()
+            ),
+            Authenticator::PairMac { verifier, .. } => format!(
+                "{} of {total} events verified with the launcher's pair keys: each from the participant its sender id belongs to, as the launcher received it ({} participants; roster {}), for run {}",
+                count.verified,
+                verifier.roster().file().participants.len(),
+                if roster_given {
+                    "of the keystore given"
+                } else {
+                    "recorded in the run header"
                 },
                 verifier.run()
             ),
@@ -1971,59 +2034,93 @@ pub(crate) mod rebuild_tests {
     }
 }
 
-/// A recording of a signed run: every event checked against the recorded roster.
+/// A recording of a run with per-participant keys, in both modes (Ed25519 signatures, pair
+/// MACs): every event checked against the recorded roster.
 #[cfg(test)]
 mod signed_rebuild_tests {
     use super::*;
-    use comms::roster::{Roster, new_key};
-    use comms::signed::{RunId, Signer};
+    use comms::pairmac::PairKeys;
+    use comms::roster::{Roster, SigningKey, new_key};
+    use comms::signed::{RunId, Signer, Verifier};
     use comms::wire::{Header, encode_message};
     use comms::{DesiredWrenchMsg, RobotStatusMsg, TrackedRobot, TrackingMsg};
+    use std::sync::Arc;
 
     const PREFIX: &str = "S/";
 
+    /// Per-packet signatures (false) or pair MACs (true).
+    const MODES: [bool; 2] = [false, true];
+
     struct Team {
-        world: Signer,
-        launcher: Signer,
-        robot1: Signer,
+        world: Authenticator,
+        launcher: Authenticator,
+        robot1: Authenticator,
         roster: Roster,
+        launcher_key: SigningKey,
+        pair_macs: bool,
     }
 
-    fn team(run: RunId) -> Team {
-        let mk = |name: &str, ids: Vec<u32>| Signer::new(name, ids, new_key().unwrap(), run);
-        let world = mk("world", vec![WORLD_ID]);
-        let launcher = mk("launcher", vec![channels::RECORDER_ID]);
-        let robot0 = mk("robot-0", vec![100, 1000]);
-        let robot1 = mk("robot-1", vec![101, 1001]);
-        let roster = Roster::from_keys(
-            [&world, &launcher, &robot0, &robot1]
-                .iter()
-                .map(|s| {
-                    let ids = match s.name() {
-                        "world" => vec![WORLD_ID],
-                        "launcher" => vec![channels::RECORDER_ID],
-                        "robot-0" => vec![100, 1000],
-                        _ => vec![101, 1001],
-                    };
-                    (s.name().to_string(), ids, s.verifying_key())
-                })
-                .collect(),
-        )
-        .unwrap();
+    fn team(run: RunId, pair_macs: bool) -> Team {
+        let names: [(&str, Vec<u32>); 4] = [
+            ("world", vec![WORLD_ID]),
+            ("launcher", vec![channels::RECORDER_ID]),
+            ("robot-0", vec![100, 1000]),
+            ("robot-1", vec![101, 1001]),
+        ];
+        let keys: Vec<SigningKey> = names.iter().map(|_| new_key().unwrap()).collect();
+        let roster = Arc::new(
+            Roster::from_keys(
+                names
+                    .iter()
+                    .zip(&keys)
+                    .map(|((n, ids), k)| (n.to_string(), ids.clone(), k.verifying_key()))
+                    .collect(),
+            )
+            .unwrap(),
+        );
+        let mk = |i: usize| {
+            let (name, ids) = &names[i];
+            let signer = Some(Signer::new(name, ids.clone(), keys[i].clone(), run));
+            let verifier = Verifier::new(roster.clone(), run);
+            if pair_macs {
+                Authenticator::PairMac {
+                    signer,
+                    pairs: Arc::new(PairKeys::new(roster.clone(), name, &keys[i], run).unwrap()),
+                    verifier,
+                }
+            } else {
+                Authenticator::Signed { signer, verifier }
+            }
+        };
         Team {
-            world,
-            launcher,
-            robot1,
-            roster,
+            world: mk(0),
+            launcher: mk(1),
+            robot1: mk(3),
+            roster: (*roster).clone(),
+            launcher_key: keys[1].clone(),
+            pair_macs,
         }
     }
 
-    fn header(run: RunId, roster: &Roster) -> RecordedHeader {
+    impl Team {
+        /// How the recording is read: with pair MACs, with the launcher's key.
+        fn opts(&self) -> RebuildOptions<'_> {
+            RebuildOptions {
+                launcher_key: self.pair_macs.then_some(&self.launcher_key),
+                ..RebuildOptions::default()
+            }
+        }
+    }
+
+    fn header(run: RunId, t: &Team) -> RecordedHeader {
         let mut h = super::rebuild_tests::header_for_tests();
         h.run = Some(run);
         h.run_id = Some(run.session_tag());
-        h.auth = Some(RecordedAuth::Signed {
-            roster: roster.file().clone(),
+        let roster = t.roster.file().clone();
+        h.auth = Some(if t.pair_macs {
+            RecordedAuth::PairMac { roster }
+        } else {
+            RecordedAuth::Signed { roster }
         });
         h.world_started_utime = Some(0);
         h
@@ -2036,13 +2133,17 @@ mod signed_rebuild_tests {
     }
 
     impl Rec {
-        fn put(&mut self, utime: i64, ch: &str, mut data: Vec<u8>, by: &Signer) {
+        fn put(&mut self, utime: i64, ch: &str, mut data: Vec<u8>, by: &Authenticator) {
             let wire = format!("{PREFIX}{ch}");
-            by.sign(&wire, &mut data, &mut Vec::new());
+            if ch == RUN_HEADER {
+                by.seal_header(&wire, &mut data, &mut Vec::new());
+            } else {
+                by.seal(&wire, &mut data, &mut Vec::new());
+            }
             self.w.write(utime, &wire, &data).unwrap();
         }
 
-        fn msg(&mut self, utime: i64, sender: u32, ch: &str, m: Message, by: &Signer) {
+        fn msg(&mut self, utime: i64, sender: u32, ch: &str, m: Message, by: &Authenticator) {
             self.seq += 1;
             let h = Header {
                 sender,
@@ -2075,7 +2176,7 @@ mod signed_rebuild_tests {
             run,
             seq: 0,
         };
-        let h = serde_json::to_vec(&header(run, &t.roster)).unwrap();
+        let h = serde_json::to_vec(&header(run, t)).unwrap();
         r.put(0, RUN_HEADER, h, &t.launcher);
         for k in 0..=100 {
             let time = k as f64 * 0.01;
@@ -2118,10 +2219,14 @@ mod signed_rebuild_tests {
 
     #[test]
     fn every_event_is_verified_and_failures_are_named_per_sender() {
+        MODES.into_iter().for_each(every_event_is_verified);
+    }
+
+    fn every_event_is_verified(pair_macs: bool) {
         let run = RunId::random().unwrap();
-        let t = team(run);
+        let t = team(run, pair_macs);
         let ev = recording(run, &t);
-        let r = run_log_from_events(&ev, "mem", RebuildOptions::default()).unwrap();
+        let r = run_log_from_events(&ev, "mem", t.opts()).unwrap();
         assert!(r.log.outcome.success, "{}", r.log.outcome.reason);
         let want: std::collections::BTreeMap<u32, u64> = [(100, 1), (WORLD_ID, 1)].into();
         assert_eq!(r.auth_failures.by_sender, want);
@@ -2136,39 +2241,85 @@ mod signed_rebuild_tests {
             note.starts_with(&format!("{} of {} events verified", ev.len() - 3, ev.len())),
             "{note}"
         );
+        // Followed event by event (`launch --live`), with the same keys: the same samples and
+        // events; with pair MACs and without the launcher's key: nothing (as the whole
+        // rebuild refuses it below).
+        let follow = |launcher_key: Option<SigningKey>| {
+            let mut f = crate::follow::Follower::new(
+                "mem",
+                crate::follow::FollowOptions {
+                    launcher_key,
+                    ..Default::default()
+                },
+            );
+            for e in &ev {
+                f.push(e.clone()).unwrap();
+            }
+            f
+        };
+        let f = follow(pair_macs.then(|| t.launcher_key.clone()));
+        assert_eq!(f.samples(), &r.log.samples[..]);
+        assert_eq!(f.events(), &r.log.events[..]);
+        assert!(!f.samples().is_empty());
+        if pair_macs {
+            let f = follow(None);
+            assert!(f.header().is_none() && f.samples().is_empty());
+        }
         // Checked against the keystore's roster: the same outcome; another keystore's: refused.
         let same = run_log_from_events(
             &ev,
             "mem",
             RebuildOptions {
                 roster: Some(&t.roster),
-                ..RebuildOptions::default()
+                ..t.opts()
             },
         )
         .unwrap();
         assert!(same.log.outcome.success);
-        let other = team(run);
+        let other = team(run, pair_macs);
         let e = run_log_from_events(
             &ev,
             "mem",
             RebuildOptions {
                 roster: Some(&other.roster),
-                ..RebuildOptions::default()
+                ..t.opts()
             },
         )
         .unwrap_err();
         assert!(matches!(e, RecordingError::OtherRoster { .. }), "{e}");
+        if pair_macs {
+            // Without the launcher's key there is nothing to verify the events with: refused,
+            // naming the option; with another keystore's launcher key: refused as such.
+            let e = run_log_from_events(&ev, "mem", RebuildOptions::default()).unwrap_err();
+            assert!(matches!(e, RecordingError::PairKeys { .. }), "{e}");
+            assert!(e.to_string().contains("--keys"), "{e}");
+            let e = run_log_from_events(
+                &ev,
+                "mem",
+                RebuildOptions {
+                    launcher_key: Some(&other.launcher_key),
+                    ..RebuildOptions::default()
+                },
+            )
+            .unwrap_err();
+            assert!(e.to_string().contains("launcher key given"), "{e}");
+            assert!(note.contains("launcher's pair keys"), "{note}");
+        }
     }
 
     #[test]
     fn a_recording_of_another_run_does_not_verify_under_this_run_header() {
+        MODES.into_iter().for_each(another_run_under_this_header);
+    }
+
+    fn another_run_under_this_header(pair_macs: bool) {
         // The same keys, another run: its events, behind this run's (genuinely signed) header.
         let run = RunId::random().unwrap();
-        let t = team(run);
+        let t = team(run, pair_macs);
         let mut earlier = recording(RunId::random().unwrap(), &t);
         let now = recording(run, &t);
         earlier[0] = now[0].clone();
-        let r = run_log_from_events(&earlier, "mem", RebuildOptions::default()).unwrap_err();
+        let r = run_log_from_events(&earlier, "mem", t.opts()).unwrap_err();
         // Not one world frame verifies, so there is nothing to sample.
         assert!(
             matches!(r, RecordingError::NoAuthenticSamples { .. }),

@@ -45,8 +45,8 @@ pub struct LaunchOptions {
     pub kill_robot: Option<KillRobot>,
     /// No printing.
     pub quiet: bool,
-    /// Authentication off (the run header records it); by default every packet is signed by
-    /// its participant ([`super::trust`]).
+    /// Authentication off (the run header records it); by default every packet carries a
+    /// pair MAC for each participant, or a signature ([`super::trust`]).
     pub no_auth: bool,
     /// The hardware-in-the-loop team ([`super::hil`]): every robot on its CAN backend against
     /// its own rig process.
@@ -409,6 +409,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     };
     // What the run's processes take is what the launcher takes: its own view of the bus.
     let auth = opts.process.authenticator(RECORDER_ID)?;
+    // With pair MACs the launcher's key is what reads the recording (live and after the run).
+    let launcher_key = trust.launcher_key()?;
     tracing::info!("{}", trust.describe(opts.process.run_id));
     let logs = staging.path().join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
@@ -447,6 +449,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 key: key.clone(),
                 run_id: run_tag,
                 roster: trust.roster().cloned(),
+                launcher_key: launcher_key.clone(),
             },
         )?),
         None => None,
@@ -508,7 +511,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     loop {
         if last_header.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
             recorder
-                .publish_raw(RUN_HEADER, &header_json)
+                .publish_header(RUN_HEADER, &header_json)
                 .context("publishing the run header")?;
             last_header = Some(Instant::now());
         }
@@ -529,8 +532,9 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 .unwrap_or(&p.channel);
             // What the run's processes would take: authentic, of this run, from the sender
             // allowed to send it (the recording is judged the same way when rebuilt).
-            // Only what the launcher judges by is verified here (a signature check costs tens
-            // of µs; the recording keeps every packet, and the rebuild verifies them all).
+            // Only what the launcher judges by is verified here (an Ed25519 check costs tens
+            // of µs, a pair MAC about one; the recording keeps every packet, and the rebuild
+            // verifies them all).
             let judged = [
                 WORLD_TRUTH,
                 runtime::channels::STATUS,
@@ -760,6 +764,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             key: key.as_ref(),
             run_id: run_tag,
             roster: trust.roster(),
+            launcher_key: launcher_key.as_ref(),
             ..Default::default()
         },
     )?;
