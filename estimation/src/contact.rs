@@ -17,8 +17,10 @@
 //! found in ~4 samples and noise alone raises an alarm once in ~10⁷ samples (the Siegmund
 //! approximation of the average run length). σ is the larger of `noise_std_n` and the spread the
 //! tare measured ([`ContactDetector::set_measured_noise`]): a noisier cell than configured raises
-//! the test's levels, never lowers them. Contact is *made* on the tared, unfiltered force: the 250 ms average would delay
-//! detection by ~125 ms, and the debounce already suppresses single-sample noise.
+//! the test's levels, never lowers them.
+//!
+//! Contact is *made* on the tared, unfiltered force: the 250 ms average would delay detection by
+//! ~125 ms, and the debounce already suppresses single-sample noise.
 //!
 //! Contact is *lost* on the 250 ms average ([`ContactDetector::update_with_average`]): a robot
 //! holding a small preload against a stiff sensor sees the raw force swing through zero for a few
@@ -222,9 +224,7 @@ impl ContactDetector {
             ContactChange::Lost
         }
     }
-}
 
-impl ContactDetector {
     /// One step of the CUSUM test (module docs); true when it decides "in contact".
     fn sequential_test(&mut self, force_n: f64) -> bool {
         let sigma = self.noise_std();
