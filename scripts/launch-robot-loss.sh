@@ -45,7 +45,8 @@ for i in "${!kills[@]}"; do
   [[ $k == none ]] || args+=(--kill-robot "$k@push")
   RUST_LOG=warn "$bin_dir/cotransport" "${args[@]}" > "$out/launch-$i.stdout" 2> "$out/launch-$i.stderr" || true
   # The launcher says when it killed the robot (world time, s).
-  killed=$(grep -a "killing its robot" "$out/launch-$i.stderr" | grep -o 't=[0-9.]*' | head -1 | cut -d= -f2 || true)
+  # (The log may be coloured: its escape sequences are stripped first.)
+  killed=$(sed 's/\x1b\[[0-9;]*m//g' "$out/launch-$i.stderr" | grep -a "killing its robot" | grep -oE '(^| )t=[0-9.]+' | tr -d ' ' | head -1 | cut -d= -f2 || true)
   python3 - "$dir/log.json" "$i" "$k" "${killed:-}" <<'PY'
 import json, sys
 path, i, k, killed = sys.argv[1:5]

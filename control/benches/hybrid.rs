@@ -15,6 +15,7 @@ fn bench(c: &mut Criterion) {
         object_w: Pose2::new(1.2, 0.6, 0.3),
         object_velocity_w: Vec2::new(0.02, 0.01),
         object_omega: 0.05,
+        chase: 1.0,
         f_meas: 1.0,
         f_des: 2.0,
         dt: 0.01,

@@ -189,6 +189,11 @@ pub struct HybridInput {
     pub object_velocity_w: Vec2,
     /// Object angular velocity, rad/s.
     pub object_omega: f64,
+    /// Share of the object's motion *away* from the robot (along the inner normal at the
+    /// contact) that is fed forward, in [0, 1]: 1 pushes on with it, 0 lets it go (the force
+    /// loop alone closes the gap). Motion *towards* the robot is always fed forward, so that a
+    /// robot never resists the object; the lateral and turning parts too.
+    pub chase: f64,
     /// Measured contact force, N (≥ 0 when pushing).
     pub f_meas: f64,
     /// Desired contact force, N (from the allocation QP).
@@ -274,7 +279,10 @@ impl HybridController {
         // Feed-forward: object velocity at the desired contact point, in c.
         let r = c.position() - inp.object_w.position();
         let v_pt_w = inp.object_velocity_w + Vec2::new(-r.y, r.x) * inp.object_omega;
-        let ff = c.rotate_inv(v_pt_w);
+        let mut ff = c.rotate_inv(v_pt_w);
+        if ff.x > 0.0 {
+            ff.x *= inp.chase.clamp(0.0, 1.0);
+        }
 
         let gains = [
             (
@@ -366,6 +374,7 @@ fn check_finite(inp: &HybridInput) -> Result<(), HybridError> {
             inp.object_velocity_w.iter().all(|v| v.is_finite()),
         ),
         ("object_omega", inp.object_omega.is_finite()),
+        ("chase", inp.chase.is_finite()),
         ("f_meas", inp.f_meas.is_finite()),
         ("f_des", inp.f_des.is_finite()),
     ];
@@ -407,6 +416,7 @@ mod tests {
                 object_w: Pose2::new(self.edge + 0.1, 0.05, 0.0),
                 object_velocity_w: Vec2::new(self.v_wall, 0.0),
                 object_omega: 0.0,
+                chase: 1.0,
                 f_meas: self.force(),
                 f_des,
                 dt,
@@ -577,6 +587,7 @@ mod tests {
             object_w: Pose2::new(1.2, 0.0, 0.0),
             object_velocity_w: Vec2::zeros(),
             object_omega: 0.0,
+            chase: 1.0,
             f_meas: 0.0,
             f_des: 4.0,
             dt: 0.01,
@@ -602,6 +613,38 @@ mod tests {
     }
 
     #[test]
+    fn a_robot_that_does_not_chase_still_gives_way() {
+        // Robot on its contact, holding its force: the command is the feed-forward alone (and
+        // the set-point weight's proportional part, the same in every case).
+        let step = |v_normal: f64, chase: f64| {
+            let mut c =
+                HybridController::new(HybridConfig::default(), MecanumConfig::default()).unwrap();
+            let inp = HybridInput {
+                contact_w: Pose2::new(1.0, 0.0, 0.0),
+                robot_w: Pose2::new(1.0, 0.0, 0.0),
+                object_w: Pose2::new(1.2, 0.0, 0.0),
+                object_velocity_w: Vec2::new(v_normal, 0.003),
+                object_omega: 0.0,
+                chase,
+                f_meas: 0.1,
+                f_des: 0.1,
+                dt: 0.01,
+            };
+            c.step(&inp).unwrap().twist_robot
+        };
+        let v = 0.01;
+        // Moving away (along the inner normal): followed in proportion to `chase`.
+        let (full, half, none) = (step(v, 1.0), step(v, 0.5), step(v, 0.0));
+        assert!((full.vx - none.vx - v).abs() < 1e-12, "{full:?} {none:?}");
+        assert!((half.vx - none.vx - 0.5 * v).abs() < 1e-12);
+        // Towards the robot: always followed — it never resists the object.
+        assert!((step(-v, 0.0).vx - step(-v, 1.0).vx).abs() < 1e-15);
+        assert!((step(-v, 1.0).vx - none.vx + v).abs() < 1e-12);
+        // The motion along the edge is followed whatever `chase` is.
+        assert!((full.vy - none.vy).abs() < 1e-15);
+    }
+
+    #[test]
     fn integrator_clamp_without_output_saturation() {
         // Large axis limits, huge wheel limit: only the integral clamp bounds the force term.
         let cfg = HybridConfig {
@@ -622,6 +665,7 @@ mod tests {
             object_w: Pose2::new(1.2, 0.0, 0.0),
             object_velocity_w: Vec2::zeros(),
             object_omega: 0.0,
+            chase: 1.0,
             f_meas: 0.0,
             f_des: 4.0,
             dt: 0.01,
@@ -643,6 +687,7 @@ mod tests {
             object_w: Pose2::identity(),
             object_velocity_w: Vec2::zeros(),
             object_omega: 0.0,
+            chase: 1.0,
             f_meas: f64::NAN,
             f_des: 1.0,
             dt: 0.01,

@@ -34,7 +34,7 @@
 
 use crate::friction::ObjectLoad;
 use crate::load_estimate::{
-    LoadEstimate, LoadEstimator, LoadEstimatorConfig, LoadEstimatorConfigError,
+    LoadEstimate, LoadEstimator, LoadEstimatorConfig, LoadEstimatorConfigError, Motion,
 };
 use estimation::{Path, PathTracker, PathTrackerConfig};
 use geometry::{Polygon, Pose2, Vec2, Vec3, wrap_angle};
@@ -253,6 +253,8 @@ pub struct ControlLogic {
     withstood_from_s: f64,
     /// The last push heard was at the formation's reach.
     at_reach: bool,
+    /// The robots were told a prior of the load.
+    told_prior: bool,
 }
 
 /// Why the control logic cannot be built.
@@ -288,6 +290,7 @@ impl ControlLogic {
             cfg.characteristic_radius,
             prior,
         )?;
+        let told_prior = prior.is_some();
         let load = estimator.estimate().load;
         let tracker = PathTracker::new(PathTrackerConfig {
             search_window_m: cfg.search_window,
@@ -307,6 +310,7 @@ impl ControlLogic {
             withstood_for_s: 0.0,
             withstood_from_s: 0.0,
             at_reach: false,
+            told_prior,
         })
     }
 
@@ -415,6 +419,16 @@ impl ControlLogic {
     pub fn immovable(&self) -> Option<f64> {
         (self.at_reach && self.withstood_for_s >= self.cfg.immovable_after_s)
             .then(|| self.estimator.estimate().withstood_n)
+    }
+
+    /// The object's sliding force, N, once the estimate is a measure of it: the object has slid
+    /// under the robots' push, or the robots were told a prior. `None` while all that is known is
+    /// that it withstood the pushes so far — a lower bound, which on a heavy object is a small
+    /// fraction of its friction.
+    pub fn identified_friction(&self) -> Option<f64> {
+        let e = self.estimator.estimate();
+        let measured = e.breakaways > 0 || e.motion == Motion::Sliding || self.told_prior;
+        (measured && e.force_std.is_finite()).then_some(e.load.friction_force)
     }
 
     /// Whether the path is completed.
@@ -601,6 +615,53 @@ mod tests {
             None,
         )
         .unwrap()
+    }
+
+    #[test]
+    fn the_friction_is_handed_on_once_it_is_measured() {
+        let shape = Polygon::new(vec![
+            Vec2::new(-0.28, -0.16),
+            Vec2::new(0.28, -0.16),
+            Vec2::new(0.28, 0.16),
+            Vec2::new(-0.28, 0.16),
+        ])
+        .unwrap();
+        let poses = vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(1.0, 0.0, 0.0)];
+        let cfg = LogicConfig::default();
+        // Told nothing: a standing object's estimate is only a lower bound.
+        let mut logic = ControlLogic::new(cfg.clone(), poses.clone(), &shape, None).unwrap();
+        let push = TeamPush {
+            wrench: Vec3::new(0.3, 0.0, 0.0),
+            all_pushing: true,
+            at_reach: false,
+        };
+        for k in 0..40 {
+            let t = 0.1 * f64::from(k);
+            logic.update(t, &Pose2::identity(), Vec2::zeros(), 0.0, Some(push));
+        }
+        assert_eq!(logic.identified_friction(), None);
+        // Sliding at 2 cm/s under 1.2 N: measured.
+        for k in 0..60 {
+            let t = 4.0 + 0.1 * f64::from(k);
+            let x = 0.002 * f64::from(k);
+            let slide = TeamPush {
+                wrench: Vec3::new(1.2, 0.0, 0.0),
+                ..push
+            };
+            logic.update(
+                t,
+                &Pose2::new(x, 0.0, 0.0),
+                Vec2::new(0.02, 0.0),
+                0.0,
+                Some(slide),
+            );
+        }
+        let f = logic.identified_friction().expect("measured once it slid");
+        assert!((f - 1.2).abs() < 0.2, "{f}");
+        // A prior is a measure from the start.
+        let told = ObjectLoad::new(&shape, 0.48, 0.3).unwrap();
+        let logic = ControlLogic::new(cfg, poses, &shape, Some(told)).unwrap();
+        assert_eq!(logic.identified_friction(), Some(told.friction_force));
     }
 
     #[test]

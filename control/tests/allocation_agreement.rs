@@ -117,6 +117,7 @@ fn instance(rng: &mut ChaCha8Rng, kind: Kind) -> Instance {
         f_set: rng.random_range(0.0..2.0),
         q_tilde: rng.random_range(0.0..0.2),
         softening,
+        ..AllocationConfig::default()
     };
     Instance {
         config,
@@ -397,4 +398,71 @@ fn near_degenerate_instances() {
     );
     assert!(compared >= 1000);
     assert!(reference_worse <= 10);
+}
+
+/// The control tick re-scales the setpoint and the softening of a warm allocator
+/// (`set_forces`, keeping its factor cache and warm start): it must give what a fresh allocator
+/// with the scaled configuration gives, and what the reference solver gives.
+#[test]
+fn rescaled_forces_agree_with_a_fresh_allocator_and_clarabel() {
+    let mut rng = ChaCha8Rng::seed_from_u64(20261224);
+    let mut warm = ActiveSetAllocator::new(AllocationConfig::default()).unwrap();
+    let mut compared = 0;
+    for _ in 0..2_000 {
+        let inst = instance(&mut rng, Kind::Generic);
+        let scaled = inst.config.scaled(rng.random_range(0.02..1.0));
+        // The warm solver keeps its weights; only the forces move between calls (as in the
+        // tick, where the weights are the robot's own).
+        warm.set_config(inst.config.clone()).unwrap();
+        let problem = AllocationProblem {
+            grasp: &inst.grasp,
+            f_d: inst.f_d,
+            f_max: &inst.f_max,
+        };
+        let n = inst.grasp.len();
+        let mut before = vec![0.0; n];
+        let _ = warm.allocate(&problem, &mut before);
+        warm.set_forces(scaled.f_set, scaled.softening.clone())
+            .unwrap();
+        let mut f_warm = vec![0.0; n];
+        let mut f_fresh = vec![0.0; n];
+        let mut f_ref = vec![0.0; n];
+        let s_warm = warm.allocate(&problem, &mut f_warm);
+        let s_fresh = ActiveSetAllocator::new(scaled.clone())
+            .unwrap()
+            .allocate(&problem, &mut f_fresh);
+        let s_ref = ClarabelAllocator::new(scaled.clone())
+            .unwrap()
+            .allocate(&problem, &mut f_ref);
+        match (s_warm, s_fresh, s_ref) {
+            (
+                Ok(AllocationStatus::Optimal),
+                Ok(AllocationStatus::Optimal),
+                Ok(AllocationStatus::Optimal),
+            ) => {
+                compared += 1;
+                for i in 0..n {
+                    assert!(
+                        (f_warm[i] - f_fresh[i]).abs() <= 1e-9,
+                        "warm {f_warm:?} fresh {f_fresh:?}"
+                    );
+                }
+                let gap =
+                    objective(&scaled, &problem, &f_warm) - objective(&scaled, &problem, &f_ref);
+                assert!(
+                    gap <= 1e-6 * (1.0 + objective(&scaled, &problem, &f_ref).abs()),
+                    "gap {gap}"
+                );
+            }
+            (a, b, _) => assert_eq!(
+                a.map_err(|e| e.to_string()),
+                b.map_err(|e| e.to_string()),
+                "the warm and the fresh solver disagree on the status"
+            ),
+        }
+    }
+    assert!(
+        compared > 1_000,
+        "only {compared} optimal instances compared"
+    );
 }

@@ -612,3 +612,25 @@ fn the_object_leaving_its_path_trips_the_path_error_standstill() {
         other => panic!("unexpected reason {other:?}"),
     }
 }
+
+/// The preload follows the object's identified friction down (never up), and never below the
+/// smallest force the contact test sees; contact is then judged lost below half of it.
+#[test]
+fn the_preload_is_scaled_to_the_object_but_stays_detectable() {
+    let world = World::new(Pose2::identity());
+    let cfg = RobotConfig::default();
+    let mut ctrl = world.controller(cfg.clone());
+    let preload = cfg.modes.preload;
+    let detectable = cfg.contact.shift_sigmas * cfg.contact.noise_std_n;
+    assert_eq!(ctrl.preload(), preload, "nothing known: as configured");
+    ctrl.set_object_friction(cfg.allocation.nominal_load_n / 2.0);
+    assert!((ctrl.preload() - preload / 2.0).abs() < 1e-12);
+    ctrl.set_object_friction(0.01);
+    assert!((ctrl.preload() - detectable).abs() < 1e-12);
+    for ignored in [f64::NAN, -1.0, f64::INFINITY] {
+        ctrl.set_object_friction(ignored);
+        assert!((ctrl.preload() - detectable).abs() < 1e-12, "{ignored}");
+    }
+    ctrl.set_object_friction(10.0 * cfg.allocation.nominal_load_n);
+    assert_eq!(ctrl.preload(), preload, "a heavy object: as configured");
+}

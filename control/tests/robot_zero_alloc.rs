@@ -45,6 +45,11 @@ fn steady_state_push_ticks_do_not_allocate() {
     let mut worst = (0, 0);
     for k in 0..n_ticks {
         world.advance(&mut ctrl);
+        // The logic's load estimate moves: the allocator's force settings are re-scaled
+        // inside the tick.
+        if k % 10 == 0 {
+            ctrl.set_object_friction(0.7 + 0.7 * (k as f64 / n_ticks as f64));
+        }
         let (report, n) = testalloc::count(|| ctrl.tick(&mut world.hal));
         assert_eq!(report.transition, None, "steady state");
         total += n;

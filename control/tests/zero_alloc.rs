@@ -69,6 +69,7 @@ fn hybrid_step_and_kinematics_do_not_allocate() {
         object_w: Pose2::new(1.2, 0.6, 0.3),
         object_velocity_w: Vec2::new(0.02, 0.01),
         object_omega: 0.05,
+        chase: 1.0,
         f_meas: 1.0,
         f_des: 2.0,
         dt: 0.01,

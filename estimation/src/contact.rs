@@ -144,6 +144,8 @@ pub struct ContactDetector {
     cusum: f64,
     /// The noise σ the tare measured, N (0 until one is).
     measured_noise_n: f64,
+    /// The least force the robot holds while in contact, N (infinite until told).
+    held_n: f64,
 }
 
 impl ContactDetector {
@@ -156,6 +158,7 @@ impl ContactDetector {
             count: 0,
             cusum: 0.0,
             measured_noise_n: 0.0,
+            held_n: f64::INFINITY,
         })
     }
 
@@ -165,6 +168,28 @@ impl ContactDetector {
         if std_n.is_finite() && std_n >= 0.0 {
             self.measured_noise_n = std_n;
         }
+    }
+
+    /// The least force the robot holds while in contact, N (its controller's preload). Contact
+    /// is judged lost below half of it when that is under `off_threshold_n`: a robot holding a
+    /// light object's small preload reads about that preload, and a fixed level above half of
+    /// it would call every dip of its force-tracking a lost contact. A non-finite or
+    /// non-positive value is ignored.
+    pub fn set_held_force(&mut self, held_n: f64) {
+        if held_n.is_finite() && held_n > 0.0 {
+            self.held_n = held_n;
+        }
+    }
+
+    /// The force below which the (averaged) force counts towards "no contact", N.
+    pub fn off_threshold(&self) -> f64 {
+        self.cfg.off_threshold_n.min(0.5 * self.held_n)
+    }
+
+    /// The smallest sustained force the sequential test makes contact at, N
+    /// (`shift_sigmas` σ): the least force a robot can hold and still be seen in contact.
+    pub fn smallest_detected(&self) -> f64 {
+        self.cfg.shift_sigmas * self.noise_std()
     }
 
     /// The σ the sequential test is scaled by, N.
@@ -203,7 +228,7 @@ impl ContactDetector {
         }
         let sustained = !self.in_contact && self.sequential_test(force_n);
         let (towards_other, needed) = if self.in_contact {
-            (force_n < self.cfg.off_threshold_n, self.cfg.off_count)
+            (force_n < self.off_threshold(), self.cfg.off_count)
         } else {
             (force_n >= self.cfg.on_threshold_n, self.cfg.on_count)
         };
@@ -289,6 +314,40 @@ mod tests {
         // NaN in the judged signal is no evidence either way.
         assert_eq!(d.update_with_average(f64::NAN, 1.0), None);
         assert!(!d.in_contact());
+    }
+
+    #[test]
+    fn contact_is_lost_below_half_the_force_held_when_that_is_lower() {
+        use ContactChange::*;
+        let cfg = ContactConfig::default();
+        let mut d = ContactDetector::new(cfg.clone()).unwrap();
+        assert_eq!(d.off_threshold(), cfg.off_threshold_n);
+        // A robot holding 0.06 N on a light object: lost below 0.03 N, not below 0.1 N.
+        d.set_held_force(0.06);
+        assert_eq!(d.off_threshold(), 0.03);
+        // Nonsense is ignored; a larger held force leaves the configured level.
+        for bad in [f64::NAN, -1.0, 0.0, f64::INFINITY] {
+            d.set_held_force(bad);
+            assert_eq!(d.off_threshold(), 0.03, "{bad}");
+        }
+        d.set_held_force(1.0);
+        assert_eq!(d.off_threshold(), cfg.off_threshold_n);
+        d.set_held_force(0.06);
+        assert_eq!(feed(&mut d, &[0.5; 3]).last(), Some(&Made));
+        let n = cfg.off_count as usize;
+        // Holding about the preload, with dips under the configured level: still in contact.
+        assert!(feed(&mut d, &vec![0.05; 5 * n]).iter().all(|c| *c == None));
+        let lost = feed(&mut d, &vec![0.02; n]);
+        assert_eq!(lost.last(), Some(&Lost));
+    }
+
+    #[test]
+    fn the_smallest_detected_force_is_the_shift_in_the_noise_sigma() {
+        let cfg = ContactConfig::default();
+        let mut d = ContactDetector::new(cfg.clone()).unwrap();
+        assert_eq!(d.smallest_detected(), cfg.shift_sigmas * cfg.noise_std_n);
+        d.set_measured_noise(0.05);
+        assert_eq!(d.smallest_detected(), cfg.shift_sigmas * 0.05);
     }
 
     fn feed_pairs(d: &mut ContactDetector, xs: &[(f64, f64)]) -> Vec<ContactChange> {

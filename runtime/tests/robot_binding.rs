@@ -33,6 +33,10 @@ fn mock_node(mock: &MockHal, index: usize, n: usize) -> RobotNode<MockHalParts> 
     RobotNode::new(index, n, ctrl, mock.hal(), Box::new(net.endpoint(100))).unwrap()
 }
 
+/// The sliding force the scripted logic identifies, N: light enough that the robot's preload
+/// falls to the smallest force its contact test sees.
+const LIGHT_OBJECT_N: f64 = 0.1;
+
 /// A scripted logic: a fixed wrench from its first tick, a verdict from its `verdict_at`-th.
 struct Scripted {
     ticks: Rc<Cell<u32>>,
@@ -47,6 +51,10 @@ impl LogicReplica for Scripted {
 
     fn wrench(&self) -> Option<Vec3> {
         (self.ticks.get() > 0).then_some(self.wrench)
+    }
+
+    fn object_friction(&self) -> Option<f64> {
+        (self.ticks.get() > 0).then_some(LIGHT_OBJECT_N)
     }
 
     fn verdict(&self) -> Option<StandstillReason> {
@@ -213,6 +221,15 @@ fn the_logic_reaches_its_robot_alike_on_one_thread_and_across_the_queue() {
     exec.step_until(Time::from_millis(60)).unwrap();
     assert_eq!(ticks.get(), 1, "logic at 50 ms");
     assert_eq!(state(&node.borrow()), (None, w.x));
+    let detectable = {
+        let c = RobotConfig::default().contact;
+        c.shift_sigmas * c.noise_std_n
+    };
+    assert_eq!(
+        node.borrow().ctrl.preload(),
+        detectable,
+        "scaled to the light object"
+    );
     exec.step_until(Time::from_millis(260)).unwrap();
     assert_eq!(ticks.get(), 3);
     assert_eq!(state(&node.borrow()).0, Some("ObjectTooHeavy"));
@@ -249,9 +266,11 @@ fn the_logic_reaches_its_robot_alike_on_one_thread_and_across_the_queue() {
         side.step_until(Time::from_millis(60)).unwrap();
     }
     assert_eq!(state(&node), (None, 0.0), "not applied yet");
+    assert_eq!(node.ctrl.preload(), RobotConfig::default().modes.preload);
     queue.apply(&mut node);
     node.tick(Time::from_millis(70));
     assert_eq!(state(&node), (Some("ObjectTooHeavy"), w.x));
+    assert_eq!(node.ctrl.preload(), detectable);
 }
 
 #[test]

@@ -15,7 +15,7 @@
 // Dense linear algebra on fixed arrays is clearest with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::config::AllocationConfig;
+use super::config::{AllocationConfig, Softening};
 use super::qp::{Build, DenseQp, MAX_EQUALITIES, MAX_INEQUALITIES};
 use super::{AllocationError, AllocationProblem, AllocationStatus, ForceAllocator, MAX_ROBOTS};
 use geometry::Vec3;
@@ -102,6 +102,20 @@ impl ActiveSetAllocator {
         self.config = config;
         self.cached_n = 0;
         self.n_warm = 0;
+        Ok(())
+    }
+
+    /// Replaces the force setpoint and the softening only (`config.scaled`): the factor of the
+    /// Hessian depends on neither, so its cache and the warm start are kept (allocation-free,
+    /// for the control tick).
+    pub fn set_forces(&mut self, f_set: f64, softening: Softening) -> Result<(), AllocationError> {
+        let config = AllocationConfig {
+            f_set,
+            softening,
+            ..self.config.clone()
+        };
+        config.validate()?;
+        self.config = config;
         Ok(())
     }
 

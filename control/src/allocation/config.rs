@@ -23,6 +23,9 @@ pub enum AllocationConfigError {
     /// `q̃` is negative or not finite.
     #[error("q_tilde = {0} must be finite and ≥ 0")]
     InvalidQTilde(f64),
+    /// The nominal load is not a positive number.
+    #[error("nominal_load_n = {0} N must be finite and > 0")]
+    InvalidNominalLoad(f64),
     /// A softening parameter is negative or not finite.
     #[error("softening.{name} = {value} must be finite and ≥ 0")]
     InvalidSoftening {
@@ -78,6 +81,11 @@ pub struct AllocationConfig {
     pub q_tilde: f64,
     /// Softening of (4b).
     pub softening: Softening,
+    /// The friction force (N) of the object that `f_set`, the softening and the robots' preload
+    /// are written for: for an object identified lighter (its sliding force `F` below this) they
+    /// are scaled by `F / nominal_load_n` ([`AllocationConfig::scaled`]), never up. The
+    /// default is the paper's rectangle, μ m g = 0.3 · 0.48 kg · g.
+    pub nominal_load_n: f64,
 }
 
 impl Default for AllocationConfig {
@@ -88,6 +96,7 @@ impl Default for AllocationConfig {
             f_set: 0.5,
             q_tilde: 0.05,
             softening: Softening::default(),
+            nominal_load_n: 1.41,
         }
     }
 }
@@ -109,6 +118,11 @@ impl AllocationConfig {
         if !(self.q_tilde.is_finite() && self.q_tilde >= 0.0) {
             return Err(AllocationConfigError::InvalidQTilde(self.q_tilde));
         }
+        if !(self.nominal_load_n.is_finite() && self.nominal_load_n > 0.0) {
+            return Err(AllocationConfigError::InvalidNominalLoad(
+                self.nominal_load_n,
+            ));
+        }
         let s = &self.softening;
         for (name, value) in [
             ("along", s.along),
@@ -120,5 +134,90 @@ impl AllocationConfig {
             }
         }
         Ok(())
+    }
+}
+
+/// How much of the allocation's force settings an object of identified sliding force `friction_n`
+/// gets: `friction_n / nominal_load_n`, at most 1 (an unknown or non-finite load: 1, the settings
+/// as written).
+///
+/// The setpoint, the softening and the preload are absolute forces chosen for the paper's
+/// objects. On an object whose friction is a fraction of them, the squeeze of every robot
+/// holding `f_set` and the net force the softening lets through exceed what slides it: a 60 g
+/// object (0.18 N) between five robots squeezing at 0.5 N each was thrown about by their
+/// force-tracking errors alone. In the object's own measure the same settings hold it as they
+/// hold the paper's.
+pub fn force_scale(nominal_load_n: f64, friction_n: Option<f64>) -> f64 {
+    match friction_n {
+        Some(f) if f.is_finite() && f > 0.0 => (f / nominal_load_n).min(1.0),
+        _ => 1.0,
+    }
+}
+
+impl AllocationConfig {
+    /// This configuration with its forces (`f_set`, the softening) scaled by `scale`
+    /// ([`force_scale`]); the weights unchanged.
+    pub fn scaled(&self, scale: f64) -> Self {
+        Self {
+            f_set: self.f_set * scale,
+            softening: Softening {
+                along: self.softening.along * scale,
+                across: self.softening.across * scale,
+                torque: self.softening.torque * scale,
+            },
+            ..self.clone()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scale_is_the_load_over_the_nominal_and_never_above_one() {
+        assert_eq!(force_scale(1.41, Some(0.1763)), 0.1763 / 1.41);
+        assert_eq!(force_scale(1.41, Some(1.41)), 1.0);
+        assert_eq!(force_scale(1.41, Some(5.0)), 1.0);
+        // Nothing known, or nonsense: the settings as written.
+        for unknown in [
+            None,
+            Some(0.0),
+            Some(-1.0),
+            Some(f64::NAN),
+            Some(f64::INFINITY),
+        ] {
+            assert_eq!(force_scale(1.41, unknown), 1.0, "{unknown:?}");
+        }
+    }
+
+    #[test]
+    fn scaling_touches_the_forces_only() {
+        let c = AllocationConfig::default();
+        let s = c.scaled(0.25);
+        assert_eq!(s.f_set, 0.25 * c.f_set);
+        assert_eq!(s.softening.along, 0.25 * c.softening.along);
+        assert_eq!(s.softening.across, 0.25 * c.softening.across);
+        assert_eq!(s.softening.torque, 0.25 * c.softening.torque);
+        assert_eq!((s.q, s.r, s.q_tilde), (c.q, c.r, c.q_tilde));
+        assert_eq!(s.nominal_load_n, c.nominal_load_n);
+        assert!(s.validate().is_ok());
+    }
+
+    #[test]
+    fn the_nominal_load_must_be_a_positive_number() {
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let c = AllocationConfig {
+                nominal_load_n: bad,
+                ..AllocationConfig::default()
+            };
+            assert!(
+                matches!(
+                    c.validate(),
+                    Err(AllocationConfigError::InvalidNominalLoad(_))
+                ),
+                "{bad}"
+            );
+        }
     }
 }

@@ -27,7 +27,9 @@ pub struct ModeConfig {
     /// Heading gain while approaching and navigating, 1/s.
     pub heading_gain: f64,
     /// Force held while waiting in Contact, and the floor of the commanded force in Push (so a
-    /// robot the QP leaves idle stays on the object), N.
+    /// robot the QP leaves idle stays on the object), N — for an object identified lighter than
+    /// `allocation.nominal_load_n`, scaled down with it to no less than the contact test sees
+    /// (`RobotController::preload`).
     pub preload: f64,
     /// "Near target": lateral offset along the edge below this, m …
     pub near_target_lateral: f64,

@@ -11,6 +11,7 @@ use super::assignment::{Assignment, closest_time, reached_by_sliding, sample_tra
 use super::config::{RobotConfig, RobotConfigError};
 use super::mode::{Mode, ModeInputs, ModeMachine, Transition, TransitionReason};
 use super::mpc_switch::{ApproachEvent, MpcUsage, REENGAGE_COMMANDS, Unusable, usable_command};
+use crate::allocation::config::force_scale;
 use crate::allocation::{
     ActiveSetAllocator, AllocationProblem, AllocationStatus, MAX_ROBOTS, allocate_within_reach,
 };
@@ -114,6 +115,11 @@ pub struct RobotController {
     pending: Option<Assignment>,
     waypoint: usize,
     wrench: Option<(Vec3, Time)>,
+    /// The object's sliding force as the control logic identifies it, N.
+    object_friction: Option<f64>,
+    /// The share of the allocation's force settings the allocator has
+    /// ([`crate::allocation::config::force_scale`]).
+    force_scale: f64,
     team_ready: bool,
     /// Told to hold still (wheels stopped, no latch) by the team's view: see [`Self::set_hold`].
     held: bool,
@@ -222,6 +228,8 @@ impl RobotController {
             pending: None,
             waypoint: 0,
             wrench: None,
+            object_friction: None,
+            force_scale: 1.0,
             team_ready: false,
             held: false,
             loop_timing: None,
@@ -358,6 +366,27 @@ impl RobotController {
         }
     }
 
+    /// The object's sliding force as the control logic identifies it, N: the allocation's
+    /// setpoint and softening and the preload are scaled to it for an object lighter than
+    /// `allocation.nominal_load_n` ([`crate::allocation::config::force_scale`]). A non-finite
+    /// or negative value is ignored.
+    pub fn set_object_friction(&mut self, friction_n: f64) {
+        if friction_n.is_finite() && friction_n >= 0.0 {
+            self.object_friction = Some(friction_n);
+        }
+    }
+
+    /// The least force the robot holds on the object (in Contact, and as the floor of its
+    /// allocated force in Push), N: the preload, scaled to the object's identified friction,
+    /// but never below the smallest force the contact test sees — a robot must stay on the
+    /// object it holds.
+    pub fn preload(&self) -> f64 {
+        let preload = self.cfg.modes.preload;
+        let scaled =
+            preload * force_scale(self.cfg.allocation.nominal_load_n, self.object_friction);
+        preload.min(scaled.max(self.contact.smallest_detected()))
+    }
+
     /// The latest desired wrench from the control logic and when it was received.
     pub fn wrench(&self) -> Option<(Vec3, Time)> {
         self.wrench
@@ -441,6 +470,7 @@ impl RobotController {
                     if let Some(noise) = self.force.tare_noise_std() {
                         self.contact.set_measured_noise(noise);
                     }
+                    self.contact.set_held_force(self.preload());
                     self.contact.update_with_average(e.tared_n, e.filtered_n);
                 }
             }
@@ -582,17 +612,30 @@ impl RobotController {
             // team out of Push. Meanwhile the robot closes the gap as in Approach, at the
             // approach speed, instead of letting the force loop wind up and hit the object fast.
             (Mode::Contact | Mode::Push, Some(t), Some(r), Some(o))
-                if f_meas < self.cfg.contact.off_threshold_n =>
+                if f_meas < self.contact.off_threshold() =>
             {
                 self.hybrid.reset();
                 Some(self.along_normal(t, r, o, self.cfg.modes.approach_speed))
             }
             (Mode::Contact | Mode::Push, Some(t), Some(r), Some(o)) => {
-                f_des = self.cfg.modes.preload;
+                let preload = self.preload();
+                f_des = preload;
+                let mut follow = 0.0;
                 if mode == Mode::Push {
                     let (f, status) = self.allocate();
                     infeasible = status == AllocationStatus::Infeasible;
-                    f_des = f.max(self.cfg.modes.preload);
+                    f_des = f.max(preload);
+                    // The team's preloads alone may slide a light object; then its motion is
+                    // partly theirs, and a robot held at its preload that followed it would keep
+                    // it going. Such a robot follows only what its allocated force adds.
+                    let team = self.current.map_or(1, |a| a.n) as f64;
+                    let preloads_slide_it =
+                        self.object_friction.is_some_and(|fr| team * preload >= fr);
+                    follow = if preloads_slide_it {
+                        ((f - preload) / preload).clamp(0.0, 1.0)
+                    } else {
+                        1.0
+                    };
                 }
                 // Waiting in Contact, every robot holds only the preload, which stays inside the
                 // object's friction limit: the object is at rest by construction, and its tracked
@@ -610,6 +653,7 @@ impl RobotController {
                     object_w: o.pose,
                     object_velocity_w: v_obj,
                     object_omega: w_obj,
+                    chase: follow,
                     f_meas,
                     f_des,
                     dt,
@@ -1016,6 +1060,17 @@ impl RobotController {
             f_d,
             f_max: a.f_max(),
         };
+        let scale = force_scale(self.cfg.allocation.nominal_load_n, self.object_friction);
+        if scale != self.force_scale {
+            let scaled = self.cfg.allocation.scaled(scale);
+            if self
+                .allocator
+                .set_forces(scaled.f_set, scaled.softening)
+                .is_ok()
+            {
+                self.force_scale = scale;
+            }
+        }
         let n = a.n;
         let slot = a.slot;
         // Out of the formation's reach, the robots exert the largest part of the wrench they can,

@@ -71,6 +71,12 @@ impl LogicNode {
         self.last.map(|o| o.f_d_s)
     }
 
+    /// The object's sliding force as identified so far, N
+    /// ([`ControlLogic::identified_friction`]; `None` before the object has been tracked).
+    pub fn object_friction(&self) -> Option<f64> {
+        self.last.and(self.logic.identified_friction())
+    }
+
     /// The logic.
     pub fn logic(&self) -> &ControlLogic {
         &self.logic

@@ -237,6 +237,9 @@ where
 pub trait RobotInbox {
     /// The desired wrench in the object frame, computed at `now`.
     fn wrench(&mut self, w: Vec3, now: Time);
+    /// The object's sliding force as the logic identifies it, N (the controller scales its
+    /// force settings to it: `RobotController::set_object_friction`).
+    fn object_friction(&mut self, friction_n: f64);
     /// The logic's verdict that the team cannot move the object, at `now`.
     fn verdict(&mut self, reason: StandstillReason, now: Time);
 }
@@ -244,6 +247,10 @@ pub trait RobotInbox {
 impl<H: RobotHal> RobotInbox for &RefCell<RobotNode<H>> {
     fn wrench(&mut self, w: Vec3, now: Time) {
         self.borrow_mut().ctrl.set_wrench(w, now);
+    }
+
+    fn object_friction(&mut self, friction_n: f64) {
+        self.borrow_mut().ctrl.set_object_friction(friction_n);
     }
 
     fn verdict(&mut self, reason: StandstillReason, now: Time) {
@@ -256,6 +263,8 @@ impl<H: RobotHal> RobotInbox for &RefCell<RobotNode<H>> {
 pub enum LogicCommand {
     /// [`RobotInbox::wrench`].
     Wrench(Vec3, Time),
+    /// [`RobotInbox::object_friction`].
+    ObjectFriction(f64),
     /// [`RobotInbox::verdict`].
     Verdict(StandstillReason, Time),
 }
@@ -277,6 +286,7 @@ impl LogicQueue {
         while let Some(c) = self.0.pop() {
             match c {
                 LogicCommand::Wrench(w, t) => node.ctrl.set_wrench(w, t),
+                LogicCommand::ObjectFriction(f) => node.ctrl.set_object_friction(f),
                 LogicCommand::Verdict(r, t) => node.stand_still(r, t),
             }
         }
@@ -292,6 +302,10 @@ impl Default for LogicQueue {
 impl RobotInbox for &LogicQueue {
     fn wrench(&mut self, w: Vec3, now: Time) {
         let _ = self.0.force_push(LogicCommand::Wrench(w, now));
+    }
+
+    fn object_friction(&mut self, friction_n: f64) {
+        let _ = self.0.force_push(LogicCommand::ObjectFriction(friction_n));
     }
 
     fn verdict(&mut self, reason: StandstillReason, now: Time) {
@@ -324,6 +338,11 @@ pub trait LogicReplica {
     fn wrench(&self) -> Option<Vec3>;
     /// The team cannot move the object: the standstill its robot latches.
     fn verdict(&self) -> Option<StandstillReason>;
+    /// The object's sliding force as identified so far, N (`None`: nothing known, or a
+    /// replica that does not identify it).
+    fn object_friction(&self) -> Option<f64> {
+        None
+    }
 }
 
 impl LogicReplica for LogicNode {
@@ -337,6 +356,10 @@ impl LogicReplica for LogicNode {
 
     fn verdict(&self) -> Option<StandstillReason> {
         LogicNode::verdict(self)
+    }
+
+    fn object_friction(&self) -> Option<f64> {
+        LogicNode::object_friction(self)
     }
 }
 
@@ -370,6 +393,10 @@ impl<O: RobotInbox, G: Live> Task for LogicSlot<'_, O, G> {
         }
         let mut logic = self.logic.borrow_mut();
         logic.tick(now);
+        // Before the wrench: the allocation that meets it is scaled to the load.
+        if let Some(f) = logic.object_friction() {
+            self.inbox.object_friction(f);
+        }
         if let Some(w) = logic.wrench() {
             self.inbox.wrench(w, now);
         }
