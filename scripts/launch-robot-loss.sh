@@ -7,20 +7,23 @@
 # time, up to the 500 s limit) and load-sensitive: run it on an otherwise idle machine.
 #
 #   cargo build --release -p robot --features lcm -p cotransport --features lcm
-#   scripts/launch-robot-loss.sh [--bin-dir DIR] [--out DIR] [--seed S]
+#   scripts/launch-robot-loss.sh [--bin-dir DIR] [--out DIR] [--seed S] [--only I,J,...]
 #
 # Default BIN-DIR: target/release; OUT: a temporary folder, removed at the end (each launch's
-# folder holds its whole log); seed: the scenario's.
+# folder holds its whole log); seed: the scenario's; --only runs just the launches of those
+# table rows (to redo some).
 set -euo pipefail
 bin_dir=target/release
 out=
 seed=()
+only=
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --bin-dir) bin_dir=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --seed) seed=(--seed "$2"); shift 2 ;;
-    *) echo "usage: $0 [--bin-dir DIR] [--out DIR] [--seed S]" >&2; exit 2 ;;
+    --only) only=",$2,"; shift 2 ;;
+    *) echo "usage: $0 [--bin-dir DIR] [--out DIR] [--seed S] [--only I,J,...]" >&2; exit 2 ;;
   esac
 done
 for b in cotransport cotransport-world cotransport-organizer cotransport-robot; do
@@ -39,6 +42,7 @@ kills=(none none none none none 0 0 0 0 1 1 1 1 2 2 2 2 3 3 3)
 echo "| launch | robot lost | outcome | why | end s | kill → stop s |"
 echo "|---:|---|---|---|---:|---:|"
 for i in "${!kills[@]}"; do
+  [[ -z $only || $only == *",$i,"* ]] || continue
   k=${kills[$i]}
   dir=$out/launch-$i
   args=(launch rect-square "${seed[@]}" --bin-dir "$bin_dir" --out "$dir")

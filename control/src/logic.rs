@@ -253,6 +253,9 @@ pub struct ControlLogic {
     withstood_from_s: f64,
     /// The last push heard was at the formation's reach.
     at_reach: bool,
+    /// The team left Push since the count last ran, and the new stretch's first push at reach
+    /// has not been judged yet.
+    stretch_fresh: bool,
     /// The robots were told a prior of the load.
     told_prior: bool,
 }
@@ -311,6 +314,7 @@ impl ControlLogic {
             withstood_from_s: 0.0,
             at_reach: false,
             told_prior,
+            stretch_fresh: false,
         })
     }
 
@@ -355,16 +359,26 @@ impl ControlLogic {
             self.withstood_from_s = r.progress_s;
             self.withstood_for_s = 0.0;
         }
-        // Only pushing at the formation's reach counts, and only in one stretch of whole-team
-        // pushing: a re-formation (everyone leaves Push) brings a formation that may reach
-        // further, whose push the object has not withstood yet.
+        // Only pushing at the formation's reach counts. A re-formation (everyone leaves Push)
+        // brings a formation that may reach further: if its push at reach is harder than any the
+        // object has withstood, the count restarts — the object has not withstood it yet; if it
+        // is not, the new formation cannot do what the old could not, and the count goes on
+        // (restarting it at every re-formation let a team re-form five times round an
+        // immovable L and name it 77 s after the first push).
         self.at_reach = false;
         match push {
             Some(p) if p.all_pushing && p.at_reach => {
+                if self.stretch_fresh {
+                    self.stretch_fresh = false;
+                    let harder = Vec2::new(p.wrench.x, p.wrench.y).norm() > load.withstood_n;
+                    if harder {
+                        self.withstood_for_s = 0.0;
+                    }
+                }
                 self.withstood_for_s += dt;
                 self.at_reach = true;
             }
-            Some(p) if !p.all_pushing => self.withstood_for_s = 0.0,
+            Some(p) if !p.all_pushing => self.stretch_fresh = true,
             _ => {}
         }
         // The carrot advances at the reference speed, but not beyond the lead cap.
@@ -421,14 +435,16 @@ impl ControlLogic {
             .then(|| self.estimator.estimate().withstood_n)
     }
 
-    /// The object's sliding force, N, once the estimate is a measure of it: the object has slid
-    /// under the robots' push, or the robots were told a prior. `None` while all that is known is
-    /// that it withstood the pushes so far — a lower bound, which on a heavy object is a small
-    /// fraction of its friction.
+    /// How heavy the object may be, N: the upper bound (two standard deviations) of its sliding
+    /// force once the estimate is a measure of it — the object has slid under the robots'
+    /// push, or the robots were told a prior. `None` while all that is known is that it withstood
+    /// the pushes so far: a lower bound, which on a heavy object is a small fraction of its
+    /// friction. The robots scale their forces down by it (`RobotController::set_object_friction`)
+    /// only as far as the object is known to be light.
     pub fn identified_friction(&self) -> Option<f64> {
         let e = self.estimator.estimate();
         let measured = e.breakaways > 0 || e.motion == Motion::Sliding || self.told_prior;
-        (measured && e.force_std.is_finite()).then_some(e.load.friction_force)
+        (measured && e.force_std.is_finite()).then_some(e.load.friction_force + 2.0 * e.force_std)
     }
 
     /// Whether the path is completed.
@@ -657,11 +673,18 @@ mod tests {
             );
         }
         let f = logic.identified_friction().expect("measured once it slid");
-        assert!((f - 1.2).abs() < 0.2, "{f}");
-        // A prior is a measure from the start.
+        let e = logic.estimator.estimate();
+        assert!((e.load.friction_force - 1.2).abs() < 0.2, "{e:?}");
+        assert!((f - e.load.friction_force - 2.0 * e.force_std).abs() < 1e-12);
+        // A prior is a measure from the start, as uncertain as the robots are told it is.
         let told = ObjectLoad::new(&shape, 0.48, 0.3).unwrap();
         let logic = ControlLogic::new(cfg, poses, &shape, Some(told)).unwrap();
-        assert_eq!(logic.identified_friction(), Some(told.friction_force));
+        let e = logic.estimator.estimate();
+        assert_eq!(e.load.friction_force, told.friction_force);
+        assert_eq!(
+            logic.identified_friction(),
+            Some(told.friction_force + 2.0 * e.force_std)
+        );
     }
 
     #[test]
@@ -915,14 +938,29 @@ mod tests {
         assert_eq!(verdict(0.0, 40.0, &|_| push(false)), None);
         // Creeping at 2 mm/s (1 cm in 5 s): movable, never named.
         assert_eq!(verdict(0.002, 60.0, &|_| push(true)), None);
-        // A re-formation (the team out of Push at 5 s) restarts the count.
+        // A re-formation (the team out of Push at 5 s) that pushes no harder than the object
+        // has withstood: the count goes on.
         let reforming = |k: usize| {
             push(true).map(|p| TeamPush {
                 all_pushing: k != 50,
                 ..p
             })
         };
-        let t = verdict(0.0, 30.0, &reforming).expect("named after the second stretch");
+        let t = verdict(0.0, 30.0, &reforming).expect("named in the second stretch");
+        assert!((t - cfg.immovable_after_s).abs() <= 0.25, "{t}");
+        // One that pushes harder (4 N after 3 N withstood) restarts it.
+        let harder = |k: usize| {
+            push(true).map(|p| TeamPush {
+                all_pushing: k != 50,
+                wrench: if k > 50 {
+                    Vec3::new(4.0, 0.0, 0.0)
+                } else {
+                    p.wrench
+                },
+                ..p
+            })
+        };
+        let t = verdict(0.0, 30.0, &harder).expect("named after the second stretch");
         assert!((t - 5.0 - cfg.immovable_after_s).abs() <= 0.25, "{t}");
     }
 }

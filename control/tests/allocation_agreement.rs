@@ -400,19 +400,20 @@ fn near_degenerate_instances() {
     assert!(reference_worse <= 10);
 }
 
-/// The control tick re-scales the setpoint and the softening of a warm allocator
-/// (`set_forces`, keeping its factor cache and warm start): it must give what a fresh allocator
-/// with the scaled configuration gives, and what the reference solver gives.
+/// The control tick re-scales the setpoint of a warm allocator (`set_f_set`, keeping its factor
+/// cache and warm start): it must give what a fresh allocator with that setpoint gives, and what
+/// the reference solver gives.
 #[test]
-fn rescaled_forces_agree_with_a_fresh_allocator_and_clarabel() {
+fn a_rescaled_setpoint_agrees_with_a_fresh_allocator_and_clarabel() {
     let mut rng = ChaCha8Rng::seed_from_u64(20261224);
     let mut warm = ActiveSetAllocator::new(AllocationConfig::default()).unwrap();
     let mut compared = 0;
     for _ in 0..2_000 {
         let inst = instance(&mut rng, Kind::Generic);
-        let scaled = inst.config.scaled(rng.random_range(0.02..1.0));
-        // The warm solver keeps its weights; only the forces move between calls (as in the
-        // tick, where the weights are the robot's own).
+        let scaled = AllocationConfig {
+            f_set: inst.config.f_set * rng.random_range(0.02..1.0),
+            ..inst.config.clone()
+        };
         warm.set_config(inst.config.clone()).unwrap();
         let problem = AllocationProblem {
             grasp: &inst.grasp,
@@ -422,8 +423,7 @@ fn rescaled_forces_agree_with_a_fresh_allocator_and_clarabel() {
         let n = inst.grasp.len();
         let mut before = vec![0.0; n];
         let _ = warm.allocate(&problem, &mut before);
-        warm.set_forces(scaled.f_set, scaled.softening.clone())
-            .unwrap();
+        warm.set_f_set(scaled.f_set).unwrap();
         let mut f_warm = vec![0.0; n];
         let mut f_fresh = vec![0.0; n];
         let mut f_ref = vec![0.0; n];
@@ -447,12 +447,9 @@ fn rescaled_forces_agree_with_a_fresh_allocator_and_clarabel() {
                         "warm {f_warm:?} fresh {f_fresh:?}"
                     );
                 }
-                let gap =
-                    objective(&scaled, &problem, &f_warm) - objective(&scaled, &problem, &f_ref);
-                assert!(
-                    gap <= 1e-6 * (1.0 + objective(&scaled, &problem, &f_ref).abs()),
-                    "gap {gap}"
-                );
+                let best = objective(&scaled, &problem, &f_ref);
+                let gap = objective(&scaled, &problem, &f_warm) - best;
+                assert!(gap <= 1e-6 * (1.0 + best.abs()), "gap {gap}");
             }
             (a, b, _) => assert_eq!(
                 a.map_err(|e| e.to_string()),

@@ -15,7 +15,7 @@
 // Dense linear algebra on fixed arrays is clearest with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::config::{AllocationConfig, Softening};
+use super::config::AllocationConfig;
 use super::qp::{Build, DenseQp, MAX_EQUALITIES, MAX_INEQUALITIES};
 use super::{AllocationError, AllocationProblem, AllocationStatus, ForceAllocator, MAX_ROBOTS};
 use geometry::Vec3;
@@ -105,13 +105,11 @@ impl ActiveSetAllocator {
         Ok(())
     }
 
-    /// Replaces the force setpoint and the softening only (`config.scaled`): the factor of the
-    /// Hessian depends on neither, so its cache and the warm start are kept (allocation-free,
-    /// for the control tick).
-    pub fn set_forces(&mut self, f_set: f64, softening: Softening) -> Result<(), AllocationError> {
+    /// Replaces the force setpoint `f_set` only: the factor of the Hessian does not depend on
+    /// it, so its cache and the warm start are kept (allocation-free, for the control tick).
+    pub fn set_f_set(&mut self, f_set: f64) -> Result<(), AllocationError> {
         let config = AllocationConfig {
             f_set,
-            softening,
             ..self.config.clone()
         };
         config.validate()?;

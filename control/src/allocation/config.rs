@@ -81,10 +81,10 @@ pub struct AllocationConfig {
     pub q_tilde: f64,
     /// Softening of (4b).
     pub softening: Softening,
-    /// The friction force (N) of the object that `f_set`, the softening and the robots' preload
-    /// are written for: for an object identified lighter (its sliding force `F` below this) they
-    /// are scaled by `F / nominal_load_n` ([`AllocationConfig::scaled`]), never up. The
-    /// default is the paper's rectangle, μ m g = 0.3 · 0.48 kg · g.
+    /// The friction force (N) of the object that `f_set` and the robots' preload are written
+    /// for: for an object identified lighter (its sliding force `F` below this) both are scaled
+    /// by `F / nominal_load_n` ([`force_scale`]), never up. The default is the paper's
+    /// rectangle, μ m g = 0.3 · 0.48 kg · g.
     pub nominal_load_n: f64,
 }
 
@@ -141,32 +141,18 @@ impl AllocationConfig {
 /// gets: `friction_n / nominal_load_n`, at most 1 (an unknown or non-finite load: 1, the settings
 /// as written).
 ///
-/// The setpoint, the softening and the preload are absolute forces chosen for the paper's
-/// objects. On an object whose friction is a fraction of them, the squeeze of every robot
-/// holding `f_set` and the net force the softening lets through exceed what slides it: a 60 g
-/// object (0.18 N) between five robots squeezing at 0.5 N each was thrown about by their
+/// The setpoint and the preload are absolute forces chosen for the paper's objects. On an
+/// object whose friction is a fraction of them, the squeeze of every robot holding `f_set` and
+/// the preloads of the robots the allocation leaves idle exceed what slides it: a 60 g object
+/// (0.18 N) between five robots squeezing at 0.5 N each was thrown about by their
 /// force-tracking errors alone. In the object's own measure the same settings hold it as they
-/// hold the paper's.
+/// hold the paper's. The softening is not scaled: it is what lets a formation that cannot exert
+/// the demand exactly push at all, and tightened by an underestimate of the load it left a
+/// three-robot team re-forming to the time limit (docs/control.md).
 pub fn force_scale(nominal_load_n: f64, friction_n: Option<f64>) -> f64 {
     match friction_n {
         Some(f) if f.is_finite() && f > 0.0 => (f / nominal_load_n).min(1.0),
         _ => 1.0,
-    }
-}
-
-impl AllocationConfig {
-    /// This configuration with its forces (`f_set`, the softening) scaled by `scale`
-    /// ([`force_scale`]); the weights unchanged.
-    pub fn scaled(&self, scale: f64) -> Self {
-        Self {
-            f_set: self.f_set * scale,
-            softening: Softening {
-                along: self.softening.along * scale,
-                across: self.softening.across * scale,
-                torque: self.softening.torque * scale,
-            },
-            ..self.clone()
-        }
     }
 }
 
@@ -189,19 +175,6 @@ mod tests {
         ] {
             assert_eq!(force_scale(1.41, unknown), 1.0, "{unknown:?}");
         }
-    }
-
-    #[test]
-    fn scaling_touches_the_forces_only() {
-        let c = AllocationConfig::default();
-        let s = c.scaled(0.25);
-        assert_eq!(s.f_set, 0.25 * c.f_set);
-        assert_eq!(s.softening.along, 0.25 * c.softening.along);
-        assert_eq!(s.softening.across, 0.25 * c.softening.across);
-        assert_eq!(s.softening.torque, 0.25 * c.softening.torque);
-        assert_eq!((s.q, s.r, s.q_tilde), (c.q, c.r, c.q_tilde));
-        assert_eq!(s.nominal_load_n, c.nominal_load_n);
-        assert!(s.validate().is_ok());
     }
 
     #[test]

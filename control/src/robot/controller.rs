@@ -117,7 +117,7 @@ pub struct RobotController {
     wrench: Option<(Vec3, Time)>,
     /// The object's sliding force as the control logic identifies it, N.
     object_friction: Option<f64>,
-    /// The share of the allocation's force settings the allocator has
+    /// The share of the allocation's setpoint the allocator has
     /// ([`crate::allocation::config::force_scale`]).
     force_scale: f64,
     team_ready: bool,
@@ -367,7 +367,7 @@ impl RobotController {
     }
 
     /// The object's sliding force as the control logic identifies it, N: the allocation's
-    /// setpoint and softening and the preload are scaled to it for an object lighter than
+    /// setpoint and the preload are scaled to it for an object lighter than
     /// `allocation.nominal_load_n` ([`crate::allocation::config::force_scale`]). A non-finite
     /// or negative value is ignored.
     pub fn set_object_friction(&mut self, friction_n: f64) {
@@ -1061,15 +1061,13 @@ impl RobotController {
             f_max: a.f_max(),
         };
         let scale = force_scale(self.cfg.allocation.nominal_load_n, self.object_friction);
-        if scale != self.force_scale {
-            let scaled = self.cfg.allocation.scaled(scale);
-            if self
+        if scale != self.force_scale
+            && self
                 .allocator
-                .set_forces(scaled.f_set, scaled.softening)
+                .set_f_set(self.cfg.allocation.f_set * scale)
                 .is_ok()
-            {
-                self.force_scale = scale;
-            }
+        {
+            self.force_scale = scale;
         }
         let n = a.n;
         let slot = a.slot;
