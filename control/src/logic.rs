@@ -34,7 +34,7 @@
 
 use crate::friction::ObjectLoad;
 use crate::load_estimate::{
-    LoadEstimate, LoadEstimator, LoadEstimatorConfig, LoadEstimatorConfigError,
+    LoadEstimate, LoadEstimator, LoadEstimatorConfig, LoadEstimatorConfigError, Motion,
 };
 use estimation::{Path, PathTracker, PathTrackerConfig};
 use geometry::{Polygon, Pose2, Vec2, Vec3, wrap_angle};
@@ -253,6 +253,11 @@ pub struct ControlLogic {
     withstood_from_s: f64,
     /// The last push heard was at the formation's reach.
     at_reach: bool,
+    /// The team left Push since the count last ran, and the new stretch's first push at reach
+    /// has not been judged yet.
+    stretch_fresh: bool,
+    /// The robots were told a prior of the load.
+    told_prior: bool,
 }
 
 /// Why the control logic cannot be built.
@@ -288,6 +293,7 @@ impl ControlLogic {
             cfg.characteristic_radius,
             prior,
         )?;
+        let told_prior = prior.is_some();
         let load = estimator.estimate().load;
         let tracker = PathTracker::new(PathTrackerConfig {
             search_window_m: cfg.search_window,
@@ -307,6 +313,8 @@ impl ControlLogic {
             withstood_for_s: 0.0,
             withstood_from_s: 0.0,
             at_reach: false,
+            told_prior,
+            stretch_fresh: false,
         })
     }
 
@@ -351,16 +359,26 @@ impl ControlLogic {
             self.withstood_from_s = r.progress_s;
             self.withstood_for_s = 0.0;
         }
-        // Only pushing at the formation's reach counts, and only in one stretch of whole-team
-        // pushing: a re-formation (everyone leaves Push) brings a formation that may reach
-        // further, whose push the object has not withstood yet.
+        // Only pushing at the formation's reach counts. A re-formation (everyone leaves Push)
+        // brings a formation that may reach further: if its push at reach is harder than any the
+        // object has withstood, the count restarts — the object has not withstood it yet; if it
+        // is not, the new formation cannot do what the old could not, and the count goes on
+        // (restarting it at every re-formation let a team re-form five times round an
+        // immovable L and name it 77 s after the first push).
         self.at_reach = false;
         match push {
             Some(p) if p.all_pushing && p.at_reach => {
+                if self.stretch_fresh {
+                    self.stretch_fresh = false;
+                    let harder = Vec2::new(p.wrench.x, p.wrench.y).norm() > load.withstood_n;
+                    if harder {
+                        self.withstood_for_s = 0.0;
+                    }
+                }
                 self.withstood_for_s += dt;
                 self.at_reach = true;
             }
-            Some(p) if !p.all_pushing => self.withstood_for_s = 0.0,
+            Some(p) if !p.all_pushing => self.stretch_fresh = true,
             _ => {}
         }
         // The carrot advances at the reference speed, but not beyond the lead cap.
@@ -415,6 +433,18 @@ impl ControlLogic {
     pub fn immovable(&self) -> Option<f64> {
         (self.at_reach && self.withstood_for_s >= self.cfg.immovable_after_s)
             .then(|| self.estimator.estimate().withstood_n)
+    }
+
+    /// How heavy the object may be, N: the upper bound (two standard deviations) of its sliding
+    /// force once the estimate is a measure of it — the object has slid under the robots'
+    /// push, or the robots were told a prior. `None` while all that is known is that it withstood
+    /// the pushes so far: a lower bound, which on a heavy object is a small fraction of its
+    /// friction. The robots scale their forces down by it (`RobotController::set_object_friction`)
+    /// only as far as the object is known to be light.
+    pub fn identified_friction(&self) -> Option<f64> {
+        let e = self.estimator.estimate();
+        let measured = e.breakaways > 0 || e.motion == Motion::Sliding || self.told_prior;
+        (measured && e.force_std.is_finite()).then_some(e.load.friction_force + 2.0 * e.force_std)
     }
 
     /// Whether the path is completed.
@@ -601,6 +631,60 @@ mod tests {
             None,
         )
         .unwrap()
+    }
+
+    #[test]
+    fn the_friction_is_handed_on_once_it_is_measured() {
+        let shape = Polygon::new(vec![
+            Vec2::new(-0.28, -0.16),
+            Vec2::new(0.28, -0.16),
+            Vec2::new(0.28, 0.16),
+            Vec2::new(-0.28, 0.16),
+        ])
+        .unwrap();
+        let poses = vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(1.0, 0.0, 0.0)];
+        let cfg = LogicConfig::default();
+        // Told nothing: a standing object's estimate is only a lower bound.
+        let mut logic = ControlLogic::new(cfg.clone(), poses.clone(), &shape, None).unwrap();
+        let push = TeamPush {
+            wrench: Vec3::new(0.3, 0.0, 0.0),
+            all_pushing: true,
+            at_reach: false,
+        };
+        for k in 0..40 {
+            let t = 0.1 * f64::from(k);
+            logic.update(t, &Pose2::identity(), Vec2::zeros(), 0.0, Some(push));
+        }
+        assert_eq!(logic.identified_friction(), None);
+        // Sliding at 2 cm/s under 1.2 N: measured.
+        for k in 0..60 {
+            let t = 4.0 + 0.1 * f64::from(k);
+            let x = 0.002 * f64::from(k);
+            let slide = TeamPush {
+                wrench: Vec3::new(1.2, 0.0, 0.0),
+                ..push
+            };
+            logic.update(
+                t,
+                &Pose2::new(x, 0.0, 0.0),
+                Vec2::new(0.02, 0.0),
+                0.0,
+                Some(slide),
+            );
+        }
+        let f = logic.identified_friction().expect("measured once it slid");
+        let e = logic.estimator.estimate();
+        assert!((e.load.friction_force - 1.2).abs() < 0.2, "{e:?}");
+        assert!((f - e.load.friction_force - 2.0 * e.force_std).abs() < 1e-12);
+        // A prior is a measure from the start, as uncertain as the robots are told it is.
+        let told = ObjectLoad::new(&shape, 0.48, 0.3).unwrap();
+        let logic = ControlLogic::new(cfg, poses, &shape, Some(told)).unwrap();
+        let e = logic.estimator.estimate();
+        assert_eq!(e.load.friction_force, told.friction_force);
+        assert_eq!(
+            logic.identified_friction(),
+            Some(told.friction_force + 2.0 * e.force_std)
+        );
     }
 
     #[test]
@@ -854,14 +938,29 @@ mod tests {
         assert_eq!(verdict(0.0, 40.0, &|_| push(false)), None);
         // Creeping at 2 mm/s (1 cm in 5 s): movable, never named.
         assert_eq!(verdict(0.002, 60.0, &|_| push(true)), None);
-        // A re-formation (the team out of Push at 5 s) restarts the count.
+        // A re-formation (the team out of Push at 5 s) that pushes no harder than the object
+        // has withstood: the count goes on.
         let reforming = |k: usize| {
             push(true).map(|p| TeamPush {
                 all_pushing: k != 50,
                 ..p
             })
         };
-        let t = verdict(0.0, 30.0, &reforming).expect("named after the second stretch");
+        let t = verdict(0.0, 30.0, &reforming).expect("named in the second stretch");
+        assert!((t - cfg.immovable_after_s).abs() <= 0.25, "{t}");
+        // One that pushes harder (4 N after 3 N withstood) restarts it.
+        let harder = |k: usize| {
+            push(true).map(|p| TeamPush {
+                all_pushing: k != 50,
+                wrench: if k > 50 {
+                    Vec3::new(4.0, 0.0, 0.0)
+                } else {
+                    p.wrench
+                },
+                ..p
+            })
+        };
+        let t = verdict(0.0, 30.0, &harder).expect("named after the second stretch");
         assert!((t - 5.0 - cfg.immovable_after_s).abs() <= 0.25, "{t}");
     }
 }

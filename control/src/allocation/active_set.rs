@@ -105,6 +105,18 @@ impl ActiveSetAllocator {
         Ok(())
     }
 
+    /// Replaces the force setpoint `f_set` only: the factor of the Hessian does not depend on
+    /// it, so its cache and the warm start are kept (allocation-free, for the control tick).
+    pub fn set_f_set(&mut self, f_set: f64) -> Result<(), AllocationError> {
+        let config = AllocationConfig {
+            f_set,
+            ..self.config.clone()
+        };
+        config.validate()?;
+        self.config = config;
+        Ok(())
+    }
+
     /// The QP of the last call (the box-only one if the status was `Infeasible`).
     pub fn last_qp(&self) -> &DenseQp {
         &self.qp
