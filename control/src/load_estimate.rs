@@ -366,26 +366,13 @@ impl LoadEstimator {
         let v = (newest.pose.position() - oldest.pose.position()) / span;
         let omega = wrap_angle(newest.pose.theta - oldest.pose.theta) / span;
         let speed = (v.norm_squared() + (self.rho * omega).powi(2)).sqrt();
-        // Sliding is moving all through the window: a jump of the tracked pose (or a knock)
-        // moves the mean of every window that holds it — `window` of them in a row — but only
-        // one half of each.
-        let middle = self.window[(self.head + cap / 2) % cap];
-        let halves_slide = [(oldest, middle), (middle, newest)]
-            .iter()
-            .all(|(a, b)| self.speed_between(a, b) > self.cfg.slide_speed);
         self.motion = if speed < self.cfg.rest_speed {
             Motion::Resting
-        } else if speed > self.cfg.slide_speed && halves_slide {
+        } else if speed > self.cfg.slide_speed {
             Motion::Sliding
         } else {
             Motion::Creeping
         };
-        // "In a row" is a run of sliding periods: a standing or creeping object ends it. Counted
-        // over the whole run instead, ten isolated outliers across a minute of pushing an
-        // immovable L made the filter "follow a new floor" it never slid on (9.2 N → 0.1 N).
-        if matches!(self.motion, Motion::Resting | Motion::Creeping) {
-            self.gated = 0;
-        }
         match self.motion {
             Motion::Resting => {
                 self.withstood = self.withstood.max(Vec2::new(push.x, push.y).norm());
@@ -403,17 +390,6 @@ impl LoadEstimator {
             Motion::Creeping | Motion::Unknown => {}
         }
         self.estimate()
-    }
-
-    /// Mean speed from `a` to `b` (arc length, `ρ` for rotation), m/s; 0 over no time.
-    fn speed_between(&self, a: &WindowEntry, b: &WindowEntry) -> f64 {
-        let span = b.t - a.t;
-        if span <= 1e-6 {
-            return 0.0;
-        }
-        let v = (b.pose.position() - a.pose.position()) / span;
-        let omega = wrap_angle(b.pose.theta - a.pose.theta) / span;
-        (v.norm_squared() + (self.rho * omega).powi(2)).sqrt()
     }
 
     /// The random walk that makes the filter forget: over `memory_s` the standard deviation of
@@ -618,49 +594,6 @@ mod tests {
         let e = slide(&mut est, &rough, &mut pose, &mut t, twist, 12.0);
         let rel = (e.load.friction_force - rough.friction_force).abs() / rough.friction_force;
         assert!(rel < 0.05, "{rel}: {e:?}");
-    }
-
-    /// A jump of the tracked pose is not sliding, and sliding periods that disagree with the
-    /// estimate are followed only when that many come in a row: isolated ones, with the object
-    /// standing between them, are held back however many.
-    #[test]
-    fn isolated_outliers_never_add_up_to_a_new_floor() {
-        let shape = rect(0.56, 0.32);
-        let truth = ObjectLoad::new(&shape, 0.48, 0.3).unwrap();
-        let cfg = LoadEstimatorConfig::default();
-        let mut est = LoadEstimator::new(cfg.clone(), &shape, 0.2, None).unwrap();
-        let (mut pose, mut t) = (Pose2::identity(), 0.0);
-        let twist = Vec3::new(0.02, 0.0, 0.0);
-        slide(&mut est, &truth, &mut pose, &mut t, twist, 5.0);
-        // Then the object stands under a light push (a tenth of its friction)…
-        let light = Vec3::new(0.1 * truth.friction_force, 0.0, 0.0);
-        for _ in 0..(2 * cfg.window) {
-            t += 0.1;
-            est.update(t, &pose, Some(light));
-        }
-        let learnt = est.estimate().load.friction_force;
-        assert!((learnt - truth.friction_force).abs() < 0.25 * truth.friction_force);
-        // …and its tracked pose jumps by a centimetre, then stands for two windows; again and
-        // again, far more often than `max_consecutive_gated`.
-        for _ in 0..(3 * cfg.max_consecutive_gated) {
-            t += 0.1;
-            pose.x += 0.01;
-            est.update(t, &pose, Some(light));
-            for _ in 0..(2 * cfg.window) {
-                t += 0.1;
-                est.update(t, &pose, Some(light));
-            }
-        }
-        let e = est.estimate();
-        assert!(
-            (e.load.friction_force - learnt).abs() < 0.1 * learnt,
-            "{learnt} → {e:?}"
-        );
-        // The same disagreement in a row is a new floor: followed.
-        let slippery = ObjectLoad::new(&shape, 0.48, 0.03).unwrap();
-        let e = slide(&mut est, &slippery, &mut pose, &mut t, twist, 4.0);
-        let rel = (e.load.friction_force - slippery.friction_force).abs() / slippery.friction_force;
-        assert!(rel < 0.2, "{rel}: {e:?}");
     }
 
     #[test]
