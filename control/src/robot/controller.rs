@@ -115,7 +115,7 @@ pub struct RobotController {
     pending: Option<Assignment>,
     waypoint: usize,
     wrench: Option<(Vec3, Time)>,
-    /// The object's sliding force as the control logic identifies it, N.
+    /// The upper bound of the object's sliding force the control logic identified, N.
     object_friction: Option<f64>,
     /// The share of the allocation's setpoint the allocator has
     /// ([`crate::allocation::config::force_scale`]).
@@ -366,10 +366,10 @@ impl RobotController {
         }
     }
 
-    /// The object's sliding force as the control logic identifies it, N: the allocation's
-    /// setpoint and the preload are scaled to it for an object lighter than
-    /// `allocation.nominal_load_n` ([`crate::allocation::config::force_scale`]). A non-finite
-    /// or negative value is ignored.
+    /// How heavy the object may be, as the control logic identifies it: the upper bound of its
+    /// sliding force, N (`ControlLogic::identified_friction`). The allocation's setpoint and the
+    /// preload are scaled to it for an object lighter than `allocation.nominal_load_n`
+    /// ([`crate::allocation::config::force_scale`]). A non-finite or negative value is ignored.
     pub fn set_object_friction(&mut self, friction_n: f64) {
         if friction_n.is_finite() && friction_n >= 0.0 {
             self.object_friction = Some(friction_n);
