@@ -635,13 +635,7 @@ mod tests {
 
     #[test]
     fn the_friction_is_handed_on_once_it_is_measured() {
-        let shape = Polygon::new(vec![
-            Vec2::new(-0.28, -0.16),
-            Vec2::new(0.28, -0.16),
-            Vec2::new(0.28, 0.16),
-            Vec2::new(-0.28, 0.16),
-        ])
-        .unwrap();
+        let shape = Polygon::rectangle(0.56, 0.32).unwrap();
         let poses = vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(1.0, 0.0, 0.0)];
         let cfg = LogicConfig::default();
         // Told nothing: a standing object's estimate is only a lower bound.
