@@ -18,6 +18,7 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod panic_report;
 mod rt_task;
 pub mod test_fault;
 
@@ -753,9 +754,10 @@ fn run_rt<H: RobotHal + Send>(ctx: RtCtx<'_>, hal: H) -> Result<()> {
         restamp_on_receipt: true,
         silent_peer_timeout: Some(SILENT_PEER_TIMEOUT_S),
     });
-    // A robot that cannot drive leaves the team (its loop ends in the safe state) rather than
-    // stopping it: the others re-form without it, as without a dead robot.
-    node.set_leave_on_lost_drive(true);
+    // A robot that cannot push for a fault of its own (drive, loop, load cell, own tracking)
+    // leaves the team (its loop ends in the safe state) rather than stopping it: the others
+    // re-form without it, as without a dead robot.
+    node.set_leave_on_own_fault(true);
     let ticks = hw.seconds.map(|t| (t * 100.0).round().max(1.0) as u64);
     let mut fault = hw.test_fault.map(|kind| {
         test_fault::arm_on_sigusr1();

@@ -85,6 +85,8 @@ fn setup(cmd: &Command, matches: &ArgMatches) -> anyhow::Result<RobotSetup> {
 
 fn main() -> std::process::ExitCode {
     runtime::lcm::process::init_tracing();
+    // Before any thread: a panicking loop stops the wheels before its backtrace is resolved.
+    robot::panic_report::install();
     let cmd = Args::command()
         .mut_arg("scenario", |a| {
             a.required(false).required_unless_present("config")
@@ -94,6 +96,7 @@ fn main() -> std::process::ExitCode {
         });
     let matches = cmd.clone().get_matches();
     let run = setup(&cmd, &matches).and_then(|s| run_robot_as(&s.process, s.index, &s.hw, &s.own));
+    robot::panic_report::print_deferred();
     match run {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -22,7 +22,7 @@ use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// Why the hardware loop ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ExitCause {
     /// Its stop flag was set or its tick budget (`--seconds`) spent.
     Requested,
@@ -35,9 +35,14 @@ pub enum ExitCause {
         /// Overruns in a row.
         consecutive: u32,
     },
-    /// The drive refused a command or stopped answering (its heartbeat lost): the robot leaves
-    /// the team ([`RobotNode::set_leave_on_lost_drive`]).
-    DriveLost,
+    /// The robot's own fault latched a standstill (`runtime::nodes::robot::is_own_fault`: its
+    /// drive refused a command or stopped answering, its loop ran late, its load cell or its
+    /// own tracking failed): the robot leaves the team
+    /// ([`RobotNode::set_leave_on_own_fault`]).
+    OwnFault {
+        /// What the safety monitor latched.
+        reason: StandstillReason,
+    },
     /// A thread of the robot panicked.
     Panic {
         /// Which: the loop's own, or the side thread or the bridge pump the loop saw die.
@@ -57,7 +62,7 @@ impl std::fmt::Display for ExitCause {
             Self::OverrunLimit { consecutive } => {
                 write!(f, "overrun limit ({consecutive} overruns in a row)")
             }
-            Self::DriveLost => f.write_str("drive lost"),
+            Self::OwnFault { reason } => write!(f, "own fault ({})", reason.name()),
             Self::Panic { thread } => write!(f, "panic in {thread}"),
             Self::Driver => f.write_str("plan ended by its driver"),
         }
@@ -269,7 +274,7 @@ fn reason_of(cause: ExitCause) -> StandstillReason {
             consecutive,
             lateness_s: f64::NAN,
         },
-        ExitCause::DriveLost => StandstillReason::External(ExternalSource::Motors),
+        ExitCause::OwnFault { reason } => reason,
         ExitCause::TaskError | ExitCause::Driver => StandstillReason::LoopFailed {
             failure: LoopFailure::TaskError,
         },
@@ -280,7 +285,7 @@ fn reason_of(cause: ExitCause) -> StandstillReason {
 }
 
 impl<H: RobotHal, C: Clock> TickHooks<H> for RtHooks<'_, C> {
-    /// The exit checks (a lost drive seen by the last run, a dead thread, an injected fault,
+    /// The exit checks (an own fault seen by the last run, a dead thread, an injected fault,
     /// SIGINT/SIGTERM, the stop flag, the tick budget), then the loop's timing to safety and
     /// the queued inputs; the node ticks on the clock's time.
     fn before(
@@ -289,9 +294,11 @@ impl<H: RobotHal, C: Clock> TickHooks<H> for RtHooks<'_, C> {
         tick: &Tick,
         _release: hal::Time,
     ) -> Result<Option<hal::Time>, TaskError> {
-        // The last run saw the drive lost: the loop ends now, in its safe state.
+        // The last run latched a fault of the robot's own: the loop ends now, in its safe state.
         if self.ended.is_some() {
-            return Err(TaskError::Finished("the robot's drive is lost"));
+            return Err(TaskError::Finished(
+                "the robot's own fault latched a standstill",
+            ));
         }
         if let Some(thread) = self.threads.failed() {
             let cause = ExitCause::Panic { thread };
@@ -332,10 +339,10 @@ impl<H: RobotHal, C: Clock> TickHooks<H> for RtHooks<'_, C> {
 
     fn after(&mut self, node: &mut RobotNode<H>, rep: &TickReport, _now: hal::Time) {
         if let Some(ev) = &rep.standstill
-            && node.leaves_on_lost_drive()
-            && runtime::nodes::robot::is_lost_drive(&ev.reason)
+            && node.leaves_on_own_fault()
+            && runtime::nodes::robot::is_own_fault(&ev.reason)
         {
-            self.ended = Some((ExitCause::DriveLost, ev.reason, ev.at));
+            self.ended = Some((ExitCause::OwnFault { reason: ev.reason }, ev.reason, ev.at));
         }
         if (rep.transition.is_some() || rep.standstill.is_some()) && self.events.push(*rep).is_err()
         {

@@ -463,6 +463,83 @@ fn mock_lost_tracking_zeroes_the_wheels_within_one_period_of_the_limit() {
     assert_last_status(&mut case, "TrackingStale");
 }
 
+/// The hardware robot whose own tracking is lost leaves the team as one whose drive is lost
+/// (`set_leave_on_own_fault`): the loop ends by itself within one period of the latch, cause
+/// `OwnFault { TrackingStale }`, and no team standstill stops the others.
+#[test]
+fn mock_lost_tracking_ends_the_loop_and_leaves_the_team_without_a_team_standstill() {
+    let mut case = mock_case();
+    case.rig.node.set_leave_on_own_fault(true);
+    let mut rx_stop = case
+        .rig
+        ._net
+        .endpoint(998)
+        .subscribe(channels::STANDSTILL)
+        .unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let on = Arc::new(AtomicBool::new(true));
+    let script = {
+        let mut feed = mock_feed(&case.mock, on.clone());
+        let (on, stop) = (on.clone(), stop.clone());
+        Script {
+            fault: Fault::Requested,
+            at: u64::MAX,
+            clock: case.mock.clock.clone(),
+            stop: stop.clone(),
+            struck: Arc::new(Mutex::new(None)),
+            feed: Box::new(move |k| {
+                if k == 200 {
+                    on.store(false, Ordering::Relaxed);
+                }
+                feed(k);
+                // Only if the loop did not end by itself (the test then fails on the cause).
+                if k == 400 {
+                    stop.store(true, Ordering::SeqCst);
+                }
+            }),
+        }
+    };
+    let exit = ExitRecord::new();
+    run_task(
+        &mut case.rig.node,
+        &case.mock.clock.clone(),
+        &mut JumpSleeper,
+        script,
+        &stop,
+        &exit,
+    );
+    let exit = exit.get().expect("the safe state ran");
+    let ExitCause::OwnFault { reason } = exit.cause else {
+        panic!("cause {:?}", exit.cause);
+    };
+    assert!(
+        matches!(
+            reason,
+            StandstillReason::TrackingStale {
+                body: safety::Body::Robot,
+                ..
+            }
+        ),
+        "{reason:?}"
+    );
+    assert_eq!(exit.reason, reason);
+    assert!(exit.stopped_at.as_nanos() - exit.at.as_nanos() <= PERIOD_NS);
+    let first_stop = case
+        .mock
+        .motors
+        .commands()
+        .into_iter()
+        .find(|c| c.stamp >= exit.at && c.kind == MotorCommandKind::Stop)
+        .expect("a stop after the latch");
+    assert!(first_stop.stamp.as_nanos() - exit.at.as_nanos() <= PERIOD_NS);
+    let mut announced = Vec::new();
+    while let Some(env) = rx_stop.try_recv() {
+        announced.push(env.msg);
+    }
+    assert!(announced.is_empty(), "a team standstill: {announced:?}");
+    assert_last_status(&mut case, "TrackingStale");
+}
+
 #[test]
 fn mock_lost_drive_zeroes_the_wheels_within_one_period() {
     let mut case = mock_case();
@@ -522,13 +599,13 @@ fn mock_lost_drive_zeroes_the_wheels_within_one_period() {
     assert_last_status(&mut case, "External");
 }
 
-/// The hardware robot leaves the team when its drive is lost (`set_leave_on_lost_drive`, as
-/// the robot binary sets it): the loop ends by itself in its safe state, cause `DriveLost`,
+/// The hardware robot leaves the team when its drive is lost (`set_leave_on_own_fault`, as
+/// the robot binary sets it): the loop ends by itself in its safe state, cause `OwnFault`,
 /// and no team standstill is announced (the others re-form without it).
 #[test]
 fn mock_lost_drive_ends_the_loop_and_leaves_the_team_without_a_team_standstill() {
     let mut case = mock_case();
-    case.rig.node.set_leave_on_lost_drive(true);
+    case.rig.node.set_leave_on_own_fault(true);
     let mut rx_stop = case
         .rig
         ._net
@@ -573,7 +650,12 @@ fn mock_lost_drive_ends_the_loop_and_leaves_the_team_without_a_team_standstill()
     );
     let lost_at = lost_at.lock().unwrap().unwrap();
     let exit = exit.get().expect("the safe state ran");
-    assert_eq!(exit.cause, ExitCause::DriveLost);
+    assert_eq!(
+        exit.cause,
+        ExitCause::OwnFault {
+            reason: StandstillReason::External(ExternalSource::Motors)
+        }
+    );
     assert_eq!(
         exit.reason,
         StandstillReason::External(ExternalSource::Motors)

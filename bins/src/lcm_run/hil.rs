@@ -172,7 +172,8 @@ pub struct ZeroAfterFault {
     pub by: String,
     /// After the injection, ms.
     pub after_injection_ms: f64,
-    /// After the robot's own cause (its exit record's time), ms, when it recorded one.
+    /// After the robot's own cause (its exit record's time), ms, when it recorded one;
+    /// negative when the wheels were stopped before the robot found its cause.
     pub after_cause_ms: Option<f64>,
 }
 
@@ -272,7 +273,10 @@ pub fn collect(
                 }
             ),
         });
-        let since = match &exit {
+        // The robot's cause, when it saw one after the injection; the zero that counts is the
+        // first one after the injection even when it came before the cause (a dead rig's robot
+        // is stopped by the world's watchdog before its loop finds the drive gone).
+        match &exit {
             Some(e) if e.at_unix_us >= inj.unix_us => {
                 out.cause_after_injection_ms = Some(ms(e.at_unix_us - inj.unix_us));
                 events.push(runlog::Event {
@@ -291,7 +295,6 @@ pub fn collect(
                         }
                     ),
                 });
-                e.at_unix_us
             }
             _ => {
                 events.push(runlog::Event {
@@ -300,10 +303,9 @@ pub fn collect(
                     kind: "fault".into(),
                     text: "the robot recorded no loop exit after the fault".into(),
                 });
-                inj.unix_us
             }
-        };
-        if let Some(z) = zeros.iter().find(|z| z.unix_us >= since) {
+        }
+        if let Some(z) = zeros.iter().find(|z| z.unix_us >= inj.unix_us) {
             let after_cause = exit
                 .as_ref()
                 .filter(|e| e.at_unix_us >= inj.unix_us)
@@ -321,9 +323,11 @@ pub fn collect(
                     "wheels commanded to zero: {}, {:.2} ms after the fault's injection{}",
                     z.by.describe(),
                     ms(z.unix_us - inj.unix_us),
-                    after_cause.map_or(String::new(), |d| format!(
-                        ", {d:.2} ms after the robot's cause"
-                    ))
+                    after_cause.map_or(String::new(), |d| if d >= 0.0 {
+                        format!(", {d:.2} ms after the robot's cause")
+                    } else {
+                        format!(", {:.2} ms before the robot found its cause", -d)
+                    })
                 ),
             });
         } else {
@@ -397,9 +401,10 @@ mod tests {
     }
 
     /// The events from the files the processes write: the cause from the robot's record, the
-    /// first zero line at or after it (an earlier one, from before the fault, is not it).
+    /// first zero line at or after the injection (an earlier one, from before the fault, is
+    /// not it).
     #[test]
-    fn the_fault_is_paired_with_the_first_zero_after_its_cause() {
+    fn the_fault_is_paired_with_the_first_zero_after_its_injection() {
         let dir = tempfile::tempdir().unwrap();
         let inj = Injected {
             world_t: 20.0,
@@ -458,6 +463,24 @@ mod tests {
         assert!((events[2].t - 20.0046).abs() < 1e-9, "{events:?}");
         assert!(events[1].text.contains("panic in the real-time loop"));
         assert!(events[2].text.contains("all-zero wheel command"));
+        // A zero before the robot's cause (its rig gone: the world's watchdog) is the one.
+        let watchdog = ZeroSeen {
+            robot: 1,
+            unix_us: inj.unix_us + 2_500,
+            by: ZeroBy::WorldWatchdog,
+        };
+        std::fs::write(dir.path().join("world.log"), watchdog.line()).unwrap();
+        let (out, events) = collect(dir.path(), 2, Some((f, Some(inj), None))).unwrap();
+        let zero = out.fault.unwrap().zero.unwrap();
+        assert_eq!(zero.by, "WorldWatchdog");
+        assert_eq!(zero.after_injection_ms, 2.5);
+        assert!((zero.after_cause_ms.unwrap() + 1.5).abs() < 1e-9);
+        assert!(
+            events[2]
+                .text
+                .contains("1.50 ms before the robot found its cause"),
+            "{events:?}"
+        );
     }
 
     #[test]

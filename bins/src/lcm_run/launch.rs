@@ -186,8 +186,11 @@ fn print_hil(h: &super::hil::HilOutputs) {
                     "by {} {:.2} ms after the injection{}",
                     z.by,
                     z.after_injection_ms,
-                    z.after_cause_ms
-                        .map_or(String::new(), |d| format!(", {d:.2} ms after the cause"))
+                    z.after_cause_ms.map_or(String::new(), |d| if d >= 0.0 {
+                        format!(", {d:.2} ms after the cause")
+                    } else {
+                        format!(", {:.2} ms before the robot found its cause", -d)
+                    })
                 ))
         );
     }
@@ -688,6 +691,13 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 "--fault injected"
             );
             inject(&mut team, f);
+            // The killed rig's end is the fault's, not a failure of the run: it leaves the
+            // watch, and the robot it drove finds its drive lost and leaves the team.
+            if f.kind == super::hil::FaultKind::RigLost
+                && let Some(p) = team.take(&format!("rig-{}", f.robot))
+            {
+                retired.0.push(p);
+            }
         }
         // The faulted robot's process ended (as it should): it and its organizer and rig leave
         // the watch, and the team goes on without them.

@@ -20,12 +20,23 @@ pub struct PeerOptions {
     pub silent_peer_timeout: Option<f64>,
 }
 
-/// True for the standstill of a robot whose drive refused a command or stopped answering
-/// (`ExternalSource::Motors`).
-pub fn is_lost_drive(reason: &StandstillReason) -> bool {
+/// True for a standstill whose cause is this robot's own and not the object's or the team's:
+/// its drive refused a command or stopped answering (`External(Motors)`), its loop missed its
+/// deadlines (`Overrun`), its load cell cannot be trusted (`LoadCellFault`), or its own tracked
+/// pose is too old (`TrackingStale` of the robot). Such a robot cannot take part in the push,
+/// but the others can: it is an obstacle at rest, as a dead robot is. A force over the limit,
+/// the object's tracking, a path error or the workspace concern the object every robot
+/// pushes, and stop the whole team.
+pub fn is_own_fault(reason: &StandstillReason) -> bool {
     matches!(
         reason,
         StandstillReason::External(safety::ExternalSource::Motors)
+            | StandstillReason::Overrun { .. }
+            | StandstillReason::LoadCellFault { .. }
+            | StandstillReason::TrackingStale {
+                body: safety::Body::Robot,
+                ..
+            }
     )
 }
 
@@ -71,7 +82,7 @@ pub struct RobotNode<H> {
     rx_stop: Box<dyn Receiver>,
     team: Vec<Option<RobotStatusMsg>>,
     announced_standstill: bool,
-    leave_on_lost_drive: bool,
+    leave_on_own_fault: bool,
     view: crate::view::View,
     /// The formation this robot held when the view last changed: it was made for robots that
     /// are gone, so the robot does not push in it (it holds until its organizer assigns it a
@@ -99,25 +110,26 @@ impl<H: RobotHal> RobotNode<H> {
             bus,
             team: vec![None; n],
             announced_standstill: false,
-            leave_on_lost_drive: false,
+            leave_on_own_fault: false,
             view: crate::view::View::full(n),
             stale_formation: None,
         })
     }
 
-    /// On: a standstill for a lost drive ([`is_lost_drive`]) is not announced on `STANDSTILL`
-    /// (which would stop the whole team): the robot's loop leaves the team instead, its last
-    /// status naming the reason, as a robot whose loop ended (the hardware loop,
-    /// `robot::RtHooks`). A robot that cannot drive is an obstacle at rest, the same as a
-    /// dead one, and the others can re-form without it. Off (default): announced, as every
-    /// standstill.
-    pub fn set_leave_on_lost_drive(&mut self, on: bool) {
-        self.leave_on_lost_drive = on;
+    /// On: a standstill for the robot's own fault ([`is_own_fault`]: a lost drive, a late
+    /// loop, an untrustworthy load cell, its own tracking lost) is not announced on
+    /// `STANDSTILL` (which would stop the whole team): the robot's loop leaves the team
+    /// instead, its last status naming the reason, as a robot whose loop ended (the hardware
+    /// loop, `robot::RtHooks`). A robot that cannot push is an obstacle at rest, the same as a
+    /// dead one, and the others can re-form without it. Off (default; the in-process
+    /// simulation): announced, as every standstill.
+    pub fn set_leave_on_own_fault(&mut self, on: bool) {
+        self.leave_on_own_fault = on;
     }
 
-    /// Whether a lost drive makes this robot leave the team ([`Self::set_leave_on_lost_drive`]).
-    pub fn leaves_on_lost_drive(&self) -> bool {
-        self.leave_on_lost_drive
+    /// Whether its own fault makes this robot leave the team ([`Self::set_leave_on_own_fault`]).
+    pub fn leaves_on_own_fault(&self) -> bool {
+        self.leave_on_own_fault
     }
 
     /// Sets how teammates' statuses are treated (see [`PeerOptions`]).
@@ -228,7 +240,7 @@ impl<H: RobotHal> RobotNode<H> {
             .publish(channels::STATUS, Message::RobotStatus(msg));
         if let Some(ev) = &report.standstill
             && !self.announced_standstill
-            && !(self.leave_on_lost_drive && is_lost_drive(&ev.reason))
+            && !(self.leave_on_own_fault && is_own_fault(&ev.reason))
         {
             self.announced_standstill = true;
             let _ = self.bus.publish(
