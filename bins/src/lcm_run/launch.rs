@@ -510,6 +510,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     }
     let mut modes = vec![0u8; n];
     let mut all_push_at: Option<f64> = None;
+    // Robots whose process ended by itself once the team had started: (robot, world time, exit).
+    let mut ended_robots: Vec<(usize, f64, String)> = Vec::new();
     let wait_world = Instant::now();
     loop {
         if last_header.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
@@ -715,6 +717,33 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 retired.signal_all(libc::SIGTERM);
             }
         }
+        // A robot process that ends by itself once the team runs is a lost robot, as on a lab's
+        // network: a hardware robot's loop leaves the team in its safe state on a fault of its
+        // own (docs/runtime.md, *Ways out of the hardware loop*) and exits 1. Its organizer and
+        // rig leave with it; the others go on, and the run's outcome is the team's. Before the
+        // start, an exit is a failure of the launch (a bad option, a missing device).
+        if started {
+            for r in 0..n {
+                if opts.fault.is_some_and(|f| f.robot == r) {
+                    continue;
+                }
+                if let Some(st) = team.take_exited(&format!("robot-{r}")) {
+                    tracing::warn!(
+                        robot = r,
+                        t = world_t,
+                        status = %st,
+                        "a robot's process ended: the team goes on without it"
+                    );
+                    ended_robots.push((r, world_t, st.to_string()));
+                    for name in [format!("organizer-{r}"), format!("rig-{r}")] {
+                        if let Some(p) = team.take(&name) {
+                            retired.0.push(p);
+                        }
+                    }
+                    retired.signal_all(libc::SIGTERM);
+                }
+            }
+        }
         if stop_at.is_none() {
             if let Some((name, st)) = team.exited() {
                 stop_at = Some((Instant::now(), format!("process {name} exited ({st})")));
@@ -779,6 +808,15 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         },
     )?;
     let mut log = rebuilt.log;
+    for (r, t, st) in &ended_robots {
+        log.events.push(runlog::Event {
+            t: *t,
+            robot: Some(*r),
+            kind: "fault".into(),
+            text: format!("robot {r}'s process ended ({st}): the team went on without it"),
+        });
+    }
+    log.events.sort_by(|a, b| a.t.total_cmp(&b.t));
     let hil = if opts.hil {
         let (out, events) = super::hil::collect(
             &logs,
