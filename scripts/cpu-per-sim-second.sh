@@ -1,9 +1,8 @@
 #!/usr/bin/env bash
 # CPU time per simulated second of whole in-process runs (`cotransport run`), one table row per
-# scenario: how the whole stack's cost grows with the team (issue 17). The binary is a
-# parameter so that two builds (e.g. main's beside a branch's) can be timed on the same
-# scenario files in one session. CPU is user + system time of the process (GNU time), so it
-# counts every thread.
+# scenario: how the whole stack's cost grows with the team. The binary is a parameter so that two
+# builds (e.g. main's beside a branch's) can be timed on the same scenario files in one session.
+# CPU is user + system time of the process (GNU time), so it counts every thread.
 #
 #   scripts/cpu-per-sim-second.sh [--bin BIN] [--seconds T] [--seed S] SCENARIO...
 #

@@ -1,6 +1,5 @@
 //! A batch writes its summary even when a run errors: the errored run is listed with its error
-//! in summary.json and summary.html, the other runs are complete, and the command exits 1
-//! (issue 16, item 3).
+//! in summary.json and summary.html, the other runs are complete, and the command exits 1.
 
 mod cli_support;
 

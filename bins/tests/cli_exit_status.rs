@@ -1,6 +1,6 @@
 //! One rule for exit statuses (docs/cli.md, *Exit status*): 0 success, 1 an error of input or
 //! of the run, 2 a usage error (clap), 130 a run ended by SIGINT/SIGTERM; and options that
-//! cannot work are refused before anything runs (issue 16, items 3 and 5).
+//! cannot work are refused before anything runs.
 
 mod cli_support;
 

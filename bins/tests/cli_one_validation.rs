@@ -1,6 +1,6 @@
-//! `check`, `run` and `launch` run one validation: a value the audit found `check` accepting
-//! and `run` panicking on, idling with or mis-running is refused by all three with the same
-//! message, and none of them writes anything (issue 16, item 2).
+//! `check`, `run` and `launch` run one validation: a value `check` once accepted and `run` then
+//! panicked on, idled with or mis-ran is refused by all three with the same message, and none
+//! of them writes anything.
 
 mod cli_support;
 

@@ -1,6 +1,6 @@
 //! `launch` checks its options before it starts a process or touches a file, writes into a
 //! staging folder that replaces the destination only when the run is complete, and exits 130
-//! when interrupted (feature `lcm`; issue 16, items 3 and 5).
+//! when interrupted (feature `lcm`).
 #![cfg(feature = "lcm")]
 
 mod cli_support;

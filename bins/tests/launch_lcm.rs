@@ -636,12 +636,11 @@ fn an_assignment_message_rebuilds_the_in_process_assignment() {
     assert_eq!(rebuilt.times(), Some(&times[..]));
 }
 
-/// With a run key (`--key-file`, passed on to every process) forged packets change nothing:
-/// a keyless device publishes, all along, `finished` as the control logic, a standstill, a
-/// status for a robot from another robot's id, and world frames with a new session and
-/// sequence number 2^62 (the audit's attacks). The run still completes the path; the launcher
-/// names the forgeries as authentication failures; `report` needs the key to read the
-/// recording and rebuilds the same metrics with it.
+/// With a run key (`--key-file`, passed on to every process) forged packets change nothing: a
+/// keyless device publishes, all along, `finished` as the control logic, a standstill, a status for
+/// a robot from another robot's id, and world frames with a new session and sequence number 2^62.
+/// The run still completes the path; the launcher names the forgeries as authentication failures;
+/// `report` needs the key to read the recording and rebuilds the same metrics with it.
 #[test]
 fn with_a_key_forged_packets_change_no_outcome() {
     if !lcm_available() {

@@ -1,5 +1,5 @@
-//! Metrics tell the truth about a lost robot (the audit: after `--kill-robot 1@push` at 12.5 s,
-//! robot 1 had 146.8 s of push time). In-process, the run records a lost robot as lost from the
+//! Metrics tell the truth about a lost robot (after `--kill-robot 1@push` at 12.5 s, robot 1
+//! once had 146.8 s of push time). In-process, the run records a lost robot as lost from the
 //! loss on (`runlog::metrics::MODE_LOST`): its push time ends at its loss, and the team's
 //! figures count the robots left. Over LCM the recording does the same from the silence of its
 //! statuses (runlog/src/recording.rs, `a_silent_robot_is_recorded_lost_and_its_push_time_stops`).

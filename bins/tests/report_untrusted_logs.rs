@@ -1,6 +1,6 @@
-//! `cotransport report` on damaged and forged logs (the audit's cases): a clear error with exit
-//! status 1, never a panic (101); damage that leaves the run readable is printed as warnings
-//! with counts. Built from the recording corpus `fuzz/corpus/lcmlog/run.lcmlog`.
+//! `cotransport report` on damaged and forged logs: a clear error with exit status 1, never a panic
+//! (101); damage that leaves the run readable is printed as warnings with counts. Built from the
+//! recording corpus `fuzz/corpus/lcmlog/run.lcmlog`.
 
 use runlog::recording::{LogWriter, RUN_HEADER, read_events};
 use std::path::{Path, PathBuf};

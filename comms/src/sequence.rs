@@ -245,8 +245,8 @@ mod tests {
         assert_eq!(f.check(1, 200, "E", 70, false, false), Verdict::Deliver);
     }
 
-    /// The audit's failure: one packet with the world's sender id and a new session made every
-    /// receiver drop the genuine packets for the rest of the run.
+    /// One packet with the world's sender id and a new session once made every receiver drop
+    /// the genuine packets for the rest of the run.
     #[test]
     fn a_stray_session_does_not_silence_the_genuine_one() {
         let mut f = SequenceFilter::new();
@@ -276,7 +276,7 @@ mod tests {
         }
     }
 
-    /// The audit's failure: a sequence number of 2^62 made the genuine packets stale.
+    /// A sequence number of 2^62 once made the genuine packets stale.
     #[test]
     fn a_huge_jump_takes_effect_only_when_authenticated() {
         let mut f = SequenceFilter::new();

@@ -326,8 +326,8 @@ fn keyed_endpoints_drop_what_does_not_authenticate() {
     assert!(plain.stats().tagged_without_key >= 3, "{:?}", plain.stats());
 }
 
-/// The audit's failure: two launches on the same prefix mixed. Endpoints with a run id take
-/// only their run's packets.
+/// Two launches on the same prefix once mixed. Endpoints with a run id take only their run's
+/// packets.
 #[test]
 fn run_ids_separate_runs_on_the_same_prefix() {
     let base = config("runid");
@@ -353,8 +353,8 @@ fn run_ids_separate_runs_on_the_same_prefix() {
     assert_eq!(b1.stats().other_run, 1, "{:?}", b1.stats());
 }
 
-/// The audit's failure: one packet with the world's id and a new session, or a sequence
-/// number of 2^62, made receivers drop the world's genuine packets for the rest of the run.
+/// One packet with the world's id and a new session, or a sequence number of 2^62, once made
+/// receivers drop the world's genuine packets for the rest of the run.
 #[test]
 fn a_stray_session_or_jump_does_not_silence_a_sender() {
     let cfg = config("stray");

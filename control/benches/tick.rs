@@ -2,7 +2,7 @@
 //! HAL reads (mock), tracking filter, load-cell tare/filter and contact detection, safety
 //! monitor, mode machine, allocation QP (warm-started active set) and hybrid controller, wheel
 //! command. Only `tick` is timed; the fake world that closes the loop (tests/support) runs
-//! between timed calls. Target (issue 3): median ≤ 10 µs.
+//! between timed calls. Target (docs/control.md): median ≤ 10 µs.
 
 #[path = "../tests/support/robot_world.rs"]
 mod world;

@@ -1,7 +1,7 @@
-//! One robot through every mode of docs/architecture.md §4 "Robot modes" (issue 3, item 6), on the
-//! `MockHal` with a closed-loop fake world (`support/robot_world.rs`): the robot moves by its own
-//! wheel commands, the load cell reads the sensor tip's penetration into the object, tracking
-//! arrives at 50 Hz. Faults: stale tracking, load-cell read errors and NaN samples.
+//! One robot through every mode of docs/architecture.md §4 "Robot modes", on the `MockHal` with
+//! a closed-loop fake world (`support/robot_world.rs`): the robot moves by its own wheel
+//! commands, the load cell reads the sensor tip's penetration into the object, tracking arrives
+//! at 50 Hz. Faults: stale tracking, load-cell read errors and NaN samples.
 //!
 //! Independent truth: the pushing force is checked against the allocation QP solved with
 //! `ClarabelAllocator` (the interior-point reference) on the same problem; poses against the

@@ -1,6 +1,6 @@
 //! The whole 100 Hz tick of `RobotController` (estimation + safety + mode machine + allocation
-//! QP + hybrid controller) allocates nothing in steady-state Push (docs/architecture.md §5, issue 3
-//! "Performance"). Counted by a global allocator that is armed per thread and only around
+//! QP + hybrid controller) allocates nothing in steady-state Push (docs/architecture.md §5,
+//! docs/control.md). Counted by a global allocator that is armed per thread and only around
 //! `tick`: the fake world's scripting (queue pushes into the mock) is test scaffolding, not the
 //! loop.
 

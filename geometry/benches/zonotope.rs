@@ -1,5 +1,5 @@
 //! Hot path of the formation search: for one formation, build the zonotope and evaluate margin,
-//! J_t and J_r. Targets (issue 2): N = 5 median ≤ 1 µs, N = 12 ≤ 10 µs.
+//! J_t and J_r. Targets (docs/geometry.md §5): N = 5 median ≤ 1 µs, N = 12 ≤ 10 µs.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use geometry::boxes::{PaperObject, outline};

@@ -33,8 +33,8 @@ fn hil_rig_loopback_runs_and_a_missing_interface_is_a_clear_error() {
     assert!(!out.status.success());
 }
 
-/// A duration the loop cannot run for (the audit: `--seconds nan` exited 0 after one step) is a
-/// usage error (status 2) naming the option, for every such value.
+/// A duration the loop cannot run for (`--seconds nan` once exited 0 after one step) is a usage
+/// error (status 2) naming the option, for every such value.
 #[test]
 fn seconds_that_are_no_duration_are_a_usage_error() {
     let rig = env!("CARGO_BIN_EXE_cotransport-hil-rig");

@@ -1,7 +1,7 @@
-//! The robot stack over CAN with the HIL rig on the other end of an in-memory bus (issue 8,
-//! item 3): `RobotController` on `CanMotors` + `CanLoadCell` + `CanTracking`, the rig answering
-//! wheel commands with encoder, load-cell and pose frames from `SimWorld`. On simulated
-//! time, so the run is deterministic.
+//! The robot stack over CAN with the HIL rig on the other end of an in-memory bus:
+//! `RobotController` on `CanMotors` + `CanLoadCell` + `CanTracking`, the rig answering wheel
+//! commands with encoder, load-cell and pose frames from `SimWorld`. On simulated time, so the
+//! run is deterministic.
 //!
 //! Independent truth: the plant's own state (object pose, true sensor force, wheel commands
 //! applied in the plant), not what the robot believes.

@@ -1,6 +1,6 @@
-//! Faults in the hardware loop (issue 8, item 5): CAN heartbeat loss (both ways), I²C errors of
-//! the FX29 on the load-cell path, stale tracking and loop overruns each zero the wheel
-//! commands (standstill) within one tick, and the reason is logged.
+//! Faults in the hardware loop: CAN heartbeat loss (both ways), I²C errors of the FX29 on the
+//! load-cell path, stale tracking and loop overruns each zero the wheel commands (standstill)
+//! within one tick, and the reason is logged.
 //!
 //! Fault-injecting mocks: an FX29 on a fake I²C bus that NACKs on demand, the mock HAL's
 //! motors and tracking, the HIL rig paused or the robot loop paused on the in-memory CAN bus,

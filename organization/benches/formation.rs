@@ -1,5 +1,5 @@
-//! Time to the first feasible formation on the +-shape (issue 5: N = 5 ≤ 20 ms median,
-//! N = 12 ≤ 300 ms), and a full (quality) search for comparison.
+//! Time to the first feasible formation on the +-shape (targets, docs/organization.md: N = 5
+//! ≤ 20 ms median, N = 12 ≤ 300 ms), and a full (quality) search for comparison.
 //!
 //! `cargo bench -p organization --bench formation`
 

@@ -1,9 +1,9 @@
-//! How formation synthesis grows with the team (issue 17): first feasible formation and a full
-//! (quality) search for N = 4, 8, 12, 16 robots on the big object of `scenarios/scale/`
-//! (4 × 4 boxes, 1120 × 640 mm; robots r = 6 cm, d_min = 0.14 m), for a push with a turn and the
-//! control logic's four look-ahead wrenches, as the organizer node asks it. A search may end
-//! without a feasible formation (then it used all its restarts): how often it does, and the
-//! quality of what it finds, `examples/formation_quality.rs` prints.
+//! How formation synthesis grows with the team: first feasible formation and a full (quality)
+//! search for N = 4, 8, 12, 16 robots on the big object of `scenarios/scale/` (4 × 4 boxes,
+//! 1120 × 640 mm; robots r = 6 cm, d_min = 0.14 m), for a push with a turn and the control
+//! logic's four look-ahead wrenches, as the organizer node asks it. A search may end without a
+//! feasible formation (then it used all its restarts): how often it does, and the quality of what
+//! it finds, `examples/formation_quality.rs` prints.
 //!
 //! `cargo bench -p organization --bench scale`
 

@@ -1,7 +1,7 @@
 //! The team planner against independent truth: a brute-force checker samples every pair of
 //! trajectories every 2 ms and the raw geometry (not `Obstacles`) along every trajectory; lone
 //! shortest paths from the single-robot planner bound each robot's path from below; the U cavity
-//! of issue 14 (a robot 0–1 mm from the inner edge, another one waiting to get in).
+//! (a robot 0–1 mm from the inner edge, another one waiting to get in).
 
 use geometry::boxes::{BoxPlacement, outline};
 use geometry::{Polygon, Pose2, Vec2};
@@ -145,10 +145,10 @@ fn u_shape() -> Polygon {
     .unwrap()
 }
 
-/// Issue 14: a robot inside the U's cavity, 0–1 mm from the arm's inner edge, must get out to
-/// the far side while another, at the cavity's mouth, wants the cavity's pre-contact place (so
-/// close to the first robot's start that they cannot both be there): the plan gets the first
-/// out before the second goes in, and a third robot crosses below.
+/// A robot inside the U's cavity, 0–1 mm from the arm's inner edge, must get out to the far side
+/// while another, at the cavity's mouth, wants the cavity's pre-contact place (so close to the
+/// first robot's start that they cannot both be there): the plan gets the first out before the
+/// second goes in, and a third robot crosses below.
 #[test]
 fn u_cavity_robot_touching_the_inner_edge_gets_out_and_the_other_gets_in() {
     let nav = lab(4.0, 3.0);

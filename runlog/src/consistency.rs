@@ -248,7 +248,8 @@ mod tests {
         }
     }
 
-    /// The audit's cases and their neighbours, each refused with the problem named.
+    /// Logs wrong in one way each (outcome, events, samples, header: forged or damaged values
+    /// and their neighbours), each refused with the problem named.
     #[test]
     fn inconsistent_logs_are_refused_by_name() {
         good().validate().unwrap();
@@ -292,7 +293,7 @@ mod tests {
                 Box::new(|l| l.samples[3].object[1] = f64::NAN),
             ),
             ("path error", Box::new(|l| l.samples[3].path_error = -1.0)),
-            // A bow tie: the self-intersecting outline of the audit.
+            // A bow tie: a self-intersecting outline.
             (
                 "simple polygon",
                 Box::new(|l| {

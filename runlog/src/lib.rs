@@ -485,7 +485,7 @@ mod tests {
         assert_eq!(h.validate(), Err(LogError::Version { found: 7 }));
     }
 
-    /// The audit's failure: a log.json with samples out of order was accepted.
+    /// A log.json with samples out of order was accepted once: it is refused, naming the sample.
     #[test]
     fn samples_must_be_in_order_and_complete() {
         assert_eq!(

@@ -1311,7 +1311,7 @@ mod tests {
         let cut = parse_log(&bytes[..bytes.len() - 1], "t").unwrap();
         assert_eq!(cut.events.len(), 1);
         assert!(cut.truncated_tail && cut.skipped.is_empty());
-        // The audit's failure: trailing garbage made the whole log unreadable.
+        // Trailing garbage once made the whole log unreadable: it is skipped and counted.
         let mut tail = bytes.clone();
         let garbage = b"garbage after the last event, long enough to be no frame";
         tail.extend_from_slice(garbage);
@@ -1761,8 +1761,8 @@ pub(crate) mod rebuild_tests {
         assert_eq!(out.log.header.provenance, None);
     }
 
-    /// The audit's failure: one forged `finished` at 12 s ended a run as a success, though the
-    /// object never moved. Only the logic's `finished` with the object at the end counts.
+    /// One forged `finished` at 12 s once ended a run as a success, though the object never
+    /// moved. Only the logic's `finished` with the object at the end counts.
     #[test]
     fn finished_counts_only_from_the_logic_at_the_path_end() {
         let mut r = Rec::new(None, None);
@@ -1787,8 +1787,8 @@ pub(crate) mod rebuild_tests {
         assert_eq!(out.log.outcome.completion_time, Some(5.0));
     }
 
-    /// The audit's failure: after `--kill-robot 1@push` robot 1's last status (Push) was held
-    /// to the end, 146.8 s of push time for a robot lost at 12.5 s. A robot not heard for
+    /// After `--kill-robot 1@push` robot 1's last status (Push) was once held to the end,
+    /// 146.8 s of push time for a robot lost at 12.5 s. A robot not heard for
     /// [`STATUS_SILENCE_S`] is recorded as lost until it is heard again, whatever the silence.
     #[test]
     fn a_silent_robot_is_recorded_lost_and_its_push_time_stops() {
@@ -1836,8 +1836,8 @@ pub(crate) mod rebuild_tests {
         }
     }
 
-    /// The audit's failure: a status re-published under another sender kept a dead robot
-    /// "alive". A status about robot i counts only from robot i's node.
+    /// A status re-published under another sender once kept a dead robot "alive". A status
+    /// about robot i counts only from robot i's node.
     #[test]
     fn statuses_are_filed_by_their_sender() {
         let mut r = Rec::new(None, None);
@@ -1849,8 +1849,8 @@ pub(crate) mod rebuild_tests {
         assert_eq!((s.robots[0].mode, s.robots[1].mode), (4, 0));
     }
 
-    /// The audit's failure: one packet with the world's id and a new session, or sequence
-    /// number 2^62, made the recorder drop every genuine world packet after it.
+    /// One packet with the world's id and a new session, or sequence number 2^62, once made
+    /// the recorder drop every genuine world packet after it.
     #[test]
     fn a_stray_world_packet_does_not_end_the_samples() {
         let mut r = Rec::new(None, None);
@@ -1891,7 +1891,7 @@ pub(crate) mod rebuild_tests {
         assert_eq!(out.log.samples.len(), 50, "genuine samples all kept");
     }
 
-    /// The audit's failures: `robots = 10^18` panicked (capacity overflow); 0, a count that
+    /// A header of `robots = 10^18` once panicked (capacity overflow); 0, a count that
     /// disagrees with the messages, or an unknown version were accepted silently.
     #[test]
     fn header_fields_are_bounded_and_checked() {
@@ -1925,7 +1925,8 @@ pub(crate) mod rebuild_tests {
         assert!(e.contains("`time_limit`"), "{e}");
     }
 
-    /// The audit's failure: 30 % corrupted events were skipped with an INFO line nobody sees.
+    /// 30 % corrupted events were once skipped with an INFO line nobody sees: they are counted
+    /// in the warnings.
     #[test]
     fn corrupt_events_are_counted_in_the_warnings() {
         let mut r = Rec::new(None, None);
@@ -2003,8 +2004,8 @@ pub(crate) mod rebuild_tests {
         assert!(matches!(e, RecordingError::Unauthentic { .. }), "{e}");
     }
 
-    /// The audit's failure: two launches on the same prefix mixed, and the second's report was
-    /// built from the first's data. The run id in the sessions keeps them apart.
+    /// Two launches on the same prefix once mixed, and the second's report was built from the
+    /// first's data. The run id in the sessions keeps them apart.
     #[test]
     fn two_runs_on_one_prefix_do_not_mix() {
         let mut a = Rec::new(None, Some(1));

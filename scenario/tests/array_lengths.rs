@@ -209,7 +209,7 @@ fn every_array_one_longer_is_taken_whole_or_refused_by_name() {
             }
         }
     }
-    // The arrays of the audit are among those refused for their length.
+    // Arrays that were once cut back silently are among those refused for their length.
     for name in [
         "lab.min",
         "lab.max",

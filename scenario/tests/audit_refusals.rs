@@ -1,5 +1,5 @@
-//! The values an audit found `check` accepting while `run` or `launch` then panicked, idled or
-//! mis-ran: each is now refused on load (the one validation every command runs), naming the
+//! Values `check` once accepted while `run` or `launch` then panicked, idled or mis-ran: each
+//! is now refused on load (the one validation every command runs), naming the
 //! field.
 
 use scenario::Scenario;

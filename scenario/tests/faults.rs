@@ -1,6 +1,7 @@
-//! `[[faults]]`: the example files load, the exact form parses, every bad entry is
-//! refused naming `faults[i].field`, and the plan does in the simulator what the file says — a
-//! stuck load cell stops its robot with `LoadCellFault { Stuck }`, a healthy one never does.
+//! `[[faults]]`: the example files load, docs/faults.md's robot-loss entry parses, every bad
+//! entry is refused naming `faults[i].field`, and the plan does in the simulator what the file
+//! says — a stuck load cell stops its robot with `LoadCellFault { Stuck }`, a healthy one never
+//! does.
 
 use hal::Time;
 use scenario::faults::{DropoutBodies, LoadCellMode, RobotPartition};

@@ -1,4 +1,4 @@
-//! Physically implausible values are refused by `check` with their true cause (the audit: a
+//! Physically implausible values are refused by `check` with their true cause (once, a
 //! 1e12 kg object or a 1e-9 N force limit "did not fit on the edges", a 1e-12 kg object made the
 //! simulation diverge). Over the whole range of masses and force limits, a scenario loads
 //! exactly when the closed forms of docs/cli.md (*Physical ranges*), computed here on their own,
@@ -72,7 +72,7 @@ fn the_audit_cases_name_their_cause() {
     with(0.48, 5.0).unwrap();
 }
 
-/// A navigation grid coarser than a robot is refused by name (the audit: 10 m cells gave 719
+/// A navigation grid coarser than a robot is refused by name (10 m cells once gave 719
 /// reorganizations, then "no free grid cell"); one as fine as the robot's radius loads.
 #[test]
 fn a_grid_coarser_than_a_robot_is_refused() {

@@ -1,5 +1,6 @@
-//! Plant alone at 1 kHz: 5 robots pushing a 5-box +-shaped object. The target is ≥ 500×
-//! real time on one core: 100 s simulated (100 000 steps) in ≤ 0.2 s, i.e. ≤ 2 µs per step.
+//! Plant alone at 1 kHz: 5 robots pushing a 5-box +-shaped object. Target (docs/sim.md,
+//! *Performance*): ≥ 500× real time on one core: 100 s simulated (100 000 steps) in ≤ 0.2 s,
+//! i.e. ≤ 2 µs per step.
 //!
 //! `cargo bench -p sim --bench plant`
 //!

@@ -1,6 +1,6 @@
 //! The geometric baseline runs on the same scenarios as the force-based organizer, and a batch
-//! summary holds both organizers' figures for every scenario (issue 6: "its metrics appear beside
-//! the force-based ones"). Short variants of the four scenarios keep this affordable.
+//! summary holds both organizers' figures for every scenario, the baseline's beside the
+//! force-based ones. Short variants of the four scenarios keep this affordable.
 
 use cotransport::batch_summary::{SUMMARY_HTML, SUMMARY_JSON, Summary};
 use cotransport::cli::batch::{BatchOptions, OrganizerChoice, batch, run_dir};

@@ -1,11 +1,12 @@
-//! The paper's four experiments (docs/architecture.md §7, issue 6) as acceptance tests, each on the
+//! The paper's four experiments (docs/architecture.md §7) as acceptance tests, each on the
 //! scenario file exactly as it is in `scenarios/`: the transport completes with the object's
 //! path error below 4 cm at most and 1.5 cm in the median, no robot is ever asked for more than
 //! f̄, and on the L-shape along the circle every one of ten seeds succeeds with the robots'
 //! orientation error below 1° 95 % of the time in Push.
 //!
-//! The bounds are the issue's (the paper reports 2.9–4.0 cm max and 0.8–1.5 cm median). Each test
-//! prints its figures: `cargo test -p cotransport-tests --test paper_experiments -- --nocapture`.
+//! The bounds are the worst of the paper's figures (it reports 2.9–4.0 cm max and 0.8–1.5 cm
+//! median). Each test prints its figures:
+//! `cargo test -p cotransport-tests --test paper_experiments -- --nocapture`.
 
 use cotransport_tests::{full, organizer, simulate_run};
 use runlog::RunLog;

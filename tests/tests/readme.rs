@@ -1,6 +1,10 @@
 //! The README stays readable in two minutes: its status table's cells short (the figure and the
 //! command), no commit hashes or issue numbers anywhere in it, and the first screen's two
-//! commands the ones a newcomer types (CI runs the second one).
+//! commands the ones a newcomer types (CI runs the second one). The code and docs/ cite no issue
+//! numbers and no audit either: a reader of the repository has neither the tracker nor the audit,
+//! so a comment says why in plain words and cites files that are here.
+
+use std::path::{Path, PathBuf};
 
 const README: &str = include_str!("../../README.md");
 
@@ -45,20 +49,69 @@ fn hashes(text: &str) -> Vec<&str> {
 
 /// References to issues: `issue 12`, `issues 3`, `#12`.
 fn issue_references(text: &str) -> Vec<String> {
-    let mut found = Vec::new();
-    let lower = text.to_lowercase();
-    for (i, _) in lower.match_indices("issue") {
-        let rest = lower[i + 5..].trim_start_matches('s').trim_start();
-        if rest.starts_with(|c: char| c.is_ascii_digit()) {
-            found.push(lower[i..(i + 20).min(lower.len())].to_string());
-        }
-    }
-    for (i, _) in text.match_indices('#') {
-        if text[i + 1..].starts_with(|c: char| c.is_ascii_digit()) {
-            found.push(text[i..(i + 8).min(text.len())].to_string());
-        }
-    }
+    let mut found = issue_words(text);
+    found.extend(hash_numbers(text));
     found
+}
+
+/// `issue 12`, `issues 3`, `Issue #4`: the word followed by a number.
+fn issue_words(text: &str) -> Vec<String> {
+    let lower = text.to_lowercase();
+    lower
+        .match_indices("issue")
+        .filter(|(i, _)| {
+            let rest = lower[i + 5..].trim_start_matches('s').trim_start();
+            rest.trim_start_matches('#')
+                .starts_with(|c: char| c.is_ascii_digit())
+        })
+        .map(|(i, _)| lower[i..].chars().take(20).collect())
+        .collect()
+}
+
+/// `#12`: a hash followed by a digit.
+fn hash_numbers(text: &str) -> Vec<String> {
+    text.match_indices('#')
+        .filter(|(i, _)| text[i + 1..].starts_with(|c: char| c.is_ascii_digit()))
+        .map(|(i, _)| text[i..].chars().take(8).collect())
+        .collect()
+}
+
+/// The workspace's root (this crate's parent).
+fn workspace_root() -> PathBuf {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).to_path_buf()
+}
+
+/// Every `*.rs` file under `dir`, build output (`target/`, also `fuzz/target/`) and hidden
+/// folders (`.git/`) left out.
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let entries = std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    for entry in entries {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy();
+        if path.is_dir() {
+            if name != "target" && !name.starts_with('.') {
+                rust_files(&path, out);
+            }
+        } else if name.ends_with(".rs") {
+            out.push(path);
+        }
+    }
+}
+
+/// `file:line: text` for each line of `text` that cites an issue number or "the audit". In code,
+/// `#` and a digit is an issue only in a comment: string literals hold `{id:#05x}`, `&#39;`
+/// and colours such as `#222`.
+fn provenance_lines(file: &str, text: &str, code: bool) -> Vec<String> {
+    text.lines()
+        .enumerate()
+        .filter(|(_, line)| {
+            let hashes = !code || line.trim_start().starts_with("//");
+            !issue_words(line).is_empty()
+                || (hashes && !hash_numbers(line).is_empty())
+                || line.to_lowercase().contains("the audit")
+        })
+        .map(|(i, line)| format!("{file}:{}: {}", i + 1, line.trim()))
+        .collect()
 }
 
 #[test]
@@ -105,6 +158,52 @@ fn the_checks_find_what_they_look_for() {
     assert!(hashes("a decade, 1234567 runs, facade, Ed25519").is_empty());
     assert_eq!(issue_references("as in issue 17 and #23").len(), 2);
     assert!(issue_references("the issues of a robot; # heading").is_empty());
+    let code =
+        "// as in issue 17\n// see #23\nlet c = \"#222\";\n/// The audit's failure: x\nfn f() {}";
+    assert_eq!(
+        provenance_lines("f.rs", code, true),
+        [
+            "f.rs:1: // as in issue 17",
+            "f.rs:2: // see #23",
+            "f.rs:4: /// The audit's failure: x"
+        ]
+    );
+    assert_eq!(provenance_lines("f.md", "colour #222", false).len(), 1);
+    assert!(provenance_lines("f.rs", "fn the_audit_cases() {}", true).is_empty());
+}
+
+/// The code and docs/ say why in plain words: no `issue N`, `#N` or "the audit" (this file holds
+/// the detectors' examples and is left out).
+#[test]
+fn no_issue_numbers_or_audit_in_code_or_docs() {
+    let root = workspace_root();
+    let mut files = Vec::new();
+    rust_files(&root, &mut files);
+    assert!(files.len() > 100, "only {} .rs files found", files.len());
+    let docs = std::fs::read_dir(root.join("docs")).unwrap();
+    let mut md: Vec<PathBuf> = docs
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "md"))
+        .collect();
+    assert!(md.len() > 10, "only {} docs/*.md found", md.len());
+    files.append(&mut md);
+    files.sort();
+    let this = Path::new("tests/tests/readme.rs");
+    let mut found = Vec::new();
+    for path in &files {
+        let rel = path.strip_prefix(&root).unwrap();
+        if rel == this {
+            continue;
+        }
+        let text = std::fs::read_to_string(path).unwrap();
+        let code = rel.extension().is_some_and(|x| x == "rs");
+        found.extend(provenance_lines(&rel.display().to_string(), &text, code));
+    }
+    assert!(
+        found.is_empty(),
+        "issue numbers or the audit cited (say why instead):\n{}",
+        found.join("\n")
+    );
 }
 
 #[test]

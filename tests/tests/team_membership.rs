@@ -19,9 +19,10 @@ fn rect_square_losing(robot: usize) -> Scenario {
     s
 }
 
-/// The case: robot 1 lost 0.2 s after the team pushes. (Robot 0, lost the same way, is
-/// the left edge's only pusher from the real starts: its body keeps the room the +x push needs
-/// and the three left find no formation — that run stops with `CannotPush`, below.)
+/// The case of `scenarios/faults/robot-loss.toml`: robot 1 lost 0.2 s after the team pushes.
+/// (Robot 0, lost the same way, is the left edge's only pusher from the real starts: its body
+/// keeps the room the +x push needs and the three left find no formation — that run stops with
+/// `CannotPush`, below.)
 #[test]
 fn rect_square_finishes_with_three_robots_after_robot_1_is_lost() {
     let s = rect_square_losing(1);

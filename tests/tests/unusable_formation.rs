@@ -1,7 +1,7 @@
 //! An organizer whose formation can never be set up says so at once, as a set-up event naming
-//! the cause, and a run that gets no further ends with that cause (issue 14, item 6): the
-//! geometric baseline spreads four robots over the arrow's edges facing the push, closer than
-//! `d_min` — before, nothing was said and the run ended "time limit" after 900 s of nothing.
+//! the cause, and a run that gets no further ends with that cause: the geometric baseline
+//! spreads four robots over the arrow's edges facing the push, closer than `d_min` — before,
+//! nothing was said and the run ended "time limit" after 900 s of nothing.
 
 use cotransport_tests::{organizer, simulate_run};
 use scenario::Scenario;

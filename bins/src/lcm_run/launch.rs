@@ -856,7 +856,7 @@ mod tests {
     use proptest::prelude::*;
 
     proptest! {
-        /// The audit's case: a 100-byte channel made the message offer a prefix of
+        /// A 100-byte channel once made the message offer a prefix of
         /// 18446744073709551579 bytes (an unsigned subtraction that wrapped). Against the
         /// rule itself: refused exactly when prefix and channel together exceed the limit, and
         /// no figure in the message beyond what was given.

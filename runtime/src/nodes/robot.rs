@@ -320,8 +320,8 @@ mod tests {
         }
     }
 
-    /// The audit's failure: robot 1's status re-published under another sender kept a killed
-    /// robot 1 "alive" for 70 s. Only robot 1's node files statuses about robot 1.
+    /// Robot 1's status re-published under another sender once kept a killed robot 1 "alive"
+    /// for 70 s. Only robot 1's node files statuses about robot 1.
     #[test]
     fn a_status_counts_only_from_its_robots_node() {
         let mut team = vec![None; 3];
