@@ -7,11 +7,13 @@
 //! instead and the result is [`AllocationStatus::Infeasible`], so that organization re-plans;
 //! [`allocate_within_reach`] then exerts the largest part of the wrench that is feasible
 //! (direction kept, [`reach`]), which is what the robots do. Two solvers implement
-//! [`ForceAllocator`]: [`ClarabelAllocator`] (interior point, the reference) and
+//! [`ForceAllocator`]: `ClarabelAllocator` (interior point, the reference; feature
+//! `reference-solvers`, which only the tests and benchmarks enable) and
 //! [`ActiveSetAllocator`] (dense Goldfarb–Idnani dual active set, warm-started, no heap
 //! allocation per call) for the 100 Hz loop.
 
 pub mod active_set;
+#[cfg(feature = "reference-solvers")]
 pub mod clarabel_ref;
 pub mod config;
 pub mod qp;
@@ -19,6 +21,7 @@ pub mod reach;
 pub mod rhombus;
 
 pub use active_set::ActiveSetAllocator;
+#[cfg(feature = "reference-solvers")]
 pub use clarabel_ref::ClarabelAllocator;
 pub use config::{AllocationConfig, AllocationConfigError, Softening};
 pub use qp::DenseQp;

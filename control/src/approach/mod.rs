@@ -12,8 +12,9 @@
 //!
 //! * [`ApproachMpc`] ([`mpc`]): the solver the robot runs, a structured ADMM on the condensed
 //!   problem (matrices factored once, warm-started from the previous solve).
-//! * [`ClarabelApproachMpc`] ([`clarabel_ref`]): the same problem in clarabel, the reference the
-//!   structured solver is tested against.
+//! * `ClarabelApproachMpc` (`clarabel_ref`, feature `reference-solvers`: the tests and
+//!   benchmarks enable it, no robot binary links it): the same problem in clarabel, the
+//!   reference the structured solver is tested against.
 //! * [`reference`]: the horizon's reference poses along the remaining path.
 //! * [`link`] and [`task`]: the periodic task that solves the MPC off the 100 Hz release and the
 //!   lock-free link through which it reads the controller's snapshot and hands back its command.
@@ -25,6 +26,7 @@
 //!
 //! docs/control.md §4 describes how the robot controller switches between them.
 
+#[cfg(feature = "reference-solvers")]
 pub mod clarabel_ref;
 pub mod corridor;
 pub mod link;
@@ -32,6 +34,7 @@ pub mod mpc;
 pub mod reference;
 pub mod task;
 
+#[cfg(feature = "reference-solvers")]
 pub use clarabel_ref::{ClarabelApproachMpc, ReferencePlan};
 pub use corridor::{CorridorConfig, corridor_boxes};
 pub use link::{

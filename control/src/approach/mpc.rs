@@ -65,7 +65,8 @@ pub struct Corridor<'a> {
     pub upper: &'a [Vec2],
 }
 
-/// The approach-phase MPC (structured solver; [`super::ClarabelApproachMpc`] is its reference).
+/// The approach-phase MPC (structured solver; `ClarabelApproachMpc`, feature
+/// `reference-solvers`, is its reference).
 #[derive(Debug, Clone)]
 pub struct ApproachMpc {
     config: ApproachMpcConfig,
