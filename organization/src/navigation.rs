@@ -418,18 +418,8 @@ impl PartialOrd for Node {
     }
 }
 
-/// A collision-free polyline from `start` to `goal` (both included), shortened by line of sight.
-pub fn plan_path(
-    config: &NavConfig,
-    obstacles: &Obstacles,
-    start: Vec2,
-    goal: Vec2,
-) -> Result<Vec<Vec2>, NavError> {
-    let grid = OccupancyGrid::build(config, obstacles)?;
-    plan_on_grid(config, &grid, obstacles, start, goal)
-}
-
-/// As [`plan_path`] with a prebuilt grid (re-use it for several robots with the same obstacles).
+/// A collision-free polyline from `start` to `goal` (both included) on `grid`, built once for
+/// `obstacles` ([`OccupancyGrid::build`]; re-use it for several robots with the same obstacles).
 ///
 /// A start inside an obstacle or its grown margin is left first along the direction of
 /// increasing clearance ([`escape_path`]); a goal inside the margin (but with the robot's body
@@ -665,87 +655,6 @@ pub fn shortcut(config: &NavConfig, obstacles: &Obstacles, path: &[Vec2]) -> Vec
         i = j;
     }
     out
-}
-
-/// Whether any segment of `path` (from the robot's position on) is blocked by `obstacles`.
-///
-/// A path that starts inside the margin (an escape) or ends inside it (a goal there) cannot be
-/// clear on those stretches by definition. Such a stretch runs up to the first vertex with the
-/// grid's clearance (half a cell diagonal; beyond it the escape's steps are provably clear) and
-/// is judged by whether its vertices still climb out, as an escape does; the rest by sampling.
-pub fn path_blocked(config: &NavConfig, obstacles: &Obstacles, path: &[Vec2]) -> bool {
-    let Some((&start, &end)) = path.first().zip(path.last()) else {
-        return false;
-    };
-    let c = |p: Vec2| obstacles.clearance(config, p);
-    let out = config.resolution * std::f64::consts::FRAC_1_SQRT_2;
-    let first = if c(start) >= 0.0 {
-        Some(0)
-    } else {
-        path.iter().position(|p| c(*p) >= out)
-    };
-    let last = if c(end) >= 0.0 {
-        Some(path.len() - 1)
-    } else {
-        path.iter().rposition(|p| c(*p) >= out)
-    };
-    let (Some(first), Some(last)) = (first, last) else {
-        return true;
-    };
-    let climbs = |stretch: Vec<f64>| stretch.windows(2).all(|w| w[1] > w[0]);
-    first > last
-        || !climbs(path[..=first].iter().map(|p| c(*p)).collect())
-        || !climbs(path[last..].iter().rev().map(|p| c(*p)).collect())
-        || path[first..=last]
-            .windows(2)
-            .any(|s| !obstacles.segment_clear(config, s[0], s[1]))
-}
-
-/// Follows one goal: keeps a path and re-plans it when the obstacles block it.
-#[derive(Debug, Clone)]
-pub struct Navigator {
-    config: NavConfig,
-    goal: Vec2,
-    path: Vec<Vec2>,
-    replans: usize,
-}
-
-impl Navigator {
-    /// A navigator towards `goal` (W, m).
-    pub fn new(config: NavConfig, goal: Vec2) -> Result<Self, NavError> {
-        config.validate()?;
-        Ok(Self {
-            config,
-            goal,
-            path: Vec::new(),
-            replans: 0,
-        })
-    }
-
-    /// The path from `position` given the current obstacles: the old one while it is clear,
-    /// otherwise a new one.
-    pub fn update(&mut self, obstacles: &Obstacles, position: Vec2) -> Result<&[Vec2], NavError> {
-        let mut current = Vec::with_capacity(self.path.len() + 1);
-        current.push(position);
-        if self.path.len() >= 2 {
-            current.extend_from_slice(&self.path[1..]);
-        }
-        if self.path.is_empty() || path_blocked(&self.config, obstacles, &current) {
-            if !self.path.is_empty() {
-                self.replans += 1;
-                tracing::info!(replans = self.replans, "path blocked; re-planning");
-            }
-            self.path = plan_path(&self.config, obstacles, position, self.goal)?;
-        } else {
-            self.path = current;
-        }
-        Ok(&self.path)
-    }
-
-    /// Times the path had to be re-planned.
-    pub fn replans(&self) -> usize {
-        self.replans
-    }
 }
 
 #[cfg(test)]
