@@ -777,11 +777,10 @@ fn decode_recorded(data: &[u8]) -> Option<(comms::wire::Header, comms::Message)>
 
 /// The hardware-in-the-loop team (`--hil`): every robot on its CAN backend in its real-time
 /// loop against its own rig process over CAN-over-UDP, and one robot's loop failing on
-/// purpose (`--fault 1:error@4`). The run's outputs hold each robot's loop timing, the faulted
+/// purpose once the team pushes (`--fault 1:error@push`). The run's outputs hold each robot's loop timing, the faulted
 /// robot's cause, and the rig's observation of its zeroed wheels with the delay; the others'
 /// loops ran to the end. (Needs the rig: CI's LCM step builds `-p hil-rig --features lcm`.)
 #[test]
-#[ignore = "the HIL team stops at start on the robots' TrackingStale (docs/runtime.md, *The HIL team, measured*): run with --ignored once that is found"]
 fn a_hil_team_records_each_loop_and_a_faulted_robots_zeroed_wheels() {
     if !lcm_available() {
         return;
@@ -792,7 +791,7 @@ fn a_hil_team_records_each_loop_and_a_faulted_robots_zeroed_wheels() {
     let _ = launch(
         &out,
         &prefix,
-        &["--hil", "--fault", "1:error@4", "--time-limit", "12"],
+        &["--hil", "--fault", "1:error@push", "--time-limit", "20"],
     );
     assert!(
         processes_with(&prefix).is_empty(),
