@@ -10,7 +10,7 @@
 use control::approach::corridor::{CorridorConfig, Start, corridor_boxes};
 use control::approach::reference::reference_with_arcs;
 use control::approach::{
-    ApproachMpc, ApproachMpcConfig, ApproachPath, ClarabelApproachMpc, Corridor, RobotState,
+    ApproachMpc, ApproachMpcConfig, ApproachPath, ClarabelApproachMpc, Corridor, MpcState,
     reference_along_waypoints,
 };
 use criterion::{BenchmarkId, Criterion, black_box, criterion_group, criterion_main};
@@ -18,7 +18,7 @@ use geometry::{Pose2, Vec2};
 use std::time::Instant;
 
 /// One constrained problem: state, reference, the boxes' frame angle and bounds.
-type Boxed = (RobotState, Vec<Pose2>, f64, Vec<Vec2>, Vec<Vec2>);
+type Boxed = (MpcState, Vec<Pose2>, f64, Vec<Vec2>, Vec<Vec2>);
 
 /// States, references and corridors of a closed-loop drive of the approach task's problem
 /// (path follower's L-shaped path, then the pre-contact pose facing +y).
@@ -31,9 +31,9 @@ fn drive_in_corridor(c: &ApproachMpcConfig) -> Vec<Boxed> {
         goal_omega: 0.0,
     };
     let mut mpc = ApproachMpc::new(c.clone()).expect("valid configuration");
-    let mut s = RobotState {
+    let mut s = MpcState {
         pose_w: Pose2::new(-0.01, 0.01, 0.3),
-        ..RobotState::default()
+        ..MpcState::default()
     };
     let h = c.horizon;
     let mut out = Vec::new();
@@ -80,7 +80,7 @@ fn drive_in_corridor(c: &ApproachMpcConfig) -> Vec<Boxed> {
         let a = (cmd.velocity_w - cmd.start_velocity_w) / c.dt;
         let p = s.pose_w.position() + cmd.start_velocity_w * c.dt + a * (0.5 * c.dt * c.dt);
         let th = s.pose_w.theta + 0.5 * (cmd.start_omega + cmd.omega) * c.dt;
-        s = RobotState {
+        s = MpcState {
             pose_w: Pose2::new(p.x, p.y, th),
             velocity_w: cmd.velocity_w,
             omega: cmd.omega,
@@ -126,16 +126,16 @@ fn p99(_: &mut Criterion) {
 }
 
 /// States and references of a closed-loop drive (velocity commands applied exactly).
-fn drive(c: &ApproachMpcConfig) -> Vec<(RobotState, Vec<Pose2>)> {
+fn drive(c: &ApproachMpcConfig) -> Vec<(MpcState, Vec<Pose2>)> {
     let waypoints = [
         Pose2::new(0.0, 0.0, 0.0),
         Pose2::new(0.8, 0.0, 0.0),
         Pose2::new(0.8, 0.6, 1.2),
     ];
     let mut mpc = ApproachMpc::new(c.clone()).expect("valid configuration");
-    let mut s = RobotState {
+    let mut s = MpcState {
         pose_w: Pose2::new(-0.1, 0.05, 0.3),
-        ..RobotState::default()
+        ..MpcState::default()
     };
     let mut out = Vec::new();
     for _ in 0..80 {
@@ -147,7 +147,7 @@ fn drive(c: &ApproachMpcConfig) -> Vec<(RobotState, Vec<Pose2>)> {
         let a = (cmd.velocity_w - cmd.start_velocity_w) / c.dt;
         let p = s.pose_w.position() + cmd.start_velocity_w * c.dt + a * (0.5 * c.dt * c.dt);
         let th = s.pose_w.theta + 0.5 * (cmd.start_omega + cmd.omega) * c.dt;
-        s = RobotState {
+        s = MpcState {
             pose_w: Pose2::new(p.x, p.y, th),
             velocity_w: cmd.velocity_w,
             omega: cmd.omega,

@@ -5,9 +5,7 @@
 //! both first commands agree. With a corridor (per-step position boxes in a turned frame, as the
 //! approach task builds them) the same, and both plans keep to every box.
 
-use control::approach::{
-    ApproachMpc, ApproachMpcConfig, ClarabelApproachMpc, Corridor, RobotState,
-};
+use control::approach::{ApproachMpc, ApproachMpcConfig, ClarabelApproachMpc, Corridor, MpcState};
 use geometry::{Pose2, Vec2, wrap_angle};
 use proptest::prelude::*;
 
@@ -55,7 +53,7 @@ fn rollout(
     (cost, violation)
 }
 
-fn state_strategy() -> impl Strategy<Value = RobotState> {
+fn state_strategy() -> impl Strategy<Value = MpcState> {
     (
         -1.0..1.0f64,
         -1.0..1.0f64,
@@ -64,14 +62,14 @@ fn state_strategy() -> impl Strategy<Value = RobotState> {
         -0.3..0.3f64,
         -1.2..1.2f64,
     )
-        .prop_map(|(x, y, th, vx, vy, w)| RobotState {
+        .prop_map(|(x, y, th, vx, vy, w)| MpcState {
             pose_w: Pose2::new(x, y, th),
             velocity_w: Vec2::new(vx, vy),
             omega: w,
         })
 }
 
-fn check(horizon: usize, state: RobotState, reference: Vec<Pose2>) -> Result<(), TestCaseError> {
+fn check(horizon: usize, state: MpcState, reference: Vec<Pose2>) -> Result<(), TestCaseError> {
     let c = ApproachMpcConfig {
         horizon,
         ..ApproachMpcConfig::default()

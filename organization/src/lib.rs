@@ -42,7 +42,7 @@ registry::organizers! {
 pub use force_based::{ForceBasedConfig, ForceBasedOrganizer, synthesize, synthesize_around};
 pub use geometric::GeometricOrganizer;
 pub use organizer::{
-    Decision, Organizer, OrganizerError, OrganizerInput, Proposal, RobotMode, RobotState,
+    Decision, KnownRobot, Organizer, OrganizerError, OrganizerInput, Proposal, RobotMode,
     adopt_best,
 };
 pub use problem::{Evaluation, FormationEvaluator, FormationParams};

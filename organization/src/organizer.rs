@@ -33,7 +33,7 @@ pub enum RobotMode {
 
 /// One robot as the organizer sees it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RobotState {
+pub struct KnownRobot {
     /// The robot's id.
     pub id: RobotId,
     /// Pose in the world frame W (m, rad).
@@ -55,7 +55,7 @@ pub struct OrganizerInput<'a> {
     /// Wrenches the path will need next (may be empty).
     pub lookahead: &'a [Vec3],
     /// The robots; the formation has one slot per robot.
-    pub robots: &'a [RobotState],
+    pub robots: &'a [KnownRobot],
     /// Current formation (`w_i ∈ I_e` per slot), if there is one.
     pub current: Option<&'a [f64]>,
     /// Centres (object frame S) of robots outside the team standing by the object (robots that

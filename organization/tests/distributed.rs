@@ -9,8 +9,8 @@ use organization::navigation::{
 };
 use organization::negotiation::{NegotiationConfig, Negotiator};
 use organization::{
-    Decision, ForceBasedConfig, ForceBasedOrganizer, Organizer, OrganizerInput, RobotMode,
-    RobotState, adopt_best,
+    Decision, ForceBasedConfig, ForceBasedOrganizer, KnownRobot, Organizer, OrganizerInput,
+    RobotMode, adopt_best,
 };
 
 #[test]
@@ -25,10 +25,10 @@ fn five_robots_agree_and_drive_to_the_adopted_formation() {
         Vec2::new(3.7, 2.7),
         Vec2::new(2.0, 0.25),
     ];
-    let robots: Vec<RobotState> = starts
+    let robots: Vec<KnownRobot> = starts
         .iter()
         .enumerate()
-        .map(|(i, p)| RobotState {
+        .map(|(i, p)| KnownRobot {
             id: i as u32,
             pose_w: Pose2::new(p.x, p.y, 0.0),
             mode: RobotMode::Idle,

@@ -4,7 +4,7 @@ use geometry::boxes::{PaperObject, outline};
 use geometry::{ContactParams, FeasibleSet, Pose2, Vec3};
 use organization::{
     Decision, ForceBasedConfig, ForceBasedOrganizer, FormationEvaluator, FormationParams,
-    GeometricOrganizer, Organizer, OrganizerInput, RobotMode, RobotState, synthesize,
+    GeometricOrganizer, KnownRobot, Organizer, OrganizerInput, RobotMode, synthesize,
 };
 
 fn set_for(obj: PaperObject) -> FeasibleSet {
@@ -12,9 +12,9 @@ fn set_for(obj: PaperObject) -> FeasibleSet {
     FeasibleSet::new(&poly, &ContactParams::default()).unwrap()
 }
 
-fn robots(n: usize) -> Vec<RobotState> {
+fn robots(n: usize) -> Vec<KnownRobot> {
     (0..n)
-        .map(|i| RobotState {
+        .map(|i| KnownRobot {
             id: i as u32,
             pose_w: Pose2::new(i as f64, -1.0, 0.0),
             mode: RobotMode::Idle,

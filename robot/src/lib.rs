@@ -52,7 +52,7 @@ use runtime::nodes::robot_task::{
     LogicQueue, LogicReplica, RobotParts, TickHooks, always_live, bind_robot, register_background,
     register_control,
 };
-use runtime::plan::TeamPlan;
+use runtime::plan::TaskPlan;
 use std::cell::RefCell;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -336,9 +336,9 @@ impl Setup {
     }
 
     /// The team's plan as the scenario sets it (the organizers' period, the approach MPC's).
-    fn team_plan(&self) -> TeamPlan {
+    fn team_plan(&self) -> TaskPlan {
         let approach = &self.cfg.approach;
-        TeamPlan::new(
+        TaskPlan::new(
             self.n,
             Duration::from_secs_f64(self.scenario.organizer_period),
             approach
@@ -872,7 +872,7 @@ pub struct NodeRtOptions<'a> {
     /// The team's plan: robot `node.index`'s slice of it is what runs (`Control` on the
     /// real-time thread with its overrun policy and safe state, `Approach` and `Logic` on the
     /// calling thread).
-    pub plan: &'a TeamPlan,
+    pub plan: &'a TaskPlan,
     /// Stop after this many releases (`None`: at SIGINT/SIGTERM or `stop` only).
     pub ticks: Option<u64>,
     /// Set it (from any thread) to stop the loop at its next release.

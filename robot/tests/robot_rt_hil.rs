@@ -157,7 +157,7 @@ where
             },
             robot_rt.clone(),
             NodeRtOptions {
-                plan: &runtime::plan::TeamPlan::new(1, std::time::Duration::from_millis(500), None),
+                plan: &runtime::plan::TaskPlan::new(1, std::time::Duration::from_millis(500), None),
                 ticks: Some((seconds * 100.0) as u64),
                 stop: &stop,
                 exit: &exit,

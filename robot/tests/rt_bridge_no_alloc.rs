@@ -18,7 +18,7 @@ use runtime::channels;
 use runtime::channels::{LOGIC_ID, robot_node_id};
 use runtime::executor::Executor;
 use runtime::nodes::robot::{PeerOptions, RobotNode};
-use runtime::plan::{Role, TeamPlan};
+use runtime::plan::{Role, TaskPlan};
 use runtime::rt::bench::{OBJECT, ROBOT, object_path, one_frame_per_tick};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
@@ -101,7 +101,7 @@ fn the_robots_release_does_not_allocate_with_its_traffic_on_the_bridge() {
         };
         // The release as the real-time driver runs it: the team plan's Control(0) task with
         // its overrun policy and safe state (robot::add_robot_task), one release per step.
-        let team = TeamPlan::new(3, Duration::from_millis(500), None);
+        let team = TaskPlan::new(3, Duration::from_millis(500), None);
         let mut plan = Executor::new(clock.now() + Duration::from_millis(10));
         add_robot_task(
             &mut plan,

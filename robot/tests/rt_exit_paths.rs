@@ -24,7 +24,7 @@ use robot::{
 use runtime::channels::{self, robot_node_id};
 use runtime::executor::{Executor, JumpSleeper, PlanEnd, Sleeper, TaskError};
 use runtime::nodes::robot::RobotNode;
-use runtime::plan::{HARD_OVERRUN_LIMIT, Role, TeamPlan};
+use runtime::plan::{HARD_OVERRUN_LIMIT, Role, TaskPlan};
 use safety::{ExternalSource, LoopFailure, StandstillReason};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -32,8 +32,8 @@ use std::time::Duration;
 
 const PERIOD_NS: u64 = 10_000_000;
 
-fn plan() -> TeamPlan {
-    TeamPlan::new(1, Duration::from_millis(500), None)
+fn plan() -> TaskPlan {
+    TaskPlan::new(1, Duration::from_millis(500), None)
 }
 
 /// The fault a test injects, at release `at` (the hook runs before the release's tick).

@@ -12,7 +12,7 @@ use robot::{ExitCause, ExitRecord, NodeRtIo, NodeRtOptions, run_node_rt};
 use runtime::channels::robot_node_id;
 use runtime::executor::TaskError;
 use runtime::nodes::robot::RobotNode;
-use runtime::plan::TeamPlan;
+use runtime::plan::TaskPlan;
 use safety::{ExternalSource, StandstillReason};
 use std::sync::Mutex;
 use std::sync::atomic::AtomicBool;
@@ -48,7 +48,7 @@ fn sigterm_zeroes_the_wheels_at_the_next_release() {
         }
         Ok(())
     };
-    let plan = TeamPlan::new(1, Duration::from_millis(500), None);
+    let plan = TaskPlan::new(1, Duration::from_millis(500), None);
     let exit = ExitRecord::new();
     let report = run_node_rt(
         &mut node,

@@ -1,7 +1,7 @@
 //! The team's plan: every periodic task of a transport, with its rate, offset, overrun policy
 //! and where it runs. The in-process simulation steps the whole plan on one executor; each LCM
 //! process and the robot binary registers its own slice of the same plan
-//! ([`TeamPlan::slice`]), so rates and phases are defined once (docs/runtime.md has the diagram).
+//! ([`TaskPlan::slice`]), so rates and phases are defined once (docs/runtime.md has the diagram).
 
 use crate::executor::OverrunPolicy;
 use std::time::Duration;
@@ -86,13 +86,14 @@ pub enum Process {
     Organizer(usize),
 }
 
-/// The plan of a team.
+/// The team's periodic tasks, each with its period, offset, overrun policy and the process
+/// that runs it (not the team's set-up, which is `organization::TeamPlan`).
 #[derive(Debug, Clone, PartialEq)]
-pub struct TeamPlan {
+pub struct TaskPlan {
     tasks: Vec<TaskSpec>,
 }
 
-impl TeamPlan {
+impl TaskPlan {
     /// The plan of `robots` robots whose organizers plan every `planning_period` (staggered
     /// across the team, so that their searches do not all fall in one instant), with an approach
     /// MPC task per robot every `approach_period` (`None`: no MPC, the controller's own path
@@ -177,7 +178,7 @@ mod tests {
 
     #[test]
     fn the_slices_partition_the_plan() {
-        let plan = TeamPlan::new(
+        let plan = TaskPlan::new(
             4,
             Duration::from_millis(500),
             Some(Duration::from_millis(100)),
@@ -198,7 +199,7 @@ mod tests {
 
     #[test]
     fn planning_is_staggered_and_background() {
-        let plan = TeamPlan::new(4, Duration::from_millis(400), None);
+        let plan = TaskPlan::new(4, Duration::from_millis(400), None);
         let offsets: Vec<_> = (0..4)
             .map(|i| plan.spec(Role::Planning(i)).unwrap().offset.as_millis())
             .collect();

@@ -1,9 +1,9 @@
-//! docs/runtime.md's table of the plan's tasks says what `TeamPlan::new` builds: a row per
+//! docs/runtime.md's table of the plan's tasks says what `TaskPlan::new` builds: a row per
 //! task (by its name), with the plan's period, offset and overrun policy, and a safe state for
 //! the hard-deadline task only; no row for a task the plan does not have.
 
 use runtime::executor::OverrunPolicy;
-use runtime::plan::{Role, TaskSpec, TeamPlan};
+use runtime::plan::{Role, TaskPlan, TaskSpec};
 use std::collections::BTreeMap;
 use std::time::Duration;
 
@@ -83,7 +83,7 @@ fn expected(spec: &TaskSpec, t: Duration, approach: Duration) -> [String; 4] {
 fn the_docs_table_is_the_plan() {
     let rows = doc_rows();
     let (n, t, approach) = (4, Duration::from_millis(500), Duration::from_millis(100));
-    let plan = TeamPlan::new(n, t, Some(approach));
+    let plan = TaskPlan::new(n, t, Some(approach));
     let mut names = std::collections::BTreeSet::new();
     for spec in plan.tasks() {
         let name = spec.role.name();

@@ -14,7 +14,7 @@ use runtime::nodes::robot::RobotNode;
 use runtime::nodes::robot_task::{
     BindError, LogicQueue, LogicReplica, NoHooks, RobotParts, always_live, bind_robot,
 };
-use runtime::plan::{Process, TeamPlan};
+use runtime::plan::{Process, TaskPlan};
 use safety::StandstillReason;
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
@@ -76,7 +76,7 @@ fn approach(enabled: bool) -> ApproachTaskConfig {
 fn the_bound_tasks_are_the_plans_slice_with_its_rates_and_policies() {
     for enabled in [false, true] {
         let cfg = approach(enabled);
-        let plan = TeamPlan::new(
+        let plan = TaskPlan::new(
             3,
             Duration::from_millis(400),
             enabled.then(|| Duration::from_secs_f64(cfg.mpc.dt)),
@@ -121,7 +121,7 @@ fn a_plan_that_does_not_fit_the_robot_is_refused_by_name() {
     let mock = MockHal::new();
     let node = RefCell::new(mock_node(&mock, 0, 2));
     let logic = RefCell::new(|_: Time| {});
-    let bind = |plan: &TeamPlan, index: usize, cfg: &ApproachTaskConfig| {
+    let bind = |plan: &TaskPlan, index: usize, cfg: &ApproachTaskConfig| {
         bind_robot(
             plan,
             RobotParts {
@@ -136,8 +136,8 @@ fn a_plan_that_does_not_fit_the_robot_is_refused_by_name() {
         )
         .map(|_| ())
     };
-    let no_mpc = TeamPlan::new(2, Duration::from_millis(400), None);
-    let mpc = TeamPlan::new(
+    let no_mpc = TaskPlan::new(2, Duration::from_millis(400), None);
+    let mpc = TaskPlan::new(
         2,
         Duration::from_millis(400),
         Some(Duration::from_millis(100)),
@@ -189,7 +189,7 @@ fn state(node: &RobotNode<MockHalParts>) -> (Option<&'static str>, f64) {
 
 #[test]
 fn the_logic_reaches_its_robot_alike_on_one_thread_and_across_the_queue() {
-    let plan = TeamPlan::new(1, Duration::from_millis(400), None);
+    let plan = TaskPlan::new(1, Duration::from_millis(400), None);
     let w = Vec3::new(3.0, 0.5, 0.0);
     let cfg = approach(false);
 
@@ -275,7 +275,7 @@ fn the_logic_reaches_its_robot_alike_on_one_thread_and_across_the_queue() {
 
 #[test]
 fn a_lost_robot_runs_none_of_its_tasks_and_every_end_zeroes_its_wheels() {
-    let plan = TeamPlan::new(1, Duration::from_millis(400), None);
+    let plan = TaskPlan::new(1, Duration::from_millis(400), None);
     let mock = MockHal::new();
     let node = RefCell::new(mock_node(&mock, 0, 1));
     let ticks = Rc::new(Cell::new(0));

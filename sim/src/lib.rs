@@ -39,7 +39,7 @@ pub use hal::TrackingFrame;
 pub use hal_backend::{SharedWorld, SimRobot};
 pub use mecanum::MecanumGeometry;
 pub use params::{SimError, SimParams};
-pub use plant::{ExternalLoad, ObjectState, Plant, RobotState, SupportState};
+pub use plant::{ExternalLoad, ObjectState, Plant, RobotBody, SupportState};
 pub use sim_params::FloorZone;
 pub use tracking::TrackingModel;
 pub use world::SimWorld;

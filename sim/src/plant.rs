@@ -97,7 +97,7 @@ struct SupportLoad {
 
 /// State of one robot.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct RobotState {
+pub struct RobotBody {
     /// Pose of the robot frame (x = sensor axis) in `W`.
     pub pose: Pose2,
     /// Velocity of the centre, world frame, m/s.
@@ -154,7 +154,7 @@ pub struct Plant {
     body: ObjectState,
     /// The same motion as the centroid frame `S` moves: what [`Plant::object`] reports.
     object: ObjectState,
-    robots: Vec<RobotState>,
+    robots: Vec<RobotBody>,
     load: ExternalLoad,
     /// Levers from the mass centre (object frame), bounds and warm-start impulses.
     points: Vec<FrictionPoint>,
@@ -270,9 +270,9 @@ impl Plant {
         let e = shape.len();
         let robots = robot_poses
             .iter()
-            .map(|&pose| RobotState {
+            .map(|&pose| RobotBody {
                 pose,
-                ..RobotState::default()
+                ..RobotBody::default()
             })
             .collect();
         let wheel_alpha = if params.wheel_lag_s > 0.0 {
@@ -693,12 +693,12 @@ impl Plant {
     }
 
     /// All robots' states, in robot-index order.
-    pub fn robots(&self) -> &[RobotState] {
+    pub fn robots(&self) -> &[RobotBody] {
         &self.robots
     }
 
     /// One robot's state.
-    pub fn robot(&self, robot: usize) -> Result<&RobotState, SimError> {
+    pub fn robot(&self, robot: usize) -> Result<&RobotBody, SimError> {
         self.robots.get(robot).ok_or(SimError::NoSuchRobot {
             index: robot,
             count: self.robots.len(),

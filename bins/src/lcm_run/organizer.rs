@@ -13,7 +13,7 @@ use hal::{Clock, MonotonicClock, Time};
 use runtime::executor::{Executor, ThreadSleeper};
 use runtime::nodes::io::AssignmentSink;
 use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
-use runtime::plan::{Process, Role, TeamPlan};
+use runtime::plan::{Process, Role, TaskPlan};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -157,7 +157,7 @@ pub fn run_organizer(args: &ProcessArgs, index: usize) -> Result<()> {
     // This process's slice of the team's plan: the negotiation and the planning of organizer i,
     // both background tasks (no busy-wait before their deadlines).
     // The organizer's slice does not depend on the approach MPC's rate.
-    let plan = TeamPlan::new(n, Duration::from_secs_f64(s.organizer_period), None);
+    let plan = TaskPlan::new(n, Duration::from_secs_f64(s.organizer_period), None);
     let mut exec = Executor::new(clock.now());
     for spec in plan.slice(Process::Organizer(index)) {
         let id = match spec.role {

@@ -17,7 +17,7 @@ use runtime::nodes::logic::{LogicNode, TeamForces};
 use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
 use runtime::nodes::robot::{PeerOptions, RobotNode};
 use runtime::nodes::robot_task::{RobotParts, TickHooks, bind_robot};
-use runtime::plan::{Role, TeamPlan};
+use runtime::plan::{Role, TaskPlan};
 use scenario::Scenario;
 use sim::{SharedWorld, SimRobot, SimWorld};
 use std::cell::{Cell, RefCell};
@@ -350,7 +350,7 @@ pub fn simulate_watched(
         .approach
         .enabled
         .then(|| Duration::from_secs_f64(robot_cfg.approach.mpc.dt));
-    let plan = TeamPlan::new(
+    let plan = TaskPlan::new(
         n,
         Duration::from_secs_f64(s.organizer_period),
         approach_period,

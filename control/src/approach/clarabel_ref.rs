@@ -3,7 +3,7 @@
 //! benchmarked against. Builds its problem per call, so it allocates and takes ~1 ms.
 
 use super::{
-    ApproachCommand, ApproachError, ApproachMpcConfig, Corridor, RobotState, command_from, prepare,
+    ApproachCommand, ApproachError, ApproachMpcConfig, Corridor, MpcState, command_from, prepare,
 };
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -51,7 +51,7 @@ impl ClarabelApproachMpc {
     /// Tracks per-step reference poses (`horizon` of them, for steps 1..=H).
     pub fn track(
         &self,
-        state: &RobotState,
+        state: &MpcState,
         reference: &[Pose2],
     ) -> Result<ReferencePlan, ApproachError> {
         self.solve(state, reference, None)
@@ -61,7 +61,7 @@ impl ClarabelApproachMpc {
     /// on the world positions here, not a turned frame as in the structured solver).
     pub fn track_in(
         &self,
-        state: &RobotState,
+        state: &MpcState,
         reference: &[Pose2],
         corridor: &Corridor<'_>,
     ) -> Result<ReferencePlan, ApproachError> {
@@ -70,7 +70,7 @@ impl ClarabelApproachMpc {
 
     fn solve(
         &self,
-        state: &RobotState,
+        state: &MpcState,
         reference: &[Pose2],
         corridor: Option<&Corridor<'_>>,
     ) -> Result<ReferencePlan, ApproachError> {

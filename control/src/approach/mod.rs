@@ -206,7 +206,7 @@ impl ApproachMpcConfig {
 
 /// State of the robot for the MPC, in world.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct RobotState {
+pub struct MpcState {
     /// Pose in world.
     pub pose_w: Pose2,
     /// Translational velocity in world, m/s.
@@ -244,7 +244,7 @@ pub(crate) struct Prepared {
 /// unwrapped around the current heading, so the MPC turns the short way) into `refs`.
 pub(crate) fn prepare(
     c: &ApproachMpcConfig,
-    state: &RobotState,
+    state: &MpcState,
     reference: &[Pose2],
     refs: &mut [[f64; 3]],
 ) -> Result<Prepared, ApproachError> {
@@ -291,7 +291,7 @@ pub(crate) fn prepare(
 /// tolerance), ω likewise.
 pub(crate) fn command_from(
     c: &ApproachMpcConfig,
-    state: &RobotState,
+    state: &MpcState,
     prepared: &Prepared,
     first_accel: [f64; 3],
 ) -> ApproachCommand {

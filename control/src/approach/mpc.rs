@@ -21,7 +21,7 @@
 // Matrix code: one step index addresses several arrays at once.
 #![allow(clippy::needless_range_loop)]
 
-use super::{ApproachCommand, ApproachError, ApproachMpcConfig, RobotState, command_from, prepare};
+use super::{ApproachCommand, ApproachError, ApproachMpcConfig, MpcState, command_from, prepare};
 use geometry::{Pose2, Vec2};
 use nalgebra::DMatrix;
 
@@ -293,7 +293,7 @@ impl ApproachMpc {
     /// Drives towards a fixed goal pose (the reference is the goal at every step).
     pub fn to_goal(
         &mut self,
-        state: &RobotState,
+        state: &MpcState,
         goal_w: &Pose2,
     ) -> Result<ApproachCommand, ApproachError> {
         let mut refs = std::mem::take(&mut self.goal_refs);
@@ -307,7 +307,7 @@ impl ApproachMpc {
     /// unless the adaptive penalty asks for a ρ not used before.
     pub fn track(
         &mut self,
-        state: &RobotState,
+        state: &MpcState,
         reference: &[Pose2],
     ) -> Result<ApproachCommand, ApproachError> {
         self.solve(state, reference, None)
@@ -318,7 +318,7 @@ impl ApproachMpc {
     /// [`ApproachError::EmptyCorridor`] or [`ApproachError::NotConverged`].
     pub fn track_in(
         &mut self,
-        state: &RobotState,
+        state: &MpcState,
         reference: &[Pose2],
         corridor: &Corridor<'_>,
     ) -> Result<ApproachCommand, ApproachError> {
@@ -327,7 +327,7 @@ impl ApproachMpc {
 
     fn solve(
         &mut self,
-        state: &RobotState,
+        state: &MpcState,
         reference: &[Pose2],
         corridor: Option<&Corridor<'_>>,
     ) -> Result<ApproachCommand, ApproachError> {
@@ -711,7 +711,7 @@ mod tests {
     use geometry::{Vec2, wrap_angle};
 
     /// Applies the velocity commands exactly (velocity-input robot) and checks the limits.
-    fn simulate(mpc: &mut ApproachMpc, start: RobotState, goal: Pose2, steps: usize) -> RobotState {
+    fn simulate(mpc: &mut ApproachMpc, start: MpcState, goal: Pose2, steps: usize) -> MpcState {
         let c = mpc.config().clone();
         let mut s = start;
         for _ in 0..steps {
@@ -726,7 +726,7 @@ mod tests {
             let al = (cmd.omega - s.omega) / c.dt;
             let p = s.pose_w.position() + s.velocity_w * c.dt + a * (0.5 * c.dt * c.dt);
             let th = s.pose_w.theta + s.omega * c.dt + 0.5 * al * c.dt * c.dt;
-            s = RobotState {
+            s = MpcState {
                 pose_w: Pose2::new(p.x, p.y, th),
                 velocity_w: cmd.velocity_w,
                 omega: cmd.omega,
@@ -739,7 +739,7 @@ mod tests {
     fn reaches_goal_within_limits() {
         let mut mpc = ApproachMpc::new(ApproachMpcConfig::default()).unwrap();
         let goal = Pose2::new(1.2, -0.6, 2.5);
-        let end = simulate(&mut mpc, RobotState::default(), goal, 100);
+        let end = simulate(&mut mpc, MpcState::default(), goal, 100);
         assert!((end.pose_w.position() - goal.position()).norm() < 0.005);
         assert!(wrap_angle(end.pose_w.theta - goal.theta).abs() < 0.01);
         assert!(end.velocity_w.norm() < 0.01);
@@ -748,9 +748,9 @@ mod tests {
     #[test]
     fn turns_the_short_way() {
         let mut mpc = ApproachMpc::new(ApproachMpcConfig::default()).unwrap();
-        let start = RobotState {
+        let start = MpcState {
             pose_w: Pose2::new(0.0, 0.0, 3.0),
-            ..RobotState::default()
+            ..MpcState::default()
         };
         let cmd = mpc.to_goal(&start, &Pose2::new(0.0, 0.0, -3.0)).unwrap();
         // From 3.0 to −3.0 rad the short way is counter-clockwise through π.
@@ -760,9 +760,9 @@ mod tests {
     #[test]
     fn excessive_start_velocity_is_projected() {
         let mut mpc = ApproachMpc::new(ApproachMpcConfig::default()).unwrap();
-        let start = RobotState {
+        let start = MpcState {
             velocity_w: Vec2::new(2.0, 0.0),
-            ..RobotState::default()
+            ..MpcState::default()
         };
         let cmd = mpc.to_goal(&start, &Pose2::new(1.0, 0.0, 0.0)).unwrap();
         assert!(cmd.velocity_w.norm() <= 0.3 + 1e-6);
@@ -777,7 +777,7 @@ mod tests {
             Pose2::new(0.6, 0.6, 1.0),
         ];
         let c = mpc.config().clone();
-        let mut s = RobotState::default();
+        let mut s = MpcState::default();
         let mut reference = vec![Pose2::identity(); c.horizon];
         let mut max_dev: f64 = 0.0;
         for _ in 0..150 {
@@ -786,7 +786,7 @@ mod tests {
             let a = (cmd.velocity_w - s.velocity_w) / c.dt;
             let p = s.pose_w.position() + s.velocity_w * c.dt + a * (0.5 * c.dt * c.dt);
             let th = s.pose_w.theta + 0.5 * (s.omega + cmd.omega) * c.dt;
-            s = RobotState {
+            s = MpcState {
                 pose_w: Pose2::new(p.x, p.y, th),
                 velocity_w: cmd.velocity_w,
                 omega: cmd.omega,
@@ -812,7 +812,7 @@ mod tests {
     #[test]
     fn rejects_bad_inputs() {
         let mut mpc = ApproachMpc::new(ApproachMpcConfig::default()).unwrap();
-        let r = mpc.track(&RobotState::default(), &[Pose2::identity(); 3]);
+        let r = mpc.track(&MpcState::default(), &[Pose2::identity(); 3]);
         assert!(matches!(r, Err(ApproachError::ReferenceLength { .. })));
         let bad = ApproachMpcConfig {
             horizon: 0,

@@ -9,8 +9,8 @@
 
 use super::corridor::{CorridorConfig, Start, corridor_boxes};
 use super::{
-    ApproachError, ApproachLink, ApproachMpc, ApproachMpcConfig, ApproachPath, Corridor,
-    PublishedCommand, RobotState, reference::reference_with_arcs,
+    ApproachError, ApproachLink, ApproachMpc, ApproachMpcConfig, ApproachPath, Corridor, MpcState,
+    PublishedCommand, reference::reference_with_arcs,
 };
 use geometry::{Pose2, Vec2};
 use hal::Time;
@@ -246,7 +246,7 @@ impl ApproachTask {
             &mut self.reference,
             |k, s| arcs[k] = s,
         )?;
-        let state = RobotState {
+        let state = MpcState {
             pose_w: snapshot.pose_w,
             velocity_w: snapshot.commanded_velocity_w,
             omega: snapshot.commanded_omega,

@@ -13,7 +13,7 @@ use hal::Time;
 use organization::navigation::{NavConfig, pre_contact_pose};
 use organization::negotiation::{NegotiationConfig, Negotiator};
 use organization::{
-    Decision, FormationEvaluator, FormationParams, Organizer, Progress, RobotMode, RobotState,
+    Decision, FormationEvaluator, FormationParams, KnownRobot, Organizer, Progress, RobotMode,
     SetupConfig,
 };
 
@@ -836,11 +836,11 @@ impl OrganizerNode {
             );
         }
         // Only the view's robots are organized: a robot that left gets no slot.
-        let states: Vec<RobotState> = robots
+        let states: Vec<KnownRobot> = robots
             .iter()
             .enumerate()
             .filter(|(i, _)| self.view.contains(*i))
-            .map(|(i, p)| RobotState {
+            .map(|(i, p)| KnownRobot {
                 id: i as RobotId,
                 pose_w: p.unwrap_or_default(),
                 mode: self.modes[i],

@@ -2,7 +2,7 @@
 //! simulation (`cotransport run`), the robot process on a simulated robot over LCM
 //! (`cotransport launch`) and the robot process on hardware (`cotransport-robot --hal can|rpi`).
 //!
-//! [`bind_robot`] takes robot i's slice of the [`TeamPlan`] (its `Control`, `Approach` and
+//! [`bind_robot`] takes robot i's slice of the [`TaskPlan`] (its `Control`, `Approach` and
 //! `Logic` entries, with their periods, offsets and overrun policies) and builds its tasks: the
 //! 100 Hz [`ControlTask`] with the robot's safe state, the approach MPC on the controller's
 //! link, and the control logic replica whose wrench and verdict go straight to its own robot.
@@ -15,7 +15,7 @@ use super::logic::LogicNode;
 use super::robot::RobotNode;
 use crate::executor::{Executor, ExecutorError, OverrunPolicy, Task, TaskError, TaskId};
 use crate::executor::{TaskStats, TimingHandle};
-use crate::plan::{Process, Role, TaskSpec, TeamPlan};
+use crate::plan::{Process, Role, TaskPlan, TaskSpec};
 use crate::rt::Tick;
 use control::approach::{ApproachTask, ApproachTaskConfig};
 use control::robot::TickReport;
@@ -490,7 +490,7 @@ pub struct BoundRobot<'a, H: RobotHal, N: NodeCell<H>, K: TickHooks<H>, O, G: Li
 /// period, offset and overrun policy. The one place a robot's tasks are made, for every front
 /// end.
 pub fn bind_robot<'a, H, N, K, O, G>(
-    plan: &TeamPlan,
+    plan: &TaskPlan,
     parts: RobotParts<'a, N, K, O, G>,
 ) -> Result<BoundRobot<'a, H, N, K, O, G>, BindError>
 where
