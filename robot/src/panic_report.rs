@@ -93,12 +93,17 @@ mod tests {
         let _ = std::panic::take_hook();
         assert!(r.is_err());
         {
+            // Other tests of the binary may panic meanwhile: this one's entry is the thread's.
             let d = DEFERRED.lock().unwrap();
-            assert_eq!(d.len(), 1);
-            assert_eq!(d[0].thread, "rt-test");
-            assert!(d[0].place.contains("panic_report.rs"), "{}", d[0].place);
+            let ours: Vec<&Deferred> = d.iter().filter(|d| d.thread == "rt-test").collect();
+            assert_eq!(ours.len(), 1);
+            assert!(
+                ours[0].place.contains("panic_report.rs"),
+                "{}",
+                ours[0].place
+            );
         }
-        assert_eq!(print_deferred(), 1);
+        assert!(print_deferred() >= 1);
         assert_eq!(print_deferred(), 0);
     }
 }

@@ -295,6 +295,24 @@ fn mock_exit(fault: Fault) -> (MockCase, Option<PlanEnd>, LoopExit, Time) {
     (case, end, exit, struck)
 }
 
+/// A listener on the team's `STANDSTILL` channel, as a teammate hears it.
+fn team_standstills(case: &MockCase) -> Box<dyn Receiver> {
+    case.rig
+        ._net
+        .endpoint(998)
+        .subscribe(channels::STANDSTILL)
+        .unwrap()
+}
+
+/// The robot left the team without stopping it: nothing was announced on `STANDSTILL`.
+fn assert_no_team_standstill(rx: &mut dyn Receiver) {
+    let mut announced = Vec::new();
+    while let Some(env) = rx.try_recv() {
+        announced.push(env.msg);
+    }
+    assert!(announced.is_empty(), "a team standstill: {announced:?}");
+}
+
 fn assert_last_status(case: &mut MockCase, reason: &str) {
     let (mode, standstill) = last_status_reason(case.rig.rx_status.as_mut()).unwrap();
     assert_eq!(mode, Mode::Standstill.code());
@@ -470,12 +488,7 @@ fn mock_lost_tracking_zeroes_the_wheels_within_one_period_of_the_limit() {
 fn mock_lost_tracking_ends_the_loop_and_leaves_the_team_without_a_team_standstill() {
     let mut case = mock_case();
     case.rig.node.set_leave_on_own_fault(true);
-    let mut rx_stop = case
-        .rig
-        ._net
-        .endpoint(998)
-        .subscribe(channels::STANDSTILL)
-        .unwrap();
+    let mut rx_stop = team_standstills(&case);
     let stop = Arc::new(AtomicBool::new(false));
     let on = Arc::new(AtomicBool::new(true));
     let script = {
@@ -532,11 +545,7 @@ fn mock_lost_tracking_ends_the_loop_and_leaves_the_team_without_a_team_standstil
         .find(|c| c.stamp >= exit.at && c.kind == MotorCommandKind::Stop)
         .expect("a stop after the latch");
     assert!(first_stop.stamp.as_nanos() - exit.at.as_nanos() <= PERIOD_NS);
-    let mut announced = Vec::new();
-    while let Some(env) = rx_stop.try_recv() {
-        announced.push(env.msg);
-    }
-    assert!(announced.is_empty(), "a team standstill: {announced:?}");
+    assert_no_team_standstill(rx_stop.as_mut());
     assert_last_status(&mut case, "TrackingStale");
 }
 
@@ -606,12 +615,7 @@ fn mock_lost_drive_zeroes_the_wheels_within_one_period() {
 fn mock_lost_drive_ends_the_loop_and_leaves_the_team_without_a_team_standstill() {
     let mut case = mock_case();
     case.rig.node.set_leave_on_own_fault(true);
-    let mut rx_stop = case
-        .rig
-        ._net
-        .endpoint(998)
-        .subscribe(channels::STANDSTILL)
-        .unwrap();
+    let mut rx_stop = team_standstills(&case);
     let stop = Arc::new(AtomicBool::new(false));
     let lost_at = Arc::new(Mutex::new(None));
     let mock = case.mock.clone();
@@ -670,11 +674,7 @@ fn mock_lost_drive_ends_the_loop_and_leaves_the_team_without_a_team_standstill()
         .find(|c| c.stamp >= lost_at && c.kind == MotorCommandKind::Stop)
         .expect("a stop after the drive was lost");
     assert!(first_stop.stamp.as_nanos() - lost_at.as_nanos() <= PERIOD_NS);
-    let mut announced = Vec::new();
-    while let Some(env) = rx_stop.try_recv() {
-        announced.push(env.msg);
-    }
-    assert!(announced.is_empty(), "a team standstill: {announced:?}");
+    assert_no_team_standstill(rx_stop.as_mut());
     assert_last_status(&mut case, "External");
 }
 

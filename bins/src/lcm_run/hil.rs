@@ -192,7 +192,7 @@ pub struct FaultOutcome {
     pub cause_after_injection_ms: Option<f64>,
     /// The robot's own zero command after its cause, ms (its exit record).
     pub robot_zeroed_after_cause_ms: Option<f64>,
-    /// The first observation of zeroed wheels at or after the cause.
+    /// The first observation of zeroed wheels at or after the injection.
     pub zero: Option<ZeroAfterFault>,
     /// The robot process's exit status, when it ended during the run.
     pub robot_process_exit: Option<String>,
@@ -205,6 +205,15 @@ pub struct HilOutputs {
     pub robots: Vec<Option<RobotRtRecord>>,
     /// The fault, if one was asked for.
     pub fault: Option<FaultOutcome>,
+}
+
+/// Where a zero observed `d` ms after the robot's cause stands to it, in words.
+pub fn relative_to_cause(d: f64) -> String {
+    if d >= 0.0 {
+        format!("{d:.2} ms after the robot's cause")
+    } else {
+        format!("{:.2} ms before the robot found its cause", -d)
+    }
 }
 
 fn ms(us: i64) -> f64 {
@@ -323,11 +332,7 @@ pub fn collect(
                     "wheels commanded to zero: {}, {:.2} ms after the fault's injection{}",
                     z.by.describe(),
                     ms(z.unix_us - inj.unix_us),
-                    after_cause.map_or(String::new(), |d| if d >= 0.0 {
-                        format!(", {d:.2} ms after the robot's cause")
-                    } else {
-                        format!(", {:.2} ms before the robot found its cause", -d)
-                    })
+                    after_cause.map_or(String::new(), |d| format!(", {}", relative_to_cause(d)))
                 ),
             });
         } else {

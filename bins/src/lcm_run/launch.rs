@@ -186,11 +186,10 @@ fn print_hil(h: &super::hil::HilOutputs) {
                     "by {} {:.2} ms after the injection{}",
                     z.by,
                     z.after_injection_ms,
-                    z.after_cause_ms.map_or(String::new(), |d| if d >= 0.0 {
-                        format!(", {d:.2} ms after the cause")
-                    } else {
-                        format!(", {:.2} ms before the robot found its cause", -d)
-                    })
+                    z.after_cause_ms.map_or(String::new(), |d| format!(
+                        ", {}",
+                        super::hil::relative_to_cause(d)
+                    ))
                 ))
         );
     }
@@ -701,33 +700,25 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                 retired.0.push(p);
             }
         }
-        // The faulted robot's process ended (as it should): it and its organizer and rig leave
-        // the watch, and the team goes on without them.
-        if injected.is_some() && faulted_exit.is_none() {
-            let r = opts.fault.map_or(0, |f| f.robot);
-            if let Some(st) = team.take_exited(&format!("robot-{r}")) {
-                tracing::warn!(robot = r, status = %st, "the faulted robot's process ended");
-                faulted_exit = Some(st.to_string());
-                for name in [format!("organizer-{r}"), format!("rig-{r}")] {
-                    if let Some(p) = team.take(&name) {
-                        retired.0.push(p);
-                    }
-                }
-                // The rig finishes its step (its last zero line) and exits on SIGTERM.
-                retired.signal_all(libc::SIGTERM);
-            }
-        }
         // A robot process that ends by itself once the team runs is a lost robot, as on a lab's
         // network: a hardware robot's loop leaves the team in its safe state on a fault of its
-        // own (docs/runtime.md, *Ways out of the hardware loop*) and exits 1. Its organizer and
-        // rig leave with it; the others go on, and the run's outcome is the team's. Before the
-        // start, an exit is a failure of the launch (a bad option, a missing device).
+        // own (docs/runtime.md, *Ways out of the hardware loop*) and exits 1 — the faulted
+        // robot's, after its fault's injection, as it should. Its organizer and rig leave with
+        // it; the others go on, and the run's outcome is the team's. Before the start (or the
+        // faulted robot's before its fault), an exit is a failure of the launch.
         if started {
             for r in 0..n {
-                if opts.fault.is_some_and(|f| f.robot == r) {
+                let faulted = opts.fault.is_some_and(|f| f.robot == r);
+                if faulted && (injected.is_none() || faulted_exit.is_some()) {
                     continue;
                 }
-                if let Some(st) = team.take_exited(&format!("robot-{r}")) {
+                let Some(st) = team.take_exited(&format!("robot-{r}")) else {
+                    continue;
+                };
+                if faulted {
+                    tracing::warn!(robot = r, status = %st, "the faulted robot's process ended");
+                    faulted_exit = Some(st.to_string());
+                } else {
                     tracing::warn!(
                         robot = r,
                         t = world_t,
@@ -735,13 +726,14 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                         "a robot's process ended: the team goes on without it"
                     );
                     ended_robots.push((r, world_t, st.to_string()));
-                    for name in [format!("organizer-{r}"), format!("rig-{r}")] {
-                        if let Some(p) = team.take(&name) {
-                            retired.0.push(p);
-                        }
-                    }
-                    retired.signal_all(libc::SIGTERM);
                 }
+                for name in [format!("organizer-{r}"), format!("rig-{r}")] {
+                    if let Some(p) = team.take(&name) {
+                        retired.0.push(p);
+                    }
+                }
+                // A rig finishes its step (its last zero line) and exits on SIGTERM.
+                retired.signal_all(libc::SIGTERM);
             }
         }
         if stop_at.is_none() {
