@@ -1,8 +1,10 @@
-//! One whole 100 Hz tick of `RobotController` in steady-state Push for a formation of N = 5:
+//! One whole 100 Hz tick of `RobotController` in steady-state Push for a formation of N = 5
+//! (and, for the cost against the team's size, N = 16, 32, 64 spread along the outline):
 //! HAL reads (mock), tracking filter, load-cell tare/filter and contact detection, safety
 //! monitor, mode machine, allocation QP (warm-started active set) and hybrid controller, wheel
 //! command. Only `tick` is timed; the fake world that closes the loop (tests/support) runs
-//! between timed calls. Target (docs/control.md): median ≤ 10 µs.
+//! between timed calls. Targets (docs/control.md, docs/performance.md): median ≤ 10 µs at N = 5,
+//! ≤ 50 µs at N = 64.
 
 #[path = "../tests/support/robot_world.rs"]
 mod world;
@@ -14,12 +16,29 @@ use std::time::{Duration, Instant};
 use world::{Formation, World};
 
 fn bench(c: &mut Criterion) {
+    let shape = World::new(Pose2::identity());
+    tick_in_push(c, "robot_tick_push_n5", Formation::five(&shape), false);
+    for n in [16, 32, 64] {
+        let formation = || Formation::around(&shape, n);
+        tick_in_push(c, &format!("robot_tick_push_n{n}"), formation(), false);
+        // The tick that solves the allocation: a new wrench every tick (at 100 Hz the logic's
+        // 10 Hz wrench makes one tick in ten this one; the others reuse its answer).
+        tick_in_push(
+            c,
+            &format!("robot_tick_push_n{n}_new_wrench"),
+            formation(),
+            true,
+        );
+    }
+}
+
+/// Ticks in steady Push; with `every_tick` the wrench changes before each timed tick.
+fn tick_in_push(c: &mut Criterion, name: &str, formation: Formation, every_tick: bool) {
     let cfg = RobotConfig::default();
-    let five = Formation::five(&World::new(Pose2::identity()));
-    let mut world = World::new(five.pre_contact_w(&world::OBJECT_START, cfg.modes.standoff));
+    let mut world = World::new(formation.pre_contact_w(&world::OBJECT_START, cfg.modes.standoff));
     let mut ctrl = world.controller(cfg);
     world.mock.motors.set_recording(false);
-    ctrl.assign(five.assignment(1));
+    ctrl.assign(formation.assignment(1));
     let f_d = Vec3::new(2.0, 0.2, 0.05);
     world.wrench = Some(f_d);
     ctrl.set_wrench(f_d, world.now());
@@ -30,7 +49,7 @@ fn bench(c: &mut Criterion) {
     assert_eq!(ctrl.mode(), Mode::Push, "the bench measures Push");
 
     let mut k = 0u64;
-    c.bench_function("robot_tick_push_n5", |b| {
+    c.bench_function(name, |b| {
         b.iter_custom(|iters| {
             let mut total = Duration::ZERO;
             for _ in 0..iters {
@@ -40,6 +59,9 @@ fn bench(c: &mut Criterion) {
                 let s = (k as f64 * 0.01).sin();
                 world.wrench = Some(Vec3::new(2.0 + 0.3 * s, 0.2 - 0.1 * s, 0.05 + 0.02 * s));
                 world.advance(&mut ctrl);
+                if every_tick {
+                    ctrl.set_wrench(world.wrench.unwrap_or(f_d), world.now());
+                }
                 let t0 = Instant::now();
                 black_box(ctrl.tick(black_box(&mut world.hal)));
                 total += t0.elapsed();

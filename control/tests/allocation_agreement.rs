@@ -35,9 +35,18 @@ fn column(rng: &mut ChaCha8Rng) -> Vec3 {
 }
 
 fn instance(rng: &mut ChaCha8Rng, kind: Kind) -> Instance {
+    instance_of(rng, kind, 3..=12)
+}
+
+/// An instance of `kind` with a robot count drawn from `sizes` (at least 4 for tiny R).
+fn instance_of(
+    rng: &mut ChaCha8Rng,
+    kind: Kind,
+    sizes: std::ops::RangeInclusive<usize>,
+) -> Instance {
     let n = match kind {
-        Kind::TinyR => rng.random_range(4..=12),
-        _ => rng.random_range(3..=12),
+        Kind::TinyR => rng.random_range((*sizes.start()).max(4)..=*sizes.end()),
+        _ => rng.random_range(sizes),
     };
     let mut grasp: Vec<Vec3> = (0..n).map(|_| column(rng)).collect();
     if kind == Kind::Parallel {
@@ -64,8 +73,15 @@ fn instance(rng: &mut ChaCha8Rng, kind: Kind) -> Instance {
     let f_d = match kind {
         Kind::Outside => {
             let a: f64 = rng.random_range(-3.2..3.2);
-            let m = rng.random_range(30.0..80.0);
-            Vec3::new(m * a.cos(), m * a.sin(), rng.random_range(-10.0..10.0))
+            // Beyond what the team can push: 30–80 N is for up to 12 robots, a larger team
+            // (up to 6 N each) needs the wrench grown with it.
+            let team = (n as f64 / 4.0).max(3.0) / 3.0;
+            let m = rng.random_range(30.0..80.0) * team;
+            Vec3::new(
+                m * a.cos(),
+                m * a.sin(),
+                rng.random_range(-10.0..10.0) * team,
+            )
         }
         Kind::ZeroSoftening => inside,
         _ => {
@@ -178,7 +194,26 @@ fn condition(qp: &control::allocation::DenseQp) -> f64 {
 
 #[test]
 fn active_set_agrees_with_clarabel() {
-    let mut rng = ChaCha8Rng::seed_from_u64(20261213);
+    agreement(20261213, 10_500, 3..=12, 10);
+}
+
+/// Teams beyond the paper's, up to the capacity: the same agreement and KKT checks.
+#[test]
+fn active_set_agrees_with_clarabel_on_large_teams() {
+    // κ(H) grows with the team, so the conditioning floor is needed a little more often.
+    agreement(20261224, 1_000, 17..=control::allocation::MAX_ROBOTS, 5);
+}
+
+/// `instances` random instances of every kind with robot counts from `sizes`: the fast solver's
+/// status, forces and objective against Clarabel's, and its KKT conditions; at most
+/// `max_relaxed` of them may differ by more than 1e-6 (within the conditioning floor).
+fn agreement(
+    seed: u64,
+    instances: usize,
+    sizes: std::ops::RangeInclusive<usize>,
+    max_relaxed: usize,
+) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let kinds = [
         Kind::Generic,
         Kind::ZeroSoftening,
@@ -190,9 +225,9 @@ fn active_set_agrees_with_clarabel() {
     let mut infeasible = [0usize; 5];
     let (mut worst_f, mut worst_obj) = (0.0f64, 0.0f64);
     let mut relaxed = 0usize;
-    for k in 0..10_500 {
+    for k in 0..instances {
         let kind = kinds[k % kinds.len()];
-        let inst = instance(&mut rng, kind);
+        let inst = instance_of(&mut rng, kind, sizes.clone());
         let problem = AllocationProblem {
             grasp: &inst.grasp,
             f_d: inst.f_d,
@@ -241,7 +276,7 @@ fn active_set_agrees_with_clarabel() {
          {worst_obj:e}, beyond 1e-6 (within the conditioning floor) in {relaxed}"
     );
     assert!(
-        relaxed <= 10,
+        relaxed <= max_relaxed,
         "conditioning floor needed too often: {relaxed}"
     );
     // Every "outside" instance takes the box-only fallback.

@@ -167,12 +167,13 @@ fn input_errors_are_typed() {
         s.allocate(&p(&[], &[]), &mut []),
         Err(AllocationError::NoRobots)
     );
-    let many: &'static [Vec3] = Box::leak(vec![Vec3::new(1.0, 0.0, 0.0); 17].into_boxed_slice());
-    let many_max: &'static [f64] = Box::leak(vec![5.0; 17].into_boxed_slice());
-    let mut out17 = [0.0; 17];
+    let over = control::allocation::MAX_ROBOTS + 1;
+    let many: &'static [Vec3] = Box::leak(vec![Vec3::new(1.0, 0.0, 0.0); over].into_boxed_slice());
+    let many_max: &'static [f64] = Box::leak(vec![5.0; over].into_boxed_slice());
+    let mut out_over = vec![0.0; over];
     assert!(matches!(
-        s.allocate(&p(many, many_max), &mut out17),
-        Err(AllocationError::TooManyRobots { n: 17, .. })
+        s.allocate(&p(many, many_max), &mut out_over),
+        Err(AllocationError::TooManyRobots { n, .. }) if n == over
     ));
     let problem = AllocationProblem {
         grasp: &g,

@@ -36,8 +36,9 @@
 use crate::Vec3;
 use thiserror::Error;
 
-/// Largest number of robots (generators) a [`Zonotope`] holds.
-pub const MAX_GENERATORS: usize = 16;
+/// Largest number of robots (generators) a [`Zonotope`] holds: the team's capacity
+/// (`control::allocation::MAX_ROBOTS`, checked in runtime's tests).
+pub const MAX_GENERATORS: usize = 64;
 /// Capacity of the facet-pair buffer: one pair per pair of generators.
 pub const MAX_FACET_PAIRS: usize = MAX_GENERATORS * (MAX_GENERATORS - 1) / 2;
 
@@ -123,7 +124,9 @@ pub struct Zonotope {
     center: Vec3,
     generators: [Vec3; MAX_GENERATORS],
     n_generators: usize,
-    pairs: [FacetPair; MAX_FACET_PAIRS],
+    /// [`MAX_FACET_PAIRS`] entries on the heap (64 KB at 64 robots), allocated once in
+    /// [`Default`]; a rebuild writes the first `n_pairs`.
+    pairs: Box<[FacetPair]>,
     n_pairs: usize,
     rank: ZonotopeRank,
     size: f64,
@@ -136,7 +139,7 @@ impl Default for Zonotope {
             center: Vec3::zeros(),
             generators: [Vec3::zeros(); MAX_GENERATORS],
             n_generators: 0,
-            pairs: [FacetPair::default(); MAX_FACET_PAIRS],
+            pairs: vec![FacetPair::default(); MAX_FACET_PAIRS].into_boxed_slice(),
             n_pairs: 0,
             rank: ZonotopeRank::Point,
             size: 0.0,

@@ -521,6 +521,17 @@ pub(crate) fn attach(
     obstacles: &Obstacles,
     p: Vec2,
 ) -> Option<usize> {
+    attach_where(config, grid, obstacles, p, |_| true)
+}
+
+/// As [`attach`], among the cells whose centre `keep` accepts.
+pub(crate) fn attach_where(
+    config: &NavConfig,
+    grid: &OccupancyGrid,
+    obstacles: &Obstacles,
+    p: Vec2,
+    keep: impl Fn(Vec2) -> bool,
+) -> Option<usize> {
     let (nx, _) = grid.size();
     let res = config.resolution;
     let cx = ((p.x - config.lab_min[0]) / res).floor() as isize;
@@ -534,7 +545,8 @@ pub(crate) fn attach(
             }
             let c = cell_centre(config, ix as usize, iy as usize);
             let d = (c - p).norm();
-            if best.is_none_or(|(bd, _)| d < bd) && obstacles.segment_clear(config, p, c) {
+            if best.is_none_or(|(bd, _)| d < bd) && keep(c) && obstacles.segment_clear(config, p, c)
+            {
                 best = Some((d, iy as usize * nx + ix as usize));
             }
         }

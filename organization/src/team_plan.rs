@@ -22,8 +22,8 @@
 //! obstacles and of every reservation over the same times, so vertex times (and arrival) stay.
 
 use crate::navigation::{
-    GridEnds, MOVES, NavConfig, NavError, Obstacles, OccupancyGrid, cell_centre, neighbour,
-    plan_on_grid,
+    GridEnds, MOVES, NavConfig, NavError, Obstacles, OccupancyGrid, attach_where, cell_centre,
+    neighbour, plan_on_grid,
 };
 use crate::trajectory::{Trajectory, TrajectoryError};
 use geometry::Vec2;
@@ -270,7 +270,8 @@ pub fn plan_team_on_grid(
     for (robot, m) in members.iter().enumerate() {
         let alone = |source| TeamPlanError::Alone { robot, source };
         let lone = plan_on_grid(nav, grid, obstacles, m.start, m.goal).map_err(alone)?;
-        let ends = GridEnds::find(nav, grid, obstacles, m.start, m.goal).map_err(alone)?;
+        let mut ends = GridEnds::find(nav, grid, obstacles, m.start, m.goal).map_err(alone)?;
+        join_clear_of_teammates(nav, grid, obstacles, members, robot, &mut ends);
         singles.push(Single { lone, ends });
     }
     let problem = Problem {
@@ -283,6 +284,62 @@ pub fn plan_team_on_grid(
         distance: vec![None; n],
     };
     problem.solve(first_order)
+}
+
+/// Least distance the pair (a, b) must keep: the margin's, unless they start or end closer
+/// (then they may not come closer than that).
+fn pair_separation(nav: &NavConfig, members: &[TeamMember], a: usize, b: usize) -> f64 {
+    let (ma, mb) = (members[a], members[b]);
+    (2.0 * nav.robot_radius + nav.robot_margin)
+        .min((ma.start - mb.start).norm())
+        .min((ma.goal - mb.goal).norm())
+}
+
+/// Re-attaches robot `k`'s ends to the grid where the join (the straight segment between its
+/// grid cell and the way to its place) would pass a teammate's start or goal closer than their
+/// separation: a formation's places can be as close as that separation, and the nearest cell
+/// may lie on the neighbour's side, which would make the place unreachable once the neighbour
+/// stands there (and a start impossible to leave while the neighbour still stands at its own).
+/// The nearest cell whose join keeps every separation is taken instead, if there is one.
+fn join_clear_of_teammates(
+    nav: &NavConfig,
+    grid: &OccupancyGrid,
+    obstacles: &Obstacles,
+    members: &[TeamMember],
+    k: usize,
+    ends: &mut GridEnds,
+) {
+    let clear = |end: Vec2, place: fn(&TeamMember) -> Vec2| {
+        move |centre: Vec2| {
+            members.iter().enumerate().all(|(j, m)| {
+                j == k || {
+                    let q = place(m);
+                    let nearest = geometry::polygon::closest_point_on_segment(q, centre, end);
+                    (nearest - q).norm() >= pair_separation(nav, members, k, j) - SEPARATION_SLACK
+                }
+            })
+        }
+    };
+    let centre = |cell: usize| {
+        let (nx, _) = grid.size();
+        cell_centre(nav, cell % nx, cell / nx)
+    };
+    if let Some(&end) = ends.tail.first() {
+        let keep = clear(end, |m| m.goal);
+        if !keep(centre(ends.goal_cell))
+            && let Some(cell) = attach_where(nav, grid, obstacles, end, keep)
+        {
+            ends.goal_cell = cell;
+        }
+    }
+    if let Some(&end) = ends.lead.last() {
+        let keep = clear(end, |m| m.start);
+        if !keep(centre(ends.start_cell))
+            && let Some(cell) = attach_where(nav, grid, obstacles, end, keep)
+        {
+            ends.start_cell = cell;
+        }
+    }
 }
 
 /// What one robot needs whatever the order: its lone path and where it enters the grid.
@@ -367,10 +424,7 @@ impl Problem<'_> {
     /// Separation the pair (a, b) must keep: the margin's, unless they start or end closer
     /// (then they may not come closer than that).
     fn separation(&self, a: usize, b: usize) -> f64 {
-        let (ma, mb) = (self.members[a], self.members[b]);
-        (2.0 * self.nav.robot_radius + self.nav.robot_margin)
-            .min((ma.start - mb.start).norm())
-            .min((ma.goal - mb.goal).norm())
+        pair_separation(self.nav, self.members, a, b)
     }
 
     /// Plans the robots in `order`; the first that cannot be planned and why.
@@ -888,4 +942,58 @@ fn smooth(
         i = j;
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A place 1.3 mm farther than the separation from its neighbour's, 9.5 mm to the right of
+    /// a cell centre: the nearest cell is on the neighbour's side, and its join to the place
+    /// passes the neighbour's place closer than the separation (once the neighbour stands
+    /// there, the place cannot be reached). The join is moved to a cell clear of it.
+    #[test]
+    fn the_join_to_the_grid_keeps_clear_of_a_neighbours_place() {
+        let nav = NavConfig {
+            lab_max: [4.0, 3.0],
+            ..NavConfig::default()
+        };
+        let res = nav.resolution;
+        let d = 2.0 * nav.robot_radius + nav.robot_margin;
+        let obstacles = Obstacles::new(None, geometry::Pose2::identity(), &[]).unwrap();
+        let grid = OccupancyGrid::build(&nav, &obstacles).unwrap();
+        let goal = Vec2::new(100.5 * res + 0.0095, 100.5 * res);
+        let members = [
+            TeamMember {
+                start: Vec2::new(0.5, 0.5),
+                goal: goal - Vec2::new(d + 0.0013, 0.0),
+            },
+            TeamMember {
+                start: Vec2::new(3.5, 0.5),
+                goal,
+            },
+        ];
+        let sep = pair_separation(&nav, &members, 0, 1);
+        let join_gap = |ends: &GridEnds| {
+            let (nx, _) = grid.size();
+            let c = cell_centre(&nav, ends.goal_cell % nx, ends.goal_cell / nx);
+            let q = members[0].goal;
+            (geometry::polygon::closest_point_on_segment(q, c, ends.tail[0]) - q).norm()
+        };
+        let mut ends = GridEnds::find(&nav, &grid, &obstacles, members[1].start, goal).unwrap();
+        assert!(
+            join_gap(&ends) < sep - 1e-3,
+            "the nearest cell's join passes the neighbour"
+        );
+        join_clear_of_teammates(&nav, &grid, &obstacles, &members, 1, &mut ends);
+        assert!(
+            join_gap(&ends) >= sep - SEPARATION_SLACK,
+            "{} < {sep}",
+            join_gap(&ends)
+        );
+        let (nx, _) = grid.size();
+        let c = cell_centre(&nav, ends.goal_cell % nx, ends.goal_cell / nx);
+        assert!((c - goal).norm() <= 3.0 * res * std::f64::consts::SQRT_2);
+        assert!(obstacles.segment_clear(&nav, goal, c));
+    }
 }

@@ -163,6 +163,16 @@ pub fn is_robot_node(sender: RobotId, robot: u32) -> bool {
 mod tests {
     use super::*;
 
+    /// The team's capacity is what a wire message can carry.
+    #[test]
+    fn the_team_capacity_is_the_wire_capacity() {
+        assert_eq!(
+            control::allocation::MAX_ROBOTS,
+            comms::wire::types::MAX_ROBOTS
+        );
+        assert_eq!(control::allocation::MAX_ROBOTS, geometry::MAX_GENERATORS);
+    }
+
     #[test]
     fn ids_do_not_overlap_and_statuses_need_their_robot() {
         assert!(is_robot_node(robot_node_id(3), 3));

@@ -60,10 +60,14 @@ impl RobotsSpec {
                 format!("the scheme needs at least 3 robots, got {}", self.count),
             ));
         }
-        if self.count > 16 {
+        let max = control::allocation::MAX_ROBOTS;
+        if self.count > max {
             return Err(ScenarioError::invalid(
                 "robots.count",
-                format!("at most 16 robots are supported, got {}", self.count),
+                format!(
+                    "at most {max} robots are supported (the force allocation's and the wire's capacity), got {}",
+                    self.count
+                ),
             ));
         }
         positive("robots.radius", self.radius)?;

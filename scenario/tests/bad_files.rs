@@ -35,6 +35,23 @@ fn too_few_robots() {
     );
 }
 
+/// The team's capacity (64, the force allocation's and the wire's) loads; one more is refused
+/// with the limit named.
+#[test]
+fn the_team_capacity_and_one_more() {
+    let team = include_str!("../../scenarios/scale/team-64.toml");
+    let s = Scenario::from_toml_str(team, "test").unwrap();
+    assert_eq!(s.robots.count, 64);
+    let one_more = team
+        .replace("count = 64", "count = 65")
+        .replace("start = [\n", "start = [\n  [0.0, -4.7, 1.5708],\n");
+    let e = err(&one_more);
+    assert!(
+        e.contains("robots.count") && e.contains("at most 64") && e.contains("got 65"),
+        "{e}"
+    );
+}
+
 #[test]
 fn negative_force_limit() {
     let text = GOOD.replace("count = 3", "count = 3\nmax_force = -5.0");

@@ -26,6 +26,7 @@ fn both_organizers_appear_for_every_scenario() {
         out: out.clone(),
         jobs: 0,
         quiet: true,
+        resume: false,
     })
     .unwrap();
 

@@ -1,7 +1,13 @@
 //! `cotransport batch SCENARIO… [--seeds N] [--organizer NAME[,NAME…]|all] [--out DIR]
-//! [--jobs J]`: every scenario × seed (× organizer) as its own simulated run, in parallel, each
-//! written to `DIR/<scenario>-<organizer>-seed<k>/` exactly as `run` writes it, then
-//! `DIR/summary.json` and `DIR/summary.html` and a table on stdout.
+//! [--jobs J] [--resume]`: every scenario × seed (× organizer) as its own simulated run, in
+//! parallel, each written to `DIR/<scenario>-<organizer>-seed<k>/` exactly as `run` writes it,
+//! then `DIR/summary.json` and `DIR/summary.html` and a table on stdout.
+//!
+//! With `--resume` a run whose folder already holds a finished run of the same scenario, seed and
+//! organizer (its log.json read back and checked, its outcome not `interrupted`) is taken from
+//! there instead of being run again, so an interrupted sweep goes on where it stopped. The
+//! outputs of one run are written all at once (report::write_run_outputs), so a folder holds a
+//! whole run or none.
 //!
 //! Each run is single-threaded and deterministic for its seed, so running them on separate
 //! threads changes nothing but the wall time; the results are put back into job order before
@@ -72,6 +78,8 @@ pub struct BatchOptions {
     pub jobs: usize,
     /// No progress bar and no per-run lines (the summary table is still returned).
     pub quiet: bool,
+    /// Take the runs already finished in `out` from their folders instead of running them.
+    pub resume: bool,
 }
 
 /// One run of the batch, before it is run.
@@ -151,9 +159,16 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
         b
     };
     let interrupt = crate::interrupt::stop_flag();
+    let resumed = AtomicUsize::new(0);
     let results = run_all(&jobs, threads, interrupt, |job| {
         let s = &scenarios[job.scenario];
-        let r = run_one(s, job);
+        let r = match opts.resume.then(|| finished_run(s, job)).flatten() {
+            Some(done) => {
+                resumed.fetch_add(1, Ordering::Relaxed);
+                done
+            }
+            None => run_one(s, job),
+        };
         match (&r, opts.quiet) {
             // `suspend`, not `bar.println`: that drops the line when stdout is not a terminal
             // and the bar is not drawn.
@@ -198,6 +213,14 @@ pub fn batch(opts: &BatchOptions) -> Result<Summary> {
             opts.out.display(),
             runs.len()
         );
+        let resumed = resumed.load(Ordering::Relaxed);
+        if opts.resume {
+            println!(
+                "resumed: {resumed} of {} runs taken from their folders, {} run now",
+                jobs.len(),
+                jobs.len() - resumed
+            );
+        }
     }
     if interrupt.load(Ordering::SeqCst) {
         return Err(super::Interrupted {
@@ -300,6 +323,42 @@ fn run_one(s: &Scenario, job: &Job) -> Result<(BatchRun, String)> {
     };
     let log = simulate_until(s, &opts, &mut |_, _| {}, crate::interrupt::stop_flag())?;
     let metrics = write_run_outputs(&job.dir, &log)?;
+    batch_run(s, job, &log, metrics)
+}
+
+/// The run already finished in `job`'s folder, if it is one of this job: its log.json reads
+/// back (format version and contents checked, report::read_run_log), its header is the one this
+/// scenario, seed and organizer give (name, object, path, lab, robots), and it did not end
+/// `interrupted`.
+/// Anything else (no folder, another scenario's run, a damaged log) is `None`: run it again.
+fn finished_run(s: &Scenario, job: &Job) -> Option<Result<(BatchRun, String)>> {
+    let log = crate::report::read_run_log(&job.dir.join(crate::report::LOG_FILE)).ok()?;
+    let expected = runlog::RunHeader::for_run(
+        s,
+        &s.object().ok()?.shape,
+        &s.path_poses().ok()?,
+        job.seed,
+        job.organizer.name(),
+        SAMPLE_PERIOD,
+    );
+    let header = runlog::RunHeader {
+        provenance: None,
+        ..log.header.clone()
+    };
+    if header != expected || log.outcome.reason == crate::interrupt::INTERRUPTED {
+        return None;
+    }
+    let metrics = runlog::metrics::Metrics::from_log(&log).ok()?;
+    Some(batch_run(s, job, &log, metrics))
+}
+
+/// The summary's row of a finished run and why it stopped.
+fn batch_run(
+    s: &Scenario,
+    job: &Job,
+    log: &runlog::RunLog,
+    metrics: runlog::metrics::Metrics,
+) -> Result<(BatchRun, String)> {
     let run = BatchRun {
         scenario: s.name.clone(),
         seed: job.seed,
@@ -315,7 +374,7 @@ fn run_one(s: &Scenario, job: &Job) -> Result<(BatchRun, String)> {
         loses_robot: !s.fault_plan()?.robot_losses.is_empty(),
         robot_lost_at_s: crate::loss_table::first_loss(&log.events),
     };
-    Ok((run, log.outcome.reason))
+    Ok((run, log.outcome.reason.clone()))
 }
 
 /// The line printed when a run finishes.

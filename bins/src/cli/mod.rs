@@ -91,6 +91,10 @@ pub enum Command {
         /// Runs at a time (default: one per available core).
         #[arg(long, default_value_t = 0)]
         jobs: usize,
+        /// Go on with an interrupted sweep: runs already finished in the output folder (same
+        /// scenario, seed and organizer, not interrupted) are read back, not run again.
+        #[arg(long)]
+        resume: bool,
     },
     /// The same transport as `run`, one OS process per robot and organizer plus the world,
     /// over LCM UDP multicast in real time; the same outputs, plus the recording run.lcmlog.
@@ -210,6 +214,7 @@ pub fn run(cli: Cli) -> Result<()> {
             organizer,
             out,
             jobs,
+            resume,
         } => batch::batch(&batch::BatchOptions {
             scenarios,
             seeds,
@@ -217,6 +222,7 @@ pub fn run(cli: Cli) -> Result<()> {
             out,
             jobs,
             quiet: false,
+            resume,
         })
         .map(|_| ()),
         Command::Report {

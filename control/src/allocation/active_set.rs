@@ -16,7 +16,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::config::AllocationConfig;
-use super::qp::{Build, DenseQp, MAX_EQUALITIES, MAX_INEQUALITIES};
+use super::qp::{Build, DenseQp, MAX_EQUALITIES, MAX_INEQUALITIES, rows};
 use super::{AllocationError, AllocationProblem, AllocationStatus, ForceAllocator, MAX_ROBOTS};
 use geometry::Vec3;
 
@@ -45,10 +45,10 @@ pub struct ActiveSetAllocator {
     // Factor cache: J0 = L⁻ᵀ for the grasp map in `cached_grasp`.
     cached_grasp: [Vec3; N],
     cached_n: usize,
-    j0: [[f64; N]; N],
+    j0: Box<[[f64; N]]>,
     // Working state of one solve.
-    j: [[f64; N]; N],
-    r: [[f64; N]; N],
+    j: Box<[[f64; N]]>,
+    r: Box<[[f64; N]]>,
     d: [f64; N],
     z: [f64; N],
     rv: [f64; N + 1],
@@ -73,9 +73,9 @@ impl ActiveSetAllocator {
             qp: DenseQp::default(),
             cached_grasp: [Vec3::zeros(); N],
             cached_n: 0,
-            j0: [[0.0; N]; N],
-            j: [[0.0; N]; N],
-            r: [[0.0; N]; N],
+            j0: rows(N),
+            j: rows(N),
+            r: rows(N),
             d: [0.0; N],
             z: [0.0; N],
             rv: [0.0; N + 1],
@@ -379,7 +379,9 @@ impl ActiveSetAllocator {
         let n = self.qp.n;
         let max_iter = 50 + 10 * (n + self.qp.n_ineq);
         self.iterations = 0;
-        self.j = self.j0;
+        for (j, j0) in self.j.iter_mut().zip(self.j0.iter()).take(n) {
+            j[..n].copy_from_slice(&j0[..n]);
+        }
         // Unconstrained minimum x = −H⁻¹c = −J Jᵀ c.
         for k in 0..n {
             let mut s = 0.0;

@@ -31,8 +31,11 @@ pub use rhombus::SofteningRows;
 use geometry::Vec3;
 use thiserror::Error;
 
-/// Capacity of the fixed-size solver buffers (robots per formation).
-pub const MAX_ROBOTS: usize = 16;
+/// Capacity of the fixed-size solver buffers (robots per formation), the most robots a team
+/// may have: the wire's limit (`comms::wire::MAX_ROBOTS`, checked in runtime's tests). The
+/// buffers are allocated once, when a solver is made; a tick's cost grows with the formation's
+/// size, not with this capacity.
+pub const MAX_ROBOTS: usize = 64;
 
 /// One instance of (4): the grasp map, the desired wrench and the force limits.
 #[derive(Debug, Clone, Copy)]

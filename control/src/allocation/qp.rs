@@ -25,20 +25,21 @@ const CONSTANT_ROW_TOL: f64 = 1e-9;
 pub struct DenseQp {
     /// Number of variables (robots).
     pub n: usize,
-    /// Hessian `H = 2(GᵀQG + R)`, full symmetric, row-major `h[i][j]`.
-    pub h: [[f64; MAX_ROBOTS]; MAX_ROBOTS],
+    /// Hessian `H = 2(GᵀQG + R)`, full symmetric, row-major `h[i][j]` (`MAX_ROBOTS` rows; on the
+    /// heap, so that a solver at the 64-robot capacity stays off the stack).
+    pub h: Box<[[f64; MAX_ROBOTS]]>,
     /// Linear term `c = −2GᵀQf_d − 2R f_set − q̃Gᵀf_d`.
     pub c: [f64; MAX_ROBOTS],
     /// Constant `f_dᵀQf_d + f_setᵀRf_set`, so that the value equals the paper's (4a).
     pub constant: f64,
     /// Equality rows `E`, unit length.
-    pub eq: [[f64; MAX_ROBOTS]; MAX_EQUALITIES],
+    pub eq: Box<[[f64; MAX_ROBOTS]]>,
     /// Right-hand sides `e`.
     pub eq_rhs: [f64; MAX_EQUALITIES],
     /// Number of equality rows in use.
     pub n_eq: usize,
     /// Inequality rows `A` (softening rows first, then `f_i ≤ f̄_i`, then `−f_i ≤ 0`), unit length.
-    pub ineq: [[f64; MAX_ROBOTS]; MAX_INEQUALITIES],
+    pub ineq: Box<[[f64; MAX_ROBOTS]]>,
     /// Right-hand sides `b`.
     pub ineq_rhs: [f64; MAX_INEQUALITIES],
     /// Number of inequality rows in use.
@@ -51,18 +52,23 @@ impl Default for DenseQp {
     fn default() -> Self {
         Self {
             n: 0,
-            h: [[0.0; MAX_ROBOTS]; MAX_ROBOTS],
+            h: rows(MAX_ROBOTS),
             c: [0.0; MAX_ROBOTS],
             constant: 0.0,
-            eq: [[0.0; MAX_ROBOTS]; MAX_EQUALITIES],
+            eq: rows(MAX_EQUALITIES),
             eq_rhs: [0.0; MAX_EQUALITIES],
             n_eq: 0,
-            ineq: [[0.0; MAX_ROBOTS]; MAX_INEQUALITIES],
+            ineq: rows(MAX_INEQUALITIES),
             ineq_rhs: [0.0; MAX_INEQUALITIES],
             n_ineq: 0,
             n_wrench_ineq: 0,
         }
     }
+}
+
+/// `count` zero rows of `MAX_ROBOTS` columns, allocated on the heap directly.
+pub(crate) fn rows(count: usize) -> Box<[[f64; MAX_ROBOTS]]> {
+    vec![[0.0; MAX_ROBOTS]; count].into_boxed_slice()
 }
 
 /// Outcome of building the QP.
@@ -111,6 +117,7 @@ impl DenseQp {
             let gmax = g.iter().map(|v| v.norm()).fold(0.0, f64::max);
             let rows = SofteningRows::new(f_d, &config.softening);
             for r in rows.rows() {
+                // Only the first n columns are ever read; the rest of a row is left as it is.
                 let mut row = [0.0; MAX_ROBOTS];
                 let mut norm2 = 0.0;
                 for i in 0..n {
@@ -133,12 +140,12 @@ impl DenseQp {
                 }
                 match r.kind {
                     RowKind::Inequality => {
-                        self.ineq[self.n_ineq] = row;
+                        self.ineq[self.n_ineq][..n].copy_from_slice(&row[..n]);
                         self.ineq_rhs[self.n_ineq] = r.d / norm;
                         self.n_ineq += 1;
                     }
                     RowKind::Equality => {
-                        self.eq[self.n_eq] = row;
+                        self.eq[self.n_eq][..n].copy_from_slice(&row[..n]);
                         self.eq_rhs[self.n_eq] = r.d / norm;
                         self.n_eq += 1;
                     }
@@ -146,19 +153,14 @@ impl DenseQp {
             }
         }
         self.n_wrench_ineq = self.n_ineq;
-        for i in 0..n {
-            let mut row = [0.0; MAX_ROBOTS];
-            row[i] = 1.0;
-            self.ineq[self.n_ineq] = row;
-            self.ineq_rhs[self.n_ineq] = problem.f_max[i];
-            self.n_ineq += 1;
-        }
-        for i in 0..n {
-            let mut row = [0.0; MAX_ROBOTS];
-            row[i] = -1.0;
-            self.ineq[self.n_ineq] = row;
-            self.ineq_rhs[self.n_ineq] = 0.0;
-            self.n_ineq += 1;
+        for (sign, bound) in [(1.0, None), (-1.0, Some(0.0))] {
+            for i in 0..n {
+                let row = &mut self.ineq[self.n_ineq][..n];
+                row.fill(0.0);
+                row[i] = sign;
+                self.ineq_rhs[self.n_ineq] = bound.unwrap_or(problem.f_max[i]);
+                self.n_ineq += 1;
+            }
         }
         Ok(status)
     }

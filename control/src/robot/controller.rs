@@ -111,6 +111,8 @@ pub struct RobotController {
     hybrid: HybridController,
     allocator: ActiveSetAllocator,
     forces: [f64; MAX_ROBOTS],
+    /// The question `forces` answers, asked again by nine ticks in ten.
+    last_allocation: super::last_allocation::LastAllocation,
     current: Option<Assignment>,
     pending: Option<Assignment>,
     waypoint: usize,
@@ -224,6 +226,7 @@ impl RobotController {
             hybrid,
             allocator,
             forces: [0.0; MAX_ROBOTS],
+            last_allocation: Default::default(),
             current: None,
             pending: None,
             waypoint: 0,
@@ -1071,13 +1074,24 @@ impl RobotController {
         }
         let n = a.n;
         let slot = a.slot;
+        // The solver meets its box to rounding (5 N can come out as 5 + 1e-15); the robot is
+        // never asked for more than its limit.
+        let own = |forces: &[f64]| forces[slot].clamp(0.0, a.f_max()[slot]);
+        let f_set = self.allocator.config().f_set;
+        if let Some(status) = self.last_allocation.answer(&problem, f_set) {
+            return (own(&self.forces), status);
+        }
         // Out of the formation's reach, the robots exert the largest part of the wrench they can,
         // its direction kept (allocation::reach); the status still says it fell short.
         match allocate_within_reach(&mut self.allocator, &problem, &mut self.forces[..n]) {
-            // The solver meets its box to rounding (5 N can come out as 5 + 1e-15); the robot
-            // is never asked for more than its limit.
-            Ok(reach) => (self.forces[slot].clamp(0.0, a.f_max()[slot]), reach.status),
-            Err(_) => (0.0, AllocationStatus::Infeasible),
+            Ok(reach) => {
+                self.last_allocation.store(&problem, f_set, reach.status);
+                (own(&self.forces), reach.status)
+            }
+            Err(_) => {
+                self.last_allocation.forget();
+                (0.0, AllocationStatus::Infeasible)
+            }
         }
     }
 }

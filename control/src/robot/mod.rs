@@ -6,6 +6,7 @@
 pub mod assignment;
 pub mod config;
 pub mod controller;
+mod last_allocation;
 pub mod mode;
 pub mod mpc_switch;
 

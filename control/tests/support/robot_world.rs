@@ -203,6 +203,31 @@ impl Formation {
         Self::from_centres(world, &centres)
     }
 
+    /// `n` robots: slot 0 as in [`Formation::five`], the others spread evenly along the
+    /// outline at the sensor's offset (closer than real robots could stand once `n` is large: a
+    /// formation for timing the allocation at a team size, not a physical one).
+    pub fn around(world: &World, n: usize) -> Self {
+        let h = WIDTH / 2.0 + World::offset();
+        let v = HEIGHT / 2.0 + World::offset();
+        let perimeter = 4.0 * (h + v);
+        let mut centres = vec![Vec2::new(-h, 0.15)];
+        for k in 1..n {
+            // Arc length from the bottom-left corner, counter-clockwise, half a spacing in.
+            let s = (k as f64 - 0.5) / (n - 1) as f64 * perimeter;
+            let c = if s < 2.0 * h {
+                Vec2::new(-h + s, -v)
+            } else if s < 2.0 * (h + v) {
+                Vec2::new(h, -v + (s - 2.0 * h))
+            } else if s < 4.0 * h + 2.0 * v {
+                Vec2::new(h - (s - 2.0 * (h + v)), v)
+            } else {
+                Vec2::new(-h, v - (s - 4.0 * h - 2.0 * v))
+            };
+            centres.push(c);
+        }
+        Self::from_centres(world, &centres)
+    }
+
     pub fn from_centres(world: &World, centres: &[Vec2]) -> Self {
         assert!(centres.len() <= MAX_ROBOTS);
         Formation {
