@@ -8,13 +8,13 @@ the team (docs/performance.md, *Many robots*). Run from the repository's root:
 """
 
 BOX = (0.28, 0.16)  # the paper's box footprint, m (scenario/src/boxes.rs)
-# N: (columns, rows of boxes, lab width, lab height, path half-extents (dx, dy))
+# N: (columns, rows of boxes, lab width, lab height, half the path's length)
 TEAMS = {
-    4: (2, 2, 6.0, 5.0, (1.2, 0.6)),
-    8: (3, 3, 6.0, 5.0, (1.2, 0.6)),
-    16: (4, 4, 6.0, 5.0, (1.2, 0.6)),
-    32: (8, 6, 10.0, 8.0, (2.0, 1.0)),
-    64: (12, 12, 14.0, 10.0, (3.0, 1.2)),
+    4: (2, 2, 6.0, 5.0, 1.2),
+    8: (3, 3, 6.0, 5.0, 1.2),
+    16: (4, 4, 6.0, 5.0, 1.2),
+    32: (8, 6, 10.0, 8.0, 1.5),
+    64: (12, 12, 14.0, 10.0, 2.0),
 }
 
 
@@ -37,26 +37,18 @@ def scenario(n, cols, rows, width, height, extent):
         for k in range(count):
             x = -span / 2 + span * (k + 0.5) / count
             starts.append(f"  [{x:.2f}, {y:.2f}, {heading}],")
-    dx, dy = extent
-    # The heading turns 30° along the S: a quarter turn of the largest objects is not reached
-    # (docs/performance.md, *Many robots*).
-    turn = 0.5236
-    path = [
-        (-dx, -dy, 0.0),
-        (-dx / 3, -dy, 0.0),
-        (0.0, -dy / 2, turn / 2),
-        (0.0, dy / 2, turn),
-        (dx / 3, dy, turn),
-        (dx, dy, turn),
-    ]
+    # A straight push across the lab: off the straight (an S, a diagonal) the objects of 32 and
+    # 64 robots crawl, their identified friction below the true one (docs/performance.md,
+    # *Many robots*).
+    path = [(-extent, 0.0, 0.0), (extent, 0.0, 0.0)]
     waypoints = "\n".join(f"  [{x:.4f}, {y:.4f}, {t:.4f}]," for x, y, t in path)
     return f"""# Scale: {n} robots on an object that grows with the team ({cols} x {rows} boxes,
 # {size[0] * 1000:.0f} x {size[1] * 1000:.0f} mm, {mass:.2f} kg) in a {width:g} m x {height:g} m lab,
-# robots starting on both long walls; an S of two arcs, the heading turning 30°.
+# robots starting on both long walls; a straight push across the lab.
 # Written by scripts/scale-scenarios.py (edit it, not this file). The robots are smaller than the
 # paper's (r = 6 cm, d_min = 0.14 m) so that the team fits around the object.
 name = "team-{n}"
-description = "{n} robots (r = 6 cm), {cols} x {rows} boxes ({size[0] * 1000:.0f} x {size[1] * 1000:.0f} mm, {mass:.2f} kg), {width:g} x {height:g} m lab, S-path, heading turns 30°"
+description = "{n} robots (r = 6 cm), {cols} x {rows} boxes ({size[0] * 1000:.0f} x {size[1] * 1000:.0f} mm, {mass:.2f} kg), {width:g} x {height:g} m lab, straight push of {2 * extent:g} m"
 time_limit = 900.0
 
 [lab]

@@ -99,7 +99,9 @@ impl FaultConfig {
 struct Pending {
     deliver_at: f64,
     order: u64,
-    envelope: Envelope,
+    /// Shared by every copy of one publish: a copy per subscriber is a reference count, not a
+    /// copy of the message (statuses reach every robot and organizer: 2N + 1 copies each).
+    envelope: Arc<Envelope>,
 }
 
 /// Delivery order: earliest `deliver_at` first, publish order breaking ties. Reversed, so that
@@ -288,13 +290,13 @@ impl InProcessNetwork {
         let Some((name, subs)) = s.subscribers.get(channel) else {
             return;
         };
-        let envelope = Envelope {
+        let envelope = Arc::new(Envelope {
             sender,
             seq,
             channel: name.clone(),
             sent_at: s.now,
             msg,
-        };
+        });
         let loss = (s.faults.loss + s.schedule.extra_loss(s.now)).min(1.0);
         for (receiver, q) in subs {
             if s.schedule.separates(s.now, envelope.sender, *receiver) {
@@ -325,7 +327,7 @@ impl InProcessNetwork {
                 lock(q).push(Pending {
                     deliver_at: s.now + delay,
                     order: s.order,
-                    envelope: envelope.clone(),
+                    envelope: Arc::clone(&envelope),
                 });
             }
         }
@@ -387,7 +389,8 @@ impl Receiver for InProcessReceiver {
         // Earliest ready copy first; publish order breaks ties so delivery is deterministic. The
         // earliest of all copies is ready exactly when any is.
         if q.peek()?.deliver_at <= now {
-            q.pop().map(|p| p.envelope)
+            // The last receiver takes the message itself, the others a copy.
+            q.pop().map(|p| Arc::unwrap_or_clone(p.envelope))
         } else {
             None
         }
@@ -424,13 +427,13 @@ mod tests {
             let mut queue = Queue::default();
             let mut reference = std::collections::BinaryHeap::new();
             let (mut now, mut order) = (0.0, 0u64);
-            let envelope = || Envelope {
+            let envelope = || Arc::new(Envelope {
                 sender: 0,
                 seq: 0,
                 channel: "X".into(),
                 sent_at: 0.0,
                 msg: claim(0),
-            };
+            });
             for (op, delay) in ops {
                 if op == 0 {
                     let (a, b) = (queue.pop(), reference.pop());

@@ -76,6 +76,19 @@ pub enum SimError {
     },
 }
 
+impl SimParams {
+    /// The support grid's spacing for a footprint of `area` m²: `grid_spacing_m`, or coarser
+    /// where that would give more than `max_support_points` points, m.
+    pub fn support_spacing(&self, area: f64) -> f64 {
+        let coarsest = (area / self.max_support_points.max(1) as f64).sqrt();
+        if coarsest.is_finite() {
+            self.grid_spacing_m.max(coarsest)
+        } else {
+            self.grid_spacing_m
+        }
+    }
+}
+
 /// Simulator parameters. Every field has the design's default, so a scenario file may give only
 /// the ones it changes (`#[serde(default)]`); unknown keys are rejected.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -90,8 +103,13 @@ pub struct SimParams {
     pub mu: f64,
     /// Areal density of the object, kg/m² (default: one 120 g box per 280 × 160 mm).
     pub areal_density_kg_m2: f64,
-    /// Spacing of the support-point grid over the object's footprint, m.
+    /// Spacing of the support-point grid over the object's footprint, m (the finest; see
+    /// `max_support_points`).
     pub grid_spacing_m: f64,
+    /// Most support points an object gets: a footprint whose grid at `grid_spacing_m` would have
+    /// more gets a coarser one, `√(area / max_support_points)`, so that a large object has the
+    /// relative resolution of a small one rather than a cost that grows with its area.
+    pub max_support_points: usize,
     /// Maximum projected Gauss–Seidel sweeps per step.
     pub pgs_iterations: usize,
     /// PGS stops early when no constraint changes a velocity by more than this in a sweep, m/s.
@@ -174,6 +192,7 @@ impl Default for SimParams {
             mu: 0.3,
             areal_density_kg_m2: BOX_MASS / (BOX_LENGTH * BOX_WIDTH),
             grid_spacing_m: 0.04,
+            max_support_points: 512,
             pgs_iterations: 12,
             pgs_tolerance_m_s: 1e-7,
             pgs_sliding_rel_tol: 1e-3,
@@ -250,6 +269,12 @@ impl SimParams {
             self.grid_spacing_m,
             self.grid_spacing_m >= 1e-3,
             "must be ≥ 1 mm",
+        )?;
+        check(
+            "max_support_points",
+            self.max_support_points as f64,
+            self.max_support_points >= 16,
+            "must be ≥ 16",
         )?;
         let it = self.pgs_iterations as f64;
         check(
@@ -428,6 +453,26 @@ impl SimParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Up to `max_support_points` cells of `grid_spacing_m` the grid is the one asked for;
+    /// beyond, the spacing gives `max_support_points` cells of the area.
+    #[test]
+    fn the_support_grid_coarsens_only_past_its_point_budget() {
+        let p = SimParams::default();
+        let budget = p.max_support_points as f64 * p.grid_spacing_m * p.grid_spacing_m;
+        for area in [0.0, 0.05, 0.2240, 0.7168, budget] {
+            assert_eq!(p.support_spacing(area), p.grid_spacing_m, "{area} m²");
+        }
+        for area in [2.1504, 6.4512, 100.0] {
+            let h = p.support_spacing(area);
+            assert!(h > p.grid_spacing_m);
+            assert!(
+                ((area / (h * h)) - p.max_support_points as f64).abs() < 1e-6,
+                "{area} m²"
+            );
+        }
+        assert_eq!(p.support_spacing(f64::NAN), p.grid_spacing_m);
+    }
 
     #[test]
     fn defaults_are_valid_and_match_the_design() {

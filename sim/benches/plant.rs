@@ -129,6 +129,8 @@ fn cases() -> Vec<(&'static str, Plant)> {
     .map(|(name, spacing, settle, floor_zones)| {
         let params = SimParams {
             grid_spacing_m: spacing,
+            // The grid asked for, however many points it takes.
+            max_support_points: usize::MAX,
             floor_zones,
             ..SimParams::default()
         };

@@ -207,7 +207,7 @@ impl Plant {
         }
         let (shape, _) = shape.centered();
         let mass = params.areal_density_kg_m2 * shape.area();
-        let grid = support_grid(&shape, params.grid_spacing_m)?;
+        let grid = support_grid(&shape, params.support_spacing(shape.area()))?;
         let [cx, cy] = params.center_of_mass_m;
         let com = (cx != 0.0 || cy != 0.0).then(|| Vec2::new(cx, cy));
         // N per m² of footprint under each support point.

@@ -167,6 +167,8 @@ fn breakaway_torque_of_a_box_is_mu_m_g_rbar_within_two_percent() {
     for spacing in [0.04, 0.02] {
         let p = SimParams {
             grid_spacing_m: spacing,
+            // The grid asked for, however many points it takes.
+            max_support_points: usize::MAX,
             ..params()
         };
         let shape = box_shape();
@@ -184,6 +186,8 @@ fn breakaway_torque_of_a_box_is_mu_m_g_rbar_within_two_percent() {
 fn breakaway_torque_of_an_l_shape_matches_the_footprint_integral() {
     let p = SimParams {
         grid_spacing_m: 0.02,
+        // The grid asked for, however many points it takes.
+        max_support_points: usize::MAX,
         ..params()
     };
     let (shape, _) = outline(&PaperObject::L.layout()).unwrap().centered();
@@ -247,6 +251,8 @@ fn off_centre_push_translates_and_rotates_consistently_with_the_limit_surface() 
 fn off_centre_push_case(spacing: f64, tol: f64) {
     let p = SimParams {
         grid_spacing_m: spacing,
+        // The grid asked for, however many points it takes.
+        max_support_points: usize::MAX,
         ..params()
     };
     let shape = box_shape();
@@ -318,6 +324,8 @@ fn results_converge_in_time_step_and_grid_density() {
     let b = off_centre_outcome(&fine_dt);
     let grid = |h: f64| SimParams {
         grid_spacing_m: h,
+        // The grid asked for, however many points it takes.
+        max_support_points: usize::MAX,
         ..base.clone()
     };
     let c = off_centre_outcome(&grid(0.02));

@@ -223,6 +223,8 @@ fn offset_rect(c: Vec2, spacing: f64) -> (SimParams, Polygon) {
     let p = SimParams {
         center_of_mass_m: [c.x, c.y],
         grid_spacing_m: spacing,
+        // The grid asked for, however many points it takes.
+        max_support_points: usize::MAX,
         ..params()
     };
     (p, Polygon::rectangle(0.56, 0.32).unwrap())
@@ -392,10 +394,14 @@ fn spinning_about_the_centroid_meets_the_friction_of_the_linear_pressure() {
         let p = SimParams {
             center_of_mass_m: [c.x, c.y],
             grid_spacing_m: 0.02,
+            // The grid asked for, however many points it takes.
+            max_support_points: usize::MAX,
             ..params()
         };
         let uniform = SimParams {
             grid_spacing_m: 0.02,
+            // The grid asked for, however many points it takes.
+            max_support_points: usize::MAX,
             ..params()
         };
         let m = p.areal_density_kg_m2 * shape.area();
