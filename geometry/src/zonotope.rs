@@ -702,10 +702,10 @@ mod tests {
             Zonotope::new(&[Vec3::new(f64::NAN, 0.0, 0.0)], &[1.0]),
             Err(ZonotopeError::NonFiniteGenerator { index: 0, .. })
         ));
-        let many = [Vec3::x(); 17];
+        let many = [Vec3::x(); MAX_GENERATORS + 1];
         assert!(matches!(
             Zonotope::with_uniform_limit(&many, 1.0),
-            Err(ZonotopeError::TooManyGenerators { given: 17, .. })
+            Err(ZonotopeError::TooManyGenerators { given, .. }) if given == MAX_GENERATORS + 1
         ));
     }
 }
