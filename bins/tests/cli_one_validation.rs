@@ -7,7 +7,7 @@ mod cli_support;
 use cli_support::{builtin_text, cotransport, stderr, write};
 
 /// `(file name, text, words the message must contain)`.
-fn audit_files() -> Vec<(&'static str, String, Vec<&'static str>)> {
+fn hostile_input_files() -> Vec<(&'static str, String, Vec<&'static str>)> {
     let circle = builtin_text("l-circle");
     let square = builtin_text("rect-square");
     let top = |line: &str| circle.replacen("\n[object]", &format!("\n{line}\n[object]"), 1);
@@ -65,7 +65,7 @@ fn audit_files() -> Vec<(&'static str, String, Vec<&'static str>)> {
 
 #[test]
 fn the_edits_apply() {
-    for (name, text, _) in audit_files() {
+    for (name, text, _) in hostile_input_files() {
         assert!(
             text != builtin_text("l-circle") && text != builtin_text("rect-square"),
             "{name}: edit did not apply"
@@ -76,7 +76,7 @@ fn the_edits_apply() {
 #[test]
 fn check_and_run_refuse_the_same_with_the_same_message() {
     let dir = tempfile::tempdir().unwrap();
-    for (name, text, words) in audit_files() {
+    for (name, text, words) in hostile_input_files() {
         let path = write(dir.path(), name, &text);
         let path = path.to_str().unwrap();
         let check = cotransport(dir.path(), &["check", path]);
@@ -108,7 +108,7 @@ fn check_and_run_refuse_the_same_with_the_same_message() {
 #[test]
 fn launch_refuses_the_same_before_starting_anything() {
     let dir = tempfile::tempdir().unwrap();
-    for (name, text, _) in audit_files() {
+    for (name, text, _) in hostile_input_files() {
         let path = write(dir.path(), name, &text);
         let path = path.to_str().unwrap();
         let check = cotransport(dir.path(), &["check", path]);

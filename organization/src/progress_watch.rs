@@ -156,6 +156,7 @@ mod tests {
             trajectories,
             order_index: 0,
             rejected: Vec::new(),
+            expansions: 0,
         }
     }
 

@@ -57,6 +57,11 @@ pub struct TeamPlanConfig {
     pub max_expansions: usize,
     /// Distinct priority orders tried before the plan fails.
     pub max_orders: usize,
+    /// Space-time A* expansions over the whole plan — every robot of every order tried —
+    /// before it fails: without it a team whose every order fails spends `max_orders × robots ×
+    /// max_expansions`, minutes of CPU at 64 robots. Counted in expansions, not seconds, so
+    /// every organizer solving the same problem gives up at the same point.
+    pub max_plan_expansions: usize,
 }
 
 impl Default for TeamPlanConfig {
@@ -67,6 +72,7 @@ impl Default for TeamPlanConfig {
             heuristic_weight: 1.5,
             max_expansions: 200_000,
             max_orders: 6,
+            max_plan_expansions: 2_000_000,
         }
     }
 }
@@ -95,6 +101,9 @@ impl TeamPlanConfig {
         }
         if self.max_orders == 0 {
             return bad("max_orders", 0.0, "≥ 1");
+        }
+        if self.max_plan_expansions == 0 {
+            return bad("max_plan_expansions", 0.0, "≥ 1");
         }
         Ok(())
     }
@@ -127,6 +136,9 @@ pub enum Blocked {
     /// The search hit `max_expansions`.
     #[error("search gave up after {0} expansions (max_expansions)")]
     SearchLimit(usize),
+    /// The whole plan's expansions reached `max_plan_expansions`.
+    #[error("the plan's search budget is spent ({0} expansions, max_plan_expansions)")]
+    PlanBudget(usize),
 }
 
 /// One failed priority order: which robot could not be planned, and why.
@@ -183,6 +195,8 @@ pub enum TeamPlanError {
         tried: usize,
         /// Each order's failure, in the order tried.
         failures: Vec<OrderFailure>,
+        /// Space-time expansions the orders spent together.
+        expansions: usize,
     },
     /// A trajectory could not be formed (a bug, reported rather than hidden).
     #[error("trajectory: {0}")]
@@ -214,6 +228,8 @@ pub struct TeamPlan {
     pub order_index: usize,
     /// The orders tried before it, and why each failed.
     pub rejected: Vec<OrderFailure>,
+    /// Space-time expansions spent finding it (every order tried).
+    pub expansions: usize,
 }
 
 impl TeamPlan {
@@ -282,6 +298,7 @@ pub fn plan_team_on_grid(
         members,
         singles,
         distance: vec![None; n],
+        spent: 0,
     };
     problem.solve(first_order)
 }
@@ -358,6 +375,8 @@ struct Problem<'a> {
     /// Per robot, the static distances to its goal cell from every cell (the search's
     /// heuristic), computed when first needed.
     distance: Vec<Option<Field>>,
+    /// Space-time expansions spent so far, every order's searches together.
+    spent: usize,
 }
 
 /// A planned robot's trajectory as the later ones must respect it.
@@ -390,7 +409,9 @@ impl Problem<'_> {
         // distinct orders.
         let last = first.saturating_add(self.config.max_orders.saturating_mul(4));
         for order_index in first..last {
-            if tried.len() >= self.config.max_orders {
+            if tried.len() >= self.config.max_orders
+                || self.spent >= self.config.max_plan_expansions
+            {
                 break;
             }
             let order = priority_order(&lengths, order_index);
@@ -400,11 +421,13 @@ impl Problem<'_> {
             tried.push(order.clone());
             match self.plan_order(&order)? {
                 Ok(trajectories) => {
+                    tracing::debug!(spent = self.spent, order_index, "team plan found");
                     return Ok(TeamPlan {
                         trajectories,
                         order,
                         order_index,
                         rejected: failures,
+                        expansions: self.spent,
                     });
                 }
                 Err((robot, cause)) => failures.push(OrderFailure {
@@ -415,9 +438,11 @@ impl Problem<'_> {
                 }),
             }
         }
+        tracing::debug!(spent = self.spent, tried = tried.len(), "no team plan");
         Err(TeamPlanError::NoOrder {
             tried: tried.len(),
             failures,
+            expansions: self.spent,
         })
     }
 
@@ -493,9 +518,18 @@ impl Problem<'_> {
             },
             reservations,
             free_after,
+            limit: self
+                .config
+                .max_expansions
+                .min(self.config.max_plan_expansions.saturating_sub(self.spent)),
         };
-        let points = match search.run() {
+        let (found, expanded) = search.run();
+        self.spent = self.spent.saturating_add(expanded);
+        let points = match found {
             Ok(p) => p,
+            Err(Blocked::SearchLimit(e)) if self.spent >= self.config.max_plan_expansions => {
+                return Ok(Err(Blocked::PlanBudget(e)));
+            }
             Err(cause) => return Ok(Err(cause)),
         };
         let points = smooth(self.nav, self.obstacles, reservations, points);
@@ -676,6 +710,8 @@ struct Search<'a> {
     reservations: &'a [Reservation<'a>],
     /// Earliest time the goal is clear of every reservation for good, s.
     free_after: f64,
+    /// Expansions this search may make (`max_expansions`, or what is left of the plan's).
+    limit: usize,
 }
 
 impl Search<'_> {
@@ -704,7 +740,8 @@ impl Search<'_> {
         (steps.ceil() as usize).max(1)
     }
 
-    fn run(&self) -> Result<Vec<(Vec2, f64)>, Blocked> {
+    /// The way, or why there is none; and the expansions it took.
+    fn run(&self) -> (Result<Vec<(Vec2, f64)>, Blocked>, usize) {
         let dt = self.dt();
         let res = self.nav.resolution;
         let (lead, tail) = self.legs();
@@ -765,14 +802,14 @@ impl Search<'_> {
         while let Some(Entry { g, node, .. }) = open.pop() {
             let State { place, tick, .. } = states[node];
             if place == Place::Goal {
-                return Ok(self.points(&states, node, &lead, &tail));
+                return (Ok(self.points(&states, node, &lead, &tail)), expanded);
             }
             if !closed.insert(key(place, tick)) {
                 continue;
             }
             expanded += 1;
-            if expanded >= self.config.max_expansions {
-                return Err(Blocked::SearchLimit(expanded));
+            if expanded >= self.limit {
+                return (Err(Blocked::SearchLimit(expanded)), expanded);
             }
             let mut push = |place: Place, ticks: usize, cells: f64| {
                 let tick = tick + ticks;
@@ -833,7 +870,7 @@ impl Search<'_> {
                 Place::Goal => {}
             }
         }
-        Err(Blocked::NoPath { expanded })
+        (Err(Blocked::NoPath { expanded }), expanded)
     }
 
     /// The timed points of the state chain ending at `last`.

@@ -6,7 +6,9 @@
 use geometry::boxes::{BoxPlacement, outline};
 use geometry::{Polygon, Pose2, Vec2};
 use organization::navigation::{NavConfig, Obstacles, OccupancyGrid, plan_on_grid};
-use organization::team_plan::{TeamMember, TeamPlan, TeamPlanConfig, TeamPlanError, plan_team};
+use organization::team_plan::{
+    Blocked, TeamMember, TeamPlan, TeamPlanConfig, TeamPlanError, plan_team,
+};
 use proptest::prelude::*;
 
 /// Sampling step of the brute-force checker, s.
@@ -398,14 +400,23 @@ fn a_swap_in_a_dead_end_is_reported_not_hidden() {
         },
     ];
     match plan_team(&nav, &cfg, &obstacles, &members, 0) {
-        Err(TeamPlanError::NoOrder { tried, failures }) => {
+        Err(TeamPlanError::NoOrder {
+            tried,
+            failures,
+            expansions,
+        }) => {
             assert_eq!(tried, 2, "two robots have two orders");
             assert_eq!(failures.len(), 2);
             // Whoever goes second cannot get past the first.
             for f in &failures {
                 assert_eq!(f.robot, f.order[1]);
             }
-            let text = TeamPlanError::NoOrder { tried, failures }.to_string();
+            let text = TeamPlanError::NoOrder {
+                tried,
+                failures,
+                expansions,
+            }
+            .to_string();
             assert!(
                 text.contains("robot 0") && text.contains("robot 1"),
                 "{text}"
@@ -413,6 +424,81 @@ fn a_swap_in_a_dead_end_is_reported_not_hidden() {
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// The dead-end swap again, searched without a per-robot bound that ends it early: the whole
+/// plan's budget ends it, at that budget (within one expansion per order), with the cause named;
+/// and the same budget gives up at the same point every time (every organizer solves the same
+/// problem to the same outcome).
+#[test]
+fn the_whole_plan_stops_at_its_budget_of_expansions() {
+    let nav = lab(4.0, 3.0);
+    let mut parked: Vec<Vec2> = (0..7)
+        .flat_map(|k| {
+            let x = 1.25 + 0.25 * k as f64;
+            [Vec2::new(x, 1.1), Vec2::new(x, 1.9)]
+        })
+        .collect();
+    parked.extend([Vec2::new(2.95, 1.3), Vec2::new(2.95, 1.7)]);
+    let obstacles = Obstacles::new(None, Pose2::identity(), &parked).unwrap();
+    let (deep, mouth) = (Vec2::new(2.5, 1.5), Vec2::new(1.6, 1.5));
+    let members = [
+        TeamMember {
+            start: deep,
+            goal: mouth,
+        },
+        TeamMember {
+            start: mouth,
+            goal: deep,
+        },
+    ];
+    let spent_with = |budget: usize| {
+        let cfg = TeamPlanConfig {
+            max_expansions: 1_000_000,
+            max_plan_expansions: budget,
+            ..TeamPlanConfig::default()
+        };
+        match plan_team(&nav, &cfg, &obstacles, &members, 0) {
+            Err(TeamPlanError::NoOrder {
+                failures,
+                expansions,
+                ..
+            }) => (expansions, failures),
+            other => panic!("{other:?}"),
+        }
+    };
+    let (unbounded, _) = spent_with(usize::MAX);
+    let budget = unbounded / 3;
+    assert!(budget > 100, "the swap takes a real search: {unbounded}");
+    let (spent, failures) = spent_with(budget);
+    assert!(
+        spent >= budget && spent <= budget + 2,
+        "{spent} of {budget}"
+    );
+    let last = failures.last().expect("an order was tried");
+    assert!(
+        matches!(last.cause, Blocked::PlanBudget(_)),
+        "{:?}",
+        last.cause
+    );
+    assert!(last.cause.to_string().contains("max_plan_expansions"));
+    assert_eq!(
+        spent_with(budget).0,
+        spent,
+        "the same budget, the same point"
+    );
+    // A budget of zero is a bad setting, not an empty search.
+    let zero = TeamPlanConfig {
+        max_plan_expansions: 0,
+        ..TeamPlanConfig::default()
+    };
+    assert!(matches!(
+        plan_team(&nav, &zero, &obstacles, &members, 0),
+        Err(TeamPlanError::BadParameter {
+            field: "max_plan_expansions",
+            ..
+        })
+    ));
 }
 
 /// The C of c-cavity (cavity 0.45 m × 0.2 m, opening to +x): a robot whose centre stands in the

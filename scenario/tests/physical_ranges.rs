@@ -46,7 +46,7 @@ fn stable(mass: f64) -> bool {
 }
 
 #[test]
-fn the_audit_cases_name_their_cause() {
+fn the_implausible_cases_name_their_cause() {
     // Too heavy for the team: run (the robots find out), and `check` warns with the cause.
     let heavy = too_heavy(1e12, 5.0).expect("warned");
     assert!(

@@ -9,7 +9,8 @@ use organization::navigation::{NavConfig, Obstacles};
 use organization::negotiation::Outcome;
 use organization::progress_watch::{Progress, ProgressWatch};
 use organization::{
-    SetupConfig, TeamMember, TeamPlan, TeamPlanError, TeamPlanMemo, Trajectory, plan_team,
+    SetupConfig, TeamMember, TeamPlan, TeamPlanConfig, TeamPlanError, TeamPlanMemo, Trajectory,
+    plan_team,
 };
 
 /// The object pose a team plan is made for is rounded to this, m and rad: organizers that
@@ -38,30 +39,38 @@ pub struct TeamSetup {
 const HELD_START_MARGIN_S: f64 = 1.0;
 
 impl SetupProblem<'_> {
-    /// [`plan_team`] on this problem's grid and settings, through the process's memo if it has
-    /// one (the outcome is the same either way).
+    /// [`plan_team`] on this problem's grid and settings with at most `budget` space-time
+    /// expansions, through the process's memo if it has one (the outcome is the same either
+    /// way); the expansions it spent come back in the plan or the error.
     fn plan_team(
         &self,
         obstacles: &Obstacles,
         members: &[TeamMember],
         first_order: usize,
+        budget: usize,
     ) -> Result<TeamPlan, TeamPlanError> {
-        let (nav, config) = (self.nav, &self.config.team_plan);
+        let config = TeamPlanConfig {
+            max_plan_expansions: budget.max(1),
+            ..self.config.team_plan.clone()
+        };
+        let nav = self.nav;
         match self.memo {
-            Some(memo) => memo.plan_team(nav, config, obstacles, members, first_order),
-            None => plan_team(nav, config, obstacles, members, first_order),
+            Some(memo) => memo.plan_team(nav, &config, obstacles, members, first_order),
+            None => plan_team(nav, &config, obstacles, members, first_order),
         }
     }
 }
 
 /// The team planned with member `held` standing where it is (a static obstacle), then `held`
-/// planned alone to its goal round the others at their goals, setting off once they are there.
+/// planned alone to its goal round the others at their goals, setting off once they are there;
+/// at most `budget` expansions in all, which are taken off it.
 fn plan_holding(
     problem: &SetupProblem<'_>,
     object: Pose2,
     members: &[TeamMember],
     held: usize,
     first_order: usize,
+    budget: &mut usize,
 ) -> Result<TeamPlan, TeamPlanError> {
     let h = members[held];
     let others: Vec<TeamMember> = members
@@ -70,10 +79,19 @@ fn plan_holding(
         .filter(|(k, _)| *k != held)
         .map(|(_, m)| *m)
         .collect();
-    let plan_with = |parked: Vec<Vec2>, team: &[TeamMember], first: usize| {
+    let mut plan_with = |parked: Vec<Vec2>, team: &[TeamMember], first: usize| {
+        if *budget == 0 {
+            return Err(TeamPlanError::NoOrder {
+                tried: 0,
+                failures: Vec::new(),
+                expansions: 0,
+            });
+        }
         let obstacles = Obstacles::new(Some(problem.shape), object, &parked)
             .map_err(TeamPlanError::Navigation)?;
-        problem.plan_team(&obstacles, team, first)
+        let result = problem.plan_team(&obstacles, team, first, *budget);
+        *budget = budget.saturating_sub(spent(&result));
+        result
     };
     let mut parked = problem.parked.to_vec();
     parked.push(h.start);
@@ -103,7 +121,17 @@ fn plan_holding(
         order,
         order_index: first.order_index,
         rejected: first.rejected,
+        expansions: first.expansions + last.expansions,
     })
+}
+
+/// The space-time expansions a planning attempt spent.
+fn spent(result: &Result<TeamPlan, TeamPlanError>) -> usize {
+    match result {
+        Ok(plan) => plan.expansions,
+        Err(TeamPlanError::NoOrder { expansions, .. }) => *expansions,
+        Err(_) => 0,
+    }
 }
 
 /// What a team plan is made from.
@@ -165,13 +193,19 @@ impl TeamSetup {
         let object = Pose2::new(q(o.x), q(o.y), q(o.theta));
         let obstacles = Obstacles::new(Some(problem.shape), object, problem.parked)
             .map_err(TeamPlanError::Navigation)?;
-        let (plan, held) = match problem.plan_team(&obstacles, members, first_order) {
+        // One budget of expansions for the whole set-up, the held robots' tries included: a
+        // team of 64 whose every order fails would otherwise try each robot held in turn, six
+        // orders each, for minutes.
+        let mut budget = problem.config.team_plan.max_plan_expansions;
+        let first = problem.plan_team(&obstacles, members, first_order, budget);
+        budget = budget.saturating_sub(spent(&first));
+        let (plan, held) = match first {
             Ok(plan) => (plan, None),
             // No order works: one robot is in the others' way. Each in turn waits where it
             // stands while the rest are planned round it, and goes last.
             Err(e @ TeamPlanError::NoOrder { .. }) => (0..members.len())
                 .find_map(|k| {
-                    plan_holding(problem, object, members, k, first_order)
+                    plan_holding(problem, object, members, k, first_order, &mut budget)
                         .ok()
                         .map(|p| (p, Some(robots[k])))
                 })
@@ -310,7 +344,8 @@ mod tests {
             parked: &[],
             memo: None,
         };
-        let plan = plan_holding(&problem, object, &team, 0, 0).unwrap();
+        let mut budget = usize::MAX;
+        let plan = plan_holding(&problem, object, &team, 0, 0, &mut budget).unwrap();
         assert_eq!(plan.order, vec![1, 0], "the held robot goes last");
         let (held, other) = (&plan.trajectories[0], &plan.trajectories[1]);
         // It stands still until the other has arrived, then drives to its own goal.
