@@ -61,10 +61,12 @@ pub fn first_loss(events: &[Event]) -> Option<f64> {
 
 /// Whether a run holds the property: completed, or stopped named within [`NAMED_WITHIN_S`] of
 /// the loss (a named stop with no loss — the team never pushed, so a loss at push never came —
-/// holds it too: it was named).
+/// holds it too: it was named). `NoProgress` is a standstill but names no cause — the team's
+/// last word on a run no other check explained — so it does not hold the property.
 pub fn holds(row: &RunRow) -> bool {
     match Ending::of(row.success, &row.reason) {
         Ending::Completed => true,
+        Ending::Named(kind) if kind == "NoProgress" => false,
         Ending::Named(_) => row
             .robot_lost_at_s
             .is_none_or(|at| row.end_time_s - at <= NAMED_WITHIN_S),
@@ -221,6 +223,13 @@ mod tests {
             ),
             Ending::Other("no progress".into())
         );
+        assert_eq!(
+            Ending::of(
+                false,
+                "robot 1 standstill: safety: NoProgress { pushed_s: 60.0, advanced_m: 0.0, min_advance_m: 0.01 }"
+            ),
+            Ending::Named("NoProgress".into())
+        );
     }
 
     #[test]
@@ -244,6 +253,9 @@ mod tests {
         ];
         let held: Vec<bool> = rows.iter().map(holds).collect();
         assert_eq!(held, [true, true, false, false, true]);
+        // A standstill that names no cause does not hold it, however soon.
+        let stuck = "robot 1 standstill: safety: NoProgress { pushed_s: 60.0, advanced_m: 0.0, min_advance_m: 0.01 }";
+        assert!(!holds(&row("c", 1, false, stuck, Some(12.0), 40.0)));
         let t = loss_table(&rows).unwrap();
         assert!(t.contains("property: 3 of 5 runs"), "{t}");
         assert!(

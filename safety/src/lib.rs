@@ -17,7 +17,9 @@ pub mod workspace;
 pub use config::{LOAD_CELL_STUCK_AFTER_S, SafetyConfig, SafetyConfigError, WorkspaceConfig};
 pub use latch::StandstillLatch;
 pub use monitor::{LoadCellHealth, LoopTiming, SafetyInputs, SafetyMonitor, Stamp};
-pub use progress::{NoProgress, ProgressWatch, ProgressWatchError};
+pub use progress::{
+    NO_PROGRESS_LIMIT_S, NO_PROGRESS_MIN_ADVANCE_M, NoProgress, ProgressWatch, ProgressWatchError,
+};
 pub use reason::{
     Body, ExternalSource, LoadCellFaultKind, LoopFailure, StandstillEvent, StandstillReason,
 };

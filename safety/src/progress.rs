@@ -8,6 +8,26 @@
 
 use thiserror::Error;
 
+/// A team stops with [`crate::StandstillReason::NoProgress`] after this much time with every
+/// robot in Push without [`NO_PROGRESS_MIN_ADVANCE_M`] of progress, s: at the logic's 2 cm/s
+/// reference speed a pushed object covers a centimetre in half a second, so a minute of pushing
+/// without one is no slow progress but a team that cannot move the object (too heavy, jammed,
+/// pushing against itself, re-forming between formations that each exert only part of it).
+pub const NO_PROGRESS_LIMIT_S: f64 = 60.0;
+
+/// The advance along the path that restarts the no-progress count, m.
+pub const NO_PROGRESS_MIN_ADVANCE_M: f64 = 0.01;
+
+impl From<NoProgress> for crate::StandstillReason {
+    fn from(n: NoProgress) -> Self {
+        Self::NoProgress {
+            pushed_s: n.pushed_s,
+            advanced_m: n.advanced_m,
+            min_advance_m: n.min_advance_m,
+        }
+    }
+}
+
 /// What the watch reports when it trips.
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
 #[error(

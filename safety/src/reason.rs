@@ -127,6 +127,19 @@ pub enum StandstillReason {
         /// What the team's robots could push together at most (their force limits summed), N.
         team_limit_n: f64,
     },
+    /// The whole team (every robot heard from in Push) pushed for `pushed_s` in all without the
+    /// object advancing `min_advance_m` along its path ([`crate::ProgressWatch`]): the last
+    /// word on a team that cannot move its object for a reason no other check names (a team
+    /// re-forming between formations that each exert only part of the path's wrench), so that a
+    /// run ends with a standstill rather than at its time limit.
+    NoProgress {
+        /// Whole-team pushing since the object last advanced `min_advance_m`, s.
+        pushed_s: f64,
+        /// How far it advanced in that time, m (arc parameter).
+        advanced_m: f64,
+        /// The advance that restarts the count, m.
+        min_advance_m: f64,
+    },
     /// A robot that left the team stands where the object's remaining path must pass: its body,
     /// braked where it stopped, is in the way, and the team cannot push through it.
     PathObstructed {
@@ -172,6 +185,7 @@ impl StandstillReason {
             Self::PathError { .. } => "PathError",
             Self::TooFewRobots { .. } => "TooFewRobots",
             Self::ObjectTooHeavy { .. } => "ObjectTooHeavy",
+            Self::NoProgress { .. } => "NoProgress",
             Self::PathObstructed { .. } => "PathObstructed",
             Self::CannotPush { .. } => "CannotPush",
             Self::External(_) => "External",
@@ -218,6 +232,19 @@ impl std::fmt::Display for StandstillReason {
             } => write!(
                 f,
                 "object too heavy for the team: it withstood {withstood_n:.2} N, the hardest the team pushed it (its robots push {team_limit_n:.1} N together at most); moving it needs more"
+            ),
+            Self::NoProgress {
+                pushed_s,
+                advanced_m,
+                min_advance_m,
+            } => write!(
+                f,
+                "{}",
+                crate::NoProgress {
+                    pushed_s: *pushed_s,
+                    advanced_m: *advanced_m,
+                    min_advance_m: *min_advance_m,
+                }
             ),
             Self::TooFewRobots { need, have } => {
                 write!(f, "too few robots: need {need}, have {have}")

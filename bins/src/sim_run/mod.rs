@@ -43,14 +43,9 @@ pub use runtime::plan::LOGIC_PERIOD;
 /// Logic periods between two calls of the progress callback (about one simulated second).
 const PROGRESS_EVERY: u64 = 1000 / LOGIC_PERIOD.as_millis() as u64;
 
-/// A run ends as stuck after this much time with the whole team in Push without
-/// [`NO_PROGRESS_MIN_ADVANCE_M`] of progress, s: at the logic's 2 cm/s reference speed a pushed
-/// object covers a centimetre in half a second, so a minute of pushing without one is no slow
-/// progress but a team that cannot move the object (too heavy, jammed, pushing against itself).
-pub const NO_PROGRESS_LIMIT_S: f64 = 60.0;
-
-/// The advance along the path that restarts the no-progress count, m.
-pub const NO_PROGRESS_MIN_ADVANCE_M: f64 = 0.01;
+/// The robots' own no-progress watch (runtime's logic node) ends a stuck run with a standstill;
+/// these are its settings.
+pub use safety::{NO_PROGRESS_LIMIT_S, NO_PROGRESS_MIN_ADVANCE_M};
 
 /// Why the team could not be set up since the last formation was adopted, if it could not: the
 /// team plan failed, or the organizer's formation cannot be set up at all (robots that do not
@@ -293,8 +288,6 @@ pub fn simulate_watched(
             },
         )?)));
     }
-    // The log shows robot 0's replica (the replicas agree: tests/tests/replicated_logic.rs).
-    let logic = logics[0].clone();
     let eval_path = s.logic_path()?;
 
     let header = RunHeader::for_run(
@@ -610,9 +603,6 @@ pub fn simulate_watched(
     }
 
     let limit = Time::from_secs_f64(s.time_limit);
-    let path_length = logic.borrow().logic().path().length();
-    let mut watch = safety::ProgressWatch::new(NO_PROGRESS_LIMIT_S, NO_PROGRESS_MIN_ADVANCE_M)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut t = Time::ZERO;
     let mut completion = None;
     let mut peer_stop_seen = false;
@@ -652,13 +642,6 @@ pub fn simulate_watched(
                 break r;
             }
             peer_stop_seen = true;
-        }
-        let team_pushing = robots
-            .iter()
-            .zip(&alive)
-            .all(|(r, a)| !a.get() || r.borrow().ctrl.mode() == Mode::Push);
-        if let Some(stuck) = watch.update(t.as_secs_f64(), p * path_length, team_pushing) {
-            break stuck.to_string();
         }
         if t >= limit {
             break format!("time limit of {} s reached", s.time_limit);

@@ -39,6 +39,10 @@ pub struct LogicNode {
     /// The latest output.
     pub last: Option<LogicOutput>,
     lookahead: Vec<Vec3>,
+    /// Whole-team pushing without the object advancing: the team's last word on a stuck run.
+    progress_watch: safety::ProgressWatch,
+    /// What the watch said last (latched: the standstill it causes ends the pushing).
+    stuck: Option<safety::NoProgress>,
 }
 
 impl LogicNode {
@@ -52,6 +56,11 @@ impl LogicNode {
         team: TeamForces,
     ) -> anyhow::Result<Self> {
         let push = TeamPushReader::new(bus.subscribe(channels::STATUS)?, team.robots, team.offset);
+        let progress_watch = safety::ProgressWatch::new(
+            safety::NO_PROGRESS_LIMIT_S,
+            safety::NO_PROGRESS_MIN_ADVANCE_M,
+        )
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
         Ok(Self {
             logic,
             filter,
@@ -63,6 +72,8 @@ impl LogicNode {
             last_seq: 0,
             last: None,
             lookahead: Vec::new(),
+            progress_watch,
+            stuck: None,
         })
     }
 
@@ -85,6 +96,11 @@ impl LogicNode {
     /// The team cannot move the object: the standstill that says so, once the logic has seen
     /// the object withstand the whole team's hardest push for `immovable_after_s`
     /// ([`ControlLogic::immovable`]). The caller latches it on its robot.
+    ///
+    /// Failing that, once the whole team has pushed for `safety::NO_PROGRESS_LIMIT_S` in all
+    /// without the object advancing along its path, `NoProgress`: every robot's replica counts
+    /// the same pushing from the same statuses, so the team stops on every robot — in `run`,
+    /// over LCM and on the hardware robot alike — rather than running into a time limit.
     pub fn verdict(&self) -> Option<safety::StandstillReason> {
         self.logic
             .immovable()
@@ -92,6 +108,7 @@ impl LogicNode {
                 withstood_n,
                 team_limit_n: self.push.team_limit(self.now_s, self.max_force),
             })
+            .or_else(|| self.stuck.map(safety::StandstillReason::from))
     }
 
     /// One 10 Hz tick: publishes the desired wrench once the object has been tracked.
@@ -120,6 +137,11 @@ impl LogicNode {
             push,
         );
         self.last = Some(out);
+        let pushing = push.is_some_and(|p| p.all_pushing);
+        let progress_m = out.progress * self.logic.path().length();
+        if let Some(stuck) = self.progress_watch.update(self.now_s, progress_m, pushing) {
+            self.stuck.get_or_insert(stuck);
+        }
         self.logic.lookahead(&mut self.lookahead);
         let msg = DesiredWrenchMsg {
             stamp: now.as_secs_f64(),
