@@ -12,6 +12,18 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// The stop reason of a run ended by a signal (the same word as `launch`'s).
 pub const INTERRUPTED: &str = "interrupted";
 
+/// Exit status of a run ended by SIGINT or SIGTERM (128 + SIGINT, as a shell reports it).
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// A run ended early by SIGINT or SIGTERM: its outputs were written, but it is no success
+/// ([`crate::cli::exit_code`] gives [`EXIT_INTERRUPTED`]).
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted by a signal (SIGINT or SIGTERM); {what}")]
+pub struct Interrupted {
+    /// What was kept of the run.
+    pub what: String,
+}
+
 fn flag() -> &'static Arc<AtomicBool> {
     static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
     FLAG.get_or_init(|| Arc::new(AtomicBool::new(false)))
@@ -24,7 +36,7 @@ pub fn install() -> std::io::Result<()> {
     if DONE.get().is_some() {
         return Ok(());
     }
-    let exit = i32::from(crate::cli::EXIT_INTERRUPTED);
+    let exit = i32::from(EXIT_INTERRUPTED);
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         // Registered first, so it sees the flag as it was before this signal: set by an
         // earlier one.

@@ -1,11 +1,9 @@
 //! The transport-neutral publish/subscribe interface.
 
 use crate::message::Message;
+pub use crate::robot_id::RobotId;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-
-/// Identifier of a participant (robot or control-logic node). Lower ids win ties.
-pub type RobotId = u32;
 
 /// A message as delivered: who sent it, its per-sender sequence number, and when it was sent.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

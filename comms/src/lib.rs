@@ -21,6 +21,7 @@ pub mod lcm;
 pub mod message;
 pub mod pairmac;
 pub mod receive_faults;
+pub mod robot_id;
 pub mod robot_io;
 pub mod roster;
 pub mod runtime;

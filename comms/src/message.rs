@@ -1,7 +1,7 @@
 //! The message set. One enum so a transport can carry any of them and new kinds are added as new
 //! variants. `wire` gives each an LCM type.
 
-use crate::bus::RobotId;
+use crate::robot_id::RobotId;
 use serde::{Deserialize, Serialize};
 
 /// Every message the system exchanges.

@@ -2,7 +2,7 @@
 //! frames, wheel commands and the robot's sensor readings. Plain numbers (times in s) so `comms`
 //! needs no HAL types; the binaries convert.
 
-use crate::bus::RobotId;
+use crate::robot_id::RobotId;
 use serde::{Deserialize, Serialize};
 
 /// One robot's pose in a tracking frame.

@@ -1,7 +1,7 @@
 //! Messages of the running system (beside organization's negotiation messages): robot status,
 //! the control logic's desired wrench, and the system-wide standstill.
 
-use crate::bus::RobotId;
+use crate::robot_id::RobotId;
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 

@@ -10,6 +10,7 @@
 
 pub mod allocation;
 pub mod approach;
+pub mod capacity;
 pub mod friction;
 pub mod hybrid;
 pub mod kinematics;

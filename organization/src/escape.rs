@@ -10,7 +10,7 @@
 //! the clearance (a ridge still inside the margin, e.g. a slot narrower than the robot) the
 //! robot drives straight to the nearest free cell: the least distance inside the margin there is.
 
-use crate::navigation::{NavConfig, NavError, Obstacles, OccupancyGrid, cell_centre};
+use crate::grid::{NavConfig, NavError, Obstacles, OccupancyGrid, cell_centre};
 use geometry::Vec2;
 
 /// Directions tried per ascent step.

@@ -10,6 +10,7 @@
 //! - [`assignment`]: exact minimum-cost assignment (Hungarian method).
 //! - [`negotiation`]: per-robot state machine agreeing on one formation and one assignment.
 //! - [`navigation`]: A* on an occupancy grid to the pre-contact poses.
+//! - [`grid`]: the occupancy grid and obstacles navigation and [`escape`] plan on.
 //! - [`escape`]: leaving a start inside an obstacle's grown margin along increasing clearance.
 //! - [`team_plan`]: the whole team's set-up in space and time (prioritized planning).
 //! - [`trajectory`]: time-parameterised paths, sampled and compared in time.
@@ -20,6 +21,7 @@
 pub mod alpso;
 pub mod assignment;
 pub mod escape;
+pub mod grid;
 pub mod navigation;
 pub mod negotiation;
 pub mod organizer;

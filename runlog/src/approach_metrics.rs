@@ -113,7 +113,7 @@ impl ApproachMetrics {
                         Some(out.min_object_clearance_m.map_or(gap, |m| m.min(gap)));
                 }
                 for (j, b) in s.robots.iter().enumerate() {
-                    if j == i || b.mode == crate::metrics::MODE_LOST {
+                    if j == i || b.mode == crate::mode_code::MODE_LOST {
                         continue;
                     }
                     let gap = (Vec2::new(b.pose[0], b.pose[1]) - p).norm() - 2.0 * r;

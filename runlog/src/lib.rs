@@ -14,6 +14,7 @@ pub mod hardware;
 pub mod live;
 pub mod mcap_recording;
 pub mod metrics;
+pub mod mode_code;
 pub mod recording;
 
 use serde::{Deserialize, Serialize};

@@ -36,6 +36,8 @@ use std::io::{Read, Write};
 use std::path::Path;
 use thiserror::Error;
 
+mod headerless;
+
 /// Sync word at the start of every event.
 pub const SYNC: u32 = 0xEDA1_DA01;
 /// Channel carrying the run header (JSON of [`RecordedHeader`]), after the prefix.
@@ -639,7 +641,7 @@ pub fn run_log_from_events(
     }
     let hardware = found.is_none() && first_problem.is_none() && opts.without_header.is_some();
     if hardware && let Some(without) = opts.without_header {
-        found = Some(crate::hardware::adopt(events, path, without, &opts)?);
+        found = Some(headerless::adopt(events, path, without, &opts)?);
     }
     let Some((prefix, rec, authenticator)) = found else {
         return Err(match first_problem {
@@ -979,7 +981,7 @@ impl Replay {
         }
         let mut warnings = count.warnings(total);
         if hardware {
-            let lacks = crate::hardware::lacks(count.truth, count.unseen);
+            let lacks = headerless::lacks(count.truth, count.unseen);
             warnings.push(format!(
                 "no {RUN_HEADER}: the run's description is the scenario's given; poses come from {} (the tracker's word, not a simulator's truth); the recording lacks: {}",
                 channels::TRACKING,

@@ -12,6 +12,7 @@
 pub mod channels;
 pub mod executor;
 pub mod hil;
+pub mod histogram;
 #[cfg(feature = "lcm")]
 pub mod lcm;
 pub mod nodes;

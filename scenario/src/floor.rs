@@ -3,7 +3,7 @@
 //! to the part of the object's support standing on it; the robots are not told.
 
 use crate::error::ScenarioError;
-use crate::schema::Lab;
+use crate::lab::Lab;
 use geometry::{Polygon, Vec2};
 use serde::{Deserialize, Serialize};
 use sim_params::floor::MAX_FRICTION;

@@ -3,58 +3,13 @@
 use crate::error::ScenarioError;
 use crate::faults::{FaultPlan, FaultSpec};
 use crate::floor::FloorSpec;
+use crate::lab::Lab;
 use crate::object::{Object, ObjectSpec};
 use crate::path::PathSpec;
 use crate::robots::RobotsSpec;
-use geometry::{Pose2, Vec2};
+use geometry::Pose2;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-/// The admissible workspace (the paper's lab is 4 m × 3 m), world frame.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Lab {
-    /// Lower-left corner `[x, y]`, m.
-    pub min: [f64; 2],
-    /// Upper-right corner `[x, y]`, m.
-    pub max: [f64; 2],
-}
-
-impl Default for Lab {
-    fn default() -> Self {
-        Self {
-            min: [-2.0, -1.5],
-            max: [2.0, 1.5],
-        }
-    }
-}
-
-impl Lab {
-    /// Finite corners, `min` below and left of `max`.
-    pub fn validate(&self) -> Result<(), ScenarioError> {
-        if let Some(v) = self.min.iter().chain(&self.max).find(|v| !v.is_finite()) {
-            return Err(ScenarioError::invalid(
-                "lab",
-                format!("corners must be finite, got {v}"),
-            ));
-        }
-        if !(self.min[0] < self.max[0] && self.min[1] < self.max[1]) {
-            return Err(ScenarioError::invalid(
-                "lab",
-                "min must be below and left of max",
-            ));
-        }
-        Ok(())
-    }
-
-    /// Whether a point lies inside with at least `margin` to every wall.
-    pub fn contains(&self, p: Vec2, margin: f64) -> bool {
-        p.x >= self.min[0] + margin
-            && p.x <= self.max[0] - margin
-            && p.y >= self.min[1] + margin
-            && p.y <= self.max[1] - margin
-    }
-}
 
 /// A value of the robot's own configuration that differs from the simulator's model of it
 /// ([`Scenario::model_mismatches`]).

@@ -14,6 +14,8 @@ use clap::{Parser, Subcommand};
 use organization::Registration;
 use std::path::PathBuf;
 
+pub use crate::interrupt::{EXIT_INTERRUPTED, Interrupted};
+
 /// Cooperative non-prehensile transport: organize, simulate and analyze.
 #[derive(Debug, Parser)]
 #[command(name = "cotransport", version, about)]
@@ -261,22 +263,11 @@ pub fn init_tracing() {
         .init();
 }
 
-/// A run ended early by SIGINT or SIGTERM: its outputs were written, but it is no success
-/// ([`exit_code`] gives [`EXIT_INTERRUPTED`]).
-#[derive(Debug, thiserror::Error)]
-#[error("interrupted by a signal (SIGINT or SIGTERM); {what}")]
-pub struct Interrupted {
-    /// What was kept of the run.
-    pub what: String,
-}
-
 /// Exit status of a command that ran and failed: bad input, a failed write, a run that could
 /// not be carried out.
 pub const EXIT_ERROR: u8 = 1;
 /// Exit status of a usage error (unknown option, missing or malformed argument): clap's.
 pub const EXIT_USAGE: u8 = 2;
-/// Exit status of a run ended by SIGINT or SIGTERM (128 + SIGINT, as a shell reports it).
-pub const EXIT_INTERRUPTED: u8 = 130;
 
 /// The exit status for a command's result, with `error: …` on stderr when it failed: 0 on
 /// success, [`EXIT_INTERRUPTED`] for an [`Interrupted`] run, [`EXIT_ERROR`] otherwise

@@ -5,48 +5,11 @@
 //! LOG may also be an LCM event log (`run.lcmlog` of `launch`, or one `lcm-logger` recorded):
 //! the run log is rebuilt from its messages first ([`runlog::recording`]).
 
-use crate::report::atomic::write_files_atomically;
-use crate::report::{
-    LOG_FILE, MCAP_FILE, METRICS_FILE, REPORT_FILE, ReportError, html, read_run_log,
-};
+pub use crate::report::rebuild;
+use crate::report::{LOG_FILE, read_run_log};
 use anyhow::{Context, Result};
-use runlog::RunLog;
 use runlog::metrics::Metrics;
 use std::path::{Path, PathBuf};
-
-/// Writes `metrics.json`, `report.html`, `log.json` and `run.mcap` for `log` into `out`, all or
-/// nothing.
-/// `original` is the log's text as read from disk: it is written back unchanged, so a report
-/// rebuilt in the log's own folder leaves `log.json` byte for byte as it was; `None` serializes
-/// `log` (for logs that did not come from a `log.json`).
-pub fn rebuild(out: &Path, log: &RunLog, original: Option<&[u8]>) -> Result<Metrics, ReportError> {
-    let metrics = Metrics::from_log(log)?;
-    let metrics_json = serde_json::to_string_pretty(&metrics)?;
-    let page = html::render_report(log, &metrics)?;
-    let mcap = runlog::mcap_recording::mcap_bytes(log)?;
-    let serialized;
-    let log_json = match original {
-        Some(bytes) => bytes,
-        None => {
-            serialized = serde_json::to_string(log)?;
-            serialized.as_bytes()
-        }
-    };
-    write_files_atomically(
-        out,
-        &[
-            (METRICS_FILE, metrics_json.as_bytes()),
-            (LOG_FILE, log_json),
-            (REPORT_FILE, page.as_bytes()),
-            (MCAP_FILE, &mcap),
-        ],
-    )
-    .map_err(|source| ReportError::Write {
-        path: out.to_path_buf(),
-        source,
-    })?;
-    Ok(metrics)
-}
 
 /// The log file a LOG argument names: the file itself, or `log.json` inside a folder.
 pub fn log_path(arg: &Path) -> PathBuf {

@@ -2,6 +2,8 @@
 //! simulated transport, with a progress bar, the metrics printed, and `metrics.json`,
 //! `log.json` and `report.html` written to the output folder.
 
+pub use crate::report::SAMPLE_PERIOD;
+pub use crate::report::summary::print_metrics;
 use crate::report::write_run_outputs;
 use crate::sim_run::{RunOptions, simulate_watched};
 use anyhow::Result;
@@ -10,9 +12,6 @@ use runlog::live::{LiveOptions, LiveView};
 use runlog::metrics::Metrics;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-
-/// Default sampling period of the run log, s (the paper's motion capture ran at 50 Hz).
-pub const SAMPLE_PERIOD: f64 = 0.02;
 
 /// Runs one scenario and writes its outputs; returns the metrics.
 pub fn run(
@@ -126,33 +125,4 @@ pub fn run_with(
         .into());
     }
     Ok(metrics)
-}
-
-/// Prints the metrics as a short table.
-pub fn print_metrics(name: &str, m: &Metrics, reason: &str, wall: f64, simulated: f64) {
-    println!(
-        "{name}: {} ({reason}); path error max {:.1} cm, median {:.1} cm; completion {}; {} reorganizations, {} safety events",
-        if m.success { "success" } else { "FAILURE" },
-        m.path_error_max_m * 100.0,
-        m.path_error_median_m * 100.0,
-        m.completion_time_s
-            .map_or("-".to_string(), |t| format!("{t:.1} s")),
-        m.reorganizations,
-        m.safety_events,
-    );
-    for r in &m.robots {
-        println!(
-            "  robot {}: force RMS {:.2} N, orientation error p95 {:.2}° max {:.2}°, max desired force {:.2} N, push time {:.1} s",
-            r.id,
-            r.force_rms_n,
-            r.orientation_error_p95_deg,
-            r.orientation_error_max_deg,
-            r.max_desired_force_n,
-            r.push_time_s
-        );
-    }
-    println!(
-        "  simulated {simulated:.0} s in {wall:.1} s wall time ({:.0}× real time)",
-        simulated / wall.max(1e-9)
-    );
 }

@@ -359,7 +359,7 @@ fn log_tail(path: &Path, lines: usize) -> String {
 /// Runs `cotransport launch`; returns the metrics. Options are checked before anything is
 /// started or written; the outputs appear in `opts.out` only when the run completed (an
 /// existing folder there is replaced as a whole, never partly overwritten). An interrupted run
-/// (SIGINT, SIGTERM) writes its outputs and then returns [`crate::cli::Interrupted`].
+/// (SIGINT, SIGTERM) writes its outputs and then returns [`crate::interrupt::Interrupted`].
 pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     install_stop_handler();
     let s = opts.process.scenario()?;
@@ -426,7 +426,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             &path,
             seed,
             opts.process.organizer.name(),
-            crate::cli::run::SAMPLE_PERIOD,
+            crate::report::SAMPLE_PERIOD,
         ),
         characteristic_radius: s.logic.characteristic_radius,
         time_limit,
@@ -846,7 +846,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         overflowed = stats.overflowed,
         "recording complete"
     );
-    let metrics = crate::cli::report::rebuild(staging.path(), &log, None)?;
+    let metrics = crate::report::rebuild(staging.path(), &log, None)?;
     staging
         .commit()
         .with_context(|| format!("moving the outputs into {}", opts.out.display()))?;
@@ -858,7 +858,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         if let Some(note) = &rebuilt.auth_note {
             eprintln!("{note}");
         }
-        crate::cli::run::print_metrics(
+        crate::report::summary::print_metrics(
             &s.name,
             &metrics,
             &log.outcome.reason,
@@ -882,7 +882,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         eprintln!("warning: {w}");
     }
     if interrupted {
-        return Err(crate::cli::Interrupted {
+        return Err(crate::interrupt::Interrupted {
             what: format!("the run so far is in {}", opts.out.display()),
         }
         .into());

@@ -7,6 +7,7 @@ pub mod charts;
 pub mod html;
 pub mod modes;
 pub mod snapshot;
+pub mod summary;
 
 use runlog::metrics::{Metrics, MetricsError};
 use runlog::{RUNLOG_VERSION, RunLog};
@@ -21,6 +22,9 @@ pub const LOG_FILE: &str = "log.json";
 pub const REPORT_FILE: &str = "report.html";
 /// Name of the MCAP recording (for Foxglove) in a run folder.
 pub const MCAP_FILE: &str = runlog::mcap_recording::MCAP_FILE;
+
+/// Default sampling period of the run log, s (the paper's motion capture ran at 50 Hz).
+pub const SAMPLE_PERIOD: f64 = 0.02;
 
 /// What went wrong while writing or reading run outputs.
 #[derive(Debug, Error)]
@@ -104,6 +108,40 @@ pub fn write_run_outputs(dir: &Path, log: &RunLog) -> Result<Metrics, ReportErro
         source,
     })?;
     tracing::info!(dir = %dir.display(), "run outputs written");
+    Ok(metrics)
+}
+
+/// Writes `metrics.json`, `report.html`, `log.json` and `run.mcap` for `log` into `out`, all or
+/// nothing.
+/// `original` is the log's text as read from disk: it is written back unchanged, so a report
+/// rebuilt in the log's own folder leaves `log.json` byte for byte as it was; `None` serializes
+/// `log` (for logs that did not come from a `log.json`).
+pub fn rebuild(out: &Path, log: &RunLog, original: Option<&[u8]>) -> Result<Metrics, ReportError> {
+    let metrics = Metrics::from_log(log)?;
+    let metrics_json = serde_json::to_string_pretty(&metrics)?;
+    let page = html::render_report(log, &metrics)?;
+    let mcap = runlog::mcap_recording::mcap_bytes(log)?;
+    let serialized;
+    let log_json = match original {
+        Some(bytes) => bytes,
+        None => {
+            serialized = serde_json::to_string(log)?;
+            serialized.as_bytes()
+        }
+    };
+    atomic::write_files_atomically(
+        out,
+        &[
+            (METRICS_FILE, metrics_json.as_bytes()),
+            (LOG_FILE, log_json),
+            (REPORT_FILE, page.as_bytes()),
+            (MCAP_FILE, &mcap),
+        ],
+    )
+    .map_err(|source| ReportError::Write {
+        path: out.to_path_buf(),
+        source,
+    })?;
     Ok(metrics)
 }
 

@@ -12,7 +12,7 @@
 //! The task's end ([`ApproachLink`]) is not `Clone`: one writer per direction is what makes
 //! the sequence lock sound.
 
-use crate::robot::MAX_WAYPOINTS;
+use crate::capacity::MAX_WAYPOINTS;
 use geometry::{Pose2, Vec2};
 use hal::Time;
 use std::sync::Arc;

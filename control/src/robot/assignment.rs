@@ -2,12 +2,9 @@
 //! capacity and `Copy`, so handing it over in the loop allocates nothing.
 
 use crate::allocation::MAX_ROBOTS;
+pub use crate::capacity::MAX_WAYPOINTS;
 use geometry::{ContactPoint, Vec2, Vec3};
 use hal::Time;
-
-/// Most waypoints of a navigation path (or points of a timed trajectory: a team plan's
-/// trajectory with its waits has more corners than a lone path).
-pub const MAX_WAYPOINTS: usize = 64;
 
 /// One robot's slot in an agreed formation.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -31,7 +31,7 @@ pub use sleeper::{JumpSleeper, Sleeper, ThreadSleeper};
 pub use stats::{TaskStats, TimingHandle};
 pub use task::{OverrunPolicy, Task, TaskError, TaskId, fallible};
 
-use crate::rt::Histogram;
+use crate::histogram::Histogram;
 use hal::{Clock, Time, time::duration_nanos};
 use std::time::Duration;
 use thiserror::Error;

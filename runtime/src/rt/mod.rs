@@ -23,7 +23,7 @@
 //! was in force.
 
 pub mod bench;
-pub mod histogram;
+pub use crate::histogram;
 pub mod os;
 
 pub use histogram::Histogram;

@@ -1,5 +1,9 @@
 //! Period-error statistics gathered without allocating in the loop: a histogram of 1 µs bins,
 //! allocated once before the loop starts, plus the exact maximum.
+//!
+//! Its own module because the executor gathers these per task and the real-time driver
+//! ([`crate::rt`]), which runs the executor, reports them: inside either, each would need the
+//! other.
 
 use std::time::Duration;
 
