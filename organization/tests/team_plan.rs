@@ -371,15 +371,9 @@ fn a_later_order_is_another_order_and_failed_ones_are_named() {
     }
 }
 
-/// Two robots in a dead-end corridor one robot wide that must swap places: no order can do
-/// it, and the error names each order's stuck robot and the cause.
-#[test]
-fn a_swap_in_a_dead_end_is_reported_not_hidden() {
-    let nav = lab(4.0, 3.0);
-    let cfg = TeamPlanConfig {
-        max_expansions: 20_000,
-        ..TeamPlanConfig::default()
-    };
+/// A dead-end corridor one robot wide (parked robots for walls, in a 4 × 3 m lab) and two robots
+/// in it that must swap places: the deep one to the mouth, the one at the mouth to the deep end.
+fn dead_end_swap() -> (Obstacles, [TeamMember; 2]) {
     let mut parked: Vec<Vec2> = (0..7)
         .flat_map(|k| {
             let x = 1.25 + 0.25 * k as f64;
@@ -399,6 +393,19 @@ fn a_swap_in_a_dead_end_is_reported_not_hidden() {
             goal: deep,
         },
     ];
+    (obstacles, members)
+}
+
+/// Two robots in a dead-end corridor one robot wide that must swap places: no order can do
+/// it, and the error names each order's stuck robot and the cause.
+#[test]
+fn a_swap_in_a_dead_end_is_reported_not_hidden() {
+    let nav = lab(4.0, 3.0);
+    let cfg = TeamPlanConfig {
+        max_expansions: 20_000,
+        ..TeamPlanConfig::default()
+    };
+    let (obstacles, members) = dead_end_swap();
     match plan_team(&nav, &cfg, &obstacles, &members, 0) {
         Err(TeamPlanError::NoOrder {
             tried,
@@ -433,25 +440,7 @@ fn a_swap_in_a_dead_end_is_reported_not_hidden() {
 #[test]
 fn the_whole_plan_stops_at_its_budget_of_expansions() {
     let nav = lab(4.0, 3.0);
-    let mut parked: Vec<Vec2> = (0..7)
-        .flat_map(|k| {
-            let x = 1.25 + 0.25 * k as f64;
-            [Vec2::new(x, 1.1), Vec2::new(x, 1.9)]
-        })
-        .collect();
-    parked.extend([Vec2::new(2.95, 1.3), Vec2::new(2.95, 1.7)]);
-    let obstacles = Obstacles::new(None, Pose2::identity(), &parked).unwrap();
-    let (deep, mouth) = (Vec2::new(2.5, 1.5), Vec2::new(1.6, 1.5));
-    let members = [
-        TeamMember {
-            start: deep,
-            goal: mouth,
-        },
-        TeamMember {
-            start: mouth,
-            goal: deep,
-        },
-    ];
+    let (obstacles, members) = dead_end_swap();
     let spent_with = |budget: usize| {
         let cfg = TeamPlanConfig {
             max_expansions: 1_000_000,
