@@ -42,9 +42,11 @@ fn drive_in_corridor(c: &ApproachMpcConfig) -> Vec<Boxed> {
         let mut arcs = vec![0.0; h];
         let arc = reference_with_arcs(
             &path,
+            None,
             s.pose_w.position(),
             0.2,
             2.0,
+            0.015,
             0.05,
             c.dt,
             &mut reference,

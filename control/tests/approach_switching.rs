@@ -293,3 +293,64 @@ fn the_controller_and_the_task_can_move_to_other_threads() {
     send::<control::robot::RobotController>();
     send::<control::approach::ApproachLink>();
 }
+
+/// A re-plan while the MPC drives is a new path, not a failure of the MPC: the fallback law
+/// bridges the one task period until the first command for the new path, with no hand-back
+/// event and without the re-engagement hysteresis.
+#[test]
+fn a_new_path_while_the_mpc_drives_is_taken_up_without_a_hand_back() {
+    let cfg = RobotConfig::default();
+    let mut world = World::new(Pose2::new(0.9, 1.2, 0.3));
+    let formation = Formation::five(&world);
+    let mut ctrl = world.controller(cfg.clone());
+    let mut task = ApproachTask::new(&cfg.approach, ctrl.approach_link()).unwrap();
+    let assignment = |wps: &[Vec2]| {
+        Assignment::new(
+            1,
+            0,
+            &formation.columns(),
+            &formation.f_max,
+            formation.places[0],
+            wps,
+        )
+        .unwrap()
+    };
+    ctrl.assign(assignment(&[]));
+    let mut events = Vec::new();
+    let mut replanned = false;
+    let mut contact = false;
+    for k in 0..4000u64 {
+        let report = world.step(&mut ctrl);
+        if let Some(e) = report.approach {
+            events.push(e);
+        }
+        if report
+            .transition
+            .is_some_and(|tr| tr.reason == TransitionReason::ContactDetected)
+        {
+            contact = true;
+            break;
+        }
+        if !replanned && ctrl.status().mpc.driving && k % TICKS_PER_STEP == 5 {
+            // Mid-period: the task's next run is five ticks away.
+            let p = world.robot.position();
+            ctrl.assign(assignment(&[p + Vec2::new(0.05, 0.05)]));
+            replanned = true;
+        }
+        if k.is_multiple_of(TICKS_PER_STEP) {
+            let _ = task.run(world.now());
+        }
+    }
+    assert!(replanned && contact, "{events:?}");
+    let engaged = events
+        .iter()
+        .filter(|e| matches!(e, ApproachEvent::MpcEngaged))
+        .count();
+    assert_eq!(engaged, 2, "{events:?}");
+    assert!(
+        !events
+            .iter()
+            .any(|e| matches!(e, ApproachEvent::MpcStale { .. })),
+        "{events:?}"
+    );
+}

@@ -5,7 +5,8 @@
 #[path = "support/robot_world.rs"]
 mod world;
 
-use control::robot::{Assignment, Mode, RobotConfig, sample_trajectory};
+use control::approach::ApproachTask;
+use control::robot::{ApproachEvent, Assignment, Mode, RobotConfig, sample_trajectory};
 use geometry::{Pose2, Vec2};
 use world::{Formation, OBJECT_START, World};
 
@@ -95,4 +96,77 @@ fn the_same_points_without_times_are_driven_at_once() {
         world.step(&mut ctrl);
     }
     assert!((world.robot.position() - points[0]).norm() > 0.1);
+}
+
+/// With the approach MPC driving the last stretch, the plan is still kept in time: the MPC's
+/// reference is the plan's own timing (a waiting teammate's plan relies on it), and the MPC
+/// drives the whole hand-over stretch without handing back.
+#[test]
+fn the_approach_mpc_keeps_to_the_schedule_too() {
+    let mut cfg = RobotConfig::default();
+    cfg.approach.enabled = true;
+    let probe = World::new(Pose2::identity());
+    let five = Formation::five(&probe);
+    let goal = five.pre_contact_w(&OBJECT_START, cfg.modes.standoff);
+    let (points, times) = schedule(goal.position());
+    let mut world = World::new(Pose2::new(points[0].x, points[0].y, goal.theta));
+    let mut ctrl = world.controller(cfg.clone());
+    let mut task = ApproachTask::new(&cfg.approach, ctrl.approach_link()).unwrap();
+    let t0 = world.now();
+    let a = Assignment::timed(
+        1,
+        0,
+        &five.columns(),
+        &five.f_max,
+        five.places[0],
+        &points,
+        &times,
+        t0,
+    )
+    .unwrap();
+    ctrl.assign(a);
+    let (mut worst_track, mut reached_approach, mut events) = (0.0, None, Vec::new());
+    for k in 0..1200u64 {
+        let report = world.step(&mut ctrl);
+        if let Some(e) = report.approach {
+            events.push(e);
+        }
+        let t = world.now().secs_since(t0);
+        // The MPC drives the last 0.4 m: from about 1.6 s before the plan's end.
+        if ctrl.status().mpc.driving && t < times[3] {
+            let (want, _) = sample_trajectory(&points, &times, t);
+            worst_track = f64::max(worst_track, (world.robot.position() - want).norm());
+        }
+        if ctrl.mode() == Mode::Approach && reached_approach.is_none() {
+            reached_approach = Some(t);
+        }
+        if k.is_multiple_of(10) {
+            let _ = task.run(world.now());
+        }
+    }
+    assert!(ctrl.status().mpc.mpc_ticks > 100, "{:?}", ctrl.status().mpc);
+    assert!(
+        worst_track < 0.05,
+        "{worst_track:.3} m off the schedule while the MPC drove"
+    );
+    let at = reached_approach.expect("the pre-contact pose is reached");
+    assert!(
+        at > times[3] - 0.5,
+        "at the pre-contact pose at {at:.2} s, before its time ({:.2} s)",
+        times[3]
+    );
+    assert!(
+        !events
+            .iter()
+            .any(|e| matches!(e, ApproachEvent::MpcStale { .. })),
+        "{events:?}"
+    );
+    let stretch = events.iter().find_map(|e| match e {
+        ApproachEvent::SwitchedToCautious { mpc_distance, .. } => Some(*mpc_distance),
+        _ => None,
+    });
+    assert!(
+        stretch.is_some_and(|d| d >= cfg.approach.handover_distance - 0.03),
+        "the MPC drove {stretch:?} m"
+    );
 }

@@ -15,6 +15,14 @@ pub const MODE_NAVIGATE: u8 = 1;
 /// last 35.0 cm in 2.10 s"): the run (`bins/src/sim_run`) writes it, this module reads it.
 pub const MPC_STRETCH_MARK: &str = "; the MPC drove the last ";
 
+/// What follows the MPC's stretch in an `approach` event's text: the path driven in that
+/// Navigate in all ("… in 2.10 s of 80.1 cm navigated").
+pub const NAVIGATED_MARK: &str = " of ";
+
+/// The last stretch of every approach the MPC is to drive, m (or all of a shorter approach):
+/// what `mpc_missed_max_m` is measured against.
+pub const MPC_LAST_STRETCH_M: f64 = 0.3;
+
 /// What an `approach` event's text starts with when the fallback follower takes over from the
 /// MPC.
 pub const FALLBACK_MARK: &str = "the robot's own path follower drives";
@@ -33,6 +41,12 @@ pub struct ApproachMetrics {
     pub mpc_time_median_s: Option<f64>,
     /// As `mpc_distance_min_m`, for the time, s.
     pub mpc_time_min_s: Option<f64>,
+    /// Over every approach that reports the path it navigated: the most of its last
+    /// [`MPC_LAST_STRETCH_M`] (all of it when shorter) that the MPC did not drive, m — the
+    /// fallback follower drove it (the MPC's first command on a path comes with the task's next
+    /// run, so up to one MPC step of travel).
+    #[serde(default)]
+    pub mpc_missed_max_m: Option<f64>,
     /// Hand-backs from the MPC to the fallback follower, all robots.
     pub fallback_switches: usize,
     /// Least distance between a navigating robot's disc and the object's outline over all
@@ -44,14 +58,34 @@ pub struct ApproachMetrics {
 
 /// `(distance m, time s)` of an approach event's MPC stretch, if it reports one.
 pub fn parse_stretch(text: &str) -> Option<(f64, f64)> {
+    parse_approach(text).map(|(d, t, _)| (d, t))
+}
+
+/// `(distance m, time s, navigated m)` of an approach event: the MPC's stretch and, if the
+/// event reports it (logs before it was added do not), the path navigated in all.
+pub fn parse_approach(text: &str) -> Option<(f64, f64, Option<f64>)> {
     let (_, rest) = text.split_once(MPC_STRETCH_MARK)?;
     let (cm, rest) = rest.split_once(" cm in ")?;
-    let s = rest.strip_suffix(" s")?;
+    let (s, navigated) = match rest.split_once(" s") {
+        Some((s, "")) => (s, None),
+        Some((s, tail)) => {
+            let n = tail
+                .strip_prefix(NAVIGATED_MARK)?
+                .strip_suffix(" cm navigated")?;
+            (s, Some(n.trim().parse::<f64>().ok()?))
+        }
+        None => return None,
+    };
     let (cm, s) = (
         cm.trim().parse::<f64>().ok()?,
         s.trim().parse::<f64>().ok()?,
     );
-    (cm.is_finite() && s.is_finite()).then_some((cm / 100.0, s))
+    let navigated = match navigated {
+        Some(n) if n.is_finite() => Some(n / 100.0),
+        Some(_) => return None,
+        None => None,
+    };
+    (cm.is_finite() && s.is_finite()).then_some((cm / 100.0, s, navigated))
 }
 
 fn median(v: &mut [f64]) -> Option<f64> {
@@ -77,10 +111,14 @@ impl ApproachMetrics {
             if e.text.starts_with(FALLBACK_MARK) {
                 out.fallback_switches += 1;
             }
-            let (Some(id), Some((d, t))) = (e.robot, parse_stretch(&e.text)) else {
+            let (Some(id), Some((d, t, navigated))) = (e.robot, parse_approach(&e.text)) else {
                 continue;
             };
             out.approaches += 1;
+            if let Some(n) = navigated {
+                let missed = (n.min(MPC_LAST_STRETCH_M) - d).max(0.0);
+                out.mpc_missed_max_m = Some(out.mpc_missed_max_m.map_or(missed, |m| m.max(missed)));
+            }
             if let Some(w) = worst.get_mut(id) {
                 *w = Some(w.map_or((d, t), |(wd, wt)| (wd.min(d), wt.min(t))));
             }
@@ -138,6 +176,28 @@ mod tests {
         let (d, t) = parse_stretch(&text).unwrap();
         assert!((d - 0.352).abs() < 1e-12 && (t - 2.1).abs() < 1e-12);
         assert_eq!(parse_stretch("cautious approach from 0.4 cm"), None);
+        let (d, t, n) = parse_approach(&format!(
+            "from 0.4 cm{MPC_STRETCH_MARK}35.2 cm in 2.10 s of 80.5 cm navigated"
+        ))
+        .unwrap();
+        assert!((d - 0.352).abs() < 1e-12 && (t - 2.1).abs() < 1e-12);
+        assert!((n.unwrap() - 0.805).abs() < 1e-12);
+        assert_eq!(
+            parse_approach(&format!("x{MPC_STRETCH_MARK}35.2 cm in 2.10 s"))
+                .unwrap()
+                .2,
+            None
+        );
+        assert_eq!(
+            parse_approach(&format!(
+                "x{MPC_STRETCH_MARK}35.2 cm in 2.10 s of NaN cm navigated"
+            )),
+            None
+        );
+        assert_eq!(
+            parse_approach(&format!("x{MPC_STRETCH_MARK}35.2 cm in 2.10 s and more")),
+            None
+        );
         assert_eq!(
             parse_stretch(&format!("x{MPC_STRETCH_MARK}NaN cm in 2.10 s")),
             None

@@ -695,13 +695,15 @@ fn describe_approach(ev: &control::robot::mpc_switch::ApproachEvent) -> String {
             heading,
             mpc_distance,
             mpc_time,
+            navigated,
         } => format!(
-            "cautious approach from {:.1} cm and {:.1}° off the pre-contact pose{}{:.1} cm in {:.2} s",
+            "cautious approach from {:.1} cm and {:.1}° off the pre-contact pose{}{:.1} cm in {:.2} s of {:.1} cm navigated",
             distance * 100.0,
             heading.to_degrees(),
             runlog::approach_metrics::MPC_STRETCH_MARK,
             mpc_distance * 100.0,
-            mpc_time
+            mpc_time,
+            navigated * 100.0
         ),
     }
 }

@@ -45,6 +45,13 @@ pub struct ApproachSnapshot {
     pub points: [Vec2; MAX_APPROACH_POINTS],
     /// Valid entries of `points`.
     pub n_points: usize,
+    /// When `points` are a team plan's timed trajectory: the robot's plan clock at `stamp`
+    /// (s on the plan's time axis) — the MPC then tracks the plan in time, keeping the
+    /// separation in space and time the team planner checked against the teammates' plans.
+    /// `None`: a path, driven at the task's own speed.
+    pub plan_clock: Option<f64>,
+    /// With `plan_clock`: when each of `points` is to be reached, s on the plan's time axis.
+    pub times: [f64; MAX_APPROACH_POINTS],
     /// The live pre-contact pose (position and contact heading), world frame.
     pub pre_contact_w: Pose2,
     /// Velocity of the object at the pre-contact point, world frame, m/s.
@@ -68,6 +75,8 @@ impl ApproachSnapshot {
         commanded_omega: 0.0,
         points: [Vec2::new(0.0, 0.0); MAX_APPROACH_POINTS],
         n_points: 0,
+        plan_clock: None,
+        times: [0.0; MAX_APPROACH_POINTS],
         pre_contact_w: Pose2 {
             x: 0.0,
             y: 0.0,
@@ -80,6 +89,14 @@ impl ApproachSnapshot {
     /// The valid path points.
     pub fn points(&self) -> &[Vec2] {
         &self.points[..self.n_points.min(MAX_APPROACH_POINTS)]
+    }
+
+    /// The timing of the valid path points, if they are a timed trajectory.
+    pub fn timing(&self) -> Option<super::PlanTiming<'_>> {
+        self.plan_clock.map(|clock| super::PlanTiming {
+            times: &self.times[..self.n_points.min(MAX_APPROACH_POINTS)],
+            clock,
+        })
     }
 }
 
@@ -130,7 +147,8 @@ impl PublishedCommand {
     }
 }
 
-const SNAPSHOT_WORDS: usize = 3 + 3 + 3 + 2 * MAX_APPROACH_POINTS + 1 + 3 + 3;
+const SNAPSHOT_WORDS: usize =
+    3 + 3 + 3 + 2 * MAX_APPROACH_POINTS + 1 + 2 + MAX_APPROACH_POINTS + 3 + 3;
 const COMMAND_WORDS: usize = 3 + 6;
 
 /// A sequence lock over `N` atomic words with one writer.
@@ -245,6 +263,11 @@ fn pack_snapshot(s: &ApproachSnapshot) -> [u64; SNAPSHOT_WORDS] {
         p.vec2(*q);
     }
     p.u64(s.n_points as u64);
+    p.u64(u64::from(s.plan_clock.is_some()));
+    p.f64(s.plan_clock.unwrap_or(0.0));
+    for t in &s.times {
+        p.f64(*t);
+    }
     p.pose(&s.pre_contact_w);
     p.vec2(s.pre_contact_velocity_w);
     p.f64(s.object_omega);
@@ -265,6 +288,12 @@ fn unpack_snapshot(words: &[u64; SNAPSHOT_WORDS]) -> ApproachSnapshot {
         *q = u.vec2();
     }
     s.n_points = (u.u64() as usize).min(MAX_APPROACH_POINTS);
+    let timed = u.u64() != 0;
+    let clock = u.f64();
+    s.plan_clock = timed.then_some(clock);
+    for t in &mut s.times {
+        *t = u.f64();
+    }
     s.pre_contact_w = u.pose();
     s.pre_contact_velocity_w = u.vec2();
     s.object_omega = u.f64();
@@ -404,6 +433,12 @@ mod tests {
         s.pre_contact_w = Pose2::new(1.0, 2.0, 3.0);
         s.pre_contact_velocity_w = Vec2::new(0.01, -0.02);
         s.object_omega = 0.04;
+        if k.is_multiple_of(3) {
+            s.plan_clock = Some(0.25 * k as f64);
+            for (i, t) in s.times.iter_mut().enumerate() {
+                *t = i as f64 + 0.5;
+            }
+        }
         s
     }
 

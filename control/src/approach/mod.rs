@@ -42,7 +42,7 @@ pub use link::{
     approach_link,
 };
 pub use mpc::{ApproachMpc, Corridor};
-pub use reference::{ApproachPath, reference_along_path, reference_along_waypoints};
+pub use reference::{ApproachPath, PlanTiming, reference_along_path, reference_along_waypoints};
 pub use task::{ApproachTask, ApproachTaskConfig, ApproachTaskError, TaskCounters, TaskOutcome};
 
 use crate::kinematics::Twist;

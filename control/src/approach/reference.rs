@@ -37,6 +37,52 @@ impl ApproachPath<'_> {
     }
 }
 
+/// When a path's waypoints are a team plan's timed trajectory: when each is to be reached, and
+/// where on that time axis the robot is now.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanTiming<'a> {
+    /// Per waypoint of the path (`ApproachPath::waypoints`), s on the plan's time axis,
+    /// non-decreasing.
+    pub times: &'a [f64],
+    /// The robot's plan clock now, s on the same axis.
+    pub clock: f64,
+}
+
+impl PlanTiming<'_> {
+    /// Whether it fits `path` and every number is finite and in order.
+    fn fits(&self, path: &ApproachPath<'_>) -> bool {
+        self.times.len() == path.waypoints.len()
+            && self.clock.is_finite()
+            && self.times.iter().all(|t| t.is_finite())
+            && self.times.windows(2).all(|w| w[0] <= w[1])
+    }
+
+    /// The arc length along the waypoints (from the first) at which the plan has the robot at
+    /// plan time `t`, or `None` once the plan's last waypoint is due.
+    fn arc_at(&self, path: &ApproachPath<'_>, t: f64) -> Option<f64> {
+        let last = *self.times.last()?;
+        if t >= last {
+            return None;
+        }
+        let w = path.waypoints;
+        let mut acc = 0.0;
+        for i in 1..w.len() {
+            let len = (w[i] - w[i - 1]).norm();
+            let (ta, tb) = (self.times[i - 1], self.times[i]);
+            if t < tb {
+                let u = if tb > ta {
+                    ((t - ta) / (tb - ta)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                return Some(acc + len * u);
+            }
+            acc += len;
+        }
+        Some(acc)
+    }
+}
+
 /// Fills `out` (one pose per horizon step 1..=H) along `path`: starting at the point of the path
 /// closest to `from`, advancing per step by `speed·dt` — or, near the goal, by what a
 /// proportional approach at `arrival_gain` (1/s) covers (the remaining distance shrinks by
@@ -57,9 +103,11 @@ pub fn reference_along_path(
 ) -> Result<(), ApproachError> {
     reference_with_arcs(
         path,
+        None,
         from,
         speed,
         arrival_gain,
+        0.0,
         corner_speed,
         dt,
         out,
@@ -71,12 +119,24 @@ pub fn reference_along_path(
 /// As [`reference_along_path`], also handing `arc(k, s_k)` the arc length along the path of
 /// step k's reference point; returns the arc length of the point of the path closest to `from`
 /// (the approach task boxes each step's position around these, [`super::corridor`]).
+///
+/// With `timing` (a team plan's timed trajectory), step k's point is where the plan has the
+/// robot at `clock + k·dt` — the plan's speeds and waits, which keep it clear of its teammates
+/// in time as well as in space — and only after the plan's last waypoint is due does the
+/// reference close on the goal as above.
+///
+/// Closing on the goal, the reference never moves slower than `arrival_speed` (m/s) until it is
+/// there: it arrives in finite time, at the speed the cautious approach goes on with, rather than
+/// creeping up on the stand-off for ever (the robot then switches to the cautious approach
+/// centimetres short of the stand-off, and creeps them at the cautious approach's speed).
 #[allow(clippy::too_many_arguments)]
 pub fn reference_with_arcs(
     path: &ApproachPath<'_>,
+    timing: Option<PlanTiming<'_>>,
     from: Vec2,
     speed: f64,
     arrival_gain: f64,
+    arrival_speed: f64,
     corner_speed: f64,
     dt: f64,
     out: &mut [Pose2],
@@ -89,6 +149,8 @@ pub fn reference_with_arcs(
         && speed >= 0.0
         && arrival_gain.is_finite()
         && arrival_gain > 0.0
+        && arrival_speed.is_finite()
+        && arrival_speed >= 0.0
         && corner_speed.is_finite()
         && corner_speed >= 0.0
         && dt.is_finite()
@@ -97,6 +159,9 @@ pub fn reference_with_arcs(
         return Err(ApproachError::NonFiniteInput(
             "reference speed, arrival gain or step",
         ));
+    }
+    if timing.is_some_and(|tm| !tm.fits(path)) {
+        return Err(ApproachError::NonFiniteInput("plan timing"));
     }
     let n = path.waypoints.len() + 1;
     let goal0 = path.goal.position();
@@ -117,6 +182,7 @@ pub fn reference_with_arcs(
         .map(|i| (path.vertex(i + 1, goal0) - path.vertex(i, goal0)).norm())
         .sum();
     let shrink = 1.0 - (-arrival_gain * dt).exp();
+    let closing = |remaining: f64| (remaining * shrink).max(arrival_speed * dt).min(remaining);
     let mut s = best.1;
     for (k, o) in out.iter_mut().enumerate() {
         let t = dt * (k + 1) as f64;
@@ -139,7 +205,17 @@ pub fn reference_with_arcs(
                 break;
             }
         }
-        s += (speed * dt).min(remaining * shrink).min(corner_step);
+        match timing.and_then(|tm| tm.arc_at(path, tm.clock + t)) {
+            // The plan's point, never behind the previous step's (the robot ahead of its
+            // plan clock is not pulled back).
+            Some(planned) => s = s.max(planned),
+            // The plan's last waypoint is due: close on the goal from there.
+            None if timing.is_some() => {
+                s = s.max(fixed);
+                s += (speed * dt).min(closing((fixed + last - s).max(0.0)));
+            }
+            None => s += (speed * dt).min(closing(remaining)).min(corner_step),
+        }
         arc(k, s);
         let mut p = goal;
         let mut acc = 0.0;
@@ -320,5 +396,168 @@ mod tests {
         assert!(
             reference_along_path(&fine, Vec2::zeros(), 0.1, f64::NAN, 0.05, 0.1, &mut out).is_err()
         );
+    }
+
+    /// The reference of a timed plan, step by step, with its arcs.
+    fn timed(
+        path: &ApproachPath<'_>,
+        times: &[f64],
+        clock: f64,
+        from: Vec2,
+        n: usize,
+    ) -> Vec<(Vec2, f64)> {
+        let mut out = vec![Pose2::identity(); n];
+        let mut arcs = vec![0.0; n];
+        let timing = PlanTiming { times, clock };
+        reference_with_arcs(
+            path,
+            Some(timing),
+            from,
+            0.25,
+            4.0,
+            0.015,
+            0.05,
+            0.1,
+            &mut out,
+            |k, s| arcs[k] = s,
+        )
+        .unwrap();
+        out.iter().map(Pose2::position).zip(arcs).collect()
+    }
+
+    #[test]
+    fn a_timed_plan_is_tracked_in_time_with_its_waits() {
+        // (0,0) at 0 s, (0.2,0) at 2 s (0.1 m/s), waits there until 3 s, then (0.2,0.1) at 4 s.
+        let wps = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(0.2, 0.0),
+            Vec2::new(0.2, 0.0),
+            Vec2::new(0.2, 0.1),
+        ];
+        let times = [0.0, 2.0, 3.0, 4.0];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(0.2, 0.15, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let r = timed(&path, &times, 1.0, Vec2::new(0.1, 0.0), 40);
+        // Step k is where the plan has the robot at 1 + 0.1 k s, not 2.5 cm further per step.
+        for (k, (p, s)) in r.iter().enumerate() {
+            let t = 1.0 + 0.1 * (k + 1) as f64;
+            let (want, _) = crate::robot::assignment::sample_trajectory(&wps, &times, t);
+            if t < 4.0 - 1e-9 {
+                assert!(
+                    (p - want).norm() < 1e-9,
+                    "step {k} at {t} s: {p:?} vs {want:?}"
+                );
+                let arc = if t <= 3.0 { want.x } else { 0.2 + want.y };
+                assert!((s - arc).abs() < 1e-9, "arc of step {k}");
+            }
+        }
+        // After the plan's end the reference closes on the goal from the last waypoint, no
+        // slower than the arrival speed, and gets there.
+        let after: Vec<f64> = r[30..].iter().map(|(p, _)| p.y).collect();
+        assert!(after.windows(2).all(|w| w[1] >= w[0] - 1e-12));
+        assert!((r.last().unwrap().0 - Vec2::new(0.2, 0.15)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_robot_ahead_of_its_plan_is_not_pulled_back_step_to_step() {
+        let wps = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(1.0, 0.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let r = timed(&path, &[0.0, 10.0], 2.0, Vec2::new(0.5, 0.0), 15);
+        assert!(r.windows(2).all(|w| w[1].1 >= w[0].1));
+    }
+
+    #[test]
+    fn the_arrival_ends_at_the_goal_no_slower_than_the_arrival_speed() {
+        let path = ApproachPath {
+            waypoints: &[Vec2::new(0.0, 0.0)],
+            goal: Pose2::new(0.05, 0.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let mut out = [Pose2::identity(); 30];
+        reference_with_arcs(
+            &path,
+            None,
+            Vec2::zeros(),
+            0.25,
+            4.0,
+            0.015,
+            0.05,
+            0.1,
+            &mut out,
+            |_, _| {},
+        )
+        .unwrap();
+        let xs: Vec<f64> = std::iter::once(0.0)
+            .chain(out.iter().map(|p| p.x))
+            .collect();
+        for w in xs.windows(2) {
+            let step = w[1] - w[0];
+            assert!(
+                step >= 0.0015 - 1e-12 || (w[1] - 0.05).abs() < 1e-12,
+                "{step}"
+            );
+        }
+        assert!((xs[xs.len() - 1] - 0.05).abs() < 1e-12, "arrived: {xs:?}");
+        // Purely proportional (0), it never gets there.
+        reference_with_arcs(
+            &path,
+            None,
+            Vec2::zeros(),
+            0.25,
+            4.0,
+            0.0,
+            0.05,
+            0.1,
+            &mut out,
+            |_, _| {},
+        )
+        .unwrap();
+        assert!(out[29].x < 0.05);
+    }
+
+    #[test]
+    fn refuses_timing_that_does_not_fit_the_path() {
+        let wps = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::identity(),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let mut out = [Pose2::identity(); 2];
+        for (times, clock) in [
+            (&[0.0][..], 0.0),
+            (&[1.0, 0.0][..], 0.0),
+            (&[0.0, 1.0][..], f64::NAN),
+            (&[0.0, f64::NAN][..], 0.0),
+        ] {
+            let timing = Some(PlanTiming { times, clock });
+            assert!(
+                reference_with_arcs(
+                    &path,
+                    timing,
+                    Vec2::zeros(),
+                    0.2,
+                    4.0,
+                    0.0,
+                    0.05,
+                    0.1,
+                    &mut out,
+                    |_, _| {}
+                )
+                .is_err(),
+                "{times:?} at {clock}"
+            );
+        }
     }
 }

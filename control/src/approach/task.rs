@@ -22,11 +22,9 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ApproachTaskConfig {
-    /// Whether the MPC task runs (and so drives the last `handover_distance` of Navigate);
-    /// `false`, the default: the controller's own path follower drives it. Off by default
-    /// because, with its corridor and stand-off constraints, it is measured as successful as the
-    /// follower but slower to set the team up and once in contact with the object while
-    /// navigating (docs/control.md §4, *Not done here*).
+    /// Whether the MPC task runs and drives the last `handover_distance` of Navigate (the
+    /// default); `false`: the controller's own path follower drives all of it (docs/control.md
+    /// §4 has the two measured side by side).
     pub enabled: bool,
     /// The MPC; its `dt` is the task's period. Its speed and turn-rate limits may not exceed the
     /// navigation limits of `[robot.modes]` (checked by the controller).
@@ -37,6 +35,11 @@ pub struct ApproachTaskConfig {
     /// this rate, 1/s (as the fallback law's final leg, `modes.navigate_gain`): the robot
     /// arrives slowly, five centimetres from the object, instead of braking at its limit.
     pub arrival_gain: f64,
+    /// Closing on the pre-contact pose, the reference moves at least this fast, m/s, so that the
+    /// robot reaches the stand-off at about the speed of the cautious approach that follows
+    /// (`modes.approach_speed`) instead of creeping up on it and handing the cautious approach
+    /// the last centimetre. 0: a purely proportional arrival.
+    pub arrival_speed: f64,
     /// The reference passes waypoints at this speed, m/s (as the fallback law turns corners):
     /// the MPC does not cut the corners of the corridor the planner checked.
     pub corner_speed: f64,
@@ -50,13 +53,14 @@ pub struct ApproachTaskConfig {
 impl Default for ApproachTaskConfig {
     fn default() -> Self {
         Self {
-            enabled: false,
+            enabled: true,
             mpc: ApproachMpcConfig::default(),
             // The navigation speed limit (`modes.navigate_max_speed`) and twice the fallback's
             // arrival gain: measured, 0.2 m/s and 2 /s set the team up a second later than the
             // path follower (long-bar, all-Push 9.6 s against 8.5 s).
             reference_speed: 0.25,
             arrival_gain: 4.0,
+            arrival_speed: 0.015,
             corner_speed: 0.05,
             handover_distance: 0.4,
             corridor: CorridorConfig::default(),
@@ -83,6 +87,16 @@ impl ApproachTaskConfig {
                 name: "arrival_gain",
                 value: self.arrival_gain,
                 expected: "> 0",
+            });
+        }
+        if !(self.arrival_speed.is_finite()
+            && self.arrival_speed >= 0.0
+            && self.arrival_speed <= self.reference_speed)
+        {
+            return Err(ApproachError::InvalidConfig {
+                name: "arrival_speed",
+                value: self.arrival_speed,
+                expected: "≥ 0 and ≤ reference_speed",
             });
         }
         if !(self.corner_speed.is_finite()
@@ -238,9 +252,11 @@ impl ApproachTask {
         let arcs = &mut self.arcs;
         let arc0 = reference_with_arcs(
             &path,
+            snapshot.timing(),
             snapshot.pose_w.position(),
             self.config.reference_speed,
             self.config.arrival_gain,
+            self.config.arrival_speed,
             self.config.corner_speed,
             dt,
             &mut self.reference,

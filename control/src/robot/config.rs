@@ -22,6 +22,12 @@ pub struct ModeConfig {
     pub pre_contact_heading_tolerance: f64,
     /// Speed of the cautious approach along the contact normal, m/s.
     pub approach_speed: f64,
+    /// How far before the expected contact the cautious approach creeps at `approach_speed`,
+    /// m; farther out (the rest of the stand-off, and whatever a robot handed over short of the
+    /// pre-contact pose still lacks) it closes at `navigate_gain` first. Caution is for where
+    /// the contact may be, not for the whole stand-off: 2 cm is ten times the spread of the
+    /// tracked relative pose (docs/control.md §4, *The cautious approach*).
+    pub approach_caution: f64,
     /// Lateral (along the edge) gain while approaching and navigating the last stretch, 1/s.
     pub approach_lateral_gain: f64,
     /// Heading gain while approaching and navigating, 1/s.
@@ -71,6 +77,7 @@ impl Default for ModeConfig {
             // The sensor's damping turns the approach speed into an impact force (20 N·s/m ×
             // 0.03 m/s = 0.6 N bounced a light object away); 0.015 m/s touches at 0.3 N.
             approach_speed: 0.015,
+            approach_caution: 0.02,
             approach_lateral_gain: 2.0,
             heading_gain: 3.0,
             preload: 0.2,
@@ -211,6 +218,7 @@ impl ModeConfig {
                 self.pre_contact_heading_tolerance,
             ),
             ("approach_speed", self.approach_speed),
+            ("approach_caution", self.approach_caution),
             ("approach_lateral_gain", self.approach_lateral_gain),
             ("heading_gain", self.heading_gain),
             ("preload", self.preload),

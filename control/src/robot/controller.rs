@@ -336,9 +336,7 @@ impl RobotController {
                 self.current = Some(a);
                 self.pending = None;
                 if retarget {
-                    self.waypoint = 0;
-                    self.plan_clock = 0.0;
-                    self.generation += 1;
+                    self.start_path();
                 }
             }
         }
@@ -583,6 +581,7 @@ impl RobotController {
                     heading: t.heading_error,
                     mpc_distance: self.mpc_usage.stretch_m,
                     mpc_time: self.mpc_usage.stretch_s,
+                    navigated: self.mpc_usage.navigated_m,
                 });
             }
         }
@@ -605,7 +604,16 @@ impl RobotController {
                 Some(wheels)
             }
             (Mode::Approach, Some(t), Some(r), Some(o)) => {
-                Some(self.along_normal(t, r, o, self.cfg.modes.approach_speed))
+                // Caution is for the last `approach_caution` before the expected contact: what
+                // lies before it (a robot handed over short of the pre-contact pose, up to
+                // `pre_contact_tolerance` — an approach MPC arriving from behind stops about
+                // there) is closed as the final leg of Navigate would, then the robot creeps.
+                let m = &self.cfg.modes;
+                let contact_x = t.contact_w.inverse_transform_point(t.pre_contact_w).x + m.standoff;
+                let excess = contact_x - t.rel.x - m.approach_caution;
+                let speed = (m.approach_speed + m.navigate_gain * excess.max(0.0))
+                    .min(m.navigate_max_speed);
+                Some(self.along_normal(t, r, o, speed))
             }
             (Mode::Reorganize, Some(t), Some(r), Some(o)) => {
                 Some(self.along_normal(t, r, o, -self.cfg.modes.backoff_speed))
@@ -722,16 +730,27 @@ impl RobotController {
                 {
                     self.current = Some(p);
                 }
-                self.waypoint = 0;
-                self.generation += 1;
-                self.remaining_m = f64::INFINITY;
-                self.fresh_streak = 0;
-                self.mpc_dropped = false;
-                self.mpc_usage.stretch_m = 0.0;
-                self.mpc_usage.stretch_s = 0.0;
+                self.start_path();
             }
             _ => {}
         }
+    }
+
+    /// A new path to drive (entering Navigate, or a re-plan while navigating): its own
+    /// generation, its plan clock from zero, and the approach MPC not yet engaged on it — its
+    /// first command for the new path comes with the task's next run, which is no failure of
+    /// the MPC (so neither a hand-back event nor the re-engagement hysteresis).
+    fn start_path(&mut self) {
+        self.waypoint = 0;
+        self.plan_clock = 0.0;
+        self.generation += 1;
+        self.remaining_m = f64::INFINITY;
+        self.fresh_streak = 0;
+        self.mpc_dropped = false;
+        self.mpc_usage.driving = false;
+        self.mpc_usage.stretch_m = 0.0;
+        self.mpc_usage.stretch_s = 0.0;
+        self.mpc_usage.navigated_m = 0.0;
     }
 
     /// The velocity that tracks a timed trajectory (world frame), and whether it is done (its
@@ -974,6 +993,7 @@ impl RobotController {
             }
         }
         self.commanded_w = (v_w, omega);
+        self.mpc_usage.navigated_m += v_w.norm() * dt;
         let v_r = r.pose.rotate_inv(v_w);
         let wheels = self
             .hybrid
@@ -1014,11 +1034,22 @@ impl RobotController {
             } else {
                 r.pose.position()
             };
-            let ahead = &a.waypoints[self.waypoint.min(a.n_waypoints)..a.n_waypoints];
+            let from = self.waypoint.min(a.n_waypoints);
+            let ahead = &a.waypoints[from..a.n_waypoints];
             let n = (ahead.len() + 1).min(MAX_APPROACH_POINTS);
             s.points[0] = start;
             s.points[1..n].copy_from_slice(&ahead[..n - 1]);
             s.n_points = n;
+            // While a team plan's trajectory is tracked, the MPC tracks it in time too.
+            if let Some(times) = a.times().filter(|_| self.waypoint < a.n_waypoints) {
+                s.times[0] = if self.waypoint > 0 {
+                    times[self.waypoint - 1]
+                } else {
+                    self.plan_clock
+                };
+                s.times[1..n].copy_from_slice(&times[from..from + n - 1]);
+                s.plan_clock = Some(self.plan_clock);
+            }
             s.pre_contact_w = Pose2::new(t.pre_contact_w.x, t.pre_contact_w.y, t.contact_w.theta);
             let arm = t.pre_contact_w - o.pose.position();
             s.pre_contact_velocity_w =

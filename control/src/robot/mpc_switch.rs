@@ -39,6 +39,9 @@ pub enum ApproachEvent {
         mpc_distance: f64,
         /// Time the MPC drove without a break up to the switch, s.
         mpc_time: f64,
+        /// Path length driven in this Navigate in all, by either law, m: what the MPC's
+        /// stretch is measured against.
+        navigated: f64,
     },
 }
 
@@ -84,6 +87,8 @@ pub struct MpcUsage {
     pub stretch_m: f64,
     /// Time the MPC has driven without a break up to now, s.
     pub stretch_s: f64,
+    /// Path length driven on the current path so far, by either law, m.
+    pub navigated_m: f64,
 }
 
 /// The velocity (world) and angular velocity to command `now` from `command`, if it is usable
