@@ -140,15 +140,14 @@ impl Proposer {
         demand: &Demand,
         pushing: bool,
     ) -> anyhow::Result<Option<f64>> {
-        let mut reach_in_force = 0.0;
         let Some(cur) = current else {
-            return Ok(Some(reach_in_force));
+            return Ok(Some(0.0));
         };
         let wrench = demand.planning_wrench(pushing);
         let mut ev =
             FormationEvaluator::new(&ctx.set, self.params.clone())?.with_occupied(occupied);
         let e = ev.evaluate(cur, wrench, &demand.lookahead);
-        reach_in_force = if e.feasible {
+        let reach_in_force = if e.feasible {
             1.0
         } else {
             ev.reach(cur, wrench, &demand.lookahead)
