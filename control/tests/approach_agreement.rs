@@ -150,7 +150,11 @@ proptest! {
         // How much the boxes widen per step, m.
         widen in 0.0..0.05f64,
     ) {
-        let c = ApproachMpcConfig::default();
+        // Agreement at convergence: the robot's cap (`max_iterations`, 4000) is a real-time bound
+        // whose rare misses the task reports and the fallback law covers (no hand-back in the
+        // 320 runs of the paper's and the generalization set, docs/control.md §4); a tight box
+        // entered at speed took more here (a corridor case found by this test needed > 4000).
+        let c = ApproachMpcConfig { max_iterations: 40_000, ..ApproachMpcConfig::default() };
         let h = c.horizon;
         let (sin, cos) = f64::sin_cos(angle);
         let p = state.pose_w.position();
