@@ -103,6 +103,8 @@ where
     let mut rx_status = logic.subscribe(channels::STATUS).unwrap();
     let f = target.generator() * 2.0;
 
+    let approach = ApproachTaskConfig::default();
+    assert!(approach.enabled, "the default runs the approach MPC");
     let stop = AtomicBool::new(false);
     let exit = robot::ExitRecord::new();
     let mut best_mode = Mode::Navigate.code();
@@ -153,11 +155,16 @@ where
                 set: &set,
                 // The control logic's part, scripted: its wrench goes over the bus.
                 logic: &std::cell::RefCell::new(slow),
-                approach: &ApproachTaskConfig::default(),
+                // The default: the approach MPC on the side thread, in the plan's slot.
+                approach: &approach,
             },
             robot_rt.clone(),
             NodeRtOptions {
-                plan: &runtime::plan::TaskPlan::new(1, std::time::Duration::from_millis(500), None),
+                plan: &runtime::plan::TaskPlan::new(
+                    1,
+                    std::time::Duration::from_millis(500),
+                    Some(std::time::Duration::from_secs_f64(approach.mpc.dt)),
+                ),
                 ticks: Some((seconds * 100.0) as u64),
                 stop: &stop,
                 exit: &exit,
@@ -187,6 +194,8 @@ where
         "{bridge:?}"
     );
     assert!(statuses > 10, "{statuses} statuses");
+    let mpc = node.ctrl.status().mpc;
+    assert!(mpc.mpc_ticks > 0, "the approach MPC never drove: {mpc:?}");
     assert_eq!(
         Mode::from_code(best_mode),
         Some(Mode::Push),

@@ -32,8 +32,16 @@ use std::time::Duration;
 
 const PERIOD_NS: u64 = 10_000_000;
 
+/// The default plan: the approach MPC in its slot, as `[robot.approach] enabled` defaults to.
 fn plan() -> TaskPlan {
-    TaskPlan::new(1, Duration::from_millis(500), None)
+    let approach = control::approach::ApproachTaskConfig::default();
+    TaskPlan::new(
+        1,
+        Duration::from_millis(500),
+        approach
+            .enabled
+            .then(|| Duration::from_secs_f64(approach.mpc.dt)),
+    )
 }
 
 /// The fault a test injects, at release `at` (the hook runs before the release's tick).

@@ -48,7 +48,14 @@ fn sigterm_zeroes_the_wheels_at_the_next_release() {
         }
         Ok(())
     };
-    let plan = TaskPlan::new(1, Duration::from_millis(500), None);
+    let approach = control::approach::ApproachTaskConfig::default();
+    let plan = TaskPlan::new(
+        1,
+        Duration::from_millis(500),
+        approach
+            .enabled
+            .then(|| Duration::from_secs_f64(approach.mpc.dt)),
+    );
     let exit = ExitRecord::new();
     let report = run_node_rt(
         &mut node,
