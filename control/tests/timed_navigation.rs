@@ -6,7 +6,9 @@
 mod world;
 
 use control::approach::ApproachTask;
-use control::robot::{ApproachEvent, Assignment, Mode, RobotConfig, sample_trajectory};
+use control::robot::{
+    ApproachEvent, Assignment, Mode, RobotConfig, RobotController, sample_trajectory,
+};
 use geometry::{Pose2, Vec2};
 use world::{Formation, OBJECT_START, World};
 
@@ -21,16 +23,15 @@ fn schedule(goal: Vec2) -> (Vec<Vec2>, Vec<f64>) {
     (points, times)
 }
 
-#[test]
-fn the_robot_waits_where_the_plan_waits_and_keeps_to_its_schedule() {
-    let cfg = RobotConfig::default();
+/// A robot at the start of [`schedule`]'s trajectory to slot 0's pre-contact pose, assigned it
+/// with the plan's time zero now: the world, the controller, the points, their times, time zero.
+fn on_schedule(cfg: &RobotConfig) -> (World, RobotController, Vec<Vec2>, Vec<f64>, hal::Time) {
     let probe = World::new(Pose2::identity());
     let five = Formation::five(&probe);
     let goal = five.pre_contact_w(&OBJECT_START, cfg.modes.standoff);
     let (points, times) = schedule(goal.position());
-    let mut world = World::new(Pose2::new(points[0].x, points[0].y, goal.theta));
-    let mut ctrl = world.controller(cfg);
-    world.mock.motors.set_recording(false);
+    let world = World::new(Pose2::new(points[0].x, points[0].y, goal.theta));
+    let mut ctrl = world.controller(cfg.clone());
     let t0 = world.now();
     let a = Assignment::timed(
         1,
@@ -44,6 +45,14 @@ fn the_robot_waits_where_the_plan_waits_and_keeps_to_its_schedule() {
     )
     .unwrap();
     ctrl.assign(a);
+    (world, ctrl, points, times, t0)
+}
+
+#[test]
+fn the_robot_waits_where_the_plan_waits_and_keeps_to_its_schedule() {
+    let cfg = RobotConfig::default();
+    let (mut world, mut ctrl, points, times, t0) = on_schedule(&cfg);
+    world.mock.motors.set_recording(false);
     let (mut worst_wait, mut worst_track, mut allocations, mut navigating) = (0.0, 0.0, 0, 0);
     let mut reached_approach = None;
     for _ in 0..1200 {
@@ -105,26 +114,8 @@ fn the_same_points_without_times_are_driven_at_once() {
 fn the_approach_mpc_keeps_to_the_schedule_too() {
     let mut cfg = RobotConfig::default();
     cfg.approach.enabled = true;
-    let probe = World::new(Pose2::identity());
-    let five = Formation::five(&probe);
-    let goal = five.pre_contact_w(&OBJECT_START, cfg.modes.standoff);
-    let (points, times) = schedule(goal.position());
-    let mut world = World::new(Pose2::new(points[0].x, points[0].y, goal.theta));
-    let mut ctrl = world.controller(cfg.clone());
+    let (mut world, mut ctrl, points, times, t0) = on_schedule(&cfg);
     let mut task = ApproachTask::new(&cfg.approach, ctrl.approach_link()).unwrap();
-    let t0 = world.now();
-    let a = Assignment::timed(
-        1,
-        0,
-        &five.columns(),
-        &five.f_max,
-        five.places[0],
-        &points,
-        &times,
-        t0,
-    )
-    .unwrap();
-    ctrl.assign(a);
     let (mut worst_track, mut reached_approach, mut events) = (0.0, None, Vec::new());
     for k in 0..1200u64 {
         let report = world.step(&mut ctrl);
