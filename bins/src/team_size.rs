@@ -17,6 +17,13 @@ const SAMPLE_SPACING: f64 = 0.02;
 /// proportional law's) and the look-ahead. `need` is
 /// the least count that can (searched up to the scenario's team size); when even the whole team
 /// could not, it is one more than the team, a lower bound.
+///
+/// "Can exert" is judged without the organizer's robustness margin (`required_margin`): that
+/// margin is a preference among formations, and the team sets up and pushes with less
+/// (the proposal's softening). Near the zonotope's origin vertex a small wrench cannot have
+/// it at all — with a robot of rect-square lost, a pure push of 0.71 N that three robots
+/// exert had at most 0.091 N of the 0.1 N asked, and the team was stopped "too few" though
+/// three finish the path on other seeds. A stop needs the wrench out of reach.
 pub fn team_size_check(s: &Scenario) -> Result<TeamSizeCheck> {
     let path = s.logic_path()?;
     let length = path.length();
@@ -60,7 +67,7 @@ pub fn team_size_check(s: &Scenario) -> Result<TeamSizeCheck> {
                 wrenches: &ahead,
                 f_max,
                 d_min,
-                margin: cfg.problem.required_margin,
+                margin: 0.0,
                 seed,
                 n_range: have..=team.max(have),
             };
@@ -77,4 +84,40 @@ pub fn team_size_check(s: &Scenario) -> Result<TeamSizeCheck> {
             }
         },
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geometry::Vec3;
+
+    /// Three robots can push rect-square's object straight ahead with zero torque (one on the
+    /// middle of the back edge suffices: a formation the evaluator calls feasible), however
+    /// small the push: no seed may call them too few. A push of 0.71 N had 0.091 of the
+    /// robustness margin's 0.1 N at most, and seed 5 stopped a team of three that finishes.
+    #[test]
+    fn a_small_push_three_robots_exert_is_never_too_few() {
+        for seed in 1..=6 {
+            let mut s = scenario::builtin::builtin("rect-square").unwrap();
+            s.seed = seed;
+            let mut check = team_size_check(&s).unwrap();
+            for push in [0.5, 0.71, 0.78, 0.94] {
+                let w = Vec3::new(push, 0.0, 0.0);
+                assert_eq!(check(3, 0.0, &[w; 4]), None, "seed {seed}, push {push} N");
+            }
+        }
+    }
+
+    /// What the robots left cannot exert is still named: one robot cannot hold rect-square's
+    /// object on its path (the path's turns need torque of both signs), and no team exerts
+    /// more than its robots' force limits together.
+    #[test]
+    fn what_is_out_of_reach_is_named() {
+        let s = scenario::builtin::builtin("rect-square").unwrap();
+        let mut check = team_size_check(&s).unwrap();
+        assert!(check(1, 0.0, &[]).is_some());
+        let beyond = Vec3::new(4.0 * s.robots.max_force + 1.0, 0.0, 0.0);
+        assert_eq!(check(3, 0.0, &[beyond]), Some(s.robots.count + 1));
+        assert_eq!(check(0, 0.0, &[]), Some(1));
+    }
 }

@@ -6,7 +6,8 @@
 //! `N` is enough when every wrench got a formation. The robot radius comes from the feasible set's
 //! [`ContactParams`](geometry::ContactParams), so it cannot disagree with the set.
 //!
-//! ALPSO is a stochastic search: "no formation found" after `restarts` seeded runs is strong
+//! ALPSO is a stochastic search: "no formation found" after `restarts` seeded runs, for the
+//! window and then for the wrench alone with [`CONFIRM_SEARCHES`] more seeds, is strong
 //! evidence, not proof, that `N` is too few. Wrenches with `‖f_t‖ > N f̄` are skipped as
 //! provably impossible without searching.
 
@@ -20,6 +21,14 @@ use thiserror::Error;
 
 /// Look-ahead window: how many following wrenches one new formation tries to cover.
 const WINDOW: usize = 8;
+
+/// Seeded searches for one wrench alone, beyond the window's, before a count is judged too few
+/// for it ([`robots_needed`]'s answer is evidence from a stochastic search, and a wrong "too
+/// few" is the costly error).
+const CONFIRM_SEARCHES: usize = 4;
+
+/// Keeps the confirming searches' seeds apart from the window's.
+const CONFIRM_SALT: u64 = 0x5eed_c0f1;
 
 /// The question.
 #[derive(Debug, Clone)]
@@ -183,6 +192,18 @@ fn plan_for(
                 break;
             }
             window /= 2;
+        }
+        // Before concluding that `n` is too few, more seeded searches for this wrench alone: a
+        // "too few" verdict can stop a team that could finish, while a search that needs more
+        // tries only costs time.
+        let mut attempt = 0;
+        while found.is_none() && attempt < CONFIRM_SEARCHES {
+            attempt += 1;
+            let seed = mix(mix(mix(input.seed, n as u64), i as u64), CONFIRM_SALT + attempt as u64);
+            let p = synthesize(input.set, n, ws[i], &[], cfg, seed, None)?.proposal;
+            if p.feasible && p.margin >= need - 1e-6 {
+                found = Some(p);
+            }
         }
         let Some(p) = found else {
             return Ok(Err((i, ws[i])));
