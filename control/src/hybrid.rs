@@ -27,6 +27,7 @@
 //! out of the band is refused.
 
 use crate::kinematics::{KinematicsError, Mecanum, MecanumConfig, Twist};
+use crate::planar::point_velocity;
 use geometry::{Pose2, Vec2, wrap_angle};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -278,7 +279,7 @@ impl HybridController {
 
         // Feed-forward: object velocity at the desired contact point, in c.
         let r = c.position() - inp.object_w.position();
-        let v_pt_w = inp.object_velocity_w + Vec2::new(-r.y, r.x) * inp.object_omega;
+        let v_pt_w = point_velocity(inp.object_velocity_w, inp.object_omega, r);
         let mut ff = c.rotate_inv(v_pt_w);
         if ff.x > 0.0 {
             ff.x *= inp.chase.clamp(0.0, 1.0);

@@ -16,4 +16,5 @@ pub mod hybrid;
 pub mod kinematics;
 pub mod load_estimate;
 pub mod logic;
+mod planar;
 pub mod robot;

@@ -36,6 +36,7 @@ use crate::friction::ObjectLoad;
 use crate::load_estimate::{
     LoadEstimate, LoadEstimator, LoadEstimatorConfig, LoadEstimatorConfigError, Motion,
 };
+use crate::planar::saturate_norm;
 use estimation::{Path, PathTracker, PathTrackerConfig};
 use geometry::{Polygon, Pose2, Vec2, Vec3, wrap_angle};
 use serde::{Deserialize, Serialize};
@@ -600,11 +601,6 @@ pub fn demanded_wrenches(
         })
         .filter(|(_, w)| w.norm() > 1e-9)
         .collect()
-}
-
-fn saturate_norm(v: Vec2, max: f64) -> Vec2 {
-    let n = v.norm();
-    if n > max { v * (max / n) } else { v }
 }
 
 #[cfg(test)]

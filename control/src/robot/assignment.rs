@@ -195,6 +195,16 @@ impl Assignment {
     pub fn times(&self) -> Option<&[f64]> {
         self.schedule.as_ref().map(|s| s.times(self.n_waypoints))
     }
+
+    /// Where the segment leading to waypoint `waypoint` starts: the waypoint before it, or the
+    /// robot's own position `p` for the first (the robot joins its path where it stands).
+    pub(crate) fn segment_start(&self, waypoint: usize, p: Vec2) -> Vec2 {
+        if waypoint > 0 {
+            self.waypoints[waypoint - 1]
+        } else {
+            p
+        }
+    }
 }
 
 /// Whether a robot pushing at `from` takes a new place `to` by sliding along its edge (no

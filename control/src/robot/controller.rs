@@ -6,29 +6,32 @@
 //! [`RobotController::set_team_ready`]), so the controller knows nothing of buses or processes;
 //! the binaries wire messages to them. The approach MPC runs as a task of its own, linked by
 //! [`RobotController::approach_link`]. Nothing here allocates after construction.
+//!
+//! A tick runs four steps, each in a file of its own: it senses (`sense`: the HAL's tracking
+//! frames and load-cell sample, the estimates), checks (`check`: safety), decides (`decide`: the
+//! mode machine) and acts (`act`: the mode's motion, with Navigate's in `navigate`, the wheel
+//! command, the status and the approach task's snapshot).
 
-use super::assignment::{Assignment, closest_time, reached_by_sliding, sample_trajectory};
+mod act;
+mod check;
+mod decide;
+mod navigate;
+mod sense;
+
+use super::assignment::{Assignment, reached_by_sliding};
 use super::config::{RobotConfig, RobotConfigError};
-use super::mode::{Mode, ModeInputs, ModeMachine, Transition, TransitionReason};
-use super::mpc_switch::{ApproachEvent, MpcUsage, REENGAGE_COMMANDS, Unusable, usable_command};
+use super::mode::{Mode, ModeMachine, Transition};
+use super::mpc_switch::{ApproachEvent, MpcUsage};
+use super::targets::Targets;
 use crate::allocation::config::force_scale;
-use crate::allocation::{
-    ActiveSetAllocator, AllocationProblem, AllocationStatus, MAX_ROBOTS, allocate_within_reach,
-};
-use crate::approach::{
-    ApproachLink, ApproachSnapshot, ControllerEnd, MAX_APPROACH_POINTS, approach_link,
-};
-use crate::hybrid::{HybridController, HybridInput, contact_frame_w};
-use crate::kinematics::Twist;
-use estimation::{
-    ContactDetector, ForceEstimator, ForceUpdate, Path, PoseEstimate, TrackingEstimator,
-};
-use geometry::{ContactPoint, Polygon, Pose2, Vec2, Vec3, wrap_angle};
+use crate::allocation::{ActiveSetAllocator, MAX_ROBOTS};
+use crate::approach::{ApproachLink, ControllerEnd, approach_link};
+use crate::hybrid::HybridController;
+use estimation::{ContactDetector, ForceEstimator, Path, TrackingEstimator};
+use geometry::{ContactPoint, Polygon, Pose2, Vec2, Vec3};
 use hal::{RobotHal, Time};
-use safety::{
-    ExternalSource, LoadCellHealth, LoopTiming, SafetyInputs, SafetyMonitor, Stamp,
-    StandstillEvent, StandstillReason,
-};
+use safety::{ExternalSource, LoopTiming, SafetyMonitor, StandstillEvent, StandstillReason};
+use sense::Sensed;
 
 /// Most tracking frames drained per tick (a backlog beyond this waits for the next tick).
 const MAX_TRACKING_FRAMES_PER_TICK: usize = 8;
@@ -87,17 +90,6 @@ pub struct TickReport {
     pub approach: Option<ApproachEvent>,
 }
 
-/// Targets of the current assignment in the world frame, recomputed every tick from the object
-/// estimate.
-#[derive(Debug, Clone, Copy)]
-struct Targets {
-    contact_w: Pose2,
-    pre_contact_w: Vec2,
-    /// Robot centre in the contact frame.
-    rel: Vec2,
-    heading_error: f64,
-}
-
 /// One robot's onboard runtime.
 pub struct RobotController {
     id: u32,
@@ -154,7 +146,7 @@ pub struct RobotController {
     /// Fresh MPC commands in a row, and the stamp of the latest counted.
     fresh_streak: u32,
     last_command_stamp: Option<Time>,
-    /// The MPC drove on this path and was dropped: it takes [`REENGAGE_COMMANDS`] fresh
+    /// The MPC drove on this path and was dropped: it takes [`REENGAGE_COMMANDS`](super::mpc_switch::REENGAGE_COMMANDS) fresh
     /// commands to drive again.
     mpc_dropped: bool,
     /// The generation of the path on which the path left was once within the hand-over
@@ -437,288 +429,34 @@ impl RobotController {
         self.modes.clear_standstill()
     }
 
-    /// One control tick.
+    /// One control tick: sense, check, decide, act.
     pub fn tick<H: RobotHal + ?Sized>(&mut self, hal: &mut H) -> TickReport {
-        let now = hal.now();
-        let first = *self.first_tick.get_or_insert(now);
-        let dt = self
-            .last_tick
-            .map(|t| now.secs_since(t))
-            .filter(|d| *d > 0.0)
-            .unwrap_or(0.01)
-            .min(0.1);
-        self.last_tick = Some(now);
-        let in_grace = now.secs_since(first) < self.cfg.modes.startup_grace;
-
-        // Sensors.
-        let mut tracking_error = false;
-        for _ in 0..MAX_TRACKING_FRAMES_PER_TICK {
-            match hal.poll() {
-                Ok(Some(s)) => {
-                    self.tracking.ingest(&s);
-                }
-                Ok(None) => break,
-                Err(_) => {
-                    tracking_error = true;
-                    break;
-                }
-            }
-        }
-        match hal.read() {
-            Ok(sample) => {
-                self.read_error = false;
-                if let ForceUpdate::Estimate(e) = self.force.update(&sample) {
-                    if let Some(noise) = self.force.tare_noise_std() {
-                        self.contact.set_measured_noise(noise);
-                    }
-                    self.contact.set_held_force(self.preload());
-                    self.contact.update_with_average(e.tared_n, e.filtered_n);
-                }
-            }
-            // NotReady is "no conversion yet, try next tick" (HalError::is_transient), not a
-            // fault; a cell that stays silent trips the staleness watch instead.
-            Err(e) => self.read_error = !e.is_transient(),
-        }
-        let estimate = self.force.last_estimate();
-        let f_meas = estimate.map_or(0.0, |e| e.tared_n);
-        let robot = self.tracking.robot(now);
-        let object = self.tracking.object(now);
-
-        // Safety.
-        let mode = self.modes.mode();
-        if let Some(o) = &object {
-            self.object_points_w.clear();
-            for v in &self.object_shape_s {
-                self.object_points_w.push(o.pose.transform_point(*v));
-            }
-        }
-        let watch_tracking = !in_grace;
-        let inputs = SafetyInputs {
-            now,
-            robot_tracking: if watch_tracking {
-                Stamp::watched(self.tracking.robot_measured_at())
-            } else {
-                Stamp::Off
-            },
-            object_tracking: if watch_tracking {
-                Stamp::watched(self.tracking.object_measured_at())
-            } else {
-                Stamp::Off
-            },
-            wrench: if mode == Mode::Push {
-                Stamp::watched(self.wrench.map(|w| w.1))
-            } else {
-                Stamp::Off
-            },
-            loop_timing: self.loop_timing,
-            load_cell: (self.force.is_tared() || !in_grace).then(|| LoadCellHealth {
-                last_usable: Stamp::watched(self.force.last_usable_stamp()),
-                consecutive_rejections: self.force.consecutive_rejections(),
-                read_error: self.read_error,
-                unchanged_for: self.force.unchanged_for(),
-            }),
-            force_n: estimate.map(|e| e.tared_n),
-            robot_position: robot.map(|r| r.pose.position()),
-            object_points: if object.is_some() {
-                &self.object_points_w
-            } else {
-                &[]
-            },
-            // Allocation-free: one pass over the path's segments.
-            path_error_m: object
-                .as_ref()
-                .map(|o| self.path.distance_to_point(o.pose.position())),
-        };
-        // `check` returns the latched event on every tick while latched; the report names it
-        // only on the tick it latches (see the end of the tick for the other sources).
+        let clock = self.clock(hal.now());
+        let sensed = self.sense(hal, &clock);
+        // Safety's check returns the latched event on every tick while latched; the report
+        // names a standstill only on the tick it latches.
         let was_latched = self.safety.is_latched();
         let mut report = TickReport {
-            standstill: self.safety.check(&inputs).filter(|_| !was_latched),
-            transition: None,
-            approach: None,
+            standstill: self.check(&clock, &sensed).filter(|_| !was_latched),
+            ..TickReport::default()
         };
-        if tracking_error && !in_grace {
-            self.safety.request(ExternalSource::Comms, now);
-        }
-
-        // Mode.
-        let targets = match (&self.current, &robot, &object) {
-            (Some(a), Some(r), Some(o)) => Some(self.targets(a, r, o)),
-            _ => None,
-        };
-        let in_contact = self.contact.in_contact();
-        let mut mi = ModeInputs {
-            has_assignment: self.current.is_some(),
-            assignment_changed: self.pending.is_some(),
-            in_contact,
-            team_ready: self.team_ready,
-            standstill: self.safety.event().map(|e| e.reason),
-            ..Default::default()
-        };
-        if let (Some(t), Some(r)) = (&targets, &robot) {
-            let final_leg = self.current.is_some_and(|a| self.waypoint >= a.n_waypoints);
-            mi.at_pre_contact = final_leg
-                && (t.pre_contact_w - r.pose.position()).norm()
-                    < self.cfg.modes.pre_contact_tolerance
-                && t.heading_error.abs() < self.cfg.modes.pre_contact_heading_tolerance;
-            mi.near_target = t.rel.y.abs() < self.cfg.modes.near_target_lateral
-                && t.heading_error.abs() < self.cfg.modes.near_target_heading;
-            // Backed off far enough — or for long enough: a robot blocked from behind must not
-            // wait forever; its path is planned from outside the object anyway.
-            mi.backed_off = -t.rel.x - self.offset >= 0.8 * self.cfg.modes.standoff
-                || (mode == Mode::Reorganize
-                    && now.secs_since(self.mode_since) > self.cfg.modes.backoff_timeout);
-        }
-        report.transition = self.modes.step(&mi);
-        if let Some(tr) = report.transition {
-            self.mode_since = now;
-            self.on_transition(tr);
-            if tr.reason == TransitionReason::PreContactReached
-                && let (Some(t), Some(r)) = (&targets, &robot)
-            {
-                report.approach = Some(ApproachEvent::SwitchedToCautious {
-                    distance: (t.pre_contact_w - r.pose.position()).norm(),
-                    heading: t.heading_error,
-                    mpc_distance: self.mpc_usage.stretch_m,
-                    mpc_time: self.mpc_usage.stretch_s,
-                    navigated: self.mpc_usage.navigated_m,
-                });
-            }
-        }
-
-        // Act.
-        let mode = self.modes.mode();
-        let targets = match (&self.current, &robot, &object) {
-            (Some(a), Some(r), Some(o)) => Some(self.targets(a, r, o)),
-            _ => None,
-        };
-        let mut f_des = 0.0;
-        let mut infeasible = false;
-        let was_driving = self.mpc_usage.driving;
-        self.mpc_usage.driving = false;
-        self.commanded_w = (Vec2::zeros(), 0.0);
-        let wheels = match (mode, &targets, &robot, &object) {
-            (Mode::Navigate, Some(t), Some(r), Some(o)) => {
-                let (wheels, event) = self.navigate(t, r, o, now, dt, was_driving);
-                report.approach = report.approach.or(event);
-                Some(wheels)
-            }
-            (Mode::Approach, Some(t), Some(r), Some(o)) => {
-                // Caution is for the last `approach_caution` before the expected contact: what
-                // lies before it (a robot handed over short of the pre-contact pose, up to
-                // `pre_contact_tolerance` — an approach MPC arriving from behind stops about
-                // there) is closed as the final leg of Navigate would, then the robot creeps.
-                let m = &self.cfg.modes;
-                let contact_x = t.contact_w.inverse_transform_point(t.pre_contact_w).x + m.standoff;
-                let excess = contact_x - t.rel.x - m.approach_caution;
-                let speed = (m.approach_speed + m.navigate_gain * excess.max(0.0))
-                    .min(m.navigate_max_speed);
-                Some(self.along_normal(t, r, o, speed))
-            }
-            (Mode::Reorganize, Some(t), Some(r), Some(o)) => {
-                Some(self.along_normal(t, r, o, -self.cfg.modes.backoff_speed))
-            }
-            // The sensor reads free although contact is not (yet) judged lost — the judgement
-            // waits for the moving average and a hold time, so that a bounce does not drop the
-            // team out of Push. Meanwhile the robot closes the gap as in Approach, at the
-            // approach speed, instead of letting the force loop wind up and hit the object fast.
-            (Mode::Contact | Mode::Push, Some(t), Some(r), Some(o))
-                if f_meas < self.contact.off_threshold() =>
-            {
-                self.hybrid.reset();
-                Some(self.along_normal(t, r, o, self.cfg.modes.approach_speed))
-            }
-            (Mode::Contact | Mode::Push, Some(t), Some(r), Some(o)) => {
-                let preload = self.preload();
-                f_des = preload;
-                let mut follow = 0.0;
-                if mode == Mode::Push {
-                    let (f, status) = self.allocate();
-                    infeasible = status == AllocationStatus::Infeasible;
-                    f_des = f.max(preload);
-                    // The team's preloads alone may slide a light object; then its motion is
-                    // partly theirs, and a robot held at its preload that followed it would keep
-                    // it going. Such a robot follows only what its allocated force adds.
-                    let team = self.current.map_or(1, |a| a.n) as f64;
-                    let preloads_slide_it =
-                        self.object_friction.is_some_and(|fr| team * preload >= fr);
-                    follow = if preloads_slide_it {
-                        ((f - preload) / preload).clamp(0.0, 1.0)
-                    } else {
-                        1.0
-                    };
-                }
-                // Waiting in Contact, every robot holds only the preload, which stays inside the
-                // object's friction limit: the object is at rest by construction, and its tracked
-                // velocity is noise (several mm/s at the contact point) that, fed forward, pushes
-                // the robot in and out of the stiff sensor. Only a pushed object's motion is fed
-                // forward.
-                let (v_obj, w_obj) = if mode == Mode::Push {
-                    (o.velocity.linear(), o.velocity.omega)
-                } else {
-                    (Vec2::zeros(), 0.0)
-                };
-                let inp = HybridInput {
-                    contact_w: t.contact_w,
-                    robot_w: r.pose,
-                    object_w: o.pose,
-                    object_velocity_w: v_obj,
-                    object_omega: w_obj,
-                    chase: follow,
-                    f_meas,
-                    f_des,
-                    dt,
-                };
-                self.hybrid.step(&inp).ok().map(|out| out.wheel_speeds)
-            }
-            _ => None,
-        };
-        // Blind for longer than the hold time: stand still and wait for the tracking to come
-        // back (safety latches only at its own, longer limit).
-        let hold_s = self.cfg.modes.tracking_hold_s;
-        let blind = !in_grace
-            && [
-                self.tracking.robot_measured_at(),
-                self.tracking.object_measured_at(),
-            ]
-            .iter()
-            .any(|t| t.is_some_and(|t| now.secs_since(t) > hold_s));
-        let wheels = if blind || self.held { None } else { wheels };
-        let command = match wheels {
-            Some(w) if mode != Mode::Standstill && mode != Mode::Idle => hal.set_wheel_speeds(w),
-            _ => hal.stop(),
-        };
-        if command.is_err() {
-            self.safety.request(ExternalSource::Motors, now);
-        }
-
-        self.status = RobotStatus {
-            id: self.id,
-            stamp: now,
-            mode,
-            formation_id: self.current.map(|a| a.formation_id),
-            in_contact,
-            near_target: mi.near_target,
-            f_des: if mode.is_in_contact_mode() {
-                f_des
-            } else {
-                0.0
-            },
-            f_meas,
-            f_avg: estimate.map_or(0.0, |e| e.filtered_n),
-            lateral_error: targets.map_or(0.0, |t| t.rel.y),
-            orientation_error: targets.map_or(0.0, |t| t.heading_error),
-            pose: robot.map(|r| r.pose),
-            allocation_infeasible: infeasible,
-            standstill: self.safety.event().map(|e| e.reason),
-            mpc: self.mpc_usage,
-        };
-        self.publish_snapshot(now, mode, targets.as_ref(), robot.as_ref(), object.as_ref());
+        let decided = self.decide(&clock, &sensed, &mut report);
+        self.act(hal, &clock, &sensed, &decided, &mut report);
         if !was_latched {
             // Latched after the check by a tracking or motor error.
             report.standstill = self.safety.event();
         }
         report
+    }
+
+    /// The targets of the current assignment as the robot and the object are estimated now.
+    fn targets(&self, sensed: &Sensed) -> Option<Targets> {
+        match (&self.current, &sensed.robot, &sensed.object) {
+            (Some(a), Some(r), Some(o)) => {
+                Some(Targets::new(&a.target, self.cfg.modes.standoff, r, o))
+            }
+            _ => None,
+        }
     }
 
     fn on_transition(&mut self, tr: Transition) {
@@ -752,390 +490,4 @@ impl RobotController {
         self.mpc_usage.stretch_s = 0.0;
         self.mpc_usage.navigated_m = 0.0;
     }
-
-    /// The velocity that tracks a timed trajectory (world frame), and whether it is done (its
-    /// time is over and the robot is at its end). The reference runs on the robot's plan clock,
-    /// which follows the plan's time but never runs more than `waypoint_tolerance` ahead of the
-    /// robot — the corner a robot heading for its reference cuts, which the planner's object
-    /// margin allows for (a 5 cm lead cut rect-square's corners into the sensor's reach)
-    /// (a robot that backed off from the object first, or was held up, catches up at
-    /// [`CATCH_UP_RATE`] instead of cutting straight for a reference far ahead — round the
-    /// object's corner).
-    fn track_schedule(&mut self, a: &Assignment, p: Vec2, now: Time, dt: f64) -> (Vec2, bool) {
-        let m = &self.cfg.modes;
-        let (Some(schedule), Some(times)) = (a.schedule, a.times()) else {
-            return (Vec2::zeros(), true);
-        };
-        let points = a.waypoints();
-        let plan_time = now.secs_since(schedule.start);
-        // A robot ahead of its reference (it backed off from the object before it could
-        // follow) takes it up where it is, or the reference would pull it back.
-        let old = self.plan_clock.min(plan_time);
-        let old = closest_time(points, times, p, old, plan_time).max(old);
-        let next = (old + dt * CATCH_UP_RATE).min(plan_time).max(old);
-        let distance_at = |t: f64| (sample_trajectory(points, times, t).0 - p).norm();
-        let (d_next, d_old) = (distance_at(next), distance_at(old));
-        self.plan_clock = if d_next <= m.waypoint_tolerance || d_next <= d_old {
-            next
-        } else {
-            old
-        };
-        let rate = (self.plan_clock - old) / dt.max(1e-9);
-        let (p_ref, v_ref) = sample_trajectory(points, times, self.plan_clock);
-        let end = times.last().copied().unwrap_or(0.0);
-        let goal = points.last().copied().unwrap_or(p);
-        if self.plan_clock >= end && (goal - p).norm() < m.waypoint_tolerance {
-            return (Vec2::zeros(), true);
-        }
-        // The segment the reference is on, for the approach task's view of the path ahead.
-        self.waypoint = times
-            .partition_point(|t| *t <= self.plan_clock)
-            .min(a.n_waypoints.saturating_sub(1));
-        // The path follower's cross-track gain: the robot stays in the corridor planned.
-        let v = v_ref * rate + (p_ref - p) * (2.0 * m.navigate_gain);
-        let n = v.norm();
-        let v = if n > m.navigate_max_speed {
-            v * (m.navigate_max_speed / n)
-        } else {
-            v
-        };
-        (v, false)
-    }
-
-    fn targets(&self, a: &Assignment, r: &PoseEstimate, o: &PoseEstimate) -> Targets {
-        let contact_w = contact_frame_w(&o.pose, a.target.contact, a.target.normal);
-        let normal_w = o.pose.rotate(a.target.normal);
-        let robot_w = o.pose.transform_point(a.target.robot_center);
-        let pre_contact_w = robot_w - normal_w * self.cfg.modes.standoff;
-        Targets {
-            contact_w,
-            pre_contact_w,
-            rel: contact_w.inverse_transform_point(r.pose.position()),
-            heading_error: wrap_angle(r.pose.theta - contact_w.theta),
-        }
-    }
-
-    /// Follows the waypoints along their segments (cross-track error corrected, so the robot
-    /// stays in the corridor the planner checked), then the live pre-contact pose.
-    /// With a fresh approach-MPC command, drives with it instead (see [`super::mpc_switch`]);
-    /// the give-way rules apply to either.
-    fn navigate(
-        &mut self,
-        t: &Targets,
-        r: &PoseEstimate,
-        o: &PoseEstimate,
-        now: Time,
-        dt: f64,
-        was_driving: bool,
-    ) -> ([f64; 4], Option<ApproachEvent>) {
-        let p = r.pose.position();
-        let Some(a) = self.current else {
-            return ([0.0; 4], None);
-        };
-        // A team plan's trajectory is tracked in time; at its end the final leg takes over.
-        let mut timed = None;
-        if a.schedule.is_some() && self.waypoint < a.n_waypoints {
-            match self.track_schedule(&a, p, now, dt) {
-                (_, true) => self.waypoint = a.n_waypoints,
-                (v, false) => timed = Some(v),
-            }
-        }
-        let m = &self.cfg.modes;
-        // A waypoint is passed when reached, or when the robot is beyond it along its segment.
-        while timed.is_none() && self.waypoint < a.n_waypoints {
-            let to = a.waypoints[self.waypoint];
-            let from = if self.waypoint > 0 {
-                a.waypoints[self.waypoint - 1]
-            } else {
-                p
-            };
-            let beyond = self.waypoint > 0 && (p - to).dot(&(to - from)) > 0.0;
-            if (to - p).norm() < m.waypoint_tolerance || beyond {
-                self.waypoint += 1;
-            } else {
-                break;
-            }
-        }
-        // The grid path is followed along its segments (the corridor the planner checked
-        // against the object and the teammates) until the path left to the pre-contact pose is
-        // `approach.handover_distance` long; the approach MPC drives from there, held in the
-        // same corridor and behind the stand-off by its constraints (approach/corridor.rs).
-        // Measured: an unconstrained MPC on the whole path rounded corners into the object
-        // (rect-square 11 of 20 seeds, docs/control.md §4).
-        self.remaining_m = remaining_path(&a, self.waypoint, p, t.pre_contact_w);
-        // Once handed over, the MPC keeps the path (until a new one): the remaining length
-        // jitters with the estimate around the hand-over distance.
-        if self.waypoint >= a.n_waypoints || self.remaining_m <= self.cfg.approach.handover_distance
-        {
-            self.handed_over = Some(self.generation);
-        }
-        let handover = self.handed_over == Some(self.generation);
-        let mpc = if handover {
-            let latest = self.approach.as_mut().and_then(ControllerEnd::latest);
-            let usable = usable_command(latest, self.generation, now);
-            match (usable, latest) {
-                (Ok(cmd), Some(c)) => {
-                    if self.last_command_stamp != Some(c.stamp) {
-                        self.last_command_stamp = Some(c.stamp);
-                        self.fresh_streak = self.fresh_streak.saturating_add(1);
-                    }
-                    let needed = if self.mpc_dropped && !was_driving {
-                        REENGAGE_COMMANDS
-                    } else {
-                        1
-                    };
-                    if self.fresh_streak >= needed {
-                        Ok(cmd)
-                    } else {
-                        Err(Unusable::Settling {
-                            streak: self.fresh_streak,
-                        })
-                    }
-                }
-                (Ok(_), None) => Err(Unusable::Missing),
-                (Err(e), _) => {
-                    self.fresh_streak = 0;
-                    Err(e)
-                }
-            }
-        } else {
-            Err(Unusable::OnGridPath)
-        };
-        let v_w = if let Some(v) = timed {
-            v
-        } else if self.waypoint < a.n_waypoints {
-            let to = a.waypoints[self.waypoint];
-            let from = if self.waypoint > 0 {
-                a.waypoints[self.waypoint - 1]
-            } else {
-                p
-            };
-            let seg = to - from;
-            let len = seg.norm();
-            let along = if len > 1e-9 {
-                seg / len
-            } else {
-                (to - p) / (to - p).norm().max(1e-9)
-            };
-            let closest = geometry::polygon::closest_point_on_segment(p, from, to);
-            // Slow down towards the waypoint only as much as needed to turn the corner.
-            let speed = m
-                .navigate_max_speed
-                .min(m.navigate_gain * (to - p).norm() + 0.05);
-            let v = along * speed + (closest - p) * m.navigate_gain * 2.0;
-            let n = v.norm();
-            if n > m.navigate_max_speed {
-                v * (m.navigate_max_speed / n)
-            } else {
-                v
-            }
-        } else {
-            let e = t.pre_contact_w - p;
-            let v = e * m.navigate_gain;
-            let n = v.norm();
-            let v = if n > m.navigate_max_speed {
-                v * (m.navigate_max_speed / n)
-            } else {
-                v
-            };
-            // Follow the object as it (slowly) moves, so the pre-contact pose is reachable.
-            v + o.velocity.linear()
-        };
-        // Turning fast while driving makes the wheel lag bend the path; turn at a bounded rate.
-        let omega = (-m.heading_gain * t.heading_error)
-            .clamp(-m.navigate_max_turn_rate, m.navigate_max_turn_rate);
-        let (v_w, omega, event) = match mpc {
-            Ok((v, w)) => {
-                self.mpc_usage.driving = true;
-                self.mpc_usage.mpc_ticks += 1;
-                // The task's limits are validated within these; this only guards the wheels.
-                let n = v.norm();
-                let v = if n > m.navigate_max_speed {
-                    v * (m.navigate_max_speed / n)
-                } else {
-                    v
-                };
-                let step = v.norm() * dt;
-                self.mpc_usage.mpc_distance_m += step;
-                self.mpc_usage.stretch_m += step;
-                self.mpc_usage.stretch_s += dt;
-                let w = w.clamp(-m.navigate_max_turn_rate, m.navigate_max_turn_rate);
-                (v, w, (!was_driving).then_some(ApproachEvent::MpcEngaged))
-            }
-            Err(reason) => {
-                self.mpc_usage.fallback_ticks += 1;
-                self.mpc_usage.stretch_m = 0.0;
-                self.mpc_usage.stretch_s = 0.0;
-                if was_driving {
-                    self.mpc_dropped = true;
-                }
-                let event = was_driving.then_some(ApproachEvent::MpcStale { reason });
-                (v_w, omega, event)
-            }
-        };
-        // Close to a teammate standing still, drop the part of the motion towards it: a guard
-        // only — a team plan's trajectory keeps `2r + robot_margin` from it, where the guard
-        // starts, so it does not act on a robot that keeps to its plan. Where this robot's goal
-        // is closer to the teammate than that (pre-contact poses round a concave corner are
-        // closer than the contacts), the plan may come that close, and so may the robot: the
-        // planner's own rule for a pair that ends closer. A guard at the full clearance kept
-        // such a robot short of its place for good (l-circle, a robot beside the inner corner).
-        let mut v_w = v_w;
-        for q in &self.standing[..self.n_standing] {
-            let d = q - p;
-            let dist = d.norm();
-            let guard = m
-                .obstacle_clearance
-                .min((t.pre_contact_w - q).norm() - GOAL_GUARD_SLACK);
-            if dist < guard && dist > 1e-9 {
-                let u = d / dist;
-                v_w -= u * v_w.dot(&u).max(0.0);
-            }
-        }
-        self.commanded_w = (v_w, omega);
-        self.mpc_usage.navigated_m += v_w.norm() * dt;
-        let v_r = r.pose.rotate_inv(v_w);
-        let wheels = self
-            .hybrid
-            .mecanum()
-            .wheel_speeds(Twist::new(v_r.x, v_r.y, omega))
-            .0;
-        (wheels, event)
-    }
-
-    /// Hands the approach task what it needs (allocation- and wait-free).
-    fn publish_snapshot(
-        &self,
-        now: Time,
-        mode: Mode,
-        targets: Option<&Targets>,
-        robot: Option<&PoseEstimate>,
-        object: Option<&PoseEstimate>,
-    ) {
-        let Some(link) = &self.approach else {
-            return;
-        };
-        let mut s = ApproachSnapshot::EMPTY;
-        s.stamp = now;
-        s.generation = self.generation;
-        if let (Some(a), Some(t), Some(r), Some(o)) = (&self.current, targets, robot, object) {
-            // The task solves only near the hand-over (a step's travel before it, so that its
-            // first command is there when the path follower hands over).
-            s.wanted = mode == Mode::Navigate
-                && (self.handed_over == Some(self.generation)
-                    || self.waypoint >= a.n_waypoints
-                    || self.remaining_m
-                        <= self.cfg.approach.handover_distance
-                            + self.cfg.approach.mpc.max_speed * self.cfg.approach.mpc.dt * 2.0);
-            s.pose_w = r.pose;
-            (s.commanded_velocity_w, s.commanded_omega) = self.commanded_w;
-            let start = if self.waypoint > 0 {
-                a.waypoints[self.waypoint - 1]
-            } else {
-                r.pose.position()
-            };
-            let from = self.waypoint.min(a.n_waypoints);
-            let ahead = &a.waypoints[from..a.n_waypoints];
-            let n = (ahead.len() + 1).min(MAX_APPROACH_POINTS);
-            s.points[0] = start;
-            s.points[1..n].copy_from_slice(&ahead[..n - 1]);
-            s.n_points = n;
-            // While a team plan's trajectory is tracked, the MPC tracks it in time too.
-            if let Some(times) = a.times().filter(|_| self.waypoint < a.n_waypoints) {
-                s.times[0] = if self.waypoint > 0 {
-                    times[self.waypoint - 1]
-                } else {
-                    self.plan_clock
-                };
-                s.times[1..n].copy_from_slice(&times[from..from + n - 1]);
-                s.plan_clock = Some(self.plan_clock);
-            }
-            s.pre_contact_w = Pose2::new(t.pre_contact_w.x, t.pre_contact_w.y, t.contact_w.theta);
-            let arm = t.pre_contact_w - o.pose.position();
-            s.pre_contact_velocity_w =
-                o.velocity.linear() + Vec2::new(-arm.y, arm.x) * o.velocity.omega;
-            s.object_omega = o.velocity.omega;
-        }
-        link.publish(&s);
-    }
-
-    /// Moves along the contact normal at `speed` (positive: towards the object), keeping the
-    /// lateral position and the heading, with the object's velocity fed forward.
-    fn along_normal(
-        &self,
-        t: &Targets,
-        r: &PoseEstimate,
-        o: &PoseEstimate,
-        speed: f64,
-    ) -> [f64; 4] {
-        let m = &self.cfg.modes;
-        let c = &t.contact_w;
-        let rr = c.position() - o.pose.position();
-        let v_pt_w = o.velocity.linear() + Vec2::new(-rr.y, rr.x) * o.velocity.omega;
-        let ff = c.rotate_inv(v_pt_w);
-        let v_c = Vec2::new(ff.x + speed, ff.y - m.approach_lateral_gain * t.rel.y);
-        let v_r = r.pose.rotate_inv(c.rotate(v_c));
-        let omega = o.velocity.omega - m.heading_gain * t.heading_error;
-        self.hybrid
-            .mecanum()
-            .wheel_speeds(Twist::new(v_r.x, v_r.y, omega))
-            .0
-    }
-
-    /// This robot's force from the allocation QP for the whole formation (decentralized: every
-    /// robot solves the same problem and takes its own component).
-    fn allocate(&mut self) -> (f64, AllocationStatus) {
-        let Some(a) = &self.current else {
-            return (0.0, AllocationStatus::Optimal);
-        };
-        let f_d = self.wrench.map_or(Vec3::zeros(), |w| w.0);
-        let problem = AllocationProblem {
-            grasp: a.columns(),
-            f_d,
-            f_max: a.f_max(),
-        };
-        let scale = force_scale(self.cfg.allocation.nominal_load_n, self.object_friction);
-        if scale != self.force_scale
-            && self
-                .allocator
-                .set_f_set(self.cfg.allocation.f_set * scale)
-                .is_ok()
-        {
-            self.force_scale = scale;
-        }
-        let n = a.n;
-        let slot = a.slot;
-        // The solver meets its box to rounding (5 N can come out as 5 + 1e-15); the robot is
-        // never asked for more than its limit.
-        let own = |forces: &[f64]| forces[slot].clamp(0.0, a.f_max()[slot]);
-        let f_set = self.allocator.config().f_set;
-        if let Some(status) = self.last_allocation.answer(&problem, f_set) {
-            return (own(&self.forces), status);
-        }
-        // Out of the formation's reach, the robots exert the largest part of the wrench they can,
-        // its direction kept (allocation::reach); the status still says it fell short.
-        match allocate_within_reach(&mut self.allocator, &problem, &mut self.forces[..n]) {
-            Ok(reach) => {
-                self.last_allocation.store(&problem, f_set, reach.status);
-                (own(&self.forces), reach.status)
-            }
-            Err(_) => {
-                self.last_allocation.forget();
-                (0.0, AllocationStatus::Infeasible)
-            }
-        }
-    }
-}
-
-/// The path length from `p` along the waypoints from `waypoint` on to `goal`, m
-/// (allocation-free).
-fn remaining_path(a: &Assignment, waypoint: usize, p: Vec2, goal: Vec2) -> f64 {
-    let ahead = &a.waypoints[waypoint.min(a.n_waypoints)..a.n_waypoints];
-    let mut at = p;
-    let mut len = 0.0;
-    for w in ahead.iter().chain(std::iter::once(&goal)) {
-        len += (w - at).norm();
-        at = *w;
-    }
-    len
 }

@@ -9,6 +9,7 @@ pub mod controller;
 mod last_allocation;
 pub mod mode;
 pub mod mpc_switch;
+mod targets;
 
 pub use assignment::{Assignment, MAX_WAYPOINTS, Schedule, reached_by_sliding, sample_trajectory};
 pub use config::{ModeConfig, RobotConfig, RobotConfigError};
