@@ -64,6 +64,7 @@ fn drive_in_corridor(c: &ApproachMpcConfig) -> Vec<Boxed> {
             &path,
             &start,
             &arcs,
+            &[],
             c.max_accel,
             c.dt,
             &mut lo,

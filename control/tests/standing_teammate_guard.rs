@@ -80,3 +80,53 @@ fn a_standing_teammate_in_the_way_is_not_driven_into() {
     assert!(!approached, "reached its goal through the teammate");
     assert!(closest > clearance - 0.01, "came {closest:.3} m close");
 }
+
+/// The approach MPC is told of a standing teammate with the guard's own distance: its boxes
+/// keep clear of it (approach/corridor.rs), so the MPC plans round it instead of the guard
+/// cutting its command.
+#[test]
+fn the_approach_mpc_is_told_of_standing_teammates_with_the_guards_distance() {
+    let cfg = RobotConfig::default();
+    let clearance = cfg.modes.obstacle_clearance;
+    let probe = World::new(Pose2::identity());
+    let five = Formation::five(&probe);
+    let goal = five.pre_contact_w(&OBJECT_START, cfg.modes.standoff);
+    let g = goal.position();
+    let along = Vec2::new(-goal.theta.sin(), goal.theta.cos());
+    let normal = Vec2::new(goal.theta.cos(), goal.theta.sin());
+    let start = g - along * 0.3;
+    // One teammate well away from the goal, one closer to it than the clearance.
+    let far = g - along * 0.15 - normal * 0.35;
+    let near = g + along * (clearance - 0.03);
+    let mut world = World::new(Pose2::new(start.x, start.y, goal.theta));
+    let mut ctrl = world.controller(cfg.clone());
+    let task_end = ctrl.approach_link();
+    let a = Assignment::new(
+        1,
+        0,
+        &five.columns(),
+        &five.f_max,
+        five.places[0],
+        &[start, g],
+    )
+    .unwrap();
+    ctrl.assign(a);
+    let mut seen = None;
+    for _ in 0..20 {
+        ctrl.set_standing_teammates(&[far, near]);
+        world.step(&mut ctrl);
+        if let Some(s) = task_end.snapshot().filter(|s| s.wanted) {
+            seen = Some(s);
+        }
+    }
+    let s = seen.expect("the controller never asked the MPC for a command");
+    let obstacles = s.obstacles();
+    assert_eq!(obstacles.len(), 2);
+    assert_eq!(obstacles[0].position_w, far);
+    assert_eq!(obstacles[0].keep_out, clearance);
+    assert_eq!(obstacles[1].position_w, near);
+    // The goal is 0.26 m from it: the MPC may come as close as the guard lets the robot.
+    let goal_gap = (s.pre_contact_w.position() - near).norm();
+    assert!((obstacles[1].keep_out - (goal_gap - 0.005)).abs() < 1e-3);
+    assert!(obstacles[1].keep_out < clearance);
+}

@@ -11,6 +11,15 @@
 //!   beyond that line, so the robot cannot touch it however it curves towards its goal (on a long
 //!   bar, the curved path from the last waypoint had reached the bar's end and turned it).
 //!
+//! * clear of teammates standing still: where a step's box comes within a teammate's keep-out
+//!   distance, one of its sides is moved to a line that keeps the whole box that far from the
+//!   teammate along one axis (then it is that far in the plane too) — the side that keeps the
+//!   most of the box among those that still hold where the robot can brake to and the goal.
+//!   Where no side does (the robot or its goal diagonally close to the teammate), the box is left
+//!   as it is and the controller's standing-teammate guard acts alone. A navigating teammate is
+//!   no obstacle here: its trajectory and this robot's were planned clear of each other in time,
+//!   and the MPC tracks this robot's in time.
+//!
 //! Allocation-free; the boxes go to [`super::ApproachMpc::track_in`].
 
 use super::{ApproachError, ApproachPath};
@@ -61,6 +70,24 @@ impl CorridorConfig {
     }
 }
 
+/// A teammate the robot must keep clear of: where it stands and how close the robot's centre
+/// may come to its centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Obstacle {
+    /// Its centre, world frame, m.
+    pub position_w: Vec2,
+    /// Least distance between the two centres, m.
+    pub keep_out: f64,
+}
+
+impl Obstacle {
+    /// None (an empty slot).
+    pub const NONE: Obstacle = Obstacle {
+        position_w: Vec2::new(0.0, 0.0),
+        keep_out: 0.0,
+    };
+}
+
 /// The robot's state as the boxes need it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Start {
@@ -73,15 +100,16 @@ pub struct Start {
 }
 
 /// Fills `lower` / `upper` (one box per step 1..=H, in the frame turned by the goal's heading,
-/// which this returns) for `path`, given each step's reference arc length `arcs`. `max_accel`
-/// (m/s²) gives the braking distance, `dt` the step. Errors on non-finite input or mismatched
-/// lengths.
+/// which this returns) for `path`, given each step's reference arc length `arcs`, clear of the
+/// standing teammates `obstacles`. `max_accel` (m/s²) gives the braking distance, `dt` the
+/// step. Errors on non-finite input or mismatched lengths.
 #[allow(clippy::too_many_arguments)]
 pub fn corridor_boxes(
     config: &CorridorConfig,
     path: &ApproachPath<'_>,
     start: &Start,
     arcs: &[f64],
+    obstacles: &[Obstacle],
     max_accel: f64,
     dt: f64,
     lower: &mut [Vec2],
@@ -99,6 +127,9 @@ pub fn corridor_boxes(
         && finite(start.velocity_w)
         && start.arc.is_finite()
         && arcs.iter().all(|a| a.is_finite())
+        && obstacles
+            .iter()
+            .all(|o| finite(o.position_w) && o.keep_out.is_finite())
         && max_accel.is_finite()
         && max_accel > 0.0
         && dt.is_finite()
@@ -151,8 +182,13 @@ pub fn corridor_boxes(
         }
         lo -= Vec2::repeat(half);
         hi += Vec2::repeat(half);
-        lo = lo.inf(&(p0 - reach_lo));
-        hi = hi.sup(&(p0 + reach_hi));
+        let (brake_lo, brake_hi) = (p0 - reach_lo, p0 + reach_hi);
+        lo = lo.inf(&brake_lo);
+        hi = hi.sup(&brake_hi);
+        let keep = [brake_lo, brake_hi, to_frame(goal)];
+        for o in obstacles {
+            keep_clear(&mut lo, &mut hi, to_frame(o.position_w), o.keep_out, &keep);
+        }
         let cap = (to_frame(goal).x + config.standoff_tolerance).max(p0.x + braking);
         hi.x = hi.x.min(cap);
         // A box the cap empties (the path runs beyond the stand-off line) is left empty: the
@@ -161,6 +197,46 @@ pub fn corridor_boxes(
         upper[k] = hi;
     }
     Ok(angle)
+}
+
+/// Moves one side of the box `[lo, hi]` so that every point of it is at least `keep_out` from
+/// `q` along one axis, if it comes closer: of the four sides, the one that keeps the most area
+/// among those whose line leaves every point of `keep` inside. Otherwise the box is unchanged.
+fn keep_clear(lo: &mut Vec2, hi: &mut Vec2, q: Vec2, keep_out: f64, keep: &[Vec2]) {
+    let nearest = Vec2::new(q.x.clamp(lo.x, hi.x), q.y.clamp(lo.y, hi.y));
+    if keep_out <= 0.0 || (nearest - q).norm() >= keep_out {
+        return;
+    }
+    let (keep_lo, keep_hi) = keep.iter().fold(
+        (Vec2::repeat(f64::INFINITY), Vec2::repeat(f64::NEG_INFINITY)),
+        |(a, b), p| (a.inf(p), b.sup(p)),
+    );
+    let area = |l: Vec2, h: Vec2| (h.x - l.x).max(0.0) * (h.y - l.y).max(0.0);
+    let mut best: Option<(f64, Vec2, Vec2)> = None;
+    for axis in 0..2 {
+        // The box below the teammate along this axis, then above it.
+        let below = q[axis] - keep_out;
+        if keep_hi[axis] <= below {
+            let mut h = *hi;
+            h[axis] = h[axis].min(below);
+            let a = area(*lo, h);
+            if best.is_none_or(|(b, _, _)| a > b) {
+                best = Some((a, *lo, h));
+            }
+        }
+        let above = q[axis] + keep_out;
+        if keep_lo[axis] >= above {
+            let mut l = *lo;
+            l[axis] = l[axis].max(above);
+            let a = area(l, *hi);
+            if best.is_none_or(|(b, _, _)| a > b) {
+                best = Some((a, l, *hi));
+            }
+        }
+    }
+    if let Some((_, l, h)) = best {
+        (*lo, *hi) = (l, h);
+    }
 }
 
 #[cfg(test)]
@@ -176,6 +252,7 @@ mod tests {
             path,
             &start,
             arcs,
+            &[],
             0.5,
             0.1,
             &mut lo,
@@ -253,6 +330,103 @@ mod tests {
         assert!((hi[0].x - 1.03).abs() < 1e-12);
     }
 
+    fn boxes_around(
+        path: &ApproachPath<'_>,
+        start: Start,
+        arcs: &[f64],
+        obstacles: &[Obstacle],
+    ) -> (Vec<Vec2>, Vec<Vec2>) {
+        let mut lo = vec![Vec2::zeros(); arcs.len()];
+        let mut hi = vec![Vec2::zeros(); arcs.len()];
+        corridor_boxes(
+            &CorridorConfig::default(),
+            path,
+            &start,
+            arcs,
+            obstacles,
+            0.5,
+            0.1,
+            &mut lo,
+            &mut hi,
+        )
+        .unwrap();
+        (lo, hi)
+    }
+
+    /// The distance from `q` to the nearest point of the box.
+    fn gap(lo: Vec2, hi: Vec2, q: Vec2) -> f64 {
+        (Vec2::new(q.x.clamp(lo.x, hi.x), q.y.clamp(lo.y, hi.y)) - q).norm()
+    }
+
+    #[test]
+    fn a_standing_teammate_beside_the_corridor_is_kept_clear_of() {
+        // The path runs along the x-axis to a goal at (1, 0); a teammate stands at (0.7, 0.3),
+        // keep-out 0.29 m: the corridor's 2 cm band comes within 0.28 m of it.
+        let wps = [Vec2::new(0.0, 0.0)];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(1.0, 0.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let start = Start {
+            position_w: Vec2::new(0.5, 0.0),
+            velocity_w: Vec2::new(0.1, 0.0),
+            arc: 0.5,
+        };
+        let arcs = [0.55, 0.7, 0.85, 1.0];
+        let q = Vec2::new(0.7, 0.3);
+        let mate = Obstacle {
+            position_w: q,
+            keep_out: 0.29,
+        };
+        let (lo0, hi0) = boxes_around(&path, start, &arcs, &[]);
+        let (lo, hi) = boxes_around(&path, start, &arcs, &[mate]);
+        for k in 0..arcs.len() {
+            assert!(
+                gap(lo[k], hi[k], q) >= 0.29 - 1e-12,
+                "step {k}: {:?} {:?}",
+                lo[k],
+                hi[k]
+            );
+            // The cut is the lateral side towards the teammate (it keeps the most of the box),
+            // and nothing else changed.
+            assert_eq!(lo[k], lo0[k]);
+            assert_eq!(hi[k].x, hi0[k].x);
+            assert!(hi[k].y == hi0[k].y || (hi[k].y - (0.3 - 0.29)).abs() < 1e-12);
+        }
+        // Without the teammate the band comes within its keep-out: the test means something.
+        assert!((0..arcs.len()).any(|k| gap(lo0[k], hi0[k], q) < 0.29));
+    }
+
+    #[test]
+    fn a_teammate_the_goal_or_the_brake_lies_diagonally_close_to_leaves_the_box_as_it_is() {
+        // The teammate stands diagonally 0.2 m from the goal in both axes (0.28 m away, its
+        // keep-out 0.25 m): no axis line keeps it away from the goal, so no side moves (the
+        // controller's guard acts alone).
+        let wps = [Vec2::new(0.0, 0.0)];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(1.0, 0.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let start = Start {
+            position_w: Vec2::new(0.9, 0.0),
+            velocity_w: Vec2::zeros(),
+            arc: 0.9,
+        };
+        let mate = Obstacle {
+            position_w: Vec2::new(1.2, 0.2),
+            keep_out: 0.25,
+        };
+        let arcs = [0.95, 1.0];
+        assert_eq!(
+            boxes_around(&path, start, &arcs, &[mate]),
+            boxes_around(&path, start, &arcs, &[])
+        );
+    }
+
     #[test]
     fn nan_is_refused() {
         let wps = [Vec2::new(f64::NAN, 0.0)];
@@ -274,6 +448,7 @@ mod tests {
             &path,
             &start,
             &[0.0],
+            &[],
             0.5,
             0.1,
             &mut lo,

@@ -12,6 +12,8 @@
 //! The task's end ([`ApproachLink`]) is not `Clone`: one writer per direction is what makes
 //! the sequence lock sound.
 
+use super::corridor::Obstacle;
+use crate::allocation::MAX_ROBOTS;
 use crate::capacity::MAX_WAYPOINTS;
 use geometry::{Pose2, Vec2};
 use hal::Time;
@@ -58,6 +60,11 @@ pub struct ApproachSnapshot {
     pub pre_contact_velocity_w: Vec2,
     /// Angular velocity of the object, rad/s.
     pub object_omega: f64,
+    /// Teammates standing still (on the object, waiting, stopped) and how close to each the
+    /// robot may come: the MPC's boxes keep clear of them (approach/corridor.rs).
+    pub obstacles: [Obstacle; MAX_ROBOTS],
+    /// Valid entries of `obstacles`.
+    pub n_obstacles: usize,
 }
 
 impl ApproachSnapshot {
@@ -84,11 +91,18 @@ impl ApproachSnapshot {
         },
         pre_contact_velocity_w: Vec2::new(0.0, 0.0),
         object_omega: 0.0,
+        obstacles: [Obstacle::NONE; MAX_ROBOTS],
+        n_obstacles: 0,
     };
 
     /// The valid path points.
     pub fn points(&self) -> &[Vec2] {
         &self.points[..self.n_points.min(MAX_APPROACH_POINTS)]
+    }
+
+    /// The valid obstacles.
+    pub fn obstacles(&self) -> &[Obstacle] {
+        &self.obstacles[..self.n_obstacles.min(MAX_ROBOTS)]
     }
 
     /// The timing of the valid path points, if they are a timed trajectory.
@@ -148,7 +162,7 @@ impl PublishedCommand {
 }
 
 const SNAPSHOT_WORDS: usize =
-    3 + 3 + 3 + 2 * MAX_APPROACH_POINTS + 1 + 2 + MAX_APPROACH_POINTS + 3 + 3;
+    3 + 3 + 3 + 2 * MAX_APPROACH_POINTS + 1 + 2 + MAX_APPROACH_POINTS + 3 + 3 + 3 * MAX_ROBOTS + 1;
 const COMMAND_WORDS: usize = 3 + 6;
 
 /// A sequence lock over `N` atomic words with one writer.
@@ -271,6 +285,11 @@ fn pack_snapshot(s: &ApproachSnapshot) -> [u64; SNAPSHOT_WORDS] {
     p.pose(&s.pre_contact_w);
     p.vec2(s.pre_contact_velocity_w);
     p.f64(s.object_omega);
+    for o in &s.obstacles {
+        p.vec2(o.position_w);
+        p.f64(o.keep_out);
+    }
+    p.u64(s.n_obstacles as u64);
     debug_assert_eq!(p.at, SNAPSHOT_WORDS);
     words
 }
@@ -297,6 +316,11 @@ fn unpack_snapshot(words: &[u64; SNAPSHOT_WORDS]) -> ApproachSnapshot {
     s.pre_contact_w = u.pose();
     s.pre_contact_velocity_w = u.vec2();
     s.object_omega = u.f64();
+    for o in &mut s.obstacles {
+        o.position_w = u.vec2();
+        o.keep_out = u.f64();
+    }
+    s.n_obstacles = (u.u64() as usize).min(MAX_ROBOTS);
     s
 }
 
@@ -433,6 +457,11 @@ mod tests {
         s.pre_contact_w = Pose2::new(1.0, 2.0, 3.0);
         s.pre_contact_velocity_w = Vec2::new(0.01, -0.02);
         s.object_omega = 0.04;
+        s.n_obstacles = (k % 4) as usize;
+        for (i, o) in s.obstacles.iter_mut().enumerate() {
+            o.position_w = Vec2::new(-(i as f64), k as f64);
+            o.keep_out = 0.29 + 0.001 * i as f64;
+        }
         if k.is_multiple_of(3) {
             s.plan_clock = Some(0.25 * k as f64);
             for (i, t) in s.times.iter_mut().enumerate() {

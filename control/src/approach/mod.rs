@@ -36,7 +36,7 @@ pub mod task;
 
 #[cfg(feature = "reference-solvers")]
 pub use clarabel_ref::{ClarabelApproachMpc, ReferencePlan};
-pub use corridor::{CorridorConfig, corridor_boxes};
+pub use corridor::{CorridorConfig, Obstacle, corridor_boxes};
 pub use link::{
     ApproachLink, ApproachSnapshot, ControllerEnd, MAX_APPROACH_POINTS, PublishedCommand,
     approach_link,

@@ -277,6 +277,7 @@ impl ApproachTask {
             &path,
             &start,
             &self.arcs,
+            snapshot.obstacles(),
             self.config.mpc.max_accel,
             dt,
             &mut self.lower,

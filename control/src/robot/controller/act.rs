@@ -7,7 +7,7 @@ use super::sense::{Sensed, TickClock};
 use super::{RobotController, RobotStatus, TickReport};
 use crate::allocation::config::force_scale;
 use crate::allocation::{AllocationProblem, AllocationStatus, allocate_within_reach};
-use crate::approach::{ApproachSnapshot, MAX_APPROACH_POINTS};
+use crate::approach::{ApproachSnapshot, MAX_APPROACH_POINTS, Obstacle};
 use crate::hybrid::HybridInput;
 use crate::kinematics::Twist;
 use crate::robot::mode::Mode;
@@ -270,6 +270,15 @@ impl RobotController {
             s.pre_contact_w = t.pre_contact_pose();
             s.pre_contact_velocity_w = t.pre_contact_velocity(o);
             s.object_omega = o.velocity.omega;
+            // The teammates standing still, kept clear of by as much as the guard keeps.
+            let standing = &self.standing[..self.n_standing];
+            for (slot, q) in s.obstacles.iter_mut().zip(standing) {
+                *slot = Obstacle {
+                    position_w: *q,
+                    keep_out: self.keep_out(*q, t.pre_contact_w),
+                };
+            }
+            s.n_obstacles = standing.len().min(s.obstacles.len());
         }
         link.publish(&s);
     }

@@ -191,17 +191,23 @@ impl RobotController {
         for q in &self.standing[..self.n_standing] {
             let d = q - p;
             let dist = d.norm();
-            let guard = self
-                .cfg
-                .modes
-                .obstacle_clearance
-                .min((pre_contact_w - q).norm() - GOAL_GUARD_SLACK);
+            let guard = self.keep_out(*q, pre_contact_w);
             if dist < guard && dist > 1e-9 {
                 let u = d / dist;
                 v_w -= u * v_w.dot(&u).max(0.0);
             }
         }
         v_w
+    }
+
+    /// How close this robot, bound for `pre_contact_w`, may come to a teammate standing at `q`
+    /// (centre to centre, m): the obstacle clearance, or less where the goal itself is closer
+    /// ([`Self::give_way`]). The guard and the approach MPC's boxes keep the same distance.
+    pub(super) fn keep_out(&self, q: Vec2, pre_contact_w: Vec2) -> f64 {
+        self.cfg
+            .modes
+            .obstacle_clearance
+            .min((pre_contact_w - q).norm() - GOAL_GUARD_SLACK)
     }
 
     /// The velocity that tracks a timed trajectory (world frame), and whether it is done (its
