@@ -199,7 +199,10 @@ fn plan_for(
         let mut attempt = 0;
         while found.is_none() && attempt < CONFIRM_SEARCHES {
             attempt += 1;
-            let seed = mix(mix(mix(input.seed, n as u64), i as u64), CONFIRM_SALT + attempt as u64);
+            let seed = mix(
+                mix(mix(input.seed, n as u64), i as u64),
+                CONFIRM_SALT + attempt as u64,
+            );
             let p = synthesize(input.set, n, ws[i], &[], cfg, seed, None)?.proposal;
             if p.feasible && p.margin >= need - 1e-6 {
                 found = Some(p);
