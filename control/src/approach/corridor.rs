@@ -11,12 +11,15 @@
 //!   beyond that line, so the robot cannot touch it however it curves towards its goal (on a long
 //!   bar, the curved path from the last waypoint had reached the bar's end and turned it).
 //!
-//! * clear of teammates standing still: where a step's box comes within a teammate's keep-out
-//!   distance, one of its sides is moved to a line that keeps the whole box that far from the
-//!   teammate along one axis (then it is that far in the plane too) — the side that keeps the
-//!   most of the box among those that still hold where the robot can brake to and the goal.
-//!   Where no side does (the robot or its goal diagonally close to the teammate), the box is left
-//!   as it is and the controller's standing-teammate guard acts alone. A navigating teammate is
+//! * clear of teammates standing still, within the corridor's slack: where a step's box comes
+//!   within a teammate's keep-out distance, one of its sides is moved to a line that keeps the
+//!   whole box that far from the teammate along one axis (then it is that far in the plane too)
+//!   — the side that keeps the most of the box among those whose line leaves the stretch of path
+//!   itself, where the robot can brake to and the goal inside. Only the slack round the path is
+//!   trimmed, never the path: the planner checked the path against the teammates, and a box that
+//!   excluded it would send the robot off the plan the others count on. Where no side will do
+//!   (the path, the robot or its goal within the keep-out along both axes), the box is left as
+//!   it is and the controller's standing-teammate guard acts alone. A navigating teammate is
 //!   no obstacle here: its trajectory and this robot's were planned clear of each other in time,
 //!   and the MPC tracks this robot's in time.
 //!
@@ -180,12 +183,13 @@ pub fn corridor_boxes(
             lo = lo.inf(&q);
             hi = hi.sup(&q);
         }
+        let (path_lo, path_hi) = (lo, hi);
         lo -= Vec2::repeat(half);
         hi += Vec2::repeat(half);
         let (brake_lo, brake_hi) = (p0 - reach_lo, p0 + reach_hi);
         lo = lo.inf(&brake_lo);
         hi = hi.sup(&brake_hi);
-        let keep = [brake_lo, brake_hi, to_frame(goal)];
+        let keep = [brake_lo, brake_hi, to_frame(goal), path_lo, path_hi];
         for o in obstacles {
             keep_clear(&mut lo, &mut hi, to_frame(o.position_w), o.keep_out, &keep);
         }
