@@ -65,6 +65,7 @@ fn drive_in_corridor(c: &ApproachMpcConfig) -> Vec<Boxed> {
             &start,
             &arcs,
             &[],
+            &[],
             c.max_accel,
             c.dt,
             &mut lo,

@@ -6,3 +6,7 @@
 /// Most waypoints of a navigation path (or points of a timed trajectory: a team plan's
 /// trajectory with its waits has more corners than a lone path).
 pub const MAX_WAYPOINTS: usize = 64;
+
+/// Most vertices of the object's footprint: the controller holds it (and hands it to the
+/// approach task) in fixed arrays.
+pub const MAX_OBJECT_VERTICES: usize = 64;

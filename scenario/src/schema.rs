@@ -252,6 +252,10 @@ impl Scenario {
         c.safety.workspace.x_max_m = self.lab.max[0];
         c.safety.workspace.y_max_m = self.lab.max[1];
         c.safety.path_error_limit_m = self.path_error_limit;
+        // The approach MPC's boxes keep the planner's object clearance from the object's side
+        // walls (control/src/approach/corridor.rs): the robot's radius and the margin the
+        // planner keeps.
+        c.approach.corridor.object_clearance = self.robots.radius + self.navigation.object_margin;
         // Every scenario run watches for a stuck load cell; only a robot's own section may set
         // another threshold.
         c.safety

@@ -94,3 +94,21 @@ fn a_bad_mecanum_section_is_an_error_naming_it() {
     .to_string();
     assert!(e.contains("mecanum") || e.contains("wheel_radius"), "{e}");
 }
+
+/// The approach MPC's boxes keep the planner's object clearance (the robots' radius and the
+/// navigation's object margin), taken from the scenario, and a scenario file cannot set it
+/// apart from them.
+#[test]
+fn the_approach_corridor_keeps_the_scenarios_object_clearance() {
+    let s = with("[navigation]\nobject_margin = 0.03\n");
+    let c = s.robot_config_deployed().unwrap();
+    assert!((c.approach.corridor.object_clearance - (s.robots.radius + 0.03)).abs() < 1e-12);
+    let e = Scenario::from_toml_str(
+        &format!(
+            "{}\n[robot.approach.corridor]\nobject_clearance = 0.5\n",
+            include_str!("../../scenarios/rect-square.toml")
+        ),
+        "test",
+    );
+    assert!(e.is_err(), "object_clearance is not a field of the file");
+}

@@ -9,8 +9,7 @@
 //!   pose (where the object carries it by that step) — or than where the robot is now plus its
 //!   braking distance, when it is already closer. For a convex object the whole object lies
 //!   beyond that line, so the robot cannot touch it however it curves towards its goal (on a long
-//!   bar, the curved path from the last waypoint had reached the bar's end and turned it).
-//!
+//!   bar, the curved path from the last waypoint had reached the bar's end and turned it);
 //! * clear of teammates standing still, within the corridor's slack: where a step's box comes
 //!   within a teammate's keep-out distance, one of its sides is moved to a line that keeps the
 //!   whole box that far from the teammate along one axis (then it is that far in the plane too)
@@ -21,7 +20,15 @@
 //!   (the path, the robot or its goal within the keep-out along both axes), the box is left as
 //!   it is and the controller's standing-teammate guard acts alone. A navigating teammate is
 //!   no obstacle here: its trajectory and this robot's were planned clear of each other in time,
-//!   and the MPC tracks this robot's in time.
+//!   and the MPC tracks this robot's in time;
+//! * clear of the object's side walls, within the corridor's slack, the same way: an edge of the
+//!   object's outline parallel to an axis of the frame (beside a concave corner or in a cavity,
+//!   where the stand-off line does not hold the robot off the object) is kept
+//!   `object_clearance` away, or less where the goal itself is closer to it. Measured: an
+//!   approach inside u-eight's cavity swung 1.9 cm past its goal towards the cavity's wall and
+//!   came 0.96 cm from it, inside a box that allowed it. Slanted edges are not trimmed by: a
+//!   box round them would be far larger than the edge's reach (convex objects need none: the
+//!   stand-off line holds the robot off them).
 //!
 //! Allocation-free; the boxes go to [`super::ApproachMpc::track_in`].
 
@@ -41,6 +48,12 @@ pub struct CorridorConfig {
     /// How far past the pre-contact pose along the normal a step may be, m (well inside
     /// `modes.pre_contact_tolerance`).
     pub standoff_tolerance: f64,
+    /// Least distance from the robot's centre to the object's edges that the boxes' slack keeps,
+    /// m: the robot's radius and the planner's object margin. Not a field of the scenario file:
+    /// a scenario sets it from `[robots] radius` and `[navigation] object_margin`; 0 (the
+    /// default of a configuration built in code) trims nothing.
+    #[serde(skip)]
+    pub object_clearance: f64,
 }
 
 impl Default for CorridorConfig {
@@ -49,6 +62,7 @@ impl Default for CorridorConfig {
             half_width: 0.02,
             lead: 0.03,
             standoff_tolerance: 0.002,
+            object_clearance: 0.0,
         }
     }
 }
@@ -60,6 +74,7 @@ impl CorridorConfig {
             ("corridor.half_width", self.half_width),
             ("corridor.lead", self.lead),
             ("corridor.standoff_tolerance", self.standoff_tolerance),
+            ("corridor.object_clearance", self.object_clearance),
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(ApproachError::InvalidConfig {
@@ -104,7 +119,8 @@ pub struct Start {
 
 /// Fills `lower` / `upper` (one box per step 1..=H, in the frame turned by the goal's heading,
 /// which this returns) for `path`, given each step's reference arc length `arcs`, clear of the
-/// standing teammates `obstacles`. `max_accel` (m/s²) gives the braking distance, `dt` the
+/// standing teammates `obstacles` and of the side walls of the object's outline `outline_w`
+/// (world frame, where the object is now; it moves with the goal over the horizon). `max_accel` (m/s²) gives the braking distance, `dt` the
 /// step. Errors on non-finite input or mismatched lengths.
 #[allow(clippy::too_many_arguments)]
 pub fn corridor_boxes(
@@ -113,6 +129,7 @@ pub fn corridor_boxes(
     start: &Start,
     arcs: &[f64],
     obstacles: &[Obstacle],
+    outline_w: &[Vec2],
     max_accel: f64,
     dt: f64,
     lower: &mut [Vec2],
@@ -133,6 +150,7 @@ pub fn corridor_boxes(
         && obstacles
             .iter()
             .all(|o| finite(o.position_w) && o.keep_out.is_finite())
+        && outline_w.iter().all(|v| finite(*v))
         && max_accel.is_finite()
         && max_accel > 0.0
         && dt.is_finite()
@@ -193,6 +211,21 @@ pub fn corridor_boxes(
         for o in obstacles {
             keep_clear(&mut lo, &mut hi, to_frame(o.position_w), o.keep_out, &keep);
         }
+        if config.object_clearance > 0.0 {
+            let shift = path.goal_velocity * t;
+            let goal_f = to_frame(goal);
+            for i in 0..outline_w.len() {
+                let a = to_frame(outline_w[i] + shift);
+                let b = to_frame(outline_w[(i + 1) % outline_w.len()] + shift);
+                let Some((wall_lo, wall_hi)) = axis_parallel_edge(a, b) else {
+                    continue;
+                };
+                // As a teammate's: no farther than the goal itself is, less a little.
+                let gap = distance_to_segment(goal_f, a, b) - GOAL_SLACK;
+                let keep_out = config.object_clearance.min(gap);
+                keep_clear_of_box(&mut lo, &mut hi, wall_lo, wall_hi, keep_out, &keep);
+            }
+        }
         let cap = (to_frame(goal).x + config.standoff_tolerance).max(p0.x + braking);
         hi.x = hi.x.min(cap);
         // A box the cap empties (the path runs beyond the stand-off line) is left empty: the
@@ -203,12 +236,51 @@ pub fn corridor_boxes(
     Ok(angle)
 }
 
+/// How much closer than the goal's own gap to an object edge the boxes' slack may come to it, m
+/// (tracking noise and the last millimetres of convergence, as the teammate guard's).
+const GOAL_SLACK: f64 = 0.005;
+
+/// The edge `a`–`b` as a box (its bounding box), when it runs along an axis of the frame (within
+/// about a tenth of a degree); `None` for a slanted or degenerate edge.
+fn axis_parallel_edge(a: Vec2, b: Vec2) -> Option<(Vec2, Vec2)> {
+    let d = b - a;
+    let len = d.norm();
+    if len <= 1e-9 || d.x.abs().min(d.y.abs()) > 2e-3 * len {
+        return None;
+    }
+    Some((a.inf(&b), a.sup(&b)))
+}
+
+/// The distance from `p` to the segment `a`–`b`.
+fn distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    let d = b - a;
+    let t = ((p - a).dot(&d) / d.norm_squared().max(1e-18)).clamp(0.0, 1.0);
+    (a + d * t - p).norm()
+}
+
 /// Moves one side of the box `[lo, hi]` so that every point of it is at least `keep_out` from
 /// `q` along one axis, if it comes closer: of the four sides, the one that keeps the most area
 /// among those whose line leaves every point of `keep` inside. Otherwise the box is unchanged.
 fn keep_clear(lo: &mut Vec2, hi: &mut Vec2, q: Vec2, keep_out: f64, keep: &[Vec2]) {
-    let nearest = Vec2::new(q.x.clamp(lo.x, hi.x), q.y.clamp(lo.y, hi.y));
-    if keep_out <= 0.0 || (nearest - q).norm() >= keep_out {
+    keep_clear_of_box(lo, hi, q, q, keep_out, keep);
+}
+
+/// As [`keep_clear`], for the box `[q_lo, q_hi]` (a point, or an edge parallel to an axis).
+fn keep_clear_of_box(
+    lo: &mut Vec2,
+    hi: &mut Vec2,
+    q_lo: Vec2,
+    q_hi: Vec2,
+    keep_out: f64,
+    keep: &[Vec2],
+) {
+    // The distance between the two boxes (0 when they overlap).
+    let gap = Vec2::new(
+        (lo.x - q_hi.x).max(q_lo.x - hi.x).max(0.0),
+        (lo.y - q_hi.y).max(q_lo.y - hi.y).max(0.0),
+    )
+    .norm();
+    if keep_out <= 0.0 || gap >= keep_out {
         return;
     }
     let (keep_lo, keep_hi) = keep.iter().fold(
@@ -218,8 +290,8 @@ fn keep_clear(lo: &mut Vec2, hi: &mut Vec2, q: Vec2, keep_out: f64, keep: &[Vec2
     let area = |l: Vec2, h: Vec2| (h.x - l.x).max(0.0) * (h.y - l.y).max(0.0);
     let mut best: Option<(f64, Vec2, Vec2)> = None;
     for axis in 0..2 {
-        // The box below the teammate along this axis, then above it.
-        let below = q[axis] - keep_out;
+        // The box below the obstacle along this axis, then above it.
+        let below = q_lo[axis] - keep_out;
         if keep_hi[axis] <= below {
             let mut h = *hi;
             h[axis] = h[axis].min(below);
@@ -228,7 +300,7 @@ fn keep_clear(lo: &mut Vec2, hi: &mut Vec2, q: Vec2, keep_out: f64, keep: &[Vec2
                 best = Some((a, *lo, h));
             }
         }
-        let above = q[axis] + keep_out;
+        let above = q_hi[axis] + keep_out;
         if keep_lo[axis] >= above {
             let mut l = *lo;
             l[axis] = l[axis].max(above);
@@ -256,6 +328,7 @@ mod tests {
             path,
             &start,
             arcs,
+            &[],
             &[],
             0.5,
             0.1,
@@ -348,6 +421,7 @@ mod tests {
             &start,
             arcs,
             obstacles,
+            &[],
             0.5,
             0.1,
             &mut lo,
@@ -431,6 +505,84 @@ mod tests {
         );
     }
 
+    /// The boxes for a path along the x-axis to a goal at (1, 0) facing +x, with the object's
+    /// outline `outline` and `object_clearance` `clearance`.
+    fn boxes_beside(outline: &[Vec2], clearance: f64) -> (Vec<Vec2>, Vec<Vec2>) {
+        let wps = [Vec2::new(0.0, 0.0)];
+        let path = ApproachPath {
+            waypoints: &wps,
+            goal: Pose2::new(1.0, 0.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        };
+        let start = Start {
+            position_w: Vec2::new(0.5, 0.0),
+            velocity_w: Vec2::new(0.1, 0.0),
+            arc: 0.5,
+        };
+        let arcs = [0.55, 0.7, 0.85, 1.0];
+        let config = CorridorConfig {
+            object_clearance: clearance,
+            ..CorridorConfig::default()
+        };
+        let mut lo = vec![Vec2::zeros(); arcs.len()];
+        let mut hi = vec![Vec2::zeros(); arcs.len()];
+        corridor_boxes(
+            &config,
+            &path,
+            &start,
+            &arcs,
+            &[],
+            outline,
+            0.5,
+            0.1,
+            &mut lo,
+            &mut hi,
+        )
+        .unwrap();
+        (lo, hi)
+    }
+
+    /// Distance between the box `[lo, hi]` and the segment from `a` to `b` (sampled finely).
+    fn gap_to_segment(lo: Vec2, hi: Vec2, a: Vec2, b: Vec2) -> f64 {
+        (0..=1000)
+            .map(|i| gap(lo, hi, a + (b - a) * (i as f64 / 1000.0)))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn a_side_wall_beside_the_corridor_is_kept_clear_of_as_far_as_the_goal_allows() {
+        // A cavity's wall 0.2 m beside the approach (y = 0.2, x from 0.6 to 1.2), the goal 0.2 m
+        // from it: the slack on that side is trimmed to 0.19 m from the wall, the asked clearance.
+        let wall = [Vec2::new(1.2, 0.2), Vec2::new(0.6, 0.2)];
+        let (lo0, hi0) = boxes_beside(&wall, 0.0);
+        let (lo, hi) = boxes_beside(&wall, 0.19);
+        for k in 0..lo.len() {
+            let g = gap_to_segment(lo[k], hi[k], wall[0], wall[1]);
+            assert!(g >= 0.19 - 1e-3, "step {k}: {g} m from the wall");
+            assert_eq!(lo[k], lo0[k]);
+            assert_eq!(hi[k].x, hi0[k].x);
+            assert!(hi[k].y >= 0.0, "the path itself is never cut");
+        }
+        assert!((0..lo.len()).any(|k| gap_to_segment(lo0[k], hi0[k], wall[0], wall[1]) < 0.19));
+        // Asked for more than the goal's own 0.2 m, the boxes keep what the goal has, less
+        // 5 mm: the robot may still reach its goal.
+        let (lo, hi) = boxes_beside(&wall, 0.3);
+        for k in 0..lo.len() {
+            let g = gap_to_segment(lo[k], hi[k], wall[0], wall[1]);
+            assert!(g >= 0.195 - 1e-3 && hi[k].y >= 0.0, "step {k}: {g}");
+        }
+    }
+
+    #[test]
+    fn slanted_edges_and_a_clearance_of_zero_trim_nothing() {
+        let slanted = [Vec2::new(1.2, 0.25), Vec2::new(0.6, 0.15)];
+        let wall = [Vec2::new(1.2, 0.2), Vec2::new(0.6, 0.2)];
+        let none = boxes_beside(&[], 0.19);
+        assert_eq!(boxes_beside(&slanted, 0.19), none);
+        assert_eq!(boxes_beside(&wall, 0.0), none);
+    }
+
     #[test]
     fn nan_is_refused() {
         let wps = [Vec2::new(f64::NAN, 0.0)];
@@ -452,6 +604,7 @@ mod tests {
             &path,
             &start,
             &[0.0],
+            &[],
             &[],
             0.5,
             0.1,

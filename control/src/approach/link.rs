@@ -14,7 +14,7 @@
 
 use super::corridor::Obstacle;
 use crate::allocation::MAX_ROBOTS;
-use crate::capacity::MAX_WAYPOINTS;
+use crate::capacity::{MAX_OBJECT_VERTICES, MAX_WAYPOINTS};
 use geometry::{Pose2, Vec2};
 use hal::Time;
 use std::sync::Arc;
@@ -65,6 +65,11 @@ pub struct ApproachSnapshot {
     pub obstacles: [Obstacle; MAX_ROBOTS],
     /// Valid entries of `obstacles`.
     pub n_obstacles: usize,
+    /// The object's footprint where it is, world frame: the MPC's boxes keep their slack clear
+    /// of its side walls (approach/corridor.rs).
+    pub outline: [Vec2; MAX_OBJECT_VERTICES],
+    /// Valid entries of `outline`.
+    pub n_outline: usize,
 }
 
 impl ApproachSnapshot {
@@ -93,6 +98,8 @@ impl ApproachSnapshot {
         object_omega: 0.0,
         obstacles: [Obstacle::NONE; MAX_ROBOTS],
         n_obstacles: 0,
+        outline: [Vec2::new(0.0, 0.0); MAX_OBJECT_VERTICES],
+        n_outline: 0,
     };
 
     /// The valid path points.
@@ -103,6 +110,11 @@ impl ApproachSnapshot {
     /// The valid obstacles.
     pub fn obstacles(&self) -> &[Obstacle] {
         &self.obstacles[..self.n_obstacles.min(MAX_ROBOTS)]
+    }
+
+    /// The valid vertices of the object's outline.
+    pub fn outline(&self) -> &[Vec2] {
+        &self.outline[..self.n_outline.min(MAX_OBJECT_VERTICES)]
     }
 
     /// The timing of the valid path points, if they are a timed trajectory.
@@ -161,8 +173,19 @@ impl PublishedCommand {
     }
 }
 
-const SNAPSHOT_WORDS: usize =
-    3 + 3 + 3 + 2 * MAX_APPROACH_POINTS + 1 + 2 + MAX_APPROACH_POINTS + 3 + 3 + 3 * MAX_ROBOTS + 1;
+const SNAPSHOT_WORDS: usize = 3
+    + 3
+    + 3
+    + 2 * MAX_APPROACH_POINTS
+    + 1
+    + 2
+    + MAX_APPROACH_POINTS
+    + 3
+    + 3
+    + 3 * MAX_ROBOTS
+    + 1
+    + 2 * MAX_OBJECT_VERTICES
+    + 1;
 const COMMAND_WORDS: usize = 3 + 6;
 
 /// A sequence lock over `N` atomic words with one writer.
@@ -290,6 +313,10 @@ fn pack_snapshot(s: &ApproachSnapshot) -> [u64; SNAPSHOT_WORDS] {
         p.f64(o.keep_out);
     }
     p.u64(s.n_obstacles as u64);
+    for v in &s.outline {
+        p.vec2(*v);
+    }
+    p.u64(s.n_outline as u64);
     debug_assert_eq!(p.at, SNAPSHOT_WORDS);
     words
 }
@@ -321,6 +348,10 @@ fn unpack_snapshot(words: &[u64; SNAPSHOT_WORDS]) -> ApproachSnapshot {
         o.keep_out = u.f64();
     }
     s.n_obstacles = (u.u64() as usize).min(MAX_ROBOTS);
+    for v in &mut s.outline {
+        *v = u.vec2();
+    }
+    s.n_outline = (u.u64() as usize).min(MAX_OBJECT_VERTICES);
     s
 }
 
@@ -461,6 +492,10 @@ mod tests {
         for (i, o) in s.obstacles.iter_mut().enumerate() {
             o.position_w = Vec2::new(-(i as f64), k as f64);
             o.keep_out = 0.29 + 0.001 * i as f64;
+        }
+        s.n_outline = (k % 5) as usize;
+        for (i, v) in s.outline.iter_mut().enumerate() {
+            *v = Vec2::new(0.1 * i as f64, -(k as f64));
         }
         if k.is_multiple_of(3) {
             s.plan_clock = Some(0.25 * k as f64);

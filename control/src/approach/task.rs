@@ -278,6 +278,7 @@ impl ApproachTask {
             &start,
             &self.arcs,
             snapshot.obstacles(),
+            snapshot.outline(),
             self.config.mpc.max_accel,
             dt,
             &mut self.lower,

@@ -26,6 +26,7 @@ use super::targets::Targets;
 use crate::allocation::config::force_scale;
 use crate::allocation::{ActiveSetAllocator, MAX_ROBOTS};
 use crate::approach::{ApproachLink, ControllerEnd, approach_link};
+use crate::capacity::MAX_OBJECT_VERTICES;
 use crate::hybrid::HybridController;
 use estimation::{ContactDetector, ForceEstimator, Path, TrackingEstimator};
 use geometry::{ContactPoint, Polygon, Pose2, Vec2, Vec3};
@@ -35,8 +36,6 @@ use sense::Sensed;
 
 /// Most tracking frames drained per tick (a backlog beyond this waits for the next tick).
 const MAX_TRACKING_FRAMES_PER_TICK: usize = 8;
-/// Most object vertices watched by the workspace check.
-const MAX_OBJECT_VERTICES: usize = 64;
 /// How much faster than the plan's time a lagging robot's reference advances: the plan is timed
 /// at 0.2 m/s, the robot may drive 0.25 m/s.
 const CATCH_UP_RATE: f64 = 1.25;

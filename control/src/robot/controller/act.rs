@@ -279,6 +279,11 @@ impl RobotController {
                 };
             }
             s.n_obstacles = standing.len().min(s.obstacles.len());
+            // The object where this tick sees it (the safety step has placed its vertices).
+            let outline = &self.object_points_w;
+            let n = outline.len().min(s.outline.len());
+            s.outline[..n].copy_from_slice(&outline[..n]);
+            s.n_outline = n;
         }
         link.publish(&s);
     }
