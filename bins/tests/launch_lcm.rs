@@ -241,7 +241,7 @@ fn launch_matches_the_in_process_run_and_report_rebuilds_it() {
 }
 
 #[test]
-fn a_killed_robot_makes_the_others_stop_pushing_within_200_ms_and_too_few_stop() {
+fn a_killed_robot_makes_the_others_stop_pushing_within_200_ms_and_the_rest_finish() {
     if !lcm_available() {
         return;
     }
@@ -289,8 +289,8 @@ fn a_killed_robot_makes_the_others_stop_pushing_within_200_ms_and_too_few_stop()
         .expect("robot 1 sent statuses before it was killed")
         .1;
     // Robot 1 leaves the others' view once silent past the peer timeout: they stop pushing
-    // (Push → Contact, holding) until the team re-forms without it — or, as here, stand still
-    // for good when the rest of the path needs more robots than are left.
+    // (Push → Contact, holding) until the team re-forms without it (or stand still for good
+    // when the rest of the path needs more robots than are left).
     for r in [0u32, 2, 3] {
         let stop = statuses
             .iter()
@@ -304,14 +304,15 @@ fn a_killed_robot_makes_the_others_stop_pushing_within_200_ms_and_too_few_stop()
             "robot {r} stopped pushing {ms} ms after robot 1 fell silent"
         );
     }
+    // Three robots can exert lcm-short's push (the too-few check judges reach, not the
+    // organizer's robustness margin: bins/src/team_size.rs): they re-form without robot 1 and
+    // finish — in process on every seed of 6, about 25 s in, against the 80 s limit here.
     let log: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("log.json")).unwrap()).unwrap();
-    assert_eq!(log["outcome"]["success"], false);
-    let reason = log["outcome"]["reason"].as_str().unwrap();
-    // lcm-short needs all four of its robots (`cotransport robots-needed`).
-    assert!(
-        reason.contains("too few robots: need 4, have 3"),
-        "{reason}"
+    assert_eq!(
+        log["outcome"]["success"], true,
+        "{}",
+        log["outcome"]["reason"]
     );
 }
 
