@@ -1,5 +1,6 @@
 //! The proposal step: whether the formation in force still does, and when not, what the
-//! `Organizer` plug-in proposes instead — searched again for a part of a demand out of every
+//! `Organizer` plug-in proposes instead — searched again for the path's next stretch alone when
+//! no formation exerts the whole look-ahead, then for a part of a demand out of every
 //! formation's reach, softened when it reaches further than the formation in force, backed off
 //! when nothing is found, and judged unable to push at all after a streak of fruitless searches.
 
@@ -66,6 +67,11 @@ pub(super) struct Proposer {
     /// Why the plug-in's last proposal cannot be set up, once said (said again only when it
     /// changes, or after a proposal that can).
     unusable: Option<Unusable>,
+    /// How many of the look-ahead wrenches the formation in force is held to (`None`: all of
+    /// them). Shorter once a search found no formation for the whole look-ahead but one for
+    /// its first stretch ([`Proposer::search`]); whole again once the formation in force
+    /// serves it all, or the team changes.
+    horizon: Option<usize>,
 }
 
 impl Proposer {
@@ -85,6 +91,7 @@ impl Proposer {
             search_backoff: SearchBackoff::default(),
             fruitless: Default::default(),
             unusable: None,
+            horizon: None,
         }
     }
 
@@ -103,6 +110,7 @@ impl Proposer {
         self.infeasible_reports = 0;
         self.infeasible_since = None;
         self.fruitless.reset();
+        self.horizon = None;
     }
 
     /// A formation was adopted: the streak of fruitless searches ends, and it has not failed yet.
@@ -146,11 +154,16 @@ impl Proposer {
         let wrench = demand.planning_wrench(pushing);
         let mut ev =
             FormationEvaluator::new(&ctx.set, self.params.clone())?.with_occupied(occupied);
-        let e = ev.evaluate(cur, wrench, &demand.lookahead);
+        let whole = &demand.lookahead[..];
+        if self.horizon.is_some() && ev.evaluate(cur, wrench, whole).feasible {
+            self.horizon = None;
+        }
+        let lookahead = &whole[..self.horizon.unwrap_or(whole.len()).min(whole.len())];
+        let e = ev.evaluate(cur, wrench, lookahead);
         let reach_in_force = if e.feasible {
             1.0
         } else {
-            ev.reach(cur, wrench, &demand.lookahead)
+            ev.reach(cur, wrench, lookahead)
         };
         // When the team starts to push, the live wrench still carries what the set-up did to
         // the object (a turn, an offset) and may briefly leave the formation's reach; only
@@ -214,6 +227,15 @@ impl Proposer {
             return Ok(Searched::Skipped);
         }
         let mut decision = self.organizer.organize(input)?;
+        self.horizon = None;
+        let mut found_shorter = false;
+        if matches!(&decision, Decision::Propose(p) if !p.feasible)
+            && let Some((k, shorter)) = self.for_next_stretch(ctx, input)?
+        {
+            decision = shorter;
+            self.horizon = Some(k);
+            found_shorter = true;
+        }
         // A demand out of every formation's reach (one the team cannot meet whole: a prior that
         // overstates the load, a floor rougher than thought) is not refused: the best proposal
         // is set up when it reaches a part of the demand, and further than the formation in
@@ -265,7 +287,7 @@ impl Proposer {
         }
         let found = match &decision {
             Decision::Propose(p) => p.feasible,
-            Decision::Keep => reach_in_force >= 1.0,
+            Decision::Keep => found_shorter || reach_in_force >= 1.0,
         };
         self.search_backoff.searched(t, problem, found);
         // Whether anything of the demand is within reach: the formation in force, or a proposal
@@ -294,6 +316,49 @@ impl Proposer {
         }
         tracing::debug!(robot = ctx.index, ?decision, f_d = ?demand.f_d, "organizer decision");
         Ok(Searched::Decided(decision))
+    }
+
+    /// When no formation exerts the demand and the whole look-ahead: the plug-in's formation for
+    /// the demand and the look-ahead's first half, then its first wrench alone (the path's
+    /// demand where the object is), with how many look-ahead wrenches it serves — or the
+    /// formation in force, kept, when it serves that stretch already. The look-ahead is there
+    /// so that a formation is set up before the path needs it, not a wrench the team must
+    /// exert now: with a robot lost below rect-square's bottom edge, no formation of the
+    /// three left pushed +x towards the first corner and +y beyond it (the bottom edge's
+    /// middle, where +y comes from without a turn, was the lost robot's), every one exerted a
+    /// scaled part of both, less than the object's friction, and the team stood 7 cm short of
+    /// the corner for minutes; one for +x alone takes it to the corner, where the next one is
+    /// set up. `None` when the stretch has no such formation either (the demand is then
+    /// softened by scaling, below).
+    fn for_next_stretch(
+        &mut self,
+        ctx: &Context,
+        input: &OrganizerInput<'_>,
+    ) -> anyhow::Result<Option<(usize, Decision)>> {
+        let mut ev =
+            FormationEvaluator::new(&ctx.set, self.params.clone())?.with_occupied(input.occupied);
+        let mut k = input.lookahead.len() / 2;
+        while k >= 1 {
+            let shorter = OrganizerInput {
+                lookahead: &input.lookahead[..k],
+                ..*input
+            };
+            match self.organizer.organize(&shorter)? {
+                Decision::Propose(p) if p.feasible => {
+                    return Ok(Some((k, Decision::Propose(p))));
+                }
+                Decision::Keep
+                    if input.current.is_some_and(|cur| {
+                        ev.evaluate(cur, input.f_d, shorter.lookahead).feasible
+                    }) =>
+                {
+                    return Ok(Some((k, Decision::Keep)));
+                }
+                _ => {}
+            }
+            k /= 2;
+        }
+        Ok(None)
     }
 
     /// Says at once, as a set-up note, why the plug-in's proposal cannot be set up (`why`,
@@ -472,7 +537,115 @@ fn same_positions(a: &[f64], b: &[f64]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use geometry::{ContactParams, Polygon};
+    use comms::Bus;
+    use geometry::{ContactParams, Polygon, Pose2};
+    use organization::{ForceBasedConfig, ForceBasedOrganizer, KnownRobot, RobotMode};
+
+    /// rect-square's object (560 × 320 mm) with the place below the middle of its bottom edge
+    /// taken (a robot that left stands there), three robots of 2 N, asked to push +x now and
+    /// +y after a corner (the look-ahead's last two wrenches). Only the bottom edge pushes +y,
+    /// and every place on it is within `d_min` of the taken one: no formation serves the whole
+    /// look-ahead, while one on the left edge pushes +x.
+    #[test]
+    fn a_formation_for_the_next_stretch_is_set_up_when_none_serves_the_whole_look_ahead() {
+        let shape = Polygon::rectangle(0.56, 0.32).unwrap();
+        let set = FeasibleSet::new(&shape, &ContactParams::default()).unwrap();
+        let params = FormationParams {
+            f_max: 2.0,
+            ..FormationParams::default()
+        };
+        let config = ForceBasedConfig {
+            problem: params.clone(),
+            ..ForceBasedConfig::default()
+        };
+        let organizer = Box::new(ForceBasedOrganizer::new(config, 0).unwrap());
+        let mut proposer = Proposer::new(organizer, params.clone(), None);
+        let ctx = Context {
+            index: 0,
+            set: set.clone(),
+            shape,
+            nav: Default::default(),
+        };
+        let network = comms::inproc::InProcessNetwork::perfect();
+        let mut demand = Demand::new(
+            network
+                .endpoint(0)
+                .subscribe(crate::channels::WRENCH)
+                .unwrap(),
+        );
+        let (push_x, push_y) = (Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0));
+        demand.f_d = push_x;
+        demand.lookahead = vec![push_x, push_x, push_y, push_y];
+        let occupied = [Vec2::new(0.0, -0.325)];
+        let robots: Vec<KnownRobot> = (0..3)
+            .map(|i| KnownRobot {
+                id: i,
+                pose_w: Pose2::new(-1.0 + i as f64, -1.0, 0.0),
+                mode: RobotMode::Navigate,
+            })
+            .collect();
+        let input = OrganizerInput {
+            set: &set,
+            object_pose_w: Pose2::new(0.0, 0.0, 0.0),
+            f_d: demand.f_d,
+            lookahead: &demand.lookahead,
+            robots: &robots,
+            current: None,
+            occupied: &occupied,
+        };
+        let mut notes = Vec::new();
+        let searched = proposer
+            .search(
+                &ctx,
+                10.0,
+                &input,
+                0.0,
+                &[0, 1, 2],
+                None,
+                &[],
+                0.0,
+                &demand,
+                &mut notes,
+            )
+            .unwrap();
+        let Searched::Decided(Decision::Propose(p)) = searched else {
+            panic!("no proposal");
+        };
+        // Judged independently: it serves the demand and the look-ahead's first half, not all.
+        let mut truth = FormationEvaluator::new(&set, params)
+            .unwrap()
+            .with_occupied(&occupied);
+        assert!(p.feasible);
+        assert!(
+            truth
+                .evaluate(&p.positions, push_x, &demand.lookahead[..2])
+                .feasible
+        );
+        assert!(
+            !truth
+                .evaluate(&p.positions, push_x, &demand.lookahead)
+                .feasible
+        );
+        // Set up, it is held to that stretch while pushing, not replaced for the whole look-ahead.
+        let judged = |proposer: &mut Proposer, demand: &Demand, t: f64| {
+            proposer
+                .judge_in_force(&ctx, t, Some(&p.positions), 10.0, &occupied, demand, true)
+                .unwrap()
+        };
+        assert_eq!(judged(&mut proposer, &demand, 11.0), None);
+        assert_eq!(
+            judged(&mut proposer, &demand, 11.0 + 2.0 * INFEASIBLE_GRACE),
+            None
+        );
+        // Once it serves the whole look-ahead (the corner out of it) it is held to all of it again:
+        // the corner coming back into the look-ahead is a reason to re-plan (after the grace a
+        // pushing team has for a wrench out of reach).
+        demand.lookahead = vec![push_x; 4];
+        assert_eq!(judged(&mut proposer, &demand, 16.0), None);
+        demand.lookahead = vec![push_x, push_x, push_y, push_y];
+        assert_eq!(judged(&mut proposer, &demand, 17.0), None);
+        assert!(judged(&mut proposer, &demand, 17.0 + INFEASIBLE_GRACE).is_some());
+    }
 
     /// An L: the lower arm 2 m × 1 m, the upper 1 m × 1 m; the concave corner at (1, 1).
     fn l_set() -> FeasibleSet {
