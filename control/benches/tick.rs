@@ -4,18 +4,24 @@
 //! monitor, mode machine, allocation QP (warm-started active set) and hybrid controller, wheel
 //! command. Only `tick` is timed; the fake world that closes the loop (tests/support) runs
 //! between timed calls. Targets (docs/control.md, docs/performance.md): median ≤ 10 µs at N = 5,
-//! ≤ 50 µs at N = 64.
+//! ≤ 50 µs at N = 64. `approach_snapshot_full` is what a tick with an approach task adds: the
+//! snapshot built and written through the link's sequence lock, filled to capacity (every path
+//! point, teammate and outline vertex).
 
 #[path = "../tests/support/robot_world.rs"]
 mod world;
 
+use control::allocation::MAX_ROBOTS;
+use control::approach::{ApproachSnapshot, MAX_APPROACH_POINTS, Obstacle, approach_link};
+use control::capacity::MAX_OBJECT_VERTICES;
 use control::robot::{Mode, RobotConfig};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
-use geometry::{Pose2, Vec3};
+use geometry::{Pose2, Vec2, Vec3};
 use std::time::{Duration, Instant};
 use world::{Formation, World};
 
 fn bench(c: &mut Criterion) {
+    snapshot_full(c);
     let shape = World::new(Pose2::identity());
     tick_in_push(c, "robot_tick_push_n5", Formation::five(&shape), false);
     for n in [16, 32, 64] {
@@ -70,6 +76,43 @@ fn tick_in_push(c: &mut Criterion, name: &str, formation: Formation, every_tick:
         })
     });
     assert_eq!(ctrl.mode(), Mode::Push, "still pushing after the bench");
+}
+
+/// The approach task's snapshot at capacity, built from empty and published, as
+/// `RobotController`'s act step does every tick it has an approach task.
+fn snapshot_full(c: &mut Criterion) {
+    let (controller_end, _task_end) = approach_link();
+    let mut k = 0u64;
+    c.bench_function("approach_snapshot_full", |b| {
+        b.iter(|| {
+            k += 1;
+            let x = k as f64 * 1e-6;
+            let mut s = ApproachSnapshot::EMPTY;
+            s.stamp = hal::Time::from_secs_f64(x);
+            s.generation = k;
+            s.wanted = true;
+            for (i, p) in s.points.iter_mut().enumerate() {
+                *p = Vec2::new(x + i as f64, 0.5);
+            }
+            s.n_points = MAX_APPROACH_POINTS;
+            for (i, t) in s.times.iter_mut().enumerate() {
+                *t = x + i as f64;
+            }
+            s.plan_clock = Some(x);
+            for (i, o) in s.obstacles.iter_mut().enumerate() {
+                *o = Obstacle {
+                    position_w: Vec2::new(i as f64, x),
+                    keep_out: 0.3,
+                };
+            }
+            s.n_obstacles = MAX_ROBOTS;
+            for (i, v) in s.outline.iter_mut().enumerate() {
+                *v = Vec2::new(x, i as f64);
+            }
+            s.n_outline = MAX_OBJECT_VERTICES;
+            controller_end.publish(black_box(&s));
+        })
+    });
 }
 
 criterion_group!(benches, bench);
