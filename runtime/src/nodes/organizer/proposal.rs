@@ -319,17 +319,19 @@ impl Proposer {
     }
 
     /// When no formation exerts the demand and the whole look-ahead: the plug-in's formation for
-    /// the demand and the look-ahead's first half, then its first wrench alone (the path's
-    /// demand where the object is), with how many look-ahead wrenches it serves — or the
+    /// the demand and the look-ahead's first half, then its first wrench (the path's demand at
+    /// the control logic's reference), with how many look-ahead wrenches it serves — or the
     /// formation in force, kept, when it serves that stretch already. The look-ahead is there
     /// so that a formation is set up before the path needs it, not a wrench the team must
     /// exert now: with a robot lost below rect-square's bottom edge, no formation of the
     /// three left pushed +x towards the first corner and +y beyond it (the bottom edge's
     /// middle, where +y comes from without a turn, was the lost robot's), every one exerted a
     /// scaled part of both, less than the object's friction, and the team stood 7 cm short of
-    /// the corner for minutes; one for +x alone takes it to the corner, where the next one is
-    /// set up. `None` when the stretch has no such formation either (the demand is then
-    /// softened by scaling, below).
+    /// the corner for minutes; one for the stretch before the corner takes it there, where the
+    /// next one is set up. The demand alone is not tried, though the reference leads the
+    /// object by up to `max_lead`: with it, two rect-square robot-loss runs that complete
+    /// stopped late instead (docs/reliability.md, *Fifteenth round*). `None` when the stretch
+    /// has no such formation either (the demand is then softened by scaling, below).
     fn for_next_stretch(
         &mut self,
         ctx: &Context,
