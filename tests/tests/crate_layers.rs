@@ -7,27 +7,10 @@
 
 use std::collections::BTreeMap;
 use std::fs;
-use std::path::{Path, PathBuf};
 
-/// The workspace root: the parent of this crate's directory.
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("the tests crate lives in the workspace")
-        .to_path_buf()
-}
-
-/// The `members` of the root manifest's `[workspace]`.
-fn members(root: &Path) -> Vec<String> {
-    let manifest = fs::read_to_string(root.join("Cargo.toml")).expect("the root Cargo.toml");
-    let value: toml::Value = manifest.parse().expect("the root Cargo.toml parses");
-    value["workspace"]["members"]
-        .as_array()
-        .expect("the workspace lists its members")
-        .iter()
-        .map(|m| m.as_str().expect("a member is a path").to_string())
-        .collect()
-}
+#[path = "support/workspace.rs"]
+mod workspace;
+use workspace::{members, workspace_root};
 
 /// The folders of the §2 table's rows, top to bottom: the first cell's `` `folder/` ``.
 fn table_folders(doc: &str) -> Vec<String> {
@@ -114,7 +97,8 @@ fn layering_errors(
 fn the_crate_map_is_the_workspace_and_its_arrows_point_down() {
     let root = workspace_root();
     let doc = fs::read_to_string(root.join("docs/architecture.md")).expect("docs/architecture.md");
-    let members = members(&root);
+    let manifest = fs::read_to_string(root.join("Cargo.toml")).expect("the root Cargo.toml");
+    let members = members(&manifest);
     let manifests: BTreeMap<String, String> = members
         .iter()
         .map(|m| {

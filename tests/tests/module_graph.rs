@@ -18,28 +18,13 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
 use std::path::{Path, PathBuf};
 
+#[path = "support/workspace.rs"]
+mod workspace;
+use workspace::{members, workspace_root};
+
 /// Edges of a crate's module graph: from a module to the modules it uses, each with the files
 /// (relative to `src/`) that make the edge, so a failure says where to look.
 type Graph = BTreeMap<String, BTreeMap<String, BTreeSet<String>>>;
-
-/// The workspace root: the parent of this crate's directory.
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("the tests crate lives in the workspace")
-        .to_path_buf()
-}
-
-/// The `members` of the root manifest's `[workspace]`.
-fn members(manifest: &str) -> Vec<String> {
-    let value: toml::Value = manifest.parse().expect("the root Cargo.toml parses");
-    value["workspace"]["members"]
-        .as_array()
-        .expect("the workspace lists its members")
-        .iter()
-        .map(|m| m.as_str().expect("a member is a path").to_string())
-        .collect()
-}
 
 /// Every `.rs` file under `dir`, as (path relative to `dir` with `/` separators, text).
 fn rust_files(dir: &Path) -> Vec<(String, String)> {

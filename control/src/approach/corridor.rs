@@ -320,40 +320,55 @@ mod tests {
     use super::*;
     use geometry::Pose2;
 
-    fn boxes(path: &ApproachPath<'_>, start: Start, arcs: &[f64]) -> (f64, Vec<Vec2>, Vec<Vec2>) {
+    /// The boxes `corridor_boxes` gives with `config`, the teammates `obstacles` and the object's
+    /// `outline` (brake 0.5 m/s², step 0.1 s): the frame angle, the lower and upper corners.
+    fn boxes_with(
+        config: &CorridorConfig,
+        path: &ApproachPath<'_>,
+        start: Start,
+        arcs: &[f64],
+        obstacles: &[Obstacle],
+        outline: &[Vec2],
+    ) -> (f64, Vec<Vec2>, Vec<Vec2>) {
         let mut lo = vec![Vec2::zeros(); arcs.len()];
         let mut hi = vec![Vec2::zeros(); arcs.len()];
         let a = corridor_boxes(
-            &CorridorConfig::default(),
-            path,
-            &start,
-            arcs,
-            &[],
-            &[],
-            0.5,
-            0.1,
-            &mut lo,
-            &mut hi,
+            config, path, &start, arcs, obstacles, outline, 0.5, 0.1, &mut lo, &mut hi,
         )
         .unwrap();
         (a, lo, hi)
+    }
+
+    fn boxes(path: &ApproachPath<'_>, start: Start, arcs: &[f64]) -> (f64, Vec<Vec2>, Vec<Vec2>) {
+        boxes_with(&CorridorConfig::default(), path, start, arcs, &[], &[])
+    }
+
+    /// The path from the waypoints `wps` to a goal at (1, 0) facing +x (the object beyond
+    /// x = 1).
+    fn to_goal_on_x(wps: &[Vec2]) -> ApproachPath<'_> {
+        ApproachPath {
+            waypoints: wps,
+            goal: Pose2::new(1.0, 0.0, 0.0),
+            goal_velocity: Vec2::zeros(),
+            goal_omega: 0.0,
+        }
+    }
+
+    /// A start on the x-axis at `x` (its arc too), moving along it at `speed`.
+    fn start_on_x(x: f64, speed: f64) -> Start {
+        Start {
+            position_w: Vec2::new(x, 0.0),
+            velocity_w: Vec2::new(speed, 0.0),
+            arc: x,
+        }
     }
 
     #[test]
     fn straight_final_leg_gives_a_lateral_band_capped_at_the_standoff() {
         // Goal at (1, 0) facing +x (the object beyond x = 1); the path comes along the x-axis.
         let wps = [Vec2::new(0.0, 0.0)];
-        let path = ApproachPath {
-            waypoints: &wps,
-            goal: Pose2::new(1.0, 0.0, 0.0),
-            goal_velocity: Vec2::zeros(),
-            goal_omega: 0.0,
-        };
-        let start = Start {
-            position_w: Vec2::new(0.5, 0.0),
-            velocity_w: Vec2::new(0.1, 0.0),
-            arc: 0.5,
-        };
+        let path = to_goal_on_x(&wps);
+        let start = start_on_x(0.5, 0.1);
         let (angle, lo, hi) = boxes(&path, start, &[0.52, 0.9, 1.0]);
         assert_eq!(angle, 0.0);
         for k in 0..3 {
@@ -391,12 +406,7 @@ mod tests {
     #[test]
     fn a_robot_past_the_line_may_brake_but_not_go_further() {
         let wps: [Vec2; 0] = [];
-        let path = ApproachPath {
-            waypoints: &wps,
-            goal: Pose2::new(1.0, 0.0, 0.0),
-            goal_velocity: Vec2::zeros(),
-            goal_omega: 0.0,
-        };
+        let path = to_goal_on_x(&wps);
         let start = Start {
             position_w: Vec2::new(1.01, 0.0),
             velocity_w: Vec2::new(0.1, 0.0),
@@ -413,21 +423,14 @@ mod tests {
         arcs: &[f64],
         obstacles: &[Obstacle],
     ) -> (Vec<Vec2>, Vec<Vec2>) {
-        let mut lo = vec![Vec2::zeros(); arcs.len()];
-        let mut hi = vec![Vec2::zeros(); arcs.len()];
-        corridor_boxes(
+        let (_, lo, hi) = boxes_with(
             &CorridorConfig::default(),
             path,
-            &start,
+            start,
             arcs,
             obstacles,
             &[],
-            0.5,
-            0.1,
-            &mut lo,
-            &mut hi,
-        )
-        .unwrap();
+        );
         (lo, hi)
     }
 
@@ -441,17 +444,8 @@ mod tests {
         // The path runs along the x-axis to a goal at (1, 0); a teammate stands at (0.7, 0.3),
         // keep-out 0.29 m: the corridor's 2 cm band comes within 0.28 m of it.
         let wps = [Vec2::new(0.0, 0.0)];
-        let path = ApproachPath {
-            waypoints: &wps,
-            goal: Pose2::new(1.0, 0.0, 0.0),
-            goal_velocity: Vec2::zeros(),
-            goal_omega: 0.0,
-        };
-        let start = Start {
-            position_w: Vec2::new(0.5, 0.0),
-            velocity_w: Vec2::new(0.1, 0.0),
-            arc: 0.5,
-        };
+        let path = to_goal_on_x(&wps);
+        let start = start_on_x(0.5, 0.1);
         let arcs = [0.55, 0.7, 0.85, 1.0];
         let q = Vec2::new(0.7, 0.3);
         let mate = Obstacle {
@@ -483,17 +477,8 @@ mod tests {
         // keep-out 0.25 m): no axis line keeps it away from the goal, so no side moves (the
         // controller's guard acts alone).
         let wps = [Vec2::new(0.0, 0.0)];
-        let path = ApproachPath {
-            waypoints: &wps,
-            goal: Pose2::new(1.0, 0.0, 0.0),
-            goal_velocity: Vec2::zeros(),
-            goal_omega: 0.0,
-        };
-        let start = Start {
-            position_w: Vec2::new(0.9, 0.0),
-            velocity_w: Vec2::zeros(),
-            arc: 0.9,
-        };
+        let path = to_goal_on_x(&wps);
+        let start = start_on_x(0.9, 0.0);
         let mate = Obstacle {
             position_w: Vec2::new(1.2, 0.2),
             keep_out: 0.25,
@@ -509,37 +494,19 @@ mod tests {
     /// outline `outline` and `object_clearance` `clearance`.
     fn boxes_beside(outline: &[Vec2], clearance: f64) -> (Vec<Vec2>, Vec<Vec2>) {
         let wps = [Vec2::new(0.0, 0.0)];
-        let path = ApproachPath {
-            waypoints: &wps,
-            goal: Pose2::new(1.0, 0.0, 0.0),
-            goal_velocity: Vec2::zeros(),
-            goal_omega: 0.0,
-        };
-        let start = Start {
-            position_w: Vec2::new(0.5, 0.0),
-            velocity_w: Vec2::new(0.1, 0.0),
-            arc: 0.5,
-        };
-        let arcs = [0.55, 0.7, 0.85, 1.0];
         let config = CorridorConfig {
             object_clearance: clearance,
             ..CorridorConfig::default()
         };
-        let mut lo = vec![Vec2::zeros(); arcs.len()];
-        let mut hi = vec![Vec2::zeros(); arcs.len()];
-        corridor_boxes(
+        let arcs = [0.55, 0.7, 0.85, 1.0];
+        let (_, lo, hi) = boxes_with(
             &config,
-            &path,
-            &start,
+            &to_goal_on_x(&wps),
+            start_on_x(0.5, 0.1),
             &arcs,
             &[],
             outline,
-            0.5,
-            0.1,
-            &mut lo,
-            &mut hi,
-        )
-        .unwrap();
+        );
         (lo, hi)
     }
 
@@ -586,12 +553,7 @@ mod tests {
     #[test]
     fn nan_is_refused() {
         let wps = [Vec2::new(f64::NAN, 0.0)];
-        let path = ApproachPath {
-            waypoints: &wps,
-            goal: Pose2::new(1.0, 0.0, 0.0),
-            goal_velocity: Vec2::zeros(),
-            goal_omega: 0.0,
-        };
+        let path = to_goal_on_x(&wps);
         let start = Start {
             position_w: Vec2::zeros(),
             velocity_w: Vec2::zeros(),

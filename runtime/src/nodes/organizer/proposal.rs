@@ -228,13 +228,11 @@ impl Proposer {
         }
         let mut decision = self.organizer.organize(input)?;
         self.horizon = None;
-        let mut found_shorter = false;
         if matches!(&decision, Decision::Propose(p) if !p.feasible)
             && let Some((k, shorter)) = self.for_next_stretch(ctx, input)?
         {
             decision = shorter;
             self.horizon = Some(k);
-            found_shorter = true;
         }
         // A demand out of every formation's reach (one the team cannot meet whole: a prior that
         // overstates the load, a floor rougher than thought) is not refused: the best proposal
@@ -287,7 +285,8 @@ impl Proposer {
         }
         let found = match &decision {
             Decision::Propose(p) => p.feasible,
-            Decision::Keep => found_shorter || reach_in_force >= 1.0,
+            // Kept for the next stretch (it serves that whole), or serving all of it.
+            Decision::Keep => self.horizon.is_some() || reach_in_force >= 1.0,
         };
         self.search_backoff.searched(t, problem, found);
         // Whether anything of the demand is within reach: the formation in force, or a proposal
