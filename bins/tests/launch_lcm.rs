@@ -294,7 +294,7 @@ fn a_killed_robot_makes_the_others_stop_pushing_within_200_ms_and_the_rest_finis
     for r in [0u32, 2, 3] {
         let stop = statuses
             .iter()
-            .find(|(utime, _, s)| s.robot == r && *utime > dead && s.mode != Mode::Push.code())
+            .find(|(utime, _, s)| s.robot == r && *utime > dead && s.mode != Mode::Push)
             .map(|(utime, _, _)| *utime)
             .unwrap_or_else(|| panic!("robot {r} never stopped pushing"));
         let ms = (stop - dead) as f64 / 1000.0;
@@ -494,7 +494,7 @@ fn flood(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
         },
         &comms::Message::Standstill(comms::StandstillMsg {
             source: 7,
-            reason: "junk".into(),
+            reason: comms::StandstillReason::External(comms::ExternalSource::Operator),
         }),
     )
     .unwrap();
@@ -734,7 +734,7 @@ fn forge(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
             lateral_error: 0.0,
             orientation_error: 0.0,
             allocation_infeasible: false,
-            standstill: "".into(),
+            standstill: None,
         })
     };
     let frame = comms::Message::Tracking(comms::TrackingMsg {
@@ -754,10 +754,17 @@ fn forge(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
         send(&mut bus, "DESIRED_WRENCH", 1000, 1, seq, finished);
         let halt = comms::Message::Standstill(comms::StandstillMsg {
             source: 7,
-            reason: "forged".into(),
+            reason: comms::StandstillReason::External(comms::ExternalSource::Operator),
         });
         send(&mut bus, "STANDSTILL", 7, 1, seq, halt);
-        send(&mut bus, "ROBOT_STATUS", 100, 1, seq, status(1, 6));
+        send(
+            &mut bus,
+            "ROBOT_STATUS",
+            100,
+            1,
+            seq,
+            status(1, comms::Mode::Standstill),
+        );
         for ch in ["WORLD_TRUTH", "TRACKING"] {
             send(&mut bus, ch, 2000, seq, 0, frame.clone());
             send(&mut bus, ch, 2000, 1, 1 << 62, frame.clone());

@@ -1,6 +1,6 @@
 //! Metrics tell the truth about a lost robot (after `--kill-robot 1@push` at 12.5 s, robot 1
 //! once had 146.8 s of push time). In-process, the run records a lost robot as lost from the
-//! loss on (`runlog::metrics::MODE_LOST`): its push time ends at its loss, and the team's
+//! loss on (`runlog::RobotMode::Lost`): its push time ends at its loss, and the team's
 //! figures count the robots left. Over LCM the recording does the same from the silence of its
 //! statuses (runlog/src/recording.rs, `a_silent_robot_is_recorded_lost_and_its_push_time_stops`).
 
@@ -56,7 +56,7 @@ fn a_lost_robots_push_time_ends_at_its_loss() {
         assert!(
             after
                 .iter()
-                .all(|&m| m == u64::from(runlog::metrics::MODE_LOST)),
+                .all(|&m| m == u64::from(runlog::RobotMode::Lost.code())),
             "robot {robot} after its loss at {at} s: {after:?}"
         );
         let before = samples

@@ -41,13 +41,13 @@ impl Rec {
     }
 }
 
-fn status(robot: u32, mode: u8) -> Message {
+fn status(robot: u32, mode: comms::Mode) -> Message {
     Message::RobotStatus(RobotStatusMsg {
         robot,
         stamp: 0.0,
         mode,
         formation: 0,
-        in_contact: mode == runlog::metrics::MODE_PUSH,
+        in_contact: mode == comms::Mode::Push,
         near_target: false,
         f_des: 1.0,
         f_meas: 0.9,
@@ -55,7 +55,7 @@ fn status(robot: u32, mode: u8) -> Message {
         lateral_error: 0.0,
         orientation_error: 0.0,
         allocation_infeasible: false,
-        standstill: "".into(),
+        standstill: None,
     })
 }
 
@@ -76,11 +76,7 @@ fn hardware_recording(path: &Path) {
     for k in 0..500 {
         let t = 3600.0 + 0.02 * f64::from(k);
         for i in 0..n {
-            r.send(
-                100 + i,
-                "ROBOT_STATUS",
-                &status(i, runlog::metrics::MODE_PUSH),
-            );
+            r.send(100 + i, "ROBOT_STATUS", &status(i, comms::Mode::Push));
         }
         // Along the first segment, never past its end.
         let d = (0.002 * f64::from(k)).min(0.9 * len);

@@ -4,7 +4,7 @@
 mod report_support;
 
 use proptest::prelude::*;
-use report_support::{DT, blank_log, square_run};
+use report_support::{APPROACH, CONTACT, DT, PUSH, REORGANIZE, blank_log, square_run};
 use runlog::metrics::{
     Metrics, MetricsError, centred_moving_average, median, moving_average_window,
     percentile_nearest_rank,
@@ -23,7 +23,7 @@ fn path_error_ramp_median_and_max_from_first_push() {
     for (i, s) in log.samples.iter_mut().enumerate() {
         s.path_error = i as f64 * 1e-3;
         if i >= k {
-            s.robots[1].mode = 4;
+            s.robots[1].mode = PUSH;
         }
     }
     let m = Metrics::from_log(&log).unwrap();
@@ -72,7 +72,11 @@ fn sine_force_log(a: f64, period: f64, push: usize) -> runlog::RunLog {
         let r = &mut s.robots[0];
         r.f_des = 2.0;
         r.f_meas = 2.0 + a * (2.0 * PI * s.t / period).sin();
-        r.mode = if (300..300 + push).contains(&i) { 4 } else { 3 };
+        r.mode = if (300..300 + push).contains(&i) {
+            PUSH
+        } else {
+            CONTACT
+        };
     }
     log
 }
@@ -102,7 +106,7 @@ fn force_rms_of_a_constant_offset_is_the_offset() {
     let mut log = blank_log(200, 4);
     for s in &mut log.samples {
         for r in &mut s.robots {
-            r.mode = 4;
+            r.mode = PUSH;
             r.f_des = 3.0;
             r.f_meas = 3.3;
         }
@@ -125,12 +129,12 @@ fn orientation_and_lateral_percentiles_use_only_push_samples() {
         if i < 100 {
             let k = ((i * 37) % 100 + 1) as f64; // 37 is coprime to 100: a permutation of 1..=100
             let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
-            r.mode = 4;
+            r.mode = PUSH;
             r.orientation_error = sign * k * 1e-3;
             r.lateral_error = -sign * k * 1e-3;
             r.f_des = 1.0;
         } else {
-            r.mode = 5;
+            r.mode = REORGANIZE;
             r.orientation_error = 1.0;
             r.lateral_error = 1.0;
             r.f_des = 4.5;
@@ -250,10 +254,10 @@ fn set_up_figures_from_the_first_sample_with_the_whole_team_in_push() {
     let mut log = blank_log(n, 3);
     for (i, s) in log.samples.iter_mut().enumerate() {
         for (id, r) in s.robots.iter_mut().enumerate() {
-            r.mode = if i >= 100 * (id + 1) { 4 } else { 2 };
+            r.mode = if i >= 100 * (id + 1) { PUSH } else { APPROACH };
         }
         if (500..550).contains(&i) {
-            s.robots[2].mode = 2;
+            s.robots[2].mode = APPROACH;
         }
     }
     let m = Metrics::from_log(&log).unwrap();
@@ -262,7 +266,7 @@ fn set_up_figures_from_the_first_sample_with_the_whole_team_in_push() {
     close(m.outside_push_share.unwrap(), 50.0 / 701.0, 1e-12);
     // Without the whole team ever in Push there is no set-up end.
     let mut never = blank_log(10, 3);
-    never.samples[5].robots[0].mode = 4;
+    never.samples[5].robots[0].mode = PUSH;
     let m = Metrics::from_log(&never).unwrap();
     assert_eq!(m.all_push_start_s, None);
     assert_eq!(m.outside_push_share, None);

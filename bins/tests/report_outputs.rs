@@ -151,7 +151,7 @@ fn embedded_animation_json_is_valid_and_complete() {
     assert!((last[1].as_f64().unwrap() - s.object[0]).abs() < 1e-4);
     assert_eq!(
         last[5 + 6 * 2 + 3].as_f64().unwrap(),
-        f64::from(s.robots[2].mode)
+        f64::from(s.robots[2].mode.code())
     );
     assert_eq!(data["shape"].as_array().unwrap().len(), 4);
     assert_eq!(

@@ -25,7 +25,7 @@ fn typical_status() -> Vec<u8> {
     let m = Message::RobotStatus(RobotStatusMsg {
         robot: 1,
         stamp: 17.25,
-        mode: 4,
+        mode: comms::Mode::Push,
         formation: 0xfeed_beef,
         in_contact: true,
         near_target: true,
@@ -35,7 +35,7 @@ fn typical_status() -> Vec<u8> {
         lateral_error: 0.01,
         orientation_error: 0.02,
         allocation_infeasible: false,
-        standstill: "".into(),
+        standstill: None,
     });
     encode_message(&h, &m).expect("a valid status")
 }

@@ -433,7 +433,7 @@ mod tests {
         };
         let m = crate::Message::Standstill(crate::StandstillMsg {
             source: 1,
-            reason: "x".into(),
+            reason: vocabulary::StandstillReason::External(vocabulary::ExternalSource::Operator),
         });
         let bytes = crate::wire::encode_message(&h, &m).unwrap();
         f.record(&bytes);

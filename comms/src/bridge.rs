@@ -287,10 +287,14 @@ mod tests {
     use crate::inproc::InProcessNetwork;
     use crate::runtime::StandstillMsg;
 
-    fn standstill(source: RobotId, reason: &str) -> Message {
+    /// A standstill told apart from others by `n`.
+    fn standstill(source: RobotId, n: u32) -> Message {
         Message::Standstill(StandstillMsg {
             source,
-            reason: reason.into(),
+            reason: vocabulary::StandstillReason::Overrun {
+                consecutive: n,
+                lateness_s: 0.0,
+            },
         })
     }
 
@@ -306,8 +310,8 @@ mod tests {
         let (mut rt, pump) = bridge(Box::new(net.endpoint(1)), BridgeConfig::default()).unwrap();
         let mut rx = rt.subscribe("IN").unwrap();
         for k in 0..5 {
-            assert_eq!(rt.publish("OUT", standstill(1, &k.to_string())).unwrap(), k);
-            peer.publish("IN", standstill(9, &k.to_string())).unwrap();
+            assert_eq!(rt.publish("OUT", standstill(1, k as u32)).unwrap(), k);
+            peer.publish("IN", standstill(9, k as u32)).unwrap();
         }
         assert!(
             rx.try_recv().is_none(),
@@ -317,11 +321,11 @@ mod tests {
         pump.pump();
         net.advance(1.0);
         let out: Vec<_> = peer_rx.drain().into_iter().map(|e| e.msg).collect();
-        let want: Vec<_> = (0..5).map(|k| standstill(1, &k.to_string())).collect();
+        let want: Vec<_> = (0..5).map(|k| standstill(1, k as u32)).collect();
         assert_eq!(out, want);
         pump.pump();
         let got: Vec<_> = rx.drain().into_iter().map(|e| (e.sender, e.msg)).collect();
-        let want: Vec<_> = (0..5).map(|k| (9, standstill(9, &k.to_string()))).collect();
+        let want: Vec<_> = (0..5).map(|k| (9, standstill(9, k as u32))).collect();
         assert_eq!(got, want);
         let c = pump.counts();
         assert_eq!((c.published, c.received, c.inbound_dropped), (5, 5, 0));
@@ -335,13 +339,13 @@ mod tests {
             inbound: 2,
         };
         let (mut rt, pump) = bridge(Box::new(net.endpoint(1)), cfg).unwrap();
-        rt.publish("OUT", standstill(1, "a")).unwrap();
-        rt.publish("OUT", standstill(1, "b")).unwrap();
-        let e = rt.publish("OUT", standstill(1, "c")).unwrap_err();
+        rt.publish("OUT", standstill(1, 97)).unwrap();
+        rt.publish("OUT", standstill(1, 98)).unwrap();
+        let e = rt.publish("OUT", standstill(1, 99)).unwrap_err();
         assert!(e.to_string().contains("outbound queue is full"), "{e}");
         assert_eq!(rt.counts().outbound_dropped, 1);
         assert_eq!(pump.pump(), 2);
-        rt.publish("OUT", standstill(1, "d")).unwrap();
+        rt.publish("OUT", standstill(1, 100)).unwrap();
     }
 
     #[test]
@@ -355,12 +359,12 @@ mod tests {
         let (mut rt, pump) = bridge(Box::new(net.endpoint(1)), cfg).unwrap();
         let mut rx = rt.subscribe("IN").unwrap();
         for k in 0..5 {
-            peer.publish("IN", standstill(9, &k.to_string())).unwrap();
+            peer.publish("IN", standstill(9, k as u32)).unwrap();
         }
         net.advance(1.0);
         pump.pump();
         let got: Vec<_> = rx.drain().into_iter().map(|e| e.msg).collect();
-        assert_eq!(got, vec![standstill(9, "3"), standstill(9, "4")]);
+        assert_eq!(got, vec![standstill(9, 3), standstill(9, 4)]);
         assert_eq!(pump.counts().inbound_dropped, 3);
     }
 
@@ -380,7 +384,7 @@ mod tests {
         );
         let (mut rt, _pump) = bridge(Box::new(net.endpoint(1)), BridgeConfig::default()).unwrap();
         assert!(matches!(
-            rt.publish("a b", standstill(1, "x")),
+            rt.publish("a b", standstill(1, 120)),
             Err(BusError::InvalidChannel(_))
         ));
         assert!(rt.subscribe("").is_err());
@@ -400,7 +404,7 @@ mod tests {
                 pump.run(&stop, Duration::from_millis(1));
             });
             for k in 0..100 {
-                while rt.publish("OUT", standstill(1, &k.to_string())).is_err() {
+                while rt.publish("OUT", standstill(1, k as u32)).is_err() {
                     std::thread::yield_now();
                 }
             }

@@ -10,7 +10,8 @@
 //! [`signed`]: per-participant Ed25519 signatures against the run's [`roster`]; or one shared run
 //! key). See docs/comms.md.
 //!
-//! Layering: `comms` depends only on `geometry`; `organization` sits above it (docs/organization.md).
+//! Layering: `comms` depends only on `vocabulary`; `organization` sits above it
+//! (docs/organization.md).
 
 pub mod auth;
 pub mod bridge;
@@ -36,3 +37,5 @@ pub use message::{Agreement, FormationProposal, Message, PositionClaim};
 pub use robot_io::{ForceStatus, RobotSensorsMsg, TrackedRobot, TrackingMsg, WheelCommandMsg};
 pub use runtime::{AssignmentMsg, DesiredWrenchMsg, RobotStatusMsg, StandstillMsg};
 pub use schedule::{FaultSchedule, FaultScheduleError, LossBurst, NetworkWindow, Partition};
+/// The shared words the messages carry, where the messages' users find them.
+pub use vocabulary::{ExternalSource, Mode, StandstillKind, StandstillReason};

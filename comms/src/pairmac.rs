@@ -271,7 +271,7 @@ mod tests {
         };
         let m = crate::Message::Standstill(crate::StandstillMsg {
             source: sender,
-            reason: "x".into(),
+            reason: vocabulary::StandstillReason::External(vocabulary::ExternalSource::Operator),
         });
         let mut b = crate::wire::encode_message(&h, &m).unwrap();
         b.extend_from_slice(extra);

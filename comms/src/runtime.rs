@@ -3,7 +3,7 @@
 
 use crate::robot_id::RobotId;
 use serde::{Deserialize, Serialize};
-use std::borrow::Cow;
+use vocabulary::{Mode, StandstillKind, StandstillReason};
 
 /// A robot's status, broadcast by every robot at the control rate (the paper: "each robot
 /// communicates its status in the network").
@@ -13,8 +13,8 @@ pub struct RobotStatusMsg {
     pub robot: RobotId,
     /// Robot clock, s.
     pub stamp: f64,
-    /// Mode code (`control::robot::Mode::code`).
-    pub mode: u8,
+    /// What the robot is doing.
+    pub mode: Mode,
     /// Formation the robot works in (negotiation digest), 0 = none.
     pub formation: u64,
     /// Debounced contact.
@@ -33,10 +33,10 @@ pub struct RobotStatusMsg {
     pub orientation_error: f64,
     /// The allocation QP found the softened wrench infeasible.
     pub allocation_infeasible: bool,
-    /// Latched standstill, its kind (`safety::StandstillReason::name`; empty when none). A
-    /// borrowed name is sent without allocating; the values come once, in the
+    /// Latched standstill, its kind (`None` while none is latched): a `Copy` word, so a status
+    /// is built at the control rate without allocating; the values come once, in the
     /// [`StandstillMsg`].
-    pub standstill: Cow<'static, str>,
+    pub standstill: Option<StandstillKind>,
 }
 
 /// The control logic's desired wrench for the object, with the look-ahead the organizers plan for.
@@ -59,8 +59,8 @@ pub struct DesiredWrenchMsg {
 pub struct StandstillMsg {
     /// Who asked.
     pub source: RobotId,
-    /// Why.
-    pub reason: String,
+    /// Why, with the values the check saw.
+    pub reason: StandstillReason,
 }
 
 /// An organizer's hand-over to its robot (organizer and robot may be separate processes): the

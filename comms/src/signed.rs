@@ -225,7 +225,7 @@ mod tests {
         };
         let m = crate::Message::Standstill(crate::StandstillMsg {
             source: sender,
-            reason: "x".into(),
+            reason: vocabulary::StandstillReason::External(vocabulary::ExternalSource::Operator),
         });
         crate::wire::encode_message(&h, &m).unwrap()
     }

@@ -125,7 +125,7 @@ fn python_samples() -> Vec<(&'static str, Header, Message)> {
             Message::RobotStatus(RobotStatusMsg {
                 robot: 7,
                 stamp: 0.5,
-                mode: 3,
+                mode: Mode::Contact,
                 formation: u64::MAX,
                 in_contact: true,
                 near_target: false,
@@ -135,7 +135,7 @@ fn python_samples() -> Vec<(&'static str, Header, Message)> {
                 lateral_error: 0.125,
                 orientation_error: -0.0625,
                 allocation_infeasible: true,
-                standstill: "watchdog".into(),
+                standstill: Some(StandstillKind::ForceLimit),
             }),
         ),
         (
@@ -228,7 +228,7 @@ fn python_samples() -> Vec<(&'static str, Header, Message)> {
             h(9),
             Message::Standstill(StandstillMsg {
                 source: 7,
-                reason: "stop: überlast".into(),
+                reason: StandstillReason::External(ExternalSource::Peer { robot: 3 }),
             }),
         ),
         (
@@ -289,7 +289,7 @@ fn python_decodes_what_rust_encodes() {
         match msg {
             Message::RobotStatus(m) => {
                 assert_eq!(json["f_meas"], m.f_meas);
-                assert_eq!(json["standstill"], "watchdog");
+                assert_eq!(json["standstill"], "ForceLimit");
                 assert_eq!(json["formation"], -1);
                 assert_eq!(json["in_contact"], true);
             }
@@ -300,7 +300,10 @@ fn python_decodes_what_rust_encodes() {
                 assert_eq!(json["targets"][1][0], 3.0);
             }
             Message::Agreement(_) => assert_eq!(json["assignment"][0], 2),
-            Message::Standstill(_) => assert_eq!(json["reason"], "stop: überlast"),
+            Message::Standstill(_) => {
+                assert_eq!(json["kind"], 12);
+                assert_eq!(json["counts"][0], 3);
+            }
             Message::RobotSensors(_) => assert_eq!(json["force_status"], 1),
             Message::Assignment(_) => {
                 assert_eq!(json["formation"], -3);

@@ -130,7 +130,7 @@ fn status(robot: u32, stamp: f64) -> Message {
     Message::RobotStatus(RobotStatusMsg {
         robot,
         stamp,
-        mode: 4,
+        mode: comms::Mode::Push,
         formation: 1,
         in_contact: true,
         near_target: true,
@@ -140,14 +140,14 @@ fn status(robot: u32, stamp: f64) -> Message {
         lateral_error: 0.0,
         orientation_error: 0.0,
         allocation_infeasible: false,
-        standstill: "".into(),
+        standstill: None,
     })
 }
 
 fn standstill(source: RobotId) -> Message {
     Message::Standstill(StandstillMsg {
         source,
-        reason: "forged".into(),
+        reason: StandstillReason::External(ExternalSource::Operator),
     })
 }
 

@@ -65,7 +65,7 @@ fn status(robot: RobotId, stamp: f64) -> Message {
     Message::RobotStatus(RobotStatusMsg {
         robot,
         stamp,
-        mode: 3,
+        mode: Mode::Contact,
         formation: u64::MAX,
         in_contact: true,
         near_target: false,
@@ -75,7 +75,7 @@ fn status(robot: RobotId, stamp: f64) -> Message {
         lateral_error: 0.0,
         orientation_error: 0.0,
         allocation_infeasible: false,
-        standstill: "none yet".into(),
+        standstill: Some(StandstillKind::Workspace),
     })
 }
 
@@ -238,7 +238,7 @@ fn prefixes_separate_runs_sharing_a_group() {
         "STANDSTILL",
         Message::Standstill(StandstillMsg {
             source: 1,
-            reason: "test".into(),
+            reason: StandstillReason::External(ExternalSource::Operator),
         }),
     )
     .unwrap();
@@ -252,10 +252,14 @@ fn keyed(id: RobotId, cfg: &LcmConfig, key: Option<&[u8]>) -> Option<LcmBus> {
     Some(LcmBus::with_key(id, cfg, key.map(|k| comms::auth::RunKey::new(k).unwrap())).unwrap())
 }
 
-fn standstill(reason: &str) -> Message {
+/// A standstill told apart from others by `n`.
+fn standstill(n: u32) -> Message {
     Message::Standstill(StandstillMsg {
         source: 1,
-        reason: reason.into(),
+        reason: StandstillReason::Overrun {
+            consecutive: n,
+            lateness_s: 0.0,
+        },
     })
 }
 
@@ -277,10 +281,8 @@ fn keyed_endpoints_drop_what_does_not_authenticate() {
     assert!(a.is_keyed() && !plain.is_keyed());
     let mut rx = b.subscribe("STANDSTILL").unwrap();
     let mut rx_plain = plain.subscribe("STANDSTILL").unwrap();
-    other
-        .publish("STANDSTILL", standstill("other key"))
-        .unwrap();
-    plain.publish("STANDSTILL", standstill("no key")).unwrap();
+    other.publish("STANDSTILL", standstill(1)).unwrap();
+    plain.publish("STANDSTILL", standstill(2)).unwrap();
     // A genuine packet with one byte of the reason changed (the tag no longer fits).
     let h = Header {
         sender: 1,
@@ -288,7 +290,7 @@ fn keyed_endpoints_drop_what_does_not_authenticate() {
         seq: 99,
         sent_at: 0.0,
     };
-    let mut forged = encode_message(&h, &standstill("genuine")).unwrap();
+    let mut forged = encode_message(&h, &standstill(3)).unwrap();
     let tag = comms::auth::RunKey::new(&k1)
         .unwrap()
         .tag(&format!("{}STANDSTILL", cfg.channel_prefix), &forged);
@@ -296,11 +298,11 @@ fn keyed_endpoints_drop_what_does_not_authenticate() {
     forged[n - 3] ^= 1; // a letter of the reason (the last byte is its NUL)
     forged.extend_from_slice(&tag);
     plain.publish_raw("STANDSTILL", &forged).unwrap();
-    a.publish("STANDSTILL", standstill("genuine")).unwrap();
+    a.publish("STANDSTILL", standstill(3)).unwrap();
     let got = collect(rx.as_mut(), 1);
     wait_received(&b, 4);
     assert_eq!(got.len(), 1);
-    assert_eq!(got[0].msg, standstill("genuine"));
+    assert_eq!(got[0].msg, standstill(3));
     assert_eq!(got[0].sender, 1);
     std::thread::sleep(Duration::from_millis(30));
     assert!(rx.try_recv().is_none());
@@ -322,7 +324,7 @@ fn keyed_endpoints_drop_what_does_not_authenticate() {
         .into_iter()
         .map(|e| e.msg)
         .collect();
-    assert_eq!(got, vec![standstill("no key")]);
+    assert_eq!(got, vec![standstill(2)]);
     assert!(plain.stats().tagged_without_key >= 3, "{:?}", plain.stats());
 }
 
@@ -342,13 +344,13 @@ fn run_ids_separate_runs_on_the_same_prefix() {
     };
     assert_eq!(comms::lcm::run_id_of(a1.session()), 11);
     let mut rx = b1.subscribe("STANDSTILL").unwrap();
-    a2.publish("STANDSTILL", standstill("run 22")).unwrap();
-    a1.publish("STANDSTILL", standstill("run 11")).unwrap();
+    a2.publish("STANDSTILL", standstill(22)).unwrap();
+    a1.publish("STANDSTILL", standstill(11)).unwrap();
     let got = collect(rx.as_mut(), 1);
     wait_received(&b1, 2);
     std::thread::sleep(Duration::from_millis(30));
     assert_eq!(got.len(), 1);
-    assert_eq!(got[0].msg, standstill("run 11"));
+    assert_eq!(got[0].msg, standstill(11));
     assert!(rx.try_recv().is_none());
     assert_eq!(b1.stats().other_run, 1, "{:?}", b1.stats());
 }
@@ -364,7 +366,7 @@ fn a_stray_session_or_jump_does_not_silence_a_sender() {
         return;
     };
     let mut rx = b.subscribe("STANDSTILL").unwrap();
-    world.publish("STANDSTILL", standstill("w0")).unwrap();
+    world.publish("STANDSTILL", standstill(100)).unwrap();
     assert_eq!(collect(rx.as_mut(), 1).len(), 1);
     for (session, seq) in [(world.session() ^ 1, 0), (world.session(), 1u64 << 62)] {
         let h = Header {
@@ -374,21 +376,16 @@ fn a_stray_session_or_jump_does_not_silence_a_sender() {
             sent_at: 0.0,
         };
         attacker
-            .publish_raw(
-                "STANDSTILL",
-                &encode_message(&h, &standstill("forged")).unwrap(),
-            )
+            .publish_raw("STANDSTILL", &encode_message(&h, &standstill(4)).unwrap())
             .unwrap();
     }
     for k in 1..=5 {
-        world
-            .publish("STANDSTILL", standstill(&format!("w{k}")))
-            .unwrap();
+        world.publish("STANDSTILL", standstill(100 + k)).unwrap();
     }
     let got: Vec<Message> = collect(rx.as_mut(), 6)
         .into_iter()
         .map(|e| e.msg)
-        .filter(|m| *m != standstill("forged"))
+        .filter(|m| *m != standstill(4))
         .collect();
     assert_eq!(got.len(), 5, "{got:?}");
     assert_eq!(b.stats().implausible, 1, "{:?}", b.stats());

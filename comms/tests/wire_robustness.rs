@@ -24,8 +24,70 @@ fn header() -> impl Strategy<Value = Header> {
     })
 }
 
-fn text() -> impl Strategy<Value = String> {
-    "[^\u{0}]{0,40}"
+fn mode() -> impl Strategy<Value = Mode> {
+    prop::sample::select(Mode::ALL.to_vec())
+}
+
+fn standstill_kind() -> impl Strategy<Value = Option<StandstillKind>> {
+    proptest::option::of(prop::sample::select(StandstillKind::ALL.to_vec()))
+}
+
+/// A reason of any kind, its values anywhere their types allow (ages may be infinite).
+fn reason() -> impl Strategy<Value = StandstillReason> {
+    use StandstillReason as R;
+    use vocabulary::{Body, LoadCellFaultKind, LoopFailure};
+    let body = || prop::sample::select(vec![Body::Robot, Body::Object]);
+    let age = || prop_oneof![finite(), Just(f64::INFINITY)];
+    let fault = prop_oneof![
+        any::<u32>().prop_map(|consecutive| LoadCellFaultKind::Rejections { consecutive }),
+        Just(LoadCellFaultKind::Stale),
+        Just(LoadCellFaultKind::ReadError),
+        (any::<u32>(), 0..1_000_000_000u32).prop_map(|(s, n)| LoadCellFaultKind::Stuck {
+            unchanged_for: std::time::Duration::new(u64::from(s), n),
+        }),
+    ];
+    let source = prop_oneof![
+        Just(ExternalSource::Operator),
+        id().prop_map(|robot| ExternalSource::Peer { robot }),
+        Just(ExternalSource::Logic),
+        Just(ExternalSource::Comms),
+        Just(ExternalSource::Motors),
+    ];
+    prop_oneof![
+        (body(), age()).prop_map(|(body, age_s)| R::TrackingStale { body, age_s }),
+        age().prop_map(|age_s| R::WrenchStale { age_s }),
+        (any::<u32>(), finite()).prop_map(|(consecutive, lateness_s)| R::Overrun {
+            consecutive,
+            lateness_s
+        }),
+        fault.prop_map(|kind| R::LoadCellFault { kind }),
+        (finite(), finite()).prop_map(|(force_n, limit_n)| R::ForceLimit { force_n, limit_n }),
+        (body(), finite(), finite()).prop_map(|(body, x, y)| R::Workspace { body, x, y }),
+        (finite(), finite()).prop_map(|(error_m, limit_m)| R::PathError { error_m, limit_m }),
+        (any::<u32>(), any::<u32>()).prop_map(|(need, have)| R::TooFewRobots { need, have }),
+        (finite(), finite()).prop_map(|(withstood_n, team_limit_n)| R::ObjectTooHeavy {
+            withstood_n,
+            team_limit_n
+        }),
+        (finite(), finite(), finite()).prop_map(|(pushed_s, advanced_m, min_advance_m)| {
+            R::NoProgress {
+                pushed_s,
+                advanced_m,
+                min_advance_m,
+            }
+        }),
+        (id(), finite()).prop_map(|(robot, progress)| R::PathObstructed { robot, progress }),
+        (any::<u32>(), proptest::option::of(id()), finite()).prop_map(
+            |(have, place_taken_by, searched_s)| R::CannotPush {
+                have,
+                place_taken_by,
+                searched_s
+            }
+        ),
+        source.prop_map(R::External),
+        prop::sample::select(vec![LoopFailure::TaskError, LoopFailure::Panic])
+            .prop_map(|failure| R::LoopFailed { failure }),
+    ]
 }
 
 fn message() -> impl Strategy<Value = Message> {
@@ -35,13 +97,13 @@ fn message() -> impl Strategy<Value = Message> {
         (
             id(),
             finite(),
-            any::<u8>(),
+            mode(),
             any::<u64>(),
             any::<[bool; 3]>(),
             finite(),
             finite(),
             (v3(), finite(), finite()),
-            text()
+            standstill_kind()
         )
             .prop_map(
                 |(robot, stamp, mode, formation, b, f_des, f_meas, (pose, lat, ori), s)| {
@@ -58,7 +120,7 @@ fn message() -> impl Strategy<Value = Message> {
                         lateral_error: lat,
                         orientation_error: ori,
                         allocation_infeasible: b[2],
-                        standstill: s.into(),
+                        standstill: s,
                     })
                 }
             ),
@@ -166,7 +228,7 @@ fn message() -> impl Strategy<Value = Message> {
                     force_status: ForceStatus::from_code(st).unwrap(),
                 })
             }),
-        (id(), text())
+        (id(), reason())
             .prop_map(|(source, reason)| Message::Standstill(StandstillMsg { source, reason })),
         (
             id(),
@@ -286,7 +348,7 @@ fn status() -> RobotStatusMsg {
     RobotStatusMsg {
         robot: 1,
         stamp: 0.5,
-        mode: 2,
+        mode: Mode::Approach,
         formation: 0,
         in_contact: false,
         near_target: true,
@@ -296,13 +358,62 @@ fn status() -> RobotStatusMsg {
         lateral_error: 0.01,
         orientation_error: -0.02,
         allocation_infeasible: false,
-        standstill: "".into(),
+        standstill: None,
     }
 }
 
 /// Byte offset of `pose[0]` in an encoded status: fingerprint 8, header 32, robot 8, stamp 8,
 /// mode 1, formation 8, two booleans, f_des 8, f_meas 8.
 const STATUS_POSE: usize = 8 + 32 + 8 + 8 + 1 + 8 + 2 + 8 + 8;
+
+/// Byte offset of `mode` in an encoded status: fingerprint 8, header 32, robot 8, stamp 8.
+const STATUS_MODE: usize = 8 + 32 + 8 + 8;
+
+#[test]
+fn unknown_modes_standstill_kinds_and_reasons_are_typed_errors() {
+    let h = sample_header();
+    let mut b = encode_message(&h, &Message::RobotStatus(status())).unwrap();
+    for code in [7u8, 200, 255] {
+        b[STATUS_MODE] = code;
+        assert_eq!(
+            decode_message(&b).unwrap_err(),
+            DecodeError::OutOfRange {
+                field: "robot_status.mode",
+                value: i64::from(code),
+                min: 0,
+                max: 6,
+            }
+        );
+    }
+    // The standstill name is the last member: "" becomes a name no kind has, same length.
+    let mut s = status();
+    s.standstill = Some(StandstillKind::Overrun);
+    let mut b = encode_message(&h, &Message::RobotStatus(s)).unwrap();
+    let at = b.len() - 1 - "Overrun".len();
+    b[at..at + 7].copy_from_slice(b"Overrum");
+    assert!(matches!(
+        decode_message(&b),
+        Err(DecodeError::UnknownName {
+            field: "robot_status.standstill",
+            ..
+        })
+    ));
+    // A standstill's kind sits right after the source.
+    let stop = Message::Standstill(StandstillMsg {
+        source: 1,
+        reason: StandstillReason::WrenchStale { age_s: 0.5 },
+    });
+    let mut b = encode_message(&h, &stop).unwrap();
+    b[8 + 32 + 8] = 14;
+    assert!(matches!(
+        decode_message(&b),
+        Err(DecodeError::OutOfRange {
+            field: "standstill.kind",
+            value: 14,
+            ..
+        })
+    ));
+}
 
 #[test]
 fn nan_is_refused_on_both_sides() {
@@ -523,7 +634,7 @@ fn foreign_and_wrong_type_packets_are_typed_errors() {
         header: sample_header(),
         body: StandstillMsg {
             source: 1,
-            reason: "x".into(),
+            reason: StandstillReason::WrenchStale { age_s: 1.0 },
         },
     };
     let b = s.encode().unwrap();

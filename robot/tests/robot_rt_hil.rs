@@ -107,7 +107,7 @@ where
     assert!(approach.enabled, "the default runs the approach MPC");
     let stop = AtomicBool::new(false);
     let exit = robot::ExitRecord::new();
-    let mut best_mode = Mode::Navigate.code();
+    let mut best_mode = Mode::Navigate;
     let mut statuses = 0u64;
     let seconds = 20.0;
     let robot_rt = RtConfig {
@@ -138,10 +138,10 @@ where
             while let Some(env) = rx_status.try_recv() {
                 if let Message::RobotStatus(st) = env.msg {
                     statuses += 1;
-                    if st.mode == Mode::Push.code() {
+                    if st.mode == Mode::Push {
                         best_mode = st.mode;
                         stop.store(true, Ordering::Relaxed);
-                    } else if st.mode == Mode::Contact.code() && best_mode != Mode::Push.code() {
+                    } else if st.mode == Mode::Contact && best_mode != Mode::Push {
                         best_mode = st.mode;
                     }
                 }
@@ -197,8 +197,8 @@ where
     let mpc = node.ctrl.status().mpc;
     assert!(mpc.mpc_ticks > 0, "the approach MPC never drove: {mpc:?}");
     assert_eq!(
-        Mode::from_code(best_mode),
-        Some(Mode::Push),
+        best_mode,
+        Mode::Push,
         "robot ended in {}: {report}",
         node.ctrl.mode()
     );

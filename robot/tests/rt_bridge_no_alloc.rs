@@ -29,7 +29,7 @@ fn status(robot: u32, stamp: f64) -> Message {
     Message::RobotStatus(RobotStatusMsg {
         robot,
         stamp,
-        mode: 0,
+        mode: comms::Mode::Idle,
         formation: 0,
         in_contact: false,
         near_target: false,
@@ -39,7 +39,7 @@ fn status(robot: u32, stamp: f64) -> Message {
         lateral_error: 0.0,
         orientation_error: 0.0,
         allocation_infeasible: false,
-        standstill: "".into(),
+        standstill: None,
     })
 }
 

@@ -25,7 +25,7 @@ use runtime::channels::{self, robot_node_id};
 use runtime::executor::{Executor, JumpSleeper, PlanEnd, Sleeper, TaskError};
 use runtime::nodes::robot::RobotNode;
 use runtime::plan::{HARD_OVERRUN_LIMIT, Role, TaskPlan};
-use safety::{ExternalSource, LoopFailure, StandstillReason};
+use safety::{ExternalSource, LoopFailure, StandstillKind, StandstillReason};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -204,11 +204,11 @@ fn check_exit(exit: &LoopExit, struck: Time, cause: ExitCause, reason: Standstil
     );
 }
 
-fn last_status_reason(rx: &mut dyn Receiver) -> Option<(u8, String)> {
+fn last_status_reason(rx: &mut dyn Receiver) -> Option<(Mode, Option<StandstillKind>)> {
     let mut last = None;
     while let Some(env) = rx.try_recv() {
         if let Message::RobotStatus(s) = env.msg {
-            last = Some((s.mode, s.standstill.into_owned()));
+            last = Some((s.mode, s.standstill));
         }
     }
     last
@@ -321,10 +321,10 @@ fn assert_no_team_standstill(rx: &mut dyn Receiver) {
     assert!(announced.is_empty(), "a team standstill: {announced:?}");
 }
 
-fn assert_last_status(case: &mut MockCase, reason: &str) {
+fn assert_last_status(case: &mut MockCase, reason: StandstillKind) {
     let (mode, standstill) = last_status_reason(case.rig.rx_status.as_mut()).unwrap();
-    assert_eq!(mode, Mode::Standstill.code());
-    assert_eq!(standstill, reason);
+    assert_eq!(mode, Mode::Standstill);
+    assert_eq!(standstill, Some(reason));
 }
 
 #[test]
@@ -339,7 +339,7 @@ fn mock_requested_stop_zeroes_the_wheels_at_the_next_release() {
     ));
     let operator = StandstillReason::External(ExternalSource::Operator);
     check_exit(&exit, struck, ExitCause::Requested, operator);
-    assert_last_status(&mut case, "External");
+    assert_last_status(&mut case, StandstillKind::External);
 }
 
 #[test]
@@ -357,7 +357,7 @@ fn mock_task_error_zeroes_the_wheels_in_the_same_release() {
     };
     check_exit(&exit, struck, ExitCause::TaskError, failed);
     assert_eq!(exit.stopped_at, struck, "in the release that failed");
-    assert_last_status(&mut case, "LoopFailed");
+    assert_last_status(&mut case, StandstillKind::LoopFailed);
 }
 
 #[test]
@@ -366,7 +366,7 @@ fn mock_task_standstill_error_keeps_its_reason() {
     let logic = StandstillReason::External(ExternalSource::Logic);
     check_exit(&exit, struck, ExitCause::TaskError, logic);
     assert_eq!(exit.reason, logic);
-    assert_last_status(&mut case, "External");
+    assert_last_status(&mut case, StandstillKind::External);
 }
 
 #[test]
@@ -384,7 +384,7 @@ fn mock_panic_zeroes_the_wheels_while_unwinding() {
         },
         panic,
     );
-    assert_last_status(&mut case, "LoopFailed");
+    assert_last_status(&mut case, StandstillKind::LoopFailed);
 }
 
 #[test]
@@ -486,7 +486,7 @@ fn mock_lost_tracking_zeroes_the_wheels_within_one_period_of_the_limit() {
     // The loop stopped later on request; the latched reason stays the robot's.
     let exit = exit.get().unwrap();
     assert_eq!(exit.cause, ExitCause::Requested);
-    assert_last_status(&mut case, "TrackingStale");
+    assert_last_status(&mut case, StandstillKind::TrackingStale);
 }
 
 /// The hardware robot whose own tracking is lost leaves the team as one whose drive is lost
@@ -554,7 +554,7 @@ fn mock_lost_tracking_ends_the_loop_and_leaves_the_team_without_a_team_standstil
         .expect("a stop after the latch");
     assert!(first_stop.stamp.as_nanos() - exit.at.as_nanos() <= PERIOD_NS);
     assert_no_team_standstill(rx_stop.as_mut());
-    assert_last_status(&mut case, "TrackingStale");
+    assert_last_status(&mut case, StandstillKind::TrackingStale);
 }
 
 #[test]
@@ -613,7 +613,7 @@ fn mock_lost_drive_zeroes_the_wheels_within_one_period() {
         .expect("a stop after the drive was lost");
     assert!(first_stop.stamp.as_nanos() - lost_at.as_nanos() <= PERIOD_NS);
     assert!(exit.get().is_some());
-    assert_last_status(&mut case, "External");
+    assert_last_status(&mut case, StandstillKind::External);
 }
 
 /// The hardware robot leaves the team when its drive is lost (`set_leave_on_own_fault`, as
@@ -683,7 +683,7 @@ fn mock_lost_drive_ends_the_loop_and_leaves_the_team_without_a_team_standstill()
         .expect("a stop after the drive was lost");
     assert!(first_stop.stamp.as_nanos() - lost_at.as_nanos() <= PERIOD_NS);
     assert_no_team_standstill(rx_stop.as_mut());
-    assert_last_status(&mut case, "External");
+    assert_last_status(&mut case, StandstillKind::External);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -902,8 +902,8 @@ fn can_panic_reaches_the_rig_within_one_period() {
     );
     let (mode, reason) = last_status_reason(case.rig.rx_status.as_mut()).unwrap();
     assert_eq!(
-        (mode, reason.as_str()),
-        (Mode::Standstill.code(), "LoopFailed")
+        (mode, reason),
+        (Mode::Standstill, Some(StandstillKind::LoopFailed))
     );
 }
 
@@ -1057,7 +1057,7 @@ fn can_lost_tracking_zeroes_the_wheels_within_one_period_of_the_limit() {
     assert_eq!(plant_wheels(&case.sleeper.rig), [0.0; 4]);
     assert_eq!(exit.get().unwrap().cause, ExitCause::Requested);
     let (_, reason) = last_status_reason(case.rig.rx_status.as_mut()).unwrap();
-    assert_eq!(reason, "TrackingStale");
+    assert_eq!(reason, Some(StandstillKind::TrackingStale));
 }
 
 // ---------------------------------------------------------------------------------------------

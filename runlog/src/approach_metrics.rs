@@ -8,9 +8,6 @@ use crate::RunLog;
 use geometry::{Polygon, Pose2, Vec2};
 use serde::{Deserialize, Serialize};
 
-/// Mode code of Navigate (`control::robot::Mode::code`).
-pub const MODE_NAVIGATE: u8 = 1;
-
 /// What an `approach` event's text holds before the MPC's stretch ("… pose; the MPC drove the
 /// last 35.0 cm in 2.10 s"): the run (`bins/src/sim_run`) writes it, this module reads it.
 pub const MPC_STRETCH_MARK: &str = "; the MPC drove the last ";
@@ -141,7 +138,7 @@ impl ApproachMetrics {
         for s in &log.samples {
             let object = Pose2::new(s.object[0], s.object[1], s.object[2]);
             for (i, a) in s.robots.iter().enumerate() {
-                if a.mode != MODE_NAVIGATE {
+                if a.mode != crate::RobotMode::Mode(control::robot::Mode::Navigate) {
                     continue;
                 }
                 let p = Vec2::new(a.pose[0], a.pose[1]);
@@ -151,7 +148,7 @@ impl ApproachMetrics {
                         Some(out.min_object_clearance_m.map_or(gap, |m| m.min(gap)));
                 }
                 for (j, b) in s.robots.iter().enumerate() {
-                    if j == i || b.mode == crate::mode_code::MODE_LOST {
+                    if j == i || b.mode.is_lost() {
                         continue;
                     }
                     let gap = (Vec2::new(b.pose[0], b.pose[1]) - p).norm() - 2.0 * r;

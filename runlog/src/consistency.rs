@@ -4,7 +4,6 @@
 //! samples bear out. [`crate::RunLog::validate`] runs these checks; each error names the sample,
 //! the event or the outcome field.
 
-use crate::metrics::MODE_LOST;
 use crate::{LogError, RunLog};
 
 /// How far the object may end from the path's last pose in a log that claims success, m. A run
@@ -18,13 +17,9 @@ pub const SUCCESS_REACH_M: f64 = 0.25;
 /// as decimals).
 const TIME_SLACK_S: f64 = 1e-6;
 
-fn known_mode(code: u8) -> bool {
-    code == MODE_LOST || control::robot::Mode::from_code(code).is_some()
-}
-
 impl RunLog {
-    /// Every sample's object pose finite, progress in [0, 1], path error finite and ≥ 0, and
-    /// every robot's mode a known code.
+    /// Every sample's object pose finite, progress in [0, 1], path error finite and ≥ 0 (a
+    /// robot's mode is checked as the log is read: [`crate::RobotMode`] holds no other).
     pub(crate) fn check_sample_values(&self) -> Result<(), LogError> {
         for (index, s) in self.samples.iter().enumerate() {
             let bad = |problem: String| LogError::Sample {
@@ -43,14 +38,6 @@ impl RunLog {
                     "path error {} is not a finite distance ≥ 0",
                     s.path_error
                 )));
-            }
-            if let Some((i, r)) = s
-                .robots
-                .iter()
-                .enumerate()
-                .find(|(_, r)| !known_mode(r.mode))
-            {
-                return Err(bad(format!("robot {i} has mode code {}, no mode", r.mode)));
             }
         }
         Ok(())
@@ -181,7 +168,7 @@ mod tests {
     fn good() -> RunLog {
         let robot = RobotSample {
             pose: [0.0; 3],
-            mode: 4,
+            mode: crate::RobotMode::Mode(control::robot::Mode::Push),
             f_des: 1.0,
             f_meas: 1.0,
             orientation_error: 0.0,
@@ -286,7 +273,6 @@ mod tests {
             ("time order", Box::new(|l| l.events[3].t = 0.5)),
             ("finite", Box::new(|l| l.events[1].t = f64::NAN)),
             ("after the run's end", Box::new(|l| l.events[3].t = 50.0)),
-            ("mode code 9", Box::new(|l| l.samples[7].robots[2].mode = 9)),
             ("progress", Box::new(|l| l.samples[3].progress = 1.5)),
             (
                 "object pose",
@@ -305,8 +291,8 @@ mod tests {
             let e = error(change);
             assert!(e.contains(expect), "{expect}: {e}");
         }
-        // A lost robot's code is a known one.
-        let e = error(|l| l.samples[9].robots[1].mode = crate::metrics::MODE_LOST);
+        // A lost robot is a mode a log may hold.
+        let e = error(|l| l.samples[9].robots[1].mode = crate::RobotMode::Lost);
         assert_eq!(e, "accepted");
     }
 

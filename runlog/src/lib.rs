@@ -14,8 +14,10 @@ pub mod hardware;
 pub mod live;
 pub mod mcap_recording;
 pub mod metrics;
-pub mod mode_code;
 pub mod recording;
+pub mod robot_mode;
+
+pub use robot_mode::RobotMode;
 
 use serde::{Deserialize, Serialize};
 
@@ -115,9 +117,8 @@ pub struct RobotSample {
     /// where the tracker did not see the robot, written `null` in log.json).
     #[serde(deserialize_with = "pose_or_nan")]
     pub pose: [f64; 3],
-    /// Mode code (`control::robot::Mode::code`), or [`metrics::MODE_LOST`] once the robot is
-    /// lost.
-    pub mode: u8,
+    /// What the robot was doing, or lost (log.json writes the number [`RobotMode::code`]).
+    pub mode: RobotMode,
     /// Desired contact force from the allocation QP, N (0 when not pushing).
     pub f_des: f64,
     /// Measured (tared) contact force, N.
@@ -423,7 +424,7 @@ mod tests {
     fn sample(t: f64, n: usize) -> Sample {
         let r = RobotSample {
             pose: [0.0; 3],
-            mode: 0,
+            mode: RobotMode::Mode(control::robot::Mode::Idle),
             f_des: 0.0,
             f_meas: 0.0,
             orientation_error: 0.0,
@@ -513,5 +514,21 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    /// A sample's mode is read as a typed value: a number no mode has (a damaged or forged
+    /// log.json) fails the reading, naming the number, and a lost robot's 255 reads as lost.
+    #[test]
+    fn a_mode_code_no_mode_has_fails_the_reading() {
+        let good = log(vec![sample(0.0, 2)]);
+        let mut json = serde_json::to_value(&good).unwrap();
+        json["samples"][0]["robots"][1]["mode"] = 255.into();
+        let read: RunLog = serde_json::from_value(json.clone()).unwrap();
+        assert_eq!(read.samples[0].robots[1].mode, RobotMode::Lost);
+        json["samples"][0]["robots"][1]["mode"] = 9.into();
+        let e = serde_json::from_value::<RunLog>(json)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("robot mode code 9 is no mode"), "{e}");
     }
 }

@@ -2,7 +2,7 @@
 //! each one.
 
 use crate::RunLog;
-pub use crate::mode_code::{MODE_LOST, MODE_PUSH, mode_name};
+pub use crate::robot_mode::RobotMode;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -133,7 +133,7 @@ impl Metrics {
         let first_push = log
             .samples
             .iter()
-            .position(|s| s.robots.iter().any(|r| r.mode == MODE_PUSH));
+            .position(|s| s.robots.iter().any(|r| r.mode.is_push()));
         let all_errors: Vec<f64> = log.samples.iter().map(|s| s.path_error).collect();
         let from_push = &all_errors[first_push.unwrap_or(0)..];
 
@@ -181,8 +181,8 @@ impl Metrics {
 
 /// Every robot that is not lost is in Push, and some robot is.
 fn team_pushing(s: &crate::Sample) -> bool {
-    let mut live = s.robots.iter().filter(|r| r.mode != MODE_LOST).peekable();
-    live.peek().is_some() && live.all(|r| r.mode == MODE_PUSH)
+    let mut live = s.robots.iter().filter(|r| !r.mode.is_lost()).peekable();
+    live.peek().is_some() && live.all(|r| r.mode.is_push())
 }
 
 /// How a `mode` event's text ends when a robot lost contact (`control::robot::TransitionReason`'s
@@ -214,7 +214,7 @@ fn robot_metrics(log: &RunLog, id: usize, window: usize) -> RobotMetrics {
     let mut lateral = Vec::new();
     for (s, avg) in log.samples.iter().zip(&averaged) {
         let r = &s.robots[id];
-        if r.mode == MODE_PUSH {
+        if r.mode.is_push() {
             sq_sum += (avg - r.f_des).powi(2);
             orientation.push(r.orientation_error.abs().to_degrees());
             lateral.push(r.lateral_error.abs());

@@ -25,7 +25,7 @@
 //! verifies count. World truth frames whose stamps run ahead of the recording's own receive
 //! clock are refused, not obeyed.
 
-use crate::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use crate::{Event, RobotMode, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use comms::Message;
 use comms::auth::Authenticator;
 use comms::wire::decode_message;
@@ -1168,13 +1168,6 @@ struct Builder {
     last_object: Option<[f64; 3]>,
 }
 
-fn mode_name(code: u8) -> String {
-    if code == crate::metrics::MODE_LOST {
-        return "lost".into();
-    }
-    control::robot::Mode::from_code(code).map_or_else(|| format!("mode {code}"), |m| m.to_string())
-}
-
 impl Builder {
     fn status(&mut self, s: comms::RobotStatusMsg) {
         let Some(slot) = self.status.get_mut(s.robot as usize) else {
@@ -1183,22 +1176,18 @@ impl Builder {
         let t = self.last_truth;
         let robot = s.robot as usize;
         let old_mode = if self.silent[robot] {
-            Some(crate::metrics::MODE_LOST)
+            Some(RobotMode::Lost)
         } else {
-            slot.as_ref().map(|o| o.mode)
+            slot.as_ref().map(|o| RobotMode::Mode(o.mode))
         };
         self.heard_at[robot] = Some(t);
         self.silent[robot] = false;
-        if old_mode != Some(s.mode) {
+        if old_mode != Some(RobotMode::Mode(s.mode)) {
             self.events.push(Event {
                 t,
                 robot: Some(robot),
                 kind: "mode".into(),
-                text: format!(
-                    "{} → {}",
-                    old_mode.map_or_else(|| "start".to_string(), mode_name),
-                    mode_name(s.mode)
-                ),
+                text: format!("{} → {}", old_mode.map_or("start", RobotMode::name), s.mode),
             });
         }
         if s.formation != 0 && !self.formations.contains(&s.formation) {
@@ -1219,15 +1208,14 @@ impl Builder {
             let silent = self.heard_at[i].is_some_and(|h| truth.stamp - h > STATUS_SILENCE_S);
             if silent && !self.silent[i] {
                 self.silent[i] = true;
-                let last = self.status[i].as_ref().map_or(0, |s| s.mode);
+                let last = self.status[i]
+                    .as_ref()
+                    .map_or(control::robot::Mode::Idle, |s| s.mode);
                 self.events.push(Event {
                     t: truth.stamp,
                     robot: Some(i),
                     kind: "mode".into(),
-                    text: format!(
-                        "{} → lost: no status for {STATUS_SILENCE_S} s",
-                        mode_name(last)
-                    ),
+                    text: format!("{last} → lost: no status for {STATUS_SILENCE_S} s"),
                 });
             }
         }
@@ -1241,7 +1229,7 @@ impl Builder {
                 if self.silent[i] {
                     return RobotSample {
                         pose,
-                        mode: crate::metrics::MODE_LOST,
+                        mode: RobotMode::Lost,
                         f_des: 0.0,
                         f_meas: 0.0,
                         orientation_error: 0.0,
@@ -1251,7 +1239,7 @@ impl Builder {
                 let st = self.status[i].as_ref();
                 RobotSample {
                     pose,
-                    mode: st.map_or(0, |s| s.mode),
+                    mode: RobotMode::Mode(st.map_or(control::robot::Mode::Idle, |s| s.mode)),
                     f_des: st.map_or(0.0, |s| s.f_des),
                     f_meas: st.map_or(0.0, |s| s.f_meas),
                     orientation_error: st.map_or(0.0, |s| s.orientation_error),
@@ -1372,7 +1360,7 @@ pub(crate) mod rebuild_tests {
     use super::*;
     use comms::auth::RunKey;
     use comms::wire::{Header, encode_message};
-    use comms::{DesiredWrenchMsg, RobotStatusMsg, TrackedRobot, TrackingMsg};
+    use comms::{DesiredWrenchMsg, Mode, RobotStatusMsg, TrackedRobot, TrackingMsg};
     use runtime::channels::{LOGIC_ID, robot_node_id};
     use std::collections::BTreeMap;
 
@@ -1511,7 +1499,7 @@ pub(crate) mod rebuild_tests {
             let m = Message::RobotStatus(RobotStatusMsg {
                 robot,
                 stamp: 0.0,
-                mode,
+                mode: Mode::from_code(mode).expect("a mode's code"),
                 formation: 0,
                 in_contact: false,
                 near_target: false,
@@ -1521,7 +1509,7 @@ pub(crate) mod rebuild_tests {
                 lateral_error: 0.0,
                 orientation_error: 0.0,
                 allocation_infeasible: false,
-                standstill: "".into(),
+                standstill: None,
             });
             self.send(sender, 1, None, channels::STATUS, m);
         }
@@ -1577,16 +1565,18 @@ pub(crate) mod rebuild_tests {
                 match extra {
                     // The same status again (the bus's duplicate): dropped by the filter.
                     0 => r.send(robot_node_id(1), 1, Some(0), channels::STATUS, Message::RobotStatus(RobotStatusMsg {
-                        robot: 1, stamp: 0.0, mode: m0, formation: 0, in_contact: false,
+                        robot: 1, stamp: 0.0, mode: Mode::from_code(m0).unwrap(), formation: 0, in_contact: false,
                         near_target: false, f_des: 0.0, f_meas: 0.0, pose: [0.0; 3],
                         lateral_error: 0.0, orientation_error: 0.0,
-                        allocation_infeasible: false, standstill: "".into(),
+                        allocation_infeasible: false, standstill: None,
                     })),
                     1 => r.wrench(LOGIC_ID, k + 1 == n_steps),
                     2 => r.send(robot_node_id(0), 1, None, channels::STANDSTILL,
                         Message::Standstill(comms::StandstillMsg {
                             source: robot_node_id(0),
-                            reason: "test".into(),
+                            reason: comms::StandstillReason::External(
+                                comms::ExternalSource::Operator,
+                            ),
                         })),
                     _ => {}
                 }
@@ -1687,7 +1677,7 @@ pub(crate) mod rebuild_tests {
                 "t = {}",
                 s.t
             );
-            assert_eq!(s.robots[0].mode, 4);
+            assert_eq!(s.robots[0].mode, RobotMode::Mode(Mode::Push));
         }
         assert!(log.outcome.success, "{:?}", log.outcome);
         assert!((log.outcome.completion_time.unwrap() - 2.0).abs() < 1e-9);
@@ -1810,7 +1800,7 @@ pub(crate) mod rebuild_tests {
             }
             let out = rebuild(&r.events(), None).unwrap();
             let log = &out.log;
-            let lost = |s: &crate::Sample| s.robots[1].mode == crate::metrics::MODE_LOST;
+            let lost = |s: &crate::Sample| s.robots[1].mode.is_lost();
             // Lost from a second into the silence to its end (to a sample or two: a status
             // is heard at the truth frame before it).
             let (from, to) = (quiet_from + STATUS_SILENCE_S, quiet_from + silence);
@@ -1848,7 +1838,10 @@ pub(crate) mod rebuild_tests {
         r.truth(0.0, 0.0);
         let out = rebuild(&r.events(), None).unwrap();
         let s = &out.log.samples[0];
-        assert_eq!((s.robots[0].mode, s.robots[1].mode), (4, 0));
+        assert_eq!(
+            (s.robots[0].mode, s.robots[1].mode),
+            (RobotMode::Mode(Mode::Push), RobotMode::Mode(Mode::Idle))
+        );
     }
 
     /// One packet with the world's id and a new session, or sequence number 2^62, once made
@@ -2042,6 +2035,7 @@ pub(crate) mod rebuild_tests {
 #[cfg(test)]
 mod signed_rebuild_tests {
     use super::*;
+    use comms::Mode;
     use comms::pairmac::PairKeys;
     use comms::roster::{Roster, SigningKey, new_key};
     use comms::signed::{RunId, Signer, Verifier};
@@ -2191,7 +2185,7 @@ mod signed_rebuild_tests {
                 let st = Message::RobotStatus(RobotStatusMsg {
                     robot: 0,
                     stamp: 0.0,
-                    mode: 4,
+                    mode: Mode::Push,
                     formation: 0,
                     in_contact: false,
                     near_target: false,
@@ -2201,7 +2195,7 @@ mod signed_rebuild_tests {
                     lateral_error: 0.0,
                     orientation_error: 0.0,
                     allocation_infeasible: false,
-                    standstill: "".into(),
+                    standstill: None,
                 });
                 r.msg(utime, 100, channels::STATUS, st, &t.robot1);
                 // The world's own key, a stamp 50 s after the run began.

@@ -32,7 +32,7 @@ pub fn team_ready(
             i == index
                 || team.get(i).and_then(Option::as_ref).is_some_and(|s| {
                     s.formation == f
-                        && (s.mode == Mode::Contact.code() || s.mode == Mode::Push.code())
+                        && (s.mode == Mode::Contact || s.mode == Mode::Push)
                         && s.near_target
                         && now_s - s.stamp < READY_STATUS_MAX_AGE_S
                 })
@@ -84,7 +84,7 @@ pub fn standing_teammates(
         if i == index || !(st.pose[0].is_finite() && st.pose[1].is_finite()) {
             continue;
         }
-        if st.mode != Mode::Navigate.code() && m < standing.len() {
+        if st.mode != Mode::Navigate && m < standing.len() {
             standing[m] = Vec2::new(st.pose[0], st.pose[1]);
             m += 1;
         }
@@ -100,7 +100,7 @@ mod tests {
         RobotStatusMsg {
             robot,
             stamp,
-            mode: mode.code(),
+            mode,
             formation,
             in_contact: true,
             near_target: true,
@@ -110,7 +110,7 @@ mod tests {
             lateral_error: 0.0,
             orientation_error: 0.0,
             allocation_infeasible: false,
-            standstill: "".into(),
+            standstill: None,
         }
     }
 

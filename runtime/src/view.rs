@@ -226,7 +226,7 @@ mod tests {
         Some(RobotStatusMsg {
             robot: 0,
             stamp,
-            mode: 0,
+            mode: control::robot::Mode::Idle,
             formation: 0,
             in_contact: false,
             near_target: false,
@@ -236,7 +236,7 @@ mod tests {
             lateral_error: 0.0,
             orientation_error: 0.0,
             allocation_infeasible: false,
-            standstill: "".into(),
+            standstill: None,
         })
     }
 

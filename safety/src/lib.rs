@@ -21,6 +21,7 @@ pub use progress::{
     NO_PROGRESS_LIMIT_S, NO_PROGRESS_MIN_ADVANCE_M, NoProgress, ProgressWatch, ProgressWatchError,
 };
 pub use reason::{
-    Body, ExternalSource, LoadCellFaultKind, LoopFailure, StandstillEvent, StandstillReason,
+    Body, ExternalSource, LoadCellFaultKind, LoopFailure, StandstillEvent, StandstillKind,
+    StandstillReason,
 };
 pub use workspace::Workspace;

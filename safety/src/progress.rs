@@ -18,29 +18,9 @@ pub const NO_PROGRESS_LIMIT_S: f64 = 60.0;
 /// The advance along the path that restarts the no-progress count, m.
 pub const NO_PROGRESS_MIN_ADVANCE_M: f64 = 0.01;
 
-impl From<NoProgress> for crate::StandstillReason {
-    fn from(n: NoProgress) -> Self {
-        Self::NoProgress {
-            pushed_s: n.pushed_s,
-            advanced_m: n.advanced_m,
-            min_advance_m: n.min_advance_m,
-        }
-    }
-}
-
-/// What the watch reports when it trips.
-#[derive(Debug, Clone, Copy, PartialEq, Error)]
-#[error(
-    "no progress: the whole team pushed for {pushed_s:.1} s and the object advanced {advanced_m:.3} m along its path (less than {min_advance_m:.3} m)"
-)]
-pub struct NoProgress {
-    /// Time the whole team pushed since the progress last grew by `min_advance_m`, s.
-    pub pushed_s: f64,
-    /// How far the object advanced in that time, m of arc parameter.
-    pub advanced_m: f64,
-    /// The advance that would have restarted the count, m.
-    pub min_advance_m: f64,
-}
+/// What the watch reports when it trips (the shared vocabulary's, whose words the standstill
+/// reason reuses).
+pub use vocabulary::NoProgress;
 
 /// A watch setting is out of range.
 #[derive(Debug, Clone, PartialEq, Error)]

@@ -14,7 +14,7 @@ use std::rc::Rc;
 
 /// When (s) one replica of rect-square's logic says `NoProgress`, over `seconds` of two robots
 /// in `mode` pushing an object that moves along the path's first leg at `speed` (m/s).
-fn stopped_at(speed: f64, mode: u8, seconds: f64) -> Option<f64> {
+fn stopped_at(speed: f64, mode: comms::Mode, seconds: f64) -> Option<f64> {
     let s = scenario::builtin::builtin("rect-square").unwrap();
     let path = s.path_poses().unwrap();
     let net = comms::InProcessNetwork::new(comms::FaultConfig::default(), 3).unwrap();
@@ -78,7 +78,7 @@ fn stopped_at(speed: f64, mode: u8, seconds: f64) -> Option<f64> {
                 orientation_error: 0.0,
                 // Inside the formation's reach: the too-heavy verdict stays out of it.
                 allocation_infeasible: false,
-                standstill: "".into(),
+                standstill: None,
             };
             bus.publish(
                 runtime::channels::STATUS,
@@ -109,7 +109,7 @@ fn stopped_at(speed: f64, mode: u8, seconds: f64) -> Option<f64> {
 
 #[test]
 fn a_team_that_pushes_an_object_that_stands_stops_after_the_limit() {
-    let t = stopped_at(0.0, 4, NO_PROGRESS_LIMIT_S + 10.0).expect("stopped");
+    let t = stopped_at(0.0, comms::Mode::Push, NO_PROGRESS_LIMIT_S + 10.0).expect("stopped");
     // The count starts with the first tick that hears the whole team push (within a period).
     assert!(
         (NO_PROGRESS_LIMIT_S..=NO_PROGRESS_LIMIT_S + 0.5).contains(&t),
@@ -120,7 +120,13 @@ fn a_team_that_pushes_an_object_that_stands_stops_after_the_limit() {
 #[test]
 fn a_creeping_object_or_a_team_not_all_pushing_is_never_stopped_by_it() {
     // 1 mm/s: a centimetre every 10 s restarts the count.
-    assert_eq!(stopped_at(0.001, 4, 2.5 * NO_PROGRESS_LIMIT_S), None);
+    assert_eq!(
+        stopped_at(0.001, comms::Mode::Push, 2.5 * NO_PROGRESS_LIMIT_S),
+        None
+    );
     // Robots navigating (mode 1), the object standing: set-up makes no progress by design.
-    assert_eq!(stopped_at(0.0, 1, 2.5 * NO_PROGRESS_LIMIT_S), None);
+    assert_eq!(
+        stopped_at(0.0, comms::Mode::Navigate, 2.5 * NO_PROGRESS_LIMIT_S),
+        None
+    );
 }

@@ -73,7 +73,7 @@ fn replicas_fed_the_same_frames_agree_at_every_tick() {
             let status = comms::RobotStatusMsg {
                 robot: i as u32,
                 stamp: x,
-                mode: 4,
+                mode: comms::Mode::Push,
                 formation: 1,
                 in_contact: x > 2.0,
                 near_target: true,
@@ -83,7 +83,7 @@ fn replicas_fed_the_same_frames_agree_at_every_tick() {
                 lateral_error: 0.0,
                 orientation_error: 0.0,
                 allocation_infeasible: false,
-                standstill: "".into(),
+                standstill: None,
             };
             for _ in 0..2 {
                 bus.publish(

@@ -507,7 +507,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
             },
         });
     }
-    let mut modes = vec![0u8; n];
+    let mut modes = vec![control::robot::Mode::Idle; n];
     let mut all_push_at: Option<f64> = None;
     // Robots whose process ended by itself once the team had started: (robot, world time, exit).
     let mut ended_robots: Vec<(usize, f64, String)> = Vec::new();
@@ -585,7 +585,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                     if let Some(m) = modes.get_mut(st.robot as usize) {
                         *m = st.mode;
                     }
-                    let push = control::robot::Mode::Push.code();
+                    let push = control::robot::Mode::Push;
                     if all_push_at.is_none() && modes.iter().all(|m| *m == push) {
                         all_push_at = Some(world_t);
                     }

@@ -322,7 +322,7 @@ mod tests {
                 };
                 let m = comms::Message::Standstill(comms::StandstillMsg {
                     source: sender,
-                    reason: "wheel command stand-in".into(),
+                    reason: comms::StandstillReason::External(comms::ExternalSource::Motors),
                 });
                 comms::wire::encode_message(&h, &m).unwrap()
             };

@@ -3,7 +3,7 @@
 
 use super::charts::{css, robot_color};
 use super::snapshot::view_box;
-use runlog::RunLog;
+use runlog::{RobotMode, RunLog};
 use serde::Serialize;
 
 /// Most frames embedded in a report; longer runs are thinned by a whole-number stride.
@@ -27,7 +27,7 @@ pub struct AnimationData {
     /// CSS colour of each robot.
     pub colors: Vec<String>,
     /// Mode names by a frame's mode index: the mode codes 0 to 6, then 7 for a lost robot
-    /// (`runlog::metrics::MODE_LOST`).
+    /// ([`runlog::RobotMode::Lost`]).
     pub modes: Vec<&'static str>,
     /// Sample stride used for thinning.
     pub stride: usize,
@@ -45,16 +45,11 @@ fn round(v: f64, digits: i32) -> f64 {
     }
 }
 
-/// A lost robot's index in [`AnimationData::modes`] (after the seven mode codes).
-const LOST_INDEX: u8 = 7;
-
-/// A mode code as the index of its name in [`AnimationData::modes`].
-fn frame_mode(code: u8) -> u8 {
-    if code == runlog::metrics::MODE_LOST {
-        LOST_INDEX
-    } else {
-        code
-    }
+/// A robot's mode as the index of its name in [`AnimationData::modes`]: its code, lost after
+/// the seven modes.
+fn frame_mode(mode: RobotMode) -> u8 {
+    let index = RobotMode::ALL.iter().position(|&m| m == mode);
+    index.map_or(0, |i| i as u8)
 }
 
 /// Gathers the animation data of a run.
@@ -103,10 +98,7 @@ pub fn animation_data(log: &RunLog) -> AnimationData {
         sensor_length: h.sensor_length,
         max_force: h.max_force,
         colors: (0..h.robots).map(|i| css(robot_color(i))).collect(),
-        modes: (0..=LOST_INDEX - 1)
-            .chain([runlog::metrics::MODE_LOST])
-            .map(runlog::metrics::mode_name)
-            .collect(),
+        modes: RobotMode::ALL.iter().map(|m| m.name()).collect(),
         stride,
         frames,
     }

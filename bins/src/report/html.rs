@@ -14,7 +14,7 @@ use super::snapshot::{snapshot_indices, snapshot_svg};
 use plotters::style::RGBColor;
 use runlog::RunLog;
 use runlog::metrics::{
-    Metrics, centred_moving_average, mode_name, moving_average_window, object_heading_errors,
+    Metrics, centred_moving_average, moving_average_window, object_heading_errors,
 };
 use std::fmt::Write;
 
@@ -352,12 +352,12 @@ fn load_section(page: &mut String, log: &RunLog, marks: &[Marker]) -> Result<(),
 fn modes_section(page: &mut String, log: &RunLog) -> Result<(), ReportError> {
     let svg = mode_timeline_svg(log, 1230)?;
     let mut legend = String::new();
-    for code in modes_used(log) {
+    for mode in modes_used(log) {
         let _ = write!(
             legend,
             "<span style=\"background:{}\"></span>{}",
-            css(mode_color(code)),
-            mode_name(code)
+            css(mode_color(mode)),
+            mode.name()
         );
     }
     let _ = writeln!(

@@ -3,27 +3,30 @@
 
 use super::ReportError;
 use super::charts::{LABEL_TEXT_PX, MIN_TEXT_PX, plot_err};
+use control::robot::Mode;
 use plotters::prelude::*;
-use runlog::RunLog;
+use runlog::{RobotMode, RunLog};
 
-/// Colour of a mode code (unknown codes grey).
-pub fn mode_color(code: u8) -> RGBColor {
-    match code {
-        0 => RGBColor(200, 200, 200), // idle
-        1 => RGBColor(120, 170, 230), // navigate
-        2 => RGBColor(250, 200, 90),  // approach
-        3 => RGBColor(170, 120, 210), // contact
-        4 => RGBColor(60, 170, 90),   // push
-        5 => RGBColor(240, 120, 40),  // reorganize
-        6 => RGBColor(210, 30, 30),   // standstill
-        _ => RGBColor(120, 120, 120),
+/// Colour of a robot's mode (lost grey).
+pub fn mode_color(mode: RobotMode) -> RGBColor {
+    let Some(mode) = mode.mode() else {
+        return RGBColor(120, 120, 120);
+    };
+    match mode {
+        Mode::Idle => RGBColor(200, 200, 200),
+        Mode::Navigate => RGBColor(120, 170, 230),
+        Mode::Approach => RGBColor(250, 200, 90),
+        Mode::Contact => RGBColor(170, 120, 210),
+        Mode::Push => RGBColor(60, 170, 90),
+        Mode::Reorganize => RGBColor(240, 120, 40),
+        Mode::Standstill => RGBColor(210, 30, 30),
     }
 }
 
-/// Runs of one robot's mode: `(start, end, code)` with `end` the next run's start (the last run
+/// Runs of one robot's mode: `(start, end, mode)` with `end` the next run's start (the last run
 /// ends at the last sample).
-pub fn mode_runs(log: &RunLog, robot: usize) -> Vec<(f64, f64, u8)> {
-    let mut runs: Vec<(f64, f64, u8)> = Vec::new();
+pub fn mode_runs(log: &RunLog, robot: usize) -> Vec<(f64, f64, RobotMode)> {
+    let mut runs: Vec<(f64, f64, RobotMode)> = Vec::new();
     for s in &log.samples {
         let Some(r) = s.robots.get(robot) else {
             continue;
@@ -41,8 +44,8 @@ pub fn mode_runs(log: &RunLog, robot: usize) -> Vec<(f64, f64, u8)> {
 }
 
 /// The modes that occur in the run, in code order, for the legend beside the timeline.
-pub fn modes_used(log: &RunLog) -> Vec<u8> {
-    let mut used: Vec<u8> = Vec::new();
+pub fn modes_used(log: &RunLog) -> Vec<RobotMode> {
+    let mut used: Vec<RobotMode> = Vec::new();
     for s in &log.samples {
         for r in &s.robots {
             if !used.contains(&r.mode) {
@@ -50,7 +53,7 @@ pub fn modes_used(log: &RunLog) -> Vec<u8> {
             }
         }
     }
-    used.sort_unstable();
+    used.sort_unstable_by_key(|m| m.code());
     used
 }
 

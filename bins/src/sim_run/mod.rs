@@ -569,7 +569,7 @@ pub fn simulate_watched(
                             // lost, so its figures end at the loss.
                             return RobotSample {
                                 pose,
-                                mode: runlog::metrics::MODE_LOST,
+                                mode: runlog::RobotMode::Lost,
                                 f_des: 0.0,
                                 f_meas: 0.0,
                                 orientation_error: 0.0,
@@ -580,7 +580,7 @@ pub fn simulate_watched(
                         let st = node.ctrl.status();
                         RobotSample {
                             pose,
-                            mode: st.mode.code(),
+                            mode: st.mode.into(),
                             f_des: st.f_des,
                             f_meas: st.f_meas,
                             orientation_error: st.orientation_error,

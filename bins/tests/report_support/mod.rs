@@ -3,7 +3,10 @@
 
 #![allow(dead_code)] // Each test file uses a different part of this helper.
 
-use runlog::{Event, RUNLOG_VERSION, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use control::robot::Mode;
+use runlog::{
+    Event, RUNLOG_VERSION, RobotMode, RobotSample, RunHeader, RunLog, RunOutcome, Sample,
+};
 
 /// Sample period of the synthetic logs, s.
 pub const DT: f64 = 0.01;
@@ -49,8 +52,19 @@ pub fn header(robots: usize) -> RunHeader {
     }
 }
 
+/// The robots' modes the fixtures use, written short.
+pub const IDLE: RobotMode = RobotMode::Mode(Mode::Idle);
+/// See [`IDLE`].
+pub const APPROACH: RobotMode = RobotMode::Mode(Mode::Approach);
+/// See [`IDLE`].
+pub const CONTACT: RobotMode = RobotMode::Mode(Mode::Contact);
+/// See [`IDLE`].
+pub const PUSH: RobotMode = RobotMode::Mode(Mode::Push);
+/// See [`IDLE`].
+pub const REORGANIZE: RobotMode = RobotMode::Mode(Mode::Reorganize);
+
 /// A robot sample with everything zero but the pose and mode.
-pub fn robot(pose: [f64; 3], mode: u8) -> RobotSample {
+pub fn robot(pose: [f64; 3], mode: RobotMode) -> RobotSample {
     RobotSample {
         pose,
         mode,
@@ -73,7 +87,7 @@ pub fn blank_log(n: usize, robots: usize) -> RunLog {
             progress: 0.0,
             wrench: [0.0; 3],
             robots: (0..robots)
-                .map(|r| robot([0.4, 0.4 + 0.4 * r as f64, 0.0], 0))
+                .map(|r| robot([0.4, 0.4 + 0.4 * r as f64, 0.0], IDLE))
                 .collect(),
             load_estimate: None,
         })
@@ -112,7 +126,7 @@ pub fn square_run(n: usize) -> RunLog {
             let (sn, c) = angle.sin_cos();
             let d = 0.45;
             rs.pose = [s.object[0] - c * d, s.object[1] - sn * d, angle];
-            rs.mode = if pushing { 4 } else { 2 };
+            rs.mode = if pushing { PUSH } else { APPROACH };
             rs.f_des = if pushing { 2.0 + 0.5 * r as f64 } else { 0.0 };
             rs.f_meas = rs.f_des
                 + if pushing {

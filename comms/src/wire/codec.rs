@@ -78,6 +78,14 @@ pub enum DecodeError {
         /// Largest allowed.
         max: i64,
     },
+    /// A string names nothing its field may hold (a kind of standstill no robot has).
+    #[error("field `{field}` = {value:?} names nothing known")]
+    UnknownName {
+        /// Field.
+        field: &'static str,
+        /// The string read.
+        value: String,
+    },
     /// A string is not UTF-8 or lacks its terminating NUL.
     #[error("field `{field}` is not a NUL-terminated UTF-8 string")]
     BadString {

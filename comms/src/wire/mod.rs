@@ -1,7 +1,8 @@
 //! The LCM wire format of every [`Message`], in pure Rust: no C library is needed to encode,
 //! decode or fingerprint, so the default build and the decoders' property tests run without
 //! liblcm. The `.lcm` definitions live in `comms/lcm/`; [`schema`] mirrors them and computes
-//! lcm-gen's fingerprints, [`types`] encodes their members.
+//! lcm-gen's fingerprints, [`types`] encodes their members, [`vocab`] maps the shared vocabulary
+//! (modes, standstill kinds and reasons) to and from their wire integers.
 //!
 //! A payload is what LCM puts in a packet: the 8-byte fingerprint, then the members big-endian.
 //! Every message struct starts with `header hdr` (sender, session, sequence number, send time).
@@ -12,6 +13,7 @@ pub mod codec;
 mod lcm_impl;
 pub mod schema;
 pub mod types;
+pub mod vocab;
 
 pub use codec::{DecodeError, EncodeError};
 pub use types::{Header, LcmType, Stamped};

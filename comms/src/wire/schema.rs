@@ -277,7 +277,14 @@ pub static ROBOT_SENSORS: Schema = Schema {
 /// `cotransport.standstill`.
 pub static STANDSTILL: Schema = Schema {
     name: "cotransport.standstill",
-    members: &[HDR, prim("source", "int64_t"), prim("reason", "string")],
+    members: &[
+        HDR,
+        prim("source", "int64_t"),
+        prim("kind", "byte"),
+        prim("detail", "byte"),
+        prim_arr("counts", "int64_t", &[Dim::Const("2")]),
+        prim_arr("values", "double", &[Dim::Const("3")]),
+    ],
 };
 
 /// `cotransport.assignment`.
@@ -338,7 +345,7 @@ mod tests {
             (&POSITION_CLAIM, 0xa04ec06026e05b8f),
             (&WHEEL_COMMAND, 0xe12688f6e6a84baa),
             (&ROBOT_SENSORS, 0x181e3e86b2fcc471),
-            (&STANDSTILL, 0xb7b81390143f6bc1),
+            (&STANDSTILL, 0x2be50b20980b2707),
             (&ASSIGNMENT, 0xa960b549c145acff),
         ];
         for (s, h) in expected {

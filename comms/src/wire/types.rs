@@ -6,6 +6,7 @@ use super::codec::{
     DecodeError, EncodeError, Reader, SliceSource, Source, Writer, first_not_increasing,
 };
 use super::schema::{self, Schema};
+use super::vocab;
 use crate::bus::RobotId;
 use crate::message::{Agreement, FormationProposal, PositionClaim};
 use crate::robot_io::{ForceStatus, RobotSensorsMsg, TrackedRobot, TrackingMsg, WheelCommandMsg};
@@ -172,7 +173,7 @@ impl Body for RobotStatusMsg {
     fn encode_body(&self, w: &mut Writer) -> Result<(), EncodeError> {
         w.i64(i64::from(self.robot));
         w.finite("robot_status.stamp", self.stamp)?;
-        w.u8(self.mode);
+        w.u8(vocab::mode_to_wire(self.mode));
         w.u64_bits(self.formation);
         w.bool(self.in_contact);
         w.bool(self.near_target);
@@ -182,14 +183,17 @@ impl Body for RobotStatusMsg {
         w.finite("robot_status.lateral_error", self.lateral_error)?;
         w.finite("robot_status.orientation_error", self.orientation_error)?;
         w.bool(self.allocation_infeasible);
-        w.string("robot_status.standstill", &self.standstill)
+        w.string(
+            "robot_status.standstill",
+            vocab::standstill_kind_to_wire(self.standstill),
+        )
     }
 
     fn decode_body<S: Source + ?Sized>(r: &mut Reader<'_, S>) -> Result<Self, DecodeError> {
         Ok(Self {
             robot: r.u32("robot_status.robot")?,
             stamp: r.finite("robot_status.stamp")?,
-            mode: r.u8("robot_status.mode")?,
+            mode: vocab::mode_from_wire("robot_status.mode", r.u8("robot_status.mode")?)?,
             formation: r.u64_bits("robot_status.formation")?,
             in_contact: r.bool("robot_status.in_contact")?,
             near_target: r.bool("robot_status.near_target")?,
@@ -199,7 +203,10 @@ impl Body for RobotStatusMsg {
             lateral_error: r.finite("robot_status.lateral_error")?,
             orientation_error: r.finite("robot_status.orientation_error")?,
             allocation_infeasible: r.bool("robot_status.allocation_infeasible")?,
-            standstill: r.string("robot_status.standstill")?.into(),
+            standstill: vocab::standstill_kind_from_wire(
+                "robot_status.standstill",
+                r.string("robot_status.standstill")?,
+            )?,
         })
     }
 }
@@ -472,13 +479,32 @@ impl Body for StandstillMsg {
 
     fn encode_body(&self, w: &mut Writer) -> Result<(), EncodeError> {
         w.i64(i64::from(self.source));
-        w.string("standstill.reason", &self.reason)
+        let reason = vocab::WireReason::from_reason(&self.reason)?;
+        w.u8(reason.kind);
+        w.u8(reason.detail);
+        for c in reason.counts {
+            w.i64(c);
+        }
+        for v in reason.values {
+            w.f64_raw(v);
+        }
+        Ok(())
     }
 
     fn decode_body<S: Source + ?Sized>(r: &mut Reader<'_, S>) -> Result<Self, DecodeError> {
         Ok(Self {
             source: r.u32("standstill.source")?,
-            reason: r.string("standstill.reason")?,
+            reason: vocab::WireReason {
+                kind: r.u8(vocab::KIND)?,
+                detail: r.u8(vocab::DETAIL)?,
+                counts: [r.i64(vocab::COUNTS)?, r.i64(vocab::COUNTS)?],
+                values: [
+                    r.f64_raw(vocab::VALUES)?,
+                    r.f64_raw(vocab::VALUES)?,
+                    r.f64_raw(vocab::VALUES)?,
+                ],
+            }
+            .to_reason()?,
         })
     }
 }

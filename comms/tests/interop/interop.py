@@ -34,7 +34,7 @@ def build():
     m.hdr = hdr(1); m.robot = 7; m.stamp = 0.5; m.mode = 3; m.formation = -1
     m.in_contact = True; m.near_target = False; m.f_des = 2.5; m.f_meas = 2.25
     m.pose = [1.0, -2.0, 0.5]; m.lateral_error = 0.125; m.orientation_error = -0.0625
-    m.allocation_infeasible = True; m.standstill = "watchdog"
+    m.allocation_infeasible = True; m.standstill = "ForceLimit"
     out["robot_status"] = m
     m = cotransport.tracking_poses()
     m.hdr = hdr(2); m.stamp = 1.5; m.object_visible = True; m.object_pose = [0.1, 0.2, 0.3]
@@ -73,7 +73,9 @@ def build():
     m.force_stamp = 3.25; m.force_n = 4.5; m.force_status = 1
     out["robot_sensors"] = m
     m = cotransport.standstill()
-    m.hdr = hdr(9); m.source = 7; m.reason = "stop: überlast"
+    # A peer's external standstill: kind 12 (External), detail 1 (peer), counts [robot 3, 0].
+    m.hdr = hdr(9); m.source = 7; m.kind = 12; m.detail = 1; m.counts = [3, 0]
+    m.values = [0.0, 0.0, 0.0]
     out["standstill"] = m
     m = cotransport.assignment()
     m.hdr = hdr(10); m.robot = 7; m.formation = -3; m.slot = 1

@@ -240,7 +240,7 @@ pub(crate) mod tests {
     pub(crate) fn log(times: &[f64], events: Vec<Event>) -> RunLog {
         let robot = RobotSample {
             pose: [0.5, 0.0, 3.0],
-            mode: 4,
+            mode: crate::RobotMode::Mode(control::robot::Mode::Push),
             f_des: 1.5,
             f_meas: 1.25,
             orientation_error: 0.0,

@@ -4,7 +4,6 @@
 
 use super::messages::{self, ObjectState, Outcome, RobotState, Run, Wrench};
 use super::{FORCES_PERIOD_S, McapWriteError, SCENE_PERIOD_S, scene, topics};
-use crate::metrics::mode_name;
 use crate::{Event, RunHeader, RunOutcome, Sample};
 use foxglove::Encode;
 use foxglove::messages::Log;
@@ -226,8 +225,8 @@ impl Stream {
             let state = RobotState {
                 robot: i,
                 pose: r.pose.iter().all(|v| v.is_finite()).then(|| r.pose.into()),
-                mode: mode_name(r.mode).into(),
-                mode_code: r.mode,
+                mode: r.mode.name().into(),
+                mode_code: r.mode.code(),
                 f_des: r.f_des,
                 f_meas: r.f_meas,
                 orientation_error: r.orientation_error,

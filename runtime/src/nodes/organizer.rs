@@ -472,7 +472,7 @@ impl OrganizerNode {
             channels::STANDSTILL,
             Message::Standstill(comms::StandstillMsg {
                 source: self.bus.id(),
-                reason: reason.to_string(),
+                reason,
             }),
         );
     }

@@ -157,7 +157,7 @@ impl<H: RobotHal> RobotNode<H> {
                 channels::STANDSTILL,
                 Message::Standstill(StandstillMsg {
                     source: self.bus.id(),
-                    reason: reason.to_string(),
+                    reason,
                 }),
             );
         }
@@ -247,7 +247,7 @@ impl<H: RobotHal> RobotNode<H> {
                 channels::STANDSTILL,
                 Message::Standstill(StandstillMsg {
                     source: self.bus.id(),
-                    reason: ev.reason.to_string(),
+                    reason: ev.reason,
                 }),
             );
         }
@@ -261,7 +261,7 @@ impl<H: RobotHal> RobotNode<H> {
         RobotStatusMsg {
             robot: self.index as u32,
             stamp: now.as_secs_f64(),
-            mode: st.mode.code(),
+            mode: st.mode,
             formation: st.formation_id.unwrap_or(0),
             in_contact: st.in_contact,
             near_target: st.near_target,
@@ -271,7 +271,7 @@ impl<H: RobotHal> RobotNode<H> {
             lateral_error: st.lateral_error,
             orientation_error: st.orientation_error,
             allocation_infeasible: st.allocation_infeasible,
-            standstill: st.standstill.map_or("", |r| r.name()).into(),
+            standstill: st.standstill.map(|r| r.kind()),
         }
     }
 
@@ -291,10 +291,10 @@ impl<H: RobotHal> RobotNode<H> {
         let stopped = hal::Motors::stop(&mut self.hal);
         self.ctrl.trip_standstill(reason, now);
         let mut msg = self.status_msg(now);
-        msg.mode = control::robot::Mode::Standstill.code();
+        msg.mode = control::robot::Mode::Standstill;
         // A standstill latched before (safety's own) keeps its reason in the status.
-        if msg.standstill.is_empty() {
-            msg.standstill = reason.name().into();
+        if msg.standstill.is_none() {
+            msg.standstill = Some(reason.kind());
         }
         let _ = self
             .bus
@@ -317,7 +317,7 @@ mod tests {
             msg: Message::RobotStatus(RobotStatusMsg {
                 robot,
                 stamp,
-                mode: 4,
+                mode: control::robot::Mode::Push,
                 formation: 0,
                 in_contact: true,
                 near_target: true,
@@ -327,7 +327,7 @@ mod tests {
                 lateral_error: 0.0,
                 orientation_error: 0.0,
                 allocation_infeasible: false,
-                standstill: "".into(),
+                standstill: None,
             }),
         }
     }

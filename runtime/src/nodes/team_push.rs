@@ -66,7 +66,7 @@ impl TeamPushReader {
         let any = heard.peek().is_some();
         let (mut all_pushing, mut at_reach) = (any, false);
         for s in heard {
-            let pushing = s.mode == Mode::Push.code();
+            let pushing = s.mode == Mode::Push;
             all_pushing &= pushing;
             at_reach |= pushing && s.allocation_infeasible && now_s - s.stamp <= FRESH_S;
         }
@@ -138,7 +138,7 @@ mod tests {
         RobotStatusMsg {
             robot,
             stamp,
-            mode: 4,
+            mode: Mode::Push,
             formation: 1,
             in_contact: contact,
             near_target: true,
@@ -148,7 +148,7 @@ mod tests {
             lateral_error: 0.0,
             orientation_error: 0.0,
             allocation_infeasible: false,
-            standstill: "".into(),
+            standstill: None,
         }
     }
 

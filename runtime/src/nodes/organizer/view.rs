@@ -24,15 +24,15 @@ pub(super) struct TeamView {
     places: Vec<Option<Vec2>>,
 }
 
-fn mode_of(code: u8) -> RobotMode {
-    match Mode::from_code(code) {
-        Some(Mode::Navigate) => RobotMode::Navigate,
-        Some(Mode::Approach) => RobotMode::Approach,
-        Some(Mode::Contact) => RobotMode::Contact,
-        Some(Mode::Push) => RobotMode::Push,
-        Some(Mode::Reorganize) => RobotMode::Reorganize,
-        Some(Mode::Standstill) => RobotMode::Standstill,
-        _ => RobotMode::Idle,
+fn mode_of(mode: Mode) -> RobotMode {
+    match mode {
+        Mode::Idle => RobotMode::Idle,
+        Mode::Navigate => RobotMode::Navigate,
+        Mode::Approach => RobotMode::Approach,
+        Mode::Contact => RobotMode::Contact,
+        Mode::Push => RobotMode::Push,
+        Mode::Reorganize => RobotMode::Reorganize,
+        Mode::Standstill => RobotMode::Standstill,
     }
 }
 
