@@ -283,7 +283,7 @@ fn keyed_endpoints_drop_what_does_not_authenticate() {
     let mut rx_plain = plain.subscribe("STANDSTILL").unwrap();
     other.publish("STANDSTILL", standstill(1)).unwrap();
     plain.publish("STANDSTILL", standstill(2)).unwrap();
-    // A genuine packet with one byte of the reason changed (the tag no longer fits).
+    // A genuine packet with one value of the reason changed (the tag no longer fits).
     let h = Header {
         sender: 1,
         session: a.session(),
@@ -295,7 +295,9 @@ fn keyed_endpoints_drop_what_does_not_authenticate() {
         .unwrap()
         .tag(&format!("{}STANDSTILL", cfg.channel_prefix), &forged);
     let n = forged.len();
-    forged[n - 3] ^= 1; // a letter of the reason (the last byte is its NUL)
+    // The reason's count (`counts[0]`, before `counts[1]` and `values[3]`: 8 + 24 bytes from
+    // the end), changed to another valid one: only the tag tells.
+    forged[n - 33] ^= 1;
     forged.extend_from_slice(&tag);
     plain.publish_raw("STANDSTILL", &forged).unwrap();
     a.publish("STANDSTILL", standstill(3)).unwrap();
