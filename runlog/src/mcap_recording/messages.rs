@@ -65,7 +65,7 @@ pub struct RobotState {
     pub pose: Option<Pose2>,
     /// Mode name (`idle`, `navigate`, `approach`, `contact`, `push`, `reorganize`, `standstill`).
     pub mode: String,
-    /// Mode code as in log.json (`control::robot::Mode::code`).
+    /// Mode code as in log.json (`runlog::RobotMode::code`: the mode's code, 255 for lost).
     pub mode_code: u8,
     /// Desired contact force, N.
     pub f_des: f64,
