@@ -7,7 +7,7 @@
 #[path = "support/robot_world.rs"]
 mod world;
 
-use control::robot::{Assignment, Mode, RobotConfig};
+use control::robot::{Assignment, Mode, RobotConfig, RobotController};
 use geometry::{Pose2, Vec2};
 use world::{Formation, OBJECT_START, World};
 
@@ -24,31 +24,40 @@ fn drive_past_teammate(short: f64) -> (f64, bool) {
     drive(short + 0.4, -short)
 }
 
+/// Slot 0's pre-contact pose in the five-robot formation, and the unit vector along the
+/// contact normal's tangent there: the line to the goal and past it runs beside the object, not
+/// into it.
+fn slot_0_goal(cfg: &RobotConfig) -> (Formation, Pose2, Vec2) {
+    let five = Formation::five(&World::new(Pose2::identity()));
+    let goal = five.pre_contact_w(&OBJECT_START, cfg.modes.standoff);
+    let along = Vec2::new(-goal.theta.sin(), goal.theta.cos());
+    (five, goal, along)
+}
+
+/// A world with the robot at `start`, heading as `goal`, and its controller assigned slot 0
+/// with the straight path from `start` to `goal`.
+fn assigned(
+    cfg: &RobotConfig,
+    five: &Formation,
+    start: Vec2,
+    goal: &Pose2,
+) -> (World, RobotController) {
+    let world = World::new(Pose2::new(start.x, start.y, goal.theta));
+    let mut ctrl = world.controller(cfg.clone());
+    let path = [start, goal.position()];
+    let a = Assignment::new(1, 0, &five.columns(), &five.f_max, five.places[0], &path).unwrap();
+    ctrl.assign(a);
+    (world, ctrl)
+}
+
 /// Slot 0's robot from `from` m short of its pre-contact pose straight at it, a teammate
 /// standing `beyond` m past the goal (negative: short of it) on the same line.
 fn drive(from: f64, beyond: f64) -> (f64, bool) {
     let cfg = RobotConfig::default();
-    let probe = World::new(Pose2::identity());
-    let five = Formation::five(&probe);
-    let goal = five.pre_contact_w(&OBJECT_START, cfg.modes.standoff);
+    let (five, goal, along) = slot_0_goal(&cfg);
     let g = goal.position();
-    // Along the contact normal's tangent, so the line to the goal and past it runs beside the
-    // object, not into it.
-    let along = Vec2::new(-goal.theta.sin(), goal.theta.cos());
-    let start = g - along * from;
     let teammate = g + along * beyond;
-    let mut world = World::new(Pose2::new(start.x, start.y, goal.theta));
-    let mut ctrl = world.controller(cfg);
-    let a = Assignment::new(
-        1,
-        0,
-        &five.columns(),
-        &five.f_max,
-        five.places[0],
-        &[start, g],
-    )
-    .unwrap();
-    ctrl.assign(a);
+    let (mut world, mut ctrl) = assigned(&cfg, &five, g - along * from, &goal);
     let (mut closest, mut approached) = (f64::INFINITY, false);
     for _ in 0..1500 {
         ctrl.set_standing_teammates(&[teammate]);
@@ -88,29 +97,14 @@ fn a_standing_teammate_in_the_way_is_not_driven_into() {
 fn the_approach_mpc_is_told_of_standing_teammates_with_the_guards_distance() {
     let cfg = RobotConfig::default();
     let clearance = cfg.modes.obstacle_clearance;
-    let probe = World::new(Pose2::identity());
-    let five = Formation::five(&probe);
-    let goal = five.pre_contact_w(&OBJECT_START, cfg.modes.standoff);
+    let (five, goal, along) = slot_0_goal(&cfg);
     let g = goal.position();
-    let along = Vec2::new(-goal.theta.sin(), goal.theta.cos());
     let normal = Vec2::new(goal.theta.cos(), goal.theta.sin());
-    let start = g - along * 0.3;
     // One teammate well away from the goal, one closer to it than the clearance.
     let far = g - along * 0.15 - normal * 0.35;
     let near = g + along * (clearance - 0.03);
-    let mut world = World::new(Pose2::new(start.x, start.y, goal.theta));
-    let mut ctrl = world.controller(cfg.clone());
+    let (mut world, mut ctrl) = assigned(&cfg, &five, g - along * 0.3, &goal);
     let task_end = ctrl.approach_link();
-    let a = Assignment::new(
-        1,
-        0,
-        &five.columns(),
-        &five.f_max,
-        five.places[0],
-        &[start, g],
-    )
-    .unwrap();
-    ctrl.assign(a);
     let mut seen = None;
     for _ in 0..20 {
         ctrl.set_standing_teammates(&[far, near]);
