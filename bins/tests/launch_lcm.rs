@@ -725,7 +725,7 @@ fn forge(prefix: &str, stop: &std::sync::atomic::AtomicBool) -> u64 {
             robot,
             stamp: 0.0,
             mode,
-            formation: 0,
+            formation: None,
             in_contact: false,
             near_target: false,
             f_des: 0.0,

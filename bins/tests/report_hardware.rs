@@ -46,7 +46,7 @@ fn status(robot: u32, mode: comms::Mode) -> Message {
         robot,
         stamp: 0.0,
         mode,
-        formation: 0,
+        formation: None,
         in_contact: mode == comms::Mode::Push,
         near_target: false,
         f_des: 1.0,

@@ -26,7 +26,7 @@ fn typical_status() -> Vec<u8> {
         robot: 1,
         stamp: 17.25,
         mode: comms::Mode::Push,
-        formation: 0xfeed_beef,
+        formation: Some(0xfeed_beef),
         in_contact: true,
         near_target: true,
         f_des: 2.5,

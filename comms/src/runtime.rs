@@ -15,8 +15,9 @@ pub struct RobotStatusMsg {
     pub stamp: f64,
     /// What the robot is doing.
     pub mode: Mode,
-    /// Formation the robot works in (negotiation digest), 0 = none.
-    pub formation: u64,
+    /// Formation the robot works in (its negotiation digest), `None` when it works in none. On
+    /// the wire `None` is 0, which no digest is (organization's negotiation never makes it).
+    pub formation: Option<u64>,
     /// Debounced contact.
     pub in_contact: bool,
     /// Near its target contact pose.

@@ -126,7 +126,7 @@ fn python_samples() -> Vec<(&'static str, Header, Message)> {
                 robot: 7,
                 stamp: 0.5,
                 mode: Mode::Contact,
-                formation: u64::MAX,
+                formation: Some(u64::MAX),
                 in_contact: true,
                 near_target: false,
                 f_des: 2.5,

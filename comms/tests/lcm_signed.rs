@@ -131,7 +131,7 @@ fn status(robot: u32, stamp: f64) -> Message {
         robot,
         stamp,
         mode: comms::Mode::Push,
-        formation: 1,
+        formation: Some(1),
         in_contact: true,
         near_target: true,
         f_des: 1.0,

@@ -66,7 +66,7 @@ fn status(robot: RobotId, stamp: f64) -> Message {
         robot,
         stamp,
         mode: Mode::Contact,
-        formation: u64::MAX,
+        formation: Some(u64::MAX),
         in_contact: true,
         near_target: false,
         f_des: 2.5,

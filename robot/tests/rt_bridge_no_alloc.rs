@@ -30,7 +30,7 @@ fn status(robot: u32, stamp: f64) -> Message {
         robot,
         stamp,
         mode: comms::Mode::Idle,
-        formation: 0,
+        formation: None,
         in_contact: false,
         near_target: false,
         f_des: 0.0,

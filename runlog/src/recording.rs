@@ -1190,13 +1190,15 @@ impl Builder {
                 text: format!("{} → {}", old_mode.map_or("start", RobotMode::name), s.mode),
             });
         }
-        if s.formation != 0 && !self.formations.contains(&s.formation) {
-            self.formations.push(s.formation);
+        if let Some(f) = s.formation
+            && !self.formations.contains(&f)
+        {
+            self.formations.push(f);
             self.events.push(Event {
                 t,
                 robot: None,
                 kind: "formation".into(),
-                text: format!("formation {:016x} adopted (robot {robot})", s.formation),
+                text: format!("formation {f:016x} adopted (robot {robot})"),
             });
         }
         *slot = Some(s);
@@ -1500,7 +1502,7 @@ pub(crate) mod rebuild_tests {
                 robot,
                 stamp: 0.0,
                 mode: Mode::from_code(mode).expect("a mode's code"),
-                formation: 0,
+                formation: None,
                 in_contact: false,
                 near_target: false,
                 f_des: 0.0,
@@ -1565,7 +1567,7 @@ pub(crate) mod rebuild_tests {
                 match extra {
                     // The same status again (the bus's duplicate): dropped by the filter.
                     0 => r.send(robot_node_id(1), 1, Some(0), channels::STATUS, Message::RobotStatus(RobotStatusMsg {
-                        robot: 1, stamp: 0.0, mode: Mode::from_code(m0).unwrap(), formation: 0, in_contact: false,
+                        robot: 1, stamp: 0.0, mode: Mode::from_code(m0).unwrap(), formation: None, in_contact: false,
                         near_target: false, f_des: 0.0, f_meas: 0.0, pose: [0.0; 3],
                         lateral_error: 0.0, orientation_error: 0.0,
                         allocation_infeasible: false, standstill: None,
@@ -2186,7 +2188,7 @@ mod signed_rebuild_tests {
                     robot: 0,
                     stamp: 0.0,
                     mode: Mode::Push,
-                    formation: 0,
+                    formation: None,
                     in_contact: false,
                     near_target: false,
                     f_des: 0.0,

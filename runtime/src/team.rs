@@ -31,7 +31,7 @@ pub fn team_ready(
         && members.iter().all(|&i| {
             i == index
                 || team.get(i).and_then(Option::as_ref).is_some_and(|s| {
-                    s.formation == f
+                    s.formation == Some(f)
                         && (s.mode == Mode::Contact || s.mode == Mode::Push)
                         && s.near_target
                         && now_s - s.stamp < READY_STATUS_MAX_AGE_S
@@ -101,7 +101,7 @@ mod tests {
             robot,
             stamp,
             mode,
-            formation,
+            formation: Some(formation),
             in_contact: true,
             near_target: true,
             f_des: 0.0,

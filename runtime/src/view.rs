@@ -227,7 +227,7 @@ mod tests {
             robot: 0,
             stamp,
             mode: control::robot::Mode::Idle,
-            formation: 0,
+            formation: None,
             in_contact: false,
             near_target: false,
             f_des: 0.0,

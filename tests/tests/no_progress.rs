@@ -68,7 +68,7 @@ fn stopped_at(speed: f64, mode: comms::Mode, seconds: f64) -> Option<f64> {
                 robot: i as u32,
                 stamp: x,
                 mode,
-                formation: 1,
+                formation: Some(1),
                 in_contact: true,
                 near_target: true,
                 f_des: 1.0,

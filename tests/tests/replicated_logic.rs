@@ -74,7 +74,7 @@ fn replicas_fed_the_same_frames_agree_at_every_tick() {
                 robot: i as u32,
                 stamp: x,
                 mode: comms::Mode::Push,
-                formation: 1,
+                formation: Some(1),
                 in_contact: x > 2.0,
                 near_target: true,
                 f_des: 1.0,

@@ -174,7 +174,7 @@ impl Body for RobotStatusMsg {
         w.i64(i64::from(self.robot));
         w.finite("robot_status.stamp", self.stamp)?;
         w.u8(vocab::mode_to_wire(self.mode));
-        w.u64_bits(self.formation);
+        w.u64_bits(vocab::formation_to_wire(self.formation));
         w.bool(self.in_contact);
         w.bool(self.near_target);
         w.finite("robot_status.f_des", self.f_des)?;
@@ -194,7 +194,7 @@ impl Body for RobotStatusMsg {
             robot: r.u32("robot_status.robot")?,
             stamp: r.finite("robot_status.stamp")?,
             mode: vocab::mode_from_wire("robot_status.mode", r.u8("robot_status.mode")?)?,
-            formation: r.u64_bits("robot_status.formation")?,
+            formation: vocab::formation_from_wire(r.u64_bits("robot_status.formation")?),
             in_contact: r.bool("robot_status.in_contact")?,
             near_target: r.bool("robot_status.near_target")?,
             f_des: r.finite("robot_status.f_des")?,

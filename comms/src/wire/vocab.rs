@@ -26,6 +26,16 @@ pub fn mode_from_wire(field: &'static str, code: u8) -> Result<Mode, DecodeError
     })
 }
 
+/// `robot_status.formation`: the digest, 0 for none (a digest is never 0).
+pub fn formation_to_wire(formation: Option<u64>) -> u64 {
+    formation.unwrap_or(0)
+}
+
+/// Inverse of [`formation_to_wire`].
+pub fn formation_from_wire(bits: u64) -> Option<u64> {
+    (bits != 0).then_some(bits)
+}
+
 /// `robot_status.standstill`: the kind's name, "" for none (borrowed: a status is sent at the
 /// control rate without formatting or allocating).
 pub fn standstill_kind_to_wire(kind: Option<StandstillKind>) -> &'static str {
@@ -391,6 +401,14 @@ fn detail_out_of_range(detail: u8, max: i64) -> DecodeError {
 mod tests {
     use super::*;
     use std::time::Duration;
+
+    #[test]
+    fn a_formation_or_none_round_trips_and_none_is_zero() {
+        for f in [None, Some(1), Some(0xdead_beef), Some(u64::MAX)] {
+            assert_eq!(formation_from_wire(formation_to_wire(f)), f);
+        }
+        assert_eq!(formation_to_wire(None), 0);
+    }
 
     /// One reason of every kind and sub-kind, with values in every slot a kind uses.
     pub(crate) fn every_reason() -> Vec<StandstillReason> {

@@ -125,5 +125,6 @@ fn digest(
         eat(s[0].to_bits());
         eat(s[1].to_bits());
     }
-    h
+    // 0 is "no formation" in a robot's status on the wire (comms/src/wire/vocab.rs).
+    h.max(1)
 }

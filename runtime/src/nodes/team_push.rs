@@ -139,7 +139,7 @@ mod tests {
             robot,
             stamp,
             mode: Mode::Push,
-            formation: 1,
+            formation: Some(1),
             in_contact: contact,
             near_target: true,
             f_des: f,

@@ -102,11 +102,11 @@ impl TeamView {
             .all(|&i| self.modes.get(i) == Some(&RobotMode::Push))
     }
 
-    /// The formation each robot's newest status names (`None`: never heard).
+    /// The formation each robot's newest status names (`None`: never heard, or none).
     pub fn formations(&self) -> Vec<Option<u64>> {
         self.statuses
             .iter()
-            .map(|st| st.as_ref().map(|s| s.formation))
+            .map(|st| st.as_ref().and_then(|s| s.formation))
             .collect()
     }
 
