@@ -48,14 +48,11 @@ impl Ending {
     }
 }
 
-/// When the first robot was lost in a run's events (the runner's `fault` event
-/// "robot-loss: robot I lost"), s.
+/// When the first robot was lost in a run's events (the runner's `robot_lost` event), s.
 pub fn first_loss(events: &[Event]) -> Option<f64> {
     events
         .iter()
-        .find(|e| {
-            e.kind == "fault" && e.text.starts_with("robot-loss:") && e.text.ends_with(" lost")
-        })
+        .find(|e| matches!(e.kind, runlog::EventKind::RobotLost { .. }))
         .map(|e| e.t)
 }
 

@@ -196,7 +196,15 @@ fn report_rebuilds_the_run_outputs_from_the_log() {
 #[test]
 fn report_refuses_a_bad_log_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let bad = write(dir.path(), "log.json", "{\"header\": {\"version\": 1}}");
+    // The version this program reads, and nothing else: the reading names what is missing.
+    let bad = write(
+        dir.path(),
+        "log.json",
+        &format!(
+            "{{\"header\": {{\"version\": {}}}}}",
+            runlog::RUNLOG_VERSION
+        ),
+    );
     let out = dir.path().join("out");
     let o = cotransport(
         dir.path(),

@@ -28,10 +28,8 @@ fn a_lost_robots_push_time_ends_at_its_loss() {
     let n = log["header"]["robots"].as_u64().unwrap() as usize;
     let lost_at = |robot: usize| {
         log["events"].as_array().unwrap().iter().find_map(|e| {
-            (e["kind"] == "fault"
-                && e["robot"].as_u64() == Some(robot as u64)
-                && e["text"].as_str().unwrap().contains("lost"))
-            .then(|| e["t"].as_f64().unwrap())
+            (e["kind"] == "robot_lost" && e["robot"].as_u64() == Some(robot as u64))
+                .then(|| e["t"].as_f64().unwrap())
         })
     };
     let samples = log["samples"].as_array().unwrap();

@@ -274,43 +274,44 @@ fn set_up_figures_from_the_first_sample_with_the_whole_team_in_push() {
 
 #[test]
 fn contact_losses_and_formation_changes_are_counted_from_the_events() {
-    use runlog::Event;
+    use control::robot::Mode;
+    use runlog::{Event, EventKind, InfoSource, RobotMode};
     let mut log = blank_log(10, 3);
-    let ev = |t: f64, robot, kind: &str, text: &str| Event {
-        t,
-        robot,
-        kind: kind.into(),
-        text: text.into(),
+    let ev = |t: f64, robot, kind| Event { t, robot, kind };
+    let formation = |digest, w: f64| EventKind::Formation {
+        digest,
+        positions: vec![w],
+        reported_by: None,
+    };
+    let mode = |from, to, reason: &str| EventKind::Mode {
+        from: Some(RobotMode::Mode(from)),
+        to: RobotMode::Mode(to),
+        reason: Some(reason.into()),
     };
     log.events = vec![
+        ev(0.1, None, formation(0xaa, 0.1)),
+        ev(0.2, Some(0), mode(Mode::Contact, Mode::Push, "team ready")),
         ev(
-            0.1,
-            None,
-            "formation",
-            "formation 00000000000000aa adopted: w = [0.1]",
+            0.3,
+            Some(0),
+            mode(Mode::Push, Mode::Approach, "contact lost"),
         ),
-        ev(0.2, Some(0), "mode", "contact → push: team ready"),
-        ev(0.3, Some(0), "mode", "push → approach: contact lost"),
+        ev(0.4, None, formation(0xcc, 0.1)),
         ev(
-            0.4,
-            None,
-            "formation",
-            "formation 00000000000000cc adopted: w = [0.1]",
+            0.5,
+            Some(1),
+            mode(Mode::Contact, Mode::Approach, "contact lost"),
         ),
-        ev(0.5, Some(1), "mode", "contact → approach: contact lost"),
+        ev(0.6, None, formation(0xbb, 0.2)),
+        ev(0.7, None, formation(0xaa, 0.1)),
         ev(
-            0.6,
+            0.8,
             None,
-            "formation",
-            "formation 00000000000000bb adopted: w = [0.2]",
+            EventKind::Info {
+                about: InfoSource::Organizer,
+                error: "contact lost somewhere else".into(),
+            },
         ),
-        ev(
-            0.7,
-            None,
-            "formation",
-            "formation 00000000000000aa adopted: w = [0.1]",
-        ),
-        ev(0.8, None, "info", "contact lost somewhere else"),
     ];
     let m = Metrics::from_log(&log).unwrap();
     assert_eq!(m.contact_losses, 2);

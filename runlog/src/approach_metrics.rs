@@ -104,11 +104,14 @@ impl ApproachMetrics {
         let n = log.header.robots;
         let mut worst: Vec<Option<(f64, f64)>> = vec![None; n];
         let mut out = ApproachMetrics::default();
-        for e in log.events.iter().filter(|e| e.kind == "approach") {
-            if e.text.starts_with(FALLBACK_MARK) {
+        for (robot, text) in log.events.iter().filter_map(|e| match &e.kind {
+            crate::EventKind::Approach { change } => Some((e.robot, change)),
+            _ => None,
+        }) {
+            if text.starts_with(FALLBACK_MARK) {
                 out.fallback_switches += 1;
             }
-            let (Some(id), Some((d, t, navigated))) = (e.robot, parse_approach(&e.text)) else {
+            let (Some(id), Some((d, t, navigated))) = (robot, parse_approach(text)) else {
                 continue;
             };
             out.approaches += 1;

@@ -52,7 +52,7 @@ impl RunLog {
         for (index, e) in self.events.iter().enumerate() {
             let bad = |problem: String| LogError::Event {
                 index,
-                kind: e.kind.clone(),
+                kind: e.kind.name().to_string(),
                 t: e.t,
                 problem,
             };
@@ -212,8 +212,11 @@ mod tests {
                 .map(|i| Event {
                     t: i as f64,
                     robot: Some(i),
-                    kind: "mode".into(),
-                    text: "idle → push".into(),
+                    kind: crate::EventKind::Mode {
+                        from: Some(crate::RobotMode::Mode(control::robot::Mode::Idle)),
+                        to: crate::RobotMode::Mode(control::robot::Mode::Push),
+                        reason: None,
+                    },
                 })
                 .collect(),
             outcome: RunOutcome {
@@ -307,7 +310,7 @@ mod tests {
         ) {
             let end = (SAMPLES - 1) as f64 * DT;
             let e = error(|l| l.events.push(Event {
-                t, robot: Some(r), kind: "info".into(), text: String::new(),
+                t, robot: Some(r), kind: crate::EventKind::Setup { note: String::new() },
             }));
             let ok = r < N && t >= (N - 1) as f64 && t <= end + DT + 1e-6;
             prop_assert_eq!(e == "accepted", ok, "robot {} at {} s: {}", r, t, e);

@@ -8,6 +8,7 @@
 
 pub mod approach_metrics;
 pub mod consistency;
+pub mod event;
 pub mod follow;
 pub mod hardware;
 #[cfg(feature = "live")]
@@ -17,11 +18,15 @@ pub mod metrics;
 pub mod recording;
 pub mod robot_mode;
 
+pub use event::{Event, EventKind, InfoSource};
 pub use robot_mode::RobotMode;
 
 use serde::{Deserialize, Serialize};
 
-/// Version of the log format; bumped on incompatible changes.
+/// Version of the log format; bumped on incompatible changes. The LCM recording's run header
+/// carries the same number, so it stays while that header's format does: a log.json written
+/// before its events were typed ([`event`]) fails to read at its first event, naming the field it
+/// lacks.
 pub const RUNLOG_VERSION: u32 = 1;
 
 /// Static description of the run: enough to draw it without the scenario file.
@@ -150,19 +155,6 @@ pub struct Sample {
     /// (its identified load, control::load_estimate), when the run recorded it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub load_estimate: Option<[f64; 3]>,
-}
-
-/// Something that happened once.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Event {
-    /// Time since the start, s.
-    pub t: f64,
-    /// Robot id, or `None` for team-level events.
-    pub robot: Option<usize>,
-    /// Kind: `mode`, `formation`, `safety`, `info`.
-    pub kind: String,
-    /// Human-readable text (for `mode`: "from → to: reason").
-    pub text: String,
 }
 
 /// How the run ended.

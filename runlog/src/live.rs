@@ -206,7 +206,7 @@ impl LiveView {
             while let Some(e) = events.get(self.next_event)
                 && e.t <= s.t
             {
-                let ens = nanos(e.t, || format!("event {}", e.text))?;
+                let ens = nanos(e.t, || format!("event {}", e.kind))?;
                 self.stream.event(e, ens, &mut put)?;
                 self.next_event += 1;
             }
@@ -235,7 +235,7 @@ impl LiveView {
             Ok(())
         };
         for e in &events[self.next_event.min(events.len())..] {
-            let ns = nanos(e.t, || format!("event {}", e.text))?;
+            let ns = nanos(e.t, || format!("event {}", e.kind))?;
             self.stream.event(e, ns, &mut put)?;
         }
         self.next_event = events.len();

@@ -1,8 +1,8 @@
 //! The paper's figures of merit (Section 5) computed from a [`RunLog`]; `docs/report.md` defines
 //! each one.
 
-use crate::RunLog;
 pub use crate::robot_mode::RobotMode;
+use crate::{EventKind, RunLog};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -142,7 +142,7 @@ impl Metrics {
             .map(|id| robot_metrics(log, id, window))
             .collect();
 
-        let count_kind = |kind: &str| log.events.iter().filter(|e| e.kind == kind).count();
+        let count_kind = |kind: &str| log.events.iter().filter(|e| e.kind.name() == kind).count();
         let all_push = log.samples.iter().position(team_pushing);
         let end_t = log.outcome.completion_time.unwrap_or(f64::INFINITY);
         let outside_push_share = all_push.map(|i| {
@@ -167,7 +167,10 @@ impl Metrics {
             contact_losses: log
                 .events
                 .iter()
-                .filter(|e| e.kind == "mode" && e.text.ends_with(CONTACT_LOST_REASON))
+                .filter(|e| {
+                    matches!(&e.kind, EventKind::Mode { reason: Some(r), .. }
+                        if r == CONTACT_LOST_REASON)
+                })
                 .count(),
             all_push_start_s: all_push.map(|i| log.samples[i].t),
             outside_push_share,
@@ -185,19 +188,23 @@ fn team_pushing(s: &crate::Sample) -> bool {
     live.peek().is_some() && live.all(|r| r.mode.is_push())
 }
 
-/// How a `mode` event's text ends when a robot lost contact (`control::robot::TransitionReason`'s
-/// display after "from → to: ").
-pub const CONTACT_LOST_REASON: &str = ": contact lost";
+/// The reason of a `mode` event when a robot lost contact (`control::robot::TransitionReason`'s
+/// words).
+pub const CONTACT_LOST_REASON: &str = "contact lost";
 
-/// Adoptions that changed the formation: `formation` events ("formation DIGEST adopted: w = …")
-/// whose places (the text after "adopted:") differ from the previous event's. The digest alone
+/// Adoptions that changed the formation: `formation` events whose places (to the millimetre,
+/// [`EventKind::formation_places`]) differ from the previous event's. The digest alone
 /// cannot tell: every negotiation round gives a new one, also when it re-adopts the same places.
 /// An event without places counts as a change (it cannot be shown to repeat the one before).
 fn formation_changes(log: &RunLog) -> usize {
-    let mut previous: Option<&str> = None;
+    let mut previous: Option<Vec<f64>> = None;
     let mut changes = 0;
-    for e in log.events.iter().filter(|e| e.kind == "formation") {
-        let places = e.text.split_once("adopted:").map(|(_, w)| w.trim());
+    for e in log
+        .events
+        .iter()
+        .filter(|e| matches!(e.kind, EventKind::Formation { .. }))
+    {
+        let places = e.kind.formation_places();
         if places.is_none() || places != previous {
             changes += 1;
         }

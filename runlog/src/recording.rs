@@ -25,7 +25,7 @@
 //! verifies count. World truth frames whose stamps run ahead of the recording's own receive
 //! clock are refused, not obeyed.
 
-use crate::{Event, RobotMode, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use crate::{Event, EventKind, RobotMode, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use comms::Message;
 use comms::auth::Authenticator;
 use comms::wire::decode_message;
@@ -924,8 +924,10 @@ impl Replay {
                 b.events.push(Event {
                     t: b.last_truth,
                     robot: (s.source < n as u32).then_some(s.source as usize),
-                    kind: "safety".into(),
-                    text: format!("standstill from {}: {}", s.source, s.reason),
+                    kind: EventKind::Safety {
+                        source: s.source,
+                        reason: s.reason,
+                    },
                 });
                 if b.standstill.is_none() {
                     b.standstill = Some(format!("standstill from {}: {}", s.source, s.reason));
@@ -1186,8 +1188,11 @@ impl Builder {
             self.events.push(Event {
                 t,
                 robot: Some(robot),
-                kind: "mode".into(),
-                text: format!("{} → {}", old_mode.map_or("start", RobotMode::name), s.mode),
+                kind: EventKind::Mode {
+                    from: old_mode,
+                    to: RobotMode::Mode(s.mode),
+                    reason: None,
+                },
             });
         }
         if s.formation != 0 && !self.formations.contains(&s.formation) {
@@ -1195,8 +1200,11 @@ impl Builder {
             self.events.push(Event {
                 t,
                 robot: None,
-                kind: "formation".into(),
-                text: format!("formation {:016x} adopted (robot {robot})", s.formation),
+                kind: EventKind::Formation {
+                    digest: s.formation,
+                    positions: Vec::new(),
+                    reported_by: Some(robot),
+                },
             });
         }
         *slot = Some(s);
@@ -1214,8 +1222,11 @@ impl Builder {
                 self.events.push(Event {
                     t: truth.stamp,
                     robot: Some(i),
-                    kind: "mode".into(),
-                    text: format!("{last} → lost: no status for {STATUS_SILENCE_S} s"),
+                    kind: EventKind::Mode {
+                        from: Some(RobotMode::Mode(last)),
+                        to: RobotMode::Lost,
+                        reason: Some(format!("no status for {STATUS_SILENCE_S} s")),
+                    },
                 });
             }
         }
@@ -1819,11 +1830,14 @@ pub(crate) mod rebuild_tests {
             );
             // The team was pushing all along: robot 0 and the team figures see no gap.
             assert_eq!(m.outside_push_share, Some(0.0));
-            assert!(
-                log.events
-                    .iter()
-                    .any(|e| e.robot == Some(1) && e.text.contains("→ lost"))
-            );
+            assert!(log.events.iter().any(|e| e.robot == Some(1)
+                && matches!(
+                    e.kind,
+                    EventKind::Mode {
+                        to: RobotMode::Lost,
+                        ..
+                    }
+                )));
             log.validate().unwrap();
         }
     }

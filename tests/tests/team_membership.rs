@@ -3,6 +3,7 @@
 //! when the rest of the path needs more robots than are left, stop with that reason.
 
 use cotransport_tests::{full, organizer, simulate_run};
+use runlog::EventKind;
 use runlog::metrics::Metrics;
 use scenario::Scenario;
 use std::path::Path;
@@ -31,7 +32,7 @@ fn rect_square_finishes_with_three_robots_after_robot_1_is_lost() {
     let lost = log
         .events
         .iter()
-        .any(|e| e.kind == "fault" && e.text.contains("robot 1 lost"));
+        .any(|e| matches!(e.kind, EventKind::RobotLost { id: 1 }));
     let line = format!(
         "{}: {} at {:.1} s, path error max {:.2} cm",
         s.name,
@@ -47,8 +48,10 @@ fn rect_square_finishes_with_three_robots_after_robot_1_is_lost() {
     let after: Vec<_> = log
         .events
         .iter()
-        .filter(|e| e.kind == "formation")
-        .map(|e| e.text.matches(',').count() + 1)
+        .filter_map(|e| match &e.kind {
+            EventKind::Formation { positions, .. } => Some(positions.len()),
+            _ => None,
+        })
         .collect();
     assert!(after.len() >= 2 && after[0] == 4, "{after:?}");
     assert!(after[1..].iter().all(|&k| k == 3), "{after:?}");
@@ -88,9 +91,11 @@ fn rect_square_partitioned(side: &[usize]) -> Scenario {
 fn views_of(log: &runlog::RunLog, i: usize) -> Vec<String> {
     log.events
         .iter()
-        .filter(|e| e.kind == "view" && e.robot == Some(i))
-        .filter(|e| !e.text.contains("in the object's way"))
-        .map(|e| e.text.clone())
+        .filter(|e| e.robot == Some(i))
+        .filter_map(|e| match &e.kind {
+            EventKind::View { change } => Some(change.clone()),
+            _ => None,
+        })
         .collect()
 }
 
@@ -123,21 +128,24 @@ fn under_a_partition_only_the_majority_goes_on_and_the_cut_off_robot_rejoins() {
     let rejoined = log
         .events
         .iter()
-        .find(|e| e.kind == "view" && e.text.contains("rejoined"))
+        .find(|e| matches!(&e.kind, EventKind::View { change } if change.contains("rejoined")))
         .map(|e| e.t)
         .unwrap();
     let slots = |from: f64, to: f64| -> Vec<usize> {
         log.events
             .iter()
-            .filter(|e| e.kind == "formation" && e.t > from && e.t <= to)
-            .map(|e| e.text.matches(',').count() + 1)
+            .filter(|e| e.t > from && e.t <= to)
+            .filter_map(|e| match &e.kind {
+                EventKind::Formation { positions, .. } => Some(positions.len()),
+                _ => None,
+            })
             .collect()
     };
     let away = slots(40.0, rejoined);
     let waited = log
         .events
         .iter()
-        .any(|e| e.kind == "view" && e.text.contains("in the object's way"));
+        .any(|e| matches!(e.kind, EventKind::Obstruction { .. }));
     assert!(away.iter().all(|&k| k == 3), "{away:?}");
     assert!(waited || !away.is_empty(), "neither re-formed nor waited");
     assert_eq!(slots(rejoined, f64::INFINITY).first(), Some(&4));
@@ -182,7 +190,7 @@ fn a_lost_robot_in_the_objects_way_stops_the_team_with_that_reason() {
     let lost = log
         .events
         .iter()
-        .find(|e| e.kind == "fault" && e.text.contains("robot 3 lost"))
+        .find(|e| matches!(e.kind, EventKind::RobotLost { id: 3 }))
         .map(|e| e.t)
         .unwrap();
     let wait = runtime::nodes::organizer::REJOIN_WINDOW_S;
@@ -206,7 +214,7 @@ fn three_robots_that_cannot_push_the_leg_stop_named_within_a_minute() {
     let lost = log
         .events
         .iter()
-        .find(|e| e.kind == "fault" && e.text.contains("robot 0 lost"))
+        .find(|e| matches!(e.kind, EventKind::RobotLost { id: 0 }))
         .map(|e| e.t)
         .expect("robot 0 was lost");
     eprintln!(

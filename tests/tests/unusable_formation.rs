@@ -14,18 +14,21 @@ fn a_formation_that_cannot_be_set_up_is_said_at_once_and_ends_the_run_with_its_c
     let mut s = Scenario::load(&file).unwrap();
     s.time_limit = 5.0;
     let log = simulate_run(&s, 1, organizer("geometric")).unwrap();
-    let notes: Vec<_> = log
+    let notes: Vec<(f64, &String)> = log
         .events
         .iter()
-        .filter(|e| e.kind == "setup" && e.text.contains("no formation that can be set up"))
+        .filter_map(|e| match &e.kind {
+            runlog::EventKind::Setup { note }
+                if note.contains("no formation that can be set up") =>
+            {
+                Some((e.t, note))
+            }
+            _ => None,
+        })
         .collect();
     assert!(!notes.is_empty(), "no set-up event: {:?}", log.events);
-    assert!(notes[0].t < 1.0, "said at {:.2} s", notes[0].t);
-    assert!(
-        notes[0].text.contains("closer than d_min"),
-        "{}",
-        notes[0].text
-    );
+    assert!(notes[0].0 < 1.0, "said at {:.2} s", notes[0].0);
+    assert!(notes[0].1.contains("closer than d_min"), "{}", notes[0].1);
     // Once per organizer while the cause stays: not a flood.
     assert!(notes.len() <= s.robots.count, "{} notes", notes.len());
     assert!(!log.outcome.success);

@@ -272,8 +272,8 @@ pub fn collect(
         events.push(runlog::Event {
             t: inj.world_t,
             robot: Some(f.robot),
-            kind: "fault".into(),
-            text: format!(
+            kind: runlog::EventKind::Fault {
+                fault: format!(
                 "--fault {}: {}",
                 f.kind.name(),
                 match f.kind {
@@ -281,6 +281,7 @@ pub fn collect(
                     k => format!("its loop's fault hook fired ({}, SIGUSR1)", k.name()),
                 }
             ),
+            },
         });
         // The robot's cause, when it saw one after the injection; the zero that counts is the
         // first one after the injection even when it came before the cause (a dead rig's robot
@@ -291,8 +292,8 @@ pub fn collect(
                 events.push(runlog::Event {
                     t: t_of(e.at_unix_us),
                     robot: Some(f.robot),
-                    kind: "fault".into(),
-                    text: format!(
+                    kind: runlog::EventKind::Hil {
+                    seen: format!(
                         "robot loop exit: {}; standstill {}; its zero wheel command {:.2} ms later{}",
                         e.cause,
                         e.reason,
@@ -303,14 +304,16 @@ pub fn collect(
                             " (REFUSED by the motors)"
                         }
                     ),
+},
                 });
             }
             _ => {
                 events.push(runlog::Event {
                     t: inj.world_t,
                     robot: Some(f.robot),
-                    kind: "fault".into(),
-                    text: "the robot recorded no loop exit after the fault".into(),
+                    kind: runlog::EventKind::Hil {
+                    seen: "the robot recorded no loop exit after the fault".into(),
+},
                 });
             }
         }
@@ -327,20 +330,22 @@ pub fn collect(
             events.push(runlog::Event {
                 t: t_of(z.unix_us),
                 robot: Some(f.robot),
-                kind: "hil".into(),
-                text: format!(
+                kind: runlog::EventKind::Hil {
+                seen: format!(
                     "wheels commanded to zero: {}, {:.2} ms after the fault's injection{}",
                     z.by.describe(),
                     ms(z.unix_us - inj.unix_us),
                     after_cause.map_or(String::new(), |d| format!(", {}", relative_to_cause(d)))
                 ),
+},
             });
         } else {
             events.push(runlog::Event {
                 t: inj.world_t,
                 robot: Some(f.robot),
-                kind: "hil".into(),
-                text: "no zero wheel command observed after the fault".into(),
+                kind: runlog::EventKind::Hil {
+                seen: "no zero wheel command observed after the fault".into(),
+},
             });
         }
         out
@@ -466,8 +471,8 @@ mod tests {
         assert!((zero.after_cause_ms.unwrap() - 0.6).abs() < 1e-9);
         assert_eq!(events.len(), 3);
         assert!((events[2].t - 20.0046).abs() < 1e-9, "{events:?}");
-        assert!(events[1].text.contains("panic in the real-time loop"));
-        assert!(events[2].text.contains("all-zero wheel command"));
+        assert!(events[1].text().contains("panic in the real-time loop"));
+        assert!(events[2].text().contains("all-zero wheel command"));
         // A zero before the robot's cause (its rig gone: the world's watchdog) is the one.
         let watchdog = ZeroSeen {
             robot: 1,
@@ -482,7 +487,7 @@ mod tests {
         assert!((zero.after_cause_ms.unwrap() + 1.5).abs() < 1e-9);
         assert!(
             events[2]
-                .text
+                .text()
                 .contains("1.50 ms before the robot found its cause"),
             "{events:?}"
         );
@@ -502,7 +507,7 @@ mod tests {
         };
         let (out, events) = collect(dir.path(), 1, Some((f, Some(inj), None))).unwrap();
         assert!(out.fault.unwrap().zero.is_none());
-        let texts: Vec<&str> = events.iter().map(|e| e.text.as_str()).collect();
+        let texts: Vec<String> = events.iter().map(runlog::Event::text).collect();
         assert!(
             texts.iter().any(|t| t.contains("no loop exit")),
             "{texts:?}"

@@ -804,8 +804,10 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         log.events.push(runlog::Event {
             t: *t,
             robot: Some(*r),
-            kind: "fault".into(),
-            text: format!("robot {r}'s process ended ({st}): the team went on without it"),
+            kind: runlog::EventKind::ProcessEnded {
+                id: *r,
+                status: st.clone(),
+            },
         });
     }
     log.events.sort_by(|a, b| a.t.total_cmp(&b.t));

@@ -2,6 +2,7 @@
 
 use super::ReportError;
 use plotters::prelude::*;
+use runlog::EventKind;
 
 /// Colour of robot `id` in every plot, CSS hex; red and orange are kept for the force and the
 /// covered path, as in the paper.
@@ -96,10 +97,12 @@ pub fn markers(log: &runlog::RunLog) -> Vec<Marker> {
     log.events
         .iter()
         .filter_map(|e| {
-            let kind = match e.kind.as_str() {
-                "formation" => MarkerKind::Formation,
-                "safety" => MarkerKind::Standstill,
-                "mode" if e.text.ends_with("contact lost") => MarkerKind::ContactLost,
+            let kind = match &e.kind {
+                EventKind::Formation { .. } => MarkerKind::Formation,
+                EventKind::Safety { .. } => MarkerKind::Standstill,
+                EventKind::Mode {
+                    reason: Some(r), ..
+                } if r == runlog::metrics::CONTACT_LOST_REASON => MarkerKind::ContactLost,
                 _ => return None,
             };
             Some(Marker { t: e.t, kind })

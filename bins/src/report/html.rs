@@ -455,21 +455,6 @@ fn animation_section(page: &mut String, log: &RunLog) -> Result<(), ReportError>
     Ok(())
 }
 
-/// An event kind of the log in words.
-pub fn event_kind_words(kind: &str) -> String {
-    match kind {
-        "mode" => "mode change".into(),
-        "formation" => "formation adopted".into(),
-        "safety" => "standstill".into(),
-        "approach" => "approach driver".into(),
-        "view" => "team view".into(),
-        "fault" => "injected fault".into(),
-        "setup" => "set-up".into(),
-        "info" => "note".into(),
-        other => escape(other),
-    }
-}
-
 fn events_section(page: &mut String, log: &RunLog) {
     const MAX_EVENTS: usize = 1000;
     let _ = write!(
@@ -491,8 +476,8 @@ fn events_section(page: &mut String, log: &RunLog) {
             e.t,
             e.robot
                 .map_or_else(|| "the team".to_string(), |r| format!("robot {r}")),
-            event_kind_words(&e.kind),
-            escape(&e.text)
+            escape(e.kind.words()),
+            escape(&e.kind.to_string())
         );
     }
     page.push_str("</table></section>\n");

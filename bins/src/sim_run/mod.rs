@@ -11,7 +11,7 @@ use estimation::PoseFilter;
 use hal::Time;
 use organization::Registration;
 use rand::SeedableRng;
-use runlog::{Event, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use runlog::{Event, EventKind, InfoSource, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
 use runtime::executor::Executor;
 use runtime::nodes::logic::{LogicNode, TeamForces};
 use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
@@ -54,23 +54,25 @@ fn setup_failure(events: &[Event]) -> Option<String> {
     events
         .iter()
         .rev()
-        .take_while(|e| e.kind != "formation")
-        .find(|e| {
-            e.kind == "setup"
-                && (e.text.starts_with("set-up: no team plan")
-                    || e.text.starts_with(runtime::nodes::organizer::UNUSABLE_NOTE))
+        .take_while(|e| !matches!(e.kind, EventKind::Formation { .. }))
+        .find_map(|e| match &e.kind {
+            EventKind::Setup { note }
+                if note.starts_with("set-up: no team plan")
+                    || note.starts_with(runtime::nodes::organizer::UNUSABLE_NOTE) =>
+            {
+                Some(note.clone())
+            }
+            _ => None,
         })
-        .map(|e| e.text.clone())
 }
 
 /// Logs what organizer `i` noted about the team's set-up (`setup` events).
 fn log_setup_notes(log: &mut RunLog, t: Time, i: usize, organizer: &mut OrganizerNode) {
-    for text in organizer.take_notes() {
+    for note in organizer.take_notes() {
         log.events.push(Event {
             t: t.as_secs_f64(),
             robot: Some(i),
-            kind: "setup".into(),
-            text,
+            kind: EventKind::Setup { note },
         });
     }
 }
@@ -99,8 +101,11 @@ impl TickHooks<SimRobot> for RunLogHooks {
             log.events.push(Event {
                 t: ts,
                 robot: Some(id),
-                kind: "mode".into(),
-                text: format!("{} → {}: {}", tr.from, tr.to, tr.reason),
+                kind: EventKind::Mode {
+                    from: Some(tr.from.into()),
+                    to: tr.to.into(),
+                    reason: Some(tr.reason.to_string()),
+                },
             });
             let from_peer = matches!(
                 tr.reason,
@@ -123,8 +128,10 @@ impl TickHooks<SimRobot> for RunLogHooks {
             log.events.push(Event {
                 t: ts,
                 robot: Some(id),
-                kind: "safety".into(),
-                text: ev.reason.to_string(),
+                kind: EventKind::Safety {
+                    source: id as u32,
+                    reason: ev.reason,
+                },
             });
         }
         if let Some(ev) = rep.approach {
@@ -133,8 +140,9 @@ impl TickHooks<SimRobot> for RunLogHooks {
             log.events.push(Event {
                 t: ts,
                 robot: Some(id),
-                kind: "approach".into(),
-                text: describe_approach(&ev),
+                kind: EventKind::Approach {
+                    change: describe_approach(&ev),
+                },
             });
         }
     }
@@ -400,8 +408,9 @@ pub fn simulate_watched(
                             log_c.borrow_mut().events.push(Event {
                                 t: t.as_secs_f64(),
                                 robot: Some(i),
-                                kind: "view".into(),
-                                text: runtime::view::describe(&seen_view, &view),
+                                kind: EventKind::View {
+                                    change: runtime::view::describe(&seen_view, &view),
+                                },
                             });
                             seen_view = view;
                         }
@@ -411,12 +420,10 @@ pub fn simulate_watched(
                                 log_c.borrow_mut().events.push(Event {
                                     t: t.as_secs_f64(),
                                     robot: Some(i),
-                                    kind: "view".into(),
-                                    text: format!(
-                                        "a robot that left is in the object's way ({reason}): \
-                                         waiting up to {} s for it to rejoin",
-                                        runtime::nodes::organizer::REJOIN_WINDOW_S
-                                    ),
+                                    kind: EventKind::Obstruction {
+                                        reason: reason.to_string(),
+                                        rejoin_window_s: runtime::nodes::organizer::REJOIN_WINDOW_S,
+                                    },
                                 });
                             }
                             seen_obstruction = obstructed;
@@ -428,23 +435,21 @@ pub fn simulate_watched(
                                 l.events.push(Event {
                                     t: t.as_secs_f64(),
                                     robot: None,
-                                    kind: "formation".into(),
-                                    text: format!(
-                                        "formation {:016x} adopted: w = {:?}",
-                                        a.digest,
-                                        a.positions
-                                            .iter()
-                                            .map(|w| (w * 1000.0).round() / 1000.0)
-                                            .collect::<Vec<_>>()
-                                    ),
+                                    kind: EventKind::Formation {
+                                        digest: a.digest,
+                                        positions: a.positions.to_vec(),
+                                        reported_by: None,
+                                    },
                                 });
                             }
                             if let Some(e) = a.nav_error {
                                 l.events.push(Event {
                                     t: t.as_secs_f64(),
                                     robot: Some(i),
-                                    kind: "info".into(),
-                                    text: format!("navigation: {e}"),
+                                    kind: EventKind::Info {
+                                        about: InfoSource::Navigation,
+                                        error: e.to_string(),
+                                    },
                                 });
                             }
                         }
@@ -469,8 +474,10 @@ pub fn simulate_watched(
                             log.borrow_mut().events.push(Event {
                                 t: t.as_secs_f64(),
                                 robot: Some(i),
-                                kind: "info".into(),
-                                text: format!("organizer: {e}"),
+                                kind: EventKind::Info {
+                                    about: InfoSource::Organizer,
+                                    error: e.to_string(),
+                                },
                             });
                         }
                     },
@@ -495,8 +502,9 @@ pub fn simulate_watched(
                     log.borrow_mut().events.push(Event {
                         t: ts,
                         robot: None,
-                        kind: "fault".into(),
-                        text: spec.to_string(),
+                        kind: EventKind::Fault {
+                            fault: spec.to_string(),
+                        },
                     });
                 }
             }
@@ -520,8 +528,7 @@ pub fn simulate_watched(
                 log.borrow_mut().events.push(Event {
                     t: ts,
                     robot: Some(loss.robot),
-                    kind: "fault".into(),
-                    text: format!("robot-loss: robot {} lost", loss.robot),
+                    kind: EventKind::RobotLost { id: loss.robot },
                 });
                 false
             });

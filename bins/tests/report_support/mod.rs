@@ -5,7 +5,7 @@
 
 use control::robot::Mode;
 use runlog::{
-    Event, RUNLOG_VERSION, RobotMode, RobotSample, RunHeader, RunLog, RunOutcome, Sample,
+    Event, EventKind, RUNLOG_VERSION, RobotMode, RobotSample, RunHeader, RunLog, RunOutcome, Sample,
 };
 
 /// Sample period of the synthetic logs, s.
@@ -151,20 +151,28 @@ pub fn square_run(n: usize) -> RunLog {
         Event {
             t: 0.3 * end,
             robot: None,
-            kind: "formation".into(),
-            text: "corner 1".into(),
+            kind: EventKind::Formation {
+                digest: 1,
+                positions: vec![0.1, 0.35, 0.6, 0.85],
+                reported_by: None,
+            },
         },
         Event {
             t: 0.6 * end,
             robot: None,
-            kind: "formation".into(),
-            text: "corner 2 </script><b>x</b>".into(),
+            kind: EventKind::Formation {
+                digest: 2,
+                positions: vec![0.15, 0.4, 0.65, 0.9],
+                reported_by: None,
+            },
         },
         Event {
             t: 0.7 * end,
             robot: Some(2),
-            kind: "safety".into(),
-            text: "force above limit".into(),
+            kind: EventKind::Safety {
+                source: 2,
+                reason: safety::StandstillReason::External(safety::ExternalSource::Operator),
+            },
         },
     ];
     // In time order, as every run writes them (a log out of order is refused).
@@ -173,8 +181,12 @@ pub fn square_run(n: usize) -> RunLog {
         Event {
             t: 0.1 * end,
             robot: Some(1),
-            kind: "mode".into(),
-            text: "approach → contact: touched".into(),
+            // Free words in an event are escaped, so a "</script>" in them cannot break the page.
+            kind: EventKind::Mode {
+                from: Some(RobotMode::Mode(Mode::Approach)),
+                to: RobotMode::Mode(Mode::Contact),
+                reason: Some("touched </script><b>x</b>".into()),
+            },
         },
     );
     log

@@ -33,7 +33,7 @@ pub mod messages;
 pub mod scene;
 pub mod stream;
 
-use crate::{Event, RunLog};
+use crate::{Event, EventKind, RunLog};
 use foxglove::messages::log::Level;
 use mcap::records::{MessageHeader, Metadata};
 use std::collections::BTreeMap;
@@ -121,11 +121,15 @@ pub fn poses_from(h: &crate::RunHeader) -> &str {
 }
 
 /// Level of an event's log line: safety stops are errors, faults warnings, chatter debug.
-pub fn event_level(kind: &str) -> Level {
+pub fn event_level(kind: &EventKind) -> Level {
     match kind {
-        "safety" => Level::Error,
-        "fault" => Level::Warning,
-        "approach" | "view" => Level::Debug,
+        EventKind::Safety { .. } => Level::Error,
+        EventKind::Fault { .. } | EventKind::RobotLost { .. } | EventKind::ProcessEnded { .. } => {
+            Level::Warning
+        }
+        EventKind::Approach { .. } | EventKind::View { .. } | EventKind::Obstruction { .. } => {
+            Level::Debug
+        }
         _ => Level::Info,
     }
 }
@@ -153,7 +157,7 @@ pub fn write_mcap<W: Write + Seek>(log: &RunLog, out: W) -> Result<W, McapWriteE
         .events
         .iter()
         .enumerate()
-        .map(|(i, e)| nanos(e.t, || format!("event {i} ({})", e.text)))
+        .map(|(i, e)| nanos(e.t, || format!("event {i} ({})", e.kind)))
         .collect::<Result<Vec<_>, _>>()?;
     let end_ns = nanos(log.outcome.end_time, || "the end time".into())?;
     let start_ns = sample_ns.first().copied().unwrap_or(0);
@@ -288,11 +292,28 @@ pub(crate) mod tests {
     }
 
     fn event(t: f64, kind: &str) -> Event {
+        let kind = match kind {
+            "formation" => EventKind::Formation {
+                digest: 1,
+                positions: vec![0.5],
+                reported_by: None,
+            },
+            "safety" => EventKind::Safety {
+                source: 1,
+                reason: vocabulary::StandstillReason::External(
+                    vocabulary::ExternalSource::Operator,
+                ),
+            },
+            _ => EventKind::Mode {
+                from: None,
+                to: crate::RobotMode::Lost,
+                reason: None,
+            },
+        };
         Event {
             t,
             robot: Some(1),
-            kind: kind.into(),
-            text: "x".into(),
+            kind,
         }
     }
 

@@ -4,7 +4,7 @@
 
 use super::messages::{self, ObjectState, Outcome, RobotState, Run, Wrench};
 use super::{FORCES_PERIOD_S, McapWriteError, SCENE_PERIOD_S, scene, topics};
-use crate::{Event, RunHeader, RunOutcome, Sample};
+use crate::{Event, EventKind, RunHeader, RunOutcome, Sample};
 use foxglove::Encode;
 use foxglove::messages::Log;
 use serde::Serialize;
@@ -242,7 +242,7 @@ impl Stream {
         let line = Log {
             timestamp: Some(scene::stamp(ns)),
             level: super::event_level(&e.kind) as i32,
-            message: format!("{}: {}", e.kind, e.text),
+            message: format!("{}: {}", e.kind.name(), e.kind),
             name: super::event_source(e),
             file: String::new(),
             line: 0,
@@ -250,12 +250,12 @@ impl Stream {
         self.proto(EVENTS, ns, &line, put)?;
         let own = messages::Event {
             robot: e.robot,
-            kind: e.kind.clone(),
-            text: e.text.clone(),
+            kind: e.kind.name().to_string(),
+            text: e.kind.to_string(),
         };
-        match e.kind.as_str() {
-            "formation" => self.json(FORMATION, ns, &own, put),
-            "safety" => self.json(STANDSTILL, ns, &own, put),
+        match e.kind {
+            EventKind::Formation { .. } => self.json(FORMATION, ns, &own, put),
+            EventKind::Safety { .. } => self.json(STANDSTILL, ns, &own, put),
             _ => Ok(()),
         }
     }
