@@ -55,6 +55,9 @@ def main(run_dir):
     log = json.loads((run_dir / "log.json").read_text())
     samples, events, header = log["samples"], log["events"], log["header"]
     times = [s["t"] for s in samples]
+    # The run's start: its first sample or, if earlier, its first event (the robots' first
+    # statuses come at t = 0, before the first sample).
+    start = min([ns(times[0])] + [ns(e["t"]) for e in events]) if times else 0
     n = header["robots"]
 
     expected = {
@@ -70,7 +73,7 @@ def main(run_dir):
                        sorted(ns(e["t"]) for e in events if e["kind"] == "formation")),
         "/standstill": ("cotransport.Event", "jsonschema", "json",
                         sorted(ns(e["t"]) for e in events if e["kind"] == "safety")),
-        "/run": ("cotransport.Run", "jsonschema", "json", [ns(times[0]) if times else 0]),
+        "/run": ("cotransport.Run", "jsonschema", "json", [start]),
         "/outcome": ("cotransport.Outcome", "jsonschema", "json",
                      [max([ns(log["outcome"]["end_time"])] + [ns(t) for t in times[-1:]]
                           + [ns(e["t"]) for e in events])]),
@@ -116,8 +119,8 @@ def main(run_dir):
                 decoded.setdefault(channel.topic, []).append(proto)
         stats = summary.statistics
         if times:
-            check(stats.message_start_time == ns(times[0]),
-                  f"start time {stats.message_start_time} != first sample {ns(times[0])}")
+            check(stats.message_start_time == start,
+                  f"start time {stats.message_start_time} != the run's start {start}")
         total = sum(len(v[3]) for v in expected.values())
         check(stats.message_count == total, f"message count {stats.message_count} != {total}")
         meta = {m.name: m.metadata for m in reader.iter_metadata()}

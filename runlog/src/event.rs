@@ -34,10 +34,12 @@ impl Event {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum EventKind {
-    /// A robot changed its mode: "from → to", and ": reason" when the producer knows why.
-    /// `run` knows the reason (`control::robot::TransitionReason`'s words); a log rebuilt from
-    /// the recorded LCM traffic sees only the statuses' modes, so its changes to a mode the robot
-    /// reported have `None` (its changes to lost carry the silence that made them).
+    /// A robot changed its mode: "from → to", and ": reason" when the producer knows why. Both
+    /// front ends log it from the robot's statuses ([`crate::recorder::Recorder::status`]):
+    /// `run` adds the reason (`control::robot::TransitionReason`'s words); a log rebuilt from
+    /// the recorded LCM traffic sees only the statuses' modes, so its changes to a mode the
+    /// robot reported have `None`. A change to lost carries what made it (the silence, or the
+    /// fault that stopped the robot).
     Mode {
         /// The mode before, or `None` for the robot's first status ("start").
         from: Option<RobotMode>,
@@ -54,7 +56,8 @@ pub enum EventKind {
         /// Why.
         reason: StandstillReason,
     },
-    /// The team adopted a formation.
+    /// The team adopted a formation: at the first status that reports its digest or the first
+    /// adoption an organizer reports, whichever comes first.
     Formation {
         /// The formation's digest.
         digest: u64,
@@ -63,8 +66,8 @@ pub enum EventKind {
         /// digest.
         #[serde(default, skip_serializing_if = "Vec::is_empty")]
         positions: Vec<f64>,
-        /// The robot whose status first reported the digest (a rebuilt log), if that is how it
-        /// was learnt.
+        /// The robot whose status first reported the digest, if that is all that is known of it
+        /// (a rebuilt log).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         reported_by: Option<usize>,
     },

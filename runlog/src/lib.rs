@@ -15,6 +15,7 @@ pub mod hardware;
 pub mod live;
 pub mod mcap_recording;
 pub mod metrics;
+pub mod recorder;
 pub mod recording;
 pub mod robot_mode;
 

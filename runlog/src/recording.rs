@@ -25,7 +25,8 @@
 //! verifies count. World truth frames whose stamps run ahead of the recording's own receive
 //! clock are refused, not obeyed.
 
-use crate::{Event, EventKind, RobotMode, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use crate::recorder::{LogicState, Recorder};
+use crate::{Event, RunHeader, RunLog, RunOutcome, Sample};
 use comms::Message;
 use comms::auth::Authenticator;
 use comms::wire::decode_message;
@@ -709,8 +710,14 @@ pub(crate) struct Replay {
     rec: RecordedHeader,
     authenticator: Option<Authenticator>,
     hardware: bool,
-    eval_path: estimation::Path,
-    b: Builder,
+    b: Recorder,
+    /// When the logic said `finished` with the object at the path's end.
+    finished_at: Option<f64>,
+    /// The first standstill, in words (the run's reason).
+    standstill: Option<String>,
+    /// The world time of the newest truth frame (the recording's clock).
+    last_truth: f64,
+    last_object: Option<[f64; 3]>,
     /// Samples come from the simulator's truth, or on hardware from the tracking stream,
     /// whose stamps (the bridge's clock) are counted from its first frame.
     sample_channel: &'static str,
@@ -749,28 +756,17 @@ impl Replay {
                 reason: e.to_string(),
             }
         })?;
-        // Bounded by the header's validation.
-        let n = rec.header.robots;
-        let b = Builder {
-            status: vec![None; n],
-            heard_at: vec![None; n],
-            silent: vec![false; n],
-            formations: Vec::new(),
-            wrench: None,
-            samples: Vec::new(),
-            events: Vec::new(),
-            finished_at: None,
-            standstill: None,
-            last_truth: 0.0,
-            last_object: None,
-        };
+        let b = Recorder::new(rec.header.clone(), eval_path);
         Ok(Self {
             prefix,
             rec,
             authenticator,
             hardware,
-            eval_path,
             b,
+            finished_at: None,
+            standstill: None,
+            last_truth: 0.0,
+            last_object: None,
             sample_channel: if hardware {
                 channels::TRACKING
             } else {
@@ -786,17 +782,17 @@ impl Replay {
 
     /// The run's description.
     pub(crate) fn header(&self) -> &RunHeader {
-        &self.rec.header
+        self.b.header()
     }
 
     /// The samples so far.
     pub(crate) fn samples(&self) -> &[Sample] {
-        &self.b.samples
+        self.b.samples()
     }
 
     /// The events so far.
     pub(crate) fn events(&self) -> &[Event] {
-        &self.b.events
+        self.b.events()
     }
 
     /// Takes one event.
@@ -864,7 +860,7 @@ impl Replay {
                     }
                     let t0 = *self.time_zero.get_or_insert(truth.stamp);
                     truth.stamp -= t0;
-                    if !(truth.stamp > b.last_truth || count.truth == 0) {
+                    if !(truth.stamp > self.last_truth || count.truth == 0) {
                         count.backwards += 1;
                         return;
                     }
@@ -884,14 +880,14 @@ impl Replay {
                     return;
                 }
                 count.truth += 1;
-                b.last_truth = truth.stamp;
-                b.last_object = truth.object.or(b.last_object);
-                if truth.object.is_none() {
+                self.last_truth = truth.stamp;
+                self.last_object = truth.object.or(self.last_object);
+                let Some(object) = truth.object else {
                     // A frame that did not see the object gives no sample (the tracker's
                     // dropout; the simulator always sees it).
                     count.unseen += 1;
                     return;
-                }
+                };
                 // Thin to the header's period (the world may publish faster); tracking frames
                 // jitter, so on hardware a frame a quarter period early still fills the slot.
                 let early = if self.hardware {
@@ -903,35 +899,35 @@ impl Replay {
                     return;
                 }
                 self.next_sample = truth.stamp + rec.header.sample_period;
-                b.sample(&truth, &self.eval_path, n);
+                let pose_of = |i: usize| {
+                    truth
+                        .robots
+                        .iter()
+                        .find(|r| r.robot as usize == i)
+                        .map_or([f64::NAN; 3], |r| r.pose)
+                };
+                b.sample(truth.stamp, object, pose_of);
             }
             (channels::STATUS, Message::RobotStatus(s))
                 if is_robot_node(h.sender, s.robot) && (s.robot as usize) < n =>
             {
-                b.status(s)
+                b.status(self.last_truth, &s, None)
             }
             (channels::WRENCH, Message::DesiredWrench(w)) if is_logic(h.sender) => {
-                if w.finished && b.finished_at.is_none() {
-                    if b.last_object.is_some_and(|o| rec.at_path_end(o)) {
-                        b.finished_at = Some(b.last_truth);
+                if w.finished && self.finished_at.is_none() {
+                    if self.last_object.is_some_and(|o| rec.at_path_end(o)) {
+                        self.finished_at = Some(self.last_truth);
                     } else {
                         count.early_finish += 1;
                     }
                 }
-                b.wrench = Some(w);
+                b.logic(LogicState::from(&w));
             }
             (channels::STANDSTILL, Message::Standstill(s)) if s.source == h.sender => {
-                b.events.push(Event {
-                    t: b.last_truth,
-                    robot: (s.source < n as u32).then_some(s.source as usize),
-                    kind: EventKind::Safety {
-                        source: s.source,
-                        reason: s.reason,
-                    },
-                });
-                if b.standstill.is_none() {
-                    b.standstill = Some(format!("standstill from {}: {}", s.source, s.reason));
+                if self.standstill.is_none() {
+                    self.standstill = Some(format!("standstill from {}: {}", s.source, s.reason));
                 }
+                b.standstill(self.last_truth, s.source, s.reason);
             }
             (c, _)
                 if c == sample_channel
@@ -958,16 +954,18 @@ impl Replay {
         roster_given: bool,
     ) -> Result<Rebuilt, RecordingError> {
         let Self {
-            mut rec,
+            rec,
             authenticator,
             hardware,
-            b,
+            mut b,
             count,
             auth,
+            finished_at,
+            standstill,
             ..
         } = self;
         let n = rec.header.robots;
-        if b.samples.is_empty() && !auth.is_empty() {
+        if b.samples().is_empty() && !auth.is_empty() {
             // A key mismatch with the world: name it, not the missing samples it causes.
             return Err(RecordingError::NoAuthenticSamples {
                 path: path.to_owned(),
@@ -989,7 +987,7 @@ impl Replay {
                 channels::TRACKING,
                 lacks.join("; ")
             ));
-            rec.header.provenance = Some(crate::Provenance {
+            b.header_mut().provenance = Some(crate::Provenance {
                 poses_from: channels::TRACKING.into(),
                 lacks,
             });
@@ -1043,8 +1041,8 @@ impl Replay {
         for w in &warnings {
             tracing::warn!(path, "{w}");
         }
-        let end_time = b.samples.last().map_or(0.0, |s| s.t);
-        let (success, mut reason) = match (&b.finished_at, &b.standstill) {
+        let end_time = b.samples().last().map_or(0.0, |s| s.t);
+        let (success, mut reason) = match (&finished_at, &standstill) {
             (Some(_), _) => (true, "path completed".to_string()),
             (None, Some(r)) => (false, r.clone()),
             (None, None) if end_time >= rec.time_limit => {
@@ -1059,18 +1057,13 @@ impl Replay {
             reason = format!("{reason} ({})", auth.summary());
         }
         Ok(Rebuilt {
-            log: RunLog {
-                header: rec.header,
-                samples: b.samples,
-                events: b.events,
-                outcome: RunOutcome {
-                    success,
-                    completion_time: b.finished_at,
-                    reason,
-                    end_time,
-                    wall_time,
-                },
-            },
+            log: b.finish(RunOutcome {
+                success,
+                completion_time: finished_at,
+                reason,
+                end_time,
+                wall_time,
+            }),
             warnings,
             auth_failures: auth,
             auth_note,
@@ -1149,135 +1142,7 @@ impl Counts {
     }
 }
 
-/// A robot whose statuses (100 Hz) the recording has not heard for this long is recorded as
-/// lost ([`crate::metrics::MODE_LOST`]) until it is heard again, s: its last status, held,
-/// would credit a killed robot with pushing to the end of the run.
-pub const STATUS_SILENCE_S: f64 = 1.0;
-
-struct Builder {
-    status: Vec<Option<comms::RobotStatusMsg>>,
-    /// World time of each robot's last status.
-    heard_at: Vec<Option<f64>>,
-    /// Whether each robot is recorded as lost (silent for [`STATUS_SILENCE_S`]).
-    silent: Vec<bool>,
-    formations: Vec<u64>,
-    wrench: Option<comms::DesiredWrenchMsg>,
-    samples: Vec<Sample>,
-    events: Vec<Event>,
-    finished_at: Option<f64>,
-    standstill: Option<String>,
-    last_truth: f64,
-    last_object: Option<[f64; 3]>,
-}
-
-impl Builder {
-    fn status(&mut self, s: comms::RobotStatusMsg) {
-        let Some(slot) = self.status.get_mut(s.robot as usize) else {
-            return;
-        };
-        let t = self.last_truth;
-        let robot = s.robot as usize;
-        let old_mode = if self.silent[robot] {
-            Some(RobotMode::Lost)
-        } else {
-            slot.as_ref().map(|o| RobotMode::Mode(o.mode))
-        };
-        self.heard_at[robot] = Some(t);
-        self.silent[robot] = false;
-        if old_mode != Some(RobotMode::Mode(s.mode)) {
-            self.events.push(Event {
-                t,
-                robot: Some(robot),
-                kind: EventKind::Mode {
-                    from: old_mode,
-                    to: RobotMode::Mode(s.mode),
-                    reason: None,
-                },
-            });
-        }
-        if let Some(f) = s.formation
-            && !self.formations.contains(&f)
-        {
-            self.formations.push(f);
-            self.events.push(Event {
-                t,
-                robot: None,
-                kind: EventKind::Formation {
-                    digest: f,
-                    positions: Vec::new(),
-                    reported_by: Some(robot),
-                },
-            });
-        }
-        *slot = Some(s);
-    }
-
-    fn sample(&mut self, truth: &comms::TrackingMsg, eval_path: &estimation::Path, n: usize) {
-        let Some(o) = truth.object else { return };
-        for i in 0..n {
-            let silent = self.heard_at[i].is_some_and(|h| truth.stamp - h > STATUS_SILENCE_S);
-            if silent && !self.silent[i] {
-                self.silent[i] = true;
-                let last = self.status[i]
-                    .as_ref()
-                    .map_or(control::robot::Mode::Idle, |s| s.mode);
-                self.events.push(Event {
-                    t: truth.stamp,
-                    robot: Some(i),
-                    kind: EventKind::Mode {
-                        from: Some(RobotMode::Mode(last)),
-                        to: RobotMode::Lost,
-                        reason: Some(format!("no status for {STATUS_SILENCE_S} s")),
-                    },
-                });
-            }
-        }
-        let robots = (0..n)
-            .map(|i| {
-                let pose = truth
-                    .robots
-                    .iter()
-                    .find(|r| r.robot as usize == i)
-                    .map_or([f64::NAN; 3], |r| r.pose);
-                if self.silent[i] {
-                    return RobotSample {
-                        pose,
-                        mode: RobotMode::Lost,
-                        f_des: 0.0,
-                        f_meas: 0.0,
-                        orientation_error: 0.0,
-                        lateral_error: 0.0,
-                    };
-                }
-                let st = self.status[i].as_ref();
-                RobotSample {
-                    pose,
-                    mode: RobotMode::Mode(st.map_or(control::robot::Mode::Idle, |s| s.mode)),
-                    f_des: st.map_or(0.0, |s| s.f_des),
-                    f_meas: st.map_or(0.0, |s| s.f_meas),
-                    orientation_error: st.map_or(0.0, |s| s.orientation_error),
-                    lateral_error: st.map_or(0.0, |s| s.lateral_error),
-                }
-            })
-            .collect();
-        let (wrench, progress) = self
-            .wrench
-            .as_ref()
-            .map_or(([0.0; 3], 0.0), |w| (w.f_d, w.progress));
-        self.samples.push(Sample {
-            t: truth.stamp,
-            object: o,
-            reference: o,
-            path_error: eval_path
-                .closest_point(geometry::Vec2::new(o[0], o[1]))
-                .distance,
-            progress,
-            wrench,
-            robots,
-            load_estimate: None,
-        });
-    }
-}
+pub use crate::recorder::STATUS_SILENCE_S;
 
 /// Reads a recording and rebuilds its run log; the file's damage is among the warnings.
 pub fn read_recording(path: &Path, opts: RebuildOptions<'_>) -> Result<Rebuilt, RecordingError> {
@@ -1371,6 +1236,7 @@ mod tests {
 #[cfg(test)]
 pub(crate) mod rebuild_tests {
     use super::*;
+    use crate::{EventKind, RobotMode};
     use comms::auth::RunKey;
     use comms::wire::{Header, encode_message};
     use comms::{DesiredWrenchMsg, Mode, RobotStatusMsg, TrackedRobot, TrackingMsg};

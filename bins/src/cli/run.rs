@@ -65,12 +65,12 @@ pub fn run_with(
             bar.set_message(format!("t = {t:.0} s"));
         },
         crate::interrupt::stop_flag(),
-        &mut |log, t| {
+        &mut |rec, t| {
             let Some(o) = live else { return Ok(()) };
             let (v, start) = match &mut view {
                 Some(v) => v,
                 None => {
-                    let v = LiveView::start(&log.header, o)?;
+                    let v = LiveView::start(rec.header(), o)?;
                     bar.suspend(|| {
                         eprintln!(
                             "live view: ws://{} (Foxglove: Open connection; docs/foxglove.md)",
@@ -80,7 +80,7 @@ pub fn run_with(
                     view.insert((v, Instant::now() - Duration::from_secs_f64(t)))
                 }
             };
-            v.publish(log)?;
+            v.publish_new(rec.samples(), rec.events())?;
             // Real-time pace: simulated time t is due t after the start.
             let due = *start + Duration::from_secs_f64(t);
             if let Some(wait) = due.checked_duration_since(Instant::now()) {

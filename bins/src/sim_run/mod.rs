@@ -11,7 +11,8 @@ use estimation::PoseFilter;
 use hal::Time;
 use organization::Registration;
 use rand::SeedableRng;
-use runlog::{Event, EventKind, InfoSource, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use runlog::recorder::{LogicState, Recorder};
+use runlog::{Event, EventKind, InfoSource, RunHeader, RunLog, RunOutcome};
 use runtime::executor::Executor;
 use runtime::nodes::logic::{LogicNode, TeamForces};
 use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
@@ -67,9 +68,9 @@ fn setup_failure(events: &[Event]) -> Option<String> {
 }
 
 /// Logs what organizer `i` noted about the team's set-up (`setup` events).
-fn log_setup_notes(log: &mut RunLog, t: Time, i: usize, organizer: &mut OrganizerNode) {
+fn log_setup_notes(rec: &mut Recorder, t: Time, i: usize, organizer: &mut OrganizerNode) {
     for note in organizer.take_notes() {
-        log.events.push(Event {
+        rec.event(Event {
             t: t.as_secs_f64(),
             robot: Some(i),
             kind: EventKind::Setup { note },
@@ -83,10 +84,11 @@ fn world_tracking(world: &SharedWorld) -> impl FnMut(Time) -> hal::TrackingFrame
     move |_now| sim::hal_backend::lock(&world).tracking_frame().clone()
 }
 
-/// What the in-process run adds around a robot's tick: its mode changes, standstills and
-/// approach events in the run log, and the first standstill as the run's end.
+/// What the in-process run adds around a robot's tick: its status (the one its team hears),
+/// standstills and approach events to the run's recorder, and the first standstill as the
+/// run's end.
 struct RunLogHooks {
-    log: Rc<RefCell<RunLog>>,
+    rec: Rc<RefCell<Recorder>>,
     /// Why the first robot stood still, and whether it only followed a teammate's
     /// announcement (see the run's stop below).
     stop: Rc<RefCell<Option<(String, bool)>>>,
@@ -96,17 +98,13 @@ impl TickHooks<SimRobot> for RunLogHooks {
     fn after(&mut self, node: &mut RobotNode<SimRobot>, rep: &TickReport, t: Time) {
         let id = node.index;
         let ts = t.as_secs_f64();
-        let mut log = self.log.borrow_mut();
+        let mut rec = self.rec.borrow_mut();
+        rec.status(
+            ts,
+            &node.status_msg(t),
+            rep.transition.map(|tr| tr.reason.to_string()),
+        );
         if let Some(tr) = rep.transition {
-            log.events.push(Event {
-                t: ts,
-                robot: Some(id),
-                kind: EventKind::Mode {
-                    from: Some(tr.from.into()),
-                    to: tr.to.into(),
-                    reason: Some(tr.reason.to_string()),
-                },
-            });
             let from_peer = matches!(
                 tr.reason,
                 control::robot::TransitionReason::Safety(safety::StandstillReason::External(
@@ -125,19 +123,12 @@ impl TickHooks<SimRobot> for RunLogHooks {
             }
         }
         if let Some(ev) = rep.standstill {
-            log.events.push(Event {
-                t: ts,
-                robot: Some(id),
-                kind: EventKind::Safety {
-                    source: id as u32,
-                    reason: ev.reason,
-                },
-            });
+            rec.standstill(ts, id as u32, ev.reason);
         }
         if let Some(ev) = rep.approach {
             // MPC engaged, stale, or switched off for the cautious approach (with the distance
             // and heading it switched at).
-            log.events.push(Event {
+            rec.event(Event {
                 t: ts,
                 robot: Some(id),
                 kind: EventKind::Approach {
@@ -170,7 +161,7 @@ pub fn simulate_until(
     simulate_watched(s, opts, progress, stop_flag, &mut |_, _| Ok(()))
 }
 
-/// [`simulate_until`], with `observe(log so far, simulated time)` called after every control-logic
+/// [`simulate_until`], with `observe(the recorder, simulated time)` called after every control-logic
 /// step (`run --live` serves the new samples and keeps real-time pace in it); an error it
 /// returns ends the run with that error.
 pub fn simulate_watched(
@@ -178,7 +169,7 @@ pub fn simulate_watched(
     opts: &RunOptions,
     progress: &mut dyn FnMut(f64, f64),
     stop_flag: &AtomicBool,
-    observe: &mut dyn FnMut(&RunLog, f64) -> Result<()>,
+    observe: &mut dyn FnMut(&Recorder, f64) -> Result<()>,
 ) -> Result<RunLog> {
     let wall = std::time::Instant::now();
     let object = s.object()?;
@@ -306,18 +297,7 @@ pub fn simulate_watched(
         opts.organizer.name(),
         opts.sample_period,
     );
-    let log = Rc::new(RefCell::new(RunLog {
-        header,
-        samples: Vec::new(),
-        events: Vec::new(),
-        outcome: RunOutcome {
-            success: false,
-            completion_time: None,
-            reason: String::new(),
-            end_time: 0.0,
-            wall_time: 0.0,
-        },
-    }));
+    let rec = Rc::new(RefCell::new(Recorder::new(header, eval_path)));
     // Why the first robot stood still, and whether it only followed a teammate's announcement:
     // the run ends for the reason of the robot that stopped the team, which may latch its own
     // a few node ticks after a teammate has heard of it.
@@ -368,7 +348,7 @@ pub fn simulate_watched(
                 index: i,
                 node: &*robots[i],
                 hooks: RunLogHooks {
-                    log: log.clone(),
+                    rec: rec.clone(),
                     stop: stop.clone(),
                 },
                 logic: &*logics[i],
@@ -388,7 +368,7 @@ pub fn simulate_watched(
                 let everyone = alive.clone();
                 let alive = alive[i].clone();
                 let oc = organizers[i].clone();
-                let log_c = log.clone();
+                let rec_c = rec.clone();
                 let mut seen_view = oc.borrow().view().clone();
                 let mut seen_obstruction = None;
                 exec.add_with_offset(
@@ -400,12 +380,12 @@ pub fn simulate_watched(
                             return;
                         }
                         let adopted = oc.borrow_mut().comm_tick(t);
-                        log_setup_notes(&mut log_c.borrow_mut(), t, i, &mut oc.borrow_mut());
+                        log_setup_notes(&mut rec_c.borrow_mut(), t, i, &mut oc.borrow_mut());
                         // Each robot's view as its organizer sees it: under a partition they
                         // differ, so every change is the robot's own event.
                         let view = oc.borrow().view().clone();
                         if view != seen_view {
-                            log_c.borrow_mut().events.push(Event {
+                            rec_c.borrow_mut().event(Event {
                                 t: t.as_secs_f64(),
                                 robot: Some(i),
                                 kind: EventKind::View {
@@ -417,7 +397,7 @@ pub fn simulate_watched(
                         let obstructed = oc.borrow().obstructed();
                         if obstructed != seen_obstruction {
                             if let Some(reason) = obstructed {
-                                log_c.borrow_mut().events.push(Event {
+                                rec_c.borrow_mut().event(Event {
                                     t: t.as_secs_f64(),
                                     robot: Some(i),
                                     kind: EventKind::Obstruction {
@@ -429,21 +409,13 @@ pub fn simulate_watched(
                             seen_obstruction = obstructed;
                         }
                         if let Some(a) = adopted {
-                            let mut l = log_c.borrow_mut();
+                            let mut r = rec_c.borrow_mut();
                             // One organizer logs the team's formations: the first live one.
                             if everyone.iter().position(|a| a.get()) == Some(i) {
-                                l.events.push(Event {
-                                    t: t.as_secs_f64(),
-                                    robot: None,
-                                    kind: EventKind::Formation {
-                                        digest: a.digest,
-                                        positions: a.positions.to_vec(),
-                                        reported_by: None,
-                                    },
-                                });
+                                r.formation(t.as_secs_f64(), a.digest, a.positions.to_vec());
                             }
                             if let Some(e) = a.nav_error {
-                                l.events.push(Event {
+                                r.event(Event {
                                     t: t.as_secs_f64(),
                                     robot: Some(i),
                                     kind: EventKind::Info {
@@ -459,7 +431,7 @@ pub fn simulate_watched(
             Role::Planning(i) => {
                 let alive = alive[i].clone();
                 let op = organizers[i].clone();
-                let log = log.clone();
+                let rec = rec.clone();
                 exec.add_with_offset(
                     spec.role.name(),
                     spec.period,
@@ -469,9 +441,9 @@ pub fn simulate_watched(
                             return;
                         }
                         let r = op.borrow_mut().plan_tick(t);
-                        log_setup_notes(&mut log.borrow_mut(), t, i, &mut op.borrow_mut());
+                        log_setup_notes(&mut rec.borrow_mut(), t, i, &mut op.borrow_mut());
                         if let Err(e) = r {
-                            log.borrow_mut().events.push(Event {
+                            rec.borrow_mut().event(Event {
                                 t: t.as_secs_f64(),
                                 robot: Some(i),
                                 kind: EventKind::Info {
@@ -489,7 +461,7 @@ pub fn simulate_watched(
     if !s.faults.is_empty() {
         let robots = robots.clone();
         let alive = alive.clone();
-        let log = log.clone();
+        let rec = rec.clone();
         let mut announced = vec![false; s.faults.len()];
         let specs = s.faults.clone();
         let mut losses = faults.robot_losses.clone();
@@ -499,7 +471,7 @@ pub fn simulate_watched(
             for (spec, done) in specs.iter().zip(announced.iter_mut()) {
                 if !*done && spec.starts_at().is_some_and(|from| ts >= from) {
                     *done = true;
-                    log.borrow_mut().events.push(Event {
+                    rec.borrow_mut().event(Event {
                         t: ts,
                         robot: None,
                         kind: EventKind::Fault {
@@ -525,21 +497,22 @@ pub fn simulate_watched(
                 // watchdog stops the wheels.
                 alive[loss.robot].set(false);
                 let _ = hal::Motors::stop(robots[loss.robot].borrow_mut().hal_mut());
-                log.borrow_mut().events.push(Event {
+                let mut rec = rec.borrow_mut();
+                rec.event(Event {
                     t: ts,
                     robot: Some(loss.robot),
                     kind: EventKind::RobotLost { id: loss.robot },
                 });
+                rec.lost(ts, loss.robot, "a robot-loss fault stopped it".into());
                 false
             });
         })?;
     }
     {
         let world = world.clone();
-        let robots = robots.clone();
         let logics = logics.clone();
         let alive = alive.clone();
-        let log = log.clone();
+        let rec = rec.clone();
         exec.add_with_offset(
             "recorder",
             Duration::from_secs_f64(opts.sample_period),
@@ -547,63 +520,25 @@ pub fn simulate_watched(
             move |t: Time| {
                 let w = sim::hal_backend::lock(&world);
                 let o = w.plant().object().pose;
+                let mut rec = rec.borrow_mut();
                 // The first live robot's replica (robot 0's unless it is lost; they agree).
                 let live = alive.iter().position(|a| a.get()).unwrap_or(0);
-                let lg = logics[live].borrow();
-                let (reference, wrench, progress) =
-                    lg.last.map_or(([o.x, o.y, o.theta], [0.0; 3], 0.0), |l| {
-                        (
-                            [l.reference.x, l.reference.y, l.reference.theta],
-                            [l.f_d_s.x, l.f_d_s.y, l.f_d_s.z],
-                            l.progress,
-                        )
+                if let Some(l) = logics[live].borrow().last {
+                    rec.logic(LogicState {
+                        reference: Some([l.reference.x, l.reference.y, l.reference.theta]),
+                        wrench: [l.f_d_s.x, l.f_d_s.y, l.f_d_s.z],
+                        progress: l.progress,
+                        load_estimate: Some([
+                            l.load.load.friction_force,
+                            l.load.load.friction_torque,
+                            l.load.force_std,
+                        ]),
                     });
-                let load_estimate = lg.last.map(|l| {
-                    [
-                        l.load.load.friction_force,
-                        l.load.load.friction_torque,
-                        l.load.force_std,
-                    ]
-                });
-                let robots_s = robots
-                    .iter()
-                    .zip(w.plant().robots())
-                    .zip(&alive)
-                    .map(|((r, truth), a)| {
-                        let pose = [truth.pose.x, truth.pose.y, truth.pose.theta];
-                        if !a.get() {
-                            // A lost robot's controller is frozen in its last mode: recorded as
-                            // lost, so its figures end at the loss.
-                            return RobotSample {
-                                pose,
-                                mode: runlog::RobotMode::Lost,
-                                f_des: 0.0,
-                                f_meas: 0.0,
-                                orientation_error: 0.0,
-                                lateral_error: 0.0,
-                            };
-                        }
-                        let node = r.borrow();
-                        let st = node.ctrl.status();
-                        RobotSample {
-                            pose,
-                            mode: st.mode.into(),
-                            f_des: st.f_des,
-                            f_meas: st.f_meas,
-                            orientation_error: st.orientation_error,
-                            lateral_error: st.lateral_error,
-                        }
-                    })
-                    .collect();
-                log.borrow_mut().samples.push(Sample {
-                    t: t.as_secs_f64(),
-                    object: [o.x, o.y, o.theta],
-                    reference,
-                    path_error: eval_path.closest_point(o.position()).distance,
-                    progress,
-                    wrench,
-                    robots: robots_s,
-                    load_estimate,
+                }
+                let truth = w.plant().robots();
+                rec.sample(t.as_secs_f64(), [o.x, o.y, o.theta], |i| {
+                    let p = truth[i].pose;
+                    [p.x, p.y, p.theta]
                 });
             },
         )?;
@@ -622,7 +557,7 @@ pub fn simulate_watched(
         if let Err(end) = exec.step_until(t) {
             break format!("the plan ended: {end:?}");
         }
-        observe(&log.borrow(), t.as_secs_f64())?;
+        observe(&rec.borrow(), t.as_secs_f64())?;
         if stop_flag.load(Ordering::Relaxed) {
             break crate::interrupt::INTERRUPTED.to_string();
         }
@@ -656,12 +591,12 @@ pub fn simulate_watched(
     };
     drop(exec);
     let _ = clock;
-    let mut log = Rc::try_unwrap(log)
+    let rec = Rc::try_unwrap(rec)
         .map_err(|_| anyhow::anyhow!("run log still shared after the run"))?
         .into_inner();
     // A run that ends setting up, after the team plan failed, ends for the planner's reason.
     let team_pushing = robots.iter().all(|r| r.borrow().ctrl.mode() == Mode::Push);
-    let reason = match setup_failure(&log.events) {
+    let reason = match setup_failure(rec.events()) {
         Some(cause)
             if completion.is_none() && !team_pushing && reason != crate::interrupt::INTERRUPTED =>
         {
@@ -669,14 +604,13 @@ pub fn simulate_watched(
         }
         _ => reason,
     };
-    log.outcome = RunOutcome {
+    Ok(rec.finish(RunOutcome {
         success: completion.is_some(),
         completion_time: completion,
         reason,
         end_time: t.as_secs_f64(),
         wall_time: wall.elapsed().as_secs_f64(),
-    };
-    Ok(log)
+    }))
 }
 
 /// An approach event in words, for the log and the report's event table.

@@ -160,7 +160,12 @@ pub fn write_mcap<W: Write + Seek>(log: &RunLog, out: W) -> Result<W, McapWriteE
         .map(|(i, e)| nanos(e.t, || format!("event {i} ({})", e.kind)))
         .collect::<Result<Vec<_>, _>>()?;
     let end_ns = nanos(log.outcome.end_time, || "the end time".into())?;
-    let start_ns = sample_ns.first().copied().unwrap_or(0);
+    // The run starts at its first sample or, if earlier, its first event (the robots' first
+    // statuses come at t = 0, before the first sample).
+    let start_ns = sample_ns
+        .first()
+        .copied()
+        .map_or(0, |s| event_ns.iter().copied().fold(s, u64::min));
     // The outcome comes last: at the end time, or at the last sample or event if one is later.
     let end_ns = end_ns
         .max(sample_ns.last().copied().unwrap_or(0))

@@ -255,7 +255,7 @@ impl<H: RobotHal> RobotNode<H> {
     }
 
     /// The controller's status as the team hears it, stamped `now`.
-    fn status_msg(&self, now: Time) -> RobotStatusMsg {
+    pub fn status_msg(&self, now: Time) -> RobotStatusMsg {
         let st = *self.ctrl.status();
         let pose = st.pose.map_or([f64::NAN; 3], |p| [p.x, p.y, p.theta]);
         RobotStatusMsg {
