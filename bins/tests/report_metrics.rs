@@ -3,6 +3,7 @@
 
 mod report_support;
 
+use control::robot::TransitionReason;
 use proptest::prelude::*;
 use report_support::{APPROACH, CONTACT, DT, PUSH, REORGANIZE, blank_log, square_run};
 use runlog::metrics::{
@@ -283,24 +284,28 @@ fn contact_losses_and_formation_changes_are_counted_from_the_events() {
         positions: vec![w],
         reported_by: None,
     };
-    let mode = |from, to, reason: &str| EventKind::Mode {
+    let mode = |from, to, reason| EventKind::Mode {
         from: Some(RobotMode::Mode(from)),
         to: RobotMode::Mode(to),
-        reason: Some(reason.into()),
+        reason: Some(runlog::ModeCause::Transition(reason)),
     };
     log.events = vec![
         ev(0.1, None, formation(0xaa, 0.1)),
-        ev(0.2, Some(0), mode(Mode::Contact, Mode::Push, "team ready")),
+        ev(
+            0.2,
+            Some(0),
+            mode(Mode::Contact, Mode::Push, TransitionReason::TeamReady),
+        ),
         ev(
             0.3,
             Some(0),
-            mode(Mode::Push, Mode::Approach, "contact lost"),
+            mode(Mode::Push, Mode::Approach, TransitionReason::ContactLost),
         ),
         ev(0.4, None, formation(0xcc, 0.1)),
         ev(
             0.5,
             Some(1),
-            mode(Mode::Contact, Mode::Approach, "contact lost"),
+            mode(Mode::Contact, Mode::Approach, TransitionReason::ContactLost),
         ),
         ev(0.6, None, formation(0xbb, 0.2)),
         ev(0.7, None, formation(0xaa, 0.1)),

@@ -5,24 +5,13 @@
 //! samples). `docs/report.md` defines each figure.
 
 use crate::RunLog;
+use control::robot::mpc_switch::ApproachEvent;
 use geometry::{Polygon, Pose2, Vec2};
 use serde::{Deserialize, Serialize};
-
-/// What an `approach` event's text holds before the MPC's stretch ("… pose; the MPC drove the
-/// last 35.0 cm in 2.10 s"): the run (`bins/src/sim_run`) writes it, this module reads it.
-pub const MPC_STRETCH_MARK: &str = "; the MPC drove the last ";
-
-/// What follows the MPC's stretch in an `approach` event's text: the path driven in that
-/// Navigate in all ("… in 2.10 s of 80.1 cm navigated").
-pub const NAVIGATED_MARK: &str = " of ";
 
 /// The last stretch of every approach the MPC is to drive, m (or all of a shorter approach):
 /// what `mpc_missed_max_m` is measured against.
 pub const MPC_LAST_STRETCH_M: f64 = 0.3;
-
-/// What an `approach` event's text starts with when the fallback follower takes over from the
-/// MPC.
-pub const FALLBACK_MARK: &str = "the robot's own path follower drives";
 
 /// The approach figures of one run (`metrics.json`, `approach`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -53,36 +42,23 @@ pub struct ApproachMetrics {
     pub min_teammate_clearance_m: Option<f64>,
 }
 
-/// `(distance m, time s)` of an approach event's MPC stretch, if it reports one.
-pub fn parse_stretch(text: &str) -> Option<(f64, f64)> {
-    parse_approach(text).map(|(d, t, _)| (d, t))
-}
-
-/// `(distance m, time s, navigated m)` of an approach event: the MPC's stretch and, if the
-/// event reports it (logs before it was added do not), the path navigated in all.
-pub fn parse_approach(text: &str) -> Option<(f64, f64, Option<f64>)> {
-    let (_, rest) = text.split_once(MPC_STRETCH_MARK)?;
-    let (cm, rest) = rest.split_once(" cm in ")?;
-    let (s, navigated) = match rest.split_once(" s") {
-        Some((s, "")) => (s, None),
-        Some((s, tail)) => {
-            let n = tail
-                .strip_prefix(NAVIGATED_MARK)?
-                .strip_suffix(" cm navigated")?;
-            (s, Some(n.trim().parse::<f64>().ok()?))
-        }
-        None => return None,
+/// `(distance m, time s, navigated m)` of a switch to the cautious approach: the MPC's stretch
+/// and the path navigated in all; `None` for another change or a stretch that is not a number.
+fn stretch(change: &ApproachEvent) -> Option<(f64, f64, Option<f64>)> {
+    let ApproachEvent::SwitchedToCautious {
+        mpc_distance,
+        mpc_time,
+        navigated,
+        ..
+    } = *change
+    else {
+        return None;
     };
-    let (cm, s) = (
-        cm.trim().parse::<f64>().ok()?,
-        s.trim().parse::<f64>().ok()?,
-    );
-    let navigated = match navigated {
-        Some(n) if n.is_finite() => Some(n / 100.0),
-        Some(_) => return None,
-        None => None,
-    };
-    (cm.is_finite() && s.is_finite()).then_some((cm / 100.0, s, navigated))
+    (mpc_distance.is_finite() && mpc_time.is_finite()).then_some((
+        mpc_distance,
+        mpc_time,
+        navigated.is_finite().then_some(navigated),
+    ))
 }
 
 fn median(v: &mut [f64]) -> Option<f64> {
@@ -104,14 +80,14 @@ impl ApproachMetrics {
         let n = log.header.robots;
         let mut worst: Vec<Option<(f64, f64)>> = vec![None; n];
         let mut out = ApproachMetrics::default();
-        for (robot, text) in log.events.iter().filter_map(|e| match &e.kind {
+        for (robot, change) in log.events.iter().filter_map(|e| match &e.kind {
             crate::EventKind::Approach { change } => Some((e.robot, change)),
             _ => None,
         }) {
-            if text.starts_with(FALLBACK_MARK) {
+            if matches!(change, ApproachEvent::MpcStale { .. }) {
                 out.fallback_switches += 1;
             }
-            let (Some(id), Some((d, t, navigated))) = (robot, parse_approach(text)) else {
+            let (Some(id), Some((d, t, navigated))) = (robot, stretch(change)) else {
                 continue;
             };
             out.approaches += 1;
@@ -169,39 +145,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_stretch_is_read_back_as_written() {
-        let text = format!(
-            "cautious approach from 0.4 cm and 0.1° off the pre-contact pose{MPC_STRETCH_MARK}35.2 cm in 2.10 s"
-        );
-        let (d, t) = parse_stretch(&text).unwrap();
-        assert!((d - 0.352).abs() < 1e-12 && (t - 2.1).abs() < 1e-12);
-        assert_eq!(parse_stretch("cautious approach from 0.4 cm"), None);
-        let (d, t, n) = parse_approach(&format!(
-            "from 0.4 cm{MPC_STRETCH_MARK}35.2 cm in 2.10 s of 80.5 cm navigated"
-        ))
-        .unwrap();
-        assert!((d - 0.352).abs() < 1e-12 && (t - 2.1).abs() < 1e-12);
-        assert!((n.unwrap() - 0.805).abs() < 1e-12);
+    fn the_stretch_is_read_from_the_switch_to_the_cautious_approach() {
+        let switch = |mpc_distance: f64, navigated: f64| ApproachEvent::SwitchedToCautious {
+            distance: 0.004,
+            heading: 0.002,
+            mpc_distance,
+            mpc_time: 2.1,
+            navigated,
+        };
         assert_eq!(
-            parse_approach(&format!("x{MPC_STRETCH_MARK}35.2 cm in 2.10 s"))
-                .unwrap()
-                .2,
-            None
+            stretch(&switch(0.352, 0.805)),
+            Some((0.352, 2.1, Some(0.805)))
         );
-        assert_eq!(
-            parse_approach(&format!(
-                "x{MPC_STRETCH_MARK}35.2 cm in 2.10 s of NaN cm navigated"
-            )),
-            None
-        );
-        assert_eq!(
-            parse_approach(&format!("x{MPC_STRETCH_MARK}35.2 cm in 2.10 s and more")),
-            None
-        );
-        assert_eq!(
-            parse_stretch(&format!("x{MPC_STRETCH_MARK}NaN cm in 2.10 s")),
-            None
-        );
+        assert_eq!(stretch(&switch(0.352, f64::NAN)), Some((0.352, 2.1, None)));
+        assert_eq!(stretch(&switch(f64::NAN, 0.805)), None);
+        assert_eq!(stretch(&ApproachEvent::MpcEngaged), None);
     }
 
     #[test]

@@ -4,6 +4,8 @@
 //! and the metrics read the kind instead of parsing words.
 
 use crate::RobotMode;
+use control::robot::TransitionReason;
+use control::robot::mpc_switch::ApproachEvent;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use vocabulary::StandstillReason;
@@ -47,7 +49,7 @@ pub enum EventKind {
         to: RobotMode,
         /// Why, when the producer knows it.
         #[serde(default, skip_serializing_if = "Option::is_none")]
-        reason: Option<String>,
+        reason: Option<ModeCause>,
     },
     /// A node latched a standstill (the team stops).
     Safety {
@@ -72,10 +74,10 @@ pub enum EventKind {
         reported_by: Option<usize>,
     },
     /// What drives a robot's approach changed (the approach MPC, its own path follower, the
-    /// cautious approach); the words are `crate::approach_metrics`' to read.
+    /// cautious approach, with the stretch the MPC drove: [`crate::approach_metrics`]).
     Approach {
-        /// The change, in words.
-        change: String,
+        /// The change.
+        change: ApproachEvent,
     },
     /// The team as a robot's organizer sees it changed (`runtime::view::describe`'s words).
     View {
@@ -124,6 +126,28 @@ pub enum EventKind {
         /// What was seen, in words.
         seen: String,
     },
+}
+
+/// Why a robot's mode changed, as far as the log's producer knows.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModeCause {
+    /// The robot's own transition, for its controller's reason (`run` knows it).
+    Transition(TransitionReason),
+    /// No status was heard from the robot for this long, s (recorded lost).
+    Silent(f64),
+    /// A robot-loss fault stopped the robot (recorded lost).
+    Stopped,
+}
+
+impl fmt::Display for ModeCause {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ModeCause::Transition(r) => write!(f, "{r}"),
+            ModeCause::Silent(s) => write!(f, "no status for {s} s"),
+            ModeCause::Stopped => f.write_str("a robot-loss fault stopped it"),
+        }
+    }
 }
 
 /// The part of the team an [`EventKind::Info`] is from.
@@ -224,7 +248,7 @@ impl fmt::Display for EventKind {
                 }
                 Ok(())
             }
-            EventKind::Approach { change } => f.write_str(change),
+            EventKind::Approach { change } => write!(f, "{change}"),
             EventKind::Hil { seen } => f.write_str(seen),
             EventKind::View { change } => f.write_str(change),
             EventKind::Obstruction {
@@ -290,7 +314,7 @@ mod tests {
             EventKind::Mode {
                 from: Some(RobotMode::Mode(Mode::Push)),
                 to: RobotMode::Mode(Mode::Standstill),
-                reason: Some("contact lost".into()),
+                reason: Some(ModeCause::Transition(TransitionReason::ContactLost)),
             },
             EventKind::Mode {
                 from: None,
@@ -308,7 +332,7 @@ mod tests {
             },
             EventKind::RobotLost { id: 2 },
             EventKind::Approach {
-                change: "the approach MPC drives".into(),
+                change: ApproachEvent::MpcEngaged,
             },
         ];
         for kind in events {
@@ -332,7 +356,7 @@ mod tests {
         let with = EventKind::Mode {
             from,
             to,
-            reason: Some("contact lost".into()),
+            reason: Some(ModeCause::Transition(TransitionReason::ContactLost)),
         };
         let without = EventKind::Mode {
             from,

@@ -19,16 +19,19 @@ pub mod recorder;
 pub mod recording;
 pub mod robot_mode;
 
-pub use event::{Event, EventKind, InfoSource};
+pub use event::{Event, EventKind, InfoSource, ModeCause};
 pub use robot_mode::RobotMode;
 
 use serde::{Deserialize, Serialize};
 
-/// Version of the log format; bumped on incompatible changes. The LCM recording's run header
-/// carries the same number, so it stays while that header's format does: a log.json written
-/// before its events were typed ([`event`]) fails to read at its first event, naming the field it
-/// lacks.
-pub const RUNLOG_VERSION: u32 = 1;
+/// Version of the log format; bumped on incompatible changes. 2: the events' causes and
+/// approach changes typed ([`event`]). A log.json of another version is refused, naming both.
+pub const RUNLOG_VERSION: u32 = 2;
+
+/// The versions of [`RunHeader`] an LCM recording's run header may carry
+/// ([`recording::RecordedHeader`]): the header's fields are the same since version 1, and a log
+/// rebuilt from a recording is written in this program's version.
+pub const RECORDED_HEADER_VERSIONS: std::ops::RangeInclusive<u32> = 1..=RUNLOG_VERSION;
 
 /// Static description of the run: enough to draw it without the scenario file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -284,6 +287,12 @@ impl RunHeader {
                 found: self.version,
             });
         }
+        self.validate_fields()
+    }
+
+    /// [`Self::validate`] but for the version (a recording's header may carry an older one,
+    /// [`RECORDED_HEADER_VERSIONS`]).
+    pub(crate) fn validate_fields(&self) -> Result<(), LogError> {
         if !(1..=MAX_LOG_ROBOTS).contains(&self.robots) {
             return Err(field(
                 "robots",

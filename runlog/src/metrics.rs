@@ -2,7 +2,8 @@
 //! each one.
 
 pub use crate::robot_mode::RobotMode;
-use crate::{EventKind, RunLog};
+use crate::{EventKind, ModeCause, RunLog};
+use control::robot::TransitionReason;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -168,8 +169,13 @@ impl Metrics {
                 .events
                 .iter()
                 .filter(|e| {
-                    matches!(&e.kind, EventKind::Mode { reason: Some(r), .. }
-                        if r == CONTACT_LOST_REASON)
+                    matches!(
+                        e.kind,
+                        EventKind::Mode {
+                            reason: Some(ModeCause::Transition(TransitionReason::ContactLost)),
+                            ..
+                        }
+                    )
                 })
                 .count(),
             all_push_start_s: all_push.map(|i| log.samples[i].t),
@@ -187,10 +193,6 @@ fn team_pushing(s: &crate::Sample) -> bool {
     let mut live = s.robots.iter().filter(|r| !r.mode.is_lost()).peekable();
     live.peek().is_some() && live.all(|r| r.mode.is_push())
 }
-
-/// The reason of a `mode` event when a robot lost contact (`control::robot::TransitionReason`'s
-/// words).
-pub const CONTACT_LOST_REASON: &str = "contact lost";
 
 /// Adoptions that changed the formation: `formation` events whose places (to the millimetre,
 /// [`EventKind::formation_places`]) differ from the previous event's. The digest alone

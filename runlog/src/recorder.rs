@@ -9,8 +9,11 @@
 //! front end can know (`run`'s transition reasons, the organizers' places and notes, the
 //! approach events) it adds as the same typed [`Event`]s.
 
-use crate::{Event, EventKind, RobotMode, RobotSample, RunHeader, RunLog, RunOutcome, Sample};
+use crate::{
+    Event, EventKind, ModeCause, RobotMode, RobotSample, RunHeader, RunLog, RunOutcome, Sample,
+};
 use comms::RobotStatusMsg;
+use control::robot::TransitionReason;
 use vocabulary::{Mode, StandstillReason};
 
 /// A robot whose statuses (100 Hz) the recorder has not heard for this long is recorded as
@@ -99,7 +102,7 @@ impl Recorder {
 
     /// Robot `s.robot`'s status at `t`; `reason` is why its mode changed, when the producer
     /// knows it. A status of a robot outside the team is ignored (the rebuild counts those).
-    pub fn status(&mut self, t: f64, s: &RobotStatusMsg, reason: Option<String>) {
+    pub fn status(&mut self, t: f64, s: &RobotStatusMsg, reason: Option<TransitionReason>) {
         let robot = s.robot as usize;
         let Some(slot) = self.status.get_mut(robot) else {
             return;
@@ -119,7 +122,7 @@ impl Recorder {
                 kind: EventKind::Mode {
                     from: before,
                     to: RobotMode::Mode(s.mode),
-                    reason,
+                    reason: reason.map(ModeCause::Transition),
                 },
             });
         }
@@ -168,9 +171,9 @@ impl Recorder {
         });
     }
 
-    /// Robot `robot` is gone at `t` (`why`: the fault that killed it, or the silence): recorded
-    /// lost until it is heard again.
-    pub fn lost(&mut self, t: f64, robot: usize, why: String) {
+    /// Robot `robot` is gone at `t` (`why`: the fault that stopped it, or the silence):
+    /// recorded lost until it is heard again.
+    pub fn lost(&mut self, t: f64, robot: usize, why: ModeCause) {
         if robot >= self.lost.len() || self.lost[robot] {
             return;
         }
@@ -214,7 +217,7 @@ impl Recorder {
         let n = self.header.robots;
         for i in 0..n {
             if self.heard_at[i].is_some_and(|h| t - h > STATUS_SILENCE_S) {
-                self.lost(t, i, format!("no status for {STATUS_SILENCE_S} s"));
+                self.lost(t, i, ModeCause::Silent(STATUS_SILENCE_S));
             }
         }
         let robots = (0..n)
@@ -343,7 +346,11 @@ mod tests {
         let mut r = recorder(1);
         r.status(0.01, &status(0, Mode::Idle, None), None);
         r.status(0.02, &status(0, Mode::Idle, None), None);
-        r.status(0.03, &status(0, Mode::Push, None), Some("contact".into()));
+        r.status(
+            0.03,
+            &status(0, Mode::Push, None),
+            Some(TransitionReason::ContactDetected),
+        );
         let m = modes(&r);
         assert_eq!(
             m,
@@ -358,7 +365,10 @@ mod tests {
         );
         assert!(matches!(
             &r.events()[1].kind,
-            EventKind::Mode { reason: Some(w), .. } if w == "contact"
+            EventKind::Mode {
+                reason: Some(ModeCause::Transition(TransitionReason::ContactDetected)),
+                ..
+            }
         ));
     }
 
@@ -383,8 +393,8 @@ mod tests {
             ]
         );
         // Lost once, however often sampled silent.
-        r.lost(1.7, 1, "killed".into());
-        r.lost(1.8, 1, "killed".into());
+        r.lost(1.7, 1, ModeCause::Stopped);
+        r.lost(1.8, 1, ModeCause::Stopped);
         r.sample(3.0, [0.5, 0.0, 0.0], |_| [0.0; 3]);
         let lost_events = modes(&r).iter().filter(|m| m.2 == RobotMode::Lost).count();
         assert_eq!(lost_events, 3, "{:?}", modes(&r));

@@ -101,8 +101,12 @@ pub fn markers(log: &runlog::RunLog) -> Vec<Marker> {
                 EventKind::Formation { .. } => MarkerKind::Formation,
                 EventKind::Safety { .. } => MarkerKind::Standstill,
                 EventKind::Mode {
-                    reason: Some(r), ..
-                } if r == runlog::metrics::CONTACT_LOST_REASON => MarkerKind::ContactLost,
+                    reason:
+                        Some(runlog::ModeCause::Transition(
+                            control::robot::TransitionReason::ContactLost,
+                        )),
+                    ..
+                } => MarkerKind::ContactLost,
                 _ => return None,
             };
             Some(Marker { t: e.t, kind })

@@ -99,11 +99,7 @@ impl TickHooks<SimRobot> for RunLogHooks {
         let id = node.index;
         let ts = t.as_secs_f64();
         let mut rec = self.rec.borrow_mut();
-        rec.status(
-            ts,
-            &node.status_msg(t),
-            rep.transition.map(|tr| tr.reason.to_string()),
-        );
+        rec.status(ts, &node.status_msg(t), rep.transition.map(|tr| tr.reason));
         if let Some(tr) = rep.transition {
             let from_peer = matches!(
                 tr.reason,
@@ -131,9 +127,7 @@ impl TickHooks<SimRobot> for RunLogHooks {
             rec.event(Event {
                 t: ts,
                 robot: Some(id),
-                kind: EventKind::Approach {
-                    change: describe_approach(&ev),
-                },
+                kind: EventKind::Approach { change: ev },
             });
         }
     }
@@ -503,7 +497,7 @@ pub fn simulate_watched(
                     robot: Some(loss.robot),
                     kind: EventKind::RobotLost { id: loss.robot },
                 });
-                rec.lost(ts, loss.robot, "a robot-loss fault stopped it".into());
+                rec.lost(ts, loss.robot, runlog::ModeCause::Stopped);
                 false
             });
         })?;
@@ -611,40 +605,4 @@ pub fn simulate_watched(
         end_time: t.as_secs_f64(),
         wall_time: wall.elapsed().as_secs_f64(),
     }))
-}
-
-/// An approach event in words, for the log and the report's event table.
-fn describe_approach(ev: &control::robot::mpc_switch::ApproachEvent) -> String {
-    use control::robot::mpc_switch::{ApproachEvent, Unusable};
-    match ev {
-        ApproachEvent::MpcEngaged => "the approach MPC drives".into(),
-        ApproachEvent::MpcStale { reason } => {
-            let why = match reason {
-                Unusable::Missing => "it has sent no command".to_string(),
-                Unusable::OtherPath => "its command is for another path".to_string(),
-                Unusable::Stale { age_s } => format!("its command is {age_s:.2} s old"),
-                Unusable::NonFinite => "its command holds a non-finite number".to_string(),
-                Unusable::OnGridPath => "the robot is still on the grid path".to_string(),
-                Unusable::Settling { streak } => {
-                    format!("only {streak} fresh commands in a row since it was dropped")
-                }
-            };
-            format!("the robot's own path follower drives: {why}")
-        }
-        ApproachEvent::SwitchedToCautious {
-            distance,
-            heading,
-            mpc_distance,
-            mpc_time,
-            navigated,
-        } => format!(
-            "cautious approach from {:.1} cm and {:.1}° off the pre-contact pose{}{:.1} cm in {:.2} s of {:.1} cm navigated",
-            distance * 100.0,
-            heading.to_degrees(),
-            runlog::approach_metrics::MPC_STRETCH_MARK,
-            mpc_distance * 100.0,
-            mpc_time,
-            navigated * 100.0
-        ),
-    }
 }

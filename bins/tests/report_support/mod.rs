@@ -182,10 +182,8 @@ pub fn square_run(n: usize) -> RunLog {
             t: 0.1 * end,
             robot: Some(1),
             // Free words in an event are escaped, so a "</script>" in them cannot break the page.
-            kind: EventKind::Mode {
-                from: Some(RobotMode::Mode(Mode::Approach)),
-                to: RobotMode::Mode(Mode::Contact),
-                reason: Some("touched </script><b>x</b>".into()),
+            kind: EventKind::Setup {
+                note: "touched </script><b>x</b>".into(),
             },
         },
     );

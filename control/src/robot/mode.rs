@@ -3,12 +3,14 @@
 //! lives in [`super::controller`]; keeping the decision separate makes every transition testable.
 
 use safety::StandstillReason;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 
 pub use vocabulary::Mode;
 
-/// Why a transition happened.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Why a transition happened (the run log keeps it: `runlog::EventKind::Mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum TransitionReason {
     /// A position in a formation was assigned.
     AssignmentReceived,

@@ -8,6 +8,8 @@
 use crate::approach::PublishedCommand;
 use geometry::Vec2;
 use hal::Time;
+use serde::{Deserialize, Serialize};
+use std::fmt;
 
 /// A command is fresh for this many MPC steps after its snapshot.
 pub const FRESH_STEPS: f64 = 2.0;
@@ -17,8 +19,10 @@ pub const FRESH_STEPS: f64 = 2.0;
 /// solve does not flip the robot between the two laws every tick.
 pub const REENGAGE_COMMANDS: u32 = 3;
 
-/// A change in what drives the robot towards its pre-contact pose.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A change in what drives the robot towards its pre-contact pose (the run log keeps it:
+/// `runlog::EventKind::Approach`; its words are its `Display`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "change", rename_all = "snake_case")]
 pub enum ApproachEvent {
     /// The MPC's commands drive the robot (first fresh command after none or a stale one).
     MpcEngaged,
@@ -46,7 +50,8 @@ pub enum ApproachEvent {
 }
 
 /// Why the approach task's latest command is not used.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "why", rename_all = "snake_case")]
 pub enum Unusable {
     /// No task is linked, or it has published nothing yet.
     Missing,
@@ -69,6 +74,50 @@ pub enum Unusable {
         /// Fresh commands in a row.
         streak: u32,
     },
+}
+
+impl fmt::Display for Unusable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Unusable::Missing => f.write_str("it has sent no command"),
+            Unusable::OtherPath => f.write_str("its command is for another path"),
+            Unusable::Stale { age_s } => write!(f, "its command is {age_s:.2} s old"),
+            Unusable::NonFinite => f.write_str("its command holds a non-finite number"),
+            Unusable::OnGridPath => f.write_str("the robot is still on the grid path"),
+            Unusable::Settling { streak } => {
+                write!(
+                    f,
+                    "only {streak} fresh commands in a row since it was dropped"
+                )
+            }
+        }
+    }
+}
+
+impl fmt::Display for ApproachEvent {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ApproachEvent::MpcEngaged => f.write_str("the approach MPC drives"),
+            ApproachEvent::MpcStale { reason } => {
+                write!(f, "the robot's own path follower drives: {reason}")
+            }
+            ApproachEvent::SwitchedToCautious {
+                distance,
+                heading,
+                mpc_distance,
+                mpc_time,
+                navigated,
+            } => write!(
+                f,
+                "cautious approach from {:.1} cm and {:.1}° off the pre-contact pose; the MPC \
+                 drove the last {:.1} cm in {mpc_time:.2} s of {:.1} cm navigated",
+                distance * 100.0,
+                heading.to_degrees(),
+                mpc_distance * 100.0,
+                navigated * 100.0
+            ),
+        }
+    }
 }
 
 /// How the robot was driven in Navigate so far.

@@ -79,7 +79,12 @@ const MAX_TIME_LIMIT_S: f64 = 1e6;
 impl RecordedHeader {
     /// Checks every field ([`RunHeader::validate`] and the ones added here).
     pub fn validate(&self) -> Result<(), crate::LogError> {
-        self.header.validate()?;
+        if !crate::RECORDED_HEADER_VERSIONS.contains(&self.header.version) {
+            return Err(crate::LogError::Version {
+                found: self.header.version,
+            });
+        }
+        self.header.validate_fields()?;
         let bad = |field: &'static str, value: f64, expected: &str| crate::LogError::Field {
             field,
             value: value.to_string(),
@@ -224,5 +229,31 @@ pub(crate) fn header_event(
     match header_from(e, key, roster, launcher_key) {
         Ok((h, a)) if run_id.is_none() || h.run_id == run_id => Some((prefix.to_owned(), h, a)),
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::recording::rebuild_tests::header_for_tests;
+
+    /// A recording made before the events were typed carries version 1 in its header: its
+    /// header's fields are the same, so it is read; a version from the future is refused.
+    #[test]
+    fn recorded_header_versions_are_the_ones_with_these_fields() {
+        let mut h = header_for_tests();
+        for v in crate::RECORDED_HEADER_VERSIONS {
+            h.header.version = v;
+            assert_eq!(h.validate(), Ok(()), "version {v}");
+        }
+        h.header.version = crate::RUNLOG_VERSION + 1;
+        assert_eq!(
+            h.validate(),
+            Err(crate::LogError::Version {
+                found: crate::RUNLOG_VERSION + 1
+            })
+        );
+        // A log.json is read in this program's version only.
+        h.header.version = 1;
+        assert!(h.header.validate().is_err());
     }
 }

@@ -185,7 +185,12 @@ impl Replay {
                 reason: e.to_string(),
             }
         })?;
-        let b = Recorder::new(rec.header.clone(), eval_path);
+        // The log is written in this program's version, whichever the recording's header has.
+        let header = RunHeader {
+            version: crate::RUNLOG_VERSION,
+            ..rec.header.clone()
+        };
+        let b = Recorder::new(header, eval_path);
         Ok(Self {
             prefix,
             rec,
