@@ -310,7 +310,7 @@ mod tests {
         ) {
             let end = (SAMPLES - 1) as f64 * DT;
             let e = error(|l| l.events.push(Event {
-                t, robot: Some(r), kind: crate::EventKind::Setup { note: String::new() },
+                t, robot: Some(r), kind: crate::EventKind::Setup { note: runtime::nodes::organizer::SetupNote::NoTrackingYet },
             }));
             let ok = r < N && t >= (N - 1) as f64 && t <= end + DT + 1e-6;
             prop_assert_eq!(e == "accepted", ok, "robot {} at {} s: {}", r, t, e);

@@ -6,6 +6,8 @@
 use crate::RobotMode;
 use control::robot::TransitionReason;
 use control::robot::mpc_switch::ApproachEvent;
+use runtime::nodes::organizer::SetupNote;
+use runtime::view::ViewChange;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use vocabulary::StandstillReason;
@@ -79,22 +81,22 @@ pub enum EventKind {
         /// The change.
         change: ApproachEvent,
     },
-    /// The team as a robot's organizer sees it changed (`runtime::view::describe`'s words).
+    /// The team as a robot's organizer sees it changed.
     View {
-        /// The change, in words.
-        change: String,
+        /// Who left, who rejoined, the quorum, the members now.
+        change: ViewChange,
     },
     /// A robot that left the team is in the object's way; the team waits for it to rejoin.
     Obstruction {
-        /// Why it is in the way (the organizer's words).
-        reason: String,
+        /// The standstill it would stop the team with (the robot in the way).
+        reason: StandstillReason,
         /// How long the team waits for it, s.
         rejoin_window_s: f64,
     },
-    /// What an organizer noted about the team's set-up (its own words).
+    /// What an organizer noted about the team's set-up.
     Setup {
         /// The note.
-        note: String,
+        note: SetupNote,
     },
     /// A part of the team reported an error that does not stop the run.
     Info {
@@ -250,7 +252,7 @@ impl fmt::Display for EventKind {
             }
             EventKind::Approach { change } => write!(f, "{change}"),
             EventKind::Hil { seen } => f.write_str(seen),
-            EventKind::View { change } => f.write_str(change),
+            EventKind::View { change } => write!(f, "{change}"),
             EventKind::Obstruction {
                 reason,
                 rejoin_window_s,
@@ -259,7 +261,7 @@ impl fmt::Display for EventKind {
                 "a robot that left is in the object's way ({reason}): waiting up to \
                  {rejoin_window_s} s for it to rejoin"
             ),
-            EventKind::Setup { note } => f.write_str(note),
+            EventKind::Setup { note } => write!(f, "{note}"),
             EventKind::Info { about, error } => write!(f, "{about}: {error}"),
             EventKind::Fault { fault } => f.write_str(fault),
             EventKind::RobotLost { id } => write!(f, "robot-loss: robot {id} lost"),

@@ -24,6 +24,7 @@
 //! robots leave in one tick or in two agree — as long as each step kept a majority.
 
 use comms::RobotStatusMsg;
+use serde::{Deserialize, Serialize};
 
 /// Members (robot indices, ascending) of the team as one node sees it, and whether that node's
 /// side of the network holds a majority of them. Two views are equal when their members and
@@ -173,34 +174,59 @@ impl View {
     }
 }
 
-/// One line for a view change from `old` to `new`, for logs and reports: who left, who
-/// rejoined, or that the quorum was lost or regained.
-pub fn describe(old: &View, new: &View) -> String {
-    let left: Vec<usize> = old
-        .members()
-        .iter()
-        .copied()
-        .filter(|&i| !new.contains(i))
-        .collect();
-    let joined: Vec<usize> = new
-        .members()
-        .iter()
-        .copied()
-        .filter(|&i| !old.contains(i))
-        .collect();
-    let mut parts = Vec::new();
-    if !left.is_empty() {
-        parts.push(format!("robots {left:?} left"));
+/// A view change from `old` to `new`, for logs and reports: who left, who rejoined, whether
+/// the quorum was lost or regained, and who the members are now; its words are its `Display`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ViewChange {
+    /// Members of the old view that the new one lacks.
+    pub left: Vec<usize>,
+    /// Members of the new view that the old one lacked.
+    pub joined: Vec<usize>,
+    /// `Some(false)` when the quorum was lost, `Some(true)` when regained, `None` unchanged.
+    pub quorum: Option<bool>,
+    /// The new view's members.
+    pub members: Vec<usize>,
+}
+
+impl ViewChange {
+    /// The change from `old` to `new`.
+    pub fn between(old: &View, new: &View) -> Self {
+        let apart = |a: &View, b: &View| -> Vec<usize> {
+            a.members()
+                .iter()
+                .copied()
+                .filter(|&i| !b.contains(i))
+                .collect()
+        };
+        Self {
+            left: apart(old, new),
+            joined: apart(new, old),
+            quorum: match (old.has_quorum(), new.has_quorum()) {
+                (true, false) => Some(false),
+                (false, true) => Some(true),
+                _ => None,
+            },
+            members: new.members().to_vec(),
+        }
     }
-    if !joined.is_empty() {
-        parts.push(format!("robots {joined:?} rejoined"));
+}
+
+impl std::fmt::Display for ViewChange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut parts = Vec::new();
+        if !self.left.is_empty() {
+            parts.push(format!("robots {:?} left", self.left));
+        }
+        if !self.joined.is_empty() {
+            parts.push(format!("robots {:?} rejoined", self.joined));
+        }
+        match self.quorum {
+            Some(false) => parts.push("no majority of the view heard: holding".into()),
+            Some(true) => parts.push("a majority heard again: resuming".into()),
+            None => {}
+        }
+        write!(f, "{}; members {:?}", parts.join(", "), self.members)
     }
-    match (old.has_quorum(), new.has_quorum()) {
-        (true, false) => parts.push("no majority of the view heard: holding".into()),
-        (false, true) => parts.push("a majority heard again: resuming".into()),
-        _ => {}
-    }
-    format!("{}; members {:?}", parts.join(", "), new.members())
 }
 
 /// Whether a robot whose newest status is `status` counts as present at `now_s`. A robot never
@@ -379,9 +405,12 @@ mod tests {
         let team = vec![heard(5.0), heard(1.0), heard(5.0), heard(5.0)];
         v.update(0, &team, 5.0, Some(1.0));
         v.update(0, &team, 6.0, Some(1.0));
-        assert_eq!(describe(&full, &v), "robots [1] left; members [0, 2, 3]");
         assert_eq!(
-            describe(&v, &full),
+            ViewChange::between(&full, &v).to_string(),
+            "robots [1] left; members [0, 2, 3]"
+        );
+        assert_eq!(
+            ViewChange::between(&v, &full).to_string(),
             "robots [1] rejoined; members [0, 1, 2, 3]"
         );
         let mut held = View::full(4);
@@ -389,7 +418,7 @@ mod tests {
         held.update(0, &alone, 5.0, Some(1.0));
         held.update(0, &alone, 6.0, Some(1.0));
         assert_eq!(
-            describe(&full, &held),
+            ViewChange::between(&full, &held).to_string(),
             "no majority of the view heard: holding; members [0, 1, 2, 3]"
         );
     }

@@ -93,7 +93,7 @@ fn views_of(log: &runlog::RunLog, i: usize) -> Vec<String> {
         .iter()
         .filter(|e| e.robot == Some(i))
         .filter_map(|e| match &e.kind {
-            EventKind::View { change } => Some(change.clone()),
+            EventKind::View { change } => Some(change.to_string()),
             _ => None,
         })
         .collect()
@@ -128,7 +128,7 @@ fn under_a_partition_only_the_majority_goes_on_and_the_cut_off_robot_rejoins() {
     let rejoined = log
         .events
         .iter()
-        .find(|e| matches!(&e.kind, EventKind::View { change } if change.contains("rejoined")))
+        .find(|e| matches!(&e.kind, EventKind::View { change } if !change.joined.is_empty()))
         .map(|e| e.t)
         .unwrap();
     let slots = |from: f64, to: f64| -> Vec<usize> {

@@ -18,11 +18,9 @@ fn a_formation_that_cannot_be_set_up_is_said_at_once_and_ends_the_run_with_its_c
         .events
         .iter()
         .filter_map(|e| match &e.kind {
-            runlog::EventKind::Setup { note }
-                if note.contains("no formation that can be set up") =>
-            {
-                Some((e.t, note))
-            }
+            runlog::EventKind::Setup {
+                note: runtime::nodes::organizer::SetupNote::Unusable { why, .. },
+            } => Some((e.t, why)),
             _ => None,
         })
         .collect();

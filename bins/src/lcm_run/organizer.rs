@@ -95,7 +95,7 @@ impl AssignmentSink for LcmAssignmentSink {
 
 /// The set-up's notes (team plans made, re-planned, failed) in the process's log, as the
 /// in-process run puts them in the run log's `setup` events.
-fn log_notes(index: usize, notes: Vec<String>) {
+fn log_notes(index: usize, notes: Vec<runtime::nodes::organizer::SetupNote>) {
     for note in notes {
         tracing::info!(robot = index, "{note}");
     }

@@ -57,12 +57,7 @@ fn setup_failure(events: &[Event]) -> Option<String> {
         .rev()
         .take_while(|e| !matches!(e.kind, EventKind::Formation { .. }))
         .find_map(|e| match &e.kind {
-            EventKind::Setup { note }
-                if note.starts_with("set-up: no team plan")
-                    || note.starts_with(runtime::nodes::organizer::UNUSABLE_NOTE) =>
-            {
-                Some(note.clone())
-            }
+            EventKind::Setup { note } if note.is_failure() => Some(note.to_string()),
             _ => None,
         })
 }
@@ -383,7 +378,7 @@ pub fn simulate_watched(
                                 t: t.as_secs_f64(),
                                 robot: Some(i),
                                 kind: EventKind::View {
-                                    change: runtime::view::describe(&seen_view, &view),
+                                    change: runtime::view::ViewChange::between(&seen_view, &view),
                                 },
                             });
                             seen_view = view;
@@ -395,7 +390,7 @@ pub fn simulate_watched(
                                     t: t.as_secs_f64(),
                                     robot: Some(i),
                                     kind: EventKind::Obstruction {
-                                        reason: reason.to_string(),
+                                        reason,
                                         rejoin_window_s: runtime::nodes::organizer::REJOIN_WINDOW_S,
                                     },
                                 });

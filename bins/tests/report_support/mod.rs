@@ -182,8 +182,9 @@ pub fn square_run(n: usize) -> RunLog {
             t: 0.1 * end,
             robot: Some(1),
             // Free words in an event are escaped, so a "</script>" in them cannot break the page.
-            kind: EventKind::Setup {
-                note: "touched </script><b>x</b>".into(),
+            kind: EventKind::Info {
+                about: runlog::InfoSource::Organizer,
+                error: "touched </script><b>x</b>".into(),
             },
         },
     );

@@ -25,13 +25,14 @@ mod demand;
 mod handover;
 mod lost;
 mod negotiation;
+mod note;
 mod proposal;
 mod setup;
 mod sight;
 mod view;
 
 pub use lost::{REJOIN_WINDOW_S, TeamSizeCheck};
-pub use proposal::UNUSABLE_NOTE;
+pub use note::{NoTeamPlan, SetupNote};
 
 use super::io::{AssignmentSink, TrackingSource};
 use crate::channels;
@@ -81,7 +82,7 @@ pub struct OrganizerNode {
     /// can push): the node stops organizing.
     stopped: bool,
     /// What happened to the set-up since last asked (for the run log).
-    notes: Vec<String>,
+    notes: Vec<SetupNote>,
 }
 
 /// Construction parameters.
@@ -203,7 +204,7 @@ impl OrganizerNode {
     }
 
     /// What happened to the team's set-up since the last call (plans made, re-planned, failed).
-    pub fn take_notes(&mut self) -> Vec<String> {
+    pub fn take_notes(&mut self) -> Vec<SetupNote> {
         std::mem::take(&mut self.notes)
     }
 

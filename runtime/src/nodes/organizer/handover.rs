@@ -3,6 +3,7 @@
 //! assignment back until there is a tracking frame to plan it with.
 
 use super::context::Context;
+use super::note::{NoTeamPlan, SetupNote};
 use super::sight::Sight;
 use crate::nodes::io::AssignmentSink;
 use crate::nodes::team_setup::TeamSetup;
@@ -107,7 +108,7 @@ impl Handover {
         digest: u64,
         positions: &[f64],
         slot: usize,
-        notes: &mut Vec<String>,
+        notes: &mut Vec<SetupNote>,
     ) -> HandOver {
         let Some((object, robots)) = sight.observe(now) else {
             self.unplanned = Some((digest, positions.to_vec(), slot));
@@ -157,10 +158,12 @@ impl Handover {
                     return HandOver::Done;
                 }
                 Err(e) => {
-                    notes.push(format!(
-                        "set-up: no team plan: robot {} cannot take its trajectory ({e})",
-                        ctx.index
-                    ));
+                    notes.push(SetupNote::NoTeamPlan {
+                        why: NoTeamPlan::Trajectory {
+                            robot: ctx.index,
+                            error: e.to_string(),
+                        },
+                    });
                     *setup = None;
                 }
             }

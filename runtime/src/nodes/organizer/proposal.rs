@@ -6,6 +6,7 @@
 
 use super::context::Context;
 use super::demand::Demand;
+use super::note::SetupNote;
 use crate::search_backoff::{SearchBackoff, SearchProblem};
 use geometry::{FeasibleSet, Vec2, Vec3};
 use organization::{Decision, FormationEvaluator, FormationParams, Organizer, OrganizerInput};
@@ -22,10 +23,6 @@ const REACH_GAIN: f64 = 1.2;
 /// The parts of an out-of-reach demand the plug-in is asked to search for when its best
 /// formation for the whole demand reaches none of it.
 const PARTS_SEARCHED: [f64; 2] = [0.5, 0.25];
-
-/// How a set-up note saying that no formation of the plug-in can be set up begins (the runner
-/// ends a run that never gets further with it).
-pub const UNUSABLE_NOTE: &str = "set-up: no formation that can be set up:";
 
 /// Which constraint of problem (3) a proposal breaks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -214,7 +211,7 @@ impl Proposer {
         lost: &[(usize, Vec2)],
         progress_m: f64,
         demand: &Demand,
-        notes: &mut Vec<String>,
+        notes: &mut Vec<SetupNote>,
     ) -> anyhow::Result<Searched> {
         // The same problem that found nothing a moment ago is searched again less and less often.
         let problem = SearchProblem::new(
@@ -366,7 +363,7 @@ impl Proposer {
     /// `None` for one that can): robots that would stand closer than `d_min` on the edges it
     /// picks, or a wrench the formation cannot exert. Said again only when the cause changes.
     /// A run that never gets further ends with it (the runner's set-up cause).
-    fn note_unusable(&mut self, why: Option<(Unusable, String)>, notes: &mut Vec<String>) {
+    fn note_unusable(&mut self, why: Option<(Unusable, String)>, notes: &mut Vec<SetupNote>) {
         let Some((kind, why)) = why else {
             self.unusable = None;
             return;
@@ -374,10 +371,10 @@ impl Proposer {
         if self.unusable == Some(kind) {
             return;
         }
-        notes.push(format!(
-            "{UNUSABLE_NOTE} the {} organizer's best {why}",
-            self.organizer.name()
-        ));
+        notes.push(SetupNote::Unusable {
+            organizer: self.organizer.name().to_string(),
+            why,
+        });
         self.unusable = Some(kind);
     }
 }
@@ -389,7 +386,7 @@ pub(super) fn to_negotiate(
     ctx: &Context,
     decision: Decision,
     in_force: Option<&[f64]>,
-    notes: &mut Vec<String>,
+    notes: &mut Vec<SetupNote>,
 ) -> Option<organization::Proposal> {
     // The plug-in may "improve" on the formation with the same places (its hysteresis judges
     // the cost, not the places): re-negotiating them would only shuffle the robots.
@@ -408,10 +405,11 @@ pub(super) fn to_negotiate(
         _ => None,
     };
     if let (Some((a, b, d)), Decision::Propose(p)) = (overlap, &decision) {
-        notes.push(format!(
-            "set-up: the plug-in's formation w = {:?} can never be set up: the robots at slots {a} and {b} would stand {d:.3} m apart, closer than two radii",
-            p.positions
-        ));
+        notes.push(SetupNote::Overlapping {
+            positions: p.positions.to_vec(),
+            slots: [a, b],
+            distance_m: d,
+        });
     }
     match decision {
         Decision::Propose(p) if p.feasible && overlap.is_none() && !same_places(&p) => Some(p),

@@ -3,6 +3,7 @@
 //! robot is at its place, re-planned from where the robots stand when none gets on.
 
 use super::context::Context;
+use super::note::{NoTeamPlan, SetupNote};
 use super::sight::Sight;
 use super::view::TeamView;
 use crate::nodes::team_setup::{SetupProblem, TeamSetup, members_of};
@@ -65,26 +66,27 @@ impl Setup {
         now: Time,
         outcome: &Outcome,
         members: &[usize],
-        notes: &mut Vec<String>,
+        notes: &mut Vec<SetupNote>,
     ) {
         self.plan = None;
         let Some((robots, members)) = members_of(outcome, members) else {
-            notes.push(
-                "set-up: no team plan: the adopted formation does not describe every member".into(),
-            );
+            notes.push(SetupNote::NoTeamPlan {
+                why: NoTeamPlan::Incomplete,
+            });
             return;
         };
         let Some((object, _)) = sight.observe(now) else {
-            notes.push("set-up: no team plan yet: no tracking frame to plan the team with".into());
+            notes.push(SetupNote::NoTrackingYet);
             return;
         };
         // Time zero is the team's, not this organizer's commit moment: organizers commit
         // ticks apart, and trajectories kept apart in time are only apart on one clock.
         let Some(start) = outcome.time_zero.and_then(|z| sight.local_time(z)) else {
-            notes.push(format!(
-                "set-up: no team plan: the adopted formation has no time zero on this node's clock ({:?} on the world's)",
-                outcome.time_zero
-            ));
+            notes.push(SetupNote::NoTeamPlan {
+                why: NoTeamPlan::NoTimeZero {
+                    time_zero: outcome.time_zero,
+                },
+            });
             return;
         };
         self.plan = self.team_plan(ctx, team, start, object, robots, &members, &[], 0, notes);
@@ -103,7 +105,7 @@ impl Setup {
         members: &[TeamMember],
         staying: &[Vec2],
         first_order: usize,
-        notes: &mut Vec<String>,
+        notes: &mut Vec<SetupNote>,
     ) -> Option<TeamSetup> {
         // The robots that left the team stay where they stopped: obstacles, not members; so do
         // the robots already on the object when a plan is re-made (`staying`).
@@ -122,21 +124,22 @@ impl Setup {
         };
         match TeamSetup::plan(&problem, robots, members, first_order, start) {
             Ok(s) => {
-                notes.push(format!(
-                    "set-up: team plan with priority order {:?} (order {}), last arrival at {:.1} s",
-                    s.plan.order,
-                    s.plan.order_index,
-                    s.plan.end_time(),
-                ));
-                if let Some(r) = s.held {
-                    notes.push(format!(
-                        "set-up: no priority order plans the team at once: robot {r} waits where it stands until the others have arrived"
-                    ));
+                notes.push(SetupNote::Planned {
+                    order: s.plan.order.clone(),
+                    order_index: s.plan.order_index,
+                    last_arrival_s: s.plan.end_time(),
+                });
+                if let Some(robot) = s.held {
+                    notes.push(SetupNote::HeldBack { robot });
                 }
                 Some(s)
             }
             Err(e) => {
-                notes.push(format!("set-up: no team plan: {e}"));
+                notes.push(SetupNote::NoTeamPlan {
+                    why: NoTeamPlan::Planner {
+                        error: e.to_string(),
+                    },
+                });
                 None
             }
         }
@@ -153,7 +156,7 @@ impl Setup {
         team: &TeamView,
         committed: Option<u64>,
         now: Time,
-        notes: &mut Vec<String>,
+        notes: &mut Vec<SetupNote>,
     ) -> bool {
         let Some(mut setup) = self.plan.take() else {
             return false;
@@ -187,11 +190,10 @@ impl Setup {
                 since,
                 robots: stuck,
             } => {
-                notes.push(format!(
-                    "set-up: robots {:?} have not got on since {:.1} s into the plan: re-planning",
-                    stuck.iter().map(|&k| setup.robots[k]).collect::<Vec<_>>(),
-                    since
-                ));
+                notes.push(SetupNote::Stuck {
+                    robots: stuck.iter().map(|&k| setup.robots[k]).collect(),
+                    since_s: since,
+                });
                 // The robots on the object now are at their places: obstacles where they stand
                 // (as members they would be thought at their pre-contact places, a standoff
                 // off); the rest move on from where they are.
@@ -214,9 +216,7 @@ impl Setup {
                         None => {
                             // Kept and re-judged on the next plan tick: dropped, its robot would
                             // keep a trajectory nobody watches any more.
-                            notes.push(format!(
-                                "set-up: robot {i} is not tracked: the team is re-planned once it is"
-                            ));
+                            notes.push(SetupNote::Untracked { robot: i });
                             self.plan = Some(setup);
                             return false;
                         }
