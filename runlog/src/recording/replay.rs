@@ -730,11 +730,16 @@ pub(crate) mod rebuild_tests {
         }
 
         fn status(&mut self, sender: u32, robot: u32, mode: u8) {
+            self.status_in(sender, robot, mode, None);
+        }
+
+        /// A status of a robot working in `formation`.
+        fn status_in(&mut self, sender: u32, robot: u32, mode: u8, formation: Option<u64>) {
             let m = Message::RobotStatus(RobotStatusMsg {
                 robot,
                 stamp: 0.0,
                 mode: Mode::from_code(mode).expect("a mode's code"),
-                formation: None,
+                formation,
                 in_contact: false,
                 near_target: false,
                 f_des: 0.0,
@@ -778,6 +783,75 @@ pub(crate) mod rebuild_tests {
     }
 
     proptest::proptest! {
+        /// `run` feeds the run's recorder from its nodes, a launch's rebuild from the recorded
+        /// traffic: the same statuses (modes, formations, silences), wrenches and truth frames
+        /// give the same samples and the same events either way.
+        #[test]
+        fn the_rebuild_and_a_direct_feed_give_the_same_log(
+            steps in proptest::collection::vec((0u8..7, 0u8..7, 0u8..3), 1..200),
+            quiet_from in 0usize..150,
+            quiet_steps in 0usize..120,
+        ) {
+            let h = recorded(None);
+            let poses = h
+                .header
+                .path
+                .iter()
+                .map(|p| geometry::Pose2::new(p[0], p[1], p[2]))
+                .collect();
+            let eval = estimation::Path::new(poses, h.characteristic_radius).unwrap();
+            let mut direct = Recorder::new(h.header.clone(), eval);
+            let mut r = Rec::new(None, None);
+            let mut last_truth = 0.0;
+            for (k, &(m0, m1, formation)) in steps.iter().enumerate() {
+                let t = 0.02 * k as f64;
+                let x = k as f64 / steps.len() as f64;
+                // Robot 1 falls silent for a stretch (past the silence rule's second when long).
+                let quiet = (quiet_from..quiet_from + quiet_steps).contains(&k);
+                let statuses = [(0u32, m0, true), (1, m1, !quiet)];
+                for (robot, mode, heard) in statuses {
+                    if !heard {
+                        continue;
+                    }
+                    let f = (formation > 0).then_some(u64::from(formation));
+                    r.status_in(robot_node_id(robot as usize), robot, mode, f);
+                    let msg = RobotStatusMsg {
+                        robot,
+                        stamp: 0.0,
+                        mode: Mode::from_code(mode).unwrap(),
+                        formation: f,
+                        in_contact: false,
+                        near_target: false,
+                        f_des: 0.0,
+                        f_meas: 0.0,
+                        pose: [0.0; 3],
+                        lateral_error: 0.0,
+                        orientation_error: 0.0,
+                        allocation_infeasible: false,
+                        standstill: None,
+                    };
+                    direct.status(last_truth, &msg, None);
+                }
+                if k % 3 == 0 {
+                    r.wrench(LOGIC_ID, false);
+                    direct.logic(LogicState::from(&DesiredWrenchMsg {
+                        stamp: 0.0,
+                        f_d: [1.0, 0.0, 0.0],
+                        lookahead: Vec::new(),
+                        progress: 0.5,
+                        finished: false,
+                    }));
+                }
+                r.truth(t, x);
+                direct.sample(t, [x, 0.0, 0.0], |i| [x - 0.3, i as f64, 0.0]);
+                last_truth = t;
+            }
+            let rebuilt = rebuild(&r.events(), None).unwrap().log;
+            let fed = direct.finish(rebuilt.outcome.clone());
+            proptest::prop_assert_eq!(&rebuilt.samples, &fed.samples);
+            proptest::prop_assert_eq!(&rebuilt.events, &fed.events);
+        }
+
         /// The live view's rebuild ([`crate::follow`]): fed one event at a time, it holds at
         /// every event a prefix of the whole recording's rebuild, and at the end all of it:
         /// with or without a key, wherever the run header came, with mode changes, repeated
