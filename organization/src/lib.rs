@@ -44,8 +44,7 @@ registry::organizers! {
 pub use force_based::{ForceBasedConfig, ForceBasedOrganizer, synthesize, synthesize_around};
 pub use geometric::GeometricOrganizer;
 pub use organizer::{
-    Decision, KnownRobot, Organizer, OrganizerError, OrganizerInput, Proposal, RobotMode,
-    adopt_best,
+    Decision, KnownRobot, Organizer, OrganizerError, OrganizerInput, Proposal, adopt_best,
 };
 pub use problem::{Evaluation, FormationEvaluator, FormationParams};
 pub use progress_watch::{Progress, ProgressWatch};

@@ -5,31 +5,10 @@
 //! the default and [`crate::geometric::GeometricOrganizer`] the baseline. docs/organization.md
 //! shows how to write another one.
 
-use comms::RobotId;
+use comms::{Mode, RobotId};
 use geometry::{FeasibleSet, Pose2, Vec3};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-
-/// What a robot is doing, as far as organization cares (mirrors the control crate's mode machine,
-/// which this crate may not import).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RobotMode {
-    /// Waiting for a position.
-    Idle,
-    /// Driving to its pre-contact pose.
-    Navigate,
-    /// Creeping towards the object until contact.
-    Approach,
-    /// In contact, holding a preload.
-    Contact,
-    /// Pushing.
-    Push,
-    /// Releasing and moving to a new position.
-    Reorganize,
-    /// Stopped by safety.
-    Standstill,
-}
 
 /// One robot as the organizer sees it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -39,7 +18,7 @@ pub struct KnownRobot {
     /// Pose in the world frame W (m, rad).
     pub pose_w: Pose2,
     /// What it is doing.
-    pub mode: RobotMode,
+    pub mode: Mode,
 }
 
 /// Everything an organizer may use for one decision. Wrenches are `[f_x, f_y, τ]` in the object

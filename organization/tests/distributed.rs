@@ -1,7 +1,7 @@
 //! The organization pipeline across robots: every robot searches with its own seed, they negotiate
 //! over a lossy bus, adopt the best proposal, split the slots and plan collision-free paths.
 
-use comms::{Bus, FaultConfig, InProcessNetwork};
+use comms::{Bus, FaultConfig, InProcessNetwork, Mode};
 use geometry::boxes::{PaperObject, outline};
 use geometry::{ContactParams, FeasibleSet, Pose2, Vec2, Vec3};
 use organization::navigation::{
@@ -10,7 +10,7 @@ use organization::navigation::{
 use organization::negotiation::{NegotiationConfig, Negotiator};
 use organization::{
     Decision, ForceBasedConfig, ForceBasedOrganizer, KnownRobot, Organizer, OrganizerInput,
-    RobotMode, adopt_best,
+    adopt_best,
 };
 
 #[test]
@@ -31,7 +31,7 @@ fn five_robots_agree_and_drive_to_the_adopted_formation() {
         .map(|(i, p)| KnownRobot {
             id: i as u32,
             pose_w: Pose2::new(p.x, p.y, 0.0),
-            mode: RobotMode::Idle,
+            mode: Mode::Idle,
         })
         .collect();
     let f_d = Vec3::new(2.5, 1.0, 0.15);

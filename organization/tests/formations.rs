@@ -1,10 +1,11 @@
 //! Formation synthesis on the paper's four objects, and ALPSO against exhaustive search.
 
+use comms::Mode;
 use geometry::boxes::{PaperObject, outline};
 use geometry::{ContactParams, FeasibleSet, Pose2, Vec3};
 use organization::{
     Decision, ForceBasedConfig, ForceBasedOrganizer, FormationEvaluator, FormationParams,
-    GeometricOrganizer, KnownRobot, Organizer, OrganizerInput, RobotMode, synthesize,
+    GeometricOrganizer, KnownRobot, Organizer, OrganizerInput, synthesize,
 };
 
 fn set_for(obj: PaperObject) -> FeasibleSet {
@@ -17,7 +18,7 @@ fn robots(n: usize) -> Vec<KnownRobot> {
         .map(|i| KnownRobot {
             id: i as u32,
             pose_w: Pose2::new(i as f64, -1.0, 0.0),
-            mode: RobotMode::Idle,
+            mode: Mode::Idle,
         })
         .collect()
 }

@@ -6,10 +6,9 @@ use super::context::Context;
 use super::sight::Sight;
 use crate::nodes::io::AssignmentSink;
 use crate::nodes::team_setup::TeamSetup;
-use control::robot::{ModeConfig, reached_by_sliding};
+use control::robot::{Mode, ModeConfig, reached_by_sliding};
 use geometry::{ContactPoint, Vec2, Vec3};
 use hal::Time;
-use organization::RobotMode;
 use organization::navigation::pre_contact_pose;
 
 /// How a hand-over went.
@@ -81,11 +80,8 @@ impl Handover {
 
     /// Whether the robot, on the object now (in `mode`), takes `target` by sliding along the
     /// edge it pushes on (the controller's rule, `RobotController::slides_to`, judged from here).
-    fn slides_to(&self, mode: RobotMode, target: &ContactPoint) -> bool {
-        let on_object = matches!(
-            mode,
-            RobotMode::Approach | RobotMode::Contact | RobotMode::Push
-        );
+    fn slides_to(&self, mode: Mode, target: &ContactPoint) -> bool {
+        let on_object = matches!(mode, Mode::Approach | Mode::Contact | Mode::Push);
         on_object
             && self.handed.as_ref().is_some_and(|cur| {
                 reached_by_sliding(cur, target, self.robot_modes.slide_tolerance)
@@ -101,7 +97,7 @@ impl Handover {
         &mut self,
         ctx: &Context,
         sight: &mut Sight,
-        mode: RobotMode,
+        mode: Mode,
         setup: &mut Option<TeamSetup>,
         now: Time,
         digest: u64,

@@ -539,8 +539,9 @@ fn same_positions(a: &[f64], b: &[f64]) -> bool {
 mod tests {
     use super::*;
     use comms::Bus;
+    use control::robot::Mode;
     use geometry::{ContactParams, Polygon, Pose2};
-    use organization::{ForceBasedConfig, ForceBasedOrganizer, KnownRobot, RobotMode};
+    use organization::{ForceBasedConfig, ForceBasedOrganizer, KnownRobot};
 
     /// rect-square's object (560 × 320 mm) with the place below the middle of its bottom edge
     /// taken (a robot that left stands there), three robots of 2 N, asked to push +x now and
@@ -582,7 +583,7 @@ mod tests {
             .map(|i| KnownRobot {
                 id: i,
                 pose_w: Pose2::new(-1.0 + i as f64, -1.0, 0.0),
-                mode: RobotMode::Navigate,
+                mode: Mode::Navigate,
             })
             .collect();
         let input = OrganizerInput {

@@ -6,10 +6,11 @@ use super::context::Context;
 use super::sight::Sight;
 use super::view::TeamView;
 use crate::nodes::team_setup::{SetupProblem, TeamSetup, members_of};
+use control::robot::Mode;
 use geometry::{Pose2, Vec2};
 use hal::Time;
 use organization::negotiation::Outcome;
-use organization::{Progress, RobotMode, SetupConfig, TeamMember, TeamPlanMemo};
+use organization::{Progress, SetupConfig, TeamMember, TeamPlanMemo};
 use std::sync::Arc;
 
 /// The team plan of the formation adopted, and how it is made.
@@ -173,7 +174,7 @@ impl Setup {
         let on_object = |i: usize| {
             matches!(
                 modes.get(i),
-                Some(RobotMode::Approach | RobotMode::Contact | RobotMode::Push)
+                Some(Mode::Approach | Mode::Contact | Mode::Push)
             ) && committed.is_some()
                 && formations.get(i).copied().flatten() == committed
         };

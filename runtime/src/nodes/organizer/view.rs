@@ -7,7 +7,7 @@ use crate::view::View;
 use comms::{Message, Receiver, RobotId, RobotStatusMsg};
 use control::robot::Mode;
 use geometry::{Pose2, Vec2};
-use organization::{KnownRobot, RobotMode};
+use organization::KnownRobot;
 
 /// The organizer's picture of its team.
 pub(super) struct TeamView {
@@ -15,7 +15,7 @@ pub(super) struct TeamView {
     /// The newest status of each robot (index = robot), for the view rule.
     statuses: Vec<Option<RobotStatusMsg>>,
     /// The mode each robot last reported.
-    modes: Vec<RobotMode>,
+    modes: Vec<Mode>,
     /// The team as this node sees it.
     view: View,
     /// How teammates' statuses are treated: restamping, the peer timeout of the view rule.
@@ -24,25 +24,13 @@ pub(super) struct TeamView {
     places: Vec<Option<Vec2>>,
 }
 
-fn mode_of(mode: Mode) -> RobotMode {
-    match mode {
-        Mode::Idle => RobotMode::Idle,
-        Mode::Navigate => RobotMode::Navigate,
-        Mode::Approach => RobotMode::Approach,
-        Mode::Contact => RobotMode::Contact,
-        Mode::Push => RobotMode::Push,
-        Mode::Reorganize => RobotMode::Reorganize,
-        Mode::Standstill => RobotMode::Standstill,
-    }
-}
-
 impl TeamView {
     /// A team of `n`, all members, nobody heard yet, statuses read from `rx`.
     pub fn new(rx: Box<dyn Receiver>, n: usize) -> Self {
         Self {
             rx,
             statuses: vec![None; n],
-            modes: vec![RobotMode::Idle; n],
+            modes: vec![Mode::Idle; n],
             view: View::full(n),
             peers: PeerOptions::default(),
             places: vec![None; n],
@@ -64,7 +52,7 @@ impl TeamView {
                 && crate::channels::is_robot_node(env.sender, s.robot)
                 && let Some(m) = self.modes.get_mut(s.robot as usize)
             {
-                *m = mode_of(s.mode);
+                *m = s.mode;
                 if s.robot as usize == index {
                     own_report(s.allocation_infeasible);
                 }
@@ -85,12 +73,12 @@ impl TeamView {
     }
 
     /// The mode robot `i` last reported (panics for a robot outside the team).
-    pub fn mode(&self, i: usize) -> RobotMode {
+    pub fn mode(&self, i: usize) -> Mode {
         self.modes[i]
     }
 
     /// The mode each robot last reported (index = robot).
-    pub fn modes(&self) -> &[RobotMode] {
+    pub fn modes(&self) -> &[Mode] {
         &self.modes
     }
 
@@ -99,7 +87,7 @@ impl TeamView {
         self.view
             .members()
             .iter()
-            .all(|&i| self.modes.get(i) == Some(&RobotMode::Push))
+            .all(|&i| self.modes.get(i) == Some(&Mode::Push))
     }
 
     /// The formation each robot's newest status names (`None`: never heard, or none).
