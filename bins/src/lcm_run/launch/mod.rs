@@ -7,7 +7,14 @@
 //! ([`super::live`]). Children get SIGTERM when the launcher ends (also when it is killed:
 //! `PR_SET_PDEATHSIG`), so no process outlives a run.
 
-use super::common::{ProcessArgs, RECORDER_ID, WORLD_ID, install_stop_handler, stop_requested};
+mod options;
+mod team;
+
+pub use options::{
+    KILL_AFTER_PUSH_S, KillRobot, LCM_MAX_CHANNEL, LaunchOptions, check_options, run_channels,
+};
+
+use super::common::{RECORDER_ID, WORLD_ID, install_stop_handler, stop_requested};
 use anyhow::{Context, Result, bail};
 use comms::Message;
 use comms::wire::decode_message;
@@ -16,10 +23,9 @@ use runlog::metrics::Metrics;
 use runlog::recording::{LogWriter, RUN_HEADER, RecordedHeader, WORLD_TRUTH, parse_events};
 use runtime::channels::{is_logic, is_robot_node};
 use std::io::BufWriter;
-use std::os::unix::process::CommandExt;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::path::Path;
 use std::time::{Duration, Instant};
+use team::{Team, bin_path, inject, log_tail, spawn};
 
 /// The stop reason of a launch ended by SIGINT or SIGTERM.
 const INTERRUPTED: &str = "interrupted";
@@ -29,133 +35,6 @@ const TAP_BUDGET: usize = 2000;
 
 /// Name of the recording in the output folder.
 pub const RECORDING_FILE: &str = "run.lcmlog";
-
-/// What `launch` needs beyond the per-process arguments.
-#[derive(Debug, Clone)]
-pub struct LaunchOptions {
-    /// Arguments passed to every process (scenario, seed, organizer, URL, prefix).
-    pub process: ProcessArgs,
-    /// Output folder.
-    pub out: PathBuf,
-    /// Stop after this much world time, s (default: the scenario's time limit).
-    pub time_limit: Option<f64>,
-    /// Folder of the `cotransport-{world,robot,organizer}` binaries (default: beside this one).
-    pub bin_dir: Option<PathBuf>,
-    /// Kill (SIGKILL) a robot process mid-run: the robustness test.
-    pub kill_robot: Option<KillRobot>,
-    /// No printing.
-    pub quiet: bool,
-    /// Authentication off (the run header records it); by default every packet carries a
-    /// pair MAC for each participant, or a signature ([`super::trust`]).
-    pub no_auth: bool,
-    /// The hardware-in-the-loop team ([`super::hil`]): every robot on its CAN backend against
-    /// its own rig process.
-    pub hil: bool,
-    /// A fault injected into one robot of the HIL team (needs `hil`).
-    pub fault: Option<super::hil::HilFault>,
-    /// Serve the run to Foxglove while it goes on ([`super::live`]).
-    pub live: Option<runlog::live::LiveOptions>,
-}
-
-/// With [`KillRobot::at`] `None`, the kill comes this long after every robot is in Push, s.
-pub const KILL_AFTER_PUSH_S: f64 = 0.2;
-
-/// When to kill which robot process.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct KillRobot {
-    /// Robot index.
-    pub robot: usize,
-    /// World time, s; `None` = [`KILL_AFTER_PUSH_S`] after the launcher first sees every robot
-    /// in Push.
-    pub at: Option<f64>,
-}
-
-/// A started child process.
-struct Proc {
-    name: String,
-    child: Child,
-}
-
-/// The children; dropping it stops them all.
-struct Team(Vec<Proc>);
-
-impl Team {
-    fn signal_all(&mut self, sig: libc::c_int) {
-        for p in &mut self.0 {
-            if let Ok(None) = p.child.try_wait() {
-                // SAFETY: kill(2) on our own child's pid; the pid is valid until we reap it.
-                unsafe { libc::kill(p.child.id() as libc::pid_t, sig) };
-            }
-        }
-    }
-
-    /// SIGTERM, up to `grace` to exit, then SIGKILL; reaps all.
-    fn stop(&mut self, grace: Duration) {
-        self.signal_all(libc::SIGTERM);
-        let t0 = Instant::now();
-        while t0.elapsed() < grace
-            && self
-                .0
-                .iter_mut()
-                .any(|p| matches!(p.child.try_wait(), Ok(None)))
-        {
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        for p in &mut self.0 {
-            if let Ok(None) = p.child.try_wait() {
-                tracing::warn!(process = %p.name, "did not stop on SIGTERM: killed");
-                let _ = p.child.kill();
-            }
-            let _ = p.child.wait();
-        }
-    }
-
-    /// The first child that has exited, with its status.
-    fn exited(&mut self) -> Option<(String, std::process::ExitStatus)> {
-        self.0.iter_mut().find_map(|p| match p.child.try_wait() {
-            Ok(Some(st)) => Some((p.name.clone(), st)),
-            _ => None,
-        })
-    }
-}
-
-impl Team {
-    /// Removes the child `name` from the watch, when it has exited; its exit status.
-    fn take_exited(&mut self, name: &str) -> Option<std::process::ExitStatus> {
-        let i = self.0.iter().position(|p| p.name == name)?;
-        let st = self.0[i].child.try_wait().ok().flatten()?;
-        self.0.remove(i);
-        Some(st)
-    }
-
-    /// Removes the child `name` from the watch, running or not.
-    fn take(&mut self, name: &str) -> Option<Proc> {
-        let i = self.0.iter().position(|p| p.name == name)?;
-        Some(self.0.remove(i))
-    }
-}
-
-/// Fires `f`: SIGUSR1 to the robot's process (its armed `--test-fault`), or SIGKILL to its rig.
-fn inject(team: &mut Team, f: super::hil::HilFault) {
-    let (name, sig) = match f.kind {
-        super::hil::FaultKind::RigLost => (format!("rig-{}", f.robot), libc::SIGKILL),
-        _ => (format!("robot-{}", f.robot), libc::SIGUSR1),
-    };
-    let mut running = team.0.iter_mut().find(|p| p.name == name);
-    if running
-        .as_mut()
-        .is_some_and(|p| !matches!(p.child.try_wait(), Ok(None)))
-    {
-        running = None;
-    }
-    match running {
-        Some(p) => {
-            // SAFETY: kill(2) on our own running child's pid.
-            unsafe { libc::kill(p.child.id() as libc::pid_t, sig) };
-        }
-        None => tracing::error!(process = %name, "--fault: the process is not running"),
-    }
-}
 
 /// The HIL run's figures for the operator: each robot's loop timing, and the fault's outcome.
 fn print_hil(h: &super::hil::HilOutputs) {
@@ -193,167 +72,6 @@ fn print_hil(h: &super::hil::HilOutputs) {
                 ))
         );
     }
-}
-
-impl Drop for Team {
-    fn drop(&mut self) {
-        self.stop(Duration::from_secs(2));
-    }
-}
-
-fn spawn(bin: &Path, args: &[String], name: &str, logs: &Path) -> Result<Proc> {
-    let log = std::fs::File::create(logs.join(format!("{name}.log")))
-        .with_context(|| format!("creating the log of {name} in {}", logs.display()))?;
-    let err = log.try_clone()?;
-    let mut cmd = Command::new(bin);
-    cmd.args(args).stdin(Stdio::null()).stdout(log).stderr(err);
-    if std::env::var_os("RUST_LOG").is_none() {
-        cmd.env("RUST_LOG", "info");
-    }
-    // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
-    unsafe {
-        cmd.pre_exec(|| {
-            // The child gets SIGTERM when the launcher's thread dies, however it dies.
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-            Ok(())
-        });
-    }
-    let child = cmd
-        .spawn()
-        .with_context(|| format!("starting {} ({name})", bin.display()))?;
-    Ok(Proc {
-        name: name.to_owned(),
-        child,
-    })
-}
-
-fn bin_path(dir: &Path, name: &str) -> Result<PathBuf> {
-    let p = dir.join(name);
-    if !p.exists() {
-        bail!(
-            "{} not found: build the LCM binaries with `cargo build --release -p cotransport -p robot --features lcm`",
-            p.display()
-        );
-    }
-    Ok(p)
-}
-
-/// liblcm's longest channel name, bytes (`LCM_MAX_CHANNEL_NAME_LENGTH` in lcm.h): a longer one
-/// is refused by every publish, at run time.
-pub const LCM_MAX_CHANNEL: usize = 63;
-
-/// Every channel a launched run of `s` uses, without the prefix.
-pub fn run_channels(s: &scenario::Scenario) -> Vec<String> {
-    use runtime::channels;
-    let mut names: Vec<String> = [
-        RUN_HEADER,
-        WORLD_TRUTH,
-        super::common::TRACKING,
-        channels::STATUS,
-        channels::WRENCH,
-        channels::STANDSTILL,
-    ]
-    .iter()
-    .map(|c| c.to_string())
-    .collect();
-    names.push(s.negotiation.channel.clone());
-    for i in 0..s.robots.count {
-        names.extend([
-            super::common::wheel_channel(i),
-            super::common::sensors_channel(i),
-            super::common::assignment_channel(i),
-        ]);
-    }
-    names
-}
-
-/// Everything the options can get wrong, checked before a process is started or a file
-/// touched: the time limit, the robot to kill, the URL and the prefix (its characters, and its
-/// length against [`LCM_MAX_CHANNEL`] with the run's longest channel behind it).
-pub fn check_options(opts: &LaunchOptions, s: &scenario::Scenario) -> Result<()> {
-    if let Some(t) = opts.time_limit
-        && !(t.is_finite() && t > 0.0)
-    {
-        bail!("--time-limit {t}: must be a finite number of seconds > 0");
-    }
-    // `--kill-robot` and the scenario's `[[faults]]` under one rule, against the time this
-    // launch stops at: a loss after it would never happen.
-    let kill: Vec<scenario::RobotLoss> = opts
-        .kill_robot
-        .iter()
-        .map(|k| scenario::RobotLoss {
-            robot: k.robot,
-            at: k
-                .at
-                .map_or(scenario::LossTime::Push, scenario::LossTime::Seconds),
-        })
-        .collect();
-    let limit = match opts.time_limit {
-        Some(seconds) => scenario::faults::RunLimit {
-            seconds,
-            name: "--time-limit",
-        },
-        None => scenario::faults::RunLimit {
-            seconds: s.time_limit,
-            name: "the scenario's time_limit",
-        },
-    };
-    // An option's fault is no fault of the scenario file's.
-    let option_error = |e| match e {
-        scenario::ScenarioError::Invalid { field, message } if field.starts_with("--") => {
-            anyhow::anyhow!("{field}: {message}")
-        }
-        other => other.into(),
-    };
-    s.check_faults_for_run(&kill, "--kill-robot", limit)
-        .map_err(option_error)?;
-    if let Some(f) = &opts.fault {
-        if !opts.hil {
-            bail!("--fault needs --hil (it tests the exit paths of the robots' hardware loop)");
-        }
-        let at =
-            f.at.map_or(scenario::LossTime::Push, scenario::LossTime::Seconds);
-        s.check_faults_for_run(
-            &[scenario::RobotLoss { robot: f.robot, at }],
-            "--fault",
-            limit,
-        )
-        .map_err(option_error)?;
-    }
-    opts.process.lcm().validate().context("--url / --prefix")?;
-    let prefix = &opts.process.prefix;
-    if let Some(longest) = run_channels(s).iter().max_by_key(|c| c.len()) {
-        check_prefix_room(prefix, longest)?;
-    }
-    Ok(())
-}
-
-/// Whether `prefix` in front of the run's longest channel stays within [`LCM_MAX_CHANNEL`]; a
-/// channel that is too long on its own (the scenario's `negotiation.channel`) is named as the
-/// cause, since no prefix could help.
-fn check_prefix_room(prefix: &str, longest: &str) -> Result<()> {
-    let Some(room) = LCM_MAX_CHANNEL.checked_sub(longest.len()) else {
-        bail!(
-            "the run's channel {longest:?} is {} bytes, beyond LCM's limit of {LCM_MAX_CHANNEL} bytes even without a prefix: shorten the scenario's negotiation.channel",
-            longest.len()
-        );
-    };
-    if prefix.len() > room {
-        bail!(
-            "--prefix {prefix:?} is {} bytes: with the run's longest channel {longest:?} ({} bytes) behind it, channel names would exceed LCM's limit of {LCM_MAX_CHANNEL} bytes; use a prefix of at most {room} bytes",
-            prefix.len(),
-            longest.len(),
-        );
-    }
-    Ok(())
-}
-
-/// The last `lines` lines of a process log, for an error message (the log itself goes with the
-/// failed launch's staging folder).
-fn log_tail(path: &Path, lines: usize) -> String {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    let all: Vec<&str> = text.lines().collect();
-    all[all.len().saturating_sub(lines)..].join("\n")
 }
 
 /// Runs `cotransport launch`; returns the metrics. Options are checked before anything is
@@ -890,41 +608,4 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         .into());
     }
     Ok(metrics)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use proptest::prelude::*;
-
-    proptest! {
-        /// A 100-byte channel once made the message offer a prefix of
-        /// 18446744073709551579 bytes (an unsigned subtraction that wrapped). Against the
-        /// rule itself: refused exactly when prefix and channel together exceed the limit, and
-        /// no figure in the message beyond what was given.
-        #[test]
-        fn the_prefix_room_is_the_limit_minus_the_channel_or_none(
-            prefix_len in 0usize..200, channel_len in 1usize..200,
-        ) {
-            let prefix = "p".repeat(prefix_len);
-            let channel = "c".repeat(channel_len);
-            let r = check_prefix_room(&prefix, &channel);
-            prop_assert_eq!(r.is_ok(), prefix_len + channel_len <= LCM_MAX_CHANNEL);
-            if let Err(e) = r {
-                let e = e.to_string();
-                let biggest = e
-                    .split(|c: char| !c.is_ascii_digit())
-                    .filter_map(|n| n.parse::<u64>().ok())
-                    .max()
-                    .unwrap_or(0);
-                prop_assert!(biggest <= 200, "{}", e);
-                if channel_len > LCM_MAX_CHANNEL {
-                    prop_assert!(e.contains("negotiation.channel"), "{}", e);
-                } else {
-                    let room = LCM_MAX_CHANNEL - channel_len;
-                    prop_assert!(e.contains(&format!("at most {room} bytes")), "{}", e);
-                }
-            }
-        }
-    }
 }
