@@ -60,11 +60,13 @@ except (OSError, ValueError, KeyError) as e:
     print(f"| {i} | {k} | error | no log ({e}) | - | - |")
     sys.exit(0)
 reason = o["reason"]
+# The run's typed end (runlog/src/run_end.rs): a standstill names why, unless it is the
+# robots' no-progress rule, which names no cause.
+end_kind = o["end"]["kind"]
+stand = o["end"].get("reason", {})
 if o["success"]:
     outcome = "completed"
-# The launcher's own words for an announced standstill (bins/src/lcm_run/launch.rs):
-# "standstill from SENDER: REASON"; the in-process run's are "robot N standstill: REASON".
-elif reason.startswith("standstill from ") or " standstill: " in reason:
+elif end_kind == "standstill" and "NoProgress" not in stand:
     outcome = "named"
 else:
     outcome = "not named"

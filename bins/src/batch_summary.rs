@@ -35,6 +35,8 @@ pub struct BatchRun {
     pub desired_path: Vec<[f64; 2]>,
     /// Why the run stopped (the log's outcome).
     pub reason: String,
+    /// How the run ended (the log's outcome).
+    pub end: runlog::RunEnd,
     /// Whether the scenario loses a robot (a `robot-loss` fault), so the batch tells how its
     /// runs ended ([`crate::loss_table`]).
     pub loses_robot: bool,
@@ -70,6 +72,9 @@ pub struct RunRow {
     /// Why the run stopped.
     #[serde(default)]
     pub reason: String,
+    /// How the run ended, typed (what the loss table reads).
+    #[serde(default)]
+    pub end: runlog::RunEnd,
     /// Simulated time at the end, s.
     #[serde(default)]
     pub end_time_s: f64,
@@ -172,6 +177,7 @@ impl Summary {
                 organizer: r.organizer.clone(),
                 success: r.metrics.success,
                 reason: r.reason.clone(),
+                end: r.end,
                 end_time_s: r.metrics.end_time_s,
                 loses_robot: r.loses_robot,
                 robot_lost_at_s: r.robot_lost_at_s,

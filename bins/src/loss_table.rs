@@ -5,45 +5,38 @@
 //! completes or stops, named, within [`NAMED_WITHIN_S`] of the loss.
 
 use crate::batch_summary::RunRow;
-use runlog::Event;
+use runlog::{Event, RunEnd};
 use std::collections::BTreeMap;
 
 /// A run that loses a robot and does not complete must stop, named, within this long of the
 /// loss, s.
 pub const NAMED_WITHIN_S: f64 = 60.0;
 
-/// What the runner writes before a robot's standstill reason (`robot 2 standstill: …`).
-const STANDSTILL: &str = " standstill: ";
-
 /// How one run ended.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Ending {
     /// The path was completed.
     Completed,
-    /// A robot's standstill, by the kind of its reason ("path obstructed", "cannot push",
-    /// "too few robots", …).
+    /// A standstill, by the kind of its reason (`PathObstructed`, `CannotPush`,
+    /// `TooFewRobots`, …).
     Named(String),
-    /// Anything else: the time limit, the runner's no-progress rule (the words before the first
+    /// Anything else: the time limit, a process that ended (the reason's words before the first
     /// `:` or `(`).
     Other(String),
 }
 
 impl Ending {
-    /// The ending of a run that stopped for `reason` (the log's outcome) and `success`.
-    pub fn of(success: bool, reason: &str) -> Ending {
+    /// The ending of a run whose outcome is `end`, in words `reason`.
+    pub fn of(success: bool, end: &RunEnd, reason: &str) -> Ending {
         if success {
             return Ending::Completed;
         }
-        let head = |text: &str| {
-            let end = text.find([':', '(', '{', ';']).unwrap_or(text.len());
-            text[..end].trim().to_string()
-        };
-        match reason.find(STANDSTILL) {
-            Some(at) => {
-                let why = &reason[at + STANDSTILL.len()..];
-                Ending::Named(head(why.strip_prefix("safety: ").unwrap_or(why)))
+        match end.standstill() {
+            Some(r) => Ending::Named(r.name().to_string()),
+            None => {
+                let stop = reason.find([':', '(', '{', ';']).unwrap_or(reason.len());
+                Ending::Other(reason[..stop].trim().to_string())
             }
-            None => Ending::Other(head(reason)),
         }
     }
 }
@@ -61,7 +54,7 @@ pub fn first_loss(events: &[Event]) -> Option<f64> {
 /// holds it too: it was named). `NoProgress` is a standstill but names no cause — the team's
 /// last word on a run no other check explained — so it does not hold the property.
 pub fn holds(row: &RunRow) -> bool {
-    match Ending::of(row.success, &row.reason) {
+    match Ending::of(row.success, &row.end, &row.reason) {
         Ending::Completed => true,
         Ending::Named(kind) if kind == "NoProgress" => false,
         Ending::Named(_) => row
@@ -97,7 +90,7 @@ pub fn loss_table(rows: &[RunRow]) -> Option<String> {
         let mut completed = 0;
         let mut worst: Option<f64> = None;
         for r in g {
-            let ending = Ending::of(r.success, &r.reason);
+            let ending = Ending::of(r.success, &r.end, &r.reason);
             if ending != Ending::Completed
                 && let Some(at) = r.robot_lost_at_s
             {
@@ -150,27 +143,30 @@ pub fn loss_table(rows: &[RunRow]) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use safety::StandstillReason;
 
     fn row(
         scenario: &str,
         seed: u64,
-        success: bool,
+        end: RunEnd,
         reason: &str,
         lost: Option<f64>,
-        end: f64,
+        end_s: f64,
     ) -> RunRow {
+        let success = end == RunEnd::Completed;
         RunRow {
             scenario: scenario.into(),
             seed,
             organizer: "force".into(),
             success,
             reason: reason.into(),
-            end_time_s: end,
+            end,
+            end_time_s: end_s,
             loses_robot: true,
             robot_lost_at_s: lost,
             path_error_max_m: 0.01,
             path_error_median_m: 0.001,
-            completion_time_s: success.then_some(end),
+            completion_time_s: success.then_some(end_s),
             reorganizations: 1,
             formation_changes: 1,
             contact_losses: 0,
@@ -182,50 +178,56 @@ mod tests {
         }
     }
 
+    fn standstill(reason: StandstillReason) -> RunEnd {
+        RunEnd::Standstill { source: 0, reason }
+    }
+
+    fn cannot_push() -> RunEnd {
+        standstill(StandstillReason::CannotPush {
+            have: 3,
+            place_taken_by: None,
+            searched_s: 10.0,
+        })
+    }
+
+    fn no_progress() -> RunEnd {
+        standstill(StandstillReason::NoProgress {
+            pushed_s: 60.0,
+            advanced_m: 0.0,
+            min_advance_m: 0.01,
+        })
+    }
+
     #[test]
-    fn endings_are_read_from_the_runners_words() {
-        assert_eq!(Ending::of(true, "path completed"), Ending::Completed);
+    fn endings_are_read_from_the_typed_end() {
         assert_eq!(
-            Ending::of(
-                false,
-                "robot 0 standstill: safety: path obstructed: lost robot 3 stands where the object must pass (28 % along the path)"
-            ),
-            Ending::Named("path obstructed".into())
+            Ending::of(true, &RunEnd::Completed, "path completed"),
+            Ending::Completed
+        );
+        let obstructed = standstill(StandstillReason::PathObstructed {
+            robot: 3,
+            progress: 0.28,
+        });
+        // The words do not matter to a standstill: its kind does.
+        assert_eq!(
+            Ending::of(false, &obstructed, "anything"),
+            Ending::Named("PathObstructed".into())
+        );
+        assert_eq!(
+            Ending::of(false, &no_progress(), "robot 1 standstill: …"),
+            Ending::Named("NoProgress".into())
         );
         assert_eq!(
             Ending::of(
                 false,
-                "robot 1 standstill: safety: too few robots: need 3, have 2"
-            ),
-            Ending::Named("too few robots".into())
-        );
-        assert_eq!(
-            Ending::of(
-                false,
-                "robot 2 standstill: safety: PathError { error_m: 0.2, limit_m: 0.1 }"
-            ),
-            Ending::Named("PathError".into())
-        );
-        assert_eq!(
-            Ending::of(
-                false,
+                &RunEnd::TimeLimit,
                 "time limit of 500 s reached; set-up: no formation that can be set up: …"
             ),
             Ending::Other("time limit of 500 s reached".into())
         );
         assert_eq!(
-            Ending::of(
-                false,
-                "no progress: the whole team pushed for 60.1 s and the object advanced 0.007 m"
-            ),
-            Ending::Other("no progress".into())
-        );
-        assert_eq!(
-            Ending::of(
-                false,
-                "robot 1 standstill: safety: NoProgress { pushed_s: 60.0, advanced_m: 0.0, min_advance_m: 0.01 }"
-            ),
-            Ending::Named("NoProgress".into())
+            Ending::of(false, &RunEnd::Other, "process robot-2 exited (signal 9)"),
+            Ending::Other("process robot-2 exited".into())
         );
     }
 
@@ -233,26 +235,39 @@ mod tests {
     fn the_property_holds_for_completions_and_prompt_named_stops_only() {
         let named = "robot 0 standstill: safety: cannot push: no formation …";
         let rows = vec![
-            row("a", 1, true, "path completed", Some(12.0), 150.0),
-            row("a", 2, false, named, Some(12.0), 30.0),
+            row(
+                "a",
+                1,
+                RunEnd::Completed,
+                "path completed",
+                Some(12.0),
+                150.0,
+            ),
+            row("a", 2, cannot_push(), named, Some(12.0), 30.0),
             // Named, but 70 s after the loss.
-            row("a", 3, false, named, Some(12.0), 82.0),
+            row("a", 3, cannot_push(), named, Some(12.0), 82.0),
             row(
                 "b",
                 1,
-                false,
+                RunEnd::TimeLimit,
                 "time limit of 500 s reached",
                 Some(12.0),
                 500.0,
             ),
             // Named with no loss (the team stopped before it ever pushed).
-            row("b", 2, false, named, None, 40.0),
+            row("b", 2, cannot_push(), named, None, 40.0),
         ];
         let held: Vec<bool> = rows.iter().map(holds).collect();
         assert_eq!(held, [true, true, false, false, true]);
         // A standstill that names no cause does not hold it, however soon.
-        let stuck = "robot 1 standstill: safety: NoProgress { pushed_s: 60.0, advanced_m: 0.0, min_advance_m: 0.01 }";
-        assert!(!holds(&row("c", 1, false, stuck, Some(12.0), 40.0)));
+        assert!(!holds(&row(
+            "c",
+            1,
+            no_progress(),
+            "stuck",
+            Some(12.0),
+            40.0
+        )));
         let t = loss_table(&rows).unwrap();
         assert!(t.contains("property: 3 of 5 runs"), "{t}");
         assert!(
@@ -260,7 +275,7 @@ mod tests {
             "{t}"
         );
         let a = t.lines().find(|l| l.starts_with("a ")).unwrap();
-        assert!(a.contains("cannot push 2") && a.contains("70.0"), "{a}");
+        assert!(a.contains("CannotPush 2") && a.contains("70.0"), "{a}");
         let b = t.lines().find(|l| l.starts_with("b ")).unwrap();
         assert!(b.contains("time limit of 500 s reached 1"), "{b}");
         // No scenario loses a robot: no table.

@@ -34,6 +34,11 @@ fn run(scenario: &str, seed: u64, organizer: &str, max: f64, median: f64, ok: bo
             "time limit of 500 s reached"
         }
         .into(),
+        end: if ok {
+            runlog::RunEnd::Completed
+        } else {
+            runlog::RunEnd::TimeLimit
+        },
         loses_robot: false,
         robot_lost_at_s: None,
     }

@@ -110,6 +110,16 @@ impl RunLog {
                 o.end_time, last.t
             ));
         }
+        // The typed end agrees with the success (a mismatch of success and completion time is
+        // named below).
+        if o.success == o.completion_time.is_some()
+            && o.success != (o.end == crate::RunEnd::Completed)
+        {
+            return bad(format!(
+                "success is {} but the run's end is {:?}",
+                o.success, o.end
+            ));
+        }
         match (o.success, o.completion_time) {
             (true, None) => bad("success without a completion time".into()),
             (false, Some(t)) => bad(format!("a completion time ({t} s) but no success")),
@@ -223,6 +233,7 @@ mod tests {
                 success: true,
                 completion_time: Some(end),
                 reason: "path completed".into(),
+                end: crate::RunEnd::Completed,
                 end_time: end,
                 wall_time: 1.0,
             },
@@ -272,6 +283,10 @@ mod tests {
                 Box::new(|l| l.outcome.end_time = 5.0),
             ),
             ("wall_time", Box::new(|l| l.outcome.wall_time = -1.0)),
+            (
+                "the run's end is",
+                Box::new(|l| l.outcome.end = crate::RunEnd::TimeLimit),
+            ),
             ("robot 99", Box::new(|l| l.events[0].robot = Some(99))),
             ("time order", Box::new(|l| l.events[3].t = 0.5)),
             ("finite", Box::new(|l| l.events[1].t = f64::NAN)),

@@ -18,9 +18,11 @@ pub mod metrics;
 pub mod recorder;
 pub mod recording;
 pub mod robot_mode;
+pub mod run_end;
 
 pub use event::{Event, EventKind, InfoSource, ModeCause};
 pub use robot_mode::RobotMode;
+pub use run_end::RunEnd;
 
 use serde::{Deserialize, Serialize};
 
@@ -168,8 +170,10 @@ pub struct RunOutcome {
     pub success: bool,
     /// Time at which the path was completed, s.
     pub completion_time: Option<f64>,
-    /// Why the run stopped (completed, time limit, standstill reason …).
+    /// Why the run stopped (completed, time limit, standstill reason …), in words.
     pub reason: String,
+    /// How the run ended, typed: what code matches on.
+    pub end: RunEnd,
     /// Simulated time at the end, s.
     pub end_time: f64,
     /// Wall-clock time the run took, s.
@@ -454,6 +458,7 @@ mod tests {
                 success: false,
                 completion_time: None,
                 reason: String::new(),
+                end: RunEnd::Other,
                 end_time,
                 wall_time: 0.0,
             },

@@ -467,6 +467,7 @@ mod tests {
             success: false,
             completion_time: None,
             reason: "x".into(),
+            end: crate::RunEnd::Other,
             end_time: 2.0,
             wall_time: 0.0,
         });

@@ -345,7 +345,7 @@ fn finished_run(s: &Scenario, job: &Job) -> Option<Result<(BatchRun, String)>> {
         provenance: None,
         ..log.header.clone()
     };
-    if header != expected || log.outcome.reason == crate::interrupt::INTERRUPTED {
+    if header != expected || log.outcome.end == runlog::RunEnd::Interrupted {
         return None;
     }
     let metrics = runlog::metrics::Metrics::from_log(&log).ok()?;
@@ -371,6 +371,7 @@ fn batch_run(
             .collect(),
         desired_path: log.header.path.iter().map(|p| [p[0], p[1]]).collect(),
         reason: log.outcome.reason.clone(),
+        end: log.outcome.end,
         loses_robot: !s.fault_plan()?.robot_losses.is_empty(),
         robot_lost_at_s: crate::loss_table::first_loss(&log.events),
     };

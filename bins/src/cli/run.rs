@@ -114,7 +114,7 @@ pub fn run_with(
     {
         eprintln!("warning: {w}");
     }
-    if log.outcome.reason == crate::interrupt::INTERRUPTED {
+    if log.outcome.end == runlog::RunEnd::Interrupted {
         return Err(super::Interrupted {
             what: format!(
                 "the run up to t = {:.1} s is in {}",

@@ -12,7 +12,7 @@ use hal::Time;
 use organization::Registration;
 use rand::SeedableRng;
 use runlog::recorder::{LogicState, Recorder};
-use runlog::{Event, EventKind, InfoSource, RunHeader, RunLog, RunOutcome};
+use runlog::{Event, EventKind, InfoSource, RunEnd, RunHeader, RunLog, RunOutcome};
 use runtime::executor::Executor;
 use runtime::nodes::logic::{LogicNode, TeamForces};
 use runtime::nodes::organizer::{OrganizerNode, OrganizerNodeParts};
@@ -86,7 +86,16 @@ struct RunLogHooks {
     rec: Rc<RefCell<Recorder>>,
     /// Why the first robot stood still, and whether it only followed a teammate's
     /// announcement (see the run's stop below).
-    stop: Rc<RefCell<Option<(String, bool)>>>,
+    stop: Rc<RefCell<Option<RunStop>>>,
+}
+
+/// The standstill that ends the run: how (typed), in words, and whether the robot only
+/// followed a teammate's announcement.
+#[derive(Debug, Clone)]
+struct RunStop {
+    end: RunEnd,
+    words: String,
+    from_peer: bool,
 }
 
 impl TickHooks<SimRobot> for RunLogHooks {
@@ -106,11 +115,21 @@ impl TickHooks<SimRobot> for RunLogHooks {
             // its own a few node ticks after a teammate has heard of it.
             let replaces = match &*self.stop.borrow() {
                 None => true,
-                Some((_, first_from_peer)) => *first_from_peer && !from_peer,
+                Some(first) => first.from_peer && !from_peer,
             };
             if tr.to == Mode::Standstill && replaces {
-                *self.stop.borrow_mut() =
-                    Some((format!("robot {id} standstill: {}", tr.reason), from_peer));
+                let end = match tr.reason {
+                    control::robot::TransitionReason::Safety(reason) => RunEnd::Standstill {
+                        source: id as u32,
+                        reason,
+                    },
+                    _ => RunEnd::Other,
+                };
+                *self.stop.borrow_mut() = Some(RunStop {
+                    end,
+                    words: format!("robot {id} standstill: {}", tr.reason),
+                    from_peer,
+                });
             }
         }
         if let Some(ev) = rep.standstill {
@@ -290,7 +309,7 @@ pub fn simulate_watched(
     // Why the first robot stood still, and whether it only followed a teammate's announcement:
     // the run ends for the reason of the robot that stopped the team, which may latch its own
     // a few node ticks after a teammate has heard of it.
-    let stop: Rc<RefCell<Option<(String, bool)>>> = Rc::new(RefCell::new(None));
+    let stop: Rc<RefCell<Option<RunStop>>> = Rc::new(RefCell::new(None));
 
     let mut exec = Executor::new(Time::ZERO);
     {
@@ -540,15 +559,18 @@ pub fn simulate_watched(
     let mut step = 0u64;
     // The loop looks at the outcome once per control-logic period, so a completion time is
     // exact to that period (100 ms), not rounded up to the next second.
-    let reason = loop {
+    let (end, reason) = loop {
         t = t.saturating_add(LOGIC_PERIOD);
         step += 1;
         if let Err(end) = exec.step_until(t) {
-            break format!("the plan ended: {end:?}");
+            break (RunEnd::Other, format!("the plan ended: {end:?}"));
         }
         observe(&rec.borrow(), t.as_secs_f64())?;
         if stop_flag.load(Ordering::Relaxed) {
-            break crate::interrupt::INTERRUPTED.to_string();
+            break (
+                RunEnd::Interrupted,
+                crate::interrupt::INTERRUPTED.to_string(),
+            );
         }
         // The progress as the first live robot's replica sees it (robot 0 may be lost).
         let live = (0..n).find(|&i| alive[i].get()).unwrap_or(0);
@@ -565,17 +587,20 @@ pub fn simulate_watched(
         }
         if finished {
             completion = Some(t.as_secs_f64());
-            break "path completed".to_string();
+            break (RunEnd::Completed, "path completed".to_string());
         }
         // A stop heard from a teammate waits one period for the teammate's own reason.
-        if let Some((r, from_peer)) = stop.borrow().clone() {
-            if !from_peer || peer_stop_seen {
-                break r;
+        if let Some(r) = stop.borrow().clone() {
+            if !r.from_peer || peer_stop_seen {
+                break (r.end, r.words);
             }
             peer_stop_seen = true;
         }
         if t >= limit {
-            break format!("time limit of {} s reached", s.time_limit);
+            break (
+                RunEnd::TimeLimit,
+                format!("time limit of {} s reached", s.time_limit),
+            );
         }
     };
     drop(exec);
@@ -586,9 +611,7 @@ pub fn simulate_watched(
     // A run that ends setting up, after the team plan failed, ends for the planner's reason.
     let team_pushing = robots.iter().all(|r| r.borrow().ctrl.mode() == Mode::Push);
     let reason = match setup_failure(rec.events()) {
-        Some(cause)
-            if completion.is_none() && !team_pushing && reason != crate::interrupt::INTERRUPTED =>
-        {
+        Some(cause) if completion.is_none() && !team_pushing && end != RunEnd::Interrupted => {
             format!("{reason}; {cause}")
         }
         _ => reason,
@@ -597,6 +620,7 @@ pub fn simulate_watched(
         success: completion.is_some(),
         completion_time: completion,
         reason,
+        end,
         end_time: t.as_secs_f64(),
         wall_time: wall.elapsed().as_secs_f64(),
     }))

@@ -100,6 +100,7 @@ pub fn blank_log(n: usize, robots: usize) -> RunLog {
             success: true,
             completion_time: Some((n.max(1) - 1) as f64 * DT),
             reason: "completed".into(),
+            end: runlog::RunEnd::Completed,
             end_time: (n.max(1) - 1) as f64 * DT,
             wall_time: 0.5,
         },

@@ -290,6 +290,7 @@ pub(crate) mod tests {
                 success: true,
                 completion_time: Some(1.0),
                 reason: "path completed".into(),
+                end: crate::RunEnd::Completed,
                 end_time: times.last().copied().unwrap_or(0.0),
                 wall_time: 0.1,
             },

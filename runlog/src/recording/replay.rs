@@ -8,7 +8,7 @@ use super::{
     read_log,
 };
 use crate::recorder::{LogicState, Recorder};
-use crate::{Event, RunHeader, RunLog, RunOutcome, Sample};
+use crate::{Event, RunEnd, RunHeader, RunLog, RunOutcome, Sample};
 use comms::Message;
 use comms::auth::Authenticator;
 use comms::wire::decode_message;
@@ -142,8 +142,8 @@ pub(crate) struct Replay {
     b: Recorder,
     /// When the logic said `finished` with the object at the path's end.
     finished_at: Option<f64>,
-    /// The first standstill, in words (the run's reason).
-    standstill: Option<String>,
+    /// The first standstill (the run's end).
+    standstill: Option<(u32, vocabulary::StandstillReason)>,
     /// The world time of the newest truth frame (the recording's clock).
     last_truth: f64,
     last_object: Option<[f64; 3]>,
@@ -359,7 +359,7 @@ impl Replay {
             }
             (channels::STANDSTILL, Message::Standstill(s)) if s.source == h.sender => {
                 if self.standstill.is_none() {
-                    self.standstill = Some(format!("standstill from {}: {}", s.source, s.reason));
+                    self.standstill = Some((s.source, s.reason));
                 }
                 b.standstill(self.last_truth, s.source, s.reason);
             }
@@ -476,17 +476,22 @@ impl Replay {
             tracing::warn!(path, "{w}");
         }
         let end_time = b.samples().last().map_or(0.0, |s| s.t);
-        let (success, mut reason) = match (&finished_at, &standstill) {
-            (Some(_), _) => (true, "path completed".to_string()),
-            (None, Some(r)) => (false, r.clone()),
-            (None, None) if end_time >= rec.time_limit => {
-                (false, format!("time limit of {} s reached", rec.time_limit))
-            }
+        let (end, mut reason) = match (&finished_at, standstill) {
+            (Some(_), _) => (RunEnd::Completed, "path completed".to_string()),
+            (None, Some((source, reason))) => (
+                RunEnd::Standstill { source, reason },
+                format!("standstill from {source}: {reason}"),
+            ),
+            (None, None) if end_time >= rec.time_limit => (
+                RunEnd::TimeLimit,
+                format!("time limit of {} s reached", rec.time_limit),
+            ),
             (None, None) => (
-                false,
+                RunEnd::Other,
                 "recording ended before the path was completed".into(),
             ),
         };
+        let success = end == RunEnd::Completed;
         if !success && !auth.is_empty() {
             reason = format!("{reason} ({})", auth.summary());
         }
@@ -495,6 +500,7 @@ impl Replay {
                 success,
                 completion_time: finished_at,
                 reason,
+                end,
                 end_time,
                 wall_time,
             }),

@@ -18,9 +18,9 @@ use super::common::{RECORDER_ID, WORLD_ID, install_stop_handler, stop_requested}
 use anyhow::{Context, Result, bail};
 use comms::Message;
 use comms::wire::decode_message;
-use runlog::RunHeader;
 use runlog::metrics::Metrics;
 use runlog::recording::{LogWriter, RUN_HEADER, RecordedHeader, WORLD_TRUTH, parse_events};
+use runlog::{RunEnd, RunHeader};
 use runtime::channels::{is_logic, is_robot_node};
 use std::io::BufWriter;
 use std::path::Path;
@@ -212,7 +212,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     let mut world_object: Option<[f64; 3]> = None;
     let mut early_finish = 0u64;
     let mut live_auth = comms::auth::AuthFailures::default();
-    let mut stop_at: Option<(Instant, String)> = None;
+    let mut stop_at: Option<(Instant, String, RunEnd)> = None;
     // Robot losses: `--kill-robot` and the scenario's `robot-loss` faults, each the whole robot
     // (its controller's and its organizer's processes), as in the in-process run.
     let mut losses: Vec<KillRobot> = opts.kill_robot.into_iter().collect();
@@ -314,7 +314,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                     // Only with the object really at the end: a `finished` sent earlier is
                     // no completion (the rebuild ignores it too).
                     if world_object.is_some_and(|o| recorded.at_path_end(o)) {
-                        stop_at = Some((Instant::now(), "path completed".into()));
+                        stop_at =
+                            Some((Instant::now(), "path completed".into(), RunEnd::Completed));
                     } else {
                         early_finish += 1;
                     }
@@ -326,6 +327,10 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
                     stop_at = Some((
                         Instant::now() + Duration::from_millis(500),
                         format!("standstill from {}: {}", st.source, st.reason),
+                        RunEnd::Standstill {
+                            source: st.source,
+                            reason: st.reason,
+                        },
                     ));
                 }
                 _ => {}
@@ -456,25 +461,30 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
         }
         if stop_at.is_none() {
             if let Some((name, st)) = team.exited() {
-                stop_at = Some((Instant::now(), format!("process {name} exited ({st})")));
+                stop_at = Some((
+                    Instant::now(),
+                    format!("process {name} exited ({st})"),
+                    RunEnd::Other,
+                ));
             } else if world_t >= time_limit {
                 stop_at = Some((
                     Instant::now(),
                     format!("time limit of {time_limit} s reached"),
+                    RunEnd::TimeLimit,
                 ));
             } else if stop_requested() {
-                stop_at = Some((Instant::now(), INTERRUPTED.into()));
+                stop_at = Some((Instant::now(), INTERRUPTED.into(), RunEnd::Interrupted));
             }
         }
-        if let Some((at, _)) = &stop_at
+        if let Some((at, ..)) = &stop_at
             && Instant::now() >= *at
         {
             break;
         }
         std::thread::sleep(Duration::from_millis(2));
     }
-    let reason = stop_at.map(|s| s.1).unwrap_or_default();
-    let interrupted = reason == INTERRUPTED;
+    let (reason, end) = stop_at.map_or((String::new(), RunEnd::Other), |s| (s.1, s.2));
+    let interrupted = end == RunEnd::Interrupted;
     team.stop(Duration::from_secs(2));
     retired.stop(Duration::from_secs(2));
     // The last packets in flight.
@@ -545,8 +555,15 @@ pub fn launch(opts: &LaunchOptions) -> Result<Metrics> {
     } else {
         None
     };
-    if !log.outcome.success && !reason.is_empty() && !reason.starts_with("standstill") {
+    // The launcher's own stop (time limit, a process that exited, an interrupt) is the run's
+    // end unless the rebuild found it completed or a standstill stopped the team (the rebuild
+    // says which, from the recording; a completion the rebuild did not confirm stays its word).
+    if !log.outcome.success
+        && !reason.is_empty()
+        && !matches!(end, RunEnd::Standstill { .. } | RunEnd::Completed)
+    {
         log.outcome.reason = reason;
+        log.outcome.end = end;
         // A key mismatch is the cause to name, not what it led to.
         if !rebuilt.auth_failures.is_empty() {
             log.outcome.reason = format!(
