@@ -7,7 +7,13 @@
 //!
 //! - **Sliding** (quasi-static: at the logic's centimetres per second the object's momentum is
 //!   negligible against its friction), the pushing wrench *is* the friction wrench, and the power
-//!   it spends is the dissipation of the limit surface: `P = f·v + τω = √(F²|v|² + T²ω²)`. Divided
+//!   it spends is the dissipation of the limit surface: `P = f·v + τω = √(F²|v|² + T²ω²)`. The
+//!   power is measured as the work the push did over the window (each period's mean push times
+//!   that period's motion) divided by its span, not as the window's mean push times its mean
+//!   twist: a window in which the object slid and then stood (a team dropping out of Push, stick
+//!   and slip) averages the standing periods' weak pushes into the mean push but adds nothing to
+//!   the motion, and the product read the friction low — 64 robots' 17 kg box (50.9 N) was
+//!   identified at 15–30 N after every stop, and crept. Standing periods do no work. Divided
 //!   by the twist's size `s = √(|v|² + ρ²ω²)` and squared, `(P/s)²` is *linear* in `(F², T²)`:
 //!   a Kalman filter on `θ = (F², δ)` with `T² = r̄² F² + δ` takes one measurement per logic
 //!   period. `r̄` is the footprint's mean radius, so with `δ = 0` the torque is the uniform
@@ -174,6 +180,10 @@ struct WindowEntry {
     t: f64,
     pose: Pose2,
     push: Option<Vec3>,
+    /// Work the push did on the object since the previous period, J (the two periods' mean
+    /// push times the motion between them; `None` when either push is unknown or this is the
+    /// first period).
+    work: Option<f64>,
 }
 
 /// The online estimator of the object's friction load (module docs).
@@ -272,6 +282,7 @@ impl LoadEstimator {
                 t: 0.0,
                 pose: Pose2::identity(),
                 push: None,
+                work: None,
             }; MAX_WINDOW],
             len: 0,
             head: 0,
@@ -335,10 +346,28 @@ impl LoadEstimator {
         self.last_t = Some(t_s);
         self.forget(dt);
         let cap = self.cfg.window;
+        let work = if self.len > 0 {
+            let prev = self.window[(self.head + cap - 1) % cap];
+            match (prev.push, finite_push) {
+                (Some(a), Some(b)) => {
+                    let mean = (a + b) * 0.5;
+                    let step = Vec3::new(
+                        pose.x - prev.pose.x,
+                        pose.y - prev.pose.y,
+                        wrap_angle(pose.theta - prev.pose.theta),
+                    );
+                    Some(mean.dot(&step))
+                }
+                _ => None,
+            }
+        } else {
+            None
+        };
         self.window[self.head] = WindowEntry {
             t: t_s,
             pose: *pose,
             push: finite_push,
+            work,
         };
         self.head = (self.head + 1) % cap;
         self.len = (self.len + 1).min(cap);
@@ -351,11 +380,20 @@ impl LoadEstimator {
         let newest = self.window[(self.head + cap - 1) % cap];
         let span = newest.t - oldest.t;
         let mut sum = Vec3::zeros();
+        let mut work = 0.0;
         let mut known = true;
         for k in 0..cap {
-            match self.window[k].push {
+            let entry = &self.window[k];
+            match entry.push {
                 Some(w) => sum += w,
                 None => known = false,
+            }
+            // The oldest period's work was done before the window began.
+            if k != self.head {
+                match entry.work {
+                    Some(w) => work += w,
+                    None => known = false,
+                }
             }
         }
         if !known || span <= 1e-6 {
@@ -363,6 +401,7 @@ impl LoadEstimator {
             return self.estimate();
         }
         let push = sum / cap as f64;
+        let power = work / span;
         let v = (newest.pose.position() - oldest.pose.position()) / span;
         let omega = wrap_angle(newest.pose.theta - oldest.pose.theta) / span;
         let speed = (v.norm_squared() + (self.rho * omega).powi(2)).sqrt();
@@ -385,7 +424,7 @@ impl LoadEstimator {
                 }
                 self.was_resting = false;
                 self.withstood = 0.0;
-                self.measure_sliding(push, v, omega, speed);
+                self.measure_sliding(power, v, omega, speed);
             }
             Motion::Creeping | Motion::Unknown => {}
         }
@@ -405,9 +444,9 @@ impl LoadEstimator {
         self.cov[1][1] = (self.cov[1][1] + DELTA_DRIFT * q * r2 * r2).min(UNKNOWN_VAR * r2 * r2);
     }
 
-    /// Sliding: `(P/s)² = θ₁ (|v|² + r̄² ω²)/s² + θ₂ ω²/s²`, one Kalman update.
-    fn measure_sliding(&mut self, push: Vec3, v: Vec2, omega: f64, s: f64) {
-        let power = push.x * v.x + push.y * v.y + push.z * omega;
+    /// Sliding at the mean twist `(v, ω)` of size `s` while the push spent `power` (W):
+    /// `(P/s)² = θ₁ (|v|² + r̄² ω²)/s² + θ₂ ω²/s²`, one Kalman update.
+    fn measure_sliding(&mut self, power: f64, v: Vec2, omega: f64, s: f64) {
         let q = power / s;
         if !(q.is_finite() && q > 0.0) {
             // Pushed against its motion (coasting into a robot): not friction.
@@ -575,6 +614,41 @@ mod tests {
             (e.load.friction_torque - truth.friction_torque).abs() < 0.03 * truth.friction_torque
         );
         assert!(e.force_std < 0.2 * f, "std {}", e.force_std);
+    }
+
+    #[test]
+    fn stopping_and_going_does_not_read_the_friction_low() {
+        // Half a second sliding at 2 cm/s under the friction, half a second standing under a
+        // fifth of it (a team dropping out of Push and coming back), again and again: a window
+        // straddles both. Its mean push times its mean twist read about 60 % of the friction.
+        let shape = rect(0.56, 0.32);
+        let truth = ObjectLoad::new(&shape, 0.48, 0.3).unwrap();
+        let mut est =
+            LoadEstimator::new(LoadEstimatorConfig::default(), &shape, 0.2, None).unwrap();
+        let (mut pose, mut t) = (Pose2::identity(), 0.0);
+        let weak = Vec3::new(0.2 * truth.friction_force, 0.0, 0.0);
+        let mut seen = Vec::new();
+        for _ in 0..30 {
+            let e = slide(
+                &mut est,
+                &truth,
+                &mut pose,
+                &mut t,
+                Vec3::new(0.02, 0.0, 0.0),
+                0.5,
+            );
+            seen.push(e.load.friction_force);
+            for _ in 0..5 {
+                t += 0.1;
+                seen.push(est.update(t, &pose, Some(weak)).load.friction_force);
+            }
+        }
+        let f = truth.friction_force;
+        let late = &seen[seen.len() / 2..];
+        let lowest = late.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(lowest > 0.9 * f, "lowest {lowest:.3} N of {f:.3} N");
+        let highest = late.iter().copied().fold(0.0, f64::max);
+        assert!(highest < 1.1 * f, "highest {highest:.3} N of {f:.3} N");
     }
 
     #[test]

@@ -482,8 +482,9 @@ pub fn wrench_law(
         // Rotation counts as arc length at the characteristic radius, as in the path parameter.
         let ramp = (wanted.norm() / cfg.max_lead).min(1.0);
         let ff = load.breakaway(wanted, rho) * ramp;
-        f_w += Vec2::new(ff.x, ff.y);
-        tau += ff.z;
+        let (gain_f, gain_tau) = capped_lead_gains(cfg, load);
+        f_w += Vec2::new(ff.x, ff.y) * gain_f;
+        tau += ff.z * gain_tau;
     }
     let f_s = object.rotate_inv(f_w);
     Vec3::new(f_s.x, f_s.y, tau)
@@ -502,6 +503,43 @@ pub fn feeds_friction(cfg: &LogicConfig, load: &ObjectLoad) -> bool {
             need > cfg.k_t * cfg.max_lead
         }
     }
+}
+
+/// How much the friction feed-forward is raised where [`carrot_lead`]'s lead is capped at
+/// `max_lead`: `(force, torque)` gains, each at least 1.
+///
+/// Below the cap the lead is the lag at which the law asks `(F + D_t v)(1 + lead_margin)`. An
+/// object heavy enough that this lag exceeds `max_lead` (translating: `0.1 F > K_t max_lead`
+/// with the default margin, about 22 N of friction with the paper's gains) was asked only
+/// `F + K_t max_lead` at the cap — its friction and 2.4 N, a margin of 5 % at 50 N, which the
+/// team's force-tracking losses ate: 64 robots crept their 17 kg object at 2 mm/s. Raising the
+/// feed-forward by the ratio that restores `(F + D_t v)(1 + lead_margin)` at the cap (the
+/// proportional part counted within its saturation, `max_force` and `max_torque`) keeps the
+/// margin in the object's measure for any weight; where that margin is met without it (every
+/// object of the paper's size) both gains are 1 and the law is unchanged.
+pub fn capped_lead_gains(cfg: &LogicConfig, load: &ObjectLoad) -> (f64, f64) {
+    let (f, t) = (load.friction_force, load.friction_torque);
+    let v = cfg.reference_speed;
+    let rho = cfg.characteristic_radius;
+    let margin = 1.0 + cfg.lead_margin;
+    let gain = |friction: f64, damping: f64, at_cap: f64| {
+        let g = ((friction + damping) * margin - at_cap) / friction;
+        // Not a number (no friction known): the law as written.
+        if friction > 0.0 && g.is_finite() {
+            g.max(1.0)
+        } else {
+            1.0
+        }
+    };
+    // What the proportional part asks at the cap, within its saturation.
+    (
+        gain(f, cfg.d_t * v, (cfg.k_t * cfg.max_lead).min(cfg.max_force)),
+        gain(
+            t,
+            cfg.d_tau * v / rho,
+            (cfg.k_tau / rho * cfg.max_lead).min(cfg.max_torque),
+        ),
+    )
 }
 
 /// How far the carrot may lead the object's progress, m (arc parameter): the lag at which the
@@ -675,6 +713,60 @@ mod tests {
             logic.identified_friction(),
             Some(told.friction_force + 2.0 * e.force_std)
         );
+    }
+
+    #[test]
+    fn a_heavy_object_is_asked_its_margin_at_the_capped_lead() {
+        let cfg = LogicConfig::default();
+        let (v, rho, margin) = (
+            cfg.reference_speed,
+            cfg.characteristic_radius,
+            1.0 + cfg.lead_margin,
+        );
+        let o = Pose2::new(0.0, 0.0, 0.0);
+        // 50 N (64 robots' 17 kg box): the lead that slides it at v is beyond max_lead.
+        let heavy = ObjectLoad {
+            friction_force: 50.0,
+            friction_torque: 8.0,
+        };
+        assert_eq!(carrot_lead(&cfg, &heavy), cfg.max_lead);
+        let w = wrench_law(
+            &cfg,
+            &heavy,
+            &o,
+            &Pose2::new(cfg.max_lead, 0.0, 0.0),
+            Vec2::zeros(),
+            0.0,
+        );
+        let wanted = (50.0 + cfg.d_t * v) * margin;
+        assert!((w.x - wanted).abs() < 1e-9, "{w:?} against {wanted}");
+        // Turning by the capped lead: the friction torque with its margin.
+        let w = wrench_law(
+            &cfg,
+            &heavy,
+            &o,
+            &Pose2::new(0.0, 0.0, cfg.max_lead / rho),
+            Vec2::zeros(),
+            0.0,
+        );
+        let wanted = (8.0 + cfg.d_tau * v / rho) * margin;
+        assert!((w.z - wanted).abs() < 1e-9, "{w:?} against {wanted}");
+        // Wherever the lead is not capped, the law is as written (gains exactly 1).
+        for f in [0.2, 1.41, 5.9, 12.0, 19.0] {
+            let load = ObjectLoad {
+                friction_force: f,
+                friction_torque: 0.15 * f,
+            };
+            if carrot_lead(&cfg, &load) < cfg.max_lead {
+                assert_eq!(capped_lead_gains(&cfg, &load), (1.0, 1.0), "{f} N");
+            }
+        }
+        // Nothing known: the law as written.
+        let unknown = ObjectLoad {
+            friction_force: 0.0,
+            friction_torque: 0.0,
+        };
+        assert_eq!(capped_lead_gains(&cfg, &unknown), (1.0, 1.0));
     }
 
     #[test]
