@@ -509,8 +509,8 @@ pub fn feeds_friction(cfg: &LogicConfig, load: &ObjectLoad) -> bool {
 /// `max_lead`: `(force, torque)` gains, each at least 1.
 ///
 /// Below the cap the lead is the lag at which the law asks `(F + D_t v)(1 + lead_margin)`. An
-/// object heavy enough that this lag exceeds `max_lead` (translating: `0.1 F > K_t max_lead`
-/// with the default margin, about 22 N of friction with the paper's gains) was asked only
+/// object heavy enough that this lag exceeds `max_lead` (translating, with the defaults:
+/// `0.1 F + 1.1 D_t v > K_t max_lead`, from about 20 N of friction) was asked only
 /// `F + K_t max_lead` at the cap — its friction and 2.4 N, a margin of 5 % at 50 N, which the
 /// team's force-tracking losses ate: 64 robots crept their 17 kg object at 2 mm/s. Raising the
 /// feed-forward by the ratio that restores `(F + D_t v)(1 + lead_margin)` at the cap (the
