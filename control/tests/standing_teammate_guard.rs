@@ -2,7 +2,9 @@
 //! clearance, but never keeps a robot from its own goal when that goal is closer to the teammate
 //! than the clearance (pre-contact poses round a concave corner are): there the planner lets the
 //! pair come that close, and so does the guard. It still keeps a robot whose way runs through
-//! the teammate from driving into it.
+//! the teammate from driving into it — a barrier that slows the robot before the clearance, so
+//! its wheels' lag does not carry it past — and a navigating teammate, even one passing through
+//! the robot's goal, is never touched.
 
 #[path = "support/robot_world.rs"]
 mod world;
@@ -53,6 +55,18 @@ fn assigned(
 /// Slot 0's robot from `from` m short of its pre-contact pose straight at it, a teammate
 /// standing `beyond` m past the goal (negative: short of it) on the same line.
 fn drive(from: f64, beyond: f64) -> (f64, bool) {
+    drive_beside(from, beyond, Teammate::Standing)
+}
+
+/// What the teammate in [`drive_beside`] is doing, as the robot is told.
+#[derive(Clone, Copy)]
+enum Teammate {
+    Standing,
+    Navigating,
+}
+
+/// As [`drive`], the teammate standing or navigating (it keeps its place either way).
+fn drive_beside(from: f64, beyond: f64, kind: Teammate) -> (f64, bool) {
     let cfg = RobotConfig::default();
     let (five, goal, along) = slot_0_goal(&cfg);
     let g = goal.position();
@@ -60,7 +74,10 @@ fn drive(from: f64, beyond: f64) -> (f64, bool) {
     let (mut world, mut ctrl) = assigned(&cfg, &five, g - along * from, &goal);
     let (mut closest, mut approached) = (f64::INFINITY, false);
     for _ in 0..1500 {
-        ctrl.set_standing_teammates(&[teammate]);
+        match kind {
+            Teammate::Standing => ctrl.set_standing_teammates(&[teammate]),
+            Teammate::Navigating => ctrl.set_navigating_teammates(&[teammate]),
+        }
         world.step(&mut ctrl);
         closest = closest.min((world.robot.position() - teammate).norm());
         approached |= matches!(ctrl.mode(), Mode::Approach | Mode::Contact | Mode::Push);
@@ -87,7 +104,20 @@ fn a_standing_teammate_in_the_way_is_not_driven_into() {
     // the guard holds the robot off it (without the guard it drives through).
     let (closest, approached) = drive_past_teammate(clearance + 0.1);
     assert!(!approached, "reached its goal through the teammate");
-    assert!(closest > clearance - 0.01, "came {closest:.3} m close");
+    assert!(closest > clearance - 0.002, "came {closest:.4} m close");
+}
+
+#[test]
+fn a_navigating_teammate_on_the_goal_is_not_driven_into() {
+    let clearance = RobotConfig::default().modes.obstacle_clearance;
+    // A teammate navigating through the goal itself: the goal's own distance (none) is no
+    // licence to touch it. The robot waits short of it (this teammate never moves on).
+    let (closest, approached) = drive_beside(0.4, 0.0, Teammate::Navigating);
+    assert!(!approached, "reached its goal through the teammate");
+    assert!(
+        closest > clearance - 0.005 - 0.002,
+        "came {closest:.4} m close"
+    );
 }
 
 /// The approach MPC is told of a standing teammate with the guard's own distance: its boxes

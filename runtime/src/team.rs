@@ -68,28 +68,37 @@ pub fn peer_timeout_s(loss: f64, max_delay_s: f64, status_period_s: f64) -> Opti
     Some((lost_in_a_row * status_period_s + max_delay_s).max(MIN_PEER_TIMEOUT_S))
 }
 
-/// The teammates with a known position that are not navigating (on the object, waiting,
-/// stopped): a navigating robot never drives into them. Fills the front of `standing` and
-/// returns how many; teammates beyond the buffer's length are left out. Allocation-free (the
-/// 100 Hz loop calls it). Navigating teammates are not in it: on a team plan their
-/// trajectories keep clear of this robot's in time.
-pub fn standing_teammates(
+/// The teammates with a known position, split by whether they navigate: those that do not
+/// (on the object, waiting, stopped) fill the front of `standing`, those that do the front of
+/// `navigating`; returns how many of each. A navigating robot gives way to both (the
+/// controller's barrier, `RobotController::set_navigating_teammates`): a team plan's trajectories keep
+/// clear of each other in time, but a robot off its trajectory (an MPC swinging aside, a robot
+/// held up) is not where the plan has it. Teammates beyond a buffer's length are left out.
+/// Allocation-free (the 100 Hz loop calls it).
+pub fn teammates(
     index: usize,
     team: &[Option<RobotStatusMsg>],
     standing: &mut [Vec2],
-) -> usize {
-    let mut m = 0;
+    navigating: &mut [Vec2],
+) -> (usize, usize) {
+    let (mut m, mut k) = (0, 0);
     for (i, st) in team.iter().enumerate() {
         let Some(st) = st else { continue };
         if i == index || !(st.pose[0].is_finite() && st.pose[1].is_finite()) {
             continue;
         }
-        if st.mode != Mode::Navigate && m < standing.len() {
-            standing[m] = Vec2::new(st.pose[0], st.pose[1]);
-            m += 1;
+        let at = Vec2::new(st.pose[0], st.pose[1]);
+        if st.mode != Mode::Navigate {
+            if m < standing.len() {
+                standing[m] = at;
+                m += 1;
+            }
+        } else if k < navigating.len() {
+            navigating[k] = at;
+            k += 1;
         }
     }
-    m
+    (m, k)
 }
 
 #[cfg(test)]
@@ -179,7 +188,7 @@ mod tests {
     }
 
     #[test]
-    fn only_teammates_not_navigating_stand_in_the_way() {
+    fn teammates_are_split_into_standing_and_navigating() {
         let mut team = vec![
             Some(status(0, Mode::Navigate, 1, 0.0)),
             Some(status(1, Mode::Contact, 1, 0.0)),
@@ -187,15 +196,16 @@ mod tests {
             Some(status(3, Mode::Push, 1, 0.0)),
             None,
         ];
-        let mut s = [Vec2::zeros(); 4];
-        assert_eq!(standing_teammates(2, &team, &mut s), 2);
-        assert_eq!((s[0].x, s[1].x), (1.0, 3.0));
+        let (mut s, mut n) = ([Vec2::zeros(); 4], [Vec2::zeros(); 4]);
+        assert_eq!(teammates(2, &team, &mut s, &mut n), (2, 1));
+        assert_eq!((s[0].x, s[1].x, n[0].x), (1.0, 3.0, 0.0));
         // Itself and a teammate without a position are never in it.
-        assert_eq!(standing_teammates(1, &team, &mut s), 1);
+        assert_eq!(teammates(1, &team, &mut s, &mut n), (1, 2));
         team[3].as_mut().unwrap().pose[0] = f64::NAN;
-        assert_eq!(standing_teammates(2, &team, &mut s), 1);
+        team[0].as_mut().unwrap().pose[1] = f64::NAN;
+        assert_eq!(teammates(2, &team, &mut s, &mut n), (1, 0));
         // A full buffer drops the rest, never panics.
-        let mut none: [Vec2; 0] = [];
-        assert_eq!(standing_teammates(2, &team, &mut none), 0);
+        let (mut none, mut nothing): ([Vec2; 0], [Vec2; 0]) = ([], []);
+        assert_eq!(teammates(1, &team, &mut none, &mut nothing), (0, 0));
     }
 }

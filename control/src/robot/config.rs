@@ -53,9 +53,17 @@ pub struct ModeConfig {
     pub navigate_max_turn_rate: f64,
     /// A waypoint counts as passed within this distance, m.
     pub waypoint_tolerance: f64,
-    /// While navigating, do not drive towards a teammate standing still closer than this
-    /// centre distance (two robot radii and a little), m.
+    /// While navigating, do not drive towards a teammate closer than this centre distance (two
+    /// robot radii and a little; towards one standing still, less where the robot's own goal
+    /// is closer to it; towards a navigating one, at least this less 5 mm), m.
     pub obstacle_clearance: f64,
+    /// While navigating, the speed towards a teammate is at most this rate times the distance
+    /// left to the guard (`obstacle_clearance`): a barrier, so the robot slows as it nears the
+    /// guard and its wheels' lag does not carry it past, 1/s. At 3/s robots passing a braked
+    /// teammate near the guard slowed enough to cost three robots round a lost one 10 of 60
+    /// completions (rect-square, robot 2 lost); at 10/s the 50 ms wheel lag still leaves them
+    /// short of the guard, not past it.
+    pub give_way_rate: f64,
     /// A new contact position on the same edge closer than this to the current one is reached
     /// by sliding along the edge, without releasing the object, m.
     pub slide_tolerance: f64,
@@ -90,6 +98,7 @@ impl Default for ModeConfig {
             navigate_max_turn_rate: 1.0,
             waypoint_tolerance: 0.015,
             obstacle_clearance: 0.29,
+            give_way_rate: 10.0,
             slide_tolerance: 0.06,
             startup_grace: 1.0,
             tracking_hold_s: 0.15,
@@ -230,6 +239,7 @@ impl ModeConfig {
             ("navigate_max_speed", self.navigate_max_speed),
             ("waypoint_tolerance", self.waypoint_tolerance),
             ("obstacle_clearance", self.obstacle_clearance),
+            ("give_way_rate", self.give_way_rate),
             ("navigate_max_turn_rate", self.navigate_max_turn_rate),
             ("startup_grace", self.startup_grace),
             ("tracking_hold_s", self.tracking_hold_s),

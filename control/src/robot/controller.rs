@@ -125,6 +125,8 @@ pub struct RobotController {
     mode_since: Time,
     standing: [Vec2; MAX_ROBOTS],
     n_standing: usize,
+    navigating: [Vec2; MAX_ROBOTS],
+    n_navigating: usize,
     /// How far along a timed trajectory the robot's reference is, s from the schedule's start
     /// (behind the plan's own time while the robot lags).
     plan_clock: f64,
@@ -233,6 +235,8 @@ impl RobotController {
             mode_since: Time::ZERO,
             standing: [Vec2::zeros(); MAX_ROBOTS],
             n_standing: 0,
+            navigating: [Vec2::zeros(); MAX_ROBOTS],
+            n_navigating: 0,
             plan_clock: 0.0,
             first_tick: None,
             last_tick: None,
@@ -402,6 +406,16 @@ impl RobotController {
         let n = positions.len().min(MAX_ROBOTS);
         self.standing[..n].copy_from_slice(&positions[..n]);
         self.n_standing = n;
+    }
+
+    /// Positions of teammates navigating, world frame (as their statuses last said): a
+    /// navigating robot gives way to them as to standing ones (the same barrier), since a
+    /// robot off its planned trajectory is not where the team plan has it. The approach MPC's
+    /// boxes keep clear of standing teammates only.
+    pub fn set_navigating_teammates(&mut self, positions: &[Vec2]) {
+        let n = positions.len().min(MAX_ROBOTS);
+        self.navigating[..n].copy_from_slice(&positions[..n]);
+        self.n_navigating = n;
     }
 
     /// Loop timing from the executor, watched by safety.

@@ -230,8 +230,10 @@ impl<H: RobotHal> RobotNode<H> {
             );
         self.ctrl.set_team_ready(ready);
         let mut standing = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];
-        let m = crate::team::standing_teammates(self.index, &self.team, &mut standing);
+        let mut navigating = [geometry::Vec2::zeros(); control::allocation::MAX_ROBOTS];
+        let (m, k) = crate::team::teammates(self.index, &self.team, &mut standing, &mut navigating);
         self.ctrl.set_standing_teammates(&standing[..m]);
+        self.ctrl.set_navigating_teammates(&navigating[..k]);
         let report = self.ctrl.tick(&mut self.hal);
         let msg = self.status_msg(now);
         // A failed publish only loses one status; the next tick sends a fresh one.

@@ -178,23 +178,46 @@ impl RobotController {
         }
     }
 
-    /// Close to a teammate standing still, drops the part of the motion `v_w` towards it: a
-    /// guard only — a team plan's trajectory keeps `2r + robot_margin` from it, where the guard
-    /// starts, so it does not act on a robot that keeps to its plan. Where this robot's goal
-    /// `pre_contact_w` is closer to the teammate than that (pre-contact poses round a concave
-    /// corner are closer than the contacts), the plan may come that close, and so may the
-    /// robot: the planner's own rule for a pair that ends closer. A guard at the full clearance
-    /// kept such a robot short of its place for good (l-circle, a robot beside the inner
-    /// corner).
+    /// Near a teammate, bounds the part of the motion `v_w` towards it by `give_way_rate`
+    /// times the distance left to the guard: a barrier that brings the robot to rest at the
+    /// guard, where a cut at the guard alone left the wheels' lag to carry it on and two
+    /// robots' discs touched (rect-square seed 13: a robot bound past a teammate in contact
+    /// drove into it and stood there, pressed, 3.5 s). Never pushes the robot away: inside the
+    /// guard only the motion towards the teammate is dropped (backing out too left two
+    /// navigating robots holding each other off for 560 s, t-edgy with robot 4 lost, seed 2).
+    ///
+    /// The guard round a teammate standing still is [`Self::keep_out`]. Round a navigating
+    /// teammate it is the same but never below `obstacle_clearance − GOAL_GUARD_SLACK`: such a
+    /// teammate may be passing through this robot's goal, where the goal's own distance would
+    /// let the two touch (l-sine seed 13: two robots slid along each other for 0.8 s), and a
+    /// teammate that ends next to this robot's goal stops navigating once at its own
+    /// pre-contact pose, and is then a standing one.
+    ///
+    /// A team plan's trajectory keeps `2r + robot_margin` from the others, where the guard
+    /// is, so the barrier slows a robot that keeps to its plan only where the plan passes
+    /// within a few centimetres of the guard.
     fn give_way(&self, v_w: Vec2, p: Vec2, pre_contact_w: Vec2) -> Vec2 {
+        let m = &self.cfg.modes;
+        let least_round_navigating = m.obstacle_clearance - GOAL_GUARD_SLACK;
+        let standing = self.standing[..self.n_standing]
+            .iter()
+            .map(|q| (*q, self.keep_out(*q, pre_contact_w)));
+        let navigating = self.navigating[..self.n_navigating].iter().map(|q| {
+            let guard = self.keep_out(*q, pre_contact_w).max(least_round_navigating);
+            (*q, guard)
+        });
         let mut v_w = v_w;
-        for q in &self.standing[..self.n_standing] {
+        for (q, guard) in standing.chain(navigating) {
             let d = q - p;
             let dist = d.norm();
-            let guard = self.keep_out(*q, pre_contact_w);
-            if dist < guard && dist > 1e-9 {
-                let u = d / dist;
-                v_w -= u * v_w.dot(&u).max(0.0);
+            if dist <= 1e-9 {
+                continue;
+            }
+            let u = d / dist;
+            let allowed = (m.give_way_rate * (dist - guard)).max(0.0);
+            let towards = v_w.dot(&u);
+            if towards > allowed {
+                v_w -= u * (towards - allowed);
             }
         }
         v_w
