@@ -48,7 +48,10 @@ impl Default for ContactParams {
             robot_radius: 0.135,
             sensor_length: 0.03,
             corner_margin: 0.03,
-            body_clearance: 0.02,
+            // The planner's 2 cm object margin, the give-way barrier's 5 mm rest outside it and
+            // 5 mm for the last of an approach: a goal beside a concave corner keeps them all
+            // (at 2 cm, robots settling on such goals came 1 mm inside the margin).
+            body_clearance: 0.03,
         }
     }
 }

@@ -4,6 +4,7 @@
 //! 100 Hz on a HAL ([`controller`]).
 
 pub mod assignment;
+pub mod barrier;
 pub mod config;
 pub mod controller;
 mod last_allocation;
