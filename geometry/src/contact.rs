@@ -48,10 +48,11 @@ impl Default for ContactParams {
             robot_radius: 0.135,
             sensor_length: 0.03,
             corner_margin: 0.03,
-            // The planner's 2 cm object margin, the give-way barrier's 5 mm rest outside it and
-            // 5 mm for the last of an approach: a goal beside a concave corner keeps them all
-            // (at 2 cm, robots settling on such goals came 1 mm inside the margin).
-            body_clearance: 0.03,
+            // 3 cm (the planner's margin, the give-way barrier's rest and the approach's last
+            // millimetres) kept every navigating robot outside the 2 cm object margin, but cost
+            // the plus and the T 1.4–2.5 s to their first all-Push and contact losses outside
+            // re-formations (docs/reliability.md, Twentieth round).
+            body_clearance: 0.02,
         }
     }
 }
