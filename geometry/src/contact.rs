@@ -48,10 +48,6 @@ impl Default for ContactParams {
             robot_radius: 0.135,
             sensor_length: 0.03,
             corner_margin: 0.03,
-            // 3 cm (the planner's margin, the give-way barrier's rest and the approach's last
-            // millimetres) kept every navigating robot outside the 2 cm object margin, but cost
-            // the plus and the T 1.4–2.5 s to their first all-Push and contact losses outside
-            // re-formations (docs/reliability.md, Twentieth round).
             body_clearance: 0.02,
         }
     }

@@ -243,14 +243,7 @@ fn paths_to_every_side_of_the_plus_are_collision_free() {
 fn pre_contact_pose_faces_the_object_at_the_standoff() {
     let set = plus_set();
     let pose = Pose2::new(1.0, 1.0, 0.5);
-    // The middle of the longest piece: away from the concave corners, where the neighbouring
-    // edge is nearer than the stand-off.
-    let longest = set
-        .pieces()
-        .iter()
-        .max_by(|a, b| a.length.total_cmp(&b.length))
-        .unwrap();
-    let w = 0.5 * (longest.w_start + longest.w_end());
+    let w = 0.37;
     let p = pre_contact_pose(&set, w, pose, 0.05);
     let cp = set.point(w);
     let edge_dist = world_polygon(&set, pose).distance_to_boundary(p.position());

@@ -55,7 +55,7 @@ pub struct ModeConfig {
     pub waypoint_tolerance: f64,
     /// While navigating, do not drive towards a teammate closer than this centre distance (two
     /// robot radii and a little; towards one standing still, less where the robot's own goal
-    /// is closer to it), m. The give-way barrier brings the robot to rest 5 mm outside it.
+    /// is closer to it; towards a navigating one, at least this less 5 mm), m.
     pub obstacle_clearance: f64,
     /// While navigating, the speed towards a teammate is at most this rate times the distance
     /// left to the guard (`obstacle_clearance`): a barrier, so the robot slows as it nears the

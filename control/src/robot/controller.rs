@@ -42,10 +42,6 @@ const CATCH_UP_RATE: f64 = 1.25;
 /// How much closer than its goal's distance to a standing teammate the guard lets a robot come
 /// (tracking noise and the last millimetres of convergence), m.
 const GOAL_GUARD_SLACK: f64 = 0.005;
-/// How far outside the obstacle clearance the give-way barrier brings a navigating robot to
-/// rest, m: a barrier resting on the clearance itself dipped a few millimetres inside it with
-/// the wheels' lag and the tracking's noise.
-const GIVE_WAY_MARGIN: f64 = 0.005;
 
 /// What a robot reports about itself every tick (broadcast as its status).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -4,7 +4,6 @@
 //! 100 Hz on a HAL ([`controller`]).
 
 pub mod assignment;
-pub mod barrier;
 pub mod config;
 pub mod controller;
 mod last_allocation;

@@ -2,17 +2,15 @@
 //! pre-contact pose), the hand-over to the approach MPC with its freshness rules, and the guard
 //! round teammates standing still.
 
-use super::{CATCH_UP_RATE, GIVE_WAY_MARGIN, GOAL_GUARD_SLACK, RobotController};
+use super::{CATCH_UP_RATE, GOAL_GUARD_SLACK, RobotController};
 use crate::approach::ControllerEnd;
 use crate::kinematics::Twist;
 use crate::planar::saturate_norm;
 use crate::robot::assignment::{Assignment, closest_time, sample_trajectory};
-use crate::robot::barrier::Bounds;
 use crate::robot::mpc_switch::{ApproachEvent, REENGAGE_COMMANDS, Unusable, usable_command};
 use crate::robot::targets::Targets;
 use estimation::PoseEstimate;
 use geometry::Vec2;
-use geometry::polygon::closest_point_on_segment;
 use hal::Time;
 
 impl RobotController {
@@ -184,85 +182,45 @@ impl RobotController {
     /// times the distance left to the guard: a barrier that brings the robot to rest at the
     /// guard, where a cut at the guard alone left the wheels' lag to carry it on and two
     /// robots' discs touched (rect-square seed 13: a robot bound past a teammate in contact
-    /// drove into it and stood there, pressed, 3.5 s). The guard is the obstacle clearance and
-    /// [`GIVE_WAY_MARGIN`], where the barrier rests: resting on the clearance itself, the
-    /// robots dipped a few millimetres inside it.
+    /// drove into it and stood there, pressed, 3.5 s). Never pushes the robot away: inside the
+    /// guard only the motion towards the teammate is dropped (backing out too left two
+    /// navigating robots holding each other off for 560 s, t-edgy with robot 4 lost, seed 2).
     ///
-    /// Round a teammate standing still the guard is less where the robot's own goal is closer
-    /// to it (pre-contact poses beside a concave corner are), and inside it the robot backs
-    /// away: a teammate in contact moves with the object, and a robot waiting beside it stood
-    /// while the gap shrank (long-bar seed 3: 1.83 → 1.17 cm in 2.8 s). Round a navigating
-    /// teammate the guard is the whole of it — such a teammate may be passing through this
-    /// robot's goal, where the goal's distance would let the two touch (l-sine seed 13) — and
-    /// the pair shares the rate, each giving way at half of it, so together they close no faster
-    /// than one robot on a standing teammate (at the full rate each, two navigating robots of
-    /// l-sine seed 10 came 5 mm inside their guard); neither backs out (backing out between two
-    /// navigating robots held them off each other for 560 s while their plan had one pass the
-    /// other, t-edgy with robot 4 lost, seed 2). A teammate that ends next to this robot's goal
-    /// stops navigating once at its own pre-contact pose, and is then a standing one.
+    /// The guard round a teammate standing still is [`Self::keep_out`]. Round a navigating
+    /// teammate it is the same but never below `obstacle_clearance − GOAL_GUARD_SLACK`: such a
+    /// teammate may be passing through this robot's goal, where the goal's own distance would
+    /// let the two touch (l-sine seed 13: two robots slid along each other for 0.8 s), and a
+    /// teammate that ends next to this robot's goal stops navigating once at its own
+    /// pre-contact pose, and is then a standing one.
     ///
-    /// A team plan's trajectory keeps `2r + robot_margin` from the others, near the guard, so
-    /// the barrier slows a robot that keeps to its plan only where the plan passes within a few
-    /// centimetres of the guard. Then the object's outline is kept the same way
-    /// ([`Self::keep_off_object`]).
+    /// A team plan's trajectory keeps `2r + robot_margin` from the others, where the guard
+    /// is, so the barrier slows a robot that keeps to its plan only where the plan passes
+    /// within a few centimetres of the guard.
     fn give_way(&self, v_w: Vec2, p: Vec2, pre_contact_w: Vec2) -> Vec2 {
         let m = &self.cfg.modes;
-        let mut bounds = Bounds::new(m.navigate_max_speed);
-        let rest = m.obstacle_clearance + GIVE_WAY_MARGIN;
-        let standing = self.standing[..self.n_standing].iter().map(|q| {
-            let goal_room = (pre_contact_w - q).norm() - GOAL_GUARD_SLACK;
-            (*q, rest.min(goal_room), m.give_way_rate, true)
-        });
-        let navigating = self.navigating[..self.n_navigating]
+        let least_round_navigating = m.obstacle_clearance - GOAL_GUARD_SLACK;
+        let standing = self.standing[..self.n_standing]
             .iter()
-            .map(|q| (*q, rest, 0.5 * m.give_way_rate, false));
-        for (q, guard, rate, back_out) in standing.chain(navigating) {
+            .map(|q| (*q, self.keep_out(*q, pre_contact_w)));
+        let navigating = self.navigating[..self.n_navigating].iter().map(|q| {
+            let guard = self.keep_out(*q, pre_contact_w).max(least_round_navigating);
+            (*q, guard)
+        });
+        let mut v_w = v_w;
+        for (q, guard) in standing.chain(navigating) {
             let d = q - p;
             let dist = d.norm();
             if dist <= 1e-9 {
                 continue;
             }
-            let barrier = rate * (dist - guard);
-            let allowed = if back_out {
-                barrier.max(-m.navigate_max_speed)
-            } else {
-                barrier.max(0.0)
-            };
-            bounds.push(d / dist, allowed);
-        }
-        self.keep_off_object(&mut bounds, p, pre_contact_w);
-        saturate_norm(bounds.closest(v_w), m.navigate_max_speed)
-    }
-
-    /// The same barrier round each edge of the object's outline, whatever drives the robot:
-    /// the robot rests `GIVE_WAY_MARGIN` outside the planner's object clearance
-    /// (`approach.corridor.object_clearance`, centre to edge), or short of an edge its own
-    /// goal is closer to (beside a concave corner, in a cavity), and backs away when the object
-    /// comes closer. The approach MPC's boxes alone held its plan, not the robot: at 10 Hz, with
-    /// the wheels' lag, approaches inside u-eight's cavity and beside the L's notch swung past
-    /// their goals to 0.5–0.7 cm from the wall. A clearance of 0 (a configuration built in
-    /// code) keeps nothing.
-    fn keep_off_object(&self, bounds: &mut Bounds, p: Vec2, pre_contact_w: Vec2) {
-        let m = &self.cfg.modes;
-        let clearance = self.cfg.approach.corridor.object_clearance;
-        let outline = &self.object_points_w;
-        if clearance <= 0.0 || outline.len() < 3 {
-            return;
-        }
-        let rest = clearance + GIVE_WAY_MARGIN;
-        for (k, a) in outline.iter().enumerate() {
-            let b = outline[(k + 1) % outline.len()];
-            let d = closest_point_on_segment(p, *a, b) - p;
-            let dist = d.norm();
-            if dist <= 1e-9 {
-                continue;
+            let u = d / dist;
+            let allowed = (m.give_way_rate * (dist - guard)).max(0.0);
+            let towards = v_w.dot(&u);
+            if towards > allowed {
+                v_w -= u * (towards - allowed);
             }
-            let goal_room = (closest_point_on_segment(pre_contact_w, *a, b) - pre_contact_w).norm()
-                - GOAL_GUARD_SLACK;
-            let allowed =
-                (m.give_way_rate * (dist - rest.min(goal_room))).max(-m.navigate_max_speed);
-            bounds.push(d / dist, allowed);
         }
+        v_w
     }
 
     /// How close this robot, bound for `pre_contact_w`, may come to a teammate standing at `q`
